@@ -1,0 +1,295 @@
+//! The durable journal: every approval, start, completion, failure and interruption
+//! is appended to an embedded SQLite database and synced to disk before `append`
+//! returns, so a restart — or a crash mid-task — comes back with the same installed
+//! state and never installs a panel twice.
+//!
+//! Only a `completed` event installs a panel. A task approved or started but never
+//! finished is closed as `interrupted` on recovery: the robot may have moved, so a
+//! person has to look before it is tried again.
+//!
+//! A journal belongs to one site (by name and [`Site::fingerprint`]). Opening the
+//! journal of another site, or a file that is not a journal, is an error and leaves
+//! the file byte-for-byte untouched: it is first checked through a read-only
+//! connection, and only a good journal is then opened for writing.
+
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use rusqlite::{Connection, OpenFlags, OptionalExtension, params};
+use serde::{Deserialize, Serialize};
+
+use crate::site::{ElementId, Site};
+use crate::state::{Rejection, Task, TaskState};
+
+const APPLICATION: &str = "cobuild-journal";
+const SCHEMA_VERSION: i64 = 1;
+
+/// What happened to a task.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EventKind {
+    Approved,
+    Started,
+    Completed,
+    Failed,
+    Interrupted,
+}
+
+impl EventKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EventKind::Approved => "approved",
+            EventKind::Started => "started",
+            EventKind::Completed => "completed",
+            EventKind::Failed => "failed",
+            EventKind::Interrupted => "interrupted",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<EventKind> {
+        [EventKind::Approved, EventKind::Started, EventKind::Completed, EventKind::Failed, EventKind::Interrupted]
+            .into_iter()
+            .find(|k| k.as_str() == s)
+    }
+
+    /// Ends a task (it is no longer open).
+    pub fn is_terminal(self) -> bool {
+        matches!(self, EventKind::Completed | EventKind::Failed | EventKind::Interrupted)
+    }
+}
+
+/// One journal row.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Event {
+    pub seq: i64,
+    /// Milliseconds since the Unix epoch.
+    pub at_ms: i64,
+    pub kind: EventKind,
+    pub task: Task,
+    pub detail: String,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum JournalError {
+    #[error(
+        "journal {path}: it belongs to site {found_site:?} (fingerprint {found_fingerprint}), not to site {expected_site:?} (fingerprint {expected_fingerprint}); the file was left untouched — choose another journal path for this site"
+    )]
+    SiteMismatch {
+        path: PathBuf,
+        expected_site: String,
+        expected_fingerprint: String,
+        found_site: String,
+        found_fingerprint: String,
+    },
+    #[error("journal {path}: not a Cobuild journal, or corrupt ({detail}); the file was left untouched")]
+    Corrupt { path: PathBuf, detail: String },
+    #[error("journal {path}: can't create its folder: {source}")]
+    Folder { path: PathBuf, source: std::io::Error },
+    #[error("journal {path}: {source}")]
+    Sqlite { path: PathBuf, source: rusqlite::Error },
+}
+
+/// What recovery found.
+#[derive(Debug)]
+pub struct Recovery {
+    /// The installed state rebuilt from completed events.
+    pub state: TaskState,
+    /// Tasks that were open (approved or started, never ended) and are now closed
+    /// as interrupted.
+    pub interrupted: Vec<Task>,
+    /// Completed events the guard refused to replay (e.g. a second completion of
+    /// the same panel written by an older build), with the reason.
+    pub refused: Vec<(i64, Rejection)>,
+}
+
+/// An open journal.
+pub struct Journal {
+    conn: Connection,
+    path: PathBuf,
+}
+
+impl std::fmt::Debug for Journal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Journal").field("path", &self.path).finish()
+    }
+}
+
+fn now_ms() -> i64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_millis() as i64).unwrap_or(0)
+}
+
+impl Journal {
+    /// Opens (or creates) the journal at `path` for `site`.
+    pub fn open(path: impl AsRef<Path>, site: &Site) -> Result<Journal, JournalError> {
+        let path = path.as_ref().to_path_buf();
+        let exists = std::fs::metadata(&path).map(|m| m.len() > 0).unwrap_or(false);
+        if exists {
+            Self::check_existing(&path, site)?;
+        } else if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|source| JournalError::Folder { path: path.clone(), source })?;
+        }
+        let sql = |source| JournalError::Sqlite { path: path.clone(), source };
+        let conn = Connection::open(&path).map_err(sql)?;
+        Self::init(conn, path.clone(), site, !exists)
+    }
+
+    /// A journal that lives only in memory (tests, `eval`).
+    pub fn in_memory(site: &Site) -> Result<Journal, JournalError> {
+        let path = PathBuf::from(":memory:");
+        let conn = Connection::open_in_memory().map_err(|source| JournalError::Sqlite { path: path.clone(), source })?;
+        Self::init(conn, path, site, true)
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn check_existing(path: &Path, site: &Site) -> Result<(), JournalError> {
+        let corrupt = |detail: String| JournalError::Corrupt { path: path.to_path_buf(), detail };
+        let conn = Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX)
+            .map_err(|e| corrupt(e.to_string()))?;
+        let check: String =
+            conn.query_row("PRAGMA quick_check", [], |r| r.get(0)).map_err(|e| corrupt(e.to_string()))?;
+        if check != "ok" {
+            return Err(corrupt(format!("integrity check: {check}")));
+        }
+        let meta = |key: &str| -> Result<Option<String>, JournalError> {
+            conn.query_row("SELECT value FROM meta WHERE key = ?1", [key], |r| r.get(0))
+                .optional()
+                .map_err(|e| corrupt(e.to_string()))
+        };
+        if meta("application")?.as_deref() != Some(APPLICATION) {
+            return Err(corrupt("no Cobuild journal header".into()));
+        }
+        let version: i64 = meta("schema_version")?.and_then(|v| v.parse().ok()).unwrap_or(-1);
+        if version != SCHEMA_VERSION {
+            return Err(corrupt(format!("schema version {version}, this build reads {SCHEMA_VERSION}")));
+        }
+        let found_site = meta("site_name")?.unwrap_or_default();
+        let found_fingerprint = meta("site_fingerprint")?.unwrap_or_default();
+        let expected_fingerprint = format!("{:016x}", site.fingerprint());
+        if found_site != site.name() || found_fingerprint != expected_fingerprint {
+            return Err(JournalError::SiteMismatch {
+                path: path.to_path_buf(),
+                expected_site: site.name().to_owned(),
+                expected_fingerprint,
+                found_site,
+                found_fingerprint,
+            });
+        }
+        Ok(())
+    }
+
+    fn init(conn: Connection, path: PathBuf, site: &Site, fresh: bool) -> Result<Journal, JournalError> {
+        let sql = |source| JournalError::Sqlite { path: path.clone(), source };
+        // WAL + synchronous=FULL: each committed append is fsynced to the log.
+        conn.pragma_update(None, "journal_mode", "WAL").map_err(sql)?;
+        conn.pragma_update(None, "synchronous", "FULL").map_err(sql)?;
+        conn.busy_timeout(std::time::Duration::from_secs(5)).map_err(sql)?;
+        if fresh {
+            conn.execute_batch(
+                "BEGIN;
+                 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+                 CREATE TABLE IF NOT EXISTS events (
+                     seq INTEGER PRIMARY KEY AUTOINCREMENT,
+                     at_ms INTEGER NOT NULL,
+                     kind TEXT NOT NULL,
+                     target TEXT NOT NULL,
+                     destination TEXT NOT NULL,
+                     detail TEXT NOT NULL DEFAULT ''
+                 );
+                 COMMIT;",
+            )
+            .map_err(sql)?;
+            let fingerprint = format!("{:016x}", site.fingerprint());
+            for (k, v) in [
+                ("application", APPLICATION),
+                ("schema_version", &SCHEMA_VERSION.to_string()),
+                ("site_name", site.name()),
+                ("site_fingerprint", &fingerprint),
+            ] {
+                conn.execute("INSERT OR REPLACE INTO meta (key, value) VALUES (?1, ?2)", params![k, v])
+                    .map_err(sql)?;
+            }
+        }
+        Ok(Journal { conn, path })
+    }
+
+    /// Appends one event; it is on disk when this returns. Returns its sequence
+    /// number.
+    pub fn append(&mut self, kind: EventKind, task: &Task, detail: &str) -> Result<i64, JournalError> {
+        self.conn
+            .execute(
+                "INSERT INTO events (at_ms, kind, target, destination, detail) VALUES (?1, ?2, ?3, ?4, ?5)",
+                params![now_ms(), kind.as_str(), task.target.as_str(), task.destination.as_str(), detail],
+            )
+            .map_err(|source| JournalError::Sqlite { path: self.path.clone(), source })?;
+        Ok(self.conn.last_insert_rowid())
+    }
+
+    /// All events, oldest first.
+    pub fn events(&self) -> Result<Vec<Event>, JournalError> {
+        let sql = |source| JournalError::Sqlite { path: self.path.clone(), source };
+        let mut stmt = self
+            .conn
+            .prepare("SELECT seq, at_ms, kind, target, destination, detail FROM events ORDER BY seq")
+            .map_err(sql)?;
+        let rows = stmt
+            .query_map([], |r| {
+                Ok((
+                    r.get::<_, i64>(0)?,
+                    r.get::<_, i64>(1)?,
+                    r.get::<_, String>(2)?,
+                    r.get::<_, String>(3)?,
+                    r.get::<_, String>(4)?,
+                    r.get::<_, String>(5)?,
+                ))
+            })
+            .map_err(sql)?;
+        let mut out = Vec::new();
+        for row in rows {
+            let (seq, at_ms, kind, target, destination, detail) = row.map_err(sql)?;
+            let kind = EventKind::parse(&kind).ok_or_else(|| JournalError::Corrupt {
+                path: self.path.clone(),
+                detail: format!("event {seq} has unknown kind {kind:?}"),
+            })?;
+            out.push(Event {
+                seq,
+                at_ms,
+                kind,
+                task: Task { target: ElementId(target), destination: ElementId(destination) },
+                detail,
+            });
+        }
+        Ok(out)
+    }
+
+    /// Rebuilds the installed state from the events, and closes every task that
+    /// was left open as interrupted (appending those events).
+    pub fn recover(&mut self, site: &Site) -> Result<Recovery, JournalError> {
+        let mut state = TaskState::new(site.clone());
+        let mut open: Vec<Task> = Vec::new();
+        let mut refused = Vec::new();
+        for e in self.events()? {
+            match e.kind {
+                EventKind::Approved | EventKind::Started => {
+                    if !open.contains(&e.task) {
+                        open.push(e.task);
+                    }
+                }
+                kind => {
+                    open.retain(|t| t != &e.task);
+                    if kind == EventKind::Completed
+                        && let Err(r) = state.install(&e.task)
+                    {
+                        refused.push((e.seq, r));
+                    }
+                }
+            }
+        }
+        for task in &open {
+            self.append(EventKind::Interrupted, task, "open when the journal was reopened")?;
+        }
+        Ok(Recovery { state, interrupted: open, refused })
+    }
+}

@@ -1,0 +1,511 @@
+//! The task state (what is installed where) and the guard that checks every
+//! proposed task against it.
+//!
+//! [`TaskState::propose`] is deterministic and answers in microseconds on sites of
+//! tens of thousands of elements: everything it needs is indexed (ID → slot, and per
+//! size class the free targets and free destinations in left-to-right order), so no
+//! call scans the site.
+
+use std::collections::{BTreeSet, HashMap};
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+
+use crate::site::{ElementId, Pose, Role, Site};
+
+/// How many alternatives a rejection carries at most (left to right).
+pub const DEFAULT_ALTERNATIVES: usize = 4;
+
+/// What the worker asked for: every target and destination the instruction (words
+/// and pointing together) mentioned. More than one distinct ID on a side is a
+/// conflict; none is missing information.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TaskRequest {
+    pub targets: Vec<ElementId>,
+    pub destinations: Vec<ElementId>,
+}
+
+impl TaskRequest {
+    /// One target and one destination.
+    pub fn new(target: impl Into<ElementId>, destination: impl Into<ElementId>) -> Self {
+        TaskRequest { targets: vec![target.into()], destinations: vec![destination.into()] }
+    }
+
+    fn distinct(ids: &[ElementId]) -> Vec<ElementId> {
+        let mut out: Vec<ElementId> = Vec::with_capacity(ids.len());
+        for id in ids {
+            if !out.contains(id) {
+                out.push(id.clone());
+            }
+        }
+        out
+    }
+}
+
+/// A task the guard accepts: both IDs exist, fit, and are free.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Proposal {
+    pub target: ElementId,
+    pub destination: ElementId,
+    /// Where the target is now.
+    pub pick: Pose,
+    /// Where it goes.
+    pub place: Pose,
+}
+
+/// A task: a target for a destination.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Task {
+    pub target: ElementId,
+    pub destination: ElementId,
+}
+
+impl From<&Proposal> for Task {
+    fn from(p: &Proposal) -> Self {
+        Task { target: p.target.clone(), destination: p.destination.clone() }
+    }
+}
+
+impl fmt::Display for Task {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "panel {} on stud {}", self.target, self.destination)
+    }
+}
+
+/// What is already installed.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Installed {
+    /// The panel is already on the wall, at `at`.
+    Target { target: ElementId, at: ElementId },
+    /// The destination already holds panel `by`.
+    Destination { destination: ElementId, by: ElementId },
+}
+
+/// One side of a conflict: several IDs where one was wanted.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Conflict {
+    pub role: Role,
+    pub ids: Vec<ElementId>,
+}
+
+/// Why the guard refuses a task.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Reason {
+    /// The panel's size doesn't go on that destination (or it takes no panel).
+    MismatchedPairing { target: ElementId, size: String, destination: ElementId, accepts: Vec<String> },
+    /// No such element on the site (or it is of the other role).
+    NotPresent { role: Role, id: ElementId, is_other_role: bool },
+    AlreadyInstalled { what: Installed },
+    /// Something is missing, or two things were said where one was wanted.
+    PartialInformation { missing: Vec<Role>, conflicting: Vec<Conflict> },
+}
+
+/// The four kinds of wrong instruction, as the evaluation names them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RejectionKind {
+    MismatchedPairing,
+    NotPresent,
+    AlreadyInstalled,
+    PartialInformation,
+}
+
+impl RejectionKind {
+    pub const ALL: [RejectionKind; 4] = [
+        RejectionKind::MismatchedPairing,
+        RejectionKind::NotPresent,
+        RejectionKind::AlreadyInstalled,
+        RejectionKind::PartialInformation,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RejectionKind::MismatchedPairing => "mismatched_pairing",
+            RejectionKind::NotPresent => "not_present",
+            RejectionKind::AlreadyInstalled => "already_installed",
+            RejectionKind::PartialInformation => "partial_information",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<RejectionKind> {
+        RejectionKind::ALL.into_iter().find(|k| k.as_str() == s)
+    }
+}
+
+/// Valid choices near what was asked: free destinations that take the panel, free
+/// panels that fit the destination, each left to right and capped.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Alternatives {
+    pub destinations: Vec<ElementId>,
+    pub targets: Vec<ElementId>,
+}
+
+impl Alternatives {
+    pub fn is_empty(&self) -> bool {
+        self.destinations.is_empty() && self.targets.is_empty()
+    }
+}
+
+/// A refused task: the typed reason and what would work instead.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Rejection {
+    pub reason: Reason,
+    pub alternatives: Alternatives,
+}
+
+impl Rejection {
+    pub fn kind(&self) -> RejectionKind {
+        match self.reason {
+            Reason::MismatchedPairing { .. } => RejectionKind::MismatchedPairing,
+            Reason::NotPresent { .. } => RejectionKind::NotPresent,
+            Reason::AlreadyInstalled { .. } => RejectionKind::AlreadyInstalled,
+            Reason::PartialInformation { .. } => RejectionKind::PartialInformation,
+        }
+    }
+}
+
+fn join_ids(noun: &str, ids: &[ElementId]) -> String {
+    let ids: Vec<String> = ids.iter().map(|i| format!("{noun} {i}")).collect();
+    match ids.len() {
+        0 => String::new(),
+        1 => ids[0].clone(),
+        n => format!("{} or {}", ids[..n - 1].join(", "), ids[n - 1]),
+    }
+}
+
+impl fmt::Display for Reason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Reason::MismatchedPairing { target, size, destination, accepts } => {
+                if accepts.is_empty() {
+                    write!(f, "Stud {destination} is not a destination: it takes no panel, so panel {target} can't go there.")
+                } else {
+                    write!(
+                        f,
+                        "Panel {target} is a {size} panel, but stud {destination} takes only {} panels.",
+                        accepts.join(" or ")
+                    )
+                }
+            }
+            Reason::NotPresent { role, id, is_other_role } => {
+                if *is_other_role {
+                    let other = match role {
+                        Role::Target => Role::Destination,
+                        Role::Destination => Role::Target,
+                    };
+                    write!(f, "{id} is a {}, not a {}.", other.noun(), role.noun())
+                } else {
+                    write!(f, "There is no {} {id} on this site.", role.noun())
+                }
+            }
+            Reason::AlreadyInstalled { what } => match what {
+                Installed::Target { target, at } => {
+                    write!(f, "Panel {target} is already installed, on stud {at}.")
+                }
+                Installed::Destination { destination, by } => {
+                    write!(f, "Stud {destination} already has a panel: panel {by} is installed there.")
+                }
+            },
+            Reason::PartialInformation { missing, conflicting } => {
+                let mut parts = Vec::new();
+                for c in conflicting {
+                    parts.push(format!("you mentioned {} — which one did you mean?", join_ids(c.role.noun(), &c.ids)));
+                }
+                for m in missing {
+                    parts.push(match m {
+                        Role::Target => "which panel should I pick up?".to_owned(),
+                        Role::Destination => "where should I install it?".to_owned(),
+                    });
+                }
+                let text = parts.join(" And ");
+                let mut chars = text.chars();
+                match chars.next() {
+                    Some(c) => write!(f, "{}{}", c.to_uppercase(), chars.as_str()),
+                    None => Ok(()),
+                }
+            }
+        }
+    }
+}
+
+impl fmt::Display for Rejection {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.reason)?;
+        let a = &self.alternatives;
+        if !a.destinations.is_empty() {
+            write!(f, " Free destinations that take it: {}.", join_ids("stud", &a.destinations))?;
+        }
+        if !a.targets.is_empty() {
+            write!(f, " Free panels that fit: {}.", join_ids("panel", &a.targets))?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for Rejection {}
+
+/// What is installed where, on one site, with the indexes the guard needs.
+#[derive(Clone, Debug)]
+pub struct TaskState {
+    site: Site,
+    /// By target slot: the destination slot it is installed at.
+    installed_at: Vec<Option<usize>>,
+    /// By destination slot: the target slot it holds.
+    occupant: Vec<Option<usize>>,
+    /// Per size class: free destinations that accept it, by left-to-right order.
+    free_destinations: HashMap<String, BTreeSet<usize>>,
+    /// Per size class: free target slots.
+    free_targets: HashMap<String, BTreeSet<usize>>,
+    installed_count: usize,
+    max_alternatives: usize,
+}
+
+impl TaskState {
+    /// A site with nothing installed.
+    pub fn new(site: Site) -> Self {
+        let mut free_destinations: HashMap<String, BTreeSet<usize>> = HashMap::new();
+        for (i, d) in site.destinations().iter().enumerate() {
+            for size in &d.accepts {
+                free_destinations.entry(size.clone()).or_default().insert(i);
+            }
+        }
+        let mut free_targets: HashMap<String, BTreeSet<usize>> = HashMap::new();
+        for (i, t) in site.targets().iter().enumerate() {
+            free_targets.entry(t.size.clone()).or_default().insert(i);
+        }
+        TaskState {
+            installed_at: vec![None; site.targets().len()],
+            occupant: vec![None; site.destinations().len()],
+            site,
+            free_destinations,
+            free_targets,
+            installed_count: 0,
+            max_alternatives: DEFAULT_ALTERNATIVES,
+        }
+    }
+
+    /// How many alternatives a rejection lists at most.
+    pub fn with_max_alternatives(mut self, n: usize) -> Self {
+        self.max_alternatives = n;
+        self
+    }
+
+    pub fn site(&self) -> &Site {
+        &self.site
+    }
+
+    /// Installed tasks, in target order.
+    pub fn installed(&self) -> impl Iterator<Item = Task> + '_ {
+        self.installed_at.iter().enumerate().filter_map(|(t, d)| {
+            d.map(|d| Task {
+                target: self.site.targets()[t].id.clone(),
+                destination: self.site.destinations()[d].id.clone(),
+            })
+        })
+    }
+
+    pub fn installed_count(&self) -> usize {
+        self.installed_count
+    }
+
+    /// Where a target is installed, if it is.
+    pub fn installed_at(&self, target: &str) -> Option<&ElementId> {
+        let t = self.site.target_index(target)?;
+        self.installed_at[t].map(|d| &self.site.destinations()[d].id)
+    }
+
+    /// Which target a destination holds, if any.
+    pub fn occupant(&self, destination: &str) -> Option<&ElementId> {
+        let d = self.site.destination_index(destination)?;
+        self.occupant[d].map(|t| &self.site.targets()[t].id)
+    }
+
+    /// Free destinations that take this size, left to right.
+    pub fn free_destinations_for(&self, size: &str) -> impl Iterator<Item = &ElementId> {
+        self.free_destinations
+            .get(size)
+            .into_iter()
+            .flatten()
+            .map(|&d| &self.site.destinations()[d].id)
+    }
+
+    /// Free targets of this size, in site order.
+    pub fn free_targets_of(&self, size: &str) -> impl Iterator<Item = &ElementId> {
+        self.free_targets.get(size).into_iter().flatten().map(|&t| &self.site.targets()[t].id)
+    }
+
+    fn alternatives_for_target(&self, t: usize) -> Vec<ElementId> {
+        if self.installed_at[t].is_some() {
+            return Vec::new();
+        }
+        self.free_destinations_for(&self.site.targets()[t].size)
+            .take(self.max_alternatives)
+            .cloned()
+            .collect()
+    }
+
+    fn alternatives_for_destination(&self, d: usize) -> Vec<ElementId> {
+        if self.occupant[d].is_some() {
+            return Vec::new();
+        }
+        let mut out = Vec::new();
+        for size in &self.site.destinations()[d].accepts {
+            for id in self.free_targets_of(size) {
+                if out.len() >= self.max_alternatives {
+                    return out;
+                }
+                out.push(id.clone());
+            }
+        }
+        out
+    }
+
+    /// Any free pairs at all, for "what else can I do?" answers: free panels first
+    /// with their first free destination.
+    pub fn any_free_task(&self) -> Option<Task> {
+        for size in self.site.sizes() {
+            if let (Some(t), Some(d)) = (self.free_targets_of(size).next(), self.free_destinations_for(size).next()) {
+                return Some(Task { target: t.clone(), destination: d.clone() });
+            }
+        }
+        None
+    }
+
+    /// The guard: checks a request against the site and what is installed.
+    ///
+    /// Order of checks: every mentioned ID must exist in its role; then exactly one
+    /// target and one destination; then the panel must be free; then it must fit
+    /// the destination; then the destination must be free.
+    pub fn propose(&self, request: &TaskRequest) -> Result<Proposal, Rejection> {
+        let targets = TaskRequest::distinct(&request.targets);
+        let destinations = TaskRequest::distinct(&request.destinations);
+        let reject = |reason, alternatives| Err(Rejection { reason, alternatives });
+
+        for (role, ids) in [(Role::Target, &targets), (Role::Destination, &destinations)] {
+            for id in ids {
+                let known = match role {
+                    Role::Target => self.site.target_index(id.as_str()).is_some(),
+                    Role::Destination => self.site.destination_index(id.as_str()).is_some(),
+                };
+                if !known {
+                    let is_other_role = self.site.role_of(id.as_str()).is_some();
+                    // Offer what fits the other side where that side is clear.
+                    let mut alternatives = Alternatives::default();
+                    match role {
+                        Role::Target => {
+                            if let [d] = destinations.as_slice()
+                                && let Some(d) = self.site.destination_index(d.as_str())
+                            {
+                                alternatives.targets = self.alternatives_for_destination(d);
+                            }
+                        }
+                        Role::Destination => {
+                            if let [t] = targets.as_slice()
+                                && let Some(t) = self.site.target_index(t.as_str())
+                            {
+                                alternatives.destinations = self.alternatives_for_target(t);
+                            }
+                        }
+                    }
+                    return reject(Reason::NotPresent { role, id: id.clone(), is_other_role }, alternatives);
+                }
+            }
+        }
+
+        if targets.len() != 1 || destinations.len() != 1 {
+            let mut missing = Vec::new();
+            let mut conflicting = Vec::new();
+            let mut alternatives = Alternatives::default();
+            match targets.len() {
+                0 => missing.push(Role::Target),
+                1 => {}
+                _ => conflicting.push(Conflict { role: Role::Target, ids: targets.clone() }),
+            }
+            match destinations.len() {
+                0 => missing.push(Role::Destination),
+                1 => {}
+                _ => conflicting.push(Conflict { role: Role::Destination, ids: destinations.clone() }),
+            }
+            if let [t] = targets.as_slice() {
+                alternatives.destinations = self.alternatives_for_target(self.site.target_index(t.as_str()).unwrap_or(0));
+            }
+            if let [d] = destinations.as_slice() {
+                alternatives.targets =
+                    self.alternatives_for_destination(self.site.destination_index(d.as_str()).unwrap_or(0));
+            }
+            return reject(Reason::PartialInformation { missing, conflicting }, alternatives);
+        }
+
+        let (t_id, d_id) = (&targets[0], &destinations[0]);
+        let t = self.site.target_index(t_id.as_str()).expect("checked above");
+        let d = self.site.destination_index(d_id.as_str()).expect("checked above");
+        let target = &self.site.targets()[t];
+        let destination = &self.site.destinations()[d];
+
+        if let Some(at) = self.installed_at[t] {
+            let alternatives = Alternatives {
+                destinations: Vec::new(),
+                targets: self.alternatives_for_destination(d),
+            };
+            return reject(
+                Reason::AlreadyInstalled {
+                    what: Installed::Target { target: t_id.clone(), at: self.site.destinations()[at].id.clone() },
+                },
+                alternatives,
+            );
+        }
+        if !destination.accepts_size(&target.size) {
+            let alternatives = Alternatives {
+                destinations: self.alternatives_for_target(t),
+                targets: self.alternatives_for_destination(d),
+            };
+            return reject(
+                Reason::MismatchedPairing {
+                    target: t_id.clone(),
+                    size: target.size.clone(),
+                    destination: d_id.clone(),
+                    accepts: destination.accepts.clone(),
+                },
+                alternatives,
+            );
+        }
+        if let Some(by) = self.occupant[d] {
+            let alternatives = Alternatives { destinations: self.alternatives_for_target(t), targets: Vec::new() };
+            return reject(
+                Reason::AlreadyInstalled {
+                    what: Installed::Destination { destination: d_id.clone(), by: self.site.targets()[by].id.clone() },
+                },
+                alternatives,
+            );
+        }
+        Ok(Proposal {
+            target: t_id.clone(),
+            destination: d_id.clone(),
+            pick: target.pose,
+            place: self.site.placement(target, destination),
+        })
+    }
+
+    /// Records a completed installation, after checking it with the guard once
+    /// more: a panel is never installed twice.
+    pub fn install(&mut self, task: &Task) -> Result<Proposal, Rejection> {
+        let proposal = self.propose(&TaskRequest::new(task.target.clone(), task.destination.clone()))?;
+        let t = self.site.target_index(task.target.as_str()).expect("proposed");
+        let d = self.site.destination_index(task.destination.as_str()).expect("proposed");
+        self.installed_at[t] = Some(d);
+        self.occupant[d] = Some(t);
+        self.installed_count += 1;
+        let site = self.site.clone();
+        if let Some(set) = self.free_targets.get_mut(&site.targets()[t].size) {
+            set.remove(&t);
+        }
+        for size in &site.destinations()[d].accepts {
+            if let Some(set) = self.free_destinations.get_mut(size) {
+                set.remove(&d);
+            }
+        }
+        Ok(proposal)
+    }
+}
