@@ -1,1 +1,5 @@
-fn main(){}
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    cobuild::main_with(cobuild::cli::Cli::parse())
+}

@@ -1,1 +1,170 @@
-//! stub
+//! # cobuild_bim — BIM elements in the ECS
+//!
+//! Every building element that comes from a BIM model is an entity with a
+//! [`BimElement`] component: its IFC GlobalId, class, name, tag, storey, layer,
+//! material and property sets. [`BimIndex`] finds the entity for a GlobalId or a
+//! Tag (the ID people say, "501") and back, kept in step with the world by
+//! [`BimSet::Index`].
+//!
+//! What is here now: the component, the property values, the index and the
+//! plugin. The IFC (STEP) and glTF importers arrive with the BIM import issue;
+//! until then the app spawns the built-in site from `cobuild_task`'s model.
+
+use std::collections::{BTreeMap, HashMap};
+
+use bevy::prelude::*;
+
+/// A property or quantity value, typed as in IFC.
+#[derive(Clone, Debug, PartialEq, Reflect)]
+pub enum PropertyValue {
+    Text(String),
+    Integer(i64),
+    Real(f64),
+    Bool(bool),
+    /// A measure with its SI unit name, e.g. `(1.2192, "m")`.
+    Measure(f64, String),
+}
+
+/// The identity and semantic data of one building element.
+#[derive(Component, Clone, Debug, Default, PartialEq, Reflect)]
+#[reflect(Component)]
+pub struct BimElement {
+    /// IFC GlobalId (22 characters, base64), or another exporter's stable ID.
+    pub global_id: String,
+    /// IFC class, e.g. `IfcMember`.
+    pub class: String,
+    pub predefined_type: Option<String>,
+    pub name: Option<String>,
+    /// The ID people use for it (IFC `Tag`), e.g. `"602"`.
+    pub tag: Option<String>,
+    pub object_type: Option<String>,
+    pub storey: Option<String>,
+    pub layer: Option<String>,
+    pub material: Option<String>,
+    /// `"Pset_Name.Property"` → value.
+    pub properties: BTreeMap<String, PropertyValue>,
+}
+
+impl BimElement {
+    /// The ID to show and to say: the tag where there is one, else the GlobalId.
+    pub fn element_id(&self) -> &str {
+        self.tag.as_deref().unwrap_or(&self.global_id)
+    }
+
+    pub fn property(&self, pset: &str, name: &str) -> Option<&PropertyValue> {
+        self.properties.get(&format!("{pset}.{name}"))
+    }
+}
+
+/// GlobalId / Tag → entity, and back.
+#[derive(Resource, Default, Debug)]
+pub struct BimIndex {
+    by_global_id: HashMap<String, Entity>,
+    by_tag: HashMap<String, Entity>,
+    by_entity: HashMap<Entity, (String, Option<String>)>,
+}
+
+impl BimIndex {
+    pub fn by_global_id(&self, id: &str) -> Option<Entity> {
+        self.by_global_id.get(id).copied()
+    }
+
+    pub fn by_tag(&self, tag: &str) -> Option<Entity> {
+        self.by_tag.get(tag).copied()
+    }
+
+    /// A GlobalId or a Tag.
+    pub fn find(&self, id: &str) -> Option<Entity> {
+        self.by_global_id(id).or_else(|| self.by_tag(id))
+    }
+
+    /// The GlobalId and Tag of an entity.
+    pub fn ids_of(&self, entity: Entity) -> Option<(&str, Option<&str>)> {
+        self.by_entity.get(&entity).map(|(g, t)| (g.as_str(), t.as_deref()))
+    }
+
+    pub fn len(&self) -> usize {
+        self.by_entity.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.by_entity.is_empty()
+    }
+
+    fn insert(&mut self, entity: Entity, e: &BimElement) {
+        self.remove(entity);
+        self.by_global_id.insert(e.global_id.clone(), entity);
+        if let Some(t) = &e.tag {
+            self.by_tag.insert(t.clone(), entity);
+        }
+        self.by_entity.insert(entity, (e.global_id.clone(), e.tag.clone()));
+    }
+
+    fn remove(&mut self, entity: Entity) {
+        if let Some((g, t)) = self.by_entity.remove(&entity) {
+            if self.by_global_id.get(&g) == Some(&entity) {
+                self.by_global_id.remove(&g);
+            }
+            if let Some(t) = t
+                && self.by_tag.get(&t) == Some(&entity)
+            {
+                self.by_tag.remove(&t);
+            }
+        }
+    }
+}
+
+/// Settings of the BIM plugin.
+#[derive(Clone, Debug, Resource)]
+pub struct BimSettings {
+    /// IFC classes whose elements may be pointed at (targets and destinations by
+    /// default: panels and studs).
+    pub pointable_classes: Vec<String>,
+}
+
+impl Default for BimSettings {
+    fn default() -> Self {
+        BimSettings {
+            pointable_classes: ["IfcPlate", "IfcBuildingElementPart", "IfcMember"].map(String::from).to_vec(),
+        }
+    }
+}
+
+/// Ordering points other plugins can use.
+#[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
+pub enum BimSet {
+    /// Keeps [`BimIndex`] in step with the `BimElement`s in the world (PostUpdate).
+    Index,
+}
+
+/// Adds the BIM component types, the index and its upkeep.
+#[derive(Default)]
+pub struct BimPlugin {
+    pub settings: BimSettings,
+}
+
+impl Plugin for BimPlugin {
+    fn build(&self, app: &mut App) {
+        app.register_type::<BimElement>()
+            .insert_resource(self.settings.clone())
+            .init_resource::<BimIndex>()
+            .add_systems(PostUpdate, update_index.in_set(BimSet::Index));
+    }
+}
+
+fn update_index(
+    mut index: ResMut<BimIndex>,
+    changed: Query<(Entity, &BimElement), Changed<BimElement>>,
+    mut removed: RemovedComponents<BimElement>,
+) {
+    for entity in removed.read() {
+        index.remove(entity);
+    }
+    for (entity, element) in &changed {
+        index.insert(entity, element);
+    }
+}
+
+pub mod prelude {
+    pub use crate::{BimElement, BimIndex, BimPlugin, BimSet, BimSettings, PropertyValue};
+}

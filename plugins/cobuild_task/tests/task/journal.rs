@@ -85,10 +85,7 @@ fn another_sites_journal_is_an_error_and_left_untouched() {
         j.append(EventKind::Completed, &task("501", "602"), "").unwrap();
     }
     // Fold the WAL into the main file so that "untouched" compares one file.
-    {
-        let c = rusqlite_checkpoint(&path);
-        drop(c);
-    }
+    checkpoint(&path);
     let before = std::fs::read(&path).unwrap();
     let other = Site::from_spec(tiled_site(10)).unwrap();
     let err = Journal::open(&path, &other).unwrap_err();
@@ -101,7 +98,7 @@ fn another_sites_journal_is_an_error_and_left_untouched() {
     assert_eq!(j.recover(&lab).unwrap().state.installed_count(), 1);
 }
 
-fn rusqlite_checkpoint(path: &std::path::Path) {
+fn checkpoint(path: &std::path::Path) {
     // Opening and closing the journal once checkpoints its WAL (SQLite does so
     // when the last connection closes).
     let site = Site::drywall_lab();

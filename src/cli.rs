@@ -1,0 +1,60 @@
+//! The command line. `cobuild` alone (or `cobuild run`) starts desktop mode on the
+//! built-in drywall lab; flags choose inputs and override the configuration file.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+#[derive(Debug, Parser)]
+#[command(name = "cobuild", version, about = "Direct a construction robot by pointing and talking")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Start the interactive app (the default).
+    Run,
+    /// Print the effective configuration (defaults, file, environment and flags
+    /// merged) as TOML.
+    Config,
+}
+
+/// How hard to try for VR.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum XrMode {
+    /// Desktop mode only.
+    Off,
+    /// VR if a headset and an OpenXR runtime are there, else desktop.
+    Auto,
+    /// VR or an error (kiosk setups).
+    Require,
+}
+
+#[derive(Clone, Debug, Default, Args)]
+pub struct RunArgs {
+    /// Ask for VR play mode; `--xr=require` makes a missing headset an error.
+    #[arg(long, value_enum, num_args = 0..=1, require_equals = true, default_missing_value = "auto", global = true)]
+    pub xr: Option<XrMode>,
+    /// The site: a site description (.toml/.json). Default: the built-in drywall lab.
+    #[arg(long, value_name = "FILE", global = true)]
+    pub site: Option<PathBuf>,
+    /// The robot description (URDF). Default: the built-in arm on its track.
+    #[arg(long, value_name = "FILE", global = true)]
+    pub robot: Option<PathBuf>,
+    /// The configuration file. Default: ./cobuild.toml, then
+    /// $XDG_CONFIG_HOME/cobuild/cobuild.toml.
+    #[arg(long, value_name = "FILE", global = true)]
+    pub config: Option<PathBuf>,
+    /// The task journal (SQLite). Default: <data dir>/cobuild/journal-<site>.sqlite.
+    #[arg(long, value_name = "FILE", global = true)]
+    pub journal: Option<PathBuf>,
+    /// Take a screenshot of the window after the scene has settled, check that it
+    /// is not blank, save it as PNG and exit (for docs and render tests).
+    #[arg(long, value_name = "PNG", global = true)]
+    pub screenshot: Option<PathBuf>,
+}

@@ -1,0 +1,145 @@
+//! Configuration, from one place: built-in defaults, then the `cobuild.toml` file,
+//! then environment variables, then command-line flags — each later source
+//! overriding the earlier ones. `cobuild config` prints the merged result.
+//!
+//! | key (cobuild.toml) | environment | flag | default |
+//! |---|---|---|---|
+//! | `site` | `COBUILD_SITE` | `--site` | the built-in drywall lab |
+//! | `robot` | `COBUILD_ROBOT` | `--robot` | the built-in arm |
+//! | `journal` | `COBUILD_JOURNAL` | `--journal` | `<data dir>/cobuild/journal-<site>.sqlite` |
+//! | `xr` (`off`/`auto`/`require`) | `COBUILD_XR` | `--xr[=…]` | `off` |
+//! | `window.width`, `window.height` | — | — | 1280 × 800 |
+//!
+//! `RUST_LOG` sets the log filter (Bevy's tracing), e.g. `RUST_LOG=cobuild=debug`.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::cli::{RunArgs, XrMode};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    /// A site description file; `None`: the built-in drywall lab.
+    pub site: Option<PathBuf>,
+    /// A URDF; `None`: the built-in robot.
+    pub robot: Option<PathBuf>,
+    /// The journal file; `None`: the default under the user's data dir.
+    pub journal: Option<PathBuf>,
+    pub xr: XrMode,
+    pub window: WindowConfig,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WindowConfig {
+    pub width: u32,
+    pub height: u32,
+}
+
+impl Default for WindowConfig {
+    fn default() -> Self {
+        WindowConfig { width: 1280, height: 800 }
+    }
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config { site: None, robot: None, journal: None, xr: XrMode::Off, window: WindowConfig::default() }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("config file {path}: {message}")]
+    File { path: PathBuf, message: String },
+    #[error("environment variable {name}={value:?}: {message}")]
+    Env { name: &'static str, value: String, message: String },
+}
+
+/// Where a configuration file is looked for when `--config` is not given.
+pub fn default_config_paths() -> Vec<PathBuf> {
+    let mut v = vec![PathBuf::from("cobuild.toml")];
+    if let Some(dir) = dirs::config_dir() {
+        v.push(dir.join("cobuild").join("cobuild.toml"));
+    }
+    v
+}
+
+impl Config {
+    /// Parses a configuration file's text.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Config, ConfigError> {
+        toml::from_str(text).map_err(|e| ConfigError::File { path: path.to_owned(), message: e.to_string() })
+    }
+
+    /// Defaults ← file ← environment ← flags. `env` is a lookup so tests can pass
+    /// their own environment.
+    pub fn load(args: &RunArgs, env: impl Fn(&str) -> Option<String>) -> Result<Config, ConfigError> {
+        let mut config = match &args.config {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .map_err(|e| ConfigError::File { path: path.clone(), message: e.to_string() })?;
+                Config::from_toml(&text, path)?
+            }
+            None => match default_config_paths().into_iter().find(|p| p.is_file()) {
+                Some(path) => {
+                    let text = std::fs::read_to_string(&path)
+                        .map_err(|e| ConfigError::File { path: path.clone(), message: e.to_string() })?;
+                    Config::from_toml(&text, &path)?
+                }
+                None => Config::default(),
+            },
+        };
+        if let Some(v) = env("COBUILD_SITE") {
+            config.site = Some(v.into());
+        }
+        if let Some(v) = env("COBUILD_ROBOT") {
+            config.robot = Some(v.into());
+        }
+        if let Some(v) = env("COBUILD_JOURNAL") {
+            config.journal = Some(v.into());
+        }
+        if let Some(v) = env("COBUILD_XR") {
+            config.xr = match v.to_ascii_lowercase().as_str() {
+                "off" | "0" | "false" => XrMode::Off,
+                "auto" | "1" | "true" => XrMode::Auto,
+                "require" => XrMode::Require,
+                _ => {
+                    return Err(ConfigError::Env {
+                        name: "COBUILD_XR",
+                        value: v,
+                        message: "expected off, auto or require".into(),
+                    });
+                }
+            };
+        }
+        if let Some(v) = &args.site {
+            config.site = Some(v.clone());
+        }
+        if let Some(v) = &args.robot {
+            config.robot = Some(v.clone());
+        }
+        if let Some(v) = &args.journal {
+            config.journal = Some(v.clone());
+        }
+        if let Some(v) = args.xr {
+            config.xr = v;
+        }
+        Ok(config)
+    }
+
+    /// The journal path for a site: the configured one, or one per site under the
+    /// user's data dir.
+    pub fn journal_path(&self, site_name: &str) -> PathBuf {
+        if let Some(p) = &self.journal {
+            return p.clone();
+        }
+        let safe: String =
+            site_name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+        dirs::data_dir()
+            .unwrap_or_else(|| PathBuf::from("."))
+            .join("cobuild")
+            .join(format!("journal-{safe}.sqlite"))
+    }
+}

@@ -1,0 +1,191 @@
+//! Desktop (dev) mode: a window with the lit site, the orbit camera and a status
+//! line. Later plugins (pointer, chat, dialogue, robot) join the same app.
+
+use std::path::PathBuf;
+
+use bevy::prelude::*;
+use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
+use bevy::window::WindowResolution;
+use bevy_egui::input::EguiWantsInput;
+use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
+
+use crate::camera::{OrbitCamera, OrbitCameraPlugin, PointerOverUi};
+use crate::config::Config;
+use crate::scene::{SiteModel, SiteScenePlugin, site_centre};
+
+/// What the status line shows about where the state lives.
+#[derive(Resource, Clone, Debug)]
+pub struct SessionInfo {
+    pub mode: String,
+    pub journal: PathBuf,
+    /// A line from start-up worth showing (recovered tasks, fall-backs).
+    pub notice: Option<String>,
+}
+
+/// `--screenshot`: after `frames_left` frames, capture, check and exit.
+#[derive(Resource, Clone, Debug)]
+pub struct ScreenshotRequest {
+    pub path: PathBuf,
+    pub frames_left: u32,
+    pub taken: bool,
+}
+
+/// Builds the desktop app (not yet run).
+pub fn desktop_app(config: &Config, model: SiteModel, session: SessionInfo, screenshot: Option<PathBuf>) -> App {
+    let mut app = App::new();
+    let title = format!("Cobuild — {}", model.site.name());
+    app.add_plugins(DefaultPlugins.set(WindowPlugin {
+        primary_window: Some(Window {
+            title,
+            resolution: WindowResolution::new(config.window.width, config.window.height),
+            ..default()
+        }),
+        ..default()
+    }))
+    .add_plugins(EguiPlugin::default())
+    .insert_resource(ClearColor(Color::srgb(0.62, 0.72, 0.82)))
+    .insert_resource(model)
+    .insert_resource(session)
+    .add_plugins((SiteScenePlugin, OrbitCameraPlugin))
+    .add_systems(Startup, spawn_camera)
+    .add_systems(PreUpdate, track_ui_pointer)
+    .add_systems(EguiPrimaryContextPass, status_line);
+    if let Some(path) = screenshot {
+        // Enough frames for the pipelines to compile and shadows to settle under
+        // software rendering.
+        app.insert_resource(ScreenshotRequest { path, frames_left: 90, taken: false })
+            .add_systems(Update, take_screenshot);
+    }
+    app
+}
+
+fn spawn_camera(mut commands: Commands, model: Res<SiteModel>) {
+    let focus = site_centre(&model.site);
+    let orbit = OrbitCamera::new(focus, 0.75, 0.5, 10.5);
+    commands.spawn((Name::new("Desktop camera"), Camera3d::default(), orbit.transform(), orbit));
+}
+
+fn track_ui_pointer(wants: Option<Res<EguiWantsInput>>, mut over: ResMut<PointerOverUi>) {
+    over.0 = wants.is_some_and(|w| w.wants_any_pointer_input());
+}
+
+fn status_line(mut contexts: EguiContexts, model: Res<SiteModel>, session: Res<SessionInfo>) -> Result {
+    let ctx = contexts.ctx_mut()?;
+    let mut root = egui::Ui::new(
+        ctx.clone(),
+        "cobuild-desktop".into(),
+        egui::UiBuilder::new().layer_id(egui::LayerId::background()).max_rect(ctx.viewport_rect()),
+    );
+    egui::Panel::bottom("status").show(&mut root, |ui| {
+        ui.horizontal(|ui| {
+            let site = &model.site;
+            let installed = model.state.installed_count();
+            ui.strong(format!("Site {}", site.name()));
+            ui.separator();
+            ui.label(format!(
+                "{installed} of {} panels installed · {} destinations",
+                site.targets().len(),
+                site.areas().len()
+            ));
+            ui.separator();
+            ui.label(&session.mode);
+            ui.separator();
+            ui.label(format!("journal {}", session.journal.display()));
+            if let Some(n) = &session.notice {
+                ui.separator();
+                ui.colored_label(egui::Color32::from_rgb(200, 120, 0), n);
+            }
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                ui.weak("right-drag orbit · middle-drag pan · wheel zoom · Home reset");
+            });
+        });
+    });
+    Ok(())
+}
+
+fn take_screenshot(mut commands: Commands, mut req: ResMut<ScreenshotRequest>) {
+    if req.taken {
+        return;
+    }
+    if req.frames_left > 0 {
+        req.frames_left -= 1;
+        return;
+    }
+    req.taken = true;
+    let path = req.path.clone();
+    commands.spawn(Screenshot::primary_window()).observe(
+        move |captured: On<ScreenshotCaptured>, mut exit: MessageWriter<AppExit>| {
+            let result = check_and_save(&captured.image, &path);
+            match result {
+                Ok(stats) => {
+                    info!("screenshot {}: {stats}", path.display());
+                    println!("screenshot {}: {stats}", path.display());
+                    exit.write(AppExit::Success);
+                }
+                Err(e) => {
+                    error!("screenshot {}: {e}", path.display());
+                    eprintln!("screenshot {}: {e}", path.display());
+                    exit.write(AppExit::error());
+                }
+            }
+        },
+    );
+}
+
+fn check_and_save(image: &Image, path: &std::path::Path) -> Result<ImageStats, String> {
+    let rgb = image.clone().try_into_dynamic().map_err(|e| format!("can't convert: {e}"))?.to_rgb8();
+    let stats = ImageStats::of_rgb(rgb.as_raw());
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| format!("can't create {}: {e}", dir.display()))?;
+    }
+    rgb.save(path).map_err(|e| format!("can't save: {e}"))?;
+    if stats.is_blank() {
+        return Err(format!("the frame is blank ({stats})"));
+    }
+    Ok(stats)
+}
+
+/// How much is in a picture: enough to tell a rendered scene from a blank or
+/// single-colour frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImageStats {
+    pub pixels: usize,
+    /// Distinct colours, quantised to 5 bits a channel.
+    pub distinct_colours: usize,
+    /// Share of pixels that differ clearly from the most common colour.
+    pub non_background: f32,
+}
+
+impl ImageStats {
+    pub fn of_rgb(rgb: &[u8]) -> ImageStats {
+        let mut counts = std::collections::HashMap::<u16, usize>::new();
+        for px in rgb.chunks_exact(3) {
+            let q = (u16::from(px[0] >> 3) << 10) | (u16::from(px[1] >> 3) << 5) | u16::from(px[2] >> 3);
+            *counts.entry(q).or_default() += 1;
+        }
+        let pixels = rgb.len() / 3;
+        let most = counts.values().copied().max().unwrap_or(0);
+        ImageStats {
+            pixels,
+            distinct_colours: counts.len(),
+            non_background: if pixels == 0 { 0.0 } else { 1.0 - most as f32 / pixels as f32 },
+        }
+    }
+
+    /// A frame with almost one colour, or hardly anything but the background.
+    pub fn is_blank(&self) -> bool {
+        self.pixels == 0 || self.distinct_colours < 16 || self.non_background < 0.05
+    }
+}
+
+impl std::fmt::Display for ImageStats {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} pixels, {} distinct colours, {:.0}% not background",
+            self.pixels,
+            self.distinct_colours,
+            self.non_background * 100.0
+        )
+    }
+}

@@ -1,0 +1,226 @@
+//! The site in the 3D scene: the wall frame (studs and plates), the panels on
+//! their rack or, when installed, on the wall, the floor and the lights — spawned
+//! from the [`Site`] model until `cobuild_bim` imports the real IFC model.
+//!
+//! The site frame is Z up (IFC, ROS); Bevy is Y up. [`site_to_bevy`] converts:
+//! `(x, y, z)` → `(x, z, -y)`, a rotation of −90° about X.
+
+use bevy::prelude::*;
+use cobuild_task::{Pose, Role, Site, TaskState};
+
+/// The site model and its live task state, shared by the app's systems.
+#[derive(Resource, Clone, Debug)]
+pub struct SiteModel {
+    pub site: Site,
+    pub state: TaskState,
+}
+
+/// An element of the site in the scene: its ID and role.
+#[derive(Component, Clone, Debug, PartialEq, Eq, Reflect)]
+#[reflect(Component)]
+pub struct SiteElement {
+    pub id: String,
+    pub role: ElementRole,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Reflect)]
+pub enum ElementRole {
+    Target,
+    Destination,
+    Structure,
+}
+
+impl From<Role> for ElementRole {
+    fn from(r: Role) -> Self {
+        match r {
+            Role::Target => ElementRole::Target,
+            Role::Destination => ElementRole::Destination,
+        }
+    }
+}
+
+/// The rotation taking site (Z-up) coordinates to Bevy (Y-up) ones.
+pub fn site_frame() -> Quat {
+    Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2)
+}
+
+/// A site-frame pose as a Bevy transform.
+pub fn site_to_bevy(pose: &Pose) -> Transform {
+    let [x, y, z] = pose.translation;
+    let [qx, qy, qz, qw] = pose.rotation;
+    let r = site_frame();
+    Transform {
+        translation: r * Vec3::new(x as f32, y as f32, z as f32),
+        rotation: r * Quat::from_xyzw(qx as f32, qy as f32, qz as f32, qw as f32).normalize() * r.inverse(),
+        scale: Vec3::ONE,
+    }
+}
+
+// Dimensions of the frame lumber (a nominal 2×4: 1.5 in × 3.5 in) and the wall.
+const STUD_WIDTH: f32 = 0.0381;
+const STUD_DEPTH: f32 = 0.0889;
+const PLATE: f32 = 0.0381;
+const WALL_HEIGHT: f32 = 2.4384;
+
+pub struct SiteScenePlugin;
+
+impl Plugin for SiteScenePlugin {
+    fn build(&self, app: &mut App) {
+        app.register_type::<SiteElement>().add_systems(Startup, spawn_site);
+    }
+}
+
+/// Where a panel is drawn: on the wall if installed, else where the site says.
+pub fn panel_pose(model: &SiteModel, target: &cobuild_task::Target) -> Pose {
+    match model.state.installed_at(target.id.as_str()).and_then(|d| model.site.destination(d.as_str())) {
+        Some(d) => model.site.placement(target, d),
+        None => target.pose,
+    }
+}
+
+/// A panel's transform: its pose is the bottom centre of its back face; the mesh
+/// is centred, so offset by half its height and thickness (in the panel frame).
+pub fn panel_transform(pose: &Pose, dimensions: [f64; 3]) -> Transform {
+    let base = site_to_bevy(pose);
+    let [_, h, t] = dimensions.map(|v| v as f32);
+    // In the site frame the panel rises along +z and its back face is at +y.
+    let offset_site = Vec3::new(0.0, -t / 2.0, h / 2.0);
+    Transform { translation: base.translation + base.rotation * (site_frame() * offset_site), ..base }
+}
+
+fn spawn_site(
+    mut commands: Commands,
+    model: Res<SiteModel>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+) {
+    let site = &model.site;
+    let wood = materials.add(StandardMaterial {
+        base_color: Color::srgb(0.78, 0.62, 0.42),
+        perceptual_roughness: 0.85,
+        ..default()
+    });
+    let area_wood = materials.add(StandardMaterial {
+        base_color: Color::srgb(0.86, 0.70, 0.46),
+        perceptual_roughness: 0.85,
+        ..default()
+    });
+    let gypsum = materials.add(StandardMaterial {
+        base_color: Color::srgb(0.93, 0.92, 0.89),
+        perceptual_roughness: 0.95,
+        ..default()
+    });
+    let concrete = materials.add(StandardMaterial {
+        base_color: Color::srgb(0.55, 0.56, 0.58),
+        perceptual_roughness: 1.0,
+        ..default()
+    });
+    let steel = materials.add(StandardMaterial {
+        base_color: Color::srgb(0.25, 0.32, 0.45),
+        metallic: 0.6,
+        perceptual_roughness: 0.5,
+        ..default()
+    });
+
+    let root = commands.spawn((Name::new(format!("Site {}", site.name())), Transform::default(), Visibility::default())).id();
+
+    // Floor slab under everything.
+    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+    for p in site.destinations().iter().map(|d| d.pose).chain(site.targets().iter().map(|t| t.pose)) {
+        let v = site_to_bevy(&p).translation;
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    let margin = 2.0;
+    let size = (hi - lo).abs() + Vec3::splat(2.0 * margin);
+    let centre = (lo + hi) / 2.0;
+    commands.spawn((
+        Name::new("Floor slab"),
+        Mesh3d(meshes.add(Cuboid::new(size.x, 0.2, size.z))),
+        MeshMaterial3d(concrete),
+        Transform::from_xyz(centre.x, -0.1, centre.z),
+        ChildOf(root),
+    ));
+
+    // Studs: the destinations. Their pose is on the drywall face (site y = 0); the
+    // stud stands behind it (site y > 0, Bevy z < 0) between the plates.
+    let stud_h = WALL_HEIGHT - 2.0 * PLATE;
+    let stud_mesh = meshes.add(Cuboid::new(STUD_WIDTH, stud_h, STUD_DEPTH));
+    for d in site.destinations() {
+        let base = site_to_bevy(&d.pose);
+        let offset = site_frame() * Vec3::new(0.0, STUD_DEPTH / 2.0, PLATE + stud_h / 2.0);
+        commands.spawn((
+            Name::new(d.name.clone()),
+            SiteElement { id: d.id.to_string(), role: ElementRole::Destination },
+            Mesh3d(stud_mesh.clone()),
+            MeshMaterial3d(if d.takes_panels() { area_wood.clone() } else { wood.clone() }),
+            Transform { translation: base.translation + base.rotation * offset, ..base },
+            ChildOf(root),
+        ));
+    }
+    // Top and bottom plates along the wall.
+    if let (Some(first), Some(last)) = (site.destinations().first(), site.destinations().last()) {
+        let a = site_to_bevy(&first.pose).translation;
+        let b = site_to_bevy(&last.pose).translation;
+        let len = a.distance(b) + STUD_WIDTH;
+        let mid = (a + b) / 2.0;
+        let dir = (b - a).normalize_or(Vec3::X);
+        let rot = Quat::from_rotation_arc(Vec3::X, dir);
+        let plate_mesh = meshes.add(Cuboid::new(len, PLATE, STUD_DEPTH));
+        for (name, y) in [("Bottom plate", PLATE / 2.0), ("Top plate", WALL_HEIGHT - PLATE / 2.0)] {
+            commands.spawn((
+                Name::new(name),
+                SiteElement { id: name.to_lowercase().replace(' ', "-"), role: ElementRole::Structure },
+                Mesh3d(plate_mesh.clone()),
+                MeshMaterial3d(wood.clone()),
+                Transform::from_translation(mid + Vec3::new(0.0, y, -STUD_DEPTH / 2.0)).with_rotation(rot),
+                ChildOf(root),
+            ));
+        }
+    }
+
+    // Panels, and a rack under those that are not installed.
+    for t in site.targets() {
+        let [w, h, th] = t.dimensions.map(|v| v as f32);
+        let pose = panel_pose(&model, t);
+        commands.spawn((
+            Name::new(t.name.clone()),
+            SiteElement { id: t.id.to_string(), role: ElementRole::Target },
+            Mesh3d(meshes.add(Cuboid::new(w, h, th))),
+            MeshMaterial3d(gypsum.clone()),
+            panel_transform(&pose, t.dimensions),
+            ChildOf(root),
+        ));
+        let rack = site_to_bevy(&t.pose);
+        commands.spawn((
+            Name::new(format!("Rack under {}", t.id)),
+            Mesh3d(meshes.add(Cuboid::new(w + 0.1, rack.translation.y.max(0.02), 0.3))),
+            MeshMaterial3d(steel.clone()),
+            Transform::from_xyz(rack.translation.x, rack.translation.y.max(0.02) / 2.0, rack.translation.z + th / 2.0),
+            ChildOf(root),
+        ));
+    }
+
+    // Light: a sun from over the worker's shoulder, and soft ambient fill.
+    commands.spawn((
+        Name::new("Sun"),
+        DirectionalLight { illuminance: 9_000.0, shadow_maps_enabled: true, ..default() },
+        Transform::from_xyz(4.0, 8.0, 6.0).looking_at(centre, Vec3::Y),
+    ));
+    commands.insert_resource(GlobalAmbientLight { color: Color::WHITE, brightness: 400.0, ..default() });
+}
+
+/// The centre of the site's elements in Bevy coordinates, for the camera.
+pub fn site_centre(site: &Site) -> Vec3 {
+    let pts: Vec<Vec3> = site
+        .destinations()
+        .iter()
+        .map(|d| d.pose)
+        .chain(site.targets().iter().map(|t| t.pose))
+        .map(|p| site_to_bevy(&p).translation)
+        .collect();
+    if pts.is_empty() {
+        return Vec3::ZERO;
+    }
+    pts.iter().sum::<Vec3>() / pts.len() as f32 + Vec3::Y * 1.0
+}

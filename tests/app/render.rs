@@ -1,0 +1,109 @@
+//! Render smoke test: desktop mode in a real window under Xvfb, on Mesa's software
+//! Vulkan (lavapipe), with a screenshot taken through Bevy's `Screenshot` and
+//! checked for content by the app itself. Skipped, with a message, where there is
+//! no Xvfb or no lavapipe — except in CI (`CI` set), where that is a failure.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+const LAVAPIPE_ICDS: &[&str] = &[
+    "/usr/share/vulkan/icd.d/lvp_icd.x86_64.json",
+    "/usr/share/vulkan/icd.d/lvp_icd.aarch64.json",
+    "/usr/share/vulkan/icd.d/lvp_icd.json",
+];
+
+fn on_path(cmd: &str) -> bool {
+    std::env::var_os("PATH")
+        .map(|p| std::env::split_paths(&p).any(|d| d.join(cmd).is_file()))
+        .unwrap_or(false)
+}
+
+/// Where screenshots are kept: under target/, so CI can keep them.
+pub fn screenshot_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("screenshots")
+}
+
+fn render_prerequisites() -> Result<&'static str, String> {
+    if !on_path("xvfb-run") {
+        return Err("xvfb-run is not installed (Debian: xvfb)".into());
+    }
+    LAVAPIPE_ICDS
+        .iter()
+        .copied()
+        .find(|p| Path::new(p).is_file())
+        .ok_or_else(|| "Mesa's lavapipe Vulkan driver is not installed (Debian: mesa-vulkan-drivers)".into())
+}
+
+#[test]
+fn desktop_mode_renders_the_drywall_lab_under_xvfb() {
+    let icd = match render_prerequisites() {
+        Ok(icd) => icd,
+        Err(why) if std::env::var_os("CI").is_none() => {
+            eprintln!("SKIPPED desktop_mode_renders_the_drywall_lab_under_xvfb: {why}");
+            return;
+        }
+        Err(why) => panic!("the render smoke test must run in CI, but {why}"),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let png = screenshot_dir().join("desktop.png");
+    std::fs::remove_file(&png).ok();
+    let mut child = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x800x24"])
+        .arg(env!("CARGO_BIN_EXE_cobuild"))
+        .arg("--screenshot")
+        .arg(&png)
+        .arg("--journal")
+        .arg(dir.path().join("journal.sqlite"))
+        .env("WGPU_BACKEND", "vulkan")
+        .env("VK_ICD_FILENAMES", icd)
+        .env("RUST_LOG", "warn")
+        .env_remove("COBUILD_SITE")
+        .env_remove("COBUILD_XR")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("xvfb-run starts");
+    let start = Instant::now();
+    let limit = Duration::from_secs(300);
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        if start.elapsed() > limit {
+            child.kill().ok();
+            panic!("desktop mode did not take its screenshot within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "cobuild exited with {}\nstdout:\n{stdout}\nstderr:\n{stderr}", out.status);
+    assert!(stdout.contains("distinct colours"), "no screenshot report:\n{stdout}\n{stderr}");
+    let bytes = std::fs::read(&png).expect("the screenshot was saved");
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    eprintln!("screenshot: {} ({} bytes, {:?}) — {}", png.display(), bytes.len(), start.elapsed(), stdout.trim());
+}
+
+#[test]
+fn a_blank_frame_is_told_from_a_rendered_one() {
+    use cobuild::desktop::ImageStats;
+    let blank = vec![40u8; 64 * 64 * 3];
+    assert!(ImageStats::of_rgb(&blank).is_blank());
+    // One colour with a few stray pixels is still blank.
+    let mut nearly = blank.clone();
+    for i in 0..20 {
+        nearly[i * 3] = (i * 12) as u8;
+    }
+    assert!(ImageStats::of_rgb(&nearly).is_blank());
+    // A gradient scene over a third of the frame is not.
+    let mut scene = blank;
+    for (i, px) in scene.chunks_exact_mut(3).enumerate().filter(|(i, _)| i % 3 == 0) {
+        px.copy_from_slice(&[(i % 256) as u8, (i / 16 % 256) as u8, 128]);
+    }
+    let stats = ImageStats::of_rgb(&scene);
+    assert!(!stats.is_blank(), "{stats}");
+    assert!(stats.non_background > 0.3);
+    assert!(ImageStats::of_rgb(&[]).is_blank());
+}
