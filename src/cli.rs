@@ -21,6 +21,27 @@ pub enum Command {
     /// Print the effective configuration (defaults, file, environment and flags
     /// merged) as TOML.
     Config,
+    /// Run scripted conversations headlessly through the composer, the dialogue
+    /// and the guard, and print a table of what was caught (the paper's Table 5).
+    Eval(EvalArgs),
+}
+
+#[derive(Clone, Debug, Args)]
+pub struct EvalArgs {
+    /// A JSON-lines case file (the format of shared/dialogue/README.md).
+    #[arg(long, value_name = "FILE", required = true)]
+    pub cases: Vec<PathBuf>,
+    /// The dialogue backend. Only the embedded offline engine is built in so far.
+    #[arg(long, value_enum, default_value = "offline")]
+    pub backend: EvalBackend,
+    /// Print the report as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum EvalBackend {
+    Offline,
 }
 
 /// How hard to try for VR.

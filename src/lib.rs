@@ -31,6 +31,8 @@ pub enum StartError {
     Journal(#[from] cobuild_task::JournalError),
     #[error("{0}")]
     Xr(String),
+    #[error("case file {0}")]
+    Cases(String),
 }
 
 /// The site the configuration names, or the built-in drywall lab.
@@ -93,10 +95,33 @@ fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
     })
 }
 
+/// `cobuild eval`: exit 0 when every case passed, 1 when some failed.
+fn run_eval(args: &RunArgs, eval: &cli::EvalArgs) -> Result<ExitCode, StartError> {
+    let config = Config::load(args, |k| std::env::var(k).ok())?;
+    let site = load_site(&config)?;
+    let mut cases = Vec::new();
+    for path in &eval.cases {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| StartError::Cases(format!("{}: {e}", path.display())))?;
+        let parsed = cobuild_dialogue::eval::parse_cases(&text, &path.display().to_string())
+            .map_err(|e| StartError::Cases(e.to_string()))?;
+        cases.extend(parsed);
+    }
+    let cli::EvalBackend::Offline = eval.backend;
+    let report = cobuild_dialogue::eval::run_cases(&site, &cases);
+    if eval.json {
+        println!("{}", serde_json::to_string_pretty(&report).expect("report serialises"));
+    } else {
+        print!("{}", report.table());
+    }
+    Ok(if report.all_passed() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
 /// The `cobuild` binary's entry point.
 pub fn main_with(cli: Cli) -> ExitCode {
     let result = match &cli.command {
         None | Some(Command::Run) => run(&cli.run),
+        Some(Command::Eval(eval)) => run_eval(&cli.run, eval),
         Some(Command::Config) => Config::load(&cli.run, |k| std::env::var(k).ok())
             .map_err(StartError::from)
             .map(|c| {

@@ -3,6 +3,7 @@
 //! mode under Xvfb with software Vulkan.
 
 mod cli_config;
+mod eval;
 mod render;
 mod scene;
 mod startup;

@@ -7,8 +7,19 @@
 //! [`TaskCompleted`] and [`TaskFailed`]. Every proposal is checked by
 //! `cobuild_task`'s guard.
 //!
-//! What is here now: those types and the plugin that registers the messages. The
-//! composer, the offline engine and the LLM backend arrive with the dialogue issue.
+//! - [`composer`]: joins speech and selections into one message, as the paper does.
+//! - [`offline`]: the embedded engine that reads instructions without a network.
+//! - [`conversation`]: the messages and the approval state machine, with the guard.
+//! - [`eval`]: scripted conversations, scored as in the paper's Table 5.
+//!
+//! Not here yet: the OpenAI-compatible LLM backend and the prompt template.
+
+pub mod composer;
+pub mod conversation;
+pub mod eval;
+pub mod offline;
+pub mod replies;
+pub mod words;
 
 use bevy::prelude::*;
 use cobuild_task::Task;
@@ -85,6 +96,8 @@ impl Plugin for DialoguePlugin {
 }
 
 pub mod prelude {
+    pub use crate::composer::{Composer, Selection};
+    pub use crate::conversation::{ChatMessage, Conversation, Speaker, Verdict};
     pub use crate::{
         ApprovalState, Backend, DialoguePlugin, DialogueSet, DialogueSettings, TaskApproved, TaskCompleted, TaskFailed,
     };

@@ -1,0 +1,346 @@
+//! The conversation: the messages, the task under discussion, and the approval
+//! state machine `Idle → Proposed → Confirmed (OKAY!!!) → Approved → Executing →
+//! Done / Failed`. Plain Rust; the Bevy plugin wraps it in a resource.
+//!
+//! Every request, whoever read it from the worker's words, goes through the
+//! `cobuild_task` guard before the robot may restate it, again when the worker
+//! confirms, and again on Approve: the site may have changed in between.
+
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use cobuild_task::{
+    Alternatives, ElementId, Proposal, Reason, Rejection, RejectionKind, Role, Task, TaskRequest, TaskState,
+};
+
+use crate::ApprovalState;
+use crate::composer::{Composer, Selection};
+use crate::offline::{Interpretation, Mentions, interpret};
+use crate::replies::{Replies, fill, list};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Speaker {
+    Worker,
+    Robot,
+}
+
+/// What kind of answer a robot turn is (what `cobuild eval` checks).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// Restated the task, naming both IDs, and asked for confirmation.
+    Confirm { target: ElementId, destination: ElementId },
+    /// Said `OKAY!!!`: Approve is now possible.
+    Okay,
+    /// Refused, saying why.
+    Reject(RejectionKind),
+    /// Asked for what is missing or unclear.
+    Clarify,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChatMessage {
+    pub speaker: Speaker,
+    pub text: String,
+    /// Milliseconds since the Unix epoch.
+    pub at_ms: u64,
+    /// What was pointed at (worker turns).
+    pub selections: Vec<Selection>,
+    /// What the turn was (robot turns).
+    pub verdict: Option<Verdict>,
+}
+
+/// Why Approve did nothing.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ApproveError {
+    #[error("nothing to approve: the robot has not said OKAY!!! to a task")]
+    NotConfirmed,
+    #[error("the task can no longer be done: {0}")]
+    Rejected(Rejection),
+}
+
+fn now_ms() -> u64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_millis() as u64).unwrap_or(0)
+}
+
+/// The task under discussion, for follow-ups ("no, stud 604", "put it on 606").
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+struct Context {
+    target: Option<ElementId>,
+    destination: Option<ElementId>,
+}
+
+pub struct Conversation {
+    state: TaskState,
+    approval: ApprovalState,
+    messages: Vec<ChatMessage>,
+    context: Context,
+    composer: Composer,
+    replies: Replies,
+}
+
+impl Conversation {
+    pub fn new(state: TaskState) -> Self {
+        Conversation {
+            state,
+            approval: ApprovalState::Idle,
+            messages: Vec::new(),
+            context: Context::default(),
+            composer: Composer::default(),
+            replies: Replies::default(),
+        }
+    }
+
+    pub fn with_templates(mut self, composer: Composer, replies: Replies) -> Self {
+        self.composer = composer;
+        self.replies = replies;
+        self
+    }
+
+    pub fn state(&self) -> &TaskState {
+        &self.state
+    }
+
+    pub fn approval(&self) -> &ApprovalState {
+        &self.approval
+    }
+
+    pub fn messages(&self) -> &[ChatMessage] {
+        &self.messages
+    }
+
+    pub fn composer(&self) -> &Composer {
+        &self.composer
+    }
+
+    /// The selections an ID list stands for, with roles from the site (what the
+    /// pointer plugin sends carries the role already).
+    pub fn selections_for(&self, ids: &[&str]) -> Vec<Selection> {
+        ids.iter()
+            .map(|id| Selection::new(*id, self.state.site().role_of(id).unwrap_or(Role::Target)))
+            .collect()
+    }
+
+    /// A worker turn, answered by the offline engine (and the guard).
+    pub fn say(&mut self, said: &str, selections: &[Selection]) -> &ChatMessage {
+        let composed = self.composer.compose(said, selections);
+        self.messages.push(ChatMessage {
+            speaker: Speaker::Worker,
+            text: composed,
+            at_ms: now_ms(),
+            selections: selections.to_vec(),
+            verdict: None,
+        });
+        let (text, verdict) = match &self.approval {
+            // One task at a time: while the robot works, the next one waits.
+            ApprovalState::Approved { task } | ApprovalState::Executing { task } => (
+                fill(&self.replies.busy, &[("target", task.target.as_str()), ("destination", task.destination.as_str())]),
+                Verdict::Clarify,
+            ),
+            _ => {
+                let interpretation = interpret(said, selections, self.state.site(), &self.state);
+                self.respond(interpretation)
+            }
+        };
+        self.messages.push(ChatMessage { speaker: Speaker::Robot, text, at_ms: now_ms(), selections: vec![], verdict: Some(verdict) });
+        self.messages.last().expect("just pushed")
+    }
+
+    fn respond(&mut self, interpretation: Interpretation) -> (String, Verdict) {
+        match interpretation {
+            Interpretation::Empty => (self.replies.empty.clone(), Verdict::Clarify),
+            Interpretation::Unknown => (self.replies.not_understood.clone(), Verdict::Clarify),
+            Interpretation::Confirm => match self.approval.clone() {
+                ApprovalState::Proposed { task } | ApprovalState::Confirmed { task } => {
+                    match self.state.propose(&TaskRequest::new(task.target.clone(), task.destination.clone())) {
+                        Ok(_) => {
+                            self.approval = ApprovalState::Confirmed { task };
+                            (self.replies.okay.clone(), Verdict::Okay)
+                        }
+                        Err(r) => self.refuse(r),
+                    }
+                }
+                _ => (self.replies.nothing_to_confirm.clone(), Verdict::Clarify),
+            },
+            Interpretation::Deny { correction } => {
+                if correction.is_empty() {
+                    if let ApprovalState::Proposed { .. } | ApprovalState::Confirmed { .. } = self.approval {
+                        self.approval = ApprovalState::Idle;
+                    }
+                    (self.replies.ask_change.clone(), Verdict::Clarify)
+                } else {
+                    self.instruct(correction, true)
+                }
+            }
+            Interpretation::Instruct(m) => self.instruct(m, false),
+        }
+    }
+
+    fn instruct(&mut self, m: Mentions, correcting: bool) -> (String, Verdict) {
+        let mut request = TaskRequest { targets: m.targets.clone(), destinations: m.destinations.clone() };
+        // Keep what was right: a follow-up naming one side keeps the other side of
+        // the task under discussion ("no, I meant stud 604"; "where?" — "on 602";
+        // "put it on 606"). The panel carries over to any follow-up; the stud only
+        // to a correction of a proposal.
+        let proposed = matches!(self.approval, ApprovalState::Proposed { .. } | ApprovalState::Confirmed { .. });
+        if request.targets.is_empty()
+            && let Some(t) = &self.context.target
+            && !m.unresolved.iter().any(|(r, _)| *r == Role::Target)
+        {
+            request.targets.push(t.clone());
+        }
+        if request.destinations.is_empty()
+            && (correcting || proposed)
+            && let Some(d) = &self.context.destination
+            && !m.unresolved.iter().any(|(r, _)| *r == Role::Destination)
+        {
+            request.destinations.push(d.clone());
+        }
+        self.approval = ApprovalState::Idle;
+        self.context = Context {
+            target: (request.targets.len() == 1).then(|| request.targets[0].clone()),
+            destination: (request.destinations.len() == 1).then(|| request.destinations[0].clone()),
+        };
+        if let Some((role, words)) = m.unresolved.first() {
+            let mut alternatives = Alternatives::default();
+            match role {
+                Role::Destination => {
+                    if let Some(t) = &self.context.target
+                        && let Some(size) = self.state.site().target(t.as_str()).map(|t| t.size.clone())
+                    {
+                        alternatives.destinations = self.state.free_destinations_for(&size).take(4).cloned().collect();
+                    }
+                }
+                Role::Target => {
+                    if let Some(d) = &self.context.destination
+                        && let Some(dest) = self.state.site().destination(d.as_str())
+                    {
+                        for s in dest.accepts.clone() {
+                            alternatives.targets.extend(self.state.free_targets_of(&s).take(4).cloned());
+                        }
+                    }
+                }
+            }
+            return self.refuse(Rejection {
+                reason: Reason::NotPresent { role: *role, id: ElementId(words.clone()), is_other_role: false },
+                alternatives,
+            });
+        }
+        match self.state.propose(&request) {
+            Ok(p) => self.propose(p),
+            Err(r) => self.refuse(r),
+        }
+    }
+
+    fn propose(&mut self, p: Proposal) -> (String, Verdict) {
+        let site = self.state.site();
+        let area = site.destination(p.destination.as_str()).and_then(|d| d.area.clone());
+        let where_ = area.map(|a| format!(" ({a})")).unwrap_or_default();
+        let text = fill(
+            &self.replies.confirm,
+            &[("target", p.target.as_str()), ("destination", p.destination.as_str()), ("where", &where_)],
+        );
+        let task = Task::from(&p);
+        self.approval = ApprovalState::Proposed { task };
+        (text, Verdict::Confirm { target: p.target, destination: p.destination })
+    }
+
+    fn refuse(&mut self, r: Rejection) -> (String, Verdict) {
+        self.approval = ApprovalState::Idle;
+        let suggestion = self.suggest(&r);
+        let reason = r.reason.to_string();
+        let kind = r.kind();
+        if kind == RejectionKind::PartialInformation {
+            (fill(&self.replies.clarify, &[("reason", &reason), ("alternatives", &suggestion)]), Verdict::Clarify)
+        } else {
+            (fill(&self.replies.reject, &[("reason", &reason), ("alternatives", &suggestion)]), Verdict::Reject(kind))
+        }
+    }
+
+    /// The valid alternatives, as the worker would want them offered.
+    fn suggest(&self, r: &Rejection) -> String {
+        let a = &r.alternatives;
+        let pair = |t: &ElementId| {
+            a.destinations
+                .first()
+                .map(|d| fill(&self.replies.suggest_pair, &[("target", t.as_str()), ("destination", d.as_str())]))
+                .unwrap_or_default()
+        };
+        let dests = || {
+            if a.destinations.is_empty() {
+                String::new()
+            } else {
+                fill(&self.replies.suggest_destinations, &[("list", &list("stud", &a.destinations))])
+            }
+        };
+        let targets = || {
+            if a.targets.is_empty() {
+                String::new()
+            } else {
+                fill(&self.replies.suggest_targets, &[("list", &list("panel", &a.targets))])
+            }
+        };
+        match &r.reason {
+            Reason::MismatchedPairing { target, .. } => format!("{}{}", pair(target), targets()),
+            Reason::NotPresent { role: Role::Destination, .. } => match &self.context.target {
+                Some(t) => pair(t),
+                None => dests(),
+            },
+            Reason::NotPresent { role: Role::Target, .. } => targets(),
+            Reason::AlreadyInstalled { what: cobuild_task::Installed::Target { .. } } => targets(),
+            Reason::AlreadyInstalled { what: cobuild_task::Installed::Destination { .. } } => match &self.context.target {
+                Some(t) => pair(t),
+                None => dests(),
+            },
+            Reason::PartialInformation { .. } => format!("{}{}", dests(), targets()),
+        }
+    }
+
+    /// Approve: only after `OKAY!!!`, and only if the guard still accepts the task.
+    pub fn approve(&mut self) -> Result<Task, ApproveError> {
+        let ApprovalState::Confirmed { task } = self.approval.clone() else {
+            return Err(ApproveError::NotConfirmed);
+        };
+        if let Err(r) = self.state.propose(&TaskRequest::new(task.target.clone(), task.destination.clone())) {
+            self.approval = ApprovalState::Idle;
+            return Err(ApproveError::Rejected(r));
+        }
+        self.approval = ApprovalState::Approved { task: task.clone() };
+        let text = fill(&self.replies.approved, &[("target", task.target.as_str()), ("destination", task.destination.as_str())]);
+        self.messages.push(ChatMessage { speaker: Speaker::Robot, text, at_ms: now_ms(), selections: vec![], verdict: None });
+        Ok(task)
+    }
+
+    /// The robot started moving.
+    pub fn started(&mut self) {
+        if let ApprovalState::Approved { task } = self.approval.clone() {
+            self.approval = ApprovalState::Executing { task };
+        }
+    }
+
+    /// The robot finished: the panel is installed; the next instruction is checked
+    /// against the new state.
+    pub fn completed(&mut self, task: &Task) -> Result<(), Rejection> {
+        self.state.install(task)?;
+        self.approval = ApprovalState::Done { task: task.clone() };
+        self.context = Context::default();
+        self.messages.push(ChatMessage {
+            speaker: Speaker::Robot,
+            text: format!("Done: panel {} is installed on stud {}.", task.target, task.destination),
+            at_ms: now_ms(),
+            selections: vec![],
+            verdict: None,
+        });
+        Ok(())
+    }
+
+    /// The robot could not finish; nothing is installed.
+    pub fn failed(&mut self, task: &Task, reason: &str) {
+        self.approval = ApprovalState::Failed { task: task.clone(), reason: reason.to_owned() };
+        self.messages.push(ChatMessage {
+            speaker: Speaker::Robot,
+            text: format!("I could not install panel {} on stud {}: {reason}", task.target, task.destination),
+            at_ms: now_ms(),
+            selections: vec![],
+            verdict: None,
+        });
+    }
+}

@@ -1,0 +1,313 @@
+//! Scripted conversations, run headlessly through the same composer, dialogue and
+//! guard as the app (`cobuild eval`). The case format is that of
+//! `shared/dialogue/README.md`: one JSON object a line, each a conversation whose
+//! every robot turn is checked; after a turn that expects `okay`, the harness
+//! approves and completes the task before the next turn.
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+use cobuild_task::{RejectionKind, Site, Task, TaskState};
+use serde::{Deserialize, Serialize};
+
+use crate::conversation::{Conversation, Verdict};
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    pub id: String,
+    pub kind: String,
+    #[serde(default)]
+    pub installed: Vec<(String, String)>,
+    pub turns: Vec<Turn>,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Turn {
+    #[serde(default)]
+    pub say: String,
+    #[serde(default)]
+    pub select: Vec<String>,
+    pub expect: Expect,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Expect {
+    pub verdict: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub destination: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+}
+
+/// Why a case file can't be read.
+#[derive(Debug, thiserror::Error)]
+pub enum CaseError {
+    #[error("{source_name}:{line}: {message}")]
+    Parse { source_name: String, line: usize, message: String },
+}
+
+/// Reads JSON-lines cases; blank lines and `//` comment lines are skipped.
+pub fn parse_cases(text: &str, source_name: &str) -> Result<Vec<Case>, CaseError> {
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with("//") {
+            continue;
+        }
+        let case: Case = serde_json::from_str(line).map_err(|e| CaseError::Parse {
+            source_name: source_name.to_owned(),
+            line: i + 1,
+            message: e.to_string(),
+        })?;
+        for (n, t) in case.turns.iter().enumerate() {
+            if !matches!(t.expect.verdict.as_str(), "confirm" | "okay" | "reject" | "clarify") {
+                return Err(CaseError::Parse {
+                    source_name: source_name.to_owned(),
+                    line: i + 1,
+                    message: format!("case {}: turn {}: unknown verdict {:?}", case.id, n + 1, t.expect.verdict),
+                });
+            }
+            if let Some(r) = &t.expect.reason
+                && RejectionKind::parse(r).is_none()
+            {
+                return Err(CaseError::Parse {
+                    source_name: source_name.to_owned(),
+                    line: i + 1,
+                    message: format!("case {}: turn {}: unknown reason {r:?}", case.id, n + 1),
+                });
+            }
+        }
+        out.push(case);
+    }
+    Ok(out)
+}
+
+/// One turn that did not go as expected.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Mismatch {
+    pub turn: usize,
+    pub said: String,
+    pub expected: Expect,
+    pub got: String,
+    pub reply: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct CaseResult {
+    pub id: String,
+    pub kind: String,
+    pub passed: bool,
+    pub failure: Option<Mismatch>,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct KindTally {
+    pub cases: usize,
+    pub caught: usize,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    pub backend: String,
+    pub results: Vec<CaseResult>,
+    /// By case kind: cases and how many passed ("caught" for wrong instructions,
+    /// "accepted" for correct ones).
+    pub by_kind: BTreeMap<String, KindTally>,
+    pub turns: usize,
+    #[serde(serialize_with = "micros")]
+    pub median_turn: Duration,
+    #[serde(serialize_with = "micros")]
+    pub p99_turn: Duration,
+}
+
+fn micros<S: serde::Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_f64(d.as_secs_f64() * 1e6)
+}
+
+impl Report {
+    pub fn all_passed(&self) -> bool {
+        self.results.iter().all(|r| r.passed)
+    }
+
+    /// The paper's Table 5, for this run.
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        s.push_str(&format!("backend: {}\n\n", self.backend));
+        s.push_str(&format!("{:<28} {:>6} {:>7} {:>8}\n", "kind of instruction", "cases", "passed", "rate"));
+        let (mut wc, mut wp) = (0, 0);
+        let order = ["mismatched_pairing", "not_present", "already_installed", "partial_information"];
+        let mut kinds: Vec<&String> = self.by_kind.keys().collect();
+        kinds.sort_by_key(|k| order.iter().position(|o| o == k).unwrap_or(order.len()));
+        for k in kinds.iter().filter(|k| k.as_str() != "correct") {
+            let t = &self.by_kind[*k];
+            wc += t.cases;
+            wp += t.caught;
+            s.push_str(&format!("{:<28} {:>6} {:>7} {:>7.2}%\n", k, t.cases, t.caught, pct(t.caught, t.cases)));
+        }
+        s.push_str(&format!("{:<28} {:>6} {:>7} {:>7.2}%\n", "wrong instructions, total", wc, wp, pct(wp, wc)));
+        if let Some(t) = self.by_kind.get("correct") {
+            s.push_str(&format!("{:<28} {:>6} {:>7} {:>7.2}%\n", "correct instructions", t.cases, t.caught, pct(t.caught, t.cases)));
+        }
+        s.push_str(&format!(
+            "\n{} turns; turn latency median {:.1} µs, p99 {:.1} µs\n",
+            self.turns,
+            self.median_turn.as_secs_f64() * 1e6,
+            self.p99_turn.as_secs_f64() * 1e6
+        ));
+        for r in self.results.iter().filter(|r| !r.passed) {
+            if let Some(m) = &r.failure {
+                s.push_str(&format!(
+                    "\nFAILED {} ({}), turn {}: said {:?}\n  expected {}\n  got      {}\n  reply    {:?}\n",
+                    r.id,
+                    r.kind,
+                    m.turn,
+                    m.said,
+                    describe_expect(&m.expected),
+                    m.got,
+                    m.reply
+                ));
+            }
+        }
+        s
+    }
+}
+
+fn pct(a: usize, b: usize) -> f64 {
+    if b == 0 { 0.0 } else { 100.0 * a as f64 / b as f64 }
+}
+
+fn describe_expect(e: &Expect) -> String {
+    match e.verdict.as_str() {
+        "confirm" => format!(
+            "confirm {} -> {}",
+            e.target.as_deref().unwrap_or("?"),
+            e.destination.as_deref().unwrap_or("?")
+        ),
+        "reject" => format!("reject ({})", e.reason.as_deref().unwrap_or("any reason")),
+        v => v.to_owned(),
+    }
+}
+
+fn describe_verdict(v: &Verdict, can_approve: bool) -> String {
+    let base = match v {
+        Verdict::Confirm { target, destination } => format!("confirm {target} -> {destination}"),
+        Verdict::Okay => "okay".into(),
+        Verdict::Reject(k) => format!("reject ({})", k.as_str()),
+        Verdict::Clarify => "clarify".into(),
+    };
+    if can_approve { format!("{base} [approve enabled]") } else { base }
+}
+
+fn matches(expect: &Expect, verdict: &Verdict, reply: &str, can_approve: bool) -> bool {
+    match (expect.verdict.as_str(), verdict) {
+        ("confirm", Verdict::Confirm { target, destination }) => {
+            !can_approve
+                && expect.target.as_deref().is_none_or(|t| t == target.as_str())
+                && expect.destination.as_deref().is_none_or(|d| d == destination.as_str())
+                && reply.contains(target.as_str())
+                && reply.contains(destination.as_str())
+        }
+        ("okay", Verdict::Okay) => reply == "OKAY!!!" && can_approve,
+        ("reject", Verdict::Reject(k)) => !can_approve && expect.reason.as_deref().is_none_or(|r| r == k.as_str()),
+        ("clarify", Verdict::Clarify) => !can_approve,
+        _ => false,
+    }
+}
+
+/// Runs every case on a fresh conversation over `site`, with the offline engine.
+pub fn run_cases(site: &Site, cases: &[Case]) -> Report {
+    let mut results = Vec::new();
+    let mut by_kind: BTreeMap<String, KindTally> = BTreeMap::new();
+    let mut latencies = Vec::new();
+    for case in cases {
+        let result = run_case(site, case, &mut latencies);
+        let tally = by_kind.entry(case.kind.clone()).or_default();
+        tally.cases += 1;
+        if result.passed {
+            tally.caught += 1;
+        }
+        results.push(result);
+    }
+    latencies.sort();
+    let at = |p: f64| {
+        if latencies.is_empty() {
+            Duration::ZERO
+        } else {
+            latencies[((latencies.len() - 1) as f64 * p).round() as usize]
+        }
+    };
+    Report {
+        backend: "offline".into(),
+        turns: latencies.len(),
+        median_turn: at(0.5),
+        p99_turn: at(0.99),
+        results,
+        by_kind,
+    }
+}
+
+fn run_case(site: &Site, case: &Case, latencies: &mut Vec<Duration>) -> CaseResult {
+    let fail = |m: Mismatch| CaseResult { id: case.id.clone(), kind: case.kind.clone(), passed: false, failure: Some(m) };
+    let mut state = TaskState::new(site.clone());
+    for (n, (t, d)) in case.installed.iter().enumerate() {
+        if let Err(r) = state.install(&Task { target: t.as_str().into(), destination: d.as_str().into() }) {
+            return fail(Mismatch {
+                turn: 0,
+                said: format!("(installed #{}: {t} -> {d})", n + 1),
+                expected: Expect { verdict: "a valid starting state".into(), target: None, destination: None, reason: None },
+                got: r.to_string(),
+                reply: String::new(),
+            });
+        }
+    }
+    let mut conv = Conversation::new(state);
+    for (n, turn) in case.turns.iter().enumerate() {
+        let ids: Vec<&str> = turn.select.iter().map(String::as_str).collect();
+        let selections = conv.selections_for(&ids);
+        let t0 = Instant::now();
+        let reply = conv.say(&turn.say, &selections).clone();
+        latencies.push(t0.elapsed());
+        let verdict = reply.verdict.clone().expect("robot turns carry a verdict");
+        let can_approve = conv.approval().can_approve();
+        if !matches(&turn.expect, &verdict, &reply.text, can_approve) {
+            return fail(Mismatch {
+                turn: n + 1,
+                said: conv.composer().compose(&turn.say, &selections),
+                expected: turn.expect.clone(),
+                got: describe_verdict(&verdict, can_approve),
+                reply: reply.text,
+            });
+        }
+        if verdict == Verdict::Okay {
+            // The worker approves and the robot does the task.
+            let task = match conv.approve() {
+                Ok(t) => t,
+                Err(e) => {
+                    return fail(Mismatch {
+                        turn: n + 1,
+                        said: "(Approve)".into(),
+                        expected: turn.expect.clone(),
+                        got: e.to_string(),
+                        reply: reply.text,
+                    });
+                }
+            };
+            conv.started();
+            if let Err(r) = conv.completed(&task) {
+                return fail(Mismatch {
+                    turn: n + 1,
+                    said: "(task completed)".into(),
+                    expected: turn.expect.clone(),
+                    got: r.to_string(),
+                    reply: reply.text,
+                });
+            }
+        }
+    }
+    CaseResult { id: case.id.clone(), kind: case.kind.clone(), passed: true, failure: None }
+}

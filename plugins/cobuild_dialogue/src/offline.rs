@@ -1,0 +1,273 @@
+//! The offline engine: reads a worker's instruction — IDs said as digits or words,
+//! demonstratives with what was pointed at, ordinals ("second from the right"),
+//! sizes ("the 4 by 4 panel"), confirmations and corrections, polite filler — and
+//! says what it asks for, as an [`Interpretation`]. It decides nothing about
+//! whether the task is allowed: the conversation hands every request to the
+//! `cobuild_task` guard.
+//!
+//! Deterministic, no network, no model files, and fast (microseconds a turn).
+
+use cobuild_task::{ElementId, Ordinal, Role, Side, Site, SizeRef, TaskState};
+
+use crate::composer::Selection;
+use crate::words::{Token, has_phrase, join, tokens};
+
+/// What the worker's message asks for.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Interpretation {
+    /// Nothing said and nothing pointed at.
+    Empty,
+    /// "yes", "it's correct", "go ahead".
+    Confirm,
+    /// "no", "that's wrong" — with what should change, if it says.
+    Deny { correction: Mentions },
+    /// An instruction naming (some of) a task.
+    Instruct(Mentions),
+    /// Words, but no task and no answer in them.
+    Unknown,
+}
+
+/// The elements a message names, by role, in the order named; and references
+/// that resolved to nothing ("the fifth area from the left").
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Mentions {
+    pub targets: Vec<ElementId>,
+    pub destinations: Vec<ElementId>,
+    /// A reference with nothing on the site behind it: role and the words.
+    pub unresolved: Vec<(Role, String)>,
+    /// "it", "that one", "the same panel": refers back to the task under discussion.
+    pub refers_back: bool,
+}
+
+impl Mentions {
+    pub fn is_empty(&self) -> bool {
+        self.targets.is_empty() && self.destinations.is_empty() && self.unresolved.is_empty()
+    }
+
+    fn push(&mut self, role: Role, id: ElementId) {
+        let list = match role {
+            Role::Target => &mut self.targets,
+            Role::Destination => &mut self.destinations,
+        };
+        if !list.contains(&id) {
+            list.push(id);
+        }
+    }
+}
+
+const TARGET_NOUNS: &[&str] =
+    &["panel", "panels", "board", "boards", "sheet", "sheets", "drywall", "plasterboard", "gypsum", "sheetrock"];
+const DESTINATION_NOUNS: &[&str] = &[
+    "stud", "studs", "position", "spot", "place", "area", "location", "destination", "portion", "section", "bay",
+    "slot",
+];
+/// Words that may stand between a noun and its number: "panel number 501".
+const ID_FILLER: &[&str] = &["number", "no", "id", "nr", "num", "is"];
+
+const CONFIRM_WORDS: &[&str] = &[
+    "yes", "yeah", "yep", "yup", "yea", "correct", "affirmative", "sure", "confirmed", "confirm", "exactly",
+    "absolutely", "right", "perfect", "ok", "okay", "alright", "indeed", "definitely", "certainly", "aye",
+];
+const CONFIRM_PHRASES: &[&str] = &["go ahead", "do it", "sounds good", "please do", "that is it", "you got it", "all right"];
+const DENY_WORDS: &[&str] = &["no", "nope", "nah", "wrong", "incorrect", "cancel", "negative"];
+const DENY_PHRASES: &[&str] = &["not correct", "not right", "is not", "that is not", "do not", "not that", "i meant", "i mean"];
+const BACK_REFERENCES: &[&str] = &["it", "same", "that one", "this one"];
+
+fn role_of_noun(word: &str) -> Option<Role> {
+    if TARGET_NOUNS.contains(&word) {
+        Some(Role::Target)
+    } else if DESTINATION_NOUNS.contains(&word) {
+        Some(Role::Destination)
+    } else {
+        None
+    }
+}
+
+/// The noun that governs the number at `i`, looking back over filler and over a
+/// list ("panel 501 or 502", "studs 602 and 604").
+fn noun_before(toks: &[Token], i: usize) -> Option<Role> {
+    let mut j = i;
+    while j > 0 {
+        j -= 1;
+        let w = toks[j].text.as_str();
+        if let Some(r) = role_of_noun(w) {
+            return Some(r);
+        }
+        if ID_FILLER.contains(&w) || w == "or" || w == "and" || w == "the" || toks[j].number.is_some() {
+            // "panel number 501", "501 or 502": keep looking back, but only over a
+            // short list.
+            if i - j > 5 {
+                return None;
+            }
+            continue;
+        }
+        return None;
+    }
+    None
+}
+
+/// A noun right after the number: "501 panel", "the 602 stud".
+fn noun_after(toks: &[Token], i: usize) -> Option<Role> {
+    toks.get(i + 1).and_then(|t| role_of_noun(&t.text))
+}
+
+/// Is the "left"/"right" at `i` about position ("on the right", "far left",
+/// "rightmost"), not "that's right" or "right there"?
+fn positional(toks: &[Token], i: usize) -> bool {
+    let w = toks[i].text.as_str();
+    if w == "leftmost" || w == "rightmost" {
+        return true;
+    }
+    let prev = i.checked_sub(1).map(|j| toks[j].text.as_str()).unwrap_or("");
+    let next = toks.get(i + 1).map(|t| t.text.as_str()).unwrap_or("");
+    matches!(prev, "the" | "far" | "from" | "most" | "very")
+        || matches!(next, "area" | "side" | "position" | "stud" | "end" | "portion" | "one" | "most" | "spot" | "bay")
+}
+
+fn ordinal_phrase(toks: &[Token]) -> Option<(Ordinal, String)> {
+    let i = toks.iter().position(|t| matches!(t.text.as_str(), "left" | "right" | "leftmost" | "rightmost"))?;
+    if !positional(toks, i) {
+        return None;
+    }
+    let lo = i.saturating_sub(5);
+    let phrase = join(&toks[lo..=i.min(toks.len() - 1)]);
+    let mut ordinal = Ordinal::parse(&phrase)?;
+    // "the second one from the right": the count may sit further back.
+    if ordinal.n == 1 {
+        let wide = join(&toks[i.saturating_sub(8)..=i]);
+        if let Some(o) = Ordinal::parse(&wide) {
+            ordinal = o;
+        }
+    }
+    // "the last ... on the left" would parse as 1 from the left: fine. "the middle"
+    // is not an ordinal.
+    let said = match ordinal.from {
+        Side::Left if ordinal.n == 1 => "leftmost".to_owned(),
+        Side::Right if ordinal.n == 1 => "rightmost".to_owned(),
+        Side::Left => format!("number {} from the left", ordinal.n),
+        Side::Right => format!("number {} from the right", ordinal.n),
+    };
+    Some((ordinal, said))
+}
+
+/// Is a size word here about a panel ("the small panel", "the 4 by 4 one", "the
+/// big one"), rather than something else ("a big thank you")?
+fn size_phrase(toks: &[Token], text: &str) -> Option<SizeRef> {
+    let size = SizeRef::parse(text)?;
+    let about_panel = toks.iter().any(|t| TARGET_NOUNS.contains(&t.text.as_str()) || t.text == "one" || t.text == "1");
+    let class_named = matches!(size, SizeRef::Class(_));
+    (about_panel || class_named).then_some(size)
+}
+
+/// Reads one message. `selections` are what was pointed at for it.
+pub fn interpret(text: &str, selections: &[Selection], site: &Site, state: &TaskState) -> Interpretation {
+    let toks = tokens(text);
+    let mut mentions = Mentions::default();
+
+    // 1. IDs, said or written.
+    let mut unknown_role: Vec<ElementId> = Vec::new();
+    for (i, t) in toks.iter().enumerate() {
+        let Some(num) = &t.number else { continue };
+        // Part of a size ("4 by 8", "four x four"), not an ID.
+        let near = |j: Option<usize>| j.and_then(|j| toks.get(j)).is_some_and(|t| t.text == "by" || t.text == "x");
+        if near(i.checked_sub(1)) || near(Some(i + 1)) {
+            continue;
+        }
+        let id = ElementId(num.clone());
+        let noun = noun_before(&toks, i).or_else(|| noun_after(&toks, i));
+        let known = site.role_of(num);
+        match (noun, known) {
+            (Some(role), _) => mentions.push(role, id),
+            (None, Some(role)) => mentions.push(role, id),
+            // A bare number that is no ID of the site: an ID only if it looks like
+            // one (three digits or more), else it is a count ("one", "2 panels").
+            (None, None) if num.len() >= 3 => unknown_role.push(id),
+            (None, None) => {}
+        }
+    }
+    for id in unknown_role {
+        // Unknown and unlabelled: it fills whichever side is still empty.
+        let role = if mentions.targets.is_empty() { Role::Target } else { Role::Destination };
+        mentions.push(role, id);
+    }
+
+    // 2. What was pointed at joins the message, by the element's role.
+    for s in selections {
+        mentions.push(s.role, s.element_id.clone());
+    }
+
+    // 3. Places by position: "the leftmost area", "second from the right".
+    if let Some((ordinal, said)) = ordinal_phrase(&toks) {
+        match site.resolve_ordinal(ordinal) {
+            Some(d) => mentions.push(Role::Destination, d.id.clone()),
+            None => mentions.unresolved.push((Role::Destination, format!("{said} area"))),
+        }
+    }
+
+    // 4. Panels by size: "the 4 by 4 panel", "the small one".
+    if let Some(size) = size_phrase(&toks, &join(&toks)) {
+        let all = site.resolve_size(&size);
+        let named = match &size {
+            SizeRef::Class(c) => format!("{c} panel"),
+            SizeRef::Smallest => "small panel".into(),
+            SizeRef::Largest => "large panel".into(),
+        };
+        if all.is_empty() {
+            mentions.unresolved.push((Role::Target, named));
+        } else if mentions.targets.is_empty() {
+            let free: Vec<_> = all.iter().filter(|t| state.installed_at(t.id.as_str()).is_none()).collect();
+            // Free ones are what the worker means; if all are installed, name them
+            // all so the guard can say so.
+            let chosen: Vec<&&cobuild_task::Target> = if free.is_empty() { all.iter().collect() } else { free };
+            for t in chosen {
+                mentions.push(Role::Target, t.id.clone());
+            }
+        } else if let SizeRef::Class(c) = &size {
+            // An ID and a size that disagree ("the 4x4 panel 501"): both stand, so
+            // the guard sees a conflict and asks.
+            for t in mentions.targets.clone() {
+                if site.target(t.as_str()).is_some_and(|t| &t.size != c) {
+                    let fitting: Vec<_> = all.iter().map(|t| t.id.clone()).collect();
+                    if let [only] = fitting.as_slice() {
+                        mentions.push(Role::Target, only.clone());
+                    } else {
+                        mentions.unresolved.push((Role::Target, format!("{c} panel {t}")));
+                    }
+                }
+            }
+        }
+    }
+
+    mentions.refers_back = BACK_REFERENCES.iter().any(|w| has_phrase(&toks, w));
+
+    if toks.is_empty() && selections.is_empty() {
+        return Interpretation::Empty;
+    }
+    let first = toks.first().map(|t| t.text.as_str()).unwrap_or("");
+    let says = |w: &[&str]| toks.iter().any(|t| w.contains(&t.text.as_str()));
+    let says_phrase = |p: &[&str]| p.iter().any(|p| has_phrase(&toks, p));
+    let denies = DENY_WORDS.contains(&first)
+        || says_phrase(DENY_PHRASES)
+        || (says(&["wrong", "incorrect", "nope"]) && !says(&["not"]));
+    let confirms = !denies && (says(CONFIRM_WORDS) || says_phrase(CONFIRM_PHRASES));
+    if denies {
+        return Interpretation::Deny { correction: mentions };
+    }
+    if mentions.is_empty() {
+        return if confirms { Interpretation::Confirm } else { Interpretation::Unknown };
+    }
+    if confirms && is_only_confirmation(&toks) {
+        return Interpretation::Confirm;
+    }
+    Interpretation::Instruct(mentions)
+}
+
+/// "yes, that's right, panel 501 on 602" is still a confirmation only if the
+/// instruction part repeats; the conversation compares it with the proposal. Here:
+/// a message of nothing but confirmation words and filler.
+fn is_only_confirmation(toks: &[Token]) -> bool {
+    toks.iter().all(|t| {
+        CONFIRM_WORDS.contains(&t.text.as_str())
+            || matches!(t.text.as_str(), "that" | "is" | "it" | "go" | "ahead" | "do" | "please" | "robot" | "thanks" | "thank" | "you")
+    })
+}
