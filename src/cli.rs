@@ -24,6 +24,20 @@ pub enum Command {
     /// Run scripted conversations headlessly through the composer, the dialogue
     /// and the guard, and print a table of what was caught (the paper's Table 5).
     Eval(EvalArgs),
+    /// Print the conversation saved in the journal, as Markdown or JSON lines.
+    Transcript(TranscriptArgs),
+}
+
+#[derive(Clone, Debug, Args)]
+pub struct TranscriptArgs {
+    #[arg(long, value_enum, default_value = "markdown")]
+    pub format: TranscriptFormat,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum TranscriptFormat {
+    Markdown,
+    Jsonl,
 }
 
 #[derive(Clone, Debug, Args)]
@@ -31,9 +45,16 @@ pub struct EvalArgs {
     /// A JSON-lines case file (the format of shared/dialogue/README.md).
     #[arg(long, value_name = "FILE", required = true)]
     pub cases: Vec<PathBuf>,
-    /// The dialogue backend. Only the embedded offline engine is built in so far.
-    #[arg(long, value_enum, default_value = "offline")]
-    pub backend: EvalBackend,
+    /// The dialogue backend: the embedded offline engine, or an OpenAI-compatible
+    /// server (the `[dialogue.llm]` configuration, overridden by the flags below).
+    #[arg(long, value_enum)]
+    pub backend: Option<EvalBackend>,
+    /// The server's base URL, e.g. http://localhost:11434/v1 for Ollama.
+    #[arg(long, value_name = "URL")]
+    pub base_url: Option<String>,
+    /// The model name.
+    #[arg(long, value_name = "NAME")]
+    pub model: Option<String>,
     /// Print the report as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -42,6 +63,7 @@ pub struct EvalArgs {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum EvalBackend {
     Offline,
+    Openai,
 }
 
 /// How hard to try for VR.

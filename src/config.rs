@@ -9,6 +9,11 @@
 //! | `journal` | `COBUILD_JOURNAL` | `--journal` | `<data dir>/cobuild/journal-<site>.sqlite` |
 //! | `xr` (`off`/`auto`/`require`) | `COBUILD_XR` | `--xr[=…]` | `off` |
 //! | `window.width`, `window.height` | — | — | 1280 × 800 |
+//! | `dialogue.backend` (`offline`/`openai`) | `COBUILD_DIALOGUE` | `eval --backend` | `offline` |
+//! | `dialogue.llm.base_url` | `COBUILD_LLM_BASE_URL` | `eval --base-url` | `https://api.openai.com/v1` |
+//! | `dialogue.llm.model` | `COBUILD_LLM_MODEL` | `eval --model` | `gpt-4o` |
+//! | `dialogue.llm.api_key_env` | — | — | `OPENAI_API_KEY` (the key itself only ever from the environment) |
+//! | `dialogue.llm.temperature`, `timeout_s`, `max_retries`, `stream`, `tools` | — | — | 0, 60, 3, true, true |
 //!
 //! `RUST_LOG` sets the log filter (Bevy's tracing), e.g. `RUST_LOG=cobuild=debug`.
 
@@ -29,6 +34,22 @@ pub struct Config {
     pub journal: Option<PathBuf>,
     pub xr: XrMode,
     pub window: WindowConfig,
+    pub dialogue: DialogueConfig,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DialogueBackend {
+    #[default]
+    Offline,
+    Openai,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DialogueConfig {
+    pub backend: DialogueBackend,
+    pub llm: cobuild_dialogue::llm::LlmSettings,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -46,7 +67,14 @@ impl Default for WindowConfig {
 
 impl Default for Config {
     fn default() -> Self {
-        Config { site: None, robot: None, journal: None, xr: XrMode::Off, window: WindowConfig::default() }
+        Config {
+            site: None,
+            robot: None,
+            journal: None,
+            xr: XrMode::Off,
+            window: WindowConfig::default(),
+            dialogue: DialogueConfig::default(),
+        }
     }
 }
 
@@ -100,19 +128,28 @@ impl Config {
         if let Some(v) = env("COBUILD_JOURNAL") {
             config.journal = Some(v.into());
         }
-        if let Some(v) = env("COBUILD_XR") {
-            config.xr = match v.to_ascii_lowercase().as_str() {
-                "off" | "0" | "false" => XrMode::Off,
-                "auto" | "1" | "true" => XrMode::Auto,
-                "require" => XrMode::Require,
-                _ => {
-                    return Err(ConfigError::Env {
-                        name: "COBUILD_XR",
-                        value: v,
-                        message: "expected off, auto or require".into(),
-                    });
-                }
-            };
+        if let Some(v) = env_choice(&env, "COBUILD_XR", &[
+            ("off", XrMode::Off),
+            ("0", XrMode::Off),
+            ("false", XrMode::Off),
+            ("auto", XrMode::Auto),
+            ("1", XrMode::Auto),
+            ("true", XrMode::Auto),
+            ("require", XrMode::Require),
+        ])? {
+            config.xr = v;
+        }
+        if let Some(v) = env_choice(&env, "COBUILD_DIALOGUE", &[
+            ("offline", DialogueBackend::Offline),
+            ("openai", DialogueBackend::Openai),
+        ])? {
+            config.dialogue.backend = v;
+        }
+        if let Some(v) = env("COBUILD_LLM_BASE_URL") {
+            config.dialogue.llm.base_url = v;
+        }
+        if let Some(v) = env("COBUILD_LLM_MODEL") {
+            config.dialogue.llm.model = v;
         }
         if let Some(v) = &args.site {
             config.site = Some(v.clone());
@@ -141,5 +178,23 @@ impl Config {
             .unwrap_or_else(|| PathBuf::from("."))
             .join("cobuild")
             .join(format!("journal-{safe}.sqlite"))
+    }
+}
+
+/// An environment variable that must be one of a few words (case-insensitive).
+fn env_choice<T: Copy>(
+    env: &impl Fn(&str) -> Option<String>,
+    name: &'static str,
+    choices: &[(&str, T)],
+) -> Result<Option<T>, ConfigError> {
+    let Some(v) = env(name) else { return Ok(None) };
+    let lower = v.to_ascii_lowercase();
+    match choices.iter().find(|(k, _)| *k == lower) {
+        Some((_, t)) => Ok(Some(*t)),
+        None => {
+            let mut words: Vec<&str> = choices.iter().map(|(k, _)| *k).filter(|k| !k.chars().all(|c| c.is_ascii_digit())).collect();
+            words.dedup();
+            Err(ConfigError::Env { name, value: v, message: format!("expected one of: {}", words.join(", ")) })
+        }
     }
 }

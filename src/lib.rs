@@ -31,7 +31,7 @@ pub enum StartError {
     Journal(#[from] cobuild_task::JournalError),
     #[error("{0}")]
     Xr(String),
-    #[error("case file {0}")]
+    #[error("eval: {0}")]
     Cases(String),
 }
 
@@ -107,8 +107,31 @@ fn run_eval(args: &RunArgs, eval: &cli::EvalArgs) -> Result<ExitCode, StartError
             .map_err(|e| StartError::Cases(e.to_string()))?;
         cases.extend(parsed);
     }
-    let cli::EvalBackend::Offline = eval.backend;
-    let report = cobuild_dialogue::eval::run_cases(&site, &cases);
+    let mut llm_settings = config.dialogue.llm.clone();
+    if let Some(u) = &eval.base_url {
+        llm_settings.base_url = u.clone();
+    }
+    if let Some(m) = &eval.model {
+        llm_settings.model = m.clone();
+    }
+    let backend = match eval.backend {
+        Some(cli::EvalBackend::Offline) => config::DialogueBackend::Offline,
+        Some(cli::EvalBackend::Openai) => config::DialogueBackend::Openai,
+        None => config.dialogue.backend,
+    };
+    let report = match backend {
+        config::DialogueBackend::Offline => cobuild_dialogue::eval::run_cases(&site, &cases),
+        config::DialogueBackend::Openai => {
+            let client = cobuild_dialogue::llm::LlmClient::new(llm_settings, None, |k| std::env::var(k).ok())
+                .map_err(|e| StartError::Cases(e.to_string()))?;
+            let prompt = cobuild_dialogue::prompt::DEFAULT_PROMPT;
+            cobuild_dialogue::eval::run_cases_with(
+                &site,
+                &cases,
+                cobuild_dialogue::eval::EvalBackend::Llm { client: &client, prompt },
+            )
+        }
+    };
     if eval.json {
         println!("{}", serde_json::to_string_pretty(&report).expect("report serialises"));
     } else {
@@ -117,11 +140,25 @@ fn run_eval(args: &RunArgs, eval: &cli::EvalArgs) -> Result<ExitCode, StartError
     Ok(if report.all_passed() { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
+/// `cobuild transcript`: the conversation saved in this site's journal.
+fn run_transcript(args: &RunArgs, t: &cli::TranscriptArgs) -> Result<ExitCode, StartError> {
+    let config = Config::load(args, |k| std::env::var(k).ok())?;
+    let site = load_site(&config)?;
+    let journal = Journal::open(config.journal_path(site.name()), &site)?;
+    let messages = journal.messages()?;
+    match t.format {
+        cli::TranscriptFormat::Markdown => print!("{}", cobuild_dialogue::transcript::to_markdown(site.name(), &messages)),
+        cli::TranscriptFormat::Jsonl => print!("{}", cobuild_dialogue::transcript::to_jsonl(&messages)),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 /// The `cobuild` binary's entry point.
 pub fn main_with(cli: Cli) -> ExitCode {
     let result = match &cli.command {
         None | Some(Command::Run) => run(&cli.run),
         Some(Command::Eval(eval)) => run_eval(&cli.run, eval),
+        Some(Command::Transcript(t)) => run_transcript(&cli.run, t),
         Some(Command::Config) => Config::load(&cli.run, |k| std::env::var(k).ok())
             .map_err(StartError::from)
             .map(|c| {

@@ -95,32 +95,19 @@ fn spawn_site(
     mut materials: ResMut<Assets<StandardMaterial>>,
 ) {
     let site = &model.site;
-    let wood = materials.add(StandardMaterial {
-        base_color: Color::srgb(0.78, 0.62, 0.42),
-        perceptual_roughness: 0.85,
-        ..default()
-    });
-    let area_wood = materials.add(StandardMaterial {
-        base_color: Color::srgb(0.86, 0.70, 0.46),
-        perceptual_roughness: 0.85,
-        ..default()
-    });
-    let gypsum = materials.add(StandardMaterial {
-        base_color: Color::srgb(0.93, 0.92, 0.89),
-        perceptual_roughness: 0.95,
-        ..default()
-    });
-    let concrete = materials.add(StandardMaterial {
-        base_color: Color::srgb(0.55, 0.56, 0.58),
-        perceptual_roughness: 1.0,
-        ..default()
-    });
-    let steel = materials.add(StandardMaterial {
-        base_color: Color::srgb(0.25, 0.32, 0.45),
-        metallic: 0.6,
-        perceptual_roughness: 0.5,
-        ..default()
-    });
+    let mut matte = |r: f32, g: f32, b: f32, roughness: f32, metallic: f32| {
+        materials.add(StandardMaterial {
+            base_color: Color::srgb(r, g, b),
+            perceptual_roughness: roughness,
+            metallic,
+            ..default()
+        })
+    };
+    let wood = matte(0.78, 0.62, 0.42, 0.85, 0.0);
+    let area_wood = matte(0.86, 0.70, 0.46, 0.85, 0.0);
+    let gypsum = matte(0.93, 0.92, 0.89, 0.95, 0.0);
+    let concrete = matte(0.55, 0.56, 0.58, 1.0, 0.0);
+    let steel = matte(0.25, 0.32, 0.45, 0.5, 0.6);
 
     let root = commands.spawn((Name::new(format!("Site {}", site.name())), Transform::default(), Visibility::default())).id();
 

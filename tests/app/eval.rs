@@ -42,3 +42,44 @@ fn eval_json_and_a_failing_case() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/cases.jsonl"));
 }
+
+#[test]
+fn transcript_prints_the_saved_conversation() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("j.sqlite");
+    let site = cobuild_task::Site::drywall_lab();
+    {
+        let mut journal = cobuild_task::Journal::open(&path, &site).unwrap();
+        let mut c = cobuild_dialogue::conversation::Conversation::new(cobuild_task::TaskState::new(site.clone()));
+        c.say("panel 504 to stud 606", &[]);
+        c.save_to(&mut journal).unwrap();
+    }
+    let out = cobuild().args(["transcript", "--format", "jsonl", "--journal"]).arg(&path).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text.lines().count(), 2);
+    assert!(text.contains("panel 504 to stud 606") && text.contains("\"verdict\":\"confirm\""), "{text}");
+    let out = cobuild().args(["transcript", "--journal"]).arg(&path).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).contains("**Robot**"));
+}
+
+#[test]
+fn eval_through_an_unreachable_model_fails_every_case_in_plain_words() {
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("cobuild.toml");
+    std::fs::write(&cfg, "[dialogue.llm]\nmax_retries = 0\ntimeout_s = 2\n").unwrap();
+    let out = cobuild()
+        .args(["eval", "--backend", "openai", "--model", "m", "--config"])
+        .arg(&cfg)
+        .arg("--base-url")
+        .arg(format!("http://127.0.0.1:{port}/v1"))
+        .arg("--cases")
+        .arg(samples())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(stdout.contains("can't reach the language model"), "{stdout}");
+    assert!(stdout.contains(&format!("m at http://127.0.0.1:{port}/v1")), "{stdout}");
+}

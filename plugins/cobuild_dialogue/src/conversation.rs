@@ -14,6 +14,7 @@ use cobuild_task::{
 
 use crate::ApprovalState;
 use crate::composer::{Composer, Selection};
+use crate::llm::{ApiMessage, LlmClient, LlmReply};
 use crate::offline::{Interpretation, Mentions, interpret};
 use crate::replies::{Replies, fill, list};
 
@@ -75,6 +76,8 @@ pub struct Conversation {
     context: Context,
     composer: Composer,
     replies: Replies,
+    /// How many messages are saved in the journal already.
+    pub(crate) saved_messages: usize,
 }
 
 impl Conversation {
@@ -86,6 +89,7 @@ impl Conversation {
             context: Context::default(),
             composer: Composer::default(),
             replies: Replies::default(),
+            saved_messages: 0,
         }
     }
 
@@ -121,6 +125,61 @@ impl Conversation {
 
     /// A worker turn, answered by the offline engine (and the guard).
     pub fn say(&mut self, said: &str, selections: &[Selection]) -> &ChatMessage {
+        self.push_worker(said, selections);
+        let (text, verdict) = match self.busy() {
+            Some(busy) => busy,
+            None => {
+                let interpretation = interpret(said, selections, self.state.site(), &self.state);
+                self.respond(interpretation)
+            }
+        };
+        self.push_robot(text, verdict)
+    }
+
+    /// A worker turn, answered by a language model. The model's proposal goes
+    /// through the guard like any other: a rejected one is answered with the
+    /// guard's reason, and approval stays off. A failure (server down, key
+    /// refused, answer cut off) is told in plain words and changes nothing else.
+    pub fn say_with_llm(
+        &mut self,
+        said: &str,
+        selections: &[Selection],
+        client: &LlmClient,
+        prompt_template: &str,
+        on_delta: &mut dyn FnMut(&str),
+    ) -> &ChatMessage {
+        self.push_worker(said, selections);
+        if let Some((text, verdict)) = self.busy() {
+            return self.push_robot(text, verdict);
+        }
+        if said.trim().is_empty() && selections.is_empty() {
+            return self.push_robot(self.replies.empty.clone(), Verdict::Clarify);
+        }
+        let system = match crate::prompt::render(prompt_template, &self.state) {
+            Ok(p) => p,
+            Err(e) => return self.push_robot(format!("My prompt template is broken: {e}. Nothing was changed."), Verdict::Clarify),
+        };
+        let mut api = vec![ApiMessage { role: "system", content: system }];
+        for m in &self.messages {
+            let role = match m.speaker {
+                Speaker::Worker => "user",
+                Speaker::Robot => "assistant",
+            };
+            api.push(ApiMessage { role, content: m.text.clone() });
+        }
+        match client.complete(&api, on_delta) {
+            Ok(reply) => {
+                let (text, verdict) = self.apply_llm(reply, selections);
+                self.push_robot(text, verdict)
+            }
+            Err(e) => self.push_robot(
+                format!("I couldn't get an answer from the language model: {e}. Nothing was changed — please say it again."),
+                Verdict::Clarify,
+            ),
+        }
+    }
+
+    fn push_worker(&mut self, said: &str, selections: &[Selection]) {
         let composed = self.composer.compose(said, selections);
         self.messages.push(ChatMessage {
             speaker: Speaker::Worker,
@@ -129,19 +188,76 @@ impl Conversation {
             selections: selections.to_vec(),
             verdict: None,
         });
-        let (text, verdict) = match &self.approval {
-            // One task at a time: while the robot works, the next one waits.
-            ApprovalState::Approved { task } | ApprovalState::Executing { task } => (
-                fill(&self.replies.busy, &[("target", task.target.as_str()), ("destination", task.destination.as_str())]),
-                Verdict::Clarify,
-            ),
-            _ => {
-                let interpretation = interpret(said, selections, self.state.site(), &self.state);
-                self.respond(interpretation)
-            }
-        };
+    }
+
+    fn push_robot(&mut self, text: String, verdict: Verdict) -> &ChatMessage {
         self.messages.push(ChatMessage { speaker: Speaker::Robot, text, at_ms: now_ms(), selections: vec![], verdict: Some(verdict) });
         self.messages.last().expect("just pushed")
+    }
+
+    /// One task at a time: while the robot works, the next one waits.
+    fn busy(&self) -> Option<(String, Verdict)> {
+        match &self.approval {
+            ApprovalState::Approved { task } | ApprovalState::Executing { task } => Some((
+                fill(&self.replies.busy, &[("target", task.target.as_str()), ("destination", task.destination.as_str())]),
+                Verdict::Clarify,
+            )),
+            _ => None,
+        }
+    }
+
+    /// The model's answer, with the guard's last word.
+    fn apply_llm(&mut self, reply: LlmReply, selections: &[Selection]) -> (String, Verdict) {
+        let text = reply.text.trim().to_owned();
+        let Some(call) = reply.call else {
+            // No structured answer: a bare OKAY!!! is a confirmation attempt (the
+            // state machine decides); anything else is a question.
+            if text == self.replies.okay {
+                return self.respond(Interpretation::Confirm);
+            }
+            self.void_proposal();
+            return (if text.is_empty() { self.replies.not_understood.clone() } else { text }, Verdict::Clarify);
+        };
+        // What was pointed at stands whatever the model read: a disagreement is a
+        // conflict for the guard to catch.
+        let mut m = Mentions::default();
+        m.targets.extend(call.target.clone().map(ElementId));
+        m.destinations.extend(call.destination.clone().map(ElementId));
+        for s in selections {
+            let list = match s.role {
+                Role::Target => &mut m.targets,
+                Role::Destination => &mut m.destinations,
+            };
+            if !list.contains(&s.element_id) {
+                list.push(s.element_id.clone());
+            }
+        }
+        match call.intent.as_str() {
+            "confirm" => self.respond(Interpretation::Confirm),
+            "deny" => self.respond(Interpretation::Deny { correction: m }),
+            "instruct" if !m.is_empty() => {
+                let (ours, verdict) = self.instruct(m, false);
+                // The model's words where they restate the task the guard accepted.
+                if let Verdict::Confirm { target, destination } = &verdict
+                    && text.contains(target.as_str())
+                    && text.contains(destination.as_str())
+                    && !text.contains(&self.replies.okay)
+                {
+                    return (text, verdict);
+                }
+                (ours, verdict)
+            }
+            _ => {
+                self.void_proposal();
+                (if text.is_empty() { self.replies.not_understood.clone() } else { text }, Verdict::Clarify)
+            }
+        }
+    }
+
+    fn void_proposal(&mut self) {
+        if let ApprovalState::Proposed { .. } | ApprovalState::Confirmed { .. } = self.approval {
+            self.approval = ApprovalState::Idle;
+        }
     }
 
     fn respond(&mut self, interpretation: Interpretation) -> (String, Verdict) {
@@ -305,7 +421,7 @@ impl Conversation {
         }
         self.approval = ApprovalState::Approved { task: task.clone() };
         let text = fill(&self.replies.approved, &[("target", task.target.as_str()), ("destination", task.destination.as_str())]);
-        self.messages.push(ChatMessage { speaker: Speaker::Robot, text, at_ms: now_ms(), selections: vec![], verdict: None });
+        self.note(text);
         Ok(task)
     }
 
@@ -322,25 +438,18 @@ impl Conversation {
         self.state.install(task)?;
         self.approval = ApprovalState::Done { task: task.clone() };
         self.context = Context::default();
-        self.messages.push(ChatMessage {
-            speaker: Speaker::Robot,
-            text: format!("Done: panel {} is installed on stud {}.", task.target, task.destination),
-            at_ms: now_ms(),
-            selections: vec![],
-            verdict: None,
-        });
+        self.note(format!("Done: panel {} is installed on stud {}.", task.target, task.destination));
         Ok(())
     }
 
     /// The robot could not finish; nothing is installed.
     pub fn failed(&mut self, task: &Task, reason: &str) {
         self.approval = ApprovalState::Failed { task: task.clone(), reason: reason.to_owned() };
-        self.messages.push(ChatMessage {
-            speaker: Speaker::Robot,
-            text: format!("I could not install panel {} on stud {}: {reason}", task.target, task.destination),
-            at_ms: now_ms(),
-            selections: vec![],
-            verdict: None,
-        });
+        self.note(format!("I could not install panel {} on stud {}: {reason}", task.target, task.destination));
+    }
+
+    /// A robot line that is no answer to a worker turn (approval, progress).
+    fn note(&mut self, text: String) {
+        self.messages.push(ChatMessage { speaker: Speaker::Robot, text, at_ms: now_ms(), selections: vec![], verdict: None });
     }
 }

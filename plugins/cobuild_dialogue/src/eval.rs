@@ -11,6 +11,15 @@ use cobuild_task::{RejectionKind, Site, Task, TaskState};
 use serde::{Deserialize, Serialize};
 
 use crate::conversation::{Conversation, Verdict};
+use crate::llm::LlmClient;
+
+/// Who answers the worker in an evaluation.
+#[derive(Clone, Copy, Debug)]
+pub enum EvalBackend<'a> {
+    Offline,
+    /// A language model, with this prompt template; the guard still has the last word.
+    Llm { client: &'a LlmClient, prompt: &'a str },
+}
 
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -221,11 +230,16 @@ fn matches(expect: &Expect, verdict: &Verdict, reply: &str, can_approve: bool) -
 
 /// Runs every case on a fresh conversation over `site`, with the offline engine.
 pub fn run_cases(site: &Site, cases: &[Case]) -> Report {
+    run_cases_with(site, cases, EvalBackend::Offline)
+}
+
+/// Runs every case with the given backend.
+pub fn run_cases_with(site: &Site, cases: &[Case], backend: EvalBackend<'_>) -> Report {
     let mut results = Vec::new();
     let mut by_kind: BTreeMap<String, KindTally> = BTreeMap::new();
     let mut latencies = Vec::new();
     for case in cases {
-        let result = run_case(site, case, &mut latencies);
+        let result = run_case(site, case, backend, &mut latencies);
         let tally = by_kind.entry(case.kind.clone()).or_default();
         tally.cases += 1;
         if result.passed {
@@ -242,7 +256,10 @@ pub fn run_cases(site: &Site, cases: &[Case]) -> Report {
         }
     };
     Report {
-        backend: "offline".into(),
+        backend: match backend {
+            EvalBackend::Offline => "offline".into(),
+            EvalBackend::Llm { client, .. } => format!("{} at {}", client.settings().model, client.settings().base_url),
+        },
         turns: latencies.len(),
         median_turn: at(0.5),
         p99_turn: at(0.99),
@@ -251,7 +268,7 @@ pub fn run_cases(site: &Site, cases: &[Case]) -> Report {
     }
 }
 
-fn run_case(site: &Site, case: &Case, latencies: &mut Vec<Duration>) -> CaseResult {
+fn run_case(site: &Site, case: &Case, backend: EvalBackend<'_>, latencies: &mut Vec<Duration>) -> CaseResult {
     let fail = |m: Mismatch| CaseResult { id: case.id.clone(), kind: case.kind.clone(), passed: false, failure: Some(m) };
     let mut state = TaskState::new(site.clone());
     for (n, (t, d)) in case.installed.iter().enumerate() {
@@ -270,7 +287,10 @@ fn run_case(site: &Site, case: &Case, latencies: &mut Vec<Duration>) -> CaseResu
         let ids: Vec<&str> = turn.select.iter().map(String::as_str).collect();
         let selections = conv.selections_for(&ids);
         let t0 = Instant::now();
-        let reply = conv.say(&turn.say, &selections).clone();
+        let reply = match backend {
+            EvalBackend::Offline => conv.say(&turn.say, &selections).clone(),
+            EvalBackend::Llm { client, prompt } => conv.say_with_llm(&turn.say, &selections, client, prompt, &mut |_| {}).clone(),
+        };
         latencies.push(t0.elapsed());
         let verdict = reply.verdict.clone().expect("robot turns carry a verdict");
         let can_approve = conv.approval().can_approve();

@@ -11,18 +11,23 @@
 //! - [`offline`]: the embedded engine that reads instructions without a network.
 //! - [`conversation`]: the messages and the approval state machine, with the guard.
 //! - [`eval`]: scripted conversations, scored as in the paper's Table 5.
-//!
-//! Not here yet: the OpenAI-compatible LLM backend and the prompt template.
+//! - [`llm`]: any OpenAI-compatible Chat Completions server, streamed, with retries.
+//! - [`prompt`]: the system prompt, rendered from `prompts/drywall.md` and the site.
+//! - [`transcript`]: the conversation saved with the journal, exported as JSON lines or Markdown.
 
 pub mod composer;
 pub mod conversation;
 pub mod eval;
+pub mod llm;
 pub mod offline;
+pub mod prompt;
 pub mod replies;
+pub mod transcript;
 pub mod words;
 
 use bevy::prelude::*;
 use cobuild_task::Task;
+use tracing::{error, info, warn};
 
 /// Where the conversation is in the approval flow.
 #[derive(Clone, Debug, PartialEq, Eq, Default)]
@@ -61,18 +66,22 @@ pub struct TaskFailed {
     pub reason: String,
 }
 
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+/// Which backend answers the worker.
+#[derive(Clone, Debug, Default)]
 pub enum Backend {
     /// The embedded engine: no network, no model files.
     #[default]
     Offline,
-    /// An OpenAI-compatible Chat Completions server.
-    OpenAi { base_url: String, model: String, api_key_env: String },
+    /// An OpenAI-compatible Chat Completions server; the key from its settings'
+    /// environment variable.
+    OpenAi(llm::LlmSettings),
 }
 
 #[derive(Clone, Debug, Default, Resource)]
 pub struct DialogueSettings {
     pub backend: Backend,
+    /// The system prompt template; `None`: `prompts/drywall.md`.
+    pub prompt: Option<String>,
 }
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
@@ -81,6 +90,99 @@ pub enum DialogueSet {
     Respond,
 }
 
+/// The worker sends a message (Send in the chat panel): the words, as edited,
+/// and what was pointed at.
+#[derive(Message, Clone, Debug, PartialEq, Eq)]
+pub struct SendMessage {
+    pub text: String,
+    pub selections: Vec<composer::Selection>,
+}
+
+/// The worker pressed Approve.
+#[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ApproveRequested;
+
+/// The robot started executing an approved task.
+#[derive(Message, Clone, Debug, PartialEq, Eq)]
+pub struct TaskStarted(pub Task);
+
+/// A piece of the robot's reply as it streams (LLM backend).
+#[derive(Message, Clone, Debug, PartialEq, Eq)]
+pub struct ReplyDelta(pub String);
+
+/// The robot's whole reply to one message.
+#[derive(Message, Clone, Debug, PartialEq)]
+pub struct RobotReplied(pub conversation::ChatMessage);
+
+enum WorkerEvent {
+    Delta(String),
+    Done(Box<conversation::Conversation>),
+}
+
+/// The conversation as a Bevy resource. What the chat panel shows is the
+/// snapshot (`messages`, `approval`, `streaming`); the conversation itself may be
+/// on the LLM worker thread while a reply is being made.
+#[derive(Resource)]
+pub struct Dialogue {
+    conversation: Option<Box<conversation::Conversation>>,
+    worker: Option<std::sync::Mutex<std::sync::mpsc::Receiver<WorkerEvent>>>,
+    queue: std::collections::VecDeque<SendMessage>,
+    /// The messages so far.
+    pub messages: Vec<conversation::ChatMessage>,
+    pub approval: ApprovalState,
+    /// The reply as it streams in, while the model is answering.
+    pub streaming: Option<String>,
+}
+
+impl Dialogue {
+    pub fn new(conversation: conversation::Conversation) -> Self {
+        let messages = conversation.messages().to_vec();
+        let approval = conversation.approval().clone();
+        Dialogue {
+            conversation: Some(Box::new(conversation)),
+            worker: None,
+            queue: Default::default(),
+            messages,
+            approval,
+            streaming: None,
+        }
+    }
+
+    /// True while the backend is making a reply ("thinking…").
+    pub fn thinking(&self) -> bool {
+        self.conversation.is_none()
+    }
+
+    /// Approve is enabled.
+    pub fn can_approve(&self) -> bool {
+        !self.thinking() && self.approval.can_approve()
+    }
+
+    /// The conversation, when it is not on the worker thread.
+    pub fn conversation(&self) -> Option<&conversation::Conversation> {
+        self.conversation.as_deref()
+    }
+
+    fn snapshot(&mut self) {
+        if let Some(c) = &self.conversation {
+            self.messages = c.messages().to_vec();
+            self.approval = c.approval().clone();
+        }
+    }
+}
+
+struct LlmBackend {
+    client: std::sync::Arc<llm::LlmClient>,
+    prompt: std::sync::Arc<str>,
+}
+
+#[derive(Resource)]
+struct ActiveBackend(Option<LlmBackend>);
+
+/// Answers [`SendMessage`]s through the configured backend and the guard, turns
+/// [`ApproveRequested`] into [`TaskApproved`], and follows the robot's
+/// [`TaskStarted`] / [`TaskCompleted`] / [`TaskFailed`]. Insert a [`Dialogue`]
+/// resource (built on the site's task state) for it to work on.
 #[derive(Default)]
 pub struct DialoguePlugin {
     pub settings: DialogueSettings,
@@ -88,17 +190,163 @@ pub struct DialoguePlugin {
 
 impl Plugin for DialoguePlugin {
     fn build(&self, app: &mut App) {
+        let backend = match &self.settings.backend {
+            Backend::Offline => None,
+            Backend::OpenAi(s) => match llm::LlmClient::new(s.clone(), None, |k| std::env::var(k).ok()) {
+                Ok(client) => Some(LlmBackend {
+                    client: std::sync::Arc::new(client),
+                    prompt: self.settings.prompt.clone().unwrap_or_else(|| prompt::DEFAULT_PROMPT.to_owned()).into(),
+                }),
+                Err(e) => {
+                    warn!("dialogue: the LLM backend can't start ({e}); using the offline engine");
+                    None
+                }
+            },
+        };
         app.insert_resource(self.settings.clone())
+            .insert_resource(ActiveBackend(backend))
+            .add_message::<SendMessage>()
+            .add_message::<ApproveRequested>()
+            .add_message::<ReplyDelta>()
+            .add_message::<RobotReplied>()
             .add_message::<TaskApproved>()
+            .add_message::<TaskStarted>()
             .add_message::<TaskCompleted>()
-            .add_message::<TaskFailed>();
+            .add_message::<TaskFailed>()
+            .add_systems(
+                Update,
+                (receive_from_worker, answer_messages, approve, follow_robot)
+                    .chain()
+                    .in_set(DialogueSet::Respond)
+                    .run_if(resource_exists::<Dialogue>),
+            );
     }
+}
+
+fn receive_from_worker(mut dialogue: ResMut<Dialogue>, mut deltas: MessageWriter<ReplyDelta>, mut replies: MessageWriter<RobotReplied>) {
+    let Some(rx) = dialogue.worker.take() else { return };
+    let mut keep = true;
+    loop {
+        let event = rx.lock().expect("worker channel").try_recv();
+        match event {
+            Ok(WorkerEvent::Delta(d)) => {
+                dialogue.streaming.get_or_insert_with(String::new).push_str(&d);
+                deltas.write(ReplyDelta(d));
+            }
+            Ok(WorkerEvent::Done(conv)) => {
+                dialogue.conversation = Some(conv);
+                dialogue.streaming = None;
+                dialogue.snapshot();
+                if let Some(last) = dialogue.messages.last() {
+                    replies.write(RobotReplied(last.clone()));
+                }
+                keep = false;
+                break;
+            }
+            Err(std::sync::mpsc::TryRecvError::Empty) => break,
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                error!("dialogue: the LLM worker stopped without an answer; the conversation is lost until restart");
+                keep = false;
+                break;
+            }
+        }
+    }
+    if keep {
+        dialogue.worker = Some(rx);
+    }
+}
+
+fn answer_messages(
+    mut dialogue: ResMut<Dialogue>,
+    mut sends: MessageReader<SendMessage>,
+    backend: Res<ActiveBackend>,
+    mut replies: MessageWriter<RobotReplied>,
+) {
+    for s in sends.read() {
+        dialogue.queue.push_back(s.clone());
+    }
+    while dialogue.conversation.is_some() {
+        let Some(msg) = dialogue.queue.pop_front() else { break };
+        match &backend.0 {
+            None => {
+                let conv = dialogue.conversation.as_mut().expect("checked");
+                let reply = conv.say(&msg.text, &msg.selections).clone();
+                dialogue.snapshot();
+                replies.write(RobotReplied(reply));
+            }
+            Some(llm) => {
+                let mut conv = dialogue.conversation.take().expect("checked");
+                // Show the worker's message at once, before the model answers.
+                dialogue.messages.push(conversation::ChatMessage {
+                    speaker: conversation::Speaker::Worker,
+                    text: conv.composer().compose(&msg.text, &msg.selections),
+                    at_ms: 0,
+                    selections: msg.selections.clone(),
+                    verdict: None,
+                });
+                dialogue.streaming = Some(String::new());
+                let (tx, rx) = std::sync::mpsc::channel();
+                let client = llm.client.clone();
+                let prompt = llm.prompt.clone();
+                std::thread::Builder::new()
+                    .name("cobuild-llm".into())
+                    .spawn(move || {
+                        let delta_tx = tx.clone();
+                        conv.say_with_llm(&msg.text, &msg.selections, &client, &prompt, &mut |d| {
+                            delta_tx.send(WorkerEvent::Delta(d.to_owned())).ok();
+                        });
+                        tx.send(WorkerEvent::Done(conv)).ok();
+                    })
+                    .expect("spawn the LLM worker thread");
+                dialogue.worker = Some(std::sync::Mutex::new(rx));
+            }
+        }
+    }
+}
+
+fn approve(mut dialogue: ResMut<Dialogue>, mut asks: MessageReader<ApproveRequested>, mut approved: MessageWriter<TaskApproved>) {
+    for _ in asks.read() {
+        let Some(conv) = dialogue.conversation.as_mut() else {
+            warn!("dialogue: Approve pressed while the robot is still answering; ignored");
+            continue;
+        };
+        match conv.approve() {
+            Ok(task) => {
+                info!("dialogue: approved {task}");
+                approved.write(TaskApproved(task));
+            }
+            Err(e) => warn!("dialogue: Approve refused: {e}"),
+        }
+        dialogue.snapshot();
+    }
+}
+
+fn follow_robot(
+    mut dialogue: ResMut<Dialogue>,
+    mut started: MessageReader<TaskStarted>,
+    mut completed: MessageReader<TaskCompleted>,
+    mut failed: MessageReader<TaskFailed>,
+) {
+    let Some(conv) = dialogue.conversation.as_mut() else { return };
+    for _ in started.read() {
+        conv.started();
+    }
+    for TaskCompleted(task) in completed.read() {
+        if let Err(r) = conv.completed(task) {
+            error!("dialogue: the robot reported {task} done, but the guard refuses it: {r}");
+        }
+    }
+    for f in failed.read() {
+        conv.failed(&f.task, &f.reason);
+    }
+    dialogue.snapshot();
 }
 
 pub mod prelude {
     pub use crate::composer::{Composer, Selection};
     pub use crate::conversation::{ChatMessage, Conversation, Speaker, Verdict};
     pub use crate::{
-        ApprovalState, Backend, DialoguePlugin, DialogueSet, DialogueSettings, TaskApproved, TaskCompleted, TaskFailed,
+        ApprovalState, ApproveRequested, Backend, Dialogue, DialoguePlugin, DialogueSet, DialogueSettings, ReplyDelta,
+        RobotReplied, SendMessage, TaskApproved, TaskCompleted, TaskFailed, TaskStarted,
     };
 }

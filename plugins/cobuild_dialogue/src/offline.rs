@@ -55,11 +55,15 @@ impl Mentions {
     }
 }
 
-const TARGET_NOUNS: &[&str] =
-    &["panel", "panels", "board", "boards", "sheet", "sheets", "drywall", "plasterboard", "gypsum", "sheetrock"];
+/// Nouns for panels, with what a speech recogniser often hears instead.
+const TARGET_NOUNS: &[&str] = &[
+    "panel", "panels", "board", "boards", "sheet", "sheets", "drywall", "plasterboard", "gypsum", "sheetrock",
+    "pannel", "panal",
+];
+/// Nouns for destinations, likewise ("stood" for "stud").
 const DESTINATION_NOUNS: &[&str] = &[
     "stud", "studs", "position", "spot", "place", "area", "location", "destination", "portion", "section", "bay",
-    "slot",
+    "slot", "stood", "stod",
 ];
 /// Words that may stand between a noun and its number: "panel number 501".
 const ID_FILLER: &[&str] = &["number", "no", "id", "nr", "num", "is"];

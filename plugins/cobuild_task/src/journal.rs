@@ -69,6 +69,18 @@ pub struct Event {
     pub detail: String,
 }
 
+/// One line of the conversation, as saved with the journal.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct JournalMessage {
+    pub seq: i64,
+    pub at_ms: i64,
+    /// `worker` or `robot`.
+    pub speaker: String,
+    pub text: String,
+    /// JSON with what else goes with it (selections, verdict).
+    pub meta: String,
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum JournalError {
     #[error(
@@ -186,6 +198,17 @@ impl Journal {
         conn.pragma_update(None, "journal_mode", "WAL").map_err(sql)?;
         conn.pragma_update(None, "synchronous", "FULL").map_err(sql)?;
         conn.busy_timeout(std::time::Duration::from_secs(5)).map_err(sql)?;
+        // The conversation, saved beside the events.
+        conn.execute_batch(
+            "CREATE TABLE IF NOT EXISTS messages (
+                 seq INTEGER PRIMARY KEY AUTOINCREMENT,
+                 at_ms INTEGER NOT NULL,
+                 speaker TEXT NOT NULL,
+                 text TEXT NOT NULL,
+                 meta TEXT NOT NULL DEFAULT '{}'
+             );",
+        )
+        .map_err(sql)?;
         if fresh {
             conn.execute_batch(
                 "BEGIN;
@@ -225,6 +248,30 @@ impl Journal {
             )
             .map_err(|source| JournalError::Sqlite { path: self.path.clone(), source })?;
         Ok(self.conn.last_insert_rowid())
+    }
+
+    /// Saves one line of the conversation; on disk when this returns.
+    pub fn append_message(&mut self, at_ms: i64, speaker: &str, text: &str, meta: &str) -> Result<i64, JournalError> {
+        self.conn
+            .execute(
+                "INSERT INTO messages (at_ms, speaker, text, meta) VALUES (?1, ?2, ?3, ?4)",
+                params![at_ms, speaker, text, meta],
+            )
+            .map_err(|source| JournalError::Sqlite { path: self.path.clone(), source })?;
+        Ok(self.conn.last_insert_rowid())
+    }
+
+    /// The saved conversation, oldest first.
+    pub fn messages(&self) -> Result<Vec<JournalMessage>, JournalError> {
+        let sql = |source| JournalError::Sqlite { path: self.path.clone(), source };
+        let mut stmt =
+            self.conn.prepare("SELECT seq, at_ms, speaker, text, meta FROM messages ORDER BY seq").map_err(sql)?;
+        let rows = stmt
+            .query_map([], |r| {
+                Ok(JournalMessage { seq: r.get(0)?, at_ms: r.get(1)?, speaker: r.get(2)?, text: r.get(3)?, meta: r.get(4)? })
+            })
+            .map_err(sql)?;
+        rows.collect::<Result<Vec<_>, _>>().map_err(sql)
     }
 
     /// All events, oldest first.

@@ -30,7 +30,7 @@ mod refs;
 mod site;
 mod state;
 
-pub use journal::{Event, EventKind, Journal, JournalError, Recovery};
+pub use journal::{Event, EventKind, Journal, JournalError, JournalMessage, Recovery};
 pub use refs::{Ordinal, Side, SizeRef};
 pub use site::{
     DRYWALL_LAB_TOML, Destination, DestinationSpec, ElementId, Pose, Role, Site, SiteError, SiteSpec, Target,

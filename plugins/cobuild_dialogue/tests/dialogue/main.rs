@@ -5,4 +5,8 @@
 mod cases;
 mod composer;
 mod conversation;
+mod llm;
+mod mock;
+mod plugin;
+mod transcript;
 mod words;

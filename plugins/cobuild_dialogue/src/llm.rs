@@ -1,0 +1,518 @@
+//! The LLM backend: any OpenAI-compatible Chat Completions server (OpenAI,
+//! Ollama, llama.cpp's server, vLLM, LM Studio) over HTTP, blocking, meant to run
+//! on a worker thread.
+//!
+//! - Streaming (server-sent events), each text delta handed to a callback as it
+//!   comes, so the chat can show the reply token by token.
+//! - A structured proposal per turn through a `propose_task` tool call; servers
+//!   that refuse tools get the same request again without them, and the model is
+//!   asked to end its answer with a `PROPOSAL {…}` line instead.
+//! - Time-outs; retries with exponential backoff on 429/5xx and dropped
+//!   connections, honouring `Retry-After`, never on 400/401/403/404 or an
+//!   exhausted quota.
+//! - Error bodies as an object (`{"error": {"message": …}}`), a string
+//!   (`{"error": "…"}`) or plain text, turned into one plain sentence.
+//!
+//! The API key comes from the environment (`OPENAI_API_KEY` or the configured
+//! variable) or the configuration, is held in a [`Secret`] that never prints, and
+//! is sent only in the `Authorization` header.
+
+use std::io::{BufRead, BufReader};
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+
+/// A value that must never be logged or written: prints as `[redacted]`.
+#[derive(Clone, PartialEq, Eq)]
+pub struct Secret(String);
+
+impl Secret {
+    pub fn new(s: impl Into<String>) -> Self {
+        Secret(s.into())
+    }
+
+    /// The value itself, for the one place that sends it.
+    pub fn expose(&self) -> &str {
+        &self.0
+    }
+}
+
+impl std::fmt::Debug for Secret {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("[redacted]")
+    }
+}
+
+impl std::fmt::Display for Secret {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("[redacted]")
+    }
+}
+
+/// How to reach the model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LlmSettings {
+    /// e.g. `https://api.openai.com/v1`, `http://localhost:11434/v1` (Ollama).
+    pub base_url: String,
+    pub model: String,
+    pub temperature: f32,
+    /// The environment variable that holds the API key.
+    pub api_key_env: String,
+    /// Whole-request time limit, seconds.
+    pub timeout_s: f32,
+    pub connect_timeout_s: f32,
+    /// Retries after the first try, for errors worth retrying.
+    pub max_retries: u32,
+    /// First backoff, seconds; doubles each retry.
+    pub backoff_s: f32,
+    /// Longest wait a `Retry-After` may ask for, seconds.
+    pub max_retry_after_s: f32,
+    pub stream: bool,
+    /// Ask for a `propose_task` tool call (falls back by itself if refused).
+    pub tools: bool,
+}
+
+impl Default for LlmSettings {
+    fn default() -> Self {
+        LlmSettings {
+            base_url: "https://api.openai.com/v1".into(),
+            model: "gpt-4o".into(),
+            temperature: 0.0,
+            api_key_env: "OPENAI_API_KEY".into(),
+            timeout_s: 60.0,
+            connect_timeout_s: 10.0,
+            max_retries: 3,
+            backoff_s: 0.5,
+            max_retry_after_s: 30.0,
+            stream: true,
+            tools: true,
+        }
+    }
+}
+
+/// What a model's `propose_task` call says it understood.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ProposeCall {
+    /// `instruct`, `confirm`, `deny`, `clarify` or `other`.
+    #[serde(default)]
+    pub intent: String,
+    #[serde(default, deserialize_with = "id_or_null")]
+    pub target: Option<String>,
+    #[serde(default, deserialize_with = "id_or_null")]
+    pub destination: Option<String>,
+}
+
+/// IDs as strings or numbers; empty or null is none.
+fn id_or_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<String>, D::Error> {
+    let v = Value::deserialize(d)?;
+    Ok(match v {
+        Value::String(s) if !s.trim().is_empty() && s != "null" => Some(s.trim().to_owned()),
+        Value::Number(n) => Some(n.to_string()),
+        _ => None,
+    })
+}
+
+/// A model's answer for one turn.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LlmReply {
+    pub text: String,
+    pub call: Option<ProposeCall>,
+}
+
+/// What went wrong, in words a worker can act on.
+#[derive(Debug, thiserror::Error)]
+pub enum LlmError {
+    #[error("no API key: set {var} (or `api_key` in the configuration)")]
+    NoKey { var: String },
+    #[error("can't reach the language model at {url}: {detail}")]
+    Connect { url: String, detail: String },
+    #[error("the language model at {url} did not answer within {seconds} s")]
+    Timeout { url: String, seconds: f32 },
+    #[error("the language model server rejected the API key ({status}): {message}")]
+    Auth { status: u16, message: String },
+    #[error("the language model account is out of quota: {message}")]
+    Quota { message: String },
+    #[error("the language model server is busy ({status}) and still was after {tries} tries: {message}")]
+    Busy { status: u16, tries: u32, message: String },
+    #[error("the language model server refused the request ({status}): {message}")]
+    Rejected { status: u16, message: String },
+    #[error("the language model's answer broke off before it was complete: {detail}")]
+    Interrupted { detail: String },
+    #[error("the language model's answer could not be read: {detail}")]
+    Malformed { detail: String },
+}
+
+impl LlmError {
+    fn retryable(&self) -> bool {
+        matches!(self, LlmError::Connect { .. } | LlmError::Timeout { .. } | LlmError::Busy { .. } | LlmError::Interrupted { .. })
+    }
+}
+
+/// One message of the chat, as the API takes it.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct ApiMessage {
+    pub role: &'static str,
+    pub content: String,
+}
+
+/// The blocking client.
+pub struct LlmClient {
+    http: reqwest::blocking::Client,
+    settings: LlmSettings,
+    key: Option<Secret>,
+}
+
+impl std::fmt::Debug for LlmClient {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LlmClient").field("settings", &self.settings).field("key", &self.key).finish()
+    }
+}
+
+const PROPOSE_TOOL: &str = "propose_task";
+
+fn tool_schema() -> Value {
+    json!([{
+        "type": "function",
+        "function": {
+            "name": PROPOSE_TOOL,
+            "description": "Say which task you understood from the worker's message, or that the worker confirmed or denied your restatement.",
+            "parameters": {
+                "type": "object",
+                "properties": {
+                    "intent": {"type": "string", "enum": ["instruct", "confirm", "deny", "clarify", "other"]},
+                    "target": {"type": ["string", "null"], "description": "the panel ID"},
+                    "destination": {"type": ["string", "null"], "description": "the stud ID"}
+                },
+                "required": ["intent", "target", "destination"]
+            }
+        }
+    }])
+}
+
+const FALLBACK_INSTRUCTION: &str = "\n\n# Answer format\n\nEnd every answer with one line `PROPOSAL {\"intent\": \"instruct|confirm|deny|clarify|other\", \"target\": \"<panel ID or null>\", \"destination\": \"<stud ID or null>\"}`.";
+
+impl LlmClient {
+    /// A client; the key from `api_key` if given, else from the settings'
+    /// environment variable (looked up through `env`). A missing key is allowed
+    /// for local servers that need none.
+    pub fn new(settings: LlmSettings, api_key: Option<Secret>, env: impl Fn(&str) -> Option<String>) -> Result<Self, LlmError> {
+        // rustls needs a crypto provider; ring is ours (aws-lc, rustls' default,
+        // is a long C build). ring lacks the post-quantum key exchanges, hence the
+        // deprecation; classic TLS 1.2/1.3 is what the servers we talk to offer.
+        // Installing twice is fine.
+        #[allow(deprecated)]
+        let _ = rustls::crypto::ring::default_provider().install_default();
+        let key = api_key.or_else(|| env(&settings.api_key_env).filter(|k| !k.trim().is_empty()).map(Secret::new));
+        let http = reqwest::blocking::Client::builder()
+            .timeout(Duration::from_secs_f32(settings.timeout_s.max(0.1)))
+            .connect_timeout(Duration::from_secs_f32(settings.connect_timeout_s.max(0.1)))
+            .user_agent(concat!("cobuild/", env!("CARGO_PKG_VERSION")))
+            .build()
+            .map_err(|e| LlmError::Connect { url: settings.base_url.clone(), detail: e.to_string() })?;
+        Ok(LlmClient { http, settings, key })
+    }
+
+    pub fn settings(&self) -> &LlmSettings {
+        &self.settings
+    }
+
+    pub fn has_key(&self) -> bool {
+        self.key.is_some()
+    }
+
+    fn url(&self) -> String {
+        format!("{}/chat/completions", self.settings.base_url.trim_end_matches('/'))
+    }
+
+    /// One turn: the system prompt, the conversation so far, the new message.
+    /// `on_delta` sees the text as it streams. Retries what is worth retrying.
+    pub fn complete(&self, messages: &[ApiMessage], on_delta: &mut dyn FnMut(&str)) -> Result<LlmReply, LlmError> {
+        let mut tools = self.settings.tools;
+        let mut tries = 0;
+        loop {
+            tries += 1;
+            match self.try_once(messages, tools, on_delta) {
+                Ok(reply) => return Ok(reply),
+                Err(Attempt::ToolsRefused) if tools => {
+                    tools = false;
+                    tries -= 1;
+                    continue;
+                }
+                Err(Attempt::ToolsRefused) => {
+                    return Err(LlmError::Rejected { status: 400, message: "the server refused the request".into() });
+                }
+                Err(Attempt::Failed(e, retry_after)) => {
+                    if !e.retryable() || tries > self.settings.max_retries {
+                        return Err(match e {
+                            LlmError::Busy { status, message, .. } => LlmError::Busy { status, tries, message },
+                            e => e,
+                        });
+                    }
+                    let backoff = self.settings.backoff_s * 2f32.powi(tries as i32 - 1);
+                    let wait = retry_after.map(|s| s.min(self.settings.max_retry_after_s)).unwrap_or(backoff);
+                    tracing::warn!("LLM: {e}; retrying in {wait:.1} s (try {} of {})", tries + 1, self.settings.max_retries + 1);
+                    std::thread::sleep(Duration::from_secs_f32(wait.max(0.0)));
+                }
+            }
+        }
+    }
+
+    fn try_once(&self, messages: &[ApiMessage], tools: bool, on_delta: &mut dyn FnMut(&str)) -> Result<LlmReply, Attempt> {
+        let mut msgs: Vec<ApiMessage> = messages.to_vec();
+        if !tools && let Some(first) = msgs.first_mut().filter(|m| m.role == "system") {
+            first.content.push_str(FALLBACK_INSTRUCTION);
+        }
+        let mut body = json!({
+            "model": self.settings.model,
+            "messages": msgs,
+            "temperature": self.settings.temperature,
+            "stream": self.settings.stream,
+        });
+        if tools {
+            body["tools"] = tool_schema();
+            body["tool_choice"] = json!("auto");
+        }
+        let url = self.url();
+        tracing::debug!(url = %url, model = %self.settings.model, tools, stream = self.settings.stream, key = ?self.key, "LLM request");
+        let mut req = self.http.post(&url).json(&body);
+        if let Some(k) = &self.key {
+            req = req.bearer_auth(k.expose());
+        }
+        let resp = req.send().map_err(|e| Attempt::Failed(self.transport_error(&e), None))?;
+        let status = resp.status().as_u16();
+        if status != 200 {
+            let retry_after = resp
+                .headers()
+                .get(reqwest::header::RETRY_AFTER)
+                .and_then(|v| v.to_str().ok())
+                .and_then(|v| v.trim().parse::<f32>().ok());
+            let text = resp.text().unwrap_or_default();
+            let (message, code) = error_message(&text);
+            let lower = format!("{message} {code}").to_lowercase();
+            if status == 400 && tools && (lower.contains("tool") || lower.contains("function")) {
+                return Err(Attempt::ToolsRefused);
+            }
+            let e = match status {
+                401 | 403 => LlmError::Auth { status, message },
+                429 if lower.contains("quota") || lower.contains("billing") => LlmError::Quota { message },
+                429 | 500 | 502 | 503 | 504 | 529 => LlmError::Busy { status, tries: 1, message },
+                _ => LlmError::Rejected { status, message },
+            };
+            return Err(Attempt::Failed(e, retry_after));
+        }
+        let is_sse = resp
+            .headers()
+            .get(reqwest::header::CONTENT_TYPE)
+            .and_then(|v| v.to_str().ok())
+            .is_some_and(|v| v.contains("text/event-stream"));
+        let mut reply = if is_sse {
+            read_stream(resp, on_delta).map_err(|e| Attempt::Failed(e, None))?
+        } else {
+            let text = resp.text().map_err(|e| Attempt::Failed(self.transport_error(&e), None))?;
+            let r = parse_completion(&text).map_err(|e| Attempt::Failed(e, None))?;
+            if !r.text.is_empty() {
+                on_delta(&r.text);
+            }
+            r
+        };
+        if reply.call.is_none() {
+            let (text, call) = split_fallback_proposal(&reply.text);
+            reply.text = text;
+            reply.call = call;
+        }
+        Ok(reply)
+    }
+
+    fn transport_error(&self, e: &reqwest::Error) -> LlmError {
+        if e.is_timeout() {
+            LlmError::Timeout { url: self.url(), seconds: self.settings.timeout_s }
+        } else if e.is_body() || e.is_decode() {
+            LlmError::Interrupted { detail: plain_error(e) }
+        } else {
+            LlmError::Connect { url: self.url(), detail: plain_error(e) }
+        }
+    }
+}
+
+enum Attempt {
+    ToolsRefused,
+    /// The error, and the `Retry-After` seconds if the server sent one.
+    Failed(LlmError, Option<f32>),
+}
+
+/// The innermost cause of a transport error, which says the most.
+fn plain_error(e: &reqwest::Error) -> String {
+    let mut msg = e.to_string();
+    let mut src: Option<&dyn std::error::Error> = std::error::Error::source(e);
+    while let Some(s) = src {
+        msg = s.to_string();
+        src = s.source();
+    }
+    msg
+}
+
+/// The message and code of an error body, whatever its shape.
+pub fn error_message(body: &str) -> (String, String) {
+    let trimmed = body.trim();
+    if let Ok(v) = serde_json::from_str::<Value>(trimmed) {
+        let err = v.get("error").unwrap_or(&v);
+        let code = err
+            .get("code")
+            .or_else(|| err.get("type"))
+            .map(|c| c.as_str().map(str::to_owned).unwrap_or_else(|| c.to_string()))
+            .unwrap_or_default();
+        if let Some(s) = err.as_str() {
+            return (s.to_owned(), code);
+        }
+        if let Some(m) = err.get("message").and_then(Value::as_str) {
+            return (m.to_owned(), code);
+        }
+        if let Some(m) = v.get("message").and_then(Value::as_str) {
+            return (m.to_owned(), code);
+        }
+        return (truncate(trimmed), code);
+    }
+    if trimmed.is_empty() { ("(no details)".into(), String::new()) } else { (truncate(trimmed), String::new()) }
+}
+
+fn truncate(s: &str) -> String {
+    let mut out: String = s.chars().take(300).collect();
+    if s.chars().count() > 300 {
+        out.push('…');
+    }
+    out
+}
+
+/// A non-streamed completion.
+pub fn parse_completion(body: &str) -> Result<LlmReply, LlmError> {
+    let v: Value = serde_json::from_str(body).map_err(|e| LlmError::Malformed { detail: format!("{e} in {}", truncate(body)) })?;
+    let msg = v
+        .pointer("/choices/0/message")
+        .ok_or_else(|| LlmError::Malformed { detail: format!("no choices[0].message in {}", truncate(body)) })?;
+    let text = msg.get("content").and_then(Value::as_str).unwrap_or_default().to_owned();
+    let mut call = None;
+    if let Some(calls) = msg.get("tool_calls").and_then(Value::as_array) {
+        for c in calls {
+            if c.pointer("/function/name").and_then(Value::as_str) == Some(PROPOSE_TOOL) {
+                let args = c.pointer("/function/arguments").and_then(Value::as_str).unwrap_or("{}");
+                call = Some(parse_call(args)?);
+            }
+        }
+    }
+    Ok(LlmReply { text, call })
+}
+
+fn parse_call(args: &str) -> Result<ProposeCall, LlmError> {
+    serde_json::from_str(args).map_err(|e| LlmError::Malformed { detail: format!("propose_task arguments {}: {e}", truncate(args)) })
+}
+
+/// Reads an SSE stream of chunks: text deltas to `on_delta`, tool-call argument
+/// pieces joined by index. A stream that ends without `[DONE]` (and without a
+/// finish reason) broke off.
+fn read_stream(resp: impl std::io::Read, on_delta: &mut dyn FnMut(&str)) -> Result<LlmReply, LlmError> {
+    let reader = BufReader::new(resp);
+    let mut acc = StreamAcc::default();
+    let mut data = String::new();
+    for line in reader.lines() {
+        let line = line.map_err(|e| LlmError::Interrupted { detail: e.to_string() })?;
+        let line = line.trim_end_matches('\r');
+        if let Some(d) = line.strip_prefix("data:") {
+            if !data.is_empty() {
+                data.push('\n');
+            }
+            data.push_str(d.strip_prefix(' ').unwrap_or(d));
+        } else if line.is_empty() && !data.is_empty() {
+            // A blank line ends one event.
+            if acc.event(&std::mem::take(&mut data), on_delta)? {
+                break;
+            }
+        }
+        // Other lines: comments (":"), `event:`/`id:` fields, keep-alives.
+    }
+    if !data.is_empty() {
+        acc.event(&data, on_delta)?;
+    }
+    if !acc.finished {
+        return Err(LlmError::Interrupted { detail: "the stream ended without [DONE]".into() });
+    }
+    let mut call = None;
+    for (name, args) in acc.calls {
+        if name == PROPOSE_TOOL {
+            call = Some(parse_call(if args.trim().is_empty() { "{}" } else { &args })?);
+        }
+    }
+    Ok(LlmReply { text: acc.text, call })
+}
+
+#[derive(Default)]
+struct StreamAcc {
+    text: String,
+    /// (name, arguments) by tool-call index.
+    calls: Vec<(String, String)>,
+    finished: bool,
+}
+
+impl StreamAcc {
+    /// One event's data; true at `[DONE]`.
+    fn event(&mut self, event: &str, on_delta: &mut dyn FnMut(&str)) -> Result<bool, LlmError> {
+        if event.trim() == "[DONE]" {
+            self.finished = true;
+            return Ok(true);
+        }
+        let v: Value = serde_json::from_str(event)
+            .map_err(|e| LlmError::Malformed { detail: format!("{e} in stream event {}", truncate(event)) })?;
+        if let Some(err) = v.get("error") {
+            let (message, _) = error_message(&json!({ "error": err }).to_string());
+            return Err(LlmError::Interrupted { detail: message });
+        }
+        let Some(choice) = v.pointer("/choices/0") else { return Ok(false) };
+        if let Some(t) = choice.pointer("/delta/content").and_then(Value::as_str)
+            && !t.is_empty()
+        {
+            self.text.push_str(t);
+            on_delta(t);
+        }
+        if let Some(tc) = choice.pointer("/delta/tool_calls").and_then(Value::as_array) {
+            for c in tc {
+                let i = c.get("index").and_then(Value::as_u64).unwrap_or(0) as usize;
+                if self.calls.len() <= i {
+                    self.calls.resize(i + 1, (String::new(), String::new()));
+                }
+                if let Some(n) = c.pointer("/function/name").and_then(Value::as_str) {
+                    self.calls[i].0.push_str(n);
+                }
+                if let Some(a) = c.pointer("/function/arguments").and_then(Value::as_str) {
+                    self.calls[i].1.push_str(a);
+                }
+            }
+        }
+        if choice.get("finish_reason").is_some_and(|f| !f.is_null()) {
+            self.finished = true;
+        }
+        Ok(false)
+    }
+}
+
+/// For servers without tools: a trailing `PROPOSAL {…}` line (or a fenced JSON
+/// block) is the proposal; the rest is the text to show.
+pub fn split_fallback_proposal(text: &str) -> (String, Option<ProposeCall>) {
+    if let Some(i) = text.rfind("PROPOSAL") {
+        let rest = &text[i + "PROPOSAL".len()..];
+        if let (Some(a), Some(b)) = (rest.find('{'), rest.rfind('}'))
+            && let Ok(call) = serde_json::from_str::<ProposeCall>(&rest[a..=b])
+        {
+            return (text[..i].trim_end().to_owned(), Some(call));
+        }
+    }
+    if let Some(i) = text.rfind("```json") {
+        let rest = &text[i + 7..];
+        if let Some(end) = rest.find("```")
+            && let Ok(call) = serde_json::from_str::<ProposeCall>(rest[..end].trim())
+        {
+            return (text[..i].trim_end().to_owned(), Some(call));
+        }
+    }
+    (text.to_owned(), None)
+}
