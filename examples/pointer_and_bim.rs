@@ -17,7 +17,11 @@ fn main() {
         .run();
 }
 
-fn setup(mut commands: Commands, mut meshes: ResMut<Assets<Mesh>>, mut materials: ResMut<Assets<StandardMaterial>>) {
+fn setup(
+    mut commands: Commands,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+) {
     let board = meshes.add(Cuboid::new(1.2, 2.4, 0.0127));
     let white = materials.add(Color::srgb(0.93, 0.92, 0.89));
     for (i, tag) in ["501", "502", "503"].into_iter().enumerate() {
@@ -29,14 +33,22 @@ fn setup(mut commands: Commands, mut meshes: ResMut<Assets<Mesh>>, mut materials
                 name: Some(format!("Panel {tag}")),
                 ..default()
             },
-            Pointable { role: SelectionRole::Target },
+            Pointable {
+                role: SelectionRole::Target,
+            },
             Mesh3d(board.clone()),
             MeshMaterial3d(white.clone()),
             Transform::from_xyz(i as f32 * 1.5 - 1.5, 1.2, 0.0),
         ));
     }
-    commands.spawn((DirectionalLight::default(), Transform::from_xyz(3.0, 6.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y)));
-    commands.spawn((Camera3d::default(), Transform::from_xyz(0.0, 1.5, 6.0).looking_at(Vec3::new(0.0, 1.2, 0.0), Vec3::Y)));
+    commands.spawn((
+        DirectionalLight::default(),
+        Transform::from_xyz(3.0, 6.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
+    ));
+    commands.spawn((
+        Camera3d::default(),
+        Transform::from_xyz(0.0, 1.5, 6.0).looking_at(Vec3::new(0.0, 1.2, 0.0), Vec3::Y),
+    ));
 }
 
 fn report_index(index: Res<BimIndex>, mut done: Local<bool>) {
@@ -49,6 +61,9 @@ fn report_index(index: Res<BimIndex>, mut done: Local<bool>) {
 
 fn log_selections(mut selected: MessageReader<Selected>) {
     for s in selected.read() {
-        info!("selected {} ({:?}) with {:?}", s.element_id, s.role, s.pointer);
+        info!(
+            "selected {} ({:?}) with {:?}",
+            s.element_id, s.role, s.pointer
+        );
     }
 }

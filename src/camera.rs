@@ -22,7 +22,13 @@ pub struct OrbitCamera {
 
 impl OrbitCamera {
     pub fn new(focus: Vec3, yaw: f32, pitch: f32, distance: f32) -> Self {
-        OrbitCamera { focus, yaw, pitch, distance, home: (focus, yaw, pitch, distance) }
+        OrbitCamera {
+            focus,
+            yaw,
+            pitch,
+            distance,
+            home: (focus, yaw, pitch, distance),
+        }
     }
 
     /// The camera transform for these angles.
@@ -69,7 +75,12 @@ impl Plugin for OrbitCameraPlugin {
     fn build(&self, app: &mut App) {
         app.register_type::<OrbitCamera>()
             .init_resource::<PointerOverUi>()
-            .add_systems(Update, (control_orbit, apply_orbit).chain().in_set(CameraControlSet));
+            .add_systems(
+                Update,
+                (control_orbit, apply_orbit)
+                    .chain()
+                    .in_set(CameraControlSet),
+            );
     }
 }
 
@@ -88,8 +99,12 @@ fn control_orbit(
             && !over_ui.0
         {
             let d = motion.delta;
-            let shift = keys.as_ref().is_some_and(|k| k.any_pressed([KeyCode::ShiftLeft, KeyCode::ShiftRight]));
-            if buttons.pressed(MouseButton::Middle) || (shift && buttons.pressed(MouseButton::Right)) {
+            let shift = keys
+                .as_ref()
+                .is_some_and(|k| k.any_pressed([KeyCode::ShiftLeft, KeyCode::ShiftRight]));
+            if buttons.pressed(MouseButton::Middle)
+                || (shift && buttons.pressed(MouseButton::Right))
+            {
                 cam.pan(-d.x * 0.0015, d.y * 0.0015);
             } else if buttons.pressed(MouseButton::Right) {
                 cam.orbit(-d.x * 0.005, d.y * 0.005);

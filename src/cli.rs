@@ -6,7 +6,11 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 #[derive(Debug, Parser)]
-#[command(name = "cobuild", version, about = "Direct a construction robot by pointing and talking")]
+#[command(
+    name = "cobuild",
+    version,
+    about = "Direct a construction robot by pointing and talking"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
@@ -100,4 +104,8 @@ pub struct RunArgs {
     /// is not blank, save it as PNG and exit (for docs and render tests).
     #[arg(long, value_name = "PNG", global = true)]
     pub screenshot: Option<PathBuf>,
+    /// Send this message to the robot at start, as if typed (repeatable; demos
+    /// and screenshots).
+    #[arg(long, value_name = "TEXT", global = true)]
+    pub say: Vec<String>,
 }

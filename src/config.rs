@@ -61,7 +61,10 @@ pub struct WindowConfig {
 
 impl Default for WindowConfig {
     fn default() -> Self {
-        WindowConfig { width: 1280, height: 800 }
+        WindowConfig {
+            width: 1280,
+            height: 800,
+        }
     }
 }
 
@@ -83,7 +86,11 @@ pub enum ConfigError {
     #[error("config file {path}: {message}")]
     File { path: PathBuf, message: String },
     #[error("environment variable {name}={value:?}: {message}")]
-    Env { name: &'static str, value: String, message: String },
+    Env {
+        name: &'static str,
+        value: String,
+        message: String,
+    },
 }
 
 /// Where a configuration file is looked for when `--config` is not given.
@@ -98,22 +105,32 @@ pub fn default_config_paths() -> Vec<PathBuf> {
 impl Config {
     /// Parses a configuration file's text.
     pub fn from_toml(text: &str, path: &Path) -> Result<Config, ConfigError> {
-        toml::from_str(text).map_err(|e| ConfigError::File { path: path.to_owned(), message: e.to_string() })
+        toml::from_str(text).map_err(|e| ConfigError::File {
+            path: path.to_owned(),
+            message: e.to_string(),
+        })
     }
 
     /// Defaults ← file ← environment ← flags. `env` is a lookup so tests can pass
     /// their own environment.
-    pub fn load(args: &RunArgs, env: impl Fn(&str) -> Option<String>) -> Result<Config, ConfigError> {
+    pub fn load(
+        args: &RunArgs,
+        env: impl Fn(&str) -> Option<String>,
+    ) -> Result<Config, ConfigError> {
         let mut config = match &args.config {
             Some(path) => {
-                let text = std::fs::read_to_string(path)
-                    .map_err(|e| ConfigError::File { path: path.clone(), message: e.to_string() })?;
+                let text = std::fs::read_to_string(path).map_err(|e| ConfigError::File {
+                    path: path.clone(),
+                    message: e.to_string(),
+                })?;
                 Config::from_toml(&text, path)?
             }
             None => match default_config_paths().into_iter().find(|p| p.is_file()) {
                 Some(path) => {
-                    let text = std::fs::read_to_string(&path)
-                        .map_err(|e| ConfigError::File { path: path.clone(), message: e.to_string() })?;
+                    let text = std::fs::read_to_string(&path).map_err(|e| ConfigError::File {
+                        path: path.clone(),
+                        message: e.to_string(),
+                    })?;
                     Config::from_toml(&text, &path)?
                 }
                 None => Config::default(),
@@ -128,21 +145,29 @@ impl Config {
         if let Some(v) = env("COBUILD_JOURNAL") {
             config.journal = Some(v.into());
         }
-        if let Some(v) = env_choice(&env, "COBUILD_XR", &[
-            ("off", XrMode::Off),
-            ("0", XrMode::Off),
-            ("false", XrMode::Off),
-            ("auto", XrMode::Auto),
-            ("1", XrMode::Auto),
-            ("true", XrMode::Auto),
-            ("require", XrMode::Require),
-        ])? {
+        if let Some(v) = env_choice(
+            &env,
+            "COBUILD_XR",
+            &[
+                ("off", XrMode::Off),
+                ("0", XrMode::Off),
+                ("false", XrMode::Off),
+                ("auto", XrMode::Auto),
+                ("1", XrMode::Auto),
+                ("true", XrMode::Auto),
+                ("require", XrMode::Require),
+            ],
+        )? {
             config.xr = v;
         }
-        if let Some(v) = env_choice(&env, "COBUILD_DIALOGUE", &[
-            ("offline", DialogueBackend::Offline),
-            ("openai", DialogueBackend::Openai),
-        ])? {
+        if let Some(v) = env_choice(
+            &env,
+            "COBUILD_DIALOGUE",
+            &[
+                ("offline", DialogueBackend::Offline),
+                ("openai", DialogueBackend::Openai),
+            ],
+        )? {
             config.dialogue.backend = v;
         }
         if let Some(v) = env("COBUILD_LLM_BASE_URL") {
@@ -172,8 +197,16 @@ impl Config {
         if let Some(p) = &self.journal {
             return p.clone();
         }
-        let safe: String =
-            site_name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+        let safe: String = site_name
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
         dirs::data_dir()
             .unwrap_or_else(|| PathBuf::from("."))
             .join("cobuild")
@@ -192,9 +225,17 @@ fn env_choice<T: Copy>(
     match choices.iter().find(|(k, _)| *k == lower) {
         Some((_, t)) => Ok(Some(*t)),
         None => {
-            let mut words: Vec<&str> = choices.iter().map(|(k, _)| *k).filter(|k| !k.chars().all(|c| c.is_ascii_digit())).collect();
+            let mut words: Vec<&str> = choices
+                .iter()
+                .map(|(k, _)| *k)
+                .filter(|k| !k.chars().all(|c| c.is_ascii_digit()))
+                .collect();
             words.dedup();
-            Err(ConfigError::Env { name, value: v, message: format!("expected one of: {}", words.join(", ")) })
+            Err(ConfigError::Env {
+                name,
+                value: v,
+                message: format!("expected one of: {}", words.join(", ")),
+            })
         }
     }
 }

@@ -9,8 +9,17 @@ use bevy::window::WindowResolution;
 use bevy_egui::input::EguiWantsInput;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 
+use cobuild_chat::ChatPlugin;
+use cobuild_dialogue::conversation::Conversation;
+use cobuild_dialogue::{
+    Backend, Dialogue, DialoguePlugin, DialogueSet, DialogueSettings, SendMessage, TaskApproved,
+    TaskFailed,
+};
+use cobuild_task::{EventKind, Journal};
+
 use crate::camera::{OrbitCamera, OrbitCameraPlugin, PointerOverUi};
-use crate::config::Config;
+use crate::cli::RunArgs;
+use crate::config::{Config, DialogueBackend};
 use crate::scene::{SiteModel, SiteScenePlugin, site_centre};
 
 /// What the status line shows about where the state lives.
@@ -30,9 +39,49 @@ pub struct ScreenshotRequest {
     pub taken: bool,
 }
 
+/// The journal the app writes to: approvals and the conversation.
+#[derive(Resource)]
+pub struct AppJournal(pub std::sync::Mutex<Journal>);
+
+/// `--say`: messages to send once the app runs.
+#[derive(Resource, Default)]
+pub struct ScriptedMessages(pub Vec<String>);
+
+/// The app's session glue, headless-testable: scripted messages in, approvals,
+/// failures and the conversation out to the [`AppJournal`], and — until a robot
+/// plugin is added — approved tasks closed as failed with the reason said.
+/// Needs the [`Dialogue`] and [`AppJournal`] resources.
+pub struct SessionPlugin;
+
+impl Plugin for SessionPlugin {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<ScriptedMessages>().add_systems(
+            Update,
+            (
+                send_scripted.before(DialogueSet::Respond),
+                (no_robot, persist).chain().after(DialogueSet::Respond),
+            )
+                .run_if(resource_exists::<Dialogue>)
+                .run_if(resource_exists::<AppJournal>),
+        );
+    }
+}
+
 /// Builds the desktop app (not yet run).
-pub fn desktop_app(config: &Config, model: SiteModel, session: SessionInfo, screenshot: Option<PathBuf>) -> App {
+pub fn desktop_app(
+    config: &Config,
+    model: SiteModel,
+    session: SessionInfo,
+    journal: Journal,
+    args: &RunArgs,
+) -> App {
+    let screenshot = args.screenshot.clone();
     let mut app = App::new();
+    let backend = match config.dialogue.backend {
+        DialogueBackend::Offline => Backend::Offline,
+        DialogueBackend::Openai => Backend::OpenAi(config.dialogue.llm.clone()),
+    };
+    let dialogue = Dialogue::new(Conversation::new(model.state.clone()));
     let title = format!("Cobuild — {}", model.site.name());
     app.add_plugins(DefaultPlugins.set(WindowPlugin {
         primary_window: Some(Window {
@@ -47,39 +96,123 @@ pub fn desktop_app(config: &Config, model: SiteModel, session: SessionInfo, scre
     .insert_resource(model)
     .insert_resource(session)
     .add_plugins((SiteScenePlugin, OrbitCameraPlugin))
+    .add_plugins((
+        DialoguePlugin {
+            settings: DialogueSettings {
+                backend,
+                prompt: None,
+            },
+        },
+        ChatPlugin::default(),
+    ))
+    .insert_resource(dialogue)
+    .insert_resource(AppJournal(std::sync::Mutex::new(journal)))
+    .add_plugins(SessionPlugin)
+    .insert_resource(ScriptedMessages(args.say.clone()))
     .add_systems(Startup, spawn_camera)
     .add_systems(PreUpdate, track_ui_pointer)
-    .add_systems(EguiPrimaryContextPass, status_line);
+    .add_systems(
+        EguiPrimaryContextPass,
+        status_line.before(cobuild_chat::ChatSet::Ui),
+    );
     if let Some(path) = screenshot {
         // Enough frames for the pipelines to compile and shadows to settle under
         // software rendering.
-        app.insert_resource(ScreenshotRequest { path, frames_left: 90, taken: false })
-            .add_systems(Update, take_screenshot);
+        app.insert_resource(ScreenshotRequest {
+            path,
+            frames_left: 90,
+            taken: false,
+        })
+        .add_systems(Update, take_screenshot);
     }
     app
+}
+
+fn send_scripted(mut scripted: ResMut<ScriptedMessages>, mut send: MessageWriter<SendMessage>) {
+    for text in scripted.0.drain(..) {
+        send.write(SendMessage {
+            text,
+            selections: vec![],
+        });
+    }
+}
+
+/// Until the robot plugin drives an arm, an approved task can't be executed:
+/// say so, and close it as failed, rather than pretend it is under way.
+pub const NO_ROBOT: &str =
+    "no robot is connected in this build yet (the robot arm arrives with the robot plugin)";
+
+fn no_robot(mut approved: MessageReader<TaskApproved>, mut failed: MessageWriter<TaskFailed>) {
+    for TaskApproved(task) in approved.read() {
+        failed.write(TaskFailed {
+            task: task.clone(),
+            reason: NO_ROBOT.into(),
+        });
+    }
+}
+
+/// Approvals, failures and every new line of the conversation go to the journal.
+fn persist(
+    mut dialogue: ResMut<Dialogue>,
+    journal: Res<AppJournal>,
+    mut approved: MessageReader<TaskApproved>,
+    mut failed: MessageReader<TaskFailed>,
+) {
+    let mut j = journal.0.lock().unwrap_or_else(|p| p.into_inner());
+    for TaskApproved(task) in approved.read() {
+        if let Err(e) = j.append(EventKind::Approved, task, "approved in the chat") {
+            error!("{e}");
+        }
+    }
+    for f in failed.read() {
+        if let Err(e) = j.append(EventKind::Failed, &f.task, &f.reason) {
+            error!("{e}");
+        }
+    }
+    if let Some(conv) = dialogue.conversation_mut()
+        && let Err(e) = conv.save_to(&mut j)
+    {
+        error!("{e}");
+    }
 }
 
 fn spawn_camera(mut commands: Commands, model: Res<SiteModel>) {
     let focus = site_centre(&model.site);
     let orbit = OrbitCamera::new(focus, 0.75, 0.5, 10.5);
-    commands.spawn((Name::new("Desktop camera"), Camera3d::default(), orbit.transform(), orbit));
+    commands.spawn((
+        Name::new("Desktop camera"),
+        Camera3d::default(),
+        orbit.transform(),
+        orbit,
+    ));
 }
 
 fn track_ui_pointer(wants: Option<Res<EguiWantsInput>>, mut over: ResMut<PointerOverUi>) {
     over.0 = wants.is_some_and(|w| w.wants_any_pointer_input());
 }
 
-fn status_line(mut contexts: EguiContexts, model: Res<SiteModel>, session: Res<SessionInfo>) -> Result {
+fn status_line(
+    mut contexts: EguiContexts,
+    model: Res<SiteModel>,
+    session: Res<SessionInfo>,
+    dialogue: Option<Res<Dialogue>>,
+) -> Result {
     let ctx = contexts.ctx_mut()?;
     let mut root = egui::Ui::new(
         ctx.clone(),
         "cobuild-desktop".into(),
-        egui::UiBuilder::new().layer_id(egui::LayerId::background()).max_rect(ctx.viewport_rect()),
+        egui::UiBuilder::new()
+            .layer_id(egui::LayerId::background())
+            .max_rect(ctx.viewport_rect()),
     );
     egui::Panel::bottom("status").show(&mut root, |ui| {
         ui.horizontal(|ui| {
             let site = &model.site;
-            let installed = model.state.installed_count();
+            let installed = dialogue
+                .as_ref()
+                .and_then(|d| d.conversation())
+                .map(|c| c.state().installed_count())
+                .unwrap_or(model.state.installed_count());
             ui.strong(format!("Site {}", site.name()));
             ui.separator();
             ui.label(format!(
@@ -133,7 +266,11 @@ fn take_screenshot(mut commands: Commands, mut req: ResMut<ScreenshotRequest>) {
 }
 
 fn check_and_save(image: &Image, path: &std::path::Path) -> Result<ImageStats, String> {
-    let rgb = image.clone().try_into_dynamic().map_err(|e| format!("can't convert: {e}"))?.to_rgb8();
+    let rgb = image
+        .clone()
+        .try_into_dynamic()
+        .map_err(|e| format!("can't convert: {e}"))?
+        .to_rgb8();
     let stats = ImageStats::of_rgb(rgb.as_raw());
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("can't create {}: {e}", dir.display()))?;
@@ -160,7 +297,9 @@ impl ImageStats {
     pub fn of_rgb(rgb: &[u8]) -> ImageStats {
         let mut counts = std::collections::HashMap::<u16, usize>::new();
         for px in rgb.chunks_exact(3) {
-            let q = (u16::from(px[0] >> 3) << 10) | (u16::from(px[1] >> 3) << 5) | u16::from(px[2] >> 3);
+            let q = (u16::from(px[0] >> 3) << 10)
+                | (u16::from(px[1] >> 3) << 5)
+                | u16::from(px[2] >> 3);
             *counts.entry(q).or_default() += 1;
         }
         let pixels = rgb.len() / 3;
@@ -168,7 +307,11 @@ impl ImageStats {
         ImageStats {
             pixels,
             distinct_colours: counts.len(),
-            non_background: if pixels == 0 { 0.0 } else { 1.0 - most as f32 / pixels as f32 },
+            non_background: if pixels == 0 {
+                0.0
+            } else {
+                1.0 - most as f32 / pixels as f32
+            },
         }
     }
 

@@ -44,22 +44,36 @@ pub fn load_site(config: &Config) -> Result<Site, StartError> {
 }
 
 /// Opens the journal and rebuilds the installed state from it.
-pub fn open_state(config: &Config, site: &Site) -> Result<(SiteModel, SessionInfo), StartError> {
+pub fn open_state(
+    config: &Config,
+    site: &Site,
+) -> Result<(SiteModel, SessionInfo, Journal), StartError> {
     let path = config.journal_path(site.name());
     let mut journal = Journal::open(&path, site)?;
     let recovery = journal.recover(site)?;
     let mut notes = Vec::new();
     if !recovery.interrupted.is_empty() {
         let tasks: Vec<String> = recovery.interrupted.iter().map(|t| t.to_string()).collect();
-        notes.push(format!("interrupted before completion: {} — check the robot before retrying", tasks.join(", ")));
+        notes.push(format!(
+            "interrupted before completion: {} — check the robot before retrying",
+            tasks.join(", ")
+        ));
     }
     for (seq, why) in &recovery.refused {
         notes.push(format!("journal event {seq} not replayed: {why}"));
     }
     let state: TaskState = recovery.state;
     Ok((
-        SiteModel { site: site.clone(), state },
-        SessionInfo { mode: "desktop mode".into(), journal: path, notice: (!notes.is_empty()).then(|| notes.join("; ")) },
+        SiteModel {
+            site: site.clone(),
+            state,
+        },
+        SessionInfo {
+            mode: "desktop mode".into(),
+            journal: path,
+            notice: (!notes.is_empty()).then(|| notes.join("; ")),
+        },
+        journal,
     ))
 }
 
@@ -80,7 +94,7 @@ fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
     let config = Config::load(args, |k| std::env::var(k).ok())?;
     let site = load_site(&config)?;
     let fallback = choose_mode(config.xr)?;
-    let (model, mut session) = open_state(&config, &site)?;
+    let (model, mut session, journal) = open_state(&config, &site)?;
     if let Some(line) = fallback {
         eprintln!("cobuild: {line}");
         session.notice = Some(match session.notice {
@@ -88,7 +102,7 @@ fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
             None => line,
         });
     }
-    let mut app = desktop::desktop_app(&config, model, session, args.screenshot.clone());
+    let mut app = desktop::desktop_app(&config, model, session, journal, args);
     Ok(match app.run() {
         bevy::app::AppExit::Success => ExitCode::SUCCESS,
         bevy::app::AppExit::Error(code) => ExitCode::from(code.get()),
@@ -122,22 +136,34 @@ fn run_eval(args: &RunArgs, eval: &cli::EvalArgs) -> Result<ExitCode, StartError
     let report = match backend {
         config::DialogueBackend::Offline => cobuild_dialogue::eval::run_cases(&site, &cases),
         config::DialogueBackend::Openai => {
-            let client = cobuild_dialogue::llm::LlmClient::new(llm_settings, None, |k| std::env::var(k).ok())
-                .map_err(|e| StartError::Cases(e.to_string()))?;
+            let client = cobuild_dialogue::llm::LlmClient::new(llm_settings, None, |k| {
+                std::env::var(k).ok()
+            })
+            .map_err(|e| StartError::Cases(e.to_string()))?;
             let prompt = cobuild_dialogue::prompt::DEFAULT_PROMPT;
             cobuild_dialogue::eval::run_cases_with(
                 &site,
                 &cases,
-                cobuild_dialogue::eval::EvalBackend::Llm { client: &client, prompt },
+                cobuild_dialogue::eval::EvalBackend::Llm {
+                    client: &client,
+                    prompt,
+                },
             )
         }
     };
     if eval.json {
-        println!("{}", serde_json::to_string_pretty(&report).expect("report serialises"));
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).expect("report serialises")
+        );
     } else {
         print!("{}", report.table());
     }
-    Ok(if report.all_passed() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if report.all_passed() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }
 
 /// `cobuild transcript`: the conversation saved in this site's journal.
@@ -147,8 +173,13 @@ fn run_transcript(args: &RunArgs, t: &cli::TranscriptArgs) -> Result<ExitCode, S
     let journal = Journal::open(config.journal_path(site.name()), &site)?;
     let messages = journal.messages()?;
     match t.format {
-        cli::TranscriptFormat::Markdown => print!("{}", cobuild_dialogue::transcript::to_markdown(site.name(), &messages)),
-        cli::TranscriptFormat::Jsonl => print!("{}", cobuild_dialogue::transcript::to_jsonl(&messages)),
+        cli::TranscriptFormat::Markdown => print!(
+            "{}",
+            cobuild_dialogue::transcript::to_markdown(site.name(), &messages)
+        ),
+        cli::TranscriptFormat::Jsonl => {
+            print!("{}", cobuild_dialogue::transcript::to_jsonl(&messages))
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -51,7 +51,9 @@ pub fn site_to_bevy(pose: &Pose) -> Transform {
     let r = site_frame();
     Transform {
         translation: r * Vec3::new(x as f32, y as f32, z as f32),
-        rotation: r * Quat::from_xyzw(qx as f32, qy as f32, qz as f32, qw as f32).normalize() * r.inverse(),
+        rotation: r
+            * Quat::from_xyzw(qx as f32, qy as f32, qz as f32, qw as f32).normalize()
+            * r.inverse(),
         scale: Vec3::ONE,
     }
 }
@@ -66,13 +68,18 @@ pub struct SiteScenePlugin;
 
 impl Plugin for SiteScenePlugin {
     fn build(&self, app: &mut App) {
-        app.register_type::<SiteElement>().add_systems(Startup, spawn_site);
+        app.register_type::<SiteElement>()
+            .add_systems(Startup, spawn_site);
     }
 }
 
 /// Where a panel is drawn: on the wall if installed, else where the site says.
 pub fn panel_pose(model: &SiteModel, target: &cobuild_task::Target) -> Pose {
-    match model.state.installed_at(target.id.as_str()).and_then(|d| model.site.destination(d.as_str())) {
+    match model
+        .state
+        .installed_at(target.id.as_str())
+        .and_then(|d| model.site.destination(d.as_str()))
+    {
         Some(d) => model.site.placement(target, d),
         None => target.pose,
     }
@@ -85,7 +92,10 @@ pub fn panel_transform(pose: &Pose, dimensions: [f64; 3]) -> Transform {
     let [_, h, t] = dimensions.map(|v| v as f32);
     // In the site frame the panel rises along +z and its back face is at +y.
     let offset_site = Vec3::new(0.0, -t / 2.0, h / 2.0);
-    Transform { translation: base.translation + base.rotation * (site_frame() * offset_site), ..base }
+    Transform {
+        translation: base.translation + base.rotation * (site_frame() * offset_site),
+        ..base
+    }
 }
 
 fn spawn_site(
@@ -109,11 +119,22 @@ fn spawn_site(
     let concrete = matte(0.55, 0.56, 0.58, 1.0, 0.0);
     let steel = matte(0.25, 0.32, 0.45, 0.5, 0.6);
 
-    let root = commands.spawn((Name::new(format!("Site {}", site.name())), Transform::default(), Visibility::default())).id();
+    let root = commands
+        .spawn((
+            Name::new(format!("Site {}", site.name())),
+            Transform::default(),
+            Visibility::default(),
+        ))
+        .id();
 
     // Floor slab under everything.
     let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
-    for p in site.destinations().iter().map(|d| d.pose).chain(site.targets().iter().map(|t| t.pose)) {
+    for p in site
+        .destinations()
+        .iter()
+        .map(|d| d.pose)
+        .chain(site.targets().iter().map(|t| t.pose))
+    {
         let v = site_to_bevy(&p).translation;
         lo = lo.min(v);
         hi = hi.max(v);
@@ -138,10 +159,20 @@ fn spawn_site(
         let offset = site_frame() * Vec3::new(0.0, STUD_DEPTH / 2.0, PLATE + stud_h / 2.0);
         commands.spawn((
             Name::new(d.name.clone()),
-            SiteElement { id: d.id.to_string(), role: ElementRole::Destination },
+            SiteElement {
+                id: d.id.to_string(),
+                role: ElementRole::Destination,
+            },
             Mesh3d(stud_mesh.clone()),
-            MeshMaterial3d(if d.takes_panels() { area_wood.clone() } else { wood.clone() }),
-            Transform { translation: base.translation + base.rotation * offset, ..base },
+            MeshMaterial3d(if d.takes_panels() {
+                area_wood.clone()
+            } else {
+                wood.clone()
+            }),
+            Transform {
+                translation: base.translation + base.rotation * offset,
+                ..base
+            },
             ChildOf(root),
         ));
     }
@@ -154,13 +185,20 @@ fn spawn_site(
         let dir = (b - a).normalize_or(Vec3::X);
         let rot = Quat::from_rotation_arc(Vec3::X, dir);
         let plate_mesh = meshes.add(Cuboid::new(len, PLATE, STUD_DEPTH));
-        for (name, y) in [("Bottom plate", PLATE / 2.0), ("Top plate", WALL_HEIGHT - PLATE / 2.0)] {
+        for (name, y) in [
+            ("Bottom plate", PLATE / 2.0),
+            ("Top plate", WALL_HEIGHT - PLATE / 2.0),
+        ] {
             commands.spawn((
                 Name::new(name),
-                SiteElement { id: name.to_lowercase().replace(' ', "-"), role: ElementRole::Structure },
+                SiteElement {
+                    id: name.to_lowercase().replace(' ', "-"),
+                    role: ElementRole::Structure,
+                },
                 Mesh3d(plate_mesh.clone()),
                 MeshMaterial3d(wood.clone()),
-                Transform::from_translation(mid + Vec3::new(0.0, y, -STUD_DEPTH / 2.0)).with_rotation(rot),
+                Transform::from_translation(mid + Vec3::new(0.0, y, -STUD_DEPTH / 2.0))
+                    .with_rotation(rot),
                 ChildOf(root),
             ));
         }
@@ -172,7 +210,10 @@ fn spawn_site(
         let pose = panel_pose(&model, t);
         commands.spawn((
             Name::new(t.name.clone()),
-            SiteElement { id: t.id.to_string(), role: ElementRole::Target },
+            SiteElement {
+                id: t.id.to_string(),
+                role: ElementRole::Target,
+            },
             Mesh3d(meshes.add(Cuboid::new(w, h, th))),
             MeshMaterial3d(gypsum.clone()),
             panel_transform(&pose, t.dimensions),
@@ -183,7 +224,11 @@ fn spawn_site(
             Name::new(format!("Rack under {}", t.id)),
             Mesh3d(meshes.add(Cuboid::new(w + 0.1, rack.translation.y.max(0.02), 0.3))),
             MeshMaterial3d(steel.clone()),
-            Transform::from_xyz(rack.translation.x, rack.translation.y.max(0.02) / 2.0, rack.translation.z + th / 2.0),
+            Transform::from_xyz(
+                rack.translation.x,
+                rack.translation.y.max(0.02) / 2.0,
+                rack.translation.z + th / 2.0,
+            ),
             ChildOf(root),
         ));
     }
@@ -191,10 +236,18 @@ fn spawn_site(
     // Light: a sun from over the worker's shoulder, and soft ambient fill.
     commands.spawn((
         Name::new("Sun"),
-        DirectionalLight { illuminance: 9_000.0, shadow_maps_enabled: true, ..default() },
+        DirectionalLight {
+            illuminance: 9_000.0,
+            shadow_maps_enabled: true,
+            ..default()
+        },
         Transform::from_xyz(4.0, 8.0, 6.0).looking_at(centre, Vec3::Y),
     ));
-    commands.insert_resource(GlobalAmbientLight { color: Color::WHITE, brightness: 400.0, ..default() });
+    commands.insert_resource(GlobalAmbientLight {
+        color: Color::WHITE,
+        brightness: 400.0,
+        ..default()
+    });
 }
 
 /// The centre of the site's elements in Bevy coordinates, for the camera.

@@ -59,7 +59,11 @@ impl Headless {
         setup(&mut app);
         app.finish();
         app.cleanup();
-        HeadlessApp { app, frame, frames: 0 }
+        HeadlessApp {
+            app,
+            frame,
+            frames: 0,
+        }
     }
 }
 

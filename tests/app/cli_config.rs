@@ -6,7 +6,10 @@ use cobuild::cli::{Cli, Command, RunArgs, XrMode};
 use cobuild::config::{Config, ConfigError};
 
 fn env(pairs: &[(&str, &str)]) -> impl Fn(&str) -> Option<String> {
-    let map: HashMap<String, String> = pairs.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+    let map: HashMap<String, String> = pairs
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
     move |k| map.get(k).cloned()
 }
 
@@ -34,18 +37,34 @@ fn flags_override_environment_override_file_override_defaults() {
     let file = dir.path().join("cobuild.toml");
     std::fs::write(&file, "site = \"from-file.toml\"\njournal = \"file.sqlite\"\nxr = \"auto\"\n[window]\nwidth = 1600\n").unwrap();
 
-    let args = RunArgs { config: Some(file.clone()), ..Default::default() };
+    let args = RunArgs {
+        config: Some(file.clone()),
+        ..Default::default()
+    };
     let c = Config::load(&args, env(&[])).unwrap();
     assert_eq!(c.site, Some(PathBuf::from("from-file.toml")));
     assert_eq!(c.xr, XrMode::Auto);
-    assert_eq!((c.window.width, c.window.height), (1600, 800), "unset keys keep their defaults");
+    assert_eq!(
+        (c.window.width, c.window.height),
+        (1600, 800),
+        "unset keys keep their defaults"
+    );
 
-    let c = Config::load(&args, env(&[("COBUILD_SITE", "from-env.toml"), ("COBUILD_XR", "off")])).unwrap();
+    let c = Config::load(
+        &args,
+        env(&[("COBUILD_SITE", "from-env.toml"), ("COBUILD_XR", "off")]),
+    )
+    .unwrap();
     assert_eq!(c.site, Some(PathBuf::from("from-env.toml")));
     assert_eq!(c.xr, XrMode::Off);
     assert_eq!(c.journal, Some(PathBuf::from("file.sqlite")));
 
-    let args = RunArgs { config: Some(file), site: Some("from-flag.toml".into()), xr: Some(XrMode::Require), ..Default::default() };
+    let args = RunArgs {
+        config: Some(file),
+        site: Some("from-flag.toml".into()),
+        xr: Some(XrMode::Require),
+        ..Default::default()
+    };
     let c = Config::load(&args, env(&[("COBUILD_SITE", "from-env.toml")])).unwrap();
     assert_eq!(c.site, Some(PathBuf::from("from-flag.toml")));
     assert_eq!(c.xr, XrMode::Require);
@@ -56,14 +75,25 @@ fn bad_configuration_names_the_file_or_variable() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("bad.toml");
     std::fs::write(&file, "sight = \"typo.toml\"\n").unwrap();
-    let args = RunArgs { config: Some(file.clone()), ..Default::default() };
+    let args = RunArgs {
+        config: Some(file.clone()),
+        ..Default::default()
+    };
     let err = Config::load(&args, env(&[])).unwrap_err();
     assert!(matches!(err, ConfigError::File { .. }));
     let msg = err.to_string();
     assert!(msg.contains("bad.toml") && msg.contains("sight"), "{msg}");
 
-    let missing = RunArgs { config: Some(dir.path().join("absent.toml")), ..Default::default() };
-    assert!(Config::load(&missing, env(&[])).unwrap_err().to_string().contains("absent.toml"));
+    let missing = RunArgs {
+        config: Some(dir.path().join("absent.toml")),
+        ..Default::default()
+    };
+    assert!(
+        Config::load(&missing, env(&[]))
+            .unwrap_err()
+            .to_string()
+            .contains("absent.toml")
+    );
 
     let err = Config::load(&RunArgs::default(), env(&[("COBUILD_XR", "maybe")])).unwrap_err();
     assert!(err.to_string().contains("COBUILD_XR"), "{err}");
@@ -73,9 +103,23 @@ fn bad_configuration_names_the_file_or_variable() {
 fn the_journal_defaults_to_one_file_per_site_under_the_data_dir() {
     let c = Config::default();
     let p = c.journal_path("drywall-lab");
-    assert!(p.ends_with("cobuild/journal-drywall-lab.sqlite"), "{}", p.display());
-    assert!(c.journal_path("../../etc/x").file_name().unwrap().to_str().unwrap().starts_with("journal-______etc_x"));
-    let c = Config { journal: Some("mine.sqlite".into()), ..Default::default() };
+    assert!(
+        p.ends_with("cobuild/journal-drywall-lab.sqlite"),
+        "{}",
+        p.display()
+    );
+    assert!(
+        c.journal_path("../../etc/x")
+            .file_name()
+            .unwrap()
+            .to_str()
+            .unwrap()
+            .starts_with("journal-______etc_x")
+    );
+    let c = Config {
+        journal: Some("mine.sqlite".into()),
+        ..Default::default()
+    };
     assert_eq!(c.journal_path("drywall-lab"), PathBuf::from("mine.sqlite"));
 }
 
@@ -89,7 +133,11 @@ fn the_config_subcommand_prints_the_merged_configuration() {
         .current_dir(std::env::temp_dir())
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let printed: Config = toml::from_str(&String::from_utf8(out.stdout).unwrap()).unwrap();
     assert_eq!(printed.site, Some(PathBuf::from("x.toml")));
     assert_eq!(printed.journal, Some(PathBuf::from("/tmp/j.sqlite")));

@@ -3,7 +3,8 @@ use std::process::Command;
 
 fn cobuild() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_cobuild"));
-    c.env_remove("COBUILD_SITE").current_dir(std::env::temp_dir());
+    c.env_remove("COBUILD_SITE")
+        .current_dir(std::env::temp_dir());
     c
 }
 
@@ -13,11 +14,30 @@ fn samples() -> PathBuf {
 
 #[test]
 fn eval_prints_the_table_and_passes_the_samples() {
-    let own = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("plugins/cobuild_dialogue/cases/drywall.jsonl");
-    let out = cobuild().args(["eval", "--cases"]).arg(samples()).arg("--cases").arg(own).output().unwrap();
+    let own = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("plugins/cobuild_dialogue/cases/drywall.jsonl");
+    let out = cobuild()
+        .args(["eval", "--cases"])
+        .arg(samples())
+        .arg("--cases")
+        .arg(own)
+        .output()
+        .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
-    for row in ["mismatched_pairing", "not_present", "already_installed", "partial_information", "wrong instructions, total", "correct instructions", "turn latency median"] {
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for row in [
+        "mismatched_pairing",
+        "not_present",
+        "already_installed",
+        "partial_information",
+        "wrong instructions, total",
+        "correct instructions",
+        "turn latency median",
+    ] {
         assert!(stdout.contains(row), "no {row:?} in\n{stdout}");
     }
     assert!(!stdout.contains("FAILED"), "{stdout}");
@@ -32,13 +52,23 @@ fn eval_json_and_a_failing_case() {
         r#"{"id": "expects-wrongly", "kind": "correct", "turns": [{"say": "panel 501 to stud 603", "select": [], "expect": {"verdict": "okay"}}]}"#,
     )
     .unwrap();
-    let out = cobuild().args(["eval", "--json", "--cases"]).arg(&bad).output().unwrap();
+    let out = cobuild()
+        .args(["eval", "--json", "--cases"])
+        .arg(&bad)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1), "a failing case fails the run");
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["results"][0]["passed"], false);
-    assert_eq!(report["results"][0]["failure"]["got"], "reject (mismatched_pairing)");
+    assert_eq!(
+        report["results"][0]["failure"]["got"],
+        "reject (mismatched_pairing)"
+    );
 
-    let out = cobuild().args(["eval", "--cases", "/nonexistent/cases.jsonl"]).output().unwrap();
+    let out = cobuild()
+        .args(["eval", "--cases", "/nonexistent/cases.jsonl"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/cases.jsonl"));
 }
@@ -50,22 +80,43 @@ fn transcript_prints_the_saved_conversation() {
     let site = cobuild_task::Site::drywall_lab();
     {
         let mut journal = cobuild_task::Journal::open(&path, &site).unwrap();
-        let mut c = cobuild_dialogue::conversation::Conversation::new(cobuild_task::TaskState::new(site.clone()));
+        let mut c = cobuild_dialogue::conversation::Conversation::new(
+            cobuild_task::TaskState::new(site.clone()),
+        );
         c.say("panel 504 to stud 606", &[]);
         c.save_to(&mut journal).unwrap();
     }
-    let out = cobuild().args(["transcript", "--format", "jsonl", "--journal"]).arg(&path).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = cobuild()
+        .args(["transcript", "--format", "jsonl", "--journal"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8(out.stdout).unwrap();
     assert_eq!(text.lines().count(), 2);
-    assert!(text.contains("panel 504 to stud 606") && text.contains("\"verdict\":\"confirm\""), "{text}");
-    let out = cobuild().args(["transcript", "--journal"]).arg(&path).output().unwrap();
+    assert!(
+        text.contains("panel 504 to stud 606") && text.contains("\"verdict\":\"confirm\""),
+        "{text}"
+    );
+    let out = cobuild()
+        .args(["transcript", "--journal"])
+        .arg(&path)
+        .output()
+        .unwrap();
     assert!(String::from_utf8_lossy(&out.stdout).contains("**Robot**"));
 }
 
 #[test]
 fn eval_through_an_unreachable_model_fails_every_case_in_plain_words() {
-    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
     let dir = tempfile::tempdir().unwrap();
     let cfg = dir.path().join("cobuild.toml");
     std::fs::write(&cfg, "[dialogue.llm]\nmax_retries = 0\ntimeout_s = 2\n").unwrap();
@@ -80,6 +131,12 @@ fn eval_through_an_unreachable_model_fails_every_case_in_plain_words() {
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{stdout}");
-    assert!(stdout.contains("can't reach the language model"), "{stdout}");
-    assert!(stdout.contains(&format!("m at http://127.0.0.1:{port}/v1")), "{stdout}");
+    assert!(
+        stdout.contains("can't reach the language model"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains(&format!("m at http://127.0.0.1:{port}/v1")),
+        "{stdout}"
+    );
 }

@@ -6,4 +6,5 @@ mod cli_config;
 mod eval;
 mod render;
 mod scene;
+mod session;
 mod startup;

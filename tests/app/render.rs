@@ -32,7 +32,9 @@ fn render_prerequisites() -> Result<&'static str, String> {
         .iter()
         .copied()
         .find(|p| Path::new(p).is_file())
-        .ok_or_else(|| "Mesa's lavapipe Vulkan driver is not installed (Debian: mesa-vulkan-drivers)".into())
+        .ok_or_else(|| {
+            "Mesa's lavapipe Vulkan driver is not installed (Debian: mesa-vulkan-drivers)".into()
+        })
 }
 
 #[test]
@@ -55,6 +57,7 @@ fn desktop_mode_renders_the_drywall_lab_under_xvfb() {
         .arg(&png)
         .arg("--journal")
         .arg(dir.path().join("journal.sqlite"))
+        .args(["--say", "install panel 501 on stud 602"])
         .env("WGPU_BACKEND", "vulkan")
         .env("VK_ICD_FILENAMES", icd)
         .env("RUST_LOG", "warn")
@@ -79,11 +82,36 @@ fn desktop_mode_renders_the_drywall_lab_under_xvfb() {
     let out = child.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "cobuild exited with {}\nstdout:\n{stdout}\nstderr:\n{stderr}", out.status);
-    assert!(stdout.contains("distinct colours"), "no screenshot report:\n{stdout}\n{stderr}");
+    assert!(
+        out.status.success(),
+        "cobuild exited with {}\nstdout:\n{stdout}\nstderr:\n{stderr}",
+        out.status
+    );
+    assert!(
+        stdout.contains("distinct colours"),
+        "no screenshot report:\n{stdout}\n{stderr}"
+    );
     let bytes = std::fs::read(&png).expect("the screenshot was saved");
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
-    eprintln!("screenshot: {} ({} bytes, {:?}) — {}", png.display(), bytes.len(), start.elapsed(), stdout.trim());
+    eprintln!(
+        "screenshot: {} ({} bytes, {:?}) — {}",
+        png.display(),
+        bytes.len(),
+        start.elapsed(),
+        stdout.trim()
+    );
+
+    // The conversation it had is in the journal.
+    let site = cobuild_task::Site::drywall_lab();
+    let journal = cobuild_task::Journal::open(dir.path().join("journal.sqlite"), &site).unwrap();
+    let saved = journal.messages().unwrap();
+    assert_eq!(saved.len(), 2, "{saved:?}");
+    assert_eq!(saved[0].text, "install panel 501 on stud 602");
+    assert!(
+        saved[1].text.contains("panel 501") && saved[1].text.contains("Is that correct?"),
+        "{}",
+        saved[1].text
+    );
 }
 
 #[test]
@@ -99,7 +127,11 @@ fn a_blank_frame_is_told_from_a_rendered_one() {
     assert!(ImageStats::of_rgb(&nearly).is_blank());
     // A gradient scene over a third of the frame is not.
     let mut scene = blank;
-    for (i, px) in scene.chunks_exact_mut(3).enumerate().filter(|(i, _)| i % 3 == 0) {
+    for (i, px) in scene
+        .chunks_exact_mut(3)
+        .enumerate()
+        .filter(|(i, _)| i % 3 == 0)
+    {
         px.copy_from_slice(&[(i % 256) as u8, (i / 16 % 256) as u8, 128]);
     }
     let stats = ImageStats::of_rgb(&scene);

@@ -1,6 +1,8 @@
 use bevy::prelude::*;
 use cobuild::camera::OrbitCamera;
-use cobuild::scene::{ElementRole, SiteElement, SiteModel, SiteScenePlugin, panel_transform, site_to_bevy};
+use cobuild::scene::{
+    ElementRole, SiteElement, SiteModel, SiteScenePlugin, panel_transform, site_to_bevy,
+};
 use cobuild_task::{Pose, Site, Task, TaskState};
 use cobuild_testkit::Headless;
 
@@ -11,27 +13,49 @@ fn close(a: Vec3, b: Vec3) -> bool {
 #[test]
 fn site_poses_become_bevy_transforms_z_up_to_y_up() {
     let t = site_to_bevy(&Pose::from_translation([1.0, 2.0, 3.0]));
-    assert!(close(t.translation, Vec3::new(1.0, 3.0, -2.0)), "{:?}", t.translation);
+    assert!(
+        close(t.translation, Vec3::new(1.0, 3.0, -2.0)),
+        "{:?}",
+        t.translation
+    );
     // A quarter turn about the site's vertical (Z) is a quarter turn about Bevy's Y.
     let h = std::f64::consts::FRAC_PI_4;
-    let t = site_to_bevy(&Pose { translation: [0.0; 3], rotation: [0.0, 0.0, h.sin(), h.cos()] });
-    assert!(close(t.rotation * Vec3::X, -Vec3::Z), "{:?}", t.rotation * Vec3::X);
+    let t = site_to_bevy(&Pose {
+        translation: [0.0; 3],
+        rotation: [0.0, 0.0, h.sin(), h.cos()],
+    });
+    assert!(
+        close(t.rotation * Vec3::X, -Vec3::Z),
+        "{:?}",
+        t.rotation * Vec3::X
+    );
     // Site +x (the worker's right) stays +x.
-    assert!(close(site_to_bevy(&Pose::IDENTITY).rotation * Vec3::X, Vec3::X));
+    assert!(close(
+        site_to_bevy(&Pose::IDENTITY).rotation * Vec3::X,
+        Vec3::X
+    ));
 }
 
 #[test]
 fn a_panel_rises_from_its_pose() {
     // Pose = bottom centre of the back face: the mesh centre is half the height
     // up and half the thickness towards the worker (site −y = Bevy +z).
-    let t = panel_transform(&Pose::from_translation([2.0, 0.0, 0.0]), [1.2192, 2.4384, 0.0127]);
-    assert!(close(t.translation, Vec3::new(2.0, 1.2192, 0.00635)), "{:?}", t.translation);
+    let t = panel_transform(
+        &Pose::from_translation([2.0, 0.0, 0.0]),
+        [1.2192, 2.4384, 0.0127],
+    );
+    assert!(
+        close(t.translation, Vec3::new(2.0, 1.2192, 0.00635)),
+        "{:?}",
+        t.translation
+    );
 }
 
 fn scene(state: TaskState) -> cobuild_testkit::HeadlessApp {
     let site = state.site().clone();
     Headless::new().with_assets().build_with(move |app| {
-        app.insert_resource(SiteModel { site, state }).add_plugins(SiteScenePlugin);
+        app.insert_resource(SiteModel { site, state })
+            .add_plugins(SiteScenePlugin);
     })
 }
 
@@ -42,9 +66,16 @@ fn the_built_in_site_spawns_every_element_with_its_id() {
     h.step();
     let world = h.world_mut();
     let mut q = world.query::<(&SiteElement, &Transform, &Name)>();
-    let elements: Vec<(SiteElement, Transform, String)> =
-        q.iter(world).map(|(e, t, n)| (e.clone(), *t, n.to_string())).collect();
-    let of = |role| elements.iter().filter(|(e, _, _)| e.role == role).collect::<Vec<_>>();
+    let elements: Vec<(SiteElement, Transform, String)> = q
+        .iter(world)
+        .map(|(e, t, n)| (e.clone(), *t, n.to_string()))
+        .collect();
+    let of = |role| {
+        elements
+            .iter()
+            .filter(|(e, _, _)| e.role == role)
+            .collect::<Vec<_>>()
+    };
     let studs = of(ElementRole::Destination);
     let panels = of(ElementRole::Target);
     assert_eq!(studs.len(), 9);
@@ -52,9 +83,21 @@ fn the_built_in_site_spawns_every_element_with_its_id() {
     assert_eq!(of(ElementRole::Structure).len(), 2, "top and bottom plates");
     let mut ids: Vec<&str> = studs.iter().map(|(e, _, _)| e.id.as_str()).collect();
     ids.sort();
-    assert_eq!(ids, ["601", "602", "603", "604", "605", "606", "607", "608", "609"]);
+    assert_eq!(
+        ids,
+        [
+            "601", "602", "603", "604", "605", "606", "607", "608", "609"
+        ]
+    );
     // Stud 605 stands 4 × 24 in to the right of 601, behind the drywall face.
-    let x = |id: &str| studs.iter().find(|(e, _, _)| e.id == id).unwrap().1.translation;
+    let x = |id: &str| {
+        studs
+            .iter()
+            .find(|(e, _, _)| e.id == id)
+            .unwrap()
+            .1
+            .translation
+    };
     assert!((x("605").x - x("601").x - 4.0 * 0.6096).abs() < 1e-4);
     assert!(x("605").z < 0.0);
     let panel = panels.iter().find(|(e, _, _)| e.id == "501").unwrap();
@@ -67,19 +110,37 @@ fn the_built_in_site_spawns_every_element_with_its_id() {
 fn installed_panels_are_drawn_on_the_wall() {
     let site = Site::drywall_lab();
     let mut state = TaskState::new(site.clone());
-    state.install(&Task { target: "504".into(), destination: "606".into() }).unwrap();
+    state
+        .install(&Task {
+            target: "504".into(),
+            destination: "606".into(),
+        })
+        .unwrap();
     let mut h = scene(state);
     h.step();
     let world = h.world_mut();
     let mut q = world.query::<(&SiteElement, &Transform)>();
     let find = |id: &str, q: &mut QueryState<(&SiteElement, &Transform)>, w: &World| {
-        q.iter(w).find(|(e, _)| e.id == id).map(|(_, t)| *t).unwrap()
+        q.iter(w)
+            .find(|(e, _)| e.id == id)
+            .map(|(_, t)| *t)
+            .unwrap()
     };
     let panel = find("504", &mut q, world);
     let stud = find("606", &mut q, world);
-    assert!((panel.translation.x - stud.translation.x).abs() < 1e-4, "centred on its stud");
-    assert!((panel.translation.y - 1.2192 / 2.0).abs() < 1e-4, "standing on the floor");
-    assert!(panel.translation.z > 0.0 && panel.translation.z < 0.02, "flush on the face: {:?}", panel.translation);
+    assert!(
+        (panel.translation.x - stud.translation.x).abs() < 1e-4,
+        "centred on its stud"
+    );
+    assert!(
+        (panel.translation.y - 1.2192 / 2.0).abs() < 1e-4,
+        "standing on the floor"
+    );
+    assert!(
+        panel.translation.z > 0.0 && panel.translation.z < 0.02,
+        "flush on the face: {:?}",
+        panel.translation
+    );
     let other = find("501", &mut q, world);
     assert!(other.translation.z > 2.0, "501 is still on the rack");
 }
@@ -90,7 +151,10 @@ fn the_orbit_camera_keeps_its_focus_and_distance() {
     let t = cam.transform();
     assert!((t.translation.distance(cam.focus) - 8.0).abs() < 1e-4);
     assert!(close(*t.forward(), (cam.focus - t.translation).normalize()));
-    assert!(t.translation.z > cam.focus.z, "yaw 0.3 still looks from the worker's side");
+    assert!(
+        t.translation.z > cam.focus.z,
+        "yaw 0.3 still looks from the worker's side"
+    );
     cam.orbit(10.0, 10.0);
     assert!(cam.pitch <= 1.45, "pitch is clamped short of the pole");
     cam.zoom(0.0001);
@@ -98,7 +162,13 @@ fn the_orbit_camera_keeps_its_focus_and_distance() {
     let before = cam.focus;
     let right = cam.transform().right();
     cam.pan(0.1, 0.0);
-    assert!(close(cam.focus - before, *right * 0.1 * cam.distance), "pans along the view's right");
+    assert!(
+        close(cam.focus - before, *right * 0.1 * cam.distance),
+        "pans along the view's right"
+    );
     cam.reset();
-    assert_eq!((cam.focus, cam.yaw, cam.pitch, cam.distance), (Vec3::new(2.0, 1.0, 0.0), 0.3, 0.2, 8.0));
+    assert_eq!(
+        (cam.focus, cam.yaw, cam.pitch, cam.distance),
+        (Vec3::new(2.0, 1.0, 0.0), 0.3, 0.2, 8.0)
+    );
 }

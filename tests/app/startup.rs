@@ -13,12 +13,24 @@ fn the_built_in_site_is_the_default() {
 fn a_site_file_is_loaded_or_its_error_names_it() {
     let dir = tempfile::tempdir().unwrap();
     let good = dir.path().join("wall.toml");
-    std::fs::write(&good, "name = \"my-wall\"\n[[destination]]\nid = \"1\"\naccepts = [\"4x8\"]\n").unwrap();
-    let site = load_site(&Config { site: Some(good), ..Default::default() }).unwrap();
+    std::fs::write(
+        &good,
+        "name = \"my-wall\"\n[[destination]]\nid = \"1\"\naccepts = [\"4x8\"]\n",
+    )
+    .unwrap();
+    let site = load_site(&Config {
+        site: Some(good),
+        ..Default::default()
+    })
+    .unwrap();
     assert_eq!(site.name(), "my-wall");
     let bad = dir.path().join("broken.toml");
     std::fs::write(&bad, "name = [").unwrap();
-    let err = load_site(&Config { site: Some(bad), ..Default::default() }).unwrap_err();
+    let err = load_site(&Config {
+        site: Some(bad),
+        ..Default::default()
+    })
+    .unwrap_err();
     assert!(matches!(err, StartError::Site(_)));
     assert!(err.to_string().contains("broken.toml"), "{err}");
 }
@@ -30,20 +42,37 @@ fn start_up_restores_the_installed_state_and_reports_interrupted_tasks() {
     let site = Site::drywall_lab();
     {
         let mut j = Journal::open(&path, &site).unwrap();
-        let done = Task { target: "501".into(), destination: "602".into() };
+        let done = Task {
+            target: "501".into(),
+            destination: "602".into(),
+        };
         j.append(EventKind::Approved, &done, "").unwrap();
         j.append(EventKind::Completed, &done, "").unwrap();
-        j.append(EventKind::Started, &Task { target: "502".into(), destination: "604".into() }, "").unwrap();
+        j.append(
+            EventKind::Started,
+            &Task {
+                target: "502".into(),
+                destination: "604".into(),
+            },
+            "",
+        )
+        .unwrap();
     }
-    let config = Config { journal: Some(path.clone()), ..Default::default() };
-    let (model, session) = open_state(&config, &site).unwrap();
+    let config = Config {
+        journal: Some(path.clone()),
+        ..Default::default()
+    };
+    let (model, session, _journal) = open_state(&config, &site).unwrap();
     assert_eq!(model.state.installed_count(), 1);
     assert_eq!(model.state.installed_at("501").unwrap().as_str(), "602");
     assert_eq!(session.journal, path);
     let notice = session.notice.unwrap();
-    assert!(notice.contains("panel 502 on stud 604") && notice.contains("interrupted"), "{notice}");
+    assert!(
+        notice.contains("panel 502 on stud 604") && notice.contains("interrupted"),
+        "{notice}"
+    );
     // Opened again, nothing is open any more.
-    let (_, session) = open_state(&config, &site).unwrap();
+    let (_, session, _) = open_state(&config, &site).unwrap();
     assert_eq!(session.notice, None);
 }
 
@@ -51,12 +80,22 @@ fn start_up_restores_the_installed_state_and_reports_interrupted_tasks() {
 fn a_journal_of_another_site_stops_start_up_with_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("j.sqlite");
-    let other = Site::from_toml_str("name = \"other\"\n[[destination]]\nid = \"1\"\n", "other.toml").unwrap();
+    let other = Site::from_toml_str(
+        "name = \"other\"\n[[destination]]\nid = \"1\"\n",
+        "other.toml",
+    )
+    .unwrap();
     drop(Journal::open(&path, &other).unwrap());
-    let config = Config { journal: Some(path), ..Default::default() };
+    let config = Config {
+        journal: Some(path),
+        ..Default::default()
+    };
     let err = open_state(&config, &Site::drywall_lab()).unwrap_err();
     assert!(matches!(err, StartError::Journal(_)));
-    assert!(err.to_string().contains("other") && err.to_string().contains("drywall-lab"), "{err}");
+    assert!(
+        err.to_string().contains("other") && err.to_string().contains("drywall-lab"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -77,5 +116,8 @@ fn a_bad_start_exits_with_a_message_not_a_panic() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("/nonexistent/site.toml") && !err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("/nonexistent/site.toml") && !err.contains("panicked"),
+        "{err}"
+    );
 }

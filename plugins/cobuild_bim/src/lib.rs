@@ -80,7 +80,9 @@ impl BimIndex {
 
     /// The GlobalId and Tag of an entity.
     pub fn ids_of(&self, entity: Entity) -> Option<(&str, Option<&str>)> {
-        self.by_entity.get(&entity).map(|(g, t)| (g.as_str(), t.as_deref()))
+        self.by_entity
+            .get(&entity)
+            .map(|(g, t)| (g.as_str(), t.as_deref()))
     }
 
     pub fn len(&self) -> usize {
@@ -97,7 +99,8 @@ impl BimIndex {
         if let Some(t) = &e.tag {
             self.by_tag.insert(t.clone(), entity);
         }
-        self.by_entity.insert(entity, (e.global_id.clone(), e.tag.clone()));
+        self.by_entity
+            .insert(entity, (e.global_id.clone(), e.tag.clone()));
     }
 
     fn remove(&mut self, entity: Entity) {
@@ -125,7 +128,9 @@ pub struct BimSettings {
 impl Default for BimSettings {
     fn default() -> Self {
         BimSettings {
-            pointable_classes: ["IfcPlate", "IfcBuildingElementPart", "IfcMember"].map(String::from).to_vec(),
+            pointable_classes: ["IfcPlate", "IfcBuildingElementPart", "IfcMember"]
+                .map(String::from)
+                .to_vec(),
         }
     }
 }

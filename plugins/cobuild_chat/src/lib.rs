@@ -1,33 +1,153 @@
 //! # cobuild_chat — the chat panel
 //!
-//! The paper's chat panel — a time bar, the message area, the input field, Send
-//! and Approve — drawn with egui, docked beside the 3D view on the desktop and on
-//! a world-space quad in VR. It reads the conversation from `cobuild_dialogue`'s
-//! messages and resources and knows nothing of how replies are made.
+//! The paper's chat panel, drawn with egui: a time bar at the top (session time
+//! and the current task's time), the message area (worker and robot bubbles,
+//! auto-scroll, the robot's reply as it streams, "thinking…"), the selection
+//! chips ("panel 501", "stud 602", each removable), the input field (typed, or
+//! filled by a transcript, always editable), and **Send** and **Approve** at the
+//! lower right. Approve is disabled, visibly, unless the dialogue is confirmed.
+//! Keys: Enter sends, F2 approves (configurable).
 //!
-//! What is here now: the settings, the ordering set and the plugin that adds
-//! nothing but its settings; the panel itself arrives with the chat issue.
+//! The panel takes its data from `cobuild_dialogue`'s [`Dialogue`] resource and
+//! messages, and writes [`SendMessage`] and [`ApproveRequested`]; nothing in it
+//! knows how replies are made. Its state logic ([`ChatState`], [`bubbles`],
+//! [`time_bar`]) is plain and tested without rendering.
+//!
+//! Docked beside the 3D view on the desktop now; the world-space VR panel comes
+//! with the XR issue.
+
+use std::time::Duration;
 
 use bevy::prelude::*;
+use bevy_egui::{EguiContexts, EguiPrimaryContextPass, egui};
+use cobuild_dialogue::composer::Selection;
+use cobuild_dialogue::conversation::Speaker;
+use cobuild_dialogue::{
+    ApproveRequested, Dialogue, DialogueSet, SendMessage, TaskApproved, TaskCompleted, TaskFailed,
+};
+use cobuild_pointer::{Selected, SelectionRole};
+use cobuild_task::{Role, Task};
 
 #[derive(Clone, Debug, Resource)]
 pub struct ChatSettings {
     /// Width of the docked panel, in logical pixels.
     pub panel_width: f32,
-    pub send_key: KeyCode,
     pub approve_key: KeyCode,
 }
 
 impl Default for ChatSettings {
     fn default() -> Self {
-        ChatSettings { panel_width: 380.0, send_key: KeyCode::Enter, approve_key: KeyCode::F2 }
+        ChatSettings {
+            panel_width: 380.0,
+            approve_key: KeyCode::F2,
+        }
     }
 }
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum ChatSet {
-    /// Where the panel is drawn and its buttons turned into messages.
+    /// Selections become chips; keys become actions (before the dialogue answers).
+    Input,
+    /// The panel is drawn (egui pass).
     Ui,
+}
+
+/// What the panel holds between frames.
+#[derive(Resource, Debug, Default)]
+pub struct ChatState {
+    /// The input field: typed, or filled by a transcript.
+    pub input: String,
+    /// What was pointed at, shown as chips, sent with the next message.
+    pub chips: Vec<Selection>,
+    /// When the current task was approved (app time).
+    task_started: Option<(Task, Duration)>,
+}
+
+impl ChatState {
+    /// A selection: adds a chip (once); a deselection removes it.
+    pub fn select(&mut self, selection: Selection, selected: bool) {
+        self.chips.retain(|c| c.element_id != selection.element_id);
+        if selected {
+            self.chips.push(selection);
+        }
+    }
+
+    pub fn remove_chip(&mut self, index: usize) {
+        if index < self.chips.len() {
+            self.chips.remove(index);
+        }
+    }
+
+    /// "panel 501", "stud 602".
+    pub fn chip_label(s: &Selection) -> String {
+        format!("{} {}", s.role.noun(), s.element_id)
+    }
+
+    /// Send: the input and the chips go out; both are cleared. An empty message
+    /// goes too (the robot asks how it can help).
+    pub fn take_message(&mut self) -> SendMessage {
+        SendMessage {
+            text: std::mem::take(&mut self.input).trim().to_owned(),
+            selections: std::mem::take(&mut self.chips),
+        }
+    }
+
+    /// A transcript fills the input, where the worker can still edit it.
+    pub fn set_transcript(&mut self, text: &str) {
+        self.input = text.trim().to_owned();
+    }
+}
+
+/// One bubble of the message area.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Bubble {
+    pub speaker: Speaker,
+    pub text: String,
+    /// Still coming in (or "thinking…").
+    pub live: bool,
+}
+
+/// The message area's bubbles: the conversation, then the reply being made.
+pub fn bubbles(d: &Dialogue) -> Vec<Bubble> {
+    let mut out: Vec<Bubble> = d
+        .messages
+        .iter()
+        .map(|m| Bubble {
+            speaker: m.speaker,
+            text: m.text.clone(),
+            live: false,
+        })
+        .collect();
+    if d.thinking() {
+        let text = match d.streaming.as_deref() {
+            Some(s) if !s.is_empty() => s.to_owned(),
+            _ => "thinking…".to_owned(),
+        };
+        out.push(Bubble {
+            speaker: Speaker::Robot,
+            text,
+            live: true,
+        });
+    }
+    out
+}
+
+fn clock(d: Duration) -> String {
+    let s = d.as_secs();
+    if s >= 3600 {
+        format!("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60)
+    } else {
+        format!("{:02}:{:02}", s / 60, s % 60)
+    }
+}
+
+/// The time bar: "Session 03:12 · Task 00:41" (no task: "Task —").
+pub fn time_bar(session: Duration, task: Option<Duration>) -> String {
+    format!(
+        "Session {} · Task {}",
+        clock(session),
+        task.map(clock).unwrap_or_else(|| "—".into())
+    )
 }
 
 #[derive(Default)]
@@ -37,10 +157,183 @@ pub struct ChatPlugin {
 
 impl Plugin for ChatPlugin {
     fn build(&self, app: &mut App) {
-        app.insert_resource(self.settings.clone());
+        app.insert_resource(self.settings.clone())
+            .init_resource::<ChatState>()
+            .add_message::<Selected>()
+            .configure_sets(Update, ChatSet::Input.before(DialogueSet::Respond))
+            .add_systems(
+                Update,
+                (collect_selections, approve_key, task_clock).in_set(ChatSet::Input),
+            )
+            .add_systems(
+                EguiPrimaryContextPass,
+                chat_panel
+                    .in_set(ChatSet::Ui)
+                    .run_if(resource_exists::<Dialogue>),
+            );
     }
 }
 
+fn collect_selections(mut selected: MessageReader<Selected>, mut chat: ResMut<ChatState>) {
+    for s in selected.read() {
+        let role = match s.role {
+            SelectionRole::Target => Role::Target,
+            SelectionRole::Destination => Role::Destination,
+        };
+        chat.select(Selection::new(s.element_id.as_str(), role), s.selected);
+    }
+}
+
+fn approve_key(
+    keys: Option<Res<ButtonInput<KeyCode>>>,
+    settings: Res<ChatSettings>,
+    dialogue: Option<Res<Dialogue>>,
+    mut approve: MessageWriter<ApproveRequested>,
+) {
+    if let (Some(keys), Some(d)) = (keys, dialogue)
+        && keys.just_pressed(settings.approve_key)
+        && d.can_approve()
+    {
+        approve.write(ApproveRequested);
+    }
+}
+
+fn task_clock(
+    mut chat: ResMut<ChatState>,
+    time: Res<Time>,
+    mut approved: MessageReader<TaskApproved>,
+    mut completed: MessageReader<TaskCompleted>,
+    mut failed: MessageReader<TaskFailed>,
+) {
+    for TaskApproved(t) in approved.read() {
+        chat.task_started = Some((t.clone(), time.elapsed()));
+    }
+    let done: Vec<Task> = completed
+        .read()
+        .map(|c| c.0.clone())
+        .chain(failed.read().map(|f| f.task.clone()))
+        .collect();
+    if chat
+        .task_started
+        .as_ref()
+        .is_some_and(|(t, _)| done.contains(t))
+    {
+        chat.task_started = None;
+    }
+}
+
+fn chat_panel(
+    mut contexts: EguiContexts,
+    mut chat: ResMut<ChatState>,
+    dialogue: Res<Dialogue>,
+    settings: Res<ChatSettings>,
+    time: Res<Time>,
+    mut send: MessageWriter<SendMessage>,
+    mut approve: MessageWriter<ApproveRequested>,
+) -> Result {
+    let ctx = contexts.ctx_mut()?;
+    let mut root = egui::Ui::new(
+        ctx.clone(),
+        "cobuild-chat".into(),
+        egui::UiBuilder::new()
+            .layer_id(egui::LayerId::background())
+            .max_rect(ctx.viewport_rect()),
+    );
+    let now = time.elapsed();
+    egui::Panel::right("chat")
+        .default_size(settings.panel_width)
+        .resizable(true)
+        .show(&mut root, |ui| {
+            // Time bar.
+            let task = chat
+                .task_started
+                .as_ref()
+                .map(|(_, at)| now.saturating_sub(*at));
+            ui.horizontal(|ui| {
+                ui.strong("Robot assistant");
+                ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                    ui.monospace(time_bar(now, task))
+                });
+            });
+            ui.separator();
+            // Bottom: chips, input, buttons (laid out first so the messages take the rest).
+            egui::Panel::bottom("chat-input").show(ui, |ui| {
+                if !chat.chips.is_empty() {
+                    ui.horizontal_wrapped(|ui| {
+                        let mut remove = None;
+                        for (i, c) in chat.chips.iter().enumerate() {
+                            if ui
+                                .button(format!("{} ✕", ChatState::chip_label(c)))
+                                .on_hover_text("remove")
+                                .clicked()
+                            {
+                                remove = Some(i);
+                            }
+                        }
+                        if let Some(i) = remove {
+                            chat.remove_chip(i);
+                        }
+                    });
+                }
+                let input = ui.add(
+                    egui::TextEdit::singleline(&mut chat.input)
+                        .hint_text("Say or type an instruction…")
+                        .desired_width(f32::INFINITY),
+                );
+                let enter = input.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+                ui.horizontal(|ui| {
+                    ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                        let can_approve = dialogue.can_approve();
+                        let approve_btn = ui
+                            .add_enabled(can_approve, egui::Button::new("Approve"))
+                            .on_disabled_hover_text(
+                                "Approve is possible after the robot says OKAY!!!",
+                            );
+                        if approve_btn.clicked() {
+                            approve.write(ApproveRequested);
+                        }
+                        let send_btn =
+                            ui.add_enabled(!dialogue.thinking(), egui::Button::new("Send"));
+                        if (send_btn.clicked() || enter) && !dialogue.thinking() {
+                            send.write(chat.take_message());
+                            input.request_focus();
+                        }
+                    });
+                });
+            });
+            // Messages.
+            egui::ScrollArea::vertical()
+                .stick_to_bottom(true)
+                .auto_shrink([false, false])
+                .show(ui, |ui| {
+                    for b in bubbles(&dialogue) {
+                        let (align, fill) = match b.speaker {
+                            Speaker::Worker => {
+                                (egui::Align::Max, egui::Color32::from_rgb(40, 90, 160))
+                            }
+                            Speaker::Robot => {
+                                (egui::Align::Min, egui::Color32::from_rgb(60, 60, 66))
+                            }
+                        };
+                        ui.with_layout(egui::Layout::top_down(align), |ui| {
+                            egui::Frame::new()
+                                .fill(fill)
+                                .corner_radius(8.0)
+                                .inner_margin(8.0)
+                                .show(ui, |ui| {
+                                    ui.set_max_width(ui.available_width() * 0.85);
+                                    let text =
+                                        egui::RichText::new(&b.text).color(egui::Color32::WHITE);
+                                    ui.label(if b.live { text.italics() } else { text });
+                                });
+                        });
+                        ui.add_space(4.0);
+                    }
+                });
+        });
+    Ok(())
+}
+
 pub mod prelude {
-    pub use crate::{ChatPlugin, ChatSet, ChatSettings};
+    pub use crate::{Bubble, ChatPlugin, ChatSet, ChatSettings, ChatState, bubbles, time_bar};
 }

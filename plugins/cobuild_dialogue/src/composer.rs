@@ -15,7 +15,10 @@ pub struct Selection {
 
 impl Selection {
     pub fn new(id: impl Into<ElementId>, role: Role) -> Self {
-        Selection { element_id: id.into(), role }
+        Selection {
+            element_id: id.into(),
+            role,
+        }
     }
 }
 
@@ -64,13 +67,20 @@ impl Composer {
     pub fn decompose(&self, message: &str) -> (String, Vec<Selection>) {
         let mut rest = message.to_owned();
         let mut found: Vec<(usize, Selection)> = Vec::new();
-        for (template, role) in [(&self.target, Role::Target), (&self.destination, Role::Destination)] {
-            let Some((pre, post)) = template.split_once("{id}") else { continue };
+        for (template, role) in [
+            (&self.target, Role::Target),
+            (&self.destination, Role::Destination),
+        ] {
+            let Some((pre, post)) = template.split_once("{id}") else {
+                continue;
+            };
             let mut from = 0;
             while let Some(p) = rest[from..].find(pre) {
                 let start = from + p;
                 let id_start = start + pre.len();
-                let Some(q) = rest[id_start..].find(post) else { break };
+                let Some(q) = rest[id_start..].find(post) else {
+                    break;
+                };
                 let id = rest[id_start..id_start + q].trim();
                 if id.is_empty() || id.contains(char::is_whitespace) {
                     from = id_start;

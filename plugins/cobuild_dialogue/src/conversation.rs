@@ -9,7 +9,8 @@
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use cobuild_task::{
-    Alternatives, ElementId, Proposal, Reason, Rejection, RejectionKind, Role, Task, TaskRequest, TaskState,
+    Alternatives, ElementId, Proposal, Reason, Rejection, RejectionKind, Role, Task, TaskRequest,
+    TaskState,
 };
 
 use crate::ApprovalState;
@@ -28,7 +29,10 @@ pub enum Speaker {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Verdict {
     /// Restated the task, naming both IDs, and asked for confirmation.
-    Confirm { target: ElementId, destination: ElementId },
+    Confirm {
+        target: ElementId,
+        destination: ElementId,
+    },
     /// Said `OKAY!!!`: Approve is now possible.
     Okay,
     /// Refused, saying why.
@@ -59,7 +63,10 @@ pub enum ApproveError {
 }
 
 fn now_ms() -> u64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_millis() as u64).unwrap_or(0)
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_millis() as u64)
+        .unwrap_or(0)
 }
 
 /// The task under discussion, for follow-ups ("no, stud 604", "put it on 606").
@@ -157,15 +164,26 @@ impl Conversation {
         }
         let system = match crate::prompt::render(prompt_template, &self.state) {
             Ok(p) => p,
-            Err(e) => return self.push_robot(format!("My prompt template is broken: {e}. Nothing was changed."), Verdict::Clarify),
+            Err(e) => {
+                return self.push_robot(
+                    format!("My prompt template is broken: {e}. Nothing was changed."),
+                    Verdict::Clarify,
+                );
+            }
         };
-        let mut api = vec![ApiMessage { role: "system", content: system }];
+        let mut api = vec![ApiMessage {
+            role: "system",
+            content: system,
+        }];
         for m in &self.messages {
             let role = match m.speaker {
                 Speaker::Worker => "user",
                 Speaker::Robot => "assistant",
             };
-            api.push(ApiMessage { role, content: m.text.clone() });
+            api.push(ApiMessage {
+                role,
+                content: m.text.clone(),
+            });
         }
         match client.complete(&api, on_delta) {
             Ok(reply) => {
@@ -191,7 +209,13 @@ impl Conversation {
     }
 
     fn push_robot(&mut self, text: String, verdict: Verdict) -> &ChatMessage {
-        self.messages.push(ChatMessage { speaker: Speaker::Robot, text, at_ms: now_ms(), selections: vec![], verdict: Some(verdict) });
+        self.messages.push(ChatMessage {
+            speaker: Speaker::Robot,
+            text,
+            at_ms: now_ms(),
+            selections: vec![],
+            verdict: Some(verdict),
+        });
         self.messages.last().expect("just pushed")
     }
 
@@ -199,7 +223,13 @@ impl Conversation {
     fn busy(&self) -> Option<(String, Verdict)> {
         match &self.approval {
             ApprovalState::Approved { task } | ApprovalState::Executing { task } => Some((
-                fill(&self.replies.busy, &[("target", task.target.as_str()), ("destination", task.destination.as_str())]),
+                fill(
+                    &self.replies.busy,
+                    &[
+                        ("target", task.target.as_str()),
+                        ("destination", task.destination.as_str()),
+                    ],
+                ),
                 Verdict::Clarify,
             )),
             _ => None,
@@ -216,13 +246,21 @@ impl Conversation {
                 return self.respond(Interpretation::Confirm);
             }
             self.void_proposal();
-            return (if text.is_empty() { self.replies.not_understood.clone() } else { text }, Verdict::Clarify);
+            return (
+                if text.is_empty() {
+                    self.replies.not_understood.clone()
+                } else {
+                    text
+                },
+                Verdict::Clarify,
+            );
         };
         // What was pointed at stands whatever the model read: a disagreement is a
         // conflict for the guard to catch.
         let mut m = Mentions::default();
         m.targets.extend(call.target.clone().map(ElementId));
-        m.destinations.extend(call.destination.clone().map(ElementId));
+        m.destinations
+            .extend(call.destination.clone().map(ElementId));
         for s in selections {
             let list = match s.role {
                 Role::Target => &mut m.targets,
@@ -238,7 +276,10 @@ impl Conversation {
             "instruct" if !m.is_empty() => {
                 let (ours, verdict) = self.instruct(m, false);
                 // The model's words where they restate the task the guard accepted.
-                if let Verdict::Confirm { target, destination } = &verdict
+                if let Verdict::Confirm {
+                    target,
+                    destination,
+                } = &verdict
                     && text.contains(target.as_str())
                     && text.contains(destination.as_str())
                     && !text.contains(&self.replies.okay)
@@ -249,7 +290,14 @@ impl Conversation {
             }
             _ => {
                 self.void_proposal();
-                (if text.is_empty() { self.replies.not_understood.clone() } else { text }, Verdict::Clarify)
+                (
+                    if text.is_empty() {
+                        self.replies.not_understood.clone()
+                    } else {
+                        text
+                    },
+                    Verdict::Clarify,
+                )
             }
         }
     }
@@ -266,7 +314,10 @@ impl Conversation {
             Interpretation::Unknown => (self.replies.not_understood.clone(), Verdict::Clarify),
             Interpretation::Confirm => match self.approval.clone() {
                 ApprovalState::Proposed { task } | ApprovalState::Confirmed { task } => {
-                    match self.state.propose(&TaskRequest::new(task.target.clone(), task.destination.clone())) {
+                    match self.state.propose(&TaskRequest::new(
+                        task.target.clone(),
+                        task.destination.clone(),
+                    )) {
                         Ok(_) => {
                             self.approval = ApprovalState::Confirmed { task };
                             (self.replies.okay.clone(), Verdict::Okay)
@@ -278,7 +329,9 @@ impl Conversation {
             },
             Interpretation::Deny { correction } => {
                 if correction.is_empty() {
-                    if let ApprovalState::Proposed { .. } | ApprovalState::Confirmed { .. } = self.approval {
+                    if let ApprovalState::Proposed { .. } | ApprovalState::Confirmed { .. } =
+                        self.approval
+                    {
                         self.approval = ApprovalState::Idle;
                     }
                     (self.replies.ask_change.clone(), Verdict::Clarify)
@@ -291,12 +344,18 @@ impl Conversation {
     }
 
     fn instruct(&mut self, m: Mentions, correcting: bool) -> (String, Verdict) {
-        let mut request = TaskRequest { targets: m.targets.clone(), destinations: m.destinations.clone() };
+        let mut request = TaskRequest {
+            targets: m.targets.clone(),
+            destinations: m.destinations.clone(),
+        };
         // Keep what was right: a follow-up naming one side keeps the other side of
         // the task under discussion ("no, I meant stud 604"; "where?" — "on 602";
         // "put it on 606"). The panel carries over to any follow-up; the stud only
         // to a correction of a proposal.
-        let proposed = matches!(self.approval, ApprovalState::Proposed { .. } | ApprovalState::Confirmed { .. });
+        let proposed = matches!(
+            self.approval,
+            ApprovalState::Proposed { .. } | ApprovalState::Confirmed { .. }
+        );
         if request.targets.is_empty()
             && let Some(t) = &self.context.target
             && !m.unresolved.iter().any(|(r, _)| *r == Role::Target)
@@ -320,9 +379,15 @@ impl Conversation {
             match role {
                 Role::Destination => {
                     if let Some(t) = &self.context.target
-                        && let Some(size) = self.state.site().target(t.as_str()).map(|t| t.size.clone())
+                        && let Some(size) =
+                            self.state.site().target(t.as_str()).map(|t| t.size.clone())
                     {
-                        alternatives.destinations = self.state.free_destinations_for(&size).take(4).cloned().collect();
+                        alternatives.destinations = self
+                            .state
+                            .free_destinations_for(&size)
+                            .take(4)
+                            .cloned()
+                            .collect();
                     }
                 }
                 Role::Target => {
@@ -330,13 +395,19 @@ impl Conversation {
                         && let Some(dest) = self.state.site().destination(d.as_str())
                     {
                         for s in dest.accepts.clone() {
-                            alternatives.targets.extend(self.state.free_targets_of(&s).take(4).cloned());
+                            alternatives
+                                .targets
+                                .extend(self.state.free_targets_of(&s).take(4).cloned());
                         }
                     }
                 }
             }
             return self.refuse(Rejection {
-                reason: Reason::NotPresent { role: *role, id: ElementId(words.clone()), is_other_role: false },
+                reason: Reason::NotPresent {
+                    role: *role,
+                    id: ElementId(words.clone()),
+                    is_other_role: false,
+                },
                 alternatives,
             });
         }
@@ -348,15 +419,27 @@ impl Conversation {
 
     fn propose(&mut self, p: Proposal) -> (String, Verdict) {
         let site = self.state.site();
-        let area = site.destination(p.destination.as_str()).and_then(|d| d.area.clone());
+        let area = site
+            .destination(p.destination.as_str())
+            .and_then(|d| d.area.clone());
         let where_ = area.map(|a| format!(" ({a})")).unwrap_or_default();
         let text = fill(
             &self.replies.confirm,
-            &[("target", p.target.as_str()), ("destination", p.destination.as_str()), ("where", &where_)],
+            &[
+                ("target", p.target.as_str()),
+                ("destination", p.destination.as_str()),
+                ("where", &where_),
+            ],
         );
         let task = Task::from(&p);
         self.approval = ApprovalState::Proposed { task };
-        (text, Verdict::Confirm { target: p.target, destination: p.destination })
+        (
+            text,
+            Verdict::Confirm {
+                target: p.target,
+                destination: p.destination,
+            },
+        )
     }
 
     fn refuse(&mut self, r: Rejection) -> (String, Verdict) {
@@ -365,9 +448,21 @@ impl Conversation {
         let reason = r.reason.to_string();
         let kind = r.kind();
         if kind == RejectionKind::PartialInformation {
-            (fill(&self.replies.clarify, &[("reason", &reason), ("alternatives", &suggestion)]), Verdict::Clarify)
+            (
+                fill(
+                    &self.replies.clarify,
+                    &[("reason", &reason), ("alternatives", &suggestion)],
+                ),
+                Verdict::Clarify,
+            )
         } else {
-            (fill(&self.replies.reject, &[("reason", &reason), ("alternatives", &suggestion)]), Verdict::Reject(kind))
+            (
+                fill(
+                    &self.replies.reject,
+                    &[("reason", &reason), ("alternatives", &suggestion)],
+                ),
+                Verdict::Reject(kind),
+            )
         }
     }
 
@@ -377,32 +472,52 @@ impl Conversation {
         let pair = |t: &ElementId| {
             a.destinations
                 .first()
-                .map(|d| fill(&self.replies.suggest_pair, &[("target", t.as_str()), ("destination", d.as_str())]))
+                .map(|d| {
+                    fill(
+                        &self.replies.suggest_pair,
+                        &[("target", t.as_str()), ("destination", d.as_str())],
+                    )
+                })
                 .unwrap_or_default()
         };
         let dests = || {
             if a.destinations.is_empty() {
                 String::new()
             } else {
-                fill(&self.replies.suggest_destinations, &[("list", &list("stud", &a.destinations))])
+                fill(
+                    &self.replies.suggest_destinations,
+                    &[("list", &list("stud", &a.destinations))],
+                )
             }
         };
         let targets = || {
             if a.targets.is_empty() {
                 String::new()
             } else {
-                fill(&self.replies.suggest_targets, &[("list", &list("panel", &a.targets))])
+                fill(
+                    &self.replies.suggest_targets,
+                    &[("list", &list("panel", &a.targets))],
+                )
             }
         };
         match &r.reason {
             Reason::MismatchedPairing { target, .. } => format!("{}{}", pair(target), targets()),
-            Reason::NotPresent { role: Role::Destination, .. } => match &self.context.target {
+            Reason::NotPresent {
+                role: Role::Destination,
+                ..
+            } => match &self.context.target {
                 Some(t) => pair(t),
                 None => dests(),
             },
-            Reason::NotPresent { role: Role::Target, .. } => targets(),
-            Reason::AlreadyInstalled { what: cobuild_task::Installed::Target { .. } } => targets(),
-            Reason::AlreadyInstalled { what: cobuild_task::Installed::Destination { .. } } => match &self.context.target {
+            Reason::NotPresent {
+                role: Role::Target, ..
+            } => targets(),
+            Reason::AlreadyInstalled {
+                what: cobuild_task::Installed::Target { .. },
+            } => targets(),
+            Reason::AlreadyInstalled {
+                what: cobuild_task::Installed::Destination { .. },
+            } => match &self.context.target {
                 Some(t) => pair(t),
                 None => dests(),
             },
@@ -415,12 +530,21 @@ impl Conversation {
         let ApprovalState::Confirmed { task } = self.approval.clone() else {
             return Err(ApproveError::NotConfirmed);
         };
-        if let Err(r) = self.state.propose(&TaskRequest::new(task.target.clone(), task.destination.clone())) {
+        if let Err(r) = self.state.propose(&TaskRequest::new(
+            task.target.clone(),
+            task.destination.clone(),
+        )) {
             self.approval = ApprovalState::Idle;
             return Err(ApproveError::Rejected(r));
         }
         self.approval = ApprovalState::Approved { task: task.clone() };
-        let text = fill(&self.replies.approved, &[("target", task.target.as_str()), ("destination", task.destination.as_str())]);
+        let text = fill(
+            &self.replies.approved,
+            &[
+                ("target", task.target.as_str()),
+                ("destination", task.destination.as_str()),
+            ],
+        );
         self.note(text);
         Ok(task)
     }
@@ -438,18 +562,33 @@ impl Conversation {
         self.state.install(task)?;
         self.approval = ApprovalState::Done { task: task.clone() };
         self.context = Context::default();
-        self.note(format!("Done: panel {} is installed on stud {}.", task.target, task.destination));
+        self.note(format!(
+            "Done: panel {} is installed on stud {}.",
+            task.target, task.destination
+        ));
         Ok(())
     }
 
     /// The robot could not finish; nothing is installed.
     pub fn failed(&mut self, task: &Task, reason: &str) {
-        self.approval = ApprovalState::Failed { task: task.clone(), reason: reason.to_owned() };
-        self.note(format!("I could not install panel {} on stud {}: {reason}", task.target, task.destination));
+        self.approval = ApprovalState::Failed {
+            task: task.clone(),
+            reason: reason.to_owned(),
+        };
+        self.note(format!(
+            "I could not install panel {} on stud {}: {reason}",
+            task.target, task.destination
+        ));
     }
 
     /// A robot line that is no answer to a worker turn (approval, progress).
     fn note(&mut self, text: String) {
-        self.messages.push(ChatMessage { speaker: Speaker::Robot, text, at_ms: now_ms(), selections: vec![], verdict: None });
+        self.messages.push(ChatMessage {
+            speaker: Speaker::Robot,
+            text,
+            at_ms: now_ms(),
+            selections: vec![],
+            verdict: None,
+        });
     }
 }

@@ -18,7 +18,10 @@ use crate::llm::LlmClient;
 pub enum EvalBackend<'a> {
     Offline,
     /// A language model, with this prompt template; the guard still has the last word.
-    Llm { client: &'a LlmClient, prompt: &'a str },
+    Llm {
+        client: &'a LlmClient,
+        prompt: &'a str,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -57,7 +60,11 @@ pub struct Expect {
 #[derive(Debug, thiserror::Error)]
 pub enum CaseError {
     #[error("{source_name}:{line}: {message}")]
-    Parse { source_name: String, line: usize, message: String },
+    Parse {
+        source_name: String,
+        line: usize,
+        message: String,
+    },
 }
 
 /// Reads JSON-lines cases; blank lines and `//` comment lines are skipped.
@@ -74,11 +81,19 @@ pub fn parse_cases(text: &str, source_name: &str) -> Result<Vec<Case>, CaseError
             message: e.to_string(),
         })?;
         for (n, t) in case.turns.iter().enumerate() {
-            if !matches!(t.expect.verdict.as_str(), "confirm" | "okay" | "reject" | "clarify") {
+            if !matches!(
+                t.expect.verdict.as_str(),
+                "confirm" | "okay" | "reject" | "clarify"
+            ) {
                 return Err(CaseError::Parse {
                     source_name: source_name.to_owned(),
                     line: i + 1,
-                    message: format!("case {}: turn {}: unknown verdict {:?}", case.id, n + 1, t.expect.verdict),
+                    message: format!(
+                        "case {}: turn {}: unknown verdict {:?}",
+                        case.id,
+                        n + 1,
+                        t.expect.verdict
+                    ),
                 });
             }
             if let Some(r) = &t.expect.reason
@@ -147,20 +162,46 @@ impl Report {
     pub fn table(&self) -> String {
         let mut s = String::new();
         s.push_str(&format!("backend: {}\n\n", self.backend));
-        s.push_str(&format!("{:<28} {:>6} {:>7} {:>8}\n", "kind of instruction", "cases", "passed", "rate"));
+        s.push_str(&format!(
+            "{:<28} {:>6} {:>7} {:>8}\n",
+            "kind of instruction", "cases", "passed", "rate"
+        ));
         let (mut wc, mut wp) = (0, 0);
-        let order = ["mismatched_pairing", "not_present", "already_installed", "partial_information"];
+        let order = [
+            "mismatched_pairing",
+            "not_present",
+            "already_installed",
+            "partial_information",
+        ];
         let mut kinds: Vec<&String> = self.by_kind.keys().collect();
         kinds.sort_by_key(|k| order.iter().position(|o| o == k).unwrap_or(order.len()));
         for k in kinds.iter().filter(|k| k.as_str() != "correct") {
             let t = &self.by_kind[*k];
             wc += t.cases;
             wp += t.caught;
-            s.push_str(&format!("{:<28} {:>6} {:>7} {:>7.2}%\n", k, t.cases, t.caught, pct(t.caught, t.cases)));
+            s.push_str(&format!(
+                "{:<28} {:>6} {:>7} {:>7.2}%\n",
+                k,
+                t.cases,
+                t.caught,
+                pct(t.caught, t.cases)
+            ));
         }
-        s.push_str(&format!("{:<28} {:>6} {:>7} {:>7.2}%\n", "wrong instructions, total", wc, wp, pct(wp, wc)));
+        s.push_str(&format!(
+            "{:<28} {:>6} {:>7} {:>7.2}%\n",
+            "wrong instructions, total",
+            wc,
+            wp,
+            pct(wp, wc)
+        ));
         if let Some(t) = self.by_kind.get("correct") {
-            s.push_str(&format!("{:<28} {:>6} {:>7} {:>7.2}%\n", "correct instructions", t.cases, t.caught, pct(t.caught, t.cases)));
+            s.push_str(&format!(
+                "{:<28} {:>6} {:>7} {:>7.2}%\n",
+                "correct instructions",
+                t.cases,
+                t.caught,
+                pct(t.caught, t.cases)
+            ));
         }
         s.push_str(&format!(
             "\n{} turns; turn latency median {:.1} µs, p99 {:.1} µs\n",
@@ -187,7 +228,11 @@ impl Report {
 }
 
 fn pct(a: usize, b: usize) -> f64 {
-    if b == 0 { 0.0 } else { 100.0 * a as f64 / b as f64 }
+    if b == 0 {
+        0.0
+    } else {
+        100.0 * a as f64 / b as f64
+    }
 }
 
 fn describe_expect(e: &Expect) -> String {
@@ -204,25 +249,46 @@ fn describe_expect(e: &Expect) -> String {
 
 fn describe_verdict(v: &Verdict, can_approve: bool) -> String {
     let base = match v {
-        Verdict::Confirm { target, destination } => format!("confirm {target} -> {destination}"),
+        Verdict::Confirm {
+            target,
+            destination,
+        } => format!("confirm {target} -> {destination}"),
         Verdict::Okay => "okay".into(),
         Verdict::Reject(k) => format!("reject ({})", k.as_str()),
         Verdict::Clarify => "clarify".into(),
     };
-    if can_approve { format!("{base} [approve enabled]") } else { base }
+    if can_approve {
+        format!("{base} [approve enabled]")
+    } else {
+        base
+    }
 }
 
 fn matches(expect: &Expect, verdict: &Verdict, reply: &str, can_approve: bool) -> bool {
     match (expect.verdict.as_str(), verdict) {
-        ("confirm", Verdict::Confirm { target, destination }) => {
+        (
+            "confirm",
+            Verdict::Confirm {
+                target,
+                destination,
+            },
+        ) => {
             !can_approve
-                && expect.target.as_deref().is_none_or(|t| t == target.as_str())
-                && expect.destination.as_deref().is_none_or(|d| d == destination.as_str())
+                && expect
+                    .target
+                    .as_deref()
+                    .is_none_or(|t| t == target.as_str())
+                && expect
+                    .destination
+                    .as_deref()
+                    .is_none_or(|d| d == destination.as_str())
                 && reply.contains(target.as_str())
                 && reply.contains(destination.as_str())
         }
         ("okay", Verdict::Okay) => reply == "OKAY!!!" && can_approve,
-        ("reject", Verdict::Reject(k)) => !can_approve && expect.reason.as_deref().is_none_or(|r| r == k.as_str()),
+        ("reject", Verdict::Reject(k)) => {
+            !can_approve && expect.reason.as_deref().is_none_or(|r| r == k.as_str())
+        }
         ("clarify", Verdict::Clarify) => !can_approve,
         _ => false,
     }
@@ -258,7 +324,11 @@ pub fn run_cases_with(site: &Site, cases: &[Case], backend: EvalBackend<'_>) -> 
     Report {
         backend: match backend {
             EvalBackend::Offline => "offline".into(),
-            EvalBackend::Llm { client, .. } => format!("{} at {}", client.settings().model, client.settings().base_url),
+            EvalBackend::Llm { client, .. } => format!(
+                "{} at {}",
+                client.settings().model,
+                client.settings().base_url
+            ),
         },
         turns: latencies.len(),
         median_turn: at(0.5),
@@ -268,15 +338,33 @@ pub fn run_cases_with(site: &Site, cases: &[Case], backend: EvalBackend<'_>) -> 
     }
 }
 
-fn run_case(site: &Site, case: &Case, backend: EvalBackend<'_>, latencies: &mut Vec<Duration>) -> CaseResult {
-    let fail = |m: Mismatch| CaseResult { id: case.id.clone(), kind: case.kind.clone(), passed: false, failure: Some(m) };
+fn run_case(
+    site: &Site,
+    case: &Case,
+    backend: EvalBackend<'_>,
+    latencies: &mut Vec<Duration>,
+) -> CaseResult {
+    let fail = |m: Mismatch| CaseResult {
+        id: case.id.clone(),
+        kind: case.kind.clone(),
+        passed: false,
+        failure: Some(m),
+    };
     let mut state = TaskState::new(site.clone());
     for (n, (t, d)) in case.installed.iter().enumerate() {
-        if let Err(r) = state.install(&Task { target: t.as_str().into(), destination: d.as_str().into() }) {
+        if let Err(r) = state.install(&Task {
+            target: t.as_str().into(),
+            destination: d.as_str().into(),
+        }) {
             return fail(Mismatch {
                 turn: 0,
                 said: format!("(installed #{}: {t} -> {d})", n + 1),
-                expected: Expect { verdict: "a valid starting state".into(), target: None, destination: None, reason: None },
+                expected: Expect {
+                    verdict: "a valid starting state".into(),
+                    target: None,
+                    destination: None,
+                    reason: None,
+                },
                 got: r.to_string(),
                 reply: String::new(),
             });
@@ -289,7 +377,9 @@ fn run_case(site: &Site, case: &Case, backend: EvalBackend<'_>, latencies: &mut 
         let t0 = Instant::now();
         let reply = match backend {
             EvalBackend::Offline => conv.say(&turn.say, &selections).clone(),
-            EvalBackend::Llm { client, prompt } => conv.say_with_llm(&turn.say, &selections, client, prompt, &mut |_| {}).clone(),
+            EvalBackend::Llm { client, prompt } => conv
+                .say_with_llm(&turn.say, &selections, client, prompt, &mut |_| {})
+                .clone(),
         };
         latencies.push(t0.elapsed());
         let verdict = reply.verdict.clone().expect("robot turns carry a verdict");
@@ -329,5 +419,10 @@ fn run_case(site: &Site, case: &Case, backend: EvalBackend<'_>, latencies: &mut 
             }
         }
     }
-    CaseResult { id: case.id.clone(), kind: case.kind.clone(), passed: true, failure: None }
+    CaseResult {
+        id: case.id.clone(),
+        kind: case.kind.clone(),
+        passed: true,
+        failure: None,
+    }
 }

@@ -35,13 +35,26 @@ pub enum ApprovalState {
     #[default]
     Idle,
     /// The robot restated `task` and asked for confirmation.
-    Proposed { task: Task },
+    Proposed {
+        task: Task,
+    },
     /// The worker confirmed; the robot said `OKAY!!!`; Approve is enabled.
-    Confirmed { task: Task },
-    Approved { task: Task },
-    Executing { task: Task },
-    Done { task: Task },
-    Failed { task: Task, reason: String },
+    Confirmed {
+        task: Task,
+    },
+    Approved {
+        task: Task,
+    },
+    Executing {
+        task: Task,
+    },
+    Done {
+        task: Task,
+    },
+    Failed {
+        task: Task,
+        reason: String,
+    },
 }
 
 impl ApprovalState {
@@ -163,6 +176,11 @@ impl Dialogue {
         self.conversation.as_deref()
     }
 
+    /// The conversation, mutably (to save it), when it is not on the worker thread.
+    pub fn conversation_mut(&mut self) -> Option<&mut conversation::Conversation> {
+        self.conversation.as_deref_mut()
+    }
+
     fn snapshot(&mut self) {
         if let Some(c) = &self.conversation {
             self.messages = c.messages().to_vec();
@@ -192,10 +210,17 @@ impl Plugin for DialoguePlugin {
     fn build(&self, app: &mut App) {
         let backend = match &self.settings.backend {
             Backend::Offline => None,
-            Backend::OpenAi(s) => match llm::LlmClient::new(s.clone(), None, |k| std::env::var(k).ok()) {
+            Backend::OpenAi(s) => match llm::LlmClient::new(s.clone(), None, |k| {
+                std::env::var(k).ok()
+            }) {
                 Ok(client) => Some(LlmBackend {
                     client: std::sync::Arc::new(client),
-                    prompt: self.settings.prompt.clone().unwrap_or_else(|| prompt::DEFAULT_PROMPT.to_owned()).into(),
+                    prompt: self
+                        .settings
+                        .prompt
+                        .clone()
+                        .unwrap_or_else(|| prompt::DEFAULT_PROMPT.to_owned())
+                        .into(),
                 }),
                 Err(e) => {
                     warn!("dialogue: the LLM backend can't start ({e}); using the offline engine");
@@ -223,14 +248,23 @@ impl Plugin for DialoguePlugin {
     }
 }
 
-fn receive_from_worker(mut dialogue: ResMut<Dialogue>, mut deltas: MessageWriter<ReplyDelta>, mut replies: MessageWriter<RobotReplied>) {
-    let Some(rx) = dialogue.worker.take() else { return };
+fn receive_from_worker(
+    mut dialogue: ResMut<Dialogue>,
+    mut deltas: MessageWriter<ReplyDelta>,
+    mut replies: MessageWriter<RobotReplied>,
+) {
+    let Some(rx) = dialogue.worker.take() else {
+        return;
+    };
     let mut keep = true;
     loop {
         let event = rx.lock().expect("worker channel").try_recv();
         match event {
             Ok(WorkerEvent::Delta(d)) => {
-                dialogue.streaming.get_or_insert_with(String::new).push_str(&d);
+                dialogue
+                    .streaming
+                    .get_or_insert_with(String::new)
+                    .push_str(&d);
                 deltas.write(ReplyDelta(d));
             }
             Ok(WorkerEvent::Done(conv)) => {
@@ -245,7 +279,9 @@ fn receive_from_worker(mut dialogue: ResMut<Dialogue>, mut deltas: MessageWriter
             }
             Err(std::sync::mpsc::TryRecvError::Empty) => break,
             Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                error!("dialogue: the LLM worker stopped without an answer; the conversation is lost until restart");
+                error!(
+                    "dialogue: the LLM worker stopped without an answer; the conversation is lost until restart"
+                );
                 keep = false;
                 break;
             }
@@ -266,7 +302,9 @@ fn answer_messages(
         dialogue.queue.push_back(s.clone());
     }
     while dialogue.conversation.is_some() {
-        let Some(msg) = dialogue.queue.pop_front() else { break };
+        let Some(msg) = dialogue.queue.pop_front() else {
+            break;
+        };
         match &backend.0 {
             None => {
                 let conv = dialogue.conversation.as_mut().expect("checked");
@@ -304,7 +342,11 @@ fn answer_messages(
     }
 }
 
-fn approve(mut dialogue: ResMut<Dialogue>, mut asks: MessageReader<ApproveRequested>, mut approved: MessageWriter<TaskApproved>) {
+fn approve(
+    mut dialogue: ResMut<Dialogue>,
+    mut asks: MessageReader<ApproveRequested>,
+    mut approved: MessageWriter<TaskApproved>,
+) {
     for _ in asks.read() {
         let Some(conv) = dialogue.conversation.as_mut() else {
             warn!("dialogue: Approve pressed while the robot is still answering; ignored");
@@ -327,7 +369,9 @@ fn follow_robot(
     mut completed: MessageReader<TaskCompleted>,
     mut failed: MessageReader<TaskFailed>,
 ) {
-    let Some(conv) = dialogue.conversation.as_mut() else { return };
+    let Some(conv) = dialogue.conversation.as_mut() else {
+        return;
+    };
     for _ in started.read() {
         conv.started();
     }
@@ -346,7 +390,8 @@ pub mod prelude {
     pub use crate::composer::{Composer, Selection};
     pub use crate::conversation::{ChatMessage, Conversation, Speaker, Verdict};
     pub use crate::{
-        ApprovalState, ApproveRequested, Backend, Dialogue, DialoguePlugin, DialogueSet, DialogueSettings, ReplyDelta,
-        RobotReplied, SendMessage, TaskApproved, TaskCompleted, TaskFailed, TaskStarted,
+        ApprovalState, ApproveRequested, Backend, Dialogue, DialoguePlugin, DialogueSet,
+        DialogueSettings, ReplyDelta, RobotReplied, SendMessage, TaskApproved, TaskCompleted,
+        TaskFailed, TaskStarted,
     };
 }

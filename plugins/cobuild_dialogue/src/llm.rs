@@ -134,8 +134,14 @@ pub enum LlmError {
     Auth { status: u16, message: String },
     #[error("the language model account is out of quota: {message}")]
     Quota { message: String },
-    #[error("the language model server is busy ({status}) and still was after {tries} tries: {message}")]
-    Busy { status: u16, tries: u32, message: String },
+    #[error(
+        "the language model server is busy ({status}) and still was after {tries} tries: {message}"
+    )]
+    Busy {
+        status: u16,
+        tries: u32,
+        message: String,
+    },
     #[error("the language model server refused the request ({status}): {message}")]
     Rejected { status: u16, message: String },
     #[error("the language model's answer broke off before it was complete: {detail}")]
@@ -146,7 +152,13 @@ pub enum LlmError {
 
 impl LlmError {
     fn retryable(&self) -> bool {
-        matches!(self, LlmError::Connect { .. } | LlmError::Timeout { .. } | LlmError::Busy { .. } | LlmError::Interrupted { .. })
+        matches!(
+            self,
+            LlmError::Connect { .. }
+                | LlmError::Timeout { .. }
+                | LlmError::Busy { .. }
+                | LlmError::Interrupted { .. }
+        )
     }
 }
 
@@ -166,7 +178,10 @@ pub struct LlmClient {
 
 impl std::fmt::Debug for LlmClient {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("LlmClient").field("settings", &self.settings).field("key", &self.key).finish()
+        f.debug_struct("LlmClient")
+            .field("settings", &self.settings)
+            .field("key", &self.key)
+            .finish()
     }
 }
 
@@ -197,21 +212,36 @@ impl LlmClient {
     /// A client; the key from `api_key` if given, else from the settings'
     /// environment variable (looked up through `env`). A missing key is allowed
     /// for local servers that need none.
-    pub fn new(settings: LlmSettings, api_key: Option<Secret>, env: impl Fn(&str) -> Option<String>) -> Result<Self, LlmError> {
+    pub fn new(
+        settings: LlmSettings,
+        api_key: Option<Secret>,
+        env: impl Fn(&str) -> Option<String>,
+    ) -> Result<Self, LlmError> {
         // rustls needs a crypto provider; ring is ours (aws-lc, rustls' default,
         // is a long C build). ring lacks the post-quantum key exchanges, hence the
         // deprecation; classic TLS 1.2/1.3 is what the servers we talk to offer.
         // Installing twice is fine.
         #[allow(deprecated)]
         let _ = rustls::crypto::ring::default_provider().install_default();
-        let key = api_key.or_else(|| env(&settings.api_key_env).filter(|k| !k.trim().is_empty()).map(Secret::new));
+        let key = api_key.or_else(|| {
+            env(&settings.api_key_env)
+                .filter(|k| !k.trim().is_empty())
+                .map(Secret::new)
+        });
         let http = reqwest::blocking::Client::builder()
             .timeout(Duration::from_secs_f32(settings.timeout_s.max(0.1)))
             .connect_timeout(Duration::from_secs_f32(settings.connect_timeout_s.max(0.1)))
             .user_agent(concat!("cobuild/", env!("CARGO_PKG_VERSION")))
             .build()
-            .map_err(|e| LlmError::Connect { url: settings.base_url.clone(), detail: e.to_string() })?;
-        Ok(LlmClient { http, settings, key })
+            .map_err(|e| LlmError::Connect {
+                url: settings.base_url.clone(),
+                detail: e.to_string(),
+            })?;
+        Ok(LlmClient {
+            http,
+            settings,
+            key,
+        })
     }
 
     pub fn settings(&self) -> &LlmSettings {
@@ -223,12 +253,19 @@ impl LlmClient {
     }
 
     fn url(&self) -> String {
-        format!("{}/chat/completions", self.settings.base_url.trim_end_matches('/'))
+        format!(
+            "{}/chat/completions",
+            self.settings.base_url.trim_end_matches('/')
+        )
     }
 
     /// One turn: the system prompt, the conversation so far, the new message.
     /// `on_delta` sees the text as it streams. Retries what is worth retrying.
-    pub fn complete(&self, messages: &[ApiMessage], on_delta: &mut dyn FnMut(&str)) -> Result<LlmReply, LlmError> {
+    pub fn complete(
+        &self,
+        messages: &[ApiMessage],
+        on_delta: &mut dyn FnMut(&str),
+    ) -> Result<LlmReply, LlmError> {
         let mut tools = self.settings.tools;
         let mut tries = 0;
         loop {
@@ -241,25 +278,45 @@ impl LlmClient {
                     continue;
                 }
                 Err(Attempt::ToolsRefused) => {
-                    return Err(LlmError::Rejected { status: 400, message: "the server refused the request".into() });
+                    return Err(LlmError::Rejected {
+                        status: 400,
+                        message: "the server refused the request".into(),
+                    });
                 }
                 Err(Attempt::Failed(e, retry_after)) => {
                     if !e.retryable() || tries > self.settings.max_retries {
                         return Err(match e {
-                            LlmError::Busy { status, message, .. } => LlmError::Busy { status, tries, message },
+                            LlmError::Busy {
+                                status, message, ..
+                            } => LlmError::Busy {
+                                status,
+                                tries,
+                                message,
+                            },
                             e => e,
                         });
                     }
                     let backoff = self.settings.backoff_s * 2f32.powi(tries as i32 - 1);
-                    let wait = retry_after.map(|s| s.min(self.settings.max_retry_after_s)).unwrap_or(backoff);
-                    tracing::warn!("LLM: {e}; retrying in {wait:.1} s (try {} of {})", tries + 1, self.settings.max_retries + 1);
+                    let wait = retry_after
+                        .map(|s| s.min(self.settings.max_retry_after_s))
+                        .unwrap_or(backoff);
+                    tracing::warn!(
+                        "LLM: {e}; retrying in {wait:.1} s (try {} of {})",
+                        tries + 1,
+                        self.settings.max_retries + 1
+                    );
                     std::thread::sleep(Duration::from_secs_f32(wait.max(0.0)));
                 }
             }
         }
     }
 
-    fn try_once(&self, messages: &[ApiMessage], tools: bool, on_delta: &mut dyn FnMut(&str)) -> Result<LlmReply, Attempt> {
+    fn try_once(
+        &self,
+        messages: &[ApiMessage],
+        tools: bool,
+        on_delta: &mut dyn FnMut(&str),
+    ) -> Result<LlmReply, Attempt> {
         let mut msgs: Vec<ApiMessage> = messages.to_vec();
         if !tools && let Some(first) = msgs.first_mut().filter(|m| m.role == "system") {
             first.content.push_str(FALLBACK_INSTRUCTION);
@@ -280,7 +337,9 @@ impl LlmClient {
         if let Some(k) = &self.key {
             req = req.bearer_auth(k.expose());
         }
-        let resp = req.send().map_err(|e| Attempt::Failed(self.transport_error(&e), None))?;
+        let resp = req
+            .send()
+            .map_err(|e| Attempt::Failed(self.transport_error(&e), None))?;
         let status = resp.status().as_u16();
         if status != 200 {
             let retry_after = resp
@@ -296,8 +355,14 @@ impl LlmClient {
             }
             let e = match status {
                 401 | 403 => LlmError::Auth { status, message },
-                429 if lower.contains("quota") || lower.contains("billing") => LlmError::Quota { message },
-                429 | 500 | 502 | 503 | 504 | 529 => LlmError::Busy { status, tries: 1, message },
+                429 if lower.contains("quota") || lower.contains("billing") => {
+                    LlmError::Quota { message }
+                }
+                429 | 500 | 502 | 503 | 504 | 529 => LlmError::Busy {
+                    status,
+                    tries: 1,
+                    message,
+                },
                 _ => LlmError::Rejected { status, message },
             };
             return Err(Attempt::Failed(e, retry_after));
@@ -310,7 +375,9 @@ impl LlmClient {
         let mut reply = if is_sse {
             read_stream(resp, on_delta).map_err(|e| Attempt::Failed(e, None))?
         } else {
-            let text = resp.text().map_err(|e| Attempt::Failed(self.transport_error(&e), None))?;
+            let text = resp
+                .text()
+                .map_err(|e| Attempt::Failed(self.transport_error(&e), None))?;
             let r = parse_completion(&text).map_err(|e| Attempt::Failed(e, None))?;
             if !r.text.is_empty() {
                 on_delta(&r.text);
@@ -327,11 +394,19 @@ impl LlmClient {
 
     fn transport_error(&self, e: &reqwest::Error) -> LlmError {
         if e.is_timeout() {
-            LlmError::Timeout { url: self.url(), seconds: self.settings.timeout_s }
+            LlmError::Timeout {
+                url: self.url(),
+                seconds: self.settings.timeout_s,
+            }
         } else if e.is_body() || e.is_decode() {
-            LlmError::Interrupted { detail: plain_error(e) }
+            LlmError::Interrupted {
+                detail: plain_error(e),
+            }
         } else {
-            LlmError::Connect { url: self.url(), detail: plain_error(e) }
+            LlmError::Connect {
+                url: self.url(),
+                detail: plain_error(e),
+            }
         }
     }
 }
@@ -361,7 +436,11 @@ pub fn error_message(body: &str) -> (String, String) {
         let code = err
             .get("code")
             .or_else(|| err.get("type"))
-            .map(|c| c.as_str().map(str::to_owned).unwrap_or_else(|| c.to_string()))
+            .map(|c| {
+                c.as_str()
+                    .map(str::to_owned)
+                    .unwrap_or_else(|| c.to_string())
+            })
             .unwrap_or_default();
         if let Some(s) = err.as_str() {
             return (s.to_owned(), code);
@@ -374,7 +453,11 @@ pub fn error_message(body: &str) -> (String, String) {
         }
         return (truncate(trimmed), code);
     }
-    if trimmed.is_empty() { ("(no details)".into(), String::new()) } else { (truncate(trimmed), String::new()) }
+    if trimmed.is_empty() {
+        ("(no details)".into(), String::new())
+    } else {
+        (truncate(trimmed), String::new())
+    }
 }
 
 fn truncate(s: &str) -> String {
@@ -387,16 +470,27 @@ fn truncate(s: &str) -> String {
 
 /// A non-streamed completion.
 pub fn parse_completion(body: &str) -> Result<LlmReply, LlmError> {
-    let v: Value = serde_json::from_str(body).map_err(|e| LlmError::Malformed { detail: format!("{e} in {}", truncate(body)) })?;
+    let v: Value = serde_json::from_str(body).map_err(|e| LlmError::Malformed {
+        detail: format!("{e} in {}", truncate(body)),
+    })?;
     let msg = v
         .pointer("/choices/0/message")
-        .ok_or_else(|| LlmError::Malformed { detail: format!("no choices[0].message in {}", truncate(body)) })?;
-    let text = msg.get("content").and_then(Value::as_str).unwrap_or_default().to_owned();
+        .ok_or_else(|| LlmError::Malformed {
+            detail: format!("no choices[0].message in {}", truncate(body)),
+        })?;
+    let text = msg
+        .get("content")
+        .and_then(Value::as_str)
+        .unwrap_or_default()
+        .to_owned();
     let mut call = None;
     if let Some(calls) = msg.get("tool_calls").and_then(Value::as_array) {
         for c in calls {
             if c.pointer("/function/name").and_then(Value::as_str) == Some(PROPOSE_TOOL) {
-                let args = c.pointer("/function/arguments").and_then(Value::as_str).unwrap_or("{}");
+                let args = c
+                    .pointer("/function/arguments")
+                    .and_then(Value::as_str)
+                    .unwrap_or("{}");
                 call = Some(parse_call(args)?);
             }
         }
@@ -405,18 +499,25 @@ pub fn parse_completion(body: &str) -> Result<LlmReply, LlmError> {
 }
 
 fn parse_call(args: &str) -> Result<ProposeCall, LlmError> {
-    serde_json::from_str(args).map_err(|e| LlmError::Malformed { detail: format!("propose_task arguments {}: {e}", truncate(args)) })
+    serde_json::from_str(args).map_err(|e| LlmError::Malformed {
+        detail: format!("propose_task arguments {}: {e}", truncate(args)),
+    })
 }
 
 /// Reads an SSE stream of chunks: text deltas to `on_delta`, tool-call argument
 /// pieces joined by index. A stream that ends without `[DONE]` (and without a
 /// finish reason) broke off.
-fn read_stream(resp: impl std::io::Read, on_delta: &mut dyn FnMut(&str)) -> Result<LlmReply, LlmError> {
+fn read_stream(
+    resp: impl std::io::Read,
+    on_delta: &mut dyn FnMut(&str),
+) -> Result<LlmReply, LlmError> {
     let reader = BufReader::new(resp);
     let mut acc = StreamAcc::default();
     let mut data = String::new();
     for line in reader.lines() {
-        let line = line.map_err(|e| LlmError::Interrupted { detail: e.to_string() })?;
+        let line = line.map_err(|e| LlmError::Interrupted {
+            detail: e.to_string(),
+        })?;
         let line = line.trim_end_matches('\r');
         if let Some(d) = line.strip_prefix("data:") {
             if !data.is_empty() {
@@ -435,15 +536,24 @@ fn read_stream(resp: impl std::io::Read, on_delta: &mut dyn FnMut(&str)) -> Resu
         acc.event(&data, on_delta)?;
     }
     if !acc.finished {
-        return Err(LlmError::Interrupted { detail: "the stream ended without [DONE]".into() });
+        return Err(LlmError::Interrupted {
+            detail: "the stream ended without [DONE]".into(),
+        });
     }
     let mut call = None;
     for (name, args) in acc.calls {
         if name == PROPOSE_TOOL {
-            call = Some(parse_call(if args.trim().is_empty() { "{}" } else { &args })?);
+            call = Some(parse_call(if args.trim().is_empty() {
+                "{}"
+            } else {
+                &args
+            })?);
         }
     }
-    Ok(LlmReply { text: acc.text, call })
+    Ok(LlmReply {
+        text: acc.text,
+        call,
+    })
 }
 
 #[derive(Default)]
@@ -461,20 +571,26 @@ impl StreamAcc {
             self.finished = true;
             return Ok(true);
         }
-        let v: Value = serde_json::from_str(event)
-            .map_err(|e| LlmError::Malformed { detail: format!("{e} in stream event {}", truncate(event)) })?;
+        let v: Value = serde_json::from_str(event).map_err(|e| LlmError::Malformed {
+            detail: format!("{e} in stream event {}", truncate(event)),
+        })?;
         if let Some(err) = v.get("error") {
             let (message, _) = error_message(&json!({ "error": err }).to_string());
             return Err(LlmError::Interrupted { detail: message });
         }
-        let Some(choice) = v.pointer("/choices/0") else { return Ok(false) };
+        let Some(choice) = v.pointer("/choices/0") else {
+            return Ok(false);
+        };
         if let Some(t) = choice.pointer("/delta/content").and_then(Value::as_str)
             && !t.is_empty()
         {
             self.text.push_str(t);
             on_delta(t);
         }
-        if let Some(tc) = choice.pointer("/delta/tool_calls").and_then(Value::as_array) {
+        if let Some(tc) = choice
+            .pointer("/delta/tool_calls")
+            .and_then(Value::as_array)
+        {
             for c in tc {
                 let i = c.get("index").and_then(Value::as_u64).unwrap_or(0) as usize;
                 if self.calls.len() <= i {

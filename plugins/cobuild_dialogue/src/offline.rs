@@ -57,24 +57,90 @@ impl Mentions {
 
 /// Nouns for panels, with what a speech recogniser often hears instead.
 const TARGET_NOUNS: &[&str] = &[
-    "panel", "panels", "board", "boards", "sheet", "sheets", "drywall", "plasterboard", "gypsum", "sheetrock",
-    "pannel", "panal",
+    "panel",
+    "panels",
+    "board",
+    "boards",
+    "sheet",
+    "sheets",
+    "drywall",
+    "plasterboard",
+    "gypsum",
+    "sheetrock",
+    "pannel",
+    "panal",
 ];
 /// Nouns for destinations, likewise ("stood" for "stud").
 const DESTINATION_NOUNS: &[&str] = &[
-    "stud", "studs", "position", "spot", "place", "area", "location", "destination", "portion", "section", "bay",
-    "slot", "stood", "stod",
+    "stud",
+    "studs",
+    "position",
+    "spot",
+    "place",
+    "area",
+    "location",
+    "destination",
+    "portion",
+    "section",
+    "bay",
+    "slot",
+    "stood",
+    "stod",
 ];
 /// Words that may stand between a noun and its number: "panel number 501".
 const ID_FILLER: &[&str] = &["number", "no", "id", "nr", "num", "is"];
 
 const CONFIRM_WORDS: &[&str] = &[
-    "yes", "yeah", "yep", "yup", "yea", "correct", "affirmative", "sure", "confirmed", "confirm", "exactly",
-    "absolutely", "right", "perfect", "ok", "okay", "alright", "indeed", "definitely", "certainly", "aye",
+    "yes",
+    "yeah",
+    "yep",
+    "yup",
+    "yea",
+    "correct",
+    "affirmative",
+    "sure",
+    "confirmed",
+    "confirm",
+    "exactly",
+    "absolutely",
+    "right",
+    "perfect",
+    "ok",
+    "okay",
+    "alright",
+    "indeed",
+    "definitely",
+    "certainly",
+    "aye",
 ];
-const CONFIRM_PHRASES: &[&str] = &["go ahead", "do it", "sounds good", "please do", "that is it", "you got it", "all right"];
-const DENY_WORDS: &[&str] = &["no", "nope", "nah", "wrong", "incorrect", "cancel", "negative"];
-const DENY_PHRASES: &[&str] = &["not correct", "not right", "is not", "that is not", "do not", "not that", "i meant", "i mean"];
+const CONFIRM_PHRASES: &[&str] = &[
+    "go ahead",
+    "do it",
+    "sounds good",
+    "please do",
+    "that is it",
+    "you got it",
+    "all right",
+];
+const DENY_WORDS: &[&str] = &[
+    "no",
+    "nope",
+    "nah",
+    "wrong",
+    "incorrect",
+    "cancel",
+    "negative",
+];
+const DENY_PHRASES: &[&str] = &[
+    "not correct",
+    "not right",
+    "is not",
+    "that is not",
+    "do not",
+    "not that",
+    "i meant",
+    "i mean",
+];
 const BACK_REFERENCES: &[&str] = &["it", "same", "that one", "this one"];
 
 fn role_of_noun(word: &str) -> Option<Role> {
@@ -97,7 +163,12 @@ fn noun_before(toks: &[Token], i: usize) -> Option<Role> {
         if let Some(r) = role_of_noun(w) {
             return Some(r);
         }
-        if ID_FILLER.contains(&w) || w == "or" || w == "and" || w == "the" || toks[j].number.is_some() {
+        if ID_FILLER.contains(&w)
+            || w == "or"
+            || w == "and"
+            || w == "the"
+            || toks[j].number.is_some()
+        {
             // "panel number 501", "501 or 502": keep looking back, but only over a
             // short list.
             if i - j > 5 {
@@ -122,14 +193,31 @@ fn positional(toks: &[Token], i: usize) -> bool {
     if w == "leftmost" || w == "rightmost" {
         return true;
     }
-    let prev = i.checked_sub(1).map(|j| toks[j].text.as_str()).unwrap_or("");
+    let prev = i
+        .checked_sub(1)
+        .map(|j| toks[j].text.as_str())
+        .unwrap_or("");
     let next = toks.get(i + 1).map(|t| t.text.as_str()).unwrap_or("");
     matches!(prev, "the" | "far" | "from" | "most" | "very")
-        || matches!(next, "area" | "side" | "position" | "stud" | "end" | "portion" | "one" | "most" | "spot" | "bay")
+        || matches!(
+            next,
+            "area"
+                | "side"
+                | "position"
+                | "stud"
+                | "end"
+                | "portion"
+                | "one"
+                | "most"
+                | "spot"
+                | "bay"
+        )
 }
 
 fn ordinal_phrase(toks: &[Token]) -> Option<(Ordinal, String)> {
-    let i = toks.iter().position(|t| matches!(t.text.as_str(), "left" | "right" | "leftmost" | "rightmost"))?;
+    let i = toks
+        .iter()
+        .position(|t| matches!(t.text.as_str(), "left" | "right" | "leftmost" | "rightmost"))?;
     if !positional(toks, i) {
         return None;
     }
@@ -158,13 +246,20 @@ fn ordinal_phrase(toks: &[Token]) -> Option<(Ordinal, String)> {
 /// big one"), rather than something else ("a big thank you")?
 fn size_phrase(toks: &[Token], text: &str) -> Option<SizeRef> {
     let size = SizeRef::parse(text)?;
-    let about_panel = toks.iter().any(|t| TARGET_NOUNS.contains(&t.text.as_str()) || t.text == "one" || t.text == "1");
+    let about_panel = toks
+        .iter()
+        .any(|t| TARGET_NOUNS.contains(&t.text.as_str()) || t.text == "one" || t.text == "1");
     let class_named = matches!(size, SizeRef::Class(_));
     (about_panel || class_named).then_some(size)
 }
 
 /// Reads one message. `selections` are what was pointed at for it.
-pub fn interpret(text: &str, selections: &[Selection], site: &Site, state: &TaskState) -> Interpretation {
+pub fn interpret(
+    text: &str,
+    selections: &[Selection],
+    site: &Site,
+    state: &TaskState,
+) -> Interpretation {
     let toks = tokens(text);
     let mut mentions = Mentions::default();
 
@@ -173,7 +268,10 @@ pub fn interpret(text: &str, selections: &[Selection], site: &Site, state: &Task
     for (i, t) in toks.iter().enumerate() {
         let Some(num) = &t.number else { continue };
         // Part of a size ("4 by 8", "four x four"), not an ID.
-        let near = |j: Option<usize>| j.and_then(|j| toks.get(j)).is_some_and(|t| t.text == "by" || t.text == "x");
+        let near = |j: Option<usize>| {
+            j.and_then(|j| toks.get(j))
+                .is_some_and(|t| t.text == "by" || t.text == "x")
+        };
         if near(i.checked_sub(1)) || near(Some(i + 1)) {
             continue;
         }
@@ -191,7 +289,11 @@ pub fn interpret(text: &str, selections: &[Selection], site: &Site, state: &Task
     }
     for id in unknown_role {
         // Unknown and unlabelled: it fills whichever side is still empty.
-        let role = if mentions.targets.is_empty() { Role::Target } else { Role::Destination };
+        let role = if mentions.targets.is_empty() {
+            Role::Target
+        } else {
+            Role::Destination
+        };
         mentions.push(role, id);
     }
 
@@ -204,7 +306,9 @@ pub fn interpret(text: &str, selections: &[Selection], site: &Site, state: &Task
     if let Some((ordinal, said)) = ordinal_phrase(&toks) {
         match site.resolve_ordinal(ordinal) {
             Some(d) => mentions.push(Role::Destination, d.id.clone()),
-            None => mentions.unresolved.push((Role::Destination, format!("{said} area"))),
+            None => mentions
+                .unresolved
+                .push((Role::Destination, format!("{said} area"))),
         }
     }
 
@@ -219,10 +323,17 @@ pub fn interpret(text: &str, selections: &[Selection], site: &Site, state: &Task
         if all.is_empty() {
             mentions.unresolved.push((Role::Target, named));
         } else if mentions.targets.is_empty() {
-            let free: Vec<_> = all.iter().filter(|t| state.installed_at(t.id.as_str()).is_none()).collect();
+            let free: Vec<_> = all
+                .iter()
+                .filter(|t| state.installed_at(t.id.as_str()).is_none())
+                .collect();
             // Free ones are what the worker means; if all are installed, name them
             // all so the guard can say so.
-            let chosen: Vec<&&cobuild_task::Target> = if free.is_empty() { all.iter().collect() } else { free };
+            let chosen: Vec<&&cobuild_task::Target> = if free.is_empty() {
+                all.iter().collect()
+            } else {
+                free
+            };
             for t in chosen {
                 mentions.push(Role::Target, t.id.clone());
             }
@@ -235,7 +346,9 @@ pub fn interpret(text: &str, selections: &[Selection], site: &Site, state: &Task
                     if let [only] = fitting.as_slice() {
                         mentions.push(Role::Target, only.clone());
                     } else {
-                        mentions.unresolved.push((Role::Target, format!("{c} panel {t}")));
+                        mentions
+                            .unresolved
+                            .push((Role::Target, format!("{c} panel {t}")));
                     }
                 }
             }
@@ -255,10 +368,16 @@ pub fn interpret(text: &str, selections: &[Selection], site: &Site, state: &Task
         || (says(&["wrong", "incorrect", "nope"]) && !says(&["not"]));
     let confirms = !denies && (says(CONFIRM_WORDS) || says_phrase(CONFIRM_PHRASES));
     if denies {
-        return Interpretation::Deny { correction: mentions };
+        return Interpretation::Deny {
+            correction: mentions,
+        };
     }
     if mentions.is_empty() {
-        return if confirms { Interpretation::Confirm } else { Interpretation::Unknown };
+        return if confirms {
+            Interpretation::Confirm
+        } else {
+            Interpretation::Unknown
+        };
     }
     if confirms && is_only_confirmation(&toks) {
         return Interpretation::Confirm;
@@ -272,6 +391,19 @@ pub fn interpret(text: &str, selections: &[Selection], site: &Site, state: &Task
 fn is_only_confirmation(toks: &[Token]) -> bool {
     toks.iter().all(|t| {
         CONFIRM_WORDS.contains(&t.text.as_str())
-            || matches!(t.text.as_str(), "that" | "is" | "it" | "go" | "ahead" | "do" | "please" | "robot" | "thanks" | "thank" | "you")
+            || matches!(
+                t.text.as_str(),
+                "that"
+                    | "is"
+                    | "it"
+                    | "go"
+                    | "ahead"
+                    | "do"
+                    | "please"
+                    | "robot"
+                    | "thanks"
+                    | "thank"
+                    | "you"
+            )
     })
 }

@@ -38,7 +38,11 @@ struct HistoryView {
 
 fn feet(m: f64) -> String {
     let f = m / FOOT;
-    if (f - f.round()).abs() < 0.01 { format!("{}", f.round() as i64) } else { format!("{f:.1}") }
+    if (f - f.round()).abs() < 0.01 {
+        format!("{}", f.round() as i64)
+    } else {
+        format!("{f:.1}")
+    }
 }
 
 /// Renders a prompt template for the current state.
@@ -66,9 +70,15 @@ pub fn render(template: &str, state: &TaskState) -> Result<String, minijinja::Er
             occupied_by: state.occupant(d.id.as_str()).map(|t| t.to_string()),
         })
         .collect();
-    let history: Vec<HistoryView> =
-        state.installed().map(|t| HistoryView { target: t.target.to_string(), destination: t.destination.to_string() }).collect();
+    let history: Vec<HistoryView> = state
+        .installed()
+        .map(|t| HistoryView {
+            target: t.target.to_string(),
+            destination: t.destination.to_string(),
+        })
+        .collect();
     let mut env = Environment::new();
     env.add_template("prompt", template)?;
-    env.get_template("prompt")?.render(context! { site => site.name(), targets, destinations, history })
+    env.get_template("prompt")?
+        .render(context! { site => site.name(), targets, destinations, history })
 }

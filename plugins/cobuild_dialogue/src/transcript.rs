@@ -15,7 +15,10 @@ fn speaker(s: Speaker) -> &'static str {
 
 fn verdict(v: &Verdict) -> serde_json::Value {
     match v {
-        Verdict::Confirm { target, destination } => json!({"verdict": "confirm", "target": target, "destination": destination}),
+        Verdict::Confirm {
+            target,
+            destination,
+        } => json!({"verdict": "confirm", "target": target, "destination": destination}),
         Verdict::Okay => json!({"verdict": "okay"}),
         Verdict::Reject(k) => json!({"verdict": "reject", "reason": k.as_str()}),
         Verdict::Clarify => json!({"verdict": "clarify"}),
@@ -55,7 +58,10 @@ pub fn to_jsonl(messages: &[JournalMessage]) -> String {
     let mut out = String::new();
     for m in messages {
         let meta: serde_json::Value = serde_json::from_str(&m.meta).unwrap_or(json!({}));
-        out.push_str(&json!({"at_ms": m.at_ms, "speaker": m.speaker, "text": m.text, "meta": meta}).to_string());
+        out.push_str(
+            &json!({"at_ms": m.at_ms, "speaker": m.speaker, "text": m.text, "meta": meta})
+                .to_string(),
+        );
         out.push('\n');
     }
     out
@@ -67,7 +73,11 @@ pub fn to_markdown(site: &str, messages: &[JournalMessage]) -> String {
     for m in messages {
         let secs = m.at_ms / 1000;
         let (h, mi, s) = ((secs / 3600) % 24, (secs / 60) % 60, secs % 60);
-        let who = if m.speaker == "worker" { "**Worker**" } else { "**Robot**" };
+        let who = if m.speaker == "worker" {
+            "**Worker**"
+        } else {
+            "**Robot**"
+        };
         // Quote every line so a message can't break the document's structure.
         let text = m.text.lines().collect::<Vec<_>>().join("\n> ");
         out.push_str(&format!("{who} ({h:02}:{mi:02}:{s:02} UTC)\n> {text}\n\n"));

@@ -79,7 +79,10 @@ fn raw_words(text: &str) -> Vec<String> {
             continue;
         }
         // "five-oh-one", "4x8" stays one word; hyphenated number words split.
-        if w.contains('-') && w.split('-').all(|p| digit_word(p).is_some() || teen_or_ten(p).is_some()) {
+        if w.contains('-')
+            && w.split('-')
+                .all(|p| digit_word(p).is_some() || teen_or_ten(p).is_some())
+        {
             out.extend(w.split('-').map(str::to_owned));
             continue;
         }
@@ -97,14 +100,24 @@ pub fn tokens(text: &str) -> Vec<Token> {
     let mut i = 0;
     while i < words.len() {
         if let Some((digits, used)) = spoken_number(&words[i..]) {
-            out.push(Token { text: digits.clone(), number: Some(digits) });
+            out.push(Token {
+                text: digits.clone(),
+                number: Some(digits),
+            });
             i += used;
             continue;
         }
         let w = &words[i];
         // Digits as written, with ordinal suffixes left alone ("2nd" is not 2).
-        let number = if w.chars().all(|c| c.is_ascii_digit()) { Some(w.clone()) } else { None };
-        out.push(Token { text: w.clone(), number });
+        let number = if w.chars().all(|c| c.is_ascii_digit()) {
+            Some(w.clone())
+        } else {
+            None
+        };
+        out.push(Token {
+            text: w.clone(),
+            number,
+        });
         i += 1;
     }
     out
@@ -120,7 +133,11 @@ fn spoken_number(words: &[String]) -> Option<(String, usize)> {
         return None;
     }
     // A digit written as such may start a spoken run: "5 oh 1".
-    let lead = if first.len() == 1 { first.chars().next().filter(char::is_ascii_digit) } else { None };
+    let lead = if first.len() == 1 {
+        first.chars().next().filter(char::is_ascii_digit)
+    } else {
+        None
+    };
     let lead = lead.or_else(|| digit_word(first));
     if let Some(d0) = lead {
         // "five hundred (and) ..."
@@ -135,14 +152,19 @@ fn spoken_number(words: &[String]) -> Option<(String, usize)> {
                 used += 1;
                 if v >= 20
                     && v % 10 == 0
-                    && let Some(d) = words.get(used).and_then(|w| digit_word(w)).filter(|d| *d != '0')
+                    && let Some(d) = words
+                        .get(used)
+                        .and_then(|w| digit_word(w))
+                        .filter(|d| *d != '0')
                 {
                     rest += d.to_digit(10).unwrap();
                     used += 1;
                 }
-            } else if let Some(d) = words.get(used).and_then(|w| digit_word(w)).filter(|_| {
-                !words.get(used).is_some_and(|w| w == "o" || w == "oh")
-            }) {
+            } else if let Some(d) = words
+                .get(used)
+                .and_then(|w| digit_word(w))
+                .filter(|_| !words.get(used).is_some_and(|w| w == "o" || w == "oh"))
+            {
                 rest = d.to_digit(10).unwrap();
                 used += 1;
             } else if used == 3 {
@@ -183,10 +205,17 @@ fn spoken_number(words: &[String]) -> Option<(String, usize)> {
 /// True if the words contain this phrase (whole words, in order, adjacent).
 pub fn has_phrase(tokens: &[Token], phrase: &str) -> bool {
     let p: Vec<&str> = phrase.split_whitespace().collect();
-    !p.is_empty() && tokens.windows(p.len()).any(|w| w.iter().zip(&p).all(|(t, p)| t.text == *p))
+    !p.is_empty()
+        && tokens
+            .windows(p.len())
+            .any(|w| w.iter().zip(&p).all(|(t, p)| t.text == *p))
 }
 
 /// The words back as one string (for the `cobuild_task` phrase parsers).
 pub fn join(tokens: &[Token]) -> String {
-    tokens.iter().map(|t| t.text.as_str()).collect::<Vec<_>>().join(" ")
+    tokens
+        .iter()
+        .map(|t| t.text.as_str())
+        .collect::<Vec<_>>()
+        .join(" ")
 }

@@ -58,7 +58,10 @@ pub struct PointerSettings {
 
 impl Default for PointerSettings {
     fn default() -> Self {
-        PointerSettings { flash: Duration::from_millis(500), flash_color: Color::srgb(1.0, 0.0, 0.0) }
+        PointerSettings {
+            flash: Duration::from_millis(500),
+            flash_color: Color::srgb(1.0, 0.0, 0.0),
+        }
     }
 }
 
@@ -76,10 +79,15 @@ pub struct PointerPlugin {
 
 impl Plugin for PointerPlugin {
     fn build(&self, app: &mut App) {
-        app.register_type::<Pointable>().insert_resource(self.settings.clone()).add_message::<Selected>();
+        app.register_type::<Pointable>()
+            .insert_resource(self.settings.clone())
+            .add_message::<Selected>();
     }
 }
 
 pub mod prelude {
-    pub use crate::{Pointable, PointerPlugin, PointerSet, PointerSettings, PointerSource, Selected, SelectionRole};
+    pub use crate::{
+        Pointable, PointerPlugin, PointerSet, PointerSettings, PointerSource, Selected,
+        SelectionRole,
+    };
 }

@@ -53,8 +53,14 @@ impl RosSettings {
             None | Some("") => Ok(0),
             Some(v) => match v.parse::<u16>() {
                 Ok(d) if d <= 232 => Ok(d),
-                Ok(_) => Err(DomainIdError { value: v.into(), message: "domain ids go from 0 to 232" }),
-                Err(_) => Err(DomainIdError { value: v.into(), message: "not a number" }),
+                Ok(_) => Err(DomainIdError {
+                    value: v.into(),
+                    message: "domain ids go from 0 to 232",
+                }),
+                Err(_) => Err(DomainIdError {
+                    value: v.into(),
+                    message: "not a number",
+                }),
             },
         }
     }

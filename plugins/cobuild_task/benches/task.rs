@@ -5,7 +5,10 @@
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use cobuild_task::{DestinationSpec, ElementId, EventKind, Journal, Site, SiteSpec, TargetSpec, Task, TaskRequest, TaskState};
+use cobuild_task::{
+    DestinationSpec, ElementId, EventKind, Journal, Site, SiteSpec, TargetSpec, Task, TaskRequest,
+    TaskState,
+};
 
 fn site(n: usize) -> Site {
     let size = |i: usize| if i % 2 == 0 { "4x8" } else { "4x4" }.to_owned();
@@ -56,13 +59,21 @@ fn main() {
     let n = 10_000;
     let t0 = Instant::now();
     let site = site(n);
-    println!("built a site of {n} targets x {n} destinations in {:?}", t0.elapsed());
+    println!(
+        "built a site of {n} targets x {n} destinations in {:?}",
+        t0.elapsed()
+    );
     let mut state = TaskState::new(site.clone());
     // Half the wall done, so the guard sees both free and installed elements.
     for i in (0..n).step_by(2) {
         let t = &site.targets()[i];
         let d = state.free_destinations_for(&t.size).next().unwrap().clone();
-        state.install(&Task { target: t.id.clone(), destination: d }).unwrap();
+        state
+            .install(&Task {
+                target: t.id.clone(),
+                destination: d,
+            })
+            .unwrap();
     }
     let mut rng = 0x2545_f491_4f6c_dd1du64;
     let mut next = move || {
@@ -72,7 +83,12 @@ fn main() {
         (rng % n as u64) as usize
     };
     let requests: Vec<TaskRequest> = (0..20_000)
-        .map(|_| TaskRequest::new(site.targets()[next()].id.clone(), site.destinations()[next()].id.clone()))
+        .map(|_| {
+            TaskRequest::new(
+                site.targets()[next()].id.clone(),
+                site.destinations()[next()].id.clone(),
+            )
+        })
         .collect();
     let mut samples = Vec::with_capacity(requests.len());
     let (mut ok, mut rejected) = (0, 0);
@@ -84,22 +100,35 @@ fn main() {
         }
         samples.push(t.elapsed());
     }
-    report(&format!("propose, random pairs ({ok} ok, {rejected} rejected)"), samples);
+    report(
+        &format!("propose, random pairs ({ok} ok, {rejected} rejected)"),
+        samples,
+    );
 
     let dir = std::env::temp_dir().join(format!("cobuild-bench-{}", std::process::id()));
     let path = dir.join("journal.sqlite");
     let mut journal = Journal::open(&path, &site).unwrap();
     let mut samples = Vec::new();
     for i in 0..300 {
-        let task = Task { target: site.targets()[i].id.clone(), destination: site.destinations()[i].id.clone() };
+        let task = Task {
+            target: site.targets()[i].id.clone(),
+            destination: site.destinations()[i].id.clone(),
+        };
         let t = Instant::now();
         journal.append(EventKind::Approved, &task, "bench").unwrap();
         samples.push(t.elapsed());
     }
-    report(&format!("journal append + fsync ({})", dir.display()), samples);
+    report(
+        &format!("journal append + fsync ({})", dir.display()),
+        samples,
+    );
     let t = Instant::now();
     let rec = journal.recover(&site).unwrap();
-    println!("journal recover of 300 events: {:?} ({} interrupted)", t.elapsed(), rec.interrupted.len());
+    println!(
+        "journal recover of 300 events: {:?} ({} interrupted)",
+        t.elapsed(),
+        rec.interrupted.len()
+    );
     drop(journal);
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -47,14 +47,23 @@ impl EventKind {
     }
 
     pub fn parse(s: &str) -> Option<EventKind> {
-        [EventKind::Approved, EventKind::Started, EventKind::Completed, EventKind::Failed, EventKind::Interrupted]
-            .into_iter()
-            .find(|k| k.as_str() == s)
+        [
+            EventKind::Approved,
+            EventKind::Started,
+            EventKind::Completed,
+            EventKind::Failed,
+            EventKind::Interrupted,
+        ]
+        .into_iter()
+        .find(|k| k.as_str() == s)
     }
 
     /// Ends a task (it is no longer open).
     pub fn is_terminal(self) -> bool {
-        matches!(self, EventKind::Completed | EventKind::Failed | EventKind::Interrupted)
+        matches!(
+            self,
+            EventKind::Completed | EventKind::Failed | EventKind::Interrupted
+        )
     }
 }
 
@@ -93,12 +102,20 @@ pub enum JournalError {
         found_site: String,
         found_fingerprint: String,
     },
-    #[error("journal {path}: not a Cobuild journal, or corrupt ({detail}); the file was left untouched")]
+    #[error(
+        "journal {path}: not a Cobuild journal, or corrupt ({detail}); the file was left untouched"
+    )]
     Corrupt { path: PathBuf, detail: String },
     #[error("journal {path}: can't create its folder: {source}")]
-    Folder { path: PathBuf, source: std::io::Error },
+    Folder {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("journal {path}: {source}")]
-    Sqlite { path: PathBuf, source: rusqlite::Error },
+    Sqlite {
+        path: PathBuf,
+        source: rusqlite::Error,
+    },
 }
 
 /// What recovery found.
@@ -127,20 +144,31 @@ impl std::fmt::Debug for Journal {
 }
 
 fn now_ms() -> i64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_millis() as i64).unwrap_or(0)
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_millis() as i64)
+        .unwrap_or(0)
 }
 
 impl Journal {
     /// Opens (or creates) the journal at `path` for `site`.
     pub fn open(path: impl AsRef<Path>, site: &Site) -> Result<Journal, JournalError> {
         let path = path.as_ref().to_path_buf();
-        let exists = std::fs::metadata(&path).map(|m| m.len() > 0).unwrap_or(false);
+        let exists = std::fs::metadata(&path)
+            .map(|m| m.len() > 0)
+            .unwrap_or(false);
         if exists {
             Self::check_existing(&path, site)?;
         } else if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|source| JournalError::Folder { path: path.clone(), source })?;
+            std::fs::create_dir_all(dir).map_err(|source| JournalError::Folder {
+                path: path.clone(),
+                source,
+            })?;
         }
-        let sql = |source| JournalError::Sqlite { path: path.clone(), source };
+        let sql = |source| JournalError::Sqlite {
+            path: path.clone(),
+            source,
+        };
         let conn = Connection::open(&path).map_err(sql)?;
         Self::init(conn, path.clone(), site, !exists)
     }
@@ -148,7 +176,10 @@ impl Journal {
     /// A journal that lives only in memory (tests, `eval`).
     pub fn in_memory(site: &Site) -> Result<Journal, JournalError> {
         let path = PathBuf::from(":memory:");
-        let conn = Connection::open_in_memory().map_err(|source| JournalError::Sqlite { path: path.clone(), source })?;
+        let conn = Connection::open_in_memory().map_err(|source| JournalError::Sqlite {
+            path: path.clone(),
+            source,
+        })?;
         Self::init(conn, path, site, true)
     }
 
@@ -157,11 +188,18 @@ impl Journal {
     }
 
     fn check_existing(path: &Path, site: &Site) -> Result<(), JournalError> {
-        let corrupt = |detail: String| JournalError::Corrupt { path: path.to_path_buf(), detail };
-        let conn = Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX)
+        let corrupt = |detail: String| JournalError::Corrupt {
+            path: path.to_path_buf(),
+            detail,
+        };
+        let conn = Connection::open_with_flags(
+            path,
+            OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+        )
+        .map_err(|e| corrupt(e.to_string()))?;
+        let check: String = conn
+            .query_row("PRAGMA quick_check", [], |r| r.get(0))
             .map_err(|e| corrupt(e.to_string()))?;
-        let check: String =
-            conn.query_row("PRAGMA quick_check", [], |r| r.get(0)).map_err(|e| corrupt(e.to_string()))?;
         if check != "ok" {
             return Err(corrupt(format!("integrity check: {check}")));
         }
@@ -173,9 +211,13 @@ impl Journal {
         if meta("application")?.as_deref() != Some(APPLICATION) {
             return Err(corrupt("no Cobuild journal header".into()));
         }
-        let version: i64 = meta("schema_version")?.and_then(|v| v.parse().ok()).unwrap_or(-1);
+        let version: i64 = meta("schema_version")?
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(-1);
         if version != SCHEMA_VERSION {
-            return Err(corrupt(format!("schema version {version}, this build reads {SCHEMA_VERSION}")));
+            return Err(corrupt(format!(
+                "schema version {version}, this build reads {SCHEMA_VERSION}"
+            )));
         }
         let found_site = meta("site_name")?.unwrap_or_default();
         let found_fingerprint = meta("site_fingerprint")?.unwrap_or_default();
@@ -192,12 +234,23 @@ impl Journal {
         Ok(())
     }
 
-    fn init(conn: Connection, path: PathBuf, site: &Site, fresh: bool) -> Result<Journal, JournalError> {
-        let sql = |source| JournalError::Sqlite { path: path.clone(), source };
+    fn init(
+        conn: Connection,
+        path: PathBuf,
+        site: &Site,
+        fresh: bool,
+    ) -> Result<Journal, JournalError> {
+        let sql = |source| JournalError::Sqlite {
+            path: path.clone(),
+            source,
+        };
         // WAL + synchronous=FULL: each committed append is fsynced to the log.
-        conn.pragma_update(None, "journal_mode", "WAL").map_err(sql)?;
-        conn.pragma_update(None, "synchronous", "FULL").map_err(sql)?;
-        conn.busy_timeout(std::time::Duration::from_secs(5)).map_err(sql)?;
+        conn.pragma_update(None, "journal_mode", "WAL")
+            .map_err(sql)?;
+        conn.pragma_update(None, "synchronous", "FULL")
+            .map_err(sql)?;
+        conn.busy_timeout(std::time::Duration::from_secs(5))
+            .map_err(sql)?;
         // The conversation, saved beside the events.
         conn.execute_batch(
             "CREATE TABLE IF NOT EXISTS messages (
@@ -231,8 +284,11 @@ impl Journal {
                 ("site_name", site.name()),
                 ("site_fingerprint", &fingerprint),
             ] {
-                conn.execute("INSERT OR REPLACE INTO meta (key, value) VALUES (?1, ?2)", params![k, v])
-                    .map_err(sql)?;
+                conn.execute(
+                    "INSERT OR REPLACE INTO meta (key, value) VALUES (?1, ?2)",
+                    params![k, v],
+                )
+                .map_err(sql)?;
             }
         }
         Ok(Journal { conn, path })
@@ -240,7 +296,12 @@ impl Journal {
 
     /// Appends one event; it is on disk when this returns. Returns its sequence
     /// number.
-    pub fn append(&mut self, kind: EventKind, task: &Task, detail: &str) -> Result<i64, JournalError> {
+    pub fn append(
+        &mut self,
+        kind: EventKind,
+        task: &Task,
+        detail: &str,
+    ) -> Result<i64, JournalError> {
         self.conn
             .execute(
                 "INSERT INTO events (at_ms, kind, target, destination, detail) VALUES (?1, ?2, ?3, ?4, ?5)",
@@ -251,24 +312,44 @@ impl Journal {
     }
 
     /// Saves one line of the conversation; on disk when this returns.
-    pub fn append_message(&mut self, at_ms: i64, speaker: &str, text: &str, meta: &str) -> Result<i64, JournalError> {
+    pub fn append_message(
+        &mut self,
+        at_ms: i64,
+        speaker: &str,
+        text: &str,
+        meta: &str,
+    ) -> Result<i64, JournalError> {
         self.conn
             .execute(
                 "INSERT INTO messages (at_ms, speaker, text, meta) VALUES (?1, ?2, ?3, ?4)",
                 params![at_ms, speaker, text, meta],
             )
-            .map_err(|source| JournalError::Sqlite { path: self.path.clone(), source })?;
+            .map_err(|source| JournalError::Sqlite {
+                path: self.path.clone(),
+                source,
+            })?;
         Ok(self.conn.last_insert_rowid())
     }
 
     /// The saved conversation, oldest first.
     pub fn messages(&self) -> Result<Vec<JournalMessage>, JournalError> {
-        let sql = |source| JournalError::Sqlite { path: self.path.clone(), source };
-        let mut stmt =
-            self.conn.prepare("SELECT seq, at_ms, speaker, text, meta FROM messages ORDER BY seq").map_err(sql)?;
+        let sql = |source| JournalError::Sqlite {
+            path: self.path.clone(),
+            source,
+        };
+        let mut stmt = self
+            .conn
+            .prepare("SELECT seq, at_ms, speaker, text, meta FROM messages ORDER BY seq")
+            .map_err(sql)?;
         let rows = stmt
             .query_map([], |r| {
-                Ok(JournalMessage { seq: r.get(0)?, at_ms: r.get(1)?, speaker: r.get(2)?, text: r.get(3)?, meta: r.get(4)? })
+                Ok(JournalMessage {
+                    seq: r.get(0)?,
+                    at_ms: r.get(1)?,
+                    speaker: r.get(2)?,
+                    text: r.get(3)?,
+                    meta: r.get(4)?,
+                })
             })
             .map_err(sql)?;
         rows.collect::<Result<Vec<_>, _>>().map_err(sql)
@@ -276,10 +357,15 @@ impl Journal {
 
     /// All events, oldest first.
     pub fn events(&self) -> Result<Vec<Event>, JournalError> {
-        let sql = |source| JournalError::Sqlite { path: self.path.clone(), source };
+        let sql = |source| JournalError::Sqlite {
+            path: self.path.clone(),
+            source,
+        };
         let mut stmt = self
             .conn
-            .prepare("SELECT seq, at_ms, kind, target, destination, detail FROM events ORDER BY seq")
+            .prepare(
+                "SELECT seq, at_ms, kind, target, destination, detail FROM events ORDER BY seq",
+            )
             .map_err(sql)?;
         let rows = stmt
             .query_map([], |r| {
@@ -304,7 +390,10 @@ impl Journal {
                 seq,
                 at_ms,
                 kind,
-                task: Task { target: ElementId(target), destination: ElementId(destination) },
+                task: Task {
+                    target: ElementId(target),
+                    destination: ElementId(destination),
+                },
                 detail,
             });
         }
@@ -335,8 +424,16 @@ impl Journal {
             }
         }
         for task in &open {
-            self.append(EventKind::Interrupted, task, "open when the journal was reopened")?;
+            self.append(
+                EventKind::Interrupted,
+                task,
+                "open when the journal was reopened",
+            )?;
         }
-        Ok(Recovery { state, interrupted: open, refused })
+        Ok(Recovery {
+            state,
+            interrupted: open,
+            refused,
+        })
     }
 }

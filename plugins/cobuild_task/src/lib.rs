@@ -33,18 +33,18 @@ mod state;
 pub use journal::{Event, EventKind, Journal, JournalError, JournalMessage, Recovery};
 pub use refs::{Ordinal, Side, SizeRef};
 pub use site::{
-    DRYWALL_LAB_TOML, Destination, DestinationSpec, ElementId, Pose, Role, Site, SiteError, SiteSpec, Target,
-    TargetSpec,
+    DRYWALL_LAB_TOML, Destination, DestinationSpec, ElementId, Pose, Role, Site, SiteError,
+    SiteSpec, Target, TargetSpec,
 };
 pub use state::{
-    Alternatives, Conflict, DEFAULT_ALTERNATIVES, Installed, Proposal, Reason, Rejection, RejectionKind, Task,
-    TaskRequest, TaskState,
+    Alternatives, Conflict, DEFAULT_ALTERNATIVES, Installed, Proposal, Reason, Rejection,
+    RejectionKind, Task, TaskRequest, TaskState,
 };
 
 /// Everything a user of the crate usually needs.
 pub mod prelude {
     pub use crate::{
-        ElementId, EventKind, Journal, Ordinal, Pose, Proposal, Reason, Rejection, RejectionKind, Role, Side, Site,
-        SizeRef, Task, TaskRequest, TaskState,
+        ElementId, EventKind, Journal, Ordinal, Pose, Proposal, Reason, Rejection, RejectionKind,
+        Role, Side, Site, SizeRef, Task, TaskRequest, TaskState,
     };
 }

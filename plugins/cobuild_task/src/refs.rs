@@ -143,7 +143,8 @@ impl SizeRef {
                 "small" | "smaller" | "smallest" | "little" | "short" | "shorter" | "half" => {
                     return Some(SizeRef::Smallest);
                 }
-                "big" | "bigger" | "biggest" | "large" | "larger" | "largest" | "full" | "tall" | "taller" => {
+                "big" | "bigger" | "biggest" | "large" | "larger" | "largest" | "full" | "tall"
+                | "taller" => {
                     return Some(SizeRef::Largest);
                 }
                 _ => {}

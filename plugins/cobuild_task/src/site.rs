@@ -94,10 +94,16 @@ pub struct Pose {
 }
 
 impl Pose {
-    pub const IDENTITY: Pose = Pose { translation: [0.0; 3], rotation: [0.0, 0.0, 0.0, 1.0] };
+    pub const IDENTITY: Pose = Pose {
+        translation: [0.0; 3],
+        rotation: [0.0, 0.0, 0.0, 1.0],
+    };
 
     pub fn from_translation(translation: [f64; 3]) -> Self {
-        Pose { translation, rotation: [0.0, 0.0, 0.0, 1.0] }
+        Pose {
+            translation,
+            rotation: [0.0, 0.0, 0.0, 1.0],
+        }
     }
 }
 
@@ -210,11 +216,19 @@ fn identity_rotation() -> [f64; 4] {
 #[derive(Debug, thiserror::Error)]
 pub enum SiteError {
     #[error("{source_name}: not a valid site description: {message}")]
-    Parse { source_name: String, message: String },
+    Parse {
+        source_name: String,
+        message: String,
+    },
     #[error("site {site:?}: element ID {id} is used twice")]
     DuplicateId { site: String, id: ElementId },
     #[error("site {site:?}: {what} {id}: {message}")]
-    Invalid { site: String, what: &'static str, id: ElementId, message: String },
+    Invalid {
+        site: String,
+        what: &'static str,
+        id: ElementId,
+        message: String,
+    },
     #[error("site {site:?}: {message}")]
     Empty { site: String, message: String },
 }
@@ -269,9 +283,14 @@ impl Site {
     /// Reads a `.toml` or `.json` site description.
     pub fn from_path(path: &std::path::Path) -> Result<Site, SiteError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| SiteError::Parse { source_name: name.clone(), message: e.to_string() })?;
-        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+        let text = std::fs::read_to_string(path).map_err(|e| SiteError::Parse {
+            source_name: name.clone(),
+            message: e.to_string(),
+        })?;
+        if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+        {
             Site::from_json_str(&text, &name)
         } else {
             Site::from_toml_str(&text, &name)
@@ -304,18 +323,29 @@ impl Site {
                 return Err(SiteError::DuplicateId { site, id: t.id });
             }
             if t.dimensions.iter().any(|d| !d.is_finite() || *d <= 0.0) {
-                return Err(invalid("target", &t.id, format!("dimensions {:?} must be positive metres", t.dimensions)));
+                return Err(invalid(
+                    "target",
+                    &t.id,
+                    format!("dimensions {:?} must be positive metres", t.dimensions),
+                ));
             }
             check_pose(&t.position, &t.rotation).map_err(|m| invalid("target", &t.id, m))?;
             if t.size.trim().is_empty() {
                 return Err(invalid("target", &t.id, "has no size class".into()));
             }
             targets.push(Target {
-                name: if t.name.is_empty() { format!("Panel {}", t.id) } else { t.name },
+                name: if t.name.is_empty() {
+                    format!("Panel {}", t.id)
+                } else {
+                    t.name
+                },
                 id: t.id,
                 size: t.size,
                 dimensions: t.dimensions,
-                pose: Pose { translation: t.position, rotation: t.rotation },
+                pose: Pose {
+                    translation: t.position,
+                    rotation: t.rotation,
+                },
             });
         }
         let mut destinations = Vec::with_capacity(spec.destinations.len());
@@ -328,27 +358,55 @@ impl Site {
             }
             check_pose(&d.position, &d.rotation).map_err(|m| invalid("destination", &d.id, m))?;
             destinations.push(Destination {
-                name: if d.name.is_empty() { format!("Stud {}", d.id) } else { d.name },
+                name: if d.name.is_empty() {
+                    format!("Stud {}", d.id)
+                } else {
+                    d.name
+                },
                 id: d.id,
                 accepts: d.accepts,
                 area: d.area,
-                pose: Pose { translation: d.position, rotation: d.rotation },
+                pose: Pose {
+                    translation: d.position,
+                    rotation: d.rotation,
+                },
                 order: 0,
             });
         }
         if targets.is_empty() && destinations.is_empty() {
-            return Err(SiteError::Empty { site, message: "has no targets and no destinations".into() });
+            return Err(SiteError::Empty {
+                site,
+                message: "has no targets and no destinations".into(),
+            });
         }
         let along = |p: &Pose| {
-            (p.translation[0] * axis[0] + p.translation[1] * axis[1] + p.translation[2] * axis[2]) / axis_len
+            (p.translation[0] * axis[0] + p.translation[1] * axis[1] + p.translation[2] * axis[2])
+                / axis_len
         };
-        destinations.sort_by(|a, b| along(&a.pose).total_cmp(&along(&b.pose)).then_with(|| a.id.cmp(&b.id)));
+        destinations.sort_by(|a, b| {
+            along(&a.pose)
+                .total_cmp(&along(&b.pose))
+                .then_with(|| a.id.cmp(&b.id))
+        });
         for (i, d) in destinations.iter_mut().enumerate() {
             d.order = i;
         }
-        let target_index = targets.iter().enumerate().map(|(i, t)| (t.id.clone(), i)).collect();
-        let destination_index = destinations.iter().enumerate().map(|(i, d)| (d.id.clone(), i)).collect();
-        let areas = destinations.iter().enumerate().filter(|(_, d)| d.takes_panels()).map(|(i, _)| i).collect();
+        let target_index = targets
+            .iter()
+            .enumerate()
+            .map(|(i, t)| (t.id.clone(), i))
+            .collect();
+        let destination_index = destinations
+            .iter()
+            .enumerate()
+            .map(|(i, d)| (d.id.clone(), i))
+            .collect();
+        let areas = destinations
+            .iter()
+            .enumerate()
+            .filter(|(_, d)| d.takes_panels())
+            .map(|(i, _)| i)
+            .collect();
         let mut size_area: HashMap<&str, f64> = HashMap::new();
         for t in &targets {
             let a = size_area.entry(t.size.as_str()).or_insert(f64::INFINITY);
@@ -398,7 +456,10 @@ impl Site {
 
     /// Destinations that take a panel (the areas), left to right.
     pub fn areas(&self) -> impl DoubleEndedIterator<Item = &Destination> + ExactSizeIterator {
-        self.inner.areas.iter().map(|&i| &self.inner.destinations[i])
+        self.inner
+            .areas
+            .iter()
+            .map(|&i| &self.inner.destinations[i])
     }
 
     /// Size classes, smallest first.
@@ -411,7 +472,8 @@ impl Site {
     }
 
     pub fn destination(&self, id: &str) -> Option<&Destination> {
-        self.destination_index(id).map(|i| &self.inner.destinations[i])
+        self.destination_index(id)
+            .map(|i| &self.inner.destinations[i])
     }
 
     /// What role the element with this ID plays, if it is on the site.
@@ -476,7 +538,9 @@ fn check_pose(position: &[f64; 3], rotation: &[f64; 4]) -> Result<(), String> {
     }
     let n: f64 = rotation.iter().map(|v| v * v).sum::<f64>().sqrt();
     if !n.is_finite() || (n - 1.0).abs() > 1e-3 {
-        return Err(format!("rotation {rotation:?} is not a unit quaternion [x, y, z, w]"));
+        return Err(format!(
+            "rotation {rotation:?} is not a unit quaternion [x, y, z, w]"
+        ));
     }
     Ok(())
 }
@@ -491,7 +555,10 @@ fn fingerprint(name: &str, targets: &[Target], destinations: &[Destination]) -> 
         }
     };
     eat(name);
-    let mut ts: Vec<_> = targets.iter().map(|t| (t.id.as_str(), t.size.as_str())).collect();
+    let mut ts: Vec<_> = targets
+        .iter()
+        .map(|t| (t.id.as_str(), t.size.as_str()))
+        .collect();
     ts.sort();
     for (id, size) in ts {
         eat("t");

@@ -28,7 +28,10 @@ pub struct TaskRequest {
 impl TaskRequest {
     /// One target and one destination.
     pub fn new(target: impl Into<ElementId>, destination: impl Into<ElementId>) -> Self {
-        TaskRequest { targets: vec![target.into()], destinations: vec![destination.into()] }
+        TaskRequest {
+            targets: vec![target.into()],
+            destinations: vec![destination.into()],
+        }
     }
 
     fn distinct(ids: &[ElementId]) -> Vec<ElementId> {
@@ -62,7 +65,10 @@ pub struct Task {
 
 impl From<&Proposal> for Task {
     fn from(p: &Proposal) -> Self {
-        Task { target: p.target.clone(), destination: p.destination.clone() }
+        Task {
+            target: p.target.clone(),
+            destination: p.destination.clone(),
+        }
     }
 }
 
@@ -79,7 +85,10 @@ pub enum Installed {
     /// The panel is already on the wall, at `at`.
     Target { target: ElementId, at: ElementId },
     /// The destination already holds panel `by`.
-    Destination { destination: ElementId, by: ElementId },
+    Destination {
+        destination: ElementId,
+        by: ElementId,
+    },
 }
 
 /// One side of a conflict: several IDs where one was wanted.
@@ -94,12 +103,26 @@ pub struct Conflict {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Reason {
     /// The panel's size doesn't go on that destination (or it takes no panel).
-    MismatchedPairing { target: ElementId, size: String, destination: ElementId, accepts: Vec<String> },
+    MismatchedPairing {
+        target: ElementId,
+        size: String,
+        destination: ElementId,
+        accepts: Vec<String>,
+    },
     /// No such element on the site (or it is of the other role).
-    NotPresent { role: Role, id: ElementId, is_other_role: bool },
-    AlreadyInstalled { what: Installed },
+    NotPresent {
+        role: Role,
+        id: ElementId,
+        is_other_role: bool,
+    },
+    AlreadyInstalled {
+        what: Installed,
+    },
     /// Something is missing, or two things were said where one was wanted.
-    PartialInformation { missing: Vec<Role>, conflicting: Vec<Conflict> },
+    PartialInformation {
+        missing: Vec<Role>,
+        conflicting: Vec<Conflict>,
+    },
 }
 
 /// The four kinds of wrong instruction, as the evaluation names them.
@@ -178,9 +201,17 @@ fn join_ids(noun: &str, ids: &[ElementId]) -> String {
 impl fmt::Display for Reason {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Reason::MismatchedPairing { target, size, destination, accepts } => {
+            Reason::MismatchedPairing {
+                target,
+                size,
+                destination,
+                accepts,
+            } => {
                 if accepts.is_empty() {
-                    write!(f, "Stud {destination} is not a destination: it takes no panel, so panel {target} can't go there.")
+                    write!(
+                        f,
+                        "Stud {destination} is not a destination: it takes no panel, so panel {target} can't go there."
+                    )
                 } else {
                     write!(
                         f,
@@ -189,7 +220,11 @@ impl fmt::Display for Reason {
                     )
                 }
             }
-            Reason::NotPresent { role, id, is_other_role } => {
+            Reason::NotPresent {
+                role,
+                id,
+                is_other_role,
+            } => {
                 if *is_other_role {
                     let other = match role {
                         Role::Target => Role::Destination,
@@ -205,13 +240,22 @@ impl fmt::Display for Reason {
                     write!(f, "Panel {target} is already installed, on stud {at}.")
                 }
                 Installed::Destination { destination, by } => {
-                    write!(f, "Stud {destination} already has a panel: panel {by} is installed there.")
+                    write!(
+                        f,
+                        "Stud {destination} already has a panel: panel {by} is installed there."
+                    )
                 }
             },
-            Reason::PartialInformation { missing, conflicting } => {
+            Reason::PartialInformation {
+                missing,
+                conflicting,
+            } => {
                 let mut parts = Vec::new();
                 for c in conflicting {
-                    parts.push(format!("you mentioned {} — which one did you mean?", join_ids(c.role.noun(), &c.ids)));
+                    parts.push(format!(
+                        "you mentioned {} — which one did you mean?",
+                        join_ids(c.role.noun(), &c.ids)
+                    ));
                 }
                 for m in missing {
                     parts.push(match m {
@@ -235,10 +279,18 @@ impl fmt::Display for Rejection {
         write!(f, "{}", self.reason)?;
         let a = &self.alternatives;
         if !a.destinations.is_empty() {
-            write!(f, " Free destinations that take it: {}.", join_ids("stud", &a.destinations))?;
+            write!(
+                f,
+                " Free destinations that take it: {}.",
+                join_ids("stud", &a.destinations)
+            )?;
         }
         if !a.targets.is_empty() {
-            write!(f, " Free panels that fit: {}.", join_ids("panel", &a.targets))?;
+            write!(
+                f,
+                " Free panels that fit: {}.",
+                join_ids("panel", &a.targets)
+            )?;
         }
         Ok(())
     }
@@ -333,7 +385,11 @@ impl TaskState {
 
     /// Free targets of this size, in site order.
     pub fn free_targets_of(&self, size: &str) -> impl Iterator<Item = &ElementId> {
-        self.free_targets.get(size).into_iter().flatten().map(|&t| &self.site.targets()[t].id)
+        self.free_targets
+            .get(size)
+            .into_iter()
+            .flatten()
+            .map(|&t| &self.site.targets()[t].id)
     }
 
     fn alternatives_for_target(&self, t: usize) -> Vec<ElementId> {
@@ -366,8 +422,14 @@ impl TaskState {
     /// with their first free destination.
     pub fn any_free_task(&self) -> Option<Task> {
         for size in self.site.sizes() {
-            if let (Some(t), Some(d)) = (self.free_targets_of(size).next(), self.free_destinations_for(size).next()) {
-                return Some(Task { target: t.clone(), destination: d.clone() });
+            if let (Some(t), Some(d)) = (
+                self.free_targets_of(size).next(),
+                self.free_destinations_for(size).next(),
+            ) {
+                return Some(Task {
+                    target: t.clone(),
+                    destination: d.clone(),
+                });
             }
         }
         None
@@ -381,7 +443,12 @@ impl TaskState {
     pub fn propose(&self, request: &TaskRequest) -> Result<Proposal, Rejection> {
         let targets = TaskRequest::distinct(&request.targets);
         let destinations = TaskRequest::distinct(&request.destinations);
-        let reject = |reason, alternatives| Err(Rejection { reason, alternatives });
+        let reject = |reason, alternatives| {
+            Err(Rejection {
+                reason,
+                alternatives,
+            })
+        };
 
         for (role, ids) in [(Role::Target, &targets), (Role::Destination, &destinations)] {
             for id in ids {
@@ -409,7 +476,14 @@ impl TaskState {
                             }
                         }
                     }
-                    return reject(Reason::NotPresent { role, id: id.clone(), is_other_role }, alternatives);
+                    return reject(
+                        Reason::NotPresent {
+                            role,
+                            id: id.clone(),
+                            is_other_role,
+                        },
+                        alternatives,
+                    );
                 }
             }
         }
@@ -421,26 +495,46 @@ impl TaskState {
             match targets.len() {
                 0 => missing.push(Role::Target),
                 1 => {}
-                _ => conflicting.push(Conflict { role: Role::Target, ids: targets.clone() }),
+                _ => conflicting.push(Conflict {
+                    role: Role::Target,
+                    ids: targets.clone(),
+                }),
             }
             match destinations.len() {
                 0 => missing.push(Role::Destination),
                 1 => {}
-                _ => conflicting.push(Conflict { role: Role::Destination, ids: destinations.clone() }),
+                _ => conflicting.push(Conflict {
+                    role: Role::Destination,
+                    ids: destinations.clone(),
+                }),
             }
             if let [t] = targets.as_slice() {
-                alternatives.destinations = self.alternatives_for_target(self.site.target_index(t.as_str()).unwrap_or(0));
+                alternatives.destinations =
+                    self.alternatives_for_target(self.site.target_index(t.as_str()).unwrap_or(0));
             }
             if let [d] = destinations.as_slice() {
-                alternatives.targets =
-                    self.alternatives_for_destination(self.site.destination_index(d.as_str()).unwrap_or(0));
+                alternatives.targets = self.alternatives_for_destination(
+                    self.site.destination_index(d.as_str()).unwrap_or(0),
+                );
             }
-            return reject(Reason::PartialInformation { missing, conflicting }, alternatives);
+            return reject(
+                Reason::PartialInformation {
+                    missing,
+                    conflicting,
+                },
+                alternatives,
+            );
         }
 
         let (t_id, d_id) = (&targets[0], &destinations[0]);
-        let t = self.site.target_index(t_id.as_str()).expect("checked above");
-        let d = self.site.destination_index(d_id.as_str()).expect("checked above");
+        let t = self
+            .site
+            .target_index(t_id.as_str())
+            .expect("checked above");
+        let d = self
+            .site
+            .destination_index(d_id.as_str())
+            .expect("checked above");
         let target = &self.site.targets()[t];
         let destination = &self.site.destinations()[d];
 
@@ -451,7 +545,10 @@ impl TaskState {
             };
             return reject(
                 Reason::AlreadyInstalled {
-                    what: Installed::Target { target: t_id.clone(), at: self.site.destinations()[at].id.clone() },
+                    what: Installed::Target {
+                        target: t_id.clone(),
+                        at: self.site.destinations()[at].id.clone(),
+                    },
                 },
                 alternatives,
             );
@@ -472,10 +569,16 @@ impl TaskState {
             );
         }
         if let Some(by) = self.occupant[d] {
-            let alternatives = Alternatives { destinations: self.alternatives_for_target(t), targets: Vec::new() };
+            let alternatives = Alternatives {
+                destinations: self.alternatives_for_target(t),
+                targets: Vec::new(),
+            };
             return reject(
                 Reason::AlreadyInstalled {
-                    what: Installed::Destination { destination: d_id.clone(), by: self.site.targets()[by].id.clone() },
+                    what: Installed::Destination {
+                        destination: d_id.clone(),
+                        by: self.site.targets()[by].id.clone(),
+                    },
                 },
                 alternatives,
             );
@@ -491,9 +594,18 @@ impl TaskState {
     /// Records a completed installation, after checking it with the guard once
     /// more: a panel is never installed twice.
     pub fn install(&mut self, task: &Task) -> Result<Proposal, Rejection> {
-        let proposal = self.propose(&TaskRequest::new(task.target.clone(), task.destination.clone()))?;
-        let t = self.site.target_index(task.target.as_str()).expect("proposed");
-        let d = self.site.destination_index(task.destination.as_str()).expect("proposed");
+        let proposal = self.propose(&TaskRequest::new(
+            task.target.clone(),
+            task.destination.clone(),
+        ))?;
+        let t = self
+            .site
+            .target_index(task.target.as_str())
+            .expect("proposed");
+        let d = self
+            .site
+            .destination_index(task.destination.as_str())
+            .expect("proposed");
         self.installed_at[t] = Some(d);
         self.occupant[d] = Some(t);
         self.installed_count += 1;

@@ -30,7 +30,9 @@ pub enum VoiceStatus {
     /// Voice input can't be used; the reason is shown to the worker.
     Unavailable(String),
     Idle,
-    Listening { level: f32 },
+    Listening {
+        level: f32,
+    },
     Transcribing,
 }
 
@@ -69,7 +71,9 @@ pub struct VoicePlugin {
 impl Plugin for VoicePlugin {
     fn build(&self, app: &mut App) {
         app.insert_resource(self.settings.clone())
-            .insert_resource(VoiceStatus::Unavailable("voice input is not built into this version yet".into()))
+            .insert_resource(VoiceStatus::Unavailable(
+                "voice input is not built into this version yet".into(),
+            ))
             .add_message::<Transcript>();
     }
 }

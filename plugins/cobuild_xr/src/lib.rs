@@ -28,7 +28,10 @@ pub struct XrSettings {
 
 impl Default for XrSettings {
     fn default() -> Self {
-        XrSettings { mode: XrRequest::Off, snap_turn_degrees: 45.0 }
+        XrSettings {
+            mode: XrRequest::Off,
+            snap_turn_degrees: 45.0,
+        }
     }
 }
 

@@ -4,7 +4,9 @@ use cobuild_dialogue::eval::{parse_cases, run_cases};
 use cobuild_task::Site;
 
 fn shared(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared").join(rel)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared")
+        .join(rel)
 }
 
 fn run_file(path: &std::path::Path) -> cobuild_dialogue::eval::Report {
@@ -18,8 +20,17 @@ fn run_file(path: &std::path::Path) -> cobuild_dialogue::eval::Report {
 fn the_shared_sample_cases_all_pass_offline() {
     let report = run_file(&shared("dialogue/sample-cases.jsonl"));
     assert!(report.all_passed(), "{}", report.table());
-    for kind in ["correct", "mismatched_pairing", "not_present", "already_installed", "partial_information"] {
-        assert!(report.by_kind.get(kind).is_some_and(|t| t.cases > 0), "the samples have {kind} cases");
+    for kind in [
+        "correct",
+        "mismatched_pairing",
+        "not_present",
+        "already_installed",
+        "partial_information",
+    ] {
+        assert!(
+            report.by_kind.get(kind).is_some_and(|t| t.cases > 0),
+            "the samples have {kind} cases"
+        );
     }
 }
 
@@ -42,15 +53,29 @@ fn a_wrong_expectation_fails_and_says_what_came() {
     let report = run_cases(&Site::drywall_lab(), &cases);
     assert!(!report.all_passed());
     let table = report.table();
-    assert!(table.contains("FAILED wrong") && table.contains("reject (mismatched_pairing)"), "{table}");
+    assert!(
+        table.contains("FAILED wrong") && table.contains("reject (mismatched_pairing)"),
+        "{table}"
+    );
 }
 
 #[test]
 fn malformed_case_files_name_the_line() {
     let err = parse_cases("\n{\"id\": \"x\"}\n", "cases.jsonl").unwrap_err();
     assert!(err.to_string().starts_with("cases.jsonl:2:"), "{err}");
-    let bad_verdict = r#"{"id": "x", "kind": "correct", "turns": [{"say": "", "expect": {"verdict": "maybe"}}]}"#;
-    assert!(parse_cases(bad_verdict, "c").unwrap_err().to_string().contains("unknown verdict"));
+    let bad_verdict =
+        r#"{"id": "x", "kind": "correct", "turns": [{"say": "", "expect": {"verdict": "maybe"}}]}"#;
+    assert!(
+        parse_cases(bad_verdict, "c")
+            .unwrap_err()
+            .to_string()
+            .contains("unknown verdict")
+    );
     let bad_reason = r#"{"id": "x", "kind": "correct", "turns": [{"say": "", "expect": {"verdict": "reject", "reason": "late"}}]}"#;
-    assert!(parse_cases(bad_reason, "c").unwrap_err().to_string().contains("unknown reason"));
+    assert!(
+        parse_cases(bad_reason, "c")
+            .unwrap_err()
+            .to_string()
+            .contains("unknown reason")
+    );
 }

@@ -40,7 +40,9 @@ impl MockServer {
         let rec = requests.clone();
         let handle = std::thread::spawn(move || {
             for step in steps {
-                let Ok((stream, _)) = listener.accept() else { return };
+                let Ok((stream, _)) = listener.accept() else {
+                    return;
+                };
                 stream.set_read_timeout(Some(Duration::from_secs(10))).ok();
                 if let Some(r) = read_request(&stream) {
                     rec.lock().unwrap().push(r);
@@ -48,7 +50,11 @@ impl MockServer {
                 answer(&mut { stream }, step);
             }
         });
-        MockServer { base_url: format!("http://{addr}/v1"), requests, handle: Some(handle) }
+        MockServer {
+            base_url: format!("http://{addr}/v1"),
+            requests,
+            handle: Some(handle),
+        }
     }
 
     pub fn count(&self) -> usize {
@@ -89,7 +95,10 @@ fn read_request(stream: &TcpStream) -> Option<Recorded> {
     }
     let mut body = vec![0; len];
     reader.read_exact(&mut body).ok()?;
-    Some(Recorded { headers, body: serde_json::from_slice(&body).unwrap_or(serde_json::Value::Null) })
+    Some(Recorded {
+        headers,
+        body: serde_json::from_slice(&body).unwrap_or(serde_json::Value::Null),
+    })
 }
 
 fn answer(stream: &mut TcpStream, step: Step) {
@@ -99,8 +108,14 @@ fn answer(stream: &mut TcpStream, step: Step) {
             answer(stream, *inner);
         }
         Step::Reply(status, headers, body) => {
-            let mut head = format!("HTTP/1.1 {status} X\r\nContent-Length: {}\r\nConnection: close\r\n", body.len());
-            if !headers.iter().any(|(k, _)| k.eq_ignore_ascii_case("content-type")) {
+            let mut head = format!(
+                "HTTP/1.1 {status} X\r\nContent-Length: {}\r\nConnection: close\r\n",
+                body.len()
+            );
+            if !headers
+                .iter()
+                .any(|(k, _)| k.eq_ignore_ascii_case("content-type"))
+            {
                 head.push_str("Content-Type: application/json\r\n");
             }
             for (k, v) in headers {
@@ -122,7 +137,9 @@ fn stream_events(stream: &mut TcpStream, events: &[String], cut: bool) {
     stream.write_all(head.as_bytes()).ok();
     for e in events {
         let chunk = format!("data: {e}\n\n");
-        stream.write_all(format!("{:x}\r\n{chunk}\r\n", chunk.len()).as_bytes()).ok();
+        stream
+            .write_all(format!("{:x}\r\n{chunk}\r\n", chunk.len()).as_bytes())
+            .ok();
         stream.flush().ok();
         std::thread::sleep(Duration::from_millis(5));
     }

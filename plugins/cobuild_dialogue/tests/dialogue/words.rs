@@ -6,9 +6,15 @@ fn numbers(text: &str) -> Vec<String> {
 
 #[test]
 fn numbers_said_as_words_become_digits() {
-    assert_eq!(numbers("panel five oh one to stud six oh two"), ["501", "602"]);
+    assert_eq!(
+        numbers("panel five oh one to stud six oh two"),
+        ["501", "602"]
+    );
     assert_eq!(numbers("five zero four"), ["504"]);
-    assert_eq!(numbers("five hundred and one, six hundred twelve"), ["501", "612"]);
+    assert_eq!(
+        numbers("five hundred and one, six hundred twelve"),
+        ["501", "612"]
+    );
     assert_eq!(numbers("six hundred"), ["600"]);
     assert_eq!(numbers("five-oh-three"), ["503"]);
     assert_eq!(numbers("panel 5 oh 1"), ["501"]);
@@ -18,7 +24,10 @@ fn numbers_said_as_words_become_digits() {
 
 #[test]
 fn words_that_only_look_like_numbers_stay_words() {
-    assert!(numbers("put this one there").is_empty(), "a lone 'one' is a pronoun");
+    assert!(
+        numbers("put this one there").is_empty(),
+        "a lone 'one' is a pronoun"
+    );
     assert!(numbers("oh, okay").is_empty());
     assert!(numbers("the 2nd area").is_empty());
     assert_eq!(numbers("panel five"), ["5"]);
@@ -26,8 +35,14 @@ fn words_that_only_look_like_numbers_stay_words() {
 
 #[test]
 fn contractions_and_case_are_normalised() {
-    let t: Vec<String> = tokens("It's CORRECT, don't worry").into_iter().map(|t| t.text).collect();
+    let t: Vec<String> = tokens("It's CORRECT, don't worry")
+        .into_iter()
+        .map(|t| t.text)
+        .collect();
     assert_eq!(t, ["it", "is", "correct", "do", "not", "worry"]);
-    let t: Vec<String> = tokens("that’s right!").into_iter().map(|t| t.text).collect();
+    let t: Vec<String> = tokens("that’s right!")
+        .into_iter()
+        .map(|t| t.text)
+        .collect();
     assert_eq!(t, ["that", "is", "right"]);
 }

@@ -17,14 +17,25 @@ fn ids(v: &[ElementId]) -> Vec<&str> {
 }
 
 fn task(t: &str, d: &str) -> Task {
-    Task { target: id(t), destination: id(d) }
+    Task {
+        target: id(t),
+        destination: id(d),
+    }
 }
 
 #[test]
 fn every_valid_pairing_of_the_lab_is_accepted() {
     let state = lab();
-    for (t, d) in [("501", "602"), ("502", "604"), ("503", "608"), ("501", "608"), ("504", "606")] {
-        let p = state.propose(&TaskRequest::new(t, d)).unwrap_or_else(|r| panic!("{t}->{d}: {r}"));
+    for (t, d) in [
+        ("501", "602"),
+        ("502", "604"),
+        ("503", "608"),
+        ("501", "608"),
+        ("504", "606"),
+    ] {
+        let p = state
+            .propose(&TaskRequest::new(t, d))
+            .unwrap_or_else(|r| panic!("{t}->{d}: {r}"));
         assert_eq!((p.target.as_str(), p.destination.as_str()), (t, d));
         let site = state.site();
         assert_eq!(p.pick, site.target(t).unwrap().pose);
@@ -40,12 +51,20 @@ fn mismatched_pairings_name_the_rule_and_the_alternatives() {
     assert_eq!(r.kind(), RejectionKind::MismatchedPairing);
     assert_eq!(
         r.reason,
-        Reason::MismatchedPairing { target: id("504"), size: "4x4".into(), destination: id("602"), accepts: vec!["4x8".into()] }
+        Reason::MismatchedPairing {
+            target: id("504"),
+            size: "4x4".into(),
+            destination: id("602"),
+            accepts: vec!["4x8".into()]
+        }
     );
     assert_eq!(ids(&r.alternatives.destinations), ["606"]);
     assert_eq!(ids(&r.alternatives.targets), ["501", "502", "503"]);
     let text = r.to_string();
-    assert!(text.contains("504") && text.contains("602") && text.contains("606"), "{text}");
+    assert!(
+        text.contains("504") && text.contains("602") && text.contains("606"),
+        "{text}"
+    );
 
     // A large panel on the 4x4 destination.
     let r = state.propose(&TaskRequest::new("502", "606")).unwrap_err();
@@ -66,20 +85,46 @@ fn mismatched_pairings_name_the_rule_and_the_alternatives() {
 fn elements_not_on_the_site_are_not_present() {
     let state = lab();
     let r = state.propose(&TaskRequest::new("507", "602")).unwrap_err();
-    assert_eq!(r.reason, Reason::NotPresent { role: Role::Target, id: id("507"), is_other_role: false });
+    assert_eq!(
+        r.reason,
+        Reason::NotPresent {
+            role: Role::Target,
+            id: id("507"),
+            is_other_role: false
+        }
+    );
     assert_eq!(ids(&r.alternatives.targets), ["501", "502", "503"]);
     assert!(r.to_string().contains("no panel 507"), "{r}");
 
     let r = state.propose(&TaskRequest::new("501", "612")).unwrap_err();
-    assert_eq!(r.reason, Reason::NotPresent { role: Role::Destination, id: id("612"), is_other_role: false });
+    assert_eq!(
+        r.reason,
+        Reason::NotPresent {
+            role: Role::Destination,
+            id: id("612"),
+            is_other_role: false
+        }
+    );
     assert_eq!(ids(&r.alternatives.destinations), ["602", "604", "608"]);
 
     // A stud named as the panel: present, but not as a target.
     let r = state.propose(&TaskRequest::new("602", "604")).unwrap_err();
-    assert_eq!(r.reason, Reason::NotPresent { role: Role::Target, id: id("602"), is_other_role: true });
+    assert_eq!(
+        r.reason,
+        Reason::NotPresent {
+            role: Role::Target,
+            id: id("602"),
+            is_other_role: true
+        }
+    );
     assert!(r.to_string().contains("602 is a stud, not a panel"), "{r}");
     // Not present wins over missing information: say what is wrong first.
-    let r = state.propose(&TaskRequest { targets: vec![id("999")], destinations: vec![] }).unwrap_err();
+    let r = state
+        .propose(&TaskRequest {
+            targets: vec![id("999")],
+            destinations: vec![],
+        })
+        .unwrap_err();
     assert_eq!(r.kind(), RejectionKind::NotPresent);
 }
 
@@ -94,13 +139,32 @@ fn already_installed_panels_and_destinations_are_caught() {
 
     // The destination is taken.
     let r = state.propose(&TaskRequest::new("501", "608")).unwrap_err();
-    assert_eq!(r.reason, Reason::AlreadyInstalled { what: Installed::Destination { destination: id("608"), by: id("503") } });
+    assert_eq!(
+        r.reason,
+        Reason::AlreadyInstalled {
+            what: Installed::Destination {
+                destination: id("608"),
+                by: id("503")
+            }
+        }
+    );
     assert_eq!(ids(&r.alternatives.destinations), ["602", "604"]);
-    assert!(r.to_string().contains("panel 503 is installed there"), "{r}");
+    assert!(
+        r.to_string().contains("panel 503 is installed there"),
+        "{r}"
+    );
 
     // The panel is on the wall already — even when pointed at a free, fitting stud.
     let r = state.propose(&TaskRequest::new("503", "602")).unwrap_err();
-    assert_eq!(r.reason, Reason::AlreadyInstalled { what: Installed::Target { target: id("503"), at: id("608") } });
+    assert_eq!(
+        r.reason,
+        Reason::AlreadyInstalled {
+            what: Installed::Target {
+                target: id("503"),
+                at: id("608")
+            }
+        }
+    );
     assert_eq!(ids(&r.alternatives.targets), ["501", "502"]);
 
     // An installed panel to a stud that would not fit it anyway: still "installed".
@@ -112,8 +176,14 @@ fn already_installed_panels_and_destinations_are_caught() {
     assert_eq!(r.kind(), RejectionKind::MismatchedPairing);
 
     // Installing twice is refused, and nothing changes.
-    assert_eq!(state.install(&task("503", "608")).unwrap_err().kind(), RejectionKind::AlreadyInstalled);
-    assert_eq!(state.install(&task("503", "602")).unwrap_err().kind(), RejectionKind::AlreadyInstalled);
+    assert_eq!(
+        state.install(&task("503", "608")).unwrap_err().kind(),
+        RejectionKind::AlreadyInstalled
+    );
+    assert_eq!(
+        state.install(&task("503", "602")).unwrap_err().kind(),
+        RejectionKind::AlreadyInstalled
+    );
     assert_eq!(state.installed_count(), 2);
     let mut installed: Vec<_> = state.installed().collect();
     installed.sort_by(|a, b| a.target.cmp(&b.target));
@@ -131,33 +201,63 @@ fn already_installed_panels_and_destinations_are_caught() {
 fn partial_and_conflicting_information_asks_instead_of_guessing() {
     let state = lab();
     let missing = |t: &[&str], d: &[&str]| {
-        let req = TaskRequest { targets: t.iter().map(|s| id(s)).collect(), destinations: d.iter().map(|s| id(s)).collect() };
+        let req = TaskRequest {
+            targets: t.iter().map(|s| id(s)).collect(),
+            destinations: d.iter().map(|s| id(s)).collect(),
+        };
         state.propose(&req).unwrap_err()
     };
     let r = missing(&["501"], &[]);
-    assert_eq!(r.reason, Reason::PartialInformation { missing: vec![Role::Destination], conflicting: vec![] });
+    assert_eq!(
+        r.reason,
+        Reason::PartialInformation {
+            missing: vec![Role::Destination],
+            conflicting: vec![]
+        }
+    );
     assert_eq!(ids(&r.alternatives.destinations), ["602", "604", "608"]);
     assert!(r.to_string().contains("Where should I install it?"), "{r}");
 
     let r = missing(&[], &["602"]);
-    assert_eq!(r.reason, Reason::PartialInformation { missing: vec![Role::Target], conflicting: vec![] });
+    assert_eq!(
+        r.reason,
+        Reason::PartialInformation {
+            missing: vec![Role::Target],
+            conflicting: vec![]
+        }
+    );
     assert_eq!(ids(&r.alternatives.targets), ["501", "502", "503"]);
 
     let r = missing(&[], &[]);
-    assert_eq!(r.reason, Reason::PartialInformation { missing: vec![Role::Target, Role::Destination], conflicting: vec![] });
+    assert_eq!(
+        r.reason,
+        Reason::PartialInformation {
+            missing: vec![Role::Target, Role::Destination],
+            conflicting: vec![]
+        }
+    );
 
     // Said 501, pointed at 502.
     let r = missing(&["501", "502"], &["602"]);
     assert_eq!(
         r.reason,
-        Reason::PartialInformation { missing: vec![], conflicting: vec![Conflict { role: Role::Target, ids: vec![id("501"), id("502")] }] }
+        Reason::PartialInformation {
+            missing: vec![],
+            conflicting: vec![Conflict {
+                role: Role::Target,
+                ids: vec![id("501"), id("502")]
+            }]
+        }
     );
     assert!(r.to_string().contains("panel 501 or panel 502"), "{r}");
 
     let r = missing(&["501"], &["602", "604"]);
     assert_eq!(r.kind(), RejectionKind::PartialInformation);
     // The same ID said and pointed at is one mention, not a conflict.
-    let ok = state.propose(&TaskRequest { targets: vec![id("501"), id("501")], destinations: vec![id("602"), id("602")] });
+    let ok = state.propose(&TaskRequest {
+        targets: vec![id("501"), id("501")],
+        destinations: vec![id("602"), id("602")],
+    });
     assert!(ok.is_ok());
 }
 
@@ -180,18 +280,38 @@ fn the_guard_on_a_large_site_stays_correct() {
     let mut done = 0;
     for t in site.targets().iter().take(1000) {
         let d = state.free_destinations_for(&t.size).next().unwrap().clone();
-        state.install(&Task { target: t.id.clone(), destination: d }).unwrap();
+        state
+            .install(&Task {
+                target: t.id.clone(),
+                destination: d,
+            })
+            .unwrap();
         done += 1;
     }
     assert_eq!(state.installed_count(), done);
     let t = &site.targets()[2000];
     let first_free = state.free_destinations_for(&t.size).next().unwrap().clone();
-    assert!(state.propose(&TaskRequest::new(t.id.clone(), first_free.clone())).is_ok());
-    let r = state.propose(&TaskRequest::new("P0", first_free.as_str())).unwrap_err();
+    assert!(
+        state
+            .propose(&TaskRequest::new(t.id.clone(), first_free.clone()))
+            .is_ok()
+    );
+    let r = state
+        .propose(&TaskRequest::new("P0", first_free.as_str()))
+        .unwrap_err();
     assert_eq!(r.kind(), RejectionKind::AlreadyInstalled);
-    let other_size = site.destinations().iter().find(|d| !d.accepts_size(&t.size)).unwrap();
-    let r = state.propose(&TaskRequest::new(t.id.clone(), other_size.id.clone())).unwrap_err();
+    let other_size = site
+        .destinations()
+        .iter()
+        .find(|d| !d.accepts_size(&t.size))
+        .unwrap();
+    let r = state
+        .propose(&TaskRequest::new(t.id.clone(), other_size.id.clone()))
+        .unwrap_err();
     assert_eq!(r.kind(), RejectionKind::MismatchedPairing);
-    assert_eq!(r.alternatives.destinations.len(), cobuild_task::DEFAULT_ALTERNATIVES);
+    assert_eq!(
+        r.alternatives.destinations.len(),
+        cobuild_task::DEFAULT_ALTERNATIVES
+    );
     assert_eq!(r.alternatives.destinations[0], first_free);
 }

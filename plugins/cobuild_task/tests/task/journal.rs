@@ -6,7 +6,10 @@ use cobuild_task::{EventKind, Journal, JournalError, RejectionKind, Site, Task};
 use crate::tiled_site;
 
 fn task(t: &str, d: &str) -> Task {
-    Task { target: t.into(), destination: d.into() }
+    Task {
+        target: t.into(),
+        destination: d.into(),
+    }
 }
 
 #[test]
@@ -21,24 +24,37 @@ fn a_restart_comes_back_with_the_same_installed_state() {
             j.append(EventKind::Started, &task(t, d), "").unwrap();
             j.append(EventKind::Completed, &task(t, d), "").unwrap();
         }
-        j.append(EventKind::Approved, &task("502", "604"), "").unwrap();
-        j.append(EventKind::Failed, &task("502", "604"), "unreachable").unwrap();
+        j.append(EventKind::Approved, &task("502", "604"), "")
+            .unwrap();
+        j.append(EventKind::Failed, &task("502", "604"), "unreachable")
+            .unwrap();
     }
     let mut j = Journal::open(&path, &site).unwrap();
     let rec = j.recover(&site).unwrap();
     assert_eq!(rec.state.installed_count(), 2);
     assert_eq!(rec.state.installed_at("501").unwrap().as_str(), "602");
     assert_eq!(rec.state.installed_at("504").unwrap().as_str(), "606");
-    assert_eq!(rec.state.installed_at("502"), None, "a failed task installs nothing");
+    assert_eq!(
+        rec.state.installed_at("502"),
+        None,
+        "a failed task installs nothing"
+    );
     assert!(rec.interrupted.is_empty());
     assert!(rec.refused.is_empty());
     // The recovered state is what the guard uses: 501 can't be installed again.
-    let again = rec.state.propose(&cobuild_task::TaskRequest::new("501", "604")).unwrap_err();
+    let again = rec
+        .state
+        .propose(&cobuild_task::TaskRequest::new("501", "604"))
+        .unwrap_err();
     assert_eq!(again.kind(), RejectionKind::AlreadyInstalled);
     let events = j.events().unwrap();
     assert_eq!(events.len(), 8);
     assert_eq!(events[7].detail, "unreachable");
-    assert!(events.windows(2).all(|w| w[0].seq < w[1].seq && w[0].at_ms <= w[1].at_ms));
+    assert!(
+        events
+            .windows(2)
+            .all(|w| w[0].seq < w[1].seq && w[0].at_ms <= w[1].at_ms)
+    );
 }
 
 #[test]
@@ -48,15 +64,20 @@ fn open_tasks_are_closed_as_interrupted_and_never_installed() {
     let site = Site::drywall_lab();
     {
         let mut j = Journal::open(&path, &site).unwrap();
-        j.append(EventKind::Approved, &task("503", "608"), "").unwrap();
-        j.append(EventKind::Started, &task("503", "608"), "").unwrap();
+        j.append(EventKind::Approved, &task("503", "608"), "")
+            .unwrap();
+        j.append(EventKind::Started, &task("503", "608"), "")
+            .unwrap();
         // ... and the process dies here.
     }
     let mut j = Journal::open(&path, &site).unwrap();
     let rec = j.recover(&site).unwrap();
     assert_eq!(rec.interrupted, [task("503", "608")]);
     assert_eq!(rec.state.installed_count(), 0);
-    assert_eq!(j.events().unwrap().last().unwrap().kind, EventKind::Interrupted);
+    assert_eq!(
+        j.events().unwrap().last().unwrap().kind,
+        EventKind::Interrupted
+    );
     // A second recovery finds nothing open any more.
     let rec = j.recover(&site).unwrap();
     assert!(rec.interrupted.is_empty());
@@ -66,13 +87,20 @@ fn open_tasks_are_closed_as_interrupted_and_never_installed() {
 fn a_duplicate_completion_is_refused_not_installed_twice() {
     let site = Site::drywall_lab();
     let mut j = Journal::in_memory(&site).unwrap();
-    j.append(EventKind::Completed, &task("501", "602"), "").unwrap();
-    j.append(EventKind::Completed, &task("501", "604"), "").unwrap();
-    j.append(EventKind::Completed, &task("502", "602"), "").unwrap();
+    j.append(EventKind::Completed, &task("501", "602"), "")
+        .unwrap();
+    j.append(EventKind::Completed, &task("501", "604"), "")
+        .unwrap();
+    j.append(EventKind::Completed, &task("502", "602"), "")
+        .unwrap();
     let rec = j.recover(&site).unwrap();
     assert_eq!(rec.state.installed_count(), 1);
     assert_eq!(rec.refused.len(), 2);
-    assert!(rec.refused.iter().all(|(_, r)| r.kind() == RejectionKind::AlreadyInstalled));
+    assert!(
+        rec.refused
+            .iter()
+            .all(|(_, r)| r.kind() == RejectionKind::AlreadyInstalled)
+    );
 }
 
 #[test]
@@ -82,7 +110,8 @@ fn another_sites_journal_is_an_error_and_left_untouched() {
     let lab = Site::drywall_lab();
     {
         let mut j = Journal::open(&path, &lab).unwrap();
-        j.append(EventKind::Completed, &task("501", "602"), "").unwrap();
+        j.append(EventKind::Completed, &task("501", "602"), "")
+            .unwrap();
     }
     // Fold the WAL into the main file so that "untouched" compares one file.
     checkpoint(&path);
@@ -91,7 +120,10 @@ fn another_sites_journal_is_an_error_and_left_untouched() {
     let err = Journal::open(&path, &other).unwrap_err();
     assert!(matches!(err, JournalError::SiteMismatch { .. }), "{err}");
     let msg = err.to_string();
-    assert!(msg.contains("drywall-lab") && msg.contains("tiled-10") && msg.contains("j.sqlite"), "{msg}");
+    assert!(
+        msg.contains("drywall-lab") && msg.contains("tiled-10") && msg.contains("j.sqlite"),
+        "{msg}"
+    );
     assert_eq!(std::fs::read(&path).unwrap(), before);
     // The right site still opens it, with its data.
     let mut j = Journal::open(&path, &lab).unwrap();
@@ -121,7 +153,8 @@ fn a_corrupt_or_foreign_file_is_an_error_and_left_untouched() {
     let foreign = dir.path().join("foreign.sqlite");
     {
         let mut j = Journal::open(&foreign, &site).unwrap();
-        j.append(EventKind::Approved, &task("501", "602"), "").unwrap();
+        j.append(EventKind::Approved, &task("501", "602"), "")
+            .unwrap();
     }
     // Truncate it in the middle of its pages: a torn copy.
     let full = std::fs::read(&foreign).unwrap();
@@ -146,17 +179,31 @@ const CHILD_ENV: &str = "COBUILD_JOURNAL_CHILD";
 #[test]
 #[ignore = "child process of a_killed_writer_loses_nothing_it_acknowledged"]
 fn journal_child_writer() {
-    let Ok(path) = std::env::var(CHILD_ENV) else { return };
+    let Ok(path) = std::env::var(CHILD_ENV) else {
+        return;
+    };
     let site = crash_site();
     let mut j = Journal::open(&path, &site).unwrap();
     let mut state = j.recover(&site).unwrap().state;
     for t in site.targets() {
         let d = state.free_destinations_for(&t.size).next().unwrap().clone();
-        let task = Task { target: t.id.clone(), destination: d };
-        for kind in [EventKind::Approved, EventKind::Started, EventKind::Completed] {
+        let task = Task {
+            target: t.id.clone(),
+            destination: d,
+        };
+        for kind in [
+            EventKind::Approved,
+            EventKind::Started,
+            EventKind::Completed,
+        ] {
             let seq = j.append(kind, &task, "child").unwrap();
             // Acknowledged: append returned, so the event is on disk.
-            println!("acked {seq} {} {} {}", kind.as_str(), task.target, task.destination);
+            println!(
+                "acked {seq} {} {} {}",
+                kind.as_str(),
+                task.target,
+                task.destination
+            );
         }
         state.install(&task).unwrap();
     }
@@ -167,7 +214,13 @@ fn a_killed_writer_loses_nothing_it_acknowledged() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("crash.sqlite");
     let mut child = Command::new(std::env::current_exe().unwrap())
-        .args(["--exact", "journal::journal_child_writer", "--ignored", "--nocapture", "--test-threads=1"])
+        .args([
+            "--exact",
+            "journal::journal_child_writer",
+            "--ignored",
+            "--nocapture",
+            "--test-threads=1",
+        ])
         .env(CHILD_ENV, &path)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -177,7 +230,9 @@ fn a_killed_writer_loses_nothing_it_acknowledged() {
     let mut acked: Vec<(i64, String, String, String)> = Vec::new();
     for line in stdout.lines() {
         let line = line.unwrap();
-        let Some(rest) = line.strip_prefix("acked ") else { continue };
+        let Some(rest) = line.strip_prefix("acked ") else {
+            continue;
+        };
         let f: Vec<&str> = rest.split(' ').collect();
         acked.push((f[0].parse().unwrap(), f[1].into(), f[2].into(), f[3].into()));
         // Kill it mid-task (after an "approved" or "started"), while it writes.
@@ -188,27 +243,47 @@ fn a_killed_writer_loses_nothing_it_acknowledged() {
     }
     let status = child.wait().unwrap();
     assert!(!status.success(), "the child was killed, not finished");
-    assert!(acked.len() >= 200, "the child acknowledged {} events", acked.len());
+    assert!(
+        acked.len() >= 200,
+        "the child acknowledged {} events",
+        acked.len()
+    );
 
     let site = crash_site();
     let mut j = Journal::open(&path, &site).unwrap();
     let events = j.events().unwrap();
     // Every acknowledged event is there, in order, with what was written.
     for (seq, kind, t, d) in &acked {
-        let e = events.iter().find(|e| e.seq == *seq).unwrap_or_else(|| panic!("event {seq} lost"));
-        assert_eq!((e.kind.as_str(), e.task.target.as_str(), e.task.destination.as_str()), (kind.as_str(), t.as_str(), d.as_str()));
+        let e = events
+            .iter()
+            .find(|e| e.seq == *seq)
+            .unwrap_or_else(|| panic!("event {seq} lost"));
+        assert_eq!(
+            (
+                e.kind.as_str(),
+                e.task.target.as_str(),
+                e.task.destination.as_str()
+            ),
+            (kind.as_str(), t.as_str(), d.as_str())
+        );
     }
     let completed_acked = acked.iter().filter(|a| a.1 == "completed").count();
     let rec = j.recover(&site).unwrap();
     assert!(rec.refused.is_empty(), "no panel completed twice");
-    let completed_in_log = events.iter().filter(|e| e.kind == EventKind::Completed).count();
+    let completed_in_log = events
+        .iter()
+        .filter(|e| e.kind == EventKind::Completed)
+        .count();
     assert_eq!(rec.state.installed_count(), completed_in_log);
     assert!(completed_in_log >= completed_acked);
     // The task open when the process died (the child may have finished the one it
     // acknowledged last before the signal landed) is interrupted, not installed.
     assert!(rec.interrupted.len() <= 1, "{:?}", rec.interrupted);
     let last = events.last().unwrap();
-    assert_eq!(rec.interrupted.is_empty(), last.kind == EventKind::Completed);
+    assert_eq!(
+        rec.interrupted.is_empty(),
+        last.kind == EventKind::Completed
+    );
     for open in &rec.interrupted {
         assert_eq!(rec.state.installed_at(open.target.as_str()), None);
         assert_eq!(&last.task, open);

@@ -1,5 +1,3 @@
-
-
 use cobuild_task::{Ordinal, Side, SizeRef};
 
 #[test]

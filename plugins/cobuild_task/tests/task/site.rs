@@ -1,5 +1,5 @@
-use cobuild_task::{Side, Site, SiteError, SizeRef, TaskState};
 use cobuild_task::{Ordinal, Role};
+use cobuild_task::{Side, Site, SiteError, SizeRef, TaskState};
 
 use crate::tiled_site;
 
@@ -11,22 +11,50 @@ fn ids<'a>(it: impl IntoIterator<Item = &'a cobuild_task::ElementId>) -> Vec<&'a
 fn the_drywall_lab_is_the_papers_site() {
     let site = Site::drywall_lab();
     assert_eq!(site.name(), "drywall-lab");
-    assert_eq!(ids(site.targets().iter().map(|t| &t.id)), ["501", "502", "503", "504"]);
+    assert_eq!(
+        ids(site.targets().iter().map(|t| &t.id)),
+        ["501", "502", "503", "504"]
+    );
     let studs = ids(site.destinations().iter().map(|d| &d.id));
-    assert_eq!(studs, ["601", "602", "603", "604", "605", "606", "607", "608", "609"]);
-    assert_eq!(ids(site.areas().map(|d| &d.id)), ["602", "604", "606", "608"]);
-    for (id, size) in [("501", "4x8"), ("502", "4x8"), ("503", "4x8"), ("504", "4x4")] {
+    assert_eq!(
+        studs,
+        [
+            "601", "602", "603", "604", "605", "606", "607", "608", "609"
+        ]
+    );
+    assert_eq!(
+        ids(site.areas().map(|d| &d.id)),
+        ["602", "604", "606", "608"]
+    );
+    for (id, size) in [
+        ("501", "4x8"),
+        ("502", "4x8"),
+        ("503", "4x8"),
+        ("504", "4x4"),
+    ] {
         assert_eq!(site.target(id).unwrap().size, size);
     }
-    for (id, accepts) in [("602", "4x8"), ("604", "4x8"), ("606", "4x4"), ("608", "4x8")] {
+    for (id, accepts) in [
+        ("602", "4x8"),
+        ("604", "4x8"),
+        ("606", "4x4"),
+        ("608", "4x8"),
+    ] {
         assert_eq!(site.destination(id).unwrap().accepts, [accepts]);
     }
     for id in ["601", "603", "605", "607", "609"] {
-        assert!(!site.destination(id).unwrap().takes_panels(), "{id} takes no panel");
+        assert!(
+            !site.destination(id).unwrap().takes_panels(),
+            "{id} takes no panel"
+        );
     }
     // 4 ft × 8 ft and 4 ft × 4 ft, 1/2 in thick, in metres.
     let big = site.target("501").unwrap().dimensions;
-    assert!((big[0] - 1.2192).abs() < 1e-4 && (big[1] - 2.4384).abs() < 1e-4 && (big[2] - 0.0127).abs() < 1e-4);
+    assert!(
+        (big[0] - 1.2192).abs() < 1e-4
+            && (big[1] - 2.4384).abs() < 1e-4
+            && (big[2] - 0.0127).abs() < 1e-4
+    );
     let small = site.target("504").unwrap().dimensions;
     assert!((small[1] - 1.2192).abs() < 1e-4);
     // Studs 24 in on centre, left to right along +x.
@@ -42,7 +70,10 @@ fn the_drywall_lab_is_the_papers_site() {
 #[test]
 fn ordinals_resolve_to_areas() {
     let site = Site::drywall_lab();
-    let at = |from, n| site.resolve_ordinal(Ordinal { from, n }).map(|d| d.id.as_str());
+    let at = |from, n| {
+        site.resolve_ordinal(Ordinal { from, n })
+            .map(|d| d.id.as_str())
+    };
     assert_eq!(at(Side::Left, 1), Some("602"));
     assert_eq!(at(Side::Left, 2), Some("604"));
     assert_eq!(at(Side::Left, 3), Some("606"));
@@ -50,7 +81,10 @@ fn ordinals_resolve_to_areas() {
     assert_eq!(at(Side::Right, 1), Some("608"));
     assert_eq!(at(Side::Left, 5), None);
     assert_eq!(at(Side::Left, 0), None);
-    let phrase = |p: &str| site.resolve_ordinal(Ordinal::parse(p).unwrap()).map(|d| d.id.as_str());
+    let phrase = |p: &str| {
+        site.resolve_ordinal(Ordinal::parse(p).unwrap())
+            .map(|d| d.id.as_str())
+    };
     assert_eq!(phrase("the second rightmost position"), Some("606"));
     assert_eq!(phrase("the rightmost portion of the framing"), Some("608"));
     assert_eq!(phrase("third area from the left"), Some("606"));
@@ -59,10 +93,18 @@ fn ordinals_resolve_to_areas() {
 #[test]
 fn sizes_resolve_to_panels() {
     let site = Site::drywall_lab();
-    let of = |s: SizeRef| site.resolve_size(&s).iter().map(|t| t.id.as_str()).collect::<Vec<_>>();
+    let of = |s: SizeRef| {
+        site.resolve_size(&s)
+            .iter()
+            .map(|t| t.id.as_str())
+            .collect::<Vec<_>>()
+    };
     assert_eq!(of(SizeRef::parse("the 4 by 4 panel").unwrap()), ["504"]);
     assert_eq!(of(SizeRef::parse("the small panel").unwrap()), ["504"]);
-    assert_eq!(of(SizeRef::parse("a big one").unwrap()), ["501", "502", "503"]);
+    assert_eq!(
+        of(SizeRef::parse("a big one").unwrap()),
+        ["501", "502", "503"]
+    );
     assert_eq!(of(SizeRef::Class("4x2".into())), Vec::<&str>::new());
 }
 
@@ -100,11 +142,22 @@ fn bad_site_descriptions_are_clear_errors() {
     assert!(err.to_string().contains("colour"), "{err}");
 
     let bad_rot = "name = \"d\"\n[[destination]]\nid = \"9\"\nrotation = [0, 0, 0, 2]\n";
-    assert!(Site::from_toml_str(bad_rot, "rot.toml").unwrap_err().to_string().contains("unit quaternion"));
+    assert!(
+        Site::from_toml_str(bad_rot, "rot.toml")
+            .unwrap_err()
+            .to_string()
+            .contains("unit quaternion")
+    );
 
-    assert!(matches!(Site::from_toml_str("name = \"empty\"", "e.toml"), Err(SiteError::Empty { .. })));
+    assert!(matches!(
+        Site::from_toml_str("name = \"empty\"", "e.toml"),
+        Err(SiteError::Empty { .. })
+    ));
     let missing = Site::from_path(std::path::Path::new("/nonexistent/site.toml")).unwrap_err();
-    assert!(missing.to_string().contains("/nonexistent/site.toml"), "{missing}");
+    assert!(
+        missing.to_string().contains("/nonexistent/site.toml"),
+        "{missing}"
+    );
 }
 
 #[test]
@@ -135,12 +188,30 @@ fn the_fingerprint_follows_identities_and_rules_not_poses() {
 #[test]
 fn destinations_are_ordered_by_geometry() {
     let site = Site::from_spec(tiled_site(101)).unwrap();
-    let xs: Vec<f64> = site.destinations().iter().map(|d| d.pose.translation[0]).collect();
+    let xs: Vec<f64> = site
+        .destinations()
+        .iter()
+        .map(|d| d.pose.translation[0])
+        .collect();
     assert!(xs.windows(2).all(|w| w[0] <= w[1]));
-    assert!(site.destinations().iter().enumerate().all(|(i, d)| d.order == i));
+    assert!(
+        site.destinations()
+            .iter()
+            .enumerate()
+            .all(|(i, d)| d.order == i)
+    );
     let state = TaskState::new(site.clone());
-    let free: Vec<_> = state.free_destinations_for("4x8").take(3).cloned().collect();
-    let first_three: Vec<_> =
-        site.destinations().iter().filter(|d| d.accepts_size("4x8")).take(3).map(|d| d.id.clone()).collect();
+    let free: Vec<_> = state
+        .free_destinations_for("4x8")
+        .take(3)
+        .cloned()
+        .collect();
+    let first_three: Vec<_> = site
+        .destinations()
+        .iter()
+        .filter(|d| d.accepts_size("4x8"))
+        .take(3)
+        .map(|d| d.id.clone())
+        .collect();
     assert_eq!(free, first_three);
 }
