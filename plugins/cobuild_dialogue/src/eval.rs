@@ -175,33 +175,21 @@ impl Report {
         ];
         let mut kinds: Vec<&String> = self.by_kind.keys().collect();
         kinds.sort_by_key(|k| order.iter().position(|o| o == k).unwrap_or(order.len()));
+        let row = |s: &mut String, label: &str, cases: usize, passed: usize| {
+            s.push_str(&format!(
+                "{label:<28} {cases:>6} {passed:>7} {:>7.2}%\n",
+                pct(passed, cases)
+            ));
+        };
         for k in kinds.iter().filter(|k| k.as_str() != "correct") {
             let t = &self.by_kind[*k];
             wc += t.cases;
             wp += t.caught;
-            s.push_str(&format!(
-                "{:<28} {:>6} {:>7} {:>7.2}%\n",
-                k,
-                t.cases,
-                t.caught,
-                pct(t.caught, t.cases)
-            ));
+            row(&mut s, k, t.cases, t.caught);
         }
-        s.push_str(&format!(
-            "{:<28} {:>6} {:>7} {:>7.2}%\n",
-            "wrong instructions, total",
-            wc,
-            wp,
-            pct(wp, wc)
-        ));
+        row(&mut s, "wrong instructions, total", wc, wp);
         if let Some(t) = self.by_kind.get("correct") {
-            s.push_str(&format!(
-                "{:<28} {:>6} {:>7} {:>7.2}%\n",
-                "correct instructions",
-                t.cases,
-                t.caught,
-                pct(t.caught, t.cases)
-            ));
+            row(&mut s, "correct instructions", t.cases, t.caught);
         }
         s.push_str(&format!(
             "\n{} turns; turn latency median {:.1} µs, p99 {:.1} µs\n",

@@ -314,14 +314,22 @@ impl Site {
             });
         }
         let mut seen: HashMap<ElementId, ()> = HashMap::new();
+        // Every ID non-empty and used once, across targets and destinations.
+        let check_id = |seen: &mut HashMap<ElementId, ()>, what, id: &ElementId| {
+            if id.0.trim().is_empty() {
+                return Err(invalid(what, id, "has an empty ID".into()));
+            }
+            if seen.insert(id.clone(), ()).is_some() {
+                return Err(SiteError::DuplicateId {
+                    site: site.clone(),
+                    id: id.clone(),
+                });
+            }
+            Ok(())
+        };
         let mut targets = Vec::with_capacity(spec.targets.len());
         for t in spec.targets {
-            if t.id.0.trim().is_empty() {
-                return Err(invalid("target", &t.id, "has an empty ID".into()));
-            }
-            if seen.insert(t.id.clone(), ()).is_some() {
-                return Err(SiteError::DuplicateId { site, id: t.id });
-            }
+            check_id(&mut seen, "target", &t.id)?;
             if t.dimensions.iter().any(|d| !d.is_finite() || *d <= 0.0) {
                 return Err(invalid(
                     "target",
@@ -350,12 +358,7 @@ impl Site {
         }
         let mut destinations = Vec::with_capacity(spec.destinations.len());
         for d in spec.destinations {
-            if d.id.0.trim().is_empty() {
-                return Err(invalid("destination", &d.id, "has an empty ID".into()));
-            }
-            if seen.insert(d.id.clone(), ()).is_some() {
-                return Err(SiteError::DuplicateId { site, id: d.id });
-            }
+            check_id(&mut seen, "destination", &d.id)?;
             check_pose(&d.position, &d.rotation).map_err(|m| invalid("destination", &d.id, m))?;
             destinations.push(Destination {
                 name: if d.name.is_empty() {
