@@ -2,7 +2,8 @@
 //! `cobuild_pointer`, no Cobuild app, no dialogue, no robot.
 //!
 //! Run: `cargo run --example pointer_and_bim`. It spawns three elements with
-//! `BimElement` + `Pointable`, and prints what the `BimIndex` finds.
+//! `BimElement` + `Pointable`, prints what the `BimIndex` finds, and logs every
+//! selection: click a panel and it flashes red.
 
 use bevy::prelude::*;
 use cobuild_bim::prelude::*;
@@ -34,6 +35,7 @@ fn setup(
                 ..default()
             },
             Pointable {
+                id: tag.into(),
                 role: SelectionRole::Target,
             },
             Mesh3d(board.clone()),

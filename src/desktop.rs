@@ -15,6 +15,7 @@ use cobuild_dialogue::{
     Backend, Dialogue, DialoguePlugin, DialogueSet, DialogueSettings, SendMessage, TaskApproved,
     TaskFailed,
 };
+use cobuild_pointer::{Hover, PointerPlugin, PointerSource};
 use cobuild_task::{EventKind, Journal};
 
 use crate::camera::{OrbitCamera, OrbitCameraPlugin, PointerOverUi};
@@ -104,6 +105,7 @@ pub fn desktop_app(
             },
         },
         ChatPlugin::default(),
+        PointerPlugin::default(),
     ))
     .insert_resource(dialogue)
     .insert_resource(AppJournal(std::sync::Mutex::new(journal)))
@@ -196,6 +198,7 @@ fn status_line(
     model: Res<SiteModel>,
     session: Res<SessionInfo>,
     dialogue: Option<Res<Dialogue>>,
+    hover: Option<Res<Hover>>,
 ) -> Result {
     let ctx = contexts.ctx_mut()?;
     let mut root = egui::Ui::new(
@@ -224,12 +227,20 @@ fn status_line(
             ui.label(&session.mode);
             ui.separator();
             ui.label(format!("journal {}", session.journal.display()));
+            if let Some((_, p)) = hover.as_ref().and_then(|h| h.0.get(&PointerSource::Mouse)) {
+                ui.separator();
+                let noun = match p.role {
+                    cobuild_pointer::SelectionRole::Target => "panel",
+                    cobuild_pointer::SelectionRole::Destination => "stud",
+                };
+                ui.strong(format!("pointing at {noun} {}", p.id));
+            }
             if let Some(n) = &session.notice {
                 ui.separator();
                 ui.colored_label(egui::Color32::from_rgb(200, 120, 0), n);
             }
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                ui.weak("right-drag orbit · middle-drag pan · wheel zoom · Home reset");
+                ui.weak("click select · Esc clear · right-drag orbit · middle-drag pan · wheel zoom · Home reset");
             });
         });
     });

@@ -6,6 +6,7 @@
 //! `(x, y, z)` → `(x, z, -y)`, a rotation of −90° about X.
 
 use bevy::prelude::*;
+use cobuild_pointer::{PickBox, Pointable, SelectionRole};
 use cobuild_task::{Pose, Role, Site, TaskState};
 
 /// The site model and its live task state, shared by the app's systems.
@@ -163,6 +164,13 @@ fn spawn_site(
                 id: d.id.to_string(),
                 role: ElementRole::Destination,
             },
+            Pointable {
+                id: d.id.to_string(),
+                role: SelectionRole::Destination,
+            },
+            PickBox {
+                half_extents: Vec3::new(STUD_WIDTH, stud_h, STUD_DEPTH) / 2.0,
+            },
             Mesh3d(stud_mesh.clone()),
             MeshMaterial3d(if d.takes_panels() {
                 area_wood.clone()
@@ -213,6 +221,13 @@ fn spawn_site(
             SiteElement {
                 id: t.id.to_string(),
                 role: ElementRole::Target,
+            },
+            Pointable {
+                id: t.id.to_string(),
+                role: SelectionRole::Target,
+            },
+            PickBox {
+                half_extents: Vec3::new(w, h, th) / 2.0,
             },
             Mesh3d(meshes.add(Cuboid::new(w, h, th))),
             MeshMaterial3d(gypsum.clone()),

@@ -172,3 +172,41 @@ fn the_orbit_camera_keeps_its_focus_and_distance() {
         (Vec3::new(2.0, 1.0, 0.0), 0.3, 0.2, 8.0)
     );
 }
+
+#[test]
+fn panels_and_studs_can_be_pointed_at_and_the_plates_cannot() {
+    use cobuild_pointer::prelude::*;
+    let site = Site::drywall_lab();
+    let state = TaskState::new(site.clone());
+    let mut h = Headless::new().with_assets().build_with(move |app| {
+        app.insert_resource(SiteModel { site, state })
+            .add_plugins((SiteScenePlugin, PointerPlugin::default()));
+    });
+    h.steps(2);
+    assert_eq!(h.resource::<PickIndex>().len(), 13, "9 studs and 4 panels");
+    // A ray from the worker's side at the centre of stud 604 (site x = 3 × 0.6096,
+    // 1.2 m up) hits stud 604.
+    let x = 3.0 * 0.6096;
+    let ray = Ray3d::new(Vec3::new(x, 1.2, 1.5), Dir3::NEG_Z);
+    h.send(PointAt {
+        pointer: PointerSource::Mouse,
+        ray,
+        press: true,
+    });
+    h.step();
+    let sel = h.drain::<Selected>();
+    assert_eq!(sel.len(), 1);
+    assert_eq!(
+        (sel[0].element_id.as_str(), sel[0].role),
+        ("604", SelectionRole::Destination)
+    );
+    // Panel 502 on the rack, from the front.
+    let ray = Ray3d::new(Vec3::new(2.1, 1.2, 6.0), Dir3::NEG_Z);
+    h.send(PointAt {
+        pointer: PointerSource::Mouse,
+        ray,
+        press: true,
+    });
+    h.step();
+    assert_eq!(h.drain::<Selected>()[0].element_id, "502");
+}

@@ -1,23 +1,54 @@
 //! # cobuild_pointer — pointing at building elements
 //!
-//! The vocabulary of pointing that the rest of Cobuild speaks: what may be pointed
-//! at ([`Pointable`]), which role it plays ([`SelectionRole`]), and the
-//! [`Selected`] message that goes out when a worker selects an element with the
-//! mouse or an XR controller ray.
+//! A ray — from the mouse through `bevy_picking`, or from an XR controller's aim
+//! pose sent as a [`PointAt`] message — selects the nearest [`Pointable`]
+//! element: it flashes red for a moment ([`PointerSettings::flash`]) and gets its
+//! own material back exactly (shared materials stay untouched, the handle is
+//! swapped on that one entity), and one [`Selected`] message goes out with its ID
+//! and role. Selecting it again deselects it; Escape clears the selection.
 //!
-//! What is here now: those types, the settings and the plugin that registers
-//! them. The ray hit-testing on `bevy_picking`, hover, the red flash and the ray
-//! visual arrive with the pointer issue.
+//! - [`bvh`]: the ray-query structure, so a query costs O(log n) with many elements.
+//! - A `bevy_picking` backend: the mouse's rays from `RayMap` are answered from the
+//!   same index, so a plain Bevy app gets hover and click by adding the plugin.
+//! - [`Hover`]: what each pointer is over, for a label.
+//!
+//! Elements give their pick shape with [`PickBox`] (an oriented box in the
+//! entity's frame); without it the box comes from the entity's mesh.
+//!
+//! Not here yet: the hover tint, the visible VR ray with its reticle, and the
+//! world-space chat panel's ray input (XR and chat issues).
 
+pub mod bvh;
+
+use std::collections::HashMap;
 use std::time::Duration;
 
+use bevy::camera::primitives::MeshAabb;
+use bevy::picking::PickingSystems;
+use bevy::picking::backend::ray::RayMap;
+use bevy::picking::backend::{HitData, PointerHits};
+use bevy::picking::events::{Click, Out, Over, Pointer};
+use bevy::picking::pointer::{PointerButton, PointerId};
 use bevy::prelude::*;
+use bevy::transform::TransformSystems;
 
-/// Marks an entity that reacts to pointing, with the role it plays.
-#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, Reflect)]
+use crate::bvh::{Bvh, Obb};
+
+/// Marks an entity that reacts to pointing: its ID (what people say, e.g.
+/// "501") and the role it plays.
+#[derive(Component, Clone, Debug, PartialEq, Eq, Reflect)]
 #[reflect(Component)]
 pub struct Pointable {
+    pub id: String,
     pub role: SelectionRole,
+}
+
+/// The shape a ray hits: a box of these half extents centred on the entity, in
+/// its own frame (scale applies).
+#[derive(Component, Clone, Copy, Debug, PartialEq, Reflect)]
+#[reflect(Component)]
+pub struct PickBox {
+    pub half_extents: Vec3,
 }
 
 /// What a selected element is to the task.
@@ -47,6 +78,52 @@ pub struct Selected {
     pub selected: bool,
 }
 
+/// A ray from a pointer that is not the mouse (an XR controller's aim pose, a
+/// test): hover along it, and select what it hits if `press`.
+#[derive(Message, Clone, Copy, Debug, PartialEq)]
+pub struct PointAt {
+    pub pointer: PointerSource,
+    pub ray: Ray3d,
+    pub press: bool,
+}
+
+/// What each pointer is over now.
+#[derive(Resource, Default, Debug, Clone)]
+pub struct Hover(pub HashMap<PointerSource, (Entity, Pointable)>);
+
+/// The selected elements, in the order they were selected.
+#[derive(Resource, Default, Debug, Clone)]
+pub struct Selection(pub Vec<Entity>);
+
+/// The ray-query index over every pointable element.
+#[derive(Resource, Default)]
+pub struct PickIndex {
+    bvh: Bvh<Entity>,
+}
+
+impl PickIndex {
+    /// The nearest pointable element along a ray, with its distance.
+    pub fn cast(&self, ray: Ray3d, max_distance: f32) -> Option<(Entity, f32)> {
+        self.bvh
+            .nearest(ray.origin, *ray.direction, max_distance, |_| true)
+    }
+
+    pub fn len(&self) -> usize {
+        self.bvh.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.bvh.is_empty()
+    }
+}
+
+/// A flashing element: its own material, to put back.
+#[derive(Component)]
+pub struct Flash {
+    pub original: Handle<StandardMaterial>,
+    pub timer: Timer,
+}
+
 /// Settings of the pointer plugin.
 #[derive(Clone, Debug, Resource)]
 pub struct PointerSettings {
@@ -54,6 +131,8 @@ pub struct PointerSettings {
     pub flash: Duration,
     /// The flash colour (red, as in the paper).
     pub flash_color: Color,
+    /// Rays longer than this hit nothing, metres.
+    pub max_distance: f32,
 }
 
 impl Default for PointerSettings {
@@ -61,6 +140,7 @@ impl Default for PointerSettings {
         PointerSettings {
             flash: Duration::from_millis(500),
             flash_color: Color::srgb(1.0, 0.0, 0.0),
+            max_distance: 200.0,
         }
     }
 }
@@ -68,8 +148,10 @@ impl Default for PointerSettings {
 /// Ordering points other plugins can use.
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum PointerSet {
-    /// Where selections are turned into [`Selected`] messages.
+    /// Where selections are turned into [`Selected`] messages (Update).
     Select,
+    /// Where the index of pointable elements is rebuilt (PostUpdate).
+    Index,
 }
 
 #[derive(Default)]
@@ -80,14 +162,335 @@ pub struct PointerPlugin {
 impl Plugin for PointerPlugin {
     fn build(&self, app: &mut App) {
         app.register_type::<Pointable>()
+            .register_type::<PickBox>()
             .insert_resource(self.settings.clone())
-            .add_message::<Selected>();
+            .init_resource::<PickIndex>()
+            .init_resource::<Hover>()
+            .init_resource::<Selection>()
+            .add_message::<Selected>()
+            .add_message::<PointAt>()
+            .add_systems(
+                PostUpdate,
+                rebuild_index
+                    .in_set(PointerSet::Index)
+                    .after(TransformSystems::Propagate),
+            )
+            .add_systems(
+                Update,
+                (
+                    point_at,
+                    mouse_clicks,
+                    mouse_hover,
+                    clear_on_escape,
+                    end_flashes,
+                )
+                    .chain()
+                    .in_set(PointerSet::Select),
+            );
+        // With bevy_picking running, the mouse's rays are answered from our index.
+        app.add_systems(
+            PreUpdate,
+            picking_backend
+                .in_set(PickingSystems::Backend)
+                .run_if(resource_exists::<RayMap>),
+        );
+    }
+}
+
+fn obb_of(t: &GlobalTransform, half: Vec3, center: Vec3) -> Obb {
+    let (scale, rot, trans) = t.to_scale_rotation_translation();
+    Obb {
+        center: trans + rot * (center * scale),
+        axes: Mat3::from_quat(rot),
+        half: (half * scale).abs(),
+    }
+}
+
+#[allow(clippy::type_complexity)]
+fn rebuild_index(
+    mut index: ResMut<PickIndex>,
+    changed: Query<
+        (),
+        (
+            With<Pointable>,
+            Or<(
+                Changed<GlobalTransform>,
+                Changed<Pointable>,
+                Changed<PickBox>,
+            )>,
+        ),
+    >,
+    mut removed: RemovedComponents<Pointable>,
+    all: Query<(Entity, &GlobalTransform, Option<&PickBox>, Option<&Mesh3d>), With<Pointable>>,
+    meshes: Option<Res<Assets<Mesh>>>,
+) {
+    let removed_any = removed.read().count() > 0;
+    if changed.is_empty() && !removed_any {
+        return;
+    }
+    let mut items = Vec::new();
+    for (e, t, pick, mesh) in &all {
+        let (half, center) = match (pick, mesh) {
+            (Some(p), _) => (p.half_extents, Vec3::ZERO),
+            (None, Some(m)) => match meshes
+                .as_ref()
+                .and_then(|a| a.get(&m.0))
+                .and_then(|m| m.compute_aabb())
+            {
+                Some(aabb) => (Vec3::from(aabb.half_extents), Vec3::from(aabb.center)),
+                None => continue,
+            },
+            (None, None) => continue,
+        };
+        items.push((obb_of(t, half, center), e));
+    }
+    index.bvh = Bvh::build(items);
+}
+
+fn picking_backend(
+    rays: Res<RayMap>,
+    index: Res<PickIndex>,
+    settings: Res<PointerSettings>,
+    cameras: Query<&Camera>,
+    mut hits: MessageWriter<PointerHits>,
+) {
+    for (&ray_id, &ray) in rays.iter() {
+        let Ok(camera) = cameras.get(ray_id.camera) else {
+            continue;
+        };
+        if let Some((entity, depth)) = index.cast(ray, settings.max_distance) {
+            let point = ray.origin + *ray.direction * depth;
+            let data = HitData::new(ray_id.camera, depth, Some(point), None);
+            hits.write(PointerHits::new(
+                ray_id.pointer,
+                vec![(entity, data)],
+                camera.order as f32,
+            ));
+        }
+    }
+}
+
+/// Selects or deselects one element, with the flash.
+#[allow(clippy::too_many_arguments)]
+fn toggle(
+    entity: Entity,
+    pointer: PointerSource,
+    pointables: &Query<(
+        &Pointable,
+        Option<&MeshMaterial3d<StandardMaterial>>,
+        Option<&Flash>,
+    )>,
+    selection: &mut Selection,
+    out: &mut MessageWriter<Selected>,
+    commands: &mut Commands,
+    red: &Handle<StandardMaterial>,
+    flash: Duration,
+) {
+    let Ok((p, material, flashing)) = pointables.get(entity) else {
+        return;
+    };
+    let was = selection.0.contains(&entity);
+    if was {
+        selection.0.retain(|e| *e != entity);
+    } else {
+        selection.0.push(entity);
+        match (material, flashing) {
+            // Already flashing: its own material is kept in the Flash; start over.
+            (_, Some(f)) => {
+                commands.entity(entity).insert(Flash {
+                    original: f.original.clone(),
+                    timer: Timer::new(flash, TimerMode::Once),
+                });
+            }
+            (Some(m), None) => {
+                commands.entity(entity).insert((
+                    Flash {
+                        original: m.0.clone(),
+                        timer: Timer::new(flash, TimerMode::Once),
+                    },
+                    MeshMaterial3d(red.clone()),
+                ));
+            }
+            (None, None) => {}
+        }
+    }
+    out.write(Selected {
+        entity,
+        element_id: p.id.clone(),
+        role: p.role,
+        pointer,
+        selected: !was,
+    });
+}
+
+#[derive(Resource)]
+struct FlashMaterial(Handle<StandardMaterial>);
+
+fn flash_material(
+    commands: &mut Commands,
+    existing: &Option<Res<FlashMaterial>>,
+    materials: &mut Option<ResMut<Assets<StandardMaterial>>>,
+    settings: &PointerSettings,
+) -> Handle<StandardMaterial> {
+    if let Some(f) = existing {
+        return f.0.clone();
+    }
+    let handle = match materials {
+        Some(m) => m.add(StandardMaterial {
+            base_color: settings.flash_color,
+            unlit: true,
+            ..default()
+        }),
+        None => Handle::default(),
+    };
+    commands.insert_resource(FlashMaterial(handle.clone()));
+    handle
+}
+
+#[allow(clippy::too_many_arguments)]
+fn point_at(
+    mut rays: MessageReader<PointAt>,
+    index: Res<PickIndex>,
+    settings: Res<PointerSettings>,
+    pointables: Query<(
+        &Pointable,
+        Option<&MeshMaterial3d<StandardMaterial>>,
+        Option<&Flash>,
+    )>,
+    mut hover: ResMut<Hover>,
+    mut selection: ResMut<Selection>,
+    mut out: MessageWriter<Selected>,
+    mut commands: Commands,
+    red: Option<Res<FlashMaterial>>,
+    mut materials: Option<ResMut<Assets<StandardMaterial>>>,
+) {
+    for at in rays.read() {
+        let hit = index.cast(at.ray, settings.max_distance).map(|(e, _)| e);
+        match hit.and_then(|e| pointables.get(e).ok().map(|(p, ..)| (e, p.clone()))) {
+            Some((e, p)) => {
+                hover.0.insert(at.pointer, (e, p));
+            }
+            None => {
+                hover.0.remove(&at.pointer);
+            }
+        }
+        if at.press
+            && let Some(e) = hit
+        {
+            let red = flash_material(&mut commands, &red, &mut materials, &settings);
+            toggle(
+                e,
+                at.pointer,
+                &pointables,
+                &mut selection,
+                &mut out,
+                &mut commands,
+                &red,
+                settings.flash,
+            );
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn mouse_clicks(
+    clicks: Option<MessageReader<Pointer<Click>>>,
+    settings: Res<PointerSettings>,
+    pointables: Query<(
+        &Pointable,
+        Option<&MeshMaterial3d<StandardMaterial>>,
+        Option<&Flash>,
+    )>,
+    mut selection: ResMut<Selection>,
+    mut out: MessageWriter<Selected>,
+    mut commands: Commands,
+    red: Option<Res<FlashMaterial>>,
+    mut materials: Option<ResMut<Assets<StandardMaterial>>>,
+) {
+    let Some(mut clicks) = clicks else { return };
+    for c in clicks.read() {
+        if c.pointer_id != PointerId::Mouse
+            || c.event.button != PointerButton::Primary
+            || !pointables.contains(c.entity)
+        {
+            continue;
+        }
+        let red = flash_material(&mut commands, &red, &mut materials, &settings);
+        toggle(
+            c.entity,
+            PointerSource::Mouse,
+            &pointables,
+            &mut selection,
+            &mut out,
+            &mut commands,
+            &red,
+            settings.flash,
+        );
+    }
+}
+
+fn mouse_hover(
+    over: Option<MessageReader<Pointer<Over>>>,
+    out: Option<MessageReader<Pointer<Out>>>,
+    pointables: Query<&Pointable>,
+    mut hover: ResMut<Hover>,
+) {
+    if let Some(mut out) = out {
+        for o in out.read().filter(|o| o.pointer_id == PointerId::Mouse) {
+            if hover
+                .0
+                .get(&PointerSource::Mouse)
+                .is_some_and(|(e, _)| *e == o.entity)
+            {
+                hover.0.remove(&PointerSource::Mouse);
+            }
+        }
+    }
+    if let Some(mut over) = over {
+        for o in over.read().filter(|o| o.pointer_id == PointerId::Mouse) {
+            if let Ok(p) = pointables.get(o.entity) {
+                hover.0.insert(PointerSource::Mouse, (o.entity, p.clone()));
+            }
+        }
+    }
+}
+
+fn clear_on_escape(
+    keys: Option<Res<ButtonInput<KeyCode>>>,
+    pointables: Query<&Pointable>,
+    mut selection: ResMut<Selection>,
+    mut out: MessageWriter<Selected>,
+) {
+    if !keys.is_some_and(|k| k.just_pressed(KeyCode::Escape)) {
+        return;
+    }
+    for e in selection.0.drain(..) {
+        if let Ok(p) = pointables.get(e) {
+            out.write(Selected {
+                entity: e,
+                element_id: p.id.clone(),
+                role: p.role,
+                pointer: PointerSource::Mouse,
+                selected: false,
+            });
+        }
+    }
+}
+
+fn end_flashes(time: Res<Time>, mut flashing: Query<(Entity, &mut Flash)>, mut commands: Commands) {
+    for (e, mut f) in &mut flashing {
+        if f.timer.tick(time.delta()).is_finished() {
+            commands
+                .entity(e)
+                .insert(MeshMaterial3d(f.original.clone()))
+                .remove::<Flash>();
+        }
     }
 }
 
 pub mod prelude {
     pub use crate::{
-        Pointable, PointerPlugin, PointerSet, PointerSettings, PointerSource, Selected,
-        SelectionRole,
+        Flash, Hover, PickBox, PickIndex, PointAt, Pointable, PointerPlugin, PointerSet,
+        PointerSettings, PointerSource, Selected, Selection, SelectionRole,
     };
 }

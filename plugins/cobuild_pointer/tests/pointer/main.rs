@@ -1,0 +1,287 @@
+//! Pointing without a window: synthetic rays select elements, the red flash comes
+//! and goes with each element's own material restored, the nearest element wins,
+//! and the ray index agrees with a brute-force check.
+
+use std::time::Duration;
+
+use bevy::prelude::*;
+use cobuild_pointer::bvh::{Bvh, Obb};
+use cobuild_pointer::prelude::*;
+use cobuild_testkit::{Headless, HeadlessApp};
+
+struct Scene {
+    h: HeadlessApp,
+    shared: Handle<StandardMaterial>,
+    panel_a: Entity,
+    panel_b: Entity,
+    stud: Entity,
+}
+
+/// Two panels sharing one material, one behind the other along -Z, and a stud.
+fn scene() -> Scene {
+    let mut h = Headless::new().with_assets().build_with(|app| {
+        app.add_plugins(PointerPlugin::default());
+    });
+    let world = h.world_mut();
+    let shared = world
+        .resource_mut::<Assets<StandardMaterial>>()
+        .add(Color::srgb(0.9, 0.9, 0.9));
+    let stud_mat = world
+        .resource_mut::<Assets<StandardMaterial>>()
+        .add(Color::srgb(0.8, 0.6, 0.4));
+    let mut spawn = |id: &str, role, at: Vec3, half: Vec3, m: &Handle<StandardMaterial>| {
+        world
+            .spawn((
+                Pointable {
+                    id: id.into(),
+                    role,
+                },
+                PickBox { half_extents: half },
+                MeshMaterial3d(m.clone()),
+                Transform::from_translation(at),
+            ))
+            .id()
+    };
+    let panel_a = spawn(
+        "501",
+        SelectionRole::Target,
+        Vec3::new(0.0, 1.2, 0.0),
+        Vec3::new(0.6, 1.2, 0.01),
+        &shared,
+    );
+    let panel_b = spawn(
+        "502",
+        SelectionRole::Target,
+        Vec3::new(0.0, 1.2, -0.5),
+        Vec3::new(0.6, 1.2, 0.01),
+        &shared,
+    );
+    let stud = spawn(
+        "602",
+        SelectionRole::Destination,
+        Vec3::new(3.0, 1.2, -1.0),
+        Vec3::new(0.02, 1.2, 0.045),
+        &stud_mat,
+    );
+    h.step(); // transforms propagate, the index is built
+    Scene {
+        h,
+        shared,
+        panel_a,
+        panel_b,
+        stud,
+    }
+}
+
+fn ray_at(target: Vec3) -> Ray3d {
+    let origin = Vec3::new(0.0, 1.5, 5.0);
+    Ray3d::new(origin, Dir3::new(target - origin).unwrap())
+}
+
+fn material(h: &mut HeadlessApp, e: Entity) -> Handle<StandardMaterial> {
+    h.world()
+        .get::<MeshMaterial3d<StandardMaterial>>(e)
+        .unwrap()
+        .0
+        .clone()
+}
+
+#[test]
+fn a_ray_selects_the_nearest_element_and_it_flashes_red_then_is_restored() {
+    let Scene {
+        mut h,
+        shared,
+        panel_a,
+        panel_b,
+        ..
+    } = scene();
+    assert_eq!(h.resource::<PickIndex>().len(), 3);
+    // Through both panels: the front one (501) wins.
+    h.send(PointAt {
+        pointer: PointerSource::RightHand,
+        ray: ray_at(Vec3::new(0.0, 1.2, -0.5)),
+        press: true,
+    });
+    h.step();
+    let sel = h.drain::<Selected>();
+    assert_eq!(sel.len(), 1, "exactly one Selected");
+    assert_eq!(
+        (sel[0].entity, sel[0].element_id.as_str(), sel[0].selected),
+        (panel_a, "501", true)
+    );
+    assert_eq!(sel[0].role, SelectionRole::Target);
+    assert_eq!(sel[0].pointer, PointerSource::RightHand);
+
+    h.step();
+    let red = material(&mut h, panel_a);
+    assert_ne!(red, shared, "the selected panel shows the flash material");
+    let colour = h
+        .world()
+        .resource::<Assets<StandardMaterial>>()
+        .get(&red)
+        .unwrap()
+        .base_color;
+    assert_eq!(colour, Color::srgb(1.0, 0.0, 0.0));
+    assert_eq!(
+        material(&mut h, panel_b),
+        shared,
+        "the panel sharing its material stays as it was"
+    );
+    let shared_colour = h
+        .world()
+        .resource::<Assets<StandardMaterial>>()
+        .get(&shared)
+        .unwrap()
+        .base_color;
+    assert_eq!(
+        shared_colour,
+        Color::srgb(0.9, 0.9, 0.9),
+        "the shared material itself is untouched"
+    );
+
+    h.advance(Duration::from_millis(400));
+    assert_eq!(
+        material(&mut h, panel_a),
+        red,
+        "still red before the flash time"
+    );
+    h.advance(Duration::from_millis(200));
+    assert_eq!(
+        material(&mut h, panel_a),
+        shared,
+        "its own material is back, the same handle"
+    );
+    assert!(h.world().get::<Flash>(panel_a).is_none());
+    assert_eq!(h.resource::<Selection>().0, [panel_a]);
+}
+
+#[test]
+fn a_ray_that_hits_nothing_selects_nothing() {
+    let Scene { mut h, .. } = scene();
+    h.send(PointAt {
+        pointer: PointerSource::Mouse,
+        ray: ray_at(Vec3::new(0.0, 10.0, 0.0)),
+        press: true,
+    });
+    h.step();
+    assert!(h.drain::<Selected>().is_empty());
+    assert!(h.resource::<Selection>().0.is_empty());
+    assert!(h.resource::<Hover>().0.is_empty());
+}
+
+#[test]
+fn hover_follows_the_ray_and_selecting_again_deselects() {
+    let Scene { mut h, stud, .. } = scene();
+    let at_stud = ray_at(Vec3::new(3.0, 1.2, -1.0));
+    h.send(PointAt {
+        pointer: PointerSource::LeftHand,
+        ray: at_stud,
+        press: false,
+    });
+    h.step();
+    let hover = h
+        .resource::<Hover>()
+        .0
+        .get(&PointerSource::LeftHand)
+        .cloned()
+        .unwrap();
+    assert_eq!((hover.0, hover.1.id.as_str()), (stud, "602"));
+    assert!(h.drain::<Selected>().is_empty(), "hovering selects nothing");
+
+    h.send(PointAt {
+        pointer: PointerSource::LeftHand,
+        ray: at_stud,
+        press: true,
+    });
+    h.step();
+    h.send(PointAt {
+        pointer: PointerSource::LeftHand,
+        ray: at_stud,
+        press: true,
+    });
+    h.step();
+    let sel = h.drain::<Selected>();
+    assert_eq!(
+        sel.iter().map(|s| s.selected).collect::<Vec<_>>(),
+        [true, false]
+    );
+    assert!(h.resource::<Selection>().0.is_empty());
+    assert_eq!(sel[0].role, SelectionRole::Destination);
+}
+
+#[test]
+fn escape_clears_the_selection() {
+    let Scene {
+        mut h,
+        panel_a,
+        stud,
+        ..
+    } = scene();
+    h.world_mut().init_resource::<ButtonInput<KeyCode>>();
+    h.send(PointAt {
+        pointer: PointerSource::Mouse,
+        ray: ray_at(Vec3::new(0.0, 1.2, 0.0)),
+        press: true,
+    });
+    h.send(PointAt {
+        pointer: PointerSource::Mouse,
+        ray: ray_at(Vec3::new(3.0, 1.2, -1.0)),
+        press: true,
+    });
+    h.step();
+    assert_eq!(h.resource::<Selection>().0, [panel_a, stud]);
+    h.drain::<Selected>();
+    h.world_mut()
+        .resource_mut::<ButtonInput<KeyCode>>()
+        .press(KeyCode::Escape);
+    h.step();
+    let cleared = h.drain::<Selected>();
+    assert_eq!(cleared.len(), 2);
+    assert!(cleared.iter().all(|s| !s.selected));
+    assert!(h.resource::<Selection>().0.is_empty());
+}
+
+#[test]
+fn the_index_agrees_with_brute_force_on_rotated_boxes() {
+    // A grid of rotated boxes; many random rays; the BVH's nearest hit must be
+    // the brute-force nearest hit.
+    let mut items = Vec::new();
+    let mut seed = 12345u64;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed % 10_000) as f32 / 10_000.0
+    };
+    for i in 0..2000 {
+        let center = Vec3::new(rnd() * 50.0, rnd() * 5.0, rnd() * 50.0);
+        let axes = Mat3::from_quat(Quat::from_euler(
+            EulerRot::YXZ,
+            rnd() * 6.3,
+            rnd() * 0.5,
+            rnd() * 0.5,
+        ));
+        let half = Vec3::new(0.1 + rnd(), 0.1 + rnd(), 0.05 + rnd() * 0.2);
+        items.push((Obb { center, axes, half }, i as u32));
+    }
+    let bvh = Bvh::build(items.clone());
+    let mut hits = 0;
+    for _ in 0..3000 {
+        let origin = Vec3::new(rnd() * 60.0 - 5.0, rnd() * 10.0, rnd() * 60.0 - 5.0);
+        let dir = Vec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+        let fast = bvh.nearest(origin, dir, 1000.0, |_| true);
+        let slow = items
+            .iter()
+            .filter_map(|(o, i)| o.ray_hit(origin, dir).map(|d| (*i, d)))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        match (fast, slow) {
+            (Some(f), Some(s)) => {
+                assert!((f.1 - s.1).abs() < 1e-4, "distance {} vs {}", f.1, s.1);
+                hits += 1;
+            }
+            (None, None) => {}
+            other => panic!("bvh and brute force disagree: {other:?}"),
+        }
+    }
+    assert!(hits > 100, "the rays hit something ({hits})");
+}
