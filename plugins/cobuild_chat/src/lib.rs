@@ -263,7 +263,7 @@ fn chat_panel(
                         let mut remove = None;
                         for (i, c) in chat.chips.iter().enumerate() {
                             if ui
-                                .button(format!("{} ✕", ChatState::chip_label(c)))
+                                .button(format!("{} ×", ChatState::chip_label(c)))
                                 .on_hover_text("remove")
                                 .clicked()
                             {
