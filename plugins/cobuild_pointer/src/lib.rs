@@ -270,103 +270,99 @@ fn picking_backend(
     }
 }
 
-/// Selects or deselects one element, with the flash.
-#[allow(clippy::too_many_arguments)]
-fn toggle(
-    entity: Entity,
-    pointer: PointerSource,
-    pointables: &Query<(
-        &Pointable,
-        Option<&MeshMaterial3d<StandardMaterial>>,
-        Option<&Flash>,
-    )>,
-    selection: &mut Selection,
-    out: &mut MessageWriter<Selected>,
-    commands: &mut Commands,
-    red: &Handle<StandardMaterial>,
-    flash: Duration,
-) {
-    let Ok((p, material, flashing)) = pointables.get(entity) else {
-        return;
-    };
-    let was = selection.0.contains(&entity);
-    if was {
-        selection.0.retain(|e| *e != entity);
-    } else {
-        selection.0.push(entity);
-        match (material, flashing) {
-            // Already flashing: its own material is kept in the Flash; start over.
-            (_, Some(f)) => {
-                commands.entity(entity).insert(Flash {
-                    original: f.original.clone(),
-                    timer: Timer::new(flash, TimerMode::Once),
-                });
-            }
-            (Some(m), None) => {
-                commands.entity(entity).insert((
-                    Flash {
-                        original: m.0.clone(),
-                        timer: Timer::new(flash, TimerMode::Once),
-                    },
-                    MeshMaterial3d(red.clone()),
-                ));
-            }
-            (None, None) => {}
+/// What selecting needs: the elements, the selection, the flash material and the
+/// messages out. One place toggles, whichever pointer asked.
+#[derive(bevy::ecs::system::SystemParam)]
+struct Selector<'w, 's> {
+    pointables: Query<
+        'w,
+        's,
+        (
+            &'static Pointable,
+            Option<&'static MeshMaterial3d<StandardMaterial>>,
+            Option<&'static Flash>,
+        ),
+    >,
+    selection: ResMut<'w, Selection>,
+    out: MessageWriter<'w, Selected>,
+    commands: Commands<'w, 's>,
+    settings: Res<'w, PointerSettings>,
+    materials: Option<ResMut<'w, Assets<StandardMaterial>>>,
+    red: Local<'s, Option<Handle<StandardMaterial>>>,
+}
+
+impl Selector<'_, '_> {
+    /// The flash material, made once.
+    fn red(&mut self) -> Handle<StandardMaterial> {
+        if let Some(h) = self.red.as_ref() {
+            return h.clone();
         }
+        let colour = self.settings.flash_color;
+        let h = match self.materials.as_mut() {
+            Some(m) => m.add(StandardMaterial {
+                base_color: colour,
+                unlit: true,
+                ..default()
+            }),
+            None => Handle::default(),
+        };
+        *self.red = Some(h.clone());
+        h
     }
-    out.write(Selected {
-        entity,
-        element_id: p.id.clone(),
-        role: p.role,
-        pointer,
-        selected: !was,
-    });
+
+    /// Selects or deselects one element, with the flash.
+    fn toggle(&mut self, entity: Entity, pointer: PointerSource) {
+        let Ok((p, material, flashing)) = self.pointables.get(entity) else {
+            return;
+        };
+        let (p, material, flashing) = (
+            p.clone(),
+            material.map(|m| m.0.clone()),
+            flashing.map(|f| f.original.clone()),
+        );
+        let was = self.selection.0.contains(&entity);
+        if was {
+            self.selection.0.retain(|e| *e != entity);
+        } else {
+            self.selection.0.push(entity);
+            let timer = Timer::new(self.settings.flash, TimerMode::Once);
+            match (material, flashing) {
+                // Already flashing: its own material is kept in the Flash; start over.
+                (_, Some(original)) => {
+                    self.commands
+                        .entity(entity)
+                        .insert(Flash { original, timer });
+                }
+                (Some(original), None) => {
+                    let red = self.red();
+                    self.commands
+                        .entity(entity)
+                        .insert((Flash { original, timer }, MeshMaterial3d(red)));
+                }
+                (None, None) => {}
+            }
+        }
+        self.out.write(Selected {
+            entity,
+            element_id: p.id,
+            role: p.role,
+            pointer,
+            selected: !was,
+        });
+    }
 }
 
-#[derive(Resource)]
-struct FlashMaterial(Handle<StandardMaterial>);
-
-fn flash_material(
-    commands: &mut Commands,
-    existing: &Option<Res<FlashMaterial>>,
-    materials: &mut Option<ResMut<Assets<StandardMaterial>>>,
-    settings: &PointerSettings,
-) -> Handle<StandardMaterial> {
-    if let Some(f) = existing {
-        return f.0.clone();
-    }
-    let handle = match materials {
-        Some(m) => m.add(StandardMaterial {
-            base_color: settings.flash_color,
-            unlit: true,
-            ..default()
-        }),
-        None => Handle::default(),
-    };
-    commands.insert_resource(FlashMaterial(handle.clone()));
-    handle
-}
-
-#[allow(clippy::too_many_arguments)]
 fn point_at(
     mut rays: MessageReader<PointAt>,
     index: Res<PickIndex>,
-    settings: Res<PointerSettings>,
-    pointables: Query<(
-        &Pointable,
-        Option<&MeshMaterial3d<StandardMaterial>>,
-        Option<&Flash>,
-    )>,
     mut hover: ResMut<Hover>,
-    mut selection: ResMut<Selection>,
-    mut out: MessageWriter<Selected>,
-    mut commands: Commands,
-    red: Option<Res<FlashMaterial>>,
-    mut materials: Option<ResMut<Assets<StandardMaterial>>>,
+    mut sel: Selector,
 ) {
     for at in rays.read() {
-        let hit = index.cast(at.ray, settings.max_distance).map(|(e, _)| e);
-        match hit.and_then(|e| pointables.get(e).ok().map(|(p, ..)| (e, p.clone()))) {
+        let hit = index
+            .cast(at.ray, sel.settings.max_distance)
+            .map(|(e, _)| e);
+        match hit.and_then(|e| sel.pointables.get(e).ok().map(|(p, ..)| (e, p.clone()))) {
             Some((e, p)) => {
                 hover.0.insert(at.pointer, (e, p));
             }
@@ -377,55 +373,20 @@ fn point_at(
         if at.press
             && let Some(e) = hit
         {
-            let red = flash_material(&mut commands, &red, &mut materials, &settings);
-            toggle(
-                e,
-                at.pointer,
-                &pointables,
-                &mut selection,
-                &mut out,
-                &mut commands,
-                &red,
-                settings.flash,
-            );
+            sel.toggle(e, at.pointer);
         }
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn mouse_clicks(
-    clicks: Option<MessageReader<Pointer<Click>>>,
-    settings: Res<PointerSettings>,
-    pointables: Query<(
-        &Pointable,
-        Option<&MeshMaterial3d<StandardMaterial>>,
-        Option<&Flash>,
-    )>,
-    mut selection: ResMut<Selection>,
-    mut out: MessageWriter<Selected>,
-    mut commands: Commands,
-    red: Option<Res<FlashMaterial>>,
-    mut materials: Option<ResMut<Assets<StandardMaterial>>>,
-) {
+fn mouse_clicks(clicks: Option<MessageReader<Pointer<Click>>>, mut sel: Selector) {
     let Some(mut clicks) = clicks else { return };
     for c in clicks.read() {
-        if c.pointer_id != PointerId::Mouse
-            || c.event.button != PointerButton::Primary
-            || !pointables.contains(c.entity)
+        if c.pointer_id == PointerId::Mouse
+            && c.event.button == PointerButton::Primary
+            && sel.pointables.contains(c.entity)
         {
-            continue;
+            sel.toggle(c.entity, PointerSource::Mouse);
         }
-        let red = flash_material(&mut commands, &red, &mut materials, &settings);
-        toggle(
-            c.entity,
-            PointerSource::Mouse,
-            &pointables,
-            &mut selection,
-            &mut out,
-            &mut commands,
-            &red,
-            settings.flash,
-        );
     }
 }
 
