@@ -5,7 +5,7 @@
 //! | key (cobuild.toml) | environment | flag | default |
 //! |---|---|---|---|
 //! | `site` | `COBUILD_SITE` | `--site` | the built-in drywall lab |
-//! | `robot` | `COBUILD_ROBOT` | `--robot` | the built-in arm |
+//! | `robot` | `COBUILD_ROBOT` | `--robot` | the built-in arm (unused until the robot plugin) |
 //! | `journal` | `COBUILD_JOURNAL` | `--journal` | `<data dir>/cobuild/journal-<site>.sqlite` |
 //! | `xr` (`off`/`auto`/`require`) | `COBUILD_XR` | `--xr[=…]` | `off` |
 //! | `window.width`, `window.height` | — | — | 1280 × 800 |
