@@ -200,14 +200,7 @@ fn status_line(
     dialogue: Option<Res<Dialogue>>,
     hover: Option<Res<Hover>>,
 ) -> Result {
-    let ctx = contexts.ctx_mut()?;
-    let mut root = egui::Ui::new(
-        ctx.clone(),
-        "cobuild-desktop".into(),
-        egui::UiBuilder::new()
-            .layer_id(egui::LayerId::background())
-            .max_rect(ctx.viewport_rect()),
-    );
+    let mut root = cobuild_chat::viewport_ui(contexts.ctx_mut()?, "cobuild-desktop");
     egui::Panel::bottom("status").show(&mut root, |ui| {
         ui.horizontal(|ui| {
             let site = &model.site;

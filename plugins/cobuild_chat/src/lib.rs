@@ -231,14 +231,7 @@ fn chat_panel(
     mut send: MessageWriter<SendMessage>,
     mut approve: MessageWriter<ApproveRequested>,
 ) -> Result {
-    let ctx = contexts.ctx_mut()?;
-    let mut root = egui::Ui::new(
-        ctx.clone(),
-        "cobuild-chat".into(),
-        egui::UiBuilder::new()
-            .layer_id(egui::LayerId::background())
-            .max_rect(ctx.viewport_rect()),
-    );
+    let mut root = viewport_ui(contexts.ctx_mut()?, "cobuild-chat");
     let now = time.elapsed();
     egui::Panel::right("chat")
         .default_size(settings.panel_width)
@@ -332,6 +325,18 @@ fn chat_panel(
                 });
         });
     Ok(())
+}
+
+/// A `Ui` over the whole window, for docking panels into (egui 0.36 shows panels
+/// inside a `Ui`). Each caller names its own `id`.
+pub fn viewport_ui(ctx: &egui::Context, id: &str) -> egui::Ui {
+    egui::Ui::new(
+        ctx.clone(),
+        egui::Id::new(id),
+        egui::UiBuilder::new()
+            .layer_id(egui::LayerId::background())
+            .max_rect(ctx.viewport_rect()),
+    )
 }
 
 pub mod prelude {

@@ -369,6 +369,9 @@ fn follow_robot(
     mut completed: MessageReader<TaskCompleted>,
     mut failed: MessageReader<TaskFailed>,
 ) {
+    if started.is_empty() && completed.is_empty() && failed.is_empty() {
+        return; // nothing to follow: no copy of the messages this frame
+    }
     let Some(conv) = dialogue.conversation.as_mut() else {
         return;
     };

@@ -199,20 +199,11 @@ impl<T: Copy> Bvh<T> {
             } else {
                 // Visit the nearer child first, so the far one is often pruned.
                 let (l, r) = (node.start, node.start + 1);
-                let dl = slab(
-                    origin,
-                    dir,
-                    self.nodes[l as usize].lo,
-                    self.nodes[l as usize].hi,
-                    limit,
-                );
-                let dr = slab(
-                    origin,
-                    dir,
-                    self.nodes[r as usize].lo,
-                    self.nodes[r as usize].hi,
-                    limit,
-                );
+                let hit = |i: u32| {
+                    let n = &self.nodes[i as usize];
+                    slab(origin, dir, n.lo, n.hi, limit)
+                };
+                let (dl, dr) = (hit(l), hit(r));
                 match (dl, dr) {
                     (Some(a), Some(b)) if a <= b => {
                         stack.push(r);
