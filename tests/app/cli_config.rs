@@ -125,12 +125,9 @@ fn the_journal_defaults_to_one_file_per_site_under_the_data_dir() {
 
 #[test]
 fn the_config_subcommand_prints_the_merged_configuration() {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cobuild"))
+    let out = crate::cobuild()
         .args(["config", "--site", "x.toml"])
         .env("COBUILD_JOURNAL", "/tmp/j.sqlite")
-        .env_remove("COBUILD_SITE")
-        .env_remove("COBUILD_XR")
-        .current_dir(std::env::temp_dir())
         .output()
         .unwrap();
     assert!(

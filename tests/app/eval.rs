@@ -1,12 +1,6 @@
 use std::path::PathBuf;
-use std::process::Command;
 
-fn cobuild() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_cobuild"));
-    c.env_remove("COBUILD_SITE")
-        .current_dir(std::env::temp_dir());
-    c
-}
+use crate::cobuild;
 
 fn samples() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/dialogue/sample-cases.jsonl")

@@ -8,3 +8,13 @@ mod render;
 mod scene;
 mod session;
 mod startup;
+
+/// The `cobuild` binary, run from a neutral folder (no ./cobuild.toml) without
+/// the site and mode variables of the environment.
+pub fn cobuild() -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_cobuild"));
+    c.env_remove("COBUILD_SITE")
+        .env_remove("COBUILD_XR")
+        .current_dir(std::env::temp_dir());
+    c
+}

@@ -109,9 +109,8 @@ fn vr_requests_fall_back_to_the_desktop_until_openxr_is_built_in() {
 
 #[test]
 fn a_bad_start_exits_with_a_message_not_a_panic() {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cobuild"))
+    let out = crate::cobuild()
         .args(["--site", "/nonexistent/site.toml"])
-        .env_remove("COBUILD_SITE")
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
