@@ -30,6 +30,40 @@ pub enum Command {
     Eval(EvalArgs),
     /// Print the conversation saved in the journal, as Markdown or JSON lines.
     Transcript(TranscriptArgs),
+    /// BIM models: inspect an IFC file, or generate a drywall-lab site as IFC4.
+    #[command(subcommand)]
+    Bim(BimCommand),
+}
+
+#[derive(Clone, Debug, Subcommand)]
+pub enum BimCommand {
+    /// Import an IFC file and print its schema, units, counts per class, meshes,
+    /// storeys, what was skipped and the time and memory per phase.
+    Inspect {
+        /// The IFC (STEP) file.
+        file: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write a drywall-lab site (studs, plates, panels on a rack, a floor) as IFC4.
+    Generate(GenerateArgs),
+}
+
+#[derive(Clone, Debug, Args)]
+pub struct GenerateArgs {
+    /// Where to write the .ifc file.
+    #[arg(short, long, value_name = "FILE")]
+    pub output: PathBuf,
+    /// Studs per wall (every second one is the centre of an area).
+    #[arg(long, default_value_t = 9)]
+    pub studs: usize,
+    /// Walls in a row.
+    #[arg(long, default_value_t = 1)]
+    pub walls: usize,
+    /// The site's name (also seeds the GlobalIds).
+    #[arg(long, default_value = "drywall-lab")]
+    pub name: String,
 }
 
 #[derive(Clone, Debug, Args)]
@@ -87,7 +121,8 @@ pub struct RunArgs {
     /// Ask for VR play mode; `--xr=require` makes a missing headset an error.
     #[arg(long, value_enum, num_args = 0..=1, require_equals = true, default_missing_value = "auto", global = true)]
     pub xr: Option<XrMode>,
-    /// The site: a site description (.toml/.json). Default: the built-in drywall lab.
+    /// The site: an IFC model (.ifc) or a site description (.toml/.json).
+    /// Default: the built-in drywall lab (assets/sites/drywall-lab.ifc).
     #[arg(long, value_name = "FILE", global = true)]
     pub site: Option<PathBuf>,
     /// The robot description (URDF). Default: the built-in arm on its track.

@@ -5,6 +5,7 @@
 //! scene ([`scene`]) and the desktop camera ([`camera`]). Each plugin lives in its
 //! own crate under `plugins/` and can be reused without this one.
 
+pub mod bim_cli;
 pub mod camera;
 pub mod cli;
 pub mod config;
@@ -33,6 +34,8 @@ pub enum StartError {
     Xr(String),
     #[error("eval: {0}")]
     Cases(String),
+    #[error("{0}")]
+    Bim(String),
 }
 
 /// The site the configuration names, or the built-in drywall lab.
@@ -190,6 +193,10 @@ pub fn main_with(cli: Cli) -> ExitCode {
         None | Some(Command::Run) => run(&cli.run),
         Some(Command::Eval(eval)) => run_eval(&cli.run, eval),
         Some(Command::Transcript(t)) => run_transcript(&cli.run, t),
+        Some(Command::Bim(cli::BimCommand::Inspect { file, json })) => {
+            bim_cli::inspect(file, *json)
+        }
+        Some(Command::Bim(cli::BimCommand::Generate(g))) => bim_cli::generate_site(g),
         Some(Command::Config) => Config::load(&cli.run, |k| std::env::var(k).ok())
             .map_err(StartError::from)
             .map(|c| {

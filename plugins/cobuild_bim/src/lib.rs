@@ -1,18 +1,39 @@
-//! # cobuild_bim — BIM elements in the ECS
+//! # cobuild_bim — BIM models in the ECS, with their semantics
 //!
-//! Every building element that comes from a BIM model is an entity with a
-//! [`BimElement`] component: its IFC GlobalId, class, name, tag, storey, layer,
-//! material and property sets. [`BimIndex`] finds the entity for a GlobalId or a
-//! Tag (the ID people say, "501") and back, kept in step with the world by
-//! [`BimSet::Index`].
+//! Imports IFC (IFC2X3, IFC4; STEP) and glTF-with-metadata models into a Bevy
+//! world. Every product becomes an entity with a [`BimElement`] (GlobalId, IFC
+//! class, predefined type, Name, Tag, ObjectType, storey, layer, material, and its
+//! property sets and quantities as typed values), arranged in the spatial tree
+//! (project → site → building → storey → element) as parents and children, with
+//! `Mesh3d` + material. [`BimIndex`] finds the entity for a GlobalId or a Tag (the
+//! ID people say, "501") and back.
 //!
-//! What is here now: the component, the property values, the index and the
-//! plugin. The IFC (STEP) and glTF importers arrive with the BIM import issue;
-//! until then the app spawns the built-in site from `cobuild_task`'s model.
+//! - Loading: send [`LoadBim`] (or spawn [`BimLoading::start`]); the file is read,
+//!   parsed and meshed on a worker thread, [`BimLoading`] carries its
+//!   [`Progress`], the entities are spawned a chunk per frame, and [`BimLoaded`]
+//!   or [`BimLoadFailed`] says how it ended. A 50 MB file does not stall frames.
+//! - Without Bevy: [`import::import_ifc`] gives the plain [`BimModel`] (what
+//!   `cobuild bim inspect` prints), [`site::site_from_elements`] the task model,
+//!   and [`generate`] writes drywall-lab sites as IFC4.
+//! - glTF: [`gltf::GltfBimPlugin`] turns nodes of a glTF scene (their names and
+//!   `GltfExtras`, as IfcConvert and Rhino exporters write them) into the same
+//!   `BimElement`s.
+//!
+//! Frames: the model keeps IFC's Z-up site frame (metres) under its root entity,
+//! which turns it into Bevy's Y-up (a rotation of −90° about X).
 
 use std::collections::{BTreeMap, HashMap};
 
 use bevy::prelude::*;
+
+pub mod generate;
+pub mod gltf;
+pub mod import;
+pub mod site;
+mod spawn;
+
+pub use import::{BimModel, ImportError, Phase, Progress, Skipped};
+pub use spawn::{BimLoadFailed, BimLoaded, BimLoading, BimModelInfo, BimPlacement, BimSpatial, LoadBim};
 
 /// A property or quantity value, typed as in IFC.
 #[derive(Clone, Debug, PartialEq, Reflect)]
@@ -123,6 +144,8 @@ pub struct BimSettings {
     /// IFC classes whose elements may be pointed at (targets and destinations by
     /// default: panels and studs).
     pub pointable_classes: Vec<String>,
+    /// Elements spawned per frame when a model arrives (keeps frames short).
+    pub spawn_per_frame: usize,
 }
 
 impl Default for BimSettings {
@@ -131,6 +154,7 @@ impl Default for BimSettings {
             pointable_classes: ["IfcPlate", "IfcBuildingElementPart", "IfcMember"]
                 .map(String::from)
                 .to_vec(),
+            spawn_per_frame: 2_000,
         }
     }
 }
@@ -138,6 +162,8 @@ impl Default for BimSettings {
 /// Ordering points other plugins can use.
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum BimSet {
+    /// Starts loads, polls the worker threads, spawns imported entities (Update).
+    Load,
     /// Keeps [`BimIndex`] in step with the `BimElement`s in the world (PostUpdate).
     Index,
 }
@@ -154,6 +180,7 @@ impl Plugin for BimPlugin {
             .insert_resource(self.settings.clone())
             .init_resource::<BimIndex>()
             .add_systems(PostUpdate, update_index.in_set(BimSet::Index));
+        spawn::build(app);
     }
 }
 
@@ -171,5 +198,11 @@ fn update_index(
 }
 
 pub mod prelude {
-    pub use crate::{BimElement, BimIndex, BimPlugin, BimSet, BimSettings, PropertyValue};
+    pub use crate::gltf::GltfBimPlugin;
+    pub use crate::site::{site_from_elements, SiteMapping};
+    pub use crate::{
+        BimElement, BimIndex, BimLoadFailed, BimLoaded, BimLoading, BimModel, BimModelInfo,
+        BimPlacement, BimPlugin, BimSet, BimSettings, BimSpatial, LoadBim, Progress,
+        PropertyValue,
+    };
 }
