@@ -125,6 +125,10 @@ pub struct RunArgs {
     /// Default: the built-in drywall lab (assets/sites/drywall-lab.ifc).
     #[arg(long, value_name = "FILE", global = true)]
     pub site: Option<PathBuf>,
+    /// Another IFC model to show in the scene, loaded in the background with a
+    /// progress bar (repeatable). Files dropped on the window load the same way.
+    #[arg(long, value_name = "FILE", global = true)]
+    pub load: Vec<PathBuf>,
     /// The robot description (URDF). Default: the built-in arm on its track.
     #[arg(long, value_name = "FILE", global = true)]
     pub robot: Option<PathBuf>,

@@ -4,7 +4,11 @@
 //!
 //! | key (cobuild.toml) | environment | flag | default |
 //! |---|---|---|---|
-//! | `site` | `COBUILD_SITE` | `--site` | the built-in drywall lab |
+//! | `site` (`.ifc`, `.toml`, `.json`) | `COBUILD_SITE` | `--site` | the built-in drywall lab (`assets/sites/drywall-lab.ifc`) |
+//! | `load` (more IFC files to show) | — | `--load` (repeatable) | none |
+//! | `bim.targets`, `bim.destinations` (`classes`, `predefined_types`, `requires`) | — | — | `IfcPlate`/`IfcBuildingElementPart` with `Cobuild_Target.Size`; `IfcMember` `STUD` |
+//! | `bim.size_property`, `bim.accepts_property` | — | — | `Cobuild_Target.Size`, `Cobuild_Destination.AcceptsPanel` |
+//! | `bim.width_property`, `height_property`, `thickness_property`, `left_to_right` | — | — | `Cobuild_Target.Width` …, `[1, 0, 0]` |
 //! | `robot` | `COBUILD_ROBOT` | `--robot` | the built-in arm (unused until the robot plugin) |
 //! | `journal` | `COBUILD_JOURNAL` | `--journal` | `<data dir>/cobuild/journal-<site>.sqlite` |
 //! | `xr` (`off`/`auto`/`require`) | `COBUILD_XR` | `--xr[=…]` | `off` |
@@ -35,6 +39,10 @@ pub struct Config {
     pub xr: XrMode,
     pub window: WindowConfig,
     pub dialogue: DialogueConfig,
+    /// How a BIM site maps onto targets and destinations.
+    pub bim: cobuild_bim::site::SiteMapping,
+    /// More IFC models to load into the scene (in the background).
+    pub load: Vec<PathBuf>,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -77,6 +85,8 @@ impl Default for Config {
             xr: XrMode::Off,
             window: WindowConfig::default(),
             dialogue: DialogueConfig::default(),
+            bim: Default::default(),
+            load: Vec::new(),
         }
     }
 }
@@ -182,6 +192,7 @@ impl Config {
         if let Some(v) = &args.robot {
             config.robot = Some(v.clone());
         }
+        config.load.extend(args.load.iter().cloned());
         if let Some(v) = &args.journal {
             config.journal = Some(v.clone());
         }

@@ -72,6 +72,7 @@ impl Plugin for SessionPlugin {
 pub fn desktop_app(
     config: &Config,
     model: SiteModel,
+    bim: Option<cobuild_bim::BimModel>,
     session: SessionInfo,
     journal: Journal,
     args: &RunArgs,
@@ -96,6 +97,7 @@ pub fn desktop_app(
     .insert_resource(ClearColor(Color::srgb(0.62, 0.72, 0.82)))
     .insert_resource(model)
     .insert_resource(session)
+    .insert_resource(crate::scene::SiteBim(bim))
     .add_plugins((SiteScenePlugin, OrbitCameraPlugin))
     .add_plugins((
         DialoguePlugin {
@@ -112,6 +114,8 @@ pub fn desktop_app(
     .add_plugins(SessionPlugin)
     .insert_resource(ScriptedMessages(args.say.clone()))
     .add_systems(Startup, spawn_camera)
+    .insert_resource(StartupModels(config.load.clone()))
+    .add_systems(Update, (load_models, report_bim_loads).before(cobuild_bim::BimSet::Load))
     .add_systems(PreUpdate, track_ui_pointer)
     .add_systems(
         EguiPrimaryContextPass,
@@ -189,6 +193,47 @@ fn spawn_camera(mut commands: Commands, model: Res<SiteModel>) {
     ));
 }
 
+/// IFC models to load once the window is up.
+#[derive(Resource, Default)]
+struct StartupModels(Vec<std::path::PathBuf>);
+
+/// `--load` files, and IFC files dropped on the window, load in the background.
+fn load_models(
+    mut startup: ResMut<StartupModels>,
+    mut dropped: MessageReader<bevy::window::FileDragAndDrop>,
+    mut load: MessageWriter<cobuild_bim::LoadBim>,
+) {
+    for path in startup.0.drain(..) {
+        load.write(cobuild_bim::LoadBim { path });
+    }
+    for d in dropped.read() {
+        if let bevy::window::FileDragAndDrop::DroppedFile { path_buf, .. } = d {
+            load.write(cobuild_bim::LoadBim {
+                path: path_buf.clone(),
+            });
+        }
+    }
+}
+
+/// A model that could not be loaded is said on the status line.
+fn report_bim_loads(
+    mut failed: MessageReader<cobuild_bim::BimLoadFailed>,
+    mut loaded: MessageReader<cobuild_bim::BimLoaded>,
+    mut session: ResMut<SessionInfo>,
+) {
+    for f in failed.read() {
+        session.notice = Some(f.error.clone());
+    }
+    for l in loaded.read() {
+        if l.skipped > 0 {
+            session.notice = Some(format!(
+                "{}: {} elements, {} skipped (see the log)",
+                l.source, l.elements, l.skipped
+            ));
+        }
+    }
+}
+
 fn track_ui_pointer(wants: Option<Res<EguiWantsInput>>, mut over: ResMut<PointerOverUi>) {
     over.0 = wants.is_some_and(|w| w.wants_any_pointer_input());
 }
@@ -199,6 +244,7 @@ fn status_line(
     session: Res<SessionInfo>,
     dialogue: Option<Res<Dialogue>>,
     hover: Option<Res<Hover>>,
+    loads: Query<&cobuild_bim::BimLoading>,
 ) -> Result {
     let mut root = cobuild_chat::viewport_ui(contexts.ctx_mut()?, "cobuild-desktop");
     egui::Panel::bottom("status").show(&mut root, |ui| {
@@ -227,6 +273,18 @@ fn status_line(
                     cobuild_pointer::SelectionRole::Destination => "stud",
                 };
                 ui.strong(format!("pointing at {noun} {}", p.id));
+            }
+            for l in &loads {
+                ui.separator();
+                let name = std::path::Path::new(&l.source)
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| l.source.clone());
+                ui.add(
+                    egui::ProgressBar::new(l.progress.overall())
+                        .desired_width(220.0)
+                        .text(format!("{name}: {}", l.progress.phase.label())),
+                );
             }
             if let Some(n) = &session.notice {
                 ui.separator();

@@ -38,11 +38,82 @@ pub enum StartError {
     Bim(String),
 }
 
+/// The built-in site: the drywall lab as IFC (assets/sites/drywall-lab.ifc).
+pub const BUILT_IN_SITE: &[u8] = include_bytes!("../assets/sites/drywall-lab.ifc");
+
+/// A site for the task model and, where it came from a BIM model, that model.
+#[derive(Debug)]
+pub struct LoadedSite {
+    pub site: Site,
+    pub bim: Option<cobuild_bim::BimModel>,
+}
+
+/// Builds the task model's site from an imported BIM model.
+pub fn site_from_bim(
+    model: &cobuild_bim::BimModel,
+    mapping: &cobuild_bim::site::SiteMapping,
+) -> Result<Site, StartError> {
+    // The site's name: the IfcSite's, else the project's, else the file's.
+    let name = model
+        .spatial
+        .iter()
+        .find(|n| n.class == "IfcSite")
+        .or_else(|| model.spatial.iter().find(|n| n.class == "IfcProject"))
+        .and_then(|n| n.name.clone())
+        .filter(|n| !n.trim().is_empty())
+        .unwrap_or_else(|| {
+            std::path::Path::new(&model.source)
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "site".into())
+        });
+    let inputs = model.elements.iter().map(|e| cobuild_bim::site::MappedInput {
+        element: &e.bim,
+        placement: e.placement,
+        bounds: e.bounds(&model.geometries),
+    });
+    cobuild_bim::site::site_from_elements(&name, inputs, mapping).map_err(|e| {
+        StartError::Bim(format!(
+            "{}: cannot make a site of it: {e} (see the [bim] mapping in the configuration)",
+            model.source
+        ))
+    })
+}
+
 /// The site the configuration names, or the built-in drywall lab.
-pub fn load_site(config: &Config) -> Result<Site, StartError> {
-    Ok(match &config.site {
-        Some(path) => Site::from_path(path)?,
-        None => Site::drywall_lab(),
+pub fn load_site(config: &Config) -> Result<LoadedSite, StartError> {
+    let model = match &config.site {
+        Some(path) => {
+            let ext = path
+                .extension()
+                .map(|e| e.to_string_lossy().to_ascii_lowercase());
+            if ext.as_deref() != Some("ifc") {
+                return Ok(LoadedSite {
+                    site: Site::from_path(path)?,
+                    bim: None,
+                });
+            }
+            bim_cli::import_with_progress(path)?
+        }
+        None => cobuild_bim::import::import_ifc(BUILT_IN_SITE, "built-in drywall-lab.ifc", &mut |_| {})
+            .map_err(|e| StartError::Bim(e.to_string()))?,
+    };
+    for w in &model.warnings {
+        eprintln!("cobuild: {}: {w}", model.source);
+    }
+    for s in &model.skipped {
+        eprintln!(
+            "cobuild: {}: skipped {} {}: {}",
+            model.source,
+            s.class,
+            s.global_id.as_deref().unwrap_or("(no GlobalId)"),
+            s.reason
+        );
+    }
+    let site = site_from_bim(&model, &config.bim)?;
+    Ok(LoadedSite {
+        site,
+        bim: Some(model),
     })
 }
 
@@ -95,7 +166,7 @@ pub fn choose_mode(xr: XrMode) -> Result<Option<String>, StartError> {
 
 fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
     let config = Config::load(args, |k| std::env::var(k).ok())?;
-    let site = load_site(&config)?;
+    let LoadedSite { site, bim } = load_site(&config)?;
     let fallback = choose_mode(config.xr)?;
     let (model, mut session, journal) = open_state(&config, &site)?;
     if let Some(line) = fallback {
@@ -105,7 +176,7 @@ fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
             None => line,
         });
     }
-    let mut app = desktop::desktop_app(&config, model, session, journal, args);
+    let mut app = desktop::desktop_app(&config, model, bim, session, journal, args);
     Ok(match app.run() {
         bevy::app::AppExit::Success => ExitCode::SUCCESS,
         bevy::app::AppExit::Error(code) => ExitCode::from(code.get()),
@@ -115,7 +186,7 @@ fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
 /// `cobuild eval`: exit 0 when every case passed, 1 when some failed.
 fn run_eval(args: &RunArgs, eval: &cli::EvalArgs) -> Result<ExitCode, StartError> {
     let config = Config::load(args, |k| std::env::var(k).ok())?;
-    let site = load_site(&config)?;
+    let site = load_site(&config)?.site;
     let mut cases = Vec::new();
     for path in &eval.cases {
         let text = std::fs::read_to_string(path)
@@ -172,7 +243,7 @@ fn run_eval(args: &RunArgs, eval: &cli::EvalArgs) -> Result<ExitCode, StartError
 /// `cobuild transcript`: the conversation saved in this site's journal.
 fn run_transcript(args: &RunArgs, t: &cli::TranscriptArgs) -> Result<ExitCode, StartError> {
     let config = Config::load(args, |k| std::env::var(k).ok())?;
-    let site = load_site(&config)?;
+    let site = load_site(&config)?.site;
     let journal = Journal::open(config.journal_path(site.name()), &site)?;
     let messages = journal.messages()?;
     match t.format {

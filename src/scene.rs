@@ -1,11 +1,15 @@
 //! The site in the 3D scene: the wall frame (studs and plates), the panels on
-//! their rack or, when installed, on the wall, the floor and the lights — spawned
-//! from the [`Site`] model until `cobuild_bim` imports the real IFC model.
+//! their rack or, when installed, on the wall, the floor and the lights. A site
+//! from a BIM model (the built-in drywall lab is one) is spawned by `cobuild_bim`
+//! with its own geometry and semantics, and its targets and destinations made
+//! pointable here; a site description without geometry (.toml/.json) is drawn
+//! from the [`Site`] model with boxes.
 //!
 //! The site frame is Z up (IFC, ROS); Bevy is Y up. [`site_to_bevy`] converts:
 //! `(x, y, z)` → `(x, z, -y)`, a rotation of −90° about X.
 
 use bevy::prelude::*;
+use cobuild_bim::{BimElement, BimLoading, BimModel};
 use cobuild_pointer::{PickBox, Pointable, SelectionRole};
 use cobuild_task::{Pose, Role, Site, TaskState};
 
@@ -67,10 +71,73 @@ const WALL_HEIGHT: f32 = 2.4384;
 
 pub struct SiteScenePlugin;
 
+/// The BIM model the site came from, until it is spawned.
+#[derive(Resource, Default)]
+pub struct SiteBim(pub Option<BimModel>);
+
+/// A BIM panel's transform where the model put it (on the rack).
+#[derive(Component, Clone, Copy, Debug)]
+pub struct ModelTransform(pub Transform);
+
 impl Plugin for SiteScenePlugin {
     fn build(&self, app: &mut App) {
+        if !app.is_plugin_added::<cobuild_bim::BimPlugin>() {
+            app.add_plugins(cobuild_bim::BimPlugin::default());
+        }
         app.register_type::<SiteElement>()
-            .add_systems(Startup, spawn_site);
+            .init_resource::<SiteBim>()
+            .add_systems(Startup, spawn_site)
+            .add_systems(
+                Update,
+                bind_bim_elements.after(cobuild_bim::BimSet::Load),
+            );
+    }
+}
+
+/// A site-frame pose as a matrix (no change of axes: the BIM root turns the
+/// site frame into Bevy's).
+fn pose_matrix(p: &Pose) -> Mat4 {
+    let [x, y, z] = p.translation.map(|v| v as f32);
+    let [qx, qy, qz, qw] = p.rotation.map(|v| v as f32);
+    Mat4::from_rotation_translation(Quat::from_xyzw(qx, qy, qz, qw).normalize(), Vec3::new(x, y, z))
+}
+
+/// Marks the BIM elements the site knows as targets and destinations (pointable),
+/// and moves installed panels from the rack onto the wall.
+fn bind_bim_elements(
+    mut commands: Commands,
+    model: Res<SiteModel>,
+    new: Query<(Entity, &BimElement, &Transform), Added<BimElement>>,
+) {
+    for (entity, bim, transform) in &new {
+        let id = bim.element_id();
+        let Some(role) = model.site.role_of(id) else {
+            continue;
+        };
+        let mut e = commands.entity(entity);
+        e.insert((
+            SiteElement {
+                id: id.to_string(),
+                role: role.into(),
+            },
+            Pointable {
+                id: id.to_string(),
+                role: match role {
+                    Role::Target => SelectionRole::Target,
+                    Role::Destination => SelectionRole::Destination,
+                },
+            },
+        ));
+        if let Some(target) = model.site.target(id) {
+            e.insert(ModelTransform(*transform));
+            let pose = panel_pose(&model, target);
+            if pose != target.pose {
+                // Where the model has it → where the task state says it is.
+                let m = pose_matrix(&pose) * pose_matrix(&target.pose).inverse()
+                    * transform.to_matrix();
+                e.insert(Transform::from_matrix(m));
+            }
+        }
     }
 }
 
@@ -102,10 +169,21 @@ pub fn panel_transform(pose: &Pose, dimensions: [f64; 3]) -> Transform {
 fn spawn_site(
     mut commands: Commands,
     model: Res<SiteModel>,
+    mut bim: ResMut<SiteBim>,
     mut meshes: ResMut<Assets<Mesh>>,
     mut materials: ResMut<Assets<StandardMaterial>>,
 ) {
     let site = &model.site;
+    if let Some(bim) = bim.0.take() {
+        commands.spawn((
+            Name::new(format!("Site {}", site.name())),
+            BimLoading::from_model(bim),
+            Transform::from_rotation(site_frame()),
+            Visibility::default(),
+        ));
+        spawn_lights(&mut commands, site_centre(site) - Vec3::Y);
+        return;
+    }
     let mut matte = |r: f32, g: f32, b: f32, roughness: f32, metallic: f32| {
         materials.add(StandardMaterial {
             base_color: Color::srgb(r, g, b),
@@ -248,7 +326,11 @@ fn spawn_site(
         ));
     }
 
-    // Light: a sun from over the worker's shoulder, and soft ambient fill.
+    spawn_lights(&mut commands, centre);
+}
+
+/// A sun from over the worker's shoulder, and soft ambient fill.
+fn spawn_lights(commands: &mut Commands, centre: Vec3) {
     commands.spawn((
         Name::new("Sun"),
         DirectionalLight {

@@ -210,3 +210,75 @@ fn panels_and_studs_can_be_pointed_at_and_the_plates_cannot() {
     h.step();
     assert_eq!(h.drain::<Selected>()[0].element_id, "502");
 }
+
+/// The scene of the built-in site as the app makes it: from the IFC model.
+fn bim_scene(state: TaskState) -> cobuild_testkit::HeadlessApp {
+    use cobuild_pointer::prelude::*;
+    let site = state.site().clone();
+    let bim = cobuild::load_site(&cobuild::config::Config::default())
+        .unwrap()
+        .bim
+        .unwrap();
+    let mut h = Headless::new().with_assets().build_with(move |app| {
+        app.insert_resource(SiteModel { site, state })
+            .insert_resource(cobuild::scene::SiteBim(Some(bim)))
+            .add_plugins((SiteScenePlugin, PointerPlugin::default()));
+    });
+    h.steps(4);
+    h
+}
+
+fn hit(h: &mut cobuild_testkit::HeadlessApp, from: Vec3) -> Option<String> {
+    use cobuild_pointer::prelude::*;
+    h.send(PointAt {
+        pointer: PointerSource::Mouse,
+        ray: Ray3d::new(from, Dir3::NEG_Z),
+        press: true,
+    });
+    h.step();
+    h.drain::<Selected>().first().map(|s| s.element_id.clone())
+}
+
+#[test]
+fn the_ifc_site_is_pointable_where_its_geometry_is() {
+    let site = Site::drywall_lab();
+    let mut h = bim_scene(TaskState::new(site));
+    let world = h.world_mut();
+    let mut q = world.query::<(&SiteElement, &Name, &cobuild_bim::BimElement)>();
+    let mut ids: Vec<(String, String)> = q
+        .iter(world)
+        .map(|(e, n, b)| {
+            assert_eq!(e.id, b.element_id(), "the site ID is the IFC Tag");
+            (e.id.clone(), n.to_string())
+        })
+        .collect();
+    ids.sort();
+    assert_eq!(ids.len(), 13, "{ids:?}");
+    assert_eq!(ids[0], ("501".to_string(), "Drywall panel 501".to_string()));
+    assert_eq!(h.resource::<cobuild_pointer::prelude::PickIndex>().len(), 13);
+    // A ray from the worker's side at 1.2 m, at stud 604's x, hits stud 604.
+    assert_eq!(hit(&mut h, Vec3::new(3.0 * 0.6096, 1.2, 1.5)).as_deref(), Some("604"));
+    // Panel 502 on the rack at site (2.1, −2.6): Bevy z = 2.6, 1 m up.
+    assert_eq!(hit(&mut h, Vec3::new(2.1, 1.0, 5.0)).as_deref(), Some("502"));
+    // Between the studs there is nothing to point at.
+    assert_eq!(hit(&mut h, Vec3::new(0.3048, 1.2, 1.5)), None);
+}
+
+#[test]
+fn an_installed_ifc_panel_is_on_the_wall_in_front_of_its_stud() {
+    let site = Site::drywall_lab();
+    let mut state = TaskState::new(site.clone());
+    state
+        .install(&Task {
+            target: "504".into(),
+            destination: "606".into(),
+        })
+        .unwrap();
+    let mut h = bim_scene(state);
+    // At stud 606 (x = 5 × 24 in), 0.6 m up: the 4x4 panel covers the stud.
+    assert_eq!(hit(&mut h, Vec3::new(5.0 * 0.6096, 0.6, 1.5)).as_deref(), Some("504"));
+    // Above the 4x4 panel (1.22 m tall) the stud shows again.
+    assert_eq!(hit(&mut h, Vec3::new(5.0 * 0.6096, 1.8, 1.5)).as_deref(), Some("606"));
+    // And the rack where 504 stood is empty.
+    assert_eq!(hit(&mut h, Vec3::new(4.9, 0.6, 5.0)), None);
+}

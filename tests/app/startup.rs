@@ -5,8 +5,12 @@ use cobuild_task::{EventKind, Journal, Site, Task};
 
 #[test]
 fn the_built_in_site_is_the_default() {
-    let site = load_site(&Config::default()).unwrap();
-    assert_eq!(site.name(), "drywall-lab");
+    let loaded = load_site(&Config::default()).unwrap();
+    assert_eq!(loaded.site.name(), "drywall-lab");
+    // It is the IFC model, and the same site as the hand-written description.
+    let bim = loaded.bim.expect("the built-in site is a BIM model");
+    assert_eq!(bim.schema, "IFC4");
+    assert_eq!(loaded.site.fingerprint(), Site::drywall_lab().fingerprint());
 }
 
 #[test]
@@ -23,7 +27,8 @@ fn a_site_file_is_loaded_or_its_error_names_it() {
         ..Default::default()
     })
     .unwrap();
-    assert_eq!(site.name(), "my-wall");
+    assert_eq!(site.site.name(), "my-wall");
+    assert!(site.bim.is_none());
     let bad = dir.path().join("broken.toml");
     std::fs::write(&bad, "name = [").unwrap();
     let err = load_site(&Config {
