@@ -98,3 +98,31 @@ fn extras_in_the_usual_spellings() {
     assert!(is_global_id("3g46_woBL6sugXeY5_WP6n"));
     assert!(!is_global_id("9g46_woBL6sugXeY5_WP6n"));
 }
+
+#[test]
+fn the_plugin_tags_nodes_as_bevy_gltf_spawns_them() {
+    use bevy::gltf::GltfExtras;
+    use bevy::prelude::*;
+    use cobuild_bim::prelude::*;
+    let mut h = cobuild_testkit::Headless::new().build_with(|app| {
+        app.add_plugins((BimPlugin::default(), GltfBimPlugin));
+    });
+    // What bevy_gltf puts on scene nodes: a Name, and GltfExtras where the file has them.
+    let named = h.world_mut().spawn(Name::new("3g46_woBL6sugXeY5_WP6n")).id();
+    let with_extras = h
+        .world_mut()
+        .spawn((
+            Name::new("Panel"),
+            GltfExtras {
+                value: r#"{"GlobalId":"1omMjrueL1RBg$X8j2Z2J5","IfcClass":"IfcPlate","Tag":"501"}"#.into(),
+            },
+        ))
+        .id();
+    let primitive = h.world_mut().spawn(Name::new("Panel.Mesh.0")).id();
+    h.steps(2);
+    let w = h.world();
+    assert_eq!(w.get::<BimElement>(named).unwrap().global_id, "3g46_woBL6sugXeY5_WP6n");
+    assert_eq!(w.get::<BimElement>(with_extras).unwrap().class, "IfcPlate");
+    assert!(w.get::<BimElement>(primitive).is_none());
+    assert_eq!(h.resource::<BimIndex>().by_tag("501"), Some(with_extras));
+}

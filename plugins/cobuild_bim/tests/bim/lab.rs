@@ -216,3 +216,25 @@ fn areas_are_named_from_both_ends() {
     assert_eq!(area_name(2, 5), "middle area");
     assert_eq!(area_name(0, 1), "leftmost area");
 }
+
+#[test]
+fn kilometres_of_site_offset_are_taken_off_in_f64_and_kept() {
+    // Put the building 512 km east, 5,401 km north and 100 m up from the site origin.
+    let far = lab_text().replacen(
+        "#17=IFCCARTESIANPOINT((0.,0.,0.));",
+        "#17=IFCCARTESIANPOINT((512345.678,5401234.5,100.));",
+        1,
+    );
+    let m = import_text(&far);
+    let s601 = m.element_by_tag("601").unwrap();
+    let s602 = m.element_by_tag("602").unwrap();
+    // Near the origin in the scene (so f32 keeps sub-millimetre precision) …
+    let (lo, _) = s602.bounds(&m.geometries).unwrap();
+    assert!(lo.length() < 100.0, "re-centred: {lo:?}");
+    let (a, _) = s601.bounds(&m.geometries).unwrap();
+    assert!(((lo.x - a.x) - 0.6096).abs() < 1e-5, "24 in apart: {}", lo.x - a.x);
+    // … and the pose maps back to the file's coordinates exactly.
+    let back = m.to_source.transform_point3(s602.placement.unwrap().w_axis.truncate());
+    let want = bevy::math::DVec3::new(512345.678 + 0.6096, 5401234.5, 100.0);
+    assert!((back - want).length() < 1e-6, "{back:?} vs {want:?}");
+}
