@@ -147,4 +147,8 @@ pub struct RunArgs {
     /// and screenshots).
     #[arg(long, value_name = "TEXT", global = true)]
     pub say: Vec<String>,
+    /// Select this element at start, as if clicked (repeatable; with
+    /// `--screenshot`, just before the shot, so it shows its red flash).
+    #[arg(long, value_name = "ID", global = true)]
+    pub select: Vec<String>,
 }

@@ -107,12 +107,27 @@ pub fn desktop_app(
             },
         },
         ChatPlugin::default(),
-        PointerPlugin::default(),
+        PointerPlugin {
+            settings: cobuild_pointer::PointerSettings {
+                // A screenshot of a selection shows its flash, however slow the frames.
+                flash: if args.screenshot.is_some() && !args.select.is_empty() {
+                    std::time::Duration::from_secs(30)
+                } else {
+                    cobuild_pointer::PointerSettings::default().flash
+                },
+                ..default()
+            },
+        },
     ))
     .insert_resource(dialogue)
     .insert_resource(AppJournal(std::sync::Mutex::new(journal)))
     .add_plugins(SessionPlugin)
     .insert_resource(ScriptedMessages(args.say.clone()))
+    .insert_resource(ScriptedSelections {
+        ids: args.select.clone(),
+        at_frame: if args.screenshot.is_some() { 80 } else { 5 },
+    })
+    .add_systems(Update, send_selections.before(cobuild_pointer::PointerSet::Select))
     .add_systems(Startup, spawn_camera)
     .insert_resource(StartupModels(config.load.clone()))
     .add_systems(Update, (load_models, report_bim_loads).before(cobuild_bim::BimSet::Load))
@@ -231,6 +246,30 @@ fn report_bim_loads(
                 l.source, l.elements, l.skipped
             ));
         }
+    }
+}
+
+/// `--select` IDs, sent once the scene is in (or just before a screenshot).
+#[derive(Resource, Default)]
+struct ScriptedSelections {
+    ids: Vec<String>,
+    at_frame: u32,
+}
+
+fn send_selections(
+    mut scripted: ResMut<ScriptedSelections>,
+    mut frames: Local<u32>,
+    mut out: MessageWriter<cobuild_pointer::SelectById>,
+) {
+    *frames += 1;
+    if *frames < scripted.at_frame {
+        return;
+    }
+    for id in scripted.ids.drain(..) {
+        out.write(cobuild_pointer::SelectById {
+            id,
+            pointer: PointerSource::Mouse,
+        });
     }
 }
 
@@ -353,12 +392,18 @@ pub struct ImageStats {
     pub distinct_colours: usize,
     /// Share of pixels that differ clearly from the most common colour.
     pub non_background: f32,
+    /// Pixels of the selection flash's red.
+    pub red_pixels: usize,
 }
 
 impl ImageStats {
     pub fn of_rgb(rgb: &[u8]) -> ImageStats {
         let mut counts = std::collections::HashMap::<u16, usize>::new();
+        let mut red_pixels = 0;
         for px in rgb.chunks_exact(3) {
+            if px[0] >= 200 && px[1] <= 60 && px[2] <= 60 {
+                red_pixels += 1;
+            }
             let q = (u16::from(px[0] >> 3) << 10)
                 | (u16::from(px[1] >> 3) << 5)
                 | u16::from(px[2] >> 3);
@@ -374,6 +419,7 @@ impl ImageStats {
             } else {
                 1.0 - most as f32 / pixels as f32
             },
+            red_pixels,
         }
     }
 
@@ -387,10 +433,11 @@ impl std::fmt::Display for ImageStats {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} pixels, {} distinct colours, {:.0}% not background",
+            "{} pixels, {} distinct colours, {:.0}% not background, {} red pixels",
             self.pixels,
             self.distinct_colours,
-            self.non_background * 100.0
+            self.non_background * 100.0,
+            self.red_pixels
         )
     }
 }

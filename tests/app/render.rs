@@ -58,6 +58,7 @@ fn desktop_mode_renders_the_drywall_lab_under_xvfb() {
         .arg("--journal")
         .arg(dir.path().join("journal.sqlite"))
         .args(["--say", "install panel 501 on stud 602"])
+        .args(["--select", "501"])
         .env("WGPU_BACKEND", "vulkan")
         .env("VK_ICD_FILENAMES", icd)
         .env("RUST_LOG", "warn")
@@ -91,6 +92,12 @@ fn desktop_mode_renders_the_drywall_lab_under_xvfb() {
         stdout.contains("distinct colours"),
         "no screenshot report:\n{stdout}\n{stderr}"
     );
+    // Panel 501 was selected just before the shot: it shows its red flash.
+    let red: usize = stdout
+        .split(", ")
+        .find_map(|part| part.trim().strip_suffix(" red pixels").and_then(|n| n.trim().parse().ok()))
+        .unwrap_or(0);
+    assert!(red > 1_500, "the selected panel is not red in the shot ({red} red pixels):\n{stdout}");
     let bytes = std::fs::read(&png).expect("the screenshot was saved");
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     eprintln!(

@@ -170,8 +170,53 @@ impl Plugin for ChatPlugin {
                 chat_panel
                     .in_set(ChatSet::Ui)
                     .run_if(resource_exists::<Dialogue>),
+            )
+            .add_systems(
+                EguiPrimaryContextPass,
+                hover_label
+                    .in_set(ChatSet::Ui)
+                    .run_if(resource_exists::<cobuild_pointer::Hover>),
             );
     }
+}
+
+/// The label beside the mouse over a pointable element: its ID, role and name
+/// ("panel 501 · Drywall panel 501").
+pub fn hover_label_text(p: &cobuild_pointer::Pointable, name: Option<&str>) -> String {
+    let noun = match p.role {
+        SelectionRole::Target => "panel",
+        SelectionRole::Destination => "stud",
+    };
+    let head = format!("{noun} {}", p.id);
+    match name {
+        Some(n) if !n.is_empty() && n != p.id => format!("{head} · {n}"),
+        _ => head,
+    }
+}
+
+fn hover_label(
+    mut contexts: EguiContexts,
+    hover: Res<cobuild_pointer::Hover>,
+    names: Query<&Name>,
+) -> Result {
+    let Some((entity, p)) = hover.0.get(&cobuild_pointer::PointerSource::Mouse) else {
+        return Ok(());
+    };
+    let ctx = contexts.ctx_mut()?;
+    let Some(at) = ctx.pointer_hover_pos() else {
+        return Ok(());
+    };
+    let text = hover_label_text(p, names.get(*entity).ok().map(|n| n.as_str()));
+    egui::Area::new(egui::Id::new("cobuild-hover-label"))
+        .fixed_pos(at + egui::vec2(16.0, 12.0))
+        .order(egui::Order::Tooltip)
+        .interactable(false)
+        .show(ctx, |ui| {
+            egui::Frame::popup(ui.style()).show(ui, |ui| {
+                ui.label(egui::RichText::new(text).strong());
+            });
+        });
+    Ok(())
 }
 
 fn collect_selections(mut selected: MessageReader<Selected>, mut chat: ResMut<ChatState>) {

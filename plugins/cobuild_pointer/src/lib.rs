@@ -10,13 +10,16 @@
 //! - [`bvh`]: the ray-query structure, so a query costs O(log n) with many elements.
 //! - A `bevy_picking` backend: the mouse's rays from `RayMap` are answered from the
 //!   same index, so a plain Bevy app gets hover and click by adding the plugin.
-//! - [`Hover`]: what each pointer is over, for a label.
+//! - [`Hover`]: what each pointer is over; the hovered element gets a subtle
+//!   tint ([`PointerSettings::hover_tint`], on a copy of its own material, put
+//!   back exactly when the pointer leaves), and the chat panel shows a label.
+//! - [`PointerRays`]: where each controller ray starts and ends (at the hit or
+//!   at [`PointerSettings::ray_length`]); drawn as a line with a reticle at the
+//!   hit when gizmos are on (VR).
 //!
 //! Elements give their pick shape with [`PickBox`] (an oriented box in the
 //! entity's frame); without it the box comes from the entity's mesh.
 //!
-//! Not here yet: the hover tint, the visible VR ray with its reticle, and the
-//! world-space chat panel's ray input (XR and chat issues).
 
 pub mod bvh;
 
@@ -87,6 +90,14 @@ pub struct PointAt {
     pub press: bool,
 }
 
+/// Select (or deselect) an element by its ID, as if it were clicked: for
+/// scripts, demos and other input paths (chips, voice).
+#[derive(Message, Clone, Debug, PartialEq)]
+pub struct SelectById {
+    pub id: String,
+    pub pointer: PointerSource,
+}
+
 /// What each pointer is over now.
 #[derive(Resource, Default, Debug, Clone)]
 pub struct Hover(pub HashMap<PointerSource, (Entity, Pointable)>);
@@ -117,6 +128,25 @@ impl PickIndex {
     }
 }
 
+/// A hovered element wearing the tint: its own material, to put back.
+#[derive(Component)]
+pub struct Tint {
+    pub original: Handle<StandardMaterial>,
+}
+
+/// One controller ray as drawn: from its origin to the hit (or its length).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RaySegment {
+    pub start: Vec3,
+    pub end: Vec3,
+    /// The hit point and distance, where it hit an element.
+    pub hit: Option<f32>,
+}
+
+/// The last ray of each pointer that is not the mouse.
+#[derive(Resource, Default, Debug, Clone)]
+pub struct PointerRays(pub HashMap<PointerSource, RaySegment>);
+
 /// A flashing element: its own material, to put back.
 #[derive(Component)]
 pub struct Flash {
@@ -133,6 +163,10 @@ pub struct PointerSettings {
     pub flash_color: Color,
     /// Rays longer than this hit nothing, metres.
     pub max_distance: f32,
+    /// Mixed into a hovered element's colour (`None`: no tint).
+    pub hover_tint: Option<Color>,
+    /// How far a controller ray is drawn when it hits nothing, metres.
+    pub ray_length: f32,
 }
 
 impl Default for PointerSettings {
@@ -141,6 +175,8 @@ impl Default for PointerSettings {
             flash: Duration::from_millis(500),
             flash_color: Color::srgb(1.0, 0.0, 0.0),
             max_distance: 200.0,
+            hover_tint: Some(Color::srgb(1.0, 0.85, 0.35)),
+            ray_length: 5.0,
         }
     }
 }
@@ -167,8 +203,10 @@ impl Plugin for PointerPlugin {
             .init_resource::<PickIndex>()
             .init_resource::<Hover>()
             .init_resource::<Selection>()
+            .init_resource::<PointerRays>()
             .add_message::<Selected>()
             .add_message::<PointAt>()
+            .add_message::<SelectById>()
             .add_systems(
                 PostUpdate,
                 rebuild_index
@@ -179,14 +217,20 @@ impl Plugin for PointerPlugin {
                 Update,
                 (
                     point_at,
+                    select_by_id,
                     mouse_clicks,
                     mouse_hover,
                     clear_on_escape,
                     end_flashes,
+                    hover_tint,
                 )
                     .chain()
                     .in_set(PointerSet::Select),
             );
+        app.add_systems(
+            PostUpdate,
+            draw_rays.run_if(resource_exists::<GizmoConfigStore>),
+        );
         // With bevy_picking running, the mouse's rays are answered from our index.
         app.add_systems(
             PreUpdate,
@@ -281,6 +325,7 @@ struct Selector<'w, 's> {
             &'static Pointable,
             Option<&'static MeshMaterial3d<StandardMaterial>>,
             Option<&'static Flash>,
+            Option<&'static Tint>,
         ),
     >,
     selection: ResMut<'w, Selection>,
@@ -312,12 +357,14 @@ impl Selector<'_, '_> {
 
     /// Selects or deselects one element, with the flash.
     fn toggle(&mut self, entity: Entity, pointer: PointerSource) {
-        let Ok((p, material, flashing)) = self.pointables.get(entity) else {
+        let Ok((p, material, flashing, tint)) = self.pointables.get(entity) else {
             return;
         };
+        // A tinted element's own material is the one under the tint.
         let (p, material, flashing) = (
             p.clone(),
-            material.map(|m| m.0.clone()),
+            tint.map(|t| t.original.clone())
+                .or_else(|| material.map(|m| m.0.clone())),
             flashing.map(|f| f.original.clone()),
         );
         let was = self.selection.0.contains(&entity);
@@ -356,12 +403,21 @@ fn point_at(
     mut rays: MessageReader<PointAt>,
     index: Res<PickIndex>,
     mut hover: ResMut<Hover>,
+    mut drawn: ResMut<PointerRays>,
     mut sel: Selector,
 ) {
     for at in rays.read() {
-        let hit = index
-            .cast(at.ray, sel.settings.max_distance)
-            .map(|(e, _)| e);
+        let cast = index.cast(at.ray, sel.settings.max_distance);
+        let length = cast.map_or(sel.settings.ray_length, |(_, d)| d);
+        drawn.0.insert(
+            at.pointer,
+            RaySegment {
+                start: at.ray.origin,
+                end: at.ray.get_point(length),
+                hit: cast.map(|(_, d)| d),
+            },
+        );
+        let hit = cast.map(|(e, _)| e);
         match hit.and_then(|e| sel.pointables.get(e).ok().map(|(p, ..)| (e, p.clone()))) {
             Some((e, p)) => {
                 hover.0.insert(at.pointer, (e, p));
@@ -374,6 +430,16 @@ fn point_at(
             && let Some(e) = hit
         {
             sel.toggle(e, at.pointer);
+        }
+    }
+}
+
+fn select_by_id(mut requests: MessageReader<SelectById>, ids: Query<(Entity, &Pointable)>, mut sel: Selector) {
+    for r in requests.read() {
+        if let Some((e, _)) = ids.iter().find(|(_, p)| p.id == r.id) {
+            sel.toggle(e, r.pointer);
+        } else {
+            warn!("select {}: no pointable element has that ID", r.id);
         }
     }
 }
@@ -449,9 +515,86 @@ fn end_flashes(time: Res<Time>, mut flashing: Query<(Entity, &mut Flash)>, mut c
     }
 }
 
+/// Tints what a pointer is over, on a copy of its own material (one copy per
+/// material, so shared materials stay shared), and puts the material back when
+/// the pointer leaves. A flash takes precedence and ends on the element's own.
+#[allow(clippy::type_complexity)]
+fn hover_tint(
+    hover: Res<Hover>,
+    settings: Res<PointerSettings>,
+    mut materials: Option<ResMut<Assets<StandardMaterial>>>,
+    mut tinted: Query<(Entity, &Tint, Option<&mut Flash>)>,
+    candidates: Query<(&MeshMaterial3d<StandardMaterial>, Has<Flash>), (With<Pointable>, Without<Tint>)>,
+    mut copies: Local<HashMap<AssetId<StandardMaterial>, Handle<StandardMaterial>>>,
+    mut commands: Commands,
+) {
+    let hovered: Vec<Entity> = hover.0.values().map(|(e, _)| *e).collect();
+    for (e, tint, flash) in &mut tinted {
+        if hovered.contains(&e) && flash.is_none() {
+            continue;
+        }
+        match flash {
+            // Flashing: the flash puts the element's own material back.
+            Some(mut f) => f.original = tint.original.clone(),
+            None => {
+                commands.entity(e).insert(MeshMaterial3d(tint.original.clone()));
+            }
+        }
+        commands.entity(e).remove::<Tint>();
+    }
+    let (Some(colour), Some(materials)) = (settings.hover_tint, materials.as_mut()) else {
+        return;
+    };
+    for e in hovered {
+        let Ok((material, flashing)) = candidates.get(e) else {
+            continue;
+        };
+        if flashing {
+            continue;
+        }
+        let original = material.0.clone();
+        let copy = match copies.get(&original.id()) {
+            Some(h) => h.clone(),
+            None => {
+                let Some(mut m) = materials.get(&original).cloned() else {
+                    continue;
+                };
+                m.base_color = m.base_color.mix(&colour, 0.35);
+                m.emissive = (LinearRgba::from(colour) * 0.15).with_alpha(1.0);
+                let h = materials.add(m);
+                copies.insert(original.id(), h.clone());
+                h
+            }
+        };
+        commands
+            .entity(e)
+            .insert((Tint { original }, MeshMaterial3d(copy)));
+    }
+}
+
+/// The controller rays: a line to the hit (or its length) and a reticle there.
+fn draw_rays(rays: Res<PointerRays>, mut gizmos: Gizmos) {
+    for seg in rays.0.values() {
+        let colour = if seg.hit.is_some() {
+            Color::srgb(1.0, 0.85, 0.35)
+        } else {
+            Color::srgba(1.0, 1.0, 1.0, 0.5)
+        };
+        gizmos.line(seg.start, seg.end, colour);
+        if seg.hit.is_some()
+            && let Ok(dir) = Dir3::new(seg.start - seg.end)
+        {
+            let iso = Isometry3d::new(seg.end + *dir * 0.002, Quat::from_rotation_arc(Vec3::Z, *dir));
+            gizmos.circle(iso, 0.02, colour);
+            gizmos.circle(iso, 0.006, colour);
+        }
+    }
+}
+
 pub mod prelude {
     pub use crate::{
-        Flash, Hover, PickBox, PickIndex, PointAt, Pointable, PointerPlugin, PointerSet,
-        PointerSettings, PointerSource, Selected, Selection, SelectionRole,
+        Flash, Hover, PickBox, PickIndex, PointAt, Pointable, PointerPlugin, PointerRays, SelectById,
+        PointerSet, PointerSettings, PointerSource, RaySegment, Selected, Selection,
+        SelectionRole, Tint,
     };
 }

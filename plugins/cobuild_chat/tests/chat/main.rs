@@ -140,3 +140,23 @@ fn the_time_bar_counts_the_session_and_the_task() {
         "Session 1:02:05 · Task —"
     );
 }
+
+#[test]
+fn the_hover_label_names_the_element() {
+    use cobuild_chat::hover_label_text;
+    use cobuild_pointer::{Pointable, SelectionRole};
+    let panel = Pointable {
+        id: "501".into(),
+        role: SelectionRole::Target,
+    };
+    assert_eq!(
+        hover_label_text(&panel, Some("Drywall panel 501")),
+        "panel 501 · Drywall panel 501"
+    );
+    let stud = Pointable {
+        id: "602".into(),
+        role: SelectionRole::Destination,
+    };
+    assert_eq!(hover_label_text(&stud, None), "stud 602");
+    assert_eq!(hover_label_text(&stud, Some("602")), "stud 602");
+}

@@ -146,12 +146,21 @@ fn a_ray_selects_the_nearest_element_and_it_flashes_red_then_is_restored() {
         "still red before the flash time"
     );
     h.advance(Duration::from_millis(200));
+    // The hand still points at it: its own material is back under the hover tint …
+    assert!(h.world().get::<Flash>(panel_a).is_none());
+    assert_eq!(h.world().get::<Tint>(panel_a).map(|t| t.original.clone()), Some(shared.clone()));
+    // … and once the hand points away, the same handle it had.
+    h.send(PointAt {
+        pointer: PointerSource::RightHand,
+        ray: Ray3d::new(Vec3::new(0.0, 1.5, 5.0), Dir3::Y),
+        press: false,
+    });
+    h.steps(2);
     assert_eq!(
         material(&mut h, panel_a),
         shared,
         "its own material is back, the same handle"
     );
-    assert!(h.world().get::<Flash>(panel_a).is_none());
     assert_eq!(h.resource::<Selection>().0, [panel_a]);
 }
 
@@ -284,4 +293,68 @@ fn the_index_agrees_with_brute_force_on_rotated_boxes() {
         }
     }
     assert!(hits > 100, "the rays hit something ({hits})");
+}
+
+fn material_of(h: &HeadlessApp, e: Entity) -> Handle<StandardMaterial> {
+    h.world().get::<MeshMaterial3d<StandardMaterial>>(e).unwrap().0.clone()
+}
+
+fn hover_ray(h: &mut HeadlessApp, ray: Ray3d) {
+    h.send(PointAt {
+        pointer: PointerSource::RightHand,
+        ray,
+        press: false,
+    });
+    h.step();
+    h.step(); // the tint's commands apply
+}
+
+#[test]
+fn hovering_tints_a_copy_and_leaving_puts_the_material_back() {
+    let mut s = scene();
+    let before = s
+        .h
+        .resource::<Assets<StandardMaterial>>()
+        .get(&s.shared)
+        .unwrap()
+        .base_color;
+    hover_ray(&mut s.h, ray_at(Vec3::new(0.0, 1.2, 0.0)));
+    let tinted = material_of(&s.h, s.panel_a);
+    assert_ne!(tinted, s.shared, "the hovered panel wears a tinted copy");
+    assert_eq!(material_of(&s.h, s.panel_b), s.shared, "the other panel keeps the shared one");
+    let mats = s.h.resource::<Assets<StandardMaterial>>();
+    assert_eq!(mats.get(&s.shared).unwrap().base_color, before, "the shared material is untouched");
+    assert_ne!(mats.get(&tinted).unwrap().base_color, before, "the copy is tinted");
+    // The ray is drawn to the hit.
+    let seg = s.h.resource::<PointerRays>().0[&PointerSource::RightHand];
+    assert!(seg.hit.is_some() && (seg.end.z - 0.01).abs() < 0.02, "{seg:?}");
+    // Away into the void: the panel has its own material back, the ray its length.
+    hover_ray(&mut s.h, Ray3d::new(Vec3::new(0.0, 1.5, 5.0), Dir3::Y));
+    assert_eq!(material_of(&s.h, s.panel_a), s.shared);
+    let seg = s.h.resource::<PointerRays>().0[&PointerSource::RightHand];
+    assert!(seg.hit.is_none() && (seg.end - seg.start).length() > 4.9, "{seg:?}");
+    assert_eq!(s.h.count::<Tint>(), 0);
+}
+
+#[test]
+fn a_flash_while_hovered_ends_on_the_elements_own_material() {
+    let mut s = scene();
+    hover_ray(&mut s.h, ray_at(Vec3::new(0.0, 1.2, 0.0)));
+    // Select it while tinted, then move away during the flash.
+    s.h.send(PointAt {
+        pointer: PointerSource::RightHand,
+        ray: ray_at(Vec3::new(0.0, 1.2, 0.0)),
+        press: true,
+    });
+    s.h.step();
+    s.h.step();
+    let red = material_of(&s.h, s.panel_a);
+    let c = s.h.resource::<Assets<StandardMaterial>>().get(&red).unwrap().base_color;
+    assert_eq!(c, Color::srgb(1.0, 0.0, 0.0), "red, not tinted");
+    hover_ray(&mut s.h, Ray3d::new(Vec3::new(0.0, 1.5, 5.0), Dir3::Y));
+    assert_ne!(material_of(&s.h, s.panel_a), s.shared, "still flashing");
+    s.h.advance(Duration::from_millis(600));
+    s.h.step();
+    assert_eq!(material_of(&s.h, s.panel_a), s.shared, "its own material, not the tint");
+    let _ = s.stud;
 }
