@@ -151,4 +151,8 @@ pub struct RunArgs {
     /// `--screenshot`, just before the shot, so it shows its red flash).
     #[arg(long, value_name = "ID", global = true)]
     pub select: Vec<String>,
+    /// Also show the VR chat panel in the scene (world space, rendered to a
+    /// texture), to try it on the desktop.
+    #[arg(long, global = true)]
+    pub world_panel: bool,
 }

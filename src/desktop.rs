@@ -129,6 +129,8 @@ pub fn desktop_app(
     })
     .add_systems(Update, send_selections.before(cobuild_pointer::PointerSet::Select))
     .add_systems(Startup, spawn_camera)
+    .insert_resource(WorldPanelWanted(args.world_panel))
+    .add_systems(Startup, spawn_world_panel.after(spawn_camera))
     .insert_resource(StartupModels(config.load.clone()))
     .add_systems(Update, (load_models, report_bim_loads).before(cobuild_bim::BimSet::Load))
     .add_systems(PreUpdate, track_ui_pointer)
@@ -203,9 +205,37 @@ fn spawn_camera(mut commands: Commands, model: Res<SiteModel>) {
     commands.spawn((
         Name::new("Desktop camera"),
         Camera3d::default(),
+        // The docked chat panel and the status line draw here (not on the
+        // world-space panel's image camera).
+        bevy_egui::PrimaryEguiContext,
         orbit.transform(),
         orbit,
     ));
+}
+
+#[derive(Resource)]
+struct WorldPanelWanted(bool);
+
+/// `--world-panel`: the VR chat panel, standing left of the wall, facing the worker.
+fn spawn_world_panel(
+    wanted: Res<WorldPanelWanted>,
+    mut commands: Commands,
+    mut images: ResMut<Assets<Image>>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+) {
+    if !wanted.0 {
+        return;
+    }
+    cobuild_chat::world::spawn_world_panel(
+        &mut commands,
+        &mut images,
+        &mut meshes,
+        &mut materials,
+        Transform::from_xyz(-0.9, 1.4, 4.2).with_rotation(Quat::from_rotation_y(0.7)),
+        Vec2::new(0.8, 0.6),
+        UVec2::new(800, 600),
+    );
 }
 
 /// IFC models to load once the window is up.

@@ -13,8 +13,11 @@
 //! knows how replies are made. Its state logic ([`ChatState`], [`bubbles`],
 //! [`time_bar`]) is plain and tested without rendering.
 //!
-//! Docked beside the 3D view on the desktop now; the world-space VR panel comes
-//! with the XR issue.
+//! Docked beside the 3D view on the desktop; in VR the same contents (plus a
+//! keypad) on a world-space quad ([`world`]): egui renders it to a texture, and
+//! a controller ray hitting the quad becomes egui pointer events.
+
+pub mod world;
 
 use std::time::Duration;
 
@@ -177,6 +180,7 @@ impl Plugin for ChatPlugin {
                     .in_set(ChatSet::Ui)
                     .run_if(resource_exists::<cobuild_pointer::Hover>),
             );
+        world::build(app);
     }
 }
 
@@ -278,98 +282,163 @@ fn chat_panel(
 ) -> Result {
     let mut root = viewport_ui(contexts.ctx_mut()?, "cobuild-chat");
     let now = time.elapsed();
+    let mut actions = ChatActions::default();
     egui::Panel::right("chat")
         .default_size(settings.panel_width)
         .resizable(true)
         .show(&mut root, |ui| {
-            // Time bar.
-            let task = chat
-                .task_started
-                .as_ref()
-                .map(|(_, at)| now.saturating_sub(*at));
-            ui.horizontal(|ui| {
-                ui.strong("Robot assistant");
-                ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                    ui.monospace(time_bar(now, task))
-                });
-            });
-            ui.separator();
-            // Bottom: chips, input, buttons (laid out first so the messages take the rest).
-            egui::Panel::bottom("chat-input").show(ui, |ui| {
-                if !chat.chips.is_empty() {
-                    ui.horizontal_wrapped(|ui| {
-                        let mut remove = None;
-                        for (i, c) in chat.chips.iter().enumerate() {
-                            if ui
-                                .button(format!("{} ×", ChatState::chip_label(c)))
-                                .on_hover_text("remove")
-                                .clicked()
-                            {
-                                remove = Some(i);
-                            }
-                        }
-                        if let Some(i) = remove {
-                            chat.remove_chip(i);
-                        }
-                    });
-                }
-                let input = ui.add(
-                    egui::TextEdit::singleline(&mut chat.input)
-                        .hint_text("Say or type an instruction…")
-                        .desired_width(f32::INFINITY),
-                );
-                let enter = input.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
-                ui.horizontal(|ui| {
-                    ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                        let can_approve = dialogue.can_approve();
-                        let approve_btn = ui
-                            .add_enabled(can_approve, egui::Button::new("Approve"))
-                            .on_disabled_hover_text(
-                                "Approve is possible after the robot says OKAY!!!",
-                            );
-                        if approve_btn.clicked() {
-                            approve.write(ApproveRequested);
-                        }
-                        let send_btn =
-                            ui.add_enabled(!dialogue.thinking(), egui::Button::new("Send"));
-                        if (send_btn.clicked() || enter) && !dialogue.thinking() {
-                            send.write(chat.take_message());
-                            input.request_focus();
-                        }
-                    });
-                });
-            });
-            // Messages.
-            egui::ScrollArea::vertical()
-                .stick_to_bottom(true)
-                .auto_shrink([false, false])
-                .show(ui, |ui| {
-                    for b in bubbles(&dialogue) {
-                        let (align, fill) = match b.speaker {
-                            Speaker::Worker => {
-                                (egui::Align::Max, egui::Color32::from_rgb(40, 90, 160))
-                            }
-                            Speaker::Robot => {
-                                (egui::Align::Min, egui::Color32::from_rgb(60, 60, 66))
-                            }
-                        };
-                        ui.with_layout(egui::Layout::top_down(align), |ui| {
-                            egui::Frame::new()
-                                .fill(fill)
-                                .corner_radius(8.0)
-                                .inner_margin(8.0)
-                                .show(ui, |ui| {
-                                    ui.set_max_width(ui.available_width() * 0.85);
-                                    let text =
-                                        egui::RichText::new(&b.text).color(egui::Color32::WHITE);
-                                    ui.label(if b.live { text.italics() } else { text });
-                                });
-                        });
-                        ui.add_space(4.0);
-                    }
-                });
+            actions = chat_contents(ui, &mut chat, &dialogue, now, false);
         });
+    actions.write(&mut send, &mut approve);
     Ok(())
+}
+
+/// What the worker did in the panel this frame.
+#[derive(Default, Debug)]
+pub struct ChatActions {
+    pub send: Option<SendMessage>,
+    pub approve: bool,
+}
+
+impl ChatActions {
+    pub fn write(
+        self,
+        send: &mut MessageWriter<SendMessage>,
+        approve: &mut MessageWriter<ApproveRequested>,
+    ) {
+        if let Some(m) = self.send {
+            send.write(m);
+        }
+        if self.approve {
+            approve.write(ApproveRequested);
+        }
+    }
+}
+
+/// The panel's contents, for the docked desktop panel and the world-space one
+/// (which adds a keypad: there is no keyboard in VR).
+pub fn chat_contents(
+    ui: &mut egui::Ui,
+    chat: &mut ChatState,
+    dialogue: &Dialogue,
+    now: Duration,
+    keypad: bool,
+) -> ChatActions {
+    let mut actions = ChatActions::default();
+    // Time bar.
+    let task = chat
+        .task_started
+        .as_ref()
+        .map(|(_, at)| now.saturating_sub(*at));
+    ui.horizontal(|ui| {
+        ui.strong("Robot assistant");
+        ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+            ui.monospace(time_bar(now, task))
+        });
+    });
+    ui.separator();
+    // Bottom: chips, input, buttons (laid out first so the messages take the rest).
+    egui::Panel::bottom("chat-input").show(ui, |ui| {
+        if !chat.chips.is_empty() {
+            ui.horizontal_wrapped(|ui| {
+                let mut remove = None;
+                for (i, c) in chat.chips.iter().enumerate() {
+                    if ui
+                        .button(format!("{} ×", ChatState::chip_label(c)))
+                        .on_hover_text("remove")
+                        .clicked()
+                    {
+                        remove = Some(i);
+                    }
+                }
+                if let Some(i) = remove {
+                    chat.remove_chip(i);
+                }
+            });
+        }
+        let input = ui.add(
+            egui::TextEdit::singleline(&mut chat.input)
+                .hint_text("Say or type an instruction…")
+                .desired_width(f32::INFINITY),
+        );
+        let enter = input.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+        if keypad {
+            ui.horizontal_wrapped(|ui| {
+                for key in KEYPAD {
+                    if ui.button(key).clicked() {
+                        press_key(&mut chat.input, key);
+                    }
+                }
+            });
+        }
+        ui.horizontal(|ui| {
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                let can_approve = dialogue.can_approve();
+                let approve_btn = ui
+                    .add_enabled(can_approve, egui::Button::new("Approve"))
+                    .on_disabled_hover_text("Approve is possible after the robot says OKAY!!!");
+                if approve_btn.clicked() {
+                    actions.approve = true;
+                }
+                let send_btn = ui.add_enabled(!dialogue.thinking(), egui::Button::new("Send"));
+                if (send_btn.clicked() || enter) && !dialogue.thinking() {
+                    actions.send = Some(chat.take_message());
+                    if !keypad {
+                        input.request_focus();
+                    }
+                }
+            });
+        });
+    });
+    // Messages.
+    egui::ScrollArea::vertical()
+        .stick_to_bottom(true)
+        .auto_shrink([false, false])
+        .show(ui, |ui| {
+            for b in bubbles(dialogue) {
+                let (align, fill) = match b.speaker {
+                    Speaker::Worker => (egui::Align::Max, egui::Color32::from_rgb(40, 90, 160)),
+                    Speaker::Robot => (egui::Align::Min, egui::Color32::from_rgb(60, 60, 66)),
+                };
+                ui.with_layout(egui::Layout::top_down(align), |ui| {
+                    egui::Frame::new()
+                        .fill(fill)
+                        .corner_radius(8.0)
+                        .inner_margin(8.0)
+                        .show(ui, |ui| {
+                            ui.set_max_width(ui.available_width() * 0.85);
+                            let text = egui::RichText::new(&b.text).color(egui::Color32::WHITE);
+                            ui.label(if b.live { text.italics() } else { text });
+                        });
+                });
+                ui.add_space(4.0);
+            }
+        });
+    actions
+}
+
+/// The world-space panel's keypad: digits for IDs, a space, a backspace, "yes"
+/// and "no" for confirmations.
+pub const KEYPAD: [&str; 15] = [
+    "1", "2", "3", "4", "5", "6", "7", "8", "9", "0", "space", "⌫", "clear", "yes", "no",
+];
+
+/// What a keypad key does to the input text.
+pub fn press_key(input: &mut String, key: &str) {
+    match key {
+        "⌫" => {
+            input.pop();
+        }
+        "clear" => input.clear(),
+        "space" => input.push(' '),
+        "yes" | "no" => {
+            if !input.is_empty() && !input.ends_with(' ') {
+                input.push(' ');
+            }
+            input.push_str(key);
+        }
+        digit => input.push_str(digit),
+    }
 }
 
 /// A `Ui` over the whole window, for docking panels into (egui 0.36 shows panels
@@ -385,5 +454,6 @@ pub fn viewport_ui(ctx: &egui::Context, id: &str) -> egui::Ui {
 }
 
 pub mod prelude {
+    pub use crate::world::{WorldChatPanel, WorldChatPass, spawn_world_panel};
     pub use crate::{Bubble, ChatPlugin, ChatSet, ChatSettings, ChatState, bubbles, time_bar};
 }

@@ -143,6 +143,11 @@ pub struct RaySegment {
     pub hit: Option<f32>,
 }
 
+/// How far each pointer's ray reaches this frame before something that is not
+/// an element stops it (a world-space UI panel): hits beyond are ignored.
+#[derive(Resource, Default, Debug, Clone)]
+pub struct RayBlockers(pub HashMap<PointerSource, f32>);
+
 /// The last ray of each pointer that is not the mouse.
 #[derive(Resource, Default, Debug, Clone)]
 pub struct PointerRays(pub HashMap<PointerSource, RaySegment>);
@@ -204,6 +209,7 @@ impl Plugin for PointerPlugin {
             .init_resource::<Hover>()
             .init_resource::<Selection>()
             .init_resource::<PointerRays>()
+            .init_resource::<RayBlockers>()
             .add_message::<Selected>()
             .add_message::<PointAt>()
             .add_message::<SelectById>()
@@ -404,11 +410,14 @@ fn point_at(
     index: Res<PickIndex>,
     mut hover: ResMut<Hover>,
     mut drawn: ResMut<PointerRays>,
+    blockers: Res<RayBlockers>,
     mut sel: Selector,
 ) {
     for at in rays.read() {
-        let cast = index.cast(at.ray, sel.settings.max_distance);
-        let length = cast.map_or(sel.settings.ray_length, |(_, d)| d);
+        let blocked = blockers.0.get(&at.pointer).copied();
+        let reach = blocked.map_or(sel.settings.max_distance, |b| b.min(sel.settings.max_distance));
+        let cast = index.cast(at.ray, reach);
+        let length = cast.map_or(blocked.unwrap_or(sel.settings.ray_length), |(_, d)| d);
         drawn.0.insert(
             at.pointer,
             RaySegment {
@@ -593,7 +602,8 @@ fn draw_rays(rays: Res<PointerRays>, mut gizmos: Gizmos) {
 
 pub mod prelude {
     pub use crate::{
-        Flash, Hover, PickBox, PickIndex, PointAt, Pointable, PointerPlugin, PointerRays, SelectById,
+        Flash, Hover, PickBox, PickIndex, PointAt, Pointable, PointerPlugin, PointerRays,
+        RayBlockers, SelectById,
         PointerSet, PointerSettings, PointerSource, RaySegment, Selected, Selection,
         SelectionRole, Tint,
     };

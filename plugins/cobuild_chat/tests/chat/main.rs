@@ -160,3 +160,128 @@ fn the_hover_label_names_the_element() {
     assert_eq!(hover_label_text(&stud, None), "stud 602");
     assert_eq!(hover_label_text(&stud, Some("602")), "stud 602");
 }
+
+mod world_panel {
+    use bevy::prelude::*;
+    use bevy_egui::egui;
+    use bevy_egui::input::EguiInputEvent;
+    use cobuild_chat::press_key;
+    use cobuild_chat::world::{ray_panel_hit, uv_to_egui, WorldChatPanel};
+    use cobuild_pointer::prelude::*;
+
+    fn panel_at(t: Transform) -> GlobalTransform {
+        GlobalTransform::from(t)
+    }
+
+    #[test]
+    fn a_ray_on_the_quad_gives_its_uv_from_the_top_left() {
+        let size = Vec2::new(0.4, 0.3);
+        let g = panel_at(Transform::from_xyz(0.0, 1.5, -1.0));
+        let eye = Vec3::new(0.0, 1.5, 0.0);
+        let at = |p: Vec3| Ray3d::new(eye, Dir3::new(p - eye).unwrap());
+        let (d, uv) = ray_panel_hit(at(Vec3::new(0.0, 1.5, -1.0)), &g, size).unwrap();
+        assert!((d - 1.0).abs() < 1e-5 && (uv - Vec2::splat(0.5)).length() < 1e-5, "{d} {uv}");
+        // 0.1 m right and 0.075 m up of the centre: three quarters across, a quarter down.
+        let (_, uv) = ray_panel_hit(at(Vec3::new(0.1, 1.575, -1.0)), &g, size).unwrap();
+        assert!((uv - Vec2::new(0.75, 0.25)).length() < 1e-4, "{uv}");
+        // Off the edge, away from it, along it: no hit.
+        assert!(ray_panel_hit(at(Vec3::new(0.21, 1.5, -1.0)), &g, size).is_none());
+        assert!(ray_panel_hit(Ray3d::new(eye, Dir3::Z), &g, size).is_none());
+        assert!(ray_panel_hit(Ray3d::new(eye, Dir3::X), &g, size).is_none());
+        // Turned a quarter about Y (facing +X), seen from +X: uv.x runs along -Z.
+        let g = panel_at(
+            Transform::from_xyz(1.0, 1.5, 0.0).with_rotation(Quat::from_rotation_y(std::f32::consts::FRAC_PI_2)),
+        );
+        let from = Vec3::new(2.0, 1.5, 0.1);
+        let (_, uv) = ray_panel_hit(Ray3d::new(from, Dir3::NEG_X), &g, size).unwrap();
+        assert!((uv.x - 0.25).abs() < 1e-4 && (uv.y - 0.5).abs() < 1e-4, "{uv}");
+    }
+
+    #[test]
+    fn uv_maps_to_egui_points() {
+        let px = UVec2::new(800, 600);
+        assert_eq!(uv_to_egui(Vec2::ZERO, px, 1.0), egui::pos2(0.0, 0.0));
+        assert_eq!(uv_to_egui(Vec2::new(0.75, 0.25), px, 1.0), egui::pos2(600.0, 150.0));
+        assert_eq!(uv_to_egui(Vec2::ONE, px, 2.0), egui::pos2(400.0, 300.0));
+    }
+
+    #[test]
+    fn the_keypad_types_ids_and_answers() {
+        let mut s = String::from("install panel ");
+        for k in ["5", "0", "1"] {
+            press_key(&mut s, k);
+        }
+        assert_eq!(s, "install panel 501");
+        press_key(&mut s, "⌫");
+        press_key(&mut s, "2");
+        assert_eq!(s, "install panel 502");
+        press_key(&mut s, "clear");
+        press_key(&mut s, "yes");
+        assert_eq!(s, "yes");
+    }
+
+    #[test]
+    fn a_controller_ray_on_the_panel_clicks_it_and_not_the_element_behind() {
+        let conv = cobuild_dialogue::conversation::Conversation::new(cobuild_task::TaskState::new(
+            cobuild_task::Site::drywall_lab(),
+        ));
+        let mut h = cobuild_testkit::Headless::new().with_assets().build_with(move |app| {
+            app.add_plugins((
+                cobuild_dialogue::DialoguePlugin::default(),
+                PointerPlugin::default(),
+                cobuild_chat::ChatPlugin::default(),
+            ))
+            .insert_resource(cobuild_dialogue::Dialogue::new(conv));
+        });
+        let context = h.world_mut().spawn_empty().id();
+        h.world_mut().spawn((
+            WorldChatPanel {
+                size: Vec2::new(0.4, 0.3),
+                pixels: UVec2::new(800, 600),
+                context,
+            },
+            Transform::from_xyz(0.0, 1.5, -1.0),
+        ));
+        // A panel element 2 m behind it, on the same line.
+        let panel_501 = h
+            .world_mut()
+            .spawn((
+                Pointable {
+                    id: "501".into(),
+                    role: SelectionRole::Target,
+                },
+                PickBox {
+                    half_extents: Vec3::new(0.6, 1.2, 0.01),
+                },
+                Transform::from_xyz(0.0, 1.5, -3.0),
+            ))
+            .id();
+        h.steps(2);
+        h.send(PointAt {
+            pointer: PointerSource::RightHand,
+            ray: Ray3d::new(Vec3::new(0.1, 1.575, 0.0), Dir3::NEG_Z),
+            press: true,
+        });
+        h.step();
+        let w = h.world_mut();
+        let msgs = w.resource::<Messages<EguiInputEvent>>();
+        let mut cursor = msgs.get_cursor();
+        let got: Vec<(Entity, egui::Event)> =
+            cursor.read(msgs).map(|e| (e.context, e.event.clone())).collect();
+        assert_eq!(got.len(), 3, "{got:?}");
+        assert!(got.iter().all(|(c, _)| *c == context));
+        match &got[0].1 {
+            egui::Event::PointerMoved(p) => {
+                assert!((p.x - 600.0).abs() < 0.5 && (p.y - 150.0).abs() < 0.5, "{p:?}")
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(got[1].1, egui::Event::PointerButton { pressed: true, button: egui::PointerButton::Primary, .. }));
+        assert!(matches!(got[2].1, egui::Event::PointerButton { pressed: false, .. }));
+        // The panel stopped the ray: 501 behind it was not selected.
+        assert!(h.drain::<Selected>().is_empty());
+        assert!(!h.resource::<Selection>().0.contains(&panel_501));
+        let seg = h.resource::<PointerRays>().0[&PointerSource::RightHand];
+        assert!((seg.end.z + 1.0).abs() < 1e-3, "the ray ends on the panel: {seg:?}");
+    }
+}

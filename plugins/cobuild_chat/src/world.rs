@@ -1,0 +1,236 @@
+//! The chat panel in the world (VR): the same contents as the docked panel, plus
+//! a keypad, rendered by egui into a texture on a quad that stays where it was
+//! put or follows an entity (the left controller).
+//!
+//! A controller ray ([`PointAt`] from a pointer that is not the mouse) that hits
+//! the quad becomes egui input for the panel's context: the hit's UV becomes the
+//! pointer position ([`uv_to_egui`]), `press` a click of the primary button. The
+//! ray stops at the panel ([`RayBlockers`]): it does not also select the element
+//! behind it.
+
+use bevy::asset::RenderAssetUsages;
+use bevy::camera::RenderTarget;
+use bevy::camera::visibility::RenderLayers;
+use bevy::ecs::schedule::ScheduleLabel;
+use bevy::prelude::*;
+use bevy::render::render_resource::{Extent3d, TextureDimension, TextureFormat, TextureUsages};
+use bevy_egui::input::EguiInputEvent;
+use bevy_egui::{EguiContext, EguiSchedule, egui};
+use cobuild_dialogue::{ApproveRequested, Dialogue, SendMessage};
+use cobuild_pointer::{PointAt, PointerSource, RayBlockers};
+
+use crate::{ChatState, chat_contents};
+
+/// The schedule the world-space panel's egui pass runs in.
+#[derive(ScheduleLabel, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct WorldChatPass;
+
+/// A chat panel in the world: a quad of `size` metres (in its local XY plane,
+/// facing +Z) showing an egui context of `pixels`.
+#[derive(Component, Clone, Debug)]
+pub struct WorldChatPanel {
+    pub size: Vec2,
+    pub pixels: UVec2,
+    /// The entity with the panel's `EguiContext` (its image camera).
+    pub context: Entity,
+}
+
+/// Where a world panel is: where it was put, or following an entity (the left
+/// controller) at an offset.
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub enum PanelAnchor {
+    #[default]
+    Fixed,
+    Follow { target: Entity, offset: Transform },
+}
+
+/// Marks the camera that renders a world panel's egui context.
+#[derive(Component)]
+pub struct WorldChatContext;
+
+/// Spawns a world panel at `at`; returns the quad entity.
+pub fn spawn_world_panel(
+    commands: &mut Commands,
+    images: &mut Assets<Image>,
+    meshes: &mut Assets<Mesh>,
+    materials: &mut Assets<StandardMaterial>,
+    at: Transform,
+    size: Vec2,
+    pixels: UVec2,
+) -> Entity {
+    let mut image = Image::new_fill(
+        Extent3d {
+            width: pixels.x.max(1),
+            height: pixels.y.max(1),
+            depth_or_array_layers: 1,
+        },
+        TextureDimension::D2,
+        &[0, 0, 0, 0],
+        TextureFormat::Rgba8UnormSrgb,
+        RenderAssetUsages::default(),
+    );
+    image.texture_descriptor.usage |= TextureUsages::RENDER_ATTACHMENT;
+    let image = images.add(image);
+    let context = commands
+        .spawn((
+            Name::new("World chat panel (egui)"),
+            WorldChatContext,
+            Camera3d::default(),
+            Camera {
+                order: -1,
+                ..default()
+            },
+            RenderLayers::none(),
+            RenderTarget::Image(image.clone().into()),
+            EguiSchedule::new(WorldChatPass),
+        ))
+        .id();
+    commands
+        .spawn((
+            Name::new("World chat panel"),
+            WorldChatPanel {
+                size,
+                pixels,
+                context,
+            },
+            PanelAnchor::Fixed,
+            Mesh3d(meshes.add(Rectangle::new(size.x, size.y))),
+            MeshMaterial3d(materials.add(StandardMaterial {
+                base_color_texture: Some(image),
+                alpha_mode: AlphaMode::Blend,
+                unlit: true,
+                double_sided: true,
+                cull_mode: None,
+                ..default()
+            })),
+            at,
+        ))
+        .id()
+}
+
+/// Where a ray meets a panel: its distance and the UV of the hit, (0, 0) at the
+/// top left and (1, 1) at the bottom right; `None` if it misses or runs away
+/// from it. The panel is its local XY plane, `size` metres, centred.
+pub fn ray_panel_hit(ray: Ray3d, panel: &GlobalTransform, size: Vec2) -> Option<(f32, Vec2)> {
+    let inv = panel.to_matrix().inverse();
+    let o = inv.transform_point3(ray.origin);
+    let d = inv.transform_vector3(*ray.direction);
+    if d.z.abs() < 1e-9 {
+        return None;
+    }
+    let t_local = -o.z / d.z;
+    if t_local <= 0.0 {
+        return None;
+    }
+    let p = o + d * t_local;
+    let uv = Vec2::new(p.x / size.x + 0.5, 0.5 - p.y / size.y);
+    if !(0.0..=1.0).contains(&uv.x) || !(0.0..=1.0).contains(&uv.y) {
+        return None;
+    }
+    let world_hit = panel.transform_point(p);
+    Some((ray.origin.distance(world_hit), uv))
+}
+
+/// A UV on the panel as an egui position (logical points).
+pub fn uv_to_egui(uv: Vec2, pixels: UVec2, pixels_per_point: f32) -> egui::Pos2 {
+    let scale = pixels_per_point.max(f32::EPSILON);
+    egui::pos2(
+        uv.x * pixels.x as f32 / scale,
+        uv.y * pixels.y as f32 / scale,
+    )
+}
+
+pub(crate) fn build(app: &mut App) {
+    app.add_message::<EguiInputEvent>().add_message::<PointAt>();
+    app.init_resource::<RayBlockers>().add_systems(
+        Update,
+        (follow_anchors, panel_pointer)
+            .chain()
+            .before(cobuild_pointer::PointerSet::Select),
+    );
+    app.add_systems(
+        WorldChatPass,
+        world_chat_ui.run_if(resource_exists::<Dialogue>),
+    );
+}
+
+fn follow_anchors(
+    mut panels: Query<(&PanelAnchor, &mut Transform), With<WorldChatPanel>>,
+    targets: Query<&GlobalTransform, Without<WorldChatPanel>>,
+) {
+    for (anchor, mut t) in &mut panels {
+        if let PanelAnchor::Follow { target, offset } = anchor
+            && let Ok(g) = targets.get(*target)
+        {
+            *t = Transform::from_matrix(g.to_matrix() * offset.to_matrix());
+        }
+    }
+}
+
+/// Controller rays on a panel become egui pointer events for its context.
+fn panel_pointer(
+    mut rays: MessageReader<PointAt>,
+    panels: Query<(&WorldChatPanel, &GlobalTransform)>,
+    mut contexts: Query<&mut EguiContext, Without<WorldChatPanel>>,
+    mut blockers: ResMut<RayBlockers>,
+    mut out: MessageWriter<EguiInputEvent>,
+) {
+    blockers.0.clear();
+    for at in rays.read() {
+        if at.pointer == PointerSource::Mouse {
+            continue;
+        }
+        let nearest = panels
+            .iter()
+            .filter_map(|(p, g)| ray_panel_hit(at.ray, g, p.size).map(|(d, uv)| (d, uv, p)))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        let Some((distance, uv, panel)) = nearest else {
+            continue;
+        };
+        blockers.0.insert(at.pointer, distance);
+        let ppp = contexts
+            .get_mut(panel.context)
+            .map(|mut c| c.get_mut().pixels_per_point())
+            .unwrap_or(1.0);
+        let pos = uv_to_egui(uv, panel.pixels, ppp);
+        out.write(EguiInputEvent {
+            context: panel.context,
+            event: egui::Event::PointerMoved(pos),
+        });
+        if at.press {
+            for pressed in [true, false] {
+                out.write(EguiInputEvent {
+                    context: panel.context,
+                    event: egui::Event::PointerButton {
+                        pos,
+                        button: egui::PointerButton::Primary,
+                        pressed,
+                        modifiers: egui::Modifiers::default(),
+                    },
+                });
+            }
+        }
+    }
+}
+
+fn world_chat_ui(
+    mut contexts: Query<&mut EguiContext, With<WorldChatContext>>,
+    mut chat: ResMut<ChatState>,
+    dialogue: Res<Dialogue>,
+    time: Res<Time>,
+    mut send: MessageWriter<SendMessage>,
+    mut approve: MessageWriter<ApproveRequested>,
+) {
+    let mut actions = Vec::new();
+    let now = time.elapsed();
+    for mut ctx in &mut contexts {
+        let ctx = ctx.get_mut().clone();
+        let mut root = crate::viewport_ui(&ctx, "cobuild-world-chat");
+        egui::CentralPanel::default().show(&mut root, |ui| {
+            actions.push(chat_contents(ui, &mut chat, &dialogue, now, true));
+        });
+    }
+    for a in actions {
+        a.write(&mut send, &mut approve);
+    }
+}
