@@ -144,8 +144,10 @@ struct SkippedOut<'a> {
 #[derive(Serialize)]
 struct TimeMs {
     read: f64,
+    /// Semantics and geometry run side by side: total < the sum of the phases.
     parse: f64,
     geometry: f64,
+    assemble: f64,
     spawn: f64,
     total: f64,
 }
@@ -158,8 +160,7 @@ fn ms(d: Duration) -> f64 {
 pub fn inspect(file: &Path, json: bool) -> Result<ExitCode, StartError> {
     let t = Instant::now();
     let model = import_with_progress(file)?;
-    let (spawn, spawned_entities) = time_spawn(model.clone());
-    let total = t.elapsed();
+    let imported = t.elapsed();
     let offset = model.to_source.w_axis.truncate().to_array();
     let file_name = file.display().to_string();
     let report = Inspect {
@@ -195,19 +196,48 @@ pub fn inspect(file: &Path, json: bool) -> Result<ExitCode, StartError> {
             read: ms(model.timings.read),
             parse: ms(model.timings.parse),
             geometry: ms(model.timings.geometry),
-            spawn: ms(spawn),
-            total: ms(total),
+            assemble: ms(model.timings.assemble),
+            spawn: 0.0,
+            total: 0.0,
         },
-        spawned_entities,
-        peak_rss_mb: (peak_rss() as f64 / 1e6 * 10.0).round() / 10.0,
+        spawned_entities: 0,
+        peak_rss_mb: 0.0,
     };
+    // What the report says of the model, before the model moves into the world.
+    let mut value = serde_json::to_value(&report).expect("report serialises");
+    let head = text_report(&report);
+    drop(report);
+    // Spawn into a headless world (the model moves in: no copy), then the
+    // totals: the whole import plus the spawn, and the peak memory of it all.
+    let timings = model.timings;
+    let (spawn, spawned_entities) = time_spawn(model);
+    let total = ms(imported + spawn);
+    let peak = (peak_rss() as f64 / 1e6 * 10.0).round() / 10.0;
+    value["time_ms"]["spawn"] = ms(spawn).into();
+    value["time_ms"]["total"] = total.into();
+    value["spawned_entities"] = spawned_entities.into();
+    value["peak_rss_mb"] = peak.into();
     if json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&report).expect("report serialises")
+            serde_json::to_string_pretty(&value).expect("report serialises")
         );
         return Ok(ExitCode::SUCCESS);
     }
+    print!("{head}");
+    println!(
+        "time       read {} ms, parse {} ms ∥ geometry {} ms, assemble {} ms, spawn {} ms; total {total} ms",
+        ms(timings.read),
+        ms(timings.parse),
+        ms(timings.geometry),
+        ms(timings.assemble),
+        ms(spawn)
+    );
+    println!("memory     peak {peak} MB resident");
+    Ok(ExitCode::SUCCESS)
+}
+
+fn text_report(report: &Inspect) -> String {
     let mut out = String::new();
     use std::fmt::Write as _;
     let _ = writeln!(out, "file       {}", report.file);
@@ -236,6 +266,7 @@ pub fn inspect(file: &Path, json: bool) -> Result<ExitCode, StartError> {
             storeys.join(", ")
         }
     );
+    let offset = report.offset_m;
     if offset.iter().any(|v| *v != 0.0) {
         let _ = writeln!(
             out,
@@ -263,15 +294,7 @@ pub fn inspect(file: &Path, json: bool) -> Result<ExitCode, StartError> {
     for w in report.warnings {
         let _ = writeln!(out, "warning    {w}");
     }
-    let t = &report.time_ms;
-    let _ = writeln!(
-        out,
-        "time       read {} ms, parse {} ms, geometry {} ms, spawn {} ms, total {} ms",
-        t.read, t.parse, t.geometry, t.spawn, t.total
-    );
-    let _ = writeln!(out, "memory     peak {} MB resident", report.peak_rss_mb);
-    print!("{out}");
-    Ok(ExitCode::SUCCESS)
+    out
 }
 
 /// `cobuild bim generate`.

@@ -4,6 +4,7 @@
 # tool and file, the same machine, one run. Prints a Markdown table.
 #
 #   benches/bim/compare.sh            # the shared fixtures + duplex × 20 (~50 MB)
+#   benches/bim/compare.sh FILE…      # just these
 #
 # Needs: IfcOpenShell in ${COBUILD_PYTHON:-~/.cache/cobuild-py/bin/python}
 # (scripts/setup --test-peers) and web-ifc under ~/.cache/cobuild-node
@@ -25,13 +26,15 @@ have_web=false; [ -d "$node_dir/node_modules/web-ifc" ] && have_web=true
 
 field() { python3 -c "import json,sys; d=json.load(sys.stdin); print(round(eval(sys.argv[1]), 1))" "$1"; }
 
-echo "| file | MB | cobuild ms (parse/geometry/spawn) | peak MB | IfcOpenShell ms | peak MB | web-ifc ms | peak MB | IfcOpenShell / cobuild | web-ifc / cobuild |"
+echo "| file | MB | cobuild ms (parse ∥ geometry, assemble, spawn) | peak MB | IfcOpenShell ms | peak MB | web-ifc ms | peak MB | IfcOpenShell / cobuild | web-ifc / cobuild |"
 echo "|---|---|---|---|---|---|---|---|---|---|"
-for f in "$fixtures"/*.ifc "$out/duplex-x20.ifc"; do
+files=("$@")
+[ ${#files[@]} -gt 0 ] || files=("$fixtures"/*.ifc "$out/duplex-x20.ifc")
+for f in "${files[@]}"; do
   mb=$(python3 -c "import os,sys; print(round(os.path.getsize(sys.argv[1])/1e6,1))" "$f")
   ours=$(target/release/cobuild bim inspect --json "$f" 2>/dev/null)
-  ct=$(echo "$ours" | field 'd["time_ms"]["parse"]+d["time_ms"]["geometry"]+d["time_ms"]["spawn"]+d["time_ms"]["read"]')
-  phases=$(echo "$ours" | python3 -c "import json,sys; t=json.load(sys.stdin)['time_ms']; print('%.0f/%.0f/%.0f' % (t['parse'], t['geometry'], t['spawn']))")
+  ct=$(echo "$ours" | field 'd["time_ms"]["total"]')
+  phases=$(echo "$ours" | python3 -c "import json,sys; t=json.load(sys.stdin)['time_ms']; print('%.0f ∥ %.0f, %.0f, %.0f' % (t['parse'], t['geometry'], t['assemble'], t['spawn']))")
   cm=$(echo "$ours" | field 'd["peak_rss_mb"]')
   it="—"; im="—"; ir="—"
   if $have_ios; then

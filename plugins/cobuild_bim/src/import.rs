@@ -184,12 +184,18 @@ impl Element {
     }
 }
 
-/// Time spent per phase.
+/// Time spent per phase. Parsing the semantics and meshing run side by side,
+/// so `wall` (the whole import, without reading the file) is less than the sum.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Timings {
     pub read: Duration,
+    /// Semantics: entities, property sets, quantities, materials, spatial tree.
     pub parse: Duration,
+    /// Meshing, placements, styles.
     pub geometry: Duration,
+    /// Joining the two, f64 placements, re-centring.
+    pub assemble: Duration,
+    pub wall: Duration,
 }
 
 /// Everything imported from one IFC file.
@@ -384,6 +390,7 @@ fn import_checked(
     header: Header,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<BimModel, ImportError> {
+    let t_start = Instant::now();
     let mut warnings = Vec::new();
     if !header.complete {
         warnings.push(
@@ -399,20 +406,50 @@ fn import_checked(
     }
     let schema = schema_version.unwrap_or(SchemaVersion::Ifc4);
 
-    // Semantics.
+    // Semantics (on a second thread) and geometry (on this one, with progress)
+    // side by side: each is parallel inside, but both have serial stretches.
     progress(Progress {
         phase: Phase::Parsing,
         done: 0,
         total: 1,
     });
-    let t = Instant::now();
-    let data = extract_data_model(bytes);
-    let parse = t.elapsed();
-    progress(Progress {
-        phase: Phase::Parsing,
-        done: 1,
-        total: 1,
+    let mut sink = Sink {
+        progress,
+        colours: Vec::new(),
+        basis: None,
+    };
+    // One entity index for the geometry pass and the f64 placements.
+    let index = std::sync::Arc::new(ifc_lite_core::build_entity_index(bytes));
+    let ((data, parse), result, geometry) = std::thread::scope(|scope| {
+        let semantics = std::thread::Builder::new()
+            .name("cobuild-bim-semantics".into())
+            .spawn_scoped(scope, || {
+                let t = Instant::now();
+                let d = extract_data_model(bytes);
+                (d, t.elapsed())
+            });
+        let t = Instant::now();
+        let request = ProcessingRequest::default()
+            .retain_meshes(true)
+            .instancing(true)
+            // Property sets come from the data model; the geometry pass only
+            // needs presentation layers.
+            .features(ifc_lite_processing::Features::default().properties(false))
+            .index(index.clone());
+        let result = ifc_lite_processing::process(bytes, &request, &mut sink);
+        let geometry = t.elapsed();
+        let data = match semantics {
+            Ok(handle) => handle.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
+            // No second thread to be had: do it here.
+            Err(_) => {
+                let t = Instant::now();
+                let d = extract_data_model(bytes);
+                (d, t.elapsed())
+            }
+        };
+        (data, result, geometry)
     });
+    let t_assemble = Instant::now();
     if data.entities.is_empty() {
         return Err(ImportError::NotIfc {
             path: source.to_string(),
@@ -422,24 +459,6 @@ fn import_checked(
     if let Some(refused) = &data.refused {
         warnings.push(format!("part of the data model was refused: {refused}"));
     }
-
-    // Geometry.
-    progress(Progress {
-        phase: Phase::Geometry,
-        done: 0,
-        total: 1,
-    });
-    let t = Instant::now();
-    let mut sink = Sink {
-        progress,
-        colours: Vec::new(),
-        basis: None,
-    };
-    let request = ProcessingRequest::default()
-        .retain_meshes(true)
-        .instancing(true);
-    let result = ifc_lite_processing::process(bytes, &request, &mut sink);
-    let geometry = t.elapsed();
     let colour_updates: HashMap<u32, [f32; 4]> = sink.colours.into_iter().collect();
     let basis = sink.basis.unwrap_or_else(|| {
         ifc_lite_processing::native_to_baked(
@@ -472,7 +491,7 @@ fn import_checked(
     // Placements in f64, straight from the file (the meshes' own are f32):
     // file world → the baked frame the meshes are in.
     {
-        let mut decoder = ifc_lite_core::EntityDecoder::new(bytes);
+        let mut decoder = ifc_lite_core::EntityDecoder::with_arc_index(bytes, index.clone());
         let router = ifc_lite_geometry::GeometryRouter::with_units(bytes, &mut decoder);
         for e in &mut model.elements {
             let Ok(entity) = decoder.decode_by_id(e.express_id) else {
@@ -509,6 +528,8 @@ fn import_checked(
         read: Duration::ZERO,
         parse,
         geometry,
+        assemble: t_assemble.elapsed(),
+        wall: t_start.elapsed(),
     };
     Ok(model)
 }
@@ -752,15 +773,19 @@ fn assemble(
     let mut placement_of: HashMap<u32, DMat4> = HashMap::new();
     let mut layer_of: HashMap<u32, String> = HashMap::new();
     let mut template_parts: HashMap<u32, Vec<(usize, DMat4)>> = HashMap::new();
-    for mesh in &meshes {
-        if mesh.geometry_class != 0 {
-            // Type-library shapes that no occurrence places: not a product.
+    // Converting the vertex data is the bulk of the work: in parallel.
+    let converted: Vec<Option<Geometry>> = {
+        use rayon::prelude::*;
+        meshes
+            .par_iter()
+            .map(|m| (m.geometry_class == 0).then(|| to_geometry(m)))
+            .collect()
+    };
+    for (mesh, geometry) in meshes.iter().zip(converted) {
+        // Type-library shapes that no occurrence places are not products.
+        let Some(geometry) = geometry.filter(|g| !g.indices.is_empty()) else {
             continue;
-        }
-        let geometry = to_geometry(mesh);
-        if geometry.indices.is_empty() {
-            continue;
-        }
+        };
         let index = geometries.len();
         geometries.push(geometry);
         let origin = DVec3::from_array(mesh.origin);
