@@ -107,6 +107,7 @@ pub fn desktop_app(
             },
         },
         ChatPlugin::default(),
+        cobuild_voice::VoicePlugin::default(),
         PointerPlugin {
             settings: cobuild_pointer::PointerSettings {
                 // A screenshot of a selection shows its flash, however slow the frames.

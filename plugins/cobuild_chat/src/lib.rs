@@ -6,7 +6,10 @@
 //! chips ("panel 501", "stud 602", each removable), the input field (typed, or
 //! filled by a transcript, always editable), and **Send** and **Approve** at the
 //! lower right. Approve is disabled, visibly, unless the dialogue is confirmed.
-//! Keys: Enter sends, F2 approves (configurable).
+//! Keys: Enter sends, F2 approves, F1 held talks (configurable). The Talk button
+//! (held) and the key send `cobuild_voice::PushToTalk`; the line beside it shows
+//! `VoiceStatus` ("listening…" with a level meter, "transcribing…", or why voice
+//! is unavailable), and a `Transcript` fills the input, still editable.
 //!
 //! The panel takes its data from `cobuild_dialogue`'s [`Dialogue`] resource and
 //! messages, and writes [`SendMessage`] and [`ApproveRequested`]; nothing in it
@@ -30,12 +33,15 @@ use cobuild_dialogue::{
 };
 use cobuild_pointer::{Selected, SelectionRole};
 use cobuild_task::{Role, Task};
+use cobuild_voice::{PushToTalk, Transcript, VoiceStatus};
 
 #[derive(Clone, Debug, Resource)]
 pub struct ChatSettings {
     /// Width of the docked panel, in logical pixels.
     pub panel_width: f32,
     pub approve_key: KeyCode,
+    /// Held to talk (push-to-talk).
+    pub talk_key: KeyCode,
 }
 
 impl Default for ChatSettings {
@@ -43,6 +49,7 @@ impl Default for ChatSettings {
         ChatSettings {
             panel_width: 380.0,
             approve_key: KeyCode::F2,
+            talk_key: KeyCode::F1,
         }
     }
 }
@@ -62,6 +69,8 @@ pub struct ChatState {
     pub input: String,
     /// What was pointed at, shown as chips, sent with the next message.
     pub chips: Vec<Selection>,
+    /// The Talk button is held down.
+    pub talk_held: bool,
     /// When the current task was approved (app time).
     task_started: Option<(Task, Duration)>,
 }
@@ -163,10 +172,19 @@ impl Plugin for ChatPlugin {
         app.insert_resource(self.settings.clone())
             .init_resource::<ChatState>()
             .add_message::<Selected>()
+            .add_message::<PushToTalk>()
+            .add_message::<Transcript>()
             .configure_sets(Update, ChatSet::Input.before(DialogueSet::Respond))
             .add_systems(
                 Update,
-                (collect_selections, approve_key, task_clock).in_set(ChatSet::Input),
+                (
+                    collect_selections,
+                    approve_key,
+                    talk_key,
+                    take_transcripts,
+                    task_clock,
+                )
+                    .in_set(ChatSet::Input),
             )
             .add_systems(
                 EguiPrimaryContextPass,
@@ -233,6 +251,47 @@ fn collect_selections(mut selected: MessageReader<Selected>, mut chat: ResMut<Ch
     }
 }
 
+/// The talk key, held: push-to-talk down and up (not while voice is unavailable).
+fn talk_key(
+    keys: Option<Res<ButtonInput<KeyCode>>>,
+    settings: Res<ChatSettings>,
+    status: Option<Res<VoiceStatus>>,
+    mut out: MessageWriter<PushToTalk>,
+) {
+    let Some(keys) = keys else { return };
+    if matches!(status.as_deref(), Some(VoiceStatus::Unavailable(_))) {
+        return;
+    }
+    if keys.just_pressed(settings.talk_key) {
+        out.write(PushToTalk { pressed: true });
+    }
+    if keys.just_released(settings.talk_key) {
+        out.write(PushToTalk { pressed: false });
+    }
+}
+
+/// What was heard fills the input, to be read, edited and sent.
+fn take_transcripts(mut heard: MessageReader<Transcript>, mut chat: ResMut<ChatState>) {
+    for t in heard.read() {
+        chat.set_transcript(&t.text);
+    }
+}
+
+/// The talk control's line: what the voice input is doing, and the level meter
+/// (0..1) while listening.
+pub fn voice_line(status: Option<&VoiceStatus>, talk_key: KeyCode) -> (String, Option<f32>, bool) {
+    let key = format!("{talk_key:?}");
+    match status {
+        None => ("voice off".into(), None, false),
+        Some(VoiceStatus::Unavailable(why)) => (format!("voice unavailable: {why}"), None, false),
+        Some(VoiceStatus::Idle) => (format!("hold Talk or {key} to speak"), None, true),
+        Some(VoiceStatus::Listening { level }) => {
+            ("listening…".into(), Some(level.clamp(0.0, 1.0)), true)
+        }
+        Some(VoiceStatus::Transcribing) => ("transcribing…".into(), None, true),
+    }
+}
+
 fn approve_key(
     keys: Option<Res<ButtonInput<KeyCode>>>,
     settings: Res<ChatSettings>,
@@ -277,8 +336,10 @@ fn chat_panel(
     dialogue: Res<Dialogue>,
     settings: Res<ChatSettings>,
     time: Res<Time>,
+    voice: Option<Res<VoiceStatus>>,
     mut send: MessageWriter<SendMessage>,
     mut approve: MessageWriter<ApproveRequested>,
+    mut talk: MessageWriter<PushToTalk>,
 ) -> Result {
     let mut root = viewport_ui(contexts.ctx_mut()?, "cobuild-chat");
     let now = time.elapsed();
@@ -287,9 +348,16 @@ fn chat_panel(
         .default_size(settings.panel_width)
         .resizable(true)
         .show(&mut root, |ui| {
-            actions = chat_contents(ui, &mut chat, &dialogue, now, false);
+            actions = chat_contents(
+                ui,
+                &mut chat,
+                &dialogue,
+                (voice.as_deref(), settings.talk_key),
+                now,
+                false,
+            );
         });
-    actions.write(&mut send, &mut approve);
+    actions.write(&mut send, &mut approve, &mut talk);
     Ok(())
 }
 
@@ -298,6 +366,8 @@ fn chat_panel(
 pub struct ChatActions {
     pub send: Option<SendMessage>,
     pub approve: bool,
+    /// The Talk button went down (`Some(true)`) or up (`Some(false)`).
+    pub talk: Option<bool>,
 }
 
 impl ChatActions {
@@ -305,12 +375,16 @@ impl ChatActions {
         self,
         send: &mut MessageWriter<SendMessage>,
         approve: &mut MessageWriter<ApproveRequested>,
+        talk: &mut MessageWriter<PushToTalk>,
     ) {
         if let Some(m) = self.send {
             send.write(m);
         }
         if self.approve {
             approve.write(ApproveRequested);
+        }
+        if let Some(pressed) = self.talk {
+            talk.write(PushToTalk { pressed });
         }
     }
 }
@@ -321,6 +395,7 @@ pub fn chat_contents(
     ui: &mut egui::Ui,
     chat: &mut ChatState,
     dialogue: &Dialogue,
+    voice: (Option<&VoiceStatus>, KeyCode),
     now: Duration,
     keypad: bool,
 ) -> ChatActions {
@@ -371,6 +446,26 @@ pub fn chat_contents(
                 }
             });
         }
+        // Push-to-talk: held down while speaking, with what the voice input does.
+        let (line, level, enabled) = voice_line(voice.0, voice.1);
+        ui.horizontal(|ui| {
+            let talk = ui.add_enabled(enabled, egui::Button::new("🎤 Talk").sense(egui::Sense::drag()));
+            let held = talk.is_pointer_button_down_on();
+            if held != chat.talk_held {
+                chat.talk_held = held;
+                actions.talk = Some(held);
+            }
+            match level {
+                Some(l) => {
+                    ui.add(egui::ProgressBar::new(l).desired_width(80.0).text(line));
+                }
+                None => {
+                    // Truncated to the panel's width; the whole line on hover.
+                    ui.add(egui::Label::new(egui::RichText::new(&line).weak()).truncate())
+                        .on_hover_text(&line);
+                }
+            }
+        });
         ui.horizontal(|ui| {
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
                 let can_approve = dialogue.can_approve();

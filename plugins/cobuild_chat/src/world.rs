@@ -213,13 +213,17 @@ fn panel_pointer(
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn world_chat_ui(
     mut contexts: Query<&mut EguiContext, With<WorldChatContext>>,
     mut chat: ResMut<ChatState>,
     dialogue: Res<Dialogue>,
+    settings: Res<crate::ChatSettings>,
+    voice: Option<Res<cobuild_voice::VoiceStatus>>,
     time: Res<Time>,
     mut send: MessageWriter<SendMessage>,
     mut approve: MessageWriter<ApproveRequested>,
+    mut talk: MessageWriter<cobuild_voice::PushToTalk>,
 ) {
     let mut actions = Vec::new();
     let now = time.elapsed();
@@ -227,10 +231,17 @@ fn world_chat_ui(
         let ctx = ctx.get_mut().clone();
         let mut root = crate::viewport_ui(&ctx, "cobuild-world-chat");
         egui::CentralPanel::default().show(&mut root, |ui| {
-            actions.push(chat_contents(ui, &mut chat, &dialogue, now, true));
+            actions.push(chat_contents(
+                ui,
+                &mut chat,
+                &dialogue,
+                (voice.as_deref(), settings.talk_key),
+                now,
+                true,
+            ));
         });
     }
     for a in actions {
-        a.write(&mut send, &mut approve);
+        a.write(&mut send, &mut approve, &mut talk);
     }
 }

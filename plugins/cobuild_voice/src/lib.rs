@@ -24,6 +24,13 @@ pub struct Transcript {
     pub duration: Duration,
 }
 
+/// The push-to-talk control went down (`pressed`) or up: from the chat panel's
+/// Talk button, its key, or a controller button. Capture runs while it is held.
+#[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PushToTalk {
+    pub pressed: bool,
+}
+
 /// What the voice input is doing, for the chat panel.
 #[derive(Resource, Clone, Debug, PartialEq)]
 pub enum VoiceStatus {
@@ -42,6 +49,7 @@ pub struct VoiceSettings {
     pub model: Option<PathBuf>,
     /// Spoken language (ISO 639-1).
     pub language: String,
+    /// The push-to-talk key (held). Not Space: the worker may be typing.
     pub push_to_talk: KeyCode,
     pub max_utterance: Duration,
 }
@@ -51,7 +59,7 @@ impl Default for VoiceSettings {
         VoiceSettings {
             model: None,
             language: "en".into(),
-            push_to_talk: KeyCode::Space,
+            push_to_talk: KeyCode::F1,
             max_utterance: Duration::from_secs(15),
         }
     }
@@ -72,12 +80,13 @@ impl Plugin for VoicePlugin {
     fn build(&self, app: &mut App) {
         app.insert_resource(self.settings.clone())
             .insert_resource(VoiceStatus::Unavailable(
-                "voice input is not built into this version yet".into(),
+                "not in this build yet; type instead".into(),
             ))
-            .add_message::<Transcript>();
+            .add_message::<Transcript>()
+            .add_message::<PushToTalk>();
     }
 }
 
 pub mod prelude {
-    pub use crate::{Transcript, VoicePlugin, VoiceSet, VoiceSettings, VoiceStatus};
+    pub use crate::{PushToTalk, Transcript, VoicePlugin, VoiceSet, VoiceSettings, VoiceStatus};
 }

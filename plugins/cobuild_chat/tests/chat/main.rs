@@ -285,3 +285,67 @@ mod world_panel {
         assert!((seg.end.z + 1.0).abs() < 1e-3, "the ray ends on the panel: {seg:?}");
     }
 }
+
+mod talk {
+    use super::*;
+    use cobuild_chat::voice_line;
+    use cobuild_voice::{PushToTalk, Transcript, VoiceStatus};
+
+    fn release(h: &mut HeadlessApp, key: KeyCode) {
+        let mut keys = h.world_mut().resource_mut::<ButtonInput<KeyCode>>();
+        keys.clear();
+        keys.release(key);
+    }
+
+    #[test]
+    fn holding_the_talk_key_pushes_to_talk_while_voice_works() {
+        let mut h = app();
+        h.world_mut().insert_resource(VoiceStatus::Idle);
+        press(&mut h, KeyCode::F1);
+        h.step();
+        assert_eq!(h.drain::<PushToTalk>(), [PushToTalk { pressed: true }]);
+        // The next frame (no input plugin here: end the frame's edges by hand).
+        h.world_mut().resource_mut::<ButtonInput<KeyCode>>().clear();
+        h.step();
+        assert!(h.drain::<PushToTalk>().is_empty(), "held: nothing new");
+        release(&mut h, KeyCode::F1);
+        h.step();
+        assert_eq!(h.drain::<PushToTalk>(), [PushToTalk { pressed: false }]);
+        // Voice unavailable: the key does nothing (the line says why).
+        h.world_mut()
+            .insert_resource(VoiceStatus::Unavailable("no microphone".into()));
+        press(&mut h, KeyCode::F1);
+        h.step();
+        assert!(h.drain::<PushToTalk>().is_empty());
+    }
+
+    #[test]
+    fn a_transcript_fills_the_input_and_stays_editable() {
+        let mut h = app();
+        h.send(Transcript {
+            text: "install this here".into(),
+            confidence: 0.9,
+            duration: Duration::from_secs(2),
+        });
+        h.step();
+        assert_eq!(h.resource::<ChatState>().input, "install this here");
+        h.world_mut().resource_mut::<ChatState>().input.push_str(" please");
+        assert_eq!(h.resource::<ChatState>().input, "install this here please");
+    }
+
+    #[test]
+    fn the_talk_line_says_what_voice_is_doing() {
+        assert_eq!(
+            voice_line(Some(&VoiceStatus::Listening { level: 1.7 }), KeyCode::F1),
+            ("listening…".to_string(), Some(1.0), true)
+        );
+        assert_eq!(
+            voice_line(Some(&VoiceStatus::Transcribing), KeyCode::F1).0,
+            "transcribing…"
+        );
+        let (line, level, enabled) =
+            voice_line(Some(&VoiceStatus::Unavailable("no model file".into())), KeyCode::F1);
+        assert!(line.contains("no model file") && level.is_none() && !enabled);
+        assert!(voice_line(Some(&VoiceStatus::Idle), KeyCode::F1).0.contains("F1"));
+    }
+}
