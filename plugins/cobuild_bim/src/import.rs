@@ -556,7 +556,7 @@ fn recentre_offset(model: &BimModel) -> DVec3 {
 }
 
 /// `IFCWALL` → `IfcWall` (the schema's spelling; unknown names as written).
-fn pretty_class(_schema: SchemaVersion, name: &str) -> String {
+fn pretty_class(name: &str) -> String {
     match ifc_lite_core::IfcType::from_str(name) {
         ifc_lite_core::IfcType::Unknown(_) => name.to_string(),
         t => t.name().to_string(),
@@ -667,7 +667,7 @@ fn assemble(
         spatial_ids.insert(node.entity_id);
         spatial.push(SpatialNode {
             express_id: node.entity_id,
-            class: pretty_class(schema, &node.type_name),
+            class: pretty_class(&node.type_name),
             name: node.name.clone(),
             global_id: meta.and_then(|m| m.global_id.clone()),
             parent: (node.parent_id != 0 && node.parent_id != node.entity_id)
@@ -849,7 +849,7 @@ fn assemble(
     let mut elements = Vec::new();
     let mut skipped = Vec::new();
     for e in &data.entities {
-        let class = pretty_class(schema, &e.type_name);
+        let class = pretty_class(&e.type_name);
         let is_product = schema.is_subtype_of(&e.type_name, "IfcProduct");
         if !is_product || spatial_ids.contains(&e.entity_id) {
             continue;

@@ -138,12 +138,10 @@ impl BimIndex {
     }
 }
 
-/// Settings of the BIM plugin.
+/// Settings of the BIM plugin. (Which elements are targets and destinations,
+/// and so pointable, is the site mapping's business: [`site::SiteMapping`].)
 #[derive(Clone, Debug, Resource)]
 pub struct BimSettings {
-    /// IFC classes whose elements may be pointed at (targets and destinations by
-    /// default: panels and studs).
-    pub pointable_classes: Vec<String>,
     /// Elements spawned per frame when a model arrives (keeps frames short).
     pub spawn_per_frame: usize,
 }
@@ -151,9 +149,6 @@ pub struct BimSettings {
 impl Default for BimSettings {
     fn default() -> Self {
         BimSettings {
-            pointable_classes: ["IfcPlate", "IfcBuildingElementPart", "IfcMember"]
-                .map(String::from)
-                .to_vec(),
             spawn_per_frame: 2_000,
         }
     }
