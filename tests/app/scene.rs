@@ -106,16 +106,21 @@ fn the_built_in_site_spawns_every_element_with_its_id() {
     assert!(panel.1.translation.z > 2.0, "{:?}", panel.1.translation);
 }
 
-#[test]
-fn installed_panels_are_drawn_on_the_wall() {
-    let site = Site::drywall_lab();
-    let mut state = TaskState::new(site.clone());
+/// The lab with the 4x4 panel 504 installed on stud 606.
+fn with_504_on_606() -> TaskState {
+    let mut state = TaskState::new(Site::drywall_lab());
     state
         .install(&Task {
             target: "504".into(),
             destination: "606".into(),
         })
         .unwrap();
+    state
+}
+
+#[test]
+fn installed_panels_are_drawn_on_the_wall() {
+    let state = with_504_on_606();
     let mut h = scene(state);
     h.step();
     let world = h.world_mut();
@@ -266,14 +271,7 @@ fn the_ifc_site_is_pointable_where_its_geometry_is() {
 
 #[test]
 fn an_installed_ifc_panel_is_on_the_wall_in_front_of_its_stud() {
-    let site = Site::drywall_lab();
-    let mut state = TaskState::new(site.clone());
-    state
-        .install(&Task {
-            target: "504".into(),
-            destination: "606".into(),
-        })
-        .unwrap();
+    let state = with_504_on_606();
     let mut h = bim_scene(state);
     // At stud 606 (x = 5 × 24 in), 0.6 m up: the 4x4 panel covers the stud.
     assert_eq!(hit(&mut h, Vec3::new(5.0 * 0.6096, 0.6, 1.5)).as_deref(), Some("504"));

@@ -250,12 +250,8 @@ pub fn generate(layout: &LabLayout) -> Result<GeneratedSite, LayoutError> {
                 0.0,
                 PLATE_HEIGHT,
             );
-            w.style(solid, timber);
-            let shape = w.add(format!(
-                "IFCSHAPEREPRESENTATION(#{body},'Body','SweptSolid',(#{solid}))"
-            ));
+            let (shape, pds) = w.body(body, solid, timber);
             framing_reps.push(shape);
-            let pds = w.add(format!("IFCPRODUCTDEFINITIONSHAPE($,$,(#{shape}))"));
             let place = w.placement(Some(storey_place), [x0 - STUD_WIDTH / 2.0, 0.0, z], None);
             let name = if layout.walls > 1 {
                 format!("{label}, wall {}", wall + 1)
@@ -291,12 +287,8 @@ pub fn generate(layout: &LabLayout) -> Result<GeneratedSite, LayoutError> {
             0.0,
             ph,
         );
-        w.style(solid, gypsum);
-        let shape = w.add(format!(
-            "IFCSHAPEREPRESENTATION(#{body},'Body','SweptSolid',(#{solid}))"
-        ));
+        let (shape, pds) = w.body(body, solid, gypsum);
         board_reps.push(shape);
-        let pds = w.add(format!("IFCPRODUCTDEFINITIONSHAPE($,$,(#{shape}))"));
         let place = w.placement(Some(storey_place), pos, None);
         let guid = w.guid(&format!("panel-{tag}"));
         let id = w.add(format!(
@@ -323,11 +315,7 @@ pub fn generate(layout: &LabLayout) -> Result<GeneratedSite, LayoutError> {
             0.0,
             rack_z,
         );
-        w.style(solid, steel);
-        let shape = w.add(format!(
-            "IFCSHAPEREPRESENTATION(#{body},'Body','SweptSolid',(#{solid}))"
-        ));
-        let pds = w.add(format!("IFCPRODUCTDEFINITIONSHAPE($,$,(#{shape}))"));
+        let (_, pds) = w.body(body, solid, steel);
         let place = w.placement(Some(storey_place), [rack_x.0 - 0.05, rack_y, 0.0], None);
         let id = w.add(format!(
             "IFCBUILDINGELEMENTPROXY('{}',$,'Staging rack',$,'Staging rack',#{place},#{pds},$,.ELEMENT.)",
@@ -350,11 +338,7 @@ pub fn generate(layout: &LabLayout) -> Result<GeneratedSite, LayoutError> {
         -0.2,
         0.2,
     );
-    w.style(slab_solid, concrete);
-    let slab_shape = w.add(format!(
-        "IFCSHAPEREPRESENTATION(#{body},'Body','SweptSolid',(#{slab_solid}))"
-    ));
-    let slab_pds = w.add(format!("IFCPRODUCTDEFINITIONSHAPE($,$,(#{slab_shape}))"));
+    let (_, slab_pds) = w.body(body, slab_solid, concrete);
     let slab_place = w.placement(Some(storey_place), [sx0, sy0, 0.0], None);
     let slab = w.add(format!(
         "IFCSLAB('{}',$,'Floor slab',$,$,#{slab_place},#{slab_pds},$,.FLOOR.)",
@@ -587,6 +571,17 @@ impl Step {
             "IFCEXTRUDEDAREASOLID(#{profile},#{pos},#{up},{})",
             real(height)
         ))
+    }
+
+    /// A styled swept solid as an element's body: its shape representation and
+    /// its product definition shape.
+    fn body(&mut self, context: u32, solid: u32, style: u32) -> (u32, u32) {
+        self.style(solid, style);
+        let shape = self.add(format!(
+            "IFCSHAPEREPRESENTATION(#{context},'Body','SweptSolid',(#{solid}))"
+        ));
+        let pds = self.add(format!("IFCPRODUCTDEFINITIONSHAPE($,$,(#{shape}))"));
+        (shape, pds)
     }
 
     fn surface_style(&mut self, name: &str, rgb: [f64; 3]) -> u32 {
