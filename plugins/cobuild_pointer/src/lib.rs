@@ -10,6 +10,11 @@
 //! - [`bvh`]: the ray-query structure, so a query costs O(log n) with many elements.
 //! - A `bevy_picking` backend: the mouse's rays from `RayMap` are answered from the
 //!   same index, so a plain Bevy app gets hover and click by adding the plugin.
+//!   Each hand is a `bevy_picking` pointer too (`PointerId::Custom`, see
+//!   [`PointerSource::pointer_id`]): while picking runs, its rays' hits and its
+//!   trigger presses go through bevy_picking, so `Pointer<Over/Out/Click>` fire
+//!   for the hands as for the mouse. Without bevy_picking (headless tools),
+//!   [`PointAt`] selects directly.
 //! - [`Hover`]: what each pointer is over; the hovered element gets a subtle
 //!   tint ([`PointerSettings::hover_tint`], on a copy of its own material, put
 //!   back exactly when the pointer leaves), and the chat panel shows a label.
@@ -31,7 +36,10 @@ use bevy::picking::PickingSystems;
 use bevy::picking::backend::ray::RayMap;
 use bevy::picking::backend::{HitData, PointerHits};
 use bevy::picking::events::{Click, Out, Over, Pointer};
-use bevy::picking::pointer::{PointerButton, PointerId};
+use bevy::camera::NormalizedRenderTarget;
+use bevy::picking::pointer::{
+    Location, PointerAction, PointerButton, PointerId, PointerInput, PointerLocation,
+};
 use bevy::prelude::*;
 use bevy::transform::TransformSystems;
 
@@ -69,6 +77,34 @@ pub enum PointerSource {
     Mouse,
     LeftHand,
     RightHand,
+}
+
+impl PointerSource {
+    /// The hand as a `bevy_picking` pointer (`PointerId::Custom`), the mouse as
+    /// the mouse.
+    pub fn pointer_id(self) -> PointerId {
+        use bevy::asset::uuid::Uuid;
+        match self {
+            PointerSource::Mouse => PointerId::Mouse,
+            PointerSource::LeftHand => {
+                PointerId::Custom(Uuid::from_u128(0xc0b1_1d00_0000_4000_8000_1ef7_0000_0001))
+            }
+            PointerSource::RightHand => {
+                PointerId::Custom(Uuid::from_u128(0xc0b1_1d00_0000_4000_8000_0019_0000_0002))
+            }
+        }
+    }
+
+    /// The source a `bevy_picking` pointer stands for, where it is one of ours.
+    pub fn of(id: PointerId) -> Option<PointerSource> {
+        [
+            PointerSource::Mouse,
+            PointerSource::LeftHand,
+            PointerSource::RightHand,
+        ]
+        .into_iter()
+        .find(|s| s.pointer_id() == id)
+    }
 }
 
 /// Sent once when an element is selected (or deselected, `selected: false`).
@@ -213,6 +249,9 @@ impl Plugin for PointerPlugin {
             .add_message::<Selected>()
             .add_message::<PointAt>()
             .add_message::<SelectById>()
+            // Written for bevy_picking when it runs; harmless when it does not.
+            .add_message::<PointerHits>()
+            .add_message::<PointerInput>()
             .add_systems(
                 PostUpdate,
                 rebuild_index
@@ -237,13 +276,17 @@ impl Plugin for PointerPlugin {
             PostUpdate,
             draw_rays.run_if(resource_exists::<GizmoConfigStore>),
         );
-        // With bevy_picking running, the mouse's rays are answered from our index.
-        app.add_systems(
+        // With bevy_picking running, the mouse's rays are answered from our index,
+        // and the hands are pointers of its own (PointerId::Custom) whose rays
+        // come in as PointAt: their hits and trigger presses go through it, so
+        // Pointer<Over/Out/Click> fire for them as for the mouse.
+        app.init_resource::<HandPicks>().add_systems(
             PreUpdate,
-            picking_backend
+            (picking_backend, hand_backend)
                 .in_set(PickingSystems::Backend)
                 .run_if(resource_exists::<RayMap>),
-        );
+        )
+        .add_systems(Startup, spawn_hand_pointers.run_if(resource_exists::<RayMap>));
     }
 }
 
@@ -405,14 +448,22 @@ impl Selector<'_, '_> {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn point_at(
     mut rays: MessageReader<PointAt>,
     index: Res<PickIndex>,
     mut hover: ResMut<Hover>,
     mut drawn: ResMut<PointerRays>,
     blockers: Res<RayBlockers>,
+    picking: Option<Res<RayMap>>,
+    mut picks: ResMut<HandPicks>,
+    mut inputs: MessageWriter<PointerInput>,
     mut sel: Selector,
 ) {
+    for hand in std::mem::take(&mut picks.release) {
+        let release = PointerAction::Release(PointerButton::Primary);
+        inputs.write(PointerInput::new(hand.pointer_id(), hand_location(), release));
+    }
     for at in rays.read() {
         let blocked = blockers.0.get(&at.pointer).copied();
         let reach = blocked.map_or(sel.settings.max_distance, |b| b.min(sel.settings.max_distance));
@@ -435,7 +486,23 @@ fn point_at(
                 hover.0.remove(&at.pointer);
             }
         }
-        if at.press
+        if picking.is_some() && at.pointer != PointerSource::Mouse {
+            // Through bevy_picking: the hit for its hover map, the press as input
+            // (released the next frame).
+            match cast {
+                Some((e, d)) => {
+                    picks.hits.insert(at.pointer, (e, d, at.ray.get_point(d)));
+                }
+                None => {
+                    picks.hits.remove(&at.pointer);
+                }
+            }
+            if at.press {
+                let press = PointerAction::Press(PointerButton::Primary);
+                inputs.write(PointerInput::new(at.pointer.pointer_id(), hand_location(), press));
+                picks.release.push(at.pointer);
+            }
+        } else if at.press
             && let Some(e) = hit
         {
             sel.toggle(e, at.pointer);
@@ -453,14 +520,56 @@ fn select_by_id(mut requests: MessageReader<SelectById>, ids: Query<(Entity, &Po
     }
 }
 
+/// What each hand's last ray hit, re-sent to bevy_picking every frame (a hand
+/// is where its last ray was), and the trigger presses to release next frame
+/// (bevy_picking clicks on a release over what was hovered the frame before).
+#[derive(Resource, Default, Debug)]
+struct HandPicks {
+    hits: HashMap<PointerSource, (Entity, f32, Vec3)>,
+    release: Vec<PointerSource>,
+}
+
+fn hand_backend(picks: Res<HandPicks>, mut hits: MessageWriter<PointerHits>) {
+    for (hand, (e, d, p)) in &picks.hits {
+        let data = HitData::new(*e, *d, Some(*p), None);
+        hits.write(PointerHits::new(hand.pointer_id(), vec![(*e, data)], 0.0));
+    }
+}
+
+/// Where a hand pointer "is" for bevy_picking: it has no screen, only a ray.
+fn hand_location() -> Location {
+    Location {
+        target: NormalizedRenderTarget::None {
+            width: 1,
+            height: 1,
+        },
+        position: Vec2::ZERO,
+    }
+}
+
+fn spawn_hand_pointers(mut commands: Commands) {
+    for (hand, name) in [
+        (PointerSource::LeftHand, "Left hand pointer"),
+        (PointerSource::RightHand, "Right hand pointer"),
+    ] {
+        commands.spawn((
+            Name::new(name),
+            hand.pointer_id(),
+            PointerLocation::new(hand_location()),
+        ));
+    }
+}
+
+/// Clicks from bevy_picking: the mouse's, and the hands' (their presses come from
+/// PointAt while picking runs).
 fn mouse_clicks(clicks: Option<MessageReader<Pointer<Click>>>, mut sel: Selector) {
     let Some(mut clicks) = clicks else { return };
     for c in clicks.read() {
-        if c.pointer_id == PointerId::Mouse
-            && c.event.button == PointerButton::Primary
+        if c.event.button == PointerButton::Primary
             && sel.pointables.contains(c.entity)
+            && let Some(source) = PointerSource::of(c.pointer_id)
         {
-            sel.toggle(c.entity, PointerSource::Mouse);
+            sel.toggle(c.entity, source);
         }
     }
 }

@@ -358,3 +358,59 @@ fn a_flash_while_hovered_ends_on_the_elements_own_material() {
     assert_eq!(material_of(&s.h, s.panel_a), s.shared, "its own material, not the tint");
     let _ = s.stud;
 }
+
+#[test]
+fn hands_are_bevy_picking_pointers_and_click_through_it() {
+    use bevy::picking::events::{Click, Over, Pointer};
+    use bevy::picking::pointer::PointerId;
+    let mut h = Headless::new().with_assets().build_with(|app| {
+        app.add_plugins((
+            bevy::picking::PickingPlugin,
+            bevy::picking::InteractionPlugin,
+            PointerPlugin::default(),
+        ));
+    });
+    let panel = h
+        .world_mut()
+        .spawn((
+            Pointable {
+                id: "501".into(),
+                role: SelectionRole::Target,
+            },
+            PickBox {
+                half_extents: Vec3::new(0.6, 1.2, 0.01),
+            },
+            Transform::from_xyz(0.0, 1.2, 0.0),
+        ))
+        .id();
+    h.steps(2);
+    // Both hands are pointers of bevy_picking's own.
+    let w = h.world_mut();
+    let mut q = w.query::<&PointerId>();
+    let ids: Vec<PointerId> = q.iter(w).copied().collect();
+    for hand in [PointerSource::LeftHand, PointerSource::RightHand] {
+        assert!(ids.contains(&hand.pointer_id()), "{hand:?} in {ids:?}");
+        assert_eq!(PointerSource::of(hand.pointer_id()), Some(hand));
+    }
+    // A trigger press with the right hand on the panel: bevy_picking hovers and
+    // clicks it for that pointer, and the selection follows — once.
+    h.send(PointAt {
+        pointer: PointerSource::RightHand,
+        ray: ray_at(Vec3::new(0.0, 1.2, 0.0)),
+        press: true,
+    });
+    let (mut overs, mut clicks, mut selected) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..4 {
+        h.step();
+        overs.extend(h.drain::<Pointer<Over>>());
+        clicks.extend(h.drain::<Pointer<Click>>());
+        selected.extend(h.drain::<Selected>());
+    }
+    let right = PointerSource::RightHand.pointer_id();
+    assert!(overs.iter().any(|o| o.pointer_id == right && o.entity == panel), "{overs:?}");
+    assert_eq!(clicks.len(), 1, "{clicks:?}");
+    assert_eq!((clicks[0].pointer_id, clicks[0].entity), (right, panel));
+    assert_eq!(selected.len(), 1, "{selected:?}");
+    assert_eq!(selected[0].pointer, PointerSource::RightHand);
+    assert_eq!(h.resource::<Selection>().0, [panel]);
+}
