@@ -5,7 +5,8 @@
 //! element: it flashes red for a moment ([`PointerSettings::flash`]) and gets its
 //! own material back exactly (shared materials stay untouched, the handle is
 //! swapped on that one entity), and one [`Selected`] message goes out with its ID
-//! and role. Selecting it again deselects it; Escape clears the selection.
+//! and role. Selecting it again deselects it; Escape (or [`ClearSelection`],
+//! from a controller button) clears the selection.
 //!
 //! - [`bvh`]: the ray-query structure, so a query costs O(log n) with many elements.
 //! - A `bevy_picking` backend: the mouse's rays from `RayMap` are answered from the
@@ -134,6 +135,13 @@ pub struct SelectById {
     pub pointer: PointerSource,
 }
 
+/// Drop the whole selection (Escape does it on the desktop; a controller button
+/// sends this in VR).
+#[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ClearSelection {
+    pub pointer: PointerSource,
+}
+
 /// What each pointer is over now.
 #[derive(Resource, Default, Debug, Clone)]
 pub struct Hover(pub HashMap<PointerSource, (Entity, Pointable)>);
@@ -249,6 +257,7 @@ impl Plugin for PointerPlugin {
             .add_message::<Selected>()
             .add_message::<PointAt>()
             .add_message::<SelectById>()
+            .add_message::<ClearSelection>()
             // Written for bevy_picking when it runs; harmless when it does not.
             .add_message::<PointerHits>()
             .add_message::<PointerInput>()
@@ -602,20 +611,23 @@ fn mouse_hover(
 
 fn clear_on_escape(
     keys: Option<Res<ButtonInput<KeyCode>>>,
+    mut requests: MessageReader<ClearSelection>,
     pointables: Query<&Pointable>,
     mut selection: ResMut<Selection>,
     mut out: MessageWriter<Selected>,
 ) {
-    if !keys.is_some_and(|k| k.just_pressed(KeyCode::Escape)) {
-        return;
-    }
+    let by = requests.read().last().map(|r| r.pointer).or_else(|| {
+        keys.is_some_and(|k| k.just_pressed(KeyCode::Escape))
+            .then_some(PointerSource::Mouse)
+    });
+    let Some(pointer) = by else { return };
     for e in selection.0.drain(..) {
         if let Ok(p) = pointables.get(e) {
             out.write(Selected {
                 entity: e,
                 element_id: p.id.clone(),
                 role: p.role,
-                pointer: PointerSource::Mouse,
+                pointer,
                 selected: false,
             });
         }
@@ -711,8 +723,8 @@ fn draw_rays(rays: Res<PointerRays>, mut gizmos: Gizmos) {
 
 pub mod prelude {
     pub use crate::{
-        Flash, Hover, PickBox, PickIndex, PointAt, Pointable, PointerPlugin, PointerRays,
-        RayBlockers, SelectById,
+        ClearSelection, Flash, Hover, PickBox, PickIndex, PointAt, Pointable, PointerPlugin,
+        PointerRays, RayBlockers, SelectById,
         PointerSet, PointerSettings, PointerSource, RaySegment, Selected, Selection,
         SelectionRole, Tint,
     };

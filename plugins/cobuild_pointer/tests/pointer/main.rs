@@ -248,6 +248,25 @@ fn escape_clears_the_selection() {
     assert_eq!(cleared.len(), 2);
     assert!(cleared.iter().all(|s| !s.selected));
     assert!(h.resource::<Selection>().0.is_empty());
+
+    // A controller button clears the same way (ClearSelection), naming the hand.
+    h.world_mut().resource_mut::<ButtonInput<KeyCode>>().clear();
+    h.send(PointAt {
+        pointer: PointerSource::LeftHand,
+        ray: ray_at(Vec3::new(0.0, 1.2, 0.0)),
+        press: true,
+    });
+    h.step();
+    assert_eq!(h.resource::<Selection>().0, [panel_a]);
+    h.drain::<Selected>();
+    h.send(ClearSelection {
+        pointer: PointerSource::LeftHand,
+    });
+    h.step();
+    let cleared = h.drain::<Selected>();
+    assert_eq!(cleared.len(), 1);
+    assert_eq!((cleared[0].selected, cleared[0].pointer), (false, PointerSource::LeftHand));
+    assert!(h.resource::<Selection>().0.is_empty());
 }
 
 #[test]
