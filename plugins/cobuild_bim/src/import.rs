@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 
 use bevy::math::{DMat4, DVec3};
 use ifc_lite_core::SchemaVersion;
-use ifc_lite_processing::data_model::{extract_data_model, DataModel};
+use ifc_lite_processing::data_model::DataModel;
 use ifc_lite_processing::{MeshData, ProcessingRequest, ProcessingSink};
 
 use crate::{BimElement, PropertyValue};
@@ -425,7 +425,7 @@ fn import_checked(
             .name("cobuild-bim-semantics".into())
             .spawn_scoped(scope, || {
                 let t = Instant::now();
-                let d = extract_data_model(bytes);
+                let d = crate::semantics::read(bytes, index.clone(), schema);
                 (d, t.elapsed())
             });
         let t = Instant::now();
@@ -443,7 +443,7 @@ fn import_checked(
             // No second thread to be had: do it here.
             Err(_) => {
                 let t = Instant::now();
-                let d = extract_data_model(bytes);
+                let d = crate::semantics::read(bytes, index.clone(), schema);
                 (d, t.elapsed())
             }
         };

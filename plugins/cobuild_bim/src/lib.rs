@@ -30,6 +30,7 @@ pub mod generate;
 pub mod gltf;
 pub mod import;
 pub mod site;
+mod semantics;
 mod spawn;
 
 pub use import::{BimModel, ImportError, Phase, Progress, Skipped};
