@@ -187,21 +187,25 @@ fn material_names(d: &mut EntityDecoder, id: u32, depth: u32, out: &mut Vec<Stri
     }
     let Ok(m) = d.decode_by_id(id) else { return };
     let t = m.ifc_type.name().to_ascii_uppercase();
-    let (list, at) = match t.as_str() {
+    // Where each kind of definition lists what it is made of.
+    let list = match t.as_str() {
         "IFCMATERIAL" => {
             if let Some(n) = text(&m, Some(0)) {
                 out.push(n);
             }
             return;
         }
-        "IFCMATERIALLAYERSETUSAGE" | "IFCMATERIALPROFILESETUSAGE" => (refs(&m, 0), 0),
-        "IFCMATERIALLAYERSET" | "IFCMATERIALLIST" => (refs(&m, 0), 0),
-        "IFCMATERIALLAYER" => (refs(&m, 0), 0),
-        "IFCMATERIALCONSTITUENTSET" | "IFCMATERIALPROFILESET" => (refs(&m, 2), 0),
-        "IFCMATERIALCONSTITUENT" | "IFCMATERIALPROFILE" => (refs(&m, 2), 0),
+        "IFCMATERIALLAYERSETUSAGE"
+        | "IFCMATERIALPROFILESETUSAGE"
+        | "IFCMATERIALLAYERSET"
+        | "IFCMATERIALLIST"
+        | "IFCMATERIALLAYER" => refs(&m, 0),
+        "IFCMATERIALCONSTITUENTSET"
+        | "IFCMATERIALPROFILESET"
+        | "IFCMATERIALCONSTITUENT"
+        | "IFCMATERIALPROFILE" => refs(&m, 2),
         _ => return,
     };
-    let _ = at;
     for r in list {
         material_names(d, r, depth + 1, out);
     }
