@@ -211,6 +211,28 @@ fn material_names(d: &mut EntityDecoder, id: u32, depth: u32, out: &mut Vec<Stri
     }
 }
 
+/// Decodes each set of `list` (property sets, element quantities) and the
+/// members it lists, in parallel: each worker a chunk, with its own decoder.
+fn each_set<T: Send>(
+    bytes: &[u8],
+    index: &Arc<EntityIndex>,
+    list: &[(u32, &str, usize, usize)],
+    make: impl Fn(&mut EntityDecoder, u32, &DecodedEntity) -> Option<T> + Sync,
+) -> Vec<T> {
+    list.par_chunks(128)
+        .flat_map_iter(|chunk| {
+            let mut d = EntityDecoder::with_arc_index(bytes, index.clone());
+            chunk
+                .iter()
+                .filter_map(|&(id, _, s, e)| {
+                    let set = d.decode_at(s, e).ok()?;
+                    make(&mut d, id, &set)
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
 /// Reads the semantics the import keeps (see the module docs).
 pub(crate) fn read(bytes: &[u8], index: Arc<EntityIndex>, schema: SchemaVersion) -> DataModel {
     // One pass over the records: what each is, where it is.
@@ -316,51 +338,21 @@ pub(crate) fn read(bytes: &[u8], index: Arc<EntityIndex>, schema: SchemaVersion)
     }
 
     // Property sets and quantities, in parallel.
-    let psets: Vec<PropertySet> = take(Kind::PropertySet)
-        .par_chunks(128)
-        .flat_map_iter(|chunk| {
-            let mut d = EntityDecoder::with_arc_index(bytes, index.clone());
-            chunk
-                .iter()
-                .filter_map(|&(id, _, s, e)| {
-                    let p = d.decode_at(s, e).ok()?;
-                    let name = text(&p, Some(2)).unwrap_or_default();
-                    let properties = refs(&p, 4)
-                        .into_iter()
-                        .filter_map(|r| property(&mut d, r))
-                        .collect();
-                    Some(PropertySet {
-                        pset_id: id,
-                        pset_name: name,
-                        properties,
-                    })
-                })
-                .collect::<Vec<_>>()
+    let psets = each_set(bytes, &index, &take(Kind::PropertySet), |d, id, p| {
+        Some(PropertySet {
+            pset_id: id,
+            pset_name: text(p, Some(2)).unwrap_or_default(),
+            properties: refs(p, 4).into_iter().filter_map(|r| property(d, r)).collect(),
         })
-        .collect();
-    let qsets: Vec<QuantitySet> = take(Kind::ElementQuantity)
-        .par_chunks(128)
-        .flat_map_iter(|chunk| {
-            let mut d = EntityDecoder::with_arc_index(bytes, index.clone());
-            chunk
-                .iter()
-                .filter_map(|&(id, _, s, e)| {
-                    let q = d.decode_at(s, e).ok()?;
-                    let name = text(&q, Some(2)).unwrap_or_default();
-                    let quantities = refs(&q, 5)
-                        .into_iter()
-                        .filter_map(|r| quantity(&mut d, r))
-                        .collect();
-                    Some(QuantitySet {
-                        qset_id: id,
-                        qset_name: name,
-                        method_of_measurement: text(&q, Some(4)),
-                        quantities,
-                    })
-                })
-                .collect::<Vec<_>>()
+    });
+    let qsets = each_set(bytes, &index, &take(Kind::ElementQuantity), |d, id, q| {
+        Some(QuantitySet {
+            qset_id: id,
+            qset_name: text(q, Some(2)).unwrap_or_default(),
+            method_of_measurement: text(q, Some(4)),
+            quantities: refs(q, 5).into_iter().filter_map(|r| quantity(d, r)).collect(),
         })
-        .collect();
+    });
 
     // Materials (a definition is usually shared by many elements: resolve once).
     let mut d = EntityDecoder::with_arc_index(bytes, index.clone());
