@@ -67,12 +67,7 @@ pub fn site_from_bim(
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "site".into())
         });
-    let inputs = model.elements.iter().map(|e| cobuild_bim::site::MappedInput {
-        element: &e.bim,
-        placement: e.placement,
-        bounds: e.bounds(&model.geometries),
-    });
-    cobuild_bim::site::site_from_elements(&name, inputs, mapping).map_err(|e| {
+    cobuild_bim::site::site_from_elements(&name, cobuild_bim::site::inputs_of(model), mapping).map_err(|e| {
         StartError::Bim(format!(
             "{}: cannot make a site of it: {e} (see the [bim] mapping in the configuration)",
             model.source

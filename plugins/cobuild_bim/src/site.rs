@@ -95,6 +95,16 @@ pub struct MappedInput<'a> {
     pub bounds: Option<(DVec3, DVec3)>,
 }
 
+/// Every element of an imported model as the mapping sees it: its data, its
+/// placement and its bounds.
+pub fn inputs_of(model: &crate::BimModel) -> impl Iterator<Item = MappedInput<'_>> {
+    model.elements.iter().map(|e| MappedInput {
+        element: &e.bim,
+        placement: e.placement,
+        bounds: e.bounds(&model.geometries),
+    })
+}
+
 fn text_of(v: Option<&PropertyValue>) -> Option<String> {
     match v? {
         PropertyValue::Text(s) => Some(s.trim().to_string()),

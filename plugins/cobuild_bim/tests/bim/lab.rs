@@ -1,7 +1,7 @@
 //! The drywall lab as a real IFC file: generated, imported, mapped to the task model.
 
 use cobuild_bim::generate::{generate, LabLayout, LayoutError};
-use cobuild_bim::site::{area_name, site_from_elements, MappedInput, SiteMapping};
+use cobuild_bim::site::{area_name, inputs_of, site_from_elements, MappedInput, SiteMapping};
 use cobuild_bim::PropertyValue;
 use cobuild_task::Site;
 
@@ -115,11 +115,7 @@ fn studs_panels_and_their_data_come_back_in_metres() {
 fn site_from(m: &cobuild_bim::BimModel) -> Site {
     site_from_elements(
         "drywall-lab",
-        m.elements.iter().map(|e| MappedInput {
-            element: &e.bim,
-            placement: e.placement,
-            bounds: e.bounds(&m.geometries),
-        }),
+        inputs_of(m),
         &SiteMapping::default(),
     )
     .expect("the lab maps to a site")
@@ -178,11 +174,7 @@ fn a_users_model_maps_by_class_and_property() {
     mapping.destinations.predefined_types = vec!["stud".into()];
     let site = site_from_elements(
         "mapped",
-        m.elements.iter().map(|e| MappedInput {
-            element: &e.bim,
-            placement: e.placement,
-            bounds: e.bounds(&m.geometries),
-        }),
+        inputs_of(&m),
         &mapping,
     )
     .unwrap();
