@@ -353,17 +353,12 @@ fn spawn_spatial(
         commands.entity(job.spatial[&node.express_id]).insert(ChildOf(parent));
     }
     // A site's terrain, a space's volume: drawn as children of the node.
-    let drawn: Vec<(u32, Vec<(usize, DMat4, [f32; 4])>)> = job
+    let drawn: Vec<(u32, Vec<PartKey>)> = job
         .model
         .spatial
         .iter()
         .filter(|n| !n.parts.is_empty())
-        .map(|n| {
-            (
-                n.express_id,
-                n.parts.iter().map(|p| (p.geometry, p.transform, p.colour)).collect(),
-            )
-        })
+        .map(|n| (n.express_id, keys(&n.parts)))
         .collect();
     for (id, parts) in drawn {
         let node = job.spatial[&id];
@@ -445,11 +440,7 @@ fn spawn_element(
     };
     let bim = element.bim.clone();
     let placement = element.placement;
-    let parts: Vec<(usize, DMat4, [f32; 4])> = element
-        .parts
-        .iter()
-        .map(|p| (p.geometry, p.transform, p.colour))
-        .collect();
+    let parts = keys(&element.parts);
     let mut e = commands.spawn((Name::new(label), bim, Visibility::default(), ChildOf(parent)));
     if let Some(p) = placement {
         e.insert(BimPlacement(p));
@@ -459,13 +450,12 @@ fn spawn_element(
         [] => {
             commands.entity(id).insert(Transform::default());
         }
-        [(g, t, c)] => {
-            let mesh = mesh_for(job, *g, &mut meshes);
-            let mat = material_for(job, *c, &mut materials);
+        [part] => {
+            let visual = visual(job, part, &mut meshes, &mut materials);
             let mut e = commands.entity(id);
-            e.insert(transform_of(*t));
-            if let (Some(mesh), Some(mat)) = (mesh, mat) {
-                e.insert((Mesh3d(mesh), MeshMaterial3d(mat)));
+            e.insert(transform_of(part.1));
+            if let Some(v) = visual {
+                e.insert(v);
             }
         }
         many => {
@@ -475,21 +465,40 @@ fn spawn_element(
     }
 }
 
+/// What a part needs to be drawn, copied out of the model so the job can lend
+/// its mesh and material caches: geometry index, transform, colour.
+type PartKey = (usize, DMat4, [f32; 4]);
+
+fn keys(parts: &[crate::import::Part]) -> Vec<PartKey> {
+    parts.iter().map(|p| (p.geometry, p.transform, p.colour)).collect()
+}
+
+/// A part's mesh and material (made once per geometry and per colour).
+fn visual(
+    job: &mut SpawnJob,
+    &(geometry, _, colour): &PartKey,
+    meshes: &mut Option<&mut Assets<Mesh>>,
+    materials: &mut Option<&mut Assets<StandardMaterial>>,
+) -> Option<(Mesh3d, MeshMaterial3d<StandardMaterial>)> {
+    let mesh = mesh_for(job, geometry, meshes);
+    let mat = material_for(job, colour, materials);
+    Some((Mesh3d(mesh?), MeshMaterial3d(mat?)))
+}
+
 /// One child entity per drawn part.
 fn spawn_parts(
     commands: &mut Commands,
     parent: Entity,
     job: &mut SpawnJob,
-    parts: &[(usize, DMat4, [f32; 4])],
+    parts: &[PartKey],
     meshes: &mut Option<&mut Assets<Mesh>>,
     materials: &mut Option<&mut Assets<StandardMaterial>>,
 ) {
-    for (g, t, c) in parts {
-        let mesh = mesh_for(job, *g, meshes);
-        let mat = material_for(job, *c, materials);
-        let mut child = commands.spawn((transform_of(*t), Visibility::default(), ChildOf(parent)));
-        if let (Some(mesh), Some(mat)) = (mesh, mat) {
-            child.insert((Mesh3d(mesh), MeshMaterial3d(mat)));
+    for part in parts {
+        let visual = visual(job, part, meshes, materials);
+        let mut child = commands.spawn((transform_of(part.1), Visibility::default(), ChildOf(parent)));
+        if let Some(v) = visual {
+            child.insert(v);
         }
     }
 }
