@@ -128,7 +128,7 @@ pub struct Part {
     pub geometry: usize,
     /// Geometry → site frame (metres, Z up, re-centred).
     pub transform: DMat4,
-    /// Linear RGBA from the styled item (or the class default).
+    /// RGBA (sRGB, 0..1) from the styled item (or the class default).
     pub colour: [f32; 4],
     pub style: Option<String>,
 }
@@ -353,7 +353,9 @@ fn check_header(bytes: &[u8]) -> Result<Header, String> {
             Some(rest[a + 1..a + 1 + b].trim().to_string())
         })
         .ok_or_else(|| "the STEP header has no FILE_SCHEMA".to_string())?;
-    if !upper.contains("DATA;") && !String::from_utf8_lossy(bytes).contains("DATA;") {
+    // The DATA section usually starts within the header's 64 KB; look further
+    // only when it does not (bytes, no copy of the file).
+    if !upper.contains("DATA;") && !bytes.windows(5).any(|w| w == b"DATA;") {
         return Err("the STEP file has no DATA section".into());
     }
     let tail = &bytes[bytes.len().saturating_sub(256)..];
