@@ -13,7 +13,7 @@ use cobuild_chat::ChatPlugin;
 use cobuild_dialogue::conversation::Conversation;
 use cobuild_dialogue::{
     Backend, Dialogue, DialoguePlugin, DialogueSet, DialogueSettings, SendMessage, TaskApproved,
-    TaskFailed,
+    TaskCompleted, TaskFailed, TaskStarted,
 };
 use cobuild_pointer::{Hover, PointerPlugin, PointerSource};
 use cobuild_task::{EventKind, Journal};
@@ -48,10 +48,10 @@ pub struct AppJournal(pub std::sync::Mutex<Journal>);
 #[derive(Resource, Default)]
 pub struct ScriptedMessages(pub Vec<String>);
 
-/// The app's session glue, headless-testable: scripted messages in, approvals,
-/// failures and the conversation out to the [`AppJournal`], and — until a robot
-/// plugin is added — approved tasks closed as failed with the reason said.
-/// Needs the [`Dialogue`] and [`AppJournal`] resources.
+/// The app's session glue, headless-testable: scripted messages in; approvals,
+/// starts, completions, failures and interruptions, and the conversation, out to
+/// the [`AppJournal`]. Needs the [`Dialogue`] and [`AppJournal`] resources; the
+/// robot comes with [`crate::robot::AppRobotPlugin`].
 pub struct SessionPlugin;
 
 impl Plugin for SessionPlugin {
@@ -60,7 +60,7 @@ impl Plugin for SessionPlugin {
             Update,
             (
                 send_scripted.before(DialogueSet::Respond),
-                (no_robot, persist).chain().after(DialogueSet::Respond),
+                persist.after(DialogueSet::Respond).after(cobuild_robot::RobotSet::Drive),
             )
                 .run_if(resource_exists::<Dialogue>)
                 .run_if(resource_exists::<AppJournal>),
@@ -84,6 +84,8 @@ pub fn desktop_app(
         DialogueBackend::Openai => Backend::OpenAi(config.dialogue.llm.clone()),
     };
     let dialogue = Dialogue::new(Conversation::new(model.state.clone()));
+    // The robot's obstacles, while the BIM model is at hand (the scene takes it).
+    let obstacles = crate::robot::static_obstacles(&model.site, bim.as_ref());
     let title = format!("Cobuild — {}", model.site.name());
     app.add_plugins(DefaultPlugins.set(WindowPlugin {
         primary_window: Some(Window {
@@ -123,6 +125,11 @@ pub fn desktop_app(
     .insert_resource(dialogue)
     .insert_resource(AppJournal(std::sync::Mutex::new(journal)))
     .add_plugins(SessionPlugin)
+    .insert_resource(crate::robot::SiteObstacles(std::sync::Arc::new(obstacles)))
+    .add_plugins(crate::robot::AppRobotPlugin {
+        urdf: config.robot.clone(),
+        package_paths: crate::robot::ros_package_path(),
+    })
     .insert_resource(ScriptedMessages(args.say.clone()))
     .insert_resource(ScriptedSelections {
         ids: args.select.clone(),
@@ -161,25 +168,15 @@ fn send_scripted(mut scripted: ResMut<ScriptedMessages>, mut send: MessageWriter
     }
 }
 
-/// Until the robot plugin drives an arm, an approved task can't be executed:
-/// say so, and close it as failed, rather than pretend it is under way.
-pub const NO_ROBOT: &str =
-    "no robot is connected in this build yet (the robot arm arrives with the robot plugin)";
-
-fn no_robot(mut approved: MessageReader<TaskApproved>, mut failed: MessageWriter<TaskFailed>) {
-    for TaskApproved(task) in approved.read() {
-        failed.write(TaskFailed {
-            task: task.clone(),
-            reason: NO_ROBOT.into(),
-        });
-    }
-}
-
-/// Approvals, failures and every new line of the conversation go to the journal.
+/// Approvals, starts, completions, failures and every new line of the
+/// conversation go to the journal; a task the worker stopped is marked
+/// interrupted.
 fn persist(
     mut dialogue: ResMut<Dialogue>,
     journal: Res<AppJournal>,
     mut approved: MessageReader<TaskApproved>,
+    mut started: MessageReader<TaskStarted>,
+    mut completed: MessageReader<TaskCompleted>,
     mut failed: MessageReader<TaskFailed>,
 ) {
     let mut j = journal.0.lock().unwrap_or_else(|p| p.into_inner());
@@ -188,8 +185,23 @@ fn persist(
             error!("{e}");
         }
     }
+    for TaskStarted(task) in started.read() {
+        if let Err(e) = j.append(EventKind::Started, task, "the robot started") {
+            error!("{e}");
+        }
+    }
+    for TaskCompleted(task) in completed.read() {
+        if let Err(e) = j.append(EventKind::Completed, task, "installed by the robot") {
+            error!("{e}");
+        }
+    }
     for f in failed.read() {
-        if let Err(e) = j.append(EventKind::Failed, &f.task, &f.reason) {
+        let kind = if f.reason.starts_with(crate::robot::INTERRUPTED) {
+            EventKind::Interrupted
+        } else {
+            EventKind::Failed
+        };
+        if let Err(e) = j.append(kind, &f.task, &f.reason) {
             error!("{e}");
         }
     }

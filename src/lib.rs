@@ -10,6 +10,7 @@ pub mod camera;
 pub mod cli;
 pub mod config;
 pub mod desktop;
+pub mod robot;
 pub mod scene;
 
 use std::process::ExitCode;

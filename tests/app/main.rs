@@ -5,6 +5,7 @@
 mod cli_config;
 mod eval;
 mod render;
+mod robot;
 mod scene;
 mod session;
 mod startup;

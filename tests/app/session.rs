@@ -1,13 +1,16 @@
 use std::sync::Mutex;
 
-use cobuild::desktop::{AppJournal, NO_ROBOT, ScriptedMessages, SessionPlugin};
+use cobuild::desktop::{AppJournal, ScriptedMessages, SessionPlugin};
 use cobuild_dialogue::conversation::Conversation;
 use cobuild_dialogue::prelude::*;
 use cobuild_task::{EventKind, Journal, Site, TaskState};
 use cobuild_testkit::Headless;
 
 #[test]
-fn the_session_saves_the_conversation_and_says_when_no_robot_can_act() {
+fn the_session_journals_an_approval_so_a_stop_before_completion_is_known() {
+    // No robot plugin here: the approval is journaled and the task waits on the
+    // robot. Closing the app then (a crash) leaves the task interrupted in the
+    // journal, never installed. The robot's side is in robot.rs.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("j.sqlite");
     let site = Site::drywall_lab();
@@ -31,11 +34,10 @@ fn the_session_saves_the_conversation_and_says_when_no_robot_can_act() {
     h.steps(3);
     let d = h.resource::<Dialogue>();
     assert!(
-        matches!(d.approval, ApprovalState::Failed { .. }),
+        matches!(d.approval, ApprovalState::Approved { .. }),
         "{:?}",
         d.approval
     );
-    assert!(d.messages.last().unwrap().text.contains(NO_ROBOT));
     assert_eq!(
         d.conversation().unwrap().state().installed_count(),
         0,
@@ -45,13 +47,15 @@ fn the_session_saves_the_conversation_and_says_when_no_robot_can_act() {
 
     let mut journal = Journal::open(&path, &site).unwrap();
     let kinds: Vec<EventKind> = journal.events().unwrap().iter().map(|e| e.kind).collect();
-    assert_eq!(kinds, [EventKind::Approved, EventKind::Failed]);
+    assert_eq!(kinds, [EventKind::Approved]);
     let saved = journal.messages().unwrap();
     assert_eq!(
         saved.len(),
-        6,
-        "worker, robot, worker, OKAY!!!, approved, failed: {saved:?}"
+        5,
+        "worker, robot, worker, OKAY!!!, approved: {saved:?}"
     );
     assert_eq!(saved[3].text, "OKAY!!!");
-    assert!(journal.recover(&site).unwrap().interrupted.is_empty());
+    let recovered = journal.recover(&site).unwrap();
+    assert_eq!(recovered.interrupted.len(), 1, "the approved task is known as unfinished");
+    assert_eq!(recovered.state.installed_count(), 0);
 }

@@ -11,7 +11,9 @@
 //! `Cobuild_Target.Size` / `Width` / `Height` / `Thickness` on the panels. An
 //! element's `ObjectPlacement` is its pose in the site frame (metres, Z up): for a
 //! stud, where the bottom centre of an installed panel's back face goes; for a
-//! panel, the bottom centre of its back face. The studs share one
+//! panel, the bottom centre of its back face. On the rack the panels stand turned
+//! half a turn about z, front face towards the wall and the robot's track, so the
+//! vacuum gripper takes the face it will hold against nothing once installed. The studs share one
 //! `IfcRepresentationMap` (mapped items), the GlobalIds are derived from the site
 //! name and the element, so the same layout always gives the same file.
 
@@ -279,7 +281,8 @@ pub fn generate(layout: &LabLayout) -> Result<GeneratedSite, LayoutError> {
         let size = layout.panel_sizes[i % layout.panel_sizes.len()].clone();
         let (pw, ph) = size_in_metres(&size).expect("checked above");
         let tag = layout.first_panel_tag + i as u32;
-        let pos = [0.7 + 1.4 * i as f64, rack_y, rack_z];
+        // Front face on the rack's front edge (y = rack_y), facing +y.
+        let pos = [0.7 + 1.4 * i as f64, rack_y - PANEL_THICKNESS, rack_z];
         rack_x = (rack_x.0.min(pos[0] - pw / 2.0), rack_x.1.max(pos[0] + pw / 2.0));
         let solid = w.block(
             [0.0, -PANEL_THICKNESS / 2.0],
@@ -289,7 +292,7 @@ pub fn generate(layout: &LabLayout) -> Result<GeneratedSite, LayoutError> {
         );
         let (shape, pds) = w.body(body, solid, gypsum);
         board_reps.push(shape);
-        let place = w.placement(Some(storey_place), pos, None);
+        let place = w.placement(Some(storey_place), pos, Some([-1.0, 0.0, 0.0]));
         let guid = w.guid(&format!("panel-{tag}"));
         let id = w.add(format!(
             "IFCPLATE('{guid}',$,'Drywall panel {tag}',$,{},#{place},#{pds},'{tag}',.SHEET.)",

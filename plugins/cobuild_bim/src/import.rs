@@ -133,6 +133,22 @@ pub struct Part {
     pub style: Option<String>,
 }
 
+impl Part {
+    /// Its vertices in the site frame (for collision hulls and measurements).
+    pub fn world_points(&self, geometries: &[Geometry]) -> Vec<[f64; 3]> {
+        geometries[self.geometry]
+            .positions
+            .iter()
+            .map(|p| {
+                let w = self
+                    .transform
+                    .transform_point3(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+                [w.x, w.y, w.z]
+            })
+            .collect()
+    }
+}
+
 /// A node of the spatial structure (project, site, building, storey, space…).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SpatialNode {

@@ -29,7 +29,8 @@ use bevy_egui::{EguiContexts, EguiPrimaryContextPass, egui};
 use cobuild_dialogue::composer::Selection;
 use cobuild_dialogue::conversation::Speaker;
 use cobuild_dialogue::{
-    ApproveRequested, Dialogue, DialogueSet, SendMessage, TaskApproved, TaskCompleted, TaskFailed,
+    ApprovalState, ApproveRequested, Dialogue, DialogueSet, SendMessage, StopRequested,
+    TaskApproved, TaskCompleted, TaskFailed,
 };
 use cobuild_pointer::{Selected, SelectionRole};
 use cobuild_task::{Role, Task};
@@ -63,7 +64,7 @@ pub enum ChatSet {
 }
 
 /// What the panel holds between frames.
-#[derive(Resource, Debug, Default)]
+#[derive(Resource, Debug)]
 pub struct ChatState {
     /// The input field: typed, or filled by a transcript.
     pub input: String,
@@ -73,6 +74,24 @@ pub struct ChatState {
     pub talk_held: bool,
     /// When the current task was approved (app time).
     task_started: Option<(Task, Duration)>,
+    /// Show the planned motion as a ghost before approval (the toggle).
+    pub preview_motion: bool,
+    /// A line about the robot (planning, under way, why it can't), set by the
+    /// app; shown under the time bar.
+    pub robot_status: Option<String>,
+}
+
+impl Default for ChatState {
+    fn default() -> Self {
+        ChatState {
+            input: String::new(),
+            chips: Vec::new(),
+            talk_held: false,
+            task_started: None,
+            preview_motion: true,
+            robot_status: None,
+        }
+    }
 }
 
 impl ChatState {
@@ -340,6 +359,7 @@ fn chat_panel(
     mut send: MessageWriter<SendMessage>,
     mut approve: MessageWriter<ApproveRequested>,
     mut talk: MessageWriter<PushToTalk>,
+    mut stop: MessageWriter<StopRequested>,
 ) -> Result {
     let mut root = viewport_ui(contexts.ctx_mut()?, "cobuild-chat");
     let now = time.elapsed();
@@ -357,7 +377,7 @@ fn chat_panel(
                 false,
             );
         });
-    actions.write(&mut send, &mut approve, &mut talk);
+    actions.write(&mut send, &mut approve, &mut talk, &mut stop);
     Ok(())
 }
 
@@ -366,6 +386,8 @@ fn chat_panel(
 pub struct ChatActions {
     pub send: Option<SendMessage>,
     pub approve: bool,
+    /// Stop was pressed.
+    pub stop: bool,
     /// The Talk button went down (`Some(true)`) or up (`Some(false)`).
     pub talk: Option<bool>,
 }
@@ -376,12 +398,16 @@ impl ChatActions {
         send: &mut MessageWriter<SendMessage>,
         approve: &mut MessageWriter<ApproveRequested>,
         talk: &mut MessageWriter<PushToTalk>,
+        stop: &mut MessageWriter<StopRequested>,
     ) {
         if let Some(m) = self.send {
             send.write(m);
         }
         if self.approve {
             approve.write(ApproveRequested);
+        }
+        if self.stop {
+            stop.write(StopRequested);
         }
         if let Some(pressed) = self.talk {
             talk.write(PushToTalk { pressed });
@@ -411,6 +437,9 @@ pub fn chat_contents(
             ui.monospace(time_bar(now, task))
         });
     });
+    if let Some(line) = &chat.robot_status {
+        ui.add(egui::Label::new(egui::RichText::new(line).small()).wrap());
+    }
     ui.separator();
     // Bottom: chips, input, buttons (laid out first so the messages take the rest).
     egui::Panel::bottom("chat-input").show(ui, |ui| {
@@ -467,6 +496,18 @@ pub fn chat_contents(
             }
         });
         ui.horizontal(|ui| {
+            ui.checkbox(&mut chat.preview_motion, "Preview motion")
+                .on_hover_text("Show the planned motion as a ghost of the robot before you approve");
+            let moving = matches!(
+                dialogue.approval,
+                ApprovalState::Approved { .. } | ApprovalState::Executing { .. }
+            );
+            let stop = ui
+                .add_enabled(moving, egui::Button::new("■ Stop").fill(egui::Color32::from_rgb(150, 30, 30)))
+                .on_hover_text("Halt the robot now (Esc)");
+            if stop.clicked() {
+                actions.stop = true;
+            }
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
                 let can_approve = dialogue.can_approve();
                 let approve_btn = ui

@@ -115,6 +115,11 @@ pub struct SendMessage {
 #[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ApproveRequested;
 
+/// The worker pressed Stop: whatever the robot is doing, it halts now (the
+/// robot side acts on it; the task then ends as interrupted).
+#[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StopRequested;
+
 /// The robot started executing an approved task.
 #[derive(Message, Clone, Debug, PartialEq, Eq)]
 pub struct TaskStarted(pub Task);
@@ -232,6 +237,7 @@ impl Plugin for DialoguePlugin {
             .insert_resource(ActiveBackend(backend))
             .add_message::<SendMessage>()
             .add_message::<ApproveRequested>()
+            .add_message::<StopRequested>()
             .add_message::<ReplyDelta>()
             .add_message::<RobotReplied>()
             .add_message::<TaskApproved>()
@@ -393,7 +399,7 @@ pub mod prelude {
     pub use crate::composer::{Composer, Selection};
     pub use crate::conversation::{ChatMessage, Conversation, Speaker, Verdict};
     pub use crate::{
-        ApprovalState, ApproveRequested, Backend, Dialogue, DialoguePlugin, DialogueSet,
+        ApprovalState, ApproveRequested, StopRequested, Backend, Dialogue, DialoguePlugin, DialogueSet,
         DialogueSettings, ReplyDelta, RobotReplied, SendMessage, TaskApproved, TaskCompleted,
         TaskFailed, TaskStarted,
     };

@@ -1,0 +1,383 @@
+//! Collision checking of robot states against a site, with `parry3d`.
+//!
+//! The robot's links carry their URDF collision geometry (boxes, cylinders,
+//! spheres, capsules; meshes as their convex hulls). The site is a list of
+//! [`Obstacle`]s in the world frame, each named by its element ID. An object
+//! the gripper holds moves with the tool and is checked against the site and
+//! against the arm.
+//!
+//! Touching is not colliding: a panel set flush against a stud, standing on the
+//! floor, touches both. A pair collides when it overlaps by more than
+//! [`CollisionModel::tolerance`] (1 mm by default).
+
+use k::nalgebra as na;
+use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
+use parry3d_f64::math::{Pose, Rot3, Vec3};
+use parry3d_f64::query;
+use parry3d_f64::shape::SharedShape;
+
+use crate::kinematics::Kinematics;
+use crate::model::{RobotModel, Shape};
+
+/// Something in the site the robot must not run into.
+#[derive(Clone)]
+pub struct Obstacle {
+    /// The element's ID (what messages name).
+    pub id: String,
+    pub shape: SharedShape,
+    pub pose: Pose,
+    aabb: Aabb,
+}
+
+impl std::fmt::Debug for Obstacle {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Obstacle")
+            .field("id", &self.id)
+            .field("aabb", &self.aabb)
+            .finish()
+    }
+}
+
+impl Obstacle {
+    pub fn new(id: impl Into<String>, shape: SharedShape, pose: Pose) -> Self {
+        let aabb = shape.compute_aabb(&pose);
+        Obstacle {
+            id: id.into(),
+            shape,
+            pose,
+            aabb,
+        }
+    }
+
+    /// The convex hull of world-frame points (an element's mesh vertices);
+    /// `None` when they span no volume.
+    pub fn convex_hull(id: impl Into<String>, points: &[[f64; 3]]) -> Option<Self> {
+        let pts: Vec<Vec3> = points.iter().map(|p| Vec3::new(p[0], p[1], p[2])).collect();
+        let shape = SharedShape::convex_hull(&pts)?;
+        Some(Obstacle::new(id, shape, Pose::IDENTITY))
+    }
+
+    /// A box with the given half extents, at `pose`.
+    pub fn cuboid(id: impl Into<String>, half_extents: [f64; 3], pose: &na::Isometry3<f64>) -> Self {
+        let [x, y, z] = half_extents;
+        Obstacle::new(id, SharedShape::cuboid(x, y, z), to_pose(pose))
+    }
+
+    pub fn aabb(&self) -> (Vec3, Vec3) {
+        (self.aabb.mins, self.aabb.maxs)
+    }
+}
+
+/// nalgebra (k) → glam (parry).
+pub fn to_pose(iso: &na::Isometry3<f64>) -> Pose {
+    let t = iso.translation.vector;
+    let q = iso.rotation.quaternion();
+    Pose::from_parts(Vec3::new(t.x, t.y, t.z), Rot3::from_xyzw(q.i, q.j, q.k, q.w))
+}
+
+/// An object held by the tool: its shape and where it sits in the tool frame.
+#[derive(Clone)]
+pub struct Attached {
+    pub id: String,
+    pub shape: SharedShape,
+    /// The shape's pose in the tool frame.
+    pub in_tool: na::Isometry3<f64>,
+}
+
+/// What a state runs into.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Collision {
+    /// A link touches a site element.
+    Link { link: String, obstacle: String },
+    /// The held object touches a site element.
+    Held { object: String, obstacle: String },
+    /// The held object touches the arm.
+    HeldLink { object: String, link: String },
+    /// Two links of the robot touch.
+    SelfCollision { a: String, b: String },
+}
+
+impl std::fmt::Display for Collision {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Collision::Link { link, obstacle } => write!(f, "the robot's {link} hits {obstacle}"),
+            Collision::Held { object, obstacle } => write!(f, "panel {object} hits {obstacle}"),
+            Collision::HeldLink { object, link } => {
+                write!(f, "panel {object} hits the robot's {link}")
+            }
+            Collision::SelfCollision { a, b } => write!(f, "the robot's {a} hits its {b}"),
+        }
+    }
+}
+
+struct LinkShape {
+    link: usize,
+    shape: SharedShape,
+    origin: na::Isometry3<f64>,
+}
+
+/// The robot's collision geometry and the rules of what is checked against what.
+pub struct CollisionModel {
+    shapes: Vec<LinkShape>,
+    link_names: Vec<String>,
+    /// Links that move with some joint (the others never change, and are
+    /// checked once, by [`CollisionModel::check_static`]).
+    moving: Vec<bool>,
+    /// Links rigidly fixed to the tool: they touch what the tool holds.
+    tool_group: Vec<bool>,
+    /// Link pairs checked against each other.
+    self_pairs: Vec<(usize, usize)>,
+    tool_index: usize,
+    /// Overlap allowed before a contact counts, metres.
+    pub tolerance: f64,
+}
+
+impl CollisionModel {
+    pub fn new(model: &RobotModel, kin: &Kinematics) -> Self {
+        let mut shapes = Vec::new();
+        for (i, l) in model.links.iter().enumerate() {
+            for c in &l.collisions {
+                if let Some((shape, fix)) = parry_shape(&c.shape) {
+                    shapes.push(LinkShape {
+                        link: i,
+                        shape,
+                        origin: c.origin * fix,
+                    });
+                }
+            }
+        }
+        let n = model.links.len();
+        let index = |name: &str| model.links.iter().position(|l| l.name == name);
+        let joint_of = |i: usize| {
+            model.links[i]
+                .parent_joint
+                .as_ref()
+                .and_then(|j| model.urdf.joints.iter().find(|x| &x.name == j))
+        };
+        let parent = |i: usize| joint_of(i).and_then(|j| index(&j.parent.link));
+        let is_fixed =
+            |i: usize| joint_of(i).is_some_and(|j| j.joint_type == urdf_rs::JointType::Fixed);
+        let mut moving = vec![false; n];
+        for i in 0..n {
+            let mut at = Some(i);
+            while let Some(l) = at {
+                if joint_of(l).is_some() && !is_fixed(l) {
+                    moving[i] = true;
+                    break;
+                }
+                at = parent(l);
+            }
+        }
+        // The tool group: the tool link and the links joined to it by fixed joints.
+        let rigid_root = |mut i: usize| {
+            while is_fixed(i) {
+                match parent(i) {
+                    Some(p) => i = p,
+                    None => break,
+                }
+            }
+            i
+        };
+        let tool_root = rigid_root(kin.tool_index);
+        let tool_group = (0..n).map(|i| rigid_root(i) == tool_root).collect();
+        let with_shape: Vec<bool> = (0..n).map(|i| shapes.iter().any(|s| s.link == i)).collect();
+        let has_shape = |i: usize| with_shape[i];
+        let mut model_out = CollisionModel {
+            shapes,
+            link_names: model.links.iter().map(|l| l.name.clone()).collect(),
+            moving,
+            tool_group,
+            self_pairs: Vec::new(),
+            tool_index: kin.tool_index,
+            tolerance: 1e-3,
+        };
+        // Self pairs: links with geometry, in different rigid groups, not
+        // parent and child, and apart at the zero state (those in contact there
+        // are built to touch).
+        let zero: Vec<f64> = (0..kin.dof())
+            .map(|i| 0f64.clamp(kin.lower[i], kin.upper[i]))
+            .collect();
+        kin.set(&zero);
+        let poses: Vec<_> = (0..n).map(|i| kin.link_pose(i)).collect();
+        for a in 0..n {
+            for b in a + 1..n {
+                let (ra, rb) = (rigid_root(a), rigid_root(b));
+                if !has_shape(a) || !has_shape(b) || ra == rb {
+                    continue;
+                }
+                if parent(ra).map(rigid_root) == Some(rb) || parent(rb).map(rigid_root) == Some(ra) {
+                    continue;
+                }
+                if !model_out.moving[a] && !model_out.moving[b] {
+                    continue;
+                }
+                if model_out.links_overlap(a, b, &poses) {
+                    continue;
+                }
+                model_out.self_pairs.push((a, b));
+            }
+        }
+        model_out
+    }
+
+    /// Link pairs checked for self-collision, by name.
+    pub fn self_pairs(&self) -> Vec<(&str, &str)> {
+        self.self_pairs
+            .iter()
+            .map(|&(a, b)| (self.link_names[a].as_str(), self.link_names[b].as_str()))
+            .collect()
+    }
+
+    fn links_overlap(&self, a: usize, b: usize, poses: &[na::Isometry3<f64>]) -> bool {
+        for sa in self.shapes.iter().filter(|s| s.link == a) {
+            let pa = to_pose(&(poses[a] * sa.origin));
+            for sb in self.shapes.iter().filter(|s| s.link == b) {
+                let pb = to_pose(&(poses[b] * sb.origin));
+                if self.penetrates(&pa, &*sa.shape.0, &pb, &*sb.shape.0) {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
+    fn penetrates(&self, p1: &Pose, g1: &dyn parry3d_f64::shape::Shape, p2: &Pose, g2: &dyn parry3d_f64::shape::Shape) -> bool {
+        match query::intersection_test(p1, g1, p2, g2) {
+            Ok(hit) if hit.intersecting => match query::contact(p1, g1, p2, g2, 0.0) {
+                Ok(Some(c)) => c.dist < -self.tolerance,
+                Ok(None) => false,
+                Err(_) => true,
+            },
+            Ok(_) => false,
+            // A pair parry can't test (none of ours): count it, to stay safe.
+            Err(_) => true,
+        }
+    }
+
+    /// The parts of the robot that never move, against the site: run once per
+    /// plan (a track bolted through a wall is a set-up error, not a plan).
+    pub fn check_static(&self, kin: &Kinematics, q: &[f64], obstacles: &[Obstacle]) -> Option<Collision> {
+        kin.set(q);
+        for s in self.shapes.iter().filter(|s| !self.moving[s.link]) {
+            let pose = to_pose(&(kin.link_pose(s.link) * s.origin));
+            let aabb = s.shape.compute_aabb(&pose);
+            for o in obstacles {
+                if aabb.intersects(&o.aabb) && self.penetrates(&pose, &*s.shape.0, &o.pose, &*o.shape.0) {
+                    return Some(Collision::Link {
+                        link: self.link_names[s.link].clone(),
+                        obstacle: o.id.clone(),
+                    });
+                }
+            }
+        }
+        None
+    }
+
+    /// The first collision at state `q`, if any. `ignore` names obstacles the
+    /// tool group may touch (the panel it is about to grip or just let go).
+    pub fn check(
+        &self,
+        kin: &Kinematics,
+        q: &[f64],
+        obstacles: &[Obstacle],
+        held: Option<&Attached>,
+        ignore: Option<&str>,
+    ) -> Option<Collision> {
+        kin.set(q);
+        let n = self.link_names.len();
+        let mut poses: Vec<Option<Pose>> = Vec::with_capacity(self.shapes.len());
+        let mut link_pose: Vec<Option<na::Isometry3<f64>>> = vec![None; n];
+        let mut get = |l: usize| *link_pose[l].get_or_insert_with(|| kin.link_pose(l));
+        let mut aabbs = Vec::with_capacity(self.shapes.len());
+        for s in &self.shapes {
+            if !self.moving[s.link] {
+                poses.push(None);
+                aabbs.push(None);
+                continue;
+            }
+            let p = to_pose(&(get(s.link) * s.origin));
+            aabbs.push(Some(s.shape.compute_aabb(&p)));
+            poses.push(Some(p));
+        }
+        for (k, s) in self.shapes.iter().enumerate() {
+            let (Some(p), Some(aabb)) = (&poses[k], &aabbs[k]) else {
+                continue;
+            };
+            for o in obstacles {
+                if ignore == Some(o.id.as_str()) && self.tool_group[s.link] {
+                    continue;
+                }
+                if aabb.intersects(&o.aabb) && self.penetrates(p, &*s.shape.0, &o.pose, &*o.shape.0) {
+                    return Some(Collision::Link {
+                        link: self.link_names[s.link].clone(),
+                        obstacle: o.id.clone(),
+                    });
+                }
+            }
+        }
+        for &(a, b) in &self.self_pairs {
+            for (ka, sa) in self.shapes.iter().enumerate().filter(|(_, s)| s.link == a) {
+                for (kb, sb) in self.shapes.iter().enumerate().filter(|(_, s)| s.link == b) {
+                    let pa = poses[ka].unwrap_or_else(|| to_pose(&(get(a) * sa.origin)));
+                    let pb = poses[kb].unwrap_or_else(|| to_pose(&(get(b) * sb.origin)));
+                    if self.penetrates(&pa, &*sa.shape.0, &pb, &*sb.shape.0) {
+                        return Some(Collision::SelfCollision {
+                            a: self.link_names[a].clone(),
+                            b: self.link_names[b].clone(),
+                        });
+                    }
+                }
+            }
+        }
+        if let Some(h) = held {
+            let hp = to_pose(&(get(self.tool_index) * h.in_tool));
+            let haabb = h.shape.compute_aabb(&hp);
+            for o in obstacles {
+                if o.id == h.id {
+                    continue;
+                }
+                if haabb.intersects(&o.aabb) && self.penetrates(&hp, &*h.shape.0, &o.pose, &*o.shape.0) {
+                    return Some(Collision::Held {
+                        object: h.id.clone(),
+                        obstacle: o.id.clone(),
+                    });
+                }
+            }
+            for (k, s) in self.shapes.iter().enumerate() {
+                if self.tool_group[s.link] {
+                    continue;
+                }
+                let p = poses[k].unwrap_or_else(|| to_pose(&(get(s.link) * s.origin)));
+                let aabb = aabbs[k].unwrap_or_else(|| s.shape.compute_aabb(&p));
+                if aabb.intersects(&haabb) && self.penetrates(&p, &*s.shape.0, &hp, &*h.shape.0) {
+                    return Some(Collision::HeldLink {
+                        object: h.id.clone(),
+                        link: self.link_names[s.link].clone(),
+                    });
+                }
+            }
+        }
+        None
+    }
+}
+
+/// A URDF shape as a parry shape, and the rotation from parry's axis
+/// conventions (cylinders along y) to URDF's (along z).
+fn parry_shape(shape: &Shape) -> Option<(SharedShape, na::Isometry3<f64>)> {
+    let z_from_y = na::Isometry3::rotation(na::Vector3::x() * std::f64::consts::FRAC_PI_2);
+    let none = na::Isometry3::identity();
+    Some(match shape {
+        Shape::Box { size } => (SharedShape::cuboid(size[0] / 2.0, size[1] / 2.0, size[2] / 2.0), none),
+        Shape::Cylinder { radius, length } => (SharedShape::cylinder(length / 2.0, *radius), z_from_y),
+        Shape::Capsule { radius, length } => (SharedShape::capsule_z(length / 2.0, *radius), none),
+        Shape::Sphere { radius } => (SharedShape::ball(*radius), none),
+        Shape::Mesh { scale, mesh, .. } => {
+            let pts: Vec<Vec3> = mesh
+                .positions
+                .iter()
+                .map(|p| Vec3::new(p[0] as f64 * scale[0], p[1] as f64 * scale[1], p[2] as f64 * scale[2]))
+                .collect();
+            (SharedShape::convex_hull(&pts)?, none)
+        }
+    })
+}

@@ -1,0 +1,274 @@
+//! Forward and inverse kinematics on a [`RobotModel`], with `k`.
+//!
+//! Link poses are the world poses of the links' frames (`k`'s node transforms);
+//! a visual or collision part's pose is `link pose * part.origin`, computed here
+//! rather than taken from `k`'s own link transforms (openrr/k#175).
+//!
+//! IK is `k`'s Jacobian solver (pseudo-inverse, so a redundant arm such as the
+//! 7-axis track robot is fine) with random restarts: the first try starts from
+//! the seed given (the current state, so nearby targets give nearby answers),
+//! the others from random states within the limits, never from one where the
+//! Jacobian is near singular (a wrist singularity would stall the solver).
+
+use k::InverseKinematicsSolver;
+use k::nalgebra as na;
+
+use crate::model::{JointKind, RobotModel};
+
+/// The robot's world pose and a kinematic chain to query. Not shared between
+/// threads: a planner builds its own.
+pub struct Kinematics {
+    chain: k::Chain<f64>,
+    arm: k::SerialChain<f64>,
+    /// The node carrying each model link, in the model's link order.
+    link_nodes: Vec<k::Node<f64>>,
+    /// Index of the tool link in the model's links.
+    pub tool_index: usize,
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    pub velocity: Vec<f64>,
+    solver: k::JacobianIkSolver<f64>,
+    pub ik: IkOptions,
+}
+
+/// How hard IK tries.
+#[derive(Clone, Copy, Debug)]
+pub struct IkOptions {
+    /// Position tolerance, metres.
+    pub distance: f64,
+    /// Orientation tolerance, radians.
+    pub angle: f64,
+    /// Solver iterations per start.
+    pub iterations: usize,
+    /// Starts in all (the seed, then random ones).
+    pub restarts: usize,
+    /// A random start is redrawn while the Jacobian's smallest singular value is
+    /// below this.
+    pub min_singular_value: f64,
+}
+
+impl Default for IkOptions {
+    fn default() -> Self {
+        IkOptions {
+            distance: 1e-4,
+            angle: 1e-3,
+            iterations: 100,
+            restarts: 24,
+            min_singular_value: 0.02,
+        }
+    }
+}
+
+/// A small, seeded random source (SplitMix64): plans and benchmarks repeat.
+#[derive(Clone, Debug)]
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Rng(seed ^ 0x9E37_79B9_7F4A_7C15)
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+}
+
+impl Kinematics {
+    /// A chain for `model`, its root placed at `base` in the world.
+    pub fn new(model: &RobotModel, base: na::Isometry3<f64>) -> Self {
+        let chain: k::Chain<f64> = k::Chain::from(&model.urdf);
+        chain.set_origin(base);
+        let link_nodes: Vec<k::Node<f64>> = model
+            .links
+            .iter()
+            .map(|l| chain.find_link(&l.name).expect("every link is in the chain").clone())
+            .collect();
+        let tool_index = model
+            .links
+            .iter()
+            .position(|l| l.name == model.tool_link)
+            .expect("the tool link is a link");
+        let arm = k::SerialChain::from_end(&link_nodes[tool_index]);
+        let finite = |v: f64, d: f64| if v.is_finite() { v } else { d };
+        let lower = model
+            .joints
+            .iter()
+            .map(|j| finite(j.lower, -std::f64::consts::PI))
+            .collect();
+        let upper = model
+            .joints
+            .iter()
+            .map(|j| finite(j.upper, std::f64::consts::PI))
+            .collect();
+        let velocity = model
+            .joints
+            .iter()
+            .map(|j| {
+                if j.velocity > 0.0 {
+                    j.velocity
+                } else {
+                    match j.kind {
+                        JointKind::Prismatic => 0.5,
+                        _ => 1.0,
+                    }
+                }
+            })
+            .collect();
+        let ik = IkOptions::default();
+        let mut kin = Kinematics {
+            chain,
+            arm,
+            link_nodes,
+            tool_index,
+            lower,
+            upper,
+            velocity,
+            solver: k::JacobianIkSolver::new(ik.distance, ik.angle, 0.5, ik.iterations),
+            ik,
+        };
+        kin.set_ik_options(ik);
+        kin
+    }
+
+    pub fn set_ik_options(&mut self, ik: IkOptions) {
+        self.ik = ik;
+        self.solver = k::JacobianIkSolver::new(ik.distance, ik.angle, 0.5, ik.iterations);
+    }
+
+    /// Movable joints of the whole chain (what a state vector holds).
+    pub fn dof(&self) -> usize {
+        self.chain.dof()
+    }
+
+    /// True when the tool's chain moves every joint (a serial arm: IK then
+    /// decides the whole state).
+    pub fn is_serial(&self) -> bool {
+        self.arm.dof() == self.chain.dof()
+    }
+
+    pub fn base(&self) -> na::Isometry3<f64> {
+        self.chain.origin()
+    }
+
+    /// Sets the joints (clamped to their limits) and updates every link pose.
+    pub fn set(&self, q: &[f64]) {
+        self.chain.set_joint_positions_clamped(q);
+        self.chain.update_transforms();
+    }
+
+    pub fn positions(&self) -> Vec<f64> {
+        self.chain.joint_positions()
+    }
+
+    /// World pose of link `i` (model order) after the last [`Kinematics::set`].
+    pub fn link_pose(&self, i: usize) -> na::Isometry3<f64> {
+        self.link_nodes[i]
+            .world_transform()
+            .expect("transforms are updated in set()")
+    }
+
+    /// World poses of every link, in the model's order.
+    pub fn link_poses(&self, q: &[f64]) -> Vec<na::Isometry3<f64>> {
+        self.set(q);
+        (0..self.link_nodes.len()).map(|i| self.link_pose(i)).collect()
+    }
+
+    /// The tool frame's world pose at `q`.
+    pub fn tool_pose(&self, q: &[f64]) -> na::Isometry3<f64> {
+        self.set(q);
+        self.link_pose(self.tool_index)
+    }
+
+    /// Smallest singular value of the tool's Jacobian at the current state.
+    fn min_singular_value(&self) -> f64 {
+        let j = k::jacobian(&self.arm);
+        let sv = j.svd(false, false).singular_values;
+        sv.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    /// A random state within the limits, away from singularities.
+    pub fn random_state(&self, rng: &mut Rng) -> Vec<f64> {
+        let mut q = Vec::new();
+        for _ in 0..10 {
+            q = (0..self.lower.len())
+                .map(|i| rng.range(self.lower[i], self.upper[i]))
+                .collect();
+            self.set(&q);
+            if self.min_singular_value() >= self.ik.min_singular_value {
+                break;
+            }
+        }
+        q
+    }
+
+    /// A state whose tool pose is `target` (within the tolerances), starting
+    /// from `seed`, then from random states. `accept` may refuse an answer (a
+    /// collision, say) and let the search go on.
+    pub fn inverse(
+        &self,
+        target: &na::Isometry3<f64>,
+        seed: &[f64],
+        rng: &mut Rng,
+        mut accept: impl FnMut(&[f64]) -> bool,
+    ) -> Option<Vec<f64>> {
+        if !target.translation.vector.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        for attempt in 0..self.ik.restarts.max(1) {
+            let start = if attempt == 0 {
+                seed.to_vec()
+            } else {
+                self.random_state(rng)
+            };
+            self.chain.set_joint_positions_clamped(&start);
+            self.chain.update_transforms();
+            if self.solver.solve(&self.arm, target).is_ok() {
+                let q = self.chain.joint_positions();
+                if self.reached(&q, target) && accept(&q) {
+                    return Some(q);
+                }
+            }
+        }
+        None
+    }
+
+    /// One solver run from `seed` only (for straight tool motions, where each
+    /// step must stay on the previous step's posture).
+    pub fn inverse_from(
+        &self,
+        target: &na::Isometry3<f64>,
+        seed: &[f64],
+    ) -> Option<Vec<f64>> {
+        self.chain.set_joint_positions_clamped(seed);
+        self.chain.update_transforms();
+        if self.solver.solve(&self.arm, target).is_ok() {
+            let q = self.chain.joint_positions();
+            if self.reached(&q, target) {
+                return Some(q);
+            }
+        }
+        None
+    }
+
+    /// Within the tolerances of `target` at `q` (and within limits).
+    pub fn reached(&self, q: &[f64], target: &na::Isometry3<f64>) -> bool {
+        let within = q
+            .iter()
+            .enumerate()
+            .all(|(i, v)| *v >= self.lower[i] - 1e-9 && *v <= self.upper[i] + 1e-9);
+        let p = self.tool_pose(q);
+        let d = (p.translation.vector - target.translation.vector).norm();
+        let a = p.rotation.angle_to(&target.rotation);
+        within && d <= self.ik.distance * 1.5 && a <= self.ik.angle * 1.5
+    }
+}

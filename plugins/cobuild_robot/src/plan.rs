@@ -1,0 +1,517 @@
+//! Pick-and-place planning: a panel from where it stands to where it goes,
+//! collision-free, as one timed [`Trajectory`].
+//!
+//! The sequence: **approach** (joint space, to a stand-off in front of the
+//! panel's face), **descend** (a straight tool motion onto the face; the boards
+//! stand on their rack, so "down" is along the face normal), attach, **lift**
+//! (straight up off the rack, then straight back), **carry** (joint space, the
+//! panel on the tool), **approach destination** (the stand-off in front of the
+//! destination), **place** (straight in, until the panel's back face is flush with
+//! the frame at the stud's centre), release, **retreat** (straight back).
+//!
+//! Joint-space pieces are RRT-Connect (`rrt`) paths, shortened by shortcutting;
+//! every straight piece between two states is checked at a resolution that
+//! bounds how far any point of the robot or its load moves between checks
+//! ([`PlanSettings::resolution`]), so nothing passes through a thin element
+//! between two checked states. Straight tool motions are IK solved step by
+//! step, each from the previous answer.
+
+use std::cell::RefCell;
+use std::time::{Duration, Instant};
+
+use k::nalgebra as na;
+use parry3d_f64::shape::SharedShape;
+
+use crate::collision::{Attached, Collision, CollisionModel, Obstacle};
+use crate::kinematics::{Kinematics, Rng};
+use crate::model::{JointKind, RobotModel};
+use crate::trajectory::{EventKind, Limits, Phase, Trajectory};
+
+/// How plans are made.
+#[derive(Clone, Debug)]
+pub struct PlanSettings {
+    /// Distance of the stand-off poses from the faces, metres.
+    pub standoff: f64,
+    /// How far a panel is lifted off its rack before it is drawn back, metres.
+    pub lift: f64,
+    /// Step of straight tool motions, metres.
+    pub cartesian_step: f64,
+    /// RRT extension step in joint space (rad, or m for the track).
+    pub rrt_step: f64,
+    pub rrt_max_tries: usize,
+    /// Shortcutting attempts per joint-space piece.
+    pub shortcut_tries: usize,
+    /// No point of the robot or its load moves more than this between two
+    /// checked states, metres.
+    pub resolution: f64,
+    /// Fraction of each joint's rated speed used.
+    pub velocity_scale: f64,
+    /// Acceleration limit per joint as a multiple of its (scaled) speed limit,
+    /// 1/s: 2.0 reaches full speed in half a second.
+    pub acceleration_per_velocity: f64,
+    /// Seed of the planner's random choices (plans repeat).
+    pub seed: u64,
+}
+
+impl Default for PlanSettings {
+    fn default() -> Self {
+        PlanSettings {
+            standoff: 0.25,
+            lift: 0.04,
+            cartesian_step: 0.01,
+            rrt_step: 0.08,
+            rrt_max_tries: 3000,
+            shortcut_tries: 60,
+            resolution: 0.02,
+            velocity_scale: 0.5,
+            acceleration_per_velocity: 2.0,
+            seed: 7,
+        }
+    }
+}
+
+/// A panel to move: its size and where it is and goes.
+#[derive(Clone, Debug)]
+pub struct PickPlace {
+    pub object: String,
+    /// Width, height, thickness, metres (the site model's `dimensions`).
+    pub size: [f64; 3],
+    /// Its pose now, and at its destination: the bottom centre of its back
+    /// face, z up along its height, y out of its back face.
+    pub pick: na::Isometry3<f64>,
+    pub place: na::Isometry3<f64>,
+    /// The destination's ID, for messages.
+    pub destination: String,
+}
+
+impl PickPlace {
+    /// The tool pose that holds the panel, in the panel's frame: the suction
+    /// face at the centre of its front face, pushing towards its back face.
+    pub fn grasp(&self) -> na::Isometry3<f64> {
+        let [_, h, t] = self.size;
+        // Tool x = panel z (up), tool y = panel x, tool z = panel y.
+        let m = na::Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0);
+        let r = na::UnitQuaternion::from_matrix(&m);
+        na::Isometry3::from_parts(na::Translation3::new(0.0, -t, h / 2.0), r)
+    }
+
+    /// The panel as the tool carries it.
+    pub fn attached(&self) -> Attached {
+        let [w, h, t] = self.size;
+        Attached {
+            id: self.object.clone(),
+            shape: SharedShape::cuboid(h / 2.0, w / 2.0, t / 2.0),
+            in_tool: na::Isometry3::translation(0.0, 0.0, t / 2.0),
+        }
+    }
+
+    /// The panel where it stands now, as an obstacle.
+    pub fn obstacle_at(&self, pose: &na::Isometry3<f64>) -> Obstacle {
+        let [w, h, t] = self.size;
+        Obstacle::cuboid(
+            self.object.clone(),
+            [w / 2.0, t / 2.0, h / 2.0],
+            &(pose * na::Translation3::new(0.0, -t / 2.0, h / 2.0)),
+        )
+    }
+}
+
+/// A planned pick-and-place.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    pub trajectory: Trajectory,
+    /// The panel's pose in the tool frame while held.
+    pub object_in_tool: na::Isometry3<f64>,
+    /// Where the panel ends (from the final state's forward kinematics).
+    pub final_object_pose: na::Isometry3<f64>,
+    pub stats: PlanStats,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct PlanStats {
+    pub planning_time: Duration,
+    pub collision_checks: usize,
+    pub ik_calls: usize,
+}
+
+/// Why a task can't be planned, said so the worker can act on it.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    #[error("the robot is not free where it stands: {0}")]
+    StartInCollision(String),
+    #[error("the robot's fixed base is in the way: {0}")]
+    BaseInCollision(String),
+    #[error("panel {object} can't be reached from the track where it stands")]
+    PickUnreachable { object: String },
+    #[error("destination {destination} can't be reached from the track")]
+    PlaceUnreachable { destination: String },
+    #[error("no collision-free way to {what} was found ({detail})")]
+    NoPath { what: String, detail: String },
+}
+
+struct Planner<'a> {
+    kin: &'a Kinematics,
+    col: &'a CollisionModel,
+    settings: &'a PlanSettings,
+    weights: Vec<f64>,
+    checks: usize,
+    ik_calls: usize,
+    rng: Rng,
+}
+
+/// What a state is checked against.
+#[derive(Clone, Copy)]
+struct World<'o> {
+    obstacles: &'o [Obstacle],
+    held: Option<&'o Attached>,
+    ignore: Option<&'o str>,
+}
+
+impl<'a> Planner<'a> {
+    fn collision(&mut self, q: &[f64], w: World) -> Option<Collision> {
+        self.checks += 1;
+        self.col.check(self.kin, q, w.obstacles, w.held, w.ignore)
+    }
+
+    fn free(&mut self, q: &[f64], w: World) -> bool {
+        self.collision(q, w).is_none()
+    }
+
+    /// Checks the straight joint-space piece `a → b` (not `a` itself).
+    fn edge_collision(&mut self, a: &[f64], b: &[f64], w: World) -> Option<Collision> {
+        let sweep = a
+            .iter()
+            .zip(b)
+            .zip(&self.weights)
+            .map(|((x, y), wt)| (y - x).abs() * wt)
+            .fold(0.0, f64::max);
+        let n = (sweep / self.settings.resolution).ceil().max(1.0) as usize;
+        let mut q = vec![0.0; a.len()];
+        for i in 1..=n {
+            let f = i as f64 / n as f64;
+            for j in 0..a.len() {
+                q[j] = a[j] + (b[j] - a[j]) * f;
+            }
+            if let Some(c) = self.collision(&q, w) {
+                return Some(c);
+            }
+        }
+        None
+    }
+
+    fn path_collision(&mut self, path: &[Vec<f64>], w: World) -> Option<Collision> {
+        for p in path.windows(2) {
+            if let Some(c) = self.edge_collision(&p[0], &p[1], w) {
+                return Some(c);
+            }
+        }
+        None
+    }
+
+    /// A straight tool motion from state `q0` (tool at `from`) to `to`.
+    fn line(
+        &mut self,
+        q0: &[f64],
+        from: &na::Isometry3<f64>,
+        to: &na::Isometry3<f64>,
+        w: World,
+    ) -> Result<Vec<Vec<f64>>, String> {
+        let dist = (to.translation.vector - from.translation.vector).norm();
+        let n = (dist / self.settings.cartesian_step).ceil().max(1.0) as usize;
+        let mut path = vec![q0.to_vec()];
+        for i in 1..=n {
+            let f = i as f64 / n as f64;
+            let target = from.lerp_slerp(to, f);
+            let seed = path.last().unwrap().clone();
+            self.ik_calls += 1;
+            let q = self
+                .kin
+                .inverse_from(&target, &seed)
+                .ok_or_else(|| "the straight motion leaves the arm's reach".to_string())?;
+            let jump = q.iter().zip(&seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            if jump > 0.25 {
+                return Err("the straight motion needs the arm to flip".into());
+            }
+            if let Some(c) = self.edge_collision(&seed, &q, w) {
+                return Err(c.to_string());
+            }
+            path.push(q);
+        }
+        Ok(path)
+    }
+
+    /// IK for `pose` whose state is free, and from which `then` (a straight
+    /// motion test) succeeds. Seeds: `seed`, then random.
+    fn reach<T>(
+        &mut self,
+        pose: &na::Isometry3<f64>,
+        seed: &[f64],
+        w: World,
+        mut then: impl FnMut(&mut Self, &[f64]) -> Result<T, String>,
+    ) -> Result<(Vec<f64>, T), String> {
+        let mut last = String::from("no arm posture reaches it");
+        let tries = self.kin.ik.restarts.max(1);
+        for attempt in 0..tries {
+            let start = if attempt == 0 {
+                seed.to_vec()
+            } else {
+                self.kin.random_state(&mut self.rng)
+            };
+            self.ik_calls += 1;
+            let Some(q) = self.kin.inverse_from(pose, &start) else {
+                continue;
+            };
+            if let Some(c) = self.collision(&q, w) {
+                last = c.to_string();
+                continue;
+            }
+            match then(self, &q) {
+                Ok(t) => return Ok((q, t)),
+                Err(e) => last = e,
+            }
+        }
+        Err(last)
+    }
+
+    /// A collision-free joint-space path `a → b`, shortened.
+    fn connect(&mut self, a: &[f64], b: &[f64], w: World, what: &str) -> Result<Vec<Vec<f64>>, PlanError> {
+        if self.edge_collision(a, b, w).is_none() {
+            return Ok(vec![a.to_vec(), b.to_vec()]);
+        }
+        let mut last = String::new();
+        let (lower, upper) = (self.kin.lower.clone(), self.kin.upper.clone());
+        let (mut step, tries) = (self.settings.rrt_step, self.settings.rrt_max_tries);
+        for attempt in 0..4 {
+            if attempt > 0 {
+                // Finer steps: fewer edges cut corners between checked states.
+                step /= 2.0;
+            }
+            let rng = RefCell::new(Rng::new(self.rng.next_u64()));
+            let sample = || {
+                let mut r = rng.borrow_mut();
+                (0..lower.len()).map(|i| r.range(lower[i], upper[i])).collect::<Vec<f64>>()
+            };
+            let found = rrt::dual_rrt_connect(a, b, |q: &[f64]| self.free(q, w), sample, step, tries);
+            let mut path = match found {
+                Ok(p) => p,
+                Err(e) => {
+                    last = e;
+                    continue;
+                }
+            };
+            if let Some(c) = self.path_collision(&path, w) {
+                last = c.to_string();
+                continue;
+            }
+            self.shortcut(&mut path, w);
+            return Ok(path);
+        }
+        Err(PlanError::NoPath {
+            what: what.to_string(),
+            detail: if last.is_empty() { "the planner gave up".into() } else { last },
+        })
+    }
+
+    fn shortcut(&mut self, path: &mut Vec<Vec<f64>>, w: World) {
+        for _ in 0..self.settings.shortcut_tries {
+            if path.len() < 3 {
+                return;
+            }
+            let n = path.len();
+            let i = (self.rng.unit() * (n - 2) as f64) as usize;
+            let j = i + 2 + (self.rng.unit() * (n - i - 2) as f64) as usize;
+            let j = j.min(n - 1);
+            if j <= i + 1 {
+                continue;
+            }
+            if self.edge_collision(&path[i].clone(), &path[j].clone(), w).is_none() {
+                path.drain(i + 1..j);
+            }
+        }
+    }
+}
+
+
+/// For each joint, a bound on how far a point moves per unit of it: the reach
+/// beyond the joint (plus the load) for a revolute joint, 1 for a prismatic.
+fn sweep_weights(model: &RobotModel, load_radius: f64) -> Vec<f64> {
+    let origin_len = |j: &urdf_rs::Joint| {
+        let v = j.origin.xyz;
+        (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+    };
+    let geometry_len = model
+        .links
+        .iter()
+        .flat_map(|l| l.collisions.iter().chain(&l.visuals))
+        .map(|p| {
+            p.origin.translation.vector.norm()
+                + match &p.shape {
+                    crate::model::Shape::Box { size } => {
+                        (size[0] * size[0] + size[1] * size[1] + size[2] * size[2]).sqrt() / 2.0
+                    }
+                    crate::model::Shape::Cylinder { radius, length }
+                    | crate::model::Shape::Capsule { radius, length } => radius + length / 2.0,
+                    crate::model::Shape::Sphere { radius } => *radius,
+                    crate::model::Shape::Mesh { mesh, scale, .. } => mesh
+                        .bounds()
+                        .map(|(lo, hi)| {
+                            let d: f64 = (0..3)
+                                .map(|i| ((hi[i] - lo[i]) as f64 * scale[i].abs()).powi(2))
+                                .sum();
+                            d.sqrt()
+                        })
+                        .unwrap_or(0.0),
+                }
+        })
+        .fold(0.0, f64::max);
+    model
+        .joints
+        .iter()
+        .map(|j| {
+            if j.kind == JointKind::Prismatic {
+                return 1.0;
+            }
+            // Sum the joint offsets from this joint down to the tool.
+            let mut reach = 0.0;
+            let mut link = j.child_link.as_str();
+            loop {
+                let next = model.urdf.joints.iter().find(|x| x.parent.link == link);
+                match next {
+                    Some(n) => {
+                        reach += origin_len(n);
+                        link = &n.child.link;
+                    }
+                    None => break,
+                }
+            }
+            reach + geometry_len + load_radius
+        })
+        .collect()
+}
+
+/// Plans `task` from state `start` against `obstacles` (which include the panel
+/// where it stands, and not at its destination).
+pub fn plan_pick_place(
+    model: &RobotModel,
+    kin: &Kinematics,
+    col: &CollisionModel,
+    start: &[f64],
+    task: &PickPlace,
+    obstacles: &[Obstacle],
+    settings: &PlanSettings,
+) -> Result<Plan, PlanError> {
+    let began = Instant::now();
+    let [w, h, t] = task.size;
+    let load_radius = (w * w + h * h + t * t).sqrt() / 2.0 + t;
+    let mut p = Planner {
+        kin,
+        col,
+        settings,
+        weights: sweep_weights(model, load_radius),
+        checks: 0,
+        ik_calls: 0,
+        rng: Rng::new(settings.seed),
+    };
+    if let Some(c) = col.check_static(kin, start, obstacles) {
+        return Err(PlanError::BaseInCollision(c.to_string()));
+    }
+    let held = task.attached();
+    let others: Vec<Obstacle> = obstacles.iter().filter(|o| o.id != task.object).cloned().collect();
+    let mut after: Vec<Obstacle> = others.clone();
+    after.push(task.obstacle_at(&task.place));
+    let before = World { obstacles, held: None, ignore: None };
+    let gripping = World { obstacles, held: None, ignore: Some(&task.object) };
+    let carrying = World { obstacles: &others, held: Some(&held), ignore: None };
+    let leaving = World { obstacles: &after, held: None, ignore: Some(&task.object) };
+    if let Some(c) = p.collision(start, before) {
+        return Err(PlanError::StartInCollision(c.to_string()));
+    }
+
+    let grasp = task.grasp();
+    let back = |d: f64| na::Translation3::new(0.0, 0.0, -d);
+    let g_pick = task.pick * grasp;
+    let pre_pick = g_pick * back(settings.standoff);
+    let lifted = na::Translation3::new(0.0, 0.0, settings.lift) * g_pick;
+    let drawn = lifted * back(settings.standoff);
+    let g_place = task.place * grasp;
+    let pre_place = g_place * back(settings.standoff);
+    let far_place = g_place * back(2.0 * settings.standoff);
+
+    // Pick: a free stand-off from which descend and lift both work.
+    let (q_pre_pick, (descend, lift)) = p
+        .reach(&pre_pick, start, before, |p, q| {
+            let d = p.line(q, &pre_pick, &g_pick, gripping)?;
+            let at = d.last().unwrap().clone();
+            let mut l = p.line(&at, &g_pick, &lifted, carrying)?;
+            let up = l.last().unwrap().clone();
+            l.extend(p.line(&up, &lifted, &drawn, carrying)?.into_iter().skip(1));
+            Ok((d, l))
+        })
+        .map_err(|why| {
+            if why.starts_with("no arm posture") || why.contains("reach") {
+                PlanError::PickUnreachable { object: task.object.clone() }
+            } else {
+                PlanError::NoPath { what: format!("pick up panel {}", task.object), detail: why }
+            }
+        })?;
+    let q_drawn = lift.last().unwrap().clone();
+    // Place: a free stand-off (carrying) from which the straight placing
+    // motion and the retreat work.
+    let (q_far_place, (near, place, retreat)) = p
+        .reach(&far_place, &q_drawn, carrying, |p, q| {
+            let n = p.line(q, &far_place, &pre_place, carrying)?;
+            let at = n.last().unwrap().clone();
+            let pl = p.line(&at, &pre_place, &g_place, carrying)?;
+            let at = pl.last().unwrap().clone();
+            let r = p.line(&at, &g_place, &pre_place, leaving)?;
+            Ok((n, pl, r))
+        })
+        .map_err(|why| {
+            if why.starts_with("no arm posture") || why.contains("reach") {
+                PlanError::PlaceUnreachable { destination: task.destination.clone() }
+            } else {
+                PlanError::NoPath {
+                    what: format!("place panel {} on {}", task.object, task.destination),
+                    detail: why,
+                }
+            }
+        })?;
+    let approach = p.connect(start, &q_pre_pick, before, &format!("approach panel {}", task.object))?;
+    let carry = p.connect(
+        &q_drawn,
+        &q_far_place,
+        carrying,
+        &format!("carry panel {} to {}", task.object, task.destination),
+    )?;
+
+    let scale = settings.velocity_scale.clamp(0.01, 1.0);
+    let velocity: Vec<f64> = kin.velocity.iter().map(|v| v * scale).collect();
+    let limits = Limits {
+        acceleration: velocity.iter().map(|v| v * settings.acceleration_per_velocity).collect(),
+        velocity,
+    };
+    let mut traj = Trajectory::new(model.joints.iter().map(|j| j.name.clone()).collect());
+    traj.push_path(Phase::Approach, &approach, &limits);
+    traj.push_path(Phase::Descend, &descend, &limits);
+    traj.push_event(EventKind::Attach);
+    traj.push_path(Phase::Lift, &lift, &limits);
+    traj.push_path(Phase::Carry, &carry, &limits);
+    traj.push_path(Phase::ApproachDestination, &near, &limits);
+    traj.push_path(Phase::Place, &place, &limits);
+    traj.push_event(EventKind::Release);
+    traj.push_path(Phase::Retreat, &retreat, &limits);
+
+    let object_in_tool = grasp.inverse();
+    let end_of_place = place.last().unwrap();
+    let final_object_pose = kin.tool_pose(end_of_place) * object_in_tool;
+    Ok(Plan {
+        trajectory: traj,
+        object_in_tool,
+        final_object_pose,
+        stats: PlanStats {
+            planning_time: began.elapsed(),
+            collision_checks: p.checks,
+            ik_calls: p.ik_calls,
+        },
+    })
+}
