@@ -8,15 +8,15 @@ use std::time::Duration;
 use cobuild::config::Config;
 use cobuild::desktop::{AppJournal, ScriptedMessages, SessionPlugin};
 use cobuild::robot::{self as app_robot, SiteObstacles};
-use cobuild::scene::SiteModel;
+use cobuild::scene::{SiteElement, SiteModel, SiteScenePlugin, panel_transform};
 use cobuild_dialogue::conversation::Conversation;
 use cobuild_dialogue::prelude::*;
 use cobuild_robot::collision::{CollisionModel, Obstacle};
 use cobuild_robot::kinematics::Kinematics;
 use cobuild_robot::model::RobotModel;
-use cobuild_robot::nalgebra as na;
 use cobuild_robot::plan::{PlanSettings, plan_pick_place};
 use cobuild_robot::prelude::*;
+use bevy::prelude::*;
 use cobuild_task::{EventKind, Journal, Site, Task, TaskRequest, TaskState};
 use cobuild_testkit::Headless;
 
@@ -135,4 +135,183 @@ fn every_valid_drywall_task_plans_collision_free_and_ends_on_its_stud() {
     times.sort();
     let median = times[times.len() / 2];
     eprintln!("drywall plans: median {median:?}, max {:?}", times.last().unwrap());
+}
+
+/// A headless session on the TOML drywall lab with the robot: the site scene,
+/// the dialogue, the journal and the robot glue.
+fn session(journal: Journal, say: &[&str]) -> cobuild_testkit::HeadlessApp {
+    let site = Site::drywall_lab();
+    let state = TaskState::new(site.clone());
+    let fixed = app_robot::static_obstacles(&site, None);
+    let conv = Conversation::new(state.clone());
+    let say: Vec<String> = say.iter().map(|s| s.to_string()).collect();
+    Headless::new()
+        .with_assets()
+        .frame(Duration::from_millis(50))
+        .build_with(move |app| {
+            app.insert_resource(SiteModel { site, state })
+                .add_plugins(SiteScenePlugin)
+                .add_plugins((DialoguePlugin::default(), SessionPlugin))
+                .insert_resource(Dialogue::new(conv))
+                .insert_resource(AppJournal(Mutex::new(journal)))
+                .insert_resource(ScriptedMessages(say))
+                .insert_resource(cobuild_chat::ChatState::default())
+                .insert_resource(SiteObstacles(Arc::new(fixed)))
+                .add_plugins(app_robot::AppRobotPlugin {
+                    urdf: None,
+                    package_paths: vec![],
+                });
+        })
+}
+
+/// Steps (with real pauses, for the planner's thread) until `done` holds.
+fn step_until(h: &mut cobuild_testkit::HeadlessApp, what: &str, mut done: impl FnMut(&mut World) -> bool) {
+    for _ in 0..4000 {
+        h.step();
+        if done(h.app.world_mut()) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    panic!("timed out waiting for {what}");
+}
+
+fn plan_ready(w: &mut World) -> bool {
+    w.resource::<app_robot::RobotTasks>()
+        .ready
+        .as_ref()
+        .is_some_and(|(_, r, _)| r.is_ok())
+}
+
+fn panel_transform_now(w: &mut World, id: &str) -> Transform {
+    let mut q = w.query::<(&SiteElement, &Transform)>();
+    *q.iter(w).find(|(e, _)| e.id == id).unwrap().1
+}
+
+#[test]
+fn approve_plays_the_plan_and_leaves_the_panel_on_its_stud() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("j.sqlite");
+    let site = Site::drywall_lab();
+    let mut h = session(Journal::open(&path, &site).unwrap(), &["panel 504 to stud 606", "yes"]);
+    step_until(&mut h, "the plan", plan_ready);
+    // Before approval: the ghost shows the plan, and the chat toggle hides it.
+    h.steps(2);
+    {
+        let w = h.app.world_mut();
+        let mut q = w.query::<&MotionPreview>();
+        let p = q.single(w).expect("a preview while the worker decides");
+        assert!(p.visible);
+        assert!(p.trajectory.duration() > 1.0);
+    }
+    h.app.world_mut().resource_mut::<cobuild_chat::ChatState>().preview_motion = false;
+    h.steps(2);
+    {
+        let w = h.app.world_mut();
+        let mut q = w.query::<&MotionPreview>();
+        assert!(!q.single(w).unwrap().visible, "the toggle hides the ghost");
+    }
+    assert!(h.resource::<Dialogue>().can_approve());
+    let on_rack = panel_transform_now(h.app.world_mut(), "504");
+    h.send(ApproveRequested);
+    step_until(&mut h, "the task to end", |w| {
+        matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
+    });
+    let d = h.resource::<Dialogue>();
+    assert!(matches!(d.approval, ApprovalState::Done { .. }), "{:?}", d.approval);
+    assert_eq!(d.conversation().unwrap().state().installed_at("504").map(|s| s.as_str()), Some("606"));
+    {
+        let w = h.app.world_mut();
+        let mut q = w.query::<&MotionPreview>();
+        assert!(q.iter(w).next().is_none(), "no ghost once the robot moves");
+    }
+    // The panel entity went with the gripper and stands on stud 606.
+    let now = panel_transform_now(h.app.world_mut(), "504");
+    let t = site.target("504").unwrap();
+    let want = panel_transform(&site.placement(t, site.destination("606").unwrap()), t.dimensions);
+    assert!(now.translation.distance(on_rack.translation) > 1.0, "it moved");
+    assert!(
+        now.translation.distance(want.translation) < 0.002,
+        "{:?} vs {:?}",
+        now.translation,
+        want.translation
+    );
+    assert!(now.rotation.angle_between(want.rotation).to_degrees() < 0.5);
+    drop(h);
+    let mut journal = Journal::open(&path, &site).unwrap();
+    let kinds: Vec<EventKind> = journal.events().unwrap().iter().map(|e| e.kind).collect();
+    assert_eq!(kinds, [EventKind::Approved, EventKind::Started, EventKind::Completed]);
+    assert_eq!(journal.recover(&site).unwrap().state.installed_count(), 1);
+}
+
+#[test]
+fn stop_halts_the_robot_at_once_and_the_task_is_interrupted() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("j.sqlite");
+    let site = Site::drywall_lab();
+    let mut h = session(Journal::open(&path, &site).unwrap(), &["panel 502 to stud 602", "yes"]);
+    step_until(&mut h, "the plan", plan_ready);
+    h.send(ApproveRequested);
+    // Into the carry: the panel is held.
+    step_until(&mut h, "the carry", |w| {
+        let mut q = w.query::<&RobotMotion>();
+        q.iter(w).next().is_some_and(|m| m.phase() == Some(Phase::Carry))
+    });
+    h.send(StopRequested);
+    h.steps(2);
+    let joints = |w: &mut World| {
+        let mut q = w.query::<(&RobotJoint, &JointState)>();
+        let mut v: Vec<(usize, f64, f64)> = q.iter(w).map(|(j, s)| (j.index, s.position, s.velocity)).collect();
+        v.sort_by_key(|x| x.0);
+        v
+    };
+    let halted = joints(h.app.world_mut());
+    assert!(halted.iter().all(|j| j.2 == 0.0), "{halted:?}");
+    h.steps(20);
+    assert_eq!(joints(h.app.world_mut()), halted, "nothing moves after Stop");
+    let d = h.resource::<Dialogue>();
+    match &d.approval {
+        ApprovalState::Failed { reason, .. } => {
+            assert!(reason.starts_with(app_robot::INTERRUPTED), "{reason}");
+            assert!(reason.contains("carry"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(d.conversation().unwrap().state().installed_count(), 0, "never completed");
+    drop(h);
+    let mut journal = Journal::open(&path, &site).unwrap();
+    let kinds: Vec<EventKind> = journal.events().unwrap().iter().map(|e| e.kind).collect();
+    assert_eq!(kinds, [EventKind::Approved, EventKind::Started, EventKind::Interrupted]);
+}
+
+#[test]
+fn a_destination_out_of_the_tracks_reach_fails_the_task_with_the_reason() {
+    // The lab with one more 4x8 area 9 m along the wall: beyond the track.
+    let mut spec: cobuild_task::SiteSpec = toml::from_str(cobuild_task::DRYWALL_LAB_TOML).unwrap();
+    let mut far = spec.destinations.iter().find(|d| d.id.as_str() == "602").unwrap().clone();
+    far.id = cobuild_task::ElementId("699".into());
+    far.name = "Stud 699".into();
+    far.area = Some("far area".into());
+    far.position = [9.5, 0.0, 0.0];
+    spec.destinations.push(far);
+    let site = Site::from_spec(spec).unwrap();
+    let state = TaskState::new(site.clone());
+    let model = RobotModel::built_in().unwrap();
+    let base = app_robot::robot_base_for(&site);
+    let kin = Kinematics::new(&model, base);
+    let col = CollisionModel::new(&model, &kin);
+    let task = Task {
+        target: cobuild_task::ElementId("501".into()),
+        destination: cobuild_task::ElementId("699".into()),
+    };
+    let pp = app_robot::pick_place(&site, &state, &task).unwrap();
+    let mut obstacles = app_robot::static_obstacles(&site, None);
+    obstacles.extend(app_robot::panel_obstacles(&site, &state));
+    let mut home = app_robot::BUILT_IN_HOME;
+    home[0] = 2.5;
+    let e = plan_pick_place(&model, &kin, &col, &home, &pp, &obstacles, &PlanSettings::default()).unwrap_err();
+    assert!(matches!(e, PlanError::PlaceUnreachable { .. }), "{e}");
+    let why = app_robot::failure_reason(&site, &state, &task, &e);
+    assert!(why.contains("699") && why.contains("can't be reached"), "{why}");
+    assert!(why.contains("nearest free destination for a 4x8 panel is 608"), "{why}");
 }

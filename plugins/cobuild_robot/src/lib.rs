@@ -560,9 +560,12 @@ fn play_motion(
             motion.next_event += 1;
             match kind {
                 EventKind::Attach => {
-                    if let Some(object) = motion.object {
-                        // Tool at the event's state, in scene space.
-                        let tool = tool_in_scene(root, &globals, e, &q);
+                    if let Some(object) = motion.object
+                        && let Some((q_at, _)) = motion.trajectory.sample(at)
+                    {
+                        // The tool where it was at the event (not where this
+                        // frame has it), in scene space.
+                        let tool = tool_in_scene(root, &globals, e, &q_at);
                         if let Ok(og) = globals.get(object) {
                             motion.held = Some(tool.inverse() * og.to_matrix());
                         }
