@@ -539,6 +539,8 @@ fn play_motion(
     mut robots: Query<(Entity, &RobotRoot, &mut RobotMotion)>,
     mut states: Query<&mut JointState>,
     globals: Query<&GlobalTransform>,
+    parents: Query<&ChildOf>,
+    mut objects: Query<&mut Transform, Without<RobotLink>>,
     mut finished: MessageWriter<MotionFinished>,
 ) {
     for (e, root, mut motion) in &mut robots {
@@ -571,7 +573,16 @@ fn play_motion(
                         }
                     }
                 }
-                EventKind::Release => motion.held = None,
+                EventKind::Release => {
+                    // Put the object where the tool let it go, then let go.
+                    if let (Some(object), Some(rel), Some((q_at, _))) =
+                        (motion.object, motion.held, motion.trajectory.sample(at))
+                    {
+                        let world = tool_in_scene(root, &globals, e, &q_at) * rel;
+                        place_in_scene(object, world, &parents, &globals, &mut objects);
+                    }
+                    motion.held = None;
+                }
             }
         }
         if t >= motion.trajectory.duration() {
@@ -639,14 +650,25 @@ fn carry_held(
             .map(|j| states.get(*j).map_or(0.0, |s| s.position))
             .collect();
         let world = tool_in_scene(root, &globals, e, &q) * rel;
-        let parent = parents
-            .get(object)
-            .ok()
-            .and_then(|p| globals.get(p.parent()).ok())
-            .map_or(Mat4::IDENTITY, |g| g.to_matrix());
-        if let Ok(mut t) = transforms.get_mut(object) {
-            *t = Transform::from_matrix(parent.inverse() * world);
-        }
+        place_in_scene(object, world, &parents, &globals, &mut transforms);
+    }
+}
+
+/// Sets `object`'s local transform so that its scene transform is `world`.
+fn place_in_scene(
+    object: Entity,
+    world: Mat4,
+    parents: &Query<&ChildOf>,
+    globals: &Query<&GlobalTransform>,
+    transforms: &mut Query<&mut Transform, Without<RobotLink>>,
+) {
+    let parent = parents
+        .get(object)
+        .ok()
+        .and_then(|p| globals.get(p.parent()).ok())
+        .map_or(Mat4::IDENTITY, |g| g.to_matrix());
+    if let Ok(mut t) = transforms.get_mut(object) {
+        *t = Transform::from_matrix(parent.inverse() * world);
     }
 }
 

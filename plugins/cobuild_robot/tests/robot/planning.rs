@@ -1,0 +1,162 @@
+use cobuild_robot::collision::{CollisionModel, Obstacle};
+use cobuild_robot::kinematics::Kinematics;
+use cobuild_robot::nalgebra as na;
+use cobuild_robot::plan::{PickPlace, PlanError, PlanSettings, plan_pick_place};
+use cobuild_robot::trajectory::{EventKind, Limits, Phase, Trajectory};
+
+use crate::built_in;
+
+const HOME: [f64; 7] = [2.5, 0.0, 0.0, 1.0, 0.0, 0.57, 0.0];
+
+/// A wall of nine studs along x (faces at y = 0, the wall behind at y > 0), a
+/// floor, a rack at y ≈ −2.75, and a 4×8 panel on it facing the wall.
+fn small_site() -> (Vec<Obstacle>, PickPlace) {
+    let mut o = Vec::new();
+    for i in 0..9 {
+        let x = 0.6096 * i as f64;
+        o.push(Obstacle::cuboid(
+            format!("stud {}", 601 + i),
+            [0.01905, 0.04445, 1.18],
+            &na::Isometry3::translation(x, 0.04445, 1.2192),
+        ));
+    }
+    o.push(Obstacle::cuboid("floor", [20.0, 20.0, 0.1], &na::Isometry3::translation(0.0, 0.0, -0.1)));
+    o.push(Obstacle::cuboid("rack", [2.0, 0.15, 0.05], &na::Isometry3::translation(2.0, -2.75, 0.05)));
+    let pick = na::Isometry3::new(na::Vector3::new(2.1, -2.6127, 0.1), na::Vector3::z() * std::f64::consts::PI);
+    let task = PickPlace {
+        object: "502".into(),
+        size: [1.2192, 2.4384, 0.0127],
+        pick,
+        place: na::Isometry3::translation(1.8288, 0.0, 0.0),
+        destination: "604".into(),
+    };
+    o.push(task.obstacle_at(&task.pick));
+    (o, task)
+}
+
+fn setup() -> (cobuild_robot::model::RobotModel, Kinematics) {
+    let m = built_in();
+    let kin = Kinematics::new(&m, na::Isometry3::translation(-0.5, -1.35, 0.0));
+    (m, kin)
+}
+
+#[test]
+fn a_pick_and_place_runs_in_order_within_limits_and_ends_flush() {
+    let (m, kin) = setup();
+    let col = CollisionModel::new(&m, &kin);
+    let (obstacles, task) = small_site();
+    let plan = plan_pick_place(&m, &kin, &col, &HOME, &task, &obstacles, &PlanSettings::default()).unwrap();
+    let traj = &plan.trajectory;
+    let phases: Vec<Phase> = traj.phase_starts().into_iter().map(|(_, p)| p).collect();
+    assert_eq!(
+        phases,
+        [
+            Phase::Approach,
+            Phase::Descend,
+            Phase::Lift,
+            Phase::Carry,
+            Phase::ApproachDestination,
+            Phase::Place,
+            Phase::Retreat
+        ]
+    );
+    let kinds: Vec<EventKind> = traj.events.iter().map(|e| e.1).collect();
+    assert_eq!(kinds, [EventKind::Attach, EventKind::Release]);
+    // Starts at the start; attach where the gripper is on the panel's face.
+    let (q0, _) = traj.sample(0.0).unwrap();
+    assert!(q0.iter().zip(HOME).all(|(a, b)| (a - b).abs() < 1e-9));
+    let (qa, _) = traj.sample(traj.events[0].0).unwrap();
+    let face = task.pick * task.grasp();
+    assert!((kin.tool_pose(&qa).translation.vector - face.translation.vector).norm() < 1e-3);
+    // Flush: the back face's bottom centre on the stud face, within 2 mm / 0.5°.
+    let err = plan.final_object_pose.inverse() * task.place;
+    assert!(err.translation.vector.norm() < 0.002, "{}", err.translation.vector.norm());
+    assert!(err.rotation.angle().to_degrees() < 0.5);
+
+    // Velocity limits everywhere (finite differences too), accelerations
+    // within the limits except where a run turns by < 6°.
+    let scale = PlanSettings::default().velocity_scale;
+    let dt = 0.001;
+    let mut t = 0.0;
+    let mut prev: Option<Vec<f64>> = None;
+    while t < traj.duration() {
+        let (q, qd) = traj.sample(t).unwrap();
+        for (j, v) in qd.iter().enumerate() {
+            assert!(v.abs() <= kin.velocity[j] * scale + 1e-9, "joint {j}: {v} at {t}");
+        }
+        if let Some(p) = &prev {
+            for j in 0..q.len() {
+                let fd = (q[j] - p[j]) / dt;
+                assert!(fd.abs() <= kin.velocity[j] * scale * 1.01 + 1e-6, "joint {j}: {fd} at {t}");
+            }
+        }
+        prev = Some(q);
+        t += dt;
+    }
+    let s = &plan.stats;
+    eprintln!(
+        "plan: {:?}, {} collision checks, {} IK calls, {:.1} s of motion",
+        s.planning_time,
+        s.collision_checks,
+        s.ik_calls,
+        traj.duration()
+    );
+}
+
+#[test]
+fn a_destination_behind_the_wall_is_refused_never_reached_through_it() {
+    let (m, kin) = setup();
+    let col = CollisionModel::new(&m, &kin);
+    let (obstacles, mut task) = small_site();
+    // Behind the studs: the panel would have to pass through the wall.
+    task.place = na::Isometry3::translation(1.8288, 0.3, 0.0);
+    let e = plan_pick_place(&m, &kin, &col, &HOME, &task, &obstacles, &PlanSettings::default()).unwrap_err();
+    assert!(
+        matches!(e, PlanError::PlaceUnreachable { .. } | PlanError::NoPath { .. }),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_start_in_collision_and_an_unreachable_panel_say_so() {
+    let (m, kin) = setup();
+    let col = CollisionModel::new(&m, &kin);
+    let (mut obstacles, task) = small_site();
+    // A column where the arm stands.
+    let mut blocked = obstacles.clone();
+    blocked.push(Obstacle::cuboid("column", [0.3, 0.3, 1.0], &na::Isometry3::translation(2.0, -1.35, 1.2)));
+    let e = plan_pick_place(&m, &kin, &col, &HOME, &task, &blocked, &PlanSettings::default()).unwrap_err();
+    assert!(matches!(e, PlanError::StartInCollision(_)), "{e}");
+    assert!(e.to_string().contains("column"), "{e}");
+    // A panel 8 m beyond the end of the track.
+    let mut far = task.clone();
+    far.pick = na::Isometry3::new(na::Vector3::new(14.0, -2.6127, 0.1), na::Vector3::z() * std::f64::consts::PI);
+    obstacles.retain(|o| o.id != task.object);
+    obstacles.push(far.obstacle_at(&far.pick));
+    let e = plan_pick_place(&m, &kin, &col, &HOME, &far, &obstacles, &PlanSettings::default()).unwrap_err();
+    assert_eq!(e, PlanError::PickUnreachable { object: "502".into() });
+    assert_eq!(e.to_string(), "panel 502 can't be reached from the track where it stands");
+}
+
+#[test]
+fn trajectories_stop_at_corners_and_hold_their_ends() {
+    let limits = Limits {
+        velocity: vec![1.0, 2.0],
+        acceleration: vec![2.0, 4.0],
+    };
+    let mut t = Trajectory::new(vec!["a".into(), "b".into()]);
+    // A corner: along joint a, then along joint b.
+    t.push_path(Phase::Carry, &[vec![0.0, 0.0], vec![1.0, 0.0], vec![1.0, 1.0]], &limits);
+    // Trapezoid on a (length 1, v 1, a 2): 0.5 s up, 0.5 s flat, 0.5 s down → 1.5 s;
+    // on b (length 1, v 2, a 4): triangle, 2·sqrt(1/4) = 1 s.
+    assert!((t.duration() - 2.5).abs() < 1e-9, "{}", t.duration());
+    let (q, qd) = t.sample(1.5).unwrap();
+    assert!((q[0] - 1.0).abs() < 1e-9 && qd.iter().all(|v| v.abs() < 1e-9), "stopped at the corner");
+    let (q, _) = t.sample(0.75).unwrap();
+    assert!((q[0] - 0.5).abs() < 1e-9, "halfway at the middle of the symmetric profile: {q:?}");
+    let (q, qd) = t.sample(99.0).unwrap();
+    assert_eq!(q, vec![1.0, 1.0]);
+    assert!(qd.iter().all(|v| *v == 0.0));
+    t.push_event(EventKind::Attach);
+    assert!(t.holding_at(3.0) && !t.holding_at(1.0));
+}
