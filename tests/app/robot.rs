@@ -245,7 +245,7 @@ fn approve_plays_the_plan_and_leaves_the_panel_on_its_stud() {
 }
 
 #[test]
-fn stop_halts_the_robot_at_once_and_the_task_is_interrupted() {
+fn stop_halts_the_robot_at_once_the_task_is_interrupted_and_the_held_panel_is_not_lost() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("j.sqlite");
     let site = Site::drywall_lab();
@@ -278,10 +278,49 @@ fn stop_halts_the_robot_at_once_and_the_task_is_interrupted() {
         other => panic!("{other:?}"),
     }
     assert_eq!(d.conversation().unwrap().state().installed_count(), 0, "never completed");
+
+    // The gripper still holds 502: another panel is refused with the reason…
+    let say = |h: &mut cobuild_testkit::HeadlessApp, text: &str| {
+        h.send(SendMessage { text: text.into(), selections: vec![] });
+        h.steps(2);
+    };
+    say(&mut h, "panel 501 to stud 604");
+    say(&mut h, "yes");
+    step_until(&mut h, "the refusal", |w| {
+        w.resource::<app_robot::RobotTasks>().ready.as_ref().is_some_and(|(t, r, _)| t.target.as_str() == "501" && r.is_err())
+    });
+    let status = h.resource::<app_robot::RobotTasks>().status.clone().unwrap();
+    assert!(status.contains("still holds panel 502"), "{status}");
+    // …and the same task again carries on from where the robot stopped.
+    say(&mut h, "panel 502 to stud 602");
+    say(&mut h, "yes");
+    step_until(&mut h, "the plan from the stop", |w| {
+        w.resource::<app_robot::RobotTasks>().ready.as_ref().is_some_and(|(t, r, _)| t.target.as_str() == "502" && r.is_ok())
+    });
+    h.send(ApproveRequested);
+    step_until(&mut h, "the task to end", |w| {
+        matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
+    });
+    let d = h.resource::<Dialogue>();
+    assert!(matches!(d.approval, ApprovalState::Done { .. }), "{:?}", d.approval);
+    let now = panel_transform_now(h.app.world_mut(), "502");
+    let t = site.target("502").unwrap();
+    let want = panel_transform(&site.placement(t, site.destination("602").unwrap()), t.dimensions);
+    assert!(now.translation.distance(want.translation) < 0.002, "{:?} vs {:?}", now.translation, want.translation);
     drop(h);
-    let mut journal = Journal::open(&path, &site).unwrap();
+    let journal = Journal::open(&path, &site).unwrap();
     let kinds: Vec<EventKind> = journal.events().unwrap().iter().map(|e| e.kind).collect();
-    assert_eq!(kinds, [EventKind::Approved, EventKind::Started, EventKind::Interrupted]);
+    assert_eq!(
+        kinds,
+        [
+            EventKind::Approved,
+            EventKind::Started,
+            EventKind::Interrupted,
+            EventKind::Approved,
+            EventKind::Started,
+            EventKind::Completed
+        ]
+    );
 }
 
 #[test]

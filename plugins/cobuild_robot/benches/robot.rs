@@ -1,1 +1,145 @@
-fn main() {}
+//! Robot speed figures, printed:
+//!
+//! - IK on the built-in 7-axis robot (track + arm): 1,000 random reachable tool
+//!   poses (forward kinematics of random states), each solved from a random
+//!   seed: success rate, mean and p99 time. Targets: ≥ 99.5 %, mean < 1 ms.
+//! - Planning every valid task of the drywall lab from the robot's home
+//!   posture: median and worst time. Target: median < 50 ms.
+//!
+//! `cargo run --release -p cobuild_robot --no-default-features --bin robot-bench`
+//! (add `-- --quick` for 200 poses).
+
+use std::time::{Duration, Instant};
+
+use cobuild_robot::collision::CollisionModel;
+use cobuild_robot::kinematics::{Kinematics, Rng};
+use cobuild_robot::model::RobotModel;
+use cobuild_robot::nalgebra as na;
+use cobuild_robot::plan::{PlanSettings, plan_pick_place};
+use cobuild_robot::site;
+use cobuild_task::{Site, Task, TaskRequest, TaskState};
+
+fn percentile(sorted: &[Duration], p: f64) -> Duration {
+    if sorted.is_empty() {
+        return Duration::ZERO;
+    }
+    let i = ((sorted.len() as f64 - 1.0) * p).round() as usize;
+    sorted[i]
+}
+
+fn ms(d: Duration) -> String {
+    format!("{:.3} ms", d.as_secs_f64() * 1e3)
+}
+
+fn main() {
+    let quick = std::env::args().any(|a| a == "--quick");
+    let model = RobotModel::built_in().expect("the built-in URDF loads");
+
+    // IK.
+    let kin = Kinematics::new(&model, na::Isometry3::identity());
+    let mut rng = Rng::new(2026);
+    let n = if quick { 200 } else { 1000 };
+    let mut times = Vec::with_capacity(n);
+    let mut ok = 0;
+    let mut restarts_used = 0usize;
+    for _ in 0..n {
+        let q = kin.random_state(&mut rng);
+        let target = kin.tool_pose(&q);
+        let seed = kin.random_state(&mut rng);
+        let began = Instant::now();
+        let mut tries = 0;
+        let sol = kin.inverse(&target, &seed, &mut rng, |_| {
+            tries += 1;
+            true
+        });
+        times.push(began.elapsed());
+        if sol.is_some() {
+            ok += 1;
+            restarts_used += tries;
+        }
+    }
+    times.sort();
+    let mean = times.iter().sum::<Duration>() / n as u32;
+    println!(
+        "IK, {} DOF, {n} random reachable poses from random seeds: success {:.1} %, mean {}, \
+         p50 {}, p99 {} (tolerance {} mm / {} mrad)",
+        kin.dof(),
+        100.0 * ok as f64 / n as f64,
+        ms(mean),
+        ms(percentile(&times, 0.5)),
+        ms(percentile(&times, 0.99)),
+        kin.ik.distance * 1e3,
+        kin.ik.angle * 1e3,
+    );
+    let _ = restarts_used;
+
+    // Planning the drywall tasks.
+    let lab = Site::drywall_lab();
+    let state = TaskState::new(lab.clone());
+    let base = site::robot_base_for(&lab);
+    let kin = Kinematics::new(&model, base);
+    let col = CollisionModel::new(&model, &kin);
+    let mut obstacles = site::frame_obstacles(&lab);
+    obstacles.extend(site::panel_obstacles(&lab, &state));
+    let mut plans = Vec::new();
+    let mut checks = Vec::new();
+    let mut motion = Vec::new();
+    let mut failed = Vec::new();
+    for t in lab.targets() {
+        for d in lab.destinations() {
+            if state.propose(&TaskRequest::new(t.id.clone(), d.id.clone())).is_err() {
+                continue;
+            }
+            let task = Task {
+                target: t.id.clone(),
+                destination: d.id.clone(),
+            };
+            let pp = site::pick_place(&lab, &state, &task).expect("a valid task");
+            let began = Instant::now();
+            let r = plan_pick_place(
+                &model,
+                &kin,
+                &col,
+                &site::BUILT_IN_HOME,
+                &pp,
+                &obstacles,
+                &PlanSettings::default(),
+            );
+            plans.push(began.elapsed());
+            match r {
+                Ok(p) => {
+                    checks.push(p.stats.collision_checks);
+                    motion.push(p.trajectory.duration());
+                }
+                Err(e) => failed.push(format!("{task}: {e}")),
+            }
+        }
+    }
+    plans.sort();
+    checks.sort();
+    println!(
+        "planning, {} drywall tasks from home: median {}, max {}; median {} collision checks; \
+         motions {:.1}–{:.1} s; {} failed{}",
+        plans.len(),
+        ms(percentile(&plans, 0.5)),
+        ms(*plans.last().unwrap_or(&Duration::ZERO)),
+        checks.get(checks.len() / 2).copied().unwrap_or(0),
+        motion.iter().copied().fold(f64::INFINITY, f64::min),
+        motion.iter().copied().fold(0.0, f64::max),
+        failed.len(),
+        if failed.is_empty() { String::new() } else { format!(": {}", failed.join("; ")) }
+    );
+
+    // One collision check, for scale.
+    let q = site::BUILT_IN_HOME;
+    let began = Instant::now();
+    let reps = 20_000;
+    for _ in 0..reps {
+        std::hint::black_box(col.check(&kin, &q, &obstacles, None, None));
+    }
+    println!(
+        "one collision check (10 links, {} obstacles): {:.2} µs",
+        obstacles.len(),
+        began.elapsed().as_secs_f64() * 1e6 / reps as f64
+    );
+}

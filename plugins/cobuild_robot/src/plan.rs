@@ -82,6 +82,9 @@ pub struct PickPlace {
     pub place: na::Isometry3<f64>,
     /// The destination's ID, for messages.
     pub destination: String,
+    /// The gripper already holds it (a motion was stopped while carrying):
+    /// the plan starts with the carry, and `pick` is not used.
+    pub held: bool,
 }
 
 impl PickPlace {
@@ -423,7 +426,8 @@ pub fn plan_pick_place(
     let gripping = World { obstacles, held: None, ignore: Some(&task.object) };
     let carrying = World { obstacles: &others, held: Some(&held), ignore: None };
     let leaving = World { obstacles: &after, held: None, ignore: Some(&task.object) };
-    if let Some(c) = p.collision(start, before) {
+    let at_start = if task.held { carrying } else { before };
+    if let Some(c) = p.collision(start, at_start) {
         return Err(PlanError::StartInCollision(c.to_string()));
     }
 
@@ -438,22 +442,27 @@ pub fn plan_pick_place(
     let far_place = g_place * back(2.0 * settings.standoff);
 
     // Pick: a free stand-off from which descend and lift both work.
-    let (q_pre_pick, (descend, lift)) = p
-        .reach(&pre_pick, start, before, |p, q| {
-            let d = p.line(q, &pre_pick, &g_pick, gripping)?;
-            let at = d.last().unwrap().clone();
-            let mut l = p.line(&at, &g_pick, &lifted, carrying)?;
-            let up = l.last().unwrap().clone();
-            l.extend(p.line(&up, &lifted, &drawn, carrying)?.into_iter().skip(1));
-            Ok((d, l))
-        })
-        .map_err(|why| {
-            if why.starts_with("no arm posture") || why.contains("reach") {
-                PlanError::PickUnreachable { object: task.object.clone() }
-            } else {
-                PlanError::NoPath { what: format!("pick up panel {}", task.object), detail: why }
-            }
-        })?;
+    let (q_pre_pick, descend, lift) = if task.held {
+        (start.to_vec(), Vec::new(), vec![start.to_vec()])
+    } else {
+        let (q, (d, l)) = p
+            .reach(&pre_pick, start, before, |p, q| {
+                let d = p.line(q, &pre_pick, &g_pick, gripping)?;
+                let at = d.last().unwrap().clone();
+                let mut l = p.line(&at, &g_pick, &lifted, carrying)?;
+                let up = l.last().unwrap().clone();
+                l.extend(p.line(&up, &lifted, &drawn, carrying)?.into_iter().skip(1));
+                Ok((d, l))
+            })
+            .map_err(|why| {
+                if why.starts_with("no arm posture") || why.contains("reach") {
+                    PlanError::PickUnreachable { object: task.object.clone() }
+                } else {
+                    PlanError::NoPath { what: format!("pick up panel {}", task.object), detail: why }
+                }
+            })?;
+        (q, d, l)
+    };
     let q_drawn = lift.last().unwrap().clone();
     // Place: a free stand-off (carrying) from which the straight placing
     // motion and the retreat work.
@@ -476,7 +485,11 @@ pub fn plan_pick_place(
                 }
             }
         })?;
-    let approach = p.connect(start, &q_pre_pick, before, &format!("approach panel {}", task.object))?;
+    let approach = if task.held {
+        Vec::new()
+    } else {
+        p.connect(start, &q_pre_pick, before, &format!("approach panel {}", task.object))?
+    };
     let carry = p.connect(
         &q_drawn,
         &q_far_place,

@@ -29,6 +29,7 @@ fn small_site() -> (Vec<Obstacle>, PickPlace) {
         pick,
         place: na::Isometry3::translation(1.8288, 0.0, 0.0),
         destination: "604".into(),
+        held: false,
     };
     o.push(task.obstacle_at(&task.pick));
     (o, task)
