@@ -106,7 +106,7 @@ fn every_valid_drywall_task_plans_collision_free_and_ends_on_its_stud() {
         placed.push(pp.obstacle_at(&pp.place));
         let attach = traj.events[0].0;
         let release = traj.events[1].0;
-        let dt = 0.002;
+        let dt = 0.001;
         let mut t = 0.0;
         let mut prev_tool = kin.tool_pose(&traj.sample(0.0).unwrap().0);
         let mut max_step = 0.0f64;
@@ -124,7 +124,7 @@ fn every_valid_drywall_task_plans_collision_free_and_ends_on_its_stud() {
             } else {
                 col.check(&kin, &q, &placed, None, Some(&pp.object))
             };
-            assert!(hit.is_none(), "{task}: at t = {t:.3} s: {}", hit.unwrap());
+            assert!(hit.is_none(), "{task}: at t = {t:.3} s ({:?}): {}", traj.phase_at(t), hit.unwrap());
             let tool = kin.tool_pose(&q);
             max_step = max_step.max((tool.translation.vector - prev_tool.translation.vector).norm());
             prev_tool = tool;

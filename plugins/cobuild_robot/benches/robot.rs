@@ -36,7 +36,18 @@ fn main() {
     let model = RobotModel::built_in().expect("the built-in URDF loads");
 
     // IK.
-    let kin = Kinematics::new(&model, na::Isometry3::identity());
+    let mut kin = Kinematics::new(&model, na::Isometry3::identity());
+    if let Some(step) = std::env::var("IK_STEP").ok().and_then(|v| v.parse().ok()) {
+        let mut o = kin.ik;
+        o.step = step;
+        if let Some(it) = std::env::var("IK_ITER").ok().and_then(|v| v.parse().ok()) {
+            o.iterations = it;
+        }
+        if let Some(r) = std::env::var("IK_RESTARTS").ok().and_then(|v| v.parse().ok()) {
+            o.restarts = r;
+        }
+        kin.set_ik_options(o);
+    }
     let mut rng = Rng::new(2026);
     let n = if quick { 200 } else { 1000 };
     let mut times = Vec::with_capacity(n);
@@ -81,6 +92,11 @@ fn main() {
     let col = CollisionModel::new(&model, &kin);
     let mut obstacles = site::frame_obstacles(&lab);
     obstacles.extend(site::panel_obstacles(&lab, &state));
+    let mut settings = PlanSettings::default();
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
+    if let Some(v) = env("PLAN_CLEARANCE") {
+        settings.clearance = v;
+    }
     let mut plans = Vec::new();
     let mut checks = Vec::new();
     let mut motion = Vec::new();
@@ -103,7 +119,7 @@ fn main() {
                 &site::BUILT_IN_HOME,
                 &pp,
                 &obstacles,
-                &PlanSettings::default(),
+                &settings,
             );
             plans.push(began.elapsed());
             match r {
@@ -130,6 +146,18 @@ fn main() {
         if failed.is_empty() { String::new() } else { format!(": {}", failed.join("; ")) }
     );
 
+    // Forward kinematics alone, for scale.
+    let began = Instant::now();
+    let reps = 20_000;
+    for _ in 0..reps {
+        std::hint::black_box(kin.link_poses(&q_home()));
+    }
+    println!(
+        "forward kinematics of {} links: {:.2} µs",
+        model.links.len(),
+        began.elapsed().as_secs_f64() * 1e6 / reps as f64
+    );
+
     // One collision check, for scale.
     let q = site::BUILT_IN_HOME;
     let began = Instant::now();
@@ -142,4 +170,8 @@ fn main() {
         obstacles.len(),
         began.elapsed().as_secs_f64() * 1e6 / reps as f64
     );
+}
+
+fn q_home() -> [f64; 7] {
+    site::BUILT_IN_HOME
 }

@@ -128,6 +128,8 @@ pub struct CollisionModel {
     /// Link pairs checked against each other.
     self_pairs: Vec<(usize, usize)>,
     tool_index: usize,
+    /// Each shape's box corners in its own frame.
+    corners: Vec<[na::Point3<f64>; 8]>,
     /// Overlap allowed before a contact counts, metres.
     pub tolerance: f64,
 }
@@ -182,6 +184,13 @@ impl CollisionModel {
         let tool_group = (0..n).map(|i| rigid_root(i) == tool_root).collect();
         let with_shape: Vec<bool> = (0..n).map(|i| shapes.iter().any(|s| s.link == i)).collect();
         let has_shape = |i: usize| with_shape[i];
+        let corners = shapes
+            .iter()
+            .map(|s| {
+                let b = s.shape.compute_local_aabb();
+                aabb_corners(b.mins, b.maxs)
+            })
+            .collect();
         let mut model_out = CollisionModel {
             shapes,
             link_names: model.links.iter().map(|l| l.name.clone()).collect(),
@@ -189,6 +198,7 @@ impl CollisionModel {
             tool_group,
             self_pairs: Vec::new(),
             tool_index: kin.tool_index,
+            corners,
             tolerance: 1e-3,
         };
         // Self pairs: links with geometry, in different rigid groups, not
@@ -197,8 +207,7 @@ impl CollisionModel {
         let zero: Vec<f64> = (0..kin.dof())
             .map(|i| 0f64.clamp(kin.lower[i], kin.upper[i]))
             .collect();
-        kin.set(&zero);
-        let poses: Vec<_> = (0..n).map(|i| kin.link_pose(i)).collect();
+        let poses = kin.link_poses(&zero);
         for a in 0..n {
             for b in a + 1..n {
                 let (ra, rb) = (rigid_root(a), rigid_root(b));
@@ -241,6 +250,25 @@ impl CollisionModel {
         false
     }
 
+    /// Closer than `clearance` (when above zero), or overlapping by more than
+    /// the tolerance.
+    fn hits(
+        &self,
+        p1: &Pose,
+        g1: &dyn parry3d_f64::shape::Shape,
+        p2: &Pose,
+        g2: &dyn parry3d_f64::shape::Shape,
+        clearance: f64,
+    ) -> bool {
+        if clearance <= 0.0 {
+            return self.penetrates(p1, g1, p2, g2);
+        }
+        match query::distance(p1, g1, p2, g2) {
+            Ok(d) => d.distance < clearance,
+            Err(_) => true,
+        }
+    }
+
     fn penetrates(&self, p1: &Pose, g1: &dyn parry3d_f64::shape::Shape, p2: &Pose, g2: &dyn parry3d_f64::shape::Shape) -> bool {
         match query::intersection_test(p1, g1, p2, g2) {
             Ok(hit) if hit.intersecting => match query::contact(p1, g1, p2, g2, 0.0) {
@@ -257,9 +285,9 @@ impl CollisionModel {
     /// The parts of the robot that never move, against the site: run once per
     /// plan (a track bolted through a wall is a set-up error, not a plan).
     pub fn check_static(&self, kin: &Kinematics, q: &[f64], obstacles: &[Obstacle]) -> Option<Collision> {
-        kin.set(q);
+        let links = kin.link_poses(q);
         for s in self.shapes.iter().filter(|s| !self.moving[s.link]) {
-            let pose = to_pose(&(kin.link_pose(s.link) * s.origin));
+            let pose = to_pose(&(links[s.link] * s.origin));
             let aabb = s.shape.compute_aabb(&pose);
             for o in obstacles {
                 if aabb.intersects(&o.aabb) && self.penetrates(&pose, &*s.shape.0, &o.pose, &*o.shape.0) {
@@ -283,31 +311,40 @@ impl CollisionModel {
         held: Option<&Attached>,
         ignore: Option<&str>,
     ) -> Option<Collision> {
-        kin.set(q);
-        let n = self.link_names.len();
-        let mut poses: Vec<Option<Pose>> = Vec::with_capacity(self.shapes.len());
-        let mut link_pose: Vec<Option<na::Isometry3<f64>>> = vec![None; n];
-        let mut get = |l: usize| *link_pose[l].get_or_insert_with(|| kin.link_pose(l));
-        let mut aabbs = Vec::with_capacity(self.shapes.len());
-        for s in &self.shapes {
+        self.check_poses(&kin.link_poses(q), obstacles, held, ignore, 0.0)
+    }
+
+    /// [`CollisionModel::check`] on link poses already computed. With a
+    /// `clearance` above zero, coming closer than it to the site (or, for the
+    /// held object, to the arm) counts as a collision too: free-space motions
+    /// keep that distance, so a graze between two checked states can't go
+    /// unseen.
+    pub fn check_poses(
+        &self,
+        links: &[na::Isometry3<f64>],
+        obstacles: &[Obstacle],
+        held: Option<&Attached>,
+        ignore: Option<&str>,
+        clearance: f64,
+    ) -> Option<Collision> {
+        let poses: Vec<Pose> = self.shapes.iter().map(|s| to_pose(&(links[s.link] * s.origin))).collect();
+        let aabbs: Vec<Aabb> = self
+            .shapes
+            .iter()
+            .zip(&poses)
+            .map(|(s, p)| s.shape.compute_aabb(p))
+            .collect();
+        for (k, s) in self.shapes.iter().enumerate() {
             if !self.moving[s.link] {
-                poses.push(None);
-                aabbs.push(None);
                 continue;
             }
-            let p = to_pose(&(get(s.link) * s.origin));
-            aabbs.push(Some(s.shape.compute_aabb(&p)));
-            poses.push(Some(p));
-        }
-        for (k, s) in self.shapes.iter().enumerate() {
-            let (Some(p), Some(aabb)) = (&poses[k], &aabbs[k]) else {
-                continue;
-            };
             for o in obstacles {
                 if ignore == Some(o.id.as_str()) && self.tool_group[s.link] {
                     continue;
                 }
-                if aabb.intersects(&o.aabb) && self.penetrates(p, &*s.shape.0, &o.pose, &*o.shape.0) {
+                if aabbs[k].intersects(&o.aabb.loosened(clearance))
+                    && self.hits(&poses[k], &*s.shape.0, &o.pose, &*o.shape.0, clearance)
+                {
                     return Some(Collision::Link {
                         link: self.link_names[s.link].clone(),
                         obstacle: o.id.clone(),
@@ -318,9 +355,9 @@ impl CollisionModel {
         for &(a, b) in &self.self_pairs {
             for (ka, sa) in self.shapes.iter().enumerate().filter(|(_, s)| s.link == a) {
                 for (kb, sb) in self.shapes.iter().enumerate().filter(|(_, s)| s.link == b) {
-                    let pa = poses[ka].unwrap_or_else(|| to_pose(&(get(a) * sa.origin)));
-                    let pb = poses[kb].unwrap_or_else(|| to_pose(&(get(b) * sb.origin)));
-                    if self.penetrates(&pa, &*sa.shape.0, &pb, &*sb.shape.0) {
+                    if aabbs[ka].intersects(&aabbs[kb])
+                        && self.penetrates(&poses[ka], &*sa.shape.0, &poses[kb], &*sb.shape.0)
+                    {
                         return Some(Collision::SelfCollision {
                             a: self.link_names[a].clone(),
                             b: self.link_names[b].clone(),
@@ -330,13 +367,15 @@ impl CollisionModel {
             }
         }
         if let Some(h) = held {
-            let hp = to_pose(&(get(self.tool_index) * h.in_tool));
+            let hp = to_pose(&(links[self.tool_index] * h.in_tool));
             let haabb = h.shape.compute_aabb(&hp);
             for o in obstacles {
                 if o.id == h.id {
                     continue;
                 }
-                if haabb.intersects(&o.aabb) && self.penetrates(&hp, &*h.shape.0, &o.pose, &*o.shape.0) {
+                if haabb.intersects(&o.aabb.loosened(clearance))
+                    && self.hits(&hp, &*h.shape.0, &o.pose, &*o.shape.0, clearance)
+                {
                     return Some(Collision::Held {
                         object: h.id.clone(),
                         obstacle: o.id.clone(),
@@ -347,9 +386,9 @@ impl CollisionModel {
                 if self.tool_group[s.link] {
                     continue;
                 }
-                let p = poses[k].unwrap_or_else(|| to_pose(&(get(s.link) * s.origin)));
-                let aabb = aabbs[k].unwrap_or_else(|| s.shape.compute_aabb(&p));
-                if aabb.intersects(&haabb) && self.penetrates(&p, &*s.shape.0, &hp, &*h.shape.0) {
+                if aabbs[k].intersects(&haabb.loosened(clearance))
+                    && self.hits(&poses[k], &*s.shape.0, &hp, &*h.shape.0, clearance)
+                {
                     return Some(Collision::HeldLink {
                         object: h.id.clone(),
                         link: self.link_names[s.link].clone(),
@@ -359,6 +398,129 @@ impl CollisionModel {
         }
         None
     }
+
+    /// How far the robot (and what it holds) is from the site, from the arm
+    /// (the held object) and from itself, up to `cap`: `Err` with the
+    /// collision where something overlaps by more than the tolerance, else
+    /// the smallest distance (0 where parts touch), or `cap` when nothing is
+    /// closer.
+    pub fn distance_poses(
+        &self,
+        links: &[na::Isometry3<f64>],
+        obstacles: &[Obstacle],
+        held: Option<&Attached>,
+        ignore: Option<&str>,
+        cap: f64,
+    ) -> Result<f64, Collision> {
+        let poses: Vec<Pose> = self.shapes.iter().map(|s| to_pose(&(links[s.link] * s.origin))).collect();
+        let aabbs: Vec<Aabb> = self.shapes.iter().zip(&poses).map(|(s, p)| s.shape.compute_aabb(p)).collect();
+        let mut best = cap;
+        // The distance of a pair, or whether it overlaps beyond the tolerance.
+        let pair = |best: &mut f64,
+                    p1: &Pose,
+                    g1: &dyn parry3d_f64::shape::Shape,
+                    p2: &Pose,
+                    g2: &dyn parry3d_f64::shape::Shape|
+         -> bool {
+            match query::distance(p1, g1, p2, g2) {
+                Ok(d) if d.distance > 0.0 => {
+                    *best = best.min(d.distance);
+                    false
+                }
+                Ok(_) => {
+                    *best = 0.0;
+                    self.penetrates(p1, g1, p2, g2)
+                }
+                Err(_) => true,
+            }
+        };
+        for (k, s) in self.shapes.iter().enumerate() {
+            if !self.moving[s.link] {
+                continue;
+            }
+            let near = aabbs[k].loosened(cap);
+            for o in obstacles {
+                if ignore == Some(o.id.as_str()) && self.tool_group[s.link] {
+                    continue;
+                }
+                if near.intersects(&o.aabb) && pair(&mut best, &poses[k], &*s.shape.0, &o.pose, &*o.shape.0) {
+                    return Err(Collision::Link {
+                        link: self.link_names[s.link].clone(),
+                        obstacle: o.id.clone(),
+                    });
+                }
+            }
+        }
+        for &(a, b) in &self.self_pairs {
+            for (ka, sa) in self.shapes.iter().enumerate().filter(|(_, s)| s.link == a) {
+                for (kb, sb) in self.shapes.iter().enumerate().filter(|(_, s)| s.link == b) {
+                    if aabbs[ka].loosened(cap).intersects(&aabbs[kb])
+                        && pair(&mut best, &poses[ka], &*sa.shape.0, &poses[kb], &*sb.shape.0)
+                    {
+                        return Err(Collision::SelfCollision {
+                            a: self.link_names[a].clone(),
+                            b: self.link_names[b].clone(),
+                        });
+                    }
+                }
+            }
+        }
+        if let Some(h) = held {
+            let hp = to_pose(&(links[self.tool_index] * h.in_tool));
+            let near = h.shape.compute_aabb(&hp).loosened(cap);
+            for o in obstacles {
+                if o.id != h.id && near.intersects(&o.aabb) && pair(&mut best, &hp, &*h.shape.0, &o.pose, &*o.shape.0) {
+                    return Err(Collision::Held {
+                        object: h.id.clone(),
+                        obstacle: o.id.clone(),
+                    });
+                }
+            }
+            for (k, s) in self.shapes.iter().enumerate() {
+                if !self.tool_group[s.link]
+                    && near.intersects(&aabbs[k])
+                    && pair(&mut best, &poses[k], &*s.shape.0, &hp, &*h.shape.0)
+                {
+                    return Err(Collision::HeldLink {
+                        object: h.id.clone(),
+                        link: self.link_names[s.link].clone(),
+                    });
+                }
+            }
+        }
+        Ok(best)
+    }
+
+    /// Points that bound where the robot (and what it holds) is: the corners of
+    /// each moving collision shape's box, in the world. How far these move
+    /// between two states bounds how far any of the geometry moves.
+    pub fn probe_points(&self, links: &[na::Isometry3<f64>], held: Option<&Attached>, out: &mut Vec<na::Point3<f64>>) {
+        out.clear();
+        for (s, corners) in self.shapes.iter().zip(&self.corners) {
+            if !self.moving[s.link] {
+                continue;
+            }
+            let m = links[s.link] * s.origin;
+            out.extend(corners.iter().map(|c| m * c));
+        }
+        if let Some(h) = held {
+            let m = links[self.tool_index] * h.in_tool;
+            let local = h.shape.compute_local_aabb();
+            for c in aabb_corners(local.mins, local.maxs) {
+                out.push(m * c);
+            }
+        }
+    }
+}
+
+fn aabb_corners(lo: Vec3, hi: Vec3) -> [na::Point3<f64>; 8] {
+    std::array::from_fn(|i| {
+        na::Point3::new(
+            if i & 1 == 0 { lo.x } else { hi.x },
+            if i & 2 == 0 { lo.y } else { hi.y },
+            if i & 4 == 0 { lo.z } else { hi.z },
+        )
+    })
 }
 
 /// A URDF shape as a parry shape, and the rotation from parry's axis

@@ -18,6 +18,10 @@ use crate::model::{JointKind, RobotModel};
 /// The robot's world pose and a kinematic chain to query. Not shared between
 /// threads: a planner builds its own.
 pub struct Kinematics {
+    /// The links in an order where parents come first, with how each hangs
+    /// from its parent (forward kinematics without `k`'s locks, for the
+    /// planner's many queries; checked against `k` in the tests).
+    tree: Vec<TreeLink>,
     chain: k::Chain<f64>,
     arm: k::SerialChain<f64>,
     /// The node carrying each model link, in the model's link order.
@@ -27,8 +31,87 @@ pub struct Kinematics {
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
     pub velocity: Vec<f64>,
+    /// Which joints turn (the others slide).
+    revolute: Vec<bool>,
     solver: k::JacobianIkSolver<f64>,
     pub ik: IkOptions,
+}
+
+#[derive(Clone, Debug)]
+struct TreeLink {
+    /// Index in the model's links.
+    link: usize,
+    parent: Option<usize>,
+    origin: na::Isometry3<f64>,
+    motion: Motion,
+}
+
+#[derive(Clone, Debug)]
+enum Motion {
+    Fixed,
+    Revolute { axis: na::Unit<na::Vector3<f64>>, q: Source },
+    Prismatic { axis: na::Unit<na::Vector3<f64>>, q: Source },
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Source {
+    Joint(usize),
+    /// A mimic joint: `multiplier * q[joint] + offset`.
+    Mimic { joint: usize, multiplier: f64, offset: f64 },
+}
+
+impl Source {
+    fn value(self, q: &[f64]) -> f64 {
+        match self {
+            Source::Joint(i) => q.get(i).copied().unwrap_or(0.0),
+            Source::Mimic { joint, multiplier, offset } => {
+                multiplier * q.get(joint).copied().unwrap_or(0.0) + offset
+            }
+        }
+    }
+}
+
+fn build_tree(model: &RobotModel) -> Vec<TreeLink> {
+    let index = |name: &str| model.links.iter().position(|l| l.name == name);
+    let mut order: Vec<usize> = vec![index(&model.root_link).expect("the root is a link")];
+    let mut tree = vec![TreeLink {
+        link: order[0],
+        parent: None,
+        origin: na::Isometry3::identity(),
+        motion: Motion::Fixed,
+    }];
+    let mut at = 0;
+    while at < order.len() {
+        let parent_name = &model.links[order[at]].name;
+        for j in model.urdf.joints.iter().filter(|j| &j.parent.link == parent_name) {
+            let child = index(&j.child.link).expect("checked when loaded");
+            let axis = na::Unit::new_normalize(na::Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]));
+            let source = match &j.mimic {
+                Some(m) => Source::Mimic {
+                    joint: model.joint_index(&m.joint).unwrap_or(0),
+                    multiplier: m.multiplier.unwrap_or(1.0),
+                    offset: m.offset.unwrap_or(0.0),
+                },
+                None => Source::Joint(model.joint_index(&j.name).unwrap_or(0)),
+            };
+            let motion = match j.joint_type {
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                    Motion::Revolute { axis, q: source }
+                }
+                urdf_rs::JointType::Prismatic => Motion::Prismatic { axis, q: source },
+                _ => Motion::Fixed,
+            };
+            tree.push(TreeLink {
+                link: child,
+                parent: Some(at),
+                origin: k::urdf::isometry_from(&j.origin),
+                motion,
+            });
+            order.push(child);
+        }
+        at += 1;
+    }
+    tree
 }
 
 /// How hard IK tries.
@@ -40,6 +123,8 @@ pub struct IkOptions {
     pub angle: f64,
     /// Solver iterations per start.
     pub iterations: usize,
+    /// Fraction of each Newton step taken (`k`'s Jacobian multiplier).
+    pub step: f64,
     /// Starts in all (the seed, then random ones).
     pub restarts: usize,
     /// A random start is redrawn while the Jacobian's smallest singular value is
@@ -52,8 +137,9 @@ impl Default for IkOptions {
         IkOptions {
             distance: 1e-4,
             angle: 1e-3,
-            iterations: 100,
-            restarts: 24,
+            iterations: 30,
+            step: 1.0,
+            restarts: 60,
             min_singular_value: 0.02,
         }
     }
@@ -126,6 +212,7 @@ impl Kinematics {
             .collect();
         let ik = IkOptions::default();
         let mut kin = Kinematics {
+            tree: build_tree(model),
             chain,
             arm,
             link_nodes,
@@ -133,7 +220,8 @@ impl Kinematics {
             lower,
             upper,
             velocity,
-            solver: k::JacobianIkSolver::new(ik.distance, ik.angle, 0.5, ik.iterations),
+            revolute: model.joints.iter().map(|j| j.kind != JointKind::Prismatic).collect(),
+            solver: k::JacobianIkSolver::new(ik.distance, ik.angle, ik.step, ik.iterations),
             ik,
         };
         kin.set_ik_options(ik);
@@ -142,7 +230,7 @@ impl Kinematics {
 
     pub fn set_ik_options(&mut self, ik: IkOptions) {
         self.ik = ik;
-        self.solver = k::JacobianIkSolver::new(ik.distance, ik.angle, 0.5, ik.iterations);
+        self.solver = k::JacobianIkSolver::new(ik.distance, ik.angle, ik.step, ik.iterations);
     }
 
     /// Movable joints of the whole chain (what a state vector holds).
@@ -160,33 +248,44 @@ impl Kinematics {
         self.chain.origin()
     }
 
-    /// Sets the joints (clamped to their limits) and updates every link pose.
-    pub fn set(&self, q: &[f64]) {
-        self.chain.set_joint_positions_clamped(q);
-        self.chain.update_transforms();
-    }
-
-    pub fn positions(&self) -> Vec<f64> {
-        self.chain.joint_positions()
-    }
-
-    /// World pose of link `i` (model order) after the last [`Kinematics::set`].
-    pub fn link_pose(&self, i: usize) -> na::Isometry3<f64> {
-        self.link_nodes[i]
-            .world_transform()
-            .expect("transforms are updated in set()")
-    }
-
-    /// World poses of every link, in the model's order.
+    /// World poses of every link at `q` (model order), from the URDF's joint
+    /// origins and axes. Positions outside the limits are used as given.
     pub fn link_poses(&self, q: &[f64]) -> Vec<na::Isometry3<f64>> {
-        self.set(q);
-        (0..self.link_nodes.len()).map(|i| self.link_pose(i)).collect()
+        let base = self.chain.origin();
+        let mut by_tree: Vec<na::Isometry3<f64>> = Vec::with_capacity(self.tree.len());
+        let mut out = vec![na::Isometry3::identity(); self.tree.len()];
+        for t in &self.tree {
+            let parent = t.parent.map_or(base, |p| by_tree[p]);
+            let local = match &t.motion {
+                Motion::Fixed => t.origin,
+                Motion::Revolute { axis, q: src } => {
+                    t.origin * na::UnitQuaternion::from_axis_angle(axis, src.value(q))
+                }
+                Motion::Prismatic { axis, q: src } => {
+                    t.origin * na::Translation3::from(axis.into_inner() * src.value(q))
+                }
+            };
+            let pose = parent * local;
+            by_tree.push(pose);
+            out[t.link] = pose;
+        }
+        out
     }
 
     /// The tool frame's world pose at `q`.
     pub fn tool_pose(&self, q: &[f64]) -> na::Isometry3<f64> {
-        self.set(q);
-        self.link_pose(self.tool_index)
+        self.link_poses(q)[self.tool_index]
+    }
+
+    /// World poses of every link from `k`'s chain (the reference the fast
+    /// forward kinematics is tested against).
+    pub fn link_poses_k(&self, q: &[f64]) -> Vec<na::Isometry3<f64>> {
+        self.chain.set_joint_positions_unchecked(q);
+        self.chain.update_transforms();
+        self.link_nodes
+            .iter()
+            .map(|n| n.world_transform().expect("transforms are updated"))
+            .collect()
     }
 
     /// Smallest singular value of the tool's Jacobian at the current state.
@@ -203,7 +302,8 @@ impl Kinematics {
             q = (0..self.lower.len())
                 .map(|i| rng.range(self.lower[i], self.upper[i]))
                 .collect();
-            self.set(&q);
+            self.chain.set_joint_positions_clamped(&q);
+            self.chain.update_transforms();
             if self.min_singular_value() >= self.ik.min_singular_value {
                 break;
             }
@@ -233,7 +333,7 @@ impl Kinematics {
             self.chain.set_joint_positions_clamped(&start);
             self.chain.update_transforms();
             if self.solver.solve(&self.arm, target).is_ok() {
-                let q = self.chain.joint_positions();
+                let q = self.near(self.chain.joint_positions(), seed);
                 if self.reached(&q, target) && accept(&q) {
                     return Some(q);
                 }
@@ -252,12 +352,33 @@ impl Kinematics {
         self.chain.set_joint_positions_clamped(seed);
         self.chain.update_transforms();
         if self.solver.solve(&self.arm, target).is_ok() {
-            let q = self.chain.joint_positions();
+            let q = self.near(self.chain.joint_positions(), seed);
             if self.reached(&q, target) {
                 return Some(q);
             }
         }
         None
+    }
+
+    /// The same posture with each revolute joint turned by whole turns to be
+    /// nearest `seed`, where its limits allow (a wrist with ±350° has two ways
+    /// to every angle; the nearer one is the shorter motion).
+    pub fn near(&self, mut q: Vec<f64>, seed: &[f64]) -> Vec<f64> {
+        let turn = std::f64::consts::TAU;
+        for i in 0..q.len().min(seed.len()) {
+            if !self.revolute[i] {
+                continue;
+            }
+            for candidate in [q[i] - turn, q[i] + turn] {
+                if candidate >= self.lower[i]
+                    && candidate <= self.upper[i]
+                    && (candidate - seed[i]).abs() < (q[i] - seed[i]).abs()
+                {
+                    q[i] = candidate;
+                }
+            }
+        }
+        q
     }
 
     /// Within the tolerances of `target` at `q` (and within limits).

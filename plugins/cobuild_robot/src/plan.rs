@@ -41,9 +41,14 @@ pub struct PlanSettings {
     pub rrt_max_tries: usize,
     /// Shortcutting attempts per joint-space piece.
     pub shortcut_tries: usize,
-    /// No point of the robot or its load moves more than this between two
-    /// checked states, metres.
+    /// In free space (approach, carry), no point of the robot or its load
+    /// moves more than this between two checked states, metres.
     pub resolution: f64,
+    /// Distance kept from the site in free space, metres (0: none).
+    pub clearance: f64,
+    /// The resolution of straight motions onto faces (descend, place), which
+    /// may touch: finer.
+    pub contact_resolution: f64,
     /// Fraction of each joint's rated speed used.
     pub velocity_scale: f64,
     /// Acceleration limit per joint as a multiple of its (scaled) speed limit,
@@ -63,6 +68,8 @@ impl Default for PlanSettings {
             rrt_max_tries: 3000,
             shortcut_tries: 60,
             resolution: 0.02,
+            clearance: 0.01,
+            contact_resolution: 0.004,
             velocity_scale: 0.5,
             acceleration_per_velocity: 2.0,
             seed: 7,
@@ -152,28 +159,51 @@ pub enum PlanError {
     NoPath { what: String, detail: String },
 }
 
+/// The most a revolute joint turns between two checked states, radians.
+const MAX_TURN: f64 = 0.2;
+
 struct Planner<'a> {
     kin: &'a Kinematics,
     col: &'a CollisionModel,
     settings: &'a PlanSettings,
-    weights: Vec<f64>,
+    /// Which joints turn (the others slide).
+    turns: Vec<bool>,
     checks: usize,
     ik_calls: usize,
     rng: Rng,
 }
 
-/// What a state is checked against.
+/// What a state is checked against, and how closely.
 #[derive(Clone, Copy)]
 struct World<'o> {
     obstacles: &'o [Obstacle],
     held: Option<&'o Attached>,
     ignore: Option<&'o str>,
+    /// Distance kept from the site (free-space motions), metres; 0: touching
+    /// is allowed (straight motions onto a face).
+    clearance: f64,
+    /// No probe point moves more than this between checked states.
+    resolution: f64,
+    /// Check pieces by distances (free space) rather than by resolution.
+    exact: bool,
+}
+
+impl<'o> World<'o> {
+    /// The same, for a free-space motion.
+    fn free_space(self, s: &PlanSettings) -> Self {
+        World {
+            clearance: s.clearance,
+            resolution: s.resolution,
+            exact: true,
+            ..self
+        }
+    }
 }
 
 impl<'a> Planner<'a> {
     fn collision(&mut self, q: &[f64], w: World) -> Option<Collision> {
         self.checks += 1;
-        self.col.check(self.kin, q, w.obstacles, w.held, w.ignore)
+        self.col.check_poses(&self.kin.link_poses(q), w.obstacles, w.held, w.ignore, w.clearance)
     }
 
     fn free(&mut self, q: &[f64], w: World) -> bool {
@@ -181,23 +211,74 @@ impl<'a> Planner<'a> {
     }
 
     /// Checks the straight joint-space piece `a → b` (not `a` itself).
+    ///
+    /// Free space ([`World::exact`]): by distances. With the robot `d_a` and
+    /// `d_b` clear of everything at the two ends, and no probe point (the
+    /// corners of its collision boxes, and of the held panel's) moving more
+    /// than `m` between them, nothing on the way comes closer than
+    /// `(d_a + d_b − m) / 2`: the piece is safe once `m < d_a + d_b`, and is
+    /// bisected until it is. Far from everything one check covers a long
+    /// motion; near something the checks close in.
+    ///
+    /// Onto faces (may touch): bisected until no probe point moves more than
+    /// the world's resolution between checked states.
+    ///
+    /// Either way no revolute joint turns more than [`MAX_TURN`] between two
+    /// checked states, so a chord can't hide an arc.
     fn edge_collision(&mut self, a: &[f64], b: &[f64], w: World) -> Option<Collision> {
-        let sweep = a
-            .iter()
-            .zip(b)
-            .zip(&self.weights)
-            .map(|((x, y), wt)| (y - x).abs() * wt)
-            .fold(0.0, f64::max);
-        let n = (sweep / self.settings.resolution).ceil().max(1.0) as usize;
-        let mut q = vec![0.0; a.len()];
-        for i in 1..=n {
-            let f = i as f64 / n as f64;
-            for j in 0..a.len() {
-                q[j] = a[j] + (b[j] - a[j]) * f;
+        let cap = 0.03;
+        let eval = |p: &mut Self, q: &[f64]| -> Result<(Vec<na::Isometry3<f64>>, f64), Collision> {
+            let l = p.kin.link_poses(q);
+            p.checks += 1;
+            let d = if w.exact {
+                p.col.distance_poses(&l, w.obstacles, w.held, w.ignore, cap)?
+            } else {
+                match p.col.check_poses(&l, w.obstacles, w.held, w.ignore, w.clearance) {
+                    Some(c) => return Err(c),
+                    None => 0.0,
+                }
+            };
+            Ok((l, d))
+        };
+        let ea = if w.exact {
+            match eval(self, a) {
+                Ok(e) => e,
+                Err(c) => return Some(c),
             }
-            if let Some(c) = self.collision(&q, w) {
-                return Some(c);
+        } else {
+            (self.kin.link_poses(a), 0.0)
+        };
+        let eb = match eval(self, b) {
+            Ok(e) => e,
+            Err(c) => return Some(c),
+        };
+        let mut stack = vec![(a.to_vec(), ea, b.to_vec(), eb)];
+        let (mut pa, mut pb) = (Vec::new(), Vec::new());
+        while let Some((qa, (la, da), qb, (lb, db))) = stack.pop() {
+            let turn = qa
+                .iter()
+                .zip(&qb)
+                .zip(&self.turns)
+                .map(|((x, y), turns)| if *turns { (y - x).abs() } else { 0.0 })
+                .fold(0.0, f64::max);
+            self.col.probe_points(&la, w.held, &mut pa);
+            self.col.probe_points(&lb, w.held, &mut pb);
+            let moved = pa.iter().zip(&pb).map(|(x, y)| (x - y).norm()).fold(0.0, f64::max);
+            let safe = if w.exact {
+                moved < da + db || moved <= w.resolution.min(0.004)
+            } else {
+                moved <= w.resolution
+            };
+            if safe && turn <= MAX_TURN {
+                continue;
             }
+            let qm: Vec<f64> = qa.iter().zip(&qb).map(|(x, y)| (x + y) / 2.0).collect();
+            let em = match eval(self, &qm) {
+                Ok(e) => e,
+                Err(c) => return Some(c),
+            };
+            stack.push((qm.clone(), em.clone(), qb, (lb, db)));
+            stack.push((qa, (la, da), qm, em));
         }
         None
     }
@@ -335,63 +416,6 @@ impl<'a> Planner<'a> {
 }
 
 
-/// For each joint, a bound on how far a point moves per unit of it: the reach
-/// beyond the joint (plus the load) for a revolute joint, 1 for a prismatic.
-fn sweep_weights(model: &RobotModel, load_radius: f64) -> Vec<f64> {
-    let origin_len = |j: &urdf_rs::Joint| {
-        let v = j.origin.xyz;
-        (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
-    };
-    let geometry_len = model
-        .links
-        .iter()
-        .flat_map(|l| l.collisions.iter().chain(&l.visuals))
-        .map(|p| {
-            p.origin.translation.vector.norm()
-                + match &p.shape {
-                    crate::model::Shape::Box { size } => {
-                        (size[0] * size[0] + size[1] * size[1] + size[2] * size[2]).sqrt() / 2.0
-                    }
-                    crate::model::Shape::Cylinder { radius, length }
-                    | crate::model::Shape::Capsule { radius, length } => radius + length / 2.0,
-                    crate::model::Shape::Sphere { radius } => *radius,
-                    crate::model::Shape::Mesh { mesh, scale, .. } => mesh
-                        .bounds()
-                        .map(|(lo, hi)| {
-                            let d: f64 = (0..3)
-                                .map(|i| ((hi[i] - lo[i]) as f64 * scale[i].abs()).powi(2))
-                                .sum();
-                            d.sqrt()
-                        })
-                        .unwrap_or(0.0),
-                }
-        })
-        .fold(0.0, f64::max);
-    model
-        .joints
-        .iter()
-        .map(|j| {
-            if j.kind == JointKind::Prismatic {
-                return 1.0;
-            }
-            // Sum the joint offsets from this joint down to the tool.
-            let mut reach = 0.0;
-            let mut link = j.child_link.as_str();
-            loop {
-                let next = model.urdf.joints.iter().find(|x| x.parent.link == link);
-                match next {
-                    Some(n) => {
-                        reach += origin_len(n);
-                        link = &n.child.link;
-                    }
-                    None => break,
-                }
-            }
-            reach + geometry_len + load_radius
-        })
-        .collect()
-}
-
 /// Plans `task` from state `start` against `obstacles` (which include the panel
 /// where it stands, and not at its destination).
 pub fn plan_pick_place(
@@ -404,13 +428,11 @@ pub fn plan_pick_place(
     settings: &PlanSettings,
 ) -> Result<Plan, PlanError> {
     let began = Instant::now();
-    let [w, h, t] = task.size;
-    let load_radius = (w * w + h * h + t * t).sqrt() / 2.0 + t;
     let mut p = Planner {
         kin,
         col,
         settings,
-        weights: sweep_weights(model, load_radius),
+        turns: model.joints.iter().map(|j| j.kind != JointKind::Prismatic).collect(),
         checks: 0,
         ik_calls: 0,
         rng: Rng::new(settings.seed),
@@ -422,10 +444,19 @@ pub fn plan_pick_place(
     let others: Vec<Obstacle> = obstacles.iter().filter(|o| o.id != task.object).cloned().collect();
     let mut after: Vec<Obstacle> = others.clone();
     after.push(task.obstacle_at(&task.place));
-    let before = World { obstacles, held: None, ignore: None };
-    let gripping = World { obstacles, held: None, ignore: Some(&task.object) };
-    let carrying = World { obstacles: &others, held: Some(&held), ignore: None };
-    let leaving = World { obstacles: &after, held: None, ignore: Some(&task.object) };
+    let r = settings.contact_resolution;
+    let world = |obstacles, held, ignore| World {
+        obstacles,
+        held,
+        ignore,
+        clearance: 0.0,
+        resolution: r,
+        exact: false,
+    };
+    let before = world(obstacles, None, None);
+    let gripping = world(obstacles, None, Some(task.object.as_str()));
+    let carrying = world(&others, Some(&held), None);
+    let leaving = world(&after, None, Some(task.object.as_str()));
     let at_start = if task.held { carrying } else { before };
     if let Some(c) = p.collision(start, at_start) {
         return Err(PlanError::StartInCollision(c.to_string()));
@@ -488,12 +519,12 @@ pub fn plan_pick_place(
     let approach = if task.held {
         Vec::new()
     } else {
-        p.connect(start, &q_pre_pick, before, &format!("approach panel {}", task.object))?
+        p.connect(start, &q_pre_pick, before.free_space(settings), &format!("approach panel {}", task.object))?
     };
     let carry = p.connect(
         &q_drawn,
         &q_far_place,
-        carrying,
+        carrying.free_space(settings),
         &format!("carry panel {} to {}", task.object, task.destination),
     )?;
 

@@ -589,10 +589,11 @@ fn update_links(
             .iter()
             .map(|j| states.get(*j).map_or(0.0, |s| s.position))
             .collect();
-        root.kinematics.set(&q);
-        for (i, l) in root.links.iter().enumerate() {
+        // The scene follows k's chain.
+        let poses = root.kinematics.link_poses_k(&q);
+        for (l, pose) in root.links.iter().zip(&poses) {
             if let Ok(mut t) = links.get_mut(*l) {
-                *t = to_transform(&root.kinematics.link_pose(i));
+                *t = to_transform(pose);
             }
         }
     }

@@ -109,3 +109,22 @@ fn ik_from_the_state_itself_stays_there_and_unreachable_poses_fail() {
     let nan = na::Isometry3::translation(f64::NAN, 0.0, 1.0);
     assert!(kin.inverse(&nan, &q, &mut rng, |_| true).is_none());
 }
+
+/// The planner's forward kinematics (joint origins and axes, no locks) and k's
+/// chain agree on every link, on the built-in robot at random states.
+#[test]
+fn fast_forward_kinematics_agrees_with_ks_chain() {
+    let m = built_in();
+    let base = na::Isometry3::new(na::Vector3::new(0.3, -1.2, 0.05), na::Vector3::z() * 0.4);
+    let kin = Kinematics::new(&m, base);
+    let mut rng = Rng::new(9);
+    for _ in 0..100 {
+        let q = kin.random_state(&mut rng);
+        let fast = kin.link_poses(&q);
+        let reference = kin.link_poses_k(&q);
+        for (i, (a, b)) in fast.iter().zip(&reference).enumerate() {
+            assert!((a.translation.vector - b.translation.vector).norm() < 1e-9, "{}", m.links[i].name);
+            assert!(a.rotation.angle_to(&b.rotation) < 1e-9, "{}", m.links[i].name);
+        }
+    }
+}
