@@ -87,14 +87,22 @@ pub fn desktop_app(
     // The robot's obstacles, while the BIM model is at hand (the scene takes it).
     let obstacles = crate::robot::static_obstacles(&model.site, bim.as_ref());
     let title = format!("Cobuild — {}", model.site.name());
-    app.add_plugins(DefaultPlugins.set(WindowPlugin {
-        primary_window: Some(Window {
-            title,
-            resolution: WindowResolution::new(config.window.width, config.window.height),
-            ..default()
-        }),
-        ..default()
-    }))
+    app.add_plugins(
+        DefaultPlugins
+            .set(WindowPlugin {
+                primary_window: Some(Window {
+                    title,
+                    resolution: WindowResolution::new(config.window.width, config.window.height),
+                    ..default()
+                }),
+                ..default()
+            })
+            .set(bevy::log::LogPlugin {
+                // k narrates every URDF it reads at info level.
+                filter: format!("{},k=warn", bevy::log::DEFAULT_FILTER),
+                ..default()
+            }),
+    )
     .add_plugins(EguiPlugin::default())
     .insert_resource(ClearColor(Color::srgb(0.62, 0.72, 0.82)))
     .insert_resource(model)
@@ -214,7 +222,9 @@ fn persist(
 
 fn spawn_camera(mut commands: Commands, model: Res<SiteModel>) {
     let focus = site_centre(&model.site);
-    let orbit = OrbitCamera::new(focus, 0.75, 0.5, 10.5);
+    // From the worker's side and above the rack, so the arm between rack and
+    // wall is in view.
+    let orbit = OrbitCamera::new(focus, 0.95, 0.62, 11.0);
     commands.spawn((
         Name::new("Desktop camera"),
         Camera3d::default(),
@@ -373,7 +383,7 @@ fn status_line(
                 ui.colored_label(egui::Color32::from_rgb(200, 120, 0), n);
             }
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                ui.weak("click select · Esc clear · right-drag orbit · middle-drag pan · wheel zoom · Home reset");
+                ui.weak("click select · Esc clear · F2 stop robot · right-drag orbit · middle-drag pan · wheel zoom · Home reset");
             });
         });
     });
@@ -437,15 +447,23 @@ pub struct ImageStats {
     pub non_background: f32,
     /// Pixels of the selection flash's red.
     pub red_pixels: usize,
+    /// Pixels of the robot's orange.
+    pub orange_pixels: usize,
 }
 
 impl ImageStats {
     pub fn of_rgb(rgb: &[u8]) -> ImageStats {
         let mut counts = std::collections::HashMap::<u16, usize>::new();
         let mut red_pixels = 0;
+        let mut orange_pixels = 0;
         for px in rgb.chunks_exact(3) {
             if px[0] >= 200 && px[1] <= 60 && px[2] <= 60 {
                 red_pixels += 1;
+            }
+            // Lit or shaded, the arm's orange: red high, green between, blue low.
+            let (r, g, b) = (i32::from(px[0]), i32::from(px[1]), i32::from(px[2]));
+            if r >= 150 && g >= r * 35 / 100 && g <= r * 80 / 100 && b <= r * 35 / 100 {
+                orange_pixels += 1;
             }
             let q = (u16::from(px[0] >> 3) << 10)
                 | (u16::from(px[1] >> 3) << 5)
@@ -463,6 +481,7 @@ impl ImageStats {
                 1.0 - most as f32 / pixels as f32
             },
             red_pixels,
+            orange_pixels,
         }
     }
 
@@ -476,11 +495,13 @@ impl std::fmt::Display for ImageStats {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} pixels, {} distinct colours, {:.0}% not background, {} red pixels",
+            "{} pixels, {} distinct colours, {:.0}% not background, {} red pixels, {} orange \
+             (robot) pixels",
             self.pixels,
             self.distinct_colours,
             self.non_background * 100.0,
-            self.red_pixels
+            self.red_pixels,
+            self.orange_pixels
         )
     }
 }

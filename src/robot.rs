@@ -23,6 +23,10 @@ pub use cobuild_robot::site::{
     pick_place, robot_base_for,
 };
 
+/// The desktop's stop key (F1 is talk; Escape clears the selection). It works
+/// while typing too.
+pub const STOP_KEY: KeyCode = KeyCode::F2;
+
 /// Said when the worker stops the robot; the journal marks such a task interrupted.
 pub const INTERRUPTED: &str = "interrupted: stopped by the worker";
 
@@ -128,7 +132,7 @@ fn stop_keys(
     mut asks: MessageReader<StopRequested>,
     mut stop: MessageWriter<StopRobot>,
 ) {
-    let key = keys.is_some_and(|k| k.just_pressed(KeyCode::Escape));
+    let key = keys.is_some_and(|k| k.just_pressed(STOP_KEY));
     if key || asks.read().count() > 0 {
         stop.write(StopRobot(None));
     }

@@ -98,6 +98,12 @@ fn desktop_mode_renders_the_drywall_lab_under_xvfb() {
         .find_map(|part| part.trim().strip_suffix(" red pixels").and_then(|n| n.trim().parse().ok()))
         .unwrap_or(0);
     assert!(red > 1_500, "the selected panel is not red in the shot ({red} red pixels):\n{stdout}");
+    // The arm on its track is in the scene.
+    let orange: usize = stdout
+        .split(", ")
+        .find_map(|part| part.trim().strip_suffix(" orange (robot) pixels").and_then(|n| n.trim().parse().ok()))
+        .unwrap_or(0);
+    assert!(orange > 500, "the robot is not in the shot ({orange} orange pixels):\n{stdout}");
     let bytes = std::fs::read(&png).expect("the screenshot was saved");
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     eprintln!(
@@ -145,4 +151,10 @@ fn a_blank_frame_is_told_from_a_rendered_one() {
     assert!(!stats.is_blank(), "{stats}");
     assert!(stats.non_background > 0.3);
     assert!(ImageStats::of_rgb(&[]).is_blank());
+    // The robot's orange, lit and shaded, counts; the studs' timber, the red
+    // flash and grey do not.
+    let px: Vec<u8> = [[255, 170, 0], [160, 80, 20], [199, 158, 107], [230, 30, 30], [128, 128, 128]]
+        .concat();
+    let s = ImageStats::of_rgb(&px);
+    assert_eq!((s.orange_pixels, s.red_pixels), (2, 1), "{s}");
 }

@@ -680,6 +680,11 @@ fn show_preview(
                 let link = commands
                     .spawn((Ghost, Transform::IDENTITY, Visibility::Hidden, ChildOf(e)))
                     .id();
+                // The base never moves: a ghost of it would only cloud it.
+                if l.name == root.model.root_link {
+                    ghost.push(link);
+                    continue;
+                }
                 for part in &l.visuals {
                     let (mesh, fix) = visual_mesh(&part.shape);
                     commands.spawn((
