@@ -9,7 +9,7 @@
 //! | `bim.targets`, `bim.destinations` (`classes`, `predefined_types`, `requires`) | — | — | `IfcPlate`/`IfcBuildingElementPart` with `Cobuild_Target.Size`; `IfcMember` `STUD` |
 //! | `bim.size_property`, `bim.accepts_property` | — | — | `Cobuild_Target.Size`, `Cobuild_Destination.AcceptsPanel` |
 //! | `bim.width_property`, `height_property`, `thickness_property`, `left_to_right` | — | — | `Cobuild_Target.Width` …, `[1, 0, 0]` |
-//! | `robot` | `COBUILD_ROBOT` | `--robot` | the built-in arm (unused until the robot plugin) |
+//! | `robot` | `COBUILD_ROBOT` | `--robot` | the built-in arm on its track |
 //! | `journal` | `COBUILD_JOURNAL` | `--journal` | `<data dir>/cobuild/journal-<site>.sqlite` |
 //! | `xr` (`off`/`auto`/`require`) | `COBUILD_XR` | `--xr[=…]` | `off` |
 //! | `window.width`, `window.height` | — | — | 1280 × 800 |

@@ -383,7 +383,7 @@ fn status_line(
                 ui.colored_label(egui::Color32::from_rgb(200, 120, 0), n);
             }
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                ui.weak("click select · Esc clear · F2 stop robot · right-drag orbit · middle-drag pan · wheel zoom · Home reset");
+                ui.weak("click select · Esc clear · F3 stop robot · right-drag orbit · middle-drag pan · wheel zoom · Home reset");
             });
         });
     });

@@ -23,9 +23,9 @@ pub use cobuild_robot::site::{
     pick_place, robot_base_for,
 };
 
-/// The desktop's stop key (F1 is talk; Escape clears the selection). It works
+/// The desktop's stop key (F1 is talk, F2 approve, Escape clears the selection). It works
 /// while typing too.
-pub const STOP_KEY: KeyCode = KeyCode::F2;
+pub const STOP_KEY: KeyCode = KeyCode::F3;
 
 /// Said when the worker stops the robot; the journal marks such a task interrupted.
 pub const INTERRUPTED: &str = "interrupted: stopped by the worker";

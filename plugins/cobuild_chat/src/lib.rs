@@ -504,7 +504,7 @@ pub fn chat_contents(
             );
             let stop = ui
                 .add_enabled(moving, egui::Button::new("■ Stop").fill(egui::Color32::from_rgb(150, 30, 30)))
-                .on_hover_text("Halt the robot now (F2)");
+                .on_hover_text("Halt the robot now (F3)");
             if stop.clicked() {
                 actions.stop = true;
             }
