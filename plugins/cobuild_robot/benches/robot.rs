@@ -97,49 +97,60 @@ fn main() {
     if let Some(v) = env("PLAN_CLEARANCE") {
         settings.clearance = v;
     }
+    if let Some(v) = env("PLAN_SEED") {
+        settings.seed = v as u64;
+    }
     let mut plans = Vec::new();
     let mut checks = Vec::new();
     let mut motion = Vec::new();
     let mut failed = Vec::new();
-    for t in lab.targets() {
-        for d in lab.destinations() {
-            if state.propose(&TaskRequest::new(t.id.clone(), d.id.clone())).is_err() {
-                continue;
-            }
-            let task = Task {
-                target: t.id.clone(),
-                destination: d.id.clone(),
-            };
-            let pp = site::pick_place(&lab, &state, &task).expect("a valid task");
-            let began = Instant::now();
-            let r = plan_pick_place(
-                &model,
-                &kin,
-                &col,
-                &site::BUILT_IN_HOME,
-                &pp,
-                &obstacles,
-                &settings,
-            );
-            plans.push(began.elapsed());
-            match r {
-                Ok(p) => {
-                    checks.push(p.stats.collision_checks);
-                    motion.push(p.trajectory.duration());
+    let mut retried = 0;
+    // Every task under several planner seeds: the random parts of planning
+    // (RRT, IK restarts) vary, and so does the time.
+    let seeds: Vec<u64> = match env("PLAN_SEED") {
+        Some(_) => vec![settings.seed],
+        None if quick => vec![7],
+        None => (1..=12).collect(),
+    };
+    for &seed in &seeds {
+        let settings = PlanSettings { seed, ..settings.clone() };
+        for t in lab.targets() {
+            for d in lab.destinations() {
+                if state.propose(&TaskRequest::new(t.id.clone(), d.id.clone())).is_err() {
+                    continue;
                 }
-                Err(e) => failed.push(format!("{task}: {e}")),
+                let task = Task {
+                    target: t.id.clone(),
+                    destination: d.id.clone(),
+                };
+                let pp = site::pick_place(&lab, &state, &task).expect("a valid task");
+                let began = Instant::now();
+                let r = plan_pick_place(&model, &kin, &col, &site::BUILT_IN_HOME, &pp, &obstacles, &settings);
+                plans.push(began.elapsed());
+                match r {
+                    Ok(p) => {
+                        checks.push(p.stats.collision_checks);
+                        motion.push(p.trajectory.duration());
+                        retried += usize::from(p.stats.tries > 1);
+                    }
+                    Err(e) => failed.push(format!("{task} (seed {seed}): {e}")),
+                }
             }
         }
     }
     plans.sort();
     checks.sort();
     println!(
-        "planning, {} drywall tasks from home: median {}, max {}; median {} collision checks; \
-         motions {:.1}–{:.1} s; {} failed{}",
+        "planning, the {} drywall tasks from home × {} seeds ({} plans): median {}, p90 {}, max {}; \
+         median {} collision checks; {} needed a second seed; motions {:.1}–{:.1} s; {} failed{}",
+        plans.len() / seeds.len().max(1),
+        seeds.len(),
         plans.len(),
         ms(percentile(&plans, 0.5)),
+        ms(percentile(&plans, 0.9)),
         ms(*plans.last().unwrap_or(&Duration::ZERO)),
         checks.get(checks.len() / 2).copied().unwrap_or(0),
+        retried,
         motion.iter().copied().fold(f64::INFINITY, f64::min),
         motion.iter().copied().fold(0.0, f64::max),
         failed.len(),

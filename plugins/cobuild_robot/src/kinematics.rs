@@ -360,6 +360,62 @@ impl Kinematics {
         None
     }
 
+    /// IK with the joints in `hold` kept exactly where `seed` has them (a track
+    /// held under the target while the arm reaches): damped least squares on
+    /// the other joints, with this module's forward kinematics and a numeric
+    /// Jacobian. (`k`'s ignored-joint constraint can't be used for this: with
+    /// exactly six joints left it applies its step to the wrong joints.)
+    pub fn inverse_holding(
+        &self,
+        target: &na::Isometry3<f64>,
+        seed: &[f64],
+        hold: &[usize],
+    ) -> Option<Vec<f64>> {
+        let free: Vec<usize> = (0..seed.len()).filter(|i| !hold.contains(i)).collect();
+        if free.is_empty() || !target.translation.vector.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let mut q: Vec<f64> =
+            seed.iter().enumerate().map(|(i, v)| v.clamp(self.lower[i], self.upper[i])).collect();
+        let error = |q: &[f64]| {
+            let p = self.tool_pose(q);
+            let dp = target.translation.vector - p.translation.vector;
+            let dr = (target.rotation * p.rotation.inverse()).scaled_axis();
+            na::Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z)
+        };
+        let lambda2 = 1e-4;
+        for _ in 0..self.ik.iterations * 4 {
+            let e = error(&q);
+            if e.fixed_rows::<3>(0).norm() < self.ik.distance && e.fixed_rows::<3>(3).norm() < self.ik.angle {
+                let q = self.near(q, seed);
+                return self.reached(&q, target).then_some(q);
+            }
+            // Numeric Jacobian of the error's negation (the pose) over the free joints.
+            let h = 1e-6;
+            let mut j = na::DMatrix::<f64>::zeros(6, free.len());
+            for (c, &i) in free.iter().enumerate() {
+                let mut qh = q.clone();
+                qh[i] += h;
+                let d = (e - error(&qh)) / h;
+                j.set_column(c, &d);
+            }
+            let jt = j.transpose();
+            let a = &j * &jt + na::DMatrix::<f64>::identity(6, 6) * lambda2;
+            let ev = na::DVector::from_column_slice(e.as_slice());
+            let y = a.lu().solve(&ev)?;
+            let mut dq = jt * y;
+            // Small steps stay where the linearisation holds.
+            let big = dq.amax();
+            if big > 0.3 {
+                dq *= 0.3 / big;
+            }
+            for (c, &i) in free.iter().enumerate() {
+                q[i] = (q[i] + dq[c]).clamp(self.lower[i], self.upper[i]);
+            }
+        }
+        None
+    }
+
     /// The same posture with each revolute joint turned by whole turns to be
     /// nearest `seed`, where its limits allow (a wrist with ±350° has two ways
     /// to every angle; the nearer one is the shorter motion).

@@ -9,12 +9,13 @@
 //! destination), **place** (straight in, until the panel's back face is flush with
 //! the frame at the stud's centre), release, **retreat** (straight back).
 //!
-//! Joint-space pieces are RRT-Connect (`rrt`) paths, shortened by shortcutting;
-//! every straight piece between two states is checked at a resolution that
-//! bounds how far any point of the robot or its load moves between checks
-//! ([`PlanSettings::resolution`]), so nothing passes through a thin element
-//! between two checked states. Straight tool motions are IK solved step by
-//! step, each from the previous answer.
+//! Joint-space pieces are RRT-Connect (`rrt`) paths whose states keep
+//! [`PlanSettings::clearance`] from the site, shortened by shortcutting; each
+//! straight joint-space piece between two states is proven free by distances
+//! (see `Planner::edge_collision`), so nothing passes through or grazes an
+//! element between two checked states. Straight tool motions are IK solved step
+//! by step, each from the previous answer, and checked every
+//! [`PlanSettings::contact_resolution`] of probe motion (they may touch).
 
 use std::cell::RefCell;
 use std::time::{Duration, Instant};
@@ -46,6 +47,11 @@ pub struct PlanSettings {
     pub resolution: f64,
     /// Distance kept from the site in free space, metres (0: none).
     pub clearance: f64,
+    /// Before it turns, the carried panel is raised until its lowest corner is
+    /// this high (site z), metres…
+    pub carry_height: f64,
+    /// …and the tool at least this high (where the arm turns a load best).
+    pub carry_tool_height: f64,
     /// The resolution of straight motions onto faces (descend, place), which
     /// may touch: finer.
     pub contact_resolution: f64,
@@ -69,6 +75,8 @@ impl Default for PlanSettings {
             shortcut_tries: 60,
             resolution: 0.02,
             clearance: 0.01,
+            carry_height: 0.3,
+            carry_tool_height: 1.2,
             contact_resolution: 0.004,
             velocity_scale: 0.5,
             acceleration_per_velocity: 2.0,
@@ -140,6 +148,8 @@ pub struct Plan {
 #[derive(Clone, Debug, Default)]
 pub struct PlanStats {
     pub planning_time: Duration,
+    /// Seeds tried (1 unless the first found no path).
+    pub tries: usize,
     pub collision_checks: usize,
     pub ik_calls: usize,
 }
@@ -329,20 +339,36 @@ impl<'a> Planner<'a> {
     fn reach<T>(
         &mut self,
         pose: &na::Isometry3<f64>,
-        seed: &[f64],
+        seeds: &[(&[f64], Option<usize>)],
         w: World,
         mut then: impl FnMut(&mut Self, &[f64]) -> Result<T, String>,
     ) -> Result<(Vec<f64>, T), String> {
         let mut last = String::from("no arm posture reaches it");
         let tries = self.kin.ik.restarts.max(1);
-        for attempt in 0..tries {
-            let start = if attempt == 0 {
-                seed.to_vec()
-            } else {
-                self.kin.random_state(&mut self.rng)
-            };
+        // Seeds first (one with a held joint also with random arm postures, the
+        // held joint where the seed has it), then random states.
+        let mut starts: Vec<(Vec<f64>, Option<usize>)> = Vec::new();
+        for (seed, hold) in seeds {
+            starts.push((seed.to_vec(), *hold));
+            if let Some(h) = hold {
+                for _ in 0..8 {
+                    let mut r = self.kin.random_state(&mut self.rng);
+                    r[*h] = seed[*h];
+                    starts.push((r, Some(*h)));
+                }
+            }
+        }
+        for attempt in 0..tries + starts.len() {
             self.ik_calls += 1;
-            let Some(q) = self.kin.inverse_from(pose, &start) else {
+            let q = match starts.get(attempt) {
+                Some((seed, Some(hold))) => self.kin.inverse_holding(pose, seed, &[*hold]),
+                Some((seed, None)) => self.kin.inverse_from(pose, seed),
+                None => {
+                    let start = self.kin.random_state(&mut self.rng);
+                    self.kin.inverse_from(pose, &start)
+                }
+            };
+            let Some(q) = q else {
                 continue;
             };
             if let Some(c) = self.collision(&q, w) {
@@ -416,9 +442,179 @@ impl<'a> Planner<'a> {
 }
 
 
+/// A guess at a posture for tool pose `to` from state `q` with the tool at
+/// `from`: the same arm shape, turned about the first vertical revolute joint
+/// by the change in the tool's heading, and moved along the first horizontal
+/// prismatic joint (a track) by the change in position along it. For a
+/// carry that turns a panel round, IK from here finds the mirrored posture, and
+/// the motion between the two is mostly that turn and that slide.
+fn moved_posture(
+    model: &RobotModel,
+    kin: &Kinematics,
+    q: &[f64],
+    from: &na::Isometry3<f64>,
+    to: &na::Isometry3<f64>,
+) -> Vec<f64> {
+    let mut out = q.to_vec();
+    let links = kin.link_poses(q);
+    let heading = |p: &na::Isometry3<f64>| {
+        let z = p.rotation * na::Vector3::z();
+        z.y.atan2(z.x)
+    };
+    let axis_of = |i: usize| {
+        let j = &model.joints[i];
+        let li = model.links.iter().position(|l| l.name == j.child_link)?;
+        let uj = model.urdf.joints.iter().find(|u| u.name == j.name)?;
+        let a = na::Vector3::new(uj.axis.xyz[0], uj.axis.xyz[1], uj.axis.xyz[2]).normalize();
+        Some((links[li].rotation * a, links[li].translation.vector))
+    };
+    let turn = (0..model.dof()).find(|&i| {
+        model.joints[i].kind != JointKind::Prismatic && axis_of(i).is_some_and(|(a, _)| a.z.abs() > 0.99)
+    });
+    let slide = (0..model.dof()).find(|&i| {
+        model.joints[i].kind == JointKind::Prismatic && axis_of(i).is_some_and(|(a, _)| a.z.abs() < 0.1)
+    });
+    let mut yaw = 0.0;
+    if let Some(i) = turn {
+        let (a, _) = axis_of(i).expect("found above");
+        let mut y = (heading(to) - heading(from)) * a.z.signum();
+        y = (y + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let tau = std::f64::consts::TAU;
+        if let Some(v) = [q[i] + y, q[i] + y - tau, q[i] + y + tau]
+            .into_iter()
+            .filter(|v| *v >= kin.lower[i] && *v <= kin.upper[i])
+            .min_by(|x, z| (x - q[i]).abs().total_cmp(&(z - q[i]).abs()))
+        {
+            yaw = (v - q[i]) * a.z.signum();
+            out[i] = v;
+        }
+    }
+    if let Some(j) = slide {
+        let (u, _) = axis_of(j).expect("found above");
+        // Turned about the vertical joint's axis, where along the track must it
+        // stand for the tool to land at `to`?
+        let centre = turn.and_then(axis_of).map_or(from.translation.vector, |(_, c)| c);
+        let r = na::Rotation3::from_axis_angle(&na::Vector3::z_axis(), yaw);
+        let turned = centre + r * (from.translation.vector - centre);
+        let d = (to.translation.vector - turned).dot(&u);
+        out[j] = (q[j] + d).clamp(kin.lower[j], kin.upper[j]);
+    }
+    out
+}
+
+/// The first horizontal prismatic joint (a track), if the robot has one.
+fn track_joint(model: &RobotModel, kin: &Kinematics, q: &[f64]) -> Option<usize> {
+    let links = kin.link_poses(q);
+    (0..model.dof()).find(|&i| {
+        let j = &model.joints[i];
+        if j.kind != JointKind::Prismatic {
+            return false;
+        }
+        let Some(li) = model.links.iter().position(|l| l.name == j.child_link) else { return false };
+        let Some(uj) = model.urdf.joints.iter().find(|u| u.name == j.name) else { return false };
+        let a = links[li].rotation * na::Vector3::new(uj.axis.xyz[0], uj.axis.xyz[1], uj.axis.xyz[2]).normalize();
+        a.z.abs() < 0.1
+    })
+}
+
+/// `q` with only the vertical joint of `moved` (a [`moved_posture`]) applied:
+/// the turn before the slide. `None` when the two differ in no such joint.
+fn turned_only(q: &[f64], moved: &[f64], model: &RobotModel) -> Option<Vec<f64>> {
+    let mut out = q.to_vec();
+    let mut any = false;
+    for i in 0..q.len() {
+        if model.joints[i].kind != JointKind::Prismatic && (moved[i] - q[i]).abs() > 1e-9 {
+            out[i] = moved[i];
+            any = true;
+        }
+    }
+    any.then_some(out)
+}
+
+/// State `q` moved along the track so that the first vertical joint's axis
+/// is level with `target` along the track, and turned about that joint so the
+/// tool's side of the arm faces it: a seed from which IK reaches `target` with
+/// the arm square in front of it, not reaching sideways (a panel held off to
+/// the side sweeps a wide circle when the arm turns round with it).
+fn squared_up(model: &RobotModel, kin: &Kinematics, q: &[f64], target: &na::Isometry3<f64>) -> Vec<f64> {
+    let links = kin.link_poses(q);
+    let axis_of = |i: usize| {
+        let j = &model.joints[i];
+        let li = model.links.iter().position(|l| l.name == j.child_link)?;
+        let uj = model.urdf.joints.iter().find(|u| u.name == j.name)?;
+        let a = na::Vector3::new(uj.axis.xyz[0], uj.axis.xyz[1], uj.axis.xyz[2]).normalize();
+        Some((links[li].rotation * a, links[li].translation.vector))
+    };
+    let turn = (0..model.dof()).find(|&i| {
+        model.joints[i].kind != JointKind::Prismatic && axis_of(i).is_some_and(|(a, _)| a.z.abs() > 0.99)
+    });
+    let slide = (0..model.dof()).find(|&i| {
+        model.joints[i].kind == JointKind::Prismatic && axis_of(i).is_some_and(|(a, _)| a.z.abs() < 0.1)
+    });
+    let mut out = q.to_vec();
+    let Some(t) = turn else { return out };
+    let (a, mut centre) = axis_of(t).expect("found above");
+    // The arm's heading now, about the joint where it stands now.
+    let tool = links[kin.tool_index].translation.vector;
+    let now = (tool.y - centre.y).atan2(tool.x - centre.x);
+    if let Some(j) = slide {
+        let (u, _) = axis_of(j).expect("found above");
+        let d = (target.translation.vector - centre).dot(&u);
+        let v = (q[j] + d).clamp(kin.lower[j], kin.upper[j]);
+        centre += u * (v - q[j]);
+        out[j] = v;
+    }
+    let want = (target.translation.y - centre.y).atan2(target.translation.x - centre.x);
+    let mut yaw = (want - now) * a.z.signum();
+    yaw = (yaw + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+    let v = q[t] + yaw;
+    let tau = std::f64::consts::TAU;
+    if let Some(v) = [v, v - tau, v + tau]
+        .into_iter()
+        .filter(|v| *v >= kin.lower[t] && *v <= kin.upper[t])
+        .min_by(|x, z| (x - q[t]).abs().total_cmp(&(z - q[t]).abs()))
+    {
+        out[t] = v;
+    }
+    out
+}
+
 /// Plans `task` from state `start` against `obstacles` (which include the panel
-/// where it stands, and not at its destination).
+/// where it stands, and not at its destination). The random parts of planning
+/// are seeded from [`PlanSettings::seed`]; where they find no path, two more
+/// seeds are tried before giving up (an unreachable stand-off or a start in
+/// collision is final at once).
 pub fn plan_pick_place(
+    model: &RobotModel,
+    kin: &Kinematics,
+    col: &CollisionModel,
+    start: &[f64],
+    task: &PickPlace,
+    obstacles: &[Obstacle],
+    settings: &PlanSettings,
+) -> Result<Plan, PlanError> {
+    let began = Instant::now();
+    let mut last = None;
+    for k in 0..3u64 {
+        let s = PlanSettings {
+            seed: settings.seed.wrapping_add(k.wrapping_mul(0x9E37_79B9)),
+            ..settings.clone()
+        };
+        match plan_once(model, kin, col, start, task, obstacles, &s) {
+            Ok(mut plan) => {
+                // The whole time, earlier tries included.
+                plan.stats.planning_time = began.elapsed();
+                plan.stats.tries = k as usize + 1;
+                return Ok(plan);
+            }
+            Err(e @ PlanError::NoPath { .. }) => last = Some(e),
+            Err(e) => return Err(e),
+        }
+    }
+    Err(last.expect("three tries ran"))
+}
+
+fn plan_once(
     model: &RobotModel,
     kin: &Kinematics,
     col: &CollisionModel,
@@ -468,21 +664,51 @@ pub fn plan_pick_place(
     let pre_pick = g_pick * back(settings.standoff);
     let lifted = na::Translation3::new(0.0, 0.0, settings.lift) * g_pick;
     let drawn = lifted * back(settings.standoff);
+    // Carried high enough that its lowest corner clears the robot's base and
+    // track (and low things around), before it turns.
+    let lowest = |tool: &na::Isometry3<f64>| {
+        let m = tool * held.in_tool;
+        let b = held.shape.compute_local_aabb();
+        (0..8)
+            .map(|i| {
+                let c = na::Point3::new(
+                    if i & 1 == 0 { b.mins.x } else { b.maxs.x },
+                    if i & 2 == 0 { b.mins.y } else { b.maxs.y },
+                    if i & 4 == 0 { b.mins.z } else { b.maxs.z },
+                );
+                (m * c).z
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let rise = (settings.carry_height - lowest(&drawn))
+        .max(settings.carry_tool_height - drawn.translation.z)
+        .max(0.0);
+    let high = na::Translation3::new(0.0, 0.0, rise) * drawn;
     let g_place = task.place * grasp;
-    let pre_place = g_place * back(settings.standoff);
-    let far_place = g_place * back(2.0 * settings.standoff);
+    // The carry ends clear of the floor (its states keep their clearance): the
+    // stand-offs are a little above the final height, and the straight motions
+    // take the panel down and in.
+    let raised = na::Translation3::new(0.0, 0.0, 2.0 * settings.clearance);
+    let pre_place = raised * g_place * back(settings.standoff);
+    let far_place = raised * g_place * back(2.0 * settings.standoff);
 
     // Pick: a free stand-off from which descend and lift both work.
     let (q_pre_pick, descend, lift) = if task.held {
         (start.to_vec(), Vec::new(), vec![start.to_vec()])
     } else {
         let (q, (d, l)) = p
-            .reach(&pre_pick, start, before, |p, q| {
+            .reach(
+                &pre_pick,
+                &[(&squared_up(model, kin, start, &pre_pick), track_joint(model, kin, start)), (start, None)],
+                before,
+                |p, q| {
                 let d = p.line(q, &pre_pick, &g_pick, gripping)?;
                 let at = d.last().unwrap().clone();
                 let mut l = p.line(&at, &g_pick, &lifted, carrying)?;
                 let up = l.last().unwrap().clone();
                 l.extend(p.line(&up, &lifted, &drawn, carrying)?.into_iter().skip(1));
+                let out = l.last().unwrap().clone();
+                l.extend(p.line(&out, &drawn, &high, carrying)?.into_iter().skip(1));
                 Ok((d, l))
             })
             .map_err(|why| {
@@ -495,38 +721,80 @@ pub fn plan_pick_place(
         (q, d, l)
     };
     let q_drawn = lift.last().unwrap().clone();
-    // Place: a free stand-off (carrying) from which the straight placing
-    // motion and the retreat work.
-    let (q_far_place, (near, place, retreat)) = p
-        .reach(&far_place, &q_drawn, carrying, |p, q| {
-            let n = p.line(q, &far_place, &pre_place, carrying)?;
-            let at = n.last().unwrap().clone();
-            let pl = p.line(&at, &pre_place, &g_place, carrying)?;
-            let at = pl.last().unwrap().clone();
-            let r = p.line(&at, &g_place, &pre_place, leaving)?;
-            Ok((n, pl, r))
-        })
-        .map_err(|why| {
-            if why.starts_with("no arm posture") || why.contains("reach") {
-                PlanError::PlaceUnreachable { destination: task.destination.clone() }
-            } else {
-                PlanError::NoPath {
-                    what: format!("place panel {} on {}", task.object, task.destination),
-                    detail: why,
-                }
-            }
-        })?;
     let approach = if task.held {
         Vec::new()
     } else {
         p.connect(start, &q_pre_pick, before.free_space(settings), &format!("approach panel {}", task.object))?
     };
-    let carry = p.connect(
-        &q_drawn,
-        &q_far_place,
-        carrying.free_space(settings),
-        &format!("carry panel {} to {}", task.object, task.destination),
-    )?;
+    // Place: from a stand-off (carrying), the straight placing motion and the
+    // retreat.
+    let finish_from = |p: &mut Planner, q: &[f64], from: &na::Isometry3<f64>| {
+        let n = p.line(q, from, &pre_place, carrying)?;
+        let at = n.last().unwrap().clone();
+        let pl = p.line(&at, &pre_place, &g_place, carrying)?;
+        let at = pl.last().unwrap().clone();
+        let r = p.line(&at, &g_place, &pre_place, leaving)?;
+        Ok((n, pl, r))
+    };
+    let free = carrying.free_space(settings);
+    // First the way a rigger would: turn round in place, slide along the track
+    // to the destination, then straight to the stand-off.
+    let drawn_tool = kin.tool_pose(&q_drawn);
+    // Square up: the track under the panel, the tool where it is, so the panel
+    // turns on the smallest circle.
+    let q_square = track_joint(model, kin, &q_drawn)
+        .and_then(|j| kin.inverse_holding(&drawn_tool, &squared_up(model, kin, &q_drawn, &drawn_tool), &[j]))
+        .filter(|q| p.edge_collision(&q_drawn, q, free).is_none())
+        .unwrap_or_else(|| q_drawn.clone());
+    let guess = moved_posture(model, kin, &q_square, &drawn_tool, &far_place);
+    let mut found = None;
+    // How far the rigger's way got: the states so far, from the drawn-back one.
+    let mut lead = vec![q_drawn.clone()];
+    if let Some(q_turn) = turned_only(&q_square, &guess, model)
+        && (q_square == q_drawn || p.edge_collision(&q_drawn, &q_square, free).is_none())
+        && p.edge_collision(&q_square, &q_turn, free).is_none()
+        && p.edge_collision(&q_turn, &guess, free).is_none()
+    {
+        lead = vec![q_drawn.clone(), q_square.clone(), q_turn, guess.clone()];
+        if let Ok(rest) = finish_from(&mut p, &guess, &kin.tool_pose(&guess)) {
+            found = Some((lead.clone(), rest));
+        }
+    }
+    lead.dedup();
+    // Else a posture at the stand-off and RRT-Connect to it; where no carry is
+    // found to one posture, another (from a random seed) may do.
+    let carry_what = format!("carry panel {} to {}", task.object, task.destination);
+    let mut failure = None;
+    let from = lead.last().expect("lead starts with the drawn state").clone();
+    for round in 0..5 {
+        if found.is_some() {
+            break;
+        }
+        let seed = if round == 0 { from.clone() } else { kin.random_state(&mut p.rng) };
+        let (q_far_place, rest) = p
+            .reach(&far_place, &[(&seed, None)], free, |p, q| finish_from(p, q, &far_place))
+            .map_err(|why| {
+                if why.starts_with("no arm posture") || why.contains("reach") {
+                    PlanError::PlaceUnreachable { destination: task.destination.clone() }
+                } else {
+                    PlanError::NoPath {
+                        what: format!("place panel {} on {}", task.object, task.destination),
+                        detail: why,
+                    }
+                }
+            })?;
+        match p.connect(&from, &q_far_place, free, &carry_what) {
+            Ok(carry) => {
+                let mut path = lead.clone();
+                path.extend(carry.into_iter().skip(1));
+                found = Some((path, rest));
+            }
+            Err(e) => failure = Some(e),
+        }
+    }
+    let Some((carry, (near, place, retreat))) = found else {
+        return Err(failure.expect("a round ran"));
+    };
 
     let scale = settings.velocity_scale.clamp(0.01, 1.0);
     let velocity: Vec<f64> = kin.velocity.iter().map(|v| v * scale).collect();
@@ -556,6 +824,7 @@ pub fn plan_pick_place(
             planning_time: began.elapsed(),
             collision_checks: p.checks,
             ik_calls: p.ik_calls,
+            tries: 1,
         },
     })
 }

@@ -128,3 +128,24 @@ fn fast_forward_kinematics_agrees_with_ks_chain() {
         }
     }
 }
+
+#[test]
+fn ik_can_hold_the_track_exactly_where_the_seed_has_it() {
+    let m = built_in();
+    let kin = Kinematics::new(&m, na::Isometry3::identity());
+    let mut rng = Rng::new(5);
+    let mut ok = 0;
+    for _ in 0..50 {
+        let q = kin.random_state(&mut rng);
+        let target = kin.tool_pose(&q);
+        let mut seed: Vec<f64> = q.iter().map(|v| v + rng.range(-0.3, 0.3)).collect();
+        seed[0] = q[0];
+        if let Some(sol) = kin.inverse_holding(&target, &seed, &[0]) {
+            assert_eq!(sol[0], q[0], "the track stays");
+            let got = kin.tool_pose(&sol);
+            assert!((got.translation.vector - target.translation.vector).norm() < 2e-4);
+            ok += 1;
+        }
+    }
+    assert!(ok >= 45, "{ok} of 50");
+}
