@@ -217,23 +217,21 @@ pub fn inspect(file: &Path, json: bool) -> Result<ExitCode, StartError> {
     value["time_ms"]["total"] = total.into();
     value["spawned_entities"] = spawned_entities.into();
     value["peak_rss_mb"] = peak.into();
-    if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&value).expect("report serialises")
-        );
-        return Ok(ExitCode::SUCCESS);
-    }
-    print!("{head}");
-    println!(
-        "time       read {} ms, parse {} ms ∥ geometry {} ms, assemble {} ms, spawn {} ms; total {total} ms",
-        ms(timings.read),
-        ms(timings.parse),
-        ms(timings.geometry),
-        ms(timings.assemble),
-        ms(spawn)
-    );
-    println!("memory     peak {peak} MB resident");
+    let text = if json {
+        format!("{}\n", serde_json::to_string_pretty(&value).expect("report serialises"))
+    } else {
+        format!(
+            "{head}time       read {} ms, parse {} ms ∥ geometry {} ms, assemble {} ms, spawn {} ms; \
+             total {total} ms\nmemory     peak {peak} MB resident\n",
+            ms(timings.read),
+            ms(timings.parse),
+            ms(timings.geometry),
+            ms(timings.assemble),
+            ms(spawn)
+        )
+    };
+    // A closed pipe (`| head`) is not an error worth a panic.
+    let _ = std::io::Write::write_all(&mut std::io::stdout(), text.as_bytes());
     Ok(ExitCode::SUCCESS)
 }
 

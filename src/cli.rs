@@ -33,6 +33,21 @@ pub enum Command {
     /// BIM models: inspect an IFC file, or generate a drywall-lab site as IFC4.
     #[command(subcommand)]
     Bim(BimCommand),
+    /// Robot descriptions: check a URDF and print what the planner will use.
+    #[command(subcommand)]
+    Robot(RobotCommand),
+}
+
+#[derive(Clone, Debug, Subcommand)]
+pub enum RobotCommand {
+    /// Load a URDF (default: the built-in arm on its track) with every check the
+    /// app makes, and print its links, joints and limits, tool frame, meshes and
+    /// the link pairs checked for self-collision; or the error, naming the link
+    /// or joint. `package://` meshes are looked for along ROS_PACKAGE_PATH.
+    Inspect {
+        /// The URDF file.
+        file: Option<PathBuf>,
+    },
 }
 
 #[derive(Clone, Debug, Subcommand)]

@@ -37,6 +37,8 @@ pub enum StartError {
     Cases(String),
     #[error("{0}")]
     Bim(String),
+    #[error(transparent)]
+    Robot(#[from] cobuild_robot::model::RobotError),
 }
 
 /// The built-in site: the drywall lab as IFC (assets/sites/drywall-lab.ifc).
@@ -264,6 +266,7 @@ pub fn main_with(cli: Cli) -> ExitCode {
             bim_cli::inspect(file, *json)
         }
         Some(Command::Bim(cli::BimCommand::Generate(g))) => bim_cli::generate_site(g),
+        Some(Command::Robot(cli::RobotCommand::Inspect { file })) => robot::inspect(file.as_deref()),
         Some(Command::Config) => Config::load(&cli.run, |k| std::env::var(k).ok())
             .map_err(StartError::from)
             .map(|c| {

@@ -360,3 +360,65 @@ fn chat_status(tasks: Res<RobotTasks>, chat: Option<ResMut<cobuild_chat::ChatSta
         chat.robot_status = tasks.status.clone();
     }
 }
+
+/// `cobuild robot inspect [FILE]`.
+pub fn inspect(file: Option<&std::path::Path>) -> Result<std::process::ExitCode, crate::StartError> {
+    let model = match file {
+        Some(f) => cobuild_robot::model::RobotModel::from_file(f, &ros_package_path(), None)?,
+        None => cobuild_robot::model::RobotModel::built_in()?,
+    };
+    // A closed pipe (`| head`) is not an error worth a panic.
+    let _ = std::io::Write::write_all(&mut std::io::stdout(), inspect_text(&model).as_bytes());
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// What `cobuild robot inspect` prints about a loaded model.
+pub fn inspect_text(model: &cobuild_robot::model::RobotModel) -> String {
+    use cobuild_robot::model::{JointKind, Shape};
+    use std::fmt::Write as _;
+    let kin = Kinematics::new(model, cobuild_robot::nalgebra::Isometry3::identity());
+    let col = CollisionModel::new(model, &kin);
+    let mut out = String::new();
+    let _ = writeln!(out, "robot      {} ({})", model.name, model.source);
+    let _ = writeln!(out, "links      {} (root {}, tool {})", model.links.len(), model.root_link, model.tool_link);
+    let _ = writeln!(out, "dof        {}", model.dof());
+    let _ = writeln!(out, "joints");
+    for j in &model.joints {
+        let (unit, kind) = match j.kind {
+            JointKind::Prismatic => ("m", "prismatic"),
+            JointKind::Revolute => ("rad", "revolute"),
+            JointKind::Continuous => ("rad", "continuous"),
+        };
+        let range = if j.kind == JointKind::Continuous {
+            "unlimited".to_string()
+        } else {
+            format!("{:.3} … {:.3} {unit}", j.lower, j.upper)
+        };
+        let speed = if j.velocity > 0.0 {
+            format!("{:.2} {unit}/s", j.velocity)
+        } else {
+            "no speed limit given".into()
+        };
+        let _ = writeln!(out, "  {:<16} {:<10} {:<24} {}", j.name, kind, range, speed);
+    }
+    let meshes = model
+        .links
+        .iter()
+        .flat_map(|l| l.visuals.iter().chain(&l.collisions))
+        .filter(|p| matches!(p.shape, Shape::Mesh { .. }))
+        .count();
+    let visuals: usize = model.links.iter().map(|l| l.visuals.len()).sum();
+    let collisions: usize = model.links.iter().map(|l| l.collisions.len()).sum();
+    let _ = writeln!(out, "geometry   {visuals} visuals, {collisions} collision shapes, {meshes} from mesh files");
+    let zero: Vec<f64> = (0..kin.dof()).map(|i| 0f64.clamp(kin.lower[i], kin.upper[i])).collect();
+    let t = kin.tool_pose(&zero).translation.vector;
+    let _ = writeln!(out, "tool at 0  ({:.3}, {:.3}, {:.3}) m from the root", t.x, t.y, t.z);
+    let pairs = col.self_pairs();
+    let pairs = if pairs.is_empty() {
+        "none".to_string()
+    } else {
+        pairs.iter().map(|(a, b)| format!("{a}–{b}")).collect::<Vec<_>>().join(", ")
+    };
+    let _ = writeln!(out, "self pairs {pairs}");
+    out
+}

@@ -354,3 +354,28 @@ fn a_destination_out_of_the_tracks_reach_fails_the_task_with_the_reason() {
     assert!(why.contains("699") && why.contains("can't be reached"), "{why}");
     assert!(why.contains("nearest free destination for a 4x8 panel is 608"), "{why}");
 }
+
+#[test]
+fn robot_inspect_prints_the_model_or_names_what_is_wrong() {
+    let out = crate::cobuild().args(["robot", "inspect"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("dof        7"), "{text}");
+    assert!(text.contains("track            prismatic  0.000 … 6.500 m"), "{text}");
+    assert!(text.contains("tool at 0  (1.730, 0.000, 1.910)"), "{text}");
+    // A broken file: exit 2, the file and the joint named, no panic.
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.urdf");
+    std::fs::write(
+        &bad,
+        r#"<robot name="b"><link name="a"/><link name="b"/>
+           <joint name="elbow" type="revolute"><parent link="a"/><child link="b"/>
+           <axis xyz="0 0 0"/><limit lower="-1" upper="1" velocity="1" effort="1"/></joint></robot>"#,
+    )
+    .unwrap();
+    let out = crate::cobuild().args(["robot", "inspect"]).arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.urdf") && err.contains("\"elbow\"") && err.contains("axis"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
