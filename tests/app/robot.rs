@@ -141,7 +141,12 @@ fn every_valid_drywall_task_plans_collision_free_and_ends_on_its_stud() {
 /// the dialogue, the journal and the robot glue.
 fn session(journal: Journal, say: &[&str]) -> cobuild_testkit::HeadlessApp {
     let site = Site::drywall_lab();
-    let state = TaskState::new(site.clone());
+    session_from(journal, TaskState::new(site), say)
+}
+
+/// The same, from a state (recovered from a journal, say).
+fn session_from(journal: Journal, state: TaskState, say: &[&str]) -> cobuild_testkit::HeadlessApp {
+    let site = state.site().clone();
     let fixed = app_robot::static_obstacles(&site, None);
     let conv = Conversation::new(state.clone());
     let say: Vec<String> = say.iter().map(|s| s.to_string()).collect();
@@ -378,4 +383,74 @@ fn robot_inspect_prints_the_model_or_names_what_is_wrong() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.urdf") && err.contains("\"elbow\"") && err.contains("axis"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
+}
+
+/// Four panels, one after the other, each planned from where the last motion
+/// left the arm and around the panels already on the wall; the app closed after
+/// two and started again from its journal.
+#[test]
+fn four_panels_go_up_one_after_another_across_a_restart() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("j.sqlite");
+    let site = Site::drywall_lab();
+    let install = |h: &mut cobuild_testkit::HeadlessApp, target: &str, destination: &str| {
+        h.send(SendMessage {
+            text: format!("install panel {target} on stud {destination}"),
+            selections: vec![],
+        });
+        h.steps(2);
+        h.send(SendMessage { text: "yes".into(), selections: vec![] });
+        step_until(h, "the plan", |w| {
+            w.resource::<Dialogue>().can_approve()
+                && w.resource::<app_robot::RobotTasks>()
+                    .ready
+                    .as_ref()
+                    .is_some_and(|(t, _, _)| t.target.as_str() == target)
+        });
+        let ready = h.resource::<app_robot::RobotTasks>().ready.as_ref().unwrap().1.clone();
+        assert!(ready.is_ok(), "{target} → {destination}: {:?}", ready.err());
+        h.send(ApproveRequested);
+        step_until(h, "the task to end", |w| {
+            matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
+        });
+        let d = h.resource::<Dialogue>();
+        assert!(matches!(d.approval, ApprovalState::Done { .. }), "{target} → {destination}: {:?}", d.approval);
+    };
+    let on_its_stud = |h: &mut cobuild_testkit::HeadlessApp, target: &str, destination: &str| {
+        let now = panel_transform_now(h.app.world_mut(), target);
+        let t = site.target(target).unwrap();
+        let want = panel_transform(&site.placement(t, site.destination(destination).unwrap()), t.dimensions);
+        let d = now.translation.distance(want.translation);
+        assert!(d < 0.002, "panel {target} is {:.1} mm off stud {destination}", d * 1e3);
+    };
+
+    let mut h = session(Journal::open(&path, &site).unwrap(), &[]);
+    h.steps(2);
+    install(&mut h, "501", "602");
+    install(&mut h, "502", "604");
+    on_its_stud(&mut h, "501", "602");
+    on_its_stud(&mut h, "502", "604");
+    drop(h);
+
+    // Started again: the journal's state, the two panels on the wall.
+    let mut journal = Journal::open(&path, &site).unwrap();
+    let recovered = journal.recover(&site).unwrap();
+    assert_eq!(recovered.state.installed_count(), 2);
+    let mut h = session_from(journal, recovered.state, &[]);
+    h.steps(3);
+    on_its_stud(&mut h, "501", "602");
+    on_its_stud(&mut h, "502", "604");
+    // 501 can't go up twice.
+    h.send(SendMessage { text: "install panel 501 on stud 608".into(), selections: vec![] });
+    h.steps(2);
+    assert!(!h.resource::<Dialogue>().can_approve(), "an installed panel is refused");
+    install(&mut h, "504", "606");
+    install(&mut h, "503", "608");
+    for (t, d) in [("501", "602"), ("502", "604"), ("504", "606"), ("503", "608")] {
+        on_its_stud(&mut h, t, d);
+    }
+    drop(h);
+    let journal = Journal::open(&path, &site).unwrap();
+    let completed = journal.events().unwrap().iter().filter(|e| e.kind == EventKind::Completed).count();
+    assert_eq!(completed, 4);
 }
