@@ -169,6 +169,36 @@ fn session_from(journal: Journal, state: TaskState, say: &[&str]) -> cobuild_tes
         })
 }
 
+/// The same on the built-in IFC site, as the app builds it: BIM elements in the
+/// scene, the robot's obstacles from their hulls.
+fn session_ifc(journal: Journal, state: TaskState, say: &[&str]) -> cobuild_testkit::HeadlessApp {
+    let loaded = cobuild::load_site(&Config::default()).unwrap();
+    let bim = loaded.bim.unwrap();
+    let site = loaded.site;
+    assert_eq!(site.fingerprint(), state.site().fingerprint());
+    let fixed = app_robot::static_obstacles(&site, Some(&bim));
+    let conv = Conversation::new(state.clone());
+    let say: Vec<String> = say.iter().map(|s| s.to_string()).collect();
+    Headless::new()
+        .with_assets()
+        .frame(Duration::from_millis(50))
+        .build_with(move |app| {
+            app.insert_resource(SiteModel { site, state })
+                .insert_resource(cobuild::scene::SiteBim(Some(bim)))
+                .add_plugins(SiteScenePlugin)
+                .add_plugins((DialoguePlugin::default(), SessionPlugin))
+                .insert_resource(Dialogue::new(conv))
+                .insert_resource(AppJournal(Mutex::new(journal)))
+                .insert_resource(ScriptedMessages(say))
+                .insert_resource(cobuild_chat::ChatState::default())
+                .insert_resource(SiteObstacles(Arc::new(fixed)))
+                .add_plugins(app_robot::AppRobotPlugin {
+                    urdf: None,
+                    package_paths: vec![],
+                });
+        })
+}
+
 /// Steps (with real pauses, for the planner's thread) until `done` holds.
 fn step_until(h: &mut cobuild_testkit::HeadlessApp, what: &str, mut done: impl FnMut(&mut World) -> bool) {
     for _ in 0..4000 {
@@ -453,4 +483,41 @@ fn four_panels_go_up_one_after_another_across_a_restart() {
     let journal = Journal::open(&path, &site).unwrap();
     let completed = journal.events().unwrap().iter().filter(|e| e.kind == EventKind::Completed).count();
     assert_eq!(completed, 4);
+}
+
+/// On the IFC site the board is a BIM element under the model's root: the
+/// robot carries that entity, and it ends where the scene puts an installed
+/// board (the pose a fresh start from the journal would show).
+#[test]
+fn on_the_ifc_site_the_bim_board_rides_the_gripper_to_its_installed_pose() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("j.sqlite");
+    let site = Site::drywall_lab();
+    let mut h = session_ifc(
+        Journal::open(&path, &site).unwrap(),
+        TaskState::new(site.clone()),
+        &["install panel 503 on stud 604", "yes"],
+    );
+    step_until(&mut h, "the plan", plan_ready);
+    h.send(ApproveRequested);
+    step_until(&mut h, "the task to end", |w| {
+        matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
+    });
+    assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Done { .. }));
+    let carried = panel_transform_now(h.app.world_mut(), "503");
+    drop(h);
+    // A fresh start with 503 installed: where the scene draws it.
+    let mut state = TaskState::new(site.clone());
+    state
+        .install(&Task {
+            target: cobuild_task::ElementId("503".into()),
+            destination: cobuild_task::ElementId("604".into()),
+        })
+        .unwrap();
+    let mut h = session_ifc(Journal::open(dir.path().join("k.sqlite"), &site).unwrap(), state, &[]);
+    h.steps(4);
+    let drawn = panel_transform_now(h.app.world_mut(), "503");
+    let d = carried.translation.distance(drawn.translation);
+    let a = carried.rotation.angle_between(drawn.rotation).to_degrees();
+    assert!(d < 0.002 && a < 0.5, "carried {carried:?} vs drawn {drawn:?}: {:.2} mm, {a:.3}°", d * 1e3);
 }
