@@ -146,27 +146,8 @@ fn session(journal: Journal, say: &[&str]) -> cobuild_testkit::HeadlessApp {
 
 /// The same, from a state (recovered from a journal, say).
 fn session_from(journal: Journal, state: TaskState, say: &[&str]) -> cobuild_testkit::HeadlessApp {
-    let site = state.site().clone();
-    let fixed = app_robot::static_obstacles(&site, None);
-    let conv = Conversation::new(state.clone());
-    let say: Vec<String> = say.iter().map(|s| s.to_string()).collect();
-    Headless::new()
-        .with_assets()
-        .frame(Duration::from_millis(50))
-        .build_with(move |app| {
-            app.insert_resource(SiteModel { site, state })
-                .add_plugins(SiteScenePlugin)
-                .add_plugins((DialoguePlugin::default(), SessionPlugin))
-                .insert_resource(Dialogue::new(conv))
-                .insert_resource(AppJournal(Mutex::new(journal)))
-                .insert_resource(ScriptedMessages(say))
-                .insert_resource(cobuild_chat::ChatState::default())
-                .insert_resource(SiteObstacles(Arc::new(fixed)))
-                .add_plugins(app_robot::AppRobotPlugin {
-                    urdf: None,
-                    package_paths: vec![],
-                });
-        })
+    let fixed = app_robot::static_obstacles(state.site(), None);
+    session_with(journal, state, None, fixed, say)
 }
 
 /// The same on the built-in IFC site, as the app builds it: BIM elements in the
@@ -174,9 +155,19 @@ fn session_from(journal: Journal, state: TaskState, say: &[&str]) -> cobuild_tes
 fn session_ifc(journal: Journal, state: TaskState, say: &[&str]) -> cobuild_testkit::HeadlessApp {
     let loaded = cobuild::load_site(&Config::default()).unwrap();
     let bim = loaded.bim.unwrap();
-    let site = loaded.site;
-    assert_eq!(site.fingerprint(), state.site().fingerprint());
-    let fixed = app_robot::static_obstacles(&site, Some(&bim));
+    assert_eq!(loaded.site.fingerprint(), state.site().fingerprint());
+    let fixed = app_robot::static_obstacles(&loaded.site, Some(&bim));
+    session_with(journal, state, Some(bim), fixed, say)
+}
+
+fn session_with(
+    journal: Journal,
+    state: TaskState,
+    bim: Option<cobuild_bim::BimModel>,
+    fixed: Vec<Obstacle>,
+    say: &[&str],
+) -> cobuild_testkit::HeadlessApp {
+    let site = state.site().clone();
     let conv = Conversation::new(state.clone());
     let say: Vec<String> = say.iter().map(|s| s.to_string()).collect();
     Headless::new()
@@ -184,7 +175,7 @@ fn session_ifc(journal: Journal, state: TaskState, say: &[&str]) -> cobuild_test
         .frame(Duration::from_millis(50))
         .build_with(move |app| {
             app.insert_resource(SiteModel { site, state })
-                .insert_resource(cobuild::scene::SiteBim(Some(bim)))
+                .insert_resource(cobuild::scene::SiteBim(bim))
                 .add_plugins(SiteScenePlugin)
                 .add_plugins((DialoguePlugin::default(), SessionPlugin))
                 .insert_resource(Dialogue::new(conv))

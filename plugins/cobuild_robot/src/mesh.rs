@@ -176,17 +176,7 @@ pub fn parse_stl(bytes: &[u8]) -> Result<TriMesh, String> {
     for (n, line) in text.lines().enumerate() {
         let mut words = line.split_whitespace();
         match words.next() {
-            Some("vertex") => {
-                let mut p = [0f32; 3];
-                for c in &mut p {
-                    *c = words
-                        .next()
-                        .and_then(|w| w.parse().ok())
-                        .filter(|v: &f32| v.is_finite())
-                        .ok_or_else(|| format!("line {}: bad vertex", n + 1))?;
-                }
-                facet.push(p);
-            }
+            Some("vertex") => facet.push(vertex(&mut words, n)?),
             Some("endfacet") => {
                 if facet.len() < 3 {
                     return Err(format!("line {}: a facet with {} vertices", n + 1, facet.len()));
@@ -211,17 +201,7 @@ pub fn parse_obj(text: &str) -> Result<TriMesh, String> {
     for (n, line) in text.lines().enumerate() {
         let mut words = line.split_whitespace();
         match words.next() {
-            Some("v") => {
-                let mut p = [0f32; 3];
-                for c in &mut p {
-                    *c = words
-                        .next()
-                        .and_then(|w| w.parse().ok())
-                        .filter(|v: &f32| v.is_finite())
-                        .ok_or_else(|| format!("line {}: bad vertex", n + 1))?;
-                }
-                mesh.positions.push(p);
-            }
+            Some("v") => mesh.positions.push(vertex(&mut words, n)?),
             Some("f") => {
                 let count = mesh.positions.len() as i64;
                 let mut face = Vec::with_capacity(4);
@@ -251,4 +231,17 @@ pub fn parse_obj(text: &str) -> Result<TriMesh, String> {
         }
     }
     Ok(mesh)
+}
+
+/// Three finite coordinates from a line's next words (line `n`, 0-based).
+fn vertex<'a>(words: &mut impl Iterator<Item = &'a str>, n: usize) -> Result<[f32; 3], String> {
+    let mut p = [0f32; 3];
+    for c in &mut p {
+        *c = words
+            .next()
+            .and_then(|w| w.parse().ok())
+            .filter(|v: &f32| v.is_finite())
+            .ok_or_else(|| format!("line {}: bad vertex", n + 1))?;
+    }
+    Ok(p)
 }

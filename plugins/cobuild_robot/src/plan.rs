@@ -442,12 +442,48 @@ impl<'a> Planner<'a> {
 }
 
 
+/// The joints the rigger's moves use, at a state: the first vertical revolute
+/// joint (the turn) with its world axis and where it stands, and the first
+/// horizontal prismatic joint (the track) with its world axis.
+struct TurnAndTrack {
+    turn: Option<(usize, na::Vector3<f64>, na::Vector3<f64>)>,
+    track: Option<(usize, na::Vector3<f64>)>,
+}
+
+fn turn_and_track(model: &RobotModel, kin: &Kinematics, q: &[f64]) -> TurnAndTrack {
+    let links = kin.link_poses(q);
+    let axis_of = |i: usize| {
+        let j = &model.joints[i];
+        let li = model.links.iter().position(|l| l.name == j.child_link)?;
+        let uj = model.urdf.joints.iter().find(|u| u.name == j.name)?;
+        let a = na::Vector3::new(uj.axis.xyz[0], uj.axis.xyz[1], uj.axis.xyz[2]).normalize();
+        Some((links[li].rotation * a, links[li].translation.vector))
+    };
+    let turn = (0..model.dof())
+        .filter(|&i| model.joints[i].kind != JointKind::Prismatic)
+        .find_map(|i| axis_of(i).filter(|(a, _)| a.z.abs() > 0.99).map(|(a, at)| (i, a, at)));
+    let track = (0..model.dof())
+        .filter(|&i| model.joints[i].kind == JointKind::Prismatic)
+        .find_map(|i| axis_of(i).filter(|(a, _)| a.z.abs() < 0.1).map(|(a, _)| (i, a)));
+    TurnAndTrack { turn, track }
+}
+
+/// Joint `i` turned from `q` by `by` radians, or by that ± a whole turn,
+/// whichever is within its limits and nearest `q`.
+fn turned_by(kin: &Kinematics, i: usize, q: f64, by: f64) -> Option<f64> {
+    use std::f64::consts::{PI, TAU};
+    let by = (by + PI).rem_euclid(TAU) - PI;
+    [q + by, q + by - TAU, q + by + TAU]
+        .into_iter()
+        .filter(|v| *v >= kin.lower[i] && *v <= kin.upper[i])
+        .min_by(|x, z| (x - q).abs().total_cmp(&(z - q).abs()))
+}
+
 /// A guess at a posture for tool pose `to` from state `q` with the tool at
 /// `from`: the same arm shape, turned about the first vertical revolute joint
-/// by the change in the tool's heading, and moved along the first horizontal
-/// prismatic joint (a track) by the change in position along it. For a
-/// carry that turns a panel round, IK from here finds the mirrored posture, and
-/// the motion between the two is mostly that turn and that slide.
+/// by the change in the tool's heading, and moved along the track so the
+/// turned tool lands where `to` is along it. For a carry that turns a panel
+/// round, this is the turn and the slide.
 fn moved_posture(
     model: &RobotModel,
     kin: &Kinematics,
@@ -456,44 +492,22 @@ fn moved_posture(
     to: &na::Isometry3<f64>,
 ) -> Vec<f64> {
     let mut out = q.to_vec();
-    let links = kin.link_poses(q);
+    let joints = turn_and_track(model, kin, q);
     let heading = |p: &na::Isometry3<f64>| {
         let z = p.rotation * na::Vector3::z();
         z.y.atan2(z.x)
     };
-    let axis_of = |i: usize| {
-        let j = &model.joints[i];
-        let li = model.links.iter().position(|l| l.name == j.child_link)?;
-        let uj = model.urdf.joints.iter().find(|u| u.name == j.name)?;
-        let a = na::Vector3::new(uj.axis.xyz[0], uj.axis.xyz[1], uj.axis.xyz[2]).normalize();
-        Some((links[li].rotation * a, links[li].translation.vector))
-    };
-    let turn = (0..model.dof()).find(|&i| {
-        model.joints[i].kind != JointKind::Prismatic && axis_of(i).is_some_and(|(a, _)| a.z.abs() > 0.99)
-    });
-    let slide = (0..model.dof()).find(|&i| {
-        model.joints[i].kind == JointKind::Prismatic && axis_of(i).is_some_and(|(a, _)| a.z.abs() < 0.1)
-    });
     let mut yaw = 0.0;
-    if let Some(i) = turn {
-        let (a, _) = axis_of(i).expect("found above");
-        let mut y = (heading(to) - heading(from)) * a.z.signum();
-        y = (y + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-        let tau = std::f64::consts::TAU;
-        if let Some(v) = [q[i] + y, q[i] + y - tau, q[i] + y + tau]
-            .into_iter()
-            .filter(|v| *v >= kin.lower[i] && *v <= kin.upper[i])
-            .min_by(|x, z| (x - q[i]).abs().total_cmp(&(z - q[i]).abs()))
-        {
-            yaw = (v - q[i]) * a.z.signum();
-            out[i] = v;
-        }
+    if let Some((i, a, _)) = joints.turn
+        && let Some(v) = turned_by(kin, i, q[i], (heading(to) - heading(from)) * a.z.signum())
+    {
+        yaw = (v - q[i]) * a.z.signum();
+        out[i] = v;
     }
-    if let Some(j) = slide {
-        let (u, _) = axis_of(j).expect("found above");
+    if let Some((j, u)) = joints.track {
         // Turned about the vertical joint's axis, where along the track must it
         // stand for the tool to land at `to`?
-        let centre = turn.and_then(axis_of).map_or(from.translation.vector, |(_, c)| c);
+        let centre = joints.turn.map_or(from.translation.vector, |(_, _, at)| at);
         let r = na::Rotation3::from_axis_angle(&na::Vector3::z_axis(), yaw);
         let turned = centre + r * (from.translation.vector - centre);
         let d = (to.translation.vector - turned).dot(&u);
@@ -504,17 +518,7 @@ fn moved_posture(
 
 /// The first horizontal prismatic joint (a track), if the robot has one.
 fn track_joint(model: &RobotModel, kin: &Kinematics, q: &[f64]) -> Option<usize> {
-    let links = kin.link_poses(q);
-    (0..model.dof()).find(|&i| {
-        let j = &model.joints[i];
-        if j.kind != JointKind::Prismatic {
-            return false;
-        }
-        let Some(li) = model.links.iter().position(|l| l.name == j.child_link) else { return false };
-        let Some(uj) = model.urdf.joints.iter().find(|u| u.name == j.name) else { return false };
-        let a = links[li].rotation * na::Vector3::new(uj.axis.xyz[0], uj.axis.xyz[1], uj.axis.xyz[2]).normalize();
-        a.z.abs() < 0.1
-    })
+    turn_and_track(model, kin, q).track.map(|(i, _)| i)
 }
 
 /// `q` with only the vertical joint of `moved` (a [`moved_posture`]) applied:
@@ -537,43 +541,20 @@ fn turned_only(q: &[f64], moved: &[f64], model: &RobotModel) -> Option<Vec<f64>>
 /// the arm square in front of it, not reaching sideways (a panel held off to
 /// the side sweeps a wide circle when the arm turns round with it).
 fn squared_up(model: &RobotModel, kin: &Kinematics, q: &[f64], target: &na::Isometry3<f64>) -> Vec<f64> {
-    let links = kin.link_poses(q);
-    let axis_of = |i: usize| {
-        let j = &model.joints[i];
-        let li = model.links.iter().position(|l| l.name == j.child_link)?;
-        let uj = model.urdf.joints.iter().find(|u| u.name == j.name)?;
-        let a = na::Vector3::new(uj.axis.xyz[0], uj.axis.xyz[1], uj.axis.xyz[2]).normalize();
-        Some((links[li].rotation * a, links[li].translation.vector))
-    };
-    let turn = (0..model.dof()).find(|&i| {
-        model.joints[i].kind != JointKind::Prismatic && axis_of(i).is_some_and(|(a, _)| a.z.abs() > 0.99)
-    });
-    let slide = (0..model.dof()).find(|&i| {
-        model.joints[i].kind == JointKind::Prismatic && axis_of(i).is_some_and(|(a, _)| a.z.abs() < 0.1)
-    });
     let mut out = q.to_vec();
-    let Some(t) = turn else { return out };
-    let (a, mut centre) = axis_of(t).expect("found above");
+    let joints = turn_and_track(model, kin, q);
+    let Some((t, a, mut centre)) = joints.turn else { return out };
     // The arm's heading now, about the joint where it stands now.
-    let tool = links[kin.tool_index].translation.vector;
+    let tool = kin.tool_pose(q).translation.vector;
     let now = (tool.y - centre.y).atan2(tool.x - centre.x);
-    if let Some(j) = slide {
-        let (u, _) = axis_of(j).expect("found above");
+    if let Some((j, u)) = joints.track {
         let d = (target.translation.vector - centre).dot(&u);
         let v = (q[j] + d).clamp(kin.lower[j], kin.upper[j]);
         centre += u * (v - q[j]);
         out[j] = v;
     }
     let want = (target.translation.y - centre.y).atan2(target.translation.x - centre.x);
-    let mut yaw = (want - now) * a.z.signum();
-    yaw = (yaw + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-    let v = q[t] + yaw;
-    let tau = std::f64::consts::TAU;
-    if let Some(v) = [v, v - tau, v + tau]
-        .into_iter()
-        .filter(|v| *v >= kin.lower[t] && *v <= kin.upper[t])
-        .min_by(|x, z| (x - q[t]).abs().total_cmp(&(z - q[t]).abs()))
-    {
+    if let Some(v) = turned_by(kin, t, q[t], (want - now) * a.z.signum()) {
         out[t] = v;
     }
     out
