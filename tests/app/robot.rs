@@ -512,3 +512,40 @@ fn on_the_ifc_site_the_bim_board_rides_the_gripper_to_its_installed_pose() {
     let a = carried.rotation.angle_between(drawn.rotation).to_degrees();
     assert!(d < 0.002 && a < 0.5, "carried {carried:?} vs drawn {drawn:?}: {:.2} mm, {a:.3}°", d * 1e3);
 }
+
+/// Stopped while pressing the board onto the frame (touching it), the robot
+/// still finishes the same task from there.
+#[test]
+fn stopped_while_placing_the_same_task_finishes_from_there() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("j.sqlite");
+    let site = Site::drywall_lab();
+    let mut h = session(Journal::open(&path, &site).unwrap(), &["panel 501 to stud 602", "yes"]);
+    step_until(&mut h, "the plan", plan_ready);
+    h.send(ApproveRequested);
+    step_until(&mut h, "the placing", |w| {
+        let mut q = w.query::<&RobotMotion>();
+        q.iter(w).next().is_some_and(|m| m.phase() == Some(Phase::Place))
+    });
+    h.steps(3);
+    h.send(StopRequested);
+    h.steps(2);
+    assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Failed { .. }));
+    h.send(SendMessage { text: "panel 501 to stud 602".into(), selections: vec![] });
+    h.steps(2);
+    h.send(SendMessage { text: "yes".into(), selections: vec![] });
+    step_until(&mut h, "a plan from the stop", |w| {
+        w.resource::<app_robot::RobotTasks>().ready.is_some()
+    });
+    let ready = h.resource::<app_robot::RobotTasks>().ready.as_ref().unwrap().1.clone();
+    assert!(ready.is_ok(), "{:?}", ready.err());
+    h.send(ApproveRequested);
+    step_until(&mut h, "the task to end", |w| {
+        matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
+    });
+    assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Done { .. }), "{:?}", h.resource::<Dialogue>().approval);
+    let now = panel_transform_now(h.app.world_mut(), "501");
+    let t = site.target("501").unwrap();
+    let want = panel_transform(&site.placement(t, site.destination("602").unwrap()), t.dimensions);
+    assert!(now.translation.distance(want.translation) < 0.002);
+}
