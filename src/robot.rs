@@ -84,6 +84,9 @@ pub struct RobotTasks {
     pub executing: Option<Task>,
     /// The panel the gripper still holds after a stop mid-carry.
     pub holding: Option<String>,
+    /// Panels let go at their destination by a motion stopped before it ended:
+    /// where they are is for the worker to check, not for the robot to guess.
+    pub let_go: Vec<String>,
     /// Shown under the chat's time bar.
     pub status: Option<String>,
 }
@@ -216,6 +219,16 @@ fn plan_proposed(
     };
     let mut all: Vec<Obstacle> = obstacles.0.as_ref().clone();
     all.extend(panel_obstacles(&model.site, &state));
+    if tasks.let_go.iter().any(|p| p == task.target.as_str()) {
+        let why = format!(
+            "panel {} was let go when the robot was stopped during its retreat; it is not where \
+             the site says, so check it by hand",
+            task.target
+        );
+        tasks.status = Some(format!("The robot can't do this: {why}"));
+        tasks.ready = Some((task, Err(why), pp));
+        return;
+    }
     if let Some(held) = tasks.holding.clone() {
         if held != task.target.as_str() {
             let why = format!(
@@ -340,8 +353,18 @@ fn close_tasks(
         if let Some(task) = tasks.executing.take() {
             let during = s.phase.map_or("the motion", |p| p.label());
             tasks.holding = s.holding.then(|| task.target.to_string());
+            let released = s.phase == Some(Phase::Retreat);
+            if released {
+                tasks.let_go.push(task.target.to_string());
+            }
             let reason = if s.holding {
                 format!("{INTERRUPTED} during {during}; the gripper still holds panel {}", task.target)
+            } else if released {
+                format!(
+                    "{INTERRUPTED} during {during}; panel {} was already let go at {} — check it \
+                     by hand before going on",
+                    task.target, task.destination
+                )
             } else {
                 format!("{INTERRUPTED} during {during}")
             };

@@ -549,3 +549,37 @@ fn stopped_while_placing_the_same_task_finishes_from_there() {
     let want = panel_transform(&site.placement(t, site.destination("602").unwrap()), t.dimensions);
     assert!(now.translation.distance(want.translation) < 0.002);
 }
+
+/// Stopped after letting go (during the retreat): interrupted, the board stays
+/// where it was let go, and the robot won't plan to fetch it from the rack.
+#[test]
+fn stopped_after_letting_go_the_board_is_left_for_the_worker_to_check() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("j.sqlite");
+    let site = Site::drywall_lab();
+    let mut h = session(Journal::open(&path, &site).unwrap(), &["panel 501 to stud 602", "yes"]);
+    step_until(&mut h, "the plan", plan_ready);
+    h.send(ApproveRequested);
+    step_until(&mut h, "the retreat", |w| {
+        let mut q = w.query::<&RobotMotion>();
+        q.iter(w).next().is_some_and(|m| m.phase() == Some(Phase::Retreat))
+    });
+    h.send(StopRequested);
+    h.steps(2);
+    match &h.resource::<Dialogue>().approval {
+        ApprovalState::Failed { reason, .. } => assert!(reason.contains("already let go at 602"), "{reason}"),
+        other => panic!("{other:?}"),
+    }
+    let now = panel_transform_now(h.app.world_mut(), "501");
+    let t = site.target("501").unwrap();
+    let want = panel_transform(&site.placement(t, site.destination("602").unwrap()), t.dimensions);
+    assert!(now.translation.distance(want.translation) < 0.002, "left on the stud");
+    h.send(SendMessage { text: "panel 501 to stud 602".into(), selections: vec![] });
+    h.steps(2);
+    h.send(SendMessage { text: "yes".into(), selections: vec![] });
+    step_until(&mut h, "the refusal", |w| {
+        w.resource::<app_robot::RobotTasks>().ready.as_ref().is_some_and(|(_, r, _)| r.is_err())
+    });
+    let status = h.resource::<app_robot::RobotTasks>().status.clone().unwrap();
+    assert!(status.contains("check it by hand"), "{status}");
+}
