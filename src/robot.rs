@@ -343,6 +343,8 @@ fn close_tasks(
 ) {
     for _ in done.read() {
         tasks.holding = None;
+        // The site changed: an earlier plan or refusal no longer holds.
+        tasks.ready = None;
         if let Some(task) = tasks.executing.take() {
             info!("robot: {task} done");
             tasks.status = Some(format!("Panel {} is installed on {}.", task.target, task.destination));
@@ -350,6 +352,7 @@ fn close_tasks(
         }
     }
     for s in stopped.read() {
+        tasks.ready = None;
         if let Some(task) = tasks.executing.take() {
             let during = s.phase.map_or("the motion", |p| p.label());
             tasks.holding = s.holding.then(|| task.target.to_string());

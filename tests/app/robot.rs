@@ -333,6 +333,14 @@ fn stop_halts_the_robot_at_once_the_task_is_interrupted_and_the_held_panel_is_no
     let t = site.target("502").unwrap();
     let want = panel_transform(&site.placement(t, site.destination("602").unwrap()), t.dimensions);
     assert!(now.translation.distance(want.translation) < 0.002, "{:?} vs {:?}", now.translation, want.translation);
+    // The gripper is free again: the task refused before plans now.
+    say(&mut h, "panel 501 to stud 604");
+    say(&mut h, "yes");
+    step_until(&mut h, "a fresh plan for 501", |w| {
+        w.resource::<app_robot::RobotTasks>().ready.as_ref().is_some_and(|(t, _, _)| t.target.as_str() == "501")
+    });
+    let ready = h.resource::<app_robot::RobotTasks>().ready.as_ref().unwrap().1.clone();
+    assert!(ready.is_ok(), "the old refusal is gone: {:?}", ready.err());
     drop(h);
     let journal = Journal::open(&path, &site).unwrap();
     let kinds: Vec<EventKind> = journal.events().unwrap().iter().map(|e| e.kind).collect();
