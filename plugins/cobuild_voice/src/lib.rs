@@ -4,10 +4,13 @@
 //! input, the [`VoiceStatus`] the chat panel shows, and the settings (model file,
 //! language, push-to-talk key, longest utterance).
 //!
-//! What is here now: those types and the plugin. It reports voice as
-//! unavailable, with the reason, so the rest of the app keeps working by typing.
-//! Capture (cpal), resampling, VAD and whisper transcription arrive with the
-//! voice issue.
+//! What is here now: those types, the plugin, and [`capture`]: push-to-talk
+//! utterances with a pre-roll and a longest length, downmixed and resampled to
+//! 16 kHz, with a live level. The plugin still reports voice as unavailable,
+//! with the reason, so the rest of the app keeps working by typing; the
+//! microphone (cpal), VAD and whisper transcription arrive with the voice issue.
+
+pub mod capture;
 
 use std::path::PathBuf;
 use std::time::Duration;
