@@ -214,6 +214,35 @@ fn panel_transform_now(w: &mut World, id: &str) -> Transform {
     *q.iter(w).find(|(e, _)| e.id == id).unwrap().1
 }
 
+/// Types `text` in the chat and sends it, as the worker would.
+fn say(h: &mut cobuild_testkit::HeadlessApp, text: &str) {
+    h.send(SendMessage { text: text.into(), selections: vec![] });
+    h.steps(2);
+}
+
+/// Steps until the robot's motion is in `phase`.
+fn until_phase(h: &mut cobuild_testkit::HeadlessApp, phase: Phase) {
+    step_until(h, phase.label(), |w| {
+        let mut q = w.query::<&RobotMotion>();
+        q.iter(w).next().is_some_and(|m| m.phase() == Some(phase))
+    });
+}
+
+/// Steps until the task is done or failed; asserts done.
+fn until_done(h: &mut cobuild_testkit::HeadlessApp) {
+    step_until(h, "the task to end", |w| {
+        matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
+    });
+    let d = h.resource::<Dialogue>();
+    assert!(matches!(d.approval, ApprovalState::Done { .. }), "{:?}", d.approval);
+}
+
+/// Where the scene draws `target` installed at `destination`.
+fn installed_transform(site: &Site, target: &str, destination: &str) -> Transform {
+    let t = site.target(target).unwrap();
+    panel_transform(&site.placement(t, site.destination(destination).unwrap()), t.dimensions)
+}
+
 #[test]
 fn approve_plays_the_plan_and_leaves_the_panel_on_its_stud() {
     let dir = tempfile::tempdir().unwrap();
@@ -240,11 +269,8 @@ fn approve_plays_the_plan_and_leaves_the_panel_on_its_stud() {
     assert!(h.resource::<Dialogue>().can_approve());
     let on_rack = panel_transform_now(h.app.world_mut(), "504");
     h.send(ApproveRequested);
-    step_until(&mut h, "the task to end", |w| {
-        matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
-    });
+    until_done(&mut h);
     let d = h.resource::<Dialogue>();
-    assert!(matches!(d.approval, ApprovalState::Done { .. }), "{:?}", d.approval);
     assert_eq!(d.conversation().unwrap().state().installed_at("504").map(|s| s.as_str()), Some("606"));
     {
         let w = h.app.world_mut();
@@ -253,8 +279,7 @@ fn approve_plays_the_plan_and_leaves_the_panel_on_its_stud() {
     }
     // The panel entity went with the gripper and stands on stud 606.
     let now = panel_transform_now(h.app.world_mut(), "504");
-    let t = site.target("504").unwrap();
-    let want = panel_transform(&site.placement(t, site.destination("606").unwrap()), t.dimensions);
+    let want = installed_transform(&site, "504", "606");
     assert!(now.translation.distance(on_rack.translation) > 1.0, "it moved");
     assert!(
         now.translation.distance(want.translation) < 0.002,
@@ -279,10 +304,7 @@ fn stop_halts_the_robot_at_once_the_task_is_interrupted_and_the_held_panel_is_no
     step_until(&mut h, "the plan", plan_ready);
     h.send(ApproveRequested);
     // Into the carry: the panel is held.
-    step_until(&mut h, "the carry", |w| {
-        let mut q = w.query::<&RobotMotion>();
-        q.iter(w).next().is_some_and(|m| m.phase() == Some(Phase::Carry))
-    });
+    until_phase(&mut h, Phase::Carry);
     h.send(StopRequested);
     h.steps(2);
     let joints = |w: &mut World| {
@@ -306,10 +328,6 @@ fn stop_halts_the_robot_at_once_the_task_is_interrupted_and_the_held_panel_is_no
     assert_eq!(d.conversation().unwrap().state().installed_count(), 0, "never completed");
 
     // The gripper still holds 502: another panel is refused with the reason…
-    let say = |h: &mut cobuild_testkit::HeadlessApp, text: &str| {
-        h.send(SendMessage { text: text.into(), selections: vec![] });
-        h.steps(2);
-    };
     say(&mut h, "panel 501 to stud 604");
     say(&mut h, "yes");
     step_until(&mut h, "the refusal", |w| {
@@ -324,14 +342,9 @@ fn stop_halts_the_robot_at_once_the_task_is_interrupted_and_the_held_panel_is_no
         w.resource::<app_robot::RobotTasks>().ready.as_ref().is_some_and(|(t, r, _)| t.target.as_str() == "502" && r.is_ok())
     });
     h.send(ApproveRequested);
-    step_until(&mut h, "the task to end", |w| {
-        matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
-    });
-    let d = h.resource::<Dialogue>();
-    assert!(matches!(d.approval, ApprovalState::Done { .. }), "{:?}", d.approval);
+    until_done(&mut h);
     let now = panel_transform_now(h.app.world_mut(), "502");
-    let t = site.target("502").unwrap();
-    let want = panel_transform(&site.placement(t, site.destination("602").unwrap()), t.dimensions);
+    let want = installed_transform(&site, "502", "602");
     assert!(now.translation.distance(want.translation) < 0.002, "{:?} vs {:?}", now.translation, want.translation);
     // The gripper is free again: the task refused before plans now.
     say(&mut h, "panel 501 to stud 604");
@@ -423,12 +436,8 @@ fn four_panels_go_up_one_after_another_across_a_restart() {
     let path = dir.path().join("j.sqlite");
     let site = Site::drywall_lab();
     let install = |h: &mut cobuild_testkit::HeadlessApp, target: &str, destination: &str| {
-        h.send(SendMessage {
-            text: format!("install panel {target} on stud {destination}"),
-            selections: vec![],
-        });
-        h.steps(2);
-        h.send(SendMessage { text: "yes".into(), selections: vec![] });
+        say(h, &format!("install panel {target} on stud {destination}"));
+        say(h, "yes");
         step_until(h, "the plan", |w| {
             w.resource::<Dialogue>().can_approve()
                 && w.resource::<app_robot::RobotTasks>()
@@ -439,16 +448,11 @@ fn four_panels_go_up_one_after_another_across_a_restart() {
         let ready = h.resource::<app_robot::RobotTasks>().ready.as_ref().unwrap().1.clone();
         assert!(ready.is_ok(), "{target} → {destination}: {:?}", ready.err());
         h.send(ApproveRequested);
-        step_until(h, "the task to end", |w| {
-            matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
-        });
-        let d = h.resource::<Dialogue>();
-        assert!(matches!(d.approval, ApprovalState::Done { .. }), "{target} → {destination}: {:?}", d.approval);
+        until_done(h);
     };
     let on_its_stud = |h: &mut cobuild_testkit::HeadlessApp, target: &str, destination: &str| {
         let now = panel_transform_now(h.app.world_mut(), target);
-        let t = site.target(target).unwrap();
-        let want = panel_transform(&site.placement(t, site.destination(destination).unwrap()), t.dimensions);
+        let want = installed_transform(&site, target, destination);
         let d = now.translation.distance(want.translation);
         assert!(d < 0.002, "panel {target} is {:.1} mm off stud {destination}", d * 1e3);
     };
@@ -470,8 +474,7 @@ fn four_panels_go_up_one_after_another_across_a_restart() {
     on_its_stud(&mut h, "501", "602");
     on_its_stud(&mut h, "502", "604");
     // 501 can't go up twice.
-    h.send(SendMessage { text: "install panel 501 on stud 608".into(), selections: vec![] });
-    h.steps(2);
+    say(&mut h, "install panel 501 on stud 608");
     assert!(!h.resource::<Dialogue>().can_approve(), "an installed panel is refused");
     install(&mut h, "504", "606");
     install(&mut h, "503", "608");
@@ -499,10 +502,7 @@ fn on_the_ifc_site_the_bim_board_rides_the_gripper_to_its_installed_pose() {
     );
     step_until(&mut h, "the plan", plan_ready);
     h.send(ApproveRequested);
-    step_until(&mut h, "the task to end", |w| {
-        matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
-    });
-    assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Done { .. }));
+    until_done(&mut h);
     let carried = panel_transform_now(h.app.world_mut(), "503");
     drop(h);
     // A fresh start with 503 installed: where the scene draws it.
@@ -531,30 +531,22 @@ fn stopped_while_placing_the_same_task_finishes_from_there() {
     let mut h = session(Journal::open(&path, &site).unwrap(), &["panel 501 to stud 602", "yes"]);
     step_until(&mut h, "the plan", plan_ready);
     h.send(ApproveRequested);
-    step_until(&mut h, "the placing", |w| {
-        let mut q = w.query::<&RobotMotion>();
-        q.iter(w).next().is_some_and(|m| m.phase() == Some(Phase::Place))
-    });
+    until_phase(&mut h, Phase::Place);
     h.steps(3);
     h.send(StopRequested);
     h.steps(2);
     assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Failed { .. }));
-    h.send(SendMessage { text: "panel 501 to stud 602".into(), selections: vec![] });
-    h.steps(2);
-    h.send(SendMessage { text: "yes".into(), selections: vec![] });
+    say(&mut h, "panel 501 to stud 602");
+    say(&mut h, "yes");
     step_until(&mut h, "a plan from the stop", |w| {
         w.resource::<app_robot::RobotTasks>().ready.is_some()
     });
     let ready = h.resource::<app_robot::RobotTasks>().ready.as_ref().unwrap().1.clone();
     assert!(ready.is_ok(), "{:?}", ready.err());
     h.send(ApproveRequested);
-    step_until(&mut h, "the task to end", |w| {
-        matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
-    });
-    assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Done { .. }), "{:?}", h.resource::<Dialogue>().approval);
+    until_done(&mut h);
     let now = panel_transform_now(h.app.world_mut(), "501");
-    let t = site.target("501").unwrap();
-    let want = panel_transform(&site.placement(t, site.destination("602").unwrap()), t.dimensions);
+    let want = installed_transform(&site, "501", "602");
     assert!(now.translation.distance(want.translation) < 0.002);
 }
 
@@ -568,10 +560,7 @@ fn stopped_after_letting_go_the_board_is_left_for_the_worker_to_check() {
     let mut h = session(Journal::open(&path, &site).unwrap(), &["panel 501 to stud 602", "yes"]);
     step_until(&mut h, "the plan", plan_ready);
     h.send(ApproveRequested);
-    step_until(&mut h, "the retreat", |w| {
-        let mut q = w.query::<&RobotMotion>();
-        q.iter(w).next().is_some_and(|m| m.phase() == Some(Phase::Retreat))
-    });
+    until_phase(&mut h, Phase::Retreat);
     h.send(StopRequested);
     h.steps(2);
     match &h.resource::<Dialogue>().approval {
@@ -579,12 +568,10 @@ fn stopped_after_letting_go_the_board_is_left_for_the_worker_to_check() {
         other => panic!("{other:?}"),
     }
     let now = panel_transform_now(h.app.world_mut(), "501");
-    let t = site.target("501").unwrap();
-    let want = panel_transform(&site.placement(t, site.destination("602").unwrap()), t.dimensions);
+    let want = installed_transform(&site, "501", "602");
     assert!(now.translation.distance(want.translation) < 0.002, "left on the stud");
-    h.send(SendMessage { text: "panel 501 to stud 602".into(), selections: vec![] });
-    h.steps(2);
-    h.send(SendMessage { text: "yes".into(), selections: vec![] });
+    say(&mut h, "panel 501 to stud 602");
+    say(&mut h, "yes");
     step_until(&mut h, "the refusal", |w| {
         w.resource::<app_robot::RobotTasks>().ready.as_ref().is_some_and(|(_, r, _)| r.is_err())
     });

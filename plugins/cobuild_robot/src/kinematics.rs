@@ -330,13 +330,10 @@ impl Kinematics {
             } else {
                 self.random_state(rng)
             };
-            self.chain.set_joint_positions_clamped(&start);
-            self.chain.update_transforms();
-            if self.solver.solve(&self.arm, target).is_ok() {
-                let q = self.near(self.chain.joint_positions(), seed);
-                if self.reached(&q, target) && accept(&q) {
-                    return Some(q);
-                }
+            if let Some(q) = self.solve_from(target, &start, seed)
+                && accept(&q)
+            {
+                return Some(q);
             }
         }
         None
@@ -349,15 +346,17 @@ impl Kinematics {
         target: &na::Isometry3<f64>,
         seed: &[f64],
     ) -> Option<Vec<f64>> {
-        self.chain.set_joint_positions_clamped(seed);
+        self.solve_from(target, seed, seed)
+    }
+
+    /// One run of `k`'s solver from `start`; the answer turned by whole turns
+    /// to be nearest `near`, and only if it reaches `target` within the limits.
+    fn solve_from(&self, target: &na::Isometry3<f64>, start: &[f64], near: &[f64]) -> Option<Vec<f64>> {
+        self.chain.set_joint_positions_clamped(start);
         self.chain.update_transforms();
-        if self.solver.solve(&self.arm, target).is_ok() {
-            let q = self.near(self.chain.joint_positions(), seed);
-            if self.reached(&q, target) {
-                return Some(q);
-            }
-        }
-        None
+        self.solver.solve(&self.arm, target).ok()?;
+        let q = self.near(self.chain.joint_positions(), near);
+        self.reached(&q, target).then_some(q)
     }
 
     /// IK with the joints in `hold` kept exactly where `seed` has them (a track

@@ -477,11 +477,7 @@ fn stop(
                 continue;
             }
             let Some(motion) = motion else { continue };
-            for j in &root.joints {
-                if let Ok(mut s) = states.get_mut(*j) {
-                    s.velocity = 0.0;
-                }
-            }
+            at_rest(root, &mut states);
             let mut ec = commands.entity(e);
             ec.remove::<RobotMotion>();
             if let (Some(object), Some(rel)) = (motion.object, motion.held) {
@@ -557,13 +553,18 @@ fn play_motion(
             }
         }
         if t >= motion.trajectory.duration() {
-            for j in &root.joints {
-                if let Ok(mut s) = states.get_mut(*j) {
-                    s.velocity = 0.0;
-                }
-            }
+            at_rest(root, &mut states);
             commands.entity(e).remove::<RobotMotion>();
             finished.write(MotionFinished { robot: e });
+        }
+    }
+}
+
+/// Every joint of `root` stands still.
+fn at_rest(root: &RobotRoot, states: &mut Query<&mut JointState>) {
+    for j in &root.joints {
+        if let Ok(mut s) = states.get_mut(*j) {
+            s.velocity = 0.0;
         }
     }
 }
@@ -584,11 +585,7 @@ fn update_links(
         if !root.joints.iter().any(|j| changed.contains(*j)) {
             continue;
         }
-        let q: Vec<f64> = root
-            .joints
-            .iter()
-            .map(|j| states.get(*j).map_or(0.0, |s| s.position))
-            .collect();
+        let q = root.positions(&states);
         // The scene follows k's chain.
         let poses = root.kinematics.link_poses_k(&q);
         for (l, pose) in root.links.iter().zip(&poses) {
@@ -616,11 +613,7 @@ fn carry_held(
             (None, Some(h)) => (h.entity, h.relative),
             _ => continue,
         };
-        let q: Vec<f64> = root
-            .joints
-            .iter()
-            .map(|j| states.get(*j).map_or(0.0, |s| s.position))
-            .collect();
+        let q = root.positions(&states);
         let world = tool_in_scene(root, &globals, e, &q) * rel;
         place_in_scene(object, world, &parents, &globals, &mut transforms);
     }
