@@ -11,6 +11,10 @@
 //! microphone (cpal), VAD and whisper transcription arrive with the voice issue.
 
 pub mod capture;
+#[cfg(feature = "whisper")]
+pub mod ct2;
+#[cfg(feature = "whisper")]
+pub mod recognizer;
 
 use std::path::PathBuf;
 use std::time::Duration;

@@ -1,5 +1,8 @@
 //! cobuild_voice's tests: the capture path from device samples to the 16 kHz
-//! utterance (downmix, resampling, pre-roll, longest utterance, level).
+//! utterance (downmix, resampling, pre-roll, longest utterance, level), the
+//! CTranslate2 → ggml converter and whisper on real speech.
+
+mod whisper;
 
 use std::time::Duration;
 
