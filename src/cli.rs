@@ -36,6 +36,66 @@ pub enum Command {
     /// Robot descriptions: check a URDF and print what the planner will use.
     #[command(subcommand)]
     Robot(RobotCommand),
+    /// Speech: convert a faster-whisper model, transcribe a WAV file, record
+    /// from the microphone, list input devices, benchmark.
+    #[command(subcommand)]
+    Voice(VoiceCommand),
+}
+
+#[derive(Clone, Debug, Subcommand)]
+pub enum VoiceCommand {
+    /// Convert a CTranslate2 (faster-whisper) Whisper model directory (model.bin
+    /// and vocabulary.txt or tokenizer.json) to a whisper.cpp ggml file, then
+    /// check that whisper.cpp loads it and hears speech through it.
+    ConvertCt2 {
+        /// The CTranslate2 model directory.
+        dir: PathBuf,
+        /// The ggml file to write.
+        out: PathBuf,
+    },
+    /// Transcribe a WAV file (any rate and channels: downmixed and resampled
+    /// like the microphone) with the site's prompt; print the text and timings.
+    Transcribe {
+        file: PathBuf,
+        /// Print JSON (text, confidence, timings).
+        #[arg(long)]
+        json: bool,
+        /// No initial prompt (the site's words and IDs).
+        #[arg(long)]
+        no_prompt: bool,
+        /// This initial prompt instead of the site's.
+        #[arg(long, value_name = "TEXT", conflicts_with = "no_prompt")]
+        prompt: Option<String>,
+    },
+    /// Record one utterance from the microphone (`--mic`, else the default
+    /// input): push-to-talk held for SECONDS, then transcribe it on the worker
+    /// thread as the app does, and print the text and the latency.
+    Listen {
+        #[arg(long, default_value_t = 4.0)]
+        seconds: f32,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the audio input devices.
+    Devices,
+    /// Latency from the release of push-to-talk to the transcript for 2, 5 and
+    /// 10 s commands (cut from a WAV file, default jfk.wav from the fixtures),
+    /// next to faster-whisper on the same audio and weights when `--peer` is given.
+    Bench {
+        /// The speech to cut the commands from (16 kHz or any rate).
+        #[arg(long)]
+        wav: Option<PathBuf>,
+        /// Runs per length.
+        #[arg(long, default_value_t = 5)]
+        runs: usize,
+        /// A Python with faster-whisper, and the CTranslate2 model directory the
+        /// ggml model was converted from: `--peer PYTHON --ct2 DIR`.
+        #[arg(long, value_name = "PYTHON")]
+        peer: Option<PathBuf>,
+        #[arg(long, value_name = "DIR")]
+        ct2: Option<PathBuf>,
+    },
 }
 
 #[derive(Clone, Debug, Subcommand)]
@@ -170,4 +230,12 @@ pub struct RunArgs {
     /// texture), to try it on the desktop.
     #[arg(long, global = true)]
     pub world_panel: bool,
+    /// The whisper.cpp ggml model for voice input. Default: the voice.model
+    /// setting, else <cache>/cobuild-models/ggml-tiny.en.bin (converted there
+    /// from faster-whisper's tiny.en on first use when scripts/setup fetched it).
+    #[arg(long, value_name = "FILE", global = true)]
+    pub whisper_model: Option<PathBuf>,
+    /// The audio input device, by (part of) its name (`cobuild voice devices`).
+    #[arg(long, value_name = "NAME", global = true)]
+    pub mic: Option<String>,
 }

@@ -13,6 +13,9 @@
 //! | `journal` | `COBUILD_JOURNAL` | `--journal` | `<data dir>/cobuild/journal-<site>.sqlite` |
 //! | `xr` (`off`/`auto`/`require`) | `COBUILD_XR` | `--xr[=…]` | `off` |
 //! | `window.width`, `window.height` | — | — | 1280 × 800 |
+//! | `voice.model` (whisper.cpp ggml) | `COBUILD_WHISPER_MODEL` | `--whisper-model` | `<cache>/cobuild-models/ggml-tiny.en.bin`, converted there from faster-whisper tiny.en if scripts/setup fetched it |
+//! | `voice.device` | `COBUILD_MIC` | `--mic` | the default input device |
+//! | `voice.vad_model`, `language`, `mode` (`hold`/`toggle`), `max_utterance_s` | — | — | none, `en`, `hold`, 15 |
 //! | `dialogue.backend` (`offline`/`openai`) | `COBUILD_DIALOGUE` | `eval --backend` | `offline` |
 //! | `dialogue.llm.base_url` | `COBUILD_LLM_BASE_URL` | `eval --base-url` | `https://api.openai.com/v1` |
 //! | `dialogue.llm.model` | `COBUILD_LLM_MODEL` | `eval --model` | `gpt-4o` |
@@ -43,6 +46,46 @@ pub struct Config {
     pub bim: cobuild_bim::site::SiteMapping,
     /// More IFC models to load into the scene (in the background).
     pub load: Vec<PathBuf>,
+    pub voice: VoiceConfig,
+}
+
+/// Voice input (see `cobuild_voice`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VoiceConfig {
+    /// A whisper.cpp ggml model; `None`: the default under the cache dir.
+    pub model: Option<PathBuf>,
+    /// The Silero VAD model (ggml) to trim silence; `None`: no trimming.
+    pub vad_model: Option<PathBuf>,
+    /// ISO 639-1 ("en"), or "auto" with a multilingual model.
+    pub language: String,
+    /// An input device by (part of) its name; `None`: the default.
+    pub device: Option<String>,
+    /// "hold" (push-to-talk) or "toggle" (press to start, press to stop).
+    pub mode: TalkModeConfig,
+    /// The longest utterance, in seconds.
+    pub max_utterance_s: f32,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TalkModeConfig {
+    #[default]
+    Hold,
+    Toggle,
+}
+
+impl Default for VoiceConfig {
+    fn default() -> Self {
+        VoiceConfig {
+            model: None,
+            vad_model: None,
+            language: "en".into(),
+            device: None,
+            mode: TalkModeConfig::Hold,
+            max_utterance_s: 15.0,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -87,6 +130,7 @@ impl Default for Config {
             dialogue: DialogueConfig::default(),
             bim: Default::default(),
             load: Vec::new(),
+            voice: VoiceConfig::default(),
         }
     }
 }
@@ -186,8 +230,20 @@ impl Config {
         if let Some(v) = env("COBUILD_LLM_MODEL") {
             config.dialogue.llm.model = v;
         }
+        if let Some(v) = env("COBUILD_WHISPER_MODEL") {
+            config.voice.model = Some(v.into());
+        }
+        if let Some(v) = env("COBUILD_MIC") {
+            config.voice.device = Some(v);
+        }
         if let Some(v) = &args.site {
             config.site = Some(v.clone());
+        }
+        if let Some(v) = &args.whisper_model {
+            config.voice.model = Some(v.clone());
+        }
+        if let Some(v) = &args.mic {
+            config.voice.device = Some(v.clone());
         }
         if let Some(v) = &args.robot {
             config.robot = Some(v.clone());

@@ -87,6 +87,9 @@ pub fn desktop_app(
     // The robot's obstacles, while the BIM model is at hand (the scene takes it).
     let obstacles = crate::robot::static_obstacles(&model.site, bim.as_ref());
     let title = format!("Cobuild — {}", model.site.name());
+    let voice_prompt = cobuild_voice::VoicePrompt(crate::voice::site_prompt(&model.site));
+    let (mut voice_settings, no_voice) = crate::voice::voice_settings(config);
+    voice_settings.no_model_reason = no_voice;
     app.add_plugins(
         DefaultPlugins
             .set(WindowPlugin {
@@ -106,6 +109,7 @@ pub fn desktop_app(
     .add_plugins(EguiPlugin::default())
     .insert_resource(ClearColor(Color::srgb(0.62, 0.72, 0.82)))
     .insert_resource(model)
+    .insert_resource(voice_prompt)
     .insert_resource(session)
     .insert_resource(crate::scene::SiteBim(bim))
     .add_plugins((SiteScenePlugin, OrbitCameraPlugin))
@@ -117,7 +121,7 @@ pub fn desktop_app(
             },
         },
         ChatPlugin::default(),
-        cobuild_voice::VoicePlugin::default(),
+        cobuild_voice::VoicePlugin { settings: voice_settings },
         PointerPlugin {
             settings: cobuild_pointer::PointerSettings {
                 // A screenshot of a selection shows its flash, however slow the frames.

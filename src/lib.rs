@@ -12,6 +12,8 @@ pub mod config;
 pub mod desktop;
 pub mod robot;
 pub mod scene;
+pub mod voice;
+pub mod voice_bench;
 
 use std::process::ExitCode;
 
@@ -39,6 +41,8 @@ pub enum StartError {
     Bim(String),
     #[error(transparent)]
     Robot(#[from] cobuild_robot::model::RobotError),
+    #[error("voice: {0}")]
+    Voice(String),
 }
 
 /// The built-in site: the drywall lab as IFC (assets/sites/drywall-lab.ifc).
@@ -267,6 +271,9 @@ pub fn main_with(cli: Cli) -> ExitCode {
         }
         Some(Command::Bim(cli::BimCommand::Generate(g))) => bim_cli::generate_site(g),
         Some(Command::Robot(cli::RobotCommand::Inspect { file })) => robot::inspect(file.as_deref()),
+        Some(Command::Voice(v)) => Config::load(&cli.run, |k| std::env::var(k).ok())
+            .map_err(StartError::from)
+            .and_then(|c| voice::run(&c, v)),
         Some(Command::Config) => Config::load(&cli.run, |k| std::env::var(k).ok())
             .map_err(StartError::from)
             .map(|c| {

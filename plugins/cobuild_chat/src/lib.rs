@@ -34,7 +34,7 @@ use cobuild_dialogue::{
 };
 use cobuild_pointer::{Selected, SelectionRole};
 use cobuild_task::{Role, Task};
-use cobuild_voice::{PushToTalk, Transcript, VoiceStatus};
+use cobuild_voice::{PushToTalk, Transcript, VoiceNotice, VoiceStatus};
 
 #[derive(Clone, Debug, Resource)]
 pub struct ChatSettings {
@@ -79,7 +79,13 @@ pub struct ChatState {
     /// A line about the robot (planning, under way, why it can't), set by the
     /// app; shown under the time bar.
     pub robot_status: Option<String>,
+    /// The voice input's last notice ("didn't catch that") and when (app
+    /// time); shown under the Talk row for a few seconds.
+    pub voice_note: Option<(String, Duration)>,
 }
+
+/// How long a [`VoiceNotice`] stays under the Talk row.
+pub const VOICE_NOTE_FOR: Duration = Duration::from_secs(8);
 
 impl Default for ChatState {
     fn default() -> Self {
@@ -90,6 +96,7 @@ impl Default for ChatState {
             task_started: None,
             preview_motion: true,
             robot_status: None,
+            voice_note: None,
         }
     }
 }
@@ -193,6 +200,7 @@ impl Plugin for ChatPlugin {
             .add_message::<Selected>()
             .add_message::<PushToTalk>()
             .add_message::<Transcript>()
+            .add_message::<VoiceNotice>()
             .configure_sets(Update, ChatSet::Input.before(DialogueSet::Respond))
             .add_systems(
                 Update,
@@ -201,6 +209,7 @@ impl Plugin for ChatPlugin {
                     approve_key,
                     talk_key,
                     take_transcripts,
+                    take_voice_notes,
                     task_clock,
                 )
                     .in_set(ChatSet::Input),
@@ -296,6 +305,12 @@ fn take_transcripts(mut heard: MessageReader<Transcript>, mut chat: ResMut<ChatS
     }
 }
 
+fn take_voice_notes(mut notes: MessageReader<VoiceNotice>, mut chat: ResMut<ChatState>, time: Res<Time>) {
+    for n in notes.read() {
+        chat.voice_note = Some((n.0.clone(), time.elapsed()));
+    }
+}
+
 /// The talk control's line: what the voice input is doing, and the level meter
 /// (0..1) while listening.
 pub fn voice_line(status: Option<&VoiceStatus>, talk_key: KeyCode) -> (String, Option<f32>, bool) {
@@ -303,6 +318,7 @@ pub fn voice_line(status: Option<&VoiceStatus>, talk_key: KeyCode) -> (String, O
     match status {
         None => ("voice off".into(), None, false),
         Some(VoiceStatus::Unavailable(why)) => (format!("voice unavailable: {why}"), None, false),
+        Some(VoiceStatus::Loading) => ("loading the speech model…".into(), None, false),
         Some(VoiceStatus::Idle) => (format!("hold Talk or {key} to speak"), None, true),
         Some(VoiceStatus::Listening { level }) => {
             ("listening…".into(), Some(level.clamp(0.0, 1.0)), true)
@@ -495,6 +511,11 @@ pub fn chat_contents(
                 }
             }
         });
+        if let Some((note, at)) = &chat.voice_note
+            && now.saturating_sub(*at) < VOICE_NOTE_FOR
+        {
+            ui.add(egui::Label::new(egui::RichText::new(note).small().italics()).wrap());
+        }
         ui.horizontal(|ui| {
             ui.checkbox(&mut chat.preview_motion, "Preview motion")
                 .on_hover_text("Show the planned motion as a ghost of the robot before you approve");

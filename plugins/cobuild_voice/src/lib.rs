@@ -1,20 +1,34 @@
 //! # cobuild_voice — push-to-talk speech, transcribed locally
 //!
-//! The voice side of Cobuild: the [`Transcript`] message that fills the chat
-//! input, the [`VoiceStatus`] the chat panel shows, and the settings (model file,
-//! language, push-to-talk key, longest utterance).
+//! Hold the talk control, say "install this one there", let go: the words come
+//! back as a [`Transcript`] that fills the chat input (still editable), joined
+//! there with what was pointed at.
 //!
-//! What is here now: those types, the plugin, and [`capture`]: push-to-talk
-//! utterances with a pre-roll and a longest length, downmixed and resampled to
-//! 16 kHz, with a live level. The plugin still reports voice as unavailable,
-//! with the reason, so the rest of the app keeps working by typing; the
-//! microphone (cpal), VAD and whisper transcription arrive with the voice issue.
+//! - [`capture`]: device samples → the 16 kHz mono utterance (pre-roll, longest
+//!   length, downmix, `rubato` resampling, live level); no device, no Bevy.
+//! - [`mic`] (feature `microphone`): a cpal input stream on its own thread;
+//!   no microphone, a device that vanishes mid-utterance or an unsupported
+//!   sample format become a [`VoiceStatus::Unavailable`] reason, never a panic.
+//! - [`recognizer`] (feature `whisper`): whisper.cpp via whisper-rs, greedy, with
+//!   the site's IDs as the initial prompt, `audio_ctx` trimmed to the utterance,
+//!   optional Silero VAD trimming; [`worker`] runs it on its own thread.
+//! - [`ct2`]: CTranslate2 (faster-whisper) models → whisper.cpp ggml files.
+//! - [`VoicePlugin`]: [`PushToTalk`] in (the chat's Talk button and key, a
+//!   controller button in VR), [`VoiceStatus`] (with the level) and
+//!   [`Transcript`] / [`VoiceNotice`] out, in [`VoiceSet::Transcribe`]. Set
+//!   [`VoicePrompt`] to the site's words and IDs ([`recognizer::site_prompt`]).
 
 pub mod capture;
 #[cfg(feature = "whisper")]
 pub mod ct2;
+#[cfg(feature = "microphone")]
+pub mod mic;
 #[cfg(feature = "whisper")]
 pub mod recognizer;
+#[cfg(feature = "whisper")]
+pub mod worker;
+#[cfg(all(feature = "whisper", feature = "microphone"))]
+mod engine;
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -43,6 +57,8 @@ pub struct PushToTalk {
 pub enum VoiceStatus {
     /// Voice input can't be used; the reason is shown to the worker.
     Unavailable(String),
+    /// The model is loading (and warming up).
+    Loading,
     Idle,
     Listening {
         level: f32,
@@ -50,34 +66,75 @@ pub enum VoiceStatus {
     Transcribing,
 }
 
+/// Something the worker should read once, in the chat: "didn't catch that",
+/// "the microphone is back".
+#[derive(Message, Clone, Debug, PartialEq, Eq)]
+pub struct VoiceNotice(pub String);
+
+/// The initial prompt whisper gets with every utterance: the site's trade words
+/// and element IDs (see [`recognizer::site_prompt`]). Set by the app.
+#[derive(Resource, Clone, Debug, Default, PartialEq, Eq)]
+pub struct VoicePrompt(pub String);
+
+/// How the talk control works.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TalkMode {
+    /// Record while held (push-to-talk).
+    #[default]
+    Hold,
+    /// A press starts, the next press stops (for gloves, or a headset button).
+    Toggle,
+}
+
 #[derive(Clone, Debug, Resource)]
 pub struct VoiceSettings {
-    /// A whisper.cpp ggml model file.
+    /// A whisper.cpp ggml model file; `None` turns voice off, with
+    /// `no_model_reason` (or a generic line) shown.
     pub model: Option<PathBuf>,
-    /// Spoken language (ISO 639-1).
+    pub no_model_reason: Option<String>,
+    /// The Silero VAD model (ggml) to trim silence, if wanted.
+    pub vad_model: Option<PathBuf>,
+    /// Spoken language (ISO 639-1), "en" by default; "auto" on multilingual models.
     pub language: String,
-    /// The push-to-talk key (held). Not Space: the worker may be typing.
-    pub push_to_talk: KeyCode,
+    /// whisper's threads.
+    pub threads: usize,
+    pub mode: TalkMode,
+    /// An input device by (part of) its name; `None`: the default one.
+    pub device: Option<String>,
+    /// Kept from before each press, so the first syllable isn't lost.
+    pub pre_roll: Duration,
     pub max_utterance: Duration,
+    /// After the microphone is lost, try it again this often.
+    pub reopen_every: Duration,
 }
 
 impl Default for VoiceSettings {
     fn default() -> Self {
         VoiceSettings {
             model: None,
+            no_model_reason: None,
+            vad_model: None,
             language: "en".into(),
-            push_to_talk: KeyCode::F1,
+            threads: std::thread::available_parallelism().map_or(2, |n| n.get().min(4)),
+            mode: TalkMode::Hold,
+            device: None,
+            pre_roll: Duration::from_millis(300),
             max_utterance: Duration::from_secs(15),
+            reopen_every: Duration::from_secs(3),
         }
     }
 }
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum VoiceSet {
-    /// Where [`Transcript`]s are written.
+    /// Push-to-talk is read; [`Transcript`]s, [`VoiceNotice`]s and
+    /// [`VoiceStatus`] are written.
     Transcribe,
 }
 
+/// Adds voice input. Without a model (or without the `whisper` and
+/// `microphone` features) voice is [`VoiceStatus::Unavailable`] with the reason
+/// and everything else keeps working.
 #[derive(Default)]
 pub struct VoicePlugin {
     pub settings: VoiceSettings,
@@ -86,14 +143,23 @@ pub struct VoicePlugin {
 impl Plugin for VoicePlugin {
     fn build(&self, app: &mut App) {
         app.insert_resource(self.settings.clone())
-            .insert_resource(VoiceStatus::Unavailable(
-                "not in this build yet; type instead".into(),
-            ))
+            .insert_resource(VoiceStatus::Unavailable("no whisper model configured".into()))
+            .init_resource::<VoicePrompt>()
             .add_message::<Transcript>()
-            .add_message::<PushToTalk>();
+            .add_message::<PushToTalk>()
+            .add_message::<VoiceNotice>();
+        #[cfg(all(feature = "whisper", feature = "microphone"))]
+        engine::build(app);
+        #[cfg(not(all(feature = "whisper", feature = "microphone")))]
+        app.insert_resource(VoiceStatus::Unavailable(
+            "this build has no whisper or microphone support; type instead".into(),
+        ));
     }
 }
 
 pub mod prelude {
-    pub use crate::{PushToTalk, Transcript, VoicePlugin, VoiceSet, VoiceSettings, VoiceStatus};
+    pub use crate::{
+        PushToTalk, TalkMode, Transcript, VoiceNotice, VoicePlugin, VoicePrompt, VoiceSet,
+        VoiceSettings, VoiceStatus,
+    };
 }

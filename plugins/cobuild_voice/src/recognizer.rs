@@ -235,6 +235,8 @@ impl Recognizer {
         if !prompt.is_empty() {
             params.set_initial_prompt(prompt);
         }
+        // A command is a few words a second; a decoder caught in a loop stops here.
+        params.set_max_tokens(max_tokens_for(speech));
         if self.settings.trim_audio_ctx {
             params.set_audio_ctx(audio_ctx_for(audio.len()));
         }
@@ -254,7 +256,7 @@ impl Recognizer {
             }
         }
         Ok(Heard {
-            text: clean(&text),
+            text: trim_repetition(&clean(&text)),
             confidence: if p_n == 0 { 0.0 } else { p_sum / p_n as f32 },
             duration,
             speech,
@@ -280,6 +282,53 @@ pub fn audio_ctx_for(samples: usize) -> i32 {
     (frames + AUDIO_CTX_MARGIN).min(1500)
 }
 
+/// The most tokens to decode for `speech` of audio: six a second and a dozen more.
+pub fn max_tokens_for(speech: Duration) -> i32 {
+    (speech.as_secs_f64() * 6.0).ceil() as i32 + 12
+}
+
+/// Cuts a decoder loop: the text up to where a run of one to six words is
+/// immediately repeated ("… on stud 602, stud 602, stud 603, …" → "… on stud
+/// 602"). Whisper with a trimmed `audio_ctx` and a list-like prompt tends to
+/// run on like that after the real words; a worker doesn't say an ID twice in
+/// a row.
+pub fn trim_repetition(text: &str) -> String {
+    let words: Vec<(usize, usize)> = {
+        let mut v = Vec::new();
+        let mut start = None;
+        for (i, c) in text.char_indices() {
+            match (c.is_whitespace(), start) {
+                (false, None) => start = Some(i),
+                (true, Some(s)) => {
+                    v.push((s, i));
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some(s) = start {
+            v.push((s, text.len()));
+        }
+        v
+    };
+    let key = |&(a, b): &(usize, usize)| -> String {
+        text[a..b].chars().filter(|c| c.is_alphanumeric()).collect::<String>().to_lowercase()
+    };
+    let keys: Vec<String> = words.iter().map(key).collect();
+    for i in 0..keys.len() {
+        for n in 1..=6 {
+            if i + 2 * n > keys.len() {
+                break;
+            }
+            if keys[i..i + n] == keys[i + n..i + 2 * n] && keys[i..i + n].iter().all(|k| !k.is_empty()) {
+                let end = words[i + n - 1].1;
+                return text[..end].trim_end_matches([',', ';', ':', ' ']).to_owned();
+            }
+        }
+    }
+    text.to_owned()
+}
+
 /// Whisper's text, tidied: trimmed, no "[BLANK_AUDIO]" or "(wind blowing)"-style
 /// sound captions, single spaces.
 pub fn clean(text: &str) -> String {
@@ -296,19 +345,24 @@ pub fn clean(text: &str) -> String {
     out.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
-/// The initial prompt for a site: the trade words and each element as the
-/// worker would say it ("panel 501, stud 602"), so whisper spells the IDs as
-/// digits. `elements` are `(kind, id)` pairs such as `("panel", "501")`.
-pub fn site_prompt<'a>(words: &[&str], elements: impl IntoIterator<Item = (&'a str, &'a str)>) -> String {
-    let mut parts: Vec<String> = words.iter().map(|w| w.to_string()).collect();
-    parts.extend(elements.into_iter().map(|(k, id)| format!("{} {id}", k.to_lowercase())));
-    let mut prompt = parts.join(", ");
+/// The initial prompt for a site: a sentence in the trade's words, then each
+/// element as the worker would say it ("Panel 501, panel 502, …, stud 602."),
+/// so whisper spells the IDs as digits after the word: without it, tiny.en
+/// hears "install panel 501 on stud 602" as "Install panel 500 well on 3632".
+/// `elements` are `(kind, id)` pairs such as `("panel", "501")`.
+pub fn site_prompt<'a>(lead: &str, elements: impl IntoIterator<Item = (&'a str, &'a str)>) -> String {
+    let parts: Vec<String> = elements.into_iter().map(|(k, id)| format!("{} {id}", k.to_lowercase())).collect();
+    let mut list = parts.join(", ");
+    if let Some(first) = list.get(..1) {
+        list = first.to_uppercase() + &list[1..];
+    }
+    let mut prompt = [lead.trim(), list.as_str()].into_iter().filter(|s| !s.is_empty()).collect::<Vec<_>>().join(" ");
     // whisper keeps ~224 prompt tokens; a big site keeps its words and first elements.
     if prompt.len() > 600 {
         let cut = prompt[..600].rfind(", ").unwrap_or(600);
         prompt.truncate(cut);
     }
-    if !prompt.is_empty() {
+    if !prompt.is_empty() && !prompt.ends_with('.') {
         prompt.push('.');
     }
     prompt

@@ -1,0 +1,264 @@
+//! The microphone: a cpal input stream on a capture thread of its own.
+//!
+//! [`Microphone::open`] starts the thread, which opens the configured (or the
+//! default) input device in its default configuration and feeds every callback
+//! into [`Utterances`]. Push-to-talk goes in as [`Microphone::press`] /
+//! [`Microphone::release`]; [`MicEvent`]s come out: the device opened (or why
+//! not), the live level, each finished utterance, and the device lost. A device
+//! that fails or falls silent for [`STALL`] mid-utterance ends the utterance
+//! there, so what was said so far is still transcribed, and then reports the
+//! loss; the caller keeps running (the chat says so, typing still works).
+//!
+//! Sample formats: signed and unsigned 8/16/32-bit integers and 32/64-bit
+//! floats; anything else (24-bit packed) is refused by name.
+
+use std::sync::Mutex;
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use cpal::traits::{DeviceTrait, HostTrait, StreamTrait};
+use cpal::{Data, SampleFormat};
+
+use crate::capture::{Utterance, Utterances};
+
+/// No audio for this long from a running stream means the device is gone.
+pub const STALL: Duration = Duration::from_secs(2);
+/// How often the level is reported.
+const LEVEL_EVERY: Duration = Duration::from_millis(50);
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct MicSettings {
+    /// An input device, by (part of) its name; `None`: the system default.
+    pub device: Option<String>,
+    /// Kept from before each press.
+    pub pre_roll: Duration,
+    /// The longest utterance; longer ones are cut (and transcribed).
+    pub max_utterance: Duration,
+}
+
+impl Default for MicSettings {
+    fn default() -> Self {
+        MicSettings { device: None, pre_roll: Duration::from_millis(300), max_utterance: Duration::from_secs(15) }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum MicEvent {
+    Opened { device: String, rate: u32, channels: u16, format: String },
+    /// Could not open: no device, or an unusable one. The thread has ended.
+    Failed(String),
+    /// 0..1, every 50 ms while the stream runs.
+    Level(f32),
+    /// A finished utterance (released, cut at the longest length, or ended by
+    /// the device going away), and when it ended.
+    Utterance { utterance: Utterance, ended: Instant },
+    /// The device went away or stopped delivering. The thread has ended.
+    Lost(String),
+}
+
+enum Command {
+    Press,
+    Release,
+    Stop,
+}
+
+enum Feed {
+    Samples(Vec<f32>),
+    Error(String),
+}
+
+pub struct Microphone {
+    commands: Sender<Command>,
+    events: Mutex<Receiver<MicEvent>>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Microphone {
+    /// Starts the capture thread; its first event says whether the device opened.
+    pub fn open(settings: MicSettings) -> Microphone {
+        let (commands, command_rx) = mpsc::channel();
+        let (event_tx, events) = mpsc::channel();
+        let thread = std::thread::Builder::new()
+            .name("cobuild-mic".into())
+            .spawn(move || capture_thread(settings, command_rx, event_tx))
+            .expect("spawn the capture thread");
+        Microphone { commands, events: Mutex::new(events), thread: Some(thread) }
+    }
+
+    pub fn press(&self) {
+        let _ = self.commands.send(Command::Press);
+    }
+
+    pub fn release(&self) {
+        let _ = self.commands.send(Command::Release);
+    }
+
+    /// What happened since the last call.
+    pub fn events(&self) -> Vec<MicEvent> {
+        self.events.lock().map(|e| e.try_iter().collect()).unwrap_or_default()
+    }
+
+    /// Waits up to `timeout` for the next event.
+    pub fn next_event(&self, timeout: Duration) -> Option<MicEvent> {
+        self.events.lock().ok()?.recv_timeout(timeout).ok()
+    }
+}
+
+impl Drop for Microphone {
+    fn drop(&mut self) {
+        let _ = self.commands.send(Command::Stop);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The input devices the default host lists, by name.
+pub fn input_devices() -> Result<Vec<String>, String> {
+    let host = cpal::default_host();
+    let devices = host.input_devices().map_err(|e| format!("listing input devices: {e}"))?;
+    Ok(devices.filter_map(|d| d.description().ok().map(|d| d.name().to_owned())).collect())
+}
+
+fn find_device(want: Option<&str>) -> Result<cpal::Device, String> {
+    let host = cpal::default_host();
+    match want {
+        None => host.default_input_device().ok_or_else(|| {
+            format!("no microphone: the {} audio host has no default input device", host.id().name())
+        }),
+        Some(want) => {
+            let devices = host.input_devices().map_err(|e| format!("listing input devices: {e}"))?;
+            let mut names = Vec::new();
+            for d in devices {
+                let name = d.description().map(|d| d.name().to_owned()).unwrap_or_default();
+                if name == want || name.contains(want) {
+                    return Ok(d);
+                }
+                names.push(name);
+            }
+            Err(format!("no input device named `{want}` (there are: {})", names.join(", ")))
+        }
+    }
+}
+
+/// Interleaved samples of any supported format, as f32 in −1..1.
+fn to_f32(data: &Data) -> Option<Vec<f32>> {
+    fn conv<T: Copy>(s: Option<&[T]>, f: impl Fn(T) -> f32) -> Option<Vec<f32>> {
+        s.map(|s| s.iter().map(|&v| f(v)).collect())
+    }
+    match data.sample_format() {
+        SampleFormat::F32 => conv(data.as_slice::<f32>(), |v| v),
+        SampleFormat::F64 => conv(data.as_slice::<f64>(), |v| v as f32),
+        SampleFormat::I16 => conv(data.as_slice::<i16>(), |v| v as f32 / 32_768.0),
+        SampleFormat::I32 => conv(data.as_slice::<i32>(), |v| v as f32 / 2_147_483_648.0),
+        SampleFormat::I8 => conv(data.as_slice::<i8>(), |v| v as f32 / 128.0),
+        SampleFormat::U8 => conv(data.as_slice::<u8>(), |v| (v as f32 - 128.0) / 128.0),
+        SampleFormat::U16 => conv(data.as_slice::<u16>(), |v| (v as f32 - 32_768.0) / 32_768.0),
+        SampleFormat::U32 => conv(data.as_slice::<u32>(), |v| (v as f64 / 2_147_483_648.0 - 1.0) as f32),
+        _ => None,
+    }
+}
+
+fn supported(format: SampleFormat) -> bool {
+    use SampleFormat::*;
+    matches!(format, F32 | F64 | I16 | I32 | I8 | U8 | U16 | U32)
+}
+
+fn capture_thread(settings: MicSettings, commands: Receiver<Command>, events: Sender<MicEvent>) {
+    let send = |e: MicEvent| {
+        let _ = events.send(e);
+    };
+    let device = match find_device(settings.device.as_deref()) {
+        Ok(d) => d,
+        Err(why) => return send(MicEvent::Failed(why)),
+    };
+    let name = device.description().map(|d| d.name().to_owned()).unwrap_or_else(|_| "input device".into());
+    let config = match device.default_input_config() {
+        Ok(c) => c,
+        Err(e) => return send(MicEvent::Failed(format!("{name}: no usable input configuration: {e}"))),
+    };
+    let format = config.sample_format();
+    if !supported(format) {
+        return send(MicEvent::Failed(format!("{name}: its sample format {format} is not supported")));
+    }
+    let (rate, channels) = (config.sample_rate(), config.channels());
+    let mut utterances =
+        match Utterances::new(rate, channels as usize, settings.pre_roll, settings.max_utterance) {
+            Ok(u) => u,
+            Err(e) => return send(MicEvent::Failed(format!("{name}: {e}"))),
+        };
+    // Bounded: a source faster than real time (a file, a null device) waits for
+    // the capture thread instead of growing the queue; a live device never
+    // fills it. When the thread ends, the stream goes with it.
+    let (feed_tx, feed) = mpsc::sync_channel(64);
+    let err_tx = feed_tx.clone();
+    let stream = device.build_input_stream_raw(
+        &config.config(),
+        format,
+        move |data: &Data, _: &cpal::InputCallbackInfo| {
+            if let Some(s) = to_f32(data) {
+                let _ = feed_tx.send(Feed::Samples(s));
+            }
+        },
+        move |e| {
+            // An input overrun loses a few samples; anything else ends the device.
+            if !matches!(e, cpal::StreamError::BufferUnderrun) {
+                let _ = err_tx.try_send(Feed::Error(e.to_string()));
+            }
+        },
+        None,
+    );
+    let stream = match stream {
+        Ok(s) => s,
+        Err(e) => return send(MicEvent::Failed(format!("{name}: could not open the input stream: {e}"))),
+    };
+    if let Err(e) = stream.play() {
+        return send(MicEvent::Failed(format!("{name}: could not start the input stream: {e}")));
+    }
+    send(MicEvent::Opened { device: name.clone(), rate, channels, format: format.to_string() });
+
+    let mut last_audio = Instant::now();
+    let mut last_level = Instant::now();
+    let finish = |u: &mut Utterances, send: &dyn Fn(MicEvent)| match u.release() {
+        Ok(Some(utterance)) => send(MicEvent::Utterance { utterance, ended: Instant::now() }),
+        Ok(None) => {}
+        Err(e) => send(MicEvent::Lost(format!("{name}: {e}"))),
+    };
+    loop {
+        for c in commands.try_iter() {
+            match c {
+                Command::Press => utterances.press(),
+                Command::Release => finish(&mut utterances, &send),
+                Command::Stop => return,
+            }
+        }
+        let lost = match feed.recv_timeout(Duration::from_millis(20)) {
+            Ok(Feed::Samples(s)) => {
+                last_audio = Instant::now();
+                match utterances.push(&s) {
+                    Ok(Some(utterance)) => send(MicEvent::Utterance { utterance, ended: Instant::now() }),
+                    Ok(None) => {}
+                    Err(e) => send(MicEvent::Lost(format!("{name}: {e}"))),
+                }
+                None
+            }
+            Ok(Feed::Error(e)) => Some(format!("{name} stopped: {e}")),
+            Err(RecvTimeoutError::Timeout) if last_audio.elapsed() > STALL => {
+                Some(format!("{name} stopped delivering audio ({} s of nothing)", STALL.as_secs()))
+            }
+            Err(RecvTimeoutError::Timeout) => None,
+            Err(RecvTimeoutError::Disconnected) => Some(format!("{name} closed")),
+        };
+        if let Some(why) = lost {
+            // What was said so far is kept.
+            finish(&mut utterances, &send);
+            drop(stream);
+            return send(MicEvent::Lost(why));
+        }
+        if last_level.elapsed() >= LEVEL_EVERY {
+            last_level = Instant::now();
+            send(MicEvent::Level(utterances.level()));
+        }
+    }
+}

@@ -1,0 +1,96 @@
+//! The transcriber thread: whisper never runs on the main thread.
+//!
+//! [`Transcriber::spawn`] loads the model (with its warm-up run) on a thread of
+//! its own and reports [`Outcome::Ready`] or why not; then each
+//! [`Transcriber::submit`]ted utterance comes back as [`Outcome::Heard`], with
+//! the latency from the end of the utterance (the release of push-to-talk) to
+//! the text. Jobs queue; one model, one state, one at a time.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::sync::mpsc::{self, Receiver, Sender};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use crate::recognizer::{Heard, Recognizer, RecognizerSettings};
+
+pub struct Job {
+    /// 16 kHz mono.
+    pub samples: Vec<f32>,
+    /// When the utterance ended; latency is counted from here.
+    pub ended: Instant,
+    /// The initial prompt (the site's words and IDs).
+    pub prompt: String,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Outcome {
+    Ready { model: PathBuf, load_time: Duration },
+    /// The model could not be loaded; the thread has ended.
+    LoadFailed(String),
+    Heard { heard: Heard, latency: Duration },
+    /// One utterance failed; the next may not.
+    Failed(String),
+}
+
+pub struct Transcriber {
+    jobs: Option<Sender<Job>>,
+    outcomes: Mutex<Receiver<Outcome>>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Transcriber {
+    pub fn spawn(model: PathBuf, settings: RecognizerSettings) -> Transcriber {
+        let (jobs, job_rx) = mpsc::channel::<Job>();
+        let (out, outcomes) = mpsc::channel();
+        let thread = std::thread::Builder::new()
+            .name("cobuild-whisper".into())
+            .spawn(move || {
+                let t = Instant::now();
+                let mut r = match Recognizer::load(&model, settings) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        let _ = out.send(Outcome::LoadFailed(e.to_string()));
+                        return;
+                    }
+                };
+                let _ = out.send(Outcome::Ready { model, load_time: t.elapsed() });
+                for job in job_rx {
+                    let o = match r.transcribe(&job.samples, &job.prompt) {
+                        Ok(heard) => Outcome::Heard { heard, latency: job.ended.elapsed() },
+                        Err(e) => Outcome::Failed(e.to_string()),
+                    };
+                    if out.send(o).is_err() {
+                        return;
+                    }
+                }
+            })
+            .expect("spawn the whisper thread");
+        Transcriber { jobs: Some(jobs), outcomes: Mutex::new(outcomes), thread: Some(thread) }
+    }
+
+    pub fn submit(&self, job: Job) {
+        if let Some(j) = &self.jobs {
+            let _ = j.send(job);
+        }
+    }
+
+    pub fn outcomes(&self) -> Vec<Outcome> {
+        self.outcomes.lock().map(|o| o.try_iter().collect()).unwrap_or_default()
+    }
+
+    /// Waits up to `timeout` for the next outcome.
+    pub fn next_outcome(&self, timeout: Duration) -> Option<Outcome> {
+        self.outcomes.lock().ok()?.recv_timeout(timeout).ok()
+    }
+}
+
+impl Drop for Transcriber {
+    fn drop(&mut self) {
+        // Closing the queue ends the thread after the job in hand.
+        self.jobs.take();
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}

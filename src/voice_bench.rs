@@ -1,0 +1,162 @@
+//! `cobuild voice bench`: latency from the release of push-to-talk to the
+//! transcript, for 2, 5 and 10 s commands, through the same worker thread the
+//! app uses; with `--peer`, faster-whisper on the same clips and weights in the
+//! same run (scripts/bench_faster_whisper.py), and the ratio.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use cobuild_voice::recognizer::{RecognizerSettings, SAMPLE_RATE};
+use cobuild_voice::worker::{Job, Outcome, Transcriber};
+
+use crate::StartError;
+use crate::config::Config;
+
+const LENGTHS_S: [usize; 3] = [2, 5, 10];
+const THREADS: usize = 2;
+const PEER_SCRIPT: &str = include_str!("../scripts/bench_faster_whisper.py");
+
+fn err(e: impl std::fmt::Display) -> StartError {
+    StartError::Voice(e.to_string())
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn write_clip(path: &Path, samples: &[f32]) -> Result<(), StartError> {
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: SAMPLE_RATE,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let mut w = hound::WavWriter::create(path, spec).map_err(err)?;
+    for s in samples {
+        w.write_sample((s.clamp(-1.0, 1.0) * 32767.0) as i16).map_err(err)?;
+    }
+    w.finalize().map_err(err)
+}
+
+pub fn run(
+    config: &Config,
+    wav: Option<&Path>,
+    runs: usize,
+    peer: Option<&Path>,
+    ct2: Option<&Path>,
+) -> Result<ExitCode, StartError> {
+    let runs = runs.max(1);
+    let wav = wav.map(Path::to_owned).unwrap_or_else(|| {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/fixtures/audio/jfk.wav")
+    });
+    let audio = crate::voice::read_wav(&wav)?;
+    let longest = *LENGTHS_S.iter().max().unwrap_or(&10);
+    if audio.len() < longest * SAMPLE_RATE as usize {
+        return Err(err(format!("{}: shorter than {longest} s", wav.display())));
+    }
+    let model = crate::voice::resolve_model(config).map_err(err)?;
+    let settings = RecognizerSettings { threads: THREADS, ..Default::default() };
+    let t = Instant::now();
+    let transcriber = Transcriber::spawn(model.clone(), settings);
+    match transcriber.next_outcome(Duration::from_secs(300)) {
+        Some(Outcome::Ready { .. }) => {}
+        Some(Outcome::LoadFailed(why)) => return Err(err(why)),
+        other => return Err(err(format!("the model did not load: {other:?}"))),
+    }
+    println!(
+        "model {} loaded and warmed up in {:.2} s; {THREADS} threads, greedy, {runs} runs per length",
+        model.display(),
+        t.elapsed().as_secs_f64()
+    );
+    let tmp = tempdir()?;
+    let mut clips = Vec::new();
+    let mut ours = Vec::new();
+    for len in LENGTHS_S {
+        let clip = &audio[..len * SAMPLE_RATE as usize];
+        let path = tmp.join(format!("command-{len}s.wav"));
+        write_clip(&path, clip)?;
+        clips.push(path);
+        let mut times = Vec::new();
+        let mut text = String::new();
+        for _ in 0..runs {
+            transcriber.submit(Job { samples: clip.to_vec(), ended: Instant::now(), prompt: String::new() });
+            match transcriber.next_outcome(Duration::from_secs(120)) {
+                Some(Outcome::Heard { heard, latency }) => {
+                    times.push(latency.as_secs_f64());
+                    text = heard.text;
+                }
+                other => return Err(err(format!("no transcript: {other:?}"))),
+            }
+        }
+        ours.push((median(&mut times), text));
+    }
+    let theirs = match (peer, ct2) {
+        (Some(py), Some(dir)) => Some(run_peer(py, dir, runs, &clips)?),
+        (Some(_), None) | (None, Some(_)) => return Err(err("--peer and --ct2 go together")),
+        (None, None) => None,
+    };
+    println!("{:<8} {:>14} {:>18} {:>8}", "command", "cobuild (ms)", "faster-whisper (ms)", "ratio");
+    for (i, len) in LENGTHS_S.iter().enumerate() {
+        let (ms, _) = &ours[i];
+        match &theirs {
+            Some(t) => println!(
+                "{:<8} {:>14.0} {:>18.0} {:>7.2}×",
+                format!("{len} s"),
+                ms * 1e3,
+                t[i].0 * 1e3,
+                t[i].0 / ms
+            ),
+            None => println!("{:<8} {:>14.0} {:>18} {:>8}", format!("{len} s"), ms * 1e3, "-", "-"),
+        }
+    }
+    println!("(ratio: faster-whisper's time over cobuild's; above 1 means cobuild is faster)");
+    for (i, len) in LENGTHS_S.iter().enumerate() {
+        println!("{len:>2} s cobuild:        {}", ours[i].1);
+        if let Some(t) = &theirs {
+            println!("{len:>2} s faster-whisper: {}", t[i].1);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn tempdir() -> Result<PathBuf, StartError> {
+    let dir = std::env::temp_dir().join(format!("cobuild-voice-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| err(format!("{}: {e}", dir.display())))?;
+    Ok(dir)
+}
+
+/// faster-whisper's median seconds and text per clip.
+fn run_peer(python: &Path, ct2: &Path, runs: usize, clips: &[PathBuf]) -> Result<Vec<(f64, String)>, StartError> {
+    let out = std::process::Command::new(python)
+        .arg("-c")
+        .arg(PEER_SCRIPT)
+        .arg(ct2)
+        .arg(THREADS.to_string())
+        .arg(runs.to_string())
+        .args(clips)
+        .output()
+        .map_err(|e| err(format!("{}: {e}", python.display())))?;
+    if !out.status.success() {
+        return Err(err(format!(
+            "faster-whisper ({}) failed: {}",
+            python.display(),
+            String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or("")
+        )));
+    }
+    let mut rows = Vec::new();
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let v: serde_json::Value = serde_json::from_str(line).map_err(|e| err(format!("faster-whisper said {line:?}: {e}")))?;
+        let mut secs: Vec<f64> = v["seconds"].as_array().into_iter().flatten().filter_map(|s| s.as_f64()).collect();
+        if secs.is_empty() {
+            return Err(err(format!("faster-whisper said {line:?}")));
+        }
+        rows.push((median(&mut secs), v["text"].as_str().unwrap_or("").to_owned()));
+    }
+    if rows.len() != clips.len() {
+        return Err(err(format!("faster-whisper answered {} of {} clips", rows.len(), clips.len())));
+    }
+    Ok(rows)
+}
