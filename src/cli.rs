@@ -76,6 +76,9 @@ pub enum VoiceCommand {
         /// Print JSON.
         #[arg(long)]
         json: bool,
+        /// Also save what was heard (16 kHz mono) as a WAV file.
+        #[arg(long, value_name = "WAV")]
+        save: Option<PathBuf>,
     },
     /// List the audio input devices.
     Devices,

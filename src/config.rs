@@ -65,6 +65,11 @@ pub struct VoiceConfig {
     pub mode: TalkModeConfig,
     /// The longest utterance, in seconds.
     pub max_utterance_s: f32,
+    /// The fewest encoder frames whisper works on (50 a second, 1500 = 30 s):
+    /// `audio_ctx` is trimmed to the utterance but not below this.
+    pub min_audio_ctx: i32,
+    /// 1: greedy decoding; more: beam search.
+    pub beam_size: usize,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -84,6 +89,8 @@ impl Default for VoiceConfig {
             device: None,
             mode: TalkModeConfig::Hold,
             max_utterance_s: 15.0,
+            min_audio_ctx: cobuild_voice::recognizer::DEFAULT_MIN_AUDIO_CTX,
+            beam_size: 1,
         }
     }
 }

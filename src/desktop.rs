@@ -87,7 +87,7 @@ pub fn desktop_app(
     // The robot's obstacles, while the BIM model is at hand (the scene takes it).
     let obstacles = crate::robot::static_obstacles(&model.site, bim.as_ref());
     let title = format!("Cobuild — {}", model.site.name());
-    let voice_prompt = cobuild_voice::VoicePrompt(crate::voice::site_prompt(&model.site));
+    let voice_prompt = crate::voice::site_prompt(&model.site);
     let (mut voice_settings, no_voice) = crate::voice::voice_settings(config);
     voice_settings.no_model_reason = no_voice;
     app.add_plugins(

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use cobuild_task::Site;
 use cobuild_voice::recognizer::{self, Recognizer, RecognizerSettings};
-use cobuild_voice::{TalkMode, VoiceSettings, ct2};
+use cobuild_voice::{TalkMode, VoicePrompt, VoiceSettings, ct2};
 
 use crate::StartError;
 use crate::cli::VoiceCommand;
@@ -87,16 +87,25 @@ pub fn voice_settings(config: &Config) -> (VoiceSettings, Option<String>) {
         },
         device: v.device.clone(),
         max_utterance: Duration::from_secs_f32(v.max_utterance_s.clamp(1.0, 120.0)),
+        min_audio_ctx: v.min_audio_ctx,
+        beam_size: v.beam_size.max(1),
         ..Default::default()
     };
     (settings, why)
 }
 
-/// The initial prompt for a site: [`PROMPT_LEAD`], then "Panel 501, …, stud 602, …".
-pub fn site_prompt(site: &Site) -> String {
+/// What whisper is told about a site: the prompt ([`PROMPT_LEAD`], then
+/// "Panel 501, …, stud 602, …") and the IDs a worker may say.
+pub fn site_prompt(site: &Site) -> VoicePrompt {
     let targets = site.targets().iter().map(|t| ("panel", t.id.as_str()));
     let destinations = site.destinations().iter().map(|d| ("stud", d.id.as_str()));
-    recognizer::site_prompt(PROMPT_LEAD, targets.chain(destinations))
+    let ids = site
+        .targets()
+        .iter()
+        .map(|t| t.id.as_str().to_owned())
+        .chain(site.destinations().iter().map(|d| d.id.as_str().to_owned()))
+        .collect();
+    VoicePrompt { text: recognizer::site_prompt(PROMPT_LEAD, targets.chain(destinations)), ids }
 }
 
 fn voice_error(e: impl std::fmt::Display) -> StartError {
@@ -120,14 +129,22 @@ pub fn read_wav(path: &Path) -> Result<Vec<f32>, StartError> {
         .map_err(|e| voice_error(format!("{}: {e}", path.display())))
 }
 
+/// How the app's recognizer decodes, from the configuration.
+pub fn recognizer_settings(config: &Config) -> RecognizerSettings {
+    let v = &config.voice;
+    RecognizerSettings {
+        language: v.language.clone(),
+        vad_model: v.vad_model.clone(),
+        min_audio_ctx: v.min_audio_ctx,
+        beam_size: v.beam_size.max(1),
+        ..Default::default()
+    }
+}
+
 fn load_recognizer(config: &Config) -> Result<(Recognizer, Duration), StartError> {
     let model = resolve_model(config).map_err(voice_error)?;
     let t = Instant::now();
-    let settings = RecognizerSettings {
-        language: config.voice.language.clone(),
-        vad_model: config.voice.vad_model.clone(),
-        ..Default::default()
-    };
+    let settings = recognizer_settings(config);
     let r = Recognizer::load(&model, settings).map_err(voice_error)?;
     Ok((r, t.elapsed()))
 }
@@ -142,13 +159,14 @@ pub fn run(config: &Config, command: &VoiceCommand) -> Result<ExitCode, StartErr
         VoiceCommand::ConvertCt2 { dir, out } => convert(dir, out),
         VoiceCommand::Transcribe { file, json, no_prompt, prompt } => {
             let audio = read_wav(file)?;
+            let site = site_prompt(&site_of(config)?);
             let prompt = match prompt {
-                Some(p) => p.clone(),
-                None if *no_prompt => String::new(),
-                None => site_prompt(&site_of(config)?),
+                Some(p) => VoicePrompt { text: p.clone(), ids: site.ids },
+                None if *no_prompt => VoicePrompt::default(),
+                None => site,
             };
             let (mut r, load) = load_recognizer(config)?;
-            let heard = r.transcribe(&audio, &prompt).map_err(voice_error)?;
+            let heard = r.transcribe(&audio, &prompt.text, &prompt.ids).map_err(voice_error)?;
             if *json {
                 let v = serde_json::json!({
                     "text": heard.text,
@@ -158,6 +176,7 @@ pub fn run(config: &Config, command: &VoiceCommand) -> Result<ExitCode, StartErr
                     "load_s": load.as_secs_f64(),
                     "vad_s": heard.vad_time.as_secs_f64(),
                     "decode_s": heard.decode_time.as_secs_f64(),
+                    "passes": heard.passes,
                     "model": r.model().display().to_string(),
                     "threads": r.settings().threads,
                 });
@@ -178,7 +197,7 @@ pub fn run(config: &Config, command: &VoiceCommand) -> Result<ExitCode, StartErr
             }
             Ok(ExitCode::SUCCESS)
         }
-        VoiceCommand::Listen { seconds, json } => listen(config, *seconds, *json),
+        VoiceCommand::Listen { seconds, json, save } => listen(config, *seconds, *json, save.as_deref()),
         VoiceCommand::Devices => {
             for d in cobuild_voice::mic::input_devices().map_err(voice_error)? {
                 println!("{d}");
@@ -212,24 +231,16 @@ fn convert(dir: &Path, out: &Path) -> Result<ExitCode, StartError> {
     let t = Instant::now();
     let mut r = Recognizer::load(out, RecognizerSettings::default())
         .map_err(|e| voice_error(format!("the converted model does not load: {e}")))?;
-    let heard = r.transcribe(&vec![0.0; recognizer::SAMPLE_RATE as usize * 2], "").map_err(voice_error)?;
-    println!(
-        "whisper.cpp loads it ({:.2} s with the warm-up){}",
-        t.elapsed().as_secs_f64(),
-        if heard.text.is_empty() { "" } else { "; it hears words in silence, check the source model" }
-    );
+    r.transcribe(&vec![0.0; recognizer::SAMPLE_RATE as usize * 2], "", &[]).map_err(voice_error)?;
+    println!("whisper.cpp loads it and decodes with it ({:.2} s with the warm-up)", t.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)
 }
 
-fn listen(config: &Config, seconds: f32, json: bool) -> Result<ExitCode, StartError> {
+fn listen(config: &Config, seconds: f32, json: bool, save: Option<&Path>) -> Result<ExitCode, StartError> {
     use cobuild_voice::mic::{MicEvent, MicSettings, Microphone};
     use cobuild_voice::worker::{Job, Outcome, Transcriber};
     let model = resolve_model(config).map_err(voice_error)?;
-    let settings = RecognizerSettings {
-        language: config.voice.language.clone(),
-        vad_model: config.voice.vad_model.clone(),
-        ..Default::default()
-    };
+    let settings = recognizer_settings(config);
     let prompt = site_prompt(&site_of(config)?);
     let transcriber = Transcriber::spawn(model, settings);
     match transcriber.next_outcome(Duration::from_secs(120)) {
@@ -246,10 +257,10 @@ fn listen(config: &Config, seconds: f32, json: bool) -> Result<ExitCode, StartEr
     });
     // Pressed before the stream opens: the utterance starts with its first sample.
     mic.press();
-    let device = match mic.next_event(Duration::from_secs(10)) {
+    let (device, stream) = match mic.next_event(Duration::from_secs(10)) {
         Some(MicEvent::Opened { device, rate, channels, format }) => {
             eprintln!("listening on {device} ({rate} Hz, {channels} ch, {format}) for {seconds} s");
-            device
+            (device, serde_json::json!({ "rate": rate, "channels": channels, "format": format }))
         }
         Some(MicEvent::Failed(why)) => return Err(voice_error(why)),
         other => return Err(voice_error(format!("the microphone did not open: {other:?}"))),
@@ -273,8 +284,13 @@ fn listen(config: &Config, seconds: f32, json: bool) -> Result<ExitCode, StartEr
         }
     }
     let utterance = utterance.expect("the loop ends with one");
+    // One utterance is all this records; the stream stops before whisper starts.
+    drop(mic);
     let level = cobuild_voice::capture::level_of(&utterance.0.samples);
-    transcriber.submit(Job { samples: utterance.0.samples, ended: utterance.1, prompt });
+    if let Some(path) = save {
+        crate::voice_bench::write_clip(path, &utterance.0.samples)?;
+    }
+    transcriber.submit(Job { samples: utterance.0.samples, ended: utterance.1, prompt: prompt.text, ids: prompt.ids });
     let (heard, latency) = match transcriber.next_outcome(Duration::from_secs(120)) {
         Some(Outcome::Heard { heard, latency }) => (heard, latency),
         Some(Outcome::Failed(why)) => return Err(voice_error(why)),
@@ -286,7 +302,9 @@ fn listen(config: &Config, seconds: f32, json: bool) -> Result<ExitCode, StartEr
             "confidence": heard.confidence,
             "duration_s": heard.duration.as_secs_f64(),
             "latency_s": latency.as_secs_f64(),
+            "passes": heard.passes,
             "device": device,
+            "stream": stream,
             "level": level,
             "lost": lost,
         });

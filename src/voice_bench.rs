@@ -26,14 +26,15 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
-fn write_clip(path: &Path, samples: &[f32]) -> Result<(), StartError> {
+/// 16 kHz mono samples as a 16-bit WAV file.
+pub fn write_clip(path: &Path, samples: &[f32]) -> Result<(), StartError> {
     let spec = hound::WavSpec {
         channels: 1,
         sample_rate: SAMPLE_RATE,
         bits_per_sample: 16,
         sample_format: hound::SampleFormat::Int,
     };
-    let mut w = hound::WavWriter::create(path, spec).map_err(err)?;
+    let mut w = hound::WavWriter::create(path, spec).map_err(|e| err(format!("{}: {e}", path.display())))?;
     for s in samples {
         w.write_sample((s.clamp(-1.0, 1.0) * 32767.0) as i16).map_err(err)?;
     }
@@ -57,7 +58,7 @@ pub fn run(
         return Err(err(format!("{}: shorter than {longest} s", wav.display())));
     }
     let model = crate::voice::resolve_model(config).map_err(err)?;
-    let settings = RecognizerSettings { threads: THREADS, ..Default::default() };
+    let settings = RecognizerSettings { threads: THREADS, ..crate::voice::recognizer_settings(config) };
     let t = Instant::now();
     let transcriber = Transcriber::spawn(model.clone(), settings);
     match transcriber.next_outcome(Duration::from_secs(300)) {
@@ -81,7 +82,7 @@ pub fn run(
         let mut times = Vec::new();
         let mut text = String::new();
         for _ in 0..runs {
-            transcriber.submit(Job { samples: clip.to_vec(), ended: Instant::now(), prompt: String::new() });
+            transcriber.submit(Job { samples: clip.to_vec(), ended: Instant::now(), prompt: String::new(), ids: Vec::new() });
             match transcriber.next_outcome(Duration::from_secs(120)) {
                 Some(Outcome::Heard { heard, latency }) => {
                     times.push(latency.as_secs_f64());

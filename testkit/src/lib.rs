@@ -11,6 +11,8 @@
 //! assert_eq!(h.drain::<Selected>().len(), 1);
 //! ```
 
+pub mod speech;
+
 use std::time::Duration;
 
 use bevy::prelude::*;

@@ -9,6 +9,7 @@ mod robot;
 mod scene;
 mod session;
 mod startup;
+mod voice;
 
 /// The `cobuild` binary, run from a neutral folder (no ./cobuild.toml) without
 /// the site and mode variables of the environment.
@@ -16,6 +17,8 @@ pub fn cobuild() -> std::process::Command {
     let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_cobuild"));
     c.env_remove("COBUILD_SITE")
         .env_remove("COBUILD_XR")
+        .env_remove("COBUILD_WHISPER_MODEL")
+        .env_remove("COBUILD_MIC")
         .current_dir(std::env::temp_dir());
     c
 }

@@ -318,7 +318,8 @@ pub fn voice_line(status: Option<&VoiceStatus>, talk_key: KeyCode) -> (String, O
     match status {
         None => ("voice off".into(), None, false),
         Some(VoiceStatus::Unavailable(why)) => (format!("voice unavailable: {why}"), None, false),
-        Some(VoiceStatus::Loading) => ("loading the speech model…".into(), None, false),
+        // What is said while the model loads is kept and transcribed after.
+        Some(VoiceStatus::Loading) => ("loading the speech model…".into(), None, true),
         Some(VoiceStatus::Idle) => (format!("hold Talk or {key} to speak"), None, true),
         Some(VoiceStatus::Listening { level }) => {
             ("listening…".into(), Some(level.clamp(0.0, 1.0)), true)

@@ -167,6 +167,14 @@ fn spoken_number(words: &[String]) -> Option<(String, usize)> {
             {
                 rest = d.to_digit(10).unwrap();
                 used += 1;
+            } else if let Some(v) = words
+                .get(used)
+                .filter(|w| (1..=2).contains(&w.len()) && w.chars().all(|c| c.is_ascii_digit()))
+                .and_then(|w| w.parse::<u32>().ok())
+            {
+                // A recogniser's half-written form: "5 hundred and 3".
+                rest = v;
+                used += 1;
             } else if used == 3 {
                 // "five hundred and" + something else: don't eat the "and".
                 used = 2;

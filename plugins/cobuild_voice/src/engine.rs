@@ -50,6 +50,8 @@ fn start(settings: Res<VoiceSettings>, mut engine: ResMut<Engine>, mut status: R
         language: settings.language.clone(),
         threads: settings.threads,
         trim_audio_ctx: true,
+        min_audio_ctx: settings.min_audio_ctx,
+        beam_size: settings.beam_size,
         vad_model: settings.vad_model.clone(),
     };
     engine.transcriber = Some(Transcriber::spawn(model, r));
@@ -67,6 +69,11 @@ fn run(
     mut notes: MessageWriter<VoiceNotice>,
 ) {
     let e = &mut *engine;
+    if e.transcriber.is_none() {
+        // No model: voice stays off with the reason `start` gave.
+        talk.clear();
+        return;
+    }
     let outcomes = e.transcriber.as_ref().map(Transcriber::outcomes).unwrap_or_default();
     for o in outcomes {
         match o {
@@ -134,7 +141,7 @@ fn run(
                     )));
                 }
                 if let Some(t) = &e.transcriber {
-                    t.submit(Job { samples: utterance.samples, ended, prompt: prompt.0.clone() });
+                    t.submit(Job { samples: utterance.samples, ended, prompt: prompt.text.clone(), ids: prompt.ids.clone() });
                     e.pending += 1;
                 }
             }
@@ -150,7 +157,9 @@ fn run(
     }
 
     for p in talk.read() {
-        let Some(mic) = e.mic.as_ref().filter(|_| e.mic_open && e.model_ready) else { continue };
+        // Not waiting for the device to open or the model to load: what is said
+        // meanwhile is recorded and transcribed once the model is there.
+        let Some(mic) = e.mic.as_ref() else { continue };
         let start = match settings.mode {
             TalkMode::Hold => p.pressed,
             TalkMode::Toggle if p.pressed => !e.recording,
@@ -169,10 +178,10 @@ fn run(
         VoiceStatus::Unavailable(why.clone())
     } else if let Some(why) = &e.mic_error {
         VoiceStatus::Unavailable(format!("{why}; type instead"))
-    } else if !e.model_ready || !e.mic_open {
-        VoiceStatus::Loading
     } else if e.recording {
         VoiceStatus::Listening { level: e.level }
+    } else if !e.model_ready || !e.mic_open {
+        VoiceStatus::Loading
     } else if e.pending > 0 {
         VoiceStatus::Transcribing
     } else {

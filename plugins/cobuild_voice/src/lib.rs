@@ -71,10 +71,16 @@ pub enum VoiceStatus {
 #[derive(Message, Clone, Debug, PartialEq, Eq)]
 pub struct VoiceNotice(pub String);
 
-/// The initial prompt whisper gets with every utterance: the site's trade words
-/// and element IDs (see [`recognizer::site_prompt`]). Set by the app.
+/// What whisper is told about the site with every utterance. Set by the app.
 #[derive(Resource, Clone, Debug, Default, PartialEq, Eq)]
-pub struct VoicePrompt(pub String);
+pub struct VoicePrompt {
+    /// The initial prompt: the trade's words and the element IDs (see
+    /// `recognizer::site_prompt`).
+    pub text: String,
+    /// The IDs a worker may say. A fast pass that hears a number not among them
+    /// (or runs on) is decoded again over whisper's full window.
+    pub ids: Vec<String>,
+}
 
 /// How the talk control works.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -98,6 +104,10 @@ pub struct VoiceSettings {
     pub language: String,
     /// whisper's threads.
     pub threads: usize,
+    /// The fewest encoder frames (see `recognizer::RecognizerSettings`).
+    pub min_audio_ctx: i32,
+    /// 1: greedy; more: beam search.
+    pub beam_size: usize,
     pub mode: TalkMode,
     /// An input device by (part of) its name; `None`: the default one.
     pub device: Option<String>,
@@ -116,6 +126,8 @@ impl Default for VoiceSettings {
             vad_model: None,
             language: "en".into(),
             threads: std::thread::available_parallelism().map_or(2, |n| n.get().min(4)),
+            min_audio_ctx: 0,
+            beam_size: 1,
             mode: TalkMode::Hold,
             device: None,
             pre_roll: Duration::from_millis(300),

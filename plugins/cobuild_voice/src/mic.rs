@@ -13,7 +13,7 @@
 //! floats; anything else (24-bit packed) is refused by name.
 
 use std::sync::Mutex;
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, SyncSender};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -68,6 +68,24 @@ enum Feed {
     Error(String),
 }
 
+/// The sending end of a [`Microphone::from_source`]: samples in, or the
+/// source's failure.
+#[derive(Clone)]
+pub struct SourceFeed(SyncSender<Feed>);
+
+impl SourceFeed {
+    /// Interleaved samples, −1..1. Waits when the capture thread is behind;
+    /// `false` once it has ended.
+    pub fn samples(&self, interleaved: Vec<f32>) -> bool {
+        self.0.send(Feed::Samples(interleaved)).is_ok()
+    }
+
+    /// The source failed (a vanished device, a dropped connection).
+    pub fn fail(&self, why: impl Into<String>) {
+        let _ = self.0.send(Feed::Error(why.into()));
+    }
+}
+
 pub struct Microphone {
     commands: Sender<Command>,
     events: Mutex<Receiver<MicEvent>>,
@@ -84,6 +102,32 @@ impl Microphone {
             .spawn(move || capture_thread(settings, command_rx, event_tx))
             .expect("spawn the capture thread");
         Microphone { commands, events: Mutex::new(events), thread: Some(thread) }
+    }
+
+    /// A microphone fed by the caller instead of a device: a headset's audio
+    /// over the network, a test. Same push-to-talk, level, loss and stall
+    /// handling as a device; `Opened` comes first.
+    pub fn from_source(name: &str, rate: u32, channels: u16, settings: MicSettings) -> (Microphone, SourceFeed) {
+        let (commands, command_rx) = mpsc::channel();
+        let (event_tx, events) = mpsc::channel();
+        let (feed_tx, feed) = mpsc::sync_channel(64);
+        let name = name.to_owned();
+        let thread = std::thread::Builder::new()
+            .name("cobuild-mic".into())
+            .spawn(move || {
+                let send = |e: MicEvent| {
+                    let _ = event_tx.send(e);
+                };
+                match Utterances::new(rate, channels as usize, settings.pre_roll, settings.max_utterance) {
+                    Ok(u) => {
+                        send(MicEvent::Opened { device: name.clone(), rate, channels, format: "f32".into() });
+                        feed_loop(&name, u, feed, &command_rx, &send);
+                    }
+                    Err(e) => send(MicEvent::Failed(format!("{name}: {e}"))),
+                }
+            })
+            .expect("spawn the capture thread");
+        (Microphone { commands, events: Mutex::new(events), thread: Some(thread) }, SourceFeed(feed_tx))
     }
 
     pub fn press(&self) {
@@ -183,7 +227,7 @@ fn capture_thread(settings: MicSettings, commands: Receiver<Command>, events: Se
         return send(MicEvent::Failed(format!("{name}: its sample format {format} is not supported")));
     }
     let (rate, channels) = (config.sample_rate(), config.channels());
-    let mut utterances =
+    let utterances =
         match Utterances::new(rate, channels as usize, settings.pre_roll, settings.max_utterance) {
             Ok(u) => u,
             Err(e) => return send(MicEvent::Failed(format!("{name}: {e}"))),
@@ -217,10 +261,23 @@ fn capture_thread(settings: MicSettings, commands: Receiver<Command>, events: Se
         return send(MicEvent::Failed(format!("{name}: could not start the input stream: {e}")));
     }
     send(MicEvent::Opened { device: name.clone(), rate, channels, format: format.to_string() });
+    feed_loop(&name, utterances, feed, &commands, &send);
+    // The stream lives until the loop ends, and goes after the queue: a
+    // callback waiting on a full queue is let go before the stream is joined.
+    drop(stream);
+}
 
+/// Push-to-talk over a feed of samples until told to stop or the source is lost.
+fn feed_loop(
+    name: &str,
+    mut utterances: Utterances,
+    feed: Receiver<Feed>,
+    commands: &Receiver<Command>,
+    send: &dyn Fn(MicEvent),
+) {
     let mut last_audio = Instant::now();
     let mut last_level = Instant::now();
-    let finish = |u: &mut Utterances, send: &dyn Fn(MicEvent)| match u.release() {
+    let finish = |u: &mut Utterances| match u.release() {
         Ok(Some(utterance)) => send(MicEvent::Utterance { utterance, ended: Instant::now() }),
         Ok(None) => {}
         Err(e) => send(MicEvent::Lost(format!("{name}: {e}"))),
@@ -229,7 +286,7 @@ fn capture_thread(settings: MicSettings, commands: Receiver<Command>, events: Se
         for c in commands.try_iter() {
             match c {
                 Command::Press => utterances.press(),
-                Command::Release => finish(&mut utterances, &send),
+                Command::Release => finish(&mut utterances),
                 Command::Stop => return,
             }
         }
@@ -252,8 +309,7 @@ fn capture_thread(settings: MicSettings, commands: Receiver<Command>, events: Se
         };
         if let Some(why) = lost {
             // What was said so far is kept.
-            finish(&mut utterances, &send);
-            drop(stream);
+            finish(&mut utterances);
             return send(MicEvent::Lost(why));
         }
         if last_level.elapsed() >= LEVEL_EVERY {

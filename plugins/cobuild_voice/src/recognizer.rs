@@ -28,6 +28,9 @@ const AUDIO_CTX_MARGIN: i32 = 64;
 /// whisper.cpp refuses less than a second; shorter utterances are padded.
 const MIN_SAMPLES: usize = SAMPLE_RATE as usize * 6 / 5;
 
+/// The fewest encoder frames [`RecognizerSettings::min_audio_ctx`] allows by default.
+pub const DEFAULT_MIN_AUDIO_CTX: i32 = 0;
+
 /// How to decode.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RecognizerSettings {
@@ -35,8 +38,15 @@ pub struct RecognizerSettings {
     pub language: String,
     /// Decoder threads.
     pub threads: usize,
-    /// Trim `audio_ctx` to the utterance (see the module doc).
+    /// Trim `audio_ctx` to the utterance (see the module doc)…
     pub trim_audio_ctx: bool,
+    /// …but to no fewer encoder frames than this (50 a second; 1500 is the
+    /// full 30 s window). Fewer is faster; too few makes tiny.en misread
+    /// numbers and run on.
+    pub min_audio_ctx: i32,
+    /// 1: greedy; more: beam search with this many beams (slower, a little
+    /// more accurate).
+    pub beam_size: usize,
     /// The Silero VAD model (ggml), to cut silence off both ends.
     pub vad_model: Option<PathBuf>,
 }
@@ -47,6 +57,8 @@ impl Default for RecognizerSettings {
             language: "en".into(),
             threads: std::thread::available_parallelism().map_or(2, |n| n.get().min(4)),
             trim_audio_ctx: true,
+            min_audio_ctx: DEFAULT_MIN_AUDIO_CTX,
+            beam_size: 1,
             vad_model: None,
         }
     }
@@ -83,7 +95,10 @@ pub struct Heard {
     /// Length after VAD trimming (the same without VAD).
     pub speech: Duration,
     pub vad_time: Duration,
+    /// Both passes, when there were two.
     pub decode_time: Duration,
+    /// 1, or 2 when the trimmed pass was redone over the full window.
+    pub passes: u8,
 }
 
 pub struct Recognizer {
@@ -156,7 +171,7 @@ impl Recognizer {
             None => None,
         };
         let mut r = Recognizer { state, ctx, vad, settings, model: model.to_owned() };
-        r.transcribe(&vec![0.0; SAMPLE_RATE as usize], "")?;
+        r.transcribe(&vec![0.0; SAMPLE_RATE as usize], "", &[])?;
         Ok(r)
     }
 
@@ -195,8 +210,12 @@ impl Recognizer {
         Ok(Some((at(start), at(end).max(at(start)))))
     }
 
-    /// Transcribes one utterance. `prompt` biases the spelling (see [`site_prompt`]).
-    pub fn transcribe(&mut self, samples: &[f32], prompt: &str) -> Result<Heard, RecognizerError> {
+    /// Transcribes one utterance. `prompt` biases the spelling (see
+    /// [`site_prompt`]). With `audio_ctx` trimmed, a reading (cut where it
+    /// runs on, see [`trim_repetition`]) that names a number not in `ids` (when
+    /// `ids` is not empty) is decoded again over whisper's full 30 s window,
+    /// which is slower but reads numbers better; the second reading is kept.
+    pub fn transcribe(&mut self, samples: &[f32], prompt: &str, ids: &[String]) -> Result<Heard, RecognizerError> {
         let duration = Duration::from_secs_f64(samples.len() as f64 / SAMPLE_RATE as f64);
         let t0 = Instant::now();
         let span = self.speech_span(samples)?;
@@ -209,6 +228,7 @@ impl Recognizer {
                 speech: Duration::ZERO,
                 vad_time,
                 decode_time: Duration::ZERO,
+                passes: 0,
             });
         };
         let mut audio = samples[a..b].to_vec();
@@ -216,9 +236,38 @@ impl Recognizer {
         if audio.len() < MIN_SAMPLES {
             audio.resize(MIN_SAMPLES, 0.0);
         }
-
         let t1 = Instant::now();
-        let mut params = FullParams::new(SamplingStrategy::Greedy { best_of: 1 });
+        let trimmed = self.settings.trim_audio_ctx;
+        let ctx = if trimmed {
+            audio_ctx_for(audio.len()).max(self.settings.min_audio_ctx).min(1500)
+        } else {
+            1500
+        };
+        let (mut text, mut confidence) = self.decode(&audio, prompt, speech, ctx)?;
+        let mut passes = 1;
+        if ctx < 1500 && !numbers_known(&trim_repetition(&text), ids) {
+            (text, confidence) = self.decode(&audio, prompt, speech, 1500)?;
+            passes = 2;
+        }
+        Ok(Heard {
+            text: trim_repetition(&text),
+            confidence,
+            duration,
+            speech,
+            vad_time,
+            decode_time: t1.elapsed(),
+            passes,
+        })
+    }
+
+    /// One whisper pass over `audio_ctx` encoder frames: the cleaned text and
+    /// the mean probability of its tokens.
+    fn decode(&mut self, audio: &[f32], prompt: &str, speech: Duration, audio_ctx: i32) -> Result<(String, f32), RecognizerError> {
+        let strategy = match self.settings.beam_size {
+            0 | 1 => SamplingStrategy::Greedy { best_of: 1 },
+            n => SamplingStrategy::BeamSearch { beam_size: n as i32, patience: -1.0 },
+        };
+        let mut params = FullParams::new(strategy);
         let lang = self.settings.language.as_str();
         params.set_language(Some(lang));
         params.set_n_threads(self.settings.threads.max(1) as i32);
@@ -237,10 +286,8 @@ impl Recognizer {
         }
         // A command is a few words a second; a decoder caught in a loop stops here.
         params.set_max_tokens(max_tokens_for(speech));
-        if self.settings.trim_audio_ctx {
-            params.set_audio_ctx(audio_ctx_for(audio.len()));
-        }
-        self.state.full(params, &audio).map_err(|e| RecognizerError::Decode(e.to_string()))?;
+        params.set_audio_ctx(audio_ctx);
+        self.state.full(params, audio).map_err(|e| RecognizerError::Decode(e.to_string()))?;
 
         let eot = self.ctx.token_eot();
         let (mut text, mut p_sum, mut p_n) = (String::new(), 0f32, 0usize);
@@ -255,15 +302,17 @@ impl Recognizer {
                 }
             }
         }
-        Ok(Heard {
-            text: trim_repetition(&clean(&text)),
-            confidence: if p_n == 0 { 0.0 } else { p_sum / p_n as f32 },
-            duration,
-            speech,
-            vad_time,
-            decode_time: t1.elapsed(),
-        })
+        Ok((clean(&text), if p_n == 0 { 0.0 } else { p_sum / p_n as f32 }))
     }
+}
+
+/// Every number written in `text` is one of `ids` (always true without `ids`).
+pub fn numbers_known(text: &str, ids: &[String]) -> bool {
+    ids.is_empty()
+        || text
+            .split(|c: char| !c.is_ascii_digit())
+            .filter(|n| !n.is_empty())
+            .all(|n| ids.iter().any(|id| id == n))
 }
 
 fn check_vad_file(path: &Path) -> Result<(), RecognizerError> {

@@ -21,6 +21,8 @@ pub struct Job {
     pub ended: Instant,
     /// The initial prompt (the site's words and IDs).
     pub prompt: String,
+    /// The IDs that may be said (see [`crate::recognizer::Recognizer::transcribe`]).
+    pub ids: Vec<String>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -56,7 +58,7 @@ impl Transcriber {
                 };
                 let _ = out.send(Outcome::Ready { model, load_time: t.elapsed() });
                 for job in job_rx {
-                    let o = match r.transcribe(&job.samples, &job.prompt) {
+                    let o = match r.transcribe(&job.samples, &job.prompt, &job.ids) {
                         Ok(heard) => Outcome::Heard { heard, latency: job.ended.elapsed() },
                         Err(e) => Outcome::Failed(e.to_string()),
                     };

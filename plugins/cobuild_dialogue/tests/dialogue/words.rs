@@ -16,6 +16,8 @@ fn numbers_said_as_words_become_digits() {
         ["501", "612"]
     );
     assert_eq!(numbers("six hundred"), ["600"]);
+    // How whisper writes a British "five hundred and three".
+    assert_eq!(numbers("panel 5 hundred and 3 on stud 6 hundred and 12"), ["503", "612"]);
     assert_eq!(numbers("five-oh-three"), ["503"]);
     assert_eq!(numbers("panel 5 oh 1"), ["501"]);
     assert_eq!(numbers("Panel #502."), ["502"]);

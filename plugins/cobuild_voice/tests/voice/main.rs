@@ -2,6 +2,8 @@
 //! utterance (downmix, resampling, pre-roll, longest utterance, level), the
 //! CTranslate2 → ggml converter and whisper on real speech.
 
+mod engine;
+mod mic;
 mod whisper;
 
 use std::time::Duration;

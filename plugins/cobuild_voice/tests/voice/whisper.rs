@@ -2,46 +2,13 @@
 //! (from PyPI, see scripts/setup) converted to ggml here, then run by whisper.cpp.
 
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
+use cobuild_testkit::speech::{self, ggml_model};
 use cobuild_voice::ct2;
 use cobuild_voice::recognizer::{self, Recognizer, RecognizerSettings};
 
 pub fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures/audio").join(name)
-}
-
-/// The faster-whisper tiny.en directory: `COBUILD_CT2_MODEL`, or where
-/// scripts/setup puts it. `None` (with a note) outside CI when it's absent.
-pub fn ct2_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("COBUILD_CT2_MODEL").map(PathBuf::from).unwrap_or_else(|| {
-        let cache = std::env::var_os("XDG_CACHE_HOME")
-            .map(PathBuf::from)
-            .unwrap_or_else(|| PathBuf::from(std::env::var_os("HOME").unwrap_or_default()).join(".cache"));
-        cache.join("cobuild-models/faster-whisper-tiny.en")
-    });
-    if dir.join("model.bin").is_file() {
-        return Some(dir);
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("no faster-whisper model at {} (scripts/setup fetches it)", dir.display());
-    }
-    eprintln!("skipped: no faster-whisper model at {} (run scripts/setup)", dir.display());
-    None
-}
-
-/// The converted model, made once per test run.
-pub fn ggml_model() -> Option<&'static Path> {
-    static MODEL: OnceLock<Option<PathBuf>> = OnceLock::new();
-    MODEL
-        .get_or_init(|| {
-            let dir = ct2_dir()?;
-            let out = std::env::temp_dir().join(format!("cobuild-test-{}-tiny.en.bin", std::process::id()));
-            let done = ct2::convert(&dir, &out).expect("convert tiny.en");
-            assert_eq!(done.hparams.n_audio_layer, 4);
-            Some(out)
-        })
-        .as_deref()
+    speech::fixture(&format!("audio/{name}"))
 }
 
 pub fn read_wav(path: &Path) -> Vec<f32> {
@@ -114,7 +81,7 @@ fn faster_whisper_tiny_en_converts_and_transcribes_jfk() {
     let Some(model) = ggml_model() else { return };
     let settings = RecognizerSettings { threads: 2, ..Default::default() };
     let mut r = Recognizer::load(model, settings).expect("whisper.cpp loads the converted model");
-    let heard = r.transcribe(&read_wav(&fixture("jfk.wav")), "").unwrap();
+    let heard = r.transcribe(&read_wav(&fixture("jfk.wav")), "", &[]).unwrap();
     eprintln!("jfk: {:?} ({:.2}) in {:?}", heard.text, heard.confidence, heard.decode_time);
     let e = wer(JFK, &heard.text);
     assert!(e <= 0.1, "WER {e:.2}: {:?}", heard.text);
@@ -131,4 +98,74 @@ fn a_missing_or_foreign_model_names_the_file() {
     let err = Recognizer::load(&wav, RecognizerSettings::default()).err().unwrap().to_string();
     assert!(err.contains("jfk.wav") && err.contains("not a whisper.cpp ggml model"), "{err}");
     let _ = recognizer::clean("");
+}
+
+#[test]
+fn a_decoder_loop_is_cut_where_the_words_start_repeating() {
+    use recognizer::trim_repetition as trim;
+    assert_eq!(trim("Install panel 501 on stud 602, stud 602, stud 603, stud 603, stud 603"), "Install panel 501 on stud 602");
+    assert_eq!(trim("Panel 504, stud 606, stud 606."), "Panel 504, stud 606");
+    assert_eq!(trim("Put this one map, put this one map, put this one map"), "Put this one map");
+    // Nothing repeats: unchanged, punctuation and all.
+    let jfk = "And so my fellow Americans, ask not what your country can do for you, ask what you can do for your country.";
+    assert_eq!(trim(jfk), jfk);
+    assert_eq!(trim("Yes."), "Yes.");
+    assert_eq!(trim(""), "");
+}
+
+#[test]
+fn sound_captions_are_dropped_and_spaces_tidied() {
+    assert_eq!(recognizer::clean(" [BLANK_AUDIO] "), "");
+    assert_eq!(recognizer::clean(" Install (wind blowing) panel  501 "), "Install panel 501");
+}
+
+#[test]
+fn the_site_prompt_names_each_element_after_its_kind() {
+    let p = recognizer::site_prompt("Install the drywall panel on the stud.", [("Panel", "501"), ("stud", "602")]);
+    assert_eq!(p, "Install the drywall panel on the stud. Panel 501, stud 602.");
+    // A big site is cut at an element boundary, under whisper's prompt budget.
+    let ids: Vec<String> = (0..400).map(|i| format!("{}", 1000 + i)).collect();
+    let p = recognizer::site_prompt("Lead.", ids.iter().map(|i| ("stud", i.as_str())));
+    assert!(p.len() <= 601 && p.ends_with('.') && !p.ends_with(", .") && p.starts_with("Lead. Stud 1000, stud 1001"), "{p}");
+}
+
+#[test]
+fn audio_ctx_and_token_budget_follow_the_utterance() {
+    // 50 encoder frames a second plus a margin, never past whisper's 1500.
+    assert_eq!(recognizer::audio_ctx_for(16_000 * 2), 100 + 64);
+    assert_eq!(recognizer::audio_ctx_for(16_000 * 5), 250 + 64);
+    assert_eq!(recognizer::audio_ctx_for(16_000 * 40), 1500);
+    assert_eq!(recognizer::max_tokens_for(std::time::Duration::from_secs(5)), 42);
+}
+
+#[test]
+fn a_truncated_or_foreign_ct2_file_is_refused_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("model.bin");
+    std::fs::write(&model, [6u8, 0, 0, 0, 12, 0]).unwrap();
+    let err = ct2::convert(dir.path(), &dir.path().join("out.bin")).unwrap_err().to_string();
+    assert!(err.contains("model.bin") && err.contains("ends inside"), "{err}");
+    // A translation model, not a Whisper one.
+    let mut bytes = 6u32.to_le_bytes().to_vec();
+    bytes.extend(16u16.to_le_bytes());
+    bytes.extend(b"TransformerSpec\0");
+    bytes.extend(1u32.to_le_bytes());
+    bytes.extend(0u32.to_le_bytes());
+    std::fs::write(&model, &bytes).unwrap();
+    let err = ct2::convert(dir.path(), &dir.path().join("out.bin")).unwrap_err().to_string();
+    assert!(err.contains("TransformerSpec"), "{err}");
+    assert!(!dir.path().join("out.bin").exists() && !dir.path().join("out.bin.part").exists());
+}
+
+#[test]
+fn the_gpt2_byte_decoder_covers_every_byte_once() {
+    let d = ct2::gpt2_byte_decoder();
+    assert_eq!(d.len(), 256);
+    assert_eq!(d[&'Ġ'], b' ');
+    assert_eq!(d[&'Ċ'], b'\n');
+    assert_eq!(d[&'a'], b'a');
+    let mut bytes: Vec<u8> = d.values().copied().collect();
+    bytes.sort_unstable();
+    bytes.dedup();
+    assert_eq!(bytes.len(), 256);
 }

@@ -1,0 +1,148 @@
+//! The plugin in a headless app: voice off with the reason, a broken model
+//! named, and push-to-talk through the real capture path — cpal reading ALSA's
+//! `file` plugin in a child process whose HOME holds the `.asoundrc` — to a
+//! `Transcript` with the right IDs.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use cobuild_testkit::speech::{self, Voice};
+use cobuild_testkit::{Headless, HeadlessApp};
+use cobuild_voice::prelude::*;
+
+fn app(settings: VoiceSettings) -> HeadlessApp {
+    Headless::new().build_with(|app| {
+        app.add_plugins(VoicePlugin { settings });
+    })
+}
+
+fn status(h: &HeadlessApp) -> VoiceStatus {
+    h.resource::<VoiceStatus>().clone()
+}
+
+/// Steps in real time until `done` (the threads work in real time).
+fn until(h: &mut HeadlessApp, within: Duration, mut done: impl FnMut(&mut HeadlessApp) -> bool) -> bool {
+    let t = Instant::now();
+    while t.elapsed() < within {
+        h.step();
+        if done(h) {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    false
+}
+
+#[test]
+fn without_a_model_voice_is_off_with_the_reason() {
+    let settings = VoiceSettings { no_model_reason: Some("no whisper model at /x/y.bin".into()), ..Default::default() };
+    let mut h = app(settings);
+    h.step();
+    assert_eq!(status(&h), VoiceStatus::Unavailable("no whisper model at /x/y.bin".into()));
+    h.send(PushToTalk { pressed: true });
+    h.steps(3);
+    assert!(matches!(status(&h), VoiceStatus::Unavailable(_)));
+    assert!(h.drain::<Transcript>().is_empty());
+}
+
+#[test]
+fn a_file_that_is_not_a_model_turns_voice_off_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("ggml-tiny.en.bin");
+    std::fs::write(&bad, b"<html>404 Not Found</html>").unwrap();
+    let mut h = app(VoiceSettings { model: Some(bad), ..Default::default() });
+    // The model's reason wins over the microphone's (there may be none here).
+    let off = until(&mut h, Duration::from_secs(20), |h| {
+        matches!(status(h), VoiceStatus::Unavailable(why) if why.contains("ggml-tiny.en.bin"))
+    });
+    assert!(off, "{:?}", status(&h));
+    let VoiceStatus::Unavailable(why) = status(&h) else { unreachable!() };
+    assert!(why.contains("not a whisper.cpp ggml model"), "{why}");
+}
+
+#[test]
+fn a_missing_microphone_is_said_and_the_model_still_loads() {
+    let Some(model) = speech::ggml_model() else { return };
+    let settings = VoiceSettings {
+        model: Some(model.to_owned()),
+        device: Some("no-such-mic-4821".into()),
+        reopen_every: Duration::from_millis(200),
+        ..Default::default()
+    };
+    let mut h = app(settings);
+    let off = until(&mut h, Duration::from_secs(30), |h| matches!(status(h), VoiceStatus::Unavailable(_)));
+    assert!(off, "{:?}", status(&h));
+    let VoiceStatus::Unavailable(why) = status(&h) else { unreachable!() };
+    assert!(why.ends_with("type instead"), "{why}");
+    // Tried again, and still said.
+    h.advance(Duration::from_millis(500));
+    std::thread::sleep(Duration::from_millis(500));
+    h.steps(5);
+    assert!(matches!(status(&h), VoiceStatus::Unavailable(_)));
+}
+
+const CHILD_MODEL: &str = "COBUILD_TEST_CHILD_MODEL";
+
+/// In the child: the plugin, toggled on at the first frame, records from the
+/// ALSA default device (the file) and transcribes.
+fn child(model: PathBuf) {
+    let settings = VoiceSettings {
+        model: Some(model),
+        mode: TalkMode::Toggle,
+        max_utterance: Duration::from_secs(4),
+        threads: 2,
+        ..Default::default()
+    };
+    let mut h = app(settings);
+    h.insert_prompt();
+    h.send(PushToTalk { pressed: true });
+    let mut heard = Vec::new();
+    let mut listened = false;
+    let ok = until(&mut h, Duration::from_secs(120), |h| {
+        listened |= matches!(status(h), VoiceStatus::Listening { .. });
+        heard.extend(h.drain::<Transcript>());
+        !heard.is_empty()
+    });
+    assert!(ok, "no transcript; status {:?}", status(&h));
+    let t = &heard[0];
+    eprintln!("child heard {:?} ({:.2})", t.text, t.confidence);
+    assert_eq!(speech::ids_in(&t.text), ["501", "602"], "{:?}", t.text);
+    assert!(t.duration >= Duration::from_secs(3), "{:?}", t.duration);
+    assert!(listened, "the status showed listening");
+}
+
+trait Prompt {
+    fn insert_prompt(&mut self);
+}
+
+impl Prompt for HeadlessApp {
+    fn insert_prompt(&mut self) {
+        let prompt = cobuild_voice::recognizer::site_prompt(
+            "Install the drywall panel on the stud.",
+            [("panel", "501"), ("panel", "502"), ("stud", "602"), ("stud", "604")],
+        );
+        let ids = ["501", "502", "602", "604"].map(String::from).to_vec();
+        self.app.insert_resource(VoicePrompt { text: prompt, ids });
+    }
+}
+
+#[test]
+fn push_to_talk_through_cpal_and_alsa_gives_a_transcript_with_the_ids() {
+    if let Some(model) = std::env::var_os(CHILD_MODEL) {
+        return child(model.into());
+    }
+    let Some(model) = speech::ggml_model() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let voice = Voice { name: "en-us", speed: 150, noise: 0.01 };
+    let Some(wav) = speech::synthesize("install panel 501 on stud 602", voice, dir.path()) else { return };
+    let home = speech::alsa_file_home(&wav, dir.path());
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["engine::push_to_talk_through_cpal_and_alsa_gives_a_transcript_with_the_ids", "--exact", "--nocapture"])
+        .env("HOME", &home)
+        .env(CHILD_MODEL, model)
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "the child failed:\n{log}\n{}", String::from_utf8_lossy(&out.stdout));
+    assert!(log.contains("child heard"), "{log}");
+}
