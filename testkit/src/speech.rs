@@ -49,17 +49,34 @@ pub fn ct2_dir() -> Option<PathBuf> {
     }
 }
 
-/// tiny.en as ggml, converted by `cobuild_voice::ct2` once per test binary.
+/// tiny.en as ggml: the app's converted copy next to the faster-whisper
+/// directory (`ggml-tiny.en.bin`, what `cobuild` makes on first use), made
+/// here by `cobuild_voice::ct2` when it is not there yet — converted once,
+/// then cached. (The converter's own tests convert afresh.)
 pub fn ggml_model() -> Option<&'static Path> {
     static MODEL: OnceLock<Option<PathBuf>> = OnceLock::new();
     MODEL
         .get_or_init(|| {
             let dir = ct2_dir()?;
-            let out = std::env::temp_dir().join(format!("cobuild-test-{}-tiny.en.bin", std::process::id()));
-            cobuild_voice::ct2::convert(&dir, &out).expect("convert tiny.en");
+            let out = dir.with_file_name("ggml-tiny.en.bin");
+            if !out.is_file() {
+                // Written beside and renamed into place: test binaries running
+                // at once each get a whole file.
+                let tmp = dir.with_file_name(format!("ggml-tiny.en.{}.bin", std::process::id()));
+                cobuild_voice::ct2::convert(&dir, &tmp).expect("convert tiny.en");
+                std::fs::rename(&tmp, &out).expect("cache the converted model");
+            }
             Some(out)
         })
         .as_deref()
+}
+
+/// tiny.en converted afresh into a temporary file (for the converter's tests).
+pub fn fresh_ggml_model(dir: &Path) -> Option<PathBuf> {
+    let ct2 = ct2_dir()?;
+    let out = dir.join("tiny.en.bin");
+    cobuild_voice::ct2::convert(&ct2, &out).expect("convert tiny.en");
+    Some(out)
 }
 
 /// How a command is spoken.

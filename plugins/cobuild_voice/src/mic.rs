@@ -204,7 +204,13 @@ fn to_f32(data: &Data) -> Option<Vec<f32>> {
     }
 }
 
-fn supported(format: SampleFormat) -> bool {
+/// What the worker is told about a device in a format the capture path can't read.
+pub fn unsupported_format(device: &str, format: SampleFormat) -> String {
+    format!("{device}: its sample format {format} is not supported (8/16/32-bit integer or 32/64-bit float are)")
+}
+
+/// The sample formats the capture path reads; others are refused by name.
+pub fn supported(format: SampleFormat) -> bool {
     use SampleFormat::*;
     matches!(format, F32 | F64 | I16 | I32 | I8 | U8 | U16 | U32)
 }
@@ -224,7 +230,7 @@ fn capture_thread(settings: MicSettings, commands: Receiver<Command>, events: Se
     };
     let format = config.sample_format();
     if !supported(format) {
-        return send(MicEvent::Failed(format!("{name}: its sample format {format} is not supported")));
+        return send(MicEvent::Failed(unsupported_format(&name, format)));
     }
     let (rate, channels) = (config.sample_rate(), config.channels());
     let utterances =

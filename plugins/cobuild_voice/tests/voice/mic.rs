@@ -106,3 +106,15 @@ fn a_named_device_that_is_not_there_is_refused_by_name() {
     let Some(MicEvent::Failed(why)) = events.last() else { unreachable!() };
     assert!(why.contains("no-such-mic-4821") || why.contains("no microphone") || why.contains("input devices"), "{why}");
 }
+
+#[test]
+fn packed_24_bit_devices_are_refused_by_name() {
+    use cobuild_voice::mic::{supported, unsupported_format};
+    use cpal::SampleFormat;
+    for f in [SampleFormat::I16, SampleFormat::F32, SampleFormat::U8, SampleFormat::I32, SampleFormat::F64] {
+        assert!(supported(f), "{f}");
+    }
+    assert!(!supported(SampleFormat::I24) && !supported(SampleFormat::U24));
+    let why = unsupported_format("Scarlett 2i2", SampleFormat::I24);
+    assert!(why.contains("Scarlett 2i2") && why.contains("i24"), "{why}");
+}

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use cobuild_testkit::speech::{self, ggml_model};
+use cobuild_testkit::speech;
 use cobuild_voice::ct2;
 use cobuild_voice::recognizer::{self, Recognizer, RecognizerSettings};
 
@@ -78,9 +78,10 @@ fn slaney_mel_bank_matches_whisper_s_own() {
 
 #[test]
 fn faster_whisper_tiny_en_converts_and_transcribes_jfk() {
-    let Some(model) = ggml_model() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let Some(model) = speech::fresh_ggml_model(tmp.path()) else { return };
     let settings = RecognizerSettings { threads: 2, ..Default::default() };
-    let mut r = Recognizer::load(model, settings).expect("whisper.cpp loads the converted model");
+    let mut r = Recognizer::load(&model, settings).expect("whisper.cpp loads the converted model");
     let heard = r.transcribe(&read_wav(&fixture("jfk.wav")), "", &[]).unwrap();
     eprintln!("jfk: {:?} ({:.2}) in {:?}", heard.text, heard.confidence, heard.decode_time);
     let e = wer(JFK, &heard.text);
@@ -168,4 +169,28 @@ fn the_gpt2_byte_decoder_covers_every_byte_once() {
     bytes.sort_unstable();
     bytes.dedup();
     assert_eq!(bytes.len(), 256);
+}
+
+#[test]
+fn the_silero_vad_trims_silence_and_skips_an_empty_utterance() {
+    let Some(model) = speech::ggml_model() else { return };
+    let vad = fixture("silero-v6.2.0-ggml.bin");
+    let settings = RecognizerSettings { threads: 2, vad_model: Some(vad), ..Default::default() };
+    let mut r = Recognizer::load(model, settings).expect("whisper.cpp loads the VAD model too");
+    // Three seconds of silence either side of jfk's eleven.
+    let silence = vec![0.0f32; 16_000 * 3];
+    let jfk = read_wav(&fixture("jfk.wav"));
+    let padded: Vec<f32> = silence.iter().chain(&jfk).chain(&silence).copied().collect();
+    let heard = r.transcribe(&padded, "", &[]).unwrap();
+    assert_eq!(heard.duration.as_secs(), 17);
+    let speech_s = heard.speech.as_secs_f64();
+    assert!((9.5..12.5).contains(&speech_s), "the VAD kept {speech_s:.2} s of 17");
+    assert!(wer(JFK, &heard.text) <= 0.1, "{:?}", heard.text);
+    // Nothing but silence: no decoding at all, nothing heard.
+    let quiet = r.transcribe(&vec![0.0; 16_000 * 2], "", &[]).unwrap();
+    assert_eq!((quiet.text.as_str(), quiet.passes), ("", 0));
+    // A VAD file that isn't there is named.
+    let gone = RecognizerSettings { vad_model: Some("/nonexistent/silero.bin".into()), ..Default::default() };
+    let err = Recognizer::load(model, gone).err().unwrap().to_string();
+    assert!(err.contains("/nonexistent/silero.bin"), "{err}");
 }
