@@ -10,7 +10,8 @@
 //!   into `attn.query/key/value`, the cross-attention key/value projection
 //!   (`linear_1`, rows k | v) into `cross_attn.key/value`; whisper has no key
 //!   bias, so the zero rows CTranslate2 stores for it are dropped;
-//! - matrices stay float16 (float32 for an f32 model), biases, norms, the
+//! - matrices are float16 (a float32 or bfloat16 model is rounded to it, as
+//!   whisper.cpp's own models are), biases, norms, the
 //!   positional embeddings and the convolution biases (as `[n, 1]`) are f32, as
 //!   whisper.cpp's loader checks;
 //! - the mel filter bank, which CTranslate2 computes at run time, is written as
@@ -529,7 +530,9 @@ pub fn convert(dir: &Path, out: &Path) -> Result<Converted, ConvertError> {
     let enc_pos = model.shape("encoder/position_encodings/encodings", 2)?;
     let dec_pos = model.shape("decoder/position_encodings/encodings", 2)?;
     let conv1 = model.shape("encoder/conv1/weight", 3)?;
-    let f16_matrices = model.var("decoder/embeddings/weight")?.dtype != Dtype::F32;
+    // Always float16 matrices, as whisper.cpp's own models: its CPU kernels
+    // assert f16 for some of them in an f32 model (an abort, not an error).
+    let f16_matrices = true;
     let hparams = Hparams {
         n_vocab: emb[0] as i32,
         n_audio_ctx: enc_pos[0] as i32,
