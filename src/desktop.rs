@@ -101,8 +101,9 @@ pub fn desktop_app(
                 ..default()
             })
             .set(bevy::log::LogPlugin {
-                // k narrates every URDF it reads at info level.
-                filter: format!("{},k=warn", bevy::log::DEFAULT_FILTER),
+                // k narrates every URDF it reads at info level, whisper.cpp
+                // every tensor it loads.
+                filter: format!("{},k=warn,whisper_rs=warn", bevy::log::DEFAULT_FILTER),
                 ..default()
             }),
     )

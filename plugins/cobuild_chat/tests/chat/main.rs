@@ -347,5 +347,20 @@ mod talk {
             voice_line(Some(&VoiceStatus::Unavailable("no model file".into())), KeyCode::F1);
         assert!(line.contains("no model file") && level.is_none() && !enabled);
         assert!(voice_line(Some(&VoiceStatus::Idle), KeyCode::F1).0.contains("F1"));
+        // Loading: said, and Talk already works (the utterance waits for the model).
+        let (line, _, enabled) = voice_line(Some(&VoiceStatus::Loading), KeyCode::F1);
+        assert!(line.contains("loading") && enabled);
+    }
+
+    #[test]
+    fn a_voice_notice_is_kept_with_its_time_for_the_panel() {
+        let mut h = app();
+        h.send(cobuild_voice::VoiceNotice("didn't catch any words".into()));
+        h.step();
+        let note = h.resource::<ChatState>().voice_note.clone();
+        let (text, at) = note.expect("the notice is kept");
+        assert_eq!(text, "didn't catch any words");
+        assert!(at <= h.resource::<Time>().elapsed());
+        assert!(cobuild_chat::VOICE_NOTE_FOR >= Duration::from_secs(5));
     }
 }
