@@ -1,13 +1,17 @@
 //! `cobuild voice bench`: latency from the release of push-to-talk to the
-//! transcript, for 2, 5 and 10 s commands, through the same worker thread the
-//! app uses; with `--peer`, faster-whisper on the same clips and weights in the
-//! same run (scripts/bench_faster_whisper.py), and the ratio.
+//! transcript, for 2, 5 and 10 s commands, through the path the app uses: the
+//! command as a 48 kHz stereo microphone stream into the capture thread
+//! (`Microphone::from_source`), released, resampled to 16 kHz, transcribed on
+//! the worker thread. With `--peer`, faster-whisper on the same clips (16 kHz,
+//! already in memory) and the same weights in the same run
+//! (scripts/bench_faster_whisper.py), and the ratio.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use cobuild_voice::recognizer::{RecognizerSettings, SAMPLE_RATE};
+use cobuild_voice::mic::{MicEvent, MicSettings, Microphone};
 use cobuild_voice::worker::{Job, Outcome, Transcriber};
 
 use crate::StartError;
@@ -79,10 +83,33 @@ pub fn run(
         let path = tmp.join(format!("command-{len}s.wav"));
         write_clip(&path, clip)?;
         clips.push(path);
+        // The command as a microphone would give it: 48 kHz, two channels.
+        let device: Vec<f32> = cobuild_voice::capture::resample(clip, SAMPLE_RATE, 48_000)
+            .map_err(err)?
+            .into_iter()
+            .flat_map(|s| [s, s])
+            .collect();
         let mut times = Vec::new();
         let mut text = String::new();
         for _ in 0..runs {
-            transcriber.submit(Job { samples: clip.to_vec(), ended: Instant::now(), prompt: String::new(), ids: Vec::new() });
+            let settings = MicSettings { pre_roll: Duration::ZERO, max_utterance: Duration::from_secs(30), ..Default::default() };
+            let (mic, feed) = Microphone::from_source("bench", 48_000, 2, settings);
+            if !matches!(mic.next_event(Duration::from_secs(5)), Some(MicEvent::Opened { .. })) {
+                return Err(err("the capture thread did not start"));
+            }
+            mic.press();
+            feed.samples(device.clone());
+            // Let the capture thread take the samples in before the release.
+            std::thread::sleep(Duration::from_millis(300));
+            mic.release();
+            let (utterance, ended) = loop {
+                match mic.next_event(Duration::from_secs(10)) {
+                    Some(MicEvent::Utterance { utterance, ended }) => break (utterance, ended),
+                    Some(_) => {}
+                    None => return Err(err("no utterance from the capture thread")),
+                }
+            };
+            transcriber.submit(Job { samples: utterance.samples, ended, prompt: String::new(), ids: Vec::new() });
             match transcriber.next_outcome(Duration::from_secs(120)) {
                 Some(Outcome::Heard { heard, latency }) => {
                     times.push(latency.as_secs_f64());

@@ -283,10 +283,15 @@ fn feed_loop(
 ) {
     let mut last_audio = Instant::now();
     let mut last_level = Instant::now();
-    let finish = |u: &mut Utterances| match u.release() {
-        Ok(Some(utterance)) => send(MicEvent::Utterance { utterance, ended: Instant::now() }),
-        Ok(None) => {}
-        Err(e) => send(MicEvent::Lost(format!("{name}: {e}"))),
+    // `ended` is the release itself: the resampling that follows counts in
+    // the latency.
+    let finish = |u: &mut Utterances| {
+        let ended = Instant::now();
+        match u.release() {
+            Ok(Some(utterance)) => send(MicEvent::Utterance { utterance, ended }),
+            Ok(None) => {}
+            Err(e) => send(MicEvent::Lost(format!("{name}: {e}"))),
+        }
     };
     loop {
         for c in commands.try_iter() {
@@ -300,7 +305,8 @@ fn feed_loop(
             Ok(Feed::Samples(s)) => {
                 last_audio = Instant::now();
                 match utterances.push(&s) {
-                    Ok(Some(utterance)) => send(MicEvent::Utterance { utterance, ended: Instant::now() }),
+                    // Cut at the longest length: it ended with these samples.
+                    Ok(Some(utterance)) => send(MicEvent::Utterance { utterance, ended: last_audio }),
                     Ok(None) => {}
                     Err(e) => send(MicEvent::Lost(format!("{name}: {e}"))),
                 }
