@@ -238,16 +238,12 @@ fn convert(dir: &Path, out: &Path) -> Result<ExitCode, StartError> {
 
 fn listen(config: &Config, seconds: f32, json: bool, save: Option<&Path>) -> Result<ExitCode, StartError> {
     use cobuild_voice::mic::{MicEvent, MicSettings, Microphone};
-    use cobuild_voice::worker::{Job, Outcome, Transcriber};
+    use cobuild_voice::worker::{Job, Transcriber};
     let model = resolve_model(config).map_err(voice_error)?;
     let settings = recognizer_settings(config);
     let prompt = site_prompt(&site_of(config)?);
     let transcriber = Transcriber::spawn(model, settings);
-    match transcriber.next_outcome(Duration::from_secs(120)) {
-        Some(Outcome::Ready { .. }) => {}
-        Some(Outcome::LoadFailed(why)) => return Err(voice_error(why)),
-        other => return Err(voice_error(format!("the model did not load: {other:?}"))),
-    }
+    transcriber.wait_ready(Duration::from_secs(120)).map_err(voice_error)?;
     // At most SECONDS of audio: a source faster than real time (a file) ends
     // the utterance itself; a live one is released after SECONDS.
     let mic = Microphone::open(MicSettings {
@@ -291,11 +287,7 @@ fn listen(config: &Config, seconds: f32, json: bool, save: Option<&Path>) -> Res
         crate::voice_bench::write_clip(path, &utterance.0.samples)?;
     }
     transcriber.submit(Job { samples: utterance.0.samples, ended: utterance.1, prompt: prompt.text, ids: prompt.ids });
-    let (heard, latency) = match transcriber.next_outcome(Duration::from_secs(120)) {
-        Some(Outcome::Heard { heard, latency }) => (heard, latency),
-        Some(Outcome::Failed(why)) => return Err(voice_error(why)),
-        other => return Err(voice_error(format!("no transcript: {other:?}"))),
-    };
+    let (heard, latency) = transcriber.wait_heard(Duration::from_secs(120)).map_err(voice_error)?;
     if json {
         let v = serde_json::json!({
             "text": heard.text,

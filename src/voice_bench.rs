@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use cobuild_voice::recognizer::{RecognizerSettings, SAMPLE_RATE};
 use cobuild_voice::mic::{MicEvent, MicSettings, Microphone};
-use cobuild_voice::worker::{Job, Outcome, Transcriber};
+use cobuild_voice::worker::{Job, Transcriber};
 
 use crate::StartError;
 use crate::config::Config;
@@ -65,11 +65,7 @@ pub fn run(
     let settings = RecognizerSettings { threads: THREADS, ..crate::voice::recognizer_settings(config) };
     let t = Instant::now();
     let transcriber = Transcriber::spawn(model.clone(), settings);
-    match transcriber.next_outcome(Duration::from_secs(300)) {
-        Some(Outcome::Ready { .. }) => {}
-        Some(Outcome::LoadFailed(why)) => return Err(err(why)),
-        other => return Err(err(format!("the model did not load: {other:?}"))),
-    }
+    transcriber.wait_ready(Duration::from_secs(300)).map_err(err)?;
     println!(
         "model {} loaded and warmed up in {:.2} s; {THREADS} threads, greedy, {runs} runs per length",
         model.display(),
@@ -110,13 +106,9 @@ pub fn run(
                 }
             };
             transcriber.submit(Job { samples: utterance.samples, ended, prompt: String::new(), ids: Vec::new() });
-            match transcriber.next_outcome(Duration::from_secs(120)) {
-                Some(Outcome::Heard { heard, latency }) => {
-                    times.push(latency.as_secs_f64());
-                    text = heard.text;
-                }
-                other => return Err(err(format!("no transcript: {other:?}"))),
-            }
+            let (heard, latency) = transcriber.wait_heard(Duration::from_secs(120)).map_err(err)?;
+            times.push(latency.as_secs_f64());
+            text = heard.text;
         }
         ours.push((median(&mut times), text));
     }

@@ -81,6 +81,25 @@ impl Transcriber {
         self.outcomes.lock().map(|o| o.try_iter().collect()).unwrap_or_default()
     }
 
+    /// Blocks until the model is loaded (for command-line tools): its load
+    /// time, or why it didn't load.
+    pub fn wait_ready(&self, timeout: Duration) -> Result<Duration, String> {
+        match self.next_outcome(timeout) {
+            Some(Outcome::Ready { load_time, .. }) => Ok(load_time),
+            Some(Outcome::LoadFailed(why)) => Err(why),
+            other => Err(format!("the model did not load within {timeout:?}: {other:?}")),
+        }
+    }
+
+    /// Blocks for the next utterance's transcript and latency (for tools).
+    pub fn wait_heard(&self, timeout: Duration) -> Result<(Heard, Duration), String> {
+        match self.next_outcome(timeout) {
+            Some(Outcome::Heard { heard, latency }) => Ok((heard, latency)),
+            Some(Outcome::Failed(why)) => Err(why),
+            other => Err(format!("no transcript within {timeout:?}: {other:?}")),
+        }
+    }
+
     /// Waits up to `timeout` for the next outcome.
     pub fn next_outcome(&self, timeout: Duration) -> Option<Outcome> {
         self.outcomes.lock().ok()?.recv_timeout(timeout).ok()
