@@ -88,7 +88,13 @@ pub fn run(
         let mut times = Vec::new();
         let mut text = String::new();
         for _ in 0..runs {
-            let settings = MicSettings { pre_roll: Duration::ZERO, max_utterance: Duration::from_secs(30), ..Default::default() };
+            // A pre-roll longer than the command: samples the thread takes before
+            // it sees the press still open the utterance.
+            let settings = MicSettings {
+                pre_roll: Duration::from_secs(30),
+                max_utterance: Duration::from_secs(30),
+                ..Default::default()
+            };
             let (mic, feed) = Microphone::from_source("bench", 48_000, 2, settings);
             if !matches!(mic.next_event(Duration::from_secs(5)), Some(MicEvent::Opened { .. })) {
                 return Err(err("the capture thread did not start"));
