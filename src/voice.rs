@@ -105,7 +105,10 @@ pub fn site_prompt(site: &Site) -> VoicePrompt {
         .map(|t| t.id.as_str().to_owned())
         .chain(site.destinations().iter().map(|d| d.id.as_str().to_owned()))
         .collect();
-    VoicePrompt { text: recognizer::site_prompt(PROMPT_LEAD, targets.chain(destinations)), ids }
+    VoicePrompt {
+        text: recognizer::site_prompt(PROMPT_LEAD, targets.chain(destinations)),
+        ids,
+    }
 }
 
 fn voice_error(e: impl std::fmt::Display) -> StartError {
@@ -121,7 +124,10 @@ pub fn read_wav(path: &Path) -> Result<Vec<f32>, StartError> {
         hound::SampleFormat::Float => r.samples::<f32>().collect::<Result<_, _>>().map_err(bad)?,
         hound::SampleFormat::Int => {
             let scale = 2f32.powi(spec.bits_per_sample as i32 - 1);
-            r.samples::<i32>().map(|s| s.map(|v| v as f32 / scale)).collect::<Result<_, _>>().map_err(bad)?
+            r.samples::<i32>()
+                .map(|s| s.map(|v| v as f32 / scale))
+                .collect::<Result<_, _>>()
+                .map_err(bad)?
         }
     };
     let mono = cobuild_voice::capture::downmix(&interleaved, spec.channels as usize);
@@ -157,16 +163,26 @@ fn site_of(config: &Config) -> Result<Site, StartError> {
 pub fn run(config: &Config, command: &VoiceCommand) -> Result<ExitCode, StartError> {
     match command {
         VoiceCommand::ConvertCt2 { dir, out } => convert(dir, out),
-        VoiceCommand::Transcribe { file, json, no_prompt, prompt } => {
+        VoiceCommand::Transcribe {
+            file,
+            json,
+            no_prompt,
+            prompt,
+        } => {
             let audio = read_wav(file)?;
             let site = site_prompt(&site_of(config)?);
             let prompt = match prompt {
-                Some(p) => VoicePrompt { text: p.clone(), ids: site.ids },
+                Some(p) => VoicePrompt {
+                    text: p.clone(),
+                    ids: site.ids,
+                },
                 None if *no_prompt => VoicePrompt::default(),
                 None => site,
             };
             let (mut r, load) = load_recognizer(config)?;
-            let heard = r.transcribe(&audio, &prompt.text, &prompt.ids).map_err(voice_error)?;
+            let heard = r
+                .transcribe(&audio, &prompt.text, &prompt.ids)
+                .map_err(voice_error)?;
             if *json {
                 let v = serde_json::json!({
                     "text": heard.text,
@@ -197,14 +213,29 @@ pub fn run(config: &Config, command: &VoiceCommand) -> Result<ExitCode, StartErr
             }
             Ok(ExitCode::SUCCESS)
         }
-        VoiceCommand::Listen { seconds, json, save } => listen(config, *seconds, *json, save.as_deref()),
+        VoiceCommand::Listen {
+            seconds,
+            json,
+            save,
+        } => listen(config, *seconds, *json, save.as_deref()),
         VoiceCommand::Devices => {
             for d in cobuild_voice::mic::input_devices().map_err(voice_error)? {
                 println!("{d}");
             }
             Ok(ExitCode::SUCCESS)
         }
-        VoiceCommand::Bench { wav, runs, peer, ct2 } => crate::voice_bench::run(config, wav.as_deref(), *runs, peer.as_deref(), ct2.as_deref()),
+        VoiceCommand::Bench {
+            wav,
+            runs,
+            peer,
+            ct2,
+        } => crate::voice_bench::run(
+            config,
+            wav.as_deref(),
+            *runs,
+            peer.as_deref(),
+            ct2.as_deref(),
+        ),
     }
 }
 
@@ -231,19 +262,30 @@ fn convert(dir: &Path, out: &Path) -> Result<ExitCode, StartError> {
     let t = Instant::now();
     let mut r = Recognizer::load(out, RecognizerSettings::default())
         .map_err(|e| voice_error(format!("the converted model does not load: {e}")))?;
-    r.transcribe(&vec![0.0; recognizer::SAMPLE_RATE as usize * 2], "", &[]).map_err(voice_error)?;
-    println!("whisper.cpp loads it and decodes with it ({:.2} s with the warm-up)", t.elapsed().as_secs_f64());
+    r.transcribe(&vec![0.0; recognizer::SAMPLE_RATE as usize * 2], "", &[])
+        .map_err(voice_error)?;
+    println!(
+        "whisper.cpp loads it and decodes with it ({:.2} s with the warm-up)",
+        t.elapsed().as_secs_f64()
+    );
     Ok(ExitCode::SUCCESS)
 }
 
-fn listen(config: &Config, seconds: f32, json: bool, save: Option<&Path>) -> Result<ExitCode, StartError> {
+fn listen(
+    config: &Config,
+    seconds: f32,
+    json: bool,
+    save: Option<&Path>,
+) -> Result<ExitCode, StartError> {
     use cobuild_voice::mic::{MicEvent, MicSettings, Microphone};
     use cobuild_voice::worker::{Job, Transcriber};
     let model = resolve_model(config).map_err(voice_error)?;
     let settings = recognizer_settings(config);
     let prompt = site_prompt(&site_of(config)?);
     let transcriber = Transcriber::spawn(model, settings);
-    transcriber.wait_ready(Duration::from_secs(120)).map_err(voice_error)?;
+    transcriber
+        .wait_ready(Duration::from_secs(120))
+        .map_err(voice_error)?;
     // At most SECONDS of audio: a source faster than real time (a file) ends
     // the utterance itself; a live one is released after SECONDS.
     let mic = Microphone::open(MicSettings {
@@ -254,12 +296,24 @@ fn listen(config: &Config, seconds: f32, json: bool, save: Option<&Path>) -> Res
     // Pressed before the stream opens: the utterance starts with its first sample.
     mic.press();
     let (device, stream) = match mic.next_event(Duration::from_secs(10)) {
-        Some(MicEvent::Opened { device, rate, channels, format }) => {
+        Some(MicEvent::Opened {
+            device,
+            rate,
+            channels,
+            format,
+        }) => {
             eprintln!("listening on {device} ({rate} Hz, {channels} ch, {format}) for {seconds} s");
-            (device, serde_json::json!({ "rate": rate, "channels": channels, "format": format }))
+            (
+                device,
+                serde_json::json!({ "rate": rate, "channels": channels, "format": format }),
+            )
         }
         Some(MicEvent::Failed(why)) => return Err(voice_error(why)),
-        other => return Err(voice_error(format!("the microphone did not open: {other:?}"))),
+        other => {
+            return Err(voice_error(format!(
+                "the microphone did not open: {other:?}"
+            )));
+        }
     };
     let until = Instant::now() + Duration::from_secs_f32(seconds);
     let mut lost = None;
@@ -271,7 +325,10 @@ fn listen(config: &Config, seconds: f32, json: bool, save: Option<&Path>) -> Res
             released = true;
         }
         match mic.next_event(Duration::from_millis(50)) {
-            Some(MicEvent::Utterance { utterance: u, ended }) => utterance = Some((u, ended)),
+            Some(MicEvent::Utterance {
+                utterance: u,
+                ended,
+            }) => utterance = Some((u, ended)),
             Some(MicEvent::Lost(why)) => lost = Some(why),
             None if released && Instant::now() > until + Duration::from_secs(5) => {
                 return Err(voice_error(format!("{device}: no utterance came back")));
@@ -286,8 +343,15 @@ fn listen(config: &Config, seconds: f32, json: bool, save: Option<&Path>) -> Res
     if let Some(path) = save {
         crate::voice_bench::write_clip(path, &utterance.0.samples)?;
     }
-    transcriber.submit(Job { samples: utterance.0.samples, ended: utterance.1, prompt: prompt.text, ids: prompt.ids });
-    let (heard, latency) = transcriber.wait_heard(Duration::from_secs(120)).map_err(voice_error)?;
+    transcriber.submit(Job {
+        samples: utterance.0.samples,
+        ended: utterance.1,
+        prompt: prompt.text,
+        ids: prompt.ids,
+    });
+    let (heard, latency) = transcriber
+        .wait_heard(Duration::from_secs(120))
+        .map_err(voice_error)?;
     if json {
         let v = serde_json::json!({
             "text": heard.text,

@@ -10,8 +10,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use cobuild_voice::recognizer::{RecognizerSettings, SAMPLE_RATE};
 use cobuild_voice::mic::{MicEvent, MicSettings, Microphone};
+use cobuild_voice::recognizer::{RecognizerSettings, SAMPLE_RATE};
 use cobuild_voice::worker::{Job, Transcriber};
 
 use crate::StartError;
@@ -38,9 +38,11 @@ pub fn write_clip(path: &Path, samples: &[f32]) -> Result<(), StartError> {
         bits_per_sample: 16,
         sample_format: hound::SampleFormat::Int,
     };
-    let mut w = hound::WavWriter::create(path, spec).map_err(|e| err(format!("{}: {e}", path.display())))?;
+    let mut w = hound::WavWriter::create(path, spec)
+        .map_err(|e| err(format!("{}: {e}", path.display())))?;
     for s in samples {
-        w.write_sample((s.clamp(-1.0, 1.0) * 32767.0) as i16).map_err(err)?;
+        w.write_sample((s.clamp(-1.0, 1.0) * 32767.0) as i16)
+            .map_err(err)?;
     }
     w.finalize().map_err(err)
 }
@@ -62,10 +64,15 @@ pub fn run(
         return Err(err(format!("{}: shorter than {longest} s", wav.display())));
     }
     let model = crate::voice::resolve_model(config).map_err(err)?;
-    let settings = RecognizerSettings { threads: THREADS, ..crate::voice::recognizer_settings(config) };
+    let settings = RecognizerSettings {
+        threads: THREADS,
+        ..crate::voice::recognizer_settings(config)
+    };
     let t = Instant::now();
     let transcriber = Transcriber::spawn(model.clone(), settings);
-    transcriber.wait_ready(Duration::from_secs(300)).map_err(err)?;
+    transcriber
+        .wait_ready(Duration::from_secs(300))
+        .map_err(err)?;
     println!(
         "model {} loaded and warmed up in {:.2} s; {THREADS} threads, greedy, {runs} runs per length",
         model.display(),
@@ -96,7 +103,10 @@ pub fn run(
                 ..Default::default()
             };
             let (mic, feed) = Microphone::from_source("bench", 48_000, 2, settings);
-            if !matches!(mic.next_event(Duration::from_secs(5)), Some(MicEvent::Opened { .. })) {
+            if !matches!(
+                mic.next_event(Duration::from_secs(5)),
+                Some(MicEvent::Opened { .. })
+            ) {
                 return Err(err("the capture thread did not start"));
             }
             mic.press();
@@ -111,8 +121,15 @@ pub fn run(
                     None => return Err(err("no utterance from the capture thread")),
                 }
             };
-            transcriber.submit(Job { samples: utterance.samples, ended, prompt: String::new(), ids: Vec::new() });
-            let (heard, latency) = transcriber.wait_heard(Duration::from_secs(120)).map_err(err)?;
+            transcriber.submit(Job {
+                samples: utterance.samples,
+                ended,
+                prompt: String::new(),
+                ids: Vec::new(),
+            });
+            let (heard, latency) = transcriber
+                .wait_heard(Duration::from_secs(120))
+                .map_err(err)?;
             times.push(latency.as_secs_f64());
             text = heard.text;
         }
@@ -123,7 +140,10 @@ pub fn run(
         (Some(_), None) | (None, Some(_)) => return Err(err("--peer and --ct2 go together")),
         (None, None) => None,
     };
-    println!("{:<8} {:>14} {:>18} {:>8}", "command", "cobuild (ms)", "faster-whisper (ms)", "ratio");
+    println!(
+        "{:<8} {:>14} {:>18} {:>8}",
+        "command", "cobuild (ms)", "faster-whisper (ms)", "ratio"
+    );
     for (i, len) in LENGTHS_S.iter().enumerate() {
         let (ms, _) = &ours[i];
         match &theirs {
@@ -134,7 +154,13 @@ pub fn run(
                 t[i].0 * 1e3,
                 t[i].0 / ms
             ),
-            None => println!("{:<8} {:>14.0} {:>18} {:>8}", format!("{len} s"), ms * 1e3, "-", "-"),
+            None => println!(
+                "{:<8} {:>14.0} {:>18} {:>8}",
+                format!("{len} s"),
+                ms * 1e3,
+                "-",
+                "-"
+            ),
         }
     }
     println!("(ratio: faster-whisper's time over cobuild's; above 1 means cobuild is faster)");
@@ -155,7 +181,12 @@ fn tempdir() -> Result<PathBuf, StartError> {
 }
 
 /// faster-whisper's median seconds and text per clip.
-fn run_peer(python: &Path, ct2: &Path, runs: usize, clips: &[PathBuf]) -> Result<Vec<(f64, String)>, StartError> {
+fn run_peer(
+    python: &Path,
+    ct2: &Path,
+    runs: usize,
+    clips: &[PathBuf],
+) -> Result<Vec<(f64, String)>, StartError> {
     let out = std::process::Command::new(python)
         .arg("-c")
         .arg(PEER_SCRIPT)
@@ -169,20 +200,36 @@ fn run_peer(python: &Path, ct2: &Path, runs: usize, clips: &[PathBuf]) -> Result
         return Err(err(format!(
             "faster-whisper ({}) failed: {}",
             python.display(),
-            String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or("")
+            String::from_utf8_lossy(&out.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
         )));
     }
     let mut rows = Vec::new();
     for line in String::from_utf8_lossy(&out.stdout).lines() {
-        let v: serde_json::Value = serde_json::from_str(line).map_err(|e| err(format!("faster-whisper said {line:?}: {e}")))?;
-        let mut secs: Vec<f64> = v["seconds"].as_array().into_iter().flatten().filter_map(|s| s.as_f64()).collect();
+        let v: serde_json::Value = serde_json::from_str(line)
+            .map_err(|e| err(format!("faster-whisper said {line:?}: {e}")))?;
+        let mut secs: Vec<f64> = v["seconds"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|s| s.as_f64())
+            .collect();
         if secs.is_empty() {
             return Err(err(format!("faster-whisper said {line:?}")));
         }
-        rows.push((median(&mut secs), v["text"].as_str().unwrap_or("").to_owned()));
+        rows.push((
+            median(&mut secs),
+            v["text"].as_str().unwrap_or("").to_owned(),
+        ));
     }
     if rows.len() != clips.len() {
-        return Err(err(format!("faster-whisper answered {} of {} clips", rows.len(), clips.len())));
+        return Err(err(format!(
+            "faster-whisper answered {} of {} clips",
+            rows.len(),
+            clips.len()
+        )));
     }
     Ok(rows)
 }

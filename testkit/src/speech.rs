@@ -25,23 +25,30 @@ pub fn missing<T>(what: &str) -> Option<T> {
 }
 
 fn on_path(cmd: &str) -> bool {
-    std::env::var_os("PATH").is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(cmd).is_file()))
+    std::env::var_os("PATH")
+        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(cmd).is_file()))
 }
 
 /// The shared fixtures directory (`../shared/fixtures` from the repository).
 pub fn fixture(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/fixtures").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/fixtures")
+        .join(rel)
 }
 
 /// The faster-whisper tiny.en directory: `COBUILD_CT2_MODEL`, or where
 /// scripts/setup puts it.
 pub fn ct2_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("COBUILD_CT2_MODEL").map(PathBuf::from).unwrap_or_else(|| {
-        std::env::var_os("XDG_CACHE_HOME")
-            .map(PathBuf::from)
-            .unwrap_or_else(|| PathBuf::from(std::env::var_os("HOME").unwrap_or_default()).join(".cache"))
-            .join("cobuild-models/faster-whisper-tiny.en")
-    });
+    let dir = std::env::var_os("COBUILD_CT2_MODEL")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            std::env::var_os("XDG_CACHE_HOME")
+                .map(PathBuf::from)
+                .unwrap_or_else(|| {
+                    PathBuf::from(std::env::var_os("HOME").unwrap_or_default()).join(".cache")
+                })
+                .join("cobuild-models/faster-whisper-tiny.en")
+        });
     if dir.join("model.bin").is_file() {
         Some(dir)
     } else {
@@ -98,7 +105,10 @@ pub fn synthesize(text: &str, voice: Voice, dir: &Path) -> Option<PathBuf> {
             return missing(&format!("`{tool}` is not installed"));
         }
     }
-    let stem: String = text.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '-' }).collect();
+    let stem: String = text
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+        .collect();
     let stem = format!("{stem}-{}-{}", voice.name, voice.speed);
     let spoken = dir.join(format!("{stem}.espeak.wav"));
     let out = dir.join(format!("{stem}.wav"));
@@ -111,16 +121,43 @@ pub fn synthesize(text: &str, voice: Voice, dir: &Path) -> Option<PathBuf> {
         .unwrap_or(false);
     assert!(ok, "espeak-ng failed on {text:?}");
     let padded = dir.join(format!("{stem}.padded.wav"));
-    run_sox(&[spoken.as_os_str(), "-r".as_ref(), "16000".as_ref(), "-c".as_ref(), "1".as_ref(), "-b".as_ref(), "16".as_ref(), padded.as_os_str(), "pad".as_ref(), "0.4".as_ref(), "0.6".as_ref()]);
+    run_sox(&[
+        spoken.as_os_str(),
+        "-r".as_ref(),
+        "16000".as_ref(),
+        "-c".as_ref(),
+        "1".as_ref(),
+        "-b".as_ref(),
+        "16".as_ref(),
+        padded.as_os_str(),
+        "pad".as_ref(),
+        "0.4".as_ref(),
+        "0.6".as_ref(),
+    ]);
     if voice.noise > 0.0 {
         let noise = dir.join(format!("{stem}.noise.wav"));
         let secs = wav_seconds(&padded);
         run_sox(&[
-            "-n".as_ref(), "-r".as_ref(), "16000".as_ref(), "-c".as_ref(), "1".as_ref(), "-b".as_ref(), "16".as_ref(),
-            noise.as_os_str(), "synth".as_ref(), format!("{secs}").as_ref(), "whitenoise".as_ref(),
-            "vol".as_ref(), format!("{}", voice.noise).as_ref(),
+            "-n".as_ref(),
+            "-r".as_ref(),
+            "16000".as_ref(),
+            "-c".as_ref(),
+            "1".as_ref(),
+            "-b".as_ref(),
+            "16".as_ref(),
+            noise.as_os_str(),
+            "synth".as_ref(),
+            format!("{secs}").as_ref(),
+            "whitenoise".as_ref(),
+            "vol".as_ref(),
+            format!("{}", voice.noise).as_ref(),
         ]);
-        run_sox(&["-m".as_ref(), padded.as_os_str(), noise.as_os_str(), out.as_os_str()]);
+        run_sox(&[
+            "-m".as_ref(),
+            padded.as_os_str(),
+            noise.as_os_str(),
+            out.as_os_str(),
+        ]);
     } else {
         std::fs::rename(&padded, &out).expect("rename");
     }
@@ -129,7 +166,12 @@ pub fn synthesize(text: &str, voice: Voice, dir: &Path) -> Option<PathBuf> {
 
 fn run_sox(args: &[&std::ffi::OsStr]) {
     // -R: repeatable (the noise generator seeded the same every run).
-    let ok = Command::new("sox").arg("-R").args(args).status().map(|s| s.success()).unwrap_or(false);
+    let ok = Command::new("sox")
+        .arg("-R")
+        .args(args)
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
     assert!(ok, "sox {args:?} failed");
 }
 
@@ -157,8 +199,17 @@ pub fn alsa_file_home(wav: &Path, dir: &Path) -> PathBuf {
     let (rate, channels, _) = ALSA_FILE_STREAM;
     let (rate, channels) = (rate.to_string(), channels.to_string());
     run_sox(&[
-        wav.as_os_str(), "-t".as_ref(), "raw".as_ref(), "-e".as_ref(), "floating-point".as_ref(),
-        "-b".as_ref(), "32".as_ref(), "-r".as_ref(), rate.as_ref(), "-c".as_ref(), channels.as_ref(),
+        wav.as_os_str(),
+        "-t".as_ref(),
+        "raw".as_ref(),
+        "-e".as_ref(),
+        "floating-point".as_ref(),
+        "-b".as_ref(),
+        "32".as_ref(),
+        "-r".as_ref(),
+        rate.as_ref(),
+        "-c".as_ref(),
+        channels.as_ref(),
         raw.as_os_str(),
     ]);
     let home = dir.join("home");
@@ -180,5 +231,8 @@ pub fn alsa_file_home(wav: &Path, dir: &Path) -> PathBuf {
 
 /// The IDs (runs of digits) in a transcript, in order.
 pub fn ids_in(text: &str) -> Vec<String> {
-    text.split(|c: char| !c.is_ascii_digit()).filter(|s| !s.is_empty()).map(str::to_owned).collect()
+    text.split(|c: char| !c.is_ascii_digit())
+        .filter(|s| !s.is_empty())
+        .map(str::to_owned)
+        .collect()
 }

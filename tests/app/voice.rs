@@ -25,14 +25,31 @@ fn convert_ct2_writes_a_model_whisper_cpp_loads() {
     let Some(dir) = speech::ct2_dir() else { return };
     let tmp = tempfile::tempdir().unwrap();
     let out_path = tmp.path().join("tiny.en.bin");
-    let out = cobuild().args(["voice", "convert-ct2"]).arg(&dir).arg(&out_path).output().unwrap();
+    let out = cobuild()
+        .args(["voice", "convert-ct2"])
+        .arg(&dir)
+        .arg(&out_path)
+        .output()
+        .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
-    assert!(stdout.contains("4 encoder and 4 decoder layers") && stdout.contains("vocabulary 51864"), "{stdout}");
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("4 encoder and 4 decoder layers") && stdout.contains("vocabulary 51864"),
+        "{stdout}"
+    );
     assert!(stdout.contains("whisper.cpp loads it"), "{stdout}");
     assert!(out_path.metadata().unwrap().len() > 70_000_000);
     // Not a model directory: the error names the file.
-    let out = cobuild().args(["voice", "convert-ct2"]).arg(tmp.path()).arg(tmp.path().join("x.bin")).output().unwrap();
+    let out = cobuild()
+        .args(["voice", "convert-ct2"])
+        .arg(tmp.path())
+        .arg(tmp.path().join("x.bin"))
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("model.bin"), "{err}");
@@ -40,19 +57,33 @@ fn convert_ct2_writes_a_model_whisper_cpp_loads() {
 
 #[test]
 fn transcribe_prints_jfk_and_its_timings() {
-    let Some(model) = speech::ggml_model() else { return };
+    let Some(model) = speech::ggml_model() else {
+        return;
+    };
     let out = cobuild()
-        .args(["voice", "transcribe", "--json", "--no-prompt", "--whisper-model"])
+        .args([
+            "voice",
+            "transcribe",
+            "--json",
+            "--no-prompt",
+            "--whisper-model",
+        ])
         .arg(model)
         .arg(speech::fixture("audio/jfk.wav"))
         .output()
         .unwrap();
     let v = json(&out);
     let text = v["text"].as_str().unwrap().to_lowercase();
-    for words in ["fellow americans", "ask not what your country can do for you"] {
+    for words in [
+        "fellow americans",
+        "ask not what your country can do for you",
+    ] {
         assert!(text.contains(words), "{text}");
     }
-    assert!(v["decode_s"].as_f64().unwrap() > 0.0 && (v["duration_s"].as_f64().unwrap() - 11.0).abs() < 0.01);
+    assert!(
+        v["decode_s"].as_f64().unwrap() > 0.0
+            && (v["duration_s"].as_f64().unwrap() - 11.0).abs() < 0.01
+    );
 }
 
 #[test]
@@ -66,7 +97,10 @@ fn without_a_model_voice_commands_say_where_models_come_from() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("no whisper model") && err.contains("huggingface.co/ggerganov/whisper.cpp"), "{err}");
+    assert!(
+        err.contains("no whisper model") && err.contains("huggingface.co/ggerganov/whisper.cpp"),
+        "{err}"
+    );
     assert!(err.contains("scripts/setup"), "{err}");
 }
 
@@ -76,12 +110,26 @@ fn without_a_model_voice_commands_say_where_models_come_from() {
 /// the right IDs as the dialogue reads them, and each miss is printed.
 #[test]
 fn spoken_commands_through_the_microphone_path_come_back_with_their_ids() {
-    let Some(model) = speech::ggml_model() else { return };
+    let Some(model) = speech::ggml_model() else {
+        return;
+    };
     let tmp = tempfile::tempdir().unwrap();
     let voices = [
-        Voice { name: "en-us", speed: 150, noise: 0.0 },
-        Voice { name: "en-gb", speed: 140, noise: 0.01 },
-        Voice { name: "en-us", speed: 175, noise: 0.02 },
+        Voice {
+            name: "en-us",
+            speed: 150,
+            noise: 0.0,
+        },
+        Voice {
+            name: "en-gb",
+            speed: 140,
+            noise: 0.01,
+        },
+        Voice {
+            name: "en-us",
+            speed: 175,
+            noise: 0.02,
+        },
     ];
     let commands: &[(&str, &[&str])] = &[
         ("install panel 501 on stud 602", &["501", "602"]),
@@ -95,11 +143,20 @@ fn spoken_commands_through_the_microphone_path_come_back_with_their_ids() {
         for (v, voice) in voices.iter().enumerate() {
             let dir = tmp.path().join(format!("{c}-{v}"));
             std::fs::create_dir_all(&dir).unwrap();
-            let Some(wav) = speech::synthesize(text, *voice, &dir) else { return };
+            let Some(wav) = speech::synthesize(text, *voice, &dir) else {
+                return;
+            };
             let home = speech::alsa_file_home(&wav, &dir);
             let out = cobuild()
                 .env("HOME", &home)
-                .args(["voice", "listen", "--seconds", "5", "--json", "--whisper-model"])
+                .args([
+                    "voice",
+                    "listen",
+                    "--seconds",
+                    "5",
+                    "--json",
+                    "--whisper-model",
+                ])
                 .arg(model)
                 .output()
                 .unwrap();
@@ -111,11 +168,20 @@ fn spoken_commands_through_the_microphone_path_come_back_with_their_ids() {
                 serde_json::json!({ "rate": rate, "channels": channels, "format": format }),
                 "cpal opened the file device as the raw file was written"
             );
-            assert!(v["level"].as_f64().unwrap() > 0.05, "the file's speech reached the capture: {v}");
+            assert!(
+                v["level"].as_f64().unwrap() > 0.05,
+                "the file's speech reached the capture: {v}"
+            );
             // The numbers as the dialogue reads them ("5 hundred and 3" is 503).
-            let got: Vec<String> =
-                cobuild_dialogue::words::tokens(&heard).into_iter().filter_map(|t| t.number).collect();
-            let ok = if ids.is_empty() { heard.to_lowercase().contains("this one") && got.is_empty() } else { got == *ids };
+            let got: Vec<String> = cobuild_dialogue::words::tokens(&heard)
+                .into_iter()
+                .filter_map(|t| t.number)
+                .collect();
+            let ok = if ids.is_empty() {
+                heard.to_lowercase().contains("this one") && got.is_empty()
+            } else {
+                got == *ids
+            };
             eprintln!(
                 "{} {text:?} ({} {} wpm, noise {}) → {heard:?}, {:.0} ms after release",
                 if ok { "ok  " } else { "MISS" },
@@ -132,5 +198,8 @@ fn spoken_commands_through_the_microphone_path_come_back_with_their_ids() {
             }
         }
     }
-    assert!(right * 5 >= runs * 4, "{right} of {runs} right; misses: {wrong:#?}");
+    assert!(
+        right * 5 >= runs * 4,
+        "{right} of {runs} right; misses: {wrong:#?}"
+    );
 }

@@ -34,14 +34,19 @@ use half::{bf16, f16};
 #[derive(Debug, thiserror::Error)]
 pub enum ConvertError {
     #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{path}: not a CTranslate2 Whisper model: {why}")]
     Format { path: PathBuf, why: String },
     #[error("{path}: variable `{name}`: {why}")]
-    Variable { path: PathBuf, name: String, why: String },
-    #[error(
-        "{dir}: no vocabulary (looked for vocabulary.txt, vocabulary.json and tokenizer.json)"
-    )]
+    Variable {
+        path: PathBuf,
+        name: String,
+        why: String,
+    },
+    #[error("{dir}: no vocabulary (looked for vocabulary.txt, vocabulary.json and tokenizer.json)")]
     NoVocabulary { dir: PathBuf },
     #[error("{path}: vocabulary: {why}")]
     Vocabulary { path: PathBuf, why: String },
@@ -139,7 +144,8 @@ impl<'a> Reader<'a> {
         self.take(2).map(|b| u16::from_le_bytes([b[0], b[1]]))
     }
     fn u32(&mut self) -> Option<u32> {
-        self.take(4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        self.take(4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
     }
     /// A u16 length (counting the NUL), the bytes, a NUL.
     fn string(&mut self) -> Option<String> {
@@ -152,7 +158,10 @@ impl<'a> Reader<'a> {
 
 impl<'a> Ct2Model<'a> {
     fn parse(path: &'a Path, bytes: &'a [u8]) -> Result<Self, ConvertError> {
-        let bad = |why: String| ConvertError::Format { path: path.to_owned(), why };
+        let bad = |why: String| ConvertError::Format {
+            path: path.to_owned(),
+            why,
+        };
         let cut = |what: &str| bad(format!("the file ends inside {what}"));
         let mut r = Reader { bytes, at: 0 };
         let version = r.u32().ok_or_else(|| cut("the header"))?;
@@ -169,7 +178,9 @@ impl<'a> Ct2Model<'a> {
         let count = r.u32().ok_or_else(|| cut("the header"))?;
         let mut vars = HashMap::new();
         for i in 0..count {
-            let name = r.string().ok_or_else(|| cut(&format!("variable {i}'s name")))?;
+            let name = r
+                .string()
+                .ok_or_else(|| cut(&format!("variable {i}'s name")))?;
             let cut_in = || cut(&format!("variable `{name}`"));
             let rank = r.u8().ok_or_else(cut_in)? as usize;
             let mut shape = Vec::with_capacity(rank);
@@ -178,7 +189,8 @@ impl<'a> Ct2Model<'a> {
             }
             let dtype = if version >= 4 {
                 let id = r.u8().ok_or_else(cut_in)?;
-                Dtype::from_id(id).ok_or_else(|| bad(format!("variable `{name}` has data type {id}")))?
+                Dtype::from_id(id)
+                    .ok_or_else(|| bad(format!("variable `{name}` has data type {id}")))?
             } else {
                 match r.u8().ok_or_else(cut_in)? {
                     4 => Dtype::F32,
@@ -203,7 +215,11 @@ impl<'a> Ct2Model<'a> {
                 let alias = r.string().ok_or_else(|| cut("the aliases"))?;
                 let target = r.string().ok_or_else(|| cut("the aliases"))?;
                 if let Some(v) = vars.get(&target) {
-                    let v = Variable { shape: v.shape.clone(), dtype: v.dtype, data: v.data };
+                    let v = Variable {
+                        shape: v.shape.clone(),
+                        dtype: v.dtype,
+                        data: v.data,
+                    };
                     vars.insert(alias, v);
                 }
             }
@@ -220,7 +236,11 @@ impl<'a> Ct2Model<'a> {
     }
 
     fn wrong(&self, name: &str, why: String) -> ConvertError {
-        ConvertError::Variable { path: self.path.to_owned(), name: name.into(), why }
+        ConvertError::Variable {
+            path: self.path.to_owned(),
+            name: name.into(),
+            why,
+        }
     }
 
     /// A scalar integer variable (`num_heads`).
@@ -231,7 +251,12 @@ impl<'a> Ct2Model<'a> {
             (Dtype::I8, 1) => d[0] as i8 as i32,
             (Dtype::I16, 2) => i16::from_le_bytes([d[0], d[1]]) as i32,
             (Dtype::I32, 4) => i32::from_le_bytes([d[0], d[1], d[2], d[3]]),
-            _ => return Err(self.wrong(name, format!("expected an integer, got {:?} {:?}", v.dtype, v.shape))),
+            _ => {
+                return Err(self.wrong(
+                    name,
+                    format!("expected an integer, got {:?} {:?}", v.dtype, v.shape),
+                ));
+            }
         };
         Ok(n)
     }
@@ -239,14 +264,20 @@ impl<'a> Ct2Model<'a> {
     fn shape(&self, name: &str, rank: usize) -> Result<Vec<usize>, ConvertError> {
         let v = self.var(name)?;
         if v.shape.len() != rank {
-            return Err(self.wrong(name, format!("expected rank {rank}, got shape {:?}", v.shape)));
+            return Err(self.wrong(
+                name,
+                format!("expected rank {rank}, got shape {:?}", v.shape),
+            ));
         }
         Ok(v.shape.clone())
     }
 
     fn layers(&self, side: &str) -> i32 {
         (0..)
-            .take_while(|i| self.vars.contains_key(&format!("{side}/layer_{i}/ffn/layer_norm/gamma")))
+            .take_while(|i| {
+                self.vars
+                    .contains_key(&format!("{side}/layer_{i}/ffn/layer_norm/gamma"))
+            })
             .count() as i32
     }
 }
@@ -256,9 +287,18 @@ fn to_f32(model: &Ct2Model, name: &str) -> Result<Vec<f32>, ConvertError> {
     let v = model.var(name)?;
     let d = v.data;
     Ok(match v.dtype {
-        Dtype::F32 => d.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(),
-        Dtype::F16 => d.chunks_exact(2).map(|b| f16::from_le_bytes([b[0], b[1]]).to_f32()).collect(),
-        Dtype::Bf16 => d.chunks_exact(2).map(|b| bf16::from_le_bytes([b[0], b[1]]).to_f32()).collect(),
+        Dtype::F32 => d
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect(),
+        Dtype::F16 => d
+            .chunks_exact(2)
+            .map(|b| f16::from_le_bytes([b[0], b[1]]).to_f32())
+            .collect(),
+        Dtype::Bf16 => d
+            .chunks_exact(2)
+            .map(|b| bf16::from_le_bytes([b[0], b[1]]).to_f32())
+            .collect(),
         other => {
             return Err(model.wrong(
                 name,
@@ -291,12 +331,19 @@ struct Builder<'m, 'a> {
 
 impl Builder<'_, '_> {
     /// Rows `rows` (of `parts` equal parts) of a 1-D or 2-D variable.
-    fn part(&self, name: &str, part: usize, parts: usize) -> Result<(Vec<usize>, Vec<f32>), ConvertError> {
+    fn part(
+        &self,
+        name: &str,
+        part: usize,
+        parts: usize,
+    ) -> Result<(Vec<usize>, Vec<f32>), ConvertError> {
         let v = self.model.var(name)?;
         let all = to_f32(self.model, name)?;
         let rows = v.shape[0];
         if rows % parts != 0 {
-            return Err(self.model.wrong(name, format!("{rows} rows don't split in {parts}")));
+            return Err(self
+                .model
+                .wrong(name, format!("{rows} rows don't split in {parts}")));
         }
         let n = rows / parts;
         let row_len: usize = v.shape[1..].iter().product();
@@ -312,7 +359,11 @@ impl Builder<'_, '_> {
         } else {
             Values::F32(values)
         };
-        self.out.push(Tensor { name: ggml.into(), shape, values });
+        self.out.push(Tensor {
+            name: ggml.into(),
+            shape,
+            values,
+        });
     }
 
     /// A whole variable; matrices (rank ≥ 2) in the model's weight type.
@@ -331,7 +382,13 @@ impl Builder<'_, '_> {
     }
 
     /// One of `parts` row blocks of a fused projection.
-    fn split(&mut self, ggml: &str, ct2: &str, part: usize, parts: usize) -> Result<(), ConvertError> {
+    fn split(
+        &mut self,
+        ggml: &str,
+        ct2: &str,
+        part: usize,
+        parts: usize,
+    ) -> Result<(), ConvertError> {
         let (shape, values) = self.part(ct2, part, parts)?;
         let matrix = shape.len() >= 2;
         self.push(ggml, shape, values, matrix);
@@ -350,7 +407,10 @@ impl Builder<'_, '_> {
 
     /// Fused q | k | v → query (with bias), key (no bias), value (with bias).
     fn self_attention(&mut self, ggml: &str, ct2: &str) -> Result<(), ConvertError> {
-        let (w, b) = (format!("{ct2}/linear_0/weight"), format!("{ct2}/linear_0/bias"));
+        let (w, b) = (
+            format!("{ct2}/linear_0/weight"),
+            format!("{ct2}/linear_0/bias"),
+        );
         self.split(&format!("{ggml}.query.weight"), &w, 0, 3)?;
         self.split(&format!("{ggml}.query.bias"), &b, 0, 3)?;
         self.split(&format!("{ggml}.key.weight"), &w, 1, 3)?;
@@ -362,7 +422,10 @@ impl Builder<'_, '_> {
     /// query; fused k | v → key (no bias), value; out.
     fn cross_attention(&mut self, ggml: &str, ct2: &str) -> Result<(), ConvertError> {
         self.linear(&format!("{ggml}.query"), &format!("{ct2}/linear_0"))?;
-        let (w, b) = (format!("{ct2}/linear_1/weight"), format!("{ct2}/linear_1/bias"));
+        let (w, b) = (
+            format!("{ct2}/linear_1/weight"),
+            format!("{ct2}/linear_1/bias"),
+        );
         self.split(&format!("{ggml}.key.weight"), &w, 0, 2)?;
         self.split(&format!("{ggml}.value.weight"), &w, 1, 2)?;
         self.split(&format!("{ggml}.value.bias"), &b, 1, 2)?;
@@ -420,14 +483,20 @@ fn read_vocabulary(dir: &Path) -> Result<(PathBuf, Vec<String>), ConvertError> {
     let json = dir.join("vocabulary.json");
     if json.is_file() {
         let text = fs::read_to_string(&json).map_err(io(&json))?;
-        let tokens: Vec<String> = serde_json::from_str(&text)
-            .map_err(|e| ConvertError::Vocabulary { path: json.clone(), why: e.to_string() })?;
+        let tokens: Vec<String> =
+            serde_json::from_str(&text).map_err(|e| ConvertError::Vocabulary {
+                path: json.clone(),
+                why: e.to_string(),
+            })?;
         return Ok((json, tokens));
     }
     let tok = dir.join("tokenizer.json");
     if tok.is_file() {
         let text = fs::read_to_string(&tok).map_err(io(&tok))?;
-        let bad = |why: String| ConvertError::Vocabulary { path: tok.clone(), why };
+        let bad = |why: String| ConvertError::Vocabulary {
+            path: tok.clone(),
+            why,
+        };
         let doc: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
         let vocab = doc
             .pointer("/model/vocab")
@@ -435,8 +504,13 @@ fn read_vocabulary(dir: &Path) -> Result<(PathBuf, Vec<String>), ConvertError> {
             .ok_or_else(|| bad("no `model.vocab` object".into()))?;
         let mut tokens = vec![String::new(); vocab.len()];
         for (token, id) in vocab {
-            let id = id.as_u64().ok_or_else(|| bad(format!("token {token:?} has id {id}")))? as usize;
-            *tokens.get_mut(id).ok_or_else(|| bad(format!("token {token:?} has id {id} past the end")))? =
+            let id = id
+                .as_u64()
+                .ok_or_else(|| bad(format!("token {token:?} has id {id}")))?
+                as usize;
+            *tokens
+                .get_mut(id)
+                .ok_or_else(|| bad(format!("token {token:?} has id {id} past the end")))? =
                 token.clone();
         }
         if let Some(added) = doc.get("added_tokens").and_then(|a| a.as_array()) {
@@ -452,7 +526,9 @@ fn read_vocabulary(dir: &Path) -> Result<(PathBuf, Vec<String>), ConvertError> {
         }
         return Ok((tok, tokens));
     }
-    Err(ConvertError::NoVocabulary { dir: dir.to_owned() })
+    Err(ConvertError::NoVocabulary {
+        dir: dir.to_owned(),
+    })
 }
 
 /// The text tokens whisper.cpp reads: raw bytes, up to `<|startoftranscript|>`
@@ -491,14 +567,24 @@ pub fn slaney_mel_filters(sample_rate: f64, n_fft: usize, n_mels: usize) -> Vec<
     const MIN_LOG_MEL: f64 = MIN_LOG_HZ / F_SP;
     let logstep = 6.4f64.ln() / 27.0;
     let hz_to_mel = |f: f64| {
-        if f >= MIN_LOG_HZ { MIN_LOG_MEL + (f / MIN_LOG_HZ).ln() / logstep } else { f / F_SP }
+        if f >= MIN_LOG_HZ {
+            MIN_LOG_MEL + (f / MIN_LOG_HZ).ln() / logstep
+        } else {
+            f / F_SP
+        }
     };
     let mel_to_hz = |m: f64| {
-        if m >= MIN_LOG_MEL { MIN_LOG_HZ * (logstep * (m - MIN_LOG_MEL)).exp() } else { F_SP * m }
+        if m >= MIN_LOG_MEL {
+            MIN_LOG_HZ * (logstep * (m - MIN_LOG_MEL)).exp()
+        } else {
+            F_SP * m
+        }
     };
     let bins = n_fft / 2 + 1;
     let fmax = sample_rate / 2.0;
-    let fft_freqs: Vec<f64> = (0..bins).map(|i| fmax * i as f64 / (bins - 1) as f64).collect();
+    let fft_freqs: Vec<f64> = (0..bins)
+        .map(|i| fmax * i as f64 / (bins - 1) as f64)
+        .collect();
     let (mel_lo, mel_hi) = (hz_to_mel(0.0), hz_to_mel(fmax));
     let mel_f: Vec<f64> = (0..n_mels + 2)
         .map(|i| mel_to_hz(mel_lo + (mel_hi - mel_lo) * i as f64 / (n_mels + 1) as f64))
@@ -521,7 +607,10 @@ pub fn slaney_mel_filters(sample_rate: f64, n_fft: usize, n_mels: usize) -> Vec<
 /// `out` and renamed into place, so a failed conversion leaves no half file.
 pub fn convert(dir: &Path, out: &Path) -> Result<Converted, ConvertError> {
     let path = dir.join("model.bin");
-    let bytes = fs::read(&path).map_err(|source| ConvertError::Io { path: path.clone(), source })?;
+    let bytes = fs::read(&path).map_err(|source| ConvertError::Io {
+        path: path.clone(),
+        source,
+    })?;
     let model = Ct2Model::parse(&path, &bytes)?;
     let (vocab_path, vocab) = read_vocabulary(dir)?;
     let tokens = text_tokens(&vocab_path, &vocab)?;
@@ -547,34 +636,63 @@ pub fn convert(dir: &Path, out: &Path) -> Result<Converted, ConvertError> {
         ftype: f16_matrices as i32,
     };
     if hparams.n_audio_layer == 0 || hparams.n_text_layer == 0 {
-        return Err(ConvertError::Format { path: path.clone(), why: "no encoder or decoder layers".into() });
+        return Err(ConvertError::Format {
+            path: path.clone(),
+            why: "no encoder or decoder layers".into(),
+        });
     }
     if vocab.len() != hparams.n_vocab as usize {
         return Err(ConvertError::Vocabulary {
             path: vocab_path,
-            why: format!("{} tokens, but the model has {} embeddings", vocab.len(), hparams.n_vocab),
+            why: format!(
+                "{} tokens, but the model has {} embeddings",
+                vocab.len(),
+                hparams.n_vocab
+            ),
         });
     }
 
-    let mut b = Builder { model: &model, f16_matrices, out: Vec::new() };
-    b.copy_f32("encoder.positional_embedding", "encoder/position_encodings/encodings")?;
+    let mut b = Builder {
+        model: &model,
+        f16_matrices,
+        out: Vec::new(),
+    };
+    b.copy_f32(
+        "encoder.positional_embedding",
+        "encoder/position_encodings/encodings",
+    )?;
     b.conv("encoder.conv1", "encoder/conv1")?;
     b.conv("encoder.conv2", "encoder/conv2")?;
     b.norm("encoder.ln_post", "encoder/layer_norm")?;
     for i in 0..hparams.n_audio_layer {
         let (g, c) = (format!("encoder.blocks.{i}"), format!("encoder/layer_{i}"));
-        b.norm(&format!("{g}.attn_ln"), &format!("{c}/self_attention/layer_norm"))?;
+        b.norm(
+            &format!("{g}.attn_ln"),
+            &format!("{c}/self_attention/layer_norm"),
+        )?;
         b.self_attention(&format!("{g}.attn"), &format!("{c}/self_attention"))?;
         b.mlp(&g, &c)?;
     }
-    b.copy_f32("decoder.positional_embedding", "decoder/position_encodings/encodings")?;
-    b.copy("decoder.token_embedding.weight", "decoder/embeddings/weight")?;
+    b.copy_f32(
+        "decoder.positional_embedding",
+        "decoder/position_encodings/encodings",
+    )?;
+    b.copy(
+        "decoder.token_embedding.weight",
+        "decoder/embeddings/weight",
+    )?;
     b.norm("decoder.ln", "decoder/layer_norm")?;
     for i in 0..hparams.n_text_layer {
         let (g, c) = (format!("decoder.blocks.{i}"), format!("decoder/layer_{i}"));
-        b.norm(&format!("{g}.attn_ln"), &format!("{c}/self_attention/layer_norm"))?;
+        b.norm(
+            &format!("{g}.attn_ln"),
+            &format!("{c}/self_attention/layer_norm"),
+        )?;
         b.self_attention(&format!("{g}.attn"), &format!("{c}/self_attention"))?;
-        b.norm(&format!("{g}.cross_attn_ln"), &format!("{c}/attention/layer_norm"))?;
+        b.norm(
+            &format!("{g}.cross_attn_ln"),
+            &format!("{c}/attention/layer_norm"),
+        )?;
         b.cross_attention(&format!("{g}.cross_attn"), &format!("{c}/attention"))?;
         b.mlp(&g, &c)?;
     }
@@ -584,9 +702,15 @@ pub fn convert(dir: &Path, out: &Path) -> Result<Converted, ConvertError> {
     let filters = slaney_mel_filters(16_000.0, n_fft, hparams.n_mels as usize);
 
     let tmp = out.with_extension("bin.part");
-    let io_tmp = |source| ConvertError::Io { path: tmp.clone(), source };
+    let io_tmp = |source| ConvertError::Io {
+        path: tmp.clone(),
+        source,
+    };
     if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        fs::create_dir_all(parent).map_err(|source| ConvertError::Io { path: parent.to_owned(), source })?;
+        fs::create_dir_all(parent).map_err(|source| ConvertError::Io {
+            path: parent.to_owned(),
+            source,
+        })?;
     }
     let file = fs::File::create(&tmp).map_err(io_tmp)?;
     let mut w = BufWriter::with_capacity(1 << 20, file);
@@ -594,8 +718,17 @@ pub fn convert(dir: &Path, out: &Path) -> Result<Converted, ConvertError> {
     let h = hparams;
     put(&mut w, &GGML_MAGIC.to_le_bytes())?;
     for v in [
-        h.n_vocab, h.n_audio_ctx, h.n_audio_state, h.n_audio_head, h.n_audio_layer, h.n_text_ctx,
-        h.n_text_state, h.n_text_head, h.n_text_layer, h.n_mels, h.ftype,
+        h.n_vocab,
+        h.n_audio_ctx,
+        h.n_audio_state,
+        h.n_audio_head,
+        h.n_audio_layer,
+        h.n_text_ctx,
+        h.n_text_state,
+        h.n_text_head,
+        h.n_text_layer,
+        h.n_mels,
+        h.ftype,
     ] {
         put(&mut w, &v.to_le_bytes())?;
     }
@@ -636,6 +769,14 @@ pub fn convert(dir: &Path, out: &Path) -> Result<Converted, ConvertError> {
     file.sync_all().map_err(io_tmp)?;
     let bytes = file.metadata().map_err(io_tmp)?.len();
     drop(file);
-    fs::rename(&tmp, out).map_err(|source| ConvertError::Io { path: out.to_owned(), source })?;
-    Ok(Converted { hparams, tensors: tensors.len(), tokens: tokens.len(), bytes })
+    fs::rename(&tmp, out).map_err(|source| ConvertError::Io {
+        path: out.to_owned(),
+        source,
+    })?;
+    Ok(Converted {
+        hparams,
+        tensors: tensors.len(),
+        tokens: tokens.len(),
+        bytes,
+    })
 }

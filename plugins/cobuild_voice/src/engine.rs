@@ -36,10 +36,18 @@ pub(crate) fn build(app: &mut App) {
 }
 
 fn mic_settings(s: &VoiceSettings) -> MicSettings {
-    MicSettings { device: s.device.clone(), pre_roll: s.pre_roll, max_utterance: s.max_utterance }
+    MicSettings {
+        device: s.device.clone(),
+        pre_roll: s.pre_roll,
+        max_utterance: s.max_utterance,
+    }
 }
 
-fn start(settings: Res<VoiceSettings>, mut engine: ResMut<Engine>, mut status: ResMut<VoiceStatus>) {
+fn start(
+    settings: Res<VoiceSettings>,
+    mut engine: ResMut<Engine>,
+    mut status: ResMut<VoiceStatus>,
+) {
     let Some(model) = settings.model.clone() else {
         *status = VoiceStatus::Unavailable(settings.no_model_reason.clone().unwrap_or_else(|| {
             "no whisper model configured (a whisper.cpp ggml model); type instead".into()
@@ -74,7 +82,11 @@ fn run(
         talk.clear();
         return;
     }
-    let outcomes = e.transcriber.as_ref().map(Transcriber::outcomes).unwrap_or_default();
+    let outcomes = e
+        .transcriber
+        .as_ref()
+        .map(Transcriber::outcomes)
+        .unwrap_or_default();
     for o in outcomes {
         match o {
             Outcome::Ready { model, load_time } => {
@@ -95,9 +107,15 @@ fn run(
                     h.duration
                 );
                 if h.text.is_empty() {
-                    notes.write(VoiceNotice("didn't catch any words; hold Talk while you speak".into()));
+                    notes.write(VoiceNotice(
+                        "didn't catch any words; hold Talk while you speak".into(),
+                    ));
                 } else {
-                    heard.write(Transcript { text: h.text, confidence: h.confidence, duration: h.duration });
+                    heard.write(Transcript {
+                        text: h.text,
+                        confidence: h.confidence,
+                        duration: h.duration,
+                    });
                 }
             }
             Outcome::Failed(why) => {
@@ -111,7 +129,12 @@ fn run(
     let events = e.mic.as_ref().map(Microphone::events).unwrap_or_default();
     for ev in events {
         match ev {
-            MicEvent::Opened { device, rate, channels, format } => {
+            MicEvent::Opened {
+                device,
+                rate,
+                channels,
+                format,
+            } => {
                 info!("voice: listening on {device} ({rate} Hz, {channels} ch, {format})");
                 if e.mic_error.take().is_some() {
                     notes.write(VoiceNotice(format!("microphone back: {device}")));
@@ -141,7 +164,12 @@ fn run(
                     )));
                 }
                 if let Some(t) = &e.transcriber {
-                    t.submit(Job { samples: utterance.samples, ended, prompt: prompt.text.clone(), ids: prompt.ids.clone() });
+                    t.submit(Job {
+                        samples: utterance.samples,
+                        ended,
+                        prompt: prompt.text.clone(),
+                        ids: prompt.ids.clone(),
+                    });
                     e.pending += 1;
                 }
             }

@@ -39,20 +39,32 @@ pub struct MicSettings {
 
 impl Default for MicSettings {
     fn default() -> Self {
-        MicSettings { device: None, pre_roll: Duration::from_millis(300), max_utterance: Duration::from_secs(15) }
+        MicSettings {
+            device: None,
+            pre_roll: Duration::from_millis(300),
+            max_utterance: Duration::from_secs(15),
+        }
     }
 }
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum MicEvent {
-    Opened { device: String, rate: u32, channels: u16, format: String },
+    Opened {
+        device: String,
+        rate: u32,
+        channels: u16,
+        format: String,
+    },
     /// Could not open: no device, or an unusable one. The thread has ended.
     Failed(String),
     /// 0..1, every 50 ms while the stream runs.
     Level(f32),
     /// A finished utterance (released, cut at the longest length, or ended by
     /// the device going away), and when it ended.
-    Utterance { utterance: Utterance, ended: Instant },
+    Utterance {
+        utterance: Utterance,
+        ended: Instant,
+    },
     /// The device went away or stopped delivering. The thread has ended.
     Lost(String),
 }
@@ -101,13 +113,22 @@ impl Microphone {
             .name("cobuild-mic".into())
             .spawn(move || capture_thread(settings, command_rx, event_tx))
             .expect("spawn the capture thread");
-        Microphone { commands, events: Mutex::new(events), thread: Some(thread) }
+        Microphone {
+            commands,
+            events: Mutex::new(events),
+            thread: Some(thread),
+        }
     }
 
     /// A microphone fed by the caller instead of a device: a headset's audio
     /// over the network, a test. Same push-to-talk, level, loss and stall
     /// handling as a device; `Opened` comes first.
-    pub fn from_source(name: &str, rate: u32, channels: u16, settings: MicSettings) -> (Microphone, SourceFeed) {
+    pub fn from_source(
+        name: &str,
+        rate: u32,
+        channels: u16,
+        settings: MicSettings,
+    ) -> (Microphone, SourceFeed) {
         let (commands, command_rx) = mpsc::channel();
         let (event_tx, events) = mpsc::channel();
         let (feed_tx, feed) = mpsc::sync_channel(64);
@@ -118,16 +139,33 @@ impl Microphone {
                 let send = |e: MicEvent| {
                     let _ = event_tx.send(e);
                 };
-                match Utterances::new(rate, channels as usize, settings.pre_roll, settings.max_utterance) {
+                match Utterances::new(
+                    rate,
+                    channels as usize,
+                    settings.pre_roll,
+                    settings.max_utterance,
+                ) {
                     Ok(u) => {
-                        send(MicEvent::Opened { device: name.clone(), rate, channels, format: "f32".into() });
+                        send(MicEvent::Opened {
+                            device: name.clone(),
+                            rate,
+                            channels,
+                            format: "f32".into(),
+                        });
                         feed_loop(&name, u, feed, &command_rx, &send);
                     }
                     Err(e) => send(MicEvent::Failed(format!("{name}: {e}"))),
                 }
             })
             .expect("spawn the capture thread");
-        (Microphone { commands, events: Mutex::new(events), thread: Some(thread) }, SourceFeed(feed_tx))
+        (
+            Microphone {
+                commands,
+                events: Mutex::new(events),
+                thread: Some(thread),
+            },
+            SourceFeed(feed_tx),
+        )
     }
 
     pub fn press(&self) {
@@ -140,7 +178,10 @@ impl Microphone {
 
     /// What happened since the last call.
     pub fn events(&self) -> Vec<MicEvent> {
-        self.events.lock().map(|e| e.try_iter().collect()).unwrap_or_default()
+        self.events
+            .lock()
+            .map(|e| e.try_iter().collect())
+            .unwrap_or_default()
     }
 
     /// Waits up to `timeout` for the next event.
@@ -161,27 +202,42 @@ impl Drop for Microphone {
 /// The input devices the default host lists, by name.
 pub fn input_devices() -> Result<Vec<String>, String> {
     let host = cpal::default_host();
-    let devices = host.input_devices().map_err(|e| format!("listing input devices: {e}"))?;
-    Ok(devices.filter_map(|d| d.description().ok().map(|d| d.name().to_owned())).collect())
+    let devices = host
+        .input_devices()
+        .map_err(|e| format!("listing input devices: {e}"))?;
+    Ok(devices
+        .filter_map(|d| d.description().ok().map(|d| d.name().to_owned()))
+        .collect())
 }
 
 fn find_device(want: Option<&str>) -> Result<cpal::Device, String> {
     let host = cpal::default_host();
     match want {
         None => host.default_input_device().ok_or_else(|| {
-            format!("no microphone: the {} audio host has no default input device", host.id().name())
+            format!(
+                "no microphone: the {} audio host has no default input device",
+                host.id().name()
+            )
         }),
         Some(want) => {
-            let devices = host.input_devices().map_err(|e| format!("listing input devices: {e}"))?;
+            let devices = host
+                .input_devices()
+                .map_err(|e| format!("listing input devices: {e}"))?;
             let mut names = Vec::new();
             for d in devices {
-                let name = d.description().map(|d| d.name().to_owned()).unwrap_or_default();
+                let name = d
+                    .description()
+                    .map(|d| d.name().to_owned())
+                    .unwrap_or_default();
                 if name == want || name.contains(want) {
                     return Ok(d);
                 }
                 names.push(name);
             }
-            Err(format!("no input device named `{want}` (there are: {})", names.join(", ")))
+            Err(format!(
+                "no input device named `{want}` (there are: {})",
+                names.join(", ")
+            ))
         }
     }
 }
@@ -199,14 +255,18 @@ fn to_f32(data: &Data) -> Option<Vec<f32>> {
         SampleFormat::I8 => conv(data.as_slice::<i8>(), |v| v as f32 / 128.0),
         SampleFormat::U8 => conv(data.as_slice::<u8>(), |v| (v as f32 - 128.0) / 128.0),
         SampleFormat::U16 => conv(data.as_slice::<u16>(), |v| (v as f32 - 32_768.0) / 32_768.0),
-        SampleFormat::U32 => conv(data.as_slice::<u32>(), |v| (v as f64 / 2_147_483_648.0 - 1.0) as f32),
+        SampleFormat::U32 => conv(data.as_slice::<u32>(), |v| {
+            (v as f64 / 2_147_483_648.0 - 1.0) as f32
+        }),
         _ => None,
     }
 }
 
 /// What the worker is told about a device in a format the capture path can't read.
 pub fn unsupported_format(device: &str, format: SampleFormat) -> String {
-    format!("{device}: its sample format {format} is not supported (8/16/32-bit integer or 32/64-bit float are)")
+    format!(
+        "{device}: its sample format {format} is not supported (8/16/32-bit integer or 32/64-bit float are)"
+    )
 }
 
 /// The sample formats the capture path reads; others are refused by name.
@@ -223,21 +283,32 @@ fn capture_thread(settings: MicSettings, commands: Receiver<Command>, events: Se
         Ok(d) => d,
         Err(why) => return send(MicEvent::Failed(why)),
     };
-    let name = device.description().map(|d| d.name().to_owned()).unwrap_or_else(|_| "input device".into());
+    let name = device
+        .description()
+        .map(|d| d.name().to_owned())
+        .unwrap_or_else(|_| "input device".into());
     let config = match device.default_input_config() {
         Ok(c) => c,
-        Err(e) => return send(MicEvent::Failed(format!("{name}: no usable input configuration: {e}"))),
+        Err(e) => {
+            return send(MicEvent::Failed(format!(
+                "{name}: no usable input configuration: {e}"
+            )));
+        }
     };
     let format = config.sample_format();
     if !supported(format) {
         return send(MicEvent::Failed(unsupported_format(&name, format)));
     }
     let (rate, channels) = (config.sample_rate(), config.channels());
-    let utterances =
-        match Utterances::new(rate, channels as usize, settings.pre_roll, settings.max_utterance) {
-            Ok(u) => u,
-            Err(e) => return send(MicEvent::Failed(format!("{name}: {e}"))),
-        };
+    let utterances = match Utterances::new(
+        rate,
+        channels as usize,
+        settings.pre_roll,
+        settings.max_utterance,
+    ) {
+        Ok(u) => u,
+        Err(e) => return send(MicEvent::Failed(format!("{name}: {e}"))),
+    };
     // Bounded: a source faster than real time (a file, a null device) waits for
     // the capture thread instead of growing the queue; a live device never
     // fills it. When the thread ends, the stream goes with it.
@@ -261,12 +332,23 @@ fn capture_thread(settings: MicSettings, commands: Receiver<Command>, events: Se
     );
     let stream = match stream {
         Ok(s) => s,
-        Err(e) => return send(MicEvent::Failed(format!("{name}: could not open the input stream: {e}"))),
+        Err(e) => {
+            return send(MicEvent::Failed(format!(
+                "{name}: could not open the input stream: {e}"
+            )));
+        }
     };
     if let Err(e) = stream.play() {
-        return send(MicEvent::Failed(format!("{name}: could not start the input stream: {e}")));
+        return send(MicEvent::Failed(format!(
+            "{name}: could not start the input stream: {e}"
+        )));
     }
-    send(MicEvent::Opened { device: name.clone(), rate, channels, format: format.to_string() });
+    send(MicEvent::Opened {
+        device: name.clone(),
+        rate,
+        channels,
+        format: format.to_string(),
+    });
     feed_loop(&name, utterances, feed, &commands, &send);
     // The stream lives until the loop ends, and goes after the queue: a
     // callback waiting on a full queue is let go before the stream is joined.
@@ -306,16 +388,20 @@ fn feed_loop(
                 last_audio = Instant::now();
                 match utterances.push(&s) {
                     // Cut at the longest length: it ended with these samples.
-                    Ok(Some(utterance)) => send(MicEvent::Utterance { utterance, ended: last_audio }),
+                    Ok(Some(utterance)) => send(MicEvent::Utterance {
+                        utterance,
+                        ended: last_audio,
+                    }),
                     Ok(None) => {}
                     Err(e) => send(MicEvent::Lost(format!("{name}: {e}"))),
                 }
                 None
             }
             Ok(Feed::Error(e)) => Some(format!("{name} stopped: {e}")),
-            Err(RecvTimeoutError::Timeout) if last_audio.elapsed() > STALL => {
-                Some(format!("{name} stopped delivering audio ({} s of nothing)", STALL.as_secs()))
-            }
+            Err(RecvTimeoutError::Timeout) if last_audio.elapsed() > STALL => Some(format!(
+                "{name} stopped delivering audio ({} s of nothing)",
+                STALL.as_secs()
+            )),
             Err(RecvTimeoutError::Timeout) => None,
             Err(RecvTimeoutError::Disconnected) => Some(format!("{name} closed")),
         };

@@ -117,12 +117,16 @@ fn check_model_file(path: &Path) -> Result<(), RecognizerError> {
     let mut magic = [0u8; 4];
     let mut f = std::fs::File::open(path).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => RecognizerError::Missing(path.to_owned()),
-        _ => RecognizerError::Unreadable { path: path.to_owned(), why: e.to_string() },
+        _ => RecognizerError::Unreadable {
+            path: path.to_owned(),
+            why: e.to_string(),
+        },
     })?;
-    f.read_exact(&mut magic).map_err(|_| RecognizerError::Unreadable {
-        path: path.to_owned(),
-        why: "shorter than a model header".into(),
-    })?;
+    f.read_exact(&mut magic)
+        .map_err(|_| RecognizerError::Unreadable {
+            path: path.to_owned(),
+            why: "shorter than a model header".into(),
+        })?;
     match u32::from_le_bytes(magic) {
         0x6767_6d6c => Ok(()),
         0x4655_4747 => Err(RecognizerError::Unreadable {
@@ -155,22 +159,37 @@ impl Recognizer {
             return Err(RecognizerError::Language(settings.language.clone()));
         }
         let ctx = WhisperContext::new_with_params(model, WhisperContextParameters::default())
-            .map_err(|e| RecognizerError::Load { path: model.to_owned(), why: e.to_string() })?;
-        let state = ctx
-            .create_state()
-            .map_err(|e| RecognizerError::Load { path: model.to_owned(), why: e.to_string() })?;
+            .map_err(|e| RecognizerError::Load {
+                path: model.to_owned(),
+                why: e.to_string(),
+            })?;
+        let state = ctx.create_state().map_err(|e| RecognizerError::Load {
+            path: model.to_owned(),
+            why: e.to_string(),
+        })?;
         let vad = match &settings.vad_model {
             Some(path) => {
                 check_vad_file(path)?;
                 let mut p = WhisperVadContextParams::default();
                 p.set_n_threads(settings.threads.max(1) as i32);
-                Some(WhisperVadContext::new(&path.to_string_lossy(), p).map_err(|e| {
-                    RecognizerError::Vad { path: path.clone(), why: e.to_string() }
-                })?)
+                Some(
+                    WhisperVadContext::new(&path.to_string_lossy(), p).map_err(|e| {
+                        RecognizerError::Vad {
+                            path: path.clone(),
+                            why: e.to_string(),
+                        }
+                    })?,
+                )
             }
             None => None,
         };
-        let mut r = Recognizer { state, ctx, vad, settings, model: model.to_owned() };
+        let mut r = Recognizer {
+            state,
+            ctx,
+            vad,
+            settings,
+            model: model.to_owned(),
+        };
         r.transcribe(&vec![0.0; SAMPLE_RATE as usize], "", &[])?;
         Ok(r)
     }
@@ -190,7 +209,9 @@ impl Recognizer {
     /// The speech in `samples` (16 kHz mono): `(start, end)` sample indices
     /// with a little padding, or `None` when the VAD hears no speech.
     fn speech_span(&mut self, samples: &[f32]) -> Result<Option<(usize, usize)>, RecognizerError> {
-        let Some(vad) = self.vad.as_mut() else { return Ok(Some((0, samples.len()))) };
+        let Some(vad) = self.vad.as_mut() else {
+            return Ok(Some((0, samples.len())));
+        };
         let mut params = WhisperVadParams::new();
         params.set_speech_pad(200);
         params.set_min_silence_duration(300);
@@ -215,7 +236,12 @@ impl Recognizer {
     /// runs on, see [`trim_repetition`]) that names a number not in `ids` (when
     /// `ids` is not empty) is decoded again over whisper's full 30 s window,
     /// which is slower but reads numbers better; the second reading is kept.
-    pub fn transcribe(&mut self, samples: &[f32], prompt: &str, ids: &[String]) -> Result<Heard, RecognizerError> {
+    pub fn transcribe(
+        &mut self,
+        samples: &[f32],
+        prompt: &str,
+        ids: &[String],
+    ) -> Result<Heard, RecognizerError> {
         let duration = Duration::from_secs_f64(samples.len() as f64 / SAMPLE_RATE as f64);
         let t0 = Instant::now();
         let span = self.speech_span(samples)?;
@@ -239,7 +265,9 @@ impl Recognizer {
         let t1 = Instant::now();
         let trimmed = self.settings.trim_audio_ctx;
         let ctx = if trimmed {
-            audio_ctx_for(audio.len()).max(self.settings.min_audio_ctx).min(1500)
+            audio_ctx_for(audio.len())
+                .max(self.settings.min_audio_ctx)
+                .min(1500)
         } else {
             1500
         };
@@ -262,10 +290,19 @@ impl Recognizer {
 
     /// One whisper pass over `audio_ctx` encoder frames: the cleaned text and
     /// the mean probability of its tokens.
-    fn decode(&mut self, audio: &[f32], prompt: &str, speech: Duration, audio_ctx: i32) -> Result<(String, f32), RecognizerError> {
+    fn decode(
+        &mut self,
+        audio: &[f32],
+        prompt: &str,
+        speech: Duration,
+        audio_ctx: i32,
+    ) -> Result<(String, f32), RecognizerError> {
         let strategy = match self.settings.beam_size {
             0 | 1 => SamplingStrategy::Greedy { best_of: 1 },
-            n => SamplingStrategy::BeamSearch { beam_size: n as i32, patience: -1.0 },
+            n => SamplingStrategy::BeamSearch {
+                beam_size: n as i32,
+                patience: -1.0,
+            },
         };
         let mut params = FullParams::new(strategy);
         let lang = self.settings.language.as_str();
@@ -287,12 +324,17 @@ impl Recognizer {
         // A command is a few words a second; a decoder caught in a loop stops here.
         params.set_max_tokens(max_tokens_for(speech));
         params.set_audio_ctx(audio_ctx);
-        self.state.full(params, audio).map_err(|e| RecognizerError::Decode(e.to_string()))?;
+        self.state
+            .full(params, audio)
+            .map_err(|e| RecognizerError::Decode(e.to_string()))?;
 
         let eot = self.ctx.token_eot();
         let (mut text, mut p_sum, mut p_n) = (String::new(), 0f32, 0usize);
         for seg in self.state.as_iter() {
-            text.push_str(&seg.to_str_lossy().map_err(|e| RecognizerError::Decode(e.to_string()))?);
+            text.push_str(
+                &seg.to_str_lossy()
+                    .map_err(|e| RecognizerError::Decode(e.to_string()))?,
+            );
             for i in 0..seg.n_tokens() {
                 if let Some(tok) = seg.get_token(i)
                     && tok.token_id() < eot
@@ -302,7 +344,10 @@ impl Recognizer {
                 }
             }
         }
-        Ok((clean(&text), if p_n == 0 { 0.0 } else { p_sum / p_n as f32 }))
+        Ok((
+            clean(&text),
+            if p_n == 0 { 0.0 } else { p_sum / p_n as f32 },
+        ))
     }
 }
 
@@ -316,13 +361,15 @@ pub fn numbers_known(text: &str, ids: &[String]) -> bool {
 }
 
 fn check_vad_file(path: &Path) -> Result<(), RecognizerError> {
-    std::fs::metadata(path).map(|_| ()).map_err(|e| RecognizerError::Vad {
-        path: path.to_owned(),
-        why: format!(
-            "{e}; the Silero VAD ggml model (ggml-silero-v6.2.0.bin) comes with whisper.cpp's \
+    std::fs::metadata(path)
+        .map(|_| ())
+        .map_err(|e| RecognizerError::Vad {
+            path: path.to_owned(),
+            why: format!(
+                "{e}; the Silero VAD ggml model (ggml-silero-v6.2.0.bin) comes with whisper.cpp's \
              models/download-vad-model.sh"
-        ),
-    })
+            ),
+        })
 }
 
 /// Encoder frames for `samples` of 16 kHz audio, with a margin, at most 1500.
@@ -361,7 +408,11 @@ pub fn trim_repetition(text: &str) -> String {
         v
     };
     let key = |&(a, b): &(usize, usize)| -> String {
-        text[a..b].chars().filter(|c| c.is_alphanumeric()).collect::<String>().to_lowercase()
+        text[a..b]
+            .chars()
+            .filter(|c| c.is_alphanumeric())
+            .collect::<String>()
+            .to_lowercase()
     };
     let keys: Vec<String> = words.iter().map(key).collect();
     for i in 0..keys.len() {
@@ -369,9 +420,13 @@ pub fn trim_repetition(text: &str) -> String {
             if i + 2 * n > keys.len() {
                 break;
             }
-            if keys[i..i + n] == keys[i + n..i + 2 * n] && keys[i..i + n].iter().all(|k| !k.is_empty()) {
+            if keys[i..i + n] == keys[i + n..i + 2 * n]
+                && keys[i..i + n].iter().all(|k| !k.is_empty())
+            {
                 let end = words[i + n - 1].1;
-                return text[..end].trim_end_matches([',', ';', ':', ' ']).to_owned();
+                return text[..end]
+                    .trim_end_matches([',', ';', ':', ' '])
+                    .to_owned();
             }
         }
     }
@@ -399,13 +454,23 @@ pub fn clean(text: &str) -> String {
 /// so whisper spells the IDs as digits after the word: without it, tiny.en
 /// hears "install panel 501 on stud 602" as "Install panel 500 well on 3632".
 /// `elements` are `(kind, id)` pairs such as `("panel", "501")`.
-pub fn site_prompt<'a>(lead: &str, elements: impl IntoIterator<Item = (&'a str, &'a str)>) -> String {
-    let parts: Vec<String> = elements.into_iter().map(|(k, id)| format!("{} {id}", k.to_lowercase())).collect();
+pub fn site_prompt<'a>(
+    lead: &str,
+    elements: impl IntoIterator<Item = (&'a str, &'a str)>,
+) -> String {
+    let parts: Vec<String> = elements
+        .into_iter()
+        .map(|(k, id)| format!("{} {id}", k.to_lowercase()))
+        .collect();
     let mut list = parts.join(", ");
     if let Some(first) = list.get(..1) {
         list = first.to_uppercase() + &list[1..];
     }
-    let mut prompt = [lead.trim(), list.as_str()].into_iter().filter(|s| !s.is_empty()).collect::<Vec<_>>().join(" ");
+    let mut prompt = [lead.trim(), list.as_str()]
+        .into_iter()
+        .filter(|s| !s.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ");
     // whisper keeps ~224 prompt tokens; a big site keeps its words and first elements.
     if prompt.len() > 600 {
         let cut = prompt[..600].rfind(", ").unwrap_or(600);

@@ -27,10 +27,16 @@ pub struct Job {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Outcome {
-    Ready { model: PathBuf, load_time: Duration },
+    Ready {
+        model: PathBuf,
+        load_time: Duration,
+    },
     /// The model could not be loaded; the thread has ended.
     LoadFailed(String),
-    Heard { heard: Heard, latency: Duration },
+    Heard {
+        heard: Heard,
+        latency: Duration,
+    },
     /// One utterance failed; the next may not.
     Failed(String),
 }
@@ -56,10 +62,16 @@ impl Transcriber {
                         return;
                     }
                 };
-                let _ = out.send(Outcome::Ready { model, load_time: t.elapsed() });
+                let _ = out.send(Outcome::Ready {
+                    model,
+                    load_time: t.elapsed(),
+                });
                 for job in job_rx {
                     let o = match r.transcribe(&job.samples, &job.prompt, &job.ids) {
-                        Ok(heard) => Outcome::Heard { heard, latency: job.ended.elapsed() },
+                        Ok(heard) => Outcome::Heard {
+                            heard,
+                            latency: job.ended.elapsed(),
+                        },
                         Err(e) => Outcome::Failed(e.to_string()),
                     };
                     if out.send(o).is_err() {
@@ -68,7 +80,11 @@ impl Transcriber {
                 }
             })
             .expect("spawn the whisper thread");
-        Transcriber { jobs: Some(jobs), outcomes: Mutex::new(outcomes), thread: Some(thread) }
+        Transcriber {
+            jobs: Some(jobs),
+            outcomes: Mutex::new(outcomes),
+            thread: Some(thread),
+        }
     }
 
     pub fn submit(&self, job: Job) {
@@ -78,7 +94,10 @@ impl Transcriber {
     }
 
     pub fn outcomes(&self) -> Vec<Outcome> {
-        self.outcomes.lock().map(|o| o.try_iter().collect()).unwrap_or_default()
+        self.outcomes
+            .lock()
+            .map(|o| o.try_iter().collect())
+            .unwrap_or_default()
     }
 
     /// Blocks until the model is loaded (for command-line tools): its load
@@ -87,7 +106,9 @@ impl Transcriber {
         match self.next_outcome(timeout) {
             Some(Outcome::Ready { load_time, .. }) => Ok(load_time),
             Some(Outcome::LoadFailed(why)) => Err(why),
-            other => Err(format!("the model did not load within {timeout:?}: {other:?}")),
+            other => Err(format!(
+                "the model did not load within {timeout:?}: {other:?}"
+            )),
         }
     }
 

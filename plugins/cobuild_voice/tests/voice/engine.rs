@@ -21,7 +21,11 @@ fn status(h: &HeadlessApp) -> VoiceStatus {
 }
 
 /// Steps in real time until `done` (the threads work in real time).
-fn until(h: &mut HeadlessApp, within: Duration, mut done: impl FnMut(&mut HeadlessApp) -> bool) -> bool {
+fn until(
+    h: &mut HeadlessApp,
+    within: Duration,
+    mut done: impl FnMut(&mut HeadlessApp) -> bool,
+) -> bool {
     let t = Instant::now();
     while t.elapsed() < within {
         h.step();
@@ -35,10 +39,16 @@ fn until(h: &mut HeadlessApp, within: Duration, mut done: impl FnMut(&mut Headle
 
 #[test]
 fn without_a_model_voice_is_off_with_the_reason() {
-    let settings = VoiceSettings { no_model_reason: Some("no whisper model at /x/y.bin".into()), ..Default::default() };
+    let settings = VoiceSettings {
+        no_model_reason: Some("no whisper model at /x/y.bin".into()),
+        ..Default::default()
+    };
     let mut h = app(settings);
     h.step();
-    assert_eq!(status(&h), VoiceStatus::Unavailable("no whisper model at /x/y.bin".into()));
+    assert_eq!(
+        status(&h),
+        VoiceStatus::Unavailable("no whisper model at /x/y.bin".into())
+    );
     h.send(PushToTalk { pressed: true });
     h.steps(3);
     assert!(matches!(status(&h), VoiceStatus::Unavailable(_)));
@@ -50,19 +60,28 @@ fn a_file_that_is_not_a_model_turns_voice_off_naming_it() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("ggml-tiny.en.bin");
     std::fs::write(&bad, b"<html>404 Not Found</html>").unwrap();
-    let mut h = app(VoiceSettings { model: Some(bad), ..Default::default() });
-    // The model's reason wins over the microphone's (there may be none here).
-    let off = until(&mut h, Duration::from_secs(20), |h| {
-        matches!(status(h), VoiceStatus::Unavailable(why) if why.contains("ggml-tiny.en.bin"))
+    let mut h = app(VoiceSettings {
+        model: Some(bad),
+        ..Default::default()
     });
+    // The model's reason wins over the microphone's (there may be none here).
+    let off = until(
+        &mut h,
+        Duration::from_secs(20),
+        |h| matches!(status(h), VoiceStatus::Unavailable(why) if why.contains("ggml-tiny.en.bin")),
+    );
     assert!(off, "{:?}", status(&h));
-    let VoiceStatus::Unavailable(why) = status(&h) else { unreachable!() };
+    let VoiceStatus::Unavailable(why) = status(&h) else {
+        unreachable!()
+    };
     assert!(why.contains("not a whisper.cpp ggml model"), "{why}");
 }
 
 #[test]
 fn a_missing_microphone_is_said_and_the_model_still_loads() {
-    let Some(model) = speech::ggml_model() else { return };
+    let Some(model) = speech::ggml_model() else {
+        return;
+    };
     let settings = VoiceSettings {
         model: Some(model.to_owned()),
         device: Some("no-such-mic-4821".into()),
@@ -70,9 +89,13 @@ fn a_missing_microphone_is_said_and_the_model_still_loads() {
         ..Default::default()
     };
     let mut h = app(settings);
-    let off = until(&mut h, Duration::from_secs(30), |h| matches!(status(h), VoiceStatus::Unavailable(_)));
+    let off = until(&mut h, Duration::from_secs(30), |h| {
+        matches!(status(h), VoiceStatus::Unavailable(_))
+    });
     assert!(off, "{:?}", status(&h));
-    let VoiceStatus::Unavailable(why) = status(&h) else { unreachable!() };
+    let VoiceStatus::Unavailable(why) = status(&h) else {
+        unreachable!()
+    };
     assert!(why.ends_with("type instead"), "{why}");
     // Tried again, and still said.
     h.advance(Duration::from_millis(500));
@@ -119,7 +142,12 @@ impl Prompt for HeadlessApp {
     fn insert_prompt(&mut self) {
         let prompt = cobuild_voice::recognizer::site_prompt(
             "Install the drywall panel on the stud.",
-            [("panel", "501"), ("panel", "502"), ("stud", "602"), ("stud", "604")],
+            [
+                ("panel", "501"),
+                ("panel", "502"),
+                ("stud", "602"),
+                ("stud", "604"),
+            ],
         );
         let ids = ["501", "502", "602", "604"].map(String::from).to_vec();
         self.app.insert_resource(VoicePrompt { text: prompt, ids });
@@ -131,18 +159,34 @@ fn push_to_talk_through_cpal_and_alsa_gives_a_transcript_with_the_ids() {
     if let Some(model) = std::env::var_os(CHILD_MODEL) {
         return child(model.into());
     }
-    let Some(model) = speech::ggml_model() else { return };
+    let Some(model) = speech::ggml_model() else {
+        return;
+    };
     let dir = tempfile::tempdir().unwrap();
-    let voice = Voice { name: "en-us", speed: 150, noise: 0.01 };
-    let Some(wav) = speech::synthesize("install panel 501 on stud 602", voice, dir.path()) else { return };
+    let voice = Voice {
+        name: "en-us",
+        speed: 150,
+        noise: 0.01,
+    };
+    let Some(wav) = speech::synthesize("install panel 501 on stud 602", voice, dir.path()) else {
+        return;
+    };
     let home = speech::alsa_file_home(&wav, dir.path());
     let out = std::process::Command::new(std::env::current_exe().unwrap())
-        .args(["engine::push_to_talk_through_cpal_and_alsa_gives_a_transcript_with_the_ids", "--exact", "--nocapture"])
+        .args([
+            "engine::push_to_talk_through_cpal_and_alsa_gives_a_transcript_with_the_ids",
+            "--exact",
+            "--nocapture",
+        ])
         .env("HOME", &home)
         .env(CHILD_MODEL, model)
         .output()
         .unwrap();
     let log = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "the child failed:\n{log}\n{}", String::from_utf8_lossy(&out.stdout));
+    assert!(
+        out.status.success(),
+        "the child failed:\n{log}\n{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     assert!(log.contains("child heard"), "{log}");
 }

@@ -14,8 +14,15 @@ pub fn fixture(name: &str) -> PathBuf {
 pub fn read_wav(path: &Path) -> Vec<f32> {
     let mut r = hound::WavReader::open(path).unwrap();
     let spec = r.spec();
-    assert_eq!((spec.sample_rate, spec.channels), (16_000, 1), "{}", path.display());
-    r.samples::<i16>().map(|s| s.unwrap() as f32 / 32768.0).collect()
+    assert_eq!(
+        (spec.sample_rate, spec.channels),
+        (16_000, 1),
+        "{}",
+        path.display()
+    );
+    r.samples::<i16>()
+        .map(|s| s.unwrap() as f32 / 32768.0)
+        .collect()
 }
 
 /// Word error rate: word-level edit distance / reference words, ignoring
@@ -23,7 +30,12 @@ pub fn read_wav(path: &Path) -> Vec<f32> {
 pub fn wer(reference: &str, heard: &str) -> f64 {
     let words = |s: &str| -> Vec<String> {
         s.split_whitespace()
-            .map(|w| w.chars().filter(|c| c.is_alphanumeric()).collect::<String>().to_lowercase())
+            .map(|w| {
+                w.chars()
+                    .filter(|c| c.is_alphanumeric())
+                    .collect::<String>()
+                    .to_lowercase()
+            })
             .filter(|w| !w.is_empty())
             .collect()
     };
@@ -32,15 +44,16 @@ pub fn wer(reference: &str, heard: &str) -> f64 {
     for (i, rw) in r.iter().enumerate() {
         let mut cur = vec![i + 1; h.len() + 1];
         for (j, hw) in h.iter().enumerate() {
-            cur[j + 1] = (prev[j] + (rw != hw) as usize).min(prev[j + 1] + 1).min(cur[j] + 1);
+            cur[j + 1] = (prev[j] + (rw != hw) as usize)
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
         }
         prev = cur;
     }
     prev[h.len()] as f64 / r.len().max(1) as f64
 }
 
-const JFK: &str =
-    "And so my fellow Americans, ask not what your country can do for you, ask what you can do for your country.";
+const JFK: &str = "And so my fellow Americans, ask not what your country can do for you, ask what you can do for your country.";
 
 #[test]
 fn word_error_rate_counts_edits() {
@@ -68,7 +81,10 @@ fn slaney_mel_bank_matches_whisper_s_own() {
     ];
     for ((m, k), want) in reference {
         let got = f[m * 201 + k];
-        assert!((got - want).abs() < 1e-7, "filter {m} bin {k}: {got} vs {want}");
+        assert!(
+            (got - want).abs() < 1e-7,
+            "filter {m} bin {k}: {got} vs {want}"
+        );
     }
     for (m, k) in [(0, 2), (10, 12), (40, 42 - 1), (79, 200)] {
         assert_eq!(f[m * 201 + k], 0.0, "filter {m} bin {k}");
@@ -79,11 +95,21 @@ fn slaney_mel_bank_matches_whisper_s_own() {
 #[test]
 fn faster_whisper_tiny_en_converts_and_transcribes_jfk() {
     let tmp = tempfile::tempdir().unwrap();
-    let Some(model) = speech::fresh_ggml_model(tmp.path()) else { return };
-    let settings = RecognizerSettings { threads: 2, ..Default::default() };
+    let Some(model) = speech::fresh_ggml_model(tmp.path()) else {
+        return;
+    };
+    let settings = RecognizerSettings {
+        threads: 2,
+        ..Default::default()
+    };
     let mut r = Recognizer::load(&model, settings).expect("whisper.cpp loads the converted model");
-    let heard = r.transcribe(&read_wav(&fixture("jfk.wav")), "", &[]).unwrap();
-    eprintln!("jfk: {:?} ({:.2}) in {:?}", heard.text, heard.confidence, heard.decode_time);
+    let heard = r
+        .transcribe(&read_wav(&fixture("jfk.wav")), "", &[])
+        .unwrap();
+    eprintln!(
+        "jfk: {:?} ({:.2}) in {:?}",
+        heard.text, heard.confidence, heard.decode_time
+    );
     let e = wer(JFK, &heard.text);
     assert!(e <= 0.1, "WER {e:.2}: {:?}", heard.text);
     assert!(heard.confidence > 0.5, "{}", heard.confidence);
@@ -93,20 +119,42 @@ fn faster_whisper_tiny_en_converts_and_transcribes_jfk() {
 #[test]
 fn a_missing_or_foreign_model_names_the_file() {
     let gone = Path::new("/nonexistent/ggml-tiny.en.bin");
-    let err = Recognizer::load(gone, RecognizerSettings::default()).err().unwrap().to_string();
-    assert!(err.contains("/nonexistent/ggml-tiny.en.bin") && err.contains("huggingface.co/ggerganov/whisper.cpp"), "{err}");
+    let err = Recognizer::load(gone, RecognizerSettings::default())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.contains("/nonexistent/ggml-tiny.en.bin")
+            && err.contains("huggingface.co/ggerganov/whisper.cpp"),
+        "{err}"
+    );
     let wav = fixture("jfk.wav");
-    let err = Recognizer::load(&wav, RecognizerSettings::default()).err().unwrap().to_string();
-    assert!(err.contains("jfk.wav") && err.contains("not a whisper.cpp ggml model"), "{err}");
+    let err = Recognizer::load(&wav, RecognizerSettings::default())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.contains("jfk.wav") && err.contains("not a whisper.cpp ggml model"),
+        "{err}"
+    );
     let _ = recognizer::clean("");
 }
 
 #[test]
 fn a_decoder_loop_is_cut_where_the_words_start_repeating() {
     use recognizer::trim_repetition as trim;
-    assert_eq!(trim("Install panel 501 on stud 602, stud 602, stud 603, stud 603, stud 603"), "Install panel 501 on stud 602");
-    assert_eq!(trim("Panel 504, stud 606, stud 606."), "Panel 504, stud 606");
-    assert_eq!(trim("Put this one map, put this one map, put this one map"), "Put this one map");
+    assert_eq!(
+        trim("Install panel 501 on stud 602, stud 602, stud 603, stud 603, stud 603"),
+        "Install panel 501 on stud 602"
+    );
+    assert_eq!(
+        trim("Panel 504, stud 606, stud 606."),
+        "Panel 504, stud 606"
+    );
+    assert_eq!(
+        trim("Put this one map, put this one map, put this one map"),
+        "Put this one map"
+    );
     // Nothing repeats: unchanged, punctuation and all.
     let jfk = "And so my fellow Americans, ask not what your country can do for you, ask what you can do for your country.";
     assert_eq!(trim(jfk), jfk);
@@ -117,17 +165,32 @@ fn a_decoder_loop_is_cut_where_the_words_start_repeating() {
 #[test]
 fn sound_captions_are_dropped_and_spaces_tidied() {
     assert_eq!(recognizer::clean(" [BLANK_AUDIO] "), "");
-    assert_eq!(recognizer::clean(" Install (wind blowing) panel  501 "), "Install panel 501");
+    assert_eq!(
+        recognizer::clean(" Install (wind blowing) panel  501 "),
+        "Install panel 501"
+    );
 }
 
 #[test]
 fn the_site_prompt_names_each_element_after_its_kind() {
-    let p = recognizer::site_prompt("Install the drywall panel on the stud.", [("Panel", "501"), ("stud", "602")]);
-    assert_eq!(p, "Install the drywall panel on the stud. Panel 501, stud 602.");
+    let p = recognizer::site_prompt(
+        "Install the drywall panel on the stud.",
+        [("Panel", "501"), ("stud", "602")],
+    );
+    assert_eq!(
+        p,
+        "Install the drywall panel on the stud. Panel 501, stud 602."
+    );
     // A big site is cut at an element boundary, under whisper's prompt budget.
     let ids: Vec<String> = (0..400).map(|i| format!("{}", 1000 + i)).collect();
     let p = recognizer::site_prompt("Lead.", ids.iter().map(|i| ("stud", i.as_str())));
-    assert!(p.len() <= 601 && p.ends_with('.') && !p.ends_with(", .") && p.starts_with("Lead. Stud 1000, stud 1001"), "{p}");
+    assert!(
+        p.len() <= 601
+            && p.ends_with('.')
+            && !p.ends_with(", .")
+            && p.starts_with("Lead. Stud 1000, stud 1001"),
+        "{p}"
+    );
 }
 
 #[test]
@@ -136,7 +199,10 @@ fn audio_ctx_and_token_budget_follow_the_utterance() {
     assert_eq!(recognizer::audio_ctx_for(16_000 * 2), 100 + 64);
     assert_eq!(recognizer::audio_ctx_for(16_000 * 5), 250 + 64);
     assert_eq!(recognizer::audio_ctx_for(16_000 * 40), 1500);
-    assert_eq!(recognizer::max_tokens_for(std::time::Duration::from_secs(5)), 42);
+    assert_eq!(
+        recognizer::max_tokens_for(std::time::Duration::from_secs(5)),
+        42
+    );
 }
 
 #[test]
@@ -144,8 +210,13 @@ fn a_truncated_or_foreign_ct2_file_is_refused_naming_it() {
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("model.bin");
     std::fs::write(&model, [6u8, 0, 0, 0, 12, 0]).unwrap();
-    let err = ct2::convert(dir.path(), &dir.path().join("out.bin")).unwrap_err().to_string();
-    assert!(err.contains("model.bin") && err.contains("ends inside"), "{err}");
+    let err = ct2::convert(dir.path(), &dir.path().join("out.bin"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("model.bin") && err.contains("ends inside"),
+        "{err}"
+    );
     // A translation model, not a Whisper one.
     let mut bytes = 6u32.to_le_bytes().to_vec();
     bytes.extend(16u16.to_le_bytes());
@@ -153,7 +224,9 @@ fn a_truncated_or_foreign_ct2_file_is_refused_naming_it() {
     bytes.extend(1u32.to_le_bytes());
     bytes.extend(0u32.to_le_bytes());
     std::fs::write(&model, &bytes).unwrap();
-    let err = ct2::convert(dir.path(), &dir.path().join("out.bin")).unwrap_err().to_string();
+    let err = ct2::convert(dir.path(), &dir.path().join("out.bin"))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("TransformerSpec"), "{err}");
     assert!(!dir.path().join("out.bin").exists() && !dir.path().join("out.bin.part").exists());
 }
@@ -173,24 +246,41 @@ fn the_gpt2_byte_decoder_covers_every_byte_once() {
 
 #[test]
 fn the_silero_vad_trims_silence_and_skips_an_empty_utterance() {
-    let Some(model) = speech::ggml_model() else { return };
+    let Some(model) = speech::ggml_model() else {
+        return;
+    };
     let vad = fixture("silero-v6.2.0-ggml.bin");
-    let settings = RecognizerSettings { threads: 2, vad_model: Some(vad), ..Default::default() };
+    let settings = RecognizerSettings {
+        threads: 2,
+        vad_model: Some(vad),
+        ..Default::default()
+    };
     let mut r = Recognizer::load(model, settings).expect("whisper.cpp loads the VAD model too");
     // Three seconds of silence either side of jfk's eleven.
     let silence = vec![0.0f32; 16_000 * 3];
     let jfk = read_wav(&fixture("jfk.wav"));
-    let padded: Vec<f32> = silence.iter().chain(&jfk).chain(&silence).copied().collect();
+    let padded: Vec<f32> = silence
+        .iter()
+        .chain(&jfk)
+        .chain(&silence)
+        .copied()
+        .collect();
     let heard = r.transcribe(&padded, "", &[]).unwrap();
     assert_eq!(heard.duration.as_secs(), 17);
     let speech_s = heard.speech.as_secs_f64();
-    assert!((9.5..12.5).contains(&speech_s), "the VAD kept {speech_s:.2} s of 17");
+    assert!(
+        (9.5..12.5).contains(&speech_s),
+        "the VAD kept {speech_s:.2} s of 17"
+    );
     assert!(wer(JFK, &heard.text) <= 0.1, "{:?}", heard.text);
     // Nothing but silence: no decoding at all, nothing heard.
     let quiet = r.transcribe(&vec![0.0; 16_000 * 2], "", &[]).unwrap();
     assert_eq!((quiet.text.as_str(), quiet.passes), ("", 0));
     // A VAD file that isn't there is named.
-    let gone = RecognizerSettings { vad_model: Some("/nonexistent/silero.bin".into()), ..Default::default() };
+    let gone = RecognizerSettings {
+        vad_model: Some("/nonexistent/silero.bin".into()),
+        ..Default::default()
+    };
     let err = Recognizer::load(model, gone).err().unwrap().to_string();
     assert!(err.contains("/nonexistent/silero.bin"), "{err}");
 }
