@@ -130,12 +130,7 @@ fn the_config_subcommand_prints_the_merged_configuration() {
         .env("COBUILD_JOURNAL", "/tmp/j.sqlite")
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let printed: Config = toml::from_str(&String::from_utf8(out.stdout).unwrap()).unwrap();
+    let printed: Config = toml::from_str(&crate::stdout_of(&out)).unwrap();
     assert_eq!(printed.site, Some(PathBuf::from("x.toml")));
     assert_eq!(printed.journal, Some(PathBuf::from("/tmp/j.sqlite")));
 }

@@ -17,12 +17,7 @@ fn eval_prints_the_table_and_passes_the_samples() {
         .arg(own)
         .output()
         .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = crate::stdout_of(&out);
     for row in [
         "mismatched_pairing",
         "not_present",
@@ -85,12 +80,7 @@ fn transcript_prints_the_saved_conversation() {
         .arg(&path)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = crate::stdout_of(&out);
     assert_eq!(text.lines().count(), 2);
     assert!(
         text.contains("panel 504 to stud 606") && text.contains("\"verdict\":\"confirm\""),

@@ -22,3 +22,16 @@ pub fn cobuild() -> std::process::Command {
         .current_dir(std::env::temp_dir());
     c
 }
+
+/// A finished `cobuild` run that must have succeeded: its stdout (the failure
+/// message shows both streams).
+pub fn stdout_of(out: &std::process::Output) -> String {
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "cobuild exited with {}\nstdout:\n{stdout}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}

@@ -405,8 +405,7 @@ fn a_destination_out_of_the_tracks_reach_fails_the_task_with_the_reason() {
 #[test]
 fn robot_inspect_prints_the_model_or_names_what_is_wrong() {
     let out = crate::cobuild().args(["robot", "inspect"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = crate::stdout_of(&out);
     assert!(text.contains("dof        7"), "{text}");
     assert!(text.contains("track            prismatic  0.000 … 6.500 m"), "{text}");
     assert!(text.contains("tool at 0  (1.730, 0.000, 1.910)"), "{text}");

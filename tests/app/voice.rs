@@ -6,16 +6,10 @@
 
 use cobuild_testkit::speech::{self, Voice};
 
-use crate::cobuild;
+use crate::{cobuild, stdout_of};
 
 fn json(out: &std::process::Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stdout = stdout_of(out);
     let line = stdout.lines().last().unwrap_or_default();
     serde_json::from_str(line).unwrap_or_else(|e| panic!("{e}: {stdout}"))
 }
@@ -31,12 +25,7 @@ fn convert_ct2_writes_a_model_whisper_cpp_loads() {
         .arg(&out_path)
         .output()
         .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = stdout_of(&out);
     assert!(
         stdout.contains("4 encoder and 4 decoder layers") && stdout.contains("vocabulary 51864"),
         "{stdout}"
