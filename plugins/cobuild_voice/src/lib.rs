@@ -125,7 +125,7 @@ impl Default for VoiceSettings {
             no_model_reason: None,
             vad_model: None,
             language: "en".into(),
-            threads: std::thread::available_parallelism().map_or(2, |n| n.get().min(4)),
+            threads: default_threads(),
             min_audio_ctx: 0,
             beam_size: 1,
             mode: TalkMode::Hold,
@@ -135,6 +135,12 @@ impl Default for VoiceSettings {
             reopen_every: Duration::from_secs(3),
         }
     }
+}
+
+/// whisper's threads when none are configured: the cores, at most four
+/// (more gain little on a short command).
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(2, |n| n.get().min(4))
 }
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]

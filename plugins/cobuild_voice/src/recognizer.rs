@@ -55,7 +55,7 @@ impl Default for RecognizerSettings {
     fn default() -> Self {
         RecognizerSettings {
             language: "en".into(),
-            threads: std::thread::available_parallelism().map_or(2, |n| n.get().min(4)),
+            threads: crate::default_threads(),
             trim_audio_ctx: true,
             min_audio_ctx: DEFAULT_MIN_AUDIO_CTX,
             beam_size: 1,
