@@ -122,6 +122,12 @@ pub struct RobotMotion {
     pub t: f64,
     /// The entity the gripper takes at the attach event.
     pub object: Option<Entity>,
+    /// Who moves the joints: `false`, this plugin plays the trajectory;
+    /// `true`, someone else does (a ROS controller, whose joint states drive
+    /// the joints) and sets `t` from its feedback. Gripper events happen as
+    /// `t` passes them either way, and the motion finishes when `t` reaches
+    /// the end.
+    pub external: bool,
     held: Option<Mat4>,
     next_event: usize,
 }
@@ -132,8 +138,17 @@ impl RobotMotion {
             trajectory,
             t: 0.0,
             object,
+            external: false,
             held: None,
             next_event: 0,
+        }
+    }
+
+    /// A motion someone else executes (see [`RobotMotion::external`]).
+    pub fn external(trajectory: Arc<Trajectory>, object: Option<Entity>) -> Self {
+        RobotMotion {
+            external: true,
+            ..RobotMotion::new(trajectory, object)
         }
     }
 
@@ -511,16 +526,21 @@ fn play_motion(
     mut finished: MessageWriter<MotionFinished>,
 ) {
     for (e, root, mut motion) in &mut robots {
-        let dt = time.delta_secs_f64() * settings.playback_speed;
-        let t = (motion.t + dt).min(motion.trajectory.duration());
-        motion.t = t;
-        let Some((q, qd)) = motion.trajectory.sample(t) else { continue };
-        for (i, j) in root.joints.iter().enumerate() {
-            if let Ok(mut s) = states.get_mut(*j) {
-                s.position = q[i];
-                s.velocity = qd[i];
+        let t = if motion.external {
+            motion.t.min(motion.trajectory.duration())
+        } else {
+            let dt = time.delta_secs_f64() * settings.playback_speed;
+            let t = (motion.t + dt).min(motion.trajectory.duration());
+            motion.t = t;
+            let Some((q, qd)) = motion.trajectory.sample(t) else { continue };
+            for (i, j) in root.joints.iter().enumerate() {
+                if let Ok(mut s) = states.get_mut(*j) {
+                    s.position = q[i];
+                    s.velocity = qd[i];
+                }
             }
-        }
+            t
+        };
         // Gripper events up to now.
         while let Some(&(at, kind)) = motion.trajectory.events.get(motion.next_event) {
             if at > t {
@@ -553,7 +573,9 @@ fn play_motion(
             }
         }
         if t >= motion.trajectory.duration() {
-            at_rest(root, &mut states);
+            if !motion.external {
+                at_rest(root, &mut states);
+            }
             commands.entity(e).remove::<RobotMotion>();
             finished.write(MotionFinished { robot: e });
         }

@@ -1,24 +1,53 @@
 //! # cobuild_ros — the ROS 2 bridge
 //!
-//! How Cobuild talks to robots over ROS 2: `/joint_states` in, a
-//! `FollowJointTrajectory` action out, and Cobuild's task topics. The settings
-//! name the DDS domain (from `ROS_DOMAIN_ID` unless configured), the namespace,
-//! the action and how soon joint states count as stale.
+//! How Cobuild talks to robots over ROS 2, natively (`ros2-client`, a DDS
+//! written in Rust: no ROS installation needed), with the interfaces a
+//! ROS-Industrial or MoveIt user expects:
 //!
-//! What is here now: the settings (with the domain id rule, tested) and the
-//! plugin; the DDS bridge and `cobuild robot-sim` arrive with the ROS issue.
+//! - `/joint_states` (`sensor_msgs/msg/JointState`) in: checked against the
+//!   robot's joints (names, lengths, finite, within limits) and applied to the
+//!   robot's joint entities; a robot whose states stop coming is marked
+//!   disconnected after [`RosSettings::stale_after`] (0.5 s).
+//! - Motions out as jobs ([`bridge::Job`]): trajectories through
+//!   `control_msgs/action/FollowJointTrajectory` (default
+//!   `/arm_controller/follow_joint_trajectory`) with feedback, result codes and
+//!   cancel, and the vacuum gripper through `std_srvs/srv/SetBool` (`/vacuum`).
+//! - Cobuild's own topics: the approved task (`cobuild_msgs/msg/InstallTask`
+//!   on `/cobuild/task`) and what is installed (`cobuild_msgs/msg/SiteState`
+//!   on `/cobuild/site_state`), both transient local so a late joiner sees the
+//!   latest. The `.msg` files are in `ros/cobuild_msgs/` for ROS users.
+//! - [`sim`]: a simulated arm that serves all of the above, as
+//!   `cobuild robot-sim` does.
+//!
+//! The domain id comes from the settings, else `ROS_DOMAIN_ID`, else 0; every
+//! name goes under [`RosSettings::namespace`] (several robots on one site).
+//! The node runs on its own thread ([`bridge::Bridge`]); the Bevy side is
+//! [`RosPlugin`]: [`RosCommand`] in, [`RosJobEvent`] out, [`RosLink`] for the
+//! connection, in [`RosSet::Receive`].
 
-use std::time::Duration;
+pub mod bridge;
+pub mod convert;
+pub mod msg;
+pub mod node;
+pub mod sim;
+
+use std::time::{Duration, Instant, SystemTime};
 
 use bevy::prelude::*;
+use cobuild_robot::{JointState, RobotRoot};
 
+/// Settings of [`RosPlugin`] (and of the simulated robot).
 #[derive(Clone, Debug, Resource, PartialEq)]
 pub struct RosSettings {
     /// `None`: from `ROS_DOMAIN_ID`, else 0.
     pub domain_id: Option<u16>,
-    /// Prefix for every topic and action, for several robots ("" for none).
+    /// Prefix for every topic, service and action, for several robots ("" for none).
     pub namespace: String,
     pub trajectory_action: String,
+    pub joint_states_topic: String,
+    pub vacuum_service: String,
+    pub task_topic: String,
+    pub site_topic: String,
     /// Joint states older than this mark the robot disconnected.
     pub stale_after: Duration,
 }
@@ -29,6 +58,10 @@ impl Default for RosSettings {
             domain_id: None,
             namespace: String::new(),
             trajectory_action: "/arm_controller/follow_joint_trajectory".into(),
+            joint_states_topic: "/joint_states".into(),
+            vacuum_service: "/vacuum".into(),
+            task_topic: "/cobuild/task".into(),
+            site_topic: "/cobuild/site_state".into(),
             stale_after: Duration::from_millis(500),
         }
     }
@@ -66,23 +99,257 @@ impl RosSettings {
     }
 }
 
+/// What can go wrong with ROS.
+#[derive(Debug, thiserror::Error)]
+pub enum RosError {
+    #[error(transparent)]
+    DomainId(#[from] DomainIdError),
+    #[error("ROS name {0}")]
+    Name(String),
+    #[error("DDS: {0}")]
+    Dds(String),
+    #[error("robot-sim: {0}")]
+    Sim(String),
+}
+
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum RosSet {
-    /// Incoming joint states are applied.
+    /// Joint states are applied, job events written, commands sent.
     Receive,
 }
 
+/// Whether the robot is there.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LinkState {
+    /// The node could not start (why).
+    Off(String),
+    /// Up, no joint state yet.
+    Waiting,
+    Connected,
+    /// No joint state for longer than `stale_after`.
+    Stale,
+}
+
+/// The robot's link over ROS, for the UI and for whoever starts motions.
+#[derive(Clone, Debug, Resource)]
+pub struct RosLink {
+    pub state: LinkState,
+    pub domain: Option<u16>,
+    /// When the last good joint state arrived.
+    pub last_joints: Option<Instant>,
+    pub received: u64,
+    pub dropped: u64,
+    pub last_dropped: Option<String>,
+    /// Publish stamp → applied to the entities, for the latest state (s).
+    pub latency: Option<f64>,
+    topic: String,
+}
+
+impl Default for RosLink {
+    fn default() -> Self {
+        RosLink {
+            state: LinkState::Waiting,
+            domain: None,
+            last_joints: None,
+            received: 0,
+            dropped: 0,
+            last_dropped: None,
+            latency: None,
+            topic: "/joint_states".into(),
+        }
+    }
+}
+
+impl RosLink {
+    pub fn is_connected(&self) -> bool {
+        self.state == LinkState::Connected
+    }
+
+    /// One line for the worker: why the robot can't be used, or `None`.
+    pub fn problem(&self) -> Option<String> {
+        let domain = self.domain.map_or(String::new(), |d| format!(" (ROS domain {d})"));
+        match &self.state {
+            LinkState::Connected => None,
+            LinkState::Off(why) => Some(format!("the ROS bridge is off: {why}")),
+            LinkState::Waiting => Some(format!("waiting for the robot: no joint states on {} yet{domain}", self.topic)),
+            LinkState::Stale => Some(format!(
+                "the robot is disconnected: no joint states on {} for {:.1} s{domain}",
+                self.topic,
+                self.last_joints.map_or(0.0, |t| t.elapsed().as_secs_f64())
+            )),
+        }
+    }
+}
+
+/// Commands for the bridge.
+#[derive(Message, Clone, Debug)]
+pub struct RosCommand(pub bridge::Command);
+
+/// What became of a job.
+#[derive(Message, Clone, Debug)]
+pub struct RosJobEvent {
+    pub id: u64,
+    pub kind: RosJobEventKind,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum RosJobEventKind {
+    StepStarted(usize),
+    Progress(f64),
+    Finished(bridge::JobEnd),
+}
+
+/// The bridge, once the robot's joints are known.
+#[derive(Resource, Default)]
+pub struct RosBridge(pub Option<bridge::Bridge>);
+
+/// Connects the app's robot to ROS 2: starts the bridge when a [`RobotRoot`]
+/// exists, applies `/joint_states` to its joints (when `drive_robot`), and
+/// passes [`RosCommand`]s and [`RosJobEvent`]s.
 #[derive(Default)]
 pub struct RosPlugin {
     pub settings: RosSettings,
+    /// Whether joint states move the robot's entities (off: watch only).
+    pub drive_robot: bool,
 }
+
+#[derive(Resource, Clone, Copy)]
+struct DriveRobot(bool);
 
 impl Plugin for RosPlugin {
     fn build(&self, app: &mut App) {
-        app.insert_resource(self.settings.clone());
+        app.insert_resource(self.settings.clone())
+            .insert_resource(DriveRobot(self.drive_robot))
+            .insert_resource(RosLink {
+                topic: node::join(&self.settings.namespace, &self.settings.joint_states_topic),
+                ..default()
+            })
+            .init_resource::<RosBridge>()
+            .add_message::<RosCommand>()
+            .add_message::<RosJobEvent>()
+            .configure_sets(Update, RosSet::Receive.before(cobuild_robot::RobotSet::Kinematics))
+            .add_systems(Update, (start_bridge, receive, send_commands).chain().in_set(RosSet::Receive));
+    }
+}
+
+fn start_bridge(
+    settings: Res<RosSettings>,
+    mut bridge: ResMut<RosBridge>,
+    mut link: ResMut<RosLink>,
+    robots: Query<&RobotRoot>,
+    mut tried: Local<bool>,
+) {
+    if *tried {
+        return;
+    }
+    let Some(root) = robots.iter().next() else { return };
+    *tried = true;
+    let joints = root
+        .model
+        .joints
+        .iter()
+        .map(|j| (j.name.clone(), j.lower, j.upper))
+        .collect();
+    match bridge::Bridge::start(bridge::BridgeConfig {
+        settings: settings.clone(),
+        joints,
+        node_name: "cobuild".into(),
+    }) {
+        Ok(b) => {
+            info!("ros: bridge up on domain {}, waiting for {}", b.domain, link.topic);
+            link.domain = Some(b.domain);
+            bridge.0 = Some(b);
+        }
+        Err(e) => {
+            warn!("ros: {e}");
+            link.state = LinkState::Off(e.to_string());
+        }
+    }
+}
+
+fn receive(
+    settings: Res<RosSettings>,
+    drive: Res<DriveRobot>,
+    bridge: Res<RosBridge>,
+    mut link: ResMut<RosLink>,
+    robots: Query<&RobotRoot>,
+    mut states: Query<&mut JointState>,
+    mut out: MessageWriter<RosJobEvent>,
+) {
+    let Some(b) = bridge.0.as_ref() else { return };
+    let mut latest = None;
+    for e in b.events() {
+        match e {
+            bridge::Event::Ready { domain } => link.domain = Some(domain),
+            bridge::Event::Joints { state, received } => {
+                link.received += 1;
+                link.last_joints = Some(Instant::now() - received.elapsed().unwrap_or_default());
+                latest = Some(state);
+            }
+            bridge::Event::Dropped { reason } => {
+                link.dropped += 1;
+                link.last_dropped = Some(reason);
+            }
+            bridge::Event::StepStarted { id, step } => {
+                out.write(RosJobEvent { id, kind: RosJobEventKind::StepStarted(step) });
+            }
+            bridge::Event::Progress { id, t } => {
+                out.write(RosJobEvent { id, kind: RosJobEventKind::Progress(t) });
+            }
+            bridge::Event::Finished { id, end } => {
+                out.write(RosJobEvent { id, kind: RosJobEventKind::Finished(end) });
+            }
+        }
+    }
+    if let Some(state) = latest {
+        if drive.0
+            && let Some(root) = robots.iter().next()
+        {
+            for (e, (p, v)) in root.joints.iter().zip(state.position.iter().zip(&state.velocity)) {
+                if let Ok(mut s) = states.get_mut(*e)
+                    && (s.position != *p || s.velocity != *v)
+                {
+                    s.position = *p;
+                    s.velocity = *v;
+                }
+            }
+        }
+        let stamp = state.stamp.as_secs_f64();
+        if stamp > 0.0 {
+            let now = SystemTime::now()
+                .duration_since(SystemTime::UNIX_EPOCH)
+                .unwrap_or_default()
+                .as_secs_f64();
+            link.latency = Some(now - stamp);
+        }
+    }
+    let fresh = link.last_joints.is_some_and(|t| t.elapsed() <= settings.stale_after);
+    let next = match (&link.state, link.last_joints, fresh) {
+        (LinkState::Off(_), ..) => None,
+        (_, None, _) => None,
+        (s, Some(_), true) if *s != LinkState::Connected => Some(LinkState::Connected),
+        (s, Some(_), false) if *s == LinkState::Connected => Some(LinkState::Stale),
+        _ => None,
+    };
+    if let Some(n) = next {
+        match &n {
+            LinkState::Connected => info!("ros: the robot is connected ({})", link.topic),
+            _ => warn!("ros: {}", RosLink { state: n.clone(), ..link.clone() }.problem().unwrap_or_default()),
+        }
+        link.state = n;
+    }
+}
+
+fn send_commands(bridge: Res<RosBridge>, mut commands: MessageReader<RosCommand>) {
+    for RosCommand(c) in commands.read() {
+        match bridge.0.as_ref() {
+            Some(b) => b.send(c.clone()),
+            None => warn!("ros: no bridge for {c:?}"),
+        }
     }
 }
 
 pub mod prelude {
-    pub use crate::{RosPlugin, RosSet, RosSettings};
+    pub use crate::bridge::{Job, JobEnd, Step};
+    pub use crate::{LinkState, RosCommand, RosJobEvent, RosJobEventKind, RosLink, RosPlugin, RosSet, RosSettings};
 }

@@ -1,0 +1,496 @@
+//! The bridge: one ROS 2 node on its own thread. It takes `/joint_states`
+//! (checked against the robot's joints before anything sees them), runs jobs
+//! — trajectories through `FollowJointTrajectory`, the vacuum through
+//! `std_srvs/SetBool` — one step after another, and publishes Cobuild's task
+//! and site state. Bevy (or anything else) talks to it through channels; it
+//! needs no Bevy.
+
+use std::cell::RefCell;
+use std::rc::Rc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant, SystemTime};
+
+use futures::{FutureExt, StreamExt, pin_mut, select};
+use ros2_client::action::{ActionClient, ActionClientQosPolicies};
+use ros2_client::action_msgs::GoalStatusEnum;
+use ros2_client::{
+    AService, Action, ActionTypeName, Client, MessageTypeName, Node, Publisher, ServiceMapping,
+    ServiceTypeName,
+};
+
+use crate::RosError;
+use crate::RosSettings;
+use crate::msg::{self, CheckedJointState, FollowJointTrajectoryGoal, JointState, JointTrajectory};
+use crate::node::{self, default_qos, latched_qos, ros_name, sensor_qos, status_qos};
+
+/// `control_msgs/action/FollowJointTrajectory`.
+pub type FollowJointTrajectory = Action<
+    FollowJointTrajectoryGoal,
+    msg::FollowJointTrajectoryResult,
+    msg::FollowJointTrajectoryFeedback,
+>;
+
+/// `std_srvs/srv/SetBool`.
+pub type SetBool = AService<msg::SetBoolRequest, msg::SetBoolResponse>;
+
+pub fn follow_joint_trajectory() -> ActionTypeName {
+    ActionTypeName::new("control_msgs", "FollowJointTrajectory")
+}
+
+pub fn set_bool() -> ServiceTypeName {
+    ServiceTypeName::new("std_srvs", "SetBool")
+}
+
+/// One step of a job.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Step {
+    /// A trajectory for the arm; `t0`: where it starts in the whole motion
+    /// (feedback is reported on that clock).
+    Follow { trajectory: JointTrajectory, t0: f64 },
+    /// The vacuum gripper on or off.
+    Vacuum(bool),
+}
+
+/// Steps run in order; the first that fails ends the job.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Job {
+    pub id: u64,
+    pub steps: Vec<Step>,
+}
+
+#[derive(Clone, Debug)]
+pub enum Command {
+    Execute(Job),
+    /// Cancel the job under way (the controller is asked to stop).
+    Cancel,
+    PublishTask(msg::InstallTask),
+    PublishSite(msg::SiteState),
+}
+
+/// How a job ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum JobEnd {
+    Succeeded,
+    /// The controller refused or aborted it, or a peer was missing; `code`:
+    /// the `FollowJointTrajectory` error code where there was one.
+    Failed { reason: String, code: Option<i32> },
+    Canceled,
+}
+
+#[derive(Clone, Debug)]
+pub enum Event {
+    /// The node is up.
+    Ready { domain: u16 },
+    /// A joint state that passed the checks, with when it arrived.
+    Joints { state: CheckedJointState, received: SystemTime },
+    /// A joint state that did not (also logged, at most once a second per reason).
+    Dropped { reason: String },
+    /// Step `step` of job `id` began.
+    StepStarted { id: u64, step: usize },
+    /// Where the controller is along the whole motion, in seconds.
+    Progress { id: u64, t: f64 },
+    Finished { id: u64, end: JobEnd },
+}
+
+/// What the bridge needs to know about the robot.
+#[derive(Clone, Debug)]
+pub struct BridgeConfig {
+    pub settings: RosSettings,
+    /// The arm's joints: name, lower, upper limit.
+    pub joints: Vec<(String, f64, f64)>,
+    pub node_name: String,
+}
+
+/// The bridge thread; dropping it stops the node.
+pub struct Bridge {
+    commands: async_channel::Sender<Command>,
+    events: crossbeam_channel::Receiver<Event>,
+    stop: async_channel::Sender<()>,
+    thread: Option<JoinHandle<()>>,
+    pub domain: u16,
+}
+
+/// How long a controller or service gets to show up or to answer.
+pub const PEER_TIMEOUT: Duration = Duration::from_secs(3);
+
+impl Bridge {
+    /// Starts the node; fails (naming the domain or name) if DDS can't.
+    pub fn start(config: BridgeConfig) -> Result<Bridge, RosError> {
+        let domain = config
+            .settings
+            .domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())?;
+        let (ctx, crx) = async_channel::unbounded();
+        let (stx, srx) = async_channel::bounded(1);
+        let (etx, erx) = crossbeam_channel::unbounded();
+        let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
+        let thread = std::thread::Builder::new()
+            .name("cobuild-ros".into())
+            .spawn(move || {
+                let node = match node::make_node(domain, &config.settings.namespace, &config.node_name) {
+                    Ok(n) => n,
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(e));
+                        return;
+                    }
+                };
+                let _ = ready_tx.send(Ok(()));
+                let _ = etx.send(Event::Ready { domain });
+                if let Err(e) = run(node, config, crx, srx, etx) {
+                    tracing::error!("ros bridge stopped: {e}");
+                }
+            })
+            .map_err(|e| RosError::Dds(format!("cannot start the ROS thread: {e}")))?;
+        match ready_rx.recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return Err(e),
+            Err(_) => return Err(RosError::Dds("the ROS thread ended at start".into())),
+        }
+        Ok(Bridge {
+            commands: ctx,
+            events: erx,
+            stop: stx,
+            thread: Some(thread),
+            domain,
+        })
+    }
+
+    pub fn send(&self, c: Command) {
+        let _ = self.commands.try_send(c);
+    }
+
+    /// Events so far.
+    pub fn events(&self) -> impl Iterator<Item = Event> + '_ {
+        self.events.try_iter()
+    }
+
+    /// The next event, waiting up to `timeout`.
+    pub fn next_event(&self, timeout: Duration) -> Option<Event> {
+        self.events.recv_timeout(timeout).ok()
+    }
+}
+
+impl Drop for Bridge {
+    fn drop(&mut self) {
+        let _ = self.stop.try_send(());
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Warns about dropped messages at most once a second per reason.
+struct DropLog {
+    last: Vec<(String, Instant, u64)>,
+}
+
+impl DropLog {
+    fn note(&mut self, source: &str, reason: &str) {
+        let now = Instant::now();
+        match self.last.iter_mut().find(|(r, ..)| r == reason) {
+            Some((_, at, n)) if now.duration_since(*at) < Duration::from_secs(1) => *n += 1,
+            Some((_, at, n)) => {
+                tracing::warn!("ros: dropped a JointState on {source}: {reason} ({} more since)", *n);
+                *at = now;
+                *n = 0;
+            }
+            None => {
+                tracing::warn!("ros: dropped a JointState on {source}: {reason}");
+                self.last.push((reason.to_string(), now, 0));
+            }
+        }
+    }
+}
+
+async fn timeout<T>(d: Duration, f: impl std::future::Future<Output = T>) -> Option<T> {
+    let f = f.fuse();
+    let t = FutureExt::fuse(async_io::Timer::after(d));
+    pin_mut!(f, t);
+    select! {
+        v = f => Some(v),
+        _ = t => None,
+    }
+}
+
+struct Peers {
+    node: Node,
+    action: RefCell<ActionClient<FollowJointTrajectory>>,
+    action_name: String,
+    vacuum: Client<SetBool>,
+    vacuum_name: String,
+}
+
+fn run(
+    mut node: Node,
+    config: BridgeConfig,
+    commands: async_channel::Receiver<Command>,
+    stop: async_channel::Receiver<()>,
+    events: crossbeam_channel::Sender<Event>,
+) -> Result<(), RosError> {
+    let s = &config.settings;
+    let ns = s.namespace.as_str();
+    let dds = |e: ros2_client::ros2::CreateError| RosError::Dds(format!("{e:?}"));
+    let js_name = ros_name(ns, &s.joint_states_topic)?;
+    let js_topic = node
+        .create_topic(&js_name, MessageTypeName::new("sensor_msgs", "JointState"), &sensor_qos())
+        .map_err(dds)?;
+    let joint_states = node.create_subscription::<JointState>(&js_topic, None).map_err(dds)?;
+    let task_topic = node
+        .create_topic(
+            &ros_name(ns, &s.task_topic)?,
+            MessageTypeName::new("cobuild_msgs", "InstallTask"),
+            &latched_qos(),
+        )
+        .map_err(dds)?;
+    let task_pub: Publisher<msg::InstallTask> = node.create_publisher(&task_topic, None).map_err(dds)?;
+    let site_topic = node
+        .create_topic(
+            &ros_name(ns, &s.site_topic)?,
+            MessageTypeName::new("cobuild_msgs", "SiteState"),
+            &latched_qos(),
+        )
+        .map_err(dds)?;
+    let site_pub: Publisher<msg::SiteState> = node.create_publisher(&site_topic, None).map_err(dds)?;
+    let action = node
+        .create_action_client::<FollowJointTrajectory>(
+            ServiceMapping::Enhanced,
+            &ros_name(ns, &s.trajectory_action)?,
+            &follow_joint_trajectory(),
+            ActionClientQosPolicies {
+                goal_service: default_qos(),
+                result_service: default_qos(),
+                cancel_service: default_qos(),
+                feedback_subscription: default_qos(),
+                // Volatile matches the server's transient-local status writer.
+                status_subscription: default_qos(),
+            },
+        )
+        .map_err(dds)?;
+    let vacuum = node
+        .create_client::<SetBool>(
+            ServiceMapping::Enhanced,
+            &ros_name(ns, &s.vacuum_service)?,
+            &set_bool(),
+            default_qos(),
+            default_qos(),
+        )
+        .map_err(dds)?;
+    let spinner = node.spinner().map_err(dds)?;
+    let peers = Rc::new(Peers {
+        node,
+        action: RefCell::new(action),
+        action_name: node::join(ns, &s.trajectory_action),
+        vacuum,
+        vacuum_name: node::join(ns, &s.vacuum_service),
+    });
+    let _ = status_qos;
+    let ex = async_executor::LocalExecutor::new();
+    ex.spawn(async move {
+        if let Err(e) = spinner.spin().await {
+            tracing::warn!("ros: the node's spinner stopped: {e:?}");
+        }
+    })
+    .detach();
+    let source = node::join(ns, &s.joint_states_topic);
+    // Joint states.
+    {
+        let events = events.clone();
+        let joints = config.joints.clone();
+        ex.spawn(async move {
+            let mut log = DropLog { last: Vec::new() };
+            let stream = joint_states.async_stream();
+            pin_mut!(stream);
+            while let Some(r) = stream.next().await {
+                match r {
+                    Ok((js, _info)) => match js.check(&joints) {
+                        Ok(state) => {
+                            let received = SystemTime::now();
+                            if events.send(Event::Joints { state, received }).is_err() {
+                                break;
+                            }
+                        }
+                        Err(e) => {
+                            let reason = e.to_string();
+                            log.note(&source, &reason);
+                            let _ = events.send(Event::Dropped { reason });
+                        }
+                    },
+                    Err(e) => {
+                        let reason = format!("undecodable ({e:?})");
+                        log.note(&source, &reason);
+                        let _ = events.send(Event::Dropped { reason });
+                    }
+                }
+            }
+        })
+        .detach();
+    }
+    // Commands.
+    let cancel: Rc<RefCell<Option<async_channel::Sender<()>>>> = Rc::new(RefCell::new(None));
+    let main = async {
+        loop {
+            let c = select! {
+                c = commands.recv().fuse() => c,
+                _ = stop.recv().fuse() => break,
+            };
+            let Ok(c) = c else { break };
+            match c {
+                Command::Execute(job) => {
+                    if cancel.borrow().is_some() {
+                        let _ = events.send(Event::Finished {
+                            id: job.id,
+                            end: JobEnd::Failed {
+                                reason: "another motion is under way".into(),
+                                code: None,
+                            },
+                        });
+                        continue;
+                    }
+                    let (ctx, crx) = async_channel::bounded(1);
+                    *cancel.borrow_mut() = Some(ctx);
+                    let peers = peers.clone();
+                    let events = events.clone();
+                    let cancel = cancel.clone();
+                    ex.spawn(async move {
+                        let id = job.id;
+                        let end = run_job(&peers, job, crx, &events).await;
+                        *cancel.borrow_mut() = None;
+                        let _ = events.send(Event::Finished { id, end });
+                    })
+                    .detach();
+                }
+                Command::Cancel => {
+                    if let Some(c) = cancel.borrow().as_ref() {
+                        let _ = c.try_send(());
+                    }
+                }
+                Command::PublishTask(t) => {
+                    if let Err(e) = task_pub.publish(t) {
+                        tracing::warn!("ros: cannot publish the task: {e:?}");
+                    }
+                }
+                Command::PublishSite(st) => {
+                    if let Err(e) = site_pub.publish(st) {
+                        tracing::warn!("ros: cannot publish the site state: {e:?}");
+                    }
+                }
+            }
+        }
+    };
+    async_io::block_on(ex.run(main));
+    peers.node.stop_spinner();
+    Ok(())
+}
+
+async fn run_job(
+    peers: &Peers,
+    job: Job,
+    cancel: async_channel::Receiver<()>,
+    events: &crossbeam_channel::Sender<Event>,
+) -> JobEnd {
+    for (i, step) in job.steps.into_iter().enumerate() {
+        if cancel.try_recv().is_ok() {
+            return JobEnd::Canceled;
+        }
+        let _ = events.send(Event::StepStarted { id: job.id, step: i });
+        let end = match step {
+            Step::Vacuum(on) => vacuum(peers, on).await,
+            Step::Follow { trajectory, t0 } => follow(peers, job.id, trajectory, t0, &cancel, events).await,
+        };
+        if end != JobEnd::Succeeded {
+            return end;
+        }
+    }
+    JobEnd::Succeeded
+}
+
+fn failed(reason: String) -> JobEnd {
+    JobEnd::Failed { reason, code: None }
+}
+
+async fn vacuum(peers: &Peers, on: bool) -> JobEnd {
+    let name = &peers.vacuum_name;
+    if timeout(PEER_TIMEOUT, peers.vacuum.wait_for_service(&peers.node)).await.is_none() {
+        return failed(format!("no vacuum service at {name} (std_srvs/srv/SetBool)"));
+    }
+    match timeout(PEER_TIMEOUT, peers.vacuum.async_call_service(msg::SetBoolRequest { data: on })).await {
+        None => failed(format!("the vacuum service at {name} did not answer")),
+        Some(Err(e)) => failed(format!("the vacuum service at {name}: {e:?}")),
+        Some(Ok(r)) if !r.success => failed(format!(
+            "the vacuum at {name} would not turn {}: {}",
+            if on { "on" } else { "off" },
+            r.message
+        )),
+        Some(Ok(_)) => JobEnd::Succeeded,
+    }
+}
+
+async fn follow(
+    peers: &Peers,
+    id: u64,
+    trajectory: JointTrajectory,
+    t0: f64,
+    cancel: &async_channel::Receiver<()>,
+    events: &crossbeam_channel::Sender<Event>,
+) -> JobEnd {
+    let name = &peers.action_name;
+    let ready = {
+        // Only the one job under way uses the client.
+        let mut client = peers.action.borrow_mut();
+        timeout(PEER_TIMEOUT, client.goal_client().wait_for_service(&peers.node)).await
+    };
+    let client = peers.action.borrow();
+    if ready.is_none() {
+        return failed(format!(
+            "no FollowJointTrajectory action server at {name} (is the robot's controller or \
+             `cobuild robot-sim` running on this ROS domain?)"
+        ));
+    }
+    let goal = FollowJointTrajectoryGoal {
+        trajectory,
+        ..Default::default()
+    };
+    let (goal_id, response) = match timeout(PEER_TIMEOUT, client.async_send_goal(goal)).await {
+        None => return failed(format!("the action server at {name} did not answer the goal")),
+        Some(Err(e)) => return failed(format!("sending the goal to {name}: {e:?}")),
+        Some(Ok(r)) => r,
+    };
+    if !response.accepted {
+        return failed(format!("the controller at {name} rejected the trajectory (its log says why)"));
+    }
+    let result = client.async_request_result(goal_id).fuse();
+    let feedback = client.feedback_stream(goal_id);
+    pin_mut!(result, feedback);
+    loop {
+        select! {
+            fb = feedback.next() => {
+                if let Some(Ok(fb)) = fb {
+                    let t = t0 + fb.desired.time_from_start.as_secs_f64();
+                    let _ = events.send(Event::Progress { id, t });
+                }
+            }
+            r = result => {
+                return match r {
+                    Err(e) => failed(format!("the result from {name}: {e:?}")),
+                    Ok((GoalStatusEnum::Succeeded, res)) if res.error_code == msg::error_code::SUCCESSFUL => {
+                        JobEnd::Succeeded
+                    }
+                    Ok((GoalStatusEnum::Canceled, _)) => JobEnd::Canceled,
+                    Ok((status, res)) => JobEnd::Failed {
+                        reason: format!(
+                            "the controller at {name} ended the motion ({status:?}, {}): {}",
+                            msg::error_code::name(res.error_code),
+                            if res.error_string.is_empty() { "no reason given" } else { &res.error_string }
+                        ),
+                        code: Some(res.error_code),
+                    },
+                };
+            }
+            _ = cancel.recv().fuse() => {
+                // Ask the controller to stop; wait a little for it to say so.
+                let _ = timeout(Duration::from_secs(1), client.async_cancel_goal(goal_id, ros2_client::builtin_interfaces::Time::ZERO)).await;
+                let _ = timeout(Duration::from_secs(1), &mut result).await;
+                return JobEnd::Canceled;
+            }
+        }
+    }
+}

@@ -1,0 +1,396 @@
+//! ROS 2 message types, field for field as their `.msg` files declare them:
+//! CDR is positional, so the order here is the wire format. Each type's DDS
+//! name is `pkg::msg::dds_::Type_` (ROS 2's rosidl mapping), set where its
+//! topic is made.
+//!
+//! Cobuild's own messages (`cobuild_msgs`) are in `ros/cobuild_msgs/msg/` for
+//! ROS users to build; [`InstallTask`], [`SiteState`] and [`Installation`]
+//! follow those files.
+
+use ros2_client::Message;
+use serde::{Deserialize, Serialize};
+
+macro_rules! messages {
+    ($($t:ty),* $(,)?) => { $(impl Message for $t {})* };
+}
+
+/// `builtin_interfaces/msg/Time`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Time {
+    pub sec: i32,
+    pub nanosec: u32,
+}
+
+impl Time {
+    /// The system clock now.
+    pub fn now() -> Time {
+        let d = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default();
+        Time {
+            sec: d.as_secs() as i32,
+            nanosec: d.subsec_nanos(),
+        }
+    }
+
+    /// Seconds since the Unix epoch.
+    pub fn as_secs_f64(&self) -> f64 {
+        self.sec as f64 + self.nanosec as f64 * 1e-9
+    }
+}
+
+/// `builtin_interfaces/msg/Duration`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Duration {
+    pub sec: i32,
+    pub nanosec: u32,
+}
+
+impl Duration {
+    pub fn from_secs_f64(s: f64) -> Duration {
+        let s = s.max(0.0);
+        let whole = s.floor();
+        let mut nanosec = ((s - whole) * 1e9).round() as u32;
+        let mut sec = whole as i32;
+        if nanosec >= 1_000_000_000 {
+            sec += 1;
+            nanosec -= 1_000_000_000;
+        }
+        Duration { sec, nanosec }
+    }
+
+    pub fn as_secs_f64(&self) -> f64 {
+        self.sec as f64 + self.nanosec as f64 * 1e-9
+    }
+}
+
+/// `std_msgs/msg/Header`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    pub stamp: Time,
+    pub frame_id: String,
+}
+
+impl Header {
+    pub fn now(frame_id: &str) -> Header {
+        Header {
+            stamp: Time::now(),
+            frame_id: frame_id.into(),
+        }
+    }
+}
+
+/// `sensor_msgs/msg/JointState`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointState {
+    pub header: Header,
+    pub name: Vec<String>,
+    pub position: Vec<f64>,
+    pub velocity: Vec<f64>,
+    pub effort: Vec<f64>,
+}
+
+/// `geometry_msgs/msg/Vector3`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Vector3 {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+/// `geometry_msgs/msg/Point`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+/// `geometry_msgs/msg/Quaternion`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Quaternion {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    pub w: f64,
+}
+
+impl Default for Quaternion {
+    fn default() -> Self {
+        Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }
+    }
+}
+
+/// `geometry_msgs/msg/Pose`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    pub position: Point,
+    pub orientation: Quaternion,
+}
+
+/// `geometry_msgs/msg/Transform`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Transform {
+    pub translation: Vector3,
+    pub rotation: Quaternion,
+}
+
+/// `geometry_msgs/msg/Twist`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Twist {
+    pub linear: Vector3,
+    pub angular: Vector3,
+}
+
+/// `trajectory_msgs/msg/JointTrajectoryPoint`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointTrajectoryPoint {
+    pub positions: Vec<f64>,
+    pub velocities: Vec<f64>,
+    pub accelerations: Vec<f64>,
+    pub effort: Vec<f64>,
+    pub time_from_start: Duration,
+}
+
+/// `trajectory_msgs/msg/JointTrajectory`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointTrajectory {
+    pub header: Header,
+    pub joint_names: Vec<String>,
+    pub points: Vec<JointTrajectoryPoint>,
+}
+
+/// `trajectory_msgs/msg/MultiDOFJointTrajectoryPoint`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MultiDofJointTrajectoryPoint {
+    pub transforms: Vec<Transform>,
+    pub velocities: Vec<Twist>,
+    pub accelerations: Vec<Twist>,
+    pub time_from_start: Duration,
+}
+
+/// `trajectory_msgs/msg/MultiDOFJointTrajectory`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MultiDofJointTrajectory {
+    pub header: Header,
+    pub joint_names: Vec<String>,
+    pub points: Vec<MultiDofJointTrajectoryPoint>,
+}
+
+/// `control_msgs/msg/JointTolerance`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointTolerance {
+    pub name: String,
+    pub position: f64,
+    pub velocity: f64,
+    pub acceleration: f64,
+}
+
+/// `control_msgs/action/FollowJointTrajectory` goal (Humble and later).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FollowJointTrajectoryGoal {
+    pub trajectory: JointTrajectory,
+    pub multi_dof_trajectory: MultiDofJointTrajectory,
+    pub path_tolerance: Vec<JointTolerance>,
+    pub component_path_tolerance: Vec<JointComponentTolerance>,
+    pub goal_tolerance: Vec<JointTolerance>,
+    pub component_goal_tolerance: Vec<JointComponentTolerance>,
+    pub goal_time_tolerance: Duration,
+}
+
+/// `control_msgs/msg/JointComponentTolerance`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointComponentTolerance {
+    pub joint_name: String,
+    pub component: u16,
+    pub position: f64,
+    pub velocity: f64,
+    pub acceleration: f64,
+}
+
+/// `control_msgs/action/FollowJointTrajectory` result.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FollowJointTrajectoryResult {
+    pub error_code: i32,
+    pub error_string: String,
+}
+
+/// `FollowJointTrajectory_Result` error codes.
+pub mod error_code {
+    pub const SUCCESSFUL: i32 = 0;
+    pub const INVALID_GOAL: i32 = -1;
+    pub const INVALID_JOINTS: i32 = -2;
+    pub const OLD_HEADER_TIMESTAMP: i32 = -3;
+    pub const PATH_TOLERANCE_VIOLATED: i32 = -4;
+    pub const GOAL_TOLERANCE_VIOLATED: i32 = -5;
+
+    /// The constant's name, for messages.
+    pub fn name(code: i32) -> &'static str {
+        match code {
+            SUCCESSFUL => "SUCCESSFUL",
+            INVALID_GOAL => "INVALID_GOAL",
+            INVALID_JOINTS => "INVALID_JOINTS",
+            OLD_HEADER_TIMESTAMP => "OLD_HEADER_TIMESTAMP",
+            PATH_TOLERANCE_VIOLATED => "PATH_TOLERANCE_VIOLATED",
+            GOAL_TOLERANCE_VIOLATED => "GOAL_TOLERANCE_VIOLATED",
+            _ => "unknown error code",
+        }
+    }
+}
+
+/// `control_msgs/action/FollowJointTrajectory` feedback.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FollowJointTrajectoryFeedback {
+    pub header: Header,
+    pub joint_names: Vec<String>,
+    pub desired: JointTrajectoryPoint,
+    pub actual: JointTrajectoryPoint,
+    pub error: JointTrajectoryPoint,
+    pub multi_dof_joint_names: Vec<String>,
+    pub multi_dof_desired: MultiDofJointTrajectoryPoint,
+    pub multi_dof_actual: MultiDofJointTrajectoryPoint,
+    pub multi_dof_error: MultiDofJointTrajectoryPoint,
+}
+
+/// `std_srvs/srv/SetBool` request.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SetBoolRequest {
+    pub data: bool,
+}
+
+/// `std_srvs/srv/SetBool` response.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SetBoolResponse {
+    pub success: bool,
+    pub message: String,
+}
+
+/// `cobuild_msgs/msg/InstallTask`: a task the worker approved.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct InstallTask {
+    pub header: Header,
+    /// The site's name.
+    pub site: String,
+    pub target_id: String,
+    pub destination_id: String,
+    /// Where the panel is now, in `header.frame_id`.
+    pub target_pose: Pose,
+    /// Where it will be once installed.
+    pub destination_pose: Pose,
+}
+
+/// `cobuild_msgs/msg/Installation`: one panel on its stud.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Installation {
+    pub target_id: String,
+    pub destination_id: String,
+}
+
+/// `cobuild_msgs/msg/SiteState`: what is installed (transient local: a late
+/// joiner gets the latest).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SiteState {
+    pub header: Header,
+    pub site: String,
+    pub installed: Vec<Installation>,
+    /// Tasks under way (0 or 1).
+    pub executing: Vec<Installation>,
+}
+
+messages!(
+    Time,
+    Duration,
+    Header,
+    JointState,
+    JointTrajectory,
+    JointTrajectoryPoint,
+    FollowJointTrajectoryGoal,
+    FollowJointTrajectoryResult,
+    FollowJointTrajectoryFeedback,
+    SetBoolRequest,
+    SetBoolResponse,
+    InstallTask,
+    SiteState,
+);
+
+/// A joint state checked against the robot's joints: positions in the
+/// robot's joint order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckedJointState {
+    pub position: Vec<f64>,
+    pub velocity: Vec<f64>,
+    pub stamp: Time,
+}
+
+/// Why a `JointState` was dropped.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum JointStateError {
+    #[error("{0} names but {1} positions")]
+    Lengths(usize, usize),
+    #[error("{0} names but {1} velocities")]
+    VelocityLengths(usize, usize),
+    #[error("joint {0:?} is named twice")]
+    Duplicate(String),
+    #[error("joint {0:?} is missing (it has {1})")]
+    Missing(String, String),
+    #[error("joint {0:?} is not finite ({1})")]
+    NotFinite(String, f64),
+    #[error("joint {name:?} at {value:.3} is outside its limits [{lower:.3}, {upper:.3}]")]
+    OutOfLimits { name: String, value: f64, lower: f64, upper: f64 },
+}
+
+/// How far past its limits a reported joint may be (encoders overshoot a little).
+pub const LIMIT_SLACK: f64 = 0.05;
+
+impl JointState {
+    /// The state of `joints` (name, lower, upper) from this message; extra
+    /// names (a gripper's) are ignored, anything malformed refuses it whole.
+    pub fn check(&self, joints: &[(String, f64, f64)]) -> Result<CheckedJointState, JointStateError> {
+        if self.name.len() != self.position.len() {
+            return Err(JointStateError::Lengths(self.name.len(), self.position.len()));
+        }
+        if !self.velocity.is_empty() && self.velocity.len() != self.name.len() {
+            return Err(JointStateError::VelocityLengths(self.name.len(), self.velocity.len()));
+        }
+        for (i, n) in self.name.iter().enumerate() {
+            if self.name[..i].contains(n) {
+                return Err(JointStateError::Duplicate(n.clone()));
+            }
+        }
+        let mut position = Vec::with_capacity(joints.len());
+        let mut velocity = Vec::with_capacity(joints.len());
+        for (name, lower, upper) in joints {
+            let Some(i) = self.name.iter().position(|n| n == name) else {
+                let have = if self.name.is_empty() {
+                    "no names".to_string()
+                } else {
+                    self.name.join(", ")
+                };
+                return Err(JointStateError::Missing(name.clone(), have));
+            };
+            let p = self.position[i];
+            if !p.is_finite() {
+                return Err(JointStateError::NotFinite(name.clone(), p));
+            }
+            if p < lower - LIMIT_SLACK || p > upper + LIMIT_SLACK {
+                return Err(JointStateError::OutOfLimits {
+                    name: name.clone(),
+                    value: p,
+                    lower: *lower,
+                    upper: *upper,
+                });
+            }
+            let v = self.velocity.get(i).copied().unwrap_or(0.0);
+            if !v.is_finite() {
+                return Err(JointStateError::NotFinite(name.clone(), v));
+            }
+            position.push(p);
+            velocity.push(v);
+        }
+        Ok(CheckedJointState {
+            position,
+            velocity,
+            stamp: self.header.stamp,
+        })
+    }
+}

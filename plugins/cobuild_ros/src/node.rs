@@ -1,0 +1,84 @@
+//! A ROS 2 node on a domain, names under a namespace, and the QoS profiles
+//! ROS 2 uses by default (so `ros2 topic echo` and MoveIt see what we publish).
+
+use ros2_client::ros2::{QosPolicies, QosPolicyBuilder, policy};
+use ros2_client::{Context, ContextOptions, Name, Node, NodeName, NodeOptions};
+
+use crate::RosError;
+
+/// Makes a node named `name` under `namespace` on DDS domain `domain`.
+pub fn make_node(domain: u16, namespace: &str, name: &str) -> Result<Node, RosError> {
+    let context = Context::with_options(ContextOptions::new().domain_id(domain))
+        .map_err(|e| RosError::Dds(format!("cannot join DDS domain {domain}: {e:?}")))?;
+    let ns = if namespace.trim_matches('/').is_empty() {
+        "/".to_string()
+    } else {
+        format!("/{}", namespace.trim_matches('/'))
+    };
+    let node_name = NodeName::new(&ns, name)
+        .map_err(|e| RosError::Name(format!("node {ns}/{name}: {e:?}")))?;
+    context
+        .new_node(node_name, NodeOptions::new().enable_rosout(false))
+        .map_err(|e| RosError::Dds(format!("cannot make node {ns}/{name}: {e:?}")))
+}
+
+/// `name` ("/joint_states", "arm_controller/follow_joint_trajectory") under
+/// `namespace` ("" or "robot1"), as an absolute ROS name.
+pub fn ros_name(namespace: &str, name: &str) -> Result<Name, RosError> {
+    let full = join(namespace, name);
+    let (ns, base) = match full.rfind('/') {
+        Some(0) => ("/", &full[1..]),
+        Some(i) => (&full[..i], &full[i + 1..]),
+        None => ("/", full.as_str()),
+    };
+    Name::new(ns, base).map_err(|e| RosError::Name(format!("{full:?}: {e:?}")))
+}
+
+/// `namespace` and `name` joined as an absolute name, for messages.
+pub fn join(namespace: &str, name: &str) -> String {
+    let ns = namespace.trim_matches('/');
+    let n = name.trim_start_matches('/');
+    if ns.is_empty() {
+        format!("/{n}")
+    } else {
+        format!("/{ns}/{n}")
+    }
+}
+
+/// ROS 2's default for topics and services: reliable, volatile, keep last 10.
+pub fn default_qos() -> QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(policy::Reliability::Reliable {
+            max_blocking_time: ros2_client::ros2::Duration::from_millis(100),
+        })
+        .durability(policy::Durability::Volatile)
+        .history(policy::History::KeepLast { depth: 10 })
+        .build()
+}
+
+/// ROS 2's sensor-data profile: best effort, keep last 5. A best-effort
+/// reader matches reliable and best-effort writers alike.
+pub fn sensor_qos() -> QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(policy::Reliability::BestEffort)
+        .durability(policy::Durability::Volatile)
+        .history(policy::History::KeepLast { depth: 5 })
+        .build()
+}
+
+/// Latched state: reliable, transient local, keep last 1 (a late joiner gets
+/// the latest sample), as for `/robot_description`.
+pub fn latched_qos() -> QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(policy::Reliability::Reliable {
+            max_blocking_time: ros2_client::ros2::Duration::from_millis(100),
+        })
+        .durability(policy::Durability::TransientLocal)
+        .history(policy::History::KeepLast { depth: 1 })
+        .build()
+}
+
+/// Action status: transient local (ROS 2's `rcl_action` default).
+pub fn status_qos() -> QosPolicies {
+    latched_qos()
+}

@@ -1,0 +1,113 @@
+//! Wire compatibility with a DDS no one here wrote: Eclipse Cyclone DDS from
+//! PyPI (`cyclonedds`, the DDS under ROS 2's default rmw on Humble and Jazzy)
+//! publishes `sensor_msgs/JointState` and subscribes to Cobuild's task and
+//! site-state topics. Matching only works if the DDS type names, topic names,
+//! QoS and CDR layout are ROS 2's. Cyclone's discovery is pinned to loopback
+//! unicast, so multicast on the machine doesn't matter.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command as Process, Stdio};
+use std::time::Duration;
+
+use cobuild_ros::bridge::{Command, Event};
+use cobuild_ros::msg;
+
+use crate::{bridge, domain, events_until, model, settings};
+
+fn python() -> Option<String> {
+    let py = std::env::var("COBUILD_PYTHON").unwrap_or_else(|_| "python3".into());
+    let ok = Process::new(&py)
+        .args(["-c", "import cyclonedds"])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if ok {
+        Some(py)
+    } else {
+        cobuild_testkit::speech::missing("Python with cyclonedds (pip install cyclonedds==11.0.1)")
+    }
+}
+
+/// Cyclone DDS on loopback, unicast discovery only.
+pub const LOOPBACK_ONLY: &str = "<CycloneDDS><Domain><General><AllowMulticast>false</AllowMulticast></General>\
+<Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>30</MaxAutoParticipantIndex>\
+<Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>";
+
+#[test]
+fn a_cyclone_dds_peer_publishes_joint_states_and_receives_cobuild_tasks() {
+    let Some(py) = python() else { return };
+    let d = domain();
+    let b = bridge(settings(d));
+    let m = model();
+    let names: Vec<String> = m.joints.iter().map(|j| j.name.clone()).collect();
+    let positions = ["1.0", "0.25", "0.25", "0.25", "0.25", "0.25", "0.25"];
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/ros/cyclone_peer.py");
+    let mut child = Process::new(py)
+        .arg(script)
+        .args(["--domain", &d.to_string(), "--joints", &names.join(","), "--positions", &positions.join(",")])
+        .args(["--seconds", "25", "--want", "2"])
+        .env("CYCLONEDDS_URI", LOOPBACK_ONLY)
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let out = child.stdout.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel::<serde_json::Value>();
+    std::thread::spawn(move || {
+        for line in BufReader::new(out).lines().map_while(Result::ok) {
+            if let Ok(v) = serde_json::from_str(&line) {
+                let _ = tx.send(v);
+            }
+        }
+    });
+    let ready = rx.recv_timeout(Duration::from_secs(20)).expect("the peer starts");
+    assert_eq!(ready["ready"], true);
+    // Its joint states reach the bridge, checked and in the robot's order.
+    let events = events_until(&b, 20.0, "Cyclone's joint states", |e| matches!(e, Event::Joints { .. }));
+    let Some(Event::Joints { state, .. }) = events.last() else { panic!() };
+    assert!((state.position[0] - 1.0).abs() <= 0.1 + 1e-9, "{:?}", state.position);
+    assert!(state.position[1..].iter().all(|p| (p - 0.25).abs() < 1e-12), "{:?}", state.position);
+    assert!(state.stamp.sec > 1_700_000_000, "the peer's stamp: {:?}", state.stamp);
+    // Cobuild's messages reach the peer.
+    let pose = |x: f64| msg::Pose {
+        position: msg::Point { x, y: 2.0, z: 3.0 },
+        orientation: msg::Quaternion { x: 0.0, y: 0.0, z: 0.7071067811865476, w: 0.7071067811865476 },
+    };
+    b.send(Command::PublishTask(msg::InstallTask {
+        header: msg::Header::now("world"),
+        site: "Drywall lab".into(),
+        target_id: "501".into(),
+        destination_id: "602".into(),
+        target_pose: pose(1.0),
+        destination_pose: pose(4.0),
+    }));
+    b.send(Command::PublishSite(msg::SiteState {
+        header: msg::Header::now("world"),
+        site: "Drywall lab".into(),
+        installed: vec![msg::Installation { target_id: "504".into(), destination_id: "606".into() }],
+        executing: vec![msg::Installation { target_id: "501".into(), destination_id: "602".into() }],
+    }));
+    let mut task = None;
+    let mut site = None;
+    while task.is_none() || site.is_none() {
+        let v = rx.recv_timeout(Duration::from_secs(20)).expect("the peer's messages");
+        if v.get("task").is_some() {
+            task = Some(v["task"].clone());
+        } else if v.get("site").is_some() {
+            site = Some(v["site"].clone());
+        } else if v.get("done").is_some() {
+            panic!("the peer gave up: {v}");
+        }
+    }
+    let task = task.unwrap();
+    assert_eq!(task["target_id"], "501");
+    assert_eq!(task["destination_id"], "602");
+    assert_eq!(task["site"], "Drywall lab");
+    assert_eq!(task["frame_id"], "world");
+    assert_eq!(task["destination_pose"]["position"], serde_json::json!([4.0, 2.0, 3.0]));
+    assert_eq!(task["target_pose"]["orientation"][3], 0.7071067811865476);
+    let site = site.unwrap();
+    assert_eq!(site["installed"], serde_json::json!([["504", "606"]]));
+    assert_eq!(site["executing"], serde_json::json!([["501", "602"]]));
+    let status = child.wait().unwrap();
+    assert!(status.success());
+}

@@ -1,0 +1,475 @@
+//! The ROS 2 bridge against the simulated robot over real DDS (two
+//! participants, each on a domain of its own per test), the wire format byte
+//! for byte, a Cyclone DDS peer from PyPI, and the Bevy plugin headless.
+
+mod cyclone;
+mod plugin;
+
+use std::sync::atomic::{AtomicU16, Ordering};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use cobuild_robot::model::RobotModel;
+use cobuild_robot::site::BUILT_IN_HOME;
+use cobuild_robot::trajectory::{EventKind, Limits, Phase, Trajectory};
+use cobuild_ros::bridge::{Bridge, BridgeConfig, Command, Event, Job, JobEnd, Step};
+use cobuild_ros::msg::{self, JointState};
+use cobuild_ros::sim::{self, SimConfig, SimJoint};
+use cobuild_ros::{RosError, RosSettings, convert};
+
+/// A DDS domain no other test (or test run) of this binary uses at once.
+pub fn domain() -> u16 {
+    static NEXT: AtomicU16 = AtomicU16::new(0);
+    let base = 20 + (std::process::id() % 9) as u16 * 20;
+    base + NEXT.fetch_add(1, Ordering::SeqCst) % 20
+}
+
+pub fn settings(domain: u16) -> RosSettings {
+    RosSettings {
+        domain_id: Some(domain),
+        ..Default::default()
+    }
+}
+
+pub fn model() -> RobotModel {
+    RobotModel::built_in().unwrap()
+}
+
+pub fn sim_joints(m: &RobotModel) -> Vec<SimJoint> {
+    m.joints
+        .iter()
+        .map(|j| SimJoint {
+            name: j.name.clone(),
+            lower: j.lower,
+            upper: j.upper,
+            velocity: j.velocity,
+        })
+        .collect()
+}
+
+pub fn bridge_joints(m: &RobotModel) -> Vec<(String, f64, f64)> {
+    m.joints.iter().map(|j| (j.name.clone(), j.lower, j.upper)).collect()
+}
+
+/// `cobuild robot-sim` on a thread.
+pub struct SimThread {
+    stop: async_channel::Sender<()>,
+    handle: Option<JoinHandle<Result<(), RosError>>>,
+}
+
+impl SimThread {
+    pub fn start(settings: RosSettings, time_scale: f64) -> SimThread {
+        let m = model();
+        let mut cfg = SimConfig::new(settings, sim_joints(&m), BUILT_IN_HOME.to_vec());
+        cfg.time_scale = time_scale;
+        let (stop, rx) = async_channel::bounded(1);
+        let handle = std::thread::spawn(move || sim::run_sim(cfg, rx));
+        SimThread { stop, handle: Some(handle) }
+    }
+
+    /// Stops it at once, as a crash would (no goodbye on the wire).
+    pub fn kill(mut self) {
+        let _ = self.stop.try_send(());
+        if let Some(h) = self.handle.take() {
+            h.join().unwrap().unwrap();
+        }
+    }
+}
+
+impl Drop for SimThread {
+    fn drop(&mut self) {
+        let _ = self.stop.try_send(());
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+pub fn bridge(settings: RosSettings) -> Bridge {
+    Bridge::start(BridgeConfig {
+        settings,
+        joints: bridge_joints(&model()),
+        node_name: "cobuild_test".into(),
+    })
+    .unwrap()
+}
+
+/// Events until `done` says so (returns them all), or panics after `secs`.
+pub fn events_until(b: &Bridge, secs: f64, what: &str, mut done: impl FnMut(&Event) -> bool) -> Vec<Event> {
+    let end = Instant::now() + Duration::from_secs_f64(secs);
+    let mut all = Vec::new();
+    while Instant::now() < end {
+        if let Some(e) = b.next_event(Duration::from_millis(50)) {
+            let stop = done(&e);
+            all.push(e);
+            if stop {
+                return all;
+            }
+        }
+    }
+    let kinds: Vec<String> = all
+        .iter()
+        .filter(|e| !matches!(e, Event::Joints { .. }))
+        .map(|e| format!("{e:?}"))
+        .collect();
+    panic!("timed out after {secs} s waiting for {what}; events: {kinds:?}");
+}
+
+/// The arm's joint positions now: the latest state after those already
+/// queued, waiting up to `secs` for one (discovery takes a moment).
+pub fn joints_now(b: &Bridge, secs: f64) -> Vec<f64> {
+    while b.next_event(Duration::ZERO).is_some() {}
+    let end = Instant::now() + Duration::from_secs_f64(secs);
+    let mut last = None;
+    while Instant::now() < end {
+        if let Some(Event::Joints { state, .. }) = b.next_event(Duration::from_millis(20)) {
+            last = Some(state.position);
+            // A few more: the latest wins.
+            let settle = Instant::now() + Duration::from_millis(50);
+            while Instant::now() < settle {
+                if let Some(Event::Joints { state, .. }) = b.next_event(Duration::from_millis(10)) {
+                    last = Some(state.position);
+                }
+            }
+            break;
+        }
+    }
+    last.unwrap_or_else(|| panic!("no joint states within {secs} s"))
+}
+
+/// A pick-and-place-shaped trajectory from the home posture: move, attach,
+/// move, release, move back a little.
+pub fn test_trajectory(scale: f64) -> Trajectory {
+    let m = model();
+    let names: Vec<String> = m.joints.iter().map(|j| j.name.clone()).collect();
+    let limits = Limits {
+        velocity: m.joints.iter().map(|j| j.velocity * scale).collect(),
+        acceleration: vec![2.0 * scale * scale; names.len()],
+    };
+    let home = BUILT_IN_HOME.to_vec();
+    let mut a = home.clone();
+    a[0] += 0.4;
+    a[1] += 0.3;
+    let mut b = a.clone();
+    b[2] -= 0.2;
+    b[3] += 0.2;
+    let mut c = b.clone();
+    c[0] -= 0.2;
+    let mut tr = Trajectory::new(names);
+    tr.push_path(Phase::Approach, &[home, a.clone()], &limits);
+    tr.push_event(EventKind::Attach);
+    tr.push_path(Phase::Carry, &[a, b.clone()], &limits);
+    tr.push_event(EventKind::Release);
+    tr.push_path(Phase::Retreat, &[b, c], &limits);
+    tr
+}
+
+fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
+}
+
+#[test]
+fn the_wire_format_is_rosidl_field_order_in_cdr() {
+    // sensor_msgs/JointState: header (stamp sec, nanosec; frame_id), name[],
+    // position[], velocity[], effort[], little-endian CDR with 8-byte
+    // alignment for the doubles.
+    let js = JointState {
+        header: msg::Header {
+            stamp: msg::Time { sec: 7, nanosec: 9 },
+            frame_id: "w".into(),
+        },
+        name: vec!["a1".into()],
+        position: vec![1.5],
+        velocity: vec![],
+        effort: vec![],
+    };
+    let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&js).unwrap();
+    let mut want: Vec<u8> = Vec::new();
+    want.extend(7i32.to_le_bytes());
+    want.extend(9u32.to_le_bytes());
+    want.extend(2u32.to_le_bytes()); // "w\0"
+    want.extend(b"w\0");
+    want.extend([0, 0]); // pad to 4
+    want.extend(1u32.to_le_bytes()); // one name
+    want.extend(3u32.to_le_bytes());
+    want.extend(b"a1\0");
+    want.push(0); // pad to 4
+    want.extend(1u32.to_le_bytes()); // one position; its double lands on 32
+    want.extend(1.5f64.to_le_bytes());
+    want.extend(0u32.to_le_bytes());
+    want.extend(0u32.to_le_bytes());
+    assert_eq!(bytes, want);
+    let (back, _) = cdr_encoding::from_bytes::<JointState, byteorder::LittleEndian>(&bytes).unwrap();
+    assert_eq!(back, js);
+    // The goal round-trips with every Humble/Jazzy field, in order.
+    let tr = test_trajectory(1.0);
+    let job = convert::job(1, &tr);
+    let Step::Follow { trajectory, .. } = &job.steps[0] else { panic!() };
+    let goal = msg::FollowJointTrajectoryGoal {
+        trajectory: trajectory.clone(),
+        goal_time_tolerance: msg::Duration { sec: 1, nanosec: 5 },
+        ..Default::default()
+    };
+    let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&goal).unwrap();
+    let (back, _) = cdr_encoding::from_bytes::<msg::FollowJointTrajectoryGoal, byteorder::LittleEndian>(&bytes).unwrap();
+    assert_eq!(back, goal);
+    // The last 8 bytes are goal_time_tolerance.
+    assert_eq!(&bytes[bytes.len() - 8..], [1, 0, 0, 0, 5, 0, 0, 0]);
+}
+
+#[test]
+fn joint_states_are_checked_before_use() {
+    let joints = vec![
+        ("a".to_string(), -1.0, 1.0),
+        ("b".to_string(), 0.0, 2.0),
+    ];
+    let js = |names: &[&str], pos: Vec<f64>, vel: Vec<f64>| JointState {
+        name: names.iter().map(|s| s.to_string()).collect(),
+        position: pos,
+        velocity: vel,
+        ..Default::default()
+    };
+    // Any order, extra joints (a gripper's) ignored.
+    let ok = js(&["grip", "b", "a"], vec![0.01, 1.5, -0.5], vec![0.0, 0.2, 0.1]).check(&joints).unwrap();
+    assert_eq!(ok.position, [-0.5, 1.5]);
+    assert_eq!(ok.velocity, [0.1, 0.2]);
+    // No velocities is fine.
+    assert_eq!(js(&["a", "b"], vec![0.0, 1.0], vec![]).check(&joints).unwrap().velocity, [0.0, 0.0]);
+    let err = |m: JointState| m.check(&joints).unwrap_err().to_string();
+    assert_eq!(err(js(&["a", "c"], vec![0.0, 1.0], vec![])), "joint \"b\" is missing (it has a, c)");
+    assert_eq!(err(js(&["a", "b"], vec![0.0], vec![])), "2 names but 1 positions");
+    assert_eq!(err(js(&["a", "b"], vec![0.0, 1.0], vec![0.0])), "2 names but 1 velocities");
+    assert_eq!(err(js(&["a", "b"], vec![f64::NAN, 1.0], vec![])), "joint \"a\" is not finite (NaN)");
+    assert_eq!(err(js(&["a", "b", "a"], vec![0.0, 1.0, 0.0], vec![])), "joint \"a\" is named twice");
+    assert!(err(js(&["a", "b"], vec![0.0, 2.5], vec![])).contains("outside its limits"));
+    assert!(err(js(&["a", "b"], vec![0.0, 1.0], vec![f64::INFINITY, 0.0])).contains("not finite"));
+}
+
+#[test]
+fn the_job_cuts_the_motion_at_the_gripper_events() {
+    let tr = test_trajectory(1.0);
+    let job = convert::job(3, &tr);
+    let kinds: Vec<&str> = job
+        .steps
+        .iter()
+        .map(|s| match s {
+            Step::Follow { .. } => "follow",
+            Step::Vacuum(true) => "on",
+            Step::Vacuum(false) => "off",
+        })
+        .collect();
+    assert_eq!(kinds, ["follow", "on", "follow", "off", "follow"]);
+    let (attach, release) = (tr.events[0].0, tr.events[1].0);
+    let mut expect_t0 = [0.0, attach, release].into_iter();
+    for s in &job.steps {
+        if let Step::Follow { trajectory, t0 } = s {
+            assert!((t0 - expect_t0.next().unwrap()).abs() < 1e-9);
+            let first = &trajectory.points[0];
+            let last = trajectory.points.last().unwrap();
+            assert_eq!(first.time_from_start, msg::Duration::default());
+            // Each piece starts and ends where the whole does at those times.
+            assert!(close(&first.positions, &tr.sample(*t0).unwrap().0, 1e-9));
+            let end = t0 + last.time_from_start.as_secs_f64();
+            assert!(close(&last.positions, &tr.sample(end).unwrap().0, 1e-6));
+            // Sampled at 50 Hz or finer.
+            for w in trajectory.points.windows(2) {
+                let dt = w[1].time_from_start.as_secs_f64() - w[0].time_from_start.as_secs_f64();
+                assert!(dt > 0.0 && dt <= convert::SAMPLE_DT + 1e-6, "{dt}");
+            }
+        }
+    }
+    // The simulator's interpolation of the pieces follows the planned motion.
+    let m = model();
+    let Step::Follow { trajectory, t0 } = &job.steps[2] else { panic!() };
+    let goal = msg::FollowJointTrajectoryGoal { trajectory: trajectory.clone(), ..Default::default() };
+    let pts = sim::check_goal(&sim_joints(&m), &tr.sample(*t0).unwrap().0, &goal, 0.01).unwrap();
+    let dur = pts.last().unwrap().0;
+    for k in 0..=50 {
+        let t = dur * k as f64 / 50.0;
+        let (q, _) = sim::sample(&pts, t);
+        assert!(close(&q, &tr.sample(t0 + t).unwrap().0, 2e-3), "at {t}");
+    }
+}
+
+#[test]
+fn the_simulator_refuses_goals_it_cannot_follow() {
+    let m = model();
+    let joints = sim_joints(&m);
+    let home = BUILT_IN_HOME.to_vec();
+    let tr = test_trajectory(1.0);
+    let Step::Follow { trajectory, .. } = convert::job(1, &tr).steps[0].clone() else { panic!() };
+    let goal = |t: msg::JointTrajectory| msg::FollowJointTrajectoryGoal { trajectory: t, ..Default::default() };
+    let check = |t: msg::JointTrajectory| sim::check_goal(&joints, &home, &goal(t), 0.01);
+    assert!(check(trajectory.clone()).is_ok());
+    let mut t = trajectory.clone();
+    t.joint_names[0] = "elbow".into();
+    assert!(check(t).unwrap_err().contains("is not in the trajectory"));
+    let mut t = trajectory.clone();
+    t.points[3].positions.pop();
+    assert!(check(t).unwrap_err().contains("positions for 7 joints"));
+    let mut t = trajectory.clone();
+    t.points[3].time_from_start = t.points[2].time_from_start;
+    assert!(check(t).unwrap_err().contains("does not increase"));
+    let mut t = trajectory.clone();
+    t.points[2].positions[1] = 100.0;
+    assert!(check(t).unwrap_err().contains("outside"));
+    let mut t = trajectory.clone();
+    t.points[0].positions[0] += 0.5;
+    assert!(check(t).unwrap_err().contains("away from where it is"));
+    let mut t = trajectory;
+    t.points.clear();
+    assert!(check(t).unwrap_err().contains("no points"));
+}
+
+#[test]
+fn a_job_runs_on_the_simulated_robot_through_dds() {
+    let d = domain();
+    let _sim = SimThread::start(settings(d), 1.0);
+    let b = bridge(settings(d));
+    // Joint states arrive, at home.
+    let home = joints_now(&b, 10.0);
+    assert!(close(&home, &BUILT_IN_HOME, 1e-9), "{home:?}");
+    let tr = test_trajectory(1.0);
+    b.send(Command::Execute(convert::job(11, &tr)));
+    let events = events_until(&b, 30.0, "the job to finish", |e| matches!(e, Event::Finished { .. }));
+    let Some(Event::Finished { id, end }) = events.last() else { panic!() };
+    assert_eq!((*id, end), (11, &JobEnd::Succeeded));
+    let steps: Vec<usize> = events
+        .iter()
+        .filter_map(|e| match e {
+            Event::StepStarted { step, .. } => Some(*step),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(steps, [0, 1, 2, 3, 4]);
+    // Feedback on the whole motion's clock, increasing, up to its end.
+    let progress: Vec<f64> = events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Progress { t, .. } => Some(*t),
+            _ => None,
+        })
+        .collect();
+    assert!(progress.len() >= 10, "{progress:?}");
+    assert!(progress.windows(2).all(|w| w[1] >= w[0] - 1e-9), "{progress:?}");
+    assert!(*progress.last().unwrap() > tr.duration() * 0.8);
+    // The arm stands where the trajectory ends.
+    let now = joints_now(&b, 2.0);
+    assert!(close(&now, tr.end().unwrap(), 0.011), "{now:?} vs {:?}", tr.end());
+}
+
+#[test]
+fn cancel_stops_the_arm_part_way() {
+    let d = domain();
+    let _sim = SimThread::start(settings(d), 1.0);
+    let b = bridge(settings(d));
+    joints_now(&b, 10.0);
+    let tr = test_trajectory(0.5);
+    let job = Job {
+        id: 5,
+        steps: vec![convert::job(5, &tr).steps[0].clone()],
+    };
+    b.send(Command::Execute(job));
+    events_until(&b, 10.0, "progress", |e| matches!(e, Event::Progress { t, .. } if *t > 0.3));
+    b.send(Command::Cancel);
+    let events = events_until(&b, 10.0, "the cancel", |e| matches!(e, Event::Finished { .. }));
+    assert!(matches!(events.last(), Some(Event::Finished { id: 5, end: JobEnd::Canceled })));
+    // It holds still, short of the goal.
+    let a = joints_now(&b, 2.0);
+    std::thread::sleep(Duration::from_millis(300));
+    let b2 = joints_now(&b, 2.0);
+    assert!(close(&a, &b2, 1e-9), "still: {a:?} {b2:?}");
+    let at_goal = tr.sample(tr.events[0].0).unwrap().0;
+    assert!(!close(&a, &at_goal, 0.02), "it stopped before the goal");
+    assert!(!close(&a, &BUILT_IN_HOME, 0.01), "it had moved");
+}
+
+#[test]
+fn a_trajectory_faster_than_the_arm_is_aborted_with_its_error_code() {
+    let d = domain();
+    let _sim = SimThread::start(settings(d), 1.0);
+    let b = bridge(settings(d));
+    joints_now(&b, 10.0);
+    // Timed for joints five times faster than the URDF's.
+    let tr = test_trajectory(5.0);
+    let job = Job {
+        id: 8,
+        steps: vec![convert::job(8, &tr).steps[0].clone()],
+    };
+    b.send(Command::Execute(job));
+    let events = events_until(&b, 10.0, "the abort", |e| matches!(e, Event::Finished { .. }));
+    let Some(Event::Finished { end: JobEnd::Failed { reason, code }, .. }) = events.last() else {
+        panic!("{:?}", events.last())
+    };
+    assert_eq!(*code, Some(msg::error_code::PATH_TOLERANCE_VIOLATED));
+    assert!(reason.contains("PATH_TOLERANCE_VIOLATED") && reason.contains("can't move that fast"), "{reason}");
+}
+
+#[test]
+fn without_a_controller_the_job_fails_naming_the_action() {
+    let d = domain();
+    let b = bridge(settings(d));
+    let t0 = Instant::now();
+    b.send(Command::Execute(convert::job(2, &test_trajectory(1.0))));
+    let events = events_until(&b, 10.0, "the failure", |e| matches!(e, Event::Finished { .. }));
+    let Some(Event::Finished { end: JobEnd::Failed { reason, .. }, .. }) = events.last() else { panic!() };
+    assert!(
+        reason.contains("no FollowJointTrajectory action server at /arm_controller/follow_joint_trajectory"),
+        "{reason}"
+    );
+    assert!(t0.elapsed() < Duration::from_secs(6));
+}
+
+#[test]
+fn garbled_and_foreign_joint_states_are_dropped_never_applied() {
+    let d = domain();
+    let b = bridge(settings(d));
+    let mut node = cobuild_ros::node::make_node(d, "", "garbler").unwrap();
+    let topic = node
+        .create_topic(
+            &cobuild_ros::node::ros_name("", "/joint_states").unwrap(),
+            ros2_client::MessageTypeName::new("sensor_msgs", "JointState"),
+            &cobuild_ros::node::default_qos(),
+        )
+        .unwrap();
+    let publisher = node.create_publisher::<JointState>(&topic, None).unwrap();
+    let m = model();
+    let names: Vec<String> = m.joints.iter().map(|j| j.name.clone()).collect();
+    let good = JointState {
+        header: msg::Header::now(""),
+        name: names.clone(),
+        position: BUILT_IN_HOME.to_vec(),
+        velocity: vec![],
+        effort: vec![],
+    };
+    let mut wrong_names = good.clone();
+    wrong_names.name[2] = "shoulder".into();
+    let mut nan = good.clone();
+    nan.position[4] = f64::NAN;
+    let mut short = good.clone();
+    short.position.pop();
+    // Wait for the bridge's reader to match, then send the bad ones and a good one.
+    let end = Instant::now() + Duration::from_secs(5);
+    while publisher.get_subscription_count(&node) == 0 && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    for m in [wrong_names, nan, short, good.clone()] {
+        publisher.publish(m).unwrap();
+        std::thread::sleep(Duration::from_millis(30));
+    }
+    let events = events_until(&b, 5.0, "the good state", |e| matches!(e, Event::Joints { .. }));
+    let dropped: Vec<&str> = events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Dropped { reason } => Some(reason.as_str()),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(dropped.len(), 3, "{dropped:?}");
+    assert!(dropped[0].contains("is missing"), "{dropped:?}");
+    assert!(dropped[1].contains("not finite"), "{dropped:?}");
+    assert!(dropped[2].contains("7 names but 6 positions"), "{dropped:?}");
+    let Some(Event::Joints { state, .. }) = events.last() else { panic!() };
+    assert_eq!(state.position, BUILT_IN_HOME);
+}
