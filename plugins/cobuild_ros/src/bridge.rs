@@ -113,6 +113,9 @@ pub struct Bridge {
 /// How long a controller or service gets to show up or to answer.
 pub const PEER_TIMEOUT: Duration = Duration::from_secs(3);
 
+/// How long the controller gets to confirm a cancel.
+pub const CANCEL_TIMEOUT: Duration = Duration::from_secs(2);
+
 impl Bridge {
     /// Starts the node; fails (naming the domain or name) if DDS can't.
     pub fn start(config: BridgeConfig) -> Result<Bridge, RosError> {
@@ -436,7 +439,15 @@ async fn follow(
     let ready = {
         // Only the one job under way uses the client.
         let mut client = peers.action.borrow_mut();
-        timeout(PEER_TIMEOUT, client.goal_client().wait_for_service(&peers.node)).await
+        let node = &peers.node;
+        timeout(PEER_TIMEOUT, async {
+            // Goal, result and cancel: a request sent before its service is
+            // matched is lost, and a lost cancel would leave the arm moving.
+            client.goal_client().wait_for_service(node).await;
+            client.result_client().wait_for_service(node).await;
+            client.cancel_client().wait_for_service(node).await;
+        })
+        .await
     };
     let client = peers.action.borrow();
     if ready.is_none() {
@@ -486,10 +497,21 @@ async fn follow(
                 };
             }
             _ = cancel.recv().fuse() => {
-                // Ask the controller to stop; wait a little for it to say so.
-                let _ = timeout(Duration::from_secs(1), client.async_cancel_goal(goal_id, ros2_client::builtin_interfaces::Time::ZERO)).await;
-                let _ = timeout(Duration::from_secs(1), &mut result).await;
-                return JobEnd::Canceled;
+                // Ask the controller to stop, and believe it only when it says so.
+                let zero = ros2_client::builtin_interfaces::Time::ZERO;
+                let _ = timeout(CANCEL_TIMEOUT, client.async_cancel_goal(goal_id, zero)).await;
+                return match timeout(CANCEL_TIMEOUT, &mut result).await {
+                    Some(Ok((GoalStatusEnum::Canceled, _))) => JobEnd::Canceled,
+                    Some(Ok((GoalStatusEnum::Succeeded, _))) => JobEnd::Succeeded,
+                    Some(Ok((status, res))) => JobEnd::Failed {
+                        reason: format!("the controller at {name} ended the motion ({status:?}): {}", res.error_string),
+                        code: Some(res.error_code),
+                    },
+                    _ => failed(format!(
+                        "the controller at {name} did not confirm the stop within {} s: treat the arm as moving",
+                        CANCEL_TIMEOUT.as_secs()
+                    )),
+                };
             }
         }
     }

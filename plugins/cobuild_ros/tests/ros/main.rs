@@ -364,7 +364,7 @@ fn cancel_stops_the_arm_part_way() {
     let _sim = SimThread::start(settings(d), 1.0);
     let b = bridge(settings(d));
     joints_now(&b, 10.0);
-    let tr = test_trajectory(0.5);
+    let tr = test_trajectory(0.25);
     let job = Job {
         id: 5,
         steps: vec![convert::job(5, &tr).steps[0].clone()],
