@@ -36,6 +36,9 @@ pub enum Command {
     /// Robot descriptions: check a URDF and print what the planner will use.
     #[command(subcommand)]
     Robot(RobotCommand),
+    /// A simulated robot as a ROS 2 node: serves FollowJointTrajectory and a
+    /// vacuum service, publishes /joint_states, for `--robot-backend ros`.
+    RobotSim(RobotSimArgs),
     /// Speech: convert a faster-whisper model, transcribe a WAV file, record
     /// from the microphone, list input devices, benchmark.
     #[command(subcommand)]
@@ -99,6 +102,29 @@ pub enum VoiceCommand {
         #[arg(long, value_name = "DIR")]
         ct2: Option<PathBuf>,
     },
+}
+
+#[derive(Clone, Debug, Args)]
+pub struct RobotSimArgs {
+    /// `/joint_states` per second.
+    #[arg(long, default_value_t = 100.0)]
+    pub rate: f64,
+    /// Simulated seconds per real second (default: the ros.sim_time_scale setting).
+    #[arg(long)]
+    pub time_scale: Option<f64>,
+    /// The DDS domain (default: ros.domain_id, else ROS_DOMAIN_ID, else 0).
+    #[arg(long)]
+    pub domain_id: Option<u16>,
+    /// Namespace for every name (default: ros.namespace).
+    #[arg(long)]
+    pub namespace: Option<String>,
+    /// Where the joints start, comma-separated (default: the built-in arm's
+    /// home, or zero within limits).
+    #[arg(long, value_delimiter = ',')]
+    pub home: Option<Vec<f64>>,
+    /// Stop after this many seconds (default: run until killed).
+    #[arg(long)]
+    pub seconds: Option<f64>,
 }
 
 #[derive(Clone, Debug, Subcommand)]
@@ -241,4 +267,12 @@ pub struct RunArgs {
     /// The audio input device, by (part of) its name (`cobuild voice devices`).
     #[arg(long, value_name = "NAME", global = true)]
     pub mic: Option<String>,
+    /// Who moves the robot: `local` (the app plays its motions) or `ros` (a
+    /// FollowJointTrajectory controller over ROS 2; the arm follows /joint_states).
+    #[arg(long, value_enum, value_name = "BACKEND", global = true)]
+    pub robot_backend: Option<crate::config::RobotBackend>,
+    /// Start `cobuild robot-sim` as a child process and drive it over ROS 2
+    /// (implies `--robot-backend ros`).
+    #[arg(long, global = true)]
+    pub spawn_sim: bool,
 }

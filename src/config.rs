@@ -11,6 +11,11 @@
 //! | `bim.width_property`, `height_property`, `thickness_property`, `left_to_right` | — | — | `Cobuild_Target.Width` …, `[1, 0, 0]` |
 //! | `robot` | `COBUILD_ROBOT` | `--robot` | the built-in arm on its track |
 //! | `journal` | `COBUILD_JOURNAL` | `--journal` | `<data dir>/cobuild/journal-<site>.sqlite` |
+//! | `robot_backend` (`local`/`ros`) | `COBUILD_ROBOT_BACKEND` | `--robot-backend` | `local` (the simulated arm in the app) |
+//! | `ros.domain_id` | `ROS_DOMAIN_ID` | — | 0 |
+//! | `ros.namespace`, `trajectory_action`, `joint_states_topic`, `vacuum_service`, `task_topic`, `site_topic` | — | — | none, `/arm_controller/follow_joint_trajectory`, `/joint_states`, `/vacuum`, `/cobuild/task`, `/cobuild/site_state` |
+//! | `ros.stale_after_ms` | — | — | 500 |
+//! | `ros.spawn_sim`, `ros.sim_time_scale` | — | `--spawn-sim` | off, 1 |
 //! | `xr` (`off`/`auto`/`require`) | `COBUILD_XR` | `--xr[=…]` | `off` |
 //! | `window.width`, `window.height` | — | — | 1280 × 800 |
 //! | `voice.model` (whisper.cpp ggml) | `COBUILD_WHISPER_MODEL` | `--whisper-model` | `<cache>/cobuild-models/ggml-tiny.en.bin`, converted there from faster-whisper tiny.en if scripts/setup fetched it |
@@ -47,6 +52,73 @@ pub struct Config {
     /// More IFC models to load into the scene (in the background).
     pub load: Vec<PathBuf>,
     pub voice: VoiceConfig,
+    /// Who moves the robot: the app itself, or a controller over ROS 2.
+    pub robot_backend: RobotBackend,
+    pub ros: RosConfig,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum RobotBackend {
+    /// The app plays the planned motions on its own model of the arm.
+    #[default]
+    Local,
+    /// Motions go to a `FollowJointTrajectory` controller over ROS 2 and the
+    /// arm in the scene follows `/joint_states`.
+    Ros,
+}
+
+/// The ROS 2 bridge (see `cobuild_ros`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RosConfig {
+    /// `None`: `ROS_DOMAIN_ID`, else 0.
+    pub domain_id: Option<u16>,
+    pub namespace: String,
+    pub trajectory_action: String,
+    pub joint_states_topic: String,
+    pub vacuum_service: String,
+    pub task_topic: String,
+    pub site_topic: String,
+    /// Joint states older than this mark the robot disconnected.
+    pub stale_after_ms: u64,
+    /// Start `cobuild robot-sim` as a child process.
+    pub spawn_sim: bool,
+    /// The spawned simulator's simulated seconds per real second.
+    pub sim_time_scale: f64,
+}
+
+impl Default for RosConfig {
+    fn default() -> Self {
+        let s = cobuild_ros::RosSettings::default();
+        RosConfig {
+            domain_id: None,
+            namespace: s.namespace,
+            trajectory_action: s.trajectory_action,
+            joint_states_topic: s.joint_states_topic,
+            vacuum_service: s.vacuum_service,
+            task_topic: s.task_topic,
+            site_topic: s.site_topic,
+            stale_after_ms: s.stale_after.as_millis() as u64,
+            spawn_sim: false,
+            sim_time_scale: 1.0,
+        }
+    }
+}
+
+impl RosConfig {
+    pub fn settings(&self) -> cobuild_ros::RosSettings {
+        cobuild_ros::RosSettings {
+            domain_id: self.domain_id,
+            namespace: self.namespace.clone(),
+            trajectory_action: self.trajectory_action.clone(),
+            joint_states_topic: self.joint_states_topic.clone(),
+            vacuum_service: self.vacuum_service.clone(),
+            task_topic: self.task_topic.clone(),
+            site_topic: self.site_topic.clone(),
+            stale_after: std::time::Duration::from_millis(self.stale_after_ms),
+        }
+    }
 }
 
 /// Voice input (see `cobuild_voice`).
@@ -138,6 +210,8 @@ impl Default for Config {
             bim: Default::default(),
             load: Vec::new(),
             voice: VoiceConfig::default(),
+            robot_backend: RobotBackend::Local,
+            ros: RosConfig::default(),
         }
     }
 }
@@ -231,6 +305,13 @@ impl Config {
         )? {
             config.dialogue.backend = v;
         }
+        if let Some(v) = env_choice(
+            &env,
+            "COBUILD_ROBOT_BACKEND",
+            &[("local", RobotBackend::Local), ("ros", RobotBackend::Ros)],
+        )? {
+            config.robot_backend = v;
+        }
         if let Some(v) = env("COBUILD_LLM_BASE_URL") {
             config.dialogue.llm.base_url = v;
         }
@@ -261,6 +342,14 @@ impl Config {
         }
         if let Some(v) = args.xr {
             config.xr = v;
+        }
+        if let Some(v) = args.robot_backend {
+            config.robot_backend = v;
+        }
+        if args.spawn_sim {
+            config.ros.spawn_sim = true;
+            // Spawning a simulator only makes sense for the ROS backend.
+            config.robot_backend = RobotBackend::Ros;
         }
         Ok(config)
     }

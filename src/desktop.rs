@@ -103,7 +103,10 @@ pub fn desktop_app(
             .set(bevy::log::LogPlugin {
                 // k narrates every URDF it reads at info level, whisper.cpp
                 // every tensor it loads.
-                filter: format!("{},k=warn,whisper_rs=warn", bevy::log::DEFAULT_FILTER),
+                filter: format!(
+                    "{},k=warn,whisper_rs=warn,rustdds=error,ros2_client=error",
+                    bevy::log::DEFAULT_FILTER
+                ),
                 ..default()
             }),
     )
@@ -142,6 +145,7 @@ pub fn desktop_app(
     .add_plugins(crate::robot::AppRobotPlugin {
         urdf: config.robot.clone(),
         package_paths: crate::robot::ros_package_path(),
+        backend: config.robot_backend,
     })
     .insert_resource(ScriptedMessages(args.say.clone()))
     .insert_resource(ScriptedSelections {
@@ -159,6 +163,11 @@ pub fn desktop_app(
         EguiPrimaryContextPass,
         status_line.before(cobuild_chat::ChatSet::Ui),
     );
+    if config.robot_backend == crate::config::RobotBackend::Ros {
+        app.add_plugins(crate::ros::AppRosPlugin {
+            settings: config.ros.settings(),
+        });
+    }
     if let Some(path) = screenshot {
         // Enough frames for the pipelines to compile and shadows to settle under
         // software rendering.
@@ -209,7 +218,7 @@ fn persist(
         }
     }
     for f in failed.read() {
-        let kind = if f.reason.starts_with(crate::robot::INTERRUPTED) {
+        let kind = if f.reason.starts_with(crate::robot::INTERRUPTED_PREFIX) {
             EventKind::Interrupted
         } else {
             EventKind::Failed

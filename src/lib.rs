@@ -11,6 +11,7 @@ pub mod cli;
 pub mod config;
 pub mod desktop;
 pub mod robot;
+pub mod ros;
 pub mod scene;
 pub mod voice;
 pub mod voice_bench;
@@ -43,6 +44,8 @@ pub enum StartError {
     Robot(#[from] cobuild_robot::model::RobotError),
     #[error("voice: {0}")]
     Voice(String),
+    #[error("ROS: {0}")]
+    Ros(String),
 }
 
 /// The built-in site: the drywall lab as IFC (assets/sites/drywall-lab.ifc).
@@ -178,7 +181,13 @@ fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
             None => line,
         });
     }
+    let sim = (config.robot_backend == config::RobotBackend::Ros && config.ros.spawn_sim)
+        .then(|| ros::spawn_sim(&config, args))
+        .transpose()?;
     let mut app = desktop::desktop_app(&config, model, bim, session, journal, args);
+    if let Some(sim) = sim {
+        app.insert_resource(sim);
+    }
     Ok(match app.run() {
         bevy::app::AppExit::Success => ExitCode::SUCCESS,
         bevy::app::AppExit::Error(code) => ExitCode::from(code.get()),
@@ -271,6 +280,9 @@ pub fn main_with(cli: Cli) -> ExitCode {
         }
         Some(Command::Bim(cli::BimCommand::Generate(g))) => bim_cli::generate_site(g),
         Some(Command::Robot(cli::RobotCommand::Inspect { file })) => robot::inspect(file.as_deref()),
+        Some(Command::RobotSim(a)) => Config::load(&cli.run, |k| std::env::var(k).ok())
+            .map_err(StartError::from)
+            .and_then(|c| ros::robot_sim(&c, a)),
         Some(Command::Voice(v)) => Config::load(&cli.run, |k| std::env::var(k).ok())
             .map_err(StartError::from)
             .and_then(|c| voice::run(&c, v)),

@@ -27,7 +27,11 @@ pub use cobuild_robot::site::{
 /// while typing too.
 pub const STOP_KEY: KeyCode = KeyCode::F3;
 
-/// Said when the worker stops the robot; the journal marks such a task interrupted.
+/// How the reason of an interrupted task begins; the journal marks such a task
+/// interrupted (not failed): nothing was installed, the worker decides what next.
+pub const INTERRUPTED_PREFIX: &str = "interrupted:";
+
+/// Said when the worker stops the robot.
 pub const INTERRUPTED: &str = "interrupted: stopped by the worker";
 
 /// The site's fixed elements as obstacles: from the BIM model (each part's
@@ -89,7 +93,17 @@ pub struct RobotTasks {
     pub let_go: Vec<String>,
     /// Shown under the chat's time bar.
     pub status: Option<String>,
+    /// Why the motion under way was stopped, when not by the worker (the ROS
+    /// controller aborted it, the robot was lost).
+    pub stop_reason: Option<String>,
+    /// The ROS job under way (ROS backend).
+    pub ros_job: Option<u64>,
+    next_job: u64,
 }
+
+/// Who moves the robot (see [`crate::config::RobotBackend`]).
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Backend(pub crate::config::RobotBackend);
 
 /// Puts the robot in the app: spawns it along the site's wall and drives it
 /// from the dialogue's tasks. Needs `SiteModel`, [`SiteObstacles`] and the
@@ -97,6 +111,9 @@ pub struct RobotTasks {
 pub struct AppRobotPlugin {
     pub urdf: Option<std::path::PathBuf>,
     pub package_paths: Vec<std::path::PathBuf>,
+    /// Local playback, or a controller over ROS 2 (then add
+    /// [`crate::ros::AppRosPlugin`] too).
+    pub backend: crate::config::RobotBackend,
 }
 
 impl Plugin for AppRobotPlugin {
@@ -116,6 +133,8 @@ impl Plugin for AppRobotPlugin {
         })
         .init_resource::<RobotTasks>()
         .init_resource::<SiteObstacles>()
+        .insert_resource(Backend(self.backend))
+        .add_message::<cobuild_ros::RosCommand>()
         .add_systems(
             Update,
             (
@@ -256,23 +275,27 @@ fn plan_proposed(
     tasks.planning = Some((task, job, pp));
 }
 
-/// Plays the plan of an approved task.
+/// Plays the plan of an approved task, or sends it to the ROS controller.
+#[allow(clippy::too_many_arguments)]
 fn execute_approved(
     mut commands: Commands,
     mut tasks: ResMut<RobotTasks>,
+    backend: Res<Backend>,
+    link: Option<Res<cobuild_ros::RosLink>>,
     robots: Query<Entity, With<RobotRoot>>,
     elements: Query<(Entity, &SiteElement)>,
     mut started: MessageWriter<TaskStarted>,
     mut failed: MessageWriter<TaskFailed>,
+    mut ros: MessageWriter<cobuild_ros::RosCommand>,
 ) {
     let Some(task) = tasks.approved.clone() else { return };
     let Some((ready_task, result, _)) = &tasks.ready else { return };
     if *ready_task != task {
         return;
     }
-    match result {
+    match result.clone() {
         Err(why) => {
-            failed.write(TaskFailed { task, reason: why.clone() });
+            failed.write(TaskFailed { task, reason: why });
             tasks.approved = None;
             tasks.ready = None;
         }
@@ -282,12 +305,36 @@ fn execute_approved(
                 .iter()
                 .find(|(_, e)| e.id == task.target.as_str())
                 .map(|(e, _)| e);
+            let trajectory = Arc::new(plan.trajectory.clone());
+            let motion = match backend.0 {
+                crate::config::RobotBackend::Local => RobotMotion::new(trajectory, panel),
+                crate::config::RobotBackend::Ros => {
+                    let problem = match &link {
+                        Some(l) => l.problem(),
+                        None => Some("the ROS bridge is not running".into()),
+                    };
+                    if let Some(why) = problem {
+                        tasks.status = Some(format!("The robot can't start: {why}"));
+                        failed.write(TaskFailed { task, reason: format!("the robot can't start: {why}") });
+                        tasks.approved = None;
+                        tasks.ready = None;
+                        return;
+                    }
+                    tasks.next_job += 1;
+                    let id = tasks.next_job;
+                    ros.write(cobuild_ros::RosCommand(cobuild_ros::bridge::Command::Execute(
+                        cobuild_ros::convert::job(id, &plan.trajectory),
+                    )));
+                    tasks.ros_job = Some(id);
+                    RobotMotion::external(trajectory, panel)
+                }
+            };
             commands
                 .entity(robot)
                 .remove::<MotionPreview>()
                 .remove::<cobuild_robot::HeldObject>()
-                .insert(RobotMotion::new(Arc::new(plan.trajectory.clone()), panel));
-            info!("robot: executing {task} ({:.1} s)", plan.trajectory.duration());
+                .insert(motion);
+            info!("robot: executing {task} ({:.1} s, {:?})", plan.trajectory.duration(), backend.0);
             tasks.status = Some(format!("Installing panel {} on {}…", task.target, task.destination));
             started.write(TaskStarted(task.clone()));
             tasks.executing = Some(task);
@@ -343,6 +390,7 @@ fn close_tasks(
 ) {
     for _ in done.read() {
         tasks.holding = None;
+        tasks.ros_job = None;
         // The site changed: an earlier plan or refusal no longer holds.
         tasks.ready = None;
         if let Some(task) = tasks.executing.take() {
@@ -353,6 +401,8 @@ fn close_tasks(
     }
     for s in stopped.read() {
         tasks.ready = None;
+        tasks.ros_job = None;
+        let why = tasks.stop_reason.take().unwrap_or_else(|| INTERRUPTED.to_string());
         if let Some(task) = tasks.executing.take() {
             let during = s.phase.map_or("the motion", |p| p.label());
             tasks.holding = s.holding.then(|| task.target.to_string());
@@ -361,15 +411,15 @@ fn close_tasks(
                 tasks.let_go.push(task.target.to_string());
             }
             let reason = if s.holding {
-                format!("{INTERRUPTED} during {during}; the gripper still holds panel {}", task.target)
+                format!("{why} during {during}; the gripper still holds panel {}", task.target)
             } else if released {
                 format!(
-                    "{INTERRUPTED} during {during}; panel {} was already let go at {} — check it \
+                    "{why} during {during}; panel {} was already let go at {} — check it \
                      by hand before going on",
                     task.target, task.destination
                 )
             } else {
-                format!("{INTERRUPTED} during {during}")
+                format!("{why} during {during}")
             };
             tasks.status = Some(format!("Stopped: {reason}"));
             failed.write(TaskFailed { task, reason });

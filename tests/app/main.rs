@@ -6,6 +6,7 @@ mod cli_config;
 mod eval;
 mod render;
 mod robot;
+mod ros;
 mod scene;
 mod session;
 mod startup;

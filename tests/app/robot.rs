@@ -167,6 +167,18 @@ fn session_with(
     fixed: Vec<Obstacle>,
     say: &[&str],
 ) -> cobuild_testkit::HeadlessApp {
+    session_on(None, journal, state, bim, fixed, say)
+}
+
+/// The same with the robot local (`ros: None`) or over ROS 2 on these settings.
+pub(crate) fn session_on(
+    ros: Option<cobuild_ros::RosSettings>,
+    journal: Journal,
+    state: TaskState,
+    bim: Option<cobuild_bim::BimModel>,
+    fixed: Vec<Obstacle>,
+    say: &[&str],
+) -> cobuild_testkit::HeadlessApp {
     let site = state.site().clone();
     let conv = Conversation::new(state.clone());
     let say: Vec<String> = say.iter().map(|s| s.to_string()).collect();
@@ -186,12 +198,20 @@ fn session_with(
                 .add_plugins(app_robot::AppRobotPlugin {
                     urdf: None,
                     package_paths: vec![],
+                    backend: if ros.is_some() {
+                        cobuild::config::RobotBackend::Ros
+                    } else {
+                        cobuild::config::RobotBackend::Local
+                    },
                 });
+            if let Some(settings) = ros {
+                app.add_plugins(cobuild::ros::AppRosPlugin { settings });
+            }
         })
 }
 
 /// Steps (with real pauses, for the planner's thread) until `done` holds.
-fn step_until(h: &mut cobuild_testkit::HeadlessApp, what: &str, mut done: impl FnMut(&mut World) -> bool) {
+pub(crate) fn step_until(h: &mut cobuild_testkit::HeadlessApp, what: &str, mut done: impl FnMut(&mut World) -> bool) {
     for _ in 0..4000 {
         h.step();
         if done(h.app.world_mut()) {
@@ -199,29 +219,34 @@ fn step_until(h: &mut cobuild_testkit::HeadlessApp, what: &str, mut done: impl F
         }
         std::thread::sleep(Duration::from_millis(2));
     }
-    panic!("timed out waiting for {what}");
+    let w = h.app.world();
+    panic!(
+        "timed out waiting for {what}; robot: {:?}; dialogue: {:?}",
+        w.resource::<app_robot::RobotTasks>().status,
+        w.resource::<Dialogue>().approval
+    );
 }
 
-fn plan_ready(w: &mut World) -> bool {
+pub(crate) fn plan_ready(w: &mut World) -> bool {
     w.resource::<app_robot::RobotTasks>()
         .ready
         .as_ref()
         .is_some_and(|(_, r, _)| r.is_ok())
 }
 
-fn panel_transform_now(w: &mut World, id: &str) -> Transform {
+pub(crate) fn panel_transform_now(w: &mut World, id: &str) -> Transform {
     let mut q = w.query::<(&SiteElement, &Transform)>();
     *q.iter(w).find(|(e, _)| e.id == id).unwrap().1
 }
 
 /// Types `text` in the chat and sends it, as the worker would.
-fn say(h: &mut cobuild_testkit::HeadlessApp, text: &str) {
+pub(crate) fn say(h: &mut cobuild_testkit::HeadlessApp, text: &str) {
     h.send(SendMessage { text: text.into(), selections: vec![] });
     h.steps(2);
 }
 
 /// Steps until the robot's motion is in `phase`.
-fn until_phase(h: &mut cobuild_testkit::HeadlessApp, phase: Phase) {
+pub(crate) fn until_phase(h: &mut cobuild_testkit::HeadlessApp, phase: Phase) {
     step_until(h, phase.label(), |w| {
         let mut q = w.query::<&RobotMotion>();
         q.iter(w).next().is_some_and(|m| m.phase() == Some(phase))
@@ -229,7 +254,7 @@ fn until_phase(h: &mut cobuild_testkit::HeadlessApp, phase: Phase) {
 }
 
 /// Steps until the task is done or failed; asserts done.
-fn until_done(h: &mut cobuild_testkit::HeadlessApp) {
+pub(crate) fn until_done(h: &mut cobuild_testkit::HeadlessApp) {
     step_until(h, "the task to end", |w| {
         matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
     });
@@ -238,7 +263,7 @@ fn until_done(h: &mut cobuild_testkit::HeadlessApp) {
 }
 
 /// Where the scene draws `target` installed at `destination`.
-fn installed_transform(site: &Site, target: &str, destination: &str) -> Transform {
+pub(crate) fn installed_transform(site: &Site, target: &str, destination: &str) -> Transform {
     let t = site.target(target).unwrap();
     panel_transform(&site.placement(t, site.destination(destination).unwrap()), t.dimensions)
 }

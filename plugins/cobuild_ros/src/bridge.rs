@@ -81,6 +81,8 @@ pub enum JobEnd {
 pub enum Event {
     /// The node is up.
     Ready { domain: u16 },
+    /// The trajectory action and the vacuum service are there.
+    ControllerFound,
     /// A joint state that passed the checks, with when it arrived.
     Joints { state: CheckedJointState, received: SystemTime },
     /// A joint state that did not (also logged, at most once a second per reason).
@@ -107,11 +109,24 @@ pub struct Bridge {
     events: crossbeam_channel::Receiver<Event>,
     stop: async_channel::Sender<()>,
     thread: Option<JoinHandle<()>>,
+    /// Closed when the thread ends.
+    ended: crossbeam_channel::Receiver<()>,
     pub domain: u16,
 }
 
 /// How long a controller or service gets to show up or to answer.
 pub const PEER_TIMEOUT: Duration = Duration::from_secs(3);
+
+/// How long after the controller's services match the bridge waits before
+/// it uses them (see the warm-up in `run`).
+pub const MATCH_SETTLE: Duration = Duration::from_millis(1200);
+
+/// Joint states coming this long mean the robot's participant is discovered
+/// and matched (see the warm-up in `run`).
+pub const JOINTS_GRACE: Duration = Duration::from_millis(2500);
+
+/// How often the warm-up asks again whether a service is matched.
+const RECHECK: Duration = Duration::from_millis(250);
 
 /// How long the controller gets to confirm a cancel.
 pub const CANCEL_TIMEOUT: Duration = Duration::from_secs(2);
@@ -126,9 +141,11 @@ impl Bridge {
         let (stx, srx) = async_channel::bounded(1);
         let (etx, erx) = crossbeam_channel::unbounded();
         let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
+        let (ended_tx, ended) = crossbeam_channel::bounded::<()>(0);
         let thread = std::thread::Builder::new()
             .name("cobuild-ros".into())
             .spawn(move || {
+                let _ended = ended_tx;
                 let node = match node::make_node(domain, &config.settings.namespace, &config.node_name) {
                     Ok(n) => n,
                     Err(e) => {
@@ -153,6 +170,7 @@ impl Bridge {
             events: erx,
             stop: stx,
             thread: Some(thread),
+            ended,
             domain,
         })
     }
@@ -172,11 +190,22 @@ impl Bridge {
     }
 }
 
+/// How long dropping the bridge waits for its thread (DDS says goodbye).
+pub const STOP_TIMEOUT: Duration = Duration::from_secs(3);
+
 impl Drop for Bridge {
     fn drop(&mut self) {
         let _ = self.stop.try_send(());
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
+        // Never hang the app on its way out: wait a while, then leave it.
+        match self.ended.recv_timeout(STOP_TIMEOUT) {
+            Err(crossbeam_channel::RecvTimeoutError::Timeout) => {
+                tracing::warn!("ros: the bridge thread did not stop within {} s", STOP_TIMEOUT.as_secs());
+            }
+            _ => {
+                if let Some(t) = self.thread.take() {
+                    let _ = t.join();
+                }
+            }
         }
     }
 }
@@ -220,6 +249,22 @@ struct Peers {
     action_name: String,
     vacuum: Client<SetBool>,
     vacuum_name: String,
+    action_ready: std::cell::Cell<bool>,
+    vacuum_ready: std::cell::Cell<bool>,
+    /// When the first good joint state came.
+    first_joints: std::cell::Cell<Option<Instant>>,
+}
+
+/// Waits until `flag` is set, up to `d`; whether it was.
+async fn until_set(flag: &std::cell::Cell<bool>, d: Duration) -> bool {
+    let end = Instant::now() + d;
+    while !flag.get() {
+        if Instant::now() >= end {
+            return false;
+        }
+        async_io::Timer::after(Duration::from_millis(5)).await;
+    }
+    true
 }
 
 fn run(
@@ -236,7 +281,9 @@ fn run(
     let js_topic = node
         .create_topic(&js_name, MessageTypeName::new("sensor_msgs", "JointState"), &sensor_qos())
         .map_err(dds)?;
+    node::pace();
     let joint_states = node.create_subscription::<JointState>(&js_topic, None).map_err(dds)?;
+    node::pace();
     let task_topic = node
         .create_topic(
             &ros_name(ns, &s.task_topic)?,
@@ -244,7 +291,9 @@ fn run(
             &latched_qos(),
         )
         .map_err(dds)?;
+    node::pace();
     let task_pub: Publisher<msg::InstallTask> = node.create_publisher(&task_topic, None).map_err(dds)?;
+    node::pace();
     let site_topic = node
         .create_topic(
             &ros_name(ns, &s.site_topic)?,
@@ -252,7 +301,9 @@ fn run(
             &latched_qos(),
         )
         .map_err(dds)?;
+    node::pace();
     let site_pub: Publisher<msg::SiteState> = node.create_publisher(&site_topic, None).map_err(dds)?;
+    node::pace();
     let action = node
         .create_action_client::<FollowJointTrajectory>(
             ServiceMapping::Enhanced,
@@ -268,6 +319,7 @@ fn run(
             },
         )
         .map_err(dds)?;
+    node::pace();
     let vacuum = node
         .create_client::<SetBool>(
             ServiceMapping::Enhanced,
@@ -277,13 +329,18 @@ fn run(
             default_qos(),
         )
         .map_err(dds)?;
+    node::pace();
     let spinner = node.spinner().map_err(dds)?;
+    node::pace();
     let peers = Rc::new(Peers {
         node,
         action: RefCell::new(action),
         action_name: node::join(ns, &s.trajectory_action),
         vacuum,
         vacuum_name: node::join(ns, &s.vacuum_service),
+        action_ready: std::cell::Cell::new(false),
+        vacuum_ready: std::cell::Cell::new(false),
+        first_joints: std::cell::Cell::new(None),
     });
     let _ = status_qos;
     let ex = async_executor::LocalExecutor::new();
@@ -293,11 +350,61 @@ fn run(
         }
     })
     .detach();
+    // Find the controller's services in the background from the start, so the
+    // first job doesn't wait for discovery (a request sent before its service
+    // is matched is lost).
+    {
+        let peers = peers.clone();
+        let events = events.clone();
+        ex.spawn(async move {
+            // ros2-client learns of matches from RustDDS's participant status
+            // channel, which holds 16 events and drops the rest: a peer with
+            // many endpoints (an action server has ten) can match in a burst
+            // that overflows it, and then wait_for_service never returns. So:
+            // the services count as found when ros2-client says so, or once the
+            // robot's joint states have been coming for JOINTS_GRACE (discovery
+            // of its participant is done by then, and with it the matching).
+            let node = &peers.node;
+            let mut found = [false; 4];
+            loop {
+                {
+                    let mut client = peers.action.borrow_mut();
+                    if !found[0] {
+                        found[0] = timeout(RECHECK, client.goal_client().wait_for_service(node)).await.is_some();
+                    }
+                    if !found[1] {
+                        found[1] = timeout(RECHECK, client.result_client().wait_for_service(node)).await.is_some();
+                    }
+                    if !found[2] {
+                        found[2] = timeout(RECHECK, client.cancel_client().wait_for_service(node)).await.is_some();
+                    }
+                }
+                if !found[3] {
+                    found[3] = timeout(RECHECK, peers.vacuum.wait_for_service(node)).await.is_some();
+                }
+                if found.iter().all(|f| *f) {
+                    // Matching is mutual: until the server has matched our
+                    // writers too, a first request waits for a heartbeat (about
+                    // a second). Give it that second here, not mid-motion.
+                    async_io::Timer::after(MATCH_SETTLE).await;
+                    break;
+                }
+                if peers.first_joints.get().is_some_and(|t| t.elapsed() >= JOINTS_GRACE) {
+                    break;
+                }
+            }
+            peers.action_ready.set(true);
+            peers.vacuum_ready.set(true);
+            let _ = events.send(Event::ControllerFound);
+        })
+        .detach();
+    }
     let source = node::join(ns, &s.joint_states_topic);
     // Joint states.
     {
         let events = events.clone();
         let joints = config.joints.clone();
+        let peers = peers.clone();
         ex.spawn(async move {
             let mut log = DropLog { last: Vec::new() };
             let stream = joint_states.async_stream();
@@ -306,6 +413,9 @@ fn run(
                 match r {
                     Ok((js, _info)) => match js.check(&joints) {
                         Ok(state) => {
+                            if peers.first_joints.get().is_none() {
+                                peers.first_joints.set(Some(Instant::now()));
+                            }
                             let received = SystemTime::now();
                             if events.send(Event::Joints { state, received }).is_err() {
                                 break;
@@ -412,7 +522,7 @@ fn failed(reason: String) -> JobEnd {
 
 async fn vacuum(peers: &Peers, on: bool) -> JobEnd {
     let name = &peers.vacuum_name;
-    if timeout(PEER_TIMEOUT, peers.vacuum.wait_for_service(&peers.node)).await.is_none() {
+    if !until_set(&peers.vacuum_ready, PEER_TIMEOUT + MATCH_SETTLE).await {
         return failed(format!("no vacuum service at {name} (std_srvs/srv/SetBool)"));
     }
     match timeout(PEER_TIMEOUT, peers.vacuum.async_call_service(msg::SetBoolRequest { data: on })).await {
@@ -436,26 +546,13 @@ async fn follow(
     events: &crossbeam_channel::Sender<Event>,
 ) -> JobEnd {
     let name = &peers.action_name;
-    let ready = {
-        // Only the one job under way uses the client.
-        let mut client = peers.action.borrow_mut();
-        let node = &peers.node;
-        timeout(PEER_TIMEOUT, async {
-            // Goal, result and cancel: a request sent before its service is
-            // matched is lost, and a lost cancel would leave the arm moving.
-            client.goal_client().wait_for_service(node).await;
-            client.result_client().wait_for_service(node).await;
-            client.cancel_client().wait_for_service(node).await;
-        })
-        .await
-    };
-    let client = peers.action.borrow();
-    if ready.is_none() {
+    if !until_set(&peers.action_ready, PEER_TIMEOUT + MATCH_SETTLE).await {
         return failed(format!(
             "no FollowJointTrajectory action server at {name} (is the robot's controller or \
              `cobuild robot-sim` running on this ROS domain?)"
         ));
     }
+    let client = peers.action.borrow();
     let goal = FollowJointTrajectoryGoal {
         trajectory,
         ..Default::default()

@@ -142,7 +142,11 @@ pub struct RosLink {
     pub last_dropped: Option<String>,
     /// Publish stamp → applied to the entities, for the latest state (s).
     pub latency: Option<f64>,
+    /// The trajectory action and the vacuum service have been found.
+    pub controller: bool,
     topic: String,
+    action: String,
+    vacuum: String,
 }
 
 impl Default for RosLink {
@@ -155,7 +159,10 @@ impl Default for RosLink {
             dropped: 0,
             last_dropped: None,
             latency: None,
+            controller: false,
             topic: "/joint_states".into(),
+            action: "/arm_controller/follow_joint_trajectory".into(),
+            vacuum: "/vacuum".into(),
         }
     }
 }
@@ -165,10 +172,19 @@ impl RosLink {
         self.state == LinkState::Connected
     }
 
+    /// Joint states are fresh and the controller has been found.
+    pub fn is_ready(&self) -> bool {
+        self.problem().is_none()
+    }
+
     /// One line for the worker: why the robot can't be used, or `None`.
     pub fn problem(&self) -> Option<String> {
         let domain = self.domain.map_or(String::new(), |d| format!(" (ROS domain {d})"));
         match &self.state {
+            LinkState::Connected if !self.controller => Some(format!(
+                "the robot's controller isn't found yet: no {} action and {} service{domain}",
+                self.action, self.vacuum
+            )),
             LinkState::Connected => None,
             LinkState::Off(why) => Some(format!("the ROS bridge is off: {why}")),
             LinkState::Waiting => Some(format!("waiting for the robot: no joint states on {} yet{domain}", self.topic)),
@@ -222,6 +238,8 @@ impl Plugin for RosPlugin {
             .insert_resource(DriveRobot(self.drive_robot))
             .insert_resource(RosLink {
                 topic: node::join(&self.settings.namespace, &self.settings.joint_states_topic),
+                action: node::join(&self.settings.namespace, &self.settings.trajectory_action),
+                vacuum: node::join(&self.settings.namespace, &self.settings.vacuum_service),
                 ..default()
             })
             .init_resource::<RosBridge>()
@@ -281,6 +299,10 @@ fn receive(
     for e in b.events() {
         match e {
             bridge::Event::Ready { domain } => link.domain = Some(domain),
+            bridge::Event::ControllerFound => {
+                info!("ros: found the controller's trajectory action and vacuum service");
+                link.controller = true;
+            }
             bridge::Event::Joints { state, received } => {
                 link.received += 1;
                 link.last_joints = Some(Instant::now() - received.elapsed().unwrap_or_default());

@@ -17,9 +17,20 @@ pub fn make_node(domain: u16, namespace: &str, name: &str) -> Result<Node, RosEr
     };
     let node_name = NodeName::new(&ns, name)
         .map_err(|e| RosError::Name(format!("node {ns}/{name}: {e:?}")))?;
-    context
+    let node = context
         .new_node(node_name, NodeOptions::new().enable_rosout(false))
-        .map_err(|e| RosError::Dds(format!("cannot make node {ns}/{name}: {e:?}")))
+        .map_err(|e| RosError::Dds(format!("cannot make node {ns}/{name}: {e:?}")))?;
+    pace();
+    Ok(node)
+}
+
+/// Lets RustDDS's discovery thread take in the endpoints just made. Its
+/// command queue holds 64 entries and is not waited on: a burst of new
+/// readers and writers on a busy machine overflows it, and an endpoint
+/// dropped there is never announced (its peers never match it). Called
+/// between groups of endpoints; costs a few hundred milliseconds at start.
+pub fn pace() {
+    std::thread::sleep(std::time::Duration::from_millis(40));
 }
 
 /// `name` ("/joint_states", "arm_controller/follow_joint_trajectory") under

@@ -323,7 +323,9 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
             &default_qos(),
         )
         .map_err(dds)?;
+    node::pace();
     let js_pub = node.create_publisher::<JointState>(&js_topic, None).map_err(dds)?;
+    node::pace();
     let server = node
         .create_action_server::<FollowJointTrajectory>(
             ServiceMapping::Enhanced,
@@ -338,6 +340,7 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
             },
         )
         .map_err(dds)?;
+    node::pace();
     let server = Rc::new(AsyncActionServer::new(server));
     let vacuum = node
         .create_server::<SetBool>(
@@ -348,7 +351,9 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
             default_qos(),
         )
         .map_err(dds)?;
+    node::pace();
     let spinner = node.spinner().map_err(dds)?;
+    node::pace();
     let n = config.joints.len();
     if config.home.len() != n {
         return Err(RosError::Sim(format!("{} home positions for {n} joints", config.home.len())));

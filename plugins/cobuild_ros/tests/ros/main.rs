@@ -55,6 +55,7 @@ pub fn bridge_joints(m: &RobotModel) -> Vec<(String, f64, f64)> {
 pub struct SimThread {
     stop: async_channel::Sender<()>,
     handle: Option<JoinHandle<Result<(), RosError>>>,
+    ended: std::sync::mpsc::Receiver<()>,
 }
 
 impl SimThread {
@@ -63,23 +64,30 @@ impl SimThread {
         let mut cfg = SimConfig::new(settings, sim_joints(&m), BUILT_IN_HOME.to_vec());
         cfg.time_scale = time_scale;
         let (stop, rx) = async_channel::bounded(1);
-        let handle = std::thread::spawn(move || sim::run_sim(cfg, rx));
-        SimThread { stop, handle: Some(handle) }
+        let (done, ended) = std::sync::mpsc::channel();
+        let handle = std::thread::spawn(move || {
+            let r = sim::run_sim(cfg, rx);
+            let _ = done.send(());
+            r
+        });
+        SimThread { stop, handle: Some(handle), ended }
     }
 
     /// Stops it at once, as a crash would (no goodbye on the wire).
     pub fn kill(mut self) {
         let _ = self.stop.try_send(());
-        if let Some(h) = self.handle.take() {
-            h.join().unwrap().unwrap();
-        }
+        self.ended.recv_timeout(Duration::from_secs(5)).expect("the simulator stops");
+        self.handle.take().unwrap().join().unwrap().unwrap();
     }
 }
 
 impl Drop for SimThread {
     fn drop(&mut self) {
         let _ = self.stop.try_send(());
-        if let Some(h) = self.handle.take() {
+        // A test that failed must not hang on a stuck thread.
+        if self.ended.recv_timeout(Duration::from_secs(5)).is_ok()
+            && let Some(h) = self.handle.take()
+        {
             let _ = h.join();
         }
     }
@@ -370,7 +378,7 @@ fn cancel_stops_the_arm_part_way() {
         steps: vec![convert::job(5, &tr).steps[0].clone()],
     };
     b.send(Command::Execute(job));
-    events_until(&b, 10.0, "progress", |e| matches!(e, Event::Progress { t, .. } if *t > 0.3));
+    events_until(&b, 10.0, "progress", |e| matches!(e, Event::Progress { t, .. } if *t > 1.0));
     b.send(Command::Cancel);
     let events = events_until(&b, 10.0, "the cancel", |e| matches!(e, Event::Finished { .. }));
     assert!(matches!(events.last(), Some(Event::Finished { id: 5, end: JobEnd::Canceled })));

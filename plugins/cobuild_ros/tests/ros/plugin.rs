@@ -55,6 +55,8 @@ fn joint_states_drive_the_robot_and_silence_marks_it_disconnected() {
     let sim = SimThread::start(settings(d), 4.0);
     let mut h = app(settings(d));
     step_until(&mut h, 10.0, "the robot to connect", |h| h.resource::<RosLink>().is_connected());
+    // Joint states first, then the controller's action and vacuum service.
+    step_until(&mut h, 15.0, "the controller", |h| h.resource::<RosLink>().is_ready());
     assert_eq!(h.resource::<RosLink>().problem(), None);
     h.steps(3);
     let q = positions(&mut h);

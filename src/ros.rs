@@ -1,0 +1,299 @@
+//! The robot over ROS 2 (`--robot-backend ros`): the approved motion goes to a
+//! `FollowJointTrajectory` controller as a job (see `cobuild_ros::convert`),
+//! the arm in the scene follows `/joint_states`, the motion's clock follows
+//! the controller's feedback (so the panel rides the gripper from the vacuum
+//! on to the vacuum off), and the task closes on the controller's result. A
+//! robot that goes quiet mid-motion interrupts the task: nothing is marked
+//! installed. The task and the site state go out on Cobuild's topics.
+//!
+//! Also `cobuild robot-sim` (the simulated arm as a ROS 2 node) and
+//! `--spawn-sim` (that node as a child process of the app).
+
+use std::process::{Child, ExitCode, Stdio};
+
+use bevy::prelude::*;
+use cobuild_dialogue::{Dialogue, TaskStarted};
+use cobuild_robot::prelude::*;
+use cobuild_ros::bridge::{Command, JobEnd};
+use cobuild_ros::prelude::*;
+use cobuild_ros::{msg, sim};
+use cobuild_task::{Site, Task, TaskState};
+
+use crate::config::Config;
+use crate::robot::{INTERRUPTED_PREFIX, RobotTasks};
+use crate::scene::SiteModel;
+
+/// Adds the ROS bridge to the app and ties it to the robot glue
+/// ([`crate::robot::AppRobotPlugin`] with the ROS backend).
+pub struct AppRosPlugin {
+    pub settings: RosSettings,
+}
+
+impl Plugin for AppRosPlugin {
+    fn build(&self, app: &mut App) {
+        app.add_plugins(RosPlugin {
+            settings: self.settings.clone(),
+            drive_robot: true,
+        })
+        .add_systems(
+            Update,
+            (follow_jobs, publish_site, link_status)
+                .chain()
+                .after(RosSet::Receive)
+                .after(cobuild_dialogue::DialogueSet::Respond)
+                .before(RobotSet::Drive),
+        );
+    }
+}
+
+/// Feedback moves the motion's clock; the result ends it; a lost robot or a
+/// refused motion stops it with the reason.
+#[allow(clippy::too_many_arguments)]
+fn follow_jobs(
+    mut tasks: ResMut<RobotTasks>,
+    link: Res<RosLink>,
+    mut events: MessageReader<RosJobEvent>,
+    mut robots: Query<&mut RobotMotion>,
+    mut stopped: MessageReader<MotionStopped>,
+    mut stop: MessageWriter<StopRobot>,
+    mut ros: MessageWriter<RosCommand>,
+) {
+    // The worker's Stop (or any stop) cancels the controller's goal.
+    if stopped.read().count() > 0 {
+        ros.write(RosCommand(Command::Cancel));
+    }
+    let Some(job) = tasks.ros_job else {
+        events.clear();
+        return;
+    };
+    for e in events.read() {
+        if e.id != job {
+            continue;
+        }
+        match &e.kind {
+            RosJobEventKind::StepStarted(_) => {}
+            RosJobEventKind::Progress(t) => {
+                for mut m in &mut robots {
+                    if m.external && *t > m.t {
+                        m.t = *t;
+                    }
+                }
+            }
+            RosJobEventKind::Finished(JobEnd::Succeeded) => {
+                // Play out to the end: the gripper's last event, then MotionFinished.
+                for mut m in &mut robots {
+                    if m.external {
+                        m.t = m.trajectory.duration();
+                    }
+                }
+            }
+            RosJobEventKind::Finished(JobEnd::Canceled) => {
+                // A cancel the app asked for: the stop already closed the task.
+                if tasks.executing.is_some() && tasks.stop_reason.is_none() {
+                    tasks.stop_reason = Some(format!("{INTERRUPTED_PREFIX} the controller canceled the motion"));
+                    stop.write(StopRobot(None));
+                }
+            }
+            RosJobEventKind::Finished(JobEnd::Failed { reason, .. }) => {
+                if tasks.stop_reason.is_none() {
+                    tasks.stop_reason = Some(format!("the robot could not do it: {reason}"));
+                }
+                stop.write(StopRobot(None));
+            }
+        }
+    }
+    // The robot went quiet mid-motion.
+    if tasks.executing.is_some()
+        && tasks.stop_reason.is_none()
+        && link.state == LinkState::Stale
+    {
+        let why = link.problem().unwrap_or_default();
+        warn!("ros: robot lost during a motion: {why}");
+        tasks.stop_reason = Some(format!("{INTERRUPTED_PREFIX} the robot was lost ({why})"));
+        ros.write(RosCommand(Command::Cancel));
+        stop.write(StopRobot(None));
+    }
+}
+
+fn pose(p: &cobuild_task::Pose) -> msg::Pose {
+    msg::Pose {
+        position: msg::Point {
+            x: p.translation[0],
+            y: p.translation[1],
+            z: p.translation[2],
+        },
+        orientation: msg::Quaternion {
+            x: p.rotation[0],
+            y: p.rotation[1],
+            z: p.rotation[2],
+            w: p.rotation[3],
+        },
+    }
+}
+
+/// The frame Cobuild's poses are in: the site's (z up, metres), where the
+/// robot's base is placed.
+pub const FRAME: &str = "world";
+
+/// `cobuild_msgs/InstallTask` for a task in a state.
+pub fn install_task(site: &Site, state: &TaskState, task: &Task) -> Option<msg::InstallTask> {
+    let t = site.target(task.target.as_str())?;
+    let d = site.destination(task.destination.as_str())?;
+    Some(msg::InstallTask {
+        header: msg::Header::now(FRAME),
+        site: site.name().to_string(),
+        target_id: task.target.to_string(),
+        destination_id: task.destination.to_string(),
+        target_pose: pose(&cobuild_robot::site::panel_pose(site, state, t)),
+        destination_pose: pose(&site.placement(t, d)),
+    })
+}
+
+/// `cobuild_msgs/SiteState` for a state.
+pub fn site_state(site: &Site, state: &TaskState, executing: Option<&Task>) -> msg::SiteState {
+    let inst = |t: &Task| msg::Installation {
+        target_id: t.target.to_string(),
+        destination_id: t.destination.to_string(),
+    };
+    msg::SiteState {
+        header: msg::Header::now(FRAME),
+        site: site.name().to_string(),
+        installed: state.installed().map(|t| inst(&t)).collect(),
+        executing: executing.map(inst).into_iter().collect(),
+    }
+}
+
+/// The approved task when it starts; the site state when the bridge comes up
+/// and whenever what is installed or under way changes.
+fn publish_site(
+    model: Res<SiteModel>,
+    dialogue: Res<Dialogue>,
+    tasks: Res<RobotTasks>,
+    link: Res<RosLink>,
+    mut started: MessageReader<TaskStarted>,
+    mut ros: MessageWriter<RosCommand>,
+    mut last: Local<Option<(Vec<Task>, Option<Task>)>>,
+) {
+    if link.domain.is_none() {
+        return;
+    }
+    let state = dialogue
+        .conversation()
+        .map_or_else(|| model.state.clone(), |c| c.state().clone());
+    for TaskStarted(task) in started.read() {
+        if let Some(t) = install_task(&model.site, &state, task) {
+            ros.write(RosCommand(Command::PublishTask(t)));
+        }
+    }
+    let now = (state.installed().collect::<Vec<_>>(), tasks.executing.clone());
+    if last.as_ref() != Some(&now) {
+        ros.write(RosCommand(Command::PublishSite(site_state(&model.site, &state, now.1.as_ref()))));
+        *last = Some(now);
+    }
+}
+
+/// The robot's line in the chat while it is not connected, and once it is.
+fn link_status(link: Res<RosLink>, mut tasks: ResMut<RobotTasks>, mut last: Local<Option<LinkState>>) {
+    if last.as_ref() == Some(&link.state) {
+        return;
+    }
+    *last = Some(link.state.clone());
+    if tasks.executing.is_some() {
+        return;
+    }
+    tasks.status = Some(match link.problem() {
+        None => format!(
+            "Robot connected over ROS 2 (domain {})",
+            link.domain.map_or("?".to_string(), |d| d.to_string())
+        ),
+        Some(p) => format!("Robot: {p}"),
+    });
+}
+
+/// `cobuild robot-sim`.
+pub fn robot_sim(config: &Config, args: &crate::cli::RobotSimArgs) -> Result<ExitCode, crate::StartError> {
+    use bevy::log::tracing_subscriber::{self, EnvFilter};
+    let filter = EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| EnvFilter::new("info,k=warn,rustdds=error,ros2_client=error"));
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).try_init();
+    let model = match &config.robot {
+        Some(f) => RobotModel::from_file(f, &crate::robot::ros_package_path(), None)?,
+        None => RobotModel::built_in()?,
+    };
+    let joints: Vec<sim::SimJoint> = model
+        .joints
+        .iter()
+        .map(|j| sim::SimJoint {
+            name: j.name.clone(),
+            lower: j.lower,
+            upper: j.upper,
+            velocity: j.velocity,
+        })
+        .collect();
+    let home = match (&args.home, &config.robot) {
+        (Some(h), _) => h.clone(),
+        (None, None) => cobuild_robot::site::BUILT_IN_HOME.to_vec(),
+        (None, Some(_)) => joints.iter().map(|j| 0f64.clamp(j.lower, j.upper)).collect(),
+    };
+    let mut settings = config.ros.settings();
+    if let Some(d) = args.domain_id {
+        settings.domain_id = Some(d);
+    }
+    if let Some(ns) = &args.namespace {
+        settings.namespace = ns.clone();
+    }
+    let mut cfg = sim::SimConfig::new(settings, joints, home);
+    cfg.rate_hz = args.rate;
+    cfg.time_scale = args.time_scale.unwrap_or(config.ros.sim_time_scale);
+    let (tx, rx) = async_channel::bounded(1);
+    if let Some(s) = args.seconds {
+        std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_secs_f64(s));
+            let _ = tx.try_send(());
+        });
+    } else {
+        // Runs until killed.
+        std::mem::forget(tx);
+    }
+    eprintln!("cobuild robot-sim: {} ({} joints), Ctrl-C to stop", model.source, model.dof());
+    sim::run_sim(cfg, rx).map_err(|e| crate::StartError::Ros(e.to_string()))?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `cobuild robot-sim` as a child of the app (`--spawn-sim`); killed with it.
+#[derive(Resource)]
+pub struct SimChild(pub Child);
+
+impl Drop for SimChild {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts `cobuild robot-sim` with the app's robot, domain and namespace.
+pub fn spawn_sim(config: &Config, args: &crate::cli::RunArgs) -> Result<SimChild, crate::StartError> {
+    let exe = std::env::current_exe().map_err(|e| crate::StartError::Ros(format!("--spawn-sim: {e}")))?;
+    let mut cmd = std::process::Command::new(&exe);
+    cmd.arg("robot-sim");
+    if let Some(c) = &args.config {
+        cmd.arg("--config").arg(c);
+    }
+    if let Some(r) = &config.robot {
+        cmd.arg("--robot").arg(r);
+    }
+    let domain = config
+        .ros
+        .settings()
+        .domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())
+        .map_err(|e| crate::StartError::Ros(e.to_string()))?;
+    cmd.args(["--domain-id", &domain.to_string()])
+        .args(["--namespace", &config.ros.namespace])
+        .args(["--time-scale", &config.ros.sim_time_scale.to_string()])
+        .stdin(Stdio::null());
+    let child = cmd
+        .spawn()
+        .map_err(|e| crate::StartError::Ros(format!("--spawn-sim: cannot start {}: {e}", exe.display())))?;
+    eprintln!("cobuild: started robot-sim (pid {}) on ROS domain {domain}", child.id());
+    Ok(SimChild(child))
+}
