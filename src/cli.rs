@@ -39,6 +39,9 @@ pub enum Command {
     /// A simulated robot as a ROS 2 node: serves FollowJointTrajectory and a
     /// vacuum service, publishes /joint_states, for `--robot-backend ros`.
     RobotSim(RobotSimArgs),
+    /// ROS 2: benchmark the bridge (joint-state latency and CPU).
+    #[command(subcommand)]
+    Ros(RosCommand),
     /// Speech: convert a faster-whisper model, transcribe a WAV file, record
     /// from the microphone, list input devices, benchmark.
     #[command(subcommand)]
@@ -101,6 +104,20 @@ pub enum VoiceCommand {
         peer: Option<PathBuf>,
         #[arg(long, value_name = "DIR")]
         ct2: Option<PathBuf>,
+    },
+}
+
+#[derive(Clone, Debug, Subcommand)]
+pub enum RosCommand {
+    /// Joint-state latency from `cobuild robot-sim` (a child process, at 100 Hz
+    /// and 1 kHz) to the robot's entities, and the bridge's CPU.
+    Bench {
+        /// Seconds per measurement.
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
+        /// The first of two DDS domains to use.
+        #[arg(long, default_value_t = 120)]
+        domain_id: u16,
     },
 }
 

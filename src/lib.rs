@@ -12,6 +12,7 @@ pub mod config;
 pub mod desktop;
 pub mod robot;
 pub mod ros;
+pub mod ros_bench;
 pub mod scene;
 pub mod voice;
 pub mod voice_bench;
@@ -280,6 +281,7 @@ pub fn main_with(cli: Cli) -> ExitCode {
         }
         Some(Command::Bim(cli::BimCommand::Generate(g))) => bim_cli::generate_site(g),
         Some(Command::Robot(cli::RobotCommand::Inspect { file })) => robot::inspect(file.as_deref()),
+        Some(Command::Ros(cli::RosCommand::Bench { seconds, domain_id })) => ros_bench::run(*seconds, *domain_id),
         Some(Command::RobotSim(a)) => Config::load(&cli.run, |k| std::env::var(k).ok())
             .map_err(StartError::from)
             .and_then(|c| ros::robot_sim(&c, a)),

@@ -90,7 +90,9 @@ fn follow_jobs(
             RosJobEventKind::Finished(JobEnd::Canceled) => {
                 // A cancel the app asked for: the stop already closed the task.
                 if tasks.executing.is_some() && tasks.stop_reason.is_none() {
-                    tasks.stop_reason = Some(format!("{INTERRUPTED_PREFIX} the controller canceled the motion"));
+                    tasks.stop_reason = Some(format!(
+                        "{INTERRUPTED_PREFIX} the controller canceled the motion"
+                    ));
                     stop.write(StopRobot(None));
                 }
             }
@@ -103,10 +105,7 @@ fn follow_jobs(
         }
     }
     // The robot went quiet mid-motion.
-    if tasks.executing.is_some()
-        && tasks.stop_reason.is_none()
-        && link.state == LinkState::Stale
-    {
+    if tasks.executing.is_some() && tasks.stop_reason.is_none() && link.state == LinkState::Stale {
         let why = link.problem().unwrap_or_default();
         warn!("ros: robot lost during a motion: {why}");
         tasks.stop_reason = Some(format!("{INTERRUPTED_PREFIX} the robot was lost ({why})"));
@@ -185,15 +184,26 @@ fn publish_site(
             ros.write(RosCommand(Command::PublishTask(t)));
         }
     }
-    let now = (state.installed().collect::<Vec<_>>(), tasks.executing.clone());
+    let now = (
+        state.installed().collect::<Vec<_>>(),
+        tasks.executing.clone(),
+    );
     if last.as_ref() != Some(&now) {
-        ros.write(RosCommand(Command::PublishSite(site_state(&model.site, &state, now.1.as_ref()))));
+        ros.write(RosCommand(Command::PublishSite(site_state(
+            &model.site,
+            &state,
+            now.1.as_ref(),
+        ))));
         *last = Some(now);
     }
 }
 
 /// The robot's line in the chat while it is not connected, and once it is.
-fn link_status(link: Res<RosLink>, mut tasks: ResMut<RobotTasks>, mut last: Local<Option<LinkState>>) {
+fn link_status(
+    link: Res<RosLink>,
+    mut tasks: ResMut<RobotTasks>,
+    mut last: Local<Option<LinkState>>,
+) {
     if last.as_ref() == Some(&link.state) {
         return;
     }
@@ -211,11 +221,17 @@ fn link_status(link: Res<RosLink>, mut tasks: ResMut<RobotTasks>, mut last: Loca
 }
 
 /// `cobuild robot-sim`.
-pub fn robot_sim(config: &Config, args: &crate::cli::RobotSimArgs) -> Result<ExitCode, crate::StartError> {
+pub fn robot_sim(
+    config: &Config,
+    args: &crate::cli::RobotSimArgs,
+) -> Result<ExitCode, crate::StartError> {
     use bevy::log::tracing_subscriber::{self, EnvFilter};
     let filter = EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| EnvFilter::new("info,k=warn,rustdds=error,ros2_client=error"));
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).try_init();
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
     let model = match &config.robot {
         Some(f) => RobotModel::from_file(f, &crate::robot::ros_package_path(), None)?,
         None => RobotModel::built_in()?,
@@ -233,7 +249,10 @@ pub fn robot_sim(config: &Config, args: &crate::cli::RobotSimArgs) -> Result<Exi
     let home = match (&args.home, &config.robot) {
         (Some(h), _) => h.clone(),
         (None, None) => cobuild_robot::site::BUILT_IN_HOME.to_vec(),
-        (None, Some(_)) => joints.iter().map(|j| 0f64.clamp(j.lower, j.upper)).collect(),
+        (None, Some(_)) => joints
+            .iter()
+            .map(|j| 0f64.clamp(j.lower, j.upper))
+            .collect(),
     };
     let mut settings = config.ros.settings();
     if let Some(d) = args.domain_id {
@@ -255,7 +274,11 @@ pub fn robot_sim(config: &Config, args: &crate::cli::RobotSimArgs) -> Result<Exi
         // Runs until killed.
         std::mem::forget(tx);
     }
-    eprintln!("cobuild robot-sim: {} ({} joints), Ctrl-C to stop", model.source, model.dof());
+    eprintln!(
+        "cobuild robot-sim: {} ({} joints), Ctrl-C to stop",
+        model.source,
+        model.dof()
+    );
     sim::run_sim(cfg, rx).map_err(|e| crate::StartError::Ros(e.to_string()))?;
     Ok(ExitCode::SUCCESS)
 }
@@ -272,8 +295,12 @@ impl Drop for SimChild {
 }
 
 /// Starts `cobuild robot-sim` with the app's robot, domain and namespace.
-pub fn spawn_sim(config: &Config, args: &crate::cli::RunArgs) -> Result<SimChild, crate::StartError> {
-    let exe = std::env::current_exe().map_err(|e| crate::StartError::Ros(format!("--spawn-sim: {e}")))?;
+pub fn spawn_sim(
+    config: &Config,
+    args: &crate::cli::RunArgs,
+) -> Result<SimChild, crate::StartError> {
+    let exe =
+        std::env::current_exe().map_err(|e| crate::StartError::Ros(format!("--spawn-sim: {e}")))?;
     let mut cmd = std::process::Command::new(&exe);
     cmd.arg("robot-sim");
     if let Some(c) = &args.config {
@@ -291,9 +318,12 @@ pub fn spawn_sim(config: &Config, args: &crate::cli::RunArgs) -> Result<SimChild
         .args(["--namespace", &config.ros.namespace])
         .args(["--time-scale", &config.ros.sim_time_scale.to_string()])
         .stdin(Stdio::null());
-    let child = cmd
-        .spawn()
-        .map_err(|e| crate::StartError::Ros(format!("--spawn-sim: cannot start {}: {e}", exe.display())))?;
-    eprintln!("cobuild: started robot-sim (pid {}) on ROS domain {domain}", child.id());
+    let child = cmd.spawn().map_err(|e| {
+        crate::StartError::Ros(format!("--spawn-sim: cannot start {}: {e}", exe.display()))
+    })?;
+    eprintln!(
+        "cobuild: started robot-sim (pid {}) on ROS domain {domain}",
+        child.id()
+    );
     Ok(SimChild(child))
 }

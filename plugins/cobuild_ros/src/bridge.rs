@@ -46,7 +46,10 @@ pub fn set_bool() -> ServiceTypeName {
 pub enum Step {
     /// A trajectory for the arm; `t0`: where it starts in the whole motion
     /// (feedback is reported on that clock).
-    Follow { trajectory: JointTrajectory, t0: f64 },
+    Follow {
+        trajectory: JointTrajectory,
+        t0: f64,
+    },
     /// The vacuum gripper on or off.
     Vacuum(bool),
 }
@@ -73,25 +76,44 @@ pub enum JobEnd {
     Succeeded,
     /// The controller refused or aborted it, or a peer was missing; `code`:
     /// the `FollowJointTrajectory` error code where there was one.
-    Failed { reason: String, code: Option<i32> },
+    Failed {
+        reason: String,
+        code: Option<i32>,
+    },
     Canceled,
 }
 
 #[derive(Clone, Debug)]
 pub enum Event {
     /// The node is up.
-    Ready { domain: u16 },
+    Ready {
+        domain: u16,
+    },
     /// The trajectory action and the vacuum service are there.
     ControllerFound,
     /// A joint state that passed the checks, with when it arrived.
-    Joints { state: CheckedJointState, received: SystemTime },
+    Joints {
+        state: CheckedJointState,
+        received: SystemTime,
+    },
     /// A joint state that did not (also logged, at most once a second per reason).
-    Dropped { reason: String },
+    Dropped {
+        reason: String,
+    },
     /// Step `step` of job `id` began.
-    StepStarted { id: u64, step: usize },
+    StepStarted {
+        id: u64,
+        step: usize,
+    },
     /// Where the controller is along the whole motion, in seconds.
-    Progress { id: u64, t: f64 },
-    Finished { id: u64, end: JobEnd },
+    Progress {
+        id: u64,
+        t: f64,
+    },
+    Finished {
+        id: u64,
+        end: JobEnd,
+    },
 }
 
 /// What the bridge needs to know about the robot.
@@ -146,13 +168,14 @@ impl Bridge {
             .name("cobuild-ros".into())
             .spawn(move || {
                 let _ended = ended_tx;
-                let node = match node::make_node(domain, &config.settings.namespace, &config.node_name) {
-                    Ok(n) => n,
-                    Err(e) => {
-                        let _ = ready_tx.send(Err(e));
-                        return;
-                    }
-                };
+                let node =
+                    match node::make_node(domain, &config.settings.namespace, &config.node_name) {
+                        Ok(n) => n,
+                        Err(e) => {
+                            let _ = ready_tx.send(Err(e));
+                            return;
+                        }
+                    };
                 let _ = ready_tx.send(Ok(()));
                 let _ = etx.send(Event::Ready { domain });
                 if let Err(e) = run(node, config, crx, srx, etx) {
@@ -199,7 +222,10 @@ impl Drop for Bridge {
         // Never hang the app on its way out: wait a while, then leave it.
         match self.ended.recv_timeout(STOP_TIMEOUT) {
             Err(crossbeam_channel::RecvTimeoutError::Timeout) => {
-                tracing::warn!("ros: the bridge thread did not stop within {} s", STOP_TIMEOUT.as_secs());
+                tracing::warn!(
+                    "ros: the bridge thread did not stop within {} s",
+                    STOP_TIMEOUT.as_secs()
+                );
             }
             _ => {
                 if let Some(t) = self.thread.take() {
@@ -221,7 +247,10 @@ impl DropLog {
         match self.last.iter_mut().find(|(r, ..)| r == reason) {
             Some((_, at, n)) if now.duration_since(*at) < Duration::from_secs(1) => *n += 1,
             Some((_, at, n)) => {
-                tracing::warn!("ros: dropped a JointState on {source}: {reason} ({} more since)", *n);
+                tracing::warn!(
+                    "ros: dropped a JointState on {source}: {reason} ({} more since)",
+                    *n
+                );
                 *at = now;
                 *n = 0;
             }
@@ -279,10 +308,16 @@ fn run(
     let dds = |e: ros2_client::ros2::CreateError| RosError::Dds(format!("{e:?}"));
     let js_name = ros_name(ns, &s.joint_states_topic)?;
     let js_topic = node
-        .create_topic(&js_name, MessageTypeName::new("sensor_msgs", "JointState"), &sensor_qos())
+        .create_topic(
+            &js_name,
+            MessageTypeName::new("sensor_msgs", "JointState"),
+            &sensor_qos(),
+        )
         .map_err(dds)?;
     node::pace();
-    let joint_states = node.create_subscription::<JointState>(&js_topic, None).map_err(dds)?;
+    let joint_states = node
+        .create_subscription::<JointState>(&js_topic, None)
+        .map_err(dds)?;
     node::pace();
     let task_topic = node
         .create_topic(
@@ -292,7 +327,8 @@ fn run(
         )
         .map_err(dds)?;
     node::pace();
-    let task_pub: Publisher<msg::InstallTask> = node.create_publisher(&task_topic, None).map_err(dds)?;
+    let task_pub: Publisher<msg::InstallTask> =
+        node.create_publisher(&task_topic, None).map_err(dds)?;
     node::pace();
     let site_topic = node
         .create_topic(
@@ -302,7 +338,8 @@ fn run(
         )
         .map_err(dds)?;
     node::pace();
-    let site_pub: Publisher<msg::SiteState> = node.create_publisher(&site_topic, None).map_err(dds)?;
+    let site_pub: Publisher<msg::SiteState> =
+        node.create_publisher(&site_topic, None).map_err(dds)?;
     node::pace();
     let action = node
         .create_action_client::<FollowJointTrajectory>(
@@ -370,17 +407,25 @@ fn run(
                 {
                     let mut client = peers.action.borrow_mut();
                     if !found[0] {
-                        found[0] = timeout(RECHECK, client.goal_client().wait_for_service(node)).await.is_some();
+                        found[0] = timeout(RECHECK, client.goal_client().wait_for_service(node))
+                            .await
+                            .is_some();
                     }
                     if !found[1] {
-                        found[1] = timeout(RECHECK, client.result_client().wait_for_service(node)).await.is_some();
+                        found[1] = timeout(RECHECK, client.result_client().wait_for_service(node))
+                            .await
+                            .is_some();
                     }
                     if !found[2] {
-                        found[2] = timeout(RECHECK, client.cancel_client().wait_for_service(node)).await.is_some();
+                        found[2] = timeout(RECHECK, client.cancel_client().wait_for_service(node))
+                            .await
+                            .is_some();
                     }
                 }
                 if !found[3] {
-                    found[3] = timeout(RECHECK, peers.vacuum.wait_for_service(node)).await.is_some();
+                    found[3] = timeout(RECHECK, peers.vacuum.wait_for_service(node))
+                        .await
+                        .is_some();
                 }
                 if found.iter().all(|f| *f) {
                     // Matching is mutual: until the server has matched our
@@ -389,7 +434,11 @@ fn run(
                     async_io::Timer::after(MATCH_SETTLE).await;
                     break;
                 }
-                if peers.first_joints.get().is_some_and(|t| t.elapsed() >= JOINTS_GRACE) {
+                if peers
+                    .first_joints
+                    .get()
+                    .is_some_and(|t| t.elapsed() >= JOINTS_GRACE)
+                {
                     break;
                 }
             }
@@ -504,10 +553,15 @@ async fn run_job(
         if cancel.try_recv().is_ok() {
             return JobEnd::Canceled;
         }
-        let _ = events.send(Event::StepStarted { id: job.id, step: i });
+        let _ = events.send(Event::StepStarted {
+            id: job.id,
+            step: i,
+        });
         let end = match step {
             Step::Vacuum(on) => vacuum(peers, on).await,
-            Step::Follow { trajectory, t0 } => follow(peers, job.id, trajectory, t0, &cancel, events).await,
+            Step::Follow { trajectory, t0 } => {
+                follow(peers, job.id, trajectory, t0, &cancel, events).await
+            }
         };
         if end != JobEnd::Succeeded {
             return end;
@@ -523,9 +577,18 @@ fn failed(reason: String) -> JobEnd {
 async fn vacuum(peers: &Peers, on: bool) -> JobEnd {
     let name = &peers.vacuum_name;
     if !until_set(&peers.vacuum_ready, PEER_TIMEOUT + MATCH_SETTLE).await {
-        return failed(format!("no vacuum service at {name} (std_srvs/srv/SetBool)"));
+        return failed(format!(
+            "no vacuum service at {name} (std_srvs/srv/SetBool)"
+        ));
     }
-    match timeout(PEER_TIMEOUT, peers.vacuum.async_call_service(msg::SetBoolRequest { data: on })).await {
+    match timeout(
+        PEER_TIMEOUT,
+        peers
+            .vacuum
+            .async_call_service(msg::SetBoolRequest { data: on }),
+    )
+    .await
+    {
         None => failed(format!("the vacuum service at {name} did not answer")),
         Some(Err(e)) => failed(format!("the vacuum service at {name}: {e:?}")),
         Some(Ok(r)) if !r.success => failed(format!(
@@ -558,12 +621,18 @@ async fn follow(
         ..Default::default()
     };
     let (goal_id, response) = match timeout(PEER_TIMEOUT, client.async_send_goal(goal)).await {
-        None => return failed(format!("the action server at {name} did not answer the goal")),
+        None => {
+            return failed(format!(
+                "the action server at {name} did not answer the goal"
+            ));
+        }
         Some(Err(e)) => return failed(format!("sending the goal to {name}: {e:?}")),
         Some(Ok(r)) => r,
     };
     if !response.accepted {
-        return failed(format!("the controller at {name} rejected the trajectory (its log says why)"));
+        return failed(format!(
+            "the controller at {name} rejected the trajectory (its log says why)"
+        ));
     }
     let result = client.async_request_result(goal_id).fuse();
     let feedback = client.feedback_stream(goal_id);

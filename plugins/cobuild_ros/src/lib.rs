@@ -142,6 +142,8 @@ pub struct RosLink {
     pub last_dropped: Option<String>,
     /// Publish stamp → applied to the entities, for the latest state (s).
     pub latency: Option<f64>,
+    /// Publish stamp → arrived at the bridge, for the latest state (s).
+    pub transport_latency: Option<f64>,
     /// The trajectory action and the vacuum service have been found.
     pub controller: bool,
     topic: String,
@@ -159,6 +161,7 @@ impl Default for RosLink {
             dropped: 0,
             last_dropped: None,
             latency: None,
+            transport_latency: None,
             controller: false,
             topic: "/joint_states".into(),
             action: "/arm_controller/follow_joint_trajectory".into(),
@@ -179,7 +182,9 @@ impl RosLink {
 
     /// One line for the worker: why the robot can't be used, or `None`.
     pub fn problem(&self) -> Option<String> {
-        let domain = self.domain.map_or(String::new(), |d| format!(" (ROS domain {d})"));
+        let domain = self
+            .domain
+            .map_or(String::new(), |d| format!(" (ROS domain {d})"));
         match &self.state {
             LinkState::Connected if !self.controller => Some(format!(
                 "the robot's controller isn't found yet: no {} action and {} service{domain}",
@@ -187,7 +192,10 @@ impl RosLink {
             )),
             LinkState::Connected => None,
             LinkState::Off(why) => Some(format!("the ROS bridge is off: {why}")),
-            LinkState::Waiting => Some(format!("waiting for the robot: no joint states on {} yet{domain}", self.topic)),
+            LinkState::Waiting => Some(format!(
+                "waiting for the robot: no joint states on {} yet{domain}",
+                self.topic
+            )),
             LinkState::Stale => Some(format!(
                 "the robot is disconnected: no joint states on {} for {:.1} s{domain}",
                 self.topic,
@@ -245,8 +253,16 @@ impl Plugin for RosPlugin {
             .init_resource::<RosBridge>()
             .add_message::<RosCommand>()
             .add_message::<RosJobEvent>()
-            .configure_sets(Update, RosSet::Receive.before(cobuild_robot::RobotSet::Kinematics))
-            .add_systems(Update, (start_bridge, receive, send_commands).chain().in_set(RosSet::Receive));
+            .configure_sets(
+                Update,
+                RosSet::Receive.before(cobuild_robot::RobotSet::Kinematics),
+            )
+            .add_systems(
+                Update,
+                (start_bridge, receive, send_commands)
+                    .chain()
+                    .in_set(RosSet::Receive),
+            );
     }
 }
 
@@ -260,7 +276,9 @@ fn start_bridge(
     if *tried {
         return;
     }
-    let Some(root) = robots.iter().next() else { return };
+    let Some(root) = robots.iter().next() else {
+        return;
+    };
     *tried = true;
     let joints = root
         .model
@@ -274,7 +292,10 @@ fn start_bridge(
         node_name: "cobuild".into(),
     }) {
         Ok(b) => {
-            info!("ros: bridge up on domain {}, waiting for {}", b.domain, link.topic);
+            info!(
+                "ros: bridge up on domain {}, waiting for {}",
+                b.domain, link.topic
+            );
             link.domain = Some(b.domain);
             bridge.0 = Some(b);
         }
@@ -306,6 +327,13 @@ fn receive(
             bridge::Event::Joints { state, received } => {
                 link.received += 1;
                 link.last_joints = Some(Instant::now() - received.elapsed().unwrap_or_default());
+                let stamp = state.stamp.as_secs_f64();
+                if stamp > 0.0 {
+                    let at = received
+                        .duration_since(SystemTime::UNIX_EPOCH)
+                        .unwrap_or_default();
+                    link.transport_latency = Some(at.as_secs_f64() - stamp);
+                }
                 latest = Some(state);
             }
             bridge::Event::Dropped { reason } => {
@@ -313,13 +341,22 @@ fn receive(
                 link.last_dropped = Some(reason);
             }
             bridge::Event::StepStarted { id, step } => {
-                out.write(RosJobEvent { id, kind: RosJobEventKind::StepStarted(step) });
+                out.write(RosJobEvent {
+                    id,
+                    kind: RosJobEventKind::StepStarted(step),
+                });
             }
             bridge::Event::Progress { id, t } => {
-                out.write(RosJobEvent { id, kind: RosJobEventKind::Progress(t) });
+                out.write(RosJobEvent {
+                    id,
+                    kind: RosJobEventKind::Progress(t),
+                });
             }
             bridge::Event::Finished { id, end } => {
-                out.write(RosJobEvent { id, kind: RosJobEventKind::Finished(end) });
+                out.write(RosJobEvent {
+                    id,
+                    kind: RosJobEventKind::Finished(end),
+                });
             }
         }
     }
@@ -327,7 +364,11 @@ fn receive(
         if drive.0
             && let Some(root) = robots.iter().next()
         {
-            for (e, (p, v)) in root.joints.iter().zip(state.position.iter().zip(&state.velocity)) {
+            for (e, (p, v)) in root
+                .joints
+                .iter()
+                .zip(state.position.iter().zip(&state.velocity))
+            {
                 if let Ok(mut s) = states.get_mut(*e)
                     && (s.position != *p || s.velocity != *v)
                 {
@@ -345,7 +386,9 @@ fn receive(
             link.latency = Some(now - stamp);
         }
     }
-    let fresh = link.last_joints.is_some_and(|t| t.elapsed() <= settings.stale_after);
+    let fresh = link
+        .last_joints
+        .is_some_and(|t| t.elapsed() <= settings.stale_after);
     let next = match (&link.state, link.last_joints, fresh) {
         (LinkState::Off(_), ..) => None,
         (_, None, _) => None,
@@ -356,7 +399,15 @@ fn receive(
     if let Some(n) = next {
         match &n {
             LinkState::Connected => info!("ros: the robot is connected ({})", link.topic),
-            _ => warn!("ros: {}", RosLink { state: n.clone(), ..link.clone() }.problem().unwrap_or_default()),
+            _ => warn!(
+                "ros: {}",
+                RosLink {
+                    state: n.clone(),
+                    ..link.clone()
+                }
+                .problem()
+                .unwrap_or_default()
+            ),
         }
         link.state = n;
     }
@@ -373,5 +424,8 @@ fn send_commands(bridge: Res<RosBridge>, mut commands: MessageReader<RosCommand>
 
 pub mod prelude {
     pub use crate::bridge::{Job, JobEnd, Step};
-    pub use crate::{LinkState, RosCommand, RosJobEvent, RosJobEventKind, RosLink, RosPlugin, RosSet, RosSettings};
+    pub use crate::{
+        LinkState, RosCommand, RosJobEvent, RosJobEventKind, RosLink, RosPlugin, RosSet,
+        RosSettings,
+    };
 }

@@ -117,7 +117,12 @@ pub struct Quaternion {
 
 impl Default for Quaternion {
     fn default() -> Self {
-        Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }
+        Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        }
     }
 }
 
@@ -336,7 +341,12 @@ pub enum JointStateError {
     #[error("joint {0:?} is not finite ({1})")]
     NotFinite(String, f64),
     #[error("joint {name:?} at {value:.3} is outside its limits [{lower:.3}, {upper:.3}]")]
-    OutOfLimits { name: String, value: f64, lower: f64, upper: f64 },
+    OutOfLimits {
+        name: String,
+        value: f64,
+        lower: f64,
+        upper: f64,
+    },
 }
 
 /// How far past its limits a reported joint may be (encoders overshoot a little).
@@ -345,12 +355,21 @@ pub const LIMIT_SLACK: f64 = 0.05;
 impl JointState {
     /// The state of `joints` (name, lower, upper) from this message; extra
     /// names (a gripper's) are ignored, anything malformed refuses it whole.
-    pub fn check(&self, joints: &[(String, f64, f64)]) -> Result<CheckedJointState, JointStateError> {
+    pub fn check(
+        &self,
+        joints: &[(String, f64, f64)],
+    ) -> Result<CheckedJointState, JointStateError> {
         if self.name.len() != self.position.len() {
-            return Err(JointStateError::Lengths(self.name.len(), self.position.len()));
+            return Err(JointStateError::Lengths(
+                self.name.len(),
+                self.position.len(),
+            ));
         }
         if !self.velocity.is_empty() && self.velocity.len() != self.name.len() {
-            return Err(JointStateError::VelocityLengths(self.name.len(), self.velocity.len()));
+            return Err(JointStateError::VelocityLengths(
+                self.name.len(),
+                self.velocity.len(),
+            ));
         }
         for (i, n) in self.name.iter().enumerate() {
             if self.name[..i].contains(n) {

@@ -15,8 +15,8 @@ pub fn make_node(domain: u16, namespace: &str, name: &str) -> Result<Node, RosEr
     } else {
         format!("/{}", namespace.trim_matches('/'))
     };
-    let node_name = NodeName::new(&ns, name)
-        .map_err(|e| RosError::Name(format!("node {ns}/{name}: {e:?}")))?;
+    let node_name =
+        NodeName::new(&ns, name).map_err(|e| RosError::Name(format!("node {ns}/{name}: {e:?}")))?;
     let node = context
         .new_node(node_name, NodeOptions::new().enable_rosout(false))
         .map_err(|e| RosError::Dds(format!("cannot make node {ns}/{name}: {e:?}")))?;

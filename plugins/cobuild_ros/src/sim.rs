@@ -10,7 +10,9 @@ use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 use futures::{FutureExt, select};
-use ros2_client::action::{ActionServerQosPolicies, AsyncActionServer, ExecutingGoalHandle, GoalEndStatus};
+use ros2_client::action::{
+    ActionServerQosPolicies, AsyncActionServer, ExecutingGoalHandle, GoalEndStatus,
+};
 use ros2_client::{MessageTypeName, ServiceMapping};
 
 use crate::bridge::{FollowJointTrajectory, SetBool, follow_joint_trajectory, set_bool};
@@ -89,8 +91,12 @@ pub struct SimArm {
 }
 
 /// Why a goal was refused.
-pub fn check_goal(joints: &[SimJoint], now: &[f64], goal: &FollowJointTrajectoryGoal, tolerance: f64)
-    -> Result<Vec<(f64, Vec<f64>, Option<Vec<f64>>)>, String> {
+pub fn check_goal(
+    joints: &[SimJoint],
+    now: &[f64],
+    goal: &FollowJointTrajectoryGoal,
+    tolerance: f64,
+) -> Result<Vec<(f64, Vec<f64>, Option<Vec<f64>>)>, String> {
     let tr = &goal.trajectory;
     if tr.points.is_empty() {
         return Err("the trajectory has no points".into());
@@ -99,7 +105,13 @@ pub fn check_goal(joints: &[SimJoint], now: &[f64], goal: &FollowJointTrajectory
     for j in joints {
         match tr.joint_names.iter().position(|n| *n == j.name) {
             Some(i) => order.push(i),
-            None => return Err(format!("joint {:?} is not in the trajectory ({})", j.name, tr.joint_names.join(", "))),
+            None => {
+                return Err(format!(
+                    "joint {:?} is not in the trajectory ({})",
+                    j.name,
+                    tr.joint_names.join(", ")
+                ));
+            }
         }
     }
     if tr.joint_names.len() != joints.len() {
@@ -109,21 +121,34 @@ pub fn check_goal(joints: &[SimJoint], now: &[f64], goal: &FollowJointTrajectory
             .filter(|n| !joints.iter().any(|j| j.name == **n))
             .map(String::as_str)
             .collect();
-        return Err(format!("unknown joints in the trajectory: {}", extra.join(", ")));
+        return Err(format!(
+            "unknown joints in the trajectory: {}",
+            extra.join(", ")
+        ));
     }
     let mut out = Vec::with_capacity(tr.points.len() + 1);
     let mut last_t = -1.0;
     for (k, p) in tr.points.iter().enumerate() {
         let t = p.time_from_start.as_secs_f64();
         if t <= last_t {
-            return Err(format!("point {k}: time_from_start {t:.3} s does not increase"));
+            return Err(format!(
+                "point {k}: time_from_start {t:.3} s does not increase"
+            ));
         }
         last_t = t;
         if p.positions.len() != joints.len() {
-            return Err(format!("point {k}: {} positions for {} joints", p.positions.len(), joints.len()));
+            return Err(format!(
+                "point {k}: {} positions for {} joints",
+                p.positions.len(),
+                joints.len()
+            ));
         }
         if !p.velocities.is_empty() && p.velocities.len() != joints.len() {
-            return Err(format!("point {k}: {} velocities for {} joints", p.velocities.len(), joints.len()));
+            return Err(format!(
+                "point {k}: {} velocities for {} joints",
+                p.velocities.len(),
+                joints.len()
+            ));
         }
         let q: Vec<f64> = order.iter().map(|&i| p.positions[i]).collect();
         for (j, v) in joints.iter().zip(&q) {
@@ -137,8 +162,12 @@ pub fn check_goal(joints: &[SimJoint], now: &[f64], goal: &FollowJointTrajectory
                 ));
             }
         }
-        let qd = (!p.velocities.is_empty()).then(|| order.iter().map(|&i| p.velocities[i]).collect::<Vec<f64>>());
-        if qd.as_ref().is_some_and(|v| v.iter().any(|x| !x.is_finite())) {
+        let qd = (!p.velocities.is_empty())
+            .then(|| order.iter().map(|&i| p.velocities[i]).collect::<Vec<f64>>());
+        if qd
+            .as_ref()
+            .is_some_and(|v| v.iter().any(|x| !x.is_finite()))
+        {
             return Err(format!("point {k}: a velocity is not finite"));
         }
         out.push((t, q, qd));
@@ -176,8 +205,18 @@ pub fn sample(points: &[(f64, Vec<f64>, Option<Vec<f64>>)], t: f64) -> (Vec<f64>
     match (v0, v1) {
         (Some(v0), Some(v1)) => {
             let (s2, s3) = (s * s, s * s * s);
-            let (h00, h10, h01, h11) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2);
-            let (d00, d10, d01, d11) = (6.0 * s2 - 6.0 * s, 3.0 * s2 - 4.0 * s + 1.0, -6.0 * s2 + 6.0 * s, 3.0 * s2 - 2.0 * s);
+            let (h00, h10, h01, h11) = (
+                2.0 * s3 - 3.0 * s2 + 1.0,
+                s3 - 2.0 * s2 + s,
+                -2.0 * s3 + 3.0 * s2,
+                s3 - s2,
+            );
+            let (d00, d10, d01, d11) = (
+                6.0 * s2 - 6.0 * s,
+                3.0 * s2 - 4.0 * s + 1.0,
+                -6.0 * s2 + 6.0 * s,
+                3.0 * s2 - 2.0 * s,
+            );
             let q = (0..q0.len())
                 .map(|j| h00 * q0[j] + h10 * h * v0[j] + h01 * q1[j] + h11 * h * v1[j])
                 .collect();
@@ -265,7 +304,11 @@ fn step_goal(arm: &mut SimArm, goal: &mut Active, dt: f64) -> Outcome {
             .all(|((a, b), tol)| (a - b).abs() <= *tol);
         if settled {
             arm.velocity.iter_mut().for_each(|v| *v = 0.0);
-            return Outcome::Done(GoalEndStatus::Succeeded, error_code::SUCCESSFUL, String::new());
+            return Outcome::Done(
+                GoalEndStatus::Succeeded,
+                error_code::SUCCESSFUL,
+                String::new(),
+            );
         }
         if goal.t > end + goal.goal_time {
             let (i, err) = arm
@@ -324,7 +367,9 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
         )
         .map_err(dds)?;
     node::pace();
-    let js_pub = node.create_publisher::<JointState>(&js_topic, None).map_err(dds)?;
+    let js_pub = node
+        .create_publisher::<JointState>(&js_topic, None)
+        .map_err(dds)?;
     node::pace();
     let server = node
         .create_action_server::<FollowJointTrajectory>(
@@ -356,7 +401,10 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
     node::pace();
     let n = config.joints.len();
     if config.home.len() != n {
-        return Err(RosError::Sim(format!("{} home positions for {n} joints", config.home.len())));
+        return Err(RosError::Sim(format!(
+            "{} home positions for {n} joints",
+            config.home.len()
+        )));
     }
     let arm = Rc::new(RefCell::new(SimArm {
         joints: config.joints.clone(),
@@ -390,7 +438,9 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
                         continue;
                     }
                 };
-                let Some(g) = server.get_new_goal(handle.clone()) else { continue };
+                let Some(g) = server.get_new_goal(handle.clone()) else {
+                    continue;
+                };
                 let busy = goal.borrow().is_some();
                 let checked = if busy {
                     Err("a trajectory is under way".to_string())
@@ -404,8 +454,12 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
                         let _ = server.reject_goal(handle).await;
                     }
                     Ok(points) => {
-                        let Ok(accepted) = server.accept_goal(handle).await else { continue };
-                        let Ok(executing) = server.start_executing_goal(accepted).await else { continue };
+                        let Ok(accepted) = server.accept_goal(handle).await else {
+                            continue;
+                        };
+                        let Ok(executing) = server.start_executing_goal(accepted).await else {
+                            continue;
+                        };
                         let goal_time = g.goal_time_tolerance.as_secs_f64();
                         tracing::info!(
                             "robot-sim: executing {} points over {:.2} s",
@@ -416,9 +470,21 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
                             handle: executing,
                             points,
                             t: 0.0,
-                            path_tol: tolerances(&cfg.joints, &g.path_tolerance, cfg.path_tolerance),
-                            goal_tol: tolerances(&cfg.joints, &g.goal_tolerance, cfg.goal_tolerance),
-                            goal_time: if goal_time > 0.0 { goal_time } else { cfg.goal_time_tolerance },
+                            path_tol: tolerances(
+                                &cfg.joints,
+                                &g.path_tolerance,
+                                cfg.path_tolerance,
+                            ),
+                            goal_tol: tolerances(
+                                &cfg.joints,
+                                &g.goal_tolerance,
+                                cfg.goal_tolerance,
+                            ),
+                            goal_time: if goal_time > 0.0 {
+                                goal_time
+                            } else {
+                                cfg.goal_time_tolerance
+                            },
                             feedback_due: 0.0,
                         });
                     }
@@ -429,7 +495,12 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
     }
     // Results go out in order from one task: the server waits for the
     // client's result request before it can answer.
-    type Finish = (ExecutingGoalHandle<FollowJointTrajectoryGoal>, GoalEndStatus, i32, String);
+    type Finish = (
+        ExecutingGoalHandle<FollowJointTrajectoryGoal>,
+        GoalEndStatus,
+        i32,
+        String,
+    );
     let (finish_tx, finish_rx) = async_channel::unbounded::<Finish>();
     {
         let server = server.clone();
@@ -456,7 +527,9 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
         let finish = finish.clone();
         ex.spawn(async move {
             loop {
-                let Ok(cancel) = server.receive_cancel_request().await else { continue };
+                let Ok(cancel) = server.receive_cancel_request().await else {
+                    continue;
+                };
                 let current = goal.borrow().as_ref().map(|g| g.handle.clone());
                 let mine: Vec<_> = current
                     .as_ref()
@@ -464,12 +537,19 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
                     .map(|h| h.goal_id())
                     .filter(|id| cancel.contains_goal(id))
                     .collect();
-                let _ = server.respond_to_cancel_requests(&cancel, mine.iter().copied()).await;
+                let _ = server
+                    .respond_to_cancel_requests(&cancel, mine.iter().copied())
+                    .await;
                 if let (Some(h), false) = (current, mine.is_empty()) {
                     goal.borrow_mut().take();
                     arm.borrow_mut().velocity.iter_mut().for_each(|v| *v = 0.0);
                     tracing::info!("robot-sim: canceled; holding position");
-                    finish(h, GoalEndStatus::Canceled, error_code::SUCCESSFUL, "canceled".into());
+                    finish(
+                        h,
+                        GoalEndStatus::Canceled,
+                        error_code::SUCCESSFUL,
+                        "canceled".into(),
+                    );
                 }
             }
         })
@@ -480,7 +560,9 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
         let arm = arm.clone();
         ex.spawn(async move {
             loop {
-                let Ok((id, req)) = vacuum.async_receive_request().await else { continue };
+                let Ok((id, req)) = vacuum.async_receive_request().await else {
+                    continue;
+                };
                 arm.borrow_mut().vacuum = req.data;
                 tracing::info!("robot-sim: vacuum {}", if req.data { "on" } else { "off" });
                 let resp = msg::SetBoolResponse {
@@ -518,7 +600,9 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
                                     fb = Some((active.handle.clone(), feedback(&arm, active)));
                                 }
                             }
-                            Outcome::Done(status, code, why) => done = Some((active.handle.clone(), status, code, why)),
+                            Outcome::Done(status, code, why) => {
+                                done = Some((active.handle.clone(), status, code, why))
+                            }
                         }
                     }
                     if done.is_some() {

@@ -44,7 +44,14 @@ fn a_cyclone_dds_peer_publishes_joint_states_and_receives_cobuild_tasks() {
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/ros/cyclone_peer.py");
     let mut child = Process::new(py)
         .arg(script)
-        .args(["--domain", &d.to_string(), "--joints", &names.join(","), "--positions", &positions.join(",")])
+        .args([
+            "--domain",
+            &d.to_string(),
+            "--joints",
+            &names.join(","),
+            "--positions",
+            &positions.join(","),
+        ])
         .args(["--seconds", "25", "--want", "2"])
         .env("CYCLONEDDS_URI", LOOPBACK_ONLY)
         .stdout(Stdio::piped())
@@ -59,18 +66,41 @@ fn a_cyclone_dds_peer_publishes_joint_states_and_receives_cobuild_tasks() {
             }
         }
     });
-    let ready = rx.recv_timeout(Duration::from_secs(20)).expect("the peer starts");
+    let ready = rx
+        .recv_timeout(Duration::from_secs(20))
+        .expect("the peer starts");
     assert_eq!(ready["ready"], true);
     // Its joint states reach the bridge, checked and in the robot's order.
-    let events = events_until(&b, 20.0, "Cyclone's joint states", |e| matches!(e, Event::Joints { .. }));
-    let Some(Event::Joints { state, .. }) = events.last() else { panic!() };
-    assert!((state.position[0] - 1.0).abs() <= 0.1 + 1e-9, "{:?}", state.position);
-    assert!(state.position[1..].iter().all(|p| (p - 0.25).abs() < 1e-12), "{:?}", state.position);
-    assert!(state.stamp.sec > 1_700_000_000, "the peer's stamp: {:?}", state.stamp);
+    let events = events_until(&b, 20.0, "Cyclone's joint states", |e| {
+        matches!(e, Event::Joints { .. })
+    });
+    let Some(Event::Joints { state, .. }) = events.last() else {
+        panic!()
+    };
+    assert!(
+        (state.position[0] - 1.0).abs() <= 0.1 + 1e-9,
+        "{:?}",
+        state.position
+    );
+    assert!(
+        state.position[1..].iter().all(|p| (p - 0.25).abs() < 1e-12),
+        "{:?}",
+        state.position
+    );
+    assert!(
+        state.stamp.sec > 1_700_000_000,
+        "the peer's stamp: {:?}",
+        state.stamp
+    );
     // Cobuild's messages reach the peer.
     let pose = |x: f64| msg::Pose {
         position: msg::Point { x, y: 2.0, z: 3.0 },
-        orientation: msg::Quaternion { x: 0.0, y: 0.0, z: 0.7071067811865476, w: 0.7071067811865476 },
+        orientation: msg::Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.7071067811865476,
+            w: 0.7071067811865476,
+        },
     };
     b.send(Command::PublishTask(msg::InstallTask {
         header: msg::Header::now("world"),
@@ -83,13 +113,21 @@ fn a_cyclone_dds_peer_publishes_joint_states_and_receives_cobuild_tasks() {
     b.send(Command::PublishSite(msg::SiteState {
         header: msg::Header::now("world"),
         site: "Drywall lab".into(),
-        installed: vec![msg::Installation { target_id: "504".into(), destination_id: "606".into() }],
-        executing: vec![msg::Installation { target_id: "501".into(), destination_id: "602".into() }],
+        installed: vec![msg::Installation {
+            target_id: "504".into(),
+            destination_id: "606".into(),
+        }],
+        executing: vec![msg::Installation {
+            target_id: "501".into(),
+            destination_id: "602".into(),
+        }],
     }));
     let mut task = None;
     let mut site = None;
     while task.is_none() || site.is_none() {
-        let v = rx.recv_timeout(Duration::from_secs(20)).expect("the peer's messages");
+        let v = rx
+            .recv_timeout(Duration::from_secs(20))
+            .expect("the peer's messages");
         if v.get("task").is_some() {
             task = Some(v["task"].clone());
         } else if v.get("site").is_some() {
@@ -103,7 +141,10 @@ fn a_cyclone_dds_peer_publishes_joint_states_and_receives_cobuild_tasks() {
     assert_eq!(task["destination_id"], "602");
     assert_eq!(task["site"], "Drywall lab");
     assert_eq!(task["frame_id"], "world");
-    assert_eq!(task["destination_pose"]["position"], serde_json::json!([4.0, 2.0, 3.0]));
+    assert_eq!(
+        task["destination_pose"]["position"],
+        serde_json::json!([4.0, 2.0, 3.0])
+    );
     assert_eq!(task["target_pose"]["orientation"][3], 0.7071067811865476);
     let site = site.unwrap();
     assert_eq!(site["installed"], serde_json::json!([["504", "606"]]));

@@ -48,7 +48,10 @@ pub fn sim_joints(m: &RobotModel) -> Vec<SimJoint> {
 }
 
 pub fn bridge_joints(m: &RobotModel) -> Vec<(String, f64, f64)> {
-    m.joints.iter().map(|j| (j.name.clone(), j.lower, j.upper)).collect()
+    m.joints
+        .iter()
+        .map(|j| (j.name.clone(), j.lower, j.upper))
+        .collect()
 }
 
 /// `cobuild robot-sim` on a thread.
@@ -70,13 +73,19 @@ impl SimThread {
             let _ = done.send(());
             r
         });
-        SimThread { stop, handle: Some(handle), ended }
+        SimThread {
+            stop,
+            handle: Some(handle),
+            ended,
+        }
     }
 
     /// Stops it at once, as a crash would (no goodbye on the wire).
     pub fn kill(mut self) {
         let _ = self.stop.try_send(());
-        self.ended.recv_timeout(Duration::from_secs(5)).expect("the simulator stops");
+        self.ended
+            .recv_timeout(Duration::from_secs(5))
+            .expect("the simulator stops");
         self.handle.take().unwrap().join().unwrap().unwrap();
     }
 }
@@ -103,7 +112,12 @@ pub fn bridge(settings: RosSettings) -> Bridge {
 }
 
 /// Events until `done` says so (returns them all), or panics after `secs`.
-pub fn events_until(b: &Bridge, secs: f64, what: &str, mut done: impl FnMut(&Event) -> bool) -> Vec<Event> {
+pub fn events_until(
+    b: &Bridge,
+    secs: f64,
+    what: &str,
+    mut done: impl FnMut(&Event) -> bool,
+) -> Vec<Event> {
     let end = Instant::now() + Duration::from_secs_f64(secs);
     let mut all = Vec::new();
     while Instant::now() < end {
@@ -207,19 +221,24 @@ fn the_wire_format_is_rosidl_field_order_in_cdr() {
     want.extend(0u32.to_le_bytes());
     want.extend(0u32.to_le_bytes());
     assert_eq!(bytes, want);
-    let (back, _) = cdr_encoding::from_bytes::<JointState, byteorder::LittleEndian>(&bytes).unwrap();
+    let (back, _) =
+        cdr_encoding::from_bytes::<JointState, byteorder::LittleEndian>(&bytes).unwrap();
     assert_eq!(back, js);
     // The goal round-trips with every Humble/Jazzy field, in order.
     let tr = test_trajectory(1.0);
     let job = convert::job(1, &tr);
-    let Step::Follow { trajectory, .. } = &job.steps[0] else { panic!() };
+    let Step::Follow { trajectory, .. } = &job.steps[0] else {
+        panic!()
+    };
     let goal = msg::FollowJointTrajectoryGoal {
         trajectory: trajectory.clone(),
         goal_time_tolerance: msg::Duration { sec: 1, nanosec: 5 },
         ..Default::default()
     };
     let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&goal).unwrap();
-    let (back, _) = cdr_encoding::from_bytes::<msg::FollowJointTrajectoryGoal, byteorder::LittleEndian>(&bytes).unwrap();
+    let (back, _) =
+        cdr_encoding::from_bytes::<msg::FollowJointTrajectoryGoal, byteorder::LittleEndian>(&bytes)
+            .unwrap();
     assert_eq!(back, goal);
     // The last 8 bytes are goal_time_tolerance.
     assert_eq!(&bytes[bytes.len() - 8..], [1, 0, 0, 0, 5, 0, 0, 0]);
@@ -227,10 +246,7 @@ fn the_wire_format_is_rosidl_field_order_in_cdr() {
 
 #[test]
 fn joint_states_are_checked_before_use() {
-    let joints = vec![
-        ("a".to_string(), -1.0, 1.0),
-        ("b".to_string(), 0.0, 2.0),
-    ];
+    let joints = vec![("a".to_string(), -1.0, 1.0), ("b".to_string(), 0.0, 2.0)];
     let js = |names: &[&str], pos: Vec<f64>, vel: Vec<f64>| JointState {
         name: names.iter().map(|s| s.to_string()).collect(),
         position: pos,
@@ -238,17 +254,44 @@ fn joint_states_are_checked_before_use() {
         ..Default::default()
     };
     // Any order, extra joints (a gripper's) ignored.
-    let ok = js(&["grip", "b", "a"], vec![0.01, 1.5, -0.5], vec![0.0, 0.2, 0.1]).check(&joints).unwrap();
+    let ok = js(
+        &["grip", "b", "a"],
+        vec![0.01, 1.5, -0.5],
+        vec![0.0, 0.2, 0.1],
+    )
+    .check(&joints)
+    .unwrap();
     assert_eq!(ok.position, [-0.5, 1.5]);
     assert_eq!(ok.velocity, [0.1, 0.2]);
     // No velocities is fine.
-    assert_eq!(js(&["a", "b"], vec![0.0, 1.0], vec![]).check(&joints).unwrap().velocity, [0.0, 0.0]);
+    assert_eq!(
+        js(&["a", "b"], vec![0.0, 1.0], vec![])
+            .check(&joints)
+            .unwrap()
+            .velocity,
+        [0.0, 0.0]
+    );
     let err = |m: JointState| m.check(&joints).unwrap_err().to_string();
-    assert_eq!(err(js(&["a", "c"], vec![0.0, 1.0], vec![])), "joint \"b\" is missing (it has a, c)");
-    assert_eq!(err(js(&["a", "b"], vec![0.0], vec![])), "2 names but 1 positions");
-    assert_eq!(err(js(&["a", "b"], vec![0.0, 1.0], vec![0.0])), "2 names but 1 velocities");
-    assert_eq!(err(js(&["a", "b"], vec![f64::NAN, 1.0], vec![])), "joint \"a\" is not finite (NaN)");
-    assert_eq!(err(js(&["a", "b", "a"], vec![0.0, 1.0, 0.0], vec![])), "joint \"a\" is named twice");
+    assert_eq!(
+        err(js(&["a", "c"], vec![0.0, 1.0], vec![])),
+        "joint \"b\" is missing (it has a, c)"
+    );
+    assert_eq!(
+        err(js(&["a", "b"], vec![0.0], vec![])),
+        "2 names but 1 positions"
+    );
+    assert_eq!(
+        err(js(&["a", "b"], vec![0.0, 1.0], vec![0.0])),
+        "2 names but 1 velocities"
+    );
+    assert_eq!(
+        err(js(&["a", "b"], vec![f64::NAN, 1.0], vec![])),
+        "joint \"a\" is not finite (NaN)"
+    );
+    assert_eq!(
+        err(js(&["a", "b", "a"], vec![0.0, 1.0, 0.0], vec![])),
+        "joint \"a\" is named twice"
+    );
     assert!(err(js(&["a", "b"], vec![0.0, 2.5], vec![])).contains("outside its limits"));
     assert!(err(js(&["a", "b"], vec![0.0, 1.0], vec![f64::INFINITY, 0.0])).contains("not finite"));
 }
@@ -288,8 +331,13 @@ fn the_job_cuts_the_motion_at_the_gripper_events() {
     }
     // The simulator's interpolation of the pieces follows the planned motion.
     let m = model();
-    let Step::Follow { trajectory, t0 } = &job.steps[2] else { panic!() };
-    let goal = msg::FollowJointTrajectoryGoal { trajectory: trajectory.clone(), ..Default::default() };
+    let Step::Follow { trajectory, t0 } = &job.steps[2] else {
+        panic!()
+    };
+    let goal = msg::FollowJointTrajectoryGoal {
+        trajectory: trajectory.clone(),
+        ..Default::default()
+    };
     let pts = sim::check_goal(&sim_joints(&m), &tr.sample(*t0).unwrap().0, &goal, 0.01).unwrap();
     let dur = pts.last().unwrap().0;
     for k in 0..=50 {
@@ -305,8 +353,13 @@ fn the_simulator_refuses_goals_it_cannot_follow() {
     let joints = sim_joints(&m);
     let home = BUILT_IN_HOME.to_vec();
     let tr = test_trajectory(1.0);
-    let Step::Follow { trajectory, .. } = convert::job(1, &tr).steps[0].clone() else { panic!() };
-    let goal = |t: msg::JointTrajectory| msg::FollowJointTrajectoryGoal { trajectory: t, ..Default::default() };
+    let Step::Follow { trajectory, .. } = convert::job(1, &tr).steps[0].clone() else {
+        panic!()
+    };
+    let goal = |t: msg::JointTrajectory| msg::FollowJointTrajectoryGoal {
+        trajectory: t,
+        ..Default::default()
+    };
     let check = |t: msg::JointTrajectory| sim::check_goal(&joints, &home, &goal(t), 0.01);
     assert!(check(trajectory.clone()).is_ok());
     let mut t = trajectory.clone();
@@ -339,8 +392,12 @@ fn a_job_runs_on_the_simulated_robot_through_dds() {
     assert!(close(&home, &BUILT_IN_HOME, 1e-9), "{home:?}");
     let tr = test_trajectory(1.0);
     b.send(Command::Execute(convert::job(11, &tr)));
-    let events = events_until(&b, 30.0, "the job to finish", |e| matches!(e, Event::Finished { .. }));
-    let Some(Event::Finished { id, end }) = events.last() else { panic!() };
+    let events = events_until(&b, 30.0, "the job to finish", |e| {
+        matches!(e, Event::Finished { .. })
+    });
+    let Some(Event::Finished { id, end }) = events.last() else {
+        panic!()
+    };
     assert_eq!((*id, end), (11, &JobEnd::Succeeded));
     let steps: Vec<usize> = events
         .iter()
@@ -359,11 +416,18 @@ fn a_job_runs_on_the_simulated_robot_through_dds() {
         })
         .collect();
     assert!(progress.len() >= 10, "{progress:?}");
-    assert!(progress.windows(2).all(|w| w[1] >= w[0] - 1e-9), "{progress:?}");
+    assert!(
+        progress.windows(2).all(|w| w[1] >= w[0] - 1e-9),
+        "{progress:?}"
+    );
     assert!(*progress.last().unwrap() > tr.duration() * 0.8);
     // The arm stands where the trajectory ends.
     let now = joints_now(&b, 2.0);
-    assert!(close(&now, tr.end().unwrap(), 0.011), "{now:?} vs {:?}", tr.end());
+    assert!(
+        close(&now, tr.end().unwrap(), 0.011),
+        "{now:?} vs {:?}",
+        tr.end()
+    );
 }
 
 #[test]
@@ -378,10 +442,23 @@ fn cancel_stops_the_arm_part_way() {
         steps: vec![convert::job(5, &tr).steps[0].clone()],
     };
     b.send(Command::Execute(job));
-    events_until(&b, 10.0, "progress", |e| matches!(e, Event::Progress { t, .. } if *t > 1.0));
+    events_until(
+        &b,
+        10.0,
+        "progress",
+        |e| matches!(e, Event::Progress { t, .. } if *t > 1.0),
+    );
     b.send(Command::Cancel);
-    let events = events_until(&b, 10.0, "the cancel", |e| matches!(e, Event::Finished { .. }));
-    assert!(matches!(events.last(), Some(Event::Finished { id: 5, end: JobEnd::Canceled })));
+    let events = events_until(&b, 10.0, "the cancel", |e| {
+        matches!(e, Event::Finished { .. })
+    });
+    assert!(matches!(
+        events.last(),
+        Some(Event::Finished {
+            id: 5,
+            end: JobEnd::Canceled
+        })
+    ));
     // It holds still, short of the goal.
     let a = joints_now(&b, 2.0);
     std::thread::sleep(Duration::from_millis(300));
@@ -405,12 +482,21 @@ fn a_trajectory_faster_than_the_arm_is_aborted_with_its_error_code() {
         steps: vec![convert::job(8, &tr).steps[0].clone()],
     };
     b.send(Command::Execute(job));
-    let events = events_until(&b, 10.0, "the abort", |e| matches!(e, Event::Finished { .. }));
-    let Some(Event::Finished { end: JobEnd::Failed { reason, code }, .. }) = events.last() else {
+    let events = events_until(&b, 10.0, "the abort", |e| {
+        matches!(e, Event::Finished { .. })
+    });
+    let Some(Event::Finished {
+        end: JobEnd::Failed { reason, code },
+        ..
+    }) = events.last()
+    else {
         panic!("{:?}", events.last())
     };
     assert_eq!(*code, Some(msg::error_code::PATH_TOLERANCE_VIOLATED));
-    assert!(reason.contains("PATH_TOLERANCE_VIOLATED") && reason.contains("can't move that fast"), "{reason}");
+    assert!(
+        reason.contains("PATH_TOLERANCE_VIOLATED") && reason.contains("can't move that fast"),
+        "{reason}"
+    );
 }
 
 #[test]
@@ -419,10 +505,20 @@ fn without_a_controller_the_job_fails_naming_the_action() {
     let b = bridge(settings(d));
     let t0 = Instant::now();
     b.send(Command::Execute(convert::job(2, &test_trajectory(1.0))));
-    let events = events_until(&b, 10.0, "the failure", |e| matches!(e, Event::Finished { .. }));
-    let Some(Event::Finished { end: JobEnd::Failed { reason, .. }, .. }) = events.last() else { panic!() };
+    let events = events_until(&b, 10.0, "the failure", |e| {
+        matches!(e, Event::Finished { .. })
+    });
+    let Some(Event::Finished {
+        end: JobEnd::Failed { reason, .. },
+        ..
+    }) = events.last()
+    else {
+        panic!()
+    };
     assert!(
-        reason.contains("no FollowJointTrajectory action server at /arm_controller/follow_joint_trajectory"),
+        reason.contains(
+            "no FollowJointTrajectory action server at /arm_controller/follow_joint_trajectory"
+        ),
         "{reason}"
     );
     assert!(t0.elapsed() < Duration::from_secs(6));
@@ -466,7 +562,9 @@ fn garbled_and_foreign_joint_states_are_dropped_never_applied() {
         publisher.publish(m).unwrap();
         std::thread::sleep(Duration::from_millis(30));
     }
-    let events = events_until(&b, 5.0, "the good state", |e| matches!(e, Event::Joints { .. }));
+    let events = events_until(&b, 5.0, "the good state", |e| {
+        matches!(e, Event::Joints { .. })
+    });
     let dropped: Vec<&str> = events
         .iter()
         .filter_map(|e| match e {
@@ -477,7 +575,83 @@ fn garbled_and_foreign_joint_states_are_dropped_never_applied() {
     assert_eq!(dropped.len(), 3, "{dropped:?}");
     assert!(dropped[0].contains("is missing"), "{dropped:?}");
     assert!(dropped[1].contains("not finite"), "{dropped:?}");
-    assert!(dropped[2].contains("7 names but 6 positions"), "{dropped:?}");
-    let Some(Event::Joints { state, .. }) = events.last() else { panic!() };
+    assert!(
+        dropped[2].contains("7 names but 6 positions"),
+        "{dropped:?}"
+    );
+    let Some(Event::Joints { state, .. }) = events.last() else {
+        panic!()
+    };
     assert_eq!(state.position, BUILT_IN_HOME);
+}
+
+/// The top-level field names of `value` serialised, in order.
+fn field_order<T: serde::Serialize>(value: &T) -> Vec<String> {
+    let json = serde_json::to_string(value).unwrap();
+    let (mut depth, mut out, mut chars) = (0, Vec::new(), json.chars().peekable());
+    while let Some(c) = chars.next() {
+        match c {
+            '{' | '[' => depth += 1,
+            '}' | ']' => depth -= 1,
+            '"' => {
+                let mut s = String::new();
+                while let Some(c) = chars.next() {
+                    match c {
+                        '\\' => {
+                            chars.next();
+                        }
+                        '"' => break,
+                        c => s.push(c),
+                    }
+                }
+                if depth == 1 && chars.peek() == Some(&':') {
+                    out.push(s);
+                }
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// The field names a `.msg` file declares, in order (constants and comments skipped).
+fn msg_fields(name: &str) -> Vec<String> {
+    let path = format!(
+        "{}/../../ros/cobuild_msgs/msg/{name}.msg",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{path}: {e}"))
+        .lines()
+        .map(|l| l.split('#').next().unwrap().trim())
+        .filter(|l| !l.is_empty() && !l.contains('='))
+        .map(|l| l.split_whitespace().nth(1).unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn cobuild_messages_follow_their_msg_files_field_for_field() {
+    assert_eq!(
+        field_order(&msg::InstallTask::default()),
+        msg_fields("InstallTask")
+    );
+    assert_eq!(
+        field_order(&msg::SiteState::default()),
+        msg_fields("SiteState")
+    );
+    assert_eq!(
+        field_order(&msg::Installation::default()),
+        msg_fields("Installation")
+    );
+    assert_eq!(
+        msg_fields("InstallTask"),
+        [
+            "header",
+            "site",
+            "target_id",
+            "destination_id",
+            "target_pose",
+            "destination_pose"
+        ]
+    );
 }

@@ -34,10 +34,18 @@ fn positions(h: &mut HeadlessApp) -> Vec<f64> {
     let w = h.app.world_mut();
     let mut roots = w.query::<&RobotRoot>();
     let joints = roots.single(w).unwrap().joints.clone();
-    joints.iter().map(|e| w.get::<JointState>(*e).unwrap().position).collect()
+    joints
+        .iter()
+        .map(|e| w.get::<JointState>(*e).unwrap().position)
+        .collect()
 }
 
-fn step_until(h: &mut HeadlessApp, secs: f64, what: &str, mut done: impl FnMut(&mut HeadlessApp) -> bool) {
+fn step_until(
+    h: &mut HeadlessApp,
+    secs: f64,
+    what: &str,
+    mut done: impl FnMut(&mut HeadlessApp) -> bool,
+) {
     let end = Instant::now() + Duration::from_secs_f64(secs);
     while Instant::now() < end {
         h.step();
@@ -46,7 +54,10 @@ fn step_until(h: &mut HeadlessApp, secs: f64, what: &str, mut done: impl FnMut(&
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-    panic!("timed out waiting for {what}: {:?}", h.resource::<RosLink>());
+    panic!(
+        "timed out waiting for {what}: {:?}",
+        h.resource::<RosLink>()
+    );
 }
 
 #[test]
@@ -54,39 +65,71 @@ fn joint_states_drive_the_robot_and_silence_marks_it_disconnected() {
     let d = domain();
     let sim = SimThread::start(settings(d), 4.0);
     let mut h = app(settings(d));
-    step_until(&mut h, 10.0, "the robot to connect", |h| h.resource::<RosLink>().is_connected());
+    step_until(&mut h, 10.0, "the robot to connect", |h| {
+        h.resource::<RosLink>().is_connected()
+    });
     // Joint states first, then the controller's action and vacuum service.
-    step_until(&mut h, 15.0, "the controller", |h| h.resource::<RosLink>().is_ready());
+    step_until(&mut h, 15.0, "the controller", |h| {
+        h.resource::<RosLink>().is_ready()
+    });
     assert_eq!(h.resource::<RosLink>().problem(), None);
     h.steps(3);
     let q = positions(&mut h);
-    assert!(q.iter().zip(BUILT_IN_HOME).all(|(a, b)| (a - b).abs() < 1e-9), "{q:?}");
+    assert!(
+        q.iter()
+            .zip(BUILT_IN_HOME)
+            .all(|(a, b)| (a - b).abs() < 1e-9),
+        "{q:?}"
+    );
     // A job through the plugin's messages.
     let tr = test_trajectory(1.0);
-    h.send(RosCommand(Command::Execute(cobuild_ros::convert::job(21, &tr))));
+    h.send(RosCommand(Command::Execute(cobuild_ros::convert::job(
+        21, &tr,
+    ))));
     let mut events = Vec::new();
     step_until(&mut h, 30.0, "the job to end", |h| {
         events.extend(h.drain::<RosJobEvent>());
-        events.iter().any(|e| matches!(e.kind, RosJobEventKind::Finished(_)))
+        events
+            .iter()
+            .any(|e| matches!(e.kind, RosJobEventKind::Finished(_)))
     });
     let last = events.last().unwrap();
     assert_eq!(last.id, 21);
     assert_eq!(last.kind, RosJobEventKind::Finished(JobEnd::Succeeded));
-    assert!(events.iter().any(|e| matches!(e.kind, RosJobEventKind::Progress(_))));
+    assert!(
+        events
+            .iter()
+            .any(|e| matches!(e.kind, RosJobEventKind::Progress(_)))
+    );
     std::thread::sleep(Duration::from_millis(100));
     h.steps(2);
     let q = positions(&mut h);
     let end = tr.end().unwrap();
-    assert!(q.iter().zip(end).all(|(a, b)| (a - b).abs() < 0.011), "{q:?} vs {end:?}");
+    assert!(
+        q.iter().zip(end).all(|(a, b)| (a - b).abs() < 0.011),
+        "{q:?} vs {end:?}"
+    );
     let link = h.resource::<RosLink>();
     assert!(link.received > 10 && link.dropped == 0, "{link:?}");
-    assert!(link.latency.is_some_and(|l| (0.0..1.0).contains(&l)), "{link:?}");
+    assert!(
+        link.latency.is_some_and(|l| (0.0..1.0).contains(&l)),
+        "{link:?}"
+    );
     // The robot goes quiet: disconnected after stale_after (0.5 s).
     sim.kill();
     let t0 = Instant::now();
-    step_until(&mut h, 5.0, "the robot to go stale", |h| h.resource::<RosLink>().state == LinkState::Stale);
-    assert!(t0.elapsed() >= Duration::from_millis(350), "{:?}", t0.elapsed());
+    step_until(&mut h, 5.0, "the robot to go stale", |h| {
+        h.resource::<RosLink>().state == LinkState::Stale
+    });
+    assert!(
+        t0.elapsed() >= Duration::from_millis(350),
+        "{:?}",
+        t0.elapsed()
+    );
     let why = h.resource::<RosLink>().problem().unwrap();
-    assert!(why.starts_with("the robot is disconnected: no joint states on /joint_states for"), "{why}");
+    assert!(
+        why.starts_with("the robot is disconnected: no joint states on /joint_states for"),
+        "{why}"
+    );
     assert!(why.contains(&format!("ROS domain {d}")), "{why}");
 }
