@@ -73,9 +73,22 @@ fn follow_jobs(
         match &e.kind {
             RosJobEventKind::StepStarted(_) => {}
             RosJobEventKind::Progress(t) => {
+                let mut share = None;
                 for mut m in &mut robots {
                     if m.external && *t > m.t {
                         m.t = *t;
+                        share = Some(m.t / m.trajectory.duration().max(1e-9));
+                    }
+                }
+                if let (Some(share), Some(task)) = (share, tasks.executing.clone()) {
+                    let line = format!(
+                        "Installing panel {} on {} (controller feedback: {:.0} %)…",
+                        task.target,
+                        task.destination,
+                        (share * 100.0).min(100.0)
+                    );
+                    if tasks.status.as_deref() != Some(&line) {
+                        tasks.status = Some(line);
                     }
                 }
             }

@@ -655,3 +655,39 @@ fn cobuild_messages_follow_their_msg_files_field_for_field() {
         ]
     );
 }
+
+#[test]
+fn the_domain_comes_from_config_else_ros_domain_id_else_zero_and_names_take_the_namespace() {
+    let s = RosSettings::default();
+    assert_eq!(s.domain_id(None), Ok(0));
+    assert_eq!(s.domain_id(Some("")), Ok(0));
+    assert_eq!(s.domain_id(Some(" 42 ")), Ok(42));
+    let e = s.domain_id(Some("233")).unwrap_err();
+    assert_eq!(e.to_string(), "ROS_DOMAIN_ID=\"233\": domain ids go from 0 to 232");
+    assert!(s.domain_id(Some("seven")).unwrap_err().to_string().contains("not a number"));
+    let configured = RosSettings { domain_id: Some(9), ..Default::default() };
+    assert_eq!(configured.domain_id(Some("42")), Ok(9), "the configuration wins");
+    // Names under a namespace, as DDS topic names (rt/…).
+    use cobuild_ros::node::{join, ros_name};
+    assert_eq!(join("", "/joint_states"), "/joint_states");
+    assert_eq!(join("cell1", "/arm_controller/follow_joint_trajectory"), "/cell1/arm_controller/follow_joint_trajectory");
+    assert_eq!(join("/cell1/", "vacuum"), "/cell1/vacuum");
+    assert!(ros_name("cell1", "/cobuild/site_state").is_ok());
+    assert!(ros_name("", "/bad name").is_err(), "spaces are not allowed in ROS names");
+}
+
+#[test]
+fn two_robots_on_one_domain_keep_to_their_namespaces() {
+    let d = domain();
+    let ns = |n: &str| RosSettings { namespace: n.into(), ..settings(d) };
+    let _a = SimThread::start(ns("cell_a"), 4.0);
+    let b = bridge(ns("cell_b"));
+    let a = bridge(ns("cell_a"));
+    // cell_a's states reach cell_a's bridge; cell_b's bridge hears nothing.
+    joints_now(&a, 10.0);
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(
+        std::iter::from_fn(|| b.next_event(Duration::ZERO)).all(|e| !matches!(e, Event::Joints { .. })),
+        "cell_b got cell_a's joint states"
+    );
+}
