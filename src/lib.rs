@@ -157,16 +157,30 @@ pub fn open_state(
     ))
 }
 
-/// Decides the display mode. VR play mode arrives with `cobuild_xr`; until then
-/// `--xr` falls back to the desktop with one line saying so, and `--xr=require`
-/// is an error.
+/// Decides the display mode: `--xr` looks for an OpenXR runtime where the
+/// loader does (`cobuild_xr::runtime`); without one — or, in this build, with
+/// one, since the session is not in yet — it continues in desktop mode with
+/// one line saying why, and `--xr=require` is an error.
 pub fn choose_mode(xr: XrMode) -> Result<Option<String>, StartError> {
-    match xr {
-        XrMode::Off => Ok(None),
-        XrMode::Auto => Ok(Some("VR play mode is not available in this build: continuing in desktop mode".into())),
-        XrMode::Require => Err(StartError::Xr(
-            "--xr=require: VR play mode is not available in this build (no OpenXR support compiled in)".into(),
-        )),
+    choose_mode_with(xr, |k| std::env::var(k).ok())
+}
+
+/// [`choose_mode`] with the environment given.
+pub fn choose_mode_with(xr: XrMode, env: impl Fn(&str) -> Option<String>) -> Result<Option<String>, StartError> {
+    use cobuild_xr::runtime::{Decision, Unavailable, decide, find_runtime};
+    let request = match xr {
+        XrMode::Off => cobuild_xr::XrRequest::Off,
+        XrMode::Auto => cobuild_xr::XrRequest::Auto,
+        XrMode::Require => cobuild_xr::XrRequest::Require,
+    };
+    if request == cobuild_xr::XrRequest::Off {
+        return Ok(None);
+    }
+    let found = find_runtime(env).and_then(|m| Err(Unavailable::NotBuilt { runtime: Some(m) }));
+    match decide(request, found).map_err(StartError::Xr)? {
+        Decision::Desktop => Ok(None),
+        Decision::FallBack(line) => Ok(Some(line)),
+        Decision::Xr { .. } => Ok(None),
     }
 }
 

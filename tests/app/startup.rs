@@ -104,12 +104,31 @@ fn a_journal_of_another_site_stops_start_up_with_a_clear_error() {
 }
 
 #[test]
-fn vr_requests_fall_back_to_the_desktop_until_openxr_is_built_in() {
+fn vr_requests_fall_back_to_the_desktop_with_one_line_saying_why() {
     assert_eq!(choose_mode(XrMode::Off).unwrap(), None);
     let line = choose_mode(XrMode::Auto).unwrap().unwrap();
     assert!(line.contains("desktop mode"), "{line}");
     let err = choose_mode(XrMode::Require).unwrap_err();
     assert!(err.to_string().contains("--xr=require"), "{err}");
+    // No runtime where the OpenXR loader looks: that is the reason given.
+    let dir = tempfile::tempdir().unwrap();
+    let home = dir.path().display().to_string();
+    let none = |k: &str| match k {
+        "HOME" => Some(home.clone()),
+        "XDG_CONFIG_DIRS" => Some(format!("{home}/etc-xdg")),
+        _ => None,
+    };
+    let line = cobuild::choose_mode_with(XrMode::Auto, none).unwrap().unwrap();
+    assert!(line.contains("no OpenXR runtime is installed"), "{line}");
+    assert!(line.contains(&format!("{home}/.config/openxr/1")), "{line}");
+    // A runtime (Monado's manifest): found and named, and still the desktop in this build.
+    let m = dir.path().join("monado.json");
+    std::fs::write(&m, r#"{"runtime": {"library_path": "libopenxr_monado.so"}}"#).unwrap();
+    let path = m.display().to_string();
+    let with = |k: &str| (k == "XR_RUNTIME_JSON").then(|| path.clone());
+    let line = cobuild::choose_mode_with(XrMode::Auto, with).unwrap().unwrap();
+    assert!(line.contains("monado.json") && line.contains("continuing in desktop mode"), "{line}");
+    assert!(cobuild::choose_mode_with(XrMode::Require, with).is_err());
 }
 
 #[test]

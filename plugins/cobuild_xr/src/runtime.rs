@@ -11,8 +11,8 @@ use crate::XrRequest;
 /// Why VR can't start, in words for one log line.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Unavailable {
-    /// This build has no OpenXR support.
-    NotBuilt,
+    /// This build has no OpenXR session yet; the runtime it would use, if found.
+    NotBuilt { runtime: Option<PathBuf> },
     /// No runtime manifest where the loader looks.
     NoRuntime { looked_in: Vec<PathBuf> },
     /// `XR_RUNTIME_JSON` or the manifest names a file that isn't there.
@@ -24,7 +24,12 @@ pub enum Unavailable {
 impl std::fmt::Display for Unavailable {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Unavailable::NotBuilt => write!(f, "this build has no OpenXR support"),
+            Unavailable::NotBuilt { runtime: None } => write!(f, "this build has no OpenXR session yet"),
+            Unavailable::NotBuilt { runtime: Some(m) } => write!(
+                f,
+                "this build has no OpenXR session yet (the runtime found, {}, will be used once it has)",
+                m.display()
+            ),
             Unavailable::NoRuntime { looked_in } => {
                 let dirs: Vec<String> = looked_in.iter().map(|p| p.display().to_string()).collect();
                 write!(
