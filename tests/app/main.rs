@@ -3,6 +3,7 @@
 //! mode under Xvfb with software Vulkan.
 
 mod cli_config;
+mod e2e;
 mod eval;
 mod render;
 mod robot;

@@ -32,7 +32,7 @@ use cobuild_dialogue::{
     ApprovalState, ApproveRequested, Dialogue, DialogueSet, SendMessage, StopRequested,
     TaskApproved, TaskCompleted, TaskFailed,
 };
-use cobuild_pointer::{Selected, SelectionRole};
+use cobuild_pointer::{ClearSelection, Selected, SelectionRole};
 use cobuild_task::{Role, Task};
 use cobuild_voice::{PushToTalk, Transcript, VoiceNotice, VoiceStatus};
 
@@ -201,6 +201,8 @@ impl Plugin for ChatPlugin {
             .add_message::<PushToTalk>()
             .add_message::<Transcript>()
             .add_message::<VoiceNotice>()
+            .add_message::<SendMessage>()
+            .add_message::<ClearSelection>()
             .configure_sets(Update, ChatSet::Input.before(DialogueSet::Respond))
             .add_systems(
                 Update,
@@ -211,6 +213,7 @@ impl Plugin for ChatPlugin {
                     take_transcripts,
                     take_voice_notes,
                     task_clock,
+                    clear_after_send,
                 )
                     .in_set(ChatSet::Input),
             )
@@ -295,6 +298,15 @@ fn talk_key(
     }
     if keys.just_released(settings.talk_key) {
         out.write(PushToTalk { pressed: false });
+    }
+}
+
+/// A message sent with chips takes the selection with it: what was pointed at
+/// is cleared, so the next pointing starts afresh (clicking 501 again selects
+/// it, rather than deselecting a selection that is no longer on screen).
+fn clear_after_send(mut sent: MessageReader<SendMessage>, mut clear: MessageWriter<ClearSelection>) {
+    if sent.read().fold(false, |any, m| any | !m.selections.is_empty()) {
+        clear.write(ClearSelection { pointer: cobuild_pointer::PointerSource::Mouse });
     }
 }
 

@@ -45,6 +45,7 @@ fn mic_settings(s: &VoiceSettings) -> MicSettings {
 
 fn start(
     settings: Res<VoiceSettings>,
+    external: Option<Res<crate::ExternalMicrophone>>,
     mut engine: ResMut<Engine>,
     mut status: ResMut<VoiceStatus>,
 ) {
@@ -63,7 +64,8 @@ fn start(
         vad_model: settings.vad_model.clone(),
     };
     engine.transcriber = Some(Transcriber::spawn(model, r));
-    engine.mic = Some(Microphone::open(mic_settings(&settings)));
+    let given = external.and_then(|e| e.0.lock().ok().and_then(|mut m| m.take()));
+    engine.mic = Some(given.unwrap_or_else(|| Microphone::open(mic_settings(&settings))));
     *status = VoiceStatus::Loading;
 }
 

@@ -52,6 +52,13 @@ pub struct PushToTalk {
     pub pressed: bool,
 }
 
+/// A microphone to use instead of opening the configured device: audio from
+/// elsewhere (a headset's stream, a test) through
+/// [`mic::Microphone::from_source`]. Taken when the plugin starts.
+#[cfg(feature = "microphone")]
+#[derive(Resource, Default)]
+pub struct ExternalMicrophone(pub std::sync::Mutex<Option<mic::Microphone>>);
+
 /// What the voice input is doing, for the chat panel.
 #[derive(Resource, Clone, Debug, PartialEq)]
 pub enum VoiceStatus {

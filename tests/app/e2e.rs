@@ -1,0 +1,333 @@
+//! The whole loop in one headless app with every plugin the desktop has
+//! (scene from the IFC model, pointer, chat, voice, dialogue, journal, robot):
+//! the worker points (pointer rays), talks (espeak-ng speech through the
+//! capture thread and whisper.cpp, push-to-talk on F1), sends what the chat
+//! composed, confirms by voice, approves with F2; the robot plans, moves and
+//! installs. Four panels, a wrong instruction of each kind caught on the way,
+//! and the app closed and started again from its journal between panels two
+//! and three.
+
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use bevy::input::ButtonState;
+use bevy::input::keyboard::{Key, KeyboardInput};
+use bevy::prelude::*;
+use cobuild::config::Config;
+use cobuild::desktop::{AppJournal, SessionPlugin};
+use cobuild::robot::{self as app_robot, SiteObstacles};
+use cobuild::scene::{SiteElement, SiteModel, SiteScenePlugin};
+#[allow(unused_imports)]
+use cobuild_task::Site;
+use cobuild_chat::{ChatPlugin, ChatState};
+use cobuild_dialogue::conversation::{Conversation, Speaker, Verdict};
+use cobuild_dialogue::prelude::*;
+use cobuild_pointer::prelude::*;
+use cobuild_task::{EventKind, Journal, RejectionKind, TaskState};
+use cobuild_testkit::speech::{self, Voice};
+use cobuild_testkit::{Headless, HeadlessApp};
+use cobuild_voice::mic::{MicSettings, Microphone, SourceFeed};
+use cobuild_voice::{ExternalMicrophone, VoicePlugin, VoiceSettings, VoiceStatus};
+
+
+const WORKER: Voice = Voice { name: "en-us", speed: 150, noise: 0.0 };
+
+struct Worker {
+    h: HeadlessApp,
+    /// What the headset's microphone will hear next; silence when empty.
+    speech: Arc<Mutex<std::collections::VecDeque<f32>>>,
+    _mic: std::thread::JoinHandle<()>,
+}
+
+/// A live microphone: 100 ms of audio every 100 ms, as a headset streams it,
+/// silence unless something is being said.
+fn live_mic(feed: SourceFeed, speech: Arc<Mutex<std::collections::VecDeque<f32>>>) -> std::thread::JoinHandle<()> {
+    std::thread::spawn(move || {
+        let mut next = Instant::now();
+        loop {
+            let chunk: Vec<f32> = {
+                let mut q = speech.lock().unwrap();
+                (0..1600).map(|_| q.pop_front().unwrap_or(0.0)).collect()
+            };
+            if !feed.samples(chunk) {
+                return;
+            }
+            next += Duration::from_millis(100);
+            if let Some(d) = next.checked_duration_since(Instant::now()) {
+                std::thread::sleep(d);
+            }
+        }
+    })
+}
+
+fn app(journal: Journal, state: TaskState, model: &Path) -> Worker {
+    let loaded = cobuild::load_site(&Config::default()).unwrap();
+    let bim = loaded.bim.unwrap();
+    let fixed = app_robot::static_obstacles(&loaded.site, Some(&bim));
+    let site = state.site().clone();
+    let prompt = cobuild::voice::site_prompt(&site);
+    let conv = Conversation::new(state.clone());
+    let mic = MicSettings {
+        device: None,
+        pre_roll: Duration::from_millis(300),
+        max_utterance: Duration::from_secs(15),
+    };
+    let (mic, feed) = Microphone::from_source("the worker's headset", 16_000, 1, mic);
+    let voice = VoiceSettings {
+        model: Some(model.to_owned()),
+        ..Default::default()
+    };
+    let h = Headless::new()
+        .with_assets()
+        .frame(Duration::from_millis(50))
+        .build_with(move |app| {
+            app.add_plugins(bevy::input::InputPlugin)
+                .insert_resource(SiteModel { site, state })
+                .insert_resource(cobuild::scene::SiteBim(Some(bim)))
+                .add_plugins(SiteScenePlugin)
+                .add_plugins((PointerPlugin::default(), ChatPlugin::default()))
+                .insert_resource(ExternalMicrophone(Mutex::new(Some(mic))))
+                .insert_resource(prompt)
+                .add_plugins(VoicePlugin { settings: voice })
+                .add_plugins((DialoguePlugin::default(), SessionPlugin))
+                .insert_resource(Dialogue::new(conv))
+                .insert_resource(AppJournal(Mutex::new(journal)))
+                .insert_resource(SiteObstacles(Arc::new(fixed)))
+                .add_plugins(app_robot::AppRobotPlugin {
+                    urdf: None,
+                    package_paths: vec![],
+                    backend: cobuild::config::RobotBackend::Local,
+                });
+        });
+    let speech = Arc::new(Mutex::new(std::collections::VecDeque::new()));
+    let _mic = live_mic(feed, speech.clone());
+    Worker { h, speech, _mic }
+}
+
+impl Worker {
+    fn until(&mut self, secs: f64, what: &str, mut done: impl FnMut(&mut World) -> bool) {
+        let end = Instant::now() + Duration::from_secs_f64(secs);
+        while Instant::now() < end {
+            self.h.step();
+            if done(self.h.app.world_mut()) {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let w = self.h.app.world();
+        panic!(
+            "timed out waiting for {what}; chat input {:?}; voice {:?}; dialogue {:?}",
+            w.resource::<ChatState>().input,
+            w.resource::<VoiceStatus>(),
+            w.resource::<Dialogue>().approval
+        );
+    }
+
+    fn key(&mut self, key: KeyCode, state: ButtonState) {
+        let window = Entity::PLACEHOLDER;
+        self.h.send(KeyboardInput {
+            key_code: key,
+            logical_key: Key::Unidentified(bevy::input::keyboard::NativeKey::Unidentified),
+            state,
+            text: None,
+            repeat: false,
+            window,
+        });
+        self.h.step();
+    }
+
+    /// Points the mouse at an element (a ray from the worker's side, where the
+    /// site has it now) and clicks.
+    fn point_at(&mut self, id: &str) {
+        let site = self.h.resource::<SiteModel>().site.clone();
+        let state = self.h.resource::<Dialogue>().conversation().unwrap().state().clone();
+        // Site frame (z up) → Bevy (y up): (x, y, z) → (x, z, −y).
+        let (from, _) = match (site.target(id), site.destination(id)) {
+            (Some(t), _) => {
+                let p = cobuild_robot::site::panel_pose(&site, &state, t).translation;
+                // 0.6 m up its face, from 2.4 m in front of it (the worker's side).
+                (Vec3::new(p[0] as f32, p[2] as f32 + 0.6, -p[1] as f32 + 2.4), ())
+            }
+            (None, Some(d)) => {
+                let p = d.pose.translation;
+                (Vec3::new(p[0] as f32, 1.2, -p[1] as f32 + 1.5), ())
+            }
+            _ => panic!("no element {id}"),
+        };
+        self.h.send(PointAt { pointer: PointerSource::Mouse, ray: Ray3d::new(from, Dir3::NEG_Z), press: true });
+        self.h.step();
+        let chips: Vec<String> = self.h.resource::<ChatState>().chips.iter().map(|c| c.element_id.to_string()).collect();
+        assert!(chips.contains(&id.to_string()), "pointing at {id} from {from} made no chip: {chips:?}");
+    }
+
+    /// Says `text` into the microphone with F1 held; waits for what was heard.
+    fn say(&mut self, text: &str, dir: &Path) -> String {
+        let wav = speech::synthesize(text, WORKER, dir).expect("espeak-ng and sox");
+        let samples = cobuild::voice::read_wav(&wav).unwrap();
+        self.until(30.0, "the voice input to be ready", |w| matches!(w.resource::<VoiceStatus>(), VoiceStatus::Idle));
+        self.h.world_mut().resource_mut::<ChatState>().input.clear();
+        self.key(KeyCode::F1, ButtonState::Pressed);
+        self.until(5.0, "listening", |w| matches!(w.resource::<VoiceStatus>(), VoiceStatus::Listening { .. }));
+        let len = samples.len();
+        self.speech.lock().unwrap().extend(samples);
+        // Held while it is said (in real time), and a little after.
+        let end = Instant::now() + Duration::from_secs_f64(len as f64 / 16_000.0 + 5.0);
+        while !self.speech.lock().unwrap().is_empty() {
+            assert!(Instant::now() < end, "the microphone stalled");
+            self.h.step();
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        std::thread::sleep(Duration::from_millis(250));
+        self.key(KeyCode::F1, ButtonState::Released);
+        self.until(30.0, &format!("the transcript of {text:?}"), |w| !w.resource::<ChatState>().input.is_empty());
+        self.h.resource::<ChatState>().input.clone()
+    }
+
+    /// Types `text` (the worker may type instead of talking).
+    fn type_text(&mut self, text: &str) {
+        self.h.world_mut().resource_mut::<ChatState>().input = text.into();
+    }
+
+    /// Send, as the button does; returns the robot's verdict.
+    fn send(&mut self) -> Verdict {
+        let before = self.robot_turns().len();
+        let m = self.h.world_mut().resource_mut::<ChatState>().take_message();
+        self.h.send(m);
+        self.until(10.0, "the robot's reply", |w| {
+            w.resource::<Dialogue>().conversation().unwrap().messages().iter().filter(|m| m.speaker == Speaker::Robot).count() > before
+        });
+        self.robot_turns().last().unwrap().clone()
+    }
+
+    fn robot_turns(&self) -> Vec<Verdict> {
+        let d = self.h.resource::<Dialogue>();
+        d.conversation().unwrap().messages().iter().filter(|m| m.speaker == Speaker::Robot).filter_map(|m| m.verdict.clone()).collect()
+    }
+
+    fn panel_now(&mut self, id: &str) -> Transform {
+        let w = self.h.app.world_mut();
+        let mut q = w.query::<(&SiteElement, &Transform)>();
+        *q.iter(w).find(|(e, _)| e.id == id).unwrap().1
+    }
+
+    /// Point at `target` and `destination`, say "install this here", Send,
+    /// say "yes", Send, F2; the robot installs it.
+    fn install(&mut self, target: &str, destination: &str, dir: &Path) {
+        self.point_at(target);
+        self.point_at(destination);
+        let heard = self.say("install this here", dir);
+        assert!(heard.to_lowercase().contains("install"), "heard {heard:?}");
+        let v = self.send();
+        assert_eq!(v, Verdict::Confirm { target: target.into(), destination: destination.into() }, "heard {heard:?}");
+        let yes = self.say("yes", dir);
+        let v = self.send();
+        assert_eq!(v, Verdict::Okay, "heard {yes:?}");
+        self.until(20.0, "the plan", |w| {
+            w.resource::<app_robot::RobotTasks>().ready.as_ref().is_some_and(|(t, r, _)| t.target.as_str() == target && r.is_ok())
+        });
+        self.key(KeyCode::F2, ButtonState::Pressed);
+        self.key(KeyCode::F2, ButtonState::Released);
+        self.until(60.0, &format!("panel {target} to be installed"), |w| {
+            matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
+        });
+        let state = self.h.resource::<Dialogue>().conversation().unwrap().state().clone();
+        assert_eq!(state.installed_at(target).map(|d| d.as_str()), Some(destination), "{:?}", self.h.resource::<Dialogue>().approval);
+        let status = self.h.resource::<ChatState>().robot_status.clone().unwrap_or_default();
+        assert!(status.contains(&format!("Panel {target} is installed on {destination}")), "{status}");
+    }
+
+    /// A wrong instruction, typed with what is pointed at: refused (or asked
+    /// about), and approval stays impossible.
+    fn wrong(&mut self, point: &[&str], text: &str, want: Verdict) {
+        for id in point {
+            self.point_at(id);
+        }
+        self.type_text(text);
+        let v = self.send();
+        assert_eq!(v, want, "{text:?} with {point:?}");
+        self.key(KeyCode::F2, ButtonState::Pressed);
+        self.key(KeyCode::F2, ButtonState::Released);
+        assert!(!self.h.resource::<Dialogue>().can_approve());
+        assert!(!matches!(self.h.resource::<Dialogue>().approval, ApprovalState::Approved { .. }));
+    }
+}
+
+#[test]
+fn four_panels_installed_by_pointing_and_talking_with_every_wrong_instruction_caught() {
+    let Some(model) = speech::ggml_model() else { return };
+    if speech::synthesize("check", WORKER, &std::env::temp_dir()).is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("journal.sqlite");
+    let site = cobuild::load_site(&Config::default()).unwrap().site;
+    let mut w = app(Journal::open(&path, &site).unwrap(), TaskState::new(site.clone()), model);
+    w.h.steps(3);
+    w.install("501", "602", dir.path());
+    // Mismatched pairing: the 4x4 panel on a stud for 4x8 boards.
+    w.wrong(&["504", "604"], "install this here", Verdict::Reject(RejectionKind::MismatchedPairing));
+    w.install("502", "604", dir.path());
+    let placed: Vec<Transform> = ["501", "502"].iter().map(|t| w.panel_now(t)).collect();
+    drop(w);
+
+    // Closed and started again from the journal: two panels up, drawn where
+    // the robot put them (within 2 mm), and they stay up.
+    let mut journal = Journal::open(&path, &site).unwrap();
+    let recovered = journal.recover(&site).unwrap();
+    assert_eq!(recovered.state.installed_count(), 2);
+    let mut w = app(journal, recovered.state, model);
+    w.h.steps(3);
+    for (t, before) in ["501", "502"].iter().zip(&placed) {
+        let off = w.panel_now(t).translation.distance(before.translation);
+        assert!(off < 0.002, "panel {t} is drawn {:.1} mm from where the robot left it", off * 1e3);
+    }
+    // Already installed: 501 again.
+    w.wrong(&["501", "608"], "install this here", Verdict::Reject(RejectionKind::AlreadyInstalled));
+    // Not present: a panel the site doesn't have.
+    w.wrong(&[], "install panel 507 on stud 608", Verdict::Reject(RejectionKind::NotPresent));
+    // Partial information: a panel and nowhere to put it.
+    w.wrong(&["504"], "install this", Verdict::Clarify);
+    // (504 is still selected from the last try: Send cleared the chips and the selection.)
+    w.install("504", "606", dir.path());
+    w.install("503", "608", dir.path());
+
+    let placed: Vec<Transform> = FOUR.iter().map(|(t, _)| w.panel_now(t)).collect();
+    // Every robot turn of the kind expected, in order (after the restart the
+    // conversation goes on from the journal).
+    let turns = w.robot_turns();
+    let kinds: Vec<&str> = turns
+        .iter()
+        .map(|v| match v {
+            Verdict::Confirm { .. } => "confirm",
+            Verdict::Okay => "okay",
+            Verdict::Reject(RejectionKind::MismatchedPairing) => "mismatched",
+            Verdict::Reject(RejectionKind::AlreadyInstalled) => "installed",
+            Verdict::Reject(RejectionKind::NotPresent) => "not present",
+            Verdict::Reject(RejectionKind::PartialInformation) => "partial",
+            Verdict::Clarify => "clarify",
+        })
+        .collect();
+    let tail = ["installed", "not present", "clarify", "confirm", "okay", "confirm", "okay"];
+    assert!(kinds.ends_with(&tail), "{kinds:?}");
+    drop(w);
+    let mut journal = Journal::open(&path, &site).unwrap();
+    let completed = journal.events().unwrap().iter().filter(|e| e.kind == EventKind::Completed).count();
+    assert_eq!(completed, 4);
+    // Four panels at their destination poses: where the robot left each is
+    // where a fresh start draws it installed on its stud, within 2 mm and 0.5°.
+    let recovered = journal.recover(&site).unwrap();
+    for (t, d) in FOUR {
+        assert_eq!(recovered.state.installed_at(t).map(|s| s.as_str()), Some(d));
+    }
+    let mut fresh = app(journal, recovered.state, model);
+    fresh.h.steps(3);
+    for ((t, d), robot) in FOUR.iter().zip(&placed) {
+        let drawn = fresh.panel_now(t);
+        let off = drawn.translation.distance(robot.translation);
+        assert!(off < 0.002, "panel {t} is {:.1} mm off its pose on stud {d}", off * 1e3);
+        assert!(drawn.rotation.angle_between(robot.rotation).to_degrees() < 0.5, "panel {t} turned");
+    }
+}
+
+const FOUR: [(&str, &str); 4] = [("501", "602"), ("502", "604"), ("504", "606"), ("503", "608")];
