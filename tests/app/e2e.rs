@@ -61,7 +61,7 @@ fn live_mic(feed: SourceFeed, speech: Arc<Mutex<std::collections::VecDeque<f32>>
     })
 }
 
-fn app(journal: Journal, state: TaskState, model: &Path) -> Worker {
+fn app(journal: Journal, state: TaskState, model: &Path, ros: Option<u16>) -> Worker {
     let loaded = cobuild::load_site(&Config::default()).unwrap();
     let bim = loaded.bim.unwrap();
     let fixed = app_robot::static_obstacles(&loaded.site, Some(&bim));
@@ -97,8 +97,15 @@ fn app(journal: Journal, state: TaskState, model: &Path) -> Worker {
                 .add_plugins(app_robot::AppRobotPlugin {
                     urdf: None,
                     package_paths: vec![],
-                    backend: cobuild::config::RobotBackend::Local,
+                    backend: match ros {
+                        Some(_) => cobuild::config::RobotBackend::Ros,
+                        None => cobuild::config::RobotBackend::Local,
+                    },
                 });
+            if let Some(domain) = ros {
+                let settings = cobuild_ros::RosSettings { domain_id: Some(domain), ..Default::default() };
+                app.add_plugins(cobuild::ros::AppRosPlugin { settings });
+            }
         });
     let speech = Arc::new(Mutex::new(std::collections::VecDeque::new()));
     let _mic = live_mic(feed, speech.clone());
@@ -226,6 +233,9 @@ impl Worker {
         self.until(20.0, "the plan", |w| {
             w.resource::<app_robot::RobotTasks>().ready.as_ref().is_some_and(|(t, r, _)| t.target.as_str() == target && r.is_ok())
         });
+        self.until(30.0, "the robot (over ROS 2: joint states and the controller)", |w| {
+            w.get_resource::<cobuild_ros::RosLink>().is_none_or(|l| l.is_ready())
+        });
         self.key(KeyCode::F2, ButtonState::Pressed);
         self.key(KeyCode::F2, ButtonState::Released);
         self.until(60.0, &format!("panel {target} to be installed"), |w| {
@@ -255,6 +265,19 @@ impl Worker {
 
 #[test]
 fn four_panels_installed_by_pointing_and_talking_with_every_wrong_instruction_caught() {
+    four_panels(None);
+}
+
+/// The same over ROS 2: `cobuild robot-sim` as a second process moves the arm
+/// (and keeps running while the app is closed and started again).
+#[test]
+fn the_same_run_over_ros_2_with_robot_sim_as_a_second_process() {
+    let d = crate::ros::domain();
+    let _sim = crate::ros::Sim::start(d);
+    four_panels(Some(d));
+}
+
+fn four_panels(ros: Option<u16>) {
     let Some(model) = speech::ggml_model() else { return };
     if speech::synthesize("check", WORKER, &std::env::temp_dir()).is_none() {
         return;
@@ -262,7 +285,7 @@ fn four_panels_installed_by_pointing_and_talking_with_every_wrong_instruction_ca
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("journal.sqlite");
     let site = cobuild::load_site(&Config::default()).unwrap().site;
-    let mut w = app(Journal::open(&path, &site).unwrap(), TaskState::new(site.clone()), model);
+    let mut w = app(Journal::open(&path, &site).unwrap(), TaskState::new(site.clone()), model, ros);
     w.h.steps(3);
     w.install("501", "602", dir.path());
     // Mismatched pairing: the 4x4 panel on a stud for 4x8 boards.
@@ -276,7 +299,7 @@ fn four_panels_installed_by_pointing_and_talking_with_every_wrong_instruction_ca
     let mut journal = Journal::open(&path, &site).unwrap();
     let recovered = journal.recover(&site).unwrap();
     assert_eq!(recovered.state.installed_count(), 2);
-    let mut w = app(journal, recovered.state, model);
+    let mut w = app(journal, recovered.state, model, ros);
     w.h.steps(3);
     for (t, before) in ["501", "502"].iter().zip(&placed) {
         let off = w.panel_now(t).translation.distance(before.translation);
@@ -320,7 +343,7 @@ fn four_panels_installed_by_pointing_and_talking_with_every_wrong_instruction_ca
     for (t, d) in FOUR {
         assert_eq!(recovered.state.installed_at(t).map(|s| s.as_str()), Some(d));
     }
-    let mut fresh = app(journal, recovered.state, model);
+    let mut fresh = app(journal, recovered.state, model, None);
     fresh.h.steps(3);
     for ((t, d), robot) in FOUR.iter().zip(&placed) {
         let drawn = fresh.panel_now(t);

@@ -18,17 +18,17 @@ use cobuild_task::{EventKind, Journal, Site, TaskState};
 
 use crate::robot::{installed_transform, panel_transform_now, plan_ready, session_on, step_until, until_phase};
 
-fn domain() -> u16 {
+pub(crate) fn domain() -> u16 {
     static NEXT: AtomicU16 = AtomicU16::new(0);
     // Apart from the ros crate's tests (20–199).
     200 + (std::process::id() % 4) as u16 * 8 + NEXT.fetch_add(1, Ordering::SeqCst) % 8
 }
 
 /// `cobuild robot-sim` on `domain`, killed when dropped.
-struct Sim(Child);
+pub(crate) struct Sim(Child);
 
 impl Sim {
-    fn start(domain: u16) -> Sim {
+    pub(crate) fn start(domain: u16) -> Sim {
         let child = crate::cobuild()
             .args(["robot-sim", "--domain-id", &domain.to_string(), "--time-scale", "4"])
             .stdout(Stdio::null())
