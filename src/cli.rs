@@ -36,6 +36,11 @@ pub enum Command {
     /// Robot descriptions: check a URDF and print what the planner will use.
     #[command(subcommand)]
     Robot(RobotCommand),
+    /// Play a session recorded with `--record FILE` back headless, on a fixed
+    /// clock, and check it ends in the state the record did (exit 1 if not).
+    Replay {
+        file: PathBuf,
+    },
     /// A simulated robot as a ROS 2 node: serves FollowJointTrajectory and a
     /// vacuum service, publishes /joint_states, for `--robot-backend ros`.
     RobotSim(RobotSimArgs),
@@ -288,6 +293,10 @@ pub struct RunArgs {
     /// FollowJointTrajectory controller over ROS 2; the arm follows /joint_states).
     #[arg(long, value_enum, value_name = "BACKEND", global = true)]
     pub robot_backend: Option<crate::config::RobotBackend>,
+    /// Record the session (what was sent, approved and stopped, and the state
+    /// after each task) as JSON lines, for `cobuild replay FILE`.
+    #[arg(long, value_name = "FILE", global = true)]
+    pub record: Option<PathBuf>,
     /// Start `cobuild robot-sim` as a child process and drive it over ROS 2
     /// (implies `--robot-backend ros`).
     #[arg(long, global = true)]

@@ -11,6 +11,7 @@ pub mod cli;
 pub mod config;
 pub mod desktop;
 pub mod robot;
+pub mod record;
 pub mod ros;
 pub mod ros_bench;
 pub mod scene;
@@ -47,6 +48,8 @@ pub enum StartError {
     Voice(String),
     #[error("ROS: {0}")]
     Ros(String),
+    #[error("record: {0}")]
+    Record(String),
 }
 
 /// The built-in site: the drywall lab as IFC (assets/sites/drywall-lab.ifc).
@@ -199,7 +202,11 @@ fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
     let sim = (config.robot_backend == config::RobotBackend::Ros && config.ros.spawn_sim)
         .then(|| ros::spawn_sim(&config, args))
         .transpose()?;
+    let recorder = args.record.as_ref().map(|p| record::Recorder::create(p, &site)).transpose()?;
     let mut app = desktop::desktop_app(&config, model, bim, session, journal, args);
+    if let Some(r) = recorder {
+        app.insert_resource(r).add_plugins(record::RecordPlugin);
+    }
     if let Some(sim) = sim {
         app.insert_resource(sim);
     }
@@ -296,6 +303,9 @@ pub fn main_with(cli: Cli) -> ExitCode {
         Some(Command::Bim(cli::BimCommand::Generate(g))) => bim_cli::generate_site(g),
         Some(Command::Robot(cli::RobotCommand::Inspect { file })) => robot::inspect(file.as_deref()),
         Some(Command::Ros(cli::RosCommand::Bench { seconds, domain_id })) => ros_bench::run(*seconds, *domain_id),
+        Some(Command::Replay { file }) => Config::load(&cli.run, |k| std::env::var(k).ok())
+            .map_err(StartError::from)
+            .and_then(|c| record::run(&c, file)),
         Some(Command::RobotSim(a)) => Config::load(&cli.run, |k| std::env::var(k).ok())
             .map_err(StartError::from)
             .and_then(|c| ros::robot_sim(&c, a)),

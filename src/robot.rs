@@ -101,6 +101,13 @@ pub struct RobotTasks {
     next_job: u64,
 }
 
+impl RobotTasks {
+    /// Whether a plan is being made.
+    pub fn is_planning(&self) -> bool {
+        self.planning.is_some()
+    }
+}
+
 /// Who moves the robot (see [`crate::config::RobotBackend`]).
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Backend(pub crate::config::RobotBackend);

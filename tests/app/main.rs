@@ -6,6 +6,7 @@ mod cli_config;
 mod e2e;
 mod eval;
 mod render;
+mod record;
 mod robot;
 mod ros;
 mod scene;

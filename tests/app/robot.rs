@@ -179,6 +179,19 @@ pub(crate) fn session_on(
     fixed: Vec<Obstacle>,
     say: &[&str],
 ) -> cobuild_testkit::HeadlessApp {
+    session_plus(ros, journal, state, bim, fixed, say, |_| {})
+}
+
+/// The same, with `extra` adding more to the app before it is built.
+pub(crate) fn session_plus(
+    ros: Option<cobuild_ros::RosSettings>,
+    journal: Journal,
+    state: TaskState,
+    bim: Option<cobuild_bim::BimModel>,
+    fixed: Vec<Obstacle>,
+    say: &[&str],
+    extra: impl FnOnce(&mut App),
+) -> cobuild_testkit::HeadlessApp {
     let site = state.site().clone();
     let conv = Conversation::new(state.clone());
     let say: Vec<String> = say.iter().map(|s| s.to_string()).collect();
@@ -207,6 +220,7 @@ pub(crate) fn session_on(
             if let Some(settings) = ros {
                 app.add_plugins(cobuild::ros::AppRosPlugin { settings });
             }
+            extra(app);
         })
 }
 
