@@ -36,6 +36,14 @@ pub enum Command {
     /// Robot descriptions: check a URDF and print what the planner will use.
     #[command(subcommand)]
     Robot(RobotCommand),
+    /// The latency the worker feels at each step of the four-panel session
+    /// (Send → reply, Approve → first motion, push-to-talk → transcript) and
+    /// the app's frame time, on the drywall lab and with more elements.
+    Bench {
+        /// Elements added for the second run.
+        #[arg(long, default_value_t = 10_000)]
+        elements: usize,
+    },
     /// Play a session recorded with `--record FILE` back headless, on a fixed
     /// clock, and check it ends in the state the record did (exit 1 if not).
     Replay {

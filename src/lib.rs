@@ -15,6 +15,7 @@ pub mod record;
 pub mod ros;
 pub mod ros_bench;
 pub mod scene;
+pub mod session_bench;
 pub mod voice;
 pub mod voice_bench;
 
@@ -303,6 +304,9 @@ pub fn main_with(cli: Cli) -> ExitCode {
         Some(Command::Bim(cli::BimCommand::Generate(g))) => bim_cli::generate_site(g),
         Some(Command::Robot(cli::RobotCommand::Inspect { file })) => robot::inspect(file.as_deref()),
         Some(Command::Ros(cli::RosCommand::Bench { seconds, domain_id })) => ros_bench::run(*seconds, *domain_id),
+        Some(Command::Bench { elements }) => Config::load(&cli.run, |k| std::env::var(k).ok())
+            .map_err(StartError::from)
+            .and_then(|c| session_bench::run(&c, *elements)),
         Some(Command::Replay { file }) => Config::load(&cli.run, |k| std::env::var(k).ok())
             .map_err(StartError::from)
             .and_then(|c| record::run(&c, file)),
