@@ -433,3 +433,49 @@ fn hands_are_bevy_picking_pointers_and_click_through_it() {
     assert_eq!(selected[0].pointer, PointerSource::RightHand);
     assert_eq!(h.resource::<Selection>().0, [panel]);
 }
+
+#[test]
+fn a_moving_element_is_found_where_it_is_without_rebuilding_the_tree_each_frame() {
+    let mut h = Headless::new().with_assets().build_with(|app| {
+        app.add_plugins(PointerPlugin::default());
+    });
+    // A wall of 400 studs, and one panel that will ride a gripper.
+    for i in 0..400 {
+        h.world_mut().spawn((
+            Pointable { id: format!("s{i}"), role: SelectionRole::Destination },
+            PickBox { half_extents: Vec3::new(0.02, 1.2, 0.05) },
+            Transform::from_xyz(i as f32 * 0.6 - 100.0, 1.2, -5.0),
+        ));
+    }
+    let panel = h
+        .world_mut()
+        .spawn((
+            Pointable { id: "501".into(), role: SelectionRole::Target },
+            PickBox { half_extents: Vec3::new(0.6, 1.2, 0.01) },
+            Transform::from_xyz(50.0, 1.2, 0.0),
+        ))
+        .id();
+    h.steps(2);
+    let built = h.resource::<PickIndex>().rebuilds;
+    let down = |x: f32| Ray3d::new(Vec3::new(x, 1.2, 3.0), Dir3::NEG_Z);
+    for k in 0..60 {
+        let x = 50.0 - k as f32 * 0.5;
+        h.world_mut().get_mut::<Transform>(panel).unwrap().translation.x = x;
+        h.step();
+        let index = h.resource::<PickIndex>();
+        // Hit where it is now, and not where it was.
+        assert_eq!(index.cast(down(x), 100.0).map(|(e, _)| e), Some(panel), "at frame {k}");
+        if k > 2 {
+            let old = index.cast(down(x + 1.5), 100.0).map(|(e, _)| e);
+            assert_ne!(old, Some(panel), "a stale place at frame {k}");
+        }
+    }
+    assert_eq!(h.resource::<PickIndex>().rebuilds, built, "no rebuild while it moves");
+    assert_eq!(h.resource::<PickIndex>().moving(), 1);
+    // Still for a while: the tree takes it back, once.
+    h.steps(cobuild_pointer::SETTLE_FRAMES as usize + 3);
+    let index = h.resource::<PickIndex>();
+    assert_eq!(index.rebuilds, built + 1);
+    assert_eq!(index.moving(), 0);
+    assert_eq!(index.cast(down(20.5), 100.0).map(|(e, _)| e), Some(panel));
+}
