@@ -277,8 +277,18 @@ pub struct RunArgs {
     /// is not blank, save it as PNG and exit (for docs and render tests).
     #[arg(long, value_name = "PNG", global = true)]
     pub screenshot: Option<PathBuf>,
+    /// A screenshot at every step of the session (the site, each robot reply,
+    /// each phase of each motion, each installed panel) into DIR as numbered
+    /// PNGs, then exit once the `--say` messages are all answered.
+    #[arg(long, value_name = "DIR", global = true)]
+    pub screenshots: Option<PathBuf>,
+    /// Approve each task as soon as the robot has said OKAY!!! and its plan is
+    /// ready (demos and screenshot runs).
+    #[arg(long, global = true)]
+    pub approve: bool,
     /// Send this message to the robot at start, as if typed (repeatable; demos
-    /// and screenshots).
+    /// and screenshots). Each is sent once the robot has answered the one
+    /// before (and with `--approve`, once its task has ended).
     #[arg(long, value_name = "TEXT", global = true)]
     pub say: Vec<String>,
     /// Select this element at start, as if clicked (repeatable; with

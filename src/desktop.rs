@@ -12,8 +12,8 @@ use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 use cobuild_chat::ChatPlugin;
 use cobuild_dialogue::conversation::Conversation;
 use cobuild_dialogue::{
-    Backend, Dialogue, DialoguePlugin, DialogueSet, DialogueSettings, SendMessage, TaskApproved,
-    TaskCompleted, TaskFailed, TaskStarted,
+    ApprovalState, ApproveRequested, Backend, Dialogue, DialoguePlugin, DialogueSet, DialogueSettings,
+    SendMessage, TaskApproved, TaskCompleted, TaskFailed, TaskStarted,
 };
 use cobuild_pointer::{Hover, PointerPlugin, PointerSource};
 use cobuild_task::{EventKind, Journal};
@@ -60,6 +60,10 @@ impl Plugin for SessionPlugin {
             Update,
             (
                 send_scripted.before(DialogueSet::Respond),
+                auto_approve
+                    .before(DialogueSet::Respond)
+                    .run_if(resource_exists::<AutoApprove>)
+                    .run_if(resource_exists::<crate::robot::RobotTasks>),
                 persist.after(DialogueSet::Respond).after(cobuild_robot::RobotSet::Drive),
             )
                 .run_if(resource_exists::<Dialogue>)
@@ -168,6 +172,13 @@ pub fn desktop_app(
             settings: config.ros.settings(),
         });
     }
+    if args.approve {
+        app.insert_resource(AutoApprove);
+    }
+    if let Some(dir) = &args.screenshots {
+        app.insert_resource(ScreenshotSequence::new(dir.clone()))
+            .add_systems(Update, screenshot_sequence.after(DialogueSet::Respond));
+    }
     if let Some(path) = screenshot {
         // Enough frames for the pipelines to compile and shadows to settle under
         // software rendering.
@@ -181,12 +192,62 @@ pub fn desktop_app(
     app
 }
 
-fn send_scripted(mut scripted: ResMut<ScriptedMessages>, mut send: MessageWriter<SendMessage>) {
-    for text in scripted.0.drain(..) {
-        send.write(SendMessage {
-            text,
-            selections: vec![],
-        });
+/// `--approve`: approve each task as soon as the dialogue allows it and its
+/// plan is ready (demos, screenshot runs).
+#[derive(Resource, Clone, Copy, Debug, Default)]
+pub struct AutoApprove;
+
+fn robot_turns(dialogue: &Dialogue) -> usize {
+    dialogue.conversation().map_or(0, |c| {
+        c.messages()
+            .iter()
+            .filter(|m| m.speaker == cobuild_dialogue::conversation::Speaker::Robot)
+            .count()
+    })
+}
+
+/// One scripted message at a time: each once the robot has answered the one
+/// before, and with [`AutoApprove`], once the task it confirmed has ended.
+fn send_scripted(
+    mut scripted: ResMut<ScriptedMessages>,
+    dialogue: Res<Dialogue>,
+    auto: Option<Res<AutoApprove>>,
+    mut waiting: Local<Option<usize>>,
+    mut send: MessageWriter<SendMessage>,
+) {
+    if scripted.0.is_empty() {
+        return;
+    }
+    let turns = robot_turns(&dialogue);
+    if waiting.is_some_and(|n| turns <= n) {
+        return;
+    }
+    let busy = matches!(
+        dialogue.approval,
+        ApprovalState::Confirmed { .. } | ApprovalState::Approved { .. } | ApprovalState::Executing { .. }
+    );
+    if auto.is_some() && busy {
+        return;
+    }
+    let text = scripted.0.remove(0);
+    *waiting = Some(turns);
+    send.write(SendMessage {
+        text,
+        selections: vec![],
+    });
+}
+
+fn auto_approve(
+    dialogue: Res<Dialogue>,
+    tasks: Res<crate::robot::RobotTasks>,
+    mut sent_for: Local<Option<cobuild_task::Task>>,
+    mut approve: MessageWriter<ApproveRequested>,
+) {
+    let ApprovalState::Confirmed { task } = &dialogue.approval else { return };
+    let planned = tasks.ready.as_ref().is_some_and(|(t, r, _)| t == task && r.is_ok());
+    if dialogue.can_approve() && planned && sent_for.as_ref() != Some(task) {
+        *sent_for = Some(task.clone());
+        approve.write(ApproveRequested);
     }
 }
 
@@ -431,6 +492,116 @@ fn take_screenshot(mut commands: Commands, mut req: ResMut<ScreenshotRequest>) {
             }
         },
     );
+}
+
+/// `--screenshots DIR`: a picture at each step of the session — the site,
+/// each robot reply, each phase of each motion, each installed panel — and,
+/// once the scripted messages are all answered and nothing moves, exit.
+#[derive(Resource, Debug)]
+pub struct ScreenshotSequence {
+    pub dir: PathBuf,
+    next: u32,
+    /// Steps waiting for their shot: a label and frames to wait first.
+    queue: std::collections::VecDeque<(String, u32)>,
+    in_flight: bool,
+    seen_turns: usize,
+    seen_phase: Option<cobuild_robot::prelude::Phase>,
+    seen_done: usize,
+    pub failed: bool,
+}
+
+impl ScreenshotSequence {
+    pub fn new(dir: PathBuf) -> Self {
+        ScreenshotSequence {
+            dir,
+            next: 0,
+            // The site once the pipelines have compiled and shadows settled.
+            queue: [("site".to_string(), 90)].into(),
+            in_flight: false,
+            seen_turns: 0,
+            seen_phase: None,
+            seen_done: 0,
+            failed: false,
+        }
+    }
+}
+
+/// Shot results come back from the capture observer: done, failed.
+#[derive(Clone, Default)]
+struct ShotFlags(std::sync::Arc<std::sync::atomic::AtomicBool>, std::sync::Arc<std::sync::atomic::AtomicBool>);
+
+fn screenshot_sequence(
+    mut commands: Commands,
+    mut seq: ResMut<ScreenshotSequence>,
+    flags: Local<ShotFlags>,
+    dialogue: Res<Dialogue>,
+    scripted: Res<ScriptedMessages>,
+    motions: Query<&cobuild_robot::prelude::RobotMotion>,
+    mut time: ResMut<Time<Virtual>>,
+    mut exit: MessageWriter<AppExit>,
+) {
+    use std::sync::atomic::Ordering;
+    // Steps, whether or not a shot is under way.
+    let phase = motions.iter().next().and_then(|m| m.phase());
+    if phase != seq.seen_phase {
+        seq.seen_phase = phase;
+        if let Some(p) = phase {
+            seq.queue.push_back((p.label().replace(' ', "-"), 1));
+        }
+    }
+    let turns = robot_turns(&dialogue);
+    if turns > seq.seen_turns {
+        seq.seen_turns = turns;
+        if phase.is_none() {
+            seq.queue.push_back(("robot-reply".into(), 4));
+        }
+    }
+    let installed = dialogue.conversation().map_or(0, |c| c.state().installed_count());
+    if installed > seq.seen_done && phase.is_none() {
+        seq.seen_done = installed;
+        seq.queue.push_back((format!("installed-{installed}"), 12));
+    }
+    if seq.in_flight {
+        if !flags.0.swap(false, Ordering::SeqCst) {
+            return;
+        }
+        seq.in_flight = false;
+        // The session's clock stood still for the shot (software rendering
+        // takes its time): the motion goes on from where it was pictured.
+        time.unpause();
+        if flags.1.swap(false, Ordering::SeqCst) {
+            seq.failed = true;
+        }
+    }
+    if let Some((label, wait)) = seq.queue.pop_front() {
+        if wait > 0 {
+            seq.queue.push_front((label, wait - 1));
+            return;
+        }
+        let path = seq.dir.join(format!("{:02}-{label}.png", seq.next));
+        seq.next += 1;
+        seq.in_flight = true;
+        time.pause();
+        let flags = flags.clone();
+        commands.spawn(Screenshot::primary_window()).observe(move |captured: On<ScreenshotCaptured>| {
+            match check_and_save(&captured.image, &path) {
+                Ok(stats) => println!("screenshot {}: {stats}", path.display()),
+                Err(e) => {
+                    eprintln!("screenshot {}: {e}", path.display());
+                    flags.1.store(true, Ordering::SeqCst);
+                }
+            }
+            flags.0.store(true, Ordering::SeqCst);
+        });
+        return;
+    }
+    let idle = !matches!(
+        dialogue.approval,
+        ApprovalState::Confirmed { .. } | ApprovalState::Approved { .. } | ApprovalState::Executing { .. }
+    );
+    if scripted.0.is_empty() && idle && phase.is_none() && seq.next > 0 {
+        exit.write(if seq.failed { AppExit::error() } else { AppExit::Success });
+    }
 }
 
 fn check_and_save(image: &Image, path: &std::path::Path) -> Result<ImageStats, String> {

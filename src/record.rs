@@ -33,10 +33,23 @@ use crate::scene::{SiteElement, SiteModel, SiteScenePlugin};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Line {
-    Header { version: u32, site: String, fingerprint: String },
-    Send { t: f64, text: String, targets: Vec<String>, destinations: Vec<String> },
-    Approve { t: f64 },
-    Stop { t: f64 },
+    Header {
+        version: u32,
+        site: String,
+        fingerprint: String,
+    },
+    Send {
+        t: f64,
+        text: String,
+        targets: Vec<String>,
+        destinations: Vec<String>,
+    },
+    Approve {
+        t: f64,
+    },
+    Stop {
+        t: f64,
+    },
     State(Snapshot),
 }
 
@@ -57,8 +70,11 @@ impl Snapshot {
         let d = world.resource::<Dialogue>();
         let (installed, conversation) = match d.conversation() {
             Some(c) => {
-                let mut inst: Vec<(String, String)> =
-                    c.state().installed().map(|t| (t.target.to_string(), t.destination.to_string())).collect();
+                let mut inst: Vec<(String, String)> = c
+                    .state()
+                    .installed()
+                    .map(|t| (t.target.to_string(), t.destination.to_string()))
+                    .collect();
                 inst.sort();
                 let conv = c
                     .messages()
@@ -80,10 +96,21 @@ impl Snapshot {
         let mut panels: Vec<(String, [f32; 3], [f32; 4])> = q
             .iter(world)
             .filter(|(e, _)| site.target(&e.id).is_some())
-            .map(|(e, t)| (e.id.clone(), t.translation.to_array(), t.rotation.to_array()))
+            .map(|(e, t)| {
+                (
+                    e.id.clone(),
+                    t.translation.to_array(),
+                    t.rotation.to_array(),
+                )
+            })
             .collect();
         panels.sort_by(|a, b| a.0.cmp(&b.0));
-        Snapshot { t, installed, conversation, panels }
+        Snapshot {
+            t,
+            installed,
+            conversation,
+            panels,
+        }
     }
 
     /// How this differs from `other`, in words (empty: the same). Panels may
@@ -91,21 +118,39 @@ impl Snapshot {
     pub fn differences(&self, other: &Snapshot) -> Vec<String> {
         let mut out = Vec::new();
         if self.installed != other.installed {
-            out.push(format!("installed: {:?} vs {:?}", self.installed, other.installed));
+            out.push(format!(
+                "installed: {:?} vs {:?}",
+                self.installed, other.installed
+            ));
         }
         if self.conversation.len() != other.conversation.len() {
-            out.push(format!("{} turns vs {}", self.conversation.len(), other.conversation.len()));
+            out.push(format!(
+                "{} turns vs {}",
+                self.conversation.len(),
+                other.conversation.len()
+            ));
         }
-        for (i, (a, b)) in self.conversation.iter().zip(&other.conversation).enumerate() {
+        for (i, (a, b)) in self
+            .conversation
+            .iter()
+            .zip(&other.conversation)
+            .enumerate()
+        {
             if a != b {
                 out.push(format!("turn {}: {a:?} vs {b:?}", i + 1));
             }
         }
         for (a, b) in self.panels.iter().zip(&other.panels) {
             let da = Vec3::from_array(a.1).distance(Vec3::from_array(b.1));
-            let ang = Quat::from_array(a.2).angle_between(Quat::from_array(b.2)).to_degrees();
+            let ang = Quat::from_array(a.2)
+                .angle_between(Quat::from_array(b.2))
+                .to_degrees();
             if a.0 != b.0 || da > 0.001 || ang > 0.1 {
-                out.push(format!("panel {}: {:.1} mm and {ang:.2}° apart", a.0, da * 1e3));
+                out.push(format!(
+                    "panel {}: {:.1} mm and {ang:.2}° apart",
+                    a.0,
+                    da * 1e3
+                ));
             }
         }
         out
@@ -147,7 +192,11 @@ impl Plugin for RecordPlugin {
 }
 
 fn ids(selections: &[Selection], role: Role) -> Vec<String> {
-    selections.iter().filter(|s| s.role == role).map(|s| s.element_id.to_string()).collect()
+    selections
+        .iter()
+        .filter(|s| s.role == role)
+        .map(|s| s.element_id.to_string())
+        .collect()
 }
 
 fn record_inputs(
@@ -179,7 +228,9 @@ fn record_state(world: &mut World) {
     let ended = {
         let completed = world.resource::<Messages<TaskCompleted>>();
         let failed = world.resource::<Messages<TaskFailed>>();
-        let exit = world.get_resource::<Messages<AppExit>>().is_some_and(|m| !m.is_empty());
+        let exit = world
+            .get_resource::<Messages<AppExit>>()
+            .is_some_and(|m| !m.is_empty());
         !completed.is_empty() || !failed.is_empty() || exit
     };
     if !ended {
@@ -189,7 +240,11 @@ fn record_state(world: &mut World) {
     let snap = Snapshot::of(world, t);
     let rec = world.resource::<Recorder>().clone();
     let last = world.get_resource::<LastRecorded>().map(|l| l.0.clone());
-    if last.as_ref().is_none_or(|l| l.installed != snap.installed || l.conversation != snap.conversation || l.panels != snap.panels) {
+    if last.as_ref().is_none_or(|l| {
+        l.installed != snap.installed
+            || l.conversation != snap.conversation
+            || l.panels != snap.panels
+    }) {
         rec.write(&Line::State(snap.clone()));
         world.insert_resource(LastRecorded(snap));
     }
@@ -200,12 +255,14 @@ struct LastRecorded(Snapshot);
 
 /// Reads a record; errors name the file and line.
 pub fn read(path: &Path) -> Result<Vec<Line>, StartError> {
-    let text = std::fs::read_to_string(path).map_err(|e| StartError::Record(format!("{}: {e}", path.display())))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| StartError::Record(format!("{}: {e}", path.display())))?;
     text.lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
         .map(|(i, l)| {
-            serde_json::from_str(l).map_err(|e| StartError::Record(format!("{}:{}: {e}", path.display(), i + 1)))
+            serde_json::from_str(l)
+                .map_err(|e| StartError::Record(format!("{}:{}: {e}", path.display(), i + 1)))
         })
         .collect()
 }
@@ -220,7 +277,9 @@ fn headless(model: SiteModel, bim: Option<cobuild_bim::BimModel>, journal: Journ
         .add_plugins(AssetPlugin::default())
         .init_asset::<Mesh>()
         .init_asset::<StandardMaterial>()
-        .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)))
+        .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
+            Duration::from_secs_f64(1.0 / 60.0),
+        ))
         .insert_resource(model)
         .insert_resource(crate::scene::SiteBim(bim))
         .add_plugins(SiteScenePlugin)
@@ -239,8 +298,15 @@ fn headless(model: SiteModel, bim: Option<cobuild_bim::BimModel>, journal: Journ
 }
 
 /// Replays `lines` on `loaded` (the site the record was made on); the state it ends in.
-pub fn replay(lines: &[Line], loaded: crate::LoadedSite, source: &str) -> Result<Snapshot, StartError> {
-    let Some(Line::Header { fingerprint, site, .. }) = lines.first() else {
+pub fn replay(
+    lines: &[Line],
+    loaded: crate::LoadedSite,
+    source: &str,
+) -> Result<Snapshot, StartError> {
+    let Some(Line::Header {
+        fingerprint, site, ..
+    }) = lines.first()
+    else {
         return Err(StartError::Record(format!("{source}: no header line")));
     };
     let have = format!("{:016x}", loaded.site.fingerprint());
@@ -255,14 +321,31 @@ pub fn replay(lines: &[Line], loaded: crate::LoadedSite, source: &str) -> Result
     let journal_path = dir.join("journal.sqlite");
     let _ = std::fs::remove_file(&journal_path);
     let journal = Journal::open(&journal_path, &loaded.site)?;
-    let model = SiteModel { state: TaskState::new(loaded.site.clone()), site: loaded.site };
+    let model = SiteModel {
+        state: TaskState::new(loaded.site.clone()),
+        site: loaded.site,
+    };
     let mut app = headless(model, loaded.bim, journal);
     let end = lines
         .iter()
         .rev()
-        .find_map(|l| if let Line::State(s) = l { Some(s.t) } else { None })
+        .find_map(|l| {
+            if let Line::State(s) = l {
+                Some(s.t)
+            } else {
+                None
+            }
+        })
         .unwrap_or(0.0);
-    let inputs: Vec<&Line> = lines.iter().filter(|l| matches!(l, Line::Send { .. } | Line::Approve { .. } | Line::Stop { .. })).collect();
+    let inputs: Vec<&Line> = lines
+        .iter()
+        .filter(|l| {
+            matches!(
+                l,
+                Line::Send { .. } | Line::Approve { .. } | Line::Stop { .. }
+            )
+        })
+        .collect();
     let mut next = 0;
     let frame = 1.0 / 60.0;
     let mut guard = 0u64;
@@ -271,10 +354,14 @@ pub fn replay(lines: &[Line], loaded: crate::LoadedSite, source: &str) -> Result
         // Hold the clock while the planner works: the motion starts when it did.
         let planning = app.world().resource::<RobotTasks>().is_planning();
         if planning {
-            app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::ZERO));
+            app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
+                Duration::ZERO,
+            ));
             std::thread::sleep(Duration::from_millis(1));
         } else {
-            app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(frame)));
+            app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
+                Duration::from_secs_f64(frame),
+            ));
         }
         while let Some(line) = inputs.get(next) {
             let at = match line {
@@ -286,11 +373,25 @@ pub fn replay(lines: &[Line], loaded: crate::LoadedSite, source: &str) -> Result
             }
             let w = app.world_mut();
             match line {
-                Line::Send { text, targets, destinations, .. } => {
-                    let mut selections: Vec<Selection> =
-                        targets.iter().map(|id| Selection::new(ElementId::from(id.as_str()), Role::Target)).collect();
-                    selections.extend(destinations.iter().map(|id| Selection::new(ElementId::from(id.as_str()), Role::Destination)));
-                    w.write_message(SendMessage { text: text.clone(), selections });
+                Line::Send {
+                    text,
+                    targets,
+                    destinations,
+                    ..
+                } => {
+                    let mut selections: Vec<Selection> = targets
+                        .iter()
+                        .map(|id| Selection::new(ElementId::from(id.as_str()), Role::Target))
+                        .collect();
+                    selections.extend(
+                        destinations.iter().map(|id| {
+                            Selection::new(ElementId::from(id.as_str()), Role::Destination)
+                        }),
+                    );
+                    w.write_message(SendMessage {
+                        text: text.clone(),
+                        selections,
+                    });
                 }
                 Line::Approve { .. } => {
                     w.write_message(ApproveRequested);
@@ -312,7 +413,9 @@ pub fn replay(lines: &[Line], loaded: crate::LoadedSite, source: &str) -> Result
             break;
         }
         if guard > 10_000_000 {
-            return Err(StartError::Record(format!("{source}: the replay did not settle")));
+            return Err(StartError::Record(format!(
+                "{source}: the replay did not settle"
+            )));
         }
     }
     let t = app.world().resource::<Time>().elapsed_secs_f64();
@@ -328,12 +431,26 @@ pub fn run(config: &crate::config::Config, file: &PathBuf) -> Result<ExitCode, S
     let recorded = lines
         .iter()
         .rev()
-        .find_map(|l| if let Line::State(s) = l { Some(s.clone()) } else { None })
-        .ok_or_else(|| StartError::Record(format!("{}: no state line (nothing ended in that session)", file.display())))?;
+        .find_map(|l| {
+            if let Line::State(s) = l {
+                Some(s.clone())
+            } else {
+                None
+            }
+        })
+        .ok_or_else(|| {
+            StartError::Record(format!(
+                "{}: no state line (nothing ended in that session)",
+                file.display()
+            ))
+        })?;
     let loaded = crate::load_site(config)?;
     let replayed = replay(&lines, loaded, &file.display().to_string())?;
     let diffs = recorded.differences(&replayed);
-    let inputs = lines.iter().filter(|l| !matches!(l, Line::Header { .. } | Line::State(_))).count();
+    let inputs = lines
+        .iter()
+        .filter(|l| !matches!(l, Line::Header { .. } | Line::State(_)))
+        .count();
     if diffs.is_empty() {
         println!(
             "replayed {inputs} inputs over {:.1} s: the same end state ({} installed, {} turns, {} panels in place)",

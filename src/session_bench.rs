@@ -22,7 +22,12 @@ use crate::desktop::{AppJournal, SessionPlugin};
 use crate::robot::{AppRobotPlugin, RobotTasks, SiteObstacles};
 use crate::scene::{SiteModel, SiteScenePlugin};
 
-const SESSION: [(&str, &str); 4] = [("501", "602"), ("502", "604"), ("504", "606"), ("503", "608")];
+const SESSION: [(&str, &str); 4] = [
+    ("501", "602"),
+    ("502", "604"),
+    ("504", "606"),
+    ("503", "608"),
+];
 
 fn pct(v: &mut [f64], p: f64) -> f64 {
     if v.is_empty() {
@@ -53,8 +58,13 @@ fn app(config: &Config, extra: usize) -> Result<App, StartError> {
         .add_plugins(AssetPlugin::default())
         .init_asset::<Mesh>()
         .init_asset::<StandardMaterial>()
-        .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)))
-        .insert_resource(SiteModel { site: loaded.site.clone(), state: state.clone() })
+        .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
+            Duration::from_secs_f64(1.0 / 60.0),
+        ))
+        .insert_resource(SiteModel {
+            site: loaded.site.clone(),
+            state: state.clone(),
+        })
         .insert_resource(crate::scene::SiteBim(loaded.bim))
         .add_plugins((SiteScenePlugin, PointerPlugin::default()))
         .add_plugins((DialoguePlugin::default(), SessionPlugin))
@@ -74,8 +84,13 @@ fn app(config: &Config, extra: usize) -> Result<App, StartError> {
         let (x, z) = ((i % side) as f32 * 0.5, (i / side) as f32 * 0.5);
         app.world_mut().spawn((
             Transform::from_xyz(20.0 + x, 1.0, -20.0 - z),
-            Pointable { id: format!("x{i}"), role: SelectionRole::Destination },
-            PickBox { half_extents: Vec3::splat(0.2) },
+            Pointable {
+                id: format!("x{i}"),
+                role: SelectionRole::Destination,
+            },
+            PickBox {
+                half_extents: Vec3::splat(0.2),
+            },
         ));
     }
     Ok(app)
@@ -83,7 +98,12 @@ fn app(config: &Config, extra: usize) -> Result<App, StartError> {
 
 fn robot_turns(app: &App) -> usize {
     let d = app.world().resource::<Dialogue>();
-    d.conversation().map_or(0, |c| c.messages().iter().filter(|m| m.speaker == Speaker::Robot).count())
+    d.conversation().map_or(0, |c| {
+        c.messages()
+            .iter()
+            .filter(|m| m.speaker == Speaker::Robot)
+            .count()
+    })
 }
 
 /// One frame, timed.
@@ -95,7 +115,11 @@ fn frame(app: &mut App, frames: &mut Vec<f64>) {
 
 fn run_session(config: &Config, extra: usize) -> Result<Figures, StartError> {
     let mut app = app(config, extra)?;
-    let mut f = Figures { reply: Vec::new(), first_motion: Vec::new(), frames: Vec::new() };
+    let mut f = Figures {
+        reply: Vec::new(),
+        first_motion: Vec::new(),
+        frames: Vec::new(),
+    };
     for _ in 0..10 {
         app.update();
     }
@@ -104,7 +128,10 @@ fn run_session(config: &Config, extra: usize) -> Result<Figures, StartError> {
         for text in [format!("install panel {t} on stud {d}"), "yes".to_string()] {
             let before = robot_turns(&app);
             let t0 = Instant::now();
-            app.world_mut().write_message(SendMessage { text, selections: vec![] });
+            app.world_mut().write_message(SendMessage {
+                text,
+                selections: vec![],
+            });
             while robot_turns(&app) == before {
                 frame(&mut app, &mut f.frames);
                 if t0.elapsed() > Duration::from_secs(10) {
@@ -115,7 +142,13 @@ fn run_session(config: &Config, extra: usize) -> Result<Figures, StartError> {
         }
         // The plan is made while the worker reads the reply.
         let t0 = Instant::now();
-        while !app.world().resource::<RobotTasks>().ready.as_ref().is_some_and(|(task, r, _)| task.target.as_str() == t && r.is_ok()) {
+        while !app
+            .world()
+            .resource::<RobotTasks>()
+            .ready
+            .as_ref()
+            .is_some_and(|(task, r, _)| task.target.as_str() == t && r.is_ok())
+        {
             frame(&mut app, &mut f.frames);
             std::thread::sleep(Duration::from_millis(1));
             if t0.elapsed() > Duration::from_secs(60) {
@@ -136,7 +169,10 @@ fn run_session(config: &Config, extra: usize) -> Result<Figures, StartError> {
         }
         f.first_motion.push(t0.elapsed().as_secs_f64());
         let t0 = Instant::now();
-        while !matches!(app.world().resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. }) {
+        while !matches!(
+            app.world().resource::<Dialogue>().approval,
+            ApprovalState::Done { .. } | ApprovalState::Failed { .. }
+        ) {
             frame(&mut app, &mut f.frames);
             if t0.elapsed() > Duration::from_secs(120) {
                 return Err(timeout("the motion to end"));
@@ -151,14 +187,20 @@ fn run_session(config: &Config, extra: usize) -> Result<Figures, StartError> {
 fn voice_latency(config: &Config) -> Option<(f64, String)> {
     use cobuild_voice::worker::{Job, Transcriber};
     let model = crate::voice::resolve_model(config).ok()?;
-    let wav = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/fixtures/audio/jfk.wav");
+    let wav =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/fixtures/audio/jfk.wav");
     let samples = crate::voice::read_wav(&wav).ok()?;
     let clip: Vec<f32> = samples.into_iter().take(32_000).collect();
     let t = Transcriber::spawn(model, crate::voice::recognizer_settings(config));
     t.wait_ready(Duration::from_secs(120)).ok()?;
     let mut times = Vec::new();
     for _ in 0..3 {
-        t.submit(Job { samples: clip.clone(), ended: Instant::now(), prompt: String::new(), ids: Vec::new() });
+        t.submit(Job {
+            samples: clip.clone(),
+            ended: Instant::now(),
+            prompt: String::new(),
+            ids: Vec::new(),
+        });
         let (_, latency) = t.wait_heard(Duration::from_secs(120)).ok()?;
         times.push(latency.as_secs_f64());
     }
@@ -171,15 +213,38 @@ pub fn run(config: &Config, extra: usize) -> Result<ExitCode, StartError> {
     println!("the four-panel session, headless (no rendering), offline dialogue, local robot");
     for n in [0, extra] {
         let mut f = run_session(config, n)?;
-        let scale = if n == 0 { "the drywall lab".to_string() } else { format!("the drywall lab + {n} elements") };
+        let scale = if n == 0 {
+            "the drywall lab".to_string()
+        } else {
+            format!("the drywall lab + {n} elements")
+        };
         println!("{scale}:");
-        println!("  Send → robot reply          p50 {:>9}  p99 {:>9}  ({} replies)", ms(pct(&mut f.reply, 0.5)), ms(pct(&mut f.reply, 0.99)), f.reply.len());
-        println!("  Approve → first motion      p50 {:>9}  p99 {:>9}", ms(pct(&mut f.first_motion, 0.5)), ms(pct(&mut f.first_motion, 0.99)));
-        println!("  frame (the app's systems)   p50 {:>9}  p99 {:>9}  ({} frames)", ms(pct(&mut f.frames, 0.5)), ms(pct(&mut f.frames, 0.99)), f.frames.len());
+        println!(
+            "  Send → robot reply          p50 {:>9}  p99 {:>9}  ({} replies)",
+            ms(pct(&mut f.reply, 0.5)),
+            ms(pct(&mut f.reply, 0.99)),
+            f.reply.len()
+        );
+        println!(
+            "  Approve → first motion      p50 {:>9}  p99 {:>9}",
+            ms(pct(&mut f.first_motion, 0.5)),
+            ms(pct(&mut f.first_motion, 0.99))
+        );
+        println!(
+            "  frame (the app's systems)   p50 {:>9}  p99 {:>9}  ({} frames)",
+            ms(pct(&mut f.frames, 0.5)),
+            ms(pct(&mut f.frames, 0.99)),
+            f.frames.len()
+        );
     }
     match voice_latency(config) {
-        Some((t, what)) => println!("release of push-to-talk → transcript: {} ({what}; see `cobuild voice bench`)", ms(t)),
-        None => println!("release of push-to-talk → transcript: skipped (no whisper model or no fixture clip)"),
+        Some((t, what)) => println!(
+            "release of push-to-talk → transcript: {} ({what}; see `cobuild voice bench`)",
+            ms(t)
+        ),
+        None => println!(
+            "release of push-to-talk → transcript: skipped (no whisper model or no fixture clip)"
+        ),
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -18,20 +18,23 @@ use cobuild::config::Config;
 use cobuild::desktop::{AppJournal, SessionPlugin};
 use cobuild::robot::{self as app_robot, SiteObstacles};
 use cobuild::scene::{SiteElement, SiteModel, SiteScenePlugin};
-#[allow(unused_imports)]
-use cobuild_task::Site;
 use cobuild_chat::{ChatPlugin, ChatState};
 use cobuild_dialogue::conversation::{Conversation, Speaker, Verdict};
 use cobuild_dialogue::prelude::*;
 use cobuild_pointer::prelude::*;
+#[allow(unused_imports)]
+use cobuild_task::Site;
 use cobuild_task::{EventKind, Journal, RejectionKind, TaskState};
 use cobuild_testkit::speech::{self, Voice};
 use cobuild_testkit::{Headless, HeadlessApp};
 use cobuild_voice::mic::{MicSettings, Microphone, SourceFeed};
 use cobuild_voice::{ExternalMicrophone, VoicePlugin, VoiceSettings, VoiceStatus};
 
-
-const WORKER: Voice = Voice { name: "en-us", speed: 150, noise: 0.0 };
+const WORKER: Voice = Voice {
+    name: "en-us",
+    speed: 150,
+    noise: 0.0,
+};
 
 struct Worker {
     h: HeadlessApp,
@@ -42,7 +45,10 @@ struct Worker {
 
 /// A live microphone: 100 ms of audio every 100 ms, as a headset streams it,
 /// silence unless something is being said.
-fn live_mic(feed: SourceFeed, speech: Arc<Mutex<std::collections::VecDeque<f32>>>) -> std::thread::JoinHandle<()> {
+fn live_mic(
+    feed: SourceFeed,
+    speech: Arc<Mutex<std::collections::VecDeque<f32>>>,
+) -> std::thread::JoinHandle<()> {
     std::thread::spawn(move || {
         let mut next = Instant::now();
         loop {
@@ -103,7 +109,10 @@ fn app(journal: Journal, state: TaskState, model: &Path, ros: Option<u16>) -> Wo
                     },
                 });
             if let Some(domain) = ros {
-                let settings = cobuild_ros::RosSettings { domain_id: Some(domain), ..Default::default() };
+                let settings = cobuild_ros::RosSettings {
+                    domain_id: Some(domain),
+                    ..Default::default()
+                };
                 app.add_plugins(cobuild::ros::AppRosPlugin { settings });
             }
         });
@@ -148,13 +157,22 @@ impl Worker {
     /// site has it now) and clicks.
     fn point_at(&mut self, id: &str) {
         let site = self.h.resource::<SiteModel>().site.clone();
-        let state = self.h.resource::<Dialogue>().conversation().unwrap().state().clone();
+        let state = self
+            .h
+            .resource::<Dialogue>()
+            .conversation()
+            .unwrap()
+            .state()
+            .clone();
         // Site frame (z up) → Bevy (y up): (x, y, z) → (x, z, −y).
         let (from, _) = match (site.target(id), site.destination(id)) {
             (Some(t), _) => {
                 let p = cobuild_robot::site::panel_pose(&site, &state, t).translation;
                 // 0.6 m up its face, from 2.4 m in front of it (the worker's side).
-                (Vec3::new(p[0] as f32, p[2] as f32 + 0.6, -p[1] as f32 + 2.4), ())
+                (
+                    Vec3::new(p[0] as f32, p[2] as f32 + 0.6, -p[1] as f32 + 2.4),
+                    (),
+                )
             }
             (None, Some(d)) => {
                 let p = d.pose.translation;
@@ -162,20 +180,37 @@ impl Worker {
             }
             _ => panic!("no element {id}"),
         };
-        self.h.send(PointAt { pointer: PointerSource::Mouse, ray: Ray3d::new(from, Dir3::NEG_Z), press: true });
+        self.h.send(PointAt {
+            pointer: PointerSource::Mouse,
+            ray: Ray3d::new(from, Dir3::NEG_Z),
+            press: true,
+        });
         self.h.step();
-        let chips: Vec<String> = self.h.resource::<ChatState>().chips.iter().map(|c| c.element_id.to_string()).collect();
-        assert!(chips.contains(&id.to_string()), "pointing at {id} from {from} made no chip: {chips:?}");
+        let chips: Vec<String> = self
+            .h
+            .resource::<ChatState>()
+            .chips
+            .iter()
+            .map(|c| c.element_id.to_string())
+            .collect();
+        assert!(
+            chips.contains(&id.to_string()),
+            "pointing at {id} from {from} made no chip: {chips:?}"
+        );
     }
 
     /// Says `text` into the microphone with F1 held; waits for what was heard.
     fn say(&mut self, text: &str, dir: &Path) -> String {
         let wav = speech::synthesize(text, WORKER, dir).expect("espeak-ng and sox");
         let samples = cobuild::voice::read_wav(&wav).unwrap();
-        self.until(30.0, "the voice input to be ready", |w| matches!(w.resource::<VoiceStatus>(), VoiceStatus::Idle));
+        self.until(30.0, "the voice input to be ready", |w| {
+            matches!(w.resource::<VoiceStatus>(), VoiceStatus::Idle)
+        });
         self.h.world_mut().resource_mut::<ChatState>().input.clear();
         self.key(KeyCode::F1, ButtonState::Pressed);
-        self.until(5.0, "listening", |w| matches!(w.resource::<VoiceStatus>(), VoiceStatus::Listening { .. }));
+        self.until(5.0, "listening", |w| {
+            matches!(w.resource::<VoiceStatus>(), VoiceStatus::Listening { .. })
+        });
         let len = samples.len();
         self.speech.lock().unwrap().extend(samples);
         // Held while it is said (in real time), and a little after.
@@ -187,7 +222,9 @@ impl Worker {
         }
         std::thread::sleep(Duration::from_millis(250));
         self.key(KeyCode::F1, ButtonState::Released);
-        self.until(30.0, &format!("the transcript of {text:?}"), |w| !w.resource::<ChatState>().input.is_empty());
+        self.until(30.0, &format!("the transcript of {text:?}"), |w| {
+            !w.resource::<ChatState>().input.is_empty()
+        });
         self.h.resource::<ChatState>().input.clone()
     }
 
@@ -199,17 +236,34 @@ impl Worker {
     /// Send, as the button does; returns the robot's verdict.
     fn send(&mut self) -> Verdict {
         let before = self.robot_turns().len();
-        let m = self.h.world_mut().resource_mut::<ChatState>().take_message();
+        let m = self
+            .h
+            .world_mut()
+            .resource_mut::<ChatState>()
+            .take_message();
         self.h.send(m);
         self.until(10.0, "the robot's reply", |w| {
-            w.resource::<Dialogue>().conversation().unwrap().messages().iter().filter(|m| m.speaker == Speaker::Robot).count() > before
+            w.resource::<Dialogue>()
+                .conversation()
+                .unwrap()
+                .messages()
+                .iter()
+                .filter(|m| m.speaker == Speaker::Robot)
+                .count()
+                > before
         });
         self.robot_turns().last().unwrap().clone()
     }
 
     fn robot_turns(&self) -> Vec<Verdict> {
         let d = self.h.resource::<Dialogue>();
-        d.conversation().unwrap().messages().iter().filter(|m| m.speaker == Speaker::Robot).filter_map(|m| m.verdict.clone()).collect()
+        d.conversation()
+            .unwrap()
+            .messages()
+            .iter()
+            .filter(|m| m.speaker == Speaker::Robot)
+            .filter_map(|m| m.verdict.clone())
+            .collect()
     }
 
     fn panel_now(&mut self, id: &str) -> Transform {
@@ -226,25 +280,62 @@ impl Worker {
         let heard = self.say("install this here", dir);
         assert!(heard.to_lowercase().contains("install"), "heard {heard:?}");
         let v = self.send();
-        assert_eq!(v, Verdict::Confirm { target: target.into(), destination: destination.into() }, "heard {heard:?}");
+        assert_eq!(
+            v,
+            Verdict::Confirm {
+                target: target.into(),
+                destination: destination.into()
+            },
+            "heard {heard:?}"
+        );
         let yes = self.say("yes", dir);
         let v = self.send();
         assert_eq!(v, Verdict::Okay, "heard {yes:?}");
         self.until(20.0, "the plan", |w| {
-            w.resource::<app_robot::RobotTasks>().ready.as_ref().is_some_and(|(t, r, _)| t.target.as_str() == target && r.is_ok())
+            w.resource::<app_robot::RobotTasks>()
+                .ready
+                .as_ref()
+                .is_some_and(|(t, r, _)| t.target.as_str() == target && r.is_ok())
         });
-        self.until(30.0, "the robot (over ROS 2: joint states and the controller)", |w| {
-            w.get_resource::<cobuild_ros::RosLink>().is_none_or(|l| l.is_ready())
-        });
+        self.until(
+            30.0,
+            "the robot (over ROS 2: joint states and the controller)",
+            |w| {
+                w.get_resource::<cobuild_ros::RosLink>()
+                    .is_none_or(|l| l.is_ready())
+            },
+        );
         self.key(KeyCode::F2, ButtonState::Pressed);
         self.key(KeyCode::F2, ButtonState::Released);
         self.until(60.0, &format!("panel {target} to be installed"), |w| {
-            matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
+            matches!(
+                w.resource::<Dialogue>().approval,
+                ApprovalState::Done { .. } | ApprovalState::Failed { .. }
+            )
         });
-        let state = self.h.resource::<Dialogue>().conversation().unwrap().state().clone();
-        assert_eq!(state.installed_at(target).map(|d| d.as_str()), Some(destination), "{:?}", self.h.resource::<Dialogue>().approval);
-        let status = self.h.resource::<ChatState>().robot_status.clone().unwrap_or_default();
-        assert!(status.contains(&format!("Panel {target} is installed on {destination}")), "{status}");
+        let state = self
+            .h
+            .resource::<Dialogue>()
+            .conversation()
+            .unwrap()
+            .state()
+            .clone();
+        assert_eq!(
+            state.installed_at(target).map(|d| d.as_str()),
+            Some(destination),
+            "{:?}",
+            self.h.resource::<Dialogue>().approval
+        );
+        let status = self
+            .h
+            .resource::<ChatState>()
+            .robot_status
+            .clone()
+            .unwrap_or_default();
+        assert!(
+            status.contains(&format!("Panel {target} is installed on {destination}")),
+            "{status}"
+        );
     }
 
     /// A wrong instruction, typed with what is pointed at: refused (or asked
@@ -259,7 +350,10 @@ impl Worker {
         self.key(KeyCode::F2, ButtonState::Pressed);
         self.key(KeyCode::F2, ButtonState::Released);
         assert!(!self.h.resource::<Dialogue>().can_approve());
-        assert!(!matches!(self.h.resource::<Dialogue>().approval, ApprovalState::Approved { .. }));
+        assert!(!matches!(
+            self.h.resource::<Dialogue>().approval,
+            ApprovalState::Approved { .. }
+        ));
     }
 }
 
@@ -278,18 +372,29 @@ fn the_same_run_over_ros_2_with_robot_sim_as_a_second_process() {
 }
 
 fn four_panels(ros: Option<u16>) {
-    let Some(model) = speech::ggml_model() else { return };
+    let Some(model) = speech::ggml_model() else {
+        return;
+    };
     if speech::synthesize("check", WORKER, &std::env::temp_dir()).is_none() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("journal.sqlite");
     let site = cobuild::load_site(&Config::default()).unwrap().site;
-    let mut w = app(Journal::open(&path, &site).unwrap(), TaskState::new(site.clone()), model, ros);
+    let mut w = app(
+        Journal::open(&path, &site).unwrap(),
+        TaskState::new(site.clone()),
+        model,
+        ros,
+    );
     w.h.steps(3);
     w.install("501", "602", dir.path());
     // Mismatched pairing: the 4x4 panel on a stud for 4x8 boards.
-    w.wrong(&["504", "604"], "install this here", Verdict::Reject(RejectionKind::MismatchedPairing));
+    w.wrong(
+        &["504", "604"],
+        "install this here",
+        Verdict::Reject(RejectionKind::MismatchedPairing),
+    );
     w.install("502", "604", dir.path());
     let placed: Vec<Transform> = ["501", "502"].iter().map(|t| w.panel_now(t)).collect();
     drop(w);
@@ -303,12 +408,24 @@ fn four_panels(ros: Option<u16>) {
     w.h.steps(3);
     for (t, before) in ["501", "502"].iter().zip(&placed) {
         let off = w.panel_now(t).translation.distance(before.translation);
-        assert!(off < 0.002, "panel {t} is drawn {:.1} mm from where the robot left it", off * 1e3);
+        assert!(
+            off < 0.002,
+            "panel {t} is drawn {:.1} mm from where the robot left it",
+            off * 1e3
+        );
     }
     // Already installed: 501 again.
-    w.wrong(&["501", "608"], "install this here", Verdict::Reject(RejectionKind::AlreadyInstalled));
+    w.wrong(
+        &["501", "608"],
+        "install this here",
+        Verdict::Reject(RejectionKind::AlreadyInstalled),
+    );
     // Not present: a panel the site doesn't have.
-    w.wrong(&[], "install panel 507 on stud 608", Verdict::Reject(RejectionKind::NotPresent));
+    w.wrong(
+        &[],
+        "install panel 507 on stud 608",
+        Verdict::Reject(RejectionKind::NotPresent),
+    );
     // Partial information: a panel and nowhere to put it.
     w.wrong(&["504"], "install this", Verdict::Clarify);
     // (504 is still selected from the last try: Send cleared the chips and the selection.)
@@ -331,11 +448,24 @@ fn four_panels(ros: Option<u16>) {
             Verdict::Clarify => "clarify",
         })
         .collect();
-    let tail = ["installed", "not present", "clarify", "confirm", "okay", "confirm", "okay"];
+    let tail = [
+        "installed",
+        "not present",
+        "clarify",
+        "confirm",
+        "okay",
+        "confirm",
+        "okay",
+    ];
     assert!(kinds.ends_with(&tail), "{kinds:?}");
     drop(w);
     let mut journal = Journal::open(&path, &site).unwrap();
-    let completed = journal.events().unwrap().iter().filter(|e| e.kind == EventKind::Completed).count();
+    let completed = journal
+        .events()
+        .unwrap()
+        .iter()
+        .filter(|e| e.kind == EventKind::Completed)
+        .count();
     assert_eq!(completed, 4);
     // Four panels at their destination poses: where the robot left each is
     // where a fresh start draws it installed on its stud, within 2 mm and 0.5°.
@@ -348,9 +478,21 @@ fn four_panels(ros: Option<u16>) {
     for ((t, d), robot) in FOUR.iter().zip(&placed) {
         let drawn = fresh.panel_now(t);
         let off = drawn.translation.distance(robot.translation);
-        assert!(off < 0.002, "panel {t} is {:.1} mm off its pose on stud {d}", off * 1e3);
-        assert!(drawn.rotation.angle_between(robot.rotation).to_degrees() < 0.5, "panel {t} turned");
+        assert!(
+            off < 0.002,
+            "panel {t} is {:.1} mm off its pose on stud {d}",
+            off * 1e3
+        );
+        assert!(
+            drawn.rotation.angle_between(robot.rotation).to_degrees() < 0.5,
+            "panel {t} turned"
+        );
     }
 }
 
-const FOUR: [(&str, &str); 4] = [("501", "602"), ("502", "604"), ("504", "606"), ("503", "608")];
+const FOUR: [(&str, &str); 4] = [
+    ("501", "602"),
+    ("502", "604"),
+    ("504", "606"),
+    ("503", "608"),
+];

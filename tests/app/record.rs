@@ -22,15 +22,26 @@ fn a_recorded_session_replays_to_the_same_end_state() {
     let fixed = app_robot::static_obstacles(&site, Some(&bim));
     let recorder = Recorder::create(&rec_path, &site).unwrap();
     let journal = Journal::open(dir.path().join("j.sqlite"), &site).unwrap();
-    let mut h = session_plus(None, journal, TaskState::new(site.clone()), Some(bim), fixed, &[], move |app| {
-        app.insert_resource(recorder).add_plugins(RecordPlugin);
-    });
+    let mut h = session_plus(
+        None,
+        journal,
+        TaskState::new(site.clone()),
+        Some(bim),
+        fixed,
+        &[],
+        move |app| {
+            app.insert_resource(recorder).add_plugins(RecordPlugin);
+        },
+    );
     h.steps(2);
     for (t, d) in [("504", "606"), ("501", "602")] {
         say(&mut h, &format!("panel {t} to stud {d}"));
         say(&mut h, "yes");
         step_until(&mut h, "the plan", |w| {
-            w.resource::<app_robot::RobotTasks>().ready.as_ref().is_some_and(|(task, r, _)| task.target.as_str() == t && r.is_ok())
+            w.resource::<app_robot::RobotTasks>()
+                .ready
+                .as_ref()
+                .is_some_and(|(task, r, _)| task.target.as_str() == t && r.is_ok())
         });
         h.send(ApproveRequested);
         until_done(&mut h);
@@ -44,27 +55,61 @@ fn a_recorded_session_replays_to_the_same_end_state() {
 
     let lines = record::read(&rec_path).unwrap();
     assert!(matches!(lines[0], Line::Header { .. }));
-    let sends = lines.iter().filter(|l| matches!(l, Line::Send { .. })).count();
+    let sends = lines
+        .iter()
+        .filter(|l| matches!(l, Line::Send { .. }))
+        .count();
     assert_eq!(sends, 5);
-    assert_eq!(lines.iter().filter(|l| matches!(l, Line::Approve { .. })).count(), 2);
-    let Some(Line::State(last)) = lines.iter().rev().find(|l| matches!(l, Line::State(_))) else { panic!() };
-    assert_eq!(last.installed, [("501".to_string(), "602".to_string()), ("504".to_string(), "606".to_string())]);
+    assert_eq!(
+        lines
+            .iter()
+            .filter(|l| matches!(l, Line::Approve { .. }))
+            .count(),
+        2
+    );
+    let Some(Line::State(last)) = lines.iter().rev().find(|l| matches!(l, Line::State(_))) else {
+        panic!()
+    };
+    assert_eq!(
+        last.installed,
+        [
+            ("501".to_string(), "602".to_string()),
+            ("504".to_string(), "606".to_string())
+        ]
+    );
     assert_eq!(last.conversation.len(), 14, "{:?}", last.conversation);
 
     // `cobuild replay` ends where the record did.
-    let out = crate::cobuild().arg("replay").arg(&rec_path).output().unwrap();
+    let out = crate::cobuild()
+        .arg("replay")
+        .arg(&rec_path)
+        .output()
+        .unwrap();
     let stdout = crate::stdout_of(&out);
-    assert!(stdout.contains("the same end state (2 installed, 14 turns"), "{stdout}");
+    assert!(
+        stdout.contains("the same end state (2 installed, 14 turns"),
+        "{stdout}"
+    );
 
     // A record whose end differs (a panel moved by 5 cm) is caught, and says how.
     let text = std::fs::read_to_string(&rec_path).unwrap();
-    let mut tampered: Vec<Line> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
-    if let Some(Line::State(s)) = tampered.iter_mut().rev().find(|l| matches!(l, Line::State(_))) {
+    let mut tampered: Vec<Line> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    if let Some(Line::State(s)) = tampered
+        .iter_mut()
+        .rev()
+        .find(|l| matches!(l, Line::State(_)))
+    {
         let p = s.panels.iter_mut().find(|p| p.0 == "504").unwrap();
         p.1[0] += 0.05;
     }
     let bad = dir.path().join("tampered.jsonl");
-    let body: Vec<String> = tampered.iter().map(|l| serde_json::to_string(l).unwrap()).collect();
+    let body: Vec<String> = tampered
+        .iter()
+        .map(|l| serde_json::to_string(l).unwrap())
+        .collect();
     std::fs::write(&bad, body.join("\n")).unwrap();
     let out = crate::cobuild().arg("replay").arg(&bad).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
@@ -75,5 +120,9 @@ fn a_recorded_session_replays_to_the_same_end_state() {
     std::fs::write(&junk, "{\"kind\": \"header\"}\n").unwrap();
     let out = crate::cobuild().arg("replay").arg(&junk).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("junk.jsonl:1"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("junk.jsonl:1"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

@@ -158,3 +158,56 @@ fn a_blank_frame_is_told_from_a_rendered_one() {
     let s = ImageStats::of_rgb(&px);
     assert_eq!((s.orange_pixels, s.red_pixels), (2, 1), "{s}");
 }
+
+#[test]
+fn a_session_under_xvfb_leaves_a_picture_at_every_step() {
+    let icd = match render_prerequisites() {
+        Ok(icd) => icd,
+        Err(why) if std::env::var_os("CI").is_none() => {
+            eprintln!("SKIPPED a_session_under_xvfb_leaves_a_picture_at_every_step: {why}");
+            return;
+        }
+        Err(why) => panic!("the screenshot sequence test must run in CI, but {why}"),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let shots = screenshot_dir().join("session");
+    std::fs::remove_dir_all(&shots).ok();
+    let config = dir.path().join("cobuild.toml");
+    std::fs::write(&config, "[window]\nwidth = 800\nheight = 500\n").unwrap();
+    let out = Command::new("timeout")
+        .arg("400")
+        .arg("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1024x768x24"])
+        .arg(env!("CARGO_BIN_EXE_cobuild"))
+        .arg("--config")
+        .arg(&config)
+        .arg("--screenshots")
+        .arg(&shots)
+        .arg("--approve")
+        .arg("--journal")
+        .arg(dir.path().join("journal.sqlite"))
+        .args(["--say", "install panel 504 on stud 606", "--say", "yes"])
+        .env("WGPU_BACKEND", "vulkan")
+        .env("VK_ICD_FILENAMES", icd)
+        .env("RUST_LOG", "warn")
+        .env_remove("COBUILD_SITE")
+        .env_remove("COBUILD_XR")
+        .output()
+        .expect("xvfb-run starts");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "exit {}\n{stdout}\n{}", out.status, String::from_utf8_lossy(&out.stderr));
+    let mut names: Vec<String> = std::fs::read_dir(&shots)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    // The site, the robot's replies, the motion's phases, the panel installed.
+    let has = |part: &str| names.iter().any(|n| n.contains(part));
+    for part in ["00-site", "robot-reply", "approach", "carry", "place", "installed-1"] {
+        assert!(has(part), "no {part} shot in {names:?}\n{stdout}");
+    }
+    // Every shot was checked not blank, and the motion's shots differ from each other.
+    assert_eq!(stdout.matches("distinct colours").count(), names.len(), "{stdout}");
+    let bytes = |part: &str| std::fs::read(shots.join(names.iter().find(|n| n.contains(part)).unwrap())).unwrap();
+    assert_ne!(bytes("approach"), bytes("carry"));
+}

@@ -74,7 +74,9 @@ impl Action {
     pub fn action_type(self) -> ActionType {
         match self {
             Action::Aim => ActionType::Pose,
-            Action::Select | Action::Talk | Action::Approve | Action::GrabPanel => ActionType::Boolean,
+            Action::Select | Action::Talk | Action::Approve | Action::GrabPanel => {
+                ActionType::Boolean
+            }
             Action::Locomotion => ActionType::Vector2,
             Action::Haptic => ActionType::Haptic,
         }
@@ -88,7 +90,13 @@ pub const HTC_VIVE: &str = "/interaction_profiles/htc/vive_controller";
 pub const HAND_INTERACTION: &str = "/interaction_profiles/ext/hand_interaction_ext";
 
 /// The interaction profiles Cobuild suggests bindings for, most specific first.
-pub const PROFILES: [&str; 5] = [OCULUS_TOUCH, VALVE_INDEX, HTC_VIVE, HAND_INTERACTION, KHR_SIMPLE];
+pub const PROFILES: [&str; 5] = [
+    OCULUS_TOUCH,
+    VALVE_INDEX,
+    HTC_VIVE,
+    HAND_INTERACTION,
+    KHR_SIMPLE,
+];
 
 /// The OpenXR extension a profile needs, if any.
 pub fn required_extension(profile: &str) -> Option<&'static str> {
@@ -199,7 +207,10 @@ pub fn components(profile: &str) -> Vec<(&'static str, ActionType, &'static [&'s
     const BOTH: &[&str] = &["left", "right"];
     const LEFT: &[&str] = &["left"];
     const RIGHT: &[&str] = &["right"];
-    let poses = [("input/grip/pose", Pose, BOTH), ("input/aim/pose", Pose, BOTH)];
+    let poses = [
+        ("input/grip/pose", Pose, BOTH),
+        ("input/aim/pose", Pose, BOTH),
+    ];
     let mut v: Vec<(&'static str, ActionType, &'static [&'static str])> = poses.to_vec();
     match profile {
         KHR_SIMPLE => v.extend([
@@ -295,7 +306,10 @@ pub fn check(profile: &str, binding: &Binding) -> Result<(), String> {
         .find(|(c, ..)| *c == component)
         .ok_or_else(|| format!("{path}: {profile} has no {component}"))?;
     if !found.2.contains(&hand) {
-        return Err(format!("{path}: {profile} has {component} only on the {:?} hand", found.2));
+        return Err(format!(
+            "{path}: {profile} has {component} only on the {:?} hand",
+            found.2
+        ));
     }
     // Booleans may bind to a float (`value`) or a boolean (`click`) component;
     // the other types must match.

@@ -72,7 +72,11 @@ pub fn aim_ray(pose: &Transform) -> Ray3d {
 }
 
 /// Rays for both hands every frame; select on the trigger's press edge.
-pub(crate) fn aim_to_pointer(input: Res<XrInput>, mut prev: Local<Previous>, mut out: MessageWriter<PointAt>) {
+pub(crate) fn aim_to_pointer(
+    input: Res<XrInput>,
+    mut prev: Local<Previous>,
+    mut out: MessageWriter<PointAt>,
+) {
     for (hand, now, before) in [
         (PointerSource::RightHand, input.right, prev.input.right),
         (PointerSource::LeftHand, input.left, prev.input.left),
@@ -98,7 +102,9 @@ pub(crate) fn buttons(
     mut refused: MessageWriter<ApproveRefused>,
 ) {
     if input.talk != prev.input.talk {
-        talk.write(PushToTalk { pressed: input.talk });
+        talk.write(PushToTalk {
+            pressed: input.talk,
+        });
     }
     if input.approve && !prev.input.approve {
         if dialogue.as_ref().is_some_and(|d| d.can_approve()) {
@@ -124,10 +130,18 @@ pub(crate) fn haptics(
     ] {
         let over = hover.as_ref().and_then(|h| h.0.get(&hand)).map(|(e, _)| *e);
         if over.is_some() && over != last[i] {
-            out.write(HapticPulse { hand, duration: 0.02, amplitude: 0.3 });
+            out.write(HapticPulse {
+                hand,
+                duration: 0.02,
+                amplitude: 0.3,
+            });
         }
         if now.select && !before.select && over.is_some() {
-            out.write(HapticPulse { hand, duration: 0.06, amplitude: 0.8 });
+            out.write(HapticPulse {
+                hand,
+                duration: 0.06,
+                amplitude: 0.8,
+            });
         }
         last[i] = over;
     }
@@ -239,7 +253,9 @@ pub(crate) fn grab_panel(
 
 /// The teleport arc and its target ring (where gizmos are on).
 pub(crate) fn draw_teleport(input: Res<XrInput>, aim: Res<TeleportAim>, mut gizmos: Gizmos) {
-    let (Some(target), Some(pose)) = (aim.0, input.right.aim) else { return };
+    let (Some(target), Some(pose)) = (aim.0, input.right.aim) else {
+        return;
+    };
     let colour = Color::srgb(0.2, 0.8, 1.0);
     // The parabola, in 16 pieces.
     let dir = pose.rotation * Vec3::NEG_Z * 6.0;
@@ -249,5 +265,9 @@ pub(crate) fn draw_teleport(input: Res<XrInput>, aim: Res<TeleportAim>, mut gizm
         let (a, b) = (total * k as f32 / 16.0, total * (k + 1) as f32 / 16.0);
         gizmos.line(at(a), at(b), colour);
     }
-    gizmos.circle(Isometry3d::new(target, Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2)), 0.25, colour);
+    gizmos.circle(
+        Isometry3d::new(target, Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2)),
+        0.25,
+        colour,
+    );
 }

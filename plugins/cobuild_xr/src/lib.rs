@@ -102,6 +102,6 @@ impl Plugin for XrPlugin {
 }
 
 pub mod prelude {
-    pub use crate::input::{HapticPulse, HandInput, XrInput, XrOrigin};
+    pub use crate::input::{HandInput, HapticPulse, XrInput, XrOrigin};
     pub use crate::{XrPlugin, XrRequest, XrSet, XrSettings};
 }

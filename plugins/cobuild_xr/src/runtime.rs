@@ -24,7 +24,9 @@ pub enum Unavailable {
 impl std::fmt::Display for Unavailable {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Unavailable::NotBuilt { runtime: None } => write!(f, "this build has no OpenXR session yet"),
+            Unavailable::NotBuilt { runtime: None } => {
+                write!(f, "this build has no OpenXR session yet")
+            }
             Unavailable::NotBuilt { runtime: Some(m) } => write!(
                 f,
                 "this build has no OpenXR session yet (the runtime found, {}, will be used once it has)",
@@ -39,7 +41,11 @@ impl std::fmt::Display for Unavailable {
                 )
             }
             Unavailable::BrokenManifest { path, why } => {
-                write!(f, "the OpenXR runtime manifest {} is unusable: {why}", path.display())
+                write!(
+                    f,
+                    "the OpenXR runtime manifest {} is unusable: {why}",
+                    path.display()
+                )
             }
             Unavailable::SessionFailed(why) => write!(f, "the OpenXR session did not start: {why}"),
         }
@@ -61,8 +67,15 @@ pub fn find_runtime(env: impl Fn(&str) -> Option<String>) -> Result<PathBuf, Una
             }
         }
     }
-    let config_dirs = env("XDG_CONFIG_DIRS").filter(|p| !p.is_empty()).unwrap_or_else(|| "/etc/xdg".into());
-    dirs.extend(config_dirs.split(':').filter(|d| !d.is_empty()).map(PathBuf::from));
+    let config_dirs = env("XDG_CONFIG_DIRS")
+        .filter(|p| !p.is_empty())
+        .unwrap_or_else(|| "/etc/xdg".into());
+    dirs.extend(
+        config_dirs
+            .split(':')
+            .filter(|d| !d.is_empty())
+            .map(PathBuf::from),
+    );
     dirs.push(PathBuf::from("/etc"));
     let looked_in: Vec<PathBuf> = dirs.iter().map(|d| d.join("openxr/1")).collect();
     for d in &looked_in {
@@ -76,9 +89,13 @@ pub fn find_runtime(env: impl Fn(&str) -> Option<String>) -> Result<PathBuf, Una
 
 /// A manifest that exists, parses, and names a library path.
 fn check_manifest(path: &Path) -> Result<PathBuf, Unavailable> {
-    let broken = |why: String| Unavailable::BrokenManifest { path: path.to_owned(), why };
+    let broken = |why: String| Unavailable::BrokenManifest {
+        path: path.to_owned(),
+        why,
+    };
     let text = std::fs::read_to_string(path).map_err(|e| broken(e.to_string()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| broken(format!("not JSON: {e}")))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| broken(format!("not JSON: {e}")))?;
     let lib = v
         .pointer("/runtime/library_path")
         .and_then(|l| l.as_str())
@@ -92,7 +109,10 @@ fn check_manifest(path: &Path) -> Result<PathBuf, Unavailable> {
             path.parent().unwrap_or(Path::new(".")).join(lib_path)
         };
         if !full.exists() {
-            return Err(broken(format!("its library {} is not there", full.display())));
+            return Err(broken(format!(
+                "its library {} is not there",
+                full.display()
+            )));
         }
     }
     Ok(path.to_owned())
@@ -103,7 +123,9 @@ fn check_manifest(path: &Path) -> Result<PathBuf, Unavailable> {
 pub enum Decision {
     Desktop,
     /// Try VR with this runtime manifest.
-    Xr { manifest: PathBuf },
+    Xr {
+        manifest: PathBuf,
+    },
     /// Desktop, and this one line says why.
     FallBack(String),
 }
@@ -114,7 +136,11 @@ pub fn decide(request: XrRequest, found: Result<PathBuf, Unavailable>) -> Result
     match (request, found) {
         (XrRequest::Off, _) => Ok(Decision::Desktop),
         (_, Ok(manifest)) => Ok(Decision::Xr { manifest }),
-        (XrRequest::Auto, Err(why)) => Ok(Decision::FallBack(format!("VR play mode unavailable: {why}; continuing in desktop mode"))),
-        (XrRequest::Require, Err(why)) => Err(format!("--xr=require: VR play mode unavailable: {why}")),
+        (XrRequest::Auto, Err(why)) => Ok(Decision::FallBack(format!(
+            "VR play mode unavailable: {why}; continuing in desktop mode"
+        ))),
+        (XrRequest::Require, Err(why)) => {
+            Err(format!("--xr=require: VR play mode unavailable: {why}"))
+        }
     }
 }

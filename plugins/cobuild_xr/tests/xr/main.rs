@@ -8,8 +8,8 @@
 use std::time::Duration;
 
 use bevy::prelude::*;
-use cobuild_dialogue::{ApproveRequested, Dialogue, DialoguePlugin, SendMessage};
 use cobuild_dialogue::conversation::Conversation;
+use cobuild_dialogue::{ApproveRequested, Dialogue, DialoguePlugin, SendMessage};
 use cobuild_pointer::{PickBox, Pointable, PointerPlugin, PointerSource, Selected, SelectionRole};
 use cobuild_task::{Site, TaskState};
 use cobuild_testkit::{Headless, HeadlessApp};
@@ -30,29 +30,51 @@ fn every_suggested_binding_is_a_valid_path_of_its_profile() {
             }
             // Every profile can point and select.
             for need in [Action::Aim, Action::Select] {
-                assert!(table.iter().any(|b| b.action == need), "{profile} lacks {need:?}");
+                assert!(
+                    table.iter().any(|b| b.action == need),
+                    "{profile} lacks {need:?}"
+                );
             }
             // No path is bound twice.
             for (i, b) in table.iter().enumerate() {
-                assert!(table[i + 1..].iter().all(|o| o.path != b.path), "{profile}: {} twice", b.path);
+                assert!(
+                    table[i + 1..].iter().all(|o| o.path != b.path),
+                    "{profile}: {} twice",
+                    b.path
+                );
             }
         }
     }
     // Controllers (not bare hands) have talk, approve and haptics.
-    for profile in [bindings::OCULUS_TOUCH, bindings::VALVE_INDEX, bindings::HTC_VIVE, bindings::KHR_SIMPLE] {
+    for profile in [
+        bindings::OCULUS_TOUCH,
+        bindings::VALVE_INDEX,
+        bindings::HTC_VIVE,
+        bindings::KHR_SIMPLE,
+    ] {
         let table = bindings::suggested(profile, TalkButton::Lower);
         for need in [Action::Talk, Action::Approve, Action::Haptic] {
-            assert!(table.iter().any(|b| b.action == need), "{profile} lacks {need:?}");
+            assert!(
+                table.iter().any(|b| b.action == need),
+                "{profile} lacks {need:?}"
+            );
         }
     }
-    assert_eq!(bindings::required_extension(bindings::HAND_INTERACTION), Some("XR_EXT_hand_interaction"));
+    assert_eq!(
+        bindings::required_extension(bindings::HAND_INTERACTION),
+        Some("XR_EXT_hand_interaction")
+    );
     // The swap: B talks, A approves.
     let upper = bindings::suggested(bindings::OCULUS_TOUCH, TalkButton::Upper);
     let talk = upper.iter().find(|b| b.action == Action::Talk).unwrap();
     assert_eq!(talk.path, "/user/hand/right/input/b/click");
     // Action names are valid OpenXR names.
     for a in Action::ALL {
-        assert!(a.name().chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || "-_.".contains(c)));
+        assert!(
+            a.name()
+                .chars()
+                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || "-_.".contains(c))
+        );
     }
 }
 
@@ -61,22 +83,52 @@ fn the_checker_refuses_paths_the_spec_does_not_have() {
     use bindings::{Binding, check};
     let bad = [
         // X is on the left Touch controller only.
-        (bindings::OCULUS_TOUCH, Action::Talk, "/user/hand/right/input/x/click"),
+        (
+            bindings::OCULUS_TOUCH,
+            Action::Talk,
+            "/user/hand/right/input/x/click",
+        ),
         // The simple controller has no thumbstick.
-        (bindings::KHR_SIMPLE, Action::Locomotion, "/user/hand/right/input/thumbstick"),
+        (
+            bindings::KHR_SIMPLE,
+            Action::Locomotion,
+            "/user/hand/right/input/thumbstick",
+        ),
         // A pose action on a button.
-        (bindings::VALVE_INDEX, Action::Aim, "/user/hand/right/input/a/click"),
+        (
+            bindings::VALVE_INDEX,
+            Action::Aim,
+            "/user/hand/right/input/a/click",
+        ),
         // Hands have no haptics.
-        (bindings::HAND_INTERACTION, Action::Haptic, "/user/hand/right/output/haptic"),
+        (
+            bindings::HAND_INTERACTION,
+            Action::Haptic,
+            "/user/hand/right/output/haptic",
+        ),
         // Not a hand.
-        (bindings::HTC_VIVE, Action::Select, "/user/head/input/trigger/click"),
-        (bindings::HTC_VIVE, Action::Select, "/user/hand/middle/input/trigger/click"),
+        (
+            bindings::HTC_VIVE,
+            Action::Select,
+            "/user/head/input/trigger/click",
+        ),
+        (
+            bindings::HTC_VIVE,
+            Action::Select,
+            "/user/hand/middle/input/trigger/click",
+        ),
     ];
     for (profile, action, path) in bad {
-        assert!(check(profile, &Binding { action, path }).is_err(), "{path} on {profile}");
+        assert!(
+            check(profile, &Binding { action, path }).is_err(),
+            "{path} on {profile}"
+        );
     }
     // A boolean action on a float component is fine (the runtime thresholds it).
-    let ok = Binding { action: Action::Select, path: "/user/hand/right/input/trigger/value" };
+    let ok = Binding {
+        action: Action::Select,
+        path: "/user/hand/right/input/trigger/value",
+    };
     check(bindings::OCULUS_TOUCH, &ok).unwrap();
 }
 
@@ -86,13 +138,26 @@ fn the_runtime_is_found_where_the_openxr_loader_looks() {
     let home = dir.path().join("home");
     let etc = dir.path().join("etc");
     std::fs::create_dir_all(&home).unwrap();
-    let env = |pairs: Vec<(&'static str, String)>| move |k: &str| pairs.iter().find(|(n, _)| *n == k).map(|(_, v)| v.clone());
+    let env = |pairs: Vec<(&'static str, String)>| {
+        move |k: &str| pairs.iter().find(|(n, _)| *n == k).map(|(_, v)| v.clone())
+    };
     // Nothing installed: the line names every place looked in.
-    let none = runtime::find_runtime(env(vec![("HOME", home.display().to_string()), ("XDG_CONFIG_DIRS", etc.display().to_string())]));
-    let Err(why @ Unavailable::NoRuntime { .. }) = none else { panic!("{none:?}") };
+    let none = runtime::find_runtime(env(vec![
+        ("HOME", home.display().to_string()),
+        ("XDG_CONFIG_DIRS", etc.display().to_string()),
+    ]));
+    let Err(why @ Unavailable::NoRuntime { .. }) = none else {
+        panic!("{none:?}")
+    };
     let line = why.to_string();
-    assert!(line.contains(&format!("{}/.config/openxr/1", home.display())), "{line}");
-    assert!(line.contains(&format!("{}/openxr/1", etc.display())), "{line}");
+    assert!(
+        line.contains(&format!("{}/.config/openxr/1", home.display())),
+        "{line}"
+    );
+    assert!(
+        line.contains(&format!("{}/openxr/1", etc.display())),
+        "{line}"
+    );
     assert!(line.contains("XR_RUNTIME_JSON is not set"), "{line}");
     // Monado's manifest in the system config dir, its library beside it.
     let sys = etc.join("openxr/1");
@@ -103,49 +168,90 @@ fn the_runtime_is_found_where_the_openxr_loader_looks() {
         r#"{"file_format_version": "1.0.0", "runtime": {"name": "Monado", "library_path": "./libopenxr_monado.so"}}"#,
     )
     .unwrap();
-    let found = runtime::find_runtime(env(vec![("HOME", home.display().to_string()), ("XDG_CONFIG_DIRS", etc.display().to_string())]));
+    let found = runtime::find_runtime(env(vec![
+        ("HOME", home.display().to_string()),
+        ("XDG_CONFIG_DIRS", etc.display().to_string()),
+    ]));
     assert_eq!(found, Ok(sys.join("active_runtime.json")));
     // XR_RUNTIME_JSON wins, and a manifest whose library is gone is named.
     let broken = dir.path().join("steamvr.json");
-    std::fs::write(&broken, r#"{"runtime": {"library_path": "/nonexistent/vrclient.so"}}"#).unwrap();
-    let e = runtime::find_runtime(env(vec![("XR_RUNTIME_JSON", broken.display().to_string())])).unwrap_err();
+    std::fs::write(
+        &broken,
+        r#"{"runtime": {"library_path": "/nonexistent/vrclient.so"}}"#,
+    )
+    .unwrap();
+    let e = runtime::find_runtime(env(vec![("XR_RUNTIME_JSON", broken.display().to_string())]))
+        .unwrap_err();
     let line = e.to_string();
-    assert!(line.contains("steamvr.json") && line.contains("/nonexistent/vrclient.so is not there"), "{line}");
+    assert!(
+        line.contains("steamvr.json") && line.contains("/nonexistent/vrclient.so is not there"),
+        "{line}"
+    );
     std::fs::write(&broken, "not json").unwrap();
-    let e = runtime::find_runtime(env(vec![("XR_RUNTIME_JSON", broken.display().to_string())])).unwrap_err();
+    let e = runtime::find_runtime(env(vec![("XR_RUNTIME_JSON", broken.display().to_string())]))
+        .unwrap_err();
     assert!(e.to_string().contains("not JSON"), "{e}");
 }
 
 #[test]
 fn without_a_runtime_xr_falls_back_and_require_is_an_error() {
-    let none = || Err(Unavailable::NoRuntime { looked_in: vec!["/etc/openxr/1".into()] });
-    assert_eq!(runtime::decide(XrRequest::Off, none()), Ok(Decision::Desktop));
-    let Ok(Decision::FallBack(line)) = runtime::decide(XrRequest::Auto, none()) else { panic!() };
-    assert!(line.starts_with("VR play mode unavailable: no OpenXR runtime is installed"), "{line}");
+    let none = || {
+        Err(Unavailable::NoRuntime {
+            looked_in: vec!["/etc/openxr/1".into()],
+        })
+    };
+    assert_eq!(
+        runtime::decide(XrRequest::Off, none()),
+        Ok(Decision::Desktop)
+    );
+    let Ok(Decision::FallBack(line)) = runtime::decide(XrRequest::Auto, none()) else {
+        panic!()
+    };
+    assert!(
+        line.starts_with("VR play mode unavailable: no OpenXR runtime is installed"),
+        "{line}"
+    );
     assert!(line.ends_with("continuing in desktop mode"), "{line}");
     let err = runtime::decide(XrRequest::Require, none()).unwrap_err();
-    assert!(err.starts_with("--xr=require: VR play mode unavailable"), "{err}");
+    assert!(
+        err.starts_with("--xr=require: VR play mode unavailable"),
+        "{err}"
+    );
     let m = std::path::PathBuf::from("/etc/openxr/1/active_runtime.json");
-    assert_eq!(runtime::decide(XrRequest::Auto, Ok(m.clone())), Ok(Decision::Xr { manifest: m }));
+    assert_eq!(
+        runtime::decide(XrRequest::Auto, Ok(m.clone())),
+        Ok(Decision::Xr { manifest: m })
+    );
 }
 
 #[test]
 fn the_teleport_arc_lands_on_the_floor_ahead_and_the_panel_faces_the_worker() {
     // Aimed 30° down from 1.2 m: lands ahead on the floor, within range.
-    let pose = Transform::from_xyz(0.0, 1.2, 0.0).with_rotation(Quat::from_rotation_x(-30f32.to_radians()));
+    let pose = Transform::from_xyz(0.0, 1.2, 0.0)
+        .with_rotation(Quat::from_rotation_x(-30f32.to_radians()));
     let hit = input::teleport_target(&pose, 0.0, 12.0).unwrap();
     assert!(hit.y == 0.0 && hit.z < -1.0 && hit.x.abs() < 1e-4, "{hit}");
     // Aimed up, far: beyond 12 m, no target.
-    let up = Transform::from_xyz(0.0, 1.2, 0.0).with_rotation(Quat::from_rotation_x(40f32.to_radians()));
+    let up =
+        Transform::from_xyz(0.0, 1.2, 0.0).with_rotation(Quat::from_rotation_x(40f32.to_radians()));
     assert_eq!(input::teleport_target(&up, 0.0, 2.0), None);
     // The panel: 0.6 m in front, below the eyes, its +Z towards the head.
     let head = Transform::from_xyz(1.0, 1.7, 2.0).with_rotation(Quat::from_rotation_y(0.5));
     let panel = input::panel_within_reach(&head);
     let to_head = head.translation - panel.translation;
     let to_head = Vec3::new(to_head.x, 0.0, to_head.z).normalize();
-    assert!((panel.rotation * Vec3::Z).dot(to_head) > 0.999, "its face (+Z) towards the worker");
-    let flat = Vec2::new(panel.translation.x - head.translation.x, panel.translation.z - head.translation.z);
-    assert!((flat.length() - 0.6).abs() < 1e-4 && (head.translation.y - panel.translation.y - 0.3).abs() < 1e-4);
+    assert!(
+        (panel.rotation * Vec3::Z).dot(to_head) > 0.999,
+        "its face (+Z) towards the worker"
+    );
+    let flat = Vec2::new(
+        panel.translation.x - head.translation.x,
+        panel.translation.z - head.translation.z,
+    );
+    assert!(
+        (flat.length() - 0.6).abs() < 1e-4
+            && (head.translation.y - panel.translation.y - 0.3).abs() < 1e-4
+    );
     assert!((panel.rotation * Vec3::Y).dot(Vec3::Y) > 0.999, "upright");
 }
 
@@ -153,19 +259,34 @@ fn the_teleport_arc_lands_on_the_floor_ahead_and_the_panel_faces_the_worker() {
 /// the dialogue on the TOML drywall lab, and the XR glue.
 fn app() -> HeadlessApp {
     let conv = Conversation::new(TaskState::new(Site::drywall_lab()));
-    Headless::new().with_assets().frame(Duration::from_millis(20)).build_with(move |app| {
-        app.add_plugins((PointerPlugin::default(), DialoguePlugin::default(), XrPlugin::default()))
+    Headless::new()
+        .with_assets()
+        .frame(Duration::from_millis(20))
+        .build_with(move |app| {
+            app.add_plugins((
+                PointerPlugin::default(),
+                DialoguePlugin::default(),
+                XrPlugin::default(),
+            ))
             .insert_resource(Dialogue::new(conv));
-        let w = app.world_mut();
-        for (id, role, x) in [("501", SelectionRole::Target, 0.0), ("602", SelectionRole::Destination, 2.0)] {
-            w.spawn((
-                Transform::from_xyz(x, 1.0, -3.0),
-                Pointable { id: id.into(), role },
-                PickBox { half_extents: Vec3::new(0.5, 1.0, 0.05) },
-            ));
-        }
-        w.spawn((Transform::default(), XrOrigin));
-    })
+            let w = app.world_mut();
+            for (id, role, x) in [
+                ("501", SelectionRole::Target, 0.0),
+                ("602", SelectionRole::Destination, 2.0),
+            ] {
+                w.spawn((
+                    Transform::from_xyz(x, 1.0, -3.0),
+                    Pointable {
+                        id: id.into(),
+                        role,
+                    },
+                    PickBox {
+                        half_extents: Vec3::new(0.5, 1.0, 0.05),
+                    },
+                ));
+            }
+            w.spawn((Transform::default(), XrOrigin));
+        })
 }
 
 /// A right aim pose from 1.5 m up at the origin towards `at`.
@@ -184,16 +305,32 @@ fn set(h: &mut HeadlessApp, f: impl FnOnce(&mut XrInput)) {
 fn a_controller_pointing_at_panel_501_selects_it_on_the_trigger() {
     let mut h = app();
     h.steps(3); // the pick index
-    set(&mut h, |i| i.right.aim = Some(aim_at(Vec3::new(0.0, 1.0, -3.0))));
+    set(&mut h, |i| {
+        i.right.aim = Some(aim_at(Vec3::new(0.0, 1.0, -3.0)))
+    });
     h.step();
-    assert!(h.drain::<Selected>().is_empty(), "pointing alone selects nothing");
+    assert!(
+        h.drain::<Selected>().is_empty(),
+        "pointing alone selects nothing"
+    );
     let pulses = h.drain::<HapticPulse>();
-    assert!(pulses.iter().any(|p| p.hand == PointerSource::RightHand && p.amplitude < 0.5), "hover pulse: {pulses:?}");
+    assert!(
+        pulses
+            .iter()
+            .any(|p| p.hand == PointerSource::RightHand && p.amplitude < 0.5),
+        "hover pulse: {pulses:?}"
+    );
     set(&mut h, |i| i.right.select = true);
     let sel = h.drain::<Selected>();
     assert_eq!(sel.len(), 1, "{sel:?}");
-    assert_eq!((sel[0].element_id.as_str(), sel[0].pointer, sel[0].selected), ("501", PointerSource::RightHand, true));
-    assert!(h.drain::<HapticPulse>().iter().any(|p| p.amplitude > 0.5), "select pulse");
+    assert_eq!(
+        (sel[0].element_id.as_str(), sel[0].pointer, sel[0].selected),
+        ("501", PointerSource::RightHand, true)
+    );
+    assert!(
+        h.drain::<HapticPulse>().iter().any(|p| p.amplitude > 0.5),
+        "select pulse"
+    );
     // Held: no repeat. Released and aimed at the stud, pressed again: 602.
     h.step();
     assert!(h.drain::<Selected>().is_empty());
@@ -205,7 +342,12 @@ fn a_controller_pointing_at_panel_501_selects_it_on_the_trigger() {
     });
     set(&mut h, |i| i.right.select = true);
     let sel = h.drain::<Selected>();
-    assert_eq!(sel.iter().map(|s| s.element_id.as_str()).collect::<Vec<_>>(), ["602"]);
+    assert_eq!(
+        sel.iter()
+            .map(|s| s.element_id.as_str())
+            .collect::<Vec<_>>(),
+        ["602"]
+    );
 }
 
 #[test]
@@ -219,7 +361,10 @@ fn approve_only_when_the_dialogue_allows_it_and_talk_is_push_to_talk() {
     set(&mut h, |i| i.approve = false);
     // The robot restates a task, the worker says yes: OKAY!!!, then approve works.
     for text in ["panel 504 to stud 606", "yes"] {
-        h.send(SendMessage { text: text.into(), selections: vec![] });
+        h.send(SendMessage {
+            text: text.into(),
+            selections: vec![],
+        });
         h.steps(3);
     }
     assert!(h.resource::<Dialogue>().can_approve());
@@ -246,17 +391,25 @@ fn the_stick_snap_turns_once_per_flick_and_teleports_on_release() {
         let w = h.app.world_mut();
         let mut q = w.query_filtered::<&Transform, With<XrOrigin>>();
         let t = q.single(w).unwrap();
-        (t.rotation.to_euler(EulerRot::YXZ).0.to_degrees(), t.translation)
+        (
+            t.rotation.to_euler(EulerRot::YXZ).0.to_degrees(),
+            t.translation,
+        )
     };
     set(&mut h, |i| i.stick = Vec2::new(1.0, 0.0));
     h.steps(5);
-    assert!((yaw(&mut h).0 + 45.0).abs() < 0.01, "one 45° turn right: {:?}", yaw(&mut h));
+    assert!(
+        (yaw(&mut h).0 + 45.0).abs() < 0.01,
+        "one 45° turn right: {:?}",
+        yaw(&mut h)
+    );
     set(&mut h, |i| i.stick = Vec2::ZERO);
     set(&mut h, |i| i.stick = Vec2::new(-1.0, 0.0));
     set(&mut h, |i| i.stick = Vec2::ZERO);
     assert!(yaw(&mut h).0.abs() < 0.01, "and back: {:?}", yaw(&mut h));
     // Forward: the arc aims 30° down; released: the head lands on the target.
-    let pose = Transform::from_xyz(0.0, 1.2, 0.0).with_rotation(Quat::from_rotation_x(-30f32.to_radians()));
+    let pose = Transform::from_xyz(0.0, 1.2, 0.0)
+        .with_rotation(Quat::from_rotation_x(-30f32.to_radians()));
     set(&mut h, |i| {
         i.right.aim = Some(pose);
         i.stick = Vec2::new(0.0, 1.0);
@@ -264,6 +417,10 @@ fn the_stick_snap_turns_once_per_flick_and_teleports_on_release() {
     let target = h.resource::<input::TeleportAim>().0.expect("a target");
     set(&mut h, |i| i.stick = Vec2::ZERO);
     let (_, at) = yaw(&mut h);
-    assert!((at.x - (target.x - head.translation.x)).abs() < 1e-4 && (at.z - (target.z - head.translation.z)).abs() < 1e-4, "{at} vs {target}");
+    assert!(
+        (at.x - (target.x - head.translation.x)).abs() < 1e-4
+            && (at.z - (target.z - head.translation.z)).abs() < 1e-4,
+        "{at} vs {target}"
+    );
     assert_eq!(h.resource::<input::TeleportAim>().0, None);
 }
