@@ -212,10 +212,11 @@ fn send_scripted(
     mut scripted: ResMut<ScriptedMessages>,
     dialogue: Res<Dialogue>,
     auto: Option<Res<AutoApprove>>,
+    shots: Option<Res<ScreenshotSequence>>,
     mut waiting: Local<Option<usize>>,
     mut send: MessageWriter<SendMessage>,
 ) {
-    if scripted.0.is_empty() {
+    if scripted.0.is_empty() || shots.is_some_and(|s| s.busy()) {
         return;
     }
     let turns = robot_turns(&dialogue);
@@ -240,9 +241,13 @@ fn send_scripted(
 fn auto_approve(
     dialogue: Res<Dialogue>,
     tasks: Res<crate::robot::RobotTasks>,
+    shots: Option<Res<ScreenshotSequence>>,
     mut sent_for: Local<Option<cobuild_task::Task>>,
     mut approve: MessageWriter<ApproveRequested>,
 ) {
+    if shots.is_some_and(|s| s.busy()) {
+        return;
+    }
     let ApprovalState::Confirmed { task } = &dialogue.approval else { return };
     let planned = tasks.ready.as_ref().is_some_and(|(t, r, _)| t == task && r.is_ok());
     if dialogue.can_approve() && planned && sent_for.as_ref() != Some(task) {
@@ -511,6 +516,11 @@ pub struct ScreenshotSequence {
 }
 
 impl ScreenshotSequence {
+    /// Shots are waiting or being taken: the session holds still.
+    pub fn busy(&self) -> bool {
+        self.in_flight || !self.queue.is_empty()
+    }
+
     pub fn new(dir: PathBuf) -> Self {
         ScreenshotSequence {
             dir,
@@ -566,12 +576,17 @@ fn screenshot_sequence(
             return;
         }
         seq.in_flight = false;
-        // The session's clock stood still for the shot (software rendering
-        // takes its time): the motion goes on from where it was pictured.
-        time.unpause();
         if flags.1.swap(false, Ordering::SeqCst) {
             seq.failed = true;
         }
+    }
+    // The session's clock stands still while shots wait or are taken (software
+    // rendering takes its time): each picture shows the step it is named for.
+    // The first waits on a running clock, for the pipelines to compile.
+    if seq.next > 0 && seq.busy() {
+        time.pause();
+    } else {
+        time.unpause();
     }
     if let Some((label, wait)) = seq.queue.pop_front() {
         if wait > 0 {
@@ -581,7 +596,6 @@ fn screenshot_sequence(
         let path = seq.dir.join(format!("{:02}-{label}.png", seq.next));
         seq.next += 1;
         seq.in_flight = true;
-        time.pause();
         let flags = flags.clone();
         commands.spawn(Screenshot::primary_window()).observe(move |captured: On<ScreenshotCaptured>| {
             match check_and_save(&captured.image, &path) {
