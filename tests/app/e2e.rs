@@ -375,10 +375,11 @@ fn four_panels(ros: Option<u16>) {
     let Some(model) = speech::ggml_model() else {
         return;
     };
-    if speech::synthesize("check", WORKER, &std::env::temp_dir()).is_none() {
+    let dir = tempfile::tempdir().unwrap();
+    // espeak-ng and sox there (skipped with a message, failing in CI, if not).
+    if speech::synthesize("check", WORKER, dir.path()).is_none() {
         return;
     }
-    let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("journal.sqlite");
     let site = cobuild::load_site(&Config::default()).unwrap().site;
     let mut w = app(
