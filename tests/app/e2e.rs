@@ -4,7 +4,7 @@
 //! capture thread and whisper.cpp, push-to-talk on F1), sends what the chat
 //! composed, confirms by voice, approves with F2; the robot plans, moves and
 //! installs. Four panels, a wrong instruction of each kind caught on the way,
-//! and the app closed and started again from its journal between panels two
+//! and the app killed (nothing of its shutdown runs) and started again from its journal between panels two
 //! and three.
 
 use std::path::Path;
@@ -398,9 +398,11 @@ fn four_panels(ros: Option<u16>) {
     );
     w.install("502", "604", dir.path());
     let placed: Vec<Transform> = ["501", "502"].iter().map(|t| w.panel_now(t)).collect();
-    drop(w);
+    // Killed, as far as the journal can tell: nothing of the app's shutdown
+    // runs (no flush, no close; its threads are left as they are).
+    std::mem::forget(w);
 
-    // Closed and started again from the journal: two panels up, drawn where
+    // Started again from the journal: two panels up, drawn where
     // the robot put them (within 2 mm), and they stay up.
     let mut journal = Journal::open(&path, &site).unwrap();
     let recovered = journal.recover(&site).unwrap();
