@@ -12,8 +12,8 @@ use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 use cobuild_chat::ChatPlugin;
 use cobuild_dialogue::conversation::Conversation;
 use cobuild_dialogue::{
-    ApprovalState, ApproveRequested, Backend, Dialogue, DialoguePlugin, DialogueSet, DialogueSettings,
-    SendMessage, TaskApproved, TaskCompleted, TaskFailed, TaskStarted,
+    ApprovalState, ApproveRequested, Backend, Dialogue, DialoguePlugin, DialogueSet,
+    DialogueSettings, SendMessage, TaskApproved, TaskCompleted, TaskFailed, TaskStarted,
 };
 use cobuild_pointer::{Hover, PointerPlugin, PointerSource};
 use cobuild_task::{EventKind, Journal};
@@ -64,7 +64,9 @@ impl Plugin for SessionPlugin {
                     .before(DialogueSet::Respond)
                     .run_if(resource_exists::<AutoApprove>)
                     .run_if(resource_exists::<crate::robot::RobotTasks>),
-                persist.after(DialogueSet::Respond).after(cobuild_robot::RobotSet::Drive),
+                persist
+                    .after(DialogueSet::Respond)
+                    .after(cobuild_robot::RobotSet::Drive),
             )
                 .run_if(resource_exists::<Dialogue>)
                 .run_if(resource_exists::<AppJournal>),
@@ -129,7 +131,9 @@ pub fn desktop_app(
             },
         },
         ChatPlugin::default(),
-        cobuild_voice::VoicePlugin { settings: voice_settings },
+        cobuild_voice::VoicePlugin {
+            settings: voice_settings,
+        },
         PointerPlugin {
             settings: cobuild_pointer::PointerSettings {
                 // A screenshot of a selection shows its flash, however slow the frames.
@@ -156,12 +160,18 @@ pub fn desktop_app(
         ids: args.select.clone(),
         at_frame: if args.screenshot.is_some() { 80 } else { 5 },
     })
-    .add_systems(Update, send_selections.before(cobuild_pointer::PointerSet::Select))
+    .add_systems(
+        Update,
+        send_selections.before(cobuild_pointer::PointerSet::Select),
+    )
     .add_systems(Startup, spawn_camera)
     .insert_resource(WorldPanelWanted(args.world_panel))
     .add_systems(Startup, spawn_world_panel.after(spawn_camera))
     .insert_resource(StartupModels(config.load.clone()))
-    .add_systems(Update, (load_models, report_bim_loads).before(cobuild_bim::BimSet::Load))
+    .add_systems(
+        Update,
+        (load_models, report_bim_loads).before(cobuild_bim::BimSet::Load),
+    )
     .add_systems(PreUpdate, track_ui_pointer)
     .add_systems(
         EguiPrimaryContextPass,
@@ -225,7 +235,9 @@ fn send_scripted(
     }
     let busy = matches!(
         dialogue.approval,
-        ApprovalState::Confirmed { .. } | ApprovalState::Approved { .. } | ApprovalState::Executing { .. }
+        ApprovalState::Confirmed { .. }
+            | ApprovalState::Approved { .. }
+            | ApprovalState::Executing { .. }
     );
     if auto.is_some() && busy {
         return;
@@ -248,8 +260,13 @@ fn auto_approve(
     if shots.is_some_and(|s| s.busy()) {
         return;
     }
-    let ApprovalState::Confirmed { task } = &dialogue.approval else { return };
-    let planned = tasks.ready.as_ref().is_some_and(|(t, r, _)| t == task && r.is_ok());
+    let ApprovalState::Confirmed { task } = &dialogue.approval else {
+        return;
+    };
+    let planned = tasks
+        .ready
+        .as_ref()
+        .is_some_and(|(t, r, _)| t == task && r.is_ok());
     if dialogue.can_approve() && planned && sent_for.as_ref() != Some(task) {
         *sent_for = Some(task.clone());
         approve.write(ApproveRequested);
@@ -538,7 +555,10 @@ impl ScreenshotSequence {
 
 /// Shot results come back from the capture observer: done, failed.
 #[derive(Clone, Default)]
-struct ShotFlags(std::sync::Arc<std::sync::atomic::AtomicBool>, std::sync::Arc<std::sync::atomic::AtomicBool>);
+struct ShotFlags(
+    std::sync::Arc<std::sync::atomic::AtomicBool>,
+    std::sync::Arc<std::sync::atomic::AtomicBool>,
+);
 
 fn screenshot_sequence(
     mut commands: Commands,
@@ -566,7 +586,9 @@ fn screenshot_sequence(
             seq.queue.push_back(("robot-reply".into(), 4));
         }
     }
-    let installed = dialogue.conversation().map_or(0, |c| c.state().installed_count());
+    let installed = dialogue
+        .conversation()
+        .map_or(0, |c| c.state().installed_count());
     if installed > seq.seen_done && phase.is_none() {
         seq.seen_done = installed;
         seq.queue.push_back((format!("installed-{installed}"), 12));
@@ -597,24 +619,32 @@ fn screenshot_sequence(
         seq.next += 1;
         seq.in_flight = true;
         let flags = flags.clone();
-        commands.spawn(Screenshot::primary_window()).observe(move |captured: On<ScreenshotCaptured>| {
-            match check_and_save(&captured.image, &path) {
-                Ok(stats) => println!("screenshot {}: {stats}", path.display()),
-                Err(e) => {
-                    eprintln!("screenshot {}: {e}", path.display());
-                    flags.1.store(true, Ordering::SeqCst);
+        commands.spawn(Screenshot::primary_window()).observe(
+            move |captured: On<ScreenshotCaptured>| {
+                match check_and_save(&captured.image, &path) {
+                    Ok(stats) => println!("screenshot {}: {stats}", path.display()),
+                    Err(e) => {
+                        eprintln!("screenshot {}: {e}", path.display());
+                        flags.1.store(true, Ordering::SeqCst);
+                    }
                 }
-            }
-            flags.0.store(true, Ordering::SeqCst);
-        });
+                flags.0.store(true, Ordering::SeqCst);
+            },
+        );
         return;
     }
     let idle = !matches!(
         dialogue.approval,
-        ApprovalState::Confirmed { .. } | ApprovalState::Approved { .. } | ApprovalState::Executing { .. }
+        ApprovalState::Confirmed { .. }
+            | ApprovalState::Approved { .. }
+            | ApprovalState::Executing { .. }
     );
     if scripted.0.is_empty() && idle && phase.is_none() && seq.next > 0 {
-        exit.write(if seq.failed { AppExit::error() } else { AppExit::Success });
+        exit.write(if seq.failed {
+            AppExit::error()
+        } else {
+            AppExit::Success
+        });
     }
 }
 

@@ -10,6 +10,7 @@ pub mod camera;
 pub mod cli;
 pub mod config;
 pub mod desktop;
+pub mod headless;
 pub mod robot;
 pub mod record;
 pub mod ros;

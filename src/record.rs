@@ -20,15 +20,14 @@ use std::time::Duration;
 
 use bevy::prelude::*;
 use cobuild_dialogue::composer::Selection;
-use cobuild_dialogue::conversation::{Conversation, Speaker};
+use cobuild_dialogue::conversation::Speaker;
 use cobuild_dialogue::prelude::*;
 use cobuild_task::{ElementId, Journal, Role, Site, TaskState};
 use serde::{Deserialize, Serialize};
 
 use crate::StartError;
-use crate::desktop::{AppJournal, SessionPlugin};
-use crate::robot::{AppRobotPlugin, RobotTasks, SiteObstacles};
-use crate::scene::{SiteElement, SiteModel, SiteScenePlugin};
+use crate::robot::RobotTasks;
+use crate::scene::{SiteElement, SiteModel};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -267,36 +266,6 @@ pub fn read(path: &Path) -> Result<Vec<Line>, StartError> {
         .collect()
 }
 
-/// A headless app with the session's plugins on `site`, stepping 60 Hz.
-fn headless(model: SiteModel, bim: Option<cobuild_bim::BimModel>, journal: Journal) -> App {
-    let obstacles = crate::robot::static_obstacles(&model.site, bim.as_ref());
-    let conv = Conversation::new(model.state.clone());
-    let mut app = App::new();
-    app.add_plugins(MinimalPlugins)
-        .add_plugins(bevy::transform::TransformPlugin)
-        .add_plugins(AssetPlugin::default())
-        .init_asset::<Mesh>()
-        .init_asset::<StandardMaterial>()
-        .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
-            Duration::from_secs_f64(1.0 / 60.0),
-        ))
-        .insert_resource(model)
-        .insert_resource(crate::scene::SiteBim(bim))
-        .add_plugins(SiteScenePlugin)
-        .add_plugins((DialoguePlugin::default(), SessionPlugin))
-        .insert_resource(Dialogue::new(conv))
-        .insert_resource(AppJournal(Mutex::new(journal)))
-        .insert_resource(SiteObstacles(Arc::new(obstacles)))
-        .add_plugins(AppRobotPlugin {
-            urdf: None,
-            package_paths: vec![],
-            backend: crate::config::RobotBackend::Local,
-        });
-    app.finish();
-    app.cleanup();
-    app
-}
-
 /// Replays `lines` on `loaded` (the site the record was made on); the state it ends in.
 pub fn replay(
     lines: &[Line],
@@ -325,7 +294,9 @@ pub fn replay(
         state: TaskState::new(loaded.site.clone()),
         site: loaded.site,
     };
-    let mut app = headless(model, loaded.bim, journal);
+    let mut app = crate::headless::app(Some(Duration::from_secs_f64(1.0 / 60.0)));
+    crate::headless::add_session(&mut app, model, loaded.bim, journal, None);
+    let mut app = crate::headless::ready(app);
     let end = lines
         .iter()
         .rev()

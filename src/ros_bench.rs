@@ -31,27 +31,20 @@ fn cpu_seconds() -> f64 {
 }
 
 fn app(ros: Option<RosSettings>) -> App {
-    let mut app = App::new();
-    app.add_plugins(MinimalPlugins)
-        .add_plugins(bevy::transform::TransformPlugin)
-        .add_plugins(AssetPlugin::default())
-        .init_asset::<Mesh>()
-        .init_asset::<StandardMaterial>()
-        .add_plugins(RobotPlugin {
-            settings: RobotSettings {
-                spawn_on_startup: true,
-                ..default()
-            },
-        });
+    let mut app = crate::headless::app(None);
+    app.add_plugins(RobotPlugin {
+        settings: RobotSettings {
+            spawn_on_startup: true,
+            ..default()
+        },
+    });
     if let Some(settings) = ros {
         app.add_plugins(RosPlugin {
             settings,
             drive_robot: true,
         });
     }
-    app.finish();
-    app.cleanup();
-    app
+    crate::headless::ready(app)
 }
 
 struct Sim(Child);

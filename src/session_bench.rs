@@ -6,11 +6,10 @@
 //! (p50 / p99) on the drywall lab and with 10,000 more elements in the scene.
 
 use std::process::ExitCode;
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
-use cobuild_dialogue::conversation::{Conversation, Speaker};
+use cobuild_dialogue::conversation::Speaker;
 use cobuild_dialogue::prelude::*;
 use cobuild_pointer::{PickBox, Pointable, PointerPlugin, SelectionRole};
 use cobuild_robot::prelude::*;
@@ -18,9 +17,8 @@ use cobuild_task::{Journal, TaskState};
 
 use crate::StartError;
 use crate::config::Config;
-use crate::desktop::{AppJournal, SessionPlugin};
-use crate::robot::{AppRobotPlugin, RobotTasks, SiteObstacles};
-use crate::scene::{SiteModel, SiteScenePlugin};
+use crate::robot::RobotTasks;
+use crate::scene::SiteModel;
 
 const SESSION: [(&str, &str); 4] = [
     ("501", "602"),
@@ -45,39 +43,25 @@ struct Figures {
 
 fn app(config: &Config, extra: usize) -> Result<App, StartError> {
     let loaded = crate::load_site(config)?;
-    let obstacles = crate::robot::static_obstacles(&loaded.site, loaded.bim.as_ref());
     let dir = std::env::temp_dir().join(format!("cobuild-bench-{}-{extra}", std::process::id()));
     let _ = std::fs::create_dir_all(&dir);
     let path = dir.join("journal.sqlite");
     let _ = std::fs::remove_file(&path);
     let journal = Journal::open(&path, &loaded.site)?;
     let state = TaskState::new(loaded.site.clone());
-    let mut app = App::new();
-    app.add_plugins(MinimalPlugins)
-        .add_plugins(bevy::transform::TransformPlugin)
-        .add_plugins(AssetPlugin::default())
-        .init_asset::<Mesh>()
-        .init_asset::<StandardMaterial>()
-        .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
-            Duration::from_secs_f64(1.0 / 60.0),
-        ))
-        .insert_resource(SiteModel {
+    let mut app = crate::headless::app(Some(Duration::from_secs_f64(1.0 / 60.0)));
+    crate::headless::add_session(
+        &mut app,
+        SiteModel {
             site: loaded.site.clone(),
-            state: state.clone(),
-        })
-        .insert_resource(crate::scene::SiteBim(loaded.bim))
-        .add_plugins((SiteScenePlugin, PointerPlugin::default()))
-        .add_plugins((DialoguePlugin::default(), SessionPlugin))
-        .insert_resource(Dialogue::new(Conversation::new(state)))
-        .insert_resource(AppJournal(Mutex::new(journal)))
-        .insert_resource(SiteObstacles(Arc::new(obstacles)))
-        .add_plugins(AppRobotPlugin {
-            urdf: config.robot.clone(),
-            package_paths: crate::robot::ros_package_path(),
-            backend: crate::config::RobotBackend::Local,
-        });
-    app.finish();
-    app.cleanup();
+            state,
+        },
+        loaded.bim,
+        journal,
+        config.robot.clone(),
+    );
+    app.add_plugins(PointerPlugin::default());
+    let mut app = crate::headless::ready(app);
     // More elements, pointable like the site's (the pointer index, the scene).
     let side = (extra as f64).sqrt().ceil() as usize;
     for i in 0..extra {
