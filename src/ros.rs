@@ -189,11 +189,10 @@ fn publish_site(
     if link.domain.is_none() {
         return;
     }
-    let state = dialogue
-        .conversation()
-        .map_or_else(|| model.state.clone(), |c| c.state().clone());
+    // Borrowed, not cloned: this runs every frame.
+    let state = dialogue.conversation().map_or(&model.state, |c| c.state());
     for TaskStarted(task) in started.read() {
-        if let Some(t) = install_task(&model.site, &state, task) {
+        if let Some(t) = install_task(&model.site, state, task) {
             ros.write(RosCommand(Command::PublishTask(t)));
         }
     }
@@ -204,7 +203,7 @@ fn publish_site(
     if last.as_ref() != Some(&now) {
         ros.write(RosCommand(Command::PublishSite(site_state(
             &model.site,
-            &state,
+            state,
             now.1.as_ref(),
         ))));
         *last = Some(now);

@@ -157,26 +157,17 @@ impl Worker {
     /// site has it now) and clicks.
     fn point_at(&mut self, id: &str) {
         let site = self.h.resource::<SiteModel>().site.clone();
-        let state = self
-            .h
-            .resource::<Dialogue>()
-            .conversation()
-            .unwrap()
-            .state()
-            .clone();
+        let state = self.task_state();
         // Site frame (z up) → Bevy (y up): (x, y, z) → (x, z, −y).
-        let (from, _) = match (site.target(id), site.destination(id)) {
+        let from = match (site.target(id), site.destination(id)) {
             (Some(t), _) => {
                 let p = cobuild_robot::site::panel_pose(&site, &state, t).translation;
                 // 0.6 m up its face, from 2.4 m in front of it (the worker's side).
-                (
-                    Vec3::new(p[0] as f32, p[2] as f32 + 0.6, -p[1] as f32 + 2.4),
-                    (),
-                )
+                Vec3::new(p[0] as f32, p[2] as f32 + 0.6, -p[1] as f32 + 2.4)
             }
             (None, Some(d)) => {
                 let p = d.pose.translation;
-                (Vec3::new(p[0] as f32, 1.2, -p[1] as f32 + 1.5), ())
+                Vec3::new(p[0] as f32, 1.2, -p[1] as f32 + 1.5)
             }
             _ => panic!("no element {id}"),
         };
@@ -255,6 +246,16 @@ impl Worker {
         self.robot_turns().last().unwrap().clone()
     }
 
+    /// The task state as the dialogue has it now.
+    fn task_state(&self) -> TaskState {
+        self.h
+            .resource::<Dialogue>()
+            .conversation()
+            .unwrap()
+            .state()
+            .clone()
+    }
+
     fn robot_turns(&self) -> Vec<Verdict> {
         let d = self.h.resource::<Dialogue>();
         d.conversation()
@@ -313,13 +314,7 @@ impl Worker {
                 ApprovalState::Done { .. } | ApprovalState::Failed { .. }
             )
         });
-        let state = self
-            .h
-            .resource::<Dialogue>()
-            .conversation()
-            .unwrap()
-            .state()
-            .clone();
+        let state = self.task_state();
         assert_eq!(
             state.installed_at(target).map(|d| d.as_str()),
             Some(destination),

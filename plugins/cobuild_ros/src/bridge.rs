@@ -305,70 +305,48 @@ fn run(
 ) -> Result<(), RosError> {
     let s = &config.settings;
     let ns = s.namespace.as_str();
-    let dds = |e: ros2_client::ros2::CreateError| RosError::Dds(format!("{e:?}"));
     let js_name = ros_name(ns, &s.joint_states_topic)?;
-    let js_topic = node
-        .create_topic(
-            &js_name,
-            MessageTypeName::new("sensor_msgs", "JointState"),
-            &sensor_qos(),
-        )
-        .map_err(dds)?;
-    node::pace();
-    let joint_states = node
-        .create_subscription::<JointState>(&js_topic, None)
-        .map_err(dds)?;
-    node::pace();
-    let task_topic = node
-        .create_topic(
-            &ros_name(ns, &s.task_topic)?,
-            MessageTypeName::new("cobuild_msgs", "InstallTask"),
-            &latched_qos(),
-        )
-        .map_err(dds)?;
-    node::pace();
+    let js_topic = node::created(node.create_topic(
+        &js_name,
+        MessageTypeName::new("sensor_msgs", "JointState"),
+        &sensor_qos(),
+    ))?;
+    let joint_states = node::created(node.create_subscription::<JointState>(&js_topic, None))?;
+    let task_topic = node::created(node.create_topic(
+        &ros_name(ns, &s.task_topic)?,
+        MessageTypeName::new("cobuild_msgs", "InstallTask"),
+        &latched_qos(),
+    ))?;
     let task_pub: Publisher<msg::InstallTask> =
-        node.create_publisher(&task_topic, None).map_err(dds)?;
-    node::pace();
-    let site_topic = node
-        .create_topic(
-            &ros_name(ns, &s.site_topic)?,
-            MessageTypeName::new("cobuild_msgs", "SiteState"),
-            &latched_qos(),
-        )
-        .map_err(dds)?;
-    node::pace();
+        node::created(node.create_publisher(&task_topic, None))?;
+    let site_topic = node::created(node.create_topic(
+        &ros_name(ns, &s.site_topic)?,
+        MessageTypeName::new("cobuild_msgs", "SiteState"),
+        &latched_qos(),
+    ))?;
     let site_pub: Publisher<msg::SiteState> =
-        node.create_publisher(&site_topic, None).map_err(dds)?;
-    node::pace();
-    let action = node
-        .create_action_client::<FollowJointTrajectory>(
-            ServiceMapping::Enhanced,
-            &ros_name(ns, &s.trajectory_action)?,
-            &follow_joint_trajectory(),
-            ActionClientQosPolicies {
-                goal_service: default_qos(),
-                result_service: default_qos(),
-                cancel_service: default_qos(),
-                feedback_subscription: default_qos(),
-                // Volatile matches the server's transient-local status writer.
-                status_subscription: default_qos(),
-            },
-        )
-        .map_err(dds)?;
-    node::pace();
-    let vacuum = node
-        .create_client::<SetBool>(
-            ServiceMapping::Enhanced,
-            &ros_name(ns, &s.vacuum_service)?,
-            &set_bool(),
-            default_qos(),
-            default_qos(),
-        )
-        .map_err(dds)?;
-    node::pace();
-    let spinner = node.spinner().map_err(dds)?;
-    node::pace();
+        node::created(node.create_publisher(&site_topic, None))?;
+    let action = node::created(node.create_action_client::<FollowJointTrajectory>(
+        ServiceMapping::Enhanced,
+        &ros_name(ns, &s.trajectory_action)?,
+        &follow_joint_trajectory(),
+        ActionClientQosPolicies {
+            goal_service: default_qos(),
+            result_service: default_qos(),
+            cancel_service: default_qos(),
+            feedback_subscription: default_qos(),
+            // Volatile matches the server's transient-local status writer.
+            status_subscription: default_qos(),
+        },
+    ))?;
+    let vacuum = node::created(node.create_client::<SetBool>(
+        ServiceMapping::Enhanced,
+        &ros_name(ns, &s.vacuum_service)?,
+        &set_bool(),
+        default_qos(),
+        default_qos(),
+    ))?;
+    let spinner = node::created(node.spinner())?;
     let peers = Rc::new(Peers {
         node,
         action: RefCell::new(action),

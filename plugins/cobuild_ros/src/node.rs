@@ -33,6 +33,14 @@ pub fn pace() {
     std::thread::sleep(std::time::Duration::from_millis(40));
 }
 
+/// An endpoint just made (or why not, as a [`RosError`]), then [`pace`]: every
+/// topic, reader, writer, service and action is made through this.
+pub fn created<T>(r: Result<T, ros2_client::ros2::CreateError>) -> Result<T, RosError> {
+    let made = r.map_err(|e| RosError::Dds(format!("{e:?}")))?;
+    pace();
+    Ok(made)
+}
+
 /// `name` ("/joint_states", "arm_controller/follow_joint_trajectory") under
 /// `namespace` ("" or "robot1"), as an absolute ROS name.
 pub fn ros_name(namespace: &str, name: &str) -> Result<Name, RosError> {

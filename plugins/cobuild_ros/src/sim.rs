@@ -358,47 +358,33 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
     let ns = s.namespace.as_str();
     let domain = s.domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())?;
     let mut node = node::make_node(domain, ns, &config.node_name)?;
-    let dds = |e: ros2_client::ros2::CreateError| RosError::Dds(format!("{e:?}"));
-    let js_topic = node
-        .create_topic(
-            &ros_name(ns, &s.joint_states_topic)?,
-            MessageTypeName::new("sensor_msgs", "JointState"),
-            &default_qos(),
-        )
-        .map_err(dds)?;
-    node::pace();
-    let js_pub = node
-        .create_publisher::<JointState>(&js_topic, None)
-        .map_err(dds)?;
-    node::pace();
-    let server = node
-        .create_action_server::<FollowJointTrajectory>(
-            ServiceMapping::Enhanced,
-            &ros_name(ns, &s.trajectory_action)?,
-            &follow_joint_trajectory(),
-            ActionServerQosPolicies {
-                goal_service: default_qos(),
-                result_service: default_qos(),
-                cancel_service: default_qos(),
-                feedback_publisher: default_qos(),
-                status_publisher: status_qos(),
-            },
-        )
-        .map_err(dds)?;
-    node::pace();
+    let js_topic = node::created(node.create_topic(
+        &ros_name(ns, &s.joint_states_topic)?,
+        MessageTypeName::new("sensor_msgs", "JointState"),
+        &default_qos(),
+    ))?;
+    let js_pub = node::created(node.create_publisher::<JointState>(&js_topic, None))?;
+    let server = node::created(node.create_action_server::<FollowJointTrajectory>(
+        ServiceMapping::Enhanced,
+        &ros_name(ns, &s.trajectory_action)?,
+        &follow_joint_trajectory(),
+        ActionServerQosPolicies {
+            goal_service: default_qos(),
+            result_service: default_qos(),
+            cancel_service: default_qos(),
+            feedback_publisher: default_qos(),
+            status_publisher: status_qos(),
+        },
+    ))?;
     let server = Rc::new(AsyncActionServer::new(server));
-    let vacuum = node
-        .create_server::<SetBool>(
-            ServiceMapping::Enhanced,
-            &ros_name(ns, &s.vacuum_service)?,
-            &set_bool(),
-            default_qos(),
-            default_qos(),
-        )
-        .map_err(dds)?;
-    node::pace();
-    let spinner = node.spinner().map_err(dds)?;
-    node::pace();
+    let vacuum = node::created(node.create_server::<SetBool>(
+        ServiceMapping::Enhanced,
+        &ros_name(ns, &s.vacuum_service)?,
+        &set_bool(),
+        default_qos(),
+        default_qos(),
+    ))?;
+    let spinner = node::created(node.spinner())?;
     let n = config.joints.len();
     if config.home.len() != n {
         return Err(RosError::Sim(format!(
