@@ -82,7 +82,9 @@ pub fn desktop_app(
     session: SessionInfo,
     journal: Journal,
     args: &RunArgs,
+    mode: &crate::DisplayMode,
 ) -> App {
+    let xr = matches!(mode, crate::DisplayMode::Xr { .. });
     let screenshot = args.screenshot.clone();
     let mut app = App::new();
     let backend = match config.dialogue.backend {
@@ -96,8 +98,7 @@ pub fn desktop_app(
     let voice_prompt = crate::voice::site_prompt(&model.site);
     let (mut voice_settings, no_voice) = crate::voice::voice_settings(config);
     voice_settings.no_model_reason = no_voice;
-    app.add_plugins(
-        DefaultPlugins
+    let plugins = DefaultPlugins
             .set(WindowPlugin {
                 primary_window: Some(Window {
                     title,
@@ -114,9 +115,27 @@ pub fn desktop_app(
                     bevy::log::DEFAULT_FILTER
                 ),
                 ..default()
-            }),
-    )
-    .add_plugins(EguiPlugin::default())
+            });
+    if xr {
+        // OpenXR in place of Bevy's renderer; the window stays, as the
+        // spectator's view.
+        app.add_plugins(cobuild_xr::session::xr_plugins(plugins)).add_plugins((
+            cobuild_xr::XrPlugin {
+                settings: cobuild_xr::XrSettings {
+                    mode: match mode {
+                        crate::DisplayMode::Xr { require: true, .. } => cobuild_xr::XrRequest::Require,
+                        _ => cobuild_xr::XrRequest::Auto,
+                    },
+                    ..default()
+                },
+            },
+            cobuild_xr::session::OpenXrPlugin,
+        ))
+        .add_systems(Update, xr_fell_back);
+    } else {
+        app.add_plugins(plugins);
+    }
+    app.add_plugins(EguiPlugin::default())
     .insert_resource(ClearColor(Color::srgb(0.62, 0.72, 0.82)))
     .insert_resource(model)
     .insert_resource(voice_prompt)
@@ -165,7 +184,7 @@ pub fn desktop_app(
         send_selections.before(cobuild_pointer::PointerSet::Select),
     )
     .add_systems(Startup, spawn_camera)
-    .insert_resource(WorldPanelWanted(args.world_panel))
+    .insert_resource(WorldPanelWanted(args.world_panel || xr))
     .add_systems(Startup, spawn_world_panel.after(spawn_camera))
     .insert_resource(StartupModels(config.load.clone()))
     .add_systems(
@@ -331,6 +350,28 @@ fn spawn_camera(mut commands: Commands, model: Res<SiteModel>) {
         orbit.transform(),
         orbit,
     ));
+}
+
+/// OpenXR failed after the probe said yes (`bevy_mod_openxr` went on with
+/// the desktop renderer): the status line says so; `--xr=require` exits.
+fn xr_fell_back(
+    presence: Res<cobuild_xr::XrPresence>,
+    settings: Res<cobuild_xr::XrSettings>,
+    mut session: ResMut<SessionInfo>,
+    mut exit: MessageWriter<AppExit>,
+) {
+    if !presence.is_changed() {
+        return;
+    }
+    if let cobuild_xr::XrPresence::Unavailable(why) = &*presence {
+        if settings.mode == cobuild_xr::XrRequest::Require {
+            eprintln!("cobuild: --xr=require: VR play mode unavailable: {why}");
+            exit.write(AppExit::error());
+        } else {
+            session.mode = "desktop mode".into();
+            session.notice = Some(format!("VR play mode unavailable: {why}"));
+        }
+    }
 }
 
 #[derive(Resource)]

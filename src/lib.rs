@@ -162,39 +162,74 @@ pub fn open_state(
     ))
 }
 
-/// Decides the display mode: `--xr` looks for an OpenXR runtime where the
-/// loader does (`cobuild_xr::runtime`); without one — or, in this build, with
-/// one, since the session is not in yet — it continues in desktop mode with
-/// one line saying why, and `--xr=require` is an error.
-pub fn choose_mode(xr: XrMode) -> Result<Option<String>, StartError> {
-    choose_mode_with(xr, |k| std::env::var(k).ok())
+/// How the app shows the site, decided at start.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DisplayMode {
+    /// A window with mouse pointing; `notice`: why VR was asked for and not used.
+    Desktop { notice: Option<String> },
+    /// VR play mode with the runtime and headset found (`found` names them);
+    /// `require`: a session that fails to start is an error, not the desktop.
+    Xr { found: String, require: bool },
 }
 
-/// [`choose_mode`] with the environment given.
-pub fn choose_mode_with(xr: XrMode, env: impl Fn(&str) -> Option<String>) -> Result<Option<String>, StartError> {
-    use cobuild_xr::runtime::{Decision, Unavailable, decide, find_runtime};
+/// Decides the display mode: `--xr` looks for an OpenXR runtime where the
+/// loader does (`cobuild_xr::runtime`), then asks the loader and runtime for a
+/// headset (`cobuild_xr::session::probe`); without them it continues in
+/// desktop mode with one line saying why, and `--xr=require` is an error.
+pub fn choose_mode(xr: XrMode) -> Result<DisplayMode, StartError> {
+    choose_mode_with(
+        xr,
+        |k| std::env::var(k).ok(),
+        || {
+            // For tests of bevy_mod_openxr's own fall-back: straight to the session.
+            if std::env::var_os("COBUILD_XR_NO_PROBE").is_some() {
+                return Ok("a runtime, not probed (COBUILD_XR_NO_PROBE)".into());
+            }
+            cobuild_xr::session::probe().map(|f| f.to_string())
+        },
+    )
+}
+
+/// [`choose_mode`] with the environment and the OpenXR probe given.
+pub fn choose_mode_with(
+    xr: XrMode,
+    env: impl Fn(&str) -> Option<String>,
+    probe: impl FnOnce() -> Result<String, cobuild_xr::runtime::Unavailable>,
+) -> Result<DisplayMode, StartError> {
+    use cobuild_xr::runtime::{Decision, decide, find_runtime};
     let request = match xr {
         XrMode::Off => cobuild_xr::XrRequest::Off,
         XrMode::Auto => cobuild_xr::XrRequest::Auto,
         XrMode::Require => cobuild_xr::XrRequest::Require,
     };
     if request == cobuild_xr::XrRequest::Off {
-        return Ok(None);
+        return Ok(DisplayMode::Desktop { notice: None });
     }
-    let found = find_runtime(env).and_then(|m| Err(Unavailable::NotBuilt { runtime: Some(m) }));
-    match decide(request, found).map_err(StartError::Xr)? {
-        Decision::Desktop => Ok(None),
-        Decision::FallBack(line) => Ok(Some(line)),
-        Decision::Xr { .. } => Ok(None),
-    }
+    let mut found = String::new();
+    let runtime = find_runtime(env).and_then(|manifest| {
+        found = probe()?;
+        Ok(manifest)
+    });
+    Ok(match decide(request, runtime).map_err(StartError::Xr)? {
+        Decision::Desktop => DisplayMode::Desktop { notice: None },
+        Decision::FallBack(line) => DisplayMode::Desktop { notice: Some(line) },
+        Decision::Xr { .. } => DisplayMode::Xr {
+            found,
+            require: request == cobuild_xr::XrRequest::Require,
+        },
+    })
 }
 
 fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
     let config = Config::load(args, |k| std::env::var(k).ok())?;
     let LoadedSite { site, bim } = load_site(&config)?;
-    let fallback = choose_mode(config.xr)?;
+    let mode = choose_mode(config.xr)?;
     let (model, mut session, journal) = open_state(&config, &site)?;
-    if let Some(line) = fallback {
+    if let DisplayMode::Xr { found, .. } = &mode {
+        eprintln!("cobuild: VR play mode: {found}");
+        session.mode = format!("VR play mode ({found})");
+    }
+    if let DisplayMode::Desktop { notice: Some(line) } = mode.clone() {
         eprintln!("cobuild: {line}");
         session.notice = Some(match session.notice {
             Some(n) => format!("{line}; {n}"),
@@ -205,7 +240,7 @@ fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
         .then(|| ros::spawn_sim(&config, args))
         .transpose()?;
     let recorder = args.record.as_ref().map(|p| record::Recorder::create(p, &site)).transpose()?;
-    let mut app = desktop::desktop_app(&config, model, bim, session, journal, args);
+    let mut app = desktop::desktop_app(&config, model, bim, session, journal, args, &mode);
     if let Some(r) = recorder {
         app.insert_resource(r).add_plugins(record::RecordPlugin);
     }
@@ -295,6 +330,13 @@ fn run_transcript(args: &RunArgs, t: &cli::TranscriptArgs) -> Result<ExitCode, S
 
 /// The `cobuild` binary's entry point.
 pub fn main_with(cli: Cli) -> ExitCode {
+    // The OpenXR loader writes its own errors to stderr, five lines for a
+    // missing runtime; Cobuild says what was wrong in one. `XR_LOADER_DEBUG=error`
+    // brings the loader's lines back.
+    if std::env::var_os("XR_LOADER_DEBUG").is_none() {
+        // SAFETY: before any thread of this process is started.
+        unsafe { std::env::set_var("XR_LOADER_DEBUG", "none") };
+    }
     let result = match &cli.command {
         None | Some(Command::Run) => run(&cli.run),
         Some(Command::Eval(eval)) => run_eval(&cli.run, eval),

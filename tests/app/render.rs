@@ -211,3 +211,90 @@ fn a_session_under_xvfb_leaves_a_picture_at_every_step() {
     let bytes = |part: &str| std::fs::read(shots.join(names.iter().find(|n| n.contains(part)).unwrap())).unwrap();
     assert_ne!(bytes("approach"), bytes("carry"));
 }
+
+#[test]
+fn vr_mode_without_a_headset_falls_back_to_the_desktop_under_xvfb() {
+    let icd = match render_prerequisites() {
+        Ok(icd) => icd,
+        Err(why) if std::env::var_os("CI").is_none() => {
+            eprintln!("SKIPPED vr_mode_without_a_headset_falls_back_to_the_desktop_under_xvfb: {why}");
+            return;
+        }
+        Err(why) => panic!("the VR fall-back test must run in CI, but {why}"),
+    };
+    // A runtime manifest whose library is not a runtime: the loader is real,
+    // the runtime broken, as on a machine with a half-removed SteamVR.
+    let dir = tempfile::tempdir().unwrap();
+    let lib = dir.path().join("libopenxr_broken.so");
+    std::fs::write(&lib, b"not a shared library").unwrap();
+    let manifest = dir.path().join("broken_runtime.json");
+    std::fs::write(
+        &manifest,
+        format!(
+            r#"{{"file_format_version": "1.0.0", "runtime": {{"name": "Broken", "library_path": "{}"}}}}"#,
+            lib.display()
+        ),
+    )
+    .unwrap();
+    let run = |xr: &str, probe: bool, shot: Option<&Path>| {
+        let mut c = Command::new("timeout");
+        c.arg("300")
+            .arg("xvfb-run")
+            .args(["-a", "-s", "-screen 0 1024x768x24"])
+            .arg(env!("CARGO_BIN_EXE_cobuild"))
+            .arg(xr)
+            .arg("--journal")
+            .arg(dir.path().join("journal.sqlite"))
+            .env("XR_RUNTIME_JSON", &manifest)
+            .env("WGPU_BACKEND", "vulkan")
+            .env("VK_ICD_FILENAMES", icd)
+            .env("RUST_LOG", "warn")
+            .env_remove("COBUILD_SITE")
+            .env_remove("COBUILD_XR");
+        if let Some(png) = shot {
+            c.arg("--screenshot").arg(png);
+        }
+        if !probe {
+            c.env("COBUILD_XR_NO_PROBE", "1");
+        }
+        let out = c.output().expect("xvfb-run starts");
+        let text = format!(
+            "{}\n{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        (out.status.code(), text)
+    };
+    // `--xr`: the probe asks the loader, which can't use the runtime: one line
+    // says so, and the desktop renders the site.
+    let png = screenshot_dir().join("xr-fallback.png");
+    let (code, log) = run("--xr", true, Some(&png));
+    assert_eq!(code, Some(0), "{log}");
+    let line = log
+        .lines()
+        .find(|l| l.contains("VR play mode unavailable"))
+        .unwrap_or_else(|| panic!("no fall-back line:\n{log}"));
+    assert!(line.contains("continuing in desktop mode"), "{line}");
+    assert!(line.contains("runtime") || line.contains("loader"), "{line}");
+    assert!(log.contains("distinct colours"), "the desktop rendered:\n{log}");
+    // `--xr=require`: an error instead, before any window.
+    let (code, log) = run("--xr=require", true, None);
+    assert_eq!(code, Some(2), "{log}");
+    assert!(log.contains("--xr=require: VR play mode unavailable"), "{log}");
+    assert!(!log.contains("continuing in desktop mode"), "{log}");
+    // Past the probe, bevy_mod_openxr's own start fails: it goes on with the
+    // desktop renderer, and the app says so.
+    let (code, log) = run("--xr", false, Some(&png));
+    assert_eq!(code, Some(0), "{log}");
+    assert!(log.contains("Failed to initialize openxr"), "{log}");
+    assert!(
+        log.contains("VR play mode unavailable: the OpenXR session did not start"),
+        "{log}"
+    );
+    assert!(log.contains("distinct colours"), "the desktop rendered:\n{log}");
+    // … and with `require` that is an error exit, not a desktop.
+    let (code, log) = run("--xr=require", false, None);
+    assert_eq!(code, Some(1), "{log}");
+    assert!(log.contains("--xr=require: VR play mode unavailable"), "{log}");
+    assert!(!log.contains("continuing in desktop mode"), "{log}");
+}

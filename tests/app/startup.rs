@@ -105,8 +105,15 @@ fn a_journal_of_another_site_stops_start_up_with_a_clear_error() {
 
 #[test]
 fn vr_requests_fall_back_to_the_desktop_with_one_line_saying_why() {
-    assert_eq!(choose_mode(XrMode::Off).unwrap(), None);
-    let line = choose_mode(XrMode::Auto).unwrap().unwrap();
+    use cobuild::DisplayMode;
+    use cobuild_xr::runtime::Unavailable;
+    let notice = |m: DisplayMode| match m {
+        DisplayMode::Desktop { notice: Some(n) } => n,
+        other => panic!("not a fall-back: {other:?}"),
+    };
+    assert_eq!(choose_mode(XrMode::Off).unwrap(), DisplayMode::Desktop { notice: None });
+    // This machine (and CI) has no runtime: the real search and probe say so.
+    let line = notice(choose_mode(XrMode::Auto).unwrap());
     assert!(line.contains("desktop mode"), "{line}");
     let err = choose_mode(XrMode::Require).unwrap_err();
     assert!(err.to_string().contains("--xr=require"), "{err}");
@@ -118,17 +125,31 @@ fn vr_requests_fall_back_to_the_desktop_with_one_line_saying_why() {
         "XDG_CONFIG_DIRS" => Some(format!("{home}/etc-xdg")),
         _ => None,
     };
-    let line = cobuild::choose_mode_with(XrMode::Auto, none).unwrap().unwrap();
+    let never = || -> Result<String, Unavailable> { panic!("probed without a runtime") };
+    let line = notice(cobuild::choose_mode_with(XrMode::Auto, none, never).unwrap());
     assert!(line.contains("no OpenXR runtime is installed"), "{line}");
     assert!(line.contains(&format!("{home}/.config/openxr/1")), "{line}");
-    // A runtime (Monado's manifest): found and named, and still the desktop in this build.
+    // A runtime (Monado's manifest), but the probe finds no headset: that is
+    // the line, and `require` makes it an error.
     let m = dir.path().join("monado.json");
     std::fs::write(&m, r#"{"runtime": {"library_path": "libopenxr_monado.so"}}"#).unwrap();
     let path = m.display().to_string();
     let with = |k: &str| (k == "XR_RUNTIME_JSON").then(|| path.clone());
-    let line = cobuild::choose_mode_with(XrMode::Auto, with).unwrap().unwrap();
-    assert!(line.contains("monado.json") && line.contains("continuing in desktop mode"), "{line}");
-    assert!(cobuild::choose_mode_with(XrMode::Require, with).is_err());
+    let no_headset = || -> Result<String, Unavailable> {
+        Err(Unavailable::SessionFailed("Monado 21.0.0: no headset is connected".into()))
+    };
+    let line = notice(cobuild::choose_mode_with(XrMode::Auto, with, no_headset).unwrap());
+    assert!(
+        line.contains("no headset is connected") && line.contains("continuing in desktop mode"),
+        "{line}"
+    );
+    assert!(cobuild::choose_mode_with(XrMode::Require, with, no_headset).is_err());
+    // Runtime and headset: VR.
+    let headset = || -> Result<String, Unavailable> { Ok("Monado 21.0.0 with Simulated HMD".into()) };
+    assert_eq!(
+        cobuild::choose_mode_with(XrMode::Require, with, headset).unwrap(),
+        DisplayMode::Xr { found: "Monado 21.0.0 with Simulated HMD".into(), require: true }
+    );
 }
 
 #[test]

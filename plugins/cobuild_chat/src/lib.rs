@@ -290,7 +290,10 @@ fn talk_key(
     mut out: MessageWriter<PushToTalk>,
 ) {
     let Some(keys) = keys else { return };
-    if matches!(status.as_deref(), Some(VoiceStatus::Unavailable(_))) {
+    if matches!(
+        status.as_deref(),
+        Some(VoiceStatus::Unavailable(_) | VoiceStatus::Paused(_))
+    ) {
         return;
     }
     if keys.just_pressed(settings.talk_key) {
@@ -337,6 +340,7 @@ pub fn voice_line(status: Option<&VoiceStatus>, talk_key: KeyCode) -> (String, O
             ("listening…".into(), Some(level.clamp(0.0, 1.0)), true)
         }
         Some(VoiceStatus::Transcribing) => ("transcribing…".into(), None, true),
+        Some(VoiceStatus::Paused(why)) => (format!("voice paused: {why}"), None, false),
     }
 }
 
@@ -419,6 +423,8 @@ pub struct ChatActions {
     pub stop: bool,
     /// The Talk button went down (`Some(true)`) or up (`Some(false)`).
     pub talk: Option<bool>,
+    /// Where Approve was drawn, in egui points.
+    pub approve_rect: Option<egui::Rect>,
 }
 
 impl ChatActions {
@@ -550,6 +556,7 @@ pub fn chat_contents(
                 if approve_btn.clicked() {
                     actions.approve = true;
                 }
+                actions.approve_rect = Some(approve_btn.rect);
                 let send_btn = ui.add_enabled(!dialogue.thinking(), egui::Button::new("Send"));
                 if (send_btn.clicked() || enter) && !dialogue.thinking() {
                     actions.send = Some(chat.take_message());

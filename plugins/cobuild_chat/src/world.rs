@@ -213,9 +213,17 @@ fn panel_pointer(
     }
 }
 
+/// Where a world panel's buttons were drawn last frame, in egui points (on its
+/// context's entity): for ray hints, and for tests that press them.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct WorldPanelButtons {
+    pub approve: Option<egui::Rect>,
+}
+
 #[allow(clippy::too_many_arguments)]
 fn world_chat_ui(
-    mut contexts: Query<&mut EguiContext, With<WorldChatContext>>,
+    mut commands: Commands,
+    mut contexts: Query<(Entity, &mut EguiContext), With<WorldChatContext>>,
     mut chat: ResMut<ChatState>,
     dialogue: Res<Dialogue>,
     settings: Res<crate::ChatSettings>,
@@ -228,18 +236,22 @@ fn world_chat_ui(
 ) {
     let mut actions = Vec::new();
     let now = time.elapsed();
-    for mut ctx in &mut contexts {
+    for (entity, mut ctx) in &mut contexts {
         let ctx = ctx.get_mut().clone();
         let mut root = crate::viewport_ui(&ctx, "cobuild-world-chat");
         egui::CentralPanel::default().show(&mut root, |ui| {
-            actions.push(chat_contents(
+            let a = chat_contents(
                 ui,
                 &mut chat,
                 &dialogue,
                 (voice.as_deref(), settings.talk_key),
                 now,
                 true,
-            ));
+            );
+            commands.entity(entity).insert(WorldPanelButtons {
+                approve: a.approve_rect,
+            });
+            actions.push(a);
         });
     }
     for a in actions {

@@ -196,6 +196,8 @@ pub struct MotionPreview {
     /// The carried object, shown between attach and release.
     pub object: Option<GhostBox>,
     pub visible: bool,
+    /// Held where it is (the worker can't see it: the VR headset is off).
+    pub paused: bool,
     pub t: f64,
     ghost: Vec<Entity>,
     ghost_object: Option<Entity>,
@@ -207,6 +209,7 @@ impl MotionPreview {
             trajectory,
             object,
             visible: true,
+            paused: false,
             t: 0.0,
             ghost: Vec::new(),
             ghost_object: None,
@@ -730,7 +733,7 @@ fn show_preview(
             continue; // the entities exist from the next frame
         }
         let duration = preview.trajectory.duration();
-        if duration > 0.0 {
+        if duration > 0.0 && !preview.paused {
             // Loop, with a short pause at the end.
             preview.t = (preview.t + time.delta_secs_f64()) % (duration + 1.0);
         }

@@ -9,8 +9,8 @@ use crate::mic::{MicEvent, MicSettings, Microphone};
 use crate::recognizer::RecognizerSettings;
 use crate::worker::{Job, Outcome, Transcriber};
 use crate::{
-    PushToTalk, TalkMode, Transcript, VoiceNotice, VoicePrompt, VoiceSet, VoiceSettings,
-    VoiceStatus,
+    PushToTalk, TalkMode, Transcript, VoiceNotice, VoicePause, VoicePrompt, VoiceSet,
+    VoiceSettings, VoiceStatus,
 };
 
 #[derive(Resource, Default)]
@@ -72,6 +72,7 @@ fn start(
 fn run(
     settings: Res<VoiceSettings>,
     prompt: Res<VoicePrompt>,
+    pause: Res<VoicePause>,
     mut engine: ResMut<Engine>,
     mut status: ResMut<VoiceStatus>,
     mut talk: MessageReader<PushToTalk>,
@@ -186,6 +187,17 @@ fn run(
         e.mic = Some(Microphone::open(mic_settings(&settings)));
     }
 
+    if let Some(why) = &pause.0 {
+        talk.clear();
+        if e.recording {
+            // What was said up to here is kept and transcribed.
+            if let Some(mic) = e.mic.as_ref() {
+                mic.release();
+            }
+            e.recording = false;
+            notes.write(VoiceNotice(format!("stopped listening: {why}")));
+        }
+    }
     for p in talk.read() {
         // Not waiting for the device to open or the model to load: what is said
         // meanwhile is recorded and transcribed once the model is there.
@@ -208,6 +220,8 @@ fn run(
         VoiceStatus::Unavailable(why.clone())
     } else if let Some(why) = &e.mic_error {
         VoiceStatus::Unavailable(format!("{why}; type instead"))
+    } else if let Some(why) = &pause.0 {
+        VoiceStatus::Paused(why.clone())
     } else if e.recording {
         VoiceStatus::Listening { level: e.level }
     } else if !e.model_ready || !e.mic_open {

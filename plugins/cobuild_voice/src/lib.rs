@@ -71,7 +71,16 @@ pub enum VoiceStatus {
         level: f32,
     },
     Transcribing,
+    /// Capture is paused (the VR headset is off, the app lost focus); why.
+    Paused(String),
 }
+
+/// Pauses voice capture while `Some(why)`: presses are ignored, an utterance
+/// under way ends there (what was said is still transcribed), and the status
+/// is [`VoiceStatus::Paused`]. Set by whoever knows the worker can't be
+/// talking to the app — `cobuild_xr` while the headset is off.
+#[derive(Resource, Clone, Debug, Default, PartialEq, Eq)]
+pub struct VoicePause(pub Option<String>);
 
 /// Something the worker should read once, in the chat: "didn't catch that",
 /// "the microphone is back".
@@ -170,6 +179,7 @@ impl Plugin for VoicePlugin {
         app.insert_resource(self.settings.clone())
             .insert_resource(VoiceStatus::Unavailable("no whisper model configured".into()))
             .init_resource::<VoicePrompt>()
+            .init_resource::<VoicePause>()
             .add_message::<Transcript>()
             .add_message::<PushToTalk>()
             .add_message::<VoiceNotice>();
@@ -184,7 +194,7 @@ impl Plugin for VoicePlugin {
 
 pub mod prelude {
     pub use crate::{
-        PushToTalk, TalkMode, Transcript, VoiceNotice, VoicePlugin, VoicePrompt, VoiceSet,
-        VoiceSettings, VoiceStatus,
+        PushToTalk, TalkMode, Transcript, VoiceNotice, VoicePause, VoicePlugin, VoicePrompt,
+        VoiceSet, VoiceSettings, VoiceStatus,
     };
 }

@@ -15,13 +15,22 @@
 //! - [`runtime`]: the OpenXR loader's rules for finding the active runtime,
 //!   and the decision: VR, desktop, or desktop with one line saying why
 //!   (`--xr=require` makes that an error).
+//! - [`session`] (feature `openxr`, on by default): the session itself through
+//!   `bevy_mod_openxr` with Vulkan — [`session::probe`] before the app is
+//!   built, [`session::xr_plugins`] in place of Bevy's renderer, and
+//!   [`session::OpenXrPlugin`]: the action set, [`input::XrInput`] from the
+//!   action sync, haptics, and [`XrPresence`] from the session states.
 //!
-//! The OpenXR session itself (`bevy_mod_openxr`) is not in this build yet:
-//! `--xr` finds the runtime, says what it found and continues in desktop mode.
+//! [`XrPlugin`] also follows [`XrPresence`]: while the headset is off, asleep
+//! or in the runtime's menu, voice capture ([`cobuild_voice::VoicePause`]) and
+//! the robot's motion preview are paused; when the worker is first seen, the
+//! chat panel is put within reach, facing them.
 
 pub mod bindings;
 pub mod input;
 pub mod runtime;
+#[cfg(feature = "openxr")]
+pub mod session;
 
 use bevy::prelude::*;
 
@@ -54,6 +63,55 @@ impl Default for XrSettings {
     }
 }
 
+/// Where the VR session stands, from the runtime's session states (set by
+/// [`session::OpenXrPlugin`], or a test).
+#[derive(Resource, Clone, Debug, Default, PartialEq, Eq)]
+pub enum XrPresence {
+    /// Not in VR: desktop mode, or the session not started yet.
+    #[default]
+    Off,
+    /// The worker sees the app and the controllers are Cobuild's.
+    Focused,
+    /// The worker sees the app, but the runtime's menu has the controllers.
+    Visible,
+    /// The headset is off, asleep or not on the worker's head.
+    Idle,
+    /// The runtime is ending the session.
+    Stopping,
+    /// The session is over; the desktop window goes on.
+    Ended,
+    /// OpenXR failed to start; why.
+    Unavailable(String),
+}
+
+impl XrPresence {
+    /// Why the worker can't be using the app now, if that is so.
+    pub fn pause_reason(&self) -> Option<&'static str> {
+        match self {
+            XrPresence::Visible => Some("the headset's system menu is open"),
+            XrPresence::Idle => Some("the headset is off or not being worn"),
+            XrPresence::Stopping => Some("the VR session is stopping"),
+            _ => None,
+        }
+    }
+
+    /// For the log.
+    pub fn describe(&self) -> String {
+        match self {
+            XrPresence::Off => "not in VR".into(),
+            XrPresence::Focused => "the headset is on and the controllers are Cobuild's".into(),
+            XrPresence::Ended => "the session ended".into(),
+            XrPresence::Unavailable(why) => format!("unavailable: {why}"),
+            p => p.pause_reason().unwrap_or("").to_owned(),
+        }
+    }
+
+    /// The worker sees the app.
+    pub fn is_visible(&self) -> bool {
+        matches!(self, XrPresence::Focused | XrPresence::Visible)
+    }
+}
+
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum XrSet {
     /// Controller poses and actions become pointer rays, talk, approve,
@@ -70,6 +128,8 @@ pub struct XrPlugin {
 impl Plugin for XrPlugin {
     fn build(&self, app: &mut App) {
         app.insert_resource(self.settings.clone())
+            .init_resource::<XrPresence>()
+            .init_resource::<cobuild_voice::VoicePause>()
             .init_resource::<input::XrInput>()
             .init_resource::<input::TeleportAim>()
             .add_message::<input::HapticPulse>()
@@ -97,11 +157,71 @@ impl Plugin for XrPlugin {
                         .run_if(resource_exists::<GizmoConfigStore>),
                 )
                     .in_set(XrSet::Input),
+            )
+            .add_systems(
+                Update,
+                (follow_presence, place_panel)
+                    .before(XrSet::Input)
+                    .before(cobuild_voice::VoiceSet::Transcribe),
             );
+    }
+}
+
+/// Voice and the motion preview pause while the worker can't be using the app.
+fn follow_presence(
+    presence: Res<XrPresence>,
+    mut pause: ResMut<cobuild_voice::VoicePause>,
+    mut previews: Query<&mut cobuild_robot::MotionPreview>,
+) {
+    let why = presence.pause_reason();
+    if presence.is_changed() {
+        match why {
+            Some(w) => pause.0 = Some(w.to_owned()),
+            // Only what XR paused is resumed by it.
+            None if pause.0.as_deref().is_some_and(XrPresence::is_xr_reason) => pause.0 = None,
+            None => {}
+        }
+    }
+    for mut p in &mut previews {
+        if p.paused != why.is_some() {
+            p.paused = why.is_some();
+        }
+    }
+}
+
+impl XrPresence {
+    fn is_xr_reason(why: &str) -> bool {
+        [XrPresence::Visible, XrPresence::Idle, XrPresence::Stopping]
+            .iter()
+            .any(|p| p.pause_reason() == Some(why))
+    }
+}
+
+/// The first time the worker is seen (headset tracked and visible), the chat
+/// panel comes within reach, facing them; after that it stays where it is put.
+fn place_panel(
+    presence: Res<XrPresence>,
+    input: Res<input::XrInput>,
+    mut placed: Local<bool>,
+    mut panels: Query<
+        (&mut Transform, &mut cobuild_chat::world::PanelAnchor),
+        With<cobuild_chat::world::WorldChatPanel>,
+    >,
+) {
+    if *placed || !presence.is_visible() {
+        return;
+    }
+    let Some(head) = input.head else { return };
+    for (mut t, mut anchor) in &mut panels {
+        *t = input::panel_within_reach(&head);
+        *anchor = cobuild_chat::world::PanelAnchor::Fixed;
+        *placed = true;
     }
 }
 
 pub mod prelude {
     pub use crate::input::{HandInput, HapticPulse, XrInput, XrOrigin};
-    pub use crate::{XrPlugin, XrRequest, XrSet, XrSettings};
+    #[cfg(feature = "openxr")]
+    pub use crate::session::{OpenXrPlugin, probe, xr_plugins};
+    pub use crate::{XrPlugin, XrPresence, XrRequest, XrSet, XrSettings};
 }

@@ -11,8 +11,11 @@ use crate::XrRequest;
 /// Why VR can't start, in words for one log line.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Unavailable {
-    /// This build has no OpenXR session yet; the runtime it would use, if found.
+    /// This build has no OpenXR session (built without the `openxr`
+    /// feature); the runtime it would use, if found.
     NotBuilt { runtime: Option<PathBuf> },
+    /// The OpenXR loader library (`libopenxr_loader.so`) could not be opened.
+    NoLoader(String),
     /// No runtime manifest where the loader looks.
     NoRuntime { looked_in: Vec<PathBuf> },
     /// `XR_RUNTIME_JSON` or the manifest names a file that isn't there.
@@ -25,12 +28,16 @@ impl std::fmt::Display for Unavailable {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Unavailable::NotBuilt { runtime: None } => {
-                write!(f, "this build has no OpenXR session yet")
+                write!(f, "this build has no OpenXR session (built without the `openxr` feature)")
             }
             Unavailable::NotBuilt { runtime: Some(m) } => write!(
                 f,
-                "this build has no OpenXR session yet (the runtime found, {}, will be used once it has)",
+                "this build has no OpenXR session (built without the `openxr` feature; the runtime found is {})",
                 m.display()
+            ),
+            Unavailable::NoLoader(why) => write!(
+                f,
+                "the OpenXR loader (libopenxr_loader.so) could not be opened ({why}); on Debian or Ubuntu: apt install libopenxr-loader1 libopenxr-dev"
             ),
             Unavailable::NoRuntime { looked_in } => {
                 let dirs: Vec<String> = looked_in.iter().map(|p| p.display().to_string()).collect();

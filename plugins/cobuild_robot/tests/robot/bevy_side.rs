@@ -164,6 +164,19 @@ fn a_preview_shows_a_ghost_and_taking_it_away_removes_it() {
     // The real robot did not move.
     let mut q = w.query::<(&RobotJoint, &JointState)>();
     assert!(q.iter(w).all(|(_, s)| s.velocity == 0.0));
+    // Paused (the VR headset is off): the ghost holds where it is.
+    let t = |h: &mut HeadlessApp| h.app.world().get::<MotionPreview>(robot).unwrap().t;
+    h.steps(2);
+    let before = t(&mut h);
+    assert!(before > 0.0, "it plays");
+    h.app.world_mut().get_mut::<MotionPreview>(robot).unwrap().paused = true;
+    h.steps(5);
+    let held = t(&mut h);
+    h.steps(5);
+    assert_eq!(t(&mut h), held, "held while paused");
+    h.app.world_mut().get_mut::<MotionPreview>(robot).unwrap().paused = false;
+    h.steps(2);
+    assert!(t(&mut h) > held, "and plays on");
     h.app.world_mut().entity_mut(robot).remove::<MotionPreview>();
     h.steps(2);
     let w = h.app.world_mut();

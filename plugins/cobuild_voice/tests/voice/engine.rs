@@ -190,3 +190,72 @@ fn push_to_talk_through_cpal_and_alsa_gives_a_transcript_with_the_ids() {
     );
     assert!(log.contains("child heard"), "{log}");
 }
+
+#[test]
+fn a_pause_stops_capture_ignores_talk_and_resumes() {
+    let Some(model) = speech::ggml_model() else {
+        return;
+    };
+    let settings = VoiceSettings {
+        model: Some(model.to_path_buf()),
+        threads: 2,
+        ..Default::default()
+    };
+    let (mic, feed) = cobuild_voice::mic::Microphone::from_source(
+        "headset mic",
+        16_000,
+        1,
+        cobuild_voice::mic::MicSettings::default(),
+    );
+    let mut h = Headless::new().build_with(move |app| {
+        app.insert_resource(cobuild_voice::ExternalMicrophone(std::sync::Mutex::new(Some(mic))))
+            .add_plugins(VoicePlugin { settings });
+    });
+    // A quiet hum keeps the source alive.
+    let hum = move || {
+        feed.samples(vec![0.01; 1600]);
+    };
+    assert!(
+        until(&mut h, Duration::from_secs(60), |h| {
+            hum();
+            status(h) == VoiceStatus::Idle
+        }),
+        "ready: {:?}",
+        status(&h)
+    );
+    h.send(PushToTalk { pressed: true });
+    assert!(until(&mut h, Duration::from_secs(5), |h| {
+        hum();
+        matches!(status(h), VoiceStatus::Listening { .. })
+    }));
+    // The headset comes off mid-utterance: capture stops, and says so.
+    h.app.insert_resource(VoicePause(Some("the headset is off".into())));
+    h.step();
+    assert_eq!(status(&h), VoiceStatus::Paused("the headset is off".into()));
+    let notes: Vec<String> = h.drain::<VoiceNotice>().into_iter().map(|n| n.0).collect();
+    assert!(notes.iter().any(|n| n == "stopped listening: the headset is off"), "{notes:?}");
+    // Talk while paused does nothing.
+    h.send(PushToTalk { pressed: true });
+    for _ in 0..10 {
+        hum();
+        h.step();
+        assert_eq!(status(&h), VoiceStatus::Paused("the headset is off".into()));
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    h.send(PushToTalk { pressed: false });
+    // Back on: talk works again.
+    h.app.insert_resource(VoicePause(None));
+    assert!(until(&mut h, Duration::from_secs(30), |h| {
+        hum();
+        !matches!(status(h), VoiceStatus::Paused(_) | VoiceStatus::Transcribing)
+    }));
+    h.send(PushToTalk { pressed: true });
+    assert!(
+        until(&mut h, Duration::from_secs(5), |h| {
+            hum();
+            matches!(status(h), VoiceStatus::Listening { .. })
+        }),
+        "listening again: {:?}",
+        status(&h)
+    );
+}

@@ -424,3 +424,240 @@ fn the_stick_snap_turns_once_per_flick_and_teleports_on_release() {
     );
     assert_eq!(h.resource::<input::TeleportAim>().0, None);
 }
+
+#[test]
+fn taking_the_headset_off_pauses_voice_and_the_preview_and_putting_it_on_resumes() {
+    use cobuild_robot::MotionPreview;
+    use cobuild_robot::trajectory::Trajectory;
+    use cobuild_voice::VoicePause;
+    use cobuild_xr::XrPresence;
+    let mut h = app();
+    let preview = h
+        .app
+        .world_mut()
+        .spawn(MotionPreview::new(
+            std::sync::Arc::new(Trajectory::new(vec![])),
+            None,
+        ))
+        .id();
+    let paused = |h: &HeadlessApp| h.app.world().get::<MotionPreview>(preview).unwrap().paused;
+    h.app.insert_resource(XrPresence::Focused);
+    h.step();
+    assert_eq!(h.resource::<VoicePause>().0, None);
+    assert!(!paused(&h));
+    for (presence, words) in [
+        (XrPresence::Idle, "not being worn"),
+        (XrPresence::Focused, ""),
+        (XrPresence::Visible, "system menu"),
+        (XrPresence::Stopping, "stopping"),
+    ] {
+        h.app.insert_resource(presence.clone());
+        h.step();
+        let why = h.resource::<VoicePause>().0.clone();
+        if words.is_empty() {
+            assert_eq!(why, None, "{presence:?} resumes voice");
+            assert!(!paused(&h), "{presence:?} resumes the preview");
+        } else {
+            assert!(why.as_deref().is_some_and(|w| w.contains(words)), "{presence:?}: {why:?}");
+            assert!(paused(&h), "{presence:?} holds the preview");
+        }
+    }
+    // The session ends: the desktop goes on, voice and preview with it.
+    h.app.insert_resource(XrPresence::Ended);
+    h.step();
+    assert_eq!(h.resource::<VoicePause>().0, None);
+    assert!(!paused(&h));
+    // A pause someone else set is theirs: XR does not lift it.
+    h.app
+        .insert_resource(VoicePause(Some("muted by the site manager".into())));
+    h.app.insert_resource(XrPresence::Focused);
+    h.step();
+    assert_eq!(
+        h.resource::<VoicePause>().0.as_deref(),
+        Some("muted by the site manager")
+    );
+}
+
+#[test]
+fn the_chat_panel_comes_within_reach_when_the_worker_is_first_seen() {
+    use cobuild_chat::world::{PanelAnchor, WorldChatPanel};
+    use cobuild_xr::XrPresence;
+    let mut h = app();
+    let context = h.app.world_mut().spawn_empty().id();
+    let far = Transform::from_xyz(-0.9, 1.4, 4.2);
+    let panel = h
+        .app
+        .world_mut()
+        .spawn((
+            WorldChatPanel {
+                size: Vec2::new(0.8, 0.6),
+                pixels: UVec2::new(800, 600),
+                context,
+            },
+            far,
+            PanelAnchor::Fixed,
+        ))
+        .id();
+    let at = |h: &HeadlessApp| *h.app.world().get::<Transform>(panel).unwrap();
+    let head = Transform::from_xyz(2.0, 1.7, 1.0).with_rotation(Quat::from_rotation_y(1.0));
+    // Tracked but not yet visible (the session is starting): it stays.
+    set(&mut h, |i| i.head = Some(head));
+    assert_eq!(at(&h), far);
+    h.app.insert_resource(XrPresence::Focused);
+    h.step();
+    let placed = at(&h);
+    assert!(
+        placed
+            .translation
+            .distance(input::panel_within_reach(&head).translation)
+            < 1e-5,
+        "{placed:?}"
+    );
+    // The worker walks away: the panel stays where it was put (grab it to move it).
+    set(&mut h, |i| i.head = Some(Transform::from_xyz(-3.0, 1.7, 0.0)));
+    h.steps(3);
+    assert_eq!(at(&h), placed);
+}
+
+#[cfg(feature = "openxr")]
+#[test]
+fn the_probe_on_a_machine_without_a_headset_says_why() {
+    // This machine and CI have no runtime (or no loader): the real loader,
+    // asked, says so in words, naming what is missing.
+    let Err(why) = cobuild_xr::session::probe() else {
+        eprintln!("a headset is connected here; nothing to check");
+        return;
+    };
+    let line = why.to_string();
+    match &why {
+        Unavailable::NoLoader(_) => assert!(line.contains("libopenxr_loader.so"), "{line}"),
+        Unavailable::SessionFailed(_) => {
+            assert!(line.contains("runtime") || line.contains("headset"), "{line}")
+        }
+        other => panic!("unexpected: {other:?}"),
+    }
+    // And every OpenXR failure a probe can meet has words.
+    use openxr::sys::Result as R;
+    for r in [
+        R::ERROR_FORM_FACTOR_UNAVAILABLE,
+        R::ERROR_RUNTIME_UNAVAILABLE,
+        R::ERROR_RUNTIME_FAILURE,
+        R::ERROR_API_VERSION_UNSUPPORTED,
+    ] {
+        assert_ne!(cobuild_xr::session::explain(r), "see the runtime's log", "{r:?}");
+    }
+}
+
+/// The XR glue with the world chat panel's egui running (no renderer: the
+/// panel's camera gets its size from its image as Bevy's camera system gives
+/// it), the panel 1 m ahead of a worker at the origin.
+fn panel_app() -> (HeadlessApp, Entity, Entity) {
+    use bevy::ecs::system::RunSystemOnce as _;
+    let mut h = {
+        let conv = Conversation::new(TaskState::new(Site::drywall_lab()));
+        Headless::new()
+            .with_assets()
+            .frame(Duration::from_millis(20))
+            .build_with(move |app| {
+                app.init_asset::<Image>()
+                    .init_asset::<bevy::shader::Shader>()
+                    .init_resource::<bevy::render::texture::ManualTextureViews>()
+                    .add_plugins(bevy::window::WindowPlugin {
+                        primary_window: None,
+                        exit_condition: bevy::window::ExitCondition::DontExit,
+                        ..default()
+                    })
+                    .add_plugins(bevy::input::InputPlugin)
+                    .add_systems(PostStartup, bevy::render::camera::camera_system)
+                    .add_systems(PostUpdate, bevy::render::camera::camera_system)
+                    .add_plugins((
+                        bevy_egui::EguiPlugin::default(),
+                        PointerPlugin::default(),
+                        DialoguePlugin::default(),
+                        cobuild_chat::ChatPlugin::default(),
+                        XrPlugin::default(),
+                    ))
+                    .insert_resource(Dialogue::new(conv));
+            })
+    };
+    let w = h.app.world_mut();
+    let panel = w
+        .run_system_once(
+            |mut commands: Commands,
+             mut images: ResMut<Assets<Image>>,
+             mut meshes: ResMut<Assets<Mesh>>,
+             mut materials: ResMut<Assets<StandardMaterial>>| {
+                cobuild_chat::world::spawn_world_panel(
+                    &mut commands,
+                    &mut images,
+                    &mut meshes,
+                    &mut materials,
+                    Transform::from_xyz(0.0, 1.4, -1.0),
+                    Vec2::new(0.8, 0.6),
+                    UVec2::new(800, 600),
+                )
+            },
+        )
+        .unwrap();
+    let context = h
+        .app
+        .world()
+        .get::<cobuild_chat::world::WorldChatPanel>(panel)
+        .unwrap()
+        .context;
+    (h, panel, context)
+}
+
+/// The world point of an egui position on the panel (the inverse of the ray's
+/// hit → UV → egui mapping).
+fn on_panel(h: &HeadlessApp, panel: Entity, at: bevy_egui::egui::Pos2) -> Vec3 {
+    let p = h.app.world().get::<cobuild_chat::world::WorldChatPanel>(panel).unwrap();
+    let t = h.app.world().get::<Transform>(panel).unwrap();
+    let uv = Vec2::new(at.x / p.pixels.x as f32, at.y / p.pixels.y as f32);
+    t.transform_point(Vec3::new((uv.x - 0.5) * p.size.x, (0.5 - uv.y) * p.size.y, 0.0))
+}
+
+#[test]
+fn the_trigger_on_the_panels_approve_button_approves_only_when_allowed() {
+    use cobuild_chat::world::WorldPanelButtons;
+    let (mut h, panel, context) = panel_app();
+    h.steps(4);
+    let button = |h: &HeadlessApp| {
+        h.app
+            .world()
+            .get::<WorldPanelButtons>(context)
+            .and_then(|b| b.approve)
+            .expect("the panel drew its Approve button")
+    };
+    let press = |h: &mut HeadlessApp| {
+        let target = on_panel(h, panel, button(h).center());
+        set(h, |i| {
+            i.right.aim = Some(Transform::from_xyz(0.1, 1.5, 0.0).looking_at(target, Vec3::Y));
+            i.right.select = false;
+        });
+        h.step();
+        set(h, |i| i.right.select = true);
+        let mut approved = 0;
+        for _ in 0..4 {
+            approved += h.drain::<ApproveRequested>().len();
+            h.step();
+        }
+        set(h, |i| i.right.select = false);
+        approved + h.drain::<ApproveRequested>().len()
+    };
+    // Nothing confirmed: the trigger on Approve does nothing (the button is off).
+    assert_eq!(press(&mut h), 0, "approve before OKAY!!!");
+    // The robot restates a task and the worker says yes: OKAY!!!, and now it does.
+    for text in ["panel 504 to stud 606", "yes"] {
+        h.send(SendMessage {
+            text: text.into(),
+            selections: vec![],
+        });
+        h.steps(3);
+    }
+    assert!(h.resource::<Dialogue>().can_approve());
+    h.steps(2);
+    assert_eq!(press(&mut h), 1, "one approve from one trigger pull");
+    // The ray stopped at the panel: nothing behind it was selected.
+    assert!(h.drain::<cobuild_pointer::Selected>().is_empty());
+}
