@@ -265,22 +265,36 @@ fn suggest_bindings(
     mut out: MessageWriter<OxrSuggestActionBinding>,
 ) {
     let Some(actions) = actions else { return };
+    let hand_interaction = enabled.is_some_and(|e| e.raw().ext_hand_interaction);
+    out.write_batch(suggestions(
+        |a| actions.raw(a),
+        settings.talk_button,
+        hand_interaction,
+    ));
+}
+
+/// What Cobuild suggests to the runtime: every binding of every profile in
+/// [`bindings::PROFILES`], one message each, with `raw` giving each action's
+/// handle; a profile that needs an extension only when it is enabled.
+pub fn suggestions(
+    raw: impl Fn(Action) -> openxr::sys::Action,
+    talk: bindings::TalkButton,
+    hand_interaction: bool,
+) -> Vec<OxrSuggestActionBinding> {
+    let mut out = Vec::new();
     for profile in bindings::PROFILES {
-        if bindings::required_extension(profile).is_some()
-            && !enabled
-                .as_ref()
-                .is_some_and(|e| e.raw().ext_hand_interaction)
-        {
+        if bindings::required_extension(profile).is_some() && !hand_interaction {
             continue;
         }
-        for b in bindings::suggested(profile, settings.talk_button) {
-            out.write(OxrSuggestActionBinding {
-                action: actions.raw(b.action),
+        for b in bindings::suggested(profile, talk) {
+            out.push(OxrSuggestActionBinding {
+                action: raw(b.action),
                 interaction_profile: Cow::Borrowed(profile),
                 bindings: vec![Cow::Borrowed(b.path)],
             });
         }
     }
+    out
 }
 
 fn attach_actions(actions: Option<Res<Actions>>, mut out: MessageWriter<OxrAttachActionSet>) {
@@ -430,21 +444,29 @@ fn play_haptics(
 
 /// The runtime's session state, as [`XrPresence`].
 fn session_state(event: OxrEventIn, mut presence: ResMut<XrPresence>) {
-    use openxr::SessionState as S;
-    if let openxr::Event::SessionStateChanged(s) = *event {
-        let now = match s.state() {
-            S::FOCUSED => XrPresence::Focused,
-            S::VISIBLE => XrPresence::Visible,
-            S::IDLE | S::READY | S::SYNCHRONIZED => XrPresence::Idle,
-            S::STOPPING => XrPresence::Stopping,
-            S::EXITING | S::LOSS_PENDING => XrPresence::Ended,
-            _ => return,
-        };
-        if *presence != now {
-            info!("VR: {}", now.describe());
-            *presence = now;
-        }
+    if let openxr::Event::SessionStateChanged(s) = *event
+        && let Some(now) = presence_of(s.state())
+        && *presence != now
+    {
+        info!("VR: {}", now.describe());
+        *presence = now;
     }
+}
+
+/// What an OpenXR session state means for the worker: FOCUSED — using the
+/// app; VISIBLE — seeing it, the runtime's menu in front; IDLE, READY,
+/// SYNCHRONIZED — not seeing it (headset off, asleep, starting); STOPPING;
+/// EXITING or LOSS_PENDING — over.
+pub fn presence_of(state: openxr::SessionState) -> Option<XrPresence> {
+    use openxr::SessionState as S;
+    Some(match state {
+        S::FOCUSED => XrPresence::Focused,
+        S::VISIBLE => XrPresence::Visible,
+        S::IDLE | S::READY | S::SYNCHRONIZED => XrPresence::Idle,
+        S::STOPPING => XrPresence::Stopping,
+        S::EXITING | S::LOSS_PENDING => XrPresence::Ended,
+        _ => return None,
+    })
 }
 
 /// OpenXR failed after the probe (the runtime's Vulkan device, …):

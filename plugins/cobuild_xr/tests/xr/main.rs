@@ -661,3 +661,59 @@ fn the_trigger_on_the_panels_approve_button_approves_only_when_allowed() {
     // The ray stopped at the panel: nothing behind it was selected.
     assert!(h.drain::<cobuild_pointer::Selected>().is_empty());
 }
+
+#[cfg(feature = "openxr")]
+#[test]
+fn the_runtime_is_told_every_binding_and_session_states_mean_what_they_should() {
+    use cobuild_xr::XrPresence;
+    use cobuild_xr::session::{presence_of, suggestions};
+    use openxr::SessionState as S;
+    // Each action a distinct handle, to see which one each suggestion names.
+    let raw = |a: Action| {
+        <openxr::sys::Action as openxr::sys::Handle>::from_raw(1 + Action::ALL.iter().position(|b| *b == a).unwrap() as u64)
+    };
+    let without = suggestions(raw, TalkButton::Lower, false);
+    let with = suggestions(raw, TalkButton::Lower, true);
+    let profiles = |v: &[bevy_mod_openxr::action_binding::OxrSuggestActionBinding]| {
+        let mut p: Vec<String> = v.iter().map(|s| s.interaction_profile.to_string()).collect();
+        p.dedup();
+        p
+    };
+    assert!(!profiles(&without).contains(&bindings::HAND_INTERACTION.to_string()));
+    assert_eq!(profiles(&with).len(), bindings::PROFILES.len());
+    for s in &with {
+        assert_eq!(s.bindings.len(), 1);
+        let table = bindings::suggested(&s.interaction_profile, TalkButton::Lower);
+        let b = table
+            .iter()
+            .find(|b| b.path == s.bindings[0])
+            .unwrap_or_else(|| panic!("{} not in the table", s.bindings[0]));
+        assert_eq!(s.action, raw(b.action), "{}", b.path);
+    }
+    let total: usize = bindings::PROFILES
+        .iter()
+        .map(|p| bindings::suggested(p, TalkButton::Lower).len())
+        .sum();
+    assert_eq!(with.len(), total);
+    // The right A button talks by default; with `Upper` it approves.
+    let a = "/user/hand/right/input/a/click";
+    let find = |v: &[bevy_mod_openxr::action_binding::OxrSuggestActionBinding]| {
+        v.iter()
+            .find(|s| s.interaction_profile == bindings::OCULUS_TOUCH && s.bindings[0] == a)
+            .unwrap()
+            .action
+    };
+    assert_eq!(find(&with), raw(Action::Talk));
+    assert_eq!(find(&suggestions(raw, TalkButton::Upper, true)), raw(Action::Approve));
+    // Session states.
+    assert_eq!(presence_of(S::FOCUSED), Some(XrPresence::Focused));
+    assert_eq!(presence_of(S::VISIBLE), Some(XrPresence::Visible));
+    for idle in [S::IDLE, S::READY, S::SYNCHRONIZED] {
+        assert_eq!(presence_of(idle), Some(XrPresence::Idle));
+        assert!(presence_of(idle).unwrap().pause_reason().is_some());
+    }
+    assert_eq!(presence_of(S::STOPPING), Some(XrPresence::Stopping));
+    assert_eq!(presence_of(S::EXITING), Some(XrPresence::Ended));
+    assert_eq!(presence_of(S::LOSS_PENDING), Some(XrPresence::Ended));
+    assert!(XrPresence::Ended.pause_reason().is_none());
+}
