@@ -21,7 +21,7 @@ use cobuild_task::{EventKind, Journal};
 use crate::camera::{OrbitCamera, OrbitCameraPlugin, PointerOverUi};
 use crate::cli::RunArgs;
 use crate::config::{Config, DialogueBackend};
-use crate::scene::{SiteModel, SiteScenePlugin, site_centre};
+use crate::scene::{SiteModel, SiteScenePlugin, site_centre, site_to_bevy};
 
 /// What the status line shows about where the state lives.
 #[derive(Resource, Clone, Debug)]
@@ -126,6 +126,7 @@ pub fn desktop_app(
                         crate::DisplayMode::Xr { require: true, .. } => cobuild_xr::XrRequest::Require,
                         _ => cobuild_xr::XrRequest::Auto,
                     },
+                    start: xr_start(&model.site),
                     ..default()
                 },
             },
@@ -156,7 +157,7 @@ pub fn desktop_app(
         PointerPlugin {
             settings: cobuild_pointer::PointerSettings {
                 // A screenshot of a selection shows its flash, however slow the frames.
-                flash: if args.screenshot.is_some() && !args.select.is_empty() {
+                flash: if args.screenshot.is_some() {
                     std::time::Duration::from_secs(30)
                 } else {
                     cobuild_pointer::PointerSettings::default().flash
@@ -352,8 +353,29 @@ fn spawn_camera(mut commands: Commands, model: Res<SiteModel>) {
     ));
 }
 
-/// OpenXR failed after the probe said yes (`bevy_mod_openxr` went on with
-/// the desktop renderer): the status line says so; `--xr=require` exits.
+/// Where the worker stands at the start of VR play mode: on the floor 1.5 m
+/// behind the material (the targets), on the side away from where it goes
+/// (the destinations), facing the work — the panels within a step, the wall
+/// beyond them. Sites without both face the centre from the camera's side.
+pub fn xr_start(site: &cobuild_task::Site) -> Transform {
+    let mean = |pts: Vec<Vec3>| (!pts.is_empty()).then(|| pts.iter().sum::<Vec3>() / pts.len() as f32);
+    let targets = mean(site.targets().iter().map(|t| site_to_bevy(&t.pose).translation).collect());
+    let dests = mean(site.destinations().iter().map(|d| site_to_bevy(&d.pose).translation).collect());
+    let (from, out) = match (targets, dests) {
+        (Some(t), Some(d)) if (t - d).xz().length() > 0.1 => (t, (t - d).with_y(0.0).normalize()),
+        _ => {
+            let centre = site_centre(site);
+            let side = OrbitCamera::new(centre, 0.95, 0.62, 11.0).transform().translation - centre;
+            (centre, side.with_y(0.0).normalize_or(Vec3::Z))
+        }
+    };
+    let at = from.with_y(0.0) + out * 1.5;
+    Transform::from_translation(at).looking_to(-out, Vec3::Y)
+}
+
+/// The status line follows the VR session: ended, the desktop goes on; OpenXR
+/// failed after the probe said yes (`bevy_mod_openxr` went on with the
+/// desktop renderer): it says so, and `--xr=require` exits.
 fn xr_fell_back(
     presence: Res<cobuild_xr::XrPresence>,
     settings: Res<cobuild_xr::XrSettings>,
@@ -362,6 +384,9 @@ fn xr_fell_back(
 ) {
     if !presence.is_changed() {
         return;
+    }
+    if *presence == cobuild_xr::XrPresence::Ended {
+        session.mode = "desktop mode (the VR session ended)".into();
     }
     if let cobuild_xr::XrPresence::Unavailable(why) = &*presence {
         if settings.mode == cobuild_xr::XrRequest::Require {

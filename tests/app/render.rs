@@ -298,3 +298,105 @@ fn vr_mode_without_a_headset_falls_back_to_the_desktop_under_xvfb() {
     assert!(log.contains("--xr=require: VR play mode unavailable"), "{log}");
     assert!(!log.contains("continuing in desktop mode"), "{log}");
 }
+
+#[test]
+fn vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly() {
+    use bevy::prelude::*;
+    let icd = match render_prerequisites() {
+        Ok(icd) => icd,
+        Err(why) if std::env::var_os("CI").is_none() => {
+            eprintln!("SKIPPED vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly: {why}");
+            return;
+        }
+        Err(why) => panic!("the VR test must run in CI, but {why}"),
+    };
+    // The fake runtime (testkit/fake_openxr), built beside this test.
+    let lib = std::env::current_exe()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .join(cobuild_fake_openxr::LIBRARY);
+    assert!(lib.exists(), "{}", lib.display());
+    let dir = tempfile::tempdir().unwrap();
+    let manifest = dir.path().join("fake_runtime.json");
+    std::fs::write(&manifest, cobuild_fake_openxr::manifest(&lib)).unwrap();
+    // The panels' centres, seen from where the worker starts (the tracking
+    // space); the right controller at the hip points at the one most to the
+    // right (the chat panel floats on the left).
+    let site = cobuild_task::Site::drywall_lab();
+    let start = cobuild::desktop::xr_start(&site).compute_affine().inverse();
+    let (id, in_stage) = site
+        .targets()
+        .iter()
+        .map(|t| {
+            let c = cobuild::scene::panel_transform(&t.pose, t.dimensions).translation;
+            (t.id.to_string(), start.transform_point3(c))
+        })
+        .max_by(|a, b| (a.1.x / -a.1.z).total_cmp(&(b.1.x / -b.1.z)))
+        .unwrap();
+    eprintln!("pointing at panel {id}, at {in_stage} in the tracking space");
+    assert!(in_stage.z < -1.0, "the panels are ahead of the worker: {in_stage}");
+    let hand = Vec3::new(0.2, 1.2, -0.2);
+    let aim = format!(
+        "{},{},{}>{},{},{}",
+        hand.x, hand.y, hand.z, in_stage.x, in_stage.y, in_stage.z
+    );
+    let png = screenshot_dir().join("xr-simulated.png");
+    std::fs::remove_file(&png).ok();
+    let out = std::process::Command::new("timeout")
+        .arg("300")
+        .arg("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1024x768x24"])
+        .arg(env!("CARGO_BIN_EXE_cobuild"))
+        .arg("--xr=require")
+        .arg("--screenshot")
+        .arg(&png)
+        .arg("--journal")
+        .arg(dir.path().join("journal.sqlite"))
+        .env("XR_RUNTIME_JSON", &manifest)
+        .env("FAKE_XR_RIGHT_AIM", &aim)
+        .env("FAKE_XR_SELECT", "20-24")
+        .env("FAKE_XR_AWAY", "35-45")
+        .env("FAKE_XR_EXIT", "60")
+        .env("WGPU_BACKEND", "vulkan")
+        .env("VK_ICD_FILENAMES", icd)
+        .env("RUST_LOG", "warn,cobuild_xr=info")
+        .env_remove("COBUILD_SITE")
+        .env_remove("COBUILD_XR")
+        .output()
+        .expect("xvfb-run starts");
+    let log = format!(
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(out.status.code(), Some(0), "{log}");
+    let has = |s: &str| log.contains(s);
+    // The runtime and headset were found, and the session ran: Cobuild's
+    // bindings suggested, its action set attached, frames submitted.
+    assert!(has("VR play mode: Cobuild fake OpenXR 0.1.0 with Fake headset"), "{log}");
+    assert!(
+        has("8 bindings for /interaction_profiles/khr/simple_controller")
+            && has("select=/user/hand/right/input/select/click"),
+        "{log}"
+    );
+    assert!(has("1 action set(s) attached"), "{log}");
+    assert!(has("frame 50 submitted with 1 layer(s)"), "{log}");
+    // The trigger on the panel: a hover pulse, a select pulse …
+    assert!(has("haptic /user/hand/right amplitude 0.30"), "{log}");
+    assert!(has("haptic /user/hand/right amplitude 0.80"), "{log}");
+    // … and the panel flashes red in the spectator's view.
+    let red: usize = log
+        .split(", ")
+        .find_map(|part| part.trim().strip_suffix(" red pixels").and_then(|n| n.trim().parse().ok()))
+        .unwrap_or(0);
+    assert!(red > 500, "panel {id} is not red in the shot ({red} red pixels):\n{log}");
+    // The headset off and on again: voice and preview paused, then back.
+    let off = log.find("VR: the headset is off").unwrap_or_else(|| panic!("{log}"));
+    let on = log.rfind("VR: the headset is on").unwrap_or_else(|| panic!("{log}"));
+    assert!(off < on, "{log}");
+    // The runtime ends the session; the desktop goes on to take its shot.
+    assert!(has("fake-openxr: session destroyed"), "{log}");
+    assert!(has("VR: the session ended; the desktop window goes on"), "{log}");
+    assert!(has("distinct colours"), "{log}");
+}

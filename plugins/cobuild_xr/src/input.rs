@@ -212,10 +212,12 @@ pub(crate) fn teleport(
 }
 
 /// Where the chat panel goes for a worker whose head is at `head`: 0.6 m out,
-/// 0.3 m below the eyes, turned to face them (upright).
+/// 35° to the left of where they look (so it doesn't stand between them and
+/// the work they point at), 0.3 m below the eyes, turned to face them.
 pub fn panel_within_reach(head: &Transform) -> Transform {
     let fwd = head.rotation * Vec3::NEG_Z;
-    let flat = Vec3::new(fwd.x, 0.0, fwd.z).normalize_or(Vec3::NEG_Z);
+    let ahead = Vec3::new(fwd.x, 0.0, fwd.z).normalize_or(Vec3::NEG_Z);
+    let flat = Quat::from_rotation_y(35f32.to_radians()) * ahead;
     let at = head.translation + flat * 0.6 - Vec3::Y * 0.3;
     // The quad faces +Z: its −Z looks away from the head, so +Z looks at it.
     Transform::from_translation(at).looking_to(flat, Vec3::Y)

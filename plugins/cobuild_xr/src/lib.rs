@@ -51,6 +51,9 @@ pub struct XrSettings {
     pub snap_turn_degrees: f32,
     /// Which face button is push-to-talk (the other approves).
     pub talk_button: bindings::TalkButton,
+    /// Where the worker starts: the tracking space's origin in the scene
+    /// (its floor on the scene's floor, its −Z the way they face).
+    pub start: Transform,
 }
 
 impl Default for XrSettings {
@@ -59,6 +62,7 @@ impl Default for XrSettings {
             mode: XrRequest::Off,
             snap_turn_degrees: 45.0,
             talk_button: bindings::TalkButton::Lower,
+            start: Transform::IDENTITY,
         }
     }
 }
@@ -160,10 +164,17 @@ impl Plugin for XrPlugin {
             )
             .add_systems(
                 Update,
-                (follow_presence, place_panel)
+                (follow_presence, place_panel, place_origin)
                     .before(XrSet::Input)
                     .before(cobuild_voice::VoiceSet::Transcribe),
             );
+    }
+}
+
+/// A new tracking origin starts where the settings say the worker stands.
+fn place_origin(settings: Res<XrSettings>, mut origins: Query<&mut Transform, Added<input::XrOrigin>>) {
+    for mut t in &mut origins {
+        *t = settings.start;
     }
 }
 

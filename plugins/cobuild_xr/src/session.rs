@@ -443,12 +443,18 @@ fn play_haptics(
 }
 
 /// The runtime's session state, as [`XrPresence`].
-fn session_state(event: OxrEventIn, mut presence: ResMut<XrPresence>) {
+fn session_state(event: OxrEventIn, mut presence: ResMut<XrPresence>, mut seen: Local<bool>) {
     if let openxr::Event::SessionStateChanged(s) = *event
         && let Some(now) = presence_of(s.state())
         && *presence != now
     {
-        info!("VR: {}", now.describe());
+        // The states a session passes through as it starts are not news.
+        *seen |= now == XrPresence::Focused;
+        if *seen {
+            info!("VR: {}", now.describe());
+        } else {
+            debug!("VR: starting: {now:?}");
+        }
         *presence = now;
     }
 }

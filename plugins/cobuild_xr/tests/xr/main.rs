@@ -253,6 +253,11 @@ fn the_teleport_arc_lands_on_the_floor_ahead_and_the_panel_faces_the_worker() {
             && (head.translation.y - panel.translation.y - 0.3).abs() < 1e-4
     );
     assert!((panel.rotation * Vec3::Y).dot(Vec3::Y) > 0.999, "upright");
+    // To the left of the line of sight, out of the way of pointing ahead.
+    let look = head.rotation * Vec3::NEG_Z;
+    let angle = Vec2::new(look.x, look.z).angle_to(flat).to_degrees();
+    assert!((angle.abs() - 35.0).abs() < 0.1, "{angle}");
+    assert!(head.rotation.inverse().mul_vec3(panel.translation - head.translation).x < 0.0, "on the left");
 }
 
 /// Two pointable boxes (panel 501 at x = 0, stud 602 at x = 2), 3 m ahead,

@@ -1,0 +1,59 @@
+//! The fake runtime through the real OpenXR loader (a manifest in
+//! `XR_RUNTIME_JSON`): it negotiates, offers Vulkan, makes an instance, says
+//! who it is, has a headset, and keeps paths.
+
+#[test]
+fn the_loader_opens_the_fake_runtime_and_it_answers() {
+    // Beside this test, in target/…/deps, as a dependency is built.
+    let lib = std::env::current_exe()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .join(cobuild_fake_openxr::LIBRARY);
+    assert!(lib.exists(), "{} was built", lib.display());
+    let dir = tempfile::tempdir().unwrap();
+    let manifest = dir.path().join("fake.json");
+    std::fs::write(&manifest, cobuild_fake_openxr::manifest(&lib)).unwrap();
+    // SAFETY: the only test in this binary; nothing else reads the environment.
+    unsafe { std::env::set_var("XR_RUNTIME_JSON", &manifest) };
+    let entry = match unsafe { openxr::Entry::load() } {
+        Ok(e) => e,
+        Err(e) if std::env::var_os("CI").is_none() => {
+            eprintln!("SKIPPED: no OpenXR loader here ({e}); Debian: libopenxr-dev");
+            return;
+        }
+        Err(e) => panic!("the OpenXR loader must be installed in CI: {e}"),
+    };
+    let exts = entry.enumerate_extensions().unwrap();
+    assert!(exts.khr_vulkan_enable2);
+    let mut want = openxr::ExtensionSet::default();
+    want.khr_vulkan_enable2 = true;
+    let instance = entry
+        .create_instance(
+            &openxr::ApplicationInfo {
+                application_name: "fake test",
+                ..Default::default()
+            },
+            &want,
+            &[],
+        )
+        .unwrap();
+    assert_eq!(
+        instance.properties().unwrap().runtime_name,
+        "Cobuild fake OpenXR"
+    );
+    let system = instance
+        .system(openxr::FormFactor::HEAD_MOUNTED_DISPLAY)
+        .unwrap();
+    assert_eq!(
+        instance.system_properties(system).unwrap().system_name,
+        "Fake headset"
+    );
+    let p = instance.string_to_path("/user/hand/right").unwrap();
+    assert_eq!(instance.path_to_string(p).unwrap(), "/user/hand/right");
+    assert_eq!(instance.string_to_path("/user/hand/right").unwrap(), p);
+    let views = instance
+        .enumerate_view_configuration_views(system, openxr::ViewConfigurationType::PRIMARY_STEREO)
+        .unwrap();
+    assert_eq!(views.len(), 2);
+}
