@@ -17,6 +17,7 @@
 //! | `ros.stale_after_ms` | — | — | 500 |
 //! | `ros.spawn_sim`, `ros.sim_time_scale` | — | `--spawn-sim` | off, 1 |
 //! | `xr` (`off`/`auto`/`require`) | `COBUILD_XR` | `--xr[=…]` | `off` |
+//! | `vr.talk_button` (`a`/`b`: the other approves), `vr.snap_turn_degrees` | — | — | `a`, 45 |
 //! | `window.width`, `window.height` | — | — | 1280 × 800 |
 //! | `voice.model` (whisper.cpp ggml) | `COBUILD_WHISPER_MODEL` | `--whisper-model` | `<cache>/cobuild-models/ggml-tiny.en.bin`, converted there from faster-whisper tiny.en if scripts/setup fetched it |
 //! | `voice.device` | `COBUILD_MIC` | `--mic` | the default input device |
@@ -52,6 +53,8 @@ pub struct Config {
     /// More IFC models to load into the scene (in the background).
     pub load: Vec<PathBuf>,
     pub voice: VoiceConfig,
+    /// The controllers in VR play mode.
+    pub vr: VrConfig,
     /// Who moves the robot: the app itself, or a controller over ROS 2.
     pub robot_backend: RobotBackend,
     pub ros: RosConfig,
@@ -118,6 +121,45 @@ impl RosConfig {
             site_topic: self.site_topic.clone(),
             stale_after: std::time::Duration::from_millis(self.stale_after_ms),
         }
+    }
+}
+
+/// VR controls (see `cobuild_xr`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VrConfig {
+    /// The face button that is push-to-talk: "a" (A on Touch and Index, the
+    /// trackpad on Vive) or "b" (B, the menu button); the other approves.
+    pub talk_button: TalkButtonConfig,
+    /// Degrees per snap turn.
+    pub snap_turn_degrees: f32,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TalkButtonConfig {
+    #[default]
+    A,
+    B,
+}
+
+impl Default for VrConfig {
+    fn default() -> Self {
+        VrConfig {
+            talk_button: TalkButtonConfig::A,
+            snap_turn_degrees: 45.0,
+        }
+    }
+}
+
+impl VrConfig {
+    /// As `cobuild_xr` takes them.
+    pub fn apply(&self, s: &mut cobuild_xr::XrSettings) {
+        s.talk_button = match self.talk_button {
+            TalkButtonConfig::A => cobuild_xr::bindings::TalkButton::Lower,
+            TalkButtonConfig::B => cobuild_xr::bindings::TalkButton::Upper,
+        };
+        s.snap_turn_degrees = self.snap_turn_degrees.clamp(5.0, 180.0);
     }
 }
 
@@ -210,6 +252,7 @@ impl Default for Config {
             bim: Default::default(),
             load: Vec::new(),
             voice: VoiceConfig::default(),
+            vr: VrConfig::default(),
             robot_backend: RobotBackend::Local,
             ros: RosConfig::default(),
         }

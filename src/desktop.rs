@@ -119,17 +119,17 @@ pub fn desktop_app(
     if xr {
         // OpenXR in place of Bevy's renderer; the window stays, as the
         // spectator's view.
-        app.add_plugins(cobuild_xr::session::xr_plugins(plugins)).add_plugins((
-            cobuild_xr::XrPlugin {
-                settings: cobuild_xr::XrSettings {
-                    mode: match mode {
-                        crate::DisplayMode::Xr { require: true, .. } => cobuild_xr::XrRequest::Require,
-                        _ => cobuild_xr::XrRequest::Auto,
-                    },
-                    start: xr_start(&model.site),
-                    ..default()
-                },
+        let mut settings = cobuild_xr::XrSettings {
+            mode: match mode {
+                crate::DisplayMode::Xr { require: true, .. } => cobuild_xr::XrRequest::Require,
+                _ => cobuild_xr::XrRequest::Auto,
             },
+            start: xr_start(&model.site),
+            ..default()
+        };
+        config.vr.apply(&mut settings);
+        app.add_plugins(cobuild_xr::session::xr_plugins(plugins)).add_plugins((
+            cobuild_xr::XrPlugin { settings },
             cobuild_xr::session::OpenXrPlugin,
         ))
         .add_systems(Update, xr_fell_back);

@@ -134,3 +134,33 @@ fn the_config_subcommand_prints_the_merged_configuration() {
     assert_eq!(printed.site, Some(PathBuf::from("x.toml")));
     assert_eq!(printed.journal, Some(PathBuf::from("/tmp/j.sqlite")));
 }
+
+#[test]
+fn the_vr_controls_come_from_the_file() {
+    use cobuild_xr::bindings::TalkButton;
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cobuild.toml");
+    let load = |text: &str| {
+        std::fs::write(&file, text).unwrap();
+        Config::load(
+            &RunArgs {
+                config: Some(file.clone()),
+                ..Default::default()
+            },
+            env(&[]),
+        )
+    };
+    let mut s = cobuild_xr::XrSettings::default();
+    load("").unwrap().vr.apply(&mut s);
+    assert_eq!((s.talk_button, s.snap_turn_degrees), (TalkButton::Lower, 45.0));
+    load("[vr]\ntalk_button = \"b\"\nsnap_turn_degrees = 30\n")
+        .unwrap()
+        .vr
+        .apply(&mut s);
+    assert_eq!((s.talk_button, s.snap_turn_degrees), (TalkButton::Upper, 30.0));
+    // A button that isn't there, or a key that isn't, is named.
+    let err = load("[vr]\ntalk_button = \"x\"\n").unwrap_err().to_string();
+    assert!(err.contains("cobuild.toml") && err.contains("talk_button"), "{err}");
+    let err = load("[vr]\nturn = 30\n").unwrap_err().to_string();
+    assert!(err.contains("turn"), "{err}");
+}

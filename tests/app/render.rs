@@ -37,15 +37,23 @@ fn render_prerequisites() -> Result<&'static str, String> {
         })
 }
 
+/// The lavapipe ICD to render with; `None` (skip, saying why) where Xvfb or
+/// lavapipe are missing — except in CI (`CI` set), where that fails the test.
+fn render_or_skip(test: &str) -> Option<&'static str> {
+    match render_prerequisites() {
+        Ok(icd) => Some(icd),
+        Err(why) if std::env::var_os("CI").is_none() => {
+            eprintln!("SKIPPED {test}: {why}");
+            None
+        }
+        Err(why) => panic!("{test} must run in CI, but {why}"),
+    }
+}
+
 #[test]
 fn desktop_mode_renders_the_drywall_lab_under_xvfb() {
-    let icd = match render_prerequisites() {
-        Ok(icd) => icd,
-        Err(why) if std::env::var_os("CI").is_none() => {
-            eprintln!("SKIPPED desktop_mode_renders_the_drywall_lab_under_xvfb: {why}");
-            return;
-        }
-        Err(why) => panic!("the render smoke test must run in CI, but {why}"),
+    let Some(icd) = render_or_skip("desktop_mode_renders_the_drywall_lab_under_xvfb") else {
+        return;
     };
     let dir = tempfile::tempdir().unwrap();
     let png = screenshot_dir().join("desktop.png");
@@ -161,13 +169,8 @@ fn a_blank_frame_is_told_from_a_rendered_one() {
 
 #[test]
 fn a_session_under_xvfb_leaves_a_picture_at_every_step() {
-    let icd = match render_prerequisites() {
-        Ok(icd) => icd,
-        Err(why) if std::env::var_os("CI").is_none() => {
-            eprintln!("SKIPPED a_session_under_xvfb_leaves_a_picture_at_every_step: {why}");
-            return;
-        }
-        Err(why) => panic!("the screenshot sequence test must run in CI, but {why}"),
+    let Some(icd) = render_or_skip("a_session_under_xvfb_leaves_a_picture_at_every_step") else {
+        return;
     };
     let dir = tempfile::tempdir().unwrap();
     let shots = screenshot_dir().join("session");
@@ -214,13 +217,8 @@ fn a_session_under_xvfb_leaves_a_picture_at_every_step() {
 
 #[test]
 fn vr_mode_without_a_headset_falls_back_to_the_desktop_under_xvfb() {
-    let icd = match render_prerequisites() {
-        Ok(icd) => icd,
-        Err(why) if std::env::var_os("CI").is_none() => {
-            eprintln!("SKIPPED vr_mode_without_a_headset_falls_back_to_the_desktop_under_xvfb: {why}");
-            return;
-        }
-        Err(why) => panic!("the VR fall-back test must run in CI, but {why}"),
+    let Some(icd) = render_or_skip("vr_mode_without_a_headset_falls_back_to_the_desktop_under_xvfb") else {
+        return;
     };
     // A runtime manifest whose library is not a runtime: the loader is real,
     // the runtime broken, as on a machine with a half-removed SteamVR.
@@ -302,20 +300,11 @@ fn vr_mode_without_a_headset_falls_back_to_the_desktop_under_xvfb() {
 #[test]
 fn vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly() {
     use bevy::prelude::*;
-    let icd = match render_prerequisites() {
-        Ok(icd) => icd,
-        Err(why) if std::env::var_os("CI").is_none() => {
-            eprintln!("SKIPPED vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly: {why}");
-            return;
-        }
-        Err(why) => panic!("the VR test must run in CI, but {why}"),
+    let Some(icd) = render_or_skip("vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly") else {
+        return;
     };
     // The fake runtime (testkit/fake_openxr), built beside this test.
-    let lib = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .join(cobuild_fake_openxr::LIBRARY);
+    let lib = cobuild_fake_openxr::built_library();
     assert!(lib.exists(), "{}", lib.display());
     let dir = tempfile::tempdir().unwrap();
     let manifest = dir.path().join("fake_runtime.json");

@@ -42,6 +42,13 @@ pub fn manifest(library: &std::path::Path) -> String {
 /// The cdylib's file name.
 pub const LIBRARY: &str = "libcobuild_fake_openxr.so";
 
+/// Where cargo put the cdylib for a test that depends on this crate: beside
+/// the test's own executable, in `target/…/deps`.
+pub fn built_library() -> std::path::PathBuf {
+    let exe = std::env::current_exe().expect("the test's executable");
+    exe.parent().expect("in a directory").join(LIBRARY)
+}
+
 fn log(line: impl AsRef<str>) {
     eprintln!("fake-openxr: {}", line.as_ref());
 }

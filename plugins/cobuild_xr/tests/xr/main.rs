@@ -299,6 +299,18 @@ fn aim_at(at: Vec3) -> Transform {
     Transform::from_xyz(0.0, 1.5, 0.0).looking_at(at, Vec3::Y)
 }
 
+/// The robot restates a task and the worker says yes: `OKAY!!!`, approval allowed.
+fn confirm_a_task(h: &mut HeadlessApp) {
+    for text in ["panel 504 to stud 606", "yes"] {
+        h.send(SendMessage {
+            text: text.into(),
+            selections: vec![],
+        });
+        h.steps(3);
+    }
+    assert!(h.resource::<Dialogue>().can_approve());
+}
+
 fn set(h: &mut HeadlessApp, f: impl FnOnce(&mut XrInput)) {
     let mut i = *h.resource::<XrInput>();
     f(&mut i);
@@ -365,14 +377,7 @@ fn approve_only_when_the_dialogue_allows_it_and_talk_is_push_to_talk() {
     assert_eq!(h.drain::<ApproveRefused>().len(), 1);
     set(&mut h, |i| i.approve = false);
     // The robot restates a task, the worker says yes: OKAY!!!, then approve works.
-    for text in ["panel 504 to stud 606", "yes"] {
-        h.send(SendMessage {
-            text: text.into(),
-            selections: vec![],
-        });
-        h.steps(3);
-    }
-    assert!(h.resource::<Dialogue>().can_approve());
+    confirm_a_task(&mut h);
     set(&mut h, |i| i.approve = true);
     assert_eq!(h.drain::<ApproveRequested>().len(), 1);
     // Talk: pressed and released, one message each.
@@ -653,14 +658,7 @@ fn the_trigger_on_the_panels_approve_button_approves_only_when_allowed() {
     // Nothing confirmed: the trigger on Approve does nothing (the button is off).
     assert_eq!(press(&mut h), 0, "approve before OKAY!!!");
     // The robot restates a task and the worker says yes: OKAY!!!, and now it does.
-    for text in ["panel 504 to stud 606", "yes"] {
-        h.send(SendMessage {
-            text: text.into(),
-            selections: vec![],
-        });
-        h.steps(3);
-    }
-    assert!(h.resource::<Dialogue>().can_approve());
+    confirm_a_task(&mut h);
     h.steps(2);
     assert_eq!(press(&mut h), 1, "one approve from one trigger pull");
     // The ray stopped at the panel: nothing behind it was selected.

@@ -4,12 +4,7 @@
 
 #[test]
 fn the_loader_opens_the_fake_runtime_and_it_answers() {
-    // Beside this test, in target/…/deps, as a dependency is built.
-    let lib = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .join(cobuild_fake_openxr::LIBRARY);
+    let lib = cobuild_fake_openxr::built_library();
     assert!(lib.exists(), "{} was built", lib.display());
     let dir = tempfile::tempdir().unwrap();
     let manifest = dir.path().join("fake.json");
