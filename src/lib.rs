@@ -229,11 +229,11 @@ fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
         eprintln!("cobuild: VR play mode: {found}");
         session.mode = format!("VR play mode ({found})");
     }
-    if let DisplayMode::Desktop { notice: Some(line) } = mode.clone() {
+    if let DisplayMode::Desktop { notice: Some(line) } = &mode {
         eprintln!("cobuild: {line}");
         session.notice = Some(match session.notice {
             Some(n) => format!("{line}; {n}"),
-            None => line,
+            None => line.clone(),
         });
     }
     let sim = (config.robot_backend == config::RobotBackend::Ros && config.ros.spawn_sim)

@@ -308,6 +308,36 @@ unsafe fn fill<T: Copy>(cap: u32, count: *mut u32, out: *mut T, items: &[T]) -> 
     xr::Result::SUCCESS
 }
 
+/// The two-call idiom for structs the app has typed (`ty` set): `count` out,
+/// and `set` called on each of the first `n` of `out` when they fit.
+unsafe fn fill_each<T>(
+    cap: u32,
+    count: *mut u32,
+    out: *mut T,
+    n: usize,
+    mut set: impl FnMut(usize, &mut T),
+) -> xr::Result {
+    unsafe {
+        *count = n as u32;
+        if cap == 0 || out.is_null() {
+            return xr::Result::SUCCESS;
+        }
+        if (cap as usize) < n {
+            return xr::Result::ERROR_SIZE_INSUFFICIENT;
+        }
+        for i in 0..n {
+            set(i, &mut *out.add(i));
+        }
+    }
+    xr::Result::SUCCESS
+}
+
+/// A name into a fixed-size buffer of `size` the app passed.
+unsafe fn write_name(buffer: *mut c_char, size: usize, name: &str) -> xr::Result {
+    unsafe { write_cstr(std::slice::from_raw_parts_mut(buffer, size), name) };
+    xr::Result::SUCCESS
+}
+
 // ---- loader negotiation -------------------------------------------------
 
 #[unsafe(no_mangle)]
@@ -433,20 +463,11 @@ unsafe extern "system" fn enumerate_instance_extension_properties(
     out: *mut xr::ExtensionProperties,
 ) -> xr::Result {
     unsafe {
-        *count = EXTENSIONS.len() as u32;
-        if cap == 0 || out.is_null() {
-            return xr::Result::SUCCESS;
-        }
-        if (cap as usize) < EXTENSIONS.len() {
-            return xr::Result::ERROR_SIZE_INSUFFICIENT;
-        }
-        for (i, (name, version)) in EXTENSIONS.iter().enumerate() {
-            let p = &mut *out.add(i);
-            write_cstr(&mut p.extension_name, name);
-            p.extension_version = *version;
-        }
+        fill_each(cap, count, out, EXTENSIONS.len(), |i, p| {
+            write_cstr(&mut p.extension_name, EXTENSIONS[i].0);
+            p.extension_version = EXTENSIONS[i].1;
+        })
     }
-    xr::Result::SUCCESS
 }
 
 unsafe extern "system" fn enumerate_api_layer_properties(
@@ -495,14 +516,7 @@ unsafe extern "system" fn result_to_string(
     value: xr::Result,
     buffer: *mut c_char,
 ) -> xr::Result {
-    let s = format!("XR_{value:?}");
-    unsafe {
-        write_cstr(
-            std::slice::from_raw_parts_mut(buffer, xr::MAX_RESULT_STRING_SIZE),
-            &s,
-        )
-    };
-    xr::Result::SUCCESS
+    unsafe { write_name(buffer, xr::MAX_RESULT_STRING_SIZE, &format!("XR_{value:?}")) }
 }
 
 unsafe extern "system" fn structure_type_to_string(
@@ -510,14 +524,13 @@ unsafe extern "system" fn structure_type_to_string(
     value: xr::StructureType,
     buffer: *mut c_char,
 ) -> xr::Result {
-    let s = format!("XR_TYPE_{value:?}");
     unsafe {
-        write_cstr(
-            std::slice::from_raw_parts_mut(buffer, xr::MAX_STRUCTURE_NAME_SIZE),
-            &s,
+        write_name(
+            buffer,
+            xr::MAX_STRUCTURE_NAME_SIZE,
+            &format!("XR_TYPE_{value:?}"),
         )
-    };
-    xr::Result::SUCCESS
+    }
 }
 
 unsafe extern "system" fn poll_event(
@@ -632,24 +645,15 @@ unsafe extern "system" fn enumerate_view_configuration_views(
     out: *mut xr::ViewConfigurationView,
 ) -> xr::Result {
     unsafe {
-        *count = 2;
-        if cap == 0 || out.is_null() {
-            return xr::Result::SUCCESS;
-        }
-        if cap < 2 {
-            return xr::Result::ERROR_SIZE_INSUFFICIENT;
-        }
-        for i in 0..2 {
-            let v = &mut *out.add(i);
+        fill_each(cap, count, out, 2, |_, v| {
             v.recommended_image_rect_width = EYE.0;
             v.recommended_image_rect_height = EYE.1;
             v.max_image_rect_width = 4096;
             v.max_image_rect_height = 4096;
             v.recommended_swapchain_sample_count = 1;
             v.max_swapchain_sample_count = 1;
-        }
+        })
     }
-    xr::Result::SUCCESS
 }
 
 // ---- Vulkan -------------------------------------------------------------
@@ -958,19 +962,12 @@ unsafe extern "system" fn locate_views(
     views: *mut xr::View,
 ) -> xr::Result {
     unsafe {
-        *count = 2;
         (*view_state).view_state_flags = xr::ViewStateFlags::ORIENTATION_VALID
             | xr::ViewStateFlags::POSITION_VALID
             | xr::ViewStateFlags::ORIENTATION_TRACKED
             | xr::ViewStateFlags::POSITION_TRACKED;
-        if cap == 0 || views.is_null() {
-            return xr::Result::SUCCESS;
-        }
-        if cap < 2 {
-            return xr::Result::ERROR_SIZE_INSUFFICIENT;
-        }
-        for (i, dx) in [-0.032f32, 0.032].iter().enumerate() {
-            let v = &mut *views.add(i);
+        fill_each(cap, count, views, 2, |i, v| {
+            let dx = if i == 0 { -0.032 } else { 0.032 };
             v.pose = xr::Posef {
                 position: xr::Vector3f {
                     x: HEAD.0 + dx,
@@ -985,9 +982,8 @@ unsafe extern "system" fn locate_views(
                 angle_up: 0.7,
                 angle_down: -0.7,
             };
-        }
+        })
     }
-    xr::Result::SUCCESS
 }
 
 // ---- swapchains and frames ----------------------------------------------
@@ -1093,20 +1089,12 @@ unsafe extern "system" fn enumerate_swapchain_images(
     let Some(sc) = s.swapchains.get(&swapchain.into_raw()) else {
         return xr::Result::ERROR_HANDLE_INVALID;
     };
+    let out = out as *mut xr::SwapchainImageVulkanKHR;
     unsafe {
-        *count = sc.images.len() as u32;
-        if cap == 0 || out.is_null() {
-            return xr::Result::SUCCESS;
-        }
-        if (cap as usize) < sc.images.len() {
-            return xr::Result::ERROR_SIZE_INSUFFICIENT;
-        }
-        let out = out as *mut xr::SwapchainImageVulkanKHR;
-        for (i, img) in sc.images.iter().enumerate() {
-            (*out.add(i)).image = img.as_raw();
-        }
+        fill_each(cap, count, out, sc.images.len(), |i, o| {
+            o.image = sc.images[i].as_raw()
+        })
     }
-    xr::Result::SUCCESS
 }
 
 unsafe extern "system" fn acquire_swapchain_image(
