@@ -686,6 +686,34 @@ fn vulkan(s: &mut State) -> Result<&mut Vulkan, xr::Result> {
     Ok(s.vk.as_mut().unwrap())
 }
 
+/// A Vulkan object made for the app: its handle (or null) and the `VkResult`
+/// written where the app asked, and kept when it was made. The OpenXR call
+/// itself succeeds either way, as the extension says.
+unsafe fn hand_back<T>(
+    made: Result<T, vk::Result>,
+    raw: impl Fn(&T) -> u64,
+    out: *mut *const c_void,
+    result: *mut xr::platform::VkResult,
+    what: &str,
+) -> Option<T> {
+    unsafe {
+        match made {
+            Ok(t) => {
+                *out = raw(&t) as _;
+                *result = vk::Result::SUCCESS.as_raw();
+                log(format!("Vulkan {what} made"));
+                Some(t)
+            }
+            Err(e) => {
+                *out = std::ptr::null();
+                *result = e.as_raw();
+                log(format!("Vulkan {what} failed: {e}"));
+                None
+            }
+        }
+    }
+}
+
 unsafe extern "system" fn create_vulkan_instance(
     _instance: xr::Instance,
     info: *const xr::VulkanInstanceCreateInfoKHR,
@@ -699,18 +727,8 @@ unsafe extern "system" fn create_vulkan_instance(
     };
     unsafe {
         let create = &*((*info).vulkan_create_info as *const vk::InstanceCreateInfo);
-        match v.entry.create_instance(create, None) {
-            Ok(i) => {
-                *out = i.handle().as_raw() as _;
-                *result = 0;
-                v.instance = Some(i);
-                log("Vulkan instance made");
-            }
-            Err(e) => {
-                *result = e.as_raw();
-                log(format!("vkCreateInstance failed: {e}"));
-            }
-        }
+        let made = v.entry.create_instance(create, None);
+        v.instance = hand_back(made, |i| i.handle().as_raw(), out, result, "instance");
     }
     xr::Result::SUCCESS
 }
@@ -769,18 +787,8 @@ unsafe extern "system" fn create_vulkan_device(
         let info = &*info;
         let physical = vk::PhysicalDevice::from_raw(info.vulkan_physical_device as u64);
         let create = &*(info.vulkan_create_info as *const vk::DeviceCreateInfo);
-        match instance.create_device(physical, create, None) {
-            Ok(d) => {
-                *out = d.handle().as_raw() as _;
-                *result = 0;
-                v.device = Some(d);
-                log("Vulkan device made");
-            }
-            Err(e) => {
-                *result = e.as_raw();
-                log(format!("vkCreateDevice failed: {e}"));
-            }
-        }
+        let made = instance.create_device(physical, create, None);
+        v.device = hand_back(made, |d| d.handle().as_raw(), out, result, "device");
     }
     xr::Result::SUCCESS
 }
