@@ -74,6 +74,20 @@ impl Plugin for SessionPlugin {
     }
 }
 
+/// An empty app with Cobuild's error policy: an error a system or command
+/// returns is logged as a warning, in the main world and every sub-app
+/// (the render world among them), instead of Bevy's default panic. On a site
+/// a lost frame beats a crash: bevy_mod_openxr 0.6 ends a session by
+/// despawning the XR cameras from the render world at a point its schedule
+/// leaves unordered, so a view command queued in the same frame can find its
+/// camera gone ("Entity despawned", seen on CI when the runtime ended the
+/// session).
+pub fn new_app() -> App {
+    let mut app = App::new();
+    app.set_error_handler(bevy::ecs::error::warn);
+    app
+}
+
 /// Builds the desktop app (not yet run).
 pub fn desktop_app(
     config: &Config,
@@ -86,7 +100,7 @@ pub fn desktop_app(
 ) -> App {
     let xr = matches!(mode, crate::DisplayMode::Xr { .. });
     let screenshot = args.screenshot.clone();
-    let mut app = App::new();
+    let mut app = new_app();
     let backend = match config.dialogue.backend {
         DialogueBackend::Offline => Backend::Offline,
         DialogueBackend::Openai => Backend::OpenAi(config.dialogue.llm.clone()),
@@ -420,7 +434,7 @@ fn spawn_world_panel(
         &mut materials,
         Transform::from_xyz(-0.9, 1.4, 4.2).with_rotation(Quat::from_rotation_y(0.7)),
         Vec2::new(0.8, 0.6),
-        UVec2::new(800, 600),
+        UVec2::new(1200, 900),
     );
 }
 

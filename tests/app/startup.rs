@@ -165,3 +165,51 @@ fn a_bad_start_exits_with_a_message_not_a_panic() {
         "{err}"
     );
 }
+
+#[test]
+fn a_command_on_a_despawned_entity_is_logged_not_a_crash_in_any_world() {
+    // What bevy_mod_openxr's session end does to the render world: a view's
+    // command queued, its camera despawned before the command applies.
+    use bevy::app::{AppLabel, SubApp};
+    use bevy::ecs::schedule::ScheduleLabel;
+    use bevy::prelude::*;
+    #[derive(AppLabel, Clone, Copy, Debug, Hash, PartialEq, Eq)]
+    struct Render;
+    #[derive(Component)]
+    struct View;
+    #[derive(Resource, Default)]
+    struct Frames(u32);
+    fn racy(mut commands: Commands, views: Query<Entity, With<View>>, mut frames: ResMut<Frames>) {
+        frames.0 += 1;
+        for view in &views {
+            commands.entity(view).insert(Name::new("previous view"));
+            commands.entity(view).despawn();
+            commands.entity(view).insert(Name::new("too late"));
+        }
+        commands.spawn(View);
+    }
+    let mut app = cobuild::desktop::new_app();
+    app.init_resource::<Frames>().add_systems(Update, racy);
+    // A sub-app made after the policy was set gets it too (Bevy's render
+    // world is added by DefaultPlugins, after `new_app`).
+    let mut render = SubApp::new();
+    render.init_resource::<Frames>();
+    render.add_systems(Main, racy);
+    render.update_schedule = Some(Main.intern());
+    app.insert_sub_app(Render, render);
+    for _ in 0..3 {
+        app.update();
+    }
+    assert_eq!(app.world().resource::<Frames>().0, 3);
+    let render = app.sub_app(Render);
+    assert_eq!(render.world().resource::<Frames>().0, 3);
+    // Without the policy the same frame is Bevy's panic.
+    let crashed = std::panic::catch_unwind(|| {
+        let mut bare = App::new();
+        bare.init_resource::<Frames>().add_systems(Update, racy);
+        for _ in 0..2 {
+            bare.update();
+        }
+    });
+    assert!(crashed.is_err());
+}

@@ -425,6 +425,34 @@ pub struct ChatActions {
     pub talk: Option<bool>,
     /// Where Approve was drawn, in egui points.
     pub approve_rect: Option<egui::Rect>,
+    /// How big the text that has to be read was drawn.
+    pub text: TextSizes,
+}
+
+/// The font sizes (egui points, the em of the font) the panel's text was
+/// drawn at last frame: what a legibility check needs.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TextSizes {
+    /// The time bar ("Session 00:42 · Task 00:10").
+    pub time_bar: Option<f32>,
+    /// The robot's status line under it (what the arm is doing).
+    pub robot_status: Option<f32>,
+    /// The robot's latest reply in the message area.
+    pub reply: Option<f32>,
+}
+
+/// `text` laid out as a wrapped label would be, at the width left in `ui`.
+fn laid_out(ui: &egui::Ui, text: egui::RichText) -> std::sync::Arc<egui::Galley> {
+    egui::WidgetText::from(text).into_galley(
+        ui,
+        Some(egui::TextWrapMode::Wrap),
+        ui.available_width(),
+        egui::TextStyle::Body,
+    )
+}
+
+fn font_size(galley: &egui::Galley) -> Option<f32> {
+    galley.job.sections.first().map(|s| s.format.font_id.size)
 }
 
 impl ChatActions {
@@ -469,11 +497,15 @@ pub fn chat_contents(
     ui.horizontal(|ui| {
         ui.strong("Robot assistant");
         ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-            ui.monospace(time_bar(now, task))
+            let bar = laid_out(ui, egui::RichText::new(time_bar(now, task)).monospace());
+            actions.text.time_bar = font_size(&bar);
+            ui.label(bar);
         });
     });
     if let Some(line) = &chat.robot_status {
-        ui.add(egui::Label::new(egui::RichText::new(line).small()).wrap());
+        let status = laid_out(ui, egui::RichText::new(line).small());
+        actions.text.robot_status = font_size(&status);
+        ui.label(status);
     }
     ui.separator();
     // Bottom: chips, input, buttons (laid out first so the messages take the rest).
@@ -585,7 +617,15 @@ pub fn chat_contents(
                         .show(ui, |ui| {
                             ui.set_max_width(ui.available_width() * 0.85);
                             let text = egui::RichText::new(&b.text).color(egui::Color32::WHITE);
-                            ui.label(if b.live { text.italics() } else { text });
+                            let text = if b.live { text.italics() } else { text };
+                            if b.speaker == Speaker::Robot {
+                                // Left-aligned, as the label would lay it out.
+                                let text = laid_out(ui, text);
+                                actions.text.reply = font_size(&text);
+                                ui.label(text);
+                            } else {
+                                ui.label(text);
+                            }
                         });
                 });
                 ui.add_space(4.0);
@@ -631,6 +671,6 @@ pub fn viewport_ui(ctx: &egui::Context, id: &str) -> egui::Ui {
 }
 
 pub mod prelude {
-    pub use crate::world::{WorldChatPanel, WorldChatPass, spawn_world_panel};
-    pub use crate::{Bubble, ChatPlugin, ChatSet, ChatSettings, ChatState, bubbles, time_bar};
+    pub use crate::world::{Legibility, WorldChatPanel, WorldChatPass, spawn_world_panel};
+    pub use crate::{Bubble, ChatPlugin, ChatSet, ChatSettings, ChatState, TextSizes, bubbles, time_bar};
 }

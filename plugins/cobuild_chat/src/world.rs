@@ -26,13 +26,53 @@ use crate::{ChatState, chat_contents};
 pub struct WorldChatPass;
 
 /// A chat panel in the world: a quad of `size` metres (in its local XY plane,
-/// facing +Z) showing an egui context of `pixels`.
+/// facing +Z) showing an egui context rendered into a texture of `pixels`
+/// texels, laid out in `pixels / texels_per_point` egui points.
 #[derive(Component, Clone, Debug)]
 pub struct WorldChatPanel {
     pub size: Vec2,
     pub pixels: UVec2,
+    /// Texels per egui point (the context's zoom): above 1 the text is drawn
+    /// with more texels per letter, for a headset that magnifies it.
+    pub texels_per_point: f32,
     /// The entity with the panel's `EguiContext` (its image camera).
     pub context: Entity,
+}
+
+/// Capitals are about 0.7 em tall in egui's fonts (Ubuntu Light 0.69, Hack 0.73).
+pub const CAP_HEIGHT_EM: f32 = 0.7;
+
+/// How text on a world panel reads from an eye looking at it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Legibility {
+    /// The angle a capital letter subtends, in arcminutes (ISO 9241-3 asks for
+    /// at least 16, 20–22 preferred).
+    pub cap_arcmin: f32,
+    /// How many texels of the panel's texture a capital letter is tall (ISO
+    /// 9241-3's preferred character matrix is 7×9).
+    pub cap_texels: f32,
+}
+
+impl WorldChatPanel {
+    /// The texels per point a panel starts with.
+    pub const TEXELS_PER_POINT: f32 = 1.5;
+
+    /// The panel's layout size in egui points.
+    pub fn points(&self) -> Vec2 {
+        self.pixels.as_vec2() / self.texels_per_point.max(f32::EPSILON)
+    }
+
+    /// Text of `font_points` (egui points, the em) seen straight on from
+    /// `distance` metres.
+    pub fn legibility(&self, font_points: f32, distance: f32) -> Legibility {
+        let cap_texels = font_points * CAP_HEIGHT_EM * self.texels_per_point;
+        let metres = cap_texels * self.size.y / self.pixels.y.max(1) as f32;
+        let arc = 2.0 * (metres / 2.0 / distance.max(f32::EPSILON)).atan();
+        Legibility {
+            cap_arcmin: arc.to_degrees() * 60.0,
+            cap_texels,
+        }
+    }
 }
 
 /// Where a world panel is: where it was put, or following an entity (the left
@@ -91,6 +131,7 @@ pub fn spawn_world_panel(
             WorldChatPanel {
                 size,
                 pixels,
+                texels_per_point: WorldChatPanel::TEXELS_PER_POINT,
                 context,
             },
             PanelAnchor::Fixed,
@@ -191,7 +232,7 @@ fn panel_pointer(
         let ppp = contexts
             .get_mut(panel.context)
             .map(|mut c| c.get_mut().pixels_per_point())
-            .unwrap_or(1.0);
+            .unwrap_or(panel.texels_per_point);
         let pos = uv_to_egui(uv, panel.pixels, ppp);
         out.write(EguiInputEvent {
             context: panel.context,
@@ -213,11 +254,13 @@ fn panel_pointer(
     }
 }
 
-/// Where a world panel's buttons were drawn last frame, in egui points (on its
-/// context's entity): for ray hints, and for tests that press them.
+/// What a world panel drew last frame (on its context's entity): where its
+/// Approve button is, in egui points, for ray hints and for tests that press
+/// it; how big its text is, for legibility checks.
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
-pub struct WorldPanelButtons {
+pub struct WorldPanelLayout {
     pub approve: Option<egui::Rect>,
+    pub text: crate::TextSizes,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -233,11 +276,19 @@ fn world_chat_ui(
     mut approve: MessageWriter<ApproveRequested>,
     mut stop: MessageWriter<StopRequested>,
     mut talk: MessageWriter<cobuild_voice::PushToTalk>,
+    panels: Query<&WorldChatPanel>,
 ) {
     let mut actions = Vec::new();
     let now = time.elapsed();
     for (entity, mut ctx) in &mut contexts {
         let ctx = ctx.get_mut().clone();
+        // The panel's texels per point, as egui's zoom (from the next pass on).
+        if let Some(p) = panels.iter().find(|p| p.context == entity)
+            && p.texels_per_point > 0.0
+            && ctx.zoom_factor() != p.texels_per_point
+        {
+            ctx.set_zoom_factor(p.texels_per_point);
+        }
         let mut root = crate::viewport_ui(&ctx, "cobuild-world-chat");
         egui::CentralPanel::default().show(&mut root, |ui| {
             let a = chat_contents(
@@ -248,8 +299,9 @@ fn world_chat_ui(
                 now,
                 true,
             );
-            commands.entity(entity).insert(WorldPanelButtons {
+            commands.entity(entity).insert(WorldPanelLayout {
                 approve: a.approve_rect,
+                text: a.text,
             });
             actions.push(a);
         });

@@ -238,6 +238,8 @@ mod world_panel {
             WorldChatPanel {
                 size: Vec2::new(0.4, 0.3),
                 pixels: UVec2::new(800, 600),
+                // No egui context here: the panel's own scale maps the hit.
+                texels_per_point: 2.0,
                 context,
             },
             Transform::from_xyz(0.0, 1.5, -1.0),
@@ -272,7 +274,7 @@ mod world_panel {
         assert!(got.iter().all(|(c, _)| *c == context));
         match &got[0].1 {
             egui::Event::PointerMoved(p) => {
-                assert!((p.x - 600.0).abs() < 0.5 && (p.y - 150.0).abs() < 0.5, "{p:?}")
+                assert!((p.x - 300.0).abs() < 0.5 && (p.y - 75.0).abs() < 0.5, "{p:?}")
             }
             other => panic!("{other:?}"),
         }

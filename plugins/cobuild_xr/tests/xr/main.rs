@@ -502,6 +502,7 @@ fn the_chat_panel_comes_within_reach_when_the_worker_is_first_seen() {
             WorldChatPanel {
                 size: Vec2::new(0.8, 0.6),
                 pixels: UVec2::new(800, 600),
+                texels_per_point: WorldChatPanel::TEXELS_PER_POINT,
                 context,
             },
             far,
@@ -604,7 +605,7 @@ fn panel_app() -> (HeadlessApp, Entity, Entity) {
                     &mut materials,
                     Transform::from_xyz(0.0, 1.4, -1.0),
                     Vec2::new(0.8, 0.6),
-                    UVec2::new(800, 600),
+                    UVec2::new(1200, 900),
                 )
             },
         )
@@ -623,19 +624,19 @@ fn panel_app() -> (HeadlessApp, Entity, Entity) {
 fn on_panel(h: &HeadlessApp, panel: Entity, at: bevy_egui::egui::Pos2) -> Vec3 {
     let p = h.app.world().get::<cobuild_chat::world::WorldChatPanel>(panel).unwrap();
     let t = h.app.world().get::<Transform>(panel).unwrap();
-    let uv = Vec2::new(at.x / p.pixels.x as f32, at.y / p.pixels.y as f32);
+    let uv = Vec2::new(at.x, at.y) / p.points();
     t.transform_point(Vec3::new((uv.x - 0.5) * p.size.x, (0.5 - uv.y) * p.size.y, 0.0))
 }
 
 #[test]
 fn the_trigger_on_the_panels_approve_button_approves_only_when_allowed() {
-    use cobuild_chat::world::WorldPanelButtons;
+    use cobuild_chat::world::WorldPanelLayout;
     let (mut h, panel, context) = panel_app();
     h.steps(4);
     let button = |h: &HeadlessApp| {
         h.app
             .world()
-            .get::<WorldPanelButtons>(context)
+            .get::<WorldPanelLayout>(context)
             .and_then(|b| b.approve)
             .expect("the panel drew its Approve button")
     };
@@ -663,6 +664,53 @@ fn the_trigger_on_the_panels_approve_button_approves_only_when_allowed() {
     assert_eq!(press(&mut h), 1, "one approve from one trigger pull");
     // The ray stopped at the panel: nothing behind it was selected.
     assert!(h.drain::<cobuild_pointer::Selected>().is_empty());
+}
+
+#[test]
+fn the_time_bar_and_the_robots_reply_are_readable_on_the_panel_placed_within_reach() {
+    use cobuild_chat::world::{WorldChatPanel, WorldPanelLayout};
+    use cobuild_xr::XrPresence;
+    let (mut h, panel, context) = panel_app();
+    // The worker is seen: the panel comes within reach of the eyes.
+    let head = Transform::from_xyz(0.3, 1.65, 0.2).with_rotation(Quat::from_rotation_y(0.4));
+    set(&mut h, |i| i.head = Some(head));
+    h.app.insert_resource(XrPresence::Focused);
+    h.app.world_mut().resource_mut::<cobuild_chat::ChatState>().robot_status =
+        Some("robot: placing panel 504 on stud 606".into());
+    // A restatement from the robot, in the message area.
+    confirm_a_task(&mut h);
+    h.steps(3);
+    let p = h.app.world().get::<WorldChatPanel>(panel).unwrap().clone();
+    let at = *h.app.world().get::<Transform>(panel).unwrap();
+    let distance = head.translation.distance(at.translation);
+    assert!((0.4..0.9).contains(&distance), "within reach: {distance} m");
+    let text = h
+        .app
+        .world()
+        .get::<WorldPanelLayout>(context)
+        .expect("the panel drew")
+        .text;
+    for (what, points) in [
+        ("time bar", text.time_bar),
+        ("robot status", text.robot_status),
+        ("robot's reply", text.reply),
+    ] {
+        let points = points.unwrap_or_else(|| panic!("the panel drew no {what}"));
+        let l = p.legibility(points, distance);
+        eprintln!(
+            "{what}: {points} pt, capitals {:.0} arcmin and {:.1} texels at {distance:.2} m",
+            l.cap_arcmin, l.cap_texels
+        );
+        assert!(l.cap_arcmin >= 20.0, "{what}: {l:?}");
+        assert!(l.cap_texels >= 9.0, "{what}: {l:?}");
+    }
+    // The zoom took: egui lays the panel out in points, the texture in texels.
+    let mut ctx = h
+        .app
+        .world_mut()
+        .get_mut::<bevy_egui::EguiContext>(context)
+        .unwrap();
+    assert_eq!(ctx.get_mut().pixels_per_point(), WorldChatPanel::TEXELS_PER_POINT);
 }
 
 #[cfg(feature = "openxr")]
