@@ -37,6 +37,18 @@ fn render_prerequisites() -> Result<&'static str, String> {
         })
 }
 
+/// `xvfb-run`'s display options: a number of this run's own, searched upward
+/// from. `-a` alone starts at 99 and takes the first number without a lock
+/// file, so two started at the same moment (tests run in parallel) take the
+/// same one and the second Xvfb fails to start.
+fn xvfb_display() -> [String; 3] {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    let base = 100 + (std::process::id() % 500) * 20;
+    ["-n".into(), (base + n * 2).to_string(), "-a".into()]
+}
+
 /// The lavapipe ICD to render with; `None` (skip, saying why) where Xvfb or
 /// lavapipe are missing — except in CI (`CI` set), where that fails the test.
 fn render_or_skip(test: &str) -> Option<&'static str> {
@@ -59,7 +71,7 @@ fn desktop_mode_renders_the_drywall_lab_under_xvfb() {
     let png = screenshot_dir().join("desktop.png");
     std::fs::remove_file(&png).ok();
     let mut child = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1280x800x24"])
+        .args(xvfb_display()).args(["-s", "-screen 0 1280x800x24"])
         .arg(env!("CARGO_BIN_EXE_cobuild"))
         .arg("--screenshot")
         .arg(&png)
@@ -180,7 +192,7 @@ fn a_session_under_xvfb_leaves_a_picture_at_every_step() {
     let out = Command::new("timeout")
         .arg("400")
         .arg("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1024x768x24"])
+        .args(xvfb_display()).args(["-s", "-screen 0 1024x768x24"])
         .arg(env!("CARGO_BIN_EXE_cobuild"))
         .arg("--config")
         .arg(&config)
@@ -238,7 +250,7 @@ fn vr_mode_without_a_headset_falls_back_to_the_desktop_under_xvfb() {
         let mut c = Command::new("timeout");
         c.arg("300")
             .arg("xvfb-run")
-            .args(["-a", "-s", "-screen 0 1024x768x24"])
+            .args(xvfb_display()).args(["-s", "-screen 0 1024x768x24"])
             .arg(env!("CARGO_BIN_EXE_cobuild"))
             .arg(xr)
             .arg("--journal")
@@ -297,21 +309,18 @@ fn vr_mode_without_a_headset_falls_back_to_the_desktop_under_xvfb() {
     assert!(!log.contains("continuing in desktop mode"), "{log}");
 }
 
-#[test]
-fn vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly() {
-    use bevy::prelude::*;
-    let Some(icd) = render_or_skip("vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly") else {
-        return;
-    };
-    // The fake runtime (testkit/fake_openxr), built beside this test.
+/// `cobuild --xr=require` under Xvfb on the fake OpenXR runtime
+/// (testkit/fake_openxr), its right hand aimed at the drywall panel most to
+/// the right as seen from where the worker starts (the chat panel floats on
+/// the left), `script` the rest of what the runtime is told. Returns the
+/// panel's ID, the exit code and the log.
+fn simulated_session(icd: &str, shot: &str, script: &[(&str, &str)]) -> (String, Option<i32>, String) {
     let lib = cobuild_fake_openxr::built_library();
     assert!(lib.exists(), "{}", lib.display());
     let dir = tempfile::tempdir().unwrap();
     let manifest = dir.path().join("fake_runtime.json");
     std::fs::write(&manifest, cobuild_fake_openxr::manifest(&lib)).unwrap();
-    // The panels' centres, seen from where the worker starts (the tracking
-    // space); the right controller at the hip points at the one most to the
-    // right (the chat panel floats on the left).
+    // The panels' centres in the tracking space.
     let site = cobuild_task::Site::drywall_lab();
     let start = cobuild::desktop::xr_start(&site).compute_affine().inverse();
     let (id, in_stage) = site
@@ -325,17 +334,17 @@ fn vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly() {
         .unwrap();
     eprintln!("pointing at panel {id}, at {in_stage} in the tracking space");
     assert!(in_stage.z < -1.0, "the panels are ahead of the worker: {in_stage}");
-    let hand = Vec3::new(0.2, 1.2, -0.2);
+    let hand = bevy::math::Vec3::new(0.2, 1.2, -0.2);
     let aim = format!(
         "{},{},{}>{},{},{}",
         hand.x, hand.y, hand.z, in_stage.x, in_stage.y, in_stage.z
     );
-    let png = screenshot_dir().join("xr-simulated.png");
+    let png = screenshot_dir().join(shot);
     std::fs::remove_file(&png).ok();
     let out = std::process::Command::new("timeout")
         .arg("300")
         .arg("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1024x768x24"])
+        .args(xvfb_display()).args(["-s", "-screen 0 1024x768x24"])
         .arg(env!("CARGO_BIN_EXE_cobuild"))
         .arg("--xr=require")
         .arg("--screenshot")
@@ -344,9 +353,7 @@ fn vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly() {
         .arg(dir.path().join("journal.sqlite"))
         .env("XR_RUNTIME_JSON", &manifest)
         .env("FAKE_XR_RIGHT_AIM", &aim)
-        .env("FAKE_XR_SELECT", "20-24")
-        .env("FAKE_XR_AWAY", "35-45")
-        .env("FAKE_XR_EXIT", "60")
+        .envs(script.iter().copied())
         .env("WGPU_BACKEND", "vulkan")
         .env("VK_ICD_FILENAMES", icd)
         .env("RUST_LOG", "warn,cobuild_xr=info")
@@ -359,7 +366,33 @@ fn vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly() {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    assert_eq!(out.status.code(), Some(0), "{log}");
+    (id, out.status.code(), log)
+}
+
+/// The red pixels the screenshot counted (the selected panel's flash).
+fn red_pixels(log: &str) -> usize {
+    log.split(", ")
+        .find_map(|part| part.trim().strip_suffix(" red pixels").and_then(|n| n.trim().parse().ok()))
+        .unwrap_or(0)
+}
+
+#[test]
+fn vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly() {
+    let Some(icd) = render_or_skip("vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly") else {
+        return;
+    };
+    // Monado's simulated devices: the KHR simple controller (the runtime's
+    // default profile).
+    let (id, code, log) = simulated_session(
+        icd,
+        "xr-simulated.png",
+        &[
+            ("FAKE_XR_SELECT", "20-24"),
+            ("FAKE_XR_AWAY", "35-45"),
+            ("FAKE_XR_EXIT", "60"),
+        ],
+    );
+    assert_eq!(code, Some(0), "{log}");
     let has = |s: &str| log.contains(s);
     // The runtime and headset were found, and the session ran: Cobuild's
     // bindings suggested, its action set attached, frames submitted.
@@ -375,10 +408,7 @@ fn vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly() {
     assert!(has("haptic /user/hand/right amplitude 0.30"), "{log}");
     assert!(has("haptic /user/hand/right amplitude 0.80"), "{log}");
     // … and the panel flashes red in the spectator's view.
-    let red: usize = log
-        .split(", ")
-        .find_map(|part| part.trim().strip_suffix(" red pixels").and_then(|n| n.trim().parse().ok()))
-        .unwrap_or(0);
+    let red = red_pixels(&log);
     assert!(red > 500, "panel {id} is not red in the shot ({red} red pixels):\n{log}");
     // The headset off and on again: voice and preview paused, then back.
     let off = log.find("VR: the headset is off").unwrap_or_else(|| panic!("{log}"));
@@ -388,4 +418,38 @@ fn vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly() {
     assert!(has("fake-openxr: session destroyed"), "{log}");
     assert!(has("VR: the session ended; the desktop window goes on"), "{log}");
     assert!(has("distinct colours"), "{log}");
+}
+
+#[test]
+fn vr_mode_with_tracked_hands_selects_by_pinching() {
+    let Some(icd) = render_or_skip("vr_mode_with_tracked_hands_selects_by_pinching") else {
+        return;
+    };
+    // Controllers put down: the runtime's profile is hand interaction, and
+    // only what Cobuild bound on it works.
+    let (id, code, log) = simulated_session(
+        icd,
+        "xr-hands.png",
+        &[
+            ("FAKE_XR_PROFILE", "/interaction_profiles/ext/hand_interaction_ext"),
+            ("FAKE_XR_SELECT", "15-19"),
+            ("FAKE_XR_EXIT", "35"),
+        ],
+    );
+    assert_eq!(code, Some(0), "{log}");
+    let has = |s: &str| log.contains(s);
+    // The runtime offered XR_EXT_hand_interaction, Cobuild enabled it and
+    // bound the pinch.
+    assert!(has("extensions enabled: XR_EXT_hand_interaction XR_KHR_vulkan_enable2"), "{log}");
+    assert!(
+        has("5 bindings for /interaction_profiles/ext/hand_interaction_ext")
+            && has("select=/user/hand/right/input/pinch_ext/value"),
+        "{log}"
+    );
+    // The right hand's pinch on the panel selects it: red in the shot.
+    let red = red_pixels(&log);
+    assert!(red > 500, "panel {id} is not red after the pinch ({red} red pixels):\n{log}");
+    // Hands have nothing to vibrate.
+    assert!(!has("haptic /user/hand"), "{log}");
+    assert!(has("VR: the session ended; the desktop window goes on"), "{log}");
 }

@@ -16,10 +16,20 @@
 //!   at `b` (FOCUSED → VISIBLE → SYNCHRONIZED, and back).
 //! - `FAKE_XR_EXIT=n`: the runtime ends the session at frame `n` (STOPPING;
 //!   after `xrEndSession`, IDLE then EXITING).
+//! - `FAKE_XR_PROFILE=…`: the interaction profile in the worker's hands
+//!   (default `/interaction_profiles/khr/simple_controller`, as Monado's
+//!   simulated controllers; `/interaction_profiles/ext/hand_interaction_ext`
+//!   is tracked hands, where the "trigger" is a pinch).
 //!
-//! It binds only the KHR simple controller profile, as Monado's simulated
-//! controllers do. What it is told and does is written to stderr as
-//! `fake-openxr: …` lines for the test to read.
+//! Actions work as a runtime's do: an action is active, and follows an input,
+//! only through the bindings the app suggested for the current profile — the
+//! right select input is that profile's control (`select/click`,
+//! `trigger/value`, `pinch_ext/value` …), an aim space is the pose its
+//! binding names, a haptic pulse reaches a hand only through a bound haptic
+//! output. `XR_EXT_hand_interaction` is offered; bindings for its profile
+//! without the extension enabled are refused (`XR_ERROR_PATH_UNSUPPORTED`).
+//! What it is told and does is written to stderr as `fake-openxr: …` lines
+//! for the test to read.
 #![allow(clippy::missing_safety_doc, clippy::too_many_arguments)]
 
 use std::collections::{HashMap, VecDeque};
@@ -132,6 +142,22 @@ struct Script {
     select: Option<(u64, u64)>,
     away: Option<(u64, u64)>,
     exit: Option<u64>,
+    profile: String,
+}
+
+const SIMPLE_CONTROLLER: &str = "/interaction_profiles/khr/simple_controller";
+const HAND_INTERACTION: &str = "/interaction_profiles/ext/hand_interaction_ext";
+
+/// The right hand's select control on each profile's hardware.
+fn select_input(profile: &str) -> &'static str {
+    match profile {
+        "/interaction_profiles/oculus/touch_controller" => "/user/hand/right/input/trigger/value",
+        "/interaction_profiles/valve/index_controller" | "/interaction_profiles/htc/vive_controller" => {
+            "/user/hand/right/input/trigger/click"
+        }
+        HAND_INTERACTION => "/user/hand/right/input/pinch_ext/value",
+        _ => "/user/hand/right/input/select/click",
+    }
 }
 
 fn range(v: &str) -> Option<(u64, u64)> {
@@ -158,6 +184,9 @@ impl Script {
             select: var("FAKE_XR_SELECT").and_then(|v| range(&v)),
             away: var("FAKE_XR_AWAY").and_then(|v| range(&v)),
             exit: var("FAKE_XR_EXIT").and_then(|v| v.trim().parse().ok()),
+            profile: var("FAKE_XR_PROFILE")
+                .filter(|p| !p.trim().is_empty())
+                .unwrap_or_else(|| SIMPLE_CONTROLLER.to_owned()),
         }
     }
 }
@@ -184,6 +213,9 @@ struct State {
     next: u64,
     paths: Vec<String>,
     actions: HashMap<u64, String>,
+    /// What the app suggested: per profile, (action, binding path).
+    bindings: HashMap<String, Vec<(u64, String)>>,
+    extensions: Vec<String>,
     spaces: HashMap<u64, Space>,
     swapchains: HashMap<u64, Swapchain>,
     events: VecDeque<xr::SessionState>,
@@ -225,6 +257,20 @@ impl State {
             .select
             .is_some_and(|(a, b)| (a..=b).contains(&self.frame))
     }
+    /// The paths `action` is bound to on the current profile, for one hand
+    /// (`subaction` a top-level path) or both (empty).
+    fn bound<'a>(&'a self, action: u64, subaction: &'a str) -> impl Iterator<Item = &'a str> + 'a {
+        self.bindings
+            .get(&self.script.profile)
+            .into_iter()
+            .flatten()
+            .filter(move |(a, path)| *a == action && (subaction.is_empty() || path.starts_with(subaction)))
+            .map(|(_, path)| path.as_str())
+    }
+    /// Whether an input path is held now.
+    fn held(&self, path: &str) -> bool {
+        path == select_input(&self.script.profile) && self.select_held()
+    }
     fn push(&mut self, states: &[xr::SessionState]) {
         self.events.extend(states.iter().copied());
     }
@@ -239,13 +285,11 @@ impl State {
                 ..IDENTITY
             },
             Some(Space::Action { action, subaction }) => {
-                let aim = self.actions.get(action).is_some_and(|n| n == "aim");
-                if aim && subaction.ends_with("left") {
-                    look(V3(-0.2, 1.2, -0.2), V3(-0.4, 0.0, -1.5))
-                } else if aim {
-                    self.script.right_aim
-                } else {
-                    IDENTITY
+                let pose = self.bound(*action, subaction).find(|p| p.ends_with("/pose"));
+                match pose {
+                    Some(p) if p.starts_with("/user/hand/left") => look(V3(-0.2, 1.2, -0.2), V3(-0.4, 0.0, -1.5)),
+                    Some(_) => self.script.right_aim,
+                    None => IDENTITY,
                 }
             }
             _ => IDENTITY,
@@ -261,6 +305,8 @@ fn state() -> std::sync::MutexGuard<'static, State> {
             next: 100,
             paths: Vec::new(),
             actions: HashMap::new(),
+            bindings: HashMap::new(),
+            extensions: Vec::new(),
             spaces: HashMap::new(),
             swapchains: HashMap::new(),
             events: VecDeque::new(),
@@ -454,7 +500,7 @@ unsafe extern "system" fn ok2(_: u64, _: *const c_void) -> xr::Result {
 
 // ---- instance -----------------------------------------------------------
 
-const EXTENSIONS: [(&str, u32); 1] = [("XR_KHR_vulkan_enable2", 2)];
+const EXTENSIONS: [(&str, u32); 2] = [("XR_KHR_vulkan_enable2", 2), ("XR_EXT_hand_interaction", 1)];
 
 unsafe extern "system" fn enumerate_instance_extension_properties(
     _layer: *const c_char,
@@ -485,13 +531,18 @@ unsafe extern "system" fn create_instance(
 ) -> xr::Result {
     unsafe {
         let info = &*info;
+        let mut enabled = Vec::new();
         for i in 0..info.enabled_extension_count as usize {
             let e = cstr(*info.enabled_extension_names.add(i));
             if !EXTENSIONS.iter().any(|(n, _)| *n == e) {
                 log(format!("refused extension {e}"));
                 return xr::Result::ERROR_EXTENSION_NOT_PRESENT;
             }
+            enabled.push(e.to_owned());
         }
+        enabled.sort();
+        log(format!("extensions enabled: {}", enabled.join(" ")));
+        state().extensions = enabled;
         let app = cstr(info.application_info.application_name.as_ptr());
         log(format!("instance for {app:?}"));
         *instance = xr::Instance::from_raw(1);
@@ -1224,12 +1275,20 @@ unsafe extern "system" fn suggest_interaction_profile_bindings(
     _instance: xr::Instance,
     suggested: *const xr::InteractionProfileSuggestedBinding,
 ) -> xr::Result {
-    let s = state();
+    let mut s = state();
     let sb = unsafe { &*suggested };
     let profile = s.path_str(sb.interaction_profile).to_owned();
+    if profile == HAND_INTERACTION && !s.extensions.iter().any(|e| e == "XR_EXT_hand_interaction") {
+        log(format!("refused bindings for {profile}: XR_EXT_hand_interaction is not enabled"));
+        return xr::Result::ERROR_PATH_UNSUPPORTED;
+    }
     let bindings = unsafe {
         std::slice::from_raw_parts(sb.suggested_bindings, sb.count_suggested_bindings as usize)
     };
+    let table: Vec<(u64, String)> = bindings
+        .iter()
+        .map(|b| (b.action.into_raw(), s.path_str(b.binding).to_owned()))
+        .collect();
     let mut pairs: Vec<String> = bindings
         .iter()
         .map(|b| {
@@ -1248,6 +1307,8 @@ unsafe extern "system" fn suggest_interaction_profile_bindings(
         bindings.len(),
         pairs.join(" ")
     ));
+    // A later suggestion for a profile replaces the earlier, as the spec says.
+    s.bindings.insert(profile, table);
     xr::Result::SUCCESS
 }
 
@@ -1266,20 +1327,17 @@ unsafe extern "system" fn get_current_interaction_profile(
     _top: xr::Path,
     out: *mut xr::InteractionProfileState,
 ) -> xr::Result {
-    let p = state().path("/interaction_profiles/khr/simple_controller");
+    let mut s = state();
+    let profile = s.script.profile.clone();
+    let p = s.path(&profile);
     unsafe { (*out).interaction_profile = xr::Path::from_raw(p) };
     xr::Result::SUCCESS
 }
 
-fn action_name(s: &State, info: *const xr::ActionStateGetInfo) -> (String, String) {
+/// The action asked about and its hand (empty: both).
+fn action_of(s: &State, info: *const xr::ActionStateGetInfo) -> (u64, String) {
     let info = unsafe { &*info };
-    (
-        s.actions
-            .get(&info.action.into_raw())
-            .cloned()
-            .unwrap_or_default(),
-        s.path_str(info.subaction_path).to_owned(),
-    )
+    (info.action.into_raw(), s.path_str(info.subaction_path).to_owned())
 }
 
 unsafe extern "system" fn get_action_state_boolean(
@@ -1288,10 +1346,9 @@ unsafe extern "system" fn get_action_state_boolean(
     out: *mut xr::ActionStateBoolean,
 ) -> xr::Result {
     let s = state();
-    let (name, sub) = action_name(&s, info);
-    // Bound on the simple controller: select (both hands), talk, approve.
-    let active = matches!(name.as_str(), "select" | "talk" | "approve");
-    let on = name == "select" && !sub.ends_with("left") && s.select_held();
+    let (action, sub) = action_of(&s, info);
+    let active = s.bound(action, &sub).next().is_some();
+    let on = s.bound(action, &sub).any(|p| s.held(p));
     unsafe {
         let o = &mut *out;
         o.current_state = on.into();
@@ -1332,8 +1389,9 @@ unsafe extern "system" fn get_action_state_pose(
     out: *mut xr::ActionStatePose,
 ) -> xr::Result {
     let s = state();
-    let (name, _) = action_name(&s, info);
-    unsafe { (*out).is_active = (name == "aim").into() };
+    let (action, sub) = action_of(&s, info);
+    let active = s.bound(action, &sub).any(|p| p.ends_with("/pose"));
+    unsafe { (*out).is_active = active.into() };
     xr::Result::SUCCESS
 }
 
@@ -1344,6 +1402,11 @@ unsafe extern "system" fn apply_haptic_feedback(
 ) -> xr::Result {
     let s = state();
     let hand = s.path_str(unsafe { (*info).subaction_path }).to_owned();
+    let action = unsafe { (*info).action.into_raw() };
+    if !s.bound(action, &hand).any(|p| p.contains("/output/haptic")) {
+        // Nothing to vibrate on this profile (tracked hands).
+        return xr::Result::SUCCESS;
+    }
     unsafe {
         if (*feedback).ty == xr::StructureType::HAPTIC_VIBRATION {
             let v = &*(feedback as *const xr::HapticVibration);
