@@ -1,6 +1,7 @@
 //! The fake runtime through the real OpenXR loader (a manifest in
 //! `XR_RUNTIME_JSON`): it negotiates, offers Vulkan, makes an instance, says
-//! who it is, has a headset, and keeps paths.
+//! who it is, has a headset, keeps paths, and takes only the bindings a
+//! runtime would.
 
 #[test]
 fn the_loader_opens_the_fake_runtime_and_it_answers() {
@@ -51,4 +52,30 @@ fn the_loader_opens_the_fake_runtime_and_it_answers() {
         .enumerate_view_configuration_views(system, openxr::ViewConfigurationType::PRIMARY_STEREO)
         .unwrap();
     assert_eq!(views.len(), 2);
+    // Hands are offered as a runtime offers them: the extension is listed,
+    // and bindings for its profile need it enabled (it is not, here); the
+    // simple controller's are taken.
+    assert!(exts.ext_hand_interaction);
+    let set = instance.create_action_set("cobuild", "Cobuild", 0).unwrap();
+    let select = set.create_action::<bool>("select", "Select", &[]).unwrap();
+    let bind = |profile: &str, path: &str| {
+        instance.suggest_interaction_profile_bindings(
+            instance.string_to_path(profile).unwrap(),
+            &[openxr::Binding::new(&select, instance.string_to_path(path).unwrap())],
+        )
+    };
+    assert_eq!(
+        bind(
+            "/interaction_profiles/ext/hand_interaction_ext",
+            "/user/hand/right/input/pinch_ext/value"
+        ),
+        Err(openxr::sys::Result::ERROR_PATH_UNSUPPORTED)
+    );
+    assert_eq!(
+        bind(
+            "/interaction_profiles/khr/simple_controller",
+            "/user/hand/right/input/select/click"
+        ),
+        Ok(())
+    );
 }
