@@ -441,11 +441,11 @@ pub struct TextSizes {
     pub reply: Option<f32>,
 }
 
-/// `text` laid out as a wrapped label would be, at the width left in `ui`.
-fn laid_out(ui: &egui::Ui, text: egui::RichText) -> std::sync::Arc<egui::Galley> {
+/// `text` laid out as a label would be, at the width left in `ui`.
+fn laid_out(ui: &egui::Ui, text: egui::RichText, wrap: egui::TextWrapMode) -> std::sync::Arc<egui::Galley> {
     egui::WidgetText::from(text).into_galley(
         ui,
-        Some(egui::TextWrapMode::Wrap),
+        Some(wrap),
         ui.available_width(),
         egui::TextStyle::Body,
     )
@@ -497,13 +497,17 @@ pub fn chat_contents(
     ui.horizontal(|ui| {
         ui.strong("Robot assistant");
         ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-            let bar = laid_out(ui, egui::RichText::new(time_bar(now, task)).monospace());
+            let bar = laid_out(
+                ui,
+                egui::RichText::new(time_bar(now, task)).monospace(),
+                egui::TextWrapMode::Extend,
+            );
             actions.text.time_bar = font_size(&bar);
             ui.label(bar);
         });
     });
     if let Some(line) = &chat.robot_status {
-        let status = laid_out(ui, egui::RichText::new(line).small());
+        let status = laid_out(ui, egui::RichText::new(line).small(), egui::TextWrapMode::Wrap);
         actions.text.robot_status = font_size(&status);
         ui.label(status);
     }
@@ -620,7 +624,7 @@ pub fn chat_contents(
                             let text = if b.live { text.italics() } else { text };
                             if b.speaker == Speaker::Robot {
                                 // Left-aligned, as the label would lay it out.
-                                let text = laid_out(ui, text);
+                                let text = laid_out(ui, text, egui::TextWrapMode::Wrap);
                                 actions.text.reply = font_size(&text);
                                 ui.label(text);
                             } else {
