@@ -26,7 +26,8 @@
 //! right select input is that profile's control (`select/click`,
 //! `trigger/value`, `pinch_ext/value` …), an aim space is the pose its
 //! binding names, a haptic pulse reaches a hand only through a bound haptic
-//! output. `XR_EXT_hand_interaction` is offered; bindings for its profile
+//! output. Float and stick actions are not scripted: they stay inactive.
+//! `XR_EXT_hand_interaction` is offered; bindings for its profile
 //! without the extension enabled are refused (`XR_ERROR_PATH_UNSUPPORTED`).
 //! What it is told and does is written to stderr as `fake-openxr: …` lines
 //! for the test to read.
