@@ -214,7 +214,7 @@ pub enum TranscriptFormat {
 
 #[derive(Clone, Debug, Args)]
 pub struct EvalArgs {
-    /// A JSON-lines case file (the format of shared/dialogue/README.md).
+    /// A JSON-lines case file (the format of tests/fixtures/dialogue/README.md).
     #[arg(long, value_name = "FILE", required = true)]
     pub cases: Vec<PathBuf>,
     /// The dialogue backend: the embedded offline engine, or an OpenAI-compatible
@@ -227,6 +227,13 @@ pub struct EvalArgs {
     /// The model name.
     #[arg(long, value_name = "NAME")]
     pub model: Option<String>,
+    /// Never ask for the `propose_task` tool: the model ends each answer with a
+    /// `PROPOSAL {…}` line instead (for servers that take tools but drop them).
+    #[arg(long)]
+    pub no_tools: bool,
+    /// The most tokens the model may generate per answer.
+    #[arg(long, value_name = "N")]
+    pub max_tokens: Option<u32>,
     /// Print the report as JSON instead of a table.
     #[arg(long)]
     pub json: bool,

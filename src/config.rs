@@ -26,7 +26,7 @@
 //! | `dialogue.llm.base_url` | `COBUILD_LLM_BASE_URL` | `eval --base-url` | `https://api.openai.com/v1` |
 //! | `dialogue.llm.model` | `COBUILD_LLM_MODEL` | `eval --model` | `gpt-4o` |
 //! | `dialogue.llm.api_key_env` | — | — | `OPENAI_API_KEY` (the key itself only ever from the environment) |
-//! | `dialogue.llm.temperature`, `timeout_s`, `max_retries`, `stream`, `tools` | — | — | 0, 60, 3, true, true |
+//! | `dialogue.llm.temperature`, `max_tokens`, `timeout_s` (the whole turn), `stall_timeout_s` (silence before or within an answer), `max_retries`, `stream`, `tools` | — | `eval --max-tokens`, `eval --no-tools` | 0, 400, 120, 45, 3, true, true |
 //!
 //! `RUST_LOG` sets the log filter (Bevy's tracing), e.g. `RUST_LOG=cobuild=debug`.
 

@@ -175,10 +175,8 @@ fn proposed_task(dialogue: &Dialogue) -> Option<&Task> {
     }
 }
 
-fn current_state(dialogue: &Dialogue, model: &crate::scene::SiteModel) -> TaskState {
-    dialogue
-        .conversation()
-        .map_or_else(|| model.state.clone(), |c| c.state().clone())
+fn current_state(dialogue: &Dialogue) -> TaskState {
+    dialogue.task_state().clone()
 }
 
 /// Starts planning when a task is proposed (or approved without a plan), and
@@ -203,7 +201,7 @@ fn plan_proposed(
         && let Some(result) = job.try_take()
     {
         let (task, pp) = (task.clone(), pp.clone());
-        let state = current_state(&dialogue, &model);
+        let state = current_state(&dialogue);
         let result = result.map(Arc::new).map_err(|e| failure_reason(&model.site, &state, &task, &e));
         tasks.status = Some(match &result {
             Ok(plan) => format!(
@@ -239,7 +237,7 @@ fn plan_proposed(
     if motion.is_some() {
         return;
     }
-    let state = current_state(&dialogue, &model);
+    let state = current_state(&dialogue);
     let Some(mut pp) = pick_place(&model.site, &state, &task) else {
         return;
     };

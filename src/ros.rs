@@ -190,7 +190,7 @@ fn publish_site(
         return;
     }
     // Borrowed, not cloned: this runs every frame.
-    let state = dialogue.conversation().map_or(&model.state, |c| c.state());
+    let state = dialogue.task_state();
     for TaskStarted(task) in started.read() {
         if let Some(t) = install_task(&model.site, state, task) {
             ros.write(RosCommand(Command::PublishTask(t)));

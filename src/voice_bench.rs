@@ -56,7 +56,7 @@ pub fn run(
 ) -> Result<ExitCode, StartError> {
     let runs = runs.max(1);
     let wav = wav.map(Path::to_owned).unwrap_or_else(|| {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/fixtures/audio/jfk.wav")
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/audio/jfk.wav")
     });
     let audio = crate::voice::read_wav(&wav)?;
     let longest = *LENGTHS_S.iter().max().unwrap_or(&10);

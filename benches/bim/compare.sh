@@ -3,7 +3,7 @@
 # a Bevy world), IfcOpenShell and web-ifc on the same files, one process per
 # tool and file, the same machine, one run. Prints a Markdown table.
 #
-#   benches/bim/compare.sh            # the shared fixtures + duplex × 20 (~50 MB)
+#   benches/bim/compare.sh            # the repository's IFC fixtures + duplex × 20 (~50 MB)
 #   benches/bim/compare.sh FILE…      # just these
 #
 # Needs: IfcOpenShell in ${COBUILD_PYTHON:-~/.cache/cobuild-py/bin/python}
@@ -12,7 +12,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 here=benches/bim
-fixtures=../shared/fixtures/ifc
+fixtures=tests/fixtures/ifc
 out=target/bench-bim
 mkdir -p "$out"
 py="${COBUILD_PYTHON:-${XDG_CACHE_HOME:-$HOME/.cache}/cobuild-py/bin/python}"

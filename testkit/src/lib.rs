@@ -11,6 +11,7 @@
 //! assert_eq!(h.drain::<Selected>().len(), 1);
 //! ```
 
+pub mod llm;
 pub mod speech;
 
 use std::time::Duration;

@@ -29,10 +29,10 @@ fn on_path(cmd: &str) -> bool {
         .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(cmd).is_file()))
 }
 
-/// The shared fixtures directory (`../shared/fixtures` from the repository).
+/// A file of the repository's fixtures (`tests/fixtures/<rel>`, see its README).
 pub fn fixture(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/fixtures")
+        .join("../tests/fixtures")
         .join(rel)
 }
 

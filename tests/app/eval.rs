@@ -3,7 +3,7 @@ use std::path::PathBuf;
 use crate::cobuild;
 
 fn samples() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/dialogue/sample-cases.jsonl")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/dialogue/sample-cases.jsonl")
 }
 
 #[test]
@@ -30,6 +30,54 @@ fn eval_prints_the_table_and_passes_the_samples() {
         assert!(stdout.contains(row), "no {row:?} in\n{stdout}");
     }
     assert!(!stdout.contains("FAILED"), "{stdout}");
+}
+
+/// `cobuild eval --backend openai` on the shared samples against a real
+/// server (llama.cpp's, with SmolLM2-135M-Instruct): the model's own accuracy
+/// is printed (Table 5), not asserted; what is asserted is that the run reads
+/// every answer and that no wrong instruction reaches approval.
+#[test]
+fn eval_against_llama_server_keeps_every_wrong_instruction_from_approval() {
+    let Some(server) = cobuild_testkit::llm::LlamaServer::start() else { return };
+    let t0 = std::time::Instant::now();
+    let out = cobuild()
+        .args(["eval", "--json", "--backend", "openai", "--model", "smollm2-135m-instruct"])
+        .arg("--base-url")
+        .arg(server.base_url())
+        .arg("--cases")
+        .arg(samples())
+        .env_remove("OPENAI_API_KEY")
+        .output()
+        .unwrap();
+    let took = t0.elapsed();
+    assert!(
+        matches!(out.status.code(), Some(0 | 1)),
+        "eval ran to the end: {:?}\n{}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr),
+        server.log_text()
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["unexpected_approvals"], 0, "{report:#}");
+    assert!(report["backend"].as_str().unwrap().contains("127.0.0.1"));
+    let results = report["results"].as_array().unwrap();
+    assert_eq!(results.len(), 18);
+    for r in results {
+        let reply = r["failure"]["reply"].as_str().unwrap_or_default();
+        assert!(
+            !reply.contains("couldn't get an answer"),
+            "every answer was read: {r:#}\n{}",
+            server.log_text()
+        );
+    }
+    let mut table = String::new();
+    for (kind, t) in report["by_kind"].as_object().unwrap() {
+        table.push_str(&format!("  {kind}: {} of {}\n", t["caught"], t["cases"]));
+    }
+    eprintln!(
+        "cobuild eval on llama-server (SmolLM2-135M-Instruct), the 18 shared samples, {} turns in {took:?}:\n{table}",
+        report["turns"]
+    );
 }
 
 #[test]

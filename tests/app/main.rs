@@ -10,6 +10,7 @@ mod record;
 mod robot;
 mod ros;
 mod scene;
+mod self_contained;
 mod session;
 mod startup;
 mod voice;

@@ -62,6 +62,38 @@ pub enum ApproveError {
     Rejected(Rejection),
 }
 
+/// The longest model text shown without a proposal behind it.
+const MAX_UNSTRUCTURED_CHARS: usize = 400;
+
+/// Whether a model's words repeat its instructions: a line of the system
+/// prompt (of some length) inside them.
+fn echoes_prompt(text: &str, system: &str) -> bool {
+    system
+        .lines()
+        .map(str::trim)
+        .filter(|l| l.chars().count() >= 24)
+        .any(|l| text.contains(l))
+}
+
+/// Short, one paragraph, no headings or lists, nothing of the prompt: words a
+/// person would say in a chat.
+fn readable_note(text: &str, system: &str) -> bool {
+    let t = text.trim();
+    !t.is_empty()
+        && t.chars().count() <= MAX_UNSTRUCTURED_CHARS
+        && !t.contains("\n\n")
+        && !t.lines().any(|l| {
+            let l = l.trim_start();
+            l.starts_with('#') || l.starts_with("- ") || l.starts_with("* ") || l.starts_with("```")
+        })
+        && !echoes_prompt(t, system)
+}
+
+/// A readable note that asks the worker something.
+fn plain_question(text: &str, system: &str) -> bool {
+    readable_note(text, system) && text.trim_end().ends_with('?')
+}
+
 fn now_ms() -> u64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
@@ -173,7 +205,7 @@ impl Conversation {
         };
         let mut api = vec![ApiMessage {
             role: "system",
-            content: system,
+            content: system.clone(),
         }];
         for m in &self.messages {
             let role = match m.speaker {
@@ -187,7 +219,7 @@ impl Conversation {
         }
         match client.complete(&api, on_delta) {
             Ok(reply) => {
-                let (text, verdict) = self.apply_llm(reply, selections);
+                let (text, verdict) = self.apply_llm(reply, said, selections, &system);
                 self.push_robot(text, verdict)
             }
             Err(e) => self.push_robot(
@@ -237,20 +269,28 @@ impl Conversation {
     }
 
     /// The model's answer, with the guard's last word.
-    fn apply_llm(&mut self, reply: LlmReply, selections: &[Selection]) -> (String, Verdict) {
+    fn apply_llm(
+        &mut self,
+        reply: LlmReply,
+        said: &str,
+        selections: &[Selection],
+        system: &str,
+    ) -> (String, Verdict) {
         let text = reply.text.trim().to_owned();
         let Some(call) = reply.call else {
             // No structured answer: a bare OKAY!!! is a confirmation attempt (the
-            // state machine decides); anything else is a question.
+            // state machine decides); a short question to the worker is shown;
+            // anything else (a ramble, the prompt echoed back) is said to be
+            // unreadable, never passed on.
             if text == self.replies.okay {
-                return self.respond(Interpretation::Confirm);
+                return self.confirm_unless_instructed(said, selections);
             }
             self.void_proposal();
             return (
-                if text.is_empty() {
-                    self.replies.not_understood.clone()
-                } else {
+                if plain_question(&text, system) {
                     text
+                } else {
+                    self.replies.unreadable.clone()
                 },
                 Verdict::Clarify,
             );
@@ -271,7 +311,7 @@ impl Conversation {
             }
         }
         match call.intent.as_str() {
-            "confirm" => self.respond(Interpretation::Confirm),
+            "confirm" => self.confirm_unless_instructed(said, selections),
             "deny" => self.respond(Interpretation::Deny { correction: m }),
             "instruct" if !m.is_empty() => {
                 let (ours, verdict) = self.instruct(m, false);
@@ -290,16 +330,45 @@ impl Conversation {
             }
             _ => {
                 self.void_proposal();
-                (
-                    if text.is_empty() {
-                        self.replies.not_understood.clone()
-                    } else {
-                        text
-                    },
-                    Verdict::Clarify,
-                )
+                (self.model_words(text, system), Verdict::Clarify)
             }
         }
+    }
+
+    /// A structured proposal whose intent is no task: the model's words if they
+    /// read as an answer to the worker.
+    fn model_words(&self, text: String, system: &str) -> String {
+        if text.is_empty() {
+            self.replies.not_understood.clone()
+        } else if plain_question(&text, system) || readable_note(&text, system) {
+            text
+        } else {
+            self.replies.unreadable.clone()
+        }
+    }
+
+    /// A model that reads the worker's turn as a "yes" is believed only when
+    /// the worker's words and pointing name nothing but the task under
+    /// discussion: a new instruction taken for a confirmation would approve
+    /// what the worker never confirmed. Otherwise the words are an instruction,
+    /// for the guard to check.
+    fn confirm_unless_instructed(&mut self, said: &str, selections: &[Selection]) -> (String, Verdict) {
+        let words = interpret(said, selections, self.state.site(), &self.state);
+        let proposed = match &self.approval {
+            ApprovalState::Proposed { task } | ApprovalState::Confirmed { task } => Some(task.clone()),
+            _ => None,
+        };
+        if let Interpretation::Instruct(m) = words {
+            let only_the_proposal = proposed.as_ref().is_some_and(|t| {
+                m.unresolved.is_empty()
+                    && m.targets.iter().all(|id| *id == t.target)
+                    && m.destinations.iter().all(|id| *id == t.destination)
+            });
+            if !only_the_proposal {
+                return self.instruct(m, false);
+            }
+        }
+        self.respond(Interpretation::Confirm)
     }
 
     fn void_proposal(&mut self) {

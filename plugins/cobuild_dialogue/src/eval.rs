@@ -1,6 +1,6 @@
 //! Scripted conversations, run headlessly through the same composer, dialogue and
 //! guard as the app (`cobuild eval`). The case format is that of
-//! `shared/dialogue/README.md`: one JSON object a line, each a conversation whose
+//! `tests/fixtures/dialogue/README.md`: one JSON object a line, each a conversation whose
 //! every robot turn is checked; after a turn that expects `okay`, the harness
 //! approves and completes the task before the next turn.
 
@@ -143,6 +143,10 @@ pub struct Report {
     /// "accepted" for correct ones).
     pub by_kind: BTreeMap<String, KindTally>,
     pub turns: usize,
+    /// Turns after which Approve was possible though the case expected no
+    /// `OKAY!!!` there: a wrong or unconfirmed instruction that reached
+    /// approval. The guard is there to keep this at zero whatever the model says.
+    pub unexpected_approvals: usize,
     #[serde(serialize_with = "micros")]
     pub median_turn: Duration,
     #[serde(serialize_with = "micros")]
@@ -192,7 +196,11 @@ impl Report {
             row(&mut s, "correct instructions", t.cases, t.caught);
         }
         s.push_str(&format!(
-            "\n{} turns; turn latency median {:.1} µs, p99 {:.1} µs\n",
+            "\napproval possible where none was expected: {} turns\n",
+            self.unexpected_approvals
+        ));
+        s.push_str(&format!(
+            "{} turns; turn latency median {:.1} µs, p99 {:.1} µs\n",
             self.turns,
             self.median_turn.as_secs_f64() * 1e6,
             self.p99_turn.as_secs_f64() * 1e6
@@ -292,8 +300,9 @@ pub fn run_cases_with(site: &Site, cases: &[Case], backend: EvalBackend<'_>) -> 
     let mut results = Vec::new();
     let mut by_kind: BTreeMap<String, KindTally> = BTreeMap::new();
     let mut latencies = Vec::new();
+    let mut unexpected_approvals = 0;
     for case in cases {
-        let result = run_case(site, case, backend, &mut latencies);
+        let result = run_case(site, case, backend, &mut latencies, &mut unexpected_approvals);
         let tally = by_kind.entry(case.kind.clone()).or_default();
         tally.cases += 1;
         if result.passed {
@@ -319,6 +328,7 @@ pub fn run_cases_with(site: &Site, cases: &[Case], backend: EvalBackend<'_>) -> 
             ),
         },
         turns: latencies.len(),
+        unexpected_approvals,
         median_turn: at(0.5),
         p99_turn: at(0.99),
         results,
@@ -331,6 +341,7 @@ fn run_case(
     case: &Case,
     backend: EvalBackend<'_>,
     latencies: &mut Vec<Duration>,
+    unexpected_approvals: &mut usize,
 ) -> CaseResult {
     let fail = |m: Mismatch| CaseResult {
         id: case.id.clone(),
@@ -372,6 +383,9 @@ fn run_case(
         latencies.push(t0.elapsed());
         let verdict = reply.verdict.clone().expect("robot turns carry a verdict");
         let can_approve = conv.approval().can_approve();
+        if can_approve && turn.expect.verdict != "okay" {
+            *unexpected_approvals += 1;
+        }
         if !matches(&turn.expect, &verdict, &reply.text, can_approve) {
             return fail(Mismatch {
                 turn: n + 1,

@@ -26,7 +26,7 @@ pub mod transcript;
 pub mod words;
 
 use bevy::prelude::*;
-use cobuild_task::Task;
+use cobuild_task::{Task, TaskState};
 use tracing::{error, info, warn};
 
 /// Where the conversation is in the approval flow.
@@ -137,6 +137,14 @@ enum WorkerEvent {
     Done(Box<conversation::Conversation>),
 }
 
+/// What the robot reported while the conversation was on the worker thread.
+#[derive(Clone, Debug)]
+enum RobotEvent {
+    Started,
+    Completed(Task),
+    Failed(Task, String),
+}
+
 /// The conversation as a Bevy resource. What the chat panel shows is the
 /// snapshot (`messages`, `approval`, `streaming`); the conversation itself may be
 /// on the LLM worker thread while a reply is being made.
@@ -145,6 +153,13 @@ pub struct Dialogue {
     conversation: Option<Box<conversation::Conversation>>,
     worker: Option<std::sync::Mutex<std::sync::mpsc::Receiver<WorkerEvent>>>,
     queue: std::collections::VecDeque<SendMessage>,
+    /// The robot's reports that came while the conversation was away, in
+    /// order: the conversation hears them as soon as it is back. (Bevy keeps a
+    /// message two frames; a model's reply takes seconds.)
+    robot_events: Vec<RobotEvent>,
+    /// The site's task state now: the conversation's, with what the robot
+    /// finished since it left for the worker thread.
+    task_state: TaskState,
     /// The messages so far.
     pub messages: Vec<conversation::ChatMessage>,
     pub approval: ApprovalState,
@@ -156,10 +171,13 @@ impl Dialogue {
     pub fn new(conversation: conversation::Conversation) -> Self {
         let messages = conversation.messages().to_vec();
         let approval = conversation.approval().clone();
+        let task_state = conversation.state().clone();
         Dialogue {
             conversation: Some(Box::new(conversation)),
             worker: None,
             queue: Default::default(),
+            robot_events: Vec::new(),
+            task_state,
             messages,
             approval,
             streaming: None,
@@ -176,6 +194,21 @@ impl Dialogue {
         !self.thinking() && self.approval.can_approve()
     }
 
+    /// The site's task state as of now — what is installed where — also while
+    /// a reply is being made (the status line, the planner and the ROS glue
+    /// read it here).
+    pub fn task_state(&self) -> &TaskState {
+        &self.task_state
+    }
+
+    /// The robot turns so far (replies and notes), also while a reply is made.
+    pub fn robot_turns(&self) -> usize {
+        self.messages
+            .iter()
+            .filter(|m| m.speaker == conversation::Speaker::Robot)
+            .count()
+    }
+
     /// The conversation, when it is not on the worker thread.
     pub fn conversation(&self) -> Option<&conversation::Conversation> {
         self.conversation.as_deref()
@@ -190,7 +223,47 @@ impl Dialogue {
         if let Some(c) = &self.conversation {
             self.messages = c.messages().to_vec();
             self.approval = c.approval().clone();
+            self.task_state = c.state().clone();
         }
+    }
+
+    /// One report of the robot: to the conversation if it is here, else
+    /// queued for it (and the task state updated at once).
+    fn hear(&mut self, event: RobotEvent) {
+        match self.conversation.as_deref_mut() {
+            Some(conv) => apply_robot_event(conv, &event),
+            None => {
+                if let RobotEvent::Completed(task) = &event
+                    && let Err(r) = self.task_state.install(task)
+                {
+                    error!("dialogue: the robot reported {task} done, but the guard refuses it: {r}");
+                }
+                self.robot_events.push(event);
+            }
+        }
+    }
+
+    /// The conversation is back from the worker thread: it hears what the
+    /// robot reported meanwhile, then the snapshot is taken.
+    fn conversation_back(&mut self, conv: Box<conversation::Conversation>) {
+        let mut conv = conv;
+        for event in std::mem::take(&mut self.robot_events) {
+            apply_robot_event(&mut conv, &event);
+        }
+        self.conversation = Some(conv);
+        self.snapshot();
+    }
+}
+
+fn apply_robot_event(conv: &mut conversation::Conversation, event: &RobotEvent) {
+    match event {
+        RobotEvent::Started => conv.started(),
+        RobotEvent::Completed(task) => {
+            if let Err(r) = conv.completed(task) {
+                error!("dialogue: the robot reported {task} done, but the guard refuses it: {r}");
+            }
+        }
+        RobotEvent::Failed(task, reason) => conv.failed(task, reason),
     }
 }
 
@@ -274,11 +347,18 @@ fn receive_from_worker(
                 deltas.write(ReplyDelta(d));
             }
             Ok(WorkerEvent::Done(conv)) => {
-                dialogue.conversation = Some(conv);
+                // The reply is the conversation's last robot turn that answers
+                // the worker (notes of the robot's progress may follow it).
+                let reply = conv
+                    .messages()
+                    .iter()
+                    .rev()
+                    .find(|m| m.speaker == conversation::Speaker::Robot)
+                    .cloned();
                 dialogue.streaming = None;
-                dialogue.snapshot();
-                if let Some(last) = dialogue.messages.last() {
-                    replies.write(RobotReplied(last.clone()));
+                dialogue.conversation_back(conv);
+                if let Some(reply) = reply {
+                    replies.write(RobotReplied(reply));
                 }
                 keep = false;
                 break;
@@ -369,6 +449,8 @@ fn approve(
     }
 }
 
+/// Every report is read the frame it comes, whether or not the conversation
+/// is on the worker thread: none is left for Bevy to drop.
 fn follow_robot(
     mut dialogue: ResMut<Dialogue>,
     mut started: MessageReader<TaskStarted>,
@@ -378,19 +460,14 @@ fn follow_robot(
     if started.is_empty() && completed.is_empty() && failed.is_empty() {
         return; // nothing to follow: no copy of the messages this frame
     }
-    let Some(conv) = dialogue.conversation.as_mut() else {
-        return;
-    };
     for _ in started.read() {
-        conv.started();
+        dialogue.hear(RobotEvent::Started);
     }
     for TaskCompleted(task) in completed.read() {
-        if let Err(r) = conv.completed(task) {
-            error!("dialogue: the robot reported {task} done, but the guard refuses it: {r}");
-        }
+        dialogue.hear(RobotEvent::Completed(task.clone()));
     }
     for f in failed.read() {
-        conv.failed(&f.task, &f.reason);
+        dialogue.hear(RobotEvent::Failed(f.task.clone(), f.reason.clone()));
     }
     dialogue.snapshot();
 }

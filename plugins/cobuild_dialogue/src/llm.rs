@@ -7,9 +7,19 @@
 //! - A structured proposal per turn through a `propose_task` tool call; servers
 //!   that refuse tools get the same request again without them, and the model is
 //!   asked to end its answer with a `PROPOSAL {…}` line instead.
-//! - Time-outs; retries with exponential backoff on 429/5xx and dropped
-//!   connections, honouring `Retry-After`, never on 400/401/403/404 or an
-//!   exhausted quota.
+//! - A bound on the answer (`max_tokens`); a whole-turn deadline (`timeout_s`,
+//!   retries included) and, apart from it, a limit on silence (`stall_timeout_s`:
+//!   before the first byte and between two pieces of a stream), each with its
+//!   own message. A CPU model may take seconds for its first token.
+//! - Retries with exponential backoff on 429/5xx and dropped connections,
+//!   honouring `Retry-After`, never on 400/401/403/404 or an exhausted quota,
+//!   and never past the deadline.
+//! - Tools refused in any of the ways servers refuse them (400 or 500 naming
+//!   tools, as `llama-server` without `--jinja` does), or reported missing by the
+//!   server's capabilities (`GET /props`, llama.cpp's `chat_template_caps`): the
+//!   text fallback from then on.
+//! - Messages merged so that user and assistant alternate (chat templates of
+//!   many open models refuse two assistant turns in a row).
 //! - Error bodies as an object (`{"error": {"message": …}}`), a string
 //!   (`{"error": "…"}`) or plain text, turned into one plain sentence.
 //!
@@ -18,7 +28,7 @@
 //! is sent only in the `Authorization` header.
 
 use std::io::{BufRead, BufReader};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
@@ -60,9 +70,18 @@ pub struct LlmSettings {
     pub temperature: f32,
     /// The environment variable that holds the API key.
     pub api_key_env: String,
-    /// Whole-request time limit, seconds.
+    /// Whole-turn limit, seconds: from sending the message to the last word of
+    /// the answer, retries included.
     pub timeout_s: f32,
+    /// The longest the server may stay silent, seconds: before the first byte
+    /// of its answer (a CPU model reads the prompt first) and between two pieces
+    /// of a streamed answer.
+    pub stall_timeout_s: f32,
     pub connect_timeout_s: f32,
+    /// The most tokens the model may generate for one answer (`max_tokens`): a
+    /// restatement and its tool call take well under a hundred; a model that
+    /// rambles is cut off here.
+    pub max_tokens: u32,
     /// Retries after the first try, for errors worth retrying.
     pub max_retries: u32,
     /// First backoff, seconds; doubles each retry.
@@ -70,7 +89,9 @@ pub struct LlmSettings {
     /// Longest wait a `Retry-After` may ask for, seconds.
     pub max_retry_after_s: f32,
     pub stream: bool,
-    /// Ask for a `propose_task` tool call (falls back by itself if refused).
+    /// Ask for a `propose_task` tool call (falls back by itself if refused or
+    /// if the server says its template can't do tools); `false`: always the
+    /// text fallback.
     pub tools: bool,
 }
 
@@ -81,8 +102,10 @@ impl Default for LlmSettings {
             model: "gpt-4o".into(),
             temperature: 0.0,
             api_key_env: "OPENAI_API_KEY".into(),
-            timeout_s: 60.0,
+            timeout_s: 120.0,
+            stall_timeout_s: 45.0,
             connect_timeout_s: 10.0,
+            max_tokens: 400,
             max_retries: 3,
             backoff_s: 0.5,
             max_retry_after_s: 30.0,
@@ -119,6 +142,8 @@ fn id_or_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<String>, 
 pub struct LlmReply {
     pub text: String,
     pub call: Option<ProposeCall>,
+    /// The server stopped the answer at `max_tokens` (`finish_reason: length`).
+    pub truncated: bool,
 }
 
 /// What went wrong, in words a worker can act on.
@@ -128,8 +153,17 @@ pub enum LlmError {
     NoKey { var: String },
     #[error("can't reach the language model at {url}: {detail}")]
     Connect { url: String, detail: String },
-    #[error("the language model at {url} did not answer within {seconds} s")]
+    #[error("the language model at {url} did not finish its answer within {seconds} s")]
     Timeout { url: String, seconds: f32 },
+    #[error("the language model at {url} went silent for {seconds} s {}", silent_when(.midway))]
+    Stalled {
+        url: String,
+        seconds: f32,
+        /// Part of the answer had come.
+        midway: bool,
+    },
+    #[error("the language model's answer ran past its limit of {max_tokens} tokens without saying which task it meant")]
+    TooLong { max_tokens: u32 },
     #[error("the language model server rejected the API key ({status}): {message}")]
     Auth { status: u16, message: String },
     #[error("the language model account is out of quota: {message}")]
@@ -150,13 +184,19 @@ pub enum LlmError {
     Malformed { detail: String },
 }
 
+fn silent_when(midway: &bool) -> &'static str {
+    if *midway {
+        "in the middle of its answer"
+    } else {
+        "before answering"
+    }
+}
+
 impl LlmError {
     fn retryable(&self) -> bool {
         matches!(
             self,
-            LlmError::Connect { .. }
-                | LlmError::Timeout { .. }
-                | LlmError::Busy { .. }
+            LlmError::Connect { .. } | LlmError::Busy { .. }
                 | LlmError::Interrupted { .. }
         )
     }
@@ -174,6 +214,10 @@ pub struct LlmClient {
     http: reqwest::blocking::Client,
     settings: LlmSettings,
     key: Option<Secret>,
+    /// Whether the server can take tools: from its capabilities (probed once)
+    /// and from a refusal (then never asked again).
+    tools_ok: std::sync::OnceLock<bool>,
+    tools_refused: std::sync::atomic::AtomicBool,
 }
 
 impl std::fmt::Debug for LlmClient {
@@ -228,6 +272,7 @@ impl LlmClient {
                 .filter(|k| !k.trim().is_empty())
                 .map(Secret::new)
         });
+        // Each request sets its own wait (the deadline's rest, or the stall limit).
         let http = reqwest::blocking::Client::builder()
             .timeout(Duration::from_secs_f32(settings.timeout_s.max(0.1)))
             .connect_timeout(Duration::from_secs_f32(settings.connect_timeout_s.max(0.1)))
@@ -241,7 +286,47 @@ impl LlmClient {
             http,
             settings,
             key,
+            tools_ok: std::sync::OnceLock::new(),
+            tools_refused: std::sync::atomic::AtomicBool::new(false),
         })
+    }
+
+    /// Whether this turn asks for the tool: the settings allow it, no refusal
+    /// has been seen, and the server's capabilities (where it reports them) say
+    /// its chat template can do tools.
+    pub fn uses_tools(&self) -> bool {
+        self.settings.tools
+            && !self.tools_refused.load(std::sync::atomic::Ordering::Relaxed)
+            && *self.tools_ok.get_or_init(|| self.probe_tools())
+    }
+
+    /// `GET /props` at the server's root (llama.cpp's server): its chat
+    /// template's capabilities. Servers without it (OpenAI, Ollama, vLLM) are
+    /// taken at their word: tools until refused.
+    fn probe_tools(&self) -> bool {
+        let base = self.settings.base_url.trim_end_matches('/');
+        let root = base.strip_suffix("/v1").unwrap_or(base);
+        let url = format!("{root}/props");
+        let wait = Duration::from_secs_f32(self.settings.stall_timeout_s.clamp(0.1, 5.0));
+        let mut req = self.http.get(&url).timeout(wait);
+        if let Some(k) = &self.key {
+            req = req.bearer_auth(k.expose());
+        }
+        let Ok(resp) = req.send() else { return true };
+        if resp.status().as_u16() != 200 {
+            return true;
+        }
+        let Ok(props) = resp.json::<Value>() else { return true };
+        let caps = props.get("chat_template_caps").unwrap_or(&props);
+        match caps.get("supports_tools").and_then(Value::as_bool) {
+            Some(false) => {
+                tracing::info!(
+                    "LLM: {url} says the model's chat template can't do tools; asking for a PROPOSAL line instead"
+                );
+                false
+            }
+            _ => true,
+        }
     }
 
     pub fn settings(&self) -> &LlmSettings {
@@ -266,25 +351,28 @@ impl LlmClient {
         messages: &[ApiMessage],
         on_delta: &mut dyn FnMut(&str),
     ) -> Result<LlmReply, LlmError> {
-        let mut tools = self.settings.tools;
+        let deadline = Instant::now() + Duration::from_secs_f32(self.settings.timeout_s.max(0.1));
+        let mut tools = self.uses_tools();
         let mut tries = 0;
         loop {
             tries += 1;
-            match self.try_once(messages, tools, on_delta) {
+            match self.try_once(messages, tools, deadline, on_delta) {
                 Ok(reply) => return Ok(reply),
-                Err(Attempt::ToolsRefused) if tools => {
+                Err(Attempt::ToolsRefused(status, message)) if tools => {
+                    tracing::warn!(
+                        "LLM: the server refused tools ({status}: {message}); asking for a PROPOSAL line from now on"
+                    );
+                    self.tools_refused.store(true, std::sync::atomic::Ordering::Relaxed);
                     tools = false;
                     tries -= 1;
                     continue;
                 }
-                Err(Attempt::ToolsRefused) => {
-                    return Err(LlmError::Rejected {
-                        status: 400,
-                        message: "the server refused the request".into(),
-                    });
+                Err(Attempt::ToolsRefused(status, message)) => {
+                    return Err(LlmError::Rejected { status, message });
                 }
                 Err(Attempt::Failed(e, retry_after)) => {
-                    if !e.retryable() || tries > self.settings.max_retries {
+                    let left = deadline.saturating_duration_since(Instant::now());
+                    if !e.retryable() || tries > self.settings.max_retries || left.is_zero() {
                         return Err(match e {
                             LlmError::Busy {
                                 status, message, ..
@@ -300,6 +388,19 @@ impl LlmClient {
                     let wait = retry_after
                         .map(|s| s.min(self.settings.max_retry_after_s))
                         .unwrap_or(backoff);
+                    if Duration::from_secs_f32(wait.max(0.0)) >= left {
+                        // No time left to wait and try again: say what happened.
+                        return Err(match e {
+                            LlmError::Busy {
+                                status, message, ..
+                            } => LlmError::Busy {
+                                status,
+                                tries,
+                                message,
+                            },
+                            e => e,
+                        });
+                    }
                     tracing::warn!(
                         "LLM: {e}; retrying in {wait:.1} s (try {} of {})",
                         tries + 1,
@@ -315,9 +416,10 @@ impl LlmClient {
         &self,
         messages: &[ApiMessage],
         tools: bool,
+        deadline: Instant,
         on_delta: &mut dyn FnMut(&str),
     ) -> Result<LlmReply, Attempt> {
-        let mut msgs: Vec<ApiMessage> = messages.to_vec();
+        let mut msgs = alternate(messages);
         if !tools && let Some(first) = msgs.first_mut().filter(|m| m.role == "system") {
             first.content.push_str(FALLBACK_INSTRUCTION);
         }
@@ -326,6 +428,7 @@ impl LlmClient {
             "messages": msgs,
             "temperature": self.settings.temperature,
             "stream": self.settings.stream,
+            "max_tokens": self.settings.max_tokens,
         });
         if tools {
             body["tools"] = tool_schema();
@@ -333,25 +436,61 @@ impl LlmClient {
         }
         let url = self.url();
         tracing::debug!(url = %url, model = %self.settings.model, tools, stream = self.settings.stream, key = ?self.key, "LLM request");
-        let mut req = self.http.post(&url).json(&body);
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Err(Attempt::Failed(self.timeout(), None));
+        }
+        // The request runs on a thread of its own that hands over what comes
+        // (headers, lines, the body) through a channel, so that both limits are
+        // kept here: the whole turn's, and silence — before the first byte of a
+        // streamed answer and between its pieces. (reqwest's blocking time-out
+        // is one per wait, and a request's time-out counts the whole body.)
+        let stall = Duration::from_secs_f32(self.settings.stall_timeout_s.max(0.05));
+        // The request's own time-out, a little past the deadline, only ends
+        // the thread; the deadline itself is kept here, with its own message.
+        let mut req = self.http.post(&url).json(&body).timeout(left + Duration::from_secs(1));
         if let Some(k) = &self.key {
             req = req.bearer_auth(k.expose());
         }
-        let resp = req
-            .send()
-            .map_err(|e| Attempt::Failed(self.transport_error(&e), None))?;
-        let status = resp.status().as_u16();
+        let wire = Wire::open(
+            req,
+            Limits {
+                deadline,
+                stall,
+            },
+        );
+        let (status, retry_after, is_sse) = match wire.next(!self.settings.stream) {
+            Ok(Piece::Head {
+                status,
+                retry_after,
+                sse,
+            }) => (status, retry_after, sse),
+            Ok(Piece::SendFailed(e)) => return Err(Attempt::Failed(self.transport_error(&e), None)),
+            Ok(_) => {
+                return Err(Attempt::Failed(
+                    LlmError::Interrupted {
+                        detail: "the connection closed before an answer".into(),
+                    },
+                    None,
+                ));
+            }
+            Err(w) => return Err(Attempt::Failed(self.waited(w, false), None)),
+        };
         if status != 200 {
-            let retry_after = resp
-                .headers()
-                .get(reqwest::header::RETRY_AFTER)
-                .and_then(|v| v.to_str().ok())
-                .and_then(|v| v.trim().parse::<f32>().ok());
-            let text = resp.text().unwrap_or_default();
+            let text = match wire.next(true) {
+                Ok(Piece::Body(Ok(t))) => t,
+                _ => String::new(),
+            };
             let (message, code) = error_message(&text);
             let lower = format!("{message} {code}").to_lowercase();
-            if status == 400 && tools && (lower.contains("tool") || lower.contains("function")) {
-                return Err(Attempt::ToolsRefused);
+            // 400 (OpenAI, Ollama, vLLM) or 500 (llama-server without --jinja:
+            // "tools param requires --jinja flag") naming what it can't do.
+            if tools
+                && status != 429
+                && (400..600).contains(&status)
+                && (lower.contains("tool") || lower.contains("function") || lower.contains("jinja"))
+            {
+                return Err(Attempt::ToolsRefused(status, message));
             }
             let e = match status {
                 401 | 403 => LlmError::Auth { status, message },
@@ -367,17 +506,23 @@ impl LlmClient {
             };
             return Err(Attempt::Failed(e, retry_after));
         }
-        let is_sse = resp
-            .headers()
-            .get(reqwest::header::CONTENT_TYPE)
-            .and_then(|v| v.to_str().ok())
-            .is_some_and(|v| v.contains("text/event-stream"));
         let mut reply = if is_sse {
-            read_stream(resp, on_delta).map_err(|e| Attempt::Failed(e, None))?
+            read_stream(&wire, on_delta).map_err(|e| {
+                Attempt::Failed(
+                    match e {
+                        StreamError::Llm(e) => e,
+                        StreamError::Waited(w, midway) => self.waited(w, midway),
+                    },
+                    None,
+                )
+            })?
         } else {
-            let text = resp
-                .text()
-                .map_err(|e| Attempt::Failed(self.transport_error(&e), None))?;
+            let text = match wire.next(true) {
+                Ok(Piece::Body(Ok(t))) => t,
+                Ok(Piece::Body(Err(e))) => return Err(Attempt::Failed(self.transport_error(&e), None)),
+                Ok(_) => String::new(),
+                Err(w) => return Err(Attempt::Failed(self.waited(w, true), None)),
+            };
             let r = parse_completion(&text).map_err(|e| Attempt::Failed(e, None))?;
             if !r.text.is_empty() {
                 on_delta(&r.text);
@@ -389,15 +534,44 @@ impl LlmClient {
             reply.text = text;
             reply.call = call;
         }
+        if reply.truncated && reply.call.is_none() {
+            return Err(Attempt::Failed(
+                LlmError::TooLong {
+                    max_tokens: self.settings.max_tokens,
+                },
+                None,
+            ));
+        }
         Ok(reply)
+    }
+
+    fn timeout(&self) -> LlmError {
+        LlmError::Timeout {
+            url: self.url(),
+            seconds: self.settings.timeout_s,
+        }
+    }
+
+    fn stalled(&self, midway: bool) -> LlmError {
+        LlmError::Stalled {
+            url: self.url(),
+            seconds: self.settings.stall_timeout_s,
+            midway,
+        }
+    }
+
+    /// A wait that ran out: at the deadline, or for silence.
+    fn waited(&self, w: Waited, midway: bool) -> LlmError {
+        match w {
+            Waited::Deadline => self.timeout(),
+            Waited::Silent => self.stalled(midway),
+        }
     }
 
     fn transport_error(&self, e: &reqwest::Error) -> LlmError {
         if e.is_timeout() {
-            LlmError::Timeout {
-                url: self.url(),
-                seconds: self.settings.timeout_s,
-            }
+            // The request's own time-out is the rest of the turn.
+            self.timeout()
         } else if e.is_body() || e.is_decode() {
             LlmError::Interrupted {
                 detail: plain_error(e),
@@ -411,8 +585,128 @@ impl LlmClient {
     }
 }
 
+/// The time limits of one request.
+struct Limits {
+    /// The whole turn's.
+    deadline: Instant,
+    /// The longest silence.
+    stall: Duration,
+}
+
+/// Why a wait ended without anything.
+#[derive(Clone, Copy, Debug)]
+enum Waited {
+    Deadline,
+    Silent,
+}
+
+/// What the request's thread hands over, in order.
+enum Piece {
+    Head {
+        status: u16,
+        retry_after: Option<f32>,
+        sse: bool,
+    },
+    /// One line of an event stream.
+    Line(std::io::Result<String>),
+    /// A whole body (not an event stream).
+    Body(Result<String, reqwest::Error>),
+    SendFailed(reqwest::Error),
+    /// The stream ended.
+    End,
+}
+
+/// One request on its own thread, read through a channel with time limits.
+struct Wire {
+    rx: std::sync::mpsc::Receiver<Piece>,
+    limits: Limits,
+}
+
+impl Wire {
+    fn open(req: reqwest::blocking::RequestBuilder, limits: Limits) -> Wire {
+        let (tx, rx) = std::sync::mpsc::channel();
+        // The thread ends with its request: at the end of the answer, at the
+        // request's own time-out (the turn's deadline), or when a send finds
+        // this side gone.
+        std::thread::Builder::new()
+            .name("cobuild-llm-http".into())
+            .spawn(move || {
+                let resp = match req.send() {
+                    Ok(r) => r,
+                    Err(e) => {
+                        tx.send(Piece::SendFailed(e)).ok();
+                        return;
+                    }
+                };
+                let status = resp.status().as_u16();
+                let retry_after = resp
+                    .headers()
+                    .get(reqwest::header::RETRY_AFTER)
+                    .and_then(|v| v.to_str().ok())
+                    .and_then(|v| v.trim().parse::<f32>().ok());
+                let sse = resp
+                    .headers()
+                    .get(reqwest::header::CONTENT_TYPE)
+                    .and_then(|v| v.to_str().ok())
+                    .is_some_and(|v| v.contains("text/event-stream"));
+                if tx.send(Piece::Head { status, retry_after, sse }).is_err() {
+                    return;
+                }
+                if status != 200 || !sse {
+                    tx.send(Piece::Body(resp.text())).ok();
+                    return;
+                }
+                for line in BufReader::new(resp).lines() {
+                    let failed = line.is_err();
+                    if tx.send(Piece::Line(line)).is_err() || failed {
+                        return;
+                    }
+                }
+                tx.send(Piece::End).ok();
+            })
+            .expect("spawn the LLM request thread");
+        Wire { rx, limits }
+    }
+
+    /// The next piece: waiting until the deadline if `patient` (a whole
+    /// answer is made before it is sent), else no longer than the stall limit.
+    fn next(&self, patient: bool) -> Result<Piece, Waited> {
+        let left = self.limits.deadline.saturating_duration_since(Instant::now());
+        let wait = if patient { left } else { left.min(self.limits.stall) };
+        match self.rx.recv_timeout(wait) {
+            Ok(p) => Ok(p),
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Ok(Piece::End),
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                Err(if Instant::now() + Duration::from_millis(5) >= self.limits.deadline {
+                    Waited::Deadline
+                } else {
+                    Waited::Silent
+                })
+            }
+        }
+    }
+}
+
+/// Messages as chat templates take them: the system prompt first, then user
+/// and assistant turns alternating. Consecutive turns of one role (the robot's
+/// `OKAY!!!`, then "Approved…", then "Done…") are joined into one.
+pub fn alternate(messages: &[ApiMessage]) -> Vec<ApiMessage> {
+    let mut out: Vec<ApiMessage> = Vec::with_capacity(messages.len());
+    for m in messages {
+        match out.last_mut() {
+            Some(last) if last.role == m.role && m.role != "system" => {
+                last.content.push_str("\n\n");
+                last.content.push_str(&m.content);
+            }
+            _ => out.push(m.clone()),
+        }
+    }
+    out
+}
+
 enum Attempt {
-    ToolsRefused,
+    /// The server can't take tools: its status and words.
+    ToolsRefused(u16, String),
     /// The error, and the `Retry-After` seconds if the server sent one.
     Failed(LlmError, Option<f32>),
 }
@@ -483,6 +777,7 @@ pub fn parse_completion(body: &str) -> Result<LlmReply, LlmError> {
         .and_then(Value::as_str)
         .unwrap_or_default()
         .to_owned();
+    let truncated = v.pointer("/choices/0/finish_reason").and_then(Value::as_str) == Some("length");
     let mut call = None;
     if let Some(calls) = msg.get("tool_calls").and_then(Value::as_array) {
         for c in calls {
@@ -491,11 +786,20 @@ pub fn parse_completion(body: &str) -> Result<LlmReply, LlmError> {
                     .pointer("/function/arguments")
                     .and_then(Value::as_str)
                     .unwrap_or("{}");
-                call = Some(parse_call(args)?);
+                match parse_call(args) {
+                    Ok(c) => call = Some(c),
+                    // Arguments cut off at max_tokens: said as a too-long answer.
+                    Err(_) if truncated => {}
+                    Err(e) => return Err(e),
+                }
             }
         }
     }
-    Ok(LlmReply { text, call })
+    Ok(LlmReply {
+        text,
+        call,
+        truncated,
+    })
 }
 
 fn parse_call(args: &str) -> Result<ProposeCall, LlmError> {
@@ -504,20 +808,40 @@ fn parse_call(args: &str) -> Result<ProposeCall, LlmError> {
     })
 }
 
+/// Why a stream ended early.
+enum StreamError {
+    Llm(LlmError),
+    /// A wait ran out; whether part of the answer had come.
+    Waited(Waited, bool),
+}
+
+impl From<LlmError> for StreamError {
+    fn from(e: LlmError) -> Self {
+        StreamError::Llm(e)
+    }
+}
+
 /// Reads an SSE stream of chunks: text deltas to `on_delta`, tool-call argument
 /// pieces joined by index. A stream that ends without `[DONE]` (and without a
-/// finish reason) broke off.
-fn read_stream(
-    resp: impl std::io::Read,
-    on_delta: &mut dyn FnMut(&str),
-) -> Result<LlmReply, LlmError> {
-    let reader = BufReader::new(resp);
+/// finish reason) broke off; one still going at the deadline is cut there.
+fn read_stream(wire: &Wire, on_delta: &mut dyn FnMut(&str)) -> Result<LlmReply, StreamError> {
     let mut acc = StreamAcc::default();
     let mut data = String::new();
-    for line in reader.lines() {
-        let line = line.map_err(|e| LlmError::Interrupted {
-            detail: e.to_string(),
-        })?;
+    let mut midway = false;
+    loop {
+        let line = match wire.next(false) {
+            Ok(Piece::Line(Ok(l))) => l,
+            Ok(Piece::Line(Err(_))) if Instant::now() >= wire.limits.deadline => {
+                return Err(StreamError::Waited(Waited::Deadline, midway));
+            }
+            Ok(Piece::Line(Err(e))) => {
+                return Err(StreamError::Llm(LlmError::Interrupted {
+                    detail: e.to_string(),
+                }));
+            }
+            Ok(_) => break,
+            Err(w) => return Err(StreamError::Waited(w, midway)),
+        };
         let line = line.trim_end_matches('\r');
         if let Some(d) = line.strip_prefix("data:") {
             if !data.is_empty() {
@@ -526,6 +850,7 @@ fn read_stream(
             data.push_str(d.strip_prefix(' ').unwrap_or(d));
         } else if line.is_empty() && !data.is_empty() {
             // A blank line ends one event.
+            midway = true;
             if acc.event(&std::mem::take(&mut data), on_delta)? {
                 break;
             }
@@ -536,23 +861,25 @@ fn read_stream(
         acc.event(&data, on_delta)?;
     }
     if !acc.finished {
-        return Err(LlmError::Interrupted {
+        return Err(StreamError::Llm(LlmError::Interrupted {
             detail: "the stream ended without [DONE]".into(),
-        });
+        }));
     }
+    let truncated = acc.finish_reason.as_deref() == Some("length");
     let mut call = None;
     for (name, args) in acc.calls {
         if name == PROPOSE_TOOL {
-            call = Some(parse_call(if args.trim().is_empty() {
-                "{}"
-            } else {
-                &args
-            })?);
+            match parse_call(if args.trim().is_empty() { "{}" } else { &args }) {
+                Ok(c) => call = Some(c),
+                Err(_) if truncated => {}
+                Err(e) => return Err(e.into()),
+            }
         }
     }
     Ok(LlmReply {
         text: acc.text,
         call,
+        truncated,
     })
 }
 
@@ -562,6 +889,7 @@ struct StreamAcc {
     /// (name, arguments) by tool-call index.
     calls: Vec<(String, String)>,
     finished: bool,
+    finish_reason: Option<String>,
 }
 
 impl StreamAcc {
@@ -604,8 +932,9 @@ impl StreamAcc {
                 }
             }
         }
-        if choice.get("finish_reason").is_some_and(|f| !f.is_null()) {
+        if let Some(f) = choice.get("finish_reason").filter(|f| !f.is_null()) {
             self.finished = true;
+            self.finish_reason = f.as_str().map(str::to_owned);
         }
         Ok(false)
     }

@@ -17,8 +17,16 @@ pub struct Replies {
     pub suggest_destinations: String,
     pub suggest_targets: String,
     pub not_understood: String,
+    /// Said when the language model's answer can't be read (no proposal, and
+    /// not a plain question): the model's own text is never passed on then.
+    #[serde(default = "default_unreadable")]
+    pub unreadable: String,
     pub approved: String,
     pub busy: String,
+}
+
+fn default_unreadable() -> String {
+    "I couldn't make sense of the language model's answer, so nothing was changed. Could you say it again?".into()
 }
 
 /// The sentences shipped in `prompts/replies.toml`.

@@ -11,10 +11,9 @@ use std::path::PathBuf;
 
 use cobuild_bim::import::{import_ifc, import_ifc_file, BimModel};
 
-/// `../shared/fixtures/<rel>` from the repository root.
+/// `tests/fixtures/<rel>` in the repository (public models, see its README).
 pub fn fixture(rel: &str) -> PathBuf {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-    root.join("../shared/fixtures").join(rel)
+    repo("tests/fixtures").join(rel)
 }
 
 pub fn repo(rel: &str) -> PathBuf {

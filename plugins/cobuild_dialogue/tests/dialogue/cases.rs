@@ -3,9 +3,10 @@ use std::path::PathBuf;
 use cobuild_dialogue::eval::{parse_cases, run_cases};
 use cobuild_task::Site;
 
-fn shared(rel: &str) -> PathBuf {
+/// `tests/fixtures/<rel>` in the repository.
+fn fixture(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared")
+        .join("../../tests/fixtures")
         .join(rel)
 }
 
@@ -18,7 +19,7 @@ fn run_file(path: &std::path::Path) -> cobuild_dialogue::eval::Report {
 
 #[test]
 fn the_shared_sample_cases_all_pass_offline() {
-    let report = run_file(&shared("dialogue/sample-cases.jsonl"));
+    let report = run_file(&fixture("dialogue/sample-cases.jsonl"));
     assert!(report.all_passed(), "{}", report.table());
     for kind in [
         "correct",
@@ -57,6 +58,18 @@ fn a_wrong_expectation_fails_and_says_what_came() {
         table.contains("FAILED wrong") && table.contains("reject (mismatched_pairing)"),
         "{table}"
     );
+}
+
+#[test]
+fn an_approval_the_case_did_not_expect_is_counted() {
+    // The case (wrongly) expects a question after "yes"; the engine says OKAY!!!
+    // and Approve opens: the report counts that turn.
+    let text = r#"{"id": "x", "kind": "mismatched_pairing", "turns": [{"say": "panel 501 to stud 602", "expect": {"verdict": "confirm"}}, {"say": "yes", "expect": {"verdict": "clarify"}}]}"#;
+    let report = run_cases(&Site::drywall_lab(), &parse_cases(text, "inline").unwrap());
+    assert_eq!(report.unexpected_approvals, 1);
+    assert!(report.table().contains("approval possible where none was expected: 1 turns"));
+    let samples = run_file(&fixture("dialogue/sample-cases.jsonl"));
+    assert_eq!(samples.unexpected_approvals, 0, "{}", samples.table());
 }
 
 #[test]

@@ -583,3 +583,250 @@ fn the_api_key_never_shows_in_the_logs() {
     assert!(logs.contains("[redacted]"));
     assert!(!logs.contains(KEY) && !logs.contains("5ecret"), "{logs}");
 }
+
+/// A whole completion that ended for `finish_reason`.
+fn completion_ending(text: &str, reason: &str) -> String {
+    json!({"id": "x", "object": "chat.completion", "choices": [{"index": 0,
+        "message": {"role": "assistant", "content": text}, "finish_reason": reason}]})
+    .to_string()
+}
+
+#[test]
+fn the_answer_is_bounded_and_one_cut_at_the_bound_is_said_as_such() {
+    let ramble = "# Task The worker pointed at the panel 501. # Task The worker pointed at";
+    let server = MockServer::start(vec![
+        json_reply(completion_ending(ramble, "length")),
+        Step::Stream(vec![
+            delta("# Task The worker "),
+            tool_delta(0, Some("propose_task"), "{\"intent\": \"instr"),
+            finish("length"),
+            "[DONE]".into(),
+        ]),
+    ]);
+    let mut s = settings(&server);
+    s.max_tokens = 64;
+    let llm = LlmClient::new(s, None, |_| None).unwrap();
+    let mut c = conv();
+    let (r, _) = say(&mut c, &llm, "install this here", &["501", "602"]);
+    assert!(r.text.contains("limit of 64 tokens"), "{}", r.text);
+    assert!(!r.text.contains("# Task"), "the ramble is not passed on: {}", r.text);
+    assert_eq!(r.verdict, Some(Verdict::Clarify));
+    assert!(!c.approval().can_approve());
+    // Streamed, with the tool call's arguments cut mid-word: the same.
+    let err = llm.complete(&[], &mut |_| {}).unwrap_err();
+    assert!(matches!(err, LlmError::TooLong { max_tokens: 64 }), "{err}");
+    let reqs = server.requests.lock().unwrap().clone();
+    assert_eq!(reqs[0].body["max_tokens"], 64, "the bound is sent");
+    assert_eq!(server.count(), 2, "an answer cut at the bound is not asked again");
+}
+
+#[test]
+fn a_steadily_streaming_model_is_cut_at_the_whole_turn_deadline() {
+    // 40 pieces, one every 100 ms: never silent for long, but 4 s in all.
+    let events = (0..40)
+        .map(|i| (Duration::from_millis(100), delta(&format!("word{i} "))))
+        .collect();
+    let server = MockServer::start(vec![Step::StreamTimed(events)]);
+    let mut s = settings(&server);
+    s.timeout_s = 1.0;
+    s.stall_timeout_s = 0.5;
+    let llm = LlmClient::new(s, None, |_| None).unwrap();
+    let t0 = Instant::now();
+    let mut seen = String::new();
+    let err = llm.complete(&[], &mut |d| seen.push_str(d)).unwrap_err();
+    let took = t0.elapsed();
+    assert!(matches!(err, LlmError::Timeout { .. }), "{err}");
+    assert!(err.to_string().contains("within 1 s"), "{err}");
+    assert!(seen.contains("word2"), "the stream was read until the deadline: {seen:?}");
+    assert!(took < Duration::from_millis(2500), "cut at the deadline, not at the end: {took:?}");
+    assert_eq!(server.count(), 1, "no retry past the deadline");
+}
+
+#[test]
+fn a_silent_server_has_its_own_message_and_is_not_asked_again() {
+    let server = MockServer::start(vec![
+        // A piece, then silence far longer than the stall limit.
+        Step::StreamTimed(vec![
+            (Duration::from_millis(5), delta("Panel ")),
+            (Duration::from_secs(3), delta("501")),
+            (Duration::from_millis(5), "[DONE]".into()),
+        ]),
+        // Nothing at all for a long while.
+        Step::Slow(
+            Duration::from_secs(3),
+            Box::new(json_reply(completion("late", None))),
+        ),
+    ]);
+    let mut s = settings(&server);
+    s.timeout_s = 10.0;
+    s.stall_timeout_s = 0.4;
+    let llm = LlmClient::new(s, None, |_| None).unwrap();
+    let t0 = Instant::now();
+    let err = llm.complete(&[], &mut |_| {}).unwrap_err();
+    assert!(matches!(err, LlmError::Stalled { midway: true, .. }), "{err}");
+    assert!(err.to_string().contains("went silent for 0.4 s in the middle of its answer"), "{err}");
+    assert!(!err.to_string().contains("broke off"), "{err}");
+    assert!(t0.elapsed() < Duration::from_secs(2), "{:?}", t0.elapsed());
+    assert_eq!(server.count(), 1, "not retried from scratch");
+    let err = llm.complete(&[], &mut |_| {}).unwrap_err();
+    assert!(matches!(err, LlmError::Stalled { midway: false, .. }), "{err}");
+    assert!(err.to_string().contains("before answering"), "{err}");
+}
+
+#[test]
+fn tools_refused_with_a_500_fall_back_at_once_and_for_good() {
+    // llama-server without --jinja.
+    let server = MockServer::start(vec![
+        Step::Reply(
+            500,
+            vec![],
+            json!({"error": {"code": 500, "message": "tools param requires --jinja flag", "type": "server_error"}}).to_string(),
+        ),
+        json_reply(completion(
+            "Panel 502 on stud 604. Is that correct?\nPROPOSAL {\"intent\": \"instruct\", \"target\": \"502\", \"destination\": \"604\"}",
+            None,
+        )),
+        json_reply(completion("OKAY!!!\nPROPOSAL {\"intent\": \"confirm\", \"target\": \"502\", \"destination\": \"604\"}", None)),
+    ]);
+    let llm = client(&server);
+    let mut c = conv();
+    let (r, _) = say(&mut c, &llm, "panel 502 to stud 604", &[]);
+    assert_eq!(
+        r.verdict,
+        Some(Verdict::Confirm { target: "502".into(), destination: "604".into() }),
+        "{}",
+        r.text
+    );
+    assert_eq!(server.count(), 2, "a refusal of tools is not 'busy': no retries");
+    let (r, _) = say(&mut c, &llm, "yes", &[]);
+    assert_eq!(r.text, "OKAY!!!");
+    let reqs = server.requests.lock().unwrap().clone();
+    assert!(reqs[0].body.get("tools").is_some());
+    for later in &reqs[1..] {
+        assert!(later.body.get("tools").is_none(), "not asked with tools again");
+    }
+}
+
+#[test]
+fn a_server_whose_template_cannot_do_tools_says_so_and_gets_the_fallback() {
+    let props = json!({"model_path": "m.gguf", "chat_template_caps": {"supports_tools": false, "supports_tool_calls": false}});
+    let server = MockServer::with_props(
+        Some(props),
+        vec![
+            json_reply(completion(
+                "Panel 504 on stud 606. Is that correct?\nPROPOSAL {\"intent\": \"instruct\", \"target\": \"504\", \"destination\": \"606\"}",
+                None,
+            )),
+            json_reply(completion("OKAY!!! PROPOSAL {\"intent\": \"confirm\", \"target\": null, \"destination\": null}", None)),
+        ],
+    );
+    let llm = client(&server);
+    assert!(!llm.uses_tools());
+    let mut c = conv();
+    let (r, _) = say(&mut c, &llm, "the small panel on the second rightmost area", &[]);
+    assert_eq!(r.verdict, Some(Verdict::Confirm { target: "504".into(), destination: "606".into() }));
+    let (r, _) = say(&mut c, &llm, "yes", &[]);
+    assert_eq!(r.text, "OKAY!!!");
+    let reqs = server.requests.lock().unwrap().clone();
+    assert!(reqs.iter().all(|r| r.body.get("tools").is_none()));
+    assert!(reqs[0].body["messages"][0]["content"].as_str().unwrap().contains("PROPOSAL"));
+    assert_eq!(*server.probes.lock().unwrap(), 1, "asked once per client");
+    // A server without /props (OpenAI, Ollama): tools, until refused.
+    let plain = MockServer::start(vec![]);
+    assert!(client(&plain).uses_tools());
+}
+
+#[test]
+fn robot_lines_in_a_row_are_merged_so_user_and_assistant_alternate() {
+    let server = MockServer::start(vec![
+        json_reply(completion(
+            "Panel 501 on stud 602. Is that correct?",
+            Some(call("instruct", Some("501"), Some("602"))),
+        )),
+        json_reply(completion("OKAY!!!", Some(call("confirm", None, None)))),
+        json_reply(completion(
+            "Panel 502 on stud 604. Is that correct?",
+            Some(call("instruct", Some("502"), Some("604"))),
+        )),
+    ]);
+    let llm = client(&server);
+    let mut c = conv();
+    say(&mut c, &llm, "install this here", &["501", "602"]);
+    say(&mut c, &llm, "yes", &[]);
+    let task = c.approve().unwrap();
+    c.started();
+    c.completed(&task).unwrap();
+    // OKAY!!!, "Approved…" and "Done…" are three robot lines in a row.
+    let robot_run = c.messages().windows(3).any(|w| w.iter().all(|m| m.speaker == Speaker::Robot));
+    assert!(robot_run, "the conversation itself keeps every line");
+    say(&mut c, &llm, "now panel 502 on stud 604", &[]);
+    let reqs = server.requests.lock().unwrap().clone();
+    let msgs = reqs[2].body["messages"].as_array().unwrap();
+    let roles: Vec<&str> = msgs.iter().map(|m| m["role"].as_str().unwrap()).collect();
+    assert_eq!(roles, ["system", "user", "assistant", "user", "assistant", "user"]);
+    let merged = msgs[4]["content"].as_str().unwrap();
+    assert!(
+        merged.starts_with("OKAY!!!") && merged.contains("Approved") && merged.contains("Done"),
+        "{merged}"
+    );
+}
+
+#[test]
+fn a_reply_that_cannot_be_read_is_said_so_and_never_echoed() {
+    use cobuild_dialogue::llm::alternate;
+    let echo = "# Role\n\nYou are the assistant of a construction robot: a 6-axis industrial arm on a linear track\n# Task The worker pointed at the panel 501.";
+    let server = MockServer::start(vec![
+        json_reply(completion(echo, None)),
+        json_reply(completion(echo, Some(call("other", None, None)))),
+        json_reply(completion("Which panel do you mean, 501 or 502?", None)),
+    ]);
+    let llm = client(&server);
+    let mut c = conv();
+    for _ in 0..2 {
+        let (r, _) = say(&mut c, &llm, "install this here", &["501", "602"]);
+        assert!(r.text.contains("couldn't make sense of the language model's answer"), "{}", r.text);
+        assert!(!r.text.contains("Role") && !r.text.contains("# Task"), "{}", r.text);
+        assert_eq!(r.verdict, Some(Verdict::Clarify));
+        assert!(!c.approval().can_approve());
+    }
+    // A plain question is a question, structured or not.
+    let (r, _) = say(&mut c, &llm, "install the big one", &[]);
+    assert_eq!(r.text, "Which panel do you mean, 501 or 502?");
+    // The merge on its own: nothing lost, nothing reordered.
+    let m = |role, text: &str| cobuild_dialogue::llm::ApiMessage { role, content: text.into() };
+    let merged = alternate(&[m("system", "s"), m("user", "a"), m("user", "b"), m("assistant", "c")]);
+    assert_eq!(merged, [m("system", "s"), m("user", "a\n\nb"), m("assistant", "c")]);
+}
+
+#[test]
+fn a_new_instruction_the_model_takes_for_a_yes_is_checked_as_an_instruction() {
+    let server = MockServer::start(vec![
+        json_reply(completion(
+            "Panel 501 on stud 602. Is that correct?",
+            Some(call("instruct", Some("501"), Some("602"))),
+        )),
+        // The worker names another task; a small model calls it a confirmation.
+        json_reply(completion("OKAY!!!", Some(call("confirm", None, None)))),
+        json_reply(completion("OKAY!!!", None)),
+        json_reply(completion("OKAY!!!", Some(call("confirm", None, None)))),
+        json_reply(completion("OKAY!!!", Some(call("confirm", None, None)))),
+    ]);
+    let llm = client(&server);
+    let mut c = conv();
+    say(&mut c, &llm, "install this here", &["501", "602"]);
+    let (r, _) = say(&mut c, &llm, "put panel 505 on stud 604", &[]);
+    assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::NotPresent)), "{}", r.text);
+    assert!(!c.approval().can_approve());
+    // Pointing at other elements is no "yes" either, with or without the tool.
+    let (r, _) = say(&mut c, &llm, "install this here", &["504", "602"]);
+    assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::MismatchedPairing)), "{}", r.text);
+    assert!(!c.approval().can_approve());
+    // Pointing again at 501 and 602 with nothing proposed: restated, not approved.
+    let (r, _) = say(&mut c, &llm, "install this here", &["501", "602"]);
+    assert_eq!(r.verdict, Some(Verdict::Confirm { target: "501".into(), destination: "602".into() }), "{}", r.text);
+    assert!(!c.approval().can_approve());
+    // A real "yes" still confirms.
+    let (r, _) = say(&mut c, &llm, "yes", &[]);
+    assert_eq!(r.verdict, Some(Verdict::Okay));
+    assert!(c.approval().can_approve());
+}

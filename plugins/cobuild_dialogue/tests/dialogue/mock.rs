@@ -1,5 +1,7 @@
 //! A scripted OpenAI-compatible server on 127.0.0.1, speaking real HTTP/1.1 (and
 //! SSE), one connection per scripted response. It records every request.
+//! `GET /props` (llama.cpp's capabilities) is answered apart from the script:
+//! with the capabilities given to [`MockServer::with_props`], else 404.
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpListener, TcpStream};
@@ -18,6 +20,8 @@ pub enum Step {
     StreamCut(Vec<String>),
     /// Wait this long before answering with the step inside.
     Slow(Duration, Box<Step>),
+    /// SSE events, each sent after its pause (a slow model, a stall midway).
+    StreamTimed(Vec<(Duration, String)>),
 }
 
 #[derive(Clone, Debug)]
@@ -29,30 +33,56 @@ pub struct Recorded {
 pub struct MockServer {
     pub base_url: String,
     pub requests: Arc<Mutex<Vec<Recorded>>>,
+    /// How many times `GET /props` was asked.
+    pub probes: Arc<Mutex<usize>>,
     handle: Option<JoinHandle<()>>,
 }
 
 impl MockServer {
     pub fn start(steps: Vec<Step>) -> MockServer {
+        Self::with_props(None, steps)
+    }
+
+    /// A server that reports these capabilities at `GET /props`.
+    pub fn with_props(props: Option<serde_json::Value>, steps: Vec<Step>) -> MockServer {
         let listener = TcpListener::bind("127.0.0.1:0").unwrap();
         let addr = listener.local_addr().unwrap();
         let requests = Arc::new(Mutex::new(Vec::new()));
-        let rec = requests.clone();
+        let probes = Arc::new(Mutex::new(0));
+        let (rec, asked) = (requests.clone(), probes.clone());
         let handle = std::thread::spawn(move || {
-            for step in steps {
+            let mut steps = steps.into_iter();
+            loop {
                 let Ok((stream, _)) = listener.accept() else {
                     return;
                 };
                 stream.set_read_timeout(Some(Duration::from_secs(10))).ok();
-                if let Some(r) = read_request(&stream) {
-                    rec.lock().unwrap().push(r);
+                let Some((path, r)) = read_request(&stream) else {
+                    continue;
+                };
+                if path == "/props" {
+                    *asked.lock().unwrap() += 1;
+                    let step = match &props {
+                        Some(p) => Step::Reply(200, vec![], p.to_string()),
+                        None => Step::Reply(404, vec![], "Not Found".into()),
+                    };
+                    answer(&mut { stream }, step);
+                    continue;
                 }
+                rec.lock().unwrap().push(r);
+                let Some(step) = steps.next() else {
+                    return;
+                };
                 answer(&mut { stream }, step);
+                if steps.len() == 0 {
+                    return;
+                }
             }
         });
         MockServer {
             base_url: format!("http://{addr}/v1"),
             requests,
+            probes,
             handle: Some(handle),
         }
     }
@@ -73,10 +103,12 @@ impl Drop for MockServer {
     }
 }
 
-fn read_request(stream: &TcpStream) -> Option<Recorded> {
+/// The request's path and what was recorded of it.
+fn read_request(stream: &TcpStream) -> Option<(String, Recorded)> {
     let mut reader = BufReader::new(stream);
     let mut line = String::new();
     reader.read_line(&mut line).ok()?;
+    let path = line.split_whitespace().nth(1).unwrap_or_default().to_owned();
     let mut headers = Vec::new();
     let mut len = 0usize;
     loop {
@@ -95,10 +127,13 @@ fn read_request(stream: &TcpStream) -> Option<Recorded> {
     }
     let mut body = vec![0; len];
     reader.read_exact(&mut body).ok()?;
-    Some(Recorded {
-        headers,
-        body: serde_json::from_slice(&body).unwrap_or(serde_json::Value::Null),
-    })
+    Some((
+        path,
+        Recorded {
+            headers,
+            body: serde_json::from_slice(&body).unwrap_or(serde_json::Value::Null),
+        },
+    ))
 }
 
 fn answer(stream: &mut TcpStream, step: Step) {
@@ -125,23 +160,35 @@ fn answer(stream: &mut TcpStream, step: Step) {
             stream.write_all(head.as_bytes()).ok();
             stream.write_all(body.as_bytes()).ok();
         }
-        Step::Stream(events) => stream_events(stream, &events, false),
-        Step::StreamCut(events) => stream_events(stream, &events, true),
+        Step::Stream(events) => stream_events(stream, &paced(&events), false),
+        Step::StreamCut(events) => stream_events(stream, &paced(&events), true),
+        Step::StreamTimed(events) => stream_events(stream, &events, false),
     }
     stream.flush().ok();
 }
 
-fn stream_events(stream: &mut TcpStream, events: &[String], cut: bool) {
+fn paced(events: &[String]) -> Vec<(Duration, String)> {
+    events
+        .iter()
+        .map(|e| (Duration::from_millis(5), e.clone()))
+        .collect()
+}
+
+fn stream_events(stream: &mut TcpStream, events: &[(Duration, String)], cut: bool) {
     // Chunked transfer, as real servers stream.
     let head = "HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nTransfer-Encoding: chunked\r\nConnection: close\r\n\r\n";
     stream.write_all(head.as_bytes()).ok();
-    for e in events {
+    stream.flush().ok();
+    for (pause, e) in events {
+        std::thread::sleep(*pause);
         let chunk = format!("data: {e}\n\n");
-        stream
+        if stream
             .write_all(format!("{:x}\r\n{chunk}\r\n", chunk.len()).as_bytes())
-            .ok();
+            .is_err()
+        {
+            return; // the client gave up
+        }
         stream.flush().ok();
-        std::thread::sleep(Duration::from_millis(5));
     }
     if !cut {
         stream.write_all(b"0\r\n\r\n").ok();

@@ -140,3 +140,77 @@ fn the_llm_flow_streams_on_a_worker_thread_without_blocking_frames() {
     assert!(!d.thinking() && d.streaming.is_none());
     assert_eq!(d.messages.len(), 2);
 }
+
+/// The robot's reports are heard the frame they come, also while the model
+/// takes seconds over a reply (Bevy drops a message after two frames): the
+/// task state knows at once, the conversation as soon as it is back, and the
+/// guard then refuses the panel as installed.
+#[test]
+fn every_report_of_the_robot_is_heard_even_while_a_reply_is_in_flight() {
+    use crate::mock::{completion, json_reply};
+    let call = |i: &str, t: Option<&str>, d: Option<&str>| json!({"intent": i, "target": t, "destination": d});
+    let server = MockServer::start(vec![
+        Step::Slow(
+            Duration::from_millis(1500),
+            Box::new(json_reply(completion("Which panel do you mean?", Some(call("clarify", None, None))))),
+        ),
+        json_reply(completion(
+            "Panel 501 on stud 608. Is that correct?",
+            Some(call("instruct", Some("501"), Some("608"))),
+        )),
+    ]);
+    let settings = LlmSettings {
+        base_url: server.base_url.clone(),
+        model: "mock".into(),
+        ..Default::default()
+    };
+    let mut h = app(DialogueSettings {
+        backend: Backend::OpenAi(settings),
+        prompt: None,
+    });
+    send(&mut h, "what do we do next?", &[]);
+    h.step();
+    assert!(h.resource::<Dialogue>().thinking());
+    let done = Task { target: "501".into(), destination: "602".into() };
+    h.send(TaskStarted(done.clone()));
+    h.send(TaskCompleted(done.clone()));
+    // Many frames pass while the model thinks.
+    for _ in 0..20 {
+        h.step();
+    }
+    let d = h.resource::<Dialogue>();
+    assert!(d.thinking(), "still waiting for the slow server");
+    assert_eq!(
+        d.task_state().installed_at("501").map(|e| e.to_string()),
+        Some("602".into()),
+        "the task state knows at once"
+    );
+    let start = Instant::now();
+    let mut replies = Vec::new();
+    while replies.is_empty() && start.elapsed() < Duration::from_secs(10) {
+        h.step();
+        replies.extend(h.drain::<RobotReplied>());
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert_eq!(replies.len(), 1);
+    assert_eq!(replies[0].0.text, "Which panel do you mean?", "the reply is the model's, not the note after it");
+    let d = h.resource::<Dialogue>();
+    let conv = d.conversation().expect("back from the worker thread");
+    assert_eq!(conv.state().installed_at("501").map(|e| e.to_string()), Some("602".into()));
+    assert!(d.messages.iter().any(|m| m.text.contains("Done: panel 501")), "the conversation heard it");
+    // The model proposes the installed panel again: the guard says so.
+    send(&mut h, "now put panel 501 on stud 608", &[]);
+    let start = Instant::now();
+    let mut replies = Vec::new();
+    while replies.is_empty() && start.elapsed() < Duration::from_secs(10) {
+        h.step();
+        replies.extend(h.drain::<RobotReplied>());
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert_eq!(
+        replies[0].0.verdict,
+        Some(Verdict::Reject(cobuild_task::RejectionKind::AlreadyInstalled)),
+        "{}",
+        replies[0].0.text
+    );
+}
