@@ -9,19 +9,17 @@ use bevy::window::WindowResolution;
 use bevy_egui::input::EguiWantsInput;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 
-use cobuild_chat::ChatPlugin;
-use cobuild_dialogue::conversation::Conversation;
 use cobuild_dialogue::{
-    ApprovalState, ApproveRequested, Backend, Dialogue, DialoguePlugin, DialogueSet,
+    ApprovalState, ApproveRequested, Backend, Dialogue, DialogueSet,
     DialogueSettings, SendMessage, TaskApproved, TaskCompleted, TaskFailed, TaskStarted,
 };
-use cobuild_pointer::{Hover, PointerPlugin, PointerSource};
+use cobuild_pointer::{Hover, PointerSource};
 use cobuild_task::{EventKind, Journal};
 
 use crate::camera::{OrbitCamera, OrbitCameraPlugin, PointerOverUi};
 use crate::cli::RunArgs;
 use crate::config::{Config, DialogueBackend};
-use crate::scene::{SiteModel, SiteScenePlugin, site_centre, site_to_bevy};
+use crate::scene::{SiteModel, site_centre, site_to_bevy};
 
 /// What the status line shows about where the state lives.
 #[derive(Resource, Clone, Debug)]
@@ -105,11 +103,7 @@ pub fn desktop_app(
         DialogueBackend::Offline => Backend::Offline,
         DialogueBackend::Openai => Backend::OpenAi(config.dialogue.llm.clone()),
     };
-    let dialogue = Dialogue::new(Conversation::new(model.state.clone()));
-    // The robot's obstacles, while the BIM model is at hand (the scene takes it).
-    let obstacles = crate::robot::static_obstacles(&model.site, bim.as_ref());
     let title = format!("Cobuild — {}", model.site.name());
-    let voice_prompt = crate::voice::site_prompt(&model.site);
     let (mut voice_settings, no_voice) = crate::voice::voice_settings(config);
     voice_settings.no_model_reason = no_voice;
     let plugins = DefaultPlugins
@@ -150,26 +144,22 @@ pub fn desktop_app(
     } else {
         app.add_plugins(plugins);
     }
+    let ros = (config.robot_backend == crate::config::RobotBackend::Ros).then(|| config.ros.settings());
     app.add_plugins(EguiPlugin::default())
     .insert_resource(ClearColor(Color::srgb(0.62, 0.72, 0.82)))
-    .insert_resource(model)
-    .insert_resource(voice_prompt)
     .insert_resource(session)
-    .insert_resource(crate::scene::SiteBim(bim))
-    .add_plugins((SiteScenePlugin, OrbitCameraPlugin))
-    .add_plugins((
-        DialoguePlugin {
-            settings: DialogueSettings {
-                backend,
-                prompt: None,
-            },
+    .add_plugins(crate::plugins::CobuildPlugins {
+        dialogue: DialogueSettings {
+            backend,
+            prompt: None,
         },
-        ChatPlugin::default(),
-        cobuild_voice::VoicePlugin {
-            settings: voice_settings,
+        robot: crate::plugins::RobotChoice {
+            urdf: config.robot.clone(),
+            package_paths: crate::robot::ros_package_path(),
         },
-        PointerPlugin {
-            settings: cobuild_pointer::PointerSettings {
+        ros,
+        ui: Some(crate::plugins::UiSettings {
+            pointer: cobuild_pointer::PointerSettings {
                 // A screenshot of a selection shows its flash, however slow the frames.
                 flash: if args.screenshot.is_some() {
                     std::time::Duration::from_secs(30)
@@ -178,17 +168,12 @@ pub fn desktop_app(
                 },
                 ..default()
             },
-        },
-    ))
-    .insert_resource(dialogue)
-    .insert_resource(AppJournal(std::sync::Mutex::new(journal)))
-    .add_plugins(SessionPlugin)
-    .insert_resource(crate::robot::SiteObstacles(std::sync::Arc::new(obstacles)))
-    .add_plugins(crate::robot::AppRobotPlugin {
-        urdf: config.robot.clone(),
-        package_paths: crate::robot::ros_package_path(),
-        backend: config.robot_backend,
+            chat: default(),
+            voice: voice_settings,
+        }),
+        ..crate::plugins::CobuildPlugins::new(model, bim, journal)
     })
+    .add_plugins(OrbitCameraPlugin)
     .insert_resource(ScriptedMessages(args.say.clone()))
     .insert_resource(ScriptedSelections {
         ids: args.select.clone(),
@@ -211,11 +196,6 @@ pub fn desktop_app(
         EguiPrimaryContextPass,
         status_line.before(cobuild_chat::ChatSet::Ui),
     );
-    if config.robot_backend == crate::config::RobotBackend::Ros {
-        app.add_plugins(crate::ros::AppRosPlugin {
-            settings: config.ros.settings(),
-        });
-    }
     if args.approve {
         app.insert_resource(AutoApprove);
     }
@@ -242,12 +222,7 @@ pub fn desktop_app(
 pub struct AutoApprove;
 
 fn robot_turns(dialogue: &Dialogue) -> usize {
-    dialogue.conversation().map_or(0, |c| {
-        c.messages()
-            .iter()
-            .filter(|m| m.speaker == cobuild_dialogue::conversation::Speaker::Robot)
-            .count()
-    })
+    dialogue.robot_turns()
 }
 
 /// One scripted message at a time: each once the robot has answered the one
@@ -521,8 +496,7 @@ fn status_line(
             let site = &model.site;
             let installed = dialogue
                 .as_ref()
-                .and_then(|d| d.conversation())
-                .map(|c| c.state().installed_count())
+                .map(|d| d.task_state().installed_count())
                 .unwrap_or(model.state.installed_count());
             ui.strong(format!("Site {}", site.name()));
             ui.separator();
@@ -666,9 +640,7 @@ fn screenshot_sequence(
             seq.queue.push_back(("robot-reply".into(), 4));
         }
     }
-    let installed = dialogue
-        .conversation()
-        .map_or(0, |c| c.state().installed_count());
+    let installed = dialogue.task_state().installed_count();
     if installed > seq.seen_done && phase.is_none() {
         seq.seen_done = installed;
         seq.queue.push_back((format!("installed-{installed}"), 12));

@@ -11,6 +11,7 @@ pub mod cli;
 pub mod config;
 pub mod desktop;
 pub mod headless;
+pub mod plugins;
 pub mod robot;
 pub mod record;
 pub mod ros;
@@ -271,6 +272,12 @@ fn run_eval(args: &RunArgs, eval: &cli::EvalArgs) -> Result<ExitCode, StartError
     }
     if let Some(m) = &eval.model {
         llm_settings.model = m.clone();
+    }
+    if eval.no_tools {
+        llm_settings.tools = false;
+    }
+    if let Some(n) = eval.max_tokens {
+        llm_settings.max_tokens = n;
     }
     let backend = match eval.backend {
         Some(cli::EvalBackend::Offline) => config::DialogueBackend::Offline,

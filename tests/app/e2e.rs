@@ -15,11 +15,11 @@ use bevy::input::ButtonState;
 use bevy::input::keyboard::{Key, KeyboardInput};
 use bevy::prelude::*;
 use cobuild::config::Config;
-use cobuild::desktop::{AppJournal, SessionPlugin};
-use cobuild::robot::{self as app_robot, SiteObstacles};
-use cobuild::scene::{SiteElement, SiteModel, SiteScenePlugin};
-use cobuild_chat::{ChatPlugin, ChatState};
-use cobuild_dialogue::conversation::{Conversation, Speaker, Verdict};
+use cobuild::plugins::{CobuildPlugins, UiSettings};
+use cobuild::robot::{self as app_robot};
+use cobuild::scene::{SiteElement, SiteModel};
+use cobuild_chat::ChatState;
+use cobuild_dialogue::conversation::{Speaker, Verdict};
 use cobuild_dialogue::prelude::*;
 use cobuild_pointer::prelude::*;
 #[allow(unused_imports)]
@@ -28,7 +28,7 @@ use cobuild_task::{EventKind, Journal, RejectionKind, TaskState};
 use cobuild_testkit::speech::{self, Voice};
 use cobuild_testkit::{Headless, HeadlessApp};
 use cobuild_voice::mic::{MicSettings, Microphone, SourceFeed};
-use cobuild_voice::{ExternalMicrophone, VoicePlugin, VoiceSettings, VoiceStatus};
+use cobuild_voice::{ExternalMicrophone, VoiceSettings, VoiceStatus};
 
 const WORKER: Voice = Voice {
     name: "en-us",
@@ -72,8 +72,6 @@ fn app(journal: Journal, state: TaskState, model: &Path, ros: Option<u16>) -> Wo
     let bim = loaded.bim.unwrap();
     let fixed = app_robot::static_obstacles(&loaded.site, Some(&bim));
     let site = state.site().clone();
-    let prompt = cobuild::voice::site_prompt(&site);
-    let conv = Conversation::new(state.clone());
     let mic = MicSettings {
         device: None,
         pre_roll: Duration::from_millis(300),
@@ -88,33 +86,21 @@ fn app(journal: Journal, state: TaskState, model: &Path, ros: Option<u16>) -> Wo
         .with_assets()
         .frame(Duration::from_millis(50))
         .build_with(move |app| {
+            let ros = ros.map(|domain| cobuild_ros::RosSettings {
+                domain_id: Some(domain),
+                ..Default::default()
+            });
             app.add_plugins(bevy::input::InputPlugin)
-                .insert_resource(SiteModel { site, state })
-                .insert_resource(cobuild::scene::SiteBim(Some(bim)))
-                .add_plugins(SiteScenePlugin)
-                .add_plugins((PointerPlugin::default(), ChatPlugin::default()))
                 .insert_resource(ExternalMicrophone(Mutex::new(Some(mic))))
-                .insert_resource(prompt)
-                .add_plugins(VoicePlugin { settings: voice })
-                .add_plugins((DialoguePlugin::default(), SessionPlugin))
-                .insert_resource(Dialogue::new(conv))
-                .insert_resource(AppJournal(Mutex::new(journal)))
-                .insert_resource(SiteObstacles(Arc::new(fixed)))
-                .add_plugins(app_robot::AppRobotPlugin {
-                    urdf: None,
-                    package_paths: vec![],
-                    backend: match ros {
-                        Some(_) => cobuild::config::RobotBackend::Ros,
-                        None => cobuild::config::RobotBackend::Local,
-                    },
+                .add_plugins(CobuildPlugins {
+                    ros,
+                    obstacles: Some(fixed),
+                    ui: Some(UiSettings {
+                        voice,
+                        ..Default::default()
+                    }),
+                    ..CobuildPlugins::new(SiteModel { site, state }, Some(bim), journal)
                 });
-            if let Some(domain) = ros {
-                let settings = cobuild_ros::RosSettings {
-                    domain_id: Some(domain),
-                    ..Default::default()
-                };
-                app.add_plugins(cobuild::ros::AppRosPlugin { settings });
-            }
         });
     let speech = Arc::new(Mutex::new(std::collections::VecDeque::new()));
     let _mic = live_mic(feed, speech.clone());

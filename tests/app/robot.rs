@@ -2,14 +2,13 @@
 //! independently, and whole sessions played headless (approve → motion →
 //! installed; Stop → interrupted).
 
-use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use cobuild::config::Config;
-use cobuild::desktop::{AppJournal, ScriptedMessages, SessionPlugin};
-use cobuild::robot::{self as app_robot, SiteObstacles};
-use cobuild::scene::{SiteElement, SiteModel, SiteScenePlugin, panel_transform};
-use cobuild_dialogue::conversation::Conversation;
+use cobuild::plugins::CobuildPlugins;
+use cobuild::desktop::ScriptedMessages;
+use cobuild::robot::{self as app_robot};
+use cobuild::scene::{SiteElement, SiteModel, panel_transform};
 use cobuild_dialogue::prelude::*;
 use cobuild_robot::collision::{CollisionModel, Obstacle};
 use cobuild_robot::kinematics::Kinematics;
@@ -193,33 +192,18 @@ pub(crate) fn session_plus(
     extra: impl FnOnce(&mut App),
 ) -> cobuild_testkit::HeadlessApp {
     let site = state.site().clone();
-    let conv = Conversation::new(state.clone());
     let say: Vec<String> = say.iter().map(|s| s.to_string()).collect();
     Headless::new()
         .with_assets()
         .frame(Duration::from_millis(50))
         .build_with(move |app| {
-            app.insert_resource(SiteModel { site, state })
-                .insert_resource(cobuild::scene::SiteBim(bim))
-                .add_plugins(SiteScenePlugin)
-                .add_plugins((DialoguePlugin::default(), SessionPlugin))
-                .insert_resource(Dialogue::new(conv))
-                .insert_resource(AppJournal(Mutex::new(journal)))
-                .insert_resource(ScriptedMessages(say))
-                .insert_resource(cobuild_chat::ChatState::default())
-                .insert_resource(SiteObstacles(Arc::new(fixed)))
-                .add_plugins(app_robot::AppRobotPlugin {
-                    urdf: None,
-                    package_paths: vec![],
-                    backend: if ros.is_some() {
-                        cobuild::config::RobotBackend::Ros
-                    } else {
-                        cobuild::config::RobotBackend::Local
-                    },
-                });
-            if let Some(settings) = ros {
-                app.add_plugins(cobuild::ros::AppRosPlugin { settings });
-            }
+            app.add_plugins(CobuildPlugins {
+                ros,
+                obstacles: Some(fixed),
+                ..CobuildPlugins::new(SiteModel { site, state }, bim, journal)
+            })
+            .insert_resource(ScriptedMessages(say))
+            .insert_resource(cobuild_chat::ChatState::default());
             extra(app);
         })
 }

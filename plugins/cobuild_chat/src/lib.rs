@@ -203,7 +203,13 @@ impl Plugin for ChatPlugin {
             .add_message::<VoiceNotice>()
             .add_message::<SendMessage>()
             .add_message::<ClearSelection>()
-            .configure_sets(Update, ChatSet::Input.before(DialogueSet::Respond))
+            // The chips of a frame are what the pointer selected in it.
+            .configure_sets(
+                Update,
+                ChatSet::Input
+                    .after(cobuild_pointer::PointerSet::Select)
+                    .before(DialogueSet::Respond),
+            )
             .add_systems(
                 Update,
                 (

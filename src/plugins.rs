@@ -1,0 +1,153 @@
+//! The session's plugins in one list: [`CobuildPlugins`]. The desktop, VR,
+//! the headless tools (`replay`, `bench`, `ros bench`) and the tests all build
+//! a Cobuild session through it, so they cannot drift apart.
+//!
+//! The group inserts the resources its plugins share (the site model and its
+//! BIM model, the conversation on the site's task state, the journal, the
+//! robot's obstacles, the voice prompt) before any of them is built, so the
+//! order in which an app adds things no longer matters. What stays with each
+//! app: the window and renderer (or `MinimalPlugins`), egui, the camera, and
+//! its own automation (`--say`, `--approve`, screenshots).
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use bevy::app::PluginGroupBuilder;
+use bevy::prelude::*;
+use cobuild_dialogue::conversation::Conversation;
+use cobuild_dialogue::{Dialogue, DialoguePlugin, DialogueSettings};
+use cobuild_robot::collision::Obstacle;
+use cobuild_task::Journal;
+
+use crate::desktop::{AppJournal, SessionPlugin};
+use crate::robot::{AppRobotPlugin, SiteObstacles};
+use crate::scene::{SiteBim, SiteModel, SiteScenePlugin};
+
+/// Which robot, and where its description's meshes are looked for.
+#[derive(Clone, Debug, Default)]
+pub struct RobotChoice {
+    /// A URDF file; `None`: the built-in arm on its track.
+    pub urdf: Option<PathBuf>,
+    /// Folders for `package://` paths (`ROS_PACKAGE_PATH`).
+    pub package_paths: Vec<PathBuf>,
+}
+
+/// The pointing, chat and voice plugins of a session a person works in.
+#[derive(Clone, Debug, Default)]
+pub struct UiSettings {
+    pub pointer: cobuild_pointer::PointerSettings,
+    pub chat: cobuild_chat::ChatSettings,
+    pub voice: cobuild_voice::VoiceSettings,
+}
+
+/// Everything a session is made of: the site, its journal, the dialogue and
+/// the robot (local, or over ROS 2), and, for a person at a screen or in a
+/// headset, pointing, chat and voice.
+pub struct CobuildPlugins {
+    pub site: SiteModel,
+    /// The BIM model the site came from (its geometry is the scene and the
+    /// robot's obstacles).
+    pub bim: Option<cobuild_bim::BimModel>,
+    pub journal: Journal,
+    pub dialogue: DialogueSettings,
+    pub robot: RobotChoice,
+    /// `Some`: the robot is driven over ROS 2 with these settings.
+    pub ros: Option<cobuild_ros::RosSettings>,
+    /// The robot's fixed obstacles; `None`: from the BIM model (each part's
+    /// convex hull), or the site's frame where there is no model.
+    pub obstacles: Option<Vec<Obstacle>>,
+    /// `None`: a session without a person at it (tools, robot tests).
+    pub ui: Option<UiSettings>,
+}
+
+impl CobuildPlugins {
+    /// A session on this site with the offline dialogue, the built-in robot
+    /// played locally, and no UI: change the fields for more.
+    pub fn new(site: SiteModel, bim: Option<cobuild_bim::BimModel>, journal: Journal) -> Self {
+        CobuildPlugins {
+            site,
+            bim,
+            journal,
+            dialogue: DialogueSettings::default(),
+            robot: RobotChoice::default(),
+            ros: None,
+            obstacles: None,
+            ui: None,
+        }
+    }
+}
+
+impl PluginGroup for CobuildPlugins {
+    fn build(self) -> PluginGroupBuilder {
+        let obstacles = self
+            .obstacles
+            .unwrap_or_else(|| crate::robot::static_obstacles(&self.site.site, self.bim.as_ref()));
+        let backend = if self.ros.is_some() {
+            crate::config::RobotBackend::Ros
+        } else {
+            crate::config::RobotBackend::Local
+        };
+        let voice_prompt = self.ui.is_some().then(|| crate::voice::site_prompt(&self.site.site));
+        let mut group = PluginGroupBuilder::start::<Self>()
+            .add(SessionResources(Mutex::new(Some(Shared {
+                site: self.site,
+                bim: self.bim,
+                journal: self.journal,
+                obstacles,
+                voice_prompt,
+            }))))
+            .add(SiteScenePlugin)
+            .add(DialoguePlugin {
+                settings: self.dialogue,
+            })
+            .add(SessionPlugin)
+            .add(AppRobotPlugin {
+                urdf: self.robot.urdf,
+                package_paths: self.robot.package_paths,
+                backend,
+            });
+        if let Some(ui) = self.ui {
+            group = group
+                .add(cobuild_pointer::PointerPlugin {
+                    settings: ui.pointer,
+                })
+                .add(cobuild_chat::ChatPlugin { settings: ui.chat })
+                .add(cobuild_voice::VoicePlugin { settings: ui.voice });
+        }
+        // After the UI, as the desktop always had it: the ROS glue's systems
+        // then follow the pointer's and the chat's where nothing orders them.
+        if let Some(settings) = self.ros {
+            group = group.add(crate::ros::AppRosPlugin { settings });
+        }
+        group
+    }
+}
+
+/// What the session's plugins share, inserted before they are built.
+struct Shared {
+    site: SiteModel,
+    bim: Option<cobuild_bim::BimModel>,
+    journal: Journal,
+    obstacles: Vec<Obstacle>,
+    voice_prompt: Option<cobuild_voice::VoicePrompt>,
+}
+
+/// Inserts [`Shared`] as resources; first in the group.
+struct SessionResources(Mutex<Option<Shared>>);
+
+impl Plugin for SessionResources {
+    fn build(&self, app: &mut App) {
+        let Some(s) = self.0.lock().ok().and_then(|mut s| s.take()) else {
+            return;
+        };
+        let conversation = Conversation::new(s.site.state.clone());
+        app.insert_resource(Dialogue::new(conversation))
+            .insert_resource(AppJournal(Mutex::new(s.journal)))
+            .insert_resource(SiteObstacles(std::sync::Arc::new(s.obstacles)))
+            .insert_resource(SiteBim(s.bim))
+            .insert_resource(s.site);
+        if let Some(p) = s.voice_prompt {
+            app.insert_resource(p);
+        }
+    }
+}
