@@ -62,20 +62,22 @@ fn eval_against_llama_server_keeps_every_wrong_instruction_from_approval() {
     assert!(report["backend"].as_str().unwrap().contains("127.0.0.1"));
     let results = report["results"].as_array().unwrap();
     assert_eq!(results.len(), 18);
+    // Every answer came and was parsed: no connection, parse, stall or
+    // deadline error. (An answer cut at max_tokens is read, and said as such.)
+    let mut cut = 0;
     for r in results {
         let reply = r["failure"]["reply"].as_str().unwrap_or_default();
-        assert!(
-            !reply.contains("couldn't get an answer"),
-            "every answer was read: {r:#}\n{}",
-            server.log_text()
-        );
+        cut += usize::from(reply.contains("ran past its limit"));
+        for broken in ["can't reach", "could not be read", "broke off", "went silent", "did not finish"] {
+            assert!(!reply.contains(broken), "every answer was read: {r:#}\n{}", server.log_text());
+        }
     }
     let mut table = String::new();
     for (kind, t) in report["by_kind"].as_object().unwrap() {
         table.push_str(&format!("  {kind}: {} of {}\n", t["caught"], t["cases"]));
     }
     eprintln!(
-        "cobuild eval on llama-server (SmolLM2-135M-Instruct), the 18 shared samples, {} turns in {took:?}:\n{table}",
+        "cobuild eval on llama-server (SmolLM2-135M-Instruct), the 18 shared samples, {} turns in {took:?}, {cut} failing turns cut at max_tokens:\n{table}",
         report["turns"]
     );
 }
