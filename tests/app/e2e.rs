@@ -356,6 +356,8 @@ fn four_panels(ros: Option<u16>) {
     let Some(model) = speech::ggml_model() else {
         return;
     };
+    // Timed steps: not beside a language model's eval.
+    let _cpu = crate::cpu_shared();
     let dir = tempfile::tempdir().unwrap();
     // espeak-ng and sox there (skipped with a message, failing in CI, if not).
     if speech::synthesize("check", WORKER, dir.path()).is_none() {

@@ -38,6 +38,7 @@ fn eval_prints_the_table_and_passes_the_samples() {
 /// every answer and that no wrong instruction reaches approval.
 #[test]
 fn eval_against_llama_server_keeps_every_wrong_instruction_from_approval() {
+    let _alone = crate::cpu_alone();
     let Some(server) = cobuild_testkit::llm::LlamaServer::start() else { return };
     let t0 = std::time::Instant::now();
     let out = cobuild()

@@ -15,6 +15,21 @@ mod session;
 mod startup;
 mod voice;
 
+/// Tests that load both cores for minutes (a language model answering) run
+/// alone; the timed render sessions share the machine with each other, never
+/// with one of those (a VR session then misses its time limit).
+static CPU: std::sync::RwLock<()> = std::sync::RwLock::new(());
+
+/// Held by a timed render session.
+pub fn cpu_shared() -> std::sync::RwLockReadGuard<'static, ()> {
+    CPU.read().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Held by a test that keeps both cores busy.
+pub fn cpu_alone() -> std::sync::RwLockWriteGuard<'static, ()> {
+    CPU.write().unwrap_or_else(|e| e.into_inner())
+}
+
 /// The `cobuild` binary, run from a neutral folder (no ./cobuild.toml) without
 /// the site and mode variables of the environment.
 pub fn cobuild() -> std::process::Command {

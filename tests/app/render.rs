@@ -67,6 +67,7 @@ fn desktop_mode_renders_the_drywall_lab_under_xvfb() {
     let Some(icd) = render_or_skip("desktop_mode_renders_the_drywall_lab_under_xvfb") else {
         return;
     };
+    let _cpu = crate::cpu_shared();
     let dir = tempfile::tempdir().unwrap();
     let png = screenshot_dir().join("desktop.png");
     std::fs::remove_file(&png).ok();
@@ -184,6 +185,7 @@ fn a_session_under_xvfb_leaves_a_picture_at_every_step() {
     let Some(icd) = render_or_skip("a_session_under_xvfb_leaves_a_picture_at_every_step") else {
         return;
     };
+    let _cpu = crate::cpu_shared();
     let dir = tempfile::tempdir().unwrap();
     let shots = screenshot_dir().join("session");
     std::fs::remove_dir_all(&shots).ok();
@@ -232,6 +234,7 @@ fn vr_mode_without_a_headset_falls_back_to_the_desktop_under_xvfb() {
     let Some(icd) = render_or_skip("vr_mode_without_a_headset_falls_back_to_the_desktop_under_xvfb") else {
         return;
     };
+    let _cpu = crate::cpu_shared();
     // A runtime manifest whose library is not a runtime: the loader is real,
     // the runtime broken, as on a machine with a half-removed SteamVR.
     let dir = tempfile::tempdir().unwrap();
@@ -381,6 +384,7 @@ fn vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly() {
     let Some(icd) = render_or_skip("vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly") else {
         return;
     };
+    let _cpu = crate::cpu_shared();
     // Monado's simulated devices: the KHR simple controller (the runtime's
     // default profile).
     let (id, code, log) = simulated_session(
@@ -425,6 +429,7 @@ fn vr_mode_with_tracked_hands_selects_by_pinching() {
     let Some(icd) = render_or_skip("vr_mode_with_tracked_hands_selects_by_pinching") else {
         return;
     };
+    let _cpu = crate::cpu_shared();
     // Controllers put down: the runtime's profile is hand interaction, and
     // only what Cobuild bound on it works.
     let (id, code, log) = simulated_session(

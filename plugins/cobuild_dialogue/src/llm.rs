@@ -372,24 +372,16 @@ impl LlmClient {
                 }
                 Err(Attempt::Failed(e, retry_after)) => {
                     let left = deadline.saturating_duration_since(Instant::now());
-                    if !e.retryable() || tries > self.settings.max_retries || left.is_zero() {
-                        return Err(match e {
-                            LlmError::Busy {
-                                status, message, ..
-                            } => LlmError::Busy {
-                                status,
-                                tries,
-                                message,
-                            },
-                            e => e,
-                        });
-                    }
                     let backoff = self.settings.backoff_s * 2f32.powi(tries as i32 - 1);
                     let wait = retry_after
                         .map(|s| s.min(self.settings.max_retry_after_s))
                         .unwrap_or(backoff);
-                    if Duration::from_secs_f32(wait.max(0.0)) >= left {
-                        // No time left to wait and try again: say what happened.
+                    // Not worth it, tried enough, or no time left to wait and
+                    // try again: say what happened.
+                    if !e.retryable()
+                        || tries > self.settings.max_retries
+                        || Duration::from_secs_f32(wait.max(0.0)) >= left
+                    {
                         return Err(match e {
                             LlmError::Busy {
                                 status, message, ..

@@ -29,6 +29,31 @@ fn send(h: &mut HeadlessApp, text: &str, ids: &[&str]) {
     });
 }
 
+/// A headless app whose dialogue asks the scripted server.
+fn llm_app(server: &MockServer) -> HeadlessApp {
+    app(DialogueSettings {
+        backend: Backend::OpenAi(LlmSettings {
+            base_url: server.base_url.clone(),
+            model: "mock".into(),
+            ..Default::default()
+        }),
+        prompt: None,
+    })
+}
+
+/// Steps (with short real pauses, for the worker thread) until the robot
+/// replies; its replies.
+fn until_replied(h: &mut HeadlessApp) -> Vec<RobotReplied> {
+    let start = Instant::now();
+    let mut replies = Vec::new();
+    while replies.is_empty() && start.elapsed() < Duration::from_secs(10) {
+        h.step();
+        replies.extend(h.drain::<RobotReplied>());
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    replies
+}
+
 #[test]
 fn the_offline_flow_runs_frame_by_frame_to_an_approved_task() {
     let mut h = app(DialogueSettings::default());
@@ -98,15 +123,7 @@ fn the_llm_flow_streams_on_a_worker_thread_without_blocking_frames() {
         finish("tool_calls"),
         "[DONE]".into(),
     ])]);
-    let settings = LlmSettings {
-        base_url: server.base_url.clone(),
-        model: "mock".into(),
-        ..Default::default()
-    };
-    let mut h = app(DialogueSettings {
-        backend: Backend::OpenAi(settings),
-        prompt: None,
-    });
+    let mut h = llm_app(&server);
     send(&mut h, "panel 503 to the rightmost area", &[]);
     h.step();
     assert!(
@@ -159,15 +176,7 @@ fn every_report_of_the_robot_is_heard_even_while_a_reply_is_in_flight() {
             Some(call("instruct", Some("501"), Some("608"))),
         )),
     ]);
-    let settings = LlmSettings {
-        base_url: server.base_url.clone(),
-        model: "mock".into(),
-        ..Default::default()
-    };
-    let mut h = app(DialogueSettings {
-        backend: Backend::OpenAi(settings),
-        prompt: None,
-    });
+    let mut h = llm_app(&server);
     send(&mut h, "what do we do next?", &[]);
     h.step();
     assert!(h.resource::<Dialogue>().thinking());
@@ -185,13 +194,7 @@ fn every_report_of_the_robot_is_heard_even_while_a_reply_is_in_flight() {
         Some("602".into()),
         "the task state knows at once"
     );
-    let start = Instant::now();
-    let mut replies = Vec::new();
-    while replies.is_empty() && start.elapsed() < Duration::from_secs(10) {
-        h.step();
-        replies.extend(h.drain::<RobotReplied>());
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let replies = until_replied(&mut h);
     assert_eq!(replies.len(), 1);
     assert_eq!(replies[0].0.text, "Which panel do you mean?", "the reply is the model's, not the note after it");
     let d = h.resource::<Dialogue>();
@@ -200,13 +203,7 @@ fn every_report_of_the_robot_is_heard_even_while_a_reply_is_in_flight() {
     assert!(d.messages.iter().any(|m| m.text.contains("Done: panel 501")), "the conversation heard it");
     // The model proposes the installed panel again: the guard says so.
     send(&mut h, "now put panel 501 on stud 608", &[]);
-    let start = Instant::now();
-    let mut replies = Vec::new();
-    while replies.is_empty() && start.elapsed() < Duration::from_secs(10) {
-        h.step();
-        replies.extend(h.drain::<RobotReplied>());
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let replies = until_replied(&mut h);
     assert_eq!(
         replies[0].0.verdict,
         Some(Verdict::Reject(cobuild_task::RejectionKind::AlreadyInstalled)),
