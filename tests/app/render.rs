@@ -344,8 +344,10 @@ fn simulated_session(icd: &str, shot: &str, script: &[(&str, &str)]) -> (String,
     );
     let png = screenshot_dir().join(shot);
     std::fs::remove_file(&png).ok();
+    // A whole VR session, then the desktop's 90 frames for the screenshot,
+    // in software: minutes on two loaded cores (the limit catches a hang).
     let out = std::process::Command::new("timeout")
-        .arg("300")
+        .arg("600")
         .arg("xvfb-run")
         .args(xvfb_display()).args(["-s", "-screen 0 1024x768x24"])
         .arg(env!("CARGO_BIN_EXE_cobuild"))
