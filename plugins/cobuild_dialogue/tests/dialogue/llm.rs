@@ -555,6 +555,18 @@ fn the_api_key_never_shows_in_the_logs() {
             Ok(())
         }
     }
+    // tracing caches each callsite's interest process-wide, computed when
+    // the callsite is first hit. With one dispatcher registered it asks the
+    // hitting thread's default: a sibling test without a subscriber would
+    // cache "never" for the client's log lines, and they would vanish here
+    // too (tokio-rs/tracing#3611). A second live dispatcher that wants
+    // everything makes tracing ask all the registered ones instead.
+    let _anchor = tracing::Dispatch::new(
+        tracing_subscriber::fmt()
+            .with_max_level(tracing::Level::TRACE)
+            .with_writer(std::io::sink)
+            .finish(),
+    );
     let buf = Buf::default();
     let writer = buf.clone();
     let subscriber = tracing_subscriber::fmt()
@@ -571,6 +583,7 @@ fn the_api_key_never_shows_in_the_logs() {
         ),
     ]);
     tracing::subscriber::with_default(subscriber, || {
+        tracing::callsite::rebuild_interest_cache();
         let llm = client(&server);
         let mut c = conv();
         say(&mut c, &llm, "panel 501 to stud 602", &[]);
