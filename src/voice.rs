@@ -115,6 +115,17 @@ fn voice_error(e: impl std::fmt::Display) -> StartError {
     StartError::Voice(e.to_string())
 }
 
+/// The benches' sample speech (jfk.wav from the repository's fixtures):
+/// under the working folder when run from a checkout, else where this build's
+/// sources were.
+pub fn sample_speech() -> std::path::PathBuf {
+    let rel = std::path::Path::new("tests/fixtures/audio/jfk.wav");
+    if rel.is_file() {
+        return rel.to_path_buf();
+    }
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
 /// A WAV file as 16 kHz mono, through the capture path's downmix and resampler.
 pub fn read_wav(path: &Path) -> Result<Vec<f32>, StartError> {
     let bad = |e: hound::Error| voice_error(format!("{}: {e}", path.display()));

@@ -55,9 +55,7 @@ pub fn run(
     ct2: Option<&Path>,
 ) -> Result<ExitCode, StartError> {
     let runs = runs.max(1);
-    let wav = wav.map(Path::to_owned).unwrap_or_else(|| {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/audio/jfk.wav")
-    });
+    let wav = wav.map(Path::to_owned).unwrap_or_else(crate::voice::sample_speech);
     let audio = crate::voice::read_wav(&wav)?;
     let longest = *LENGTHS_S.iter().max().unwrap_or(&10);
     if audio.len() < longest * SAMPLE_RATE as usize {

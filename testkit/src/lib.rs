@@ -14,6 +14,39 @@
 pub mod llm;
 pub mod speech;
 
+pub use paths::{fixture, package_dir, repo_root};
+
+mod paths {
+    use std::path::{Path, PathBuf};
+
+    /// The folder of the package whose test is running. Read at run time
+    /// (cargo sets `CARGO_MANIFEST_DIR` for the test process too): a path
+    /// compiled in goes stale when a build cache made in another checkout is
+    /// reused, and the tests would read that checkout's files or none.
+    pub fn package_dir() -> PathBuf {
+        std::env::var_os("CARGO_MANIFEST_DIR")
+            .map(PathBuf::from)
+            .or_else(|| std::env::current_dir().ok())
+            .unwrap_or_else(|| PathBuf::from("."))
+    }
+
+    /// The repository's root: the nearest folder at or above the package
+    /// under test that holds `tests/fixtures/README.md`.
+    pub fn repo_root() -> PathBuf {
+        let start = package_dir();
+        start
+            .ancestors()
+            .find(|d| d.join("tests/fixtures/README.md").is_file())
+            .map(Path::to_path_buf)
+            .unwrap_or(start)
+    }
+
+    /// A file of the repository's fixtures (`tests/fixtures/<rel>`, see its README).
+    pub fn fixture(rel: &str) -> PathBuf {
+        repo_root().join("tests/fixtures").join(rel)
+    }
+}
+
 use std::time::Duration;
 
 use bevy::prelude::*;

@@ -29,12 +29,7 @@ fn on_path(cmd: &str) -> bool {
         .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(cmd).is_file()))
 }
 
-/// A file of the repository's fixtures (`tests/fixtures/<rel>`, see its README).
-pub fn fixture(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../tests/fixtures")
-        .join(rel)
-}
+pub use crate::fixture;
 
 /// The faster-whisper tiny.en directory: `COBUILD_CT2_MODEL`, or where
 /// scripts/setup puts it.

@@ -3,12 +3,12 @@ use std::path::PathBuf;
 use crate::cobuild;
 
 fn samples() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/dialogue/sample-cases.jsonl")
+    cobuild_testkit::repo_root().join("tests/fixtures/dialogue/sample-cases.jsonl")
 }
 
 #[test]
 fn eval_prints_the_table_and_passes_the_samples() {
-    let own = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    let own = cobuild_testkit::repo_root()
         .join("plugins/cobuild_dialogue/cases/drywall.jsonl");
     let out = cobuild()
         .args(["eval", "--cases"])

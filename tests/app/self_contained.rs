@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    cobuild_testkit::repo_root()
 }
 
 /// The repository's own text files (sources, scripts, manifests, docs),

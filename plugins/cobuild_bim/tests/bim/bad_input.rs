@@ -158,7 +158,7 @@ fn the_import_never_panics_on_mutated_files() {
 
 #[test]
 fn the_kept_corpus_imports_without_a_crash() {
-    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/bim/corpus");
+    let dir = cobuild_testkit::package_dir().join("tests/bim/corpus");
     let mut n = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();

@@ -17,7 +17,7 @@ pub fn fixture(rel: &str) -> PathBuf {
 }
 
 pub fn repo(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").join(rel)
+    cobuild_testkit::repo_root().join(rel)
 }
 
 pub fn import_path(p: &std::path::Path) -> BimModel {

@@ -113,7 +113,7 @@ fn a_big_model_loads_while_frames_go_on() {
 #[test]
 fn a_file_that_is_not_ifc_fails_with_its_name_and_leaves_nothing() {
     let mut h = app(100);
-    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/bim/corpus/not-ifc.txt");
+    let path = cobuild_testkit::package_dir().join("tests/bim/corpus/not-ifc.txt");
     h.send(LoadBim { path });
     let (_, loaded, failed) = run_load(&mut h);
     assert!(loaded.is_empty());

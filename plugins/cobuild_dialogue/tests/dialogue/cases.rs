@@ -5,9 +5,7 @@ use cobuild_task::Site;
 
 /// `tests/fixtures/<rel>` in the repository.
 fn fixture(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../tests/fixtures")
-        .join(rel)
+    cobuild_testkit::fixture(rel)
 }
 
 fn run_file(path: &std::path::Path) -> cobuild_dialogue::eval::Report {
@@ -37,7 +35,7 @@ fn the_shared_sample_cases_all_pass_offline() {
 
 #[test]
 fn our_own_cases_all_pass_offline() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/drywall.jsonl");
+    let path = cobuild_testkit::package_dir().join("cases/drywall.jsonl");
     let report = run_file(&path);
     assert!(report.all_passed(), "{}", report.table());
     assert!(report.results.len() >= 60);

@@ -41,7 +41,7 @@ fn a_cyclone_dds_peer_publishes_joint_states_and_receives_cobuild_tasks() {
     let m = model();
     let names: Vec<String> = m.joints.iter().map(|j| j.name.clone()).collect();
     let positions = ["1.0", "0.25", "0.25", "0.25", "0.25", "0.25", "0.25"];
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/ros/cyclone_peer.py");
+    let script = cobuild_testkit::package_dir().join("tests/ros/cyclone_peer.py");
     let mut child = Process::new(py)
         .arg(script)
         .args([

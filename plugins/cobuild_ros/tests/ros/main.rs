@@ -616,10 +616,10 @@ fn field_order<T: serde::Serialize>(value: &T) -> Vec<String> {
 
 /// The field names a `.msg` file declares, in order (constants and comments skipped).
 fn msg_fields(name: &str) -> Vec<String> {
-    let path = format!(
-        "{}/../../ros/cobuild_msgs/msg/{name}.msg",
-        env!("CARGO_MANIFEST_DIR")
-    );
+    let path = cobuild_testkit::repo_root()
+        .join(format!("ros/cobuild_msgs/msg/{name}.msg"))
+        .display()
+        .to_string();
     std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("{path}: {e}"))
         .lines()
