@@ -9,6 +9,8 @@
 //! - [`collision`]: robot and site collision geometry (`parry3d`).
 //! - [`plan`]: collision-free pick-and-place (RRT-Connect from `rrt`, straight
 //!   tool motions, shortcutting) and [`trajectory`]: timing to the joint limits.
+//! - [`xacro`]: ROS description packages' xacro files expanded in Rust, no ROS
+//!   needed; compared with the reference tool in the tests.
 //! - [`site`]: a drywall site (`cobuild_task`) as planning inputs: where the
 //!   track goes, the panels and studs as obstacles, a task as a pick-and-place.
 //! - With the `bevy` feature (default): [`RobotPlugin`] spawns a robot as entities (one per link with
@@ -31,6 +33,7 @@ pub mod model;
 pub mod plan;
 pub mod site;
 pub mod trajectory;
+pub mod xacro;
 #[cfg(feature = "bevy")]
 mod scene;
 #[cfg(feature = "bevy")]

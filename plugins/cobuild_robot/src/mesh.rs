@@ -1,18 +1,25 @@
-//! Triangle meshes for URDF `<mesh>` geometry: STL (binary and ASCII) and
-//! Wavefront OBJ, and how their file names are resolved.
+//! Triangle meshes for URDF `<mesh>` geometry — STL (binary and ASCII),
+//! COLLADA (`.dae`) and Wavefront OBJ, read with `mesh-loader` — and how
+//! their file names are resolved.
 //!
-//! Only what a robot description needs: positions and triangles (polygons are
-//! fanned). Normals, texture coordinates and materials in the files are not
-//! read; the scene computes flat normals.
+//! What a robot description needs: positions and triangles in the link's
+//! frame (COLLADA's unit and node transforms applied; its `up_axis` ignored,
+//! as ROS's viewers do), and each vertex's colour from its material where the
+//! file has materials (the makers' DAE visuals do). The scene computes flat
+//! normals.
 
 use std::path::{Path, PathBuf};
 
-/// Positions and triangles, in the mesh file's own units (scale applied by the
-/// caller, as the URDF's `scale` says).
+/// Positions and triangles, in metres for COLLADA (its `<unit>`), in the
+/// file's own units otherwise (scale applied by the caller, as the URDF's
+/// `scale` says).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TriMesh {
     pub positions: Vec<[f32; 3]>,
     pub triangles: Vec<[u32; 3]>,
+    /// Linear RGBA per vertex, from the file's materials; empty when it has
+    /// none.
+    pub colors: Vec<[f32; 4]>,
 }
 
 impl TriMesh {
@@ -40,7 +47,7 @@ pub enum MeshError {
     },
     #[error("{path}: {message}")]
     Format { path: PathBuf, message: String },
-    #[error("{path}: mesh format {ext:?} is not supported (STL and OBJ are)")]
+    #[error("{path}: mesh format {ext:?} is not supported (STL, COLLADA .dae and OBJ are)")]
     Unsupported { path: PathBuf, ext: String },
 }
 
@@ -53,6 +60,9 @@ pub struct MeshResolver {
     /// the first such DIR where it exists (also tried: the folder itself when
     /// its name is `pkg`, as a package's own root).
     pub package_paths: Vec<PathBuf>,
+    /// Packages found by name (a xacro expansion's `$(find)` rules):
+    /// `package://pkg/x` is `DIR/x` for the `(pkg, DIR)` here, tried first.
+    pub packages: Vec<(String, PathBuf)>,
 }
 
 impl MeshResolver {
@@ -62,6 +72,15 @@ impl MeshResolver {
         let mut tried = Vec::new();
         if let Some(rest) = filename.strip_prefix("package://") {
             let (package, inner) = rest.split_once('/').unwrap_or((rest, ""));
+            for (name, dir) in &self.packages {
+                if name == package {
+                    let p = dir.join(inner);
+                    if p.is_file() {
+                        return Ok(p);
+                    }
+                    tried.push(p);
+                }
+            }
             for dir in &self.package_paths {
                 let in_dir = dir.join(package).join(inner);
                 if in_dir.is_file() {
@@ -106,142 +125,51 @@ impl MeshResolver {
     }
 }
 
-/// Reads an STL or OBJ file (by extension).
+/// Reads an STL, COLLADA or OBJ file (by extension).
 pub fn load(path: &Path) -> Result<TriMesh, MeshError> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
-    let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let parsed = match ext.as_str() {
-        "stl" => parse_stl(&bytes),
-        "obj" => parse_obj(&String::from_utf8_lossy(&bytes)),
-        _ => {
-            return Err(MeshError::Unsupported {
-                path: path.to_path_buf(),
-                ext,
-            });
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if !matches!(ext.as_str(), "stl" | "dae" | "obj") {
+        return Err(MeshError::Unsupported { path: path.to_path_buf(), ext });
+    }
+    let bytes = std::fs::read(path).map_err(|source| MeshError::Io { path: path.to_path_buf(), source })?;
+    let format = |message: String| MeshError::Format { path: path.to_path_buf(), message };
+    let scene = mesh_loader::Loader::default()
+        .load_from_slice(&bytes, path)
+        .map_err(|e| format(e.to_string()))?;
+    // COLLADA's <up_axis> is not applied, as ROS's viewers (RViz sets
+    // assimp's IGNORE_UP_DIRECTION) and the makers' packages have it: the
+    // ABB IRB 4600's visuals say Y_UP but are z-up like their collision STLs
+    // (the robot test compares the two for every link).
+    let mut mesh = TriMesh::default();
+    let has_colors = scene.materials.iter().any(|m| m.color.diffuse.is_some());
+    for (i, m) in scene.meshes.iter().enumerate() {
+        let base = u32::try_from(mesh.positions.len()).map_err(|_| format("too many vertices".into()))?;
+        let n = m.vertices.len() as u32;
+        for f in &m.faces {
+            if f.iter().any(|&v| v >= n) {
+                return Err(format(format!("a face refers to vertex {} of {n}", f.iter().max().unwrap_or(&0))));
+            }
+            mesh.triangles.push([f[0] + base, f[1] + base, f[2] + base]);
         }
-    };
-    let mesh = parsed.map_err(|message| MeshError::Format {
-        path: path.to_path_buf(),
-        message,
-    })?;
+        for v in &m.vertices {
+            if v.iter().any(|c| !c.is_finite()) {
+                return Err(format(format!("a vertex is not finite: {v:?}")));
+            }
+            mesh.positions.push(*v);
+        }
+        if has_colors {
+            let color = scene.materials.get(i).and_then(|mat| mat.color.diffuse).unwrap_or([0.6, 0.6, 0.62, 1.0]);
+            mesh.colors.extend(std::iter::repeat_n(srgb_to_linear(color), m.vertices.len()));
+        }
+    }
     if mesh.triangles.is_empty() {
-        return Err(MeshError::Format {
-            path: path.to_path_buf(),
-            message: "the mesh has no triangles".into(),
-        });
+        return Err(format("the mesh has no triangles".into()));
     }
     Ok(mesh)
 }
 
-/// Binary STL (80-byte header, count, 50-byte records) or ASCII (`solid …`).
-pub fn parse_stl(bytes: &[u8]) -> Result<TriMesh, String> {
-    // An ASCII file starts with "solid"; some binary files do too, so trust the
-    // binary layout when the size matches it exactly.
-    if bytes.len() >= 84 {
-        let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize;
-        if n.checked_mul(50).and_then(|b| b.checked_add(84)) == Some(bytes.len()) {
-            let mut mesh = TriMesh::default();
-            for rec in bytes[84..].chunks_exact(50) {
-                let f = |o: usize| f32::from_le_bytes([rec[o], rec[o + 1], rec[o + 2], rec[o + 3]]);
-                let base = mesh.positions.len() as u32;
-                for v in 0..3 {
-                    let o = 12 + v * 12;
-                    let p = [f(o), f(o + 4), f(o + 8)];
-                    if p.iter().any(|c| !c.is_finite()) {
-                        return Err(format!("triangle {} has a non-finite vertex", base / 3));
-                    }
-                    mesh.positions.push(p);
-                }
-                mesh.triangles.push([base, base + 1, base + 2]);
-            }
-            return Ok(mesh);
-        }
-    }
-    let text = std::str::from_utf8(bytes).map_err(|_| {
-        "neither a binary STL (its size does not match its triangle count) nor ASCII STL"
-            .to_string()
-    })?;
-    if !text.trim_start().starts_with("solid") {
-        return Err("not an STL file (no binary layout, no \"solid\" header)".into());
-    }
-    let mut mesh = TriMesh::default();
-    let mut facet = Vec::new();
-    for (n, line) in text.lines().enumerate() {
-        let mut words = line.split_whitespace();
-        match words.next() {
-            Some("vertex") => facet.push(vertex(&mut words, n)?),
-            Some("endfacet") => {
-                if facet.len() < 3 {
-                    return Err(format!("line {}: a facet with {} vertices", n + 1, facet.len()));
-                }
-                let base = mesh.positions.len() as u32;
-                mesh.positions.extend(facet.drain(..));
-                let count = mesh.positions.len() as u32 - base;
-                for i in 1..count - 1 {
-                    mesh.triangles.push([base, base + i, base + i + 1]);
-                }
-            }
-            _ => {}
-        }
-    }
-    Ok(mesh)
-}
-
-/// Wavefront OBJ: `v x y z` and `f a b c …` (with `a/t/n` forms and negative
-/// indices); polygons are fanned into triangles.
-pub fn parse_obj(text: &str) -> Result<TriMesh, String> {
-    let mut mesh = TriMesh::default();
-    for (n, line) in text.lines().enumerate() {
-        let mut words = line.split_whitespace();
-        match words.next() {
-            Some("v") => mesh.positions.push(vertex(&mut words, n)?),
-            Some("f") => {
-                let count = mesh.positions.len() as i64;
-                let mut face = Vec::with_capacity(4);
-                for w in words {
-                    let i: i64 = w
-                        .split('/')
-                        .next()
-                        .and_then(|s| s.parse().ok())
-                        .ok_or_else(|| format!("line {}: bad face index {w:?}", n + 1))?;
-                    let i = if i < 0 { count + i } else { i - 1 };
-                    if i < 0 || i >= count {
-                        return Err(format!(
-                            "line {}: face index {w} is outside the {count} vertices so far",
-                            n + 1
-                        ));
-                    }
-                    face.push(i as u32);
-                }
-                if face.len() < 3 {
-                    return Err(format!("line {}: a face needs three vertices", n + 1));
-                }
-                for i in 1..face.len() - 1 {
-                    mesh.triangles.push([face[0], face[i], face[i + 1]]);
-                }
-            }
-            _ => {}
-        }
-    }
-    Ok(mesh)
-}
-
-/// Three finite coordinates from a line's next words (line `n`, 0-based).
-fn vertex<'a>(words: &mut impl Iterator<Item = &'a str>, n: usize) -> Result<[f32; 3], String> {
-    let mut p = [0f32; 3];
-    for c in &mut p {
-        *c = words
-            .next()
-            .and_then(|w| w.parse().ok())
-            .filter(|v: &f32| v.is_finite())
-            .ok_or_else(|| format!("line {}: bad vertex", n + 1))?;
-    }
-    Ok(p)
+/// COLLADA's colours are sRGB, Bevy's vertex colours linear.
+fn srgb_to_linear(c: [f32; 4]) -> [f32; 4] {
+    let f = |v: f32| if v <= 0.04045 { v / 12.92 } else { ((v + 0.055) / 1.055).powf(2.4) };
+    [f(c[0]), f(c[1]), f(c[2]), c[3]]
 }

@@ -87,6 +87,23 @@ pub struct RobotModel {
     pub root_link: String,
     /// The link whose frame is the tool frame.
     pub tool_link: String,
+    /// What was read in another way than the file says, and why: a visual
+    /// mesh that is missing or unreadable is drawn with the link's collision
+    /// shapes.
+    pub fallbacks: Vec<String>,
+    /// For a xacro description: the arguments it was expanded with and the
+    /// packages it found.
+    pub xacro: Option<XacroSource>,
+}
+
+/// How a xacro description became the URDF.
+#[derive(Clone, Debug, Default)]
+pub struct XacroSource {
+    pub args: Vec<(String, String)>,
+    pub packages: Vec<(String, PathBuf)>,
+    /// The files read besides the first.
+    pub read: Vec<PathBuf>,
+    pub warnings: Vec<String>,
 }
 
 /// Why a robot description can't be used.
@@ -123,6 +140,10 @@ pub enum RobotError {
     },
     #[error("{source_name}: {message}")]
     Structure { source_name: String, message: String },
+    #[error("{0}")]
+    Xacro(#[from] crate::xacro::XacroError),
+    #[error("{0}")]
+    XacroArgs(String),
 }
 
 const JOINT_TYPES: [&str; 7] = [
@@ -148,19 +169,65 @@ impl RobotModel {
         package_paths: &[PathBuf],
         tool_link: Option<&str>,
     ) -> Result<Self, RobotError> {
+        Self::from_description(path, &[], package_paths, tool_link)
+    }
+
+    /// Reads a URDF or a xacro file (by its name or the xacro namespace in
+    /// it), expanding xacro with `args` (`name:=value`). Packages
+    /// (`$(find)`, `package://`) are looked for in the named package's
+    /// folder list `package_paths`, along `ROS_PACKAGE_PATH` and
+    /// `AMENT_PREFIX_PATH`, and beside the file's own package.
+    pub fn from_description(
+        path: &Path,
+        args: &[String],
+        package_paths: &[PathBuf],
+        tool_link: Option<&str>,
+    ) -> Result<Self, RobotError> {
         let source_name = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| RobotError::Read {
             source_name: source_name.clone(),
             message: e.to_string(),
         })?;
-        let resolver = MeshResolver {
+        let mut resolver = MeshResolver {
             base_dir: path.parent().map(Path::to_path_buf),
             package_paths: package_paths.to_vec(),
+            packages: Vec::new(),
         };
-        Self::from_str(&text, &source_name, &resolver, tool_link)
+        if !crate::xacro::is_xacro(path, &text) {
+            if !args.is_empty() {
+                return Err(RobotError::XacroArgs(format!(
+                    "{source_name}: xacro arguments ({}) were given, but this is a plain URDF",
+                    args.join(" ")
+                )));
+            }
+            return Self::from_str(&text, &source_name, &resolver, tool_link);
+        }
+        let mut packages = crate::xacro::Packages::from_env().with_home_of(path);
+        for dir in package_paths {
+            packages = packages.search_folder(dir);
+        }
+        let x = crate::xacro::Xacro::new()
+            .args(args.iter().map(String::as_str))
+            .map_err(|e| RobotError::XacroArgs(format!("{source_name}: {e}")))?
+            .packages(packages.clone());
+        let expanded = x.expand(path)?;
+        // Every package the meshes name, found the way $(find) finds them.
+        for name in package_uris(&expanded.xml) {
+            if let Some(dir) = packages.find(&name) {
+                resolver.packages.push((name, dir));
+            }
+        }
+        let mut model = Self::from_str(&expanded.xml, &source_name, &resolver, tool_link)?;
+        model.xacro = Some(XacroSource {
+            args: args.iter().filter_map(|a| a.split_once(":=")).map(|(k, v)| (k.to_owned(), v.to_owned())).collect(),
+            packages: resolver.packages,
+            read: expanded.read,
+            warnings: expanded.warnings,
+        });
+        Ok(model)
     }
 
-    /// Reads URDF text. `tool_link`: the tool frame's link; `None`: `tool0` where
+    /// Reads URDF text. `tool_link`: the tool frame's link; `None`: `tool0`, else a link named `tcp` or `…_tcp`, where
     /// there is one, else the end of the chain.
     pub fn from_str(
         text: &str,
@@ -322,6 +389,7 @@ impl RobotModel {
         }
 
         let mut links = Vec::with_capacity(urdf.links.len());
+        let mut fallbacks = Vec::new();
         for l in &urdf.links {
             let link_err = |message: String| RobotError::Link {
                 source_name: src(),
@@ -329,6 +397,7 @@ impl RobotModel {
                 message,
             };
             let mut visuals = Vec::new();
+            let mut failed_visual: Option<Option<[f32; 4]>> = None;
             for v in &l.visual {
                 let color = v
                     .material
@@ -342,11 +411,17 @@ impl RobotModel {
                         })
                     })
                     .map(|c| c.rgba.0.map(|x| x as f32));
-                visuals.push(Part {
-                    origin: isometry(&v.origin).ok_or_else(|| link_err("a visual origin is not finite".into()))?,
-                    shape: shape_of(&v.geometry, &l.name, source_name, resolver)?,
-                    color,
-                });
+                let origin = isometry(&v.origin).ok_or_else(|| link_err("a visual origin is not finite".into()))?;
+                match shape_of(&v.geometry, &l.name, source_name, resolver) {
+                    Ok(shape) => visuals.push(Part { origin, shape, color }),
+                    // A visual that can't be drawn doesn't stop the robot: the
+                    // link is drawn with its collision shapes instead.
+                    Err(e @ (RobotError::MissingMesh { .. } | RobotError::Mesh { .. })) => {
+                        failed_visual = Some(color);
+                        fallbacks.push(format!("{e}; drawn with its collision shapes"));
+                    }
+                    Err(e) => return Err(e),
+                }
             }
             let mut collisions = Vec::new();
             for c in &l.collision {
@@ -356,6 +431,11 @@ impl RobotModel {
                     shape: shape_of(&c.geometry, &l.name, source_name, resolver)?,
                     color: None,
                 });
+            }
+            if let Some(color) = failed_visual
+                && visuals.is_empty()
+            {
+                visuals = collisions.iter().map(|c| Part { color, ..c.clone() }).collect();
             }
             links.push(LinkModel {
                 name: l.name.clone(),
@@ -401,6 +481,11 @@ impl RobotModel {
                 });
             }
             None if link_names.contains("tool0") => "tool0".into(),
+            // A gripper's centre point, as description packages name it
+            // (Franka's `fr3_hand_tcp`): the tool frame of a hand with fingers.
+            None if urdf.links.iter().any(|l| is_tcp(&l.name)) => {
+                urdf.links.iter().find(|l| is_tcp(&l.name)).map(|l| l.name.clone()).expect("a tcp link")
+            }
             None => {
                 // The deepest leaf: the end of the longest chain.
                 let depth = |name: &str| -> usize {
@@ -427,6 +512,8 @@ impl RobotModel {
             links,
             joints,
             tool_link,
+            fallbacks,
+            xacro: None,
         })
     }
 
@@ -481,6 +568,23 @@ fn check_joint_types(text: &str, source_name: &str) -> Result<(), RobotError> {
         }
     }
     Ok(())
+}
+
+fn is_tcp(link: &str) -> bool {
+    link == "tcp" || link.ends_with("_tcp")
+}
+
+/// The package names of the `package://` URIs in a URDF's text.
+fn package_uris(text: &str) -> Vec<String> {
+    let mut names: Vec<String> = Vec::new();
+    for (i, _) in text.match_indices("package://") {
+        let rest = &text[i + "package://".len()..];
+        let name: String = rest.chars().take_while(|c| !matches!(c, '/' | '"' | '\'' | '<' | ' ')).collect();
+        if !name.is_empty() && !names.contains(&name) {
+            names.push(name);
+        }
+    }
+    names
 }
 
 fn isometry(pose: &urdf_rs::Pose) -> Option<na::Isometry3<f64>> {

@@ -62,8 +62,10 @@ impl RobotRoot {
 /// Settings of [`RobotPlugin`].
 #[derive(Clone, Debug, Resource)]
 pub struct RobotSettings {
-    /// The URDF; `None`: the built-in arm on its track.
+    /// The URDF or xacro file; `None`: the built-in arm on its track.
     pub urdf: Option<PathBuf>,
+    /// The xacro arguments (`name:=value`) for a xacro description.
+    pub xacro_args: Vec<String>,
     /// Where `package://` mesh paths are looked for.
     pub package_paths: Vec<PathBuf>,
     /// The tool link; `None`: `tool0`, else the end of the chain.
@@ -85,6 +87,7 @@ impl Default for RobotSettings {
     fn default() -> Self {
         RobotSettings {
             urdf: None,
+            xacro_args: Vec::new(),
             package_paths: Vec::new(),
             tool_link: None,
             spawn_on_startup: false,
@@ -101,7 +104,9 @@ impl RobotSettings {
     pub fn load(&self) -> Result<RobotModel, RobotError> {
         match &self.urdf {
             None => RobotModel::built_in(),
-            Some(p) => RobotModel::from_file(p, &self.package_paths, self.tool_link.as_deref()),
+            Some(p) => {
+                RobotModel::from_description(p, &self.xacro_args, &self.package_paths, self.tool_link.as_deref())
+            }
         }
     }
 }
@@ -380,7 +385,10 @@ pub fn spawn_robot(
                 ))
                 .id();
             for part in &l.visuals {
-                let color = part.color.unwrap_or([0.6, 0.6, 0.62, 1.0]);
+                // A mesh with its own materials (COLLADA) is drawn in their
+                // colours (vertex colours times white).
+                let own_colors = matches!(&part.shape, Shape::Mesh { mesh, .. } if !mesh.colors.is_empty());
+                let color = if own_colors { [1.0; 4] } else { part.color.unwrap_or([0.6, 0.6, 0.62, 1.0]) };
                 let material = materials.add(StandardMaterial {
                     base_color: Color::linear_rgba(color[0], color[1], color[2], color[3]),
                     perceptual_roughness: 0.6,
@@ -448,6 +456,7 @@ fn visual_mesh(shape: &Shape) -> (Mesh, Mat4) {
             // Flat shading: three vertices per triangle.
             let mut positions = Vec::with_capacity(mesh.triangles.len() * 3);
             let mut normals = Vec::with_capacity(mesh.triangles.len() * 3);
+            let mut colors = Vec::with_capacity(if mesh.colors.is_empty() { 0 } else { mesh.triangles.len() * 3 });
             let s = Vec3::new(scale[0] as f32, scale[1] as f32, scale[2] as f32);
             for t in &mesh.triangles {
                 let p = t.map(|i| Vec3::from(mesh.positions[i as usize]) * s);
@@ -456,12 +465,18 @@ fn visual_mesh(shape: &Shape) -> (Mesh, Mat4) {
                     positions.push(v.to_array());
                     normals.push(n.to_array());
                 }
+                if !mesh.colors.is_empty() {
+                    colors.extend(t.map(|i| mesh.colors[i as usize]));
+                }
             }
             let n = positions.len() as u32;
-            let m = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
+            let mut m = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
                 .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, positions)
                 .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, normals)
                 .with_inserted_indices(Indices::U32((0..n).collect()));
+            if !colors.is_empty() {
+                m.insert_attribute(Mesh::ATTRIBUTE_COLOR, colors);
+            }
             (m, Mat4::IDENTITY)
         }
     }

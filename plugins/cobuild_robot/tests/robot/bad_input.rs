@@ -77,18 +77,37 @@ fn joint_loops_and_dangling_links_are_refused() {
 #[test]
 fn a_missing_mesh_names_the_link_and_where_it_was_looked_for() {
     let dir = tempfile::tempdir().unwrap();
-    let text = urdf(
-        GOOD_JOINT,
-        r#"<link name="hand"><visual><geometry><mesh filename="package://gripper/meshes/hand.stl"/></geometry></visual></link>
-           <joint name="j3" type="fixed"><parent link="arm"/><child link="hand"/></joint>"#,
-    );
+    let hand = |geometry: &str| {
+        urdf(
+            GOOD_JOINT,
+            &format!(
+                r#"<link name="hand">{geometry}</link>
+           <joint name="j3" type="fixed"><parent link="arm"/><child link="hand"/></joint>"#
+            ),
+        )
+    };
+    let mesh = r#"<geometry><mesh filename="package://gripper/meshes/hand.stl"/></geometry>"#;
     let path = dir.path().join("robot.urdf");
-    std::fs::write(&path, &text).unwrap();
+    // A missing collision mesh: the robot can't be checked for collisions.
+    std::fs::write(&path, hand(&format!("<collision>{mesh}</collision>"))).unwrap();
     let e = RobotModel::from_file(&path, &[dir.path().to_path_buf()], None)
         .unwrap_err()
         .to_string();
     assert!(e.contains("robot.urdf") && e.contains("\"hand\"") && e.contains("hand.stl"), "{e}");
     assert!(e.contains(&dir.path().join("gripper").display().to_string()), "{e}");
+    // A missing visual mesh: named, and the link drawn with its collision shape.
+    std::fs::write(
+        &path,
+        hand(&format!(
+            r#"<visual>{mesh}</visual><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>"#
+        )),
+    )
+    .unwrap();
+    let m = RobotModel::from_file(&path, &[dir.path().to_path_buf()], None).unwrap();
+    assert_eq!(m.fallbacks.len(), 1, "{:?}", m.fallbacks);
+    assert!(m.fallbacks[0].contains("hand.stl") && m.fallbacks[0].contains("not found"), "{:?}", m.fallbacks);
+    assert!(matches!(m.link("hand").unwrap().visuals[0].shape, cobuild_robot::model::Shape::Box { .. }));
+    std::fs::write(&path, hand(&format!("<visual>{mesh}</visual>"))).unwrap();
     // Put it there: it loads.
     let meshes = dir.path().join("gripper/meshes");
     std::fs::create_dir_all(&meshes).unwrap();
@@ -111,7 +130,13 @@ fn garbage_is_a_parse_error_naming_the_file() {
 }
 
 #[test]
-fn meshes_parse_stl_both_ways_and_obj_and_refuse_broken_ones() {
+fn meshes_read_stl_both_ways_and_obj_and_refuse_broken_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = |name: &str, bytes: &[u8]| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    };
     // Binary STL: one triangle.
     let mut bin = vec![0u8; 80];
     bin.extend(1u32.to_le_bytes());
@@ -122,17 +147,24 @@ fn meshes_parse_stl_both_ways_and_obj_and_refuse_broken_ones() {
         }
     }
     bin.extend([0u8; 2]);
-    let m = mesh::parse_stl(&bin).unwrap();
+    let m = mesh::load(&file("one.stl", &bin)).unwrap();
     assert_eq!(m.triangles.len(), 1);
     assert_eq!(m.bounds().unwrap().1, [1.0, 2.0, 0.0]);
-    // Truncated: neither binary nor ASCII.
-    assert!(mesh::parse_stl(&bin[..100]).is_err());
-    // OBJ with a quad (two triangles), negative indices and v/t/n forms.
-    let obj = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1/1/1 2/2/2 3/3/3 4/4/4\nf -4 -3 -2\n";
-    let m = mesh::parse_obj(obj).unwrap();
-    assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3], [0, 1, 2]]);
-    let e = mesh::parse_obj("v 0 0 0\nf 1 2 3\n").unwrap_err();
-    assert!(e.contains("line 2") && e.contains("outside"), "{e}");
-    let e = mesh::parse_obj("v 0 nan 0\n").unwrap_err();
-    assert!(e.contains("line 1"), "{e}");
+    assert!(m.colors.is_empty());
+    // ASCII STL.
+    let ascii = "solid h\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 3 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid h\n";
+    assert_eq!(mesh::load(&file("a.stl", ascii.as_bytes())).unwrap().bounds().unwrap().1, [3.0, 1.0, 0.0]);
+    // Truncated: neither binary nor ASCII; the error names the file.
+    let e = mesh::load(&file("cut.stl", &bin[..100])).unwrap_err().to_string();
+    assert!(e.contains("cut.stl"), "{e}");
+    // OBJ with a quad (two triangles) and v/t/n forms.
+    let obj = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3/1/1 4/1/1\nf 1/1/1 2/1/1 3/1/1\n";
+    let m = mesh::load(&file("quad.obj", obj.as_bytes())).unwrap();
+    assert_eq!(m.triangles.len(), 3);
+    assert_eq!(m.bounds().unwrap(), ([0.0, 0.0, 0.0], [1.0, 1.0, 0.0]));
+    let e = mesh::load(&file("bad.obj", b"v 0 0 0\nf 1 2 3\n")).unwrap_err().to_string();
+    assert!(e.contains("bad.obj"), "{e}");
+    // Not a mesh format at all.
+    let e = mesh::load(&file("hand.ply", b"ply\n")).unwrap_err().to_string();
+    assert!(e.contains("hand.ply") && e.contains("not supported"), "{e}");
 }

@@ -1,13 +1,15 @@
 //! cobuild_robot's tests: URDF loading and its errors, meshes, forward and
 //! inverse kinematics, collision rules, trajectory timing, planning against a
-//! small wall, a URDF written elsewhere (pybullet's KUKA iiwa), and the Bevy
-//! side (spawned entities, playback, stop, held objects).
+//! small wall, a URDF written elsewhere (pybullet's KUKA iiwa), xacro against
+//! the reference tool, and the Bevy side (spawned entities, playback, stop,
+//! held objects).
 
 mod bad_input;
 mod bevy_side;
 mod iiwa;
 mod kinematics;
 mod planning;
+mod xacro;
 
 use cobuild_robot::nalgebra as na;
 
