@@ -159,12 +159,15 @@ pub struct RobotSimArgs {
 
 #[derive(Clone, Debug, Subcommand)]
 pub enum RobotCommand {
-    /// Load a URDF (default: the built-in arm on its track) with every check the
-    /// app makes, and print its links, joints and limits, tool frame, meshes and
-    /// the link pairs checked for self-collision; or the error, naming the link
-    /// or joint. `package://` meshes are looked for along ROS_PACKAGE_PATH.
+    /// Load a URDF or xacro file (default: --robot, else the built-in arm on
+    /// its track) with every check the app makes, and print its links, joints
+    /// and limits, tool frame, meshes, fallbacks and the link pairs checked for
+    /// self-collision; or the error, naming the file and line, link or joint.
+    /// xacro arguments come from --robot-arg; packages (`$(find)`,
+    /// `package://`) are looked for along ROS_PACKAGE_PATH and
+    /// AMENT_PREFIX_PATH and beside the file's own package.
     Inspect {
-        /// The URDF file.
+        /// The URDF or xacro file.
         file: Option<PathBuf>,
     },
 }
@@ -270,9 +273,14 @@ pub struct RunArgs {
     /// progress bar (repeatable). Files dropped on the window load the same way.
     #[arg(long, value_name = "FILE", global = true)]
     pub load: Vec<PathBuf>,
-    /// The robot description (URDF). Default: the built-in arm on its track.
+    /// The robot description: a URDF, or a xacro file (expanded in Cobuild,
+    /// no ROS needed). Default: the built-in arm on its track.
     #[arg(long, value_name = "FILE", global = true)]
     pub robot: Option<PathBuf>,
+    /// A xacro argument for --robot, as `name:=value` (repeatable), e.g.
+    /// `--robot-arg ur_type:=ur10e`.
+    #[arg(long, value_name = "NAME:=VALUE", global = true)]
+    pub robot_arg: Vec<String>,
     /// The configuration file. Default: ./cobuild.toml, then
     /// $XDG_CONFIG_HOME/cobuild/cobuild.toml.
     #[arg(long, value_name = "FILE", global = true)]

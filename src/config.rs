@@ -9,7 +9,8 @@
 //! | `bim.targets`, `bim.destinations` (`classes`, `predefined_types`, `requires`) | — | — | `IfcPlate`/`IfcBuildingElementPart` with `Cobuild_Target.Size`; `IfcMember` `STUD` |
 //! | `bim.size_property`, `bim.accepts_property` | — | — | `Cobuild_Target.Size`, `Cobuild_Destination.AcceptsPanel` |
 //! | `bim.width_property`, `height_property`, `thickness_property`, `left_to_right` | — | — | `Cobuild_Target.Width` …, `[1, 0, 0]` |
-//! | `robot` | `COBUILD_ROBOT` | `--robot` | the built-in arm on its track |
+//! | `robot` (URDF or xacro) | `COBUILD_ROBOT` | `--robot` | the built-in arm on its track |
+//! | `robot_args` (xacro `name:=value`; the flags' win) | `COBUILD_ROBOT_ARGS` (space-separated) | `--robot-arg` (repeatable) | none |
 //! | `journal` | `COBUILD_JOURNAL` | `--journal` | `<data dir>/cobuild/journal-<site>.sqlite` |
 //! | `robot_backend` (`local`/`ros`) | `COBUILD_ROBOT_BACKEND` | `--robot-backend` | `local` (the simulated arm in the app) |
 //! | `ros.domain_id` | `ROS_DOMAIN_ID` | — | 0 |
@@ -41,8 +42,10 @@ use crate::cli::{RunArgs, XrMode};
 pub struct Config {
     /// A site description file; `None`: the built-in drywall lab.
     pub site: Option<PathBuf>,
-    /// A URDF; `None`: the built-in robot.
+    /// A URDF or xacro file; `None`: the built-in robot.
     pub robot: Option<PathBuf>,
+    /// The xacro arguments for `robot` (`name:=value`).
+    pub robot_args: Vec<String>,
     /// The journal file; `None`: the default under the user's data dir.
     pub journal: Option<PathBuf>,
     pub xr: XrMode,
@@ -245,6 +248,7 @@ impl Default for Config {
         Config {
             site: None,
             robot: None,
+            robot_args: Vec::new(),
             journal: None,
             xr: XrMode::Off,
             window: WindowConfig::default(),
@@ -320,6 +324,9 @@ impl Config {
         if let Some(v) = env("COBUILD_ROBOT") {
             config.robot = Some(v.into());
         }
+        if let Some(v) = env("COBUILD_ROBOT_ARGS") {
+            config.robot_args.extend(v.split_whitespace().map(str::to_owned));
+        }
         if let Some(v) = env("COBUILD_JOURNAL") {
             config.journal = Some(v.into());
         }
@@ -379,6 +386,8 @@ impl Config {
         if let Some(v) = &args.robot {
             config.robot = Some(v.clone());
         }
+        // Later ones win in xacro (name:=value given twice).
+        config.robot_args.extend(args.robot_arg.iter().cloned());
         config.load.extend(args.load.iter().cloned());
         if let Some(v) = &args.journal {
             config.journal = Some(v.clone());

@@ -153,10 +153,7 @@ pub fn desktop_app(
             backend,
             prompt: None,
         },
-        robot: crate::plugins::RobotChoice {
-            urdf: config.robot.clone(),
-            package_paths: crate::robot::ros_package_path(),
-        },
+        robot: crate::plugins::RobotChoice::from_config(&config),
         ros,
         ui: Some(crate::plugins::UiSettings {
             pointer: cobuild_pointer::PointerSettings {

@@ -33,17 +33,10 @@ pub fn add_session(
     model: SiteModel,
     bim: Option<cobuild_bim::BimModel>,
     journal: Journal,
-    urdf: Option<std::path::PathBuf>,
+    robot: RobotChoice,
 ) {
     app.add_plugins(CobuildPlugins {
-        robot: RobotChoice {
-            package_paths: if urdf.is_some() {
-                crate::robot::ros_package_path()
-            } else {
-                vec![]
-            },
-            urdf,
-        },
+        robot,
         ..CobuildPlugins::new(model, bim, journal)
     });
 }

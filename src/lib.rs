@@ -352,7 +352,9 @@ pub fn main_with(cli: Cli) -> ExitCode {
             bim_cli::inspect(file, *json)
         }
         Some(Command::Bim(cli::BimCommand::Generate(g))) => bim_cli::generate_site(g),
-        Some(Command::Robot(cli::RobotCommand::Inspect { file })) => robot::inspect(file.as_deref()),
+        Some(Command::Robot(cli::RobotCommand::Inspect { file })) => Config::load(&cli.run, |k| std::env::var(k).ok())
+            .map_err(StartError::from)
+            .and_then(|c| robot::inspect(file.as_deref(), &c)),
         Some(Command::Ros(cli::RosCommand::Bench { seconds, domain_id })) => ros_bench::run(*seconds, *domain_id),
         Some(Command::Bench { elements }) => Config::load(&cli.run, |k| std::env::var(k).ok())
             .map_err(StartError::from)

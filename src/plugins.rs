@@ -30,6 +30,20 @@ pub struct RobotChoice {
     pub urdf: Option<PathBuf>,
     /// Folders for `package://` paths (`ROS_PACKAGE_PATH`).
     pub package_paths: Vec<PathBuf>,
+    /// The xacro arguments (`name:=value`) for a xacro description.
+    pub xacro_args: Vec<String>,
+}
+
+impl RobotChoice {
+    /// The robot the configuration names (`robot`, `robot_args`), its
+    /// packages along `ROS_PACKAGE_PATH`.
+    pub fn from_config(config: &crate::config::Config) -> RobotChoice {
+        RobotChoice {
+            urdf: config.robot.clone(),
+            package_paths: if config.robot.is_some() { crate::robot::ros_package_path() } else { Vec::new() },
+            xacro_args: config.robot_args.clone(),
+        }
+    }
 }
 
 /// The pointing, chat and voice plugins of a session a person works in.
@@ -104,6 +118,7 @@ impl PluginGroup for CobuildPlugins {
             .add(AppRobotPlugin {
                 urdf: self.robot.urdf,
                 package_paths: self.robot.package_paths,
+                xacro_args: self.robot.xacro_args,
                 backend,
             });
         if let Some(ui) = self.ui {

@@ -295,7 +295,7 @@ pub fn replay(
         site: loaded.site,
     };
     let mut app = crate::headless::app(Some(Duration::from_secs_f64(1.0 / 60.0)));
-    crate::headless::add_session(&mut app, model, loaded.bim, journal, None);
+    crate::headless::add_session(&mut app, model, loaded.bim, journal, Default::default());
     let mut app = crate::headless::ready(app);
     let end = lines
         .iter()

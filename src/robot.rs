@@ -118,6 +118,8 @@ pub struct Backend(pub crate::config::RobotBackend);
 pub struct AppRobotPlugin {
     pub urdf: Option<std::path::PathBuf>,
     pub package_paths: Vec<std::path::PathBuf>,
+    /// For a xacro description: its arguments (`name:=value`).
+    pub xacro_args: Vec<String>,
     /// Local playback, or a controller over ROS 2 (then add
     /// [`crate::ros::AppRosPlugin`] too).
     pub backend: crate::config::RobotBackend,
@@ -131,6 +133,7 @@ impl Plugin for AppRobotPlugin {
             settings: RobotSettings {
                 urdf: self.urdf.clone(),
                 package_paths: self.package_paths.clone(),
+                xacro_args: self.xacro_args.clone(),
                 spawn_on_startup: true,
                 base: robot_base_for(&site),
                 home,
@@ -442,10 +445,14 @@ fn chat_status(tasks: Res<RobotTasks>, chat: Option<ResMut<cobuild_chat::ChatSta
     }
 }
 
-/// `cobuild robot inspect [FILE]`.
-pub fn inspect(file: Option<&std::path::Path>) -> Result<std::process::ExitCode, crate::StartError> {
-    let model = match file {
-        Some(f) => cobuild_robot::model::RobotModel::from_file(f, &ros_package_path(), None)?,
+/// `cobuild robot inspect [FILE]`: FILE, else the configuration's robot,
+/// with the configuration's xacro arguments.
+pub fn inspect(
+    file: Option<&std::path::Path>,
+    config: &crate::config::Config,
+) -> Result<std::process::ExitCode, crate::StartError> {
+    let model = match file.or(config.robot.as_deref()) {
+        Some(f) => cobuild_robot::model::RobotModel::from_description(f, &config.robot_args, &ros_package_path(), None)?,
         None => cobuild_robot::model::RobotModel::built_in()?,
     };
     // A closed pipe (`| head`) is not an error worth a panic.
@@ -491,6 +498,41 @@ pub fn inspect_text(model: &cobuild_robot::model::RobotModel) -> String {
     let visuals: usize = model.links.iter().map(|l| l.visuals.len()).sum();
     let collisions: usize = model.links.iter().map(|l| l.collisions.len()).sum();
     let _ = writeln!(out, "geometry   {visuals} visuals, {collisions} collision shapes, {meshes} from mesh files");
+    let mut formats: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
+    for l in &model.links {
+        for (parts, visual) in [(&l.visuals, true), (&l.collisions, false)] {
+            for p in parts.iter() {
+                if let Shape::Mesh { path, .. } = &p.shape {
+                    let ext = path.extension().map_or("?".into(), |e| e.to_string_lossy().to_lowercase());
+                    let slot = formats.entry(ext).or_default();
+                    if visual { slot.0 += 1 } else { slot.1 += 1 }
+                }
+            }
+        }
+    }
+    if !formats.is_empty() {
+        let list: Vec<String> =
+            formats.iter().map(|(ext, (v, c))| format!("{ext}: {v} visual, {c} collision")).collect();
+        let _ = writeln!(out, "meshes     {}", list.join("; "));
+    }
+    if let Some(x) = &model.xacro {
+        let args: Vec<String> = x.args.iter().map(|(k, v)| format!("{k}:={v}")).collect();
+        let _ = writeln!(
+            out,
+            "xacro      expanded{} from {} more files",
+            if args.is_empty() { String::new() } else { format!(" with {}", args.join(" ")) },
+            x.read.len()
+        );
+        for (name, dir) in &x.packages {
+            let _ = writeln!(out, "package    {name} at {}", dir.display());
+        }
+        for w in &x.warnings {
+            let _ = writeln!(out, "warning    {w}");
+        }
+    }
+    for f in &model.fallbacks {
+        let _ = writeln!(out, "fallback   {f}");
+    }
     let zero: Vec<f64> = (0..kin.dof()).map(|i| 0f64.clamp(kin.lower[i], kin.upper[i])).collect();
     let t = kin.tool_pose(&zero).translation.vector;
     let _ = writeln!(out, "tool at 0  ({:.3}, {:.3}, {:.3}) m from the root", t.x, t.y, t.z);

@@ -245,7 +245,7 @@ pub fn robot_sim(
         .with_writer(std::io::stderr)
         .try_init();
     let model = match &config.robot {
-        Some(f) => RobotModel::from_file(f, &crate::robot::ros_package_path(), None)?,
+        Some(f) => RobotModel::from_description(f, &config.robot_args, &crate::robot::ros_package_path(), None)?,
         None => RobotModel::built_in()?,
     };
     let joints: Vec<sim::SimJoint> = model
@@ -320,6 +320,9 @@ pub fn spawn_sim(
     }
     if let Some(r) = &config.robot {
         cmd.arg("--robot").arg(r);
+        for a in &config.robot_args {
+            cmd.arg("--robot-arg").arg(a);
+        }
     }
     let domain = config
         .ros

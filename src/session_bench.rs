@@ -58,7 +58,7 @@ fn app(config: &Config, extra: usize) -> Result<App, StartError> {
         },
         loaded.bim,
         journal,
-        config.robot.clone(),
+        crate::plugins::RobotChoice::from_config(config),
     );
     app.add_plugins(PointerPlugin::default());
     let mut app = crate::headless::ready(app);
@@ -171,7 +171,7 @@ fn run_session(config: &Config, extra: usize) -> Result<Figures, StartError> {
 fn voice_latency(config: &Config) -> Option<(f64, String)> {
     use cobuild_voice::worker::{Job, Transcriber};
     let model = crate::voice::resolve_model(config).ok()?;
-    let wav = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/audio/jfk.wav");
+    let wav = crate::voice::sample_speech();
     let samples = crate::voice::read_wav(&wav).ok()?;
     let clip: Vec<f32> = samples.into_iter().take(32_000).collect();
     let t = Transcriber::spawn(model, crate::voice::recognizer_settings(config));

@@ -449,6 +449,41 @@ fn robot_inspect_prints_the_model_or_names_what_is_wrong() {
     assert!(!err.contains("panicked"), "{err}");
 }
 
+#[test]
+fn robot_inspect_reads_a_makers_xacro_package_with_its_arguments() {
+    let ur = cobuild_testkit::fixture("robots/ur_description/urdf/ur.urdf.xacro");
+    let out = crate::cobuild()
+        .args(["robot", "inspect"])
+        .arg(&ur)
+        .args(["--robot-arg", "ur_type:=ur10e", "--robot-arg", "name:=ur"])
+        .env_remove("ROS_PACKAGE_PATH")
+        .env_remove("AMENT_PREFIX_PATH")
+        .output()
+        .unwrap();
+    let text = crate::stdout_of(&out);
+    assert!(text.contains("robot      ur ("), "{text}");
+    assert!(text.contains("dof        6"), "{text}");
+    assert!(text.contains("shoulder_pan_joint"), "{text}");
+    assert!(text.contains("xacro      expanded with ur_type:=ur10e name:=ur"), "{text}");
+    assert!(text.contains("package    ur_description at "), "{text}");
+    assert!(text.contains("meshes     ") && text.contains("stl: "), "{text}");
+    // The arguments from the configuration's environment variable do the same.
+    let out = crate::cobuild()
+        .args(["robot", "inspect"])
+        .env("COBUILD_ROBOT", &ur)
+        .env("COBUILD_ROBOT_ARGS", "ur_type:=ur10e name:=ur")
+        .output()
+        .unwrap();
+    assert!(crate::stdout_of(&out).contains("dof        6"));
+    // Without ur_type the package's own default (ur5x) has no config: the
+    // error names the file, the line and what is missing.
+    let out = crate::cobuild().args(["robot", "inspect"]).arg(&ur).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("ur5x") && err.contains(".yaml") && err.contains(".xacro:"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
 /// Four panels, one after the other, each planned from where the last motion
 /// left the arm and around the panels already on the wall; the app closed after
 /// two and started again from its journal.
