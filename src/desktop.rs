@@ -218,10 +218,6 @@ pub fn desktop_app(
 #[derive(Resource, Clone, Copy, Debug, Default)]
 pub struct AutoApprove;
 
-fn robot_turns(dialogue: &Dialogue) -> usize {
-    dialogue.robot_turns()
-}
-
 /// One scripted message at a time: each once the robot has answered the one
 /// before, and with [`AutoApprove`], once the task it confirmed has ended.
 fn send_scripted(
@@ -235,7 +231,7 @@ fn send_scripted(
     if scripted.0.is_empty() || shots.is_some_and(|s| s.busy()) {
         return;
     }
-    let turns = robot_turns(&dialogue);
+    let turns = dialogue.robot_turns();
     if waiting.is_some_and(|n| turns <= n) {
         return;
     }
@@ -630,7 +626,7 @@ fn screenshot_sequence(
             seq.queue.push_back((p.label().replace(' ', "-"), 1));
         }
     }
-    let turns = robot_turns(&dialogue);
+    let turns = dialogue.robot_turns();
     if turns > seq.seen_turns {
         seq.seen_turns = turns;
         if phase.is_none() {

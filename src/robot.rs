@@ -14,7 +14,7 @@ use cobuild_dialogue::{
 use cobuild_robot::collision::Obstacle;
 use cobuild_robot::plan::{PickPlace, Plan, PlanSettings};
 use cobuild_robot::prelude::*;
-use cobuild_task::{Site, Task, TaskState};
+use cobuild_task::{Site, Task};
 
 use crate::scene::{SiteElement, site_frame};
 
@@ -178,10 +178,6 @@ fn proposed_task(dialogue: &Dialogue) -> Option<&Task> {
     }
 }
 
-fn current_state(dialogue: &Dialogue) -> TaskState {
-    dialogue.task_state().clone()
-}
-
 /// Starts planning when a task is proposed (or approved without a plan), and
 /// collects finished plans.
 #[allow(clippy::too_many_arguments)]
@@ -204,7 +200,7 @@ fn plan_proposed(
         && let Some(result) = job.try_take()
     {
         let (task, pp) = (task.clone(), pp.clone());
-        let state = current_state(&dialogue);
+        let state = dialogue.task_state().clone();
         let result = result.map(Arc::new).map_err(|e| failure_reason(&model.site, &state, &task, &e));
         tasks.status = Some(match &result {
             Ok(plan) => format!(
@@ -240,7 +236,7 @@ fn plan_proposed(
     if motion.is_some() {
         return;
     }
-    let state = current_state(&dialogue);
+    let state = dialogue.task_state().clone();
     let Some(mut pp) = pick_place(&model.site, &state, &task) else {
         return;
     };
@@ -528,6 +524,22 @@ pub fn inspect_text(model: &cobuild_robot::model::RobotModel) -> String {
         }
         for w in &x.warnings {
             let _ = writeln!(out, "warning    {w}");
+        }
+    }
+    match &model.srdf {
+        Some(srdf) => {
+            let groups: Vec<&str> = srdf.groups.iter().map(|g| g.name.as_str()).collect();
+            let _ = writeln!(
+                out,
+                "srdf       {}: {} disabled collision pairs, groups {}{}",
+                srdf.source.display(),
+                srdf.disabled.len(),
+                if groups.is_empty() { "none".to_string() } else { groups.join(", ") },
+                srdf.home().map(|h| format!(", home posture '{}'", h.name)).unwrap_or_default()
+            );
+        }
+        None => {
+            let _ = writeln!(out, "srdf       none beside the description: self-collision pairs computed");
         }
     }
     for f in &model.fallbacks {

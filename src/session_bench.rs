@@ -9,7 +9,6 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
-use cobuild_dialogue::conversation::Speaker;
 use cobuild_dialogue::prelude::*;
 use cobuild_pointer::{PickBox, Pointable, PointerPlugin, SelectionRole};
 use cobuild_robot::prelude::*;
@@ -80,14 +79,9 @@ fn app(config: &Config, extra: usize) -> Result<App, StartError> {
     Ok(app)
 }
 
+/// The robot's turns so far, also while a reply is on the worker thread.
 fn robot_turns(app: &App) -> usize {
-    let d = app.world().resource::<Dialogue>();
-    d.conversation().map_or(0, |c| {
-        c.messages()
-            .iter()
-            .filter(|m| m.speaker == Speaker::Robot)
-            .count()
-    })
+    app.world().resource::<Dialogue>().robot_turns()
 }
 
 /// One frame, timed.

@@ -466,7 +466,8 @@ fn robot_inspect_reads_a_makers_xacro_package_with_its_arguments() {
     assert!(text.contains("shoulder_pan_joint"), "{text}");
     assert!(text.contains("xacro      expanded with ur_type:=ur10e name:=ur"), "{text}");
     assert!(text.contains("package    ur_description at "), "{text}");
-    assert!(text.contains("meshes     ") && text.contains("stl: "), "{text}");
+    assert!(text.contains("meshes     dae: 7 visual") && text.contains("stl: 0 visual, 7 collision"), "{text}");
+    assert!(text.contains("srdf       none beside the description"), "{text}");
     // The arguments from the configuration's environment variable do the same.
     let out = crate::cobuild()
         .args(["robot", "inspect"])

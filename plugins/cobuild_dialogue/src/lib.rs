@@ -233,10 +233,10 @@ impl Dialogue {
         match self.conversation.as_deref_mut() {
             Some(conv) => apply_robot_event(conv, &event),
             None => {
-                if let RobotEvent::Completed(task) = &event
-                    && let Err(r) = self.task_state.install(task)
-                {
-                    error!("dialogue: the robot reported {task} done, but the guard refuses it: {r}");
+                // The snapshot follows at once; a refusal is told once, when
+                // the conversation hears the queued report.
+                if let RobotEvent::Completed(task) = &event {
+                    self.task_state.install(task).ok();
                 }
                 self.robot_events.push(event);
             }

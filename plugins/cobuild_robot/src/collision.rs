@@ -223,6 +223,10 @@ impl CollisionModel {
                 if model_out.links_overlap(a, b, &poses) {
                     continue;
                 }
+                // The SRDF's word that a pair needs no check.
+                if model.srdf.as_ref().is_some_and(|s| s.is_disabled(&model.links[a].name, &model.links[b].name)) {
+                    continue;
+                }
                 model_out.self_pairs.push((a, b));
             }
         }

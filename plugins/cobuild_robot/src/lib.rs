@@ -11,6 +11,8 @@
 //!   tool motions, shortcutting) and [`trajectory`]: timing to the joint limits.
 //! - [`xacro`]: ROS description packages' xacro files expanded in Rust, no ROS
 //!   needed; compared with the reference tool in the tests.
+//! - [`srdf`]: MoveIt's SRDF beside a description: disabled collision pairs,
+//!   groups, named postures.
 //! - [`site`]: a drywall site (`cobuild_task`) as planning inputs: where the
 //!   track goes, the panels and studs as obstacles, a task as a pick-and-place.
 //! - With the `bevy` feature (default): [`RobotPlugin`] spawns a robot as entities (one per link with
@@ -32,6 +34,7 @@ pub mod mesh;
 pub mod model;
 pub mod plan;
 pub mod site;
+pub mod srdf;
 pub mod trajectory;
 pub mod xacro;
 #[cfg(feature = "bevy")]

@@ -94,6 +94,9 @@ pub struct RobotModel {
     /// For a xacro description: the arguments it was expanded with and the
     /// packages it found.
     pub xacro: Option<XacroSource>,
+    /// The SRDF beside the description, where there is one: its disabled
+    /// collision pairs are not checked, its `ready`/`home` posture is home.
+    pub srdf: Option<crate::srdf::Srdf>,
 }
 
 /// How a xacro description became the URDF.
@@ -193,18 +196,26 @@ impl RobotModel {
             package_paths: package_paths.to_vec(),
             packages: Vec::new(),
         };
-        if !crate::xacro::is_xacro(path, &text) {
-            if !args.is_empty() {
-                return Err(RobotError::XacroArgs(format!(
-                    "{source_name}: xacro arguments ({}) were given, but this is a plain URDF",
-                    args.join(" ")
-                )));
-            }
-            return Self::from_str(&text, &source_name, &resolver, tool_link);
+        let xacro = crate::xacro::is_xacro(path, &text);
+        if !xacro && !args.is_empty() {
+            return Err(RobotError::XacroArgs(format!(
+                "{source_name}: xacro arguments ({}) were given, but this is a plain URDF",
+                args.join(" ")
+            )));
         }
         let mut packages = crate::xacro::Packages::from_env().with_home_of(path);
         for dir in package_paths {
             packages = packages.search_folder(dir);
+        }
+        if !xacro {
+            for name in package_uris(&text) {
+                if let Some(dir) = packages.find(&name) {
+                    resolver.packages.push((name, dir));
+                }
+            }
+            let mut model = Self::from_str(&text, &source_name, &resolver, tool_link)?;
+            model.srdf = Self::srdf_beside(path, &crate::xacro::Xacro::new().packages(packages))?;
+            return Ok(model);
         }
         let x = crate::xacro::Xacro::new()
             .args(args.iter().map(String::as_str))
@@ -224,6 +235,7 @@ impl RobotModel {
             read: expanded.read,
             warnings: expanded.warnings,
         });
+        model.srdf = Self::srdf_beside(path, &x)?;
         Ok(model)
     }
 
@@ -514,7 +526,36 @@ impl RobotModel {
             tool_link,
             fallbacks,
             xacro: None,
+            srdf: None,
         })
+    }
+
+    /// The SRDF beside `path` (see [`crate::srdf::beside`]), expanded with
+    /// the description's xacro arguments where it is xacro.
+    fn srdf_beside(path: &Path, x: &crate::xacro::Xacro) -> Result<Option<crate::srdf::Srdf>, RobotError> {
+        let Some(file) = crate::srdf::beside(path) else { return Ok(None) };
+        let source_name = file.display().to_string();
+        let text = std::fs::read_to_string(&file)
+            .map_err(|e| RobotError::Read { source_name: source_name.clone(), message: e.to_string() })?;
+        let text = if crate::xacro::is_xacro(&file, &text) { x.expand(&file)?.xml } else { text };
+        crate::srdf::Srdf::parse(&text, &file)
+            .map(Some)
+            .map_err(|message| RobotError::Structure { source_name, message })
+    }
+
+    /// The home posture the SRDF names (`ready` or `home`), in the movable
+    /// joints' order; joints it does not name at zero (within limits).
+    pub fn named_home(&self) -> Option<Vec<f64>> {
+        let state = self.srdf.as_ref()?.home()?;
+        Some(
+            self.joints
+                .iter()
+                .map(|j| {
+                    let v = state.joints.iter().find(|(n, _)| *n == j.name).map_or(0.0, |(_, v)| *v);
+                    v.clamp(j.lower, j.upper)
+                })
+                .collect(),
+        )
     }
 
     /// Degrees of freedom: the movable joints.

@@ -329,13 +329,15 @@ fn spawn_from_settings(
     }
     match settings.load() {
         Ok(model) => {
+            // The home the settings give, else the one the SRDF names.
+            let home = settings.home.clone().or_else(|| model.named_home());
             spawn_robot(
                 &mut commands,
                 &mut meshes,
                 &mut materials,
                 Arc::new(model),
                 settings.base,
-                settings.home.as_deref(),
+                home.as_deref(),
                 settings.frame,
             );
         }

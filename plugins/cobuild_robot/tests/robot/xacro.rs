@@ -499,3 +499,78 @@ fn each_visual_mesh_sits_where_its_links_collision_mesh_is() {
         assert!(compared >= 5, "{rel}: only {compared} links compared");
     }
 }
+
+#[test]
+fn each_robot_package_solves_ik_round_trips_and_is_free_of_itself_at_home() {
+    use cobuild_robot::collision::CollisionModel;
+    use cobuild_robot::kinematics::{Kinematics, Rng};
+    use cobuild_robot::nalgebra as na;
+    for (rel, args) in [
+        ("ur_description/urdf/ur.urdf.xacro", &["ur_type:=ur10e", "name:=ur"][..]),
+        ("franka_description/robots/fr3/fr3.urdf.xacro", &["arm_id:=fr3", "hand:=true"][..]),
+        ("abb_experimental/abb_irb4600_support/urdf/irb4600_60_205.xacro", &[][..]),
+    ] {
+        let m = load(rel, args);
+        let kin = Kinematics::new(&m, na::Isometry3::identity());
+        // From a random state's tool pose back to a state with that pose,
+        // from another random seed.
+        let mut rng = Rng::new(7);
+        let mut ok = 0;
+        for _ in 0..40 {
+            let q = kin.random_state(&mut rng);
+            let target = kin.tool_pose(&q);
+            let seed = kin.random_state(&mut rng);
+            if let Some(found) = kin.inverse(&target, &seed, &mut rng, |_| true) {
+                let got = kin.tool_pose(&found);
+                assert!((got.translation.vector - target.translation.vector).norm() < 1e-3, "{rel}");
+                assert!(got.rotation.angle_to(&target.rotation) < 1e-2, "{rel}");
+                ok += 1;
+            }
+        }
+        assert!(ok >= 36, "{rel}: {ok} of 40 IK round trips");
+        // Its collision meshes as hulls: free of itself at zero (within its
+        // limits), the pairs that touch by design left out.
+        let col = CollisionModel::new(&m, &kin);
+        let home: Vec<f64> = (0..kin.dof()).map(|i| 0f64.clamp(kin.lower[i], kin.upper[i])).collect();
+        eprintln!("{rel}: {ok}/40 IK round trips, {} self-collision pairs checked", col.self_pairs().len());
+        assert!(!col.self_pairs().is_empty(), "{rel}");
+        assert!(col.check(&kin, &home, &[], None, None).is_none(), "{rel}: collides with itself at {home:?}");
+    }
+}
+
+#[test]
+fn the_srdf_beside_a_description_gives_its_disabled_pairs_groups_and_home() {
+    use cobuild_robot::collision::CollisionModel;
+    use cobuild_robot::kinematics::Kinematics;
+    use cobuild_robot::nalgebra as na;
+    let fr3 = load("franka_description/robots/fr3/fr3.urdf.xacro", &["arm_id:=fr3", "hand:=true"]);
+    let srdf = fr3.srdf.as_ref().expect("fr3.srdf.xacro beside fr3.urdf.xacro");
+    assert!(srdf.source.ends_with("fr3.srdf.xacro"));
+    assert!(srdf.disabled.len() >= 40, "{}", srdf.disabled.len());
+    let arm = srdf.groups.iter().find(|g| g.name == "fr3_arm").expect("the arm group");
+    assert_eq!(arm.chain, Some(("fr3_link0".into(), "fr3_link8".into())));
+    // The home is the SRDF's "ready" posture.
+    let home = fr3.named_home().expect("a ready posture");
+    let j4 = fr3.joints.iter().position(|j| j.name == "fr3_joint4").unwrap();
+    assert!((home[j4] + 3.0 * std::f64::consts::FRAC_PI_4).abs() < 1e-12, "{home:?}");
+    // Self-collision: the SRDF's disabled pairs are left out, and only they.
+    let kin = Kinematics::new(&fr3, na::Isometry3::identity());
+    let with = CollisionModel::new(&fr3, &kin).self_pairs().iter().map(|(a, b)| (a.to_string(), b.to_string())).collect::<Vec<_>>();
+    let mut bare = fr3.clone();
+    bare.srdf = None;
+    let without = CollisionModel::new(&bare, &kin).self_pairs().iter().map(|(a, b)| (a.to_string(), b.to_string())).collect::<Vec<_>>();
+    assert!(with.len() < without.len(), "{} with the SRDF, {} without", with.len(), without.len());
+    for (a, b) in &without {
+        assert_eq!(with.contains(&(a.clone(), b.clone())), !srdf.is_disabled(a, b), "{a}–{b}");
+    }
+    // At its ready posture the arm is free of itself.
+    assert!(CollisionModel::new(&fr3, &kin).check(&kin, &home, &[], None, None).is_none());
+    // The UR's description package has none (MoveIt's config package has it).
+    assert!(load("ur_description/urdf/ur.urdf.xacro", &["ur_type:=ur10e"]).srdf.is_none());
+    // A broken SRDF beside a URDF is an error naming it.
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = write(dir.path(), "arm.urdf", r#"<robot name="arm"><link name="a"/></robot>"#);
+    write(dir.path(), "arm.srdf", r#"<robot name="arm"><disable_collisions link1="a"/></robot>"#);
+    let e = cobuild_robot::model::RobotModel::from_description(&urdf, &[], &[], None).unwrap_err().to_string();
+    assert!(e.contains("arm.srdf") && e.contains("link2"), "{e}");
+}
