@@ -203,3 +203,31 @@ fn a_broken_urdf_leaves_no_robot_and_says_why() {
     let w = h.app.world_mut();
     assert_eq!(w.query::<&RobotRoot>().iter(w).count(), 0);
 }
+
+#[test]
+fn a_makers_xacro_arm_spawns_with_its_dae_visuals_in_their_colours_at_its_srdf_home() {
+    let robots = cobuild_testkit::fixture("robots");
+    let fr3 = robots.join("franka_description/robots/fr3/fr3.urdf.xacro");
+    let mut h = Headless::new().with_assets().build_with(move |app| {
+        app.add_plugins(RobotPlugin {
+            settings: RobotSettings {
+                urdf: Some(fr3),
+                xacro_args: vec!["arm_id:=fr3".into(), "hand:=true".into()],
+                spawn_on_startup: true,
+                ..default()
+            },
+        });
+    });
+    h.steps(2);
+    assert!(h.resource::<RobotStatus>().error.is_none(), "{:?}", h.resource::<RobotStatus>().error);
+    let w = h.app.world_mut();
+    assert_eq!(w.query::<&RobotLink>().iter(w).count(), 14);
+    // Its joints start at the SRDF's "ready" posture.
+    let j4 = w.query::<(&RobotJoint, &JointState)>().iter(w).find(|(j, _)| j.name == "fr3_joint4").map(|(_, s)| s.position);
+    assert!((j4.unwrap() + 3.0 * std::f64::consts::FRAC_PI_4).abs() < 1e-9, "{j4:?}");
+    // The DAE visuals carry their materials' colours as vertex colours.
+    let handles: Vec<Handle<Mesh>> = w.query::<&Mesh3d>().iter(w).map(|m| m.0.clone()).collect();
+    let meshes = w.resource::<Assets<Mesh>>();
+    let coloured = handles.iter().filter(|h| meshes.get(*h).is_some_and(|m| m.attribute(Mesh::ATTRIBUTE_COLOR).is_some())).count();
+    assert!(coloured >= 8, "{coloured} of {} meshes with vertex colours", handles.len());
+}
