@@ -281,6 +281,11 @@ pub struct RunArgs {
     /// `--robot-arg ur_type:=ur10e`.
     #[arg(long, value_name = "NAME:=VALUE", global = true)]
     pub robot_arg: Vec<String>,
+    /// A MoveIt joint_limits.yaml for --robot: its velocities, accelerations
+    /// and positions replace the description's (the accelerations time the
+    /// motions).
+    #[arg(long, value_name = "FILE", global = true)]
+    pub robot_joint_limits: Option<PathBuf>,
     /// The configuration file. Default: ./cobuild.toml, then
     /// $XDG_CONFIG_HOME/cobuild/cobuild.toml.
     #[arg(long, value_name = "FILE", global = true)]

@@ -11,6 +11,7 @@
 //! | `bim.width_property`, `height_property`, `thickness_property`, `left_to_right` | — | — | `Cobuild_Target.Width` …, `[1, 0, 0]` |
 //! | `robot` (URDF or xacro) | `COBUILD_ROBOT` | `--robot` | the built-in arm on its track |
 //! | `robot_args` (xacro `name:=value`; the flags' win) | `COBUILD_ROBOT_ARGS` (space-separated) | `--robot-arg` (repeatable) | none |
+//! | `robot_joint_limits` (MoveIt `joint_limits.yaml`) | `COBUILD_ROBOT_JOINT_LIMITS` | `--robot-joint-limits` | none: the description's limits |
 //! | `journal` | `COBUILD_JOURNAL` | `--journal` | `<data dir>/cobuild/journal-<site>.sqlite` |
 //! | `robot_backend` (`local`/`ros`) | `COBUILD_ROBOT_BACKEND` | `--robot-backend` | `local` (the simulated arm in the app) |
 //! | `ros.domain_id` | `ROS_DOMAIN_ID` | — | 0 |
@@ -46,6 +47,8 @@ pub struct Config {
     pub robot: Option<PathBuf>,
     /// The xacro arguments for `robot` (`name:=value`).
     pub robot_args: Vec<String>,
+    /// A MoveIt `joint_limits.yaml` overriding the description's limits.
+    pub robot_joint_limits: Option<PathBuf>,
     /// The journal file; `None`: the default under the user's data dir.
     pub journal: Option<PathBuf>,
     pub xr: XrMode,
@@ -249,6 +252,7 @@ impl Default for Config {
             site: None,
             robot: None,
             robot_args: Vec::new(),
+            robot_joint_limits: None,
             journal: None,
             xr: XrMode::Off,
             window: WindowConfig::default(),
@@ -327,6 +331,9 @@ impl Config {
         if let Some(v) = env("COBUILD_ROBOT_ARGS") {
             config.robot_args.extend(v.split_whitespace().map(str::to_owned));
         }
+        if let Some(v) = env("COBUILD_ROBOT_JOINT_LIMITS") {
+            config.robot_joint_limits = Some(v.into());
+        }
         if let Some(v) = env("COBUILD_JOURNAL") {
             config.journal = Some(v.into());
         }
@@ -388,6 +395,9 @@ impl Config {
         }
         // Later ones win in xacro (name:=value given twice).
         config.robot_args.extend(args.robot_arg.iter().cloned());
+        if let Some(v) = &args.robot_joint_limits {
+            config.robot_joint_limits = Some(v.clone());
+        }
         config.load.extend(args.load.iter().cloned());
         if let Some(v) = &args.journal {
             config.journal = Some(v.clone());

@@ -32,6 +32,8 @@ pub struct RobotChoice {
     pub package_paths: Vec<PathBuf>,
     /// The xacro arguments (`name:=value`) for a xacro description.
     pub xacro_args: Vec<String>,
+    /// A MoveIt `joint_limits.yaml` for it.
+    pub joint_limits: Option<PathBuf>,
 }
 
 impl RobotChoice {
@@ -42,6 +44,7 @@ impl RobotChoice {
             urdf: config.robot.clone(),
             package_paths: if config.robot.is_some() { crate::robot::ros_package_path() } else { Vec::new() },
             xacro_args: config.robot_args.clone(),
+            joint_limits: config.robot_joint_limits.clone(),
         }
     }
 }
@@ -119,6 +122,7 @@ impl PluginGroup for CobuildPlugins {
                 urdf: self.robot.urdf,
                 package_paths: self.robot.package_paths,
                 xacro_args: self.robot.xacro_args,
+                joint_limits: self.robot.joint_limits,
                 backend,
             });
         if let Some(ui) = self.ui {

@@ -120,6 +120,8 @@ pub struct AppRobotPlugin {
     pub package_paths: Vec<std::path::PathBuf>,
     /// For a xacro description: its arguments (`name:=value`).
     pub xacro_args: Vec<String>,
+    /// A MoveIt `joint_limits.yaml` overriding the description's limits.
+    pub joint_limits: Option<std::path::PathBuf>,
     /// Local playback, or a controller over ROS 2 (then add
     /// [`crate::ros::AppRosPlugin`] too).
     pub backend: crate::config::RobotBackend,
@@ -134,6 +136,7 @@ impl Plugin for AppRobotPlugin {
                 urdf: self.urdf.clone(),
                 package_paths: self.package_paths.clone(),
                 xacro_args: self.xacro_args.clone(),
+                joint_limits: self.joint_limits.clone(),
                 spawn_on_startup: true,
                 base: robot_base_for(&site),
                 home,
@@ -441,16 +444,32 @@ fn chat_status(tasks: Res<RobotTasks>, chat: Option<ResMut<cobuild_chat::ChatSta
     }
 }
 
+/// The robot `file` names (the built-in one for `None`), with the
+/// configuration's xacro arguments and joint limits, its packages along
+/// `ROS_PACKAGE_PATH`.
+pub fn load_model(
+    file: Option<&std::path::Path>,
+    config: &crate::config::Config,
+) -> Result<cobuild_robot::model::RobotModel, cobuild_robot::model::RobotError> {
+    match file {
+        Some(f) => cobuild_robot::model::RobotModel::from_description_with_limits(
+            f,
+            &config.robot_args,
+            &ros_package_path(),
+            config.robot_joint_limits.as_deref(),
+            None,
+        ),
+        None => cobuild_robot::model::RobotModel::built_in(),
+    }
+}
+
 /// `cobuild robot inspect [FILE]`: FILE, else the configuration's robot,
 /// with the configuration's xacro arguments.
 pub fn inspect(
     file: Option<&std::path::Path>,
     config: &crate::config::Config,
 ) -> Result<std::process::ExitCode, crate::StartError> {
-    let model = match file.or(config.robot.as_deref()) {
-        Some(f) => cobuild_robot::model::RobotModel::from_description(f, &config.robot_args, &ros_package_path(), None)?,
-        None => cobuild_robot::model::RobotModel::built_in()?,
-    };
+    let model = load_model(file.or(config.robot.as_deref()), config)?;
     // A closed pipe (`| head`) is not an error worth a panic.
     let _ = std::io::Write::write_all(&mut std::io::stdout(), inspect_text(&model).as_bytes());
     Ok(std::process::ExitCode::SUCCESS)
@@ -525,6 +544,10 @@ pub fn inspect_text(model: &cobuild_robot::model::RobotModel) -> String {
         for w in &x.warnings {
             let _ = writeln!(out, "warning    {w}");
         }
+    }
+    if let Some(f) = &model.joint_limits {
+        let accel = model.joints.iter().filter(|j| j.acceleration.is_some()).count();
+        let _ = writeln!(out, "limits     from {} ({accel} joints with an acceleration limit)", f.display());
     }
     match &model.srdf {
         Some(srdf) => {

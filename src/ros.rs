@@ -244,10 +244,7 @@ pub fn robot_sim(
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .try_init();
-    let model = match &config.robot {
-        Some(f) => RobotModel::from_description(f, &config.robot_args, &crate::robot::ros_package_path(), None)?,
-        None => RobotModel::built_in()?,
-    };
+    let model = crate::robot::load_model(config.robot.as_deref(), config)?;
     let joints: Vec<sim::SimJoint> = model
         .joints
         .iter()
@@ -322,6 +319,9 @@ pub fn spawn_sim(
         cmd.arg("--robot").arg(r);
         for a in &config.robot_args {
             cmd.arg("--robot-arg").arg(a);
+        }
+        if let Some(l) = &config.robot_joint_limits {
+            cmd.arg("--robot-joint-limits").arg(l);
         }
     }
     let domain = config

@@ -468,6 +468,17 @@ fn robot_inspect_reads_a_makers_xacro_package_with_its_arguments() {
     assert!(text.contains("package    ur_description at "), "{text}");
     assert!(text.contains("meshes     dae: 7 visual") && text.contains("stl: 0 visual, 7 collision"), "{text}");
     assert!(text.contains("srdf       none beside the description"), "{text}");
+    // A joint_limits.yaml (MoveIt's format) given beside it.
+    let limits = cobuild_testkit::fixture("robots/ur_description/config/ur10e/joint_limits.yaml");
+    let out = crate::cobuild()
+        .args(["robot", "inspect"])
+        .arg(&ur)
+        .args(["--robot-arg", "ur_type:=ur10e", "--robot-joint-limits"])
+        .arg(&limits)
+        .output()
+        .unwrap();
+    let text = crate::stdout_of(&out);
+    assert!(text.contains("limits     from ") && text.contains("joint_limits.yaml (0 joints with an acceleration"), "{text}");
     // The arguments from the configuration's environment variable do the same.
     let out = crate::cobuild()
         .args(["robot", "inspect"])

@@ -5,6 +5,8 @@
 //! - [`model`]: a URDF read and checked (`urdf-rs`), meshes resolved (relative
 //!   and `package://` paths, STL and OBJ); errors name the file and the link or
 //!   joint.
+//! - [`joint_limits`]: MoveIt's `joint_limits.yaml`, overriding a description's
+//!   limits; its accelerations time the trajectories.
 //! - [`kinematics`]: forward kinematics and IK with restarts (`k`).
 //! - [`collision`]: robot and site collision geometry (`parry3d`).
 //! - [`plan`]: collision-free pick-and-place (RRT-Connect from `rrt`, straight
@@ -29,6 +31,7 @@
 //! places that frame in the scene.
 
 pub mod collision;
+pub mod joint_limits;
 pub mod kinematics;
 pub mod mesh;
 pub mod model;

@@ -69,6 +69,9 @@ pub struct JointModel {
     pub upper: f64,
     /// Speed limit (rad/s or m/s).
     pub velocity: f64,
+    /// Acceleration limit (rad/s² or m/s²), where a `joint_limits.yaml` gives
+    /// one (URDF has none).
+    pub acceleration: Option<f64>,
     /// The link it moves.
     pub child_link: String,
 }
@@ -97,6 +100,8 @@ pub struct RobotModel {
     /// The SRDF beside the description, where there is one: its disabled
     /// collision pairs are not checked, its `ready`/`home` posture is home.
     pub srdf: Option<crate::srdf::Srdf>,
+    /// The `joint_limits.yaml` applied, where one was.
+    pub joint_limits: Option<PathBuf>,
 }
 
 /// How a xacro description became the URDF.
@@ -478,6 +483,7 @@ impl RobotModel {
                     lower,
                     upper,
                     velocity: j.limit.velocity,
+                    acceleration: None,
                     child_link: j.child.link.clone(),
                 }
             })
@@ -527,7 +533,28 @@ impl RobotModel {
             fallbacks,
             xacro: None,
             srdf: None,
+            joint_limits: None,
         })
+    }
+
+    /// [`Self::from_description`], then a `joint_limits.yaml` where one is
+    /// given.
+    pub fn from_description_with_limits(
+        path: &Path,
+        args: &[String],
+        package_paths: &[PathBuf],
+        joint_limits: Option<&Path>,
+        tool_link: Option<&str>,
+    ) -> Result<Self, RobotError> {
+        let mut model = Self::from_description(path, args, package_paths, tool_link)?;
+        if let Some(file) = joint_limits {
+            let limits = crate::joint_limits::JointLimits::read(file).map_err(|message| RobotError::Read {
+                source_name: file.display().to_string(),
+                message,
+            })?;
+            model.apply_joint_limits(&limits)?;
+        }
+        Ok(model)
     }
 
     /// The SRDF beside `path` (see [`crate::srdf::beside`]), expanded with
@@ -556,6 +583,38 @@ impl RobotModel {
                 })
                 .collect(),
         )
+    }
+
+    /// Applies a `joint_limits.yaml`: its velocities, accelerations and
+    /// positions replace the description's for the joints it names. A joint
+    /// it names that the robot does not have is an error (a file for another
+    /// robot, or a prefix that differs).
+    pub fn apply_joint_limits(&mut self, limits: &crate::joint_limits::JointLimits) -> Result<(), RobotError> {
+        let source_name = limits.source.display().to_string();
+        for (name, l) in &limits.joints {
+            let Some(j) = self.joints.iter_mut().find(|j| j.name == *name) else {
+                let known: Vec<&str> = self.joints.iter().map(|j| j.name.as_str()).collect();
+                return Err(RobotError::Joint {
+                    source_name,
+                    joint: name.clone(),
+                    message: format!("is not a movable joint of {} (those are {})", self.name, known.join(", ")),
+                });
+            };
+            if let Some(v) = l.velocity {
+                j.velocity = v;
+            }
+            if let Some(a) = l.acceleration {
+                j.acceleration = Some(a);
+            }
+            if let Some((lo, hi)) = l.position
+                && j.kind != JointKind::Continuous
+            {
+                j.lower = lo;
+                j.upper = hi;
+            }
+        }
+        self.joint_limits = Some(limits.source.clone());
+        Ok(())
     }
 
     /// Degrees of freedom: the movable joints.

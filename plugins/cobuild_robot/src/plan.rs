@@ -779,10 +779,14 @@ fn plan_once(
 
     let scale = settings.velocity_scale.clamp(0.01, 1.0);
     let velocity: Vec<f64> = kin.velocity.iter().map(|v| v * scale).collect();
-    let limits = Limits {
-        acceleration: velocity.iter().map(|v| v * settings.acceleration_per_velocity).collect(),
-        velocity,
-    };
+    // A joint's own acceleration limit (joint_limits.yaml), scaled as its
+    // speed is, where it has one; else a multiple of its speed.
+    let acceleration = velocity
+        .iter()
+        .zip(&model.joints)
+        .map(|(v, j)| j.acceleration.map_or(v * settings.acceleration_per_velocity, |a| a * scale))
+        .collect();
+    let limits = Limits { acceleration, velocity };
     let mut traj = Trajectory::new(model.joints.iter().map(|j| j.name.clone()).collect());
     traj.push_path(Phase::Approach, &approach, &limits);
     traj.push_path(Phase::Descend, &descend, &limits);

@@ -66,6 +66,8 @@ pub struct RobotSettings {
     pub urdf: Option<PathBuf>,
     /// The xacro arguments (`name:=value`) for a xacro description.
     pub xacro_args: Vec<String>,
+    /// A MoveIt `joint_limits.yaml` overriding the description's limits.
+    pub joint_limits: Option<PathBuf>,
     /// Where `package://` mesh paths are looked for.
     pub package_paths: Vec<PathBuf>,
     /// The tool link; `None`: `tool0`, else the end of the chain.
@@ -88,6 +90,7 @@ impl Default for RobotSettings {
         RobotSettings {
             urdf: None,
             xacro_args: Vec::new(),
+            joint_limits: None,
             package_paths: Vec::new(),
             tool_link: None,
             spawn_on_startup: false,
@@ -104,9 +107,13 @@ impl RobotSettings {
     pub fn load(&self) -> Result<RobotModel, RobotError> {
         match &self.urdf {
             None => RobotModel::built_in(),
-            Some(p) => {
-                RobotModel::from_description(p, &self.xacro_args, &self.package_paths, self.tool_link.as_deref())
-            }
+            Some(p) => RobotModel::from_description_with_limits(
+                p,
+                &self.xacro_args,
+                &self.package_paths,
+                self.joint_limits.as_deref(),
+                self.tool_link.as_deref(),
+            ),
         }
     }
 }

@@ -777,6 +777,12 @@ impl Expander {
         self.warnings.borrow_mut().push(text);
     }
 
+    /// YAML text, its unit tags' expressions evaluated with no properties.
+    pub fn yaml_text(&self, text: &str) -> Result<Value, String> {
+        let env = Scope { x: self, symbols: &Table::new(None, false) };
+        yaml::load(text, &|src| expr::eval(src, &env))
+    }
+
     fn load_yaml(&self, name: &str) -> Result<Value, String> {
         let path = self.abs_filename(name);
         let text = std::fs::read_to_string(&path).map_err(|e| format!("xacro.load_yaml: {}: {e}", path.display()))?;

@@ -26,7 +26,7 @@ mod dom;
 mod expand;
 mod expr;
 mod packages;
-mod value;
+pub(crate) mod value;
 mod yaml;
 
 use std::collections::HashMap;
@@ -152,6 +152,13 @@ fn name_origin(p: &Packages, name: String, dir: PathBuf) -> (String, PathBuf, Or
         Some((path, origin)) => (name, path, origin),
         None => (name, dir.clone(), Origin::Search(dir)),
     }
+}
+
+/// A YAML file read as `xacro.load_yaml` reads it (unit tags applied).
+pub(crate) fn read_yaml(path: &Path) -> Result<value::Value, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
+    let x = expand::Expander::new(HashMap::new(), Packages::default());
+    x.yaml_text(&text)
 }
 
 /// Whether `file` is xacro rather than plain URDF: by its name, or by the

@@ -135,6 +135,24 @@ impl Value {
     }
 }
 
+impl Value {
+    /// A dict's value by string key.
+    pub fn get(&self, key: &str) -> Option<&Value> {
+        match self {
+            Value::Dict(d) => dict_get(d, &Value::str(key)),
+            _ => None,
+        }
+    }
+
+    /// A dict's entries, keys as text.
+    pub fn entries(&self) -> Option<Vec<(String, Value)>> {
+        match self {
+            Value::Dict(d) => Some(d.iter().map(|(k, v)| (k.to_text(), v.clone())).collect()),
+            _ => None,
+        }
+    }
+}
+
 pub fn dict_get<'a>(d: &'a [(Value, Value)], key: &Value) -> Option<&'a Value> {
     d.iter().find(|(k, _)| k.equals(key)).map(|(_, v)| v)
 }

@@ -161,3 +161,69 @@ fn trajectories_stop_at_corners_and_hold_their_ends() {
     t.push_event(EventKind::Attach);
     assert!(t.holding_at(3.0) && !t.holding_at(1.0));
 }
+
+#[test]
+fn a_joint_limits_yaml_overrides_the_limits_and_its_accelerations_time_the_motion() {
+    use cobuild_robot::joint_limits::JointLimits;
+    let dir = tempfile::tempdir().unwrap();
+    // MoveIt's format, with xacro's unit tags: slower arm joints with an
+    // acceleration limit, a narrower first axis.
+    let mut yaml = String::from("joint_limits:\n");
+    for j in ["a1", "a2", "a3", "a4", "a5", "a6"] {
+        yaml.push_str(&format!(
+            "  {j}:\n    has_velocity_limits: true\n    max_velocity: !degrees 30\n    \
+             has_acceleration_limits: true\n    max_acceleration: 0.4\n"
+        ));
+        if j == "a1" {
+            yaml.push_str("    has_position_limits: true\n    min_position: !degrees -170\n    max_position: !degrees 170\n");
+        }
+    }
+    let file = dir.path().join("joint_limits.yaml");
+    std::fs::write(&file, &yaml).unwrap();
+    let limits = JointLimits::read(&file).unwrap_or_else(|e| panic!("{e}"));
+    let mut slow = built_in();
+    slow.apply_joint_limits(&limits).unwrap();
+    let a1 = slow.joints.iter().find(|j| j.name == "a1").unwrap();
+    assert!((a1.velocity - 30f64.to_radians()).abs() < 1e-12 && a1.acceleration == Some(0.4));
+    assert!((a1.upper - 170f64.to_radians()).abs() < 1e-12, "{}", a1.upper);
+    assert_eq!(slow.joints.iter().find(|j| j.name == "track").unwrap().acceleration, None, "not named: as it was");
+    // The same task takes longer with those limits.
+    let (obstacles, task) = small_site();
+    let duration = |m: &cobuild_robot::model::RobotModel| {
+        let kin = Kinematics::new(m, na::Isometry3::translation(-0.5, -1.35, 0.0));
+        let col = CollisionModel::new(m, &kin);
+        plan_pick_place(m, &kin, &col, &HOME, &task, &obstacles, &PlanSettings::default()).unwrap().trajectory.duration()
+    };
+    let (fast, slower) = (duration(&built_in()), duration(&slow));
+    assert!(slower > fast * 1.5, "{fast:.1} s with the URDF's limits, {slower:.1} s with the file's");
+    eprintln!("the task: {fast:.1} s with the URDF's limits, {slower:.1} s with the joint_limits.yaml's");
+    // A file for another robot, and a limit that is no limit, say so.
+    std::fs::write(&file, "joint_limits:\n  shoulder_pan_joint:\n    has_velocity_limits: true\n    max_velocity: 1.0\n").unwrap();
+    let e = built_in().apply_joint_limits(&JointLimits::read(&file).unwrap()).unwrap_err().to_string();
+    assert!(e.contains("joint_limits.yaml") && e.contains("shoulder_pan_joint") && e.contains("a1"), "{e}");
+    std::fs::write(&file, "joint_limits:\n  a1:\n    has_velocity_limits: true\n    max_velocity: -1\n").unwrap();
+    let e = JointLimits::read(&file).unwrap_err();
+    assert!(e.contains("joint_limits.yaml") && e.contains("a1") && e.contains("max_velocity"), "{e}");
+}
+
+#[test]
+fn the_ur10e_reads_its_own_joint_limits_yaml_to_the_urdfs_values() {
+    use cobuild_robot::joint_limits::JointLimits;
+    let robots = cobuild_testkit::fixture("robots");
+    let file = robots.join("ur_description/config/ur10e/joint_limits.yaml");
+    let limits = JointLimits::read(&file).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(limits.joints.len(), 6);
+    let m = cobuild_robot::model::RobotModel::from_description_with_limits(
+        &robots.join("ur_description/urdf/ur.urdf.xacro"),
+        &["ur_type:=ur10e".into()],
+        &[],
+        Some(&file),
+        None,
+    )
+    .unwrap();
+    // The xacro read the same file: the limits agree, and none has an
+    // acceleration (UR publishes none: has_acceleration_limits is false).
+    let pan = m.joints.iter().find(|j| j.name == "shoulder_pan_joint").unwrap();
+    assert!((pan.velocity - 120f64.to_radians()).abs() < 1e-9 && pan.acceleration.is_none());
+    assert_eq!(m.joint_limits.as_deref(), Some(file.as_path()));
+}

@@ -560,6 +560,7 @@ fn the_srdf_beside_a_description_gives_its_disabled_pairs_groups_and_home() {
     bare.srdf = None;
     let without = CollisionModel::new(&bare, &kin).self_pairs().iter().map(|(a, b)| (a.to_string(), b.to_string())).collect::<Vec<_>>();
     assert!(with.len() < without.len(), "{} with the SRDF, {} without", with.len(), without.len());
+    eprintln!("FR3 self-collision pairs: {} with its SRDF, {} computed without", with.len(), without.len());
     for (a, b) in &without {
         assert_eq!(with.contains(&(a.clone(), b.clone())), !srdf.is_disabled(a, b), "{a}–{b}");
     }
