@@ -358,6 +358,13 @@ fn numbers_and_strings_come_out_as_pythons_str_writes_them() {
     );
 }
 
+/// The three makers' arms, as the app would be told to load them.
+const ARMS: &[(&str, &[&str])] = &[
+    ("ur_description/urdf/ur.urdf.xacro", &["ur_type:=ur10e", "name:=ur"]),
+    ("franka_description/robots/fr3/fr3.urdf.xacro", &["arm_id:=fr3", "hand:=true"]),
+    ("abb_experimental/abb_irb4600_support/urdf/irb4600_60_205.xacro", &[]),
+];
+
 /// A robot package loaded as the app loads it: xacro expanded, meshes found
 /// through the packages, each visual that can't be drawn named.
 fn load(rel: &str, args: &[&str]) -> cobuild_robot::model::RobotModel {
@@ -472,11 +479,7 @@ fn part_bounds(parts: &[cobuild_robot::model::Part]) -> Option<([f64; 3], [f64; 
 fn each_visual_mesh_sits_where_its_links_collision_mesh_is() {
     // Units, node transforms and up axes of the DAE visuals, checked against
     // the STL collision meshes the makers made for the same links.
-    for (rel, args) in [
-        ("ur_description/urdf/ur.urdf.xacro", &["ur_type:=ur10e", "name:=ur"][..]),
-        ("franka_description/robots/fr3/fr3.urdf.xacro", &["arm_id:=fr3", "hand:=true"][..]),
-        ("abb_experimental/abb_irb4600_support/urdf/irb4600_60_205.xacro", &[][..]),
-    ] {
+    for &(rel, args) in ARMS {
         let m = load(rel, args);
         let mut compared = 0;
         for l in &m.links {
@@ -505,11 +508,7 @@ fn each_robot_package_solves_ik_round_trips_and_is_free_of_itself_at_home() {
     use cobuild_robot::collision::CollisionModel;
     use cobuild_robot::kinematics::{Kinematics, Rng};
     use cobuild_robot::nalgebra as na;
-    for (rel, args) in [
-        ("ur_description/urdf/ur.urdf.xacro", &["ur_type:=ur10e", "name:=ur"][..]),
-        ("franka_description/robots/fr3/fr3.urdf.xacro", &["arm_id:=fr3", "hand:=true"][..]),
-        ("abb_experimental/abb_irb4600_support/urdf/irb4600_60_205.xacro", &[][..]),
-    ] {
+    for &(rel, args) in ARMS {
         let m = load(rel, args);
         let kin = Kinematics::new(&m, na::Isometry3::identity());
         // From a random state's tool pose back to a state with that pose,
