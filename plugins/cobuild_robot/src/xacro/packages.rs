@@ -1,6 +1,6 @@
 //! Where ROS packages are: `$(find pkg)` and `package://pkg/…`.
 //!
-//! Looked up, in order, in the packages named explicitly (configuration),
+//! Looked up, in order, in the packages named explicitly ([`Packages::package`]),
 //! along `AMENT_PREFIX_PATH` (ROS 2's index: `share/ament_index/
 //! resource_index/packages/<pkg>` marks `share/<pkg>`), and along
 //! `ROS_PACKAGE_PATH` and the extra search folders (any folder below holding a
