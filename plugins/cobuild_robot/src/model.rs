@@ -212,34 +212,27 @@ impl RobotModel {
         for dir in package_paths {
             packages = packages.search_folder(dir);
         }
-        if !xacro {
-            for name in package_uris(&text) {
-                if let Some(dir) = packages.find(&name) {
-                    resolver.packages.push((name, dir));
-                }
-            }
-            let mut model = Self::from_str(&text, &source_name, &resolver, tool_link)?;
-            model.srdf = Self::srdf_beside(path, &crate::xacro::Xacro::new().packages(packages))?;
-            return Ok(model);
-        }
         let x = crate::xacro::Xacro::new()
             .args(args.iter().map(String::as_str))
             .map_err(|e| RobotError::XacroArgs(format!("{source_name}: {e}")))?
             .packages(packages.clone());
-        let expanded = x.expand(path)?;
+        let expanded = if xacro { Some(x.expand(path)?) } else { None };
+        let urdf = expanded.as_ref().map_or(text.as_str(), |e| e.xml.as_str());
         // Every package the meshes name, found the way $(find) finds them.
-        for name in package_uris(&expanded.xml) {
+        for name in package_uris(urdf) {
             if let Some(dir) = packages.find(&name) {
                 resolver.packages.push((name, dir));
             }
         }
-        let mut model = Self::from_str(&expanded.xml, &source_name, &resolver, tool_link)?;
-        model.xacro = Some(XacroSource {
-            args: args.iter().filter_map(|a| a.split_once(":=")).map(|(k, v)| (k.to_owned(), v.to_owned())).collect(),
-            packages: resolver.packages,
-            read: expanded.read,
-            warnings: expanded.warnings,
-        });
+        let mut model = Self::from_str(urdf, &source_name, &resolver, tool_link)?;
+        if let Some(e) = expanded {
+            model.xacro = Some(XacroSource {
+                args: args.iter().filter_map(|a| a.split_once(":=")).map(|(k, v)| (k.to_owned(), v.to_owned())).collect(),
+                packages: resolver.packages,
+                read: e.read,
+                warnings: e.warnings,
+            });
+        }
         model.srdf = Self::srdf_beside(path, &x)?;
         Ok(model)
     }
@@ -501,9 +494,7 @@ impl RobotModel {
             None if link_names.contains("tool0") => "tool0".into(),
             // A gripper's centre point, as description packages name it
             // (Franka's `fr3_hand_tcp`): the tool frame of a hand with fingers.
-            None if urdf.links.iter().any(|l| is_tcp(&l.name)) => {
-                urdf.links.iter().find(|l| is_tcp(&l.name)).map(|l| l.name.clone()).expect("a tcp link")
-            }
+            None if let Some(tcp) = urdf.links.iter().find(|l| is_tcp(&l.name)) => tcp.name.clone(),
             None => {
                 // The deepest leaf: the end of the longest chain.
                 let depth = |name: &str| -> usize {

@@ -14,7 +14,7 @@ use std::rc::Rc;
 
 use super::dom::{self, Element, Node};
 use super::expr::{self, Env};
-use super::packages::Packages;
+use super::packages::{Origin, Packages};
 use super::value::{Value, boolean, literal};
 use super::{XacroError, yaml};
 
@@ -113,6 +113,8 @@ pub struct Expander {
     here: RefCell<(Rc<Path>, usize)>,
     /// Every file read: the includes and the YAML files.
     pub read: RefCell<Vec<PathBuf>>,
+    /// The packages `$(find)` resolved, once each, and where.
+    pub found: RefCell<Vec<(String, PathBuf, Origin)>>,
     pub warnings: RefCell<Vec<String>>,
     depth: RefCell<usize>,
     /// An error met while evaluating a property inside an expression, kept
@@ -132,6 +134,7 @@ impl Expander {
             macro_stack: RefCell::default(),
             here: RefCell::new((nowhere, 0)),
             read: RefCell::default(),
+            found: RefCell::default(),
             warnings: RefCell::default(),
             depth: RefCell::new(0),
             nested: RefCell::new(None),
@@ -241,10 +244,6 @@ impl Expander {
                     Some(i) => {
                         let at = end + i;
                         let next = rest.as_bytes().get(at + 1);
-                        if at == 0 && !matches!(next, Some(b'{' | b'(' | b'$')) {
-                            end = at + 1;
-                            continue;
-                        }
                         if matches!(next, Some(b'{' | b'(' | b'$')) {
                             end = at;
                             break;
@@ -303,9 +302,14 @@ impl Expander {
                 let [name] = rest.as_slice() else {
                     return Err(self.error(format!("$({inner}): $(find) takes one package")));
                 };
-                self.packages.find(name).map(|p| p.display().to_string()).ok_or_else(|| {
+                let (dir, origin) = self.packages.locate(name).ok_or_else(|| {
                     self.error(format!("$(find {name}): no package '{name}' found; looked in {}", self.packages.describe()))
-                })
+                })?;
+                let mut found = self.found.borrow_mut();
+                if !found.iter().any(|(n, ..)| n == name) {
+                    found.push((name.to_string(), dir.clone(), origin));
+                }
+                Ok(dir.display().to_string())
             }
             "env" => {
                 let [name] = rest.as_slice() else {

@@ -120,37 +120,12 @@ impl Xacro {
         let args: HashMap<String, String> = self.args.iter().cloned().collect();
         let x = expand::Expander::new(args, packages);
         let root = x.run(file)?;
-        let mut found = Vec::new();
-        for (name, path) in found_packages(&x) {
-            found.push(name_origin(&x.packages, name, path));
-        }
         Ok(Expansion {
             xml: dom::write(&root),
             read: x.read.take(),
             warnings: x.warnings.take(),
-            packages: found,
+            packages: x.found.take(),
         })
-    }
-}
-
-fn found_packages(x: &expand::Expander) -> Vec<(String, PathBuf)> {
-    let mut out: Vec<(String, PathBuf)> = Vec::new();
-    for f in x.read.borrow().iter() {
-        if let Some(dir) = package_dir_of(f) {
-            if let Some(name) = package_name(&dir) {
-                if !out.iter().any(|(n, _)| *n == name) {
-                    out.push((name, dir));
-                }
-            }
-        }
-    }
-    out
-}
-
-fn name_origin(p: &Packages, name: String, dir: PathBuf) -> (String, PathBuf, Origin) {
-    match p.locate(&name) {
-        Some((path, origin)) => (name, path, origin),
-        None => (name, dir.clone(), Origin::Search(dir)),
     }
 }
 

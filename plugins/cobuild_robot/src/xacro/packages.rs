@@ -18,7 +18,7 @@ pub struct Packages {
     pub ament_prefixes: Vec<PathBuf>,
     /// Folders searched for `package.xml` (ROS 1's `ROS_PACKAGE_PATH`).
     pub search: Vec<PathBuf>,
-    found: RefCell<HashMap<String, Option<PathBuf>>>,
+    found: RefCell<HashMap<String, Option<(PathBuf, Origin)>>>,
 }
 
 /// Where a package was found, for `robot inspect`.
@@ -82,19 +82,14 @@ impl Packages {
             }
         }
         if let Some(hit) = self.found.borrow().get(name) {
-            return hit.clone().map(|p| {
-                let root = self.search.iter().find(|s| p.starts_with(s)).cloned().unwrap_or_default();
-                (p, Origin::Search(root))
-            });
+            return hit.clone();
         }
-        for root in &self.search {
-            if let Some(p) = search(root, name, 0) {
-                self.found.borrow_mut().insert(name.to_owned(), Some(p.clone()));
-                return Some((p, Origin::Search(root.clone())));
-            }
-        }
-        self.found.borrow_mut().insert(name.to_owned(), None);
-        None
+        let hit = self
+            .search
+            .iter()
+            .find_map(|root| search(root, name, 0).map(|p| (p, Origin::Search(root.clone()))));
+        self.found.borrow_mut().insert(name.to_owned(), hit.clone());
+        hit
     }
 
     /// Where was looked, for an error message.
