@@ -430,6 +430,7 @@ fn four_panels(ros: Option<u16>) {
             Verdict::Reject(RejectionKind::MismatchedPairing) => "mismatched",
             Verdict::Reject(RejectionKind::AlreadyInstalled) => "installed",
             Verdict::Reject(RejectionKind::NotPresent) => "not present",
+            Verdict::Reject(RejectionKind::BeyondPayload) => "beyond payload",
             Verdict::Reject(RejectionKind::PartialInformation) => "partial",
             Verdict::Clarify => "clarify",
         })

@@ -59,6 +59,9 @@ pub struct SiteMapping {
     pub width_property: String,
     pub height_property: String,
     pub thickness_property: String,
+    /// A panel's mass (kg, a weight quantity); where absent, its volume at
+    /// the trade's density.
+    pub mass_property: String,
     /// The direction a worker facing the destinations calls "right".
     pub left_to_right: [f64; 3],
 }
@@ -81,6 +84,7 @@ impl Default for SiteMapping {
             width_property: "Cobuild_Target.Width".into(),
             height_property: "Cobuild_Target.Height".into(),
             thickness_property: "Cobuild_Target.Thickness".into(),
+            mass_property: "Qto_PlateBaseQuantities.NetWeight".into(),
             left_to_right: [1.0, 0.0, 0.0],
         }
     }
@@ -114,7 +118,8 @@ fn text_of(v: Option<&PropertyValue>) -> Option<String> {
     }
 }
 
-fn metres_of(v: Option<&PropertyValue>) -> Option<f64> {
+/// A positive measure (metres for lengths, kilograms for weights).
+fn measure_of(v: Option<&PropertyValue>) -> Option<f64> {
     match v? {
         PropertyValue::Measure(m, _) | PropertyValue::Real(m) => Some(*m),
         PropertyValue::Integer(i) => Some(*i as f64),
@@ -209,7 +214,7 @@ pub fn site_from_elements<'a>(
                 &mapping.height_property,
                 &mapping.thickness_property,
             ]
-            .map(|p| metres_of(e.properties.get(p)));
+            .map(|p| measure_of(e.properties.get(p)));
             let dimensions = match from_props {
                 [Some(w), Some(h), Some(t)] => [w, h, t],
                 _ => {
@@ -235,6 +240,7 @@ pub fn site_from_elements<'a>(
                 dimensions,
                 position,
                 rotation,
+                mass_kg: measure_of(e.properties.get(&mapping.mass_property)),
             });
         } else if mapping.destinations.matches(e) {
             let accepts: Vec<String> = text_of(e.properties.get(&mapping.accepts_property))

@@ -54,7 +54,7 @@ pub struct ChatMessage {
 }
 
 /// Why Approve did nothing.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ApproveError {
     #[error("nothing to approve: the robot has not said OKAY!!! to a task")]
     NotConfirmed,
@@ -591,6 +591,7 @@ impl Conversation {
                 None => dests(),
             },
             Reason::PartialInformation { .. } => format!("{}{}", dests(), targets()),
+            Reason::BeyondPayload { .. } => targets(),
         }
     }
 

@@ -23,6 +23,7 @@ fn site(n: usize) -> Site {
                 dimensions: [1.2, 2.4, 0.0127],
                 position: [i as f64, -2.0, 0.0],
                 rotation: [0.0, 0.0, 0.0, 1.0],
+                mass_kg: None,
             })
             .collect(),
         destinations: (0..n)

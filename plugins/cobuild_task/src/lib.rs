@@ -33,11 +33,11 @@ mod state;
 pub use journal::{Event, EventKind, Journal, JournalError, JournalMessage, Recovery};
 pub use refs::{Ordinal, Side, SizeRef};
 pub use site::{
-    DRYWALL_LAB_TOML, Destination, DestinationSpec, ElementId, Pose, Role, Site, SiteError,
+    DRYWALL_LAB_TOML, Destination, DestinationSpec, ElementId, GYPSUM_BOARD_DENSITY, Pose, Role, Site, SiteError,
     SiteSpec, Target, TargetSpec,
 };
 pub use state::{
-    Alternatives, Conflict, DEFAULT_ALTERNATIVES, Installed, Proposal, Reason, Rejection,
+    Alternatives, Carrier, Conflict, DEFAULT_ALTERNATIVES, Installed, Proposal, Reason, Rejection,
     RejectionKind, Task, TaskRequest, TaskState,
 };
 

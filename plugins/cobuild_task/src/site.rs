@@ -124,9 +124,24 @@ pub struct Target {
     pub dimensions: [f64; 3],
     /// Where it is now (bottom centre of its back face).
     pub pose: Pose,
+    /// Its mass in kg where the site gives one (a BIM weight quantity);
+    /// `None`: [`Target::mass`] works it out from the dimensions.
+    pub mass_kg: Option<f64>,
 }
 
+/// Gypsum board's density, kg/m³: a ½ in (12.7 mm) board weighs about
+/// 8.3 kg/m², so a 4×8 ft one about 25 kg. The drywall trade's panels weigh
+/// this where the site gives no mass.
+pub const GYPSUM_BOARD_DENSITY: f64 = 650.0;
+
 impl Target {
+    /// Its mass, kg: the site's where it gives one, else its volume at
+    /// [`GYPSUM_BOARD_DENSITY`].
+    pub fn mass(&self) -> f64 {
+        self.mass_kg
+            .unwrap_or_else(|| self.dimensions.iter().product::<f64>() * GYPSUM_BOARD_DENSITY)
+    }
+
     /// Face area in m², used to tell "the small panel" from "the large one".
     pub fn area(&self) -> f64 {
         self.dimensions[0] * self.dimensions[1]
@@ -190,6 +205,9 @@ pub struct TargetSpec {
     pub position: [f64; 3],
     #[serde(default = "identity_rotation")]
     pub rotation: [f64; 4],
+    /// Its mass, kg; absent: from the dimensions at the trade's density.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_kg: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -341,6 +359,11 @@ impl Site {
             if t.size.trim().is_empty() {
                 return Err(invalid("target", &t.id, "has no size class".into()));
             }
+            if let Some(m) = t.mass_kg
+                && !(m.is_finite() && m > 0.0)
+            {
+                return Err(invalid("target", &t.id, format!("mass_kg {m} must be positive kilograms")));
+            }
             targets.push(Target {
                 name: if t.name.is_empty() {
                     format!("Panel {}", t.id)
@@ -354,6 +377,7 @@ impl Site {
                     translation: t.position,
                     rotation: t.rotation,
                 },
+                mass_kg: t.mass_kg,
             });
         }
         let mut destinations = Vec::with_capacity(spec.destinations.len());

@@ -99,7 +99,7 @@ pub struct Conflict {
 }
 
 /// Why the guard refuses a task.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Reason {
     /// The panel's size doesn't go on that destination (or it takes no panel).
@@ -123,6 +123,30 @@ pub enum Reason {
         missing: Vec<Role>,
         conflicting: Vec<Conflict>,
     },
+    /// The panel weighs more than the robot may carry.
+    BeyondPayload {
+        target: ElementId,
+        /// The panel's mass, kg.
+        mass_kg: f64,
+        /// The robot, as the worker knows it.
+        robot: String,
+        payload_kg: f64,
+        /// Robots that would carry it, with their payloads, lightest first.
+        would_do: Vec<(String, f64)>,
+    },
+}
+
+/// The robot that carries the panels, as the guard needs it: its payload,
+/// and which other robots would carry what it can't.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Carrier {
+    /// Its name in words ("the UR10e").
+    pub robot: String,
+    /// The most it may carry, kg (what its maker rates it for, less the
+    /// gripper's mass where that is known).
+    pub payload_kg: f64,
+    /// Other robots and their payloads, to name one that would do.
+    pub others: Vec<(String, f64)>,
 }
 
 /// The four kinds of wrong instruction, as the evaluation names them.
@@ -133,14 +157,18 @@ pub enum RejectionKind {
     NotPresent,
     AlreadyInstalled,
     PartialInformation,
+    /// Not one of the paper's four: the instruction is right, the robot
+    /// can't carry the panel.
+    BeyondPayload,
 }
 
 impl RejectionKind {
-    pub const ALL: [RejectionKind; 4] = [
+    pub const ALL: [RejectionKind; 5] = [
         RejectionKind::MismatchedPairing,
         RejectionKind::NotPresent,
         RejectionKind::AlreadyInstalled,
         RejectionKind::PartialInformation,
+        RejectionKind::BeyondPayload,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -149,6 +177,7 @@ impl RejectionKind {
             RejectionKind::NotPresent => "not_present",
             RejectionKind::AlreadyInstalled => "already_installed",
             RejectionKind::PartialInformation => "partial_information",
+            RejectionKind::BeyondPayload => "beyond_payload",
         }
     }
 
@@ -172,7 +201,7 @@ impl Alternatives {
 }
 
 /// A refused task: the typed reason and what would work instead.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Rejection {
     pub reason: Reason,
     pub alternatives: Alternatives,
@@ -185,6 +214,7 @@ impl Rejection {
             Reason::NotPresent { .. } => RejectionKind::NotPresent,
             Reason::AlreadyInstalled { .. } => RejectionKind::AlreadyInstalled,
             Reason::PartialInformation { .. } => RejectionKind::PartialInformation,
+            Reason::BeyondPayload { .. } => RejectionKind::BeyondPayload,
         }
     }
 }
@@ -270,6 +300,28 @@ impl fmt::Display for Reason {
                     None => Ok(()),
                 }
             }
+            Reason::BeyondPayload {
+                target,
+                mass_kg,
+                robot,
+                payload_kg,
+                would_do,
+            } => {
+                write!(
+                    f,
+                    "Panel {target} weighs about {mass_kg:.1} kg, more than {robot} can carry \
+                     ({payload_kg:.1} kg)."
+                )?;
+                let names: Vec<String> = would_do.iter().map(|(n, kg)| format!("{n} ({kg:.0} kg)")).collect();
+                let list = match names.len() {
+                    0 => return Ok(()),
+                    1 => names[0].clone(),
+                    n => format!("{} or {}", names[..n - 1].join(", "), names[n - 1]),
+                };
+                let mut chars = list.chars();
+                let first = chars.next().map(|c| c.to_uppercase().to_string()).unwrap_or_default();
+                write!(f, " {first}{} would.", chars.as_str())
+            }
         }
     }
 }
@@ -312,6 +364,8 @@ pub struct TaskState {
     free_targets: HashMap<String, BTreeSet<usize>>,
     installed_count: usize,
     max_alternatives: usize,
+    /// The robot, where the guard checks what it can carry.
+    carrier: Option<Carrier>,
 }
 
 impl TaskState {
@@ -335,7 +389,19 @@ impl TaskState {
             free_targets,
             installed_count: 0,
             max_alternatives: DEFAULT_ALTERNATIVES,
+            carrier: None,
         }
+    }
+
+    /// The guard also checks each panel's mass against this robot's payload.
+    pub fn with_carrier(mut self, carrier: Option<Carrier>) -> Self {
+        self.carrier = carrier;
+        self
+    }
+
+    /// The robot whose payload the guard checks, where one is set.
+    pub fn carrier(&self) -> Option<&Carrier> {
+        self.carrier.as_ref()
     }
 
     /// How many alternatives a rejection lists at most.
@@ -439,8 +505,51 @@ impl TaskState {
     ///
     /// Order of checks: every mentioned ID must exist in its role; then exactly one
     /// target and one destination; then the panel must be free; then it must fit
-    /// the destination; then the destination must be free.
+    /// the destination; then the destination must be free; then, where a
+    /// [`Carrier`] is set, the robot must be able to carry the panel (the
+    /// alternatives are then the free panels light enough that fit).
     pub fn propose(&self, request: &TaskRequest) -> Result<Proposal, Rejection> {
+        let p = self.propose_on_site(request)?;
+        if let Some(c) = &self.carrier
+            && let Some(t) = self.site.target_index(p.target.as_str())
+            && let Some(d) = self.site.destination_index(p.destination.as_str())
+        {
+            let mass = self.site.targets()[t].mass();
+            if mass > c.payload_kg {
+                let mut would_do: Vec<(String, f64)> =
+                    c.others.iter().filter(|(_, kg)| *kg >= mass).cloned().collect();
+                would_do.sort_by(|a, b| a.1.total_cmp(&b.1));
+                would_do.truncate(3);
+                let mut lighter = Vec::new();
+                for size in &self.site.destinations()[d].accepts {
+                    for id in self.free_targets_of(size) {
+                        let light = self.site.target(id.as_str()).is_some_and(|o| o.mass() <= c.payload_kg);
+                        if light && lighter.len() < self.max_alternatives {
+                            lighter.push(id.clone());
+                        }
+                    }
+                }
+                return Err(Rejection {
+                    reason: Reason::BeyondPayload {
+                        target: p.target,
+                        mass_kg: mass,
+                        robot: c.robot.clone(),
+                        payload_kg: c.payload_kg,
+                        would_do,
+                    },
+                    alternatives: Alternatives {
+                        destinations: Vec::new(),
+                        targets: lighter,
+                    },
+                });
+            }
+        }
+        Ok(p)
+    }
+
+    /// The guard's checks of the site and what is installed, without the
+    /// robot's payload (a panel installed is installed, whoever carried it).
+    fn propose_on_site(&self, request: &TaskRequest) -> Result<Proposal, Rejection> {
         let targets = TaskRequest::distinct(&request.targets);
         let destinations = TaskRequest::distinct(&request.destinations);
         let reject = |reason, alternatives| {
@@ -594,7 +703,7 @@ impl TaskState {
     /// Records a completed installation, after checking it with the guard once
     /// more: a panel is never installed twice.
     pub fn install(&mut self, task: &Task) -> Result<Proposal, Rejection> {
-        let proposal = self.propose(&TaskRequest::new(
+        let proposal = self.propose_on_site(&TaskRequest::new(
             task.target.clone(),
             task.destination.clone(),
         ))?;

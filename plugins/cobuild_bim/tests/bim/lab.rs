@@ -230,3 +230,27 @@ fn kilometres_of_site_offset_are_taken_off_in_f64_and_kept() {
     let want = bevy::math::DVec3::new(512345.678 + 0.6096, 5401234.5, 100.0);
     assert!((back - want).length() < 1e-6, "{back:?} vs {want:?}");
 }
+
+#[test]
+fn a_panels_weight_quantity_is_its_mass_and_without_one_the_board_weighs_its_volume() {
+    // The lab as generated has no weight: every panel's mass comes from its
+    // dimensions at gypsum board's density (a 4×8 ft ½ in board, about 25 kg).
+    let site = site_from(&model());
+    assert!(site.targets().iter().all(|t| t.mass_kg.is_none()));
+    let big = site.target("501").unwrap().mass();
+    assert!((24.0..26.0).contains(&big), "{big}");
+    // One panel's Qto_PlateBaseQuantities given a NetWeight, as a BIM tool writes it.
+    let text = lab_text();
+    let qto = text
+        .lines()
+        .find(|l| l.contains("'Qto_PlateBaseQuantities'"))
+        .expect("a plate quantity set")
+        .to_string();
+    let weighed = format!("{},#99999));", qto.strip_suffix("));").expect("the set's list ends the line"));
+    let text = text.replacen(&qto, &format!("#99999=IFCQUANTITYWEIGHT('NetWeight',$,$,21.5,$);\n{weighed}"), 1);
+    let site = site_from(&import_text(&text));
+    let weighed: Vec<(&str, f64)> =
+        site.targets().iter().filter_map(|t| t.mass_kg.map(|m| (t.id.as_str(), m))).collect();
+    assert_eq!(weighed.len(), 1, "{weighed:?}");
+    assert_eq!(site.target(weighed[0].0).unwrap().mass(), 21.5);
+}

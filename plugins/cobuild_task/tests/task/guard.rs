@@ -315,3 +315,65 @@ fn the_guard_on_a_large_site_stays_correct() {
     );
     assert_eq!(r.alternatives.destinations[0], first_free);
 }
+
+fn ur10e() -> cobuild_task::Carrier {
+    cobuild_task::Carrier {
+        robot: "the UR10e".into(),
+        payload_kg: 12.5,
+        others: vec![("a UR30".into(), 30.0), ("an ABB IRB 4600-60".into(), 60.0), ("a UR16e".into(), 16.0)],
+    }
+}
+
+#[test]
+fn a_panel_heavier_than_the_robots_payload_is_refused_in_words_with_one_that_would_do() {
+    let site = Site::drywall_lab();
+    // Gypsum board: a 4×8 ft ½ in board is about 25 kg, a 4×4 half that.
+    let big = site.target("501").unwrap().mass();
+    let small = site.target("504").unwrap().mass();
+    assert!((24.0..26.0).contains(&big), "{big}");
+    assert!((12.0..12.5).contains(&small), "{small}");
+    let state = TaskState::new(site).with_carrier(Some(ur10e()));
+    let r = state.propose(&TaskRequest::new("501", "602")).unwrap_err();
+    assert_eq!(r.kind(), RejectionKind::BeyondPayload);
+    let Reason::BeyondPayload { target, mass_kg, would_do, .. } = &r.reason else { unreachable!() };
+    assert_eq!((target.as_str(), *mass_kg), ("501", big));
+    // Those that carry 24.5 kg, lightest first; the UR16e does not.
+    assert_eq!(would_do.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(), ["a UR30", "an ABB IRB 4600-60"]);
+    let text = r.to_string();
+    assert_eq!(
+        text,
+        "Panel 501 weighs about 24.5 kg, more than the UR10e can carry (12.5 kg). A UR30 (30 kg) or an \
+         ABB IRB 4600-60 (60 kg) would."
+    );
+    // No free 4x8 panel is light enough for stud 602: none offered.
+    assert!(r.alternatives.is_empty(), "{:?}", r.alternatives);
+    // The small panel goes.
+    state.propose(&TaskRequest::new("504", "606")).unwrap_or_else(|r| panic!("{r}"));
+    // A robot rated lower than the small panel: the light ones are offered,
+    // and with no robot that would do, none is named.
+    let fr3 = cobuild_task::Carrier { robot: "the FR3".into(), payload_kg: 3.0, others: Vec::new() };
+    let state = state.with_carrier(Some(fr3));
+    let r = state.propose(&TaskRequest::new("504", "606")).unwrap_err();
+    assert!(r.to_string().ends_with("more than the FR3 can carry (3.0 kg)."), "{r}");
+    // The other checks come first: a wrong pairing is a wrong pairing.
+    assert_eq!(state.propose(&TaskRequest::new("504", "602")).unwrap_err().kind(), RejectionKind::MismatchedPairing);
+}
+
+#[test]
+fn a_mass_from_the_site_wins_over_the_density_and_lighter_panels_are_offered() {
+    let mut spec: cobuild_task::SiteSpec = toml::from_str(cobuild_task::DRYWALL_LAB_TOML).unwrap();
+    spec.targets[1].mass_kg = Some(11.0); // 502: a lightweight board
+    let site = Site::from_spec(spec.clone()).unwrap();
+    assert_eq!(site.target("502").unwrap().mass(), 11.0);
+    let mut state = TaskState::new(site).with_carrier(Some(ur10e()));
+    let r = state.propose(&TaskRequest::new("501", "602")).unwrap_err();
+    assert_eq!(ids(&r.alternatives.targets), ["502"]);
+    assert!(r.to_string().ends_with("Free panels that fit: panel 502."), "{r}");
+    // What was installed stays installed whoever carried it: install does not
+    // ask the payload.
+    state.install(&task("501", "602")).unwrap_or_else(|r| panic!("{r}"));
+    assert_eq!(state.installed_count(), 1);
+    spec.targets[0].mass_kg = Some(-1.0);
+    let e = Site::from_spec(spec).unwrap_err().to_string();
+    assert!(e.contains("501") && e.contains("mass_kg"), "{e}");
+}

@@ -23,6 +23,7 @@ pub fn tiled_site(n: usize) -> SiteSpec {
                 dimensions: [1.2192, if i % 2 == 0 { 2.4384 } else { 1.2192 }, 0.0127],
                 position: [i as f64 * 1.3, -2.6, 0.1],
                 rotation: [0.0, 0.0, 0.0, 1.0],
+                mass_kg: None,
             })
             .collect(),
         destinations: (0..n)
