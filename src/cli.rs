@@ -286,6 +286,20 @@ pub struct RunArgs {
     /// motions).
     #[arg(long, value_name = "FILE", global = true)]
     pub robot_joint_limits: Option<PathBuf>,
+    /// Bolt the robot down at X,Y,Z (metres, site frame, z up; above the
+    /// floor it stands on a pedestal), turned YAW degrees: `--robot-base
+    /// 2,-1.4,0,90`.
+    #[arg(long, value_name = "X,Y,Z[,YAW]", global = true, value_parser = parse_fixed, conflicts_with = "robot_track")]
+    pub robot_base: Option<cobuild_robot::Placement>,
+    /// Put the robot on a floor track from X1,Y1 to X2,Y2, its base HEIGHT
+    /// above the floor (default 0.27): `--robot-track 0,-1.4,6,-1.4`.
+    #[arg(long, value_name = "X1,Y1,X2,Y2[,HEIGHT]", global = true, value_parser = parse_track)]
+    pub robot_track: Option<cobuild_robot::Placement>,
+    /// The most the robot may carry, kg (URDF has no payload). Default: its
+    /// maker's rating for the arms Cobuild knows (UR, Franka FR3, ABB IRB 4600,
+    /// the built-in KR 120), else unchecked.
+    #[arg(long, value_name = "KG", global = true)]
+    pub robot_payload: Option<f64>,
     /// The configuration file. Default: ./cobuild.toml, then
     /// $XDG_CONFIG_HOME/cobuild/cobuild.toml.
     #[arg(long, value_name = "FILE", global = true)]
@@ -339,4 +353,29 @@ pub struct RunArgs {
     /// (implies `--robot-backend ros`).
     #[arg(long, global = true)]
     pub spawn_sim: bool,
+}
+
+/// Comma-separated numbers, `min` to `max` of them.
+fn numbers(s: &str, min: usize, max: usize) -> Result<Vec<f64>, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().map_err(|_| format!("{x:?} is not a number")))
+        .collect::<Result<_, _>>()?;
+    if v.len() < min || v.len() > max || v.iter().any(|x| !x.is_finite()) {
+        return Err(format!("{min} to {max} finite numbers, comma-separated, were expected; {s:?} has {}", v.len()));
+    }
+    Ok(v)
+}
+
+fn parse_fixed(s: &str) -> Result<cobuild_robot::Placement, String> {
+    let v = numbers(s, 3, 4)?;
+    let p = cobuild_robot::Placement::Fixed { position: [v[0], v[1], v[2]], yaw_degrees: v.get(3).copied().unwrap_or(0.0) };
+    p.problem().map_or(Ok(p), Err)
+}
+
+fn parse_track(s: &str) -> Result<cobuild_robot::Placement, String> {
+    let v = numbers(s, 4, 5)?;
+    let height = v.get(4).copied().unwrap_or(cobuild_robot::placement::DEFAULT_TRACK_HEIGHT);
+    let p = cobuild_robot::Placement::Track { start: [v[0], v[1]], end: [v[2], v[3]], height };
+    p.problem().map_or(Ok(p), Err)
 }

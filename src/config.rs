@@ -8,10 +8,12 @@
 //! | `load` (more IFC files to show) | — | `--load` (repeatable) | none |
 //! | `bim.targets`, `bim.destinations` (`classes`, `predefined_types`, `requires`) | — | — | `IfcPlate`/`IfcBuildingElementPart` with `Cobuild_Target.Size`; `IfcMember` `STUD` |
 //! | `bim.size_property`, `bim.accepts_property` | — | — | `Cobuild_Target.Size`, `Cobuild_Destination.AcceptsPanel` |
-//! | `bim.width_property`, `height_property`, `thickness_property`, `left_to_right` | — | — | `Cobuild_Target.Width` …, `[1, 0, 0]` |
+//! | `bim.width_property`, `height_property`, `thickness_property`, `mass_property`, `left_to_right` | — | — | `Cobuild_Target.Width` …, `Qto_PlateBaseQuantities.NetWeight` (else gypsum board's density), `[1, 0, 0]` |
 //! | `robot` (URDF or xacro) | `COBUILD_ROBOT` | `--robot` | the built-in arm on its track |
 //! | `robot_args` (xacro `name:=value`; the flags' win) | `COBUILD_ROBOT_ARGS` (space-separated) | `--robot-arg` (repeatable) | none |
 //! | `robot_joint_limits` (MoveIt `joint_limits.yaml`) | `COBUILD_ROBOT_JOINT_LIMITS` | `--robot-joint-limits` | none: the description's limits |
+//! | `robot_placement` (`kind = "along-wall"`; `"fixed"` with `position`, `yaw_degrees`; `"track"` with `start`, `end`, `height`) | — | `--robot-base X,Y,Z[,YAW]`, `--robot-track X1,Y1,X2,Y2[,HEIGHT]` | along the wall, where the built-in arm's track starts |
+//! | `robot_payload_kg` | `COBUILD_ROBOT_PAYLOAD` | `--robot-payload` | the maker's rating for the arms Cobuild knows, else unchecked |
 //! | `journal` | `COBUILD_JOURNAL` | `--journal` | `<data dir>/cobuild/journal-<site>.sqlite` |
 //! | `robot_backend` (`local`/`ros`) | `COBUILD_ROBOT_BACKEND` | `--robot-backend` | `local` (the simulated arm in the app) |
 //! | `ros.domain_id` | `ROS_DOMAIN_ID` | — | 0 |
@@ -49,6 +51,11 @@ pub struct Config {
     pub robot_args: Vec<String>,
     /// A MoveIt `joint_limits.yaml` overriding the description's limits.
     pub robot_joint_limits: Option<PathBuf>,
+    /// Where the robot stands on the site.
+    pub robot_placement: cobuild_robot::Placement,
+    /// The most the robot may carry, kg; `None`: its maker's rating where
+    /// Cobuild knows the arm.
+    pub robot_payload_kg: Option<f64>,
     /// The journal file; `None`: the default under the user's data dir.
     pub journal: Option<PathBuf>,
     pub xr: XrMode,
@@ -253,6 +260,8 @@ impl Default for Config {
             robot: None,
             robot_args: Vec::new(),
             robot_joint_limits: None,
+            robot_placement: cobuild_robot::Placement::default(),
+            robot_payload_kg: None,
             journal: None,
             xr: XrMode::Off,
             window: WindowConfig::default(),
@@ -277,6 +286,8 @@ pub enum ConfigError {
         value: String,
         message: String,
     },
+    #[error("configuration {key}: {message}")]
+    Invalid { key: &'static str, message: String },
 }
 
 /// Where a configuration file is looked for when `--config` is not given.
@@ -333,6 +344,15 @@ impl Config {
         }
         if let Some(v) = env("COBUILD_ROBOT_JOINT_LIMITS") {
             config.robot_joint_limits = Some(v.into());
+        }
+        if let Some(v) = env("COBUILD_ROBOT_PAYLOAD") {
+            config.robot_payload_kg = Some(v.trim().parse::<f64>().ok().filter(|kg| kg.is_finite() && *kg > 0.0).ok_or(
+                ConfigError::Env {
+                    name: "COBUILD_ROBOT_PAYLOAD",
+                    value: v.clone(),
+                    message: "a payload in kilograms, above zero, was expected".into(),
+                },
+            )?);
         }
         if let Some(v) = env("COBUILD_JOURNAL") {
             config.journal = Some(v.into());
@@ -398,6 +418,12 @@ impl Config {
         if let Some(v) = &args.robot_joint_limits {
             config.robot_joint_limits = Some(v.clone());
         }
+        if let Some(p) = args.robot_base.as_ref().or(args.robot_track.as_ref()) {
+            config.robot_placement = p.clone();
+        }
+        if let Some(kg) = args.robot_payload {
+            config.robot_payload_kg = Some(kg);
+        }
         config.load.extend(args.load.iter().cloned());
         if let Some(v) = &args.journal {
             config.journal = Some(v.clone());
@@ -412,6 +438,17 @@ impl Config {
             config.ros.spawn_sim = true;
             // Spawning a simulator only makes sense for the ROS backend.
             config.robot_backend = RobotBackend::Ros;
+        }
+        if let Some(message) = config.robot_placement.problem() {
+            return Err(ConfigError::Invalid { key: "robot_placement", message });
+        }
+        if let Some(kg) = config.robot_payload_kg
+            && !(kg.is_finite() && kg > 0.0)
+        {
+            return Err(ConfigError::Invalid {
+                key: "robot_payload_kg",
+                message: format!("{kg} is not a payload: kilograms above zero"),
+            });
         }
         Ok(config)
     }

@@ -6,7 +6,7 @@ use std::time::Duration;
 use bevy::prelude::*;
 use cobuild_task::Journal;
 
-use crate::plugins::{CobuildPlugins, RobotChoice};
+use crate::plugins::CobuildPlugins;
 use crate::scene::SiteModel;
 
 /// No window, no renderer: the schedules, transforms and the asset stores the
@@ -33,7 +33,7 @@ pub fn add_session(
     model: SiteModel,
     bim: Option<cobuild_bim::BimModel>,
     journal: Journal,
-    robot: RobotChoice,
+    robot: cobuild_robot::RobotDescription,
 ) {
     app.add_plugins(CobuildPlugins {
         robot,

@@ -9,13 +9,13 @@
 //! app: the window and renderer (or `MinimalPlugins`), egui, the camera, and
 //! its own automation (`--say`, `--approve`, screenshots).
 
-use std::path::PathBuf;
 use std::sync::Mutex;
 
 use bevy::app::PluginGroupBuilder;
 use bevy::prelude::*;
 use cobuild_dialogue::conversation::Conversation;
 use cobuild_dialogue::{Dialogue, DialoguePlugin, DialogueSettings};
+use cobuild_robot::RobotDescription;
 use cobuild_robot::collision::Obstacle;
 use cobuild_task::Journal;
 
@@ -23,29 +23,18 @@ use crate::desktop::{AppJournal, SessionPlugin};
 use crate::robot::{AppRobotPlugin, SiteObstacles};
 use crate::scene::{SiteBim, SiteModel, SiteScenePlugin};
 
-/// Which robot, and where its description's meshes are looked for.
-#[derive(Clone, Debug, Default)]
-pub struct RobotChoice {
-    /// A URDF file; `None`: the built-in arm on its track.
-    pub urdf: Option<PathBuf>,
-    /// Folders for `package://` paths (`ROS_PACKAGE_PATH`).
-    pub package_paths: Vec<PathBuf>,
-    /// The xacro arguments (`name:=value`) for a xacro description.
-    pub xacro_args: Vec<String>,
-    /// A MoveIt `joint_limits.yaml` for it.
-    pub joint_limits: Option<PathBuf>,
-}
-
-impl RobotChoice {
-    /// The robot the configuration names (`robot`, `robot_args`), its
-    /// packages along `ROS_PACKAGE_PATH`.
-    pub fn from_config(config: &crate::config::Config) -> RobotChoice {
-        RobotChoice {
-            urdf: config.robot.clone(),
-            package_paths: if config.robot.is_some() { crate::robot::ros_package_path() } else { Vec::new() },
-            xacro_args: config.robot_args.clone(),
-            joint_limits: config.robot_joint_limits.clone(),
-        }
+/// The robot the configuration names (`robot`, `robot_args`,
+/// `robot_joint_limits`, `robot_placement`, `robot_payload_kg`), its packages
+/// along `ROS_PACKAGE_PATH`.
+pub fn robot_from_config(config: &crate::config::Config) -> RobotDescription {
+    RobotDescription {
+        file: config.robot.clone(),
+        package_paths: if config.robot.is_some() { crate::robot::ros_package_path() } else { Vec::new() },
+        xacro_args: config.robot_args.clone(),
+        joint_limits: config.robot_joint_limits.clone(),
+        tool_link: None,
+        placement: config.robot_placement.clone(),
+        payload_kg: config.robot_payload_kg,
     }
 }
 
@@ -67,7 +56,8 @@ pub struct CobuildPlugins {
     pub bim: Option<cobuild_bim::BimModel>,
     pub journal: Journal,
     pub dialogue: DialogueSettings,
-    pub robot: RobotChoice,
+    /// The robot, where it stands and what it may carry.
+    pub robot: RobotDescription,
     /// `Some`: the robot is driven over ROS 2 with these settings.
     pub ros: Option<cobuild_ros::RosSettings>,
     /// The robot's fixed obstacles; `None`: from the BIM model (each part's
@@ -86,7 +76,7 @@ impl CobuildPlugins {
             bim,
             journal,
             dialogue: DialogueSettings::default(),
-            robot: RobotChoice::default(),
+            robot: RobotDescription::default(),
             ros: None,
             obstacles: None,
             ui: None,
@@ -104,6 +94,7 @@ impl PluginGroup for CobuildPlugins {
         } else {
             crate::config::RobotBackend::Local
         };
+        let carrier = self.robot.carrier();
         let voice_prompt = self.ui.is_some().then(|| crate::voice::site_prompt(&self.site.site));
         let mut group = PluginGroupBuilder::start::<Self>()
             .add(SessionResources(Mutex::new(Some(Shared {
@@ -112,6 +103,7 @@ impl PluginGroup for CobuildPlugins {
                 journal: self.journal,
                 obstacles,
                 voice_prompt,
+                carrier,
             }))))
             .add(SiteScenePlugin)
             .add(DialoguePlugin {
@@ -119,10 +111,7 @@ impl PluginGroup for CobuildPlugins {
             })
             .add(SessionPlugin)
             .add(AppRobotPlugin {
-                urdf: self.robot.urdf,
-                package_paths: self.robot.package_paths,
-                xacro_args: self.robot.xacro_args,
-                joint_limits: self.robot.joint_limits,
+                robot: self.robot,
                 backend,
             });
         if let Some(ui) = self.ui {
@@ -149,6 +138,8 @@ struct Shared {
     journal: Journal,
     obstacles: Vec<Obstacle>,
     voice_prompt: Option<cobuild_voice::VoicePrompt>,
+    /// The robot's payload, for the guard.
+    carrier: Option<cobuild_task::Carrier>,
 }
 
 /// Inserts [`Shared`] as resources; first in the group.
@@ -159,7 +150,8 @@ impl Plugin for SessionResources {
         let Some(s) = self.0.lock().ok().and_then(|mut s| s.take()) else {
             return;
         };
-        let conversation = Conversation::new(s.site.state.clone());
+        // The guard refuses what the robot can't carry.
+        let conversation = Conversation::new(s.site.state.clone().with_carrier(s.carrier));
         app.insert_resource(Dialogue::new(conversation))
             .insert_resource(AppJournal(Mutex::new(s.journal)))
             .insert_resource(SiteObstacles(std::sync::Arc::new(s.obstacles)))

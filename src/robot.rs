@@ -116,12 +116,8 @@ pub struct Backend(pub crate::config::RobotBackend);
 /// from the dialogue's tasks. Needs `SiteModel`, [`SiteObstacles`] and the
 /// dialogue and robot plugins.
 pub struct AppRobotPlugin {
-    pub urdf: Option<std::path::PathBuf>,
-    pub package_paths: Vec<std::path::PathBuf>,
-    /// For a xacro description: its arguments (`name:=value`).
-    pub xacro_args: Vec<String>,
-    /// A MoveIt `joint_limits.yaml` overriding the description's limits.
-    pub joint_limits: Option<std::path::PathBuf>,
+    /// The robot, where it stands and what it may carry.
+    pub robot: cobuild_robot::RobotDescription,
     /// Local playback, or a controller over ROS 2 (then add
     /// [`crate::ros::AppRosPlugin`] too).
     pub backend: crate::config::RobotBackend,
@@ -130,15 +126,14 @@ pub struct AppRobotPlugin {
 impl Plugin for AppRobotPlugin {
     fn build(&self, app: &mut App) {
         let site = app.world().resource::<crate::scene::SiteModel>().site.clone();
-        let home = self.urdf.is_none().then(|| BUILT_IN_HOME.to_vec());
+        let obstacles = app.world().get_resource::<SiteObstacles>().map(|o| o.0.clone()).unwrap_or_default();
+        let home = self.robot.file.is_none().then(|| BUILT_IN_HOME.to_vec());
         app.add_plugins(RobotPlugin {
             settings: RobotSettings {
-                urdf: self.urdf.clone(),
-                package_paths: self.package_paths.clone(),
-                xacro_args: self.xacro_args.clone(),
-                joint_limits: self.joint_limits.clone(),
+                description: self.robot.clone(),
+                site: obstacles,
                 spawn_on_startup: true,
-                base: robot_base_for(&site),
+                base: self.robot.placement.base(&site),
                 home,
                 frame: Transform::from_rotation(site_frame()),
                 ..default()
@@ -451,15 +446,16 @@ pub fn load_model(
     file: Option<&std::path::Path>,
     config: &crate::config::Config,
 ) -> Result<cobuild_robot::model::RobotModel, cobuild_robot::model::RobotError> {
-    match file {
-        Some(f) => cobuild_robot::model::RobotModel::from_description_with_limits(
-            f,
-            &config.robot_args,
-            &ros_package_path(),
-            config.robot_joint_limits.as_deref(),
-            None,
-        ),
-        None => cobuild_robot::model::RobotModel::built_in(),
+    description(file, config).load()
+}
+
+/// The robot `file` names (the built-in one for `None`) as the
+/// configuration places it.
+pub fn description(file: Option<&std::path::Path>, config: &crate::config::Config) -> cobuild_robot::RobotDescription {
+    cobuild_robot::RobotDescription {
+        file: file.map(std::path::Path::to_path_buf),
+        package_paths: if file.is_some() { ros_package_path() } else { Vec::new() },
+        ..crate::plugins::robot_from_config(config)
     }
 }
 
@@ -469,14 +465,16 @@ pub fn inspect(
     file: Option<&std::path::Path>,
     config: &crate::config::Config,
 ) -> Result<std::process::ExitCode, crate::StartError> {
-    let model = load_model(file.or(config.robot.as_deref()), config)?;
+    let robot = description(file.or(config.robot.as_deref()), config);
+    let model = robot.load()?;
     // A closed pipe (`| head`) is not an error worth a panic.
-    let _ = std::io::Write::write_all(&mut std::io::stdout(), inspect_text(&model).as_bytes());
+    let _ = std::io::Write::write_all(&mut std::io::stdout(), inspect_text(&model, &robot).as_bytes());
     Ok(std::process::ExitCode::SUCCESS)
 }
 
-/// What `cobuild robot inspect` prints about a loaded model.
-pub fn inspect_text(model: &cobuild_robot::model::RobotModel) -> String {
+/// What `cobuild robot inspect` prints about a loaded model and how it is
+/// placed.
+pub fn inspect_text(model: &cobuild_robot::model::RobotModel, robot: &cobuild_robot::RobotDescription) -> String {
     use cobuild_robot::model::{JointKind, Shape};
     use std::fmt::Write as _;
     let kin = Kinematics::new(model, cobuild_robot::nalgebra::Isometry3::identity());
@@ -578,5 +576,14 @@ pub fn inspect_text(model: &cobuild_robot::model::RobotModel) -> String {
         pairs.iter().map(|(a, b)| format!("{a}–{b}")).collect::<Vec<_>>().join(", ")
     };
     let _ = writeln!(out, "self pairs {pairs}");
+    let _ = writeln!(out, "placement  {}", robot.placement.describe());
+    let _ = match robot.payload() {
+        Some(p) if p.configured => writeln!(out, "payload    {:.1} kg ({}, from the configuration)", p.kg, p.robot),
+        Some(p) => writeln!(out, "payload    {:.1} kg ({}, its maker's rating)", p.kg, p.robot),
+        None => writeln!(
+            out,
+            "payload    unknown: set robot_payload_kg (--robot-payload) for the guard to check the panels' mass"
+        ),
+    };
     out
 }

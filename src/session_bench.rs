@@ -57,7 +57,7 @@ fn app(config: &Config, extra: usize) -> Result<App, StartError> {
         },
         loaded.bim,
         journal,
-        crate::plugins::RobotChoice::from_config(config),
+        crate::plugins::robot_from_config(config),
     );
     app.add_plugins(PointerPlugin::default());
     let mut app = crate::headless::ready(app);

@@ -164,3 +164,42 @@ fn the_vr_controls_come_from_the_file() {
     let err = load("[vr]\nturn = 30\n").unwrap_err().to_string();
     assert!(err.contains("turn"), "{err}");
 }
+
+#[test]
+fn the_robots_placement_and_payload_come_from_the_file_or_the_flags_and_bad_ones_are_named() {
+    use cobuild_robot::Placement;
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cobuild.toml");
+    std::fs::write(
+        &file,
+        "robot_payload_kg = 8.0\n[robot_placement]\nkind = \"track\"\nstart = [0.0, -1.2]\nend = [4.0, -1.2]\n",
+    )
+    .unwrap();
+    let from_file = RunArgs { config: Some(file.clone()), ..Default::default() };
+    let c = Config::load(&from_file, env(&[])).unwrap();
+    assert_eq!(c.robot_placement, Placement::Track { start: [0.0, -1.2], end: [4.0, -1.2], height: 0.27 });
+    assert_eq!(c.robot_payload_kg, Some(8.0));
+    // The environment's payload, then the flags, win.
+    let c = Config::load(&from_file, env(&[("COBUILD_ROBOT_PAYLOAD", "11")])).unwrap();
+    assert_eq!(c.robot_payload_kg, Some(11.0));
+    let cli = Cli::try_parse_from(["cobuild", "--robot-base", "1,-1,0.5,90", "--robot-payload", "20"]).unwrap();
+    let c = Config::load(&RunArgs { config: Some(file.clone()), ..cli.run }, env(&[])).unwrap();
+    assert_eq!(c.robot_placement, Placement::Fixed { position: [1.0, -1.0, 0.5], yaw_degrees: 90.0 });
+    assert_eq!(c.robot_payload_kg, Some(20.0));
+    let cli = Cli::try_parse_from(["cobuild", "--robot-track", "0,-1,6,-1,0.4"]).unwrap();
+    assert_eq!(cli.run.robot_track, Some(Placement::Track { start: [0.0, -1.0], end: [6.0, -1.0], height: 0.4 }));
+    // What is wrong is said with the flag, the variable or the file.
+    let e = Cli::try_parse_from(["cobuild", "--robot-track", "1,1,1,1"]).unwrap_err().to_string();
+    assert!(e.contains("--robot-track") && e.contains("needs a start and an end"), "{e}");
+    let e = Cli::try_parse_from(["cobuild", "--robot-base", "1,x,0"]).unwrap_err().to_string();
+    assert!(e.contains("--robot-base") && e.contains("\"x\" is not a number"), "{e}");
+    assert!(Cli::try_parse_from(["cobuild", "--robot-base", "1,1,0", "--robot-track", "0,0,4,0"]).is_err());
+    let e = Config::load(&RunArgs::default(), env(&[("COBUILD_ROBOT_PAYLOAD", "heavy")])).unwrap_err().to_string();
+    assert!(e.contains("COBUILD_ROBOT_PAYLOAD") && e.contains("kilograms"), "{e}");
+    std::fs::write(&file, "[robot_placement]\nkind = \"floating\"\n").unwrap();
+    let e = Config::load(&from_file, env(&[])).unwrap_err().to_string();
+    assert!(e.contains("cobuild.toml") && e.contains("floating"), "{e}");
+    std::fs::write(&file, "robot_payload_kg = -3\n[robot_placement]\nkind = \"fixed\"\nposition = [0.0, 0.0, -1.0]\n").unwrap();
+    let e = Config::load(&from_file, env(&[])).unwrap_err().to_string();
+    assert!(e.contains("robot_placement") && e.contains("below the floor"), "{e}");
+}

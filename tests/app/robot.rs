@@ -16,7 +16,7 @@ use cobuild_robot::model::RobotModel;
 use cobuild_robot::plan::{PlanSettings, plan_pick_place};
 use cobuild_robot::prelude::*;
 use bevy::prelude::*;
-use cobuild_task::{EventKind, Journal, Site, Task, TaskRequest, TaskState};
+use cobuild_task::{EventKind, Journal, RejectionKind, Site, Task, TaskRequest, TaskState};
 use cobuild_testkit::Headless;
 
 struct Lab {
@@ -646,4 +646,116 @@ fn stopped_after_letting_go_the_board_is_left_for_the_worker_to_check() {
     });
     let status = h.resource::<app_robot::RobotTasks>().status.clone().unwrap();
     assert!(status.contains("check it by hand"), "{status}");
+}
+
+/// A session on the lab whose robot is `robot` (placed and rated as it says).
+fn session_with_robot(journal: Journal, robot: cobuild_robot::RobotDescription, say: &[&str]) -> cobuild_testkit::HeadlessApp {
+    let site = Site::drywall_lab();
+    let fixed = app_robot::static_obstacles(&site, None);
+    let say: Vec<String> = say.iter().map(|s| s.to_string()).collect();
+    Headless::new().with_assets().frame(Duration::from_millis(50)).build_with(move |app| {
+        app.add_plugins(CobuildPlugins {
+            robot,
+            obstacles: Some(fixed),
+            ..CobuildPlugins::new(SiteModel { site: site.clone(), state: TaskState::new(site) }, None, journal)
+        })
+        .insert_resource(ScriptedMessages(say))
+        .insert_resource(cobuild_chat::ChatState::default());
+    })
+}
+
+#[test]
+fn a_robot_placed_in_the_wall_is_not_spawned_and_says_where_it_stands() {
+    let dir = tempfile::tempdir().unwrap();
+    let site = Site::drywall_lab();
+    let stud = site.destination("603").unwrap().pose.translation;
+    let robot = cobuild_robot::RobotDescription {
+        placement: cobuild_robot::Placement::Fixed { position: [stud[0], 0.0, 0.0], yaw_degrees: 0.0 },
+        ..Default::default()
+    };
+    let mut h = session_with_robot(Journal::open(dir.path().join("j.sqlite"), &site).unwrap(), robot, &[]);
+    h.steps(3);
+    let e = h.resource::<RobotStatus>().error.clone().expect("the placement is refused");
+    assert!(e.contains("stands in the site") && e.contains("stud 603") && e.contains("fixed at (1.22, 0.00)"), "{e}");
+    let w = h.app.world_mut();
+    assert_eq!(w.query::<&RobotRoot>().iter(w).count(), 0);
+}
+
+#[test]
+fn the_guard_refuses_a_board_beyond_the_robots_payload_and_offers_one_it_can_carry() {
+    let dir = tempfile::tempdir().unwrap();
+    let site = Site::drywall_lab();
+    // The built-in arm, rated down to 15 kg: a 4×8 board (24.5 kg) is too
+    // heavy, the 4×4 one (12.3 kg) is not.
+    let robot = cobuild_robot::RobotDescription { payload_kg: Some(15.0), ..Default::default() };
+    let mut h = session_with_robot(
+        Journal::open(dir.path().join("j.sqlite"), &site).unwrap(),
+        robot,
+        &["panel 501 to stud 602"],
+    );
+    step_until(&mut h, "the reply", |w| w.resource::<Dialogue>().robot_turns() >= 2);
+    let d = h.resource::<Dialogue>();
+    let reply = d.messages.iter().rev().find(|m| m.speaker == Speaker::Robot).unwrap();
+    assert_eq!(reply.verdict, Some(Verdict::Reject(RejectionKind::BeyondPayload)), "{}", reply.text);
+    assert!(
+        reply.text.contains("Panel 501 weighs about 24.5 kg, more than the built-in KR 120 arm can carry (15.0 kg)."),
+        "{}",
+        reply.text
+    );
+    assert!(reply.text.contains("A UR30 (30 kg), an ABB IRB 4600-40 (40 kg) or"), "{}", reply.text);
+    assert!(!d.can_approve());
+    drop(h);
+    // robot inspect says where the robot stands and what it may carry.
+    let ur = cobuild_testkit::fixture("robots/ur_description/urdf/ur.urdf.xacro");
+    let out = crate::cobuild()
+        .args(["robot", "inspect"])
+        .arg(&ur)
+        .args(["--robot-arg", "ur_type:=ur10e", "--robot-track", "0,-1.35,4,-1.35,0.4"])
+        .output()
+        .unwrap();
+    let text = crate::stdout_of(&out);
+    assert!(text.contains("dof        7") && text.contains("cobuild_track    prismatic  0.000 … 4.000 m"), "{text}");
+    assert!(text.contains("placement  on a 4.00 m track from (0.00, -1.35) to (4.00, -1.35) m, its base 0.40 m up"), "{text}");
+    assert!(text.contains("payload    12.5 kg (the UR10e, its maker's rating)"), "{text}");
+    let out = crate::cobuild()
+        .args(["robot", "inspect", "--robot-base", "1,-1.35,0,90", "--robot-payload", "15"])
+        .output()
+        .unwrap();
+    let text = crate::stdout_of(&out);
+    assert!(text.contains("placement  fixed at (1.00, -1.35) m, 0.00 m up, facing 90°"), "{text}");
+    assert!(text.contains("payload    15.0 kg (the built-in KR 120 arm, from the configuration)"), "{text}");
+    // The built-in arm has its own track: another one under it is refused.
+    let out = crate::cobuild().args(["robot", "inspect", "--robot-track", "0,-1.35,4,-1.35"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("has its own track"), "{err}");
+}
+
+/// An ABB IRB 4600-60 from its maker's xacro package, on a track laid along
+/// the wall by configuration: it plans, and on Approve installs, a 4×8 board.
+#[test]
+fn the_irb4600_on_a_track_installs_a_4x8_board_in_a_session() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("j.sqlite");
+    let site = Site::drywall_lab();
+    let robots = cobuild_testkit::fixture("robots");
+    let robot = cobuild_robot::RobotDescription {
+        file: Some(robots.join("abb_experimental/abb_irb4600_support/urdf/irb4600_60_205.xacro")),
+        package_paths: vec![robots],
+        placement: cobuild_robot::Placement::Track { start: [-0.5, -1.35], end: [5.4, -1.35], height: 0.27 },
+        ..Default::default()
+    };
+    let mut h = session_with_robot(Journal::open(&path, &site).unwrap(), robot, &["panel 501 to stud 602", "yes"]);
+    step_until(&mut h, "the plan", plan_ready);
+    h.send(ApproveRequested);
+    until_done(&mut h);
+    let d = h.resource::<Dialogue>();
+    assert_eq!(d.conversation().unwrap().state().installed_at("501").map(|s| s.as_str()), Some("602"));
+    let now = panel_transform_now(h.app.world_mut(), "501");
+    let want = installed_transform(&site, "501", "602");
+    assert!(now.translation.distance(want.translation) < 0.002, "{:?} vs {:?}", now.translation, want.translation);
+    drop(h);
+    let journal = Journal::open(&path, &site).unwrap();
+    let kinds: Vec<EventKind> = journal.events().unwrap().iter().map(|e| e.kind).collect();
+    assert_eq!(kinds, [EventKind::Approved, EventKind::Started, EventKind::Completed]);
 }

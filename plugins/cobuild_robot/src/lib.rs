@@ -15,6 +15,11 @@
 //!   needed; compared with the reference tool in the tests.
 //! - [`srdf`]: MoveIt's SRDF beside a description: disabled collision pairs,
 //!   groups, named postures.
+//! - [`description`]: a robot as a user names it ([`RobotDescription`]: file,
+//!   xacro arguments, limits, tool, placement, payload), loaded in one call;
+//!   the payloads of the arms Cobuild knows.
+//! - [`placement`]: where the robot stands on the site (along the wall, fixed,
+//!   on a linear track that becomes its first joint), checked against the site.
 //! - [`site`]: a drywall site (`cobuild_task`) as planning inputs: where the
 //!   track goes, the panels and studs as obstacles, a task as a pick-and-place.
 //! - With the `bevy` feature (default): [`RobotPlugin`] spawns a robot as entities (one per link with
@@ -31,10 +36,12 @@
 //! places that frame in the scene.
 
 pub mod collision;
+pub mod description;
 pub mod joint_limits;
 pub mod kinematics;
 pub mod mesh;
 pub mod model;
+pub mod placement;
 pub mod plan;
 pub mod site;
 pub mod srdf;
@@ -48,10 +55,15 @@ pub use scene::*;
 /// The linear algebra of poses and states (`k`'s nalgebra), for callers.
 pub use k::nalgebra;
 
+pub use description::RobotDescription;
+pub use placement::Placement;
+
 pub mod prelude {
     pub use crate::collision::{Attached, Collision, CollisionModel, Obstacle};
     pub use crate::kinematics::{IkOptions, Kinematics};
+    pub use crate::description::RobotDescription;
     pub use crate::model::{RobotError, RobotModel};
+    pub use crate::placement::Placement;
     pub use crate::plan::{PickPlace, Plan, PlanError, PlanSettings, plan_pick_place};
     pub use crate::trajectory::{Phase, Trajectory};
     #[cfg(feature = "bevy")]

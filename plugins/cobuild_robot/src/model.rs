@@ -455,32 +455,7 @@ impl RobotModel {
             });
         }
 
-        // Movable joints in k's order.
-        let chain: k::Chain<f64> = k::Chain::from(urdf);
-        let joints = chain
-            .iter_joints()
-            .map(|kj| {
-                let j = &joint_by_name[kj.name.as_str()];
-                let kind = match j.joint_type {
-                    urdf_rs::JointType::Revolute => JointKind::Revolute,
-                    urdf_rs::JointType::Continuous => JointKind::Continuous,
-                    _ => JointKind::Prismatic,
-                };
-                let (lower, upper) = match kind {
-                    JointKind::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
-                    _ => (j.limit.lower, j.limit.upper),
-                };
-                JointModel {
-                    name: j.name.clone(),
-                    kind,
-                    lower,
-                    upper,
-                    velocity: j.limit.velocity,
-                    acceleration: None,
-                    child_link: j.child.link.clone(),
-                }
-            })
-            .collect();
+        let joints = movable_joints(urdf);
 
         let tool_link = match tool_link {
             Some(t) if link_names.contains(t) => t.to_string(),
@@ -620,6 +595,36 @@ impl RobotModel {
     pub fn joint_index(&self, name: &str) -> Option<usize> {
         self.joints.iter().position(|j| j.name == name)
     }
+}
+
+/// The movable joints of a (checked) description, in the kinematic chain's
+/// order (what `k` numbers).
+pub(crate) fn movable_joints(urdf: &urdf_rs::Robot) -> Vec<JointModel> {
+    let chain: k::Chain<f64> = k::Chain::from(urdf);
+    chain
+        .iter_joints()
+        .filter_map(|kj| {
+            let j = urdf.joints.iter().find(|j| j.name == kj.name)?;
+            let kind = match j.joint_type {
+                urdf_rs::JointType::Revolute => JointKind::Revolute,
+                urdf_rs::JointType::Continuous => JointKind::Continuous,
+                _ => JointKind::Prismatic,
+            };
+            let (lower, upper) = match kind {
+                JointKind::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
+                _ => (j.limit.lower, j.limit.upper),
+            };
+            Some(JointModel {
+                name: j.name.clone(),
+                kind,
+                lower,
+                upper,
+                velocity: j.limit.velocity,
+                acceleration: None,
+                child_link: j.child.link.clone(),
+            })
+        })
+        .collect()
 }
 
 /// urdf-rs reads joint types it does not know as a parse error without the

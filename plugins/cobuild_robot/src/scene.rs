@@ -1,6 +1,5 @@
 //! The Bevy side: robot entities, kinematics, playback, stop, preview.
 
-use std::path::PathBuf;
 use std::sync::{Arc, Mutex, mpsc};
 
 use bevy::asset::RenderAssetUsages;
@@ -62,16 +61,13 @@ impl RobotRoot {
 /// Settings of [`RobotPlugin`].
 #[derive(Clone, Debug, Resource)]
 pub struct RobotSettings {
-    /// The URDF or xacro file; `None`: the built-in arm on its track.
-    pub urdf: Option<PathBuf>,
-    /// The xacro arguments (`name:=value`) for a xacro description.
-    pub xacro_args: Vec<String>,
-    /// A MoveIt `joint_limits.yaml` overriding the description's limits.
-    pub joint_limits: Option<PathBuf>,
-    /// Where `package://` mesh paths are looked for.
-    pub package_paths: Vec<PathBuf>,
-    /// The tool link; `None`: `tool0`, else the end of the chain.
-    pub tool_link: Option<String>,
+    /// The robot (default: the built-in arm on its track) and how it is
+    /// mounted; `base` says where.
+    pub description: crate::RobotDescription,
+    /// The site's fixed elements, which the robot must stand clear of where
+    /// it is spawned at start-up (else it is not spawned and
+    /// [`RobotStatus`] says why); empty: not checked.
+    pub site: Arc<Vec<collision::Obstacle>>,
     /// Spawn the robot at start-up (with `base` and `home`); off: call
     /// [`spawn_robot`] yourself.
     pub spawn_on_startup: bool,
@@ -88,11 +84,8 @@ pub struct RobotSettings {
 impl Default for RobotSettings {
     fn default() -> Self {
         RobotSettings {
-            urdf: None,
-            xacro_args: Vec::new(),
-            joint_limits: None,
-            package_paths: Vec::new(),
-            tool_link: None,
+            description: crate::RobotDescription::default(),
+            site: Arc::default(),
             spawn_on_startup: false,
             base: na::Isometry3::identity(),
             home: None,
@@ -103,18 +96,9 @@ impl Default for RobotSettings {
 }
 
 impl RobotSettings {
-    /// Loads the model the settings name.
+    /// Loads the model the settings name, mounted as placed.
     pub fn load(&self) -> Result<RobotModel, RobotError> {
-        match &self.urdf {
-            None => RobotModel::built_in(),
-            Some(p) => RobotModel::from_description_with_limits(
-                p,
-                &self.xacro_args,
-                &self.package_paths,
-                self.joint_limits.as_deref(),
-                self.tool_link.as_deref(),
-            ),
-        }
+        self.description.load()
     }
 }
 
@@ -334,10 +318,23 @@ fn spawn_from_settings(
     if !settings.spawn_on_startup {
         return;
     }
-    match settings.load() {
-        Ok(model) => {
-            // The home the settings give, else the one the SRDF names.
-            let home = settings.home.clone().or_else(|| model.named_home());
+    let placed = settings.load().map_err(|e| e.to_string()).and_then(|model| {
+        // The home the settings give, else the one the SRDF names.
+        let home = settings.home.clone().or_else(|| model.named_home());
+        if !settings.site.is_empty() {
+            crate::placement::check_on_site(
+                &model,
+                &settings.description.placement,
+                settings.base,
+                home.as_deref().unwrap_or_default(),
+                &settings.site,
+            )
+            .map_err(|e| format!("{}: {e}", model.source))?;
+        }
+        Ok((model, home))
+    });
+    match placed {
+        Ok((model, home)) => {
             spawn_robot(
                 &mut commands,
                 &mut meshes,
@@ -350,7 +347,7 @@ fn spawn_from_settings(
         }
         Err(e) => {
             error!("robot: {e}");
-            status.error = Some(e.to_string());
+            status.error = Some(e);
         }
     }
 }

@@ -191,7 +191,7 @@ fn a_broken_urdf_leaves_no_robot_and_says_why() {
     let mut h = Headless::new().with_assets().build_with(move |app| {
         app.add_plugins(RobotPlugin {
             settings: RobotSettings {
-                urdf: Some(path),
+                description: RobotDescription { file: Some(path), ..default() },
                 spawn_on_startup: true,
                 ..default()
             },
@@ -211,8 +211,11 @@ fn a_makers_xacro_arm_spawns_with_its_dae_visuals_in_their_colours_at_its_srdf_h
     let mut h = Headless::new().with_assets().build_with(move |app| {
         app.add_plugins(RobotPlugin {
             settings: RobotSettings {
-                urdf: Some(fr3),
-                xacro_args: vec!["arm_id:=fr3".into(), "hand:=true".into()],
+                description: RobotDescription {
+                    file: Some(fr3),
+                    xacro_args: vec!["arm_id:=fr3".into(), "hand:=true".into()],
+                    ..default()
+                },
                 spawn_on_startup: true,
                 ..default()
             },

@@ -8,6 +8,7 @@ mod bad_input;
 mod bevy_side;
 mod iiwa;
 mod kinematics;
+mod placement;
 mod planning;
 mod xacro;
 
