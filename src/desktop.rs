@@ -30,13 +30,21 @@ pub struct SessionInfo {
     pub notice: Option<String>,
 }
 
-/// `--screenshot`: after `frames_left` frames, capture, check and exit.
+/// `--screenshot`: after `frames_left` frames, capture, check and save; then,
+/// with a robot in the scene, hide it, capture again and count the pixels
+/// that changed (the robot and its shadow, whatever its colours); exit.
 #[derive(Resource, Clone, Debug)]
 pub struct ScreenshotRequest {
     pub path: PathBuf,
     pub frames_left: u32,
     pub taken: bool,
+    /// The first capture (RGB) and its figures, while the robot is hidden
+    /// for the second.
+    pub with_robot: Option<(Vec<u8>, ImageStats)>,
 }
+
+/// Frames between hiding the robot and the second capture.
+const HIDDEN_FRAMES: u32 = 6;
 
 /// The journal the app writes to: approvals and the conversation.
 #[derive(Resource)]
@@ -153,7 +161,7 @@ pub fn desktop_app(
             backend,
             prompt: None,
         },
-        robot: crate::plugins::RobotChoice::from_config(&config),
+        robot: crate::plugins::robot_from_config(&config),
         ros,
         ui: Some(crate::plugins::UiSettings {
             pointer: cobuild_pointer::PointerSettings {
@@ -207,6 +215,7 @@ pub fn desktop_app(
             path,
             frames_left: 90,
             taken: false,
+            with_robot: None,
         })
         .add_systems(Update, take_screenshot);
     }
@@ -545,22 +554,53 @@ fn take_screenshot(mut commands: Commands, mut req: ResMut<ScreenshotRequest>) {
     req.taken = true;
     let path = req.path.clone();
     commands.spawn(Screenshot::primary_window()).observe(
-        move |captured: On<ScreenshotCaptured>, mut exit: MessageWriter<AppExit>| {
-            let result = check_and_save(&captured.image, &path);
-            match result {
-                Ok(stats) => {
-                    info!("screenshot {}: {stats}", path.display());
-                    println!("screenshot {}: {stats}", path.display());
+        move |captured: On<ScreenshotCaptured>,
+              mut req: ResMut<ScreenshotRequest>,
+              mut robots: Query<&mut Visibility, With<cobuild_robot::RobotRoot>>,
+              mut exit: MessageWriter<AppExit>| {
+            let report = |line: String, ok: bool, exit: &mut MessageWriter<AppExit>| {
+                if ok {
+                    info!("screenshot {}: {line}", path.display());
+                    println!("screenshot {}: {line}", path.display());
                     exit.write(AppExit::Success);
-                }
-                Err(e) => {
-                    error!("screenshot {}: {e}", path.display());
-                    eprintln!("screenshot {}: {e}", path.display());
+                } else {
+                    error!("screenshot {}: {line}", path.display());
+                    eprintln!("screenshot {}: {line}", path.display());
                     exit.write(AppExit::error());
                 }
+            };
+            match req.with_robot.take() {
+                // The second capture: what hiding the robot changed.
+                Some((first, stats)) => match to_rgb(&captured.image) {
+                    Ok(second) => {
+                        let robot = changed_pixels(&first, &second);
+                        report(format!("{stats}, {robot} robot pixels"), true, &mut exit);
+                    }
+                    Err(e) => report(e, false, &mut exit),
+                },
+                None => match check_and_save(&captured.image, &path) {
+                    Ok((rgb, stats)) if !robots.is_empty() => {
+                        for mut v in &mut robots {
+                            *v = Visibility::Hidden;
+                        }
+                        req.with_robot = Some((rgb, stats));
+                        req.frames_left = HIDDEN_FRAMES;
+                        req.taken = false;
+                    }
+                    Ok((_, stats)) => report(format!("{stats}, 0 robot pixels"), true, &mut exit),
+                    Err(e) => report(e, false, &mut exit),
+                },
             }
         },
     );
+}
+
+/// Pixels that differ clearly between two captures of the same size.
+pub fn changed_pixels(a: &[u8], b: &[u8]) -> usize {
+    a.chunks_exact(3)
+        .zip(b.chunks_exact(3))
+        .filter(|(p, q)| p.iter().zip(q.iter()).any(|(x, y)| x.abs_diff(*y) > 24))
+        .count()
 }
 
 /// `--screenshots DIR`: a picture at each step of the session — the site,
@@ -667,7 +707,7 @@ fn screenshot_sequence(
         commands.spawn(Screenshot::primary_window()).observe(
             move |captured: On<ScreenshotCaptured>| {
                 match check_and_save(&captured.image, &path) {
-                    Ok(stats) => println!("screenshot {}: {stats}", path.display()),
+                    Ok((_, stats)) => println!("screenshot {}: {stats}", path.display()),
                     Err(e) => {
                         eprintln!("screenshot {}: {e}", path.display());
                         flags.1.store(true, Ordering::SeqCst);
@@ -693,7 +733,12 @@ fn screenshot_sequence(
     }
 }
 
-fn check_and_save(image: &Image, path: &std::path::Path) -> Result<ImageStats, String> {
+/// A capture as RGB bytes, row by row.
+fn to_rgb(image: &Image) -> Result<Vec<u8>, String> {
+    Ok(image.clone().try_into_dynamic().map_err(|e| format!("can't convert: {e}"))?.to_rgb8().into_raw())
+}
+
+fn check_and_save(image: &Image, path: &std::path::Path) -> Result<(Vec<u8>, ImageStats), String> {
     let rgb = image
         .clone()
         .try_into_dynamic()
@@ -707,7 +752,7 @@ fn check_and_save(image: &Image, path: &std::path::Path) -> Result<ImageStats, S
     if stats.is_blank() {
         return Err(format!("the frame is blank ({stats})"));
     }
-    Ok(stats)
+    Ok((rgb.into_raw(), stats))
 }
 
 /// How much is in a picture: enough to tell a rendered scene from a blank or

@@ -49,6 +49,28 @@ fn xvfb_display() -> [String; 3] {
     ["-n".into(), (base + n * 2).to_string(), "-a".into()]
 }
 
+/// `cobuild` in desktop mode on a virtual screen of `screen` (`1280x800x24`)
+/// under Xvfb, rendering with lavapipe, on the built-in site, warnings only.
+fn cobuild_under_xvfb(icd: &str, screen: &str) -> Command {
+    let mut c = Command::new("xvfb-run");
+    c.args(xvfb_display())
+        .args(["-s", &format!("-screen 0 {screen}")])
+        .arg(env!("CARGO_BIN_EXE_cobuild"))
+        .env("WGPU_BACKEND", "vulkan")
+        .env("VK_ICD_FILENAMES", icd)
+        .env("RUST_LOG", "warn")
+        .env_remove("COBUILD_SITE")
+        .env_remove("COBUILD_XR");
+    c
+}
+
+/// A count the screenshot report gives, by the words after it (" red pixels").
+fn reported(log: &str, what: &str) -> usize {
+    log.split(", ")
+        .find_map(|part| part.trim().strip_suffix(what).and_then(|n| n.trim().parse().ok()))
+        .unwrap_or(0)
+}
+
 /// The lavapipe ICD to render with; `None` (skip, saying why) where Xvfb or
 /// lavapipe are missing — except in CI (`CI` set), where that fails the test.
 fn render_or_skip(test: &str) -> Option<&'static str> {
@@ -71,20 +93,13 @@ fn desktop_mode_renders_the_drywall_lab_under_xvfb() {
     let dir = tempfile::tempdir().unwrap();
     let png = screenshot_dir().join("desktop.png");
     std::fs::remove_file(&png).ok();
-    let mut child = Command::new("xvfb-run")
-        .args(xvfb_display()).args(["-s", "-screen 0 1280x800x24"])
-        .arg(env!("CARGO_BIN_EXE_cobuild"))
+    let mut child = cobuild_under_xvfb(icd, "1280x800x24")
         .arg("--screenshot")
         .arg(&png)
         .arg("--journal")
         .arg(dir.path().join("journal.sqlite"))
         .args(["--say", "install panel 501 on stud 602"])
         .args(["--select", "501"])
-        .env("WGPU_BACKEND", "vulkan")
-        .env("VK_ICD_FILENAMES", icd)
-        .env("RUST_LOG", "warn")
-        .env_remove("COBUILD_SITE")
-        .env_remove("COBUILD_XR")
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -114,17 +129,13 @@ fn desktop_mode_renders_the_drywall_lab_under_xvfb() {
         "no screenshot report:\n{stdout}\n{stderr}"
     );
     // Panel 501 was selected just before the shot: it shows its red flash.
-    let red: usize = stdout
-        .split(", ")
-        .find_map(|part| part.trim().strip_suffix(" red pixels").and_then(|n| n.trim().parse().ok()))
-        .unwrap_or(0);
+    let red = reported(&stdout, " red pixels");
     assert!(red > 1_500, "the selected panel is not red in the shot ({red} red pixels):\n{stdout}");
     // The arm on its track is in the scene.
-    let orange: usize = stdout
-        .split(", ")
-        .find_map(|part| part.trim().strip_suffix(" orange (robot) pixels").and_then(|n| n.trim().parse().ok()))
-        .unwrap_or(0);
+    let orange = reported(&stdout, " orange (robot) pixels");
     assert!(orange > 500, "the robot is not in the shot ({orange} orange pixels):\n{stdout}");
+    let robot = reported(&stdout, " robot pixels");
+    assert!(robot > orange, "hiding the robot changed {robot} pixels, fewer than its orange ones:\n{stdout}");
     let bytes = std::fs::read(&png).expect("the screenshot was saved");
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     eprintln!(
@@ -146,6 +157,49 @@ fn desktop_mode_renders_the_drywall_lab_under_xvfb() {
         "{}",
         saved[1].text
     );
+}
+
+/// The makers' three arms, each drawn in the lab from its own meshes: a
+/// picture of each under target/…/screenshots/, and the pixels it covers.
+#[test]
+fn each_makers_arm_is_drawn_from_its_meshes_under_xvfb() {
+    let Some(icd) = render_or_skip("each_makers_arm_is_drawn_from_its_meshes_under_xvfb") else {
+        return;
+    };
+    let _cpu = crate::cpu_shared();
+    let robots = cobuild_testkit::fixture("robots");
+    for (name, rel, args) in [
+        ("ur10e", "ur_description/urdf/ur.urdf.xacro", &["ur_type:=ur10e", "name:=ur"][..]),
+        ("fr3", "franka_description/robots/fr3/fr3.urdf.xacro", &["arm_id:=fr3", "hand:=true"][..]),
+        ("irb4600", "abb_experimental/abb_irb4600_support/urdf/irb4600_60_205.xacro", &[][..]),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let png = screenshot_dir().join(format!("arm-{name}.png"));
+        std::fs::remove_file(&png).ok();
+        let mut cmd = cobuild_under_xvfb(icd, "1280x800x24");
+        cmd.arg("--screenshot")
+            .arg(&png)
+            .arg("--journal")
+            .arg(dir.path().join("journal.sqlite"))
+            .arg("--robot")
+            .arg(robots.join(rel))
+            // Between the rack and the wall, in the middle, facing the wall.
+            .args(["--robot-base", "2.4,-1.35,0,90"])
+            .env_remove("COBUILD_ROBOT_ARGS");
+        for a in args {
+            cmd.args(["--robot-arg", a]);
+        }
+        let started = Instant::now();
+        let out = cmd.output().expect("xvfb-run starts");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{name}: cobuild exited with {}\nstdout:\n{stdout}\nstderr:\n{stderr}", out.status);
+        let robot = reported(&stdout, " robot pixels");
+        // From the default camera the UR10e covers some 1,700 pixels (its
+        // shadow too); not drawn, none but its shadow's.
+        assert!(robot > 500, "{name}: the arm covers {robot} pixels of the shot:\n{stdout}\n{stderr}");
+        eprintln!("{name}: {} ({:?}) — {}", png.display(), started.elapsed(), stdout.trim());
+    }
 }
 
 #[test]
@@ -376,9 +430,7 @@ fn simulated_session(icd: &str, shot: &str, script: &[(&str, &str)]) -> (String,
 
 /// The red pixels the screenshot counted (the selected panel's flash).
 fn red_pixels(log: &str) -> usize {
-    log.split(", ")
-        .find_map(|part| part.trim().strip_suffix(" red pixels").and_then(|n| n.trim().parse().ok()))
-        .unwrap_or(0)
+    reported(log, " red pixels")
 }
 
 #[test]

@@ -693,7 +693,7 @@ fn the_guard_refuses_a_board_beyond_the_robots_payload_and_offers_one_it_can_car
         robot,
         &["panel 501 to stud 602"],
     );
-    step_until(&mut h, "the reply", |w| w.resource::<Dialogue>().robot_turns() >= 2);
+    step_until(&mut h, "the reply", |w| w.resource::<Dialogue>().robot_turns() >= 1);
     let d = h.resource::<Dialogue>();
     let reply = d.messages.iter().rev().find(|m| m.speaker == Speaker::Robot).unwrap();
     assert_eq!(reply.verdict, Some(Verdict::Reject(RejectionKind::BeyondPayload)), "{}", reply.text);
