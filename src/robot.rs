@@ -460,16 +460,32 @@ pub fn description(file: Option<&std::path::Path>, config: &crate::config::Confi
 }
 
 /// `cobuild robot inspect [FILE]`: FILE, else the configuration's robot,
-/// with the configuration's xacro arguments.
+/// with the configuration's xacro arguments, placement and payload, checked
+/// on the configured site (exit 1 where it would stand in it).
 pub fn inspect(
     file: Option<&std::path::Path>,
     config: &crate::config::Config,
 ) -> Result<std::process::ExitCode, crate::StartError> {
     let robot = description(file.or(config.robot.as_deref()), config);
     let model = robot.load()?;
+    // Where it would stand on the configured site, checked as the app checks it.
+    let loaded = crate::load_site(config)?;
+    let base = robot.placement.base(&loaded.site);
+    let home = match &robot.file {
+        None => BUILT_IN_HOME.to_vec(),
+        Some(_) => model.named_home().unwrap_or_default(),
+    };
+    let obstacles = static_obstacles(&loaded.site, loaded.bim.as_ref());
+    let on_site = cobuild_robot::placement::check_on_site(&model, &robot.placement, base, &home, &obstacles);
+    let t = base.translation.vector;
+    let site_line = match &on_site {
+        Ok(()) => format!("on site    {}: clear, its root at ({:.2}, {:.2}) m\n", loaded.site.name(), t.x, t.y),
+        Err(why) => format!("on site    {}: {why}\n", loaded.site.name()),
+    };
     // A closed pipe (`| head`) is not an error worth a panic.
-    let _ = std::io::Write::write_all(&mut std::io::stdout(), inspect_text(&model, &robot).as_bytes());
-    Ok(std::process::ExitCode::SUCCESS)
+    let text = inspect_text(&model, &robot) + &site_line;
+    let _ = std::io::Write::write_all(&mut std::io::stdout(), text.as_bytes());
+    Ok(if on_site.is_ok() { std::process::ExitCode::SUCCESS } else { std::process::ExitCode::from(1) })
 }
 
 /// What `cobuild robot inspect` prints about a loaded model and how it is

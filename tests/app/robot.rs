@@ -718,12 +718,18 @@ fn the_guard_refuses_a_board_beyond_the_robots_payload_and_offers_one_it_can_car
     assert!(text.contains("placement  on a 4.00 m track from (0.00, -1.35) to (4.00, -1.35) m, its base 0.40 m up"), "{text}");
     assert!(text.contains("payload    12.5 kg (the UR10e, its maker's rating)"), "{text}");
     let out = crate::cobuild()
-        .args(["robot", "inspect", "--robot-base", "1,-1.35,0,90", "--robot-payload", "15"])
+        .args(["robot", "inspect", "--robot-base", "1,-1.35,0,0", "--robot-payload", "15"])
         .output()
         .unwrap();
     let text = crate::stdout_of(&out);
-    assert!(text.contains("placement  fixed at (1.00, -1.35) m, 0.00 m up, facing 90°"), "{text}");
+    assert!(text.contains("placement  fixed at (1.00, -1.35) m, 0.00 m up, facing 0°"), "{text}");
+    assert!(text.contains("on site    drywall-lab: clear, its root at (1.00, -1.35) m"), "{text}");
     assert!(text.contains("payload    15.0 kg (the built-in KR 120 arm, from the configuration)"), "{text}");
+    // Turned a quarter, its 7.4 m track runs into the wall: said, and exit 1.
+    let out = crate::cobuild().args(["robot", "inspect", "--robot-base", "1,-1.35,0,90"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("on site    drywall-lab: the robot placed fixed at (1.00, -1.35) m") && text.contains("stands in the site"), "{text}");
     // The built-in arm has its own track: another one under it is refused.
     let out = crate::cobuild().args(["robot", "inspect", "--robot-track", "0,-1.35,4,-1.35"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
