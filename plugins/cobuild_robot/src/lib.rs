@@ -3,7 +3,7 @@
 //! The robot side of Cobuild, usable in any Bevy app:
 //!
 //! - [`model`]: a URDF read and checked (`urdf-rs`), meshes resolved (relative
-//!   and `package://` paths, STL and OBJ); errors name the file and the link or
+//!   and `package://` paths, STL, COLLADA and OBJ through `mesh-loader`); errors name the file and the link or
 //!   joint.
 //! - [`joint_limits`]: MoveIt's `joint_limits.yaml`, overriding a description's
 //!   limits; its accelerations time the trajectories.
