@@ -127,7 +127,7 @@ impl Plugin for AppRobotPlugin {
     fn build(&self, app: &mut App) {
         let site = app.world().resource::<crate::scene::SiteModel>().site.clone();
         let obstacles = app.world().get_resource::<SiteObstacles>().map(|o| o.0.clone()).unwrap_or_default();
-        let home = self.robot.file.is_none().then(|| BUILT_IN_HOME.to_vec());
+        let home = spawn_home(&self.robot);
         app.add_plugins(RobotPlugin {
             settings: RobotSettings {
                 description: self.robot.clone(),
@@ -439,18 +439,15 @@ fn chat_status(tasks: Res<RobotTasks>, chat: Option<ResMut<cobuild_chat::ChatSta
     }
 }
 
-/// The robot `file` names (the built-in one for `None`), with the
-/// configuration's xacro arguments and joint limits, its packages along
-/// `ROS_PACKAGE_PATH`.
-pub fn load_model(
-    file: Option<&std::path::Path>,
-    config: &crate::config::Config,
-) -> Result<cobuild_robot::model::RobotModel, cobuild_robot::model::RobotError> {
-    description(file, config).load()
+/// The posture the app spawns `robot` at, where it names one: the built-in
+/// arm's home; otherwise [`RobotPlugin`] takes the SRDF's, else zero.
+fn spawn_home(robot: &cobuild_robot::RobotDescription) -> Option<Vec<f64>> {
+    robot.file.is_none().then(|| BUILT_IN_HOME.to_vec())
 }
 
 /// The robot `file` names (the built-in one for `None`) as the
-/// configuration places it.
+/// configuration places it, with its xacro arguments and joint limits, its
+/// packages along `ROS_PACKAGE_PATH`.
 pub fn description(file: Option<&std::path::Path>, config: &crate::config::Config) -> cobuild_robot::RobotDescription {
     cobuild_robot::RobotDescription {
         file: file.map(std::path::Path::to_path_buf),
@@ -471,10 +468,8 @@ pub fn inspect(
     // Where it would stand on the configured site, checked as the app checks it.
     let loaded = crate::load_site(config)?;
     let base = robot.placement.base(&loaded.site);
-    let home = match &robot.file {
-        None => BUILT_IN_HOME.to_vec(),
-        Some(_) => model.named_home().unwrap_or_default(),
-    };
+    // The posture the app spawns it at (as RobotPlugin resolves it).
+    let home = spawn_home(&robot).or_else(|| model.named_home()).unwrap_or_default();
     let obstacles = static_obstacles(&loaded.site, loaded.bim.as_ref());
     let on_site = cobuild_robot::placement::check_on_site(&model, &robot.placement, base, &home, &obstacles);
     let t = base.translation.vector;

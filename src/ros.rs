@@ -244,7 +244,7 @@ pub fn robot_sim(
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .try_init();
-    let model = crate::robot::load_model(config.robot.as_deref(), config)?;
+    let model = crate::robot::description(config.robot.as_deref(), config).load()?;
     let joints: Vec<sim::SimJoint> = model
         .joints
         .iter()

@@ -97,7 +97,7 @@ impl Placement {
                 }
             }
             Placement::Track { start, end, height } => {
-                let length = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
+                let length = self.track_length().unwrap_or_default();
                 if start.iter().chain(end).chain([height]).any(|v| !v.is_finite()) {
                     Some(format!("the track {start:?} → {end:?} at {height} m is not a track"))
                 } else if length < 0.1 {

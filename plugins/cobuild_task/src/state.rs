@@ -469,6 +469,12 @@ impl TaskState {
     }
 
     fn alternatives_for_destination(&self, d: usize) -> Vec<ElementId> {
+        self.free_targets_for(d, |_| true)
+    }
+
+    /// Free targets that fit destination `d` (while it is free) and pass
+    /// `keep`, capped.
+    fn free_targets_for(&self, d: usize, keep: impl Fn(&crate::site::Target) -> bool) -> Vec<ElementId> {
         if self.occupant[d].is_some() {
             return Vec::new();
         }
@@ -478,7 +484,9 @@ impl TaskState {
                 if out.len() >= self.max_alternatives {
                     return out;
                 }
-                out.push(id.clone());
+                if self.site.target(id.as_str()).is_some_and(&keep) {
+                    out.push(id.clone());
+                }
             }
         }
         out
@@ -520,15 +528,7 @@ impl TaskState {
                     c.others.iter().filter(|(_, kg)| *kg >= mass).cloned().collect();
                 would_do.sort_by(|a, b| a.1.total_cmp(&b.1));
                 would_do.truncate(3);
-                let mut lighter = Vec::new();
-                for size in &self.site.destinations()[d].accepts {
-                    for id in self.free_targets_of(size) {
-                        let light = self.site.target(id.as_str()).is_some_and(|o| o.mass() <= c.payload_kg);
-                        if light && lighter.len() < self.max_alternatives {
-                            lighter.push(id.clone());
-                        }
-                    }
-                }
+                let lighter = self.free_targets_for(d, |o| o.mass() <= c.payload_kg);
                 return Err(Rejection {
                     reason: Reason::BeyondPayload {
                         target: p.target,
