@@ -36,7 +36,7 @@ fn setup(
             },
             Pointable {
                 id: tag.into(),
-                role: SelectionRole::Target,
+                role: Role::Target,
             },
             Mesh3d(board.clone()),
             MeshMaterial3d(white.clone()),

@@ -63,7 +63,7 @@ impl OrbitCamera {
 
 /// Orders camera control against other input handling.
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
-pub struct CameraControlSet;
+pub struct CameraControlSystems;
 
 /// Set by the UI when the pointer is over a panel, so the camera leaves it alone.
 #[derive(Resource, Default, Debug)]
@@ -79,7 +79,7 @@ impl Plugin for OrbitCameraPlugin {
                 Update,
                 (control_orbit, apply_orbit)
                     .chain()
-                    .in_set(CameraControlSet),
+                    .in_set(CameraControlSystems),
             );
     }
 }

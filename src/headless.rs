@@ -4,10 +4,9 @@
 use std::time::Duration;
 
 use bevy::prelude::*;
-use cobuild_task::Journal;
+use cobuild_task::{Journal, TaskState};
 
 use crate::plugins::CobuildPlugins;
-use crate::scene::SiteModel;
 
 /// No window, no renderer: the schedules, transforms and the asset stores the
 /// scene spawns into. `frame`: the clock's step per update (`None`: real time).
@@ -30,14 +29,14 @@ pub fn app(frame: Option<Duration>) -> App {
 /// locally.
 pub fn add_session(
     app: &mut App,
-    model: SiteModel,
+    state: TaskState,
     bim: Option<cobuild_bim::BimModel>,
     journal: Journal,
     robot: cobuild_robot::RobotDescription,
 ) {
     app.add_plugins(CobuildPlugins {
         robot,
-        ..CobuildPlugins::new(model, bim, journal)
+        ..CobuildPlugins::new(state, bim, journal)
     });
 }
 

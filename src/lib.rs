@@ -28,7 +28,6 @@ use cobuild_task::{Journal, Site, TaskState};
 use crate::cli::{Cli, Command, RunArgs, XrMode};
 use crate::config::Config;
 use crate::desktop::SessionInfo;
-use crate::scene::SiteModel;
 
 /// Why the app could not start; each names the file or setting at fault.
 #[derive(Debug, thiserror::Error)]
@@ -133,7 +132,7 @@ pub fn load_site(config: &Config) -> Result<LoadedSite, StartError> {
 pub fn open_state(
     config: &Config,
     site: &Site,
-) -> Result<(SiteModel, SessionInfo, Journal), StartError> {
+) -> Result<(TaskState, SessionInfo, Journal), StartError> {
     let path = config.journal_path(site.name());
     let mut journal = Journal::open(&path, site)?;
     let recovery = journal.recover(site)?;
@@ -150,10 +149,7 @@ pub fn open_state(
     }
     let state: TaskState = recovery.state;
     Ok((
-        SiteModel {
-            site: site.clone(),
-            state,
-        },
+        state,
         SessionInfo {
             mode: "desktop mode".into(),
             journal: path,

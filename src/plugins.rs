@@ -2,10 +2,11 @@
 //! the headless tools (`replay`, `bench`, `ros bench`) and the tests all build
 //! a Cobuild session through it, so they cannot drift apart.
 //!
-//! The group inserts the resources its plugins share (the site model and its
-//! BIM model, the conversation on the site's task state, the journal, the
-//! robot's obstacles, the voice prompt) before any of them is built, so the
-//! order in which an app adds things no longer matters. What stays with each
+//! The session core (`cobuild_session`) comes first and owns the site's task
+//! state and the journal; the group inserts the rest its plugins share (the
+//! BIM model, the conversation, the robot's obstacles, the voice prompt)
+//! before any of them is built, so the order in which an app adds things no
+//! longer matters. What stays with each
 //! app: the window and renderer (or `MinimalPlugins`), egui, the camera, and
 //! its own automation (`--say`, `--approve`, screenshots).
 
@@ -17,11 +18,12 @@ use cobuild_dialogue::conversation::Conversation;
 use cobuild_dialogue::{Dialogue, DialoguePlugin, DialogueSettings};
 use cobuild_robot::RobotDescription;
 use cobuild_robot::collision::Obstacle;
-use cobuild_task::Journal;
+use cobuild_session::SessionPlugin;
+use cobuild_task::{Journal, TaskState};
 
-use crate::desktop::{AppJournal, SessionPlugin};
+use crate::desktop::AutomationPlugin;
 use crate::robot::{AppRobotPlugin, SiteObstacles};
-use crate::scene::{SiteBim, SiteModel, SiteScenePlugin};
+use crate::scene::{SiteBim, SiteScenePlugin};
 
 /// The robot the configuration names (`robot`, `robot_args`,
 /// `robot_joint_limits`, `robot_placement`, `robot_payload_kg`), its packages
@@ -50,7 +52,9 @@ pub struct UiSettings {
 /// the robot (local, or over ROS 2), and, for a person at a screen or in a
 /// headset, pointing, chat and voice.
 pub struct CobuildPlugins {
-    pub site: SiteModel,
+    /// The site's task state to start from (a new site, or what the journal
+    /// recovered).
+    pub state: TaskState,
     /// The BIM model the site came from (its geometry is the scene and the
     /// robot's obstacles).
     pub bim: Option<cobuild_bim::BimModel>,
@@ -70,9 +74,9 @@ pub struct CobuildPlugins {
 impl CobuildPlugins {
     /// A session on this site with the offline dialogue, the built-in robot
     /// played locally, and no UI: change the fields for more.
-    pub fn new(site: SiteModel, bim: Option<cobuild_bim::BimModel>, journal: Journal) -> Self {
+    pub fn new(state: TaskState, bim: Option<cobuild_bim::BimModel>, journal: Journal) -> Self {
         CobuildPlugins {
-            site,
+            state,
             bim,
             journal,
             dialogue: DialogueSettings::default(),
@@ -88,28 +92,30 @@ impl PluginGroup for CobuildPlugins {
     fn build(self) -> PluginGroupBuilder {
         let obstacles = self
             .obstacles
-            .unwrap_or_else(|| crate::robot::static_obstacles(&self.site.site, self.bim.as_ref()));
+            .unwrap_or_else(|| crate::robot::static_obstacles(self.state.site(), self.bim.as_ref()));
         let backend = if self.ros.is_some() {
             crate::config::RobotBackend::Ros
         } else {
             crate::config::RobotBackend::Local
         };
         let carrier = self.robot.carrier();
-        let voice_prompt = self.ui.is_some().then(|| crate::voice::site_prompt(&self.site.site));
+        let voice_prompt = self.ui.is_some().then(|| crate::voice::site_prompt(self.state.site()));
+        // The guard refuses what the robot can't carry.
+        let state = self.state.with_carrier(carrier);
+        let conversation = Conversation::new(state.clone());
         let mut group = PluginGroupBuilder::start::<Self>()
+            .add(SessionPlugin::new(state, self.journal))
             .add(SessionResources(Mutex::new(Some(Shared {
-                site: self.site,
+                conversation,
                 bim: self.bim,
-                journal: self.journal,
                 obstacles,
                 voice_prompt,
-                carrier,
             }))))
             .add(SiteScenePlugin)
             .add(DialoguePlugin {
                 settings: self.dialogue,
             })
-            .add(SessionPlugin)
+            .add(AutomationPlugin)
             .add(AppRobotPlugin {
                 robot: self.robot,
                 backend,
@@ -133,13 +139,11 @@ impl PluginGroup for CobuildPlugins {
 
 /// What the session's plugins share, inserted before they are built.
 struct Shared {
-    site: SiteModel,
+    /// The dialogue's conversation, on a snapshot of the session's state.
+    conversation: Conversation,
     bim: Option<cobuild_bim::BimModel>,
-    journal: Journal,
     obstacles: Vec<Obstacle>,
     voice_prompt: Option<cobuild_voice::VoicePrompt>,
-    /// The robot's payload, for the guard.
-    carrier: Option<cobuild_task::Carrier>,
 }
 
 /// Inserts [`Shared`] as resources; first in the group.
@@ -150,13 +154,9 @@ impl Plugin for SessionResources {
         let Some(s) = self.0.lock().ok().and_then(|mut s| s.take()) else {
             return;
         };
-        // The guard refuses what the robot can't carry.
-        let conversation = Conversation::new(s.site.state.clone().with_carrier(s.carrier));
-        app.insert_resource(Dialogue::new(conversation))
-            .insert_resource(AppJournal(Mutex::new(s.journal)))
+        app.insert_resource(Dialogue::new(s.conversation))
             .insert_resource(SiteObstacles(std::sync::Arc::new(s.obstacles)))
-            .insert_resource(SiteBim(s.bim))
-            .insert_resource(s.site);
+            .insert_resource(SiteBim(s.bim));
         if let Some(p) = s.voice_prompt {
             app.insert_resource(p);
         }

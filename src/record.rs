@@ -26,8 +26,8 @@ use cobuild_task::{ElementId, Journal, Role, Site, TaskState};
 use serde::{Deserialize, Serialize};
 
 use crate::StartError;
-use crate::robot::RobotTasks;
-use crate::scene::{SiteElement, SiteModel};
+use crate::scene::SiteTasks;
+use cobuild_pointer::Pointable;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -66,32 +66,29 @@ pub struct Snapshot {
 
 impl Snapshot {
     fn of(world: &mut World, t: f64) -> Snapshot {
-        let d = world.resource::<Dialogue>();
-        let (installed, conversation) = match d.conversation() {
-            Some(c) => {
-                let mut inst: Vec<(String, String)> = c
-                    .state()
-                    .installed()
-                    .map(|t| (t.target.to_string(), t.destination.to_string()))
-                    .collect();
-                inst.sort();
-                let conv = c
-                    .messages()
-                    .iter()
-                    .map(|m| {
-                        let who = match m.speaker {
-                            Speaker::Worker => "worker",
-                            Speaker::Robot => "robot",
-                        };
-                        (who.to_string(), m.text.clone())
-                    })
-                    .collect();
-                (inst, conv)
-            }
-            None => (Vec::new(), Vec::new()),
+        let tasks = world.resource::<SiteTasks>();
+        let mut installed: Vec<(String, String)> = tasks
+            .state()
+            .installed()
+            .map(|t| (t.target.to_string(), t.destination.to_string()))
+            .collect();
+        installed.sort();
+        let site = tasks.site().clone();
+        let conversation = match world.resource::<Dialogue>().conversation() {
+            Some(c) => c
+                .messages()
+                .iter()
+                .map(|m| {
+                    let who = match m.speaker {
+                        Speaker::Worker => "worker",
+                        Speaker::Robot => "robot",
+                    };
+                    (who.to_string(), m.text.clone())
+                })
+                .collect(),
+            None => Vec::new(),
         };
-        let site = world.resource::<SiteModel>().site.clone();
-        let mut q = world.query::<(&SiteElement, &Transform)>();
+        let mut q = world.query::<(&Pointable, &Transform)>();
         let mut panels: Vec<(String, [f32; 3], [f32; 4])> = q
             .iter(world)
             .filter(|(e, _)| site.target(&e.id).is_some())
@@ -185,7 +182,7 @@ pub struct RecordPlugin;
 
 impl Plugin for RecordPlugin {
     fn build(&self, app: &mut App) {
-        app.add_systems(Update, record_inputs.before(DialogueSet::Respond))
+        app.add_systems(Update, record_inputs.before(DialogueSystems::Respond))
             .add_systems(Last, record_state);
     }
 }
@@ -225,12 +222,11 @@ fn record_inputs(
 /// The state after every task that ended, and at exit.
 fn record_state(world: &mut World) {
     let ended = {
-        let completed = world.resource::<Messages<TaskCompleted>>();
-        let failed = world.resource::<Messages<TaskFailed>>();
+        let ended = world.resource::<Messages<TaskEnded>>();
         let exit = world
             .get_resource::<Messages<AppExit>>()
             .is_some_and(|m| !m.is_empty());
-        !completed.is_empty() || !failed.is_empty() || exit
+        !ended.is_empty() || exit
     };
     if !ended {
         return;
@@ -290,12 +286,9 @@ pub fn replay(
     let journal_path = dir.join("journal.sqlite");
     let _ = std::fs::remove_file(&journal_path);
     let journal = Journal::open(&journal_path, &loaded.site)?;
-    let model = SiteModel {
-        state: TaskState::new(loaded.site.clone()),
-        site: loaded.site,
-    };
+    let state = TaskState::new(loaded.site);
     let mut app = crate::headless::app(Some(Duration::from_secs_f64(1.0 / 60.0)));
-    crate::headless::add_session(&mut app, model, loaded.bim, journal, Default::default());
+    crate::headless::add_session(&mut app, state, loaded.bim, journal, Default::default());
     let mut app = crate::headless::ready(app);
     let end = lines
         .iter()
@@ -323,7 +316,7 @@ pub fn replay(
     loop {
         let t = app.world().resource::<Time>().elapsed_secs_f64();
         // Hold the clock while the planner works: the motion starts when it did.
-        let planning = app.world().resource::<RobotTasks>().is_planning();
+        let planning = crate::robot::any_job(app.world_mut(), |j| j.is_planning());
         if planning {
             app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
                 Duration::ZERO,
@@ -376,10 +369,7 @@ pub fn replay(
         }
         app.update();
         guard += 1;
-        let busy = {
-            let tasks = app.world().resource::<RobotTasks>();
-            tasks.executing.is_some() || planning
-        };
+        let busy = planning || crate::robot::any_job(app.world_mut(), |j| j.executing().is_some());
         if next >= inputs.len() && t >= end && !busy {
             break;
         }

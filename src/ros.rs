@@ -12,7 +12,7 @@
 use std::process::{Child, ExitCode, Stdio};
 
 use bevy::prelude::*;
-use cobuild_dialogue::{Dialogue, TaskStarted};
+use cobuild_session::{FailCause, InterruptCause, RobotLine, SiteTasks, TaskStarted};
 use cobuild_robot::prelude::*;
 use cobuild_ros::bridge::{Command, JobEnd};
 use cobuild_ros::prelude::*;
@@ -20,8 +20,7 @@ use cobuild_ros::{msg, sim};
 use cobuild_task::{Site, Task, TaskState};
 
 use crate::config::Config;
-use crate::robot::{INTERRUPTED_PREFIX, RobotTasks};
-use crate::scene::SiteModel;
+use crate::robot::{RobotJob, StopCause};
 
 /// Adds the ROS bridge to the app and ties it to the robot glue
 /// ([`crate::robot::AppRobotPlugin`] with the ROS backend).
@@ -39,91 +38,83 @@ impl Plugin for AppRosPlugin {
             Update,
             (follow_jobs, publish_site, link_status)
                 .chain()
-                .after(RosSet::Receive)
-                .after(cobuild_dialogue::DialogueSet::Respond)
-                .before(RobotSet::Drive),
+                .after(RosSystems::Receive)
+                .after(cobuild_dialogue::DialogueSystems::Respond)
+                .before(RobotSystems::Drive),
         );
     }
 }
 
 /// Feedback moves the motion's clock; the result ends it; a lost robot or a
-/// refused motion stops it with the reason.
-#[allow(clippy::too_many_arguments)]
+/// refused motion stops it with the reason. Each event goes to the robot whose
+/// job it is.
 fn follow_jobs(
-    mut tasks: ResMut<RobotTasks>,
     link: Res<RosLink>,
     mut events: MessageReader<RosJobEvent>,
-    mut robots: Query<&mut RobotMotion>,
+    mut robots: Query<(Entity, &mut RobotJob, &mut RobotLine, Option<&RobotMotion>)>,
     mut stopped: MessageReader<MotionStopped>,
     mut stop: MessageWriter<StopRobot>,
+    mut progress: MessageWriter<MotionProgress>,
     mut ros: MessageWriter<RosCommand>,
 ) {
     // The worker's Stop (or any stop) cancels the controller's goal.
     if stopped.read().count() > 0 {
         ros.write(RosCommand(Command::Cancel));
     }
-    let Some(job) = tasks.ros_job else {
-        events.clear();
-        return;
-    };
     for e in events.read() {
-        if e.id != job {
+        let Some((robot, mut job, line, motion)) =
+            robots.iter_mut().find(|(_, job, ..)| job.ros_job == Some(e.id))
+        else {
             continue;
-        }
+        };
         match &e.kind {
             RosJobEventKind::StepStarted(_) => {}
             RosJobEventKind::Progress(t) => {
-                let mut share = None;
-                for mut m in &mut robots {
-                    if m.external && *t > m.t {
-                        m.t = *t;
-                        share = Some(m.t / m.trajectory.duration().max(1e-9));
-                    }
-                }
-                if let (Some(share), Some(task)) = (share, tasks.executing.clone()) {
-                    let line = format!(
+                let Some(m) = motion.filter(|m| m.external && *t > m.t) else { continue };
+                progress.write(MotionProgress { robot, t: *t });
+                let share = t / m.trajectory.duration().max(1e-9);
+                if let Some(task) = job.executing() {
+                    let said = format!(
                         "Installing panel {} on {} (controller feedback: {:.0} %)…",
                         task.target,
                         task.destination,
                         (share * 100.0).min(100.0)
                     );
-                    if tasks.status.as_deref() != Some(&line) {
-                        tasks.status = Some(line);
-                    }
+                    RobotLine::say(line, said);
                 }
             }
             RosJobEventKind::Finished(JobEnd::Succeeded) => {
                 // Play out to the end: the gripper's last event, then MotionFinished.
-                for mut m in &mut robots {
-                    if m.external {
-                        m.t = m.trajectory.duration();
-                    }
+                if let Some(m) = motion.filter(|m| m.external) {
+                    progress.write(MotionProgress { robot, t: m.trajectory.duration() });
                 }
             }
             RosJobEventKind::Finished(JobEnd::Canceled) => {
                 // A cancel the app asked for: the stop already closed the task.
-                if tasks.executing.is_some() && tasks.stop_reason.is_none() {
-                    tasks.stop_reason = Some(format!(
-                        "{INTERRUPTED_PREFIX} the controller canceled the motion"
-                    ));
-                    stop.write(StopRobot(None));
+                if job.executing().is_some() && job.stop_cause.is_none() {
+                    job.stop_cause = Some(StopCause::Interrupt(InterruptCause::ControllerCanceled));
+                    stop.write(StopRobot(Some(robot)));
                 }
             }
             RosJobEventKind::Finished(JobEnd::Failed { reason, .. }) => {
-                if tasks.stop_reason.is_none() {
-                    tasks.stop_reason = Some(format!("the robot could not do it: {reason}"));
+                if job.stop_cause.is_none() {
+                    job.stop_cause = Some(StopCause::Fail(FailCause::Controller(reason.clone())));
                 }
-                stop.write(StopRobot(None));
+                stop.write(StopRobot(Some(robot)));
             }
         }
     }
-    // The robot went quiet mid-motion.
-    if tasks.executing.is_some() && tasks.stop_reason.is_none() && link.state == LinkState::Stale {
-        let why = link.problem().unwrap_or_default();
-        warn!("ros: robot lost during a motion: {why}");
-        tasks.stop_reason = Some(format!("{INTERRUPTED_PREFIX} the robot was lost ({why})"));
-        ros.write(RosCommand(Command::Cancel));
-        stop.write(StopRobot(None));
+    // A robot that went quiet mid-motion.
+    if link.state == LinkState::Stale {
+        for (robot, mut job, ..) in &mut robots {
+            if job.executing().is_some() && job.stop_cause.is_none() {
+                let why = link.problem().unwrap_or_default();
+                warn!("ros: robot lost during a motion: {why}");
+                job.stop_cause = Some(StopCause::Interrupt(InterruptCause::RobotLost(why)));
+                ros.write(RosCommand(Command::Cancel));
+                stop.write(StopRobot(Some(robot)));
+            }
+        }
     }
 }
 
@@ -178,9 +169,8 @@ pub fn site_state(site: &Site, state: &TaskState, executing: Option<&Task>) -> m
 /// The approved task when it starts; the site state when the bridge comes up
 /// and whenever what is installed or under way changes.
 fn publish_site(
-    model: Res<SiteModel>,
-    dialogue: Res<Dialogue>,
-    tasks: Res<RobotTasks>,
+    site: Res<SiteTasks>,
+    jobs: Query<&RobotJob>,
     link: Res<RosLink>,
     mut started: MessageReader<TaskStarted>,
     mut ros: MessageWriter<RosCommand>,
@@ -190,19 +180,19 @@ fn publish_site(
         return;
     }
     // Borrowed, not cloned: this runs every frame.
-    let state = dialogue.task_state();
-    for TaskStarted(task) in started.read() {
-        if let Some(t) = install_task(&model.site, state, task) {
+    let state = site.state();
+    for TaskStarted { task, .. } in started.read() {
+        if let Some(t) = install_task(site.site(), state, task) {
             ros.write(RosCommand(Command::PublishTask(t)));
         }
     }
     let now = (
         state.installed().collect::<Vec<_>>(),
-        tasks.executing.clone(),
+        jobs.iter().find_map(|j| j.executing().cloned()),
     );
     if last.as_ref() != Some(&now) {
         ros.write(RosCommand(Command::PublishSite(site_state(
-            &model.site,
+            site.site(),
             state,
             now.1.as_ref(),
         ))));
@@ -213,23 +203,25 @@ fn publish_site(
 /// The robot's line in the chat while it is not connected, and once it is.
 fn link_status(
     link: Res<RosLink>,
-    mut tasks: ResMut<RobotTasks>,
+    mut robots: Query<(&RobotJob, &mut RobotLine)>,
     mut last: Local<Option<LinkState>>,
 ) {
-    if last.as_ref() == Some(&link.state) {
+    if last.as_ref() == Some(&link.state) || robots.is_empty() {
         return;
     }
     *last = Some(link.state.clone());
-    if tasks.executing.is_some() {
-        return;
-    }
-    tasks.status = Some(match link.problem() {
+    let said = match link.problem() {
         None => format!(
             "Robot connected over ROS 2 (domain {})",
             link.domain.map_or("?".to_string(), |d| d.to_string())
         ),
         Some(p) => format!("Robot: {p}"),
-    });
+    };
+    for (job, line) in &mut robots {
+        if job.executing().is_none() {
+            RobotLine::say(line, said.clone());
+        }
+    }
 }
 
 /// `cobuild robot-sim`.

@@ -10,39 +10,16 @@
 
 use bevy::prelude::*;
 use cobuild_bim::{BimElement, BimLoading, BimModel};
-use cobuild_pointer::{PickBox, Pointable, SelectionRole};
-use cobuild_task::{Pose, Role, Site, TaskState};
+use cobuild_pointer::{PickBox, Pointable};
+use cobuild_task::{Pose, Role, Site};
 
-/// The site model and its live task state, shared by the app's systems.
-#[derive(Resource, Clone, Debug)]
-pub struct SiteModel {
-    pub site: Site,
-    pub state: TaskState,
-}
+pub use cobuild_session::SiteTasks;
 
-/// An element of the site in the scene: its ID and role.
-#[derive(Component, Clone, Debug, PartialEq, Eq, Reflect)]
-#[reflect(Component)]
-pub struct SiteElement {
-    pub id: String,
-    pub role: ElementRole,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Reflect)]
-pub enum ElementRole {
-    Target,
-    Destination,
-    Structure,
-}
-
-impl From<Role> for ElementRole {
-    fn from(r: Role) -> Self {
-        match r {
-            Role::Target => ElementRole::Target,
-            Role::Destination => ElementRole::Destination,
-        }
-    }
-}
+/// A part of the site's frame that is neither a target nor a destination
+/// (a plate), drawn for a site without a BIM model. Targets and destinations
+/// are known by their [`Pointable`]: their one ID and role.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Structure;
 
 /// The rotation taking site (Z-up) coordinates to Bevy (Y-up) ones.
 pub fn site_frame() -> Quat {
@@ -84,12 +61,11 @@ impl Plugin for SiteScenePlugin {
         if !app.is_plugin_added::<cobuild_bim::BimPlugin>() {
             app.add_plugins(cobuild_bim::BimPlugin::default());
         }
-        app.register_type::<SiteElement>()
-            .init_resource::<SiteBim>()
+        app.init_resource::<SiteBim>()
             .add_systems(Startup, spawn_site)
             .add_systems(
                 Update,
-                bind_bim_elements.after(cobuild_bim::BimSet::Load),
+                bind_bim_elements.after(cobuild_bim::BimSystems::Load),
             );
     }
 }
@@ -106,29 +82,17 @@ fn pose_matrix(p: &Pose) -> Mat4 {
 /// and moves installed panels from the rack onto the wall.
 fn bind_bim_elements(
     mut commands: Commands,
-    model: Res<SiteModel>,
+    model: Res<SiteTasks>,
     new: Query<(Entity, &BimElement, &Transform), Added<BimElement>>,
 ) {
     for (entity, bim, transform) in &new {
         let id = bim.element_id();
-        let Some(role) = model.site.role_of(id) else {
+        let Some(role) = model.site().role_of(id) else {
             continue;
         };
         let mut e = commands.entity(entity);
-        e.insert((
-            SiteElement {
-                id: id.to_string(),
-                role: role.into(),
-            },
-            Pointable {
-                id: id.to_string(),
-                role: match role {
-                    Role::Target => SelectionRole::Target,
-                    Role::Destination => SelectionRole::Destination,
-                },
-            },
-        ));
-        if let Some(target) = model.site.target(id) {
+        e.insert(Pointable { id: id.to_string(), role });
+        if let Some(target) = model.site().target(id) {
             e.insert(ModelTransform(*transform));
             let pose = panel_pose(&model, target);
             if pose != target.pose {
@@ -142,13 +106,13 @@ fn bind_bim_elements(
 }
 
 /// Where a panel is drawn: on the wall if installed, else where the site says.
-pub fn panel_pose(model: &SiteModel, target: &cobuild_task::Target) -> Pose {
+pub fn panel_pose(model: &SiteTasks, target: &cobuild_task::Target) -> Pose {
     match model
-        .state
+        .state()
         .installed_at(target.id.as_str())
-        .and_then(|d| model.site.destination(d.as_str()))
+        .and_then(|d| model.site().destination(d.as_str()))
     {
-        Some(d) => model.site.placement(target, d),
+        Some(d) => model.site().placement(target, d),
         None => target.pose,
     }
 }
@@ -168,12 +132,12 @@ pub fn panel_transform(pose: &Pose, dimensions: [f64; 3]) -> Transform {
 
 fn spawn_site(
     mut commands: Commands,
-    model: Res<SiteModel>,
+    model: Res<SiteTasks>,
     mut bim: ResMut<SiteBim>,
     mut meshes: ResMut<Assets<Mesh>>,
     mut materials: ResMut<Assets<StandardMaterial>>,
 ) {
-    let site = &model.site;
+    let site = model.site();
     if let Some(bim) = bim.0.take() {
         commands.spawn((
             Name::new(format!("Site {}", site.name())),
@@ -238,13 +202,9 @@ fn spawn_site(
         let offset = site_frame() * Vec3::new(0.0, STUD_DEPTH / 2.0, PLATE + stud_h / 2.0);
         commands.spawn((
             Name::new(d.name.clone()),
-            SiteElement {
-                id: d.id.to_string(),
-                role: ElementRole::Destination,
-            },
             Pointable {
                 id: d.id.to_string(),
-                role: SelectionRole::Destination,
+                role: Role::Destination,
             },
             PickBox {
                 half_extents: Vec3::new(STUD_WIDTH, stud_h, STUD_DEPTH) / 2.0,
@@ -277,10 +237,7 @@ fn spawn_site(
         ] {
             commands.spawn((
                 Name::new(name),
-                SiteElement {
-                    id: name.to_lowercase().replace(' ', "-"),
-                    role: ElementRole::Structure,
-                },
+                Structure,
                 Mesh3d(plate_mesh.clone()),
                 MeshMaterial3d(wood.clone()),
                 Transform::from_translation(mid + Vec3::new(0.0, y, -STUD_DEPTH / 2.0))
@@ -296,13 +253,9 @@ fn spawn_site(
         let pose = panel_pose(&model, t);
         commands.spawn((
             Name::new(t.name.clone()),
-            SiteElement {
-                id: t.id.to_string(),
-                role: ElementRole::Target,
-            },
             Pointable {
                 id: t.id.to_string(),
-                role: SelectionRole::Target,
+                role: Role::Target,
             },
             PickBox {
                 half_extents: Vec3::new(w, h, th) / 2.0,

@@ -10,14 +10,12 @@ use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
 use cobuild_dialogue::prelude::*;
-use cobuild_pointer::{PickBox, Pointable, PointerPlugin, SelectionRole};
+use cobuild_pointer::{PickBox, Pointable, PointerPlugin, Role};
 use cobuild_robot::prelude::*;
 use cobuild_task::{Journal, TaskState};
 
 use crate::StartError;
 use crate::config::Config;
-use crate::robot::RobotTasks;
-use crate::scene::SiteModel;
 
 const SESSION: [(&str, &str); 4] = [
     ("501", "602"),
@@ -51,10 +49,7 @@ fn app(config: &Config, extra: usize) -> Result<App, StartError> {
     let mut app = crate::headless::app(Some(Duration::from_secs_f64(1.0 / 60.0)));
     crate::headless::add_session(
         &mut app,
-        SiteModel {
-            site: loaded.site.clone(),
-            state,
-        },
+        state,
         loaded.bim,
         journal,
         crate::plugins::robot_from_config(config),
@@ -69,7 +64,7 @@ fn app(config: &Config, extra: usize) -> Result<App, StartError> {
             Transform::from_xyz(20.0 + x, 1.0, -20.0 - z),
             Pointable {
                 id: format!("x{i}"),
-                role: SelectionRole::Destination,
+                role: Role::Destination,
             },
             PickBox {
                 half_extents: Vec3::splat(0.2),
@@ -120,13 +115,9 @@ fn run_session(config: &Config, extra: usize) -> Result<Figures, StartError> {
         }
         // The plan is made while the worker reads the reply.
         let t0 = Instant::now();
-        while !app
-            .world()
-            .resource::<RobotTasks>()
-            .ready
-            .as_ref()
-            .is_some_and(|(task, r, _)| task.target.as_str() == t && r.is_ok())
-        {
+        while !crate::robot::any_job(app.world_mut(), |j| {
+            j.ready().is_some_and(|(task, r)| task.target.as_str() == t && r.is_ok())
+        }) {
             frame(&mut app, &mut f.frames);
             std::thread::sleep(Duration::from_millis(1));
             if t0.elapsed() > Duration::from_secs(60) {

@@ -12,6 +12,7 @@
 //! ```
 
 pub mod llm;
+pub mod mock_llm;
 pub mod speech;
 
 pub use paths::{fixture, package_dir, repo_root};

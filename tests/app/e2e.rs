@@ -17,13 +17,11 @@ use bevy::prelude::*;
 use cobuild::config::Config;
 use cobuild::plugins::{CobuildPlugins, UiSettings};
 use cobuild::robot::{self as app_robot};
-use cobuild::scene::{SiteElement, SiteModel};
+use cobuild::scene::SiteTasks;
 use cobuild_chat::ChatState;
 use cobuild_dialogue::conversation::{Speaker, Verdict};
 use cobuild_dialogue::prelude::*;
 use cobuild_pointer::prelude::*;
-#[allow(unused_imports)]
-use cobuild_task::Site;
 use cobuild_task::{EventKind, Journal, RejectionKind, TaskState};
 use cobuild_testkit::speech::{self, Voice};
 use cobuild_testkit::{Headless, HeadlessApp};
@@ -71,7 +69,6 @@ fn app(journal: Journal, state: TaskState, model: &Path, ros: Option<u16>) -> Wo
     let loaded = cobuild::load_site(&Config::default()).unwrap();
     let bim = loaded.bim.unwrap();
     let fixed = app_robot::static_obstacles(&loaded.site, Some(&bim));
-    let site = state.site().clone();
     let mic = MicSettings {
         device: None,
         pre_roll: Duration::from_millis(300),
@@ -99,7 +96,7 @@ fn app(journal: Journal, state: TaskState, model: &Path, ros: Option<u16>) -> Wo
                         voice,
                         ..Default::default()
                     }),
-                    ..CobuildPlugins::new(SiteModel { site, state }, Some(bim), journal)
+                    ..CobuildPlugins::new(state, Some(bim), journal)
                 });
         });
     let speech = Arc::new(Mutex::new(std::collections::VecDeque::new()));
@@ -142,7 +139,7 @@ impl Worker {
     /// Points the mouse at an element (a ray from the worker's side, where the
     /// site has it now) and clicks.
     fn point_at(&mut self, id: &str) {
-        let site = self.h.resource::<SiteModel>().site.clone();
+        let site = self.h.resource::<SiteTasks>().site().clone();
         let state = self.task_state();
         // Site frame (z up) → Bevy (y up): (x, y, z) → (x, z, −y).
         let from = match (site.target(id), site.destination(id)) {
@@ -232,14 +229,9 @@ impl Worker {
         self.robot_turns().last().unwrap().clone()
     }
 
-    /// The task state as the dialogue has it now.
+    /// The session's task state now.
     fn task_state(&self) -> TaskState {
-        self.h
-            .resource::<Dialogue>()
-            .conversation()
-            .unwrap()
-            .state()
-            .clone()
+        self.h.resource::<SiteTasks>().state().clone()
     }
 
     fn robot_turns(&self) -> Vec<Verdict> {
@@ -255,7 +247,7 @@ impl Worker {
 
     fn panel_now(&mut self, id: &str) -> Transform {
         let w = self.h.app.world_mut();
-        let mut q = w.query::<(&SiteElement, &Transform)>();
+        let mut q = w.query::<(&Pointable, &Transform)>();
         *q.iter(w).find(|(e, _)| e.id == id).unwrap().1
     }
 
@@ -279,10 +271,7 @@ impl Worker {
         let v = self.send();
         assert_eq!(v, Verdict::Okay, "heard {yes:?}");
         self.until(20.0, "the plan", |w| {
-            w.resource::<app_robot::RobotTasks>()
-                .ready
-                .as_ref()
-                .is_some_and(|(t, r, _)| t.target.as_str() == target && r.is_ok())
+            app_robot::any_job(w, |j| j.ready().is_some_and(|(t, r)| t.target.as_str() == target && r.is_ok()))
         });
         self.until(
             30.0,

@@ -38,10 +38,7 @@ fn a_recorded_session_replays_to_the_same_end_state() {
         say(&mut h, &format!("panel {t} to stud {d}"));
         say(&mut h, "yes");
         step_until(&mut h, "the plan", |w| {
-            w.resource::<app_robot::RobotTasks>()
-                .ready
-                .as_ref()
-                .is_some_and(|(task, r, _)| task.target.as_str() == t && r.is_ok())
+            app_robot::any_job(w, |j| j.ready().is_some_and(|(task, r)| task.target.as_str() == t && r.is_ok()))
         });
         h.send(ApproveRequested);
         until_done(&mut h);

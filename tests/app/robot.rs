@@ -8,7 +8,8 @@ use cobuild::config::Config;
 use cobuild::plugins::CobuildPlugins;
 use cobuild::desktop::ScriptedMessages;
 use cobuild::robot::{self as app_robot};
-use cobuild::scene::{SiteElement, SiteModel, panel_transform};
+use cobuild::scene::{SiteTasks, panel_transform};
+use cobuild_pointer::Pointable;
 use cobuild_dialogue::prelude::*;
 use cobuild_robot::collision::{CollisionModel, Obstacle};
 use cobuild_robot::kinematics::Kinematics;
@@ -191,7 +192,6 @@ pub(crate) fn session_plus(
     say: &[&str],
     extra: impl FnOnce(&mut App),
 ) -> cobuild_testkit::HeadlessApp {
-    let site = state.site().clone();
     let say: Vec<String> = say.iter().map(|s| s.to_string()).collect();
     Headless::new()
         .with_assets()
@@ -200,7 +200,7 @@ pub(crate) fn session_plus(
             app.add_plugins(CobuildPlugins {
                 ros,
                 obstacles: Some(fixed),
-                ..CobuildPlugins::new(SiteModel { site, state }, bim, journal)
+                ..CobuildPlugins::new(state, bim, journal)
             })
             .insert_resource(ScriptedMessages(say))
             .insert_resource(cobuild_chat::ChatState::default());
@@ -217,23 +217,20 @@ pub(crate) fn step_until(h: &mut cobuild_testkit::HeadlessApp, what: &str, mut d
         }
         std::thread::sleep(Duration::from_millis(2));
     }
-    let w = h.app.world();
+    let w = h.app.world_mut();
+    let line = app_robot::first_job(w).map(|(_, l)| l.0.clone());
     panic!(
-        "timed out waiting for {what}; robot: {:?}; dialogue: {:?}",
-        w.resource::<app_robot::RobotTasks>().status,
+        "timed out waiting for {what}; robot: {line:?}; dialogue: {:?}",
         w.resource::<Dialogue>().approval
     );
 }
 
 pub(crate) fn plan_ready(w: &mut World) -> bool {
-    w.resource::<app_robot::RobotTasks>()
-        .ready
-        .as_ref()
-        .is_some_and(|(_, r, _)| r.is_ok())
+    app_robot::any_job(w, |j| j.ready().is_some_and(|(_, r)| r.is_ok()))
 }
 
 pub(crate) fn panel_transform_now(w: &mut World, id: &str) -> Transform {
-    let mut q = w.query::<(&SiteElement, &Transform)>();
+    let mut q = w.query::<(&Pointable, &Transform)>();
     *q.iter(w).find(|(e, _)| e.id == id).unwrap().1
 }
 
@@ -293,8 +290,7 @@ fn approve_plays_the_plan_and_leaves_the_panel_on_its_stud() {
     let on_rack = panel_transform_now(h.app.world_mut(), "504");
     h.send(ApproveRequested);
     until_done(&mut h);
-    let d = h.resource::<Dialogue>();
-    assert_eq!(d.conversation().unwrap().state().installed_at("504").map(|s| s.as_str()), Some("606"));
+    assert_eq!(h.resource::<SiteTasks>().state().installed_at("504").map(|s| s.as_str()), Some("606"));
     {
         let w = h.app.world_mut();
         let mut q = w.query::<&MotionPreview>();
@@ -343,26 +339,26 @@ fn stop_halts_the_robot_at_once_the_task_is_interrupted_and_the_held_panel_is_no
     let d = h.resource::<Dialogue>();
     match &d.approval {
         ApprovalState::Failed { reason, .. } => {
-            assert!(reason.starts_with(app_robot::INTERRUPTED), "{reason}");
+            assert!(reason.starts_with("interrupted: stopped by the worker"), "{reason}");
             assert!(reason.contains("carry"), "{reason}");
         }
         other => panic!("{other:?}"),
     }
-    assert_eq!(d.conversation().unwrap().state().installed_count(), 0, "never completed");
+    assert_eq!(h.resource::<SiteTasks>().state().installed_count(), 0, "never completed");
 
     // The gripper still holds 502: another panel is refused with the reason…
     say(&mut h, "panel 501 to stud 604");
     say(&mut h, "yes");
     step_until(&mut h, "the refusal", |w| {
-        w.resource::<app_robot::RobotTasks>().ready.as_ref().is_some_and(|(t, r, _)| t.target.as_str() == "501" && r.is_err())
+        app_robot::any_job(w, |j| j.ready().is_some_and(|(t, r)| t.target.as_str() == "501" && r.is_err()))
     });
-    let status = h.resource::<app_robot::RobotTasks>().status.clone().unwrap();
+    let status = app_robot::first_job(h.app.world_mut()).unwrap().1.0.clone().unwrap();
     assert!(status.contains("still holds panel 502"), "{status}");
     // …and the same task again carries on from where the robot stopped.
     say(&mut h, "panel 502 to stud 602");
     say(&mut h, "yes");
     step_until(&mut h, "the plan from the stop", |w| {
-        w.resource::<app_robot::RobotTasks>().ready.as_ref().is_some_and(|(t, r, _)| t.target.as_str() == "502" && r.is_ok())
+        app_robot::any_job(w, |j| j.ready().is_some_and(|(t, r)| t.target.as_str() == "502" && r.is_ok()))
     });
     h.send(ApproveRequested);
     until_done(&mut h);
@@ -373,9 +369,9 @@ fn stop_halts_the_robot_at_once_the_task_is_interrupted_and_the_held_panel_is_no
     say(&mut h, "panel 501 to stud 604");
     say(&mut h, "yes");
     step_until(&mut h, "a fresh plan for 501", |w| {
-        w.resource::<app_robot::RobotTasks>().ready.as_ref().is_some_and(|(t, _, _)| t.target.as_str() == "501")
+        app_robot::any_job(w, |j| j.ready().is_some_and(|(t, _)| t.target.as_str() == "501"))
     });
-    let ready = h.resource::<app_robot::RobotTasks>().ready.as_ref().unwrap().1.clone();
+    let ready = app_robot::first_job(h.app.world_mut()).unwrap().0.ready().unwrap().1.clone();
     assert!(ready.is_ok(), "the old refusal is gone: {:?}", ready.err());
     drop(h);
     let journal = Journal::open(&path, &site).unwrap();
@@ -509,12 +505,9 @@ fn four_panels_go_up_one_after_another_across_a_restart() {
         say(h, "yes");
         step_until(h, "the plan", |w| {
             w.resource::<Dialogue>().can_approve()
-                && w.resource::<app_robot::RobotTasks>()
-                    .ready
-                    .as_ref()
-                    .is_some_and(|(t, _, _)| t.target.as_str() == target)
+                && app_robot::any_job(w, |j| j.ready().is_some_and(|(t, _)| t.target.as_str() == target))
         });
-        let ready = h.resource::<app_robot::RobotTasks>().ready.as_ref().unwrap().1.clone();
+        let ready = app_robot::first_job(h.app.world_mut()).unwrap().0.ready().unwrap().1.clone();
         assert!(ready.is_ok(), "{target} → {destination}: {:?}", ready.err());
         h.send(ApproveRequested);
         until_done(h);
@@ -608,9 +601,9 @@ fn stopped_while_placing_the_same_task_finishes_from_there() {
     say(&mut h, "panel 501 to stud 602");
     say(&mut h, "yes");
     step_until(&mut h, "a plan from the stop", |w| {
-        w.resource::<app_robot::RobotTasks>().ready.is_some()
+        app_robot::any_job(w, |j| j.ready().is_some())
     });
-    let ready = h.resource::<app_robot::RobotTasks>().ready.as_ref().unwrap().1.clone();
+    let ready = app_robot::first_job(h.app.world_mut()).unwrap().0.ready().unwrap().1.clone();
     assert!(ready.is_ok(), "{:?}", ready.err());
     h.send(ApproveRequested);
     until_done(&mut h);
@@ -642,9 +635,9 @@ fn stopped_after_letting_go_the_board_is_left_for_the_worker_to_check() {
     say(&mut h, "panel 501 to stud 602");
     say(&mut h, "yes");
     step_until(&mut h, "the refusal", |w| {
-        w.resource::<app_robot::RobotTasks>().ready.as_ref().is_some_and(|(_, r, _)| r.is_err())
+        app_robot::any_job(w, |j| j.ready().is_some_and(|(_, r)| r.is_err()))
     });
-    let status = h.resource::<app_robot::RobotTasks>().status.clone().unwrap();
+    let status = app_robot::first_job(h.app.world_mut()).unwrap().1.0.clone().unwrap();
     assert!(status.contains("check it by hand"), "{status}");
 }
 
@@ -657,7 +650,7 @@ fn session_with_robot(journal: Journal, robot: cobuild_robot::RobotDescription, 
         app.add_plugins(CobuildPlugins {
             robot,
             obstacles: Some(fixed),
-            ..CobuildPlugins::new(SiteModel { site: site.clone(), state: TaskState::new(site) }, None, journal)
+            ..CobuildPlugins::new(TaskState::new(site), None, journal)
         })
         .insert_resource(ScriptedMessages(say))
         .insert_resource(cobuild_chat::ChatState::default());
@@ -755,8 +748,7 @@ fn the_irb4600_on_a_track_installs_a_4x8_board_in_a_session() {
     step_until(&mut h, "the plan", plan_ready);
     h.send(ApproveRequested);
     until_done(&mut h);
-    let d = h.resource::<Dialogue>();
-    assert_eq!(d.conversation().unwrap().state().installed_at("501").map(|s| s.as_str()), Some("602"));
+    assert_eq!(h.resource::<SiteTasks>().state().installed_at("501").map(|s| s.as_str()), Some("602"));
     let now = panel_transform_now(h.app.world_mut(), "501");
     let want = installed_transform(&site, "501", "602");
     assert!(now.translation.distance(want.translation) < 0.002, "{:?} vs {:?}", now.translation, want.translation);

@@ -107,19 +107,16 @@ fn an_approved_task_runs_on_robot_sim_over_dds_and_the_panel_ends_on_its_stud() 
         "{:?}",
         h.resource::<Dialogue>().approval
     );
-    let state = h.resource::<Dialogue>().conversation().unwrap().state().clone();
+    let state = h.resource::<cobuild::scene::SiteTasks>().state().clone();
     assert_eq!(state.installed_at("504").map(|s| s.as_str()), Some("606"));
     let now = panel_transform_now(h.app.world_mut(), "504");
     let want = installed_transform(&site, "504", "606");
     assert!(now.translation.distance(on_rack.translation) > 1.0, "it moved");
     assert!(now.translation.distance(want.translation) < 0.002, "{:?} vs {:?}", now.translation, want.translation);
     // The arm in the scene is where the real one (the simulator) ended: the plan's end.
-    let end = {
-        let tasks = h.resource::<app_robot::RobotTasks>();
-        assert!(tasks.status.as_deref().unwrap_or("").contains("installed"), "{:?}", tasks.status);
-        tasks.ros_job
-    };
-    assert_eq!(end, None);
+    let (job, line) = app_robot::first_job(h.app.world_mut()).unwrap();
+    assert!(line.0.as_deref().unwrap_or("").contains("installed"), "{:?}", line.0);
+    assert_eq!(job.ros_job, None);
     drop(h);
     assert_eq!(journal_kinds(&path, &site), [EventKind::Approved, EventKind::Started, EventKind::Completed]);
 }
@@ -139,7 +136,7 @@ fn stop_cancels_the_controllers_goal_and_the_arm_holds_still() {
     h.send(StopRequested);
     step_until(&mut h, "the interruption", ended);
     let reason = failed_reason(&h);
-    assert!(reason.starts_with(app_robot::INTERRUPTED), "{reason}");
+    assert!(reason.starts_with("interrupted: stopped by the worker"), "{reason}");
     assert!(reason.contains("the gripper still holds panel 502"), "{reason}");
     // The simulated arm stopped: its joint states stand still.
     let joints = |h: &mut cobuild_testkit::HeadlessApp| {
@@ -180,7 +177,7 @@ fn a_simulator_killed_mid_motion_interrupts_the_task_and_nothing_is_installed() 
     assert!(reason.starts_with("interrupted: the robot was lost"), "{reason}");
     assert!(reason.contains("no joint states on /joint_states"), "{reason}");
     assert_eq!(h.resource::<RosLink>().state, LinkState::Stale);
-    let state = h.resource::<Dialogue>().conversation().unwrap().state().clone();
+    let state = h.resource::<cobuild::scene::SiteTasks>().state().clone();
     assert_eq!(state.installed_count(), 0);
     drop(h);
     assert_eq!(journal_kinds(&path, &site), [EventKind::Approved, EventKind::Started, EventKind::Interrupted]);
@@ -205,5 +202,5 @@ fn without_a_robot_on_the_domain_the_task_is_refused_with_the_reason() {
         "{reason}"
     );
     assert!(reason.contains(&format!("ROS domain {d}")), "{reason}");
-    assert_eq!(h.resource::<Dialogue>().conversation().unwrap().state().installed_count(), 0);
+    assert_eq!(h.resource::<cobuild::scene::SiteTasks>().state().installed_count(), 0);
 }

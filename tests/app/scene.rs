@@ -1,9 +1,9 @@
 use bevy::prelude::*;
 use cobuild::camera::OrbitCamera;
-use cobuild::scene::{
-    ElementRole, SiteElement, SiteModel, SiteScenePlugin, panel_transform, site_to_bevy,
-};
-use cobuild_task::{Pose, Site, Task, TaskState};
+use cobuild::scene::{SiteScenePlugin, Structure, panel_transform, site_to_bevy};
+use cobuild_pointer::Pointable;
+use cobuild_session::SessionPlugin;
+use cobuild_task::{Journal, Pose, Role, Site, Task, TaskState};
 use cobuild_testkit::Headless;
 
 fn close(a: Vec3, b: Vec3) -> bool {
@@ -52,10 +52,9 @@ fn a_panel_rises_from_its_pose() {
 }
 
 fn scene(state: TaskState) -> cobuild_testkit::HeadlessApp {
-    let site = state.site().clone();
+    let journal = Journal::in_memory(state.site()).unwrap();
     Headless::new().with_assets().build_with(move |app| {
-        app.insert_resource(SiteModel { site, state })
-            .add_plugins(SiteScenePlugin);
+        app.add_plugins((SessionPlugin::new(state, journal), SiteScenePlugin));
     })
 }
 
@@ -65,8 +64,8 @@ fn the_built_in_site_spawns_every_element_with_its_id() {
     let mut h = scene(TaskState::new(site.clone()));
     h.step();
     let world = h.world_mut();
-    let mut q = world.query::<(&SiteElement, &Transform, &Name)>();
-    let elements: Vec<(SiteElement, Transform, String)> = q
+    let mut q = world.query::<(&Pointable, &Transform, &Name)>();
+    let elements: Vec<(Pointable, Transform, String)> = q
         .iter(world)
         .map(|(e, t, n)| (e.clone(), *t, n.to_string()))
         .collect();
@@ -76,11 +75,12 @@ fn the_built_in_site_spawns_every_element_with_its_id() {
             .filter(|(e, _, _)| e.role == role)
             .collect::<Vec<_>>()
     };
-    let studs = of(ElementRole::Destination);
-    let panels = of(ElementRole::Target);
+    let studs = of(Role::Destination);
+    let panels = of(Role::Target);
     assert_eq!(studs.len(), 9);
     assert_eq!(panels.len(), 4);
-    assert_eq!(of(ElementRole::Structure).len(), 2, "top and bottom plates");
+    let plates = world.query_filtered::<&Name, With<Structure>>().iter(world).count();
+    assert_eq!(plates, 2, "top and bottom plates");
     let mut ids: Vec<&str> = studs.iter().map(|(e, _, _)| e.id.as_str()).collect();
     ids.sort();
     assert_eq!(
@@ -124,8 +124,8 @@ fn installed_panels_are_drawn_on_the_wall() {
     let mut h = scene(state);
     h.step();
     let world = h.world_mut();
-    let mut q = world.query::<(&SiteElement, &Transform)>();
-    let find = |id: &str, q: &mut QueryState<(&SiteElement, &Transform)>, w: &World| {
+    let mut q = world.query::<(&Pointable, &Transform)>();
+    let find = |id: &str, q: &mut QueryState<(&Pointable, &Transform)>, w: &World| {
         q.iter(w)
             .find(|(e, _)| e.id == id)
             .map(|(_, t)| *t)
@@ -182,10 +182,10 @@ fn the_orbit_camera_keeps_its_focus_and_distance() {
 fn panels_and_studs_can_be_pointed_at_and_the_plates_cannot() {
     use cobuild_pointer::prelude::*;
     let site = Site::drywall_lab();
-    let state = TaskState::new(site.clone());
+    let journal = Journal::in_memory(&site).unwrap();
+    let state = TaskState::new(site);
     let mut h = Headless::new().with_assets().build_with(move |app| {
-        app.insert_resource(SiteModel { site, state })
-            .add_plugins((SiteScenePlugin, PointerPlugin::default()));
+        app.add_plugins((SessionPlugin::new(state, journal), SiteScenePlugin, PointerPlugin::default()));
     });
     h.steps(2);
     assert_eq!(h.resource::<PickIndex>().len(), 13, "9 studs and 4 panels");
@@ -203,7 +203,7 @@ fn panels_and_studs_can_be_pointed_at_and_the_plates_cannot() {
     assert_eq!(sel.len(), 1);
     assert_eq!(
         (sel[0].element_id.as_str(), sel[0].role),
-        ("604", SelectionRole::Destination)
+        ("604", Role::Destination)
     );
     // Panel 502 on the rack, from the front.
     let ray = Ray3d::new(Vec3::new(2.1, 1.2, 6.0), Dir3::NEG_Z);
@@ -219,15 +219,14 @@ fn panels_and_studs_can_be_pointed_at_and_the_plates_cannot() {
 /// The scene of the built-in site as the app makes it: from the IFC model.
 fn bim_scene(state: TaskState) -> cobuild_testkit::HeadlessApp {
     use cobuild_pointer::prelude::*;
-    let site = state.site().clone();
+    let journal = Journal::in_memory(state.site()).unwrap();
     let bim = cobuild::load_site(&cobuild::config::Config::default())
         .unwrap()
         .bim
         .unwrap();
     let mut h = Headless::new().with_assets().build_with(move |app| {
-        app.insert_resource(SiteModel { site, state })
-            .insert_resource(cobuild::scene::SiteBim(Some(bim)))
-            .add_plugins((SiteScenePlugin, PointerPlugin::default()));
+        app.insert_resource(cobuild::scene::SiteBim(Some(bim)))
+            .add_plugins((SessionPlugin::new(state, journal), SiteScenePlugin, PointerPlugin::default()));
     });
     h.steps(4);
     h
@@ -249,7 +248,7 @@ fn the_ifc_site_is_pointable_where_its_geometry_is() {
     let site = Site::drywall_lab();
     let mut h = bim_scene(TaskState::new(site));
     let world = h.world_mut();
-    let mut q = world.query::<(&SiteElement, &Name, &cobuild_bim::BimElement)>();
+    let mut q = world.query::<(&Pointable, &Name, &cobuild_bim::BimElement)>();
     let mut ids: Vec<(String, String)> = q
         .iter(world)
         .map(|(e, n, b)| {

@@ -68,8 +68,8 @@ fn start_up_restores_the_installed_state_and_reports_interrupted_tasks() {
         ..Default::default()
     };
     let (model, session, _journal) = open_state(&config, &site).unwrap();
-    assert_eq!(model.state.installed_count(), 1);
-    assert_eq!(model.state.installed_at("501").unwrap().as_str(), "602");
+    assert_eq!(model.installed_count(), 1);
+    assert_eq!(model.installed_at("501").unwrap().as_str(), "602");
     assert_eq!(session.journal, path);
     let notice = session.notice.unwrap();
     assert!(

@@ -43,7 +43,7 @@ impl Plugin for GltfBimPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<BimSemantics>().add_systems(
             PostUpdate,
-            tag_gltf_nodes.before(crate::BimSet::Index),
+            tag_gltf_nodes.before(crate::BimSystems::Index),
         );
     }
 }
@@ -164,7 +164,6 @@ pub fn element_from_node(
     Some(e)
 }
 
-#[allow(clippy::type_complexity)]
 fn tag_gltf_nodes(
     mut commands: Commands,
     nodes: Query<

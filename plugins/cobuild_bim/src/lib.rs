@@ -157,7 +157,7 @@ impl Default for BimSettings {
 
 /// Ordering points other plugins can use.
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
-pub enum BimSet {
+pub enum BimSystems {
     /// Starts loads, polls the worker threads, spawns imported entities (Update).
     Load,
     /// Keeps [`BimIndex`] in step with the `BimElement`s in the world (PostUpdate).
@@ -175,7 +175,7 @@ impl Plugin for BimPlugin {
         app.register_type::<BimElement>()
             .insert_resource(self.settings.clone())
             .init_resource::<BimIndex>()
-            .add_systems(PostUpdate, update_index.in_set(BimSet::Index));
+            .add_systems(PostUpdate, update_index.in_set(BimSystems::Index));
         spawn::build(app);
     }
 }
@@ -198,7 +198,7 @@ pub mod prelude {
     pub use crate::site::{site_from_elements, SiteMapping};
     pub use crate::{
         BimElement, BimIndex, BimLoadFailed, BimLoaded, BimLoading, BimModel, BimModelInfo,
-        BimPlacement, BimPlugin, BimSet, BimSettings, BimSpatial, LoadBim, Progress,
+        BimPlacement, BimPlugin, BimSystems, BimSettings, BimSpatial, LoadBim, Progress,
         PropertyValue,
     };
 }

@@ -12,7 +12,7 @@ use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
 
 use crate::import::{self, BimModel, Element, ImportError, Phase, Progress, Skipped, Timings};
-use crate::{BimSet, BimSettings};
+use crate::{BimSystems, BimSettings};
 
 /// Load an IFC file into the world.
 #[derive(Message, Clone, Debug)]
@@ -164,7 +164,7 @@ pub(crate) fn build(app: &mut App) {
         .add_message::<BimLoadFailed>()
         .add_systems(
             Update,
-            (start_loads, poll_loads).chain().in_set(BimSet::Load),
+            (start_loads, poll_loads).chain().in_set(BimSystems::Load),
         );
 }
 
@@ -188,7 +188,6 @@ fn start_loads(mut requests: MessageReader<LoadBim>, mut commands: Commands) {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
 fn poll_loads(
     mut commands: Commands,
     mut loads: Query<(Entity, &mut BimLoading)>,

@@ -29,11 +29,11 @@ use bevy_egui::{EguiContexts, EguiPrimaryContextPass, egui};
 use cobuild_dialogue::composer::Selection;
 use cobuild_dialogue::conversation::Speaker;
 use cobuild_dialogue::{
-    ApprovalState, ApproveRequested, Dialogue, DialogueSet, SendMessage, StopRequested,
-    TaskApproved, TaskCompleted, TaskFailed,
+    ApprovalState, ApproveRequested, Dialogue, DialogueSystems, SendMessage, StopRequested,
+    TaskApproved, TaskEnded,
 };
-use cobuild_pointer::{ClearSelection, Selected, SelectionRole};
-use cobuild_task::{Role, Task};
+use cobuild_pointer::{ClearSelection, Selected};
+use cobuild_task::Task;
 use cobuild_voice::{PushToTalk, Transcript, VoiceNotice, VoiceStatus};
 
 #[derive(Clone, Debug, Resource)]
@@ -56,7 +56,7 @@ impl Default for ChatSettings {
 }
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
-pub enum ChatSet {
+pub enum ChatSystems {
     /// Selections become chips; keys become actions (before the dialogue answers).
     Input,
     /// The panel is drawn (egui pass).
@@ -76,8 +76,9 @@ pub struct ChatState {
     task_started: Option<(Task, Duration)>,
     /// Show the planned motion as a ghost before approval (the toggle).
     pub preview_motion: bool,
-    /// A line about the robot (planning, under way, why it can't), set by the
-    /// app; shown under the time bar.
+    /// A line about the robot (planning, under way, why it can't): the
+    /// latest a robot said (its `cobuild_session::RobotLine`); shown under
+    /// the time bar.
     pub robot_status: Option<String>,
     /// The voice input's last notice ("didn't catch that") and when (app
     /// time); shown under the Talk row for a few seconds.
@@ -206,9 +207,9 @@ impl Plugin for ChatPlugin {
             // The chips of a frame are what the pointer selected in it.
             .configure_sets(
                 Update,
-                ChatSet::Input
-                    .after(cobuild_pointer::PointerSet::Select)
-                    .before(DialogueSet::Respond),
+                ChatSystems::Input
+                    .after(cobuild_pointer::PointerSystems::Select)
+                    .before(DialogueSystems::Respond),
             )
             .add_systems(
                 Update,
@@ -219,20 +220,21 @@ impl Plugin for ChatPlugin {
                     take_transcripts,
                     take_voice_notes,
                     task_clock,
+                    follow_robot_lines,
                     clear_after_send,
                 )
-                    .in_set(ChatSet::Input),
+                    .in_set(ChatSystems::Input),
             )
             .add_systems(
                 EguiPrimaryContextPass,
                 chat_panel
-                    .in_set(ChatSet::Ui)
+                    .in_set(ChatSystems::Ui)
                     .run_if(resource_exists::<Dialogue>),
             )
             .add_systems(
                 EguiPrimaryContextPass,
                 hover_label
-                    .in_set(ChatSet::Ui)
+                    .in_set(ChatSystems::Ui)
                     .run_if(resource_exists::<cobuild_pointer::Hover>),
             );
         world::build(app);
@@ -242,11 +244,7 @@ impl Plugin for ChatPlugin {
 /// The label beside the mouse over a pointable element: its ID, role and name
 /// ("panel 501 · Drywall panel 501").
 pub fn hover_label_text(p: &cobuild_pointer::Pointable, name: Option<&str>) -> String {
-    let noun = match p.role {
-        SelectionRole::Target => "panel",
-        SelectionRole::Destination => "stud",
-    };
-    let head = format!("{noun} {}", p.id);
+    let head = format!("{} {}", p.role.noun(), p.id);
     match name {
         Some(n) if !n.is_empty() && n != p.id => format!("{head} · {n}"),
         _ => head,
@@ -280,11 +278,7 @@ fn hover_label(
 
 fn collect_selections(mut selected: MessageReader<Selected>, mut chat: ResMut<ChatState>) {
     for s in selected.read() {
-        let role = match s.role {
-            SelectionRole::Target => Role::Target,
-            SelectionRole::Destination => Role::Destination,
-        };
-        chat.select(Selection::new(s.element_id.as_str(), role), s.selected);
+        chat.select(Selection::new(s.element_id.as_str(), s.role), s.selected);
     }
 }
 
@@ -364,21 +358,28 @@ fn approve_key(
     }
 }
 
+/// The robots' lines as they change: the latest is shown.
+fn follow_robot_lines(
+    mut chat: ResMut<ChatState>,
+    lines: Query<&cobuild_session::RobotLine, Changed<cobuild_session::RobotLine>>,
+) {
+    for line in &lines {
+        if chat.robot_status != line.0 {
+            chat.robot_status = line.0.clone();
+        }
+    }
+}
+
 fn task_clock(
     mut chat: ResMut<ChatState>,
     time: Res<Time>,
     mut approved: MessageReader<TaskApproved>,
-    mut completed: MessageReader<TaskCompleted>,
-    mut failed: MessageReader<TaskFailed>,
+    mut ended: MessageReader<TaskEnded>,
 ) {
     for TaskApproved(t) in approved.read() {
         chat.task_started = Some((t.clone(), time.elapsed()));
     }
-    let done: Vec<Task> = completed
-        .read()
-        .map(|c| c.0.clone())
-        .chain(failed.read().map(|f| f.task.clone()))
-        .collect();
+    let done: Vec<Task> = ended.read().map(|e| e.task.clone()).collect();
     if chat
         .task_started
         .as_ref()
@@ -682,5 +683,5 @@ pub fn viewport_ui(ctx: &egui::Context, id: &str) -> egui::Ui {
 
 pub mod prelude {
     pub use crate::world::{Legibility, WorldChatPanel, WorldChatPass, spawn_world_panel};
-    pub use crate::{Bubble, ChatPlugin, ChatSet, ChatSettings, ChatState, TextSizes, bubbles, time_bar};
+    pub use crate::{Bubble, ChatPlugin, ChatSystems, ChatSettings, ChatState, TextSizes, bubbles, time_bar};
 }

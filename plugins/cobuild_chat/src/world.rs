@@ -187,7 +187,7 @@ pub(crate) fn build(app: &mut App) {
         Update,
         (follow_anchors, panel_pointer)
             .chain()
-            .before(cobuild_pointer::PointerSet::Select),
+            .before(cobuild_pointer::PointerSystems::Select),
     );
     app.add_systems(
         WorldChatPass,
@@ -263,7 +263,6 @@ pub struct WorldPanelLayout {
     pub text: crate::TextSizes,
 }
 
-#[allow(clippy::too_many_arguments)]
 fn world_chat_ui(
     mut commands: Commands,
     mut contexts: Query<(Entity, &mut EguiContext), With<WorldChatContext>>,

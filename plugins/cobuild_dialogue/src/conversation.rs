@@ -138,8 +138,16 @@ impl Conversation {
         self
     }
 
+    /// The task state the conversation's turns are checked on.
     pub fn state(&self) -> &TaskState {
         &self.state
+    }
+
+    /// The site as it is now, for the next turn: in a session, the session's
+    /// state is the one truth and the conversation checks each turn on a
+    /// snapshot of it.
+    pub fn set_state(&mut self, state: TaskState) {
+        self.state = state;
     }
 
     pub fn approval(&self) -> &ApprovalState {

@@ -4,8 +4,11 @@
 //! IDs, asks for confirmation, answers `OKAY!!!` on "yes", and only then lets the
 //! worker approve. The states are [`ApprovalState`]; the messages that leave the
 //! dialogue for the robot are [`TaskApproved`], and those that come back are
-//! [`TaskCompleted`] and [`TaskFailed`]. Every proposal is checked by
-//! `cobuild_task`'s guard.
+//! `cobuild_session`'s [`TaskStarted`] and [`TaskEnded`]. Every proposal is
+//! checked by `cobuild_task`'s guard, on the session's [`SiteTasks`] as of
+//! the turn (a snapshot each turn; without a session, the conversation's own
+//! state). The conversation's lines go to the session's journal as
+//! `TranscriptLine`s.
 //!
 //! - [`composer`]: joins speech and selections into one message, as the paper does.
 //! - [`offline`]: the embedded engine that reads instructions without a network.
@@ -26,7 +29,9 @@ pub mod transcript;
 pub mod words;
 
 use bevy::prelude::*;
-use cobuild_task::{Task, TaskState};
+use cobuild_session::SiteTasks;
+pub use cobuild_session::{TaskApproved, TaskEnd, TaskEnded, TaskStarted};
+use cobuild_task::Task;
 use tracing::{error, info, warn};
 
 /// Where the conversation is in the approval flow.
@@ -64,21 +69,6 @@ impl ApprovalState {
     }
 }
 
-/// The worker approved this task; the robot may execute it.
-#[derive(Message, Clone, Debug, PartialEq, Eq)]
-pub struct TaskApproved(pub Task);
-
-/// The robot finished the task; the panel is installed.
-#[derive(Message, Clone, Debug, PartialEq, Eq)]
-pub struct TaskCompleted(pub Task);
-
-/// The robot could not do the task.
-#[derive(Message, Clone, Debug, PartialEq, Eq)]
-pub struct TaskFailed {
-    pub task: Task,
-    pub reason: String,
-}
-
 /// Which backend answers the worker.
 #[derive(Clone, Debug, Default)]
 pub enum Backend {
@@ -98,7 +88,7 @@ pub struct DialogueSettings {
 }
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
-pub enum DialogueSet {
+pub enum DialogueSystems {
     /// Where worker messages are answered and approvals sent.
     Respond,
 }
@@ -120,10 +110,6 @@ pub struct ApproveRequested;
 #[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct StopRequested;
 
-/// The robot started executing an approved task.
-#[derive(Message, Clone, Debug, PartialEq, Eq)]
-pub struct TaskStarted(pub Task);
-
 /// A piece of the robot's reply as it streams (LLM backend).
 #[derive(Message, Clone, Debug, PartialEq, Eq)]
 pub struct ReplyDelta(pub String);
@@ -141,8 +127,7 @@ enum WorkerEvent {
 #[derive(Clone, Debug)]
 enum RobotEvent {
     Started,
-    Completed(Task),
-    Failed(Task, String),
+    Ended(TaskEnded),
 }
 
 /// The conversation as a Bevy resource. What the chat panel shows is the
@@ -157,9 +142,6 @@ pub struct Dialogue {
     /// order: the conversation hears them as soon as it is back. (Bevy keeps a
     /// message two frames; a model's reply takes seconds.)
     robot_events: Vec<RobotEvent>,
-    /// The site's task state now: the conversation's, with what the robot
-    /// finished since it left for the worker thread.
-    task_state: TaskState,
     /// The messages so far.
     pub messages: Vec<conversation::ChatMessage>,
     pub approval: ApprovalState,
@@ -171,13 +153,11 @@ impl Dialogue {
     pub fn new(conversation: conversation::Conversation) -> Self {
         let messages = conversation.messages().to_vec();
         let approval = conversation.approval().clone();
-        let task_state = conversation.state().clone();
         Dialogue {
             conversation: Some(Box::new(conversation)),
             worker: None,
             queue: Default::default(),
             robot_events: Vec::new(),
-            task_state,
             messages,
             approval,
             streaming: None,
@@ -192,13 +172,6 @@ impl Dialogue {
     /// Approve is enabled.
     pub fn can_approve(&self) -> bool {
         !self.thinking() && self.approval.can_approve()
-    }
-
-    /// The site's task state as of now — what is installed where — also while
-    /// a reply is being made (the status line, the planner and the ROS glue
-    /// read it here).
-    pub fn task_state(&self) -> &TaskState {
-        &self.task_state
     }
 
     /// The robot turns so far (replies and notes), also while a reply is made.
@@ -223,23 +196,15 @@ impl Dialogue {
         if let Some(c) = &self.conversation {
             self.messages = c.messages().to_vec();
             self.approval = c.approval().clone();
-            self.task_state = c.state().clone();
         }
     }
 
     /// One report of the robot: to the conversation if it is here, else
-    /// queued for it (and the task state updated at once).
+    /// queued for it (the session's state knows at once either way).
     fn hear(&mut self, event: RobotEvent) {
         match self.conversation.as_deref_mut() {
             Some(conv) => apply_robot_event(conv, &event),
-            None => {
-                // The snapshot follows at once; a refusal is told once, when
-                // the conversation hears the queued report.
-                if let RobotEvent::Completed(task) = &event {
-                    self.task_state.install(task).ok();
-                }
-                self.robot_events.push(event);
-            }
+            None => self.robot_events.push(event),
         }
     }
 
@@ -258,12 +223,14 @@ impl Dialogue {
 fn apply_robot_event(conv: &mut conversation::Conversation, event: &RobotEvent) {
     match event {
         RobotEvent::Started => conv.started(),
-        RobotEvent::Completed(task) => {
-            if let Err(r) = conv.completed(task) {
-                error!("dialogue: the robot reported {task} done, but the guard refuses it: {r}");
+        RobotEvent::Ended(e) => match e.reason() {
+            None => {
+                if let Err(r) = conv.completed(&e.task) {
+                    error!("dialogue: the robot reported {} done, but the guard refuses it: {r}", e.task);
+                }
             }
-        }
-        RobotEvent::Failed(task, reason) => conv.failed(task, reason),
+            Some(reason) => conv.failed(&e.task, &reason),
+        },
     }
 }
 
@@ -276,9 +243,11 @@ struct LlmBackend {
 struct ActiveBackend(Option<LlmBackend>);
 
 /// Answers [`SendMessage`]s through the configured backend and the guard, turns
-/// [`ApproveRequested`] into [`TaskApproved`], and follows the robot's
-/// [`TaskStarted`] / [`TaskCompleted`] / [`TaskFailed`]. Insert a [`Dialogue`]
-/// resource (built on the site's task state) for it to work on.
+/// [`ApproveRequested`] into [`TaskApproved`], follows the robot's
+/// [`TaskStarted`] / [`TaskEnded`], and hands each new line of the
+/// conversation to the journal. Insert a [`Dialogue`] resource for it to work
+/// on; with `cobuild_session`'s `SessionPlugin` its turns are on the
+/// session's [`SiteTasks`].
 #[derive(Default)]
 pub struct DialoguePlugin {
     pub settings: DialogueSettings,
@@ -315,13 +284,13 @@ impl Plugin for DialoguePlugin {
             .add_message::<RobotReplied>()
             .add_message::<TaskApproved>()
             .add_message::<TaskStarted>()
-            .add_message::<TaskCompleted>()
-            .add_message::<TaskFailed>()
+            .add_message::<TaskEnded>()
+            .add_message::<cobuild_session::TranscriptLine>()
             .add_systems(
                 Update,
-                (receive_from_worker, answer_messages, approve, follow_robot)
+                (receive_from_worker, answer_messages, approve, follow_robot, hand_over_lines)
                     .chain()
-                    .in_set(DialogueSet::Respond)
+                    .in_set(DialogueSystems::Respond)
                     .run_if(resource_exists::<Dialogue>),
             );
     }
@@ -382,6 +351,7 @@ fn answer_messages(
     mut dialogue: ResMut<Dialogue>,
     mut sends: MessageReader<SendMessage>,
     backend: Res<ActiveBackend>,
+    site: Option<Res<SiteTasks>>,
     mut replies: MessageWriter<RobotReplied>,
 ) {
     for s in sends.read() {
@@ -391,6 +361,10 @@ fn answer_messages(
         let Some(msg) = dialogue.queue.pop_front() else {
             break;
         };
+        // The turn is on the site as it is now.
+        if let (Some(site), Some(conv)) = (&site, dialogue.conversation.as_mut()) {
+            conv.set_state(site.state().clone());
+        }
         match &backend.0 {
             None => {
                 let conv = dialogue.conversation.as_mut().expect("checked");
@@ -431,6 +405,7 @@ fn answer_messages(
 fn approve(
     mut dialogue: ResMut<Dialogue>,
     mut asks: MessageReader<ApproveRequested>,
+    site: Option<Res<SiteTasks>>,
     mut approved: MessageWriter<TaskApproved>,
 ) {
     for _ in asks.read() {
@@ -438,6 +413,10 @@ fn approve(
             warn!("dialogue: Approve pressed while the robot is still answering; ignored");
             continue;
         };
+        // Checked again on the site as it is now.
+        if let Some(site) = &site {
+            conv.set_state(site.state().clone());
+        }
         match conv.approve() {
             Ok(task) => {
                 info!("dialogue: approved {task}");
@@ -454,30 +433,40 @@ fn approve(
 fn follow_robot(
     mut dialogue: ResMut<Dialogue>,
     mut started: MessageReader<TaskStarted>,
-    mut completed: MessageReader<TaskCompleted>,
-    mut failed: MessageReader<TaskFailed>,
+    mut ended: MessageReader<TaskEnded>,
 ) {
-    if started.is_empty() && completed.is_empty() && failed.is_empty() {
+    if started.is_empty() && ended.is_empty() {
         return; // nothing to follow: no copy of the messages this frame
     }
     for _ in started.read() {
         dialogue.hear(RobotEvent::Started);
     }
-    for TaskCompleted(task) in completed.read() {
-        dialogue.hear(RobotEvent::Completed(task.clone()));
-    }
-    for f in failed.read() {
-        dialogue.hear(RobotEvent::Failed(f.task.clone(), f.reason.clone()));
+    for e in ended.read() {
+        dialogue.hear(RobotEvent::Ended(e.clone()));
     }
     dialogue.snapshot();
+}
+
+/// The conversation's new lines, for the session's journal (once it is back
+/// from the worker thread: a line is saved as it was said, with its verdict).
+fn hand_over_lines(
+    mut dialogue: ResMut<Dialogue>,
+    mut lines: MessageWriter<cobuild_session::TranscriptLine>,
+) {
+    if let Some(conv) = dialogue.conversation.as_deref()
+        && conv.has_unsaved()
+        && let Some(conv) = dialogue.conversation.as_deref_mut()
+    {
+        lines.write_batch(conv.take_unsaved());
+    }
 }
 
 pub mod prelude {
     pub use crate::composer::{Composer, Selection};
     pub use crate::conversation::{ChatMessage, Conversation, Speaker, Verdict};
     pub use crate::{
-        ApprovalState, ApproveRequested, StopRequested, Backend, Dialogue, DialoguePlugin, DialogueSet,
-        DialogueSettings, ReplyDelta, RobotReplied, SendMessage, TaskApproved, TaskCompleted,
-        TaskFailed, TaskStarted,
+        ApprovalState, ApproveRequested, StopRequested, Backend, Dialogue, DialoguePlugin, DialogueSystems,
+        DialogueSettings, ReplyDelta, RobotReplied, SendMessage, TaskApproved, TaskEnd, TaskEnded,
+        TaskStarted,
     };
 }

@@ -44,12 +44,32 @@ fn meta(m: &ChatMessage) -> String {
 impl Conversation {
     /// Appends to the journal every message not saved yet; returns how many.
     pub fn save_to(&mut self, journal: &mut Journal) -> Result<usize, JournalError> {
-        let from = self.saved_messages;
-        for m in &self.messages()[from..] {
-            journal.append_message(m.at_ms as i64, speaker(m.speaker), &m.text, &meta(m))?;
+        let lines = self.take_unsaved();
+        for l in &lines {
+            journal.append_message(l.at_ms, &l.speaker, &l.text, &l.meta)?;
         }
+        Ok(lines.len())
+    }
+
+    /// Messages not handed to a journal yet.
+    pub fn has_unsaved(&self) -> bool {
+        self.saved_messages < self.messages().len()
+    }
+
+    /// The messages not handed to a journal yet, as journal lines; they count
+    /// as saved from now on.
+    pub fn take_unsaved(&mut self) -> Vec<cobuild_session::TranscriptLine> {
+        let lines = self.messages()[self.saved_messages..]
+            .iter()
+            .map(|m| cobuild_session::TranscriptLine {
+                at_ms: m.at_ms as i64,
+                speaker: speaker(m.speaker).to_string(),
+                text: m.text.clone(),
+                meta: meta(m),
+            })
+            .collect();
         self.saved_messages = self.messages().len();
-        Ok(self.saved_messages - from)
+        lines
     }
 }
 

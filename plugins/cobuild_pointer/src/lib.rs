@@ -43,6 +43,7 @@ use bevy::picking::pointer::{
 };
 use bevy::prelude::*;
 use bevy::transform::TransformSystems;
+pub use cobuild_task::Role;
 
 use crate::bvh::{Bvh, Obb};
 
@@ -52,7 +53,7 @@ use crate::bvh::{Bvh, Obb};
 #[reflect(Component)]
 pub struct Pointable {
     pub id: String,
-    pub role: SelectionRole,
+    pub role: Role,
 }
 
 /// The shape a ray hits: a box of these half extents centred on the entity, in
@@ -61,15 +62,6 @@ pub struct Pointable {
 #[reflect(Component)]
 pub struct PickBox {
     pub half_extents: Vec3,
-}
-
-/// What a selected element is to the task.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Reflect)]
-pub enum SelectionRole {
-    /// Something to pick up (a panel).
-    Target,
-    /// Somewhere to put it (a stud).
-    Destination,
 }
 
 /// Which pointer selected: the mouse, or an XR hand.
@@ -113,7 +105,7 @@ impl PointerSource {
 pub struct Selected {
     pub entity: Entity,
     pub element_id: String,
-    pub role: SelectionRole,
+    pub role: Role,
     pub pointer: PointerSource,
     pub selected: bool,
 }
@@ -263,7 +255,7 @@ impl Default for PointerSettings {
 
 /// Ordering points other plugins can use.
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
-pub enum PointerSet {
+pub enum PointerSystems {
     /// Where selections are turned into [`Selected`] messages (Update).
     Select,
     /// Where the index of pointable elements is rebuilt (PostUpdate).
@@ -295,7 +287,7 @@ impl Plugin for PointerPlugin {
             .add_systems(
                 PostUpdate,
                 rebuild_index
-                    .in_set(PointerSet::Index)
+                    .in_set(PointerSystems::Index)
                     .after(TransformSystems::Propagate),
             )
             .add_systems(
@@ -310,7 +302,7 @@ impl Plugin for PointerPlugin {
                     hover_tint,
                 )
                     .chain()
-                    .in_set(PointerSet::Select),
+                    .in_set(PointerSystems::Select),
             );
         app.add_systems(
             PostUpdate,
@@ -339,7 +331,6 @@ fn obb_of(t: &GlobalTransform, half: Vec3, center: Vec3) -> Obb {
     }
 }
 
-#[allow(clippy::type_complexity)]
 fn rebuild_index(
     mut index: ResMut<PickIndex>,
     changed: Query<
@@ -509,7 +500,6 @@ impl Selector<'_, '_> {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
 fn point_at(
     mut rays: MessageReader<PointAt>,
     index: Res<PickIndex>,
@@ -700,7 +690,6 @@ fn end_flashes(time: Res<Time>, mut flashing: Query<(Entity, &mut Flash)>, mut c
 /// Tints what a pointer is over, on a copy of its own material (one copy per
 /// material, so shared materials stay shared), and puts the material back when
 /// the pointer leaves. A flash takes precedence and ends on the element's own.
-#[allow(clippy::type_complexity)]
 fn hover_tint(
     hover: Res<Hover>,
     settings: Res<PointerSettings>,
@@ -777,7 +766,7 @@ pub mod prelude {
     pub use crate::{
         ClearSelection, Flash, Hover, PickBox, PickIndex, PointAt, Pointable, PointerPlugin,
         PointerRays, RayBlockers, SelectById,
-        PointerSet, PointerSettings, PointerSource, RaySegment, Selected, Selection,
-        SelectionRole, Tint,
+        PointerSystems, PointerSettings, PointerSource, RaySegment, Selected, Selection,
+        Role, Tint,
     };
 }

@@ -24,8 +24,8 @@
 //!   track goes, the panels and studs as obstacles, a task as a pick-and-place.
 //! - With the `bevy` feature (default): [`RobotPlugin`] spawns a robot as entities (one per link with
 //!   its visuals, one per movable joint with its [`JointState`]), moves the links
-//!   from the joint states ([`RobotSet::Kinematics`]), plays a [`RobotMotion`]
-//!   ([`RobotSet::Drive`]) carrying an object entity between its attach and
+//!   from the joint states ([`RobotSystems::Kinematics`]), plays a [`RobotMotion`]
+//!   ([`RobotSystems::Drive`]) carrying an object entity between its attach and
 //!   release events, stops at once on [`StopRobot`], and shows a
 //!   [`MotionPreview`] as a translucent ghost of the robot playing the plan.
 //!
@@ -68,8 +68,9 @@ pub mod prelude {
     pub use crate::trajectory::{Phase, Trajectory};
     #[cfg(feature = "bevy")]
     pub use crate::{
-        GhostBox, JointState, MotionFinished, MotionPreview, MotionStopped, PlanJob, RobotJoint, RobotLink,
-        RobotMotion, RobotPlugin, RobotRoot, RobotSet, RobotSettings, RobotStatus, StopRobot,
+        GhostBox, JointState, MotionFinished, MotionPreview, MotionProgress, MotionStopped, PausePreview,
+        PlanJob, PreviewPause, RobotJoint, RobotLink,
+        RobotMotion, RobotPlugin, RobotRoot, RobotSystems, RobotSettings, RobotStatus, StopRobot,
         spawn_robot,
     };
 }

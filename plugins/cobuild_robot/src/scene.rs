@@ -103,7 +103,7 @@ impl RobotSettings {
 }
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
-pub enum RobotSet {
+pub enum RobotSystems {
     /// Joint states are written (trajectory playback, ROS).
     Drive,
     /// Link transforms follow the joint states; held objects follow the tool.
@@ -169,6 +169,36 @@ pub struct HeldObject {
 #[derive(Message, Clone, Copy, Debug)]
 pub struct StopRobot(pub Option<Entity>);
 
+/// Where a motion someone else executes has got to ([`RobotMotion::external`]):
+/// `t` seconds into its trajectory, from the executor's feedback (a time past
+/// the end: it is done). The motion's clock only moves forward.
+#[derive(Message, Clone, Copy, Debug, PartialEq)]
+pub struct MotionProgress {
+    pub robot: Entity,
+    pub t: f64,
+}
+
+/// `source` holds the motion previews where they are (`paused`: the worker
+/// can't see them, the VR headset is off) or lets them play on; they play
+/// when no source holds them.
+#[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PausePreview {
+    pub source: &'static str,
+    pub paused: bool,
+}
+
+/// The sources holding the previews (see [`PausePreview`]); kept by this plugin.
+#[derive(Resource, Clone, Debug, Default, PartialEq, Eq)]
+pub struct PreviewPause {
+    sources: std::collections::BTreeSet<&'static str>,
+}
+
+impl PreviewPause {
+    pub fn is_paused(&self) -> bool {
+        !self.sources.is_empty()
+    }
+}
+
 /// A motion played to its end.
 #[derive(Message, Clone, Copy, Debug)]
 pub struct MotionFinished {
@@ -192,8 +222,6 @@ pub struct MotionPreview {
     /// The carried object, shown between attach and release.
     pub object: Option<GhostBox>,
     pub visible: bool,
-    /// Held where it is (the worker can't see it: the VR headset is off).
-    pub paused: bool,
     pub t: f64,
     ghost: Vec<Entity>,
     ghost_object: Option<Entity>,
@@ -205,7 +233,6 @@ impl MotionPreview {
             trajectory,
             object,
             visible: true,
-            paused: false,
             t: 0.0,
             ghost: Vec::new(),
             ghost_object: None,
@@ -298,12 +325,16 @@ impl Plugin for RobotPlugin {
             .add_message::<StopRobot>()
             .add_message::<MotionFinished>()
             .add_message::<MotionStopped>()
-            .configure_sets(Update, (RobotSet::Drive, RobotSet::Kinematics).chain())
+            .add_message::<MotionProgress>()
+            .add_message::<PausePreview>()
+            .init_resource::<PreviewPause>()
+            .configure_sets(Update, (RobotSystems::Drive, RobotSystems::Kinematics).chain())
             .add_systems(Startup, spawn_from_settings)
-            .add_systems(Update, (stop, play_motion).chain().in_set(RobotSet::Drive))
+            .add_systems(Update, (stop, follow_progress, play_motion).chain().in_set(RobotSystems::Drive))
+            .add_systems(Update, apply_preview_pauses.before(RobotSystems::Kinematics))
             .add_systems(
                 Update,
-                (update_links, carry_held, show_preview).chain().in_set(RobotSet::Kinematics),
+                (update_links, carry_held, show_preview).chain().in_set(RobotSystems::Kinematics),
             );
     }
 }
@@ -538,6 +569,33 @@ fn stop(
     }
 }
 
+/// An external motion's clock, from its executor's feedback.
+fn follow_progress(mut progress: MessageReader<MotionProgress>, mut robots: Query<&mut RobotMotion>) {
+    for p in progress.read() {
+        if let Ok(mut m) = robots.get_mut(p.robot)
+            && m.external
+        {
+            let t = p.t.min(m.trajectory.duration());
+            if t > m.t {
+                m.t = t;
+            }
+        }
+    }
+}
+
+/// Each source's hold on the previews, set or lifted.
+fn apply_preview_pauses(mut pause: ResMut<PreviewPause>, mut asks: MessageReader<PausePreview>) {
+    for p in asks.read() {
+        if p.paused != pause.sources.contains(p.source) {
+            if p.paused {
+                pause.sources.insert(p.source);
+            } else {
+                pause.sources.remove(p.source);
+            }
+        }
+    }
+}
+
 fn play_motion(
     mut commands: Commands,
     time: Res<Time>,
@@ -686,6 +744,7 @@ fn place_in_scene(
 fn show_preview(
     mut commands: Commands,
     time: Res<Time>,
+    pause: Res<PreviewPause>,
     mut robots: Query<(Entity, &RobotRoot, &mut MotionPreview)>,
     mut removed: RemovedComponents<MotionPreview>,
     ghosts: Query<Entity, With<Ghost>>,
@@ -754,7 +813,7 @@ fn show_preview(
             continue; // the entities exist from the next frame
         }
         let duration = preview.trajectory.duration();
-        if duration > 0.0 && !preview.paused {
+        if duration > 0.0 && !pause.is_paused() {
             // Loop, with a short pause at the end.
             preview.t = (preview.t + time.delta_secs_f64()) % (duration + 1.0);
         }

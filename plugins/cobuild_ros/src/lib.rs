@@ -23,7 +23,7 @@
 //! name goes under [`RosSettings::namespace`] (several robots on one site).
 //! The node runs on its own thread ([`bridge::Bridge`]); the Bevy side is
 //! [`RosPlugin`]: [`RosCommand`] in, [`RosJobEvent`] out, [`RosLink`] for the
-//! connection, in [`RosSet::Receive`].
+//! connection, in [`RosSystems::Receive`].
 
 pub mod bridge;
 pub mod convert;
@@ -113,7 +113,7 @@ pub enum RosError {
 }
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
-pub enum RosSet {
+pub enum RosSystems {
     /// Joint states are applied, job events written, commands sent.
     Receive,
 }
@@ -255,13 +255,13 @@ impl Plugin for RosPlugin {
             .add_message::<RosJobEvent>()
             .configure_sets(
                 Update,
-                RosSet::Receive.before(cobuild_robot::RobotSet::Kinematics),
+                RosSystems::Receive.before(cobuild_robot::RobotSystems::Kinematics),
             )
             .add_systems(
                 Update,
                 (start_bridge, receive, send_commands)
                     .chain()
-                    .in_set(RosSet::Receive),
+                    .in_set(RosSystems::Receive),
             );
     }
 }
@@ -425,7 +425,7 @@ fn send_commands(bridge: Res<RosBridge>, mut commands: MessageReader<RosCommand>
 pub mod prelude {
     pub use crate::bridge::{Job, JobEnd, Step};
     pub use crate::{
-        LinkState, RosCommand, RosJobEvent, RosJobEventKind, RosLink, RosPlugin, RosSet,
+        LinkState, RosCommand, RosJobEvent, RosJobEventKind, RosLink, RosPlugin, RosSystems,
         RosSettings,
     };
 }

@@ -56,8 +56,10 @@ impl PartialEq<&str> for ElementId {
     }
 }
 
-/// Which side of a task an element plays.
+/// Which side of a task an element plays: the one role of an element, from
+/// the site model to the pointer's components and the dialogue's selections.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "reflect", derive(bevy_reflect::Reflect))]
 #[serde(rename_all = "snake_case")]
 pub enum Role {
     /// Something the robot picks up (a drywall panel).

@@ -9,7 +9,7 @@ use crate::mic::{MicEvent, MicSettings, Microphone};
 use crate::recognizer::RecognizerSettings;
 use crate::worker::{Job, Outcome, Transcriber};
 use crate::{
-    PushToTalk, TalkMode, Transcript, VoiceNotice, VoicePause, VoicePrompt, VoiceSet,
+    PushToTalk, TalkMode, Transcript, VoiceNotice, VoicePause, VoicePrompt, VoiceSystems,
     VoiceSettings, VoiceStatus,
 };
 
@@ -32,7 +32,7 @@ struct Engine {
 pub(crate) fn build(app: &mut App) {
     app.init_resource::<Engine>()
         .add_systems(Startup, start)
-        .add_systems(Update, run.in_set(VoiceSet::Transcribe));
+        .add_systems(Update, run.in_set(VoiceSystems::Transcribe).after(crate::apply_pauses));
 }
 
 fn mic_settings(s: &VoiceSettings) -> MicSettings {
@@ -69,6 +69,9 @@ fn start(
     *status = VoiceStatus::Loading;
 }
 
+/// Each frame, without blocking it: what the transcriber and the microphone
+/// reported, a lost microphone reopened, the talk presses (unless paused),
+/// and the status for the chat.
 fn run(
     settings: Res<VoiceSettings>,
     prompt: Res<VoicePrompt>,
@@ -79,157 +82,186 @@ fn run(
     mut heard: MessageWriter<Transcript>,
     mut notes: MessageWriter<VoiceNotice>,
 ) {
-    let e = &mut *engine;
-    if e.transcriber.is_none() {
+    if engine.transcriber.is_none() {
         // No model: voice stays off with the reason `start` gave.
         talk.clear();
         return;
     }
-    let outcomes = e
-        .transcriber
-        .as_ref()
-        .map(Transcriber::outcomes)
-        .unwrap_or_default();
-    for o in outcomes {
-        match o {
-            Outcome::Ready { model, load_time } => {
-                info!("voice: {} loaded in {load_time:.1?}", model.display());
-                e.model_ready = true;
-            }
-            Outcome::LoadFailed(why) => {
-                warn!("voice off: {why}");
-                e.model_error = Some(why);
-                e.mic = None;
-            }
-            Outcome::Heard { heard: h, latency } => {
-                e.pending = e.pending.saturating_sub(1);
-                info!(
-                    "voice: {:?} ({:.0} % sure) from {:.1?} of audio, {latency:.0?} after release",
-                    h.text,
-                    h.confidence * 100.0,
-                    h.duration
-                );
-                if h.text.is_empty() {
-                    notes.write(VoiceNotice(
-                        "didn't catch any words; hold Talk while you speak".into(),
-                    ));
-                } else {
-                    heard.write(Transcript {
-                        text: h.text,
-                        confidence: h.confidence,
-                        duration: h.duration,
-                    });
-                }
-            }
-            Outcome::Failed(why) => {
-                e.pending = e.pending.saturating_sub(1);
-                warn!("voice: {why}");
-                notes.write(VoiceNotice(format!("couldn't transcribe that: {why}")));
-            }
-        }
-    }
+    engine.take_outcomes(&mut heard, &mut notes);
+    engine.take_mic_events(&settings, &prompt, &mut notes);
+    engine.reopen_mic(&settings);
+    engine.follow_talk(&settings, &pause, &mut talk, &mut notes);
+    status.set_if_neq(engine.status(&pause));
+}
 
-    let events = e.mic.as_ref().map(Microphone::events).unwrap_or_default();
-    for ev in events {
-        match ev {
-            MicEvent::Opened {
-                device,
-                rate,
-                channels,
-                format,
-            } => {
-                info!("voice: listening on {device} ({rate} Hz, {channels} ch, {format})");
-                if e.mic_error.take().is_some() {
-                    notes.write(VoiceNotice(format!("microphone back: {device}")));
+impl Engine {
+    /// Transcripts (or why there is none) and the model's loading.
+    fn take_outcomes(&mut self, heard: &mut MessageWriter<Transcript>, notes: &mut MessageWriter<VoiceNotice>) {
+        let outcomes = self
+            .transcriber
+            .as_ref()
+            .map(Transcriber::outcomes)
+            .unwrap_or_default();
+        for o in outcomes {
+            match o {
+                Outcome::Ready { model, load_time } => {
+                    info!("voice: {} loaded in {load_time:.1?}", model.display());
+                    self.model_ready = true;
                 }
-                e.mic_open = true;
-            }
-            MicEvent::Failed(why) | MicEvent::Lost(why) => {
-                if e.mic_error.is_none() {
-                    warn!("voice: {why}");
-                    if e.recording {
-                        notes.write(VoiceNotice(format!("{why}; what you said so far is kept")));
+                Outcome::LoadFailed(why) => {
+                    warn!("voice off: {why}");
+                    self.model_error = Some(why);
+                    self.mic = None;
+                }
+                Outcome::Heard { heard: h, latency } => {
+                    self.pending = self.pending.saturating_sub(1);
+                    info!(
+                        "voice: {:?} ({:.0} % sure) from {:.1?} of audio, {latency:.0?} after release",
+                        h.text,
+                        h.confidence * 100.0,
+                        h.duration
+                    );
+                    if h.text.is_empty() {
+                        notes.write(VoiceNotice(
+                            "didn't catch any words; hold Talk while you speak".into(),
+                        ));
+                    } else {
+                        heard.write(Transcript {
+                            text: h.text,
+                            confidence: h.confidence,
+                            duration: h.duration,
+                        });
                     }
                 }
-                e.mic_error = Some(why);
-                e.mic = None;
-                e.mic_open = false;
-                e.recording = false;
-                e.reopen_at = Some(Instant::now() + settings.reopen_every);
-            }
-            MicEvent::Level(l) => e.level = l,
-            MicEvent::Utterance { utterance, ended } => {
-                e.recording = false;
-                if utterance.truncated {
-                    notes.write(VoiceNotice(format!(
-                        "stopped listening at {} s (the longest utterance)",
-                        settings.max_utterance.as_secs()
-                    )));
-                }
-                if let Some(t) = &e.transcriber {
-                    t.submit(Job {
-                        samples: utterance.samples,
-                        ended,
-                        prompt: prompt.text.clone(),
-                        ids: prompt.ids.clone(),
-                    });
-                    e.pending += 1;
+                Outcome::Failed(why) => {
+                    self.pending = self.pending.saturating_sub(1);
+                    warn!("voice: {why}");
+                    notes.write(VoiceNotice(format!("couldn't transcribe that: {why}")));
                 }
             }
         }
     }
-    if e.mic.is_none()
-        && e.model_error.is_none()
-        && e.transcriber.is_some()
-        && e.reopen_at.is_some_and(|t| Instant::now() >= t)
-    {
-        e.reopen_at = None;
-        e.mic = Some(Microphone::open(mic_settings(&settings)));
+
+    /// The microphone opened, lost, its level, and utterances to transcribe.
+    fn take_mic_events(&mut self, settings: &VoiceSettings, prompt: &VoicePrompt, notes: &mut MessageWriter<VoiceNotice>) {
+        let events = self.mic.as_ref().map(Microphone::events).unwrap_or_default();
+        for ev in events {
+            match ev {
+                MicEvent::Opened {
+                    device,
+                    rate,
+                    channels,
+                    format,
+                } => {
+                    info!("voice: listening on {device} ({rate} Hz, {channels} ch, {format})");
+                    if self.mic_error.take().is_some() {
+                        notes.write(VoiceNotice(format!("microphone back: {device}")));
+                    }
+                    self.mic_open = true;
+                }
+                MicEvent::Failed(why) | MicEvent::Lost(why) => {
+                    if self.mic_error.is_none() {
+                        warn!("voice: {why}");
+                        if self.recording {
+                            notes.write(VoiceNotice(format!("{why}; what you said so far is kept")));
+                        }
+                    }
+                    self.mic_error = Some(why);
+                    self.mic = None;
+                    self.mic_open = false;
+                    self.recording = false;
+                    self.reopen_at = Some(Instant::now() + settings.reopen_every);
+                }
+                MicEvent::Level(l) => self.level = l,
+                MicEvent::Utterance { utterance, ended } => {
+                    self.recording = false;
+                    if utterance.truncated {
+                        notes.write(VoiceNotice(format!(
+                            "stopped listening at {} s (the longest utterance)",
+                            settings.max_utterance.as_secs()
+                        )));
+                    }
+                    if let Some(t) = &self.transcriber {
+                        t.submit(Job {
+                            samples: utterance.samples,
+                            ended,
+                            prompt: prompt.text.clone(),
+                            ids: prompt.ids.clone(),
+                        });
+                        self.pending += 1;
+                    }
+                }
+            }
+        }
     }
 
-    if let Some(why) = &pause.0 {
-        talk.clear();
-        if e.recording {
-            // What was said up to here is kept and transcribed.
-            if let Some(mic) = e.mic.as_ref() {
+    /// A lost microphone is tried again every `reopen_every`.
+    fn reopen_mic(&mut self, settings: &VoiceSettings) {
+        if self.mic.is_none()
+            && self.model_error.is_none()
+            && self.transcriber.is_some()
+            && self.reopen_at.is_some_and(|t| Instant::now() >= t)
+        {
+            self.reopen_at = None;
+            self.mic = Some(Microphone::open(mic_settings(&settings)));
+        }
+    }
+
+    /// Talk presses start and end utterances; a pause ends one under way
+    /// (what was said is kept) and ignores presses.
+    fn follow_talk(
+        &mut self,
+        settings: &VoiceSettings,
+        pause: &VoicePause,
+        talk: &mut MessageReader<PushToTalk>,
+        notes: &mut MessageWriter<VoiceNotice>,
+    ) {
+        if let Some(why) = pause.reason() {
+            talk.clear();
+            if self.recording {
+                // What was said up to here is kept and transcribed.
+                if let Some(mic) = self.mic.as_ref() {
+                    mic.release();
+                }
+                self.recording = false;
+                notes.write(VoiceNotice(format!("stopped listening: {why}")));
+            }
+        }
+        for p in talk.read() {
+            // Not waiting for the device to open or the model to load: what is said
+            // meanwhile is recorded and transcribed once the model is there.
+            let Some(mic) = self.mic.as_ref() else { continue };
+            let start = match settings.mode {
+                TalkMode::Hold => p.pressed,
+                TalkMode::Toggle if p.pressed => !self.recording,
+                TalkMode::Toggle => continue,
+            };
+            if start && !self.recording {
+                mic.press();
+                self.recording = true;
+            } else if !start && self.recording {
                 mic.release();
+                self.recording = false;
             }
-            e.recording = false;
-            notes.write(VoiceNotice(format!("stopped listening: {why}")));
-        }
-    }
-    for p in talk.read() {
-        // Not waiting for the device to open or the model to load: what is said
-        // meanwhile is recorded and transcribed once the model is there.
-        let Some(mic) = e.mic.as_ref() else { continue };
-        let start = match settings.mode {
-            TalkMode::Hold => p.pressed,
-            TalkMode::Toggle if p.pressed => !e.recording,
-            TalkMode::Toggle => continue,
-        };
-        if start && !e.recording {
-            mic.press();
-            e.recording = true;
-        } else if !start && e.recording {
-            mic.release();
-            e.recording = false;
         }
     }
 
-    let now = if let Some(why) = &e.model_error {
-        VoiceStatus::Unavailable(why.clone())
-    } else if let Some(why) = &e.mic_error {
-        VoiceStatus::Unavailable(format!("{why}; type instead"))
-    } else if let Some(why) = &pause.0 {
-        VoiceStatus::Paused(why.clone())
-    } else if e.recording {
-        VoiceStatus::Listening { level: e.level }
-    } else if !e.model_ready || !e.mic_open {
-        VoiceStatus::Loading
-    } else if e.pending > 0 {
-        VoiceStatus::Transcribing
-    } else {
-        VoiceStatus::Idle
-    };
-    status.set_if_neq(now);
+    /// What the chat shows.
+    fn status(&self, pause: &VoicePause) -> VoiceStatus {
+        if let Some(why) = &self.model_error {
+            VoiceStatus::Unavailable(why.clone())
+        } else if let Some(why) = &self.mic_error {
+            VoiceStatus::Unavailable(format!("{why}; type instead"))
+        } else if let Some(why) = pause.reason() {
+            VoiceStatus::Paused(why.to_owned())
+        } else if self.recording {
+            VoiceStatus::Listening { level: self.level }
+        } else if !self.model_ready || !self.mic_open {
+            VoiceStatus::Loading
+        } else if self.pending > 0 {
+            VoiceStatus::Transcribing
+        } else {
+            VoiceStatus::Idle
+        }
+    }
 }

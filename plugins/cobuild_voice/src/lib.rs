@@ -15,7 +15,7 @@
 //! - [`ct2`]: CTranslate2 (faster-whisper) models → whisper.cpp ggml files.
 //! - [`VoicePlugin`]: [`PushToTalk`] in (the chat's Talk button and key, a
 //!   controller button in VR), [`VoiceStatus`] (with the level) and
-//!   [`Transcript`] / [`VoiceNotice`] out, in [`VoiceSet::Transcribe`]. Set
+//!   [`Transcript`] / [`VoiceNotice`] out, in [`VoiceSystems::Transcribe`]. Set
 //!   [`VoicePrompt`] to the site's words and IDs ([`recognizer::site_prompt`]).
 
 pub mod capture;
@@ -75,12 +75,35 @@ pub enum VoiceStatus {
     Paused(String),
 }
 
-/// Pauses voice capture while `Some(why)`: presses are ignored, an utterance
-/// under way ends there (what was said is still transcribed), and the status
-/// is [`VoiceStatus::Paused`]. Set by whoever knows the worker can't be
-/// talking to the app — `cobuild_xr` while the headset is off.
+/// Voice capture is paused while any source holds a pause: presses are
+/// ignored, an utterance under way ends there (what was said is still
+/// transcribed), and the status is [`VoiceStatus::Paused`]. Each source —
+/// `cobuild_xr` while the headset is off, a site manager's mute — sets and
+/// lifts its own with [`PauseVoice`]; the voice plugin keeps the set.
 #[derive(Resource, Clone, Debug, Default, PartialEq, Eq)]
-pub struct VoicePause(pub Option<String>);
+pub struct VoicePause {
+    sources: std::collections::BTreeMap<&'static str, String>,
+}
+
+impl VoicePause {
+    /// Why capture is paused (the first source's reason, by name), if it is.
+    pub fn reason(&self) -> Option<&str> {
+        self.sources.values().next().map(String::as_str)
+    }
+
+    /// Whether `source` holds a pause.
+    pub fn held_by(&self, source: &str) -> bool {
+        self.sources.contains_key(source)
+    }
+}
+
+/// `source` pauses voice capture (`Some(why)`) or lifts its pause (`None`);
+/// another source's pause stays.
+#[derive(Message, Clone, Debug, PartialEq, Eq)]
+pub struct PauseVoice {
+    pub source: &'static str,
+    pub why: Option<String>,
+}
 
 /// Something the worker should read once, in the chat: "didn't catch that",
 /// "the microphone is back".
@@ -160,7 +183,7 @@ pub fn default_threads() -> usize {
 }
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
-pub enum VoiceSet {
+pub enum VoiceSystems {
     /// Push-to-talk is read; [`Transcript`]s, [`VoiceNotice`]s and
     /// [`VoiceStatus`] are written.
     Transcribe,
@@ -180,9 +203,11 @@ impl Plugin for VoicePlugin {
             .insert_resource(VoiceStatus::Unavailable("no whisper model configured".into()))
             .init_resource::<VoicePrompt>()
             .init_resource::<VoicePause>()
+            .add_message::<PauseVoice>()
             .add_message::<Transcript>()
             .add_message::<PushToTalk>()
-            .add_message::<VoiceNotice>();
+            .add_message::<VoiceNotice>()
+            .add_systems(Update, apply_pauses.in_set(VoiceSystems::Transcribe));
         #[cfg(all(feature = "whisper", feature = "microphone"))]
         engine::build(app);
         #[cfg(not(all(feature = "whisper", feature = "microphone")))]
@@ -192,9 +217,24 @@ impl Plugin for VoicePlugin {
     }
 }
 
+/// Each source's pause set or lifted, as it said.
+fn apply_pauses(mut pause: ResMut<VoicePause>, mut asks: MessageReader<PauseVoice>) {
+    for p in asks.read() {
+        match &p.why {
+            Some(why) if pause.sources.get(p.source) != Some(why) => {
+                pause.sources.insert(p.source, why.clone());
+            }
+            None if pause.sources.contains_key(p.source) => {
+                pause.sources.remove(p.source);
+            }
+            _ => {}
+        }
+    }
+}
+
 pub mod prelude {
     pub use crate::{
-        PushToTalk, TalkMode, Transcript, VoiceNotice, VoicePause, VoicePlugin, VoicePrompt,
-        VoiceSet, VoiceSettings, VoiceStatus,
+        PauseVoice, PushToTalk, TalkMode, Transcript, VoiceNotice, VoicePause, VoicePlugin, VoicePrompt,
+        VoiceSystems, VoiceSettings, VoiceStatus,
     };
 }

@@ -10,7 +10,7 @@
 //! - [`input`]: [`input::XrInput`] (the controllers this frame, from the OpenXR
 //!   action sync or a test) turned into a `cobuild_pointer` ray, push-to-talk,
 //!   approve (only when the dialogue allows it), grabbing the chat panel, snap
-//!   turns, a teleport arc and haptic pulses — all in [`XrSet::Input`], before
+//!   turns, a teleport arc and haptic pulses — all in [`XrSystems::Input`], before
 //!   the pointer selects.
 //! - [`runtime`]: the OpenXR loader's rules for finding the active runtime,
 //!   and the decision: VR, desktop, or desktop with one line saying why
@@ -22,8 +22,8 @@
 //!   action sync, haptics, and [`XrPresence`] from the session states.
 //!
 //! [`XrPlugin`] also follows [`XrPresence`]: while the headset is off, asleep
-//! or in the runtime's menu, voice capture ([`cobuild_voice::VoicePause`]) and
-//! the robot's motion preview are paused; when the worker is first seen, the
+//! or in the runtime's menu, voice capture ([`cobuild_voice::PauseVoice`]) and
+//! the robot's motion preview ([`cobuild_robot::PausePreview`]) are paused; when the worker is first seen, the
 //! chat panel is put within reach, facing them.
 
 pub mod bindings;
@@ -117,7 +117,7 @@ impl XrPresence {
 }
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
-pub enum XrSet {
+pub enum XrSystems {
     /// Controller poses and actions become pointer rays, talk, approve,
     /// turning and teleporting.
     Input,
@@ -133,7 +133,8 @@ impl Plugin for XrPlugin {
     fn build(&self, app: &mut App) {
         app.insert_resource(self.settings.clone())
             .init_resource::<XrPresence>()
-            .init_resource::<cobuild_voice::VoicePause>()
+            .add_message::<cobuild_voice::PauseVoice>()
+            .add_message::<cobuild_robot::PausePreview>()
             .init_resource::<input::XrInput>()
             .init_resource::<input::TeleportAim>()
             .add_message::<input::HapticPulse>()
@@ -143,9 +144,9 @@ impl Plugin for XrPlugin {
             .add_message::<cobuild_dialogue::ApproveRequested>()
             .configure_sets(
                 Update,
-                XrSet::Input
-                    .before(cobuild_pointer::PointerSet::Select)
-                    .before(cobuild_dialogue::DialogueSet::Respond),
+                XrSystems::Input
+                    .before(cobuild_pointer::PointerSystems::Select)
+                    .before(cobuild_dialogue::DialogueSystems::Respond),
             )
             .add_systems(
                 Update,
@@ -160,13 +161,13 @@ impl Plugin for XrPlugin {
                         .after(input::teleport)
                         .run_if(resource_exists::<GizmoConfigStore>),
                 )
-                    .in_set(XrSet::Input),
+                    .in_set(XrSystems::Input),
             )
             .add_systems(
                 Update,
                 (follow_presence, place_panel, place_origin)
-                    .before(XrSet::Input)
-                    .before(cobuild_voice::VoiceSet::Transcribe),
+                    .before(XrSystems::Input)
+                    .before(cobuild_voice::VoiceSystems::Transcribe),
             );
     }
 }
@@ -178,34 +179,23 @@ fn place_origin(settings: Res<XrSettings>, mut origins: Query<&mut Transform, Ad
     }
 }
 
-/// Voice and the motion preview pause while the worker can't be using the app.
+/// The pause source XR holds voice and the motion previews by.
+pub const PAUSE_SOURCE: &str = "cobuild_xr";
+
+/// Voice and the motion preview pause while the worker can't be using the
+/// app: XR asks their plugins, as one pause source among others (lifting its
+/// own pause leaves another source's in place).
 fn follow_presence(
     presence: Res<XrPresence>,
-    mut pause: ResMut<cobuild_voice::VoicePause>,
-    mut previews: Query<&mut cobuild_robot::MotionPreview>,
+    mut voice: MessageWriter<cobuild_voice::PauseVoice>,
+    mut preview: MessageWriter<cobuild_robot::PausePreview>,
 ) {
+    if !presence.is_changed() {
+        return;
+    }
     let why = presence.pause_reason();
-    if presence.is_changed() {
-        match why {
-            Some(w) => pause.0 = Some(w.to_owned()),
-            // Only what XR paused is resumed by it.
-            None if pause.0.as_deref().is_some_and(XrPresence::is_xr_reason) => pause.0 = None,
-            None => {}
-        }
-    }
-    for mut p in &mut previews {
-        if p.paused != why.is_some() {
-            p.paused = why.is_some();
-        }
-    }
-}
-
-impl XrPresence {
-    fn is_xr_reason(why: &str) -> bool {
-        [XrPresence::Visible, XrPresence::Idle, XrPresence::Stopping]
-            .iter()
-            .any(|p| p.pause_reason() == Some(why))
-    }
+    voice.write(cobuild_voice::PauseVoice { source: PAUSE_SOURCE, why: why.map(str::to_owned) });
+    preview.write(cobuild_robot::PausePreview { source: PAUSE_SOURCE, paused: why.is_some() });
 }
 
 /// The first time the worker is seen (headset tracked and visible), the chat
@@ -234,5 +224,5 @@ pub mod prelude {
     pub use crate::input::{HandInput, HapticPulse, XrInput, XrOrigin};
     #[cfg(feature = "openxr")]
     pub use crate::session::{OpenXrPlugin, probe, xr_plugins};
-    pub use crate::{XrPlugin, XrPresence, XrRequest, XrSet, XrSettings};
+    pub use crate::{XrPlugin, XrPresence, XrRequest, XrSystems, XrSettings};
 }

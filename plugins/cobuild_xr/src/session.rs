@@ -176,7 +176,7 @@ impl Plugin for OpenXrPlugin {
             .add_systems(
                 Update,
                 play_haptics
-                    .after(crate::XrSet::Input)
+                    .after(crate::XrSystems::Input)
                     .run_if(openxr_session_running)
                     .run_if(resource_exists::<Actions>),
             )

@@ -31,7 +31,9 @@
 //! without the extension enabled are refused (`XR_ERROR_PATH_UNSUPPORTED`).
 //! What it is told and does is written to stderr as `fake-openxr: …` lines
 //! for the test to read.
-#![allow(clippy::missing_safety_doc, clippy::too_many_arguments)]
+// The runtime's entry points are the C ABI OpenXR defines; their safety
+// contract is the OpenXR specification's, not one to restate per function.
+#![allow(clippy::missing_safety_doc)]
 
 use std::collections::{HashMap, VecDeque};
 use std::ffi::{CStr, c_char, c_void};

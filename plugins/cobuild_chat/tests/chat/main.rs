@@ -7,7 +7,7 @@ use bevy::prelude::*;
 use cobuild_chat::prelude::*;
 use cobuild_dialogue::conversation::{Conversation, Speaker};
 use cobuild_dialogue::prelude::*;
-use cobuild_pointer::{PointerSource, Selected, SelectionRole};
+use cobuild_pointer::{PointerSource, Selected};
 use cobuild_task::{Role, Site, TaskState};
 use cobuild_testkit::{Headless, HeadlessApp};
 
@@ -20,7 +20,7 @@ fn app() -> HeadlessApp {
     })
 }
 
-fn select(h: &mut HeadlessApp, id: &str, role: SelectionRole, selected: bool) {
+fn select(h: &mut HeadlessApp, id: &str, role: Role, selected: bool) {
     h.send(Selected {
         entity: Entity::PLACEHOLDER,
         element_id: id.into(),
@@ -40,10 +40,10 @@ fn press(h: &mut HeadlessApp, key: KeyCode) {
 #[test]
 fn selections_become_chips_and_go_out_with_send() {
     let mut h = app();
-    select(&mut h, "501", SelectionRole::Target, true);
-    select(&mut h, "602", SelectionRole::Destination, true);
-    select(&mut h, "604", SelectionRole::Destination, true);
-    select(&mut h, "604", SelectionRole::Destination, false); // toggled off again
+    select(&mut h, "501", Role::Target, true);
+    select(&mut h, "602", Role::Destination, true);
+    select(&mut h, "604", Role::Destination, true);
+    select(&mut h, "604", Role::Destination, false); // toggled off again
     h.step();
     let chat = h.resource::<ChatState>();
     let labels: Vec<String> = chat.chips.iter().map(ChatState::chip_label).collect();
@@ -144,10 +144,10 @@ fn the_time_bar_counts_the_session_and_the_task() {
 #[test]
 fn the_hover_label_names_the_element() {
     use cobuild_chat::hover_label_text;
-    use cobuild_pointer::{Pointable, SelectionRole};
+    use cobuild_pointer::Pointable;
     let panel = Pointable {
         id: "501".into(),
-        role: SelectionRole::Target,
+        role: Role::Target,
     };
     assert_eq!(
         hover_label_text(&panel, Some("Drywall panel 501")),
@@ -155,7 +155,7 @@ fn the_hover_label_names_the_element() {
     );
     let stud = Pointable {
         id: "602".into(),
-        role: SelectionRole::Destination,
+        role: Role::Destination,
     };
     assert_eq!(hover_label_text(&stud, None), "stud 602");
     assert_eq!(hover_label_text(&stud, Some("602")), "stud 602");
@@ -250,7 +250,7 @@ mod world_panel {
             .spawn((
                 Pointable {
                     id: "501".into(),
-                    role: SelectionRole::Target,
+                    role: Role::Target,
                 },
                 PickBox {
                     half_extents: Vec3::new(0.6, 1.2, 0.01),

@@ -8,7 +8,7 @@ mod composer;
 mod conversation;
 mod llama;
 mod llm;
-mod mock;
+use cobuild_testkit::mock_llm as mock;
 mod plugin;
 mod transcript;
 mod words;

@@ -3,18 +3,36 @@ use std::time::{Duration, Instant};
 use cobuild_dialogue::conversation::{Conversation, Verdict};
 use cobuild_dialogue::llm::LlmSettings;
 use cobuild_dialogue::prelude::*;
-use cobuild_task::{Site, Task, TaskState};
+use bevy::prelude::Entity;
+use cobuild_session::{
+    InterruptCause, MotionStop, PanelAfter, SessionJournal, SessionPlugin, SiteTasks, TaskEnd,
+};
+use cobuild_task::{EventKind, Journal, Site, Task, TaskState};
 use cobuild_testkit::{Headless, HeadlessApp};
 use serde_json::json;
 
 use crate::mock::{MockServer, Step, delta, finish, tool_delta};
 
+/// The dialogue in a session on the drywall lab (its state and journal the
+/// session's).
 fn app(settings: DialogueSettings) -> HeadlessApp {
-    let conv = Conversation::new(TaskState::new(Site::drywall_lab()));
+    let site = Site::drywall_lab();
+    let conv = Conversation::new(TaskState::new(site.clone()));
+    let journal = Journal::in_memory(&site).unwrap();
     Headless::new().build_with(move |app| {
-        app.add_plugins(DialoguePlugin { settings })
+        app.add_plugins(SessionPlugin::new(TaskState::new(site), journal))
+            .add_plugins(DialoguePlugin { settings })
             .insert_resource(Dialogue::new(conv));
     })
+}
+
+/// A robot's report about `task`.
+fn ended(task: &Task, end: TaskEnd) -> TaskEnded {
+    TaskEnded { task: task.clone(), robot: Entity::PLACEHOLDER, end }
+}
+
+fn started(task: &Task) -> TaskStarted {
+    TaskStarted { task: task.clone(), robot: Entity::PLACEHOLDER }
 }
 
 fn send(h: &mut HeadlessApp, text: &str, ids: &[&str]) {
@@ -88,26 +106,29 @@ fn the_offline_flow_runs_frame_by_frame_to_an_approved_task() {
     assert_eq!(h.drain::<TaskApproved>(), [TaskApproved(task.clone())]);
     assert!(!h.resource::<Dialogue>().can_approve(), "approved once");
 
-    h.send(TaskStarted(task.clone()));
+    h.send(started(&task));
     h.step();
     assert!(matches!(
         h.resource::<Dialogue>().approval,
         ApprovalState::Executing { .. }
     ));
-    h.send(TaskCompleted(task));
+    h.send(ended(&task, TaskEnd::Completed));
     h.step();
     let d = h.resource::<Dialogue>();
     assert!(matches!(d.approval, ApprovalState::Done { .. }));
     assert_eq!(
-        d.conversation()
-            .unwrap()
-            .state()
-            .installed_at("501")
-            .unwrap()
-            .as_str(),
-        "602"
+        h.resource::<SiteTasks>().state().installed_at("501").unwrap().as_str(),
+        "602",
+        "the session installed it"
     );
     assert!(d.messages.last().unwrap().text.contains("installed"));
+    // The session journaled the lifecycle and every line of the conversation.
+    let j = h.resource::<SessionJournal>();
+    let kinds: Vec<EventKind> = j.events().unwrap().iter().map(|e| e.kind).collect();
+    assert_eq!(kinds, [EventKind::Approved, EventKind::Started, EventKind::Completed]);
+    let lines: Vec<String> = j.messages().unwrap().into_iter().map(|m| m.text).collect();
+    let said: Vec<String> = d.messages.iter().map(|m| m.text.clone()).collect();
+    assert_eq!(lines, said, "the journal has the conversation as it was said");
 }
 
 #[test]
@@ -181,8 +202,8 @@ fn every_report_of_the_robot_is_heard_even_while_a_reply_is_in_flight() {
     h.step();
     assert!(h.resource::<Dialogue>().thinking());
     let done = Task { target: "501".into(), destination: "602".into() };
-    h.send(TaskStarted(done.clone()));
-    h.send(TaskCompleted(done.clone()));
+    h.send(started(&done));
+    h.send(ended(&done, TaskEnd::Completed));
     // Many frames pass while the model thinks.
     for _ in 0..20 {
         h.step();
@@ -190,9 +211,9 @@ fn every_report_of_the_robot_is_heard_even_while_a_reply_is_in_flight() {
     let d = h.resource::<Dialogue>();
     assert!(d.thinking(), "still waiting for the slow server");
     assert_eq!(
-        d.task_state().installed_at("501").map(|e| e.to_string()),
+        h.resource::<SiteTasks>().state().installed_at("501").map(|e| e.to_string()),
         Some("602".into()),
-        "the task state knows at once"
+        "the session's task state knows at once"
     );
     let replies = until_replied(&mut h);
     assert_eq!(replies.len(), 1);
@@ -210,4 +231,72 @@ fn every_report_of_the_robot_is_heard_even_while_a_reply_is_in_flight() {
         "{}",
         replies[0].0.text
     );
+}
+
+/// A task that fails, or that the worker stops, while the model takes seconds
+/// over a reply: the conversation hears it once it is back, nothing is
+/// installed, the journal says how it ended, and the panel may be asked for
+/// again.
+#[test]
+fn a_task_that_fails_or_is_stopped_during_a_reply_is_heard_and_installs_nothing() {
+    use crate::mock::{completion, json_reply};
+    let task = Task { target: "503".into(), destination: "608".into() };
+    let ends = [
+        (
+            TaskEnd::Failed { cause: cobuild_session::FailCause::NoPlan("stud 608 is out of reach".into()), motion: None },
+            EventKind::Failed,
+            "stud 608 is out of reach",
+        ),
+        (
+            TaskEnd::Interrupted {
+                cause: InterruptCause::Worker,
+                motion: MotionStop { during: Some("carry".into()), panel: PanelAfter::Untouched },
+            },
+            EventKind::Interrupted,
+            "interrupted: stopped by the worker during carry",
+        ),
+    ];
+    for (end, kind, words) in ends {
+        let call = |i: &str, t: Option<&str>, d: Option<&str>| json!({"intent": i, "target": t, "destination": d});
+        let server = MockServer::start(vec![
+            Step::Slow(
+                Duration::from_millis(1200),
+                Box::new(json_reply(completion("Which panel do you mean?", Some(call("clarify", None, None))))),
+            ),
+            json_reply(completion(
+                "Panel 503 on stud 608. Is that correct?",
+                Some(call("instruct", Some("503"), Some("608"))),
+            )),
+        ]);
+        let mut h = llm_app(&server);
+        send(&mut h, "what now?", &[]);
+        h.step();
+        assert!(h.resource::<Dialogue>().thinking());
+        h.send(started(&task));
+        h.send(ended(&task, end.clone()));
+        for _ in 0..20 {
+            h.step();
+        }
+        assert!(h.resource::<Dialogue>().thinking(), "still waiting for the slow server");
+        assert_eq!(until_replied(&mut h).len(), 1);
+        let d = h.resource::<Dialogue>();
+        assert!(
+            matches!(&d.approval, ApprovalState::Failed { task: t, reason } if *t == task && reason.contains(words)),
+            "{:?}",
+            d.approval
+        );
+        assert!(d.messages.iter().any(|m| m.text.contains(words)), "the conversation says why");
+        assert_eq!(h.resource::<SiteTasks>().state().installed_count(), 0, "{end:?} installs nothing");
+        let kinds: Vec<EventKind> = h.resource::<SessionJournal>().events().unwrap().iter().map(|e| e.kind).collect();
+        assert_eq!(kinds, [EventKind::Started, kind]);
+        // The panel is still free: asked for again, it is restated.
+        send(&mut h, "panel 503 on stud 608", &[]);
+        let replies = until_replied(&mut h);
+        assert_eq!(
+            replies[0].0.verdict,
+            Some(Verdict::Confirm { target: "503".into(), destination: "608".into() }),
+            "{}",
+            replies[0].0.text
+        );
+    }
 }

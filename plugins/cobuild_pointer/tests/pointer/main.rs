@@ -44,21 +44,21 @@ fn scene() -> Scene {
     };
     let panel_a = spawn(
         "501",
-        SelectionRole::Target,
+        Role::Target,
         Vec3::new(0.0, 1.2, 0.0),
         Vec3::new(0.6, 1.2, 0.01),
         &shared,
     );
     let panel_b = spawn(
         "502",
-        SelectionRole::Target,
+        Role::Target,
         Vec3::new(0.0, 1.2, -0.5),
         Vec3::new(0.6, 1.2, 0.01),
         &shared,
     );
     let stud = spawn(
         "602",
-        SelectionRole::Destination,
+        Role::Destination,
         Vec3::new(3.0, 1.2, -1.0),
         Vec3::new(0.02, 1.2, 0.045),
         &stud_mat,
@@ -109,7 +109,7 @@ fn a_ray_selects_the_nearest_element_and_it_flashes_red_then_is_restored() {
         (sel[0].entity, sel[0].element_id.as_str(), sel[0].selected),
         (panel_a, "501", true)
     );
-    assert_eq!(sel[0].role, SelectionRole::Target);
+    assert_eq!(sel[0].role, Role::Target);
     assert_eq!(sel[0].pointer, PointerSource::RightHand);
 
     h.step();
@@ -215,7 +215,7 @@ fn hover_follows_the_ray_and_selecting_again_deselects() {
         [true, false]
     );
     assert!(h.resource::<Selection>().0.is_empty());
-    assert_eq!(sel[0].role, SelectionRole::Destination);
+    assert_eq!(sel[0].role, Role::Destination);
 }
 
 #[test]
@@ -394,7 +394,7 @@ fn hands_are_bevy_picking_pointers_and_click_through_it() {
         .spawn((
             Pointable {
                 id: "501".into(),
-                role: SelectionRole::Target,
+                role: Role::Target,
             },
             PickBox {
                 half_extents: Vec3::new(0.6, 1.2, 0.01),
@@ -442,7 +442,7 @@ fn a_moving_element_is_found_where_it_is_without_rebuilding_the_tree_each_frame(
     // A wall of 400 studs, and one panel that will ride a gripper.
     for i in 0..400 {
         h.world_mut().spawn((
-            Pointable { id: format!("s{i}"), role: SelectionRole::Destination },
+            Pointable { id: format!("s{i}"), role: Role::Destination },
             PickBox { half_extents: Vec3::new(0.02, 1.2, 0.05) },
             Transform::from_xyz(i as f32 * 0.6 - 100.0, 1.2, -5.0),
         ));
@@ -450,7 +450,7 @@ fn a_moving_element_is_found_where_it_is_without_rebuilding_the_tree_each_frame(
     let panel = h
         .world_mut()
         .spawn((
-            Pointable { id: "501".into(), role: SelectionRole::Target },
+            Pointable { id: "501".into(), role: Role::Target },
             PickBox { half_extents: Vec3::new(0.6, 1.2, 0.01) },
             Transform::from_xyz(50.0, 1.2, 0.0),
         ))

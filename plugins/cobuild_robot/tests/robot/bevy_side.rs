@@ -169,12 +169,16 @@ fn a_preview_shows_a_ghost_and_taking_it_away_removes_it() {
     h.steps(2);
     let before = t(&mut h);
     assert!(before > 0.0, "it plays");
-    h.app.world_mut().get_mut::<MotionPreview>(robot).unwrap().paused = true;
+    h.send(PausePreview { source: "test headset", paused: true });
     h.steps(5);
     let held = t(&mut h);
     h.steps(5);
     assert_eq!(t(&mut h), held, "held while paused");
-    h.app.world_mut().get_mut::<MotionPreview>(robot).unwrap().paused = false;
+    // Another source's hold ends; the headset's still holds it.
+    h.send(PausePreview { source: "someone else", paused: false });
+    h.steps(3);
+    assert_eq!(t(&mut h), held, "held while any source holds it");
+    h.send(PausePreview { source: "test headset", paused: false });
     h.steps(2);
     assert!(t(&mut h) > held, "and plays on");
     h.app.world_mut().entity_mut(robot).remove::<MotionPreview>();

@@ -229,7 +229,7 @@ fn a_pause_stops_capture_ignores_talk_and_resumes() {
         matches!(status(h), VoiceStatus::Listening { .. })
     }));
     // The headset comes off mid-utterance: capture stops, and says so.
-    h.app.insert_resource(VoicePause(Some("the headset is off".into())));
+    h.send(PauseVoice { source: "test headset", why: Some("the headset is off".into()) });
     h.step();
     assert_eq!(status(&h), VoiceStatus::Paused("the headset is off".into()));
     let notes: Vec<String> = h.drain::<VoiceNotice>().into_iter().map(|n| n.0).collect();
@@ -244,7 +244,7 @@ fn a_pause_stops_capture_ignores_talk_and_resumes() {
     }
     h.send(PushToTalk { pressed: false });
     // Back on: talk works again.
-    h.app.insert_resource(VoicePause(None));
+    h.send(PauseVoice { source: "test headset", why: None });
     assert!(until(&mut h, Duration::from_secs(30), |h| {
         hum();
         !matches!(status(h), VoiceStatus::Paused(_) | VoiceStatus::Transcribing)

@@ -10,7 +10,7 @@ use std::time::Duration;
 use bevy::prelude::*;
 use cobuild_dialogue::conversation::Conversation;
 use cobuild_dialogue::{ApproveRequested, Dialogue, DialoguePlugin, SendMessage};
-use cobuild_pointer::{PickBox, Pointable, PointerPlugin, PointerSource, Selected, SelectionRole};
+use cobuild_pointer::{PickBox, Pointable, PointerPlugin, PointerSource, Selected, Role};
 use cobuild_task::{Site, TaskState};
 use cobuild_testkit::{Headless, HeadlessApp};
 use cobuild_voice::PushToTalk;
@@ -272,12 +272,15 @@ fn app() -> HeadlessApp {
                 PointerPlugin::default(),
                 DialoguePlugin::default(),
                 XrPlugin::default(),
+                // Their pauses: XR asks, they keep them.
+                cobuild_voice::VoicePlugin::default(),
+                cobuild_robot::RobotPlugin::default(),
             ))
             .insert_resource(Dialogue::new(conv));
             let w = app.world_mut();
             for (id, role, x) in [
-                ("501", SelectionRole::Target, 0.0),
-                ("602", SelectionRole::Destination, 2.0),
+                ("501", Role::Target, 0.0),
+                ("602", Role::Destination, 2.0),
             ] {
                 w.spawn((
                     Transform::from_xyz(x, 1.0, -3.0),
@@ -437,23 +440,15 @@ fn the_stick_snap_turns_once_per_flick_and_teleports_on_release() {
 
 #[test]
 fn taking_the_headset_off_pauses_voice_and_the_preview_and_putting_it_on_resumes() {
-    use cobuild_robot::MotionPreview;
-    use cobuild_robot::trajectory::Trajectory;
-    use cobuild_voice::VoicePause;
+    use cobuild_robot::PreviewPause;
+    use cobuild_voice::{PauseVoice, VoicePause};
     use cobuild_xr::XrPresence;
     let mut h = app();
-    let preview = h
-        .app
-        .world_mut()
-        .spawn(MotionPreview::new(
-            std::sync::Arc::new(Trajectory::new(vec![])),
-            None,
-        ))
-        .id();
-    let paused = |h: &HeadlessApp| h.app.world().get::<MotionPreview>(preview).unwrap().paused;
+    let paused = |h: &HeadlessApp| h.resource::<PreviewPause>().is_paused();
+    let voice = |h: &HeadlessApp| h.resource::<VoicePause>().reason().map(str::to_owned);
     h.app.insert_resource(XrPresence::Focused);
     h.step();
-    assert_eq!(h.resource::<VoicePause>().0, None);
+    assert_eq!(voice(&h), None);
     assert!(!paused(&h));
     for (presence, words) in [
         (XrPresence::Idle, "not being worn"),
@@ -463,7 +458,7 @@ fn taking_the_headset_off_pauses_voice_and_the_preview_and_putting_it_on_resumes
     ] {
         h.app.insert_resource(presence.clone());
         h.step();
-        let why = h.resource::<VoicePause>().0.clone();
+        let why = voice(&h);
         if words.is_empty() {
             assert_eq!(why, None, "{presence:?} resumes voice");
             assert!(!paused(&h), "{presence:?} resumes the preview");
@@ -475,17 +470,16 @@ fn taking_the_headset_off_pauses_voice_and_the_preview_and_putting_it_on_resumes
     // The session ends: the desktop goes on, voice and preview with it.
     h.app.insert_resource(XrPresence::Ended);
     h.step();
-    assert_eq!(h.resource::<VoicePause>().0, None);
+    assert_eq!(voice(&h), None);
     assert!(!paused(&h));
     // A pause someone else set is theirs: XR does not lift it.
-    h.app
-        .insert_resource(VoicePause(Some("muted by the site manager".into())));
+    h.send(PauseVoice { source: "site manager", why: Some("muted by the site manager".into()) });
+    h.app.insert_resource(XrPresence::Idle);
+    h.step();
     h.app.insert_resource(XrPresence::Focused);
     h.step();
-    assert_eq!(
-        h.resource::<VoicePause>().0.as_deref(),
-        Some("muted by the site manager")
-    );
+    assert_eq!(voice(&h).as_deref(), Some("muted by the site manager"));
+    assert!(!h.resource::<VoicePause>().held_by(cobuild_xr::PAUSE_SOURCE), "XR lifted its own");
 }
 
 #[test]

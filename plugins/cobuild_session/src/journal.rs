@@ -1,0 +1,53 @@
+//! [`SessionJournal`]: the session's durable record (`cobuild_task::Journal`)
+//! — every approval, start and end of a task, and every line of the
+//! conversation, as the messages that say them come. Written only here; the
+//! dialogue hands its lines over as [`TranscriptLine`]s.
+
+use std::path::PathBuf;
+use std::sync::{Mutex, MutexGuard};
+
+use bevy::prelude::*;
+use cobuild_task::{Event, Journal, JournalError, JournalMessage};
+
+/// One line of the conversation for the journal.
+#[derive(Message, Clone, Debug, PartialEq, Eq)]
+pub struct TranscriptLine {
+    /// When it was said, milliseconds since the Unix epoch.
+    pub at_ms: i64,
+    /// `worker` or `robot`.
+    pub speaker: String,
+    pub text: String,
+    /// What else belongs to the line (selections, verdict), as JSON.
+    pub meta: String,
+}
+
+/// The session's journal. Readers get its rows; writing is the session's.
+#[derive(Resource)]
+pub struct SessionJournal(Mutex<Journal>);
+
+impl SessionJournal {
+    pub fn new(journal: Journal) -> Self {
+        SessionJournal(Mutex::new(journal))
+    }
+
+    pub(crate) fn lock(&self) -> MutexGuard<'_, Journal> {
+        // A panic elsewhere while it was held leaves the journal itself whole:
+        // every append is one SQLite transaction.
+        self.0.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The journal's file.
+    pub fn path(&self) -> PathBuf {
+        self.lock().path().to_path_buf()
+    }
+
+    /// The task events so far, oldest first.
+    pub fn events(&self) -> Result<Vec<Event>, JournalError> {
+        self.lock().events()
+    }
+
+    /// The conversation so far, oldest first.
+    pub fn messages(&self) -> Result<Vec<JournalMessage>, JournalError> {
+        self.lock().messages()
+    }
+}

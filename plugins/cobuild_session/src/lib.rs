@@ -1,0 +1,131 @@
+//! # cobuild_session — the session core
+//!
+//! What a Cobuild session is made of beneath its plugins: the site's task
+//! state, owned here and only here ([`SiteTasks`]); a task's life as messages
+//! ([`TaskApproved`], [`TaskStarted`], [`TaskEnded`] with a typed
+//! [`TaskEnd`]); and the durable journal of both and of the conversation
+//! ([`SessionJournal`]).
+//!
+//! The dialogue reads [`SiteTasks`] for each turn and sends [`TaskApproved`]
+//! and [`TranscriptLine`]s; the robot side sends [`TaskStarted`] and
+//! [`TaskEnded`], naming the robot entity, and keeps each robot's
+//! [`RobotLine`] for the chat; the session applies them in
+//! `PostUpdate` ([`SessionSystems`]), so whatever ended in a frame's `Update`
+//! is installed, and journaled, before the next frame — also while a
+//! language model takes seconds over a reply.
+//!
+//! ```ignore
+//! app.add_plugins(SessionPlugin::new(TaskState::new(site), Journal::in_memory(&site)?));
+//! ```
+
+pub mod journal;
+pub mod lifecycle;
+pub mod robot;
+pub mod tasks;
+
+use std::sync::Mutex;
+
+use bevy::prelude::*;
+use cobuild_task::{EventKind, Journal, TaskState};
+use tracing::error;
+
+pub use journal::{SessionJournal, TranscriptLine};
+pub use lifecycle::{
+    FailCause, InterruptCause, MotionStop, PanelAfter, TaskApproved, TaskEnd, TaskEnded, TaskStarted,
+};
+pub use robot::RobotLine;
+pub use tasks::SiteTasks;
+
+/// Where the session applies what its plugins reported, in `PostUpdate`.
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SessionSystems {
+    /// Completed tasks installed in [`SiteTasks`].
+    Apply,
+    /// Lifecycle and conversation appended to the [`SessionJournal`].
+    Record,
+}
+
+/// Owns the session's [`SiteTasks`] and [`SessionJournal`] (inserted when the
+/// plugin is built, so no one else has to) and the lifecycle messages.
+pub struct SessionPlugin {
+    /// The state and journal to start from, taken when the plugin is built.
+    start: Mutex<Option<(TaskState, Journal)>>,
+}
+
+impl SessionPlugin {
+    /// A session on `state` (a new site, or what `journal` recovered),
+    /// recorded in `journal`.
+    pub fn new(state: TaskState, journal: Journal) -> Self {
+        SessionPlugin {
+            start: Mutex::new(Some((state, journal))),
+        }
+    }
+}
+
+impl Plugin for SessionPlugin {
+    fn build(&self, app: &mut App) {
+        if let Some((state, journal)) = self.start.lock().ok().and_then(|mut s| s.take()) {
+            app.insert_resource(SiteTasks::new(state))
+                .insert_resource(SessionJournal::new(journal));
+        }
+        app.add_message::<TaskApproved>()
+            .add_message::<TaskStarted>()
+            .add_message::<TaskEnded>()
+            .add_message::<TranscriptLine>()
+            .configure_sets(PostUpdate, (SessionSystems::Apply, SessionSystems::Record).chain())
+            .add_systems(PostUpdate, apply_ends.in_set(SessionSystems::Apply))
+            .add_systems(PostUpdate, record.in_set(SessionSystems::Record));
+    }
+}
+
+/// A completed task's panel is installed; one the state refuses (installed
+/// already, a journal replayed twice) is said and changes nothing.
+fn apply_ends(mut tasks: ResMut<SiteTasks>, mut ended: MessageReader<TaskEnded>) {
+    for e in ended.read() {
+        if e.end == TaskEnd::Completed
+            && let Err(r) = tasks.install(&e.task)
+        {
+            error!("session: robot {} reported {} done, but the site refuses it: {r}", e.robot, e.task);
+        }
+    }
+}
+
+/// Approvals, starts, ends and the conversation's lines, in the order they
+/// came, to the journal.
+fn record(
+    journal: Res<SessionJournal>,
+    mut approved: MessageReader<TaskApproved>,
+    mut started: MessageReader<TaskStarted>,
+    mut ended: MessageReader<TaskEnded>,
+    mut lines: MessageReader<TranscriptLine>,
+) {
+    if approved.is_empty() && started.is_empty() && ended.is_empty() && lines.is_empty() {
+        return;
+    }
+    let mut j = journal.lock();
+    let log = |r: Result<_, cobuild_task::JournalError>| {
+        if let Err(e) = r {
+            error!("session: {e}");
+        }
+    };
+    for TaskApproved(task) in approved.read() {
+        log(j.append(EventKind::Approved, task, "approved in the chat").map(drop));
+    }
+    for s in started.read() {
+        log(j.append(EventKind::Started, &s.task, "the robot started").map(drop));
+    }
+    for e in ended.read() {
+        let note = e.reason().unwrap_or_else(|| "installed by the robot".into());
+        log(j.append(e.end.event_kind(), &e.task, &note).map(drop));
+    }
+    for l in lines.read() {
+        log(j.append_message(l.at_ms, &l.speaker, &l.text, &l.meta).map(drop));
+    }
+}
+
+pub mod prelude {
+    pub use crate::{
+        FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, SessionJournal, SessionPlugin,
+        SessionSystems, SiteTasks, TaskApproved, TaskEnd, TaskEnded, TaskStarted, TranscriptLine,
+    };
+}

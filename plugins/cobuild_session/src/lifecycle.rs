@@ -1,0 +1,154 @@
+//! A task's life as types: approved in the dialogue, started by a robot, and
+//! ended once — [`TaskEnd::Completed`], [`TaskEnd::Failed`] or
+//! [`TaskEnd::Interrupted`], each with a typed cause. The journal's event kind
+//! follows from the type ([`TaskEnd::event_kind`]); the chat says the cause in
+//! words ([`TaskEnd::reason`]).
+
+use bevy::prelude::*;
+use cobuild_task::{EventKind, Task};
+
+/// The worker approved this task; a robot may execute it.
+#[derive(Message, Clone, Debug, PartialEq)]
+pub struct TaskApproved(pub Task);
+
+/// `robot` started executing `task`.
+#[derive(Message, Clone, Debug, PartialEq)]
+pub struct TaskStarted {
+    pub task: Task,
+    pub robot: Entity,
+}
+
+/// `task` ended on `robot`, once, however it ended. A task that could not
+/// start (no plan, no robot) ends too, with the robot that was asked, or
+/// [`Entity::PLACEHOLDER`] where there was none.
+#[derive(Message, Clone, Debug, PartialEq)]
+pub struct TaskEnded {
+    pub task: Task,
+    pub robot: Entity,
+    pub end: TaskEnd,
+}
+
+impl TaskEnded {
+    /// The cause in the chat's words; `None` for a completed task.
+    pub fn reason(&self) -> Option<String> {
+        self.end.reason(&self.task)
+    }
+}
+
+/// How a task ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TaskEnd {
+    /// The panel is installed where the task said.
+    Completed,
+    /// The robot could not do it; where a motion was under way, where it
+    /// stopped and what became of the panel.
+    Failed { cause: FailCause, motion: Option<MotionStop> },
+    /// Stopped before it ended; nothing was installed, a person decides what next.
+    Interrupted { cause: InterruptCause, motion: MotionStop },
+}
+
+/// Why the robot could not do a task.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum FailCause {
+    /// The planner found no motion: its reason, in words.
+    NoPlan(String),
+    /// The robot could not start (the ROS bridge is down, the link is stale).
+    CantStart(String),
+    /// No robot is in the scene, and why (its description's error).
+    NoRobot(String),
+    /// The robot's controller refused or aborted the motion.
+    Controller(String),
+}
+
+/// Who or what stopped a task under way.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum InterruptCause {
+    /// The worker pressed Stop.
+    Worker,
+    /// The controller canceled the motion (not at Cobuild's asking).
+    ControllerCanceled,
+    /// The robot went quiet mid-motion.
+    RobotLost(String),
+}
+
+/// Where a motion stopped and what became of the panel.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct MotionStop {
+    /// The motion's phase when it stopped ("carry", "place"), if it had one.
+    pub during: Option<String>,
+    pub panel: PanelAfter,
+}
+
+/// The panel after a stopped motion.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PanelAfter {
+    /// Not picked, or back where it was.
+    #[default]
+    Untouched,
+    /// The gripper still holds it.
+    Held,
+    /// Let go at its destination by a motion stopped during its retreat:
+    /// where it is, a person checks.
+    LetGo,
+}
+
+impl TaskEnd {
+    /// The journal's event for this end.
+    pub fn event_kind(&self) -> EventKind {
+        match self {
+            TaskEnd::Completed => EventKind::Completed,
+            TaskEnd::Failed { .. } => EventKind::Failed,
+            TaskEnd::Interrupted { .. } => EventKind::Interrupted,
+        }
+    }
+
+    /// The worker stopped it.
+    pub fn stopped_by_worker(&self) -> bool {
+        matches!(self, TaskEnd::Interrupted { cause: InterruptCause::Worker, .. })
+    }
+
+    /// The motion stopped with the panel in the gripper.
+    pub fn holding(&self) -> bool {
+        self.motion().is_some_and(|m| m.panel == PanelAfter::Held)
+    }
+
+    fn motion(&self) -> Option<&MotionStop> {
+        match self {
+            TaskEnd::Completed => None,
+            TaskEnd::Failed { motion, .. } => motion.as_ref(),
+            TaskEnd::Interrupted { motion, .. } => Some(motion),
+        }
+    }
+
+    /// Why `task` ended this way, in the chat's words; `None` when completed.
+    pub fn reason(&self, task: &Task) -> Option<String> {
+        let why = match self {
+            TaskEnd::Completed => return None,
+            TaskEnd::Failed { cause, .. } => match cause {
+                FailCause::NoPlan(why) | FailCause::NoRobot(why) => why.clone(),
+                FailCause::CantStart(why) => format!("the robot can't start: {why}"),
+                FailCause::Controller(why) => format!("the robot could not do it: {why}"),
+            },
+            TaskEnd::Interrupted { cause, .. } => match cause {
+                InterruptCause::Worker => "interrupted: stopped by the worker".to_string(),
+                InterruptCause::ControllerCanceled => {
+                    "interrupted: the controller canceled the motion".to_string()
+                }
+                InterruptCause::RobotLost(why) => format!("interrupted: the robot was lost ({why})"),
+            },
+        };
+        let Some(m) = self.motion() else { return Some(why) };
+        let during = m.during.as_deref().unwrap_or("the motion");
+        Some(match m.panel {
+            PanelAfter::Untouched => format!("{why} during {during}"),
+            PanelAfter::Held => {
+                format!("{why} during {during}; the gripper still holds panel {}", task.target)
+            }
+            PanelAfter::LetGo => format!(
+                "{why} during {during}; panel {} was already let go at {} — check it by hand \
+                 before going on",
+                task.target, task.destination
+            ),
+        })
+    }
+}

@@ -1,0 +1,20 @@
+//! What a robot tells the worker: [`RobotLine`], a component on the robot's
+//! entity, kept by whoever drives that robot; the chat shows it.
+
+use bevy::prelude::*;
+
+/// A robot's line for the worker: "Planning how to move panel 501…",
+/// "Installing panel 501 on 602…", "Stopped: …".
+#[derive(Component, Clone, Debug, Default, PartialEq, Eq)]
+pub struct RobotLine(pub Option<String>);
+
+impl RobotLine {
+    /// Says `line`, touching the component only when it changes (readers
+    /// follow `Changed<RobotLine>`).
+    pub fn say(mut this: Mut<RobotLine>, line: impl Into<String>) {
+        let line = line.into();
+        if this.0.as_deref() != Some(line.as_str()) {
+            this.0 = Some(line);
+        }
+    }
+}

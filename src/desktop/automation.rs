@@ -1,0 +1,115 @@
+//! The app's own automation: `--say` messages sent one at a time, `--select`
+//! IDs selected once the scene is in, and with `--approve` each confirmed
+//! task approved as soon as its plan is ready (demos, screenshot runs).
+
+use bevy::prelude::*;
+
+use cobuild_dialogue::{ApprovalState, ApproveRequested, Dialogue, DialogueSystems, SendMessage};
+use cobuild_pointer::PointerSource;
+
+use super::ScreenshotSequence;
+
+/// `--say`: messages to send once the app runs.
+#[derive(Resource, Default)]
+pub struct ScriptedMessages(pub Vec<String>);
+
+/// The app's own automation, headless-testable: `--say` messages in, one at
+/// a time, and with `--approve` each confirmed task approved once its plan is
+/// ready. (The journal is the session's: `cobuild_session`.)
+pub struct AutomationPlugin;
+
+impl Plugin for AutomationPlugin {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<ScriptedMessages>().add_systems(
+            Update,
+            (
+                send_scripted.before(DialogueSystems::Respond),
+                auto_approve
+                    .before(DialogueSystems::Respond)
+                    .run_if(resource_exists::<AutoApprove>),
+            )
+                .run_if(resource_exists::<Dialogue>),
+        );
+    }
+}
+/// `--approve`: approve each task as soon as the dialogue allows it and its
+/// plan is ready (demos, screenshot runs).
+#[derive(Resource, Clone, Copy, Debug, Default)]
+pub struct AutoApprove;
+
+/// One scripted message at a time: each once the robot has answered the one
+/// before, and with [`AutoApprove`], once the task it confirmed has ended.
+fn send_scripted(
+    mut scripted: ResMut<ScriptedMessages>,
+    dialogue: Res<Dialogue>,
+    auto: Option<Res<AutoApprove>>,
+    shots: Option<Res<ScreenshotSequence>>,
+    mut waiting: Local<Option<usize>>,
+    mut send: MessageWriter<SendMessage>,
+) {
+    if scripted.0.is_empty() || shots.is_some_and(|s| s.busy()) {
+        return;
+    }
+    let turns = dialogue.robot_turns();
+    if waiting.is_some_and(|n| turns <= n) {
+        return;
+    }
+    let busy = matches!(
+        dialogue.approval,
+        ApprovalState::Confirmed { .. }
+            | ApprovalState::Approved { .. }
+            | ApprovalState::Executing { .. }
+    );
+    if auto.is_some() && busy {
+        return;
+    }
+    let text = scripted.0.remove(0);
+    *waiting = Some(turns);
+    send.write(SendMessage {
+        text,
+        selections: vec![],
+    });
+}
+
+fn auto_approve(
+    dialogue: Res<Dialogue>,
+    jobs: Query<&crate::robot::RobotJob>,
+    shots: Option<Res<ScreenshotSequence>>,
+    mut sent_for: Local<Option<cobuild_task::Task>>,
+    mut approve: MessageWriter<ApproveRequested>,
+) {
+    if shots.is_some_and(|s| s.busy()) {
+        return;
+    }
+    let ApprovalState::Confirmed { task } = &dialogue.approval else {
+        return;
+    };
+    let planned = jobs.iter().any(|j| j.ready().is_some_and(|(t, r)| t == task && r.is_ok()));
+    if dialogue.can_approve() && planned && sent_for.as_ref() != Some(task) {
+        *sent_for = Some(task.clone());
+        approve.write(ApproveRequested);
+    }
+}
+/// `--select` IDs, sent once the scene is in (or just before a screenshot).
+#[derive(Resource, Default)]
+pub(super) struct ScriptedSelections {
+    pub(super) ids: Vec<String>,
+    pub(super) at_frame: u32,
+}
+
+pub(super) fn send_selections(
+    mut scripted: ResMut<ScriptedSelections>,
+    mut frames: Local<u32>,
+    mut out: MessageWriter<cobuild_pointer::SelectById>,
+) {
+    *frames += 1;
+    if *frames < scripted.at_frame {
+        return;
+    }
+    for id in scripted.ids.drain(..) {
+        out.write(cobuild_pointer::SelectById {
+            id,
+            pointer: PointerSource::Mouse,
+        });
+    }
+}

@@ -1,0 +1,313 @@
+//! Desktop (dev) mode: a window with the lit site, the orbit camera, the
+//! status line and the chat; in VR play mode the same app with OpenXR in
+//! place of Bevy's renderer. Built from the session's plugin group
+//! ([`crate::plugins::CobuildPlugins`]) like every other Cobuild app.
+//!
+//! - [`automation`]: `--say`, `--select` and `--approve`.
+//! - [`status`]: the status line.
+//! - [`screenshot`]: `--screenshot` and `--screenshots`.
+//! - [`pixels`]: what a capture holds (for the render tests and the shots).
+
+pub mod automation;
+pub mod pixels;
+pub mod screenshot;
+pub mod status;
+
+use std::path::PathBuf;
+
+use bevy::prelude::*;
+use bevy::window::WindowResolution;
+use bevy_egui::{EguiPlugin, EguiPrimaryContextPass};
+
+use cobuild_dialogue::{Backend, DialogueSettings, DialogueSystems};
+use cobuild_session::SiteTasks;
+use cobuild_task::{Journal, TaskState};
+
+use crate::camera::{OrbitCamera, OrbitCameraPlugin};
+use crate::cli::RunArgs;
+use crate::config::{Config, DialogueBackend};
+use crate::scene::{site_centre, site_to_bevy};
+
+pub use automation::{AutoApprove, AutomationPlugin, ScriptedMessages};
+pub use pixels::{ImageStats, changed_pixels};
+pub use screenshot::{ScreenshotRequest, ScreenshotSequence};
+
+use automation::{ScriptedSelections, send_selections};
+use screenshot::{screenshot_sequence, take_screenshot};
+use status::{status_line, track_ui_pointer};
+
+/// What the status line shows about where the state lives.
+#[derive(Resource, Clone, Debug)]
+pub struct SessionInfo {
+    pub mode: String,
+    pub journal: PathBuf,
+    /// A line from start-up worth showing (recovered tasks, fall-backs).
+    pub notice: Option<String>,
+}
+/// An empty app with Cobuild's error policy: an error a system or command
+/// returns is logged as a warning, in the main world and every sub-app
+/// (the render world among them), instead of Bevy's default panic. On a site
+/// a lost frame beats a crash: bevy_mod_openxr 0.6 ends a session by
+/// despawning the XR cameras from the render world at a point its schedule
+/// leaves unordered, so a view command queued in the same frame can find its
+/// camera gone ("Entity despawned", seen on CI when the runtime ended the
+/// session).
+pub fn new_app() -> App {
+    let mut app = App::new();
+    app.set_error_handler(bevy::ecs::error::warn);
+    app
+}
+/// Builds the desktop app (not yet run).
+pub fn desktop_app(
+    config: &Config,
+    state: TaskState,
+    bim: Option<cobuild_bim::BimModel>,
+    session: SessionInfo,
+    journal: Journal,
+    args: &RunArgs,
+    mode: &crate::DisplayMode,
+) -> App {
+    let xr = matches!(mode, crate::DisplayMode::Xr { .. });
+    let screenshot = args.screenshot.clone();
+    let mut app = new_app();
+    let backend = match config.dialogue.backend {
+        DialogueBackend::Offline => Backend::Offline,
+        DialogueBackend::Openai => Backend::OpenAi(config.dialogue.llm.clone()),
+    };
+    let title = format!("Cobuild — {}", state.site().name());
+    let (mut voice_settings, no_voice) = crate::voice::voice_settings(config);
+    voice_settings.no_model_reason = no_voice;
+    let plugins = DefaultPlugins
+            .set(WindowPlugin {
+                primary_window: Some(Window {
+                    title,
+                    resolution: WindowResolution::new(config.window.width, config.window.height),
+                    ..default()
+                }),
+                ..default()
+            })
+            .set(bevy::log::LogPlugin {
+                // k narrates every URDF it reads at info level, whisper.cpp
+                // every tensor it loads.
+                filter: format!(
+                    "{},k=warn,whisper_rs=warn,rustdds=error,ros2_client=error",
+                    bevy::log::DEFAULT_FILTER
+                ),
+                ..default()
+            });
+    if xr {
+        // OpenXR in place of Bevy's renderer; the window stays, as the
+        // spectator's view.
+        let mut settings = cobuild_xr::XrSettings {
+            mode: match mode {
+                crate::DisplayMode::Xr { require: true, .. } => cobuild_xr::XrRequest::Require,
+                _ => cobuild_xr::XrRequest::Auto,
+            },
+            start: xr_start(state.site()),
+            ..default()
+        };
+        config.vr.apply(&mut settings);
+        app.add_plugins(cobuild_xr::session::xr_plugins(plugins)).add_plugins((
+            cobuild_xr::XrPlugin { settings },
+            cobuild_xr::session::OpenXrPlugin,
+        ))
+        .add_systems(Update, xr_fell_back);
+    } else {
+        app.add_plugins(plugins);
+    }
+    let ros = (config.robot_backend == crate::config::RobotBackend::Ros).then(|| config.ros.settings());
+    app.add_plugins(EguiPlugin::default())
+    .insert_resource(ClearColor(Color::srgb(0.62, 0.72, 0.82)))
+    .insert_resource(session)
+    .add_plugins(crate::plugins::CobuildPlugins {
+        dialogue: DialogueSettings {
+            backend,
+            prompt: None,
+        },
+        robot: crate::plugins::robot_from_config(&config),
+        ros,
+        ui: Some(crate::plugins::UiSettings {
+            pointer: cobuild_pointer::PointerSettings {
+                // A screenshot of a selection shows its flash, however slow the frames.
+                flash: if args.screenshot.is_some() {
+                    std::time::Duration::from_secs(30)
+                } else {
+                    cobuild_pointer::PointerSettings::default().flash
+                },
+                ..default()
+            },
+            chat: default(),
+            voice: voice_settings,
+        }),
+        ..crate::plugins::CobuildPlugins::new(state, bim, journal)
+    })
+    .add_plugins(OrbitCameraPlugin)
+    .insert_resource(ScriptedMessages(args.say.clone()))
+    .insert_resource(ScriptedSelections {
+        ids: args.select.clone(),
+        at_frame: if args.screenshot.is_some() { 80 } else { 5 },
+    })
+    .add_systems(
+        Update,
+        send_selections.before(cobuild_pointer::PointerSystems::Select),
+    )
+    .add_systems(Startup, spawn_camera)
+    .insert_resource(WorldPanelWanted(args.world_panel || xr))
+    .add_systems(Startup, spawn_world_panel.after(spawn_camera))
+    .insert_resource(StartupModels(config.load.clone()))
+    .add_systems(
+        Update,
+        (load_models, report_bim_loads).before(cobuild_bim::BimSystems::Load),
+    )
+    .add_systems(PreUpdate, track_ui_pointer)
+    .add_systems(
+        EguiPrimaryContextPass,
+        status_line.before(cobuild_chat::ChatSystems::Ui),
+    );
+    if args.approve {
+        app.insert_resource(AutoApprove);
+    }
+    if let Some(dir) = &args.screenshots {
+        app.insert_resource(ScreenshotSequence::new(dir.clone()))
+            .add_systems(Update, screenshot_sequence.after(DialogueSystems::Respond));
+    }
+    if let Some(path) = screenshot {
+        // Enough frames for the pipelines to compile and shadows to settle under
+        // software rendering.
+        app.insert_resource(ScreenshotRequest {
+            path,
+            frames_left: 90,
+            taken: false,
+            with_robot: None,
+        })
+        .add_systems(Update, take_screenshot);
+    }
+    app
+}
+fn spawn_camera(mut commands: Commands, tasks: Res<SiteTasks>) {
+    let focus = site_centre(tasks.site());
+    // From the worker's side and above the rack, so the arm between rack and
+    // wall is in view.
+    let orbit = OrbitCamera::new(focus, 0.95, 0.62, 11.0);
+    commands.spawn((
+        Name::new("Desktop camera"),
+        Camera3d::default(),
+        // The docked chat panel and the status line draw here (not on the
+        // world-space panel's image camera).
+        bevy_egui::PrimaryEguiContext,
+        orbit.transform(),
+        orbit,
+    ));
+}
+
+/// Where the worker stands at the start of VR play mode: on the floor 1.5 m
+/// behind the material (the targets), on the side away from where it goes
+/// (the destinations), facing the work — the panels within a step, the wall
+/// beyond them. Sites without both face the centre from the camera's side.
+pub fn xr_start(site: &cobuild_task::Site) -> Transform {
+    let mean = |pts: Vec<Vec3>| (!pts.is_empty()).then(|| pts.iter().sum::<Vec3>() / pts.len() as f32);
+    let targets = mean(site.targets().iter().map(|t| site_to_bevy(&t.pose).translation).collect());
+    let dests = mean(site.destinations().iter().map(|d| site_to_bevy(&d.pose).translation).collect());
+    let (from, out) = match (targets, dests) {
+        (Some(t), Some(d)) if (t - d).xz().length() > 0.1 => (t, (t - d).with_y(0.0).normalize()),
+        _ => {
+            let centre = site_centre(site);
+            let side = OrbitCamera::new(centre, 0.95, 0.62, 11.0).transform().translation - centre;
+            (centre, side.with_y(0.0).normalize_or(Vec3::Z))
+        }
+    };
+    let at = from.with_y(0.0) + out * 1.5;
+    Transform::from_translation(at).looking_to(-out, Vec3::Y)
+}
+
+/// The status line follows the VR session: ended, the desktop goes on; OpenXR
+/// failed after the probe said yes (`bevy_mod_openxr` went on with the
+/// desktop renderer): it says so, and `--xr=require` exits.
+fn xr_fell_back(
+    presence: Res<cobuild_xr::XrPresence>,
+    settings: Res<cobuild_xr::XrSettings>,
+    mut session: ResMut<SessionInfo>,
+    mut exit: MessageWriter<AppExit>,
+) {
+    if !presence.is_changed() {
+        return;
+    }
+    if *presence == cobuild_xr::XrPresence::Ended {
+        session.mode = "desktop mode (the VR session ended)".into();
+    }
+    if let cobuild_xr::XrPresence::Unavailable(why) = &*presence {
+        if settings.mode == cobuild_xr::XrRequest::Require {
+            eprintln!("cobuild: --xr=require: VR play mode unavailable: {why}");
+            exit.write(AppExit::error());
+        } else {
+            session.mode = "desktop mode".into();
+            session.notice = Some(format!("VR play mode unavailable: {why}"));
+        }
+    }
+}
+
+#[derive(Resource)]
+struct WorldPanelWanted(bool);
+
+/// `--world-panel`: the VR chat panel, standing left of the wall, facing the worker.
+fn spawn_world_panel(
+    wanted: Res<WorldPanelWanted>,
+    mut commands: Commands,
+    mut images: ResMut<Assets<Image>>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+) {
+    if !wanted.0 {
+        return;
+    }
+    cobuild_chat::world::spawn_world_panel(
+        &mut commands,
+        &mut images,
+        &mut meshes,
+        &mut materials,
+        Transform::from_xyz(-0.9, 1.4, 4.2).with_rotation(Quat::from_rotation_y(0.7)),
+        Vec2::new(0.8, 0.6),
+        UVec2::new(1200, 900),
+    );
+}
+
+/// IFC models to load once the window is up.
+#[derive(Resource, Default)]
+struct StartupModels(Vec<std::path::PathBuf>);
+
+/// `--load` files, and IFC files dropped on the window, load in the background.
+fn load_models(
+    mut startup: ResMut<StartupModels>,
+    mut dropped: MessageReader<bevy::window::FileDragAndDrop>,
+    mut load: MessageWriter<cobuild_bim::LoadBim>,
+) {
+    for path in startup.0.drain(..) {
+        load.write(cobuild_bim::LoadBim { path });
+    }
+    for d in dropped.read() {
+        if let bevy::window::FileDragAndDrop::DroppedFile { path_buf, .. } = d {
+            load.write(cobuild_bim::LoadBim {
+                path: path_buf.clone(),
+            });
+        }
+    }
+}
+
+/// A model that could not be loaded is said on the status line.
+fn report_bim_loads(
+    mut failed: MessageReader<cobuild_bim::BimLoadFailed>,
+    mut loaded: MessageReader<cobuild_bim::BimLoaded>,
+    mut session: ResMut<SessionInfo>,
+) {
+    for f in failed.read() {
+        session.notice = Some(f.error.clone());
+    }
+    for l in loaded.read() {
+        if l.skipped > 0 {
+            session.notice = Some(format!(
+                "{}: {} elements, {} skipped (see the log)",
+                l.source, l.elements, l.skipped
+            ));
+        }
+    }
+}

@@ -1,0 +1,238 @@
+//! `--screenshot FILE` (one capture, checked, and the robot's pixels counted
+//! by hiding it for a second one) and `--screenshots DIR` (a picture at each
+//! step of the session, the session's clock held while each is taken).
+
+use std::path::PathBuf;
+
+use bevy::prelude::*;
+use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
+
+use cobuild_dialogue::{ApprovalState, Dialogue};
+use cobuild_session::SiteTasks;
+
+use super::automation::ScriptedMessages;
+use super::pixels::{ImageStats, changed_pixels};
+
+/// `--screenshot`: after `frames_left` frames, capture, check and save; then,
+/// with a robot in the scene, hide it, capture again and count the pixels
+/// that changed (the robot and its shadow, whatever its colours); exit.
+#[derive(Resource, Clone, Debug)]
+pub struct ScreenshotRequest {
+    pub path: PathBuf,
+    pub frames_left: u32,
+    pub taken: bool,
+    /// The first capture (RGB) and its figures, while the robot is hidden
+    /// for the second.
+    pub with_robot: Option<(Vec<u8>, ImageStats)>,
+}
+
+/// Frames between hiding the robot and the second capture.
+const HIDDEN_FRAMES: u32 = 6;
+pub(super) fn take_screenshot(mut commands: Commands, mut req: ResMut<ScreenshotRequest>) {
+    if req.taken {
+        return;
+    }
+    if req.frames_left > 0 {
+        req.frames_left -= 1;
+        return;
+    }
+    req.taken = true;
+    let path = req.path.clone();
+    commands.spawn(Screenshot::primary_window()).observe(
+        move |captured: On<ScreenshotCaptured>,
+              mut req: ResMut<ScreenshotRequest>,
+              mut robots: Query<&mut Visibility, With<cobuild_robot::RobotRoot>>,
+              mut exit: MessageWriter<AppExit>| {
+            let report = |line: String, ok: bool, exit: &mut MessageWriter<AppExit>| {
+                if ok {
+                    info!("screenshot {}: {line}", path.display());
+                    println!("screenshot {}: {line}", path.display());
+                    exit.write(AppExit::Success);
+                } else {
+                    error!("screenshot {}: {line}", path.display());
+                    eprintln!("screenshot {}: {line}", path.display());
+                    exit.write(AppExit::error());
+                }
+            };
+            match req.with_robot.take() {
+                // The second capture: what hiding the robot changed.
+                Some((first, stats)) => match to_rgb(&captured.image) {
+                    Ok(second) => {
+                        let robot = changed_pixels(&first, &second);
+                        report(format!("{stats}, {robot} robot pixels"), true, &mut exit);
+                    }
+                    Err(e) => report(e, false, &mut exit),
+                },
+                None => match check_and_save(&captured.image, &path) {
+                    Ok((rgb, stats)) if !robots.is_empty() => {
+                        for mut v in &mut robots {
+                            *v = Visibility::Hidden;
+                        }
+                        req.with_robot = Some((rgb, stats));
+                        req.frames_left = HIDDEN_FRAMES;
+                        req.taken = false;
+                    }
+                    Ok((_, stats)) => report(format!("{stats}, 0 robot pixels"), true, &mut exit),
+                    Err(e) => report(e, false, &mut exit),
+                },
+            }
+        },
+    );
+}
+/// `--screenshots DIR`: a picture at each step of the session — the site,
+/// each robot reply, each phase of each motion, each installed panel — and,
+/// once the scripted messages are all answered and nothing moves, exit.
+#[derive(Resource, Debug)]
+pub struct ScreenshotSequence {
+    pub dir: PathBuf,
+    next: u32,
+    /// Steps waiting for their shot: a label and frames to wait first.
+    queue: std::collections::VecDeque<(String, u32)>,
+    in_flight: bool,
+    seen_turns: usize,
+    seen_phase: Option<cobuild_robot::prelude::Phase>,
+    seen_done: usize,
+    pub failed: bool,
+}
+
+impl ScreenshotSequence {
+    /// Shots are waiting or being taken: the session holds still.
+    pub fn busy(&self) -> bool {
+        self.in_flight || !self.queue.is_empty()
+    }
+
+    pub fn new(dir: PathBuf) -> Self {
+        ScreenshotSequence {
+            dir,
+            next: 0,
+            // The site once the pipelines have compiled and shadows settled.
+            queue: [("site".to_string(), 90)].into(),
+            in_flight: false,
+            seen_turns: 0,
+            seen_phase: None,
+            seen_done: 0,
+            failed: false,
+        }
+    }
+}
+
+/// Shot results come back from the capture observer: done, failed.
+#[derive(Clone, Default)]
+pub(super) struct ShotFlags(
+    std::sync::Arc<std::sync::atomic::AtomicBool>,
+    std::sync::Arc<std::sync::atomic::AtomicBool>,
+);
+
+pub(super) fn screenshot_sequence(
+    mut commands: Commands,
+    mut seq: ResMut<ScreenshotSequence>,
+    flags: Local<ShotFlags>,
+    dialogue: Res<Dialogue>,
+    tasks: Res<SiteTasks>,
+    scripted: Res<ScriptedMessages>,
+    motions: Query<&cobuild_robot::prelude::RobotMotion>,
+    mut time: ResMut<Time<Virtual>>,
+    mut exit: MessageWriter<AppExit>,
+) {
+    use std::sync::atomic::Ordering;
+    // Steps, whether or not a shot is under way.
+    let phase = motions.iter().next().and_then(|m| m.phase());
+    if phase != seq.seen_phase {
+        seq.seen_phase = phase;
+        if let Some(p) = phase {
+            seq.queue.push_back((p.label().replace(' ', "-"), 1));
+        }
+    }
+    let turns = dialogue.robot_turns();
+    if turns > seq.seen_turns {
+        seq.seen_turns = turns;
+        if phase.is_none() {
+            seq.queue.push_back(("robot-reply".into(), 4));
+        }
+    }
+    let installed = tasks.state().installed_count();
+    if installed > seq.seen_done && phase.is_none() {
+        seq.seen_done = installed;
+        seq.queue.push_back((format!("installed-{installed}"), 12));
+    }
+    if seq.in_flight {
+        if !flags.0.swap(false, Ordering::SeqCst) {
+            return;
+        }
+        seq.in_flight = false;
+        if flags.1.swap(false, Ordering::SeqCst) {
+            seq.failed = true;
+        }
+    }
+    // The session's clock stands still while shots wait or are taken (software
+    // rendering takes its time): each picture shows the step it is named for.
+    // The first waits on a running clock, for the pipelines to compile.
+    if seq.next > 0 && seq.busy() {
+        time.pause();
+    } else {
+        time.unpause();
+    }
+    if let Some((label, wait)) = seq.queue.pop_front() {
+        if wait > 0 {
+            seq.queue.push_front((label, wait - 1));
+            return;
+        }
+        let path = seq.dir.join(format!("{:02}-{label}.png", seq.next));
+        seq.next += 1;
+        seq.in_flight = true;
+        let flags = flags.clone();
+        commands.spawn(Screenshot::primary_window()).observe(
+            move |captured: On<ScreenshotCaptured>| {
+                match check_and_save(&captured.image, &path) {
+                    Ok((_, stats)) => println!("screenshot {}: {stats}", path.display()),
+                    Err(e) => {
+                        eprintln!("screenshot {}: {e}", path.display());
+                        flags.1.store(true, Ordering::SeqCst);
+                    }
+                }
+                flags.0.store(true, Ordering::SeqCst);
+            },
+        );
+        return;
+    }
+    let idle = !matches!(
+        dialogue.approval,
+        ApprovalState::Confirmed { .. }
+            | ApprovalState::Approved { .. }
+            | ApprovalState::Executing { .. }
+    );
+    if scripted.0.is_empty() && idle && phase.is_none() && seq.next > 0 {
+        exit.write(if seq.failed {
+            AppExit::error()
+        } else {
+            AppExit::Success
+        });
+    }
+}
+
+/// A capture as RGB bytes, row by row.
+fn to_rgb(image: &Image) -> Result<Vec<u8>, String> {
+    rgb_of(image, None)
+}
+
+/// A capture as RGB bytes, row by row, saved to `save` where one is given.
+fn rgb_of(image: &Image, save: Option<&std::path::Path>) -> Result<Vec<u8>, String> {
+    let rgb = image.clone().try_into_dynamic().map_err(|e| format!("can't convert: {e}"))?.to_rgb8();
+    if let Some(path) = save {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| format!("can't create {}: {e}", dir.display()))?;
+        }
+        rgb.save(path).map_err(|e| format!("can't save: {e}"))?;
+    }
+    Ok(rgb.into_raw())
+}
+
+/// Saves a capture and says what it holds; a blank frame is an error.
+fn check_and_save(image: &Image, path: &std::path::Path) -> Result<(Vec<u8>, ImageStats), String> {
+    let rgb = rgb_of(image, Some(path))?;
+    let stats = ImageStats::of_rgb(&rgb);
+    if stats.is_blank() {
+        return Err(format!("the frame is blank ({stats})"));
+    }
+    Ok((rgb, stats))
+}

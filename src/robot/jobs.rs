@@ -1,0 +1,438 @@
+//! Each robot's job, on its entity ([`RobotJob`]): the task it plans, the plan
+//! it has ready, the approved task it waits to start, the one it executes,
+//! and the panel it still holds after a stop. A task is taken by one robot:
+//! the one that planned it, else the first free one. Every message about a
+//! robot names it; the robot's line for the worker is its
+//! [`RobotLine`].
+
+use std::sync::Arc;
+
+use bevy::prelude::*;
+
+use cobuild_dialogue::{ApprovalState, Dialogue, DialogueSystems, StopRequested};
+use cobuild_robot::collision::Obstacle;
+use cobuild_robot::plan::{PickPlace, Plan, PlanSettings};
+use cobuild_robot::prelude::*;
+use cobuild_session::{
+    FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, SiteTasks, TaskApproved, TaskEnd,
+    TaskEnded, TaskStarted,
+};
+use cobuild_task::Task;
+
+use super::{Backend, STOP_KEY, SiteObstacles, failure_reason, panel_obstacles, pick_place};
+use cobuild_pointer::Pointable;
+
+/// Why the motion under way is being stopped, when not by the worker.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum StopCause {
+    /// The task ends interrupted (the controller canceled it, the robot was lost).
+    Interrupt(InterruptCause),
+    /// The task ends failed (the controller aborted it).
+    Fail(FailCause),
+}
+
+/// Where a robot's job is.
+#[derive(Default)]
+enum Stage {
+    #[default]
+    Idle,
+    /// A plan is being made for `task`.
+    Planning { task: Task, job: PlanJob, pp: PickPlace },
+    /// The plan for `task` (or why there is none).
+    Planned { task: Task, plan: Result<Arc<Plan>, String>, pp: PickPlace },
+    /// `task` is under way.
+    Executing { task: Task },
+}
+
+/// What one robot is doing about the session's tasks: a component on the
+/// robot's entity (added with its [`RobotRoot`]), kept by the systems here.
+#[derive(Component, Default)]
+pub struct RobotJob {
+    stage: Stage,
+    /// Approved and waiting for its plan, or for its start.
+    approved: Option<Task>,
+    /// The panel the gripper still holds after a stop mid-carry.
+    holding: Option<String>,
+    /// Panels let go at their destination by a motion stopped before it ended:
+    /// where they are is for the worker to check, not for the robot to guess.
+    let_go: Vec<String>,
+    /// Why the motion under way is being stopped, when not by the worker (the
+    /// ROS controller aborted it, the robot was lost).
+    pub stop_cause: Option<StopCause>,
+    /// The ROS job under way (ROS backend).
+    pub ros_job: Option<u64>,
+    next_job: u64,
+}
+
+impl RobotJob {
+    /// Whether a plan is being made.
+    pub fn is_planning(&self) -> bool {
+        matches!(self.stage, Stage::Planning { .. })
+    }
+
+    /// The last plan made, and its task.
+    pub fn ready(&self) -> Option<(&Task, &Result<Arc<Plan>, String>)> {
+        match &self.stage {
+            Stage::Planned { task, plan, .. } => Some((task, plan)),
+            _ => None,
+        }
+    }
+
+    /// The task under way.
+    pub fn executing(&self) -> Option<&Task> {
+        match &self.stage {
+            Stage::Executing { task } => Some(task),
+            _ => None,
+        }
+    }
+
+    /// The approved task waiting to start.
+    pub fn approved(&self) -> Option<&Task> {
+        self.approved.as_ref()
+    }
+
+    /// The panel the gripper still holds since a stop.
+    pub fn holding(&self) -> Option<&str> {
+        self.holding.as_deref()
+    }
+
+    /// This robot has `task` in hand: planning, planned or under way.
+    fn has(&self, task: &Task) -> bool {
+        match &self.stage {
+            Stage::Idle => false,
+            Stage::Planning { task: t, .. } | Stage::Planned { task: t, .. } | Stage::Executing { task: t } => {
+                t == task
+            }
+        }
+    }
+
+    /// Free to take another task.
+    fn is_free(&self) -> bool {
+        self.executing().is_none() && self.approved.is_none()
+    }
+
+    /// A new ROS job number for this robot.
+    pub fn next_ros_job(&mut self) -> u64 {
+        self.next_job += 1;
+        self.next_job
+    }
+}
+
+/// Whether some robot's job satisfies `f` (tools and tests).
+pub fn any_job(world: &mut World, f: impl Fn(&RobotJob) -> bool) -> bool {
+    let mut q = world.query::<&RobotJob>();
+    q.iter(world).any(f)
+}
+
+/// The first robot's job and line (tools and tests of a one-robot session).
+pub fn first_job(world: &mut World) -> Option<(&RobotJob, &RobotLine)> {
+    let mut q = world.query::<(&RobotJob, &RobotLine)>();
+    q.iter(world).next()
+}
+
+/// The systems of [`RobotJob`].
+pub(super) struct JobsPlugin;
+
+impl Plugin for JobsPlugin {
+    fn build(&self, app: &mut App) {
+        app.add_message::<cobuild_ros::RosCommand>()
+            .add_observer(give_each_robot_a_job)
+            .add_systems(
+                Update,
+                (
+                    stop_keys,
+                    (plan_tasks, execute_approved, show_plan_preview)
+                        .chain()
+                        .after(DialogueSystems::Respond)
+                        .before(RobotSystems::Drive),
+                    close_tasks.after(RobotSystems::Drive),
+                ),
+            );
+    }
+}
+
+/// Every robot spawned gets a job and a line.
+fn give_each_robot_a_job(added: On<Add, RobotRoot>, mut commands: Commands) {
+    commands.entity(added.entity).insert((RobotJob::default(), RobotLine::default()));
+}
+
+fn stop_keys(
+    keys: Option<Res<ButtonInput<KeyCode>>>,
+    mut asks: MessageReader<StopRequested>,
+    mut stop: MessageWriter<StopRobot>,
+) {
+    let key = keys.is_some_and(|k| k.just_pressed(STOP_KEY));
+    if key || asks.read().count() > 0 {
+        stop.write(StopRobot(None));
+    }
+}
+
+/// The task the robot restated, while it waits for confirmation or approval.
+fn proposed_task(dialogue: &Dialogue) -> Option<&Task> {
+    match &dialogue.approval {
+        ApprovalState::Proposed { task } | ApprovalState::Confirmed { task } => Some(task),
+        _ => None,
+    }
+}
+
+type Robots<'w, 's> = Query<
+    'w,
+    's,
+    (Entity, &'static RobotRoot, Option<&'static RobotMotion>, &'static mut RobotJob, &'static mut RobotLine),
+>;
+
+/// The robot that takes `task`: the one that has it in hand, else the first
+/// free one without a motion.
+fn taker(robots: &Robots, task: &Task) -> Option<Entity> {
+    robots
+        .iter()
+        .find(|(_, _, _, job, _)| job.has(task))
+        .or_else(|| robots.iter().find(|(_, _, motion, job, _)| motion.is_none() && job.is_free()))
+        .map(|(e, ..)| e)
+}
+
+/// Collects finished plans; gives each approval to its robot (a task no robot
+/// can take ends at once, with the reason); starts planning the task the
+/// dialogue proposed (for the worker's preview), or an approved one without
+/// a plan.
+fn plan_tasks(
+    dialogue: Res<Dialogue>,
+    site: Res<SiteTasks>,
+    obstacles: Res<SiteObstacles>,
+    mut robots: Robots,
+    states: Query<&JointState>,
+    mut approved: MessageReader<TaskApproved>,
+    status: Res<RobotStatus>,
+    mut ended: MessageWriter<TaskEnded>,
+) {
+    for (_, _, _, mut job, line) in &mut robots {
+        let Stage::Planning { task, job: plan_job, pp } = &job.stage else { continue };
+        let Some(result) = plan_job.try_take() else { continue };
+        let (task, pp) = (task.clone(), pp.clone());
+        let plan = result.map(Arc::new).map_err(|e| failure_reason(site.site(), site.state(), &task, &e));
+        let said = match &plan {
+            Ok(plan) => format!(
+                "Motion planned in {:.0} ms: {:.1} s",
+                plan.stats.planning_time.as_secs_f64() * 1e3,
+                plan.trajectory.duration()
+            ),
+            Err(why) => format!("The robot can't do this: {why}"),
+        };
+        info!("robot: plan for {task}: {said}");
+        RobotLine::say(line, said);
+        job.stage = Stage::Planned { task, plan, pp };
+    }
+    for TaskApproved(task) in approved.read() {
+        match taker(&robots, task).and_then(|e| robots.get_mut(e).ok()) {
+            Some((_, _, _, mut job, _)) => job.approved = Some(task.clone()),
+            None => {
+                let reason = status.error.clone().unwrap_or_else(|| "no robot is in the scene".into());
+                ended.write(TaskEnded {
+                    task: task.clone(),
+                    robot: Entity::PLACEHOLDER,
+                    end: TaskEnd::Failed { cause: FailCause::NoRobot(reason), motion: None },
+                });
+            }
+        }
+    }
+    let proposed = proposed_task(&dialogue).cloned();
+    let proposer = proposed.as_ref().and_then(|t| taker(&robots, t));
+    for (e, root, motion, mut job, line) in &mut robots {
+        let wanted = job.approved.clone().or_else(|| proposed.clone().filter(|_| proposer == Some(e)));
+        let Some(task) = wanted else { continue };
+        if job.has(&task) || job.executing().is_some() || motion.is_some() {
+            continue;
+        }
+        let Some(mut pp) = pick_place(site.site(), site.state(), &task) else { continue };
+        let mut all: Vec<Obstacle> = obstacles.0.as_ref().clone();
+        all.extend(panel_obstacles(site.site(), site.state()));
+        let refuse = |why: String, job: &mut RobotJob, line: Mut<RobotLine>| {
+            RobotLine::say(line, format!("The robot can't do this: {why}"));
+            job.stage = Stage::Planned { task: task.clone(), plan: Err(why), pp: pp.clone() };
+        };
+        if job.let_go.iter().any(|p| p == task.target.as_str()) {
+            let why = format!(
+                "panel {} was let go when the robot was stopped during its retreat; it is not where \
+                 the site says, so check it by hand",
+                task.target
+            );
+            refuse(why, &mut job, line);
+            continue;
+        }
+        if let Some(held) = job.holding.clone() {
+            if held != task.target.as_str() {
+                let why = format!(
+                    "the gripper still holds panel {held} since the robot was stopped; \
+                     install panel {held} first"
+                );
+                refuse(why, &mut job, line);
+                continue;
+            }
+            // Carry on from where it stopped: the panel is on the tool, not on the rack.
+            pp.held = true;
+            all.retain(|o| o.id != held);
+        }
+        let start = root.positions(&states);
+        let plan_job = PlanJob::spawn(
+            root.model.clone(),
+            root.kinematics.base(),
+            start,
+            pp.clone(),
+            all,
+            PlanSettings::default(),
+        );
+        RobotLine::say(line, format!("Planning how to move panel {}…", task.target));
+        job.stage = Stage::Planning { task, job: plan_job, pp };
+    }
+}
+
+/// Plays the plan of an approved task, or sends it to the ROS controller.
+fn execute_approved(
+    mut commands: Commands,
+    backend: Res<Backend>,
+    link: Option<Res<cobuild_ros::RosLink>>,
+    mut robots: Query<(Entity, &mut RobotJob, &mut RobotLine)>,
+    elements: Query<(Entity, &Pointable)>,
+    mut started: MessageWriter<TaskStarted>,
+    mut ended: MessageWriter<TaskEnded>,
+    mut ros: MessageWriter<cobuild_ros::RosCommand>,
+) {
+    for (robot, mut job, line) in &mut robots {
+        let Some(task) = job.approved.clone() else { continue };
+        let Some((ready_task, plan)) = job.ready() else { continue };
+        if *ready_task != task {
+            continue;
+        }
+        let fail = |cause: FailCause| TaskEnded {
+            task: task.clone(),
+            robot,
+            end: TaskEnd::Failed { cause, motion: None },
+        };
+        let plan = match plan.clone() {
+            Ok(plan) => plan,
+            Err(why) => {
+                ended.write(fail(FailCause::NoPlan(why)));
+                job.approved = None;
+                job.stage = Stage::Idle;
+                continue;
+            }
+        };
+        let panel = elements.iter().find(|(_, e)| e.id == task.target.as_str()).map(|(e, _)| e);
+        let trajectory = Arc::new(plan.trajectory.clone());
+        let motion = match backend.0 {
+            crate::config::RobotBackend::Local => RobotMotion::new(trajectory, panel),
+            crate::config::RobotBackend::Ros => {
+                let problem = match &link {
+                    Some(l) => l.problem(),
+                    None => Some("the ROS bridge is not running".into()),
+                };
+                if let Some(why) = problem {
+                    RobotLine::say(line, format!("The robot can't start: {why}"));
+                    ended.write(fail(FailCause::CantStart(why)));
+                    job.approved = None;
+                    job.stage = Stage::Idle;
+                    continue;
+                }
+                let id = job.next_ros_job();
+                ros.write(cobuild_ros::RosCommand(cobuild_ros::bridge::Command::Execute(
+                    cobuild_ros::convert::job(id, &plan.trajectory),
+                )));
+                job.ros_job = Some(id);
+                RobotMotion::external(trajectory, panel)
+            }
+        };
+        commands
+            .entity(robot)
+            .remove::<MotionPreview>()
+            .remove::<cobuild_robot::HeldObject>()
+            .insert(motion);
+        info!("robot: executing {task} ({:.1} s, {:?})", plan.trajectory.duration(), backend.0);
+        RobotLine::say(line, format!("Installing panel {} on {}…", task.target, task.destination));
+        started.write(TaskStarted { task: task.clone(), robot });
+        job.stage = Stage::Executing { task };
+        job.approved = None;
+    }
+}
+
+/// The ghost of the planned motion while the worker decides.
+fn show_plan_preview(
+    mut commands: Commands,
+    dialogue: Res<Dialogue>,
+    chat: Option<Res<cobuild_chat::ChatState>>,
+    mut robots: Query<(Entity, &RobotJob, Option<&mut MotionPreview>)>,
+) {
+    let want = chat.as_ref().is_none_or(|c| c.preview_motion);
+    let proposed = proposed_task(&dialogue);
+    for (e, job, preview) in &mut robots {
+        let plan = match (proposed, &job.stage) {
+            (Some(t), Stage::Planned { task, plan: Ok(plan), pp }) if t == task => Some((plan, pp)),
+            _ => None,
+        };
+        match (plan, preview) {
+            (Some((plan, pp)), None) => {
+                let mut p = MotionPreview::new(
+                    Arc::new(plan.trajectory.clone()),
+                    Some(cobuild_robot::GhostBox::of_panel(pp)),
+                );
+                p.visible = want;
+                commands.entity(e).insert(p);
+            }
+            (Some(_), Some(mut p)) => {
+                if p.visible != want {
+                    p.visible = want;
+                }
+            }
+            (None, Some(_)) => {
+                commands.entity(e).remove::<MotionPreview>();
+            }
+            (None, None) => {}
+        }
+    }
+}
+
+/// Closes the task under way on a robot when its motion ends.
+fn close_tasks(
+    mut robots: Query<(&mut RobotJob, &mut RobotLine)>,
+    mut done: MessageReader<MotionFinished>,
+    mut stopped: MessageReader<MotionStopped>,
+    mut ended: MessageWriter<TaskEnded>,
+) {
+    for d in done.read() {
+        let Ok((mut job, line)) = robots.get_mut(d.robot) else { continue };
+        job.holding = None;
+        job.ros_job = None;
+        // The site changed: an earlier plan or refusal no longer holds.
+        let Stage::Executing { task } = std::mem::take(&mut job.stage) else { continue };
+        info!("robot: {task} done");
+        RobotLine::say(line, format!("Panel {} is installed on {}.", task.target, task.destination));
+        ended.write(TaskEnded { task, robot: d.robot, end: TaskEnd::Completed });
+    }
+    for s in stopped.read() {
+        let Ok((mut job, line)) = robots.get_mut(s.robot) else { continue };
+        job.ros_job = None;
+        let cause = job.stop_cause.take();
+        let Stage::Executing { task } = std::mem::take(&mut job.stage) else { continue };
+        job.holding = s.holding.then(|| task.target.to_string());
+        let released = s.phase == Some(Phase::Retreat);
+        if released {
+            job.let_go.push(task.target.to_string());
+        }
+        let motion = MotionStop {
+            during: s.phase.map(|p| p.label().to_string()),
+            panel: if s.holding {
+                PanelAfter::Held
+            } else if released {
+                PanelAfter::LetGo
+            } else {
+                PanelAfter::Untouched
+            },
+        };
+        let end = match cause {
+            None => TaskEnd::Interrupted { cause: InterruptCause::Worker, motion },
+            Some(StopCause::Interrupt(cause)) => TaskEnd::Interrupted { cause, motion },
+            Some(StopCause::Fail(cause)) => TaskEnd::Failed { cause, motion: Some(motion) },
+        };
+        RobotLine::say(line, format!("Stopped: {}", end.reason(&task).unwrap_or_default()));
+        ended.write(TaskEnded { task, robot: s.robot, end });
+    }
+}
