@@ -56,7 +56,7 @@ pub fn import_with_progress(path: &Path) -> Result<BimModel, StartError> {
     let mut line = progress_line(&label);
     let r = import::import_ifc_file(path, &mut line);
     finish_progress_line();
-    r.map_err(|e| StartError::Bim(e.to_string()))
+    Ok(r?)
 }
 
 /// Spawns the model into a headless world, as the app would, and times it.
@@ -301,7 +301,7 @@ pub fn generate_site(args: &crate::cli::GenerateArgs) -> Result<ExitCode, StartE
     layout.name = args.name.clone();
     layout.studs = args.studs;
     layout.walls = args.walls;
-    let site = generate::generate(&layout).map_err(|e| StartError::Bim(e.to_string()))?;
+    let site = generate::generate(&layout)?;
     std::fs::write(&args.output, &site.text)
         .map_err(|e| StartError::Bim(format!("{}: cannot write: {e}", args.output.display())))?;
     eprintln!(

@@ -42,14 +42,26 @@ pub enum StartError {
     Xr(String),
     #[error("eval: {0}")]
     Cases(String),
+    #[error("eval: {0}")]
+    CaseFile(#[from] cobuild_dialogue::eval::CaseError),
+    #[error("eval: {0}")]
+    Llm(#[from] cobuild_dialogue::llm::LlmError),
     #[error("{0}")]
     Bim(String),
+    #[error(transparent)]
+    BimImport(#[from] cobuild_bim::import::ImportError),
+    #[error(transparent)]
+    Layout(#[from] cobuild_bim::generate::LayoutError),
     #[error(transparent)]
     Robot(#[from] cobuild_robot::model::RobotError),
     #[error("voice: {0}")]
     Voice(String),
     #[error("ROS: {0}")]
     Ros(String),
+    #[error("ROS: {0}")]
+    RosBridge(#[from] cobuild_ros::RosError),
+    #[error("ROS: {0}")]
+    DomainId(#[from] cobuild_ros::DomainIdError),
     #[error("record: {0}")]
     Record(String),
 }
@@ -106,8 +118,7 @@ pub fn load_site(config: &Config) -> Result<LoadedSite, StartError> {
             }
             bim_cli::import_with_progress(path)?
         }
-        None => cobuild_bim::import::import_ifc(BUILT_IN_SITE, "built-in drywall-lab.ifc", &mut |_| {})
-            .map_err(|e| StartError::Bim(e.to_string()))?,
+        None => cobuild_bim::import::import_ifc(BUILT_IN_SITE, "built-in drywall-lab.ifc", &mut |_| {})?,
     };
     for w in &model.warnings {
         eprintln!("cobuild: {}: {w}", model.source);
@@ -258,8 +269,7 @@ fn run_eval(args: &RunArgs, eval: &cli::EvalArgs) -> Result<ExitCode, StartError
     for path in &eval.cases {
         let text = std::fs::read_to_string(path)
             .map_err(|e| StartError::Cases(format!("{}: {e}", path.display())))?;
-        let parsed = cobuild_dialogue::eval::parse_cases(&text, &path.display().to_string())
-            .map_err(|e| StartError::Cases(e.to_string()))?;
+        let parsed = cobuild_dialogue::eval::parse_cases(&text, &path.display().to_string())?;
         cases.extend(parsed);
     }
     let mut llm_settings = config.dialogue.llm.clone();
@@ -285,8 +295,7 @@ fn run_eval(args: &RunArgs, eval: &cli::EvalArgs) -> Result<ExitCode, StartError
         config::DialogueBackend::Openai => {
             let client = cobuild_dialogue::llm::LlmClient::new(llm_settings, None, |k| {
                 std::env::var(k).ok()
-            })
-            .map_err(|e| StartError::Cases(e.to_string()))?;
+            })?;
             let prompt = cobuild_dialogue::prompt::DEFAULT_PROMPT;
             cobuild_dialogue::eval::run_cases_with(
                 &site,

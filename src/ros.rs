@@ -280,7 +280,7 @@ pub fn robot_sim(
         model.source,
         model.dof()
     );
-    sim::run_sim(cfg, rx).map_err(|e| crate::StartError::Ros(e.to_string()))?;
+    sim::run_sim(cfg, rx)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -319,8 +319,7 @@ pub fn spawn_sim(
     let domain = config
         .ros
         .settings()
-        .domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())
-        .map_err(|e| crate::StartError::Ros(e.to_string()))?;
+        .domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())?;
     cmd.args(["--domain-id", &domain.to_string()])
         .args(["--namespace", &config.ros.namespace])
         .args(["--time-scale", &config.ros.sim_time_scale.to_string()])

@@ -16,8 +16,9 @@ mod startup;
 mod voice;
 
 /// Tests that load both cores for minutes (a language model answering) run
-/// alone; the timed render sessions share the machine with each other, never
-/// with one of those (a VR session then misses its time limit).
+/// alone; the timed render sessions and the whisper runs share the machine
+/// with each other, never with one of those (a VR session then misses its
+/// time limit, the model its answer deadline).
 static CPU: std::sync::RwLock<()> = std::sync::RwLock::new(());
 
 /// Held by a timed render session.

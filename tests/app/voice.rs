@@ -16,6 +16,8 @@ fn json(out: &std::process::Output) -> serde_json::Value {
 
 #[test]
 fn convert_ct2_writes_a_model_whisper_cpp_loads() {
+    // Whisper keeps both cores busy: never beside the language model's eval.
+    let _cpu = crate::cpu_shared();
     let Some(dir) = speech::ct2_dir() else { return };
     let tmp = tempfile::tempdir().unwrap();
     let out_path = tmp.path().join("tiny.en.bin");
@@ -46,6 +48,8 @@ fn convert_ct2_writes_a_model_whisper_cpp_loads() {
 
 #[test]
 fn transcribe_prints_jfk_and_its_timings() {
+    // Whisper keeps both cores busy: never beside the language model's eval.
+    let _cpu = crate::cpu_shared();
     let Some(model) = speech::ggml_model() else {
         return;
     };
@@ -99,6 +103,8 @@ fn without_a_model_voice_commands_say_where_models_come_from() {
 /// the right IDs as the dialogue reads them, and each miss is printed.
 #[test]
 fn spoken_commands_through_the_microphone_path_come_back_with_their_ids() {
+    // Whisper keeps both cores busy: never beside the language model's eval.
+    let _cpu = crate::cpu_shared();
     let Some(model) = speech::ggml_model() else {
         return;
     };
