@@ -84,6 +84,13 @@ pub enum PanelAnchor {
     Follow { target: Entity, offset: Transform },
 }
 
+/// Puts the world panels at `at`, fixed there (a VR worker's grip moving
+/// it, the panel brought within reach): the chat keeps its panels, others ask.
+#[derive(Message, Clone, Copy, Debug, PartialEq)]
+pub struct PlacePanel {
+    pub at: Transform,
+}
+
 /// Marks the camera that renders a world panel's egui context.
 #[derive(Component)]
 pub struct WorldChatContext;
@@ -182,17 +189,30 @@ pub fn uv_to_egui(uv: Vec2, pixels: UVec2, pixels_per_point: f32) -> egui::Pos2 
 }
 
 pub(crate) fn build(app: &mut App) {
-    app.add_message::<EguiInputEvent>().add_message::<PointAt>();
+    app.add_message::<EguiInputEvent>().add_message::<PointAt>().add_message::<PlacePanel>();
     app.init_resource::<RayBlockers>().add_systems(
         Update,
         (follow_anchors, panel_pointer)
             .chain()
             .before(cobuild_pointer::PointerSystems::Select),
     );
+    // After the input systems of a frame (VR's among them) asked.
+    app.add_systems(Update, place_panels.in_set(crate::ChatSystems::Input));
     app.add_systems(
         WorldChatPass,
         world_chat_ui.run_if(resource_exists::<Dialogue>),
     );
+}
+
+fn place_panels(
+    mut asks: MessageReader<PlacePanel>,
+    mut panels: Query<(&mut PanelAnchor, &mut Transform), With<WorldChatPanel>>,
+) {
+    let Some(last) = asks.read().last() else { return };
+    for (mut anchor, mut t) in &mut panels {
+        *anchor = PanelAnchor::Fixed;
+        *t = last.at;
+    }
 }
 
 fn follow_anchors(

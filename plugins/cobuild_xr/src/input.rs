@@ -8,7 +8,7 @@
 //! haptic pulse.
 
 use bevy::prelude::*;
-use cobuild_chat::world::{PanelAnchor, WorldChatPanel};
+use cobuild_chat::world::{PlacePanel, WorldChatPanel};
 use cobuild_dialogue::{ApproveRequested, Dialogue};
 use cobuild_pointer::{Hover, PointAt, PointerSource};
 use cobuild_voice::PushToTalk;
@@ -227,24 +227,24 @@ pub fn panel_within_reach(head: &Transform) -> Transform {
 pub(crate) fn grab_panel(
     input: Res<XrInput>,
     mut prev: Local<Previous>,
-    mut panels: Query<(&mut Transform, &mut PanelAnchor), With<WorldChatPanel>>,
+    panels: Query<&Transform, With<WorldChatPanel>>,
     mut grabbed: Local<Option<Transform>>,
+    mut place: MessageWriter<PlacePanel>,
 ) {
     let Some(hand) = input.left.aim else {
         prev.input = *input;
         return;
     };
     let hand_m = hand.to_matrix();
-    for (mut t, mut anchor) in &mut panels {
+    if let Some(t) = panels.iter().next() {
         if input.left.grab && !prev.input.left.grab {
             // Keep the panel where it is relative to the hand while held.
             *grabbed = Some(Transform::from_matrix(hand_m.inverse() * t.to_matrix()));
-            *anchor = PanelAnchor::Fixed;
         }
         if input.left.grab
             && let Some(rel) = *grabbed
         {
-            *t = Transform::from_matrix(hand_m * rel.to_matrix());
+            place.write(PlacePanel { at: Transform::from_matrix(hand_m * rel.to_matrix()) });
         }
     }
     if !input.left.grab {

@@ -142,6 +142,7 @@ impl Plugin for XrPlugin {
             .add_message::<cobuild_pointer::PointAt>()
             .add_message::<cobuild_voice::PushToTalk>()
             .add_message::<cobuild_dialogue::ApproveRequested>()
+            .add_message::<cobuild_chat::world::PlacePanel>()
             .configure_sets(
                 Update,
                 XrSystems::Input
@@ -204,20 +205,15 @@ fn place_panel(
     presence: Res<XrPresence>,
     input: Res<input::XrInput>,
     mut placed: Local<bool>,
-    mut panels: Query<
-        (&mut Transform, &mut cobuild_chat::world::PanelAnchor),
-        With<cobuild_chat::world::WorldChatPanel>,
-    >,
+    panels: Query<(), With<cobuild_chat::world::WorldChatPanel>>,
+    mut place: MessageWriter<cobuild_chat::world::PlacePanel>,
 ) {
-    if *placed || !presence.is_visible() {
+    if *placed || !presence.is_visible() || panels.is_empty() {
         return;
     }
     let Some(head) = input.head else { return };
-    for (mut t, mut anchor) in &mut panels {
-        *t = input::panel_within_reach(&head);
-        *anchor = cobuild_chat::world::PanelAnchor::Fixed;
-        *placed = true;
-    }
+    place.write(cobuild_chat::world::PlacePanel { at: input::panel_within_reach(&head) });
+    *placed = true;
 }
 
 pub mod prelude {

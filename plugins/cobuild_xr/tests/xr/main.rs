@@ -484,25 +484,11 @@ fn taking_the_headset_off_pauses_voice_and_the_preview_and_putting_it_on_resumes
 
 #[test]
 fn the_chat_panel_comes_within_reach_when_the_worker_is_first_seen() {
-    use cobuild_chat::world::{PanelAnchor, WorldChatPanel};
     use cobuild_xr::XrPresence;
-    let mut h = app();
-    let context = h.app.world_mut().spawn_empty().id();
+    // The chat keeps its panels: XR asks it to place them.
+    let (mut h, panel, _context) = panel_app();
     let far = Transform::from_xyz(-0.9, 1.4, 4.2);
-    let panel = h
-        .app
-        .world_mut()
-        .spawn((
-            WorldChatPanel {
-                size: Vec2::new(0.8, 0.6),
-                pixels: UVec2::new(800, 600),
-                texels_per_point: WorldChatPanel::TEXELS_PER_POINT,
-                context,
-            },
-            far,
-            PanelAnchor::Fixed,
-        ))
-        .id();
+    *h.app.world_mut().get_mut::<Transform>(panel).unwrap() = far;
     let at = |h: &HeadlessApp| *h.app.world().get::<Transform>(panel).unwrap();
     let head = Transform::from_xyz(2.0, 1.7, 1.0).with_rotation(Quat::from_rotation_y(1.0));
     // Tracked but not yet visible (the session is starting): it stays.
@@ -522,6 +508,27 @@ fn the_chat_panel_comes_within_reach_when_the_worker_is_first_seen() {
     set(&mut h, |i| i.head = Some(Transform::from_xyz(-3.0, 1.7, 0.0)));
     h.steps(3);
     assert_eq!(at(&h), placed);
+}
+
+/// The left grip takes the chat panel: it keeps its place relative to the
+/// hand while held, and stays where it was let go.
+#[test]
+fn the_left_grip_moves_the_chat_panel_with_the_hand() {
+    let (mut h, panel, _context) = panel_app();
+    let at = |h: &HeadlessApp| *h.app.world().get::<Transform>(panel).unwrap();
+    let start = Transform::from_xyz(0.0, 1.4, -1.0);
+    *h.app.world_mut().get_mut::<Transform>(panel).unwrap() = start;
+    let hand = Transform::from_xyz(0.0, 1.2, -0.5);
+    set(&mut h, |i| i.left.aim = Some(hand));
+    set(&mut h, |i| i.left.grab = true);
+    assert!(at(&h).translation.distance(start.translation) < 1e-5, "taken where it is");
+    let moved = Transform::from_xyz(0.5, 1.0, -0.5);
+    set(&mut h, |i| i.left.aim = Some(moved));
+    let held = at(&h);
+    assert!(held.translation.distance(start.translation + Vec3::new(0.5, -0.2, 0.0)) < 1e-4, "{held:?}");
+    set(&mut h, |i| i.left.grab = false);
+    set(&mut h, |i| i.left.aim = Some(hand));
+    assert_eq!(at(&h), held, "let go, it stays");
 }
 
 #[cfg(feature = "openxr")]
