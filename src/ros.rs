@@ -46,27 +46,25 @@ impl Plugin for AppRosPlugin {
 }
 
 /// Feedback moves the motion's clock; the result ends it; a lost robot or a
-/// refused motion stops it with the reason. Each event goes to the robot whose
-/// job it is.
+/// refused motion stops it with the reason. Each event goes to the robot it
+/// names, whose job it is.
 fn follow_jobs(
-    link: Res<RosLink>,
     mut events: MessageReader<RosJobEvent>,
-    mut robots: Query<(Entity, &mut RobotJob, &mut RobotLine, Option<&RobotMotion>)>,
+    mut robots: Query<(Entity, &mut RobotJob, &mut RobotLine, Option<&RobotMotion>, &RosLink)>,
     mut stopped: MessageReader<MotionStopped>,
     mut stop: MessageWriter<StopRobot>,
     mut progress: MessageWriter<MotionProgress>,
     mut ros: MessageWriter<RosCommand>,
 ) {
-    // The worker's Stop (or any stop) cancels the controller's goal.
-    if stopped.read().count() > 0 {
-        ros.write(RosCommand(Command::Cancel));
+    // The worker's Stop (or any stop) cancels that robot's goal.
+    for s in stopped.read() {
+        ros.write(RosCommand { robot: s.robot, command: Command::Cancel });
     }
     for e in events.read() {
-        let Some((robot, mut job, line, motion)) =
-            robots.iter_mut().find(|(_, job, ..)| job.ros_job == Some(e.id))
-        else {
+        let Ok((robot, mut job, line, motion, _)) = robots.get_mut(e.robot) else { continue };
+        if job.ros_job != Some(e.id) {
             continue;
-        };
+        }
         match &e.kind {
             RosJobEventKind::StepStarted(_) => {}
             RosJobEventKind::Progress(t) => {
@@ -105,15 +103,13 @@ fn follow_jobs(
         }
     }
     // A robot that went quiet mid-motion.
-    if link.state == LinkState::Stale {
-        for (robot, mut job, ..) in &mut robots {
-            if job.executing().is_some() && job.stop_cause.is_none() {
-                let why = link.problem().unwrap_or_default();
-                warn!("ros: robot lost during a motion: {why}");
-                job.stop_cause = Some(StopCause::Interrupt(InterruptCause::RobotLost(why)));
-                ros.write(RosCommand(Command::Cancel));
-                stop.write(StopRobot(Some(robot)));
-            }
+    for (robot, mut job, _, _, link) in &mut robots {
+        if link.state == LinkState::Stale && job.executing().is_some() && job.stop_cause.is_none() {
+            let why = link.problem().unwrap_or_default();
+            warn!("ros: robot lost during a motion: {why}");
+            job.stop_cause = Some(StopCause::Interrupt(InterruptCause::RobotLost(why)));
+            ros.write(RosCommand { robot, command: Command::Cancel });
+            stop.write(StopRobot(Some(robot)));
         }
     }
 }
@@ -171,19 +167,22 @@ pub fn site_state(site: &Site, state: &TaskState, executing: Option<&Task>) -> m
 fn publish_site(
     site: Res<SiteTasks>,
     jobs: Query<&RobotJob>,
-    link: Res<RosLink>,
+    links: Query<(Entity, &RosLink)>,
     mut started: MessageReader<TaskStarted>,
     mut ros: MessageWriter<RosCommand>,
     mut last: Local<Option<(Vec<Task>, Option<Task>)>>,
 ) {
-    if link.domain.is_none() {
+    let up: Vec<Entity> = links.iter().filter(|(_, l)| l.domain.is_some()).map(|(e, _)| e).collect();
+    if up.is_empty() {
         return;
     }
     // Borrowed, not cloned: this runs every frame.
     let state = site.state();
-    for TaskStarted { task, .. } in started.read() {
-        if let Some(t) = install_task(site.site(), state, task) {
-            ros.write(RosCommand(Command::PublishTask(t)));
+    for TaskStarted { task, robot } in started.read() {
+        if let Some(t) = install_task(site.site(), state, task)
+            && up.contains(robot)
+        {
+            ros.write(RosCommand { robot: *robot, command: Command::PublishTask(t) });
         }
     }
     let now = (
@@ -191,36 +190,35 @@ fn publish_site(
         jobs.iter().find_map(|j| j.executing().cloned()),
     );
     if last.as_ref() != Some(&now) {
-        ros.write(RosCommand(Command::PublishSite(site_state(
-            site.site(),
-            state,
-            now.1.as_ref(),
-        ))));
+        let msg = site_state(site.site(), state, now.1.as_ref());
+        for robot in up {
+            ros.write(RosCommand { robot, command: Command::PublishSite(msg.clone()) });
+        }
         *last = Some(now);
     }
 }
 
 /// The robot's line in the chat while it is not connected, and once it is.
 fn link_status(
-    link: Res<RosLink>,
-    mut robots: Query<(&RobotJob, &mut RobotLine)>,
-    mut last: Local<Option<LinkState>>,
+    mut robots: Query<(Entity, &RosLink, &RobotJob, &mut RobotLine)>,
+    mut last: Local<std::collections::HashMap<Entity, LinkState>>,
 ) {
-    if last.as_ref() == Some(&link.state) || robots.is_empty() {
-        return;
-    }
-    *last = Some(link.state.clone());
-    let said = match link.problem() {
-        None => format!(
-            "Robot connected over ROS 2 (domain {})",
-            link.domain.map_or("?".to_string(), |d| d.to_string())
-        ),
-        Some(p) => format!("Robot: {p}"),
-    };
-    for (job, line) in &mut robots {
-        if job.executing().is_none() {
-            RobotLine::say(line, said.clone());
+    for (robot, link, job, line) in &mut robots {
+        if last.get(&robot) == Some(&link.state) {
+            continue;
         }
+        last.insert(robot, link.state.clone());
+        if job.executing().is_some() {
+            continue;
+        }
+        let said = match link.problem() {
+            None => format!(
+                "Robot connected over ROS 2 (domain {})",
+                link.domain.map_or("?".to_string(), |d| d.to_string())
+            ),
+            Some(p) => format!("Robot: {p}"),
+        };
+        RobotLine::say(line, said);
     }
 }
 

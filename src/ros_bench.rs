@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
 use cobuild_robot::prelude::*;
-use cobuild_ros::{RosLink, RosPlugin, RosSettings};
+use cobuild_ros::{RosPlugin, RosSettings, first_link};
 
 use crate::StartError;
 
@@ -75,7 +75,7 @@ fn run_frames(app: &mut App, secs: f64) -> (f64, Vec<f64>, Vec<f64>, u64) {
     let mut next = Instant::now();
     while t0.elapsed().as_secs_f64() < secs {
         app.update();
-        if let Some(link) = app.world().get_resource::<RosLink>()
+        if let Some(link) = first_link(app.world_mut())
             && link.received != last_received
         {
             last_received = link.received;
@@ -88,10 +88,7 @@ fn run_frames(app: &mut App, secs: f64) -> (f64, Vec<f64>, Vec<f64>, u64) {
         }
     }
     let cpu = (cpu_seconds() - cpu0) / t0.elapsed().as_secs_f64();
-    let received = app
-        .world()
-        .get_resource::<RosLink>()
-        .map_or(0, |l| l.received);
+    let received = first_link(app.world_mut()).map_or(0, |l| l.received);
     (cpu, transport, applied, received)
 }
 
@@ -129,7 +126,7 @@ pub fn run(seconds: f64, domain: u16) -> Result<ExitCode, StartError> {
         };
         let mut with = app(Some(settings));
         let t = Instant::now();
-        while !with.world().resource::<RosLink>().is_connected() {
+        while !first_link(with.world_mut()).is_some_and(|l| l.is_connected()) {
             if t.elapsed() > Duration::from_secs(20) {
                 return Err(StartError::Ros(format!(
                     "no joint states from robot-sim on domain {d} in 20 s"
@@ -138,7 +135,7 @@ pub fn run(seconds: f64, domain: u16) -> Result<ExitCode, StartError> {
             with.update();
             std::thread::sleep(Duration::from_millis(5));
         }
-        let r0 = with.world().resource::<RosLink>().received;
+        let r0 = first_link(with.world_mut()).map_or(0, |l| l.received);
         let (cpu_with, mut transport, mut applied, received) = run_frames(&mut with, seconds);
         let ms = |v: f64| format!("{:.2} ms", v * 1e3);
         println!(

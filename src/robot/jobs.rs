@@ -290,7 +290,7 @@ fn plan_tasks(
 fn execute_approved(
     mut commands: Commands,
     backend: Res<Backend>,
-    link: Option<Res<cobuild_ros::RosLink>>,
+    links: Query<&cobuild_ros::RosLink>,
     mut robots: Query<(Entity, &mut RobotJob, &mut RobotLine)>,
     elements: Query<(Entity, &Pointable)>,
     mut started: MessageWriter<TaskStarted>,
@@ -322,9 +322,9 @@ fn execute_approved(
         let motion = match backend.0 {
             crate::config::RobotBackend::Local => RobotMotion::new(trajectory, panel),
             crate::config::RobotBackend::Ros => {
-                let problem = match &link {
-                    Some(l) => l.problem(),
-                    None => Some("the ROS bridge is not running".into()),
+                let problem = match links.get(robot) {
+                    Ok(l) => l.problem(),
+                    Err(_) => Some("the ROS bridge is not running".into()),
                 };
                 if let Some(why) = problem {
                     RobotLine::say(line, format!("The robot can't start: {why}"));
@@ -334,9 +334,10 @@ fn execute_approved(
                     continue;
                 }
                 let id = job.next_ros_job();
-                ros.write(cobuild_ros::RosCommand(cobuild_ros::bridge::Command::Execute(
-                    cobuild_ros::convert::job(id, &plan.trajectory),
-                )));
+                ros.write(cobuild_ros::RosCommand {
+                    robot,
+                    command: cobuild_ros::bridge::Command::Execute(cobuild_ros::convert::job(id, &plan.trajectory)),
+                });
                 job.ros_job = Some(id);
                 RobotMotion::external(trajectory, panel)
             }

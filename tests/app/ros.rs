@@ -13,7 +13,7 @@ use bevy::prelude::*;
 use cobuild::robot as app_robot;
 use cobuild_dialogue::prelude::*;
 use cobuild_robot::prelude::*;
-use cobuild_ros::{LinkState, RosLink, RosSettings};
+use cobuild_ros::{LinkState, RosLink, RosSettings, first_link};
 use cobuild_task::{EventKind, Journal, Site, TaskState};
 
 use crate::robot::{installed_transform, panel_transform_now, plan_ready, session_on, step_until, until_phase};
@@ -61,10 +61,16 @@ fn ros_session(domain: u16, journal: Journal, say: &[&str]) -> cobuild_testkit::
     session_on(Some(settings), journal, state, None, fixed, say)
 }
 
+/// The robot's link now.
+fn link(h: &mut cobuild_testkit::HeadlessApp) -> RosLink {
+    first_link(h.app.world_mut()).expect("the robot has its ROS link")
+}
+
 fn until_connected(h: &mut cobuild_testkit::HeadlessApp) {
     let end = Instant::now() + Duration::from_secs(20);
-    while !h.resource::<RosLink>().is_ready() {
-        assert!(Instant::now() < end, "the robot never connected: {:?}", h.resource::<RosLink>());
+    // The robot (and its link) is spawned on the first frame.
+    while !first_link(h.app.world_mut()).is_some_and(|l| l.is_ready()) {
+        assert!(Instant::now() < end, "the robot never connected: {:?}", first_link(h.app.world_mut()));
         h.step();
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -152,7 +158,7 @@ fn stop_cancels_the_controllers_goal_and_the_arm_holds_still() {
     std::thread::sleep(Duration::from_millis(500));
     h.steps(3);
     assert_eq!(joints(&mut h), a, "the arm holds still after Stop");
-    assert!(h.resource::<RosLink>().is_connected());
+    assert!(link(&mut h).is_connected());
     drop(h);
     assert_eq!(journal_kinds(&path, &site), [EventKind::Approved, EventKind::Started, EventKind::Interrupted]);
 }
@@ -176,7 +182,7 @@ fn a_simulator_killed_mid_motion_interrupts_the_task_and_nothing_is_installed() 
     let reason = failed_reason(&h);
     assert!(reason.starts_with("interrupted: the robot was lost"), "{reason}");
     assert!(reason.contains("no joint states on /joint_states"), "{reason}");
-    assert_eq!(h.resource::<RosLink>().state, LinkState::Stale);
+    assert_eq!(link(&mut h).state, LinkState::Stale);
     let state = h.resource::<cobuild::scene::SiteTasks>().state().clone();
     assert_eq!(state.installed_count(), 0);
     drop(h);

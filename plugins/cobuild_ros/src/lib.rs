@@ -130,8 +130,9 @@ pub enum LinkState {
     Stale,
 }
 
-/// The robot's link over ROS, for the UI and for whoever starts motions.
-#[derive(Clone, Debug, Resource)]
+/// A robot entity's link over ROS (a component beside its [`RobotRoot`]), for
+/// the UI and for whoever starts its motions.
+#[derive(Clone, Debug, Component)]
 pub struct RosLink {
     pub state: LinkState,
     pub domain: Option<u16>,
@@ -149,6 +150,8 @@ pub struct RosLink {
     topic: String,
     action: String,
     vacuum: String,
+    /// The bridge was tried (it is started once).
+    tried: bool,
 }
 
 impl Default for RosLink {
@@ -166,11 +169,22 @@ impl Default for RosLink {
             topic: "/joint_states".into(),
             action: "/arm_controller/follow_joint_trajectory".into(),
             vacuum: "/vacuum".into(),
+            tried: false,
         }
     }
 }
 
 impl RosLink {
+    /// A link, not yet up, to the robot these settings name.
+    pub fn for_settings(settings: &RosSettings) -> Self {
+        RosLink {
+            topic: node::join(&settings.namespace, &settings.joint_states_topic),
+            action: node::join(&settings.namespace, &settings.trajectory_action),
+            vacuum: node::join(&settings.namespace, &settings.vacuum_service),
+            ..Default::default()
+        }
+    }
+
     pub fn is_connected(&self) -> bool {
         self.state == LinkState::Connected
     }
@@ -205,13 +219,17 @@ impl RosLink {
     }
 }
 
-/// Commands for the bridge.
+/// A command for `robot`'s bridge.
 #[derive(Message, Clone, Debug)]
-pub struct RosCommand(pub bridge::Command);
+pub struct RosCommand {
+    pub robot: Entity,
+    pub command: bridge::Command,
+}
 
-/// What became of a job.
+/// What became of a job of `robot`.
 #[derive(Message, Clone, Debug)]
 pub struct RosJobEvent {
+    pub robot: Entity,
     pub id: u64,
     pub kind: RosJobEventKind,
 }
@@ -223,15 +241,24 @@ pub enum RosJobEventKind {
     Finished(bridge::JobEnd),
 }
 
-/// The bridge, once the robot's joints are known.
-#[derive(Resource, Default)]
-pub struct RosBridge(pub Option<bridge::Bridge>);
+/// A robot entity's bridge (a component beside its [`RosLink`]), once its
+/// joints are known.
+#[derive(Component)]
+pub struct RosBridge(pub bridge::Bridge);
 
-/// Connects the app's robot to ROS 2: starts the bridge when a [`RobotRoot`]
-/// exists, applies `/joint_states` to its joints (when `drive_robot`), and
-/// passes [`RosCommand`]s and [`RosJobEvent`]s.
+/// Where a robot entity is on ROS 2 (its domain and namespace, topics and
+/// controller): put it on a [`RobotRoot`] to give that robot its own; a robot
+/// without one gets the plugin's [`RosPlugin::settings`].
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct RosRobot(pub RosSettings);
+
+/// Connects the app's robots to ROS 2, each on its own link: for every
+/// [`RobotRoot`] a [`RosLink`] (and, once up, a [`RosBridge`]) on its entity;
+/// `/joint_states` move its joints (when `drive_robot`); [`RosCommand`]s go
+/// to the robot they name, and [`RosJobEvent`]s come back naming it.
 #[derive(Default)]
 pub struct RosPlugin {
+    /// The settings of a robot without a [`RosRobot`] of its own.
     pub settings: RosSettings,
     /// Whether joint states move the robot's entities (off: watch only).
     pub drive_robot: bool,
@@ -244,13 +271,7 @@ impl Plugin for RosPlugin {
     fn build(&self, app: &mut App) {
         app.insert_resource(self.settings.clone())
             .insert_resource(DriveRobot(self.drive_robot))
-            .insert_resource(RosLink {
-                topic: node::join(&self.settings.namespace, &self.settings.joint_states_topic),
-                action: node::join(&self.settings.namespace, &self.settings.trajectory_action),
-                vacuum: node::join(&self.settings.namespace, &self.settings.vacuum_service),
-                ..default()
-            })
-            .init_resource::<RosBridge>()
+            .add_observer(link_each_robot)
             .add_message::<RosCommand>()
             .add_message::<RosJobEvent>()
             .configure_sets(
@@ -266,166 +287,140 @@ impl Plugin for RosPlugin {
     }
 }
 
-fn start_bridge(
+/// Every robot gets its link (on its own settings, else the plugin's).
+fn link_each_robot(
+    added: On<Add, RobotRoot>,
     settings: Res<RosSettings>,
-    mut bridge: ResMut<RosBridge>,
-    mut link: ResMut<RosLink>,
-    robots: Query<&RobotRoot>,
-    mut tried: Local<bool>,
+    own: Query<&RosRobot>,
+    mut commands: Commands,
 ) {
-    if *tried {
-        return;
-    }
-    let Some(root) = robots.iter().next() else {
-        return;
-    };
-    *tried = true;
-    let joints = root
-        .model
-        .joints
-        .iter()
-        .map(|j| (j.name.clone(), j.lower, j.upper))
-        .collect();
-    match bridge::Bridge::start(bridge::BridgeConfig {
-        settings: settings.clone(),
-        joints,
-        node_name: "cobuild".into(),
-    }) {
-        Ok(b) => {
-            info!(
-                "ros: bridge up on domain {}, waiting for {}",
-                b.domain, link.topic
-            );
-            link.domain = Some(b.domain);
-            bridge.0 = Some(b);
+    let settings = own.get(added.entity).map(|r| r.0.clone()).unwrap_or_else(|_| settings.clone());
+    commands.entity(added.entity).insert((RosLink::for_settings(&settings), RosRobot(settings)));
+}
+
+/// Each robot's bridge, started once its link is there.
+fn start_bridge(mut commands: Commands, mut robots: Query<(Entity, &RobotRoot, &RosRobot, &mut RosLink)>) {
+    for (e, root, settings, mut link) in &mut robots {
+        if link.tried {
+            continue;
         }
-        Err(e) => {
-            warn!("ros: {e}");
-            link.state = LinkState::Off(e.to_string());
+        link.tried = true;
+        let joints = root.model.joints.iter().map(|j| (j.name.clone(), j.lower, j.upper)).collect();
+        match bridge::Bridge::start(bridge::BridgeConfig {
+            settings: settings.0.clone(),
+            joints,
+            node_name: "cobuild".into(),
+        }) {
+            Ok(b) => {
+                info!("ros: bridge up on domain {}, waiting for {}", b.domain, link.topic);
+                link.domain = Some(b.domain);
+                commands.entity(e).insert(RosBridge(b));
+            }
+            Err(e) => {
+                warn!("ros: {e}");
+                link.state = LinkState::Off(e.to_string());
+            }
         }
     }
 }
 
 fn receive(
-    settings: Res<RosSettings>,
     drive: Res<DriveRobot>,
-    bridge: Res<RosBridge>,
-    mut link: ResMut<RosLink>,
-    robots: Query<&RobotRoot>,
+    mut robots: Query<(Entity, &RobotRoot, &RosRobot, &RosBridge, &mut RosLink)>,
     mut states: Query<&mut JointState>,
     mut out: MessageWriter<RosJobEvent>,
 ) {
-    let Some(b) = bridge.0.as_ref() else { return };
-    let mut latest = None;
-    for e in b.events() {
-        match e {
-            bridge::Event::Ready { domain } => link.domain = Some(domain),
-            bridge::Event::ControllerFound => {
-                info!("ros: found the controller's trajectory action and vacuum service");
-                link.controller = true;
-            }
-            bridge::Event::Joints { state, received } => {
-                link.received += 1;
-                link.last_joints = Some(Instant::now() - received.elapsed().unwrap_or_default());
-                let stamp = state.stamp.as_secs_f64();
-                if stamp > 0.0 {
-                    let at = received
-                        .duration_since(SystemTime::UNIX_EPOCH)
-                        .unwrap_or_default();
-                    link.transport_latency = Some(at.as_secs_f64() - stamp);
+    for (robot, root, settings, bridge, mut link) in &mut robots {
+        let mut latest = None;
+        for e in bridge.0.events() {
+            match e {
+                bridge::Event::Ready { domain } => link.domain = Some(domain),
+                bridge::Event::ControllerFound => {
+                    info!("ros: found the controller's trajectory action and vacuum service");
+                    link.controller = true;
                 }
-                latest = Some(state);
-            }
-            bridge::Event::Dropped { reason } => {
-                link.dropped += 1;
-                link.last_dropped = Some(reason);
-            }
-            bridge::Event::StepStarted { id, step } => {
-                out.write(RosJobEvent {
-                    id,
-                    kind: RosJobEventKind::StepStarted(step),
-                });
-            }
-            bridge::Event::Progress { id, t } => {
-                out.write(RosJobEvent {
-                    id,
-                    kind: RosJobEventKind::Progress(t),
-                });
-            }
-            bridge::Event::Finished { id, end } => {
-                out.write(RosJobEvent {
-                    id,
-                    kind: RosJobEventKind::Finished(end),
-                });
-            }
-        }
-    }
-    if let Some(state) = latest {
-        if drive.0
-            && let Some(root) = robots.iter().next()
-        {
-            for (e, (p, v)) in root
-                .joints
-                .iter()
-                .zip(state.position.iter().zip(&state.velocity))
-            {
-                if let Ok(mut s) = states.get_mut(*e)
-                    && (s.position != *p || s.velocity != *v)
-                {
-                    s.position = *p;
-                    s.velocity = *v;
+                bridge::Event::Joints { state, received } => {
+                    link.received += 1;
+                    link.last_joints = Some(Instant::now() - received.elapsed().unwrap_or_default());
+                    let stamp = state.stamp.as_secs_f64();
+                    if stamp > 0.0 {
+                        let at = received.duration_since(SystemTime::UNIX_EPOCH).unwrap_or_default();
+                        link.transport_latency = Some(at.as_secs_f64() - stamp);
+                    }
+                    latest = Some(state);
+                }
+                bridge::Event::Dropped { reason } => {
+                    link.dropped += 1;
+                    link.last_dropped = Some(reason);
+                }
+                bridge::Event::StepStarted { id, step } => {
+                    out.write(RosJobEvent { robot, id, kind: RosJobEventKind::StepStarted(step) });
+                }
+                bridge::Event::Progress { id, t } => {
+                    out.write(RosJobEvent { robot, id, kind: RosJobEventKind::Progress(t) });
+                }
+                bridge::Event::Finished { id, end } => {
+                    out.write(RosJobEvent { robot, id, kind: RosJobEventKind::Finished(end) });
                 }
             }
         }
-        let stamp = state.stamp.as_secs_f64();
-        if stamp > 0.0 {
-            let now = SystemTime::now()
-                .duration_since(SystemTime::UNIX_EPOCH)
-                .unwrap_or_default()
-                .as_secs_f64();
-            link.latency = Some(now - stamp);
-        }
-    }
-    let fresh = link
-        .last_joints
-        .is_some_and(|t| t.elapsed() <= settings.stale_after);
-    let next = match (&link.state, link.last_joints, fresh) {
-        (LinkState::Off(_), ..) => None,
-        (_, None, _) => None,
-        (s, Some(_), true) if *s != LinkState::Connected => Some(LinkState::Connected),
-        (s, Some(_), false) if *s == LinkState::Connected => Some(LinkState::Stale),
-        _ => None,
-    };
-    if let Some(n) = next {
-        match &n {
-            LinkState::Connected => info!("ros: the robot is connected ({})", link.topic),
-            _ => warn!(
-                "ros: {}",
-                RosLink {
-                    state: n.clone(),
-                    ..link.clone()
+        if let Some(state) = latest {
+            if drive.0 {
+                for (e, (p, v)) in root.joints.iter().zip(state.position.iter().zip(&state.velocity)) {
+                    if let Ok(mut s) = states.get_mut(*e)
+                        && (s.position != *p || s.velocity != *v)
+                    {
+                        s.position = *p;
+                        s.velocity = *v;
+                    }
                 }
-                .problem()
-                .unwrap_or_default()
-            ),
+            }
+            let stamp = state.stamp.as_secs_f64();
+            if stamp > 0.0 {
+                let now = SystemTime::now()
+                    .duration_since(SystemTime::UNIX_EPOCH)
+                    .unwrap_or_default()
+                    .as_secs_f64();
+                link.latency = Some(now - stamp);
+            }
         }
-        link.state = n;
+        let fresh = link.last_joints.is_some_and(|t| t.elapsed() <= settings.0.stale_after);
+        let next = match (&link.state, link.last_joints, fresh) {
+            (LinkState::Off(_), ..) => None,
+            (_, None, _) => None,
+            (s, Some(_), true) if *s != LinkState::Connected => Some(LinkState::Connected),
+            (s, Some(_), false) if *s == LinkState::Connected => Some(LinkState::Stale),
+            _ => None,
+        };
+        if let Some(n) = next {
+            match &n {
+                LinkState::Connected => info!("ros: the robot is connected ({})", link.topic),
+                _ => warn!("ros: {}", RosLink { state: n.clone(), ..link.clone() }.problem().unwrap_or_default()),
+            }
+            link.state = n;
+        }
     }
 }
 
-fn send_commands(bridge: Res<RosBridge>, mut commands: MessageReader<RosCommand>) {
-    for RosCommand(c) in commands.read() {
-        match bridge.0.as_ref() {
-            Some(b) => b.send(c.clone()),
-            None => warn!("ros: no bridge for {c:?}"),
+fn send_commands(bridges: Query<&RosBridge>, mut commands: MessageReader<RosCommand>) {
+    for c in commands.read() {
+        match bridges.get(c.robot) {
+            Ok(b) => b.0.send(c.command.clone()),
+            Err(_) => warn!("ros: robot {} has no bridge for {:?}", c.robot, c.command),
         }
     }
+}
+
+/// The first robot's link (tools and tests of a one-robot app).
+pub fn first_link(world: &mut World) -> Option<RosLink> {
+    let mut q = world.query::<&RosLink>();
+    q.iter(world).next().cloned()
 }
 
 pub mod prelude {
     pub use crate::bridge::{Job, JobEnd, Step};
     pub use crate::{
-        LinkState, RosCommand, RosJobEvent, RosJobEventKind, RosLink, RosPlugin, RosSystems,
-        RosSettings,
+        LinkState, RosBridge, RosCommand, RosJobEvent, RosJobEventKind, RosLink, RosPlugin, RosRobot,
+        RosSettings, RosSystems, first_link,
     };
 }

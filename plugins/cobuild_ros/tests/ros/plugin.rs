@@ -30,6 +30,17 @@ fn app(settings: RosSettings) -> HeadlessApp {
     })
 }
 
+/// The robot's link now.
+fn link(h: &mut HeadlessApp) -> RosLink {
+    first_link(h.app.world_mut()).expect("the robot has its link")
+}
+
+/// The robot entity.
+fn robot(h: &mut HeadlessApp) -> Entity {
+    let w = h.app.world_mut();
+    w.query_filtered::<Entity, With<RobotRoot>>().single(w).unwrap()
+}
+
 fn positions(h: &mut HeadlessApp) -> Vec<f64> {
     let w = h.app.world_mut();
     let mut roots = w.query::<&RobotRoot>();
@@ -54,10 +65,7 @@ fn step_until(
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-    panic!(
-        "timed out waiting for {what}: {:?}",
-        h.resource::<RosLink>()
-    );
+    panic!("timed out waiting for {what}: {:?}", link(h));
 }
 
 #[test]
@@ -66,13 +74,13 @@ fn joint_states_drive_the_robot_and_silence_marks_it_disconnected() {
     let sim = SimThread::start(settings(d), 4.0);
     let mut h = app(settings(d));
     step_until(&mut h, 10.0, "the robot to connect", |h| {
-        h.resource::<RosLink>().is_connected()
+        link(h).is_connected()
     });
     // Joint states first, then the controller's action and vacuum service.
     step_until(&mut h, 15.0, "the controller", |h| {
-        h.resource::<RosLink>().is_ready()
+        link(h).is_ready()
     });
-    assert_eq!(h.resource::<RosLink>().problem(), None);
+    assert_eq!(link(&mut h).problem(), None);
     h.steps(3);
     let q = positions(&mut h);
     assert!(
@@ -83,9 +91,8 @@ fn joint_states_drive_the_robot_and_silence_marks_it_disconnected() {
     );
     // A job through the plugin's messages.
     let tr = test_trajectory(1.0);
-    h.send(RosCommand(Command::Execute(cobuild_ros::convert::job(
-        21, &tr,
-    ))));
+    let robot = robot(&mut h);
+    h.send(RosCommand { robot, command: Command::Execute(cobuild_ros::convert::job(21, &tr)) });
     let mut events = Vec::new();
     step_until(&mut h, 30.0, "the job to end", |h| {
         events.extend(h.drain::<RosJobEvent>());
@@ -95,6 +102,7 @@ fn joint_states_drive_the_robot_and_silence_marks_it_disconnected() {
     });
     let last = events.last().unwrap();
     assert_eq!(last.id, 21);
+    assert!(events.iter().all(|e| e.robot == robot), "each event names its robot");
     assert_eq!(last.kind, RosJobEventKind::Finished(JobEnd::Succeeded));
     assert!(
         events
@@ -109,24 +117,21 @@ fn joint_states_drive_the_robot_and_silence_marks_it_disconnected() {
         q.iter().zip(end).all(|(a, b)| (a - b).abs() < 0.011),
         "{q:?} vs {end:?}"
     );
-    let link = h.resource::<RosLink>();
-    assert!(link.received > 10 && link.dropped == 0, "{link:?}");
-    assert!(
-        link.latency.is_some_and(|l| (0.0..1.0).contains(&l)),
-        "{link:?}"
-    );
+    let now = link(&mut h);
+    assert!(now.received > 10 && now.dropped == 0, "{now:?}");
+    assert!(now.latency.is_some_and(|l| (0.0..1.0).contains(&l)), "{now:?}");
     // The robot goes quiet: disconnected after stale_after (0.5 s).
     sim.kill();
     let t0 = Instant::now();
     step_until(&mut h, 5.0, "the robot to go stale", |h| {
-        h.resource::<RosLink>().state == LinkState::Stale
+        link(h).state == LinkState::Stale
     });
     assert!(
         t0.elapsed() >= Duration::from_millis(350),
         "{:?}",
         t0.elapsed()
     );
-    let why = h.resource::<RosLink>().problem().unwrap();
+    let why = link(&mut h).problem().unwrap();
     assert!(
         why.starts_with("the robot is disconnected: no joint states on /joint_states for"),
         "{why}"
