@@ -139,6 +139,11 @@ pub struct Bridge {
 /// How long a controller or service gets to show up or to answer.
 pub const PEER_TIMEOUT: Duration = Duration::from_secs(3);
 
+/// How many times the vacuum is asked before its silence fails the job:
+/// `SetBool` is idempotent, and on a loaded machine a reply can be lost to a
+/// full socket buffer and repaired by DDS only after the wait.
+pub const VACUUM_TRIES: u32 = 3;
+
 /// How long after the controller's services match the bridge waits before
 /// it uses them (see the warm-up in `run`).
 pub const MATCH_SETTLE: Duration = Duration::from_millis(1200);
@@ -559,23 +564,30 @@ async fn vacuum(peers: &Peers, on: bool) -> JobEnd {
             "no vacuum service at {name} (std_srvs/srv/SetBool)"
         ));
     }
-    match timeout(
-        PEER_TIMEOUT,
-        peers
-            .vacuum
-            .async_call_service(msg::SetBoolRequest { data: on }),
-    )
-    .await
-    {
-        None => failed(format!("the vacuum service at {name} did not answer")),
-        Some(Err(e)) => failed(format!("the vacuum service at {name}: {e:?}")),
-        Some(Ok(r)) if !r.success => failed(format!(
-            "the vacuum at {name} would not turn {}: {}",
-            if on { "on" } else { "off" },
-            r.message
-        )),
-        Some(Ok(_)) => JobEnd::Succeeded,
+    for attempt in 1..=VACUUM_TRIES {
+        match timeout(PEER_TIMEOUT, peers.vacuum.async_call_service(msg::SetBoolRequest { data: on })).await {
+            None if attempt < VACUUM_TRIES => {
+                tracing::warn!(
+                    "ros: the vacuum service at {name} did not answer within {} s; asking again",
+                    PEER_TIMEOUT.as_secs()
+                );
+            }
+            None => break,
+            Some(Err(e)) => return failed(format!("the vacuum service at {name}: {e:?}")),
+            Some(Ok(r)) if !r.success => {
+                return failed(format!(
+                    "the vacuum at {name} would not turn {}: {}",
+                    if on { "on" } else { "off" },
+                    r.message
+                ));
+            }
+            Some(Ok(_)) => return JobEnd::Succeeded,
+        }
     }
+    failed(format!(
+        "the vacuum service at {name} did not answer (asked {VACUUM_TRIES} times, {} s each)",
+        PEER_TIMEOUT.as_secs()
+    ))
 }
 
 async fn follow(
