@@ -84,56 +84,37 @@ pub enum RobotBackend {
     Ros,
 }
 
-/// The ROS 2 bridge (see `cobuild_ros`).
+/// The ROS 2 bridge: `cobuild_ros`'s own settings (domain, namespace, topics,
+/// `stale_after_ms`), and the simulator the app may start.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(default)]
 pub struct RosConfig {
-    /// `None`: `ROS_DOMAIN_ID`, else 0.
-    pub domain_id: Option<u16>,
-    pub namespace: String,
-    pub trajectory_action: String,
-    pub joint_states_topic: String,
-    pub vacuum_service: String,
-    pub task_topic: String,
-    pub site_topic: String,
-    /// Joint states older than this mark the robot disconnected.
-    pub stale_after_ms: u64,
+    #[serde(flatten)]
+    pub bridge: cobuild_ros::RosSettings,
     /// Start `cobuild robot-sim` as a child process.
     pub spawn_sim: bool,
     /// The spawned simulator's simulated seconds per real second.
     pub sim_time_scale: f64,
+    /// Keys neither the bridge nor the simulator knows (refused with their
+    /// names when the file is read).
+    #[serde(flatten, skip_serializing)]
+    pub unknown: std::collections::BTreeMap<String, toml::Value>,
 }
 
 impl Default for RosConfig {
     fn default() -> Self {
-        let s = cobuild_ros::RosSettings::default();
         RosConfig {
-            domain_id: None,
-            namespace: s.namespace,
-            trajectory_action: s.trajectory_action,
-            joint_states_topic: s.joint_states_topic,
-            vacuum_service: s.vacuum_service,
-            task_topic: s.task_topic,
-            site_topic: s.site_topic,
-            stale_after_ms: s.stale_after.as_millis() as u64,
+            bridge: cobuild_ros::RosSettings::default(),
             spawn_sim: false,
             sim_time_scale: 1.0,
+            unknown: Default::default(),
         }
     }
 }
 
 impl RosConfig {
     pub fn settings(&self) -> cobuild_ros::RosSettings {
-        cobuild_ros::RosSettings {
-            domain_id: self.domain_id,
-            namespace: self.namespace.clone(),
-            trajectory_action: self.trajectory_action.clone(),
-            joint_states_topic: self.joint_states_topic.clone(),
-            vacuum_service: self.vacuum_service.clone(),
-            task_topic: self.task_topic.clone(),
-            site_topic: self.site_topic.clone(),
-            stale_after: std::time::Duration::from_millis(self.stale_after_ms),
-        }
+        self.bridge.clone()
     }
 }
 
@@ -302,10 +283,17 @@ pub fn default_config_paths() -> Vec<PathBuf> {
 impl Config {
     /// Parses a configuration file's text.
     pub fn from_toml(text: &str, path: &Path) -> Result<Config, ConfigError> {
-        toml::from_str(text).map_err(|e| ConfigError::File {
+        let config: Config = toml::from_str(text).map_err(|e| ConfigError::File {
             path: path.to_owned(),
             message: e.to_string(),
-        })
+        })?;
+        if let Some(key) = config.ros.unknown.keys().next() {
+            return Err(ConfigError::File {
+                path: path.to_owned(),
+                message: format!("unknown field `{key}` in [ros]"),
+            });
+        }
+        Ok(config)
     }
 
     /// Defaults ← file ← environment ← flags. `env` is a lookup so tests can pass

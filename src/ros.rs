@@ -319,7 +319,7 @@ pub fn spawn_sim(
         .settings()
         .domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())?;
     cmd.args(["--domain-id", &domain.to_string()])
-        .args(["--namespace", &config.ros.namespace])
+        .args(["--namespace", &config.ros.bridge.namespace])
         .args(["--time-scale", &config.ros.sim_time_scale.to_string()])
         .stdin(Stdio::null());
     let child = cmd.spawn().map_err(|e| {

@@ -165,6 +165,30 @@ fn the_vr_controls_come_from_the_file() {
     assert!(err.contains("turn"), "{err}");
 }
 
+/// `[ros]` is `cobuild_ros::RosSettings` itself (no field copied by hand),
+/// beside the simulator's two keys; a key neither knows is named.
+#[test]
+fn the_ros_table_is_the_bridges_own_settings() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cobuild.toml");
+    let load = |text: &str| {
+        std::fs::write(&file, text).unwrap();
+        Config::load(&RunArgs { config: Some(file.clone()), ..Default::default() }, env(&[]))
+    };
+    assert_eq!(load("").unwrap().ros.settings(), cobuild_ros::RosSettings::default());
+    let c = load("[ros]\ndomain_id = 7\nnamespace = \"cell1\"\nstale_after_ms = 800\nspawn_sim = true\n").unwrap();
+    let s = c.ros.settings();
+    assert_eq!((s.domain_id, s.namespace.as_str()), (Some(7), "cell1"));
+    assert_eq!(s.stale_after, std::time::Duration::from_millis(800));
+    assert_eq!(s.joint_states_topic, cobuild_ros::RosSettings::default().joint_states_topic);
+    assert!(c.ros.spawn_sim);
+    // Printed (`cobuild config`) and read back, the same.
+    let printed = toml::to_string_pretty(&c).unwrap();
+    assert_eq!(Config::from_toml(&printed, &file).unwrap().ros, c.ros, "{printed}");
+    let err = load("[ros]\njoint_topic = \"/js\"\n").unwrap_err().to_string();
+    assert!(err.contains("cobuild.toml") && err.contains("joint_topic") && err.contains("[ros]"), "{err}");
+}
+
 #[test]
 fn the_robots_placement_and_payload_come_from_the_file_or_the_flags_and_bad_ones_are_named() {
     use cobuild_robot::Placement;

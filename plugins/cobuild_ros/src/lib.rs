@@ -36,10 +36,13 @@ use std::time::{Duration, Instant, SystemTime};
 use bevy::prelude::*;
 use cobuild_robot::{JointState, RobotRoot};
 
-/// Settings of [`RosPlugin`] (and of the simulated robot).
-#[derive(Clone, Debug, Resource, PartialEq)]
+/// Settings of [`RosPlugin`] (and of the simulated robot); as a table of a
+/// configuration file (serde), `stale_after` is `stale_after_ms`.
+#[derive(Clone, Debug, Resource, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct RosSettings {
     /// `None`: from `ROS_DOMAIN_ID`, else 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub domain_id: Option<u16>,
     /// Prefix for every topic, service and action, for several robots ("" for none).
     pub namespace: String,
@@ -49,7 +52,21 @@ pub struct RosSettings {
     pub task_topic: String,
     pub site_topic: String,
     /// Joint states older than this mark the robot disconnected.
+    #[serde(rename = "stale_after_ms", with = "millis")]
     pub stale_after: Duration,
+}
+
+/// A duration as whole milliseconds.
+mod millis {
+    use std::time::Duration;
+
+    pub fn serialize<S: serde::Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u64(d.as_millis() as u64)
+    }
+
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Duration, D::Error> {
+        <u64 as serde::Deserialize>::deserialize(d).map(Duration::from_millis)
+    }
 }
 
 impl Default for RosSettings {
