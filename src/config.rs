@@ -67,7 +67,8 @@ pub struct Config {
     pub load: Vec<PathBuf>,
     pub voice: VoiceConfig,
     /// The controllers in VR play mode.
-    pub vr: VrConfig,
+    /// VR controls: `cobuild_xr::XrControls` itself.
+    pub vr: cobuild_xr::XrControls,
     /// Who moves the robot: the app itself, or a controller over ROS 2.
     pub robot_backend: RobotBackend,
     pub ros: RosConfig,
@@ -115,45 +116,6 @@ impl Default for RosConfig {
 impl RosConfig {
     pub fn settings(&self) -> cobuild_ros::RosSettings {
         self.bridge.clone()
-    }
-}
-
-/// VR controls (see `cobuild_xr`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct VrConfig {
-    /// The face button that is push-to-talk: "a" (A on Touch and Index, the
-    /// trackpad on Vive) or "b" (B, the menu button); the other approves.
-    pub talk_button: TalkButtonConfig,
-    /// Degrees per snap turn.
-    pub snap_turn_degrees: f32,
-}
-
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum TalkButtonConfig {
-    #[default]
-    A,
-    B,
-}
-
-impl Default for VrConfig {
-    fn default() -> Self {
-        VrConfig {
-            talk_button: TalkButtonConfig::A,
-            snap_turn_degrees: 45.0,
-        }
-    }
-}
-
-impl VrConfig {
-    /// As `cobuild_xr` takes them.
-    pub fn apply(&self, s: &mut cobuild_xr::XrSettings) {
-        s.talk_button = match self.talk_button {
-            TalkButtonConfig::A => cobuild_xr::bindings::TalkButton::Lower,
-            TalkButtonConfig::B => cobuild_xr::bindings::TalkButton::Upper,
-        };
-        s.snap_turn_degrees = self.snap_turn_degrees.clamp(5.0, 180.0);
     }
 }
 
@@ -250,7 +212,7 @@ impl Default for Config {
             bim: Default::default(),
             load: Vec::new(),
             voice: VoiceConfig::default(),
-            vr: VrConfig::default(),
+            vr: cobuild_xr::XrControls::default(),
             robot_backend: RobotBackend::Local,
             ros: RosConfig::default(),
         }

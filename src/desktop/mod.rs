@@ -98,15 +98,14 @@ pub fn desktop_app(
     if xr {
         // OpenXR in place of Bevy's renderer; the window stays, as the
         // spectator's view.
-        let mut settings = cobuild_xr::XrSettings {
+        let settings = cobuild_xr::XrSettings {
             mode: match mode {
                 crate::DisplayMode::Xr { require: true, .. } => cobuild_xr::XrRequest::Require,
                 _ => cobuild_xr::XrRequest::Auto,
             },
+            controls: config.vr.clone(),
             start: xr_start(state.site()),
-            ..default()
         };
-        config.vr.apply(&mut settings);
         app.add_plugins(cobuild_xr::session::xr_plugins(plugins)).add_plugins((
             cobuild_xr::XrPlugin { settings },
             cobuild_xr::session::OpenXrPlugin,

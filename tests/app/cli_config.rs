@@ -150,14 +150,13 @@ fn the_vr_controls_come_from_the_file() {
             env(&[]),
         )
     };
-    let mut s = cobuild_xr::XrSettings::default();
-    load("").unwrap().vr.apply(&mut s);
-    assert_eq!((s.talk_button, s.snap_turn_degrees), (TalkButton::Lower, 45.0));
-    load("[vr]\ntalk_button = \"b\"\nsnap_turn_degrees = 30\n")
-        .unwrap()
-        .vr
-        .apply(&mut s);
-    assert_eq!((s.talk_button, s.snap_turn_degrees), (TalkButton::Upper, 30.0));
+    // `[vr]` is cobuild_xr's XrControls itself.
+    let s = load("").unwrap().vr;
+    assert_eq!(s, cobuild_xr::XrControls::default());
+    assert_eq!((s.talk_button, s.snap_turn()), (TalkButton::Lower, 45.0));
+    let s = load("[vr]\ntalk_button = \"b\"\nsnap_turn_degrees = 30\n").unwrap().vr;
+    assert_eq!((s.talk_button, s.snap_turn()), (TalkButton::Upper, 30.0));
+    assert_eq!(load("[vr]\nsnap_turn_degrees = 400\n").unwrap().vr.snap_turn(), 180.0);
     // A button that isn't there, or a key that isn't, is named.
     let err = load("[vr]\ntalk_button = \"x\"\n").unwrap_err().to_string();
     assert!(err.contains("cobuild.toml") && err.contains("talk_button"), "{err}");

@@ -103,13 +103,17 @@ pub fn required_extension(profile: &str) -> Option<&'static str> {
     (profile == HAND_INTERACTION).then_some("XR_EXT_hand_interaction")
 }
 
-/// Which face button is push-to-talk (the other of the pair approves).
+/// Which face button is push-to-talk (the other of the pair approves); in a
+/// configuration file `"a"` or `"b"`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum TalkButton {
     /// A (Touch, Index) / trackpad click (Vive) / menu (simple).
     #[default]
+    #[cfg_attr(feature = "serde", serde(rename = "a"))]
     Lower,
     /// B (Touch, Index) / menu (Vive) / menu (simple, left hand).
+    #[cfg_attr(feature = "serde", serde(rename = "b"))]
     Upper,
 }
 

@@ -157,7 +157,7 @@ pub(crate) fn snap_turn(
 ) {
     let pushed = input.stick.x.abs() > 0.7;
     if pushed && !prev.turned {
-        let angle = -input.stick.x.signum() * settings.snap_turn_degrees.to_radians();
+        let angle = -input.stick.x.signum() * settings.controls.snap_turn().to_radians();
         let pivot = input.head.map_or(Vec3::ZERO, |h| h.translation);
         for mut t in &mut origins {
             let y = t.translation.y;

@@ -44,26 +44,37 @@ pub enum XrRequest {
     Require,
 }
 
-#[derive(Clone, Debug, Resource)]
+#[derive(Clone, Debug, Default, Resource)]
 pub struct XrSettings {
     pub mode: XrRequest,
-    /// Snap-turn angle in degrees.
-    pub snap_turn_degrees: f32,
-    /// Which face button is push-to-talk (the other approves).
-    pub talk_button: bindings::TalkButton,
+    /// What the controllers do.
+    pub controls: XrControls,
     /// Where the worker starts: the tracking space's origin in the scene
     /// (its floor on the scene's floor, its −Z the way they face).
     pub start: Transform,
 }
 
-impl Default for XrSettings {
+/// What the controllers do: the worker's settings (with the `serde` feature,
+/// the `[vr]` table of a configuration file).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(default, deny_unknown_fields))]
+pub struct XrControls {
+    /// Which face button is push-to-talk (the other approves).
+    pub talk_button: bindings::TalkButton,
+    /// Snap-turn angle in degrees (5 to 180).
+    pub snap_turn_degrees: f32,
+}
+
+impl Default for XrControls {
     fn default() -> Self {
-        XrSettings {
-            mode: XrRequest::Off,
-            snap_turn_degrees: 45.0,
-            talk_button: bindings::TalkButton::Lower,
-            start: Transform::IDENTITY,
-        }
+        XrControls { talk_button: bindings::TalkButton::Lower, snap_turn_degrees: 45.0 }
+    }
+}
+
+impl XrControls {
+    /// The snap turn, within its range.
+    pub fn snap_turn(&self) -> f32 {
+        self.snap_turn_degrees.clamp(5.0, 180.0)
     }
 }
 

@@ -268,7 +268,7 @@ fn suggest_bindings(
     let hand_interaction = enabled.is_some_and(|e| e.raw().ext_hand_interaction);
     out.write_batch(suggestions(
         |a| actions.raw(a),
-        settings.talk_button,
+        settings.controls.talk_button,
         hand_interaction,
     ));
 }
