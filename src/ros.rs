@@ -172,15 +172,16 @@ fn publish_site(
     mut ros: MessageWriter<RosCommand>,
     mut last: Local<Option<(Vec<Task>, Option<Task>)>>,
 ) {
-    let up: Vec<Entity> = links.iter().filter(|(_, l)| l.domain.is_some()).map(|(e, _)| e).collect();
-    if up.is_empty() {
+    // The robots whose bridge is up.
+    let up = || links.iter().filter(|(_, l)| l.domain.is_some()).map(|(e, _)| e);
+    if up().next().is_none() {
         return;
     }
     // Borrowed, not cloned: this runs every frame.
     let state = site.state();
     for TaskStarted { task, robot } in started.read() {
-        if let Some(t) = install_task(site.site(), state, task)
-            && up.contains(robot)
+        if links.get(*robot).is_ok_and(|(_, l)| l.domain.is_some())
+            && let Some(t) = install_task(site.site(), state, task)
         {
             ros.write(RosCommand { robot: *robot, command: Command::PublishTask(t) });
         }
@@ -191,7 +192,7 @@ fn publish_site(
     );
     if last.as_ref() != Some(&now) {
         let msg = site_state(site.site(), state, now.1.as_ref());
-        for robot in up {
+        for robot in up() {
             ros.write(RosCommand { robot, command: Command::PublishSite(msg.clone()) });
         }
         *last = Some(now);
@@ -314,10 +315,7 @@ pub fn spawn_sim(
             cmd.arg("--robot-joint-limits").arg(l);
         }
     }
-    let domain = config
-        .ros
-        .settings()
-        .domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())?;
+    let domain = config.ros.bridge.domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())?;
     cmd.args(["--domain-id", &domain.to_string()])
         .args(["--namespace", &config.ros.bridge.namespace])
         .args(["--time-scale", &config.ros.sim_time_scale.to_string()])

@@ -86,16 +86,6 @@ impl RobotJob {
         }
     }
 
-    /// The approved task waiting to start.
-    pub fn approved(&self) -> Option<&Task> {
-        self.approved.as_ref()
-    }
-
-    /// The panel the gripper still holds since a stop.
-    pub fn holding(&self) -> Option<&str> {
-        self.holding.as_deref()
-    }
-
     /// This robot has `task` in hand: planning, planned or under way.
     fn has(&self, task: &Task) -> bool {
         match &self.stage {
@@ -244,8 +234,6 @@ fn plan_tasks(
             continue;
         }
         let Some(mut pp) = pick_place(site.site(), site.state(), &task) else { continue };
-        let mut all: Vec<Obstacle> = obstacles.0.as_ref().clone();
-        all.extend(panel_obstacles(site.site(), site.state()));
         let refuse = |why: String, job: &mut RobotJob, line: Mut<RobotLine>| {
             RobotLine::say(line, format!("The robot can't do this: {why}"));
             job.stage = Stage::Planned { task: task.clone(), plan: Err(why), pp: pp.clone() };
@@ -259,18 +247,24 @@ fn plan_tasks(
             refuse(why, &mut job, line);
             continue;
         }
-        if let Some(held) = job.holding.clone() {
-            if held != task.target.as_str() {
-                let why = format!(
-                    "the gripper still holds panel {held} since the robot was stopped; \
-                     install panel {held} first"
-                );
-                refuse(why, &mut job, line);
-                continue;
-            }
-            // Carry on from where it stopped: the panel is on the tool, not on the rack.
+        if let Some(held) = job.holding.as_deref()
+            && held != task.target.as_str()
+        {
+            let why = format!(
+                "the gripper still holds panel {held} since the robot was stopped; \
+                 install panel {held} first"
+            );
+            refuse(why, &mut job, line);
+            continue;
+        }
+        // The site's obstacles and the panels where they are; a panel still
+        // on the tool (carried on from where the robot stopped) is not on the
+        // rack.
+        let mut all: Vec<Obstacle> = obstacles.0.as_ref().clone();
+        all.extend(panel_obstacles(site.site(), site.state()));
+        if let Some(held) = &job.holding {
             pp.held = true;
-            all.retain(|o| o.id != held);
+            all.retain(|o| &o.id != held);
         }
         let start = root.positions(&states);
         let plan_job = PlanJob::spawn(

@@ -226,3 +226,14 @@ pub fn completion(text: &str, call: Option<serde_json::Value>) -> String {
 pub fn json_reply(body: String) -> Step {
     Step::Reply(200, vec![], body)
 }
+
+/// The arguments of a `propose_task` call.
+pub fn task_call(intent: &str, target: Option<&str>, destination: Option<&str>) -> serde_json::Value {
+    serde_json::json!({"intent": intent, "target": target, "destination": destination})
+}
+
+/// A model that takes `delay` to ask which panel is meant (a turn that
+/// changes nothing, long enough for the robot to report meanwhile).
+pub fn slow_clarify(delay: Duration) -> Step {
+    Step::Slow(delay, Box::new(json_reply(completion("Which panel do you mean?", Some(task_call("clarify", None, None))))))
+}

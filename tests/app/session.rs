@@ -77,23 +77,16 @@ fn tasks_that_end_while_the_model_answers_are_known_to_the_session_the_planner_a
     use cobuild_robot::prelude::Phase;
     use cobuild_session::SessionJournal;
     use cobuild_task::{RejectionKind, Task};
-    use cobuild_testkit::mock_llm::{MockServer, Step, completion, json_reply};
-    use serde_json::json;
+    use cobuild_testkit::mock_llm::{MockServer, completion, json_reply, slow_clarify, task_call};
 
     use crate::robot::{step_until, until_phase};
 
-    let call = |i: &str, t: Option<&str>, d: Option<&str>| json!({"intent": i, "target": t, "destination": d});
-    let slow = || {
-        Step::Slow(
-            Duration::from_secs(6),
-            Box::new(json_reply(completion("Which panel do you mean?", Some(call("clarify", None, None))))),
-        )
-    };
+    let slow = || slow_clarify(Duration::from_secs(6));
     let server = MockServer::start(vec![
         slow(),
         slow(),
         slow(),
-        json_reply(completion("Panel 504 on stud 608. Is that correct?", Some(call("instruct", Some("504"), Some("608"))))),
+        json_reply(completion("Panel 504 on stud 608. Is that correct?", Some(task_call("instruct", Some("504"), Some("608"))))),
     ]);
     let site = Site::drywall_lab();
     let dir = tempfile::tempdir().unwrap();

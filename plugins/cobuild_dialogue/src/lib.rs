@@ -453,9 +453,10 @@ fn hand_over_lines(
     mut dialogue: ResMut<Dialogue>,
     mut lines: MessageWriter<cobuild_session::TranscriptLine>,
 ) {
-    if let Some(conv) = dialogue.conversation.as_deref()
-        && conv.has_unsaved()
-        && let Some(conv) = dialogue.conversation.as_deref_mut()
+    // Asked through `Res` first: a frame with nothing new leaves the
+    // resource unchanged.
+    if dialogue.conversation().is_some_and(conversation::Conversation::has_unsaved)
+        && let Some(conv) = dialogue.conversation_mut()
     {
         lines.write_batch(conv.take_unsaved());
     }

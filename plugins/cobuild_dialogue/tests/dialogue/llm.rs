@@ -6,7 +6,7 @@ use cobuild_dialogue::prompt::{DEFAULT_PROMPT, render};
 use cobuild_task::{RejectionKind, Site, Task, TaskState};
 use serde_json::json;
 
-use crate::mock::{MockServer, Step, completion, delta, finish, json_reply, tool_delta};
+use crate::mock::{MockServer, Step, completion, delta, finish, json_reply, task_call as call, tool_delta};
 
 const KEY: &str = "sk-test-5ecret-never-to-be-seen";
 
@@ -29,10 +29,6 @@ fn client(server: &MockServer) -> LlmClient {
 
 fn conv() -> Conversation {
     Conversation::new(TaskState::new(Site::drywall_lab()))
-}
-
-fn call(intent: &str, t: Option<&str>, d: Option<&str>) -> serde_json::Value {
-    json!({"intent": intent, "target": t, "destination": d})
 }
 
 fn say(

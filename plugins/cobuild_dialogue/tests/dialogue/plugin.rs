@@ -185,16 +185,12 @@ fn the_llm_flow_streams_on_a_worker_thread_without_blocking_frames() {
 /// guard then refuses the panel as installed.
 #[test]
 fn every_report_of_the_robot_is_heard_even_while_a_reply_is_in_flight() {
-    use crate::mock::{completion, json_reply};
-    let call = |i: &str, t: Option<&str>, d: Option<&str>| json!({"intent": i, "target": t, "destination": d});
+    use crate::mock::{completion, json_reply, slow_clarify, task_call};
     let server = MockServer::start(vec![
-        Step::Slow(
-            Duration::from_millis(1500),
-            Box::new(json_reply(completion("Which panel do you mean?", Some(call("clarify", None, None))))),
-        ),
+        slow_clarify(Duration::from_millis(1500)),
         json_reply(completion(
             "Panel 501 on stud 608. Is that correct?",
-            Some(call("instruct", Some("501"), Some("608"))),
+            Some(task_call("instruct", Some("501"), Some("608"))),
         )),
     ]);
     let mut h = llm_app(&server);
@@ -239,7 +235,7 @@ fn every_report_of_the_robot_is_heard_even_while_a_reply_is_in_flight() {
 /// again.
 #[test]
 fn a_task_that_fails_or_is_stopped_during_a_reply_is_heard_and_installs_nothing() {
-    use crate::mock::{completion, json_reply};
+    use crate::mock::{completion, json_reply, slow_clarify, task_call};
     let task = Task { target: "503".into(), destination: "608".into() };
     let ends = [
         (
@@ -257,15 +253,11 @@ fn a_task_that_fails_or_is_stopped_during_a_reply_is_heard_and_installs_nothing(
         ),
     ];
     for (end, kind, words) in ends {
-        let call = |i: &str, t: Option<&str>, d: Option<&str>| json!({"intent": i, "target": t, "destination": d});
         let server = MockServer::start(vec![
-            Step::Slow(
-                Duration::from_millis(1200),
-                Box::new(json_reply(completion("Which panel do you mean?", Some(call("clarify", None, None))))),
-            ),
+            slow_clarify(Duration::from_millis(1200)),
             json_reply(completion(
                 "Panel 503 on stud 608. Is that correct?",
-                Some(call("instruct", Some("503"), Some("608"))),
+                Some(task_call("instruct", Some("503"), Some("608"))),
             )),
         ]);
         let mut h = llm_app(&server);
