@@ -303,7 +303,7 @@ pub fn generate_site(args: &crate::cli::GenerateArgs) -> Result<ExitCode, StartE
     layout.walls = args.walls;
     let site = generate::generate(&layout)?;
     std::fs::write(&args.output, &site.text)
-        .map_err(|e| StartError::Bim(format!("{}: cannot write: {e}", args.output.display())))?;
+        .map_err(|source| StartError::File { path: args.output.clone(), doing: "write", source })?;
     eprintln!(
         "cobuild: wrote {} ({} studs, {} panels)",
         args.output.display(),

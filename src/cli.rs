@@ -343,7 +343,7 @@ pub struct RunArgs {
     pub mic: Option<String>,
     /// Who moves the robot: `local` (the app plays its motions) or `ros` (a
     /// FollowJointTrajectory controller over ROS 2; the arm follows /joint_states).
-    #[arg(long, value_enum, value_name = "BACKEND", global = true)]
+    #[arg(long, value_name = "BACKEND", global = true, value_parser = parse_backend)]
     pub robot_backend: Option<crate::config::RobotBackend>,
     /// Record the session (what was sent, approved and stopped, and the state
     /// after each task) as JSON lines, for `cobuild replay FILE`.
@@ -365,6 +365,14 @@ fn numbers(s: &str, min: usize, max: usize) -> Result<Vec<f64>, String> {
         return Err(format!("{min} to {max} finite numbers, comma-separated, were expected; {s:?} has {}", v.len()));
     }
     Ok(v)
+}
+
+fn parse_backend(s: &str) -> Result<crate::config::RobotBackend, String> {
+    match s {
+        "local" => Ok(crate::config::RobotBackend::Local),
+        "ros" => Ok(crate::config::RobotBackend::Ros),
+        _ => Err(format!("`{s}` is not a robot backend: `local` or `ros`")),
+    }
 }
 
 fn parse_fixed(s: &str) -> Result<cobuild_robot::Placement, String> {

@@ -25,7 +25,7 @@
 //! | `window.width`, `window.height` | — | — | 1280 × 800 |
 //! | `voice.model` (whisper.cpp ggml) | `COBUILD_WHISPER_MODEL` | `--whisper-model` | `<cache>/cobuild-models/ggml-tiny.en.bin`, converted there from faster-whisper tiny.en if scripts/setup fetched it |
 //! | `voice.device` | `COBUILD_MIC` | `--mic` | the default input device |
-//! | `voice.vad_model`, `language`, `mode` (`hold`/`toggle`), `max_utterance_s` | — | — | none, `en`, `hold`, 15 |
+//! | `voice.vad_model`, `language`, `mode` (`hold`/`toggle`), `max_utterance_s` (1–120), `pre_roll_ms`, `reopen_every_s`, `threads`, `beam_size`, `min_audio_ctx` | — | — | none, `en`, `hold`, 15, 300, 3, up to 4 cores, 1 (greedy), 0 |
 //! | `dialogue.backend` (`offline`/`openai`) | `COBUILD_DIALOGUE` | `eval --backend` | `offline` |
 //! | `dialogue.llm.base_url` | `COBUILD_LLM_BASE_URL` | `eval --base-url` | `https://api.openai.com/v1` |
 //! | `dialogue.llm.model` | `COBUILD_LLM_MODEL` | `eval --model` | `gpt-4o` |
@@ -65,7 +65,9 @@ pub struct Config {
     pub bim: cobuild_bim::site::SiteMapping,
     /// More IFC models to load into the scene (in the background).
     pub load: Vec<PathBuf>,
-    pub voice: VoiceConfig,
+    /// Voice input: `cobuild_voice::VoiceSettings` itself (`model` unset: the
+    /// default under the cache folder, see `crate::voice::resolve_model`).
+    pub voice: cobuild_voice::VoiceSettings,
     /// The controllers in VR play mode.
     /// VR controls: `cobuild_xr::XrControls` itself.
     pub vr: cobuild_xr::XrControls,
@@ -74,16 +76,8 @@ pub struct Config {
     pub ros: RosConfig,
 }
 
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum RobotBackend {
-    /// The app plays the planned motions on its own model of the arm.
-    #[default]
-    Local,
-    /// Motions go to a `FollowJointTrajectory` controller over ROS 2 and the
-    /// arm in the scene follows `/joint_states`.
-    Ros,
-}
+/// Who moves the robot: `local` or `ros` (the session's own type).
+pub use cobuild_plugins::robot::RobotBackend;
 
 /// The ROS 2 bridge: `cobuild_ros`'s own settings (domain, namespace, topics,
 /// `stale_after_ms`), and the simulator the app may start.
@@ -116,52 +110,6 @@ impl Default for RosConfig {
 impl RosConfig {
     pub fn settings(&self) -> cobuild_ros::RosSettings {
         self.bridge.clone()
-    }
-}
-
-/// Voice input (see `cobuild_voice`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct VoiceConfig {
-    /// A whisper.cpp ggml model; `None`: the default under the cache dir.
-    pub model: Option<PathBuf>,
-    /// The Silero VAD model (ggml) to trim silence; `None`: no trimming.
-    pub vad_model: Option<PathBuf>,
-    /// ISO 639-1 ("en"), or "auto" with a multilingual model.
-    pub language: String,
-    /// An input device by (part of) its name; `None`: the default.
-    pub device: Option<String>,
-    /// "hold" (push-to-talk) or "toggle" (press to start, press to stop).
-    pub mode: TalkModeConfig,
-    /// The longest utterance, in seconds.
-    pub max_utterance_s: f32,
-    /// The fewest encoder frames whisper works on (50 a second, 1500 = 30 s):
-    /// `audio_ctx` is trimmed to the utterance but not below this.
-    pub min_audio_ctx: i32,
-    /// 1: greedy decoding; more: beam search.
-    pub beam_size: usize,
-}
-
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum TalkModeConfig {
-    #[default]
-    Hold,
-    Toggle,
-}
-
-impl Default for VoiceConfig {
-    fn default() -> Self {
-        VoiceConfig {
-            model: None,
-            vad_model: None,
-            language: "en".into(),
-            device: None,
-            mode: TalkModeConfig::Hold,
-            max_utterance_s: 15.0,
-            min_audio_ctx: cobuild_voice::recognizer::DEFAULT_MIN_AUDIO_CTX,
-            beam_size: 1,
-        }
     }
 }
 
@@ -211,7 +159,7 @@ impl Default for Config {
             dialogue: DialogueConfig::default(),
             bim: Default::default(),
             load: Vec::new(),
-            voice: VoiceConfig::default(),
+            voice: cobuild_voice::VoiceSettings::default(),
             vr: cobuild_xr::XrControls::default(),
             robot_backend: RobotBackend::Local,
             ros: RosConfig::default(),

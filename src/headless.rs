@@ -6,7 +6,7 @@ use std::time::Duration;
 use bevy::prelude::*;
 use cobuild_task::{Journal, TaskState};
 
-use crate::plugins::CobuildPlugins;
+use cobuild_plugins::CobuildPlugins;
 
 /// No window, no renderer: the schedules, transforms and the asset stores the
 /// scene spawns into. `frame`: the clock's step per update (`None`: real time).

@@ -11,12 +11,10 @@ pub mod cli;
 pub mod config;
 pub mod desktop;
 pub mod headless;
-pub mod plugins;
 pub mod robot;
 pub mod record;
 pub mod ros;
 pub mod ros_bench;
-pub mod scene;
 pub mod session_bench;
 pub mod voice;
 pub mod voice_bench;
@@ -38,16 +36,27 @@ pub enum StartError {
     Site(#[from] cobuild_task::SiteError),
     #[error(transparent)]
     Journal(#[from] cobuild_task::JournalError),
-    #[error("{0}")]
-    Xr(String),
-    #[error("eval: {0}")]
-    Cases(String),
+    #[error(transparent)]
+    Xr(#[from] cobuild_xr::runtime::Required),
+    /// A file the command reads or writes (eval cases, a generated site, a
+    /// session record).
+    #[error("{}: cannot {doing}: {source}", path.display())]
+    File {
+        path: std::path::PathBuf,
+        doing: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("eval: {0}")]
     CaseFile(#[from] cobuild_dialogue::eval::CaseError),
     #[error("eval: {0}")]
     Llm(#[from] cobuild_dialogue::llm::LlmError),
-    #[error("{0}")]
-    Bim(String),
+    #[error("{model}: cannot make a site of it: {source} (see the [bim] mapping in the configuration)")]
+    BimSite {
+        model: String,
+        #[source]
+        source: cobuild_task::SiteError,
+    },
     #[error(transparent)]
     BimImport(#[from] cobuild_bim::import::ImportError),
     #[error(transparent)]
@@ -56,8 +65,19 @@ pub enum StartError {
     Robot(#[from] cobuild_robot::model::RobotError),
     #[error("voice: {0}")]
     Voice(String),
+    #[error("voice: {0}")]
+    Recognizer(#[from] cobuild_voice::recognizer::RecognizerError),
+    #[error("voice: {0}")]
+    Convert(#[from] cobuild_voice::ct2::ConvertError),
     #[error("ROS: {0}")]
     Ros(String),
+    /// `cobuild robot-sim` as a child process (`--spawn-sim`, `ros bench`).
+    #[error("ROS: cannot start robot-sim ({}): {source}", exe.display())]
+    SpawnSim {
+        exe: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("ROS: {0}")]
     RosBridge(#[from] cobuild_ros::RosError),
     #[error("ROS: {0}")]
@@ -95,11 +115,8 @@ pub fn site_from_bim(
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "site".into())
         });
-    cobuild_bim::site::site_from_elements(&name, cobuild_bim::site::inputs_of(model), mapping).map_err(|e| {
-        StartError::Bim(format!(
-            "{}: cannot make a site of it: {e} (see the [bim] mapping in the configuration)",
-            model.source
-        ))
+    cobuild_bim::site::site_from_elements(&name, cobuild_bim::site::inputs_of(model), mapping).map_err(|source| {
+        StartError::BimSite { model: model.source.clone(), source }
     })
 }
 
@@ -268,7 +285,7 @@ fn run_eval(args: &RunArgs, eval: &cli::EvalArgs) -> Result<ExitCode, StartError
     let mut cases = Vec::new();
     for path in &eval.cases {
         let text = std::fs::read_to_string(path)
-            .map_err(|e| StartError::Cases(format!("{}: {e}", path.display())))?;
+            .map_err(|source| StartError::File { path: path.clone(), doing: "read", source })?;
         let parsed = cobuild_dialogue::eval::parse_cases(&text, &path.display().to_string())?;
         cases.extend(parsed);
     }

@@ -26,7 +26,7 @@ use cobuild_task::{ElementId, Journal, Role, Site, TaskState};
 use serde::{Deserialize, Serialize};
 
 use crate::StartError;
-use crate::scene::SiteTasks;
+use cobuild_plugins::scene::SiteTasks;
 use cobuild_pointer::Pointable;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -160,7 +160,7 @@ pub struct Recorder(Arc<Mutex<std::io::BufWriter<std::fs::File>>>);
 impl Recorder {
     pub fn create(path: &Path, site: &Site) -> Result<Recorder, StartError> {
         let f = std::fs::File::create(path)
-            .map_err(|e| StartError::Record(format!("{}: {e}", path.display())))?;
+            .map_err(|source| StartError::File { path: path.to_owned(), doing: "create", source })?;
         let r = Recorder(Arc::new(Mutex::new(std::io::BufWriter::new(f))));
         r.write(&Line::Header {
             version: 1,
@@ -251,7 +251,7 @@ struct LastRecorded(Snapshot);
 /// Reads a record; errors name the file and line.
 pub fn read(path: &Path) -> Result<Vec<Line>, StartError> {
     let text = std::fs::read_to_string(path)
-        .map_err(|e| StartError::Record(format!("{}: {e}", path.display())))?;
+        .map_err(|source| StartError::File { path: path.to_owned(), doing: "read", source })?;
     text.lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
@@ -316,7 +316,7 @@ pub fn replay(
     loop {
         let t = app.world().resource::<Time>().elapsed_secs_f64();
         // Hold the clock while the planner works: the motion starts when it did.
-        let planning = crate::robot::any_job(app.world_mut(), |j| j.is_planning());
+        let planning = cobuild_plugins::robot::any_job(app.world_mut(), |j| j.is_planning());
         if planning {
             app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
                 Duration::ZERO,
@@ -369,7 +369,7 @@ pub fn replay(
         }
         app.update();
         guard += 1;
-        let busy = planning || crate::robot::any_job(app.world_mut(), |j| j.executing().is_some());
+        let busy = planning || cobuild_plugins::robot::any_job(app.world_mut(), |j| j.executing().is_some());
         if next >= inputs.len() && t >= end && !busy {
             break;
         }

@@ -94,7 +94,8 @@ fn run_frames(app: &mut App, secs: f64) -> (f64, Vec<f64>, Vec<f64>, u64) {
 
 /// `cobuild ros bench`.
 pub fn run(seconds: f64, domain: u16) -> Result<ExitCode, StartError> {
-    let exe = std::env::current_exe().map_err(|e| StartError::Ros(e.to_string()))?;
+    let exe = std::env::current_exe()
+        .map_err(|source| StartError::SpawnSim { exe: "cobuild".into(), source })?;
     println!(
         "joint states from `cobuild robot-sim` to the robot's entities, app framed at 60 Hz, {seconds} s each"
     );
@@ -115,7 +116,7 @@ pub fn run(seconds: f64, domain: u16) -> Result<ExitCode, StartError> {
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
-            .map_err(|e| StartError::Ros(format!("cannot start robot-sim: {e}")))?);
+            .map_err(|source| StartError::SpawnSim { exe: exe.clone(), source })?);
         // Baseline: the same app, no bridge.
         let mut plain = app(None);
         let (cpu_plain, ..) = run_frames(&mut plain, seconds);

@@ -52,7 +52,7 @@ fn app(config: &Config, extra: usize) -> Result<App, StartError> {
         state,
         loaded.bim,
         journal,
-        crate::plugins::robot_from_config(config),
+        crate::robot::robot_from_config(config),
     );
     app.add_plugins(PointerPlugin::default());
     let mut app = crate::headless::ready(app);
@@ -115,7 +115,7 @@ fn run_session(config: &Config, extra: usize) -> Result<Figures, StartError> {
         }
         // The plan is made while the worker reads the reply.
         let t0 = Instant::now();
-        while !crate::robot::any_job(app.world_mut(), |j| {
+        while !cobuild_plugins::robot::any_job(app.world_mut(), |j| {
             j.ready().is_some_and(|(task, r)| task.target.as_str() == t && r.is_ok())
         }) {
             frame(&mut app, &mut f.frames);

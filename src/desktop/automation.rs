@@ -73,7 +73,7 @@ fn send_scripted(
 
 fn auto_approve(
     dialogue: Res<Dialogue>,
-    jobs: Query<&crate::robot::RobotJob>,
+    jobs: Query<&cobuild_plugins::robot::RobotJob>,
     shots: Option<Res<ScreenshotSequence>>,
     mut sent_for: Local<Option<cobuild_task::Task>>,
     mut approve: MessageWriter<ApproveRequested>,

@@ -1,7 +1,7 @@
 //! Desktop (dev) mode: a window with the lit site, the orbit camera, the
 //! status line and the chat; in VR play mode the same app with OpenXR in
 //! place of Bevy's renderer. Built from the session's plugin group
-//! ([`crate::plugins::CobuildPlugins`]) like every other Cobuild app.
+//! ([`cobuild_plugins::CobuildPlugins`]) like every other Cobuild app.
 //!
 //! - [`automation`]: `--say`, `--select` and `--approve`.
 //! - [`status`]: the status line.
@@ -26,7 +26,7 @@ use cobuild_task::{Journal, TaskState};
 use crate::camera::{OrbitCamera, OrbitCameraPlugin};
 use crate::cli::RunArgs;
 use crate::config::{Config, DialogueBackend};
-use crate::scene::{site_centre, site_to_bevy};
+use cobuild_plugins::scene::{site_centre, site_to_bevy};
 
 pub use automation::{AutoApprove, AutomationPlugin, ScriptedMessages};
 pub use pixels::{ImageStats, changed_pixels};
@@ -118,14 +118,14 @@ pub fn desktop_app(
     app.add_plugins(EguiPlugin::default())
     .insert_resource(ClearColor(Color::srgb(0.62, 0.72, 0.82)))
     .insert_resource(session)
-    .add_plugins(crate::plugins::CobuildPlugins {
+    .add_plugins(cobuild_plugins::CobuildPlugins {
         dialogue: DialogueSettings {
             backend,
             prompt: None,
         },
-        robot: crate::plugins::robot_from_config(&config),
+        robot: crate::robot::robot_from_config(&config),
         ros,
-        ui: Some(crate::plugins::UiSettings {
+        ui: Some(cobuild_plugins::UiSettings {
             pointer: cobuild_pointer::PointerSettings {
                 // A screenshot of a selection shows its flash, however slow the frames.
                 flash: if args.screenshot.is_some() {
@@ -138,9 +138,9 @@ pub fn desktop_app(
             chat: default(),
             voice: voice_settings,
         }),
-        ..crate::plugins::CobuildPlugins::new(state, bim, journal)
+        ..cobuild_plugins::CobuildPlugins::new(state, bim, journal)
     })
-    .add_plugins(OrbitCameraPlugin)
+    .add_plugins((OrbitCameraPlugin, AutomationPlugin))
     .insert_resource(ScriptedMessages(args.say.clone()))
     .insert_resource(ScriptedSelections {
         ids: args.select.clone(),

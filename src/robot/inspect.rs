@@ -4,7 +4,8 @@
 
 use cobuild_robot::prelude::*;
 
-use super::{description, spawn_home, static_obstacles};
+use super::description;
+use cobuild_plugins::robot::{spawn_home, static_obstacles};
 
 /// `cobuild robot inspect [FILE]`: FILE, else the configuration's robot,
 /// with the configuration's xacro arguments, placement and payload, checked

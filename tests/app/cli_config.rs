@@ -164,6 +164,47 @@ fn the_vr_controls_come_from_the_file() {
     assert!(err.contains("turn"), "{err}");
 }
 
+/// `[voice]` is `cobuild_voice::VoiceSettings` itself: the plugin's own
+/// defaults, durations in their units, bad values named with the file.
+#[test]
+fn the_voice_table_is_the_voice_plugins_own_settings() {
+    use cobuild_voice::{TalkMode, VoiceSettings};
+    use std::time::Duration;
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cobuild.toml");
+    let load = |text: &str| {
+        std::fs::write(&file, text).unwrap();
+        Config::load(&RunArgs { config: Some(file.clone()), ..Default::default() }, env(&[]))
+    };
+    assert_eq!(load("").unwrap().voice, VoiceSettings::default());
+    let c = load(
+        "[voice]\nmode = \"toggle\"\nlanguage = \"de\"\nmax_utterance_s = 20\npre_roll_ms = 500\n\
+         reopen_every_s = 1.5\nbeam_size = 3\nmin_audio_ctx = 300\nthreads = 1\n",
+    )
+    .unwrap();
+    let v = &c.voice;
+    assert_eq!((v.mode, v.language.as_str(), v.beam_size, v.min_audio_ctx, v.threads), (TalkMode::Toggle, "de", 3, 300, 1));
+    assert_eq!(
+        (v.max_utterance, v.pre_roll, v.reopen_every),
+        (Duration::from_secs(20), Duration::from_millis(500), Duration::from_millis(1500))
+    );
+    // What the plugin is given is that table, with the model resolved.
+    let (given, _) = cobuild::voice::voice_settings(&c);
+    assert_eq!(VoiceSettings { model: None, no_model_reason: None, ..given }, c.voice);
+    // Printed (`cobuild config`) and read back, the same.
+    let printed = toml::to_string_pretty(&c).unwrap();
+    assert_eq!(Config::from_toml(&printed, &file).unwrap().voice, c.voice, "{printed}");
+    for (text, named) in [
+        ("[voice]\nmax_utterance_s = 500\n", "max_utterance_s"),
+        ("[voice]\nbeam_size = 0\n", "beam_size"),
+        ("[voice]\nmode = \"shout\"\n", "mode"),
+        ("[voice]\nmic = \"usb\"\n", "mic"),
+    ] {
+        let err = load(text).unwrap_err().to_string();
+        assert!(err.contains("cobuild.toml") && err.contains(named), "{text}: {err}");
+    }
+}
+
 /// `[ros]` is `cobuild_ros::RosSettings` itself (no field copied by hand),
 /// beside the simulator's two keys; a key neither knows is named.
 #[test]

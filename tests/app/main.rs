@@ -5,6 +5,7 @@
 mod cli_config;
 mod e2e;
 mod eval;
+mod presence;
 mod render;
 mod record;
 mod robot;

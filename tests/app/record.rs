@@ -6,7 +6,7 @@
 use bevy::prelude::*;
 use cobuild::config::Config;
 use cobuild::record::{self, Line, RecordPlugin, Recorder};
-use cobuild::robot as app_robot;
+use cobuild_plugins::robot as app_robot;
 use cobuild_dialogue::prelude::*;
 use cobuild_task::{Journal, TaskState};
 

@@ -384,7 +384,7 @@ fn simulated_session(icd: &str, shot: &str, script: &[(&str, &str)]) -> (String,
         .targets()
         .iter()
         .map(|t| {
-            let c = cobuild::scene::panel_transform(&t.pose, t.dimensions).translation;
+            let c = cobuild_plugins::scene::panel_transform(&t.pose, t.dimensions).translation;
             (t.id.to_string(), start.transform_point3(c))
         })
         .max_by(|a, b| (a.1.x / -a.1.z).total_cmp(&(b.1.x / -b.1.z)))

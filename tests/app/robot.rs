@@ -5,10 +5,10 @@
 use std::time::Duration;
 
 use cobuild::config::Config;
-use cobuild::plugins::CobuildPlugins;
-use cobuild::desktop::ScriptedMessages;
-use cobuild::robot::{self as app_robot};
-use cobuild::scene::{SiteTasks, panel_transform};
+use cobuild_plugins::CobuildPlugins;
+use cobuild::desktop::{AutomationPlugin, ScriptedMessages};
+use cobuild_plugins::robot::{self as app_robot};
+use cobuild_plugins::scene::{SiteTasks, panel_transform};
 use cobuild_pointer::Pointable;
 use cobuild_dialogue::prelude::*;
 use cobuild_robot::collision::{CollisionModel, Obstacle};
@@ -202,6 +202,7 @@ pub(crate) fn session_plus(
                 obstacles: Some(fixed),
                 ..CobuildPlugins::new(state, bim, journal)
             })
+            .add_plugins(AutomationPlugin)
             .insert_resource(ScriptedMessages(say))
             .insert_resource(cobuild_chat::ChatState::default());
             extra(app);
@@ -652,6 +653,7 @@ fn session_with_robot(journal: Journal, robot: cobuild_robot::RobotDescription, 
             obstacles: Some(fixed),
             ..CobuildPlugins::new(TaskState::new(site), None, journal)
         })
+        .add_plugins(AutomationPlugin)
         .insert_resource(ScriptedMessages(say))
         .insert_resource(cobuild_chat::ChatState::default());
     })

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicU16, Ordering};
 use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
-use cobuild::robot as app_robot;
+use cobuild_plugins::robot as app_robot;
 use cobuild_dialogue::prelude::*;
 use cobuild_robot::prelude::*;
 use cobuild_ros::{LinkState, RosLink, RosSettings, first_link};
@@ -113,7 +113,7 @@ fn an_approved_task_runs_on_robot_sim_over_dds_and_the_panel_ends_on_its_stud() 
         "{:?}",
         h.resource::<Dialogue>().approval
     );
-    let state = h.resource::<cobuild::scene::SiteTasks>().state().clone();
+    let state = h.resource::<cobuild_plugins::scene::SiteTasks>().state().clone();
     assert_eq!(state.installed_at("504").map(|s| s.as_str()), Some("606"));
     let now = panel_transform_now(h.app.world_mut(), "504");
     let want = installed_transform(&site, "504", "606");
@@ -183,7 +183,7 @@ fn a_simulator_killed_mid_motion_interrupts_the_task_and_nothing_is_installed() 
     assert!(reason.starts_with("interrupted: the robot was lost"), "{reason}");
     assert!(reason.contains("no joint states on /joint_states"), "{reason}");
     assert_eq!(link(&mut h).state, LinkState::Stale);
-    let state = h.resource::<cobuild::scene::SiteTasks>().state().clone();
+    let state = h.resource::<cobuild_plugins::scene::SiteTasks>().state().clone();
     assert_eq!(state.installed_count(), 0);
     drop(h);
     assert_eq!(journal_kinds(&path, &site), [EventKind::Approved, EventKind::Started, EventKind::Interrupted]);
@@ -208,5 +208,5 @@ fn without_a_robot_on_the_domain_the_task_is_refused_with_the_reason() {
         "{reason}"
     );
     assert!(reason.contains(&format!("ROS domain {d}")), "{reason}");
-    assert_eq!(h.resource::<cobuild::scene::SiteTasks>().state().installed_count(), 0);
+    assert_eq!(h.resource::<cobuild_plugins::scene::SiteTasks>().state().installed_count(), 0);
 }

@@ -1,6 +1,6 @@
 use bevy::prelude::*;
 use cobuild::camera::OrbitCamera;
-use cobuild::scene::{SiteScenePlugin, Structure, panel_transform, site_to_bevy};
+use cobuild_plugins::scene::{SiteScenePlugin, Structure, panel_transform, site_to_bevy};
 use cobuild_pointer::Pointable;
 use cobuild_session::SessionPlugin;
 use cobuild_task::{Journal, Pose, Role, Site, Task, TaskState};
@@ -225,7 +225,7 @@ fn bim_scene(state: TaskState) -> cobuild_testkit::HeadlessApp {
         .bim
         .unwrap();
     let mut h = Headless::new().with_assets().build_with(move |app| {
-        app.insert_resource(cobuild::scene::SiteBim(Some(bim)))
+        app.insert_resource(cobuild_plugins::scene::SiteBim(Some(bim)))
             .add_plugins((SessionPlugin::new(state, journal), SiteScenePlugin, PointerPlugin::default()));
     });
     h.steps(4);

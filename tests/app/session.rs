@@ -70,8 +70,8 @@ fn the_session_journals_an_approval_so_a_stop_before_completion_is_known() {
 fn tasks_that_end_while_the_model_answers_are_known_to_the_session_the_planner_and_the_conversation() {
     use std::time::Duration;
 
-    use cobuild::plugins::CobuildPlugins;
-    use cobuild::robot as app_robot;
+    use cobuild_plugins::CobuildPlugins;
+    use cobuild_plugins::robot as app_robot;
     use cobuild_dialogue::conversation::Verdict;
     use cobuild_dialogue::llm::LlmSettings;
     use cobuild_robot::prelude::Phase;

@@ -123,6 +123,7 @@ pub struct VoicePrompt {
 
 /// How the talk control works.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
 pub enum TalkMode {
     /// Record while held (push-to-talk).
     #[default]
@@ -131,11 +132,16 @@ pub enum TalkMode {
     Toggle,
 }
 
-#[derive(Clone, Debug, Resource)]
+/// The plugin's settings. With the `serde` feature, a configuration table:
+/// every field has its default, unknown keys are refused, and the durations
+/// are `pre_roll_ms`, `max_utterance_s` (1 to 120) and `reopen_every_s`.
+#[derive(Clone, Debug, Resource, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(default, deny_unknown_fields))]
 pub struct VoiceSettings {
     /// A whisper.cpp ggml model file; `None` turns voice off, with
     /// `no_model_reason` (or a generic line) shown.
     pub model: Option<PathBuf>,
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub no_model_reason: Option<String>,
     /// The Silero VAD model (ggml) to trim silence, if wanted.
     pub vad_model: Option<PathBuf>,
@@ -146,15 +152,71 @@ pub struct VoiceSettings {
     /// The fewest encoder frames (see `recognizer::RecognizerSettings`).
     pub min_audio_ctx: i32,
     /// 1: greedy; more: beam search.
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "config::at_least_one"))]
     pub beam_size: usize,
     pub mode: TalkMode,
     /// An input device by (part of) its name; `None`: the default one.
     pub device: Option<String>,
     /// Kept from before each press, so the first syllable isn't lost.
+    #[cfg_attr(feature = "serde", serde(rename = "pre_roll_ms", with = "config::millis"))]
     pub pre_roll: Duration,
+    /// The longest utterance; a longer one is cut there.
+    #[cfg_attr(feature = "serde", serde(rename = "max_utterance_s", with = "config::utterance_seconds"))]
     pub max_utterance: Duration,
     /// After the microphone is lost, try it again this often.
+    #[cfg_attr(feature = "serde", serde(rename = "reopen_every_s", with = "config::seconds"))]
     pub reopen_every: Duration,
+}
+
+/// How [`VoiceSettings`]' durations and counts read from a configuration.
+#[cfg(feature = "serde")]
+mod config {
+    use std::time::Duration;
+
+    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+
+    pub fn at_least_one<'de, D: Deserializer<'de>>(d: D) -> Result<usize, D::Error> {
+        match usize::deserialize(d)? {
+            0 => Err(D::Error::custom("beam_size must be at least 1 (1 is greedy decoding)")),
+            n => Ok(n),
+        }
+    }
+
+    pub mod millis {
+        use super::*;
+        pub fn serialize<S: Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
+            s.serialize_u64(d.as_millis() as u64)
+        }
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Duration, D::Error> {
+            u64::deserialize(d).map(Duration::from_millis)
+        }
+    }
+
+    pub mod seconds {
+        use super::*;
+        pub fn serialize<S: Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
+            s.serialize_f64(d.as_secs_f64())
+        }
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Duration, D::Error> {
+            let v = f64::deserialize(d)?;
+            Duration::try_from_secs_f64(v).map_err(|_| D::Error::custom(format!("{v} is not a duration in seconds")))
+        }
+    }
+
+    pub mod utterance_seconds {
+        use super::*;
+        pub use super::seconds::serialize;
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Duration, D::Error> {
+            let d = super::seconds::deserialize(d)?;
+            if !(1.0..=120.0).contains(&d.as_secs_f64()) {
+                return Err(D::Error::custom(format!(
+                    "max_utterance_s is {} s; it must be between 1 and 120",
+                    d.as_secs_f64()
+                )));
+            }
+            Ok(d)
+        }
+    }
 }
 
 impl Default for VoiceSettings {

@@ -21,10 +21,11 @@
 //!   [`session::OpenXrPlugin`]: the action set, [`input::XrInput`] from the
 //!   action sync, haptics, and [`XrPresence`] from the session states.
 //!
-//! [`XrPlugin`] also follows [`XrPresence`]: while the headset is off, asleep
-//! or in the runtime's menu, voice capture ([`cobuild_voice::PauseVoice`]) and
-//! the robot's motion preview ([`cobuild_robot::PausePreview`]) are paused; when the worker is first seen, the
-//! chat panel is put within reach, facing them.
+//! [`XrPlugin`] publishes [`XrPresence`] and leaves what follows from it to
+//! the plugins that own it (in a Cobuild session, `cobuild_plugins::presence`
+//! pauses voice and the motion preview while the headset is off). When the
+//! worker is first seen, it asks the chat to put its panel within reach,
+//! facing them.
 
 pub mod bindings;
 pub mod input;
@@ -144,8 +145,6 @@ impl Plugin for XrPlugin {
     fn build(&self, app: &mut App) {
         app.insert_resource(self.settings.clone())
             .init_resource::<XrPresence>()
-            .add_message::<cobuild_voice::PauseVoice>()
-            .add_message::<cobuild_robot::PausePreview>()
             .init_resource::<input::XrInput>()
             .init_resource::<input::TeleportAim>()
             .add_message::<input::HapticPulse>()
@@ -177,9 +176,7 @@ impl Plugin for XrPlugin {
             )
             .add_systems(
                 Update,
-                (follow_presence, place_panel, place_origin)
-                    .before(XrSystems::Input)
-                    .before(cobuild_voice::VoiceSystems::Transcribe),
+                (place_panel, place_origin).before(XrSystems::Input),
             );
     }
 }
@@ -189,25 +186,6 @@ fn place_origin(settings: Res<XrSettings>, mut origins: Query<&mut Transform, Ad
     for mut t in &mut origins {
         *t = settings.start;
     }
-}
-
-/// The pause source XR holds voice and the motion previews by.
-pub const PAUSE_SOURCE: &str = "cobuild_xr";
-
-/// Voice and the motion preview pause while the worker can't be using the
-/// app: XR asks their plugins, as one pause source among others (lifting its
-/// own pause leaves another source's in place).
-fn follow_presence(
-    presence: Res<XrPresence>,
-    mut voice: MessageWriter<cobuild_voice::PauseVoice>,
-    mut preview: MessageWriter<cobuild_robot::PausePreview>,
-) {
-    if !presence.is_changed() {
-        return;
-    }
-    let why = presence.pause_reason();
-    voice.write(cobuild_voice::PauseVoice { source: PAUSE_SOURCE, why: why.map(str::to_owned) });
-    preview.write(cobuild_robot::PausePreview { source: PAUSE_SOURCE, paused: why.is_some() });
 }
 
 /// The first time the worker is seen (headset tracked and visible), the chat

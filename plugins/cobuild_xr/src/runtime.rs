@@ -137,17 +137,29 @@ pub enum Decision {
     FallBack(String),
 }
 
+impl std::error::Error for Unavailable {}
+
+/// `--xr=require`, and VR is not there: why.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Required(pub Unavailable);
+
+impl std::fmt::Display for Required {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "--xr=require: VR play mode unavailable: {}", self.0)
+    }
+}
+
+impl std::error::Error for Required {}
+
 /// Decides the mode for a request, given what [`find_runtime`] found (or that
 /// OpenXR isn't built in). `Require` turns a fall-back into an error.
-pub fn decide(request: XrRequest, found: Result<PathBuf, Unavailable>) -> Result<Decision, String> {
+pub fn decide(request: XrRequest, found: Result<PathBuf, Unavailable>) -> Result<Decision, Required> {
     match (request, found) {
         (XrRequest::Off, _) => Ok(Decision::Desktop),
         (_, Ok(manifest)) => Ok(Decision::Xr { manifest }),
         (XrRequest::Auto, Err(why)) => Ok(Decision::FallBack(format!(
             "VR play mode unavailable: {why}; continuing in desktop mode"
         ))),
-        (XrRequest::Require, Err(why)) => {
-            Err(format!("--xr=require: VR play mode unavailable: {why}"))
-        }
+        (XrRequest::Require, Err(why)) => Err(Required(why)),
     }
 }

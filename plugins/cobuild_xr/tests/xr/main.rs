@@ -213,8 +213,9 @@ fn without_a_runtime_xr_falls_back_and_require_is_an_error() {
     );
     assert!(line.ends_with("continuing in desktop mode"), "{line}");
     let err = runtime::decide(XrRequest::Require, none()).unwrap_err();
+    assert!(matches!(err.0, Unavailable::NoRuntime { .. }), "{err:?}");
     assert!(
-        err.starts_with("--xr=require: VR play mode unavailable"),
+        err.to_string().starts_with("--xr=require: VR play mode unavailable"),
         "{err}"
     );
     let m = std::path::PathBuf::from("/etc/openxr/1/active_runtime.json");
@@ -272,9 +273,7 @@ fn app() -> HeadlessApp {
                 PointerPlugin::default(),
                 DialoguePlugin::default(),
                 XrPlugin::default(),
-                // Their pauses: XR asks, they keep them.
                 cobuild_voice::VoicePlugin::default(),
-                cobuild_robot::RobotPlugin::default(),
             ))
             .insert_resource(Dialogue::new(conv));
             let w = app.world_mut();
@@ -436,50 +435,6 @@ fn the_stick_snap_turns_once_per_flick_and_teleports_on_release() {
         "{at} vs {target}"
     );
     assert_eq!(h.resource::<input::TeleportAim>().0, None);
-}
-
-#[test]
-fn taking_the_headset_off_pauses_voice_and_the_preview_and_putting_it_on_resumes() {
-    use cobuild_robot::PreviewPause;
-    use cobuild_voice::{PauseVoice, VoicePause};
-    use cobuild_xr::XrPresence;
-    let mut h = app();
-    let paused = |h: &HeadlessApp| h.resource::<PreviewPause>().is_paused();
-    let voice = |h: &HeadlessApp| h.resource::<VoicePause>().reason().map(str::to_owned);
-    h.app.insert_resource(XrPresence::Focused);
-    h.step();
-    assert_eq!(voice(&h), None);
-    assert!(!paused(&h));
-    for (presence, words) in [
-        (XrPresence::Idle, "not being worn"),
-        (XrPresence::Focused, ""),
-        (XrPresence::Visible, "system menu"),
-        (XrPresence::Stopping, "stopping"),
-    ] {
-        h.app.insert_resource(presence.clone());
-        h.step();
-        let why = voice(&h);
-        if words.is_empty() {
-            assert_eq!(why, None, "{presence:?} resumes voice");
-            assert!(!paused(&h), "{presence:?} resumes the preview");
-        } else {
-            assert!(why.as_deref().is_some_and(|w| w.contains(words)), "{presence:?}: {why:?}");
-            assert!(paused(&h), "{presence:?} holds the preview");
-        }
-    }
-    // The session ends: the desktop goes on, voice and preview with it.
-    h.app.insert_resource(XrPresence::Ended);
-    h.step();
-    assert_eq!(voice(&h), None);
-    assert!(!paused(&h));
-    // A pause someone else set is theirs: XR does not lift it.
-    h.send(PauseVoice { source: "site manager", why: Some("muted by the site manager".into()) });
-    h.app.insert_resource(XrPresence::Idle);
-    h.step();
-    h.app.insert_resource(XrPresence::Focused);
-    h.step();
-    assert_eq!(voice(&h).as_deref(), Some("muted by the site manager"));
-    assert!(!h.resource::<VoicePause>().held_by(cobuild_xr::PAUSE_SOURCE), "XR lifted its own");
 }
 
 #[test]

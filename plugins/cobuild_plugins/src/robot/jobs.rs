@@ -19,7 +19,8 @@ use cobuild_session::{
 };
 use cobuild_task::Task;
 
-use super::{Backend, STOP_KEY, SiteObstacles, failure_reason, panel_obstacles, pick_place};
+use crate::JobsSystems;
+use super::{RobotBackend, STOP_KEY, SiteObstacles, failure_reason, panel_obstacles, pick_place};
 use cobuild_pointer::Pointable;
 
 /// Why the motion under way is being stopped, when not by the worker.
@@ -121,7 +122,7 @@ pub fn first_job(world: &mut World) -> Option<(&RobotJob, &RobotLine)> {
 }
 
 /// The systems of [`RobotJob`].
-pub(super) struct JobsPlugin;
+pub(crate) struct JobsPlugin;
 
 impl Plugin for JobsPlugin {
     fn build(&self, app: &mut App) {
@@ -133,9 +134,15 @@ impl Plugin for JobsPlugin {
                     stop_keys,
                     (plan_tasks, execute_approved, show_plan_preview)
                         .chain()
-                        .after(DialogueSystems::Respond)
-                        .before(RobotSystems::Drive),
-                    close_tasks.after(RobotSystems::Drive),
+                        .in_set(JobsSystems::Plan),
+                    close_tasks.in_set(JobsSystems::Close),
+                ),
+            )
+            .configure_sets(
+                Update,
+                (
+                    JobsSystems::Plan.after(DialogueSystems::Respond).before(RobotSystems::Drive),
+                    JobsSystems::Close.after(RobotSystems::Drive),
                 ),
             );
     }
@@ -283,7 +290,7 @@ fn plan_tasks(
 /// Plays the plan of an approved task, or sends it to the ROS controller.
 fn execute_approved(
     mut commands: Commands,
-    backend: Res<Backend>,
+    backend: Res<RobotBackend>,
     links: Query<&cobuild_ros::RosLink>,
     mut robots: Query<(Entity, &mut RobotJob, &mut RobotLine)>,
     elements: Query<(Entity, &Pointable)>,
@@ -313,9 +320,9 @@ fn execute_approved(
         };
         let panel = elements.iter().find(|(_, e)| e.id == task.target.as_str()).map(|(e, _)| e);
         let trajectory = Arc::new(plan.trajectory.clone());
-        let motion = match backend.0 {
-            crate::config::RobotBackend::Local => RobotMotion::new(trajectory, panel),
-            crate::config::RobotBackend::Ros => {
+        let motion = match *backend {
+            RobotBackend::Local => RobotMotion::new(trajectory, panel),
+            RobotBackend::Ros => {
                 let problem = match links.get(robot) {
                     Ok(l) => l.problem(),
                     Err(_) => Some("the ROS bridge is not running".into()),
@@ -341,7 +348,7 @@ fn execute_approved(
             .remove::<MotionPreview>()
             .remove::<cobuild_robot::HeldObject>()
             .insert(motion);
-        info!("robot: executing {task} ({:.1} s, {:?})", plan.trajectory.duration(), backend.0);
+        info!("robot: executing {task} ({:.1} s, {:?})", plan.trajectory.duration(), *backend);
         RobotLine::say(line, format!("Installing panel {} on {}…", task.target, task.destination));
         started.write(TaskStarted { task: task.clone(), robot });
         job.stage = Stage::Executing { task };

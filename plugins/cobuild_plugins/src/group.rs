@@ -6,9 +6,9 @@
 //! state and the journal; the group inserts the rest its plugins share (the
 //! BIM model, the conversation, the robot's obstacles, the voice prompt)
 //! before any of them is built, so the order in which an app adds things no
-//! longer matters. What stays with each
-//! app: the window and renderer (or `MinimalPlugins`), egui, the camera, and
-//! its own automation (`--say`, `--approve`, screenshots).
+//! longer matters. What stays with each app: the window and renderer (or
+//! `MinimalPlugins`), egui, the camera, VR, and its own automation (`--say`,
+//! `--approve`, screenshots).
 
 use std::sync::Mutex;
 
@@ -21,24 +21,8 @@ use cobuild_robot::collision::Obstacle;
 use cobuild_session::SessionPlugin;
 use cobuild_task::{Journal, TaskState};
 
-use crate::desktop::AutomationPlugin;
-use crate::robot::{AppRobotPlugin, SiteObstacles};
+use crate::robot::{RobotBackend, SiteObstacles, SiteRobotPlugin};
 use crate::scene::{SiteBim, SiteScenePlugin};
-
-/// The robot the configuration names (`robot`, `robot_args`,
-/// `robot_joint_limits`, `robot_placement`, `robot_payload_kg`), its packages
-/// along `ROS_PACKAGE_PATH`.
-pub fn robot_from_config(config: &crate::config::Config) -> RobotDescription {
-    RobotDescription {
-        file: config.robot.clone(),
-        package_paths: if config.robot.is_some() { crate::robot::ros_package_path() } else { Vec::new() },
-        xacro_args: config.robot_args.clone(),
-        joint_limits: config.robot_joint_limits.clone(),
-        tool_link: None,
-        placement: config.robot_placement.clone(),
-        payload_kg: config.robot_payload_kg,
-    }
-}
 
 /// The pointing, chat and voice plugins of a session a person works in.
 #[derive(Clone, Debug, Default)]
@@ -93,11 +77,7 @@ impl PluginGroup for CobuildPlugins {
         let obstacles = self
             .obstacles
             .unwrap_or_else(|| crate::robot::static_obstacles(self.state.site(), self.bim.as_ref()));
-        let backend = if self.ros.is_some() {
-            crate::config::RobotBackend::Ros
-        } else {
-            crate::config::RobotBackend::Local
-        };
+        let backend = if self.ros.is_some() { RobotBackend::Ros } else { RobotBackend::Local };
         let carrier = self.robot.carrier();
         let voice_prompt = self.ui.is_some().then(|| crate::voice::site_prompt(self.state.site()));
         // The guard refuses what the robot can't carry.
@@ -115,8 +95,7 @@ impl PluginGroup for CobuildPlugins {
             .add(DialoguePlugin {
                 settings: self.dialogue,
             })
-            .add(AutomationPlugin)
-            .add(AppRobotPlugin {
+            .add(SiteRobotPlugin {
                 robot: self.robot,
                 backend,
             });
@@ -126,12 +105,13 @@ impl PluginGroup for CobuildPlugins {
                     settings: ui.pointer,
                 })
                 .add(cobuild_chat::ChatPlugin { settings: ui.chat })
-                .add(cobuild_voice::VoicePlugin { settings: ui.voice });
+                .add(cobuild_voice::VoicePlugin { settings: ui.voice })
+                .add(crate::presence::PresencePlugin);
         }
         // After the UI, as the desktop always had it: the ROS glue's systems
         // then follow the pointer's and the chat's where nothing orders them.
         if let Some(settings) = self.ros {
-            group = group.add(crate::ros::AppRosPlugin { settings });
+            group = group.add(crate::ros::SiteRosPlugin { settings });
         }
         group
     }

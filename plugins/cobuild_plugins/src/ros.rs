@@ -1,0 +1,218 @@
+//! The robot over ROS 2 (`--robot-backend ros`): the approved motion goes to a
+//! `FollowJointTrajectory` controller as a job (see `cobuild_ros::convert`),
+//! the arm in the scene follows `/joint_states`, the motion's clock follows
+//! the controller's feedback (so the panel rides the gripper from the vacuum
+//! on to the vacuum off), and the task closes on the controller's result. A
+//! robot that goes quiet mid-motion interrupts the task: nothing is marked
+//! installed. The task and the site state go out on Cobuild's topics.
+
+use bevy::prelude::*;
+use cobuild_session::{FailCause, InterruptCause, RobotLine, SiteTasks, TaskStarted};
+use cobuild_robot::prelude::*;
+use cobuild_ros::bridge::{Command, JobEnd};
+use cobuild_ros::prelude::*;
+use cobuild_ros::msg;
+use cobuild_task::{Site, Task, TaskState};
+
+use crate::robot::{RobotJob, StopCause};
+
+/// Adds the ROS bridge and ties it to the robots' jobs
+/// ([`crate::robot::SiteRobotPlugin`] with [`crate::robot::RobotBackend::Ros`]).
+pub struct SiteRosPlugin {
+    pub settings: RosSettings,
+}
+
+impl Plugin for SiteRosPlugin {
+    fn build(&self, app: &mut App) {
+        app.add_plugins(RosPlugin {
+            settings: self.settings.clone(),
+            drive_robot: true,
+        })
+        .add_systems(
+            Update,
+            (follow_jobs, publish_site, link_status)
+                .chain()
+                .after(RosSystems::Receive)
+                .after(cobuild_dialogue::DialogueSystems::Respond)
+                .before(RobotSystems::Drive),
+        );
+    }
+}
+
+/// Feedback moves the motion's clock; the result ends it; a lost robot or a
+/// refused motion stops it with the reason. Each event goes to the robot it
+/// names, whose job it is.
+fn follow_jobs(
+    mut events: MessageReader<RosJobEvent>,
+    mut robots: Query<(Entity, &mut RobotJob, &mut RobotLine, Option<&RobotMotion>, &RosLink)>,
+    mut stopped: MessageReader<MotionStopped>,
+    mut stop: MessageWriter<StopRobot>,
+    mut progress: MessageWriter<MotionProgress>,
+    mut ros: MessageWriter<RosCommand>,
+) {
+    // The worker's Stop (or any stop) cancels that robot's goal.
+    for s in stopped.read() {
+        ros.write(RosCommand { robot: s.robot, command: Command::Cancel });
+    }
+    for e in events.read() {
+        let Ok((robot, mut job, line, motion, _)) = robots.get_mut(e.robot) else { continue };
+        if job.ros_job != Some(e.id) {
+            continue;
+        }
+        match &e.kind {
+            RosJobEventKind::StepStarted(_) => {}
+            RosJobEventKind::Progress(t) => {
+                let Some(m) = motion.filter(|m| m.external && *t > m.t) else { continue };
+                progress.write(MotionProgress { robot, t: *t });
+                let share = t / m.trajectory.duration().max(1e-9);
+                if let Some(task) = job.executing() {
+                    let said = format!(
+                        "Installing panel {} on {} (controller feedback: {:.0} %)…",
+                        task.target,
+                        task.destination,
+                        (share * 100.0).min(100.0)
+                    );
+                    RobotLine::say(line, said);
+                }
+            }
+            RosJobEventKind::Finished(JobEnd::Succeeded) => {
+                // Play out to the end: the gripper's last event, then MotionFinished.
+                if let Some(m) = motion.filter(|m| m.external) {
+                    progress.write(MotionProgress { robot, t: m.trajectory.duration() });
+                }
+            }
+            RosJobEventKind::Finished(JobEnd::Canceled) => {
+                // A cancel the app asked for: the stop already closed the task.
+                if job.executing().is_some() && job.stop_cause.is_none() {
+                    job.stop_cause = Some(StopCause::Interrupt(InterruptCause::ControllerCanceled));
+                    stop.write(StopRobot(Some(robot)));
+                }
+            }
+            RosJobEventKind::Finished(JobEnd::Failed { reason, .. }) => {
+                if job.stop_cause.is_none() {
+                    job.stop_cause = Some(StopCause::Fail(FailCause::Controller(reason.clone())));
+                }
+                stop.write(StopRobot(Some(robot)));
+            }
+        }
+    }
+    // A robot that went quiet mid-motion.
+    for (robot, mut job, _, _, link) in &mut robots {
+        if link.state == LinkState::Stale && job.executing().is_some() && job.stop_cause.is_none() {
+            let why = link.problem().unwrap_or_default();
+            warn!("ros: robot lost during a motion: {why}");
+            job.stop_cause = Some(StopCause::Interrupt(InterruptCause::RobotLost(why)));
+            ros.write(RosCommand { robot, command: Command::Cancel });
+            stop.write(StopRobot(Some(robot)));
+        }
+    }
+}
+
+fn pose(p: &cobuild_task::Pose) -> msg::Pose {
+    msg::Pose {
+        position: msg::Point {
+            x: p.translation[0],
+            y: p.translation[1],
+            z: p.translation[2],
+        },
+        orientation: msg::Quaternion {
+            x: p.rotation[0],
+            y: p.rotation[1],
+            z: p.rotation[2],
+            w: p.rotation[3],
+        },
+    }
+}
+
+/// The frame Cobuild's poses are in: the site's (z up, metres), where the
+/// robot's base is placed.
+pub const FRAME: &str = "world";
+
+/// `cobuild_msgs/InstallTask` for a task in a state.
+pub fn install_task(site: &Site, state: &TaskState, task: &Task) -> Option<msg::InstallTask> {
+    let t = site.target(task.target.as_str())?;
+    let d = site.destination(task.destination.as_str())?;
+    Some(msg::InstallTask {
+        header: msg::Header::now(FRAME),
+        site: site.name().to_string(),
+        target_id: task.target.to_string(),
+        destination_id: task.destination.to_string(),
+        target_pose: pose(&cobuild_robot::site::panel_pose(site, state, t)),
+        destination_pose: pose(&site.placement(t, d)),
+    })
+}
+
+/// `cobuild_msgs/SiteState` for a state.
+pub fn site_state(site: &Site, state: &TaskState, executing: Option<&Task>) -> msg::SiteState {
+    let inst = |t: &Task| msg::Installation {
+        target_id: t.target.to_string(),
+        destination_id: t.destination.to_string(),
+    };
+    msg::SiteState {
+        header: msg::Header::now(FRAME),
+        site: site.name().to_string(),
+        installed: state.installed().map(|t| inst(&t)).collect(),
+        executing: executing.map(inst).into_iter().collect(),
+    }
+}
+
+/// The approved task when it starts; the site state when the bridge comes up
+/// and whenever what is installed or under way changes.
+fn publish_site(
+    site: Res<SiteTasks>,
+    jobs: Query<&RobotJob>,
+    links: Query<(Entity, &RosLink)>,
+    mut started: MessageReader<TaskStarted>,
+    mut ros: MessageWriter<RosCommand>,
+    mut last: Local<Option<(Vec<Task>, Option<Task>)>>,
+) {
+    // The robots whose bridge is up.
+    let up = || links.iter().filter(|(_, l)| l.domain.is_some()).map(|(e, _)| e);
+    if up().next().is_none() {
+        return;
+    }
+    // Borrowed, not cloned: this runs every frame.
+    let state = site.state();
+    for TaskStarted { task, robot } in started.read() {
+        if links.get(*robot).is_ok_and(|(_, l)| l.domain.is_some())
+            && let Some(t) = install_task(site.site(), state, task)
+        {
+            ros.write(RosCommand { robot: *robot, command: Command::PublishTask(t) });
+        }
+    }
+    let now = (
+        state.installed().collect::<Vec<_>>(),
+        jobs.iter().find_map(|j| j.executing().cloned()),
+    );
+    if last.as_ref() != Some(&now) {
+        let msg = site_state(site.site(), state, now.1.as_ref());
+        for robot in up() {
+            ros.write(RosCommand { robot, command: Command::PublishSite(msg.clone()) });
+        }
+        *last = Some(now);
+    }
+}
+
+/// The robot's line in the chat while it is not connected, and once it is.
+fn link_status(
+    mut robots: Query<(Entity, &RosLink, &RobotJob, &mut RobotLine)>,
+    mut last: Local<std::collections::HashMap<Entity, LinkState>>,
+) {
+    for (robot, link, job, line) in &mut robots {
+        if last.get(&robot) == Some(&link.state) {
+            continue;
+        }
+        last.insert(robot, link.state.clone());
+        if job.executing().is_some() {
+            continue;
+        }
+        let said = match link.problem() {
+            None => format!(
+                "Robot connected over ROS 2 (domain {})",
+                link.domain.map_or("?".to_string(), |d| d.to_string())
+            ),
+            Some(p) => format!("Robot: {p}"),
+        };
+        RobotLine::say(line, said);
+    }
+}
