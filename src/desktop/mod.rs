@@ -128,7 +128,7 @@ pub fn desktop_app(
         ui: Some(cobuild_plugins::UiSettings {
             pointer: cobuild_pointer::PointerSettings {
                 // A screenshot of a selection shows its flash, however slow the frames.
-                flash: if args.screenshot.is_some() {
+                flash: if args.screenshot.is_some() || args.screenshots.is_some() {
                     std::time::Duration::from_secs(30)
                 } else {
                     cobuild_pointer::PointerSettings::default().flash

@@ -13,6 +13,7 @@
 
 pub mod llm;
 pub mod mock_llm;
+pub mod monado;
 pub mod speech;
 
 pub use paths::{fixture, package_dir, repo_root};

@@ -5,7 +5,7 @@
 mod cli_config;
 mod e2e;
 mod eval;
-mod presence;
+mod headset;
 mod render;
 mod record;
 mod robot;
@@ -15,6 +15,7 @@ mod self_contained;
 mod session;
 mod startup;
 mod voice;
+mod vr_monado;
 
 /// Tests that load both cores for minutes (a language model answering) run
 /// alone; the timed render sessions and the whisper runs share the machine

@@ -41,7 +41,7 @@ fn render_prerequisites() -> Result<&'static str, String> {
 /// from. `-a` alone starts at 99 and takes the first number without a lock
 /// file, so two started at the same moment (tests run in parallel) take the
 /// same one and the second Xvfb fails to start.
-fn xvfb_display() -> [String; 3] {
+pub(crate) fn xvfb_display() -> [String; 3] {
     use std::sync::atomic::{AtomicU32, Ordering};
     static NEXT: AtomicU32 = AtomicU32::new(0);
     let n = NEXT.fetch_add(1, Ordering::Relaxed);
@@ -65,7 +65,7 @@ fn cobuild_under_xvfb(icd: &str, screen: &str) -> Command {
 }
 
 /// A count the screenshot report gives, by the words after it (" red pixels").
-fn reported(log: &str, what: &str) -> usize {
+pub(crate) fn reported(log: &str, what: &str) -> usize {
     log.split(", ")
         .find_map(|part| part.trim().strip_suffix(what).and_then(|n| n.trim().parse().ok()))
         .unwrap_or(0)
@@ -73,7 +73,7 @@ fn reported(log: &str, what: &str) -> usize {
 
 /// The lavapipe ICD to render with; `None` (skip, saying why) where Xvfb or
 /// lavapipe are missing — except in CI (`CI` set), where that fails the test.
-fn render_or_skip(test: &str) -> Option<&'static str> {
+pub(crate) fn render_or_skip(test: &str) -> Option<&'static str> {
     match render_prerequisites() {
         Ok(icd) => Some(icd),
         Err(why) if std::env::var_os("CI").is_none() => {
@@ -377,16 +377,8 @@ fn simulated_session(icd: &str, shot: &str, script: &[(&str, &str)]) -> (String,
     let dir = tempfile::tempdir().unwrap();
     let manifest = dir.path().join("fake_runtime.json");
     std::fs::write(&manifest, cobuild_fake_openxr::manifest(&lib)).unwrap();
-    // The panels' centres in the tracking space.
-    let site = cobuild_task::Site::drywall_lab();
-    let start = cobuild::desktop::xr_start(&site).compute_affine().inverse();
-    let (id, in_stage) = site
-        .targets()
-        .iter()
-        .map(|t| {
-            let c = cobuild_plugins::scene::panel_transform(&t.pose, t.dimensions).translation;
-            (t.id.to_string(), start.transform_point3(c))
-        })
+    let (id, in_stage) = panels_in_tracking_space()
+        .into_iter()
         .max_by(|a, b| (a.1.x / -a.1.z).total_cmp(&(b.1.x / -b.1.z)))
         .unwrap();
     eprintln!("pointing at panel {id}, at {in_stage} in the tracking space");
@@ -426,6 +418,20 @@ fn simulated_session(icd: &str, shot: &str, script: &[(&str, &str)]) -> (String,
         String::from_utf8_lossy(&out.stderr)
     );
     (id, out.status.code(), log)
+}
+
+/// The built-in site's panels, their centres in the tracking space of a
+/// worker where VR mode starts them.
+pub(crate) fn panels_in_tracking_space() -> Vec<(String, bevy::math::Vec3)> {
+    let site = cobuild_task::Site::drywall_lab();
+    let start = cobuild::desktop::xr_start(&site).compute_affine().inverse();
+    site.targets()
+        .iter()
+        .map(|t| {
+            let c = cobuild_plugins::scene::panel_transform(&t.pose, t.dimensions).translation;
+            (t.id.to_string(), start.transform_point3(c))
+        })
+        .collect()
 }
 
 /// The red pixels the screenshot counted (the selected panel's flash).

@@ -106,7 +106,7 @@ impl PluginGroup for CobuildPlugins {
                 })
                 .add(cobuild_chat::ChatPlugin { settings: ui.chat })
                 .add(cobuild_voice::VoicePlugin { settings: ui.voice })
-                .add(crate::presence::PresencePlugin);
+                .add(crate::headset::HeadsetPlugin);
         }
         // After the UI, as the desktop always had it: the ROS glue's systems
         // then follow the pointer's and the chat's where nothing orders them.

@@ -17,14 +17,15 @@
 //!   with the site's fixed elements as obstacles, and each robot entity's
 //!   [`robot::RobotJob`] from plan to close ([`robot::jobs`]).
 //! - [`ros`]: [`ros::SiteRosPlugin`], the robots' jobs over ROS 2.
-//! - [`presence`]: [`presence::PresencePlugin`], voice and the motion
-//!   preview paused while the headset is off (VR).
+//! - [`headset`]: [`headset::HeadsetPlugin`], voice and the motion preview
+//!   paused while the headset is off, and the controllers' talk and approve
+//!   buttons acted on (VR).
 //! - [`voice`]: the prompt whisper is given for a site.
 //!
 //! Systems order against [`JobsSystems`] and the plugin crates' own sets.
 
 pub mod group;
-pub mod presence;
+pub mod headset;
 pub mod robot;
 pub mod ros;
 pub mod scene;

@@ -80,6 +80,7 @@ impl Selector<'_, '_> {
                 (None, None) => {}
             }
         }
+        debug!("pointer: {pointer:?} {} {}", if was { "deselected" } else { "selected" }, p.id);
         self.out.write(Selected {
             entity,
             element_id: p.id,

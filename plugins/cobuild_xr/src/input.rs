@@ -1,17 +1,16 @@
 //! The controllers' glue, independent of where their state comes from (the
 //! OpenXR action sync, or a test): [`XrInput`] is written each frame, and the
 //! systems here turn it into what the other plugins take — the right aim pose
-//! into a `cobuild_pointer` ray ([`PointAt`], trigger = select), the talk button
-//! into [`PushToTalk`], the approve button into [`ApproveRequested`] only when
-//! the dialogue allows it, the left grip into grabbing the chat panel, the
-//! thumbstick into snap turns and a teleport arc, and hover or select into a
-//! haptic pulse.
+//! into a `cobuild_pointer` ray ([`PointAt`], trigger = select), the left grip
+//! into grabbing the chat panel, the thumbstick into snap turns and a
+//! teleport arc, and hover or select into a haptic pulse. The talk and
+//! approve buttons become [`XrCommand`]s, for the app to act on (in a Cobuild
+//! session, `cobuild_plugins::headset`: push-to-talk, and approve only when
+//! the dialogue allows it, else [`ApproveRefused`]).
 
 use bevy::prelude::*;
 use cobuild_chat::world::{PlacePanel, WorldChatPanel};
-use cobuild_dialogue::{ApproveRequested, Dialogue};
 use cobuild_pointer::{Hover, PointAt, PointerSource};
-use cobuild_voice::PushToTalk;
 
 use crate::XrSettings;
 
@@ -55,9 +54,19 @@ pub struct XrOrigin;
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
 pub struct TeleportAim(pub Option<Vec3>);
 
-/// An approve press the dialogue didn't allow (for the UI to say why).
+/// An approve press the dialogue didn't allow (for the UI to say why);
+/// written by whoever acts on [`XrCommand::Approve`].
 #[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ApproveRefused;
+
+/// What the worker asked for with a button.
+#[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum XrCommand {
+    /// The talk button went down (`true`) or up.
+    Talk { pressed: bool },
+    /// The approve button was pressed.
+    Approve,
+}
 
 /// Last frame's buttons, for edges.
 #[derive(Default)]
@@ -92,26 +101,14 @@ pub(crate) fn aim_to_pointer(
     prev.input = *input;
 }
 
-/// Talk held = push-to-talk held; approve on its press edge, when allowed.
-pub(crate) fn buttons(
-    input: Res<XrInput>,
-    dialogue: Option<Res<Dialogue>>,
-    mut prev: Local<Previous>,
-    mut talk: MessageWriter<PushToTalk>,
-    mut approve: MessageWriter<ApproveRequested>,
-    mut refused: MessageWriter<ApproveRefused>,
-) {
+/// Talk: its press and its release; approve: its press edge.
+pub(crate) fn buttons(input: Res<XrInput>, mut prev: Local<Previous>, mut commands: MessageWriter<XrCommand>) {
     if input.talk != prev.input.talk {
-        talk.write(PushToTalk {
-            pressed: input.talk,
-        });
+        commands.write(XrCommand::Talk { pressed: input.talk });
     }
     if input.approve && !prev.input.approve {
-        if dialogue.as_ref().is_some_and(|d| d.can_approve()) {
-            approve.write(ApproveRequested);
-        } else {
-            refused.write(ApproveRefused);
-        }
+        debug!("VR: approve pressed");
+        commands.write(XrCommand::Approve);
     }
     prev.input = *input;
 }
@@ -163,6 +160,7 @@ pub(crate) fn snap_turn(
             let y = t.translation.y;
             t.rotate_around(Vec3::new(pivot.x, y, pivot.z), Quat::from_rotation_y(angle));
         }
+        debug!("VR: snap turn by {:.0}°", angle.to_degrees());
     }
     if input.stick.x.abs() < 0.3 {
         prev.turned = false;
@@ -207,6 +205,7 @@ pub(crate) fn teleport(
             for mut t in &mut origins {
                 t.translation += shift;
             }
+            debug!("VR: teleported by {:.2} m", shift.length());
         }
     }
 }

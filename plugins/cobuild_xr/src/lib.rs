@@ -8,10 +8,10 @@
 //!   Oculus Touch, Valve Index, HTC Vive, KHR simple and hand-interaction
 //!   profiles, as data checked against the OpenXR spec's component paths.
 //! - [`input`]: [`input::XrInput`] (the controllers this frame, from the OpenXR
-//!   action sync or a test) turned into a `cobuild_pointer` ray, push-to-talk,
-//!   approve (only when the dialogue allows it), grabbing the chat panel, snap
-//!   turns, a teleport arc and haptic pulses — all in [`XrSystems::Input`], before
-//!   the pointer selects.
+//!   action sync or a test) turned into a `cobuild_pointer` ray, the talk and
+//!   approve buttons' [`input::XrCommand`]s, grabbing the chat panel, snap
+//!   turns, a teleport arc and haptic pulses — all in [`XrSystems::Input`],
+//!   before the pointer selects.
 //! - [`runtime`]: the OpenXR loader's rules for finding the active runtime,
 //!   and the decision: VR, desktop, or desktop with one line saying why
 //!   (`--xr=require` makes that an error).
@@ -130,8 +130,8 @@ impl XrPresence {
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum XrSystems {
-    /// Controller poses and actions become pointer rays, talk, approve,
-    /// turning and teleporting.
+    /// Controller poses and actions become pointer rays, talk and approve
+    /// commands, turning and teleporting.
     Input,
 }
 
@@ -149,16 +149,10 @@ impl Plugin for XrPlugin {
             .init_resource::<input::TeleportAim>()
             .add_message::<input::HapticPulse>()
             .add_message::<input::ApproveRefused>()
+            .add_message::<input::XrCommand>()
             .add_message::<cobuild_pointer::PointAt>()
-            .add_message::<cobuild_voice::PushToTalk>()
-            .add_message::<cobuild_dialogue::ApproveRequested>()
             .add_message::<cobuild_chat::world::PlacePanel>()
-            .configure_sets(
-                Update,
-                XrSystems::Input
-                    .before(cobuild_pointer::PointerSystems::Select)
-                    .before(cobuild_dialogue::DialogueSystems::Respond),
-            )
+            .configure_sets(Update, XrSystems::Input.before(cobuild_pointer::PointerSystems::Select))
             .add_systems(
                 Update,
                 (
@@ -206,7 +200,7 @@ fn place_panel(
 }
 
 pub mod prelude {
-    pub use crate::input::{HandInput, HapticPulse, XrInput, XrOrigin};
+    pub use crate::input::{ApproveRefused, HandInput, HapticPulse, XrCommand, XrInput, XrOrigin};
     #[cfg(feature = "openxr")]
     pub use crate::session::{OpenXrPlugin, probe, xr_plugins};
     pub use crate::{XrPlugin, XrPresence, XrRequest, XrSystems, XrSettings};

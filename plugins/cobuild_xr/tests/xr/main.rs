@@ -13,9 +13,8 @@ use cobuild_dialogue::{ApproveRequested, Dialogue, DialoguePlugin, SendMessage};
 use cobuild_pointer::{PickBox, Pointable, PointerPlugin, PointerSource, Selected, Role};
 use cobuild_task::{Site, TaskState};
 use cobuild_testkit::{Headless, HeadlessApp};
-use cobuild_voice::PushToTalk;
 use cobuild_xr::bindings::{self, Action, TalkButton};
-use cobuild_xr::input::{self, ApproveRefused, HapticPulse, XrInput, XrOrigin};
+use cobuild_xr::input::{self, HapticPulse, XrCommand, XrInput, XrOrigin};
 use cobuild_xr::runtime::{self, Decision, Unavailable};
 use cobuild_xr::{XrPlugin, XrRequest};
 
@@ -370,28 +369,25 @@ fn a_controller_pointing_at_panel_501_selects_it_on_the_trigger() {
 }
 
 #[test]
-fn approve_only_when_the_dialogue_allows_it_and_talk_is_push_to_talk() {
+fn the_talk_and_approve_buttons_are_commands_on_their_edges() {
     let mut h = app();
     h.step();
-    // Nothing to approve yet: refused.
+    // Approve: one command per press, none while held or on release.
     set(&mut h, |i| i.approve = true);
-    assert!(h.drain::<ApproveRequested>().is_empty());
-    assert_eq!(h.drain::<ApproveRefused>().len(), 1);
+    assert_eq!(h.drain::<XrCommand>(), [XrCommand::Approve]);
+    h.step();
     set(&mut h, |i| i.approve = false);
-    // The robot restates a task, the worker says yes: OKAY!!!, then approve works.
-    confirm_a_task(&mut h);
-    set(&mut h, |i| i.approve = true);
-    assert_eq!(h.drain::<ApproveRequested>().len(), 1);
-    // Talk: pressed and released, one message each.
+    assert!(h.drain::<XrCommand>().is_empty());
+    // Talk: pressed and released, one command each.
     set(&mut h, |i| i.talk = true);
-    let mut talk: Vec<bool> = h.drain::<PushToTalk>().iter().map(|p| p.pressed).collect();
+    let mut talk = h.drain::<XrCommand>();
     for _ in 0..3 {
         h.step();
-        talk.extend(h.drain::<PushToTalk>().iter().map(|p| p.pressed));
+        talk.extend(h.drain::<XrCommand>());
     }
     set(&mut h, |i| i.talk = false);
-    talk.extend(h.drain::<PushToTalk>().iter().map(|p| p.pressed));
-    assert_eq!(talk, [true, false], "one press, one release");
+    talk.extend(h.drain::<XrCommand>());
+    assert_eq!(talk, [XrCommand::Talk { pressed: true }, XrCommand::Talk { pressed: false }]);
 }
 
 #[test]

@@ -1,0 +1,111 @@
+//! A headset session: what `cobuild_xr` publishes — the worker's presence,
+//! the talk and approve buttons — acted on by the session's glue
+//! (`cobuild_plugins::headset`).
+
+use std::time::Duration;
+
+use bevy::prelude::*;
+use cobuild_plugins::{CobuildPlugins, UiSettings};
+use cobuild_task::{Journal, Site, TaskState};
+use cobuild_testkit::{Headless, HeadlessApp};
+
+/// A headset session as the desktop builds it: the session's plugins with a
+/// person at them, and XR publishing presence and commands.
+fn headset_session() -> (tempfile::TempDir, HeadlessApp) {
+    let dir = tempfile::tempdir().unwrap();
+    let site = Site::drywall_lab();
+    let journal = Journal::open(&dir.path().join("j.sqlite"), &site).unwrap();
+    let h = Headless::new().with_assets().frame(Duration::from_millis(20)).build_with(move |app| {
+        app.add_plugins(CobuildPlugins {
+            ui: Some(UiSettings::default()),
+            ..CobuildPlugins::new(TaskState::new(site), None, journal)
+        })
+        .add_plugins(cobuild_xr::XrPlugin::default());
+    });
+    (dir, h)
+}
+
+/// The controllers this frame, changed by `f`, then one frame.
+fn set(h: &mut HeadlessApp, f: impl FnOnce(&mut cobuild_xr::input::XrInput)) {
+    let mut i = *h.resource::<cobuild_xr::input::XrInput>();
+    f(&mut i);
+    h.app.insert_resource(i);
+    h.step();
+}
+
+#[test]
+fn taking_the_headset_off_pauses_voice_and_the_preview_and_putting_it_on_resumes() {
+    use cobuild_robot::PreviewPause;
+    use cobuild_voice::{PauseVoice, VoicePause};
+    use cobuild_xr::XrPresence;
+    let (_dir, mut h) = headset_session();
+    let paused = |h: &HeadlessApp| h.resource::<PreviewPause>().is_paused();
+    let voice = |h: &HeadlessApp| h.resource::<VoicePause>().reason().map(str::to_owned);
+    h.app.insert_resource(XrPresence::Focused);
+    h.step();
+    assert_eq!(voice(&h), None);
+    assert!(!paused(&h));
+    for (presence, words) in [
+        (XrPresence::Idle, "not being worn"),
+        (XrPresence::Focused, ""),
+        (XrPresence::Visible, "system menu"),
+        (XrPresence::Stopping, "stopping"),
+    ] {
+        h.app.insert_resource(presence.clone());
+        h.step();
+        let why = voice(&h);
+        if words.is_empty() {
+            assert_eq!(why, None, "{presence:?} resumes voice");
+            assert!(!paused(&h), "{presence:?} resumes the preview");
+        } else {
+            assert!(why.as_deref().is_some_and(|w| w.contains(words)), "{presence:?}: {why:?}");
+            assert!(paused(&h), "{presence:?} holds the preview");
+        }
+    }
+    // The session ends: the desktop goes on, voice and preview with it.
+    h.app.insert_resource(XrPresence::Ended);
+    h.step();
+    assert_eq!(voice(&h), None);
+    assert!(!paused(&h));
+    // A pause someone else set is theirs: XR does not lift it.
+    h.send(PauseVoice { source: "site manager", why: Some("muted by the site manager".into()) });
+    h.app.insert_resource(XrPresence::Idle);
+    h.step();
+    h.app.insert_resource(XrPresence::Focused);
+    h.step();
+    assert_eq!(voice(&h).as_deref(), Some("muted by the site manager"));
+    assert!(!h.resource::<VoicePause>().held_by(cobuild_plugins::headset::PAUSE_SOURCE), "the headset lifted its own");
+}
+
+#[test]
+fn approve_only_when_the_dialogue_allows_it_and_talk_is_push_to_talk() {
+    use cobuild_dialogue::prelude::*;
+    use cobuild_voice::PushToTalk;
+    use cobuild_xr::input::ApproveRefused;
+    let (_dir, mut h) = headset_session();
+    h.step();
+    // Nothing to approve yet: refused.
+    set(&mut h, |i| i.approve = true);
+    assert!(h.drain::<ApproveRequested>().is_empty());
+    assert_eq!(h.drain::<ApproveRefused>().len(), 1);
+    set(&mut h, |i| i.approve = false);
+    // The robot restates a task, the worker says yes: OKAY!!!, then approve works.
+    for text in ["panel 504 to stud 606", "yes"] {
+        h.send(SendMessage { text: text.into(), selections: vec![] });
+        h.steps(3);
+    }
+    assert!(h.resource::<Dialogue>().can_approve());
+    set(&mut h, |i| i.approve = true);
+    assert_eq!(h.drain::<ApproveRequested>().len(), 1);
+    assert!(h.drain::<ApproveRefused>().is_empty());
+    // Talk: pressed and released, one message each.
+    set(&mut h, |i| i.talk = true);
+    let mut talk: Vec<bool> = h.drain::<PushToTalk>().iter().map(|p| p.pressed).collect();
+    for _ in 0..3 {
+        h.step();
+        talk.extend(h.drain::<PushToTalk>().iter().map(|p| p.pressed));
+    }
+    set(&mut h, |i| i.talk = false);
+    talk.extend(h.drain::<PushToTalk>().iter().map(|p| p.pressed));
+    assert_eq!(talk, [true, false], "one press, one release");
+}

@@ -1,0 +1,211 @@
+//! VR play mode on Monado, the open-source OpenXR runtime (built once by
+//! scripts/setup-monado from vendor/monado), headless: its null compositor
+//! on lavapipe, the remote driver's headset and Valve Index controllers
+//! driven from this test over TCP (`cobuild_testkit::monado`). The app is the
+//! `cobuild` binary as a worker runs it, under Xvfb for its spectator window.
+//! Skipped with a message where Monado or the render tools are missing,
+//! except in CI.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use cobuild_testkit::monado::{Controller, Monado, Pose, RemoteState};
+
+use crate::render::{panels_in_tracking_space, render_or_skip, reported, screenshot_dir, xvfb_display};
+
+/// Holds a control of the right hand (`set` with `true`) until the app's
+/// output has `what` (at most 5 s), then lets go: a press shorter than a frame
+/// of software rendering would never be seen. Whether it was.
+fn hold(
+    remote: &mut cobuild_testkit::monado::Remote,
+    state: &mut RemoteState,
+    out: &mut Output,
+    set: &dyn Fn(&mut Controller, bool),
+    what: &str,
+) -> bool {
+    set(&mut state.right, true);
+    remote.send(state).unwrap();
+    let seen = out.until(5, what);
+    set(&mut state.right, false);
+    remote.send(state).unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    seen
+}
+
+/// Lines of the app's output as they come, and all of them so far.
+struct Output {
+    lines: mpsc::Receiver<String>,
+    all: Vec<String>,
+}
+
+impl Output {
+    /// Waits up to `secs` for a line containing `what`.
+    fn until(&mut self, secs: u64, what: &str) -> bool {
+        let end = Instant::now() + Duration::from_secs(secs);
+        while let Some(left) = end.checked_duration_since(Instant::now()) {
+            match self.lines.recv_timeout(left) {
+                Ok(line) => {
+                    let hit = line.contains(what);
+                    self.all.push(line);
+                    if hit {
+                        return true;
+                    }
+                }
+                Err(_) => return false,
+            }
+        }
+        false
+    }
+
+    fn seen(&self, what: &str) -> bool {
+        self.all.iter().any(|l| l.contains(what))
+    }
+
+    fn text(&self) -> String {
+        self.all.join("\n")
+    }
+}
+
+#[test]
+fn vr_mode_on_monado_selects_refuses_then_approves_and_the_robot_installs_the_panel() {
+    let test = "vr_mode_on_monado_selects_refuses_then_approves_and_the_robot_installs_the_panel";
+    let Some(icd) = render_or_skip(test) else { return };
+    let Some((monado, mut remote)) = Monado::start() else { return };
+    let _cpu = crate::cpu_shared();
+    // The worker where VR mode starts them, the right hand aimed at the panel
+    // most to the right as they see it (no other panel in front of it).
+    let (id, panel) = panels_in_tracking_space()
+        .into_iter()
+        .max_by(|a, b| (a.1.x / -a.1.z).total_cmp(&(b.1.x / -b.1.z)))
+        .unwrap();
+    let hand = [0.2, 1.2, -0.2];
+    let aim = Pose::looking(hand, panel.to_array());
+    let mut state = RemoteState {
+        head: Pose::at([0.0, 1.65, 0.0]),
+        right: Controller { active: true, pose: aim, ..Default::default() },
+        left: Controller { active: true, pose: Pose::at([-0.25, 1.1, -0.3]), ..Default::default() },
+    };
+    remote.send(&state).unwrap();
+
+    let dir = tempfile::tempdir().unwrap();
+    let shots = screenshot_dir().join("vr-monado");
+    std::fs::remove_dir_all(&shots).ok();
+    let journal = dir.path().join("journal.sqlite");
+    let mut child = Command::new("timeout")
+        .arg("600")
+        .arg("xvfb-run")
+        .args(xvfb_display())
+        .args(["-s", "-screen 0 1024x768x24"])
+        .arg(env!("CARGO_BIN_EXE_cobuild"))
+        .arg("--xr=require")
+        .arg("--screenshots")
+        .arg(&shots)
+        .arg("--journal")
+        .arg(&journal)
+        .args(["--say", "install panel 504 on stud 606", "--say", "yes"])
+        .envs(monado.app_env())
+        .env("WGPU_BACKEND", "vulkan")
+        .env("VK_ICD_FILENAMES", icd)
+        .env("RUST_LOG", "warn,cobuild_xr=debug,cobuild_plugins=debug,cobuild_pointer=debug,cobuild_dialogue=info")
+        .env_remove("COBUILD_SITE")
+        .env_remove("COBUILD_XR")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("xvfb-run starts");
+    let (tx, rx) = mpsc::channel();
+    let readers: Vec<_> = [
+        Box::new(child.stdout.take().unwrap()) as Box<dyn std::io::Read + Send>,
+        Box::new(child.stderr.take().unwrap()),
+    ]
+    .into_iter()
+    .map(|pipe| {
+        let tx = tx.clone();
+        std::thread::spawn(move || {
+            for line in BufReader::new(pipe).lines().map_while(Result::ok) {
+                let _ = tx.send(line);
+            }
+        })
+    })
+    .collect();
+    drop(tx);
+    let mut out = Output { lines: rx, all: Vec::new() };
+    let fail = |out: &Output, what: &str| -> ! {
+        panic!("{what}\n--- cobuild:\n{}\n--- monado-service:\n{}", out.text(), monado.log_text())
+    };
+
+    // Monado's headset, on the worker's head: the session reaches FOCUSED.
+    if !out.until(300, "VR: the headset is on") {
+        fail(&out, "the session never reached FOCUSED");
+    }
+    // Nothing is confirmed: B (approve on the Index; A talks) is refused.
+    let b = |c: &mut Controller, on: bool| c.b_click = on;
+    if !hold(&mut remote, &mut state, &mut out, &b, "VR: approve refused") {
+        fail(&out, "B before OKAY!!! was not refused");
+    }
+    // The site is in (its first picture): the trigger on the panel selects it.
+    if !out.until(300, "-site.png") {
+        fail(&out, "no picture of the site");
+    }
+    let trigger = |c: &mut Controller, on: bool| {
+        c.trigger = if on { 1.0 } else { 0.0 };
+        c.trigger_click = on;
+    };
+    if !hold(&mut remote, &mut state, &mut out, &trigger, &format!("pointer: RightHand selected {id}")) {
+        fail(&out, &format!("the trigger on panel {id} did not select it"));
+    }
+    // The scripted messages restate panel 504's task and confirm it; B,
+    // pressed again until the dialogue takes it, approves once it said OKAY!!!.
+    let mut approved = false;
+    for _ in 0..150 {
+        hold(&mut remote, &mut state, &mut out, &b, "VR: approve");
+        if out.until(1, "dialogue: approved") || out.seen("dialogue: approved") {
+            approved = true;
+            break;
+        }
+    }
+    if !approved {
+        fail(&out, "B after OKAY!!! never approved");
+    }
+    // While the robot works: a snap turn and a teleport with the stick.
+    let right = |c: &mut Controller, on: bool| c.thumbstick = if on { [1.0, 0.0] } else { [0.0; 2] };
+    if !hold(&mut remote, &mut state, &mut out, &right, "VR: snap turn by -45°") {
+        fail(&out, "no snap turn");
+    }
+    // (The landing is on the stick's release.)
+    let forward = |c: &mut Controller, on: bool| c.thumbstick = if on { [0.0, 1.0] } else { [0.0; 2] };
+    hold(&mut remote, &mut state, &mut out, &forward, "\u{0}");
+    // The robot installs the panel; the screenshot run then ends the app.
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        let _ = out.until(1, "\u{0}");
+    };
+    for r in readers {
+        let _ = r.join();
+    }
+    while out.until(0, "\u{0}") {}
+    let log = out.text();
+    if !status.success() {
+        fail(&out, &format!("cobuild exited with {status}"));
+    }
+    // It was Monado's session, through Cobuild's Index bindings.
+    assert!(out.seen("VR play mode: Monado"), "{log}");
+    assert!(out.seen("VR: teleported by"), "{log}");
+    // The selection flashed red in the spectator's view.
+    let red = out.all.iter().filter(|l| l.starts_with("screenshot ")).map(|l| reported(l, " red pixels")).max();
+    assert!(red.is_some_and(|r| r > 500), "panel {id} never red in a shot ({red:?}):\n{log}");
+    assert!(out.seen("-installed-1.png"), "{log}");
+    // The robot installed it: the journal says so.
+    let site = cobuild_task::Site::drywall_lab();
+    let recovered = cobuild_task::Journal::open(&journal, &site).unwrap().recover(&site).unwrap();
+    assert_eq!(
+        recovered.state.installed_at("504").map(|d| d.as_str()),
+        Some("606"),
+        "panel 504 is not installed in the journal:\n{log}"
+    );
+}
