@@ -246,6 +246,8 @@ pub struct EvalArgs {
 pub enum EvalBackend {
     Offline,
     Openai,
+    /// A llama-server started for the run (`[dialogue.local]`).
+    Local,
 }
 
 /// How hard to try for VR.
@@ -345,6 +347,11 @@ pub struct RunArgs {
     /// FollowJointTrajectory controller over ROS 2; the arm follows /joint_states).
     #[arg(long, value_name = "BACKEND", global = true, value_parser = parse_backend)]
     pub robot_backend: Option<crate::config::RobotBackend>,
+    /// Who answers the worker: `offline` (the embedded engine), `openai` (the
+    /// OpenAI-compatible server of `[dialogue.llm]`) or `local` (a llama-server
+    /// the app starts itself, `[dialogue.local]`).
+    #[arg(long, value_name = "BACKEND", global = true)]
+    pub llm: Option<crate::config::DialogueBackend>,
     /// Record the session (what was sent, approved and stopped, and the state
     /// after each task) as JSON lines, for `cobuild replay FILE`.
     #[arg(long, value_name = "FILE", global = true)]

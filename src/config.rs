@@ -118,7 +118,22 @@ impl RosConfig {
 pub enum DialogueBackend {
     #[default]
     Offline,
+    /// An OpenAI-compatible server at `[dialogue.llm]`'s `base_url`.
     Openai,
+    /// A llama-server the app starts itself (`[dialogue.local]`).
+    Local,
+}
+
+impl std::str::FromStr for DialogueBackend {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "offline" => Ok(DialogueBackend::Offline),
+            "openai" => Ok(DialogueBackend::Openai),
+            "local" => Ok(DialogueBackend::Local),
+            _ => Err(format!("`{s}` is not a dialogue backend: `offline`, `openai` or `local`")),
+        }
+    }
 }
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -126,6 +141,8 @@ pub enum DialogueBackend {
 pub struct DialogueConfig {
     pub backend: DialogueBackend,
     pub llm: cobuild_dialogue::llm::LlmSettings,
+    /// The server `--llm local` starts.
+    pub local: crate::local_llm::LocalLlmConfig,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -276,6 +293,7 @@ impl Config {
             &[
                 ("offline", DialogueBackend::Offline),
                 ("openai", DialogueBackend::Openai),
+                ("local", DialogueBackend::Local),
             ],
         )? {
             config.dialogue.backend = v;
@@ -331,6 +349,9 @@ impl Config {
         }
         if let Some(v) = args.robot_backend {
             config.robot_backend = v;
+        }
+        if let Some(v) = args.llm {
+            config.dialogue.backend = v;
         }
         if args.spawn_sim {
             config.ros.spawn_sim = true;

@@ -11,6 +11,7 @@ pub mod cli;
 pub mod config;
 pub mod desktop;
 pub mod headless;
+pub mod local_llm;
 pub mod robot;
 pub mod record;
 pub mod ros;
@@ -63,6 +64,8 @@ pub enum StartError {
     Layout(#[from] cobuild_bim::generate::LayoutError),
     #[error(transparent)]
     Robot(#[from] cobuild_robot::model::RobotError),
+    #[error(transparent)]
+    LocalLlm(#[from] local_llm::LocalLlmError),
     #[error("voice: {0}")]
     Voice(String),
     #[error("voice: {0}")]
@@ -246,10 +249,17 @@ pub fn choose_mode_with(
 }
 
 fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
-    let config = Config::load(args, |k| std::env::var(k).ok())?;
+    let mut config = Config::load(args, |k| std::env::var(k).ok())?;
     let LoadedSite { site, bim } = load_site(&config)?;
     let mode = choose_mode(config.xr)?;
     let (model, mut session, journal) = open_state(&config, &site)?;
+    let local_llm = match config.dialogue.backend {
+        config::DialogueBackend::Local => {
+            let local = config.dialogue.local.clone();
+            Some(start_local_llm(&local, &mut config.dialogue.llm)?)
+        }
+        _ => None,
+    };
     if let DisplayMode::Xr { found, .. } = &mode {
         eprintln!("cobuild: VR play mode: {found}");
         session.mode = format!("VR play mode ({found})");
@@ -272,10 +282,25 @@ fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
     if let Some(sim) = sim {
         app.insert_resource(sim);
     }
+    // Stopped with the app.
+    if let Some(llm) = local_llm {
+        app.insert_resource(llm);
+    }
     Ok(match app.run() {
         bevy::app::AppExit::Success => ExitCode::SUCCESS,
         bevy::app::AppExit::Error(code) => ExitCode::from(code.get()),
     })
+}
+
+/// Starts the `--llm local` server and points `llm` at it.
+fn start_local_llm(
+    local: &local_llm::LocalLlmConfig,
+    llm: &mut cobuild_dialogue::llm::LlmSettings,
+) -> Result<local_llm::LocalLlm, StartError> {
+    let server = local_llm::LocalLlm::start(local)?;
+    llm.base_url = server.base_url();
+    llm.model = local.model().file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    Ok(server)
 }
 
 /// `cobuild eval`: exit 0 when every case passed, 1 when some failed.
@@ -305,11 +330,16 @@ fn run_eval(args: &RunArgs, eval: &cli::EvalArgs) -> Result<ExitCode, StartError
     let backend = match eval.backend {
         Some(cli::EvalBackend::Offline) => config::DialogueBackend::Offline,
         Some(cli::EvalBackend::Openai) => config::DialogueBackend::Openai,
+        Some(cli::EvalBackend::Local) => config::DialogueBackend::Local,
         None => config.dialogue.backend,
+    };
+    let _local = match backend {
+        config::DialogueBackend::Local => Some(start_local_llm(&config.dialogue.local, &mut llm_settings)?),
+        _ => None,
     };
     let report = match backend {
         config::DialogueBackend::Offline => cobuild_dialogue::eval::run_cases(&site, &cases),
-        config::DialogueBackend::Openai => {
+        config::DialogueBackend::Openai | config::DialogueBackend::Local => {
             let client = cobuild_dialogue::llm::LlmClient::new(llm_settings, None, |k| {
                 std::env::var(k).ok()
             })?;

@@ -72,7 +72,8 @@ pub fn desktop_app(
     let mut app = new_app();
     let backend = match config.dialogue.backend {
         DialogueBackend::Offline => Backend::Offline,
-        DialogueBackend::Openai => Backend::OpenAi(config.dialogue.llm.clone()),
+        // `local`: the server run() started, at `[dialogue.llm]`'s URL.
+        DialogueBackend::Openai | DialogueBackend::Local => Backend::OpenAi(config.dialogue.llm.clone()),
     };
     let title = format!("Cobuild — {}", state.site().name());
     let (mut voice_settings, no_voice) = crate::voice::voice_settings(config);

@@ -267,3 +267,33 @@ fn the_robots_placement_and_payload_come_from_the_file_or_the_flags_and_bad_ones
     let e = Config::load(&from_file, env(&[])).unwrap_err().to_string();
     assert!(e.contains("robot_placement") && e.contains("below the floor"), "{e}");
 }
+
+/// `--llm local`, `COBUILD_DIALOGUE=local` or `dialogue.backend = "local"`:
+/// the app starts its own llama-server, as `[dialogue.local]` says.
+#[test]
+fn the_local_llm_is_chosen_by_flag_variable_or_file() {
+    use cobuild::config::DialogueBackend;
+    let parse = |argv: &[&str]| match Cli::try_parse_from(argv).unwrap().command {
+        None => Cli::try_parse_from(argv).unwrap().run,
+        Some(_) => panic!("no subcommand"),
+    };
+    let args = parse(&["cobuild", "--llm", "local"]);
+    assert_eq!(Config::load(&args, env(&[])).unwrap().dialogue.backend, DialogueBackend::Local);
+    let err = Cli::try_parse_from(["cobuild", "--llm", "gpt"]).unwrap_err().to_string();
+    assert!(err.contains("offline") && err.contains("local"), "{err}");
+    let c = Config::load(&RunArgs::default(), env(&[("COBUILD_DIALOGUE", "local")])).unwrap();
+    assert_eq!(c.dialogue.backend, DialogueBackend::Local);
+    // Its defaults: what scripts/setup-llama-server builds and fetches.
+    assert!(c.dialogue.local.server().ends_with("cobuild-llama/bin/llama-server"));
+    assert!(c.dialogue.local.model().ends_with("cobuild-llama/models/SmolLM2-135M-Instruct.Q4_1.gguf"));
+    assert!(c.dialogue.local.args.iter().any(|a| a == "--jinja"));
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cobuild.toml");
+    std::fs::write(&file, "[dialogue]\nbackend = \"local\"\n[dialogue.local]\nmodel = \"/models/qwen.gguf\"\nready_timeout_s = 300\n").unwrap();
+    let c = Config::load(&RunArgs { config: Some(file.clone()), ..Default::default() }, env(&[])).unwrap();
+    assert_eq!((c.dialogue.backend, c.dialogue.local.model()), (DialogueBackend::Local, PathBuf::from("/models/qwen.gguf")));
+    assert_eq!(c.dialogue.local.ready_timeout_s, 300.0);
+    std::fs::write(&file, "[dialogue.local]\nport = 8080\n").unwrap();
+    let err = Config::load(&RunArgs { config: Some(file.clone()), ..Default::default() }, env(&[])).unwrap_err().to_string();
+    assert!(err.contains("cobuild.toml") && err.contains("port"), "{err}");
+}

@@ -175,3 +175,76 @@ fn eval_through_an_unreachable_model_fails_every_case_in_plain_words() {
         "{stdout}"
     );
 }
+
+/// `--llm local` (here `eval --backend local`): the app starts llama-server
+/// itself from `[dialogue.local]` (by default what scripts/setup-llama-server
+/// built), waits for its model, talks to it, and stops it on the way out.
+#[test]
+fn eval_with_the_local_llm_starts_llama_server_itself_and_stops_it() {
+    let _alone = crate::cpu_alone();
+    let server = cobuild_testkit::llm::server_binary();
+    let model = cobuild_testkit::llm::model_file();
+    if !server.is_file() || !model.is_file() {
+        let _: Option<()> = cobuild_testkit::speech::missing(&format!("no llama-server or model at {}", server.display()));
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let cases = dir.path().join("two.jsonl");
+    let text = std::fs::read_to_string(samples()).unwrap();
+    std::fs::write(&cases, text.lines().take(2).collect::<Vec<_>>().join("\n")).unwrap();
+    let config = dir.path().join("cobuild.toml");
+    std::fs::write(
+        &config,
+        format!("[dialogue.local]\nserver = {:?}\nmodel = {:?}\n", server.display().to_string(), model.display().to_string()),
+    )
+    .unwrap();
+    let out = cobuild()
+        .args(["eval", "--json", "--backend", "local", "--config"])
+        .arg(&config)
+        .arg("--cases")
+        .arg(&cases)
+        .env_remove("OPENAI_API_KEY")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(matches!(out.status.code(), Some(0 | 1)), "eval ran to the end: {:?}\n{stderr}", out.status);
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["results"].as_array().unwrap().len(), 2, "{report:#}");
+    assert!(report["backend"].as_str().unwrap().contains("127.0.0.1"), "{report:#}");
+    assert_eq!(report["unexpected_approvals"], 0, "{report:#}");
+    assert!(stderr.contains("the local model is loaded"), "{stderr}");
+    // The server it started is gone with it.
+    let pid: u32 = stderr
+        .split("starting llama-server (pid ")
+        .nth(1)
+        .and_then(|r| r.split(')').next())
+        .and_then(|p| p.parse().ok())
+        .unwrap_or_else(|| panic!("no pid in {stderr}"));
+    assert!(!std::path::Path::new(&format!("/proc/{pid}")).exists(), "llama-server {pid} is still running");
+}
+
+/// A local LLM that can't be had: the file at fault named, exit 2.
+#[test]
+fn the_local_llm_without_a_server_says_where_it_looked() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("cobuild.toml");
+    std::fs::write(&config, "[dialogue]\nbackend = \"local\"\n[dialogue.local]\nserver = \"/nonexistent/llama-server\"\n").unwrap();
+    let out = cobuild().args(["eval", "--config"]).arg(&config).arg("--cases").arg(samples()).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("no llama-server at /nonexistent/llama-server") && stderr.contains("setup-llama-server"),
+        "{stderr}"
+    );
+    // A model that is not there is named the same way.
+    let server = std::env::current_exe().unwrap();
+    std::fs::write(
+        &config,
+        format!("[dialogue.local]\nserver = {:?}\nmodel = \"/nonexistent/model.gguf\"\n", server.display().to_string()),
+    )
+    .unwrap();
+    let out = cobuild().args(["--llm", "local", "eval", "--config"]).arg(&config).arg("--cases").arg(samples()).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("no model at /nonexistent/model.gguf"), "{stderr}");
+}
