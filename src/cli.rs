@@ -71,6 +71,9 @@ pub enum VoiceCommand {
         dir: PathBuf,
         /// The ggml file to write.
         out: PathBuf,
+        /// The matrices' type: `f16` (as the source) or `q8_0` (8-bit blocks).
+        #[arg(long, default_value = "f16")]
+        weights: cobuild_voice::ct2::Weights,
     },
     /// Transcribe a WAV file (any rate and channels: downmixed and resampled
     /// like the microphone) with the site's prompt; print the text and timings.
@@ -335,8 +338,9 @@ pub struct RunArgs {
     /// texture), to try it on the desktop.
     #[arg(long, global = true)]
     pub world_panel: bool,
-    /// The whisper.cpp ggml model for voice input. Default: the voice.model
-    /// setting, else <cache>/cobuild-models/ggml-tiny.en.bin (converted there
+    /// The whisper.cpp ggml model for voice input, a file or a name
+    /// (`tiny.en`, `tiny.en-q8_0`). Default: the voice.model setting, else
+    /// tiny.en: <cache>/cobuild-models/ggml-tiny.en.bin (converted there
     /// from faster-whisper's tiny.en on first use when scripts/setup fetched it).
     #[arg(long, value_name = "FILE", global = true)]
     pub whisper_model: Option<PathBuf>,

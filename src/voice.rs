@@ -20,6 +20,13 @@ pub const DEFAULT_MODEL: &str = "ggml-tiny.en.bin";
 /// [`DEFAULT_MODEL`] on first use.
 pub const DEFAULT_CT2: &str = "faster-whisper-tiny.en";
 
+/// The models `voice.model` may name instead of a file: each converted on
+/// first use from a fetched faster-whisper model, with its matrices' type.
+pub const NAMED_MODELS: &[(&str, &str, ct2::Weights)] = &[
+    ("tiny.en", DEFAULT_CT2, ct2::Weights::F16),
+    ("tiny.en-q8_0", DEFAULT_CT2, ct2::Weights::Q8_0),
+];
+
 /// `$XDG_CACHE_HOME/cobuild-models` (or `~/.cache/cobuild-models`).
 pub fn models_dir() -> PathBuf {
     std::env::var_os("XDG_CACHE_HOME")
@@ -30,22 +37,28 @@ pub fn models_dir() -> PathBuf {
         .join("cobuild-models")
 }
 
-/// The whisper model to load: the configured one, else the default ggml file,
-/// converted from the fetched faster-whisper model if it isn't there yet.
-/// `Err` says what is missing and where models come from.
+/// The whisper model to load: the configured file, or a model named
+/// in [`NAMED_MODELS`] (tiny.en when none is configured) under
+/// [`models_dir`], converted from the fetched faster-whisper model if it
+/// isn't there yet. `Err` says what is missing and where models come from.
 pub fn resolve_model(config: &Config) -> Result<PathBuf, String> {
-    if let Some(m) = &config.voice.model {
-        return Ok(m.clone());
-    }
+    let name = match &config.voice.model {
+        None => "tiny.en",
+        Some(m) => match NAMED_MODELS.iter().find(|(n, ..)| m.as_os_str() == *n) {
+            Some((n, ..)) => n,
+            None => return Ok(m.clone()),
+        },
+    };
+    let &(_, ct2_name, weights) = NAMED_MODELS.iter().find(|(n, ..)| *n == name).expect("a named model");
     let dir = models_dir();
-    let ggml = dir.join(DEFAULT_MODEL);
+    let ggml = dir.join(format!("ggml-{name}.bin"));
     if ggml.is_file() {
         return Ok(ggml);
     }
-    let ct2_dir = dir.join(DEFAULT_CT2);
+    let ct2_dir = dir.join(ct2_name);
     if ct2_dir.join("model.bin").is_file() {
         let t = Instant::now();
-        return match ct2::convert(&ct2_dir, &ggml) {
+        return match ct2::convert_to(&ct2_dir, &ggml, weights) {
             Ok(c) => {
                 eprintln!(
                     "cobuild: converted {} to {} ({} tensors, {:.0} MB) in {:.1?}",
@@ -118,15 +131,7 @@ pub fn read_wav(path: &Path) -> Result<Vec<f32>, StartError> {
 
 /// How the app's recognizer decodes, from the configuration.
 pub fn recognizer_settings(config: &Config) -> RecognizerSettings {
-    let v = &config.voice;
-    RecognizerSettings {
-        language: v.language.clone(),
-        vad_model: v.vad_model.clone(),
-        threads: v.threads,
-        min_audio_ctx: v.min_audio_ctx,
-        beam_size: v.beam_size,
-        ..Default::default()
-    }
+    config.voice.recognizer()
 }
 
 fn load_recognizer(config: &Config) -> Result<(Recognizer, Duration), StartError> {
@@ -144,7 +149,7 @@ fn site_of(config: &Config) -> Result<Site, StartError> {
 /// `cobuild voice …`.
 pub fn run(config: &Config, command: &VoiceCommand) -> Result<ExitCode, StartError> {
     match command {
-        VoiceCommand::ConvertCt2 { dir, out } => convert(dir, out),
+        VoiceCommand::ConvertCt2 { dir, out, weights } => convert(dir, out, *weights),
         VoiceCommand::Transcribe {
             file,
             json,
@@ -219,9 +224,9 @@ pub fn run(config: &Config, command: &VoiceCommand) -> Result<ExitCode, StartErr
     }
 }
 
-fn convert(dir: &Path, out: &Path) -> Result<ExitCode, StartError> {
+fn convert(dir: &Path, out: &Path, weights: ct2::Weights) -> Result<ExitCode, StartError> {
     let t = Instant::now();
-    let c = ct2::convert(dir, out)?;
+    let c = ct2::convert_to(dir, out, weights)?;
     let h = c.hparams;
     println!(
         "wrote {} ({:.1} MB) in {:.2} s: {} encoder and {} decoder layers, width {}, {} heads, \
@@ -236,7 +241,7 @@ fn convert(dir: &Path, out: &Path) -> Result<ExitCode, StartError> {
         h.n_mels,
         h.n_vocab,
         c.tokens,
-        if h.ftype == 1 { "float16" } else { "float32" },
+        match weights { ct2::Weights::F16 => "float16 matrices", ct2::Weights::Q8_0 => "q8_0 matrices" },
     );
     // Proof: whisper.cpp loads it and decodes a second of silence to nothing.
     let t = Instant::now();

@@ -179,11 +179,12 @@ fn the_voice_table_is_the_voice_plugins_own_settings() {
     assert_eq!(load("").unwrap().voice, VoiceSettings::default());
     let c = load(
         "[voice]\nmode = \"toggle\"\nlanguage = \"de\"\nmax_utterance_s = 20\npre_roll_ms = 500\n\
-         reopen_every_s = 1.5\nbeam_size = 3\nmin_audio_ctx = 300\nthreads = 1\n",
+         reopen_every_s = 1.5\nbeam_size = 3\nmin_audio_ctx = 300\nthreads = 1\nflash_attn = true\n",
     )
     .unwrap();
     let v = &c.voice;
     assert_eq!((v.mode, v.language.as_str(), v.beam_size, v.min_audio_ctx, v.threads), (TalkMode::Toggle, "de", 3, 300, 1));
+    assert!(v.flash_attn && v.recognizer().flash_attn, "the recogniser is told");
     assert_eq!(
         (v.max_utterance, v.pre_roll, v.reopen_every),
         (Duration::from_secs(20), Duration::from_millis(500), Duration::from_millis(1500))

@@ -79,6 +79,40 @@ fn transcribe_prints_jfk_and_its_timings() {
     );
 }
 
+/// `voice.model = "tiny.en-q8_0"` (or `--whisper-model tiny.en-q8_0`): the
+/// named model, converted with 8-bit matrices from the fetched tiny.en on
+/// first use into the models folder, then reused.
+#[test]
+fn a_named_model_is_converted_once_into_the_cache() {
+    let _cpu = crate::cpu_shared();
+    let Some(ct2) = speech::ct2_dir() else { return };
+    let cache = tempfile::tempdir().unwrap();
+    let models = cache.path().join("cobuild-models");
+    std::fs::create_dir_all(&models).unwrap();
+    std::os::unix::fs::symlink(&ct2, models.join("faster-whisper-tiny.en")).unwrap();
+    let run = || {
+        cobuild()
+            .env("XDG_CACHE_HOME", cache.path())
+            .args(["voice", "transcribe", "--json", "--no-prompt", "--whisper-model", "tiny.en-q8_0"])
+            .arg(speech::fixture("audio/jfk.wav"))
+            .output()
+            .unwrap()
+    };
+    let out = run();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    let v = json(&out);
+    assert!(v["text"].as_str().unwrap().to_lowercase().contains("fellow americans"), "{v}");
+    let q8 = models.join("ggml-tiny.en-q8_0.bin");
+    assert!(err.contains("converted") && err.contains("ggml-tiny.en-q8_0.bin"), "{err}");
+    assert!(v["model"].as_str().unwrap_or_default().ends_with("ggml-tiny.en-q8_0.bin") || q8.is_file(), "{v}");
+    let size = q8.metadata().unwrap().len();
+    assert!((35_000_000..50_000_000).contains(&size), "{size} bytes");
+    // The second time it is there: no conversion.
+    let out = run();
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("converted"));
+    assert!(json(&out)["text"].as_str().unwrap().to_lowercase().contains("fellow americans"));
+}
+
 #[test]
 fn without_a_model_voice_commands_say_where_models_come_from() {
     let tmp = tempfile::tempdir().unwrap();

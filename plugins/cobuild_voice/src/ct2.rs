@@ -315,6 +315,59 @@ fn to_f32(model: &Ct2Model, name: &str) -> Result<Vec<f32>, ConvertError> {
 enum Values {
     F32(Vec<f32>),
     F16(Vec<f16>),
+    /// ggml's Q8_0 blocks: per 32 values, an f16 scale and 32 signed bytes.
+    Q8_0(Vec<u8>),
+}
+
+impl Values {
+    /// ggml's type number.
+    fn ggml_type(&self) -> i32 {
+        match self {
+            Values::F32(_) => 0,
+            Values::F16(_) => 1,
+            Values::Q8_0(_) => 8,
+        }
+    }
+}
+
+/// The matrices' type in the written model.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Weights {
+    /// float16, as whisper.cpp's own models (and CTranslate2's).
+    #[default]
+    F16,
+    /// ggml's 8-bit blocks (`q8_0`): the matrices at about half the size,
+    /// multiplied by whisper.cpp's integer kernels.
+    Q8_0,
+}
+
+impl std::str::FromStr for Weights {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "f16" => Ok(Weights::F16),
+            "q8_0" => Ok(Weights::Q8_0),
+            _ => Err(format!("`{s}` is not a weight type: `f16` or `q8_0`")),
+        }
+    }
+}
+
+/// ggml's block of `q8_0`.
+const QK8_0: usize = 32;
+
+/// `values` (rows of `row` values, `row` a multiple of 32) as Q8_0 blocks,
+/// rounded as ggml's reference quantizer does.
+fn quantize_q8_0(values: &[f16]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(values.len() / QK8_0 * (2 + QK8_0));
+    for block in values.chunks(QK8_0) {
+        let x: Vec<f32> = block.iter().map(|v| v.to_f32()).collect();
+        let amax = x.iter().fold(0f32, |m, v| m.max(v.abs()));
+        let d = amax / 127.0;
+        let id = if d != 0.0 { 1.0 / d } else { 0.0 };
+        out.extend_from_slice(&f16::from_f32(d).to_le_bytes());
+        out.extend(x.iter().map(|v| (v * id).round() as i8 as u8));
+    }
+    out
 }
 
 struct Tensor {
@@ -606,6 +659,11 @@ pub fn slaney_mel_filters(sample_rate: f64, n_fft: usize, n_mels: usize) -> Vec<
 /// vocabulary) to a whisper.cpp ggml file at `out`. The file is written next to
 /// `out` and renamed into place, so a failed conversion leaves no half file.
 pub fn convert(dir: &Path, out: &Path) -> Result<Converted, ConvertError> {
+    convert_to(dir, out, Weights::F16)
+}
+
+/// [`convert`], the matrices written as `weights`.
+pub fn convert_to(dir: &Path, out: &Path, weights: Weights) -> Result<Converted, ConvertError> {
     let path = dir.join("model.bin");
     let bytes = fs::read(&path).map_err(|source| ConvertError::Io {
         path: path.clone(),
@@ -633,7 +691,13 @@ pub fn convert(dir: &Path, out: &Path) -> Result<Converted, ConvertError> {
         n_text_head: model.int("decoder/num_heads")?,
         n_text_layer: model.layers("decoder"),
         n_mels: conv1[1] as i32,
-        ftype: f16_matrices as i32,
+        // ggml's "mostly" file types (F16 = 1, Q8_0 = 7); a quantized one
+        // carries the quantization version (2) in its thousands, as
+        // whisper.cpp's own quantizer writes it.
+        ftype: match weights {
+            Weights::F16 => f16_matrices as i32,
+            Weights::Q8_0 => 2 * 1000 + 7,
+        },
     };
     if hparams.n_audio_layer == 0 || hparams.n_text_layer == 0 {
         return Err(ConvertError::Format {
@@ -696,7 +760,23 @@ pub fn convert(dir: &Path, out: &Path) -> Result<Converted, ConvertError> {
         b.cross_attention(&format!("{g}.cross_attn"), &format!("{c}/attention"))?;
         b.mlp(&g, &c)?;
     }
-    let tensors = b.out;
+    let mut tensors = b.out;
+    if weights == Weights::Q8_0 {
+        // The matrices whisper.cpp makes of the file's type: every float16
+        // one of two dimensions (attention, MLP, the token embedding); the
+        // convolutions stay float16, the rest float32.
+        for t in &mut tensors {
+            if let (Values::F16(v), 2) = (&t.values, t.shape.len()) {
+                if t.shape[1] % QK8_0 != 0 {
+                    return Err(ConvertError::Format {
+                        path: path.clone(),
+                        why: format!("{}: rows of {} values are not whole q8_0 blocks", t.name, t.shape[1]),
+                    });
+                }
+                t.values = Values::Q8_0(quantize_q8_0(v));
+            }
+        }
+    }
 
     let n_fft = 400;
     let filters = slaney_mel_filters(16_000.0, n_fft, hparams.n_mels as usize);
@@ -743,7 +823,7 @@ pub fn convert(dir: &Path, out: &Path) -> Result<Converted, ConvertError> {
         put(&mut w, t)?;
     }
     for t in &tensors {
-        let ftype: i32 = matches!(t.values, Values::F16(_)) as i32;
+        let ftype = t.values.ggml_type();
         put(&mut w, &(t.shape.len() as i32).to_le_bytes())?;
         put(&mut w, &(t.name.len() as i32).to_le_bytes())?;
         put(&mut w, &ftype.to_le_bytes())?;
@@ -763,6 +843,7 @@ pub fn convert(dir: &Path, out: &Path) -> Result<Converted, ConvertError> {
                     put(&mut w, &x.to_le_bytes())?;
                 }
             }
+            Values::Q8_0(bytes) => put(&mut w, bytes)?,
         }
     }
     let file = w.into_inner().map_err(|e| io_tmp(e.into_error()))?;

@@ -6,7 +6,6 @@ use std::time::Instant;
 use bevy::prelude::*;
 
 use crate::mic::{MicEvent, MicSettings, Microphone};
-use crate::recognizer::RecognizerSettings;
 use crate::worker::{Job, Outcome, Transcriber};
 use crate::{
     PushToTalk, TalkMode, Transcript, VoiceNotice, VoicePause, VoicePrompt, VoiceSystems,
@@ -55,15 +54,7 @@ fn start(
         }));
         return;
     };
-    let r = RecognizerSettings {
-        language: settings.language.clone(),
-        threads: settings.threads,
-        trim_audio_ctx: true,
-        min_audio_ctx: settings.min_audio_ctx,
-        beam_size: settings.beam_size,
-        vad_model: settings.vad_model.clone(),
-    };
-    engine.transcriber = Some(Transcriber::spawn(model, r));
+    engine.transcriber = Some(Transcriber::spawn(model, settings.recognizer()));
     let given = external.and_then(|e| e.0.lock().ok().and_then(|mut m| m.take()));
     engine.mic = Some(given.unwrap_or_else(|| Microphone::open(mic_settings(&settings))));
     *status = VoiceStatus::Loading;

@@ -154,6 +154,8 @@ pub struct VoiceSettings {
     /// 1: greedy; more: beam search.
     #[cfg_attr(feature = "serde", serde(deserialize_with = "config::at_least_one"))]
     pub beam_size: usize,
+    /// whisper.cpp's flash attention.
+    pub flash_attn: bool,
     pub mode: TalkMode,
     /// An input device by (part of) its name; `None`: the default one.
     pub device: Option<String>,
@@ -229,11 +231,27 @@ impl Default for VoiceSettings {
             threads: default_threads(),
             min_audio_ctx: 0,
             beam_size: 1,
+            flash_attn: false,
             mode: TalkMode::Hold,
             device: None,
             pre_roll: Duration::from_millis(300),
             max_utterance: Duration::from_secs(15),
             reopen_every: Duration::from_secs(3),
+        }
+    }
+}
+
+impl VoiceSettings {
+    /// How the recogniser decodes, from these settings.
+    pub fn recognizer(&self) -> recognizer::RecognizerSettings {
+        recognizer::RecognizerSettings {
+            language: self.language.clone(),
+            threads: self.threads,
+            trim_audio_ctx: true,
+            min_audio_ctx: self.min_audio_ctx,
+            beam_size: self.beam_size,
+            vad_model: self.vad_model.clone(),
+            flash_attn: self.flash_attn,
         }
     }
 }

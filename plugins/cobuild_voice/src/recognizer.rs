@@ -49,6 +49,8 @@ pub struct RecognizerSettings {
     pub beam_size: usize,
     /// The Silero VAD model (ggml), to cut silence off both ends.
     pub vad_model: Option<PathBuf>,
+    /// whisper.cpp's flash attention (the fused kernel, on the CPU too).
+    pub flash_attn: bool,
 }
 
 impl Default for RecognizerSettings {
@@ -60,6 +62,7 @@ impl Default for RecognizerSettings {
             min_audio_ctx: DEFAULT_MIN_AUDIO_CTX,
             beam_size: 1,
             vad_model: None,
+            flash_attn: false,
         }
     }
 }
@@ -158,7 +161,9 @@ impl Recognizer {
         if settings.language != "auto" && whisper_rs::get_lang_id(&settings.language).is_none() {
             return Err(RecognizerError::Language(settings.language.clone()));
         }
-        let ctx = WhisperContext::new_with_params(model, WhisperContextParameters::default())
+        let mut params = WhisperContextParameters::default();
+        params.flash_attn(settings.flash_attn);
+        let ctx = WhisperContext::new_with_params(model, params)
             .map_err(|e| RecognizerError::Load {
                 path: model.to_owned(),
                 why: e.to_string(),

@@ -116,6 +116,34 @@ fn faster_whisper_tiny_en_converts_and_transcribes_jfk() {
     assert_eq!(heard.duration.as_secs(), 11);
 }
 
+/// The converter's `q8_0`: the matrices in ggml's 8-bit blocks, about 56 %
+/// of the float16 file, loaded by whisper.cpp, and jfk.wav heard as well.
+/// (How much faster: `cobuild voice bench`, in the README.)
+#[test]
+fn tiny_en_converted_to_q8_0_is_smaller_and_hears_jfk_as_well() {
+    let Some(dir) = speech::ct2_dir() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let f16 = tmp.path().join("f16.bin");
+    let q8 = tmp.path().join("q8_0.bin");
+    let a = ct2::convert_to(&dir, &f16, ct2::Weights::F16).unwrap();
+    let b = ct2::convert_to(&dir, &q8, ct2::Weights::Q8_0).unwrap();
+    assert_eq!((a.tensors, a.tokens), (b.tensors, b.tokens));
+    assert_eq!(b.hparams.ftype, 2007, "ggml's MOSTLY_Q8_0 with the quantization version");
+    let ratio = b.bytes as f64 / a.bytes as f64;
+    assert!((0.5..0.62).contains(&ratio), "{} vs {} bytes", b.bytes, a.bytes);
+    let settings = RecognizerSettings { threads: 2, ..Default::default() };
+    let jfk = read_wav(&fixture("jfk.wav"));
+    let mut heard = Vec::new();
+    for model in [&f16, &q8] {
+        let mut r = Recognizer::load(model, settings.clone()).expect("whisper.cpp loads it");
+        heard.push(r.transcribe(&jfk, "", &[]).unwrap());
+    }
+    eprintln!("float16 {:?} in {:?}; q8_0 {:?} in {:?}", heard[0].text, heard[0].decode_time, heard[1].text, heard[1].decode_time);
+    let e = wer(JFK, &heard[1].text);
+    assert!(e <= wer(JFK, &heard[0].text) + 0.05, "q8_0 WER {e:.2}: {:?}", heard[1].text);
+    assert!(heard[1].confidence > 0.5, "{}", heard[1].confidence);
+}
+
 #[test]
 fn a_missing_or_foreign_model_names_the_file() {
     let gone = Path::new("/nonexistent/ggml-tiny.en.bin");
