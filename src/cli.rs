@@ -339,7 +339,7 @@ pub struct RunArgs {
     #[arg(long, global = true)]
     pub world_panel: bool,
     /// The whisper.cpp ggml model for voice input, a file or a name
-    /// (`tiny.en`, `tiny.en-q8_0`). Default: the voice.model setting, else
+    /// (`tiny.en`, `tiny.en-q8_0`, `base`, `base-q8_0`). Default: the voice.model setting, else
     /// tiny.en: <cache>/cobuild-models/ggml-tiny.en.bin (converted there
     /// from faster-whisper's tiny.en on first use when scripts/setup fetched it).
     #[arg(long, value_name = "FILE", global = true)]

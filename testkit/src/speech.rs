@@ -31,19 +31,32 @@ fn on_path(cmd: &str) -> bool {
 
 pub use crate::fixture;
 
+/// `$XDG_CACHE_HOME/cobuild-models` (or `~/.cache/cobuild-models`), where
+/// scripts/setup puts the speech models.
+fn models_dir() -> PathBuf {
+    std::env::var_os("XDG_CACHE_HOME")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(std::env::var_os("HOME").unwrap_or_default()).join(".cache"))
+        .join("cobuild-models")
+}
+
+/// faster-whisper's multilingual base model (CTranslate2), reassembled by
+/// `scripts/setup --base-model` (and `--test-peers`).
+pub fn base_ct2_dir() -> Option<PathBuf> {
+    let dir = models_dir().join("faster-whisper-base");
+    if dir.join("model.bin").is_file() {
+        Some(dir)
+    } else {
+        missing(&format!("no faster-whisper base model at {}", dir.display()))
+    }
+}
+
 /// The faster-whisper tiny.en directory: `COBUILD_CT2_MODEL`, or where
 /// scripts/setup puts it.
 pub fn ct2_dir() -> Option<PathBuf> {
     let dir = std::env::var_os("COBUILD_CT2_MODEL")
         .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            std::env::var_os("XDG_CACHE_HOME")
-                .map(PathBuf::from)
-                .unwrap_or_else(|| {
-                    PathBuf::from(std::env::var_os("HOME").unwrap_or_default()).join(".cache")
-                })
-                .join("cobuild-models/faster-whisper-tiny.en")
-        });
+        .unwrap_or_else(|| models_dir().join("faster-whisper-tiny.en"));
     if dir.join("model.bin").is_file() {
         Some(dir)
     } else {

@@ -113,6 +113,40 @@ fn a_named_model_is_converted_once_into_the_cache() {
     assert!(json(&out)["text"].as_str().unwrap().to_lowercase().contains("fellow americans"));
 }
 
+/// `voice.model = "base"`: the multilingual base model scripts/setup
+/// reassembles from PyPI, converted on first use like tiny.en, hears jfk.wav.
+#[test]
+fn the_base_model_is_one_setting_away() {
+    let _cpu = crate::cpu_shared();
+    let Some(base) = speech::base_ct2_dir() else { return };
+    let cache = tempfile::tempdir().unwrap();
+    let models = cache.path().join("cobuild-models");
+    std::fs::create_dir_all(&models).unwrap();
+    std::os::unix::fs::symlink(&base, models.join("faster-whisper-base")).unwrap();
+    let out = cobuild()
+        .env("XDG_CACHE_HOME", cache.path())
+        .args(["voice", "transcribe", "--json", "--no-prompt", "--whisper-model", "base"])
+        .arg(speech::fixture("audio/jfk.wav"))
+        .output()
+        .unwrap();
+    let v = json(&out);
+    let text = v["text"].as_str().unwrap().to_lowercase();
+    assert!(text.contains("fellow americans") && text.contains("what you can do for your country"), "{v}");
+    let size = models.join("ggml-base.bin").metadata().unwrap().len();
+    assert!(size > 140_000_000, "{size} bytes");
+    // Not fetched: the error says how to get it.
+    let empty = tempfile::tempdir().unwrap();
+    let out = cobuild()
+        .env("XDG_CACHE_HOME", empty.path())
+        .args(["voice", "transcribe", "--whisper-model", "base-q8_0"])
+        .arg(speech::fixture("audio/jfk.wav"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("\"base-q8_0\"") && err.contains("scripts/setup --base-model"), "{err}");
+}
+
 #[test]
 fn without_a_model_voice_commands_say_where_models_come_from() {
     let tmp = tempfile::tempdir().unwrap();
