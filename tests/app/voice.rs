@@ -79,6 +79,27 @@ fn transcribe_prints_jfk_and_its_timings() {
     );
 }
 
+/// A cache folder of its own whose models folder holds (a link to) the
+/// faster-whisper model `ct2`, under its own name; and that models folder.
+fn cache_with(ct2: &std::path::Path) -> (tempfile::TempDir, std::path::PathBuf) {
+    let cache = tempfile::tempdir().unwrap();
+    let models = cache.path().join("cobuild-models");
+    std::fs::create_dir_all(&models).unwrap();
+    std::os::unix::fs::symlink(ct2, models.join(ct2.file_name().unwrap())).unwrap();
+    (cache, models)
+}
+
+/// `cobuild voice transcribe --json` of jfk.wav with the model `name`, its
+/// models under `cache`.
+fn transcribe_jfk(cache: &tempfile::TempDir, name: &str) -> std::process::Output {
+    cobuild()
+        .env("XDG_CACHE_HOME", cache.path())
+        .args(["voice", "transcribe", "--json", "--no-prompt", "--whisper-model", name])
+        .arg(speech::fixture("audio/jfk.wav"))
+        .output()
+        .unwrap()
+}
+
 /// `voice.model = "tiny.en-q8_0"` (or `--whisper-model tiny.en-q8_0`): the
 /// named model, converted with 8-bit matrices from the fetched tiny.en on
 /// first use into the models folder, then reused.
@@ -86,18 +107,8 @@ fn transcribe_prints_jfk_and_its_timings() {
 fn a_named_model_is_converted_once_into_the_cache() {
     let _cpu = crate::cpu_shared();
     let Some(ct2) = speech::ct2_dir() else { return };
-    let cache = tempfile::tempdir().unwrap();
-    let models = cache.path().join("cobuild-models");
-    std::fs::create_dir_all(&models).unwrap();
-    std::os::unix::fs::symlink(&ct2, models.join("faster-whisper-tiny.en")).unwrap();
-    let run = || {
-        cobuild()
-            .env("XDG_CACHE_HOME", cache.path())
-            .args(["voice", "transcribe", "--json", "--no-prompt", "--whisper-model", "tiny.en-q8_0"])
-            .arg(speech::fixture("audio/jfk.wav"))
-            .output()
-            .unwrap()
-    };
+    let (cache, models) = cache_with(&ct2);
+    let run = || transcribe_jfk(&cache, "tiny.en-q8_0");
     let out = run();
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     let v = json(&out);
@@ -119,16 +130,8 @@ fn a_named_model_is_converted_once_into_the_cache() {
 fn the_base_model_is_one_setting_away() {
     let _cpu = crate::cpu_shared();
     let Some(base) = speech::base_ct2_dir() else { return };
-    let cache = tempfile::tempdir().unwrap();
-    let models = cache.path().join("cobuild-models");
-    std::fs::create_dir_all(&models).unwrap();
-    std::os::unix::fs::symlink(&base, models.join("faster-whisper-base")).unwrap();
-    let out = cobuild()
-        .env("XDG_CACHE_HOME", cache.path())
-        .args(["voice", "transcribe", "--json", "--no-prompt", "--whisper-model", "base"])
-        .arg(speech::fixture("audio/jfk.wav"))
-        .output()
-        .unwrap();
+    let (cache, models) = cache_with(&base);
+    let out = transcribe_jfk(&cache, "base");
     let v = json(&out);
     let text = v["text"].as_str().unwrap().to_lowercase();
     assert!(text.contains("fellow americans") && text.contains("what you can do for your country"), "{v}");
