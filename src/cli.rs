@@ -379,11 +379,7 @@ fn numbers(s: &str, min: usize, max: usize) -> Result<Vec<f64>, String> {
 }
 
 fn parse_backend(s: &str) -> Result<crate::config::RobotBackend, String> {
-    match s {
-        "local" => Ok(crate::config::RobotBackend::Local),
-        "ros" => Ok(crate::config::RobotBackend::Ros),
-        _ => Err(format!("`{s}` is not a robot backend: `local` or `ros`")),
-    }
+    crate::config::choose(crate::config::ROBOT_BACKENDS, "robot backend", s)
 }
 
 fn parse_fixed(s: &str) -> Result<cobuild_robot::Placement, String> {

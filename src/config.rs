@@ -26,7 +26,7 @@
 //! | `voice.model` (whisper.cpp ggml) | `COBUILD_WHISPER_MODEL` | `--whisper-model` | `<cache>/cobuild-models/ggml-tiny.en.bin`, converted there from faster-whisper tiny.en if scripts/setup fetched it |
 //! | `voice.device` | `COBUILD_MIC` | `--mic` | the default input device |
 //! | `voice.vad_model`, `language`, `mode` (`hold`/`toggle`), `max_utterance_s` (1–120), `pre_roll_ms`, `reopen_every_s`, `threads`, `beam_size`, `min_audio_ctx` | — | — | none, `en`, `hold`, 15, 300, 3, up to 4 cores, 1 (greedy), 0 |
-//! | `dialogue.backend` (`offline`/`openai`) | `COBUILD_DIALOGUE` | `eval --backend` | `offline` |
+//! | `dialogue.backend` (`offline`/`openai`/`local`) | `COBUILD_DIALOGUE` | `--llm`, `eval --backend` | `offline` |
 //! | `dialogue.llm.base_url` | `COBUILD_LLM_BASE_URL` | `eval --base-url` | `https://api.openai.com/v1` |
 //! | `dialogue.llm.model` | `COBUILD_LLM_MODEL` | `eval --model` | `gpt-4o` |
 //! | `dialogue.llm.api_key_env` | — | — | `OPENAI_API_KEY` (the key itself only ever from the environment) |
@@ -124,15 +124,33 @@ pub enum DialogueBackend {
     Local,
 }
 
+/// The dialogue backends by name, for `COBUILD_DIALOGUE` and `--llm` (the
+/// file reads the same names through serde).
+pub const DIALOGUE_BACKENDS: &[(&str, DialogueBackend)] = &[
+    ("offline", DialogueBackend::Offline),
+    ("openai", DialogueBackend::Openai),
+    ("local", DialogueBackend::Local),
+];
+
+/// The robot backends by name, for `COBUILD_ROBOT_BACKEND` and
+/// `--robot-backend` (the file reads the same names through serde).
+pub const ROBOT_BACKENDS: &[(&str, RobotBackend)] = &[("local", RobotBackend::Local), ("ros", RobotBackend::Ros)];
+
+/// `s` as one of `choices`, or why not ("`x` is not a {what}: `a`, `b` or `c`").
+pub fn choose<T: Copy>(choices: &[(&str, T)], what: &str, s: &str) -> Result<T, String> {
+    if let Some((_, t)) = choices.iter().find(|(k, _)| *k == s) {
+        return Ok(*t);
+    }
+    let names: Vec<String> = choices.iter().map(|(k, _)| format!("`{k}`")).collect();
+    let (last, rest) = names.split_last().expect("choices");
+    let list = if rest.is_empty() { last.clone() } else { format!("{} or {last}", rest.join(", ")) };
+    Err(format!("`{s}` is not a {what}: {list}"))
+}
+
 impl std::str::FromStr for DialogueBackend {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "offline" => Ok(DialogueBackend::Offline),
-            "openai" => Ok(DialogueBackend::Openai),
-            "local" => Ok(DialogueBackend::Local),
-            _ => Err(format!("`{s}` is not a dialogue backend: `offline`, `openai` or `local`")),
-        }
+        choose(DIALOGUE_BACKENDS, "dialogue backend", s)
     }
 }
 
@@ -287,22 +305,10 @@ impl Config {
         )? {
             config.xr = v;
         }
-        if let Some(v) = env_choice(
-            &env,
-            "COBUILD_DIALOGUE",
-            &[
-                ("offline", DialogueBackend::Offline),
-                ("openai", DialogueBackend::Openai),
-                ("local", DialogueBackend::Local),
-            ],
-        )? {
+        if let Some(v) = env_choice(&env, "COBUILD_DIALOGUE", DIALOGUE_BACKENDS)? {
             config.dialogue.backend = v;
         }
-        if let Some(v) = env_choice(
-            &env,
-            "COBUILD_ROBOT_BACKEND",
-            &[("local", RobotBackend::Local), ("ros", RobotBackend::Ros)],
-        )? {
+        if let Some(v) = env_choice(&env, "COBUILD_ROBOT_BACKEND", ROBOT_BACKENDS)? {
             config.robot_backend = v;
         }
         if let Some(v) = env("COBUILD_LLM_BASE_URL") {
@@ -393,6 +399,16 @@ impl Config {
             .join("cobuild")
             .join(format!("journal-{safe}.sqlite"))
     }
+}
+
+/// The user's cache folder, where the speech models and the local language
+/// model's server live: `$XDG_CACHE_HOME` (when absolute), else `~/.cache`.
+pub fn cache_dir() -> PathBuf {
+    std::env::var_os("XDG_CACHE_HOME")
+        .map(PathBuf::from)
+        .filter(|p| p.is_absolute())
+        .or_else(|| dirs::home_dir().map(|h| h.join(".cache")))
+        .unwrap_or_else(std::env::temp_dir)
 }
 
 /// An environment variable that must be one of a few words (case-insensitive).

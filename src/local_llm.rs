@@ -7,7 +7,7 @@
 
 use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -41,13 +41,9 @@ impl Default for LocalLlmConfig {
     }
 }
 
+/// Where scripts/setup-llama-server puts the server and the model.
 fn cache() -> PathBuf {
-    std::env::var_os("XDG_CACHE_HOME")
-        .map(PathBuf::from)
-        .filter(|p| p.is_absolute())
-        .or_else(|| dirs::home_dir().map(|h| h.join(".cache")))
-        .unwrap_or_else(|| PathBuf::from(".cache"))
-        .join("cobuild-llama")
+    crate::config::cache_dir().join("cobuild-llama")
 }
 
 impl LocalLlmConfig {
@@ -150,11 +146,6 @@ impl LocalLlm {
         format!("http://127.0.0.1:{}/v1", self.port)
     }
 
-    /// The server's process ID.
-    pub fn pid(&self) -> u32 {
-        self.child.id()
-    }
-
     /// `/health` answers 200 (the model is loaded; 503 while loading).
     fn healthy(&self) -> bool {
         let Ok(mut s) = TcpStream::connect_timeout(&([127, 0, 0, 1], self.port).into(), Duration::from_millis(500))
@@ -174,11 +165,6 @@ impl LocalLlm {
         let text = std::fs::read_to_string(&self.log).unwrap_or_default();
         let lines: Vec<&str> = text.lines().collect();
         lines[lines.len().saturating_sub(12)..].join("\n")
-    }
-
-    /// Where its log is.
-    pub fn log(&self) -> &Path {
-        &self.log
     }
 }
 

@@ -32,12 +32,7 @@ pub const NAMED_MODELS: &[(&str, &str, ct2::Weights)] = &[
 
 /// `$XDG_CACHE_HOME/cobuild-models` (or `~/.cache/cobuild-models`).
 pub fn models_dir() -> PathBuf {
-    std::env::var_os("XDG_CACHE_HOME")
-        .map(PathBuf::from)
-        .filter(|p| p.is_absolute())
-        .or_else(|| dirs::home_dir().map(|h| h.join(".cache")))
-        .unwrap_or_else(std::env::temp_dir)
-        .join("cobuild-models")
+    crate::config::cache_dir().join("cobuild-models")
 }
 
 /// The whisper model to load: the configured file, or a model named
@@ -45,14 +40,14 @@ pub fn models_dir() -> PathBuf {
 /// [`models_dir`], converted from the fetched faster-whisper model if it
 /// isn't there yet. `Err` says what is missing and where models come from.
 pub fn resolve_model(config: &Config) -> Result<PathBuf, String> {
-    let name = match &config.voice.model {
-        None => "tiny.en",
+    let &(name, ct2_name, weights) = match &config.voice.model {
+        // tiny.en, the first.
+        None => &NAMED_MODELS[0],
         Some(m) => match NAMED_MODELS.iter().find(|(n, ..)| m.as_os_str() == *n) {
-            Some((n, ..)) => n,
+            Some(named) => named,
             None => return Ok(m.clone()),
         },
     };
-    let &(_, ct2_name, weights) = NAMED_MODELS.iter().find(|(n, ..)| *n == name).expect("a named model");
     let dir = models_dir();
     let ggml = dir.join(format!("ggml-{name}.bin"));
     if ggml.is_file() {

@@ -10,7 +10,7 @@
 
 use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -45,11 +45,12 @@ pub struct Monado {
 }
 
 impl Monado {
-    /// Starts a service and connects to its remote driver, waiting (up to
-    /// 30 s) until it listens. (The hub serves one connection at a time, and
+    /// Starts a service, its compositor on the Vulkan driver `icd` (a
+    /// manifest, for `VK_ICD_FILENAMES`: the render tests' lavapipe), and
+    /// connects to its remote driver, waiting (up to 30 s) until it listens. (The hub serves one connection at a time, and
     /// this is the one: a probe connection closed again leaves the next one
     /// refused while the hub notices.)
-    pub fn start() -> Option<(Monado, Remote)> {
+    pub fn start(icd: &str) -> Option<(Monado, Remote)> {
         let service = install_dir().join("bin/monado-service");
         if !service.is_file() || !manifest().is_file() {
             return missing(&format!(
@@ -57,32 +58,36 @@ impl Monado {
                 install_dir().display()
             ));
         }
-        let dir = tempfile::tempdir().ok()?;
-        let port = std::net::TcpListener::bind("127.0.0.1:0").ok()?.local_addr().ok()?.port();
+        // (Failing here is the test machine's fault, not a missing peer: a
+        // panic, never a skip.)
+        let dir = tempfile::tempdir().expect("a temporary folder");
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .expect("a free port")
+            .port();
         let config = dir.path().join("config/monado");
         let runtime_dir = dir.path().join("run");
-        std::fs::create_dir_all(&config).ok()?;
-        std::fs::create_dir_all(&runtime_dir).ok()?;
+        std::fs::create_dir_all(&config).expect("Monado's config folder");
+        std::fs::create_dir_all(&runtime_dir).expect("Monado's IPC folder");
         std::fs::write(
             config.join("config_v0.json"),
             format!(r#"{{"active": "remote", "remote": {{"version": 0, "port": {port}, "view_count": 2}}}}"#),
         )
-        .ok()?;
+        .expect("Monado's config");
         let log = dir.path().join("monado.log");
-        let out = std::fs::File::create(&log).ok()?;
-        let err = out.try_clone().ok()?;
+        let out = std::fs::File::create(&log).expect("Monado's log");
+        let err = out.try_clone().expect("Monado's log");
         let child = Command::new(&service)
             .env("XDG_CONFIG_HOME", dir.path().join("config"))
             .env("XDG_RUNTIME_DIR", &runtime_dir)
             .env("XRT_COMPOSITOR_NULL", "1")
             .env("XRT_NO_STDIN", "1")
-            .env("VK_ICD_FILENAMES", lavapipe_icd())
+            .env("VK_ICD_FILENAMES", icd)
             .stdin(Stdio::null())
             .stdout(out)
             .stderr(err)
             .spawn()
-            .map_err(|e| panic!("{}: {e}", service.display()))
-            .ok()?;
+            .unwrap_or_else(|e| panic!("{}: {e}", service.display()));
         let mut monado = Monado { child, port, runtime_dir, log, _dir: dir };
         let until = Instant::now() + Duration::from_secs(30);
         while Instant::now() < until {
@@ -118,14 +123,6 @@ impl Drop for Monado {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
-}
-
-/// Mesa's software Vulkan driver.
-pub fn lavapipe_icd() -> &'static str {
-    ["/usr/share/vulkan/icd.d/lvp_icd.x86_64.json", "/usr/share/vulkan/icd.d/lvp_icd.json"]
-        .into_iter()
-        .find(|p| Path::new(p).exists())
-        .unwrap_or("/usr/share/vulkan/icd.d/lvp_icd.x86_64.json")
 }
 
 /// A pose in the tracking space (OpenXR: Y up, −Z ahead).
@@ -297,7 +294,12 @@ impl Remote {
         let left = [f(136 + 16), f(136 + 20), f(136 + 24)];
         let right_x = f(256 + 16);
         let left_active = first[136 + 105] == 1;
-        if (head_y - 1.6).abs() > 1e-6 || left != [-0.2, 1.3, -0.5] || (right_x - 0.2).abs() > 1e-6 || !left_active {
+        let reset = RemoteState::reset();
+        if head_y != reset.head.position[1]
+            || left != reset.left.pose.position
+            || right_x != reset.right.pose.position[0]
+            || left_active != reset.left.active
+        {
             return Err(std::io::Error::other(format!(
                 "Monado's remote state is not laid out as expected: head y {head_y}, left {left:?}, right x {right_x}, left active {left_active}"
             )));

@@ -59,6 +59,11 @@ impl Output {
         false
     }
 
+    /// The lines already sent (the app has exited and its pipes are read).
+    fn drain(&mut self) {
+        self.all.extend(self.lines.try_iter());
+    }
+
     fn seen(&self, what: &str) -> bool {
         self.all.iter().any(|l| l.contains(what))
     }
@@ -72,7 +77,7 @@ impl Output {
 fn vr_mode_on_monado_selects_refuses_then_approves_and_the_robot_installs_the_panel() {
     let test = "vr_mode_on_monado_selects_refuses_then_approves_and_the_robot_installs_the_panel";
     let Some(icd) = render_or_skip(test) else { return };
-    let Some((monado, mut remote)) = Monado::start() else { return };
+    let Some((monado, mut remote)) = Monado::start(icd) else { return };
     let _cpu = crate::cpu_shared();
     // The worker where VR mode starts them, the right hand aimed at the panel
     // most to the right as they see it (no other panel in front of it).
@@ -188,7 +193,7 @@ fn vr_mode_on_monado_selects_refuses_then_approves_and_the_robot_installs_the_pa
     for r in readers {
         let _ = r.join();
     }
-    while out.until(0, "\u{0}") {}
+    out.drain();
     let log = out.text();
     if !status.success() {
         fail(&out, &format!("cobuild exited with {status}"));
