@@ -14,6 +14,7 @@
 pub mod llm;
 pub mod mock_llm;
 pub mod monado;
+pub mod pulse;
 pub mod speech;
 
 pub use paths::{fixture, package_dir, repo_root};

@@ -407,7 +407,7 @@ fn simulated_session(icd: &str, shot: &str, script: &[(&str, &str)]) -> (String,
         .envs(script.iter().copied())
         .env("WGPU_BACKEND", "vulkan")
         .env("VK_ICD_FILENAMES", icd)
-        .env("RUST_LOG", "warn,cobuild_xr=info")
+        .env("RUST_LOG", "warn,cobuild_xr=info,cobuild_voice=info,cobuild_robot=info")
         .env_remove("COBUILD_SITE")
         .env_remove("COBUILD_XR")
         .output()
@@ -453,6 +453,7 @@ fn vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly() {
         &[
             ("FAKE_XR_SELECT", "20-24"),
             ("FAKE_XR_AWAY", "35-45"),
+            ("FAKE_XR_PRESENCE_SENSOR", "1"),
             ("FAKE_XR_EXIT", "60"),
         ],
     );
@@ -474,10 +475,24 @@ fn vr_mode_on_a_simulated_headset_points_selects_pauses_and_ends_cleanly() {
     // … and the panel flashes red in the spectator's view.
     let red = red_pixels(&log);
     assert!(red > 500, "panel {id} is not red in the shot ({red} red pixels):\n{log}");
-    // The headset off and on again: voice and preview paused, then back.
-    let off = log.find("VR: the headset is off").unwrap_or_else(|| panic!("{log}"));
-    let on = log.rfind("VR: the headset is on").unwrap_or_else(|| panic!("{log}"));
-    assert!(off < on, "{log}");
+    // The headset off and on again, said by its proximity sensor
+    // (XR_EXT_user_presence, the session left FOCUSED): voice and the
+    // previews paused, then back. (Monado's session shows the other way, the
+    // session dropping to SYNCHRONIZED: tests/app/vr_monado.rs.)
+    assert!(has("XR_EXT_user_presence"), "the sensor's extension was not enabled:\n{log}");
+    // (Each line looked for after the one before: the session's start
+    // passes through a pause too.)
+    let after = |from: usize, s: &str| {
+        from + log[from..].find(s).unwrap_or_else(|| panic!("no {s:?} after byte {from}:\n{log}"))
+    };
+    let absent = after(0, "fake-openxr: user presence absent");
+    let off = after(absent, "VR: the headset is off");
+    after(absent, "voice: paused by headset");
+    after(absent, "robot: previews paused by headset");
+    let back = after(off, "fake-openxr: user presence present");
+    after(back, "VR: the headset is on");
+    after(back, "voice: headset lifted its pause");
+    after(back, "robot: headset lifted its pause");
     // The runtime ends the session; the desktop goes on to take its shot.
     assert!(has("fake-openxr: session destroyed"), "{log}");
     assert!(has("VR: the session ended; the desktop window goes on"), "{log}");

@@ -2,16 +2,26 @@
 //! scripts/setup-monado from vendor/monado), headless: its null compositor
 //! on lavapipe, the remote driver's headset and Valve Index controllers
 //! driven from this test over TCP (`cobuild_testkit::monado`). The app is the
-//! `cobuild` binary as a worker runs it, under Xvfb for its spectator window.
-//! Skipped with a message where Monado or the render tools are missing,
-//! except in CI.
+//! `cobuild` binary as a worker runs it, under Xvfb for its spectator window,
+//! its microphone the monitor of a PulseAudio null sink the test speaks into
+//! (`cobuild_testkit::pulse`). Skipped with a message where Monado, PulseAudio,
+//! espeak-ng or the render tools are missing, except in CI.
+//!
+//! The remote driver's headset has no presence sensor, so "the headset taken
+//! off" is what Monado does when it takes the display away: a second OpenXR
+//! app (another `cobuild`) starts, becomes the primary one, and this app's
+//! session drops to SYNCHRONIZED; it comes back to FOCUSED when that app is
+//! gone.
 
 use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
+use std::os::unix::process::CommandExt;
+use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use cobuild_testkit::monado::{Controller, Monado, Pose, RemoteState};
+use cobuild_testkit::pulse::PulseAudio;
+use cobuild_testkit::speech;
 
 use crate::render::{panels_in_tracking_space, render_or_skip, reported, screenshot_dir, xvfb_display};
 
@@ -78,7 +88,12 @@ fn vr_mode_on_monado_selects_refuses_then_approves_and_the_robot_installs_the_pa
     let test = "vr_mode_on_monado_selects_refuses_then_approves_and_the_robot_installs_the_panel";
     let Some(icd) = render_or_skip(test) else { return };
     let Some((monado, mut remote)) = Monado::start(icd) else { return };
-    let _cpu = crate::cpu_shared();
+    let Some(pulse) = PulseAudio::start() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let en = speech::Voice { name: "en-us", speed: 150, noise: 0.0 };
+    let Some(spoken) = speech::synthesize("install this on stud six oh six", en, dir.path()) else { return };
+    // Two VR apps rendering on lavapipe and a transcription: both cores.
+    let _cpu = crate::cpu_alone();
     // The worker where VR mode starts them, the right hand aimed at the panel
     // most to the right as they see it (no other panel in front of it).
     let (id, panel) = panels_in_tracking_space()
@@ -94,28 +109,21 @@ fn vr_mode_on_monado_selects_refuses_then_approves_and_the_robot_installs_the_pa
     };
     remote.send(&state).unwrap();
 
-    let dir = tempfile::tempdir().unwrap();
     let shots = screenshot_dir().join("vr-monado");
     std::fs::remove_dir_all(&shots).ok();
     let journal = dir.path().join("journal.sqlite");
-    let mut child = Command::new("timeout")
-        .arg("600")
-        .arg("xvfb-run")
-        .args(xvfb_display())
-        .args(["-s", "-screen 0 1024x768x24"])
-        .arg(env!("CARGO_BIN_EXE_cobuild"))
-        .arg("--xr=require")
+    let mut child = cobuild_on(icd, &monado, "1024x768x24")
         .arg("--screenshots")
         .arg(&shots)
         .arg("--journal")
         .arg(&journal)
         .args(["--say", "install panel 504 on stud 606", "--say", "yes"])
-        .envs(monado.app_env())
-        .env("WGPU_BACKEND", "vulkan")
-        .env("VK_ICD_FILENAMES", icd)
-        .env("RUST_LOG", "warn,cobuild_xr=debug,cobuild_plugins=debug,cobuild_pointer=debug,cobuild_dialogue=info")
-        .env_remove("COBUILD_SITE")
-        .env_remove("COBUILD_XR")
+        .envs(pulse.app_env())
+        .env(
+            "RUST_LOG",
+            "warn,cobuild_xr=debug,cobuild_plugins=debug,cobuild_pointer=debug,cobuild_dialogue=info,\
+             cobuild_voice=debug,cobuild_robot=info,cobuild_chat=debug",
+        )
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -138,8 +146,15 @@ fn vr_mode_on_monado_selects_refuses_then_approves_and_the_robot_installs_the_pa
     .collect();
     drop(tx);
     let mut out = Output { lines: rx, all: Vec::new() };
+    let other_log = dir.path().join("other-app.log");
     let fail = |out: &Output, what: &str| -> ! {
-        panic!("{what}\n--- cobuild:\n{}\n--- monado-service:\n{}", out.text(), monado.log_text())
+        panic!(
+            "{what}\n--- cobuild:\n{}\n--- the other app:\n{}\n--- monado-service:\n{}\n--- pulseaudio:\n{}",
+            out.text(),
+            std::fs::read_to_string(&other_log).unwrap_or_default(),
+            monado.log_text(),
+            pulse.log_text()
+        )
     };
 
     // Monado's headset, on the worker's head: the session reaches FOCUSED.
@@ -151,6 +166,43 @@ fn vr_mode_on_monado_selects_refuses_then_approves_and_the_robot_installs_the_pa
     if !hold(&mut remote, &mut state, &mut out, &b, "VR: approve refused") {
         fail(&out, "B before OKAY!!! was not refused");
     }
+    // Hold A and speak: the words go through PulseAudio into the app's
+    // microphone while A is down, and come back as a transcript.
+    if !out.seen("voice: listening on") && !out.until(120, "voice: listening on") {
+        fail(&out, "the app's microphone (PulseAudio's null sink) never opened");
+    }
+    state.right.a_click = true;
+    remote.send(&state).unwrap();
+    if !out.until(10, "voice: talk pressed") {
+        fail(&out, "A did not start listening");
+    }
+    pulse.play(&spoken);
+    state.right.a_click = false;
+    remote.send(&state).unwrap();
+    if !out.until(120, "voice: \"") {
+        fail(&out, "no transcript after A was released");
+    }
+    let heard = out.all.iter().rev().find(|l| l.contains("voice: \"")).unwrap().to_lowercase();
+    assert!(heard.contains("install"), "the transcript lost the command: {heard}");
+    // … and fills the chat's input, to be read and sent.
+    if !out.seen("chat: the input is now") && !out.until(10, "chat: the input is now") {
+        fail(&out, "the transcript never reached the chat's input");
+    }
+    // The headset's display taken by another app: this session drops out of
+    // FOCUSED, and voice and the previews pause until it is back.
+    let mut other = other_app(icd, &monado, dir.path(), &other_log);
+    for what in ["VR: the headset is off or not being worn", "voice: paused by headset", "robot: previews paused by headset"] {
+        if !out.seen(what) && !out.until(300, what) {
+            let _ = kill_group(&mut other);
+            fail(&out, &format!("with another app on the headset: no {what:?}"));
+        }
+    }
+    kill_group(&mut other);
+    for what in ["VR: the headset is on", "voice: headset lifted its pause", "robot: headset lifted its pause"] {
+        if !out.until(120, what) {
+            fail(&out, &format!("the other app gone: no {what:?}"));
+        }
+    }
     // The site is in (its first picture): the trigger on the panel selects it.
     if !out.until(300, "-site.png") {
         fail(&out, "no picture of the site");
@@ -161,6 +213,11 @@ fn vr_mode_on_monado_selects_refuses_then_approves_and_the_robot_installs_the_pa
     };
     if !hold(&mut remote, &mut state, &mut out, &trigger, &format!("pointer: RightHand selected {id}")) {
         fail(&out, &format!("the trigger on panel {id} did not select it"));
+    }
+    // Its chip joins the message.
+    let chip = format!("chat: panel {id} joins the message");
+    if !out.seen(&chip) && !out.until(10, &chip) {
+        fail(&out, &format!("no chip for panel {id} in the message"));
     }
     // The scripted messages restate panel 504's task and confirm it; B,
     // pressed again until the dialogue takes it, approves once it said OKAY!!!.
@@ -213,4 +270,49 @@ fn vr_mode_on_monado_selects_refuses_then_approves_and_the_robot_installs_the_pa
         Some("606"),
         "panel 504 is not installed in the journal:\n{log}"
     );
+}
+
+/// A second VR app on the same Monado (another `cobuild`, its voice off, its
+/// own journal and virtual screen): Monado makes a newly started app the
+/// primary one. In a process group of its own, for [`kill_group`].
+fn other_app(icd: &str, monado: &Monado, dir: &std::path::Path, log: &std::path::Path) -> Child {
+    let out = std::fs::File::create(log).unwrap();
+    cobuild_on(icd, monado, "640x480x24")
+        .arg("--journal")
+        .arg(dir.join("other-journal.sqlite"))
+        .env("COBUILD_WHISPER_MODEL", dir.join("no-model.bin"))
+        .env("RUST_LOG", "warn,cobuild_xr=info")
+        .stdin(Stdio::null())
+        .stdout(out.try_clone().unwrap())
+        .stderr(out)
+        .process_group(0)
+        .spawn()
+        .expect("the other app starts")
+}
+
+/// `cobuild --xr=require` on `monado` under Xvfb (a `screen` like
+/// `1024x768x24`) rendering with lavapipe, within 10 minutes, without the
+/// site and mode variables of the environment.
+fn cobuild_on(icd: &str, monado: &Monado, screen: &str) -> Command {
+    let mut c = Command::new("timeout");
+    c.arg("600")
+        .arg("xvfb-run")
+        .args(xvfb_display())
+        .args(["-s", &format!("-screen 0 {screen}")])
+        .arg(env!("CARGO_BIN_EXE_cobuild"))
+        .arg("--xr=require")
+        .envs(monado.app_env())
+        .env("WGPU_BACKEND", "vulkan")
+        .env("VK_ICD_FILENAMES", icd)
+        .env_remove("COBUILD_SITE")
+        .env_remove("COBUILD_XR");
+    c
+}
+
+/// Ends the app, its Xvfb and `timeout` at once, as a crash would.
+fn kill_group(child: &mut Child) {
+    // (procps' kill takes `-KILL -PID` as two signals; `--` makes it a group.)
+    let group = format!("-{}", child.id());
+    let _ = Command::new("kill").args(["-s", "KILL", "--", &group]).status();
+    let _ = child.wait();
 }

@@ -204,6 +204,9 @@ impl Plugin for ChatPlugin {
             .add_message::<VoiceNotice>()
             .add_message::<SendMessage>()
             .add_message::<ClearSelection>()
+            .add_message::<FlagRequested>()
+            .add_message::<ApproveRequested>()
+            .add_message::<StopRequested>()
             // The chips of a frame are what the pointer selected in it.
             .configure_sets(
                 Update,
@@ -278,7 +281,10 @@ fn hover_label(
 
 fn collect_selections(mut selected: MessageReader<Selected>, mut chat: ResMut<ChatState>) {
     for s in selected.read() {
-        chat.select(Selection::new(s.element_id.as_str(), s.role), s.selected);
+        let selection = Selection::new(s.element_id.as_str(), s.role);
+        let label = ChatState::chip_label(&selection);
+        chat.select(selection, s.selected);
+        debug!("chat: {label} {} the message", if s.selected { "joins" } else { "leaves" });
     }
 }
 
@@ -317,6 +323,7 @@ fn clear_after_send(mut sent: MessageReader<SendMessage>, mut clear: MessageWrit
 fn take_transcripts(mut heard: MessageReader<Transcript>, mut chat: ResMut<ChatState>) {
     for t in heard.read() {
         chat.set_transcript(&t.text);
+        debug!("chat: the input is now {:?}", chat.input);
     }
 }
 
@@ -396,10 +403,7 @@ fn chat_panel(
     settings: Res<ChatSettings>,
     time: Res<Time>,
     voice: Option<Res<VoiceStatus>>,
-    mut send: MessageWriter<SendMessage>,
-    mut approve: MessageWriter<ApproveRequested>,
-    mut talk: MessageWriter<PushToTalk>,
-    mut stop: MessageWriter<StopRequested>,
+    mut out: ChatOut,
 ) -> Result {
     let mut root = viewport_ui(contexts.ctx_mut()?, "cobuild-chat");
     let now = time.elapsed();
@@ -417,7 +421,7 @@ fn chat_panel(
                 false,
             );
         });
-    actions.write(&mut send, &mut approve, &mut talk, &mut stop);
+    actions.write(&mut out);
     Ok(())
 }
 
@@ -428,6 +432,10 @@ pub struct ChatActions {
     pub approve: bool,
     /// Stop was pressed.
     pub stop: bool,
+    /// Flag was pressed: the robot's last refusal is to be an issue.
+    pub flag: bool,
+    /// Where Flag was drawn, in egui points.
+    pub flag_rect: Option<egui::Rect>,
     /// The Talk button went down (`Some(true)`) or up (`Some(false)`).
     pub talk: Option<bool>,
     /// Where Approve was drawn, in egui points.
@@ -462,27 +470,49 @@ fn font_size(galley: &egui::Galley) -> Option<f32> {
     galley.job.sections.first().map(|s| s.format.font_id.size)
 }
 
+/// The worker flagged the robot's last refusal (the chat's Flag button):
+/// whoever keeps issues records it (the Cobuild app: for BCF).
+#[derive(Message, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FlagRequested;
+
+/// Where the panel's actions go.
+#[derive(bevy::ecs::system::SystemParam)]
+pub struct ChatOut<'w> {
+    send: MessageWriter<'w, SendMessage>,
+    approve: MessageWriter<'w, ApproveRequested>,
+    talk: MessageWriter<'w, PushToTalk>,
+    stop: MessageWriter<'w, StopRequested>,
+    flag: MessageWriter<'w, FlagRequested>,
+}
+
 impl ChatActions {
-    pub fn write(
-        self,
-        send: &mut MessageWriter<SendMessage>,
-        approve: &mut MessageWriter<ApproveRequested>,
-        talk: &mut MessageWriter<PushToTalk>,
-        stop: &mut MessageWriter<StopRequested>,
-    ) {
+    pub fn write(self, out: &mut ChatOut) {
         if let Some(m) = self.send {
-            send.write(m);
+            out.send.write(m);
         }
         if self.approve {
-            approve.write(ApproveRequested);
+            out.approve.write(ApproveRequested);
         }
         if self.stop {
-            stop.write(StopRequested);
+            out.stop.write(StopRequested);
+        }
+        if self.flag {
+            out.flag.write(FlagRequested);
         }
         if let Some(pressed) = self.talk {
-            talk.write(PushToTalk { pressed });
+            out.talk.write(PushToTalk { pressed });
         }
     }
+}
+
+/// Whether the robot's last answer is a refusal (what Flag marks).
+pub fn last_is_refusal(dialogue: &Dialogue) -> bool {
+    dialogue
+        .messages
+        .iter()
+        .rev()
+        .find(|m| m.speaker == Speaker::Robot)
+        .is_some_and(|m| matches!(m.verdict, Some(cobuild_dialogue::conversation::Verdict::Reject(_))))
 }
 
 /// The panel's contents, for the docked desktop panel and the world-space one
@@ -591,6 +621,14 @@ pub fn chat_contents(
             if stop.clicked() {
                 actions.stop = true;
             }
+            let flag = ui
+                .add_enabled(last_is_refusal(dialogue), egui::Button::new("⚑ Flag"))
+                .on_hover_text("Keep this refusal as an issue for the BIM team (F10)")
+                .on_disabled_hover_text("Flag marks a refusal of the robot's as an issue");
+            if flag.clicked() {
+                actions.flag = true;
+            }
+            actions.flag_rect = Some(flag.rect);
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
                 let can_approve = dialogue.can_approve();
                 let approve_btn = ui
@@ -683,5 +721,5 @@ pub fn viewport_ui(ctx: &egui::Context, id: &str) -> egui::Ui {
 
 pub mod prelude {
     pub use crate::world::{Legibility, WorldChatPanel, WorldChatPass, spawn_world_panel};
-    pub use crate::{Bubble, ChatPlugin, ChatSystems, ChatSettings, ChatState, TextSizes, bubbles, time_bar};
+    pub use crate::{Bubble, ChatPlugin, ChatSystems, ChatSettings, ChatState, FlagRequested, TextSizes, bubbles, time_bar};
 }

@@ -16,7 +16,7 @@ use bevy::prelude::*;
 use bevy::render::render_resource::{Extent3d, TextureDimension, TextureFormat, TextureUsages};
 use bevy_egui::input::EguiInputEvent;
 use bevy_egui::{EguiContext, EguiSchedule, egui};
-use cobuild_dialogue::{ApproveRequested, Dialogue, SendMessage, StopRequested};
+use cobuild_dialogue::Dialogue;
 use cobuild_pointer::{PointAt, PointerSource, RayBlockers};
 
 use crate::{ChatState, chat_contents};
@@ -291,10 +291,7 @@ fn world_chat_ui(
     settings: Res<crate::ChatSettings>,
     voice: Option<Res<cobuild_voice::VoiceStatus>>,
     time: Res<Time>,
-    mut send: MessageWriter<SendMessage>,
-    mut approve: MessageWriter<ApproveRequested>,
-    mut stop: MessageWriter<StopRequested>,
-    mut talk: MessageWriter<cobuild_voice::PushToTalk>,
+    mut out: crate::ChatOut,
     panels: Query<&WorldChatPanel>,
 ) {
     let mut actions = Vec::new();
@@ -326,6 +323,6 @@ fn world_chat_ui(
         });
     }
     for a in actions {
-        a.write(&mut send, &mut approve, &mut talk, &mut stop);
+        a.write(&mut out);
     }
 }

@@ -588,8 +588,10 @@ fn apply_preview_pauses(mut pause: ResMut<PreviewPause>, mut asks: MessageReader
     for p in asks.read() {
         if p.paused != pause.sources.contains(p.source) {
             if p.paused {
+                info!("robot: previews paused by {}", p.source);
                 pause.sources.insert(p.source);
             } else {
+                info!("robot: {} lifted its pause on the previews", p.source);
                 pause.sources.remove(p.source);
             }
         }

@@ -228,9 +228,11 @@ impl Engine {
                 TalkMode::Toggle => continue,
             };
             if start && !self.recording {
+                debug!("voice: talk pressed: listening");
                 mic.press();
                 self.recording = true;
             } else if !start && self.recording {
+                debug!("voice: talk released");
                 mic.release();
                 self.recording = false;
             }

@@ -302,9 +302,11 @@ fn apply_pauses(mut pause: ResMut<VoicePause>, mut asks: MessageReader<PauseVoic
     for p in asks.read() {
         match &p.why {
             Some(why) if pause.sources.get(p.source) != Some(why) => {
+                info!("voice: paused by {}: {why}", p.source);
                 pause.sources.insert(p.source, why.clone());
             }
             None if pause.sources.contains_key(p.source) => {
+                info!("voice: {} lifted its pause", p.source);
                 pause.sources.remove(p.source);
             }
             _ => {}

@@ -19,10 +19,12 @@
 //!   `bevy_mod_openxr` with Vulkan — [`session::probe`] before the app is
 //!   built, [`session::xr_plugins`] in place of Bevy's renderer, and
 //!   [`session::OpenXrPlugin`]: the action set, [`input::XrInput`] from the
-//!   action sync, haptics, and [`XrPresence`] from the session states.
+//!   action sync, haptics, and [`XrPresence`] from the session states and,
+//!   where the runtime has `XR_EXT_user_presence`, the headset's proximity
+//!   sensor ([`session::worn`]).
 //!
 //! [`XrPlugin`] publishes [`XrPresence`] and leaves what follows from it to
-//! the plugins that own it (in a Cobuild session, `cobuild_plugins::presence`
+//! the plugins that own it (in a Cobuild session, `cobuild_plugins::headset`
 //! pauses voice and the motion preview while the headset is off). When the
 //! worker is first seen, it asks the chat to put its panel within reach,
 //! facing them.
@@ -79,8 +81,8 @@ impl XrControls {
     }
 }
 
-/// Where the VR session stands, from the runtime's session states (set by
-/// [`session::OpenXrPlugin`], or a test).
+/// Where the VR session stands, from the runtime's session states and user
+/// presence (set by [`session::OpenXrPlugin`], or a test).
 #[derive(Resource, Clone, Debug, Default, PartialEq, Eq)]
 pub enum XrPresence {
     /// Not in VR: desktop mode, or the session not started yet.

@@ -137,6 +137,9 @@ pub fn xr_plugins<G: PluginGroup>(plugins: G) -> PluginGroupBuilder {
     let mut exts = OxrExtensions::default();
     exts.enable_hand_tracking();
     exts.raw_mut().ext_hand_interaction = true;
+    // A headset's proximity sensor (Quest, Pico, Vive Focus …): taken off is
+    // said by this event there, while the session may stay FOCUSED.
+    exts.raw_mut().ext_user_presence = true;
     add_xr_plugins(plugins).set(OxrInitPlugin {
         app_info: AppInfo {
             name: Cow::Borrowed("Cobuild"),
@@ -150,7 +153,7 @@ pub fn xr_plugins<G: PluginGroup>(plugins: G) -> PluginGroupBuilder {
 /// Cobuild's OpenXR glue, added with [`xr_plugins`] and [`crate::XrPlugin`]:
 /// the action set and bindings, [`XrInput`] from the action sync each frame
 /// (in `PreUpdate`, after the spaces are located), haptic pulses, and
-/// [`XrPresence`] from the runtime's session states.
+/// [`XrPresence`] from the runtime's session states and user presence.
 pub struct OpenXrPlugin;
 
 impl Plugin for OpenXrPlugin {
@@ -442,21 +445,47 @@ fn play_haptics(
     }
 }
 
-/// The runtime's session state, as [`XrPresence`].
-fn session_state(event: OxrEventIn, mut presence: ResMut<XrPresence>, mut seen: Local<bool>) {
-    if let openxr::Event::SessionStateChanged(s) = *event
-        && let Some(now) = presence_of(s.state())
-        && *presence != now
-    {
+/// What the runtime has said: the session's state, and whether the worker
+/// wears the headset (`XR_EXT_user_presence`, where the runtime has it).
+#[derive(Default)]
+struct Said {
+    state: Option<XrPresence>,
+    absent: bool,
+    /// FOCUSED reached once: changes after it are news.
+    seen: bool,
+}
+
+/// The runtime's session state and user presence, as [`XrPresence`].
+fn session_state(event: OxrEventIn, mut presence: ResMut<XrPresence>, mut said: Local<Said>) {
+    match *event {
+        openxr::Event::SessionStateChanged(s) => match presence_of(s.state()) {
+            Some(p) => said.state = Some(p),
+            None => return,
+        },
+        openxr::Event::UserPresenceChangedEXT(e) => {
+            said.absent = !e.is_user_present();
+            debug!("VR: the runtime says the worker is {}", if said.absent { "away" } else { "there" });
+        }
+        _ => return,
+    }
+    let Some(state) = said.state.clone() else { return };
+    let now = worn(state, said.absent);
+    if *presence != now {
         // The states a session passes through as it starts are not news.
-        *seen |= now == XrPresence::Focused;
-        if *seen {
+        said.seen |= now == XrPresence::Focused;
+        if said.seen {
             info!("VR: {}", now.describe());
         } else {
             debug!("VR: starting: {now:?}");
         }
         *presence = now;
     }
+}
+
+/// A session the worker would see, with the headset off their head (its
+/// proximity sensor says so), is one nobody sees: [`XrPresence::Idle`].
+pub fn worn(state: XrPresence, absent: bool) -> XrPresence {
+    if absent && state.is_visible() { XrPresence::Idle } else { state }
 }
 
 /// What an OpenXR session state means for the worker: FOCUSED — using the

@@ -136,13 +136,24 @@ pub(crate) unsafe extern "system" fn wait_frame(
     let f = s.frame;
     if let Some((a, b)) = s.script.away {
         use xr::SessionState as S;
+        // With the sensor and the app listening to it, the session stays
+        // FOCUSED and only the presence event says so.
+        let sensor = s.script.presence_sensor && s.extensions.iter().any(|e| e == USER_PRESENCE);
         if f == a {
             log(format!("frame {f}: the headset is taken off"));
-            s.push(&[S::VISIBLE, S::SYNCHRONIZED]);
+            if sensor {
+                s.events.push_back(Event::UserPresent(false));
+            } else {
+                s.push(&[S::VISIBLE, S::SYNCHRONIZED]);
+            }
         }
         if f == b {
             log(format!("frame {f}: the headset is put back on"));
-            s.push(&[S::VISIBLE, S::FOCUSED]);
+            if sensor {
+                s.events.push_back(Event::UserPresent(true));
+            } else {
+                s.push(&[S::VISIBLE, S::FOCUSED]);
+            }
         }
     }
     if s.script.exit == Some(f) && s.running {

@@ -3,6 +3,17 @@
 use super::*;
 
 pub(crate) const EXTENSIONS: [(&str, u32); 2] = [("XR_KHR_vulkan_enable2", 2), ("XR_EXT_hand_interaction", 1)];
+/// Offered only with `FAKE_XR_PRESENCE_SENSOR=1`.
+pub(crate) const USER_PRESENCE: &str = "XR_EXT_user_presence";
+
+/// The extensions offered: [`EXTENSIONS`], and the sensor's where scripted.
+fn offered() -> Vec<(&'static str, u32)> {
+    let mut all = EXTENSIONS.to_vec();
+    if state().script.presence_sensor {
+        all.push((USER_PRESENCE, 1));
+    }
+    all
+}
 
 pub(crate) unsafe extern "system" fn enumerate_instance_extension_properties(
     _layer: *const c_char,
@@ -10,10 +21,11 @@ pub(crate) unsafe extern "system" fn enumerate_instance_extension_properties(
     count: *mut u32,
     out: *mut xr::ExtensionProperties,
 ) -> xr::Result {
+    let offered = offered();
     unsafe {
-        fill_each(cap, count, out, EXTENSIONS.len(), |i, p| {
-            write_cstr(&mut p.extension_name, EXTENSIONS[i].0);
-            p.extension_version = EXTENSIONS[i].1;
+        fill_each(cap, count, out, offered.len(), |i, p| {
+            write_cstr(&mut p.extension_name, offered[i].0);
+            p.extension_version = offered[i].1;
         })
     }
 }
@@ -34,9 +46,10 @@ pub(crate) unsafe extern "system" fn create_instance(
     unsafe {
         let info = &*info;
         let mut enabled = Vec::new();
+        let offered = offered();
         for i in 0..info.enabled_extension_count as usize {
             let e = cstr(*info.enabled_extension_names.add(i));
-            if !EXTENSIONS.iter().any(|(n, _)| *n == e) {
+            if !offered.iter().any(|(n, _)| *n == e) {
                 log(format!("refused extension {e}"));
                 return xr::Result::ERROR_EXTENSION_NOT_PRESENT;
             }
@@ -94,14 +107,29 @@ pub(crate) unsafe extern "system" fn poll_event(
     let Some(next) = s.events.pop_front() else {
         return xr::Result::EVENT_UNAVAILABLE;
     };
-    log(format!("session state {next:?}"));
-    let event = xr::EventDataSessionStateChanged {
-        ty: xr::EventDataSessionStateChanged::TYPE,
-        next: std::ptr::null(),
-        session: xr::Session::from_raw(s.session),
-        state: next,
-        time: s.now(),
-    };
-    unsafe { std::ptr::write(buffer as *mut xr::EventDataSessionStateChanged, event) };
+    let session = xr::Session::from_raw(s.session);
+    match next {
+        Event::State(state) => {
+            log(format!("session state {state:?}"));
+            let event = xr::EventDataSessionStateChanged {
+                ty: xr::EventDataSessionStateChanged::TYPE,
+                next: std::ptr::null(),
+                session,
+                state,
+                time: s.now(),
+            };
+            unsafe { std::ptr::write(buffer as *mut xr::EventDataSessionStateChanged, event) };
+        }
+        Event::UserPresent(present) => {
+            log(format!("user presence {}", if present { "present" } else { "absent" }));
+            let event = xr::EventDataUserPresenceChangedEXT {
+                ty: xr::EventDataUserPresenceChangedEXT::TYPE,
+                next: std::ptr::null(),
+                session,
+                is_user_present: present.into(),
+            };
+            unsafe { std::ptr::write(buffer as *mut xr::EventDataUserPresenceChangedEXT, event) };
+        }
+    }
     xr::Result::SUCCESS
 }

@@ -14,6 +14,10 @@
 //! - `FAKE_XR_SELECT="a-b"`: the right trigger held from frame `a` to `b`.
 //! - `FAKE_XR_AWAY="a-b"`: the headset taken off from frame `a`, put back on
 //!   at `b` (FOCUSED → VISIBLE → SYNCHRONIZED, and back).
+//! - `FAKE_XR_PRESENCE_SENSOR=1`: the headset has a proximity sensor, as
+//!   Quest, Pico and Vive Focus headsets do: `XR_EXT_user_presence` is offered,
+//!   and where the app enabled it, taking the headset off leaves the session
+//!   FOCUSED and sends `XrEventDataUserPresenceChangedEXT` instead.
 //! - `FAKE_XR_EXIT=n`: the runtime ends the session at frame `n` (STOPPING;
 //!   after `xrEndSession`, IDLE then EXITING).
 //! - `FAKE_XR_PROFILE=…`: the interaction profile in the worker's hands
@@ -161,8 +165,17 @@ struct Script {
     right_aim: xr::Posef,
     select: Option<(u64, u64)>,
     away: Option<(u64, u64)>,
+    presence_sensor: bool,
     exit: Option<u64>,
     profile: String,
+}
+
+/// What `xrPollEvent` hands out next.
+#[derive(Clone, Copy, Debug)]
+enum Event {
+    State(xr::SessionState),
+    /// `XrEventDataUserPresenceChangedEXT`: the worker has the headset on.
+    UserPresent(bool),
 }
 
 const SIMPLE_CONTROLLER: &str = "/interaction_profiles/khr/simple_controller";
@@ -203,6 +216,7 @@ impl Script {
             right_aim,
             select: var("FAKE_XR_SELECT").and_then(|v| range(&v)),
             away: var("FAKE_XR_AWAY").and_then(|v| range(&v)),
+            presence_sensor: var("FAKE_XR_PRESENCE_SENSOR").is_some_and(|v| v.trim() == "1"),
             exit: var("FAKE_XR_EXIT").and_then(|v| v.trim().parse().ok()),
             profile: var("FAKE_XR_PROFILE")
                 .filter(|p| !p.trim().is_empty())
@@ -238,7 +252,7 @@ struct State {
     extensions: Vec<String>,
     spaces: HashMap<u64, Space>,
     swapchains: HashMap<u64, Swapchain>,
-    events: VecDeque<xr::SessionState>,
+    events: VecDeque<Event>,
     session: u64,
     running: bool,
     frame: u64,
@@ -292,7 +306,7 @@ impl State {
         path == select_input(&self.script.profile) && self.select_held()
     }
     fn push(&mut self, states: &[xr::SessionState]) {
-        self.events.extend(states.iter().copied());
+        self.events.extend(states.iter().copied().map(Event::State));
     }
     fn pose_of(&self, space: u64) -> xr::Posef {
         match self.spaces.get(&space) {

@@ -43,6 +43,10 @@ pub(crate) unsafe extern "system" fn create_session(
     let h = s.handle();
     s.session = h;
     s.push(&[xr::SessionState::IDLE, xr::SessionState::READY]);
+    // XR_EXT_user_presence: the state at the session's creation.
+    if s.extensions.iter().any(|e| e == USER_PRESENCE) {
+        s.events.push_back(Event::UserPresent(true));
+    }
     log("session made");
     unsafe { *session = xr::Session::from_raw(h) };
     xr::Result::SUCCESS

@@ -366,3 +366,54 @@ mod talk {
         assert!(cobuild_chat::VOICE_NOTE_FOR >= Duration::from_secs(5));
     }
 }
+
+/// The panel's Flag button, clicked in egui itself: enabled by a refusal
+/// (and a click on it flags), disabled by anything else (a click does
+/// nothing).
+#[test]
+fn flag_is_enabled_by_a_refusal_and_a_click_on_it_flags() {
+    use bevy_egui::egui;
+    use cobuild_chat::{chat_contents, last_is_refusal, ChatActions};
+
+    fn frame(ctx: &egui::Context, d: &Dialogue, chat: &mut ChatState, events: Vec<egui::Event>) -> ChatActions {
+        let input = egui::RawInput {
+            screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(520.0, 720.0))),
+            events,
+            ..Default::default()
+        };
+        let mut out = None;
+        let mut full = ctx.run_ui(input, |ui| {
+            out = Some(chat_contents(ui, chat, d, (None, KeyCode::F1), Duration::ZERO, false));
+        });
+        // No renderer here: the font atlas is not uploaded anywhere.
+        full.textures_delta.clear();
+        out.unwrap()
+    }
+    fn click(d: &Dialogue) -> bool {
+        let ctx = egui::Context::default();
+        let mut chat = ChatState::default();
+        // (The first frame sizes the panels; the button is where it stays from the second.)
+        frame(&ctx, d, &mut chat, vec![]);
+        let at = frame(&ctx, d, &mut chat, vec![]).flag_rect.expect("Flag is drawn").center();
+        let button = |pressed| egui::Event::PointerButton {
+            pos: at,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: egui::Modifiers::NONE,
+        };
+        frame(&ctx, d, &mut chat, vec![egui::Event::PointerMoved(at)]);
+        frame(&ctx, d, &mut chat, vec![button(true)]);
+        frame(&ctx, d, &mut chat, vec![button(false)]).flag
+    }
+    let said = |text: &str| {
+        let mut conv = Conversation::new(TaskState::new(Site::drywall_lab()));
+        conv.say(text, &[]);
+        Dialogue::new(conv)
+    };
+    let refused = said("install panel 507 on stud 602");
+    assert!(last_is_refusal(&refused));
+    assert!(click(&refused), "a click on Flag after a refusal flags it");
+    let restated = said("install panel 501 on stud 602");
+    assert!(!last_is_refusal(&restated));
+    assert!(!click(&restated), "Flag is disabled when the robot did not refuse");
+}

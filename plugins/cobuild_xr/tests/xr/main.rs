@@ -669,7 +669,7 @@ fn the_time_bar_and_the_robots_reply_are_readable_on_the_panel_placed_within_rea
 #[test]
 fn the_runtime_is_told_every_binding_and_session_states_mean_what_they_should() {
     use cobuild_xr::XrPresence;
-    use cobuild_xr::session::{presence_of, suggestions};
+    use cobuild_xr::session::{presence_of, suggestions, worn};
     use openxr::SessionState as S;
     // Each action a distinct handle, to see which one each suggestion names.
     let raw = |a: Action| {
@@ -719,4 +719,12 @@ fn the_runtime_is_told_every_binding_and_session_states_mean_what_they_should() 
     assert_eq!(presence_of(S::EXITING), Some(XrPresence::Ended));
     assert_eq!(presence_of(S::LOSS_PENDING), Some(XrPresence::Ended));
     assert!(XrPresence::Ended.pause_reason().is_none());
+    // The proximity sensor (XR_EXT_user_presence): a session the worker
+    // would see is idle while the headset is off their head; one they don't
+    // see stays what it is, and on their head nothing changes.
+    assert_eq!(worn(XrPresence::Focused, true), XrPresence::Idle);
+    assert_eq!(worn(XrPresence::Visible, true), XrPresence::Idle);
+    assert_eq!(worn(XrPresence::Stopping, true), XrPresence::Stopping);
+    assert_eq!(worn(XrPresence::Ended, true), XrPresence::Ended);
+    assert_eq!(worn(XrPresence::Focused, false), XrPresence::Focused);
 }
