@@ -47,16 +47,32 @@ fn finish_progress_line() {
     }
 }
 
+fn label_of(path: &Path) -> String {
+    path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+}
+
 /// Imports an IFC file with a progress line, as the CLI does.
 pub fn import_with_progress(path: &Path) -> Result<BimModel, StartError> {
-    let label = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let label = label_of(path);
     let mut line = progress_line(&label);
     let r = import::import_ifc_file(path, &mut line);
     finish_progress_line();
     Ok(r?)
+}
+
+/// The same, keeping the file's bytes: for the commands that read the
+/// records again (`bim progress`), so the file is read once.
+pub fn read_and_import(path: &Path) -> Result<(Vec<u8>, BimModel), StartError> {
+    let bytes = std::fs::read(path).map_err(|source| StartError::File {
+        path: path.to_path_buf(),
+        doing: "reading the model",
+        source,
+    })?;
+    let label = label_of(path);
+    let mut line = progress_line(&label);
+    let r = import::import_ifc(&bytes, &path.display().to_string(), &mut line);
+    finish_progress_line();
+    Ok((bytes, r?))
 }
 
 /// Spawns the model into a headless world, as the app would, and times it.
@@ -310,5 +326,41 @@ pub fn generate_site(args: &crate::cli::GenerateArgs) -> Result<ExitCode, StartE
         site.studs.len(),
         site.panels.len()
     );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `cobuild bim site model.ifc [--json]`: the site the model makes, and how
+/// it was found.
+pub fn site(config: &crate::config::Config, file: &Path, json: bool) -> Result<ExitCode, StartError> {
+    let model = import_with_progress(file)?;
+    let crate::FoundSite { site, how, .. } = crate::site_from_bim_explained(&model, &config.bim)?;
+    if json {
+        let targets: Vec<_> = site
+            .targets()
+            .iter()
+            .map(|t| serde_json::json!({"id": t.id.as_str(), "name": t.name, "size": t.size, "dimensions": t.dimensions}))
+            .collect();
+        let destinations: Vec<_> = site
+            .destinations()
+            .iter()
+            .map(|d| serde_json::json!({"id": d.id.as_str(), "name": d.name, "accepts": d.accepts, "area": d.area}))
+            .collect();
+        let report = serde_json::json!({"site": site.name(), "how": how, "targets": targets, "destinations": destinations});
+        println!("{}", serde_json::to_string_pretty(&report).expect("json"));
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!("site {:?} from {}", site.name(), file.display());
+    for line in &how {
+        println!("  {line}");
+    }
+    println!("targets ({}):", site.targets().len());
+    for t in site.targets() {
+        let [w, h, d] = t.dimensions;
+        println!("  {} {} ({w:.3} × {h:.3} × {d:.3} m) {}", t.id, t.size, t.name);
+    }
+    println!("areas ({}):", site.areas().len());
+    for d in site.areas() {
+        println!("  stud {} — {}: takes {}", d.id, d.area.as_deref().unwrap_or("?"), d.accepts.join(", "));
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -188,6 +188,44 @@ pub enum BimCommand {
     },
     /// Write a drywall-lab site (studs, plates, panels on a rack, a floor) as IFC4.
     Generate(GenerateArgs),
+    /// Write the site's model (`--site`, else the built-in lab) with the work
+    /// its journal (`--journal`, else the site's) records: one IFC4 IfcTask
+    /// per completed, failed or interrupted task, linked to its panel and
+    /// stud, in an IfcWorkSchedule; the original entities untouched.
+    ExportProgress {
+        /// Where to write the model with its progress.
+        #[arg(short, long, value_name = "FILE")]
+        output: PathBuf,
+    },
+    /// Print the site Cobuild would make of an IFC model — what is picked,
+    /// where it goes, which sizes fit where — and why: by the `[bim]`
+    /// mapping's property sets, or, in a model without them, by class and
+    /// geometry.
+    Site {
+        /// The IFC (STEP) file.
+        file: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write the session's issues as BCF 2.1: the refusals marked (F10,
+    /// `--mark-refusals`) and the failures recorded by the app, with their
+    /// camera and snapshot, and the journal's failed and interrupted tasks;
+    /// elements by IFC GlobalId.
+    ExportBcf {
+        /// Where to write the .bcf file.
+        #[arg(short, long, value_name = "FILE")]
+        output: PathBuf,
+    },
+    /// Print the installation tasks an IFC model holds and the installed
+    /// state they make (what `export-progress` wrote, read back).
+    Progress {
+        /// The IFC (STEP) file.
+        file: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Clone, Debug, Args)]
@@ -325,6 +363,11 @@ pub struct RunArgs {
     /// ready (demos and screenshot runs).
     #[arg(long, global = true)]
     pub approve: bool,
+    /// Mark every refusal as an issue, as F10 marks one (demos and tests):
+    /// recorded beside the journal with the camera and a snapshot, for
+    /// `cobuild bim export-bcf`.
+    #[arg(long, global = true)]
+    pub mark_refusals: bool,
     /// Send this message to the robot at start, as if typed (repeatable; demos
     /// and screenshots). Each is sent once the robot has answered the one
     /// before (and with `--approve`, once its task has ended).

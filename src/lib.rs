@@ -5,6 +5,7 @@
 //! scene ([`scene`]) and the desktop camera ([`camera`]). Each plugin lives in its
 //! own crate under `plugins/` and can be reused without this one.
 
+pub mod bcf_cli;
 pub mod bim_cli;
 pub mod camera;
 pub mod cli;
@@ -17,6 +18,7 @@ pub mod record;
 pub mod ros;
 pub mod ros_bench;
 pub mod session_bench;
+pub mod progress_cli;
 pub mod voice;
 pub mod voice_bench;
 
@@ -87,6 +89,14 @@ pub enum StartError {
     DomainId(#[from] cobuild_ros::DomainIdError),
     #[error("record: {0}")]
     Record(String),
+    /// `bim export-progress` / `export-bcf` without a model or a journal to
+    /// work from.
+    #[error("bim: {0}")]
+    Progress(String),
+    #[error("export-progress: {0}")]
+    IfcProgress(#[from] cobuild_bim::progress::ProgressError),
+    #[error("{0} (see the [bim] mapping in the configuration to name them)")]
+    Infer(#[from] cobuild_bim::infer::InferError),
 }
 
 /// The built-in site: the drywall lab as IFC (assets/sites/drywall-lab.ifc).
@@ -104,6 +114,25 @@ pub fn site_from_bim(
     model: &cobuild_bim::BimModel,
     mapping: &cobuild_bim::site::SiteMapping,
 ) -> Result<Site, StartError> {
+    site_from_bim_explained(model, mapping).map(|found| found.site)
+}
+
+/// A site made of a BIM model, and how.
+pub struct FoundSite {
+    pub site: Site,
+    /// Found by class and geometry ([`cobuild_bim::infer`]), not by the
+    /// `[bim]` mapping's property sets.
+    pub inferred: bool,
+    /// How it was found, a finding a line.
+    pub how: Vec<String>,
+}
+
+/// The same, with how it was found: by the `[bim]` mapping where some element
+/// matches its targets, else by class and geometry.
+pub fn site_from_bim_explained(
+    model: &cobuild_bim::BimModel,
+    mapping: &cobuild_bim::site::SiteMapping,
+) -> Result<FoundSite, StartError> {
     // The site's name: the IfcSite's, else the project's, else the file's.
     let name = model
         .spatial
@@ -118,9 +147,29 @@ pub fn site_from_bim(
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "site".into())
         });
-    cobuild_bim::site::site_from_elements(&name, cobuild_bim::site::inputs_of(model), mapping).map_err(|source| {
-        StartError::BimSite { model: model.source.clone(), source }
-    })
+    let bim_site = |source| StartError::BimSite { model: model.source.clone(), source };
+    let mapped = model.elements.iter().filter(|e| mapping.targets.matches(&e.bim)).count();
+    if mapped > 0 {
+        let site = cobuild_bim::site::site_from_elements(&name, cobuild_bim::site::inputs_of(model), mapping)
+            .map_err(bim_site)?;
+        let why = format!(
+            "mapped by the [bim] table: {mapped} target(s) of {} with {}, destinations of {} {}",
+            mapping.targets.classes.join("/"),
+            mapping.targets.requires.as_deref().unwrap_or("any properties"),
+            mapping.destinations.classes.join("/"),
+            mapping.destinations.predefined_types.join("/"),
+        );
+        return Ok(FoundSite { site, inferred: false, how: vec![why] });
+    }
+    let inferred = cobuild_bim::infer::infer_site(&model.source, cobuild_bim::site::inputs_of(model))?;
+    let mut how = vec![format!(
+        "no element matches the [bim] targets ({} with {}): the site is found by class and geometry",
+        mapping.targets.classes.join("/"),
+        mapping.targets.requires.as_deref().unwrap_or("any properties")
+    )];
+    how.extend(inferred.report.iter().cloned());
+    let site = cobuild_bim::site::site_from_inferred(&name, inferred, mapping.left_to_right).map_err(bim_site)?;
+    Ok(FoundSite { site, inferred: true, how })
 }
 
 /// The site the configuration names, or the built-in drywall lab.
@@ -152,9 +201,15 @@ pub fn load_site(config: &Config) -> Result<LoadedSite, StartError> {
             s.reason
         );
     }
-    let site = site_from_bim(&model, &config.bim)?;
+    let found = site_from_bim_explained(&model, &config.bim)?;
+    if found.inferred {
+        // Found by class and geometry: say what was taken for what.
+        for line in &found.how {
+            eprintln!("cobuild: {}: {line}", model.source);
+        }
+    }
     Ok(LoadedSite {
-        site,
+        site: found.site,
         bim: Some(model),
     })
 }
@@ -396,6 +451,11 @@ pub fn main_with(cli: Cli) -> ExitCode {
         // SAFETY: before any thread of this process is started.
         unsafe { std::env::set_var("XR_LOADER_DEBUG", "none") };
     }
+    // The configuration (defaults, file, environment, flags), for the
+    // commands that read it.
+    let configured = |then: &dyn Fn(&Config) -> Result<ExitCode, StartError>| {
+        Config::load(&cli.run, |k| std::env::var(k).ok()).map_err(StartError::from).and_then(|c| then(&c))
+    };
     let result = match &cli.command {
         None | Some(Command::Run) => run(&cli.run),
         Some(Command::Eval(eval)) => run_eval(&cli.run, eval),
@@ -404,28 +464,26 @@ pub fn main_with(cli: Cli) -> ExitCode {
             bim_cli::inspect(file, *json)
         }
         Some(Command::Bim(cli::BimCommand::Generate(g))) => bim_cli::generate_site(g),
-        Some(Command::Robot(cli::RobotCommand::Inspect { file })) => Config::load(&cli.run, |k| std::env::var(k).ok())
-            .map_err(StartError::from)
-            .and_then(|c| robot::inspect(file.as_deref(), &c)),
+        Some(Command::Bim(cli::BimCommand::ExportProgress { output })) => {
+            configured(&|c| progress_cli::export(c, output))
+        }
+        Some(Command::Bim(cli::BimCommand::ExportBcf { output })) => configured(&|c| bcf_cli::export(c, output)),
+        Some(Command::Bim(cli::BimCommand::Site { file, json })) => configured(&|c| bim_cli::site(c, file, *json)),
+        Some(Command::Bim(cli::BimCommand::Progress { file, json })) => {
+            configured(&|c| progress_cli::show(c, file, *json))
+        }
+        Some(Command::Robot(cli::RobotCommand::Inspect { file })) => {
+            configured(&|c| robot::inspect(file.as_deref(), c))
+        }
         Some(Command::Ros(cli::RosCommand::Bench { seconds, domain_id })) => ros_bench::run(*seconds, *domain_id),
-        Some(Command::Bench { elements }) => Config::load(&cli.run, |k| std::env::var(k).ok())
-            .map_err(StartError::from)
-            .and_then(|c| session_bench::run(&c, *elements)),
-        Some(Command::Replay { file }) => Config::load(&cli.run, |k| std::env::var(k).ok())
-            .map_err(StartError::from)
-            .and_then(|c| record::run(&c, file)),
-        Some(Command::RobotSim(a)) => Config::load(&cli.run, |k| std::env::var(k).ok())
-            .map_err(StartError::from)
-            .and_then(|c| ros::robot_sim(&c, a)),
-        Some(Command::Voice(v)) => Config::load(&cli.run, |k| std::env::var(k).ok())
-            .map_err(StartError::from)
-            .and_then(|c| voice::run(&c, v)),
-        Some(Command::Config) => Config::load(&cli.run, |k| std::env::var(k).ok())
-            .map_err(StartError::from)
-            .map(|c| {
-                print!("{}", toml::to_string_pretty(&c).expect("config serialises"));
-                ExitCode::SUCCESS
-            }),
+        Some(Command::Bench { elements }) => configured(&|c| session_bench::run(c, *elements)),
+        Some(Command::Replay { file }) => configured(&|c| record::run(c, file)),
+        Some(Command::RobotSim(a)) => configured(&|c| ros::robot_sim(c, a)),
+        Some(Command::Voice(v)) => configured(&|c| voice::run(c, v)),
+        Some(Command::Config) => configured(&|c| {
+            print!("{}", toml::to_string_pretty(c).expect("config serialises"));
+            Ok(ExitCode::SUCCESS)
+        }),
     };
     match result {
         Ok(code) => code,

@@ -7,9 +7,13 @@
 //! - [`status`]: the status line.
 //! - [`screenshot`]: `--screenshot` and `--screenshots`.
 //! - [`pixels`]: what a capture holds (for the render tests and the shots).
+//! - [`progress`]: F9 exports the work done into the site's IFC model.
+//! - [`issues`]: F10 marks a refusal, and failures are recorded, for BCF.
 
 pub mod automation;
+pub mod issues;
 pub mod pixels;
+pub mod progress;
 pub mod screenshot;
 pub mod status;
 
@@ -35,6 +39,13 @@ pub use screenshot::{ScreenshotRequest, ScreenshotSequence};
 use automation::{ScriptedSelections, send_selections};
 use screenshot::{screenshot_sequence, take_screenshot};
 use status::{status_line, track_ui_pointer};
+
+/// `<journal stem><suffix>` beside the journal: where the app writes what
+/// it makes of the session (the progress model, the issues).
+pub fn beside_journal(journal: &std::path::Path, suffix: &str) -> PathBuf {
+    let stem = journal.file_stem().map_or("journal".into(), |s| s.to_string_lossy().into_owned());
+    journal.with_file_name(format!("{stem}{suffix}"))
+}
 
 /// What the status line shows about where the state lives.
 #[derive(Resource, Clone, Debug)]
@@ -116,6 +127,10 @@ pub fn desktop_app(
         app.add_plugins(plugins);
     }
     let ros = (config.robot_backend == crate::config::RobotBackend::Ros).then(|| config.ros.settings());
+    let model_file = progress::SiteModelFile {
+        path: config.site.clone(),
+        ids: bim.as_ref().map(cobuild_bim::progress::ModelIds::of),
+    };
     app.add_plugins(EguiPlugin::default())
     .insert_resource(ClearColor(Color::srgb(0.62, 0.72, 0.82)))
     .insert_resource(session)
@@ -141,7 +156,8 @@ pub fn desktop_app(
         }),
         ..cobuild_plugins::CobuildPlugins::new(state, bim, journal)
     })
-    .add_plugins((OrbitCameraPlugin, AutomationPlugin))
+    .add_plugins((OrbitCameraPlugin, AutomationPlugin, progress::ProgressExportPlugin, issues::IssuesPlugin))
+    .insert_resource(model_file)
     .insert_resource(ScriptedMessages(args.say.clone()))
     .insert_resource(ScriptedSelections {
         ids: args.select.clone(),
@@ -166,6 +182,9 @@ pub fn desktop_app(
     );
     if args.approve {
         app.insert_resource(AutoApprove);
+    }
+    if args.mark_refusals {
+        app.insert_resource(issues::MarkAllRefusals);
     }
     if let Some(dir) = &args.screenshots {
         app.insert_resource(ScreenshotSequence::new(dir.clone()))

@@ -132,6 +132,7 @@ pub(super) fn screenshot_sequence(
     scripted: Res<ScriptedMessages>,
     motions: Query<&cobuild_robot::prelude::RobotMotion>,
     mut time: ResMut<Time<Virtual>>,
+    issues: Option<Res<super::issues::IssueCaptures>>,
     mut exit: MessageWriter<AppExit>,
 ) {
     use std::sync::atomic::Ordering;
@@ -201,7 +202,9 @@ pub(super) fn screenshot_sequence(
             | ApprovalState::Approved { .. }
             | ApprovalState::Executing { .. }
     );
-    if scripted.0.is_empty() && idle && phase.is_none() && seq.next > 0 {
+    // (An issue's snapshot still being written holds the exit too.)
+    let capturing = issues.is_some_and(|c| c.pending() > 0);
+    if scripted.0.is_empty() && idle && phase.is_none() && seq.next > 0 && !capturing {
         exit.write(if seq.failed {
             AppExit::error()
         } else {
@@ -216,7 +219,7 @@ fn to_rgb(image: &Image) -> Result<Vec<u8>, String> {
 }
 
 /// A capture as RGB bytes, row by row, saved to `save` where one is given.
-fn rgb_of(image: &Image, save: Option<&std::path::Path>) -> Result<Vec<u8>, String> {
+pub(super) fn rgb_of(image: &Image, save: Option<&std::path::Path>) -> Result<Vec<u8>, String> {
     let rgb = image.clone().try_into_dynamic().map_err(|e| format!("can't convert: {e}"))?.to_rgb8();
     if let Some(path) = save {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {

@@ -2,6 +2,9 @@
 //! Bevy app, start-up state from the journal, and a render smoke test of desktop
 //! mode under Xvfb with software Vulkan.
 
+mod bim_progress;
+mod bim_site;
+mod bim_issues;
 mod cli_config;
 mod e2e;
 mod eval;

@@ -14,7 +14,8 @@
 //!   or [`BimLoadFailed`] says how it ended. A 50 MB file does not stall frames.
 //! - Without Bevy: [`import::import_ifc`] gives the plain [`BimModel`] (what
 //!   `cobuild bim inspect` prints), [`site::site_from_elements`] the task model,
-//!   and [`generate`] writes drywall-lab sites as IFC4.
+//!   [`generate`] writes drywall-lab sites as IFC4, and [`progress`] writes the
+//!   work done back into a model as IFC4 tasks (and reads it again).
 //! - glTF: [`gltf::GltfBimPlugin`] turns nodes of a glTF scene (their names and
 //!   `GltfExtras`, as IfcConvert and Rhino exporters write them) into the same
 //!   `BimElement`s.
@@ -26,11 +27,15 @@ use std::collections::{BTreeMap, HashMap};
 
 use bevy::prelude::*;
 
+pub mod bcf;
 pub mod generate;
 pub mod gltf;
 pub mod import;
+pub mod infer;
+pub mod progress;
 pub mod site;
 mod semantics;
+pub mod step;
 mod spawn;
 
 pub use import::{BimModel, ImportError, Phase, Progress, Skipped};

@@ -76,14 +76,16 @@ fn slots(schema: SchemaVersion, t: &str) -> Slots {
     }
 }
 
-fn text(e: &DecodedEntity, i: Option<usize>) -> Option<String> {
+/// A string attribute, decoded; an empty one is none.
+pub(crate) fn text(e: &DecodedEntity, i: Option<usize>) -> Option<String> {
     let v = e.get(i?)?;
     v.as_string()
         .map(|s| ifc_lite_core::decode_ifc_string(s).into_owned())
         .filter(|s| !s.is_empty())
 }
 
-fn refs(e: &DecodedEntity, i: usize) -> Vec<u32> {
+/// The entities an attribute references: a list's, or the one.
+pub(crate) fn refs(e: &DecodedEntity, i: usize) -> Vec<u32> {
     match e.get(i) {
         Some(AttributeValue::List(items)) => items.iter().filter_map(|v| v.as_entity_ref()).collect(),
         Some(v) => v.as_entity_ref().into_iter().collect(),

@@ -130,12 +130,7 @@ fn measure_of(v: Option<&PropertyValue>) -> Option<f64> {
 
 /// Translation rounded to a micrometre, rotation to 1e-9: a pose read from a
 /// file is the pose written to it.
-fn pose_of(input: &MappedInput) -> ([f64; 3], [f64; 4]) {
-    // n / 10^k is the double nearest the decimal, as a parser would read it.
-    let round = |v: f64, q: f64| {
-        let r = (v / q).round() / (1.0 / q).round();
-        if r == 0.0 { 0.0 } else { r }
-    };
+pub(crate) fn pose_of(input: &MappedInput) -> ([f64; 3], [f64; 4]) {
     let (t, q) = match (input.placement, input.bounds) {
         (Some(m), _) => {
             let (_, rot, t) = m.to_scale_rotation_translation();
@@ -146,6 +141,17 @@ fn pose_of(input: &MappedInput) -> ([f64; 3], [f64; 4]) {
             DQuat::IDENTITY,
         ),
         (None, None) => (DVec3::ZERO, DQuat::IDENTITY),
+    };
+    rounded_pose(t, q)
+}
+
+/// A pose as the site keeps it: translation to a micrometre, rotation to
+/// 1e-9, the quaternion with w ≥ 0.
+pub(crate) fn rounded_pose(t: DVec3, q: DQuat) -> ([f64; 3], [f64; 4]) {
+    // n / 10^k is the double nearest the decimal, as a parser would read it.
+    let round = |v: f64, q: f64| {
+        let r = (v / q).round() / (1.0 / q).round();
+        if r == 0.0 { 0.0 } else { r }
     };
     let q = if q.w < 0.0 { -q } else { q };
     (
@@ -262,8 +268,31 @@ pub fn site_from_elements<'a>(
             });
         }
     }
-    // Name the areas by their order along the wall.
-    let axis = DVec3::from_array(mapping.left_to_right);
+    name_areas(&mut destinations, mapping.left_to_right);
+    Site::from_spec(SiteSpec {
+        name: name.to_string(),
+        left_to_right: mapping.left_to_right,
+        targets,
+        destinations,
+    })
+}
+
+/// The site [`crate::infer::infer_site`] found, its areas named along
+/// `left_to_right`.
+pub fn site_from_inferred(
+    name: &str,
+    inferred: crate::infer::Inferred,
+    left_to_right: [f64; 3],
+) -> Result<Site, SiteError> {
+    let mut destinations = inferred.destinations;
+    name_areas(&mut destinations, left_to_right);
+    Site::from_spec(SiteSpec { name: name.to_string(), left_to_right, targets: inferred.targets, destinations })
+}
+
+/// Names the areas (the destinations that accept something) by their order
+/// along the wall.
+fn name_areas(destinations: &mut [DestinationSpec], left_to_right: [f64; 3]) {
+    let axis = DVec3::from_array(left_to_right);
     let mut order: Vec<usize> = (0..destinations.len())
         .filter(|&i| !destinations[i].accepts.is_empty())
         .collect();
@@ -276,10 +305,4 @@ pub fn site_from_elements<'a>(
     for (rank, &i) in order.iter().enumerate() {
         destinations[i].area = Some(area_name(rank, n));
     }
-    Site::from_spec(SiteSpec {
-        name: name.to_string(),
-        left_to_right: mapping.left_to_right,
-        targets,
-        destinations,
-    })
 }

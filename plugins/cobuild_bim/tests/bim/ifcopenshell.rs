@@ -7,7 +7,7 @@ use std::process::Command;
 
 use crate::{import_path, repo};
 
-fn python() -> Option<String> {
+pub(crate) fn python() -> Option<String> {
     let py = std::env::var("COBUILD_PYTHON").unwrap_or_else(|_| "python3".into());
     let ok = Command::new(&py)
         .args(["-c", "import ifcopenshell, ifcopenshell.validate"])
@@ -16,7 +16,12 @@ fn python() -> Option<String> {
     ok.then_some(py)
 }
 
-const SCRIPT: &str = r#"
+/// The start of a check script: IfcOpenShell validates the file named by
+/// the first argument, its findings collected in `issues`, and opens it as `f`.
+macro_rules! validated {
+    ($rest:literal) => {
+        concat!(
+            r#"
 import json, sys, logging
 import ifcopenshell, ifcopenshell.validate
 issues = []
@@ -30,12 +35,19 @@ log.addHandler(Collect())
 # counts, types, enumerations), then the EXPRESS where-rules.
 ifcopenshell.validate.validate(sys.argv[1], log, express_rules=True)
 f = ifcopenshell.open(sys.argv[1])
-elements = [
+"#,
+            $rest
+        )
+    };
+}
+pub(crate) use validated;
+
+const SCRIPT: &str = validated!(r#"elements = [
     {"id": e.GlobalId, "class": e.is_a(), "tag": getattr(e, "Tag", None)}
     for e in f.by_type("IfcElement")
 ]
 print(json.dumps({"schema": f.schema, "elements": elements, "issues": issues}))
-"#;
+"#);
 
 #[test]
 fn ifcopenshell_reads_the_lab_the_same_way() {

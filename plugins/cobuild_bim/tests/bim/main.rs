@@ -1,10 +1,13 @@
 //! The cobuild_bim tests: one binary, one module per concern.
 
 mod bad_input;
+mod bcf;
 mod fixtures;
 mod gltf;
 mod ifcopenshell;
+mod infer;
 mod lab;
+mod progress;
 mod spawn;
 
 use std::path::PathBuf;

@@ -1,0 +1,59 @@
+//! A site from a model as an authoring tool exports it (built by
+//! IfcOpenShell, no Cobuild property sets): `cobuild bim site` says what it
+//! found and why, and the dialogue, the guard and the robot use it end to end.
+
+use cobuild_dialogue::prelude::*;
+use cobuild_plugins::robot as app_robot;
+use cobuild_task::{EventKind, Journal, RejectionKind, TaskState};
+use cobuild_testkit::ifc::framed_wall;
+
+use crate::robot::{plan_ready, session_on, step_until, until_done};
+use crate::{cobuild, stdout_of};
+
+#[test]
+fn a_framed_wall_without_cobuilds_property_sets_is_a_site_the_robot_works_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(model) = framed_wall(dir.path(), "framed.ifc", &[]) else { return };
+
+    // What Cobuild would make of it, and why.
+    let out = cobuild().args(["bim", "site", "--json"]).arg(&model).output().unwrap();
+    let report: serde_json::Value = serde_json::from_str(&stdout_of(&out)).unwrap();
+    let how = report["how"].as_array().unwrap().iter().map(|l| l.as_str().unwrap()).collect::<Vec<_>>().join("\n");
+    assert!(how.contains("found by class and geometry"), "{how}");
+    assert!(how.contains("stud 606 centres a 1.219 m area between studs 605 and 607, 1.300 m clear under IfcMember Sill W1-1: takes 4x4"), "{how}");
+    assert_eq!(report["targets"].as_array().unwrap().len(), 4, "{report:#}");
+    // A model where nothing fits: one clear error, not an empty site.
+    let sixteen = framed_wall(dir.path(), "sixteen.ifc", &["--spacing-in", "16"]).unwrap();
+    let out = cobuild().args(["bim", "site"]).arg(&sixteen).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("sixteen.ifc") && err.contains("no site found by class and geometry"), "{err}");
+    assert!(err.contains("[bim] mapping"), "{err}");
+
+    // The app's own start-up path, then a session on it: the guard knows the
+    // window's area takes only a 4x4; the robot installs one there.
+    let config = cobuild::config::Config { site: Some(model.clone()), ..Default::default() };
+    let loaded = cobuild::load_site(&config).unwrap();
+    let bim = loaded.bim.unwrap();
+    let site = loaded.site;
+    let fixed = app_robot::static_obstacles(&site, Some(&bim));
+    let path = dir.path().join("j.sqlite");
+    let mut h = session_on(
+        None,
+        Journal::open(&path, &site).unwrap(),
+        TaskState::new(site.clone()),
+        Some(bim),
+        fixed,
+        &["install panel 501 on stud 606", "install panel 504 on stud 606", "yes"],
+    );
+    step_until(&mut h, "the refusal", |w| w.resource::<Dialogue>().robot_turns() >= 1);
+    let d = h.resource::<Dialogue>();
+    let first = d.messages.iter().find(|m| m.speaker == Speaker::Robot).unwrap();
+    assert_eq!(first.verdict, Some(Verdict::Reject(RejectionKind::MismatchedPairing)), "{}", first.text);
+    step_until(&mut h, "the plan", plan_ready);
+    h.send(ApproveRequested);
+    until_done(&mut h);
+    let kinds: Vec<EventKind> = Journal::open(&path, &site).unwrap().events().unwrap().iter().map(|e| e.kind).collect();
+    assert_eq!(kinds.last(), Some(&EventKind::Completed), "{kinds:?}");
+    assert_eq!(h.resource::<cobuild_session::SiteTasks>().state().installed_at("504").map(|d| d.as_str()), Some("606"));
+}
