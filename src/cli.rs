@@ -399,6 +399,11 @@ pub struct RunArgs {
     /// the app starts itself, `[dialogue.local]`).
     #[arg(long, value_name = "BACKEND", global = true)]
     pub llm: Option<crate::config::DialogueBackend>,
+    /// The worker's language, `en` or `es` (Spanish needs a multilingual
+    /// speech model: `voice.model = "base"`): the robot answers in it, the
+    /// offline engine reads it, whisper hears it.
+    #[arg(long, value_name = "LANG", global = true)]
+    pub language: Option<cobuild_dialogue::language::Language>,
     /// Record the session (what was sent, approved and stopped, and the state
     /// after each task) as JSON lines, for `cobuild replay FILE`.
     #[arg(long, value_name = "FILE", global = true)]

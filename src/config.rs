@@ -27,6 +27,7 @@
 //! | `voice.device` | `COBUILD_MIC` | `--mic` | the default input device |
 //! | `voice.vad_model`, `language`, `mode` (`hold`/`toggle`), `max_utterance_s` (1–120), `pre_roll_ms`, `reopen_every_s`, `threads`, `beam_size`, `min_audio_ctx` | — | — | none, `en`, `hold`, 15, 300, 3, up to 4 cores, 1 (greedy), 0 |
 //! | `dialogue.backend` (`offline`/`openai`/`local`) | `COBUILD_DIALOGUE` | `--llm`, `eval --backend` | `offline` |
+//! | `dialogue.language` (`en`/`es`; the env and flag set `voice.language` too) | `COBUILD_LANGUAGE` | `--language` | `voice.language` where the dialogue speaks it, else `en` |
 //! | `dialogue.llm.base_url` | `COBUILD_LLM_BASE_URL` | `eval --base-url` | `https://api.openai.com/v1` |
 //! | `dialogue.llm.model` | `COBUILD_LLM_MODEL` | `eval --model` | `gpt-4o` |
 //! | `dialogue.llm.api_key_env` | — | — | `OPENAI_API_KEY` (the key itself only ever from the environment) |
@@ -158,6 +159,11 @@ impl std::str::FromStr for DialogueBackend {
 #[serde(default, deny_unknown_fields)]
 pub struct DialogueConfig {
     pub backend: DialogueBackend,
+    /// The worker's language (`en`, `es`): the robot's sentences, the offline
+    /// engine's words, the language model's answers. `None`: `voice.language`
+    /// where the dialogue speaks it, else English.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub language: Option<cobuild_dialogue::language::Language>,
     pub llm: cobuild_dialogue::llm::LlmSettings,
     /// The server `--llm local` starts.
     pub local: crate::local_llm::LocalLlmConfig,
@@ -317,6 +323,10 @@ impl Config {
         if let Some(v) = env("COBUILD_LLM_MODEL") {
             config.dialogue.llm.model = v;
         }
+        if let Some(v) = env("COBUILD_LANGUAGE") {
+            let l = v.parse().map_err(|message| ConfigError::Env { name: "COBUILD_LANGUAGE", value: v.clone(), message })?;
+            config.set_language(l);
+        }
         if let Some(v) = env("COBUILD_WHISPER_MODEL") {
             config.voice.model = Some(v.into());
         }
@@ -359,6 +369,9 @@ impl Config {
         if let Some(v) = args.llm {
             config.dialogue.backend = v;
         }
+        if let Some(l) = args.language {
+            config.set_language(l);
+        }
         if args.spawn_sim {
             config.ros.spawn_sim = true;
             // Spawning a simulator only makes sense for the ROS backend.
@@ -376,6 +389,21 @@ impl Config {
             });
         }
         Ok(config)
+    }
+
+    /// The worker's language: `dialogue.language`, else `voice.language`
+    /// where the dialogue speaks it, else English.
+    pub fn language(&self) -> cobuild_dialogue::language::Language {
+        self.dialogue
+            .language
+            .or_else(|| cobuild_dialogue::language::Language::parse(&self.voice.language))
+            .unwrap_or_default()
+    }
+
+    /// The worker speaks `l`: the dialogue and the recogniser both.
+    pub fn set_language(&mut self, l: cobuild_dialogue::language::Language) {
+        self.dialogue.language = Some(l);
+        self.voice.language = l.code().to_owned();
     }
 
     /// The journal path for a site: the configured one, or one per site under the

@@ -156,7 +156,7 @@ pub fn run(config: &Config, command: &VoiceCommand) -> Result<ExitCode, StartErr
             prompt,
         } => {
             let audio = read_wav(file)?;
-            let site = site_prompt(&site_of(config)?);
+            let site = site_prompt(&site_of(config)?, config.language());
             let prompt = match prompt {
                 Some(p) => VoicePrompt {
                     text: p.clone(),
@@ -264,7 +264,7 @@ fn listen(
     use cobuild_voice::worker::{Job, Transcriber};
     let model = resolve_model(config).map_err(voice_error)?;
     let settings = recognizer_settings(config);
-    let prompt = site_prompt(&site_of(config)?);
+    let prompt = site_prompt(&site_of(config)?, config.language());
     let transcriber = Transcriber::spawn(model, settings);
     transcriber
         .wait_ready(Duration::from_secs(120))

@@ -138,6 +138,7 @@ pub fn desktop_app(
         dialogue: DialogueSettings {
             backend,
             prompt: None,
+            language: config.language(),
         },
         robot: crate::robot::robot_from_config(&config),
         ros,

@@ -86,6 +86,25 @@ pub fn ggml_model() -> Option<&'static Path> {
         .as_deref()
 }
 
+/// The multilingual base model as ggml (`ggml-base.bin` beside its
+/// faster-whisper directory, what `voice.model = "base"` makes), converted
+/// here once when it is not there yet.
+pub fn base_ggml_model() -> Option<&'static Path> {
+    static MODEL: OnceLock<Option<PathBuf>> = OnceLock::new();
+    MODEL
+        .get_or_init(|| {
+            let dir = base_ct2_dir()?;
+            let out = dir.with_file_name("ggml-base.bin");
+            if !out.is_file() {
+                let tmp = dir.with_file_name(format!("ggml-base.{}.bin", std::process::id()));
+                cobuild_voice::ct2::convert(&dir, &tmp).expect("convert base");
+                std::fs::rename(&tmp, &out).expect("cache the converted model");
+            }
+            Some(out)
+        })
+        .as_deref()
+}
+
 /// tiny.en converted afresh into a temporary file (for the converter's tests).
 pub fn fresh_ggml_model(dir: &Path) -> Option<PathBuf> {
     let ct2 = ct2_dir()?;

@@ -298,3 +298,35 @@ fn the_local_llm_is_chosen_by_flag_variable_or_file() {
     let err = Config::load(&RunArgs { config: Some(file.clone()), ..Default::default() }, env(&[])).unwrap_err().to_string();
     assert!(err.contains("cobuild.toml") && err.contains("port"), "{err}");
 }
+
+/// `--language es`, `COBUILD_LANGUAGE=es` or `dialogue.language = "es"`
+/// (or `voice.language = "es"` alone): the worker's language, for the
+/// dialogue and the recogniser both; one the dialogue doesn't speak is named.
+#[test]
+fn the_workers_language_comes_from_flag_variable_or_file() {
+    use cobuild_dialogue::language::Language;
+    let c = Config::load(&RunArgs::default(), env(&[])).unwrap();
+    assert_eq!((c.language(), c.voice.language.as_str()), (Language::English, "en"));
+    let args = Cli::try_parse_from(["cobuild", "--language", "es"]).unwrap().run;
+    let c = Config::load(&args, env(&[])).unwrap();
+    assert_eq!((c.language(), c.voice.language.as_str()), (Language::Spanish, "es"));
+    let err = Cli::try_parse_from(["cobuild", "--language", "fr"]).unwrap_err().to_string();
+    assert!(err.contains("`fr` is no language the dialogue speaks (it speaks en, es)"), "{err}");
+    let c = Config::load(&RunArgs::default(), env(&[("COBUILD_LANGUAGE", "es")])).unwrap();
+    assert_eq!((c.language(), c.voice.language.as_str()), (Language::Spanish, "es"));
+    let err = Config::load(&RunArgs::default(), env(&[("COBUILD_LANGUAGE", "klingon")])).unwrap_err().to_string();
+    assert!(err.contains("COBUILD_LANGUAGE") && err.contains("klingon"), "{err}");
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cobuild.toml");
+    // The recogniser's language alone is the dialogue's too…
+    std::fs::write(&file, "[voice]\nlanguage = \"es\"\n").unwrap();
+    let c = Config::load(&RunArgs { config: Some(file.clone()), ..Default::default() }, env(&[])).unwrap();
+    assert_eq!(c.language(), Language::Spanish);
+    // … unless the dialogue's is set (whisper detecting, the robot in Spanish).
+    std::fs::write(&file, "[voice]\nlanguage = \"auto\"\n[dialogue]\nlanguage = \"es\"\n").unwrap();
+    let c = Config::load(&RunArgs { config: Some(file.clone()), ..Default::default() }, env(&[])).unwrap();
+    assert_eq!((c.language(), c.voice.language.as_str()), (Language::Spanish, "auto"));
+    std::fs::write(&file, "[dialogue]\nlanguage = \"de\"\n").unwrap();
+    let err = Config::load(&RunArgs { config: Some(file), ..Default::default() }, env(&[])).unwrap_err().to_string();
+    assert!(err.contains("cobuild.toml") && err.contains("de"), "{err}");
+}

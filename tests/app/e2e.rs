@@ -20,6 +20,7 @@ use cobuild_plugins::robot::{self as app_robot};
 use cobuild_plugins::scene::SiteTasks;
 use cobuild_chat::ChatState;
 use cobuild_dialogue::conversation::{Speaker, Verdict};
+use cobuild_dialogue::language::Language;
 use cobuild_dialogue::prelude::*;
 use cobuild_pointer::prelude::*;
 use cobuild_task::{EventKind, Journal, RejectionKind, TaskState};
@@ -34,8 +35,17 @@ const WORKER: Voice = Voice {
     noise: 0.0,
 };
 
+/// A Spanish-speaking worker (espeak-ng's Latin American voice).
+const TRABAJADOR: Voice = Voice {
+    name: "es-419",
+    speed: 150,
+    noise: 0.0,
+};
+
 struct Worker {
     h: HeadlessApp,
+    /// How the worker speaks.
+    voice: Voice,
     /// What the headset's microphone will hear next; silence when empty.
     speech: Arc<Mutex<std::collections::VecDeque<f32>>>,
     _mic: std::thread::JoinHandle<()>,
@@ -66,6 +76,11 @@ fn live_mic(
 }
 
 fn app(journal: Journal, state: TaskState, model: &Path, ros: Option<u16>) -> Worker {
+    app_in(Language::English, journal, state, model, ros)
+}
+
+/// The same with the worker speaking `language` (the model must know it).
+fn app_in(language: Language, journal: Journal, state: TaskState, model: &Path, ros: Option<u16>) -> Worker {
     let loaded = cobuild::load_site(&Config::default()).unwrap();
     let bim = loaded.bim.unwrap();
     let fixed = app_robot::static_obstacles(&loaded.site, Some(&bim));
@@ -77,8 +92,10 @@ fn app(journal: Journal, state: TaskState, model: &Path, ros: Option<u16>) -> Wo
     let (mic, feed) = Microphone::from_source("the worker's headset", 16_000, 1, mic);
     let voice = VoiceSettings {
         model: Some(model.to_owned()),
+        language: language.code().to_owned(),
         ..Default::default()
     };
+    let dialogue = cobuild_dialogue::DialogueSettings { language, ..Default::default() };
     let h = Headless::new()
         .with_assets()
         .frame(Duration::from_millis(50))
@@ -91,6 +108,7 @@ fn app(journal: Journal, state: TaskState, model: &Path, ros: Option<u16>) -> Wo
                 .insert_resource(ExternalMicrophone(Mutex::new(Some(mic))))
                 .add_plugins(CobuildPlugins {
                     ros,
+                    dialogue,
                     obstacles: Some(fixed),
                     ui: Some(UiSettings {
                         voice,
@@ -101,7 +119,8 @@ fn app(journal: Journal, state: TaskState, model: &Path, ros: Option<u16>) -> Wo
         });
     let speech = Arc::new(Mutex::new(std::collections::VecDeque::new()));
     let _mic = live_mic(feed, speech.clone());
-    Worker { h, speech, _mic }
+    let voice = if language == Language::English { WORKER } else { TRABAJADOR };
+    Worker { h, voice, speech, _mic }
 }
 
 impl Worker {
@@ -175,9 +194,10 @@ impl Worker {
 
     /// Says `text` into the microphone with F1 held; waits for what was heard.
     fn say(&mut self, text: &str, dir: &Path) -> String {
-        let wav = speech::synthesize(text, WORKER, dir).expect("espeak-ng and sox");
+        let wav = speech::synthesize(text, self.voice, dir).expect("espeak-ng and sox");
         let samples = cobuild::voice::read_wav(&wav).unwrap();
-        self.until(30.0, "the voice input to be ready", |w| {
+        // (base, the multilingual model, loads in seconds on a busy machine.)
+        self.until(90.0, "the voice input to be ready", |w| {
             matches!(w.resource::<VoiceStatus>(), VoiceStatus::Idle)
         });
         self.h.world_mut().resource_mut::<ChatState>().input.clear();
@@ -471,3 +491,57 @@ const FOUR: [(&str, &str); 4] = [
     ("504", "606"),
     ("503", "608"),
 ];
+
+/// A worker who speaks Spanish, with the multilingual base model: points at
+/// a panel and a stud, says "pon este aquí" (espeak-ng's Latin American
+/// voice, through the microphone path and whisper in Spanish), sends; the
+/// robot restates in Spanish with both IDs; "sí, correcto" → `OKAY!!!`;
+/// Approve (F2); the robot installs it. Before, a wrong instruction typed
+/// in Spanish numbers is refused in Spanish.
+#[test]
+fn a_spanish_session_spoken_pointed_confirmed_and_approved_installs_a_panel() {
+    let Some(model) = speech::base_ggml_model() else {
+        return;
+    };
+    let _cpu = crate::cpu_shared();
+    let dir = tempfile::tempdir().unwrap();
+    if speech::synthesize("sí", TRABAJADOR, dir.path()).is_none() {
+        return;
+    }
+    let site = cobuild::load_site(&Config::default()).unwrap().site;
+    let journal = Journal::open(&dir.path().join("journal.sqlite"), &site).unwrap();
+    let mut w = app_in(Language::Spanish, journal, TaskState::new(site), model, None);
+    w.h.steps(3);
+    let robot_says = |w: &Worker| {
+        w.h.resource::<Dialogue>().conversation().unwrap().messages().iter().rev()
+            .find(|m| m.speaker == Speaker::Robot).map(|m| m.text.clone()).unwrap_or_default()
+    };
+    // Typed wrong first: the 4x4 panel on a stud for 4x8 boards.
+    w.type_text("pon el panel quinientos cuatro en el montante seiscientos ocho");
+    let v = w.send();
+    assert_eq!(v, Verdict::Reject(RejectionKind::MismatchedPairing), "{}", robot_says(&w));
+    let said = robot_says(&w);
+    assert!(said.starts_with("No puedo hacerlo: El panel 504 es de 4x4"), "{said}");
+    assert!(!w.h.resource::<Dialogue>().can_approve());
+
+    w.point_at("501");
+    w.point_at("602");
+    let heard = w.say("pon este aquí", dir.path());
+    let v = w.send();
+    assert_eq!(v, Verdict::Confirm { target: "501".into(), destination: "602".into() }, "heard {heard:?}");
+    let said = robot_says(&w);
+    assert!(said.contains("panel 501") && said.contains("montante 602") && said.ends_with("¿Es correcto?"), "{said}");
+    let yes = w.say("sí, correcto", dir.path());
+    assert_eq!(w.send(), Verdict::Okay, "heard {yes:?}");
+    assert_eq!(robot_says(&w), "OKAY!!!");
+    w.until(20.0, "the plan", |w| {
+        app_robot::any_job(w, |j| j.ready().is_some_and(|(t, r)| t.target.as_str() == "501" && r.is_ok()))
+    });
+    w.key(KeyCode::F2, ButtonState::Pressed);
+    w.key(KeyCode::F2, ButtonState::Released);
+    w.until(60.0, "panel 501 to be installed", |w| {
+        matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
+    });
+    assert_eq!(w.task_state().installed_at("501").map(|d| d.as_str()), Some("602"));
+    assert_eq!(robot_says(&w), "Hecho: el panel 501 está instalado en el montante 602.");
+}

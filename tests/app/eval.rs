@@ -6,6 +6,8 @@ fn samples() -> PathBuf {
     cobuild_testkit::repo_root().join("tests/fixtures/dialogue/sample-cases.jsonl")
 }
 
+/// The shared samples, our own cases and the Spanish ones (each case says
+/// its language).
 #[test]
 fn eval_prints_the_table_and_passes_the_samples() {
     let own = cobuild_testkit::repo_root()
@@ -15,6 +17,8 @@ fn eval_prints_the_table_and_passes_the_samples() {
         .arg(samples())
         .arg("--cases")
         .arg(own)
+        .arg("--cases")
+        .arg(cobuild_testkit::repo_root().join("plugins/cobuild_dialogue/cases/drywall.es.jsonl"))
         .output()
         .unwrap();
     let stdout = crate::stdout_of(&out);

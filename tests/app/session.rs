@@ -96,6 +96,7 @@ fn tasks_that_end_while_the_model_answers_are_known_to_the_session_the_planner_a
     let dialogue = cobuild_dialogue::DialogueSettings {
         backend: Backend::OpenAi(LlmSettings { base_url: server.base_url.clone(), model: "mock".into(), ..Default::default() }),
         prompt: None,
+        ..Default::default()
     };
     let mut h = Headless::new().with_assets().frame(Duration::from_millis(50)).build_with(move |app| {
         app.add_plugins(CobuildPlugins {

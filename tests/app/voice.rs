@@ -4,6 +4,7 @@
 //! in a temporary HOME points at a raw file — with the site's prompt: the IDs
 //! come back right.
 
+use cobuild_dialogue::language::Language;
 use cobuild_testkit::speech::{self, Voice};
 
 use crate::{cobuild, stdout_of};
@@ -179,23 +180,10 @@ fn spoken_commands_through_the_microphone_path_come_back_with_their_ids() {
     let Some(model) = speech::ggml_model() else {
         return;
     };
-    let tmp = tempfile::tempdir().unwrap();
     let voices = [
-        Voice {
-            name: "en-us",
-            speed: 150,
-            noise: 0.0,
-        },
-        Voice {
-            name: "en-gb",
-            speed: 140,
-            noise: 0.01,
-        },
-        Voice {
-            name: "en-us",
-            speed: 175,
-            noise: 0.02,
-        },
+        Voice { name: "en-us", speed: 150, noise: 0.0 },
+        Voice { name: "en-gb", speed: 140, noise: 0.01 },
+        Voice { name: "en-us", speed: 175, noise: 0.02 },
     ];
     let commands: &[(&str, &[&str])] = &[
         ("install panel 501 on stud 602", &["501", "602"]),
@@ -204,25 +192,70 @@ fn spoken_commands_through_the_microphone_path_come_back_with_their_ids() {
         ("install panel 502 on stud 604", &["502", "604"]),
         ("put this one there", &[]),
     ];
+    let (right, runs, wrong) = listen_to(model, &[], &voices, commands, Language::English, "this one");
+    assert!(right * 5 >= runs * 4, "{right} of {runs} right; misses: {wrong:#?}");
+}
+
+/// The same in Spanish, with the multilingual base model and `--language
+/// es`: the IDs as the dialogue reads Spanish ("quinientos uno" is 501). The
+/// site's prompt is in Spanish too ("Instala el panel de yeso en el montante.
+/// Panel 501, …, montante 609.").
+#[test]
+fn spanish_commands_through_the_microphone_path_come_back_with_their_ids() {
+    let _cpu = crate::cpu_shared();
+    let Some(model) = speech::base_ggml_model() else {
+        return;
+    };
+    let voices = [
+        Voice { name: "es-419", speed: 150, noise: 0.0 },
+        Voice { name: "es", speed: 140, noise: 0.01 },
+        Voice { name: "es-419", speed: 170, noise: 0.02 },
+    ];
+    let commands: &[(&str, &[&str])] = &[
+        ("instala el panel quinientos uno en el montante seiscientos dos", &["501", "602"]),
+        ("pon el panel quinientos tres en el montante seiscientos ocho", &["503", "608"]),
+        ("panel cinco cero cuatro al montante seis cero seis", &["504", "606"]),
+        ("coloca el panel cinco cero dos en el montante seis cero cuatro", &["502", "604"]),
+        ("pon este aquí", &[]),
+    ];
+    let (right, runs, wrong) = listen_to(model, &["--language", "es"], &voices, commands, Language::Spanish, "este");
+    // Measured: 8 of 15. The misses are espeak-ng's Spanish "dos" (and
+    // "seiscientos dos"), which base hears as another digit — a wrong ID the
+    // restatement shows the worker before anything can be approved.
+    assert!(right * 2 >= runs, "{right} of {runs} right; misses: {wrong:#?}");
+}
+
+/// Each command in each voice through `cobuild voice listen` on the ALSA
+/// file device; a command is heard right when the numbers the dialogue
+/// reads in `language` are its IDs (and, for one without, `pointing` is
+/// heard and no number). Returns (right, runs, what was missed).
+fn listen_to(
+    model: &std::path::Path,
+    flags: &[&str],
+    voices: &[Voice],
+    commands: &[(&str, &[&str])],
+    language: Language,
+    pointing: &str,
+) -> (usize, usize, Vec<String>) {
+    use cobuild_dialogue::offline::{Interpretation, interpret};
+    let tmp = tempfile::tempdir().unwrap();
+    let lexicon = language.lexicon();
+    let site = cobuild_task::Site::drywall_lab();
+    let state = cobuild_task::TaskState::new(site.clone());
     let (mut right, mut runs, mut wrong) = (0, 0, Vec::new());
     for (c, (text, ids)) in commands.iter().enumerate() {
         for (v, voice) in voices.iter().enumerate() {
             let dir = tmp.path().join(format!("{c}-{v}"));
             std::fs::create_dir_all(&dir).unwrap();
             let Some(wav) = speech::synthesize(text, *voice, &dir) else {
-                return;
+                return (1, 1, vec![]);
             };
             let home = speech::alsa_file_home(&wav, &dir);
             let out = cobuild()
                 .env("HOME", &home)
-                .args([
-                    "voice",
-                    "listen",
-                    "--seconds",
-                    "5",
-                    "--json",
-                    "--whisper-model",
-                ])
+                .args(["voice", "listen", "--seconds", "5", "--json"])
+                .args(flags)
+                .arg("--whisper-model")
                 .arg(model)
                 .output()
                 .unwrap();
@@ -234,17 +267,17 @@ fn spoken_commands_through_the_microphone_path_come_back_with_their_ids() {
                 serde_json::json!({ "rate": rate, "channels": channels, "format": format }),
                 "cpal opened the file device as the raw file was written"
             );
-            assert!(
-                v["level"].as_f64().unwrap() > 0.05,
-                "the file's speech reached the capture: {v}"
-            );
-            // The numbers as the dialogue reads them ("5 hundred and 3" is 503).
-            let got: Vec<String> = cobuild_dialogue::words::tokens(&heard)
-                .into_iter()
-                .filter_map(|t| t.number)
-                .collect();
+            assert!(v["level"].as_f64().unwrap() > 0.05, "the file's speech reached the capture: {v}");
+            // The IDs as the dialogue reads them ("5 hundred and 3" is 503,
+            // as is "5003" where the site has no such panel).
+            let got: Vec<String> = match interpret(&lexicon.translate(&heard), &[], &site, &state) {
+                Interpretation::Instruct(m) | Interpretation::Deny { correction: m } => {
+                    m.targets.iter().chain(&m.destinations).map(|id| id.to_string()).collect()
+                }
+                _ => vec![],
+            };
             let ok = if ids.is_empty() {
-                heard.to_lowercase().contains("this one") && got.is_empty()
+                heard.to_lowercase().contains(pointing) && got.is_empty()
             } else {
                 got == *ids
             };
@@ -264,8 +297,5 @@ fn spoken_commands_through_the_microphone_path_come_back_with_their_ids() {
             }
         }
     }
-    assert!(
-        right * 5 >= runs * 4,
-        "{right} of {runs} right; misses: {wrong:#?}"
-    );
+    (right, runs, wrong)
 }

@@ -17,7 +17,8 @@ use crate::ApprovalState;
 use crate::composer::{Composer, Selection};
 use crate::llm::{ApiMessage, LlmClient, LlmReply};
 use crate::offline::{Interpretation, Mentions, interpret};
-use crate::replies::{Replies, fill, list};
+use crate::language::{Language, Lexicon};
+use crate::replies::{Replies, fill};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Speaker {
@@ -115,6 +116,9 @@ pub struct Conversation {
     context: Context,
     composer: Composer,
     replies: Replies,
+    language: Language,
+    /// The worker's words as the offline engine's.
+    lexicon: Lexicon,
     /// How many messages are saved in the journal already.
     pub(crate) saved_messages: usize,
 }
@@ -128,8 +132,35 @@ impl Conversation {
             context: Context::default(),
             composer: Composer::default(),
             replies: Replies::default(),
+            language: Language::English,
+            lexicon: Lexicon::default(),
             saved_messages: 0,
         }
+    }
+
+    /// Speaks with the worker in `language`: its sentences, how pointing
+    /// joins a message, and how the offline engine reads the worker's words.
+    pub fn with_language(mut self, language: Language) -> Self {
+        self.language = language;
+        self.composer = language.composer();
+        self.replies = language.replies();
+        self.lexicon = language.lexicon();
+        self
+    }
+
+    /// How a task's end is told, in its language.
+    pub fn ends(&self) -> &cobuild_session::EndWords {
+        &self.replies.ends
+    }
+
+    /// The language it speaks.
+    pub fn language(&self) -> Language {
+        self.language
+    }
+
+    /// The offline engine's reading of a worker's turn, in the worker's language.
+    fn read(&self, said: &str, selections: &[Selection]) -> Interpretation {
+        interpret(&self.lexicon.translate(said), selections, self.state.site(), &self.state)
     }
 
     pub fn with_templates(mut self, composer: Composer, replies: Replies) -> Self {
@@ -176,7 +207,7 @@ impl Conversation {
         let (text, verdict) = match self.busy() {
             Some(busy) => busy,
             None => {
-                let interpretation = interpret(said, selections, self.state.site(), &self.state);
+                let interpretation = self.read(said, selections);
                 self.respond(interpretation)
             }
         };
@@ -202,7 +233,7 @@ impl Conversation {
         if said.trim().is_empty() && selections.is_empty() {
             return self.push_robot(self.replies.empty.clone(), Verdict::Clarify);
         }
-        let system = match crate::prompt::render(prompt_template, &self.state) {
+        let system = match crate::prompt::render_in(prompt_template, &self.state, self.language) {
             Ok(p) => p,
             Err(e) => {
                 return self.push_robot(
@@ -361,7 +392,7 @@ impl Conversation {
     /// what the worker never confirmed. Otherwise the words are an instruction,
     /// for the guard to check.
     fn confirm_unless_instructed(&mut self, said: &str, selections: &[Selection]) -> (String, Verdict) {
-        let words = interpret(said, selections, self.state.site(), &self.state);
+        let words = self.read(said, selections);
         let proposed = match &self.approval {
             ApprovalState::Proposed { task } | ApprovalState::Confirmed { task } => Some(task.clone()),
             _ => None,
@@ -479,14 +510,19 @@ impl Conversation {
                     }
                 }
             }
-            return self.refuse(Rejection {
-                reason: Reason::NotPresent {
-                    role: *role,
-                    id: ElementId(words.clone()),
-                    is_other_role: false,
+            let what = self.replies.unresolved(words);
+            let told = fill(&self.replies.no_such, &[("what", &what)]);
+            return self.refuse_told(
+                Rejection {
+                    reason: Reason::NotPresent {
+                        role: *role,
+                        id: ElementId(what),
+                        is_other_role: false,
+                    },
+                    alternatives,
                 },
-                alternatives,
-            });
+                told,
+            );
         }
         match self.state.propose(&request) {
             Ok(p) => self.propose(p),
@@ -520,9 +556,14 @@ impl Conversation {
     }
 
     fn refuse(&mut self, r: Rejection) -> (String, Verdict) {
+        let reason = self.replies.reasons.tell(&r.reason);
+        self.refuse_told(r, reason)
+    }
+
+    /// A refusal, told in these words.
+    fn refuse_told(&mut self, r: Rejection, reason: String) -> (String, Verdict) {
         self.approval = ApprovalState::Idle;
         let suggestion = self.suggest(&r);
-        let reason = r.reason.to_string();
         let kind = r.kind();
         if kind == RejectionKind::PartialInformation {
             (
@@ -563,7 +604,7 @@ impl Conversation {
             } else {
                 fill(
                     &self.replies.suggest_destinations,
-                    &[("list", &list("stud", &a.destinations))],
+                    &[("list", &self.replies.list(Role::Destination, &a.destinations))],
                 )
             }
         };
@@ -573,7 +614,7 @@ impl Conversation {
             } else {
                 fill(
                     &self.replies.suggest_targets,
-                    &[("list", &list("panel", &a.targets))],
+                    &[("list", &self.replies.list(Role::Target, &a.targets))],
                 )
             }
         };
@@ -640,10 +681,11 @@ impl Conversation {
         self.state.install(task)?;
         self.approval = ApprovalState::Done { task: task.clone() };
         self.context = Context::default();
-        self.note(format!(
-            "Done: panel {} is installed on stud {}.",
-            task.target, task.destination
-        ));
+        let text = fill(
+            &self.replies.done,
+            &[("target", task.target.as_str()), ("destination", task.destination.as_str())],
+        );
+        self.note(text);
         Ok(())
     }
 
@@ -653,10 +695,11 @@ impl Conversation {
             task: task.clone(),
             reason: reason.to_owned(),
         };
-        self.note(format!(
-            "I could not install panel {} on stud {}: {reason}",
-            task.target, task.destination
-        ));
+        let text = fill(
+            &self.replies.failed,
+            &[("target", task.target.as_str()), ("destination", task.destination.as_str()), ("reason", reason)],
+        );
+        self.note(text);
     }
 
     /// A robot line that is no answer to a worker turn (approval, progress).

@@ -31,7 +31,14 @@ pub struct Case {
     pub kind: String,
     #[serde(default)]
     pub installed: Vec<(String, String)>,
+    /// The worker's language ("es"); English where not given.
+    #[serde(default, skip_serializing_if = "is_english")]
+    pub language: crate::language::Language,
     pub turns: Vec<Turn>,
+}
+
+fn is_english(l: &crate::language::Language) -> bool {
+    *l == crate::language::Language::English
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -369,7 +376,7 @@ fn run_case(
             });
         }
     }
-    let mut conv = Conversation::new(state);
+    let mut conv = Conversation::new(state).with_language(case.language);
     for (n, turn) in case.turns.iter().enumerate() {
         let ids: Vec<&str> = turn.select.iter().map(String::as_str).collect();
         let selections = conv.selections_for(&ids);

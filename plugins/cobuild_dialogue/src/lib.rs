@@ -12,6 +12,8 @@
 //!
 //! - [`composer`]: joins speech and selections into one message, as the paper does.
 //! - [`offline`]: the embedded engine that reads instructions without a network.
+//! - [`language`]: the worker's language — the robot's sentences and the
+//!   engine's words for it, from `prompts/` (English and Spanish).
 //! - [`conversation`]: the messages and the approval state machine, with the guard.
 //! - [`eval`]: scripted conversations, scored as in the paper's Table 5.
 //! - [`llm`]: any OpenAI-compatible Chat Completions server, streamed, with retries.
@@ -21,6 +23,7 @@
 pub mod composer;
 pub mod conversation;
 pub mod eval;
+pub mod language;
 pub mod llm;
 pub mod offline;
 pub mod prompt;
@@ -85,6 +88,9 @@ pub struct DialogueSettings {
     pub backend: Backend,
     /// The system prompt template; `None`: `prompts/drywall.md`.
     pub prompt: Option<String>,
+    /// The worker's language: the robot answers in it, and the offline
+    /// engine reads it.
+    pub language: language::Language,
 }
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
@@ -223,7 +229,7 @@ impl Dialogue {
 fn apply_robot_event(conv: &mut conversation::Conversation, event: &RobotEvent) {
     match event {
         RobotEvent::Started => conv.started(),
-        RobotEvent::Ended(e) => match e.reason() {
+        RobotEvent::Ended(e) => match e.end.told(&e.task, conv.ends()) {
             None => {
                 if let Err(r) = conv.completed(&e.task) {
                     error!("dialogue: the robot reported {} done, but the guard refuses it: {r}", e.task);

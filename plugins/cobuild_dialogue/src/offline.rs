@@ -7,7 +7,7 @@
 //!
 //! Deterministic, no network, no model files, and fast (microseconds a turn).
 
-use cobuild_task::{ElementId, Ordinal, Role, Side, Site, SizeRef, TaskState};
+use cobuild_task::{ElementId, Ordinal, Role, Site, SizeRef, TaskState};
 
 use crate::composer::Selection;
 use crate::words::{Token, has_phrase, join, tokens};
@@ -33,8 +33,8 @@ pub enum Interpretation {
 pub struct Mentions {
     pub targets: Vec<ElementId>,
     pub destinations: Vec<ElementId>,
-    /// A reference with nothing on the site behind it: role and the words.
-    pub unresolved: Vec<(Role, String)>,
+    /// A reference with nothing on the site behind it, and its role.
+    pub unresolved: Vec<(Role, Unresolved)>,
     /// "it", "that one", "the same panel": refers back to the task under discussion.
     pub refers_back: bool,
 }
@@ -53,6 +53,19 @@ impl Mentions {
             list.push(id);
         }
     }
+}
+
+/// A reference to an element that names nothing on the site: told back to the
+/// worker in their language (`Replies::unresolved`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Unresolved {
+    /// "the fifth area from the left" on a wall of four.
+    Place(Ordinal),
+    /// "the 4x6 panel", "the small one" where there is none.
+    Size(SizeRef),
+    /// An ID and a size that disagree, where no single panel of that size
+    /// settles it ("the 4x8 panel 504").
+    SizeOf { size: String, target: ElementId },
 }
 
 /// Nouns for panels, with what a speech recogniser often hears instead.
@@ -214,7 +227,7 @@ fn positional(toks: &[Token], i: usize) -> bool {
         )
 }
 
-fn ordinal_phrase(toks: &[Token]) -> Option<(Ordinal, String)> {
+fn ordinal_phrase(toks: &[Token]) -> Option<Ordinal> {
     let i = toks
         .iter()
         .position(|t| matches!(t.text.as_str(), "left" | "right" | "leftmost" | "rightmost"))?;
@@ -233,13 +246,7 @@ fn ordinal_phrase(toks: &[Token]) -> Option<(Ordinal, String)> {
     }
     // "the last ... on the left" would parse as 1 from the left: fine. "the middle"
     // is not an ordinal.
-    let said = match ordinal.from {
-        Side::Left if ordinal.n == 1 => "leftmost".to_owned(),
-        Side::Right if ordinal.n == 1 => "rightmost".to_owned(),
-        Side::Left => format!("number {} from the left", ordinal.n),
-        Side::Right => format!("number {} from the right", ordinal.n),
-    };
-    Some((ordinal, said))
+    Some(ordinal)
 }
 
 /// Is a size word here about a panel ("the small panel", "the 4 by 4 one", "the
@@ -251,6 +258,21 @@ fn size_phrase(toks: &[Token], text: &str) -> Option<SizeRef> {
         .any(|t| TARGET_NOUNS.contains(&t.text.as_str()) || t.text == "one" || t.text == "1");
     let class_named = matches!(size, SizeRef::Class(_));
     (about_panel || class_named).then_some(size)
+}
+
+/// A number as the site knows it: a speech recogniser writes "quinientos
+/// tres" (five hundred three) as `5003`, the hundreds and the rest side by
+/// side. Where the site has no such ID but has the number it stands for
+/// (`503`), that is the one meant; any other number stays as it was.
+fn repaired(num: &str, site: &Site) -> String {
+    let b = num.as_bytes();
+    if b.len() == 4 && site.role_of(num).is_none() && b[0] != b'0' && b[1] == b'0' && b[2] == b'0' {
+        let meant = format!("{}0{}", b[0] as char, b[3] as char);
+        if site.role_of(&meant).is_some() {
+            return meant;
+        }
+    }
+    num.to_owned()
 }
 
 /// Reads one message. `selections` are what was pointed at for it.
@@ -275,6 +297,7 @@ pub fn interpret(
         if near(i.checked_sub(1)) || near(Some(i + 1)) {
             continue;
         }
+        let num = &repaired(num, site);
         let id = ElementId(num.clone());
         let noun = noun_before(&toks, i).or_else(|| noun_after(&toks, i));
         let known = site.role_of(num);
@@ -303,25 +326,18 @@ pub fn interpret(
     }
 
     // 3. Places by position: "the leftmost area", "second from the right".
-    if let Some((ordinal, said)) = ordinal_phrase(&toks) {
+    if let Some(ordinal) = ordinal_phrase(&toks) {
         match site.resolve_ordinal(ordinal) {
             Some(d) => mentions.push(Role::Destination, d.id.clone()),
-            None => mentions
-                .unresolved
-                .push((Role::Destination, format!("{said} area"))),
+            None => mentions.unresolved.push((Role::Destination, Unresolved::Place(ordinal))),
         }
     }
 
     // 4. Panels by size: "the 4 by 4 panel", "the small one".
     if let Some(size) = size_phrase(&toks, &join(&toks)) {
         let all = site.resolve_size(&size);
-        let named = match &size {
-            SizeRef::Class(c) => format!("{c} panel"),
-            SizeRef::Smallest => "small panel".into(),
-            SizeRef::Largest => "large panel".into(),
-        };
         if all.is_empty() {
-            mentions.unresolved.push((Role::Target, named));
+            mentions.unresolved.push((Role::Target, Unresolved::Size(size.clone())));
         } else if mentions.targets.is_empty() {
             let free: Vec<_> = all
                 .iter()
@@ -346,9 +362,10 @@ pub fn interpret(
                     if let [only] = fitting.as_slice() {
                         mentions.push(Role::Target, only.clone());
                     } else {
-                        mentions
-                            .unresolved
-                            .push((Role::Target, format!("{c} panel {t}")));
+                        mentions.unresolved.push((
+                            Role::Target,
+                            Unresolved::SizeOf { size: c.clone(), target: t.clone() },
+                        ));
                     }
                 }
             }

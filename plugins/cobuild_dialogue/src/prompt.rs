@@ -4,6 +4,8 @@
 //! guard has the last word whatever the model makes of them).
 
 use cobuild_task::TaskState;
+
+use crate::language::Language;
 use minijinja::{Environment, context};
 use serde::Serialize;
 
@@ -45,8 +47,14 @@ fn feet(m: f64) -> String {
     }
 }
 
-/// Renders a prompt template for the current state.
+/// Renders a prompt template for the current state, the worker speaking English.
 pub fn render(template: &str, state: &TaskState) -> Result<String, minijinja::Error> {
+    render_in(template, state, Language::English)
+}
+
+/// Renders a prompt template for the current state; `language` (its English
+/// name, "Spanish") is the one the worker speaks.
+pub fn render_in(template: &str, state: &TaskState, language: Language) -> Result<String, minijinja::Error> {
     let site = state.site();
     let targets: Vec<TargetView> = site
         .targets()
@@ -80,5 +88,5 @@ pub fn render(template: &str, state: &TaskState) -> Result<String, minijinja::Er
     let mut env = Environment::new();
     env.add_template("prompt", template)?;
     env.get_template("prompt")?
-        .render(context! { site => site.name(), targets, destinations, history })
+        .render(context! { site => site.name(), targets, destinations, history, language => language.name() })
 }

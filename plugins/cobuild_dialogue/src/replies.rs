@@ -1,7 +1,15 @@
-//! The robot's own sentences, from `prompts/replies.toml`: what it says to confirm,
-//! to refuse, to ask. The guard's answers use these whatever backend is in use.
+//! The robot's own sentences, from `prompts/replies.toml` (and, for another
+//! language, `prompts/replies.<code>.toml`): what it says to confirm, to
+//! refuse, to ask, and the guard's reasons ([`ReasonWords`]). The guard's
+//! answers use these whatever backend is in use. A file of one's own need only
+//! hold the sentences it changes: the rest are the shipped English ones.
 
+use cobuild_task::{ElementId, ReasonWords, Role, Side, SizeRef};
 use serde::Deserialize;
+
+pub use cobuild_task::fill;
+
+use crate::offline::Unresolved;
 
 #[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -19,14 +27,41 @@ pub struct Replies {
     pub not_understood: String,
     /// Said when the language model's answer can't be read (no proposal, and
     /// not a plain question): the model's own text is never passed on then.
-    #[serde(default = "default_unreadable")]
     pub unreadable: String,
     pub approved: String,
     pub busy: String,
+    /// The robot's note when a task is done: `{target}`, `{destination}`.
+    pub done: String,
+    /// … and when it could not be done: `{target}`, `{destination}`, `{reason}`.
+    pub failed: String,
+    /// A reference that names nothing on the site: `{what}` (from [`Unsaid`]).
+    pub no_such: String,
+    /// How such references are told back.
+    pub unsaid: Unsaid,
+    /// What the speech recogniser is told the worker talks about (the site's
+    /// IDs follow it, with the nouns of `reasons`).
+    pub voice_lead: String,
+    /// The guard's reasons.
+    #[serde(default)]
+    pub reasons: ReasonWords,
+    /// How a task's end is told (Stop, a controller's refusal, …).
+    #[serde(default)]
+    pub ends: cobuild_session::EndWords,
 }
 
-fn default_unreadable() -> String {
-    "I couldn't make sense of the language model's answer, so nothing was changed. Could you say it again?".into()
+/// A reference that named nothing, in words: `{n}` is the count from the
+/// side, `{size}` a size class, `{target}` a panel's ID.
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Unsaid {
+    pub leftmost: String,
+    pub rightmost: String,
+    pub from_left: String,
+    pub from_right: String,
+    pub size: String,
+    pub smallest: String,
+    pub largest: String,
+    pub size_of: String,
 }
 
 /// The sentences shipped in `prompts/replies.toml`.
@@ -38,27 +73,47 @@ impl Default for Replies {
     }
 }
 
+/// `over`'s keys laid over `base`'s, tables key by key.
+fn overlay(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => overlay(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
 impl Replies {
+    /// A replies file: its sentences over the shipped English ones.
     pub fn from_toml(text: &str) -> Result<Replies, toml::de::Error> {
-        toml::from_str(text)
+        let mut base: toml::Table = toml::from_str(DEFAULT_REPLIES_TOML).expect("prompts/replies.toml is valid (tested)");
+        overlay(&mut base, toml::from_str(text)?);
+        Replies::deserialize(base)
     }
-}
 
-/// Fills `{name}` placeholders.
-pub fn fill(template: &str, values: &[(&str, &str)]) -> String {
-    let mut out = template.to_owned();
-    for (k, v) in values {
-        out = out.replace(&format!("{{{k}}}"), v);
+    /// "stud 602, stud 604 or stud 608", in these words.
+    pub fn list(&self, role: Role, ids: &[ElementId]) -> String {
+        self.reasons.ids(role, ids)
     }
-    out
-}
 
-/// "stud 602, stud 604 or stud 608".
-pub fn list(noun: &str, ids: &[cobuild_task::ElementId]) -> String {
-    let items: Vec<String> = ids.iter().map(|i| format!("{noun} {i}")).collect();
-    match items.len() {
-        0 => String::new(),
-        1 => items[0].clone(),
-        n => format!("{} or {}", items[..n - 1].join(", "), items[n - 1]),
+    /// A reference that named nothing, as the worker would say it.
+    pub fn unresolved(&self, u: &Unresolved) -> String {
+        let w = &self.unsaid;
+        match u {
+            Unresolved::Place(o) => match (o.from, o.n) {
+                (Side::Left, 1) => w.leftmost.clone(),
+                (Side::Right, 1) => w.rightmost.clone(),
+                (Side::Left, n) => fill(&w.from_left, &[("n", &n.to_string())]),
+                (Side::Right, n) => fill(&w.from_right, &[("n", &n.to_string())]),
+            },
+            Unresolved::Size(SizeRef::Class(c)) => fill(&w.size, &[("size", c)]),
+            Unresolved::Size(SizeRef::Smallest) => w.smallest.clone(),
+            Unresolved::Size(SizeRef::Largest) => w.largest.clone(),
+            Unresolved::SizeOf { size, target } => {
+                fill(&w.size_of, &[("size", size), ("target", target.as_str())])
+            }
+        }
     }
 }

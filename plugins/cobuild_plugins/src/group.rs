@@ -79,10 +79,10 @@ impl PluginGroup for CobuildPlugins {
             .unwrap_or_else(|| crate::robot::static_obstacles(self.state.site(), self.bim.as_ref()));
         let backend = if self.ros.is_some() { RobotBackend::Ros } else { RobotBackend::Local };
         let carrier = self.robot.carrier();
-        let voice_prompt = self.ui.is_some().then(|| crate::voice::site_prompt(self.state.site()));
+        let voice_prompt = self.ui.is_some().then(|| crate::voice::site_prompt(self.state.site(), self.dialogue.language));
         // The guard refuses what the robot can't carry.
         let state = self.state.with_carrier(carrier);
-        let conversation = Conversation::new(state.clone());
+        let conversation = Conversation::new(state.clone()).with_language(self.dialogue.language);
         let mut group = PluginGroupBuilder::start::<Self>()
             .add(SessionPlugin::new(state, self.journal))
             .add(SessionResources(Mutex::new(Some(Shared {

@@ -1,18 +1,19 @@
-//! What whisper is told about a site: a prompt in the trade's words and the
-//! IDs a worker may say, so "panel five oh one" comes out as `501`.
+//! What whisper is told about a site: a prompt in the trade's words, in the
+//! worker's language, and the IDs a worker may say, so "panel five oh one"
+//! comes out as `501`.
 
+use cobuild_dialogue::language::Language;
 use cobuild_task::Site;
 use cobuild_voice::VoicePrompt;
 use cobuild_voice::recognizer;
 
-/// The initial prompt's lead, in the trade's words (the site's IDs follow).
-pub const PROMPT_LEAD: &str = "Install the drywall panel on the stud.";
-
-/// The prompt ([`PROMPT_LEAD`], then "Panel 501, …, stud 602, …") and the IDs
-/// a worker may say.
-pub fn site_prompt(site: &Site) -> VoicePrompt {
-    let targets = site.targets().iter().map(|t| ("panel", t.id.as_str()));
-    let destinations = site.destinations().iter().map(|d| ("stud", d.id.as_str()));
+/// The prompt (the language's `voice_lead`, then "Panel 501, …, stud 602, …"
+/// in its nouns) and the IDs a worker may say.
+pub fn site_prompt(site: &Site, language: Language) -> VoicePrompt {
+    let replies = language.replies();
+    let (panel, stud) = (replies.reasons.target_noun.as_str(), replies.reasons.destination_noun.as_str());
+    let targets = site.targets().iter().map(|t| (panel, t.id.as_str()));
+    let destinations = site.destinations().iter().map(|d| (stud, d.id.as_str()));
     let ids = site
         .targets()
         .iter()
@@ -20,7 +21,7 @@ pub fn site_prompt(site: &Site) -> VoicePrompt {
         .chain(site.destinations().iter().map(|d| d.id.as_str().to_owned()))
         .collect();
     VoicePrompt {
-        text: recognizer::site_prompt(PROMPT_LEAD, targets.chain(destinations)),
+        text: recognizer::site_prompt(&replies.voice_lead, targets.chain(destinations)),
         ids,
     }
 }

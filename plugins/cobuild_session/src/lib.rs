@@ -31,7 +31,7 @@ use tracing::error;
 
 pub use journal::{SessionJournal, TranscriptLine};
 pub use lifecycle::{
-    FailCause, InterruptCause, MotionStop, PanelAfter, TaskApproved, TaskEnd, TaskEnded, TaskStarted,
+    EndWords, FailCause, InterruptCause, MotionStop, PanelAfter, TaskApproved, TaskEnd, TaskEnded, TaskStarted,
 };
 pub use robot::RobotLine;
 pub use tasks::SiteTasks;

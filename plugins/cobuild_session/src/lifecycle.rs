@@ -122,33 +122,82 @@ impl TaskEnd {
 
     /// Why `task` ended this way, in the chat's words; `None` when completed.
     pub fn reason(&self, task: &Task) -> Option<String> {
+        self.told(task, &EndWords::default())
+    }
+
+    /// The same in these words (the worker's language).
+    pub fn told(&self, task: &Task, w: &EndWords) -> Option<String> {
+        let fill = cobuild_task::fill;
         let why = match self {
             TaskEnd::Completed => return None,
             TaskEnd::Failed { cause, .. } => match cause {
                 FailCause::NoPlan(why) | FailCause::NoRobot(why) => why.clone(),
-                FailCause::CantStart(why) => format!("the robot can't start: {why}"),
-                FailCause::Controller(why) => format!("the robot could not do it: {why}"),
+                FailCause::CantStart(why) => fill(&w.cant_start, &[("why", why)]),
+                FailCause::Controller(why) => fill(&w.controller, &[("why", why)]),
             },
             TaskEnd::Interrupted { cause, .. } => match cause {
-                InterruptCause::Worker => "interrupted: stopped by the worker".to_string(),
-                InterruptCause::ControllerCanceled => {
-                    "interrupted: the controller canceled the motion".to_string()
-                }
-                InterruptCause::RobotLost(why) => format!("interrupted: the robot was lost ({why})"),
+                InterruptCause::Worker => w.stopped.clone(),
+                InterruptCause::ControllerCanceled => w.canceled.clone(),
+                InterruptCause::RobotLost(why) => fill(&w.lost, &[("why", why)]),
             },
         };
         let Some(m) = self.motion() else { return Some(why) };
-        let during = m.during.as_deref().unwrap_or("the motion");
+        let during = m.during.as_deref().map(|d| w.phase(d)).unwrap_or(&w.the_motion);
+        let values = [
+            ("why", why.as_str()),
+            ("during", during),
+            ("target", task.target.as_str()),
+            ("destination", task.destination.as_str()),
+        ];
         Some(match m.panel {
-            PanelAfter::Untouched => format!("{why} during {during}"),
-            PanelAfter::Held => {
-                format!("{why} during {during}; the gripper still holds panel {}", task.target)
-            }
-            PanelAfter::LetGo => format!(
-                "{why} during {during}; panel {} was already let go at {} — check it by hand \
-                 before going on",
-                task.target, task.destination
-            ),
+            PanelAfter::Untouched => fill(&w.during, &values),
+            PanelAfter::Held => fill(&w.held, &values),
+            PanelAfter::LetGo => fill(&w.let_go, &values),
         })
+    }
+}
+
+/// The words a task's end is told with; English by default. `{why}` is the
+/// cause's own words (the planner's, the controller's), `{during}` the
+/// motion's phase.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EndWords {
+    pub cant_start: String,
+    pub controller: String,
+    pub stopped: String,
+    pub canceled: String,
+    pub lost: String,
+    /// A motion's phase when no name is known.
+    pub the_motion: String,
+    /// The phases' names ("carry" → "el traslado"), where they differ.
+    pub phases: std::collections::BTreeMap<String, String>,
+    pub during: String,
+    pub held: String,
+    pub let_go: String,
+}
+
+impl EndWords {
+    fn phase<'a>(&'a self, name: &'a str) -> &'a str {
+        self.phases.get(name).map(String::as_str).unwrap_or(name)
+    }
+}
+
+impl Default for EndWords {
+    fn default() -> Self {
+        EndWords {
+            cant_start: "the robot can't start: {why}".into(),
+            controller: "the robot could not do it: {why}".into(),
+            stopped: "interrupted: stopped by the worker".into(),
+            canceled: "interrupted: the controller canceled the motion".into(),
+            lost: "interrupted: the robot was lost ({why})".into(),
+            the_motion: "the motion".into(),
+            phases: Default::default(),
+            during: "{why} during {during}".into(),
+            held: "{why} during {during}; the gripper still holds panel {target}".into(),
+            let_go: "{why} during {during}; panel {target} was already let go at {destination} — check it by hand \
+                     before going on"
+                .into(),
+        }
     }
 }

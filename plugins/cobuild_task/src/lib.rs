@@ -26,11 +26,13 @@
 //! ```
 
 mod journal;
+mod reasons;
 mod refs;
 mod site;
 mod state;
 
 pub use journal::{Event, EventKind, Journal, JournalError, JournalMessage, Recovery};
+pub use reasons::{ReasonWords, capitalized, fill};
 pub use refs::{Ordinal, Side, SizeRef};
 pub use site::{
     DRYWALL_LAB_TOML, Destination, DestinationSpec, ElementId, GYPSUM_BOARD_DENSITY, Pose, Role, Site, SiteError,

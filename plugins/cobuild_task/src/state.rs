@@ -219,129 +219,30 @@ impl Rejection {
     }
 }
 
-fn join_ids(noun: &str, ids: &[ElementId]) -> String {
-    let ids: Vec<String> = ids.iter().map(|i| format!("{noun} {i}")).collect();
-    match ids.len() {
-        0 => String::new(),
-        1 => ids[0].clone(),
-        n => format!("{} or {}", ids[..n - 1].join(", "), ids[n - 1]),
-    }
-}
-
 impl fmt::Display for Reason {
+    /// In English ([`ReasonWords`](crate::ReasonWords)' defaults).
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Reason::MismatchedPairing {
-                target,
-                size,
-                destination,
-                accepts,
-            } => {
-                if accepts.is_empty() {
-                    write!(
-                        f,
-                        "Stud {destination} is not a destination: it takes no panel, so panel {target} can't go there."
-                    )
-                } else {
-                    write!(
-                        f,
-                        "Panel {target} is a {size} panel, but stud {destination} takes only {} panels.",
-                        accepts.join(" or ")
-                    )
-                }
-            }
-            Reason::NotPresent {
-                role,
-                id,
-                is_other_role,
-            } => {
-                if *is_other_role {
-                    let other = match role {
-                        Role::Target => Role::Destination,
-                        Role::Destination => Role::Target,
-                    };
-                    write!(f, "{id} is a {}, not a {}.", other.noun(), role.noun())
-                } else {
-                    write!(f, "There is no {} {id} on this site.", role.noun())
-                }
-            }
-            Reason::AlreadyInstalled { what } => match what {
-                Installed::Target { target, at } => {
-                    write!(f, "Panel {target} is already installed, on stud {at}.")
-                }
-                Installed::Destination { destination, by } => {
-                    write!(
-                        f,
-                        "Stud {destination} already has a panel: panel {by} is installed there."
-                    )
-                }
-            },
-            Reason::PartialInformation {
-                missing,
-                conflicting,
-            } => {
-                let mut parts = Vec::new();
-                for c in conflicting {
-                    parts.push(format!(
-                        "you mentioned {} — which one did you mean?",
-                        join_ids(c.role.noun(), &c.ids)
-                    ));
-                }
-                for m in missing {
-                    parts.push(match m {
-                        Role::Target => "which panel should I pick up?".to_owned(),
-                        Role::Destination => "where should I install it?".to_owned(),
-                    });
-                }
-                let text = parts.join(" And ");
-                let mut chars = text.chars();
-                match chars.next() {
-                    Some(c) => write!(f, "{}{}", c.to_uppercase(), chars.as_str()),
-                    None => Ok(()),
-                }
-            }
-            Reason::BeyondPayload {
-                target,
-                mass_kg,
-                robot,
-                payload_kg,
-                would_do,
-            } => {
-                write!(
-                    f,
-                    "Panel {target} weighs about {mass_kg:.1} kg, more than {robot} can carry \
-                     ({payload_kg:.1} kg)."
-                )?;
-                let names: Vec<String> = would_do.iter().map(|(n, kg)| format!("{n} ({kg:.0} kg)")).collect();
-                let list = match names.len() {
-                    0 => return Ok(()),
-                    1 => names[0].clone(),
-                    n => format!("{} or {}", names[..n - 1].join(", "), names[n - 1]),
-                };
-                let mut chars = list.chars();
-                let first = chars.next().map(|c| c.to_uppercase().to_string()).unwrap_or_default();
-                write!(f, " {first}{} would.", chars.as_str())
-            }
-        }
+        f.write_str(&crate::ReasonWords::default().tell(self))
     }
 }
 
 impl fmt::Display for Rejection {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.reason)?;
+        let words = crate::ReasonWords::default();
+        write!(f, "{}", words.tell(&self.reason))?;
         let a = &self.alternatives;
         if !a.destinations.is_empty() {
             write!(
                 f,
                 " Free destinations that take it: {}.",
-                join_ids("stud", &a.destinations)
+                words.ids(Role::Destination, &a.destinations)
             )?;
         }
         if !a.targets.is_empty() {
             write!(
                 f,
                 " Free panels that fit: {}.",
-                join_ids("panel", &a.targets)
+                words.ids(Role::Target, &a.targets)
             )?;
         }
         Ok(())

@@ -81,6 +81,10 @@ pub enum RecognizerError {
     Load { path: PathBuf, why: String },
     #[error("{path}: the Silero VAD model could not be loaded ({why})")]
     Vad { path: PathBuf, why: String },
+    #[error(
+        "{path} is an English-only model, and voice.language is `{language}`: that needs a multilingual one (voice.model = \"base\", fetched by scripts/setup --base-model)"
+    )]
+    EnglishOnly { path: PathBuf, language: String },
     #[error("language `{0}` is not one whisper knows")]
     Language(String),
     #[error("whisper failed on the utterance: {0}")]
@@ -168,6 +172,12 @@ impl Recognizer {
                 path: model.to_owned(),
                 why: e.to_string(),
             })?;
+        if !ctx.is_multilingual() && !matches!(settings.language.as_str(), "en" | "auto") {
+            return Err(RecognizerError::EnglishOnly {
+                path: model.to_owned(),
+                language: settings.language.clone(),
+            });
+        }
         let state = ctx.create_state().map_err(|e| RecognizerError::Load {
             path: model.to_owned(),
             why: e.to_string(),
@@ -388,7 +398,11 @@ pub fn max_tokens_for(speech: Duration) -> i32 {
     (speech.as_secs_f64() * 6.0).ceil() as i32 + 12
 }
 
-/// Cuts a decoder loop: the text up to where a run of one to six words is
+/// The longest run of words [`trim_repetition`] cuts when repeated: a whole
+/// command ("pon el panel 503 en el montante 608") said twice.
+const MAX_REPEATED_WORDS: usize = 10;
+
+/// Cuts a decoder loop: the text up to where a run of one to ten words is
 /// immediately repeated ("… on stud 602, stud 602, stud 603, …" → "… on stud
 /// 602"). Whisper with a trimmed `audio_ctx` and a list-like prompt tends to
 /// run on like that after the real words; a worker doesn't say an ID twice in
@@ -421,7 +435,7 @@ pub fn trim_repetition(text: &str) -> String {
     };
     let keys: Vec<String> = words.iter().map(key).collect();
     for i in 0..keys.len() {
-        for n in 1..=6 {
+        for n in 1..=MAX_REPEATED_WORDS {
             if i + 2 * n > keys.len() {
                 break;
             }

@@ -10,5 +10,6 @@ mod llama;
 mod llm;
 use cobuild_testkit::mock_llm as mock;
 mod plugin;
+mod spanish;
 mod transcript;
 mod words;

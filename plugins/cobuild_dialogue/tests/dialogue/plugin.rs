@@ -56,6 +56,7 @@ fn llm_app(server: &MockServer) -> HeadlessApp {
             ..Default::default()
         }),
         prompt: None,
+        ..Default::default()
     })
 }
 

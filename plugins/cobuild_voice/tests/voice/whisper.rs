@@ -183,6 +183,11 @@ fn a_decoder_loop_is_cut_where_the_words_start_repeating() {
         trim("Put this one map, put this one map, put this one map"),
         "Put this one map"
     );
+    // A whole command of seven words, twice (base in Spanish does it).
+    assert_eq!(
+        trim("Pon el panel 503 en el montante 608. Pon el panel 503 en el montante 608. Pon el"),
+        "Pon el panel 503 en el montante 608."
+    );
     // Nothing repeats: unchanged, punctuation and all.
     let jfk = "And so my fellow Americans, ask not what your country can do for you, ask what you can do for your country.";
     assert_eq!(trim(jfk), jfk);

@@ -1,0 +1,191 @@
+//! The guard's reasons in words: [`ReasonWords`] holds one sentence template
+//! per kind of refusal, so that a reason reads in the worker's language (the
+//! dialogue loads them from `prompts/replies.<language>.toml`). English is the
+//! default, and what `Display` of a [`Reason`] says.
+//!
+//! Placeholders are `{name}`; each template's own are listed on its field.
+
+use serde::{Deserialize, Serialize};
+
+use crate::{ElementId, Installed, Reason, Role};
+
+/// The sentences a [`Reason`] is told with.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ReasonWords {
+    /// What a worker calls a target (a panel).
+    pub target_noun: String,
+    /// What a worker calls a destination (a stud).
+    pub destination_noun: String,
+    /// Joins the last two items of a list ("502 or 503").
+    pub or: String,
+    /// Joins the parts of a question about several missing things (empty: a
+    /// space).
+    pub and: String,
+    /// `{target}`, `{size}`, `{destination}`, `{accepts}` (sizes joined by `or`).
+    pub mismatched_pairing: String,
+    /// `{target}`, `{destination}`: the destination takes no panel at all.
+    pub not_a_destination: String,
+    /// `{id}`, `{actual}` (the noun of what it is), `{asked}` (what was asked for).
+    pub other_role: String,
+    /// `{noun}`, `{id}`.
+    pub not_present: String,
+    /// `{target}`, `{at}`.
+    pub target_installed: String,
+    /// `{destination}`, `{by}`.
+    pub destination_taken: String,
+    /// `{list}`: several IDs where one was wanted.
+    pub which_one: String,
+    pub which_target: String,
+    pub which_destination: String,
+    /// `{target}`, `{mass}`, `{robot}`, `{payload}` (kg, one decimal).
+    pub beyond_payload: String,
+    /// `{list}`: robots that would carry it, with their payloads.
+    pub would_do: String,
+}
+
+impl Default for ReasonWords {
+    fn default() -> Self {
+        ReasonWords {
+            target_noun: "panel".into(),
+            destination_noun: "stud".into(),
+            or: "or".into(),
+            and: "And".into(),
+            mismatched_pairing:
+                "Panel {target} is a {size} panel, but stud {destination} takes only {accepts} panels.".into(),
+            not_a_destination:
+                "Stud {destination} is not a destination: it takes no panel, so panel {target} can't go there.".into(),
+            other_role: "{id} is a {actual}, not a {asked}.".into(),
+            not_present: "There is no {noun} {id} on this site.".into(),
+            target_installed: "Panel {target} is already installed, on stud {at}.".into(),
+            destination_taken: "Stud {destination} already has a panel: panel {by} is installed there.".into(),
+            which_one: "you mentioned {list} — which one did you mean?".into(),
+            which_target: "which panel should I pick up?".into(),
+            which_destination: "where should I install it?".into(),
+            beyond_payload:
+                "Panel {target} weighs about {mass} kg, more than {robot} can carry ({payload} kg).".into(),
+            would_do: "{list} would.".into(),
+        }
+    }
+}
+
+/// Fills `{name}` placeholders.
+pub fn fill(template: &str, values: &[(&str, &str)]) -> String {
+    let mut out = template.to_owned();
+    for (k, v) in values {
+        out = out.replace(&format!("{{{k}}}"), v);
+    }
+    out
+}
+
+/// The first letter upper case ("which panel…" → "Which panel…").
+pub fn capitalized(text: &str) -> String {
+    let mut chars = text.chars();
+    match chars.next() {
+        Some(c) => c.to_uppercase().chain(chars).collect(),
+        None => String::new(),
+    }
+}
+
+impl ReasonWords {
+    /// The noun for an element of this role.
+    pub fn noun(&self, role: Role) -> &str {
+        match role {
+            Role::Target => &self.target_noun,
+            Role::Destination => &self.destination_noun,
+        }
+    }
+
+    /// "a, b or c".
+    pub fn list(&self, items: &[String]) -> String {
+        match items.len() {
+            0 => String::new(),
+            1 => items[0].clone(),
+            n => format!("{} {} {}", items[..n - 1].join(", "), self.or, items[n - 1]),
+        }
+    }
+
+    /// "stud 602, stud 604 or stud 608".
+    pub fn ids(&self, role: Role, ids: &[ElementId]) -> String {
+        let noun = self.noun(role);
+        self.list(&ids.iter().map(|i| format!("{noun} {i}")).collect::<Vec<_>>())
+    }
+
+    /// The reason as a sentence.
+    pub fn tell(&self, reason: &Reason) -> String {
+        match reason {
+            Reason::MismatchedPairing { target, size, destination, accepts } => {
+                if accepts.is_empty() {
+                    fill(
+                        &self.not_a_destination,
+                        &[("target", target.as_str()), ("destination", destination.as_str())],
+                    )
+                } else {
+                    fill(
+                        &self.mismatched_pairing,
+                        &[
+                            ("target", target.as_str()),
+                            ("size", size),
+                            ("destination", destination.as_str()),
+                            ("accepts", &accepts.join(&format!(" {} ", self.or))),
+                        ],
+                    )
+                }
+            }
+            Reason::NotPresent { role, id, is_other_role } => {
+                if *is_other_role {
+                    let other = match role {
+                        Role::Target => Role::Destination,
+                        Role::Destination => Role::Target,
+                    };
+                    fill(
+                        &self.other_role,
+                        &[("id", id.as_str()), ("actual", self.noun(other)), ("asked", self.noun(*role))],
+                    )
+                } else {
+                    fill(&self.not_present, &[("noun", self.noun(*role)), ("id", id.as_str())])
+                }
+            }
+            Reason::AlreadyInstalled { what } => match what {
+                Installed::Target { target, at } => {
+                    fill(&self.target_installed, &[("target", target.as_str()), ("at", at.as_str())])
+                }
+                Installed::Destination { destination, by } => fill(
+                    &self.destination_taken,
+                    &[("destination", destination.as_str()), ("by", by.as_str())],
+                ),
+            },
+            Reason::PartialInformation { missing, conflicting } => {
+                let mut parts = Vec::new();
+                for c in conflicting {
+                    parts.push(fill(&self.which_one, &[("list", &self.ids(c.role, &c.ids))]));
+                }
+                for m in missing {
+                    parts.push(match m {
+                        Role::Target => self.which_target.clone(),
+                        Role::Destination => self.which_destination.clone(),
+                    });
+                }
+                let sep = if self.and.is_empty() { " ".to_owned() } else { format!(" {} ", self.and) };
+                capitalized(&parts.join(&sep))
+            }
+            Reason::BeyondPayload { target, mass_kg, robot, payload_kg, would_do } => {
+                let mut text = fill(
+                    &self.beyond_payload,
+                    &[
+                        ("target", target.as_str()),
+                        ("mass", &format!("{mass_kg:.1}")),
+                        ("robot", robot),
+                        ("payload", &format!("{payload_kg:.1}")),
+                    ],
+                );
+                let names: Vec<String> = would_do.iter().map(|(n, kg)| format!("{n} ({kg:.0} kg)")).collect();
+                if !names.is_empty() {
+                    text.push(' ');
+                    text.push_str(&capitalized(&fill(&self.would_do, &[("list", &self.list(&names))])));
+                }
+                text
+            }
+        }
+    }
+}
