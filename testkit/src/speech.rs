@@ -70,39 +70,28 @@ pub fn ct2_dir() -> Option<PathBuf> {
 /// then cached. (The converter's own tests convert afresh.)
 pub fn ggml_model() -> Option<&'static Path> {
     static MODEL: OnceLock<Option<PathBuf>> = OnceLock::new();
-    MODEL
-        .get_or_init(|| {
-            let dir = ct2_dir()?;
-            let out = dir.with_file_name("ggml-tiny.en.bin");
-            if !out.is_file() {
-                // Written beside and renamed into place: test binaries running
-                // at once each get a whole file.
-                let tmp = dir.with_file_name(format!("ggml-tiny.en.{}.bin", std::process::id()));
-                cobuild_voice::ct2::convert(&dir, &tmp).expect("convert tiny.en");
-                std::fs::rename(&tmp, &out).expect("cache the converted model");
-            }
-            Some(out)
-        })
-        .as_deref()
+    MODEL.get_or_init(|| converted(&ct2_dir()?, "tiny.en")).as_deref()
 }
 
 /// The multilingual base model as ggml (`ggml-base.bin` beside its
-/// faster-whisper directory, what `voice.model = "base"` makes), converted
-/// here once when it is not there yet.
+/// faster-whisper directory, what `voice.model = "base"` makes), likewise.
 pub fn base_ggml_model() -> Option<&'static Path> {
     static MODEL: OnceLock<Option<PathBuf>> = OnceLock::new();
-    MODEL
-        .get_or_init(|| {
-            let dir = base_ct2_dir()?;
-            let out = dir.with_file_name("ggml-base.bin");
-            if !out.is_file() {
-                let tmp = dir.with_file_name(format!("ggml-base.{}.bin", std::process::id()));
-                cobuild_voice::ct2::convert(&dir, &tmp).expect("convert base");
-                std::fs::rename(&tmp, &out).expect("cache the converted model");
-            }
-            Some(out)
-        })
-        .as_deref()
+    MODEL.get_or_init(|| converted(&base_ct2_dir()?, "base")).as_deref()
+}
+
+/// `ggml-<name>.bin` beside the faster-whisper directory `dir`, converted
+/// from it when it is not there yet.
+fn converted(dir: &Path, name: &str) -> Option<PathBuf> {
+    let out = dir.with_file_name(format!("ggml-{name}.bin"));
+    if !out.is_file() {
+        // Written beside and renamed into place: test binaries running at
+        // once each get a whole file.
+        let tmp = dir.with_file_name(format!("ggml-{name}.{}.bin", std::process::id()));
+        cobuild_voice::ct2::convert(dir, &tmp).unwrap_or_else(|e| panic!("convert {name}: {e}"));
+        std::fs::rename(&tmp, &out).expect("cache the converted model");
+    }
+    Some(out)
 }
 
 /// tiny.en converted afresh into a temporary file (for the converter's tests).
