@@ -20,7 +20,8 @@ fn settings(server: &MockServer) -> LlmSettings {
     }
 }
 
-fn client(server: &MockServer) -> LlmClient {
+/// A client of the scripted server (the Spanish tests use it too).
+pub(crate) fn client(server: &MockServer) -> LlmClient {
     LlmClient::new(settings(server), None, |k| {
         (k == "OPENAI_API_KEY").then(|| KEY.to_owned())
     })

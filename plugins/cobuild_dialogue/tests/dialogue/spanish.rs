@@ -175,13 +175,6 @@ fn the_prompt_says_which_language_to_answer_in() {
     assert!("fr".parse::<Language>().unwrap_err().contains("en, es"));
 }
 
-/// A client of the scripted server.
-fn client_of(server: &cobuild_testkit::mock_llm::MockServer) -> cobuild_dialogue::llm::LlmClient {
-    let settings =
-        cobuild_dialogue::llm::LlmSettings { base_url: server.base_url.clone(), model: "mock".into(), ..Default::default() };
-    cobuild_dialogue::llm::LlmClient::new(settings, None, |_| None).unwrap()
-}
-
 /// With a language model: the prompt it gets asks for Spanish, its Spanish
 /// restatement is shown, and the guard's refusal of a wrong proposal is
 /// told in Spanish whatever the model wrote.
@@ -195,7 +188,7 @@ fn a_language_model_is_asked_for_spanish_and_the_guard_answers_in_spanish() {
         )),
         json_reply(completion("OKAY!!!", Some(task_call("confirm", Some("501"), Some("602"))))),
     ]);
-    let llm = client_of(&server);
+    let llm = crate::llm::client(&server);
     let mut c = Conversation::new(TaskState::new(Site::drywall_lab())).with_language(Language::Spanish);
     let p = cobuild_dialogue::prompt::DEFAULT_PROMPT;
     let sel = c.selections_for(&["501", "602"]);
@@ -223,7 +216,7 @@ fn a_language_models_wrong_proposal_is_refused_in_spanish() {
         "Of course, panel 504 on stud 602!",
         Some(task_call("instruct", Some("504"), Some("602"))),
     ))]);
-    let llm = client_of(&server);
+    let llm = crate::llm::client(&server);
     let mut c = Conversation::new(TaskState::new(Site::drywall_lab())).with_language(Language::Spanish);
     let r = c
         .say_with_llm("el panel 504 en el 602", &[], &llm, cobuild_dialogue::prompt::DEFAULT_PROMPT, &mut |_| {})
