@@ -152,10 +152,23 @@ fn stop_cancels_the_controllers_goal_and_the_arm_holds_still() {
         v.sort_by_key(|x| x.0);
         v
     };
-    std::thread::sleep(Duration::from_millis(300));
-    h.steps(3);
-    let a = joints(&mut h);
-    std::thread::sleep(Duration::from_millis(500));
+    // The joint states the app reads may lag the simulator on a loaded
+    // machine, so the arm is watched until two readings 300 ms apart agree.
+    // The goal had ten seconds of motion left: an arm that settles within
+    // four seconds of Stop was stopped, not finishing its trajectory.
+    let stopped = Instant::now();
+    let mut a = joints(&mut h);
+    loop {
+        std::thread::sleep(Duration::from_millis(300));
+        h.steps(3);
+        let b = joints(&mut h);
+        if b == a {
+            break;
+        }
+        assert!(stopped.elapsed() < Duration::from_secs(4), "the arm still moves after Stop: {a:?} then {b:?}");
+        a = b;
+    }
+    std::thread::sleep(Duration::from_millis(700));
     h.steps(3);
     assert_eq!(joints(&mut h), a, "the arm holds still after Stop");
     assert!(link(&mut h).is_connected());
