@@ -312,6 +312,10 @@ pub struct RunArgs {
     /// Default: the built-in drywall lab (assets/sites/drywall-lab.ifc).
     #[arg(long, value_name = "FILE", global = true)]
     pub site: Option<PathBuf>,
+    /// The trade: a TOML file of the words for what the robot picks up and
+    /// where it goes (prompts/drywall.toml is the default one).
+    #[arg(long, value_name = "FILE", global = true)]
+    pub trade: Option<PathBuf>,
     /// Another IFC model to show in the scene, loaded in the background with a
     /// progress bar (repeatable). Files dropped on the window load the same way.
     #[arg(long, value_name = "FILE", global = true)]

@@ -5,6 +5,7 @@
 //! | key (cobuild.toml) | environment | flag | default |
 //! |---|---|---|---|
 //! | `site` (`.ifc`, `.toml`, `.json`) | `COBUILD_SITE` | `--site` | the built-in drywall lab (`assets/sites/drywall-lab.ifc`) |
+//! | `trade` (the words for what is picked and where it goes; a TOML file like `prompts/drywall.toml`) | `COBUILD_TRADE` | `--trade` | drywall |
 //! | `load` (more IFC files to show) | — | `--load` (repeatable) | none |
 //! | `bim.targets`, `bim.destinations` (`classes`, `predefined_types`, `requires`) | — | — | `IfcPlate`/`IfcBuildingElementPart` with `Cobuild_Target.Size`; `IfcMember` `STUD` |
 //! | `bim.size_property`, `bim.accepts_property` | — | — | `Cobuild_Target.Size`, `Cobuild_Destination.AcceptsPanel` |
@@ -46,6 +47,9 @@ use crate::cli::{RunArgs, XrMode};
 pub struct Config {
     /// A site description file; `None`: the built-in drywall lab.
     pub site: Option<PathBuf>,
+    /// A trade file (`prompts/drywall.toml` is one): the words for the site's
+    /// elements; `None`: drywall.
+    pub trade: Option<PathBuf>,
     /// A URDF or xacro file; `None`: the built-in robot.
     pub robot: Option<PathBuf>,
     /// The xacro arguments for `robot` (`name:=value`).
@@ -189,6 +193,7 @@ impl Default for Config {
     fn default() -> Self {
         Config {
             site: None,
+            trade: None,
             robot: None,
             robot_args: Vec::new(),
             robot_joint_limits: None,
@@ -275,6 +280,9 @@ impl Config {
         if let Some(v) = env("COBUILD_SITE") {
             config.site = Some(v.into());
         }
+        if let Some(v) = env("COBUILD_TRADE") {
+            config.trade = Some(v.into());
+        }
         if let Some(v) = env("COBUILD_ROBOT") {
             config.robot = Some(v.into());
         }
@@ -335,6 +343,9 @@ impl Config {
         }
         if let Some(v) = &args.site {
             config.site = Some(v.clone());
+        }
+        if let Some(v) = &args.trade {
+            config.trade = Some(v.clone());
         }
         if let Some(v) = &args.whisper_model {
             config.voice.model = Some(v.clone());

@@ -38,6 +38,8 @@ pub enum StartError {
     #[error(transparent)]
     Site(#[from] cobuild_task::SiteError),
     #[error(transparent)]
+    Trade(#[from] cobuild_task::TradeError),
+    #[error(transparent)]
     Journal(#[from] cobuild_task::JournalError),
     #[error(transparent)]
     Xr(#[from] cobuild_xr::runtime::Required),
@@ -172,8 +174,17 @@ pub fn site_from_bim_explained(
     Ok(FoundSite { site, inferred: true, how })
 }
 
-/// The site the configuration names, or the built-in drywall lab.
+/// The site the configuration names, or the built-in drywall lab, its
+/// elements named by the configured trade (drywall by default).
 pub fn load_site(config: &Config) -> Result<LoadedSite, StartError> {
+    let mut loaded = load_site_model(config)?;
+    if let Some(path) = &config.trade {
+        loaded.site = loaded.site.with_trade(cobuild_task::Trade::from_path(path)?);
+    }
+    Ok(loaded)
+}
+
+fn load_site_model(config: &Config) -> Result<LoadedSite, StartError> {
     let model = match &config.site {
         Some(path) => {
             let ext = path

@@ -41,7 +41,7 @@ pub(super) fn status_line(
             ui.label(format!("journal {}", session.journal.display()));
             if let Some((_, p)) = hover.as_ref().and_then(|h| h.0.get(&PointerSource::Mouse)) {
                 ui.separator();
-                ui.strong(format!("pointing at {} {}", p.role.noun(), p.id));
+                ui.strong(format!("pointing at {} {}", site.trade().noun(p.role), p.id));
             }
             for l in &loads {
                 ui.separator();

@@ -71,6 +71,21 @@ fn flags_override_environment_override_file_override_defaults() {
 }
 
 #[test]
+fn the_trade_comes_from_the_file_the_environment_or_the_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cobuild.toml");
+    std::fs::write(&file, "trade = \"file-trade.toml\"\n").unwrap();
+    let mut args = RunArgs { config: Some(file), ..Default::default() };
+    assert_eq!(Config::load(&args, env(&[])).unwrap().trade, Some(PathBuf::from("file-trade.toml")));
+    let from_env = env(&[("COBUILD_TRADE", "env-trade.toml")]);
+    assert_eq!(Config::load(&args, from_env).unwrap().trade, Some(PathBuf::from("env-trade.toml")));
+    args.trade = Some("flag-trade.toml".into());
+    let from_env = env(&[("COBUILD_TRADE", "env-trade.toml")]);
+    assert_eq!(Config::load(&args, from_env).unwrap().trade, Some(PathBuf::from("flag-trade.toml")));
+    assert_eq!(Config::default().trade, None, "drywall by default");
+}
+
+#[test]
 fn bad_configuration_names_the_file_or_variable() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("bad.toml");

@@ -252,3 +252,42 @@ fn the_local_llm_without_a_server_says_where_it_looked() {
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("no model at /nonexistent/model.gguf"), "{stderr}");
 }
+
+/// `--trade FILE`: the same site read in another trade's words. A case in
+/// those words passes with the trade and fails without it; a bad trade file
+/// stops the run with its name and what is wrong.
+#[test]
+fn eval_reads_instructions_in_the_words_of_the_trade_it_is_given() {
+    let dir = tempfile::tempdir().unwrap();
+    let trade = dir.path().join("ceiling.toml");
+    std::fs::write(
+        &trade,
+        "name = \"ceiling\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n",
+    )
+    .unwrap();
+    let cases = dir.path().join("ceiling.jsonl");
+    // 501 is a panel of the site: only the noun says it is asked for as a cell
+    // (without the trade, 502 and 501 are two tiles and the robot asks which).
+    std::fs::write(
+        &cases,
+        r#"{"id": "tile-as-cell", "kind": "not_present", "turns": [{"say": "put tile 502 in cell 501", "select": [], "expect": {"verdict": "reject", "reason": "not_present"}}]}
+{"id": "ok-tile", "kind": "correct", "turns": [{"say": "tile 502 goes in cell 604", "select": [], "expect": {"verdict": "confirm", "target": "502", "destination": "604"}}, {"say": "yes", "select": [], "expect": {"verdict": "okay"}}]}
+"#,
+    )
+    .unwrap();
+    let run = |trade_args: &[&std::ffi::OsStr]| {
+        cobuild().args(trade_args).args(["eval", "--json", "--cases"]).arg(&cases).output().unwrap()
+    };
+    let with = run(&["--trade".as_ref(), trade.as_os_str()]);
+    assert_eq!(with.status.code(), Some(0), "{}", crate::stdout_of(&with));
+    let report: serde_json::Value = serde_json::from_slice(&with.stdout).unwrap();
+    assert_eq!(report["results"].as_array().map(|r| r.len()), Some(2), "{report}");
+    let without = run(&[]);
+    assert_eq!(without.status.code(), Some(1), "drywall reads neither tile nor cell: {}", crate::stdout_of(&without));
+
+    std::fs::write(&trade, "name = \"ceiling\"\n[target]\nnoun = \"ceiling tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n").unwrap();
+    let bad = run(&["--trade".as_ref(), trade.as_os_str()]);
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("ceiling.toml") && err.contains("\"ceiling tile\" is not one lower-case word"), "{err}");
+}

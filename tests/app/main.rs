@@ -41,6 +41,7 @@ pub fn cpu_alone() -> std::sync::RwLockWriteGuard<'static, ()> {
 pub fn cobuild() -> std::process::Command {
     let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_cobuild"));
     c.env_remove("COBUILD_SITE")
+        .env_remove("COBUILD_TRADE")
         .env_remove("COBUILD_XR")
         .env_remove("COBUILD_WHISPER_MODEL")
         .env_remove("COBUILD_MIC")

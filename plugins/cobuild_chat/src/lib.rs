@@ -43,6 +43,9 @@ pub struct ChatSettings {
     pub approve_key: KeyCode,
     /// Held to talk (push-to-talk).
     pub talk_key: KeyCode,
+    /// The words for the site's elements on chips and labels ("panel 501",
+    /// "stud 602" in drywall); the session sets the site's.
+    pub trade: cobuild_task::Trade,
 }
 
 impl Default for ChatSettings {
@@ -51,6 +54,7 @@ impl Default for ChatSettings {
             panel_width: 380.0,
             approve_key: KeyCode::F2,
             talk_key: KeyCode::F1,
+            trade: cobuild_task::Trade::default(),
         }
     }
 }
@@ -117,9 +121,9 @@ impl ChatState {
         }
     }
 
-    /// "panel 501", "stud 602".
-    pub fn chip_label(s: &Selection) -> String {
-        format!("{} {}", s.role.noun(), s.element_id)
+    /// "panel 501", "stud 602", in the trade's nouns.
+    pub fn chip_label(s: &Selection, trade: &cobuild_task::Trade) -> String {
+        format!("{} {}", trade.noun(s.role), s.element_id)
     }
 
     /// Send: the input and the chips go out; both are cleared. An empty message
@@ -245,9 +249,9 @@ impl Plugin for ChatPlugin {
 }
 
 /// The label beside the mouse over a pointable element: its ID, role and name
-/// ("panel 501 · Drywall panel 501").
-pub fn hover_label_text(p: &cobuild_pointer::Pointable, name: Option<&str>) -> String {
-    let head = format!("{} {}", p.role.noun(), p.id);
+/// ("panel 501 · Drywall panel 501"), in the trade's nouns.
+pub fn hover_label_text(p: &cobuild_pointer::Pointable, name: Option<&str>, trade: &cobuild_task::Trade) -> String {
+    let head = format!("{} {}", trade.noun(p.role), p.id);
     match name {
         Some(n) if !n.is_empty() && n != p.id => format!("{head} · {n}"),
         _ => head,
@@ -258,6 +262,7 @@ fn hover_label(
     mut contexts: EguiContexts,
     hover: Res<cobuild_pointer::Hover>,
     names: Query<&Name>,
+    settings: Res<ChatSettings>,
 ) -> Result {
     let Some((entity, p)) = hover.0.get(&cobuild_pointer::PointerSource::Mouse) else {
         return Ok(());
@@ -266,7 +271,7 @@ fn hover_label(
     let Some(at) = ctx.pointer_hover_pos() else {
         return Ok(());
     };
-    let text = hover_label_text(p, names.get(*entity).ok().map(|n| n.as_str()));
+    let text = hover_label_text(p, names.get(*entity).ok().map(|n| n.as_str()), &settings.trade);
     egui::Area::new(egui::Id::new("cobuild-hover-label"))
         .fixed_pos(at + egui::vec2(16.0, 12.0))
         .order(egui::Order::Tooltip)
@@ -279,10 +284,14 @@ fn hover_label(
     Ok(())
 }
 
-fn collect_selections(mut selected: MessageReader<Selected>, mut chat: ResMut<ChatState>) {
+fn collect_selections(
+    mut selected: MessageReader<Selected>,
+    mut chat: ResMut<ChatState>,
+    settings: Res<ChatSettings>,
+) {
     for s in selected.read() {
         let selection = Selection::new(s.element_id.as_str(), s.role);
-        let label = ChatState::chip_label(&selection);
+        let label = ChatState::chip_label(&selection, &settings.trade);
         chat.select(selection, s.selected);
         debug!("chat: {label} {} the message", if s.selected { "joins" } else { "leaves" });
     }
@@ -416,7 +425,7 @@ fn chat_panel(
                 ui,
                 &mut chat,
                 &dialogue,
-                (voice.as_deref(), settings.talk_key),
+                (voice.as_deref(), &settings),
                 now,
                 false,
             );
@@ -516,12 +525,13 @@ pub fn last_is_refusal(dialogue: &Dialogue) -> bool {
 }
 
 /// The panel's contents, for the docked desktop panel and the world-space one
-/// (which adds a keypad: there is no keyboard in VR).
+/// (which adds a keypad: there is no keyboard in VR), with the voice input's
+/// state and the chat's settings (the talk key, the trade's nouns).
 pub fn chat_contents(
     ui: &mut egui::Ui,
     chat: &mut ChatState,
     dialogue: &Dialogue,
-    voice: (Option<&VoiceStatus>, KeyCode),
+    (voice, settings): (Option<&VoiceStatus>, &ChatSettings),
     now: Duration,
     keypad: bool,
 ) -> ChatActions {
@@ -556,7 +566,7 @@ pub fn chat_contents(
                 let mut remove = None;
                 for (i, c) in chat.chips.iter().enumerate() {
                     if ui
-                        .button(format!("{} ×", ChatState::chip_label(c)))
+                        .button(format!("{} ×", ChatState::chip_label(c, &settings.trade)))
                         .on_hover_text("remove")
                         .clicked()
                     {
@@ -584,7 +594,7 @@ pub fn chat_contents(
             });
         }
         // Push-to-talk: held down while speaking, with what the voice input does.
-        let (line, level, enabled) = voice_line(voice.0, voice.1);
+        let (line, level, enabled) = voice_line(voice, settings.talk_key);
         ui.horizontal(|ui| {
             let talk = ui.add_enabled(enabled, egui::Button::new("🎤 Talk").sense(egui::Sense::drag()));
             let held = talk.is_pointer_button_down_on();

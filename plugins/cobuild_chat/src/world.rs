@@ -311,7 +311,7 @@ fn world_chat_ui(
                 ui,
                 &mut chat,
                 &dialogue,
-                (voice.as_deref(), settings.talk_key),
+                (voice.as_deref(), &settings),
                 now,
                 true,
             );

@@ -123,15 +123,26 @@ pub struct Conversation {
     pub(crate) saved_messages: usize,
 }
 
+/// In the trade's own language (English), the robot's sentences name the
+/// elements with the trade's nouns ("There is no cell 777 on this site").
+fn named_by_trade(mut replies: Replies, language: Language, trade: &cobuild_task::Trade) -> Replies {
+    if language == Language::English {
+        replies.reasons.target_noun = trade.target.noun.clone();
+        replies.reasons.destination_noun = trade.destination.noun.clone();
+    }
+    replies
+}
+
 impl Conversation {
     pub fn new(state: TaskState) -> Self {
+        let replies = named_by_trade(Replies::default(), Language::English, state.site().trade());
         Conversation {
             state,
             approval: ApprovalState::Idle,
             messages: Vec::new(),
             context: Context::default(),
             composer: Composer::default(),
-            replies: Replies::default(),
+            replies,
             language: Language::English,
             lexicon: Lexicon::default(),
             saved_messages: 0,
@@ -143,7 +154,7 @@ impl Conversation {
     pub fn with_language(mut self, language: Language) -> Self {
         self.language = language;
         self.composer = language.composer();
-        self.replies = language.replies();
+        self.replies = named_by_trade(language.replies(), language, self.state.site().trade());
         self.lexicon = language.lexicon();
         self
     }

@@ -1,13 +1,15 @@
 //! The offline engine: reads a worker's instruction — IDs said as digits or words,
 //! demonstratives with what was pointed at, ordinals ("second from the right"),
 //! sizes ("the 4 by 4 panel"), confirmations and corrections, polite filler — and
-//! says what it asks for, as an [`Interpretation`]. It decides nothing about
+//! says what it asks for, as an [`Interpretation`]. The nouns it knows ("panel",
+//! "board", "stud", "bay", and what a recogniser hears for them) are the site's
+//! trade ([`Site::trade`]), data. It decides nothing about
 //! whether the task is allowed: the conversation hands every request to the
 //! `cobuild_task` guard.
 //!
 //! Deterministic, no network, no model files, and fast (microseconds a turn).
 
-use cobuild_task::{ElementId, Ordinal, Role, Site, SizeRef, TaskState};
+use cobuild_task::{ElementId, Ordinal, Role, Site, SizeRef, TaskState, Trade};
 
 use crate::composer::Selection;
 use crate::words::{Token, has_phrase, join, tokens};
@@ -68,38 +70,6 @@ pub enum Unresolved {
     SizeOf { size: String, target: ElementId },
 }
 
-/// Nouns for panels, with what a speech recogniser often hears instead.
-const TARGET_NOUNS: &[&str] = &[
-    "panel",
-    "panels",
-    "board",
-    "boards",
-    "sheet",
-    "sheets",
-    "drywall",
-    "plasterboard",
-    "gypsum",
-    "sheetrock",
-    "pannel",
-    "panal",
-];
-/// Nouns for destinations, likewise ("stood" for "stud").
-const DESTINATION_NOUNS: &[&str] = &[
-    "stud",
-    "studs",
-    "position",
-    "spot",
-    "place",
-    "area",
-    "location",
-    "destination",
-    "portion",
-    "section",
-    "bay",
-    "slot",
-    "stood",
-    "stod",
-];
 /// Words that may stand between a noun and its number: "panel number 501".
 const ID_FILLER: &[&str] = &["number", "no", "id", "nr", "num", "is"];
 
@@ -156,24 +126,15 @@ const DENY_PHRASES: &[&str] = &[
 ];
 const BACK_REFERENCES: &[&str] = &["it", "same", "that one", "this one"];
 
-fn role_of_noun(word: &str) -> Option<Role> {
-    if TARGET_NOUNS.contains(&word) {
-        Some(Role::Target)
-    } else if DESTINATION_NOUNS.contains(&word) {
-        Some(Role::Destination)
-    } else {
-        None
-    }
-}
 
 /// The noun that governs the number at `i`, looking back over filler and over a
 /// list ("panel 501 or 502", "studs 602 and 604").
-fn noun_before(toks: &[Token], i: usize) -> Option<Role> {
+fn noun_before(trade: &Trade, toks: &[Token], i: usize) -> Option<Role> {
     let mut j = i;
     while j > 0 {
         j -= 1;
         let w = toks[j].text.as_str();
-        if let Some(r) = role_of_noun(w) {
+        if let Some(r) = trade.role_of(w) {
             return Some(r);
         }
         if ID_FILLER.contains(&w)
@@ -195,13 +156,13 @@ fn noun_before(toks: &[Token], i: usize) -> Option<Role> {
 }
 
 /// A noun right after the number: "501 panel", "the 602 stud".
-fn noun_after(toks: &[Token], i: usize) -> Option<Role> {
-    toks.get(i + 1).and_then(|t| role_of_noun(&t.text))
+fn noun_after(trade: &Trade, toks: &[Token], i: usize) -> Option<Role> {
+    toks.get(i + 1).and_then(|t| trade.role_of(&t.text))
 }
 
 /// Is the "left"/"right" at `i` about position ("on the right", "far left",
 /// "rightmost"), not "that's right" or "right there"?
-fn positional(toks: &[Token], i: usize) -> bool {
+fn positional(trade: &Trade, toks: &[Token], i: usize) -> bool {
     let w = toks[i].text.as_str();
     if w == "leftmost" || w == "rightmost" {
         return true;
@@ -212,26 +173,15 @@ fn positional(toks: &[Token], i: usize) -> bool {
         .unwrap_or("");
     let next = toks.get(i + 1).map(|t| t.text.as_str()).unwrap_or("");
     matches!(prev, "the" | "far" | "from" | "most" | "very")
-        || matches!(
-            next,
-            "area"
-                | "side"
-                | "position"
-                | "stud"
-                | "end"
-                | "portion"
-                | "one"
-                | "most"
-                | "spot"
-                | "bay"
-        )
+        || matches!(next, "side" | "end" | "one" | "most")
+        || trade.role_of(next) == Some(Role::Destination)
 }
 
-fn ordinal_phrase(toks: &[Token]) -> Option<Ordinal> {
+fn ordinal_phrase(trade: &Trade, toks: &[Token]) -> Option<Ordinal> {
     let i = toks
         .iter()
         .position(|t| matches!(t.text.as_str(), "left" | "right" | "leftmost" | "rightmost"))?;
-    if !positional(toks, i) {
+    if !positional(trade, toks, i) {
         return None;
     }
     let lo = i.saturating_sub(5);
@@ -251,11 +201,11 @@ fn ordinal_phrase(toks: &[Token]) -> Option<Ordinal> {
 
 /// Is a size word here about a panel ("the small panel", "the 4 by 4 one", "the
 /// big one"), rather than something else ("a big thank you")?
-fn size_phrase(toks: &[Token], text: &str) -> Option<SizeRef> {
+fn size_phrase(trade: &Trade, toks: &[Token], text: &str) -> Option<SizeRef> {
     let size = SizeRef::parse(text)?;
-    let about_panel = toks
-        .iter()
-        .any(|t| TARGET_NOUNS.contains(&t.text.as_str()) || t.text == "one" || t.text == "1");
+    let about_panel = toks.iter().any(|t| {
+        trade.role_of(&t.text) == Some(Role::Target) || t.text == "one" || t.text == "1"
+    });
     let class_named = matches!(size, SizeRef::Class(_));
     (about_panel || class_named).then_some(size)
 }
@@ -283,6 +233,7 @@ pub fn interpret(
     state: &TaskState,
 ) -> Interpretation {
     let toks = tokens(text);
+    let trade = site.trade();
     let mut mentions = Mentions::default();
 
     // 1. IDs, said or written.
@@ -299,7 +250,7 @@ pub fn interpret(
         }
         let num = &repaired(num, site);
         let id = ElementId(num.clone());
-        let noun = noun_before(&toks, i).or_else(|| noun_after(&toks, i));
+        let noun = noun_before(trade, &toks, i).or_else(|| noun_after(trade, &toks, i));
         let known = site.role_of(num);
         match (noun, known) {
             (Some(role), _) => mentions.push(role, id),
@@ -326,7 +277,7 @@ pub fn interpret(
     }
 
     // 3. Places by position: "the leftmost area", "second from the right".
-    if let Some(ordinal) = ordinal_phrase(&toks) {
+    if let Some(ordinal) = ordinal_phrase(trade, &toks) {
         match site.resolve_ordinal(ordinal) {
             Some(d) => mentions.push(Role::Destination, d.id.clone()),
             None => mentions.unresolved.push((Role::Destination, Unresolved::Place(ordinal))),
@@ -334,7 +285,7 @@ pub fn interpret(
     }
 
     // 4. Panels by size: "the 4 by 4 panel", "the small one".
-    if let Some(size) = size_phrase(&toks, &join(&toks)) {
+    if let Some(size) = size_phrase(trade, &toks, &join(&toks)) {
         let all = site.resolve_size(&size);
         if all.is_empty() {
             mentions.unresolved.push((Role::Target, Unresolved::Size(size.clone())));

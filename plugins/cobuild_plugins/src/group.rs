@@ -83,6 +83,7 @@ impl PluginGroup for CobuildPlugins {
         // The guard refuses what the robot can't carry.
         let state = self.state.with_carrier(carrier);
         let conversation = Conversation::new(state.clone()).with_language(self.dialogue.language);
+        let site_trade = state.site().trade().clone();
         let mut group = PluginGroupBuilder::start::<Self>()
             .add(SessionPlugin::new(state, self.journal))
             .add(SessionResources(Mutex::new(Some(Shared {
@@ -99,7 +100,8 @@ impl PluginGroup for CobuildPlugins {
                 robot: self.robot,
                 backend,
             });
-        if let Some(ui) = self.ui {
+        if let Some(mut ui) = self.ui {
+            ui.chat.trade = site_trade;
             group = group
                 .add(cobuild_pointer::PointerPlugin {
                     settings: ui.pointer,

@@ -7,6 +7,9 @@
 //!   (studs: ID, the sizes they take, their area name, their left-to-right order),
 //!   built from data — a TOML/JSON [`SiteSpec`], or a BIM model through
 //!   `cobuild_bim`. [`Site::drywall_lab`] is the paper's reference site.
+//! - [`Trade`]: the words for what is picked up and where it goes, with their
+//!   synonyms and mishearings — data (`prompts/drywall.toml` is the default),
+//!   carried by the site ([`Site::trade`]).
 //! - [`TaskState`]: what is installed where. [`TaskState::propose`] is the *guard*:
 //!   it accepts a [`TaskRequest`] as a [`Proposal`] or refuses it with a typed
 //!   [`Rejection`] (mismatched pairing, not present, already installed, partial
@@ -30,6 +33,7 @@ mod reasons;
 mod refs;
 mod site;
 mod state;
+mod trade;
 
 pub use journal::{Event, EventKind, Journal, JournalError, JournalMessage, Recovery};
 pub use reasons::{ReasonWords, capitalized, fill};
@@ -38,6 +42,7 @@ pub use site::{
     DRYWALL_LAB_TOML, Destination, DestinationSpec, ElementId, GYPSUM_BOARD_DENSITY, Pose, Role, Site, SiteError,
     SiteSpec, Target, TargetSpec,
 };
+pub use trade::{DRYWALL_TRADE_TOML, Noun, Trade, TradeError};
 pub use state::{
     Alternatives, Carrier, Conflict, DEFAULT_ALTERNATIVES, Installed, Proposal, Reason, Rejection,
     RejectionKind, Task, TaskRequest, TaskState,
@@ -47,6 +52,6 @@ pub use state::{
 pub mod prelude {
     pub use crate::{
         ElementId, EventKind, Journal, Ordinal, Pose, Proposal, Reason, Rejection, RejectionKind,
-        Role, Side, Site, SizeRef, Task, TaskRequest, TaskState,
+        Role, Side, Site, SizeRef, Task, TaskRequest, TaskState, Trade,
     };
 }

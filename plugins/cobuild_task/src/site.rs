@@ -15,6 +15,8 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+use crate::trade::Trade;
+
 /// The identity of a site element as people say it: the IFC `Tag` (e.g. `"501"`).
 #[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(transparent)]
@@ -62,21 +64,12 @@ impl PartialEq<&str> for ElementId {
 #[cfg_attr(feature = "reflect", derive(bevy_reflect::Reflect))]
 #[serde(rename_all = "snake_case")]
 pub enum Role {
-    /// Something the robot picks up (a drywall panel).
+    /// Something the robot picks up (a drywall panel). Its words: [`Trade`].
     Target,
     /// Somewhere it is installed (a stud / the area centred on it).
     Destination,
 }
 
-impl Role {
-    /// The word a worker uses for an element of this role on the drywall site.
-    pub fn noun(self) -> &'static str {
-        match self {
-            Role::Target => "panel",
-            Role::Destination => "stud",
-        }
-    }
-}
 
 impl fmt::Display for Role {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -259,9 +252,11 @@ pub struct Site {
     inner: Arc<SiteInner>,
 }
 
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 struct SiteInner {
     name: String,
+    /// The words for its elements.
+    trade: Trade,
     targets: Vec<Target>,
     /// Sorted left to right (`destinations[i].order == i`).
     destinations: Vec<Destination>,
@@ -453,6 +448,7 @@ impl Site {
         Ok(Site {
             inner: Arc::new(SiteInner {
                 name: spec.name,
+                trade: Trade::drywall(),
                 targets,
                 destinations,
                 target_index,
@@ -466,6 +462,20 @@ impl Site {
 
     pub fn name(&self) -> &str {
         &self.inner.name
+    }
+
+    /// The trade whose words name the site's elements (drywall unless
+    /// [`Site::with_trade`] said otherwise).
+    pub fn trade(&self) -> &Trade {
+        &self.inner.trade
+    }
+
+    /// The same site, its elements named by `trade`. The words are not part of
+    /// the site's identity: the [`fingerprint`](Site::fingerprint) stays.
+    pub fn with_trade(&self, trade: Trade) -> Site {
+        let mut inner = (*self.inner).clone();
+        inner.trade = trade;
+        Site { inner: Arc::new(inner) }
     }
 
     /// A stable hash of the identities and rules of the site (not of the poses), so

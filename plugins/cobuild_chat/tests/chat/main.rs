@@ -46,7 +46,8 @@ fn selections_become_chips_and_go_out_with_send() {
     select(&mut h, "604", Role::Destination, false); // toggled off again
     h.step();
     let chat = h.resource::<ChatState>();
-    let labels: Vec<String> = chat.chips.iter().map(ChatState::chip_label).collect();
+    let trade = cobuild_task::Trade::drywall();
+    let labels: Vec<String> = chat.chips.iter().map(|c| ChatState::chip_label(c, &trade)).collect();
     assert_eq!(labels, ["panel 501", "stud 602"]);
 
     let mut chat = h.world_mut().resource_mut::<ChatState>();
@@ -142,23 +143,30 @@ fn the_time_bar_counts_the_session_and_the_task() {
 }
 
 #[test]
-fn the_hover_label_names_the_element() {
+fn the_hover_label_names_the_element_in_the_trades_nouns() {
     use cobuild_chat::hover_label_text;
     use cobuild_pointer::Pointable;
+    let drywall = cobuild_task::Trade::drywall();
     let panel = Pointable {
         id: "501".into(),
         role: Role::Target,
     };
     assert_eq!(
-        hover_label_text(&panel, Some("Drywall panel 501")),
+        hover_label_text(&panel, Some("Drywall panel 501"), &drywall),
         "panel 501 · Drywall panel 501"
     );
     let stud = Pointable {
         id: "602".into(),
         role: Role::Destination,
     };
-    assert_eq!(hover_label_text(&stud, None), "stud 602");
-    assert_eq!(hover_label_text(&stud, Some("602")), "stud 602");
+    assert_eq!(hover_label_text(&stud, None, &drywall), "stud 602");
+    assert_eq!(hover_label_text(&stud, Some("602"), &drywall), "stud 602");
+    let mut ceiling = drywall.clone();
+    ceiling.target.noun = "tile".into();
+    ceiling.destination.noun = "cell".into();
+    assert_eq!(hover_label_text(&stud, None, &ceiling), "cell 602");
+    let chip = cobuild_dialogue::composer::Selection::new("501", Role::Target);
+    assert_eq!(ChatState::chip_label(&chip, &ceiling), "tile 501");
 }
 
 mod world_panel {
@@ -383,7 +391,7 @@ fn flag_is_enabled_by_a_refusal_and_a_click_on_it_flags() {
         };
         let mut out = None;
         let mut full = ctx.run_ui(input, |ui| {
-            out = Some(chat_contents(ui, chat, d, (None, KeyCode::F1), Duration::ZERO, false));
+            out = Some(chat_contents(ui, chat, d, (None, &ChatSettings::default()), Duration::ZERO, false));
         });
         // No renderer here: the font atlas is not uploaded anywhere.
         full.textures_delta.clear();

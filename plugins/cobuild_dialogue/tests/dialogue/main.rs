@@ -11,5 +11,6 @@ mod llm;
 use cobuild_testkit::mock_llm as mock;
 mod plugin;
 mod spanish;
+mod trade;
 mod transcript;
 mod words;

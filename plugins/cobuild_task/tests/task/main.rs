@@ -1,10 +1,11 @@
 //! The tests of `cobuild_task`: the site model, references, the guard (every
-//! rejection kind), and the journal's durability across a killed process.
+//! rejection kind), trades as data, and the journal's durability across a killed process.
 
 mod guard;
 mod journal;
 mod refs;
 mod site;
+mod trade;
 
 use cobuild_task::{DestinationSpec, ElementId, SiteSpec, TargetSpec};
 

@@ -1,0 +1,91 @@
+//! The offline engine reads the site's trade: another trade's nouns name the
+//! roles, and drywall's stop doing so.
+
+use cobuild_dialogue::conversation::{Conversation, Verdict};
+use cobuild_dialogue::offline::{Interpretation, interpret};
+use cobuild_task::{ElementId, RejectionKind, Site, TaskState, Trade};
+
+fn ceiling_lab() -> Site {
+    let trade = Trade::from_toml_str(
+        r#"
+name = "ceiling"
+[target]
+noun = "tile"
+plural = "tiles"
+misheard = ["style"]
+[destination]
+noun = "cell"
+plural = "cells"
+synonyms = ["opening"]
+"#,
+        "ceiling.toml",
+    )
+    .unwrap();
+    Site::drywall_lab().with_trade(trade)
+}
+
+fn ids(v: &[ElementId]) -> Vec<&str> {
+    v.iter().map(|i| i.as_str()).collect()
+}
+
+fn mentions(text: &str, site: &Site) -> (Vec<String>, Vec<String>) {
+    match interpret(text, &[], site, &TaskState::new(site.clone())) {
+        Interpretation::Instruct(m) => (
+            ids(&m.targets).iter().map(|s| s.to_string()).collect(),
+            ids(&m.destinations).iter().map(|s| s.to_string()).collect(),
+        ),
+        other => panic!("{text:?}: {other:?}"),
+    }
+}
+
+#[test]
+fn the_trades_nouns_name_the_roles_and_drywalls_stop_doing_so() {
+    let ceiling = ceiling_lab();
+    let drywall = Site::drywall_lab();
+    // 501 is a target of the site: named a cell, it is asked for as a destination.
+    assert_eq!(mentions("put style 502 in cell 501", &ceiling), (vec!["502".into()], vec!["501".into()]));
+    assert_eq!(mentions("put style 502 in cell 501", &drywall).0, vec!["502", "501"], "drywall reads no noun there");
+    assert_eq!(mentions("put panel 502 on stud 501", &drywall), (vec!["502".into()], vec!["501".into()]));
+    assert_eq!(mentions("put panel 502 on stud 501", &ceiling).0, vec!["502", "501"], "no stud in a ceiling");
+    // Unknown IDs take their role from the noun too.
+    assert_eq!(mentions("opening 777 gets tile 888", &ceiling), (vec!["888".into()], vec!["777".into()]));
+}
+
+#[test]
+fn sizes_and_places_are_read_with_the_trades_words() {
+    let ceiling = ceiling_lab();
+    let state = TaskState::new(ceiling.clone());
+    // "the small tile": a size about a target, in the trade's word.
+    let Interpretation::Instruct(m) = interpret("the small tile", &[], &ceiling, &state) else { panic!() };
+    assert!(!m.targets.is_empty(), "{m:?}");
+    let drywall = Site::drywall_lab();
+    assert!(
+        !matches!(interpret("the small tile", &[], &drywall, &TaskState::new(drywall.clone())), Interpretation::Instruct(_)),
+        "a tile is nothing on a drywall site"
+    );
+    // "on left cell": left is a place only because a cell follows it.
+    let Interpretation::Instruct(m) = interpret("tile 501 on left cell", &[], &ceiling, &state) else { panic!() };
+    assert_eq!(m.destinations.len(), 1, "{m:?}");
+    let Interpretation::Instruct(m) = interpret("panel 501 on left cell", &[], &drywall, &TaskState::new(drywall.clone())) else {
+        panic!()
+    };
+    assert!(m.destinations.is_empty(), "{m:?}");
+}
+
+#[test]
+fn the_guard_hears_the_trades_roles_in_a_conversation() {
+    let mut c = Conversation::new(TaskState::new(ceiling_lab()));
+    // A target named as a cell: the guard refuses it as the wrong role.
+    let r = c.say("put tile 502 in cell 501", &[]).clone();
+    assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::NotPresent)), "{}", r.text);
+    let r = c.say("put tile 501 in cell 777", &[]).clone();
+    assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::NotPresent)), "{}", r.text);
+    assert!(r.text.contains("There is no cell 777 on this site"), "the trade's noun: {}", r.text);
+    let r = c.say("put tile 501 in cell 602", &[]).clone();
+    assert_eq!(
+        r.verdict,
+        Some(Verdict::Confirm { target: "501".into(), destination: "602".into() }),
+        "{}",
+        r.text
+    );
+}

@@ -1,0 +1,150 @@
+//! A trade as data: the words a worker uses for the two roles of a site's
+//! elements — what the robot picks up ([`Role::Target`]) and where it goes
+//! ([`Role::Destination`]) — with their synonyms and what a speech recogniser
+//! often hears instead. A [`Site`](crate::Site) carries its trade; the
+//! drywall trade (`prompts/drywall.toml`) is the default.
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use serde::{Deserialize, Serialize};
+
+use crate::site::Role;
+
+/// The drywall trade's file, built in.
+pub const DRYWALL_TRADE_TOML: &str = include_str!("../../../prompts/drywall.toml");
+
+/// A trade's words.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Trade {
+    /// "drywall", "ceiling".
+    pub name: String,
+    /// What the robot picks up.
+    pub target: Noun,
+    /// Where it goes.
+    pub destination: Noun,
+    /// The sentence whisper's prompt starts with, before the site's IDs
+    /// ("Install the tile in the grid cell."); `None`: the language's own
+    /// (drywall's, in `prompts/replies*.toml`).
+    #[serde(default)]
+    pub voice_lead: Option<String>,
+}
+
+/// The words for one role.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Noun {
+    /// The word the robot uses ("panel").
+    pub noun: String,
+    /// Its plural ("panels").
+    pub plural: String,
+    /// Other words a worker uses for it ("board", "sheet").
+    #[serde(default)]
+    pub synonyms: Vec<String>,
+    /// What a recogniser hears instead ("pannel").
+    #[serde(default)]
+    pub misheard: Vec<String>,
+}
+
+impl Noun {
+    /// Every word that names this role.
+    pub fn words(&self) -> impl Iterator<Item = &str> {
+        [self.noun.as_str(), self.plural.as_str()]
+            .into_iter()
+            .chain(self.synonyms.iter().map(String::as_str))
+            .chain(self.misheard.iter().map(String::as_str))
+    }
+}
+
+/// A trade file that cannot be used.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum TradeError {
+    #[error("{source_name}: not a valid trade file: {message}")]
+    Parse { source_name: String, message: String },
+    #[error("{source_name}: {message}")]
+    Invalid { source_name: String, message: String },
+}
+
+impl Default for Trade {
+    fn default() -> Self {
+        Trade::drywall()
+    }
+}
+
+impl Trade {
+    /// The drywall trade of the paper.
+    pub fn drywall() -> Trade {
+        static DRYWALL: OnceLock<Trade> = OnceLock::new();
+        DRYWALL
+            .get_or_init(|| {
+                Trade::from_toml_str(DRYWALL_TRADE_TOML, "built-in prompts/drywall.toml")
+                    .expect("the built-in drywall trade is valid (tested)")
+            })
+            .clone()
+    }
+
+    /// Reads and checks a trade file's text; `source_name` names it in errors.
+    pub fn from_toml_str(text: &str, source_name: &str) -> Result<Trade, TradeError> {
+        let trade: Trade = toml::from_str(text).map_err(|e| TradeError::Parse {
+            source_name: source_name.to_owned(),
+            message: e.to_string(),
+        })?;
+        trade.check().map_err(|message| TradeError::Invalid {
+            source_name: source_name.to_owned(),
+            message,
+        })?;
+        Ok(trade)
+    }
+
+    /// Reads a trade file.
+    pub fn from_path(path: &Path) -> Result<Trade, TradeError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| TradeError::Parse {
+            source_name: name.clone(),
+            message: e.to_string(),
+        })?;
+        Trade::from_toml_str(&text, &name)
+    }
+
+    fn check(&self) -> Result<(), String> {
+        if self.name.trim().is_empty() {
+            return Err("the trade has no name".into());
+        }
+        for (role, noun) in [("target", &self.target), ("destination", &self.destination)] {
+            for w in noun.words() {
+                let plain = !w.is_empty()
+                    && w.chars().all(|c| c.is_alphabetic() && !c.is_uppercase());
+                if !plain {
+                    return Err(format!(
+                        "{role} word {w:?} is not one lower-case word (the engine reads words one at a time)"
+                    ));
+                }
+            }
+        }
+        if let Some(w) = self.target.words().find(|w| self.destination.words().any(|d| d == *w)) {
+            return Err(format!("{w:?} is a word for both the target and the destination"));
+        }
+        Ok(())
+    }
+
+    /// The words for a role.
+    pub fn noun_of(&self, role: Role) -> &Noun {
+        match role {
+            Role::Target => &self.target,
+            Role::Destination => &self.destination,
+        }
+    }
+
+    /// The word the robot uses for an element of this role.
+    pub fn noun(&self, role: Role) -> &str {
+        &self.noun_of(role).noun
+    }
+
+    /// The role a word names, if any ("boards" → target, "stood" → destination).
+    pub fn role_of(&self, word: &str) -> Option<Role> {
+        [Role::Target, Role::Destination]
+            .into_iter()
+            .find(|r| self.noun_of(*r).words().any(|w| w == word))
+    }
+}
