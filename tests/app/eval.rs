@@ -290,4 +290,72 @@ fn eval_reads_instructions_in_the_words_of_the_trade_it_is_given() {
     assert_eq!(bad.status.code(), Some(2));
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("ceiling.toml") && err.contains("\"ceiling tile\" is not one lower-case word"), "{err}");
+
+    // Its sentences are checked too: a key the robot has no sentence for.
+    std::fs::write(&trade, "name = \"ceiling\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n[replies]\nconfrim = \"…\"\n").unwrap();
+    let bad = run(&["--trade".as_ref(), trade.as_os_str()]);
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("ceiling.toml: the trade's [replies]") && err.contains("confrim"), "{err}");
+    // And its other languages.
+    std::fs::write(&trade, "name = \"ceiling\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n[languages.fr.means]\n\"dalle\" = \"tile\"\n").unwrap();
+    let bad = run(&["--trade".as_ref(), trade.as_os_str()]);
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(bad.status.code() == Some(2) && err.contains("[languages.fr]: `fr` is no other language"), "{err}");
+}
+
+/// A trade's `prompt` file is the language model's system prompt, filled
+/// from the site like drywall's; one that doesn't render stops the run.
+#[test]
+fn a_trades_prompt_file_is_what_the_language_model_is_told() {
+    use cobuild_testkit::mock_llm::{MockServer, completion, json_reply, task_call};
+    let dir = tempfile::tempdir().unwrap();
+    let trade = dir.path().join("ceiling.toml");
+    let words = "name = \"ceiling\"\nprompt = \"ceiling.md\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n";
+    std::fs::write(&trade, words).unwrap();
+    std::fs::write(
+        dir.path().join("ceiling.md"),
+        "You help a robot lay acoustic ceiling tiles into a suspended grid.\n{% for t in targets %}- tile {{ t.id }}: {{ t.size }}\n{% endfor %}",
+    )
+    .unwrap();
+    let cases = dir.path().join("one.jsonl");
+    std::fs::write(
+        &cases,
+        r#"{"id": "ok-tile", "kind": "correct", "turns": [{"say": "tile 502 in cell 604", "select": [], "expect": {"verdict": "confirm", "target": "502", "destination": "604"}}]}
+"#,
+    )
+    .unwrap();
+    let server = MockServer::start(vec![json_reply(completion(
+        "Tile 502 into cell 604. Is that correct?",
+        Some(task_call("instruct", Some("502"), Some("604"))),
+    ))]);
+    let cfg = dir.path().join("cobuild.toml");
+    std::fs::write(&cfg, "[dialogue.llm]\nmax_retries = 0\nstream = false\n").unwrap();
+    let out = cobuild()
+        .arg("--trade")
+        .arg(&trade)
+        .args(["eval", "--backend", "openai", "--model", "mock", "--config"])
+        .arg(&cfg)
+        .arg("--base-url")
+        .arg(&server.base_url)
+        .arg("--cases")
+        .arg(&cases)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}{}", crate::stdout_of(&out), String::from_utf8_lossy(&out.stderr));
+    let asked = server.requests.lock().unwrap();
+    let system = asked[0].body["messages"][0]["content"].as_str().unwrap().to_owned();
+    assert!(system.starts_with("You help a robot lay acoustic ceiling tiles"), "{system}");
+    assert!(system.contains("- tile 502: 4x8"), "filled from the site: {system}");
+    drop(asked);
+
+    std::fs::write(dir.path().join("ceiling.md"), "{% for t in targets %}unclosed").unwrap();
+    let out = cobuild().arg("--trade").arg(&trade).args(["eval", "--cases"]).arg(&cases).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("ceiling.toml: the trade's prompt"), "{err}");
+    std::fs::remove_file(dir.path().join("ceiling.md")).unwrap();
+    let out = cobuild().arg("--trade").arg(&trade).args(["eval", "--cases"]).arg(&cases).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.code() == Some(2) && err.contains("its prompt") && err.contains("ceiling.md"), "{err}");
 }

@@ -123,19 +123,19 @@ pub struct Conversation {
     pub(crate) saved_messages: usize,
 }
 
-/// In the trade's own language (English), the robot's sentences name the
-/// elements with the trade's nouns ("There is no cell 777 on this site").
-fn named_by_trade(mut replies: Replies, language: Language, trade: &cobuild_task::Trade) -> Replies {
-    if language == Language::English {
-        replies.reasons.target_noun = trade.target.noun.clone();
-        replies.reasons.destination_noun = trade.destination.noun.clone();
-    }
-    replies
+/// The robot's sentences for the site's trade in `language` ("There is no
+/// cell 777 on this site"). A trade whose sentences don't read (checked when
+/// the app loads it) keeps the language's shipped ones.
+fn trade_replies(language: Language, trade: &cobuild_task::Trade) -> Replies {
+    language.replies_for(trade).unwrap_or_else(|e| {
+        tracing::warn!("dialogue: the {} trade's sentences in {}: {e}; the shipped ones are used", trade.name, language.name());
+        language.replies()
+    })
 }
 
 impl Conversation {
     pub fn new(state: TaskState) -> Self {
-        let replies = named_by_trade(Replies::default(), Language::English, state.site().trade());
+        let replies = trade_replies(Language::English, state.site().trade());
         Conversation {
             state,
             approval: ApprovalState::Idle,
@@ -154,8 +154,8 @@ impl Conversation {
     pub fn with_language(mut self, language: Language) -> Self {
         self.language = language;
         self.composer = language.composer();
-        self.replies = named_by_trade(language.replies(), language, self.state.site().trade());
-        self.lexicon = language.lexicon();
+        self.replies = trade_replies(language, self.state.site().trade());
+        self.lexicon = language.lexicon_for(self.state.site().trade());
         self
     }
 

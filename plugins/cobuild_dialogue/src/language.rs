@@ -5,7 +5,8 @@
 //! the engine's own before it reads them — "pon la placa quinientos uno en el
 //! montante seis cero dos" reads as "put the panel 501 on the stud 602".
 //! Numbers said in words are grammar, not vocabulary: each language's are read
-//! here ([`spanish_number`]).
+//! here ([`spanish_number`]). A site's trade lays its own sentences and words
+//! over a language's ([`Language::replies_for`], [`Language::lexicon_for`]).
 
 use std::collections::HashMap;
 
@@ -13,6 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::composer::Composer;
 use crate::replies::Replies;
+use cobuild_task::Trade;
 
 /// A language the robot speaks with the worker.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -70,6 +72,50 @@ impl Language {
         match self {
             Language::English => Composer::default(),
             Language::Spanish => toml::from_str(COMPOSER_ES).expect("prompts/composer.es.toml is valid (tested)"),
+        }
+    }
+
+    /// The robot's sentences in this language for a trade: the language's
+    /// shipped ones (drywall's), the trade's laid over them key by key — in
+    /// English its `[replies]`, else its `[languages.<code>.replies]` — and,
+    /// in English, the trade's nouns in the guard's reasons unless its
+    /// sentences name others. An unknown key or a sentence of the wrong type
+    /// is an error.
+    pub fn replies_for(self, trade: &Trade) -> Result<Replies, toml::de::Error> {
+        let mut over = match self {
+            Language::English => toml::Table::new(),
+            Language::Spanish => toml::from_str(REPLIES_ES).expect("prompts/replies.es.toml is valid (tested)"),
+        };
+        let trades = match self {
+            Language::English => Some(&trade.replies),
+            other => trade.languages.get(other.code()).map(|l| &l.replies),
+        };
+        if let Some(t) = trades {
+            crate::replies::overlay(&mut over, t.clone());
+        }
+        if self == Language::English
+            && let toml::Value::Table(r) = over
+                .entry("reasons")
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        {
+            r.entry("target_noun").or_insert_with(|| trade.target.noun.clone().into());
+            r.entry("destination_noun").or_insert_with(|| trade.destination.noun.clone().into());
+        }
+        Replies::from_table(over)
+    }
+
+    /// What the worker's words mean to the offline engine on a trade: the
+    /// language's shipped words with the trade's `[languages.<code>.means]`
+    /// over them (English is the engine's own: nothing to translate).
+    pub fn lexicon_for(self, trade: &Trade) -> Lexicon {
+        let extra = trade.languages.get(self.code()).map(|l| &l.means);
+        match (self, extra) {
+            (Language::English, _) | (_, None) => self.lexicon(),
+            (_, Some(means)) => {
+                let mut l = self.lexicon();
+                l.add(means.iter().map(|(k, v)| (k.clone(), v.clone())));
+                l
+            }
         }
     }
 
@@ -147,16 +193,24 @@ impl Lexicon {
     /// A `words.<code>.toml`: a `[means]` table of phrase → the engine's words.
     pub fn from_toml(text: &str) -> Result<Lexicon, toml::de::Error> {
         let file: LexiconFile = toml::from_str(text)?;
-        let mut phrases: HashMap<String, Vec<(Vec<String>, String)>> = HashMap::new();
-        for (phrase, means) in file.means {
+        let mut lexicon = Lexicon::default();
+        lexicon.add(file.means);
+        Ok(lexicon)
+    }
+
+    /// More phrases (phrase → the engine's words); one already there is
+    /// replaced.
+    pub fn add(&mut self, means: impl IntoIterator<Item = (String, String)>) {
+        for (phrase, means) in means {
             let words = plain_words(&phrase);
             let Some(first) = words.first().cloned() else { continue };
-            phrases.entry(first).or_default().push((words, means));
+            let list = self.phrases.entry(first).or_default();
+            list.retain(|(p, _)| *p != words);
+            list.push((words, means));
         }
-        for list in phrases.values_mut() {
+        for list in self.phrases.values_mut() {
             list.sort_by(|a, b| b.0.len().cmp(&a.0.len()).then_with(|| a.0.cmp(&b.0)));
         }
-        Ok(Lexicon { phrases, numbers: None })
     }
 
     /// Nothing to translate: the engine's own language.

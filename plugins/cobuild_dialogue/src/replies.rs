@@ -74,7 +74,7 @@ impl Default for Replies {
 }
 
 /// `over`'s keys laid over `base`'s, tables key by key.
-fn overlay(base: &mut toml::Table, over: toml::Table) {
+pub(crate) fn overlay(base: &mut toml::Table, over: toml::Table) {
     for (k, v) in over {
         match (base.get_mut(&k), v) {
             (Some(toml::Value::Table(b)), toml::Value::Table(o)) => overlay(b, o),
@@ -88,8 +88,13 @@ fn overlay(base: &mut toml::Table, over: toml::Table) {
 impl Replies {
     /// A replies file: its sentences over the shipped English ones.
     pub fn from_toml(text: &str) -> Result<Replies, toml::de::Error> {
+        Replies::from_table(toml::from_str(text)?)
+    }
+
+    /// These sentences over the shipped English ones.
+    pub fn from_table(over: toml::Table) -> Result<Replies, toml::de::Error> {
         let mut base: toml::Table = toml::from_str(DEFAULT_REPLIES_TOML).expect("prompts/replies.toml is valid (tested)");
-        overlay(&mut base, toml::from_str(text)?);
+        overlay(&mut base, over);
         Replies::deserialize(base)
     }
 

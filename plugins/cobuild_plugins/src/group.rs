@@ -83,6 +83,11 @@ impl PluginGroup for CobuildPlugins {
         // The guard refuses what the robot can't carry.
         let state = self.state.with_carrier(carrier);
         let conversation = Conversation::new(state.clone()).with_language(self.dialogue.language);
+        // The language model's prompt: the one given, else the site's trade's.
+        let mut dialogue = self.dialogue;
+        if dialogue.prompt.is_none() {
+            dialogue.prompt = state.site().trade().prompt_text.clone();
+        }
         let site_trade = state.site().trade().clone();
         let mut group = PluginGroupBuilder::start::<Self>()
             .add(SessionPlugin::new(state, self.journal))
@@ -93,9 +98,7 @@ impl PluginGroup for CobuildPlugins {
                 voice_prompt,
             }))))
             .add(SiteScenePlugin)
-            .add(DialoguePlugin {
-                settings: self.dialogue,
-            })
+            .add(DialoguePlugin { settings: dialogue })
             .add(SiteRobotPlugin {
                 robot: self.robot,
                 backend,

@@ -3,23 +3,16 @@
 //! comes out as `501`.
 
 use cobuild_dialogue::language::Language;
-use cobuild_task::{Role, Site};
+use cobuild_task::Site;
 use cobuild_voice::VoicePrompt;
 use cobuild_voice::recognizer;
 
 /// The prompt (the language's `voice_lead`, then "Panel 501, …, stud 602, …"
 /// in its nouns) and the IDs a worker may say.
 pub fn site_prompt(site: &Site, language: Language) -> VoicePrompt {
-    let replies = language.replies();
-    // In English the trade's own nouns ("Tile 501, …, cell 609").
-    let (panel, stud) = match language {
-        Language::English => (site.trade().noun(Role::Target), site.trade().noun(Role::Destination)),
-        _ => (replies.reasons.target_noun.as_str(), replies.reasons.destination_noun.as_str()),
-    };
-    let lead = match (language, &site.trade().voice_lead) {
-        (Language::English, Some(lead)) => lead.as_str(),
-        _ => replies.voice_lead.as_str(),
-    };
+    // The trade's own lead and nouns ("Tile 501, …, cell 609").
+    let replies = language.replies_for(site.trade()).unwrap_or_else(|_| language.replies());
+    let (panel, stud) = (replies.reasons.target_noun.as_str(), replies.reasons.destination_noun.as_str());
     let targets = site.targets().iter().map(|t| (panel, t.id.as_str()));
     let destinations = site.destinations().iter().map(|d| (stud, d.id.as_str()));
     let ids = site
@@ -29,7 +22,7 @@ pub fn site_prompt(site: &Site, language: Language) -> VoicePrompt {
         .chain(site.destinations().iter().map(|d| d.id.as_str().to_owned()))
         .collect();
     VoicePrompt {
-        text: recognizer::site_prompt(lead, targets.chain(destinations)),
+        text: recognizer::site_prompt(&replies.voice_lead, targets.chain(destinations)),
         ids,
     }
 }

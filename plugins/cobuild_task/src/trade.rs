@@ -24,11 +24,40 @@ pub struct Trade {
     pub target: Noun,
     /// Where it goes.
     pub destination: Noun,
-    /// The sentence whisper's prompt starts with, before the site's IDs
-    /// ("Install the tile in the grid cell."); `None`: the language's own
-    /// (drywall's, in `prompts/replies*.toml`).
+    /// The robot's English sentences for this trade, laid over the shipped
+    /// ones (`prompts/replies.toml`, drywall's) key by key: a trade file
+    /// needs only the sentences it changes (`voice_lead` there starts
+    /// whisper's prompt). Checked by `cobuild_dialogue`
+    /// (`Language::replies_for`), which knows the keys.
     #[serde(default)]
-    pub voice_lead: Option<String>,
+    pub replies: toml::Table,
+    /// The language model's system prompt for this trade: a minijinja
+    /// template file like `prompts/drywall.md`, relative to the trade file.
+    /// `None`: drywall's.
+    #[serde(default)]
+    pub prompt: Option<std::path::PathBuf>,
+    /// That file's text, read by [`Trade::from_path`].
+    #[serde(skip)]
+    pub prompt_text: Option<String>,
+    /// The trade in the other languages the dialogue speaks, by ISO 639-1
+    /// code (`[languages.es]`): the robot's sentences and the worker's words.
+    #[serde(default)]
+    pub languages: std::collections::BTreeMap<String, TradeLanguage>,
+}
+
+/// A trade in another language than English.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TradeLanguage {
+    /// The robot's sentences, laid over that language's shipped ones
+    /// (`prompts/replies.<code>.toml`) — its `[replies.reasons]` nouns too.
+    #[serde(default)]
+    pub replies: toml::Table,
+    /// What the worker's words mean in the offline engine's (English, the
+    /// trade's own) words, over `prompts/words.<code>.toml`'s `[means]`:
+    /// `"loseta" = "tile"`.
+    #[serde(default)]
+    pub means: std::collections::BTreeMap<String, String>,
 }
 
 /// The words for one role.
@@ -97,14 +126,22 @@ impl Trade {
         Ok(trade)
     }
 
-    /// Reads a trade file.
+    /// Reads a trade file, and its prompt file if it names one.
     pub fn from_path(path: &Path) -> Result<Trade, TradeError> {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| TradeError::Parse {
             source_name: name.clone(),
             message: e.to_string(),
         })?;
-        Trade::from_toml_str(&text, &name)
+        let mut trade = Trade::from_toml_str(&text, &name)?;
+        if let Some(prompt) = &trade.prompt {
+            let file = path.parent().unwrap_or(Path::new(".")).join(prompt);
+            trade.prompt_text = Some(std::fs::read_to_string(&file).map_err(|e| TradeError::Invalid {
+                source_name: name.clone(),
+                message: format!("its prompt {}: {e}", file.display()),
+            })?);
+        }
+        Ok(trade)
     }
 
     fn check(&self) -> Result<(), String> {

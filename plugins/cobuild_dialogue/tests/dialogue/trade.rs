@@ -3,6 +3,8 @@
 
 use cobuild_dialogue::conversation::{Conversation, Verdict};
 use cobuild_dialogue::offline::{Interpretation, interpret};
+use cobuild_dialogue::language::Language;
+use cobuild_dialogue::replies::Replies;
 use cobuild_task::{ElementId, RejectionKind, Site, TaskState, Trade};
 
 fn ceiling_lab() -> Site {
@@ -88,4 +90,69 @@ fn the_guard_hears_the_trades_roles_in_a_conversation() {
         "{}",
         r.text
     );
+}
+
+#[test]
+fn a_trades_sentences_are_laid_over_the_shipped_ones() {
+    let mut trade = ceiling_lab().trade().clone();
+    trade.replies = toml::from_str(
+        r#"
+confirm = "You want me to lay tile {target} into cell {destination}{where}. Is that correct?"
+voice_lead = "Lay the ceiling tile into the grid cell."
+"#,
+    )
+    .unwrap();
+    let site = Site::drywall_lab().with_trade(trade.clone());
+    let mut c = Conversation::new(TaskState::new(site));
+    let r = c.say("tile 501 in cell 602", &[]).clone();
+    assert_eq!(r.text, "You want me to lay tile 501 into cell 602 (leftmost area). Is that correct?");
+    // What the trade doesn't change stays, with its nouns.
+    let replies = Language::English.replies_for(&trade).unwrap();
+    assert_eq!(replies.okay, "OKAY!!!");
+    assert_eq!(replies.voice_lead, "Lay the ceiling tile into the grid cell.");
+    assert_eq!(replies.reasons.noun(cobuild_task::Role::Destination), "cell");
+    assert_eq!(Language::English.replies_for(&Trade::drywall()).unwrap(), Replies::default(), "drywall's are the shipped ones");
+
+    trade.replies = toml::from_str("confrim = \"typo\"\n").unwrap();
+    let e = Language::English.replies_for(&trade).unwrap_err().to_string();
+    assert!(e.contains("confrim"), "{e}");
+    trade.replies = toml::from_str("[reasons]\nnot_present = 3\n").unwrap();
+    assert!(Language::English.replies_for(&trade).is_err(), "a sentence that is a number");
+}
+
+#[test]
+fn a_trade_in_spanish_brings_its_words_and_sentences() {
+    let mut trade = ceiling_lab().trade().clone();
+    trade.languages.insert(
+        "es".into(),
+        toml::from_str(
+            r#"
+[means]
+"loseta" = "tile"
+"losetas" = "tiles"
+"celda" = "cell"
+[replies]
+confirm = "Quieres que coloque la loseta {target} en la celda {destination}{where}. ¿Es correcto?"
+[replies.reasons]
+target_noun = "loseta"
+destination_noun = "celda"
+other_role = "{id} es una {actual}, no una {asked}."
+"#,
+        )
+        .unwrap(),
+    );
+    let site = Site::drywall_lab().with_trade(trade.clone());
+    let mut c = Conversation::new(TaskState::new(site.clone())).with_language(Language::Spanish);
+    let r = c.say("pon la loseta quinientos dos en la celda seiscientos cuatro", &[]).clone();
+    assert!(r.text.starts_with("Quieres que coloque la loseta 502 en la celda 604"), "{}", r.text);
+    // A panel of the site named as a cell, in Spanish: the trade's roles.
+    let r = c.say("no, pon la loseta 502 en la celda 501", &[]).clone();
+    assert!(matches!(r.verdict, Some(Verdict::Reject(RejectionKind::NotPresent))), "{:?} {}", r.verdict, r.text);
+    assert!(r.text.contains("501 es una loseta, no una celda."), "{}", r.text);
+    // What the trade doesn't say stays Spanish.
+    assert_eq!(c.say("sí", &[]).text, "Todavía no hay ninguna tarea que confirmar. ¿Qué panel instalo, y dónde?");
+    // Without a Spanish part, Spanish falls back on the language's own words.
+    assert_eq!(Language::Spanish.replies_for(ceiling_lab().trade()).unwrap(), Language::Spanish.replies());
+    trade.languages.get_mut("es").unwrap().replies = toml::from_str("confrim = \"x\"").unwrap();
+    assert!(Language::Spanish.replies_for(&trade).is_err());
 }
