@@ -114,6 +114,9 @@ pub enum VoiceCommand {
         /// Runs per length.
         #[arg(long, default_value_t = 5)]
         runs: usize,
+        /// Decoder threads, for Cobuild and faster-whisper alike.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
         /// A Python with faster-whisper, and the CTranslate2 model directory the
         /// ggml model was converted from: `--peer PYTHON --ct2 DIR`.
         #[arg(long, value_name = "PYTHON")]

@@ -211,12 +211,13 @@ pub fn run(config: &Config, command: &VoiceCommand) -> Result<ExitCode, StartErr
         VoiceCommand::Bench {
             wav,
             runs,
+            threads,
             peer,
             ct2,
         } => crate::voice_bench::run(
             config,
             wav.as_deref(),
-            *runs,
+            (*runs, *threads),
             peer.as_deref(),
             ct2.as_deref(),
         ),

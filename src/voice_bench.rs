@@ -18,7 +18,6 @@ use crate::StartError;
 use crate::config::Config;
 
 const LENGTHS_S: [usize; 3] = [2, 5, 10];
-const THREADS: usize = 2;
 const PEER_SCRIPT: &str = include_str!("../scripts/bench_faster_whisper.py");
 
 fn err(e: impl std::fmt::Display) -> StartError {
@@ -50,11 +49,11 @@ pub fn write_clip(path: &Path, samples: &[f32]) -> Result<(), StartError> {
 pub fn run(
     config: &Config,
     wav: Option<&Path>,
-    runs: usize,
+    (runs, threads): (usize, usize),
     peer: Option<&Path>,
     ct2: Option<&Path>,
 ) -> Result<ExitCode, StartError> {
-    let runs = runs.max(1);
+    let (runs, threads) = (runs.max(1), threads.max(1));
     let wav = wav.map(Path::to_owned).unwrap_or_else(crate::voice::sample_speech);
     let audio = crate::voice::read_wav(&wav)?;
     let longest = *LENGTHS_S.iter().max().unwrap_or(&10);
@@ -63,7 +62,7 @@ pub fn run(
     }
     let model = crate::voice::resolve_model(config).map_err(err)?;
     let settings = RecognizerSettings {
-        threads: THREADS,
+        threads,
         ..crate::voice::recognizer_settings(config)
     };
     let t = Instant::now();
@@ -72,7 +71,7 @@ pub fn run(
         .wait_ready(Duration::from_secs(300))
         .map_err(err)?;
     println!(
-        "model {} loaded and warmed up in {:.2} s; {THREADS} threads, greedy, {runs} runs per length",
+        "model {} loaded and warmed up in {:.2} s; {threads} threads, greedy, {runs} runs per length",
         model.display(),
         t.elapsed().as_secs_f64()
     );
@@ -134,7 +133,7 @@ pub fn run(
         ours.push((median(&mut times), text));
     }
     let theirs = match (peer, ct2) {
-        (Some(py), Some(dir)) => Some(run_peer(py, dir, runs, &clips)?),
+        (Some(py), Some(dir)) => Some(run_peer(py, dir, (runs, threads), &clips)?),
         (Some(_), None) | (None, Some(_)) => return Err(err("--peer and --ct2 go together")),
         (None, None) => None,
     };
@@ -182,14 +181,14 @@ fn tempdir() -> Result<PathBuf, StartError> {
 fn run_peer(
     python: &Path,
     ct2: &Path,
-    runs: usize,
+    (runs, threads): (usize, usize),
     clips: &[PathBuf],
 ) -> Result<Vec<(f64, String)>, StartError> {
     let out = std::process::Command::new(python)
         .arg("-c")
         .arg(PEER_SCRIPT)
         .arg(ct2)
-        .arg(THREADS.to_string())
+        .arg(threads.to_string())
         .arg(runs.to_string())
         .args(clips)
         .output()

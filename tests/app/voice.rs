@@ -80,6 +80,31 @@ fn transcribe_prints_jfk_and_its_timings() {
     );
 }
 
+/// `voice bench` (here without the faster-whisper peer, which CI doesn't
+/// install): one run per length through the app's capture and worker
+/// threads, the thread count it was given, a time and the words per length.
+#[test]
+fn voice_bench_times_each_length_with_the_threads_it_is_given() {
+    let _cpu = crate::cpu_shared();
+    let Some(model) = speech::ggml_model() else {
+        return;
+    };
+    let out = cobuild()
+        .args(["voice", "bench", "--runs", "1", "--threads", "1", "--whisper-model"])
+        .arg(model)
+        .output()
+        .unwrap();
+    let stdout = crate::stdout_of(&out);
+    assert!(out.status.success(), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("; 1 threads, greedy, 1 runs per length"), "{stdout}");
+    for len in ["2 s", "5 s", "10 s"] {
+        let row = stdout.lines().find(|l| l.starts_with(len) && l[len.len()..].trim_start().chars().next().is_some_and(|c| c.is_ascii_digit()));
+        let ms: f64 = row.and_then(|r| r[len.len()..].split_whitespace().next()).and_then(|v| v.parse().ok()).unwrap_or(0.0);
+        assert!(ms > 0.0, "no time for {len} in\n{stdout}");
+    }
+    assert!(stdout.to_lowercase().contains("my fellow americans"), "{stdout}");
+}
+
 /// A cache folder of its own whose models folder holds (a link to) the
 /// faster-whisper model `ct2`, under its own name; and that models folder.
 fn cache_with(ct2: &std::path::Path) -> (tempfile::TempDir, std::path::PathBuf) {
