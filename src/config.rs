@@ -5,7 +5,7 @@
 //! | key (cobuild.toml) | environment | flag | default |
 //! |---|---|---|---|
 //! | `site` (`.ifc`, `.toml`, `.json`) | `COBUILD_SITE` | `--site` | the built-in drywall lab (`assets/sites/drywall-lab.ifc`) |
-//! | `trade` (the words for what is picked and where it goes; a TOML file like `prompts/drywall.toml`) | `COBUILD_TRADE` | `--trade` | drywall |
+//! | `trade` (the words for what is picked and where it goes, and the trade's `[bim]` mapping under the file's; a TOML file like `prompts/drywall.toml`) | `COBUILD_TRADE` | `--trade` | drywall |
 //! | `load` (more IFC files to show) | — | `--load` (repeatable) | none |
 //! | `bim.targets`, `bim.destinations` (`classes`, `predefined_types`, `requires`) | — | — | `IfcPlate`/`IfcBuildingElementPart` with `Cobuild_Target.Size`; `IfcMember` `STUD` |
 //! | `bim.size_property`, `bim.accepts_property` | — | — | `Cobuild_Target.Size`, `Cobuild_Destination.AcceptsPanel` |
@@ -66,8 +66,12 @@ pub struct Config {
     pub xr: XrMode,
     pub window: WindowConfig,
     pub dialogue: DialogueConfig,
-    /// How a BIM site maps onto targets and destinations.
+    /// How a BIM site maps onto targets and destinations: the built-in
+    /// mapping, the trade's `[bim]` over it, the file's `[bim]` over that.
     pub bim: cobuild_bim::site::SiteMapping,
+    /// The `[bim]` table as the file wrote it, to lay over a trade's.
+    #[serde(skip)]
+    pub bim_file: toml::Table,
     /// More IFC models to load into the scene (in the background).
     pub load: Vec<PathBuf>,
     /// Voice input: `cobuild_voice::VoiceSettings` itself (`model` unset: the
@@ -204,6 +208,7 @@ impl Default for Config {
             window: WindowConfig::default(),
             dialogue: DialogueConfig::default(),
             bim: Default::default(),
+            bim_file: toml::Table::new(),
             load: Vec::new(),
             voice: cobuild_voice::VoiceSettings::default(),
             vr: cobuild_xr::XrControls::default(),
@@ -239,10 +244,15 @@ pub fn default_config_paths() -> Vec<PathBuf> {
 impl Config {
     /// Parses a configuration file's text.
     pub fn from_toml(text: &str, path: &Path) -> Result<Config, ConfigError> {
-        let config: Config = toml::from_str(text).map_err(|e| ConfigError::File {
+        let mut config: Config = toml::from_str(text).map_err(|e| ConfigError::File {
             path: path.to_owned(),
             message: e.to_string(),
         })?;
+        if let Ok(mut table) = text.parse::<toml::Table>()
+            && let Some(toml::Value::Table(bim)) = table.remove("bim")
+        {
+            config.bim_file = bim;
+        }
         if let Some(key) = config.ros.unknown.keys().next() {
             return Err(ConfigError::File {
                 path: path.to_owned(),
@@ -388,6 +398,9 @@ impl Config {
             // Spawning a simulator only makes sense for the ROS backend.
             config.robot_backend = RobotBackend::Ros;
         }
+        if let Some(path) = config.trade.clone() {
+            config.bim = config.mapping_with_trade(&path)?;
+        }
         if let Some(message) = config.robot_placement.problem() {
             return Err(ConfigError::Invalid { key: "robot_placement", message });
         }
@@ -415,6 +428,24 @@ impl Config {
     pub fn set_language(&mut self, l: cobuild_dialogue::language::Language) {
         self.dialogue.language = Some(l);
         self.voice.language = l.code().to_owned();
+    }
+
+    /// The BIM mapping on a trade: the built-in one, the trade file's `[bim]`
+    /// over it, this file's `[bim]` over that.
+    fn mapping_with_trade(&self, trade: &Path) -> Result<cobuild_bim::site::SiteMapping, ConfigError> {
+        let bad = |message: String| ConfigError::File { path: trade.to_owned(), message };
+        let text = std::fs::read_to_string(trade).map_err(|e| bad(e.to_string()))?;
+        let mut file: toml::Table = text.parse().map_err(|e: toml::de::Error| bad(e.to_string()))?;
+        let trades = match file.remove("bim") {
+            Some(toml::Value::Table(t)) => t,
+            Some(_) => return Err(bad("[bim] is not a table".into())),
+            None => toml::Table::new(),
+        };
+        let mut mapping = toml::Table::try_from(cobuild_bim::site::SiteMapping::default())
+            .expect("the built-in mapping is a table");
+        cobuild_task::overlay(&mut mapping, trades);
+        cobuild_task::overlay(&mut mapping, self.bim_file.clone());
+        mapping.try_into().map_err(|e: toml::de::Error| bad(format!("[bim]: {}", e.message())))
     }
 
     /// The journal path for a site: the configured one, or one per site under the

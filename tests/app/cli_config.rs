@@ -73,16 +73,55 @@ fn flags_override_environment_override_file_override_defaults() {
 #[test]
 fn the_trade_comes_from_the_file_the_environment_or_the_flag() {
     let dir = tempfile::tempdir().unwrap();
+    let trade = |name: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, "name = \"t\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n").unwrap();
+        p
+    };
+    let (in_file, in_env, in_flag) = (trade("file-trade.toml"), trade("env-trade.toml"), trade("flag-trade.toml"));
     let file = dir.path().join("cobuild.toml");
-    std::fs::write(&file, "trade = \"file-trade.toml\"\n").unwrap();
+    std::fs::write(&file, format!("trade = {:?}\n", in_file.display().to_string())).unwrap();
     let mut args = RunArgs { config: Some(file), ..Default::default() };
-    assert_eq!(Config::load(&args, env(&[])).unwrap().trade, Some(PathBuf::from("file-trade.toml")));
-    let from_env = env(&[("COBUILD_TRADE", "env-trade.toml")]);
-    assert_eq!(Config::load(&args, from_env).unwrap().trade, Some(PathBuf::from("env-trade.toml")));
-    args.trade = Some("flag-trade.toml".into());
-    let from_env = env(&[("COBUILD_TRADE", "env-trade.toml")]);
-    assert_eq!(Config::load(&args, from_env).unwrap().trade, Some(PathBuf::from("flag-trade.toml")));
+    assert_eq!(Config::load(&args, env(&[])).unwrap().trade.as_ref(), Some(&in_file));
+    let e = in_env.display().to_string();
+    assert_eq!(Config::load(&args, env(&[("COBUILD_TRADE", &e)])).unwrap().trade.as_ref(), Some(&in_env));
+    args.trade = Some(in_flag.clone());
+    assert_eq!(Config::load(&args, env(&[("COBUILD_TRADE", &e)])).unwrap().trade.as_ref(), Some(&in_flag));
     assert_eq!(Config::default().trade, None, "drywall by default");
+    args.trade = Some(dir.path().join("absent.toml"));
+    let err = Config::load(&args, env(&[])).unwrap_err().to_string();
+    assert!(err.contains("absent.toml"), "{err}");
+}
+
+/// The trade's `[bim]` maps a model onto its roles, and the configuration
+/// file's `[bim]` is laid over it key by key.
+#[test]
+fn a_trades_bim_mapping_lies_under_the_files_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let trade = dir.path().join("ceiling.toml");
+    std::fs::write(
+        &trade,
+        "name = \"ceiling\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n\
+         [bim]\nsize_property = \"Pset_Tile.Size\"\naccepts_property = \"Pset_Cell.Takes\"\n[bim.targets]\nclasses = [\"IfcCovering\"]\npredefined_types = [\"CEILING\"]\n",
+    )
+    .unwrap();
+    let file = dir.path().join("cobuild.toml");
+    std::fs::write(&file, "[bim]\naccepts_property = \"Mine.Takes\"\n").unwrap();
+    let args = RunArgs { config: Some(file), trade: Some(trade.clone()), ..Default::default() };
+    let c = Config::load(&args, env(&[])).unwrap();
+    assert_eq!(c.bim.targets.classes, ["IfcCovering"]);
+    assert_eq!(c.bim.targets.predefined_types, ["CEILING"]);
+    assert_eq!(c.bim.size_property, "Pset_Tile.Size", "the trade's");
+    assert_eq!(c.bim.accepts_property, "Mine.Takes", "the file's own wins");
+    let built_in = cobuild_bim::site::SiteMapping::default();
+    assert_eq!(c.bim.destinations, built_in.destinations, "what neither says stays built in");
+    let without = Config::load(&RunArgs { trade: None, ..args.clone() }, env(&[])).unwrap();
+    assert_eq!(without.bim.size_property, built_in.size_property);
+    assert_eq!(without.bim.accepts_property, "Mine.Takes");
+
+    std::fs::write(&trade, "name = \"ceiling\"\n[bim]\nsize_propery = \"x\"\n").unwrap();
+    let e = Config::load(&args, env(&[])).unwrap_err().to_string();
+    assert!(e.contains("ceiling.toml") && e.contains("size_propery"), "{e}");
 }
 
 #[test]

@@ -73,17 +73,7 @@ impl Default for Replies {
     }
 }
 
-/// `over`'s keys laid over `base`'s, tables key by key.
-pub(crate) fn overlay(base: &mut toml::Table, over: toml::Table) {
-    for (k, v) in over {
-        match (base.get_mut(&k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => overlay(b, o),
-            (_, v) => {
-                base.insert(k, v);
-            }
-        }
-    }
-}
+pub(crate) use cobuild_task::overlay;
 
 impl Replies {
     /// A replies file: its sentences over the shipped English ones.

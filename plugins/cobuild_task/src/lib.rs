@@ -42,7 +42,7 @@ pub use site::{
     DRYWALL_LAB_TOML, Destination, DestinationSpec, ElementId, GYPSUM_BOARD_DENSITY, Pose, Role, Site, SiteError,
     SiteSpec, Target, TargetSpec,
 };
-pub use trade::{DRYWALL_TRADE_TOML, Noun, Trade, TradeError, TradeLanguage};
+pub use trade::{DRYWALL_TRADE_TOML, Noun, Trade, TradeError, TradeLanguage, overlay};
 pub use state::{
     Alternatives, Carrier, Conflict, DEFAULT_ALTERNATIVES, Installed, Proposal, Reason, Rejection,
     RejectionKind, Task, TaskRequest, TaskState,

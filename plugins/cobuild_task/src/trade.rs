@@ -39,10 +39,28 @@ pub struct Trade {
     /// That file's text, read by [`Trade::from_path`].
     #[serde(skip)]
     pub prompt_text: Option<String>,
+    /// How a BIM model maps onto this trade's targets and destinations: the
+    /// keys of `cobuild.toml`'s `[bim]` (classes, property names), with the
+    /// user's own `[bim]` laid over them. Read by the app's configuration.
+    #[serde(default)]
+    pub bim: toml::Table,
     /// The trade in the other languages the dialogue speaks, by ISO 639-1
     /// code (`[languages.es]`): the robot's sentences and the worker's words.
     #[serde(default)]
     pub languages: std::collections::BTreeMap<String, TradeLanguage>,
+}
+
+/// `over`'s keys laid over `base`'s, tables key by key: how a trade's
+/// sentences lie over the shipped ones, and a user's settings over a trade's.
+pub fn overlay(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => overlay(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
 }
 
 /// A trade in another language than English.
