@@ -75,7 +75,7 @@ fn the_trade_comes_from_the_file_the_environment_or_the_flag() {
     let dir = tempfile::tempdir().unwrap();
     let trade = |name: &str| {
         let p = dir.path().join(name);
-        std::fs::write(&p, "name = \"t\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n").unwrap();
+        std::fs::write(&p, crate::ceiling_trade("")).unwrap();
         p
     };
     let (in_file, in_env, in_flag) = (trade("file-trade.toml"), trade("env-trade.toml"), trade("flag-trade.toml"));
@@ -101,8 +101,7 @@ fn a_trades_bim_mapping_lies_under_the_files_own() {
     let trade = dir.path().join("ceiling.toml");
     std::fs::write(
         &trade,
-        "name = \"ceiling\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n\
-         [bim]\nsize_property = \"Pset_Tile.Size\"\naccepts_property = \"Pset_Cell.Takes\"\n[bim.targets]\nclasses = [\"IfcCovering\"]\npredefined_types = [\"CEILING\"]\n",
+        crate::ceiling_trade("[bim]\nsize_property = \"Pset_Tile.Size\"\naccepts_property = \"Pset_Cell.Takes\"\n[bim.targets]\nclasses = [\"IfcCovering\"]\npredefined_types = [\"CEILING\"]\n"),
     )
     .unwrap();
     let file = dir.path().join("cobuild.toml");

@@ -262,7 +262,7 @@ fn eval_reads_instructions_in_the_words_of_the_trade_it_is_given() {
     let trade = dir.path().join("ceiling.toml");
     std::fs::write(
         &trade,
-        "name = \"ceiling\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n",
+        crate::ceiling_trade(""),
     )
     .unwrap();
     let cases = dir.path().join("ceiling.jsonl");
@@ -285,20 +285,20 @@ fn eval_reads_instructions_in_the_words_of_the_trade_it_is_given() {
     let without = run(&[]);
     assert_eq!(without.status.code(), Some(1), "drywall reads neither tile nor cell: {}", crate::stdout_of(&without));
 
-    std::fs::write(&trade, "name = \"ceiling\"\n[target]\nnoun = \"ceiling tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n").unwrap();
+    std::fs::write(&trade, crate::ceiling_trade("").replace("\"tile\"", "\"ceiling tile\"")).unwrap();
     let bad = run(&["--trade".as_ref(), trade.as_os_str()]);
     assert_eq!(bad.status.code(), Some(2));
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("ceiling.toml") && err.contains("\"ceiling tile\" is not one lower-case word"), "{err}");
 
     // Its sentences are checked too: a key the robot has no sentence for.
-    std::fs::write(&trade, "name = \"ceiling\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n[replies]\nconfrim = \"…\"\n").unwrap();
+    std::fs::write(&trade, crate::ceiling_trade("[replies]\nconfrim = \"…\"\n")).unwrap();
     let bad = run(&["--trade".as_ref(), trade.as_os_str()]);
     assert_eq!(bad.status.code(), Some(2));
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("ceiling.toml: the trade's [replies]") && err.contains("confrim"), "{err}");
     // And its other languages.
-    std::fs::write(&trade, "name = \"ceiling\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n[languages.fr.means]\n\"dalle\" = \"tile\"\n").unwrap();
+    std::fs::write(&trade, crate::ceiling_trade("[languages.fr.means]\n\"dalle\" = \"tile\"\n")).unwrap();
     let bad = run(&["--trade".as_ref(), trade.as_os_str()]);
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(bad.status.code() == Some(2) && err.contains("[languages.fr]: `fr` is no other language"), "{err}");
@@ -311,8 +311,7 @@ fn a_trades_prompt_file_is_what_the_language_model_is_told() {
     use cobuild_testkit::mock_llm::{MockServer, completion, json_reply, task_call};
     let dir = tempfile::tempdir().unwrap();
     let trade = dir.path().join("ceiling.toml");
-    let words = "name = \"ceiling\"\nprompt = \"ceiling.md\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n";
-    std::fs::write(&trade, words).unwrap();
+    std::fs::write(&trade, crate::ceiling_trade("").replace("[target]", "prompt = \"ceiling.md\"\n[target]")).unwrap();
     std::fs::write(
         dir.path().join("ceiling.md"),
         "You help a robot lay acoustic ceiling tiles into a suspended grid.\n{% for t in targets %}- tile {{ t.id }}: {{ t.size }}\n{% endfor %}",

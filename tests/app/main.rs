@@ -36,6 +36,11 @@ pub fn cpu_alone() -> std::sync::RwLockWriteGuard<'static, ()> {
     CPU.write().unwrap_or_else(|e| e.into_inner())
 }
 
+/// A trade file's text: the ceiling trade's nouns (tile, cell), then `more`.
+pub fn ceiling_trade(more: &str) -> String {
+    format!("name = \"ceiling\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n{more}")
+}
+
 /// The `cobuild` binary, run from a neutral folder (no ./cobuild.toml) without
 /// the site and mode variables of the environment.
 pub fn cobuild() -> std::process::Command {
