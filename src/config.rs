@@ -230,6 +230,8 @@ pub enum ConfigError {
     },
     #[error("configuration {key}: {message}")]
     Invalid { key: &'static str, message: String },
+    #[error(transparent)]
+    Trade(#[from] cobuild_task::TradeError),
 }
 
 /// Where a configuration file is looked for when `--config` is not given.
@@ -432,20 +434,18 @@ impl Config {
 
     /// The BIM mapping on a trade: the built-in one, the trade file's `[bim]`
     /// over it, this file's `[bim]` over that.
-    fn mapping_with_trade(&self, trade: &Path) -> Result<cobuild_bim::site::SiteMapping, ConfigError> {
-        let bad = |message: String| ConfigError::File { path: trade.to_owned(), message };
-        let text = std::fs::read_to_string(trade).map_err(|e| bad(e.to_string()))?;
-        let mut file: toml::Table = text.parse().map_err(|e: toml::de::Error| bad(e.to_string()))?;
-        let trades = match file.remove("bim") {
-            Some(toml::Value::Table(t)) => t,
-            Some(_) => return Err(bad("[bim] is not a table".into())),
-            None => toml::Table::new(),
-        };
+    fn mapping_with_trade(&self, path: &Path) -> Result<cobuild_bim::site::SiteMapping, ConfigError> {
+        let trade = cobuild_task::Trade::from_path(path)?;
         let mut mapping = toml::Table::try_from(cobuild_bim::site::SiteMapping::default())
             .expect("the built-in mapping is a table");
-        cobuild_task::overlay(&mut mapping, trades);
+        cobuild_task::overlay(&mut mapping, trade.bim);
         cobuild_task::overlay(&mut mapping, self.bim_file.clone());
-        mapping.try_into().map_err(|e: toml::de::Error| bad(format!("[bim]: {}", e.message())))
+        mapping.try_into().map_err(|e: toml::de::Error| {
+            ConfigError::Trade(cobuild_task::TradeError::Invalid {
+                source_name: path.display().to_string(),
+                message: format!("[bim]: {}", e.message()),
+            })
+        })
     }
 
     /// The journal path for a site: the configured one, or one per site under the

@@ -39,8 +39,8 @@ pub enum StartError {
     Site(#[from] cobuild_task::SiteError),
     #[error(transparent)]
     Trade(#[from] cobuild_task::TradeError),
-    #[error("{}: the trade's {what}: {message}", path.display())]
-    TradeFile { path: std::path::PathBuf, what: &'static str, message: String },
+    #[error("{}: {problem}", path.display())]
+    TradeFile { path: std::path::PathBuf, problem: cobuild_dialogue::trade::TradeProblem },
     #[error(transparent)]
     Journal(#[from] cobuild_task::JournalError),
     #[error(transparent)]
@@ -182,21 +182,9 @@ pub fn load_site(config: &Config) -> Result<LoadedSite, StartError> {
     let mut loaded = load_site_model(config)?;
     if let Some(path) = &config.trade {
         let trade = cobuild_task::Trade::from_path(path)?;
-        let bad = |what: &'static str, message: String| StartError::TradeFile { path: path.clone(), what, message };
-        use cobuild_dialogue::language::Language;
-        Language::English.replies_for(&trade).map_err(|e| bad("[replies]", e.message().to_owned()))?;
-        for code in trade.languages.keys() {
-            let language = Language::parse(code)
-                .filter(|l| *l != Language::English)
-                .ok_or_else(|| bad("languages", format!("[languages.{code}]: `{code}` is no other language the dialogue speaks (English is the trade's own)")))?;
-            language.replies_for(&trade).map_err(|e| bad("languages", format!("[languages.{code}.replies]: {}", e.message())))?;
-        }
         loaded.site = loaded.site.with_trade(trade);
-        if let Some(prompt) = &loaded.site.trade().prompt_text {
-            let state = TaskState::new(loaded.site.clone());
-            cobuild_dialogue::prompt::render_in(prompt, &state, Language::English)
-                .map_err(|e| bad("prompt", e.to_string()))?;
-        }
+        cobuild_dialogue::trade::check(loaded.site.trade(), &TaskState::new(loaded.site.clone()))
+            .map_err(|problem| StartError::TradeFile { path: path.clone(), problem })?;
     }
     Ok(loaded)
 }

@@ -118,7 +118,7 @@ fn a_trades_bim_mapping_lies_under_the_files_own() {
     assert_eq!(without.bim.size_property, built_in.size_property);
     assert_eq!(without.bim.accepts_property, "Mine.Takes");
 
-    std::fs::write(&trade, "name = \"ceiling\"\n[bim]\nsize_propery = \"x\"\n").unwrap();
+    std::fs::write(&trade, crate::ceiling_trade("[bim]\nsize_propery = \"x\"\n")).unwrap();
     let e = Config::load(&args, env(&[])).unwrap_err().to_string();
     assert!(e.contains("ceiling.toml") && e.contains("size_propery"), "{e}");
 }

@@ -123,19 +123,9 @@ pub struct Conversation {
     pub(crate) saved_messages: usize,
 }
 
-/// The robot's sentences for the site's trade in `language` ("There is no
-/// cell 777 on this site"). A trade whose sentences don't read (checked when
-/// the app loads it) keeps the language's shipped ones.
-fn trade_replies(language: Language, trade: &cobuild_task::Trade) -> Replies {
-    language.replies_for(trade).unwrap_or_else(|e| {
-        tracing::warn!("dialogue: the {} trade's sentences in {}: {e}; the shipped ones are used", trade.name, language.name());
-        language.replies()
-    })
-}
-
 impl Conversation {
     pub fn new(state: TaskState) -> Self {
-        let replies = trade_replies(Language::English, state.site().trade());
+        let replies = Language::English.replies_on(state.site().trade());
         Conversation {
             state,
             approval: ApprovalState::Idle,
@@ -154,7 +144,7 @@ impl Conversation {
     pub fn with_language(mut self, language: Language) -> Self {
         self.language = language;
         self.composer = language.composer();
-        self.replies = trade_replies(language, self.state.site().trade());
+        self.replies = language.replies_on(self.state.site().trade());
         self.lexicon = language.lexicon_for(self.state.site().trade());
         self
     }

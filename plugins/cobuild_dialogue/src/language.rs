@@ -61,9 +61,15 @@ impl Language {
 
     /// The robot's sentences in this language.
     pub fn replies(self) -> Replies {
+        Replies::from_table(self.shipped_replies()).expect("prompts/replies*.toml are valid (tested)")
+    }
+
+    /// This language's shipped sentences as they lie over the English ones
+    /// (English: nothing over them).
+    fn shipped_replies(self) -> toml::Table {
         match self {
-            Language::English => Replies::default(),
-            Language::Spanish => Replies::from_toml(REPLIES_ES).expect("prompts/replies.es.toml is valid (tested)"),
+            Language::English => toml::Table::new(),
+            Language::Spanish => toml::from_str(REPLIES_ES).expect("prompts/replies.es.toml is valid (tested)"),
         }
     }
 
@@ -82,10 +88,7 @@ impl Language {
     /// sentences name others. An unknown key or a sentence of the wrong type
     /// is an error.
     pub fn replies_for(self, trade: &Trade) -> Result<Replies, toml::de::Error> {
-        let mut over = match self {
-            Language::English => toml::Table::new(),
-            Language::Spanish => toml::from_str(REPLIES_ES).expect("prompts/replies.es.toml is valid (tested)"),
-        };
+        let mut over = self.shipped_replies();
         let trades = match self {
             Language::English => Some(&trade.replies),
             other => trade.languages.get(other.code()).map(|l| &l.replies),
@@ -104,19 +107,25 @@ impl Language {
         Replies::from_table(over)
     }
 
+    /// [`Language::replies_for`], or where a trade's sentences don't read
+    /// (checked when an app loads it, see [`crate::trade::check`]) the
+    /// language's shipped ones, with a warning.
+    pub fn replies_on(self, trade: &Trade) -> Replies {
+        self.replies_for(trade).unwrap_or_else(|e| {
+            tracing::warn!("dialogue: the {} trade's sentences in {}: {e}; the shipped ones are used", trade.name, self.name());
+            self.replies()
+        })
+    }
+
     /// What the worker's words mean to the offline engine on a trade: the
     /// language's shipped words with the trade's `[languages.<code>.means]`
     /// over them (English is the engine's own: nothing to translate).
     pub fn lexicon_for(self, trade: &Trade) -> Lexicon {
-        let extra = trade.languages.get(self.code()).map(|l| &l.means);
-        match (self, extra) {
-            (Language::English, _) | (_, None) => self.lexicon(),
-            (_, Some(means)) => {
-                let mut l = self.lexicon();
-                l.add(means.iter().map(|(k, v)| (k.clone(), v.clone())));
-                l
-            }
+        let mut l = self.lexicon();
+        if let Some(extra) = trade.languages.get(self.code()).filter(|_| self != Language::English) {
+            l.add(extra.means.iter().map(|(k, v)| (k.clone(), v.clone())));
         }
+        l
     }
 
     /// What the worker's words mean to the offline engine.

@@ -18,6 +18,7 @@
 //! - [`eval`]: scripted conversations, scored as in the paper's Table 5.
 //! - [`llm`]: any OpenAI-compatible Chat Completions server, streamed, with retries.
 //! - [`prompt`]: the system prompt, rendered from `prompts/drywall.md` and the site.
+//! - [`trade`]: a trade file's sentences and prompt, checked when an app loads it.
 //! - [`transcript`]: the conversation saved with the journal, exported as JSON lines or Markdown.
 
 pub mod composer;
@@ -28,6 +29,7 @@ pub mod llm;
 pub mod offline;
 pub mod prompt;
 pub mod replies;
+pub mod trade;
 pub mod transcript;
 pub mod words;
 

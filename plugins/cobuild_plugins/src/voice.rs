@@ -11,7 +11,7 @@ use cobuild_voice::recognizer;
 /// in its nouns) and the IDs a worker may say.
 pub fn site_prompt(site: &Site, language: Language) -> VoicePrompt {
     // The trade's own lead and nouns ("Tile 501, …, cell 609").
-    let replies = language.replies_for(site.trade()).unwrap_or_else(|_| language.replies());
+    let replies = language.replies_on(site.trade());
     let (panel, stud) = (replies.reasons.target_noun.as_str(), replies.reasons.destination_noun.as_str());
     let targets = site.targets().iter().map(|t| (panel, t.id.as_str()));
     let destinations = site.destinations().iter().map(|d| (stud, d.id.as_str()));
