@@ -313,8 +313,26 @@ fn text_report(report: &Inspect) -> String {
 
 /// `cobuild bim generate`.
 pub fn generate_site(args: &crate::cli::GenerateArgs) -> Result<ExitCode, StartError> {
+    if args.ceiling {
+        let mut layout = cobuild_bim::ceiling::CeilingLayout::ceiling_lab();
+        if let Some(name) = &args.name {
+            layout.name = name.clone();
+        }
+        let site = cobuild_bim::ceiling::generate_ceiling(&layout)?;
+        std::fs::write(&args.output, &site.text)
+            .map_err(|source| StartError::File { path: args.output.clone(), doing: "write", source })?;
+        eprintln!(
+            "cobuild: wrote {} ({} cells, {} tiles)",
+            args.output.display(),
+            site.cells.len(),
+            site.tiles.len()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
     let mut layout = LabLayout::drywall_lab();
-    layout.name = args.name.clone();
+    if let Some(name) = &args.name {
+        layout.name = name.clone();
+    }
     layout.studs = args.studs;
     layout.walls = args.walls;
     let site = generate::generate(&layout)?;
@@ -334,6 +352,10 @@ pub fn generate_site(args: &crate::cli::GenerateArgs) -> Result<ExitCode, StartE
 pub fn site(config: &crate::config::Config, file: &Path, json: bool) -> Result<ExitCode, StartError> {
     let model = import_with_progress(file)?;
     let crate::FoundSite { site, how, .. } = crate::site_from_bim_explained(&model, &config.bim)?;
+    let site = match &config.trade {
+        Some(path) => site.with_trade(cobuild_task::Trade::from_path(path)?),
+        None => site,
+    };
     if json {
         let targets: Vec<_> = site
             .targets()
@@ -360,7 +382,7 @@ pub fn site(config: &crate::config::Config, file: &Path, json: bool) -> Result<E
     }
     println!("areas ({}):", site.areas().len());
     for d in site.areas() {
-        println!("  stud {} — {}: takes {}", d.id, d.area.as_deref().unwrap_or("?"), d.accepts.join(", "));
+        println!("  {} {} — {}: takes {}", site.trade().destination.noun, d.id, d.area.as_deref().unwrap_or("?"), d.accepts.join(", "));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -242,9 +242,14 @@ pub struct GenerateArgs {
     /// Walls in a row.
     #[arg(long, default_value_t = 1)]
     pub walls: usize,
-    /// The site's name (also seeds the GlobalIds).
-    #[arg(long, default_value = "drywall-lab")]
-    pub name: String,
+    /// The site's name (also seeds the GlobalIds); default: drywall-lab,
+    /// or ceiling-lab with --ceiling.
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Write the ceiling trade's lab instead (prompts/ceiling.toml): a row of
+    /// suspended-ceiling grid cells and the acoustic tiles for them.
+    #[arg(long, conflicts_with_all = ["studs", "walls"])]
+    pub ceiling: bool,
 }
 
 #[derive(Clone, Debug, Args)]

@@ -433,13 +433,21 @@ impl Config {
     }
 
     /// The BIM mapping on a trade: the built-in one, the trade file's `[bim]`
-    /// over it, this file's `[bim]` over that.
+    /// over it, this file's `[bim]` over that — key by key, except that a
+    /// rule (`targets`, `destinations`) given is the whole rule: classes
+    /// named without predefined types take any.
     fn mapping_with_trade(&self, path: &Path) -> Result<cobuild_bim::site::SiteMapping, ConfigError> {
         let trade = cobuild_task::Trade::from_path(path)?;
         let mut mapping = toml::Table::try_from(cobuild_bim::site::SiteMapping::default())
             .expect("the built-in mapping is a table");
-        cobuild_task::overlay(&mut mapping, trade.bim);
-        cobuild_task::overlay(&mut mapping, self.bim_file.clone());
+        for over in [trade.bim, self.bim_file.clone()] {
+            for rule in ["targets", "destinations"] {
+                if over.contains_key(rule) {
+                    mapping.remove(rule);
+                }
+            }
+            cobuild_task::overlay(&mut mapping, over);
+        }
         mapping.try_into().map_err(|e: toml::de::Error| {
             ConfigError::Trade(cobuild_task::TradeError::Invalid {
                 source_name: path.display().to_string(),

@@ -69,6 +69,8 @@ pub enum StartError {
     #[error(transparent)]
     Layout(#[from] cobuild_bim::generate::LayoutError),
     #[error(transparent)]
+    CeilingLayout(#[from] cobuild_bim::ceiling::CeilingError),
+    #[error(transparent)]
     Robot(#[from] cobuild_robot::model::RobotError),
     #[error(transparent)]
     LocalLlm(#[from] local_llm::LocalLlmError),

@@ -207,8 +207,13 @@ pub fn desktop_app(
 fn spawn_camera(mut commands: Commands, tasks: Res<SiteTasks>) {
     let focus = site_centre(tasks.site());
     // From the worker's side and above the rack, so the arm between rack and
-    // wall is in view.
-    let orbit = OrbitCamera::new(focus, 0.95, 0.62, 11.0);
+    // wall is in view; for work overhead (a face-down trade), from below the
+    // ceiling, looking up at its underside as the worker does.
+    let orbit = if tasks.site().trade().placing.face == cobuild_task::Face::Down {
+        OrbitCamera::new(focus, 2.75, -0.2, 8.0)
+    } else {
+        OrbitCamera::new(focus, 0.95, 0.62, 11.0)
+    };
     commands.spawn((
         Name::new("Desktop camera"),
         Camera3d::default(),

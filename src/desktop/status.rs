@@ -31,9 +31,11 @@ pub(super) fn status_line(
             ui.strong(format!("Site {}", site.name()));
             ui.separator();
             ui.label(format!(
-                "{installed} of {} panels installed · {} destinations",
+                "{installed} of {} {} installed · {} {}",
                 site.targets().len(),
-                site.areas().len()
+                site.trade().target.plural,
+                site.areas().len(),
+                site.trade().destination.plural
             ));
             ui.separator();
             ui.label(&session.mode);

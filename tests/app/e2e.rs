@@ -322,7 +322,7 @@ impl Worker {
             .clone()
             .unwrap_or_default();
         assert!(
-            status.contains(&format!("Panel {target} is installed on {destination}")),
+            status.contains(&format!("Panel {target} is installed on stud {destination}")),
             "{status}"
         );
     }

@@ -358,3 +358,31 @@ fn a_trades_prompt_file_is_what_the_language_model_is_told() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.code() == Some(2) && err.contains("its prompt") && err.contains("ceiling.md"), "{err}");
 }
+
+/// The ceiling trade's own cases (every wrong kind, and correct ones) pass
+/// offline on the ceiling lab with only its trade file; without it the
+/// model is no drywall site.
+#[test]
+fn the_ceiling_cases_pass_offline_on_the_ceiling_lab_with_its_trade_file() {
+    let root = cobuild_testkit::repo_root();
+    let run = |trade: bool| {
+        let mut c = cobuild();
+        c.arg("--site").arg(root.join("assets/sites/ceiling-lab.ifc"));
+        if trade {
+            c.arg("--trade").arg(root.join("prompts/ceiling.toml"));
+        }
+        c.args(["eval", "--json", "--cases"]).arg(root.join("plugins/cobuild_dialogue/cases/ceiling.jsonl")).output().unwrap()
+    };
+    let with = run(true);
+    assert_eq!(with.status.code(), Some(0), "{}", crate::stdout_of(&with));
+    let report: serde_json::Value = serde_json::from_slice(&with.stdout).unwrap();
+    let results = report["results"].as_array().unwrap();
+    assert_eq!(results.len(), 30, "{report}");
+    for kind in ["correct", "mismatched_pairing", "not_present", "already_installed", "partial_information"] {
+        assert!(results.iter().filter(|r| r["kind"] == kind).count() >= 4, "{kind}: {report}");
+    }
+    // Without the trade, drywall's mapping finds no frame of studs in it.
+    let without = run(false);
+    let err = String::from_utf8_lossy(&without.stderr);
+    assert!(without.status.code() == Some(2) && err.contains("ceiling-lab.ifc") && err.contains("[bim] mapping"), "{err}");
+}

@@ -5,6 +5,7 @@
 mod bim_progress;
 mod bim_site;
 mod bim_issues;
+mod ceiling;
 mod cli_config;
 mod e2e;
 mod eval;

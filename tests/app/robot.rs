@@ -91,50 +91,65 @@ fn every_valid_drywall_task_plans_collision_free_and_ends_on_its_stud() {
         .unwrap_or_else(|e| panic!("{task}: {e}"));
         times.push(plan.stats.planning_time);
 
-        // The panel ends within 2 mm and 0.5° of its destination pose.
-        let err = plan.final_object_pose.inverse() * pp.place;
-        let d = err.translation.vector.norm();
-        let a = err.rotation.angle().to_degrees();
-        assert!(d < 0.002 && a < 0.5, "{task}: off by {:.2} mm, {a:.3}°", d * 1e3);
-
-        // Independent check: the timed trajectory at a finer step than the
-        // planner's 2 cm, with the panel where the gripper events put it.
-        let traj = &plan.trajectory;
-        let held = pp.attached();
-        let others: Vec<Obstacle> = obstacles.iter().filter(|o| o.id != pp.object).cloned().collect();
-        let mut placed = others.clone();
-        placed.push(pp.obstacle_at(&pp.place));
-        let attach = traj.events[0].0;
-        let release = traj.events[1].0;
-        let dt = 0.001;
-        let mut t = 0.0;
-        let mut prev_tool = kin.tool_pose(&traj.sample(0.0).unwrap().0);
-        let mut max_step = 0.0f64;
-        while t <= traj.duration() {
-            let (q, qd) = traj.sample(t).unwrap();
-            for (j, v) in qd.iter().enumerate() {
-                assert!(v.abs() <= kin.velocity[j] + 1e-6, "{task}: joint {j} at {v} rad/s at t={t}");
-            }
-            let hit = if t < attach - 1e-9 {
-                // Only the gripper, only while descending, touches the panel.
-                let gripping = traj.phase_at(t) == Some(Phase::Descend);
-                col.check(&kin, &q, &obstacles, None, gripping.then_some(pp.object.as_str()))
-            } else if t <= release + 1e-9 {
-                col.check(&kin, &q, &others, Some(&held), None)
-            } else {
-                col.check(&kin, &q, &placed, None, Some(&pp.object))
-            };
-            assert!(hit.is_none(), "{task}: at t = {t:.3} s ({:?}): {}", traj.phase_at(t), hit.unwrap());
-            let tool = kin.tool_pose(&q);
-            max_step = max_step.max((tool.translation.vector - prev_tool.translation.vector).norm());
-            prev_tool = tool;
-            t += dt;
-        }
-        assert!(max_step < 0.005, "{task}: the check stepped {max_step} m");
+        check_plan(&kin, &col, &plan, &pp, &obstacles, task);
     }
     times.sort();
     let median = times[times.len() / 2];
     eprintln!("drywall plans: median {median:?}, max {:?}", times.last().unwrap());
+}
+
+/// Checks a plan independently of the planner: the load ends within 2 mm and
+/// 0.5° of its placement; every state of the timed trajectory, sampled at
+/// 1 ms (under 5 mm of tool motion), is within the joints' speeds and free
+/// of the site, with the load where the gripper events put it.
+pub(crate) fn check_plan(
+    kin: &Kinematics,
+    col: &CollisionModel,
+    plan: &cobuild_robot::plan::Plan,
+    pp: &cobuild_robot::plan::PickPlace,
+    obstacles: &[Obstacle],
+    task: &Task,
+) {
+    // The panel ends within 2 mm and 0.5° of its destination pose.
+    let err = plan.final_object_pose.inverse() * pp.place;
+    let d = err.translation.vector.norm();
+    let a = err.rotation.angle().to_degrees();
+    assert!(d < 0.002 && a < 0.5, "{task}: off by {:.2} mm, {a:.3}°", d * 1e3);
+
+    // Independent check: the timed trajectory at a finer step than the
+    // planner's 2 cm, with the panel where the gripper events put it.
+    let traj = &plan.trajectory;
+    let held = pp.attached();
+    let others: Vec<Obstacle> = obstacles.iter().filter(|o| o.id != pp.object).cloned().collect();
+    let mut placed = others.clone();
+    placed.push(pp.obstacle_at(&pp.place));
+    let attach = traj.events[0].0;
+    let release = traj.events[1].0;
+    let dt = 0.001;
+    let mut t = 0.0;
+    let mut prev_tool = kin.tool_pose(&traj.sample(0.0).unwrap().0);
+    let mut max_step = 0.0f64;
+    while t <= traj.duration() {
+        let (q, qd) = traj.sample(t).unwrap();
+        for (j, v) in qd.iter().enumerate() {
+            assert!(v.abs() <= kin.velocity[j] + 1e-6, "{task}: joint {j} at {v} rad/s at t={t}");
+        }
+        let hit = if t < attach - 1e-9 {
+            // Only the gripper, only while descending, touches the panel.
+            let gripping = traj.phase_at(t) == Some(Phase::Descend);
+            col.check(&kin, &q, &obstacles, None, gripping.then_some(pp.object.as_str()))
+        } else if t <= release + 1e-9 {
+            col.check(&kin, &q, &others, Some(&held), None)
+        } else {
+            col.check(&kin, &q, &placed, None, Some(&pp.object))
+        };
+        assert!(hit.is_none(), "{task}: at t = {t:.3} s ({:?}): {}", traj.phase_at(t), hit.unwrap());
+        let tool = kin.tool_pose(&q);
+        max_step = max_step.max((tool.translation.vector - prev_tool.translation.vector).norm());
+        prev_tool = tool;
+        t += dt;
+    }
+    assert!(max_step < 0.005, "{task}: the check stepped {max_step} m");
 }
 
 /// A headless session on the TOML drywall lab with the robot: the site scene,
@@ -160,7 +175,7 @@ fn session_ifc(journal: Journal, state: TaskState, say: &[&str]) -> cobuild_test
     session_with(journal, state, Some(bim), fixed, say)
 }
 
-fn session_with(
+pub(crate) fn session_with(
     journal: Journal,
     state: TaskState,
     bim: Option<cobuild_bim::BimModel>,
@@ -419,7 +434,7 @@ fn a_destination_out_of_the_tracks_reach_fails_the_task_with_the_reason() {
     assert!(matches!(e, PlanError::PlaceUnreachable { .. }), "{e}");
     let why = app_robot::failure_reason(&site, &state, &task, &e);
     assert!(why.contains("699") && why.contains("can't be reached"), "{why}");
-    assert!(why.contains("nearest free destination for a 4x8 panel is 608"), "{why}");
+    assert!(why.contains("nearest free stud for a 4x8 panel is 608"), "{why}");
 }
 
 #[test]

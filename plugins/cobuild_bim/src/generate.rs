@@ -17,10 +17,8 @@
 //! `IfcRepresentationMap` (mapped items), the GlobalIds are derived from the site
 //! name and the element, so the same layout always gives the same file.
 
-use std::fmt::Write as _;
-
 pub use crate::step::encode_guid;
-use crate::step::{guid_of, real, text};
+use crate::step::{StepWriter as Step, real, text};
 
 /// Lumber and board dimensions, metres.
 pub const STUD_WIDTH: f64 = 0.0381; // 1.5 in
@@ -127,49 +125,7 @@ pub fn generate(layout: &LabLayout) -> Result<GeneratedSite, LayoutError> {
         return Err(LayoutError::Spacing(layout.spacing));
     }
     let mut w = Step::new(&layout.name);
-    let origin = w.point3([0.0, 0.0, 0.0]);
-    let z = w.direction([0.0, 0.0, 1.0]);
-    let x = w.direction([1.0, 0.0, 0.0]);
-    let world = w.add(format!("IFCAXIS2PLACEMENT3D(#{origin},#{z},#{x})"));
-    let context = w.add(format!(
-        "IFCGEOMETRICREPRESENTATIONCONTEXT($,'Model',3,1.E-05,#{world},$)"
-    ));
-    let body = w.add(format!(
-        "IFCGEOMETRICREPRESENTATIONSUBCONTEXT('Body','Model',*,*,*,*,#{context},$,.MODEL_VIEW.,$)"
-    ));
-    let metre = w.add("IFCSIUNIT(*,.LENGTHUNIT.,$,.METRE.)".into());
-    let area = w.add("IFCSIUNIT(*,.AREAUNIT.,$,.SQUARE_METRE.)".into());
-    let volume = w.add("IFCSIUNIT(*,.VOLUMEUNIT.,$,.CUBIC_METRE.)".into());
-    let radian = w.add("IFCSIUNIT(*,.PLANEANGLEUNIT.,$,.RADIAN.)".into());
-    let units = w.add(format!(
-        "IFCUNITASSIGNMENT((#{metre},#{area},#{volume},#{radian}))"
-    ));
-    let project = w.add(format!(
-        "IFCPROJECT('{}',$,{},$,$,$,$,(#{context}),#{units})",
-        w.guid("project"),
-        text(&format!("Cobuild {}", layout.name))
-    ));
-
-    // Spatial structure: site → building → storey, all at the origin.
-    let site_place = w.placement(None, [0.0; 3], None);
-    let site = w.add(format!(
-        "IFCSITE('{}',$,{},$,$,#{site_place},$,$,.ELEMENT.,$,$,$,$,$)",
-        w.guid("site"),
-        text(&layout.name)
-    ));
-    let building_place = w.placement(Some(site_place), [0.0; 3], None);
-    let building = w.add(format!(
-        "IFCBUILDING('{}',$,'Lab',$,$,#{building_place},$,$,.ELEMENT.,$,$,$)",
-        w.guid("building")
-    ));
-    let storey_place = w.placement(Some(building_place), [0.0; 3], None);
-    let storey = w.add(format!(
-        "IFCBUILDINGSTOREY('{}',$,'Ground floor',$,$,#{storey_place},$,$,.ELEMENT.,0.)",
-        w.guid("storey")
-    ));
-    w.aggregate("project-site", project, &[site]);
-    w.aggregate("site-building", site, &[building]);
-    w.aggregate("building-storey", building, &[storey]);
+    let Preamble { origin, body, storey_place, storey } = preamble(&mut w, &layout.name, "Lab");
 
     // Looks and materials.
     let timber = w.surface_style("Timber", [0.78, 0.62, 0.42]);
@@ -436,181 +392,63 @@ pub fn generate(layout: &LabLayout) -> Result<GeneratedSite, LayoutError> {
     })
 }
 
-struct Step {
-    name: String,
-    next: u32,
-    body: String,
+/// The parts of a generated file every site has.
+pub(crate) struct Preamble {
+    /// The origin point, shared.
+    pub origin: u32,
+    /// The 'Body' representation context.
+    pub body: u32,
+    /// The building storey and its placement, which the elements are in.
+    pub storey: u32,
+    pub storey_place: u32,
 }
 
-impl Step {
-    fn new(name: &str) -> Self {
-        Step {
-            name: name.to_string(),
-            next: 1,
-            body: String::new(),
-        }
-    }
+/// The project, its units and contexts, and site → building → storey, all at
+/// the origin.
+pub(crate) fn preamble(w: &mut Step, name: &str, building: &str) -> Preamble {
+    let origin = w.point3([0.0, 0.0, 0.0]);
+    let z = w.direction([0.0, 0.0, 1.0]);
+    let x = w.direction([1.0, 0.0, 0.0]);
+    let world = w.add(format!("IFCAXIS2PLACEMENT3D(#{origin},#{z},#{x})"));
+    let context = w.add(format!(
+        "IFCGEOMETRICREPRESENTATIONCONTEXT($,'Model',3,1.E-05,#{world},$)"
+    ));
+    let body = w.add(format!(
+        "IFCGEOMETRICREPRESENTATIONSUBCONTEXT('Body','Model',*,*,*,*,#{context},$,.MODEL_VIEW.,$)"
+    ));
+    let metre = w.add("IFCSIUNIT(*,.LENGTHUNIT.,$,.METRE.)".into());
+    let area = w.add("IFCSIUNIT(*,.AREAUNIT.,$,.SQUARE_METRE.)".into());
+    let volume = w.add("IFCSIUNIT(*,.VOLUMEUNIT.,$,.CUBIC_METRE.)".into());
+    let radian = w.add("IFCSIUNIT(*,.PLANEANGLEUNIT.,$,.RADIAN.)".into());
+    let units = w.add(format!(
+        "IFCUNITASSIGNMENT((#{metre},#{area},#{volume},#{radian}))"
+    ));
+    let project = w.add(format!(
+        "IFCPROJECT('{}',$,{},$,$,$,$,(#{context}),#{units})",
+        w.guid("project"),
+        text(&format!("Cobuild {}", name))
+    ));
 
-    fn add(&mut self, entity: String) -> u32 {
-        let id = self.next;
-        self.next += 1;
-        let _ = writeln!(self.body, "#{id}={entity};");
-        id
-    }
-
-    fn guid(&self, key: &str) -> String {
-        guid_of(&format!("{}/{key}", self.name))
-    }
-
-    fn point3(&mut self, p: [f64; 3]) -> u32 {
-        self.add(format!(
-            "IFCCARTESIANPOINT(({},{},{}))",
-            real(p[0]),
-            real(p[1]),
-            real(p[2])
-        ))
-    }
-
-    fn direction(&mut self, d: [f64; 3]) -> u32 {
-        self.add(format!(
-            "IFCDIRECTION(({},{},{}))",
-            real(d[0]),
-            real(d[1]),
-            real(d[2])
-        ))
-    }
-
-    fn placement(&mut self, rel_to: Option<u32>, at: [f64; 3], x_axis: Option<[f64; 3]>) -> u32 {
-        let p = self.point3(at);
-        let axes = match x_axis {
-            Some(x) => {
-                let z = self.direction([0.0, 0.0, 1.0]);
-                let x = self.direction(x);
-                format!("#{z},#{x}")
-            }
-            None => "$,$".into(),
-        };
-        let a = self.add(format!("IFCAXIS2PLACEMENT3D(#{p},{axes})"));
-        let rel = rel_to.map_or("$".to_string(), |r| format!("#{r}"));
-        self.add(format!("IFCLOCALPLACEMENT({rel},#{a})"))
-    }
-
-    /// A box: a `size[0]` × `size[1]` rectangle centred at `centre` in the
-    /// element's XY plane, extruded up from `z0` by `height`.
-    fn block(&mut self, centre: [f64; 2], size: [f64; 2], z0: f64, height: f64) -> u32 {
-        let c = self.add(format!(
-            "IFCCARTESIANPOINT(({},{}))",
-            real(centre[0]),
-            real(centre[1])
-        ));
-        let p2 = self.add(format!("IFCAXIS2PLACEMENT2D(#{c},$)"));
-        let profile = self.add(format!(
-            "IFCRECTANGLEPROFILEDEF(.AREA.,$,#{p2},{},{})",
-            real(size[0]),
-            real(size[1])
-        ));
-        let base = self.point3([0.0, 0.0, z0]);
-        let pos = self.add(format!("IFCAXIS2PLACEMENT3D(#{base},$,$)"));
-        let up = self.direction([0.0, 0.0, 1.0]);
-        self.add(format!(
-            "IFCEXTRUDEDAREASOLID(#{profile},#{pos},#{up},{})",
-            real(height)
-        ))
-    }
-
-    /// A styled swept solid as an element's body: its shape representation and
-    /// its product definition shape.
-    fn body(&mut self, context: u32, solid: u32, style: u32) -> (u32, u32) {
-        self.style(solid, style);
-        let shape = self.add(format!(
-            "IFCSHAPEREPRESENTATION(#{context},'Body','SweptSolid',(#{solid}))"
-        ));
-        let pds = self.add(format!("IFCPRODUCTDEFINITIONSHAPE($,$,(#{shape}))"));
-        (shape, pds)
-    }
-
-    fn surface_style(&mut self, name: &str, rgb: [f64; 3]) -> u32 {
-        let colour = self.add(format!(
-            "IFCCOLOURRGB($,{},{},{})",
-            real(rgb[0]),
-            real(rgb[1]),
-            real(rgb[2])
-        ));
-        let shading = self.add(format!("IFCSURFACESTYLESHADING(#{colour},0.)"));
-        self.add(format!(
-            "IFCSURFACESTYLE({},.BOTH.,(#{shading}))",
-            text(name)
-        ))
-    }
-
-    fn style(&mut self, item: u32, style: u32) {
-        self.add(format!("IFCSTYLEDITEM(#{item},(#{style}),$)"));
-    }
-
-    fn aggregate(&mut self, key: &str, whole: u32, parts: &[u32]) {
-        let parts = parts.iter().map(|p| format!("#{p}")).collect::<Vec<_>>().join(",");
-        let g = self.guid(&format!("aggregates/{key}"));
-        self.add(format!("IFCRELAGGREGATES('{g}',$,$,$,#{whole},({parts}))"));
-    }
-
-    fn associate_material(&mut self, key: &str, elements: &[u32], material: u32) {
-        let els = elements.iter().map(|p| format!("#{p}")).collect::<Vec<_>>().join(",");
-        let g = self.guid(&format!("material/{key}"));
-        self.add(format!(
-            "IFCRELASSOCIATESMATERIAL('{g}',$,$,$,({els}),#{material})"
-        ));
-    }
-
-    fn pset(&mut self, name: &str, props: &[(&str, String)]) -> u32 {
-        let ids: Vec<u32> = props
-            .iter()
-            .map(|(n, v)| self.add(format!("IFCPROPERTYSINGLEVALUE({},$,{v},$)", text(n))))
-            .collect();
-        let list = ids.iter().map(|p| format!("#{p}")).collect::<Vec<_>>().join(",");
-        let g = self.guid(&format!("pset/{name}/{}", self.next));
-        self.add(format!("IFCPROPERTYSET('{g}',$,{},$,({list}))", text(name)))
-    }
-
-    fn quantities(&mut self, name: &str, qs: &[(&str, f64)]) -> u32 {
-        let ids: Vec<u32> = qs
-            .iter()
-            .map(|(n, v)| {
-                let entity = if *n == "GrossArea" {
-                    "IFCQUANTITYAREA"
-                } else {
-                    "IFCQUANTITYLENGTH"
-                };
-                self.add(format!("{entity}({},$,$,{},$)", text(n), real(*v)))
-            })
-            .collect();
-        let list = ids.iter().map(|p| format!("#{p}")).collect::<Vec<_>>().join(",");
-        let g = self.guid(&format!("qto/{name}/{}", self.next));
-        self.add(format!(
-            "IFCELEMENTQUANTITY('{g}',$,{},$,$,({list}))",
-            text(name)
-        ))
-    }
-
-    fn define(&mut self, key: &str, elements: &[u32], definition: u32) {
-        let els = elements.iter().map(|p| format!("#{p}")).collect::<Vec<_>>().join(",");
-        let g = self.guid(&format!("defines/{key}"));
-        self.add(format!(
-            "IFCRELDEFINESBYPROPERTIES('{g}',$,$,$,({els}),#{definition})"
-        ));
-    }
-
-    fn finish(self) -> String {
-        let mut out = String::new();
-        out.push_str("ISO-10303-21;\nHEADER;\n");
-        out.push_str("FILE_DESCRIPTION(('ViewDefinition [ReferenceView_V1.2]'),'2;1');\n");
-        let _ = writeln!(
-            out,
-            "FILE_NAME({},'2026-01-01T00:00:00',('Cobuild'),('Cobuild'),'cobuild_bim generator','cobuild','');",
-            text(&format!("{}.ifc", self.name)),
-        );
-        out.push_str("FILE_SCHEMA(('IFC4'));\nENDSEC;\nDATA;\n");
-        out.push_str(&self.body);
-        out.push_str("ENDSEC;\nEND-ISO-10303-21;\n");
-        out
-    }
+    // Spatial structure: site → building → storey, all at the origin.
+    let site_place = w.placement(None, [0.0; 3], None);
+    let site = w.add(format!(
+        "IFCSITE('{}',$,{},$,$,#{site_place},$,$,.ELEMENT.,$,$,$,$,$)",
+        w.guid("site"),
+        text(&name)
+    ));
+    let building_place = w.placement(Some(site_place), [0.0; 3], None);
+    let building = w.add(format!(
+        "IFCBUILDING('{}',$,{},$,$,#{building_place},$,$,.ELEMENT.,$,$,$)",
+        w.guid("building"),
+        text(building)
+    ));
+    let storey_place = w.placement(Some(building_place), [0.0; 3], None);
+    let storey = w.add(format!(
+        "IFCBUILDINGSTOREY('{}',$,'Ground floor',$,$,#{storey_place},$,$,.ELEMENT.,0.)",
+        w.guid("storey")
+    ));
+    w.aggregate("project-site", project, &[site]);
+    w.aggregate("site-building", site, &[building]);
+    w.aggregate("building-storey", building, &[storey]);
+    Preamble { origin, body, storey, storey_place }
 }

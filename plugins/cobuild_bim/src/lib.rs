@@ -28,6 +28,7 @@ use std::collections::{BTreeMap, HashMap};
 use bevy::prelude::*;
 
 pub mod bcf;
+pub mod ceiling;
 pub mod generate;
 pub mod gltf;
 pub mod import;

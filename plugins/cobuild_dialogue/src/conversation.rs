@@ -126,12 +126,13 @@ pub struct Conversation {
 impl Conversation {
     pub fn new(state: TaskState) -> Self {
         let replies = Language::English.replies_on(state.site().trade());
+        let composer = Language::English.composer_on(state.site().trade());
         Conversation {
             state,
             approval: ApprovalState::Idle,
             messages: Vec::new(),
             context: Context::default(),
-            composer: Composer::default(),
+            composer,
             replies,
             language: Language::English,
             lexicon: Lexicon::default(),
@@ -143,7 +144,7 @@ impl Conversation {
     /// joins a message, and how the offline engine reads the worker's words.
     pub fn with_language(mut self, language: Language) -> Self {
         self.language = language;
-        self.composer = language.composer();
+        self.composer = language.composer_on(self.state.site().trade());
         self.replies = language.replies_on(self.state.site().trade());
         self.lexicon = language.lexicon_for(self.state.site().trade());
         self

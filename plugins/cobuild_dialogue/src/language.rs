@@ -81,6 +81,34 @@ impl Language {
         }
     }
 
+    /// How pointing joins the message in this language on a trade: the
+    /// shipped templates with the trade's (`composer`, or
+    /// `[languages.<code>.composer]`) over them.
+    pub fn composer_for(self, trade: &Trade) -> Result<Composer, toml::de::Error> {
+        let shipped = match self {
+            Language::English => crate::composer::DEFAULT_COMPOSER_TOML,
+            Language::Spanish => COMPOSER_ES,
+        };
+        let mut table: toml::Table = toml::from_str(shipped).expect("prompts/composer*.toml are valid (tested)");
+        let over = match self {
+            Language::English => Some(&trade.composer),
+            other => trade.languages.get(other.code()).map(|l| &l.composer),
+        };
+        if let Some(o) = over {
+            crate::replies::overlay(&mut table, o.clone());
+        }
+        serde::Deserialize::deserialize(toml::Value::Table(table))
+    }
+
+    /// [`Language::composer_for`], or the shipped templates where the
+    /// trade's don't read (checked when an app loads it).
+    pub fn composer_on(self, trade: &Trade) -> Composer {
+        self.composer_for(trade).unwrap_or_else(|e| {
+            tracing::warn!("dialogue: the {} trade's composer in {}: {e}; the shipped one is used", trade.name, self.name());
+            self.composer()
+        })
+    }
+
     /// The robot's sentences in this language for a trade: the language's
     /// shipped ones (drywall's), the trade's laid over them key by key — in
     /// English its `[replies]`, else its `[languages.<code>.replies]` — and,

@@ -241,8 +241,8 @@ fn tool_schema() -> Value {
                 "type": "object",
                 "properties": {
                     "intent": {"type": "string", "enum": ["instruct", "confirm", "deny", "clarify", "other"]},
-                    "target": {"type": ["string", "null"], "description": "the panel ID"},
-                    "destination": {"type": ["string", "null"], "description": "the stud ID"}
+                    "target": {"type": ["string", "null"], "description": "the ID of the element to pick up (the target)"},
+                    "destination": {"type": ["string", "null"], "description": "the ID of the element it goes on or into (the destination)"}
                 },
                 "required": ["intent", "target", "destination"]
             }
@@ -250,7 +250,7 @@ fn tool_schema() -> Value {
     }])
 }
 
-const FALLBACK_INSTRUCTION: &str = "\n\n# Answer format\n\nEnd every answer with one line `PROPOSAL {\"intent\": \"instruct|confirm|deny|clarify|other\", \"target\": \"<panel ID or null>\", \"destination\": \"<stud ID or null>\"}`.";
+const FALLBACK_INSTRUCTION: &str = "\n\n# Answer format\n\nEnd every answer with one line `PROPOSAL {\"intent\": \"instruct|confirm|deny|clarify|other\", \"target\": \"<target ID or null>\", \"destination\": \"<destination ID or null>\"}`.";
 
 impl LlmClient {
     /// A client; the key from `api_key` if given, else from the settings'

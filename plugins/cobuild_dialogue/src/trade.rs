@@ -24,6 +24,9 @@ pub fn check(trade: &Trade, state: &TaskState) -> Result<(), TradeProblem> {
     Language::English
         .replies_for(trade)
         .map_err(|e| bad("[replies]", e.message().to_owned()))?;
+    Language::English
+        .composer_for(trade)
+        .map_err(|e| bad("[composer]", e.message().to_owned()))?;
     for code in trade.languages.keys() {
         let language = Language::parse(code).filter(|l| *l != Language::English).ok_or_else(|| {
             bad(
@@ -34,6 +37,9 @@ pub fn check(trade: &Trade, state: &TaskState) -> Result<(), TradeProblem> {
         language
             .replies_for(trade)
             .map_err(|e| bad("languages", format!("[languages.{code}.replies]: {}", e.message())))?;
+        language
+            .composer_for(trade)
+            .map_err(|e| bad("languages", format!("[languages.{code}.composer]: {}", e.message())))?;
     }
     if let Some(prompt) = &trade.prompt_text {
         crate::prompt::render_in(prompt, state, Language::English).map_err(|e| bad("prompt", e.to_string()))?;

@@ -49,6 +49,7 @@ fn follow_jobs(
     mut stop: MessageWriter<StopRobot>,
     mut progress: MessageWriter<MotionProgress>,
     mut ros: MessageWriter<RosCommand>,
+    site: Res<cobuild_session::SiteTasks>,
 ) {
     // The worker's Stop (or any stop) cancels that robot's goal.
     for s in stopped.read() {
@@ -66,9 +67,12 @@ fn follow_jobs(
                 progress.write(MotionProgress { robot, t: *t });
                 let share = t / m.trajectory.duration().max(1e-9);
                 if let Some(task) = job.executing() {
+                    let trade = site.site().trade();
                     let said = format!(
-                        "Installing panel {} on {} (controller feedback: {:.0} %)…",
+                        "Installing {} {} on {} {} (controller feedback: {:.0} %)…",
+                        trade.target.noun,
                         task.target,
+                        trade.destination.noun,
                         task.destination,
                         (share * 100.0).min(100.0)
                     );

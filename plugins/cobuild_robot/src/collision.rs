@@ -101,9 +101,9 @@ impl std::fmt::Display for Collision {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Collision::Link { link, obstacle } => write!(f, "the robot's {link} hits {obstacle}"),
-            Collision::Held { object, obstacle } => write!(f, "panel {object} hits {obstacle}"),
+            Collision::Held { object, obstacle } => write!(f, "the load {object} hits {obstacle}"),
             Collision::HeldLink { object, link } => {
-                write!(f, "panel {object} hits the robot's {link}")
+                write!(f, "the load {object} hits the robot's {link}")
             }
             Collision::SelfCollision { a, b } => write!(f, "the robot's {a} hits its {b}"),
         }

@@ -100,6 +100,14 @@ pub struct PickPlace {
     /// The gripper already holds it (a motion was stopped while carrying):
     /// the plan starts with the carry, and `pick` is not used.
     pub held: bool,
+    /// The straight motion onto the destination, metres (the trade's
+    /// `placing.approach`; [`PlanSettings::standoff`] is the pick's).
+    pub approach: f64,
+    /// How far the plan may leave it from `place`, metres (the trade's
+    /// `placing.tolerance`): a plan that ends further off is refused.
+    pub tolerance: f64,
+    /// What the worker calls it ("panel", "tile"), for messages.
+    pub noun: String,
 }
 
 impl PickPlace {
@@ -161,12 +169,14 @@ pub enum PlanError {
     StartInCollision(String),
     #[error("the robot's fixed base is in the way: {0}")]
     BaseInCollision(String),
-    #[error("panel {object} can't be reached from the track where it stands")]
-    PickUnreachable { object: String },
+    #[error("{noun} {object} can't be reached from the track where it stands")]
+    PickUnreachable { noun: String, object: String },
     #[error("destination {destination} can't be reached from the track")]
     PlaceUnreachable { destination: String },
     #[error("no collision-free way to {what} was found ({detail})")]
     NoPath { what: String, detail: String },
+    #[error("the plan puts {noun} {object} {off_mm:.1} mm from where it goes on {destination} (the trade allows {tolerance_mm:.1} mm)")]
+    Misplaced { noun: String, object: String, destination: String, off_mm: f64, tolerance_mm: f64 },
 }
 
 /// The most a revolute joint turns between two checked states, radians.
@@ -670,8 +680,9 @@ fn plan_once(
     // stand-offs are a little above the final height, and the straight motions
     // take the panel down and in.
     let raised = na::Translation3::new(0.0, 0.0, 2.0 * settings.clearance);
-    let pre_place = raised * g_place * back(settings.standoff);
-    let far_place = raised * g_place * back(2.0 * settings.standoff);
+    let place_standoff = if task.approach > 0.0 { task.approach } else { settings.standoff };
+    let pre_place = raised * g_place * back(place_standoff);
+    let far_place = raised * g_place * back(2.0 * place_standoff);
 
     // Pick: a free stand-off from which descend and lift both work.
     let (q_pre_pick, descend, lift) = if task.held {
@@ -694,9 +705,9 @@ fn plan_once(
             })
             .map_err(|why| {
                 if why.starts_with("no arm posture") || why.contains("reach") {
-                    PlanError::PickUnreachable { object: task.object.clone() }
+                    PlanError::PickUnreachable { noun: task.noun.clone(), object: task.object.clone() }
                 } else {
-                    PlanError::NoPath { what: format!("pick up panel {}", task.object), detail: why }
+                    PlanError::NoPath { what: format!("pick up {} {}", task.noun, task.object), detail: why }
                 }
             })?;
         (q, d, l)
@@ -705,7 +716,7 @@ fn plan_once(
     let approach = if task.held {
         Vec::new()
     } else {
-        p.connect(start, &q_pre_pick, before.free_space(settings), &format!("approach panel {}", task.object))?
+        p.connect(start, &q_pre_pick, before.free_space(settings), &format!("approach {} {}", task.noun, task.object))?
     };
     // Place: from a stand-off (carrying), the straight placing motion and the
     // retreat.
@@ -744,7 +755,7 @@ fn plan_once(
     lead.dedup();
     // Else a posture at the stand-off and RRT-Connect to it; where no carry is
     // found to one posture, another (from a random seed) may do.
-    let carry_what = format!("carry panel {} to {}", task.object, task.destination);
+    let carry_what = format!("carry {} {} to {}", task.noun, task.object, task.destination);
     let mut failure = None;
     let from = lead.last().expect("lead starts with the drawn state").clone();
     for round in 0..5 {
@@ -759,7 +770,7 @@ fn plan_once(
                     PlanError::PlaceUnreachable { destination: task.destination.clone() }
                 } else {
                     PlanError::NoPath {
-                        what: format!("place panel {} on {}", task.object, task.destination),
+                        what: format!("place {} {} on {}", task.noun, task.object, task.destination),
                         detail: why,
                     }
                 }
@@ -801,6 +812,16 @@ fn plan_once(
     let object_in_tool = grasp.inverse();
     let end_of_place = place.last().unwrap();
     let final_object_pose = kin.tool_pose(end_of_place) * object_in_tool;
+    let off = (final_object_pose.translation.vector - task.place.translation.vector).norm();
+    if off > task.tolerance {
+        return Err(PlanError::Misplaced {
+            noun: task.noun.clone(),
+            object: task.object.clone(),
+            destination: task.destination.clone(),
+            off_mm: off * 1e3,
+            tolerance_mm: task.tolerance * 1e3,
+        });
+    }
     Ok(Plan {
         trajectory: traj,
         object_in_tool,

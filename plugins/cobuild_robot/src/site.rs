@@ -17,14 +17,15 @@ pub const STUD_DEPTH: f64 = 0.0889;
 pub const PLATE_HEIGHT: f64 = 0.0381;
 pub const WALL_HEIGHT: f64 = 2.4384;
 
-/// How far the track runs from the wall's drywall face, metres.
+/// How far the track runs from the wall's drywall face, metres: the drywall
+/// trade's `placing.robot_distance`.
 pub const TRACK_FROM_WALL: f64 = 1.35;
 /// The built-in arm's resting posture: track, a1..a6.
 pub const BUILT_IN_HOME: [f64; 7] = [2.5, 0.0, 0.0, 1.0, 0.0, 0.57, 0.0];
 
 /// The pose of the robot's base (the track's start) for a site: along the line
-/// of its destinations, [`TRACK_FROM_WALL`] in front of them on the side where
-/// the panels are, starting half a metre before the first.
+/// of its destinations, the trade's `placing.robot_distance` in front of them
+/// on the side where the panels are, starting half a metre before the first.
 pub fn robot_base_for(site: &Site) -> na::Isometry3<f64> {
     let dests: Vec<na::Vector3<f64>> =
         site.destinations().iter().map(|d| vec3(&d.pose)).collect();
@@ -45,7 +46,7 @@ pub fn robot_base_for(site: &Site) -> na::Isometry3<f64> {
         normal = -normal;
     }
     let start = dests.iter().map(|d| (d - first).dot(&along)).fold(f64::INFINITY, f64::min);
-    let origin = first + along * (start - 0.5) + normal * TRACK_FROM_WALL;
+    let origin = first + along * (start - 0.5) + normal * site.trade().placing.robot_distance;
     let yaw = along.y.atan2(along.x);
     na::Isometry3::new(na::Vector3::new(origin.x, origin.y, 0.0), na::Vector3::z() * yaw)
 }
@@ -82,6 +83,9 @@ pub fn panel_obstacles(site: &Site, state: &TaskState) -> Vec<Obstacle> {
                 place: na::Isometry3::identity(),
                 destination: String::new(),
                 held: false,
+                approach: 0.0,
+                tolerance: 0.0,
+                noun: String::new(),
             };
             task.obstacle_at(&task.pick)
         })
@@ -99,6 +103,9 @@ pub fn pick_place(site: &Site, state: &TaskState, task: &Task) -> Option<PickPla
         place: isometry(&site.placement(t, d)),
         destination: d.id.to_string(),
         held: false,
+        approach: site.trade().placing.approach,
+        tolerance: site.trade().placing.tolerance,
+        noun: site.trade().target.noun.clone(),
     })
 }
 
@@ -124,7 +131,13 @@ pub fn failure_reason(site: &Site, state: &TaskState, task: &Task, e: &PlanError
                 da.total_cmp(&db)
             });
         if let Some(n) = nearest {
-            why.push_str(&format!("; the nearest free destination for a {} panel is {}", t.size, n.id));
+            why.push_str(&format!(
+                "; the nearest free {} for a {} {} is {}",
+                site.trade().destination.noun,
+                t.size,
+                site.trade().target.noun,
+                n.id
+            ));
         }
     }
     why
@@ -140,7 +153,7 @@ pub fn frame_obstacles(site: &Site) -> Vec<Obstacle> {
         let centre =
             isometry(&d.pose) * na::Translation3::new(0.0, STUD_DEPTH / 2.0, PLATE_HEIGHT + h / 2.0);
         out.push(Obstacle::cuboid(
-            format!("stud {}", d.id),
+            format!("{} {}", site.trade().destination.noun, d.id),
             [STUD_WIDTH / 2.0, STUD_DEPTH / 2.0, h / 2.0],
             &centre,
         ));

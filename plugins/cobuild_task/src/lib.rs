@@ -39,10 +39,10 @@ pub use journal::{Event, EventKind, Journal, JournalError, JournalMessage, Recov
 pub use reasons::{ReasonWords, capitalized, fill};
 pub use refs::{Ordinal, Side, SizeRef};
 pub use site::{
-    DRYWALL_LAB_TOML, Destination, DestinationSpec, ElementId, GYPSUM_BOARD_DENSITY, Pose, Role, Site, SiteError,
+    DRYWALL_LAB_TOML, Destination, DestinationSpec, ElementId, Pose, Role, Site, SiteError,
     SiteSpec, Target, TargetSpec,
 };
-pub use trade::{DRYWALL_TRADE_TOML, Noun, Trade, TradeError, TradeLanguage, overlay};
+pub use trade::{DRYWALL_TRADE_TOML, Face, Noun, Placing, Trade, TradeError, TradeLanguage, overlay};
 pub use state::{
     Alternatives, Carrier, Conflict, DEFAULT_ALTERNATIVES, Installed, Proposal, Reason, Rejection,
     RejectionKind, Task, TaskRequest, TaskState,

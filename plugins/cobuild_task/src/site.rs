@@ -124,19 +124,7 @@ pub struct Target {
     pub mass_kg: Option<f64>,
 }
 
-/// Gypsum board's density, kg/m³: a ½ in (12.7 mm) board weighs about
-/// 8.3 kg/m², so a 4×8 ft one about 25 kg. The drywall trade's panels weigh
-/// this where the site gives no mass.
-pub const GYPSUM_BOARD_DENSITY: f64 = 650.0;
-
 impl Target {
-    /// Its mass, kg: the site's where it gives one, else its volume at
-    /// [`GYPSUM_BOARD_DENSITY`].
-    pub fn mass(&self) -> f64 {
-        self.mass_kg
-            .unwrap_or_else(|| self.dimensions.iter().product::<f64>() * GYPSUM_BOARD_DENSITY)
-    }
-
     /// Face area in m², used to tell "the small panel" from "the large one".
     pub fn area(&self) -> f64 {
         self.dimensions[0] * self.dimensions[1]
@@ -363,7 +351,7 @@ impl Site {
             }
             targets.push(Target {
                 name: if t.name.is_empty() {
-                    format!("Panel {}", t.id)
+                    default_name(&Trade::drywall().target, &t.id)
                 } else {
                     t.name
                 },
@@ -383,7 +371,7 @@ impl Site {
             check_pose(&d.position, &d.rotation).map_err(|m| invalid("destination", &d.id, m))?;
             destinations.push(Destination {
                 name: if d.name.is_empty() {
-                    format!("Stud {}", d.id)
+                    default_name(&Trade::drywall().destination, &d.id)
                 } else {
                     d.name
                 },
@@ -474,6 +462,17 @@ impl Site {
     /// the site's identity: the [`fingerprint`](Site::fingerprint) stays.
     pub fn with_trade(&self, trade: Trade) -> Site {
         let mut inner = (*self.inner).clone();
+        // Elements the site gave no name are named in the trade's words.
+        for t in &mut inner.targets {
+            if t.name == default_name(&inner.trade.target, &t.id) {
+                t.name = default_name(&trade.target, &t.id);
+            }
+        }
+        for d in &mut inner.destinations {
+            if d.name == default_name(&inner.trade.destination, &d.id) {
+                d.name = default_name(&trade.destination, &d.id);
+            }
+        }
         inner.trade = trade;
         Site { inner: Arc::new(inner) }
     }
@@ -557,9 +556,34 @@ impl Site {
         }
     }
 
-    /// The pose a target takes once installed at a destination.
-    pub fn placement(&self, _target: &Target, destination: &Destination) -> Pose {
-        destination.pose
+    /// A target's mass, kg: the site's where it gives one, else its volume
+    /// at the trade's [`density`](Trade::density).
+    pub fn mass_of(&self, target: &Target) -> f64 {
+        target
+            .mass_kg
+            .unwrap_or_else(|| target.dimensions.iter().product::<f64>() * self.trade().density)
+    }
+
+    /// The pose a target takes once installed at a destination, as the
+    /// trade's [`Placing`](crate::Placing) says: the target's frame (x along
+    /// its width, z along its height, y out of its back face, the origin at
+    /// the bottom centre of its back face) in the site frame.
+    pub fn placement(&self, target: &Target, destination: &Destination) -> Pose {
+        let placing = &self.trade().placing;
+        let [_, h, t] = target.dimensions;
+        // The target's frame in the destination's, as a rotation (its
+        // columns: where the target's x, y, z go) and the offset of its origin.
+        let (columns, origin) = match placing.face {
+            crate::Face::Out => ([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [0.0, 0.0, 0.0]),
+            // Width along y, back face up, height along x; the face's centre
+            // (0, −t, h/2 in the target's frame) on the origin.
+            crate::Face::Down => ([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]], [-h / 2.0, 0.0, t]),
+        };
+        let local = Pose {
+            translation: std::array::from_fn(|i| origin[i] + placing.offset[i]),
+            rotation: quaternion_of(columns),
+        };
+        compose(&destination.pose, &local)
     }
 }
 
@@ -569,6 +593,60 @@ impl std::borrow::Borrow<str> for ElementId {
     fn borrow(&self) -> &str {
         &self.0
     }
+}
+
+/// The name of an element the site gives none: "Panel 501".
+fn default_name(noun: &crate::trade::Noun, id: &ElementId) -> String {
+    format!("{} {id}", crate::reasons::capitalized(&noun.noun))
+}
+
+/// `a` then `b`: `b` given in `a`'s frame.
+fn compose(a: &Pose, b: &Pose) -> Pose {
+    let t = rotate(a.rotation, b.translation);
+    let [x1, y1, z1, w1] = a.rotation;
+    let [x2, y2, z2, w2] = b.rotation;
+    Pose {
+        translation: std::array::from_fn(|i| a.translation[i] + t[i]),
+        rotation: [
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        ],
+    }
+}
+
+/// `v` turned by the unit quaternion `q` (`[x, y, z, w]`).
+fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
+    let [x, y, z, w] = q;
+    // v + 2w (u × v) + 2 u × (u × v), u the vector part.
+    let u = [x, y, z];
+    let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let c = cross(u, v);
+    let cc = cross(u, c);
+    std::array::from_fn(|i| v[i] + 2.0 * w * c[i] + 2.0 * cc[i])
+}
+
+/// The unit quaternion of a rotation given by its columns (each exactly a
+/// signed unit axis or a proper rotation matrix's).
+fn quaternion_of(c: [[f64; 3]; 3]) -> [f64; 4] {
+    // m[row][col]
+    let m = |r: usize, k: usize| c[k][r];
+    let trace = m(0, 0) + m(1, 1) + m(2, 2);
+    let q = if trace > 0.0 {
+        let s = (trace + 1.0).sqrt() * 2.0;
+        [(m(2, 1) - m(1, 2)) / s, (m(0, 2) - m(2, 0)) / s, (m(1, 0) - m(0, 1)) / s, s / 4.0]
+    } else if m(0, 0) > m(1, 1) && m(0, 0) > m(2, 2) {
+        let s = (1.0 + m(0, 0) - m(1, 1) - m(2, 2)).sqrt() * 2.0;
+        [s / 4.0, (m(0, 1) + m(1, 0)) / s, (m(0, 2) + m(2, 0)) / s, (m(2, 1) - m(1, 2)) / s]
+    } else if m(1, 1) > m(2, 2) {
+        let s = (1.0 + m(1, 1) - m(0, 0) - m(2, 2)).sqrt() * 2.0;
+        [(m(0, 1) + m(1, 0)) / s, s / 4.0, (m(1, 2) + m(2, 1)) / s, (m(0, 2) - m(2, 0)) / s]
+    } else {
+        let s = (1.0 + m(2, 2) - m(0, 0) - m(1, 1)).sqrt() * 2.0;
+        [(m(0, 2) + m(2, 0)) / s, (m(1, 2) + m(2, 1)) / s, s / 4.0, (m(1, 0) - m(0, 1)) / s]
+    };
+    if q[3] < 0.0 { q.map(|v| -v) } else { q }
 }
 
 fn check_pose(position: &[f64; 3], rotation: &[f64; 4]) -> Result<(), String> {

@@ -423,13 +423,13 @@ impl TaskState {
             && let Some(t) = self.site.target_index(p.target.as_str())
             && let Some(d) = self.site.destination_index(p.destination.as_str())
         {
-            let mass = self.site.targets()[t].mass();
+            let mass = self.site.mass_of(&self.site.targets()[t]);
             if mass > c.payload_kg {
                 let mut would_do: Vec<(String, f64)> =
                     c.others.iter().filter(|(_, kg)| *kg >= mass).cloned().collect();
                 would_do.sort_by(|a, b| a.1.total_cmp(&b.1));
                 would_do.truncate(3);
-                let lighter = self.free_targets_for(d, |o| o.mass() <= c.payload_kg);
+                let lighter = self.free_targets_for(d, |o| self.site.mass_of(o) <= c.payload_kg);
                 return Err(Rejection {
                     reason: Reason::BeyondPayload {
                         target: p.target,

@@ -24,6 +24,13 @@ pub struct Trade {
     pub target: Noun,
     /// Where it goes.
     pub destination: Noun,
+    /// How the robot places a target and stands to do it.
+    #[serde(default)]
+    pub placing: Placing,
+    /// The targets' density, kg/m³, for a target whose site gives no mass
+    /// (650: ½ in gypsum board, about 25 kg for a 4×8 ft one).
+    #[serde(default = "default_density")]
+    pub density: f64,
     /// The robot's English sentences for this trade, laid over the shipped
     /// ones (`prompts/replies.toml`, drywall's) key by key: a trade file
     /// needs only the sentences it changes (`voice_lead` there starts
@@ -31,6 +38,11 @@ pub struct Trade {
     /// (`Language::replies_for`), which knows the keys.
     #[serde(default)]
     pub replies: toml::Table,
+    /// How pointing joins the worker's message in English (`target`,
+    /// `destination`: the keys of `prompts/composer.toml`, laid over them):
+    /// "(the ID of the target tile is {id})".
+    #[serde(default)]
+    pub composer: toml::Table,
     /// The language model's system prompt for this trade: a minijinja
     /// template file like `prompts/drywall.md`, relative to the trade file.
     /// `None`: drywall's.
@@ -48,6 +60,57 @@ pub struct Trade {
     /// code (`[languages.es]`): the robot's sentences and the worker's words.
     #[serde(default)]
     pub languages: std::collections::BTreeMap<String, TradeLanguage>,
+}
+
+fn default_density() -> f64 {
+    650.0
+}
+
+/// Which way a target's face (the side the gripper holds, which people see
+/// once it is installed) looks at its destination.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Face {
+    /// Out of a wall, along the destination's −y: the target stands upright
+    /// (its height along z), its back face on the destination's origin at
+    /// the bottom centre — a drywall panel on its stud.
+    #[default]
+    Out,
+    /// Down: the target lies flat, its height along the destination's x
+    /// (the worker's "right") and its back face up, the centre of its face
+    /// on the destination's origin — a ceiling tile pushed up into a grid
+    /// cell from below.
+    Down,
+}
+
+/// How the robot places a target (`[placing]` in a trade file). The robot
+/// holds the target by the centre of its face and moves it the last
+/// `approach` metres straight in, against the face's direction: from the
+/// room onto a wall, from below into a ceiling.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Placing {
+    /// Which way the face looks once installed.
+    pub face: Face,
+    /// Added to the destination's origin, metres in its frame (x right, y
+    /// away from the worker, z up): a board hung ½ in off the floor is
+    /// `[0, 0, 0.0127]`.
+    pub offset: [f64; 3],
+    /// The straight motion onto the destination, metres.
+    pub approach: f64,
+    /// How far a placed target may be from where it goes, metres: a plan,
+    /// or a controller's motion, that ends further off fails the task.
+    pub tolerance: f64,
+    /// How far in front of the destinations the robot's track runs,
+    /// metres (horizontally, towards the targets' rack), where the robot's
+    /// placement is `along-wall`.
+    pub robot_distance: f64,
+}
+
+impl Default for Placing {
+    fn default() -> Self {
+        Placing { face: Face::Out, offset: [0.0; 3], approach: 0.25, tolerance: 0.002, robot_distance: 1.35 }
+    }
 }
 
 /// `over`'s keys laid over `base`'s, tables key by key: how a trade's
@@ -71,6 +134,9 @@ pub struct TradeLanguage {
     /// (`prompts/replies.<code>.toml`) — its `[replies.reasons]` nouns too.
     #[serde(default)]
     pub replies: toml::Table,
+    /// How pointing joins the message, over `prompts/composer.<code>.toml`.
+    #[serde(default)]
+    pub composer: toml::Table,
     /// What the worker's words mean in the offline engine's (English, the
     /// trade's own) words, over `prompts/words.<code>.toml`'s `[means]`:
     /// `"loseta" = "tile"`.
@@ -176,6 +242,22 @@ impl Trade {
                     ));
                 }
             }
+        }
+        let p = &self.placing;
+        if !p.offset.iter().all(|v| v.is_finite()) {
+            return Err(format!("placing.offset {:?} is not a finite offset in metres", p.offset));
+        }
+        for (key, v, lo, hi) in [
+            ("approach", p.approach, 0.02, 1.0),
+            ("tolerance", p.tolerance, 1e-4, 0.05),
+            ("robot_distance", p.robot_distance, 0.0, 5.0),
+        ] {
+            if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                return Err(format!("placing.{key} = {v} is outside {lo}…{hi} m"));
+            }
+        }
+        if !(self.density.is_finite() && self.density > 0.0) {
+            return Err(format!("density = {} is not a density in kg/m³", self.density));
         }
         if let Some(w) = self.target.words().find(|w| self.destination.words().any(|d| d == *w)) {
             return Err(format!("{w:?} is a word for both the target and the destination"));

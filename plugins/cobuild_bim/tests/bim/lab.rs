@@ -237,7 +237,7 @@ fn a_panels_weight_quantity_is_its_mass_and_without_one_the_board_weighs_its_vol
     // dimensions at gypsum board's density (a 4×8 ft ½ in board, about 25 kg).
     let site = site_from(&model());
     assert!(site.targets().iter().all(|t| t.mass_kg.is_none()));
-    let big = site.target("501").unwrap().mass();
+    let big = site.mass_of(site.target("501").unwrap());
     assert!((24.0..26.0).contains(&big), "{big}");
     // One panel's Qto_PlateBaseQuantities given a NetWeight, as a BIM tool writes it.
     let text = lab_text();
@@ -252,5 +252,5 @@ fn a_panels_weight_quantity_is_its_mass_and_without_one_the_board_weighs_its_vol
     let weighed: Vec<(&str, f64)> =
         site.targets().iter().filter_map(|t| t.mass_kg.map(|m| (t.id.as_str(), m))).collect();
     assert_eq!(weighed.len(), 1, "{weighed:?}");
-    assert_eq!(site.target(weighed[0].0).unwrap().mass(), 21.5);
+    assert_eq!(site.mass_of(site.target(weighed[0].0).unwrap()), 21.5);
 }

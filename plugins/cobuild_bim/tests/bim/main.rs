@@ -2,6 +2,7 @@
 
 mod bad_input;
 mod bcf;
+mod ceiling;
 mod fixtures;
 mod gltf;
 mod ifcopenshell;

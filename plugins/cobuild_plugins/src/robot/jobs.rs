@@ -247,9 +247,9 @@ fn plan_tasks(
         };
         if job.let_go.iter().any(|p| p == task.target.as_str()) {
             let why = format!(
-                "panel {} was let go when the robot was stopped during its retreat; it is not where \
+                "{} {} was let go when the robot was stopped during its retreat; it is not where \
                  the site says, so check it by hand",
-                task.target
+                pp.noun, task.target
             );
             refuse(why, &mut job, line);
             continue;
@@ -258,8 +258,9 @@ fn plan_tasks(
             && held != task.target.as_str()
         {
             let why = format!(
-                "the gripper still holds panel {held} since the robot was stopped; \
-                 install panel {held} first"
+                "the gripper still holds {noun} {held} since the robot was stopped; \
+                 install {noun} {held} first",
+                noun = pp.noun
             );
             refuse(why, &mut job, line);
             continue;
@@ -282,7 +283,7 @@ fn plan_tasks(
             all,
             PlanSettings::default(),
         );
-        RobotLine::say(line, format!("Planning how to move panel {}…", task.target));
+        RobotLine::say(line, format!("Planning how to move {} {}…", pp.noun, task.target));
         job.stage = Stage::Planning { task, job: plan_job, pp };
     }
 }
@@ -297,6 +298,7 @@ fn execute_approved(
     mut started: MessageWriter<TaskStarted>,
     mut ended: MessageWriter<TaskEnded>,
     mut ros: MessageWriter<cobuild_ros::RosCommand>,
+    site: Res<SiteTasks>,
 ) {
     for (robot, mut job, line) in &mut robots {
         let Some(task) = job.approved.clone() else { continue };
@@ -349,7 +351,11 @@ fn execute_approved(
             .remove::<cobuild_robot::HeldObject>()
             .insert(motion);
         info!("robot: executing {task} ({:.1} s, {:?})", plan.trajectory.duration(), *backend);
-        RobotLine::say(line, format!("Installing panel {} on {}…", task.target, task.destination));
+        let trade = site.site().trade();
+        RobotLine::say(
+            line,
+            format!("Installing {} {} on {} {}…", trade.target.noun, task.target, trade.destination.noun, task.destination),
+        );
         started.write(TaskStarted { task: task.clone(), robot });
         job.stage = Stage::Executing { task };
         job.approved = None;
@@ -398,7 +404,10 @@ fn close_tasks(
     mut done: MessageReader<MotionFinished>,
     mut stopped: MessageReader<MotionStopped>,
     mut ended: MessageWriter<TaskEnded>,
+    site: Res<SiteTasks>,
 ) {
+    let noun = cobuild_task::capitalized(&site.site().trade().target.noun);
+    let dest = &site.site().trade().destination.noun;
     for d in done.read() {
         let Ok((mut job, line)) = robots.get_mut(d.robot) else { continue };
         job.holding = None;
@@ -406,7 +415,7 @@ fn close_tasks(
         // The site changed: an earlier plan or refusal no longer holds.
         let Stage::Executing { task } = std::mem::take(&mut job.stage) else { continue };
         info!("robot: {task} done");
-        RobotLine::say(line, format!("Panel {} is installed on {}.", task.target, task.destination));
+        RobotLine::say(line, format!("{noun} {} is installed on {dest} {}.", task.target, task.destination));
         ended.write(TaskEnded { task, robot: d.robot, end: TaskEnd::Completed });
     }
     for s in stopped.read() {

@@ -43,7 +43,7 @@ pub fn static_obstacles(site: &Site, bim: Option<&cobuild_bim::BimModel>) -> Vec
                     continue;
                 }
                 let label = if site.destination(&id).is_some() {
-                    format!("stud {id}")
+                    format!("{} {id}", site.trade().destination.noun)
                 } else {
                     e.bim.name.clone().unwrap_or_else(|| e.bim.class.clone()).to_lowercase()
                 };

@@ -30,6 +30,9 @@ fn small_site() -> (Vec<Obstacle>, PickPlace) {
         place: na::Isometry3::translation(1.8288, 0.0, 0.0),
         destination: "604".into(),
         held: false,
+        approach: 0.25,
+        tolerance: 0.002,
+        noun: "panel".into(),
     };
     o.push(task.obstacle_at(&task.pick));
     (o, task)
@@ -135,7 +138,7 @@ fn a_start_in_collision_and_an_unreachable_panel_say_so() {
     obstacles.retain(|o| o.id != task.object);
     obstacles.push(far.obstacle_at(&far.pick));
     let e = plan_pick_place(&m, &kin, &col, &HOME, &far, &obstacles, &PlanSettings::default()).unwrap_err();
-    assert_eq!(e, PlanError::PickUnreachable { object: "502".into() });
+    assert_eq!(e, PlanError::PickUnreachable { noun: "panel".into(), object: "502".into() });
     assert_eq!(e.to_string(), "panel 502 can't be reached from the track where it stands");
 }
 
@@ -226,4 +229,19 @@ fn the_ur10e_reads_its_own_joint_limits_yaml_to_the_urdfs_values() {
     let pan = m.joints.iter().find(|j| j.name == "shoulder_pan_joint").unwrap();
     assert!((pan.velocity - 120f64.to_radians()).abs() < 1e-9 && pan.acceleration.is_none());
     assert_eq!(m.joint_limits.as_deref(), Some(file.as_path()));
+}
+
+/// The trade's placement tolerance bounds the plan: one that ends further
+/// from the placement than it allows is refused, saying by how much.
+#[test]
+fn a_plan_that_ends_beyond_the_trades_tolerance_is_refused() {
+    let (m, kin) = setup();
+    let col = CollisionModel::new(&m, &kin);
+    let (obstacles, mut task) = small_site();
+    // IK stops within 0.1 mm: a tolerance of a micrometre can't be met.
+    task.tolerance = 1e-6;
+    let e = plan_pick_place(&m, &kin, &col, &HOME, &task, &obstacles, &PlanSettings::default()).unwrap_err();
+    let PlanError::Misplaced { off_mm, tolerance_mm, .. } = &e else { panic!("{e}") };
+    assert!(*off_mm > 1e-3 && *off_mm < 0.2 && *tolerance_mm == 1e-3, "{e}");
+    assert!(e.to_string().contains("panel 502") && e.to_string().contains("on 604"), "{e}");
 }

@@ -328,8 +328,8 @@ fn ur10e() -> cobuild_task::Carrier {
 fn a_panel_heavier_than_the_robots_payload_is_refused_in_words_with_one_that_would_do() {
     let site = Site::drywall_lab();
     // Gypsum board: a 4×8 ft ½ in board is about 25 kg, a 4×4 half that.
-    let big = site.target("501").unwrap().mass();
-    let small = site.target("504").unwrap().mass();
+    let big = site.mass_of(site.target("501").unwrap());
+    let small = site.mass_of(site.target("504").unwrap());
     assert!((24.0..26.0).contains(&big), "{big}");
     assert!((12.0..12.5).contains(&small), "{small}");
     let state = TaskState::new(site).with_carrier(Some(ur10e()));
@@ -364,7 +364,7 @@ fn a_mass_from_the_site_wins_over_the_density_and_lighter_panels_are_offered() {
     let mut spec: cobuild_task::SiteSpec = toml::from_str(cobuild_task::DRYWALL_LAB_TOML).unwrap();
     spec.targets[1].mass_kg = Some(11.0); // 502: a lightweight board
     let site = Site::from_spec(spec.clone()).unwrap();
-    assert_eq!(site.target("502").unwrap().mass(), 11.0);
+    assert_eq!(site.mass_of(site.target("502").unwrap()), 11.0);
     let mut state = TaskState::new(site).with_carrier(Some(ur10e()));
     let r = state.propose(&TaskRequest::new("501", "602")).unwrap_err();
     assert_eq!(ids(&r.alternatives.targets), ["502"]);
