@@ -441,6 +441,8 @@ fn four_panels(ros: Option<u16>) {
             Verdict::Reject(RejectionKind::BeyondPayload) => "beyond payload",
             Verdict::Reject(RejectionKind::PartialInformation) => "partial",
             Verdict::Clarify => "clarify",
+            Verdict::ConfirmSequence { .. } => "sequence",
+            Verdict::RejectStep { .. } => "step refused",
         })
         .collect();
     let tail = [

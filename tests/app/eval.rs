@@ -6,8 +6,8 @@ fn samples() -> PathBuf {
     cobuild_testkit::repo_root().join("tests/fixtures/dialogue/sample-cases.jsonl")
 }
 
-/// The shared samples, our own cases and the Spanish ones (each case says
-/// its language).
+/// The shared samples, our own cases, the Spanish ones (each case says
+/// its language) and the sequences (each wrong kind inside one).
 #[test]
 fn eval_prints_the_table_and_passes_the_samples() {
     let own = cobuild_testkit::repo_root()
@@ -19,6 +19,8 @@ fn eval_prints_the_table_and_passes_the_samples() {
         .arg(own)
         .arg("--cases")
         .arg(cobuild_testkit::repo_root().join("plugins/cobuild_dialogue/cases/drywall.es.jsonl"))
+        .arg("--cases")
+        .arg(cobuild_testkit::repo_root().join("plugins/cobuild_dialogue/cases/sequences.jsonl"))
         .output()
         .unwrap();
     let stdout = crate::stdout_of(&out);
@@ -377,7 +379,7 @@ fn the_ceiling_cases_pass_offline_on_the_ceiling_lab_with_its_trade_file() {
     assert_eq!(with.status.code(), Some(0), "{}", crate::stdout_of(&with));
     let report: serde_json::Value = serde_json::from_slice(&with.stdout).unwrap();
     let results = report["results"].as_array().unwrap();
-    assert_eq!(results.len(), 30, "{report}");
+    assert_eq!(results.len(), 32, "{report}");
     for kind in ["correct", "mismatched_pairing", "not_present", "already_installed", "partial_information"] {
         assert!(results.iter().filter(|r| r["kind"] == kind).count() >= 4, "{kind}: {report}");
     }

@@ -16,6 +16,7 @@ mod robot;
 mod ros;
 mod scene;
 mod self_contained;
+mod sequence;
 mod session;
 mod startup;
 mod voice;

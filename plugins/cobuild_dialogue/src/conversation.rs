@@ -40,6 +40,10 @@ pub enum Verdict {
     Reject(RejectionKind),
     /// Asked for what is missing or unclear.
     Clarify,
+    /// Restated a sequence of tasks, numbered, and asked for confirmation.
+    ConfirmSequence { steps: Vec<Task> },
+    /// Refused a sequence for its step `step` (0-based), saying why.
+    RejectStep { step: usize, kind: RejectionKind },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -110,12 +114,14 @@ struct Context {
 }
 
 pub struct Conversation {
-    state: TaskState,
-    approval: ApprovalState,
+    pub(crate) state: TaskState,
+    pub(crate) approval: ApprovalState,
     messages: Vec<ChatMessage>,
     context: Context,
     composer: Composer,
-    replies: Replies,
+    pub(crate) replies: Replies,
+    /// The sequence under discussion or under way.
+    pub(crate) sequence: Option<crate::sequence::Sequence>,
     language: Language,
     /// The worker's words as the offline engine's.
     lexicon: Lexicon,
@@ -137,6 +143,7 @@ impl Conversation {
             language: Language::English,
             lexicon: Lexicon::default(),
             saved_messages: 0,
+            sequence: None,
         }
     }
 
@@ -206,8 +213,8 @@ impl Conversation {
     /// A worker turn, answered by the offline engine (and the guard).
     pub fn say(&mut self, said: &str, selections: &[Selection]) -> &ChatMessage {
         self.push_worker(said, selections);
-        let (text, verdict) = match self.busy() {
-            Some(busy) => busy,
+        let (text, verdict) = match self.busy().or_else(|| self.paused_answer(said)) {
+            Some(answer) => answer,
             None => {
                 let interpretation = self.read(said, selections);
                 self.respond(interpretation)
@@ -229,7 +236,7 @@ impl Conversation {
         on_delta: &mut dyn FnMut(&str),
     ) -> &ChatMessage {
         self.push_worker(said, selections);
-        if let Some((text, verdict)) = self.busy() {
+        if let Some((text, verdict)) = self.busy().or_else(|| self.paused_answer(said)) {
             return self.push_robot(text, verdict);
         }
         if said.trim().is_empty() && selections.is_empty() {
@@ -290,6 +297,12 @@ impl Conversation {
             verdict: Some(verdict),
         });
         self.messages.last().expect("just pushed")
+    }
+
+    /// "resume", "skip", "cancel" to a stopped sequence, in the worker's words.
+    fn paused_answer(&mut self, said: &str) -> Option<(String, Verdict)> {
+        let english = self.lexicon.translate(said).to_lowercase();
+        self.answer_paused(&english)
     }
 
     /// One task at a time: while the robot works, the next one waits.
@@ -422,6 +435,11 @@ impl Conversation {
         match interpretation {
             Interpretation::Empty => (self.replies.empty.clone(), Verdict::Clarify),
             Interpretation::Unknown => (self.replies.not_understood.clone(), Verdict::Clarify),
+            Interpretation::Sequence(steps) => self.instruct_steps(steps),
+            Interpretation::Bulk(bulk) => self.instruct_bulk(bulk),
+            Interpretation::Confirm if self.sequence.as_ref().is_some_and(|s| !s.approved) => {
+                self.confirm_sequence().expect("a sequence to confirm")
+            }
             Interpretation::Confirm => match self.approval.clone() {
                 ApprovalState::Proposed { task } | ApprovalState::Confirmed { task } => {
                     match self.state.propose(&TaskRequest::new(
@@ -438,6 +456,9 @@ impl Conversation {
                 _ => (self.replies.nothing_to_confirm.clone(), Verdict::Clarify),
             },
             Interpretation::Deny { correction } => {
+                if self.sequence.as_ref().is_some_and(|s| !s.approved) {
+                    self.sequence = None;
+                }
                 if correction.is_empty() {
                     if let ApprovalState::Proposed { .. } | ApprovalState::Confirmed { .. } =
                         self.approval
@@ -480,6 +501,7 @@ impl Conversation {
             request.destinations.push(d.clone());
         }
         self.approval = ApprovalState::Idle;
+        self.sequence = None;
         self.context = Context {
             target: (request.targets.len() == 1).then(|| request.targets[0].clone()),
             destination: (request.destinations.len() == 1).then(|| request.destinations[0].clone()),
@@ -532,7 +554,7 @@ impl Conversation {
         }
     }
 
-    fn propose(&mut self, p: Proposal) -> (String, Verdict) {
+    pub(crate) fn propose(&mut self, p: Proposal) -> (String, Verdict) {
         let site = self.state.site();
         let area = site
             .destination(p.destination.as_str())
@@ -557,7 +579,7 @@ impl Conversation {
         )
     }
 
-    fn refuse(&mut self, r: Rejection) -> (String, Verdict) {
+    pub(crate) fn refuse(&mut self, r: Rejection) -> (String, Verdict) {
         let reason = self.replies.reasons.tell(&r.reason);
         self.refuse_told(r, reason)
     }
@@ -587,7 +609,7 @@ impl Conversation {
     }
 
     /// The valid alternatives, as the worker would want them offered.
-    fn suggest(&self, r: &Rejection) -> String {
+    pub(crate) fn suggest(&self, r: &Rejection) -> String {
         let a = &r.alternatives;
         let pair = |t: &ElementId| {
             a.destinations
@@ -659,13 +681,15 @@ impl Conversation {
             return Err(ApproveError::Rejected(r));
         }
         self.approval = ApprovalState::Approved { task: task.clone() };
-        let text = fill(
-            &self.replies.approved,
-            &[
-                ("target", task.target.as_str()),
-                ("destination", task.destination.as_str()),
-            ],
-        );
+        let text = self.approve_step(&task).unwrap_or_else(|| {
+            fill(
+                &self.replies.approved,
+                &[
+                    ("target", task.target.as_str()),
+                    ("destination", task.destination.as_str()),
+                ],
+            )
+        });
         self.note(text);
         Ok(task)
     }
@@ -705,7 +729,7 @@ impl Conversation {
     }
 
     /// A robot line that is no answer to a worker turn (approval, progress).
-    fn note(&mut self, text: String) {
+    pub(crate) fn note(&mut self, text: String) {
         self.messages.push(ChatMessage {
             speaker: Speaker::Robot,
             text,

@@ -61,6 +61,13 @@ pub struct Expect {
     pub destination: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+    /// A sequence's steps, `[target, destination]` each, in order
+    /// (`"verdict": "confirm_sequence"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steps: Option<Vec<[String; 2]>>,
+    /// The step of a sequence that is refused, 1-based.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step: Option<usize>,
 }
 
 /// Why a case file can't be read.
@@ -90,7 +97,7 @@ pub fn parse_cases(text: &str, source_name: &str) -> Result<Vec<Case>, CaseError
         for (n, t) in case.turns.iter().enumerate() {
             if !matches!(
                 t.expect.verdict.as_str(),
-                "confirm" | "okay" | "reject" | "clarify"
+                "confirm" | "okay" | "reject" | "clarify" | "confirm_sequence"
             ) {
                 return Err(CaseError::Parse {
                     source_name: source_name.to_owned(),
@@ -245,7 +252,15 @@ fn describe_expect(e: &Expect) -> String {
             e.target.as_deref().unwrap_or("?"),
             e.destination.as_deref().unwrap_or("?")
         ),
-        "reject" => format!("reject ({})", e.reason.as_deref().unwrap_or("any reason")),
+        "reject" => format!(
+            "reject ({}){}",
+            e.reason.as_deref().unwrap_or("any reason"),
+            e.step.map(|n| format!(" at step {n}")).unwrap_or_default()
+        ),
+        "confirm_sequence" => format!(
+            "confirm sequence {}",
+            e.steps.iter().flatten().map(|[t, d]| format!("{t} -> {d}")).collect::<Vec<_>>().join(", ")
+        ),
         v => v.to_owned(),
     }
 }
@@ -258,7 +273,12 @@ fn describe_verdict(v: &Verdict, can_approve: bool) -> String {
         } => format!("confirm {target} -> {destination}"),
         Verdict::Okay => "okay".into(),
         Verdict::Reject(k) => format!("reject ({})", k.as_str()),
+        Verdict::RejectStep { step, kind } => format!("reject ({}) at step {}", kind.as_str(), step + 1),
         Verdict::Clarify => "clarify".into(),
+        Verdict::ConfirmSequence { steps } => format!(
+            "confirm sequence {}",
+            steps.iter().map(|t| format!("{} -> {}", t.target, t.destination)).collect::<Vec<_>>().join(", ")
+        ),
     };
     if can_approve {
         format!("{base} [approve enabled]")
@@ -290,7 +310,20 @@ fn matches(expect: &Expect, verdict: &Verdict, reply: &str, can_approve: bool) -
         }
         ("okay", Verdict::Okay) => reply == "OKAY!!!" && can_approve,
         ("reject", Verdict::Reject(k)) => {
-            !can_approve && expect.reason.as_deref().is_none_or(|r| r == k.as_str())
+            !can_approve && expect.step.is_none() && expect.reason.as_deref().is_none_or(|r| r == k.as_str())
+        }
+        ("reject", Verdict::RejectStep { step, kind }) => {
+            !can_approve
+                && expect.reason.as_deref().is_none_or(|r| r == kind.as_str())
+                && expect.step.is_none_or(|n| n == step + 1)
+        }
+        ("confirm_sequence", Verdict::ConfirmSequence { steps }) => {
+            !can_approve
+                && expect.steps.as_ref().is_none_or(|want| {
+                    want.len() == steps.len()
+                        && want.iter().zip(steps).all(|([t, d], s)| *t == s.target.as_str() && *d == s.destination.as_str())
+                })
+                && steps.iter().all(|s| reply.contains(s.target.as_str()) && reply.contains(s.destination.as_str()))
         }
         ("clarify", Verdict::Clarify) => !can_approve,
         _ => false,
@@ -370,6 +403,8 @@ fn run_case(
                     target: None,
                     destination: None,
                     reason: None,
+                    steps: None,
+                    step: None,
                 },
                 got: r.to_string(),
                 reply: String::new(),

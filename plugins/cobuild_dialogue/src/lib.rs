@@ -29,6 +29,7 @@ pub mod llm;
 pub mod offline;
 pub mod prompt;
 pub mod replies;
+pub mod sequence;
 pub mod trade;
 pub mod transcript;
 pub mod words;
@@ -237,7 +238,11 @@ fn apply_robot_event(conv: &mut conversation::Conversation, event: &RobotEvent) 
                     error!("dialogue: the robot reported {} done, but the guard refuses it: {r}", e.task);
                 }
             }
-            Some(reason) => conv.failed(&e.task, &reason),
+            Some(reason) => {
+                conv.failed(&e.task, &reason);
+                let interrupted = matches!(e.end, TaskEnd::Interrupted { .. });
+                conv.step_ended(&e.task, &reason, interrupted);
+            }
         },
     }
 }
@@ -296,7 +301,7 @@ impl Plugin for DialoguePlugin {
             .add_message::<cobuild_session::TranscriptLine>()
             .add_systems(
                 Update,
-                (receive_from_worker, answer_messages, approve, follow_robot, hand_over_lines)
+                (receive_from_worker, answer_messages, approve, follow_robot, run_sequence, hand_over_lines)
                     .chain()
                     .in_set(DialogueSystems::Respond)
                     .run_if(resource_exists::<Dialogue>),
@@ -451,6 +456,26 @@ fn follow_robot(
     }
     for e in ended.read() {
         dialogue.hear(RobotEvent::Ended(e.clone()));
+    }
+    dialogue.snapshot();
+}
+
+/// A sequence goes on by itself: once a step is done, the next one (approved
+/// with the sequence) is approved to the robot, if the guard still accepts it.
+fn run_sequence(mut dialogue: ResMut<Dialogue>, site: Option<Res<SiteTasks>>, mut approved: MessageWriter<TaskApproved>) {
+    let waiting = dialogue.conversation().is_some_and(|c| {
+        c.sequence().is_some_and(|s| s.approved && !s.paused) && matches!(c.approval(), ApprovalState::Done { .. })
+    });
+    if !waiting {
+        return;
+    }
+    let Some(conv) = dialogue.conversation_mut() else { return };
+    if let Some(site) = &site {
+        conv.set_state(site.state().clone());
+    }
+    if let Some(task) = conv.next_step() {
+        info!("dialogue: next step of the sequence: {task}");
+        approved.write(TaskApproved(task));
     }
     dialogue.snapshot();
 }

@@ -9,7 +9,7 @@
 //!
 //! Deterministic, no network, no model files, and fast (microseconds a turn).
 
-use cobuild_task::{ElementId, Ordinal, Role, Site, SizeRef, TaskState, Trade};
+use cobuild_task::{Bulk, ElementId, Ordinal, Role, Site, SizeRef, TaskState, Trade};
 
 use crate::composer::Selection;
 use crate::words::{Token, has_phrase, join, tokens};
@@ -27,6 +27,12 @@ pub enum Interpretation {
     Instruct(Mentions),
     /// Words, but no task and no answer in them.
     Unknown,
+    /// Several whole tasks in order: "502 on 604, then 503 on 608" (each
+    /// names a target and a destination).
+    Sequence(Vec<Mentions>),
+    /// "Install all the 4x8 panels", "fill the rest of the wall": the
+    /// targets left (of a size, if one is said), to their places.
+    Bulk(Bulk),
 }
 
 /// The elements a message names, by role, in the order named; and references
@@ -225,6 +231,11 @@ fn repaired(num: &str, site: &Site) -> String {
     num.to_owned()
 }
 
+/// Words that join the steps of a sequence ("…, then …", "after that").
+const THEN: &[&str] = &["then", "after that", "afterwards", "next", "followed by"];
+/// Words that make an instruction about every target left.
+const BULK_WORDS: &[&str] = &["all", "every", "each", "rest", "remaining", "everything", "fill"];
+
 /// Reads one message. `selections` are what was pointed at for it.
 pub fn interpret(
     text: &str,
@@ -233,6 +244,78 @@ pub fn interpret(
     state: &TaskState,
 ) -> Interpretation {
     let toks = tokens(text);
+    if let Some(steps) = sequence(&toks, selections, site, state) {
+        return Interpretation::Sequence(steps);
+    }
+    if let Some(bulk) = bulk(&toks, selections, site) {
+        return Interpretation::Bulk(bulk);
+    }
+    interpret_tokens(&toks, selections, site, state)
+}
+
+/// The steps of "A then B (then C…)", where each part is a whole task; the
+/// pointing goes with the first.
+fn sequence(toks: &[Token], selections: &[Selection], site: &Site, state: &TaskState) -> Option<Vec<Mentions>> {
+    let mut parts: Vec<&[Token]> = Vec::new();
+    let mut start = 0;
+    let mut i = 0;
+    while i < toks.len() {
+        let joiner = THEN.iter().find_map(|p| {
+            let words: Vec<&str> = p.split_whitespace().collect();
+            let n = words.len();
+            (toks.len() >= i + n && toks[i..i + n].iter().zip(&words).all(|(t, w)| t.text == *w)).then_some(n)
+        });
+        match joiner {
+            Some(n) => {
+                parts.push(&toks[start..i]);
+                i += n;
+                start = i;
+            }
+            None => i += 1,
+        }
+    }
+    parts.push(&toks[start..]);
+    parts.retain(|p| !p.is_empty());
+    if parts.len() < 2 {
+        return None;
+    }
+    let mut steps = Vec::with_capacity(parts.len());
+    for (k, part) in parts.iter().enumerate() {
+        let pointed = if k == 0 { selections } else { &[] };
+        let Interpretation::Instruct(m) = interpret_tokens(part, pointed, site, state) else { return None };
+        let names = |role: Role, ids: &[ElementId]| !ids.is_empty() || m.unresolved.iter().any(|(r, _)| *r == role);
+        if !(names(Role::Target, &m.targets) && names(Role::Destination, &m.destinations)) {
+            return None;
+        }
+        steps.push(m);
+    }
+    Some(steps)
+}
+
+/// "All the 4x8 panels", "the rest", "fill the wall": no ID said or pointed
+/// at, a word for all of them, and not "all right".
+fn bulk(toks: &[Token], selections: &[Selection], site: &Site) -> Option<Bulk> {
+    let trade = site.trade();
+    let says_all = toks.iter().any(|t| BULK_WORDS.contains(&t.text.as_str()));
+    let about_targets = toks.iter().any(|t| {
+        trade.role_of(&t.text) == Some(Role::Target)
+            || matches!(t.text.as_str(), "rest" | "remaining" | "them" | "everything" | "fill")
+    });
+    let ids = toks.iter().any(|t| t.number.as_ref().is_some_and(|n| site.role_of(n).is_some() || n.len() >= 3));
+    if !says_all || !about_targets || ids || !selections.is_empty() || has_phrase(toks, "all right") {
+        return None;
+    }
+    Some(Bulk { size: size_phrase(trade, toks, &join(toks)) })
+}
+
+/// Reads one instruction's words.
+fn interpret_tokens(
+    toks: &[Token],
+    selections: &[Selection],
+    site: &Site,
+    state: &TaskState,
+) -> Interpretation {
+    let toks = toks.to_vec();
     let trade = site.trade();
     let mut mentions = Mentions::default();
 

@@ -47,6 +47,41 @@ pub struct Replies {
     /// How a task's end is told (Stop, a controller's refusal, …).
     #[serde(default)]
     pub ends: cobuild_session::EndWords,
+    /// What the robot says about a sequence of tasks.
+    pub sequence: SequenceWords,
+}
+
+/// The sentences of a sequence: `{count}` steps, `{n}` a step's number,
+/// `{list}` the numbered steps (one `step` each, on its own line).
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SequenceWords {
+    /// The restatement: `{count}`, `{list}`.
+    pub confirm: String,
+    /// One step of it: `{n}`, `{target}`, `{destination}`, `{where}`.
+    pub step: String,
+    /// A step the guard refuses: `{n}`, `{reason}`, `{alternatives}`.
+    pub reject: String,
+    /// Nothing left for "all the …".
+    pub nothing_left: String,
+    /// Approve: `{n}`, `{count}`, `{target}`, `{destination}`.
+    pub approved: String,
+    /// The next step starts by itself: `{n}`, `{count}`, `{target}`, `{destination}`.
+    pub next: String,
+    /// The last step is done: `{count}`.
+    pub all_done: String,
+    /// A step failed: the rest are not started. `{n}`, `{count}`, `{reason}`.
+    pub failed: String,
+    /// A step was stopped: `{n}`, `{count}`, `{reason}`.
+    pub paused: String,
+    /// "resume": `{n}`, `{count}`, `{target}`, `{destination}`.
+    pub resume: String,
+    /// "skip": `{n}` skipped; `next` follows where a step is left.
+    pub skipped: String,
+    /// "cancel": `{left}` steps not done.
+    pub cancelled: String,
+    /// A step can't go on (the site changed): `{n}`, `{reason}`.
+    pub blocked: String,
 }
 
 /// A reference that named nothing, in words: `{n}` is the count from the

@@ -21,7 +21,12 @@ fn verdict(v: &Verdict) -> serde_json::Value {
         } => json!({"verdict": "confirm", "target": target, "destination": destination}),
         Verdict::Okay => json!({"verdict": "okay"}),
         Verdict::Reject(k) => json!({"verdict": "reject", "reason": k.as_str()}),
+        Verdict::RejectStep { step, kind } => json!({"verdict": "reject", "reason": kind.as_str(), "step": step + 1}),
         Verdict::Clarify => json!({"verdict": "clarify"}),
+        Verdict::ConfirmSequence { steps } => json!({
+            "verdict": "confirm_sequence",
+            "steps": steps.iter().map(|t| [t.target.as_str(), t.destination.as_str()]).collect::<Vec<_>>(),
+        }),
     }
 }
 

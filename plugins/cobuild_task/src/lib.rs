@@ -31,6 +31,7 @@
 mod journal;
 mod reasons;
 mod refs;
+mod sequence;
 mod site;
 mod state;
 mod trade;
@@ -38,6 +39,7 @@ mod trade;
 pub use journal::{Event, EventKind, Journal, JournalError, JournalMessage, Recovery};
 pub use reasons::{ReasonWords, capitalized, fill};
 pub use refs::{Ordinal, Side, SizeRef};
+pub use sequence::{Bulk, StepRejection};
 pub use site::{
     DRYWALL_LAB_TOML, Destination, DestinationSpec, ElementId, Pose, Role, Site, SiteError,
     SiteSpec, Target, TargetSpec,

@@ -6,6 +6,7 @@
 mod cases;
 mod composer;
 mod conversation;
+mod sequence;
 mod llama;
 mod llm;
 use cobuild_testkit::mock_llm as mock;
