@@ -120,3 +120,49 @@ fn a_skipped_step_is_left_out_and_a_failing_step_stops_the_rest() {
     assert_eq!(h.resource::<SiteTasks>().state().installed_count(), 1);
     assert!(!h.resource::<Dialogue>().can_approve());
 }
+
+/// The app stops mid-sequence (killed while step 2 is carried): started
+/// again from its journal, it offers to resume at step 2, and on "resume"
+/// and Approve the rest runs; the journal then holds no sequence.
+#[test]
+fn a_restart_mid_sequence_offers_to_resume_from_the_step_where_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("j.sqlite");
+    let site = Site::drywall_lab();
+    let mut h = session_on(&site, &path, &["501 on 602, then 503 on 608, then 504 on 606", "yes"]);
+    step_until(&mut h, "the plan", plan_ready);
+    h.send(ApproveRequested);
+    until_installed(&mut h, 1);
+    until_said(&mut h, "Step 2 of 3");
+    until_phase(&mut h, Phase::Carry);
+    // Killed: no shutdown runs.
+    std::mem::forget(h);
+    let mut journal = Journal::open(&path, &site).unwrap();
+    let record = journal.sequence().unwrap().expect("the sequence is in the journal");
+    assert_eq!(record.steps.len(), 3);
+    assert_eq!(record.at, 1, "at step 2");
+    let recovery = journal.recover(&site).unwrap();
+    assert_eq!(recovery.state.installed_count(), 1);
+    drop(journal);
+
+    let fixed = app_robot::static_obstacles(&site, None);
+    let mut h = session_with(Journal::open(&path, &site).unwrap(), recovery.state, None, fixed, &["resume"]);
+    until_said(&mut h, "A sequence was under way when the app stopped: step 2 of 3 (panel 503 on stud 608) is next");
+    until_said(&mut h, "Resuming step 2 of 3");
+    step_until(&mut h, "the plan of step 2", plan_ready);
+    h.send(ApproveRequested);
+    until_installed(&mut h, 3);
+    until_said(&mut h, "All 3 steps are done");
+    h.steps(3);
+    drop(h);
+    let journal = Journal::open(&path, &site).unwrap();
+    assert_eq!(journal.sequence().unwrap(), None, "over: nothing to resume");
+    let completed: Vec<String> = journal
+        .events()
+        .unwrap()
+        .iter()
+        .filter(|e| e.kind == EventKind::Completed)
+        .map(|e| e.task.target.to_string())
+        .collect();
+    assert_eq!(completed, ["501", "503", "504"], "each step once");
+}

@@ -184,6 +184,24 @@ fn clock(d: Duration) -> String {
     }
 }
 
+/// The step of an approved sequence: "Step 2 of 3: panel 503 → stud 608",
+/// and "stopped" while it waits for resume, skip or cancel; `None` for a
+/// sequence not approved yet (its list is in the chat) or none.
+pub fn sequence_line(sequence: Option<&cobuild_dialogue::sequence::Sequence>, trade: &cobuild_task::Trade) -> Option<String> {
+    let s = sequence.filter(|s| s.approved)?;
+    let t = s.current()?;
+    let line = format!(
+        "Step {} of {}: {} {} → {} {}",
+        s.at + 1,
+        s.steps.len(),
+        trade.target.noun,
+        t.target,
+        trade.destination.noun,
+        t.destination
+    );
+    Some(if s.paused { format!("{line} — stopped: say resume, skip or cancel") } else { line })
+}
+
 /// The time bar: "Session 03:12 · Task 00:41" (no task: "Task —").
 pub fn time_bar(session: Duration, task: Option<Duration>) -> String {
     format!(
@@ -553,6 +571,9 @@ pub fn chat_contents(
             ui.label(bar);
         });
     });
+    if let Some(step) = sequence_line(dialogue.sequence.as_ref(), &settings.trade) {
+        ui.label(egui::RichText::new(step).strong());
+    }
     if let Some(line) = &chat.robot_status {
         let status = laid_out(ui, egui::RichText::new(line).small(), egui::TextWrapMode::Wrap);
         actions.text.robot_status = font_size(&status);

@@ -156,13 +156,21 @@ pub struct Dialogue {
     pub approval: ApprovalState,
     /// The reply as it streams in, while the model is answering.
     pub streaming: Option<String>,
+    /// The sequence under discussion or under way (the chat shows its step).
+    pub sequence: Option<sequence::Sequence>,
+    /// The approved sequence last handed to the journal.
+    recorded_sequence: Option<cobuild_task::SequenceRecord>,
 }
 
 impl Dialogue {
     pub fn new(conversation: conversation::Conversation) -> Self {
         let messages = conversation.messages().to_vec();
         let approval = conversation.approval().clone();
+        let sequence = conversation.sequence().cloned();
+        let recorded_sequence = conversation.sequence_record();
         Dialogue {
+            sequence,
+            recorded_sequence,
             conversation: Some(Box::new(conversation)),
             worker: None,
             queue: Default::default(),
@@ -205,6 +213,7 @@ impl Dialogue {
         if let Some(c) = &self.conversation {
             self.messages = c.messages().to_vec();
             self.approval = c.approval().clone();
+            self.sequence = c.sequence().cloned();
         }
     }
 
@@ -299,9 +308,10 @@ impl Plugin for DialoguePlugin {
             .add_message::<TaskStarted>()
             .add_message::<TaskEnded>()
             .add_message::<cobuild_session::TranscriptLine>()
+            .add_message::<cobuild_session::SequenceChanged>()
             .add_systems(
                 Update,
-                (receive_from_worker, answer_messages, approve, follow_robot, run_sequence, hand_over_lines)
+                (receive_from_worker, answer_messages, approve, follow_robot, run_sequence, hand_over_lines, record_sequence)
                     .chain()
                     .in_set(DialogueSystems::Respond)
                     .run_if(resource_exists::<Dialogue>),
@@ -478,6 +488,16 @@ fn run_sequence(mut dialogue: ResMut<Dialogue>, site: Option<Res<SiteTasks>>, mu
         approved.write(TaskApproved(task));
     }
     dialogue.snapshot();
+}
+
+/// The approved sequence's step, for the session's journal, as it changes
+/// (a restart offers to resume from it).
+fn record_sequence(mut dialogue: ResMut<Dialogue>, mut changed: MessageWriter<cobuild_session::SequenceChanged>) {
+    let Some(now) = dialogue.conversation().map(conversation::Conversation::sequence_record) else { return };
+    if now != dialogue.recorded_sequence {
+        dialogue.recorded_sequence = now.clone();
+        changed.write(cobuild_session::SequenceChanged(now));
+    }
 }
 
 /// The conversation's new lines, for the session's journal (once it is back

@@ -82,6 +82,9 @@ pub struct SequenceWords {
     pub cancelled: String,
     /// A step can't go on (the site changed): `{n}`, `{reason}`.
     pub blocked: String,
+    /// After a restart, a sequence was under way: `{n}`, `{count}`,
+    /// `{target}`, `{destination}` (the step next).
+    pub restarted: String,
 }
 
 /// A reference that named nothing, in words: `{n}` is the count from the

@@ -5,7 +5,7 @@
 //! the sequence until the worker says "resume" (the step again, after
 //! Approve), "skip" (the next one) or "cancel" (none of the rest).
 
-use cobuild_task::{Bulk, RejectionKind, Task, TaskRequest};
+use cobuild_task::{Bulk, RejectionKind, SequenceRecord, Task, TaskRequest};
 
 use crate::ApprovalState;
 use crate::conversation::{Conversation, Verdict};
@@ -234,6 +234,36 @@ impl Conversation {
                 )
             }
         }
+    }
+
+    /// The approved sequence under way, as the journal keeps it.
+    pub fn sequence_record(&self) -> Option<SequenceRecord> {
+        self.sequence
+            .as_ref()
+            .filter(|s| s.approved)
+            .map(|s| SequenceRecord { steps: s.steps.clone(), at: s.at })
+    }
+
+    /// Goes on from a journal's sequence after a restart: the steps from its
+    /// step on that are not done yet wait, as after a Stop, for "resume",
+    /// "skip" or "cancel". Nothing runs by itself.
+    pub fn with_pending_sequence(mut self, record: SequenceRecord) -> Self {
+        let done = |t: &Task| self.state.installed_at(t.target.as_str()) == Some(&t.destination);
+        let Some(at) = (record.at..record.steps.len()).find(|&i| !done(&record.steps[i])) else { return self };
+        let task = record.steps[at].clone();
+        let count = record.steps.len();
+        self.sequence = Some(Sequence { steps: record.steps, at, approved: true, paused: true });
+        let text = fill(
+            &self.replies.sequence.restarted,
+            &[
+                ("n", &(at + 1).to_string()),
+                ("count", &count.to_string()),
+                ("target", task.target.as_str()),
+                ("destination", task.destination.as_str()),
+            ],
+        );
+        self.note(text);
+        self
     }
 
     /// The sequence this conversation is discussing or running.

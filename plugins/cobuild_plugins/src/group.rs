@@ -82,7 +82,13 @@ impl PluginGroup for CobuildPlugins {
         let voice_prompt = self.ui.is_some().then(|| crate::voice::site_prompt(self.state.site(), self.dialogue.language));
         // The guard refuses what the robot can't carry.
         let state = self.state.with_carrier(carrier);
-        let conversation = Conversation::new(state.clone()).with_language(self.dialogue.language);
+        let mut conversation = Conversation::new(state.clone()).with_language(self.dialogue.language);
+        // A sequence under way when the app stopped waits to be resumed.
+        match self.journal.sequence() {
+            Ok(Some(record)) => conversation = conversation.with_pending_sequence(record),
+            Ok(None) => {}
+            Err(e) => bevy::log::error!("session: {e}; no sequence to resume"),
+        }
         // The language model's prompt: the one given, else the site's trade's.
         let mut dialogue = self.dialogue;
         if dialogue.prompt.is_none() {

@@ -21,6 +21,12 @@ pub struct TranscriptLine {
     pub meta: String,
 }
 
+/// The approved sequence under way changed: its step, or `None` once it is
+/// over (done, failed, cancelled). Recorded so that a restart can offer to
+/// resume it.
+#[derive(Message, Clone, Debug, PartialEq, Eq)]
+pub struct SequenceChanged(pub Option<cobuild_task::SequenceRecord>);
+
 /// The session's journal. Readers get its rows; writing is the session's.
 #[derive(Resource)]
 pub struct SessionJournal(Mutex<Journal>);

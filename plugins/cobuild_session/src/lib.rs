@@ -29,7 +29,7 @@ use bevy::prelude::*;
 use cobuild_task::{EventKind, Journal, TaskState};
 use tracing::error;
 
-pub use journal::{SessionJournal, TranscriptLine};
+pub use journal::{SequenceChanged, SessionJournal, TranscriptLine};
 pub use lifecycle::{
     EndWords, FailCause, InterruptCause, MotionStop, PanelAfter, TaskApproved, TaskEnd, TaskEnded, TaskStarted,
 };
@@ -72,6 +72,7 @@ impl Plugin for SessionPlugin {
             .add_message::<TaskStarted>()
             .add_message::<TaskEnded>()
             .add_message::<TranscriptLine>()
+            .add_message::<SequenceChanged>()
             .configure_sets(PostUpdate, (SessionSystems::Apply, SessionSystems::Record).chain())
             .add_systems(PostUpdate, apply_ends.in_set(SessionSystems::Apply))
             .add_systems(PostUpdate, record.in_set(SessionSystems::Record));
@@ -98,8 +99,9 @@ fn record(
     mut started: MessageReader<TaskStarted>,
     mut ended: MessageReader<TaskEnded>,
     mut lines: MessageReader<TranscriptLine>,
+    mut sequences: MessageReader<SequenceChanged>,
 ) {
-    if approved.is_empty() && started.is_empty() && ended.is_empty() && lines.is_empty() {
+    if approved.is_empty() && started.is_empty() && ended.is_empty() && lines.is_empty() && sequences.is_empty() {
         return;
     }
     let mut j = journal.lock();
@@ -121,11 +123,14 @@ fn record(
     for l in lines.read() {
         log(j.append_message(l.at_ms, &l.speaker, &l.text, &l.meta).map(drop));
     }
+    for SequenceChanged(s) in sequences.read() {
+        log(j.set_sequence(s.as_ref()));
+    }
 }
 
 pub mod prelude {
     pub use crate::{
         FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, SessionJournal, SessionPlugin,
-        SessionSystems, SiteTasks, TaskApproved, TaskEnd, TaskEnded, TaskStarted, TranscriptLine,
+        SequenceChanged, SessionSystems, SiteTasks, TaskApproved, TaskEnd, TaskEnded, TaskStarted, TranscriptLine,
     };
 }

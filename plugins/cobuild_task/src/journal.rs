@@ -78,6 +78,14 @@ pub struct Event {
     pub detail: String,
 }
 
+/// A sequence of tasks the worker approved, and the step it is at (0-based):
+/// what a restart offers to resume.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SequenceRecord {
+    pub steps: Vec<Task>,
+    pub at: usize,
+}
+
 /// One line of the conversation, as saved with the journal.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct JournalMessage {
@@ -435,5 +443,40 @@ impl Journal {
             interrupted: open,
             refused,
         })
+    }
+
+    /// Records the approved sequence under way and its step (`None`: none is
+    /// under way any more); on disk when this returns.
+    pub fn set_sequence(&mut self, sequence: Option<&SequenceRecord>) -> Result<(), JournalError> {
+        let sql = |source| JournalError::Sqlite { path: self.path.clone(), source };
+        match sequence {
+            Some(s) => {
+                let json = serde_json::to_string(s).expect("a sequence serialises");
+                self.conn
+                    .execute("INSERT OR REPLACE INTO meta (key, value) VALUES ('sequence', ?1)", params![json])
+                    .map_err(sql)?;
+            }
+            None => {
+                self.conn.execute("DELETE FROM meta WHERE key = 'sequence'", []).map_err(sql)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The approved sequence that was under way, if one was.
+    pub fn sequence(&self) -> Result<Option<SequenceRecord>, JournalError> {
+        let value: Option<String> = self
+            .conn
+            .query_row("SELECT value FROM meta WHERE key = 'sequence'", [], |r| r.get(0))
+            .optional()
+            .map_err(|source| JournalError::Sqlite { path: self.path.clone(), source })?;
+        value
+            .map(|v| {
+                serde_json::from_str(&v).map_err(|e| JournalError::Corrupt {
+                    path: self.path.clone(),
+                    detail: format!("its sequence record {v:?}: {e}"),
+                })
+            })
+            .transpose()
     }
 }

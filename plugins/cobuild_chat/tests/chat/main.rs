@@ -425,3 +425,29 @@ fn flag_is_enabled_by_a_refusal_and_a_click_on_it_flags() {
     assert!(!last_is_refusal(&restated));
     assert!(!click(&restated), "Flag is disabled when the robot did not refuse");
 }
+
+/// The chat shows an approved sequence's step in the trade's words, and that
+/// a stopped one waits; a sequence still under discussion shows no step.
+#[test]
+fn the_step_of_a_running_sequence_is_shown_in_the_trades_nouns() {
+    use cobuild_dialogue::sequence::Sequence;
+    use cobuild_task::{Task, Trade};
+    let steps: Vec<Task> = [("502", "604"), ("503", "608")]
+        .iter()
+        .map(|(t, d)| Task { target: (*t).into(), destination: (*d).into() })
+        .collect();
+    let mut s = Sequence { steps, at: 1, approved: true, paused: false };
+    let drywall = Trade::drywall();
+    assert_eq!(cobuild_chat::sequence_line(Some(&s), &drywall).as_deref(), Some("Step 2 of 2: panel 503 → stud 608"));
+    let tiles = Trade::from_toml_str(
+        "name = \"ceiling\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n",
+        "t.toml",
+    )
+    .unwrap();
+    s.paused = true;
+    let line = cobuild_chat::sequence_line(Some(&s), &tiles).unwrap();
+    assert!(line.starts_with("Step 2 of 2: tile 503 → cell 608") && line.contains("stopped"), "{line}");
+    s.approved = false;
+    assert_eq!(cobuild_chat::sequence_line(Some(&s), &drywall), None);
+    assert_eq!(cobuild_chat::sequence_line(None, &drywall), None);
+}
