@@ -223,6 +223,17 @@ pub fn completion(text: &str, call: Option<serde_json::Value>) -> String {
     serde_json::json!({"id": "x", "object": "chat.completion", "choices": [{"index": 0, "message": msg, "finish_reason": "stop"}]}).to_string()
 }
 
+/// A chat completion whose tool call is `propose_sequence` with these
+/// (target, destination) steps.
+pub fn sequence_completion(text: &str, steps: &[(&str, &str)]) -> String {
+    let args = serde_json::json!({
+        "intent": "instruct",
+        "steps": steps.iter().map(|(t, d)| serde_json::json!({"target": t, "destination": d})).collect::<Vec<_>>(),
+    });
+    let msg = serde_json::json!({"role": "assistant", "content": text, "tool_calls": [{"id": "call_1", "type": "function", "function": {"name": "propose_sequence", "arguments": args.to_string()}}]});
+    serde_json::json!({"id": "x", "object": "chat.completion", "choices": [{"index": 0, "message": msg, "finish_reason": "stop"}]}).to_string()
+}
+
 pub fn json_reply(body: String) -> Step {
     Step::Reply(200, vec![], body)
 }

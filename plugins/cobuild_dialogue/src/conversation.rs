@@ -364,6 +364,27 @@ impl Conversation {
                 list.push(s.element_id.clone());
             }
         }
+        if call.intent == "instruct" && call.steps.len() >= 2 {
+            let steps: Vec<Mentions> = call
+                .steps
+                .iter()
+                .map(|st| {
+                    let mut m = Mentions::default();
+                    m.targets.extend(st.target.clone().map(ElementId));
+                    m.destinations.extend(st.destination.clone().map(ElementId));
+                    m
+                })
+                .collect();
+            let (ours, verdict) = self.instruct_steps(steps);
+            // The model's words where they restate every step the guard accepted.
+            if let Verdict::ConfirmSequence { steps } = &verdict
+                && steps.iter().all(|t| text.contains(t.target.as_str()) && text.contains(t.destination.as_str()))
+                && !text.contains(&self.replies.okay)
+            {
+                return (text, verdict);
+            }
+            return (ours, verdict);
+        }
         match call.intent.as_str() {
             "confirm" => self.confirm_unless_instructed(said, selections),
             "deny" => self.respond(Interpretation::Deny { correction: m }),

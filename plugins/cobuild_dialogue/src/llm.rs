@@ -125,6 +125,19 @@ pub struct ProposeCall {
     pub target: Option<String>,
     #[serde(default, deserialize_with = "id_or_null")]
     pub destination: Option<String>,
+    /// A sequence's steps, in order (`propose_sequence`, or `steps` in the
+    /// text fallback's line).
+    #[serde(default)]
+    pub steps: Vec<StepCall>,
+}
+
+/// One step of a `propose_sequence` call.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StepCall {
+    #[serde(default, deserialize_with = "id_or_null")]
+    pub target: Option<String>,
+    #[serde(default, deserialize_with = "id_or_null")]
+    pub destination: Option<String>,
 }
 
 /// IDs as strings or numbers; empty or null is none.
@@ -230,6 +243,7 @@ impl std::fmt::Debug for LlmClient {
 }
 
 const PROPOSE_TOOL: &str = "propose_task";
+const SEQUENCE_TOOL: &str = "propose_sequence";
 
 fn tool_schema() -> Value {
     json!([{
@@ -247,10 +261,34 @@ fn tool_schema() -> Value {
                 "required": ["intent", "target", "destination"]
             }
         }
+    }, {
+        "type": "function",
+        "function": {
+            "name": SEQUENCE_TOOL,
+            "description": "Say which tasks you understood, in the order the robot should do them, when the worker asks for several at once (\"all the 4x8 panels\", \"502 on 604, then 503 on 608\").",
+            "parameters": {
+                "type": "object",
+                "properties": {
+                    "intent": {"type": "string", "enum": ["instruct"]},
+                    "steps": {
+                        "type": "array",
+                        "items": {
+                            "type": "object",
+                            "properties": {
+                                "target": {"type": "string", "description": "the ID of the element to pick up"},
+                                "destination": {"type": "string", "description": "the ID of where it goes"}
+                            },
+                            "required": ["target", "destination"]
+                        }
+                    }
+                },
+                "required": ["intent", "steps"]
+            }
+        }
     }])
 }
 
-const FALLBACK_INSTRUCTION: &str = "\n\n# Answer format\n\nEnd every answer with one line `PROPOSAL {\"intent\": \"instruct|confirm|deny|clarify|other\", \"target\": \"<target ID or null>\", \"destination\": \"<destination ID or null>\"}`.";
+const FALLBACK_INSTRUCTION: &str = "\n\n# Answer format\n\nEnd every answer with one line `PROPOSAL {\"intent\": \"instruct|confirm|deny|clarify|other\", \"target\": \"<target ID or null>\", \"destination\": \"<destination ID or null>\"}`; for several tasks at once, `PROPOSAL {\"intent\": \"instruct\", \"steps\": [{\"target\": \"<ID>\", \"destination\": \"<ID>\"}, …]}`.";
 
 impl LlmClient {
     /// A client; the key from `api_key` if given, else from the settings'
@@ -773,7 +811,8 @@ pub fn parse_completion(body: &str) -> Result<LlmReply, LlmError> {
     let mut call = None;
     if let Some(calls) = msg.get("tool_calls").and_then(Value::as_array) {
         for c in calls {
-            if c.pointer("/function/name").and_then(Value::as_str) == Some(PROPOSE_TOOL) {
+            let name = c.pointer("/function/name").and_then(Value::as_str);
+            if name == Some(PROPOSE_TOOL) || name == Some(SEQUENCE_TOOL) {
                 let args = c
                     .pointer("/function/arguments")
                     .and_then(Value::as_str)
@@ -860,7 +899,7 @@ fn read_stream(wire: &Wire, on_delta: &mut dyn FnMut(&str)) -> Result<LlmReply, 
     let truncated = acc.finish_reason.as_deref() == Some("length");
     let mut call = None;
     for (name, args) in acc.calls {
-        if name == PROPOSE_TOOL {
+        if name == PROPOSE_TOOL || name == SEQUENCE_TOOL {
             match parse_call(if args.trim().is_empty() { "{}" } else { &args }) {
                 Ok(c) => call = Some(c),
                 Err(_) if truncated => {}

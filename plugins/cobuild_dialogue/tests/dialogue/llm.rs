@@ -840,3 +840,56 @@ fn a_new_instruction_the_model_takes_for_a_yes_is_checked_as_an_instruction() {
     assert_eq!(r.verdict, Some(Verdict::Okay));
     assert!(c.approval().can_approve());
 }
+
+/// A language model's `propose_sequence`: the guard checks every step; an
+/// accepted sequence is restated (the model's words where they name every
+/// step), confirmed once and approved once; a wrong step refuses it all with
+/// the guard's reason. The text fallback carries steps too.
+#[test]
+fn a_sequence_from_the_model_goes_through_the_guard_step_by_step() {
+    use crate::mock::sequence_completion;
+    let server = MockServer::start(vec![
+        json_reply(sequence_completion(
+            "I'll do two tasks: 1. panel 502 on stud 604, 2. panel 503 on stud 608. Is that correct?",
+            &[("502", "604"), ("503", "608")],
+        )),
+        json_reply(completion("OKAY!!!", Some(call("confirm", None, None)))),
+        // A wrong second step: 504 (4x4) on a 4x8 stud.
+        json_reply(sequence_completion("Sure: 501 on 602 and 504 on 604. Is that correct?", &[("501", "602"), ("504", "604")])),
+    ]);
+    let llm = client(&server);
+    let mut c = conv();
+    let (r, _) = say(&mut c, &llm, "do 502 on 604, then 503 on 608", &[]);
+    assert_eq!(
+        r.verdict,
+        Some(Verdict::ConfirmSequence {
+            steps: vec![Task { target: "502".into(), destination: "604".into() }, Task { target: "503".into(), destination: "608".into() }]
+        })
+    );
+    assert!(r.text.starts_with("I'll do two tasks"), "the model's words: {}", r.text);
+    let (r, _) = say(&mut c, &llm, "yes", &[]);
+    assert_eq!(r.text, "OKAY!!!");
+    assert_eq!(c.approve().unwrap(), Task { target: "502".into(), destination: "604".into() });
+    c.started();
+    c.completed(&Task { target: "502".into(), destination: "604".into() }).unwrap();
+    assert_eq!(c.next_step(), Some(Task { target: "503".into(), destination: "608".into() }));
+    c.started();
+    c.completed(&Task { target: "503".into(), destination: "608".into() }).unwrap();
+    assert_eq!(c.next_step(), None);
+    let (r, _) = say(&mut c, &llm, "now 501 on 602 and then 504 on 604", &[]);
+    assert_eq!(r.verdict, Some(Verdict::RejectStep { step: 1, kind: RejectionKind::MismatchedPairing }), "{}", r.text);
+    assert!(r.text.contains("step 2") && r.text.contains("504"), "the guard's words: {}", r.text);
+    assert!(!c.approval().can_approve());
+    // The tools offered include propose_sequence.
+    let reqs = server.requests.lock().unwrap().clone();
+    let tools: Vec<&str> = reqs[0].body["tools"].as_array().unwrap().iter().filter_map(|t| t["function"]["name"].as_str()).collect();
+    assert_eq!(tools, ["propose_task", "propose_sequence"]);
+
+    // Without tools: the PROPOSAL line's steps.
+    let (text, call) = cobuild_dialogue::llm::split_fallback_proposal(
+        "Two tasks. Is that correct?\nPROPOSAL {\"intent\": \"instruct\", \"steps\": [{\"target\": \"501\", \"destination\": \"602\"}, {\"target\": 504, \"destination\": \"606\"}]}",
+    );
+    assert_eq!(text, "Two tasks. Is that correct?");
+    let steps = call.unwrap().steps;
+    assert_eq!((steps[1].target.as_deref(), steps[1].destination.as_deref()), (Some("504"), Some("606")));
+}
