@@ -71,7 +71,7 @@ pub fn topics(site: &Site, ids: &ModelIds, events: &[cobuild_task::Event], recor
         let verb = if kind == "failed" { "Failed" } else { "Interrupted" };
         topics.push(Topic {
             guid: uuid_of(&format!("{}/{kind}/{}", site.name(), e.seq)),
-            title: format!("{verb}: {}", e.task),
+            title: format!("{verb}: {}", site.trade().task_words(&e.task)),
             description: why,
             topic_type: "Error".into(),
             labels: vec!["Cobuild".into(), kind.into()],

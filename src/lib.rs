@@ -242,7 +242,7 @@ pub fn open_state(
     let recovery = journal.recover(site)?;
     let mut notes = Vec::new();
     if !recovery.interrupted.is_empty() {
-        let tasks: Vec<String> = recovery.interrupted.iter().map(|t| t.to_string()).collect();
+        let tasks: Vec<String> = recovery.interrupted.iter().map(|t| site.trade().task_words(t)).collect();
         notes.push(format!(
             "interrupted before completion: {} — check the robot before retrying",
             tasks.join(", ")

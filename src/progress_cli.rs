@@ -14,7 +14,7 @@ use crate::{StartError, BUILT_IN_SITE};
 
 /// The attempts the journal's events end: each terminal event, with the
 /// approval (or start) that opened it. Tasks still open are counted apart.
-pub fn records_of(events: &[cobuild_task::Event]) -> (Vec<TaskRecord>, Vec<Task>) {
+pub fn records_of(events: &[cobuild_task::Event], trade: &cobuild_task::Trade) -> (Vec<TaskRecord>, Vec<Task>) {
     let mut open: Vec<(Task, i64)> = Vec::new();
     let mut records = Vec::new();
     for e in events {
@@ -31,6 +31,7 @@ pub fn records_of(events: &[cobuild_task::Event]) -> (Vec<TaskRecord>, Vec<Task>
         };
         let started = open.iter().position(|(t, _)| t == &e.task).map(|i| open.remove(i).1);
         records.push(TaskRecord {
+            name: format!("Install {}", trade.task_words(&e.task)),
             target: e.task.target.to_string(),
             destination: e.task.destination.to_string(),
             status,
@@ -63,7 +64,7 @@ pub fn export(config: &Config, output: &Path) -> Result<ExitCode, StartError> {
     };
     let path = existing_journal(config, &loaded.site)?;
     let journal = Journal::open(&path, &loaded.site)?;
-    let exported = write_export(&ModelIds::of(model), &bytes, &journal.events()?, output)?;
+    let exported = write_export(&ModelIds::of(model), &bytes, &journal.events()?, loaded.site.trade(), output)?;
     println!("{} (from {})", exported.summary(output), path.display());
     Ok(ExitCode::SUCCESS)
 }
@@ -88,6 +89,8 @@ pub struct Exported {
     pub records: Vec<TaskRecord>,
     /// Tasks still open (approved or running), not written.
     pub open: Vec<Task>,
+    /// The trade whose words name them.
+    pub trade: cobuild_task::Trade,
 }
 
 impl Exported {
@@ -104,7 +107,7 @@ impl Exported {
             count(TaskStatus::Interrupted),
         );
         if !self.open.is_empty() {
-            let names: Vec<String> = self.open.iter().map(|t| t.to_string()).collect();
+            let names: Vec<String> = self.open.iter().map(|t| self.trade.task_words(t)).collect();
             line.push_str(&format!("; still open, not exported: {}", names.join(", ")));
         }
         line
@@ -117,9 +120,10 @@ pub fn write_export(
     model: &ModelIds,
     bytes: &[u8],
     events: &[cobuild_task::Event],
+    trade: &cobuild_task::Trade,
     output: &Path,
 ) -> Result<Exported, StartError> {
-    let (records, open) = records_of(events);
+    let (records, open) = records_of(events, trade);
     let now = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_millis() as i64);
@@ -129,7 +133,7 @@ pub fn write_export(
     std::fs::write(&part, text.as_bytes())
         .and_then(|()| std::fs::rename(&part, output))
         .map_err(|source| StartError::File { path: output.to_path_buf(), doing: "writing the model", source })?;
-    Ok(Exported { records, open })
+    Ok(Exported { records, open, trade: trade.clone() })
 }
 
 /// `cobuild bim progress model.ifc [--json]`: the installation tasks the

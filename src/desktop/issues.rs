@@ -187,7 +187,7 @@ fn record(
             *failed_seen = Some(key);
             new.push(IssueRecord {
                 kind: "failed".into(),
-                title: format!("Failed: {task}"),
+                title: format!("Failed: {}", site.trade().task_words(task)),
                 description: reason.clone(),
                 components: vec![task.target.to_string(), task.destination.to_string()],
                 task: Some((task.target.to_string(), task.destination.to_string())),

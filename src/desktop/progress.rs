@@ -56,6 +56,7 @@ fn export(
     mut asks: MessageReader<ExportProgress>,
     journal: Option<Res<SessionJournal>>,
     file: Res<SiteModelFile>,
+    site: Res<cobuild_session::SiteTasks>,
     mut session: Option<ResMut<SessionInfo>>,
 ) {
     for ask in asks.read() {
@@ -69,7 +70,7 @@ fn export(
                 None => crate::BUILT_IN_SITE.to_vec(),
             };
             let events = journal.events().map_err(|e| e.to_string())?;
-            crate::progress_cli::write_export(model, &bytes, &events, &output)
+            crate::progress_cli::write_export(model, &bytes, &events, site.site().trade(), &output)
                 .map(|done| done.summary(&output))
                 .map_err(|e| e.to_string())
         })();

@@ -5,7 +5,7 @@
 //!
 //! - one `IfcTask` per finished attempt, PredefinedType `.INSTALLATION.`,
 //!   `Status` `COMPLETED`, `FAILED` or `INTERRUPTED`, named
-//!   "Install panel 501 on stud 602", the robot's reason as its Description,
+//!   in the trade's words ([`TaskRecord::name`], "Install panel 501 on stud 602"), the robot's reason as its Description,
 //!   with an `IfcTaskTime` (DataOrigin `.MEASURED.`): ActualStart (the
 //!   approval), ActualFinish, ActualDuration, and Completion 1 when done
 //!   (*Process Time*);
@@ -67,6 +67,8 @@ impl TaskStatus {
 /// One finished attempt at a task, as the journal has it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct TaskRecord {
+    /// The IfcTask's name, in the trade's words ("Install panel 501 on stud 602").
+    pub name: String,
     /// The panel, by the ID the site uses (its Tag, else its GlobalId).
     pub target: String,
     /// The stud.
@@ -199,7 +201,7 @@ pub fn write_progress(
     };
     let mut tasks = Vec::new();
     for (i, r) in records.iter().enumerate() {
-        let name = format!("Install panel {} on stud {}", r.target, r.destination);
+        let name = r.name.clone();
         let panel = express_of(&name, &r.target)?;
         let stud = express_of(&name, &r.destination)?;
         let key = format!("{seed}/{i}/{}/{}/{}/{}", r.target, r.destination, r.status.label(), r.finished_ms);
@@ -222,7 +224,7 @@ pub fn write_progress(
             text(r.status.label()),
         ));
         add(format!(
-            "IFCRELASSIGNSTOPROCESS('{}',$,'Panel moved',$,(#{panel}),$,#{task},$)",
+            "IFCRELASSIGNSTOPROCESS('{}',$,'Moved by the task',$,(#{panel}),$,#{task},$)",
             guid_of(&format!("{key}/input")),
         ));
         add(format!(

@@ -74,7 +74,8 @@ impl From<&Proposal> for Task {
 
 impl fmt::Display for Task {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "panel {} on stud {}", self.target, self.destination)
+        // In any trade's words: Trade::task_words names the roles.
+        write!(f, "{} → {}", self.target, self.destination)
     }
 }
 

@@ -278,6 +278,11 @@ impl Trade {
         &self.noun_of(role).noun
     }
 
+    /// A task in the trade's words: "panel 501 on stud 602".
+    pub fn task_words(&self, task: &crate::state::Task) -> String {
+        format!("{} {} on {} {}", self.target.noun, task.target, self.destination.noun, task.destination)
+    }
+
     /// The role a word names, if any ("boards" → target, "stood" → destination).
     pub fn role_of(&self, word: &str) -> Option<Role> {
         [Role::Target, Role::Destination]

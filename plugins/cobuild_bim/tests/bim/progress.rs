@@ -16,6 +16,7 @@ const T0: i64 = 1_797_582_605_000; // 2026-12-18T08:30:05Z
 fn records() -> Vec<TaskRecord> {
     vec![
         TaskRecord {
+            name: "Install panel 501 on stud 602".into(),
             target: "501".into(),
             destination: "602".into(),
             status: TaskStatus::Completed,
@@ -24,6 +25,7 @@ fn records() -> Vec<TaskRecord> {
             detail: String::new(),
         },
         TaskRecord {
+            name: "Install panel 502 on stud 604".into(),
             target: "502".into(),
             destination: "604".into(),
             status: TaskStatus::Failed,
@@ -33,6 +35,7 @@ fn records() -> Vec<TaskRecord> {
             detail: "the gripper lost the panel: it's \"wet\" \\ mojado, según el sensor".into(),
         },
         TaskRecord {
+            name: "Install panel 503 on stud 608".into(),
             target: "503".into(),
             destination: "608".into(),
             status: TaskStatus::Interrupted,
@@ -110,6 +113,7 @@ fn progress_goes_into_the_model_and_comes_back() {
     assert!(e.to_string().contains("IFC2X3"), "{e}");
     let mut stray = records();
     stray[1].target = "599".into();
+    stray[1].name = "Install panel 599 on stud 604".into();
     let e = write_progress(&model_ids, original.as_bytes(), &stray, T0).unwrap_err();
     assert!(e.to_string().contains("599") && e.to_string().contains("Install panel 599 on stud 604"), "{e}");
 
