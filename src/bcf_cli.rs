@@ -64,7 +64,7 @@ pub fn topics(site: &Site, ids: &ModelIds, events: &[cobuild_task::Event], recor
         let components = vec![target.clone(), destination.clone()];
         let points: Vec<[f64; 3]> = components.iter().filter_map(|c| at(c)).collect();
         let why = if e.detail.trim().is_empty() {
-            "open when the app stopped: check the robot and the panel before trying again".to_owned()
+            format!("open when the app stopped: check the robot and the {} before trying again", site.trade().target.noun)
         } else {
             e.detail.clone()
         };

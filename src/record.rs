@@ -143,7 +143,7 @@ impl Snapshot {
                 .to_degrees();
             if a.0 != b.0 || da > 0.001 || ang > 0.1 {
                 out.push(format!(
-                    "panel {}: {:.1} mm and {ang:.2}° apart",
+                    "element {}: {:.1} mm and {ang:.2}° apart",
                     a.0,
                     da * 1e3
                 ));
@@ -414,7 +414,7 @@ pub fn run(config: &crate::config::Config, file: &PathBuf) -> Result<ExitCode, S
         .count();
     if diffs.is_empty() {
         println!(
-            "replayed {inputs} inputs over {:.1} s: the same end state ({} installed, {} turns, {} panels in place)",
+            "replayed {inputs} inputs over {:.1} s: the same end state ({} installed, {} turns, {} targets in place)",
             replayed.t,
             replayed.installed.len(),
             replayed.conversation.len(),

@@ -144,7 +144,7 @@ pub fn inspect_text(model: &cobuild_robot::model::RobotModel, robot: &cobuild_ro
         Some(p) => writeln!(out, "payload    {:.1} kg ({}, its maker's rating)", p.kg, p.robot),
         None => writeln!(
             out,
-            "payload    unknown: set robot_payload_kg (--robot-payload) for the guard to check the panels' mass"
+            "payload    unknown: set robot_payload_kg (--robot-payload) for the guard to check the targets' mass"
         ),
     };
     out

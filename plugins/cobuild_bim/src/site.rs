@@ -212,7 +212,7 @@ pub fn site_from_elements<'a>(
                     invalid(
                         "target",
                         &id,
-                        format!("has no {} (its panel size)", mapping.size_property),
+                        format!("has no {} (its size class)", mapping.size_property),
                     )
                 })?;
             let from_props = [

@@ -131,6 +131,8 @@ impl Language {
         {
             r.entry("target_noun").or_insert_with(|| trade.target.noun.clone().into());
             r.entry("destination_noun").or_insert_with(|| trade.destination.noun.clone().into());
+            r.entry("target_plural").or_insert_with(|| trade.target.plural.clone().into());
+            r.entry("destination_plural").or_insert_with(|| trade.destination.plural.clone().into());
         }
         Replies::from_table(over)
     }

@@ -241,7 +241,7 @@ impl Dialogue {
 fn apply_robot_event(conv: &mut conversation::Conversation, event: &RobotEvent) {
     match event {
         RobotEvent::Started => conv.started(),
-        RobotEvent::Ended(e) => match e.end.told(&e.task, conv.ends()) {
+        RobotEvent::Ended(e) => match e.end.told(&e.task, conv.ends(), conv.state().site().trade()) {
             None => {
                 if let Err(r) = conv.completed(&e.task) {
                     error!("dialogue: the robot reported {} done, but the guard refuses it: {r}", e.task);

@@ -265,7 +265,7 @@ fn tool_schema() -> Value {
         "type": "function",
         "function": {
             "name": SEQUENCE_TOOL,
-            "description": "Say which tasks you understood, in the order the robot should do them, when the worker asks for several at once (\"all the 4x8 panels\", \"502 on 604, then 503 on 608\").",
+            "description": "Say which tasks you understood, in the order the robot should do them, when the worker asks for several at once (\"all of them\", \"this one there, then that one here\").",
             "parameters": {
                 "type": "object",
                 "properties": {

@@ -40,11 +40,12 @@ pub fn site_to_bevy(pose: &Pose) -> Transform {
     }
 }
 
-// Dimensions of the frame lumber (a nominal 2×4: 1.5 in × 3.5 in) and the wall.
-const STUD_WIDTH: f32 = 0.0381;
-const STUD_DEPTH: f32 = 0.0889;
-const PLATE: f32 = 0.0381;
-const WALL_HEIGHT: f32 = 2.4384;
+// The frame drawn for a site without a model: the robot's obstacles' (one
+// set of lumber dimensions, `cobuild_robot::site`).
+const STUD_WIDTH: f32 = cobuild_robot::site::STUD_WIDTH as f32;
+const STUD_DEPTH: f32 = cobuild_robot::site::STUD_DEPTH as f32;
+const PLATE: f32 = cobuild_robot::site::PLATE_HEIGHT as f32;
+const WALL_HEIGHT: f32 = cobuild_robot::site::WALL_HEIGHT as f32;
 
 pub struct SiteScenePlugin;
 

@@ -11,7 +11,8 @@ use cobuild_task::{Pose, Site, Task, TaskState};
 use k::nalgebra as na;
 
 /// Lumber of the frame, metres (a 2×4 stud, 8 ft wall), for sites without
-/// BIM geometry.
+/// BIM geometry (the built-in TOML lab): their obstacles, and what the scene
+/// draws of them.
 pub const STUD_WIDTH: f64 = 0.0381;
 pub const STUD_DEPTH: f64 = 0.0889;
 pub const PLATE_HEIGHT: f64 = 0.0381;

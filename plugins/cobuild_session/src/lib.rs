@@ -100,6 +100,7 @@ fn record(
     mut ended: MessageReader<TaskEnded>,
     mut lines: MessageReader<TranscriptLine>,
     mut sequences: MessageReader<SequenceChanged>,
+    tasks: Res<SiteTasks>,
 ) {
     if approved.is_empty() && started.is_empty() && ended.is_empty() && lines.is_empty() && sequences.is_empty() {
         return;
@@ -117,7 +118,7 @@ fn record(
         log(j.append(EventKind::Started, &s.task, "the robot started").map(drop));
     }
     for e in ended.read() {
-        let note = e.reason().unwrap_or_else(|| "installed by the robot".into());
+        let note = e.reason(tasks.site().trade()).unwrap_or_else(|| "installed by the robot".into());
         log(j.append(e.end.event_kind(), &e.task, &note).map(drop));
     }
     for l in lines.read() {

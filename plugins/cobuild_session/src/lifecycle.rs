@@ -29,9 +29,10 @@ pub struct TaskEnded {
 }
 
 impl TaskEnded {
-    /// The cause in the chat's words; `None` for a completed task.
-    pub fn reason(&self) -> Option<String> {
-        self.end.reason(&self.task)
+    /// The cause in the chat's words, the elements named in the trade's
+    /// nouns; `None` for a completed task.
+    pub fn reason(&self, trade: &cobuild_task::Trade) -> Option<String> {
+        self.end.reason(&self.task, trade)
     }
 }
 
@@ -121,12 +122,13 @@ impl TaskEnd {
     }
 
     /// Why `task` ended this way, in the chat's words; `None` when completed.
-    pub fn reason(&self, task: &Task) -> Option<String> {
-        self.told(task, &EndWords::default())
+    pub fn reason(&self, task: &Task, trade: &cobuild_task::Trade) -> Option<String> {
+        self.told(task, &EndWords::default(), trade)
     }
 
-    /// The same in these words (the worker's language).
-    pub fn told(&self, task: &Task, w: &EndWords) -> Option<String> {
+    /// The same in these words (the worker's language), `{target_noun}` and
+    /// `{destination_noun}` the trade's.
+    pub fn told(&self, task: &Task, w: &EndWords, trade: &cobuild_task::Trade) -> Option<String> {
         let fill = cobuild_task::fill;
         let why = match self {
             TaskEnd::Completed => return None,
@@ -148,6 +150,8 @@ impl TaskEnd {
             ("during", during),
             ("target", task.target.as_str()),
             ("destination", task.destination.as_str()),
+            ("target_noun", trade.target.noun.as_str()),
+            ("destination_noun", trade.destination.noun.as_str()),
         ];
         Some(match m.panel {
             PanelAfter::Untouched => fill(&w.during, &values),
@@ -194,9 +198,9 @@ impl Default for EndWords {
             the_motion: "the motion".into(),
             phases: Default::default(),
             during: "{why} during {during}".into(),
-            held: "{why} during {during}; the gripper still holds panel {target}".into(),
-            let_go: "{why} during {during}; panel {target} was already let go at {destination} — check it by hand \
-                     before going on"
+            held: "{why} during {during}; the gripper still holds {target_noun} {target}".into(),
+            let_go: "{why} during {during}; {target_noun} {target} was already let go at {destination} — check \
+                     it by hand before going on"
                 .into(),
         }
     }

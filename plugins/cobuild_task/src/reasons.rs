@@ -3,7 +3,11 @@
 //! dialogue loads them from `prompts/replies.<language>.toml`). English is the
 //! default, and what `Display` of a [`Reason`] says.
 //!
-//! Placeholders are `{name}`; each template's own are listed on its field.
+//! Placeholders are `{name}`; each template's own are listed on its field,
+//! and every template may name the nouns: `{target_noun}` ("panel"),
+//! `{Target_noun}` ("Panel"), `{target_plural}` ("panels"),
+//! `{destination_noun}`, `{Destination_noun}`. The built-in sentences name
+//! no trade: the dialogue sets the nouns from the site's trade.
 
 use serde::{Deserialize, Serialize};
 
@@ -17,6 +21,10 @@ pub struct ReasonWords {
     pub target_noun: String,
     /// What a worker calls a destination (a stud).
     pub destination_noun: String,
+    /// Targets, plural ("panels").
+    pub target_plural: String,
+    /// Destinations, plural ("studs").
+    pub destination_plural: String,
     /// Joins the last two items of a list ("502 or 503").
     pub or: String,
     /// Joins the parts of a question about several missing things (empty: a
@@ -47,23 +55,30 @@ pub struct ReasonWords {
 impl Default for ReasonWords {
     fn default() -> Self {
         ReasonWords {
-            target_noun: "panel".into(),
-            destination_noun: "stud".into(),
+            target_noun: "target".into(),
+            destination_noun: "destination".into(),
+            target_plural: "targets".into(),
+            destination_plural: "destinations".into(),
             or: "or".into(),
             and: "And".into(),
-            mismatched_pairing:
-                "Panel {target} is a {size} panel, but stud {destination} takes only {accepts} panels.".into(),
-            not_a_destination:
-                "Stud {destination} is not a destination: it takes no panel, so panel {target} can't go there.".into(),
+            mismatched_pairing: "{Target_noun} {target} is a {size} {target_noun}, but {destination_noun} \
+                                 {destination} takes only {accepts} {target_plural}."
+                .into(),
+            not_a_destination: "{Destination_noun} {destination} is not a destination: it takes no {target_noun}, \
+                                so {target_noun} {target} can't go there."
+                .into(),
             other_role: "{id} is a {actual}, not a {asked}.".into(),
             not_present: "There is no {noun} {id} on this site.".into(),
-            target_installed: "Panel {target} is already installed, on stud {at}.".into(),
-            destination_taken: "Stud {destination} already has a panel: panel {by} is installed there.".into(),
+            target_installed: "{Target_noun} {target} is already installed, on {destination_noun} {at}.".into(),
+            destination_taken: "{Destination_noun} {destination} already has a {target_noun}: {target_noun} {by} \
+                                is installed there."
+                .into(),
             which_one: "you mentioned {list} — which one did you mean?".into(),
-            which_target: "which panel should I pick up?".into(),
+            which_target: "which {target_noun} should I pick up?".into(),
             which_destination: "where should I install it?".into(),
-            beyond_payload:
-                "Panel {target} weighs about {mass} kg, more than {robot} can carry ({payload} kg).".into(),
+            beyond_payload: "{Target_noun} {target} weighs about {mass} kg, more than {robot} can carry \
+                             ({payload} kg)."
+                .into(),
             would_do: "{list} would.".into(),
         }
     }
@@ -88,6 +103,17 @@ pub fn capitalized(text: &str) -> String {
 }
 
 impl ReasonWords {
+    /// The built-in English sentences in a trade's nouns.
+    pub fn on(trade: &crate::Trade) -> ReasonWords {
+        ReasonWords {
+            target_noun: trade.target.noun.clone(),
+            destination_noun: trade.destination.noun.clone(),
+            target_plural: trade.target.plural.clone(),
+            destination_plural: trade.destination.plural.clone(),
+            ..ReasonWords::default()
+        }
+    }
+
     /// The noun for an element of this role.
     pub fn noun(&self, role: Role) -> &str {
         match role {
@@ -111,8 +137,21 @@ impl ReasonWords {
         self.list(&ids.iter().map(|i| format!("{noun} {i}")).collect::<Vec<_>>())
     }
 
-    /// The reason as a sentence.
+    /// The reason as a sentence, its nouns filled in.
     pub fn tell(&self, reason: &Reason) -> String {
+        fill(
+            &self.tell_raw(reason),
+            &[
+                ("target_noun", &self.target_noun),
+                ("Target_noun", &capitalized(&self.target_noun)),
+                ("target_plural", &self.target_plural),
+                ("destination_noun", &self.destination_noun),
+                ("Destination_noun", &capitalized(&self.destination_noun)),
+            ],
+        )
+    }
+
+    fn tell_raw(&self, reason: &Reason) -> String {
         match reason {
             Reason::MismatchedPairing { target, size, destination, accepts } => {
                 if accepts.is_empty() {

@@ -227,26 +227,31 @@ impl fmt::Display for Reason {
     }
 }
 
-impl fmt::Display for Rejection {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let words = crate::ReasonWords::default();
-        write!(f, "{}", words.tell(&self.reason))?;
+impl Rejection {
+    /// The reason and the alternatives in these words (English in a trade's
+    /// nouns: `ReasonWords::on(site.trade())`).
+    pub fn told(&self, words: &crate::ReasonWords) -> String {
+        let mut out = words.tell(&self.reason);
         let a = &self.alternatives;
         if !a.destinations.is_empty() {
-            write!(
-                f,
-                " Free destinations that take it: {}.",
+            out.push_str(&format!(
+                " Free {} that take it: {}.",
+                words.destination_plural,
                 words.ids(Role::Destination, &a.destinations)
-            )?;
+            ));
         }
         if !a.targets.is_empty() {
-            write!(
-                f,
-                " Free panels that fit: {}.",
-                words.ids(Role::Target, &a.targets)
-            )?;
+            out.push_str(&format!(" Free {} that fit: {}.", words.target_plural, words.ids(Role::Target, &a.targets)));
         }
-        Ok(())
+        out
+    }
+}
+
+/// In English, naming no trade ("target 501", "destination 602"): see
+/// [`Rejection::told`] for a trade's nouns.
+impl fmt::Display for Rejection {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.told(&crate::ReasonWords::default()))
     }
 }
 

@@ -237,15 +237,15 @@ fn how_a_task_ended_is_told_in_spanish() {
         motion: MotionStop { during: Some("carry".into()), panel: PanelAfter::Held },
     };
     assert_eq!(
-        stopped.told(&task, ends).unwrap(),
+        stopped.told(&task, ends, &cobuild_task::Trade::drywall()).unwrap(),
         "interrumpido: parado por el trabajador durante el traslado; la pinza aún sujeta el panel 501"
     );
     assert_eq!(
-        stopped.reason(&task).unwrap(),
+        stopped.reason(&task, &cobuild_task::Trade::drywall()).unwrap(),
         "interrupted: stopped by the worker during carry; the gripper still holds panel 501"
     );
     let mut c = Conversation::new(TaskState::new(Site::drywall_lab())).with_language(Language::Spanish);
-    c.failed(&task, &stopped.told(&task, c.ends()).unwrap());
+    c.failed(&task, &stopped.told(&task, c.ends(), &cobuild_task::Trade::drywall()).unwrap());
     assert!(
         c.messages().last().unwrap().text.starts_with("No he podido instalar el panel 501 en el montante 602: interrumpido"),
         "{}",

@@ -111,7 +111,11 @@ voice_lead = "Lay the ceiling tile into the grid cell."
     assert_eq!(replies.okay, "OKAY!!!");
     assert_eq!(replies.voice_lead, "Lay the ceiling tile into the grid cell.");
     assert_eq!(replies.reasons.noun(cobuild_task::Role::Destination), "cell");
-    assert_eq!(Language::English.replies_for(&Trade::drywall()).unwrap(), Replies::default(), "drywall's are the shipped ones");
+    assert_eq!(
+        Language::English.replies_for(&Trade::drywall()).unwrap(),
+        Replies { reasons: cobuild_task::ReasonWords::on(&Trade::drywall()), ..Replies::default() },
+        "drywall's are the shipped ones, in drywall's nouns"
+    );
 
     trade.replies = toml::from_str("confrim = \"typo\"\n").unwrap();
     let e = Language::English.replies_for(&trade).unwrap_err().to_string();

@@ -443,7 +443,7 @@ fn close_tasks(
             Some(StopCause::Interrupt(cause)) => TaskEnd::Interrupted { cause, motion },
             Some(StopCause::Fail(cause)) => TaskEnd::Failed { cause, motion: Some(motion) },
         };
-        RobotLine::say(line, format!("Stopped: {}", end.reason(&task).unwrap_or_default()));
+        RobotLine::say(line, format!("Stopped: {}", end.reason(&task, site.site().trade()).unwrap_or_default()));
         ended.write(TaskEnded { task, robot: s.robot, end });
     }
 }

@@ -90,8 +90,9 @@ fn the_journal_kind_of_each_end_follows_from_its_type_and_recovery_agrees() {
 #[test]
 fn each_cause_is_said_in_words_naming_the_panel() {
     let t = task("504", "606");
-    let said = |end: TaskEnd| end.reason(&t).unwrap();
-    assert_eq!(TaskEnd::Completed.reason(&t), None);
+    let drywall = cobuild_task::Trade::drywall();
+    let said = |end: TaskEnd| end.reason(&t, &drywall).unwrap();
+    assert_eq!(TaskEnd::Completed.reason(&t, &drywall), None);
     assert_eq!(
         said(TaskEnd::Failed { cause: FailCause::CantStart("the ROS bridge is not running".into()), motion: None }),
         "the robot can't start: the ROS bridge is not running"
@@ -115,4 +116,25 @@ fn each_cause_is_said_in_words_naming_the_panel() {
         said(TaskEnd::Interrupted { cause: InterruptCause::ControllerCanceled, motion: MotionStop::default() }),
         "interrupted: the controller canceled the motion during the motion"
     );
+}
+
+/// Where the panel is left is said in the site's trade's nouns.
+#[test]
+fn a_stopped_tasks_reason_names_the_trades_target() {
+    let t = task("804", "703");
+    let tiles = cobuild_task::Trade::from_toml_str(
+        "name = \"ceiling\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n",
+        "t.toml",
+    )
+    .unwrap();
+    let held = TaskEnd::Interrupted {
+        cause: InterruptCause::Worker,
+        motion: MotionStop { during: Some("carry".into()), panel: PanelAfter::Held },
+    };
+    assert_eq!(held.reason(&t, &tiles).unwrap(), "interrupted: stopped by the worker during carry; the gripper still holds tile 804");
+    let let_go = TaskEnd::Interrupted {
+        cause: InterruptCause::Worker,
+        motion: MotionStop { during: Some("retreat".into()), panel: PanelAfter::LetGo },
+    };
+    assert!(let_go.reason(&t, &tiles).unwrap().contains("tile 804 was already let go at 703"));
 }

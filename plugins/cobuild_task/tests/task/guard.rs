@@ -60,7 +60,7 @@ fn mismatched_pairings_name_the_rule_and_the_alternatives() {
     );
     assert_eq!(ids(&r.alternatives.destinations), ["606"]);
     assert_eq!(ids(&r.alternatives.targets), ["501", "502", "503"]);
-    let text = r.to_string();
+    let text = told(&r);
     assert!(
         text.contains("504") && text.contains("602") && text.contains("606"),
         "{text}"
@@ -76,7 +76,7 @@ fn mismatched_pairings_name_the_rule_and_the_alternatives() {
     for stud in ["601", "603", "605", "607", "609"] {
         let r = state.propose(&TaskRequest::new("501", stud)).unwrap_err();
         assert_eq!(r.kind(), RejectionKind::MismatchedPairing, "{stud}");
-        assert!(r.to_string().contains("takes no panel"), "{r}");
+        assert!(told(&r).contains("takes no panel"), "{r}");
         assert!(r.alternatives.targets.is_empty());
     }
 }
@@ -94,7 +94,7 @@ fn elements_not_on_the_site_are_not_present() {
         }
     );
     assert_eq!(ids(&r.alternatives.targets), ["501", "502", "503"]);
-    assert!(r.to_string().contains("no panel 507"), "{r}");
+    assert!(told(&r).contains("no panel 507"), "{r}");
 
     let r = state.propose(&TaskRequest::new("501", "612")).unwrap_err();
     assert_eq!(
@@ -117,7 +117,7 @@ fn elements_not_on_the_site_are_not_present() {
             is_other_role: true
         }
     );
-    assert!(r.to_string().contains("602 is a stud, not a panel"), "{r}");
+    assert!(told(&r).contains("602 is a stud, not a panel"), "{r}");
     // Not present wins over missing information: say what is wrong first.
     let r = state
         .propose(&TaskRequest {
@@ -150,7 +150,7 @@ fn already_installed_panels_and_destinations_are_caught() {
     );
     assert_eq!(ids(&r.alternatives.destinations), ["602", "604"]);
     assert!(
-        r.to_string().contains("panel 503 is installed there"),
+        told(&r).contains("panel 503 is installed there"),
         "{r}"
     );
 
@@ -216,7 +216,7 @@ fn partial_and_conflicting_information_asks_instead_of_guessing() {
         }
     );
     assert_eq!(ids(&r.alternatives.destinations), ["602", "604", "608"]);
-    assert!(r.to_string().contains("Where should I install it?"), "{r}");
+    assert!(told(&r).contains("Where should I install it?"), "{r}");
 
     let r = missing(&[], &["602"]);
     assert_eq!(
@@ -249,7 +249,7 @@ fn partial_and_conflicting_information_asks_instead_of_guessing() {
             }]
         }
     );
-    assert!(r.to_string().contains("panel 501 or panel 502"), "{r}");
+    assert!(told(&r).contains("panel 501 or panel 502"), "{r}");
 
     let r = missing(&["501"], &["602", "604"]);
     assert_eq!(r.kind(), RejectionKind::PartialInformation);
@@ -339,7 +339,7 @@ fn a_panel_heavier_than_the_robots_payload_is_refused_in_words_with_one_that_wou
     assert_eq!((target.as_str(), *mass_kg), ("501", big));
     // Those that carry 24.5 kg, lightest first; the UR16e does not.
     assert_eq!(would_do.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(), ["a UR30", "an ABB IRB 4600-60"]);
-    let text = r.to_string();
+    let text = told(&r);
     assert_eq!(
         text,
         "Panel 501 weighs about 24.5 kg, more than the UR10e can carry (12.5 kg). A UR30 (30 kg) or an \
@@ -354,7 +354,7 @@ fn a_panel_heavier_than_the_robots_payload_is_refused_in_words_with_one_that_wou
     let fr3 = cobuild_task::Carrier { robot: "the FR3".into(), payload_kg: 3.0, others: Vec::new() };
     let state = state.with_carrier(Some(fr3));
     let r = state.propose(&TaskRequest::new("504", "606")).unwrap_err();
-    assert!(r.to_string().ends_with("more than the FR3 can carry (3.0 kg)."), "{r}");
+    assert!(told(&r).ends_with("more than the FR3 can carry (3.0 kg)."), "{r}");
     // The other checks come first: a wrong pairing is a wrong pairing.
     assert_eq!(state.propose(&TaskRequest::new("504", "602")).unwrap_err().kind(), RejectionKind::MismatchedPairing);
 }
@@ -368,7 +368,7 @@ fn a_mass_from_the_site_wins_over_the_density_and_lighter_panels_are_offered() {
     let mut state = TaskState::new(site).with_carrier(Some(ur10e()));
     let r = state.propose(&TaskRequest::new("501", "602")).unwrap_err();
     assert_eq!(ids(&r.alternatives.targets), ["502"]);
-    assert!(r.to_string().ends_with("Free panels that fit: panel 502."), "{r}");
+    assert!(told(&r).ends_with("Free panels that fit: panel 502."), "{r}");
     // What was installed stays installed whoever carried it: install does not
     // ask the payload.
     state.install(&task("501", "602")).unwrap_or_else(|r| panic!("{r}"));
@@ -376,4 +376,9 @@ fn a_mass_from_the_site_wins_over_the_density_and_lighter_panels_are_offered() {
     spec.targets[0].mass_kg = Some(-1.0);
     let e = Site::from_spec(spec).unwrap_err().to_string();
     assert!(e.contains("501") && e.contains("mass_kg"), "{e}");
+}
+
+/// A rejection in the drywall trade's words, as the dialogue tells it.
+fn told(r: &cobuild_task::Rejection) -> String {
+    r.told(&cobuild_task::ReasonWords::on(&cobuild_task::Trade::drywall()))
 }
