@@ -576,11 +576,7 @@ impl Conversation {
     }
 
     pub(crate) fn propose(&mut self, p: Proposal) -> (String, Verdict) {
-        let site = self.state.site();
-        let area = site
-            .destination(p.destination.as_str())
-            .and_then(|d| d.area.clone());
-        let where_ = area.map(|a| format!(" ({a})")).unwrap_or_default();
+        let where_ = self.where_of(&p.destination);
         let text = fill(
             &self.replies.confirm,
             &[
@@ -598,6 +594,27 @@ impl Conversation {
                 destination: p.destination,
             },
         )
+    }
+
+    /// " (leftmost area)": where a destination is, in the worker's language
+    /// (the site's own area name in English; in another, its place counted
+    /// from the nearer end in that language's words). Empty where it has none.
+    pub(crate) fn where_of(&self, destination: &ElementId) -> String {
+        let site = self.state.site();
+        let Some(d) = site.destination(destination.as_str()) else { return String::new() };
+        let Some(area) = d.area.clone() else { return String::new() };
+        if self.language == Language::English {
+            return format!(" ({area})");
+        }
+        let areas: Vec<&cobuild_task::Destination> = site.areas().collect();
+        let Some(i) = areas.iter().position(|a| a.id == d.id) else { return format!(" ({area})") };
+        let from_right = areas.len() - 1 - i;
+        let ordinal = if i <= from_right {
+            cobuild_task::Ordinal { from: cobuild_task::Side::Left, n: i + 1 }
+        } else {
+            cobuild_task::Ordinal { from: cobuild_task::Side::Right, n: from_right + 1 }
+        };
+        format!(" ({})", self.replies.unresolved(&crate::offline::Unresolved::Place(ordinal)))
     }
 
     pub(crate) fn refuse(&mut self, r: Rejection) -> (String, Verdict) {

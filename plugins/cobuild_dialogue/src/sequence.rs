@@ -145,8 +145,7 @@ impl Conversation {
 
     /// "1. panel 502 on stud 604 (second leftmost area)".
     fn step_line(&self, i: usize, t: &Task) -> String {
-        let area = self.state.site().destination(t.destination.as_str()).and_then(|d| d.area.clone());
-        let where_ = area.map(|a| format!(" ({a})")).unwrap_or_default();
+        let where_ = self.where_of(&t.destination);
         fill(
             &self.replies.sequence.step,
             &[

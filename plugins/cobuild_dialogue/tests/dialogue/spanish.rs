@@ -77,6 +77,11 @@ fn a_spanish_conversation_restates_with_the_ids_and_says_okay() {
         "{}",
         reply.text
     );
+    // Where it goes, in Spanish too (not the site's English area name).
+    assert!(reply.text.contains("(la zona de más a la izquierda)") && !reply.text.contains("leftmost"), "{}", reply.text);
+    let mut c2 = Conversation::new(TaskState::new(Site::drywall_lab())).with_language(Language::Spanish);
+    let r = c2.say("pon el panel 502 en el montante 604", &[]).clone();
+    assert!(r.text.contains("(la zona número 2 desde la izquierda)"), "{}", r.text);
     // What the worker said went in with the pointing, in Spanish.
     let worker = &c.messages()[0].text;
     assert!(worker.contains("(el ID del panel es 501)") && worker.contains("montante 602"), "{worker}");
