@@ -22,6 +22,7 @@ use cobuild_robot::trajectory::Phase;
 use cobuild_task::{EventKind, Journal, Task, TaskRequest, TaskState};
 
 use crate::robot::{check_plan, panel_transform_now, plan_ready, session_with, step_until, until_done};
+use cobuild_dialogue::prelude::SendMessage;
 
 /// A site pose as a matrix (site frame, as the model's elements are drawn).
 fn pose_matrix(p: &cobuild_task::Pose) -> Mat4 {
@@ -150,4 +151,73 @@ fn a_tile_goes_up_into_its_cell_in_a_session_in_the_trades_words() {
     let journal = Journal::open(&path, &site).unwrap();
     let kinds: Vec<EventKind> = journal.events().unwrap().iter().map(|e| e.kind).collect();
     assert_eq!(kinds, [EventKind::Approved, EventKind::Started, EventKind::Completed]);
+}
+
+/// The worker points: at a tile on the rack from the room, and at a cell from
+/// below, through its opening between the grid's members (the ray hits the
+/// cell's sheet at the top of the grid); the chat's chips name them in the
+/// trade's words, Send restates the task, and after OKAY!!! and Approve the
+/// tile goes up. Pointing again at the cell from below now hits the tile.
+#[test]
+fn the_worker_points_at_a_tile_and_up_at_its_cell_and_the_robot_puts_it_up() {
+    use cobuild_chat::ChatState;
+    use cobuild_pointer::prelude::*;
+    let dir = tempfile::tempdir().unwrap();
+    let loaded = cobuild::load_site(&ceiling_config()).unwrap_or_else(|e| panic!("{e}"));
+    let site = loaded.site.clone();
+    let bim = loaded.bim.unwrap();
+    let fixed = app_robot::static_obstacles(&site, Some(&bim));
+    let journal = Journal::open(dir.path().join("j.sqlite"), &site).unwrap();
+    let state = TaskState::new(site.clone());
+    let mut h = cobuild_testkit::Headless::new().with_assets().frame(std::time::Duration::from_millis(50)).build_with(move |app| {
+        let voice = cobuild_voice::VoiceSettings { no_model_reason: Some("no voice in this test".into()), ..Default::default() };
+        app.add_plugins(bevy::input::InputPlugin).add_plugins(cobuild_plugins::CobuildPlugins {
+            obstacles: Some(fixed),
+            ui: Some(cobuild_plugins::UiSettings { voice, ..Default::default() }),
+            ..cobuild_plugins::CobuildPlugins::new(state, Some(bim), journal)
+        });
+    });
+    h.steps(5);
+    // Site frame (z up) → Bevy (y up): (x, y, z) → (x, z, −y).
+    let bevy = |p: [f64; 3]| Vec3::new(p[0] as f32, p[2] as f32, -p[1] as f32);
+    let point = |h: &mut cobuild_testkit::HeadlessApp, from: Vec3, dir: Dir3| {
+        h.send(PointAt { pointer: PointerSource::Mouse, ray: Ray3d::new(from, dir), press: true });
+        h.step();
+        h.resource::<ChatState>().chips.iter().map(|c| c.element_id.to_string()).collect::<Vec<_>>()
+    };
+    // Tile 804 on its rack, from the row's side (site −y is Bevy +z).
+    let tile = site.target("804").unwrap().pose.translation;
+    let chips = point(&mut h, bevy([tile[0], tile[1] + 1.0, tile[2] + 0.3]), Dir3::Z);
+    assert_eq!(chips, ["804"], "the tile: {chips:?}");
+    // Cell 703 from 1 m under the grid, straight up through its opening.
+    let cell = site.destination("703").unwrap().pose.translation;
+    let chips = point(&mut h, bevy([cell[0], cell[1], cell[2] - 1.0]), Dir3::Y);
+    assert_eq!(chips, ["804", "703"], "the cell through its opening: {chips:?}");
+    let labels: Vec<String> = h
+        .resource::<ChatState>()
+        .chips
+        .iter()
+        .map(|c| ChatState::chip_label(c, site.trade()))
+        .collect();
+    assert_eq!(labels, ["tile 804", "cell 703"]);
+    h.world_mut().resource_mut::<ChatState>().input = "put this up there".into();
+    let m = h.world_mut().resource_mut::<ChatState>().take_message();
+    assert!(m.text.contains("put this up there"));
+    h.send(m);
+    step_until(&mut h, "the restatement", |w| w.resource::<Dialogue>().robot_turns() >= 1);
+    let said = h.resource::<Dialogue>().messages.iter().rev().find(|m| m.speaker == Speaker::Robot).unwrap().text.clone();
+    assert!(said.contains("pick up tile 804 and push it up into cell 703"), "{said}");
+    let composed = &h.resource::<Dialogue>().messages[0].text;
+    assert!(composed.contains("(the ID of the target tile is 804)") && composed.contains("(the destination is cell 703)"), "{composed}");
+    h.send(SendMessage { text: "yes".into(), selections: vec![] });
+    step_until(&mut h, "the plan", plan_ready);
+    h.send(ApproveRequested);
+    until_done(&mut h);
+    assert_eq!(h.resource::<SiteTasks>().state().installed_at("804").map(|s| s.as_str()), Some("703"));
+    // The installed tile is what a ray from below hits now.
+    h.world_mut().resource_mut::<ChatState>().chips.clear();
+    h.send(ClearSelection { pointer: PointerSource::Mouse });
+    h.steps(2);
+    let chips = point(&mut h, bevy([cell[0], cell[1], cell[2] - 1.0]), Dir3::Y);
+    assert_eq!(chips, ["804"], "the tile in its cell: {chips:?}");
 }
