@@ -352,10 +352,7 @@ pub fn generate_site(args: &crate::cli::GenerateArgs) -> Result<ExitCode, StartE
 pub fn site(config: &crate::config::Config, file: &Path, json: bool) -> Result<ExitCode, StartError> {
     let model = import_with_progress(file)?;
     let crate::FoundSite { site, how, .. } = crate::site_from_bim_explained(&model, &config.bim)?;
-    let site = match &config.trade {
-        Some(path) => site.with_trade(cobuild_task::Trade::from_path(path)?),
-        None => site,
-    };
+    let site = crate::in_configured_trade(site, config)?;
     if json {
         let targets: Vec<_> = site
             .targets()

@@ -232,6 +232,15 @@ fn load_site_model(config: &Config) -> Result<LoadedSite, StartError> {
     })
 }
 
+/// `site` in the configured trade's words (`trade`, `--trade`), if one is
+/// configured: for the tools that build a site from a model themselves.
+pub fn in_configured_trade(site: Site, config: &Config) -> Result<Site, StartError> {
+    Ok(match &config.trade {
+        Some(path) => site.with_trade(cobuild_task::Trade::from_path(path)?),
+        None => site,
+    })
+}
+
 /// Opens the journal and rebuilds the installed state from it.
 pub fn open_state(
     config: &Config,
@@ -249,7 +258,7 @@ pub fn open_state(
         ));
     }
     for (seq, why) in &recovery.refused {
-        notes.push(format!("journal event {seq} not replayed: {why}"));
+        notes.push(format!("journal event {seq} not replayed: {}", why.told(&cobuild_task::ReasonWords::on(site.trade()))));
     }
     let state: TaskState = recovery.state;
     Ok((

@@ -141,14 +141,15 @@ pub fn write_export(
 /// the model is (with the configuration's `[bim]` mapping).
 pub fn show(config: &Config, file: &Path, json: bool) -> Result<ExitCode, StartError> {
     let (bytes, model) = crate::bim_cli::read_and_import(file)?;
-    let site = crate::site_from_bim(&model, &config.bim)?;
+    let site = crate::in_configured_trade(crate::site_from_bim(&model, &config.bim)?, config)?;
     let tasks = read_progress(&ModelIds::of(&model), &bytes);
     let mut state = TaskState::new(site);
     let mut refused = Vec::new();
     for t in tasks.iter().filter(|t| t.status == Some(TaskStatus::Completed)) {
         let task = Task { target: t.target.as_str().into(), destination: t.destination.as_str().into() };
         if let Err(why) = state.install(&task) {
-            refused.push(format!("{task}: {why}"));
+            let words = cobuild_task::ReasonWords::on(state.site().trade());
+            refused.push(format!("{}: {}", state.site().trade().task_words(&task), why.told(&words)));
         }
     }
     let installed: std::collections::BTreeMap<String, String> = state

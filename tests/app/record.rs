@@ -111,7 +111,7 @@ fn a_recorded_session_replays_to_the_same_end_state() {
     let out = crate::cobuild().arg("replay").arg(&bad).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("panel 504: 50.0 mm"), "{stdout}");
+    assert!(stdout.contains("element 504: 50.0 mm"), "{stdout}");
     // Not a record: named, with the line.
     let junk = dir.path().join("junk.jsonl");
     std::fs::write(&junk, "{\"kind\": \"header\"}\n").unwrap();

@@ -405,9 +405,9 @@ fn stop_halts_the_robot_at_once_the_task_is_interrupted_and_the_held_panel_is_no
     );
 }
 
-#[test]
-fn a_destination_out_of_the_tracks_reach_fails_the_task_with_the_reason() {
-    // The lab with one more 4x8 area 9 m along the wall: beyond the track.
+/// The lab with one more 4x8 area (stud 699) 9 m along the wall: beyond the
+/// track.
+pub(crate) fn far_wall_site() -> Site {
     let mut spec: cobuild_task::SiteSpec = toml::from_str(cobuild_task::DRYWALL_LAB_TOML).unwrap();
     let mut far = spec.destinations.iter().find(|d| d.id.as_str() == "602").unwrap().clone();
     far.id = cobuild_task::ElementId("699".into());
@@ -415,7 +415,12 @@ fn a_destination_out_of_the_tracks_reach_fails_the_task_with_the_reason() {
     far.area = Some("far area".into());
     far.position = [9.5, 0.0, 0.0];
     spec.destinations.push(far);
-    let site = Site::from_spec(spec).unwrap();
+    Site::from_spec(spec).unwrap()
+}
+
+#[test]
+fn a_destination_out_of_the_tracks_reach_fails_the_task_with_the_reason() {
+    let site = far_wall_site();
     let state = TaskState::new(site.clone());
     let model = RobotModel::built_in().unwrap();
     let base = app_robot::robot_base_for(&site);

@@ -99,14 +99,7 @@ fn a_skipped_step_is_left_out_and_a_failing_step_stops_the_rest() {
     drop(h);
 
     // Fail: the lab with a 4x8 area 9 m along the wall, beyond the track.
-    let mut spec: cobuild_task::SiteSpec = toml::from_str(cobuild_task::DRYWALL_LAB_TOML).unwrap();
-    let mut far = spec.destinations.iter().find(|d| d.id.as_str() == "602").unwrap().clone();
-    far.id = cobuild_task::ElementId("699".into());
-    far.name = "Stud 699".into();
-    far.area = Some("far area".into());
-    far.position = [9.5, 0.0, 0.0];
-    spec.destinations.push(far);
-    let site = Site::from_spec(spec).unwrap();
+    let site = crate::robot::far_wall_site();
     let mut h = session_on(&site, &dir.path().join("k.sqlite"), &["501 on 602, then 502 on 699, then 503 on 608", "yes"]);
     step_until(&mut h, "the plan", plan_ready);
     h.send(ApproveRequested);

@@ -9,7 +9,7 @@ use cobuild_bim::site::{SiteMapping, inputs_of, site_from_elements};
 use cobuild_task::{Face, Trade};
 use serde::Deserialize;
 
-use crate::ifcopenshell::{python, validated};
+use crate::ifcopenshell::validated;
 use crate::{import_text, repo};
 
 fn ceiling_text() -> String {
@@ -134,13 +134,7 @@ print(json.dumps(out))
 
 #[test]
 fn ifcopenshell_validates_the_ceiling_lab_and_reads_its_tiles_and_cells() {
-    let Some(py) = python() else {
-        if std::env::var("CI").is_ok_and(|v| v == "true") {
-            panic!("IfcOpenShell is not installed (scripts/setup --test-peers makes it)");
-        }
-        eprintln!("skipped: IfcOpenShell not found (set COBUILD_PYTHON, or run scripts/test)");
-        return;
-    };
+    let Some(py) = crate::ifcopenshell::python_or_skip() else { return };
     let path = repo("assets/sites/ceiling-lab.ifc");
     let out = Command::new(&py).arg("-c").arg(SCRIPT).arg(&path).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

@@ -16,6 +16,19 @@ pub(crate) fn python() -> Option<String> {
     ok.then_some(py)
 }
 
+/// IfcOpenShell's Python, or `None` after saying the test is skipped — in CI
+/// (`CI=true`) its absence fails the test instead.
+pub(crate) fn python_or_skip() -> Option<String> {
+    let py = python();
+    if py.is_none() {
+        if std::env::var("CI").is_ok_and(|v| v == "true") {
+            panic!("IfcOpenShell is not installed (scripts/setup --test-peers makes it)");
+        }
+        eprintln!("skipped: IfcOpenShell not found (set COBUILD_PYTHON, or run scripts/test)");
+    }
+    py
+}
+
 /// The start of a check script: IfcOpenShell validates the file named by
 /// the first argument, its findings collected in `issues`, and opens it as `f`.
 macro_rules! validated {
@@ -51,13 +64,7 @@ print(json.dumps({"schema": f.schema, "elements": elements, "issues": issues}))
 
 #[test]
 fn ifcopenshell_reads_the_lab_the_same_way() {
-    let Some(py) = python() else {
-        if std::env::var("CI").is_ok_and(|v| v == "true") {
-            panic!("IfcOpenShell is not installed (scripts/setup --test-peers makes it)");
-        }
-        eprintln!("skipped: IfcOpenShell not found (set COBUILD_PYTHON, or run scripts/test)");
-        return;
-    };
+    let Some(py) = crate::ifcopenshell::python_or_skip() else { return };
     let path = repo("assets/sites/drywall-lab.ifc");
     let out = Command::new(&py).arg("-c").arg(SCRIPT).arg(&path).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

@@ -118,13 +118,7 @@ fn progress_goes_into_the_model_and_comes_back() {
     assert!(e.to_string().contains("599") && e.to_string().contains("Install panel 599 on stud 604"), "{e}");
 
     // IfcOpenShell: valid, and the same tasks through the same links.
-    let Some(py) = crate::ifcopenshell::python() else {
-        if std::env::var("CI").is_ok_and(|v| v == "true") {
-            panic!("IfcOpenShell is not installed (scripts/setup --test-peers makes it)");
-        }
-        eprintln!("skipped: IfcOpenShell not found (set COBUILD_PYTHON, or run scripts/test)");
-        return;
-    };
+    let Some(py) = crate::ifcopenshell::python_or_skip() else { return };
     let file = tempfile::Builder::new().suffix(".ifc").tempfile().unwrap();
     std::fs::write(file.path(), &written).unwrap();
     let out = Command::new(&py).arg("-c").arg(TASKS).arg(file.path()).output().unwrap();

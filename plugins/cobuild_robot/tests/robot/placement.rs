@@ -187,7 +187,11 @@ fn the_ur10e_and_the_fr3_refuse_the_boards_they_cannot_carry_and_say_what_would(
     // The UR10e (12.5 kg) can't take a 4×8 board (24.5 kg); the 4×4 one
     // (12.3 kg) it may carry.
     let ur = on_lab(&arm(UR10E, lab_track(0.5)));
-    let r = ur.state.propose(&TaskRequest::new("501", "602")).unwrap_err().to_string();
+    let r = ur
+        .state
+        .propose(&TaskRequest::new("501", "602"))
+        .unwrap_err()
+        .told(&cobuild_task::ReasonWords::on(ur.state.site().trade()));
     assert!(r.starts_with("Panel 501 weighs about 24.5 kg, more than the UR10e can carry (12.5 kg)."), "{r}");
     assert!(r.contains("A UR30 (30 kg), an ABB IRB 4600-40 (40 kg) or an ABB IRB 4600-45 (45 kg) would."), "{r}");
     ur.state.propose(&TaskRequest::new("504", "606")).unwrap_or_else(|r| panic!("{r}"));
