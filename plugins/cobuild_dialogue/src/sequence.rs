@@ -68,12 +68,11 @@ impl Conversation {
             .map(|m| TaskRequest { targets: m.targets.clone(), destinations: m.destinations.clone() })
             .collect();
         // A reference to nothing on the site refuses its step.
-        if let Some((n, (role, words))) =
+        if let Some((n, (_, words))) =
             steps.iter().enumerate().find_map(|(n, m)| m.unresolved.first().map(|u| (n, u.clone())))
         {
             let what = self.replies.unresolved(&words);
             let reason = fill(&self.replies.no_such, &[("what", &what)]);
-            let _ = role;
             return self.refuse_step(n, reason, String::new(), RejectionKind::NotPresent);
         }
         self.propose_steps(requests)
