@@ -313,37 +313,26 @@ fn text_report(report: &Inspect) -> String {
 
 /// `cobuild bim generate`.
 pub fn generate_site(args: &crate::cli::GenerateArgs) -> Result<ExitCode, StartError> {
-    if args.ceiling {
+    let (text, counts) = if args.ceiling {
         let mut layout = cobuild_bim::ceiling::CeilingLayout::ceiling_lab();
         if let Some(name) = &args.name {
             layout.name = name.clone();
         }
         let site = cobuild_bim::ceiling::generate_ceiling(&layout)?;
-        std::fs::write(&args.output, &site.text)
-            .map_err(|source| StartError::File { path: args.output.clone(), doing: "write", source })?;
-        eprintln!(
-            "cobuild: wrote {} ({} cells, {} tiles)",
-            args.output.display(),
-            site.cells.len(),
-            site.tiles.len()
-        );
-        return Ok(ExitCode::SUCCESS);
-    }
-    let mut layout = LabLayout::drywall_lab();
-    if let Some(name) = &args.name {
-        layout.name = name.clone();
-    }
-    layout.studs = args.studs;
-    layout.walls = args.walls;
-    let site = generate::generate(&layout)?;
-    std::fs::write(&args.output, &site.text)
+        (site.text, format!("{} cells, {} tiles", site.cells.len(), site.tiles.len()))
+    } else {
+        let mut layout = LabLayout::drywall_lab();
+        if let Some(name) = &args.name {
+            layout.name = name.clone();
+        }
+        layout.studs = args.studs;
+        layout.walls = args.walls;
+        let site = generate::generate(&layout)?;
+        (site.text, format!("{} studs, {} panels", site.studs.len(), site.panels.len()))
+    };
+    std::fs::write(&args.output, &text)
         .map_err(|source| StartError::File { path: args.output.clone(), doing: "write", source })?;
-    eprintln!(
-        "cobuild: wrote {} ({} studs, {} panels)",
-        args.output.display(),
-        site.studs.len(),
-        site.panels.len()
-    );
+    eprintln!("cobuild: wrote {} ({counts})", args.output.display());
     Ok(ExitCode::SUCCESS)
 }
 

@@ -182,9 +182,8 @@ pub fn site_from_bim_explained(
 /// elements named by the configured trade (drywall by default).
 pub fn load_site(config: &Config) -> Result<LoadedSite, StartError> {
     let mut loaded = load_site_model(config)?;
+    loaded.site = in_configured_trade(loaded.site, config)?;
     if let Some(path) = &config.trade {
-        let trade = cobuild_task::Trade::from_path(path)?;
-        loaded.site = loaded.site.with_trade(trade);
         cobuild_dialogue::trade::check(loaded.site.trade(), &TaskState::new(loaded.site.clone()))
             .map_err(|problem| StartError::TradeFile { path: path.clone(), problem })?;
     }

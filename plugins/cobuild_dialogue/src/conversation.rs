@@ -463,10 +463,7 @@ impl Conversation {
             }
             Interpretation::Confirm => match self.approval.clone() {
                 ApprovalState::Proposed { task } | ApprovalState::Confirmed { task } => {
-                    match self.state.propose(&TaskRequest::new(
-                        task.target.clone(),
-                        task.destination.clone(),
-                    )) {
+                    match self.state.propose(&TaskRequest::from(&task)) {
                         Ok(_) => {
                             self.approval = ApprovalState::Confirmed { task };
                             (self.replies.okay.clone(), Verdict::Okay)
@@ -711,10 +708,7 @@ impl Conversation {
         let ApprovalState::Confirmed { task } = self.approval.clone() else {
             return Err(ApproveError::NotConfirmed);
         };
-        if let Err(r) = self.state.propose(&TaskRequest::new(
-            task.target.clone(),
-            task.destination.clone(),
-        )) {
+        if let Err(r) = self.state.propose(&TaskRequest::from(&task)) {
             self.approval = ApprovalState::Idle;
             return Err(ApproveError::Rejected(r));
         }

@@ -473,10 +473,7 @@ fn follow_robot(
 /// A sequence goes on by itself: once a step is done, the next one (approved
 /// with the sequence) is approved to the robot, if the guard still accepts it.
 fn run_sequence(mut dialogue: ResMut<Dialogue>, site: Option<Res<SiteTasks>>, mut approved: MessageWriter<TaskApproved>) {
-    let waiting = dialogue.conversation().is_some_and(|c| {
-        c.sequence().is_some_and(|s| s.approved && !s.paused) && matches!(c.approval(), ApprovalState::Done { .. })
-    });
-    if !waiting {
+    if !dialogue.conversation().is_some_and(conversation::Conversation::awaits_next_step) {
         return;
     }
     let Some(conv) = dialogue.conversation_mut() else { return };
@@ -493,8 +490,16 @@ fn run_sequence(mut dialogue: ResMut<Dialogue>, site: Option<Res<SiteTasks>>, mu
 /// The approved sequence's step, for the session's journal, as it changes
 /// (a restart offers to resume from it).
 fn record_sequence(mut dialogue: ResMut<Dialogue>, mut changed: MessageWriter<cobuild_session::SequenceChanged>) {
-    let Some(now) = dialogue.conversation().map(conversation::Conversation::sequence_record) else { return };
-    if now != dialogue.recorded_sequence {
+    // Compared in place: nothing is copied in a frame where nothing changed.
+    let Some(conv) = dialogue.conversation() else { return };
+    let approved = conv.sequence().filter(|s| s.approved);
+    let same = match (approved, &dialogue.recorded_sequence) {
+        (None, None) => true,
+        (Some(s), Some(r)) => s.at == r.at && s.steps == r.steps,
+        _ => false,
+    };
+    if !same {
+        let now = conv.sequence_record();
         dialogue.recorded_sequence = now.clone();
         changed.write(cobuild_session::SequenceChanged(now));
     }

@@ -5,7 +5,7 @@
 //! the sequence until the worker says "resume" (the step again, after
 //! Approve), "skip" (the next one) or "cancel" (none of the rest).
 
-use cobuild_task::{Bulk, RejectionKind, SequenceRecord, Task, TaskRequest};
+use cobuild_task::{Bulk, Rejection, RejectionKind, SequenceRecord, StepRejection, Task, TaskRequest};
 
 use crate::ApprovalState;
 use crate::conversation::{Conversation, Verdict};
@@ -60,6 +60,20 @@ impl Resume {
     }
 }
 
+/// A sentence about step `at` of `count`: `{n}`, `{count}`, `{target}`,
+/// `{destination}`.
+fn step_words(template: &str, at: usize, count: usize, task: &Task) -> String {
+    fill(
+        template,
+        &[
+            ("n", &(at + 1).to_string()),
+            ("count", &count.to_string()),
+            ("target", task.target.as_str()),
+            ("destination", task.destination.as_str()),
+        ],
+    )
+}
+
 impl Conversation {
     /// "A then B": each step's request as the worker named it.
     pub(crate) fn instruct_steps(&mut self, steps: Vec<Mentions>) -> (String, Verdict) {
@@ -81,9 +95,7 @@ impl Conversation {
     /// "All the 4x8 panels", "the rest": what is left, in the order the robot
     /// works.
     pub(crate) fn instruct_bulk(&mut self, bulk: Bulk) -> (String, Verdict) {
-        let tasks = self.state.bulk(&bulk);
-        let requests: Vec<TaskRequest> =
-            tasks.iter().map(|t| TaskRequest::new(t.target.clone(), t.destination.clone())).collect();
+        let requests: Vec<TaskRequest> = self.state.bulk(&bulk).iter().map(TaskRequest::from).collect();
         match requests.len() {
             0 => {
                 self.sequence = None;
@@ -121,13 +133,15 @@ impl Conversation {
                 self.sequence = Some(Sequence { steps: steps.clone(), at: 0, approved: false, paused: false });
                 (text, Verdict::ConfirmSequence { steps })
             }
-            Err(e) => {
-                let reason = self.replies.reasons.tell(&e.rejection.reason);
-                let alternatives = self.suggest(&e.rejection);
-                let kind = e.rejection.kind();
-                self.refuse_step(e.step, reason, alternatives, kind)
-            }
+            Err(e) => self.refuse_sequence(e),
         }
+    }
+
+    /// The guard's refusal of a step, with its reason and alternatives.
+    fn refuse_sequence(&mut self, e: StepRejection) -> (String, Verdict) {
+        let reason = self.replies.reasons.tell(&e.rejection.reason);
+        let alternatives = self.suggest(&e.rejection);
+        self.refuse_step(e.step, reason, alternatives, e.rejection.kind())
     }
 
     fn refuse_step(&mut self, step: usize, reason: String, alternatives: String, kind: RejectionKind) -> (String, Verdict) {
@@ -159,19 +173,13 @@ impl Conversation {
     /// "yes" to a restated sequence: every step checked again.
     pub(crate) fn confirm_sequence(&mut self) -> Option<(String, Verdict)> {
         let seq = self.sequence.clone().filter(|s| !s.approved)?;
-        let requests: Vec<TaskRequest> =
-            seq.steps.iter().map(|t| TaskRequest::new(t.target.clone(), t.destination.clone())).collect();
+        let requests: Vec<TaskRequest> = seq.steps.iter().map(TaskRequest::from).collect();
         Some(match self.state.propose_sequence(&requests) {
             Ok(_) => {
                 self.approval = ApprovalState::Confirmed { task: seq.steps[0].clone() };
                 (self.replies.okay.clone(), Verdict::Okay)
             }
-            Err(e) => {
-                let reason = self.replies.reasons.tell(&e.rejection.reason);
-                let alternatives = self.suggest(&e.rejection);
-                let kind = e.rejection.kind();
-                self.refuse_step(e.step, reason, alternatives, kind)
-            }
+            Err(e) => self.refuse_sequence(e),
         })
     }
 
@@ -207,31 +215,31 @@ impl Conversation {
         seq.paused = false;
         let task = seq.steps[at].clone();
         let count = seq.steps.len();
-        match self.state.propose(&TaskRequest::new(task.target.clone(), task.destination.clone())) {
+        match self.state.propose(&TaskRequest::from(&task)) {
             Ok(_) => {
                 self.approval = ApprovalState::Confirmed { task: task.clone() };
-                let text = fill(
-                    template,
-                    &[
-                        ("n", &(at + 1).to_string()),
-                        ("count", &count.to_string()),
-                        ("target", task.target.as_str()),
-                        ("destination", task.destination.as_str()),
-                    ],
-                );
-                (text, Verdict::Okay)
+                (step_words(template, at, count, &task), Verdict::Okay)
             }
             Err(r) => {
-                let reason = self.replies.reasons.tell(&r.reason);
-                self.sequence = None;
                 self.approval = ApprovalState::Idle;
                 let kind = r.kind();
-                (
-                    fill(&self.replies.sequence.blocked, &[("n", &(at + 1).to_string()), ("reason", &reason)]),
-                    Verdict::Reject(kind),
-                )
+                (self.blocked(at, &r), Verdict::Reject(kind))
             }
         }
+    }
+
+    /// Step `at` is no longer allowed: the sequence ends; what to say.
+    fn blocked(&mut self, at: usize, r: &Rejection) -> String {
+        self.sequence = None;
+        let reason = self.replies.reasons.tell(&r.reason);
+        fill(&self.replies.sequence.blocked, &[("n", &(at + 1).to_string()), ("reason", &reason)])
+    }
+
+    /// An approved sequence's step is done and the next one may start:
+    /// what [`Conversation::next_step`] waits for.
+    pub fn awaits_next_step(&self) -> bool {
+        self.sequence.as_ref().is_some_and(|s| s.approved && !s.paused)
+            && matches!(self.approval, ApprovalState::Done { .. })
     }
 
     /// The approved sequence under way, as the journal keeps it.
@@ -251,15 +259,7 @@ impl Conversation {
         let task = record.steps[at].clone();
         let count = record.steps.len();
         self.sequence = Some(Sequence { steps: record.steps, at, approved: true, paused: true });
-        let text = fill(
-            &self.replies.sequence.restarted,
-            &[
-                ("n", &(at + 1).to_string()),
-                ("count", &count.to_string()),
-                ("target", task.target.as_str()),
-                ("destination", task.destination.as_str()),
-            ],
-        );
+        let text = step_words(&self.replies.sequence.restarted, at, count, &task);
         self.note(text);
         self
     }
@@ -274,13 +274,10 @@ impl Conversation {
     /// step to start (no sequence, the last step, or one the site no longer
     /// allows, which ends it saying why).
     pub fn next_step(&mut self) -> Option<Task> {
+        if !self.awaits_next_step() {
+            return None;
+        }
         let seq = self.sequence.as_mut()?;
-        if !seq.approved || seq.paused {
-            return None;
-        }
-        if !matches!(self.approval, ApprovalState::Done { .. }) {
-            return None;
-        }
         seq.at += 1;
         let count = seq.steps.len();
         if seq.at >= count {
@@ -291,25 +288,15 @@ impl Conversation {
         }
         let at = seq.at;
         let task = seq.steps[at].clone();
-        match self.state.propose(&TaskRequest::new(task.target.clone(), task.destination.clone())) {
+        match self.state.propose(&TaskRequest::from(&task)) {
             Ok(_) => {
                 self.approval = ApprovalState::Approved { task: task.clone() };
-                let text = fill(
-                    &self.replies.sequence.next,
-                    &[
-                        ("n", &(at + 1).to_string()),
-                        ("count", &count.to_string()),
-                        ("target", task.target.as_str()),
-                        ("destination", task.destination.as_str()),
-                    ],
-                );
+                let text = step_words(&self.replies.sequence.next, at, count, &task);
                 self.note(text);
                 Some(task)
             }
             Err(r) => {
-                let reason = self.replies.reasons.tell(&r.reason);
-                self.sequence = None;
-                let text = fill(&self.replies.sequence.blocked, &[("n", &(at + 1).to_string()), ("reason", &reason)]);
+                let text = self.blocked(at, &r);
                 self.note(text);
                 None
             }
@@ -324,15 +311,7 @@ impl Conversation {
         }
         seq.approved = true;
         seq.paused = false;
-        Some(fill(
-            &self.replies.sequence.approved,
-            &[
-                ("n", &(seq.at + 1).to_string()),
-                ("count", &seq.steps.len().to_string()),
-                ("target", task.target.as_str()),
-                ("destination", task.destination.as_str()),
-            ],
-        ))
+        Some(step_words(&self.replies.sequence.approved, seq.at, seq.steps.len(), task))
     }
 
     /// A step ended without its panel up: stopped (`interrupted`), the

@@ -67,13 +67,9 @@ fn follow_jobs(
                 progress.write(MotionProgress { robot, t: *t });
                 let share = t / m.trajectory.duration().max(1e-9);
                 if let Some(task) = job.executing() {
-                    let trade = site.site().trade();
                     let said = format!(
-                        "Installing {} {} on {} {} (controller feedback: {:.0} %)…",
-                        trade.target.noun,
-                        task.target,
-                        trade.destination.noun,
-                        task.destination,
+                        "Installing {} (controller feedback: {:.0} %)…",
+                        site.site().trade().task_words(task),
                         (share * 100.0).min(100.0)
                     );
                     RobotLine::say(line, said);

@@ -64,7 +64,7 @@ impl TaskState {
                 .find_map(|s| state.free_targets_of(s).next().cloned());
             if let Some(t) = fits {
                 let task = Task { target: t, destination: d.id.clone() };
-                if state.propose(&TaskRequest::new(task.target.clone(), task.destination.clone())).is_ok()
+                if state.propose(&TaskRequest::from(&task)).is_ok()
                     && state.install(&task).is_ok()
                 {
                     tasks.push(task);

@@ -63,6 +63,13 @@ pub struct Task {
     pub destination: ElementId,
 }
 
+impl From<&Task> for TaskRequest {
+    /// The request for exactly this task.
+    fn from(t: &Task) -> Self {
+        TaskRequest::new(t.target.clone(), t.destination.clone())
+    }
+}
+
 impl From<&Proposal> for Task {
     fn from(p: &Proposal) -> Self {
         Task {
@@ -610,10 +617,7 @@ impl TaskState {
     /// Records a completed installation, after checking it with the guard once
     /// more: a panel is never installed twice.
     pub fn install(&mut self, task: &Task) -> Result<Proposal, Rejection> {
-        let proposal = self.propose_on_site(&TaskRequest::new(
-            task.target.clone(),
-            task.destination.clone(),
-        ))?;
+        let proposal = self.propose_on_site(&TaskRequest::from(task))?;
         let t = self
             .site
             .target_index(task.target.as_str())

@@ -351,11 +351,7 @@ fn execute_approved(
             .remove::<cobuild_robot::HeldObject>()
             .insert(motion);
         info!("robot: executing {task} ({:.1} s, {:?})", plan.trajectory.duration(), *backend);
-        let trade = site.site().trade();
-        RobotLine::say(
-            line,
-            format!("Installing {} {} on {} {}…", trade.target.noun, task.target, trade.destination.noun, task.destination),
-        );
+        RobotLine::say(line, format!("Installing {}…", site.site().trade().task_words(&task)));
         started.write(TaskStarted { task: task.clone(), robot });
         job.stage = Stage::Executing { task };
         job.approved = None;
