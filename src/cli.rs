@@ -52,6 +52,10 @@ pub enum Command {
     /// A simulated robot as a ROS 2 node: serves FollowJointTrajectory and a
     /// vacuum service, publishes /joint_states, for `--robot-backend ros`.
     RobotSim(RobotSimArgs),
+    /// The site authority as a ROS 2 node: owns the site's task state and its
+    /// journal, gives each task to the first worker who claims it, publishes
+    /// the site state; for several apps (`--authority ros`) on one site.
+    SiteServer(SiteServerArgs),
     /// ROS 2: benchmark the bridge (joint-state latency and CPU).
     #[command(subcommand)]
     Ros(RosCommand),
@@ -138,6 +142,16 @@ pub enum RosCommand {
         #[arg(long, default_value_t = 120)]
         domain_id: u16,
     },
+}
+
+#[derive(Clone, Debug, Args)]
+pub struct SiteServerArgs {
+    /// The DDS domain (default: authority.domain_id, else ros.domain_id, else ROS_DOMAIN_ID, else 0).
+    #[arg(long)]
+    pub domain_id: Option<u16>,
+    /// Stop after this many seconds (default: run until killed).
+    #[arg(long)]
+    pub seconds: Option<f64>,
 }
 
 #[derive(Clone, Debug, Args)]
@@ -406,6 +420,13 @@ pub struct RunArgs {
     /// FollowJointTrajectory controller over ROS 2; the arm follows /joint_states).
     #[arg(long, value_name = "BACKEND", global = true, value_parser = parse_backend)]
     pub robot_backend: Option<crate::config::RobotBackend>,
+    /// Who decides which worker's robot does which task: `embedded` (this
+    /// app alone) or `ros` (`cobuild site-server` on the ROS 2 domain).
+    #[arg(long, value_name = "MODE", global = true)]
+    pub authority: Option<crate::config::AuthorityMode>,
+    /// This app's worker, as the site authority tells the others (default: $USER).
+    #[arg(long, value_name = "NAME", global = true)]
+    pub worker: Option<String>,
     /// Who answers the worker: `offline` (the embedded engine), `openai` (the
     /// OpenAI-compatible server of `[dialogue.llm]`) or `local` (a llama-server
     /// the app starts itself, `[dialogue.local]`).

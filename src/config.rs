@@ -21,6 +21,9 @@
 //! | `ros.namespace`, `trajectory_action`, `joint_states_topic`, `vacuum_service`, `task_topic`, `site_topic` | — | — | none, `/arm_controller/follow_joint_trajectory`, `/joint_states`, `/vacuum`, `/cobuild/task`, `/cobuild/site_state` |
 //! | `ros.stale_after_ms` | — | — | 500 |
 //! | `ros.spawn_sim`, `ros.sim_time_scale` | — | `--spawn-sim` | off, 1 |
+//! | `authority.mode` (`embedded`: this app decides; `ros`: `cobuild site-server` on the domain does) | `COBUILD_AUTHORITY` | `--authority` | `embedded` |
+//! | `authority.worker`, `authority.robot` (how the other workers are told who holds a task) | `COBUILD_WORKER` | `--worker` | `$USER`; the robot's ROS namespace, else `robot` |
+//! | `authority.domain_id`, `requests_topic`, `replies_topic`, `site_topic`, `lost_after_ms`, `resend_after_ms` | — | `site-server --domain-id` | `ros.domain_id`, `/cobuild/site/requests`, `/cobuild/site/replies`, `/cobuild/site_state`, 3000, 500 |
 //! | `xr` (`off`/`auto`/`require`) | `COBUILD_XR` | `--xr[=…]` | `off` |
 //! | `vr.talk_button` (`a`/`b`: the other approves), `vr.snap_turn_degrees` | — | — | `a`, 45 |
 //! | `window.width`, `window.height` | — | — | 1280 × 800 |
@@ -83,6 +86,90 @@ pub struct Config {
     /// Who moves the robot: the app itself, or a controller over ROS 2.
     pub robot_backend: RobotBackend,
     pub ros: RosConfig,
+    /// Who decides which worker's robot does which task.
+    pub authority: AuthorityConfig,
+}
+
+/// `embedded`: this app alone decides (one worker on the site); `ros`: a
+/// site authority (`cobuild site-server`) on the ROS 2 domain does.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AuthorityMode {
+    #[default]
+    Embedded,
+    Ros,
+}
+
+/// The authority modes by name, for `COBUILD_AUTHORITY` and `--authority`.
+pub const AUTHORITY_MODES: &[(&str, AuthorityMode)] =
+    &[("embedded", AuthorityMode::Embedded), ("ros", AuthorityMode::Ros)];
+
+impl std::str::FromStr for AuthorityMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        choose(AUTHORITY_MODES, "site authority", s)
+    }
+}
+
+/// `[authority]`: the mode, who this app's worker and robot are to the
+/// others, and `cobuild_ros`'s `AuthoritySettings` (topics, `lost_after_ms`,
+/// `resend_after_ms`; the domain is `ros.domain_id`'s unless given here).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct AuthorityConfig {
+    pub mode: AuthorityMode,
+    /// `None`: `$USER`, else "worker".
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub worker: Option<String>,
+    /// `None`: the robot's ROS namespace, else "robot".
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robot: Option<String>,
+    #[serde(flatten)]
+    pub settings: cobuild_ros::authority::AuthoritySettings,
+    #[serde(flatten, skip_serializing)]
+    pub unknown: std::collections::BTreeMap<String, toml::Value>,
+}
+
+impl Default for AuthorityConfig {
+    fn default() -> Self {
+        AuthorityConfig {
+            mode: AuthorityMode::Embedded,
+            worker: None,
+            robot: None,
+            settings: Default::default(),
+            unknown: Default::default(),
+        }
+    }
+}
+
+impl Config {
+    /// The site authority's settings, on `ros.domain_id` unless `[authority]` names one.
+    pub fn authority_settings(&self) -> cobuild_ros::authority::AuthoritySettings {
+        let mut s = self.authority.settings.clone();
+        if s.domain_id.is_none() {
+            s.domain_id = self.ros.bridge.domain_id;
+        }
+        s
+    }
+
+    /// The authority's plugin for this app (`None`: embedded).
+    pub fn authority_plugin(&self, env: impl Fn(&str) -> Option<String>) -> Option<cobuild_plugins::authority::SiteAuthorityPlugin> {
+        if self.authority.mode != AuthorityMode::Ros {
+            return None;
+        }
+        let worker = self.authority.worker.clone().or_else(|| env("USER")).unwrap_or_else(|| "worker".into());
+        let ns = self.ros.bridge.namespace.trim_matches('/');
+        let robot = self
+            .authority
+            .robot
+            .clone()
+            .unwrap_or_else(|| if ns.is_empty() { "robot".into() } else { ns.into() });
+        Some(cobuild_plugins::authority::SiteAuthorityPlugin {
+            settings: self.authority_settings(),
+            worker,
+            robot,
+        })
+    }
 }
 
 /// Who moves the robot: `local` or `ros` (the session's own type).
@@ -214,6 +301,7 @@ impl Default for Config {
             vr: cobuild_xr::XrControls::default(),
             robot_backend: RobotBackend::Local,
             ros: RosConfig::default(),
+            authority: AuthorityConfig::default(),
         }
     }
 }
@@ -259,6 +347,12 @@ impl Config {
             return Err(ConfigError::File {
                 path: path.to_owned(),
                 message: format!("unknown field `{key}` in [ros]"),
+            });
+        }
+        if let Some(key) = config.authority.unknown.keys().next() {
+            return Err(ConfigError::File {
+                path: path.to_owned(),
+                message: format!("unknown field `{key}` in [authority]"),
             });
         }
         Ok(config)
@@ -315,6 +409,12 @@ impl Config {
         }
         if let Some(v) = env("COBUILD_JOURNAL") {
             config.journal = Some(v.into());
+        }
+        if let Some(v) = env_choice(&env, "COBUILD_AUTHORITY", AUTHORITY_MODES)? {
+            config.authority.mode = v;
+        }
+        if let Some(v) = env("COBUILD_WORKER") {
+            config.authority.worker = Some(v);
         }
         if let Some(v) = env_choice(
             &env,
@@ -388,6 +488,12 @@ impl Config {
         }
         if let Some(v) = args.robot_backend {
             config.robot_backend = v;
+        }
+        if let Some(v) = args.authority {
+            config.authority.mode = v;
+        }
+        if let Some(v) = &args.worker {
+            config.authority.worker = Some(v.clone());
         }
         if let Some(v) = args.llm {
             config.dialogue.backend = v;

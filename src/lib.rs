@@ -18,6 +18,7 @@ pub mod record;
 pub mod ros;
 pub mod ros_bench;
 pub mod session_bench;
+pub mod site_server;
 pub mod progress_cli;
 pub mod voice;
 pub mod voice_bench;
@@ -505,6 +506,7 @@ pub fn main_with(cli: Cli) -> ExitCode {
         Some(Command::Bench { elements }) => configured(&|c| session_bench::run(c, *elements)),
         Some(Command::Replay { file }) => configured(&|c| record::run(c, file)),
         Some(Command::RobotSim(a)) => configured(&|c| ros::robot_sim(c, a)),
+        Some(Command::SiteServer(a)) => configured(&|c| site_server::run(c, a)),
         Some(Command::Voice(v)) => configured(&|c| voice::run(c, v)),
         Some(Command::Config) => configured(&|c| {
             print!("{}", toml::to_string_pretty(c).expect("config serialises"));

@@ -10,6 +10,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Installation.msg"
   "msg/InstallTask.msg"
   "msg/SiteState.msg"
+  "msg/SiteReply.msg"
+  "msg/SiteRequest.msg"
+  "msg/TaskHold.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -142,6 +142,7 @@ pub fn desktop_app(
         },
         robot: crate::robot::robot_from_config(&config),
         ros,
+        authority: config.authority_plugin(|k| std::env::var(k).ok()),
         ui: Some(cobuild_plugins::UiSettings {
             pointer: cobuild_pointer::PointerSettings {
                 // A screenshot of a selection shows its flash, however slow the frames.

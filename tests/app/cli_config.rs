@@ -284,6 +284,45 @@ fn the_ros_table_is_the_bridges_own_settings() {
 }
 
 #[test]
+fn the_authority_table_picks_the_site_server_and_names_the_worker() {
+    use cobuild::config::AuthorityMode;
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cobuild.toml");
+    let load = |text: &str, vars: &[(&str, &str)], flags: &[&str]| {
+        std::fs::write(&file, text).unwrap();
+        let mut argv = vec!["cobuild"];
+        argv.extend_from_slice(flags);
+        let cli = Cli::try_parse_from(argv).unwrap();
+        Config::load(&RunArgs { config: Some(file.clone()), ..cli.run }, env(vars))
+    };
+    // Embedded by default: no plugin, the app decides alone.
+    let c = load("", &[], &[]).unwrap();
+    assert_eq!(c.authority.mode, AuthorityMode::Embedded);
+    assert!(c.authority_plugin(env(&[])).is_none());
+    // The file's table, on the bridge's domain unless it names its own.
+    let c = load("[ros]\ndomain_id = 7\nnamespace = \"cell1\"\n[authority]\nmode = \"ros\"\nlost_after_ms = 1500\n", &[], &[]).unwrap();
+    let p = c.authority_plugin(env(&[("USER", "ana")])).unwrap();
+    assert_eq!((p.worker.as_str(), p.robot.as_str()), ("ana", "cell1"));
+    assert_eq!(p.settings.domain_id, Some(7));
+    assert_eq!(p.settings.lost_after, std::time::Duration::from_millis(1500));
+    assert_eq!(p.settings.requests_topic, "/cobuild/site/requests");
+    // The environment, then the flags, win.
+    let c = load("[authority]\nworker = \"ana\"\n", &[("COBUILD_AUTHORITY", "ros"), ("COBUILD_WORKER", "bo")], &[]).unwrap();
+    assert_eq!(c.authority_plugin(env(&[])).unwrap().worker, "bo");
+    let c = load("", &[("COBUILD_WORKER", "bo")], &["--authority", "ros", "--worker", "cy"]).unwrap();
+    let p = c.authority_plugin(env(&[])).unwrap();
+    assert_eq!((p.worker.as_str(), p.robot.as_str()), ("cy", "robot"));
+    // Printed and read back, the same; bad ones named.
+    let c = load("[authority]\nmode = \"ros\"\ndomain_id = 3\n", &[], &[]).unwrap();
+    let printed = toml::to_string_pretty(&c).unwrap();
+    assert_eq!(Config::from_toml(&printed, &file).unwrap().authority, c.authority, "{printed}");
+    let err = load("[authority]\nworkers = \"ana\"\n", &[], &[]).unwrap_err().to_string();
+    assert!(err.contains("cobuild.toml") && err.contains("workers") && err.contains("[authority]"), "{err}");
+    let err = load("", &[("COBUILD_AUTHORITY", "cloud")], &[]).unwrap_err().to_string();
+    assert!(err.contains("COBUILD_AUTHORITY") && err.contains("embedded"), "{err}");
+}
+
+#[test]
 fn the_robots_placement_and_payload_come_from_the_file_or_the_flags_and_bad_ones_are_named() {
     use cobuild_robot::Placement;
     let dir = tempfile::tempdir().unwrap();

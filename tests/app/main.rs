@@ -2,6 +2,7 @@
 //! Bevy app, start-up state from the journal, and a render smoke test of desktop
 //! mode under Xvfb with software Vulkan.
 
+mod authority;
 mod bim_progress;
 mod bim_site;
 mod bim_issues;

@@ -53,6 +53,9 @@ pub struct CobuildPlugins {
     pub obstacles: Option<Vec<Obstacle>>,
     /// `None`: a session without a person at it (tools, robot tests).
     pub ui: Option<UiSettings>,
+    /// `Some`: the tasks are claimed from a site authority over ROS 2 (a
+    /// site with several workers); `None`: this app is its own authority.
+    pub authority: Option<crate::authority::SiteAuthorityPlugin>,
 }
 
 impl CobuildPlugins {
@@ -68,6 +71,7 @@ impl CobuildPlugins {
             ros: None,
             obstacles: None,
             ui: None,
+            authority: None,
         }
     }
 }
@@ -123,6 +127,9 @@ impl PluginGroup for CobuildPlugins {
         // then follow the pointer's and the chat's where nothing orders them.
         if let Some(settings) = self.ros {
             group = group.add(crate::ros::SiteRosPlugin { settings });
+        }
+        if let Some(authority) = self.authority {
+            group = group.add(authority);
         }
         group
     }

@@ -17,6 +17,10 @@
 //!   with the site's fixed elements as obstacles, and each robot entity's
 //!   [`robot::RobotJob`] from plan to close ([`robot::jobs`]).
 //! - [`ros`]: [`ros::SiteRosPlugin`], the robots' jobs over ROS 2.
+//! - [`authority`]: [`authority::SiteAuthorityPlugin`], the tasks claimed
+//!   from a site authority (`cobuild site-server`) before a robot starts
+//!   them, for a site with several workers; without it the app is its own
+//!   authority.
 //! - [`headset`]: [`headset::HeadsetPlugin`], voice and the motion preview
 //!   paused while the headset is off, and the controllers' talk and approve
 //!   buttons acted on (VR).
@@ -24,6 +28,7 @@
 //!
 //! Systems order against [`JobsSystems`] and the plugin crates' own sets.
 
+pub mod authority;
 pub mod group;
 pub mod headset;
 pub mod robot;
@@ -47,6 +52,7 @@ pub enum JobsSystems {
 }
 
 pub mod prelude {
+    pub use crate::authority::{AuthoritySystems, Claim, SiteAuthority, SiteAuthorityPlugin};
     pub use crate::robot::{RobotBackend, RobotJob, SiteObstacles, SiteRobotPlugin, StopCause};
     pub use crate::ros::SiteRosPlugin;
     pub use crate::scene::{SiteBim, SiteScenePlugin, Structure};

@@ -30,7 +30,12 @@ impl Plugin for SiteRosPlugin {
         })
         .add_systems(
             Update,
-            (follow_jobs, publish_site, link_status)
+            (
+                follow_jobs,
+                // With a site authority, the site state is the authority's to publish.
+                publish_site.run_if(not(resource_exists::<crate::authority::SiteAuthority>)),
+                link_status,
+            )
                 .chain()
                 .after(RosSystems::Receive)
                 .after(cobuild_dialogue::DialogueSystems::Respond)
@@ -153,6 +158,7 @@ pub fn site_state(site: &Site, state: &TaskState, executing: Option<&Task>) -> m
         site: site.name().to_string(),
         installed: state.installed().map(|t| inst(&t)).collect(),
         executing: executing.map(inst).into_iter().collect(),
+        held: Vec::new(),
     }
 }
 

@@ -25,6 +25,7 @@
 //! [`RosPlugin`]: [`RosCommand`] in, [`RosJobEvent`] out, [`RosLink`] for the
 //! connection, in [`RosSystems::Receive`].
 
+pub mod authority;
 pub mod bridge;
 pub mod convert;
 pub mod msg;
@@ -57,7 +58,7 @@ pub struct RosSettings {
 }
 
 /// A duration as whole milliseconds.
-mod millis {
+pub(crate) mod millis {
     use std::time::Duration;
 
     pub fn serialize<S: serde::Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {

@@ -298,8 +298,56 @@ pub struct SiteState {
     pub header: Header,
     pub site: String,
     pub installed: Vec<Installation>,
-    /// Tasks under way (0 or 1).
+    /// Tasks under way (one per robot at most).
     pub executing: Vec<Installation>,
+    /// Who holds which task (a site authority's; empty from one app alone).
+    pub held: Vec<TaskHold>,
+}
+
+/// `cobuild_msgs/msg/TaskHold`: a task a site authority gave a worker.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TaskHold {
+    pub target_id: String,
+    pub destination_id: String,
+    pub worker: String,
+    pub robot: String,
+    /// The robot has started it.
+    pub started: bool,
+}
+
+/// `cobuild_msgs/msg/SiteRequest`: an app asks the site authority (see
+/// [`site_request`] for `kind`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SiteRequest {
+    pub header: Header,
+    pub worker: String,
+    pub request_id: u64,
+    pub kind: u8,
+    pub robot: String,
+    pub target_id: String,
+    pub destination_id: String,
+    pub detail: String,
+}
+
+/// `SiteRequest`'s kinds, as its `.msg` declares them.
+pub mod site_request {
+    pub const CLAIM: u8 = 1;
+    pub const START: u8 = 2;
+    pub const COMPLETE: u8 = 3;
+    pub const FAIL: u8 = 4;
+    pub const INTERRUPT: u8 = 5;
+}
+
+/// `cobuild_msgs/msg/SiteReply`: the authority's answer to one request.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SiteReply {
+    pub header: Header,
+    pub worker: String,
+    pub request_id: u64,
+    pub accepted: bool,
+    /// Who holds the task's element, when a claim is refused for that.
+    pub holder: String,
+    pub reason: String,
 }
 
 messages!(
@@ -316,6 +364,8 @@ messages!(
     SetBoolResponse,
     InstallTask,
     SiteState,
+    SiteRequest,
+    SiteReply,
 );
 
 /// A joint state checked against the robot's joints: positions in the

@@ -27,7 +27,7 @@ use std::sync::Mutex;
 
 use bevy::prelude::*;
 use cobuild_task::{EventKind, Journal, TaskState};
-use tracing::error;
+use tracing::{error, info};
 
 pub use journal::{SequenceChanged, SessionJournal, TranscriptLine};
 pub use lifecycle::{
@@ -44,6 +44,12 @@ pub enum SessionSystems {
     /// Lifecycle and conversation appended to the [`SessionJournal`].
     Record,
 }
+
+/// What is installed on the site, as a site authority reports it (tasks
+/// other workers' robots completed among them): the session installs those
+/// it does not have yet, in [`SessionSystems::Apply`].
+#[derive(Message, Clone, Debug, PartialEq, Eq)]
+pub struct SiteReported(pub Vec<cobuild_task::Task>);
 
 /// Owns the session's [`SiteTasks`] and [`SessionJournal`] (inserted when the
 /// plugin is built, so no one else has to) and the lifecycle messages.
@@ -73,8 +79,9 @@ impl Plugin for SessionPlugin {
             .add_message::<TaskEnded>()
             .add_message::<TranscriptLine>()
             .add_message::<SequenceChanged>()
+            .add_message::<SiteReported>()
             .configure_sets(PostUpdate, (SessionSystems::Apply, SessionSystems::Record).chain())
-            .add_systems(PostUpdate, apply_ends.in_set(SessionSystems::Apply))
+            .add_systems(PostUpdate, (apply_ends, apply_reports).chain().in_set(SessionSystems::Apply))
             .add_systems(PostUpdate, record.in_set(SessionSystems::Record));
     }
 }
@@ -87,6 +94,23 @@ fn apply_ends(mut tasks: ResMut<SiteTasks>, mut ended: MessageReader<TaskEnded>)
             && let Err(r) = tasks.install(&e.task)
         {
             error!("session: robot {} reported {} done, but the site refuses it: {r}", e.robot, e.task);
+        }
+    }
+}
+
+/// The site authority's installs this session doesn't have yet; one the
+/// state refuses (a panel it has on another stud) is said and changes nothing.
+fn apply_reports(mut tasks: ResMut<SiteTasks>, mut reported: MessageReader<SiteReported>) {
+    for SiteReported(installed) in reported.read() {
+        for task in installed {
+            let here = tasks.state().installed_at(task.target.as_str());
+            if here == Some(&task.destination) {
+                continue;
+            }
+            match tasks.install(task) {
+                Ok(()) => info!("session: {task} installed, the site authority says"),
+                Err(r) => error!("session: the site authority says {task} is installed, but this session refuses it: {r}"),
+            }
         }
     }
 }
@@ -132,6 +156,6 @@ fn record(
 pub mod prelude {
     pub use crate::{
         FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, SessionJournal, SessionPlugin,
-        SequenceChanged, SessionSystems, SiteTasks, TaskApproved, TaskEnd, TaskEnded, TaskStarted, TranscriptLine,
+        SequenceChanged, SessionSystems, SiteReported, SiteTasks, TaskApproved, TaskEnd, TaskEnded, TaskStarted, TranscriptLine,
     };
 }

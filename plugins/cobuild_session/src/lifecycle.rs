@@ -59,6 +59,9 @@ pub enum FailCause {
     NoRobot(String),
     /// The robot's controller refused or aborted the motion.
     Controller(String),
+    /// The site authority did not give the task to this worker (another
+    /// holds it, it is installed already, the authority is unreachable): why.
+    Refused(String),
 }
 
 /// Who or what stopped a task under way.
@@ -136,6 +139,7 @@ impl TaskEnd {
                 FailCause::NoPlan(why) | FailCause::NoRobot(why) => why.clone(),
                 FailCause::CantStart(why) => fill(&w.cant_start, &[("why", why)]),
                 FailCause::Controller(why) => fill(&w.controller, &[("why", why)]),
+                FailCause::Refused(why) => fill(&w.refused, &[("why", why)]),
             },
             TaskEnd::Interrupted { cause, .. } => match cause {
                 InterruptCause::Worker => w.stopped.clone(),
@@ -169,6 +173,8 @@ impl TaskEnd {
 pub struct EndWords {
     pub cant_start: String,
     pub controller: String,
+    /// The site authority did not give the task to this worker.
+    pub refused: String,
     pub stopped: String,
     pub canceled: String,
     pub lost: String,
@@ -192,6 +198,7 @@ impl Default for EndWords {
         EndWords {
             cant_start: "the robot can't start: {why}".into(),
             controller: "the robot could not do it: {why}".into(),
+            refused: "the site refused it: {why}".into(),
             stopped: "interrupted: stopped by the worker".into(),
             canceled: "interrupted: the controller canceled the motion".into(),
             lost: "interrupted: the robot was lost ({why})".into(),

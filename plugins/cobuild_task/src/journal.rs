@@ -86,6 +86,17 @@ pub struct SequenceRecord {
     pub at: usize,
 }
 
+/// A task a site authority gave a worker (and the robot that does it), not
+/// yet ended: what a restarted authority still owes that worker.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct HoldRecord {
+    pub task: Task,
+    pub worker: String,
+    pub robot: String,
+    /// The robot has started it.
+    pub started: bool,
+}
+
 /// One line of the conversation, as saved with the journal.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct JournalMessage {
@@ -448,35 +459,68 @@ impl Journal {
     /// Records the approved sequence under way and its step (`None`: none is
     /// under way any more); on disk when this returns.
     pub fn set_sequence(&mut self, sequence: Option<&SequenceRecord>) -> Result<(), JournalError> {
-        let sql = |source| JournalError::Sqlite { path: self.path.clone(), source };
-        match sequence {
-            Some(s) => {
-                let json = serde_json::to_string(s).expect("a sequence serialises");
-                self.conn
-                    .execute("INSERT OR REPLACE INTO meta (key, value) VALUES ('sequence', ?1)", params![json])
-                    .map_err(sql)?;
-            }
-            None => {
-                self.conn.execute("DELETE FROM meta WHERE key = 'sequence'", []).map_err(sql)?;
-            }
-        }
-        Ok(())
+        let json = sequence.map(|s| serde_json::to_string(s).expect("a sequence serialises"));
+        let path = self.path.clone();
+        set_meta(&self.conn, "sequence", json.as_deref()).map_err(|source| JournalError::Sqlite { path, source })
     }
 
     /// The approved sequence that was under way, if one was.
     pub fn sequence(&self) -> Result<Option<SequenceRecord>, JournalError> {
+        self.meta_json("sequence", "its sequence record")
+    }
+
+    /// Appends one event and replaces the open holds, in one transaction: a
+    /// site authority's claim, start or end and who holds what after it are
+    /// on disk together, or neither is.
+    pub fn append_with_holds(
+        &mut self,
+        kind: EventKind,
+        task: &Task,
+        detail: &str,
+        holds: &[HoldRecord],
+    ) -> Result<i64, JournalError> {
+        let path = self.path.clone();
+        let sql = |source| JournalError::Sqlite { path: path.clone(), source };
+        let json = serde_json::to_string(holds).expect("holds serialise");
+        let tx = self.conn.transaction().map_err(sql)?;
+        tx.execute(
+            "INSERT INTO events (at_ms, kind, target, destination, detail) VALUES (?1, ?2, ?3, ?4, ?5)",
+            params![now_ms(), kind.as_str(), task.target.as_str(), task.destination.as_str(), detail],
+        )
+        .map_err(sql)?;
+        let seq = tx.last_insert_rowid();
+        set_meta(&tx, "holds", Some(&json)).map_err(sql)?;
+        tx.commit().map_err(sql)?;
+        Ok(seq)
+    }
+
+    /// The holds a site authority left open (none for an app's own journal).
+    pub fn holds(&self) -> Result<Vec<HoldRecord>, JournalError> {
+        Ok(self.meta_json("holds", "its holds")?.unwrap_or_default())
+    }
+
+    fn meta_json<T: serde::de::DeserializeOwned>(&self, key: &str, what: &str) -> Result<Option<T>, JournalError> {
         let value: Option<String> = self
             .conn
-            .query_row("SELECT value FROM meta WHERE key = 'sequence'", [], |r| r.get(0))
+            .query_row("SELECT value FROM meta WHERE key = ?1", [key], |r| r.get(0))
             .optional()
             .map_err(|source| JournalError::Sqlite { path: self.path.clone(), source })?;
         value
             .map(|v| {
                 serde_json::from_str(&v).map_err(|e| JournalError::Corrupt {
                     path: self.path.clone(),
-                    detail: format!("its sequence record {v:?}: {e}"),
+                    detail: format!("{what} {v:?}: {e}"),
                 })
             })
             .transpose()
     }
+}
+
+/// Sets (or, with `None`, deletes) one meta key.
+fn set_meta(conn: &Connection, key: &str, value: Option<&str>) -> Result<(), rusqlite::Error> {
+    match value {
+        Some(v) => conn.execute("INSERT OR REPLACE INTO meta (key, value) VALUES (?1, ?2)", params![key, v]),
+        None => conn.execute("DELETE FROM meta WHERE key = ?1", params![key]),
+    }
+    .map(drop)
 }

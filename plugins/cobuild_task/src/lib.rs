@@ -36,7 +36,7 @@ mod site;
 mod state;
 mod trade;
 
-pub use journal::{Event, EventKind, Journal, JournalError, JournalMessage, Recovery, SequenceRecord};
+pub use journal::{Event, EventKind, HoldRecord, Journal, JournalError, JournalMessage, Recovery, SequenceRecord};
 pub use reasons::{ReasonWords, capitalized, fill};
 pub use refs::{Ordinal, Side, SizeRef};
 pub use sequence::{Bulk, StepRejection};

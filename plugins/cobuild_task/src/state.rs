@@ -63,6 +63,15 @@ pub struct Task {
     pub destination: ElementId,
 }
 
+impl Task {
+    pub fn new(target: impl Into<ElementId>, destination: impl Into<ElementId>) -> Self {
+        Task {
+            target: target.into(),
+            destination: destination.into(),
+        }
+    }
+}
+
 impl From<&Task> for TaskRequest {
     /// The request for exactly this task.
     fn from(t: &Task) -> Self {

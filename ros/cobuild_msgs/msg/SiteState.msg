@@ -5,5 +5,8 @@
 std_msgs/Header header
 string site
 cobuild_msgs/Installation[] installed
-# The task under way, if any (zero or one).
+# The tasks under way (one per robot at most).
 cobuild_msgs/Installation[] executing
+# Who holds which task (from a site authority, which also republishes this
+# every second; empty from an app alone).
+cobuild_msgs/TaskHold[] held

@@ -20,6 +20,10 @@ use cobuild_session::{
 use cobuild_task::Task;
 
 use crate::JobsSystems;
+use crate::authority::{Claim, SiteAuthority};
+
+/// The robot's line while the site authority decides.
+const ASKING: &str = "Asking the site authority…";
 use super::{RobotBackend, STOP_KEY, SiteObstacles, failure_reason, panel_obstacles, pick_place};
 use cobuild_pointer::Pointable;
 
@@ -299,8 +303,9 @@ fn execute_approved(
     mut ended: MessageWriter<TaskEnded>,
     mut ros: MessageWriter<cobuild_ros::RosCommand>,
     site: Res<SiteTasks>,
+    authority: Option<Res<SiteAuthority>>,
 ) {
-    for (robot, mut job, line) in &mut robots {
+    for (robot, mut job, mut line) in &mut robots {
         let Some(task) = job.approved.clone() else { continue };
         let Some((ready_task, plan)) = job.ready() else { continue };
         if *ready_task != task {
@@ -311,6 +316,21 @@ fn execute_approved(
             robot,
             end: TaskEnd::Failed { cause, motion: None },
         };
+        // With a site authority, only a task it gave this worker starts.
+        match authority.as_ref().map(|a| a.claim(&task)) {
+            None | Some(Some(Claim::Granted)) => {}
+            Some(None | Some(Claim::Pending(_))) => {
+                RobotLine::say(line.reborrow(), ASKING);
+                continue;
+            }
+            Some(Some(Claim::Refused(why))) => {
+                RobotLine::say(line, format!("The site refused it: {why}"));
+                ended.write(fail(FailCause::Refused(why.clone())));
+                job.approved = None;
+                job.stage = Stage::Idle;
+                continue;
+            }
+        }
         let plan = match plan.clone() {
             Ok(plan) => plan,
             Err(why) => {

@@ -121,6 +121,13 @@ fn a_cyclone_dds_peer_publishes_joint_states_and_receives_cobuild_tasks() {
             target_id: "501".into(),
             destination_id: "602".into(),
         }],
+        held: vec![msg::TaskHold {
+            target_id: "501".into(),
+            destination_id: "602".into(),
+            worker: "ana".into(),
+            robot: "robot1".into(),
+            started: true,
+        }],
     }));
     let mut task = None;
     let mut site = None;
@@ -149,6 +156,7 @@ fn a_cyclone_dds_peer_publishes_joint_states_and_receives_cobuild_tasks() {
     let site = site.unwrap();
     assert_eq!(site["installed"], serde_json::json!([["504", "606"]]));
     assert_eq!(site["executing"], serde_json::json!([["501", "602"]]));
+    assert_eq!(site["held"], serde_json::json!([["501", "602", "ana", "robot1", true]]));
     let status = child.wait().unwrap();
     assert!(status.success());
 }

@@ -84,11 +84,21 @@ class Installation(IdlStruct, typename="cobuild_msgs::msg::dds_::Installation_")
 
 
 @dataclass
+class TaskHold(IdlStruct, typename="cobuild_msgs::msg::dds_::TaskHold_"):
+    target_id: str
+    destination_id: str
+    worker: str
+    robot: str
+    started: bool
+
+
+@dataclass
 class SiteState(IdlStruct, typename="cobuild_msgs::msg::dds_::SiteState_"):
     header: Header
     site: str
     installed: sequence[Installation]
     executing: sequence[Installation]
+    held: sequence[TaskHold]
 
 
 def pose(p):
@@ -172,6 +182,7 @@ def main():
                             "site": s.site,
                             "installed": [[i.target_id, i.destination_id] for i in s.installed],
                             "executing": [[i.target_id, i.destination_id] for i in s.executing],
+                            "held": [[h.target_id, h.destination_id, h.worker, h.robot, h.started] for h in s.held],
                         }
                     }
                 ),

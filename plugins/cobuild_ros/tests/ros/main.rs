@@ -2,6 +2,7 @@
 //! participants, each on a domain of its own per test), the wire format byte
 //! for byte, a Cyclone DDS peer from PyPI, and the Bevy plugin headless.
 
+mod authority;
 mod cyclone;
 mod plugin;
 
@@ -643,6 +644,30 @@ fn cobuild_messages_follow_their_msg_files_field_for_field() {
         field_order(&msg::Installation::default()),
         msg_fields("Installation")
     );
+    for (fields, name) in [
+        (field_order(&msg::TaskHold::default()), "TaskHold"),
+        (field_order(&msg::SiteRequest::default()), "SiteRequest"),
+        (field_order(&msg::SiteReply::default()), "SiteReply"),
+    ] {
+        assert_eq!(fields, msg_fields(name), "{name}");
+    }
+    // SiteRequest's kinds are the .msg file's constants.
+    let path = cobuild_testkit::repo_root().join("ros/cobuild_msgs/msg/SiteRequest.msg");
+    let constants: Vec<(String, u8)> = std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#') && l.contains('='))
+        .map(|l| {
+            let (name, value) = l.trim_start_matches("uint8 ").split_once('=').unwrap();
+            (name.to_string(), value.trim().parse().unwrap())
+        })
+        .collect();
+    use cobuild_ros::msg::site_request::*;
+    let want: Vec<(String, u8)> = [("CLAIM", CLAIM), ("START", START), ("COMPLETE", COMPLETE), ("FAIL", FAIL), ("INTERRUPT", INTERRUPT)]
+        .into_iter()
+        .map(|(n, v)| (n.to_string(), v))
+        .collect();
+    assert_eq!(constants, want);
     assert_eq!(
         msg_fields("InstallTask"),
         [

@@ -1,0 +1,291 @@
+//! The site authority, from one worker's app ([`SiteAuthorityPlugin`]; none:
+//! the app is its own authority, as one app alone always was). Each task the
+//! worker approves is claimed from `cobuild site-server` before a robot
+//! starts it: the first worker to claim an element gets it, the others are
+//! told who has it. Starts and ends are reported to the authority; what the
+//! authority says is installed (by anyone) is installed in this session too,
+//! so the guard refuses it here at once. With no site state from the
+//! authority for [`AuthoritySettings::lost_after`], the app says so and
+//! refuses to approve until it is back.
+//!
+//! [`SiteAuthority`] is this plugin's, written only here; the robots' jobs
+//! read each task's [`Claim`] and start a task only once it is granted.
+
+use std::collections::HashMap;
+use std::time::Instant;
+
+use bevy::prelude::*;
+use cobuild_ros::authority::client::{AuthorityClient, ClientEvent};
+use cobuild_ros::authority::{AuthoritySettings, Request, RequestKind};
+use cobuild_session::{SiteReported, TaskApproved, TaskEnd, TaskEnded, TaskStarted};
+use cobuild_task::{HoldRecord, Task};
+
+use crate::JobsSystems;
+
+/// Claims tasks from a site authority over ROS 2.
+#[derive(Clone, Debug)]
+pub struct SiteAuthorityPlugin {
+    pub settings: AuthoritySettings,
+    /// The worker this app is for, as the other workers are told it.
+    pub worker: String,
+    /// This app's robot, as the authority lists it.
+    pub robot: String,
+}
+
+/// Where the authority's systems run, in `Update`.
+#[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct AuthoritySystems;
+
+/// Where a task's claim stands.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Claim {
+    /// Asked; request `id` not answered yet.
+    Pending(u64),
+    Granted,
+    /// Not this worker's to do, and why.
+    Refused(String),
+}
+
+/// The app's link to the site authority and its claims.
+#[derive(Resource)]
+pub struct SiteAuthority {
+    client: Option<AuthorityClient>,
+    /// Why there is no client.
+    error: Option<String>,
+    pub worker: String,
+    pub robot: String,
+    settings: AuthoritySettings,
+    /// When the last site state came.
+    last_state: Option<Instant>,
+    held: Vec<HoldRecord>,
+    installed: Vec<Task>,
+    claims: HashMap<Task, Claim>,
+    /// Answers owed for the robot's reports (their ids), kept only to log.
+    reports: HashMap<u64, (RequestKind, Task)>,
+}
+
+impl SiteAuthority {
+    /// Why the app can't reach the authority now; `None` while it can.
+    pub fn problem(&self) -> Option<String> {
+        let domain = self.client.as_ref().map_or("?".to_string(), |c| c.domain.to_string());
+        if let Some(e) = &self.error {
+            return Some(format!("the site authority can't be reached: {e}"));
+        }
+        match self.last_state {
+            None => Some(format!(
+                "waiting for the site authority: no site state on {} (ROS domain {domain}) yet",
+                self.settings.site_topic
+            )),
+            Some(t) if t.elapsed() > self.settings.lost_after => Some(format!(
+                "the site authority is not reachable: no site state on {} (ROS domain {domain}) for {:.0} s",
+                self.settings.site_topic,
+                t.elapsed().as_secs_f64()
+            )),
+            Some(_) => None,
+        }
+    }
+
+    pub fn is_connected(&self) -> bool {
+        self.problem().is_none()
+    }
+
+    /// Where `task`'s claim stands; `None`: not claimed.
+    pub fn claim(&self, task: &Task) -> Option<&Claim> {
+        self.claims.get(task)
+    }
+
+    /// Who holds which task, as the authority last said.
+    pub fn held(&self) -> &[HoldRecord] {
+        &self.held
+    }
+
+    /// What the authority last said is installed.
+    pub fn installed(&self) -> &[Task] {
+        &self.installed
+    }
+
+    fn send(&mut self, kind: RequestKind, task: &Task, detail: String) -> Option<u64> {
+        let r = Request {
+            kind,
+            worker: self.worker.clone(),
+            robot: self.robot.clone(),
+            task: task.clone(),
+            detail,
+        };
+        self.client.as_mut().map(|c| c.send(&r))
+    }
+}
+
+impl Plugin for SiteAuthorityPlugin {
+    fn build(&self, app: &mut App) {
+        let (client, error) = match AuthorityClient::start(self.settings.clone(), &self.worker) {
+            Ok(c) => {
+                info!("authority: worker {:?} on ROS domain {}", self.worker, c.domain);
+                (Some(c), None)
+            }
+            Err(e) => {
+                error!("authority: {e}");
+                (None, Some(e.to_string()))
+            }
+        };
+        app.insert_resource(SiteAuthority {
+            client,
+            error,
+            worker: self.worker.clone(),
+            robot: self.robot.clone(),
+            settings: self.settings.clone(),
+            last_state: None,
+            held: Vec::new(),
+            installed: Vec::new(),
+            claims: HashMap::new(),
+            reports: HashMap::new(),
+        })
+        .add_message::<SiteReported>()
+        .add_systems(
+            Update,
+            (receive, claim_approved, report, refuse_while_lost)
+                .chain()
+                .in_set(AuthoritySystems),
+        )
+        .configure_sets(
+            Update,
+            AuthoritySystems
+                .after(cobuild_dialogue::DialogueSystems::Respond)
+                .before(JobsSystems::Plan),
+        );
+    }
+}
+
+/// Answers to claims; the site state, with what it says is installed handed
+/// to the session.
+fn receive(mut authority: ResMut<SiteAuthority>, mut reported: MessageWriter<SiteReported>) {
+    let Some(client) = authority.client.as_ref() else { return };
+    let events: Vec<ClientEvent> = client.events().collect();
+    for e in events {
+        match e {
+            ClientEvent::Reply { id, reply } => {
+                if let Some((kind, task)) = authority.reports.remove(&id) {
+                    if !reply.accepted {
+                        warn!("authority: {kind:?} {task} refused: {}", reply.reason);
+                    }
+                    continue;
+                }
+                let Some(task) = authority
+                    .claims
+                    .iter()
+                    .find(|(_, c)| **c == Claim::Pending(id))
+                    .map(|(t, _)| t.clone())
+                else {
+                    continue;
+                };
+                let claim = if reply.accepted {
+                    info!("authority: {task} is ours");
+                    Claim::Granted
+                } else {
+                    info!("authority: {task} refused: {}", reply.reason);
+                    Claim::Refused(reply.reason)
+                };
+                authority.claims.insert(task, claim);
+            }
+            ClientEvent::State(s) => {
+                if authority.last_state.is_none_or(|t| t.elapsed() > authority.settings.lost_after) {
+                    info!("authority: site {:?}: {} installed, {} held", s.site, s.installed.len(), s.held.len());
+                }
+                authority.last_state = Some(Instant::now());
+                let installed: Vec<Task> = s
+                    .installed
+                    .iter()
+                    .map(|i| Task::new(i.target_id.as_str(), i.destination_id.as_str()))
+                    .collect();
+                authority.held = s
+                    .held
+                    .iter()
+                    .map(|h| HoldRecord {
+                        task: Task::new(h.target_id.as_str(), h.destination_id.as_str()),
+                        worker: h.worker.clone(),
+                        robot: h.robot.clone(),
+                        started: h.started,
+                    })
+                    .collect();
+                if installed != authority.installed {
+                    reported.write(SiteReported(installed.clone()));
+                    authority.installed = installed;
+                }
+            }
+        }
+    }
+}
+
+/// Each approval is claimed; while the authority can't be reached it is
+/// refused at once, saying so.
+fn claim_approved(mut authority: ResMut<SiteAuthority>, mut approved: MessageReader<TaskApproved>) {
+    for TaskApproved(task) in approved.read() {
+        let claim = match authority.problem() {
+            Some(why) => Claim::Refused(format!("{why}; approve again once it is back")),
+            None => match authority.send(RequestKind::Claim, task, String::new()) {
+                Some(id) => Claim::Pending(id),
+                None => Claim::Refused("the site authority's client is not running".into()),
+            },
+        };
+        authority.claims.insert(task.clone(), claim);
+    }
+}
+
+/// The robot's starts and ends of granted tasks, to the authority; a claim
+/// still pending when its task ended (it could not even be planned) is
+/// withdrawn, should the authority have granted it meanwhile.
+fn report(
+    mut authority: ResMut<SiteAuthority>,
+    mut started: MessageReader<TaskStarted>,
+    mut ended: MessageReader<TaskEnded>,
+    site: Res<cobuild_session::SiteTasks>,
+) {
+    for s in started.read() {
+        if authority.claim(&s.task) == Some(&Claim::Granted)
+            && let Some(id) = authority.send(RequestKind::Start, &s.task, String::new())
+        {
+            authority.reports.insert(id, (RequestKind::Start, s.task.clone()));
+        }
+    }
+    for e in ended.read() {
+        let Some(claim) = authority.claims.remove(&e.task) else { continue };
+        let kind = match (&claim, &e.end) {
+            (Claim::Refused(_), _) => continue,
+            (Claim::Granted, TaskEnd::Completed) => RequestKind::Complete,
+            (_, TaskEnd::Interrupted { .. }) => RequestKind::Interrupt,
+            _ => RequestKind::Fail,
+        };
+        if let (Claim::Pending(id), Some(c)) = (&claim, authority.client.as_ref()) {
+            c.forget(*id);
+        }
+        let detail = e.reason(site.site().trade()).unwrap_or_default();
+        if let Some(id) = authority.send(kind, &e.task, detail) {
+            authority.reports.insert(id, (kind, e.task.clone()));
+        }
+    }
+}
+
+/// A claim still waiting when the authority goes quiet is refused: the worker
+/// is told, and may approve again once it is back. The claim is withdrawn,
+/// should the authority have granted it meanwhile.
+fn refuse_while_lost(mut authority: ResMut<SiteAuthority>) {
+    let Some(why) = authority.problem() else { return };
+    let waiting: Vec<(Task, u64)> = authority
+        .claims
+        .iter()
+        .filter_map(|(t, c)| match c {
+            Claim::Pending(id) => Some((t.clone(), *id)),
+            _ => None,
+        })
+        .collect();
+    for (task, id) in waiting {
+        if let Some(c) = authority.client.as_ref() {
+            c.forget(id);
+        }
+        warn!("authority: {task} not approved: {why}");
+        authority.send(RequestKind::Fail, &task, "withdrawn: the site authority was not reachable".into());
+        authority
+            .claims
+            .insert(task, Claim::Refused(format!("{why}; approve again once it is back")));
+    }
+}

@@ -1,0 +1,226 @@
+//! An app's side of the site authority: one ROS 2 node on its own thread.
+//! [`AuthorityClient::send`] hands it a request, which it publishes and
+//! publishes again every [`AuthoritySettings::resend_after`] until the
+//! authority answers it (the authority answers the same request the same
+//! way, so a repeat is harmless); the answers and the site states come back
+//! as [`ClientEvent`]s. Needs no Bevy.
+
+use std::collections::BTreeMap;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use futures::{FutureExt, StreamExt, pin_mut, select};
+use ros2_client::Publisher;
+
+use super::server::topics;
+use super::{AuthoritySettings, Request};
+use crate::RosError;
+use crate::msg::{self, SiteReply, SiteRequest};
+use crate::node;
+
+/// What the client hears.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ClientEvent {
+    /// The authority's answer to request `id`.
+    Reply { id: u64, reply: SiteReply },
+    /// The site as the authority has it.
+    State(msg::SiteState),
+}
+
+enum ToNode {
+    Send(u64, SiteRequest),
+    /// Stop sending request `id` again (it no longer matters).
+    Forget(u64),
+}
+
+/// The client's thread; dropping it stops the node.
+pub struct AuthorityClient {
+    worker: String,
+    next_id: u64,
+    to_node: async_channel::Sender<ToNode>,
+    events: crossbeam_channel::Receiver<ClientEvent>,
+    stop: async_channel::Sender<()>,
+    thread: Option<JoinHandle<()>>,
+    pub domain: u16,
+}
+
+impl AuthorityClient {
+    /// Joins the authority's domain as `worker` (node `cobuild_app_<worker>`).
+    pub fn start(settings: AuthoritySettings, worker: &str) -> Result<AuthorityClient, RosError> {
+        let domain = settings.domain()?;
+        let node_name: String = format!("cobuild_app_{worker}")
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' })
+            .collect();
+        let (ctx, crx) = async_channel::unbounded();
+        let (stx, srx) = async_channel::bounded(1);
+        let (etx, erx) = crossbeam_channel::unbounded();
+        let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
+        let me = worker.to_string();
+        let thread = std::thread::Builder::new()
+            .name("cobuild-authority".into())
+            .spawn(move || {
+                let node = match node::make_node(domain, "", &node_name) {
+                    Ok(n) => n,
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(e));
+                        return;
+                    }
+                };
+                let _ = ready_tx.send(Ok(()));
+                if let Err(e) = run(node, settings, me, crx, srx, etx) {
+                    tracing::error!("authority client stopped: {e}");
+                }
+            })
+            .map_err(|e| RosError::Dds(format!("cannot start the authority client's thread: {e}")))?;
+        match ready_rx.recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return Err(e),
+            Err(_) => return Err(RosError::Dds("the authority client's thread ended at start".into())),
+        }
+        // Unique across restarts of the app: an answer meant for an earlier
+        // run can't be taken for one of this run's.
+        let next_id = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_micros() as u64)
+            .unwrap_or(1);
+        Ok(AuthorityClient {
+            worker: worker.to_string(),
+            next_id,
+            to_node: ctx,
+            events: erx,
+            stop: stx,
+            thread: Some(thread),
+            domain,
+        })
+    }
+
+    /// Sends `r` (as this client's worker) until it is answered; its id.
+    pub fn send(&mut self, r: &Request) -> u64 {
+        self.next_id += 1;
+        let id = self.next_id;
+        let m = SiteRequest {
+            header: msg::Header::now(super::server::FRAME),
+            worker: self.worker.clone(),
+            request_id: id,
+            kind: r.kind.code(),
+            robot: r.robot.clone(),
+            target_id: r.task.target.to_string(),
+            destination_id: r.task.destination.to_string(),
+            detail: r.detail.clone(),
+        };
+        let _ = self.to_node.try_send(ToNode::Send(id, m));
+        id
+    }
+
+    /// Stops sending request `id` again.
+    pub fn forget(&self, id: u64) {
+        let _ = self.to_node.try_send(ToNode::Forget(id));
+    }
+
+    /// What came since the last call.
+    pub fn events(&self) -> impl Iterator<Item = ClientEvent> + '_ {
+        self.events.try_iter()
+    }
+
+    /// The next event, waiting up to `timeout`.
+    pub fn next_event(&self, timeout: Duration) -> Option<ClientEvent> {
+        self.events.recv_timeout(timeout).ok()
+    }
+
+    pub fn worker(&self) -> &str {
+        &self.worker
+    }
+}
+
+impl Drop for AuthorityClient {
+    fn drop(&mut self) {
+        let _ = self.stop.try_send(());
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn run(
+    mut node: ros2_client::Node,
+    settings: AuthoritySettings,
+    worker: String,
+    commands: async_channel::Receiver<ToNode>,
+    stop: async_channel::Receiver<()>,
+    events: crossbeam_channel::Sender<ClientEvent>,
+) -> Result<(), RosError> {
+    let t = topics(&mut node, &settings)?;
+    let requests: Publisher<SiteRequest> = node::created(node.create_publisher(&t.requests, None))?;
+    let replies = node::created(node.create_subscription::<SiteReply>(&t.replies, None))?;
+    let site = node::created(node.create_subscription::<msg::SiteState>(&t.site, None))?;
+    let spinner = node::created(node.spinner())?;
+    let ex = async_executor::LocalExecutor::new();
+    ex.spawn(async move {
+        if let Err(e) = spinner.spin().await {
+            tracing::warn!("authority client: the node's spinner stopped: {e:?}");
+        }
+    })
+    .detach();
+    // Requests not answered yet, and when each was last sent.
+    let mut pending: BTreeMap<u64, (SiteRequest, Instant)> = BTreeMap::new();
+    let publish = |m: &SiteRequest| {
+        if let Err(e) = requests.publish(m.clone()) {
+            tracing::warn!("authority client: request {} not published: {e:?}", m.request_id);
+        }
+    };
+    let main = async {
+        let replies = replies.async_stream().fuse();
+        let states = site.async_stream().fuse();
+        pin_mut!(replies, states);
+        let mut tick = StreamExt::fuse(async_io::Timer::interval(settings.resend_after / 2));
+        loop {
+            select! {
+                c = commands.recv().fuse() => match c {
+                    Ok(ToNode::Send(id, m)) => {
+                        publish(&m);
+                        pending.insert(id, (m, Instant::now()));
+                    }
+                    Ok(ToNode::Forget(id)) => {
+                        pending.remove(&id);
+                    }
+                    Err(_) => break,
+                },
+                r = replies.next() => match r {
+                    Some(Ok((reply, _))) => {
+                        if reply.worker == worker && pending.remove(&reply.request_id).is_some() {
+                            let id = reply.request_id;
+                            if events.send(ClientEvent::Reply { id, reply }).is_err() {
+                                break;
+                            }
+                        }
+                    }
+                    Some(Err(e)) => tracing::warn!("authority client: an undecodable reply: {e:?}"),
+                    None => break,
+                },
+                s = states.next() => match s {
+                    Some(Ok((state, _))) => {
+                        if events.send(ClientEvent::State(state)).is_err() {
+                            break;
+                        }
+                    }
+                    Some(Err(e)) => tracing::warn!("authority client: an undecodable site state: {e:?}"),
+                    None => break,
+                },
+                _ = tick.next() => {
+                    let now = Instant::now();
+                    for (m, sent) in pending.values_mut() {
+                        if now.duration_since(*sent) >= settings.resend_after {
+                            publish(m);
+                            *sent = now;
+                        }
+                    }
+                }
+                _ = stop.recv().fuse() => break,
+            }
+        }
+    };
+    async_io::block_on(ex.run(main));
+    node.stop_spinner();
+    Ok(())
+}

@@ -1,0 +1,282 @@
+//! [`Authority`]: what the site authority decides, without DDS. Every
+//! decision that changes something is in the journal (one transaction with
+//! the holds after it) before it is answered: nothing acknowledged is lost
+//! to a crash.
+
+use cobuild_task::{EventKind, HoldRecord, Journal, JournalError, ReasonWords, Site, Task, TaskRequest, TaskState};
+
+use crate::msg;
+
+/// What an app asks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RequestKind {
+    /// May this worker's robot do the task? (at Approve)
+    Claim,
+    Start,
+    Complete,
+    Fail,
+    Interrupt,
+}
+
+impl RequestKind {
+    pub fn code(self) -> u8 {
+        use msg::site_request::*;
+        match self {
+            RequestKind::Claim => CLAIM,
+            RequestKind::Start => START,
+            RequestKind::Complete => COMPLETE,
+            RequestKind::Fail => FAIL,
+            RequestKind::Interrupt => INTERRUPT,
+        }
+    }
+
+    pub fn from_code(code: u8) -> Option<RequestKind> {
+        use msg::site_request::*;
+        Some(match code {
+            CLAIM => RequestKind::Claim,
+            START => RequestKind::Start,
+            COMPLETE => RequestKind::Complete,
+            FAIL => RequestKind::Fail,
+            INTERRUPT => RequestKind::Interrupt,
+            _ => return None,
+        })
+    }
+}
+
+/// One request from one worker's app.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Request {
+    pub kind: RequestKind,
+    pub worker: String,
+    pub robot: String,
+    pub task: Task,
+    /// Why a task failed or was interrupted.
+    pub detail: String,
+}
+
+impl Request {
+    /// The request a message carries, or why it can't be one.
+    pub fn from_msg(m: &msg::SiteRequest) -> Result<Request, String> {
+        let kind = RequestKind::from_code(m.kind).ok_or_else(|| format!("unknown request kind {}", m.kind))?;
+        if m.worker.trim().is_empty() {
+            return Err("no worker named".into());
+        }
+        if m.target_id.is_empty() || m.destination_id.is_empty() {
+            return Err("no task named (target_id and destination_id are both needed)".into());
+        }
+        Ok(Request {
+            kind,
+            worker: m.worker.clone(),
+            robot: m.robot.clone(),
+            task: Task::new(m.target_id.as_str(), m.destination_id.as_str()),
+            detail: m.detail.clone(),
+        })
+    }
+}
+
+/// The answer.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Decision {
+    Accepted,
+    Refused {
+        /// The worker who holds the element, where that is why.
+        holder: Option<String>,
+        reason: String,
+    },
+}
+
+impl Decision {
+    fn refused(reason: String) -> Decision {
+        Decision::Refused { holder: None, reason }
+    }
+}
+
+/// What opening the journal found.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Opened {
+    pub installed: usize,
+    /// Tasks still held (given out before the restart, not ended).
+    pub held: usize,
+    /// Tasks the journal had open that no hold was left for: closed as interrupted.
+    pub closed: Vec<Task>,
+}
+
+/// The site's task state and who holds which task, kept in its journal.
+pub struct Authority {
+    state: TaskState,
+    holds: Vec<HoldRecord>,
+    journal: Journal,
+}
+
+impl Authority {
+    /// The authority of `site`, from what its journal holds (a new journal: an
+    /// empty site).
+    pub fn open(site: Site, mut journal: Journal) -> Result<(Authority, Opened), JournalError> {
+        let mut state = TaskState::new(site);
+        let mut open: Vec<Task> = Vec::new();
+        for e in journal.events()? {
+            if e.kind.is_terminal() {
+                open.retain(|t| t != &e.task);
+                if e.kind == EventKind::Completed && let Err(r) = state.install(&e.task) {
+                    tracing::warn!("site-server: journal event {} not replayed: {}", e.seq, r.reason);
+                }
+            } else if !open.contains(&e.task) {
+                open.push(e.task);
+            }
+        }
+        let holds = journal.holds()?;
+        let mut closed = Vec::new();
+        for task in open {
+            if !holds.iter().any(|h| h.task == task) {
+                journal.append_with_holds(EventKind::Interrupted, &task, "open when the site authority restarted", &holds)?;
+                closed.push(task);
+            }
+        }
+        let opened = Opened {
+            installed: state.installed_count(),
+            held: holds.len(),
+            closed,
+        };
+        Ok((Authority { state, holds, journal }, opened))
+    }
+
+    pub fn state(&self) -> &TaskState {
+        &self.state
+    }
+
+    pub fn holds(&self) -> &[HoldRecord] {
+        &self.holds
+    }
+
+    /// Decides `r`; what it changed is in the journal when this returns. A
+    /// journal that can't be written refuses the request (and the error is
+    /// returned for the log).
+    pub fn decide(&mut self, r: &Request) -> (Decision, Option<JournalError>) {
+        let trade = self.state.site().trade();
+        let (noun, dest) = (trade.target.noun.clone(), trade.destination.noun.clone());
+        let (t, d) = (r.task.target.as_str(), r.task.destination.as_str());
+        let mine = self.holds.iter().position(|h| h.task == r.task && h.worker == r.worker);
+        let (kind, detail, holds) = match r.kind {
+            RequestKind::Claim => {
+                if mine.is_some() {
+                    return (Decision::Accepted, None); // the same claim again
+                }
+                let other = self
+                    .holds
+                    .iter()
+                    .find(|h| h.task.target == r.task.target || h.task.destination == r.task.destination);
+                if let Some(h) = other {
+                    let what = if h.task.target == r.task.target {
+                        format!("{noun} {t}")
+                    } else {
+                        format!("{dest} {d}")
+                    };
+                    let reason = format!(
+                        "{what} is {}'s: robot {} {} {noun} {} on {dest} {}",
+                        h.worker,
+                        h.robot,
+                        if h.started { "is installing" } else { "will install" },
+                        h.task.target,
+                        h.task.destination
+                    );
+                    return (Decision::Refused { holder: Some(h.worker.clone()), reason }, None);
+                }
+                if let Err(rejection) = self.state.propose(&TaskRequest::from(&r.task)) {
+                    return (Decision::refused(rejection.told(&ReasonWords::on(trade))), None);
+                }
+                let mut holds = self.holds.clone();
+                holds.push(HoldRecord {
+                    task: r.task.clone(),
+                    worker: r.worker.clone(),
+                    robot: r.robot.clone(),
+                    started: false,
+                });
+                (EventKind::Approved, format!("given to {} for robot {}", r.worker, r.robot), holds)
+            }
+            RequestKind::Start => {
+                let Some(i) = mine else {
+                    return (Decision::refused(format!("{noun} {t} on {dest} {d} is not held by {}", r.worker)), None);
+                };
+                if self.holds[i].started {
+                    return (Decision::Accepted, None);
+                }
+                let mut holds = self.holds.clone();
+                holds[i].started = true;
+                (EventKind::Started, format!("robot {} of {} started", r.robot, r.worker), holds)
+            }
+            RequestKind::Complete => {
+                let Some(i) = mine else {
+                    if self.state.installed_at(t).is_some_and(|at| at.as_str() == d) {
+                        return (Decision::Accepted, None); // reported again
+                    }
+                    return (Decision::refused(format!("{noun} {t} on {dest} {d} is not held by {}", r.worker)), None);
+                };
+                let mut state = self.state.clone();
+                if let Err(rejection) = state.install(&r.task) {
+                    return (Decision::refused(rejection.told(&ReasonWords::on(trade))), None);
+                }
+                let mut holds = self.holds.clone();
+                holds.remove(i);
+                let detail = format!("installed by robot {} of {}", r.robot, r.worker);
+                match self.journal.append_with_holds(EventKind::Completed, &r.task, &detail, &holds) {
+                    Ok(_) => {
+                        self.state = state;
+                        self.holds = holds;
+                        return (Decision::Accepted, None);
+                    }
+                    Err(e) => return (journal_refusal(&e), Some(e)),
+                }
+            }
+            RequestKind::Fail | RequestKind::Interrupt => {
+                let Some(i) = mine else {
+                    return (Decision::Accepted, None); // released already
+                };
+                let mut holds = self.holds.clone();
+                holds.remove(i);
+                let kind = if r.kind == RequestKind::Fail { EventKind::Failed } else { EventKind::Interrupted };
+                (kind, format!("{}: {}", r.worker, r.detail), holds)
+            }
+        };
+        match self.journal.append_with_holds(kind, &r.task, &detail, &holds) {
+            Ok(_) => {
+                self.holds = holds;
+                (Decision::Accepted, None)
+            }
+            Err(e) => (journal_refusal(&e), Some(e)),
+        }
+    }
+
+    /// The site state to publish.
+    pub fn site_state(&self, frame: &str) -> msg::SiteState {
+        let inst = |t: &Task| msg::Installation {
+            target_id: t.target.to_string(),
+            destination_id: t.destination.to_string(),
+        };
+        msg::SiteState {
+            header: msg::Header::now(frame),
+            site: self.state.site().name().to_string(),
+            installed: self.state.installed().map(|t| inst(&t)).collect(),
+            executing: self.holds.iter().filter(|h| h.started).map(|h| inst(&h.task)).collect(),
+            held: self
+                .holds
+                .iter()
+                .map(|h| msg::TaskHold {
+                    target_id: h.task.target.to_string(),
+                    destination_id: h.task.destination.to_string(),
+                    worker: h.worker.clone(),
+                    robot: h.robot.clone(),
+                    started: h.started,
+                })
+                .collect(),
+        }
+    }
+
+    /// The journal's file.
+    pub fn journal_path(&self) -> &std::path::Path {
+        self.journal.path()
+    }
+}
+
+fn journal_refusal(e: &JournalError) -> Decision {
+    Decision::refused(format!("the site authority can't write its journal ({e}); nothing was changed"))
+}

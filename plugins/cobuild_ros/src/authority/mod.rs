@@ -1,0 +1,81 @@
+//! The site authority: one place that decides who does which task on a site
+//! with several workers (one app each) and robots, over ROS 2.
+//!
+//! - [`Authority`]: the decisions, on the site's [`TaskState`](cobuild_task::TaskState)
+//!   and the tasks it gave out ([`HoldRecord`](cobuild_task::HoldRecord)s), each
+//!   written to its journal before it is answered.
+//! - [`server`]: `cobuild site-server`, that authority as a ROS 2 node.
+//! - [`client`]: an app's side: its requests, sent again until answered, and
+//!   the site state the server publishes.
+//!
+//! On the wire (domain from the settings, else `ROS_DOMAIN_ID`; names not
+//! under a robot's namespace — they are the site's):
+//!
+//! | topic | type | QoS |
+//! |---|---|---|
+//! | `/cobuild/site/requests` | `cobuild_msgs/SiteRequest` | reliable, volatile, keep last 50 |
+//! | `/cobuild/site/replies` | `cobuild_msgs/SiteReply` | reliable, volatile, keep last 50 |
+//! | `/cobuild/site_state` | `cobuild_msgs/SiteState` | reliable, transient local, keep last 1; again every second |
+//!
+//! A request is answered the same however often it comes (a claim already
+//! given to the same worker is given again, a completion already applied is
+//! accepted again), so an app that lost a reply — to a cut network, to an
+//! authority that restarted — just sends it again.
+
+mod decide;
+pub mod client;
+pub mod server;
+
+use std::time::Duration;
+
+pub use decide::{Authority, Decision, Opened, Request, RequestKind};
+
+/// Where the authority and its apps meet, and how long an app waits.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct AuthoritySettings {
+    /// `None`: from `ROS_DOMAIN_ID`, else 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub domain_id: Option<u16>,
+    pub requests_topic: String,
+    pub replies_topic: String,
+    pub site_topic: String,
+    /// No site state for this long: the authority counts as unreachable, and
+    /// the app refuses to approve.
+    #[serde(rename = "lost_after_ms", with = "crate::millis")]
+    pub lost_after: Duration,
+    /// A request not answered within this is sent again.
+    #[serde(rename = "resend_after_ms", with = "crate::millis")]
+    pub resend_after: Duration,
+}
+
+impl Default for AuthoritySettings {
+    fn default() -> Self {
+        AuthoritySettings {
+            domain_id: None,
+            requests_topic: "/cobuild/site/requests".into(),
+            replies_topic: "/cobuild/site/replies".into(),
+            site_topic: "/cobuild/site_state".into(),
+            lost_after: Duration::from_secs(3),
+            resend_after: Duration::from_millis(500),
+        }
+    }
+}
+
+impl AuthoritySettings {
+    /// The DDS domain, as [`crate::RosSettings::domain_id`] reads it.
+    pub fn domain(&self) -> Result<u16, crate::DomainIdError> {
+        crate::RosSettings {
+            domain_id: self.domain_id,
+            ..Default::default()
+        }
+        .domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())
+    }
+}
+
+/// How often the server publishes the site state when nothing changed (an
+/// app's sign that the authority is there).
+pub const HEARTBEAT: Duration = Duration::from_secs(1);
+
+/// How many requests and replies a reader keeps.
+pub const DEPTH: usize = 50;

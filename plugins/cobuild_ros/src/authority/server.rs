@@ -1,0 +1,148 @@
+//! `cobuild site-server`: the [`Authority`] as a ROS 2 node. It answers each
+//! request on the replies topic once the journal has it, and publishes the
+//! site state (transient local) whenever it changes and every
+//! [`HEARTBEAT`] besides.
+
+use std::time::Instant;
+
+use futures::{FutureExt, StreamExt, pin_mut, select};
+use ros2_client::{MessageTypeName, Publisher};
+use ros2_client::ros2::{QosPolicyBuilder, policy};
+
+use super::{Authority, AuthoritySettings, DEPTH, Decision, HEARTBEAT, Request};
+use crate::RosError;
+use crate::msg::{self, SiteReply, SiteRequest};
+use crate::node::{self, latched_qos, ros_name};
+
+/// The frame of the published site state.
+pub const FRAME: &str = "world";
+
+/// Reliable, volatile, keep last [`DEPTH`]: requests and replies.
+pub fn request_qos() -> ros2_client::ros2::QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(policy::Reliability::Reliable {
+            max_blocking_time: ros2_client::ros2::Duration::from_millis(100),
+        })
+        .durability(policy::Durability::Volatile)
+        .history(policy::History::KeepLast { depth: DEPTH as i32 })
+        .build()
+}
+
+/// The three topics, made on `node`.
+pub(crate) struct Topics {
+    pub requests: ros2_client::rustdds::Topic,
+    pub replies: ros2_client::rustdds::Topic,
+    pub site: ros2_client::rustdds::Topic,
+}
+
+pub(crate) fn topics(node: &mut ros2_client::Node, s: &AuthoritySettings) -> Result<Topics, RosError> {
+    let make = |node: &mut ros2_client::Node, name: &str, ty: &str, qos| {
+        node::created(node.create_topic(&ros_name("", name)?, MessageTypeName::new("cobuild_msgs", ty), qos))
+    };
+    Ok(Topics {
+        requests: make(node, &s.requests_topic, "SiteRequest", &request_qos())?,
+        replies: make(node, &s.replies_topic, "SiteReply", &request_qos())?,
+        site: make(node, &s.site_topic, "SiteState", &latched_qos())?,
+    })
+}
+
+/// Serves `authority` until `stop` fires (or the process is killed).
+pub fn run_server(
+    mut authority: Authority,
+    settings: &AuthoritySettings,
+    stop: async_channel::Receiver<()>,
+) -> Result<(), RosError> {
+    let domain = settings.domain()?;
+    let mut node = node::make_node(domain, "", "cobuild_site_server")?;
+    let t = topics(&mut node, settings)?;
+    let requests = node::created(node.create_subscription::<SiteRequest>(&t.requests, None))?;
+    let replies: Publisher<SiteReply> = node::created(node.create_publisher(&t.replies, None))?;
+    let site: Publisher<msg::SiteState> = node::created(node.create_publisher(&t.site, None))?;
+    let spinner = node::created(node.spinner())?;
+    tracing::info!(
+        "site-server: site {:?} on ROS domain {domain}: requests {}, replies {}, state {}; journal {}",
+        authority.state().site().name(),
+        node::join("", &settings.requests_topic),
+        node::join("", &settings.replies_topic),
+        node::join("", &settings.site_topic),
+        authority.journal_path().display()
+    );
+    let publish = |a: &Authority| {
+        if let Err(e) = site.publish(a.site_state(FRAME)) {
+            tracing::warn!("site-server: site state not published: {e:?}");
+        }
+    };
+    publish(&authority);
+    let ex = async_executor::LocalExecutor::new();
+    ex.spawn(async move {
+        if let Err(e) = spinner.spin().await {
+            tracing::warn!("site-server: the node's spinner stopped: {e:?}");
+        }
+    })
+    .detach();
+    let main = async {
+        let stream = requests.async_stream().fuse();
+        pin_mut!(stream);
+        let mut beat = StreamExt::fuse(async_io::Timer::interval(HEARTBEAT));
+        let mut last_beat = Instant::now();
+        loop {
+            let m = select! {
+                m = stream.next() => m,
+                _ = beat.next() => {
+                    publish(&authority);
+                    last_beat = Instant::now();
+                    continue;
+                }
+                _ = stop.recv().fuse() => break,
+            };
+            let Some(m) = m else { break };
+            let m = match m {
+                Ok((m, _)) => m,
+                Err(e) => {
+                    tracing::warn!("site-server: an undecodable request on {}: {e:?}", settings.requests_topic);
+                    continue;
+                }
+            };
+            let (decision, journal_error) = match Request::from_msg(&m) {
+                Ok(r) => {
+                    let before = (authority.state().installed_count(), authority.holds().to_vec());
+                    let (d, e) = authority.decide(&r);
+                    tracing::info!("site-server: {:?} {} from {} ({}): {d:?}", r.kind, r.task, r.worker, r.robot);
+                    if (authority.state().installed_count(), authority.holds().to_vec()) != before {
+                        publish(&authority);
+                    }
+                    (d, e)
+                }
+                Err(why) => {
+                    tracing::warn!("site-server: request {} from {:?} refused: {why}", m.request_id, m.worker);
+                    (Decision::Refused { holder: None, reason: why }, None)
+                }
+            };
+            if let Some(e) = journal_error {
+                tracing::error!("site-server: {e}");
+            }
+            let (accepted, holder, reason) = match decision {
+                Decision::Accepted => (true, String::new(), String::new()),
+                Decision::Refused { holder, reason } => (false, holder.unwrap_or_default(), reason),
+            };
+            let reply = SiteReply {
+                header: msg::Header::now(FRAME),
+                worker: m.worker.clone(),
+                request_id: m.request_id,
+                accepted,
+                holder,
+                reason,
+            };
+            if let Err(e) = replies.publish(reply) {
+                tracing::warn!("site-server: reply to {} not published: {e:?}", m.worker);
+            }
+            if last_beat.elapsed() > HEARTBEAT * 2 {
+                publish(&authority);
+                last_beat = Instant::now();
+            }
+        }
+    };
+    async_io::block_on(ex.run(main));
+    node.stop_spinner();
+    Ok(())
+}

@@ -1,0 +1,197 @@
+//! The site authority: its decisions on the drywall lab, what its journal
+//! keeps across a restart, and the server and two apps' clients over real
+//! DDS — both workers claim panel 503, one gets it and the other is told
+//! who has it; the authority stopped and started again on its journal still
+//! knows what is installed, and a client that lost its answer gets it.
+
+use std::time::{Duration, Instant};
+
+use cobuild_ros::authority::client::{AuthorityClient, ClientEvent};
+use cobuild_ros::authority::{Authority, AuthoritySettings, Decision, Request, RequestKind, server};
+use cobuild_ros::msg::SiteReply;
+use cobuild_task::{EventKind, Journal, Site, Task};
+
+use crate::domain;
+
+fn req(kind: RequestKind, worker: &str, t: &str, d: &str) -> Request {
+    Request {
+        kind,
+        worker: worker.into(),
+        robot: format!("{worker}-arm"),
+        task: Task::new(t, d),
+        detail: String::new(),
+    }
+}
+
+fn refused(d: &Decision) -> (&Option<String>, &str) {
+    match d {
+        Decision::Refused { holder, reason } => (holder, reason),
+        Decision::Accepted => panic!("accepted"),
+    }
+}
+
+#[test]
+fn the_first_claim_wins_and_the_other_worker_is_told_who_has_it() {
+    let site = Site::drywall_lab();
+    let (mut a, opened) = Authority::open(site.clone(), Journal::in_memory(&site).unwrap()).unwrap();
+    assert_eq!(opened.installed, 0);
+    let (d, _) = a.decide(&req(RequestKind::Claim, "ana", "503", "604"));
+    assert_eq!(d, Decision::Accepted);
+    // The same claim sent again is given again; a second worker is refused.
+    assert_eq!(a.decide(&req(RequestKind::Claim, "ana", "503", "604")).0, Decision::Accepted);
+    let (d, _) = a.decide(&req(RequestKind::Claim, "bo", "503", "604"));
+    let (holder, reason) = refused(&d);
+    assert_eq!(holder.as_deref(), Some("ana"));
+    assert_eq!(reason, "panel 503 is ana's: robot ana-arm will install panel 503 on stud 604");
+    // Another panel for the stud ana's panel goes on is refused too.
+    let (d, _) = a.decide(&req(RequestKind::Claim, "bo", "504", "604"));
+    assert!(refused(&d).1.starts_with("stud 604 is ana's"), "{d:?}");
+    // Only the holder reports on it.
+    let (d, _) = a.decide(&req(RequestKind::Start, "bo", "503", "604"));
+    assert_eq!(refused(&d).1, "panel 503 on stud 604 is not held by bo");
+    assert_eq!(a.decide(&req(RequestKind::Start, "ana", "503", "604")).0, Decision::Accepted);
+    assert!(a.site_state("world").held[0].started);
+    assert_eq!(a.decide(&req(RequestKind::Complete, "ana", "503", "604")).0, Decision::Accepted);
+    // Reported again (its answer was lost): accepted, installed once.
+    assert_eq!(a.decide(&req(RequestKind::Complete, "ana", "503", "604")).0, Decision::Accepted);
+    assert_eq!(a.state().installed_count(), 1);
+    assert!(a.holds().is_empty());
+    // Installed: refused to everyone, in the guard's words.
+    let (d, _) = a.decide(&req(RequestKind::Claim, "bo", "503", "608"));
+    let (holder, reason) = refused(&d);
+    assert_eq!(holder, &None);
+    assert!(reason.contains("503") && reason.contains("installed"), "{reason}");
+    // A failed task is released: the next worker may claim it.
+    assert_eq!(a.decide(&req(RequestKind::Claim, "bo", "504", "606")).0, Decision::Accepted);
+    assert_eq!(a.decide(&req(RequestKind::Fail, "bo", "504", "606")).0, Decision::Accepted);
+    assert_eq!(a.decide(&req(RequestKind::Claim, "ana", "504", "606")).0, Decision::Accepted);
+    let state = a.site_state("world");
+    assert_eq!(state.installed.len(), 1);
+    assert_eq!(state.held.len(), 1);
+    assert_eq!(state.held[0].worker, "ana");
+}
+
+#[test]
+fn a_restarted_authority_has_what_was_installed_and_who_held_what() {
+    let site = Site::drywall_lab();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("authority.sqlite");
+    {
+        let (mut a, _) = Authority::open(site.clone(), Journal::open(&path, &site).unwrap()).unwrap();
+        for (kind, t, d) in [
+            (RequestKind::Claim, "501", "602"),
+            (RequestKind::Start, "501", "602"),
+            (RequestKind::Complete, "501", "602"),
+            (RequestKind::Claim, "504", "606"),
+            (RequestKind::Start, "504", "606"),
+        ] {
+            assert_eq!(a.decide(&req(kind, "ana", t, d)).0, Decision::Accepted, "{kind:?} {t}");
+        }
+        // Dropped mid-task, as a killed server would be.
+    }
+    let (mut a, opened) = Authority::open(site.clone(), Journal::open(&path, &site).unwrap()).unwrap();
+    assert_eq!((opened.installed, opened.held, opened.closed.len()), (1, 1, 0));
+    assert_eq!(a.state().installed_at("501").map(|d| d.as_str()), Some("602"));
+    // The task under way when it stopped is still ana's, and ends as hers.
+    let (d, _) = a.decide(&req(RequestKind::Claim, "bo", "504", "606"));
+    assert_eq!(refused(&d).0.as_deref(), Some("ana"));
+    assert_eq!(a.decide(&req(RequestKind::Complete, "ana", "504", "606")).0, Decision::Accepted);
+    drop(a);
+    let kinds: Vec<EventKind> = Journal::open(&path, &site).unwrap().events().unwrap().iter().map(|e| e.kind).collect();
+    use EventKind::*;
+    assert_eq!(kinds, [Approved, Started, Completed, Approved, Started, Completed]);
+    // An app's own journal replays the same way: the events are the journal's.
+    let recovered = Journal::open(&path, &site).unwrap().recover(&site).unwrap();
+    assert_eq!(recovered.state.installed_count(), 2);
+}
+
+/// The site server on a thread.
+struct ServerThread {
+    stop: async_channel::Sender<()>,
+    handle: Option<std::thread::JoinHandle<()>>,
+}
+
+impl ServerThread {
+    fn start(site: &Site, path: &std::path::Path, settings: &AuthoritySettings) -> ServerThread {
+        let (a, _) = Authority::open(site.clone(), Journal::open(path, site).unwrap()).unwrap();
+        let (stop, rx) = async_channel::bounded(1);
+        let s = settings.clone();
+        let handle = std::thread::spawn(move || server::run_server(a, &s, rx).unwrap());
+        ServerThread { stop, handle: Some(handle) }
+    }
+}
+
+impl Drop for ServerThread {
+    fn drop(&mut self) {
+        let _ = self.stop.try_send(());
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+fn reply(c: &AuthorityClient, id: u64) -> SiteReply {
+    let end = Instant::now() + Duration::from_secs(20);
+    while Instant::now() < end {
+        if let Some(ClientEvent::Reply { id: got, reply }) = c.next_event(Duration::from_millis(100))
+            && got == id
+        {
+            return reply;
+        }
+    }
+    panic!("no reply to request {id} from the authority");
+}
+
+fn state_until(c: &AuthorityClient, what: &str, f: impl Fn(&cobuild_ros::msg::SiteState) -> bool) {
+    let end = Instant::now() + Duration::from_secs(20);
+    while Instant::now() < end {
+        if let Some(ClientEvent::State(s)) = c.next_event(Duration::from_millis(100))
+            && f(&s)
+        {
+            return;
+        }
+    }
+    panic!("no site state with {what}");
+}
+
+#[test]
+fn two_apps_claim_one_panel_over_dds_and_the_authority_restarts_on_its_journal() {
+    let site = Site::drywall_lab();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("authority.sqlite");
+    let settings = AuthoritySettings {
+        domain_id: Some(domain()),
+        ..Default::default()
+    };
+    let server = ServerThread::start(&site, &path, &settings);
+    let mut ana = AuthorityClient::start(settings.clone(), "ana").unwrap();
+    let mut bo = AuthorityClient::start(settings.clone(), "bo").unwrap();
+    // A late joiner gets the site state (transient local, and every second).
+    state_until(&ana, "the site", |s| s.site == site.name());
+    state_until(&bo, "the site", |s| s.site == site.name());
+    let a = ana.send(&req(RequestKind::Claim, "ana", "503", "604"));
+    let a = reply(&ana, a);
+    let b = bo.send(&req(RequestKind::Claim, "bo", "503", "604"));
+    let b = reply(&bo, b);
+    assert!(a.accepted, "{a:?}");
+    assert!(!b.accepted);
+    assert_eq!(b.holder, "ana");
+    assert!(b.reason.contains("ana's"), "{}", b.reason);
+    state_until(&bo, "ana's hold", |s| s.held.iter().any(|h| h.worker == "ana" && h.target_id == "503"));
+    // The authority goes away between tasks and comes back on its journal.
+    let id = ana.send(&req(RequestKind::Complete, "ana", "503", "604"));
+    assert!(reply(&ana, id).accepted);
+    drop(server);
+    // Asked while it is away: sent again until it is back, then answered.
+    let id = bo.send(&req(RequestKind::Claim, "bo", "503", "608"));
+    std::thread::sleep(Duration::from_millis(800));
+    let _server = ServerThread::start(&site, &path, &settings);
+    let r = reply(&bo, id);
+    assert!(!r.accepted, "installed before the restart: {r:?}");
+    assert!(r.reason.contains("installed"), "{}", r.reason);
+    state_until(&bo, "503 installed", |s| {
+        s.installed.iter().any(|i| i.target_id == "503" && i.destination_id == "604") && s.held.is_empty()
+    });
+    let kinds: Vec<EventKind> = Journal::open(&path, &site).unwrap().events().unwrap().iter().map(|e| e.kind).collect();
+    assert_eq!(kinds, [EventKind::Approved, EventKind::Completed]);
+}

@@ -1,0 +1,24 @@
+# A worker's app to the site authority (`cobuild site-server`), on
+# /cobuild/site/requests (reliable, volatile, keep last 50). An app sends a
+# request again until it is answered on /cobuild/site/replies: the authority
+# answers the same request the same way however often it comes.
+# CLAIM: may this worker's robot do this task? (sent at Approve)
+uint8 CLAIM=1
+# START: the robot started it.
+uint8 START=2
+# COMPLETE: the robot installed it.
+uint8 COMPLETE=3
+# FAIL: the robot could not do it (detail says why).
+uint8 FAIL=4
+# INTERRUPT: it was stopped before it ended (detail says why).
+uint8 INTERRUPT=5
+
+std_msgs/Header header
+string worker
+# Counts up in each app; the reply names it.
+uint64 request_id
+uint8 kind
+string robot
+string target_id
+string destination_id
+string detail

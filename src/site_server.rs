@@ -1,0 +1,66 @@
+//! `cobuild site-server`: the site authority (`cobuild_ros::authority`) as a
+//! ROS 2 node, on the configured site, with its own journal: the site's task
+//! state lives there, and apps started with `--authority ros` claim their
+//! tasks from it.
+
+use std::process::ExitCode;
+
+use cobuild_ros::authority::{Authority, server};
+use cobuild_task::Journal;
+
+use crate::config::Config;
+
+/// The authority's journal: `--journal`/`journal` where given, else
+/// `journal-authority-<site>.sqlite` beside the apps' journals (never an
+/// app's own).
+pub fn journal_path(config: &Config, site_name: &str) -> std::path::PathBuf {
+    match &config.journal {
+        Some(p) => p.clone(),
+        None => config.journal_path(&format!("authority-{site_name}")),
+    }
+}
+
+/// `cobuild site-server`.
+pub fn run(config: &Config, args: &crate::cli::SiteServerArgs) -> Result<ExitCode, crate::StartError> {
+    use bevy::log::tracing_subscriber::{self, EnvFilter};
+    let filter = EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| EnvFilter::new("info,rustdds=error,ros2_client=error"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+    let site = crate::load_site(config)?.site;
+    let path = journal_path(config, site.name());
+    let journal = Journal::open(&path, &site)?;
+    let (authority, opened) = Authority::open(site, journal)?;
+    let mut settings = config.authority_settings();
+    if let Some(d) = args.domain_id {
+        settings.domain_id = Some(d);
+    }
+    let domain = settings.domain()?;
+    eprintln!(
+        "cobuild site-server: site {:?} on ROS domain {domain}, journal {}: {} installed, {} held{}; Ctrl-C to stop",
+        authority.state().site().name(),
+        path.display(),
+        opened.installed,
+        opened.held,
+        if opened.closed.is_empty() {
+            String::new()
+        } else {
+            format!(", {} left open closed as interrupted", opened.closed.len())
+        }
+    );
+    let (tx, rx) = async_channel::bounded(1);
+    match args.seconds {
+        Some(s) => {
+            std::thread::spawn(move || {
+                std::thread::sleep(std::time::Duration::from_secs_f64(s));
+                let _ = tx.try_send(());
+            });
+        }
+        // Runs until killed.
+        None => std::mem::forget(tx),
+    }
+    server::run_server(authority, &settings, rx)?;
+    Ok(ExitCode::SUCCESS)
+}

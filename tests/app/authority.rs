@@ -1,0 +1,220 @@
+//! Two workers on one site: `cobuild site-server` as a process here, two
+//! headless sessions (ana's and bo's, each with its own robot, played
+//! locally) claiming their tasks from it over DDS. Both ask for panel 503:
+//! one gets it and the other is told who has it; once installed it is
+//! refused in the other session at once. The server is killed between tasks:
+//! the app says so and refuses to approve; started again, it has what its
+//! journal holds, and the apps go on. At the end every panel is installed
+//! once, in both sessions, and the authority's journal agrees.
+
+use std::process::{Child, Stdio};
+use std::time::{Duration, Instant};
+
+use bevy::prelude::*;
+use cobuild_dialogue::prelude::*;
+use cobuild_plugins::authority::{Claim, SiteAuthority, SiteAuthorityPlugin};
+use cobuild_plugins::robot as app_robot;
+use cobuild_ros::authority::AuthoritySettings;
+use cobuild_task::{EventKind, Journal, Site, Task, TaskState};
+
+use crate::robot::{plan_ready, session_plus};
+
+/// `cobuild site-server` on `domain` with its journal at `journal`, killed when dropped.
+struct Server(Child);
+
+impl Server {
+    fn start(domain: u16, journal: &std::path::Path) -> Server {
+        let child = crate::cobuild()
+            .arg("--journal")
+            .arg(journal)
+            .args(["site-server", "--domain-id", &domain.to_string()])
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("cobuild site-server starts");
+        Server(child)
+    }
+
+    /// As a crash would: SIGKILL, no goodbye on the wire.
+    fn kill(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+fn settings(domain: u16) -> AuthoritySettings {
+    AuthoritySettings {
+        domain_id: Some(domain),
+        lost_after: Duration::from_millis(1500),
+        ..Default::default()
+    }
+}
+
+fn worker(domain: u16, name: &str, journal: &std::path::Path, say: &[&str]) -> cobuild_testkit::HeadlessApp {
+    let site = Site::drywall_lab();
+    let state = TaskState::new(site.clone());
+    let fixed = app_robot::static_obstacles(state.site(), None);
+    let plugin = SiteAuthorityPlugin {
+        settings: settings(domain),
+        worker: name.into(),
+        robot: format!("{name}-arm"),
+    };
+    session_plus(None, Journal::open(journal, &site).unwrap(), state, None, fixed, say, move |app| {
+        app.add_plugins(plugin);
+    })
+}
+
+/// Steps every app (with real pauses: DDS and the planner run on threads)
+/// until `done` holds.
+fn step_all(apps: &mut [&mut cobuild_testkit::HeadlessApp], what: &str, mut done: impl FnMut(&mut [&mut cobuild_testkit::HeadlessApp]) -> bool) {
+    let end = Instant::now() + Duration::from_secs(60);
+    while !done(apps) {
+        assert!(Instant::now() < end, "timed out waiting for {what}: {:?}", apps.iter().map(|h| h.resource::<Dialogue>().approval.clone()).collect::<Vec<_>>());
+        for h in apps.iter_mut() {
+            h.step();
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn connected(h: &cobuild_testkit::HeadlessApp) -> bool {
+    h.resource::<SiteAuthority>().is_connected()
+}
+
+fn approval(h: &cobuild_testkit::HeadlessApp) -> ApprovalState {
+    h.resource::<Dialogue>().approval.clone()
+}
+
+fn ended(h: &cobuild_testkit::HeadlessApp) -> bool {
+    matches!(approval(h), ApprovalState::Done { .. } | ApprovalState::Failed { .. })
+}
+
+fn installed(h: &cobuild_testkit::HeadlessApp, target: &str) -> Option<String> {
+    h.resource::<cobuild_plugins::scene::SiteTasks>().state().installed_at(target).map(|d| d.to_string())
+}
+
+fn say(h: &mut cobuild_testkit::HeadlessApp, text: &str) {
+    h.send(SendMessage { text: text.into(), selections: Vec::new() });
+}
+
+fn last_reply(h: &cobuild_testkit::HeadlessApp) -> String {
+    let d = h.resource::<Dialogue>();
+    d.messages.iter().rev().find(|m| m.speaker == Speaker::Robot).map(|m| m.text.clone()).unwrap_or_default()
+}
+
+/// A confirmed task approved, once its plan is ready; stepped until it ends.
+fn approve_and_finish(apps: &mut [&mut cobuild_testkit::HeadlessApp], i: usize) {
+    step_all(apps, "the plan", |a| plan_ready(a[i].app.world_mut()));
+    apps[i].send(ApproveRequested);
+    step_all(apps, "the task to end", |a| ended(a[i]));
+}
+
+#[test]
+fn two_workers_claim_from_the_site_server_one_gets_503_and_a_killed_server_is_waited_for() {
+    let d = crate::ros::domain();
+    let dir = tempfile::tempdir().unwrap();
+    let server_journal = dir.path().join("authority.sqlite");
+    let mut server = Server::start(d, &server_journal);
+    let mut ana = worker(d, "ana", &dir.path().join("ana.sqlite"), &["panel 503 to stud 604", "yes"]);
+    let mut bo = worker(d, "bo", &dir.path().join("bo.sqlite"), &["panel 503 to stud 604", "yes"]);
+    {
+        let apps = &mut [&mut ana, &mut bo];
+        step_all(apps, "both apps to reach the authority and plan", |a| {
+            a.iter_mut().all(|h| connected(h) && plan_ready(h.app.world_mut()))
+        });
+        // Both approve 503 in the same frame.
+        for h in apps.iter_mut() {
+            h.send(ApproveRequested);
+        }
+        step_all(apps, "both claims answered", |a| {
+            a.iter().all(|h| matches!(h.resource::<SiteAuthority>().claim(&Task::new("503", "604")), Some(Claim::Granted | Claim::Refused(_))) || ended(h))
+        });
+        step_all(apps, "both tasks to end", |a| a.iter().all(|h| ended(h)));
+    }
+    let done = |h: &cobuild_testkit::HeadlessApp| matches!(approval(h), ApprovalState::Done { .. });
+    assert!(done(&ana) != done(&bo), "exactly one installs 503: {:?} / {:?}", approval(&ana), approval(&bo));
+    let (winner, loser, winner_name) = if done(&ana) { (&mut ana, &mut bo, "ana") } else { (&mut bo, &mut ana, "bo") };
+    let ApprovalState::Failed { reason, .. } = approval(loser) else { unreachable!() };
+    assert!(
+        reason.starts_with(&format!("the site refused it: panel 503 is {winner_name}'s: robot {winner_name}-arm")),
+        "{reason}"
+    );
+    // Installed where the winner's robot put it, and in the other session too.
+    assert_eq!(installed(winner, "503").as_deref(), Some("604"));
+    {
+        let apps = &mut [&mut *winner, &mut *loser];
+        step_all(apps, "the loser's session to learn 503 is installed", |a| installed(a[1], "503").as_deref() == Some("604"));
+    }
+    // So its guard refuses 503 at once.
+    say(loser, "panel 503 to stud 608");
+    {
+        let apps = &mut [&mut *winner, &mut *loser];
+        step_all(apps, "the refusal", |a| last_reply(a[1]).contains("installed"));
+    }
+    // The authority is killed between tasks: the loser's app says so, and
+    // refuses to approve.
+    server.kill();
+    say(loser, "panel 504 to stud 606");
+    say(loser, "yes");
+    {
+        let apps = &mut [&mut *winner, &mut *loser];
+        step_all(apps, "the app to notice", |a| !connected(a[1]) && plan_ready(a[1].app.world_mut()));
+        let problem = a_problem(apps[1]);
+        assert!(problem.starts_with("the site authority is not reachable"), "{problem}");
+        apps[1].send(ApproveRequested);
+        step_all(apps, "the refusal", |a| ended(a[1]));
+    }
+    let ApprovalState::Failed { reason, .. } = approval(loser) else { panic!("{:?}", approval(loser)) };
+    assert!(reason.contains("the site authority is not reachable") && reason.contains("approve again once it is back"), "{reason}");
+    assert_eq!(installed(loser, "504"), None);
+    // Started again on its journal: both apps reconnect, and the loser's
+    // robot installs 504 once the authority gives it.
+    let _server = Server::start(d, &server_journal);
+    say(loser, "panel 504 to stud 606");
+    say(loser, "yes");
+    {
+        let apps = &mut [&mut *winner, &mut *loser];
+        step_all(apps, "both apps to reconnect", |a| a.iter().all(|h| connected(h)));
+        approve_and_finish(apps, 1);
+        assert!(matches!(approval(apps[1]), ApprovalState::Done { .. }), "{:?}", approval(apps[1]));
+        step_all(apps, "the winner's session to learn 504 is installed", |a| installed(a[0], "504").as_deref() == Some("606"));
+    }
+    drop(_server);
+    // Every panel once, and the authority's journal agrees.
+    let site = Site::drywall_lab();
+    let events = Journal::open(&server_journal, &site).unwrap().events().unwrap();
+    let completed: Vec<String> =
+        events.iter().filter(|e| e.kind == EventKind::Completed).map(|e| e.task.to_string()).collect();
+    assert_eq!(completed, ["503 → 604", "504 → 606"]);
+    assert!(!events.iter().any(|e| e.task.target.as_str() == "503" && e.detail.contains("given to") && !e.detail.contains(winner_name)));
+}
+
+fn a_problem(h: &cobuild_testkit::HeadlessApp) -> String {
+    h.resource::<SiteAuthority>().problem().unwrap_or_default()
+}
+
+#[test]
+fn a_site_server_on_a_bad_journal_says_which_file_and_stops() {
+    let dir = tempfile::tempdir().unwrap();
+    let journal = dir.path().join("authority.sqlite");
+    std::fs::write(&journal, b"not a journal at all, but long enough to be read as a database header").unwrap();
+    let out = crate::cobuild()
+        .arg("--journal")
+        .arg(&journal)
+        .args(["site-server", "--domain-id", &crate::ros::domain().to_string(), "--seconds", "5"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains(&journal.display().to_string()) && stderr.contains("left untouched"), "{stderr}");
+    assert_eq!(
+        std::fs::read(&journal).unwrap(),
+        b"not a journal at all, but long enough to be read as a database header"
+    );
+}
