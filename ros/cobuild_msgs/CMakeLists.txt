@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SiteState.msg"
   "msg/SiteReply.msg"
   "msg/SiteRequest.msg"
+  "msg/SpaceBox.msg"
   "msg/TaskHold.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )

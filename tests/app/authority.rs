@@ -218,3 +218,116 @@ fn a_site_server_on_a_bad_journal_says_which_file_and_stops() {
         b"not a journal at all, but long enough to be read as a database header"
     );
 }
+
+/// Each step: whether the robot moves, and the space it takes (from its
+/// joints, by forward kinematics: not from what the authority reserved).
+fn robot_space(h: &mut cobuild_testkit::HeadlessApp) -> (bool, Vec<cobuild_task::SpaceBox>) {
+    use cobuild_robot::prelude::*;
+    let w = h.app.world_mut();
+    let mut q = w.query::<(&RobotRoot, Option<&RobotMotion>)>();
+    let mut states = w.query::<(&RobotJoint, &JointState)>();
+    let w: &World = w;
+    let (root, motion) = q.iter(w).next().expect("a robot");
+    let moving = motion.is_some();
+    let mut joints: Vec<(usize, f64)> = states.iter(w).map(|(j, s)| (j.index, s.position)).collect();
+    joints.sort_by_key(|j| j.0);
+    let positions: Vec<f64> = joints.into_iter().map(|j| j.1).collect();
+    let col = cobuild_robot::collision::CollisionModel::new(&root.model, &root.kinematics);
+    (moving, cobuild_robot::swept::space_at(&col, &root.kinematics, &positions, None))
+}
+
+#[test]
+fn two_robots_whose_motions_share_space_take_turns() {
+    let d = crate::ros::domain();
+    let dir = tempfile::tempdir().unwrap();
+    let _server = Server::start(d, &dir.path().join("authority.sqlite"));
+    let mut ana = worker(d, "ana", &dir.path().join("ana.sqlite"), &["panel 503 to stud 604", "yes"]);
+    let mut bo = worker(d, "bo", &dir.path().join("bo.sqlite"), &["panel 504 to stud 606", "yes"]);
+    let apps = &mut [&mut ana, &mut bo];
+    step_all(apps, "both apps to reach the authority and plan", |a| {
+        a.iter_mut().all(|h| connected(h) && plan_ready(h.app.world_mut()))
+    });
+    for h in apps.iter_mut() {
+        h.send(ApproveRequested);
+    }
+    // Both robots stand on one track: whichever claimed second waits.
+    let mut waited = Vec::new();
+    let mut both_moving = 0;
+    let mut overlapping = 0;
+    let mut steps = 0;
+    step_all(apps, "both tasks to end", |a| {
+        steps += 1;
+        for h in a.iter_mut() {
+            let line = app_robot::first_job(h.app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap_or_default();
+            if line.starts_with("Waiting: robot ") && waited.last() != Some(&line) {
+                waited.push(line);
+            }
+        }
+        let (ma, sa) = robot_space(a[0]);
+        let (mb, sb) = robot_space(a[1]);
+        if ma && mb {
+            both_moving += 1;
+            if cobuild_task::any_overlap(&sa, &sb, 0.0) {
+                overlapping += 1;
+            }
+        }
+        a.iter().all(|h| ended(h))
+    });
+    for h in apps.iter() {
+        assert!(matches!(approval(h), ApprovalState::Done { .. }), "{:?}", approval(h));
+    }
+    assert_eq!(waited.len(), 1, "{waited:?}");
+    assert!(waited[0].contains("sweeps the same space"), "{waited:?}");
+    assert_eq!((both_moving, overlapping), (0, 0), "over {steps} steps");
+}
+
+#[test]
+fn an_app_killed_mid_task_hands_its_task_back_when_it_starts_again() {
+    use cobuild_robot::prelude::Phase;
+    let d = crate::ros::domain();
+    let dir = tempfile::tempdir().unwrap();
+    let server_journal = dir.path().join("authority.sqlite");
+    let _server = Server::start(d, &server_journal);
+    let ana_journal = dir.path().join("ana.sqlite");
+    let mut ana = worker(d, "ana", &ana_journal, &["panel 501 to stud 602", "yes"]);
+    let mut bo = worker(d, "bo", &dir.path().join("bo.sqlite"), &[]);
+    {
+        let apps = &mut [&mut ana, &mut bo];
+        step_all(apps, "both apps to reach the authority", |a| a.iter().all(|h| connected(h)));
+        step_all(apps, "ana's plan", |a| plan_ready(a[0].app.world_mut()));
+        apps[0].send(ApproveRequested);
+        step_all(apps, "ana's robot carrying 501", |a| {
+            let w = a[0].app.world_mut();
+            let mut q = w.query::<&cobuild_robot::prelude::RobotMotion>();
+            q.iter(w).next().is_some_and(|m| m.phase() == Some(Phase::Carry))
+        });
+    }
+    // Killed mid-task: gone without a word.
+    drop(ana);
+    say(&mut bo, "panel 501 to stud 602");
+    say(&mut bo, "yes");
+    {
+        let apps = &mut [&mut bo];
+        approve_and_finish(apps, 0);
+    }
+    let ApprovalState::Failed { reason, .. } = approval(&bo) else { panic!("{:?}", approval(&bo)) };
+    assert!(reason.contains("panel 501 is ana's: robot ana-arm is installing"), "{reason}");
+    // Ana's app starts again on its journal: the task it no longer has in
+    // hand goes back, interrupted, and bo's robot installs 501.
+    let mut ana = worker(d, "ana", &ana_journal, &[]);
+    let apps = &mut [&mut ana, &mut bo];
+    step_all(apps, "ana's task handed back", |a| {
+        a[1].resource::<SiteAuthority>().held().is_empty() && connected(a[0])
+    });
+    say(apps[1], "panel 501 to stud 602");
+    say(apps[1], "yes");
+    approve_and_finish(apps, 1);
+    assert!(matches!(approval(apps[1]), ApprovalState::Done { .. }), "{:?}", approval(apps[1]));
+    step_all(apps, "ana's session to learn 501 is installed", |a| installed(a[0], "501").as_deref() == Some("602"));
+    let site = Site::drywall_lab();
+    let events = Journal::open(&server_journal, &site).unwrap().events().unwrap();
+    use EventKind::*;
+    assert_eq!(events.iter().map(|e| e.kind).collect::<Vec<_>>(), [Approved, Started, Interrupted, Approved, Started, Completed]);
+    assert!(events[2].detail.contains("the app was restarted during the task; check panel 501 by hand"), "{}", events[2].detail);
+    assert!(events[3].detail.contains("given to bo"), "{}", events[3].detail);
+}

@@ -17,10 +17,17 @@ use std::time::Instant;
 use bevy::prelude::*;
 use cobuild_ros::authority::client::{AuthorityClient, ClientEvent};
 use cobuild_ros::authority::{AuthoritySettings, Request, RequestKind};
-use cobuild_session::{SiteReported, TaskApproved, TaskEnd, TaskEnded, TaskStarted};
-use cobuild_task::{HoldRecord, Task};
+use cobuild_session::{SiteReported, TaskEnd, TaskEnded, TaskStarted};
+use cobuild_robot::collision::CollisionModel;
+use cobuild_robot::prelude::*;
+use cobuild_robot::swept::swept_space;
+use cobuild_task::{HoldRecord, SpaceBox, Task};
 
 use crate::JobsSystems;
+use crate::robot::RobotJob;
+
+/// How long a claim told to wait waits before it asks again.
+pub const RETRY_AFTER: std::time::Duration = std::time::Duration::from_secs(1);
 
 /// Claims tasks from a site authority over ROS 2.
 #[derive(Clone, Debug)]
@@ -41,6 +48,9 @@ pub struct AuthoritySystems;
 pub enum Claim {
     /// Asked; request `id` not answered yet.
     Pending(u64),
+    /// Not yet: another robot's motion is in the way (why); asked again
+    /// [`RETRY_AFTER`] after `since`.
+    Waiting { reason: String, since: Instant },
     Granted,
     /// Not this worker's to do, and why.
     Refused(String),
@@ -62,6 +72,9 @@ pub struct SiteAuthority {
     claims: HashMap<Task, Claim>,
     /// Answers owed for the robot's reports (their ids), kept only to log.
     reports: HashMap<u64, (RequestKind, Task)>,
+    /// Tasks whose end this app has told the authority (its robot's, or
+    /// ones it found still held for it after a restart).
+    closed: std::collections::HashSet<Task>,
 }
 
 impl SiteAuthority {
@@ -104,13 +117,14 @@ impl SiteAuthority {
         &self.installed
     }
 
-    fn send(&mut self, kind: RequestKind, task: &Task, detail: String) -> Option<u64> {
+    fn send(&mut self, kind: RequestKind, task: &Task, detail: String, swept: Vec<SpaceBox>) -> Option<u64> {
         let r = Request {
             kind,
             worker: self.worker.clone(),
             robot: self.robot.clone(),
             task: task.clone(),
             detail,
+            swept,
         };
         self.client.as_mut().map(|c| c.send(&r))
     }
@@ -139,11 +153,12 @@ impl Plugin for SiteAuthorityPlugin {
             installed: Vec::new(),
             claims: HashMap::new(),
             reports: HashMap::new(),
+            closed: Default::default(),
         })
         .add_message::<SiteReported>()
         .add_systems(
             Update,
-            (receive, claim_approved, report, refuse_while_lost)
+            (receive, claim_planned, report, refuse_while_lost)
                 .chain()
                 .in_set(AuthoritySystems),
         )
@@ -158,7 +173,11 @@ impl Plugin for SiteAuthorityPlugin {
 
 /// Answers to claims; the site state, with what it says is installed handed
 /// to the session.
-fn receive(mut authority: ResMut<SiteAuthority>, mut reported: MessageWriter<SiteReported>) {
+fn receive(
+    mut authority: ResMut<SiteAuthority>,
+    mut reported: MessageWriter<SiteReported>,
+    site: Res<cobuild_session::SiteTasks>,
+) {
     let Some(client) = authority.client.as_ref() else { return };
     let events: Vec<ClientEvent> = client.events().collect();
     for e in events {
@@ -181,6 +200,9 @@ fn receive(mut authority: ResMut<SiteAuthority>, mut reported: MessageWriter<Sit
                 let claim = if reply.accepted {
                     info!("authority: {task} is ours");
                     Claim::Granted
+                } else if reply.wait {
+                    info!("authority: {task} waits: {}", reply.reason);
+                    Claim::Waiting { reason: reply.reason, since: Instant::now() }
                 } else {
                     info!("authority: {task} refused: {}", reply.reason);
                     Claim::Refused(reply.reason)
@@ -205,27 +227,89 @@ fn receive(mut authority: ResMut<SiteAuthority>, mut reported: MessageWriter<Sit
                         worker: h.worker.clone(),
                         robot: h.robot.clone(),
                         started: h.started,
+                        swept: h.swept.iter().map(SpaceBox::from).collect(),
                     })
                     .collect();
                 if installed != authority.installed {
                     reported.write(SiteReported(installed.clone()));
                     authority.installed = installed;
                 }
+                release_forgotten(&mut authority, site.site().trade());
             }
         }
     }
 }
 
-/// Each approval is claimed; while the authority can't be reached it is
-/// refused at once, saying so.
-fn claim_approved(mut authority: ResMut<SiteAuthority>, mut approved: MessageReader<TaskApproved>) {
-    for TaskApproved(task) in approved.read() {
+/// Tasks the authority still has as this worker's that this app does not
+/// have in hand — it was restarted (killed, crashed) while they were under
+/// way — are told as interrupted: where the panel is, the worker checks.
+fn release_forgotten(authority: &mut SiteAuthority, trade: &cobuild_task::Trade) {
+    let forgotten: Vec<Task> = authority
+        .held
+        .iter()
+        .filter(|h| h.worker == authority.worker && !authority.claims.contains_key(&h.task) && !authority.closed.contains(&h.task))
+        .map(|h| h.task.clone())
+        .collect();
+    for task in forgotten {
+        let detail = format!(
+            "the app was restarted during the task; check {} {} by hand",
+            trade.target.noun, task.target
+        );
+        warn!("authority: {task} was still ours when the app started: {detail}");
+        if let Some(id) = authority.send(RequestKind::Interrupt, &task, detail, Vec::new()) {
+            authority.reports.insert(id, (RequestKind::Interrupt, task.clone()));
+        }
+        authority.closed.insert(task);
+    }
+}
+
+/// Each robot's collision model, made once (for the space its motions sweep).
+#[derive(Default)]
+struct Collisions(HashMap<Entity, std::sync::Arc<CollisionModel>>);
+
+impl Collisions {
+    fn of(&mut self, robot: Entity, root: &RobotRoot) -> std::sync::Arc<CollisionModel> {
+        self.0
+            .entry(robot)
+            .or_insert_with(|| std::sync::Arc::new(CollisionModel::new(&root.model, &root.kinematics)))
+            .clone()
+    }
+}
+
+/// An approved task is claimed once its robot has a plan, with the space the
+/// plan's motion sweeps; one told to wait is asked again after
+/// [`RETRY_AFTER`]. While the authority can't be reached it is refused at
+/// once, saying so.
+fn claim_planned(
+    mut authority: ResMut<SiteAuthority>,
+    robots: Query<(Entity, &RobotRoot, &RobotJob)>,
+    mut collisions: Local<Collisions>,
+) {
+    for (robot, root, job) in &robots {
+        let Some(task) = job.approved() else { continue };
+        let Some((planned, Ok(plan))) = job.ready() else { continue };
+        if planned != task {
+            continue;
+        }
+        match authority.claim(task) {
+            None => {}
+            Some(Claim::Waiting { since, .. }) if since.elapsed() >= RETRY_AFTER => {}
+            Some(_) => continue,
+        }
         let claim = match authority.problem() {
             Some(why) => Claim::Refused(format!("{why}; approve again once it is back")),
-            None => match authority.send(RequestKind::Claim, task, String::new()) {
-                Some(id) => Claim::Pending(id),
-                None => Claim::Refused("the site authority's client is not running".into()),
-            },
+            None => {
+                let pp = job.ready_pick_place();
+                let load = pp.map(|p| p.attached());
+                let held = pp.is_some_and(|p| p.held);
+                let c = collisions.of(robot, root);
+                let swept = swept_space(&c, &root.kinematics, &plan.trajectory, load.as_ref(), held);
+                authority.closed.remove(task);
+                match authority.send(RequestKind::Claim, task, String::new(), swept) {
+                    Some(id) => Claim::Pending(id),
+                    None => Claim::Refused("the site authority's client is not running".into()),
+                }
+            }
         };
         authority.claims.insert(task.clone(), claim);
     }
@@ -242,7 +326,7 @@ fn report(
 ) {
     for s in started.read() {
         if authority.claim(&s.task) == Some(&Claim::Granted)
-            && let Some(id) = authority.send(RequestKind::Start, &s.task, String::new())
+            && let Some(id) = authority.send(RequestKind::Start, &s.task, String::new(), Vec::new())
         {
             authority.reports.insert(id, (RequestKind::Start, s.task.clone()));
         }
@@ -259,9 +343,10 @@ fn report(
             c.forget(*id);
         }
         let detail = e.reason(site.site().trade()).unwrap_or_default();
-        if let Some(id) = authority.send(kind, &e.task, detail) {
+        if let Some(id) = authority.send(kind, &e.task, detail, Vec::new()) {
             authority.reports.insert(id, (kind, e.task.clone()));
         }
+        authority.closed.insert(e.task.clone());
     }
 }
 
@@ -270,20 +355,22 @@ fn report(
 /// should the authority have granted it meanwhile.
 fn refuse_while_lost(mut authority: ResMut<SiteAuthority>) {
     let Some(why) = authority.problem() else { return };
-    let waiting: Vec<(Task, u64)> = authority
+    let waiting: Vec<(Task, Option<u64>)> = authority
         .claims
         .iter()
         .filter_map(|(t, c)| match c {
-            Claim::Pending(id) => Some((t.clone(), *id)),
+            Claim::Pending(id) => Some((t.clone(), Some(*id))),
+            Claim::Waiting { .. } => Some((t.clone(), None)),
             _ => None,
         })
         .collect();
     for (task, id) in waiting {
-        if let Some(c) = authority.client.as_ref() {
+        if let (Some(c), Some(id)) = (authority.client.as_ref(), id) {
             c.forget(id);
         }
         warn!("authority: {task} not approved: {why}");
-        authority.send(RequestKind::Fail, &task, "withdrawn: the site authority was not reachable".into());
+        authority.send(RequestKind::Fail, &task, "withdrawn: the site authority was not reachable".into(), Vec::new());
+        authority.closed.insert(task.clone());
         authority
             .claims
             .insert(task, Claim::Refused(format!("{why}; approve again once it is back")));

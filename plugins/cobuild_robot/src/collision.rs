@@ -517,6 +517,33 @@ impl CollisionModel {
     }
 }
 
+impl CollisionModel {
+    /// Where the robot is, as boxes in the world: one around each moving
+    /// collision shape (and one around what the tool holds). `links`: the
+    /// links' world poses.
+    pub fn shape_boxes(&self, links: &[na::Isometry3<f64>], held: Option<&Attached>) -> Vec<cobuild_task::SpaceBox> {
+        let world = |m: na::Isometry3<f64>, corners: &[na::Point3<f64>; 8]| {
+            cobuild_task::SpaceBox::around(corners.iter().map(|c| {
+                let p = m * c;
+                [p.x, p.y, p.z]
+            }))
+            .expect("eight corners")
+        };
+        let mut out: Vec<cobuild_task::SpaceBox> = self
+            .shapes
+            .iter()
+            .zip(&self.corners)
+            .filter(|(s, _)| self.moving[s.link])
+            .map(|(s, corners)| world(links[s.link] * s.origin, corners))
+            .collect();
+        if let Some(h) = held {
+            let local = h.shape.compute_local_aabb();
+            out.push(world(links[self.tool_index] * h.in_tool, &aabb_corners(local.mins, local.maxs)));
+        }
+        out
+    }
+}
+
 fn aabb_corners(lo: Vec3, hi: Vec3) -> [na::Point3<f64>; 8] {
     std::array::from_fn(|i| {
         na::Point3::new(

@@ -45,6 +45,7 @@ pub mod placement;
 pub mod plan;
 pub mod site;
 pub mod srdf;
+pub mod swept;
 pub mod trajectory;
 pub mod xacro;
 #[cfg(feature = "bevy")]

@@ -305,7 +305,7 @@ pub struct SiteState {
 }
 
 /// `cobuild_msgs/msg/TaskHold`: a task a site authority gave a worker.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TaskHold {
     pub target_id: String,
     pub destination_id: String,
@@ -313,6 +313,31 @@ pub struct TaskHold {
     pub robot: String,
     /// The robot has started it.
     pub started: bool,
+    /// The space its motion sweeps.
+    pub swept: Vec<SpaceBox>,
+}
+
+/// `cobuild_msgs/msg/SpaceBox`: an axis-aligned box in the site frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SpaceBox {
+    pub min: Point,
+    pub max: Point,
+}
+
+impl From<&cobuild_task::SpaceBox> for SpaceBox {
+    fn from(b: &cobuild_task::SpaceBox) -> Self {
+        let p = |v: [f64; 3]| Point { x: v[0], y: v[1], z: v[2] };
+        SpaceBox { min: p(b.min), max: p(b.max) }
+    }
+}
+
+impl From<&SpaceBox> for cobuild_task::SpaceBox {
+    fn from(b: &SpaceBox) -> Self {
+        cobuild_task::SpaceBox {
+            min: [b.min.x, b.min.y, b.min.z],
+            max: [b.max.x, b.max.y, b.max.z],
+        }
+    }
 }
 
 /// `cobuild_msgs/msg/SiteRequest`: an app asks the site authority (see
@@ -327,6 +352,8 @@ pub struct SiteRequest {
     pub target_id: String,
     pub destination_id: String,
     pub detail: String,
+    /// CLAIM: the space the motion sweeps.
+    pub swept: Vec<SpaceBox>,
 }
 
 /// `SiteRequest`'s kinds, as its `.msg` declares them.
@@ -336,6 +363,7 @@ pub mod site_request {
     pub const COMPLETE: u8 = 3;
     pub const FAIL: u8 = 4;
     pub const INTERRUPT: u8 = 5;
+    pub const HEARTBEAT: u8 = 6;
 }
 
 /// `cobuild_msgs/msg/SiteReply`: the authority's answer to one request.
@@ -345,6 +373,8 @@ pub struct SiteReply {
     pub worker: String,
     pub request_id: u64,
     pub accepted: bool,
+    /// Refused for now (another robot's motion is in the way): ask again.
+    pub wait: bool,
     /// Who holds the task's element, when a claim is refused for that.
     pub holder: String,
     pub reason: String,

@@ -88,13 +88,16 @@ pub struct SequenceRecord {
 
 /// A task a site authority gave a worker (and the robot that does it), not
 /// yet ended: what a restarted authority still owes that worker.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HoldRecord {
     pub task: Task,
     pub worker: String,
     pub robot: String,
     /// The robot has started it.
     pub started: bool,
+    /// The space its motion sweeps, reserved against the other robots'.
+    #[serde(default)]
+    pub swept: Vec<crate::SpaceBox>,
 }
 
 /// One line of the conversation, as saved with the journal.

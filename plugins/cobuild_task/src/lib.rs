@@ -32,12 +32,14 @@ mod journal;
 mod reasons;
 mod refs;
 mod sequence;
+mod space;
 mod site;
 mod state;
 mod trade;
 
 pub use journal::{Event, EventKind, HoldRecord, Journal, JournalError, JournalMessage, Recovery, SequenceRecord};
 pub use reasons::{ReasonWords, capitalized, fill};
+pub use space::{SpaceBox, any_overlap};
 pub use refs::{Ordinal, Side, SizeRef};
 pub use sequence::{Bulk, StepRejection};
 pub use site::{

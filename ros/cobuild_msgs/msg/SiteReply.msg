@@ -4,6 +4,9 @@ std_msgs/Header header
 string worker
 uint64 request_id
 bool accepted
+# Refused for now: another robot's motion sweeps the same space; ask again
+# once it is done.
+bool wait
 # A claim refused because another worker holds the element: who.
 string holder
 # Why it was refused, in words for the worker.

@@ -12,6 +12,8 @@ uint8 COMPLETE=3
 uint8 FAIL=4
 # INTERRUPT: it was stopped before it ended (detail says why).
 uint8 INTERRUPT=5
+# HEARTBEAT: the app is there (every second; not answered, no task named).
+uint8 HEARTBEAT=6
 
 std_msgs/Header header
 string worker
@@ -22,3 +24,6 @@ string robot
 string target_id
 string destination_id
 string detail
+# CLAIM: the space the robot's motion sweeps (one box per moving part, and
+# one around the load), reserved against the other robots' until it ends.
+cobuild_msgs/SpaceBox[] swept

@@ -6,3 +6,5 @@ string worker
 string robot
 # The robot has started it.
 bool started
+# The space its motion sweeps, reserved against the other robots'.
+cobuild_msgs/SpaceBox[] swept

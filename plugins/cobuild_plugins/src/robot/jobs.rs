@@ -83,6 +83,19 @@ impl RobotJob {
         }
     }
 
+    /// The approved task waiting for its plan or its start.
+    pub fn approved(&self) -> Option<&Task> {
+        self.approved.as_ref()
+    }
+
+    /// The panel of the last plan made, as the planner had it.
+    pub fn ready_pick_place(&self) -> Option<&PickPlace> {
+        match &self.stage {
+            Stage::Planned { pp, .. } => Some(pp),
+            _ => None,
+        }
+    }
+
     /// The task under way.
     pub fn executing(&self) -> Option<&Task> {
         match &self.stage {
@@ -136,7 +149,7 @@ impl Plugin for JobsPlugin {
                 Update,
                 (
                     stop_keys,
-                    (plan_tasks, execute_approved, show_plan_preview)
+                    (drop_stale_plans, plan_tasks, execute_approved, show_plan_preview)
                         .chain()
                         .in_set(JobsSystems::Plan),
                     close_tasks.in_set(JobsSystems::Close),
@@ -190,6 +203,23 @@ fn taker(robots: &Robots, task: &Task) -> Option<Entity> {
         .find(|(_, _, _, job, _)| job.has(task))
         .or_else(|| robots.iter().find(|(_, _, motion, job, _)| motion.is_none() && job.is_free()))
         .map(|(e, ..)| e)
+}
+
+/// Plans made before the site changed (another robot, here or in another
+/// worker's app, installed something) no longer hold: they are made again.
+/// A task the site authority already gave, on the space its plan sweeps,
+/// keeps its plan.
+fn drop_stale_plans(site: Res<SiteTasks>, authority: Option<Res<SiteAuthority>>, mut jobs: Query<&mut RobotJob>) {
+    if !site.is_changed() || site.is_added() {
+        return;
+    }
+    for mut job in &mut jobs {
+        let (Stage::Planned { task, .. } | Stage::Planning { task, .. }) = &job.stage else { continue };
+        if authority.as_ref().is_some_and(|a| a.claim(task) == Some(&Claim::Granted)) {
+            continue;
+        }
+        job.stage = Stage::Idle;
+    }
 }
 
 /// Collects finished plans; gives each approval to its robot (a task no robot
@@ -321,6 +351,10 @@ fn execute_approved(
             None | Some(Some(Claim::Granted)) => {}
             Some(None | Some(Claim::Pending(_))) => {
                 RobotLine::say(line.reborrow(), ASKING);
+                continue;
+            }
+            Some(Some(Claim::Waiting { reason, .. })) => {
+                RobotLine::say(line.reborrow(), format!("Waiting: {reason}"));
                 continue;
             }
             Some(Some(Claim::Refused(why))) => {

@@ -245,3 +245,45 @@ fn a_plan_that_ends_beyond_the_trades_tolerance_is_refused() {
     assert!(*off_mm > 1e-3 && *off_mm < 0.2 && *tolerance_mm == 1e-3, "{e}");
     assert!(e.to_string().contains("panel 502") && e.to_string().contains("on 604"), "{e}");
 }
+
+#[test]
+fn a_motions_swept_space_holds_the_robot_and_its_load_all_along_and_nothing_far_away() {
+    use cobuild_robot::swept::{space_at, swept_space};
+    let (m, kin) = setup();
+    let col = CollisionModel::new(&m, &kin);
+    let (obstacles, task) = small_site();
+    let plan = plan_pick_place(&m, &kin, &col, &HOME, &task, &obstacles, &PlanSettings::default()).unwrap();
+    let traj = &plan.trajectory;
+    let load = task.attached();
+    let swept = swept_space(&col, &kin, traj, Some(&load), false);
+    let at_home = space_at(&col, &kin, &HOME, None);
+    assert_eq!(swept.len(), at_home.len() + 1, "a box per moving shape, and the load's");
+    let inside = |b: &cobuild_task::SpaceBox, of: &cobuild_task::SpaceBox, slack: f64| {
+        (0..3).all(|i| b.min[i] >= of.min[i] - slack && b.max[i] <= of.max[i] + slack)
+    };
+    // Every state along the motion, between the samples too, is within the
+    // swept boxes (a few centimetres of slack: the sampling's).
+    let mut t = 0.0;
+    while t <= traj.duration() {
+        let (q, _) = traj.sample(t).unwrap();
+        let holding = traj.holding_at(t);
+        let now = space_at(&col, &kin, &q, holding.then_some(&load));
+        for (i, b) in now.iter().enumerate().take(at_home.len()) {
+            assert!(inside(b, &swept[i], 0.05), "shape {i} at {t:.2} s: {b:?} outside {:?}", swept[i]);
+        }
+        if holding {
+            let l = now.last().unwrap();
+            assert!(inside(l, swept.last().unwrap(), 0.05), "the load at {t:.2} s");
+        }
+        t += 0.013;
+    }
+    // The load is carried from the rack to the stud: its box spans both.
+    let l = swept.last().unwrap();
+    assert!(l.min[1] < -2.5 && l.max[1] > -0.05, "{l:?}");
+    // A robot standing 20 m away sweeps none of it.
+    let far = Kinematics::new(&m, na::Isometry3::translation(19.5, -1.35, 0.0));
+    let far_col = CollisionModel::new(&m, &far);
+    let there = space_at(&far_col, &far, &HOME, None);
+    assert!(!cobuild_task::any_overlap(&swept, &there, 0.05));
+    assert!(cobuild_task::any_overlap(&swept, &at_home, 0.05), "it starts at home");
+}

@@ -108,6 +108,7 @@ impl AuthorityClient {
             target_id: r.task.target.to_string(),
             destination_id: r.task.destination.to_string(),
             detail: r.detail.clone(),
+            swept: r.swept.iter().map(msg::SpaceBox::from).collect(),
         };
         let _ = self.to_node.try_send(ToNode::Send(id, m));
         id
@@ -164,6 +165,13 @@ fn run(
     .detach();
     // Requests not answered yet, and when each was last sent.
     let mut pending: BTreeMap<u64, (SiteRequest, Instant)> = BTreeMap::new();
+    // The app says it is there every HEARTBEAT.
+    let heartbeat = SiteRequest {
+        worker: worker.clone(),
+        kind: msg::site_request::HEARTBEAT,
+        ..Default::default()
+    };
+    let mut last_heartbeat: Option<Instant> = None;
     let publish = |m: &SiteRequest| {
         if let Err(e) = requests.publish(m.clone()) {
             tracing::warn!("authority client: request {} not published: {e:?}", m.request_id);
@@ -209,6 +217,10 @@ fn run(
                 },
                 _ = tick.next() => {
                     let now = Instant::now();
+                    if last_heartbeat.is_none_or(|t| now.duration_since(t) >= super::HEARTBEAT) {
+                        publish(&heartbeat);
+                        last_heartbeat = Some(now);
+                    }
                     for (m, sent) in pending.values_mut() {
                         if now.duration_since(*sent) >= settings.resend_after {
                             publish(m);

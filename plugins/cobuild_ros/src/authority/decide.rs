@@ -3,7 +3,9 @@
 //! the holds after it) before it is answered: nothing acknowledged is lost
 //! to a crash.
 
-use cobuild_task::{EventKind, HoldRecord, Journal, JournalError, ReasonWords, Site, Task, TaskRequest, TaskState};
+use cobuild_task::{
+    EventKind, HoldRecord, Journal, JournalError, ReasonWords, Site, SpaceBox, Task, TaskRequest, TaskState, any_overlap,
+};
 
 use crate::msg;
 
@@ -43,8 +45,12 @@ impl RequestKind {
     }
 }
 
+/// How close two robots' reserved spaces may come, metres: also covers how
+/// far a part moves between the samples of a swept space.
+pub const CLEARANCE: f64 = 0.05;
+
 /// One request from one worker's app.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Request {
     pub kind: RequestKind,
     pub worker: String,
@@ -52,6 +58,8 @@ pub struct Request {
     pub task: Task,
     /// Why a task failed or was interrupted.
     pub detail: String,
+    /// A claim: the space its motion sweeps.
+    pub swept: Vec<SpaceBox>,
 }
 
 impl Request {
@@ -70,6 +78,7 @@ impl Request {
             robot: m.robot.clone(),
             task: Task::new(m.target_id.as_str(), m.destination_id.as_str()),
             detail: m.detail.clone(),
+            swept: m.swept.iter().map(SpaceBox::from).filter(SpaceBox::is_valid).collect(),
         })
     }
 }
@@ -78,6 +87,8 @@ impl Request {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Decision {
     Accepted,
+    /// Not now: another robot's motion sweeps this motion's space. Ask again.
+    Wait { reason: String },
     Refused {
         /// The worker who holds the element, where that is why.
         holder: Option<String>,
@@ -106,6 +117,12 @@ pub struct Authority {
     state: TaskState,
     holds: Vec<HoldRecord>,
     journal: Journal,
+    /// When each worker's app was last heard from.
+    last_seen: std::collections::HashMap<String, std::time::Instant>,
+}
+
+fn robot_key(worker: &str, robot: &str) -> String {
+    format!("{worker}/{robot}")
 }
 
 impl Authority {
@@ -137,7 +154,10 @@ impl Authority {
             held: holds.len(),
             closed,
         };
-        Ok((Authority { state, holds, journal }, opened))
+        // Every worker holding a task gets the full wait to be heard from again.
+        let now = std::time::Instant::now();
+        let last_seen = holds.iter().map(|h| (h.worker.clone(), now)).collect();
+        Ok((Authority { state, holds, journal, last_seen }, opened))
     }
 
     pub fn state(&self) -> &TaskState {
@@ -184,12 +204,25 @@ impl Authority {
                 if let Err(rejection) = self.state.propose(&TaskRequest::from(&r.task)) {
                     return (Decision::refused(rejection.told(&ReasonWords::on(trade))), None);
                 }
+                let me = robot_key(&r.worker, &r.robot);
+                let moving = self
+                    .holds
+                    .iter()
+                    .find(|h| robot_key(&h.worker, &h.robot) != me && any_overlap(&h.swept, &r.swept, CLEARANCE));
+                if let Some(h) = moving {
+                    let reason = format!(
+                        "robot {} of {} sweeps the same space ({noun} {} to {dest} {}); waiting for it to finish",
+                        h.robot, h.worker, h.task.target, h.task.destination
+                    );
+                    return (Decision::Wait { reason }, None);
+                }
                 let mut holds = self.holds.clone();
                 holds.push(HoldRecord {
                     task: r.task.clone(),
                     worker: r.worker.clone(),
                     robot: r.robot.clone(),
                     started: false,
+                    swept: r.swept.clone(),
                 });
                 (EventKind::Approved, format!("given to {} for robot {}", r.worker, r.robot), holds)
             }
@@ -246,6 +279,47 @@ impl Authority {
         }
     }
 
+    /// `worker`'s app was heard from.
+    pub fn seen(&mut self, worker: &str) {
+        self.last_seen.insert(worker.to_string(), std::time::Instant::now());
+    }
+
+    /// The workers holding tasks whose apps were not heard from for `after`.
+    pub fn lost_workers(&self, after: std::time::Duration) -> Vec<String> {
+        let mut lost: Vec<String> = self
+            .holds
+            .iter()
+            .map(|h| h.worker.clone())
+            .filter(|w| self.last_seen.get(w).is_none_or(|t| t.elapsed() > after))
+            .collect();
+        lost.dedup();
+        lost
+    }
+
+    /// Ends the tasks of `worker` (whose app was lost) as interrupted; what
+    /// was released, and any journal error.
+    pub fn release(&mut self, worker: &str, why: &str) -> (Vec<Task>, Option<JournalError>) {
+        let mine: Vec<HoldRecord> = self.holds.iter().filter(|h| h.worker == worker).cloned().collect();
+        let mut released = Vec::new();
+        for h in mine {
+            let noun = &self.state.site().trade().target.noun;
+            let detail = format!("{why}; check {noun} {} by hand", h.task.target);
+            let r = Request {
+                kind: RequestKind::Interrupt,
+                worker: h.worker.clone(),
+                robot: h.robot.clone(),
+                task: h.task.clone(),
+                detail,
+                swept: Vec::new(),
+            };
+            match self.decide(&r) {
+                (Decision::Accepted, _) => released.push(h.task),
+                (_, e) => return (released, e),
+            }
+        }
+        (released, None)
+    }
+
     /// The site state to publish.
     pub fn site_state(&self, frame: &str) -> msg::SiteState {
         let inst = |t: &Task| msg::Installation {
@@ -266,6 +340,7 @@ impl Authority {
                     worker: h.worker.clone(),
                     robot: h.robot.clone(),
                     started: h.started,
+                    swept: h.swept.iter().map(msg::SpaceBox::from).collect(),
                 })
                 .collect(),
         }

@@ -47,6 +47,25 @@ pub struct AuthoritySettings {
     /// A request not answered within this is sent again.
     #[serde(rename = "resend_after_ms", with = "crate::millis")]
     pub resend_after: Duration,
+    /// The server: a worker's app not heard from for this long (apps say
+    /// they are there every [`HEARTBEAT`]) is lost.
+    #[serde(rename = "app_lost_after_ms", with = "crate::millis")]
+    pub app_lost_after: Duration,
+    /// The server: what becomes of a lost app's tasks.
+    pub on_app_lost: OnAppLost,
+}
+
+/// What the authority does with the tasks of a worker's app it lost.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OnAppLost {
+    /// They stay that worker's until the app is back and says how they
+    /// ended (a restarted app reports the tasks it no longer has in hand as
+    /// interrupted): the robot may still be finishing one.
+    #[default]
+    Keep,
+    /// They end as interrupted, and are free for another worker.
+    Release,
 }
 
 impl Default for AuthoritySettings {
@@ -58,6 +77,8 @@ impl Default for AuthoritySettings {
             site_topic: "/cobuild/site_state".into(),
             lost_after: Duration::from_secs(3),
             resend_after: Duration::from_millis(500),
+            app_lost_after: Duration::from_secs(10),
+            on_app_lost: OnAppLost::Keep,
         }
     }
 }

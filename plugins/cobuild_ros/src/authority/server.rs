@@ -46,6 +46,35 @@ pub(crate) fn topics(node: &mut ros2_client::Node, s: &AuthoritySettings) -> Res
     })
 }
 
+/// The tasks of apps not heard from for `app_lost_after`: kept, or released
+/// as interrupted ([`super::OnAppLost`]); each lost app said once.
+fn lost_apps(authority: &mut Authority, settings: &AuthoritySettings, told: &mut Vec<String>) {
+    let lost = authority.lost_workers(settings.app_lost_after);
+    told.retain(|w| lost.contains(w));
+    for worker in lost {
+        if told.contains(&worker) {
+            continue;
+        }
+        let secs = settings.app_lost_after.as_secs_f64();
+        match settings.on_app_lost {
+            super::OnAppLost::Keep => {
+                tracing::warn!(
+                    "site-server: nothing heard from {worker}'s app for {secs:.0} s; its tasks stay its own until it is back (on_app_lost = keep)"
+                );
+            }
+            super::OnAppLost::Release => {
+                let why = format!("{worker}'s app was lost during the task (nothing heard from it for {secs:.0} s)");
+                let (released, e) = authority.release(&worker, &why);
+                tracing::warn!("site-server: {why}: released {}", released.iter().map(|t| t.to_string()).collect::<Vec<_>>().join(", "));
+                if let Some(e) = e {
+                    tracing::error!("site-server: {e}");
+                }
+            }
+        }
+        told.push(worker);
+    }
+}
+
 /// Serves `authority` until `stop` fires (or the process is killed).
 pub fn run_server(
     mut authority: Authority,
@@ -85,10 +114,12 @@ pub fn run_server(
         pin_mut!(stream);
         let mut beat = StreamExt::fuse(async_io::Timer::interval(HEARTBEAT));
         let mut last_beat = Instant::now();
+        let mut told_lost: Vec<String> = Vec::new();
         loop {
             let m = select! {
                 m = stream.next() => m,
                 _ = beat.next() => {
+                    lost_apps(&mut authority, settings, &mut told_lost);
                     publish(&authority);
                     last_beat = Instant::now();
                     continue;
@@ -103,6 +134,12 @@ pub fn run_server(
                     continue;
                 }
             };
+            if !m.worker.is_empty() {
+                authority.seen(&m.worker);
+            }
+            if m.kind == msg::site_request::HEARTBEAT {
+                continue;
+            }
             let (decision, journal_error) = match Request::from_msg(&m) {
                 Ok(r) => {
                     let before = (authority.state().installed_count(), authority.holds().to_vec());
@@ -121,15 +158,17 @@ pub fn run_server(
             if let Some(e) = journal_error {
                 tracing::error!("site-server: {e}");
             }
-            let (accepted, holder, reason) = match decision {
-                Decision::Accepted => (true, String::new(), String::new()),
-                Decision::Refused { holder, reason } => (false, holder.unwrap_or_default(), reason),
+            let (accepted, wait, holder, reason) = match decision {
+                Decision::Accepted => (true, false, String::new(), String::new()),
+                Decision::Wait { reason } => (false, true, String::new(), reason),
+                Decision::Refused { holder, reason } => (false, false, holder.unwrap_or_default(), reason),
             };
             let reply = SiteReply {
                 header: msg::Header::now(FRAME),
                 worker: m.worker.clone(),
                 request_id: m.request_id,
                 accepted,
+                wait,
                 holder,
                 reason,
             };

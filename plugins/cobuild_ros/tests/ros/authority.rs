@@ -20,13 +20,14 @@ fn req(kind: RequestKind, worker: &str, t: &str, d: &str) -> Request {
         robot: format!("{worker}-arm"),
         task: Task::new(t, d),
         detail: String::new(),
+        swept: Vec::new(),
     }
 }
 
 fn refused(d: &Decision) -> (&Option<String>, &str) {
     match d {
         Decision::Refused { holder, reason } => (holder, reason),
-        Decision::Accepted => panic!("accepted"),
+        other => panic!("not refused: {other:?}"),
     }
 }
 
@@ -194,4 +195,77 @@ fn two_apps_claim_one_panel_over_dds_and_the_authority_restarts_on_its_journal()
     });
     let kinds: Vec<EventKind> = Journal::open(&path, &site).unwrap().events().unwrap().iter().map(|e| e.kind).collect();
     assert_eq!(kinds, [EventKind::Approved, EventKind::Completed]);
+}
+
+#[test]
+fn a_claim_whose_motion_sweeps_another_robots_space_waits_until_that_motion_ends() {
+    use cobuild_task::SpaceBox;
+    let site = Site::drywall_lab();
+    let (mut a, _) = Authority::open(site.clone(), Journal::in_memory(&site).unwrap()).unwrap();
+    let space = |x0: f64, x1: f64| vec![SpaceBox { min: [x0, -2.7, 0.0], max: [x1, -0.1, 2.6] }];
+    let claim = |worker: &str, t: &str, d: &str, swept: Vec<SpaceBox>| Request { swept, ..req(RequestKind::Claim, worker, t, d) };
+    assert_eq!(a.decide(&claim("ana", "503", "604", space(1.2, 4.1))).0, Decision::Accepted);
+    // bo's robot would pass through it: not now.
+    let (d, _) = a.decide(&claim("bo", "504", "606", space(2.4, 5.5)));
+    match &d {
+        Decision::Wait { reason } => assert_eq!(
+            reason,
+            "robot ana-arm of ana sweeps the same space (panel 503 to stud 604); waiting for it to finish"
+        ),
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(a.holds().len(), 1, "a wait holds nothing");
+    // Space 10 cm clear of it (more than the clearance) is free.
+    assert_eq!(a.decide(&claim("bo", "501", "602", space(4.2, 4.8))).0, Decision::Accepted);
+    assert_eq!(a.decide(&req(RequestKind::Fail, "bo", "501", "602")).0, Decision::Accepted);
+    // Once ana's motion has ended, bo's goes.
+    assert_eq!(a.decide(&req(RequestKind::Complete, "ana", "503", "604")).0, Decision::Accepted);
+    assert_eq!(a.decide(&claim("bo", "504", "606", space(2.4, 5.5))).0, Decision::Accepted);
+    assert_eq!(a.site_state("world").held[0].swept.len(), 1, "the reserved space is published");
+}
+
+#[test]
+fn a_lost_apps_tasks_stay_its_own_or_are_released_as_configured() {
+    use cobuild_ros::authority::OnAppLost;
+    let site = Site::drywall_lab();
+    let dir = tempfile::tempdir().unwrap();
+    for mode in [OnAppLost::Keep, OnAppLost::Release] {
+        let path = dir.path().join(format!("{mode:?}.sqlite"));
+        let settings = AuthoritySettings {
+            domain_id: Some(domain()),
+            app_lost_after: Duration::from_millis(1500),
+            on_app_lost: mode,
+            ..Default::default()
+        };
+        let _server = ServerThread::start(&site, &path, &settings);
+        let mut ana = AuthorityClient::start(settings.clone(), "ana").unwrap();
+        state_until(&ana, "the site", |s| s.site == site.name());
+        let id = ana.send(&req(RequestKind::Claim, "ana", "501", "602"));
+        assert!(reply(&ana, id).accepted);
+        let id = ana.send(&req(RequestKind::Start, "ana", "501", "602"));
+        assert!(reply(&ana, id).accepted);
+        // While ana's app says it is there (every second), the task stays hers.
+        std::thread::sleep(Duration::from_millis(2500));
+        let bo = AuthorityClient::start(settings.clone(), "bo").unwrap();
+        state_until(&bo, "ana's hold", |s| s.held.iter().any(|h| h.worker == "ana"));
+        // Her app goes away.
+        drop(ana);
+        std::thread::sleep(Duration::from_millis(3500));
+        let kinds = || -> Vec<EventKind> {
+            Journal::open(&path, &site).unwrap().events().unwrap().iter().map(|e| e.kind).collect()
+        };
+        match mode {
+            OnAppLost::Keep => {
+                state_until(&bo, "ana's hold kept", |s| s.held.iter().any(|h| h.worker == "ana" && h.started));
+                assert_eq!(kinds(), [EventKind::Approved, EventKind::Started]);
+            }
+            OnAppLost::Release => {
+                state_until(&bo, "ana's hold released", |s| s.held.is_empty());
+                assert_eq!(kinds(), [EventKind::Approved, EventKind::Started, EventKind::Interrupted]);
+                let events = Journal::open(&path, &site).unwrap().events().unwrap();
+                let why = &events.last().unwrap().detail;
+                assert!(why.contains("ana's app was lost during the task") && why.contains("check panel 501 by hand"), "{why}");
+            }
+        }
+    }
 }

@@ -127,6 +127,10 @@ fn a_cyclone_dds_peer_publishes_joint_states_and_receives_cobuild_tasks() {
             worker: "ana".into(),
             robot: "robot1".into(),
             started: true,
+            swept: vec![msg::SpaceBox {
+                min: msg::Point { x: 0.5, y: -2.0, z: 0.0 },
+                max: msg::Point { x: 1.5, y: -1.0, z: 2.5 },
+            }],
         }],
     }));
     let mut task = None;
@@ -156,7 +160,7 @@ fn a_cyclone_dds_peer_publishes_joint_states_and_receives_cobuild_tasks() {
     let site = site.unwrap();
     assert_eq!(site["installed"], serde_json::json!([["504", "606"]]));
     assert_eq!(site["executing"], serde_json::json!([["501", "602"]]));
-    assert_eq!(site["held"], serde_json::json!([["501", "602", "ana", "robot1", true]]));
+    assert_eq!(site["held"], serde_json::json!([["501", "602", "ana", "robot1", true, [[[0.5, -2.0, 0.0], [1.5, -1.0, 2.5]]]]]));
     let status = child.wait().unwrap();
     assert!(status.success());
 }

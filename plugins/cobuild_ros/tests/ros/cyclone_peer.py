@@ -84,12 +84,19 @@ class Installation(IdlStruct, typename="cobuild_msgs::msg::dds_::Installation_")
 
 
 @dataclass
+class SpaceBox(IdlStruct, typename="cobuild_msgs::msg::dds_::SpaceBox_"):
+    min: Point
+    max: Point
+
+
+@dataclass
 class TaskHold(IdlStruct, typename="cobuild_msgs::msg::dds_::TaskHold_"):
     target_id: str
     destination_id: str
     worker: str
     robot: str
     started: bool
+    swept: sequence[SpaceBox]
 
 
 @dataclass
@@ -182,7 +189,17 @@ def main():
                             "site": s.site,
                             "installed": [[i.target_id, i.destination_id] for i in s.installed],
                             "executing": [[i.target_id, i.destination_id] for i in s.executing],
-                            "held": [[h.target_id, h.destination_id, h.worker, h.robot, h.started] for h in s.held],
+                            "held": [
+                                [
+                                    h.target_id,
+                                    h.destination_id,
+                                    h.worker,
+                                    h.robot,
+                                    h.started,
+                                    [[[b.min.x, b.min.y, b.min.z], [b.max.x, b.max.y, b.max.z]] for b in h.swept],
+                                ]
+                                for h in s.held
+                            ],
                         }
                     }
                 ),

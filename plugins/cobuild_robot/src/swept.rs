@@ -1,0 +1,61 @@
+//! The space a robot takes: where it is at one state, and what a motion
+//! sweeps — boxes in the site frame ([`SpaceBox`]), one per moving collision
+//! shape (and the load it carries), each the union over the motion sampled
+//! finely. A site authority reserves a motion's swept space against the
+//! other robots' while it runs.
+
+use cobuild_task::SpaceBox;
+
+use crate::collision::{Attached, CollisionModel};
+use crate::kinematics::Kinematics;
+use crate::trajectory::Trajectory;
+
+/// How often a motion is sampled for its swept space, seconds. At the
+/// planner's speeds a tool moves a few centimetres between samples; a
+/// reservation's clearance is meant to cover that.
+pub const SAMPLE_STEP: f64 = 0.05;
+
+/// Where the robot is at `q`: a box per moving shape, and one around `load`.
+pub fn space_at(collision: &CollisionModel, kin: &Kinematics, q: &[f64], load: Option<&Attached>) -> Vec<SpaceBox> {
+    collision.shape_boxes(&kin.link_poses(q), load)
+}
+
+/// What `trajectory` sweeps: per moving shape, the box around it at every
+/// sample (start and end included); the load's box while it is carried
+/// (from the start if `held_at_start`).
+pub fn swept_space(
+    collision: &CollisionModel,
+    kin: &Kinematics,
+    trajectory: &Trajectory,
+    load: Option<&Attached>,
+    held_at_start: bool,
+) -> Vec<SpaceBox> {
+    let duration = trajectory.duration();
+    let n = (duration / SAMPLE_STEP).ceil().max(1.0) as usize;
+    let mut shapes: Vec<SpaceBox> = Vec::new();
+    let mut carried: Option<SpaceBox> = None;
+    for i in 0..=n {
+        let t = (i as f64 * SAMPLE_STEP).min(duration);
+        let Some((q, _)) = trajectory.sample(t) else { continue };
+        let holding = held_at_start || trajectory.holding_at(t);
+        let boxes = space_at(collision, kin, &q, load.filter(|_| holding));
+        let (arm, rest) = boxes.split_at(boxes.len().min(shape_count(&boxes, holding && load.is_some())));
+        if shapes.is_empty() {
+            shapes = arm.to_vec();
+        } else {
+            for (s, b) in shapes.iter_mut().zip(arm) {
+                *s = s.union(b);
+            }
+        }
+        if let Some(b) = rest.first() {
+            carried = Some(carried.map_or(*b, |c| c.union(b)));
+        }
+    }
+    shapes.extend(carried);
+    shapes
+}
+
+/// The shapes' boxes come first, the load's (when held) last.
+fn shape_count(boxes: &[SpaceBox], with_load: bool) -> usize {
+    if with_load { boxes.len() - 1 } else { boxes.len() }
+}
