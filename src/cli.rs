@@ -385,6 +385,13 @@ pub struct RunArgs {
     /// PNGs, then exit once the `--say` messages are all answered.
     #[arg(long, value_name = "DIR", global = true)]
     pub screenshots: Option<PathBuf>,
+    /// Run the session without a window or a renderer: `--say` and
+    /// `--approve` drive it, the conversation and the robot's lines go to
+    /// stdout, and it exits once every `--say` message is answered and the
+    /// robot is idle (without `--say`, it runs until killed). For a robot
+    /// cell's computer, scripted site runs and tests.
+    #[arg(long, global = true)]
+    pub headless: bool,
     /// Approve each task as soon as the robot has said OKAY!!! and its plan is
     /// ready (demos and screenshot runs).
     #[arg(long, global = true)]

@@ -169,6 +169,7 @@ impl Config {
             settings: self.authority_settings(),
             worker,
             robot,
+            interrupted: Vec::new(),
         })
     }
 }

@@ -1,5 +1,6 @@
-//! Windowless apps for the tools that run the session's plugins without a
-//! display (`cobuild replay`, `cobuild bench`, `cobuild ros bench`).
+//! Windowless apps: the tools that run the session's plugins without a
+//! display (`cobuild replay`, `cobuild bench`, `cobuild ros bench`), and
+//! `--headless`, a whole session without a window ([`session_app`]).
 
 use std::time::Duration;
 
@@ -45,4 +46,98 @@ pub fn ready(mut app: App) -> App {
     app.finish();
     app.cleanup();
     app
+}
+
+/// `cobuild --headless`: the session as the configuration has it (dialogue,
+/// robot and its backend, site authority), no window: `--say` and
+/// `--approve` drive it ([`crate::desktop::AutomationPlugin`]), every line
+/// of the conversation and each new robot line is printed, and it exits
+/// once the `--say` messages are all answered and nothing is under way.
+pub fn session_app(
+    config: &crate::config::Config,
+    state: TaskState,
+    bim: Option<cobuild_bim::BimModel>,
+    journal: Journal,
+    session: &crate::desktop::SessionInfo,
+    args: &crate::cli::RunArgs,
+) -> App {
+    let mut app = crate::desktop::new_app();
+    app.add_plugins(
+        MinimalPlugins.set(bevy::app::ScheduleRunnerPlugin::run_loop(Duration::from_secs_f64(1.0 / 60.0))),
+    )
+    .add_plugins(bevy::log::LogPlugin {
+        filter: format!("{},k=warn,rustdds=error,ros2_client=error", bevy::log::DEFAULT_FILTER),
+        ..default()
+    })
+    .add_plugins(bevy::transform::TransformPlugin)
+    .add_plugins(AssetPlugin::default())
+    .init_asset::<Mesh>()
+    .init_asset::<StandardMaterial>()
+    .add_plugins(crate::desktop::session_plugins(config, state, bim, journal, session))
+    .add_plugins(crate::desktop::AutomationPlugin)
+    .insert_resource(crate::desktop::ScriptedMessages(args.say.clone()))
+    .insert_resource(Script { scripted: !args.say.is_empty() })
+    .add_systems(Update, (print_lines, exit_when_done).chain().after(cobuild_dialogue::DialogueSystems::Respond));
+    if args.approve {
+        app.insert_resource(crate::desktop::AutoApprove);
+    }
+    app
+}
+
+/// Whether the session had `--say` messages (it exits once they are done).
+#[derive(Resource)]
+struct Script {
+    scripted: bool,
+}
+
+/// Each new line of the conversation, and each new robot line, to stdout.
+fn print_lines(
+    dialogue: Res<cobuild_dialogue::Dialogue>,
+    robots: Query<(Entity, &cobuild_session::RobotLine), Changed<cobuild_session::RobotLine>>,
+    mut printed: Local<usize>,
+) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    for m in dialogue.messages.iter().skip(*printed) {
+        let who = match m.speaker {
+            cobuild_dialogue::prelude::Speaker::Worker => "worker",
+            cobuild_dialogue::prelude::Speaker::Robot => "robot",
+        };
+        let _ = writeln!(out, "{who}> {}", m.text);
+    }
+    *printed = dialogue.messages.len();
+    for (_, line) in &robots {
+        if let Some(l) = &line.0 {
+            let _ = writeln!(out, "robot: {l}");
+        }
+    }
+}
+
+/// Exits once the script is done: every message answered, no task waiting
+/// or under way (a confirmed task waits for `--approve`, where it is given).
+fn exit_when_done(
+    script: Res<Script>,
+    scripted: Res<crate::desktop::ScriptedMessages>,
+    dialogue: Res<cobuild_dialogue::Dialogue>,
+    auto: Option<Res<crate::desktop::AutoApprove>>,
+    jobs: Query<&cobuild_plugins::robot::RobotJob>,
+    mut quiet: Local<u32>,
+    mut exit: MessageWriter<AppExit>,
+) {
+    use cobuild_dialogue::ApprovalState;
+    if !script.scripted {
+        return;
+    }
+    let busy = !scripted.0.is_empty()
+        || dialogue.streaming.is_some()
+        || matches!(dialogue.approval, ApprovalState::Approved { .. } | ApprovalState::Executing { .. })
+        || (auto.is_some() && matches!(dialogue.approval, ApprovalState::Confirmed { .. }))
+        || jobs.iter().any(|j| j.executing().is_some() || j.approved().is_some());
+    // A few quiet frames: the last message's answer (and its sequence's
+    // next step) come a frame after it is sent.
+    *quiet = if busy { 0 } else { *quiet + 1 };
+    if *quiet >= 10 {
+        println!("cobuild: the script is done");
+        exit.write(AppExit::Success);
+    }
 }

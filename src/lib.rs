@@ -267,6 +267,7 @@ pub fn open_state(
             mode: "desktop mode".into(),
             journal: path,
             notice: (!notes.is_empty()).then(|| notes.join("; ")),
+            interrupted: recovery.interrupted,
         },
         journal,
     ))
@@ -357,7 +358,14 @@ fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
         .then(|| ros::spawn_sim(&config, args))
         .transpose()?;
     let recorder = args.record.as_ref().map(|p| record::Recorder::create(p, &site)).transpose()?;
-    let mut app = desktop::desktop_app(&config, model, bim, session, journal, args, &mode);
+    let mut app = if args.headless {
+        if let Some(n) = &session.notice {
+            println!("cobuild: {n}");
+        }
+        headless::session_app(&config, model, bim, journal, &session, args)
+    } else {
+        desktop::desktop_app(&config, model, bim, session, journal, args, &mode)
+    };
     if let Some(r) = recorder {
         app.insert_resource(r).add_plugins(record::RecordPlugin);
     }

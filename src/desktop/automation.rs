@@ -32,6 +32,9 @@ impl Plugin for AutomationPlugin {
         );
     }
 }
+/// How long `--approve` waits for a robot over ROS 2 to connect.
+pub const ROBOT_WAIT: std::time::Duration = std::time::Duration::from_secs(20);
+
 /// `--approve`: approve each task as soon as the dialogue allows it and its
 /// plan is ready (demos, screenshot runs).
 #[derive(Resource, Clone, Copy, Debug, Default)]
@@ -74,11 +77,18 @@ fn send_scripted(
 fn auto_approve(
     dialogue: Res<Dialogue>,
     jobs: Query<&cobuild_plugins::robot::RobotJob>,
+    links: Query<&cobuild_ros::RosLink>,
+    time: Res<Time<Real>>,
     shots: Option<Res<ScreenshotSequence>>,
     mut sent_for: Local<Option<cobuild_task::Task>>,
     mut approve: MessageWriter<ApproveRequested>,
 ) {
     if shots.is_some_and(|s| s.busy()) {
+        return;
+    }
+    // As a person would: once a robot over ROS 2 shows it is connected (for
+    // its first ROBOT_WAIT seconds; after that, the approval says why not).
+    if links.iter().any(|l| !l.is_ready()) && time.elapsed() < ROBOT_WAIT {
         return;
     }
     let ApprovalState::Confirmed { task } = &dialogue.approval else {

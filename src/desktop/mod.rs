@@ -54,6 +54,9 @@ pub struct SessionInfo {
     pub journal: PathBuf,
     /// A line from start-up worth showing (recovered tasks, fall-backs).
     pub notice: Option<String>,
+    /// Tasks the journal had open, closed as interrupted at start (a site
+    /// authority is told so too).
+    pub interrupted: Vec<cobuild_task::Task>,
 }
 /// An empty app with Cobuild's error policy: an error a system or command
 /// returns is logged as a warning, in the main world and every sub-app
@@ -68,6 +71,37 @@ pub fn new_app() -> App {
     app.set_error_handler(bevy::ecs::error::warn);
     app
 }
+/// The session's plugins as the configuration has them — the dialogue's
+/// backend and language, the robot and its backend, the site authority —
+/// without a UI: the desktop adds its own, a headless session none.
+pub fn session_plugins(
+    config: &Config,
+    state: TaskState,
+    bim: Option<cobuild_bim::BimModel>,
+    journal: Journal,
+    session: &SessionInfo,
+) -> cobuild_plugins::CobuildPlugins {
+    let backend = match config.dialogue.backend {
+        DialogueBackend::Offline => Backend::Offline,
+        // `local`: the server run() started, at `[dialogue.llm]`'s URL.
+        DialogueBackend::Openai | DialogueBackend::Local => Backend::OpenAi(config.dialogue.llm.clone()),
+    };
+    cobuild_plugins::CobuildPlugins {
+        dialogue: DialogueSettings {
+            backend,
+            prompt: None,
+            language: config.language(),
+        },
+        robot: crate::robot::robot_from_config(config),
+        ros: (config.robot_backend == crate::config::RobotBackend::Ros).then(|| config.ros.settings()),
+        authority: config.authority_plugin(|k| std::env::var(k).ok()).map(|mut a| {
+            a.interrupted = session.interrupted.clone();
+            a
+        }),
+        ..cobuild_plugins::CobuildPlugins::new(state, bim, journal)
+    }
+}
+
 /// Builds the desktop app (not yet run).
 pub fn desktop_app(
     config: &Config,
@@ -81,11 +115,6 @@ pub fn desktop_app(
     let xr = matches!(mode, crate::DisplayMode::Xr { .. });
     let screenshot = args.screenshot.clone();
     let mut app = new_app();
-    let backend = match config.dialogue.backend {
-        DialogueBackend::Offline => Backend::Offline,
-        // `local`: the server run() started, at `[dialogue.llm]`'s URL.
-        DialogueBackend::Openai | DialogueBackend::Local => Backend::OpenAi(config.dialogue.llm.clone()),
-    };
     let title = format!("Cobuild — {}", state.site().name());
     let (mut voice_settings, no_voice) = crate::voice::voice_settings(config);
     voice_settings.no_model_reason = no_voice;
@@ -126,23 +155,15 @@ pub fn desktop_app(
     } else {
         app.add_plugins(plugins);
     }
-    let ros = (config.robot_backend == crate::config::RobotBackend::Ros).then(|| config.ros.settings());
     let model_file = progress::SiteModelFile {
         path: config.site.clone(),
         ids: bim.as_ref().map(cobuild_bim::progress::ModelIds::of),
     };
+    let group = session_plugins(config, state, bim, journal, &session);
     app.add_plugins(EguiPlugin::default())
     .insert_resource(ClearColor(Color::srgb(0.62, 0.72, 0.82)))
     .insert_resource(session)
     .add_plugins(cobuild_plugins::CobuildPlugins {
-        dialogue: DialogueSettings {
-            backend,
-            prompt: None,
-            language: config.language(),
-        },
-        robot: crate::robot::robot_from_config(&config),
-        ros,
-        authority: config.authority_plugin(|k| std::env::var(k).ok()),
         ui: Some(cobuild_plugins::UiSettings {
             pointer: cobuild_pointer::PointerSettings {
                 // A screenshot of a selection shows its flash, however slow the frames.
@@ -156,7 +177,7 @@ pub fn desktop_app(
             chat: default(),
             voice: voice_settings,
         }),
-        ..cobuild_plugins::CobuildPlugins::new(state, bim, journal)
+        ..group
     })
     .add_plugins((OrbitCameraPlugin, AutomationPlugin, progress::ProgressExportPlugin, issues::IssuesPlugin))
     .insert_resource(model_file)

@@ -20,10 +20,10 @@ use cobuild_task::{EventKind, Journal, Site, Task, TaskState};
 use crate::robot::{plan_ready, session_plus};
 
 /// `cobuild site-server` on `domain` with its journal at `journal`, killed when dropped.
-struct Server(Child);
+pub(crate) struct Server(Child);
 
 impl Server {
-    fn start(domain: u16, journal: &std::path::Path) -> Server {
+    pub(crate) fn start(domain: u16, journal: &std::path::Path) -> Server {
         let child = crate::cobuild()
             .arg("--journal")
             .arg(journal)
@@ -36,7 +36,7 @@ impl Server {
     }
 
     /// As a crash would: SIGKILL, no goodbye on the wire.
-    fn kill(&mut self) {
+    pub(crate) fn kill(&mut self) {
         let _ = self.0.kill();
         let _ = self.0.wait();
     }
@@ -64,6 +64,7 @@ fn worker(domain: u16, name: &str, journal: &std::path::Path, say: &[&str]) -> c
         settings: settings(domain),
         worker: name.into(),
         robot: format!("{name}-arm"),
+        interrupted: Vec::new(),
     };
     session_plus(None, Journal::open(journal, &site).unwrap(), state, None, fixed, say, move |app| {
         app.add_plugins(plugin);

@@ -25,7 +25,7 @@ fn lab_guids() -> std::collections::HashMap<String, String> {
 /// as the desktop does (with `--mark-refusals`'s marking where `mark_all`).
 fn issues_session(journal: &Path, say: &[&str], mark_all: bool) -> cobuild_testkit::HeadlessApp {
     let site = Site::drywall_lab();
-    let info = SessionInfo { mode: "desktop mode".into(), journal: journal.to_path_buf(), notice: None };
+    let info = SessionInfo { mode: "desktop mode".into(), journal: journal.to_path_buf(), notice: None, interrupted: Vec::new() };
     let fixed = app_robot::static_obstacles(&site, None);
     session_plus(None, Journal::open(journal, &site).unwrap(), TaskState::new(site), None, fixed, say, move |app| {
         app.add_plugins(IssuesPlugin).insert_resource(info);

@@ -110,7 +110,7 @@ fn f9_in_the_app_exports_the_sessions_progress_beside_the_journal() {
     }
     let model = cobuild_bim::import::import_ifc(cobuild::BUILT_IN_SITE, "built-in", &mut |_| {}).unwrap();
     let file = SiteModelFile { path: None, ids: Some(cobuild_bim::progress::ModelIds::of(&model)) };
-    let info = SessionInfo { mode: "desktop mode".into(), journal: path.clone(), notice: None };
+    let info = SessionInfo { mode: "desktop mode".into(), journal: path.clone(), notice: None, interrupted: Vec::new() };
     let mut h = Headless::new().with_assets().build_with(move |app| {
         app.add_plugins(CobuildPlugins::new(TaskState::new(site), Some(model), journal))
             .add_plugins(ProgressExportPlugin)

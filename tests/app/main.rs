@@ -19,6 +19,7 @@ mod scene;
 mod self_contained;
 mod sequence;
 mod session;
+mod site_network;
 mod startup;
 mod voice;
 mod vr_monado;

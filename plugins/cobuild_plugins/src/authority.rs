@@ -37,6 +37,9 @@ pub struct SiteAuthorityPlugin {
     pub worker: String,
     /// This app's robot, as the authority lists it.
     pub robot: String,
+    /// Tasks this app's journal had open when it started (closed there as
+    /// interrupted): the authority is told so before anything else.
+    pub interrupted: Vec<Task>,
 }
 
 /// Where the authority's systems run, in `Update`.
@@ -67,34 +70,67 @@ pub struct SiteAuthority {
     settings: AuthoritySettings,
     /// When the last site state came.
     last_state: Option<Instant>,
+    /// When the plugin was built.
+    started: Instant,
+    /// The newest site state's stamp, seconds since the epoch.
+    last_stamp: Option<f64>,
     held: Vec<HoldRecord>,
     installed: Vec<Task>,
     claims: HashMap<Task, Claim>,
     /// Answers owed for the robot's reports (their ids), kept only to log.
     reports: HashMap<u64, (RequestKind, Task)>,
+    /// Tasks to tell the authority were interrupted, once it is heard from.
+    interrupted: Vec<Task>,
     /// Tasks whose end this app has told the authority (its robot's, or
     /// ones it found still held for it after a restart).
     closed: std::collections::HashSet<Task>,
 }
 
+/// The app's link to the authority.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Link {
+    /// Site states come.
+    Up,
+    /// Not heard from yet, since the app started less than
+    /// [`AuthoritySettings::lost_after`] ago: claims wait.
+    Connecting(String),
+    /// Not reachable: claims are refused, saying why.
+    Down(String),
+}
+
 impl SiteAuthority {
-    /// Why the app can't reach the authority now; `None` while it can.
-    pub fn problem(&self) -> Option<String> {
+    /// Where the link to the authority stands.
+    pub fn link(&self) -> Link {
         let domain = self.client.as_ref().map_or("?".to_string(), |c| c.domain.to_string());
         if let Some(e) = &self.error {
-            return Some(format!("the site authority can't be reached: {e}"));
+            return Link::Down(format!("the site authority can't be reached: {e}"));
         }
         match self.last_state {
-            None => Some(format!(
-                "waiting for the site authority: no site state on {} (ROS domain {domain}) yet",
-                self.settings.site_topic
-            )),
-            Some(t) if t.elapsed() > self.settings.lost_after => Some(format!(
+            None => {
+                let why = format!(
+                    "no site state on {} (ROS domain {domain}) yet",
+                    self.settings.site_topic
+                );
+                if self.started.elapsed() < self.settings.lost_after {
+                    Link::Connecting(format!("waiting for the site authority: {why}"))
+                } else {
+                    Link::Down(format!("the site authority is not reachable: {why}"))
+                }
+            }
+            Some(t) if t.elapsed() > self.settings.lost_after => Link::Down(format!(
                 "the site authority is not reachable: no site state on {} (ROS domain {domain}) for {:.0} s",
                 self.settings.site_topic,
                 t.elapsed().as_secs_f64()
             )),
-            Some(_) => None,
+            Some(_) => Link::Up,
+        }
+    }
+
+    /// Why the app can't use the authority now; `None` while it can.
+    pub fn problem(&self) -> Option<String> {
+        match self.link() {
+            Link::Up => None,
+            Link::Connecting(why) | Link::Down(why) => Some(why),
         }
     }
 
@@ -149,11 +185,14 @@ impl Plugin for SiteAuthorityPlugin {
             robot: self.robot.clone(),
             settings: self.settings.clone(),
             last_state: None,
+            started: Instant::now(),
+            last_stamp: None,
             held: Vec::new(),
             installed: Vec::new(),
             claims: HashMap::new(),
             reports: HashMap::new(),
             closed: Default::default(),
+            interrupted: self.interrupted.clone(),
         })
         .add_message::<SiteReported>()
         .add_systems(
@@ -210,6 +249,12 @@ fn receive(
                 authority.claims.insert(task, claim);
             }
             ClientEvent::State(s) => {
+                // A late joiner may be handed older samples first: only newer ones count.
+                let stamp = s.header.stamp.as_secs_f64();
+                if authority.last_stamp.is_some_and(|last| stamp < last) {
+                    continue;
+                }
+                authority.last_stamp = Some(stamp);
                 if authority.last_state.is_none_or(|t| t.elapsed() > authority.settings.lost_after) {
                     info!("authority: site {:?}: {} installed, {} held", s.site, s.installed.len(), s.held.len());
                 }
@@ -234,7 +279,12 @@ fn receive(
                     reported.write(SiteReported(installed.clone()));
                     authority.installed = installed;
                 }
-                release_forgotten(&mut authority, site.site().trade());
+                // What the authority holds for this worker now, not what it
+                // held a while ago (its state comes again every second).
+                let age = cobuild_ros::msg::Time::now().as_secs_f64() - stamp;
+                if age < 2.0 * cobuild_ros::authority::HEARTBEAT.as_secs_f64() {
+                    release_forgotten(&mut authority, site.site().trade());
+                }
             }
         }
     }
@@ -284,7 +334,20 @@ fn claim_planned(
     mut authority: ResMut<SiteAuthority>,
     robots: Query<(Entity, &RobotRoot, &RobotJob)>,
     mut collisions: Local<Collisions>,
+    site: Res<cobuild_session::SiteTasks>,
 ) {
+    // First, what the app's journal closed at start, before any new claim.
+    if authority.link() == Link::Up && !authority.interrupted.is_empty() {
+        let noun = site.site().trade().target.noun.clone();
+        for task in std::mem::take(&mut authority.interrupted) {
+            let detail = format!("the app was restarted during the task; check {noun} {} by hand", task.target);
+            info!("authority: {task}: {detail}");
+            if let Some(id) = authority.send(RequestKind::Interrupt, &task, detail, Vec::new()) {
+                authority.reports.insert(id, (RequestKind::Interrupt, task.clone()));
+            }
+            authority.closed.insert(task);
+        }
+    }
     for (robot, root, job) in &robots {
         let Some(task) = job.approved() else { continue };
         let Some((planned, Ok(plan))) = job.ready() else { continue };
@@ -296,9 +359,11 @@ fn claim_planned(
             Some(Claim::Waiting { since, .. }) if since.elapsed() >= RETRY_AFTER => {}
             Some(_) => continue,
         }
-        let claim = match authority.problem() {
-            Some(why) => Claim::Refused(format!("{why}; approve again once it is back")),
-            None => {
+        let claim = match authority.link() {
+            // Asked once the authority is heard from.
+            Link::Connecting(_) => continue,
+            Link::Down(why) => Claim::Refused(format!("{why}; approve again once it is back")),
+            Link::Up => {
                 let pp = job.ready_pick_place();
                 let load = pp.map(|p| p.attached());
                 let held = pp.is_some_and(|p| p.held);
@@ -354,7 +419,7 @@ fn report(
 /// is told, and may approve again once it is back. The claim is withdrawn,
 /// should the authority have granted it meanwhile.
 fn refuse_while_lost(mut authority: ResMut<SiteAuthority>) {
-    let Some(why) = authority.problem() else { return };
+    let Link::Down(why) = authority.link() else { return };
     let waiting: Vec<(Task, Option<u64>)> = authority
         .claims
         .iter()

@@ -207,20 +207,39 @@ fn taker(robots: &Robots, task: &Task) -> Option<Entity> {
 
 /// Plans made before the site changed (another robot, here or in another
 /// worker's app, installed something) no longer hold: they are made again.
-/// A task the site authority already gave, on the space its plan sweeps,
-/// keeps its plan.
-fn drop_stale_plans(site: Res<SiteTasks>, authority: Option<Res<SiteAuthority>>, mut jobs: Query<&mut RobotJob>) {
-    if !site.is_changed() || site.is_added() {
-        return;
-    }
-    for mut job in &mut jobs {
+/// Nor does a plan that starts elsewhere than where a ROS robot's joint
+/// states now put it (it was planned before they came, or the arm was moved
+/// from outside). A task the site authority already gave, on the space its
+/// plan sweeps, keeps its plan.
+fn drop_stale_plans(
+    site: Res<SiteTasks>,
+    authority: Option<Res<SiteAuthority>>,
+    mut jobs: Query<(&RobotRoot, &mut RobotJob, Has<cobuild_ros::RosLink>)>,
+    states: Query<&JointState>,
+) {
+    let site_changed = site.is_changed() && !site.is_added();
+    for (root, mut job, over_ros) in &mut jobs {
         let (Stage::Planned { task, .. } | Stage::Planning { task, .. }) = &job.stage else { continue };
         if authority.as_ref().is_some_and(|a| a.claim(task) == Some(&Claim::Granted)) {
             continue;
         }
-        job.stage = Stage::Idle;
+        let moved = over_ros
+            && match &job.stage {
+                Stage::Planned { plan: Ok(plan), .. } => plan.trajectory.sample(0.0).is_some_and(|(start, _)| {
+                    let now = root.positions(&states);
+                    start.iter().zip(&now).any(|(a, b)| (a - b).abs() > MOVED)
+                }),
+                _ => false,
+            };
+        if site_changed || moved {
+            job.stage = Stage::Idle;
+        }
     }
 }
+
+/// How far a joint may be from a plan's start for the plan to still hold
+/// (radians, or metres on a track).
+const MOVED: f64 = 0.01;
 
 /// Collects finished plans; gives each approval to its robot (a task no robot
 /// can take ends at once, with the reason); starts planning the task the

@@ -1,11 +1,13 @@
 //! An app's side of the site authority: one ROS 2 node on its own thread.
-//! [`AuthorityClient::send`] hands it a request, which it publishes and
-//! publishes again every [`AuthoritySettings::resend_after`] until the
-//! authority answers it (the authority answers the same request the same
-//! way, so a repeat is harmless); the answers and the site states come back
-//! as [`ClientEvent`]s. Needs no Bevy.
+//! [`AuthorityClient::send`] hands it a request. Requests go one at a time,
+//! in order: the first is published, and again every
+//! [`AuthoritySettings::resend_after`] until the authority answers it (the
+//! authority answers the same request the same way, so a repeat is
+//! harmless), and only then the next — so a repeat of an older request can
+//! never reach the authority after a newer one. The answers and the site
+//! states come back as [`ClientEvent`]s. Needs no Bevy.
 
-use std::collections::BTreeMap;
+use std::collections::VecDeque;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -28,7 +30,7 @@ pub enum ClientEvent {
 }
 
 enum ToNode {
-    Send(u64, SiteRequest),
+    Send(SiteRequest),
     /// Stop sending request `id` again (it no longer matters).
     Forget(u64),
 }
@@ -110,7 +112,7 @@ impl AuthorityClient {
             detail: r.detail.clone(),
             swept: r.swept.iter().map(msg::SpaceBox::from).collect(),
         };
-        let _ = self.to_node.try_send(ToNode::Send(id, m));
+        let _ = self.to_node.try_send(ToNode::Send(m));
         id
     }
 
@@ -163,8 +165,10 @@ fn run(
         }
     })
     .detach();
-    // Requests not answered yet, and when each was last sent.
-    let mut pending: BTreeMap<u64, (SiteRequest, Instant)> = BTreeMap::new();
+    // Requests not answered yet, oldest first; the first is the one sent,
+    // and when it was last sent.
+    let mut pending: VecDeque<SiteRequest> = VecDeque::new();
+    let mut sent_at: Option<Instant> = None;
     // The app says it is there every HEARTBEAT.
     let heartbeat = SiteRequest {
         worker: worker.clone(),
@@ -185,18 +189,33 @@ fn run(
         loop {
             select! {
                 c = commands.recv().fuse() => match c {
-                    Ok(ToNode::Send(id, m)) => {
-                        publish(&m);
-                        pending.insert(id, (m, Instant::now()));
+                    Ok(ToNode::Send(m)) => {
+                        pending.push_back(m);
+                        if pending.len() == 1 {
+                            publish(&pending[0]);
+                            sent_at = Some(Instant::now());
+                        }
                     }
                     Ok(ToNode::Forget(id)) => {
-                        pending.remove(&id);
+                        let first = pending.front().is_some_and(|m| m.request_id == id);
+                        pending.retain(|m| m.request_id != id);
+                        if first && let Some(next) = pending.front() {
+                            publish(next);
+                            sent_at = Some(Instant::now());
+                        }
                     }
                     Err(_) => break,
                 },
                 r = replies.next() => match r {
                     Some(Ok((reply, _))) => {
-                        if reply.worker == worker && pending.remove(&reply.request_id).is_some() {
+                        let answered = reply.worker == worker
+                            && pending.front().is_some_and(|m| m.request_id == reply.request_id);
+                        if answered {
+                            pending.pop_front();
+                            if let Some(next) = pending.front() {
+                                publish(next);
+                                sent_at = Some(Instant::now());
+                            }
                             let id = reply.request_id;
                             if events.send(ClientEvent::Reply { id, reply }).is_err() {
                                 break;
@@ -221,11 +240,11 @@ fn run(
                         publish(&heartbeat);
                         last_heartbeat = Some(now);
                     }
-                    for (m, sent) in pending.values_mut() {
-                        if now.duration_since(*sent) >= settings.resend_after {
-                            publish(m);
-                            *sent = now;
-                        }
+                    if let (Some(m), Some(at)) = (pending.front(), sent_at)
+                        && now.duration_since(at) >= settings.resend_after
+                    {
+                        publish(m);
+                        sent_at = Some(now);
                     }
                 }
                 _ = stop.recv().fuse() => break,

@@ -117,9 +117,32 @@ pub struct Authority {
     state: TaskState,
     holds: Vec<HoldRecord>,
     journal: Journal,
+    /// Claims told to wait, oldest first: they go in turn.
+    waiting: Vec<Waiting>,
     /// When each worker's app was last heard from.
     last_seen: std::collections::HashMap<String, std::time::Instant>,
 }
+
+/// A claim told to wait for space.
+struct Waiting {
+    worker: String,
+    robot: String,
+    task: Task,
+    swept: Vec<SpaceBox>,
+    /// When it was first told to wait.
+    since: std::time::Instant,
+    /// When it last asked.
+    asked: std::time::Instant,
+}
+
+impl Waiting {
+    fn key(&self) -> String {
+        robot_key(&self.worker, &self.robot)
+    }
+}
+
+/// A waiting claim not asked again for this long has given up.
+pub const WAIT_EXPIRY: std::time::Duration = std::time::Duration::from_secs(3);
 
 fn robot_key(worker: &str, robot: &str) -> String {
     format!("{worker}/{robot}")
@@ -157,7 +180,7 @@ impl Authority {
         // Every worker holding a task gets the full wait to be heard from again.
         let now = std::time::Instant::now();
         let last_seen = holds.iter().map(|h| (h.worker.clone(), now)).collect();
-        Ok((Authority { state, holds, journal, last_seen }, opened))
+        Ok((Authority { state, holds, journal, waiting: Vec::new(), last_seen }, opened))
     }
 
     pub fn state(&self) -> &TaskState {
@@ -209,13 +232,46 @@ impl Authority {
                     .holds
                     .iter()
                     .find(|h| robot_key(&h.worker, &h.robot) != me && any_overlap(&h.swept, &r.swept, CLEARANCE));
-                if let Some(h) = moving {
-                    let reason = format!(
+                let now = std::time::Instant::now();
+                self.waiting.retain(|w| now.duration_since(w.asked) < WAIT_EXPIRY);
+                let since = self
+                    .waiting
+                    .iter()
+                    .find(|w| w.key() == me && w.task == r.task)
+                    .map_or(now, |w| w.since);
+                // Space goes in turn: a claim waiting longer for it goes first.
+                let before = self
+                    .waiting
+                    .iter()
+                    .find(|w| w.key() != me && w.since < since && any_overlap(&w.swept, &r.swept, CLEARANCE));
+                let wait = match (moving, before) {
+                    (Some(h), _) => Some(format!(
                         "robot {} of {} sweeps the same space ({noun} {} to {dest} {}); waiting for it to finish",
                         h.robot, h.worker, h.task.target, h.task.destination
-                    );
+                    )),
+                    (None, Some(w)) => Some(format!(
+                        "robot {} of {} has waited longer for the same space ({noun} {} to {dest} {}); waiting for its turn",
+                        w.robot,
+                        w.worker,
+                        w.task.target,
+                        w.task.destination
+                    )),
+                    (None, None) => None,
+                };
+                if let Some(reason) = wait {
+                    self.waiting.retain(|w| !(w.key() == me && w.task == r.task));
+                    self.waiting.push(Waiting {
+                        worker: r.worker.clone(),
+                        robot: r.robot.clone(),
+                        task: r.task.clone(),
+                        swept: r.swept.clone(),
+                        since,
+                        asked: now,
+                    });
+                    self.waiting.sort_by_key(|w| w.since);
                     return (Decision::Wait { reason }, None);
                 }
+                self.waiting.retain(|w| !(w.key() == me && w.task == r.task));
                 let mut holds = self.holds.clone();
                 holds.push(HoldRecord {
                     task: r.task.clone(),

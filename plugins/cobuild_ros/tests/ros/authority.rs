@@ -218,8 +218,16 @@ fn a_claim_whose_motion_sweeps_another_robots_space_waits_until_that_motion_ends
     // Space 10 cm clear of it (more than the clearance) is free.
     assert_eq!(a.decide(&claim("bo", "501", "602", space(4.2, 4.8))).0, Decision::Accepted);
     assert_eq!(a.decide(&req(RequestKind::Fail, "bo", "501", "602")).0, Decision::Accepted);
-    // Once ana's motion has ended, bo's goes.
+    // Once ana's motion has ended, bo's goes first: it has waited longer
+    // than ana's next one.
     assert_eq!(a.decide(&req(RequestKind::Complete, "ana", "503", "604")).0, Decision::Accepted);
+    match a.decide(&claim("ana", "502", "602", space(0.5, 3.0))).0 {
+        Decision::Wait { reason } => assert_eq!(
+            reason,
+            "robot bo-arm of bo has waited longer for the same space (panel 504 to stud 606); waiting for its turn"
+        ),
+        other => panic!("{other:?}"),
+    }
     assert_eq!(a.decide(&claim("bo", "504", "606", space(2.4, 5.5))).0, Decision::Accepted);
     assert_eq!(a.site_state("world").held[0].swept.len(), 1, "the reserved space is published");
 }

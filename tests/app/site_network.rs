@@ -1,0 +1,265 @@
+//! A site network, every part its own process on one ROS 2 domain: the site
+//! authority (`cobuild site-server`), two `cobuild robot-sim` arms (robot1,
+//! robot2, one rail), and two workers' headless apps driving them (ana with
+//! robot1, bo with robot2). Both ask for panel 503: one gets it. Ana's app is
+//! killed mid-task and started again; the authority is killed and started
+//! again while the robots work. At the end every panel is installed exactly
+//! once, the authority's journal agrees, and — checked from the joint states
+//! the two arms published, by forward kinematics, not from what the
+//! authority reserved — no two robots' swept volumes overlapped in time.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use cobuild_robot::collision::CollisionModel;
+use cobuild_robot::kinematics::Kinematics;
+use cobuild_robot::model::RobotModel;
+use cobuild_ros::authority::AuthoritySettings;
+use cobuild_ros::authority::client::{AuthorityClient, ClientEvent};
+use cobuild_ros::bridge::{Bridge, BridgeConfig, Event};
+use cobuild_task::{EventKind, Journal, Site, SpaceBox};
+
+use crate::authority::Server;
+
+/// A child process whose stdout is kept (and echoed to stderr, named), killed when dropped.
+struct Proc {
+    name: String,
+    child: Child,
+    out: Arc<Mutex<Vec<String>>>,
+}
+
+impl Proc {
+    fn spawn(name: &str, cmd: &mut std::process::Command) -> Proc {
+        let mut child = cmd.stdout(Stdio::piped()).stderr(Stdio::null()).spawn().expect("cobuild starts");
+        let out = Arc::new(Mutex::new(Vec::new()));
+        let (lines, who) = (out.clone(), name.to_string());
+        let stdout = child.stdout.take().unwrap();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                eprintln!("[{who}] {line}");
+                lines.lock().unwrap().push(line);
+            }
+        });
+        Proc { name: name.into(), child, out }
+    }
+
+    fn lines(&self) -> Vec<String> {
+        self.out.lock().unwrap().clone()
+    }
+
+    fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+
+    /// Waits for it to exit by itself.
+    fn wait(&mut self, timeout: Duration) {
+        let end = Instant::now() + timeout;
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                assert!(status.success(), "{} exited with {status}", self.name);
+                return;
+            }
+            assert!(Instant::now() < end, "{} still runs after {timeout:?}", self.name);
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+fn robot_sim(d: u16, ns: &str, home: &str) -> Proc {
+    Proc::spawn(
+        ns,
+        crate::cobuild().args(["robot-sim", "--domain-id", &d.to_string(), "--namespace", ns, "--time-scale", "4"]).args(["--home", home]),
+    )
+}
+
+/// A worker's headless app on `ns`'s robot, saying `say` and approving.
+fn worker_app(dir: &std::path::Path, d: u16, worker: &str, ns: &str, say: &[&str]) -> Proc {
+    let config = dir.join(format!("{worker}.toml"));
+    std::fs::write(
+        &config,
+        // Ten processes on a shared machine: joint states may come late.
+        format!("[ros]\ndomain_id = {d}\nnamespace = \"{ns}\"\nstale_after_ms = 2000\n[authority]\nlost_after_ms = 8000\n"),
+    )
+    .unwrap();
+    let mut cmd = crate::cobuild();
+    cmd.arg("--config")
+        .arg(&config)
+        .arg("--journal")
+        .arg(dir.join(format!("{worker}.sqlite")))
+        .args(["--headless", "--approve", "--robot-backend", "ros", "--authority", "ros", "--worker", worker]);
+    for s in say {
+        cmd.args(["--say", s]);
+    }
+    Proc::spawn(worker, &mut cmd)
+}
+
+/// The joint states a robot publishes, as they arrive: (seconds since the epoch, positions).
+type Samples = Arc<Mutex<Vec<(f64, Vec<f64>)>>>;
+
+fn record(d: u16, ns: &str, model: &RobotModel, stop: Arc<AtomicBool>) -> (Samples, std::thread::JoinHandle<()>) {
+    let samples: Samples = Arc::default();
+    let config = BridgeConfig {
+        settings: cobuild_ros::RosSettings {
+            domain_id: Some(d),
+            namespace: ns.into(),
+            ..Default::default()
+        },
+        joints: model.joints.iter().map(|j| (j.name.clone(), j.lower, j.upper)).collect(),
+        node_name: format!("cobuild_test_recorder_{ns}"),
+    };
+    let out = samples.clone();
+    let handle = std::thread::spawn(move || {
+        let bridge = Bridge::start(config).expect("the recorder's node");
+        while !stop.load(Ordering::SeqCst) {
+            if let Some(Event::Joints { state, received }) = bridge.next_event(Duration::from_millis(100)) {
+                let t = received.duration_since(UNIX_EPOCH).unwrap().as_secs_f64();
+                out.lock().unwrap().push((t, state.position));
+            }
+        }
+    });
+    (samples, handle)
+}
+
+/// Per 0.1 s of time, the space each moving robot took in it.
+fn moving_space(samples: &[(f64, Vec<f64>)], col: &CollisionModel, kin: &Kinematics) -> std::collections::BTreeMap<i64, Vec<SpaceBox>> {
+    let mut buckets: std::collections::BTreeMap<i64, Vec<SpaceBox>> = Default::default();
+    for w in samples.windows(2) {
+        let ((t0, q0), (t1, q1)) = (&w[0], &w[1]);
+        if !q0.iter().zip(q1).any(|(a, b)| (a - b).abs() > 1e-5) {
+            continue;
+        }
+        for (t, q) in [(t0, q0), (t1, q1)] {
+            let boxes = cobuild_robot::swept::space_at(col, kin, q, None);
+            let slot = buckets.entry((t * 10.0).floor() as i64).or_default();
+            if slot.is_empty() {
+                *slot = boxes;
+            } else {
+                for (s, b) in slot.iter_mut().zip(&boxes) {
+                    *s = s.union(b);
+                }
+            }
+        }
+    }
+    buckets
+}
+
+#[test]
+fn two_workers_two_robots_one_authority_every_panel_once_and_no_two_motions_in_one_space() {
+    let d = crate::ros::domain();
+    let dir = tempfile::tempdir().unwrap();
+    let server_journal = dir.path().join("authority.sqlite");
+    let site = Site::drywall_lab();
+    let model = RobotModel::built_in().unwrap();
+    let mut server = Server::start(d, &server_journal);
+    let _robot1 = robot_sim(d, "robot1", "2.5,0,0,1,0,0.57,0");
+    let _robot2 = robot_sim(d, "robot2", "5.5,0,0,1,0,0.57,0");
+    let stop = Arc::new(AtomicBool::new(false));
+    let (rec1, h1) = record(d, "robot1", &model, stop.clone());
+    let (rec2, h2) = record(d, "robot2", &model, stop.clone());
+    let observer = AuthorityClient::start(
+        AuthoritySettings {
+            domain_id: Some(d),
+            ..Default::default()
+        },
+        "test-observer",
+    )
+    .unwrap();
+    let mut state = None;
+    let mut watch = |what: &str, timeout: Duration, done: &mut dyn FnMut(&cobuild_ros::msg::SiteState) -> bool| {
+        let end = Instant::now() + timeout;
+        loop {
+            while let Some(e) = observer.next_event(Duration::from_millis(50)) {
+                if let ClientEvent::State(s) = e {
+                    state = Some(s);
+                }
+            }
+            if state.as_ref().is_some_and(|s| done(s)) {
+                return state.clone().unwrap();
+            }
+            assert!(Instant::now() < end, "timed out waiting for {what}: {state:?}");
+        }
+    };
+    let ana = worker_app(dir.path(), d, "ana", "robot1", &["panel 503 to stud 608", "yes", "panel 501 to stud 602", "yes"]);
+    let mut bo = worker_app(
+        dir.path(),
+        d,
+        "bo",
+        "robot2",
+        &["panel 503 to stud 608", "yes", "panel 504 to stud 606", "yes", "panel 502 to stud 604", "yes"],
+    );
+    // Ana's app is killed while her robot installs 501.
+    watch("ana's robot on 501", Duration::from_secs(150), &mut |s| {
+        s.held.iter().any(|h| h.worker == "ana" && h.target_id == "501" && h.started)
+    });
+    std::thread::sleep(Duration::from_millis(500));
+    let ana_lines = ana.lines();
+    drop(ana);
+    let mut ana = worker_app(dir.path(), d, "ana", "robot1", &["panel 501 to stud 602", "yes"]);
+    // The authority is killed while the robots work, and started again on its journal.
+    watch("two panels installed", Duration::from_secs(150), &mut |s| s.installed.len() >= 2);
+    server.kill();
+    std::thread::sleep(Duration::from_secs(1));
+    let _server = Server::start(d, &server_journal);
+    ana.wait(Duration::from_secs(200));
+    bo.wait(Duration::from_secs(200));
+    let end = watch("all four panels", Duration::from_secs(30), &mut |s| s.installed.len() == 4 && s.held.is_empty());
+    stop.store(true, Ordering::SeqCst);
+    let _ = (h1.join(), h2.join());
+    let mut installed: Vec<(String, String)> =
+        end.installed.iter().map(|i| (i.target_id.clone(), i.destination_id.clone())).collect();
+    installed.sort();
+    let want: Vec<(String, String)> =
+        [("501", "602"), ("502", "604"), ("503", "608"), ("504", "606")].iter().map(|(t, d)| (t.to_string(), d.to_string())).collect();
+    assert_eq!(installed, want);
+    // One of the two got 503; the other was told who has it (or, asking
+    // after it was in, that it is installed).
+    let said = |lines: &[String], what: &str| lines.iter().any(|l| l.contains(what));
+    let bo_lines = bo.lines();
+    let ana_did = said(&ana_lines, "Done: panel 503 is installed");
+    let bo_did = said(&bo_lines, "Done: panel 503 is installed");
+    assert!(ana_did != bo_did, "exactly one installs 503");
+    let loser = if ana_did { &bo_lines } else { &ana_lines };
+    assert!(
+        said(loser, "the site refused it: panel 503 is") || said(loser, "503 is already installed"),
+        "{loser:#?}"
+    );
+    // The authority's journal: each panel completed once, the killed app's
+    // task interrupted and done again.
+    let events = Journal::open(&server_journal, &site).unwrap().events().unwrap();
+    let mut completed: Vec<String> =
+        events.iter().filter(|e| e.kind == EventKind::Completed).map(|e| e.task.target.to_string()).collect();
+    completed.sort();
+    assert_eq!(completed, ["501", "502", "503", "504"]);
+    assert!(
+        events.iter().any(|e| e.kind == EventKind::Interrupted && e.task.target.as_str() == "501"),
+        "{events:#?}"
+    );
+    // No two motions in one space at one time, from the joint states alone.
+    let kin = Kinematics::new(&model, cobuild_robot::Placement::AlongWall.base(&site));
+    let col = CollisionModel::new(&model, &kin);
+    let a = moving_space(&rec1.lock().unwrap(), &col, &kin);
+    let b = moving_space(&rec2.lock().unwrap(), &col, &kin);
+    assert!(a.len() > 20 && b.len() > 20, "both robots moved: {} and {} tenths of a second", a.len(), b.len());
+    let mut together = 0;
+    for (slot, boxes) in &a {
+        if let Some(other) = b.get(slot) {
+            together += 1;
+            assert!(
+                !cobuild_task::any_overlap(boxes, other, 0.0),
+                "robot1 and robot2 moved through one space at {:.1} s",
+                *slot as f64 / 10.0 - SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_secs_f64()
+            );
+        }
+    }
+    eprintln!("robot1 moved {} and robot2 {} tenths of a second, {together} of them at once", a.len(), b.len());
+}
