@@ -22,6 +22,7 @@ pub(super) fn status_line(
     session: Res<SessionInfo>,
     hover: Option<Res<Hover>>,
     loads: Query<&cobuild_bim::BimLoading>,
+    authority: Option<Res<cobuild_plugins::authority::SiteAuthority>>,
 ) -> Result {
     let mut root = cobuild_chat::viewport_ui(contexts.ctx_mut()?, "cobuild-desktop");
     egui::Panel::bottom("status").show(&mut root, |ui| {
@@ -56,6 +57,19 @@ pub(super) fn status_line(
                         .desired_width(220.0)
                         .text(format!("{name}: {}", l.progress.phase.label())),
                 );
+            }
+            if let Some(a) = &authority {
+                ui.separator();
+                match a.problem() {
+                    Some(p) => {
+                        ui.colored_label(egui::Color32::from_rgb(200, 120, 0), p);
+                    }
+                    None => {
+                        let held = a.summary(site.trade());
+                        let text = if held.is_empty() { "site authority: nothing under way".into() } else { held.join(" · ") };
+                        ui.label(format!("{} · {text}", a.worker));
+                    }
+                }
             }
             if let Some(n) = &session.notice {
                 ui.separator();

@@ -253,6 +253,7 @@ fn two_robots_whose_motions_share_space_take_turns() {
     }
     // Both robots stand on one track: whichever claimed second waits.
     let mut waited = Vec::new();
+    let mut seen = Vec::new();
     let mut both_moving = 0;
     let mut overlapping = 0;
     let mut steps = 0;
@@ -262,6 +263,9 @@ fn two_robots_whose_motions_share_space_take_turns() {
             let line = app_robot::first_job(h.app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap_or_default();
             if line.starts_with("Waiting: robot ") && waited.last() != Some(&line) {
                 waited.push(line);
+                // What the waiting worker's status line says of the site.
+                let site = Site::drywall_lab();
+                seen.push(h.resource::<SiteAuthority>().summary(site.trade()));
             }
         }
         let (ma, sa) = robot_space(a[0]);
@@ -279,6 +283,13 @@ fn two_robots_whose_motions_share_space_take_turns() {
     }
     assert_eq!(waited.len(), 1, "{waited:?}");
     assert!(waited[0].contains("sweeps the same space"), "{waited:?}");
+    // The other's task, about to start or under way.
+    let (who, what) = if waited[0].contains("of ana") {
+        ("ana-arm of ana: ", "panel 503 on stud 604")
+    } else {
+        ("bo-arm of bo: ", "panel 504 on stud 606")
+    };
+    assert!(seen[0].iter().any(|l| l.starts_with(who) && l.ends_with(what) && l.contains("install")), "{seen:?}");
     assert_eq!((both_moving, overlapping), (0, 0), "over {steps} steps");
 }
 

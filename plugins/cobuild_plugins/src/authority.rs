@@ -153,6 +153,19 @@ impl SiteAuthority {
         &self.installed
     }
 
+    /// Who does what on the site, a line per task held: "robot1 of ana:
+    /// installing panel 503 on stud 608" (this app's own first).
+    pub fn summary(&self, trade: &cobuild_task::Trade) -> Vec<String> {
+        let mut held: Vec<&HoldRecord> = self.held.iter().collect();
+        held.sort_by_key(|h| h.worker != self.worker);
+        held.iter()
+            .map(|h| {
+                let doing = if h.started { "installing" } else { "about to install" };
+                format!("{} of {}: {doing} {}", h.robot, h.worker, trade.task_words(&h.task))
+            })
+            .collect()
+    }
+
     fn send(&mut self, kind: RequestKind, task: &Task, detail: String, swept: Vec<SpaceBox>) -> Option<u64> {
         let r = Request {
             kind,
@@ -200,6 +213,10 @@ impl Plugin for SiteAuthorityPlugin {
             (receive, claim_planned, report, refuse_while_lost)
                 .chain()
                 .in_set(AuthoritySystems),
+        )
+        .add_systems(
+            Update,
+            draw_reserved_space.run_if(resource_exists::<bevy::gizmos::config::GizmoConfigStore>),
         )
         .configure_sets(
             Update,
@@ -439,5 +456,24 @@ fn refuse_while_lost(mut authority: ResMut<SiteAuthority>) {
         authority
             .claims
             .insert(task, Claim::Refused(format!("{why}; approve again once it is back")));
+    }
+}
+
+/// The space the other workers' robots have reserved for their motions,
+/// drawn as orange boxes in the scene (where the app draws gizmos).
+fn draw_reserved_space(authority: Res<SiteAuthority>, mut gizmos: Gizmos) {
+    let r = crate::scene::site_frame();
+    for h in authority.held.iter().filter(|h| h.worker != authority.worker) {
+        let colour = if h.started { Color::srgb(1.0, 0.45, 0.0) } else { Color::srgb(1.0, 0.8, 0.3) };
+        for b in &h.swept {
+            let min = Vec3::new(b.min[0] as f32, b.min[1] as f32, b.min[2] as f32);
+            let max = Vec3::new(b.max[0] as f32, b.max[1] as f32, b.max[2] as f32);
+            let t = Transform {
+                translation: r * ((min + max) / 2.0),
+                rotation: r,
+                scale: max - min,
+            };
+            gizmos.cube(t, colour);
+        }
     }
 }
