@@ -14,13 +14,7 @@ pub fn robot_sim(
     config: &Config,
     args: &crate::cli::RobotSimArgs,
 ) -> Result<ExitCode, crate::StartError> {
-    use bevy::log::tracing_subscriber::{self, EnvFilter};
-    let filter = EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| EnvFilter::new("info,k=warn,rustdds=error,ros2_client=error"));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .try_init();
+    node_logging();
     let model = crate::robot::description(config.robot.as_deref(), config).load()?;
     let joints: Vec<sim::SimJoint> = model
         .joints
@@ -50,16 +44,7 @@ pub fn robot_sim(
     let mut cfg = sim::SimConfig::new(settings, joints, home);
     cfg.rate_hz = args.rate;
     cfg.time_scale = args.time_scale.unwrap_or(config.ros.sim_time_scale);
-    let (tx, rx) = async_channel::bounded(1);
-    if let Some(s) = args.seconds {
-        std::thread::spawn(move || {
-            std::thread::sleep(std::time::Duration::from_secs_f64(s));
-            let _ = tx.try_send(());
-        });
-    } else {
-        // Runs until killed.
-        std::mem::forget(tx);
-    }
+    let rx = stop_after(args.seconds);
     eprintln!(
         "cobuild robot-sim: {} ({} joints), Ctrl-C to stop",
         model.source,
@@ -67,6 +52,35 @@ pub fn robot_sim(
     );
     sim::run_sim(cfg, rx)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Logging for a ROS 2 node run as a command (`robot-sim`, `site-server`):
+/// info and up to stderr, `RUST_LOG` to change it; the DDS stack's own
+/// chatter only when it is an error.
+pub fn node_logging() {
+    use bevy::log::tracing_subscriber::{self, EnvFilter};
+    let filter = EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| EnvFilter::new("info,k=warn,rustdds=error,ros2_client=error"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+/// What stops a node run as a command: after `seconds` where given, else
+/// never (it runs until killed).
+pub fn stop_after(seconds: Option<f64>) -> async_channel::Receiver<()> {
+    let (tx, rx) = async_channel::bounded(1);
+    match seconds {
+        Some(s) => {
+            std::thread::spawn(move || {
+                std::thread::sleep(std::time::Duration::from_secs_f64(s));
+                let _ = tx.try_send(());
+            });
+        }
+        None => std::mem::forget(tx),
+    }
+    rx
 }
 
 /// `cobuild robot-sim` as a child of the app (`--spawn-sim`); killed with it.

@@ -22,13 +22,7 @@ pub fn journal_path(config: &Config, site_name: &str) -> std::path::PathBuf {
 
 /// `cobuild site-server`.
 pub fn run(config: &Config, args: &crate::cli::SiteServerArgs) -> Result<ExitCode, crate::StartError> {
-    use bevy::log::tracing_subscriber::{self, EnvFilter};
-    let filter = EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| EnvFilter::new("info,rustdds=error,ros2_client=error"));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .try_init();
+    crate::ros::node_logging();
     let site = crate::load_site(config)?.site;
     let path = journal_path(config, site.name());
     let journal = Journal::open(&path, &site)?;
@@ -50,17 +44,7 @@ pub fn run(config: &Config, args: &crate::cli::SiteServerArgs) -> Result<ExitCod
             format!(", {} left open closed as interrupted", opened.closed.len())
         }
     );
-    let (tx, rx) = async_channel::bounded(1);
-    match args.seconds {
-        Some(s) => {
-            std::thread::spawn(move || {
-                std::thread::sleep(std::time::Duration::from_secs_f64(s));
-                let _ = tx.try_send(());
-            });
-        }
-        // Runs until killed.
-        None => std::mem::forget(tx),
-    }
+    let rx = crate::ros::stop_after(args.seconds);
     server::run_server(authority, &settings, rx)?;
     Ok(ExitCode::SUCCESS)
 }
