@@ -254,6 +254,7 @@ fn two_robots_whose_motions_share_space_take_turns() {
     // Both robots stand on one track: whichever claimed second waits.
     let mut waited = Vec::new();
     let mut seen = Vec::new();
+    let mut activity = Vec::new();
     let mut both_moving = 0;
     let mut overlapping = 0;
     let mut steps = 0;
@@ -266,6 +267,8 @@ fn two_robots_whose_motions_share_space_take_turns() {
                 // What the waiting worker's status line says of the site.
                 let site = Site::drywall_lab();
                 seen.push(h.resource::<SiteAuthority>().summary(site.trade()));
+                // The chat's lines of the other robots: the one in the way.
+                activity.push(h.resource::<cobuild_session::SiteActivity>().0.clone());
             }
         }
         let (ma, sa) = robot_space(a[0]);
@@ -290,6 +293,7 @@ fn two_robots_whose_motions_share_space_take_turns() {
         ("bo-arm of bo: ", "panel 504 on stud 606")
     };
     assert!(seen[0].iter().any(|l| l.starts_with(who) && l.ends_with(what) && l.contains("install")), "{seen:?}");
+    assert!(activity[0].len() == 1 && activity[0][0].starts_with(who) && activity[0][0].ends_with(what), "{activity:?}");
     assert_eq!((both_moving, overlapping), (0, 0), "over {steps} steps");
 }
 

@@ -84,6 +84,9 @@ pub struct ChatState {
     /// latest a robot said (its `cobuild_session::RobotLine`); shown under
     /// the time bar.
     pub robot_status: Option<String>,
+    /// What the other workers' robots are doing (`cobuild_session::SiteActivity`);
+    /// shown under the robot's line.
+    pub site_activity: Vec<String>,
     /// The voice input's last notice ("didn't catch that") and when (app
     /// time); shown under the Talk row for a few seconds.
     pub voice_note: Option<(String, Duration)>,
@@ -101,6 +104,7 @@ impl Default for ChatState {
             task_started: None,
             preview_motion: true,
             robot_status: None,
+            site_activity: Vec::new(),
             voice_note: None,
         }
     }
@@ -246,6 +250,7 @@ impl Plugin for ChatPlugin {
                     take_voice_notes,
                     task_clock,
                     follow_robot_lines,
+                    follow_site_activity,
                     clear_after_send,
                 )
                     .in_set(ChatSystems::Input),
@@ -401,6 +406,14 @@ fn follow_robot_lines(
         if chat.robot_status != line.0 {
             chat.robot_status = line.0.clone();
         }
+    }
+}
+
+/// The other robots' lines, as the site authority's glue keeps them.
+fn follow_site_activity(mut chat: ResMut<ChatState>, activity: Option<Res<cobuild_session::SiteActivity>>) {
+    let Some(a) = activity.filter(|a| a.is_changed()) else { return };
+    if chat.site_activity != a.0 {
+        chat.site_activity = a.0.clone();
     }
 }
 
@@ -578,6 +591,9 @@ pub fn chat_contents(
         let status = laid_out(ui, egui::RichText::new(line).small(), egui::TextWrapMode::Wrap);
         actions.text.robot_status = font_size(&status);
         ui.label(status);
+    }
+    for other in &chat.site_activity {
+        ui.label(egui::RichText::new(format!("On the site: {other}")).small().weak());
     }
     ui.separator();
     // Bottom: chips, input, buttons (laid out first so the messages take the rest).

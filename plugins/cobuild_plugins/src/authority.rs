@@ -1,12 +1,15 @@
 //! The site authority, from one worker's app ([`SiteAuthorityPlugin`]; none:
 //! the app is its own authority, as one app alone always was). Each task the
-//! worker approves is claimed from `cobuild site-server` before a robot
-//! starts it: the first worker to claim an element gets it, the others are
-//! told who has it. Starts and ends are reported to the authority; what the
-//! authority says is installed (by anyone) is installed in this session too,
-//! so the guard refuses it here at once. With no site state from the
-//! authority for [`AuthoritySettings::lost_after`], the app says so and
-//! refuses to approve until it is back.
+//! worker approves is claimed from `cobuild site-server` once its robot has a
+//! plan, with the space the plan's motion sweeps, before the robot starts
+//! it: the first worker to claim an element gets it, the others are told who
+//! has it, and a claim whose space another robot's motion sweeps waits its
+//! turn. Starts and ends are reported to the authority; what the authority
+//! says is installed (by anyone) is installed in this session too, so the
+//! guard refuses it here at once. With no site state from the authority for
+//! [`AuthoritySettings::lost_after`], the app says so and refuses to approve
+//! until it is back; started again after a crash, it hands back the tasks it
+//! no longer has in hand.
 //!
 //! [`SiteAuthority`] is this plugin's, written only here; the robots' jobs
 //! read each task's [`Claim`] and start a task only once it is granted.
@@ -153,10 +156,20 @@ impl SiteAuthority {
         &self.installed
     }
 
+    /// What the other workers' robots are doing, a line each (the chat's
+    /// [`cobuild_session::SiteActivity`]).
+    pub fn others(&self, trade: &cobuild_task::Trade) -> Vec<String> {
+        self.lines(trade, |h| h.worker != self.worker)
+    }
+
     /// Who does what on the site, a line per task held: "robot1 of ana:
     /// installing panel 503 on stud 608" (this app's own first).
     pub fn summary(&self, trade: &cobuild_task::Trade) -> Vec<String> {
-        let mut held: Vec<&HoldRecord> = self.held.iter().collect();
+        self.lines(trade, |_| true)
+    }
+
+    fn lines(&self, trade: &cobuild_task::Trade, keep: impl Fn(&HoldRecord) -> bool) -> Vec<String> {
+        let mut held: Vec<&HoldRecord> = self.held.iter().filter(|h| keep(h)).collect();
         held.sort_by_key(|h| h.worker != self.worker);
         held.iter()
             .map(|h| {
@@ -207,6 +220,7 @@ impl Plugin for SiteAuthorityPlugin {
             closed: Default::default(),
             interrupted: self.interrupted.clone(),
         })
+        .init_resource::<cobuild_session::SiteActivity>()
         .add_message::<SiteReported>()
         .add_systems(
             Update,
@@ -233,6 +247,7 @@ fn receive(
     mut authority: ResMut<SiteAuthority>,
     mut reported: MessageWriter<SiteReported>,
     site: Res<cobuild_session::SiteTasks>,
+    mut activity: ResMut<cobuild_session::SiteActivity>,
 ) {
     let Some(client) = authority.client.as_ref() else { return };
     let events: Vec<ClientEvent> = client.events().collect();
@@ -295,6 +310,10 @@ fn receive(
                 if installed != authority.installed {
                     reported.write(SiteReported(installed.clone()));
                     authority.installed = installed;
+                }
+                let others = authority.others(site.site().trade());
+                if activity.0 != others {
+                    activity.0 = others;
                 }
                 // What the authority holds for this worker now, not what it
                 // held a while ago (its state comes again every second).

@@ -33,7 +33,7 @@ pub use journal::{SequenceChanged, SessionJournal, TranscriptLine};
 pub use lifecycle::{
     EndWords, FailCause, InterruptCause, MotionStop, PanelAfter, TaskApproved, TaskEnd, TaskEnded, TaskStarted,
 };
-pub use robot::RobotLine;
+pub use robot::{RobotLine, SiteActivity};
 pub use tasks::SiteTasks;
 
 /// Where the session applies what its plugins reported, in `PostUpdate`.
@@ -155,7 +155,7 @@ fn record(
 
 pub mod prelude {
     pub use crate::{
-        FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, SessionJournal, SessionPlugin,
+        FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, SessionJournal, SessionPlugin, SiteActivity,
         SequenceChanged, SessionSystems, SiteReported, SiteTasks, TaskApproved, TaskEnd, TaskEnded, TaskStarted, TranscriptLine,
     };
 }

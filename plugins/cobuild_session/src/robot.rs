@@ -1,5 +1,6 @@
 //! What a robot tells the worker: [`RobotLine`], a component on the robot's
-//! entity, kept by whoever drives that robot; the chat shows it.
+//! entity, kept by whoever drives that robot; and what the other robots on
+//! the site are doing, [`SiteActivity`]. The chat shows both.
 
 use bevy::prelude::*;
 
@@ -18,3 +19,9 @@ impl RobotLine {
         }
     }
 }
+
+/// What the other workers' robots on the site are doing, a line each
+/// ("robot1 of ana: installing panel 503 on stud 608"): kept by the site
+/// authority's glue where there is one (absent otherwise); the chat shows it.
+#[derive(Resource, Clone, Debug, Default, PartialEq, Eq)]
+pub struct SiteActivity(pub Vec<String>);

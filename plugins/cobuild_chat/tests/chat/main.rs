@@ -451,3 +451,20 @@ fn the_step_of_a_running_sequence_is_shown_in_the_trades_nouns() {
     assert_eq!(cobuild_chat::sequence_line(Some(&s), &drywall), None);
     assert_eq!(cobuild_chat::sequence_line(None, &drywall), None);
 }
+
+/// What the other workers' robots do (a site authority's lines) is kept
+/// for the panel, and goes when they are done.
+#[test]
+fn what_the_other_robots_on_the_site_do_is_kept_for_the_panel() {
+    let mut h = app();
+    h.step();
+    assert!(h.resource::<ChatState>().site_activity.is_empty(), "none without a site authority");
+    h.app.insert_resource(cobuild_session::SiteActivity(vec![
+        "robot1 of ana: installing panel 503 on stud 608".into(),
+    ]));
+    h.step();
+    assert_eq!(h.resource::<ChatState>().site_activity, ["robot1 of ana: installing panel 503 on stud 608"]);
+    h.app.insert_resource(cobuild_session::SiteActivity(Vec::new()));
+    h.step();
+    assert!(h.resource::<ChatState>().site_activity.is_empty(), "done: the line goes");
+}
