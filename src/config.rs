@@ -115,7 +115,7 @@ impl std::str::FromStr for AuthorityMode {
 /// `[authority]`: the mode, who this app's worker and robot are to the
 /// others, and `cobuild_ros`'s `AuthoritySettings` (topics, `lost_after_ms`,
 /// `resend_after_ms`; the domain is `ros.domain_id`'s unless given here).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct AuthorityConfig {
     pub mode: AuthorityMode,
@@ -129,18 +129,6 @@ pub struct AuthorityConfig {
     pub settings: cobuild_ros::authority::AuthoritySettings,
     #[serde(flatten, skip_serializing)]
     pub unknown: std::collections::BTreeMap<String, toml::Value>,
-}
-
-impl Default for AuthorityConfig {
-    fn default() -> Self {
-        AuthorityConfig {
-            mode: AuthorityMode::Embedded,
-            worker: None,
-            robot: None,
-            settings: Default::default(),
-            unknown: Default::default(),
-        }
-    }
 }
 
 impl Config {
@@ -345,17 +333,14 @@ impl Config {
         {
             config.bim_file = bim;
         }
-        if let Some(key) = config.ros.unknown.keys().next() {
-            return Err(ConfigError::File {
-                path: path.to_owned(),
-                message: format!("unknown field `{key}` in [ros]"),
-            });
-        }
-        if let Some(key) = config.authority.unknown.keys().next() {
-            return Err(ConfigError::File {
-                path: path.to_owned(),
-                message: format!("unknown field `{key}` in [authority]"),
-            });
+        // The tables that lay a plugin's settings beside their own keys.
+        for (table, unknown) in [("ros", &config.ros.unknown), ("authority", &config.authority.unknown)] {
+            if let Some(key) = unknown.keys().next() {
+                return Err(ConfigError::File {
+                    path: path.to_owned(),
+                    message: format!("unknown field `{key}` in [{table}]"),
+                });
+            }
         }
         Ok(config)
     }

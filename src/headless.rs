@@ -13,15 +13,20 @@ use cobuild_plugins::CobuildPlugins;
 /// scene spawns into. `frame`: the clock's step per update (`None`: real time).
 pub fn app(frame: Option<Duration>) -> App {
     let mut app = App::new();
-    app.add_plugins(MinimalPlugins)
-        .add_plugins(bevy::transform::TransformPlugin)
-        .add_plugins(AssetPlugin::default())
-        .init_asset::<Mesh>()
-        .init_asset::<StandardMaterial>();
+    app.add_plugins(MinimalPlugins);
+    add_scene_stores(&mut app);
     if let Some(d) = frame {
         app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(d));
     }
     app
+}
+
+/// Transforms and the asset stores the scene spawns into, without a renderer.
+fn add_scene_stores(app: &mut App) {
+    app.add_plugins(bevy::transform::TransformPlugin)
+        .add_plugins(AssetPlugin::default())
+        .init_asset::<Mesh>()
+        .init_asset::<StandardMaterial>();
 }
 
 /// The session's plugins on a site, as the desktop has them less the window
@@ -66,14 +71,11 @@ pub fn session_app(
         MinimalPlugins.set(bevy::app::ScheduleRunnerPlugin::run_loop(Duration::from_secs_f64(1.0 / 60.0))),
     )
     .add_plugins(bevy::log::LogPlugin {
-        filter: format!("{},k=warn,rustdds=error,ros2_client=error", bevy::log::DEFAULT_FILTER),
+        filter: format!("{},{}", bevy::log::DEFAULT_FILTER, crate::QUIET_DEPENDENCIES),
         ..default()
-    })
-    .add_plugins(bevy::transform::TransformPlugin)
-    .add_plugins(AssetPlugin::default())
-    .init_asset::<Mesh>()
-    .init_asset::<StandardMaterial>()
-    .add_plugins(crate::desktop::session_plugins(config, state, bim, journal, session))
+    });
+    add_scene_stores(&mut app);
+    app.add_plugins(crate::desktop::session_plugins(config, state, bim, journal, session))
     .add_plugins(crate::desktop::AutomationPlugin)
     .insert_resource(crate::desktop::ScriptedMessages(args.say.clone()))
     .insert_resource(Script { scripted: !args.say.is_empty() })
@@ -93,20 +95,16 @@ struct Script {
 /// Each new line of the conversation, and each new robot line, to stdout.
 fn print_lines(
     dialogue: Res<cobuild_dialogue::Dialogue>,
-    robots: Query<(Entity, &cobuild_session::RobotLine), Changed<cobuild_session::RobotLine>>,
+    robots: Query<&cobuild_session::RobotLine, Changed<cobuild_session::RobotLine>>,
     mut printed: Local<usize>,
 ) {
     use std::io::Write;
     let mut out = std::io::stdout().lock();
     for m in dialogue.messages.iter().skip(*printed) {
-        let who = match m.speaker {
-            cobuild_dialogue::prelude::Speaker::Worker => "worker",
-            cobuild_dialogue::prelude::Speaker::Robot => "robot",
-        };
-        let _ = writeln!(out, "{who}> {}", m.text);
+        let _ = writeln!(out, "{}> {}", m.speaker.as_str(), m.text);
     }
     *printed = dialogue.messages.len();
-    for (_, line) in &robots {
+    for line in &robots {
         if let Some(l) = &line.0 {
             let _ = writeln!(out, "robot: {l}");
         }

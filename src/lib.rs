@@ -106,6 +106,11 @@ pub enum StartError {
     Infer(#[from] cobuild_bim::infer::InferError),
 }
 
+/// The log filter's part that keeps dependencies quiet: `k` narrates every
+/// URDF it reads at info level, whisper.cpp every tensor it loads, the DDS
+/// stack its discovery.
+pub const QUIET_DEPENDENCIES: &str = "k=warn,whisper_rs=warn,rustdds=error,ros2_client=error";
+
 /// The built-in site: the drywall lab as IFC (assets/sites/drywall-lab.ifc).
 pub const BUILT_IN_SITE: &[u8] = include_bytes!("../assets/sites/drywall-lab.ifc");
 

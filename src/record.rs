@@ -20,7 +20,6 @@ use std::time::Duration;
 
 use bevy::prelude::*;
 use cobuild_dialogue::composer::Selection;
-use cobuild_dialogue::conversation::Speaker;
 use cobuild_dialogue::prelude::*;
 use cobuild_task::{ElementId, Journal, Role, Site, TaskState};
 use serde::{Deserialize, Serialize};
@@ -78,13 +77,7 @@ impl Snapshot {
             Some(c) => c
                 .messages()
                 .iter()
-                .map(|m| {
-                    let who = match m.speaker {
-                        Speaker::Worker => "worker",
-                        Speaker::Robot => "robot",
-                    };
-                    (who.to_string(), m.text.clone())
-                })
+                .map(|m| (m.speaker.as_str().to_string(), m.text.clone()))
                 .collect(),
             None => Vec::new(),
         };

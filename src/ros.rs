@@ -60,7 +60,7 @@ pub fn robot_sim(
 pub fn node_logging() {
     use bevy::log::tracing_subscriber::{self, EnvFilter};
     let filter = EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| EnvFilter::new("info,k=warn,rustdds=error,ros2_client=error"));
+        .unwrap_or_else(|_| EnvFilter::new(format!("info,{}", crate::QUIET_DEPENDENCIES)));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

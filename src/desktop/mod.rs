@@ -128,12 +128,7 @@ pub fn desktop_app(
                 ..default()
             })
             .set(bevy::log::LogPlugin {
-                // k narrates every URDF it reads at info level, whisper.cpp
-                // every tensor it loads.
-                filter: format!(
-                    "{},k=warn,whisper_rs=warn,rustdds=error,ros2_client=error",
-                    bevy::log::DEFAULT_FILTER
-                ),
+                filter: format!("{},{}", bevy::log::DEFAULT_FILTER, crate::QUIET_DEPENDENCIES),
                 ..default()
             });
     if xr {

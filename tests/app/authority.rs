@@ -109,6 +109,17 @@ fn last_reply(h: &cobuild_testkit::HeadlessApp) -> String {
     d.messages.iter().rev().find(|m| m.speaker == Speaker::Robot).map(|m| m.text.clone()).unwrap_or_default()
 }
 
+/// Every app's confirmed task approved in one frame, once all of them reach
+/// the authority and have their plans.
+fn approve_together(apps: &mut [&mut cobuild_testkit::HeadlessApp]) {
+    step_all(apps, "every app to reach the authority and plan", |a| {
+        a.iter_mut().all(|h| connected(h) && plan_ready(h.app.world_mut()))
+    });
+    for h in apps.iter_mut() {
+        h.send(ApproveRequested);
+    }
+}
+
 /// A confirmed task approved, once its plan is ready; stepped until it ends.
 fn approve_and_finish(apps: &mut [&mut cobuild_testkit::HeadlessApp], i: usize) {
     step_all(apps, "the plan", |a| plan_ready(a[i].app.world_mut()));
@@ -126,13 +137,8 @@ fn two_workers_claim_from_the_site_server_one_gets_503_and_a_killed_server_is_wa
     let mut bo = worker(d, "bo", &dir.path().join("bo.sqlite"), &["panel 503 to stud 604", "yes"]);
     {
         let apps = &mut [&mut ana, &mut bo];
-        step_all(apps, "both apps to reach the authority and plan", |a| {
-            a.iter_mut().all(|h| connected(h) && plan_ready(h.app.world_mut()))
-        });
         // Both approve 503 in the same frame.
-        for h in apps.iter_mut() {
-            h.send(ApproveRequested);
-        }
+        approve_together(apps);
         step_all(apps, "both claims answered", |a| {
             a.iter().all(|h| matches!(h.resource::<SiteAuthority>().claim(&Task::new("503", "604")), Some(Claim::Granted | Claim::Refused(_))) || ended(h))
         });
@@ -245,12 +251,7 @@ fn two_robots_whose_motions_share_space_take_turns() {
     let mut ana = worker(d, "ana", &dir.path().join("ana.sqlite"), &["panel 503 to stud 604", "yes"]);
     let mut bo = worker(d, "bo", &dir.path().join("bo.sqlite"), &["panel 504 to stud 606", "yes"]);
     let apps = &mut [&mut ana, &mut bo];
-    step_all(apps, "both apps to reach the authority and plan", |a| {
-        a.iter_mut().all(|h| connected(h) && plan_ready(h.app.world_mut()))
-    });
-    for h in apps.iter_mut() {
-        h.send(ApproveRequested);
-    }
+    approve_together(apps);
     // Both robots stand on one track: whichever claimed second waits.
     let mut waited = Vec::new();
     let mut seen = Vec::new();

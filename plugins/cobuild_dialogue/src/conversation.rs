@@ -26,6 +26,16 @@ pub enum Speaker {
     Robot,
 }
 
+impl Speaker {
+    /// `worker` or `robot`: as the journal and the transcripts write it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Speaker::Worker => "worker",
+            Speaker::Robot => "robot",
+        }
+    }
+}
+
 /// What kind of answer a robot turn is (what `cobuild eval` checks).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Verdict {

@@ -4,14 +4,7 @@
 use cobuild_task::{Journal, JournalError, JournalMessage};
 use serde_json::json;
 
-use crate::conversation::{ChatMessage, Conversation, Speaker, Verdict};
-
-fn speaker(s: Speaker) -> &'static str {
-    match s {
-        Speaker::Worker => "worker",
-        Speaker::Robot => "robot",
-    }
-}
+use crate::conversation::{ChatMessage, Conversation, Verdict};
 
 fn verdict(v: &Verdict) -> serde_json::Value {
     match v {
@@ -68,7 +61,7 @@ impl Conversation {
             .iter()
             .map(|m| cobuild_session::TranscriptLine {
                 at_ms: m.at_ms as i64,
-                speaker: speaker(m.speaker).to_string(),
+                speaker: m.speaker.as_str().to_string(),
                 text: m.text.clone(),
                 meta: meta(m),
             })

@@ -179,6 +179,26 @@ impl SiteAuthority {
             .collect()
     }
 
+    /// Tells the authority a task began or ended; its answer is only logged.
+    fn tell(&mut self, kind: RequestKind, task: &Task, detail: String) {
+        if let Some(id) = self.send(kind, task, detail, Vec::new()) {
+            self.reports.insert(id, (kind, task.clone()));
+        }
+    }
+
+    /// Hands back, interrupted, a task this app no longer has in hand (it was
+    /// restarted while the task was under way): where the panel is, the
+    /// worker checks.
+    fn hand_back(&mut self, task: Task, trade: &cobuild_task::Trade) {
+        let detail = format!(
+            "the app was restarted during the task; check {} {} by hand",
+            trade.target.noun, task.target
+        );
+        warn!("authority: {task}: {detail}");
+        self.tell(RequestKind::Interrupt, &task, detail);
+        self.closed.insert(task);
+    }
+
     fn send(&mut self, kind: RequestKind, task: &Task, detail: String, swept: Vec<SpaceBox>) -> Option<u64> {
         let r = Request {
             kind,
@@ -291,22 +311,8 @@ fn receive(
                     info!("authority: site {:?}: {} installed, {} held", s.site, s.installed.len(), s.held.len());
                 }
                 authority.last_state = Some(Instant::now());
-                let installed: Vec<Task> = s
-                    .installed
-                    .iter()
-                    .map(|i| Task::new(i.target_id.as_str(), i.destination_id.as_str()))
-                    .collect();
-                authority.held = s
-                    .held
-                    .iter()
-                    .map(|h| HoldRecord {
-                        task: Task::new(h.target_id.as_str(), h.destination_id.as_str()),
-                        worker: h.worker.clone(),
-                        robot: h.robot.clone(),
-                        started: h.started,
-                        swept: h.swept.iter().map(SpaceBox::from).collect(),
-                    })
-                    .collect();
+                let installed: Vec<Task> = s.installed.iter().map(Task::from).collect();
+                authority.held = s.held.iter().map(HoldRecord::from).collect();
                 if installed != authority.installed {
                     reported.write(SiteReported(installed.clone()));
                     authority.installed = installed;
@@ -337,15 +343,7 @@ fn release_forgotten(authority: &mut SiteAuthority, trade: &cobuild_task::Trade)
         .map(|h| h.task.clone())
         .collect();
     for task in forgotten {
-        let detail = format!(
-            "the app was restarted during the task; check {} {} by hand",
-            trade.target.noun, task.target
-        );
-        warn!("authority: {task} was still ours when the app started: {detail}");
-        if let Some(id) = authority.send(RequestKind::Interrupt, &task, detail, Vec::new()) {
-            authority.reports.insert(id, (RequestKind::Interrupt, task.clone()));
-        }
-        authority.closed.insert(task);
+        authority.hand_back(task, trade);
     }
 }
 
@@ -373,15 +371,9 @@ fn claim_planned(
     site: Res<cobuild_session::SiteTasks>,
 ) {
     // First, what the app's journal closed at start, before any new claim.
-    if authority.link() == Link::Up && !authority.interrupted.is_empty() {
-        let noun = site.site().trade().target.noun.clone();
+    if authority.link() == Link::Up {
         for task in std::mem::take(&mut authority.interrupted) {
-            let detail = format!("the app was restarted during the task; check {noun} {} by hand", task.target);
-            info!("authority: {task}: {detail}");
-            if let Some(id) = authority.send(RequestKind::Interrupt, &task, detail, Vec::new()) {
-                authority.reports.insert(id, (RequestKind::Interrupt, task.clone()));
-            }
-            authority.closed.insert(task);
+            authority.hand_back(task, site.site().trade());
         }
     }
     for (robot, root, job) in &robots {
@@ -426,10 +418,8 @@ fn report(
     site: Res<cobuild_session::SiteTasks>,
 ) {
     for s in started.read() {
-        if authority.claim(&s.task) == Some(&Claim::Granted)
-            && let Some(id) = authority.send(RequestKind::Start, &s.task, String::new(), Vec::new())
-        {
-            authority.reports.insert(id, (RequestKind::Start, s.task.clone()));
+        if authority.claim(&s.task) == Some(&Claim::Granted) {
+            authority.tell(RequestKind::Start, &s.task, String::new());
         }
     }
     for e in ended.read() {
@@ -443,10 +433,7 @@ fn report(
         if let (Claim::Pending(id), Some(c)) = (&claim, authority.client.as_ref()) {
             c.forget(*id);
         }
-        let detail = e.reason(site.site().trade()).unwrap_or_default();
-        if let Some(id) = authority.send(kind, &e.task, detail, Vec::new()) {
-            authority.reports.insert(id, (kind, e.task.clone()));
-        }
+        authority.tell(kind, &e.task, e.reason(site.site().trade()).unwrap_or_default());
         authority.closed.insert(e.task.clone());
     }
 }
@@ -470,7 +457,7 @@ fn refuse_while_lost(mut authority: ResMut<SiteAuthority>) {
             c.forget(id);
         }
         warn!("authority: {task} not approved: {why}");
-        authority.send(RequestKind::Fail, &task, "withdrawn: the site authority was not reachable".into(), Vec::new());
+        authority.tell(RequestKind::Fail, &task, "withdrawn: the site authority was not reachable".into());
         authority.closed.insert(task.clone());
         authority
             .claims

@@ -149,15 +149,11 @@ pub fn install_task(site: &Site, state: &TaskState, task: &Task) -> Option<msg::
 
 /// `cobuild_msgs/SiteState` for a state.
 pub fn site_state(site: &Site, state: &TaskState, executing: Option<&Task>) -> msg::SiteState {
-    let inst = |t: &Task| msg::Installation {
-        target_id: t.target.to_string(),
-        destination_id: t.destination.to_string(),
-    };
     msg::SiteState {
         header: msg::Header::now(FRAME),
         site: site.name().to_string(),
-        installed: state.installed().map(|t| inst(&t)).collect(),
-        executing: executing.map(inst).into_iter().collect(),
+        installed: state.installed().map(|t| msg::Installation::from(&t)).collect(),
+        executing: executing.map(msg::Installation::from).into_iter().collect(),
         held: Vec::new(),
     }
 }

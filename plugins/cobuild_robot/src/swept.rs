@@ -38,8 +38,10 @@ pub fn swept_space(
         let t = (i as f64 * SAMPLE_STEP).min(duration);
         let Some((q, _)) = trajectory.sample(t) else { continue };
         let holding = held_at_start || trajectory.holding_at(t);
-        let boxes = space_at(collision, kin, &q, load.filter(|_| holding));
-        let (arm, rest) = boxes.split_at(boxes.len().min(shape_count(&boxes, holding && load.is_some())));
+        let load = load.filter(|_| holding);
+        let boxes = space_at(collision, kin, &q, load);
+        // The shapes' boxes first, the load's (when held) last.
+        let (arm, rest) = boxes.split_at(boxes.len() - usize::from(load.is_some()));
         if shapes.is_empty() {
             shapes = arm.to_vec();
         } else {
@@ -53,9 +55,4 @@ pub fn swept_space(
     }
     shapes.extend(carried);
     shapes
-}
-
-/// The shapes' boxes come first, the load's (when held) last.
-fn shape_count(boxes: &[SpaceBox], with_load: bool) -> usize {
-    if with_load { boxes.len() - 1 } else { boxes.len() }
 }

@@ -331,6 +331,46 @@ impl From<&cobuild_task::SpaceBox> for SpaceBox {
     }
 }
 
+impl From<&cobuild_task::Task> for Installation {
+    fn from(t: &cobuild_task::Task) -> Self {
+        Installation {
+            target_id: t.target.to_string(),
+            destination_id: t.destination.to_string(),
+        }
+    }
+}
+
+impl From<&Installation> for cobuild_task::Task {
+    fn from(i: &Installation) -> Self {
+        cobuild_task::Task::new(i.target_id.as_str(), i.destination_id.as_str())
+    }
+}
+
+impl From<&cobuild_task::HoldRecord> for TaskHold {
+    fn from(h: &cobuild_task::HoldRecord) -> Self {
+        TaskHold {
+            target_id: h.task.target.to_string(),
+            destination_id: h.task.destination.to_string(),
+            worker: h.worker.clone(),
+            robot: h.robot.clone(),
+            started: h.started,
+            swept: h.swept.iter().map(SpaceBox::from).collect(),
+        }
+    }
+}
+
+impl From<&TaskHold> for cobuild_task::HoldRecord {
+    fn from(h: &TaskHold) -> Self {
+        cobuild_task::HoldRecord {
+            task: cobuild_task::Task::new(h.target_id.as_str(), h.destination_id.as_str()),
+            worker: h.worker.clone(),
+            robot: h.robot.clone(),
+            started: h.started,
+            swept: h.swept.iter().map(cobuild_task::SpaceBox::from).collect(),
+        }
+    }
+}
+
 impl From<&SpaceBox> for cobuild_task::SpaceBox {
     fn from(b: &SpaceBox) -> Self {
         cobuild_task::SpaceBox {

@@ -145,8 +145,8 @@ pub enum JournalError {
 pub struct Recovery {
     /// The installed state rebuilt from completed events.
     pub state: TaskState,
-    /// Tasks that were open (approved or started, never ended) and are now closed
-    /// as interrupted.
+    /// Tasks that were open (approved or started, never ended): closed as
+    /// interrupted by [`Journal::recover`], left open by [`Journal::replay`].
     pub interrupted: Vec<Task>,
     /// Completed events the guard refused to replay (e.g. a second completion of
     /// the same panel written by an older build), with the reason.
@@ -425,6 +425,21 @@ impl Journal {
     /// Rebuilds the installed state from the events, and closes every task that
     /// was left open as interrupted (appending those events).
     pub fn recover(&mut self, site: &Site) -> Result<Recovery, JournalError> {
+        let recovery = self.replay(site)?;
+        for task in &recovery.interrupted {
+            self.append(
+                EventKind::Interrupted,
+                task,
+                "open when the journal was reopened",
+            )?;
+        }
+        Ok(recovery)
+    }
+
+    /// The installed state and the tasks left open, as the events leave them;
+    /// writes nothing (the open tasks are in [`Recovery::interrupted`], not
+    /// yet closed).
+    pub fn replay(&self, site: &Site) -> Result<Recovery, JournalError> {
         let mut state = TaskState::new(site.clone());
         let mut open: Vec<Task> = Vec::new();
         let mut refused = Vec::new();
@@ -444,13 +459,6 @@ impl Journal {
                     }
                 }
             }
-        }
-        for task in &open {
-            self.append(
-                EventKind::Interrupted,
-                task,
-                "open when the journal was reopened",
-            )?;
         }
         Ok(Recovery {
             state,

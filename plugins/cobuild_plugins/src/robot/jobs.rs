@@ -21,11 +21,11 @@ use cobuild_task::Task;
 
 use crate::JobsSystems;
 use crate::authority::{Claim, SiteAuthority};
+use super::{RobotBackend, STOP_KEY, SiteObstacles, failure_reason, panel_obstacles, pick_place};
+use cobuild_pointer::Pointable;
 
 /// The robot's line while the site authority decides.
 const ASKING: &str = "Asking the site authority…";
-use super::{RobotBackend, STOP_KEY, SiteObstacles, failure_reason, panel_obstacles, pick_place};
-use cobuild_pointer::Pointable;
 
 /// Why the motion under way is being stopped, when not by the worker.
 #[derive(Clone, Debug, PartialEq, Eq)]

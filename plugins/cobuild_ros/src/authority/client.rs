@@ -166,7 +166,7 @@ fn run(
     })
     .detach();
     // Requests not answered yet, oldest first; the first is the one sent,
-    // and when it was last sent.
+    // and when it was last sent (`None`: not yet).
     let mut pending: VecDeque<SiteRequest> = VecDeque::new();
     let mut sent_at: Option<Instant> = None;
     // The app says it is there every HEARTBEAT.
@@ -189,20 +189,12 @@ fn run(
         loop {
             select! {
                 c = commands.recv().fuse() => match c {
-                    Ok(ToNode::Send(m)) => {
-                        pending.push_back(m);
-                        if pending.len() == 1 {
-                            publish(&pending[0]);
-                            sent_at = Some(Instant::now());
-                        }
-                    }
+                    Ok(ToNode::Send(m)) => pending.push_back(m),
                     Ok(ToNode::Forget(id)) => {
-                        let first = pending.front().is_some_and(|m| m.request_id == id);
-                        pending.retain(|m| m.request_id != id);
-                        if first && let Some(next) = pending.front() {
-                            publish(next);
-                            sent_at = Some(Instant::now());
+                        if pending.front().is_some_and(|m| m.request_id == id) {
+                            sent_at = None;
                         }
+                        pending.retain(|m| m.request_id != id);
                     }
                     Err(_) => break,
                 },
@@ -212,10 +204,7 @@ fn run(
                             && pending.front().is_some_and(|m| m.request_id == reply.request_id);
                         if answered {
                             pending.pop_front();
-                            if let Some(next) = pending.front() {
-                                publish(next);
-                                sent_at = Some(Instant::now());
-                            }
+                            sent_at = None;
                             let id = reply.request_id;
                             if events.send(ClientEvent::Reply { id, reply }).is_err() {
                                 break;
@@ -240,14 +229,16 @@ fn run(
                         publish(&heartbeat);
                         last_heartbeat = Some(now);
                     }
-                    if let (Some(m), Some(at)) = (pending.front(), sent_at)
-                        && now.duration_since(at) >= settings.resend_after
-                    {
-                        publish(m);
-                        sent_at = Some(now);
-                    }
                 }
                 _ = stop.recv().fuse() => break,
+            }
+            // The first request: sent, and again each resend_after.
+            let now = Instant::now();
+            if let Some(m) = pending.front()
+                && sent_at.is_none_or(|at| now.duration_since(at) >= settings.resend_after)
+            {
+                publish(m);
+                sent_at = Some(now);
             }
         }
     };

@@ -121,6 +121,8 @@ pub struct Authority {
     waiting: Vec<Waiting>,
     /// When each worker's app was last heard from.
     last_seen: std::collections::HashMap<String, std::time::Instant>,
+    /// The journal's last event written by this authority (0: none yet).
+    last_event: i64,
 }
 
 /// A claim told to wait for space.
@@ -152,21 +154,15 @@ impl Authority {
     /// The authority of `site`, from what its journal holds (a new journal: an
     /// empty site).
     pub fn open(site: Site, mut journal: Journal) -> Result<(Authority, Opened), JournalError> {
-        let mut state = TaskState::new(site);
-        let mut open: Vec<Task> = Vec::new();
-        for e in journal.events()? {
-            if e.kind.is_terminal() {
-                open.retain(|t| t != &e.task);
-                if e.kind == EventKind::Completed && let Err(r) = state.install(&e.task) {
-                    tracing::warn!("site-server: journal event {} not replayed: {}", e.seq, r.reason);
-                }
-            } else if !open.contains(&e.task) {
-                open.push(e.task);
-            }
+        let replayed = journal.replay(&site)?;
+        for (seq, r) in &replayed.refused {
+            tracing::warn!("site-server: journal event {seq} not replayed: {}", r.reason);
         }
+        let state = replayed.state;
         let holds = journal.holds()?;
         let mut closed = Vec::new();
-        for task in open {
+        // Open tasks a hold still covers stay open: their workers go on.
+        for task in replayed.interrupted {
             if !holds.iter().any(|h| h.task == task) {
                 journal.append_with_holds(EventKind::Interrupted, &task, "open when the site authority restarted", &holds)?;
                 closed.push(task);
@@ -180,7 +176,7 @@ impl Authority {
         // Every worker holding a task gets the full wait to be heard from again.
         let now = std::time::Instant::now();
         let last_seen = holds.iter().map(|h| (h.worker.clone(), now)).collect();
-        Ok((Authority { state, holds, journal, waiting: Vec::new(), last_seen }, opened))
+        Ok((Authority { state, holds, journal, waiting: Vec::new(), last_seen, last_event: 0 }, opened))
     }
 
     pub fn state(&self) -> &TaskState {
@@ -191,6 +187,12 @@ impl Authority {
         &self.holds
     }
 
+    /// The journal's last event this authority wrote: it changes with every
+    /// decision that changed the site (what to publish again).
+    pub fn last_event(&self) -> i64 {
+        self.last_event
+    }
+
     /// Decides `r`; what it changed is in the journal when this returns. A
     /// journal that can't be written refuses the request (and the error is
     /// returned for the log).
@@ -199,7 +201,9 @@ impl Authority {
         let (noun, dest) = (trade.target.noun.clone(), trade.destination.noun.clone());
         let (t, d) = (r.task.target.as_str(), r.task.destination.as_str());
         let mine = self.holds.iter().position(|h| h.task == r.task && h.worker == r.worker);
-        let (kind, detail, holds) = match r.kind {
+        // What the request changes: its event, the holds after it, and for a
+        // completion the installed state after it.
+        let (kind, detail, holds, installed) = match r.kind {
             RequestKind::Claim => {
                 if mine.is_some() {
                     return (Decision::Accepted, None); // the same claim again
@@ -258,8 +262,8 @@ impl Authority {
                     )),
                     (None, None) => None,
                 };
+                self.waiting.retain(|w| !(w.key() == me && w.task == r.task));
                 if let Some(reason) = wait {
-                    self.waiting.retain(|w| !(w.key() == me && w.task == r.task));
                     self.waiting.push(Waiting {
                         worker: r.worker.clone(),
                         robot: r.robot.clone(),
@@ -271,7 +275,6 @@ impl Authority {
                     self.waiting.sort_by_key(|w| w.since);
                     return (Decision::Wait { reason }, None);
                 }
-                self.waiting.retain(|w| !(w.key() == me && w.task == r.task));
                 let mut holds = self.holds.clone();
                 holds.push(HoldRecord {
                     task: r.task.clone(),
@@ -280,7 +283,7 @@ impl Authority {
                     started: false,
                     swept: r.swept.clone(),
                 });
-                (EventKind::Approved, format!("given to {} for robot {}", r.worker, r.robot), holds)
+                (EventKind::Approved, format!("given to {} for robot {}", r.worker, r.robot), holds, None)
             }
             RequestKind::Start => {
                 let Some(i) = mine else {
@@ -291,7 +294,7 @@ impl Authority {
                 }
                 let mut holds = self.holds.clone();
                 holds[i].started = true;
-                (EventKind::Started, format!("robot {} of {} started", r.robot, r.worker), holds)
+                (EventKind::Started, format!("robot {} of {} started", r.robot, r.worker), holds, None)
             }
             RequestKind::Complete => {
                 let Some(i) = mine else {
@@ -307,14 +310,7 @@ impl Authority {
                 let mut holds = self.holds.clone();
                 holds.remove(i);
                 let detail = format!("installed by robot {} of {}", r.robot, r.worker);
-                match self.journal.append_with_holds(EventKind::Completed, &r.task, &detail, &holds) {
-                    Ok(_) => {
-                        self.state = state;
-                        self.holds = holds;
-                        return (Decision::Accepted, None);
-                    }
-                    Err(e) => return (journal_refusal(&e), Some(e)),
-                }
+                (EventKind::Completed, detail, holds, Some(state))
             }
             RequestKind::Fail | RequestKind::Interrupt => {
                 let Some(i) = mine else {
@@ -323,12 +319,16 @@ impl Authority {
                 let mut holds = self.holds.clone();
                 holds.remove(i);
                 let kind = if r.kind == RequestKind::Fail { EventKind::Failed } else { EventKind::Interrupted };
-                (kind, format!("{}: {}", r.worker, r.detail), holds)
+                (kind, format!("{}: {}", r.worker, r.detail), holds, None)
             }
         };
         match self.journal.append_with_holds(kind, &r.task, &detail, &holds) {
-            Ok(_) => {
+            Ok(seq) => {
                 self.holds = holds;
+                if let Some(state) = installed {
+                    self.state = state;
+                }
+                self.last_event = seq;
                 (Decision::Accepted, None)
             }
             Err(e) => (journal_refusal(&e), Some(e)),
@@ -348,6 +348,7 @@ impl Authority {
             .map(|h| h.worker.clone())
             .filter(|w| self.last_seen.get(w).is_none_or(|t| t.elapsed() > after))
             .collect();
+        lost.sort();
         lost.dedup();
         lost
     }
@@ -378,27 +379,12 @@ impl Authority {
 
     /// The site state to publish.
     pub fn site_state(&self, frame: &str) -> msg::SiteState {
-        let inst = |t: &Task| msg::Installation {
-            target_id: t.target.to_string(),
-            destination_id: t.destination.to_string(),
-        };
         msg::SiteState {
             header: msg::Header::now(frame),
             site: self.state.site().name().to_string(),
-            installed: self.state.installed().map(|t| inst(&t)).collect(),
-            executing: self.holds.iter().filter(|h| h.started).map(|h| inst(&h.task)).collect(),
-            held: self
-                .holds
-                .iter()
-                .map(|h| msg::TaskHold {
-                    target_id: h.task.target.to_string(),
-                    destination_id: h.task.destination.to_string(),
-                    worker: h.worker.clone(),
-                    robot: h.robot.clone(),
-                    started: h.started,
-                    swept: h.swept.iter().map(msg::SpaceBox::from).collect(),
-                })
-                .collect(),
+            installed: self.state.installed().map(|t| msg::Installation::from(&t)).collect(),
+            executing: self.holds.iter().filter(|h| h.started).map(|h| msg::Installation::from(&h.task)).collect(),
+            held: self.holds.iter().map(msg::TaskHold::from).collect(),
         }
     }
 

@@ -3,8 +3,6 @@
 //! site state (transient local) whenever it changes and every
 //! [`HEARTBEAT`] besides.
 
-use std::time::Instant;
-
 use futures::{FutureExt, StreamExt, pin_mut, select};
 use ros2_client::{MessageTypeName, Publisher};
 use ros2_client::ros2::{QosPolicyBuilder, policy};
@@ -113,7 +111,6 @@ pub fn run_server(
         let stream = requests.async_stream().fuse();
         pin_mut!(stream);
         let mut beat = StreamExt::fuse(async_io::Timer::interval(HEARTBEAT));
-        let mut last_beat = Instant::now();
         let mut told_lost: Vec<String> = Vec::new();
         loop {
             let m = select! {
@@ -121,7 +118,6 @@ pub fn run_server(
                 _ = beat.next() => {
                     lost_apps(&mut authority, settings, &mut told_lost);
                     publish(&authority);
-                    last_beat = Instant::now();
                     continue;
                 }
                 _ = stop.recv().fuse() => break,
@@ -142,10 +138,10 @@ pub fn run_server(
             }
             let (decision, journal_error) = match Request::from_msg(&m) {
                 Ok(r) => {
-                    let before = (authority.state().installed_count(), authority.holds().to_vec());
+                    let before = authority.last_event();
                     let (d, e) = authority.decide(&r);
                     tracing::info!("site-server: {:?} {} from {} ({}): {d:?}", r.kind, r.task, r.worker, r.robot);
-                    if (authority.state().installed_count(), authority.holds().to_vec()) != before {
+                    if authority.last_event() != before {
                         publish(&authority);
                     }
                     (d, e)
@@ -174,10 +170,6 @@ pub fn run_server(
             };
             if let Err(e) = replies.publish(reply) {
                 tracing::warn!("site-server: reply to {} not published: {e:?}", m.worker);
-            }
-            if last_beat.elapsed() > HEARTBEAT * 2 {
-                publish(&authority);
-                last_beat = Instant::now();
             }
         }
     };
