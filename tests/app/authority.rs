@@ -57,6 +57,18 @@ fn settings(domain: u16) -> AuthoritySettings {
 }
 
 fn worker(domain: u16, name: &str, journal: &std::path::Path, say: &[&str]) -> cobuild_testkit::HeadlessApp {
+    worker_on(domain, name, journal, say, Vec::new())
+}
+
+/// A worker's app started again on its journal, as the app does: what the
+/// journal had open is closed there as interrupted and handed to the plugin.
+fn restarted(domain: u16, name: &str, journal: &std::path::Path) -> (cobuild_testkit::HeadlessApp, Vec<Task>) {
+    let site = Site::drywall_lab();
+    let interrupted = Journal::open(journal, &site).unwrap().recover(&site).unwrap().interrupted;
+    (worker_on(domain, name, journal, &[], interrupted.clone()), interrupted)
+}
+
+fn worker_on(domain: u16, name: &str, journal: &std::path::Path, say: &[&str], interrupted: Vec<Task>) -> cobuild_testkit::HeadlessApp {
     let site = Site::drywall_lab();
     let state = TaskState::new(site.clone());
     let fixed = app_robot::static_obstacles(state.site(), None);
@@ -64,7 +76,7 @@ fn worker(domain: u16, name: &str, journal: &std::path::Path, say: &[&str]) -> c
         settings: settings(domain),
         worker: name.into(),
         robot: format!("{name}-arm"),
-        interrupted: Vec::new(),
+        interrupted,
     };
     session_plus(None, Journal::open(journal, &site).unwrap(), state, None, fixed, say, move |app| {
         app.add_plugins(plugin);
@@ -107,6 +119,15 @@ fn say(h: &mut cobuild_testkit::HeadlessApp, text: &str) {
 fn last_reply(h: &cobuild_testkit::HeadlessApp) -> String {
     let d = h.resource::<Dialogue>();
     d.messages.iter().rev().find(|m| m.speaker == Speaker::Robot).map(|m| m.text.clone()).unwrap_or_default()
+}
+
+/// Moves the first joint of `h`'s robot by `by`, as its joint states would.
+fn nudge_robot(h: &mut cobuild_testkit::HeadlessApp, by: f64) {
+    let w = h.app.world_mut();
+    let joint = w.query::<&cobuild_robot::prelude::RobotRoot>().iter(w).next().map(|r| r.joints[0]);
+    if let Some(mut s) = joint.and_then(|j| w.get_mut::<cobuild_robot::prelude::JointState>(j)) {
+        s.position += by;
+    }
 }
 
 /// Every app's confirmed task approved in one frame, once all of them reach
@@ -329,10 +350,32 @@ fn an_app_killed_mid_task_hands_its_task_back_when_it_starts_again() {
     }
     let ApprovalState::Failed { reason, .. } = approval(&bo) else { panic!("{:?}", approval(&bo)) };
     assert!(reason.contains("panel 501 is ana's: robot ana-arm is installing"), "{reason}");
-    // Ana's app starts again on its journal: the task it no longer has in
-    // hand goes back, interrupted, and bo's robot installs 501.
-    let mut ana = worker(d, "ana", &ana_journal, &[]);
+    // Ana's app starts again on its journal while her robot still makes the
+    // motion the killed app sent (a ROS 2 controller goes on without its
+    // client; here the test moves its joints): the task and its space stay
+    // hers until the robot stands still.
+    let (mut ana, interrupted) = restarted(d, "ana", &ana_journal);
+    assert_eq!(interrupted, [Task::new("501", "602")]);
     let apps = &mut [&mut ana, &mut bo];
+    let mut moving_until = None;
+    let mut sign = 1.0;
+    let give_up = Instant::now() + Duration::from_secs(60);
+    while moving_until.is_none_or(|t| Instant::now() < t) {
+        assert!(Instant::now() < give_up, "ana's app did not reach the authority");
+        sign = -sign;
+        nudge_robot(apps[0], sign * 0.01);
+        for h in apps.iter_mut() {
+            h.step();
+        }
+        if moving_until.is_none() && connected(apps[0]) {
+            moving_until = Some(Instant::now() + Duration::from_secs(3));
+        }
+        assert!(!apps[1].resource::<SiteAuthority>().held().is_empty(), "handed back while ana's robot moves");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(!apps[0].resource::<SiteAuthority>().robot_still());
+    // Then the task it no longer has in hand goes back, interrupted, and
+    // bo's robot installs 501.
     step_all(apps, "ana's task handed back", |a| {
         a[1].resource::<SiteAuthority>().held().is_empty() && connected(a[0])
     });

@@ -39,7 +39,11 @@ impl Proc {
         let stdout = child.stdout.take().unwrap();
         std::thread::spawn(move || {
             for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-                eprintln!("[{who}] {line}");
+                // Not the controller's feedback, a line every few percent: a
+                // failure's own message would not show past them.
+                if !line.contains("(controller feedback:") {
+                    eprintln!("[{who}] {line}");
+                }
                 lines.lock().unwrap().push(line);
             }
         });
@@ -103,7 +107,9 @@ fn worker_app(dir: &std::path::Path, d: u16, worker: &str, ns: &str, say: &[&str
     Proc::spawn(worker, &mut cmd)
 }
 
-/// The joint states a robot publishes, as they arrive: (seconds since the epoch, positions).
+/// The joint states a robot publishes: (when it published each, seconds
+/// since the epoch, positions). Its stamps, not when they arrived here: this
+/// process may be slow to read them on a busy machine.
 type Samples = Arc<Mutex<Vec<(f64, Vec<f64>)>>>;
 
 fn record(d: u16, ns: &str, model: &RobotModel, stop: Arc<AtomicBool>) -> (Samples, std::thread::JoinHandle<()>) {
@@ -122,7 +128,8 @@ fn record(d: u16, ns: &str, model: &RobotModel, stop: Arc<AtomicBool>) -> (Sampl
         let bridge = Bridge::start(config).expect("the recorder's node");
         while !stop.load(Ordering::SeqCst) {
             if let Some(Event::Joints { state, received }) = bridge.next_event(Duration::from_millis(100)) {
-                let t = received.duration_since(UNIX_EPOCH).unwrap().as_secs_f64();
+                let stamp = state.stamp.as_secs_f64();
+                let t = if stamp > 0.0 { stamp } else { received.duration_since(UNIX_EPOCH).unwrap().as_secs_f64() };
                 out.lock().unwrap().push((t, state.position));
             }
         }

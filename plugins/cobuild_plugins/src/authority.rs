@@ -9,7 +9,9 @@
 //! guard refuses it here at once. With no site state from the authority for
 //! [`AuthoritySettings::lost_after`], the app says so and refuses to approve
 //! until it is back; started again after a crash, it hands back the tasks it
-//! no longer has in hand.
+//! no longer has in hand once its robot stands still ([`STILL_FOR`]: the
+//! robot's controller may still be making the motion the old app sent, whose
+//! space stays reserved until then), and claims nothing before.
 //!
 //! [`SiteAuthority`] is this plugin's, written only here; the robots' jobs
 //! read each task's [`Claim`] and start a task only once it is granted.
@@ -31,6 +33,17 @@ use crate::robot::RobotJob;
 
 /// How long a claim told to wait waits before it asks again.
 pub const RETRY_AFTER: std::time::Duration = std::time::Duration::from_secs(1);
+
+/// How long this app's robot must stand still before the tasks the app had
+/// under way when it died go back to the site, and before it claims anything
+/// new: the robot's controller goes on with the last motion it was sent
+/// (a ROS 2 controller does not stop when its client is gone), and that
+/// motion's space stays reserved until the robot is done with it.
+pub const STILL_FOR: std::time::Duration = std::time::Duration::from_secs(1);
+
+/// Joint positions closer than this (rad or m) are the same (a real arm's
+/// encoders jitter by less).
+const STILL_EPSILON: f64 = 1e-3;
 
 /// Claims tasks from a site authority over ROS 2.
 #[derive(Clone, Debug)]
@@ -87,6 +100,12 @@ pub struct SiteAuthority {
     /// Tasks whose end this app has told the authority (its robot's, or
     /// ones it found still held for it after a restart).
     closed: std::collections::HashSet<Task>,
+    /// Since when this app's robots have not moved, and their joints then;
+    /// `None`: not known (a robot's joint states don't come).
+    still_since: Option<Instant>,
+    last_positions: Vec<f64>,
+    /// The robot has been seen standing still since the app started.
+    settled: bool,
 }
 
 /// The app's link to the authority.
@@ -139,6 +158,19 @@ impl SiteAuthority {
 
     pub fn is_connected(&self) -> bool {
         self.problem().is_none()
+    }
+
+    /// Whether this app's robot has stood still for [`STILL_FOR`], its joint
+    /// states coming: only then are the tasks the app had under way when it
+    /// died handed back, and new ones claimed.
+    pub fn robot_still(&self) -> bool {
+        self.still_since.is_some_and(|t| t.elapsed() >= STILL_FOR)
+    }
+
+    /// Whether claims wait: until the robot has first been seen standing
+    /// still, and the tasks from before a restart are handed back.
+    fn settling(&self) -> bool {
+        !self.settled || !self.interrupted.is_empty()
     }
 
     /// Where `task`'s claim stands; `None`: not claimed.
@@ -239,12 +271,15 @@ impl Plugin for SiteAuthorityPlugin {
             reports: HashMap::new(),
             closed: Default::default(),
             interrupted: self.interrupted.clone(),
+            still_since: None,
+            last_positions: Vec::new(),
+            settled: false,
         })
         .init_resource::<cobuild_session::SiteActivity>()
         .add_message::<SiteReported>()
         .add_systems(
             Update,
-            (receive, claim_planned, report, refuse_while_lost)
+            (watch_robot, receive, claim_planned, report, refuse_while_lost)
                 .chain()
                 .in_set(AuthoritySystems),
         )
@@ -324,7 +359,7 @@ fn receive(
                 // What the authority holds for this worker now, not what it
                 // held a while ago (its state comes again every second).
                 let age = cobuild_ros::msg::Time::now().as_secs_f64() - stamp;
-                if age < 2.0 * cobuild_ros::authority::HEARTBEAT.as_secs_f64() {
+                if age < 2.0 * cobuild_ros::authority::HEARTBEAT.as_secs_f64() && authority.robot_still() {
                     release_forgotten(&mut authority, site.site().trade());
                 }
             }
@@ -332,9 +367,36 @@ fn receive(
     }
 }
 
+/// Whether this app's robots stand still ([`SiteAuthority::robot_still`]):
+/// their joints unchanged, and, for a robot over ROS 2, its joint states
+/// coming.
+fn watch_robot(
+    mut authority: ResMut<SiteAuthority>,
+    robots: Query<(&RobotRoot, Option<&cobuild_ros::RosLink>)>,
+    states: Query<&JointState>,
+) {
+    if robots.iter().any(|(_, link)| link.is_some_and(|l| !l.is_connected())) {
+        if authority.still_since.is_some() {
+            authority.still_since = None;
+        }
+        return;
+    }
+    let now: Vec<f64> = robots.iter().flat_map(|(root, _)| root.positions(&states)).collect();
+    let moved = now.len() != authority.last_positions.len()
+        || now.iter().zip(&authority.last_positions).any(|(a, b)| (a - b).abs() > STILL_EPSILON);
+    if moved || authority.still_since.is_none() {
+        authority.still_since = Some(Instant::now());
+        authority.last_positions = now;
+    }
+    if !authority.settled && authority.robot_still() {
+        authority.settled = true;
+    }
+}
+
 /// Tasks the authority still has as this worker's that this app does not
 /// have in hand — it was restarted (killed, crashed) while they were under
-/// way — are told as interrupted: where the panel is, the worker checks.
+/// way — are told as interrupted once its robot stands still: where the
+/// panel is, the worker checks.
 fn release_forgotten(authority: &mut SiteAuthority, trade: &cobuild_task::Trade) {
     let forgotten: Vec<Task> = authority
         .held
@@ -370,8 +432,9 @@ fn claim_planned(
     mut collisions: Local<Collisions>,
     site: Res<cobuild_session::SiteTasks>,
 ) {
-    // First, what the app's journal closed at start, before any new claim.
-    if authority.link() == Link::Up {
+    // First, what the app's journal closed at start, before any new claim,
+    // once the robot is done with the motion it may still be making.
+    if authority.link() == Link::Up && authority.robot_still() {
         for task in std::mem::take(&mut authority.interrupted) {
             authority.hand_back(task, site.site().trade());
         }
@@ -390,6 +453,10 @@ fn claim_planned(
         let claim = match authority.link() {
             // Asked once the authority is heard from.
             Link::Connecting(_) => continue,
+            Link::Up if authority.settling() => Claim::Waiting {
+                reason: "the robot must stand still first (it may be finishing a motion from before the app started)".into(),
+                since: Instant::now(),
+            },
             Link::Down(why) => Claim::Refused(format!("{why}; approve again once it is back")),
             Link::Up => {
                 let pp = job.ready_pick_place();
