@@ -29,6 +29,21 @@ pub enum ClientEvent {
     State(msg::SiteState),
 }
 
+/// How an app reads the site state: best effort, volatile, keep last 1. The
+/// authority publishes it whole every [`super::HEARTBEAT`], so the next one
+/// is never more than a second away; a reliable, transient-local reader
+/// joining late would first be replayed, in order, every sample the
+/// authority's writer still keeps (RustDDS keeps up to 32 that no reader has
+/// acknowledged) — the state of half a minute ago, caught up on slowly.
+pub fn state_qos() -> ros2_client::ros2::QosPolicies {
+    use ros2_client::ros2::{QosPolicyBuilder, policy};
+    QosPolicyBuilder::new()
+        .reliability(policy::Reliability::BestEffort)
+        .durability(policy::Durability::Volatile)
+        .history(policy::History::KeepLast { depth: 1 })
+        .build()
+}
+
 enum ToNode {
     Send(SiteRequest),
     /// Stop sending request `id` again (it no longer matters).
@@ -156,7 +171,7 @@ fn run(
     let t = topics(&mut node, &settings)?;
     let requests: Publisher<SiteRequest> = node::created(node.create_publisher(&t.requests, None))?;
     let replies = node::created(node.create_subscription::<SiteReply>(&t.replies, None))?;
-    let site = node::created(node.create_subscription::<msg::SiteState>(&t.site, None))?;
+    let site = node::created(node.create_subscription::<msg::SiteState>(&t.site, Some(state_qos())))?;
     let spinner = node::created(node.spinner())?;
     let ex = async_executor::LocalExecutor::new();
     ex.spawn(async move {

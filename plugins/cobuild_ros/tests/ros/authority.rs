@@ -167,7 +167,7 @@ fn two_apps_claim_one_panel_over_dds_and_the_authority_restarts_on_its_journal()
     let server = ServerThread::start(&site, &path, &settings);
     let mut ana = AuthorityClient::start(settings.clone(), "ana").unwrap();
     let mut bo = AuthorityClient::start(settings.clone(), "bo").unwrap();
-    // A late joiner gets the site state (transient local, and every second).
+    // They get the site state (published every second).
     state_until(&ana, "the site", |s| s.site == site.name());
     state_until(&bo, "the site", |s| s.site == site.name());
     let a = ana.send(&req(RequestKind::Claim, "ana", "503", "604"));
@@ -276,4 +276,28 @@ fn a_lost_apps_tasks_stay_its_own_or_are_released_as_configured() {
             }
         }
     }
+}
+
+#[test]
+fn an_app_joining_an_authority_that_has_run_a_while_gets_the_site_as_it_is_now() {
+    let site = Site::drywall_lab();
+    let dir = tempfile::tempdir().unwrap();
+    let settings = AuthoritySettings {
+        domain_id: Some(domain()),
+        ..Default::default()
+    };
+    let _server = ServerThread::start(&site, &dir.path().join("authority.sqlite"), &settings);
+    // Ten site states published with no one to read them.
+    std::thread::sleep(Duration::from_secs(10));
+    let late = AuthorityClient::start(settings, "late").unwrap();
+    let end = Instant::now() + Duration::from_secs(20);
+    let first = loop {
+        assert!(Instant::now() < end, "no site state");
+        if let Some(ClientEvent::State(s)) = late.next_event(Duration::from_millis(100)) {
+            break s;
+        }
+    };
+    let age = cobuild_ros::msg::Time::now().as_secs_f64() - first.header.stamp.as_secs_f64();
+    // Not the authority's first states, replayed: the one of the last second or two.
+    assert!(age < 3.0, "the first site state a late app got was {age:.1} s old");
 }
