@@ -15,7 +15,7 @@
 //! |---|---|---|
 //! | `/cobuild/site/requests` | `cobuild_msgs/SiteRequest` | reliable, volatile, keep last 50 |
 //! | `/cobuild/site/replies` | `cobuild_msgs/SiteReply` | reliable, volatile, keep last 50 |
-//! | `/cobuild/site_state` | `cobuild_msgs/SiteState` | reliable, transient local, keep last 1; again every second |
+//! | `/cobuild/site_state` | `cobuild_msgs/SiteState` | reliable, transient local, keep last 1; again every second (apps read it best effort: [`client::state_qos`]) |
 //!
 //! A request is answered the same however often it comes (a claim already
 //! given to the same worker is given again, a completion already applied is
