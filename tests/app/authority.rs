@@ -391,3 +391,66 @@ fn an_app_killed_mid_task_hands_its_task_back_when_it_starts_again() {
     assert!(events[2].detail.contains("the app was restarted during the task; check panel 501 by hand"), "{}", events[2].detail);
     assert!(events[3].detail.contains("given to bo"), "{}", events[3].detail);
 }
+
+/// Steps `apps`, moving the first app's robot as its joint states would,
+/// until `done` holds.
+fn step_moving(apps: &mut [&mut cobuild_testkit::HeadlessApp], what: &str, mut done: impl FnMut(&mut [&mut cobuild_testkit::HeadlessApp]) -> bool) {
+    let end = Instant::now() + Duration::from_secs(60);
+    let mut sign = 1.0;
+    while !done(apps) {
+        assert!(Instant::now() < end, "timed out waiting for {what}");
+        sign = -sign;
+        nudge_robot(apps[0], sign * 0.01);
+        for h in apps.iter_mut() {
+            h.step();
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn a_task_approved_while_the_restarted_apps_robot_still_moves_is_not_claimed_and_its_end_releases_nothing() {
+    use cobuild_robot::prelude::Phase;
+    let d = crate::ros::domain();
+    let dir = tempfile::tempdir().unwrap();
+    let server_journal = dir.path().join("authority.sqlite");
+    let mut server = Server::start(d, &server_journal);
+    let ana_journal = dir.path().join("ana.sqlite");
+    let mut ana = worker(d, "ana", &ana_journal, &["panel 501 to stud 602", "yes"]);
+    {
+        let apps = &mut [&mut ana];
+        step_all(apps, "ana's plan", |a| connected(a[0]) && plan_ready(a[0].app.world_mut()));
+        apps[0].send(ApproveRequested);
+        step_all(apps, "ana's robot carrying 501", |a| {
+            let w = a[0].app.world_mut();
+            let mut q = w.query::<&cobuild_robot::prelude::RobotMotion>();
+            q.iter(w).next().is_some_and(|m| m.phase() == Some(Phase::Carry))
+        });
+    }
+    drop(ana);
+    // Started again while its robot still moves, the worker asks for 501
+    // again and approves: the claim is not sent.
+    let (mut ana, _) = restarted(d, "ana", &ana_journal);
+    say(&mut ana, "panel 501 to stud 602");
+    say(&mut ana, "yes");
+    let mut observer = worker(d, "observer", &dir.path().join("observer.sqlite"), &[]);
+    let task = Task::new("501", "602");
+    let apps = &mut [&mut ana, &mut observer];
+    step_moving(apps, "ana's plan", |a| connected(a[0]) && plan_ready(a[0].app.world_mut()));
+    apps[0].send(ApproveRequested);
+    step_moving(apps, "ana's claim held back", |a| matches!(a[0].resource::<SiteAuthority>().claim(&task), Some(Claim::NotYet(_))));
+    let line = cobuild_plugins::robot::first_job(apps[0].app.world_mut()).unwrap().1.0.clone().unwrap_or_default();
+    assert!(line.starts_with("Waiting: the robot must stand still first"), "{line}");
+    // The authority goes away: the approval ends refused, and nothing about
+    // the claim it never saw is told to it once it is back — the killed
+    // app's 501, and its space, stay held while the robot moves.
+    server.kill();
+    step_moving(apps, "the approval to end", |a| ended(a[0]));
+    let _server = Server::start(d, &server_journal);
+    step_moving(apps, "both apps to reconnect", |a| a.iter().all(|h| connected(h)));
+    let until = Instant::now() + Duration::from_secs(3);
+    step_moving(apps, "three seconds", |a| {
+        assert!(a[1].resource::<SiteAuthority>().held().iter().any(|h| h.task == task && h.worker == "ana"), "501 released while ana's robot moves");
+        Instant::now() > until
+    });
+}

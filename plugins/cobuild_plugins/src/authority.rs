@@ -73,6 +73,10 @@ pub enum Claim {
     Granted,
     /// Not this worker's to do, and why.
     Refused(String),
+    /// Not asked yet, and why: the robot has not stood still since the app
+    /// started ([`STILL_FOR`]). The authority has not seen this claim, so
+    /// nothing about it is told to it should the task end meanwhile.
+    NotYet(String),
 }
 
 /// The app's link to the site authority and its claims.
@@ -446,17 +450,16 @@ fn claim_planned(
             continue;
         }
         match authority.claim(task) {
-            None => {}
+            None | Some(Claim::NotYet(_)) => {}
             Some(Claim::Waiting { since, .. }) if since.elapsed() >= RETRY_AFTER => {}
             Some(_) => continue,
         }
         let claim = match authority.link() {
             // Asked once the authority is heard from.
             Link::Connecting(_) => continue,
-            Link::Up if authority.settling() => Claim::Waiting {
-                reason: "the robot must stand still first (it may be finishing a motion from before the app started)".into(),
-                since: Instant::now(),
-            },
+            Link::Up if authority.settling() => Claim::NotYet(
+                "the robot must stand still first (it may be finishing a motion from before the app started)".into(),
+            ),
             Link::Down(why) => Claim::Refused(format!("{why}; approve again once it is back")),
             Link::Up => {
                 let pp = job.ready_pick_place();
@@ -492,7 +495,7 @@ fn report(
     for e in ended.read() {
         let Some(claim) = authority.claims.remove(&e.task) else { continue };
         let kind = match (&claim, &e.end) {
-            (Claim::Refused(_), _) => continue,
+            (Claim::Refused(_) | Claim::NotYet(_), _) => continue,
             (Claim::Granted, TaskEnd::Completed) => RequestKind::Complete,
             (_, TaskEnd::Interrupted { .. }) => RequestKind::Interrupt,
             _ => RequestKind::Fail,

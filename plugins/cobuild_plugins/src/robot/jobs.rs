@@ -372,7 +372,7 @@ fn execute_approved(
                 RobotLine::say(line.reborrow(), ASKING);
                 continue;
             }
-            Some(Some(Claim::Waiting { reason, .. })) => {
+            Some(Some(Claim::Waiting { reason, .. } | Claim::NotYet(reason))) => {
                 RobotLine::say(line.reborrow(), format!("Waiting: {reason}"));
                 continue;
             }
