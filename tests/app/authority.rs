@@ -121,6 +121,19 @@ fn last_reply(h: &cobuild_testkit::HeadlessApp) -> String {
     d.messages.iter().rev().find(|m| m.speaker == Speaker::Robot).map(|m| m.text.clone()).unwrap_or_default()
 }
 
+/// The first app's confirmed task approved once planned, stepped until its
+/// robot carries the panel.
+fn approve_until_carrying(apps: &mut [&mut cobuild_testkit::HeadlessApp]) {
+    use cobuild_robot::prelude::Phase;
+    step_all(apps, "the first app's plan", |a| plan_ready(a[0].app.world_mut()));
+    apps[0].send(ApproveRequested);
+    step_all(apps, "the first app's robot carrying its panel", |a| {
+        let w = a[0].app.world_mut();
+        let mut q = w.query::<&cobuild_robot::prelude::RobotMotion>();
+        q.iter(w).next().is_some_and(|m| m.phase() == Some(Phase::Carry))
+    });
+}
+
 /// Moves the first joint of `h`'s robot by `by`, as its joint states would.
 fn nudge_robot(h: &mut cobuild_testkit::HeadlessApp, by: f64) {
     let w = h.app.world_mut();
@@ -321,7 +334,6 @@ fn two_robots_whose_motions_share_space_take_turns() {
 
 #[test]
 fn an_app_killed_mid_task_hands_its_task_back_when_it_starts_again() {
-    use cobuild_robot::prelude::Phase;
     let d = crate::ros::domain();
     let dir = tempfile::tempdir().unwrap();
     let server_journal = dir.path().join("authority.sqlite");
@@ -332,13 +344,7 @@ fn an_app_killed_mid_task_hands_its_task_back_when_it_starts_again() {
     {
         let apps = &mut [&mut ana, &mut bo];
         step_all(apps, "both apps to reach the authority", |a| a.iter().all(|h| connected(h)));
-        step_all(apps, "ana's plan", |a| plan_ready(a[0].app.world_mut()));
-        apps[0].send(ApproveRequested);
-        step_all(apps, "ana's robot carrying 501", |a| {
-            let w = a[0].app.world_mut();
-            let mut q = w.query::<&cobuild_robot::prelude::RobotMotion>();
-            q.iter(w).next().is_some_and(|m| m.phase() == Some(Phase::Carry))
-        });
+        approve_until_carrying(apps);
     }
     // Killed mid-task: gone without a word.
     drop(ana);
@@ -410,7 +416,6 @@ fn step_moving(apps: &mut [&mut cobuild_testkit::HeadlessApp], what: &str, mut d
 
 #[test]
 fn a_task_approved_while_the_restarted_apps_robot_still_moves_is_not_claimed_and_its_end_releases_nothing() {
-    use cobuild_robot::prelude::Phase;
     let d = crate::ros::domain();
     let dir = tempfile::tempdir().unwrap();
     let server_journal = dir.path().join("authority.sqlite");
@@ -419,13 +424,8 @@ fn a_task_approved_while_the_restarted_apps_robot_still_moves_is_not_claimed_and
     let mut ana = worker(d, "ana", &ana_journal, &["panel 501 to stud 602", "yes"]);
     {
         let apps = &mut [&mut ana];
-        step_all(apps, "ana's plan", |a| connected(a[0]) && plan_ready(a[0].app.world_mut()));
-        apps[0].send(ApproveRequested);
-        step_all(apps, "ana's robot carrying 501", |a| {
-            let w = a[0].app.world_mut();
-            let mut q = w.query::<&cobuild_robot::prelude::RobotMotion>();
-            q.iter(w).next().is_some_and(|m| m.phase() == Some(Phase::Carry))
-        });
+        step_all(apps, "ana's app to reach the authority", |a| connected(a[0]));
+        approve_until_carrying(apps);
     }
     drop(ana);
     // Started again while its robot still moves, the worker asks for 501
