@@ -165,9 +165,14 @@ pub struct RobotSimArgs {
     /// The DDS domain (default: ros.domain_id, else ROS_DOMAIN_ID, else 0).
     #[arg(long)]
     pub domain_id: Option<u16>,
-    /// Namespace for every name (default: ros.namespace).
+    /// Namespace for every name (default: the --site-robot's namespace, else
+    /// ros.namespace).
     #[arg(long)]
     pub namespace: Option<String>,
+    /// Simulate this robot of the configuration's `[[robots]]` (its
+    /// description and namespace) instead of the `robot` key's.
+    #[arg(long, value_name = "NAME")]
+    pub site_robot: Option<String>,
     /// Where the joints start, comma-separated (default: the built-in arm's
     /// home, or zero within limits).
     #[arg(long, value_delimiter = ',')]
@@ -175,6 +180,10 @@ pub struct RobotSimArgs {
     /// Stop after this many seconds (default: run until killed).
     #[arg(long)]
     pub seconds: Option<f64>,
+    /// Stop when the process that started it ends (`--spawn-sim` starts it
+    /// so: a killed app leaves no simulator behind).
+    #[arg(long)]
+    pub exit_with_parent: bool,
 }
 
 #[derive(Clone, Debug, Subcommand)]

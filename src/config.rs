@@ -16,6 +16,7 @@
 //! | `robot_placement` (`kind = "along-wall"`; `"fixed"` with `position`, `yaw_degrees`; `"track"` with `start`, `end`, `height`) | — | `--robot-base X,Y,Z[,YAW]`, `--robot-track X1,Y1,X2,Y2[,HEIGHT]` | along the wall, where the built-in arm's track starts |
 //! | `robot_payload_kg` | `COBUILD_ROBOT_PAYLOAD` | `--robot-payload` | the maker's rating for the arms Cobuild knows, else unchecked |
 //! | `journal` | `COBUILD_JOURNAL` | `--journal` | `<data dir>/cobuild/journal-<site>.sqlite` |
+//! | `[[robots]]` (each `name`, `file`, `args`, `joint_limits`, `placement`, `payload_kg`, `namespace`: several robots in one app; then no `robot*` key) | — | — | none: one robot, as the `robot*` keys have it, named `authority.robot` |
 //! | `robot_backend` (`local`/`ros`) | `COBUILD_ROBOT_BACKEND` | `--robot-backend` | `local` (the simulated arm in the app) |
 //! | `ros.domain_id` | `ROS_DOMAIN_ID` | — | 0 |
 //! | `ros.namespace`, `trajectory_action`, `joint_states_topic`, `vacuum_service`, `task_topic`, `site_topic` | — | — | none, `/arm_controller/follow_joint_trajectory`, `/joint_states`, `/vacuum`, `/cobuild/task`, `/cobuild/site_state` |
@@ -65,6 +66,9 @@ pub struct Config {
     /// The most the robot may carry, kg; `None`: its maker's rating where
     /// Cobuild knows the arm.
     pub robot_payload_kg: Option<f64>,
+    /// The site's robots in this app, each its own (`[[robots]]`); empty:
+    /// one, as the `robot*` keys have it.
+    pub robots: Vec<RobotConfig>,
     /// The journal file; `None`: the default under the user's data dir.
     pub journal: Option<PathBuf>,
     pub xr: XrMode,
@@ -89,6 +93,35 @@ pub struct Config {
     pub ros: RosConfig,
     /// Who decides which worker's robot does which task.
     pub authority: AuthorityConfig,
+}
+
+/// One robot of `[[robots]]`: its name on the site, its description and
+/// placement (as the top-level `robot*` keys), and its ROS 2 namespace.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// What the worker calls it ("robot2": also "robot 2", "robot two"),
+    /// what the chat and the site authority show.
+    pub name: String,
+    /// A URDF or xacro file; none: the built-in arm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<PathBuf>,
+    /// Its xacro arguments (`name:=value`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub args: Vec<String>,
+    /// A MoveIt `joint_limits.yaml` for it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_limits: Option<PathBuf>,
+    /// Where it stands (as `robot_placement`).
+    #[serde(default)]
+    pub placement: cobuild_robot::Placement,
+    /// The most it may carry, kg.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload_kg: Option<f64>,
+    /// Its ROS 2 namespace (controller, joint states, vacuum under it);
+    /// none: `ros.namespace`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub namespace: Option<String>,
 }
 
 /// `embedded`: this app alone decides (one worker on the site); `ros`: a
@@ -147,18 +180,22 @@ impl Config {
             return None;
         }
         let worker = self.authority.worker.clone().or_else(|| env("USER")).unwrap_or_else(|| "worker".into());
-        let ns = self.ros.bridge.namespace.trim_matches('/');
-        let robot = self
-            .authority
-            .robot
-            .clone()
-            .unwrap_or_else(|| if ns.is_empty() { "robot".into() } else { ns.into() });
         Some(cobuild_plugins::authority::SiteAuthorityPlugin {
             settings: self.authority_settings(),
             worker,
-            robot,
+            robot: self.robot_name(),
             interrupted: Vec::new(),
         })
+    }
+
+    /// The name of the app's one robot (no `[[robots]]`): `authority.robot`,
+    /// else its ROS namespace, else "robot".
+    pub fn robot_name(&self) -> String {
+        let ns = self.ros.bridge.namespace.trim_matches('/');
+        self.authority
+            .robot
+            .clone()
+            .unwrap_or_else(|| if ns.is_empty() { "robot".into() } else { ns.into() })
     }
 }
 
@@ -280,6 +317,7 @@ impl Default for Config {
             robot_joint_limits: None,
             robot_placement: cobuild_robot::Placement::default(),
             robot_payload_kg: None,
+            robots: Vec::new(),
             journal: None,
             xr: XrMode::Off,
             window: WindowConfig::default(),
@@ -499,6 +537,7 @@ impl Config {
         if let Some(message) = config.robot_placement.problem() {
             return Err(ConfigError::Invalid { key: "robot_placement", message });
         }
+        config.check_robots()?;
         if let Some(kg) = config.robot_payload_kg
             && !(kg.is_finite() && kg > 0.0)
         {
@@ -508,6 +547,49 @@ impl Config {
             });
         }
         Ok(config)
+    }
+
+    /// `[[robots]]`, where given, names every robot: each with its own name
+    /// and a placement and payload that can be, and no top-level `robot*`
+    /// key (or flag) beside it, which would be ambiguous.
+    fn check_robots(&self) -> Result<(), ConfigError> {
+        if self.robots.is_empty() {
+            return Ok(());
+        }
+        let invalid = |message: String| Err(ConfigError::Invalid { key: "robots", message });
+        let defaults = Config::default();
+        if self.robot != defaults.robot
+            || self.robot_args != defaults.robot_args
+            || self.robot_joint_limits != defaults.robot_joint_limits
+            || self.robot_placement != defaults.robot_placement
+            || self.robot_payload_kg != defaults.robot_payload_kg
+        {
+            return invalid(
+                "[[robots]] lists the site's robots: give each its file, placement and payload there, \
+                 not with robot, robot_args, robot_joint_limits, robot_placement or robot_payload_kg \
+                 (or their flags)"
+                    .into(),
+            );
+        }
+        let mut seen = std::collections::HashSet::new();
+        for r in &self.robots {
+            let name = r.name.trim();
+            if name.is_empty() || name.chars().any(char::is_whitespace) {
+                return invalid(format!("robot name {:?}: one word, as the worker says it (\"robot2\")", r.name));
+            }
+            if !seen.insert(name.to_lowercase()) {
+                return invalid(format!("two robots are called {name}"));
+            }
+            if let Some(message) = r.placement.problem() {
+                return invalid(format!("{name}'s placement: {message}"));
+            }
+            if let Some(kg) = r.payload_kg
+                && !(kg.is_finite() && kg > 0.0)
+            {
+                return invalid(format!("{name}'s payload_kg: {kg} is not a payload: kilograms above zero"));
+            }
+        }
+        Ok(())
     }
 
     /// The worker's language: `dialogue.language`, else `voice.language`

@@ -38,10 +38,10 @@ pub fn add_session(
     state: TaskState,
     bim: Option<cobuild_bim::BimModel>,
     journal: Journal,
-    robot: cobuild_robot::RobotDescription,
+    robots: Vec<cobuild_plugins::robot::SiteRobotSpec>,
 ) {
     app.add_plugins(CobuildPlugins {
-        robot,
+        robots,
         ..CobuildPlugins::new(state, bim, journal)
     });
 }
@@ -92,10 +92,12 @@ struct Script {
     scripted: bool,
 }
 
-/// Each new line of the conversation, and each new robot line, to stdout.
+/// Each new line of the conversation, and each new robot line, to stdout
+/// ("robot: …", or "robot2: …" where the app has several robots).
 fn print_lines(
     dialogue: Res<cobuild_dialogue::Dialogue>,
-    robots: Query<&cobuild_session::RobotLine, Changed<cobuild_session::RobotLine>>,
+    robots: Query<(&cobuild_session::RobotLine, Option<&cobuild_session::RobotName>), Changed<cobuild_session::RobotLine>>,
+    all: Query<(), With<cobuild_session::RobotLine>>,
     mut printed: Local<usize>,
 ) {
     use std::io::Write;
@@ -104,9 +106,11 @@ fn print_lines(
         let _ = writeln!(out, "{}> {}", m.speaker.as_str(), m.text);
     }
     *printed = dialogue.messages.len();
-    for line in &robots {
+    let several = all.iter().count() > 1;
+    for (line, name) in &robots {
         if let Some(l) = &line.0 {
-            let _ = writeln!(out, "robot: {l}");
+            let who = name.filter(|_| several).map_or("robot", |n| n.0.as_str());
+            let _ = writeln!(out, "{who}: {l}");
         }
     }
 }

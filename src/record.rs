@@ -281,7 +281,13 @@ pub fn replay(
     let journal = Journal::open(&journal_path, &loaded.site)?;
     let state = TaskState::new(loaded.site);
     let mut app = crate::headless::app(Some(Duration::from_secs_f64(1.0 / 60.0)));
-    crate::headless::add_session(&mut app, state, loaded.bim, journal, Default::default());
+    crate::headless::add_session(
+        &mut app,
+        state,
+        loaded.bim,
+        journal,
+        vec![cobuild_plugins::robot::SiteRobotSpec::new("robot", Default::default())],
+    );
     let mut app = crate::headless::ready(app);
     let end = lines
         .iter()

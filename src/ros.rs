@@ -15,7 +15,24 @@ pub fn robot_sim(
     args: &crate::cli::RobotSimArgs,
 ) -> Result<ExitCode, crate::StartError> {
     node_logging();
-    let model = crate::robot::description(config.robot.as_deref(), config).load()?;
+    let entry = match &args.site_robot {
+        Some(name) => Some(config.robots.iter().find(|r| r.name.eq_ignore_ascii_case(name)).ok_or_else(|| {
+            let known: Vec<&str> = config.robots.iter().map(|r| r.name.as_str()).collect();
+            crate::config::ConfigError::Invalid {
+                key: "robots",
+                message: format!(
+                    "--site-robot {name}: no such robot in [[robots]] ({})",
+                    if known.is_empty() { "none listed".to_owned() } else { known.join(", ") }
+                ),
+            }
+        })?),
+        None => None,
+    };
+    let (description, file) = match entry {
+        Some(r) => (crate::robot::site_robot(r), r.file.clone()),
+        None => (crate::robot::description(config.robot.as_deref(), config), config.robot.clone()),
+    };
+    let model = description.load()?;
     let joints: Vec<sim::SimJoint> = model
         .joints
         .iter()
@@ -26,7 +43,7 @@ pub fn robot_sim(
             velocity: j.velocity,
         })
         .collect();
-    let home = match (&args.home, &config.robot) {
+    let home = match (&args.home, &file) {
         (Some(h), _) => h.clone(),
         (None, None) => cobuild_robot::site::BUILT_IN_HOME.to_vec(),
         (None, Some(_)) => joints
@@ -38,13 +55,16 @@ pub fn robot_sim(
     if let Some(d) = args.domain_id {
         settings.domain_id = Some(d);
     }
-    if let Some(ns) = &args.namespace {
+    if let Some(ns) = args.namespace.as_ref().or(entry.and_then(|r| r.namespace.as_ref())) {
         settings.namespace = ns.clone();
     }
     let mut cfg = sim::SimConfig::new(settings, joints, home);
     cfg.rate_hz = args.rate;
     cfg.time_scale = args.time_scale.unwrap_or(config.ros.sim_time_scale);
     let rx = stop_after(args.seconds);
+    if args.exit_with_parent {
+        exit_with_parent(rx.clone());
+    }
     eprintln!(
         "cobuild robot-sim: {} ({} joints), Ctrl-C to stop",
         model.source,
@@ -83,22 +103,54 @@ pub fn stop_after(seconds: Option<f64>) -> async_channel::Receiver<()> {
     rx
 }
 
-/// `cobuild robot-sim` as a child of the app (`--spawn-sim`); killed with it.
+/// Ends the process when the one that started it has ended, however it
+/// ended (a killed app leaves no simulator behind): its parent changes
+/// then. Checked twice a second.
+fn exit_with_parent(stop: async_channel::Receiver<()>) {
+    let parent = std::os::unix::process::parent_id();
+    std::thread::spawn(move || {
+        while std::os::unix::process::parent_id() == parent {
+            std::thread::sleep(std::time::Duration::from_millis(500));
+        }
+        eprintln!("cobuild robot-sim: the app that started it is gone; stopping");
+        // The simulator's loop reads the channel: closed, it stops.
+        stop.close();
+    });
+}
+
+/// `cobuild robot-sim` as children of the app (`--spawn-sim`), one per
+/// robot; killed with it.
 #[derive(Resource)]
-pub struct SimChild(pub Child);
+pub struct SimChild(pub Vec<Child>);
 
 impl Drop for SimChild {
     fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
+        for c in &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
     }
 }
 
-/// Starts `cobuild robot-sim` with the app's robot, domain and namespace.
-pub fn spawn_sim(
+/// Starts `cobuild robot-sim` for each of the app's robots, on its domain
+/// and namespace.
+pub fn spawn_sim(config: &Config, args: &crate::cli::RunArgs) -> Result<SimChild, crate::StartError> {
+    let mut children = SimChild(Vec::new());
+    if config.robots.is_empty() {
+        children.0.push(spawn_one_sim(config, args, None)?);
+    }
+    for r in &config.robots {
+        children.0.push(spawn_one_sim(config, args, Some(r))?);
+    }
+    Ok(children)
+}
+
+/// One `cobuild robot-sim`: the `robot` key's, or `site_robot` of `[[robots]]`.
+fn spawn_one_sim(
     config: &Config,
     args: &crate::cli::RunArgs,
-) -> Result<SimChild, crate::StartError> {
+    site_robot: Option<&crate::config::RobotConfig>,
+) -> Result<Child, crate::StartError> {
     let exe = std::env::current_exe()
         .map_err(|source| crate::StartError::SpawnSim { exe: "cobuild".into(), source })?;
     let mut cmd = std::process::Command::new(&exe);
@@ -116,14 +168,21 @@ pub fn spawn_sim(
         }
     }
     let domain = config.ros.bridge.domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())?;
+    let mut namespace = &config.ros.bridge.namespace;
+    if let Some(r) = site_robot {
+        cmd.args(["--site-robot", &r.name]);
+        namespace = r.namespace.as_ref().unwrap_or(namespace);
+    }
     cmd.args(["--domain-id", &domain.to_string()])
-        .args(["--namespace", &config.ros.bridge.namespace])
+        .arg("--exit-with-parent")
+        .args(["--namespace", namespace])
         .args(["--time-scale", &config.ros.sim_time_scale.to_string()])
         .stdin(Stdio::null());
     let child = cmd.spawn().map_err(|source| crate::StartError::SpawnSim { exe: exe.clone(), source })?;
     eprintln!(
-        "cobuild: started robot-sim (pid {}) on ROS domain {domain}",
-        child.id()
+        "cobuild: started robot-sim (pid {}) on ROS domain {domain}{}",
+        child.id(),
+        site_robot.map(|r| format!(" for {}", r.name)).unwrap_or_default()
     );
-    Ok(SimChild(child))
+    Ok(child)
 }

@@ -52,7 +52,7 @@ fn app(config: &Config, extra: usize) -> Result<App, StartError> {
         state,
         loaded.bim,
         journal,
-        crate::robot::robot_from_config(config),
+        crate::robot::robot_specs(config),
     );
     app.add_plugins(PointerPlugin::default());
     let mut app = crate::headless::ready(app);

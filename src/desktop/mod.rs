@@ -92,7 +92,7 @@ pub fn session_plugins(
             prompt: None,
             language: config.language(),
         },
-        robot: crate::robot::robot_from_config(config),
+        robots: crate::robot::robot_specs(config),
         ros: (config.robot_backend == crate::config::RobotBackend::Ros).then(|| config.ros.settings()),
         authority: config.authority_plugin(|k| std::env::var(k).ok()).map(|mut a| {
             a.interrupted = session.interrupted.clone();

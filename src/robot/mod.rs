@@ -7,6 +7,40 @@ pub mod inspect;
 use cobuild_plugins::robot::ros_package_path;
 pub use inspect::{inspect, inspect_text};
 
+/// The site's robots in this app: `[[robots]]`, each with its own
+/// description, placement and ROS 2 namespace; else the one robot of the
+/// `robot*` keys ([`robot_from_config`]), named [`crate::config::Config::robot_name`].
+pub fn robot_specs(config: &crate::config::Config) -> Vec<cobuild_plugins::robot::SiteRobotSpec> {
+    if config.robots.is_empty() {
+        return vec![cobuild_plugins::robot::SiteRobotSpec::new(config.robot_name(), robot_from_config(config))];
+    }
+    config
+        .robots
+        .iter()
+        .map(|r| cobuild_plugins::robot::SiteRobotSpec {
+            name: r.name.clone(),
+            description: site_robot(r),
+            ros: r.namespace.as_ref().map(|ns| cobuild_ros::RosSettings {
+                namespace: ns.clone(),
+                ..config.ros.settings()
+            }),
+        })
+        .collect()
+}
+
+/// One robot of `[[robots]]`, its packages along `ROS_PACKAGE_PATH`.
+pub fn site_robot(r: &crate::config::RobotConfig) -> cobuild_robot::RobotDescription {
+    cobuild_robot::RobotDescription {
+        file: r.file.clone(),
+        package_paths: if r.file.is_some() { ros_package_path() } else { Vec::new() },
+        xacro_args: r.args.clone(),
+        joint_limits: r.joint_limits.clone(),
+        tool_link: None,
+        placement: r.placement.clone(),
+        payload_kg: r.payload_kg,
+    }
+}
+
 /// The robot the configuration names (`robot`, `robot_args`,
 /// `robot_joint_limits`, `robot_placement`, `robot_payload_kg`), its packages
 /// along `ROS_PACKAGE_PATH`.

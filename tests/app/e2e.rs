@@ -440,6 +440,8 @@ fn four_panels(ros: Option<u16>) {
             Verdict::Reject(RejectionKind::NotPresent) => "not present",
             Verdict::Reject(RejectionKind::BeyondPayload) => "beyond payload",
             Verdict::Reject(RejectionKind::PartialInformation) => "partial",
+            Verdict::Reject(RejectionKind::NoSuchRobot) => "no such robot",
+            Verdict::Reject(RejectionKind::OutOfReach) => "out of reach",
             Verdict::Clarify => "clarify",
             Verdict::ConfirmSequence { .. } => "sequence",
             Verdict::RejectStep { .. } => "step refused",

@@ -14,6 +14,7 @@ mod headset;
 mod render;
 mod record;
 mod robot;
+mod robots;
 mod ros;
 mod scene;
 mod self_contained;

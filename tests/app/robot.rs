@@ -669,7 +669,7 @@ fn session_with_robot(journal: Journal, robot: cobuild_robot::RobotDescription, 
     let say: Vec<String> = say.iter().map(|s| s.to_string()).collect();
     Headless::new().with_assets().frame(Duration::from_millis(50)).build_with(move |app| {
         app.add_plugins(CobuildPlugins {
-            robot,
+            robots: vec![cobuild_plugins::robot::SiteRobotSpec::new("robot", robot)],
             obstacles: Some(fixed),
             ..CobuildPlugins::new(TaskState::new(site), None, journal)
         })

@@ -25,14 +25,14 @@ use cobuild_task::{EventKind, Journal, Site, SpaceBox};
 use crate::authority::Server;
 
 /// A child process whose stdout is kept (and echoed to stderr, named), killed when dropped.
-struct Proc {
+pub(crate) struct Proc {
     name: String,
     child: Child,
     out: Arc<Mutex<Vec<String>>>,
 }
 
 impl Proc {
-    fn spawn(name: &str, cmd: &mut std::process::Command) -> Proc {
+    pub(crate) fn spawn(name: &str, cmd: &mut std::process::Command) -> Proc {
         let mut child = cmd.stdout(Stdio::piped()).stderr(Stdio::null()).spawn().expect("cobuild starts");
         let out = Arc::new(Mutex::new(Vec::new()));
         let (lines, who) = (out.clone(), name.to_string());
@@ -50,7 +50,7 @@ impl Proc {
         Proc { name: name.into(), child, out }
     }
 
-    fn lines(&self) -> Vec<String> {
+    pub(crate) fn lines(&self) -> Vec<String> {
         self.out.lock().unwrap().clone()
     }
 
@@ -60,7 +60,7 @@ impl Proc {
     }
 
     /// Waits for it to exit by itself.
-    fn wait(&mut self, timeout: Duration) {
+    pub(crate) fn wait(&mut self, timeout: Duration) {
         let end = Instant::now() + timeout;
         loop {
             if let Some(status) = self.child.try_wait().unwrap() {
@@ -110,9 +110,9 @@ fn worker_app(dir: &std::path::Path, d: u16, worker: &str, ns: &str, say: &[&str
 /// The joint states a robot publishes: (when it published each, seconds
 /// since the epoch, positions). Its stamps, not when they arrived here: this
 /// process may be slow to read them on a busy machine.
-type Samples = Arc<Mutex<Vec<(f64, Vec<f64>)>>>;
+pub(crate) type Samples = Arc<Mutex<Vec<(f64, Vec<f64>)>>>;
 
-fn record(d: u16, ns: &str, model: &RobotModel, stop: Arc<AtomicBool>) -> (Samples, std::thread::JoinHandle<()>) {
+pub(crate) fn record(d: u16, ns: &str, model: &RobotModel, stop: Arc<AtomicBool>) -> (Samples, std::thread::JoinHandle<()>) {
     let samples: Samples = Arc::default();
     let config = BridgeConfig {
         settings: cobuild_ros::RosSettings {

@@ -397,15 +397,35 @@ fn approve_key(
     }
 }
 
-/// The robots' lines as they change: the latest is shown.
+/// The robots' lines as they change: with one robot, its latest; with
+/// several, each robot's, a line each, by name ("robot2: Installing …").
 fn follow_robot_lines(
     mut chat: ResMut<ChatState>,
-    lines: Query<&cobuild_session::RobotLine, Changed<cobuild_session::RobotLine>>,
+    changed: Query<(), Changed<cobuild_session::RobotLine>>,
+    lines: Query<(Entity, &cobuild_session::RobotLine, Option<&cobuild_session::RobotName>)>,
 ) {
-    for line in &lines {
-        if chat.robot_status != line.0 {
-            chat.robot_status = line.0.clone();
-        }
+    if changed.is_empty() {
+        return;
+    }
+    let mut all: Vec<(Entity, &cobuild_session::RobotLine, Option<&cobuild_session::RobotName>)> = lines.iter().collect();
+    let status = if all.len() > 1 {
+        all.sort_by_key(|(e, ..)| *e);
+        let named: Vec<String> = all
+            .iter()
+            .filter_map(|(_, line, name)| {
+                let said = line.0.as_deref()?;
+                Some(match name {
+                    Some(n) => format!("{}: {said}", n.0),
+                    None => said.to_owned(),
+                })
+            })
+            .collect();
+        (!named.is_empty()).then(|| named.join("\n"))
+    } else {
+        all.first().and_then(|(_, line, _)| line.0.clone())
+    };
+    if chat.robot_status != status {
+        chat.robot_status = status;
     }
 }
 

@@ -118,16 +118,18 @@ fn now_ms() -> u64 {
 
 /// The task under discussion, for follow-ups ("no, stud 604", "put it on 606").
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
-struct Context {
+pub(crate) struct Context {
     target: Option<ElementId>,
     destination: Option<ElementId>,
+    /// The robot the worker named for it.
+    pub(crate) robot: Option<String>,
 }
 
 pub struct Conversation {
     pub(crate) state: TaskState,
     pub(crate) approval: ApprovalState,
     messages: Vec<ChatMessage>,
-    context: Context,
+    pub(crate) context: Context,
     composer: Composer,
     pub(crate) replies: Replies,
     /// The sequence under discussion or under way.
@@ -179,7 +181,39 @@ impl Conversation {
 
     /// The offline engine's reading of a worker's turn, in the worker's language.
     fn read(&self, said: &str, selections: &[Selection]) -> Interpretation {
-        interpret(&self.lexicon.translate(said), selections, self.state.site(), &self.state)
+        let text = self.lexicon.translate(said);
+        let Some((robot, rest)) = crate::robots::named_robot(&text, self.state.robots()) else {
+            return interpret(&text, selections, self.state.site(), &self.state);
+        };
+        // "robot two" alone: the task under discussion, for that robot.
+        let robot = Some(robot);
+        match interpret(&rest, selections, self.state.site(), &self.state) {
+            Interpretation::Empty | Interpretation::Unknown => Interpretation::Instruct(Mentions { robot, ..Default::default() }),
+            Interpretation::Instruct(m) => Interpretation::Instruct(Mentions { robot, ..m }),
+            Interpretation::Deny { correction } => {
+                Interpretation::Deny { correction: Mentions { robot, ..correction } }
+            }
+            Interpretation::Sequence(steps) => {
+                Interpretation::Sequence(steps.into_iter().map(|m| Mentions { robot: robot.clone(), ..m }).collect())
+            }
+            other => other,
+        }
+    }
+
+    /// The robot the worker named for the task under discussion, if any (the
+    /// guard gives the task to it, else to the nearest that reaches it).
+    pub fn named_robot(&self) -> Option<&str> {
+        self.context.robot.as_deref()
+    }
+
+    /// The robot the guard gives `task` to, as the worker asked for it.
+    pub fn robot_of(&self, task: &Task) -> Option<String> {
+        self.state.propose(&self.request_for(task)).ok().and_then(|p| p.robot)
+    }
+
+    /// The request for `task` as the worker made it (with the robot named).
+    pub(crate) fn request_for(&self, task: &Task) -> TaskRequest {
+        TaskRequest::from(task).by(self.context.robot.clone())
     }
 
     pub fn with_templates(mut self, composer: Composer, replies: Replies) -> Self {
@@ -361,7 +395,10 @@ impl Conversation {
         };
         // What was pointed at stands whatever the model read: a disagreement is a
         // conflict for the guard to catch.
-        let mut m = Mentions::default();
+        let mut m = Mentions {
+            robot: crate::robots::named_robot(&self.lexicon.translate(said), self.state.robots()).map(|(r, _)| r),
+            ..Default::default()
+        };
         m.targets.extend(call.target.clone().map(ElementId));
         m.destinations
             .extend(call.destination.clone().map(ElementId));
@@ -409,7 +446,8 @@ impl Conversation {
                     && text.contains(destination.as_str())
                     && !text.contains(&self.replies.okay)
                 {
-                    return (text, verdict);
+                    let robot = self.robot_of(&Task::new(target.clone(), destination.clone()));
+                    return (self.by_robot(robot.as_deref(), text), verdict);
                 }
                 (ours, verdict)
             }
@@ -473,7 +511,7 @@ impl Conversation {
             }
             Interpretation::Confirm => match self.approval.clone() {
                 ApprovalState::Proposed { task } | ApprovalState::Confirmed { task } => {
-                    match self.state.propose(&TaskRequest::from(&task)) {
+                    match self.state.propose(&self.request_for(&task)) {
                         Ok(_) => {
                             self.approval = ApprovalState::Confirmed { task };
                             (self.replies.okay.clone(), Verdict::Okay)
@@ -506,6 +544,8 @@ impl Conversation {
         let mut request = TaskRequest {
             targets: m.targets.clone(),
             destinations: m.destinations.clone(),
+            // The robot named carries over to a follow-up, as the panel does.
+            robot: m.robot.clone().or_else(|| self.context.robot.clone()),
         };
         // Keep what was right: a follow-up naming one side keeps the other side of
         // the task under discussion ("no, I meant stud 604"; "where?" — "on 602";
@@ -533,6 +573,7 @@ impl Conversation {
         self.context = Context {
             target: (request.targets.len() == 1).then(|| request.targets[0].clone()),
             destination: (request.destinations.len() == 1).then(|| request.destinations[0].clone()),
+            robot: request.robot.clone(),
         };
         if let Some((role, words)) = m.unresolved.first() {
             let mut alternatives = Alternatives::default();
@@ -592,6 +633,7 @@ impl Conversation {
                 ("where", &where_),
             ],
         );
+        let text = self.by_robot(p.robot.as_deref(), text);
         let task = Task::from(&p);
         self.approval = ApprovalState::Proposed { task };
         (
@@ -601,6 +643,18 @@ impl Conversation {
                 destination: p.destination,
             },
         )
+    }
+
+    /// A restatement as the robot that will do the task says it, on a site
+    /// with several ("robot2 here: You want me to …"); as it is on a site
+    /// with one.
+    pub(crate) fn by_robot(&self, robot: Option<&str>, text: String) -> String {
+        match robot {
+            Some(robot) if self.state.robots().len() > 1 => {
+                fill(&self.replies.by_robot, &[("robot", robot), ("text", &text)])
+            }
+            _ => text,
+        }
     }
 
     /// " (leftmost area)": where a destination is, in the worker's language
@@ -710,6 +764,8 @@ impl Conversation {
             },
             Reason::PartialInformation { .. } => format!("{}{}", dests(), targets()),
             Reason::BeyondPayload { .. } => targets(),
+            // The reason names the robots that would do.
+            Reason::NoSuchRobot { .. } | Reason::OutOfReach { .. } => String::new(),
         }
     }
 
@@ -718,7 +774,7 @@ impl Conversation {
         let ApprovalState::Confirmed { task } = self.approval.clone() else {
             return Err(ApproveError::NotConfirmed);
         };
-        if let Err(r) = self.state.propose(&TaskRequest::from(&task)) {
+        if let Err(r) = self.state.propose(&self.request_for(&task)) {
             self.approval = ApprovalState::Idle;
             return Err(ApproveError::Rejected(r));
         }

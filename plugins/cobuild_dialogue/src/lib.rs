@@ -29,6 +29,7 @@ pub mod llm;
 pub mod offline;
 pub mod prompt;
 pub mod replies;
+pub mod robots;
 pub mod sequence;
 pub mod trade;
 pub mod transcript;
@@ -158,6 +159,10 @@ pub struct Dialogue {
     pub streaming: Option<String>,
     /// The sequence under discussion or under way (the chat shows its step).
     pub sequence: Option<sequence::Sequence>,
+    /// The robot the worker named for the task under discussion
+    /// ([`conversation::Conversation::named_robot`]); with the session's
+    /// state, the guard says which robot does a task.
+    pub named_robot: Option<String>,
     /// The approved sequence last handed to the journal.
     recorded_sequence: Option<cobuild_task::SequenceRecord>,
 }
@@ -168,8 +173,10 @@ impl Dialogue {
         let approval = conversation.approval().clone();
         let sequence = conversation.sequence().cloned();
         let recorded_sequence = conversation.sequence_record();
+        let named_robot = conversation.named_robot().map(str::to_owned);
         Dialogue {
             sequence,
+            named_robot,
             recorded_sequence,
             conversation: Some(Box::new(conversation)),
             worker: None,
@@ -214,6 +221,7 @@ impl Dialogue {
             self.messages = c.messages().to_vec();
             self.approval = c.approval().clone();
             self.sequence = c.sequence().cloned();
+            self.named_robot = c.named_robot().map(str::to_owned);
         }
     }
 

@@ -45,11 +45,13 @@ pub struct Mentions {
     pub unresolved: Vec<(Role, Unresolved)>,
     /// "it", "that one", "the same panel": refers back to the task under discussion.
     pub refers_back: bool,
+    /// The site's robot named for the task ("robot two, …").
+    pub robot: Option<String>,
 }
 
 impl Mentions {
     pub fn is_empty(&self) -> bool {
-        self.targets.is_empty() && self.destinations.is_empty() && self.unresolved.is_empty()
+        self.targets.is_empty() && self.destinations.is_empty() && self.unresolved.is_empty() && self.robot.is_none()
     }
 
     fn push(&mut self, role: Role, id: ElementId) {

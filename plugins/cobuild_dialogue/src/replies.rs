@@ -29,6 +29,9 @@ pub struct Replies {
     /// not a plain question): the model's own text is never passed on then.
     pub unreadable: String,
     pub approved: String,
+    /// A restatement on a site with several robots, said as the robot that
+    /// will do the task: `{robot}`, `{text}`.
+    pub by_robot: String,
     pub busy: String,
     /// The robot's note when a task is done: `{target}`, `{destination}`.
     pub done: String,

@@ -79,7 +79,11 @@ impl Conversation {
     pub(crate) fn instruct_steps(&mut self, steps: Vec<Mentions>) -> (String, Verdict) {
         let requests: Vec<TaskRequest> = steps
             .iter()
-            .map(|m| TaskRequest { targets: m.targets.clone(), destinations: m.destinations.clone() })
+            .map(|m| TaskRequest {
+                targets: m.targets.clone(),
+                destinations: m.destinations.clone(),
+                robot: m.robot.clone(),
+            })
             .collect();
         // A reference to nothing on the site refuses its step.
         if let Some((n, (_, words))) =
@@ -119,10 +123,12 @@ impl Conversation {
         match self.state.propose_sequence(&requests) {
             Ok(proposals) => {
                 let steps: Vec<Task> = proposals.iter().map(Task::from).collect();
-                let list = steps
+                // The robot named for the sequence does every step.
+                self.context.robot = requests.first().and_then(|r| r.robot.clone());
+                let list = proposals
                     .iter()
                     .enumerate()
-                    .map(|(i, t)| self.step_line(i, t))
+                    .map(|(i, p)| self.step_line(i, &Task::from(p), p.robot.as_deref()))
                     .collect::<Vec<_>>()
                     .join("\n");
                 let text = fill(
@@ -156,10 +162,15 @@ impl Conversation {
         (text, verdict)
     }
 
-    /// "1. panel 502 on stud 604 (second leftmost area)".
-    fn step_line(&self, i: usize, t: &Task) -> String {
+    /// "1. panel 502 on stud 604 (second leftmost area)", and on a site with
+    /// several robots, the one that does it: " — robot2".
+    fn step_line(&self, i: usize, t: &Task, robot: Option<&str>) -> String {
         let where_ = self.where_of(&t.destination);
-        fill(
+        let by = match robot {
+            Some(r) if self.state.robots().len() > 1 => format!(" — {r}"),
+            _ => String::new(),
+        };
+        let line = fill(
             &self.replies.sequence.step,
             &[
                 ("n", &(i + 1).to_string()),
@@ -167,13 +178,14 @@ impl Conversation {
                 ("destination", t.destination.as_str()),
                 ("where", &where_),
             ],
-        )
+        );
+        line + &by
     }
 
     /// "yes" to a restated sequence: every step checked again.
     pub(crate) fn confirm_sequence(&mut self) -> Option<(String, Verdict)> {
         let seq = self.sequence.clone().filter(|s| !s.approved)?;
-        let requests: Vec<TaskRequest> = seq.steps.iter().map(TaskRequest::from).collect();
+        let requests: Vec<TaskRequest> = seq.steps.iter().map(|t| self.request_for(t)).collect();
         Some(match self.state.propose_sequence(&requests) {
             Ok(_) => {
                 self.approval = ApprovalState::Confirmed { task: seq.steps[0].clone() };

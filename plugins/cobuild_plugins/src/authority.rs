@@ -51,7 +51,8 @@ pub struct SiteAuthorityPlugin {
     pub settings: AuthoritySettings,
     /// The worker this app is for, as the other workers are told it.
     pub worker: String,
-    /// This app's robot, as the authority lists it.
+    /// This app's robot, as the authority lists it; an app with several
+    /// names each by its [`cobuild_session::RobotName`].
     pub robot: String,
     /// Tasks this app's journal had open when it started (closed there as
     /// interrupted): the authority is told so before anything else.
@@ -101,6 +102,9 @@ pub struct SiteAuthority {
     reports: HashMap<u64, (RequestKind, Task)>,
     /// Tasks to tell the authority were interrupted, once it is heard from.
     interrupted: Vec<Task>,
+    /// The robot each task was claimed for: its [`cobuild_session::RobotName`]
+    /// where the app has several robots, else [`SiteAuthorityPlugin::robot`].
+    robot_of: HashMap<Task, String>,
     /// Tasks whose end this app has told the authority (its robot's, or
     /// ones it found still held for it after a restart).
     closed: std::collections::HashSet<Task>,
@@ -217,7 +221,8 @@ impl SiteAuthority {
 
     /// Tells the authority a task began or ended; its answer is only logged.
     fn tell(&mut self, kind: RequestKind, task: &Task, detail: String) {
-        if let Some(id) = self.send(kind, task, detail, Vec::new()) {
+        let robot = self.robot_of.get(task).cloned().unwrap_or_else(|| self.robot.clone());
+        if let Some(id) = self.send(kind, task, detail, Vec::new(), robot) {
             self.reports.insert(id, (kind, task.clone()));
         }
     }
@@ -235,11 +240,18 @@ impl SiteAuthority {
         self.closed.insert(task);
     }
 
-    fn send(&mut self, kind: RequestKind, task: &Task, detail: String, swept: Vec<SpaceBox>) -> Option<u64> {
+    fn send(
+        &mut self,
+        kind: RequestKind,
+        task: &Task,
+        detail: String,
+        swept: Vec<SpaceBox>,
+        robot: String,
+    ) -> Option<u64> {
         let r = Request {
             kind,
             worker: self.worker.clone(),
-            robot: self.robot.clone(),
+            robot,
             task: task.clone(),
             detail,
             swept,
@@ -275,6 +287,7 @@ impl Plugin for SiteAuthorityPlugin {
             reports: HashMap::new(),
             closed: Default::default(),
             interrupted: self.interrupted.clone(),
+            robot_of: HashMap::new(),
             still_since: None,
             last_positions: Vec::new(),
             settled: false,
@@ -432,10 +445,11 @@ impl Collisions {
 /// once, saying so.
 fn claim_planned(
     mut authority: ResMut<SiteAuthority>,
-    robots: Query<(Entity, &RobotRoot, &RobotJob)>,
+    robots: Query<(Entity, &RobotRoot, &RobotJob, Option<&cobuild_session::RobotName>)>,
     mut collisions: Local<Collisions>,
     site: Res<cobuild_session::SiteTasks>,
 ) {
+    let several = robots.iter().count() > 1;
     // First, what the app's journal closed at start, before any new claim,
     // once the robot is done with the motion it may still be making.
     if authority.link() == Link::Up && authority.robot_still() {
@@ -443,7 +457,7 @@ fn claim_planned(
             authority.hand_back(task, site.site().trade());
         }
     }
-    for (robot, root, job) in &robots {
+    for (robot, root, job, name) in &robots {
         let Some(task) = job.approved() else { continue };
         let Some((planned, Ok(plan))) = job.ready() else { continue };
         if planned != task {
@@ -468,7 +482,13 @@ fn claim_planned(
                 let c = collisions.of(robot, root);
                 let swept = swept_space(&c, &root.kinematics, &plan.trajectory, load.as_ref(), held);
                 authority.closed.remove(task);
-                match authority.send(RequestKind::Claim, task, String::new(), swept) {
+                // The robot's name on the site, where the app has several.
+                let name = match name {
+                    Some(n) if several => n.0.clone(),
+                    _ => authority.robot.clone(),
+                };
+                authority.robot_of.insert(task.clone(), name.clone());
+                match authority.send(RequestKind::Claim, task, String::new(), swept, name) {
                     Some(id) => Claim::Pending(id),
                     None => Claim::Refused("the site authority's client is not running".into()),
                 }

@@ -21,7 +21,7 @@ use cobuild_robot::collision::Obstacle;
 use cobuild_session::SessionPlugin;
 use cobuild_task::{Journal, TaskState};
 
-use crate::robot::{RobotBackend, SiteObstacles, SiteRobotPlugin};
+use crate::robot::{RobotBackend, SiteObstacles, SiteRobotPlugin, SiteRobotSpec};
 use crate::scene::{SiteBim, SiteScenePlugin};
 
 /// The pointing, chat and voice plugins of a session a person works in.
@@ -44,8 +44,11 @@ pub struct CobuildPlugins {
     pub bim: Option<cobuild_bim::BimModel>,
     pub journal: Journal,
     pub dialogue: DialogueSettings,
-    /// The robot, where it stands and what it may carry.
-    pub robot: RobotDescription,
+    /// The site's robots in this app (at least one): each named, placed,
+    /// and on its own ROS 2 namespace where it has one. With several, the
+    /// guard gives each task to the one the worker names, else the nearest
+    /// that reaches it.
+    pub robots: Vec<SiteRobotSpec>,
     /// `Some`: the robot is driven over ROS 2 with these settings.
     pub ros: Option<cobuild_ros::RosSettings>,
     /// The robot's fixed obstacles; `None`: from the BIM model (each part's
@@ -67,7 +70,7 @@ impl CobuildPlugins {
             bim,
             journal,
             dialogue: DialogueSettings::default(),
-            robot: RobotDescription::default(),
+            robots: vec![SiteRobotSpec::new("robot", RobotDescription::default())],
             ros: None,
             obstacles: None,
             ui: None,
@@ -82,10 +85,11 @@ impl PluginGroup for CobuildPlugins {
             .obstacles
             .unwrap_or_else(|| crate::robot::static_obstacles(self.state.site(), self.bim.as_ref()));
         let backend = if self.ros.is_some() { RobotBackend::Ros } else { RobotBackend::Local };
-        let carrier = self.robot.carrier();
+        let site_robots = site_robots(&self.robots, self.state.site());
         let voice_prompt = self.ui.is_some().then(|| crate::voice::site_prompt(self.state.site(), self.dialogue.language));
-        // The guard refuses what the robot can't carry.
-        let state = self.state.with_carrier(carrier);
+        // The guard gives each task to a robot, and refuses what none can
+        // carry or reach.
+        let state = self.state.with_robots(site_robots);
         let mut conversation = Conversation::new(state.clone()).with_language(self.dialogue.language);
         // A sequence under way when the app stopped waits to be resumed.
         match self.journal.sequence() {
@@ -110,7 +114,7 @@ impl PluginGroup for CobuildPlugins {
             .add(SiteScenePlugin)
             .add(DialoguePlugin { settings: dialogue })
             .add(SiteRobotPlugin {
-                robot: self.robot,
+                robots: self.robots,
                 backend,
             });
         if let Some(mut ui) = self.ui {
@@ -133,6 +137,26 @@ impl PluginGroup for CobuildPlugins {
         }
         group
     }
+}
+
+/// The robots as the guard knows them: name, payload, and, where there are
+/// several, how far each reaches where it stands (one that can't be loaded
+/// reaches nothing: its error is told when it is spawned).
+fn site_robots(robots: &[SiteRobotSpec], site: &cobuild_task::Site) -> Vec<cobuild_task::SiteRobot> {
+    robots
+        .iter()
+        .map(|r| cobuild_task::SiteRobot {
+            name: r.name.clone(),
+            carrier: r.description.carrier(),
+            reach: (robots.len() > 1).then(|| match r.description.load() {
+                Ok(model) => {
+                    let kin = cobuild_robot::kinematics::Kinematics::new(&model, r.description.placement.base(site));
+                    cobuild_robot::reach::reach(&model, &kin)
+                }
+                Err(_) => cobuild_task::Reach { from: [f64::NAN; 3], to: [f64::NAN; 3], radius: -1.0 },
+            }),
+        })
+        .collect()
 }
 
 /// What the session's plugins share, inserted before they are built.

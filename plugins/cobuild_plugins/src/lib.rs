@@ -53,7 +53,9 @@ pub enum JobsSystems {
 
 pub mod prelude {
     pub use crate::authority::{AuthoritySystems, Claim, SiteAuthority, SiteAuthorityPlugin};
-    pub use crate::robot::{RobotBackend, RobotJob, SiteObstacles, SiteRobotPlugin, StopCause};
+    pub use crate::robot::{
+        RobotBackend, RobotCollision, RobotJob, SiteObstacles, SiteRobotPlugin, SiteRobotSpec, StopCause,
+    };
     pub use crate::ros::SiteRosPlugin;
     pub use crate::scene::{SiteBim, SiteScenePlugin, Structure};
     pub use crate::{CobuildPlugins, JobsSystems, UiSettings};

@@ -43,6 +43,7 @@ pub mod mesh;
 pub mod model;
 pub mod placement;
 pub mod plan;
+pub mod reach;
 pub mod site;
 pub mod srdf;
 pub mod swept;
@@ -72,6 +73,6 @@ pub mod prelude {
         GhostBox, JointState, MotionFinished, MotionPreview, MotionProgress, MotionStopped, PausePreview,
         PlanJob, PreviewPause, RobotJoint, RobotLink,
         RobotMotion, RobotPlugin, RobotRoot, RobotSystems, RobotSettings, RobotStatus, StopRobot,
-        spawn_robot,
+        place_robot, spawn_robot, spawn_robot_on,
     };
 }

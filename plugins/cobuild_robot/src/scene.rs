@@ -350,22 +350,7 @@ fn spawn_from_settings(
     if !settings.spawn_on_startup {
         return;
     }
-    let placed = settings.load().map_err(|e| e.to_string()).and_then(|model| {
-        // The home the settings give, else the one the SRDF names.
-        let home = settings.home.clone().or_else(|| model.named_home());
-        if !settings.site.is_empty() {
-            crate::placement::check_on_site(
-                &model,
-                &settings.description.placement,
-                settings.base,
-                home.as_deref().unwrap_or_default(),
-                &settings.site,
-            )
-            .map_err(|e| format!("{}: {e}", model.source))?;
-        }
-        Ok((model, home))
-    });
-    match placed {
+    match place_robot(&settings.description, settings.base, settings.home.clone(), &settings.site) {
         Ok((model, home)) => {
             spawn_robot(
                 &mut commands,
@@ -384,6 +369,26 @@ fn spawn_from_settings(
     }
 }
 
+/// Loads `description` and checks it where it stands: mounted at `base`, at
+/// `home` (else the SRDF's named home), clear of `site`'s fixed elements
+/// (not checked where `site` is empty). Returns the model and its home, or
+/// why it can't stand there, naming the file.
+pub fn place_robot(
+    description: &crate::RobotDescription,
+    base: na::Isometry3<f64>,
+    home: Option<Vec<f64>>,
+    site: &[collision::Obstacle],
+) -> Result<(RobotModel, Option<Vec<f64>>), String> {
+    let model = description.load().map_err(|e| e.to_string())?;
+    // The home given, else the one the SRDF names.
+    let home = home.or_else(|| model.named_home());
+    if !site.is_empty() {
+        crate::placement::check_on_site(&model, &description.placement, base, home.as_deref().unwrap_or_default(), site)
+            .map_err(|e| format!("{}: {e}", model.source))?;
+    }
+    Ok((model, home))
+}
+
 /// Spawns `model` with its base at `base`, at joint positions `home` (zero
 /// where `None`); returns the [`RobotRoot`] entity.
 pub fn spawn_robot(
@@ -395,15 +400,32 @@ pub fn spawn_robot(
     home: Option<&[f64]>,
     frame: Transform,
 ) -> Entity {
+    let root = commands.spawn_empty().id();
+    spawn_robot_on(commands, root, meshes, materials, model, base, home, frame);
+    root
+}
+
+/// [`spawn_robot`] on an entity of the caller's: components already on
+/// `root` (a name on the site, a ROS 2 namespace) are there when its
+/// [`RobotRoot`] is added, for the observers of that.
+#[allow(clippy::too_many_arguments)]
+pub fn spawn_robot_on(
+    commands: &mut Commands,
+    root: Entity,
+    meshes: &mut Assets<Mesh>,
+    materials: &mut Assets<StandardMaterial>,
+    model: Arc<RobotModel>,
+    base: na::Isometry3<f64>,
+    home: Option<&[f64]>,
+    frame: Transform,
+) {
     let kin = Kinematics::new(&model, base);
     let q: Vec<f64> = match home {
         Some(h) if h.len() == model.dof() => h.to_vec(),
         _ => (0..model.dof()).map(|i| 0f64.clamp(kin.lower[i], kin.upper[i])).collect(),
     };
     let poses = kin.link_poses(&q);
-    let root = commands
-        .spawn((Name::new(format!("Robot {}", model.name)), frame, Visibility::default()))
-        .id();
+    commands.entity(root).insert((Name::new(format!("Robot {}", model.name)), frame, Visibility::default()));
     let links: Vec<Entity> = model
         .links
         .iter()
@@ -472,7 +494,6 @@ pub fn spawn_robot(
         links,
         kinematics: kin,
     });
-    root
 }
 
 /// A visual's mesh, and the fix from Bevy's primitive axes (y) to URDF's (z).

@@ -33,7 +33,7 @@ pub use journal::{SequenceChanged, SessionJournal, TranscriptLine};
 pub use lifecycle::{
     EndWords, FailCause, InterruptCause, MotionStop, PanelAfter, TaskApproved, TaskEnd, TaskEnded, TaskStarted,
 };
-pub use robot::{RobotLine, SiteActivity};
+pub use robot::{RobotLine, RobotName, SiteActivity};
 pub use tasks::SiteTasks;
 
 /// Where the session applies what its plugins reported, in `PostUpdate`.

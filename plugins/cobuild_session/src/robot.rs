@@ -1,6 +1,7 @@
 //! What a robot tells the worker: [`RobotLine`], a component on the robot's
-//! entity, kept by whoever drives that robot; and what the other robots on
-//! the site are doing, [`SiteActivity`]. The chat shows both.
+//! entity, kept by whoever drives that robot; its name on the site,
+//! [`RobotName`]; and what the other robots on the site are doing,
+//! [`SiteActivity`]. The chat shows them.
 
 use bevy::prelude::*;
 
@@ -19,6 +20,12 @@ impl RobotLine {
         }
     }
 }
+
+/// A robot's name on the site ("robot2"), on its entity: what the worker
+/// calls it, what the chat and the site authority show. Set where the robot
+/// is spawned, never changed.
+#[derive(Component, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct RobotName(pub String);
 
 /// What the other workers' robots on the site are doing, a line each
 /// ("robot1 of ana: installing panel 503 on stud 608"): kept by the site

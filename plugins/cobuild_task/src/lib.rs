@@ -31,6 +31,7 @@
 mod journal;
 mod reasons;
 mod refs;
+mod robots;
 mod sequence;
 mod space;
 mod site;
@@ -41,6 +42,7 @@ pub use journal::{Event, EventKind, HoldRecord, Journal, JournalError, JournalMe
 pub use reasons::{ReasonWords, capitalized, fill};
 pub use space::{SpaceBox, any_overlap};
 pub use refs::{Ordinal, Side, SizeRef};
+pub use robots::{Reach, SiteRobot};
 pub use sequence::{Bulk, StepRejection};
 pub use site::{
     DRYWALL_LAB_TOML, Destination, DestinationSpec, ElementId, Pose, Role, Site, SiteError,

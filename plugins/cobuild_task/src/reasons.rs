@@ -50,6 +50,12 @@ pub struct ReasonWords {
     pub beyond_payload: String,
     /// `{list}`: robots that would carry it, with their payloads.
     pub would_do: String,
+    /// `{name}`, `{list}` (the site's robots, joined by commas).
+    pub no_such_robot: String,
+    /// `{robots}` (those asked, joined by `or`), `{target}`, `{destination}`.
+    pub out_of_reach: String,
+    /// `{list}`: the site's robots that reach it.
+    pub would_reach: String,
 }
 
 impl Default for ReasonWords {
@@ -80,6 +86,10 @@ impl Default for ReasonWords {
                              ({payload} kg)."
                 .into(),
             would_do: "{list} would.".into(),
+            no_such_robot: "There is no robot called {name} on this site; its robots: {list}.".into(),
+            out_of_reach: "{robots} can't reach both {target_noun} {target} and {destination_noun} {destination}."
+                .into(),
+            would_reach: "{list} can.".into(),
         }
     }
 }
@@ -222,6 +232,20 @@ impl ReasonWords {
                 if !names.is_empty() {
                     text.push(' ');
                     text.push_str(&capitalized(&fill(&self.would_do, &[("list", &self.list(&names))])));
+                }
+                text
+            }
+            Reason::NoSuchRobot { name, known } => {
+                fill(&self.no_such_robot, &[("name", name), ("list", &known.join(", "))])
+            }
+            Reason::OutOfReach { target, destination, robots, would_do } => {
+                let mut text = capitalized(&fill(
+                    &self.out_of_reach,
+                    &[("robots", &self.list(robots)), ("target", target.as_str()), ("destination", destination.as_str())],
+                ));
+                if !would_do.is_empty() {
+                    text.push(' ');
+                    text.push_str(&capitalized(&fill(&self.would_reach, &[("list", &self.list(would_do))])));
                 }
                 text
             }

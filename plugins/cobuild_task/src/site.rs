@@ -89,6 +89,12 @@ pub struct Pose {
 }
 
 impl Pose {
+    /// The point `local` (in this pose's frame) in the frame the pose is in.
+    pub fn apply(&self, local: [f64; 3]) -> [f64; 3] {
+        let r = rotate(self.rotation, local);
+        std::array::from_fn(|i| self.translation[i] + r[i])
+    }
+
     pub const IDENTITY: Pose = Pose {
         translation: [0.0; 3],
         rotation: [0.0, 0.0, 0.0, 1.0],
@@ -617,7 +623,7 @@ fn compose(a: &Pose, b: &Pose) -> Pose {
 }
 
 /// `v` turned by the unit quaternion `q` (`[x, y, z, w]`).
-fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
+pub(crate) fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
     let [x, y, z, w] = q;
     // v + 2w (u × v) + 2 u × (u × v), u the vector part.
     let u = [x, y, z];

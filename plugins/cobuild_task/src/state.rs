@@ -11,6 +11,7 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
+use crate::robots::SiteRobot;
 use crate::site::{ElementId, Pose, Role, Site};
 
 /// How many alternatives a rejection carries at most (left to right).
@@ -23,6 +24,10 @@ pub const DEFAULT_ALTERNATIVES: usize = 4;
 pub struct TaskRequest {
     pub targets: Vec<ElementId>,
     pub destinations: Vec<ElementId>,
+    /// The robot the worker named for it ("robot two, …"); `None`: the guard
+    /// chooses among the site's robots.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<String>,
 }
 
 impl TaskRequest {
@@ -31,7 +36,14 @@ impl TaskRequest {
         TaskRequest {
             targets: vec![target.into()],
             destinations: vec![destination.into()],
+            robot: None,
         }
+    }
+
+    /// The same request, for the robot the worker named.
+    pub fn by(mut self, robot: Option<String>) -> Self {
+        self.robot = robot;
+        self
     }
 
     fn distinct(ids: &[ElementId]) -> Vec<ElementId> {
@@ -54,6 +66,9 @@ pub struct Proposal {
     pub pick: Pose,
     /// Where it goes.
     pub place: Pose,
+    /// The robot that will do it, on a site whose robots the guard knows
+    /// ([`TaskState::with_robots`]).
+    pub robot: Option<String>,
 }
 
 /// A task: a target for a destination.
@@ -151,6 +166,22 @@ pub enum Reason {
         /// Robots that would carry it, with their payloads, lightest first.
         would_do: Vec<(String, f64)>,
     },
+    /// The worker named a robot the site does not have.
+    NoSuchRobot {
+        name: String,
+        /// The site's robots.
+        known: Vec<String>,
+    },
+    /// The robot named (or, none named, every robot on the site) can't reach
+    /// the panel where it is or the destination.
+    OutOfReach {
+        target: ElementId,
+        destination: ElementId,
+        /// The robots that were asked.
+        robots: Vec<String>,
+        /// Other robots of the site that reach both.
+        would_do: Vec<String>,
+    },
 }
 
 /// The robot that carries the panels, as the guard needs it: its payload,
@@ -177,15 +208,21 @@ pub enum RejectionKind {
     /// Not one of the paper's four: the instruction is right, the robot
     /// can't carry the panel.
     BeyondPayload,
+    /// Not one of the paper's four: the worker named a robot the site lacks.
+    NoSuchRobot,
+    /// Not one of the paper's four: no robot asked reaches both ends.
+    OutOfReach,
 }
 
 impl RejectionKind {
-    pub const ALL: [RejectionKind; 5] = [
+    pub const ALL: [RejectionKind; 7] = [
         RejectionKind::MismatchedPairing,
         RejectionKind::NotPresent,
         RejectionKind::AlreadyInstalled,
         RejectionKind::PartialInformation,
         RejectionKind::BeyondPayload,
+        RejectionKind::NoSuchRobot,
+        RejectionKind::OutOfReach,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -195,6 +232,8 @@ impl RejectionKind {
             RejectionKind::AlreadyInstalled => "already_installed",
             RejectionKind::PartialInformation => "partial_information",
             RejectionKind::BeyondPayload => "beyond_payload",
+            RejectionKind::NoSuchRobot => "no_such_robot",
+            RejectionKind::OutOfReach => "out_of_reach",
         }
     }
 
@@ -232,6 +271,8 @@ impl Rejection {
             Reason::AlreadyInstalled { .. } => RejectionKind::AlreadyInstalled,
             Reason::PartialInformation { .. } => RejectionKind::PartialInformation,
             Reason::BeyondPayload { .. } => RejectionKind::BeyondPayload,
+            Reason::NoSuchRobot { .. } => RejectionKind::NoSuchRobot,
+            Reason::OutOfReach { .. } => RejectionKind::OutOfReach,
         }
     }
 }
@@ -289,6 +330,8 @@ pub struct TaskState {
     max_alternatives: usize,
     /// The robot, where the guard checks what it can carry.
     carrier: Option<Carrier>,
+    /// The site's robots, where the guard gives each task to one.
+    robots: Vec<SiteRobot>,
 }
 
 impl TaskState {
@@ -313,6 +356,7 @@ impl TaskState {
             installed_count: 0,
             max_alternatives: DEFAULT_ALTERNATIVES,
             carrier: None,
+            robots: Vec::new(),
         }
     }
 
@@ -320,6 +364,18 @@ impl TaskState {
     pub fn with_carrier(mut self, carrier: Option<Carrier>) -> Self {
         self.carrier = carrier;
         self
+    }
+
+    /// The site's robots: the guard gives each task it accepts to one of
+    /// them (their carriers take the place of [`TaskState::with_carrier`]'s).
+    pub fn with_robots(mut self, robots: Vec<SiteRobot>) -> Self {
+        self.robots = robots;
+        self
+    }
+
+    /// The site's robots, as [`TaskState::with_robots`] gave them.
+    pub fn robots(&self) -> &[SiteRobot] {
+        &self.robots
     }
 
     /// The robot whose payload the guard checks, where one is set.
@@ -439,35 +495,107 @@ impl TaskState {
     /// the destination; then the destination must be free; then, where a
     /// [`Carrier`] is set, the robot must be able to carry the panel (the
     /// alternatives are then the free panels light enough that fit).
+    ///
+    /// Where the site's robots are known ([`TaskState::with_robots`]), the
+    /// task goes to one of them ([`Proposal::robot`]): the one the request
+    /// names (refused if the site has none of that name), else, of those
+    /// whose [`Reach`](crate::Reach) takes in the panel and its destination
+    /// and that carry the panel, the nearest. With several robots, one named
+    /// that doesn't reach is refused, naming those that do; with one, reach
+    /// is left to its planner. A panel none of them can carry is refused
+    /// with the first reaching robot's payload.
     pub fn propose(&self, request: &TaskRequest) -> Result<Proposal, Rejection> {
-        let p = self.propose_on_site(request)?;
-        if let Some(c) = &self.carrier
-            && let Some(t) = self.site.target_index(p.target.as_str())
-            && let Some(d) = self.site.destination_index(p.destination.as_str())
-        {
-            let mass = self.site.mass_of(&self.site.targets()[t]);
-            if mass > c.payload_kg {
-                let mut would_do: Vec<(String, f64)> =
-                    c.others.iter().filter(|(_, kg)| *kg >= mass).cloned().collect();
-                would_do.sort_by(|a, b| a.1.total_cmp(&b.1));
-                would_do.truncate(3);
-                let lighter = self.free_targets_for(d, |o| self.site.mass_of(o) <= c.payload_kg);
-                return Err(Rejection {
-                    reason: Reason::BeyondPayload {
-                        target: p.target,
-                        mass_kg: mass,
-                        robot: c.robot.clone(),
-                        payload_kg: c.payload_kg,
-                        would_do,
-                    },
-                    alternatives: Alternatives {
-                        destinations: Vec::new(),
-                        targets: lighter,
-                    },
-                });
+        let mut p = self.propose_on_site(request)?;
+        if self.robots.is_empty() {
+            if let Some(c) = &self.carrier {
+                self.check_payload(c, &p)?;
+            }
+            return Ok(p);
+        }
+        let refuse = |reason| Rejection { reason, alternatives: Alternatives::default() };
+        let asked: Vec<&SiteRobot> = match &request.robot {
+            Some(name) => match self.robot(name) {
+                Some(r) => vec![r],
+                None => {
+                    let known = self.robots.iter().map(|r| r.name.clone()).collect();
+                    return Err(refuse(Reason::NoSuchRobot { name: name.clone(), known }));
+                }
+            },
+            None => self.robots.iter().collect(),
+        };
+        // With one robot, its planner tells what it can't reach, and the
+        // nearest free destination it would. The ends are where the tool
+        // holds the panel: the middle of its front face.
+        let grip = match self.site.target(p.target.as_str()) {
+            Some(t) => [0.0, -t.dimensions[2], t.dimensions[1] / 2.0],
+            None => [0.0; 3],
+        };
+        let ends = [p.pick.apply(grip), p.place.apply(grip)];
+        let several = self.robots.len() > 1;
+        let reaching: Vec<&SiteRobot> = asked.iter().copied().filter(|r| !several || r.reaches_all(&ends)).collect();
+        if reaching.is_empty() {
+            let would_do = self
+                .robots
+                .iter()
+                .filter(|r| !asked.iter().any(|a| a.name == r.name) && r.reaches_all(&ends))
+                .map(|r| r.name.clone())
+                .collect();
+            return Err(refuse(Reason::OutOfReach {
+                target: p.target,
+                destination: p.destination,
+                robots: asked.iter().map(|r| r.name.clone()).collect(),
+                would_do,
+            }));
+        }
+        let mass = self.site.target(p.target.as_str()).map_or(0.0, |t| self.site.mass_of(t));
+        let chosen = reaching
+            .iter()
+            .filter(|r| r.carrier.as_ref().is_none_or(|c| mass <= c.payload_kg))
+            .min_by(|a, b| a.distance_to(&ends).total_cmp(&b.distance_to(&ends)));
+        match chosen {
+            Some(r) => p.robot = Some(r.name.clone()),
+            None => {
+                if let Some(c) = &reaching[0].carrier {
+                    self.check_payload(c, &p)?;
+                }
             }
         }
         Ok(p)
+    }
+
+    /// The site's robot called `name` (any case).
+    pub fn robot(&self, name: &str) -> Option<&SiteRobot> {
+        self.robots.iter().find(|r| r.name.eq_ignore_ascii_case(name))
+    }
+
+    /// Refuses a panel heavier than `c` may carry.
+    fn check_payload(&self, c: &Carrier, p: &Proposal) -> Result<(), Rejection> {
+        let (Some(t), Some(d)) =
+            (self.site.target_index(p.target.as_str()), self.site.destination_index(p.destination.as_str()))
+        else {
+            return Ok(());
+        };
+        let mass = self.site.mass_of(&self.site.targets()[t]);
+        if mass <= c.payload_kg {
+            return Ok(());
+        }
+        let mut would_do: Vec<(String, f64)> = c.others.iter().filter(|(_, kg)| *kg >= mass).cloned().collect();
+        would_do.sort_by(|a, b| a.1.total_cmp(&b.1));
+        would_do.truncate(3);
+        let lighter = self.free_targets_for(d, |o| self.site.mass_of(o) <= c.payload_kg);
+        Err(Rejection {
+            reason: Reason::BeyondPayload {
+                target: p.target.clone(),
+                mass_kg: mass,
+                robot: c.robot.clone(),
+                payload_kg: c.payload_kg,
+                would_do,
+            },
+            alternatives: Alternatives {
+                destinations: Vec::new(),
+                targets: lighter,
+            },
+        })
     }
 
     /// The guard's checks of the site and what is installed, without the
@@ -620,6 +748,7 @@ impl TaskState {
             destination: d_id.clone(),
             pick: target.pose,
             place: self.site.placement(target, destination),
+            robot: None,
         })
     }
 

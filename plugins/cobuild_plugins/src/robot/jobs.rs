@@ -14,14 +14,16 @@ use cobuild_robot::collision::Obstacle;
 use cobuild_robot::plan::{PickPlace, Plan, PlanSettings};
 use cobuild_robot::prelude::*;
 use cobuild_session::{
-    FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, SiteTasks, TaskApproved, TaskEnd,
+    FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, RobotName, SiteTasks, TaskApproved, TaskEnd,
     TaskEnded, TaskStarted,
 };
-use cobuild_task::Task;
+use cobuild_task::{Task, TaskRequest};
 
 use crate::JobsSystems;
 use crate::authority::{Claim, SiteAuthority};
-use super::{RobotBackend, STOP_KEY, SiteObstacles, failure_reason, panel_obstacles, pick_place};
+use super::{
+    RobotBackend, RobotCollision, STOP_KEY, SiteObstacles, failure_reason, panel_obstacles, pick_place, space_obstacle,
+};
 use cobuild_pointer::Pointable;
 
 /// The robot's line while the site authority decides.
@@ -41,13 +43,18 @@ pub enum StopCause {
 enum Stage {
     #[default]
     Idle,
-    /// A plan is being made for `task`.
-    Planning { task: Task, job: PlanJob, pp: PickPlace },
+    /// A plan is being made for `task`, around the app's other robots
+    /// standing as `around` has them.
+    Planning { task: Task, job: PlanJob, pp: PickPlace, around: Around },
     /// The plan for `task` (or why there is none).
-    Planned { task: Task, plan: Result<Arc<Plan>, String>, pp: PickPlace },
+    Planned { task: Task, plan: Result<Arc<Plan>, String>, pp: PickPlace, around: Around },
     /// `task` is under way.
     Executing { task: Task },
 }
+
+/// The app's other robots' joints when a plan was made (it goes around them
+/// standing there).
+type Around = Vec<(Entity, Vec<f64>)>;
 
 /// What one robot is doing about the session's tasks: a component on the
 /// robot's entity (added with its [`RobotRoot`]), kept by the systems here.
@@ -165,9 +172,13 @@ impl Plugin for JobsPlugin {
     }
 }
 
-/// Every robot spawned gets a job and a line.
-fn give_each_robot_a_job(added: On<Add, RobotRoot>, mut commands: Commands) {
-    commands.entity(added.entity).insert((RobotJob::default(), RobotLine::default()));
+/// Every robot spawned gets a job, a line and its collision model.
+fn give_each_robot_a_job(added: On<Add, RobotRoot>, roots: Query<&RobotRoot>, mut commands: Commands) {
+    let mut robot = commands.entity(added.entity);
+    robot.insert((RobotJob::default(), RobotLine::default()));
+    if let Ok(root) = roots.get(added.entity) {
+        robot.insert(RobotCollision(Arc::new(CollisionModel::new(&root.model, &root.kinematics))));
+    }
 }
 
 fn stop_keys(
@@ -192,17 +203,36 @@ fn proposed_task(dialogue: &Dialogue) -> Option<&Task> {
 type Robots<'w, 's> = Query<
     'w,
     's,
-    (Entity, &'static RobotRoot, Option<&'static RobotMotion>, &'static mut RobotJob, &'static mut RobotLine),
+    (
+        Entity,
+        &'static RobotRoot,
+        Option<&'static RobotMotion>,
+        &'static mut RobotJob,
+        &'static mut RobotLine,
+        Option<&'static RobotName>,
+    ),
 >;
 
-/// The robot that takes `task`: the one that has it in hand, else the first
-/// free one without a motion.
-fn taker(robots: &Robots, task: &Task) -> Option<Entity> {
-    robots
-        .iter()
-        .find(|(_, _, _, job, _)| job.has(task))
-        .or_else(|| robots.iter().find(|(_, _, motion, job, _)| motion.is_none() && job.is_free()))
-        .map(|(e, ..)| e)
+/// The robot that takes `task`: the one that has it in hand; else the one
+/// the guard gives it to (`chosen`: the worker named it, or it is the
+/// nearest that reaches), free or not; else, where robots have no names,
+/// the first free one without a motion.
+fn taker(robots: &Robots, task: &Task, chosen: Option<&str>) -> Option<Entity> {
+    if let Some(e) = robots.iter().find(|(_, _, _, job, ..)| job.has(task)) {
+        return Some(e.0);
+    }
+    if let Some(name) = chosen
+        && let Some(e) = robots.iter().find(|(.., n)| n.is_some_and(|n| n.0 == name))
+    {
+        return Some(e.0);
+    }
+    robots.iter().find(|(_, _, motion, job, ..)| motion.is_none() && job.is_free()).map(|(e, ..)| e)
+}
+
+/// The robot the guard gives `task` to, on the session's state, with the
+/// robot the worker named for it.
+fn chosen_robot(site: &SiteTasks, dialogue: &Dialogue, task: &Task) -> Option<String> {
+    site.state().propose(&TaskRequest::from(task).by(dialogue.named_robot.clone())).ok().and_then(|p| p.robot)
 }
 
 /// Plans made before the site changed (another robot, here or in another
@@ -215,14 +245,22 @@ fn drop_stale_plans(
     site: Res<SiteTasks>,
     authority: Option<Res<SiteAuthority>>,
     mut jobs: Query<(&RobotRoot, &mut RobotJob, Has<cobuild_ros::RosLink>)>,
+    roots: Query<&RobotRoot>,
     states: Query<&JointState>,
 ) {
     let site_changed = site.is_changed() && !site.is_added();
     for (root, mut job, over_ros) in &mut jobs {
-        let (Stage::Planned { task, .. } | Stage::Planning { task, .. }) = &job.stage else { continue };
+        let (Stage::Planned { task, around, .. } | Stage::Planning { task, around, .. }) = &job.stage else {
+            continue;
+        };
         if authority.as_ref().is_some_and(|a| a.claim(task) == Some(&Claim::Granted)) {
             continue;
         }
+        // Another robot of the app has moved since: the plan went around it
+        // where it stood.
+        let others_moved = around.iter().any(|(e, then)| {
+            roots.get(*e).is_ok_and(|r| r.positions(&states).iter().zip(then).any(|(a, b)| (a - b).abs() > MOVED))
+        });
         let moved = over_ros
             && match &job.stage {
                 Stage::Planned { plan: Ok(plan), .. } => plan.trajectory.sample(0.0).is_some_and(|(start, _)| {
@@ -231,7 +269,7 @@ fn drop_stale_plans(
                 }),
                 _ => false,
             };
-        if site_changed || moved {
+        if site_changed || moved || others_moved {
             job.stage = Stage::Idle;
         }
     }
@@ -250,15 +288,16 @@ fn plan_tasks(
     site: Res<SiteTasks>,
     obstacles: Res<SiteObstacles>,
     mut robots: Robots,
+    collisions: Query<&RobotCollision>,
     states: Query<&JointState>,
     mut approved: MessageReader<TaskApproved>,
     status: Res<RobotStatus>,
     mut ended: MessageWriter<TaskEnded>,
 ) {
-    for (_, _, _, mut job, line) in &mut robots {
-        let Stage::Planning { task, job: plan_job, pp } = &job.stage else { continue };
+    for (_, _, _, mut job, line, _) in &mut robots {
+        let Stage::Planning { task, job: plan_job, pp, around } = &job.stage else { continue };
         let Some(result) = plan_job.try_take() else { continue };
-        let (task, pp) = (task.clone(), pp.clone());
+        let (task, pp, around) = (task.clone(), pp.clone(), around.clone());
         let plan = result.map(Arc::new).map_err(|e| failure_reason(site.site(), site.state(), &task, &e));
         let said = match &plan {
             Ok(plan) => format!(
@@ -270,11 +309,12 @@ fn plan_tasks(
         };
         info!("robot: plan for {task}: {said}");
         RobotLine::say(line, said);
-        job.stage = Stage::Planned { task, plan, pp };
+        job.stage = Stage::Planned { task, plan, pp, around };
     }
     for TaskApproved(task) in approved.read() {
-        match taker(&robots, task).and_then(|e| robots.get_mut(e).ok()) {
-            Some((_, _, _, mut job, _)) => job.approved = Some(task.clone()),
+        let chosen = chosen_robot(&site, &dialogue, task);
+        match taker(&robots, task, chosen.as_deref()).and_then(|e| robots.get_mut(e).ok()) {
+            Some((_, _, _, mut job, ..)) => job.approved = Some(task.clone()),
             None => {
                 let reason = status.error.clone().unwrap_or_else(|| "no robot is in the scene".into());
                 ended.write(TaskEnded {
@@ -286,8 +326,23 @@ fn plan_tasks(
         }
     }
     let proposed = proposed_task(&dialogue).cloned();
-    let proposer = proposed.as_ref().and_then(|t| taker(&robots, t));
-    for (e, root, motion, mut job, line) in &mut robots {
+    let proposer = proposed.as_ref().and_then(|t| taker(&robots, t, chosen_robot(&site, &dialogue, t).as_deref()));
+    // Where the app's robots stand, and which of them move: a plan goes
+    // around the others standing, and waits while one moves.
+    let standing: Vec<(Entity, String, Vec<f64>, bool, Vec<Obstacle>)> = robots
+        .iter()
+        .map(|(e, root, motion, _, _, name)| {
+            let n = name.map_or_else(|| root.model.name.clone(), |n| n.0.clone());
+            let q = root.positions(&states);
+            let boxes = collisions.get(e).map_or_else(
+                |_| Vec::new(),
+                |c| cobuild_robot::swept::space_at(&c.0, &root.kinematics, &q, None),
+            );
+            let space = boxes.iter().map(|b| space_obstacle(&n, b)).collect();
+            (e, n, q, motion.is_some(), space)
+        })
+        .collect();
+    for (e, root, motion, mut job, line, _) in &mut robots {
         let wanted = job.approved.clone().or_else(|| proposed.clone().filter(|_| proposer == Some(e)));
         let Some(task) = wanted else { continue };
         if job.has(&task) || job.executing().is_some() || motion.is_some() {
@@ -296,7 +351,7 @@ fn plan_tasks(
         let Some(mut pp) = pick_place(site.site(), site.state(), &task) else { continue };
         let refuse = |why: String, job: &mut RobotJob, line: Mut<RobotLine>| {
             RobotLine::say(line, format!("The robot can't do this: {why}"));
-            job.stage = Stage::Planned { task: task.clone(), plan: Err(why), pp: pp.clone() };
+            job.stage = Stage::Planned { task: task.clone(), plan: Err(why), pp: pp.clone(), around: Vec::new() };
         };
         if job.let_go.iter().any(|p| p == task.target.as_str()) {
             let why = format!(
@@ -318,14 +373,23 @@ fn plan_tasks(
             refuse(why, &mut job, line);
             continue;
         }
-        // The site's obstacles and the panels where they are; a panel still
-        // on the tool (carried on from where the robot stopped) is not on the
-        // rack.
+        if let Some((_, other, ..)) = standing.iter().find(|(o, _, _, moving, _)| *o != e && *moving) {
+            RobotLine::say(line, format!("Waiting for {other} to finish its motion…"));
+            continue;
+        }
+        // The site's obstacles, the panels where they are (a panel still on
+        // the tool, carried on from where the robot stopped, is not on the
+        // rack), and the app's other robots where they stand.
         let mut all: Vec<Obstacle> = obstacles.0.as_ref().clone();
         all.extend(panel_obstacles(site.site(), site.state()));
         if let Some(held) = &job.holding {
             pp.held = true;
             all.retain(|o| &o.id != held);
+        }
+        let mut around = Vec::new();
+        for (other, _, q, _, space) in standing.iter().filter(|(o, ..)| *o != e) {
+            all.extend(space.iter().cloned());
+            around.push((*other, q.clone()));
         }
         let start = root.positions(&states);
         let plan_job = PlanJob::spawn(
@@ -337,7 +401,7 @@ fn plan_tasks(
             PlanSettings::default(),
         );
         RobotLine::say(line, format!("Planning how to move {} {}…", pp.noun, task.target));
-        job.stage = Stage::Planning { task, job: plan_job, pp };
+        job.stage = Stage::Planning { task, job: plan_job, pp, around };
     }
 }
 
@@ -442,7 +506,7 @@ fn show_plan_preview(
     let proposed = proposed_task(&dialogue);
     for (e, job, preview) in &mut robots {
         let plan = match (proposed, &job.stage) {
-            (Some(t), Stage::Planned { task, plan: Ok(plan), pp }) if t == task => Some((plan, pp)),
+            (Some(t), Stage::Planned { task, plan: Ok(plan), pp, .. }) if t == task => Some((plan, pp)),
             _ => None,
         };
         match (plan, preview) {

@@ -14,6 +14,7 @@ use std::sync::Arc;
 use bevy::prelude::*;
 
 use cobuild_robot::collision::Obstacle;
+use cobuild_robot::nalgebra as na;
 use cobuild_robot::prelude::*;
 use cobuild_session::SiteTasks;
 use cobuild_task::Site;
@@ -25,6 +26,11 @@ pub use cobuild_robot::site::{
     pick_place, robot_base_for,
 };
 pub use jobs::{RobotJob, StopCause, any_job, first_job};
+
+/// A robot's collision model, on its entity (made once, when it is
+/// spawned): what its standing space and swept space are computed from.
+#[derive(Component, Clone)]
+pub struct RobotCollision(pub Arc<CollisionModel>);
 
 /// The desktop's stop key (F1 is talk, F2 approve, Escape clears the selection). It works
 /// while typing too.
@@ -83,36 +89,128 @@ pub enum RobotBackend {
     Ros,
 }
 
-/// Puts the robot in the app: spawns it where the configuration places it
-/// and drives each robot entity's [`RobotJob`] from the dialogue's tasks.
-/// Needs the session's `SiteTasks`, [`SiteObstacles`] and the dialogue.
-pub struct SiteRobotPlugin {
+/// One robot of the site, as the app places and names it.
+#[derive(Clone, Debug)]
+pub struct SiteRobotSpec {
+    /// Its name on the site ("robot2"): what the worker calls it, what the
+    /// chat and the site authority show ([`cobuild_session::RobotName`]).
+    pub name: String,
     /// The robot, where it stands and what it may carry.
-    pub robot: cobuild_robot::RobotDescription,
+    pub description: cobuild_robot::RobotDescription,
+    /// Where it is on ROS 2 (its own namespace: topics, controller, vacuum);
+    /// `None`: the app's [`cobuild_ros::RosSettings`].
+    pub ros: Option<cobuild_ros::RosSettings>,
+}
+
+impl SiteRobotSpec {
+    /// A robot of this name, with the app's ROS 2 settings.
+    pub fn new(name: impl Into<String>, description: cobuild_robot::RobotDescription) -> Self {
+        SiteRobotSpec { name: name.into(), description, ros: None }
+    }
+}
+
+/// Puts the site's robots in the app: spawns each where the configuration
+/// places it (clear of the site and of the robots before it), named, on its
+/// own ROS 2 namespace where it has one, and drives each robot entity's
+/// [`RobotJob`] from the dialogue's tasks. Needs the session's `SiteTasks`,
+/// [`SiteObstacles`] and the dialogue.
+pub struct SiteRobotPlugin {
+    /// The robots, in the order they are spawned (at least one; the first is
+    /// the app's robot where tools want one).
+    pub robots: Vec<SiteRobotSpec>,
     /// Local playback, or a controller over ROS 2.
     pub backend: RobotBackend,
 }
+
+/// The robots still to spawn at start-up.
+#[derive(Resource)]
+struct ToSpawn(Vec<SiteRobotSpec>);
 
 impl Plugin for SiteRobotPlugin {
     fn build(&self, app: &mut App) {
         let site = app.world().resource::<SiteTasks>().site().clone();
         let obstacles = app.world().get_resource::<SiteObstacles>().map(|o| o.0.clone()).unwrap_or_default();
-        let home = spawn_home(&self.robot);
+        let first = self.robots.first().map(|r| r.description.clone()).unwrap_or_default();
         app.add_plugins(RobotPlugin {
             settings: RobotSettings {
-                description: self.robot.clone(),
+                base: first.placement.base(&site),
+                description: first,
                 site: obstacles,
-                spawn_on_startup: true,
-                base: self.robot.placement.base(&site),
-                home,
+                // Spawned here: several, each with its name.
+                spawn_on_startup: false,
                 frame: Transform::from_rotation(site_frame()),
                 ..default()
             },
         })
         .init_resource::<SiteObstacles>()
         .insert_resource(self.backend)
+        .insert_resource(ToSpawn(self.robots.clone()))
+        .add_systems(Startup, spawn_site_robots)
         .add_plugins(jobs::JobsPlugin);
     }
+}
+
+/// Each robot where it stands, clear of the site's fixed elements and of the
+/// robots spawned before it; one that can't stand there is not spawned, and
+/// [`RobotStatus`] says why, naming it.
+fn spawn_site_robots(
+    mut commands: Commands,
+    mut to_spawn: ResMut<ToSpawn>,
+    settings: Res<RobotSettings>,
+    site: Res<SiteTasks>,
+    mut status: ResMut<RobotStatus>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+) {
+    let robots = std::mem::take(&mut to_spawn.0);
+    let several = robots.len() > 1;
+    let mut around: Vec<Obstacle> = settings.site.as_ref().clone();
+    let mut errors = Vec::new();
+    for spec in robots {
+        let base = spec.description.placement.base(site.site());
+        let placed = place_robot(&spec.description, base, spawn_home(&spec.description), &around);
+        let (model, home) = match placed {
+            Ok(p) => p,
+            Err(e) => {
+                let e = if several { format!("{}: {e}", spec.name) } else { e };
+                error!("robot: {e}");
+                errors.push(e);
+                continue;
+            }
+        };
+        // The next robots stand clear of this one.
+        let kin = Kinematics::new(&model, base);
+        let q = home.clone().unwrap_or_else(|| vec![0.0; model.dof()]);
+        if q.len() == model.dof() {
+            let space = cobuild_robot::swept::space_at(&CollisionModel::new(&model, &kin), &kin, &q, None);
+            around.extend(space.iter().map(|b| space_obstacle(&spec.name, b)));
+        }
+        let root = commands.spawn(cobuild_session::RobotName(spec.name.clone())).id();
+        if let Some(ros) = spec.ros {
+            commands.entity(root).insert(cobuild_ros::RosRobot(ros));
+        }
+        info!("robot: {} ({}) at {}", spec.name, model.name, spec.description.placement.describe());
+        spawn_robot_on(
+            &mut commands,
+            root,
+            &mut meshes,
+            &mut materials,
+            Arc::new(model),
+            base,
+            home.as_deref(),
+            settings.frame,
+        );
+    }
+    if !errors.is_empty() {
+        status.error = Some(errors.join("; "));
+    }
+}
+
+/// A box of the space a robot takes, as an obstacle named for the robot.
+pub fn space_obstacle(robot: &str, b: &cobuild_task::SpaceBox) -> Obstacle {
+    let centre = na::Vector3::from(std::array::from_fn::<f64, 3, _>(|i| (b.min[i] + b.max[i]) / 2.0));
+    let half: [f64; 3] = std::array::from_fn(|i| ((b.max[i] - b.min[i]) / 2.0).max(1e-3));
+    Obstacle::cuboid(robot.to_owned(), half, &na::Isometry3::translation(centre.x, centre.y, centre.z))
 }
 
 /// The posture the app spawns `robot` at, where it names one: the built-in

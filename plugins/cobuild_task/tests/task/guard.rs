@@ -123,6 +123,7 @@ fn elements_not_on_the_site_are_not_present() {
         .propose(&TaskRequest {
             targets: vec![id("999")],
             destinations: vec![],
+            robot: None,
         })
         .unwrap_err();
     assert_eq!(r.kind(), RejectionKind::NotPresent);
@@ -204,6 +205,7 @@ fn partial_and_conflicting_information_asks_instead_of_guessing() {
         let req = TaskRequest {
             targets: t.iter().map(|s| id(s)).collect(),
             destinations: d.iter().map(|s| id(s)).collect(),
+            robot: None,
         };
         state.propose(&req).unwrap_err()
     };
@@ -257,6 +259,7 @@ fn partial_and_conflicting_information_asks_instead_of_guessing() {
     let ok = state.propose(&TaskRequest {
         targets: vec![id("501"), id("501")],
         destinations: vec![id("602"), id("602")],
+        robot: None,
     });
     assert!(ok.is_ok());
 }

@@ -4,6 +4,7 @@
 mod guard;
 mod journal;
 mod refs;
+mod robots;
 mod site;
 mod trade;
 

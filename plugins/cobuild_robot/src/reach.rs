@@ -1,0 +1,53 @@
+//! How far a robot reaches where it stands ([`reach`]): the envelope the
+//! guard checks a task against on a site with several robots
+//! ([`cobuild_task::Reach`]), before a plan is made. It is the path the
+//! robot's base can take (a point; the track's travel for a robot on a
+//! linear track) and the farthest its tool gets from that path, found by
+//! sampling the joint space. It errs on the generous side: what is inside
+//! may still be refused by the planner, what is outside the robot cannot do.
+
+use k::nalgebra as na;
+
+use crate::kinematics::{Kinematics, Rng};
+use crate::model::{JointKind, RobotModel};
+
+/// How many joint states are sampled for the envelope's radius.
+pub const SAMPLES: usize = 4096;
+
+/// The reach of `model` mounted as `kin` has it (its base pose included):
+/// the base's path is the tool's travel when every sliding joint goes from
+/// its lower limit to its upper, with the other joints still, started at the
+/// base; the radius the farthest the tool gets from that path over
+/// [`SAMPLES`] states within the limits (seeded: the same robot gives the
+/// same reach).
+pub fn reach(model: &RobotModel, kin: &Kinematics) -> cobuild_task::Reach {
+    let n = kin.dof();
+    let range = |i: usize| (kin.lower[i].max(-2.0 * std::f64::consts::PI), kin.upper[i].min(2.0 * std::f64::consts::PI));
+    let mid: Vec<f64> = (0..n).map(|i| 0f64.clamp(range(i).0, range(i).1)).collect();
+    let slides = |at_upper: bool| -> Vec<f64> {
+        (0..n)
+            .map(|i| {
+                if model.joints[i].kind == JointKind::Prismatic {
+                    if at_upper { range(i).1 } else { range(i).0 }
+                } else {
+                    mid[i]
+                }
+            })
+            .collect()
+    };
+    let travel = kin.tool_pose(&slides(true)).translation.vector - kin.tool_pose(&slides(false)).translation.vector;
+    let from = kin.base().translation.vector;
+    let to = from + travel;
+    let mut envelope = cobuild_task::Reach { from: from.into(), to: to.into(), radius: 0.0 };
+    let mut rng = Rng::new(0x5EED_0F_2EAC);
+    let mut q = vec![0.0; n];
+    for _ in 0..SAMPLES {
+        for (i, v) in q.iter_mut().enumerate() {
+            let (lo, hi) = range(i);
+            *v = rng.range(lo, hi);
+        }
+        let p: na::Vector3<f64> = kin.tool_pose(&q).translation.vector;
+        envelope.radius = envelope.radius.max(envelope.distance(p.into()));
+    }
+    envelope
+}
