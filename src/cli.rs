@@ -180,10 +180,10 @@ pub struct RobotSimArgs {
     /// Stop after this many seconds (default: run until killed).
     #[arg(long)]
     pub seconds: Option<f64>,
-    /// Stop when the process that started it ends (`--spawn-sim` starts it
-    /// so: a killed app leaves no simulator behind).
-    #[arg(long)]
-    pub exit_with_parent: bool,
+    /// Stop when process PID ends, however it ends (`--spawn-sim` passes the
+    /// app's: a killed app leaves no simulator behind).
+    #[arg(long, value_name = "PID")]
+    pub exit_with: Option<u32>,
 }
 
 #[derive(Clone, Debug, Subcommand)]

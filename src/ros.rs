@@ -62,8 +62,8 @@ pub fn robot_sim(
     cfg.rate_hz = args.rate;
     cfg.time_scale = args.time_scale.unwrap_or(config.ros.sim_time_scale);
     let rx = stop_after(args.seconds);
-    if args.exit_with_parent {
-        exit_with_parent(rx.clone());
+    if let Some(pid) = args.exit_with {
+        exit_with(pid, rx.clone());
     }
     eprintln!(
         "cobuild robot-sim: {} ({} joints), Ctrl-C to stop",
@@ -103,19 +103,24 @@ pub fn stop_after(seconds: Option<f64>) -> async_channel::Receiver<()> {
     rx
 }
 
-/// Ends the process when the one that started it has ended, however it
-/// ended (a killed app leaves no simulator behind): its parent changes
-/// then. Checked twice a second.
-fn exit_with_parent(stop: async_channel::Receiver<()>) {
-    let parent = std::os::unix::process::parent_id();
+/// Stops the node once process `pid` has ended, however it ended (a killed
+/// app leaves no simulator behind). Checked twice a second.
+fn exit_with(pid: u32, stop: async_channel::Receiver<()>) {
     std::thread::spawn(move || {
-        while std::os::unix::process::parent_id() == parent {
+        while runs(pid) {
             std::thread::sleep(std::time::Duration::from_millis(500));
         }
-        eprintln!("cobuild robot-sim: the app that started it is gone; stopping");
+        eprintln!("cobuild robot-sim: process {pid}, which it runs for, is gone; stopping");
         // The simulator's loop reads the channel: closed, it stops.
         stop.close();
     });
+}
+
+/// Whether process `pid` runs (on Linux, by `/proc`; a zombie, ended but not
+/// yet reaped, does not).
+fn runs(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .is_ok_and(|s| s.rsplit(')').next().and_then(|r| r.split_whitespace().next()) != Some("Z"))
 }
 
 /// `cobuild robot-sim` as children of the app (`--spawn-sim`), one per
@@ -174,7 +179,7 @@ fn spawn_one_sim(
         namespace = r.namespace.as_ref().unwrap_or(namespace);
     }
     cmd.args(["--domain-id", &domain.to_string()])
-        .arg("--exit-with-parent")
+        .args(["--exit-with", &std::process::id().to_string()])
         .args(["--namespace", namespace])
         .args(["--time-scale", &config.ros.sim_time_scale.to_string()])
         .stdin(Stdio::null());

@@ -361,6 +361,54 @@ fn the_robots_placement_and_payload_come_from_the_file_or_the_flags_and_bad_ones
     assert!(e.contains("robot_placement") && e.contains("below the floor"), "{e}");
 }
 
+#[test]
+fn several_robots_come_from_robots_tables_each_named_placed_and_on_its_namespace_and_bad_ones_are_named() {
+    use cobuild_robot::Placement;
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cobuild.toml");
+    let two = "[ros]\nnamespace = \"site\"\n\
+               [[robots]]\nname = \"robot1\"\nnamespace = \"r1\"\n\
+               [[robots]]\nname = \"robot2\"\npayload_kg = 60\n\
+               placement = { kind = \"fixed\", position = [5.0, -1.35, 0.0] }\n";
+    std::fs::write(&file, two).unwrap();
+    let args = RunArgs { config: Some(file.clone()), ..Default::default() };
+    let c = Config::load(&args, env(&[])).unwrap();
+    assert_eq!(c.robots.len(), 2);
+    let specs = cobuild::robot::robot_specs(&c);
+    let names: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["robot1", "robot2"]);
+    // Each on its own namespace where it has one, else the app's.
+    assert_eq!(specs[0].ros.as_ref().map(|r| r.namespace.as_str()), Some("r1"));
+    assert_eq!(specs[1].ros, None);
+    assert_eq!(specs[1].description.placement, Placement::Fixed { position: [5.0, -1.35, 0.0], yaw_degrees: 0.0 });
+    assert_eq!(specs[1].description.payload_kg, Some(60.0));
+    // No [[robots]]: one robot, named as the authority lists it.
+    let c = Config::load(&RunArgs::default(), env(&[])).unwrap();
+    let specs = cobuild::robot::robot_specs(&c);
+    assert_eq!((specs.len(), specs[0].name.as_str()), (1, "robot"));
+    // What is wrong is said, naming the robot.
+    let bad = |text: &str, args: RunArgs| {
+        std::fs::write(&file, text).unwrap();
+        Config::load(&RunArgs { config: Some(file.clone()), ..args }, env(&[])).unwrap_err().to_string()
+    };
+    let e = bad("[[robots]]\nname = \"a\"\n[[robots]]\nname = \"A\"\n", RunArgs::default());
+    assert!(e.contains("robots") && e.contains("two robots are called A"), "{e}");
+    let e = bad("[[robots]]\nname = \"robot one\"\n", RunArgs::default());
+    assert!(e.contains("one word"), "{e}");
+    let e = bad("[[robots]]\nname = \"a\"\npayload_kg = 0\n", RunArgs::default());
+    assert!(e.contains("a's payload_kg") && e.contains("kilograms"), "{e}");
+    let e = bad("[[robots]]\nname = \"a\"\nplacement = { kind = \"fixed\", position = [0.0, 0.0, -1.0] }\n", RunArgs::default());
+    assert!(e.contains("a's placement") && e.contains("below the floor"), "{e}");
+    let e = bad("[[robots]]\nname = \"a\"\nreach = 3\n", RunArgs::default());
+    assert!(e.contains("unknown field `reach`"), "{e}");
+    // Both a robot key (or its flag) and [[robots]]: which is meant is unclear.
+    let e = bad("robot_payload_kg = 8\n[[robots]]\nname = \"a\"\n", RunArgs::default());
+    assert!(e.contains("[[robots]] lists the site's robots"), "{e}");
+    let cli = Cli::try_parse_from(["cobuild", "--robot-base", "1,-1,0"]).unwrap();
+    let e = bad("[[robots]]\nname = \"a\"\n", cli.run);
+    assert!(e.contains("[[robots]] lists the site's robots"), "{e}");
+}
+
 /// `--llm local`, `COBUILD_DIALOGUE=local` or `dialogue.backend = "local"`:
 /// the app starts its own llama-server, as `[dialogue.local]` says.
 #[test]

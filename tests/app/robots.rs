@@ -249,3 +249,54 @@ fn one_app_drives_two_robots_over_ros_each_on_its_own_namespace_from_the_configu
     let (a2, b2) = moved_between(&rec2.lock().unwrap()).expect("robot2 moved");
     assert!(a1 < b1 && b1 <= a2 && a2 < b2, "robot1 moved {a1:.1}–{b1:.1}, robot2 {a2:.1}–{b2:.1}");
 }
+
+/// Whether process `pid` still runs (a zombie, exited and not yet reaped by
+/// whoever adopted it, does not).
+fn alive(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .is_ok_and(|s| s.rsplit(')').next().and_then(|r| r.split_whitespace().next()) != Some("Z"))
+}
+
+/// `--spawn-sim`'s simulators run `--exit-with` the app's pid: one whose
+/// app is gone (here a process killed) stops by itself. Without the flag it
+/// goes on.
+#[test]
+fn a_robot_sim_that_exits_with_a_process_stops_once_that_process_is_gone() {
+    let d = crate::ros::domain();
+    let mut app = std::process::Command::new("sleep").arg("60").spawn().unwrap();
+    let start = |flag: String| -> u32 {
+        let line = format!(
+            "\"{}\" robot-sim --domain-id {d} --seconds 60 {flag} </dev/null >/dev/null 2>&1 & echo $!",
+            env!("CARGO_BIN_EXE_cobuild")
+        );
+        let out = std::process::Command::new("sh").args(["-c", &line]).output().unwrap();
+        String::from_utf8_lossy(&out.stdout).trim().parse().unwrap()
+    };
+    let orphan = start(format!("--exit-with {}", app.id()));
+    let kept = start(String::new());
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    assert!(alive(orphan), "the simulator stopped while the process it runs for still ran");
+    app.kill().unwrap();
+    app.wait().unwrap();
+    let end = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    while alive(orphan) && std::time::Instant::now() < end {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let (orphan_alive, kept_alive) = (alive(orphan), alive(kept));
+    for pid in [orphan, kept] {
+        let _ = std::process::Command::new("kill").arg(pid.to_string()).status();
+    }
+    assert!(!orphan_alive, "the simulator whose process is gone still runs");
+    assert!(kept_alive, "the simulator without --exit-with-parent stopped too");
+}
+
+#[test]
+fn robot_sim_names_a_site_robot_the_configuration_lacks() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("cobuild.toml");
+    std::fs::write(&config, "[[robots]]\nname = \"robot1\"\n[[robots]]\nname = \"robot2\"\nplacement = { kind = \"fixed\", position = [5.0, -1.35, 0.0] }\n").unwrap();
+    let out = crate::cobuild().arg("--config").arg(&config).args(["robot-sim", "--site-robot", "robot3", "--seconds", "1"]).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--site-robot robot3: no such robot in [[robots]] (robot1, robot2)"), "{err}");
+}

@@ -398,7 +398,8 @@ fn approve_key(
 }
 
 /// The robots' lines as they change: with one robot, its latest; with
-/// several, each robot's, a line each, by name ("robot2: Installing …").
+/// several, each robot's, a line each, by name in name order ("robot2:
+/// Installing …").
 fn follow_robot_lines(
     mut chat: ResMut<ChatState>,
     changed: Query<(), Changed<cobuild_session::RobotLine>>,
@@ -409,7 +410,8 @@ fn follow_robot_lines(
     }
     let mut all: Vec<(Entity, &cobuild_session::RobotLine, Option<&cobuild_session::RobotName>)> = lines.iter().collect();
     let status = if all.len() > 1 {
-        all.sort_by_key(|(e, ..)| *e);
+        // By name, so each keeps its place.
+        all.sort_by(|a, b| (a.2.is_none(), a.2.map(|n| &n.0), a.0).cmp(&(b.2.is_none(), b.2.map(|n| &n.0), b.0)));
         let named: Vec<String> = all
             .iter()
             .filter_map(|(_, line, name)| {

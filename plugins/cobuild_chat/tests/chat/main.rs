@@ -468,3 +468,25 @@ fn what_the_other_robots_on_the_site_do_is_kept_for_the_panel() {
     h.step();
     assert!(h.resource::<ChatState>().site_activity.is_empty(), "done: the line goes");
 }
+
+/// One robot: its latest line. Several: each one's, a line each, by name.
+#[test]
+fn each_robots_line_is_shown_by_name_where_the_app_has_several() {
+    use cobuild_session::{RobotLine, RobotName};
+    let mut h = app();
+    let one = h.world_mut().spawn((RobotName("robot1".into()), RobotLine(Some("Planning how to move panel 501…".into())))).id();
+    h.step();
+    assert_eq!(h.resource::<ChatState>().robot_status.as_deref(), Some("Planning how to move panel 501…"));
+    h.world_mut().spawn((RobotName("robot2".into()), RobotLine(Some("Installing panel 503 on stud 608…".into()))));
+    h.step();
+    assert_eq!(
+        h.resource::<ChatState>().robot_status.as_deref(),
+        Some("robot1: Planning how to move panel 501…\nrobot2: Installing panel 503 on stud 608…")
+    );
+    h.world_mut().get_mut::<RobotLine>(one).unwrap().0 = Some("Panel 501 is installed on stud 602.".into());
+    h.step();
+    assert_eq!(
+        h.resource::<ChatState>().robot_status.as_deref(),
+        Some("robot1: Panel 501 is installed on stud 602.\nrobot2: Installing panel 503 on stud 608…")
+    );
+}

@@ -10,6 +10,7 @@ mod iiwa;
 mod kinematics;
 mod placement;
 mod planning;
+mod reach;
 mod xacro;
 
 use cobuild_robot::nalgebra as na;
