@@ -167,9 +167,14 @@ fn two_robots_in_one_app_each_task_to_the_one_named_or_nearest_and_only_it_moves
 
     drop(h);
     let journal = Journal::open(&path, &site).unwrap();
-    let kinds: Vec<EventKind> = journal.events().unwrap().iter().map(|e| e.kind).collect();
+    let events = journal.events().unwrap();
+    let kinds: Vec<EventKind> = events.iter().map(|e| e.kind).collect();
     use EventKind::*;
     assert_eq!(kinds, [Approved, Started, Completed, Approved, Started, Completed]);
+    // Each start and end names its robot.
+    let details: Vec<&str> = events.iter().map(|e| e.detail.as_str()).collect();
+    assert_eq!(details[1..3], ["robot1 started", "installed by robot1"]);
+    assert_eq!(details[4..6], ["robot2 started", "installed by robot2"]);
 }
 
 /// When a robot's joints moved, by its published joint states: the first

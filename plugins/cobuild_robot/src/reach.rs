@@ -39,7 +39,7 @@ pub fn reach(model: &RobotModel, kin: &Kinematics) -> cobuild_task::Reach {
     let from = kin.base().translation.vector;
     let to = from + travel;
     let mut envelope = cobuild_task::Reach { from: from.into(), to: to.into(), radius: 0.0 };
-    let mut rng = Rng::new(0x5EED_0F_2EAC);
+    let mut rng = Rng::new(0x5EED_2EAC);
     let mut q = vec![0.0; n];
     for _ in 0..SAMPLES {
         for (i, v) in q.iter_mut().enumerate() {

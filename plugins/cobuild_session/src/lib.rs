@@ -125,6 +125,7 @@ fn record(
     mut lines: MessageReader<TranscriptLine>,
     mut sequences: MessageReader<SequenceChanged>,
     tasks: Res<SiteTasks>,
+    names: Query<&RobotName>,
 ) {
     if approved.is_empty() && started.is_empty() && ended.is_empty() && lines.is_empty() && sequences.is_empty() {
         return;
@@ -138,11 +139,17 @@ fn record(
     for TaskApproved(task) in approved.read() {
         log(j.append(EventKind::Approved, task, "approved in the chat").map(drop));
     }
+    // Where the app has several robots, each event names the one.
+    let several = names.iter().count() > 1;
+    let who = |robot: Entity| match names.get(robot) {
+        Ok(n) if several => n.0.clone(),
+        _ => "the robot".to_owned(),
+    };
     for s in started.read() {
-        log(j.append(EventKind::Started, &s.task, "the robot started").map(drop));
+        log(j.append(EventKind::Started, &s.task, &format!("{} started", who(s.robot))).map(drop));
     }
     for e in ended.read() {
-        let note = e.reason(tasks.site().trade()).unwrap_or_else(|| "installed by the robot".into());
+        let note = e.reason(tasks.site().trade()).unwrap_or_else(|| format!("installed by {}", who(e.robot)));
         log(j.append(e.end.event_kind(), &e.task, &note).map(drop));
     }
     for l in lines.read() {
@@ -155,7 +162,7 @@ fn record(
 
 pub mod prelude {
     pub use crate::{
-        FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, SessionJournal, SessionPlugin, SiteActivity,
+        FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, RobotName, SessionJournal, SessionPlugin, SiteActivity,
         SequenceChanged, SessionSystems, SiteReported, SiteTasks, TaskApproved, TaskEnd, TaskEnded, TaskStarted, TranscriptLine,
     };
 }

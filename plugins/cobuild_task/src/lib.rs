@@ -13,7 +13,10 @@
 //! - [`TaskState`]: what is installed where. [`TaskState::propose`] is the *guard*:
 //!   it accepts a [`TaskRequest`] as a [`Proposal`] or refuses it with a typed
 //!   [`Rejection`] (mismatched pairing, not present, already installed, partial
-//!   information) that carries the valid [`Alternatives`].
+//!   information) that carries the valid [`Alternatives`]. On a site with
+//!   several robots ([`SiteRobot`], [`TaskState::with_robots`]) it also gives
+//!   each task to one: the one named, else the nearest whose [`Reach`] takes it
+//!   in and that carries the panel.
 //! - [`Ordinal`] and [`SizeRef`]: "the second rightmost area", "the 4 by 4 panel",
 //!   parsed from words and resolved against the site.
 //! - [`Journal`]: an append-only SQLite log, synced per event, from which

@@ -1,9 +1,11 @@
 //! Each robot's job, on its entity ([`RobotJob`]): the task it plans, the plan
 //! it has ready, the approved task it waits to start, the one it executes,
 //! and the panel it still holds after a stop. A task is taken by one robot:
-//! the one that planned it, else the first free one. Every message about a
-//! robot names it; the robot's line for the worker is its
-//! [`RobotLine`].
+//! the one that planned it, else the one the guard gives it to (the worker
+//! named it, or it is the nearest that reaches), else the first free one.
+//! A plan goes around the app's other robots where they stand, and waits
+//! while one of them moves. Every message about a robot names it; the
+//! robot's line for the worker is its [`RobotLine`].
 
 use std::sync::Arc;
 

@@ -1,9 +1,13 @@
-//! The robot on the site: the arm placed on the site as the configuration
-//! says (by default on its track along the wall), the site's fixed elements
-//! as its obstacles, and each robot entity's [`jobs::RobotJob`]: a plan made
-//! as soon as the dialogue restates a task (so the worker can preview it),
-//! played on Approve, and the task ended as the motion ends — completed,
-//! failed with the planner's reason, or interrupted by Stop.
+//! The robots on the site: each arm placed as the configuration says (by
+//! default the one arm on its track along the wall; with several, each
+//! [`SiteRobotSpec`] named, placed clear of the site and of the robots before
+//! it, and on its own ROS 2 namespace where it has one), the site's fixed
+//! elements as their obstacles, and each robot entity's [`jobs::RobotJob`]: a
+//! plan made as soon as the dialogue restates a task (so the worker can
+//! preview it) on the robot the guard gives the task to, around the app's
+//! other robots where they stand, played on Approve, and the task ended as
+//! the motion ends — completed, failed with the planner's reason, or
+//! interrupted by Stop.
 //!
 //! - [`jobs`]: the job on each robot and the systems that drive it.
 
