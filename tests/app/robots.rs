@@ -305,3 +305,57 @@ fn robot_sim_names_a_site_robot_the_configuration_lacks() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--site-robot robot3: no such robot in [[robots]] (robot1, robot2)"), "{err}");
 }
+
+/// The worker points at robot2 (any of its links), and the task said next
+/// is its — though robot1 is the nearer to it: the chip names robot2, the
+/// message carries it, robot2 restates the task.
+#[test]
+fn pointing_at_a_robot_gives_it_the_task() {
+    use cobuild_chat::ChatState;
+    use cobuild_pointer::prelude::*;
+    let dir = tempfile::tempdir().unwrap();
+    let site = Site::drywall_lab();
+    let journal = Journal::open(dir.path().join("j.sqlite"), &site).unwrap();
+    let fixed = app_robot::static_obstacles(&site, None);
+    let mut h = Headless::new().with_assets().frame(std::time::Duration::from_millis(50)).build_with(move |app| {
+        let voice = cobuild_voice::VoiceSettings { no_model_reason: Some("no voice in this test".into()), ..Default::default() };
+        app.add_plugins(bevy::input::InputPlugin).add_plugins(CobuildPlugins {
+            robots: vec![
+                SiteRobotSpec::new("robot1", irb4600(-0.5, 2.0)),
+                SiteRobotSpec::new("robot2", irb4600(2.9, 5.4)),
+            ],
+            obstacles: Some(fixed),
+            ui: Some(cobuild_plugins::UiSettings { voice, ..Default::default() }),
+            ..CobuildPlugins::new(TaskState::new(site), None, journal)
+        });
+    });
+    h.steps(5);
+    // Straight down onto robot2's wrist, from 3 m above it.
+    let wrist = {
+        let w = h.app.world_mut();
+        let mut q = w.query::<(&Pointable, &RobotLink, &GlobalTransform)>();
+        let (_, _, t) = q
+            .iter(w)
+            .filter(|(p, ..)| p.id == "robot2" && p.role == cobuild_task::Role::Robot)
+            .max_by(|a, b| a.1.index.cmp(&b.1.index))
+            .expect("robot2's links are pointable");
+        t.translation()
+    };
+    h.send(PointAt { pointer: PointerSource::Mouse, ray: Ray3d::new(wrist + Vec3::Y * 3.0, Dir3::NEG_Y), press: true });
+    h.step();
+    let chips: Vec<String> = h.resource::<ChatState>().chips.iter().map(|c| ChatState::chip_label(c, &cobuild_task::Trade::drywall())).collect();
+    assert_eq!(chips, ["robot2"]);
+    h.world_mut().resource_mut::<ChatState>().input = "panel 502 to stud 604".into();
+    let m = h.world_mut().resource_mut::<ChatState>().take_message();
+    h.send(m);
+    step_until(&mut h, "the restatement", |w| w.resource::<Dialogue>().robot_turns() >= 1);
+    let d = h.resource::<Dialogue>();
+    let said = &d.messages.iter().rev().find(|m| m.speaker == Speaker::Robot).unwrap().text;
+    assert!(said.starts_with("robot2 here: You want me to pick up panel 502"), "{said}");
+    assert!(d.messages[0].text.contains("(the robot is robot2)"), "{}", d.messages[0].text);
+    // Not pointed at, the same task is robot1's, the nearer.
+    let state = h.resource::<SiteTasks>().state().clone();
+    let p = state.propose(&cobuild_task::TaskRequest::new("502", "604")).unwrap();
+    assert_eq!(p.robot.as_deref(), Some("robot1"));
+    assert_eq!(d.named_robot.as_deref(), Some("robot2"));
+}

@@ -127,7 +127,11 @@ impl ChatState {
 
     /// "panel 501", "stud 602", in the trade's nouns.
     pub fn chip_label(s: &Selection, trade: &cobuild_task::Trade) -> String {
-        format!("{} {}", trade.noun(s.role), s.element_id)
+        match s.role {
+            // A robot by its name ("robot2").
+            cobuild_task::Role::Robot => s.element_id.to_string(),
+            role => format!("{} {}", trade.noun(role), s.element_id),
+        }
     }
 
     /// Send: the input and the chips go out; both are cleared. An empty message

@@ -28,6 +28,13 @@ impl Selection {
 pub struct Composer {
     pub target: String,
     pub destination: String,
+    /// A robot pointed at, on a site with several: `{id}` is its name.
+    #[serde(default = "robot_template")]
+    pub robot: String,
+}
+
+fn robot_template() -> String {
+    "(the robot is {id})".into()
 }
 
 /// The templates shipped in `prompts/composer.toml`.
@@ -52,6 +59,7 @@ impl Composer {
             let template = match s.role {
                 Role::Target => &self.target,
                 Role::Destination => &self.destination,
+                Role::Robot => &self.robot,
             };
             if !out.is_empty() {
                 out.push(' ');
@@ -70,6 +78,7 @@ impl Composer {
         for (template, role) in [
             (&self.target, Role::Target),
             (&self.destination, Role::Destination),
+            (&self.robot, Role::Robot),
         ] {
             let Some((pre, post)) = template.split_once("{id}") else {
                 continue;

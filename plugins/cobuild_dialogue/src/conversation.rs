@@ -406,6 +406,10 @@ impl Conversation {
             let list = match s.role {
                 Role::Target => &mut m.targets,
                 Role::Destination => &mut m.destinations,
+                Role::Robot => {
+                    m.robot = m.robot.take().or_else(|| Some(s.element_id.0.clone()));
+                    continue;
+                }
             };
             if !list.contains(&s.element_id) {
                 list.push(s.element_id.clone());
@@ -602,6 +606,7 @@ impl Conversation {
                         }
                     }
                 }
+                Role::Robot => {}
             }
             let what = self.replies.unresolved(words);
             let told = fill(&self.replies.no_such, &[("what", &what)]);
@@ -765,7 +770,11 @@ impl Conversation {
             Reason::PartialInformation { .. } => format!("{}{}", dests(), targets()),
             Reason::BeyondPayload { .. } => targets(),
             // The reason names the robots that would do.
-            Reason::NoSuchRobot { .. } | Reason::OutOfReach { .. } => String::new(),
+            Reason::NoSuchRobot { .. }
+            | Reason::OutOfReach { .. }
+            | Reason::NotPresent {
+                role: Role::Robot, ..
+            } => String::new(),
         }
     }
 

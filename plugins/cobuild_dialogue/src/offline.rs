@@ -58,6 +58,11 @@ impl Mentions {
         let list = match role {
             Role::Target => &mut self.targets,
             Role::Destination => &mut self.destinations,
+            // A robot pointed at: the one to do it (the last pointed at).
+            Role::Robot => {
+                self.robot = Some(id.0);
+                return;
+            }
         };
         if !list.contains(&id) {
             list.push(id);

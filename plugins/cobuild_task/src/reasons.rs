@@ -129,6 +129,7 @@ impl ReasonWords {
         match role {
             Role::Target => &self.target_noun,
             Role::Destination => &self.destination_noun,
+            Role::Robot => "robot",
         }
     }
 
@@ -186,6 +187,7 @@ impl ReasonWords {
                     let other = match role {
                         Role::Target => Role::Destination,
                         Role::Destination => Role::Target,
+                        Role::Robot => Role::Robot,
                     };
                     fill(
                         &self.other_role,
@@ -213,6 +215,7 @@ impl ReasonWords {
                     parts.push(match m {
                         Role::Target => self.which_target.clone(),
                         Role::Destination => self.which_destination.clone(),
+                        Role::Robot => String::new(),
                     });
                 }
                 let sep = if self.and.is_empty() { " ".to_owned() } else { format!(" {} ", self.and) };

@@ -58,8 +58,9 @@ impl PartialEq<&str> for ElementId {
     }
 }
 
-/// Which side of a task an element plays: the one role of an element, from
-/// the site model to the pointer's components and the dialogue's selections.
+/// Which part of a task something pointed at plays, from the site model to
+/// the pointer's components and the dialogue's selections: an element is a
+/// target or a destination; a robot (on a site with several) is who does it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[cfg_attr(feature = "reflect", derive(bevy_reflect::Reflect))]
 #[serde(rename_all = "snake_case")]
@@ -68,6 +69,9 @@ pub enum Role {
     Target,
     /// Somewhere it is installed (a stud / the area centred on it).
     Destination,
+    /// The robot that does it, pointed at by its name on the site; never an
+    /// element of the site model.
+    Robot,
 }
 
 
@@ -76,6 +80,7 @@ impl fmt::Display for Role {
         f.write_str(match self {
             Role::Target => "target",
             Role::Destination => "destination",
+            Role::Robot => "robot",
         })
     }
 }

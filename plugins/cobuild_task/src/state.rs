@@ -615,6 +615,7 @@ impl TaskState {
                 let known = match role {
                     Role::Target => self.site.target_index(id.as_str()).is_some(),
                     Role::Destination => self.site.destination_index(id.as_str()).is_some(),
+                    Role::Robot => false,
                 };
                 if !known {
                     let is_other_role = self.site.role_of(id.as_str()).is_some();
@@ -635,6 +636,7 @@ impl TaskState {
                                 alternatives.destinations = self.alternatives_for_target(t);
                             }
                         }
+                        Role::Robot => {}
                     }
                     return reject(
                         Reason::NotPresent {

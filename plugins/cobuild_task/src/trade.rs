@@ -265,11 +265,18 @@ impl Trade {
         Ok(())
     }
 
-    /// The words for a role.
+    /// The words for a role (a robot's are every trade's: "robot").
     pub fn noun_of(&self, role: Role) -> &Noun {
+        static ROBOT: std::sync::LazyLock<Noun> = std::sync::LazyLock::new(|| Noun {
+            noun: "robot".into(),
+            plural: "robots".into(),
+            synonyms: Vec::new(),
+            misheard: Vec::new(),
+        });
         match role {
             Role::Target => &self.target,
             Role::Destination => &self.destination,
+            Role::Robot => &ROBOT,
         }
     }
 

@@ -91,3 +91,21 @@ fn in_spanish_robot_dos_is_robot2() {
     assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::OutOfReach)), "{}", r.text);
     assert!(r.text.contains("Robot1 sí."), "{}", r.text);
 }
+
+#[test]
+fn a_robot_pointed_at_does_the_task_and_the_message_says_so() {
+    use cobuild_dialogue::composer::{Composer, Selection};
+    use cobuild_task::Role;
+    let mut c = Conversation::new(two_robots());
+    let pointed = [Selection::new("robot2", Role::Robot)];
+    let r = c.say("panel 502 on stud 604", &pointed).clone();
+    assert!(r.text.starts_with("robot2 here: You want me to pick up panel 502"), "{}", r.text);
+    let worker = &c.messages()[0].text;
+    assert_eq!(worker, "panel 502 on stud 604 (the robot is robot2)");
+    // Read back from the words (a transcript), the robot is there again.
+    let (words, selections) = Composer::default().decompose(worker);
+    assert_eq!((words.as_str(), selections.as_slice()), ("panel 502 on stud 604", pointed.as_slice()));
+    // Named in words too: the words win.
+    let r = c.say("robot one, panel 502 on stud 604", &pointed).clone();
+    assert!(r.text.starts_with("robot1 here:"), "{}", r.text);
+}

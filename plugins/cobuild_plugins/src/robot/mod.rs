@@ -149,9 +149,75 @@ impl Plugin for SiteRobotPlugin {
         .init_resource::<SiteObstacles>()
         .insert_resource(self.backend)
         .insert_resource(ToSpawn(self.robots.clone()))
+        .insert_resource(PointableRobots(self.robots.len() > 1))
+        .add_observer(make_links_pointable)
         .add_systems(Startup, spawn_site_robots)
         .add_plugins(jobs::JobsPlugin);
     }
+}
+
+/// Whether the robots can be pointed at (an app with several: the worker
+/// points at the one to do a task; with one there is nothing to choose, and
+/// its links stay out of the way of pointing at the panels behind it).
+#[derive(Resource)]
+struct PointableRobots(bool);
+
+/// Each link of a named robot, in an app with several, is pointable as the
+/// robot ([`cobuild_task::Role::Robot`], its name), within a box around its
+/// visuals.
+fn make_links_pointable(
+    added: On<Add, RobotRoot>,
+    pointable: Res<PointableRobots>,
+    robots: Query<(&RobotRoot, &cobuild_session::RobotName)>,
+    mut commands: Commands,
+) {
+    let Ok((root, name)) = robots.get(added.entity) else { return };
+    if !pointable.0 {
+        return;
+    }
+    for (link, model) in root.links.iter().zip(&root.model.links) {
+        let Some(half) = link_half_extents(model) else { continue };
+        commands.entity(*link).insert((
+            cobuild_pointer::Pointable { id: name.0.clone(), role: cobuild_task::Role::Robot },
+            cobuild_pointer::PickBox { half_extents: half },
+        ));
+    }
+}
+
+/// Half extents of a box centred on the link's origin that holds its
+/// visuals (`None`: it has none).
+fn link_half_extents(link: &cobuild_robot::model::LinkModel) -> Option<Vec3> {
+    use cobuild_robot::model::Shape;
+    let mut half = Vec3::ZERO;
+    for part in &link.visuals {
+        let (lo, hi) = match &part.shape {
+            Shape::Box { size } => {
+                let h = na::Vector3::new(size[0], size[1], size[2]) / 2.0;
+                (-h, h)
+            }
+            Shape::Cylinder { radius, length } | Shape::Capsule { radius, length } => {
+                let h = na::Vector3::new(*radius, *radius, length / 2.0 + radius);
+                (-h, h)
+            }
+            Shape::Sphere { radius } => (na::Vector3::repeat(-radius), na::Vector3::repeat(*radius)),
+            Shape::Mesh { scale, mesh, .. } => {
+                let Some((lo, hi)) = mesh.bounds() else { continue };
+                let s = na::Vector3::new(scale[0], scale[1], scale[2]);
+                let (a, b) = (na::Vector3::from(lo.map(f64::from)).component_mul(&s), na::Vector3::from(hi.map(f64::from)).component_mul(&s));
+                (a.inf(&b), a.sup(&b))
+            }
+        };
+        for i in 0..8 {
+            let corner = na::Point3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            );
+            let p = part.origin * corner;
+            half = half.max(Vec3::new(p.x.abs() as f32, p.y.abs() as f32, p.z.abs() as f32));
+        }
+    }
+    (half != Vec3::ZERO).then_some(half)
 }
 
 /// Each robot where it stands, clear of the site's fixed elements and of the
