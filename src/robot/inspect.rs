@@ -7,31 +7,59 @@ use cobuild_robot::prelude::*;
 use super::description;
 use cobuild_plugins::robot::{spawn_home, static_obstacles};
 
-/// `cobuild robot inspect [FILE]`: FILE, else the configuration's robot,
-/// with the configuration's xacro arguments, placement and payload, checked
-/// on the configured site (exit 1 where it would stand in it).
+/// `cobuild robot inspect [FILE]`: FILE, else the configuration's robot —
+/// or, with `[[robots]]`, each of them, by name — with the configuration's
+/// xacro arguments, placement and payload, checked on the configured site
+/// (exit 1 where one would stand in it).
 pub fn inspect(
     file: Option<&std::path::Path>,
     config: &crate::config::Config,
 ) -> Result<std::process::ExitCode, crate::StartError> {
-    let robot = description(file.or(config.robot.as_deref()), config);
-    let model = robot.load()?;
-    // Where it would stand on the configured site, checked as the app checks it.
     let loaded = crate::load_site(config)?;
+    let robots: Vec<(Option<&str>, cobuild_robot::RobotDescription)> = match file {
+        None if !config.robots.is_empty() => {
+            config.robots.iter().map(|r| (Some(r.name.as_str()), super::site_robot(r))).collect()
+        }
+        _ => vec![(None, description(file.or(config.robot.as_deref()), config))],
+    };
+    let mut clear = true;
+    let mut text = String::new();
+    for (name, robot) in robots {
+        if let Some(name) = name {
+            text.push_str(&format!("== {name}\n"));
+        }
+        let (said, ok) = inspect_on_site(&robot, &loaded)?;
+        text.push_str(&said);
+        clear &= ok;
+    }
+    // A closed pipe (`| head`) is not an error worth a panic.
+    let _ = std::io::Write::write_all(&mut std::io::stdout(), text.as_bytes());
+    Ok(if clear { std::process::ExitCode::SUCCESS } else { std::process::ExitCode::from(1) })
+}
+
+/// One robot: what [`inspect_text`] says, how far it reaches where it
+/// stands, and whether it stands clear of the site (as the app checks it).
+fn inspect_on_site(
+    robot: &cobuild_robot::RobotDescription,
+    loaded: &crate::LoadedSite,
+) -> Result<(String, bool), crate::StartError> {
+    let model = robot.load()?;
     let base = robot.placement.base(&loaded.site);
     // The posture the app spawns it at (as RobotPlugin resolves it).
-    let home = spawn_home(&robot).or_else(|| model.named_home()).unwrap_or_default();
+    let home = spawn_home(robot).or_else(|| model.named_home()).unwrap_or_default();
     let obstacles = static_obstacles(&loaded.site, loaded.bim.as_ref());
     let on_site = cobuild_robot::placement::check_on_site(&model, &robot.placement, base, &home, &obstacles);
     let t = base.translation.vector;
+    let reach = cobuild_robot::reach::reach(&model, &Kinematics::new(&model, base));
+    let reach_line = format!(
+        "reach      {:.2} m around its base's path, ({:.2}, {:.2}) to ({:.2}, {:.2}) m\n",
+        reach.radius, reach.from[0], reach.from[1], reach.to[0], reach.to[1]
+    );
     let site_line = match &on_site {
         Ok(()) => format!("on site    {}: clear, its root at ({:.2}, {:.2}) m\n", loaded.site.name(), t.x, t.y),
         Err(why) => format!("on site    {}: {why}\n", loaded.site.name()),
     };
-    // A closed pipe (`| head`) is not an error worth a panic.
-    let text = inspect_text(&model, &robot) + &site_line;
-    let _ = std::io::Write::write_all(&mut std::io::stdout(), text.as_bytes());
-    Ok(if on_site.is_ok() { std::process::ExitCode::SUCCESS } else { std::process::ExitCode::from(1) })
+    Ok((inspect_text(&model, robot) + &reach_line + &site_line, on_site.is_ok()))
 }
 
 /// What `cobuild robot inspect` prints about a loaded model and how it is

@@ -359,3 +359,30 @@ fn pointing_at_a_robot_gives_it_the_task() {
     assert_eq!(p.robot.as_deref(), Some("robot1"));
     assert_eq!(d.named_robot.as_deref(), Some("robot2"));
 }
+
+/// `cobuild robot inspect` with `[[robots]]`: each robot by name, with its
+/// reach where it stands and whether it stands clear of the site.
+#[test]
+fn robot_inspect_shows_each_robot_of_the_configuration_with_its_reach() {
+    let dir = tempfile::tempdir().unwrap();
+    let fixtures = cobuild_testkit::fixture("robots");
+    let xacro = fixtures.join("abb_experimental/abb_irb4600_support/urdf/irb4600_60_205.xacro");
+    let config = dir.path().join("cobuild.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[[robots]]\nname = \"robot1\"\nfile = \"{x}\"\nplacement = {{ kind = \"track\", start = [-0.5, -1.35], end = [2.0, -1.35] }}\n\
+             [[robots]]\nname = \"robot2\"\nfile = \"{x}\"\nplacement = {{ kind = \"fixed\", position = [3.05, 0.0, 0.0] }}\n",
+            x = xacro.display()
+        ),
+    )
+    .unwrap();
+    let out = crate::cobuild().arg("--config").arg(&config).env("ROS_PACKAGE_PATH", &fixtures).args(["robot", "inspect"]).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let (one, two) = text.split_once("== robot2\n").unwrap_or_else(|| panic!("{text}"));
+    assert!(one.starts_with("== robot1\n") && one.contains("on site    drywall-lab: clear"), "{text}");
+    assert!(one.contains("around its base's path, (-0.50, -1.35) to (2.00, -1.35) m"), "{text}");
+    // robot2 bolted down on stud 606's face: in the wall, said, and exit 1.
+    assert!(two.contains("stands in the site"), "{text}");
+    assert_eq!(out.status.code(), Some(1), "{text}");
+}
