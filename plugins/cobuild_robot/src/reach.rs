@@ -22,7 +22,13 @@ pub const SAMPLES: usize = 4096;
 /// same reach).
 pub fn reach(model: &RobotModel, kin: &Kinematics) -> cobuild_task::Reach {
     let n = kin.dof();
-    let range = |i: usize| (kin.lower[i].max(-2.0 * std::f64::consts::PI), kin.upper[i].min(2.0 * std::f64::consts::PI));
+    // A turning joint without limits (continuous) once round each way; a
+    // sliding one its whole travel.
+    let turn = 2.0 * std::f64::consts::PI;
+    let range = |i: usize| match model.joints[i].kind {
+        JointKind::Prismatic => (kin.lower[i], kin.upper[i]),
+        _ => (kin.lower[i].max(-turn), kin.upper[i].min(turn)),
+    };
     let mid: Vec<f64> = (0..n).map(|i| 0f64.clamp(range(i).0, range(i).1)).collect();
     let slides = |at_upper: bool| -> Vec<f64> {
         (0..n)

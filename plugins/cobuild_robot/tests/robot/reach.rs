@@ -63,3 +63,16 @@ fn an_arm_bolted_down_reaches_around_one_point() {
     let (again, _) = envelope(&arm("ur_description/urdf/ur.urdf.xacro", &["ur_type:=ur10e", "name:=ur"], Placement::Fixed { position: [1.0, -1.35, 0.0], yaw_degrees: 0.0 }), 0);
     assert_eq!(again, r);
 }
+
+#[test]
+fn a_track_longer_than_a_turn_is_its_whole_travel() {
+    // The built-in arm's own track: the travel its joint's limits give.
+    let model = cobuild_robot::model::RobotModel::built_in().unwrap();
+    let base = cobuild_robot::site::robot_base_for(&Site::drywall_lab());
+    let kin = Kinematics::new(&model, base);
+    let r = cobuild_robot::reach::reach(&model, &kin);
+    let travel = kin.upper[0] - kin.lower[0];
+    assert!(travel > 2.0 * std::f64::consts::PI, "the built-in track is {travel} m");
+    let along: f64 = (0..3).map(|i| (r.to[i] - r.from[i]).powi(2)).sum::<f64>().sqrt();
+    assert!((along - travel).abs() < 1e-6, "the path runs {along} m of the track's {travel} m");
+}
