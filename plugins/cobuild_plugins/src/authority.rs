@@ -23,13 +23,12 @@ use bevy::prelude::*;
 use cobuild_ros::authority::client::{AuthorityClient, ClientEvent};
 use cobuild_ros::authority::{AuthoritySettings, Request, RequestKind};
 use cobuild_session::{SiteReported, TaskEnd, TaskEnded, TaskStarted};
-use cobuild_robot::collision::CollisionModel;
 use cobuild_robot::prelude::*;
 use cobuild_robot::swept::swept_space;
 use cobuild_task::{HoldRecord, SpaceBox, Task};
 
 use crate::JobsSystems;
-use crate::robot::RobotJob;
+use crate::robot::{RobotCollision, RobotJob};
 
 /// How long a claim told to wait waits before it asks again.
 pub const RETRY_AFTER: std::time::Duration = std::time::Duration::from_secs(1);
@@ -426,27 +425,13 @@ fn release_forgotten(authority: &mut SiteAuthority, trade: &cobuild_task::Trade)
     }
 }
 
-/// Each robot's collision model, made once (for the space its motions sweep).
-#[derive(Default)]
-struct Collisions(HashMap<Entity, std::sync::Arc<CollisionModel>>);
-
-impl Collisions {
-    fn of(&mut self, robot: Entity, root: &RobotRoot) -> std::sync::Arc<CollisionModel> {
-        self.0
-            .entry(robot)
-            .or_insert_with(|| std::sync::Arc::new(CollisionModel::new(&root.model, &root.kinematics)))
-            .clone()
-    }
-}
-
 /// An approved task is claimed once its robot has a plan, with the space the
 /// plan's motion sweeps; one told to wait is asked again after
 /// [`RETRY_AFTER`]. While the authority can't be reached it is refused at
 /// once, saying so.
 fn claim_planned(
     mut authority: ResMut<SiteAuthority>,
-    robots: Query<(Entity, &RobotRoot, &RobotJob, Option<&cobuild_session::RobotName>)>,
-    mut collisions: Local<Collisions>,
+    robots: Query<(&RobotRoot, &RobotJob, &RobotCollision, Option<&cobuild_session::RobotName>)>,
     site: Res<cobuild_session::SiteTasks>,
 ) {
     let several = robots.iter().count() > 1;
@@ -457,7 +442,7 @@ fn claim_planned(
             authority.hand_back(task, site.site().trade());
         }
     }
-    for (robot, root, job, name) in &robots {
+    for (root, job, collision, name) in &robots {
         let Some(task) = job.approved() else { continue };
         let Some((planned, Ok(plan))) = job.ready() else { continue };
         if planned != task {
@@ -479,8 +464,7 @@ fn claim_planned(
                 let pp = job.ready_pick_place();
                 let load = pp.map(|p| p.attached());
                 let held = pp.is_some_and(|p| p.held);
-                let c = collisions.of(robot, root);
-                let swept = swept_space(&c, &root.kinematics, &plan.trajectory, load.as_ref(), held);
+                let swept = swept_space(&collision.0, &root.kinematics, &plan.trajectory, load.as_ref(), held);
                 authority.closed.remove(task);
                 // The robot's name on the site, where the app has several.
                 let name = match name {

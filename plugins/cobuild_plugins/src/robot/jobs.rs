@@ -174,11 +174,16 @@ impl Plugin for JobsPlugin {
     }
 }
 
-/// Every robot spawned gets a job, a line and its collision model.
-fn give_each_robot_a_job(added: On<Add, RobotRoot>, roots: Query<&RobotRoot>, mut commands: Commands) {
+/// Every robot spawned gets a job, a line and, where it was not spawned
+/// with one, its collision model.
+fn give_each_robot_a_job(
+    added: On<Add, RobotRoot>,
+    roots: Query<(&RobotRoot, Has<RobotCollision>)>,
+    mut commands: Commands,
+) {
     let mut robot = commands.entity(added.entity);
     robot.insert((RobotJob::default(), RobotLine::default()));
-    if let Ok(root) = roots.get(added.entity) {
+    if let Ok((root, false)) = roots.get(added.entity) {
         robot.insert(RobotCollision(Arc::new(CollisionModel::new(&root.model, &root.kinematics))));
     }
 }

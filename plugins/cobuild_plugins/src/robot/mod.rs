@@ -248,14 +248,16 @@ fn spawn_site_robots(
                 continue;
             }
         };
-        // The next robots stand clear of this one.
+        // The next robots stand clear of this one. Its collision model, made
+        // once, goes on its entity (the jobs and the authority use it).
         let kin = Kinematics::new(&model, base);
+        let collision = Arc::new(CollisionModel::new(&model, &kin));
         let q = home.clone().unwrap_or_else(|| vec![0.0; model.dof()]);
         if q.len() == model.dof() {
-            let space = cobuild_robot::swept::space_at(&CollisionModel::new(&model, &kin), &kin, &q, None);
+            let space = cobuild_robot::swept::space_at(&collision, &kin, &q, None);
             around.extend(space.iter().map(|b| space_obstacle(&spec.name, b)));
         }
-        let root = commands.spawn(cobuild_session::RobotName(spec.name.clone())).id();
+        let root = commands.spawn((cobuild_session::RobotName(spec.name.clone()), RobotCollision(collision))).id();
         if let Some(ros) = spec.ros {
             commands.entity(root).insert(cobuild_ros::RosRobot(ros));
         }
