@@ -15,8 +15,9 @@
 //! | `robot_joint_limits` (MoveIt `joint_limits.yaml`) | `COBUILD_ROBOT_JOINT_LIMITS` | `--robot-joint-limits` | none: the description's limits |
 //! | `robot_placement` (`kind = "along-wall"`; `"fixed"` with `position`, `yaw_degrees`; `"track"` with `start`, `end`, `height`) | — | `--robot-base X,Y,Z[,YAW]`, `--robot-track X1,Y1,X2,Y2[,HEIGHT]` | along the wall, where the built-in arm's track starts |
 //! | `robot_payload_kg` | `COBUILD_ROBOT_PAYLOAD` | `--robot-payload` | the maker's rating for the arms Cobuild knows, else unchecked |
+//! | `robot_park` (joint positions, the description's order: where the robot goes back to after each task) | — | — | none; with a site authority, where the robot first stood still |
 //! | `journal` | `COBUILD_JOURNAL` | `--journal` | `<data dir>/cobuild/journal-<site>.sqlite` |
-//! | `[[robots]]` (each `name`, `file`, `args`, `joint_limits`, `placement`, `payload_kg`, `namespace`: several robots in one app; then no `robot*` key) | — | — | none: one robot, as the `robot*` keys have it, named `authority.robot` |
+//! | `[[robots]]` (each `name`, `file`, `args`, `joint_limits`, `placement`, `payload_kg`, `park`, `namespace`: several robots in one app; then no `robot*` key) | — | — | none: one robot, as the `robot*` keys have it, named `authority.robot` |
 //! | `robot_backend` (`local`/`ros`) | `COBUILD_ROBOT_BACKEND` | `--robot-backend` | `local` (the simulated arm in the app) |
 //! | `ros.domain_id` | `ROS_DOMAIN_ID` | — | 0 |
 //! | `ros.namespace`, `trajectory_action`, `joint_states_topic`, `vacuum_service`, `task_topic`, `site_topic` | — | — | none, `/arm_controller/follow_joint_trajectory`, `/joint_states`, `/vacuum`, `/cobuild/task`, `/cobuild/site_state` |
@@ -66,6 +67,10 @@ pub struct Config {
     /// The most the robot may carry, kg; `None`: its maker's rating where
     /// Cobuild knows the arm.
     pub robot_payload_kg: Option<f64>,
+    /// Where the robot goes back to after each task (joint positions, in
+    /// the description's order); `None`: nowhere, unless a site authority
+    /// is used: then where it first stood still.
+    pub robot_park: Option<Vec<f64>>,
     /// The site's robots in this app, each its own (`[[robots]]`); empty:
     /// one, as the `robot*` keys have it.
     pub robots: Vec<RobotConfig>,
@@ -118,6 +123,9 @@ pub struct RobotConfig {
     /// The most it may carry, kg.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub payload_kg: Option<f64>,
+    /// Where it goes back to after each task (as `robot_park`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub park: Option<Vec<f64>>,
     /// Its ROS 2 namespace (controller, joint states, vacuum under it);
     /// none: `ros.namespace`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -317,6 +325,7 @@ impl Default for Config {
             robot_joint_limits: None,
             robot_placement: cobuild_robot::Placement::default(),
             robot_payload_kg: None,
+            robot_park: None,
             robots: Vec::new(),
             journal: None,
             xr: XrMode::Off,
@@ -534,6 +543,9 @@ impl Config {
         if let Some(path) = config.trade.clone() {
             config.bim = config.mapping_with_trade(&path)?;
         }
+        if let Some(message) = park_problem(config.robot_park.as_deref()) {
+            return Err(ConfigError::Invalid { key: "robot_park", message });
+        }
         if let Some(message) = config.robot_placement.problem() {
             return Err(ConfigError::Invalid { key: "robot_placement", message });
         }
@@ -563,10 +575,11 @@ impl Config {
             || self.robot_joint_limits != defaults.robot_joint_limits
             || self.robot_placement != defaults.robot_placement
             || self.robot_payload_kg != defaults.robot_payload_kg
+            || self.robot_park != defaults.robot_park
         {
             return invalid(
                 "[[robots]] lists the site's robots: give each its file, placement and payload there, \
-                 not with robot, robot_args, robot_joint_limits, robot_placement or robot_payload_kg \
+                 not with robot, robot_args, robot_joint_limits, robot_placement, robot_payload_kg or robot_park \
                  (or their flags)"
                     .into(),
             );
@@ -587,6 +600,9 @@ impl Config {
                 && !(kg.is_finite() && kg > 0.0)
             {
                 return invalid(format!("{name}'s payload_kg: {kg} is not a payload: kilograms above zero"));
+            }
+            if let Some(message) = park_problem(r.park.as_deref()) {
+                return invalid(format!("{name}'s park: {message}"));
             }
         }
         Ok(())
@@ -688,4 +704,14 @@ fn env_choice<T: Copy>(
             })
         }
     }
+}
+
+/// What is wrong with a park (joint positions), where something is; whether
+/// it has one value per joint is checked once the robot is loaded.
+fn park_problem(park: Option<&[f64]>) -> Option<String> {
+    let park = park?;
+    if park.is_empty() {
+        return Some("no joint positions (one per joint, in the description's order)".into());
+    }
+    park.iter().find(|v| !v.is_finite()).map(|v| format!("{v} is not a joint position"))
 }

@@ -9,6 +9,7 @@ find_package(geometry_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Installation.msg"
   "msg/InstallTask.msg"
+  "msg/RobotSpace.msg"
   "msg/SiteState.msg"
   "msg/SiteReply.msg"
   "msg/SiteRequest.msg"

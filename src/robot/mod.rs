@@ -12,7 +12,9 @@ pub use inspect::{inspect, inspect_text};
 /// `robot*` keys ([`robot_from_config`]), named [`crate::config::Config::robot_name`].
 pub fn robot_specs(config: &crate::config::Config) -> Vec<cobuild_plugins::robot::SiteRobotSpec> {
     if config.robots.is_empty() {
-        return vec![cobuild_plugins::robot::SiteRobotSpec::new(config.robot_name(), robot_from_config(config))];
+        let mut one = cobuild_plugins::robot::SiteRobotSpec::new(config.robot_name(), robot_from_config(config));
+        one.park = config.robot_park.clone();
+        return vec![one];
     }
     config
         .robots
@@ -24,6 +26,7 @@ pub fn robot_specs(config: &crate::config::Config) -> Vec<cobuild_plugins::robot
                 namespace: ns.clone(),
                 ..config.ros.settings()
             }),
+            park: r.park.clone(),
         })
         .collect()
 }

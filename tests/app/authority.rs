@@ -17,7 +17,7 @@ use cobuild_plugins::robot as app_robot;
 use cobuild_ros::authority::AuthoritySettings;
 use cobuild_task::{EventKind, Journal, Site, Task, TaskState};
 
-use crate::robot::{plan_ready, session_plus};
+use crate::robot::{plan_ready, session_with_robots};
 
 /// `cobuild site-server` on `domain` with its journal at `journal`, killed when dropped.
 pub(crate) struct Server(Child);
@@ -68,6 +68,23 @@ fn restarted(domain: u16, name: &str, journal: &std::path::Path) -> (cobuild_tes
     (worker_on(domain, name, journal, &[], interrupted.clone()), interrupted)
 }
 
+/// Each worker's robot: the built-in arm on a rail longer than the wall,
+/// ana's from its left end, the others' from its right (turned round), each
+/// parked at its rail's start, off the wall's ends: out of the other's way.
+fn worker_robot(name: &str) -> cobuild_plugins::robot::SiteRobotSpec {
+    let placement = if name == "ana" {
+        cobuild_robot::Placement::Fixed { position: [-2.0, -1.35, 0.0], yaw_degrees: 0.0 }
+    } else {
+        cobuild_robot::Placement::Fixed { position: [7.5, -1.35, 0.0], yaw_degrees: 180.0 }
+    };
+    let mut spec = app_robot::SiteRobotSpec::new("robot", cobuild_robot::RobotDescription { placement, ..Default::default() });
+    spec.park = Some(PARK.to_vec());
+    spec
+}
+
+/// Where each worker's robot parks: at its rail's start, the arm up.
+const PARK: [f64; 7] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.57, 0.0];
+
 fn worker_on(domain: u16, name: &str, journal: &std::path::Path, say: &[&str], interrupted: Vec<Task>) -> cobuild_testkit::HeadlessApp {
     let site = Site::drywall_lab();
     let state = TaskState::new(site.clone());
@@ -78,9 +95,24 @@ fn worker_on(domain: u16, name: &str, journal: &std::path::Path, say: &[&str], i
         robot: format!("{name}-arm"),
         interrupted,
     };
-    session_plus(None, Journal::open(journal, &site).unwrap(), state, None, fixed, say, move |app| {
+    let robots = Some(vec![worker_robot(name)]);
+    let mut h = session_with_robots(None, Journal::open(journal, &site).unwrap(), state, None, fixed, robots, say, move |app| {
         app.add_plugins(plugin);
-    })
+    });
+    // It stands at its park (spawned at the built-in arm's home, mid-rail).
+    for _ in 0..20 {
+        if h.app.world_mut().query::<&cobuild_robot::prelude::RobotRoot>().iter(h.app.world()).next().is_some() {
+            break;
+        }
+        h.step();
+    }
+    let w = h.app.world_mut();
+    let joints: Vec<Entity> = w.query::<&cobuild_robot::prelude::RobotRoot>().iter(w).flat_map(|r| r.joints.clone()).collect();
+    assert_eq!(joints.len(), PARK.len(), "one built-in arm");
+    for (j, q) in joints.iter().zip(PARK) {
+        w.get_mut::<cobuild_robot::prelude::JointState>(*j).unwrap().position = q;
+    }
+    h
 }
 
 /// Steps every app (with real pauses: DDS and the planner run on threads)
@@ -412,6 +444,66 @@ fn step_moving(apps: &mut [&mut cobuild_testkit::HeadlessApp], what: &str, mut d
         }
         std::thread::sleep(Duration::from_millis(5));
     }
+}
+
+/// Sets `h`'s robot's joints to `q`, as its joint states would (a robot
+/// moved by hand, or by another program).
+fn put_robot_at(h: &mut cobuild_testkit::HeadlessApp, q: &[f64]) {
+    let w = h.app.world_mut();
+    let joints: Vec<Entity> = w.query::<&cobuild_robot::prelude::RobotRoot>().iter(w).flat_map(|r| r.joints.clone()).collect();
+    for (j, v) in joints.iter().zip(q) {
+        w.get_mut::<cobuild_robot::prelude::JointState>(*j).unwrap().position = *v;
+    }
+}
+
+/// A robot standing still is in another worker's robot's way as much as one
+/// moving: bo's robot, moved off its park to stand in front of stud 604,
+/// holds ana's task for 604 (her app says why, and draws where bo's robot
+/// stands) until it is moved away; then hers goes.
+#[test]
+fn a_robot_standing_where_another_workers_motion_goes_holds_it_until_it_moves_away() {
+    let d = crate::ros::domain();
+    let dir = tempfile::tempdir().unwrap();
+    let server_journal = dir.path().join("authority.sqlite");
+    let _server = Server::start(d, &server_journal);
+    let mut ana = worker(d, "ana", &dir.path().join("ana.sqlite"), &["panel 502 to stud 604", "yes"]);
+    let mut bo = worker(d, "bo", &dir.path().join("bo.sqlite"), &[]);
+    // Bo's robot (its rail from x = 7.5 going left) stands with its base at x = 2.5.
+    let mut in_the_way = PARK;
+    in_the_way[0] = 5.0;
+    put_robot_at(&mut bo, &in_the_way);
+    let apps = &mut [&mut ana, &mut bo];
+    step_all(apps, "ana's app to know where bo's robot stands", |a| {
+        connected(a[0]) && a[0].resource::<SiteAuthority>().others_standing().any(|s| s.worker == "bo" && s.space.iter().any(|b| b.min[0] < 3.0))
+    });
+    approve_and_wait(apps, 0, "ana's claim told to wait", |a| {
+        app_robot::first_job(a[0].app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap_or_default().contains("stands where")
+    });
+    let line = app_robot::first_job(apps[0].app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap();
+    assert_eq!(line, "Waiting: robot bo-arm of bo stands where this motion goes; waiting for it to move away");
+    // It keeps waiting while bo's robot stands there; ana's robot does not move.
+    let until = Instant::now() + Duration::from_secs(3);
+    step_all(apps, "three seconds", |_| Instant::now() > until);
+    assert!(matches!(apps[0].resource::<SiteAuthority>().claim(&Task::new("502", "604")), Some(Claim::Waiting { .. })));
+    assert_eq!(robot_space(apps[0]).0, false, "ana's robot stands still");
+    // Bo's robot goes back to its park: ana's task goes, and is done.
+    put_robot_at(apps[1], &PARK);
+    step_all(apps, "ana's task to end", |a| ended(a[0]));
+    assert!(matches!(approval(apps[0]), ApprovalState::Done { .. }), "{:?}", approval(apps[0]));
+    let events = Journal::open(&server_journal, &Site::drywall_lab()).unwrap().events().unwrap();
+    assert_eq!(events.iter().map(|e| e.kind).collect::<Vec<_>>(), [EventKind::Approved, EventKind::Started, EventKind::Completed]);
+}
+
+/// A confirmed task approved, once its plan is ready; stepped until `done`.
+fn approve_and_wait(
+    apps: &mut [&mut cobuild_testkit::HeadlessApp],
+    i: usize,
+    what: &str,
+    done: impl FnMut(&mut [&mut cobuild_testkit::HeadlessApp]) -> bool,
+) {
+    step_all(apps, "the plan", |a| plan_ready(a[i].app.world_mut()));
+    apps[i].send(ApproveRequested);
+    step_all(apps, what, done);
 }
 
 #[test]

@@ -409,6 +409,52 @@ fn several_robots_come_from_robots_tables_each_named_placed_and_on_its_namespace
     assert!(e.contains("[[robots]] lists the site's robots"), "{e}");
 }
 
+/// A robot's park (`robot_park`, or `park` in its `[[robots]]` table) goes
+/// to its spec; a bad one is named, in the file or once the robot is loaded
+/// (one value per joint, within its limits).
+#[test]
+fn a_robots_park_comes_from_the_file_and_a_bad_one_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cobuild.toml");
+    let args = RunArgs { config: Some(file.clone()), ..Default::default() };
+    std::fs::write(&file, "robot_park = [0.3, 0.0, 0.0, 1.0, 0.0, 0.57, 0.0]\n").unwrap();
+    let specs = cobuild::robot::robot_specs(&Config::load(&args, env(&[])).unwrap());
+    assert_eq!(specs[0].park.as_deref(), Some(&[0.3, 0.0, 0.0, 1.0, 0.0, 0.57, 0.0][..]));
+    std::fs::write(&file, "[[robots]]\nname = \"robot1\"\npark = [6.0, 0, 0, 1, 0, 0.57, 0]\n[[robots]]\nname = \"robot2\"\n").unwrap();
+    let specs = cobuild::robot::robot_specs(&Config::load(&args, env(&[])).unwrap());
+    assert_eq!(specs[0].park.as_ref().map(|p| p[0]), Some(6.0));
+    assert_eq!(specs[1].park, None);
+    // None by default.
+    assert_eq!(cobuild::robot::robot_specs(&Config::load(&RunArgs::default(), env(&[])).unwrap())[0].park, None);
+    let bad = |text: &str| {
+        std::fs::write(&file, text).unwrap();
+        Config::load(&args, env(&[])).unwrap_err().to_string()
+    };
+    let e = bad("robot_park = []\n");
+    assert!(e.contains("robot_park") && e.contains("no joint positions"), "{e}");
+    let e = bad("[[robots]]\nname = \"a\"\npark = [\"up\"]\n");
+    assert!(e.contains("cobuild.toml"), "{e}");
+    let e = bad("robot_park = [0.0]\n[[robots]]\nname = \"a\"\n");
+    assert!(e.contains("[[robots]] lists the site's robots") && e.contains("robot_park"), "{e}");
+    // The built-in arm has seven joints, its track 6.5 m: a park of three
+    // values, or one off its track, is refused when it is spawned, naming both.
+    for (park, want) in [
+        (vec![0.0; 3], "robot's park [0.0, 0.0, 0.0]: 3 values for 7 joints (track, a1, a2, a3, a4, a5, a6)"),
+        (vec![9.0, 0.0, 0.0, 1.0, 0.0, 0.57, 0.0], "track at 9 is beyond its limits, 0 to 6.5"),
+    ] {
+        let site = cobuild_task::Site::drywall_lab();
+        let state = cobuild_task::TaskState::new(site.clone());
+        let fixed = cobuild_plugins::robot::static_obstacles(state.site(), None);
+        let mut spec = cobuild_plugins::robot::SiteRobotSpec::new("robot", Default::default());
+        spec.park = Some(park);
+        let journal = cobuild_task::Journal::in_memory(&site).unwrap();
+        let mut h = crate::robot::session_with_robots(None, journal, state, None, fixed, Some(vec![spec]), &[], |_| {});
+        h.step();
+        let error = h.resource::<cobuild_robot::prelude::RobotStatus>().error.clone().unwrap_or_default();
+        assert!(error.contains(want), "{error}");
+    }
+}
+
 /// `--llm local`, `COBUILD_DIALOGUE=local` or `dialogue.backend = "local"`:
 /// the app starts its own llama-server, as `[dialogue.local]` says.
 #[test]

@@ -207,15 +207,33 @@ pub(crate) fn session_plus(
     say: &[&str],
     extra: impl FnOnce(&mut App),
 ) -> cobuild_testkit::HeadlessApp {
+    session_with_robots(ros, journal, state, bim, fixed, None, say, extra)
+}
+
+/// [`session_plus`] with the site's robots given (`None`: the group's one).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn session_with_robots(
+    ros: Option<cobuild_ros::RosSettings>,
+    journal: Journal,
+    state: TaskState,
+    bim: Option<cobuild_bim::BimModel>,
+    fixed: Vec<Obstacle>,
+    robots: Option<Vec<cobuild_plugins::robot::SiteRobotSpec>>,
+    say: &[&str],
+    extra: impl FnOnce(&mut App),
+) -> cobuild_testkit::HeadlessApp {
     let say: Vec<String> = say.iter().map(|s| s.to_string()).collect();
     Headless::new()
         .with_assets()
         .frame(Duration::from_millis(50))
         .build_with(move |app| {
+            let group = CobuildPlugins::new(state, bim, journal);
+            let robots = robots.unwrap_or(group.robots.clone());
             app.add_plugins(CobuildPlugins {
                 ros,
                 obstacles: Some(fixed),
-                ..CobuildPlugins::new(state, bim, journal)
+                robots,
+                ..group
             })
             .add_plugins(AutomationPlugin)
             .insert_resource(ScriptedMessages(say))

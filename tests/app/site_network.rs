@@ -1,12 +1,17 @@
 //! A site network, every part its own process on one ROS 2 domain: the site
 //! authority (`cobuild site-server`), two `cobuild robot-sim` arms (robot1,
-//! robot2, one rail), and two workers' headless apps driving them (ana with
-//! robot1, bo with robot2). Both ask for panel 503: one gets it. Ana's app is
-//! killed mid-task and started again; the authority is killed and started
-//! again while the robots work. At the end every panel is installed exactly
-//! once, the authority's journal agrees, and — checked from the joint states
-//! the two arms published, by forward kinematics, not from what the
-//! authority reserved — no two robots' swept volumes overlapped in time.
+//! robot2) on one rail, robot1 from its left end, robot2 (turned round) from
+//! its right, and two workers' headless apps driving them (ana with robot1,
+//! bo with robot2), each robot going back after each task to its park at its
+//! end of the rail. Both ask for panel 503: one gets it (robot2, unless
+//! robot1 got there first: robot2 parked stands in robot1's way there); ana's
+//! robot does the left panels, bo's the right one. Ana's app is killed
+//! mid-task and started again; the authority is killed and started again
+//! while the robots work. At the end every panel is installed exactly once,
+//! the authority's journal agrees, and — checked from the joint states the
+//! two arms published, by forward kinematics, not from what the authority
+//! reserved — the two robots never took one space at one time, moving or
+//! standing (on one rail, one must wait for the other to move away).
 
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Stdio};
@@ -86,13 +91,25 @@ fn robot_sim(d: u16, ns: &str, home: &str) -> Proc {
     )
 }
 
+/// Where each robot's rail starts: robot1's at the built-in arm's place
+/// along the wall; robot2's at the other end, turned round.
+const ROBOT2_BASE: &str = "{ kind = \"fixed\", position = [6.0, -1.35, 0.0], yaw_degrees = 180.0 }";
+
+/// Both robots' park, and where their simulators start: near their rail's
+/// start, the arm up.
+const PARK: [f64; 7] = [0.3, 0.0, 0.0, 1.0, 0.0, 0.57, 0.0];
+
 /// A worker's headless app on `ns`'s robot, saying `say` and approving.
 fn worker_app(dir: &std::path::Path, d: u16, worker: &str, ns: &str, say: &[&str]) -> Proc {
     let config = dir.join(format!("{worker}.toml"));
+    let placement = if ns == "robot2" { format!("robot_placement = {ROBOT2_BASE}\n") } else { String::new() };
     std::fs::write(
         &config,
         // Ten processes on a shared machine: joint states may come late.
-        format!("[ros]\ndomain_id = {d}\nnamespace = \"{ns}\"\nstale_after_ms = 2000\n[authority]\nlost_after_ms = 8000\n"),
+        format!(
+            "{placement}robot_park = {PARK:?}\n[ros]\ndomain_id = {d}\nnamespace = \"{ns}\"\nstale_after_ms = 2000\n\
+             [authority]\nlost_after_ms = 8000\n"
+        ),
     )
     .unwrap();
     let mut cmd = crate::cobuild();
@@ -137,13 +154,15 @@ pub(crate) fn record(d: u16, ns: &str, model: &RobotModel, stop: Arc<AtomicBool>
     (samples, handle)
 }
 
-/// Per 0.1 s of time, the space each moving robot took in it.
-fn moving_space(samples: &[(f64, Vec<f64>)], col: &CollisionModel, kin: &Kinematics) -> std::collections::BTreeMap<i64, Vec<SpaceBox>> {
+/// Per 0.1 s of time, the space the robot took in it (moving or not), and
+/// in how many of those slots it moved.
+fn space_by_slot(samples: &[(f64, Vec<f64>)], col: &CollisionModel, kin: &Kinematics) -> (std::collections::BTreeMap<i64, Vec<SpaceBox>>, usize) {
     let mut buckets: std::collections::BTreeMap<i64, Vec<SpaceBox>> = Default::default();
+    let mut moving = std::collections::BTreeSet::new();
     for w in samples.windows(2) {
         let ((t0, q0), (t1, q1)) = (&w[0], &w[1]);
-        if !q0.iter().zip(q1).any(|(a, b)| (a - b).abs() > 1e-5) {
-            continue;
+        if q0.iter().zip(q1).any(|(a, b)| (a - b).abs() > 1e-5) {
+            moving.insert((t0 * 10.0).floor() as i64);
         }
         for (t, q) in [(t0, q0), (t1, q1)] {
             let boxes = cobuild_robot::swept::space_at(col, kin, q, None);
@@ -157,7 +176,7 @@ fn moving_space(samples: &[(f64, Vec<f64>)], col: &CollisionModel, kin: &Kinemat
             }
         }
     }
-    buckets
+    (buckets, moving.len())
 }
 
 #[test]
@@ -168,8 +187,9 @@ fn two_workers_two_robots_one_authority_every_panel_once_and_no_two_motions_in_o
     let site = Site::drywall_lab();
     let model = RobotModel::built_in().unwrap();
     let mut server = Server::start(d, &server_journal);
-    let _robot1 = robot_sim(d, "robot1", "2.5,0,0,1,0,0.57,0");
-    let _robot2 = robot_sim(d, "robot2", "5.5,0,0,1,0,0.57,0");
+    let home = PARK.map(|v| v.to_string()).join(",");
+    let _robot1 = robot_sim(d, "robot1", &home);
+    let _robot2 = robot_sim(d, "robot2", &home);
     let stop = Arc::new(AtomicBool::new(false));
     let (rec1, h1) = record(d, "robot1", &model, stop.clone());
     let (rec2, h2) = record(d, "robot2", &model, stop.clone());
@@ -196,14 +216,12 @@ fn two_workers_two_robots_one_authority_every_panel_once_and_no_two_motions_in_o
             assert!(Instant::now() < end, "timed out waiting for {what}: {state:?}");
         }
     };
+    // A robot counts on the site from its app's first word of where it
+    // stands: bo's app first, so that robot1 never moves through robot2
+    // before the authority knows it is there.
+    let mut bo = worker_app(dir.path(), d, "bo", "robot2", &["panel 503 to stud 608", "yes", "panel 504 to stud 606", "yes"]);
+    watch("where robot2 stands", Duration::from_secs(120), &mut |s| s.standing.iter().any(|r| r.robot == "robot2"));
     let ana = worker_app(dir.path(), d, "ana", "robot1", &["panel 503 to stud 608", "yes", "panel 501 to stud 602", "yes"]);
-    let mut bo = worker_app(
-        dir.path(),
-        d,
-        "bo",
-        "robot2",
-        &["panel 503 to stud 608", "yes", "panel 504 to stud 606", "yes", "panel 502 to stud 604", "yes"],
-    );
     // Ana's app is killed while her robot installs 501.
     watch("ana's robot on 501", Duration::from_secs(150), &mut |s| {
         s.held.iter().any(|h| h.worker == "ana" && h.target_id == "501" && h.started)
@@ -211,7 +229,7 @@ fn two_workers_two_robots_one_authority_every_panel_once_and_no_two_motions_in_o
     std::thread::sleep(Duration::from_millis(500));
     let ana_lines = ana.lines();
     drop(ana);
-    let mut ana = worker_app(dir.path(), d, "ana", "robot1", &["panel 501 to stud 602", "yes"]);
+    let mut ana = worker_app(dir.path(), d, "ana", "robot1", &["panel 501 to stud 602", "yes", "panel 502 to stud 604", "yes"]);
     // The authority is killed while the robots work, and started again on its journal.
     watch("two panels installed", Duration::from_secs(150), &mut |s| s.installed.len() >= 2);
     server.kill();
@@ -251,22 +269,26 @@ fn two_workers_two_robots_one_authority_every_panel_once_and_no_two_motions_in_o
         events.iter().any(|e| e.kind == EventKind::Interrupted && e.task.target.as_str() == "501"),
         "{events:#?}"
     );
-    // No two motions in one space at one time, from the joint states alone.
-    let kin = Kinematics::new(&model, cobuild_robot::Placement::AlongWall.base(&site));
-    let col = CollisionModel::new(&model, &kin);
-    let a = moving_space(&rec1.lock().unwrap(), &col, &kin);
-    let b = moving_space(&rec2.lock().unwrap(), &col, &kin);
-    assert!(a.len() > 20 && b.len() > 20, "both robots moved: {} and {} tenths of a second", a.len(), b.len());
+    // Never one space at one time, moving or standing, from the joint states alone.
+    let kin1 = Kinematics::new(&model, cobuild_robot::Placement::AlongWall.base(&site));
+    let col1 = CollisionModel::new(&model, &kin1);
+    let robot2: cobuild_robot::Placement = toml::from_str::<toml::Table>(&format!("p = {ROBOT2_BASE}")).unwrap()["p"].clone().try_into().unwrap();
+    let kin2 = Kinematics::new(&model, robot2.base(&site));
+    let col2 = CollisionModel::new(&model, &kin2);
+    let (a, a_moved) = space_by_slot(&rec1.lock().unwrap(), &col1, &kin1);
+    let (b, b_moved) = space_by_slot(&rec2.lock().unwrap(), &col2, &kin2);
+    assert!(a_moved > 20 && b_moved > 20, "both robots moved: {a_moved} and {b_moved} tenths of a second");
     let mut together = 0;
     for (slot, boxes) in &a {
         if let Some(other) = b.get(slot) {
             together += 1;
             assert!(
                 !cobuild_task::any_overlap(boxes, other, 0.0),
-                "robot1 and robot2 moved through one space at {:.1} s",
+                "robot1 and robot2 took one space at {:.1} s",
                 *slot as f64 / 10.0 - SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_secs_f64()
             );
         }
     }
-    eprintln!("robot1 moved {} and robot2 {} tenths of a second, {together} of them at once", a.len(), b.len());
+    assert!(together > 100, "both robots' joint states came together: {together} tenths of a second");
+    eprintln!("robot1 moved {a_moved} and robot2 {b_moved} tenths of a second; {together} checked side by side");
 }

@@ -13,6 +13,15 @@
 //! robot's controller may still be making the motion the old app sent, whose
 //! space stays reserved until then), and claims nothing before.
 //!
+//! The app says where each of its robots stands (a box per part) with each
+//! heartbeat and each task's end; a claim whose motion would pass through
+//! another worker's robot standing there waits until that robot has moved
+//! away. So that robots stay out of each other's way between tasks, each
+//! motion ends back at the robot's park ([`crate::robot::RobotPark`] where
+//! configured, else where the robot first stood still), and the other
+//! workers' robots are drawn where they stand (blue-grey boxes) beside the
+//! space their motions reserve (orange).
+//!
 //! [`SiteAuthority`] is this plugin's, written only here; the robots' jobs
 //! read each task's [`Claim`] and start a task only once it is granted.
 
@@ -21,10 +30,10 @@ use std::time::Instant;
 
 use bevy::prelude::*;
 use cobuild_ros::authority::client::{AuthorityClient, ClientEvent};
-use cobuild_ros::authority::{AuthoritySettings, Request, RequestKind};
+use cobuild_ros::authority::{AuthoritySettings, Request, RequestKind, Standing};
 use cobuild_session::{SiteReported, TaskEnd, TaskEnded, TaskStarted};
 use cobuild_robot::prelude::*;
-use cobuild_robot::swept::swept_space;
+use cobuild_robot::swept::{space_at, swept_space};
 use cobuild_task::{HoldRecord, SpaceBox, Task};
 
 use crate::JobsSystems;
@@ -113,6 +122,15 @@ pub struct SiteAuthority {
     last_positions: Vec<f64>,
     /// The robot has been seen standing still since the app started.
     settled: bool,
+    /// Where this app's robots stand, as last told to the authority, by name.
+    told_standing: HashMap<String, Vec<SpaceBox>>,
+    /// Where the site's robots stand, as the authority last said (this
+    /// app's own included).
+    standing: Vec<Standing>,
+    /// Each of this app's robots' park: where it stood once it first stood
+    /// still after the app started. Each task's motion ends there, out of
+    /// the other robots' way.
+    park: HashMap<Entity, Vec<f64>>,
 }
 
 /// The app's link to the authority.
@@ -195,6 +213,26 @@ impl SiteAuthority {
         &self.installed
     }
 
+    /// Where `robot` goes back to after each task (its posture once it first
+    /// stood still since the app started); `None` until then.
+    pub fn park(&self, robot: Entity) -> Option<&[f64]> {
+        self.park.get(&robot).map(Vec::as_slice)
+    }
+
+    /// Where the other workers' robots stand, as the authority last said.
+    pub fn others_standing(&self) -> impl Iterator<Item = &Standing> {
+        self.standing.iter().filter(|s| s.worker != self.worker)
+    }
+
+    /// The name the site knows `name`'s robot by: its own where the app has
+    /// several, else [`SiteAuthorityPlugin::robot`].
+    fn site_name(&self, name: Option<&cobuild_session::RobotName>, several: bool) -> String {
+        match name {
+            Some(n) if several => n.0.clone(),
+            _ => self.robot.clone(),
+        }
+    }
+
     /// What the other workers' robots are doing, a line each (the chat's
     /// [`cobuild_session::SiteActivity`]).
     pub fn others(&self, trade: &cobuild_task::Trade) -> Vec<String> {
@@ -218,10 +256,15 @@ impl SiteAuthority {
             .collect()
     }
 
-    /// Tells the authority a task began or ended; its answer is only logged.
+    /// Tells the authority a task began or ended (an end with where the
+    /// robot now stands); its answer is only logged.
     fn tell(&mut self, kind: RequestKind, task: &Task, detail: String) {
         let robot = self.robot_of.get(task).cloned().unwrap_or_else(|| self.robot.clone());
-        if let Some(id) = self.send(kind, task, detail, Vec::new(), robot) {
+        let standing = match kind {
+            RequestKind::Claim | RequestKind::Start => Vec::new(),
+            _ => self.told_standing.get(&robot).cloned().unwrap_or_default(),
+        };
+        if let Some(id) = self.send(kind, task, detail, Vec::new(), standing, robot) {
             self.reports.insert(id, (kind, task.clone()));
         }
     }
@@ -245,6 +288,7 @@ impl SiteAuthority {
         task: &Task,
         detail: String,
         swept: Vec<SpaceBox>,
+        standing: Vec<SpaceBox>,
         robot: String,
     ) -> Option<u64> {
         let r = Request {
@@ -254,6 +298,7 @@ impl SiteAuthority {
             task: task.clone(),
             detail,
             swept,
+            standing,
         };
         self.client.as_mut().map(|c| c.send(&r))
     }
@@ -290,18 +335,21 @@ impl Plugin for SiteAuthorityPlugin {
             still_since: None,
             last_positions: Vec::new(),
             settled: false,
+            told_standing: HashMap::new(),
+            standing: Vec::new(),
+            park: HashMap::new(),
         })
         .init_resource::<cobuild_session::SiteActivity>()
         .add_message::<SiteReported>()
         .add_systems(
             Update,
-            (watch_robot, receive, claim_planned, report, refuse_while_lost)
+            (watch_robot, tell_standing, receive, claim_planned, report, refuse_while_lost)
                 .chain()
                 .in_set(AuthoritySystems),
         )
         .add_systems(
             Update,
-            draw_reserved_space.run_if(resource_exists::<bevy::gizmos::config::GizmoConfigStore>),
+            (draw_reserved_space, draw_others_standing).run_if(resource_exists::<bevy::gizmos::config::GizmoConfigStore>),
         )
         .configure_sets(
             Update,
@@ -364,6 +412,15 @@ fn receive(
                 authority.last_state = Some(Instant::now());
                 let installed: Vec<Task> = s.installed.iter().map(Task::from).collect();
                 authority.held = s.held.iter().map(HoldRecord::from).collect();
+                authority.standing = s
+                    .standing
+                    .iter()
+                    .map(|r| Standing {
+                        worker: r.worker.clone(),
+                        robot: r.robot.clone(),
+                        space: r.space.iter().map(SpaceBox::from).collect(),
+                    })
+                    .collect();
                 if installed != authority.installed {
                     reported.write(SiteReported(installed.clone()));
                     authority.installed = installed;
@@ -388,24 +445,70 @@ fn receive(
 /// coming.
 fn watch_robot(
     mut authority: ResMut<SiteAuthority>,
-    robots: Query<(&RobotRoot, Option<&cobuild_ros::RosLink>)>,
+    robots: Query<(Entity, &RobotRoot, Option<&cobuild_ros::RosLink>, Has<crate::robot::RobotPark>)>,
     states: Query<&JointState>,
 ) {
-    if robots.iter().any(|(_, link)| link.is_some_and(|l| !l.is_connected())) {
+    if robots.iter().any(|(_, _, link, _)| link.is_some_and(|l| !l.is_connected())) {
         if authority.still_since.is_some() {
             authority.still_since = None;
         }
         return;
     }
-    let now: Vec<f64> = robots.iter().flat_map(|(root, _)| root.positions(&states)).collect();
+    let now: Vec<f64> = robots.iter().flat_map(|(_, root, _, _)| root.positions(&states)).collect();
     let moved = now.len() != authority.last_positions.len()
         || now.iter().zip(&authority.last_positions).any(|(a, b)| (a - b).abs() > STILL_EPSILON);
     if moved || authority.still_since.is_none() {
         authority.still_since = Some(Instant::now());
         authority.last_positions = now;
     }
-    if !authority.settled && authority.robot_still() {
+    if authority.robot_still() {
         authority.settled = true;
+        // A robot's park, where none is configured: where it first stood still.
+        for (e, root, _, configured) in &robots {
+            if !configured && !authority.park.contains_key(&e) {
+                let q = root.positions(&states);
+                info!("authority: robot {} parks at {q:.2?} after each task", root.model.name);
+                authority.park.insert(e, q);
+            }
+        }
+    }
+}
+
+/// How far a robot's part must move for where it stands to be told again, metres.
+const STANDING_MOVED: f64 = 0.01;
+
+/// Where each of this app's robots stands, to the authority (its client says
+/// it with every heartbeat): once its joints are known, and again whenever
+/// a part of it has moved by [`STANDING_MOVED`].
+fn tell_standing(
+    mut authority: ResMut<SiteAuthority>,
+    robots: Query<(&RobotRoot, &RobotCollision, Option<&cobuild_session::RobotName>, Option<&cobuild_ros::RosLink>)>,
+    states: Query<&JointState>,
+) {
+    if authority.client.is_none() {
+        return;
+    }
+    let several = robots.iter().count() > 1;
+    for (root, collision, name, link) in &robots {
+        // Over ROS 2, only once its joint states come: before, the app only
+        // has the posture it spawned it at.
+        if link.is_some_and(|l| !l.is_connected()) {
+            continue;
+        }
+        let name = authority.site_name(name, several);
+        let space = space_at(&collision.0, &root.kinematics, &root.positions(&states), None);
+        let moved = authority.told_standing.get(&name).is_none_or(|then| {
+            then.len() != space.len()
+                || then.iter().zip(&space).any(|(a, b)| {
+                    (0..3).any(|i| (a.min[i] - b.min[i]).abs() > STANDING_MOVED || (a.max[i] - b.max[i]).abs() > STANDING_MOVED)
+                })
+        });
+        if moved {
+            if let Some(c) = authority.client.as_ref() {
+                c.stand(&name, &space);
+            }
+            authority.told_standing.insert(name, space);
+        }
     }
 }
 
@@ -466,13 +569,9 @@ fn claim_planned(
                 let held = pp.is_some_and(|p| p.held);
                 let swept = swept_space(&collision.0, &root.kinematics, &plan.trajectory, load.as_ref(), held);
                 authority.closed.remove(task);
-                // The robot's name on the site, where the app has several.
-                let name = match name {
-                    Some(n) if several => n.0.clone(),
-                    _ => authority.robot.clone(),
-                };
+                let name = authority.site_name(name, several);
                 authority.robot_of.insert(task.clone(), name.clone());
-                match authority.send(RequestKind::Claim, task, String::new(), swept, name) {
+                match authority.send(RequestKind::Claim, task, String::new(), swept, Vec::new(), name) {
                     Some(id) => Claim::Pending(id),
                     None => Claim::Refused("the site authority's client is not running".into()),
                 }
@@ -542,18 +641,30 @@ fn refuse_while_lost(mut authority: ResMut<SiteAuthority>) {
 /// The space the other workers' robots have reserved for their motions,
 /// drawn as orange boxes in the scene (where the app draws gizmos).
 fn draw_reserved_space(authority: Res<SiteAuthority>, mut gizmos: Gizmos) {
-    let r = crate::scene::site_frame();
     for h in authority.held.iter().filter(|h| h.worker != authority.worker) {
         let colour = if h.started { Color::srgb(1.0, 0.45, 0.0) } else { Color::srgb(1.0, 0.8, 0.3) };
-        for b in &h.swept {
-            let min = Vec3::new(b.min[0] as f32, b.min[1] as f32, b.min[2] as f32);
-            let max = Vec3::new(b.max[0] as f32, b.max[1] as f32, b.max[2] as f32);
-            let t = Transform {
-                translation: r * ((min + max) / 2.0),
-                rotation: r,
-                scale: max - min,
-            };
-            gizmos.cube(t, colour);
-        }
+        draw_boxes(&mut gizmos, &h.swept, colour);
+    }
+}
+
+/// The other workers' robots where they stand, drawn as blue-grey boxes (one
+/// per part) in the scene: this app does not have their descriptions.
+fn draw_others_standing(authority: Res<SiteAuthority>, mut gizmos: Gizmos) {
+    for s in authority.others_standing() {
+        draw_boxes(&mut gizmos, &s.space, Color::srgb(0.45, 0.55, 0.75));
+    }
+}
+
+fn draw_boxes(gizmos: &mut Gizmos, boxes: &[SpaceBox], colour: Color) {
+    let r = crate::scene::site_frame();
+    for b in boxes {
+        let min = Vec3::new(b.min[0] as f32, b.min[1] as f32, b.min[2] as f32);
+        let max = Vec3::new(b.max[0] as f32, b.max[1] as f32, b.max[2] as f32);
+        let t = Transform {
+            translation: r * ((min + max) / 2.0),
+            rotation: r,
+            scale: max - min,
+        };
+        gizmos.cube(t, colour);
     }
 }

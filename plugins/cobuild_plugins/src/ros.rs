@@ -155,6 +155,7 @@ pub fn site_state(site: &Site, state: &TaskState, executing: Option<&Task>) -> m
         installed: state.installed().map(|t| msg::Installation::from(&t)).collect(),
         executing: executing.map(msg::Installation::from).into_iter().collect(),
         held: Vec::new(),
+        standing: Vec::new(),
     }
 }
 

@@ -62,6 +62,10 @@ pub struct PlanSettings {
     pub acceleration_per_velocity: f64,
     /// Seed of the planner's random choices (plans repeat).
     pub seed: u64,
+    /// After the retreat, back to this state (the robot's park, out of the
+    /// other robots' way on a shared site); `None`: the motion ends with the
+    /// retreat.
+    pub park: Option<Vec<f64>>,
 }
 
 impl Default for PlanSettings {
@@ -81,6 +85,7 @@ impl Default for PlanSettings {
             velocity_scale: 0.5,
             acceleration_per_velocity: 2.0,
             seed: 7,
+            park: None,
         }
     }
 }
@@ -787,6 +792,17 @@ fn plan_once(
     let Some((carry, (near, place, retreat))) = found else {
         return Err(failure.expect("a round ran"));
     };
+    // Back to the park, with the panel left on its destination.
+    let park = match &settings.park {
+        Some(park) if park.len() == start.len() => {
+            if let Some(c) = p.collision(park, leaving) {
+                return Err(PlanError::NoPath { what: "go back to the robot's park".into(), detail: c.to_string() });
+            }
+            let from = retreat.last().expect("a retreat has states");
+            p.connect(from, park, leaving.free_space(settings), "go back to the robot's park")?
+        }
+        _ => Vec::new(),
+    };
 
     let scale = settings.velocity_scale.clamp(0.01, 1.0);
     let velocity: Vec<f64> = kin.velocity.iter().map(|v| v * scale).collect();
@@ -808,6 +824,7 @@ fn plan_once(
     traj.push_path(Phase::Place, &place, &limits);
     traj.push_event(EventKind::Release);
     traj.push_path(Phase::Retreat, &retreat, &limits);
+    traj.push_path(Phase::Park, &park, &limits);
 
     let object_in_tool = grasp.inverse();
     let end_of_place = place.last().unwrap();

@@ -28,6 +28,8 @@ pub enum Phase {
     ApproachDestination,
     Place,
     Retreat,
+    /// Back to the robot's park ([`crate::plan::PlanSettings::park`]).
+    Park,
 }
 
 impl Phase {
@@ -40,6 +42,7 @@ impl Phase {
             Phase::ApproachDestination => "approach destination",
             Phase::Place => "place",
             Phase::Retreat => "retreat",
+            Phase::Park => "park",
         }
     }
 }

@@ -302,6 +302,18 @@ pub struct SiteState {
     pub executing: Vec<Installation>,
     /// Who holds which task (a site authority's; empty from one app alone).
     pub held: Vec<TaskHold>,
+    /// Where each worker's robots stand (a site authority's; empty from one
+    /// app alone).
+    pub standing: Vec<RobotSpace>,
+}
+
+/// `cobuild_msgs/msg/RobotSpace`: where one robot of a worker's app stands.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RobotSpace {
+    pub worker: String,
+    pub robot: String,
+    /// One box per moving part.
+    pub space: Vec<SpaceBox>,
 }
 
 /// `cobuild_msgs/msg/TaskHold`: a task a site authority gave a worker.
@@ -394,6 +406,8 @@ pub struct SiteRequest {
     pub detail: String,
     /// CLAIM: the space the motion sweeps.
     pub swept: Vec<SpaceBox>,
+    /// HEARTBEAT and a task's end: where the robot stands now.
+    pub standing: Vec<SpaceBox>,
 }
 
 /// `SiteRequest`'s kinds, as its `.msg` declares them.

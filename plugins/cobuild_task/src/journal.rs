@@ -100,6 +100,17 @@ pub struct HoldRecord {
     pub swept: Vec<crate::SpaceBox>,
 }
 
+/// Where one robot of a worker's app stands, as the app last told a site
+/// authority: kept in its journal, since a robot stays where it is when its
+/// app (or the authority) goes away.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StandingRecord {
+    pub worker: String,
+    pub robot: String,
+    /// One box per moving part.
+    pub space: Vec<crate::SpaceBox>,
+}
+
 /// One line of the conversation, as saved with the journal.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct JournalMessage {
@@ -508,6 +519,19 @@ impl Journal {
     /// The holds a site authority left open (none for an app's own journal).
     pub fn holds(&self) -> Result<Vec<HoldRecord>, JournalError> {
         Ok(self.meta_json("holds", "its holds")?.unwrap_or_default())
+    }
+
+    /// Replaces where the site's robots stand (a site authority's); on disk
+    /// when this returns.
+    pub fn set_standing(&mut self, standing: &[StandingRecord]) -> Result<(), JournalError> {
+        let json = serde_json::to_string(standing).expect("standing serialises");
+        let path = self.path.clone();
+        set_meta(&self.conn, "standing", Some(&json)).map_err(|source| JournalError::Sqlite { path, source })
+    }
+
+    /// Where the site's robots stood, as a site authority last wrote it.
+    pub fn standing(&self) -> Result<Vec<StandingRecord>, JournalError> {
+        Ok(self.meta_json("standing", "its robots' standing")?.unwrap_or_default())
     }
 
     fn meta_json<T: serde::de::DeserializeOwned>(&self, key: &str, what: &str) -> Result<Option<T>, JournalError> {

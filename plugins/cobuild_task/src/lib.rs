@@ -41,7 +41,7 @@ mod site;
 mod state;
 mod trade;
 
-pub use journal::{Event, EventKind, HoldRecord, Journal, JournalError, JournalMessage, Recovery, SequenceRecord};
+pub use journal::{Event, EventKind, HoldRecord, Journal, JournalError, JournalMessage, Recovery, SequenceRecord, StandingRecord};
 pub use reasons::{ReasonWords, capitalized, fill};
 pub use space::{SpaceBox, any_overlap};
 pub use refs::{Ordinal, Side, SizeRef};

@@ -12,7 +12,8 @@ uint8 COMPLETE=3
 uint8 FAIL=4
 # INTERRUPT: it was stopped before it ended (detail says why).
 uint8 INTERRUPT=5
-# HEARTBEAT: the app is there (every second; not answered, no task named).
+# HEARTBEAT: the app is there (every second, one per robot; not answered, no
+# task named).
 uint8 HEARTBEAT=6
 
 std_msgs/Header header
@@ -27,3 +28,7 @@ string detail
 # CLAIM: the space the robot's motion sweeps (one box per moving part, and
 # one around the load), reserved against the other robots' until it ends.
 cobuild_msgs/SpaceBox[] swept
+# Where the robot stands now (one box per moving part): with each HEARTBEAT
+# (one per robot of the app) and with the end of each task (COMPLETE, FAIL,
+# INTERRUPT). The other workers' motions may not pass through it.
+cobuild_msgs/SpaceBox[] standing

@@ -10,3 +10,6 @@ cobuild_msgs/Installation[] executing
 # Who holds which task (from a site authority, which also republishes this
 # every second; empty from an app alone).
 cobuild_msgs/TaskHold[] held
+# Where each worker's robots stand, as their apps last said (from a site
+# authority; empty from an app alone).
+cobuild_msgs/RobotSpace[] standing

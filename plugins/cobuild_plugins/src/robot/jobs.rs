@@ -300,6 +300,8 @@ fn plan_tasks(
     mut approved: MessageReader<TaskApproved>,
     status: Res<RobotStatus>,
     mut ended: MessageWriter<TaskEnded>,
+    authority: Option<Res<SiteAuthority>>,
+    parks: Query<&super::RobotPark>,
 ) {
     for (_, _, _, mut job, line, _) in &mut robots {
         let Stage::Planning { task, job: plan_job, pp, around } = &job.stage else { continue };
@@ -398,6 +400,20 @@ fn plan_tasks(
             all.extend(space.iter().cloned());
             around.push((*other, q.clone()));
         }
+        // Each motion ends back at the robot's park where it has one (on a
+        // site with an authority, where it first stood still), out of the
+        // other robots' way.
+        let park = match (parks.get(e), authority.as_ref()) {
+            (Ok(park), _) => Some(park.0.clone()),
+            (_, None) => None,
+            (_, Some(a)) => match a.park(e) {
+                Some(q) => Some(q.to_vec()),
+                None => {
+                    RobotLine::say(line, "Waiting for the robot to stand still…");
+                    continue;
+                }
+            },
+        };
         let start = root.positions(&states);
         let plan_job = PlanJob::spawn(
             root.model.clone(),
@@ -405,7 +421,7 @@ fn plan_tasks(
             start,
             pp.clone(),
             all,
-            PlanSettings::default(),
+            PlanSettings { park, ..PlanSettings::default() },
         );
         RobotLine::say(line, format!("Planning how to move {} {}…", pp.noun, task.target));
         job.stage = Stage::Planning { task, job: plan_job, pp, around };

@@ -104,14 +104,24 @@ pub struct SiteRobotSpec {
     /// Where it is on ROS 2 (its own namespace: topics, controller, vacuum);
     /// `None`: the app's [`cobuild_ros::RosSettings`].
     pub ros: Option<cobuild_ros::RosSettings>,
+    /// Where it goes back to after each task (joint positions, in its
+    /// description's order: [`RobotPark`]); `None`: nowhere, or with a site
+    /// authority where it first stood still.
+    pub park: Option<Vec<f64>>,
 }
 
 impl SiteRobotSpec {
     /// A robot of this name, with the app's ROS 2 settings.
     pub fn new(name: impl Into<String>, description: cobuild_robot::RobotDescription) -> Self {
-        SiteRobotSpec { name: name.into(), description, ros: None }
+        SiteRobotSpec { name: name.into(), description, ros: None, park: None }
     }
 }
+
+/// Where a robot goes back to after each task (joint positions, in its
+/// model's joint order): each task's motion ends there, out of the other
+/// robots' way.
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct RobotPark(pub Vec<f64>);
 
 /// Puts the site's robots in the app: spawns each where the configuration
 /// places it (clear of the site and of the robots before it), named, on its
@@ -261,6 +271,18 @@ fn spawn_site_robots(
         if let Some(ros) = spec.ros {
             commands.entity(root).insert(cobuild_ros::RosRobot(ros));
         }
+        if let Some(park) = spec.park {
+            match park_problem(&model, &kin, &park) {
+                None => {
+                    commands.entity(root).insert(RobotPark(park));
+                }
+                Some(why) => {
+                    let e = format!("{}'s park {park:?}: {why}", spec.name);
+                    error!("robot: {e}");
+                    errors.push(e);
+                }
+            }
+        }
         info!("robot: {} ({}) at {}", spec.name, model.name, spec.description.placement.describe());
         spawn_robot_on(
             &mut commands,
@@ -283,6 +305,18 @@ pub fn space_obstacle(robot: &str, b: &cobuild_task::SpaceBox) -> Obstacle {
     let centre = na::Vector3::from(std::array::from_fn::<f64, 3, _>(|i| (b.min[i] + b.max[i]) / 2.0));
     let half: [f64; 3] = std::array::from_fn(|i| ((b.max[i] - b.min[i]) / 2.0).max(1e-3));
     Obstacle::cuboid(robot.to_owned(), half, &na::Isometry3::translation(centre.x, centre.y, centre.z))
+}
+
+/// What keeps `park` from being `model`'s park: its number of values, or a
+/// joint beyond its limits.
+fn park_problem(model: &cobuild_robot::model::RobotModel, kin: &Kinematics, park: &[f64]) -> Option<String> {
+    if park.len() != model.dof() {
+        let names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
+        return Some(format!("{} values for {} joints ({})", park.len(), model.dof(), names.join(", ")));
+    }
+    (0..park.len()).find(|&i| park[i] < kin.lower[i] - 1e-9 || park[i] > kin.upper[i] + 1e-9).map(|i| {
+        format!("{} at {} is beyond its limits, {} to {}", model.joints[i].name, park[i], kin.lower[i], kin.upper[i])
+    })
 }
 
 /// The posture the app spawns `robot` at, where it names one: the built-in

@@ -287,3 +287,33 @@ fn a_motions_swept_space_holds_the_robot_and_its_load_all_along_and_nothing_far_
     assert!(!cobuild_task::any_overlap(&swept, &there, 0.05));
     assert!(cobuild_task::any_overlap(&swept, &at_home, 0.05), "it starts at home");
 }
+
+/// With a park, the motion ends there after the retreat (its own phase,
+/// clear of the panel just placed); a park in the wall is refused, saying so.
+#[test]
+fn a_plan_with_a_park_goes_back_there_after_the_retreat() {
+    let (m, kin) = setup();
+    let col = CollisionModel::new(&m, &kin);
+    let (obstacles, task) = small_site();
+    let park = [0.3, 0.0, 0.0, 1.0, 0.0, 0.57, 0.0];
+    let settings = PlanSettings { park: Some(park.to_vec()), ..PlanSettings::default() };
+    let plain = plan_pick_place(&m, &kin, &col, &HOME, &task, &obstacles, &PlanSettings::default()).unwrap();
+    let parked = plan_pick_place(&m, &kin, &col, &HOME, &task, &obstacles, &settings).unwrap();
+    let end = |t: &Trajectory| t.sample(t.duration()).unwrap().0;
+    assert!(end(&plain.trajectory).iter().zip(&park).any(|(a, b)| (a - b).abs() > 0.1));
+    assert!(end(&parked.trajectory).iter().zip(&park).all(|(a, b)| (a - b).abs() < 1e-6), "{:?}", end(&parked.trajectory));
+    let phases: Vec<Phase> = parked.trajectory.phase_starts().iter().map(|(_, p)| *p).collect();
+    assert_eq!(phases.last(), Some(&Phase::Park), "{phases:?}");
+    assert!(parked.trajectory.duration() > plain.trajectory.duration());
+    // The panel is placed as before: the park only adds to the end.
+    assert!((parked.final_object_pose.translation.vector - plain.final_object_pose.translation.vector).norm() < 2e-3);
+    // A park reaching into the wall (the track at the studs, the arm down and out).
+    let mut bad = park;
+    bad[1] = std::f64::consts::FRAC_PI_2;
+    bad[2] = 1.4;
+    let e = plan_pick_place(&m, &kin, &col, &HOME, &task, &obstacles, &PlanSettings { park: Some(bad.to_vec()), ..settings.clone() });
+    match e {
+        Err(PlanError::NoPath { what, .. }) => assert_eq!(what, "go back to the robot's park"),
+        other => panic!("{:?}", other.map(|p| p.trajectory.duration())),
+    }
+}

@@ -46,6 +46,8 @@ pub fn state_qos() -> ros2_client::ros2::QosPolicies {
 
 enum ToNode {
     Send(SiteRequest),
+    /// Where a robot of the app stands now (said with each heartbeat).
+    Stand(String, Vec<msg::SpaceBox>),
     /// Stop sending request `id` again (it no longer matters).
     Forget(u64),
 }
@@ -126,9 +128,17 @@ impl AuthorityClient {
             destination_id: r.task.destination.to_string(),
             detail: r.detail.clone(),
             swept: r.swept.iter().map(msg::SpaceBox::from).collect(),
+            standing: r.standing.iter().map(msg::SpaceBox::from).collect(),
         };
         let _ = self.to_node.try_send(ToNode::Send(m));
         id
+    }
+
+    /// `robot` of this app stands in `space` now: said to the authority with
+    /// each heartbeat from now on.
+    pub fn stand(&self, robot: &str, space: &[cobuild_task::SpaceBox]) {
+        let boxes = space.iter().map(msg::SpaceBox::from).collect();
+        let _ = self.to_node.try_send(ToNode::Stand(robot.to_string(), boxes));
     }
 
     /// Stops sending request `id` again.
@@ -184,12 +194,14 @@ fn run(
     // and when it was last sent (`None`: not yet).
     let mut pending: VecDeque<SiteRequest> = VecDeque::new();
     let mut sent_at: Option<Instant> = None;
-    // The app says it is there every HEARTBEAT.
+    // The app says it is there every HEARTBEAT, and where each of its
+    // robots stands (a heartbeat each).
     let heartbeat = SiteRequest {
         worker: worker.clone(),
         kind: msg::site_request::HEARTBEAT,
         ..Default::default()
     };
+    let mut standing: std::collections::BTreeMap<String, Vec<msg::SpaceBox>> = Default::default();
     let mut last_heartbeat: Option<Instant> = None;
     let publish = |m: &SiteRequest| {
         if let Err(e) = requests.publish(m.clone()) {
@@ -205,6 +217,9 @@ fn run(
             select! {
                 c = commands.recv().fuse() => match c {
                     Ok(ToNode::Send(m)) => pending.push_back(m),
+                    Ok(ToNode::Stand(robot, space)) => {
+                        standing.insert(robot, space);
+                    }
                     Ok(ToNode::Forget(id)) => {
                         if pending.front().is_some_and(|m| m.request_id == id) {
                             sent_at = None;
@@ -241,7 +256,13 @@ fn run(
                 _ = tick.next() => {
                     let now = Instant::now();
                     if last_heartbeat.is_none_or(|t| now.duration_since(t) >= super::HEARTBEAT) {
-                        publish(&heartbeat);
+                        if standing.is_empty() {
+                            publish(&heartbeat);
+                        }
+                        for (robot, space) in &standing {
+                            let header = msg::Header::now(super::server::FRAME);
+                            publish(&SiteRequest { header, robot: robot.clone(), standing: space.clone(), ..heartbeat.clone() });
+                        }
                         last_heartbeat = Some(now);
                     }
                 }

@@ -60,6 +60,8 @@ pub struct Request {
     pub detail: String,
     /// A claim: the space its motion sweeps.
     pub swept: Vec<SpaceBox>,
+    /// Where the robot stands now (a task's end; heartbeats carry it too).
+    pub standing: Vec<SpaceBox>,
 }
 
 impl Request {
@@ -78,10 +80,19 @@ impl Request {
             robot: m.robot.clone(),
             task: Task::new(m.target_id.as_str(), m.destination_id.as_str()),
             detail: m.detail.clone(),
-            swept: m.swept.iter().map(SpaceBox::from).filter(SpaceBox::is_valid).collect(),
+            swept: valid_boxes(&m.swept),
+            standing: valid_boxes(&m.standing),
         })
     }
 }
+
+/// The boxes of a message that are boxes (finite, min ≤ max).
+pub(crate) fn valid_boxes(boxes: &[msg::SpaceBox]) -> Vec<SpaceBox> {
+    boxes.iter().map(SpaceBox::from).filter(SpaceBox::is_valid).collect()
+}
+
+/// Where one robot of a worker's app stands, as its app last said.
+pub use cobuild_task::StandingRecord as Standing;
 
 /// The answer.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -123,6 +134,11 @@ pub struct Authority {
     last_seen: std::collections::HashMap<String, std::time::Instant>,
     /// The journal's last event written by this authority (0: none yet).
     last_event: i64,
+    /// Where each app's robots stand, by [`robot_key`].
+    standing: std::collections::BTreeMap<String, Standing>,
+    /// Until then claims wait: the apps have not all said where their
+    /// robots stand since the authority started.
+    settle_until: Option<std::time::Instant>,
 }
 
 /// A claim told to wait for space.
@@ -160,6 +176,7 @@ impl Authority {
         }
         let state = replayed.state;
         let holds = journal.holds()?;
+        let standing = journal.standing()?.into_iter().map(|s| (robot_key(&s.worker, &s.robot), s)).collect();
         let mut closed = Vec::new();
         // Open tasks a hold still covers stay open: their workers go on.
         for task in replayed.interrupted {
@@ -176,7 +193,17 @@ impl Authority {
         // Every worker holding a task gets the full wait to be heard from again.
         let now = std::time::Instant::now();
         let last_seen = holds.iter().map(|h| (h.worker.clone(), now)).collect();
-        Ok((Authority { state, holds, journal, waiting: Vec::new(), last_seen, last_event: 0 }, opened))
+        let authority = Authority {
+            state,
+            holds,
+            journal,
+            waiting: Vec::new(),
+            last_seen,
+            last_event: 0,
+            standing,
+            settle_until: None,
+        };
+        Ok((authority, opened))
     }
 
     pub fn state(&self) -> &TaskState {
@@ -185,6 +212,43 @@ impl Authority {
 
     pub fn holds(&self) -> &[HoldRecord] {
         &self.holds
+    }
+
+    /// Claims wait for `d` from now: long enough for every app to say where
+    /// its robots stand (apps say it with each heartbeat), so that a claim
+    /// right after a restart is not given through a robot the authority has
+    /// not heard of yet.
+    pub fn settle_for(&mut self, d: std::time::Duration) {
+        self.settle_until = Some(std::time::Instant::now() + d);
+    }
+
+    /// `robot` of `worker`'s app stands in `space` (empty: not known, left
+    /// as it was). Kept in the journal: the robot stays there when its app
+    /// goes away, and across a restart of the authority. A journal that
+    /// can't be written is logged; the authority goes on with what it heard.
+    pub fn stand(&mut self, worker: &str, robot: &str, space: &[SpaceBox]) {
+        if space.is_empty() || robot.is_empty() {
+            return;
+        }
+        let key = robot_key(worker, robot);
+        if self.standing.get(&key).is_some_and(|s| s.space == space) {
+            return;
+        }
+        let entry = Standing {
+            worker: worker.to_string(),
+            robot: robot.to_string(),
+            space: space.to_vec(),
+        };
+        self.standing.insert(key, entry);
+        let all: Vec<Standing> = self.standing.values().cloned().collect();
+        if let Err(e) = self.journal.set_standing(&all) {
+            tracing::error!("site-server: where robot {robot} of {worker} stands is not in the journal: {e}");
+        }
+    }
+
+    /// Where the apps' robots stand, as they last said.
+    pub fn standing(&self) -> impl Iterator<Item = &Standing> {
+        self.standing.values()
     }
 
     /// The journal's last event this authority wrote: it changes with every
@@ -197,6 +261,7 @@ impl Authority {
     /// journal that can't be written refuses the request (and the error is
     /// returned for the log).
     pub fn decide(&mut self, r: &Request) -> (Decision, Option<JournalError>) {
+        self.stand(&r.worker, &r.robot, &r.standing);
         let trade = self.state.site().trade();
         let (noun, dest) = (trade.target.noun.clone(), trade.destination.noun.clone());
         let (t, d) = (r.task.target.as_str(), r.task.destination.as_str());
@@ -236,6 +301,15 @@ impl Authority {
                     .holds
                     .iter()
                     .find(|h| robot_key(&h.worker, &h.robot) != me && any_overlap(&h.swept, &r.swept, CLEARANCE));
+                // Another worker's robot standing where this motion goes (the
+                // robots of one app plan around each other themselves; a robot
+                // with a task has its motion's space reserved instead).
+                let in_the_way = self.standing.values().find(|s| {
+                    s.worker != r.worker
+                        && !self.holds.iter().any(|h| h.worker == s.worker && h.robot == s.robot)
+                        && any_overlap(&s.space, &r.swept, CLEARANCE)
+                });
+                let settling = self.settle_until.is_some_and(|t| std::time::Instant::now() < t);
                 let now = std::time::Instant::now();
                 self.waiting.retain(|w| now.duration_since(w.asked) < WAIT_EXPIRY);
                 let since = self
@@ -243,12 +317,20 @@ impl Authority {
                     .iter()
                     .find(|w| w.key() == me && w.task == r.task)
                     .map_or(now, |w| w.since);
-                // Space goes in turn: a claim waiting longer for it goes first.
-                let before = self
-                    .waiting
-                    .iter()
-                    .find(|w| w.key() != me && w.since < since && any_overlap(&w.swept, &r.swept, CLEARANCE));
+                // Space goes in turn: a claim waiting longer for it goes first
+                // — but not before this robot, when it is this robot standing
+                // in its way (that claim goes once this robot has moved away).
+                let mine_standing = self.standing.get(&me).map_or(&[][..], |s| &s.space[..]);
+                let before = self.waiting.iter().find(|w| {
+                    w.key() != me
+                        && w.since < since
+                        && any_overlap(&w.swept, &r.swept, CLEARANCE)
+                        && !(w.worker != r.worker && any_overlap(&w.swept, mine_standing, CLEARANCE))
+                });
                 let wait = match (moving, before) {
+                    _ if settling => Some(
+                        "the site authority has just started: waiting to hear where every robot stands".to_string(),
+                    ),
                     (Some(h), _) => Some(format!(
                         "robot {} of {} sweeps the same space ({noun} {} to {dest} {}); waiting for it to finish",
                         h.robot, h.worker, h.task.target, h.task.destination
@@ -260,7 +342,12 @@ impl Authority {
                         w.task.target,
                         w.task.destination
                     )),
-                    (None, None) => None,
+                    (None, None) => in_the_way.map(|s| {
+                        format!(
+                            "robot {} of {} stands where this motion goes; waiting for it to move away",
+                            s.robot, s.worker
+                        )
+                    }),
                 };
                 self.waiting.retain(|w| !(w.key() == me && w.task == r.task));
                 if let Some(reason) = wait {
@@ -359,6 +446,13 @@ impl Authority {
         let mine: Vec<HoldRecord> = self.holds.iter().filter(|h| h.worker == worker).cloned().collect();
         let mut released = Vec::new();
         for h in mine {
+            // Where the robot is, nobody knows: somewhere on its motion (it
+            // may go on with it without its app). That space stays taken
+            // until its app is back and says where the robot stands.
+            let key = robot_key(&h.worker, &h.robot);
+            let mut space = self.standing.get(&key).map(|s| s.space.clone()).unwrap_or_default();
+            space.extend(h.swept.iter().copied());
+            self.stand(&h.worker, &h.robot, &space);
             let noun = &self.state.site().trade().target.noun;
             let detail = format!("{why}; check {noun} {} by hand", h.task.target);
             let r = Request {
@@ -368,6 +462,7 @@ impl Authority {
                 task: h.task.clone(),
                 detail,
                 swept: Vec::new(),
+                standing: Vec::new(),
             };
             match self.decide(&r) {
                 (Decision::Accepted, _) => released.push(h.task),
@@ -385,6 +480,15 @@ impl Authority {
             installed: self.state.installed().map(|t| msg::Installation::from(&t)).collect(),
             executing: self.holds.iter().filter(|h| h.started).map(|h| msg::Installation::from(&h.task)).collect(),
             held: self.holds.iter().map(msg::TaskHold::from).collect(),
+            standing: self
+                .standing
+                .values()
+                .map(|s| msg::RobotSpace {
+                    worker: s.worker.clone(),
+                    robot: s.robot.clone(),
+                    space: s.space.iter().map(msg::SpaceBox::from).collect(),
+                })
+                .collect(),
         }
     }
 

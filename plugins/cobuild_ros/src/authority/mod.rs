@@ -17,6 +17,12 @@
 //! | `/cobuild/site/replies` | `cobuild_msgs/SiteReply` | reliable, volatile, keep last 50 |
 //! | `/cobuild/site_state` | `cobuild_msgs/SiteState` | reliable, transient local, keep last 1; again every second (apps read it best effort: [`client::state_qos`]) |
 //!
+//! Each app says where its robots stand with every heartbeat (one a second
+//! per robot) and with the end of each task; the authority keeps it, and a
+//! claim whose motion would pass through another worker's robot standing
+//! there waits until that robot has moved away. Just started, it waits two
+//! heartbeats before giving any claim, to hear where every robot stands.
+//!
 //! A request is answered the same however often it comes (a claim already
 //! given to the same worker is given again, a completion already applied is
 //! accepted again), so an app that lost a reply — to a cut network, to an
@@ -28,7 +34,7 @@ pub mod server;
 
 use std::time::Duration;
 
-pub use decide::{Authority, Decision, Opened, Request, RequestKind};
+pub use decide::{Authority, Decision, Opened, Request, RequestKind, Standing};
 
 /// Where the authority and its apps meet, and how long an app waits.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -97,6 +103,10 @@ impl AuthoritySettings {
 /// How often the server publishes the site state when nothing changed (an
 /// app's sign that the authority is there).
 pub const HEARTBEAT: Duration = Duration::from_secs(1);
+
+/// How long a just-started authority makes claims wait, to hear where every
+/// app's robots stand (two heartbeats).
+pub const SETTLE: Duration = Duration::from_secs(2);
 
 /// How many requests and replies a reader keeps.
 pub const DEPTH: usize = 50;

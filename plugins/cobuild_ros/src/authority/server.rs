@@ -7,7 +7,7 @@ use futures::{FutureExt, StreamExt, pin_mut, select};
 use ros2_client::{MessageTypeName, Publisher};
 use ros2_client::ros2::{QosPolicyBuilder, policy};
 
-use super::{Authority, AuthoritySettings, DEPTH, Decision, HEARTBEAT, Request};
+use super::{Authority, AuthoritySettings, DEPTH, Decision, HEARTBEAT, Request, SETTLE};
 use crate::RosError;
 use crate::msg::{self, SiteReply, SiteRequest};
 use crate::node::{self, latched_qos, ros_name};
@@ -100,6 +100,9 @@ pub fn run_server(
         }
     };
     publish(&authority);
+    // Every app says where its robots stand each heartbeat: two of them
+    // before the first claim is given.
+    authority.settle_for(SETTLE);
     let ex = async_executor::LocalExecutor::new();
     ex.spawn(async move {
         if let Err(e) = spinner.spin().await {
@@ -134,6 +137,7 @@ pub fn run_server(
                 authority.seen(&m.worker);
             }
             if m.kind == msg::site_request::HEARTBEAT {
+                authority.stand(&m.worker, &m.robot, &super::decide::valid_boxes(&m.standing));
                 continue;
             }
             let (decision, journal_error) = match Request::from_msg(&m) {

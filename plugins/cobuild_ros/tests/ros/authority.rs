@@ -21,6 +21,7 @@ fn req(kind: RequestKind, worker: &str, t: &str, d: &str) -> Request {
         task: Task::new(t, d),
         detail: String::new(),
         swept: Vec::new(),
+        standing: Vec::new(),
     }
 }
 
@@ -131,6 +132,11 @@ impl Drop for ServerThread {
     }
 }
 
+/// Long enough after a server's start for it to give claims.
+fn server_settled() -> Duration {
+    cobuild_ros::authority::SETTLE
+}
+
 fn reply(c: &AuthorityClient, id: u64) -> SiteReply {
     let end = Instant::now() + Duration::from_secs(20);
     while Instant::now() < end {
@@ -170,6 +176,11 @@ fn two_apps_claim_one_panel_over_dds_and_the_authority_restarts_on_its_journal()
     // They get the site state (published every second).
     state_until(&ana, "the site", |s| s.site == site.name());
     state_until(&bo, "the site", |s| s.site == site.name());
+    // Just started, it waits to hear where the robots stand.
+    let early = ana.send(&req(RequestKind::Claim, "ana", "503", "604"));
+    let early = reply(&ana, early);
+    assert!(early.wait && early.reason.contains("just started"), "{early:?}");
+    std::thread::sleep(server_settled());
     let a = ana.send(&req(RequestKind::Claim, "ana", "503", "604"));
     let a = reply(&ana, a);
     let b = bo.send(&req(RequestKind::Claim, "bo", "503", "604"));
@@ -232,6 +243,61 @@ fn a_claim_whose_motion_sweeps_another_robots_space_waits_until_that_motion_ends
     assert_eq!(a.site_state("world").held[0].swept.len(), 1, "the reserved space is published");
 }
 
+/// Another worker's robot standing still is in the way as much as one
+/// moving: a claim whose motion passes through where it stands waits until
+/// it has moved away. A lost app's robot keeps the space of the motion it was
+/// making when its task is released: it may be anywhere on it.
+#[test]
+fn a_claim_through_another_workers_standing_robot_waits_until_it_has_moved_away() {
+    use cobuild_task::SpaceBox;
+    let site = Site::drywall_lab();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("authority.sqlite");
+    let (mut a, _) = Authority::open(site.clone(), Journal::open(&path, &site).unwrap()).unwrap();
+    let space = |x0: f64, x1: f64| vec![SpaceBox { min: [x0, -2.7, 0.0], max: [x1, -0.1, 2.6] }];
+    let claim = |worker: &str, t: &str, d: &str, swept: Vec<SpaceBox>| Request { swept, ..req(RequestKind::Claim, worker, t, d) };
+    // ana's robot stands at x 3.6..4.2 (its heartbeat said so).
+    a.stand("ana", "ana-arm", &space(3.6, 4.2));
+    assert_eq!(a.site_state("world").standing.len(), 1, "where it stands is published");
+    // Another robot of ana's own app plans around it itself: not held up here.
+    assert_eq!(a.decide(&Request { robot: "ana-arm2".into(), ..claim("ana", "502", "604", space(1.0, 5.0)) }).0, Decision::Accepted);
+    assert_eq!(a.decide(&Request { robot: "ana-arm2".into(), ..req(RequestKind::Complete, "ana", "502", "604") }).0, Decision::Accepted);
+    let (d, _) = a.decide(&claim("bo", "504", "606", space(2.4, 5.5)));
+    match &d {
+        Decision::Wait { reason } => assert_eq!(reason, "robot ana-arm of ana stands where this motion goes; waiting for it to move away"),
+        other => panic!("{other:?}"),
+    }
+    // It moves away, though its motion's space is the one bo's claim waits
+    // for (bo waits for it to move: it does not wait for bo), and says where
+    // it stands at the end of its task: bo's claim goes.
+    assert_eq!(a.decide(&claim("ana", "501", "602", space(0.2, 4.2))).0, Decision::Accepted);
+    a.decide(&Request { standing: space(0.2, 0.8), ..req(RequestKind::Complete, "ana", "501", "602") });
+    assert_eq!(a.decide(&claim("bo", "504", "606", space(2.4, 5.5))).0, Decision::Accepted);
+    // Robot bo-arm's app is lost with the task under way and it is released:
+    // the robot may be anywhere on that motion, and that space stays taken.
+    a.decide(&req(RequestKind::Start, "bo", "504", "606"));
+    let (released, e) = a.release("bo", "bo's app was lost");
+    assert_eq!((released.len(), e.is_none()), (1, true));
+    assert!(a.holds().is_empty());
+    match a.decide(&claim("ana", "503", "608", space(3.0, 4.5))).0 {
+        Decision::Wait { reason } => assert!(reason.starts_with("robot bo-arm of bo stands where"), "{reason}"),
+        other => panic!("{other:?}"),
+    }
+    // Started again on its journal, the authority still knows where both
+    // robots stand (their apps may be gone; the robots are not), and waits
+    // to hear from every app before it gives anything.
+    let before: Vec<_> = a.standing().cloned().collect();
+    drop(a);
+    let (mut b, _) = Authority::open(site.clone(), Journal::open(&path, &site).unwrap()).unwrap();
+    assert_eq!(b.standing().cloned().collect::<Vec<_>>(), before);
+    assert_eq!(before.len(), 2);
+    b.settle_for(Duration::from_secs(60));
+    match b.decide(&claim("ana", "503", "608", space(3.0, 4.5))).0 {
+        Decision::Wait { reason } => assert!(reason.contains("just started"), "{reason}"),
+        other => panic!("{other:?}"),
+    }
+}
+
 #[test]
 fn a_lost_apps_tasks_stay_its_own_or_are_released_as_configured() {
     use cobuild_ros::authority::OnAppLost;
@@ -248,6 +314,7 @@ fn a_lost_apps_tasks_stay_its_own_or_are_released_as_configured() {
         let _server = ServerThread::start(&site, &path, &settings);
         let mut ana = AuthorityClient::start(settings.clone(), "ana").unwrap();
         state_until(&ana, "the site", |s| s.site == site.name());
+        std::thread::sleep(server_settled());
         let id = ana.send(&req(RequestKind::Claim, "ana", "501", "602"));
         assert!(reply(&ana, id).accepted);
         let id = ana.send(&req(RequestKind::Start, "ana", "501", "602"));

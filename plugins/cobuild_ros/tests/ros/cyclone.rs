@@ -132,6 +132,14 @@ fn a_cyclone_dds_peer_publishes_joint_states_and_receives_cobuild_tasks() {
                 max: msg::Point { x: 1.5, y: -1.0, z: 2.5 },
             }],
         }],
+        standing: vec![msg::RobotSpace {
+            worker: "bo".into(),
+            robot: "robot2".into(),
+            space: vec![msg::SpaceBox {
+                min: msg::Point { x: 4.5, y: -1.6, z: 0.0 },
+                max: msg::Point { x: 5.0, y: -1.1, z: 1.8 },
+            }],
+        }],
     }));
     let mut task = None;
     let mut site = None;
@@ -161,6 +169,7 @@ fn a_cyclone_dds_peer_publishes_joint_states_and_receives_cobuild_tasks() {
     assert_eq!(site["installed"], serde_json::json!([["504", "606"]]));
     assert_eq!(site["executing"], serde_json::json!([["501", "602"]]));
     assert_eq!(site["held"], serde_json::json!([["501", "602", "ana", "robot1", true, [[[0.5, -2.0, 0.0], [1.5, -1.0, 2.5]]]]]));
+    assert_eq!(site["standing"], serde_json::json!([["bo", "robot2", [[[4.5, -1.6, 0.0], [5.0, -1.1, 1.8]]]]]));
     let status = child.wait().unwrap();
     assert!(status.success());
 }

@@ -100,12 +100,20 @@ class TaskHold(IdlStruct, typename="cobuild_msgs::msg::dds_::TaskHold_"):
 
 
 @dataclass
+class RobotSpace(IdlStruct, typename="cobuild_msgs::msg::dds_::RobotSpace_"):
+    worker: str
+    robot: str
+    space: sequence[SpaceBox]
+
+
+@dataclass
 class SiteState(IdlStruct, typename="cobuild_msgs::msg::dds_::SiteState_"):
     header: Header
     site: str
     installed: sequence[Installation]
     executing: sequence[Installation]
     held: sequence[TaskHold]
+    standing: sequence[RobotSpace]
 
 
 def pose(p):
@@ -199,6 +207,10 @@ def main():
                                     [[[b.min.x, b.min.y, b.min.z], [b.max.x, b.max.y, b.max.z]] for b in h.swept],
                                 ]
                                 for h in s.held
+                            ],
+                            "standing": [
+                                [r.worker, r.robot, [[[b.min.x, b.min.y, b.min.z], [b.max.x, b.max.y, b.max.z]] for b in r.space]]
+                                for r in s.standing
                             ],
                         }
                     }

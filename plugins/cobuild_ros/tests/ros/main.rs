@@ -646,6 +646,7 @@ fn cobuild_messages_follow_their_msg_files_field_for_field() {
     );
     for (fields, name) in [
         (field_order(&msg::TaskHold::default()), "TaskHold"),
+        (field_order(&msg::RobotSpace::default()), "RobotSpace"),
         (field_order(&msg::SiteRequest::default()), "SiteRequest"),
         (field_order(&msg::SiteReply::default()), "SiteReply"),
     ] {
