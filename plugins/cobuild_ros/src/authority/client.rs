@@ -31,10 +31,10 @@ pub enum ClientEvent {
 
 /// How an app reads the site state: best effort, volatile, keep last 1. The
 /// authority publishes it whole every [`super::HEARTBEAT`], so the next one
-/// is never more than a second away; a reliable, transient-local reader
-/// joining late would first be replayed, in order, every sample the
-/// authority's writer still keeps (RustDDS keeps up to 32 that no reader has
-/// acknowledged) — the state of half a minute ago, caught up on slowly.
+/// is never more than a second away, and a best-effort reader never holds
+/// the authority's writer up. (A reliable, transient-local reader joining
+/// late — a ROS 2 tool — gets the latest state only: see
+/// `vendor/rustdds/COBUILD.md` for the RustDDS fix that takes.)
 pub fn state_qos() -> ros2_client::ros2::QosPolicies {
     use ros2_client::ros2::{QosPolicyBuilder, policy};
     QosPolicyBuilder::new()

@@ -173,3 +173,54 @@ fn a_cyclone_dds_peer_publishes_joint_states_and_receives_cobuild_tasks() {
     let status = child.wait().unwrap();
     assert!(status.success());
 }
+
+/// A ROS 2 tool joining late (Cyclone DDS, reliable, transient local, keep
+/// last 1: as `ros2 topic echo` with those QoS, or any latched reader) gets
+/// the latest task and site state only, not the ones before them.
+#[test]
+fn a_late_cyclone_reader_gets_only_the_latest_task_and_site_state() {
+    let Some(py) = python() else { return };
+    let d = domain();
+    let b = bridge(settings(d));
+    let m = model();
+    let names: Vec<String> = m.joints.iter().map(|j| j.name.clone()).collect();
+    // Ten of each, before anyone reads them.
+    for k in 0..10u32 {
+        b.send(Command::PublishTask(msg::InstallTask {
+            header: msg::Header::now("world"),
+            site: "Drywall lab".into(),
+            target_id: format!("{}", 501 + k),
+            destination_id: "602".into(),
+            ..Default::default()
+        }));
+        b.send(Command::PublishSite(msg::SiteState {
+            header: msg::Header::now("world"),
+            site: "Drywall lab".into(),
+            installed: (0..k)
+                .map(|i| msg::Installation { target_id: format!("{}", 501 + i), destination_id: "602".into() })
+                .collect(),
+            ..Default::default()
+        }));
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let script = cobuild_testkit::package_dir().join("tests/ros/cyclone_peer.py");
+    let out = Process::new(py)
+        .arg(script)
+        .args(["--domain", &d.to_string(), "--joints", &names.join(","), "--positions", "0,0,0,0,0,0,0"])
+        .args(["--seconds", "6", "--want", "100"])
+        .env("CYCLONEDDS_URI", LOOPBACK_ONLY)
+        .stderr(Stdio::inherit())
+        .output()
+        .unwrap();
+    let lines: Vec<serde_json::Value> =
+        String::from_utf8_lossy(&out.stdout).lines().filter_map(|l| serde_json::from_str(l).ok()).collect();
+    let tasks: Vec<&serde_json::Value> = lines.iter().filter_map(|v| v.get("task")).collect();
+    let sites: Vec<&serde_json::Value> = lines.iter().filter_map(|v| v.get("site")).collect();
+    eprintln!("the late reader got {} task(s) and {} site state(s)", tasks.len(), sites.len());
+    assert_eq!(tasks.len(), 1, "{tasks:?}");
+    assert_eq!(tasks[0]["target_id"], "510");
+    assert_eq!(sites.len(), 1, "{sites:?}");
+    assert_eq!(sites[0]["installed"].as_array().map(Vec::len), Some(9));
+    drop(b);
+}
