@@ -106,12 +106,7 @@ fn worker_on(domain: u16, name: &str, journal: &std::path::Path, say: &[&str], i
         }
         h.step();
     }
-    let w = h.app.world_mut();
-    let joints: Vec<Entity> = w.query::<&cobuild_robot::prelude::RobotRoot>().iter(w).flat_map(|r| r.joints.clone()).collect();
-    assert_eq!(joints.len(), PARK.len(), "one built-in arm");
-    for (j, q) in joints.iter().zip(PARK) {
-        w.get_mut::<cobuild_robot::prelude::JointState>(*j).unwrap().position = q;
-    }
+    put_robot_at(&mut h, &PARK);
     h
 }
 
@@ -451,6 +446,7 @@ fn step_moving(apps: &mut [&mut cobuild_testkit::HeadlessApp], what: &str, mut d
 fn put_robot_at(h: &mut cobuild_testkit::HeadlessApp, q: &[f64]) {
     let w = h.app.world_mut();
     let joints: Vec<Entity> = w.query::<&cobuild_robot::prelude::RobotRoot>().iter(w).flat_map(|r| r.joints.clone()).collect();
+    assert_eq!(joints.len(), q.len(), "one robot, a position per joint");
     for (j, v) in joints.iter().zip(q) {
         w.get_mut::<cobuild_robot::prelude::JointState>(*j).unwrap().position = *v;
     }
