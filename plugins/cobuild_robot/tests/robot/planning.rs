@@ -248,7 +248,7 @@ fn a_plan_that_ends_beyond_the_trades_tolerance_is_refused() {
 
 #[test]
 fn a_motions_swept_space_holds_the_robot_and_its_load_all_along_and_nothing_far_away() {
-    use cobuild_robot::swept::{space_at, swept_space};
+    use cobuild_robot::swept::{WINDOW, space_at, swept_space};
     let (m, kin) = setup();
     let col = CollisionModel::new(&m, &kin);
     let (obstacles, task) = small_site();
@@ -257,7 +257,10 @@ fn a_motions_swept_space_holds_the_robot_and_its_load_all_along_and_nothing_far_
     let load = task.attached();
     let swept = swept_space(&col, &kin, traj, Some(&load), false);
     let at_home = space_at(&col, &kin, &HOME, None);
-    assert_eq!(swept.len(), at_home.len() + 1, "a box per moving shape, and the load's");
+    // A set of boxes (one per moving shape, and the load's while carried) per
+    // second of motion.
+    let windows = (traj.duration() / WINDOW).ceil() as usize;
+    assert!(swept.len() > 3 * at_home.len() && swept.len() <= windows * (at_home.len() + 1), "{} boxes", swept.len());
     let inside = |b: &cobuild_task::SpaceBox, of: &cobuild_task::SpaceBox, slack: f64| {
         (0..3).all(|i| b.min[i] >= of.min[i] - slack && b.max[i] <= of.max[i] + slack)
     };
@@ -268,18 +271,43 @@ fn a_motions_swept_space_holds_the_robot_and_its_load_all_along_and_nothing_far_
         let (q, _) = traj.sample(t).unwrap();
         let holding = traj.holding_at(t);
         let now = space_at(&col, &kin, &q, holding.then_some(&load));
-        for (i, b) in now.iter().enumerate().take(at_home.len()) {
-            assert!(inside(b, &swept[i], 0.05), "shape {i} at {t:.2} s: {b:?} outside {:?}", swept[i]);
-        }
-        if holding {
-            let l = now.last().unwrap();
-            assert!(inside(l, swept.last().unwrap(), 0.05), "the load at {t:.2} s");
+        for (i, b) in now.iter().enumerate() {
+            assert!(swept.iter().any(|s| inside(b, s, 0.05)), "box {i} at {t:.2} s: {b:?} outside every swept box");
         }
         t += 0.013;
     }
-    // The load is carried from the rack to the stud: its box spans both.
-    let l = swept.last().unwrap();
-    assert!(l.min[1] < -2.5 && l.max[1] > -0.05, "{l:?}");
+    // The load is carried from the rack to the stud: its boxes take in both.
+    assert!(swept.iter().any(|l| l.min[1] < -2.5) && swept.iter().any(|l| l.max[1] > -0.05));
+    // Sliced in time, the space taken is much less than one box per shape
+    // around the whole motion (as it was): of points spread over the whole
+    // motion's bounds, far fewer fall in a box.
+    let mut whole: Vec<Option<cobuild_task::SpaceBox>> = vec![None; at_home.len() + 1];
+    let mut t = 0.0;
+    while t <= traj.duration() {
+        let (q, _) = traj.sample(t).unwrap();
+        let holding = traj.holding_at(t);
+        for (i, b) in space_at(&col, &kin, &q, holding.then_some(&load)).into_iter().enumerate() {
+            whole[i] = Some(whole[i].map_or(b, |w| w.union(&b)));
+        }
+        t += 0.05;
+    }
+    let whole: Vec<cobuild_task::SpaceBox> = whole.into_iter().flatten().collect();
+    let bounds = whole.iter().skip(1).fold(whole[0], |u, b| u.union(b));
+    let (mut in_whole, mut in_sliced) = (0, 0);
+    for i in 0..20 {
+        for j in 0..20 {
+            for k in 0..20 {
+                let p: [f64; 3] = std::array::from_fn(|a| {
+                    let f = [i, j, k][a] as f64 / 19.0;
+                    bounds.min[a] + f * (bounds.max[a] - bounds.min[a])
+                });
+                let within = |b: &cobuild_task::SpaceBox| (0..3).all(|a| b.min[a] <= p[a] && p[a] <= b.max[a]);
+                in_whole += usize::from(whole.iter().any(within));
+                in_sliced += usize::from(swept.iter().any(within));
+            }
+        }
+    }
+    assert!(in_sliced * 10 < in_whole * 7, "sliced {in_sliced} of 8000 points, whole {in_whole}");
     // A robot standing 20 m away sweeps none of it.
     let far = Kinematics::new(&m, na::Isometry3::translation(19.5, -1.35, 0.0));
     let far_col = CollisionModel::new(&m, &far);
