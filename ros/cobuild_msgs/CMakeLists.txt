@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SiteReply.msg"
   "msg/SiteRequest.msg"
   "msg/SpaceBox.msg"
+  "msg/TaskEvent.msg"
   "msg/TaskHold.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )

@@ -20,8 +20,10 @@ use crate::robot::{installed_transform, panel_transform_now, plan_ready, session
 
 pub(crate) fn domain() -> u16 {
     static NEXT: AtomicU16 = AtomicU16::new(0);
-    // Apart from the ros crate's tests (20–199).
-    200 + (std::process::id() % 4) as u16 * 8 + NEXT.fetch_add(1, Ordering::SeqCst) % 8
+    // Apart from the ros crate's tests (20–199): 16 per run (more than the
+    // tests that take one, so none is used twice in a run), two runs side by
+    // side.
+    200 + (std::process::id() % 2) as u16 * 16 + NEXT.fetch_add(1, Ordering::SeqCst) % 16
 }
 
 /// `cobuild robot-sim` on `domain`, killed when dropped.

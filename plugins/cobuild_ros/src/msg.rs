@@ -307,6 +307,22 @@ pub struct SiteState {
     pub standing: Vec<RobotSpace>,
 }
 
+/// `cobuild_msgs/msg/TaskEvent`: one event of the site's task log, from the
+/// site authority once it is in its journal.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TaskEvent {
+    pub header: Header,
+    /// The journal's number for it.
+    pub seq: i64,
+    /// `approved`, `started`, `completed`, `failed` or `interrupted`.
+    pub kind: String,
+    pub target_id: String,
+    pub destination_id: String,
+    pub worker: String,
+    pub robot: String,
+    pub detail: String,
+}
+
 /// `cobuild_msgs/msg/RobotSpace`: where one robot of a worker's app stands.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RobotSpace {

@@ -139,6 +139,8 @@ pub struct Authority {
     /// Until then claims wait: the apps have not all said where their
     /// robots stand since the authority started.
     settle_until: Option<std::time::Instant>,
+    /// Task events in the journal not yet taken to publish.
+    events: Vec<msg::TaskEvent>,
 }
 
 /// A claim told to wait for space.
@@ -185,6 +187,20 @@ impl Authority {
                 closed.push(task);
             }
         }
+        // The journal's last events, published again for late joiners, at
+        // their own times (who asked is in their words only).
+        let all = journal.events()?;
+        let events = all[all.len().saturating_sub(super::EVENTS_DEPTH)..]
+            .iter()
+            .map(|e| {
+                let mut m = task_event(e.seq, e.kind, &e.task, "", "", &e.detail);
+                m.header.stamp = msg::Time {
+                    sec: e.at_ms.div_euclid(1000) as i32,
+                    nanosec: (e.at_ms.rem_euclid(1000) * 1_000_000) as u32,
+                };
+                m
+            })
+            .collect();
         let opened = Opened {
             installed: state.installed_count(),
             held: holds.len(),
@@ -202,6 +218,7 @@ impl Authority {
             last_event: 0,
             standing,
             settle_until: None,
+            events,
         };
         Ok((authority, opened))
     }
@@ -244,6 +261,12 @@ impl Authority {
         if let Err(e) = self.journal.set_standing(&all) {
             tracing::error!("site-server: where robot {robot} of {worker} stands is not in the journal: {e}");
         }
+    }
+
+    /// The task events written to the journal since the last call, oldest
+    /// first: what to publish.
+    pub fn take_events(&mut self) -> Vec<msg::TaskEvent> {
+        std::mem::take(&mut self.events)
     }
 
     /// Where the apps' robots stand, as they last said.
@@ -411,6 +434,7 @@ impl Authority {
         };
         match self.journal.append_with_holds(kind, &r.task, &detail, &holds) {
             Ok(seq) => {
+                self.events.push(task_event(seq, kind, &r.task, &r.worker, &r.robot, &detail));
                 self.holds = holds;
                 if let Some(state) = installed {
                     self.state = state;
@@ -495,6 +519,19 @@ impl Authority {
     /// The journal's file.
     pub fn journal_path(&self) -> &std::path::Path {
         self.journal.path()
+    }
+}
+
+fn task_event(seq: i64, kind: EventKind, task: &Task, worker: &str, robot: &str, detail: &str) -> msg::TaskEvent {
+    msg::TaskEvent {
+        header: msg::Header::now(super::server::FRAME),
+        seq,
+        kind: kind.as_str().to_string(),
+        target_id: task.target.to_string(),
+        destination_id: task.destination.to_string(),
+        worker: worker.to_string(),
+        robot: robot.to_string(),
+        detail: detail.to_string(),
     }
 }
 

@@ -16,6 +16,7 @@
 //! | `/cobuild/site/requests` | `cobuild_msgs/SiteRequest` | reliable, volatile, keep last 50 |
 //! | `/cobuild/site/replies` | `cobuild_msgs/SiteReply` | reliable, volatile, keep last 50 |
 //! | `/cobuild/site_state` | `cobuild_msgs/SiteState` | reliable, transient local, keep last 1; again every second (apps read it best effort: [`client::state_qos`]) |
+//! | `/cobuild/site/events` | `cobuild_msgs/TaskEvent` | reliable, transient local, keep last [`EVENTS_DEPTH`] ([`server::events_qos`]) |
 //!
 //! Each app says where its robots stand with every heartbeat (one a second
 //! per robot) and with the end of each task; the authority keeps it, and a
@@ -46,6 +47,8 @@ pub struct AuthoritySettings {
     pub requests_topic: String,
     pub replies_topic: String,
     pub site_topic: String,
+    /// The task log, an event a message ([`EVENTS_DEPTH`] kept for late joiners).
+    pub events_topic: String,
     /// No site state for this long: the authority counts as unreachable, and
     /// the app refuses to approve.
     #[serde(rename = "lost_after_ms", with = "crate::millis")]
@@ -81,6 +84,7 @@ impl Default for AuthoritySettings {
             requests_topic: "/cobuild/site/requests".into(),
             replies_topic: "/cobuild/site/replies".into(),
             site_topic: "/cobuild/site_state".into(),
+            events_topic: "/cobuild/site/events".into(),
             lost_after: Duration::from_secs(3),
             resend_after: Duration::from_millis(500),
             app_lost_after: Duration::from_secs(10),
@@ -107,6 +111,9 @@ pub const HEARTBEAT: Duration = Duration::from_secs(1);
 /// How long a just-started authority makes claims wait, to hear where every
 /// app's robots stand (two heartbeats).
 pub const SETTLE: Duration = Duration::from_secs(2);
+
+/// How many task events the authority keeps for a late joiner.
+pub const EVENTS_DEPTH: usize = 100;
 
 /// How many requests and replies a reader keeps.
 pub const DEPTH: usize = 50;

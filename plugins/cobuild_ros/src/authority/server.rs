@@ -1,13 +1,14 @@
 //! `cobuild site-server`: the [`Authority`] as a ROS 2 node. It answers each
-//! request on the replies topic once the journal has it, and publishes the
-//! site state (transient local) whenever it changes and every
+//! request on the replies topic once the journal has it, publishes each task
+//! event then (and, started, the journal's last [`EVENTS_DEPTH`] again), and
+//! the site state (transient local) whenever it changes and every
 //! [`HEARTBEAT`] besides.
 
 use futures::{FutureExt, StreamExt, pin_mut, select};
 use ros2_client::{MessageTypeName, Publisher};
 use ros2_client::ros2::{QosPolicyBuilder, policy};
 
-use super::{Authority, AuthoritySettings, DEPTH, Decision, HEARTBEAT, Request, SETTLE};
+use super::{Authority, AuthoritySettings, DEPTH, Decision, EVENTS_DEPTH, HEARTBEAT, Request, SETTLE};
 use crate::RosError;
 use crate::msg::{self, SiteReply, SiteRequest};
 use crate::node::{self, latched_qos, ros_name};
@@ -26,11 +27,23 @@ pub fn request_qos() -> ros2_client::ros2::QosPolicies {
         .build()
 }
 
-/// The three topics, made on `node`.
+/// Reliable, transient local, keep last [`EVENTS_DEPTH`]: the task log.
+pub fn events_qos() -> ros2_client::ros2::QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(policy::Reliability::Reliable {
+            max_blocking_time: ros2_client::ros2::Duration::from_millis(100),
+        })
+        .durability(policy::Durability::TransientLocal)
+        .history(policy::History::KeepLast { depth: EVENTS_DEPTH as i32 })
+        .build()
+}
+
+/// The four topics, made on `node`.
 pub(crate) struct Topics {
     pub requests: ros2_client::rustdds::Topic,
     pub replies: ros2_client::rustdds::Topic,
     pub site: ros2_client::rustdds::Topic,
+    pub events: ros2_client::rustdds::Topic,
 }
 
 pub(crate) fn topics(node: &mut ros2_client::Node, s: &AuthoritySettings) -> Result<Topics, RosError> {
@@ -41,6 +54,7 @@ pub(crate) fn topics(node: &mut ros2_client::Node, s: &AuthoritySettings) -> Res
         requests: make(node, &s.requests_topic, "SiteRequest", &request_qos())?,
         replies: make(node, &s.replies_topic, "SiteReply", &request_qos())?,
         site: make(node, &s.site_topic, "SiteState", &latched_qos())?,
+        events: make(node, &s.events_topic, "TaskEvent", &events_qos())?,
     })
 }
 
@@ -85,21 +99,28 @@ pub fn run_server(
     let requests = node::created(node.create_subscription::<SiteRequest>(&t.requests, None))?;
     let replies: Publisher<SiteReply> = node::created(node.create_publisher(&t.replies, None))?;
     let site: Publisher<msg::SiteState> = node::created(node.create_publisher(&t.site, None))?;
+    let events: Publisher<msg::TaskEvent> = node::created(node.create_publisher(&t.events, None))?;
     let spinner = node::created(node.spinner())?;
     tracing::info!(
-        "site-server: site {:?} on ROS domain {domain}: requests {}, replies {}, state {}; journal {}",
+        "site-server: site {:?} on ROS domain {domain}: requests {}, replies {}, state {}, events {}; journal {}",
         authority.state().site().name(),
         node::join("", &settings.requests_topic),
         node::join("", &settings.replies_topic),
         node::join("", &settings.site_topic),
+        node::join("", &settings.events_topic),
         authority.journal_path().display()
     );
-    let publish = |a: &Authority| {
+    let publish = |a: &mut Authority| {
+        for e in a.take_events() {
+            if let Err(err) = events.publish(e) {
+                tracing::warn!("site-server: a task event not published: {err:?}");
+            }
+        }
         if let Err(e) = site.publish(a.site_state(FRAME)) {
             tracing::warn!("site-server: site state not published: {e:?}");
         }
     };
-    publish(&authority);
+    publish(&mut authority);
     // Every app says where its robots stand each heartbeat: two of them
     // before the first claim is given.
     authority.settle_for(SETTLE);
@@ -120,7 +141,7 @@ pub fn run_server(
                 m = stream.next() => m,
                 _ = beat.next() => {
                     lost_apps(&mut authority, settings, &mut told_lost);
-                    publish(&authority);
+                    publish(&mut authority);
                     continue;
                 }
                 _ = stop.recv().fuse() => break,
@@ -146,7 +167,7 @@ pub fn run_server(
                     let (d, e) = authority.decide(&r);
                     tracing::info!("site-server: {:?} {} from {} ({}): {d:?}", r.kind, r.task, r.worker, r.robot);
                     if authority.last_event() != before {
-                        publish(&authority);
+                        publish(&mut authority);
                     }
                     (d, e)
                 }

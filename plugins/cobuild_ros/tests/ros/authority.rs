@@ -13,7 +13,7 @@ use cobuild_task::{EventKind, Journal, Site, Task};
 
 use crate::domain;
 
-fn req(kind: RequestKind, worker: &str, t: &str, d: &str) -> Request {
+pub(crate) fn req(kind: RequestKind, worker: &str, t: &str, d: &str) -> Request {
     Request {
         kind,
         worker: worker.into(),
@@ -108,13 +108,13 @@ fn a_restarted_authority_has_what_was_installed_and_who_held_what() {
 }
 
 /// The site server on a thread.
-struct ServerThread {
+pub(crate) struct ServerThread {
     stop: async_channel::Sender<()>,
     handle: Option<std::thread::JoinHandle<()>>,
 }
 
 impl ServerThread {
-    fn start(site: &Site, path: &std::path::Path, settings: &AuthoritySettings) -> ServerThread {
+    pub(crate) fn start(site: &Site, path: &std::path::Path, settings: &AuthoritySettings) -> ServerThread {
         let (a, _) = Authority::open(site.clone(), Journal::open(path, site).unwrap()).unwrap();
         let (stop, rx) = async_channel::bounded(1);
         let s = settings.clone();
@@ -133,11 +133,11 @@ impl Drop for ServerThread {
 }
 
 /// Long enough after a server's start for it to give claims.
-fn server_settled() -> Duration {
+pub(crate) fn server_settled() -> Duration {
     cobuild_ros::authority::SETTLE
 }
 
-fn reply(c: &AuthorityClient, id: u64) -> SiteReply {
+pub(crate) fn reply(c: &AuthorityClient, id: u64) -> SiteReply {
     let end = Instant::now() + Duration::from_secs(20);
     while Instant::now() < end {
         if let Some(ClientEvent::Reply { id: got, reply }) = c.next_event(Duration::from_millis(100))
@@ -149,7 +149,7 @@ fn reply(c: &AuthorityClient, id: u64) -> SiteReply {
     panic!("no reply to request {id} from the authority");
 }
 
-fn state_until(c: &AuthorityClient, what: &str, f: impl Fn(&cobuild_ros::msg::SiteState) -> bool) {
+pub(crate) fn state_until(c: &AuthorityClient, what: &str, f: impl Fn(&cobuild_ros::msg::SiteState) -> bool) {
     let end = Instant::now() + Duration::from_secs(20);
     while Instant::now() < end {
         if let Some(ClientEvent::State(s)) = c.next_event(Duration::from_millis(100))

@@ -208,7 +208,7 @@ fn a_late_cyclone_reader_gets_only_the_latest_task_and_site_state() {
     let out = Process::new(py)
         .arg(script)
         .args(["--domain", &d.to_string(), "--joints", &names.join(","), "--positions", "0,0,0,0,0,0,0"])
-        .args(["--seconds", "6", "--want", "100"])
+        .args(["--seconds", "10", "--want", "100"])
         .env("CYCLONEDDS_URI", LOOPBACK_ONLY)
         .stderr(Stdio::inherit())
         .output()
@@ -223,4 +223,72 @@ fn a_late_cyclone_reader_gets_only_the_latest_task_and_site_state() {
     assert_eq!(sites.len(), 1, "{sites:?}");
     assert_eq!(sites[0]["installed"].as_array().map(Vec::len), Some(9));
     drop(b);
+}
+
+/// The task events a Cyclone DDS peer started now gets (reliable, transient
+/// local, keep last 100: a late joiner's history), once it has `want` of them
+/// or 30 s have passed (matching takes it about 5 s).
+fn peer_events(py: &str, d: u16, want: usize) -> Vec<serde_json::Value> {
+    let script = cobuild_testkit::package_dir().join("tests/ros/cyclone_peer.py");
+    let out = Process::new(py)
+        .arg(script)
+        .args(["--domain", &d.to_string(), "--joints", "a", "--positions", "0"])
+        .args(["--seconds", "30", "--want", "0", "--want-events", &want.to_string()])
+        .env("CYCLONEDDS_URI", LOOPBACK_ONLY)
+        .stderr(Stdio::inherit())
+        .output()
+        .unwrap();
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter_map(|v| v.get("event").cloned())
+        .collect()
+}
+
+/// The site authority's task log on `/cobuild/site/events`, read by Cyclone
+/// DDS joining late: each event once it is in the journal, in order, with who
+/// asked; and, from an authority started again on its journal, the same
+/// events again (their numbers and times as before).
+#[test]
+fn a_late_cyclone_reader_gets_the_site_authoritys_task_log_also_after_a_restart() {
+    use cobuild_ros::authority::client::AuthorityClient;
+    use cobuild_ros::authority::{AuthoritySettings, RequestKind};
+    use crate::authority::{ServerThread, reply, req, server_settled, state_until};
+    let Some(py) = python() else { return };
+    let site = cobuild_task::Site::drywall_lab();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("authority.sqlite");
+    let d = domain();
+    let settings = AuthoritySettings { domain_id: Some(d), ..Default::default() };
+    let server = ServerThread::start(&site, &path, &settings);
+    let mut ana = AuthorityClient::start(settings.clone(), "ana").unwrap();
+    state_until(&ana, "the site", |s| s.site == site.name());
+    std::thread::sleep(server_settled());
+    for kind in [RequestKind::Claim, RequestKind::Start, RequestKind::Complete] {
+        let id = ana.send(&req(kind, "ana", "503", "604"));
+        assert!(reply(&ana, id).accepted);
+    }
+    let summary = |events: &[serde_json::Value]| -> Vec<(i64, String, String)> {
+        events.iter().map(|e| (e["seq"].as_i64().unwrap(), e["kind"].as_str().unwrap().into(), e["worker"].as_str().unwrap().into())).collect()
+    };
+    let first = peer_events(&py, d, 3);
+    let got = summary(&first);
+    assert_eq!(got.iter().map(|g| g.1.as_str()).collect::<Vec<_>>(), ["approved", "started", "completed"], "{first:?}");
+    assert!(got.windows(2).all(|w| w[0].0 < w[1].0), "{got:?}");
+    assert!(got.iter().all(|g| g.2 == "ana"), "{got:?}");
+    assert!(first.iter().all(|e| e["robot"] == "ana-arm" && e["task"] == serde_json::json!(["503", "604"])), "{first:?}");
+    assert!(first[2]["detail"].as_str().unwrap().contains("installed by robot ana-arm of ana"), "{first:?}");
+    // Started again on its journal: the same events, as they were.
+    drop(server);
+    let _server = ServerThread::start(&site, &path, &settings);
+    let again = peer_events(&py, d, 3);
+    assert_eq!(
+        summary(&again).iter().map(|g| (g.0, g.1.clone())).collect::<Vec<_>>(),
+        got.iter().map(|g| (g.0, g.1.clone())).collect::<Vec<_>>(),
+        "{again:?}"
+    );
+    for (a, b) in again.iter().zip(&first) {
+        assert!((a["stamp"].as_f64().unwrap() - b["stamp"].as_f64().unwrap()).abs() < 0.01, "{a} / {b}");
+        assert_eq!(a["detail"], b["detail"]);
+    }
 }

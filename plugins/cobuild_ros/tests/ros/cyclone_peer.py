@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float64, int32, sequence, uint32
+from cyclonedds.idl.types import float64, int32, int64, sequence, uint32
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
@@ -100,6 +100,18 @@ class TaskHold(IdlStruct, typename="cobuild_msgs::msg::dds_::TaskHold_"):
 
 
 @dataclass
+class TaskEvent(IdlStruct, typename="cobuild_msgs::msg::dds_::TaskEvent_"):
+    header: Header
+    seq: int64
+    kind: str
+    target_id: str
+    destination_id: str
+    worker: str
+    robot: str
+    detail: str
+
+
+@dataclass
 class RobotSpace(IdlStruct, typename="cobuild_msgs::msg::dds_::RobotSpace_"):
     worker: str
     robot: str
@@ -130,6 +142,7 @@ def main():
     ap.add_argument("--positions", required=True, help="comma-separated, one per joint")
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--want", type=int, default=2, help="task and site messages to wait for")
+    ap.add_argument("--want-events", type=int, default=0, help="with --want 0: the task events to wait for")
     args = ap.parse_args()
 
     names = args.joints.split(",")
@@ -146,12 +159,27 @@ def main():
     js_writer = DataWriter(dp, Topic(dp, "rt/joint_states", JointState), qos=js_qos)
     task_reader = DataReader(dp, Topic(dp, "rt/cobuild/task", InstallTask), qos=latched)
     site_reader = DataReader(dp, Topic(dp, "rt/cobuild/site_state", SiteState), qos=latched)
+    # The site authority's task log: transient local, keep last 100.
+    log_qos = Qos(
+        Policy.Reliability.Reliable(duration(milliseconds=100)),
+        Policy.Durability.TransientLocal,
+        Policy.History.KeepLast(100),
+        xcdr1,
+    )
+    event_reader = DataReader(dp, Topic(dp, "rt/cobuild/site/events", TaskEvent), qos=log_qos)
 
     print(json.dumps({"ready": True}), flush=True)
     seen = 0
     end = time.time() + args.seconds
     k = 0
-    while time.time() < end and seen < args.want:
+    events = 0
+
+    def waiting():
+        if args.want_events:
+            return events < args.want_events
+        return seen < args.want
+
+    while time.time() < end and waiting():
         now = time.time()
         stamp = Time(sec=int(now), nanosec=int((now % 1) * 1e9))
         # A slow wave on the first joint, the rest where --positions says.
@@ -181,6 +209,26 @@ def main():
                             "frame_id": t.header.frame_id,
                             "target_pose": pose(t.target_pose),
                             "destination_pose": pose(t.destination_pose),
+                        }
+                    }
+                ),
+                flush=True,
+            )
+        for e in event_reader.take(N=100):
+            if not isinstance(e, TaskEvent):
+                continue
+            events += 1
+            print(
+                json.dumps(
+                    {
+                        "event": {
+                            "seq": e.seq,
+                            "kind": e.kind,
+                            "task": [e.target_id, e.destination_id],
+                            "worker": e.worker,
+                            "robot": e.robot,
+                            "detail": e.detail,
+                            "stamp": e.header.stamp.sec + e.header.stamp.nanosec * 1e-9,
                         }
                     }
                 ),
@@ -218,8 +266,8 @@ def main():
                 flush=True,
             )
         time.sleep(0.01)
-    print(json.dumps({"done": True, "seen": seen}), flush=True)
-    return 0 if seen >= args.want else 1
+    print(json.dumps({"done": True, "seen": seen, "events": events}), flush=True)
+    return 0 if not waiting() else 1
 
 
 if __name__ == "__main__":

@@ -21,8 +21,11 @@ use cobuild_ros::{RosError, RosSettings, convert};
 /// A DDS domain no other test (or test run) of this binary uses at once.
 pub fn domain() -> u16 {
     static NEXT: AtomicU16 = AtomicU16::new(0);
-    let base = 20 + (std::process::id() % 9) as u16 * 20;
-    base + NEXT.fetch_add(1, Ordering::SeqCst) % 20
+    // 45 per run (more than this binary's tests: a domain is never used
+    // twice in one run), four runs side by side, within 20–199 (the app's
+    // tests take 200–231).
+    let base = 20 + (std::process::id() % 4) as u16 * 45;
+    base + NEXT.fetch_add(1, Ordering::SeqCst) % 45
 }
 
 pub fn settings(domain: u16) -> RosSettings {
@@ -647,6 +650,7 @@ fn cobuild_messages_follow_their_msg_files_field_for_field() {
     for (fields, name) in [
         (field_order(&msg::TaskHold::default()), "TaskHold"),
         (field_order(&msg::RobotSpace::default()), "RobotSpace"),
+        (field_order(&msg::TaskEvent::default()), "TaskEvent"),
         (field_order(&msg::SiteRequest::default()), "SiteRequest"),
         (field_order(&msg::SiteReply::default()), "SiteReply"),
     ] {
