@@ -261,10 +261,12 @@ fn two_workers_two_robots_one_authority_every_panel_once_and_no_two_motions_in_o
     // The authority's journal: each panel completed once, the killed app's
     // task interrupted and done again.
     let events = Journal::open(&server_journal, &site).unwrap().events().unwrap();
-    let mut completed: Vec<String> =
-        events.iter().filter(|e| e.kind == EventKind::Completed).map(|e| e.task.target.to_string()).collect();
+    // Each completion with who asked for it: 503 by whoever got it.
+    let mut completed: Vec<(&str, &str)> =
+        events.iter().filter(|e| e.kind == EventKind::Completed).map(|e| (e.task.target.as_str(), &e.worker[..])).collect();
     completed.sort();
-    assert_eq!(completed, ["501", "502", "503", "504"]);
+    let winner = if ana_did { "ana" } else { "bo" };
+    assert_eq!(completed, [("501", "ana"), ("502", "ana"), ("503", winner), ("504", "bo")], "{events:#?}");
     assert!(
         events.iter().any(|e| e.kind == EventKind::Interrupted && e.task.target.as_str() == "501"),
         "{events:#?}"

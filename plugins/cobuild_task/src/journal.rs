@@ -76,6 +76,13 @@ pub struct Event {
     pub kind: EventKind,
     pub task: Task,
     pub detail: String,
+    /// On a site authority's journal, the worker whose app asked and the
+    /// robot that does it (empty in an app's own journal, which serves one
+    /// worker, and in journals written before these were kept).
+    #[serde(default)]
+    pub worker: String,
+    #[serde(default)]
+    pub robot: String,
 }
 
 /// A sequence of tasks the worker approved, and the step it is at (0-based):
@@ -305,7 +312,9 @@ impl Journal {
                      kind TEXT NOT NULL,
                      target TEXT NOT NULL,
                      destination TEXT NOT NULL,
-                     detail TEXT NOT NULL DEFAULT ''
+                     detail TEXT NOT NULL DEFAULT '',
+                     worker TEXT NOT NULL DEFAULT '',
+                     robot TEXT NOT NULL DEFAULT ''
                  );
                  COMMIT;",
             )
@@ -322,6 +331,21 @@ impl Journal {
                     params![k, v],
                 )
                 .map_err(sql)?;
+            }
+        }
+        // Journals written before events kept who asked get the columns
+        // (empty for their old events): the same schema version, readable
+        // by the builds before.
+        for column in ["worker", "robot"] {
+            let has: bool = conn
+                .query_row("SELECT COUNT(*) FROM pragma_table_info('events') WHERE name = ?1", [column], |r| {
+                    r.get::<_, i64>(0)
+                })
+                .map_err(sql)?
+                > 0;
+            if !has {
+                conn.execute_batch(&format!("ALTER TABLE events ADD COLUMN {column} TEXT NOT NULL DEFAULT ''"))
+                    .map_err(sql)?;
             }
         }
         Ok(Journal { conn, path })
@@ -397,7 +421,7 @@ impl Journal {
         let mut stmt = self
             .conn
             .prepare(
-                "SELECT seq, at_ms, kind, target, destination, detail FROM events ORDER BY seq",
+                "SELECT seq, at_ms, kind, target, destination, detail, worker, robot FROM events ORDER BY seq",
             )
             .map_err(sql)?;
         let rows = stmt
@@ -409,12 +433,14 @@ impl Journal {
                     r.get::<_, String>(3)?,
                     r.get::<_, String>(4)?,
                     r.get::<_, String>(5)?,
+                    r.get::<_, String>(6)?,
+                    r.get::<_, String>(7)?,
                 ))
             })
             .map_err(sql)?;
         let mut out = Vec::new();
         for row in rows {
-            let (seq, at_ms, kind, target, destination, detail) = row.map_err(sql)?;
+            let (seq, at_ms, kind, target, destination, detail, worker, robot) = row.map_err(sql)?;
             let kind = EventKind::parse(&kind).ok_or_else(|| JournalError::Corrupt {
                 path: self.path.clone(),
                 detail: format!("event {seq} has unknown kind {kind:?}"),
@@ -428,6 +454,8 @@ impl Journal {
                     destination: ElementId(destination),
                 },
                 detail,
+                worker,
+                robot,
             });
         }
         Ok(out)
@@ -491,14 +519,16 @@ impl Journal {
         self.meta_json("sequence", "its sequence record")
     }
 
-    /// Appends one event and replaces the open holds, in one transaction: a
-    /// site authority's claim, start or end and who holds what after it are
-    /// on disk together, or neither is.
+    /// Appends one event, with the worker who asked and the robot that does
+    /// it, and replaces the open holds, in one transaction: a site
+    /// authority's claim, start or end and who holds what after it are on
+    /// disk together, or neither is.
     pub fn append_with_holds(
         &mut self,
         kind: EventKind,
         task: &Task,
         detail: &str,
+        (worker, robot): (&str, &str),
         holds: &[HoldRecord],
     ) -> Result<i64, JournalError> {
         let path = self.path.clone();
@@ -506,8 +536,8 @@ impl Journal {
         let json = serde_json::to_string(holds).expect("holds serialise");
         let tx = self.conn.transaction().map_err(sql)?;
         tx.execute(
-            "INSERT INTO events (at_ms, kind, target, destination, detail) VALUES (?1, ?2, ?3, ?4, ?5)",
-            params![now_ms(), kind.as_str(), task.target.as_str(), task.destination.as_str(), detail],
+            "INSERT INTO events (at_ms, kind, target, destination, detail, worker, robot) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+            params![now_ms(), kind.as_str(), task.target.as_str(), task.destination.as_str(), detail, worker, robot],
         )
         .map_err(sql)?;
         let seq = tx.last_insert_rowid();

@@ -9,8 +9,10 @@ int64 seq
 string kind
 string target_id
 string destination_id
-# The worker whose app asked, and its robot. Empty for the events a restarted
-# authority publishes again from its journal (their detail says who).
+# The worker whose app asked, and its robot (kept in the authority's journal,
+# so the same when a restarted authority publishes it again; a task it closes
+# on restart carries its last event's). Empty only in journals written before
+# it kept them.
 string worker
 string robot
 # In words: to whom it was given, who installed it, why it failed or stopped.

@@ -181,19 +181,21 @@ impl Authority {
         let standing = journal.standing()?.into_iter().map(|s| (robot_key(&s.worker, &s.robot), s)).collect();
         let mut closed = Vec::new();
         // Open tasks a hold still covers stay open: their workers go on.
+        let before = journal.events()?;
         for task in replayed.interrupted {
             if !holds.iter().any(|h| h.task == task) {
-                journal.append_with_holds(EventKind::Interrupted, &task, "open when the site authority restarted", &holds)?;
+                let by = before.iter().rev().find(|e| e.task == task).map_or(("", ""), |e| (&e.worker[..], &e.robot[..]));
+                journal.append_with_holds(EventKind::Interrupted, &task, "open when the site authority restarted", by, &holds)?;
                 closed.push(task);
             }
         }
         // The journal's last events, published again for late joiners, at
-        // their own times (who asked is in their words only).
+        // their own times, with who asked.
         let all = journal.events()?;
         let events = all[all.len().saturating_sub(super::EVENTS_DEPTH)..]
             .iter()
             .map(|e| {
-                let mut m = task_event(e.seq, e.kind, &e.task, "", "", &e.detail);
+                let mut m = task_event(e.seq, e.kind, &e.task, &e.worker, &e.robot, &e.detail);
                 m.header.stamp = msg::Time {
                     sec: e.at_ms.div_euclid(1000) as i32,
                     nanosec: (e.at_ms.rem_euclid(1000) * 1_000_000) as u32,
@@ -432,7 +434,7 @@ impl Authority {
                 (kind, format!("{}: {}", r.worker, r.detail), holds, None)
             }
         };
-        match self.journal.append_with_holds(kind, &r.task, &detail, &holds) {
+        match self.journal.append_with_holds(kind, &r.task, &detail, (&r.worker, &r.robot), &holds) {
             Ok(seq) => {
                 self.events.push(task_event(seq, kind, &r.task, &r.worker, &r.robot, &detail));
                 self.holds = holds;

@@ -248,7 +248,7 @@ fn peer_events(py: &str, d: u16, want: usize) -> Vec<serde_json::Value> {
 /// The site authority's task log on `/cobuild/site/events`, read by Cyclone
 /// DDS joining late: each event once it is in the journal, in order, with who
 /// asked; and, from an authority started again on its journal, the same
-/// events again (their numbers and times as before).
+/// events again (their numbers, times, workers and robots as before).
 #[test]
 fn a_late_cyclone_reader_gets_the_site_authoritys_task_log_also_after_a_restart() {
     use cobuild_ros::authority::client::AuthorityClient;
@@ -282,13 +282,9 @@ fn a_late_cyclone_reader_gets_the_site_authoritys_task_log_also_after_a_restart(
     drop(server);
     let _server = ServerThread::start(&site, &path, &settings);
     let again = peer_events(&py, d, 3);
-    assert_eq!(
-        summary(&again).iter().map(|g| (g.0, g.1.clone())).collect::<Vec<_>>(),
-        got.iter().map(|g| (g.0, g.1.clone())).collect::<Vec<_>>(),
-        "{again:?}"
-    );
+    assert_eq!(summary(&again), got, "{again:?}");
     for (a, b) in again.iter().zip(&first) {
         assert!((a["stamp"].as_f64().unwrap() - b["stamp"].as_f64().unwrap()).abs() < 0.01, "{a} / {b}");
-        assert_eq!(a["detail"], b["detail"]);
+        assert_eq!((&a["detail"], &a["robot"]), (&b["detail"], &b["robot"]));
     }
 }

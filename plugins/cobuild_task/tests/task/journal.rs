@@ -83,6 +83,52 @@ fn open_tasks_are_closed_as_interrupted_and_never_installed() {
     assert!(rec.interrupted.is_empty());
 }
 
+/// A site authority's journal keeps who asked for each event (worker and
+/// robot); a journal written before it kept them opens with its old events
+/// (who asked: empty) and keeps who asked for the new ones.
+#[test]
+fn an_authoritys_events_keep_who_asked_also_in_a_journal_written_before() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("authority.sqlite");
+    let site = Site::drywall_lab();
+    {
+        let mut j = Journal::open(&path, &site).unwrap();
+        j.append_with_holds(EventKind::Approved, &task("503", "604"), "given", ("ana", "arm-1"), &[]).unwrap();
+        j.append(EventKind::Approved, &task("501", "602"), "").unwrap();
+    }
+    let events = Journal::open(&path, &site).unwrap().events().unwrap();
+    let who: Vec<(&str, &str)> = events.iter().map(|e| (&e.worker[..], &e.robot[..])).collect();
+    assert_eq!(who, [("ana", "arm-1"), ("", "")]);
+    // The layout before: no worker or robot columns.
+    {
+        let c = rusqlite::Connection::open(&path).unwrap();
+        c.execute_batch(
+            "CREATE TABLE old (
+                 seq INTEGER PRIMARY KEY AUTOINCREMENT,
+                 at_ms INTEGER NOT NULL,
+                 kind TEXT NOT NULL,
+                 target TEXT NOT NULL,
+                 destination TEXT NOT NULL,
+                 detail TEXT NOT NULL DEFAULT ''
+             );
+             INSERT INTO old SELECT seq, at_ms, kind, target, destination, detail FROM events;
+             DROP TABLE events;
+             ALTER TABLE old RENAME TO events;",
+        )
+        .unwrap();
+        let columns: i64 =
+            c.query_row("SELECT COUNT(*) FROM pragma_table_info('events')", [], |r| r.get(0)).unwrap();
+        assert_eq!(columns, 6);
+    }
+    let mut j = Journal::open(&path, &site).unwrap();
+    j.append_with_holds(EventKind::Started, &task("503", "604"), "", ("ana", "arm-1"), &[]).unwrap();
+    let events = j.events().unwrap();
+    let who: Vec<(&str, &str, &str)> =
+        events.iter().map(|e| (e.task.target.as_str(), &e.worker[..], &e.robot[..])).collect();
+    assert_eq!(who, [("503", "", ""), ("501", "", ""), ("503", "ana", "arm-1")]);
+    assert_eq!(events[0].detail, "given");
+}
+
 #[test]
 fn a_duplicate_completion_is_refused_not_installed_twice() {
     let site = Site::drywall_lab();
