@@ -412,15 +412,7 @@ fn receive(
                 authority.last_state = Some(Instant::now());
                 let installed: Vec<Task> = s.installed.iter().map(Task::from).collect();
                 authority.held = s.held.iter().map(HoldRecord::from).collect();
-                authority.standing = s
-                    .standing
-                    .iter()
-                    .map(|r| Standing {
-                        worker: r.worker.clone(),
-                        robot: r.robot.clone(),
-                        space: r.space.iter().map(SpaceBox::from).collect(),
-                    })
-                    .collect();
+                authority.standing = s.standing.iter().map(Standing::from).collect();
                 if installed != authority.installed {
                     reported.write(SiteReported(installed.clone()));
                     authority.installed = installed;

@@ -436,12 +436,14 @@ impl Kinematics {
         q
     }
 
+    /// The first joint of `q` beyond its limits (by more than rounding).
+    pub fn beyond_limits(&self, q: &[f64]) -> Option<usize> {
+        q.iter().enumerate().position(|(i, v)| *v < self.lower[i] - 1e-9 || *v > self.upper[i] + 1e-9)
+    }
+
     /// Within the tolerances of `target` at `q` (and within limits).
     pub fn reached(&self, q: &[f64], target: &na::Isometry3<f64>) -> bool {
-        let within = q
-            .iter()
-            .enumerate()
-            .all(|(i, v)| *v >= self.lower[i] - 1e-9 && *v <= self.upper[i] + 1e-9);
+        let within = self.beyond_limits(q).is_none();
         let p = self.tool_pose(q);
         let d = (p.translation.vector - target.translation.vector).norm();
         let a = p.rotation.angle_to(&target.rotation);

@@ -33,6 +33,14 @@ impl Time {
         }
     }
 
+    /// `ms` milliseconds since the Unix epoch.
+    pub fn from_unix_ms(ms: i64) -> Time {
+        Time {
+            sec: ms.div_euclid(1000) as i32,
+            nanosec: (ms.rem_euclid(1000) * 1_000_000) as u32,
+        }
+    }
+
     /// Seconds since the Unix epoch.
     pub fn as_secs_f64(&self) -> f64 {
         self.sec as f64 + self.nanosec as f64 * 1e-9
@@ -395,6 +403,26 @@ impl From<&TaskHold> for cobuild_task::HoldRecord {
             robot: h.robot.clone(),
             started: h.started,
             swept: h.swept.iter().map(cobuild_task::SpaceBox::from).collect(),
+        }
+    }
+}
+
+impl From<&cobuild_task::StandingRecord> for RobotSpace {
+    fn from(s: &cobuild_task::StandingRecord) -> Self {
+        RobotSpace {
+            worker: s.worker.clone(),
+            robot: s.robot.clone(),
+            space: s.space.iter().map(SpaceBox::from).collect(),
+        }
+    }
+}
+
+impl From<&RobotSpace> for cobuild_task::StandingRecord {
+    fn from(r: &RobotSpace) -> Self {
+        cobuild_task::StandingRecord {
+            worker: r.worker.clone(),
+            robot: r.robot.clone(),
+            space: r.space.iter().map(cobuild_task::SpaceBox::from).collect(),
         }
     }
 }

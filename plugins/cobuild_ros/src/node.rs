@@ -88,12 +88,18 @@ pub fn sensor_qos() -> QosPolicies {
 /// Latched state: reliable, transient local, keep last 1 (a late joiner gets
 /// the latest sample), as for `/robot_description`.
 pub fn latched_qos() -> QosPolicies {
+    transient_local_qos(1)
+}
+
+/// Reliable, transient local, keep last `depth`: a late joiner gets the
+/// last `depth` samples.
+pub fn transient_local_qos(depth: usize) -> QosPolicies {
     QosPolicyBuilder::new()
         .reliability(policy::Reliability::Reliable {
             max_blocking_time: ros2_client::ros2::Duration::from_millis(100),
         })
         .durability(policy::Durability::TransientLocal)
-        .history(policy::History::KeepLast { depth: 1 })
+        .history(policy::History::KeepLast { depth: depth as i32 })
         .build()
 }
 

@@ -314,7 +314,7 @@ fn park_problem(model: &cobuild_robot::model::RobotModel, kin: &Kinematics, park
         let names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
         return Some(format!("{} values for {} joints ({})", park.len(), model.dof(), names.join(", ")));
     }
-    (0..park.len()).find(|&i| park[i] < kin.lower[i] - 1e-9 || park[i] > kin.upper[i] + 1e-9).map(|i| {
+    kin.beyond_limits(park).map(|i| {
         format!("{} at {} is beyond its limits, {} to {}", model.joints[i].name, park[i], kin.lower[i], kin.upper[i])
     })
 }

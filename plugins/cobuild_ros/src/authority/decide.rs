@@ -196,10 +196,7 @@ impl Authority {
             .iter()
             .map(|e| {
                 let mut m = task_event(e.seq, e.kind, &e.task, &e.worker, &e.robot, &e.detail);
-                m.header.stamp = msg::Time {
-                    sec: e.at_ms.div_euclid(1000) as i32,
-                    nanosec: (e.at_ms.rem_euclid(1000) * 1_000_000) as u32,
-                };
+                m.header.stamp = msg::Time::from_unix_ms(e.at_ms);
                 m
             })
             .collect();
@@ -506,15 +503,7 @@ impl Authority {
             installed: self.state.installed().map(|t| msg::Installation::from(&t)).collect(),
             executing: self.holds.iter().filter(|h| h.started).map(|h| msg::Installation::from(&h.task)).collect(),
             held: self.holds.iter().map(msg::TaskHold::from).collect(),
-            standing: self
-                .standing
-                .values()
-                .map(|s| msg::RobotSpace {
-                    worker: s.worker.clone(),
-                    robot: s.robot.clone(),
-                    space: s.space.iter().map(msg::SpaceBox::from).collect(),
-                })
-                .collect(),
+            standing: self.standing.values().map(msg::RobotSpace::from).collect(),
         }
     }
 

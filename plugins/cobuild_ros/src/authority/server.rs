@@ -29,13 +29,7 @@ pub fn request_qos() -> ros2_client::ros2::QosPolicies {
 
 /// Reliable, transient local, keep last [`EVENTS_DEPTH`]: the task log.
 pub fn events_qos() -> ros2_client::ros2::QosPolicies {
-    QosPolicyBuilder::new()
-        .reliability(policy::Reliability::Reliable {
-            max_blocking_time: ros2_client::ros2::Duration::from_millis(100),
-        })
-        .durability(policy::Durability::TransientLocal)
-        .history(policy::History::KeepLast { depth: EVENTS_DEPTH as i32 })
-        .build()
+    node::transient_local_qos(EVENTS_DEPTH)
 }
 
 /// The four topics, made on `node`.

@@ -25,6 +25,11 @@ pub(crate) fn req(kind: RequestKind, worker: &str, t: &str, d: &str) -> Request 
     }
 }
 
+/// The authority of `site` on the journal at `path` (made if new).
+fn open_at(site: &Site, path: &std::path::Path) -> (Authority, cobuild_ros::authority::Opened) {
+    Authority::open(site.clone(), Journal::open(path, site).unwrap()).unwrap()
+}
+
 fn refused(d: &Decision) -> (&Option<String>, &str) {
     match d {
         Decision::Refused { holder, reason } => (holder, reason),
@@ -79,7 +84,7 @@ fn a_restarted_authority_has_what_was_installed_and_who_held_what() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("authority.sqlite");
     {
-        let (mut a, _) = Authority::open(site.clone(), Journal::open(&path, &site).unwrap()).unwrap();
+        let (mut a, _) = open_at(&site, &path);
         for (kind, t, d) in [
             (RequestKind::Claim, "501", "602"),
             (RequestKind::Start, "501", "602"),
@@ -91,7 +96,7 @@ fn a_restarted_authority_has_what_was_installed_and_who_held_what() {
         }
         // Dropped mid-task, as a killed server would be.
     }
-    let (mut a, opened) = Authority::open(site.clone(), Journal::open(&path, &site).unwrap()).unwrap();
+    let (mut a, opened) = open_at(&site, &path);
     assert_eq!((opened.installed, opened.held, opened.closed.len()), (1, 1, 0));
     assert_eq!(a.state().installed_at("501").map(|d| d.as_str()), Some("602"));
     // The task under way when it stopped is still ana's, and ends as hers.
@@ -115,7 +120,7 @@ pub(crate) struct ServerThread {
 
 impl ServerThread {
     pub(crate) fn start(site: &Site, path: &std::path::Path, settings: &AuthoritySettings) -> ServerThread {
-        let (a, _) = Authority::open(site.clone(), Journal::open(path, site).unwrap()).unwrap();
+        let (a, _) = open_at(site, path);
         let (stop, rx) = async_channel::bounded(1);
         let s = settings.clone();
         let handle = std::thread::spawn(move || server::run_server(a, &s, rx).unwrap());
@@ -253,7 +258,7 @@ fn a_claim_through_another_workers_standing_robot_waits_until_it_has_moved_away(
     let site = Site::drywall_lab();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("authority.sqlite");
-    let (mut a, _) = Authority::open(site.clone(), Journal::open(&path, &site).unwrap()).unwrap();
+    let (mut a, _) = open_at(&site, &path);
     let space = |x0: f64, x1: f64| vec![SpaceBox { min: [x0, -2.7, 0.0], max: [x1, -0.1, 2.6] }];
     let claim = |worker: &str, t: &str, d: &str, swept: Vec<SpaceBox>| Request { swept, ..req(RequestKind::Claim, worker, t, d) };
     // ana's robot stands at x 3.6..4.2 (its heartbeat said so).
@@ -288,7 +293,7 @@ fn a_claim_through_another_workers_standing_robot_waits_until_it_has_moved_away(
     // to hear from every app before it gives anything.
     let before: Vec<_> = a.standing().cloned().collect();
     drop(a);
-    let (mut b, _) = Authority::open(site.clone(), Journal::open(&path, &site).unwrap()).unwrap();
+    let (mut b, _) = open_at(&site, &path);
     assert_eq!(b.standing().cloned().collect::<Vec<_>>(), before);
     assert_eq!(before.len(), 2);
     b.settle_for(Duration::from_secs(60));

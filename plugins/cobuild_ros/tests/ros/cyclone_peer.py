@@ -128,6 +128,11 @@ class SiteState(IdlStruct, typename="cobuild_msgs::msg::dds_::SiteState_"):
     standing: sequence[RobotSpace]
 
 
+def boxes(bs):
+    """SpaceBoxes as [[min], [max]] lists."""
+    return [[[b.min.x, b.min.y, b.min.z], [b.max.x, b.max.y, b.max.z]] for b in bs]
+
+
 def pose(p):
     return {
         "position": [p.position.x, p.position.y, p.position.z],
@@ -150,23 +155,21 @@ def main():
     # ROS 2 (rmw_cyclonedds_cpp) writes XCDR1; reliable, volatile, keep last 10.
     xcdr1 = Policy.DataRepresentation(use_cdrv0_representation=True)
     js_qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.History.KeepLast(10), xcdr1)
-    latched = Qos(
-        Policy.Reliability.Reliable(duration(milliseconds=100)),
-        Policy.Durability.TransientLocal,
-        Policy.History.KeepLast(1),
-        xcdr1,
-    )
+
+    def transient_local(depth):
+        return Qos(
+            Policy.Reliability.Reliable(duration(milliseconds=100)),
+            Policy.Durability.TransientLocal,
+            Policy.History.KeepLast(depth),
+            xcdr1,
+        )
+
+    latched = transient_local(1)
     js_writer = DataWriter(dp, Topic(dp, "rt/joint_states", JointState), qos=js_qos)
     task_reader = DataReader(dp, Topic(dp, "rt/cobuild/task", InstallTask), qos=latched)
     site_reader = DataReader(dp, Topic(dp, "rt/cobuild/site_state", SiteState), qos=latched)
     # The site authority's task log: transient local, keep last 100.
-    log_qos = Qos(
-        Policy.Reliability.Reliable(duration(milliseconds=100)),
-        Policy.Durability.TransientLocal,
-        Policy.History.KeepLast(100),
-        xcdr1,
-    )
-    event_reader = DataReader(dp, Topic(dp, "rt/cobuild/site/events", TaskEvent), qos=log_qos)
+    event_reader = DataReader(dp, Topic(dp, "rt/cobuild/site/events", TaskEvent), qos=transient_local(100))
 
     print(json.dumps({"ready": True}), flush=True)
     seen = 0
@@ -252,12 +255,12 @@ def main():
                                     h.worker,
                                     h.robot,
                                     h.started,
-                                    [[[b.min.x, b.min.y, b.min.z], [b.max.x, b.max.y, b.max.z]] for b in h.swept],
+                                    boxes(h.swept),
                                 ]
                                 for h in s.held
                             ],
                             "standing": [
-                                [r.worker, r.robot, [[[b.min.x, b.min.y, b.min.z], [b.max.x, b.max.y, b.max.z]] for b in r.space]]
+                                [r.worker, r.robot, boxes(r.space)]
                                 for r in s.standing
                             ],
                         }
