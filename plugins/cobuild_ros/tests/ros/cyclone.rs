@@ -280,7 +280,10 @@ fn a_late_cyclone_reader_gets_the_site_authoritys_task_log_also_after_a_restart(
     assert!(first[2]["detail"].as_str().unwrap().contains("installed by robot ana-arm of ana"), "{first:?}");
     // Started again on its journal: the same events, as they were.
     drop(server);
+    let restarted = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs_f64();
     let _server = ServerThread::start(&site, &path, &settings);
+    // Joining late, as before: once the restarted authority is on the domain.
+    state_until(&ana, "the restarted authority's state", |s| s.header.stamp.as_secs_f64() > restarted);
     let again = peer_events(&py, d, 3);
     assert_eq!(summary(&again), got, "{again:?}");
     for (a, b) in again.iter().zip(&first) {
