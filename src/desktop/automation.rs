@@ -100,20 +100,24 @@ fn auto_approve(
         approve.write(ApproveRequested);
     }
 }
-/// `--select` IDs, sent once the scene is in (or just before a screenshot).
+/// `--select` IDs, sent once the scene is in (or, for a screenshot, once
+/// the picture is whole: just before the shot).
 #[derive(Resource, Default)]
 pub(super) struct ScriptedSelections {
     pub(super) ids: Vec<String>,
     pub(super) at_frame: u32,
+    /// Wait for every render pipeline too ([`super::render_ready`]).
+    pub(super) when_drawn: bool,
 }
 
 pub(super) fn send_selections(
     mut scripted: ResMut<ScriptedSelections>,
+    ready: Option<Res<super::render_ready::RenderReady>>,
     mut frames: Local<u32>,
     mut out: MessageWriter<cobuild_pointer::SelectById>,
 ) {
     *frames += 1;
-    if *frames < scripted.at_frame {
+    if *frames < scripted.at_frame || (scripted.when_drawn && !ready.is_some_and(|r| r.is_ready())) {
         return;
     }
     for id in scripted.ids.drain(..) {

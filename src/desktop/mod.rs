@@ -6,6 +6,7 @@
 //! - [`automation`]: `--say`, `--select` and `--approve`.
 //! - [`status`]: the status line.
 //! - [`screenshot`]: `--screenshot` and `--screenshots`.
+//! - [`render_ready`]: when the picture is whole (every pipeline compiled).
 //! - [`pixels`]: what a capture holds (for the render tests and the shots).
 //! - [`progress`]: F9 exports the work done into the site's IFC model.
 //! - [`issues`]: F10 marks a refusal, and failures are recorded, for BCF.
@@ -14,6 +15,7 @@ pub mod automation;
 pub mod issues;
 pub mod pixels;
 pub mod progress;
+pub mod render_ready;
 pub mod screenshot;
 pub mod status;
 
@@ -177,9 +179,12 @@ pub fn desktop_app(
     .add_plugins((OrbitCameraPlugin, AutomationPlugin, progress::ProgressExportPlugin, issues::IssuesPlugin))
     .insert_resource(model_file)
     .insert_resource(ScriptedMessages(args.say.clone()))
+    .add_plugins(render_ready::RenderReadyPlugin)
     .insert_resource(ScriptedSelections {
         ids: args.select.clone(),
-        at_frame: if args.screenshot.is_some() { 80 } else { 5 },
+        at_frame: 5,
+        // A screenshot of a selection: made once the picture is whole.
+        when_drawn: args.screenshot.is_some(),
     })
     .add_systems(
         Update,
@@ -209,11 +214,12 @@ pub fn desktop_app(
             .add_systems(Update, screenshot_sequence.after(DialogueSystems::Respond));
     }
     if let Some(path) = screenshot {
-        // Enough frames for the pipelines to compile and shadows to settle under
-        // software rendering.
+        // Once the pipelines have compiled (software rendering takes its
+        // time), the selection made then, and its flash drawn.
         app.insert_resource(ScreenshotRequest {
             path,
-            frames_left: 90,
+            frames_left: 10,
+            after_vr: xr,
             taken: false,
             with_robot: None,
         })

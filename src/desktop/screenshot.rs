@@ -12,14 +12,20 @@ use cobuild_session::SiteTasks;
 
 use super::automation::ScriptedMessages;
 use super::pixels::{ImageStats, changed_pixels};
+use super::render_ready::RenderReady;
 
-/// `--screenshot`: after `frames_left` frames, capture, check and save; then,
+/// `--screenshot`: `frames_left` frames after the picture is whole
+/// ([`RenderReady`]) — in VR play mode, after the session too — capture,
+/// check and save; then,
 /// with a robot in the scene, hide it, capture again and count the pixels
 /// that changed (the robot and its shadow, whatever its colours); exit.
 #[derive(Resource, Clone, Debug)]
 pub struct ScreenshotRequest {
     pub path: PathBuf,
     pub frames_left: u32,
+    /// VR play mode: the shot is of the spectator's window once the VR
+    /// session is over (ended, or never started).
+    pub after_vr: bool,
     pub taken: bool,
     /// The first capture (RGB) and its figures, while the robot is hidden
     /// for the second.
@@ -28,8 +34,15 @@ pub struct ScreenshotRequest {
 
 /// Frames between hiding the robot and the second capture.
 const HIDDEN_FRAMES: u32 = 6;
-pub(super) fn take_screenshot(mut commands: Commands, mut req: ResMut<ScreenshotRequest>) {
-    if req.taken {
+pub(super) fn take_screenshot(
+    mut commands: Commands,
+    mut req: ResMut<ScreenshotRequest>,
+    ready: Res<RenderReady>,
+    vr: Option<Res<cobuild_xr::XrPresence>>,
+) {
+    use cobuild_xr::XrPresence;
+    let vr_over = vr.is_some_and(|p| matches!(*p, XrPresence::Ended | XrPresence::Unavailable(_)));
+    if req.taken || !ready.is_ready() || (req.after_vr && !vr_over) {
         return;
     }
     if req.frames_left > 0 {
@@ -105,7 +118,9 @@ impl ScreenshotSequence {
         ScreenshotSequence {
             dir,
             next: 0,
-            // The site once the pipelines have compiled and shadows settled.
+            // The site once the pipelines have compiled, and not before 90
+            // frames: the scripted messages wait for this first shot, and
+            // the VR session test presses Approve before they come.
             queue: [("site".to_string(), 90)].into(),
             in_flight: false,
             seen_turns: 0,
@@ -132,6 +147,7 @@ pub(super) fn screenshot_sequence(
     scripted: Res<ScriptedMessages>,
     motions: Query<&cobuild_robot::prelude::RobotMotion>,
     mut time: ResMut<Time<Virtual>>,
+    ready: Res<RenderReady>,
     issues: Option<Res<super::issues::IssueCaptures>>,
     mut exit: MessageWriter<AppExit>,
 ) {
@@ -167,11 +183,16 @@ pub(super) fn screenshot_sequence(
     }
     // The session's clock stands still while shots wait or are taken (software
     // rendering takes its time): each picture shows the step it is named for.
-    // The first waits on a running clock, for the pipelines to compile.
+    // The first waits on a running clock, for the pipelines to compile; each
+    // waits for the picture to be whole (a new material's pipeline, such as
+    // the ghost preview's, compiles before its shot).
     if seq.next > 0 && seq.busy() {
         time.pause();
     } else {
         time.unpause();
+    }
+    if !ready.is_ready() {
+        return;
     }
     if let Some((label, wait)) = seq.queue.pop_front() {
         if wait > 0 {

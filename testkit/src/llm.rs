@@ -5,12 +5,16 @@
 //! [`LlamaServer::start`] runs one on a free port of 127.0.0.1 and waits until
 //! its model is loaded; dropping it kills the process. Missing binary or model:
 //! `None` with a note outside CI, a failure in CI (`CI=true`), as for the
-//! other peers.
+//! other peers. One runs at a time in a test process: llama.cpp's worker
+//! threads wait for each other spinning, so two servers answering at once on
+//! two cores each take many times as long as one after the other; a second
+//! `start` waits until the first server is dropped.
 
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
+use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use crate::speech::missing;
@@ -36,12 +40,17 @@ pub fn model_file() -> PathBuf {
         .unwrap_or_else(|| cache().join("models/SmolLM2-135M-Instruct.Q4_1.gguf"))
 }
 
+/// Held by the one [`LlamaServer`] of a test process that runs.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
 /// A running `llama-server`.
 pub struct LlamaServer {
     child: Child,
     pub port: u16,
     /// Its log (stdout and stderr), kept for failure messages.
     pub log: PathBuf,
+    /// Released after the process is killed ([`ONE_AT_A_TIME`]).
+    _alone: MutexGuard<'static, ()>,
 }
 
 impl LlamaServer {
@@ -61,6 +70,7 @@ impl LlamaServer {
         if !model.is_file() {
             return missing(&format!("no model at {}", model.display()));
         }
+        let alone = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
         let port = std::net::TcpListener::bind("127.0.0.1:0")
             .ok()?
             .local_addr()
@@ -82,7 +92,7 @@ impl LlamaServer {
             .stderr(err)
             .spawn()
             .unwrap_or_else(|e| panic!("start {}: {e}", bin.display()));
-        let mut server = LlamaServer { child, port, log };
+        let mut server = LlamaServer { child, port, log, _alone: alone };
         let t0 = Instant::now();
         loop {
             if let Some((200, _)) = server.get("/health") {

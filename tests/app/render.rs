@@ -390,8 +390,8 @@ fn simulated_session(icd: &str, shot: &str, script: &[(&str, &str)]) -> (String,
     );
     let png = screenshot_dir().join(shot);
     std::fs::remove_file(&png).ok();
-    // A whole VR session, then the desktop's 90 frames for the screenshot,
-    // in software: minutes on two loaded cores (the limit catches a hang).
+    // A whole VR session, then the desktop's screenshot once it is over, in
+    // software: a minute or more on two loaded cores (the limit catches a hang).
     let out = std::process::Command::new("timeout")
         .arg("600")
         .arg("xvfb-run")
