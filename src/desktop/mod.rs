@@ -210,7 +210,7 @@ pub fn desktop_app(
         app.insert_resource(issues::MarkAllRefusals);
     }
     if let Some(dir) = &args.screenshots {
-        app.insert_resource(ScreenshotSequence::new(dir.clone()))
+        app.insert_resource(ScreenshotSequence::new(dir.clone(), xr))
             .add_systems(Update, screenshot_sequence.after(DialogueSystems::Respond));
     }
     if let Some(path) = screenshot {
@@ -220,6 +220,7 @@ pub fn desktop_app(
             path,
             frames_left: 10,
             after_vr: xr,
+            vr_frames: 0,
             taken: false,
             with_robot: None,
         })

@@ -9,7 +9,9 @@
 //! as long as compiling takes, and not a frame longer.
 //!
 //! The count is kept in the render world (after the pipeline queue is
-//! processed each frame) and read in the main world through a shared atomic.
+//! processed each frame) and read in the main world through a shared atomic;
+//! with pipelined rendering the render world runs a frame behind, so a
+//! pipeline first asked for in one frame is seen in the next.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -22,8 +24,8 @@ use bevy::render::{Render, RenderApp, RenderSystems};
 /// picture counts as whole.
 pub const SETTLED_FRAMES: u32 = 5;
 
-/// Frames after which a run stops waiting for the pipelines, with a warning
-/// (the fixed wait the shots had before: 90 frames, and more).
+/// Frames in a row after which a run stops waiting for the pipelines, with
+/// a warning (the fixed wait the shots had before: 90 frames, and more).
 pub const GIVE_UP_FRAMES: u32 = 600;
 
 /// Frames in a row the renderer has had every pipeline it was asked for
@@ -75,9 +77,15 @@ fn count_settled_frames(cache: Res<PipelineCache>, ready: Res<RenderReady>, mut 
     }
 }
 
-/// Main world: past [`GIVE_UP_FRAMES`] the shots go ahead, saying why.
+/// Main world: past [`GIVE_UP_FRAMES`] in a row without a whole picture
+/// the shots go ahead, saying why, until the renderer settles again.
 fn give_up_waiting(mut ready: ResMut<RenderReady>) {
-    if ready.is_ready() {
+    if ready.settled.load(Ordering::Relaxed) >= SETTLED_FRAMES {
+        ready.waited = 0;
+        ready.gave_up = false;
+        return;
+    }
+    if ready.gave_up {
         return;
     }
     ready.waited += 1;

@@ -12,7 +12,7 @@ use cobuild_session::SiteTasks;
 
 use super::automation::ScriptedMessages;
 use super::pixels::{ImageStats, changed_pixels};
-use super::render_ready::RenderReady;
+use super::render_ready::{GIVE_UP_FRAMES, RenderReady};
 
 /// `--screenshot`: `frames_left` frames after the picture is whole
 /// ([`RenderReady`]) — in VR play mode, after the session too — capture,
@@ -24,8 +24,11 @@ pub struct ScreenshotRequest {
     pub path: PathBuf,
     pub frames_left: u32,
     /// VR play mode: the shot is of the spectator's window once the VR
-    /// session is over (ended, or never started).
+    /// session is over (ended, or failed to start), or after
+    /// [`GIVE_UP_FRAMES`] frames of it.
     pub after_vr: bool,
+    /// Frames waited for the VR session to be over.
+    pub vr_frames: u32,
     pub taken: bool,
     /// The first capture (RGB) and its figures, while the robot is hidden
     /// for the second.
@@ -41,8 +44,20 @@ pub(super) fn take_screenshot(
     vr: Option<Res<cobuild_xr::XrPresence>>,
 ) {
     use cobuild_xr::XrPresence;
-    let vr_over = vr.is_some_and(|p| matches!(*p, XrPresence::Ended | XrPresence::Unavailable(_)));
-    if req.taken || !ready.is_ready() || (req.after_vr && !vr_over) {
+    if req.taken {
+        return;
+    }
+    if req.after_vr {
+        let over = vr.is_some_and(|p| matches!(*p, XrPresence::Ended | XrPresence::Unavailable(_)));
+        if !over && req.vr_frames < GIVE_UP_FRAMES {
+            req.vr_frames += 1;
+            if req.vr_frames == GIVE_UP_FRAMES {
+                warn!("the VR session is still on after {GIVE_UP_FRAMES} frames; taking the screenshot now");
+            }
+            return;
+        }
+    }
+    if !ready.is_ready() {
         return;
     }
     if req.frames_left > 0 {
@@ -114,14 +129,15 @@ impl ScreenshotSequence {
         self.in_flight || !self.queue.is_empty()
     }
 
-    pub fn new(dir: PathBuf) -> Self {
+    /// `vr`: in VR play mode the first shot (of the site) waits 90 frames
+    /// at least: the scripted messages wait for it, and a worker in the
+    /// headset (the Monado test's) acts before they come.
+    pub fn new(dir: PathBuf, vr: bool) -> Self {
         ScreenshotSequence {
             dir,
             next: 0,
-            // The site once the pipelines have compiled, and not before 90
-            // frames: the scripted messages wait for this first shot, and
-            // the VR session test presses Approve before they come.
-            queue: [("site".to_string(), 90)].into(),
+            // The site a few frames after the pipelines have compiled.
+            queue: [("site".to_string(), if vr { 90 } else { 4 })].into(),
             in_flight: false,
             seen_turns: 0,
             seen_phase: None,
