@@ -252,3 +252,15 @@ pub fn ids_in(text: &str) -> Vec<String> {
         .map(str::to_owned)
         .collect()
 }
+
+/// One whisper run at a time in a test process: whisper.cpp's worker threads
+/// wait for each other spinning, so two transcriptions at once on two cores
+/// each take many times as long as one after the other (the app's fifteen
+/// spoken commands: 12.6 s alone, 299 s beside the Spanish ones).
+static WHISPER: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Held by a test while it runs whisper (in the app's tests, after its CPU
+/// lock: always in that order, so no two tests wait on each other).
+pub fn whisper_alone() -> std::sync::MutexGuard<'static, ()> {
+    WHISPER.lock().unwrap_or_else(|e| e.into_inner())
+}

@@ -366,7 +366,7 @@ fn four_panels(ros: Option<u16>) {
     };
     // Timed steps: not beside a language model's eval.
     let _cpu = crate::cpu_shared();
-    let _whisper = crate::whisper_alone();
+    let _whisper = cobuild_testkit::speech::whisper_alone();
     let dir = tempfile::tempdir().unwrap();
     // espeak-ng and sox there (skipped with a message, failing in CI, if not).
     if speech::synthesize("check", WORKER, dir.path()).is_none() {
@@ -509,7 +509,7 @@ fn a_spanish_session_spoken_pointed_confirmed_and_approved_installs_a_panel() {
         return;
     };
     let _cpu = crate::cpu_shared();
-    let _whisper = crate::whisper_alone();
+    let _whisper = cobuild_testkit::speech::whisper_alone();
     let dir = tempfile::tempdir().unwrap();
     if speech::synthesize("sí", TRABAJADOR, dir.path()).is_none() {
         return;

@@ -41,18 +41,6 @@ pub fn cpu_alone() -> std::sync::RwLockWriteGuard<'static, ()> {
     CPU.write().unwrap_or_else(|e| e.into_inner())
 }
 
-/// One whisper run at a time: whisper.cpp's worker threads wait for each
-/// other spinning, so two transcriptions at once on two cores each take many
-/// times as long as one after the other (the fifteen spoken commands: 12.6 s
-/// alone, 299 s beside the Spanish ones).
-static WHISPER: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-/// Held by a test that runs whisper, after [`cpu_shared`] (always in that
-/// order, so no two tests wait on each other).
-pub fn whisper_alone() -> std::sync::MutexGuard<'static, ()> {
-    WHISPER.lock().unwrap_or_else(|e| e.into_inner())
-}
-
 /// A trade file's text: the ceiling trade's nouns (tile, cell), then `more`.
 pub fn ceiling_trade(more: &str) -> String {
     format!("name = \"ceiling\"\n[target]\nnoun = \"tile\"\nplural = \"tiles\"\n[destination]\nnoun = \"cell\"\nplural = \"cells\"\n{more}")

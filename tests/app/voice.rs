@@ -19,7 +19,7 @@ fn json(out: &std::process::Output) -> serde_json::Value {
 fn convert_ct2_writes_a_model_whisper_cpp_loads() {
     // Whisper keeps both cores busy: never beside the language model's eval.
     let _cpu = crate::cpu_shared();
-    let _whisper = crate::whisper_alone();
+    let _whisper = cobuild_testkit::speech::whisper_alone();
     let Some(dir) = speech::ct2_dir() else { return };
     let tmp = tempfile::tempdir().unwrap();
     let out_path = tmp.path().join("tiny.en.bin");
@@ -52,7 +52,7 @@ fn convert_ct2_writes_a_model_whisper_cpp_loads() {
 fn transcribe_prints_jfk_and_its_timings() {
     // Whisper keeps both cores busy: never beside the language model's eval.
     let _cpu = crate::cpu_shared();
-    let _whisper = crate::whisper_alone();
+    let _whisper = cobuild_testkit::speech::whisper_alone();
     let Some(model) = speech::ggml_model() else {
         return;
     };
@@ -88,7 +88,7 @@ fn transcribe_prints_jfk_and_its_timings() {
 #[test]
 fn voice_bench_times_each_length_with_the_threads_it_is_given() {
     let _cpu = crate::cpu_shared();
-    let _whisper = crate::whisper_alone();
+    let _whisper = cobuild_testkit::speech::whisper_alone();
     let Some(model) = speech::ggml_model() else {
         return;
     };
@@ -135,7 +135,7 @@ fn transcribe_jfk(cache: &tempfile::TempDir, name: &str) -> std::process::Output
 #[test]
 fn a_named_model_is_converted_once_into_the_cache() {
     let _cpu = crate::cpu_shared();
-    let _whisper = crate::whisper_alone();
+    let _whisper = cobuild_testkit::speech::whisper_alone();
     let Some(ct2) = speech::ct2_dir() else { return };
     let (cache, models) = cache_with(&ct2);
     let run = || transcribe_jfk(&cache, "tiny.en-q8_0");
@@ -159,7 +159,7 @@ fn a_named_model_is_converted_once_into_the_cache() {
 #[test]
 fn the_base_model_is_one_setting_away() {
     let _cpu = crate::cpu_shared();
-    let _whisper = crate::whisper_alone();
+    let _whisper = cobuild_testkit::speech::whisper_alone();
     let Some(base) = speech::base_ct2_dir() else { return };
     let (cache, models) = cache_with(&base);
     let out = transcribe_jfk(&cache, "base");
@@ -207,7 +207,7 @@ fn without_a_model_voice_commands_say_where_models_come_from() {
 fn spoken_commands_through_the_microphone_path_come_back_with_their_ids() {
     // Whisper keeps both cores busy: never beside the language model's eval.
     let _cpu = crate::cpu_shared();
-    let _whisper = crate::whisper_alone();
+    let _whisper = cobuild_testkit::speech::whisper_alone();
     let Some(model) = speech::ggml_model() else {
         return;
     };
@@ -234,7 +234,7 @@ fn spoken_commands_through_the_microphone_path_come_back_with_their_ids() {
 #[test]
 fn spanish_commands_through_the_microphone_path_come_back_with_their_ids() {
     let _cpu = crate::cpu_shared();
-    let _whisper = crate::whisper_alone();
+    let _whisper = cobuild_testkit::speech::whisper_alone();
     let Some(model) = speech::base_ggml_model() else {
         return;
     };

@@ -8,16 +8,6 @@ mod whisper;
 
 use std::time::Duration;
 
-/// One whisper run at a time: whisper.cpp's worker threads wait for each
-/// other spinning, so two transcriptions on two threads each, on two cores,
-/// take many times as long side by side as one after the other.
-static WHISPER: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-/// Held by a test while it runs whisper.
-pub fn whisper_alone() -> std::sync::MutexGuard<'static, ()> {
-    WHISPER.lock().unwrap_or_else(|e| e.into_inner())
-}
-
 use cobuild_voice::capture::{self, CaptureError, Utterances, WHISPER_RATE};
 
 fn sine(rate: u32, hz: f32, secs: f32, amp: f32) -> Vec<f32> {

@@ -94,7 +94,7 @@ fn slaney_mel_bank_matches_whisper_s_own() {
 
 #[test]
 fn faster_whisper_tiny_en_converts_and_transcribes_jfk() {
-    let _whisper = crate::whisper_alone();
+    let _whisper = cobuild_testkit::speech::whisper_alone();
     let tmp = tempfile::tempdir().unwrap();
     let Some(model) = speech::fresh_ggml_model(tmp.path()) else {
         return;
@@ -122,7 +122,7 @@ fn faster_whisper_tiny_en_converts_and_transcribes_jfk() {
 /// (How much faster: `cobuild voice bench`, in the README.)
 #[test]
 fn tiny_en_converted_to_q8_0_is_smaller_and_hears_jfk_as_well() {
-    let _whisper = crate::whisper_alone();
+    let _whisper = cobuild_testkit::speech::whisper_alone();
     let Some(dir) = speech::ct2_dir() else { return };
     let tmp = tempfile::tempdir().unwrap();
     let f16 = tmp.path().join("f16.bin");
@@ -281,7 +281,7 @@ fn the_gpt2_byte_decoder_covers_every_byte_once() {
 
 #[test]
 fn the_silero_vad_trims_silence_and_skips_an_empty_utterance() {
-    let _whisper = crate::whisper_alone();
+    let _whisper = cobuild_testkit::speech::whisper_alone();
     let Some(model) = speech::ggml_model() else {
         return;
     };
