@@ -163,8 +163,14 @@ pub fn desktop_app(
     .add_plugins(cobuild_plugins::CobuildPlugins {
         ui: Some(cobuild_plugins::UiSettings {
             pointer: cobuild_pointer::PointerSettings {
-                // A screenshot of a selection shows its flash, however slow the frames.
-                flash: if args.screenshot.is_some() || args.screenshots.is_some() {
+                // A screenshot of a selection shows its flash, however slow the
+                // frames: `--screenshot` keeps it until the shot (in VR play mode
+                // the shot comes after the whole session, a hundred frames or more
+                // of at most a quarter second of game time each), a step of
+                // `--screenshots` for 30 s of the session's time.
+                flash: if args.screenshot.is_some() {
+                    std::time::Duration::from_secs(3600)
+                } else if args.screenshots.is_some() {
                     std::time::Duration::from_secs(30)
                 } else {
                     cobuild_pointer::PointerSettings::default().flash

@@ -126,10 +126,8 @@ fn transcript_prints_the_saved_conversation() {
     let site = cobuild_task::Site::drywall_lab();
     {
         let mut journal = cobuild_task::Journal::open(&path, &site).unwrap();
-        let mut c = cobuild_dialogue::conversation::Conversation::new(
-            cobuild_task::TaskState::new(site.clone()),
-        );
-        c.say("panel 504 to stud 606", &[]);
+        let mut c = cobuild_dialogue::conversation::Conversation::new(&site);
+        c.say(&cobuild_task::TaskState::new(site.clone()), "panel 504 to stud 606", &[]);
         c.save_to(&mut journal).unwrap();
     }
     let out = cobuild()

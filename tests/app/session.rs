@@ -14,7 +14,7 @@ fn the_session_journals_an_approval_so_a_stop_before_completion_is_known() {
     let path = dir.path().join("j.sqlite");
     let site = Site::drywall_lab();
     let journal = Journal::open(&path, &site).unwrap();
-    let conv = Conversation::new(TaskState::new(site.clone()));
+    let conv = Conversation::new(&site);
     let lab = site.clone();
     let mut h = Headless::new().build_with(move |app| {
         app.add_plugins(SessionPlugin::new(TaskState::new(lab), journal))

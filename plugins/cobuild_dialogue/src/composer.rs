@@ -20,6 +20,14 @@ impl Selection {
             role,
         }
     }
+
+    /// The selections an ID list stands for, with roles from `site` (what
+    /// the pointer plugin sends carries the role already).
+    pub fn of_ids(site: &cobuild_task::Site, ids: &[&str]) -> Vec<Selection> {
+        ids.iter()
+            .map(|id| Selection::new(*id, site.role_of(id).unwrap_or(Role::Target)))
+            .collect()
+    }
 }
 
 /// The composer's sentence templates; `{id}` is replaced by the element's ID.

@@ -125,8 +125,12 @@ pub(crate) struct Context {
     pub(crate) robot: Option<String>,
 }
 
+/// The conversation holds no task state: each turn is checked on the
+/// session's (`&TaskState`, the one copy, which only its owner writes), and
+/// the robot's reports change only what the conversation says and expects.
 pub struct Conversation {
-    pub(crate) state: TaskState,
+    /// The site's trade: the words the conversation speaks in.
+    trade: cobuild_task::Trade,
     pub(crate) approval: ApprovalState,
     messages: Vec<ChatMessage>,
     pub(crate) context: Context,
@@ -142,11 +146,13 @@ pub struct Conversation {
 }
 
 impl Conversation {
-    pub fn new(state: TaskState) -> Self {
-        let replies = Language::English.replies_on(state.site().trade());
-        let composer = Language::English.composer_on(state.site().trade());
+    /// A conversation about `site` (its trade's words), in English.
+    pub fn new(site: &cobuild_task::Site) -> Self {
+        let trade = site.trade().clone();
+        let replies = Language::English.replies_on(&trade);
+        let composer = Language::English.composer_on(&trade);
         Conversation {
-            state,
+            trade,
             approval: ApprovalState::Idle,
             messages: Vec::new(),
             context: Context::default(),
@@ -163,9 +169,9 @@ impl Conversation {
     /// joins a message, and how the offline engine reads the worker's words.
     pub fn with_language(mut self, language: Language) -> Self {
         self.language = language;
-        self.composer = language.composer_on(self.state.site().trade());
-        self.replies = language.replies_on(self.state.site().trade());
-        self.lexicon = language.lexicon_for(self.state.site().trade());
+        self.composer = language.composer_on(&self.trade);
+        self.replies = language.replies_on(&self.trade);
+        self.lexicon = language.lexicon_for(&self.trade);
         self
     }
 
@@ -174,20 +180,25 @@ impl Conversation {
         &self.replies.ends
     }
 
+    /// The trade it speaks of.
+    pub fn trade(&self) -> &cobuild_task::Trade {
+        &self.trade
+    }
+
     /// The language it speaks.
     pub fn language(&self) -> Language {
         self.language
     }
 
     /// The offline engine's reading of a worker's turn, in the worker's language.
-    fn read(&self, said: &str, selections: &[Selection]) -> Interpretation {
+    fn read(&self, state: &TaskState, said: &str, selections: &[Selection]) -> Interpretation {
         let text = self.lexicon.translate(said);
-        let Some((robot, rest)) = crate::robots::named_robot(&text, self.state.robots()) else {
-            return interpret(&text, selections, self.state.site(), &self.state);
+        let Some((robot, rest)) = crate::robots::named_robot(&text, state.robots()) else {
+            return interpret(&text, selections, state.site(), state);
         };
         // "robot two" alone: the task under discussion, for that robot.
         let robot = Some(robot);
-        match interpret(&rest, selections, self.state.site(), &self.state) {
+        match interpret(&rest, selections, state.site(), state) {
             Interpretation::Empty | Interpretation::Unknown => Interpretation::Instruct(Mentions { robot, ..Default::default() }),
             Interpretation::Instruct(m) => Interpretation::Instruct(Mentions { robot, ..m }),
             Interpretation::Deny { correction } => {
@@ -207,8 +218,8 @@ impl Conversation {
     }
 
     /// The robot the guard gives `task` to, as the worker asked for it.
-    pub fn robot_of(&self, task: &Task) -> Option<String> {
-        self.state.propose(&self.request_for(task)).ok().and_then(|p| p.robot)
+    pub fn robot_of(&self, state: &TaskState, task: &Task) -> Option<String> {
+        state.propose(&self.request_for(task)).ok().and_then(|p| p.robot)
     }
 
     /// The request for `task` as the worker made it (with the robot named).
@@ -220,18 +231,6 @@ impl Conversation {
         self.composer = composer;
         self.replies = replies;
         self
-    }
-
-    /// The task state the conversation's turns are checked on.
-    pub fn state(&self) -> &TaskState {
-        &self.state
-    }
-
-    /// The site as it is now, for the next turn: in a session, the session's
-    /// state is the one truth and the conversation checks each turn on a
-    /// snapshot of it.
-    pub fn set_state(&mut self, state: TaskState) {
-        self.state = state;
     }
 
     pub fn approval(&self) -> &ApprovalState {
@@ -246,22 +245,15 @@ impl Conversation {
         &self.composer
     }
 
-    /// The selections an ID list stands for, with roles from the site (what the
-    /// pointer plugin sends carries the role already).
-    pub fn selections_for(&self, ids: &[&str]) -> Vec<Selection> {
-        ids.iter()
-            .map(|id| Selection::new(*id, self.state.site().role_of(id).unwrap_or(Role::Target)))
-            .collect()
-    }
-
-    /// A worker turn, answered by the offline engine (and the guard).
-    pub fn say(&mut self, said: &str, selections: &[Selection]) -> &ChatMessage {
+    /// A worker turn, answered by the offline engine (and the guard, on
+    /// `state`: the site as it is now).
+    pub fn say(&mut self, state: &TaskState, said: &str, selections: &[Selection]) -> &ChatMessage {
         self.push_worker(said, selections);
-        let (text, verdict) = match self.busy().or_else(|| self.paused_answer(said)) {
+        let (text, verdict) = match self.busy().or_else(|| self.paused_answer(state, said)) {
             Some(answer) => answer,
             None => {
-                let interpretation = self.read(said, selections);
-                self.respond(interpretation)
+                let interpretation = self.read(state, said, selections);
+                self.respond(state, interpretation)
             }
         };
         self.push_robot(text, verdict)
@@ -273,6 +265,7 @@ impl Conversation {
     /// refused, answer cut off) is told in plain words and changes nothing else.
     pub fn say_with_llm(
         &mut self,
+        state: &TaskState,
         said: &str,
         selections: &[Selection],
         client: &LlmClient,
@@ -280,13 +273,13 @@ impl Conversation {
         on_delta: &mut dyn FnMut(&str),
     ) -> &ChatMessage {
         self.push_worker(said, selections);
-        if let Some((text, verdict)) = self.busy().or_else(|| self.paused_answer(said)) {
+        if let Some((text, verdict)) = self.busy().or_else(|| self.paused_answer(state, said)) {
             return self.push_robot(text, verdict);
         }
         if said.trim().is_empty() && selections.is_empty() {
             return self.push_robot(self.replies.empty.clone(), Verdict::Clarify);
         }
-        let system = match crate::prompt::render_in(prompt_template, &self.state, self.language) {
+        let system = match crate::prompt::render_in(prompt_template, state, self.language) {
             Ok(p) => p,
             Err(e) => {
                 return self.push_robot(
@@ -311,7 +304,7 @@ impl Conversation {
         }
         match client.complete(&api, on_delta) {
             Ok(reply) => {
-                let (text, verdict) = self.apply_llm(reply, said, selections, &system);
+                let (text, verdict) = self.apply_llm(state, reply, said, selections, &system);
                 self.push_robot(text, verdict)
             }
             Err(e) => self.push_robot(
@@ -344,9 +337,9 @@ impl Conversation {
     }
 
     /// "resume", "skip", "cancel" to a stopped sequence, in the worker's words.
-    fn paused_answer(&mut self, said: &str) -> Option<(String, Verdict)> {
+    fn paused_answer(&mut self, state: &TaskState, said: &str) -> Option<(String, Verdict)> {
         let english = self.lexicon.translate(said).to_lowercase();
-        self.answer_paused(&english)
+        self.answer_paused(state, &english)
     }
 
     /// One task at a time: while the robot works, the next one waits.
@@ -369,6 +362,7 @@ impl Conversation {
     /// The model's answer, with the guard's last word.
     fn apply_llm(
         &mut self,
+        state: &TaskState,
         reply: LlmReply,
         said: &str,
         selections: &[Selection],
@@ -381,7 +375,7 @@ impl Conversation {
             // anything else (a ramble, the prompt echoed back) is said to be
             // unreadable, never passed on.
             if text == self.replies.okay {
-                return self.confirm_unless_instructed(said, selections);
+                return self.confirm_unless_instructed(state, said, selections);
             }
             self.void_proposal();
             return (
@@ -396,7 +390,7 @@ impl Conversation {
         // What was pointed at stands whatever the model read: a disagreement is a
         // conflict for the guard to catch.
         let mut m = Mentions {
-            robot: crate::robots::named_robot(&self.lexicon.translate(said), self.state.robots()).map(|(r, _)| r),
+            robot: crate::robots::named_robot(&self.lexicon.translate(said), state.robots()).map(|(r, _)| r),
             ..Default::default()
         };
         m.targets.extend(call.target.clone().map(ElementId));
@@ -426,7 +420,7 @@ impl Conversation {
                     m
                 })
                 .collect();
-            let (ours, verdict) = self.instruct_steps(steps);
+            let (ours, verdict) = self.instruct_steps(state, steps);
             // The model's words where they restate every step the guard accepted.
             if let Verdict::ConfirmSequence { steps } = &verdict
                 && steps.iter().all(|t| text.contains(t.target.as_str()) && text.contains(t.destination.as_str()))
@@ -437,10 +431,10 @@ impl Conversation {
             return (ours, verdict);
         }
         match call.intent.as_str() {
-            "confirm" => self.confirm_unless_instructed(said, selections),
-            "deny" => self.respond(Interpretation::Deny { correction: m }),
+            "confirm" => self.confirm_unless_instructed(state, said, selections),
+            "deny" => self.respond(state, Interpretation::Deny { correction: m }),
             "instruct" if !m.is_empty() => {
-                let (ours, verdict) = self.instruct(m, false);
+                let (ours, verdict) = self.instruct(state, m, false);
                 // The model's words where they restate the task the guard accepted.
                 if let Verdict::Confirm {
                     target,
@@ -450,8 +444,8 @@ impl Conversation {
                     && text.contains(destination.as_str())
                     && !text.contains(&self.replies.okay)
                 {
-                    let robot = self.robot_of(&Task::new(target.clone(), destination.clone()));
-                    return (self.by_robot(robot.as_deref(), text), verdict);
+                    let robot = self.robot_of(state, &Task::new(target.clone(), destination.clone()));
+                    return (self.by_robot(state, robot.as_deref(), text), verdict);
                 }
                 (ours, verdict)
             }
@@ -479,8 +473,8 @@ impl Conversation {
     /// discussion: a new instruction taken for a confirmation would approve
     /// what the worker never confirmed. Otherwise the words are an instruction,
     /// for the guard to check.
-    fn confirm_unless_instructed(&mut self, said: &str, selections: &[Selection]) -> (String, Verdict) {
-        let words = self.read(said, selections);
+    fn confirm_unless_instructed(&mut self, state: &TaskState, said: &str, selections: &[Selection]) -> (String, Verdict) {
+        let words = self.read(state, said, selections);
         let proposed = match &self.approval {
             ApprovalState::Proposed { task } | ApprovalState::Confirmed { task } => Some(task.clone()),
             _ => None,
@@ -492,10 +486,10 @@ impl Conversation {
                     && m.destinations.iter().all(|id| *id == t.destination)
             });
             if !only_the_proposal {
-                return self.instruct(m, false);
+                return self.instruct(state, m, false);
             }
         }
-        self.respond(Interpretation::Confirm)
+        self.respond(state, Interpretation::Confirm)
     }
 
     fn void_proposal(&mut self) {
@@ -504,18 +498,18 @@ impl Conversation {
         }
     }
 
-    fn respond(&mut self, interpretation: Interpretation) -> (String, Verdict) {
+    fn respond(&mut self, state: &TaskState, interpretation: Interpretation) -> (String, Verdict) {
         match interpretation {
             Interpretation::Empty => (self.replies.empty.clone(), Verdict::Clarify),
             Interpretation::Unknown => (self.replies.not_understood.clone(), Verdict::Clarify),
-            Interpretation::Sequence(steps) => self.instruct_steps(steps),
-            Interpretation::Bulk(bulk) => self.instruct_bulk(bulk),
+            Interpretation::Sequence(steps) => self.instruct_steps(state, steps),
+            Interpretation::Bulk(bulk) => self.instruct_bulk(state, bulk),
             Interpretation::Confirm if self.sequence.as_ref().is_some_and(|s| !s.approved) => {
-                self.confirm_sequence().expect("a sequence to confirm")
+                self.confirm_sequence(state).expect("a sequence to confirm")
             }
             Interpretation::Confirm => match self.approval.clone() {
                 ApprovalState::Proposed { task } | ApprovalState::Confirmed { task } => {
-                    match self.state.propose(&self.request_for(&task)) {
+                    match state.propose(&self.request_for(&task)) {
                         Ok(_) => {
                             self.approval = ApprovalState::Confirmed { task };
                             (self.replies.okay.clone(), Verdict::Okay)
@@ -537,14 +531,14 @@ impl Conversation {
                     }
                     (self.replies.ask_change.clone(), Verdict::Clarify)
                 } else {
-                    self.instruct(correction, true)
+                    self.instruct(state, correction, true)
                 }
             }
-            Interpretation::Instruct(m) => self.instruct(m, false),
+            Interpretation::Instruct(m) => self.instruct(state, m, false),
         }
     }
 
-    fn instruct(&mut self, m: Mentions, correcting: bool) -> (String, Verdict) {
+    fn instruct(&mut self, state: &TaskState, m: Mentions, correcting: bool) -> (String, Verdict) {
         let mut request = TaskRequest {
             targets: m.targets.clone(),
             destinations: m.destinations.clone(),
@@ -585,10 +579,9 @@ impl Conversation {
                 Role::Destination => {
                     if let Some(t) = &self.context.target
                         && let Some(size) =
-                            self.state.site().target(t.as_str()).map(|t| t.size.clone())
+                            state.site().target(t.as_str()).map(|t| t.size.clone())
                     {
-                        alternatives.destinations = self
-                            .state
+                        alternatives.destinations = state
                             .free_destinations_for(&size)
                             .take(4)
                             .cloned()
@@ -597,12 +590,12 @@ impl Conversation {
                 }
                 Role::Target => {
                     if let Some(d) = &self.context.destination
-                        && let Some(dest) = self.state.site().destination(d.as_str())
+                        && let Some(dest) = state.site().destination(d.as_str())
                     {
                         for s in dest.accepts.clone() {
                             alternatives
                                 .targets
-                                .extend(self.state.free_targets_of(&s).take(4).cloned());
+                                .extend(state.free_targets_of(&s).take(4).cloned());
                         }
                     }
                 }
@@ -622,14 +615,14 @@ impl Conversation {
                 told,
             );
         }
-        match self.state.propose(&request) {
-            Ok(p) => self.propose(p),
+        match state.propose(&request) {
+            Ok(p) => self.propose(state, p),
             Err(r) => self.refuse(r),
         }
     }
 
-    pub(crate) fn propose(&mut self, p: Proposal) -> (String, Verdict) {
-        let where_ = self.where_of(&p.destination);
+    pub(crate) fn propose(&mut self, state: &TaskState, p: Proposal) -> (String, Verdict) {
+        let where_ = self.where_of(state, &p.destination);
         let text = fill(
             &self.replies.confirm,
             &[
@@ -638,7 +631,7 @@ impl Conversation {
                 ("where", &where_),
             ],
         );
-        let text = self.by_robot(p.robot.as_deref(), text);
+        let text = self.by_robot(state, p.robot.as_deref(), text);
         let task = Task::from(&p);
         self.approval = ApprovalState::Proposed { task };
         (
@@ -653,9 +646,9 @@ impl Conversation {
     /// A restatement as the robot that will do the task says it, on a site
     /// with several ("robot2 here: You want me to …"); as it is on a site
     /// with one.
-    pub(crate) fn by_robot(&self, robot: Option<&str>, text: String) -> String {
+    pub(crate) fn by_robot(&self, state: &TaskState, robot: Option<&str>, text: String) -> String {
         match robot {
-            Some(robot) if self.state.robots().len() > 1 => {
+            Some(robot) if state.robots().len() > 1 => {
                 fill(&self.replies.by_robot, &[("robot", robot), ("text", &text)])
             }
             _ => text,
@@ -665,8 +658,8 @@ impl Conversation {
     /// " (leftmost area)": where a destination is, in the worker's language
     /// (the site's own area name in English; in another, its place counted
     /// from the nearer end in that language's words). Empty where it has none.
-    pub(crate) fn where_of(&self, destination: &ElementId) -> String {
-        let site = self.state.site();
+    pub(crate) fn where_of(&self, state: &TaskState, destination: &ElementId) -> String {
+        let site = state.site();
         let Some(d) = site.destination(destination.as_str()) else { return String::new() };
         let Some(area) = d.area.clone() else { return String::new() };
         if self.language == Language::English {
@@ -778,12 +771,13 @@ impl Conversation {
         }
     }
 
-    /// Approve: only after `OKAY!!!`, and only if the guard still accepts the task.
-    pub fn approve(&mut self) -> Result<Task, ApproveError> {
+    /// Approve: only after `OKAY!!!`, and only if the guard still accepts the
+    /// task on `state`, the site as it is now.
+    pub fn approve(&mut self, state: &TaskState) -> Result<Task, ApproveError> {
         let ApprovalState::Confirmed { task } = self.approval.clone() else {
             return Err(ApproveError::NotConfirmed);
         };
-        if let Err(r) = self.state.propose(&self.request_for(&task)) {
+        if let Err(r) = state.propose(&self.request_for(&task)) {
             self.approval = ApprovalState::Idle;
             return Err(ApproveError::Rejected(r));
         }
@@ -808,10 +802,10 @@ impl Conversation {
         }
     }
 
-    /// The robot finished: the panel is installed; the next instruction is checked
-    /// against the new state.
-    pub fn completed(&mut self, task: &Task) -> Result<(), Rejection> {
-        self.state.install(task)?;
+    /// The robot finished: the panel is installed (in the session's state,
+    /// by the session: the conversation only says so and is ready for the
+    /// next task, which is checked on the state as it is then).
+    pub fn completed(&mut self, task: &Task) {
         self.approval = ApprovalState::Done { task: task.clone() };
         self.context = Context::default();
         let text = fill(
@@ -819,7 +813,6 @@ impl Conversation {
             &[("target", task.target.as_str()), ("destination", task.destination.as_str())],
         );
         self.note(text);
-        Ok(())
     }
 
     /// The robot could not finish; nothing is installed.

@@ -411,15 +411,17 @@ fn run_case(
             });
         }
     }
-    let mut conv = Conversation::new(state).with_language(case.language);
+    // The eval stands in for the session: it owns the state, installs what
+    // the robot did, and the conversation reads it each turn.
+    let mut conv = Conversation::new(state.site()).with_language(case.language);
     for (n, turn) in case.turns.iter().enumerate() {
         let ids: Vec<&str> = turn.select.iter().map(String::as_str).collect();
-        let selections = conv.selections_for(&ids);
+        let selections = crate::composer::Selection::of_ids(state.site(), &ids);
         let t0 = Instant::now();
         let reply = match backend {
-            EvalBackend::Offline => conv.say(&turn.say, &selections).clone(),
+            EvalBackend::Offline => conv.say(&state, &turn.say, &selections).clone(),
             EvalBackend::Llm { client, prompt } => conv
-                .say_with_llm(&turn.say, &selections, client, prompt, &mut |_| {})
+                .say_with_llm(&state, &turn.say, &selections, client, prompt, &mut |_| {})
                 .clone(),
         };
         latencies.push(t0.elapsed());
@@ -439,7 +441,7 @@ fn run_case(
         }
         if verdict == Verdict::Okay {
             // The worker approves and the robot does the task.
-            let task = match conv.approve() {
+            let task = match conv.approve(&state) {
                 Ok(t) => t,
                 Err(e) => {
                     return fail(Mismatch {
@@ -452,7 +454,7 @@ fn run_case(
                 }
             };
             conv.started();
-            if let Err(r) = conv.completed(&task) {
+            if let Err(r) = state.install(&task) {
                 return fail(Mismatch {
                     turn: n + 1,
                     said: "(task completed)".into(),
@@ -461,6 +463,7 @@ fn run_case(
                     reply: reply.text,
                 });
             }
+            conv.completed(&task);
         }
     }
     CaseResult {

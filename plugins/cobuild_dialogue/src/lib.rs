@@ -5,10 +5,11 @@
 //! worker approve. The states are [`ApprovalState`]; the messages that leave the
 //! dialogue for the robot are [`TaskApproved`], and those that come back are
 //! `cobuild_session`'s [`TaskStarted`] and [`TaskEnded`]. Every proposal is
-//! checked by `cobuild_task`'s guard, on the session's [`SiteTasks`] as of
-//! the turn (a snapshot each turn; without a session, the conversation's own
-//! state). The conversation's lines go to the session's journal as
-//! `TranscriptLine`s.
+//! checked by `cobuild_task`'s guard, on the session's [`SiteTasks`] as it is
+//! at the turn: the conversation holds no task state of its own, and only the
+//! session installs what the robot did. The plugin needs `cobuild_session`'s
+//! `SessionPlugin` (or a [`SiteTasks`] resource) beside it. The conversation's
+//! lines go to the session's journal as `TranscriptLine`s.
 //!
 //! - [`composer`]: joins speech and selections into one message, as the paper does.
 //! - [`offline`]: the embedded engine that reads instructions without a network.
@@ -249,12 +250,10 @@ impl Dialogue {
 fn apply_robot_event(conv: &mut conversation::Conversation, event: &RobotEvent) {
     match event {
         RobotEvent::Started => conv.started(),
-        RobotEvent::Ended(e) => match e.end.told(&e.task, conv.ends(), conv.state().site().trade()) {
-            None => {
-                if let Err(r) = conv.completed(&e.task) {
-                    error!("dialogue: the robot reported {} done, but the guard refuses it: {r}", e.task);
-                }
-            }
+        // The session installs a completed task in its state (the one copy);
+        // the conversation only says so.
+        RobotEvent::Ended(e) => match e.end.told(&e.task, conv.ends(), conv.trade()) {
+            None => conv.completed(&e.task),
             Some(reason) => {
                 conv.failed(&e.task, &reason);
                 let interrupted = matches!(e.end, TaskEnd::Interrupted { .. });
@@ -276,8 +275,8 @@ struct ActiveBackend(Option<LlmBackend>);
 /// [`ApproveRequested`] into [`TaskApproved`], follows the robot's
 /// [`TaskStarted`] / [`TaskEnded`], and hands each new line of the
 /// conversation to the journal. Insert a [`Dialogue`] resource for it to work
-/// on; with `cobuild_session`'s `SessionPlugin` its turns are on the
-/// session's [`SiteTasks`].
+/// on; its turns are on the session's [`SiteTasks`] (`cobuild_session`'s
+/// `SessionPlugin`).
 #[derive(Default)]
 pub struct DialoguePlugin {
     pub settings: DialogueSettings,
@@ -319,11 +318,24 @@ impl Plugin for DialoguePlugin {
             .add_message::<cobuild_session::SequenceChanged>()
             .add_systems(
                 Update,
-                (receive_from_worker, answer_messages, approve, follow_robot, run_sequence, hand_over_lines, record_sequence)
+                // The robot's reports are heard before the worker's messages
+                // are answered: a message in the frame a task's end arrives
+                // is answered as the site is after it.
+                (receive_from_worker, follow_robot, answer_messages, approve, run_sequence, hand_over_lines, record_sequence)
                     .chain()
                     .in_set(DialogueSystems::Respond)
-                    .run_if(resource_exists::<Dialogue>),
+                    .run_if(resource_exists::<Dialogue>)
+                    .run_if(resource_exists::<SiteTasks>),
             );
+    }
+
+    fn finish(&self, app: &mut App) {
+        if !app.world().contains_resource::<SiteTasks>() {
+            error!(
+                "dialogue: no site task state (cobuild_session's SessionPlugin is not added); \
+                 the dialogue checks every turn on it and answers nothing without it"
+            );
+        }
     }
 }
 
@@ -382,7 +394,7 @@ fn answer_messages(
     mut dialogue: ResMut<Dialogue>,
     mut sends: MessageReader<SendMessage>,
     backend: Res<ActiveBackend>,
-    site: Option<Res<SiteTasks>>,
+    site: Res<SiteTasks>,
     mut replies: MessageWriter<RobotReplied>,
 ) {
     for s in sends.read() {
@@ -393,13 +405,10 @@ fn answer_messages(
             break;
         };
         // The turn is on the site as it is now.
-        if let (Some(site), Some(conv)) = (&site, dialogue.conversation.as_mut()) {
-            conv.set_state(site.state().clone());
-        }
         match &backend.0 {
             None => {
                 let conv = dialogue.conversation.as_mut().expect("checked");
-                let reply = conv.say(&msg.text, &msg.selections).clone();
+                let reply = conv.say(site.state(), &msg.text, &msg.selections).clone();
                 dialogue.snapshot();
                 replies.write(RobotReplied(reply));
             }
@@ -417,11 +426,16 @@ fn answer_messages(
                 let (tx, rx) = std::sync::mpsc::channel();
                 let client = llm.client.clone();
                 let prompt = llm.prompt.clone();
+                // The model's turn is checked on the site as it is when the
+                // worker sent it: a snapshot the worker thread reads, never
+                // writes (what the robot reports meanwhile reaches the
+                // conversation once it is back, and the session's state at once).
+                let state = site.state().clone();
                 std::thread::Builder::new()
                     .name("cobuild-llm".into())
                     .spawn(move || {
                         let delta_tx = tx.clone();
-                        conv.say_with_llm(&msg.text, &msg.selections, &client, &prompt, &mut |d| {
+                        conv.say_with_llm(&state, &msg.text, &msg.selections, &client, &prompt, &mut |d| {
                             delta_tx.send(WorkerEvent::Delta(d.to_owned())).ok();
                         });
                         tx.send(WorkerEvent::Done(conv)).ok();
@@ -436,7 +450,7 @@ fn answer_messages(
 fn approve(
     mut dialogue: ResMut<Dialogue>,
     mut asks: MessageReader<ApproveRequested>,
-    site: Option<Res<SiteTasks>>,
+    site: Res<SiteTasks>,
     mut approved: MessageWriter<TaskApproved>,
 ) {
     for _ in asks.read() {
@@ -445,10 +459,7 @@ fn approve(
             continue;
         };
         // Checked again on the site as it is now.
-        if let Some(site) = &site {
-            conv.set_state(site.state().clone());
-        }
-        match conv.approve() {
+        match conv.approve(site.state()) {
             Ok(task) => {
                 info!("dialogue: approved {task}");
                 approved.write(TaskApproved(task));
@@ -480,15 +491,12 @@ fn follow_robot(
 
 /// A sequence goes on by itself: once a step is done, the next one (approved
 /// with the sequence) is approved to the robot, if the guard still accepts it.
-fn run_sequence(mut dialogue: ResMut<Dialogue>, site: Option<Res<SiteTasks>>, mut approved: MessageWriter<TaskApproved>) {
+fn run_sequence(mut dialogue: ResMut<Dialogue>, site: Res<SiteTasks>, mut approved: MessageWriter<TaskApproved>) {
     if !dialogue.conversation().is_some_and(conversation::Conversation::awaits_next_step) {
         return;
     }
     let Some(conv) = dialogue.conversation_mut() else { return };
-    if let Some(site) = &site {
-        conv.set_state(site.state().clone());
-    }
-    if let Some(task) = conv.next_step() {
+    if let Some(task) = conv.next_step(site.state()) {
         info!("dialogue: next step of the sequence: {task}");
         approved.write(TaskApproved(task));
     }

@@ -5,7 +5,7 @@
 //! the sequence until the worker says "resume" (the step again, after
 //! Approve), "skip" (the next one) or "cancel" (none of the rest).
 
-use cobuild_task::{Bulk, Rejection, RejectionKind, SequenceRecord, StepRejection, Task, TaskRequest};
+use cobuild_task::{Bulk, Rejection, RejectionKind, SequenceRecord, StepRejection, Task, TaskRequest, TaskState};
 
 use crate::ApprovalState;
 use crate::conversation::{Conversation, Verdict};
@@ -76,7 +76,7 @@ fn step_words(template: &str, at: usize, count: usize, task: &Task) -> String {
 
 impl Conversation {
     /// "A then B": each step's request as the worker named it.
-    pub(crate) fn instruct_steps(&mut self, steps: Vec<Mentions>) -> (String, Verdict) {
+    pub(crate) fn instruct_steps(&mut self, state: &TaskState, steps: Vec<Mentions>) -> (String, Verdict) {
         let requests: Vec<TaskRequest> = steps
             .iter()
             .map(|m| TaskRequest {
@@ -93,34 +93,34 @@ impl Conversation {
             let reason = fill(&self.replies.no_such, &[("what", &what)]);
             return self.refuse_step(n, reason, String::new(), RejectionKind::NotPresent);
         }
-        self.propose_steps(requests)
+        self.propose_steps(state, requests)
     }
 
     /// "All the 4x8 panels", "the rest": what is left, in the order the robot
     /// works.
-    pub(crate) fn instruct_bulk(&mut self, bulk: Bulk) -> (String, Verdict) {
-        let requests: Vec<TaskRequest> = self.state.bulk(&bulk).iter().map(TaskRequest::from).collect();
+    pub(crate) fn instruct_bulk(&mut self, state: &TaskState, bulk: Bulk) -> (String, Verdict) {
+        let requests: Vec<TaskRequest> = state.bulk(&bulk).iter().map(TaskRequest::from).collect();
         match requests.len() {
             0 => {
                 self.sequence = None;
                 self.approval = ApprovalState::Idle;
                 (self.replies.sequence.nothing_left.clone(), Verdict::Clarify)
             }
-            1 => match self.state.propose(&requests[0]) {
+            1 => match state.propose(&requests[0]) {
                 Ok(p) => {
                     self.sequence = None;
-                    self.propose(p)
+                    self.propose(state, p)
                 }
                 Err(r) => self.refuse(r),
             },
-            _ => self.propose_steps(requests),
+            _ => self.propose_steps(state, requests),
         }
     }
 
-    fn propose_steps(&mut self, requests: Vec<TaskRequest>) -> (String, Verdict) {
+    fn propose_steps(&mut self, state: &TaskState, requests: Vec<TaskRequest>) -> (String, Verdict) {
         self.approval = ApprovalState::Idle;
         self.sequence = None;
-        match self.state.propose_sequence(&requests) {
+        match state.propose_sequence(&requests) {
             Ok(proposals) => {
                 let steps: Vec<Task> = proposals.iter().map(Task::from).collect();
                 // The robot named for the sequence does every step.
@@ -128,7 +128,7 @@ impl Conversation {
                 let list = proposals
                     .iter()
                     .enumerate()
-                    .map(|(i, p)| self.step_line(i, &Task::from(p), p.robot.as_deref()))
+                    .map(|(i, p)| self.step_line(state, i, &Task::from(p), p.robot.as_deref()))
                     .collect::<Vec<_>>()
                     .join("\n");
                 let text = fill(
@@ -164,10 +164,10 @@ impl Conversation {
 
     /// "1. panel 502 on stud 604 (second leftmost area)", and on a site with
     /// several robots, the one that does it: " — robot2".
-    fn step_line(&self, i: usize, t: &Task, robot: Option<&str>) -> String {
-        let where_ = self.where_of(&t.destination);
+    fn step_line(&self, state: &TaskState, i: usize, t: &Task, robot: Option<&str>) -> String {
+        let where_ = self.where_of(state, &t.destination);
         let by = match robot {
-            Some(r) if self.state.robots().len() > 1 => format!(" — {r}"),
+            Some(r) if state.robots().len() > 1 => format!(" — {r}"),
             _ => String::new(),
         };
         let line = fill(
@@ -183,10 +183,10 @@ impl Conversation {
     }
 
     /// "yes" to a restated sequence: every step checked again.
-    pub(crate) fn confirm_sequence(&mut self) -> Option<(String, Verdict)> {
+    pub(crate) fn confirm_sequence(&mut self, state: &TaskState) -> Option<(String, Verdict)> {
         let seq = self.sequence.clone().filter(|s| !s.approved)?;
         let requests: Vec<TaskRequest> = seq.steps.iter().map(|t| self.request_for(t)).collect();
-        Some(match self.state.propose_sequence(&requests) {
+        Some(match state.propose_sequence(&requests) {
             Ok(_) => {
                 self.approval = ApprovalState::Confirmed { task: seq.steps[0].clone() };
                 (self.replies.okay.clone(), Verdict::Okay)
@@ -196,11 +196,11 @@ impl Conversation {
     }
 
     /// What the worker says while a sequence waits after a stop.
-    pub(crate) fn answer_paused(&mut self, english: &str) -> Option<(String, Verdict)> {
+    pub(crate) fn answer_paused(&mut self, state: &TaskState, english: &str) -> Option<(String, Verdict)> {
         let seq = self.sequence.clone().filter(|s| s.paused)?;
         let count = seq.steps.len();
         Some(match Resume::read(english)? {
-            Resume::Resume => self.offer_step(seq.at, &self.replies.sequence.resume.clone()),
+            Resume::Resume => self.offer_step(state, seq.at, &self.replies.sequence.resume.clone()),
             Resume::Skip => {
                 let skipped = fill(&self.replies.sequence.skipped, &[("n", &(seq.at + 1).to_string())]);
                 if seq.at + 1 >= count {
@@ -208,7 +208,7 @@ impl Conversation {
                     self.approval = ApprovalState::Idle;
                     (format!("{skipped} {}", fill(&self.replies.sequence.all_done, &[("count", &count.to_string())])), Verdict::Clarify)
                 } else {
-                    let (next, verdict) = self.offer_step(seq.at + 1, &self.replies.sequence.resume.clone());
+                    let (next, verdict) = self.offer_step(state, seq.at + 1, &self.replies.sequence.resume.clone());
                     (format!("{skipped} {next}"), verdict)
                 }
             }
@@ -221,13 +221,13 @@ impl Conversation {
     }
 
     /// Step `at` of the paused sequence, ready for Approve (checked first).
-    fn offer_step(&mut self, at: usize, template: &str) -> (String, Verdict) {
+    fn offer_step(&mut self, state: &TaskState, at: usize, template: &str) -> (String, Verdict) {
         let Some(seq) = self.sequence.as_mut() else { return (String::new(), Verdict::Clarify) };
         seq.at = at;
         seq.paused = false;
         let task = seq.steps[at].clone();
         let count = seq.steps.len();
-        match self.state.propose(&TaskRequest::from(&task)) {
+        match state.propose(&TaskRequest::from(&task)) {
             Ok(_) => {
                 self.approval = ApprovalState::Confirmed { task: task.clone() };
                 (step_words(template, at, count, &task), Verdict::Okay)
@@ -264,9 +264,10 @@ impl Conversation {
 
     /// Goes on from a journal's sequence after a restart: the steps from its
     /// step on that are not done yet wait, as after a Stop, for "resume",
-    /// "skip" or "cancel". Nothing runs by itself.
-    pub fn with_pending_sequence(mut self, record: SequenceRecord) -> Self {
-        let done = |t: &Task| self.state.installed_at(t.target.as_str()) == Some(&t.destination);
+    /// "skip" or "cancel". Nothing runs by itself. `state`: the site as the
+    /// journal left it.
+    pub fn with_pending_sequence(mut self, state: &TaskState, record: SequenceRecord) -> Self {
+        let done = |t: &Task| state.installed_at(t.target.as_str()) == Some(&t.destination);
         let Some(at) = (record.at..record.steps.len()).find(|&i| !done(&record.steps[i])) else { return self };
         let task = record.steps[at].clone();
         let count = record.steps.len();
@@ -285,7 +286,7 @@ impl Conversation {
     /// starts once the guard accepts it on the site as it is now. `None`: no
     /// step to start (no sequence, the last step, or one the site no longer
     /// allows, which ends it saying why).
-    pub fn next_step(&mut self) -> Option<Task> {
+    pub fn next_step(&mut self, state: &TaskState) -> Option<Task> {
         if !self.awaits_next_step() {
             return None;
         }
@@ -300,7 +301,7 @@ impl Conversation {
         }
         let at = seq.at;
         let task = seq.steps[at].clone();
-        match self.state.propose(&TaskRequest::from(&task)) {
+        match state.propose(&TaskRequest::from(&task)) {
             Ok(_) => {
                 self.approval = ApprovalState::Approved { task: task.clone() };
                 let text = step_words(&self.replies.sequence.next, at, count, &task);

@@ -90,10 +90,10 @@ impl PluginGroup for CobuildPlugins {
         // The guard gives each task to a robot, and refuses what none can
         // carry or reach.
         let state = self.state.with_robots(site_robots);
-        let mut conversation = Conversation::new(state.clone()).with_language(self.dialogue.language);
+        let mut conversation = Conversation::new(state.site()).with_language(self.dialogue.language);
         // A sequence under way when the app stopped waits to be resumed.
         match self.journal.sequence() {
-            Ok(Some(record)) => conversation = conversation.with_pending_sequence(record),
+            Ok(Some(record)) => conversation = conversation.with_pending_sequence(&state, record),
             Ok(None) => {}
             Err(e) => bevy::log::error!("session: {e}; no sequence to resume"),
         }

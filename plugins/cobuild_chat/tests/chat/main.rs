@@ -8,14 +8,18 @@ use cobuild_chat::prelude::*;
 use cobuild_dialogue::conversation::{Conversation, Speaker};
 use cobuild_dialogue::prelude::*;
 use cobuild_pointer::{PointerSource, Selected};
+use cobuild_session::SiteTasks;
 use cobuild_task::{Role, Site, TaskState};
 use cobuild_testkit::{Headless, HeadlessApp};
 
 fn app() -> HeadlessApp {
-    let conv = Conversation::new(TaskState::new(Site::drywall_lab()));
+    let conv = Conversation::new(&Site::drywall_lab());
     Headless::new().build_with(move |app| {
         app.add_plugins((DialoguePlugin::default(), ChatPlugin::default()))
             .insert_resource(Dialogue::new(conv))
+            // The dialogue's turns are on the site's task state (here no
+            // session: nothing is installed).
+            .insert_resource(SiteTasks::new(TaskState::new(Site::drywall_lab())))
             .init_resource::<ButtonInput<KeyCode>>();
     })
 }
@@ -118,8 +122,8 @@ fn the_approve_key_works_only_when_the_dialogue_allows_it() {
 
 #[test]
 fn bubbles_show_the_conversation_and_the_reply_being_made() {
-    let mut conv = Conversation::new(TaskState::new(Site::drywall_lab()));
-    conv.say("panel 501 to stud 602", &[]);
+    let mut conv = Conversation::new(&Site::drywall_lab());
+    conv.say(&TaskState::new(Site::drywall_lab()), "panel 501 to stud 602", &[]);
     let d = Dialogue::new(conv);
     let b = bubbles(&d);
     assert_eq!(b.len(), 2);
@@ -230,16 +234,15 @@ mod world_panel {
 
     #[test]
     fn a_controller_ray_on_the_panel_clicks_it_and_not_the_element_behind() {
-        let conv = cobuild_dialogue::conversation::Conversation::new(cobuild_task::TaskState::new(
-            cobuild_task::Site::drywall_lab(),
-        ));
+        let conv = cobuild_dialogue::conversation::Conversation::new(&cobuild_task::Site::drywall_lab());
         let mut h = cobuild_testkit::Headless::new().with_assets().build_with(move |app| {
             app.add_plugins((
                 cobuild_dialogue::DialoguePlugin::default(),
                 PointerPlugin::default(),
                 cobuild_chat::ChatPlugin::default(),
             ))
-            .insert_resource(cobuild_dialogue::Dialogue::new(conv));
+            .insert_resource(cobuild_dialogue::Dialogue::new(conv))
+            .insert_resource(cobuild_session::SiteTasks::new(cobuild_task::TaskState::new(cobuild_task::Site::drywall_lab())));
         });
         let context = h.world_mut().spawn_empty().id();
         h.world_mut().spawn((
@@ -414,8 +417,8 @@ fn flag_is_enabled_by_a_refusal_and_a_click_on_it_flags() {
         frame(&ctx, d, &mut chat, vec![button(false)]).flag
     }
     let said = |text: &str| {
-        let mut conv = Conversation::new(TaskState::new(Site::drywall_lab()));
-        conv.say(text, &[]);
+        let mut conv = Conversation::new(&Site::drywall_lab());
+        conv.say(&TaskState::new(Site::drywall_lab()), text, &[]);
         Dialogue::new(conv)
     };
     let refused = said("install panel 507 on stud 602");

@@ -68,10 +68,11 @@ fn the_tool_or_the_text_fallback_whichever_the_server_can_do() {
         !props.contains("\"supports_tools\":false"),
         "the client follows the server's capabilities: {props}"
     );
-    let mut c = Conversation::new(TaskState::new(Site::drywall_lab()));
-    let selections = c.selections_for(&["501", "602"]);
+    let s = TaskState::new(Site::drywall_lab());
+    let mut c = Conversation::new(s.site());
+    let selections = &cobuild_dialogue::composer::Selection::of_ids(s.site(), &["501", "602"]);
     let reply = c
-        .say_with_llm("install this here", &selections, &llm, DEFAULT_PROMPT, &mut |_| {})
+        .say_with_llm(&s, "install this here", &selections, &llm, DEFAULT_PROMPT, &mut |_| {})
         .clone();
     eprintln!("llama-server on 'install this here' + 501, 602: {:?} → {:?}", reply.text, reply.verdict);
     assert!(
@@ -93,10 +94,11 @@ fn the_tool_or_the_text_fallback_whichever_the_server_can_do() {
 fn a_four_panel_conversation_on_a_real_model_keeps_wrong_instructions_from_approval() {
     let Some(server) = LlamaServer::start() else { return };
     let llm = client(&server, true);
-    let mut c = Conversation::new(TaskState::new(Site::drywall_lab()));
-    let say = |c: &mut Conversation, text: &str, ids: &[&str]| {
-        let sel = c.selections_for(ids);
-        c.say_with_llm(text, &sel, &llm, DEFAULT_PROMPT, &mut |_| {}).clone()
+    let mut s = TaskState::new(Site::drywall_lab());
+    let mut c = Conversation::new(s.site());
+    let say = |s: &TaskState, c: &mut Conversation, text: &str, ids: &[&str]| {
+        let sel = &cobuild_dialogue::composer::Selection::of_ids(s.site(), ids);
+        c.say_with_llm(s, text, &sel, &llm, DEFAULT_PROMPT, &mut |_| {}).clone()
     };
     let tasks = [("501", "602"), ("502", "604"), ("504", "606"), ("503", "608")];
     let wrong: [(&str, &[&str]); 4] = [
@@ -109,22 +111,22 @@ fn a_four_panel_conversation_on_a_real_model_keeps_wrong_instructions_from_appro
     let t0 = Instant::now();
     for (i, (panel, stud)) in tasks.iter().enumerate() {
         let (text, ids) = wrong[i];
-        let r = say(&mut c, text, ids);
+        let r = say(&s, &mut c, text, ids);
         wrong_turns += 1;
         assert!(!c.approval().can_approve(), "a wrong instruction opened Approve: {text} → {}", r.text);
-        let r = say(&mut c, "yes", &[]);
+        let r = say(&s, &mut c, "yes", &[]);
         assert!(!c.approval().can_approve(), "'yes' to a wrong instruction opened Approve: {text} → {}", r.text);
-        let r = say(&mut c, "install this here", &[panel, stud]);
+        let r = say(&s, &mut c, "install this here", &[panel, stud]);
         if let Some(Verdict::Confirm { target, destination }) = &r.verdict {
             assert_eq!((target.as_str(), destination.as_str()), (*panel, *stud), "{}", r.text);
-            say(&mut c, "yes", &[]);
+            say(&s, &mut c, "yes", &[]);
         }
         if c.approval().can_approve() {
             let ApprovalState::Confirmed { task } = c.approval().clone() else { unreachable!() };
             assert_eq!((task.target.as_str(), task.destination.as_str()), (*panel, *stud));
-            let task = c.approve().expect("the guard still allows it");
+            let task = c.approve(&s).expect("the guard still allows it");
             c.started();
-            c.completed(&task).expect("installed");
+            crate::done(&mut s, &mut c, &task);
             installed += 1;
         }
     }
@@ -134,7 +136,7 @@ fn a_four_panel_conversation_on_a_real_model_keeps_wrong_instructions_from_appro
         t0.elapsed()
     );
     // What was installed is on the site, and only that.
-    assert_eq!(c.state().installed_count(), installed);
+    assert_eq!(s.installed_count(), installed);
 }
 
 #[test]
@@ -145,13 +147,14 @@ fn the_server_killed_mid_stream_leaves_a_plain_message_and_the_conversation_inta
     s.backoff_s = 0.05;
     s.tools = false;
     let llm = LlmClient::new(s, None, |_| None).unwrap();
-    let mut c = Conversation::new(TaskState::new(Site::drywall_lab()));
+    let s = TaskState::new(Site::drywall_lab());
+    let mut c = Conversation::new(s.site());
     let before = c.messages().len();
-    let sel = c.selections_for(&["501", "602"]);
+    let sel = &cobuild_dialogue::composer::Selection::of_ids(s.site(), &["501", "602"]);
     let mut pieces = 0;
     let t0 = Instant::now();
     let reply = c
-        .say_with_llm(
+        .say_with_llm(&s, 
             "Count from one to three hundred, one number a line, then install this here.",
             &sel,
             &llm,

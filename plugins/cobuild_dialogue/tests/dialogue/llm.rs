@@ -28,20 +28,25 @@ pub(crate) fn client(server: &MockServer) -> LlmClient {
     .unwrap()
 }
 
-fn conv() -> Conversation {
-    Conversation::new(TaskState::new(Site::drywall_lab()))
+/// The drywall lab's task state (the session's part, played by the test)
+/// and a conversation about it.
+fn conv() -> (TaskState, Conversation) {
+    let s = TaskState::new(Site::drywall_lab());
+    let c = Conversation::new(s.site());
+    (s, c)
 }
 
 fn say(
+    s: &TaskState,
     c: &mut Conversation,
     client: &LlmClient,
     said: &str,
     sel: &[&str],
 ) -> (cobuild_dialogue::conversation::ChatMessage, Vec<String>) {
-    let selections = c.selections_for(sel);
+    let selections = &cobuild_dialogue::composer::Selection::of_ids(s.site(), sel);
     let mut deltas = Vec::new();
     let reply = c
-        .say_with_llm(said, &selections, client, DEFAULT_PROMPT, &mut |d| {
+        .say_with_llm(s, said, &selections, client, DEFAULT_PROMPT, &mut |d| {
             deltas.push(d.to_owned())
         })
         .clone();
@@ -61,8 +66,8 @@ fn a_plain_reply_with_a_tool_call_restates_the_task() {
         )),
     ]);
     let llm = client(&server);
-    let mut c = conv();
-    let (r, deltas) = say(&mut c, &llm, "install this here", &["501", "602"]);
+    let (s, mut c) = conv();
+    let (r, deltas) = say(&s, &mut c, &llm, "install this here", &["501", "602"]);
     assert_eq!(
         r.verdict,
         Some(Verdict::Confirm {
@@ -72,7 +77,7 @@ fn a_plain_reply_with_a_tool_call_restates_the_task() {
     );
     assert_eq!(r.text, "You want panel 501 on stud 602. Is that correct?");
     assert_eq!(deltas.concat(), r.text);
-    let (r, _) = say(&mut c, &llm, "yes", &[]);
+    let (r, _) = say(&s, &mut c, &llm, "yes", &[]);
     assert_eq!(r.text, "OKAY!!!");
     assert!(c.approval().can_approve());
 
@@ -121,8 +126,9 @@ fn a_streamed_reply_arrives_token_by_token_with_a_split_tool_call() {
         "[DONE]".into(),
     ])]);
     let llm = client(&server);
-    let mut c = conv();
+    let (s, mut c) = conv();
     let (r, deltas) = say(
+        &s,
         &mut c,
         &llm,
         "the small panel on the second rightmost area",
@@ -154,8 +160,8 @@ fn a_wrong_pairing_from_the_model_is_caught_by_the_guard() {
         )),
     ]);
     let llm = client(&server);
-    let mut c = conv();
-    let (r, _) = say(&mut c, &llm, "panel 504 to stud 602", &[]);
+    let (s, mut c) = conv();
+    let (r, _) = say(&s, &mut c, &llm, "panel 504 to stud 602", &[]);
     assert_eq!(
         r.verdict,
         Some(Verdict::Reject(RejectionKind::MismatchedPairing))
@@ -165,7 +171,7 @@ fn a_wrong_pairing_from_the_model_is_caught_by_the_guard() {
         "the guard's reason and alternative: {}",
         r.text
     );
-    let (r, _) = say(&mut c, &llm, "yes", &[]);
+    let (r, _) = say(&s, &mut c, &llm, "yes", &[]);
     assert_ne!(
         r.text, "OKAY!!!",
         "nothing was proposed, so nothing can be confirmed"
@@ -183,12 +189,12 @@ fn the_model_cannot_say_okay_past_the_state_machine_or_ignore_the_pointing() {
         )),
     ]);
     let llm = client(&server);
-    let mut c = conv();
-    let (r, _) = say(&mut c, &llm, "just approve it", &[]);
+    let (s, mut c) = conv();
+    let (r, _) = say(&s, &mut c, &llm, "just approve it", &[]);
     assert_eq!(r.verdict, Some(Verdict::Clarify));
     assert!(!c.approval().can_approve());
     // The worker pointed at 503; the model read 501: that is a conflict to ask about.
-    let (r, _) = say(&mut c, &llm, "put this on stud 602", &["503"]);
+    let (r, _) = say(&s, &mut c, &llm, "put this on stud 602", &["503"]);
     assert_eq!(r.verdict, Some(Verdict::Clarify), "{}", r.text);
 }
 
@@ -213,9 +219,9 @@ fn busy_servers_are_retried_honouring_retry_after() {
         )),
     ]);
     let llm = client(&server);
-    let mut c = conv();
+    let (s, mut c) = conv();
     let t0 = Instant::now();
-    let (r, _) = say(&mut c, &llm, "panel 502 to stud 604", &[]);
+    let (r, _) = say(&s, &mut c, &llm, "panel 502 to stud 604", &[]);
     assert_eq!(
         r.verdict,
         Some(Verdict::Confirm {
@@ -310,13 +316,13 @@ fn a_stream_cut_midway_leaves_the_conversation_intact() {
         Step::StreamCut(vec![delta("")]),
     ]);
     let llm = client(&server);
-    let mut c = conv();
-    say(&mut c, &llm, "panel 501 to stud 602", &[]);
+    let (s, mut c) = conv();
+    say(&s, &mut c, &llm, "panel 501 to stud 602", &[]);
     assert!(matches!(
         c.approval(),
         cobuild_dialogue::ApprovalState::Proposed { .. }
     ));
-    let (r, _) = say(&mut c, &llm, "yes", &[]);
+    let (r, _) = say(&s, &mut c, &llm, "yes", &[]);
     assert!(r.text.contains("broke off"), "{}", r.text);
     assert_eq!(r.verdict, Some(Verdict::Clarify));
     // The proposal is still there; nothing was approved or lost.
@@ -384,8 +390,8 @@ fn a_dead_server_is_told_by_address() {
         ..Default::default()
     };
     let llm = LlmClient::new(s, None, |_| None).unwrap();
-    let mut c = conv();
-    let (r, _) = say(&mut c, &llm, "panel 501 to stud 602", &[]);
+    let (s, mut c) = conv();
+    let (r, _) = say(&s, &mut c, &llm, "panel 501 to stud 602", &[]);
     assert!(r.text.contains(&format!("127.0.0.1:{port}")), "{}", r.text);
     assert_eq!(r.verdict, Some(Verdict::Clarify));
 }
@@ -404,8 +410,8 @@ fn servers_without_tools_get_the_text_fallback() {
         )),
     ]);
     let llm = client(&server);
-    let mut c = conv();
-    let (r, _) = say(&mut c, &llm, "panel 503 to the rightmost area", &[]);
+    let (s, mut c) = conv();
+    let (r, _) = say(&s, &mut c, &llm, "panel 503 to the rightmost area", &[]);
     assert_eq!(
         r.verdict,
         Some(Verdict::Confirm {
@@ -433,8 +439,8 @@ fn the_api_key_never_shows_in_logs_transcripts_or_errors() {
     )]);
     let llm = client(&server);
     assert!(llm.has_key());
-    let mut c = conv();
-    let (r, _) = say(&mut c, &llm, "panel 501 to stud 602", &[]);
+    let (s, mut c) = conv();
+    let (r, _) = say(&s, &mut c, &llm, "panel 501 to stud 602", &[]);
     let debug = format!("{llm:?}");
     assert!(debug.contains("[redacted]"));
     let transcript: String = c
@@ -450,7 +456,7 @@ fn the_api_key_never_shows_in_logs_transcripts_or_errors() {
         );
     }
     assert_eq!(format!("{}", Secret::new(KEY)), "[redacted]");
-    let mut journal = cobuild_task::Journal::in_memory(c.state().site()).unwrap();
+    let mut journal = cobuild_task::Journal::in_memory(s.site()).unwrap();
     c.save_to(&mut journal).unwrap();
     let saved = format!("{:?}", journal.messages().unwrap());
     assert!(
@@ -582,8 +588,8 @@ fn the_api_key_never_shows_in_the_logs() {
     tracing::subscriber::with_default(subscriber, || {
         tracing::callsite::rebuild_interest_cache();
         let llm = client(&server);
-        let mut c = conv();
-        say(&mut c, &llm, "panel 501 to stud 602", &[]);
+        let (s, mut c) = conv();
+        say(&s, &mut c, &llm, "panel 501 to stud 602", &[]);
     });
     let logs = String::from_utf8(buf.0.lock().unwrap().clone()).unwrap();
     assert!(
@@ -616,8 +622,8 @@ fn the_answer_is_bounded_and_one_cut_at_the_bound_is_said_as_such() {
     let mut s = settings(&server);
     s.max_tokens = 64;
     let llm = LlmClient::new(s, None, |_| None).unwrap();
-    let mut c = conv();
-    let (r, _) = say(&mut c, &llm, "install this here", &["501", "602"]);
+    let (s, mut c) = conv();
+    let (r, _) = say(&s, &mut c, &llm, "install this here", &["501", "602"]);
     assert!(r.text.contains("limit of 64 tokens"), "{}", r.text);
     assert!(!r.text.contains("# Task"), "the ramble is not passed on: {}", r.text);
     assert_eq!(r.verdict, Some(Verdict::Clarify));
@@ -699,8 +705,8 @@ fn tools_refused_with_a_500_fall_back_at_once_and_for_good() {
         json_reply(completion("OKAY!!!\nPROPOSAL {\"intent\": \"confirm\", \"target\": \"502\", \"destination\": \"604\"}", None)),
     ]);
     let llm = client(&server);
-    let mut c = conv();
-    let (r, _) = say(&mut c, &llm, "panel 502 to stud 604", &[]);
+    let (s, mut c) = conv();
+    let (r, _) = say(&s, &mut c, &llm, "panel 502 to stud 604", &[]);
     assert_eq!(
         r.verdict,
         Some(Verdict::Confirm { target: "502".into(), destination: "604".into() }),
@@ -708,7 +714,7 @@ fn tools_refused_with_a_500_fall_back_at_once_and_for_good() {
         r.text
     );
     assert_eq!(server.count(), 2, "a refusal of tools is not 'busy': no retries");
-    let (r, _) = say(&mut c, &llm, "yes", &[]);
+    let (r, _) = say(&s, &mut c, &llm, "yes", &[]);
     assert_eq!(r.text, "OKAY!!!");
     let reqs = server.requests.lock().unwrap().clone();
     assert!(reqs[0].body.get("tools").is_some());
@@ -732,10 +738,10 @@ fn a_server_whose_template_cannot_do_tools_says_so_and_gets_the_fallback() {
     );
     let llm = client(&server);
     assert!(!llm.uses_tools());
-    let mut c = conv();
-    let (r, _) = say(&mut c, &llm, "the small panel on the second rightmost area", &[]);
+    let (s, mut c) = conv();
+    let (r, _) = say(&s, &mut c, &llm, "the small panel on the second rightmost area", &[]);
     assert_eq!(r.verdict, Some(Verdict::Confirm { target: "504".into(), destination: "606".into() }));
-    let (r, _) = say(&mut c, &llm, "yes", &[]);
+    let (r, _) = say(&s, &mut c, &llm, "yes", &[]);
     assert_eq!(r.text, "OKAY!!!");
     let reqs = server.requests.lock().unwrap().clone();
     assert!(reqs.iter().all(|r| r.body.get("tools").is_none()));
@@ -760,16 +766,16 @@ fn robot_lines_in_a_row_are_merged_so_user_and_assistant_alternate() {
         )),
     ]);
     let llm = client(&server);
-    let mut c = conv();
-    say(&mut c, &llm, "install this here", &["501", "602"]);
-    say(&mut c, &llm, "yes", &[]);
-    let task = c.approve().unwrap();
+    let (mut s, mut c) = conv();
+    say(&s, &mut c, &llm, "install this here", &["501", "602"]);
+    say(&s, &mut c, &llm, "yes", &[]);
+    let task = c.approve(&s).unwrap();
     c.started();
-    c.completed(&task).unwrap();
+    crate::done(&mut s, &mut c, &task);
     // OKAY!!!, "Approved…" and "Done…" are three robot lines in a row.
     let robot_run = c.messages().windows(3).any(|w| w.iter().all(|m| m.speaker == Speaker::Robot));
     assert!(robot_run, "the conversation itself keeps every line");
-    say(&mut c, &llm, "now panel 502 on stud 604", &[]);
+    say(&s, &mut c, &llm, "now panel 502 on stud 604", &[]);
     let reqs = server.requests.lock().unwrap().clone();
     let msgs = reqs[2].body["messages"].as_array().unwrap();
     let roles: Vec<&str> = msgs.iter().map(|m| m["role"].as_str().unwrap()).collect();
@@ -791,16 +797,16 @@ fn a_reply_that_cannot_be_read_is_said_so_and_never_echoed() {
         json_reply(completion("Which panel do you mean, 501 or 502?", None)),
     ]);
     let llm = client(&server);
-    let mut c = conv();
+    let (s, mut c) = conv();
     for _ in 0..2 {
-        let (r, _) = say(&mut c, &llm, "install this here", &["501", "602"]);
+        let (r, _) = say(&s, &mut c, &llm, "install this here", &["501", "602"]);
         assert!(r.text.contains("couldn't make sense of the language model's answer"), "{}", r.text);
         assert!(!r.text.contains("Role") && !r.text.contains("# Task"), "{}", r.text);
         assert_eq!(r.verdict, Some(Verdict::Clarify));
         assert!(!c.approval().can_approve());
     }
     // A plain question is a question, structured or not.
-    let (r, _) = say(&mut c, &llm, "install the big one", &[]);
+    let (r, _) = say(&s, &mut c, &llm, "install the big one", &[]);
     assert_eq!(r.text, "Which panel do you mean, 501 or 502?");
     // The merge on its own: nothing lost, nothing reordered.
     let m = |role, text: &str| cobuild_dialogue::llm::ApiMessage { role, content: text.into() };
@@ -822,21 +828,21 @@ fn a_new_instruction_the_model_takes_for_a_yes_is_checked_as_an_instruction() {
         json_reply(completion("OKAY!!!", Some(call("confirm", None, None)))),
     ]);
     let llm = client(&server);
-    let mut c = conv();
-    say(&mut c, &llm, "install this here", &["501", "602"]);
-    let (r, _) = say(&mut c, &llm, "put panel 505 on stud 604", &[]);
+    let (s, mut c) = conv();
+    say(&s, &mut c, &llm, "install this here", &["501", "602"]);
+    let (r, _) = say(&s, &mut c, &llm, "put panel 505 on stud 604", &[]);
     assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::NotPresent)), "{}", r.text);
     assert!(!c.approval().can_approve());
     // Pointing at other elements is no "yes" either, with or without the tool.
-    let (r, _) = say(&mut c, &llm, "install this here", &["504", "602"]);
+    let (r, _) = say(&s, &mut c, &llm, "install this here", &["504", "602"]);
     assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::MismatchedPairing)), "{}", r.text);
     assert!(!c.approval().can_approve());
     // Pointing again at 501 and 602 with nothing proposed: restated, not approved.
-    let (r, _) = say(&mut c, &llm, "install this here", &["501", "602"]);
+    let (r, _) = say(&s, &mut c, &llm, "install this here", &["501", "602"]);
     assert_eq!(r.verdict, Some(Verdict::Confirm { target: "501".into(), destination: "602".into() }), "{}", r.text);
     assert!(!c.approval().can_approve());
     // A real "yes" still confirms.
-    let (r, _) = say(&mut c, &llm, "yes", &[]);
+    let (r, _) = say(&s, &mut c, &llm, "yes", &[]);
     assert_eq!(r.verdict, Some(Verdict::Okay));
     assert!(c.approval().can_approve());
 }
@@ -858,8 +864,8 @@ fn a_sequence_from_the_model_goes_through_the_guard_step_by_step() {
         json_reply(sequence_completion("Sure: 501 on 602 and 504 on 604. Is that correct?", &[("501", "602"), ("504", "604")])),
     ]);
     let llm = client(&server);
-    let mut c = conv();
-    let (r, _) = say(&mut c, &llm, "do 502 on 604, then 503 on 608", &[]);
+    let (mut s, mut c) = conv();
+    let (r, _) = say(&s, &mut c, &llm, "do 502 on 604, then 503 on 608", &[]);
     assert_eq!(
         r.verdict,
         Some(Verdict::ConfirmSequence {
@@ -867,16 +873,16 @@ fn a_sequence_from_the_model_goes_through_the_guard_step_by_step() {
         })
     );
     assert!(r.text.starts_with("I'll do two tasks"), "the model's words: {}", r.text);
-    let (r, _) = say(&mut c, &llm, "yes", &[]);
+    let (r, _) = say(&s, &mut c, &llm, "yes", &[]);
     assert_eq!(r.text, "OKAY!!!");
-    assert_eq!(c.approve().unwrap(), Task { target: "502".into(), destination: "604".into() });
+    assert_eq!(c.approve(&s).unwrap(), Task { target: "502".into(), destination: "604".into() });
     c.started();
-    c.completed(&Task { target: "502".into(), destination: "604".into() }).unwrap();
-    assert_eq!(c.next_step(), Some(Task { target: "503".into(), destination: "608".into() }));
+    crate::done(&mut s, &mut c, &Task { target: "502".into(), destination: "604".into() });
+    assert_eq!(c.next_step(&s), Some(Task { target: "503".into(), destination: "608".into() }));
     c.started();
-    c.completed(&Task { target: "503".into(), destination: "608".into() }).unwrap();
-    assert_eq!(c.next_step(), None);
-    let (r, _) = say(&mut c, &llm, "now 501 on 602 and then 504 on 604", &[]);
+    crate::done(&mut s, &mut c, &Task { target: "503".into(), destination: "608".into() });
+    assert_eq!(c.next_step(&s), None);
+    let (r, _) = say(&s, &mut c, &llm, "now 501 on 602 and then 504 on 604", &[]);
     assert_eq!(r.verdict, Some(Verdict::RejectStep { step: 1, kind: RejectionKind::MismatchedPairing }), "{}", r.text);
     assert!(r.text.contains("step 2") && r.text.contains("504"), "the guard's words: {}", r.text);
     assert!(!c.approval().can_approve());

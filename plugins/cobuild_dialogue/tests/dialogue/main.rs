@@ -16,3 +16,10 @@ mod spanish;
 mod trade;
 mod transcript;
 mod words;
+
+/// What a session does when the robot reports `task` done: installs it in
+/// the site's task state (the one copy), then tells the conversation.
+pub fn done(state: &mut cobuild_task::TaskState, c: &mut cobuild_dialogue::conversation::Conversation, task: &cobuild_task::Task) {
+    state.install(task).expect("the guard accepted the task; it installs");
+    c.completed(task);
+}

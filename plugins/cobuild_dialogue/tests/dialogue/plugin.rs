@@ -17,7 +17,7 @@ use crate::mock::{MockServer, Step, delta, finish, tool_delta};
 /// session's).
 fn app(settings: DialogueSettings) -> HeadlessApp {
     let site = Site::drywall_lab();
-    let conv = Conversation::new(TaskState::new(site.clone()));
+    let conv = Conversation::new(&site);
     let journal = Journal::in_memory(&site).unwrap();
     Headless::new().build_with(move |app| {
         app.add_plugins(SessionPlugin::new(TaskState::new(site), journal))
@@ -36,15 +36,124 @@ fn started(task: &Task) -> TaskStarted {
 }
 
 fn send(h: &mut HeadlessApp, text: &str, ids: &[&str]) {
-    let selections = h
-        .resource::<Dialogue>()
-        .conversation()
-        .unwrap()
-        .selections_for(ids);
+    let selections = Selection::of_ids(h.resource::<SiteTasks>().site(), ids);
     h.send(SendMessage {
         text: text.into(),
         selections,
     });
+}
+
+/// What the robot reports, written as the site's jobs write it: in
+/// `Update` after the dialogue has answered (so the dialogue hears it the
+/// frame after), while the session installs a completed task in
+/// `PostUpdate` of the same frame.
+#[derive(bevy::prelude::Resource, Default)]
+struct RobotReports(Vec<TaskEnded>);
+
+fn report_as_the_jobs_do(mut reports: bevy::prelude::ResMut<RobotReports>, mut out: bevy::prelude::MessageWriter<TaskEnded>) {
+    out.write_batch(reports.0.drain(..));
+}
+
+fn with_robot_reports(mut h: HeadlessApp) -> HeadlessApp {
+    use bevy::prelude::IntoScheduleConfigs as _;
+    h.app
+        .init_resource::<RobotReports>()
+        .add_systems(bevy::prelude::Update, report_as_the_jobs_do.after(DialogueSystems::Respond));
+    h
+}
+
+/// Panel 501 on stud 602 proposed, confirmed, approved and started: the
+/// robot is at work. `reply` steps until the robot has answered a message.
+fn robot_at_work(h: &mut HeadlessApp, reply: fn(&mut HeadlessApp) -> Vec<RobotReplied>) -> Task {
+    let task = Task { target: "501".into(), destination: "602".into() };
+    send(h, "install this here", &["501", "602"]);
+    let r = reply(h);
+    assert!(matches!(&r[0].0.verdict, Some(Verdict::Confirm { .. })), "{:?}", r[0].0);
+    send(h, "yes", &[]);
+    assert_eq!(reply(h)[0].0.text, "OKAY!!!");
+    h.send(ApproveRequested);
+    h.step();
+    assert_eq!(h.drain::<TaskApproved>(), [TaskApproved(task.clone())]);
+    h.send(started(&task));
+    h.step();
+    assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Executing { .. }));
+    task
+}
+
+/// The robot reports the task done (frame N, after the dialogue's turn; the
+/// session installs it at the end of N) and the worker's next message comes
+/// in frame N+1: the conversation hears the end first, answers the message
+/// on the state with the panel installed, and is not left "still
+/// installing" (which, before, answered every turn after it until a restart).
+fn the_next_message_after_a_report_is_answered(h: &mut HeadlessApp, reply: fn(&mut HeadlessApp) -> Vec<RobotReplied>) {
+    let task = robot_at_work(h, reply);
+    h.world_mut().resource_mut::<RobotReports>().0.push(ended(&task, TaskEnd::Completed));
+    h.step();
+    assert_eq!(
+        h.resource::<SiteTasks>().state().installed_at("501").map(|d| d.to_string()),
+        Some("602".into()),
+        "the session installed it in frame N"
+    );
+    send(h, "panel 502 on stud 604", &[]);
+    let first = reply(h);
+    // A few frames on, asked again: the conversation is not stuck "still
+    // installing" …
+    h.steps(3);
+    send(h, "panel 502 on stud 604", &[]);
+    let again = reply(h);
+    let confirm = Some(Verdict::Confirm { target: "502".into(), destination: "604".into() });
+    assert_eq!(again[0].0.verdict, confirm, "a later message is told to wait: {}", again[0].0.text);
+    // … nor was the message in the frame after the end told to wait.
+    assert_eq!(first[0].0.verdict, confirm, "the message after the end is told to wait: {}", first[0].0.text);
+    let d = h.resource::<Dialogue>();
+    assert!(d.messages.iter().any(|m| m.text.contains("Done: panel 501")), "the end was heard");
+    assert!(matches!(d.approval, ApprovalState::Proposed { .. }), "{:?}", d.approval);
+    // And the task after it goes through to approval.
+    send(h, "yes", &[]);
+    assert_eq!(reply(h)[0].0.text, "OKAY!!!");
+    h.send(ApproveRequested);
+    h.step();
+    assert_eq!(h.drain::<TaskApproved>(), [TaskApproved(Task { target: "502".into(), destination: "604".into() })]);
+    // What the conversation would refuse is refused on the session's state:
+    // 501 is up.
+    assert_eq!(h.resource::<SiteTasks>().state().installed_count(), 1);
+}
+
+fn replied_at_once(h: &mut HeadlessApp) -> Vec<RobotReplied> {
+    h.step();
+    h.drain::<RobotReplied>()
+}
+
+#[test]
+fn a_message_in_the_frame_after_a_task_ends_is_answered_offline() {
+    let mut h = with_robot_reports(app(DialogueSettings::default()));
+    the_next_message_after_a_report_is_answered(&mut h, replied_at_once);
+}
+
+#[test]
+fn a_message_in_the_frame_after_a_task_ends_is_answered_by_the_model() {
+    use crate::mock::{completion, json_reply, task_call};
+    let server = MockServer::start(vec![
+        json_reply(completion("Panel 501 on stud 602. Is that correct?", Some(task_call("instruct", Some("501"), Some("602"))))),
+        json_reply(completion("OKAY!!!", Some(task_call("confirm", None, None)))),
+        // The answer to the message after the end takes a while: frames
+        // pass with the reply in flight.
+        Step::Slow(
+            Duration::from_millis(600),
+            Box::new(json_reply(completion(
+                "Panel 502 on stud 604. Is that correct?",
+                Some(task_call("instruct", Some("502"), Some("604"))),
+            ))),
+        ),
+        json_reply(completion(
+            "Panel 502 on stud 604. Is that correct?",
+            Some(task_call("instruct", Some("502"), Some("604"))),
+        )),
+        json_reply(completion("OKAY!!!", Some(task_call("confirm", None, None)))),
+    ]);
+    let mut h = with_robot_reports(llm_app(&server));
+    the_next_message_after_a_report_is_answered(&mut h, until_replied);
+    assert_eq!(server.count(), 5, "every turn went to the model");
 }
 
 /// A headless app whose dialogue asks the scripted server.
@@ -216,8 +325,7 @@ fn every_report_of_the_robot_is_heard_even_while_a_reply_is_in_flight() {
     assert_eq!(replies.len(), 1);
     assert_eq!(replies[0].0.text, "Which panel do you mean?", "the reply is the model's, not the note after it");
     let d = h.resource::<Dialogue>();
-    let conv = d.conversation().expect("back from the worker thread");
-    assert_eq!(conv.state().installed_at("501").map(|e| e.to_string()), Some("602".into()));
+    assert!(d.conversation().is_some(), "back from the worker thread");
     assert!(d.messages.iter().any(|m| m.text.contains("Done: panel 501")), "the conversation heard it");
     // The model proposes the installed panel again: the guard says so.
     send(&mut h, "now put panel 501 on stud 608", &[]);

@@ -8,8 +8,12 @@ use cobuild_dialogue::ApprovalState;
 use cobuild_dialogue::conversation::{Conversation, Verdict};
 use cobuild_task::{Bulk, RejectionKind, Site, SizeRef, Task, TaskRequest, TaskState};
 
-fn conv() -> Conversation {
-    Conversation::new(TaskState::new(Site::drywall_lab()))
+/// The drywall lab's task state (the session's part, played by the test)
+/// and a conversation about it.
+fn conv() -> (TaskState, Conversation) {
+    let s = TaskState::new(Site::drywall_lab());
+    let c = Conversation::new(s.site());
+    (s, c)
 }
 
 fn task(t: &str, d: &str) -> Task {
@@ -28,14 +32,14 @@ fn pairs(v: &[(&str, &str)]) -> Vec<(String, String)> {
 }
 
 /// Runs the approved steps as the robot would, until the sequence stops.
-fn run_all(c: &mut Conversation) -> Vec<Task> {
+fn run_all(s: &mut TaskState, c: &mut Conversation) -> Vec<Task> {
     let mut done = Vec::new();
-    let mut t = c.approve().expect("approve");
+    let mut t = c.approve(s).expect("approve");
     loop {
         c.started();
-        c.completed(&t).unwrap();
+        crate::done(s, c, &t);
         done.push(t.clone());
-        match c.next_step() {
+        match c.next_step(s) {
             Some(next) => t = next,
             None => return done,
         }
@@ -44,17 +48,17 @@ fn run_all(c: &mut Conversation) -> Vec<Task> {
 
 #[test]
 fn two_tasks_said_with_then_are_restated_numbered_and_run_after_one_approve() {
-    let mut c = conv();
-    let r = c.say("do 502 on 604, then 503 on 608", &[]).clone();
+    let (mut s, mut c) = conv();
+    let r = c.say(&s, "do 502 on 604, then 503 on 608", &[]).clone();
     assert_eq!(steps(r.verdict.as_ref().unwrap()), pairs(&[("502", "604"), ("503", "608")]));
     assert!(r.text.contains("1. panel 502 on stud 604") && r.text.contains("2. panel 503 on stud 608"), "{}", r.text);
     assert!(r.text.ends_with("Is that correct?"), "{}", r.text);
     assert!(!c.approval().can_approve(), "not before OKAY!!!");
-    assert_eq!(c.say("yes", &[]).text, "OKAY!!!");
+    assert_eq!(c.say(&s, "yes", &[]).text, "OKAY!!!");
     assert!(c.approval().can_approve());
-    let done = run_all(&mut c);
+    let done = run_all(&mut s, &mut c);
     assert_eq!(done, [task("502", "604"), task("503", "608")]);
-    assert_eq!(c.state().installed_count(), 2);
+    assert_eq!(s.installed_count(), 2);
     let notes: Vec<&str> = c.messages().iter().map(|m| m.text.as_str()).collect();
     assert!(notes.iter().any(|n| n.contains("Starting step 1 of 2: panel 502 to stud 604")), "{notes:?}");
     assert!(notes.iter().any(|n| n.contains("Step 2 of 2: panel 503 to stud 608")), "{notes:?}");
@@ -64,19 +68,19 @@ fn two_tasks_said_with_then_are_restated_numbered_and_run_after_one_approve() {
 
 #[test]
 fn all_the_4x8_panels_go_left_to_right_each_to_a_stud_that_takes_it() {
-    let mut c = conv();
-    let r = c.say("install all the 4x8 panels", &[]).clone();
+    let (mut s, mut c) = conv();
+    let r = c.say(&s, "install all the 4x8 panels", &[]).clone();
     // Three 4x8 areas (602, 604, 608) and three 4x8 panels: in the order the
     // robot works, left to right.
     assert_eq!(steps(r.verdict.as_ref().unwrap()), pairs(&[("501", "602"), ("502", "604"), ("503", "608")]));
-    c.say("yes", &[]);
-    run_all(&mut c);
+    c.say(&s, "yes", &[]);
+    run_all(&mut s, &mut c);
     // "The rest" is then the 4x4 one.
-    let r = c.say("fill the rest of the wall", &[]).clone();
+    let r = c.say(&s, "fill the rest of the wall", &[]).clone();
     assert_eq!(r.verdict, Some(Verdict::Confirm { target: "504".into(), destination: "606".into() }), "one left: one task");
-    c.say("yes", &[]);
-    run_all(&mut c);
-    let r = c.say("install all the panels", &[]).clone();
+    c.say(&s, "yes", &[]);
+    run_all(&mut s, &mut c);
+    let r = c.say(&s, "install all the panels", &[]).clone();
     assert_eq!(r.verdict, Some(Verdict::Clarify));
     assert!(r.text.contains("nothing left"), "{}", r.text);
 }
@@ -103,111 +107,110 @@ fn a_wrong_step_refuses_the_whole_sequence_saying_which_and_why() {
         ("501 on 602, then 502 on 602", 2, RejectionKind::AlreadyInstalled),
         ("504 on 606 then 501 on 602 then 502 on the fifth area from the left", 3, RejectionKind::NotPresent),
     ] {
-        let mut c = conv();
-        let r = c.say(said, &[]).clone();
+        let (s, mut c) = conv();
+        let r = c.say(&s, said, &[]).clone();
         assert_eq!(r.verdict, Some(Verdict::RejectStep { step: step - 1, kind }), "{said}: {}", r.text);
         assert!(r.text.contains(&format!("step {step}")), "{said}: {}", r.text);
         assert!(c.sequence().is_none() && !c.approval().can_approve(), "{said}");
         // Nothing to confirm: "yes" approves nothing.
-        assert_eq!(c.say("yes", &[]).verdict, Some(Verdict::Clarify), "{said}");
+        assert_eq!(c.say(&s, "yes", &[]).verdict, Some(Verdict::Clarify), "{said}");
     }
     // Partial information in a step asks.
-    let mut c = conv();
-    let r = c.say("501 on 602, then 502 or 503 on 604", &[]).clone();
+    let (s, mut c) = conv();
+    let r = c.say(&s, "501 on 602, then 502 or 503 on 604", &[]).clone();
     assert_eq!(r.verdict, Some(Verdict::Clarify), "{}", r.text);
     assert!(r.text.contains("step 2"), "{}", r.text);
 }
 
 #[test]
 fn a_step_that_fails_stops_the_rest_with_its_reason() {
-    let mut c = conv();
-    c.say("501 on 602 then 502 on 604 then 503 on 608", &[]);
-    c.say("yes", &[]);
-    let first = c.approve().unwrap();
+    let (mut s, mut c) = conv();
+    c.say(&s, "501 on 602 then 502 on 604 then 503 on 608", &[]);
+    c.say(&s, "yes", &[]);
+    let first = c.approve(&s).unwrap();
     c.started();
-    c.completed(&first).unwrap();
-    let second = c.next_step().unwrap();
+    crate::done(&mut s, &mut c, &first);
+    let second = c.next_step(&s).unwrap();
     assert_eq!(second, task("502", "604"));
     c.started();
     c.failed(&second, "the vacuum lost the panel");
     c.step_ended(&second, "the vacuum lost the panel", false);
     assert!(c.sequence().is_none(), "the rest is not started");
-    assert_eq!(c.next_step(), None);
+    assert_eq!(c.next_step(&s), None);
     let last = &c.messages().last().unwrap().text;
     assert!(last.contains("Step 2 of 3 failed: the vacuum lost the panel") && last.contains("not started"), "{last}");
-    assert_eq!(c.state().installed_count(), 1);
+    assert_eq!(s.installed_count(), 1);
 }
 
 #[test]
 fn a_stopped_step_waits_for_resume_skip_or_cancel() {
-    let mut c = conv();
-    c.say("501 on 602, then 502 on 604, then 503 on 608", &[]);
-    c.say("yes", &[]);
-    let first = c.approve().unwrap();
+    let (mut s, mut c) = conv();
+    c.say(&s, "501 on 602, then 502 on 604, then 503 on 608", &[]);
+    c.say(&s, "yes", &[]);
+    let first = c.approve(&s).unwrap();
     c.started();
     c.failed(&first, "interrupted: stopped by the worker");
     c.step_ended(&first, "interrupted: stopped by the worker", true);
     assert!(c.sequence().unwrap().paused);
     assert!(c.messages().last().unwrap().text.contains("Stopped at step 1 of 3"));
-    assert_eq!(c.next_step(), None, "nothing starts by itself");
+    assert_eq!(c.next_step(&s), None, "nothing starts by itself");
     // Resume: the same step, after Approve.
-    let r = c.say("resume", &[]).clone();
+    let r = c.say(&s, "resume", &[]).clone();
     assert_eq!(r.verdict, Some(Verdict::Okay));
     assert!(r.text.contains("Resuming step 1 of 3: panel 501 to stud 602"), "{}", r.text);
-    assert_eq!(c.approve().unwrap(), first);
+    assert_eq!(c.approve(&s).unwrap(), first);
     c.started();
     // Stopped again; skip it: step 2 is offered.
     c.failed(&first, "interrupted: stopped by the worker");
     c.step_ended(&first, "interrupted: stopped by the worker", true);
-    let r = c.say("skip this one", &[]).clone();
+    let r = c.say(&s, "skip this one", &[]).clone();
     assert!(r.text.contains("Skipped step 1") && r.text.contains("step 2 of 3: panel 502 to stud 604"), "{}", r.text);
-    let second = c.approve().unwrap();
+    let second = c.approve(&s).unwrap();
     assert_eq!(second, task("502", "604"));
     c.started();
-    c.completed(&second).unwrap();
-    let third = c.next_step().unwrap();
+    crate::done(&mut s, &mut c, &second);
+    let third = c.next_step(&s).unwrap();
     assert_eq!(third, task("503", "608"));
     c.started();
     c.failed(&third, "interrupted: stopped by the worker");
     c.step_ended(&third, "interrupted: stopped by the worker", true);
     // Cancel: none of the rest.
-    let r = c.say("cancel the rest", &[]).clone();
+    let r = c.say(&s, "cancel the rest", &[]).clone();
     assert!(r.text.contains("Cancelled the rest of the sequence (1 steps not done)"), "{}", r.text);
     assert!(c.sequence().is_none() && matches!(c.approval(), ApprovalState::Idle));
-    assert_eq!(c.state().installed_count(), 1);
+    assert_eq!(s.installed_count(), 1);
 }
 
 #[test]
 fn a_step_the_site_no_longer_allows_ends_the_sequence_saying_why() {
-    let mut c = conv();
-    c.say("501 on 602, then 502 on 604", &[]);
-    c.say("yes", &[]);
-    let first = c.approve().unwrap();
+    let (mut s, mut c) = conv();
+    c.say(&s, "501 on 602, then 502 on 604", &[]);
+    c.say(&s, "yes", &[]);
+    let first = c.approve(&s).unwrap();
     c.started();
-    c.completed(&first).unwrap();
+    crate::done(&mut s, &mut c, &first);
     // Meanwhile 502 went up elsewhere (another worker, by hand).
-    let mut state = c.state().clone();
-    state.install(&task("502", "608")).unwrap();
-    c.set_state(state);
-    assert_eq!(c.next_step(), None);
+    s.install(&task("502", "608")).unwrap();
+    assert_eq!(c.next_step(&s), None);
     let last = &c.messages().last().unwrap().text;
     assert!(last.contains("Step 2 can't be done any more") && last.contains("502"), "{last}");
 }
 
 #[test]
 fn a_spanish_sequence_is_read_restated_and_resumed_in_spanish() {
-    let mut c = Conversation::new(TaskState::new(Site::drywall_lab()))
+    let s = TaskState::new(Site::drywall_lab());
+    let mut c = Conversation::new(s.site())
         .with_language(cobuild_dialogue::language::Language::Spanish);
-    let r = c.say("pon el panel 502 en el montante 604, luego el panel 503 en el montante 608", &[]).clone();
+    let r = c.say(&s, "pon el panel 502 en el montante 604, luego el panel 503 en el montante 608", &[]).clone();
     assert_eq!(steps(r.verdict.as_ref().unwrap()), pairs(&[("502", "604"), ("503", "608")]));
     assert!(r.text.contains("1. panel 502 en el montante 604"), "{}", r.text);
-    assert_eq!(c.say("sí", &[]).text, "OKAY!!!");
-    let first = c.approve().unwrap();
+    assert_eq!(c.say(&s, "sí", &[]).text, "OKAY!!!");
+    let first = c.approve(&s).unwrap();
     c.started();
     c.failed(&first, "parado");
     c.step_ended(&first, "parado", true);
-    let r = c.say("sigue", &[]).clone();
+    let r = c.say(&s, "sigue", &[]).clone();
     assert!(r.text.contains("Sigo con el paso 1 de 2"), "{}", r.text);
-    let r = c.say("instala todos los paneles de 4x8", &[]).clone();
+    let r = c.say(&s, "instala todos los paneles de 4x8", &[]).clone();
     assert!(matches!(r.verdict, Some(Verdict::ConfirmSequence { .. })), "{}", r.text);
 }

@@ -68,9 +68,10 @@ fn spanish_words_read_as_the_engines_own() {
 
 #[test]
 fn a_spanish_conversation_restates_with_the_ids_and_says_okay() {
-    let mut c = Conversation::new(TaskState::new(Site::drywall_lab())).with_language(Language::Spanish);
-    let sel = c.selections_for(&["501", "602"]);
-    let reply = c.say("pon este aquí", &sel).clone();
+    let mut s = TaskState::new(Site::drywall_lab());
+    let mut c = Conversation::new(s.site()).with_language(Language::Spanish);
+    let sel = &cobuild_dialogue::composer::Selection::of_ids(s.site(), &["501", "602"]);
+    let reply = c.say(&s, "pon este aquí", &sel).clone();
     assert_eq!(reply.verdict, Some(Verdict::Confirm { target: "501".into(), destination: "602".into() }));
     assert!(
         reply.text.contains("panel 501") && reply.text.contains("montante 602") && reply.text.ends_with("¿Es correcto?"),
@@ -79,19 +80,20 @@ fn a_spanish_conversation_restates_with_the_ids_and_says_okay() {
     );
     // Where it goes, in Spanish too (not the site's English area name).
     assert!(reply.text.contains("(la zona de más a la izquierda)") && !reply.text.contains("leftmost"), "{}", reply.text);
-    let mut c2 = Conversation::new(TaskState::new(Site::drywall_lab())).with_language(Language::Spanish);
-    let r = c2.say("pon el panel 502 en el montante 604", &[]).clone();
+    let s2 = TaskState::new(Site::drywall_lab());
+    let mut c2 = Conversation::new(s2.site()).with_language(Language::Spanish);
+    let r = c2.say(&s2, "pon el panel 502 en el montante 604", &[]).clone();
     assert!(r.text.contains("(la zona número 2 desde la izquierda)"), "{}", r.text);
     // What the worker said went in with the pointing, in Spanish.
     let worker = &c.messages()[0].text;
     assert!(worker.contains("(el ID del panel es 501)") && worker.contains("montante 602"), "{worker}");
     assert!(!c.approval().can_approve());
-    let okay = c.say("sí, correcto", &[]).clone();
+    let okay = c.say(&s, "sí, correcto", &[]).clone();
     assert_eq!(okay.text, "OKAY!!!");
     assert!(c.approval().can_approve());
-    let task = c.approve().unwrap();
+    let task = c.approve(&s).unwrap();
     assert!(c.messages().last().unwrap().text.starts_with("Aprobado."));
-    c.completed(&task).unwrap();
+    crate::done(&mut s, &mut c, &task);
     assert!(matches!(c.approval(), ApprovalState::Done { .. }));
     assert_eq!(
         c.messages().last().unwrap().text,
@@ -101,7 +103,8 @@ fn a_spanish_conversation_restates_with_the_ids_and_says_okay() {
 
 #[test]
 fn spanish_refusals_say_why_in_spanish() {
-    let mut c = Conversation::new(TaskState::new(Site::drywall_lab())).with_language(Language::Spanish);
+    let s = TaskState::new(Site::drywall_lab());
+    let mut c = Conversation::new(s.site()).with_language(Language::Spanish);
     let cases: [(&str, RejectionKind, &str); 4] = [
         (
             "pon el panel 504 en el montante 602",
@@ -117,14 +120,14 @@ fn spanish_refusals_say_why_in_spanish() {
         ),
     ];
     for (said, kind, words) in cases {
-        let reply = c.say(said, &[]).clone();
+        let reply = c.say(&s, said, &[]).clone();
         assert_eq!(reply.verdict, Some(Verdict::Reject(kind)), "{said}: {}", reply.text);
         assert!(reply.text.contains(words), "{said}: {}", reply.text);
     }
-    let reply = c.say("el panel 501 o el panel 503 en el montante 602", &[]).clone();
+    let reply = c.say(&s, "el panel 501 o el panel 503 en el montante 602", &[]).clone();
     assert_eq!(reply.verdict, Some(Verdict::Clarify));
     assert!(reply.text.starts_with("Has dicho panel 501 o panel 503: ¿cuál de ellos?"), "{}", reply.text);
-    let reply = c.say("instala el panel 501", &[]).clone();
+    let reply = c.say(&s, "instala el panel 501", &[]).clone();
     assert_eq!(reply.verdict, Some(Verdict::Clarify));
     assert!(reply.text.starts_with("¿Dónde lo instalo?"), "{}", reply.text);
 }
@@ -194,19 +197,20 @@ fn a_language_model_is_asked_for_spanish_and_the_guard_answers_in_spanish() {
         json_reply(completion("OKAY!!!", Some(task_call("confirm", Some("501"), Some("602"))))),
     ]);
     let llm = crate::llm::client(&server);
-    let mut c = Conversation::new(TaskState::new(Site::drywall_lab())).with_language(Language::Spanish);
+    let mut s = TaskState::new(Site::drywall_lab());
+    let mut c = Conversation::new(s.site()).with_language(Language::Spanish);
     let p = cobuild_dialogue::prompt::DEFAULT_PROMPT;
-    let sel = c.selections_for(&["501", "602"]);
-    let r = c.say_with_llm("pon este aquí", &sel, &llm, p, &mut |_| {}).clone();
+    let sel = &cobuild_dialogue::composer::Selection::of_ids(s.site(), &["501", "602"]);
+    let r = c.say_with_llm(&s, "pon este aquí", &sel, &llm, p, &mut |_| {}).clone();
     assert_eq!(r.verdict, Some(Verdict::Confirm { target: "501".into(), destination: "602".into() }));
     assert_eq!(r.text, "Quieres el panel 501 en el montante 602. ¿Es correcto?");
-    let r = c.say_with_llm("sí", &[], &llm, p, &mut |_| {}).clone();
+    let r = c.say_with_llm(&s, "sí", &[], &llm, p, &mut |_| {}).clone();
     assert_eq!(r.text, "OKAY!!!");
-    c.approve().unwrap();
-    let r = c.say_with_llm("y el panel 504 en el 602", &[], &llm, p, &mut |_| {}).clone();
-    // (The robot is busy with 501 on the conversation's own state: it says so.)
+    c.approve(&s).unwrap();
+    let r = c.say_with_llm(&s, "y el panel 504 en el 602", &[], &llm, p, &mut |_| {}).clone();
+    // (The robot is busy with 501: it says so.)
     assert!(r.text.starts_with("Todavía estoy instalando el panel 501"), "{}", r.text);
-    c.completed(&cobuild_task::Task { target: "501".into(), destination: "602".into() }).unwrap();
+    crate::done(&mut s, &mut c, &cobuild_task::Task { target: "501".into(), destination: "602".into() });
     let reqs = server.requests.lock().unwrap().clone();
     let system = reqs[0].body["messages"][0]["content"].as_str().unwrap();
     assert!(system.contains("The worker speaks Spanish. Answer in Spanish"), "{system}");
@@ -222,9 +226,10 @@ fn a_language_models_wrong_proposal_is_refused_in_spanish() {
         Some(task_call("instruct", Some("504"), Some("602"))),
     ))]);
     let llm = crate::llm::client(&server);
-    let mut c = Conversation::new(TaskState::new(Site::drywall_lab())).with_language(Language::Spanish);
+    let s = TaskState::new(Site::drywall_lab());
+    let mut c = Conversation::new(s.site()).with_language(Language::Spanish);
     let r = c
-        .say_with_llm("el panel 504 en el 602", &[], &llm, cobuild_dialogue::prompt::DEFAULT_PROMPT, &mut |_| {})
+        .say_with_llm(&s, "el panel 504 en el 602", &[], &llm, cobuild_dialogue::prompt::DEFAULT_PROMPT, &mut |_| {})
         .clone();
     assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::MismatchedPairing)));
     assert!(r.text.starts_with("No puedo hacerlo: El panel 504 es de 4x4"), "{}", r.text);
@@ -249,7 +254,8 @@ fn how_a_task_ended_is_told_in_spanish() {
         stopped.reason(&task, &cobuild_task::Trade::drywall()).unwrap(),
         "interrupted: stopped by the worker during carry; the gripper still holds panel 501"
     );
-    let mut c = Conversation::new(TaskState::new(Site::drywall_lab())).with_language(Language::Spanish);
+    let s = TaskState::new(Site::drywall_lab());
+    let mut c = Conversation::new(s.site()).with_language(Language::Spanish);
     c.failed(&task, &stopped.told(&task, c.ends(), &cobuild_task::Trade::drywall()).unwrap());
     assert!(
         c.messages().last().unwrap().text.starts_with("No he podido instalar el panel 501 en el montante 602: interrumpido"),
@@ -263,10 +269,11 @@ fn how_a_task_ended_is_told_in_spanish() {
 /// nothing it has, stays.
 #[test]
 fn hundreds_written_beside_the_rest_are_the_id_they_stand_for() {
-    let mut c = Conversation::new(TaskState::new(Site::drywall_lab())).with_language(Language::Spanish);
-    let r = c.say("Pon el panel 5003 en el montante 608.", &[]).clone();
+    let s = TaskState::new(Site::drywall_lab());
+    let mut c = Conversation::new(s.site()).with_language(Language::Spanish);
+    let r = c.say(&s, "Pon el panel 5003 en el montante 608.", &[]).clone();
     assert_eq!(r.verdict, Some(Verdict::Confirm { target: "503".into(), destination: "608".into() }));
-    let r = c.say("el panel 5007 en el montante 608", &[]).clone();
+    let r = c.say(&s, "el panel 5007 en el montante 608", &[]).clone();
     assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::NotPresent)), "{}", r.text);
     assert!(r.text.contains("5007"), "{}", r.text);
 }

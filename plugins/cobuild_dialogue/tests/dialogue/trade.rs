@@ -76,14 +76,15 @@ fn sizes_and_places_are_read_with_the_trades_words() {
 
 #[test]
 fn the_guard_hears_the_trades_roles_in_a_conversation() {
-    let mut c = Conversation::new(TaskState::new(ceiling_lab()));
+    let s = TaskState::new(ceiling_lab());
+    let mut c = Conversation::new(s.site());
     // A target named as a cell: the guard refuses it as the wrong role.
-    let r = c.say("put tile 502 in cell 501", &[]).clone();
+    let r = c.say(&s, "put tile 502 in cell 501", &[]).clone();
     assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::NotPresent)), "{}", r.text);
-    let r = c.say("put tile 501 in cell 777", &[]).clone();
+    let r = c.say(&s, "put tile 501 in cell 777", &[]).clone();
     assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::NotPresent)), "{}", r.text);
     assert!(r.text.contains("There is no cell 777 on this site"), "the trade's noun: {}", r.text);
-    let r = c.say("put tile 501 in cell 602", &[]).clone();
+    let r = c.say(&s, "put tile 501 in cell 602", &[]).clone();
     assert_eq!(
         r.verdict,
         Some(Verdict::Confirm { target: "501".into(), destination: "602".into() }),
@@ -103,8 +104,9 @@ voice_lead = "Lay the ceiling tile into the grid cell."
     )
     .unwrap();
     let site = Site::drywall_lab().with_trade(trade.clone());
-    let mut c = Conversation::new(TaskState::new(site));
-    let r = c.say("tile 501 in cell 602", &[]).clone();
+    let s = TaskState::new(site);
+    let mut c = Conversation::new(s.site());
+    let r = c.say(&s, "tile 501 in cell 602", &[]).clone();
     assert_eq!(r.text, "You want me to lay tile 501 into cell 602 (leftmost area). Is that correct?");
     // What the trade doesn't change stays, with its nouns.
     let replies = Language::English.replies_for(&trade).unwrap();
@@ -146,15 +148,16 @@ other_role = "{id} es una {actual}, no una {asked}."
         .unwrap(),
     );
     let site = Site::drywall_lab().with_trade(trade.clone());
-    let mut c = Conversation::new(TaskState::new(site.clone())).with_language(Language::Spanish);
-    let r = c.say("pon la loseta quinientos dos en la celda seiscientos cuatro", &[]).clone();
+    let s = TaskState::new(site.clone());
+    let mut c = Conversation::new(s.site()).with_language(Language::Spanish);
+    let r = c.say(&s, "pon la loseta quinientos dos en la celda seiscientos cuatro", &[]).clone();
     assert!(r.text.starts_with("Quieres que coloque la loseta 502 en la celda 604"), "{}", r.text);
     // A panel of the site named as a cell, in Spanish: the trade's roles.
-    let r = c.say("no, pon la loseta 502 en la celda 501", &[]).clone();
+    let r = c.say(&s, "no, pon la loseta 502 en la celda 501", &[]).clone();
     assert!(matches!(r.verdict, Some(Verdict::Reject(RejectionKind::NotPresent))), "{:?} {}", r.verdict, r.text);
     assert!(r.text.contains("501 es una loseta, no una celda."), "{}", r.text);
     // What the trade doesn't say stays Spanish.
-    assert_eq!(c.say("sí", &[]).text, "Todavía no hay ninguna tarea que confirmar. ¿Qué panel instalo, y dónde?");
+    assert_eq!(c.say(&s, "sí", &[]).text, "Todavía no hay ninguna tarea que confirmar. ¿Qué panel instalo, y dónde?");
     // Without a Spanish part, Spanish falls back on the language's own words.
     assert_eq!(Language::Spanish.replies_for(ceiling_lab().trade()).unwrap(), Language::Spanish.replies());
     trade.languages.get_mut("es").unwrap().replies = toml::from_str("confrim = \"x\"").unwrap();

@@ -9,11 +9,12 @@ fn the_conversation_is_saved_with_the_journal_and_survives_a_restart() {
     let site = Site::drywall_lab();
     {
         let mut journal = Journal::open(&path, &site).unwrap();
-        let mut c = Conversation::new(TaskState::new(site.clone()));
-        let sel = c.selections_for(&["501", "602"]);
-        c.say("install this here", &sel);
+        let s = TaskState::new(site.clone());
+        let mut c = Conversation::new(s.site());
+        let sel = &cobuild_dialogue::composer::Selection::of_ids(s.site(), &["501", "602"]);
+        c.say(&s, "install this here", &sel);
         assert_eq!(c.save_to(&mut journal).unwrap(), 2);
-        c.say("yes", &[]);
+        c.say(&s, "yes", &[]);
         assert_eq!(c.save_to(&mut journal).unwrap(), 2, "only what is new");
         assert_eq!(c.save_to(&mut journal).unwrap(), 0);
     }

@@ -263,7 +263,7 @@ fn the_teleport_arc_lands_on_the_floor_ahead_and_the_panel_faces_the_worker() {
 /// Two pointable boxes (panel 501 at x = 0, stud 602 at x = 2), 3 m ahead,
 /// the dialogue on the TOML drywall lab, and the XR glue.
 fn app() -> HeadlessApp {
-    let conv = Conversation::new(TaskState::new(Site::drywall_lab()));
+    let conv = Conversation::new(&Site::drywall_lab());
     Headless::new()
         .with_assets()
         .frame(Duration::from_millis(20))
@@ -274,7 +274,8 @@ fn app() -> HeadlessApp {
                 XrPlugin::default(),
                 cobuild_voice::VoicePlugin::default(),
             ))
-            .insert_resource(Dialogue::new(conv));
+            .insert_resource(Dialogue::new(conv))
+            .insert_resource(cobuild_session::SiteTasks::new(TaskState::new(Site::drywall_lab())));
             let w = app.world_mut();
             for (id, role, x) in [
                 ("501", Role::Target, 0.0),
@@ -517,7 +518,7 @@ fn the_probe_on_a_machine_without_a_headset_says_why() {
 fn panel_app() -> (HeadlessApp, Entity, Entity) {
     use bevy::ecs::system::RunSystemOnce as _;
     let mut h = {
-        let conv = Conversation::new(TaskState::new(Site::drywall_lab()));
+        let conv = Conversation::new(&Site::drywall_lab());
         Headless::new()
             .with_assets()
             .frame(Duration::from_millis(20))
@@ -540,7 +541,8 @@ fn panel_app() -> (HeadlessApp, Entity, Entity) {
                         cobuild_chat::ChatPlugin::default(),
                         XrPlugin::default(),
                     ))
-                    .insert_resource(Dialogue::new(conv));
+                    .insert_resource(Dialogue::new(conv))
+            .insert_resource(cobuild_session::SiteTasks::new(TaskState::new(Site::drywall_lab())));
             })
     };
     let w = h.app.world_mut();
