@@ -118,7 +118,8 @@ pub struct ScreenshotSequence {
     queue: std::collections::VecDeque<(String, u32)>,
     in_flight: bool,
     seen_turns: usize,
-    seen_phase: Option<cobuild_robot::prelude::Phase>,
+    /// Each moving robot's phase at the last frame.
+    seen_phases: std::collections::HashMap<Entity, cobuild_robot::prelude::Phase>,
     seen_done: usize,
     pub failed: bool,
 }
@@ -140,7 +141,7 @@ impl ScreenshotSequence {
             queue: [("site".to_string(), if vr { 90 } else { 4 })].into(),
             in_flight: false,
             seen_turns: 0,
-            seen_phase: None,
+            seen_phases: Default::default(),
             seen_done: 0,
             failed: false,
         }
@@ -161,30 +162,41 @@ pub(super) fn screenshot_sequence(
     dialogue: Res<Dialogue>,
     tasks: Res<SiteTasks>,
     scripted: Res<ScriptedMessages>,
-    motions: Query<&cobuild_robot::prelude::RobotMotion>,
+    motions: Query<(Entity, &cobuild_robot::prelude::RobotMotion, Option<&cobuild_session::RobotName>)>,
+    robots: Query<(), With<cobuild_robot::RobotRoot>>,
     mut time: ResMut<Time<Virtual>>,
     ready: Res<RenderReady>,
     issues: Option<Res<super::issues::IssueCaptures>>,
     mut exit: MessageWriter<AppExit>,
 ) {
     use std::sync::atomic::Ordering;
-    // Steps, whether or not a shot is under way.
-    let phase = motions.iter().next().and_then(|m| m.phase());
-    if phase != seq.seen_phase {
-        seq.seen_phase = phase;
-        if let Some(p) = phase {
-            seq.queue.push_back((p.label().replace(' ', "-"), 1));
+    // Steps, whether or not a shot is under way: each phase of each robot's
+    // motion (named by the robot where the app has several).
+    let several = robots.iter().count() > 1;
+    let mut phases = std::collections::HashMap::new();
+    for (e, motion, name) in &motions {
+        let Some(p) = motion.phase() else { continue };
+        phases.insert(e, p);
+        if seq.seen_phases.get(&e) != Some(&p) {
+            let label = p.label().replace(' ', "-");
+            let label = match name {
+                Some(n) if several => format!("{}-{label}", n.0),
+                _ => label,
+            };
+            seq.queue.push_back((label, 1));
         }
     }
+    let moving = !phases.is_empty();
+    seq.seen_phases = phases;
     let turns = dialogue.robot_turns();
     if turns > seq.seen_turns {
         seq.seen_turns = turns;
-        if phase.is_none() {
+        if !moving {
             seq.queue.push_back(("robot-reply".into(), 4));
         }
     }
     let installed = tasks.state().installed_count();
-    if installed > seq.seen_done && phase.is_none() {
+    if installed > seq.seen_done && !moving {
         seq.seen_done = installed;
         seq.queue.push_back((format!("installed-{installed}"), 12));
     }
@@ -241,7 +253,7 @@ pub(super) fn screenshot_sequence(
     );
     // (An issue's snapshot still being written holds the exit too.)
     let capturing = issues.is_some_and(|c| c.pending() > 0);
-    if scripted.0.is_empty() && idle && phase.is_none() && seq.next > 0 && !capturing {
+    if scripted.0.is_empty() && idle && !moving && seq.next > 0 && !capturing {
         exit.write(if seq.failed {
             AppExit::error()
         } else {

@@ -165,7 +165,7 @@ fn a_task_stopped_in_the_app_is_recorded_once_and_exported_once() {
     let journal = dir.path().join("lab.sqlite");
     let mut h = issues_session(&journal, &[], false);
     let task = Task { target: "504".into(), destination: "606".into() };
-    h.send(TaskApproved(task.clone()));
+    h.send(TaskApproved { task: task.clone(), robot: None });
     until_phase(&mut h, Phase::Carry);
     h.send(cobuild_dialogue::StopRequested);
     step_until(&mut h, "the task to end", |w| {

@@ -118,7 +118,7 @@ fn tasks_that_end_while_the_model_answers_are_known_to_the_session_the_planner_a
     let task = |t: &str, d: &str| Task { target: t.into(), destination: d.into() };
 
     // 1. Stopped during a reply: the gripper holds panel 504.
-    h.send(TaskApproved(task("504", "606")));
+    h.send(TaskApproved { task: task("504", "606"), robot: None });
     until_phase(&mut h, Phase::Carry);
     ask(&mut h);
     h.send(StopRequested);
@@ -137,7 +137,7 @@ fn tasks_that_end_while_the_model_answers_are_known_to_the_session_the_planner_a
     // 2. Failed during a reply: the planner, on the session's state and the
     //    robot's hold, refuses another panel.
     ask(&mut h);
-    h.send(TaskApproved(task("501", "602")));
+    h.send(TaskApproved { task: task("501", "602"), robot: None });
     step_until(&mut h, "the refusal", |w| {
         w.resource::<SessionJournal>().events().unwrap().last().is_some_and(|e| e.kind == EventKind::Failed)
     });
@@ -147,7 +147,7 @@ fn tasks_that_end_while_the_model_answers_are_known_to_the_session_the_planner_a
     assert!(reason.contains("the gripper still holds panel 504"), "{reason}");
 
     // 3. Completed during a reply: the robot carries on from where it stopped.
-    h.send(TaskApproved(task("504", "606")));
+    h.send(TaskApproved { task: task("504", "606"), robot: None });
     step_until(&mut h, "the start", |w| app_robot::any_job(w, |j| j.executing().is_some()));
     ask(&mut h);
     step_until(&mut h, "the panel installed", |w| w.resource::<SiteTasks>().state().installed_count() == 1);

@@ -449,8 +449,8 @@ fn task_clock(
     mut approved: MessageReader<TaskApproved>,
     mut ended: MessageReader<TaskEnded>,
 ) {
-    for TaskApproved(t) in approved.read() {
-        chat.task_started = Some((t.clone(), time.elapsed()));
+    for a in approved.read() {
+        chat.task_started = Some((a.task.clone(), time.elapsed()));
     }
     let done: Vec<Task> = ended.read().map(|e| e.task.clone()).collect();
     if chat

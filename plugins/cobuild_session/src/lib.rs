@@ -93,7 +93,8 @@ fn apply_ends(mut tasks: ResMut<SiteTasks>, mut ended: MessageReader<TaskEnded>)
         if e.end == TaskEnd::Completed
             && let Err(r) = tasks.install(&e.task)
         {
-            error!("session: robot {} reported {} done, but the site refuses it: {r}", e.robot, e.task);
+            let robot = e.robot.map_or_else(|| "none".to_owned(), |r| r.to_string());
+            error!("session: robot {robot} reported {} done, but the site refuses it: {r}", e.task);
         }
     }
 }
@@ -136,17 +137,17 @@ fn record(
             error!("session: {e}");
         }
     };
-    for TaskApproved(task) in approved.read() {
-        log(j.append(EventKind::Approved, task, "approved in the chat").map(drop));
+    for a in approved.read() {
+        log(j.append(EventKind::Approved, &a.task, "approved in the chat").map(drop));
     }
     // Where the app has several robots, each event names the one.
     let several = names.iter().count() > 1;
-    let who = |robot: Entity| match names.get(robot) {
-        Ok(n) if several => n.0.clone(),
+    let who = |robot: Option<Entity>| match robot.map(|r| names.get(r)) {
+        Some(Ok(n)) if several => n.0.clone(),
         _ => "the robot".to_owned(),
     };
     for s in started.read() {
-        log(j.append(EventKind::Started, &s.task, &format!("{} started", who(s.robot))).map(drop));
+        log(j.append(EventKind::Started, &s.task, &format!("{} started", who(Some(s.robot)))).map(drop));
     }
     for e in ended.read() {
         let note = e.reason(tasks.site().trade()).unwrap_or_else(|| format!("installed by {}", who(e.robot)));

@@ -7,9 +7,15 @@
 use bevy::prelude::*;
 use cobuild_task::{EventKind, Task};
 
-/// The worker approved this task; a robot may execute it.
+/// The worker approved `task`, for `robot`: the one the guard gave it to
+/// (the robot the worker named, else the nearest that reaches it), by its
+/// name on the site; `None` on a site whose robots have no names (one robot,
+/// or an app without robots), where the robot free to take it does.
 #[derive(Message, Clone, Debug, PartialEq)]
-pub struct TaskApproved(pub Task);
+pub struct TaskApproved {
+    pub task: Task,
+    pub robot: Option<crate::RobotName>,
+}
 
 /// `robot` started executing `task`.
 #[derive(Message, Clone, Debug, PartialEq)]
@@ -20,11 +26,11 @@ pub struct TaskStarted {
 
 /// `task` ended on `robot`, once, however it ended. A task that could not
 /// start (no plan, no robot) ends too, with the robot that was asked, or
-/// [`Entity::PLACEHOLDER`] where there was none.
+/// `None` where there was none.
 #[derive(Message, Clone, Debug, PartialEq)]
 pub struct TaskEnded {
     pub task: Task,
-    pub robot: Entity,
+    pub robot: Option<Entity>,
     pub end: TaskEnd,
 }
 

@@ -16,11 +16,16 @@ use crate::mock::{MockServer, Step, delta, finish, tool_delta};
 /// The dialogue in a session on the drywall lab (its state and journal the
 /// session's).
 fn app(settings: DialogueSettings) -> HeadlessApp {
-    let site = Site::drywall_lab();
+    app_on(TaskState::new(Site::drywall_lab()), settings)
+}
+
+/// The dialogue in a session on `state`.
+fn app_on(state: TaskState, settings: DialogueSettings) -> HeadlessApp {
+    let site = state.site().clone();
     let conv = Conversation::new(&site);
     let journal = Journal::in_memory(&site).unwrap();
     Headless::new().build_with(move |app| {
-        app.add_plugins(SessionPlugin::new(TaskState::new(site), journal))
+        app.add_plugins(SessionPlugin::new(state, journal))
             .add_plugins(DialoguePlugin { settings })
             .insert_resource(Dialogue::new(conv));
     })
@@ -28,7 +33,7 @@ fn app(settings: DialogueSettings) -> HeadlessApp {
 
 /// A robot's report about `task`.
 fn ended(task: &Task, end: TaskEnd) -> TaskEnded {
-    TaskEnded { task: task.clone(), robot: Entity::PLACEHOLDER, end }
+    TaskEnded { task: task.clone(), robot: None, end }
 }
 
 fn started(task: &Task) -> TaskStarted {
@@ -73,7 +78,7 @@ fn robot_at_work(h: &mut HeadlessApp, reply: fn(&mut HeadlessApp) -> Vec<RobotRe
     assert_eq!(reply(h)[0].0.text, "OKAY!!!");
     h.send(ApproveRequested);
     h.step();
-    assert_eq!(h.drain::<TaskApproved>(), [TaskApproved(task.clone())]);
+    assert_eq!(h.drain::<TaskApproved>(), [TaskApproved { task: task.clone(), robot: None }]);
     h.send(started(&task));
     h.step();
     assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Executing { .. }));
@@ -113,7 +118,7 @@ fn the_next_message_after_a_report_is_answered(h: &mut HeadlessApp, reply: fn(&m
     assert_eq!(reply(h)[0].0.text, "OKAY!!!");
     h.send(ApproveRequested);
     h.step();
-    assert_eq!(h.drain::<TaskApproved>(), [TaskApproved(Task { target: "502".into(), destination: "604".into() })]);
+    assert_eq!(h.drain::<TaskApproved>(), [TaskApproved { task: Task { target: "502".into(), destination: "604".into() }, robot: None }]);
     // What the conversation would refuse is refused on the session's state:
     // 501 is up.
     assert_eq!(h.resource::<SiteTasks>().state().installed_count(), 1);
@@ -154,6 +159,30 @@ fn a_message_in_the_frame_after_a_task_ends_is_answered_by_the_model() {
     let mut h = with_robot_reports(llm_app(&server));
     the_next_message_after_a_report_is_answered(&mut h, until_replied);
     assert_eq!(server.count(), 5, "every turn went to the model");
+}
+
+/// An approval names the robot the guard gave the task to — the one the
+/// worker named, else the nearest that reaches — for the robots' jobs.
+#[test]
+fn an_approval_names_the_robot_it_is_for() {
+    for (said, robot) in [("panel 502 on stud 604", "robot1"), ("robot two, panel 502 on stud 604", "robot2")] {
+        let mut h = app_on(crate::robots::two_robots(), DialogueSettings::default());
+        send(&mut h, said, &[]);
+        h.step();
+        send(&mut h, "yes", &[]);
+        h.step();
+        h.send(ApproveRequested);
+        h.step();
+        let approved = h.drain::<TaskApproved>();
+        assert_eq!(
+            approved,
+            [TaskApproved {
+                task: Task { target: "502".into(), destination: "604".into() },
+                robot: Some(cobuild_session::RobotName(robot.into())),
+            }],
+            "{said}"
+        );
+    }
 }
 
 /// A headless app whose dialogue asks the scripted server.
@@ -213,7 +242,7 @@ fn the_offline_flow_runs_frame_by_frame_to_an_approved_task() {
         target: "501".into(),
         destination: "602".into(),
     };
-    assert_eq!(h.drain::<TaskApproved>(), [TaskApproved(task.clone())]);
+    assert_eq!(h.drain::<TaskApproved>(), [TaskApproved { task: task.clone(), robot: None }]);
     assert!(!h.resource::<Dialogue>().can_approve(), "approved once");
 
     h.send(started(&task));

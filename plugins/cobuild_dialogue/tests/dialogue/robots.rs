@@ -11,7 +11,7 @@ use cobuild_task::{Reach, RejectionKind, Site, SiteRobot, TaskState};
 
 /// The lab with robot1 along the left half of the wall and robot2 along the
 /// right, 1.35 m out, each reaching 1.9 m from its track.
-fn two_robots() -> TaskState {
+pub(crate) fn two_robots() -> TaskState {
     let robot = |name: &str, from: f64, to: f64| SiteRobot {
         name: name.into(),
         reach: Some(Reach { from: [from, -1.35, 0.5], to: [to, -1.35, 0.5], radius: 1.9 }),

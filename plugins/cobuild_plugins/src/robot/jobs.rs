@@ -320,15 +320,16 @@ fn plan_tasks(
         RobotLine::say(line, said);
         job.stage = Stage::Planned { task, plan, pp, around };
     }
-    for TaskApproved(task) in approved.read() {
-        let chosen = chosen_robot(&site, &dialogue, task);
-        match taker(&robots, task, chosen.as_deref()).and_then(|e| robots.get_mut(e).ok()) {
+    // An approved task goes to the robot the dialogue approved it for.
+    for TaskApproved { task, robot } in approved.read() {
+        let chosen = robot.as_ref().map(|r| r.0.as_str());
+        match taker(&robots, task, chosen).and_then(|e| robots.get_mut(e).ok()) {
             Some((_, _, _, mut job, ..)) => job.approved = Some(task.clone()),
             None => {
                 let reason = status.error.clone().unwrap_or_else(|| "no robot is in the scene".into());
                 ended.write(TaskEnded {
                     task: task.clone(),
-                    robot: Entity::PLACEHOLDER,
+                    robot: None,
                     end: TaskEnd::Failed { cause: FailCause::NoRobot(reason), motion: None },
                 });
             }
@@ -449,7 +450,7 @@ fn execute_approved(
         }
         let fail = |cause: FailCause| TaskEnded {
             task: task.clone(),
-            robot,
+            robot: Some(robot),
             end: TaskEnd::Failed { cause, motion: None },
         };
         // With a site authority, only a task it gave this worker starts.
@@ -572,7 +573,7 @@ fn close_tasks(
         let Stage::Executing { task } = std::mem::take(&mut job.stage) else { continue };
         info!("robot: {task} done");
         RobotLine::say(line, format!("{noun} {} is installed on {dest} {}.", task.target, task.destination));
-        ended.write(TaskEnded { task, robot: d.robot, end: TaskEnd::Completed });
+        ended.write(TaskEnded { task, robot: Some(d.robot), end: TaskEnd::Completed });
     }
     for s in stopped.read() {
         let Ok((mut job, line)) = robots.get_mut(s.robot) else { continue };
@@ -600,6 +601,6 @@ fn close_tasks(
             Some(StopCause::Fail(cause)) => TaskEnd::Failed { cause, motion: Some(motion) },
         };
         RobotLine::say(line, format!("Stopped: {}", end.reason(&task, site.site().trade()).unwrap_or_default()));
-        ended.write(TaskEnded { task, robot: s.robot, end });
+        ended.write(TaskEnded { task, robot: Some(s.robot), end });
     }
 }

@@ -17,7 +17,7 @@ fn session(journal: Journal) -> HeadlessApp {
 }
 
 fn ended(t: &Task, robot: Entity, end: TaskEnd) -> TaskEnded {
-    TaskEnded { task: t.clone(), robot, end }
+    TaskEnded { task: t.clone(), robot: Some(robot), end }
 }
 
 #[test]
@@ -62,7 +62,7 @@ fn the_journal_kind_of_each_end_follows_from_its_type_and_recovery_agrees() {
         ),
     ];
     for (t, end, _) in &cases {
-        h.send(TaskApproved(t.clone()));
+        h.send(TaskApproved { task: t.clone(), robot: None });
         h.send(TaskStarted { task: t.clone(), robot });
         h.step();
         h.send(ended(t, robot, end.clone()));
