@@ -362,7 +362,11 @@ fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
     let sim = (config.robot_backend == config::RobotBackend::Ros && config.ros.spawn_sim)
         .then(|| ros::spawn_sim(&config, args))
         .transpose()?;
-    let recorder = args.record.as_ref().map(|p| record::Recorder::create(p, &site)).transpose()?;
+    let recorder = args
+        .record
+        .as_ref()
+        .map(|p| record::Recorder::create(p, &site, &robot::robot_specs(&config)))
+        .transpose()?;
     let mut app = if args.headless {
         if let Some(n) = &session.notice {
             println!("cobuild: {n}");

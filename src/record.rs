@@ -1,13 +1,16 @@
 //! `--record FILE` and `cobuild replay FILE`.
 //!
-//! A record is JSON lines: a header (the site's name and fingerprint), then
+//! A record is JSON lines: a header (the site's name and fingerprint, and
+//! the robots the session had: each one's name, description and placement),
+//! then
 //! what the worker did, as the dialogue got it — each message sent (its words,
 //! as typed or heard, and what was pointed at), each Approve and Stop — at the
 //! session's clock, and after every task that ended (and at exit) the state it
 //! left: what is installed, the conversation, where each panel stands. Each
 //! line is flushed as it is written: a crash loses nothing recorded.
 //!
-//! Replay runs the same plugins headless on a fixed 60 Hz clock, gives the
+//! Replay runs the same plugins headless, on the recorded robots, on a fixed
+//! 60 Hz clock, gives the
 //! dialogue the same inputs at the same moments, holds its clock while the
 //! planner works (so a motion starts when it did), and compares the state it
 //! ends in with the last one recorded.
@@ -35,6 +38,10 @@ pub enum Line {
         version: u32,
         site: String,
         fingerprint: String,
+        /// The session's robots (none in a version 1 record: those replay on
+        /// the built-in arm).
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        robots: Vec<RecordedRobot>,
     },
     Send {
         t: f64,
@@ -49,6 +56,61 @@ pub enum Line {
         t: f64,
     },
     State(Snapshot),
+}
+
+/// A robot of the recorded session, as a replay loads it again (a
+/// description's files by the paths they had).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RecordedRobot {
+    pub name: String,
+    /// The URDF or xacro file; `None`: the built-in arm.
+    pub file: Option<PathBuf>,
+    #[serde(default)]
+    pub xacro_args: Vec<String>,
+    #[serde(default)]
+    pub package_paths: Vec<PathBuf>,
+    pub joint_limits: Option<PathBuf>,
+    pub tool_link: Option<String>,
+    pub placement: cobuild_robot::placement::Placement,
+    pub payload_kg: Option<f64>,
+    pub park: Option<Vec<f64>>,
+}
+
+impl From<&cobuild_plugins::robot::SiteRobotSpec> for RecordedRobot {
+    fn from(r: &cobuild_plugins::robot::SiteRobotSpec) -> Self {
+        let d = &r.description;
+        RecordedRobot {
+            name: r.name.clone(),
+            file: d.file.clone(),
+            xacro_args: d.xacro_args.clone(),
+            package_paths: d.package_paths.clone(),
+            joint_limits: d.joint_limits.clone(),
+            tool_link: d.tool_link.clone(),
+            placement: d.placement.clone(),
+            payload_kg: d.payload_kg,
+            park: r.park.clone(),
+        }
+    }
+}
+
+impl RecordedRobot {
+    /// The robot, placed as it was (driven locally: a replay has no ROS).
+    pub fn spec(&self) -> cobuild_plugins::robot::SiteRobotSpec {
+        let mut spec = cobuild_plugins::robot::SiteRobotSpec::new(
+            self.name.clone(),
+            cobuild_robot::RobotDescription {
+                file: self.file.clone(),
+                xacro_args: self.xacro_args.clone(),
+                package_paths: self.package_paths.clone(),
+                joint_limits: self.joint_limits.clone(),
+                tool_link: self.tool_link.clone(),
+                placement: self.placement.clone(),
+                payload_kg: self.payload_kg,
+            },
+        );
+        spec.park = self.park.clone();
+        spec
+    }
 }
 
 /// What a session left.
@@ -151,14 +213,20 @@ impl Snapshot {
 pub struct Recorder(Arc<Mutex<std::io::BufWriter<std::fs::File>>>);
 
 impl Recorder {
-    pub fn create(path: &Path, site: &Site) -> Result<Recorder, StartError> {
+    /// A record of a session on `site` with `robots`.
+    pub fn create(
+        path: &Path,
+        site: &Site,
+        robots: &[cobuild_plugins::robot::SiteRobotSpec],
+    ) -> Result<Recorder, StartError> {
         let f = std::fs::File::create(path)
             .map_err(|source| StartError::File { path: path.to_owned(), doing: "create", source })?;
         let r = Recorder(Arc::new(Mutex::new(std::io::BufWriter::new(f))));
         r.write(&Line::Header {
-            version: 1,
+            version: 2,
             site: site.name().to_string(),
             fingerprint: format!("{:016x}", site.fingerprint()),
+            robots: robots.iter().map(RecordedRobot::from).collect(),
         });
         Ok(r)
     }
@@ -262,7 +330,7 @@ pub fn replay(
     source: &str,
 ) -> Result<Snapshot, StartError> {
     let Some(Line::Header {
-        fingerprint, site, ..
+        fingerprint, site, robots, ..
     }) = lines.first()
     else {
         return Err(StartError::Record(format!("{source}: no header line")));
@@ -286,7 +354,12 @@ pub fn replay(
         state,
         loaded.bim,
         journal,
-        vec![cobuild_plugins::robot::SiteRobotSpec::new("robot", Default::default())],
+        if robots.is_empty() {
+            eprintln!("cobuild replay: {source} names no robots (an older record): replayed on the built-in arm");
+            vec![cobuild_plugins::robot::SiteRobotSpec::new("robot", Default::default())]
+        } else {
+            robots.iter().map(RecordedRobot::spec).collect()
+        },
     );
     let mut app = crate::headless::ready(app);
     let end = lines

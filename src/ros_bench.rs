@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
 use cobuild_robot::prelude::*;
-use cobuild_ros::{RosPlugin, RosSettings, first_link};
+use cobuild_ros::{RosLink, RosPlugin, RosSettings};
 
 use crate::StartError;
 
@@ -47,6 +47,12 @@ fn app(ros: Option<RosSettings>) -> App {
     crate::headless::ready(app)
 }
 
+/// The link of the bench's one robot (none before the bridge made it).
+fn link(app: &mut App) -> Option<RosLink> {
+    let mut q = app.world_mut().query::<&RosLink>();
+    q.single(app.world()).ok().cloned()
+}
+
 struct Sim(Child);
 
 impl Drop for Sim {
@@ -75,7 +81,7 @@ fn run_frames(app: &mut App, secs: f64) -> (f64, Vec<f64>, Vec<f64>, u64) {
     let mut next = Instant::now();
     while t0.elapsed().as_secs_f64() < secs {
         app.update();
-        if let Some(link) = first_link(app.world_mut())
+        if let Some(link) = link(app)
             && link.received != last_received
         {
             last_received = link.received;
@@ -88,7 +94,7 @@ fn run_frames(app: &mut App, secs: f64) -> (f64, Vec<f64>, Vec<f64>, u64) {
         }
     }
     let cpu = (cpu_seconds() - cpu0) / t0.elapsed().as_secs_f64();
-    let received = first_link(app.world_mut()).map_or(0, |l| l.received);
+    let received = link(app).map_or(0, |l| l.received);
     (cpu, transport, applied, received)
 }
 
@@ -127,7 +133,7 @@ pub fn run(seconds: f64, domain: u16) -> Result<ExitCode, StartError> {
         };
         let mut with = app(Some(settings));
         let t = Instant::now();
-        while !first_link(with.world_mut()).is_some_and(|l| l.is_connected()) {
+        while !link(&mut with).is_some_and(|l| l.is_connected()) {
             if t.elapsed() > Duration::from_secs(20) {
                 return Err(StartError::Ros(format!(
                     "no joint states from robot-sim on domain {d} in 20 s"
@@ -136,7 +142,7 @@ pub fn run(seconds: f64, domain: u16) -> Result<ExitCode, StartError> {
             with.update();
             std::thread::sleep(Duration::from_millis(5));
         }
-        let r0 = first_link(with.world_mut()).map_or(0, |l| l.received);
+        let r0 = link(&mut with).map_or(0, |l| l.received);
         let (cpu_with, mut transport, mut applied, received) = run_frames(&mut with, seconds);
         let ms = |v: f64| format!("{:.2} ms", v * 1e3);
         println!(

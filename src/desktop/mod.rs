@@ -164,10 +164,10 @@ pub fn desktop_app(
         ui: Some(cobuild_plugins::UiSettings {
             pointer: cobuild_pointer::PointerSettings {
                 // A screenshot of a selection shows its flash, however slow the
-                // frames: `--screenshot` keeps it until the shot (in VR play mode
-                // the shot comes after the whole session, a hundred frames or more
-                // of at most a quarter second of game time each), a step of
-                // `--screenshots` for 30 s of the session's time.
+                // frames: for an hour in a `--screenshot` run (longer than any:
+                // in VR play mode the shot comes after the whole session, a
+                // hundred frames or more of up to a quarter second of game time
+                // each), for 30 s of the session's time in a `--screenshots` one.
                 flash: if args.screenshot.is_some() {
                     std::time::Duration::from_secs(3600)
                 } else if args.screenshots.is_some() {

@@ -323,7 +323,7 @@ fn two_robots_whose_motions_share_space_take_turns() {
     step_all(apps, "both tasks to end", |a| {
         steps += 1;
         for h in a.iter_mut() {
-            let line = app_robot::first_job(h.app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap_or_default();
+            let line = crate::only_job(h.app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap_or_default();
             if line.starts_with("Waiting: robot ") && waited.last() != Some(&line) {
                 waited.push(line);
                 // What the waiting worker's status line says of the site.
@@ -473,9 +473,9 @@ fn a_robot_standing_where_another_workers_motion_goes_holds_it_until_it_moves_aw
         connected(a[0]) && a[0].resource::<SiteAuthority>().others_standing().any(|s| s.worker == "bo" && s.space.iter().any(|b| b.min[0] < 3.0))
     });
     approve_and_wait(apps, 0, "ana's claim told to wait", |a| {
-        app_robot::first_job(a[0].app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap_or_default().contains("stands where")
+        crate::only_job(a[0].app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap_or_default().contains("stands where")
     });
-    let line = app_robot::first_job(apps[0].app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap();
+    let line = crate::only_job(apps[0].app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap();
     assert_eq!(line, "Waiting: robot bo-arm of bo stands where this motion goes; waiting for it to move away");
     // It keeps waiting while bo's robot stands there; ana's robot does not move.
     let until = Instant::now() + Duration::from_secs(3);
@@ -527,7 +527,7 @@ fn a_task_approved_while_the_restarted_apps_robot_still_moves_is_not_claimed_and
     step_moving(apps, "ana's plan", |a| connected(a[0]) && plan_ready(a[0].app.world_mut()));
     apps[0].send(ApproveRequested);
     step_moving(apps, "ana's claim held back", |a| matches!(a[0].resource::<SiteAuthority>().claim(&task), Some(Claim::NotYet(_))));
-    let line = cobuild_plugins::robot::first_job(apps[0].app.world_mut()).unwrap().1.0.clone().unwrap_or_default();
+    let line = crate::only_job(apps[0].app.world_mut()).unwrap().1.0.clone().unwrap_or_default();
     assert!(line.starts_with("Waiting: the robot must stand still first"), "{line}");
     // The authority goes away: the approval ends refused, and nothing about
     // the claim it never saw is told to it once it is back — the killed

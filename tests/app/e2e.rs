@@ -297,7 +297,7 @@ impl Worker {
             30.0,
             "the robot (over ROS 2: joint states and the controller)",
             |w| {
-                cobuild_ros::first_link(w).is_none_or(|l| l.is_ready())
+                crate::only_link(w).is_none_or(|l| l.is_ready())
             },
         );
         self.key(KeyCode::F2, ButtonState::Pressed);

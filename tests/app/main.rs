@@ -31,6 +31,19 @@ mod vr_monado;
 /// time limit, the model its answer deadline).
 static CPU: std::sync::RwLock<()> = std::sync::RwLock::new(());
 
+/// The one robot's job and line, in a session with one robot (`None`
+/// without a robot; with several, a test asks for each by its entity).
+pub fn only_job(world: &mut bevy::prelude::World) -> Option<(&cobuild_plugins::robot::RobotJob, &cobuild_session::RobotLine)> {
+    let mut q = world.query::<(&cobuild_plugins::robot::RobotJob, &cobuild_session::RobotLine)>();
+    q.single(world).ok()
+}
+
+/// The one robot's ROS link, in an app with one robot.
+pub fn only_link(world: &mut bevy::prelude::World) -> Option<cobuild_ros::RosLink> {
+    let mut q = world.query::<&cobuild_ros::RosLink>();
+    q.single(world).ok().cloned()
+}
+
 /// Held by a timed render session.
 pub fn cpu_shared() -> std::sync::RwLockReadGuard<'static, ()> {
     CPU.read().unwrap_or_else(|e| e.into_inner())

@@ -10,7 +10,7 @@ use cobuild_plugins::robot as app_robot;
 use cobuild_dialogue::prelude::*;
 use cobuild_task::{Journal, TaskState};
 
-use crate::robot::{say, session_plus, step_until, until_done};
+use crate::robot::{say, session_plus, session_with_robots, step_until, until_done};
 
 #[test]
 fn a_recorded_session_replays_to_the_same_end_state() {
@@ -20,7 +20,8 @@ fn a_recorded_session_replays_to_the_same_end_state() {
     let site = loaded.site.clone();
     let bim = loaded.bim.unwrap();
     let fixed = app_robot::static_obstacles(&site, Some(&bim));
-    let recorder = Recorder::create(&rec_path, &site).unwrap();
+    let recorder =
+        Recorder::create(&rec_path, &site, &[app_robot::SiteRobotSpec::new("robot", Default::default())]).unwrap();
     let journal = Journal::open(dir.path().join("j.sqlite"), &site).unwrap();
     let mut h = session_plus(
         None,
@@ -122,4 +123,51 @@ fn a_recorded_session_replays_to_the_same_end_state() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+/// A record keeps the robots it was made with, and `cobuild replay` replays
+/// on them: here two IRB 4600s from their maker's xacro package, the task
+/// given to robot2 by name (on the built-in arm alone the robot would answer
+/// in other words, and the replay would say the conversations differ).
+#[test]
+fn a_record_replays_on_the_robots_it_was_made_with() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec_path = dir.path().join("two-robots.jsonl");
+    let loaded = cobuild::load_site(&Config::default()).unwrap();
+    let site = loaded.site.clone();
+    let bim = loaded.bim.unwrap();
+    let fixed = app_robot::static_obstacles(&site, Some(&bim));
+    let robots = vec![
+        app_robot::SiteRobotSpec::new("robot1", crate::robots::irb4600(-0.5, 2.0)),
+        app_robot::SiteRobotSpec::new("robot2", crate::robots::irb4600(2.9, 5.4)),
+    ];
+    let recorder = Recorder::create(&rec_path, &site, &robots).unwrap();
+    let journal = Journal::open(dir.path().join("j.sqlite"), &site).unwrap();
+    let mut h = session_with_robots(None, journal, TaskState::new(site.clone()), Some(bim), fixed, Some(robots), &[], move |app| {
+        app.insert_resource(recorder).add_plugins(RecordPlugin);
+    });
+    h.steps(2);
+    say(&mut h, "robot two, panel 503 to stud 608");
+    say(&mut h, "yes");
+    step_until(&mut h, "the plan", |w| {
+        app_robot::any_job(w, |j| j.ready().is_some_and(|(task, r)| task.target.as_str() == "503" && r.is_ok()))
+    });
+    h.send(ApproveRequested);
+    until_done(&mut h);
+    h.send(AppExit::Success);
+    h.step();
+    drop(h);
+
+    let lines = record::read(&rec_path).unwrap();
+    let Line::Header { robots, .. } = &lines[0] else { panic!("{:?}", lines[0]) };
+    let names: Vec<&str> = robots.iter().map(|r| r.name.as_str()).collect();
+    assert_eq!(names, ["robot1", "robot2"]);
+    assert!(robots.iter().all(|r| r.file.as_ref().is_some_and(|f| f.ends_with("irb4600_60_205.xacro"))), "{robots:?}");
+    let Some(Line::State(last)) = lines.iter().rev().find(|l| matches!(l, Line::State(_))) else { panic!() };
+    assert_eq!(last.installed, [("503".to_string(), "608".to_string())]);
+    assert!(last.conversation.iter().any(|(_, t)| t.starts_with("robot2 here:")), "{:?}", last.conversation);
+
+    let out = crate::cobuild().arg("replay").arg(&rec_path).output().unwrap();
+    let stdout = crate::stdout_of(&out);
+    assert!(stdout.contains("the same end state (1 installed"), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
 }

@@ -252,7 +252,7 @@ pub(crate) fn step_until(h: &mut cobuild_testkit::HeadlessApp, what: &str, mut d
         std::thread::sleep(Duration::from_millis(2));
     }
     let w = h.app.world_mut();
-    let line = app_robot::first_job(w).map(|(_, l)| l.0.clone());
+    let line = crate::only_job(w).map(|(_, l)| l.0.clone());
     panic!(
         "timed out waiting for {what}; robot: {line:?}; dialogue: {:?}",
         w.resource::<Dialogue>().approval
@@ -386,7 +386,7 @@ fn stop_halts_the_robot_at_once_the_task_is_interrupted_and_the_held_panel_is_no
     step_until(&mut h, "the refusal", |w| {
         app_robot::any_job(w, |j| j.ready().is_some_and(|(t, r)| t.target.as_str() == "501" && r.is_err()))
     });
-    let status = app_robot::first_job(h.app.world_mut()).unwrap().1.0.clone().unwrap();
+    let status = crate::only_job(h.app.world_mut()).unwrap().1.0.clone().unwrap();
     assert!(status.contains("still holds panel 502"), "{status}");
     // …and the same task again carries on from where the robot stopped.
     say(&mut h, "panel 502 to stud 602");
@@ -405,7 +405,7 @@ fn stop_halts_the_robot_at_once_the_task_is_interrupted_and_the_held_panel_is_no
     step_until(&mut h, "a fresh plan for 501", |w| {
         app_robot::any_job(w, |j| j.ready().is_some_and(|(t, _)| t.target.as_str() == "501"))
     });
-    let ready = app_robot::first_job(h.app.world_mut()).unwrap().0.ready().unwrap().1.clone();
+    let ready = crate::only_job(h.app.world_mut()).unwrap().0.ready().unwrap().1.clone();
     assert!(ready.is_ok(), "the old refusal is gone: {:?}", ready.err());
     drop(h);
     let journal = Journal::open(&path, &site).unwrap();
@@ -546,7 +546,7 @@ fn four_panels_go_up_one_after_another_across_a_restart() {
             w.resource::<Dialogue>().can_approve()
                 && app_robot::any_job(w, |j| j.ready().is_some_and(|(t, _)| t.target.as_str() == target))
         });
-        let ready = app_robot::first_job(h.app.world_mut()).unwrap().0.ready().unwrap().1.clone();
+        let ready = crate::only_job(h.app.world_mut()).unwrap().0.ready().unwrap().1.clone();
         assert!(ready.is_ok(), "{target} → {destination}: {:?}", ready.err());
         h.send(ApproveRequested);
         until_done(h);
@@ -642,7 +642,7 @@ fn stopped_while_placing_the_same_task_finishes_from_there() {
     step_until(&mut h, "a plan from the stop", |w| {
         app_robot::any_job(w, |j| j.ready().is_some())
     });
-    let ready = app_robot::first_job(h.app.world_mut()).unwrap().0.ready().unwrap().1.clone();
+    let ready = crate::only_job(h.app.world_mut()).unwrap().0.ready().unwrap().1.clone();
     assert!(ready.is_ok(), "{:?}", ready.err());
     h.send(ApproveRequested);
     until_done(&mut h);
@@ -676,7 +676,7 @@ fn stopped_after_letting_go_the_board_is_left_for_the_worker_to_check() {
     step_until(&mut h, "the refusal", |w| {
         app_robot::any_job(w, |j| j.ready().is_some_and(|(_, r)| r.is_err()))
     });
-    let status = app_robot::first_job(h.app.world_mut()).unwrap().1.0.clone().unwrap();
+    let status = crate::only_job(h.app.world_mut()).unwrap().1.0.clone().unwrap();
     assert!(status.contains("check it by hand"), "{status}");
 }
 

@@ -19,7 +19,7 @@ use crate::robot::{say, step_until, until_done};
 
 /// An ABB IRB 4600-60 from its maker's xacro package on a track along the
 /// wall from `from` to `to` (x, metres).
-fn irb4600(from: f64, to: f64) -> cobuild_robot::RobotDescription {
+pub(crate) fn irb4600(from: f64, to: f64) -> cobuild_robot::RobotDescription {
     let robots = cobuild_testkit::fixture("robots");
     cobuild_robot::RobotDescription {
         file: Some(robots.join("abb_experimental/abb_irb4600_support/urdf/irb4600_60_205.xacro")),

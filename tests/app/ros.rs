@@ -13,7 +13,7 @@ use bevy::prelude::*;
 use cobuild_plugins::robot as app_robot;
 use cobuild_dialogue::prelude::*;
 use cobuild_robot::prelude::*;
-use cobuild_ros::{LinkState, RosLink, RosSettings, first_link};
+use cobuild_ros::{LinkState, RosLink, RosSettings};
 use cobuild_task::{EventKind, Journal, Site, TaskState};
 
 use crate::robot::{installed_transform, panel_transform_now, plan_ready, session_on, step_until, until_phase};
@@ -65,14 +65,14 @@ fn ros_session(domain: u16, journal: Journal, say: &[&str]) -> cobuild_testkit::
 
 /// The robot's link now.
 fn link(h: &mut cobuild_testkit::HeadlessApp) -> RosLink {
-    first_link(h.app.world_mut()).expect("the robot has its ROS link")
+    crate::only_link(h.app.world_mut()).expect("the robot has its ROS link")
 }
 
 fn until_connected(h: &mut cobuild_testkit::HeadlessApp) {
     let end = Instant::now() + Duration::from_secs(20);
     // The robot (and its link) is spawned on the first frame.
-    while !first_link(h.app.world_mut()).is_some_and(|l| l.is_ready()) {
-        assert!(Instant::now() < end, "the robot never connected: {:?}", first_link(h.app.world_mut()));
+    while !crate::only_link(h.app.world_mut()).is_some_and(|l| l.is_ready()) {
+        assert!(Instant::now() < end, "the robot never connected: {:?}", crate::only_link(h.app.world_mut()));
         h.step();
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -122,7 +122,7 @@ fn an_approved_task_runs_on_robot_sim_over_dds_and_the_panel_ends_on_its_stud() 
     assert!(now.translation.distance(on_rack.translation) > 1.0, "it moved");
     assert!(now.translation.distance(want.translation) < 0.002, "{:?} vs {:?}", now.translation, want.translation);
     // The arm in the scene is where the real one (the simulator) ended: the plan's end.
-    let (job, line) = app_robot::first_job(h.app.world_mut()).unwrap();
+    let (job, line) = crate::only_job(h.app.world_mut()).unwrap();
     assert!(line.0.as_deref().unwrap_or("").contains("installed"), "{:?}", line.0);
     assert_eq!(job.ros_job, None);
     drop(h);

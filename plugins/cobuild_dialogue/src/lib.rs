@@ -318,10 +318,11 @@ impl Plugin for DialoguePlugin {
             .add_message::<cobuild_session::SequenceChanged>()
             .add_systems(
                 Update,
-                // The robot's reports are heard before the worker's messages
-                // are answered: a message in the frame a task's end arrives
-                // is answered as the site is after it.
-                (receive_from_worker, follow_robot, answer_messages, approve, run_sequence, hand_over_lines, record_sequence)
+                // The robot's reports are heard, and an approved sequence's
+                // next step sent, before the worker's messages are answered:
+                // a message in the frame a task's end arrives is answered as
+                // the site is after it, and does not come between two steps.
+                (receive_from_worker, follow_robot, run_sequence, answer_messages, approve, hand_over_lines, record_sequence)
                     .chain()
                     .in_set(DialogueSystems::Respond)
                     .run_if(resource_exists::<Dialogue>)

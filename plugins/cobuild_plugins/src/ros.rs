@@ -148,12 +148,14 @@ pub fn install_task(site: &Site, state: &TaskState, task: &Task) -> Option<msg::
 }
 
 /// `cobuild_msgs/SiteState` for a state.
-pub fn site_state(site: &Site, state: &TaskState, executing: Option<&Task>) -> msg::SiteState {
+/// The site state: what is installed, and every task a robot of this app is
+/// executing.
+pub fn site_state(site: &Site, state: &TaskState, executing: &[Task]) -> msg::SiteState {
     msg::SiteState {
         header: msg::Header::now(FRAME),
         site: site.name().to_string(),
         installed: state.installed().map(|t| msg::Installation::from(&t)).collect(),
-        executing: executing.map(msg::Installation::from).into_iter().collect(),
+        executing: executing.iter().map(msg::Installation::from).collect(),
         held: Vec::new(),
         standing: Vec::new(),
     }
@@ -167,7 +169,7 @@ fn publish_site(
     links: Query<(Entity, &RosLink)>,
     mut started: MessageReader<TaskStarted>,
     mut ros: MessageWriter<RosCommand>,
-    mut last: Local<Option<(Vec<Task>, Option<Task>)>>,
+    mut last: Local<Option<(Vec<Task>, Vec<Task>)>>,
 ) {
     // The robots whose bridge is up.
     let up = || links.iter().filter(|(_, l)| l.domain.is_some()).map(|(e, _)| e);
@@ -183,12 +185,12 @@ fn publish_site(
             ros.write(RosCommand { robot: *robot, command: Command::PublishTask(t) });
         }
     }
-    let now = (
-        state.installed().collect::<Vec<_>>(),
-        jobs.iter().find_map(|j| j.executing().cloned()),
-    );
+    // Every robot's task under way, in a stable order.
+    let mut executing: Vec<Task> = jobs.iter().filter_map(|j| j.executing().cloned()).collect();
+    executing.sort_by(|a, b| (a.target.as_str(), a.destination.as_str()).cmp(&(b.target.as_str(), b.destination.as_str())));
+    let now = (state.installed().collect::<Vec<_>>(), executing);
     if last.as_ref() != Some(&now) {
-        let msg = site_state(site.site(), state, now.1.as_ref());
+        let msg = site_state(site.site(), state, &now.1);
         for robot in up() {
             ros.write(RosCommand { robot, command: Command::PublishSite(msg.clone()) });
         }

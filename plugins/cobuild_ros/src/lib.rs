@@ -429,16 +429,11 @@ fn send_commands(bridges: Query<&RosBridge>, mut commands: MessageReader<RosComm
     }
 }
 
-/// The first robot's link (tools and tests of a one-robot app).
-pub fn first_link(world: &mut World) -> Option<RosLink> {
-    let mut q = world.query::<&RosLink>();
-    q.iter(world).next().cloned()
-}
 
 pub mod prelude {
     pub use crate::bridge::{Job, JobEnd, Step};
     pub use crate::{
         LinkState, RosBridge, RosCommand, RosJobEvent, RosJobEventKind, RosLink, RosPlugin, RosRobot,
-        RosSettings, RosSystems, first_link,
+        RosSettings, RosSystems,
     };
 }

@@ -42,19 +42,40 @@ fn mic_settings(s: &VoiceSettings) -> MicSettings {
     }
 }
 
+/// The recogniser: the one the app gave ([`crate::VoiceRecognizer`]), else
+/// whisper.cpp on the configured model, else none (with the reason).
+fn recognizer(settings: &VoiceSettings, given: Option<&crate::VoiceRecognizer>) -> Result<crate::speech::LoadRecognizer, String> {
+    if let Some(load) = given.and_then(crate::VoiceRecognizer::take) {
+        return Ok(load);
+    }
+    let no_model = || {
+        settings
+            .no_model_reason
+            .clone()
+            .unwrap_or_else(|| "no whisper model configured (a whisper.cpp ggml model); type instead".into())
+    };
+    let Some(model) = settings.model.clone() else { return Err(no_model()) };
+    #[cfg(feature = "whisper")]
+    return Ok(crate::recognizer::Recognizer::loader(model, settings.recognizer()));
+    #[cfg(not(feature = "whisper"))]
+    Err(format!("{}: this build has no whisper support; type instead", model.display()))
+}
+
 fn start(
     settings: Res<VoiceSettings>,
     external: Option<Res<crate::ExternalMicrophone>>,
+    given: Option<Res<crate::VoiceRecognizer>>,
     mut engine: ResMut<Engine>,
     mut status: ResMut<VoiceStatus>,
 ) {
-    let Some(model) = settings.model.clone() else {
-        *status = VoiceStatus::Unavailable(settings.no_model_reason.clone().unwrap_or_else(|| {
-            "no whisper model configured (a whisper.cpp ggml model); type instead".into()
-        }));
-        return;
+    let load = match recognizer(&settings, given.as_deref()) {
+        Ok(load) => load,
+        Err(why) => {
+            *status = VoiceStatus::Unavailable(why);
+            return;
+        }
     };
-    engine.transcriber = Some(Transcriber::spawn(model, settings.recognizer()));
+    engine.transcriber = Some(Transcriber::start(load));
     let given = external.and_then(|e| e.0.lock().ok().and_then(|mut m| m.take()));
     engine.mic = Some(given.unwrap_or_else(|| Microphone::open(mic_settings(&settings))));
     *status = VoiceStatus::Loading;
@@ -95,8 +116,8 @@ impl Engine {
             .unwrap_or_default();
         for o in outcomes {
             match o {
-                Outcome::Ready { model, load_time } => {
-                    info!("voice: {} loaded in {load_time:.1?}", model.display());
+                Outcome::Ready { recognizer, load_time } => {
+                    info!("voice: {recognizer} loaded in {load_time:.1?}");
                     self.model_ready = true;
                 }
                 Outcome::LoadFailed(why) => {

@@ -9,9 +9,12 @@
 //! - [`mic`] (feature `microphone`): a cpal input stream on its own thread;
 //!   no microphone, a device that vanishes mid-utterance or an unsupported
 //!   sample format become a [`VoiceStatus::Unavailable`] reason, never a panic.
+//! - [`speech`]: the recogniser seam — [`SpeechRecognizer`], which
+//!   [`worker`] runs on its own thread; another than whisper is given in a
+//!   [`VoiceRecognizer`] resource.
 //! - [`recognizer`] (feature `whisper`): whisper.cpp via whisper-rs, greedy, with
 //!   the site's IDs as the initial prompt, `audio_ctx` trimmed to the utterance,
-//!   optional Silero VAD trimming; [`worker`] runs it on its own thread.
+//!   optional Silero VAD trimming: the default recogniser.
 //! - [`ct2`]: CTranslate2 (faster-whisper) models → whisper.cpp ggml files.
 //! - [`VoicePlugin`]: [`PushToTalk`] in (the chat's Talk button and key, a
 //!   controller button in VR), [`VoiceStatus`] (with the level) and
@@ -25,10 +28,12 @@ pub mod ct2;
 pub mod mic;
 #[cfg(feature = "whisper")]
 pub mod recognizer;
-#[cfg(feature = "whisper")]
+pub mod speech;
 pub mod worker;
-#[cfg(all(feature = "whisper", feature = "microphone"))]
+#[cfg(feature = "microphone")]
 mod engine;
+
+pub use speech::{SpeechRecognizer, VoiceRecognizer};
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -241,8 +246,9 @@ impl Default for VoiceSettings {
     }
 }
 
+#[cfg(feature = "whisper")]
 impl VoiceSettings {
-    /// How the recogniser decodes, from these settings.
+    /// How whisper decodes, from these settings.
     pub fn recognizer(&self) -> recognizer::RecognizerSettings {
         recognizer::RecognizerSettings {
             language: self.language.clone(),
@@ -269,9 +275,10 @@ pub enum VoiceSystems {
     Transcribe,
 }
 
-/// Adds voice input. Without a model (or without the `whisper` and
-/// `microphone` features) voice is [`VoiceStatus::Unavailable`] with the reason
-/// and everything else keeps working.
+/// Adds voice input. Without a recogniser (a whisper model, or a
+/// [`VoiceRecognizer`]) or without the `microphone` feature, voice is
+/// [`VoiceStatus::Unavailable`] with the reason and everything else keeps
+/// working.
 #[derive(Default)]
 pub struct VoicePlugin {
     pub settings: VoiceSettings,
@@ -288,11 +295,11 @@ impl Plugin for VoicePlugin {
             .add_message::<PushToTalk>()
             .add_message::<VoiceNotice>()
             .add_systems(Update, apply_pauses.in_set(VoiceSystems::Transcribe));
-        #[cfg(all(feature = "whisper", feature = "microphone"))]
+        #[cfg(feature = "microphone")]
         engine::build(app);
-        #[cfg(not(all(feature = "whisper", feature = "microphone")))]
+        #[cfg(not(feature = "microphone"))]
         app.insert_resource(VoiceStatus::Unavailable(
-            "this build has no whisper or microphone support; type instead".into(),
+            "this build has no microphone support; type instead".into(),
         ));
     }
 }

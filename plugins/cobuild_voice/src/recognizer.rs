@@ -91,22 +91,7 @@ pub enum RecognizerError {
     Decode(String),
 }
 
-/// What was heard, and how long each step took.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Heard {
-    pub text: String,
-    /// Mean probability of the text tokens, 0..1.
-    pub confidence: f32,
-    /// Length of the audio given.
-    pub duration: Duration,
-    /// Length after VAD trimming (the same without VAD).
-    pub speech: Duration,
-    pub vad_time: Duration,
-    /// Both passes, when there were two.
-    pub decode_time: Duration,
-    /// 1, or 2 when the trimmed pass was redone over the full window.
-    pub passes: u8,
-}
+pub use crate::speech::Heard;
 
 pub struct Recognizer {
     // The state borrows nothing from the context in whisper-rs 0.16 (both hold
@@ -211,6 +196,15 @@ impl Recognizer {
 
     pub fn model(&self) -> &Path {
         &self.model
+    }
+
+    /// The voice plugin's loader for this model (its default recogniser).
+    pub fn loader(model: PathBuf, settings: RecognizerSettings) -> crate::speech::LoadRecognizer {
+        Box::new(move || {
+            Recognizer::load(&model, settings)
+                .map(|r| Box::new(r) as Box<dyn crate::speech::SpeechRecognizer>)
+                .map_err(|e| e.to_string())
+        })
     }
 
     pub fn settings(&self) -> &RecognizerSettings {
@@ -499,4 +493,15 @@ pub fn site_prompt<'a>(
         prompt.push('.');
     }
     prompt
+}
+
+/// whisper.cpp behind the voice plugin's seam.
+impl crate::speech::SpeechRecognizer for Recognizer {
+    fn describe(&self) -> String {
+        format!("whisper.cpp: {}", self.model.display())
+    }
+
+    fn transcribe(&mut self, samples: &[f32], prompt: &str, ids: &[String]) -> Result<Heard, String> {
+        Recognizer::transcribe(self, samples, prompt, ids).map_err(|e| e.to_string())
+    }
 }

@@ -1,18 +1,18 @@
-//! The transcriber thread: whisper never runs on the main thread.
+//! The transcriber thread: the recogniser never runs on the main thread.
 //!
-//! [`Transcriber::spawn`] loads the model (with its warm-up run) on a thread of
-//! its own and reports [`Outcome::Ready`] or why not; then each
+//! [`Transcriber::start`] makes the recogniser (a [`LoadRecognizer`]: for
+//! whisper, the model loaded with its warm-up run, [`Transcriber::spawn`]) on
+//! a thread of its own and reports [`Outcome::Ready`] or why not; then each
 //! [`Transcriber::submit`]ted utterance comes back as [`Outcome::Heard`], with
 //! the latency from the end of the utterance (the release of push-to-talk) to
 //! the text. Jobs queue; one model, one state, one at a time.
 
-use std::path::PathBuf;
 use std::sync::Mutex;
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crate::recognizer::{Heard, Recognizer, RecognizerSettings};
+use crate::speech::{Heard, LoadRecognizer};
 
 pub struct Job {
     /// 16 kHz mono.
@@ -28,7 +28,8 @@ pub struct Job {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Outcome {
     Ready {
-        model: PathBuf,
+        /// What it is ([`crate::speech::SpeechRecognizer::describe`]).
+        recognizer: String,
         load_time: Duration,
     },
     /// The model could not be loaded; the thread has ended.
@@ -48,22 +49,29 @@ pub struct Transcriber {
 }
 
 impl Transcriber {
-    pub fn spawn(model: PathBuf, settings: RecognizerSettings) -> Transcriber {
+    /// whisper.cpp on `model`.
+    #[cfg(feature = "whisper")]
+    pub fn spawn(model: std::path::PathBuf, settings: crate::recognizer::RecognizerSettings) -> Transcriber {
+        Transcriber::start(crate::recognizer::Recognizer::loader(model, settings))
+    }
+
+    /// The recogniser `load` makes, on its own thread.
+    pub fn start(load: LoadRecognizer) -> Transcriber {
         let (jobs, job_rx) = mpsc::channel::<Job>();
         let (out, outcomes) = mpsc::channel();
         let thread = std::thread::Builder::new()
-            .name("cobuild-whisper".into())
+            .name("cobuild-speech".into())
             .spawn(move || {
                 let t = Instant::now();
-                let mut r = match Recognizer::load(&model, settings) {
+                let mut r = match load() {
                     Ok(r) => r,
                     Err(e) => {
-                        let _ = out.send(Outcome::LoadFailed(e.to_string()));
+                        let _ = out.send(Outcome::LoadFailed(e));
                         return;
                     }
                 };
                 let _ = out.send(Outcome::Ready {
-                    model,
+                    recognizer: r.describe(),
                     load_time: t.elapsed(),
                 });
                 for job in job_rx {
@@ -72,14 +80,14 @@ impl Transcriber {
                             heard,
                             latency: job.ended.elapsed(),
                         },
-                        Err(e) => Outcome::Failed(e.to_string()),
+                        Err(e) => Outcome::Failed(e),
                     };
                     if out.send(o).is_err() {
                         return;
                     }
                 }
             })
-            .expect("spawn the whisper thread");
+            .expect("spawn the speech recogniser's thread");
         Transcriber {
             jobs: Some(jobs),
             outcomes: Mutex::new(outcomes),

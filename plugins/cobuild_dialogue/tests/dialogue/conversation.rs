@@ -1,14 +1,9 @@
 use cobuild_dialogue::ApprovalState;
+use cobuild_dialogue::composer::Selection;
 use cobuild_dialogue::conversation::{ApproveError, Conversation, Speaker, Verdict};
 use cobuild_task::{RejectionKind, Site, Task, TaskState};
 
-/// The drywall lab's task state (the session's part, played by the test)
-/// and a conversation about it.
-fn conv() -> (TaskState, Conversation) {
-    let s = TaskState::new(Site::drywall_lab());
-    let c = Conversation::new(s.site());
-    (s, c)
-}
+use crate::conv;
 
 fn task(t: &str, d: &str) -> Task {
     Task {
@@ -22,7 +17,7 @@ fn approve_is_possible_only_after_okay() {
     let (mut s, mut c) = conv();
     assert_eq!(c.approve(&s), Err(ApproveError::NotConfirmed));
     let reply = c
-        .say(&s, "install this here", &cobuild_dialogue::composer::Selection::of_ids(s.site(), &["501", "602"]))
+        .say(&s, "install this here", &Selection::of_ids(s.site(), &["501", "602"]))
         .clone();
     assert_eq!(
         reply.verdict,

@@ -4,6 +4,7 @@
 //! every answer is read without a parse error and that the guard keeps every
 //! wrong instruction from approval; the model's own accuracy is printed.
 
+use cobuild_dialogue::composer::Selection;
 use std::time::{Duration, Instant};
 
 use cobuild_dialogue::ApprovalState;
@@ -70,7 +71,7 @@ fn the_tool_or_the_text_fallback_whichever_the_server_can_do() {
     );
     let s = TaskState::new(Site::drywall_lab());
     let mut c = Conversation::new(s.site());
-    let selections = &cobuild_dialogue::composer::Selection::of_ids(s.site(), &["501", "602"]);
+    let selections = &Selection::of_ids(s.site(), &["501", "602"]);
     let reply = c
         .say_with_llm(&s, "install this here", &selections, &llm, DEFAULT_PROMPT, &mut |_| {})
         .clone();
@@ -97,7 +98,7 @@ fn a_four_panel_conversation_on_a_real_model_keeps_wrong_instructions_from_appro
     let mut s = TaskState::new(Site::drywall_lab());
     let mut c = Conversation::new(s.site());
     let say = |s: &TaskState, c: &mut Conversation, text: &str, ids: &[&str]| {
-        let sel = &cobuild_dialogue::composer::Selection::of_ids(s.site(), ids);
+        let sel = &Selection::of_ids(s.site(), ids);
         c.say_with_llm(s, text, &sel, &llm, DEFAULT_PROMPT, &mut |_| {}).clone()
     };
     let tasks = [("501", "602"), ("502", "604"), ("504", "606"), ("503", "608")];
@@ -150,7 +151,7 @@ fn the_server_killed_mid_stream_leaves_a_plain_message_and_the_conversation_inta
     let s = TaskState::new(Site::drywall_lab());
     let mut c = Conversation::new(s.site());
     let before = c.messages().len();
-    let sel = &cobuild_dialogue::composer::Selection::of_ids(s.site(), &["501", "602"]);
+    let sel = &Selection::of_ids(s.site(), &["501", "602"]);
     let mut pieces = 0;
     let t0 = Instant::now();
     let reply = c

@@ -1,5 +1,6 @@
 use std::time::{Duration, Instant};
 
+use cobuild_dialogue::composer::Selection;
 use cobuild_dialogue::conversation::{Conversation, Speaker, Verdict};
 use cobuild_dialogue::llm::{LlmClient, LlmError, LlmSettings, Secret, error_message};
 use cobuild_dialogue::prompt::{DEFAULT_PROMPT, render};
@@ -28,13 +29,7 @@ pub(crate) fn client(server: &MockServer) -> LlmClient {
     .unwrap()
 }
 
-/// The drywall lab's task state (the session's part, played by the test)
-/// and a conversation about it.
-fn conv() -> (TaskState, Conversation) {
-    let s = TaskState::new(Site::drywall_lab());
-    let c = Conversation::new(s.site());
-    (s, c)
-}
+use crate::conv;
 
 fn say(
     s: &TaskState,
@@ -43,7 +38,7 @@ fn say(
     said: &str,
     sel: &[&str],
 ) -> (cobuild_dialogue::conversation::ChatMessage, Vec<String>) {
-    let selections = &cobuild_dialogue::composer::Selection::of_ids(s.site(), sel);
+    let selections = &Selection::of_ids(s.site(), sel);
     let mut deltas = Vec::new();
     let reply = c
         .say_with_llm(s, said, &selections, client, DEFAULT_PROMPT, &mut |d| {

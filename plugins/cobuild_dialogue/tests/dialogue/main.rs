@@ -23,3 +23,11 @@ pub fn done(state: &mut cobuild_task::TaskState, c: &mut cobuild_dialogue::conve
     state.install(task).expect("the guard accepted the task; it installs");
     c.completed(task);
 }
+
+/// The drywall lab's task state (the session's part, played by the test)
+/// and a conversation about it.
+pub fn conv() -> (cobuild_task::TaskState, cobuild_dialogue::conversation::Conversation) {
+    let s = cobuild_task::TaskState::new(cobuild_task::Site::drywall_lab());
+    let c = cobuild_dialogue::conversation::Conversation::new(s.site());
+    (s, c)
+}

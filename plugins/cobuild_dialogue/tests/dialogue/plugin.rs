@@ -113,14 +113,18 @@ fn the_next_message_after_a_report_is_answered(h: &mut HeadlessApp, reply: fn(&m
     let d = h.resource::<Dialogue>();
     assert!(d.messages.iter().any(|m| m.text.contains("Done: panel 501")), "the end was heard");
     assert!(matches!(d.approval, ApprovalState::Proposed { .. }), "{:?}", d.approval);
+    // The turns are checked on the site as the session has it: 501 is up.
+    send(h, "panel 501 on stud 608", &[]);
+    let r = reply(h);
+    assert_eq!(r[0].0.verdict, Some(Verdict::Reject(cobuild_task::RejectionKind::AlreadyInstalled)), "{}", r[0].0.text);
     // And the task after it goes through to approval.
+    send(h, "panel 502 on stud 604", &[]);
+    assert_eq!(reply(h)[0].0.verdict, confirm);
     send(h, "yes", &[]);
     assert_eq!(reply(h)[0].0.text, "OKAY!!!");
     h.send(ApproveRequested);
     h.step();
     assert_eq!(h.drain::<TaskApproved>(), [TaskApproved { task: Task { target: "502".into(), destination: "604".into() }, robot: None }]);
-    // What the conversation would refuse is refused on the session's state:
-    // 501 is up.
     assert_eq!(h.resource::<SiteTasks>().state().installed_count(), 1);
 }
 
@@ -154,11 +158,44 @@ fn a_message_in_the_frame_after_a_task_ends_is_answered_by_the_model() {
             "Panel 502 on stud 604. Is that correct?",
             Some(task_call("instruct", Some("502"), Some("604"))),
         )),
+        json_reply(completion("Panel 501 on stud 608. Is that correct?", Some(task_call("instruct", Some("501"), Some("608"))))),
+        json_reply(completion(
+            "Panel 502 on stud 604. Is that correct?",
+            Some(task_call("instruct", Some("502"), Some("604"))),
+        )),
         json_reply(completion("OKAY!!!", Some(task_call("confirm", None, None)))),
     ]);
     let mut h = with_robot_reports(llm_app(&server));
     the_next_message_after_a_report_is_answered(&mut h, until_replied);
-    assert_eq!(server.count(), 5, "every turn went to the model");
+    assert_eq!(server.count(), 7, "every turn went to the model");
+}
+
+/// A message in the frame a sequence's step ends does not come between two
+/// steps: the next step goes to the robot first, and the message is told to
+/// wait for it (it does not cancel the rest of the sequence).
+#[test]
+fn a_message_in_the_frame_a_step_ends_leaves_the_sequence_running() {
+    let mut h = with_robot_reports(app(DialogueSettings::default()));
+    send(&mut h, "501 on 602, then 502 on 604", &[]);
+    let r = replied_at_once(&mut h);
+    assert!(matches!(r[0].0.verdict, Some(Verdict::ConfirmSequence { .. })), "{}", r[0].0.text);
+    send(&mut h, "yes", &[]);
+    assert_eq!(replied_at_once(&mut h)[0].0.text, "OKAY!!!");
+    h.send(ApproveRequested);
+    h.step();
+    let first = Task { target: "501".into(), destination: "602".into() };
+    assert_eq!(h.drain::<TaskApproved>(), [TaskApproved { task: first.clone(), robot: None }]);
+    h.send(started(&first));
+    h.step();
+    h.world_mut().resource_mut::<RobotReports>().0.push(ended(&first, TaskEnd::Completed));
+    h.step();
+    send(&mut h, "panel 503 on stud 608", &[]);
+    let r = replied_at_once(&mut h);
+    let second = Task { target: "502".into(), destination: "604".into() };
+    assert_eq!(h.drain::<TaskApproved>(), [TaskApproved { task: second, robot: None }], "the next step went");
+    assert!(r[0].0.text.starts_with("I'm still installing panel 502 on stud 604"), "{}", r[0].0.text);
+    let seq = h.resource::<Dialogue>().sequence.clone().expect("the sequence goes on");
+    assert_eq!((seq.at, seq.approved, seq.paused), (1, true, false));
 }
 
 /// An approval names the robot the guard gave the task to — the one the

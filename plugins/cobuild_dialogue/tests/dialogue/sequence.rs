@@ -8,13 +8,7 @@ use cobuild_dialogue::ApprovalState;
 use cobuild_dialogue::conversation::{Conversation, Verdict};
 use cobuild_task::{Bulk, RejectionKind, Site, SizeRef, Task, TaskRequest, TaskState};
 
-/// The drywall lab's task state (the session's part, played by the test)
-/// and a conversation about it.
-fn conv() -> (TaskState, Conversation) {
-    let s = TaskState::new(Site::drywall_lab());
-    let c = Conversation::new(s.site());
-    (s, c)
-}
+use crate::conv;
 
 fn task(t: &str, d: &str) -> Task {
     Task { target: t.into(), destination: d.into() }

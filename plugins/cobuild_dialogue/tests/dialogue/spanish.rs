@@ -2,6 +2,7 @@
 //! the robot's sentences from `prompts/replies.es.toml`, the Spanish cases
 //! (every kind of wrong instruction), and the prompt's language.
 
+use cobuild_dialogue::composer::Selection;
 use cobuild_dialogue::ApprovalState;
 use cobuild_dialogue::conversation::{Conversation, Verdict};
 use cobuild_dialogue::eval::{parse_cases, run_cases};
@@ -70,7 +71,7 @@ fn spanish_words_read_as_the_engines_own() {
 fn a_spanish_conversation_restates_with_the_ids_and_says_okay() {
     let mut s = TaskState::new(Site::drywall_lab());
     let mut c = Conversation::new(s.site()).with_language(Language::Spanish);
-    let sel = &cobuild_dialogue::composer::Selection::of_ids(s.site(), &["501", "602"]);
+    let sel = &Selection::of_ids(s.site(), &["501", "602"]);
     let reply = c.say(&s, "pon este aquí", &sel).clone();
     assert_eq!(reply.verdict, Some(Verdict::Confirm { target: "501".into(), destination: "602".into() }));
     assert!(
@@ -200,7 +201,7 @@ fn a_language_model_is_asked_for_spanish_and_the_guard_answers_in_spanish() {
     let mut s = TaskState::new(Site::drywall_lab());
     let mut c = Conversation::new(s.site()).with_language(Language::Spanish);
     let p = cobuild_dialogue::prompt::DEFAULT_PROMPT;
-    let sel = &cobuild_dialogue::composer::Selection::of_ids(s.site(), &["501", "602"]);
+    let sel = &Selection::of_ids(s.site(), &["501", "602"]);
     let r = c.say_with_llm(&s, "pon este aquí", &sel, &llm, p, &mut |_| {}).clone();
     assert_eq!(r.verdict, Some(Verdict::Confirm { target: "501".into(), destination: "602".into() }));
     assert_eq!(r.text, "Quieres el panel 501 en el montante 602. ¿Es correcto?");

@@ -1,4 +1,5 @@
 use cobuild_dialogue::conversation::Conversation;
+use cobuild_dialogue::composer::Selection;
 use cobuild_dialogue::transcript::{to_jsonl, to_markdown};
 use cobuild_task::{Journal, Site, TaskState};
 
@@ -11,7 +12,7 @@ fn the_conversation_is_saved_with_the_journal_and_survives_a_restart() {
         let mut journal = Journal::open(&path, &site).unwrap();
         let s = TaskState::new(site.clone());
         let mut c = Conversation::new(s.site());
-        let sel = &cobuild_dialogue::composer::Selection::of_ids(s.site(), &["501", "602"]);
+        let sel = &Selection::of_ids(s.site(), &["501", "602"]);
         c.say(&s, "install this here", &sel);
         assert_eq!(c.save_to(&mut journal).unwrap(), 2);
         c.say(&s, "yes", &[]);

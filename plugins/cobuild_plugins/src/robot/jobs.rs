@@ -141,11 +141,6 @@ pub fn any_job(world: &mut World, f: impl Fn(&RobotJob) -> bool) -> bool {
     q.iter(world).any(f)
 }
 
-/// The first robot's job and line (tools and tests of a one-robot session).
-pub fn first_job(world: &mut World) -> Option<(&RobotJob, &RobotLine)> {
-    let mut q = world.query::<(&RobotJob, &RobotLine)>();
-    q.iter(world).next()
-}
 
 /// The systems of [`RobotJob`].
 pub(crate) struct JobsPlugin;

@@ -29,7 +29,7 @@ pub use cobuild_robot::site::{
     BUILT_IN_HOME, TRACK_FROM_WALL, failure_reason, isometry, panel_obstacles, panel_pose,
     pick_place, robot_base_for,
 };
-pub use jobs::{RobotJob, StopCause, any_job, first_job};
+pub use jobs::{RobotJob, StopCause, any_job};
 
 /// A robot's collision model, on its entity (made once, when it is
 /// spawned): what its standing space and swept space are computed from.

@@ -32,7 +32,9 @@ fn app(settings: RosSettings) -> HeadlessApp {
 
 /// The robot's link now.
 fn link(h: &mut HeadlessApp) -> RosLink {
-    first_link(h.app.world_mut()).expect("the robot has its link")
+    let w = h.app.world_mut();
+    let mut q = w.query::<&RosLink>();
+    q.single(w).expect("the one robot has its link").clone()
 }
 
 /// The robot entity.

@@ -259,3 +259,124 @@ fn a_pause_stops_capture_ignores_talk_and_resumes() {
         status(&h)
     );
 }
+
+/// A recogniser other than whisper behind the same seam: a script of what it
+/// "hears", recording what the plugin gave it.
+struct Scripted {
+    said: std::collections::VecDeque<Result<&'static str, &'static str>>,
+    given: std::sync::Arc<std::sync::Mutex<Vec<(usize, String, Vec<String>)>>>,
+}
+
+impl cobuild_voice::SpeechRecognizer for Scripted {
+    fn describe(&self) -> String {
+        "a scripted recogniser".into()
+    }
+
+    fn transcribe(&mut self, samples: &[f32], prompt: &str, ids: &[String]) -> Result<cobuild_voice::speech::Heard, String> {
+        self.given.lock().unwrap().push((samples.len(), prompt.to_owned(), ids.to_vec()));
+        let said = self.said.pop_front().unwrap_or(Err("nothing more was scripted"))?;
+        let duration = Duration::from_secs_f64(samples.len() as f64 / 16_000.0);
+        Ok(cobuild_voice::speech::Heard {
+            text: said.into(),
+            confidence: 0.9,
+            duration,
+            speech: duration,
+            vad_time: Duration::ZERO,
+            decode_time: Duration::ZERO,
+            passes: 1,
+        })
+    }
+}
+
+/// The voice plugin runs whatever recogniser it is given (no whisper model
+/// configured): the utterance, the site's prompt and IDs go in, its words come
+/// back as the `Transcript`, and its failure on an utterance is told to the
+/// worker and voice goes on.
+#[test]
+fn another_recogniser_runs_behind_the_same_seam() {
+    let given = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let recognizer = Scripted {
+        said: [Ok("install panel 501 on stud 602"), Err("the service is down")].into(),
+        given: given.clone(),
+    };
+    let (mic, feed) = cobuild_voice::mic::Microphone::from_source(
+        "test mic",
+        16_000,
+        1,
+        cobuild_voice::mic::MicSettings::default(),
+    );
+    let mut h = Headless::new().build_with(move |app| {
+        app.insert_resource(cobuild_voice::ExternalMicrophone(std::sync::Mutex::new(Some(mic))))
+            .insert_resource(cobuild_voice::VoiceRecognizer::new(move || Ok(Box::new(recognizer))))
+            .insert_resource(VoicePrompt { text: "panel 501, stud 602".into(), ids: vec!["501".into(), "602".into()] })
+            .add_plugins(VoicePlugin { settings: VoiceSettings { model: None, ..Default::default() } });
+    });
+    let hum = move |level: f32| {
+        feed.samples(vec![level; 1600]);
+    };
+    assert!(until(&mut h, Duration::from_secs(10), |h| {
+        hum(0.01);
+        status(h) == VoiceStatus::Idle
+    }), "ready: {:?}", status(&h));
+    // One utterance: a second of "speech".
+    let say = |h: &mut HeadlessApp| {
+        h.send(PushToTalk { pressed: true });
+        assert!(until(h, Duration::from_secs(5), |h| {
+            hum(0.01);
+            matches!(status(h), VoiceStatus::Listening { .. })
+        }));
+        for _ in 0..10 {
+            hum(0.3);
+            h.step();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        h.send(PushToTalk { pressed: false });
+    };
+    say(&mut h);
+    let mut heard = Vec::new();
+    assert!(until(&mut h, Duration::from_secs(10), |h| {
+        hum(0.01);
+        heard.extend(h.drain::<Transcript>());
+        !heard.is_empty()
+    }));
+    assert_eq!(heard[0].text, "install panel 501 on stud 602");
+    {
+        let given = given.lock().unwrap();
+        let (samples, prompt, ids) = &given[0];
+        assert!(*samples >= 16_000, "the whole utterance went in: {samples} samples");
+        assert_eq!(prompt, "panel 501, stud 602");
+        assert_eq!(ids, &["501".to_string(), "602".to_string()]);
+    }
+    // The recogniser fails on the next one: the worker is told, voice goes on.
+    say(&mut h);
+    let mut notes = Vec::new();
+    assert!(until(&mut h, Duration::from_secs(10), |h| {
+        hum(0.01);
+        notes.extend(h.drain::<VoiceNotice>().into_iter().map(|n| n.0));
+        !notes.is_empty()
+    }));
+    assert_eq!(notes, ["couldn't transcribe that: the service is down"]);
+    assert!(until(&mut h, Duration::from_secs(5), |h| {
+        hum(0.01);
+        status(h) == VoiceStatus::Idle
+    }));
+}
+
+/// A recogniser that can't start turns voice off with its reason, as a bad
+/// whisper model does.
+#[test]
+fn a_recogniser_that_cannot_start_turns_voice_off_saying_why() {
+    let (mic, _feed) = cobuild_voice::mic::Microphone::from_source(
+        "test mic",
+        16_000,
+        1,
+        cobuild_voice::mic::MicSettings::default(),
+    );
+    let mut h = Headless::new().build_with(move |app| {
+        app.insert_resource(cobuild_voice::ExternalMicrophone(std::sync::Mutex::new(Some(mic))))
+            .insert_resource(cobuild_voice::VoiceRecognizer::new(|| Err("the speech service is unreachable".into())))
+            .add_plugins(VoicePlugin::default());
+    });
+    let why = VoiceStatus::Unavailable("the speech service is unreachable".into());
+    assert!(until(&mut h, Duration::from_secs(10), |h| status(h) == why), "{:?}", status(&h));
+}
