@@ -10,6 +10,7 @@ mod ceiling;
 mod cli_config;
 mod e2e;
 mod eval;
+mod frame;
 mod headset;
 mod render;
 mod record;

@@ -61,6 +61,9 @@ impl Default for ChatSettings {
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum ChatSystems {
+    /// The world panel follows its anchor and takes the controllers' rays
+    /// that hit it (before the pointer selects what is behind it).
+    Panel,
     /// Selections become chips; keys become actions (before the dialogue answers).
     Input,
     /// The panel is drawn (egui pass).
@@ -240,9 +243,12 @@ impl Plugin for ChatPlugin {
             // The chips of a frame are what the pointer selected in it.
             .configure_sets(
                 Update,
-                ChatSystems::Input
-                    .after(cobuild_pointer::PointerSystems::Select)
-                    .before(DialogueSystems::Respond),
+                (
+                    ChatSystems::Panel.before(cobuild_pointer::PointerSystems::Select),
+                    ChatSystems::Input
+                        .after(cobuild_pointer::PointerSystems::Select)
+                        .before(DialogueSystems::Respond),
+                ),
             )
             .add_systems(
                 Update,

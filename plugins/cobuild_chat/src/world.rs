@@ -194,7 +194,7 @@ pub(crate) fn build(app: &mut App) {
         Update,
         (follow_anchors, panel_pointer)
             .chain()
-            .before(cobuild_pointer::PointerSystems::Select),
+            .in_set(crate::ChatSystems::Panel),
     );
     // After the input systems of a frame (VR's among them) asked.
     app.add_systems(Update, place_panels.in_set(crate::ChatSystems::Input));

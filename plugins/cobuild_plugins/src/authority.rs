@@ -36,7 +36,6 @@ use cobuild_robot::prelude::*;
 use cobuild_robot::swept::{space_at, swept_space};
 use cobuild_task::{HoldRecord, SpaceBox, Task};
 
-use crate::JobsSystems;
 use crate::robot::{RobotCollision, RobotJob};
 
 /// How long a claim told to wait waits before it asks again.
@@ -67,7 +66,9 @@ pub struct SiteAuthorityPlugin {
     pub interrupted: Vec<Task>,
 }
 
-/// Where the authority's systems run, in `Update`.
+/// Where the authority's systems run, in `Update`: after the dialogue
+/// approves, before the jobs start what it grants
+/// ([`crate::frame::CobuildSystems::Coordinate`]).
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
 pub struct AuthoritySystems;
 
@@ -349,13 +350,9 @@ impl Plugin for SiteAuthorityPlugin {
         )
         .add_systems(
             Update,
-            (draw_reserved_space, draw_others_standing).run_if(resource_exists::<bevy::gizmos::config::GizmoConfigStore>),
-        )
-        .configure_sets(
-            Update,
-            AuthoritySystems
-                .after(cobuild_dialogue::DialogueSystems::Respond)
-                .before(JobsSystems::Plan),
+            (draw_reserved_space, draw_others_standing)
+                .in_set(AuthoritySystems)
+                .run_if(resource_exists::<bevy::gizmos::config::GizmoConfigStore>),
         );
     }
 }

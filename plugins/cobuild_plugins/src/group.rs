@@ -104,6 +104,7 @@ impl PluginGroup for CobuildPlugins {
         }
         let site_trade = state.site().trade().clone();
         let mut group = PluginGroupBuilder::start::<Self>()
+            .add(crate::frame::FramePlugin)
             .add(SessionPlugin::new(state, self.journal))
             .add(SessionResources(Mutex::new(Some(Shared {
                 conversation,
@@ -161,7 +162,7 @@ fn site_robots(robots: &[SiteRobotSpec], site: &cobuild_task::Site) -> Vec<cobui
 
 /// What the session's plugins share, inserted before they are built.
 struct Shared {
-    /// The dialogue's conversation, on a snapshot of the session's state.
+    /// The dialogue's conversation (each turn checked on the session's state).
     conversation: Conversation,
     bim: Option<cobuild_bim::BimModel>,
     obstacles: Vec<Obstacle>,

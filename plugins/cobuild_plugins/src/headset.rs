@@ -12,11 +12,11 @@
 //!   an [`ApproveRefused`].
 
 use bevy::prelude::*;
-use cobuild_dialogue::{ApproveRequested, Dialogue, DialogueSystems};
+use cobuild_dialogue::{ApproveRequested, Dialogue};
 use cobuild_robot::PausePreview;
-use cobuild_voice::{PauseVoice, PushToTalk, VoiceSystems};
+use cobuild_voice::{PauseVoice, PushToTalk};
 use cobuild_xr::input::{ApproveRefused, XrCommand};
-use cobuild_xr::{XrPresence, XrSystems};
+use cobuild_xr::XrPresence;
 
 /// The pause source the headset's presence holds voice and the previews by.
 pub const PAUSE_SOURCE: &str = "headset";
@@ -24,6 +24,12 @@ pub const PAUSE_SOURCE: &str = "headset";
 /// Follows [`XrPresence`] where there is one (an app without VR has none)
 /// and acts on the controllers' [`XrCommand`]s.
 pub struct HeadsetPlugin;
+
+/// Where the headset's systems run, in `Update`: after `XrSystems::Input`,
+/// before voice and the dialogue hear what it asked
+/// ([`crate::frame::CobuildSystems::Input`]).
+#[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct HeadsetSystems;
 
 impl Plugin for HeadsetPlugin {
     fn build(&self, app: &mut App) {
@@ -33,16 +39,9 @@ impl Plugin for HeadsetPlugin {
             .add_message::<ApproveRefused>()
             .add_message::<ApproveRequested>()
             .add_message::<PushToTalk>()
-            .configure_sets(Update, XrSystems::Input.before(DialogueSystems::Respond))
             .add_systems(
                 Update,
-                (
-                    follow_presence
-                        .run_if(resource_exists::<XrPresence>)
-                        .before(cobuild_robot::RobotSystems::Drive),
-                    act_on_buttons.after(XrSystems::Input).before(DialogueSystems::Respond),
-                )
-                    .before(VoiceSystems::Transcribe),
+                (follow_presence.run_if(resource_exists::<XrPresence>), act_on_buttons).in_set(HeadsetSystems),
             );
     }
 }

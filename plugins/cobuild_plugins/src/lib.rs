@@ -26,9 +26,14 @@
 //!   buttons acted on (VR).
 //! - [`voice`]: the prompt whisper is given for a site.
 //!
-//! Systems order against [`JobsSystems`] and the plugin crates' own sets.
+//! - [`frame`]: [`CobuildSystems`], the one order of a session's frame,
+//!   configured once, over the plugin crates' own sets.
+//!
+//! Systems order against [`CobuildSystems`], [`JobsSystems`] and the plugin
+//! crates' own sets.
 
 pub mod authority;
+pub mod frame;
 pub mod group;
 pub mod headset;
 pub mod robot;
@@ -38,6 +43,7 @@ pub mod voice;
 
 use bevy::prelude::*;
 
+pub use frame::CobuildSystems;
 pub use group::{CobuildPlugins, UiSettings};
 
 /// The sets of the robots' jobs, in `Update`.
@@ -58,5 +64,5 @@ pub mod prelude {
     };
     pub use crate::ros::SiteRosPlugin;
     pub use crate::scene::{SiteBim, SiteScenePlugin, Structure};
-    pub use crate::{CobuildPlugins, JobsSystems, UiSettings};
+    pub use crate::{CobuildPlugins, CobuildSystems, JobsSystems, UiSettings};
 }

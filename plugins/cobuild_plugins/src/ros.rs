@@ -18,6 +18,12 @@ use crate::robot::{RobotJob, StopCause};
 
 /// Adds the ROS bridge and ties it to the robots' jobs
 /// ([`crate::robot::SiteRobotPlugin`] with [`crate::robot::RobotBackend::Ros`]).
+/// Where the ROS glue's systems run, in `Update`: after the robots'
+/// feedback is received and the dialogue answered, before the robots drive
+/// ([`crate::frame::CobuildSystems::Plan`]).
+#[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct SiteRosSystems;
+
 pub struct SiteRosPlugin {
     pub settings: RosSettings,
 }
@@ -37,9 +43,7 @@ impl Plugin for SiteRosPlugin {
                 link_status,
             )
                 .chain()
-                .after(RosSystems::Receive)
-                .after(cobuild_dialogue::DialogueSystems::Respond)
-                .before(RobotSystems::Drive),
+                .in_set(SiteRosSystems),
         );
     }
 }

@@ -57,6 +57,11 @@ pub struct SiteBim(pub Option<BimModel>);
 #[derive(Component, Clone, Copy, Debug)]
 pub struct ModelTransform(pub Transform);
 
+/// Where the site scene's systems run, in `Update`: after the BIM model's
+/// loading, its elements bound to the task's IDs.
+#[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct SiteSceneSystems;
+
 impl Plugin for SiteScenePlugin {
     fn build(&self, app: &mut App) {
         if !app.is_plugin_added::<cobuild_bim::BimPlugin>() {
@@ -66,7 +71,7 @@ impl Plugin for SiteScenePlugin {
             .add_systems(Startup, spawn_site)
             .add_systems(
                 Update,
-                bind_bim_elements.after(cobuild_bim::BimSystems::Load),
+                bind_bim_elements.in_set(SiteSceneSystems).after(cobuild_bim::BimSystems::Load),
             );
     }
 }

@@ -331,11 +331,11 @@ impl Plugin for RobotPlugin {
             .configure_sets(Update, (RobotSystems::Drive, RobotSystems::Kinematics).chain())
             .add_systems(Startup, spawn_from_settings)
             .add_systems(Update, (stop, follow_progress, play_motion).chain().in_set(RobotSystems::Drive))
-            // After the drive: a pause asked for before it (the headset's) holds this frame.
-            .add_systems(Update, apply_preview_pauses.after(RobotSystems::Drive).before(RobotSystems::Kinematics))
+            // The preview's pauses first, after the drive: a pause asked for
+            // before it (the headset's) holds this frame.
             .add_systems(
                 Update,
-                (update_links, carry_held, show_preview).chain().in_set(RobotSystems::Kinematics),
+                (apply_preview_pauses, update_links, carry_held, show_preview).chain().in_set(RobotSystems::Kinematics),
             );
     }
 }

@@ -132,6 +132,9 @@ impl XrPresence {
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum XrSystems {
+    /// A new tracking origin and the world chat panel placed where they
+    /// start (before the frame's input moves them).
+    Place,
     /// Controller poses and actions become pointer rays, talk and approve
     /// commands, turning and teleporting.
     Input,
@@ -154,7 +157,10 @@ impl Plugin for XrPlugin {
             .add_message::<input::XrCommand>()
             .add_message::<cobuild_pointer::PointAt>()
             .add_message::<cobuild_chat::world::PlacePanel>()
-            .configure_sets(Update, XrSystems::Input.before(cobuild_pointer::PointerSystems::Select))
+            .configure_sets(
+                Update,
+                (XrSystems::Place, XrSystems::Input.before(cobuild_pointer::PointerSystems::Select)).chain(),
+            )
             .add_systems(
                 Update,
                 (
@@ -172,7 +178,7 @@ impl Plugin for XrPlugin {
             )
             .add_systems(
                 Update,
-                (place_panel, place_origin).before(XrSystems::Input),
+                (place_panel, place_origin).in_set(XrSystems::Place),
             );
     }
 }

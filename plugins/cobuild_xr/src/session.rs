@@ -179,11 +179,12 @@ impl Plugin for OpenXrPlugin {
             .add_systems(
                 Update,
                 play_haptics
-                    .after(crate::XrSystems::Input)
+                    .in_set(crate::XrSystems::Input)
+                    .after(crate::input::haptics)
                     .run_if(openxr_session_running)
                     .run_if(resource_exists::<Actions>),
             )
-            .add_systems(Update, (mark_origin, session_gone));
+            .add_systems(Update, (mark_origin, session_gone).in_set(crate::XrSystems::Input));
     }
 }
 

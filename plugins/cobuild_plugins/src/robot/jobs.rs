@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 use bevy::prelude::*;
 
-use cobuild_dialogue::{ApprovalState, Dialogue, DialogueSystems, StopRequested};
+use cobuild_dialogue::{ApprovalState, Dialogue, StopRequested};
 use cobuild_robot::collision::Obstacle;
 use cobuild_robot::plan::{PickPlace, Plan, PlanSettings};
 use cobuild_robot::prelude::*;
@@ -152,18 +152,9 @@ impl Plugin for JobsPlugin {
             .add_systems(
                 Update,
                 (
-                    stop_keys,
-                    (drop_stale_plans, plan_tasks, execute_approved, show_plan_preview)
-                        .chain()
+                    (stop_keys, (drop_stale_plans, plan_tasks, execute_approved, show_plan_preview).chain())
                         .in_set(JobsSystems::Plan),
                     close_tasks.in_set(JobsSystems::Close),
-                ),
-            )
-            .configure_sets(
-                Update,
-                (
-                    JobsSystems::Plan.after(DialogueSystems::Respond).before(RobotSystems::Drive),
-                    JobsSystems::Close.after(RobotSystems::Drive),
                 ),
             );
     }
