@@ -58,8 +58,12 @@ pub enum Line {
     State(Snapshot),
 }
 
+/// The record format this writes: 2 keeps the session's robots (1 did not).
+pub const RECORD_VERSION: u32 = 2;
+
 /// A robot of the recorded session, as a replay loads it again (a
-/// description's files by the paths they had).
+/// description's files by the paths they had: a record replays where its
+/// robots' files are).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RecordedRobot {
     pub name: String,
@@ -223,7 +227,7 @@ impl Recorder {
             .map_err(|source| StartError::File { path: path.to_owned(), doing: "create", source })?;
         let r = Recorder(Arc::new(Mutex::new(std::io::BufWriter::new(f))));
         r.write(&Line::Header {
-            version: 2,
+            version: RECORD_VERSION,
             site: site.name().to_string(),
             fingerprint: format!("{:016x}", site.fingerprint()),
             robots: robots.iter().map(RecordedRobot::from).collect(),
@@ -330,11 +334,16 @@ pub fn replay(
     source: &str,
 ) -> Result<Snapshot, StartError> {
     let Some(Line::Header {
-        fingerprint, site, robots, ..
+        fingerprint, site, robots, version,
     }) = lines.first()
     else {
         return Err(StartError::Record(format!("{source}: no header line")));
     };
+    if *version > RECORD_VERSION {
+        return Err(StartError::Record(format!(
+            "{source} is a version {version} record; this cobuild reads versions up to {RECORD_VERSION}"
+        )));
+    }
     let have = format!("{:016x}", loaded.site.fingerprint());
     if *fingerprint != have {
         return Err(StartError::Record(format!(

@@ -113,6 +113,29 @@ fn a_recorded_session_replays_to_the_same_end_state() {
     assert_eq!(out.status.code(), Some(1));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("element 504: 50.0 mm"), "{stdout}");
+    // A version 1 record (no robots in its header) replays on the built-in
+    // arm, saying so; a newer version than this cobuild's is refused.
+    for (version, robots) in [(1, false), (record::RECORD_VERSION + 1, true)] {
+        let mut lines = record::read(&rec_path).unwrap();
+        if let Line::Header { version: v, robots: r, .. } = &mut lines[0] {
+            *v = version;
+            if !robots {
+                r.clear();
+            }
+        }
+        let path = dir.path().join(format!("v{version}.jsonl"));
+        let body: Vec<String> = lines.iter().map(|l| serde_json::to_string(l).unwrap()).collect();
+        std::fs::write(&path, body.join("\n")).unwrap();
+        let out = crate::cobuild().arg("replay").arg(&path).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        if version == 1 {
+            assert!(stderr.contains("names no robots (an older record): replayed on the built-in arm"), "{stderr}");
+            assert!(crate::stdout_of(&out).contains("the same end state (2 installed"), "{stderr}");
+        } else {
+            assert_eq!(out.status.code(), Some(2), "{stderr}");
+            assert!(stderr.contains(&format!("is a version {version} record")), "{stderr}");
+        }
+    }
     // Not a record: named, with the line.
     let junk = dir.path().join("junk.jsonl");
     std::fs::write(&junk, "{\"kind\": \"header\"}\n").unwrap();

@@ -807,7 +807,9 @@ impl Conversation {
     /// next task, which is checked on the state as it is then).
     pub fn completed(&mut self, task: &Task) {
         self.approval = ApprovalState::Done { task: task.clone() };
-        self.context = Context::default();
+        // The robot named for an approved sequence does its next steps too.
+        let robot = self.context.robot.take().filter(|_| self.sequence.as_ref().is_some_and(|s| s.approved));
+        self.context = Context { robot, ..Context::default() };
         let text = fill(
             &self.replies.done,
             &[("target", task.target.as_str()), ("destination", task.destination.as_str())],

@@ -227,7 +227,7 @@ impl Conversation {
         seq.paused = false;
         let task = seq.steps[at].clone();
         let count = seq.steps.len();
-        match state.propose(&TaskRequest::from(&task)) {
+        match state.propose(&self.request_for(&task)) {
             Ok(_) => {
                 self.approval = ApprovalState::Confirmed { task: task.clone() };
                 (step_words(template, at, count, &task), Verdict::Okay)
@@ -301,7 +301,7 @@ impl Conversation {
         }
         let at = seq.at;
         let task = seq.steps[at].clone();
-        match state.propose(&TaskRequest::from(&task)) {
+        match state.propose(&self.request_for(&task)) {
             Ok(_) => {
                 self.approval = ApprovalState::Approved { task: task.clone() };
                 let text = step_words(&self.replies.sequence.next, at, count, &task);

@@ -128,8 +128,6 @@ impl PluginGroup for CobuildPlugins {
                 .add(cobuild_voice::VoicePlugin { settings: ui.voice })
                 .add(crate::headset::HeadsetPlugin);
         }
-        // After the UI, as the desktop always had it: the ROS glue's systems
-        // then follow the pointer's and the chat's where nothing orders them.
         if let Some(settings) = self.ros {
             group = group.add(crate::ros::SiteRosPlugin { settings });
         }

@@ -46,14 +46,17 @@ use bevy::prelude::*;
 pub use frame::CobuildSystems;
 pub use group::{CobuildPlugins, UiSettings};
 
-/// The sets of the robots' jobs, in `Update`.
+/// The sets of the robots' jobs, in `Update`. [`CobuildPlugins`] orders
+/// them in its frame ([`CobuildSystems::Plan`], [`CobuildSystems::Close`]);
+/// an app that adds [`robot::SiteRobotPlugin`] alone orders them itself,
+/// `Plan` after `DialogueSystems::Respond` and before `RobotSystems::Drive`,
+/// `Close` after it.
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum JobsSystems {
     /// Plans the proposed and approved tasks, starts the approved ones and
-    /// shows the plan's preview: after the dialogue responds, before the
-    /// robot drives.
+    /// shows the plan's preview (and reads the Stop keys).
     Plan,
-    /// Ends each task as its robot's motion ends: after the robot drives.
+    /// Ends each task as its robot's motion ends.
     Close,
 }
 

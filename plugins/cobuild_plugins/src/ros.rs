@@ -16,14 +16,14 @@ use cobuild_task::{Site, Task, TaskState};
 
 use crate::robot::{RobotJob, StopCause};
 
-/// Adds the ROS bridge and ties it to the robots' jobs
-/// ([`crate::robot::SiteRobotPlugin`] with [`crate::robot::RobotBackend::Ros`]).
 /// Where the ROS glue's systems run, in `Update`: after the robots'
 /// feedback is received and the dialogue answered, before the robots drive
 /// ([`crate::frame::CobuildSystems::Plan`]).
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
 pub struct SiteRosSystems;
 
+/// Adds the ROS bridge and ties it to the robots' jobs
+/// ([`crate::robot::SiteRobotPlugin`] with [`crate::robot::RobotBackend::Ros`]).
 pub struct SiteRosPlugin {
     pub settings: RosSettings,
 }

@@ -9,8 +9,8 @@ use cobuild_task::{EventKind, Task};
 
 /// The worker approved `task`, for `robot`: the one the guard gave it to
 /// (the robot the worker named, else the nearest that reaches it), by its
-/// name on the site; `None` on a site whose robots have no names (one robot,
-/// or an app without robots), where the robot free to take it does.
+/// name on the site; `None` where the guard knows no robots (a session
+/// without any), and the robot free to take it does.
 #[derive(Message, Clone, Debug, PartialEq)]
 pub struct TaskApproved {
     pub task: Task,

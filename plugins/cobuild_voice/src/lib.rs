@@ -19,7 +19,7 @@
 //! - [`VoicePlugin`]: [`PushToTalk`] in (the chat's Talk button and key, a
 //!   controller button in VR), [`VoiceStatus`] (with the level) and
 //!   [`Transcript`] / [`VoiceNotice`] out, in [`VoiceSystems::Transcribe`]. Set
-//!   [`VoicePrompt`] to the site's words and IDs ([`recognizer::site_prompt`]).
+//!   [`VoicePrompt`] to the site's words and IDs ([`speech::site_prompt`]).
 
 pub mod capture;
 #[cfg(feature = "whisper")]
@@ -119,7 +119,7 @@ pub struct VoiceNotice(pub String);
 #[derive(Resource, Clone, Debug, Default, PartialEq, Eq)]
 pub struct VoicePrompt {
     /// The initial prompt: the trade's words and the element IDs (see
-    /// `recognizer::site_prompt`).
+    /// `speech::site_prompt`).
     pub text: String,
     /// The IDs a worker may say. A fast pass that hears a number not among them
     /// (or runs on) is decoded again over whisper's full window.

@@ -65,3 +65,36 @@ impl VoiceRecognizer {
         self.0.lock().ok().and_then(|mut l| l.take())
     }
 }
+
+/// The initial prompt for a site: a sentence in the trade's words, then each
+/// element as the worker would say it ("Panel 501, panel 502, …, stud 602."),
+/// so a recogniser (whisper) spells the IDs as digits after the word: without it, tiny.en
+/// hears "install panel 501 on stud 602" as "Install panel 500 well on 3632".
+/// `elements` are `(kind, id)` pairs such as `("panel", "501")`.
+pub fn site_prompt<'a>(
+    lead: &str,
+    elements: impl IntoIterator<Item = (&'a str, &'a str)>,
+) -> String {
+    let parts: Vec<String> = elements
+        .into_iter()
+        .map(|(k, id)| format!("{} {id}", k.to_lowercase()))
+        .collect();
+    let mut list = parts.join(", ");
+    if let Some(first) = list.get(..1) {
+        list = first.to_uppercase() + &list[1..];
+    }
+    let mut prompt = [lead.trim(), list.as_str()]
+        .into_iter()
+        .filter(|s| !s.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ");
+    // whisper keeps ~224 prompt tokens; a big site keeps its words and first elements.
+    if prompt.len() > 600 {
+        let cut = prompt[..600].rfind(", ").unwrap_or(600);
+        prompt.truncate(cut);
+    }
+    if !prompt.is_empty() && !prompt.ends_with('.') {
+        prompt.push('.');
+    }
+    prompt
+}

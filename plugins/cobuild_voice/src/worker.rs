@@ -62,11 +62,26 @@ impl Transcriber {
         let thread = std::thread::Builder::new()
             .name("cobuild-speech".into())
             .spawn(move || {
+                use std::panic::{AssertUnwindSafe, catch_unwind};
+                // A recogniser that panics is an error told to the worker, not
+                // a thread gone silent (voice would say "loading" for ever).
+                let panicked = |p: Box<dyn std::any::Any + Send>| {
+                    let why = p
+                        .downcast_ref::<&str>()
+                        .map(|s| s.to_string())
+                        .or_else(|| p.downcast_ref::<String>().cloned())
+                        .unwrap_or_else(|| "no message".into());
+                    format!("the speech recogniser failed ({why})")
+                };
                 let t = Instant::now();
-                let mut r = match load() {
-                    Ok(r) => r,
-                    Err(e) => {
+                let mut r = match catch_unwind(AssertUnwindSafe(load)) {
+                    Ok(Ok(r)) => r,
+                    Ok(Err(e)) => {
                         let _ = out.send(Outcome::LoadFailed(e));
+                        return;
+                    }
+                    Err(p) => {
+                        let _ = out.send(Outcome::LoadFailed(panicked(p)));
                         return;
                     }
                 };
@@ -75,12 +90,17 @@ impl Transcriber {
                     load_time: t.elapsed(),
                 });
                 for job in job_rx {
-                    let o = match r.transcribe(&job.samples, &job.prompt, &job.ids) {
-                        Ok(heard) => Outcome::Heard {
+                    let o = match catch_unwind(AssertUnwindSafe(|| r.transcribe(&job.samples, &job.prompt, &job.ids))) {
+                        Ok(Ok(heard)) => Outcome::Heard {
                             heard,
                             latency: job.ended.elapsed(),
                         },
-                        Err(e) => Outcome::Failed(e),
+                        Ok(Err(e)) => Outcome::Failed(e),
+                        Err(p) => {
+                            // Its state may be broken: no more utterances for it.
+                            let _ = out.send(Outcome::LoadFailed(panicked(p)));
+                            return;
+                        }
                     };
                     if out.send(o).is_err() {
                         return;

@@ -116,3 +116,22 @@ fn a_robot_pointed_at_does_the_task_and_the_message_says_so() {
     let r = c.say(&s, "robot one, panel 502 on stud 604", &pointed).clone();
     assert!(r.text.starts_with("robot1 here:"), "{}", r.text);
 }
+
+/// A sequence given to a robot by name: each step goes to it, not only the
+/// first (the nearest for stud 604 would be robot1).
+#[test]
+fn a_sequence_named_for_a_robot_keeps_it_for_every_step() {
+    let mut s = two_robots();
+    let mut c = Conversation::new(s.site());
+    let r = c.say(&s, "robot two, 502 on 604, then 503 on 608", &[]).clone();
+    assert!(matches!(r.verdict, Some(Verdict::ConfirmSequence { .. })), "{}", r.text);
+    assert!(r.text.contains("— robot2"), "{}", r.text);
+    assert_eq!(c.say(&s, "yes", &[]).text, "OKAY!!!");
+    let first = c.approve(&s).unwrap();
+    assert_eq!(c.robot_of(&s, &first).as_deref(), Some("robot2"));
+    c.started();
+    crate::done(&mut s, &mut c, &first);
+    let second = c.next_step(&s).expect("the next step");
+    assert_eq!(second.target.as_str(), "503");
+    assert_eq!(c.robot_of(&s, &second).as_deref(), Some("robot2"), "the named robot does step 2 too");
+}

@@ -206,17 +206,22 @@ type Robots<'w, 's> = Query<
     ),
 >;
 
-/// The robot that takes `task`: the one that has it in hand; else the one
-/// the guard gives it to (`chosen`: the worker named it, or it is the
-/// nearest that reaches), free or not; else, where robots have no names,
-/// the first free one without a motion.
+/// The robot that takes `task`: the one executing it; else the one the
+/// guard gives it to (`chosen`: the worker named it, or it is the nearest
+/// that reaches), free or not — so a task planned on one robot and then
+/// given to another by name goes to the one named; else the one that has it
+/// planned; else, where robots have no names, the first free one without a
+/// motion.
 fn taker(robots: &Robots, task: &Task, chosen: Option<&str>) -> Option<Entity> {
-    if let Some(e) = robots.iter().find(|(_, _, _, job, ..)| job.has(task)) {
+    if let Some(e) = robots.iter().find(|(_, _, _, job, ..)| job.executing() == Some(task)) {
         return Some(e.0);
     }
     if let Some(name) = chosen
         && let Some(e) = robots.iter().find(|(.., n)| n.is_some_and(|n| n.0 == name))
     {
+        return Some(e.0);
+    }
+    if let Some(e) = robots.iter().find(|(_, _, _, job, ..)| job.has(task)) {
         return Some(e.0);
     }
     robots.iter().find(|(_, _, motion, job, ..)| motion.is_none() && job.is_free()).map(|(e, ..)| e)

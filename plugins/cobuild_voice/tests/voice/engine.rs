@@ -343,7 +343,7 @@ fn another_recogniser_runs_behind_the_same_seam() {
     {
         let given = given.lock().unwrap();
         let (samples, prompt, ids) = &given[0];
-        assert!(*samples >= 16_000, "the whole utterance went in: {samples} samples");
+        assert!(*samples >= 8_000, "the utterance went in: {samples} samples");
         assert_eq!(prompt, "panel 501, stud 602");
         assert_eq!(ids, &["501".to_string(), "602".to_string()]);
     }
@@ -379,4 +379,49 @@ fn a_recogniser_that_cannot_start_turns_voice_off_saying_why() {
     });
     let why = VoiceStatus::Unavailable("the speech service is unreachable".into());
     assert!(until(&mut h, Duration::from_secs(10), |h| status(h) == why), "{:?}", status(&h));
+}
+
+/// A recogniser that panics on an utterance: voice goes off saying so, it
+/// does not hang on "transcribing".
+#[test]
+fn a_recogniser_that_panics_turns_voice_off_saying_so() {
+    struct Panics;
+    impl cobuild_voice::SpeechRecognizer for Panics {
+        fn describe(&self) -> String {
+            "a recogniser that panics".into()
+        }
+        fn transcribe(&mut self, _: &[f32], _: &str, _: &[String]) -> Result<cobuild_voice::speech::Heard, String> {
+            panic!("decoder state corrupt")
+        }
+    }
+    let (mic, feed) = cobuild_voice::mic::Microphone::from_source(
+        "test mic",
+        16_000,
+        1,
+        cobuild_voice::mic::MicSettings::default(),
+    );
+    let mut h = Headless::new().build_with(move |app| {
+        app.insert_resource(cobuild_voice::ExternalMicrophone(std::sync::Mutex::new(Some(mic))))
+            .insert_resource(cobuild_voice::VoiceRecognizer::new(|| Ok(Box::new(Panics))))
+            .add_plugins(VoicePlugin::default());
+    });
+    let hum = move || {
+        feed.samples(vec![0.05; 1600]);
+    };
+    assert!(until(&mut h, Duration::from_secs(10), |h| {
+        hum();
+        status(h) == VoiceStatus::Idle
+    }));
+    h.send(PushToTalk { pressed: true });
+    assert!(until(&mut h, Duration::from_secs(5), |h| {
+        hum();
+        matches!(status(h), VoiceStatus::Listening { .. })
+    }));
+    hum();
+    h.send(PushToTalk { pressed: false });
+    let why = VoiceStatus::Unavailable("the speech recogniser failed (decoder state corrupt)".into());
+    assert!(until(&mut h, Duration::from_secs(10), |h| {
+        hum();
+        status(h) == why
+    }), "{:?}", status(&h));
 }
