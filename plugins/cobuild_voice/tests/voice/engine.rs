@@ -37,6 +37,23 @@ fn until(
     false
 }
 
+/// The voice plugin with `settings`, fed by a 16 kHz mono source the test
+/// writes to instead of a device; `extra` adds to the app (a recogniser, a
+/// prompt).
+fn with_fed_mic(
+    settings: VoiceSettings,
+    extra: impl FnOnce(&mut bevy::prelude::App) + Send + 'static,
+) -> (HeadlessApp, cobuild_voice::mic::SourceFeed) {
+    let (mic, feed) =
+        cobuild_voice::mic::Microphone::from_source("test mic", 16_000, 1, cobuild_voice::mic::MicSettings::default());
+    let h = Headless::new().build_with(move |app| {
+        app.insert_resource(cobuild_voice::ExternalMicrophone(std::sync::Mutex::new(Some(mic))));
+        extra(app);
+        app.add_plugins(VoicePlugin { settings });
+    });
+    (h, feed)
+}
+
 #[test]
 fn without_a_model_voice_is_off_with_the_reason() {
     let settings = VoiceSettings {
@@ -201,16 +218,7 @@ fn a_pause_stops_capture_ignores_talk_and_resumes() {
         threads: 2,
         ..Default::default()
     };
-    let (mic, feed) = cobuild_voice::mic::Microphone::from_source(
-        "headset mic",
-        16_000,
-        1,
-        cobuild_voice::mic::MicSettings::default(),
-    );
-    let mut h = Headless::new().build_with(move |app| {
-        app.insert_resource(cobuild_voice::ExternalMicrophone(std::sync::Mutex::new(Some(mic))))
-            .add_plugins(VoicePlugin { settings });
-    });
+    let (mut h, feed) = with_fed_mic(settings, |_| {});
     // A quiet hum keeps the source alive.
     let hum = move || {
         feed.samples(vec![0.01; 1600]);
@@ -299,17 +307,9 @@ fn another_recogniser_runs_behind_the_same_seam() {
         said: [Ok("install panel 501 on stud 602"), Err("the service is down")].into(),
         given: given.clone(),
     };
-    let (mic, feed) = cobuild_voice::mic::Microphone::from_source(
-        "test mic",
-        16_000,
-        1,
-        cobuild_voice::mic::MicSettings::default(),
-    );
-    let mut h = Headless::new().build_with(move |app| {
-        app.insert_resource(cobuild_voice::ExternalMicrophone(std::sync::Mutex::new(Some(mic))))
-            .insert_resource(cobuild_voice::VoiceRecognizer::new(move || Ok(Box::new(recognizer))))
-            .insert_resource(VoicePrompt { text: "panel 501, stud 602".into(), ids: vec!["501".into(), "602".into()] })
-            .add_plugins(VoicePlugin { settings: VoiceSettings { model: None, ..Default::default() } });
+    let (mut h, feed) = with_fed_mic(VoiceSettings { model: None, ..Default::default() }, move |app| {
+        app.insert_resource(cobuild_voice::VoiceRecognizer::new(move || Ok(Box::new(recognizer))))
+            .insert_resource(VoicePrompt { text: "panel 501, stud 602".into(), ids: vec!["501".into(), "602".into()] });
     });
     let hum = move |level: f32| {
         feed.samples(vec![level; 1600]);
@@ -366,16 +366,8 @@ fn another_recogniser_runs_behind_the_same_seam() {
 /// whisper model does.
 #[test]
 fn a_recogniser_that_cannot_start_turns_voice_off_saying_why() {
-    let (mic, _feed) = cobuild_voice::mic::Microphone::from_source(
-        "test mic",
-        16_000,
-        1,
-        cobuild_voice::mic::MicSettings::default(),
-    );
-    let mut h = Headless::new().build_with(move |app| {
-        app.insert_resource(cobuild_voice::ExternalMicrophone(std::sync::Mutex::new(Some(mic))))
-            .insert_resource(cobuild_voice::VoiceRecognizer::new(|| Err("the speech service is unreachable".into())))
-            .add_plugins(VoicePlugin::default());
+    let (mut h, _feed) = with_fed_mic(VoiceSettings::default(), |app| {
+        app.insert_resource(cobuild_voice::VoiceRecognizer::new(|| Err("the speech service is unreachable".into())));
     });
     let why = VoiceStatus::Unavailable("the speech service is unreachable".into());
     assert!(until(&mut h, Duration::from_secs(10), |h| status(h) == why), "{:?}", status(&h));
@@ -394,16 +386,8 @@ fn a_recogniser_that_panics_turns_voice_off_saying_so() {
             panic!("decoder state corrupt")
         }
     }
-    let (mic, feed) = cobuild_voice::mic::Microphone::from_source(
-        "test mic",
-        16_000,
-        1,
-        cobuild_voice::mic::MicSettings::default(),
-    );
-    let mut h = Headless::new().build_with(move |app| {
-        app.insert_resource(cobuild_voice::ExternalMicrophone(std::sync::Mutex::new(Some(mic))))
-            .insert_resource(cobuild_voice::VoiceRecognizer::new(|| Ok(Box::new(Panics))))
-            .add_plugins(VoicePlugin::default());
+    let (mut h, feed) = with_fed_mic(VoiceSettings::default(), |app| {
+        app.insert_resource(cobuild_voice::VoiceRecognizer::new(|| Ok(Box::new(Panics))));
     });
     let hum = move || {
         feed.samples(vec![0.05; 1600]);
