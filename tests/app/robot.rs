@@ -797,3 +797,40 @@ fn the_irb4600_on_a_track_installs_a_4x8_board_in_a_session() {
     let kinds: Vec<EventKind> = journal.events().unwrap().iter().map(|e| e.kind).collect();
     assert_eq!(kinds, [EventKind::Approved, EventKind::Started, EventKind::Completed]);
 }
+
+/// A Spanish session: the robot's status lines and the journal's notes are
+/// in Spanish too, the elements in its nouns ("montante", not "stud").
+#[test]
+fn in_a_spanish_session_the_robots_lines_and_the_journal_are_spanish() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("j.sqlite");
+    let site = Site::drywall_lab();
+    let fixed = app_robot::static_obstacles(&site, None);
+    let journal = Journal::open(&path, &site).unwrap();
+    let lab = site.clone();
+    let mut h = Headless::new().with_assets().frame(Duration::from_millis(50)).build_with(move |app| {
+        app.add_plugins(CobuildPlugins {
+            dialogue: cobuild_dialogue::DialogueSettings {
+                language: cobuild_dialogue::language::Language::Spanish,
+                ..Default::default()
+            },
+            obstacles: Some(fixed),
+            ..CobuildPlugins::new(TaskState::new(lab), None, journal)
+        });
+    });
+    h.steps(2);
+    let line = |h: &mut cobuild_testkit::HeadlessApp| crate::only_job(h.app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap_or_default();
+    say(&mut h, "pon el panel 504 en el montante 606");
+    say(&mut h, "sí");
+    step_until(&mut h, "the plan", |w| crate::only_job(w).is_some_and(|(j, _)| j.ready().is_some_and(|(_, r)| r.is_ok())));
+    let planned = line(&mut h);
+    assert!(planned.starts_with("Movimiento planificado en ") && planned.ends_with(" s"), "{planned}");
+    h.send(ApproveRequested);
+    step_until(&mut h, "the motion", |w| crate::only_job(w).is_some_and(|(j, _)| j.executing().is_some()));
+    assert_eq!(line(&mut h), "Instalando el panel 504 en el montante 606…");
+    until_done(&mut h);
+    assert_eq!(line(&mut h), "Panel 504 instalado en el montante 606.");
+    drop(h);
+    let notes: Vec<String> = Journal::open(&path, &site).unwrap().events().unwrap().into_iter().map(|e| e.detail).collect();
+    assert_eq!(notes, ["aprobado en el chat", "el robot empezó", "instalado por el robot"]);
+}

@@ -50,6 +50,9 @@ pub struct Replies {
     /// How a task's end is told (Stop, a controller's refusal, …).
     #[serde(default)]
     pub ends: cobuild_session::EndWords,
+    /// What the robots say on their status lines, and the journal's notes.
+    #[serde(default)]
+    pub robot: cobuild_session::RobotWords,
     /// What the robot says about a sequence of tasks.
     pub sequence: SequenceWords,
 }

@@ -103,11 +103,19 @@ impl PluginGroup for CobuildPlugins {
             dialogue.prompt = state.site().trade().prompt_text.clone();
         }
         let site_trade = state.site().trade().clone();
+        // The robots' lines and the journal's notes in the session's language.
+        let replies = dialogue.language.replies_on(&site_trade);
+        let robot_words = cobuild_session::RobotWords {
+            ends: replies.ends,
+            nouns: Some((replies.reasons.target_noun.clone(), replies.reasons.destination_noun.clone())),
+            ..replies.robot
+        };
         let mut group = PluginGroupBuilder::start::<Self>()
             .add(crate::frame::FramePlugin)
             .add(SessionPlugin::new(state, self.journal))
             .add(SessionResources(Mutex::new(Some(Shared {
                 conversation,
+                robot_words,
                 bim: self.bim,
                 obstacles,
                 voice_prompt,
@@ -162,6 +170,7 @@ fn site_robots(robots: &[SiteRobotSpec], site: &cobuild_task::Site) -> Vec<cobui
 struct Shared {
     /// The dialogue's conversation (each turn checked on the session's state).
     conversation: Conversation,
+    robot_words: cobuild_session::RobotWords,
     bim: Option<cobuild_bim::BimModel>,
     obstacles: Vec<Obstacle>,
     voice_prompt: Option<cobuild_voice::VoicePrompt>,
@@ -176,6 +185,7 @@ impl Plugin for SessionResources {
             return;
         };
         app.insert_resource(Dialogue::new(s.conversation))
+            .insert_resource(s.robot_words)
             .insert_resource(SiteObstacles(std::sync::Arc::new(s.obstacles)))
             .insert_resource(SiteBim(s.bim));
         if let Some(p) = s.voice_prompt {

@@ -33,7 +33,7 @@ pub use journal::{SequenceChanged, SessionJournal, TranscriptLine};
 pub use lifecycle::{
     EndWords, FailCause, InterruptCause, MotionStop, PanelAfter, TaskApproved, TaskEnd, TaskEnded, TaskStarted,
 };
-pub use robot::{RobotLine, RobotName, SiteActivity};
+pub use robot::{RobotLine, RobotName, RobotWords, SiteActivity};
 pub use tasks::SiteTasks;
 
 /// Where the session applies what its plugins reported, in `PostUpdate`.
@@ -74,7 +74,8 @@ impl Plugin for SessionPlugin {
             app.insert_resource(SiteTasks::new(state))
                 .insert_resource(SessionJournal::new(journal));
         }
-        app.add_message::<TaskApproved>()
+        app.init_resource::<RobotWords>()
+            .add_message::<TaskApproved>()
             .add_message::<TaskStarted>()
             .add_message::<TaskEnded>()
             .add_message::<TranscriptLine>()
@@ -127,6 +128,7 @@ fn record(
     mut sequences: MessageReader<SequenceChanged>,
     tasks: Res<SiteTasks>,
     names: Query<&RobotName>,
+    words: Res<RobotWords>,
 ) {
     if approved.is_empty() && started.is_empty() && ended.is_empty() && lines.is_empty() && sequences.is_empty() {
         return;
@@ -138,19 +140,24 @@ fn record(
         }
     };
     for a in approved.read() {
-        log(j.append(EventKind::Approved, &a.task, "approved in the chat").map(drop));
+        log(j.append(EventKind::Approved, &a.task, &words.approved_note).map(drop));
     }
     // Where the app has several robots, each event names the one.
     let several = names.iter().count() > 1;
     let who = |robot: Option<Entity>| match robot.map(|r| names.get(r)) {
         Some(Ok(n)) if several => n.0.clone(),
-        _ => "the robot".to_owned(),
+        _ => words.the_robot.clone(),
     };
+    let trade = tasks.site().trade();
     for s in started.read() {
-        log(j.append(EventKind::Started, &s.task, &format!("{} started", who(Some(s.robot)))).map(drop));
+        let note = words.say(&words.started_note, &s.task, trade, &[("robot", &who(Some(s.robot)))]);
+        log(j.append(EventKind::Started, &s.task, &note).map(drop));
     }
     for e in ended.read() {
-        let note = e.reason(tasks.site().trade()).unwrap_or_else(|| format!("installed by {}", who(e.robot)));
+        let note = e
+            .end
+            .told(&e.task, &words.ends, trade)
+            .unwrap_or_else(|| words.say(&words.installed_note, &e.task, trade, &[("robot", &who(e.robot))]));
         log(j.append(e.end.event_kind(), &e.task, &note).map(drop));
     }
     for l in lines.read() {

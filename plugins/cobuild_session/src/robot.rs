@@ -32,3 +32,96 @@ pub struct RobotName(pub String);
 /// authority's glue where there is one (absent otherwise); the chat shows it.
 #[derive(Resource, Clone, Debug, Default, PartialEq, Eq)]
 pub struct SiteActivity(pub Vec<String>);
+
+/// What the robots say on their [`RobotLine`]s and how the journal notes a
+/// task's events, in the session's language (a replies file's `[robot]`
+/// table; English built in). `{…}` are filled in: `{target_noun}`,
+/// `{destination_noun}` (the trade's), `{target}`, `{destination}`, and the
+/// names each line says. The app inserts the language's; without one, English.
+#[derive(Resource, Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RobotWords {
+    /// A plan made: `{ms}`, `{seconds}`.
+    pub planned: String,
+    /// No plan, or a task it may not start: `{why}`.
+    pub cant_do: String,
+    /// `{target_noun}`, `{target}`.
+    pub planning: String,
+    /// Another robot of the app moves where this one's motion goes: `{other}`.
+    pub waiting_for_motion: String,
+    pub waiting_still: String,
+    /// The claim is with the site authority.
+    pub asking: String,
+    /// The authority says wait: `{reason}`.
+    pub waiting: String,
+    /// The authority refused it: `{why}`.
+    pub refused: String,
+    /// The robot can't start (its ROS link): `{why}`.
+    pub cant_start: String,
+    /// `{target_noun}`, `{target}`, `{destination_noun}`, `{destination}`.
+    pub installing: String,
+    /// The motion ended, the task done: `{Target_noun}` (capitalised), `{target}`,
+    /// `{destination_noun}`, `{destination}`.
+    pub installed: String,
+    /// The motion stopped: `{reason}`.
+    pub stopped: String,
+    /// The journal's note of an approval.
+    pub approved_note: String,
+    /// The journal's note of a start: `{robot}`.
+    pub started_note: String,
+    /// The journal's note of a completed task: `{robot}`.
+    pub installed_note: String,
+    /// The robot, where the app has one (its name is said where it has several).
+    pub the_robot: String,
+    /// How a stopped task's reason is told (the replies file's `[ends]`).
+    #[serde(skip)]
+    pub ends: crate::EndWords,
+    /// The elements' nouns in the session's language (`None`: the trade's).
+    #[serde(skip)]
+    pub nouns: Option<(String, String)>,
+}
+
+impl Default for RobotWords {
+    fn default() -> Self {
+        RobotWords {
+            planned: "Motion planned in {ms} ms: {seconds} s".into(),
+            cant_do: "The robot can't do this: {why}".into(),
+            planning: "Planning how to move {target_noun} {target}…".into(),
+            waiting_for_motion: "Waiting for {other} to finish its motion…".into(),
+            waiting_still: "Waiting for the robot to stand still…".into(),
+            asking: "Asking the site authority…".into(),
+            waiting: "Waiting: {reason}".into(),
+            refused: "The site refused it: {why}".into(),
+            cant_start: "The robot can't start: {why}".into(),
+            installing: "Installing {target_noun} {target} on {destination_noun} {destination}…".into(),
+            installed: "{Target_noun} {target} is installed on {destination_noun} {destination}.".into(),
+            stopped: "Stopped: {reason}".into(),
+            approved_note: "approved in the chat".into(),
+            started_note: "{robot} started".into(),
+            installed_note: "installed by {robot}".into(),
+            the_robot: "the robot".into(),
+            ends: crate::EndWords::default(),
+            nouns: None,
+        }
+    }
+}
+
+impl RobotWords {
+    /// `template` with the task's elements in the trade's nouns, and `more`.
+    pub fn say(&self, template: &str, task: &cobuild_task::Task, trade: &cobuild_task::Trade, more: &[(&str, &str)]) -> String {
+        let (target_noun, destination_noun) = match &self.nouns {
+            Some((t, d)) => (t.as_str(), d.as_str()),
+            None => (trade.target.noun.as_str(), trade.destination.noun.as_str()),
+        };
+        let capital = cobuild_task::capitalized(target_noun);
+        let mut vals = vec![
+            ("target_noun", target_noun),
+            ("Target_noun", capital.as_str()),
+            ("destination_noun", destination_noun),
+            ("target", task.target.as_str()),
+            ("destination", task.destination.as_str()),
+        ];
+        vals.extend_from_slice(more);
+        cobuild_task::fill(template, &vals)
+    }
+}

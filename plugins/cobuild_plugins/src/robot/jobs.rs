@@ -16,8 +16,8 @@ use cobuild_robot::collision::Obstacle;
 use cobuild_robot::plan::{PickPlace, Plan, PlanSettings};
 use cobuild_robot::prelude::*;
 use cobuild_session::{
-    FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, RobotName, SiteTasks, TaskApproved, TaskEnd,
-    TaskEnded, TaskStarted,
+    FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, RobotName, RobotWords, SiteTasks, TaskApproved,
+    TaskEnd, TaskEnded, TaskStarted,
 };
 use cobuild_task::{Task, TaskRequest};
 
@@ -29,7 +29,6 @@ use super::{
 use cobuild_pointer::Pointable;
 
 /// The robot's line while the site authority decides.
-const ASKING: &str = "Asking the site authority…";
 
 /// Why the motion under way is being stopped, when not by the worker.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -293,6 +292,7 @@ fn plan_tasks(
     mut ended: MessageWriter<TaskEnded>,
     authority: Option<Res<SiteAuthority>>,
     parks: Query<&super::RobotPark>,
+    words: Res<RobotWords>,
 ) {
     for (_, _, _, mut job, line, _) in &mut robots {
         let Stage::Planning { task, job: plan_job, pp, around } = &job.stage else { continue };
@@ -300,12 +300,12 @@ fn plan_tasks(
         let (task, pp, around) = (task.clone(), pp.clone(), around.clone());
         let plan = result.map(Arc::new).map_err(|e| failure_reason(site.site(), site.state(), &task, &e));
         let said = match &plan {
-            Ok(plan) => format!(
-                "Motion planned in {:.0} ms: {:.1} s",
-                plan.stats.planning_time.as_secs_f64() * 1e3,
-                plan.trajectory.duration()
-            ),
-            Err(why) => format!("The robot can't do this: {why}"),
+            Ok(plan) => {
+                let ms = format!("{:.0}", plan.stats.planning_time.as_secs_f64() * 1e3);
+                let seconds = format!("{:.1}", plan.trajectory.duration());
+                words.say(&words.planned, &task, site.site().trade(), &[("ms", &ms), ("seconds", &seconds)])
+            }
+            Err(why) => words.say(&words.cant_do, &task, site.site().trade(), &[("why", why)]),
         };
         info!("robot: plan for {task}: {said}");
         RobotLine::say(line, said);
@@ -351,7 +351,7 @@ fn plan_tasks(
         }
         let Some(mut pp) = pick_place(site.site(), site.state(), &task) else { continue };
         let refuse = |why: String, job: &mut RobotJob, line: Mut<RobotLine>| {
-            RobotLine::say(line, format!("The robot can't do this: {why}"));
+            RobotLine::say(line, words.say(&words.cant_do, &task, site.site().trade(), &[("why", &why)]));
             job.stage = Stage::Planned { task: task.clone(), plan: Err(why), pp: pp.clone(), around: Vec::new() };
         };
         if job.let_go.iter().any(|p| p == task.target.as_str()) {
@@ -375,7 +375,7 @@ fn plan_tasks(
             continue;
         }
         if let Some((_, other, ..)) = standing.iter().find(|(o, _, _, moving, _)| *o != e && *moving) {
-            RobotLine::say(line, format!("Waiting for {other} to finish its motion…"));
+            RobotLine::say(line, words.say(&words.waiting_for_motion, &task, site.site().trade(), &[("other", &other)]));
             continue;
         }
         // The site's obstacles, the panels where they are (a panel still on
@@ -401,7 +401,7 @@ fn plan_tasks(
             (_, Some(a)) => match a.park(e) {
                 Some(q) => Some(q.to_vec()),
                 None => {
-                    RobotLine::say(line, "Waiting for the robot to stand still…");
+                    RobotLine::say(line, words.waiting_still.clone());
                     continue;
                 }
             },
@@ -415,7 +415,7 @@ fn plan_tasks(
             all,
             PlanSettings { park, ..PlanSettings::default() },
         );
-        RobotLine::say(line, format!("Planning how to move {} {}…", pp.noun, task.target));
+        RobotLine::say(line, words.say(&words.planning, &task, site.site().trade(), &[]));
         job.stage = Stage::Planning { task, job: plan_job, pp, around };
     }
 }
@@ -432,6 +432,7 @@ fn execute_approved(
     mut ros: MessageWriter<cobuild_ros::RosCommand>,
     site: Res<SiteTasks>,
     authority: Option<Res<SiteAuthority>>,
+    words: Res<RobotWords>,
 ) {
     for (robot, mut job, mut line) in &mut robots {
         let Some(task) = job.approved.clone() else { continue };
@@ -448,15 +449,15 @@ fn execute_approved(
         match authority.as_ref().map(|a| a.claim(&task)) {
             None | Some(Some(Claim::Granted)) => {}
             Some(None | Some(Claim::Pending(_))) => {
-                RobotLine::say(line.reborrow(), ASKING);
+                RobotLine::say(line.reborrow(), words.asking.clone());
                 continue;
             }
             Some(Some(Claim::Waiting { reason, .. } | Claim::NotYet(reason))) => {
-                RobotLine::say(line.reborrow(), format!("Waiting: {reason}"));
+                RobotLine::say(line.reborrow(), words.say(&words.waiting, &task, site.site().trade(), &[("reason", reason)]));
                 continue;
             }
             Some(Some(Claim::Refused(why))) => {
-                RobotLine::say(line, format!("The site refused it: {why}"));
+                RobotLine::say(line, words.say(&words.refused, &task, site.site().trade(), &[("why", why)]));
                 ended.write(fail(FailCause::Refused(why.clone())));
                 job.approved = None;
                 job.stage = Stage::Idle;
@@ -482,7 +483,7 @@ fn execute_approved(
                     Err(_) => Some("the ROS bridge is not running".into()),
                 };
                 if let Some(why) = problem {
-                    RobotLine::say(line, format!("The robot can't start: {why}"));
+                    RobotLine::say(line, words.say(&words.cant_start, &task, site.site().trade(), &[("why", &why)]));
                     ended.write(fail(FailCause::CantStart(why)));
                     job.approved = None;
                     job.stage = Stage::Idle;
@@ -503,7 +504,7 @@ fn execute_approved(
             .remove::<cobuild_robot::HeldObject>()
             .insert(motion);
         info!("robot: executing {task} ({:.1} s, {:?})", plan.trajectory.duration(), *backend);
-        RobotLine::say(line, format!("Installing {}…", site.site().trade().task_words(&task)));
+        RobotLine::say(line, words.say(&words.installing, &task, site.site().trade(), &[]));
         started.write(TaskStarted { task: task.clone(), robot });
         job.stage = Stage::Executing { task };
         job.approved = None;
@@ -553,9 +554,9 @@ fn close_tasks(
     mut stopped: MessageReader<MotionStopped>,
     mut ended: MessageWriter<TaskEnded>,
     site: Res<SiteTasks>,
+    words: Res<RobotWords>,
 ) {
-    let noun = cobuild_task::capitalized(&site.site().trade().target.noun);
-    let dest = &site.site().trade().destination.noun;
+    let trade = site.site().trade();
     for d in done.read() {
         let Ok((mut job, line)) = robots.get_mut(d.robot) else { continue };
         job.holding = None;
@@ -563,7 +564,7 @@ fn close_tasks(
         // The site changed: an earlier plan or refusal no longer holds.
         let Stage::Executing { task } = std::mem::take(&mut job.stage) else { continue };
         info!("robot: {task} done");
-        RobotLine::say(line, format!("{noun} {} is installed on {dest} {}.", task.target, task.destination));
+        RobotLine::say(line, words.say(&words.installed, &task, trade, &[]));
         ended.write(TaskEnded { task, robot: Some(d.robot), end: TaskEnd::Completed });
     }
     for s in stopped.read() {
@@ -591,7 +592,8 @@ fn close_tasks(
             Some(StopCause::Interrupt(cause)) => TaskEnd::Interrupted { cause, motion },
             Some(StopCause::Fail(cause)) => TaskEnd::Failed { cause, motion: Some(motion) },
         };
-        RobotLine::say(line, format!("Stopped: {}", end.reason(&task, site.site().trade()).unwrap_or_default()));
+        let reason = end.told(&task, &words.ends, trade).unwrap_or_default();
+        RobotLine::say(line, words.say(&words.stopped, &task, trade, &[("reason", &reason)]));
         ended.write(TaskEnded { task, robot: Some(s.robot), end });
     }
 }
