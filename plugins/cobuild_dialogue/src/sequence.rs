@@ -243,6 +243,7 @@ impl Conversation {
     /// Step `at` is no longer allowed: the sequence ends; what to say.
     fn blocked(&mut self, at: usize, r: &Rejection) -> String {
         self.sequence = None;
+        self.context.robot = None;
         let reason = self.replies.reasons.tell(&r.reason);
         fill(&self.replies.sequence.blocked, &[("n", &(at + 1).to_string()), ("reason", &reason)])
     }
@@ -295,6 +296,7 @@ impl Conversation {
         let count = seq.steps.len();
         if seq.at >= count {
             self.sequence = None;
+            self.context.robot = None;
             let text = fill(&self.replies.sequence.all_done, &[("count", &count.to_string())]);
             self.note(text);
             return None;

@@ -59,6 +59,7 @@ fn follow_jobs(
     mut progress: MessageWriter<MotionProgress>,
     mut ros: MessageWriter<RosCommand>,
     site: Res<cobuild_session::SiteTasks>,
+    words: Res<cobuild_session::RobotWords>,
 ) {
     // The worker's Stop (or any stop) cancels that robot's goal.
     for s in stopped.read() {
@@ -76,12 +77,8 @@ fn follow_jobs(
                 progress.write(MotionProgress { robot, t: *t });
                 let share = t / m.trajectory.duration().max(1e-9);
                 if let Some(task) = job.executing() {
-                    let said = format!(
-                        "Installing {} (controller feedback: {:.0} %)…",
-                        site.site().trade().task_words(task),
-                        (share * 100.0).min(100.0)
-                    );
-                    RobotLine::say(line, said);
+                    let percent = format!("{:.0}", (share * 100.0).min(100.0));
+                    RobotLine::say(line, words.say(&words.progress, task, site.site().trade(), &[("percent", &percent)]));
                 }
             }
             RosJobEventKind::Finished(JobEnd::Succeeded) => {
@@ -206,6 +203,7 @@ fn publish_site(
 fn link_status(
     mut robots: Query<(Entity, &RosLink, &RobotJob, &mut RobotLine)>,
     mut last: Local<std::collections::HashMap<Entity, LinkState>>,
+    words: Res<cobuild_session::RobotWords>,
 ) {
     for (robot, link, job, line) in &mut robots {
         if last.get(&robot) == Some(&link.state) {
@@ -216,11 +214,11 @@ fn link_status(
             continue;
         }
         let said = match link.problem() {
-            None => format!(
-                "Robot connected over ROS 2 (domain {})",
-                link.domain.map_or("?".to_string(), |d| d.to_string())
-            ),
-            Some(p) => format!("Robot: {p}"),
+            None => {
+                let domain = link.domain.map_or("?".to_string(), |d| d.to_string());
+                cobuild_task::fill(&words.connected, &[("domain", &domain)])
+            }
+            Some(p) => cobuild_task::fill(&words.link_problem, &[("problem", &p)]),
         };
         RobotLine::say(line, said);
     }

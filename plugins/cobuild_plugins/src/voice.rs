@@ -5,7 +5,7 @@
 use cobuild_dialogue::language::Language;
 use cobuild_task::Site;
 use cobuild_voice::VoicePrompt;
-use cobuild_voice::recognizer;
+use cobuild_voice::speech;
 
 /// The prompt (the language's `voice_lead`, then "Panel 501, …, stud 602, …"
 /// in its nouns) and the IDs a worker may say.
@@ -22,7 +22,7 @@ pub fn site_prompt(site: &Site, language: Language) -> VoicePrompt {
         .chain(site.destinations().iter().map(|d| d.id.as_str().to_owned()))
         .collect();
     VoicePrompt {
-        text: recognizer::site_prompt(&replies.voice_lead, targets.chain(destinations)),
+        text: speech::site_prompt(&replies.voice_lead, targets.chain(destinations)),
         ids,
     }
 }

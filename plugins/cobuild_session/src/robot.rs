@@ -36,8 +36,8 @@ pub struct SiteActivity(pub Vec<String>);
 /// What the robots say on their [`RobotLine`]s and how the journal notes a
 /// task's events, in the session's language (a replies file's `[robot]`
 /// table; English built in). `{…}` are filled in: `{target_noun}`,
-/// `{destination_noun}` (the trade's), `{target}`, `{destination}`, and the
-/// names each line says. The app inserts the language's; without one, English.
+/// `{destination_noun}` (the language's nouns for the trade's elements),
+/// `{target}`, `{destination}`, and the names each line says. The app inserts the language's; without one, English.
 #[derive(Resource, Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RobotWords {
@@ -65,6 +65,12 @@ pub struct RobotWords {
     pub installed: String,
     /// The motion stopped: `{reason}`.
     pub stopped: String,
+    /// A ROS controller's progress on the task: `{percent}`.
+    pub progress: String,
+    /// The ROS link is up: `{domain}`.
+    pub connected: String,
+    /// What is wrong with the ROS link: `{problem}`.
+    pub link_problem: String,
     /// The journal's note of an approval.
     pub approved_note: String,
     /// The journal's note of a start: `{robot}`.
@@ -96,6 +102,10 @@ impl Default for RobotWords {
             installing: "Installing {target_noun} {target} on {destination_noun} {destination}…".into(),
             installed: "{Target_noun} {target} is installed on {destination_noun} {destination}.".into(),
             stopped: "Stopped: {reason}".into(),
+            progress: "Installing {target_noun} {target} on {destination_noun} {destination} (controller feedback: {percent} %)…"
+                .into(),
+            connected: "Robot connected over ROS 2 (domain {domain})".into(),
+            link_problem: "Robot: {problem}".into(),
             approved_note: "approved in the chat".into(),
             started_note: "{robot} started".into(),
             installed_note: "installed by {robot}".into(),

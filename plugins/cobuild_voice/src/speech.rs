@@ -61,6 +61,7 @@ impl VoiceRecognizer {
     }
 
     /// The loader, once.
+    #[cfg_attr(not(feature = "microphone"), allow(dead_code))]
     pub(crate) fn take(&self) -> Option<LoadRecognizer> {
         self.0.lock().ok().and_then(|mut l| l.take())
     }

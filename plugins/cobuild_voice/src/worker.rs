@@ -32,7 +32,8 @@ pub enum Outcome {
         recognizer: String,
         load_time: Duration,
     },
-    /// The model could not be loaded; the thread has ended.
+    /// The recogniser could not be made, or it panicked: the thread has
+    /// ended, voice is off.
     LoadFailed(String),
     Heard {
         heard: Heard,
@@ -85,10 +86,14 @@ impl Transcriber {
                         return;
                     }
                 };
-                let _ = out.send(Outcome::Ready {
-                    recognizer: r.describe(),
-                    load_time: t.elapsed(),
-                });
+                let recognizer = match catch_unwind(AssertUnwindSafe(|| r.describe())) {
+                    Ok(d) => d,
+                    Err(p) => {
+                        let _ = out.send(Outcome::LoadFailed(panicked(p)));
+                        return;
+                    }
+                };
+                let _ = out.send(Outcome::Ready { recognizer, load_time: t.elapsed() });
                 for job in job_rx {
                     let o = match catch_unwind(AssertUnwindSafe(|| r.transcribe(&job.samples, &job.prompt, &job.ids))) {
                         Ok(Ok(heard)) => Outcome::Heard {

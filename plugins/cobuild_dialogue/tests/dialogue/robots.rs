@@ -134,4 +134,11 @@ fn a_sequence_named_for_a_robot_keeps_it_for_every_step() {
     let second = c.next_step(&s).expect("the next step");
     assert_eq!(second.target.as_str(), "503");
     assert_eq!(c.robot_of(&s, &second).as_deref(), Some("robot2"), "the named robot does step 2 too");
+    // Once the sequence is done, the next task is the nearest robot's again.
+    c.started();
+    crate::done(&mut s, &mut c, &second);
+    assert_eq!(c.next_step(&s), None);
+    assert_eq!(c.named_robot(), None);
+    let r = c.say(&s, "panel 501 on stud 602", &[]).clone();
+    assert!(r.text.starts_with("robot1 here:"), "{}", r.text);
 }

@@ -148,6 +148,12 @@ fn the_spanish_sentences_are_all_there() {
     for key in reasons.keys() {
         assert!(es_reasons.contains_key(key), "replies.es.toml's [reasons] has no `{key}`");
     }
+    // And each of the robots' status lines and journal notes.
+    let robot = toml::Table::try_from(cobuild_session::RobotWords::default()).unwrap();
+    let es_robot = es["robot"].as_table().unwrap();
+    for key in robot.keys() {
+        assert!(es_robot.contains_key(key), "replies.es.toml's [robot] has no `{key}`");
+    }
     let replies = Replies::from_toml(&es_text).unwrap();
     assert_eq!(replies, Language::Spanish.replies());
     assert_eq!(replies.okay, "OKAY!!!", "the approval word stays what the state machine looks for");

@@ -1,8 +1,9 @@
 //! Each robot's job, on its entity ([`RobotJob`]): the task it plans, the plan
 //! it has ready, the approved task it waits to start, the one it executes,
 //! and the panel it still holds after a stop. A task is taken by one robot:
-//! the one that planned it, else the one the guard gives it to (the worker
-//! named it, or it is the nearest that reaches), else the first free one.
+//! the one executing it or holding its panel, else the one the guard gives
+//! it to (the worker named it, or it is the nearest that reaches), else the
+//! one that planned it, else the first free one.
 //! A plan goes around the app's other robots where they stand, and waits
 //! while one of them moves. Every message about a robot names it; the
 //! robot's line for the worker is its [`RobotLine`].
@@ -27,8 +28,6 @@ use super::{
     RobotBackend, RobotCollision, STOP_KEY, SiteObstacles, failure_reason, panel_obstacles, pick_place, space_obstacle,
 };
 use cobuild_pointer::Pointable;
-
-/// The robot's line while the site authority decides.
 
 /// Why the motion under way is being stopped, when not by the worker.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -205,14 +204,19 @@ type Robots<'w, 's> = Query<
     ),
 >;
 
-/// The robot that takes `task`: the one executing it; else the one the
+/// The robot that takes `task`: the one executing it or holding its panel; else the one the
 /// guard gives it to (`chosen`: the worker named it, or it is the nearest
 /// that reaches), free or not — so a task planned on one robot and then
 /// given to another by name goes to the one named; else the one that has it
 /// planned; else, where robots have no names, the first free one without a
 /// motion.
 fn taker(robots: &Robots, task: &Task, chosen: Option<&str>) -> Option<Entity> {
-    if let Some(e) = robots.iter().find(|(_, _, _, job, ..)| job.executing() == Some(task)) {
+    // Under way, or its panel still in (or let go by) this robot's gripper
+    // since a stop: only this robot can finish it, or say why not.
+    let target = task.target.as_str();
+    if let Some(e) = robots.iter().find(|(_, _, _, job, ..)| {
+        job.executing() == Some(task) || job.holding.as_deref() == Some(target) || job.let_go.iter().any(|p| p == target)
+    }) {
         return Some(e.0);
     }
     if let Some(name) = chosen
@@ -344,6 +348,15 @@ fn plan_tasks(
         })
         .collect();
     for (e, root, motion, mut job, line, _) in &mut robots {
+        // The proposed task given to another robot (the worker named it):
+        // this one's plan of it, and its preview, go.
+        if proposer != Some(e)
+            && job.approved.is_none()
+            && job.executing().is_none()
+            && proposed.as_ref().is_some_and(|t| job.has(t))
+        {
+            job.stage = Stage::Idle;
+        }
         let wanted = job.approved.clone().or_else(|| proposed.clone().filter(|_| proposer == Some(e)));
         let Some(task) = wanted else { continue };
         if job.has(&task) || job.executing().is_some() || motion.is_some() {

@@ -157,7 +157,7 @@ trait Prompt {
 
 impl Prompt for HeadlessApp {
     fn insert_prompt(&mut self) {
-        let prompt = cobuild_voice::recognizer::site_prompt(
+        let prompt = cobuild_voice::speech::site_prompt(
             "Install the drywall panel on the stud.",
             [
                 ("panel", "501"),
