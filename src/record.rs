@@ -67,51 +67,23 @@ pub const RECORD_VERSION: u32 = 2;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RecordedRobot {
     pub name: String,
-    /// The URDF or xacro file; `None`: the built-in arm.
-    pub file: Option<PathBuf>,
-    #[serde(default)]
-    pub xacro_args: Vec<String>,
-    #[serde(default)]
-    pub package_paths: Vec<PathBuf>,
-    pub joint_limits: Option<PathBuf>,
-    pub tool_link: Option<String>,
-    pub placement: cobuild_robot::placement::Placement,
-    pub payload_kg: Option<f64>,
+    /// The URDF or xacro file (`None`: the built-in arm), its arguments,
+    /// packages, limits, tool, placement and payload.
+    #[serde(flatten)]
+    pub description: cobuild_robot::RobotDescription,
     pub park: Option<Vec<f64>>,
 }
 
 impl From<&cobuild_plugins::robot::SiteRobotSpec> for RecordedRobot {
     fn from(r: &cobuild_plugins::robot::SiteRobotSpec) -> Self {
-        let d = &r.description;
-        RecordedRobot {
-            name: r.name.clone(),
-            file: d.file.clone(),
-            xacro_args: d.xacro_args.clone(),
-            package_paths: d.package_paths.clone(),
-            joint_limits: d.joint_limits.clone(),
-            tool_link: d.tool_link.clone(),
-            placement: d.placement.clone(),
-            payload_kg: d.payload_kg,
-            park: r.park.clone(),
-        }
+        RecordedRobot { name: r.name.clone(), description: r.description.clone(), park: r.park.clone() }
     }
 }
 
 impl RecordedRobot {
     /// The robot, placed as it was (driven locally: a replay has no ROS).
     pub fn spec(&self) -> cobuild_plugins::robot::SiteRobotSpec {
-        let mut spec = cobuild_plugins::robot::SiteRobotSpec::new(
-            self.name.clone(),
-            cobuild_robot::RobotDescription {
-                file: self.file.clone(),
-                xacro_args: self.xacro_args.clone(),
-                package_paths: self.package_paths.clone(),
-                joint_limits: self.joint_limits.clone(),
-                tool_link: self.tool_link.clone(),
-                placement: self.placement.clone(),
-                payload_kg: self.payload_kg,
-            },
-        );
+        let mut spec = cobuild_plugins::robot::SiteRobotSpec::new(self.name.clone(), self.description.clone());
         spec.park = self.park.clone();
         spec
     }

@@ -291,7 +291,7 @@ impl Worker {
         let v = self.send();
         assert_eq!(v, Verdict::Okay, "heard {yes:?}");
         self.until(20.0, "the plan", |w| {
-            app_robot::any_job(w, |j| j.ready().is_some_and(|(t, r)| t.target.as_str() == target && r.is_ok()))
+            crate::robot::plan_ready_for(w, target)
         });
         self.until(
             30.0,
@@ -541,7 +541,7 @@ fn a_spanish_session_spoken_pointed_confirmed_and_approved_installs_a_panel() {
     assert_eq!(w.send(), Verdict::Okay, "heard {yes:?}");
     assert_eq!(robot_says(&w), "OKAY!!!");
     w.until(20.0, "the plan", |w| {
-        app_robot::any_job(w, |j| j.ready().is_some_and(|(t, r)| t.target.as_str() == "501" && r.is_ok()))
+        crate::robot::plan_ready_for(w, "501")
     });
     w.key(KeyCode::F2, ButtonState::Pressed);
     w.key(KeyCode::F2, ButtonState::Released);

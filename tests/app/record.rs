@@ -10,37 +10,38 @@ use cobuild_plugins::robot as app_robot;
 use cobuild_dialogue::prelude::*;
 use cobuild_task::{Journal, TaskState};
 
-use crate::robot::{say, session_plus, session_with_robots, step_until, until_done};
+use crate::robot::{plan_ready_for, say, session_with_robots, step_until, until_done};
+
+/// A session on the built-in IFC site with `robots`, its journal in `dir`,
+/// recorded to `record` as it goes.
+fn recorded_session(
+    dir: &std::path::Path,
+    record: &std::path::Path,
+    robots: Vec<app_robot::SiteRobotSpec>,
+) -> cobuild_testkit::HeadlessApp {
+    let loaded = cobuild::load_site(&Config::default()).unwrap();
+    let site = loaded.site.clone();
+    let bim = loaded.bim.unwrap();
+    let fixed = app_robot::static_obstacles(&site, Some(&bim));
+    let recorder = Recorder::create(record, &site, &robots).unwrap();
+    let journal = Journal::open(dir.join("j.sqlite"), &site).unwrap();
+    let mut h = session_with_robots(None, journal, TaskState::new(site), Some(bim), fixed, Some(robots), &[], move |app| {
+        app.insert_resource(recorder).add_plugins(RecordPlugin);
+    });
+    h.steps(2);
+    h
+}
 
 #[test]
 fn a_recorded_session_replays_to_the_same_end_state() {
     let dir = tempfile::tempdir().unwrap();
     let rec_path = dir.path().join("session.jsonl");
-    let loaded = cobuild::load_site(&Config::default()).unwrap();
-    let site = loaded.site.clone();
-    let bim = loaded.bim.unwrap();
-    let fixed = app_robot::static_obstacles(&site, Some(&bim));
-    let recorder =
-        Recorder::create(&rec_path, &site, &[app_robot::SiteRobotSpec::new("robot", Default::default())]).unwrap();
-    let journal = Journal::open(dir.path().join("j.sqlite"), &site).unwrap();
-    let mut h = session_plus(
-        None,
-        journal,
-        TaskState::new(site.clone()),
-        Some(bim),
-        fixed,
-        &[],
-        move |app| {
-            app.insert_resource(recorder).add_plugins(RecordPlugin);
-        },
-    );
-    h.steps(2);
+    // The built-in arm, as a session without [[robots]] has it.
+    let mut h = recorded_session(dir.path(), &rec_path, vec![app_robot::SiteRobotSpec::new("robot", Default::default())]);
     for (t, d) in [("504", "606"), ("501", "602")] {
         say(&mut h, &format!("panel {t} to stud {d}"));
         say(&mut h, "yes");
-        step_until(&mut h, "the plan", |w| {
-            app_robot::any_job(w, |j| j.ready().is_some_and(|(task, r)| task.target.as_str() == t && r.is_ok()))
-        });
+        step_until(&mut h, "the plan", |w| plan_ready_for(w, t));
         h.send(ApproveRequested);
         until_done(&mut h);
     }
@@ -156,25 +157,14 @@ fn a_recorded_session_replays_to_the_same_end_state() {
 fn a_record_replays_on_the_robots_it_was_made_with() {
     let dir = tempfile::tempdir().unwrap();
     let rec_path = dir.path().join("two-robots.jsonl");
-    let loaded = cobuild::load_site(&Config::default()).unwrap();
-    let site = loaded.site.clone();
-    let bim = loaded.bim.unwrap();
-    let fixed = app_robot::static_obstacles(&site, Some(&bim));
     let robots = vec![
         app_robot::SiteRobotSpec::new("robot1", crate::robots::irb4600(-0.5, 2.0)),
         app_robot::SiteRobotSpec::new("robot2", crate::robots::irb4600(2.9, 5.4)),
     ];
-    let recorder = Recorder::create(&rec_path, &site, &robots).unwrap();
-    let journal = Journal::open(dir.path().join("j.sqlite"), &site).unwrap();
-    let mut h = session_with_robots(None, journal, TaskState::new(site.clone()), Some(bim), fixed, Some(robots), &[], move |app| {
-        app.insert_resource(recorder).add_plugins(RecordPlugin);
-    });
-    h.steps(2);
+    let mut h = recorded_session(dir.path(), &rec_path, robots);
     say(&mut h, "robot two, panel 503 to stud 608");
     say(&mut h, "yes");
-    step_until(&mut h, "the plan", |w| {
-        app_robot::any_job(w, |j| j.ready().is_some_and(|(task, r)| task.target.as_str() == "503" && r.is_ok()))
-    });
+    step_until(&mut h, "the plan", |w| plan_ready_for(w, "503"));
     h.send(ApproveRequested);
     until_done(&mut h);
     h.send(AppExit::Success);
@@ -185,7 +175,7 @@ fn a_record_replays_on_the_robots_it_was_made_with() {
     let Line::Header { robots, .. } = &lines[0] else { panic!("{:?}", lines[0]) };
     let names: Vec<&str> = robots.iter().map(|r| r.name.as_str()).collect();
     assert_eq!(names, ["robot1", "robot2"]);
-    assert!(robots.iter().all(|r| r.file.as_ref().is_some_and(|f| f.ends_with("irb4600_60_205.xacro"))), "{robots:?}");
+    assert!(robots.iter().all(|r| r.description.file.as_ref().is_some_and(|f| f.ends_with("irb4600_60_205.xacro"))), "{robots:?}");
     let Some(Line::State(last)) = lines.iter().rev().find(|l| matches!(l, Line::State(_))) else { panic!() };
     assert_eq!(last.installed, [("503".to_string(), "608".to_string())]);
     assert!(last.conversation.iter().any(|(_, t)| t.starts_with("robot2 here:")), "{:?}", last.conversation);

@@ -263,6 +263,11 @@ pub(crate) fn plan_ready(w: &mut World) -> bool {
     app_robot::any_job(w, |j| j.ready().is_some_and(|(_, r)| r.is_ok()))
 }
 
+/// Some robot has a plan ready for `target`'s task.
+pub(crate) fn plan_ready_for(w: &mut World, target: &str) -> bool {
+    app_robot::any_job(w, |j| j.ready().is_some_and(|(t, r)| t.target.as_str() == target && r.is_ok()))
+}
+
 pub(crate) fn panel_transform_now(w: &mut World, id: &str) -> Transform {
     let mut q = w.query::<(&Pointable, &Transform)>();
     *q.iter(w).find(|(e, _)| e.id == id).unwrap().1
@@ -391,9 +396,7 @@ fn stop_halts_the_robot_at_once_the_task_is_interrupted_and_the_held_panel_is_no
     // …and the same task again carries on from where the robot stopped.
     say(&mut h, "panel 502 to stud 602");
     say(&mut h, "yes");
-    step_until(&mut h, "the plan from the stop", |w| {
-        app_robot::any_job(w, |j| j.ready().is_some_and(|(t, r)| t.target.as_str() == "502" && r.is_ok()))
-    });
+    step_until(&mut h, "the plan from the stop", |w| plan_ready_for(w, "502"));
     h.send(ApproveRequested);
     until_done(&mut h);
     let now = panel_transform_now(h.app.world_mut(), "502");

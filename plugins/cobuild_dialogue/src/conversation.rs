@@ -185,6 +185,16 @@ impl Conversation {
         &self.trade
     }
 
+    /// What the robots say on their status lines and the journal's notes,
+    /// in its language and the language's nouns for the trade's elements.
+    pub fn robot_words(&self) -> cobuild_session::RobotWords {
+        cobuild_session::RobotWords {
+            ends: self.replies.ends.clone(),
+            nouns: Some((self.replies.reasons.target_noun.clone(), self.replies.reasons.destination_noun.clone())),
+            ..self.replies.robot.clone()
+        }
+    }
+
     /// The language it speaks.
     pub fn language(&self) -> Language {
         self.language
@@ -219,7 +229,13 @@ impl Conversation {
 
     /// The robot the guard gives `task` to, as the worker asked for it.
     pub fn robot_of(&self, state: &TaskState, task: &Task) -> Option<String> {
-        state.propose(&self.request_for(task)).ok().and_then(|p| p.robot)
+        state.robot_for(task, self.context.robot.clone())
+    }
+
+    /// The message that sends an approved `task` to the robot it is for.
+    pub fn approval_of(&self, state: &TaskState, task: Task) -> cobuild_session::TaskApproved {
+        let robot = self.robot_of(state, &task).map(cobuild_session::RobotName);
+        cobuild_session::TaskApproved { task, robot }
     }
 
     /// The request for `task` as the worker made it (with the robot named).

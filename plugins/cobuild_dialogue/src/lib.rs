@@ -462,9 +462,8 @@ fn approve(
         // Checked again on the site as it is now.
         match conv.approve(site.state()) {
             Ok(task) => {
-                let robot = conv.robot_of(site.state(), &task).map(cobuild_session::RobotName);
                 info!("dialogue: approved {task}");
-                approved.write(TaskApproved { task, robot });
+                approved.write(conv.approval_of(site.state(), task));
             }
             Err(e) => warn!("dialogue: Approve refused: {e}"),
         }
@@ -499,9 +498,8 @@ fn run_sequence(mut dialogue: ResMut<Dialogue>, site: Res<SiteTasks>, mut approv
     }
     let Some(conv) = dialogue.conversation_mut() else { return };
     if let Some(task) = conv.next_step(site.state()) {
-        let robot = conv.robot_of(site.state(), &task).map(cobuild_session::RobotName);
         info!("dialogue: next step of the sequence: {task}");
-        approved.write(TaskApproved { task, robot });
+        approved.write(conv.approval_of(site.state(), task));
     }
     dialogue.snapshot();
 }

@@ -103,13 +103,8 @@ impl PluginGroup for CobuildPlugins {
             dialogue.prompt = state.site().trade().prompt_text.clone();
         }
         let site_trade = state.site().trade().clone();
-        // The robots' lines and the journal's notes in the session's language.
-        let replies = dialogue.language.replies_on(&site_trade);
-        let robot_words = cobuild_session::RobotWords {
-            ends: replies.ends,
-            nouns: Some((replies.reasons.target_noun.clone(), replies.reasons.destination_noun.clone())),
-            ..replies.robot
-        };
+        // The robots' lines and the journal's notes in the conversation's language.
+        let robot_words = conversation.robot_words();
         let mut group = PluginGroupBuilder::start::<Self>()
             .add(crate::frame::FramePlugin)
             .add(SessionPlugin::new(state, self.journal))

@@ -13,8 +13,10 @@ use std::path::PathBuf;
 use crate::model::{RobotError, RobotModel};
 use crate::placement::Placement;
 
-/// A robot to load and where it stands.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// A robot to load and where it stands (serialised as a record of the
+/// session keeps it; a missing field is its default).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct RobotDescription {
     /// The URDF or xacro file; `None`: the built-in arm on its track.
     pub file: Option<PathBuf>,

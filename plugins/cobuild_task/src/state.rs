@@ -488,6 +488,13 @@ impl TaskState {
         None
     }
 
+    /// The robot the guard gives `task` to ([`TaskState::propose`]), with
+    /// `named` the robot the worker named for it; `None` where it refuses
+    /// the task or the site's robots are not known.
+    pub fn robot_for(&self, task: &Task, named: Option<String>) -> Option<String> {
+        self.propose(&TaskRequest::from(task).by(named)).ok().and_then(|p| p.robot)
+    }
+
     /// The guard: checks a request against the site and what is installed.
     ///
     /// Order of checks: every mentioned ID must exist in its role; then exactly one

@@ -75,19 +75,16 @@ impl Transcriber {
                     format!("the speech recogniser failed ({why})")
                 };
                 let t = Instant::now();
-                let mut r = match catch_unwind(AssertUnwindSafe(load)) {
-                    Ok(Ok(r)) => r,
+                let made = catch_unwind(AssertUnwindSafe(|| load().map(|r| {
+                    let what = r.describe();
+                    (r, what)
+                })));
+                let (mut r, recognizer) = match made {
+                    Ok(Ok(made)) => made,
                     Ok(Err(e)) => {
                         let _ = out.send(Outcome::LoadFailed(e));
                         return;
                     }
-                    Err(p) => {
-                        let _ = out.send(Outcome::LoadFailed(panicked(p)));
-                        return;
-                    }
-                };
-                let recognizer = match catch_unwind(AssertUnwindSafe(|| r.describe())) {
-                    Ok(d) => d,
                     Err(p) => {
                         let _ = out.send(Outcome::LoadFailed(panicked(p)));
                         return;

@@ -20,7 +20,7 @@ use cobuild_session::{
     FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, RobotName, RobotWords, SiteTasks, TaskApproved,
     TaskEnd, TaskEnded, TaskStarted,
 };
-use cobuild_task::{Task, TaskRequest};
+use cobuild_task::Task;
 
 use crate::JobsSystems;
 use crate::authority::{Claim, SiteAuthority};
@@ -139,7 +139,6 @@ pub fn any_job(world: &mut World, f: impl Fn(&RobotJob) -> bool) -> bool {
     q.iter(world).any(f)
 }
 
-
 /// The systems of [`RobotJob`].
 pub(crate) struct JobsPlugin;
 
@@ -228,12 +227,6 @@ fn taker(robots: &Robots, task: &Task, chosen: Option<&str>) -> Option<Entity> {
         return Some(e.0);
     }
     robots.iter().find(|(_, _, motion, job, ..)| motion.is_none() && job.is_free()).map(|(e, ..)| e)
-}
-
-/// The robot the guard gives `task` to, on the session's state, with the
-/// robot the worker named for it.
-fn chosen_robot(site: &SiteTasks, dialogue: &Dialogue, task: &Task) -> Option<String> {
-    site.state().propose(&TaskRequest::from(task).by(dialogue.named_robot.clone())).ok().and_then(|p| p.robot)
 }
 
 /// Plans made before the site changed (another robot, here or in another
@@ -331,7 +324,9 @@ fn plan_tasks(
         }
     }
     let proposed = proposed_task(&dialogue).cloned();
-    let proposer = proposed.as_ref().and_then(|t| taker(&robots, t, chosen_robot(&site, &dialogue, t).as_deref()));
+    let proposer = proposed
+        .as_ref()
+        .and_then(|t| taker(&robots, t, site.state().robot_for(t, dialogue.named_robot.clone()).as_deref()));
     // Where the app's robots stand, and which of them move: a plan goes
     // around the others standing, and waits while one moves.
     let standing: Vec<(Entity, String, Vec<f64>, bool, Vec<Obstacle>)> = robots
