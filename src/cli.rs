@@ -415,6 +415,16 @@ pub struct RunArgs {
     /// before (and with `--approve`, once its task has ended).
     #[arg(long, value_name = "TEXT", global = true)]
     pub say: Vec<String>,
+    /// Send this message at SECONDS on the session's clock, whatever else
+    /// is under way (repeatable): `--say-at 6.5:stop` says "stop" during a
+    /// motion.
+    #[arg(long, value_name = "SECONDS:TEXT", global = true, value_parser = parse_say_at)]
+    pub say_at: Vec<(f64, String)>,
+    /// People on the site from a script (lines of SECONDS ID X,Y,Z [hands],
+    /// site frame; see `cobuild_robot::person_script`): the robots slow and
+    /// stop for them, and each change is printed.
+    #[arg(long, value_name = "FILE", global = true)]
+    pub person: Option<PathBuf>,
     /// Select this element at start, as if clicked (repeatable; with
     /// `--screenshot`, just before the shot, so it shows its red flash).
     #[arg(long, value_name = "ID", global = true)]
@@ -477,6 +487,15 @@ fn numbers(s: &str, min: usize, max: usize) -> Result<Vec<f64>, String> {
 
 fn parse_backend(s: &str) -> Result<crate::config::RobotBackend, String> {
     crate::config::choose(crate::config::ROBOT_BACKENDS, "robot backend", s)
+}
+
+fn parse_say_at(s: &str) -> Result<(f64, String), String> {
+    let (t, text) = s.split_once(':').ok_or_else(|| format!("{s:?} is not SECONDS:TEXT"))?;
+    let t: f64 = t.trim().parse().map_err(|_| format!("{t:?} is not a time in seconds"))?;
+    if !t.is_finite() || t < 0.0 {
+        return Err(format!("{t} is not a time in seconds, 0 or more"));
+    }
+    Ok((t, text.to_string()))
 }
 
 fn parse_fixed(s: &str) -> Result<cobuild_robot::Placement, String> {

@@ -54,10 +54,12 @@ pub fn ready(mut app: App) -> App {
 }
 
 /// `cobuild --headless`: the session as the configuration has it (dialogue,
-/// robot and its backend, site authority), no window: `--say` and
-/// `--approve` drive it ([`crate::desktop::AutomationPlugin`]), every line
-/// of the conversation and each new robot line is printed, and it exits
-/// once the `--say` messages are all answered and nothing is under way.
+/// robot and its backend, site authority), no window: `--say`, `--say-at`
+/// and `--approve` drive it ([`crate::desktop::AutomationPlugin`]), and
+/// `--person` puts scripted people on the site; every line of the
+/// conversation, each new robot line and each change of a robot's people
+/// monitor ("safety: …") is printed, and it exits once the `--say` and
+/// `--say-at` messages are all answered and nothing is under way.
 pub fn session_app(
     config: &crate::config::Config,
     state: TaskState,
@@ -78,8 +80,11 @@ pub fn session_app(
     app.add_plugins(crate::desktop::session_plugins(config, state, bim, journal, session))
     .add_plugins(crate::desktop::AutomationPlugin)
     .insert_resource(crate::desktop::ScriptedMessages(args.say.clone()))
-    .insert_resource(Script { scripted: !args.say.is_empty() })
-    .add_systems(Update, (print_lines, exit_when_done).chain().after(cobuild_dialogue::DialogueSystems::Respond));
+    .insert_resource(Script { scripted: !args.say.is_empty() || !args.say_at.is_empty() })
+    .add_systems(
+        Update,
+        (print_lines, print_safety, exit_when_done).chain().after(cobuild_dialogue::DialogueSystems::Respond),
+    );
     if args.approve {
         app.insert_resource(crate::desktop::AutoApprove);
     }
@@ -115,11 +120,26 @@ fn print_lines(
     }
 }
 
+/// Each change of a robot's people monitor, as a line: "safety: robot
+/// SLOWED 40 % (ana): d 2.10 m, S_p 2.23 m, speed 40 %".
+fn print_safety(
+    mut changes: MessageReader<cobuild_robot::people::SafetyChanged>,
+    names: Query<&cobuild_session::RobotName>,
+) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    for c in changes.read() {
+        let who = names.get(c.robot).map_or("robot", |n| n.0.as_str());
+        let _ = writeln!(out, "safety: {who} {}{}", c.transition.state.line(), c.transition.summary());
+    }
+}
+
 /// Exits once the script is done: every message answered, no task waiting
 /// or under way (a confirmed task waits for `--approve`, where it is given).
 fn exit_when_done(
     script: Res<Script>,
     scripted: Res<crate::desktop::ScriptedMessages>,
+    timed: Res<crate::desktop::TimedMessages>,
     dialogue: Res<cobuild_dialogue::Dialogue>,
     auto: Option<Res<crate::desktop::AutoApprove>>,
     jobs: Query<&cobuild_plugins::robot::RobotJob>,
@@ -131,6 +151,7 @@ fn exit_when_done(
         return;
     }
     let busy = !scripted.0.is_empty()
+        || !timed.0.is_empty()
         || dialogue.streaming.is_some()
         || matches!(dialogue.approval, ApprovalState::Approved { .. } | ApprovalState::Executing { .. })
         || (auto.is_some() && matches!(dialogue.approval, ApprovalState::Confirmed { .. }))

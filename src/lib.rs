@@ -55,6 +55,9 @@ pub enum StartError {
         #[source]
         source: std::io::Error,
     },
+    /// `--person`'s script: its file, line and what is wrong.
+    #[error("--person: {0}")]
+    PersonScript(String),
     #[error("eval: {0}")]
     CaseFile(#[from] cobuild_dialogue::eval::CaseError),
     #[error("eval: {0}")]
@@ -338,6 +341,12 @@ pub fn choose_mode_with(
 
 fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
     let mut config = Config::load(args, |k| std::env::var(k).ok())?;
+    let people = args
+        .person
+        .as_deref()
+        .map(cobuild_robot::person_script::PersonScript::load)
+        .transpose()
+        .map_err(StartError::PersonScript)?;
     let LoadedSite { site, bim } = load_site(&config)?;
     let mode = choose_mode(config.xr)?;
     let (model, mut session, journal) = open_state(&config, &site)?;
@@ -377,6 +386,13 @@ fn run(args: &RunArgs) -> Result<ExitCode, StartError> {
     };
     if let Some(r) = recorder {
         app.insert_resource(r).add_plugins(record::RecordPlugin);
+    }
+    // `--say-at`, in time order; `--person`: a source of people (so they are tracked).
+    let mut timed = args.say_at.clone();
+    timed.sort_by(|a, b| a.0.total_cmp(&b.0));
+    app.insert_resource(desktop::TimedMessages(timed));
+    if let Some(script) = people {
+        app.insert_resource(script);
     }
     if let Some(sim) = sim {
         app.insert_resource(sim);

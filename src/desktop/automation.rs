@@ -13,23 +13,51 @@ use super::ScreenshotSequence;
 #[derive(Resource, Default)]
 pub struct ScriptedMessages(pub Vec<String>);
 
+/// `--say-at`: messages to send at their times (seconds on the session's
+/// clock), in time order, whatever else is under way.
+#[derive(Resource, Default)]
+pub struct TimedMessages(pub Vec<(f64, String)>);
+
 /// The app's own automation, headless-testable: `--say` messages in, one at
-/// a time, and with `--approve` each confirmed task approved once its plan is
-/// ready. (The journal is the session's: `cobuild_session`.)
+/// a time, `--say-at` messages at their times, and with `--approve` each
+/// confirmed task approved once its plan is ready, and each robot resumed
+/// after a protective stop once it is clear. (The journal is the session's:
+/// `cobuild_session`.)
 pub struct AutomationPlugin;
 
 impl Plugin for AutomationPlugin {
     fn build(&self, app: &mut App) {
-        app.init_resource::<ScriptedMessages>().add_systems(
+        app.init_resource::<ScriptedMessages>().init_resource::<TimedMessages>().add_systems(
             Update,
             (
                 send_scripted.before(DialogueSystems::Respond),
-                auto_approve
-                    .before(DialogueSystems::Respond)
-                    .run_if(resource_exists::<AutoApprove>),
+                send_timed.before(DialogueSystems::Respond),
+                (auto_approve.before(DialogueSystems::Respond), auto_resume).run_if(resource_exists::<AutoApprove>),
             )
                 .run_if(resource_exists::<Dialogue>),
         );
+    }
+}
+
+/// Each `--say-at` message once its time has come.
+fn send_timed(time: Res<Time>, mut timed: ResMut<TimedMessages>, mut send: MessageWriter<SendMessage>) {
+    let now = time.elapsed_secs_f64();
+    while timed.0.first().is_some_and(|(t, _)| *t <= now) {
+        let (_, text) = timed.0.remove(0);
+        send.write(SendMessage { text, selections: vec![] });
+    }
+}
+
+/// `--approve` stands for the worker at each step: after a protective stop,
+/// Resume as soon as the robot may (everyone clear for long enough).
+fn auto_resume(
+    robots: Query<(Entity, &cobuild_robot::people::SafetyMonitor)>,
+    mut resume: MessageWriter<cobuild_robot::people::ResumeRobot>,
+) {
+    for (e, m) in &robots {
+        if m.can_resume() {
+            resume.write(cobuild_robot::people::ResumeRobot(Some(e)));
+        }
     }
 }
 /// How long `--approve` waits for a robot over ROS 2 to connect.

@@ -34,7 +34,7 @@ use crate::cli::RunArgs;
 use crate::config::{Config, DialogueBackend};
 use cobuild_plugins::scene::{site_centre, site_to_bevy};
 
-pub use automation::{AutoApprove, AutomationPlugin, ScriptedMessages};
+pub use automation::{AutoApprove, AutomationPlugin, ScriptedMessages, TimedMessages};
 pub use pixels::{ImageStats, changed_pixels};
 pub use screenshot::{ScreenshotRequest, ScreenshotSequence};
 
@@ -100,6 +100,8 @@ pub fn session_plugins(
             a.interrupted = session.interrupted.clone();
             a
         }),
+        // Nobody is tracked until a source of people is given (`--person`).
+        people: cobuild_robot::people::PeopleSettings { separation: config.people.clone(), tracking: false },
         ..cobuild_plugins::CobuildPlugins::new(state, bim, journal)
     }
 }

@@ -1,6 +1,8 @@
 //! The status line along the bottom of the window: the site, how many panels
 //! are installed (the session's state), the mode, the journal, what the mouse
-//! points at, BIM loads in progress, and the start-up notice.
+//! points at, BIM loads in progress, each robot's people monitor (RUNNING,
+//! SLOWED n %, STOPPED: person …, with Resume enabled only when it is clear),
+//! and the start-up notice.
 
 use bevy::prelude::*;
 use bevy_egui::input::EguiWantsInput;
@@ -8,6 +10,9 @@ use bevy_egui::{EguiContexts, egui};
 
 use cobuild_pointer::{Hover, PointerSource};
 use cobuild_session::SiteTasks;
+
+use cobuild_robot::people::{ResumeRobot, SafetyMonitor};
+use cobuild_robot::separation::SafetyState;
 
 use super::SessionInfo;
 use crate::camera::PointerOverUi;
@@ -23,6 +28,8 @@ pub(super) fn status_line(
     hover: Option<Res<Hover>>,
     loads: Query<&cobuild_bim::BimLoading>,
     authority: Option<Res<cobuild_plugins::authority::SiteAuthority>>,
+    monitors: Query<(Entity, &SafetyMonitor, Option<&cobuild_session::RobotName>)>,
+    mut resume: MessageWriter<ResumeRobot>,
 ) -> Result {
     let mut root = cobuild_chat::viewport_ui(contexts.ctx_mut()?, "cobuild-desktop");
     egui::Panel::bottom("status").show(&mut root, |ui| {
@@ -71,6 +78,7 @@ pub(super) fn status_line(
                     }
                 }
             }
+            people_states(ui, &monitors, &mut resume);
             if let Some(n) = &session.notice {
                 ui.separator();
                 ui.colored_label(egui::Color32::from_rgb(200, 120, 0), n);
@@ -81,4 +89,40 @@ pub(super) fn status_line(
         });
     });
     Ok(())
+}
+
+/// Each robot's people monitor: "nobody tracked" where no source of people
+/// is configured; else its state, coloured, and after a protective stop a
+/// Resume enabled only once everyone is clear for long enough.
+fn people_states(
+    ui: &mut egui::Ui,
+    monitors: &Query<(Entity, &SafetyMonitor, Option<&cobuild_session::RobotName>)>,
+    resume: &mut MessageWriter<ResumeRobot>,
+) {
+    if monitors.iter().all(|(_, m, _)| *m.state() == SafetyState::Untracked) {
+        if !monitors.is_empty() {
+            ui.separator();
+            ui.weak("people: nobody tracked");
+        }
+        return;
+    }
+    let several = monitors.iter().count() > 1;
+    for (e, m, name) in monitors {
+        ui.separator();
+        let who = name.filter(|_| several).map_or(String::new(), |n| format!("{}: ", n.0));
+        let color = match m.state() {
+            SafetyState::Running | SafetyState::Untracked => egui::Color32::from_rgb(40, 140, 60),
+            SafetyState::Slowed { .. } => egui::Color32::from_rgb(200, 120, 0),
+            SafetyState::Stopped(_) => egui::Color32::from_rgb(190, 30, 30),
+        };
+        ui.colored_label(color, format!("{who}{}", m.state().line()));
+        if m.state().is_stopped()
+            && ui
+                .add_enabled(m.can_resume(), egui::Button::new("Resume"))
+                .on_disabled_hover_text("not while anyone is near the robot, nor before a second clear")
+                .clicked()
+        {
+            resume.write(ResumeRobot(Some(e)));
+        }
+    }
 }

@@ -86,11 +86,22 @@ fn worker_robot(name: &str) -> cobuild_plugins::robot::SiteRobotSpec {
 const PARK: [f64; 7] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.57, 0.0];
 
 fn worker_on(domain: u16, name: &str, journal: &std::path::Path, say: &[&str], interrupted: Vec<Task>) -> cobuild_testkit::HeadlessApp {
+    worker_with(settings(domain), name, journal, say, interrupted)
+}
+
+/// The same on these authority settings.
+fn worker_with(
+    settings: AuthoritySettings,
+    name: &str,
+    journal: &std::path::Path,
+    say: &[&str],
+    interrupted: Vec<Task>,
+) -> cobuild_testkit::HeadlessApp {
     let site = Site::drywall_lab();
     let state = TaskState::new(site.clone());
     let fixed = app_robot::static_obstacles(state.site(), None);
     let plugin = SiteAuthorityPlugin {
-        settings: settings(domain),
+        settings,
         worker: name.into(),
         robot: format!("{name}-arm"),
         interrupted,
@@ -541,4 +552,38 @@ fn a_task_approved_while_the_restarted_apps_robot_still_moves_is_not_claimed_and
         assert!(a[1].resource::<SiteAuthority>().held().iter().any(|h| h.task == task && h.worker == "ana"), "501 released while ana's robot moves");
         Instant::now() > until
     });
+}
+
+/// Stop while an approved task waits for the authority's answer (none comes:
+/// nothing serves this domain, and the app waits a minute before it calls the
+/// authority lost): the task is not started, it ends interrupted by the
+/// worker with nothing moved, and the journal says approved → interrupted.
+#[test]
+fn a_stop_while_the_claim_waits_keeps_the_task_from_starting() {
+    use cobuild_robot::prelude::RobotMotion;
+    let d = crate::ros::domain();
+    let dir = tempfile::tempdir().unwrap();
+    let journal = dir.path().join("ana.sqlite");
+    let patient = AuthoritySettings { lost_after: Duration::from_secs(60), ..settings(d) };
+    let mut h = worker_with(patient, "ana", &journal, &["panel 502 to stud 602", "yes"], Vec::new());
+    step_all(&mut [&mut h], "the plan", |a| plan_ready(a[0].app.world_mut()));
+    h.send(ApproveRequested);
+    let waiting = |w: &mut World| app_robot::any_job(w, |j| j.approved().is_some());
+    step_all(&mut [&mut h], "the approved task waiting for its claim", |a| waiting(a[0].app.world_mut()));
+    let moving = |w: &mut World| w.query::<&RobotMotion>().iter(w).next().is_some();
+    for _ in 0..10 {
+        h.step();
+        assert!(waiting(h.app.world_mut()) && !moving(h.app.world_mut()), "no answer: it waits");
+    }
+    h.send(StopRequested);
+    h.steps(3);
+    match approval(&h) {
+        ApprovalState::Failed { reason, .. } => assert!(reason.starts_with("interrupted: stopped by the worker"), "{reason}"),
+        other => panic!("{other:?}"),
+    }
+    assert!(!waiting(h.app.world_mut()), "no longer waiting to start");
+    h.steps(20);
+    assert!(!moving(h.app.world_mut()), "the stopped task never started");
+    let kinds: Vec<EventKind> = Journal::open(&journal, &Site::drywall_lab()).unwrap().events().unwrap().iter().map(|e| e.kind).collect();
+    assert_eq!(kinds, [EventKind::Approved, EventKind::Interrupted]);
 }

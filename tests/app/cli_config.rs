@@ -516,3 +516,23 @@ fn the_workers_language_comes_from_flag_variable_or_file() {
     let err = Config::load(&RunArgs { config: Some(file), ..Default::default() }, env(&[])).unwrap_err().to_string();
     assert!(err.contains("cobuild.toml") && err.contains("de"), "{err}");
 }
+
+#[test]
+fn the_people_table_sets_the_separation_terms_and_bad_ones_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cobuild.toml");
+    let load = |text: &str| {
+        std::fs::write(&file, text).unwrap();
+        Config::load(&RunArgs { config: Some(file.clone()), ..Default::default() }, env(&[]))
+    };
+    let c = load("[people]\nstopping_deceleration = 3.0\nintrusion_head_only = 0.5\n").unwrap();
+    assert_eq!(c.people.stopping_deceleration, 3.0);
+    assert_eq!(c.people.intrusion_head_only, 0.5);
+    assert_eq!(c.people.human_speed, 1.6, "the rest keep their defaults");
+    let err = load("[people]\nstopping_deceleration = 0\n").unwrap_err().to_string();
+    assert!(err.contains("people.stopping_deceleration must be a number above 0"), "{err}");
+    let err = load("[people]\nramp_up = 2\n").unwrap_err().to_string();
+    assert!(err.contains("people.ramp_up"), "{err}");
+    let err = load("[people]\nhumanspeed = 1.0\n").unwrap_err().to_string();
+    assert!(err.contains("cobuild.toml") && err.contains("humanspeed"), "{err}");
+}

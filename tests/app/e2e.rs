@@ -194,6 +194,43 @@ impl Worker {
 
     /// Says `text` into the microphone with F1 held; waits for what was heard.
     fn say(&mut self, text: &str, dir: &Path) -> String {
+        self.speak(text, dir);
+        self.until(30.0, &format!("the transcript of {text:?}"), |w| {
+            !w.resource::<ChatState>().input.is_empty()
+        });
+        self.h.resource::<ChatState>().input.clone()
+    }
+
+    /// Says a stop into the microphone while the robot moves: it is sent as
+    /// soon as it is heard (the input left empty, no Send), the robot halts
+    /// and its task ends interrupted by the worker. Returns how long after the
+    /// end of the word the task had ended (the release of F1 and the
+    /// transcription included).
+    fn say_stop(&mut self, text: &str, dir: &Path) -> Duration {
+        let said = self.speak(text, dir);
+        let stopped = |w: &mut World| {
+            matches!(&w.resource::<Dialogue>().approval,
+                ApprovalState::Failed { reason, .. } if reason.starts_with("interrupted: stopped by the worker"))
+        };
+        // Frames at the pace of the session's clock (50 ms each): the local
+        // motion plays in real time while the words are transcribed.
+        while !stopped(self.h.app.world_mut()) {
+            assert!(said.elapsed() < Duration::from_secs(30), "{text:?} did not stop the robot: {:?}",
+                self.h.resource::<Dialogue>().approval);
+            self.h.step();
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let took = said.elapsed();
+        assert!(self.h.resource::<ChatState>().input.is_empty(), "a stop is sent, not left in the input");
+        let d = self.h.resource::<Dialogue>();
+        let lines: Vec<&str> = d.messages.iter().map(|m| m.text.as_str()).collect();
+        assert!(lines.contains(&"Stopping."), "the robot answered the stop: {lines:?}");
+        took
+    }
+
+    /// Says `text` into the microphone with F1 held (in real time, then a
+    /// quarter second more) and releases it; when the last of it was said.
+    fn speak(&mut self, text: &str, dir: &Path) -> Instant {
         let wav = speech::synthesize(text, self.voice, dir).expect("espeak-ng and sox");
         let samples = cobuild::voice::read_wav(&wav).unwrap();
         // (base, the multilingual model, loads in seconds on a busy machine.)
@@ -214,12 +251,10 @@ impl Worker {
             self.h.step();
             std::thread::sleep(Duration::from_millis(20));
         }
+        let said = Instant::now();
         std::thread::sleep(Duration::from_millis(250));
         self.key(KeyCode::F1, ButtonState::Released);
-        self.until(30.0, &format!("the transcript of {text:?}"), |w| {
-            !w.resource::<ChatState>().input.is_empty()
-        });
-        self.h.resource::<ChatState>().input.clone()
+        said
     }
 
     /// Types `text` (the worker may type instead of talking).
@@ -249,6 +284,13 @@ impl Worker {
         self.robot_turns().last().unwrap().clone()
     }
 
+    /// Whether a robot's motion is under way (played here, or by a ROS 2
+    /// controller).
+    fn moving(&mut self) -> bool {
+        let w = self.h.app.world_mut();
+        w.query::<&cobuild_robot::prelude::RobotMotion>().iter(w).next().is_some()
+    }
+
     /// The session's task state now.
     fn task_state(&self) -> TaskState {
         self.h.resource::<SiteTasks>().state().clone()
@@ -274,6 +316,13 @@ impl Worker {
     /// Point at `target` and `destination`, say "install this here", Send,
     /// say "yes", Send, F2; the robot installs it.
     fn install(&mut self, target: &str, destination: &str, dir: &Path) {
+        self.install_stopping(target, destination, dir, false);
+    }
+
+    /// The same, and with `stop`, "stop" said as the motion starts: the
+    /// robot halts, and the same task, typed, confirmed and approved again,
+    /// carries on from where it stopped.
+    fn install_stopping(&mut self, target: &str, destination: &str, dir: &Path, stop: bool) {
         self.point_at(target);
         self.point_at(destination);
         let heard = self.say("install this here", dir);
@@ -302,6 +351,21 @@ impl Worker {
         );
         self.key(KeyCode::F2, ButtonState::Pressed);
         self.key(KeyCode::F2, ButtonState::Released);
+        if stop {
+            self.until(30.0, "the motion", |w| matches!(w.resource::<Dialogue>().approval, ApprovalState::Executing { .. }));
+            // A moment into it (a quarter second of the session's clock).
+            self.h.steps(5);
+            let took = self.say_stop("stop", dir);
+            assert!(!self.moving(), "nothing moves after the stop");
+            eprintln!("\"stop\" said: the task ended interrupted {took:?} after the end of the word");
+            self.type_text(&format!("install panel {target} on stud {destination}"));
+            assert_eq!(self.send(), Verdict::Confirm { target: target.into(), destination: destination.into() });
+            self.type_text("yes");
+            assert_eq!(self.send(), Verdict::Okay);
+            self.until(20.0, "the plan from where it stopped", |w| crate::robot::plan_ready_for(w, target));
+            self.key(KeyCode::F2, ButtonState::Pressed);
+            self.key(KeyCode::F2, ButtonState::Released);
+        }
         self.until(60.0, &format!("panel {target} to be installed"), |w| {
             matches!(
                 w.resource::<Dialogue>().approval,
@@ -381,7 +445,8 @@ fn four_panels(ros: Option<u16>) {
         ros,
     );
     w.h.steps(3);
-    w.install("501", "602", dir.path());
+    // "Stop" said while the robot carries the first panel (over ROS 2 too).
+    w.install_stopping("501", "602", dir.path(), true);
     // Mismatched pairing: the 4x4 panel on a stud for 4x8 boards.
     w.wrong(
         &["504", "604"],

@@ -109,3 +109,39 @@ fn approve_only_when_the_dialogue_allows_it_and_talk_is_push_to_talk() {
     talk.extend(h.drain::<PushToTalk>().iter().map(|p| p.pressed));
     assert_eq!(talk, [true, false], "one press, one release");
 }
+
+/// Both grips squeezed together stop the robot, as the chat's Stop does;
+/// the left grip alone (taking the chat panel) does not.
+#[test]
+fn both_grips_squeezed_stop_the_robot_and_one_does_not() {
+    use cobuild_dialogue::prelude::*;
+    let (_dir, mut h) = headset_session();
+    h.step();
+    for text in ["panel 504 to stud 606", "yes"] {
+        h.send(SendMessage { text: text.into(), selections: vec![] });
+        h.steps(3);
+    }
+    crate::robot::step_until(&mut h, "the plan", crate::robot::plan_ready);
+    h.send(ApproveRequested);
+    crate::robot::step_until(&mut h, "the motion", |w| {
+        matches!(w.resource::<Dialogue>().approval, ApprovalState::Executing { .. })
+    });
+    h.steps(10);
+    // The left grip alone: the robot goes on.
+    set(&mut h, |i| i.left.grip = true);
+    h.steps(3);
+    assert!(h.drain::<StopRequested>().is_empty(), "one grip is no stop");
+    assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Executing { .. }));
+    // The right one too: stopped, once, and the task is interrupted by the worker.
+    set(&mut h, |i| i.right.grip = true);
+    let mut stops = h.drain::<StopRequested>().len();
+    h.steps(3);
+    stops += h.drain::<StopRequested>().len();
+    assert_eq!(stops, 1, "one stop per squeeze");
+    match &h.resource::<Dialogue>().approval {
+        ApprovalState::Failed { reason, .. } => {
+            assert!(reason.starts_with("interrupted: stopped by the worker"), "{reason}")
+        }
+        other => panic!("the task was not stopped: {other:?}"),
+    }
+}

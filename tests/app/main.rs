@@ -12,6 +12,7 @@ mod e2e;
 mod eval;
 mod frame;
 mod headset;
+mod people;
 mod render;
 mod record;
 mod robot;

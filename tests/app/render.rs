@@ -522,7 +522,7 @@ fn vr_mode_with_tracked_hands_selects_by_pinching() {
     // bound the pinch.
     assert!(has("extensions enabled: XR_EXT_hand_interaction XR_KHR_vulkan_enable2"), "{log}");
     assert!(
-        has("5 bindings for /interaction_profiles/ext/hand_interaction_ext")
+        has("6 bindings for /interaction_profiles/ext/hand_interaction_ext")
             && has("select=/user/hand/right/input/pinch_ext/value"),
         "{log}"
     );

@@ -154,7 +154,7 @@ pub(crate) fn check_plan(
 
 /// A headless session on the TOML drywall lab with the robot: the site scene,
 /// the dialogue, the journal and the robot glue.
-fn session(journal: Journal, say: &[&str]) -> cobuild_testkit::HeadlessApp {
+pub(crate) fn session(journal: Journal, say: &[&str]) -> cobuild_testkit::HeadlessApp {
     let site = Site::drywall_lab();
     session_from(journal, TaskState::new(site), say)
 }
@@ -424,6 +424,32 @@ fn stop_halts_the_robot_at_once_the_task_is_interrupted_and_the_held_panel_is_no
             EventKind::Completed
         ]
     );
+}
+
+/// "Stop" typed while the robot carries the panel halts it as the button
+/// does, and is answered.
+#[test]
+fn stop_typed_in_the_chat_halts_the_robot_as_the_button_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let site = Site::drywall_lab();
+    let mut h = session(Journal::open(&dir.path().join("j.sqlite"), &site).unwrap(), &["panel 502 to stud 602", "yes"]);
+    step_until(&mut h, "the plan", plan_ready);
+    h.send(ApproveRequested);
+    until_phase(&mut h, Phase::Carry);
+    h.send(SendMessage { text: "Stop!".into(), selections: vec![] });
+    h.step();
+    let moving = |w: &mut World| w.query::<&RobotMotion>().iter(w).next().is_some();
+    assert!(!moving(h.app.world_mut()), "stopped by the word, in the frame it came");
+    h.steps(3);
+    match &h.resource::<Dialogue>().approval {
+        ApprovalState::Failed { reason, .. } => {
+            assert!(reason.starts_with("interrupted: stopped by the worker"), "{reason}");
+            assert!(reason.contains("carry"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let d = h.resource::<Dialogue>();
+    assert!(d.messages.iter().any(|m| m.text == "Stopping."), "the stop answered");
 }
 
 /// The lab with one more 4x8 area (stud 699) 9 m along the wall: beyond the

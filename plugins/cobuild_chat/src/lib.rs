@@ -361,9 +361,21 @@ fn clear_after_send(mut sent: MessageReader<SendMessage>, mut clear: MessageWrit
     }
 }
 
-/// What was heard fills the input, to be read, edited and sent.
-fn take_transcripts(mut heard: MessageReader<Transcript>, mut chat: ResMut<ChatState>) {
+/// What was heard fills the input, to be read, edited and sent — but a stop
+/// ("stop", "wait!", in the worker's language) is sent at once, the input
+/// left as it was: the robots halt now, not once the worker presses Send.
+fn take_transcripts(
+    mut heard: MessageReader<Transcript>,
+    mut chat: ResMut<ChatState>,
+    dialogue: Option<Res<Dialogue>>,
+    mut send: MessageWriter<SendMessage>,
+) {
     for t in heard.read() {
+        if dialogue.as_ref().is_some_and(|d| d.hears_stop(&t.text)) {
+            info!("chat: heard {:?}: sent at once", t.text);
+            send.write(SendMessage { text: t.text.clone(), selections: Vec::new() });
+            continue;
+        }
         chat.set_transcript(&t.text);
         debug!("chat: the input is now {:?}", chat.input);
     }

@@ -141,6 +141,8 @@ pub struct Conversation {
     language: Language,
     /// The worker's words as the offline engine's.
     lexicon: Lexicon,
+    /// The words that stop the robots, in its language.
+    stop_words: crate::stop::StopWords,
     /// How many messages are saved in the journal already.
     pub(crate) saved_messages: usize,
 }
@@ -160,6 +162,7 @@ impl Conversation {
             replies,
             language: Language::English,
             lexicon: Lexicon::default(),
+            stop_words: crate::stop::StopWords::of(Language::English),
             saved_messages: 0,
             sequence: None,
         }
@@ -172,7 +175,13 @@ impl Conversation {
         self.composer = language.composer_on(&self.trade);
         self.replies = language.replies_on(&self.trade);
         self.lexicon = language.lexicon_for(&self.trade);
+        self.stop_words = crate::stop::StopWords::of(language);
         self
+    }
+
+    /// The words that stop the robots, in its language.
+    pub fn stop_words(&self) -> &crate::stop::StopWords {
+        &self.stop_words
     }
 
     /// How a task's end is told, in its language.
@@ -265,7 +274,7 @@ impl Conversation {
     /// `state`: the site as it is now).
     pub fn say(&mut self, state: &TaskState, said: &str, selections: &[Selection]) -> &ChatMessage {
         self.push_worker(said, selections);
-        let (text, verdict) = match self.busy().or_else(|| self.paused_answer(state, said)) {
+        let (text, verdict) = match self.stopped(said).or_else(|| self.busy()).or_else(|| self.paused_answer(state, said)) {
             Some(answer) => answer,
             None => {
                 let interpretation = self.read(state, said, selections);
@@ -289,7 +298,8 @@ impl Conversation {
         on_delta: &mut dyn FnMut(&str),
     ) -> &ChatMessage {
         self.push_worker(said, selections);
-        if let Some((text, verdict)) = self.busy().or_else(|| self.paused_answer(state, said)) {
+        // A stop is answered here, never by the model.
+        if let Some((text, verdict)) = self.stopped(said).or_else(|| self.busy()).or_else(|| self.paused_answer(state, said)) {
             return self.push_robot(text, verdict);
         }
         if said.trim().is_empty() && selections.is_empty() {
@@ -356,6 +366,19 @@ impl Conversation {
     fn paused_answer(&mut self, state: &TaskState, said: &str) -> Option<(String, Verdict)> {
         let english = self.lexicon.translate(said).to_lowercase();
         self.answer_paused(state, &english)
+    }
+
+    /// A stop ([`crate::stop`]): the robots halt (the dialogue sent the stop
+    /// as the message came); a confirmed task needs a new "yes" before
+    /// Approve, so a press meant for before the stop does not start it again.
+    fn stopped(&mut self, said: &str) -> Option<(String, Verdict)> {
+        if !self.stop_words.heard_in(said) {
+            return None;
+        }
+        if let ApprovalState::Confirmed { task } = &self.approval {
+            self.approval = ApprovalState::Proposed { task: task.clone() };
+        }
+        Some((self.replies.stopping.clone(), Verdict::Clarify))
     }
 
     /// One task at a time: while the robot works, the next one waits.

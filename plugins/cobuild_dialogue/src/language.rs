@@ -209,7 +209,7 @@ struct LexiconFile {
 
 /// Lower case, accents off ("Sí" → "si", "pequeño" → "pequeno": a typed
 /// message may lack them), and punctuation a space; words split.
-fn plain_words(text: &str) -> Vec<String> {
+pub(crate) fn plain_words(text: &str) -> Vec<String> {
     let lower: String = text
         .to_lowercase()
         .chars()

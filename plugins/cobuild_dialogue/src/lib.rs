@@ -32,6 +32,7 @@ pub mod prompt;
 pub mod replies;
 pub mod robots;
 pub mod sequence;
+pub mod stop;
 pub mod trade;
 pub mod transcript;
 pub mod words;
@@ -116,8 +117,9 @@ pub struct SendMessage {
 #[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ApproveRequested;
 
-/// The worker pressed Stop: whatever the robot is doing, it halts now (the
-/// robot side acts on it; the task then ends as interrupted).
+/// The worker pressed Stop, or said it ([`stop`]): whatever the robots are
+/// doing, they halt now (the robot side acts on it; a task then ends as
+/// interrupted).
 #[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct StopRequested;
 
@@ -166,6 +168,8 @@ pub struct Dialogue {
     pub named_robot: Option<String>,
     /// The approved sequence last handed to the journal.
     recorded_sequence: Option<cobuild_task::SequenceRecord>,
+    /// The words that stop the robots, in the conversation's language.
+    stop_words: stop::StopWords,
 }
 
 impl Dialogue {
@@ -175,7 +179,9 @@ impl Dialogue {
         let sequence = conversation.sequence().cloned();
         let recorded_sequence = conversation.sequence_record();
         let named_robot = conversation.named_robot().map(str::to_owned);
+        let stop_words = conversation.stop_words().clone();
         Dialogue {
+            stop_words,
             sequence,
             named_robot,
             recorded_sequence,
@@ -187,6 +193,12 @@ impl Dialogue {
             approval,
             streaming: None,
         }
+    }
+
+    /// Whether `text` is a stop in the worker's language ([`stop`]): the
+    /// dialogue stops the robots as such a message comes, before answering it.
+    pub fn hears_stop(&self, text: &str) -> bool {
+        self.stop_words.heard_in(text)
     }
 
     /// True while the backend is making a reply ("thinking…").
@@ -397,8 +409,15 @@ fn answer_messages(
     backend: Res<ActiveBackend>,
     site: Res<SiteTasks>,
     mut replies: MessageWriter<RobotReplied>,
+    mut stop: MessageWriter<StopRequested>,
 ) {
     for s in sends.read() {
+        // A stop acts as it comes, before any answer (a model's reply may be
+        // seconds away); it is answered in its turn.
+        if dialogue.hears_stop(&s.text) {
+            info!("dialogue: {:?} stops the robots", s.text);
+            stop.write(StopRequested);
+        }
         dialogue.queue.push_back(s.clone());
     }
     while dialogue.conversation.is_some() {

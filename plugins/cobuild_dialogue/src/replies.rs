@@ -32,6 +32,8 @@ pub struct Replies {
     /// A restatement on a site with several robots, said as the robot that
     /// will do the task: `{robot}`, `{text}`.
     pub by_robot: String,
+    /// Said to a stop ("stop", "wait!"): every robot of the app halts.
+    pub stopping: String,
     pub busy: String,
     /// The robot's note when a task is done: `{target}`, `{destination}`.
     pub done: String,

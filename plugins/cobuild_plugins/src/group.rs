@@ -59,6 +59,9 @@ pub struct CobuildPlugins {
     /// `Some`: the tasks are claimed from a site authority over ROS 2 (a
     /// site with several workers); `None`: this app is its own authority.
     pub authority: Option<crate::authority::SiteAuthorityPlugin>,
+    /// The people on the site and how near the robots may come to them
+    /// (speed and separation monitoring; default: nobody tracked).
+    pub people: cobuild_robot::people::PeopleSettings,
 }
 
 impl CobuildPlugins {
@@ -75,6 +78,7 @@ impl CobuildPlugins {
             obstacles: None,
             ui: None,
             authority: None,
+            people: Default::default(),
         }
     }
 }
@@ -120,7 +124,8 @@ impl PluginGroup for CobuildPlugins {
             .add(SiteRobotPlugin {
                 robots: self.robots,
                 backend,
-            });
+            })
+            .add(cobuild_robot::people::PeoplePlugin { settings: self.people });
         if let Some(mut ui) = self.ui {
             ui.chat.trade = site_trade;
             group = group

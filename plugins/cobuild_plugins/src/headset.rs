@@ -9,10 +9,11 @@
 //!   manager's mute) stays.
 //! - **Buttons**: [`XrCommand::Talk`] is push-to-talk; [`XrCommand::Approve`]
 //!   approves only when the dialogue allows it (after `OKAY!!!`), else it is
-//!   an [`ApproveRefused`].
+//!   an [`ApproveRefused`]; [`XrCommand::Stop`] (both grips) is the chat's
+//!   Stop, at any time.
 
 use bevy::prelude::*;
-use cobuild_dialogue::{ApproveRequested, Dialogue};
+use cobuild_dialogue::{ApproveRequested, Dialogue, StopRequested};
 use cobuild_robot::PausePreview;
 use cobuild_voice::{PauseVoice, PushToTalk};
 use cobuild_xr::input::{ApproveRefused, XrCommand};
@@ -38,6 +39,7 @@ impl Plugin for HeadsetPlugin {
             .add_message::<XrCommand>()
             .add_message::<ApproveRefused>()
             .add_message::<ApproveRequested>()
+            .add_message::<StopRequested>()
             .add_message::<PushToTalk>()
             .add_systems(
                 Update,
@@ -65,6 +67,7 @@ fn act_on_buttons(
     mut talk: MessageWriter<PushToTalk>,
     mut approve: MessageWriter<ApproveRequested>,
     mut refused: MessageWriter<ApproveRefused>,
+    mut stop: MessageWriter<StopRequested>,
 ) {
     for c in commands.read() {
         match *c {
@@ -78,6 +81,9 @@ fn act_on_buttons(
             XrCommand::Approve => {
                 debug!("VR: approve refused: nothing is confirmed yet");
                 refused.write(ApproveRefused);
+            }
+            XrCommand::Stop => {
+                stop.write(StopRequested);
             }
         }
     }

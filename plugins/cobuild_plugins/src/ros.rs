@@ -67,6 +67,11 @@ fn follow_jobs(
     }
     for e in events.read() {
         let Ok((robot, mut job, line, motion, _)) = robots.get_mut(e.robot) else { continue };
+        // A stopped job's end: the controller is free for the next.
+        if job.ending_ros_job == Some(e.id) && matches!(e.kind, RosJobEventKind::Finished(_)) {
+            job.ending_ros_job = None;
+            continue;
+        }
         if job.ros_job != Some(e.id) {
             continue;
         }
@@ -102,8 +107,12 @@ fn follow_jobs(
             }
         }
     }
-    // A robot that went quiet mid-motion.
+    // A robot that went quiet mid-motion (or while a stopped job ends: its
+    // end will not come).
     for (robot, mut job, _, _, link) in &mut robots {
+        if link.state == LinkState::Stale {
+            job.ending_ros_job = None;
+        }
         if link.state == LinkState::Stale && job.executing().is_some() && job.stop_cause.is_none() {
             let why = link.problem().unwrap_or_default();
             warn!("ros: robot lost during a motion: {why}");

@@ -6,6 +6,9 @@
 //! - Planning every valid task of the drywall lab from the robot's home
 //!   posture: median and worst time. Target: median < 50 ms.
 //!
+//! - One people-monitor frame (speed and separation monitoring): 4 people and
+//!   a 1,000-point trajectory. Target: p99 < 1 ms.
+//!
 //! `cargo run --release -p cobuild_robot --no-default-features --bin robot-bench`
 //! (add `-- --quick` for 200 poses).
 
@@ -180,6 +183,79 @@ fn main() {
         "one collision check (10 links, {} obstacles): {:.2} µs",
         obstacles.len(),
         began.elapsed().as_secs_f64() * 1e6 / reps as f64
+    );
+
+    people_monitor(&model, &kin, &col, if quick { 200 } else { 2000 });
+}
+
+/// One people-monitor frame (speed and separation monitoring): four people
+/// around the arm, a 1,000-point trajectory carrying a board, what the
+/// monitor sees ([`cobuild_robot::watch::look`]) and its verdict
+/// ([`Monitor::step`]), at `frames` points along the motion. Target: p99 < 1 ms.
+fn people_monitor(model: &RobotModel, kin: &Kinematics, col: &CollisionModel, frames: usize) {
+    use cobuild_robot::separation::{Monitor, SeparationSettings};
+    use cobuild_robot::trajectory::{EventKind, Limits, Phase, Trajectory};
+    use cobuild_robot::watch::{Playing, Seen, look};
+    let limits = Limits { velocity: kin.velocity.clone(), acceleration: kin.velocity.iter().map(|v| v * 2.0).collect() };
+    // 1,000 waypoints winding along the track: each a new direction.
+    let path: Vec<Vec<f64>> = (0..1000)
+        .map(|i| {
+            let s = i as f64 / 999.0;
+            let mut q = q_home().to_vec();
+            q[0] = 0.5 + 4.0 * s;
+            q[1] += 0.6 * (s * 12.0).sin();
+            q[2] += 0.2 * (s * 7.0).cos();
+            q
+        })
+        .collect();
+    let mut trajectory = Trajectory::new(model.joints.iter().map(|j| j.name.clone()).collect());
+    trajectory.push_event(EventKind::Attach);
+    trajectory.push_path(Phase::Carry, &path, &limits);
+    trajectory.push_event(EventKind::Release);
+    let board = cobuild_robot::plan::PickPlace {
+        object: "502".into(),
+        size: [1.2, 2.4, 0.016],
+        pick: na::Isometry3::identity(),
+        place: na::Isometry3::identity(),
+        destination: String::new(),
+        held: true,
+        approach: 0.0,
+        tolerance: 0.0,
+        noun: "panel".into(),
+    }
+    .attached();
+    let people: Vec<Seen> = [[2.0, 1.5, 1.7], [4.0, -2.0, 1.8], [6.0, 2.5, 1.6], [1.0, -3.0, 1.7]]
+        .iter()
+        .enumerate()
+        .map(|(i, head)| Seen {
+            id: format!("p{i}"),
+            head: *head,
+            hands: if i % 2 == 0 { vec![[head[0] + 0.3, head[1], 1.1]] } else { Vec::new() },
+            age: 0.03,
+            remote: i >= 2,
+        })
+        .collect();
+    let settings = SeparationSettings::default();
+    let mut monitor = Monitor::new(settings.clone());
+    let mut times = Vec::with_capacity(frames);
+    let duration = trajectory.duration();
+    for f in 0..frames {
+        let t = duration * f as f64 / frames as f64;
+        let began = Instant::now();
+        let playing = Playing { trajectory: &trajectory, t, load: Some(&board) };
+        let (readings, speed) = look(col, kin, Some(playing), &q_home(), &people, &settings);
+        std::hint::black_box(monitor.step(1.0 / 60.0, true, &readings, speed));
+        times.push(began.elapsed());
+    }
+    times.sort();
+    println!(
+        "people monitor, one frame: 4 people, a {}-point trajectory ({:.1} s) carrying a board, {frames} frames: \
+         p50 {}, p99 {}, max {} (target p99 < 1 ms)",
+        path.len(),
+        duration,
+        ms(percentile(&times, 0.5)),
+        ms(percentile(&times, 0.99)),
+        ms(*times.last().unwrap())
     );
 }
 

@@ -66,6 +66,18 @@ impl Obstacle {
     pub fn aabb(&self) -> (Vec3, Vec3) {
         (self.aabb.mins, self.aabb.maxs)
     }
+
+    /// A ball of `radius` around `centre` (world frame): a tracked hand.
+    pub fn ball(id: impl Into<String>, centre: [f64; 3], radius: f64) -> Self {
+        Obstacle::new(id, SharedShape::ball(radius), Pose::translation(centre[0], centre[1], centre[2]))
+    }
+
+    /// A capsule from `a` to `b` (world frame) of `radius`: a person seen by
+    /// the head only is one from the floor to the head.
+    pub fn capsule(id: impl Into<String>, a: [f64; 3], b: [f64; 3], radius: f64) -> Self {
+        let v = |p: [f64; 3]| Vec3::new(p[0], p[1], p[2]);
+        Obstacle::new(id, SharedShape::capsule(v(a), v(b), radius), Pose::IDENTITY)
+    }
 }
 
 /// nalgebra (k) → glam (parry).
@@ -518,6 +530,25 @@ impl CollisionModel {
 }
 
 impl CollisionModel {
+    /// The least distance (m) from the robot's moving parts, and what the
+    /// tool holds, to `obstacle` (0 where they touch): how near a person is,
+    /// for speed and separation monitoring. `links`: the links' world poses.
+    pub fn clearance_to(&self, links: &[na::Isometry3<f64>], held: Option<&Attached>, obstacle: &Obstacle) -> f64 {
+        let mut best = f64::INFINITY;
+        let mut measure = |p: &Pose, g: &dyn parry3d_f64::shape::Shape| {
+            // A pair parry can't measure (none of ours) counts as touching.
+            let d = query::distance(p, g, &obstacle.pose, &*obstacle.shape.0).map_or(0.0, |d| d.distance.max(0.0));
+            best = best.min(d);
+        };
+        for s in self.shapes.iter().filter(|s| self.moving[s.link]) {
+            measure(&to_pose(&(links[s.link] * s.origin)), &*s.shape.0);
+        }
+        if let Some(h) = held {
+            measure(&to_pose(&(links[self.tool_index] * h.in_tool)), &*h.shape.0);
+        }
+        best
+    }
+
     /// Where the robot is, as boxes in the world: one around each moving
     /// collision shape (and one around what the tool holds). `links`: the
     /// links' world poses.

@@ -20,6 +20,11 @@
 //!   the payloads of the arms Cobuild knows.
 //! - [`placement`]: where the robot stands on the site (along the wall, fixed,
 //!   on a linear track that becomes its first joint), checked against the site.
+//! - [`separation`]: speed and separation monitoring's rules (ISO/TS 15066):
+//!   the protective separation distance, the speed allowed toward a person,
+//!   and a robot's monitor (running, slowed, stopped, resumed); [`watch`]:
+//!   what it sees of each person in a frame (distances over the stopping
+//!   horizon, the approach speed).
 //! - [`site`]: a drywall site (`cobuild_task`) as planning inputs: where the
 //!   track goes, the panels and studs as obstacles, a task as a pick-and-place.
 //! - With the `bevy` feature (default): [`RobotPlugin`] spawns a robot as entities (one per link with
@@ -27,7 +32,9 @@
 //!   from the joint states ([`RobotSystems::Kinematics`]), plays a [`RobotMotion`]
 //!   ([`RobotSystems::Drive`]) carrying an object entity between its attach and
 //!   release events, stops at once on [`StopRobot`], and shows a
-//!   [`MotionPreview`] as a translucent ghost of the robot playing the plan.
+//!   [`MotionPreview`] as a translucent ghost of the robot playing the plan;
+//!   [`people::PeoplePlugin`]: people on the site as entities and a monitor
+//!   on each robot that slows and stops its motion for them.
 //!
 //! Everything but the plugin is free of Bevy (`default-features = false`).
 //!
@@ -44,11 +51,17 @@ pub mod model;
 pub mod placement;
 pub mod plan;
 pub mod reach;
+pub mod separation;
 pub mod site;
 pub mod srdf;
 pub mod swept;
 pub mod trajectory;
+pub mod watch;
 pub mod xacro;
+#[cfg(feature = "bevy")]
+pub mod people;
+#[cfg(feature = "bevy")]
+pub mod person_script;
 #[cfg(feature = "bevy")]
 mod scene;
 #[cfg(feature = "bevy")]

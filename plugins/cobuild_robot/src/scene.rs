@@ -124,6 +124,9 @@ pub struct RobotMotion {
     /// `t` passes them either way, and the motion finishes when `t` reaches
     /// the end.
     pub external: bool,
+    /// What the tool carries between the attach and release events, for
+    /// the people monitor's distances ([`crate::people`]); `None`: the arm only.
+    pub load: Option<collision::Attached>,
     held: Option<Mat4>,
     next_event: usize,
 }
@@ -135,9 +138,15 @@ impl RobotMotion {
             t: 0.0,
             object,
             external: false,
+            load: None,
             held: None,
             next_event: 0,
         }
+    }
+
+    /// The same, carrying `load` between its attach and release events.
+    pub fn with_load(self, load: collision::Attached) -> Self {
+        RobotMotion { load: Some(load), ..self }
     }
 
     /// A motion someone else executes (see [`RobotMotion::external`]).
@@ -556,7 +565,7 @@ pub fn to_transform(iso: &na::Isometry3<f64>) -> Transform {
     }
 }
 
-fn stop(
+pub(crate) fn stop(
     mut commands: Commands,
     mut stops: MessageReader<StopRobot>,
     robots: Query<(Entity, &RobotRoot, Option<&RobotMotion>)>,
@@ -624,25 +633,27 @@ fn play_motion(
     mut commands: Commands,
     time: Res<Time>,
     settings: Res<RobotSettings>,
-    mut robots: Query<(Entity, &RobotRoot, &mut RobotMotion)>,
+    mut robots: Query<(Entity, &RobotRoot, &mut RobotMotion, Option<&crate::people::SafetyMonitor>)>,
     mut states: Query<&mut JointState>,
     globals: Query<&GlobalTransform>,
     parents: Query<&ChildOf>,
     mut objects: Query<&mut Transform, Without<RobotLink>>,
     mut finished: MessageWriter<MotionFinished>,
 ) {
-    for (e, root, mut motion) in &mut robots {
+    for (e, root, mut motion, monitor) in &mut robots {
         let t = if motion.external {
             motion.t.min(motion.trajectory.duration())
         } else {
-            let dt = time.delta_secs_f64() * settings.playback_speed;
+            // Time-scaled for the people near (the path unchanged; 0: held).
+            let scale = monitor.map_or(1.0, |m| m.scale());
+            let dt = time.delta_secs_f64() * settings.playback_speed * scale;
             let t = (motion.t + dt).min(motion.trajectory.duration());
             motion.t = t;
             let Some((q, qd)) = motion.trajectory.sample(t) else { continue };
             for (i, j) in root.joints.iter().enumerate() {
                 if let Ok(mut s) = states.get_mut(*j) {
                     s.position = q[i];
-                    s.velocity = qd[i];
+                    s.velocity = qd[i] * scale;
                 }
             }
             t

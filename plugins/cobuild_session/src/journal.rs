@@ -1,13 +1,14 @@
 //! [`SessionJournal`]: the session's durable record (`cobuild_task::Journal`)
-//! — every approval, start and end of a task, and every line of the
-//! conversation, as the messages that say them come. Written only here; the
+//! — every approval, start and end of a task, every line of the
+//! conversation, and every change of a robot's people monitor
+//! ([`SafetyLine`]), as the messages that say them come. Written only here; the
 //! dialogue hands its lines over as [`TranscriptLine`]s.
 
 use std::path::PathBuf;
 use std::sync::{Mutex, MutexGuard};
 
 use bevy::prelude::*;
-use cobuild_task::{Event, Journal, JournalError, JournalMessage};
+use cobuild_task::{Event, Journal, JournalError, JournalMessage, SafetyRecord};
 
 /// One line of the conversation for the journal.
 #[derive(Message, Clone, Debug, PartialEq, Eq)]
@@ -26,6 +27,19 @@ pub struct TranscriptLine {
 /// resume it.
 #[derive(Message, Clone, Debug, PartialEq, Eq)]
 pub struct SequenceChanged(pub Option<cobuild_task::SequenceRecord>);
+
+/// A change of a robot's people monitor (speed and separation monitoring),
+/// for the journal: the state entered and its figures, in words.
+#[derive(Message, Clone, Debug, PartialEq, Eq)]
+pub struct SafetyLine {
+    /// When it changed, milliseconds since the Unix epoch.
+    pub at_ms: i64,
+    pub robot: Entity,
+    /// The state entered, as the status line says it.
+    pub state: String,
+    /// The person and their source, d, S_p and its terms, the speed, who resumed.
+    pub detail: String,
+}
 
 /// The session's journal. Readers get its rows; writing is the session's.
 #[derive(Resource)]
@@ -55,5 +69,10 @@ impl SessionJournal {
     /// The conversation so far, oldest first.
     pub fn messages(&self) -> Result<Vec<JournalMessage>, JournalError> {
         self.lock().messages()
+    }
+
+    /// The people monitors' changes so far, oldest first.
+    pub fn safety(&self) -> Result<Vec<SafetyRecord>, JournalError> {
+        self.lock().safety()
     }
 }

@@ -29,7 +29,7 @@ use bevy::prelude::*;
 use cobuild_task::{EventKind, Journal, TaskState};
 use tracing::{error, info};
 
-pub use journal::{SequenceChanged, SessionJournal, TranscriptLine};
+pub use journal::{SafetyLine, SequenceChanged, SessionJournal, TranscriptLine};
 pub use lifecycle::{
     EndWords, FailCause, InterruptCause, MotionStop, PanelAfter, TaskApproved, TaskEnd, TaskEnded, TaskStarted,
 };
@@ -81,6 +81,7 @@ impl Plugin for SessionPlugin {
             .add_message::<TranscriptLine>()
             .add_message::<SequenceChanged>()
             .add_message::<SiteReported>()
+            .add_message::<SafetyLine>()
             .configure_sets(PostUpdate, (SessionSystems::Apply, SessionSystems::Record).chain())
             .add_systems(PostUpdate, (apply_ends, apply_reports).chain().in_set(SessionSystems::Apply))
             .add_systems(PostUpdate, record.in_set(SessionSystems::Record));
@@ -117,8 +118,8 @@ fn apply_reports(mut tasks: ResMut<SiteTasks>, mut reported: MessageReader<SiteR
     }
 }
 
-/// Approvals, starts, ends and the conversation's lines, in the order they
-/// came, to the journal.
+/// Approvals, starts, ends, the conversation's lines and the people
+/// monitors' changes, in the order they came, to the journal.
 fn record(
     journal: Res<SessionJournal>,
     mut approved: MessageReader<TaskApproved>,
@@ -126,11 +127,18 @@ fn record(
     mut ended: MessageReader<TaskEnded>,
     mut lines: MessageReader<TranscriptLine>,
     mut sequences: MessageReader<SequenceChanged>,
+    mut safety: MessageReader<SafetyLine>,
     tasks: Res<SiteTasks>,
     names: Query<&RobotName>,
     words: Res<RobotWords>,
 ) {
-    if approved.is_empty() && started.is_empty() && ended.is_empty() && lines.is_empty() && sequences.is_empty() {
+    if approved.is_empty()
+        && started.is_empty()
+        && ended.is_empty()
+        && lines.is_empty()
+        && sequences.is_empty()
+        && safety.is_empty()
+    {
         return;
     }
     let mut j = journal.lock();
@@ -166,11 +174,17 @@ fn record(
     for SequenceChanged(s) in sequences.read() {
         log(j.set_sequence(s.as_ref()));
     }
+    for l in safety.read() {
+        // Always by name: a safety record says which robot, however many.
+        let robot = names.get(l.robot).map_or_else(|_| words.the_robot.clone(), |n| n.0.clone());
+        log(j.append_safety(l.at_ms, &robot, &l.state, &l.detail).map(drop));
+    }
 }
 
 pub mod prelude {
     pub use crate::{
-        FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, RobotName, SessionJournal, SessionPlugin, SiteActivity,
+        FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, RobotName, SafetyLine, SessionJournal, SessionPlugin,
+        SiteActivity,
         SequenceChanged, SessionSystems, SiteReported, SiteTasks, TaskApproved, TaskEnd, TaskEnded, TaskStarted, TranscriptLine,
     };
 }

@@ -79,6 +79,10 @@ pub enum InterruptCause {
     ControllerCanceled,
     /// The robot went quiet mid-motion.
     RobotLost(String),
+    /// A protective stop for this person (speed and separation monitoring)
+    /// halted a motion a controller executed (one played in the app is held
+    /// instead, and carries on after Resume).
+    PersonNear(String),
 }
 
 /// Where a motion stopped and what became of the panel.
@@ -151,6 +155,7 @@ impl TaskEnd {
                 InterruptCause::Worker => w.stopped.clone(),
                 InterruptCause::ControllerCanceled => w.canceled.clone(),
                 InterruptCause::RobotLost(why) => fill(&w.lost, &[("why", why)]),
+                InterruptCause::PersonNear(person) => fill(&w.person_near, &[("person", person)]),
             },
         };
         let Some(m) = self.motion() else { return Some(why) };
@@ -184,6 +189,8 @@ pub struct EndWords {
     pub stopped: String,
     pub canceled: String,
     pub lost: String,
+    /// A protective stop for a person: `{person}`.
+    pub person_near: String,
     /// A motion's phase when no name is known.
     pub the_motion: String,
     /// The phases' names ("carry" → "el traslado"), where they differ.
@@ -208,6 +215,7 @@ impl Default for EndWords {
             stopped: "interrupted: stopped by the worker".into(),
             canceled: "interrupted: the controller canceled the motion".into(),
             lost: "interrupted: the robot was lost ({why})".into(),
+            person_near: "interrupted: a protective stop for {person}".into(),
             the_motion: "the motion".into(),
             phases: Default::default(),
             during: "{why} during {during}".into(),

@@ -52,6 +52,8 @@ pub struct RobotWords {
     pub waiting_still: String,
     /// The claim is with the site authority.
     pub asking: String,
+    /// A stopped motion's controller has not yet said it is over.
+    pub waiting_for_controller: String,
     /// The authority says wait: `{reason}`.
     pub waiting: String,
     /// The authority refused it: `{why}`.
@@ -79,6 +81,13 @@ pub struct RobotWords {
     pub installed_note: String,
     /// The robot, where the app has one (its name is said where it has several).
     pub the_robot: String,
+    /// Slowed for a person near: `{person}`, `{distance}` (m).
+    pub slowed: String,
+    /// A protective stop for a person too near: `{person}`, `{distance}`,
+    /// `{needed}` (S_p, m).
+    pub person_stop: String,
+    /// A protective stop for a person whose data stopped coming: `{person}`.
+    pub no_data_stop: String,
     /// How a stopped task's reason is told (the replies file's `[ends]`).
     #[serde(skip)]
     pub ends: crate::EndWords,
@@ -96,6 +105,7 @@ impl Default for RobotWords {
             waiting_for_motion: "Waiting for {other} to finish its motion…".into(),
             waiting_still: "Waiting for the robot to stand still…".into(),
             asking: "Asking the site authority…".into(),
+            waiting_for_controller: "Waiting for the controller to end the stopped motion…".into(),
             waiting: "Waiting: {reason}".into(),
             refused: "The site refused it: {why}".into(),
             cant_start: "The robot can't start: {why}".into(),
@@ -110,6 +120,9 @@ impl Default for RobotWords {
             started_note: "{robot} started".into(),
             installed_note: "installed by {robot}".into(),
             the_robot: "the robot".into(),
+            slowed: "Slowing down: {person} is {distance} m from me.".into(),
+            person_stop: "Stopped: {person} is {distance} m from me; I need {needed} m. Resume once it is clear.".into(),
+            no_data_stop: "Stopped: {person}'s position stopped coming in. Resume once it is back and clear.".into(),
             ends: crate::EndWords::default(),
             nouns: None,
         }

@@ -130,6 +130,21 @@ pub struct JournalMessage {
     pub meta: String,
 }
 
+/// A change of a robot's people monitor (speed and separation monitoring),
+/// as saved with the journal: once per change, not per frame.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SafetyRecord {
+    pub seq: i64,
+    pub at_ms: i64,
+    /// The robot's name.
+    pub robot: String,
+    /// The state entered: `RUNNING`, `SLOWED 40 % (ana)`, `STOPPED: person ana`.
+    pub state: String,
+    /// The figures: the person and their source, d, S_p and its terms, the
+    /// speed; who resumed.
+    pub detail: String,
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum JournalError {
     #[error(
@@ -183,7 +198,8 @@ impl std::fmt::Debug for Journal {
     }
 }
 
-fn now_ms() -> i64 {
+/// Now, milliseconds since the Unix epoch (the journal's clock).
+pub fn now_ms() -> i64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_millis() as i64)
@@ -291,7 +307,8 @@ impl Journal {
             .map_err(sql)?;
         conn.busy_timeout(std::time::Duration::from_secs(5))
             .map_err(sql)?;
-        // The conversation, saved beside the events.
+        // The conversation, and the people monitors' changes, saved beside
+        // the events.
         conn.execute_batch(
             "CREATE TABLE IF NOT EXISTS messages (
                  seq INTEGER PRIMARY KEY AUTOINCREMENT,
@@ -299,6 +316,13 @@ impl Journal {
                  speaker TEXT NOT NULL,
                  text TEXT NOT NULL,
                  meta TEXT NOT NULL DEFAULT '{}'
+             );
+             CREATE TABLE IF NOT EXISTS safety (
+                 seq INTEGER PRIMARY KEY AUTOINCREMENT,
+                 at_ms INTEGER NOT NULL,
+                 robot TEXT NOT NULL,
+                 state TEXT NOT NULL,
+                 detail TEXT NOT NULL DEFAULT ''
              );",
         )
         .map_err(sql)?;
@@ -386,6 +410,30 @@ impl Journal {
                 source,
             })?;
         Ok(self.conn.last_insert_rowid())
+    }
+
+    /// Saves one change of a robot's people monitor; on disk when this returns.
+    pub fn append_safety(&mut self, at_ms: i64, robot: &str, state: &str, detail: &str) -> Result<i64, JournalError> {
+        self.conn
+            .execute(
+                "INSERT INTO safety (at_ms, robot, state, detail) VALUES (?1, ?2, ?3, ?4)",
+                params![at_ms, robot, state, detail],
+            )
+            .map_err(|source| JournalError::Sqlite { path: self.path.clone(), source })?;
+        Ok(self.conn.last_insert_rowid())
+    }
+
+    /// The people monitors' changes, oldest first.
+    pub fn safety(&self) -> Result<Vec<SafetyRecord>, JournalError> {
+        let sql = |source| JournalError::Sqlite { path: self.path.clone(), source };
+        let mut stmt =
+            self.conn.prepare("SELECT seq, at_ms, robot, state, detail FROM safety ORDER BY seq").map_err(sql)?;
+        let rows = stmt
+            .query_map([], |r| {
+                Ok(SafetyRecord { seq: r.get(0)?, at_ms: r.get(1)?, robot: r.get(2)?, state: r.get(3)?, detail: r.get(4)? })
+            })
+            .map_err(sql)?;
+        rows.collect::<Result<Vec<_>, _>>().map_err(sql)
     }
 
     /// The saved conversation, oldest first.

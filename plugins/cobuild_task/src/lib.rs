@@ -41,7 +41,10 @@ mod site;
 mod state;
 mod trade;
 
-pub use journal::{Event, EventKind, HoldRecord, Journal, JournalError, JournalMessage, Recovery, SequenceRecord, StandingRecord};
+pub use journal::{
+    Event, EventKind, HoldRecord, Journal, JournalError, JournalMessage, Recovery, SafetyRecord, SequenceRecord, StandingRecord,
+    now_ms,
+};
 pub use reasons::{ReasonWords, capitalized, fill};
 pub use space::{SpaceBox, any_overlap};
 pub use refs::{Ordinal, Side, SizeRef};

@@ -27,8 +27,9 @@ pub enum Action {
     Talk,
     /// Approve, when the dialogue allows it.
     Approve,
-    /// Grab and place the chat panel (left hand).
-    GrabPanel,
+    /// The grip, each hand's: the left takes the chat panel and places it;
+    /// both held together stop the robots.
+    Grip,
     /// Snap turn (x) and teleport (y, forward).
     Locomotion,
     /// A pulse on hover-enter and select.
@@ -41,7 +42,7 @@ impl Action {
         Action::Select,
         Action::Talk,
         Action::Approve,
-        Action::GrabPanel,
+        Action::Grip,
         Action::Locomotion,
         Action::Haptic,
     ];
@@ -53,7 +54,7 @@ impl Action {
             Action::Select => "select",
             Action::Talk => "talk",
             Action::Approve => "approve",
-            Action::GrabPanel => "grab_panel",
+            Action::Grip => "grip",
             Action::Locomotion => "locomotion",
             Action::Haptic => "haptic",
         }
@@ -65,7 +66,7 @@ impl Action {
             Action::Select => "Select",
             Action::Talk => "Push to talk",
             Action::Approve => "Approve",
-            Action::GrabPanel => "Grab the chat panel",
+            Action::Grip => "Grip (left: move the chat panel; both: stop)",
             Action::Locomotion => "Turn and teleport",
             Action::Haptic => "Pulse",
         }
@@ -74,7 +75,7 @@ impl Action {
     pub fn action_type(self) -> ActionType {
         match self {
             Action::Aim => ActionType::Pose,
-            Action::Select | Action::Talk | Action::Approve | Action::GrabPanel => {
+            Action::Select | Action::Talk | Action::Approve | Action::Grip => {
                 ActionType::Boolean
             }
             Action::Locomotion => ActionType::Vector2,
@@ -151,7 +152,8 @@ pub fn suggested(profile: &str, talk: TalkButton) -> Vec<Binding> {
             b(Select, "/user/hand/left/input/trigger/value"),
             b(Talk, "/user/hand/right/input/a/click"),
             b(Approve, "/user/hand/right/input/b/click"),
-            b(GrabPanel, "/user/hand/left/input/squeeze/value"),
+            b(Grip, "/user/hand/left/input/squeeze/value"),
+            b(Grip, "/user/hand/right/input/squeeze/value"),
             b(Locomotion, "/user/hand/right/input/thumbstick"),
             b(Haptic, "/user/hand/right/output/haptic"),
             b(Haptic, "/user/hand/left/output/haptic"),
@@ -163,7 +165,8 @@ pub fn suggested(profile: &str, talk: TalkButton) -> Vec<Binding> {
             b(Select, "/user/hand/left/input/trigger/click"),
             b(Talk, "/user/hand/right/input/a/click"),
             b(Approve, "/user/hand/right/input/b/click"),
-            b(GrabPanel, "/user/hand/left/input/squeeze/value"),
+            b(Grip, "/user/hand/left/input/squeeze/value"),
+            b(Grip, "/user/hand/right/input/squeeze/value"),
             b(Locomotion, "/user/hand/right/input/thumbstick"),
             b(Haptic, "/user/hand/right/output/haptic"),
             b(Haptic, "/user/hand/left/output/haptic"),
@@ -175,7 +178,8 @@ pub fn suggested(profile: &str, talk: TalkButton) -> Vec<Binding> {
             b(Select, "/user/hand/left/input/trigger/click"),
             b(Talk, "/user/hand/right/input/trackpad/click"),
             b(Approve, "/user/hand/right/input/menu/click"),
-            b(GrabPanel, "/user/hand/left/input/squeeze/click"),
+            b(Grip, "/user/hand/left/input/squeeze/click"),
+            b(Grip, "/user/hand/right/input/squeeze/click"),
             b(Locomotion, "/user/hand/right/input/trackpad"),
             b(Haptic, "/user/hand/right/output/haptic"),
             b(Haptic, "/user/hand/left/output/haptic"),
@@ -185,7 +189,8 @@ pub fn suggested(profile: &str, talk: TalkButton) -> Vec<Binding> {
             b(Aim, "/user/hand/left/input/aim/pose"),
             b(Select, "/user/hand/right/input/pinch_ext/value"),
             b(Talk, "/user/hand/left/input/pinch_ext/value"),
-            b(GrabPanel, "/user/hand/left/input/grasp_ext/value"),
+            b(Grip, "/user/hand/left/input/grasp_ext/value"),
+            b(Grip, "/user/hand/right/input/grasp_ext/value"),
         ],
         KHR_SIMPLE => vec![
             b(Aim, "/user/hand/right/input/aim/pose"),

@@ -4,9 +4,10 @@
 //! into a `cobuild_pointer` ray ([`PointAt`], trigger = select), the left grip
 //! into grabbing the chat panel, the thumbstick into snap turns and a
 //! teleport arc, and hover or select into a haptic pulse. The talk and
-//! approve buttons become [`XrCommand`]s, for the app to act on (in a Cobuild
-//! session, `cobuild_plugins::headset`: push-to-talk, and approve only when
-//! the dialogue allows it, else [`ApproveRefused`]).
+//! approve buttons, and both grips squeezed together, become [`XrCommand`]s,
+//! for the app to act on (in a Cobuild session, `cobuild_plugins::headset`:
+//! push-to-talk, approve only when the dialogue allows it, else
+//! [`ApproveRefused`], and stop).
 
 use bevy::prelude::*;
 use cobuild_chat::world::{PlacePanel, WorldChatPanel};
@@ -20,7 +21,9 @@ pub struct HandInput {
     /// The aim pose in the scene (−Z forward), when tracked.
     pub aim: Option<Transform>,
     pub select: bool,
-    pub grab: bool,
+    /// The grip (squeeze, or a hand's grasp): the left takes the chat panel;
+    /// both together stop the robots.
+    pub grip: bool,
 }
 
 /// The controllers this frame.
@@ -66,6 +69,16 @@ pub enum XrCommand {
     Talk { pressed: bool },
     /// The approve button was pressed.
     Approve,
+    /// Both grips squeezed together: stop the robots (the same as the chat's
+    /// Stop). Once per squeeze, as the second grip closes.
+    Stop,
+}
+
+impl XrInput {
+    /// Both grips held: the stop gesture.
+    pub fn both_grips(&self) -> bool {
+        self.left.grip && self.right.grip
+    }
 }
 
 /// Last frame's buttons, for edges.
@@ -101,8 +114,13 @@ pub(crate) fn aim_to_pointer(
     prev.input = *input;
 }
 
-/// Talk: its press and its release; approve: its press edge.
+/// Talk: its press and its release; approve: its press edge; stop: both
+/// grips, as the second closes.
 pub(crate) fn buttons(input: Res<XrInput>, mut prev: Local<Previous>, mut commands: MessageWriter<XrCommand>) {
+    if input.both_grips() && !prev.input.both_grips() {
+        info!("VR: both grips squeezed: stop");
+        commands.write(XrCommand::Stop);
+    }
     if input.talk != prev.input.talk {
         commands.write(XrCommand::Talk { pressed: input.talk });
     }
@@ -223,6 +241,7 @@ pub fn panel_within_reach(head: &Transform) -> Transform {
 }
 
 /// Left grip held: the panel follows the left hand; released: it stays there.
+/// (Both grips are the stop, not a grab: the panel stays.)
 pub(crate) fn grab_panel(
     input: Res<XrInput>,
     mut prev: Local<Previous>,
@@ -235,18 +254,19 @@ pub(crate) fn grab_panel(
         return;
     };
     let hand_m = hand.to_matrix();
+    let grabbing = |i: &XrInput| i.left.grip && !i.right.grip;
     if let Some(t) = panels.iter().next() {
-        if input.left.grab && !prev.input.left.grab {
+        if grabbing(&input) && !grabbing(&prev.input) {
             // Keep the panel where it is relative to the hand while held.
             *grabbed = Some(Transform::from_matrix(hand_m.inverse() * t.to_matrix()));
         }
-        if input.left.grab
+        if grabbing(&input)
             && let Some(rel) = *grabbed
         {
             place.write(PlacePanel { at: Transform::from_matrix(hand_m * rel.to_matrix()) });
         }
     }
-    if !input.left.grab {
+    if !grabbing(&input) {
         *grabbed = None;
     }
     prev.input = *input;

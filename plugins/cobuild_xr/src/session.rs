@@ -196,7 +196,7 @@ pub struct Actions {
     pub select: openxr::Action<bool>,
     pub talk: openxr::Action<bool>,
     pub approve: openxr::Action<bool>,
-    pub grab: openxr::Action<bool>,
+    pub grip: openxr::Action<bool>,
     pub locomotion: openxr::Action<openxr::Vector2f>,
     pub haptic: openxr::Action<openxr::Haptic>,
     pub left: openxr::Path,
@@ -210,7 +210,7 @@ impl Actions {
             Action::Select => self.select.as_raw(),
             Action::Talk => self.talk.as_raw(),
             Action::Approve => self.approve.as_raw(),
-            Action::GrabPanel => self.grab.as_raw(),
+            Action::Grip => self.grip.as_raw(),
             Action::Locomotion => self.locomotion.as_raw(),
             Action::Haptic => self.haptic.as_raw(),
         }
@@ -232,8 +232,8 @@ fn create_actions(instance: Res<OxrInstance>, mut commands: Commands) {
         let talk = set.create_action(n, l, &[])?;
         let (n, l) = name(Action::Approve);
         let approve = set.create_action(n, l, &[])?;
-        let (n, l) = name(Action::GrabPanel);
-        let grab = set.create_action(n, l, &hands)?;
+        let (n, l) = name(Action::Grip);
+        let grip = set.create_action(n, l, &hands)?;
         let (n, l) = name(Action::Locomotion);
         let locomotion = set.create_action(n, l, &[])?;
         let (n, l) = name(Action::Haptic);
@@ -244,7 +244,7 @@ fn create_actions(instance: Res<OxrInstance>, mut commands: Commands) {
             select,
             talk,
             approve,
-            grab,
+            grip,
             locomotion,
             haptic,
             left,
@@ -406,7 +406,7 @@ fn read_actions(
             .filter(|_| active)
             .and_then(|(_, t, f)| scene_pose(&root, t, f));
         out.select = on(&actions.select, path);
-        out.grab = on(&actions.grab, path);
+        out.grip = on(&actions.grip, path);
     }
     now.talk = on(&actions.talk, openxr::Path::NULL);
     now.approve = on(&actions.approve, openxr::Path::NULL);

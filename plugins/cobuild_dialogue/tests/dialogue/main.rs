@@ -13,6 +13,7 @@ use cobuild_testkit::mock_llm as mock;
 mod plugin;
 mod robots;
 mod spanish;
+mod stop;
 mod trade;
 mod transcript;
 mod words;

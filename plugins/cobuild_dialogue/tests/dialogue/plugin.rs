@@ -467,3 +467,38 @@ fn a_task_that_fails_or_is_stopped_during_a_reply_is_heard_and_installs_nothing(
         );
     }
 }
+
+/// "Stop" acts the frame it comes, before it is answered: offline, and while
+/// the model takes seconds over the turn before it (the stop is answered in
+/// its turn, by the conversation, and never sent to the model).
+#[test]
+fn a_stop_is_sent_the_frame_it_comes_even_while_the_model_is_answering() {
+    let mut h = app(DialogueSettings::default());
+    send(&mut h, "install panel 501 on stud 602", &[]);
+    h.step();
+    assert!(h.drain::<StopRequested>().is_empty(), "an instruction stops nothing");
+    send(&mut h, "stop!", &[]);
+    h.step();
+    assert_eq!(h.drain::<StopRequested>().len(), 1);
+    assert_eq!(h.drain::<RobotReplied>().last().unwrap().0.text, "Stopping.");
+
+    use crate::mock::slow_clarify;
+    let server = MockServer::start(vec![slow_clarify(Duration::from_millis(1500))]);
+    let mut h = llm_app(&server);
+    send(&mut h, "what do we do next?", &[]);
+    h.step();
+    assert!(h.resource::<Dialogue>().thinking());
+    send(&mut h, "Wait, wait!", &[]);
+    h.step();
+    assert!(h.resource::<Dialogue>().thinking(), "the model's reply is still to come");
+    assert_eq!(h.drain::<StopRequested>().len(), 1, "the stop did not wait for the model");
+    let mut replies = until_replied(&mut h);
+    while replies.len() < 2 {
+        let more = until_replied(&mut h);
+        assert!(!more.is_empty(), "both turns are answered: {replies:?}");
+        replies.extend(more);
+    }
+    let texts: Vec<&str> = replies.iter().map(|r| r.0.text.as_str()).collect();
+    assert_eq!(texts, ["Which panel do you mean?", "Stopping."]);
+    assert_eq!(server.count(), 1, "the stop was not sent to the model");
+}

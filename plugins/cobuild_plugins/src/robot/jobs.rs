@@ -73,6 +73,9 @@ pub struct RobotJob {
     pub stop_cause: Option<StopCause>,
     /// The ROS job under way (ROS backend).
     pub ros_job: Option<u64>,
+    /// A stopped ROS job the controller has not yet said is over: no new one
+    /// is sent until it has (a controller takes one goal at a time).
+    pub ending_ros_job: Option<u64>,
     next_job: u64,
 }
 
@@ -149,9 +152,11 @@ impl Plugin for JobsPlugin {
             .add_systems(
                 Update,
                 (
-                    (stop_keys, (drop_stale_plans, plan_tasks, execute_approved, show_plan_preview).chain())
+                    // A stop comes first: an approved task it ends is not started.
+                    (stop_keys, drop_stale_plans, plan_tasks, execute_approved, show_plan_preview)
+                        .chain()
                         .in_set(JobsSystems::Plan),
-                    close_tasks.in_set(JobsSystems::Close),
+                    (say_safety, close_tasks).chain().in_set(JobsSystems::Close),
                 ),
             );
     }
@@ -171,14 +176,85 @@ fn give_each_robot_a_job(
     }
 }
 
+/// The people monitor's verdicts on the robot's line: why it slows or
+/// stops, as it does, and again as a task starts while it is held (the
+/// start's own line would hide why nothing moves); once nobody holds it
+/// back, what it is doing again, or nothing.
+fn say_safety(
+    mut changes: MessageReader<cobuild_robot::people::SafetyChanged>,
+    mut started: MessageReader<TaskStarted>,
+    mut robots: Query<(&RobotJob, &mut RobotLine)>,
+    words: Res<RobotWords>,
+    site: Res<SiteTasks>,
+    mut held: Local<std::collections::HashMap<Entity, String>>,
+) {
+    use cobuild_robot::separation::{SafetyState, StopCause};
+    let mut say = Vec::new();
+    for c in changes.read() {
+        let t = &c.transition;
+        let metres = |m: f64| format!("{m:.1}");
+        let (distance, needed) = t.figures.map_or((String::new(), String::new()), |(d, sp)| (metres(d), metres(sp.distance())));
+        let line = match &t.state {
+            SafetyState::Slowed { person: Some(p), .. } => {
+                Some(cobuild_task::fill(&words.slowed, &[("person", p), ("distance", &distance)]))
+            }
+            SafetyState::Stopped(StopCause::Person(p)) => {
+                Some(cobuild_task::fill(&words.person_stop, &[("person", p), ("distance", &distance), ("needed", &needed)]))
+            }
+            SafetyState::Stopped(StopCause::NoData(p)) => Some(cobuild_task::fill(&words.no_data_stop, &[("person", p)])),
+            SafetyState::Running | SafetyState::Slowed { person: None, .. } | SafetyState::Untracked => None,
+        };
+        let was_held = match &line {
+            Some(l) => held.insert(c.robot, l.clone()).is_some(),
+            None => held.remove(&c.robot).is_some(),
+        };
+        if line.is_some() || was_held {
+            say.push((c.robot, line));
+        }
+    }
+    for s in started.read() {
+        if let Some(l) = held.get(&s.robot) {
+            say.push((s.robot, Some(l.clone())));
+        }
+    }
+    for (robot, line) in say {
+        let Ok((job, mut robot_line)) = robots.get_mut(robot) else { continue };
+        match (line, job.executing()) {
+            (Some(l), _) => RobotLine::say(robot_line, l),
+            (None, Some(task)) => RobotLine::say(robot_line, words.say(&words.installing, task, site.site().trade(), &[])),
+            (None, None) => robot_line.0 = None,
+        }
+    }
+}
+
+/// Stop (the chat's button, its key, "stop" said, both grips in VR): every
+/// robot's motion halts (the robot plugin, on [`StopRobot`]; the task ends
+/// when it has), and a task approved but not started yet — waiting for its
+/// plan or the site authority — is not started: it ends interrupted by the
+/// worker, nothing having moved.
 fn stop_keys(
     keys: Option<Res<ButtonInput<KeyCode>>>,
     mut asks: MessageReader<StopRequested>,
     mut stop: MessageWriter<StopRobot>,
+    mut robots: Query<(Entity, &mut RobotJob, &mut RobotLine)>,
+    mut ended: MessageWriter<TaskEnded>,
+    site: Res<SiteTasks>,
+    words: Res<RobotWords>,
 ) {
     let key = keys.is_some_and(|k| k.just_pressed(STOP_KEY));
-    if key || asks.read().count() > 0 {
-        stop.write(StopRobot(None));
+    if !key && asks.read().count() == 0 {
+        return;
+    }
+    stop.write(StopRobot(None));
+    let trade = site.site().trade();
+    for (robot, mut job, line) in &mut robots {
+        let Some(task) = job.approved.take() else { continue };
+        let panel = if job.holding.as_deref() == Some(task.target.as_str()) { PanelAfter::Held } else { PanelAfter::Untouched };
+        let end = TaskEnd::Interrupted { cause: InterruptCause::Worker, motion: MotionStop { during: None, panel } };
+        info!("robot: {task} stopped before it started");
+        let reason = end.told(&task, &words.ends, trade).unwrap_or_default();
+        RobotLine::say(line, words.say(&words.stopped, &task, trade, &[("reason", &reason)]));
+        ended.write(TaskEnded { task, robot: Some(robot), end });
     }
 }
 
@@ -482,10 +558,16 @@ fn execute_approved(
             }
         };
         let panel = elements.iter().find(|(_, e)| e.id == task.target.as_str()).map(|(e, _)| e);
+        // The board as the planner had it: the people monitor measures to it too.
+        let load = job.ready_pick_place().map(PickPlace::attached);
         let trajectory = Arc::new(plan.trajectory.clone());
         let motion = match *backend {
             RobotBackend::Local => RobotMotion::new(trajectory, panel),
             RobotBackend::Ros => {
+                if job.ending_ros_job.is_some() {
+                    RobotLine::say(line, words.waiting_for_controller.clone());
+                    continue;
+                }
                 let problem = match links.get(robot) {
                     Ok(l) => l.problem(),
                     Err(_) => Some("the ROS bridge is not running".into()),
@@ -505,6 +587,10 @@ fn execute_approved(
                 job.ros_job = Some(id);
                 RobotMotion::external(trajectory, panel)
             }
+        };
+        let motion = match load {
+            Some(load) => motion.with_load(load),
+            None => motion,
         };
         commands
             .entity(robot)
@@ -558,6 +644,8 @@ fn show_plan_preview(
 /// Closes the task under way on a robot when its motion ends.
 fn close_tasks(
     mut robots: Query<(&mut RobotJob, &mut RobotLine)>,
+    monitors: Query<&cobuild_robot::people::SafetyMonitor>,
+    backend: Res<RobotBackend>,
     mut done: MessageReader<MotionFinished>,
     mut stopped: MessageReader<MotionStopped>,
     mut ended: MessageWriter<TaskEnded>,
@@ -577,7 +665,8 @@ fn close_tasks(
     }
     for s in stopped.read() {
         let Ok((mut job, line)) = robots.get_mut(s.robot) else { continue };
-        job.ros_job = None;
+        // Canceled: over once the controller says so (`crate::ros`).
+        job.ending_ros_job = job.ros_job.take();
         let cause = job.stop_cause.take();
         let Stage::Executing { task } = std::mem::take(&mut job.stage) else { continue };
         job.holding = s.holding.then(|| task.target.to_string());
@@ -595,8 +684,19 @@ fn close_tasks(
                 PanelAfter::Untouched
             },
         };
+        // No cause said: the worker's Stop, or over ROS 2 a protective stop
+        // for a person (which halts a motion a controller executes; one
+        // played here is held instead).
+        let protective = monitors
+            .get(s.robot)
+            .ok()
+            .filter(|m| *backend == RobotBackend::Ros && m.state().is_stopped())
+            .and_then(|m| m.state().person().map(str::to_owned));
         let end = match cause {
-            None => TaskEnd::Interrupted { cause: InterruptCause::Worker, motion },
+            None => match protective {
+                Some(person) => TaskEnd::Interrupted { cause: InterruptCause::PersonNear(person), motion },
+                None => TaskEnd::Interrupted { cause: InterruptCause::Worker, motion },
+            },
             Some(StopCause::Interrupt(cause)) => TaskEnd::Interrupted { cause, motion },
             Some(StopCause::Fail(cause)) => TaskEnd::Failed { cause, motion: Some(motion) },
         };

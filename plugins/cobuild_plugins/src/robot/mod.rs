@@ -10,8 +10,10 @@
 //! interrupted by Stop.
 //!
 //! - [`jobs`]: the job on each robot and the systems that drive it.
+//! - `people`: each change of a robot's people monitor to the journal.
 
 pub mod jobs;
+mod people;
 
 use std::sync::Arc;
 
@@ -162,6 +164,7 @@ impl Plugin for SiteRobotPlugin {
         .insert_resource(PointableRobots(self.robots.len() > 1))
         .add_observer(make_links_pointable)
         .add_systems(Startup, spawn_site_robots)
+        .add_systems(Update, people::journal_safety.in_set(crate::JobsSystems::Close))
         .add_plugins(jobs::JobsPlugin);
     }
 }

@@ -78,7 +78,7 @@ fn link_transforms_follow_the_joint_states() {
 
 /// A straight two-waypoint motion along the track with an attach halfway and
 /// a release at the end: the object rides along for the second half.
-fn slide(object_offset: f64) -> Trajectory {
+pub(crate) fn slide(object_offset: f64) -> Trajectory {
     let model = cobuild_robot::model::RobotModel::built_in().unwrap();
     let kin = Kinematics::new(&model, na::Isometry3::identity());
     let limits = Limits {

@@ -11,6 +11,7 @@ mod kinematics;
 mod placement;
 mod planning;
 mod reach;
+mod separation;
 mod xacro;
 
 use cobuild_robot::nalgebra as na;

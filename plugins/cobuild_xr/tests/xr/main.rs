@@ -391,6 +391,31 @@ fn the_talk_and_approve_buttons_are_commands_on_their_edges() {
     assert_eq!(talk, [XrCommand::Talk { pressed: true }, XrCommand::Talk { pressed: false }]);
 }
 
+/// Both grips squeezed together: one stop, as the second closes; one grip
+/// alone is none, and the release is none.
+#[test]
+fn both_grips_together_are_one_stop_and_one_grip_is_none() {
+    let mut h = app();
+    h.step();
+    set(&mut h, |i| i.left.grip = true);
+    h.step();
+    assert!(h.drain::<XrCommand>().is_empty(), "the left grip alone");
+    set(&mut h, |i| i.right.grip = true);
+    let mut stop = h.drain::<XrCommand>();
+    for _ in 0..3 {
+        h.step();
+        stop.extend(h.drain::<XrCommand>());
+    }
+    set(&mut h, |i| i.left.grip = false);
+    set(&mut h, |i| i.right.grip = false);
+    stop.extend(h.drain::<XrCommand>());
+    assert_eq!(stop, [XrCommand::Stop]);
+    // The right grip first, then the left: the same.
+    set(&mut h, |i| i.right.grip = true);
+    set(&mut h, |i| i.left.grip = true);
+    assert_eq!(h.drain::<XrCommand>(), [XrCommand::Stop]);
+}
+
 #[test]
 fn the_stick_snap_turns_once_per_flick_and_teleports_on_release() {
     let mut h = app();
@@ -472,15 +497,22 @@ fn the_left_grip_moves_the_chat_panel_with_the_hand() {
     *h.app.world_mut().get_mut::<Transform>(panel).unwrap() = start;
     let hand = Transform::from_xyz(0.0, 1.2, -0.5);
     set(&mut h, |i| i.left.aim = Some(hand));
-    set(&mut h, |i| i.left.grab = true);
+    set(&mut h, |i| i.left.grip = true);
     assert!(at(&h).translation.distance(start.translation) < 1e-5, "taken where it is");
     let moved = Transform::from_xyz(0.5, 1.0, -0.5);
     set(&mut h, |i| i.left.aim = Some(moved));
     let held = at(&h);
     assert!(held.translation.distance(start.translation + Vec3::new(0.5, -0.2, 0.0)) < 1e-4, "{held:?}");
-    set(&mut h, |i| i.left.grab = false);
+    set(&mut h, |i| i.left.grip = false);
     set(&mut h, |i| i.left.aim = Some(hand));
     assert_eq!(at(&h), held, "let go, it stays");
+    // Both grips are the stop, not a grab: the panel stays where it is.
+    set(&mut h, |i| {
+        i.left.grip = true;
+        i.right.grip = true;
+    });
+    set(&mut h, |i| i.left.aim = Some(moved));
+    assert_eq!(at(&h), held, "both grips do not move it");
 }
 
 #[cfg(feature = "openxr")]

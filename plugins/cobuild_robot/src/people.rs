@@ -1,0 +1,221 @@
+//! The Bevy side of speed and separation monitoring: people on the site as
+//! entities ([`Person`]), and a monitor on each robot ([`SafetyMonitor`])
+//! that time-scales its motion as they come near and makes a protective stop
+//! when they are too near ([`crate::separation`] has the rules).
+//!
+//! **Supervisory, not a safety-rated function**: the protective stop of a
+//! real cell belongs to the robot controller's own safety functions.
+//!
+//! Each frame ([`PeopleSystems::Monitor`], before the playback), for each
+//! robot: the least distance from each person (a floor-to-head capsule, and
+//! the hands where tracked) to the robot's moving parts and its load, now and
+//! over the part of its trajectory it could still cover before stopping; how
+//! fast its nearest part comes toward them; the monitor's verdict. The
+//! playback takes the monitor's scale ([`SafetyMonitor::scale`]): the path
+//! is unchanged, only slower, held at zero in a stop. A stop is held until
+//! everyone is clear for a second and [`ResumeRobot`] comes; the speed then
+//! comes back at 10 % a second at most. Each change of state is logged once
+//! and written as a [`SafetyChanged`].
+//!
+//! Motions someone else executes (a ROS 2 controller) are not time-scaled
+//! here: a protective stop halts them ([`crate::StopRobot`]).
+
+use std::sync::Arc;
+
+use bevy::prelude::*;
+use crate::collision::{CollisionModel, Obstacle};
+use crate::separation::{Monitor, SafetyState, SeparationSettings, Transition};
+use crate::watch::{Playing, Seen, look};
+use crate::{JointState, RobotMotion, RobotRoot, RobotSystems, StopRobot};
+
+/// Where a person's pose comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum PersonSource {
+    /// This app's VR headset and controllers.
+    Headset,
+    /// The site's own sensors (a ROS 2 topic).
+    Sensors,
+    /// Another worker's app, relayed by the site authority.
+    Authority,
+    /// A scripted person (a headless session's `--person` file, a test).
+    Scripted,
+}
+
+impl PersonSource {
+    /// Whether the data crosses a network (and may be older before it
+    /// counts as none).
+    pub fn is_remote(self) -> bool {
+        matches!(self, PersonSource::Sensors | PersonSource::Authority)
+    }
+}
+
+/// A person on the site. Positions are in the robots' world frame (Cobuild's
+/// site frame: metres, z up, the floor at z = 0).
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct Person {
+    pub id: String,
+    pub head: [f64; 3],
+    /// The hands, where tracked (then the intrusion distance C is the hands').
+    pub hands: Vec<[f64; 3]>,
+    /// When the pose was taken, seconds on the app's clock (`Time`'s elapsed).
+    pub stamp: f64,
+    pub source: PersonSource,
+}
+
+pub use crate::watch::{HAND_RADIUS, PERSON_RADIUS};
+
+impl Person {
+    /// The person as obstacles: the floor-to-head capsule, then each hand.
+    pub fn obstacles(&self) -> Vec<Obstacle> {
+        crate::watch::person_obstacles(&self.id, self.head, &self.hands)
+    }
+}
+
+/// Settings of [`PeoplePlugin`].
+#[derive(Resource, Clone, Debug, Default)]
+pub struct PeopleSettings {
+    /// S_p's terms and the monitor's timings.
+    pub separation: SeparationSettings,
+    /// Whether a source of people is configured (the headset registered to
+    /// the site, site sensors, the authority's relay; a
+    /// [`crate::person_script::PersonScript`] counts by itself): without
+    /// one, nobody is tracked and the robots move as commanded; with one, a
+    /// person whose data stops coming is a stop, not "nobody there".
+    pub tracking: bool,
+}
+
+#[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
+pub enum PeopleSystems {
+    /// The scripted people move; each robot's monitor reads the people
+    /// (first in `RobotSystems::Drive`, before the stop and the playback).
+    Monitor,
+}
+
+/// A robot's monitor, its state and the speed scale its motion plays at
+/// (kept by [`PeoplePlugin`] on each [`RobotRoot`]).
+#[derive(Component)]
+pub struct SafetyMonitor {
+    monitor: Monitor,
+    collision: Arc<CollisionModel>,
+}
+
+impl SafetyMonitor {
+    pub fn state(&self) -> &SafetyState {
+        self.monitor.state()
+    }
+
+    /// The fraction of full speed the robot's motion plays at (1: as planned).
+    pub fn scale(&self) -> f64 {
+        self.monitor.scale()
+    }
+
+    /// Whether a Resume would be taken now.
+    pub fn can_resume(&self) -> bool {
+        self.monitor.can_resume()
+    }
+}
+
+/// The worker's Resume after a protective stop: this robot's (or every
+/// robot's); taken only once everyone is clear (see [`SafetyMonitor::can_resume`]).
+#[derive(Message, Clone, Copy, Debug)]
+pub struct ResumeRobot(pub Option<Entity>);
+
+/// A robot's monitor changed state (once per change, not per frame).
+#[derive(Message, Clone, Debug)]
+pub struct SafetyChanged {
+    pub robot: Entity,
+    pub transition: Transition,
+}
+
+/// People as entities and a separation monitor on each robot.
+#[derive(Default)]
+pub struct PeoplePlugin {
+    pub settings: PeopleSettings,
+}
+
+impl Plugin for PeoplePlugin {
+    fn build(&self, app: &mut App) {
+        app.insert_resource(self.settings.clone())
+            .add_message::<ResumeRobot>()
+            .add_message::<SafetyChanged>()
+            .add_message::<StopRobot>()
+            // Before the stop and the playback, which take its verdict.
+            .configure_sets(Update, PeopleSystems::Monitor.in_set(RobotSystems::Drive).before(crate::scene::stop))
+            .add_systems(
+                Update,
+                (
+                    // A scripted person (`crate::person_script`), where one is given.
+                    crate::person_script::play_script.run_if(resource_exists::<crate::person_script::PersonScript>),
+                    watch_new_robots,
+                    monitor_people,
+                )
+                    .chain()
+                    .in_set(PeopleSystems::Monitor),
+            );
+    }
+}
+
+fn watch_new_robots(mut commands: Commands, settings: Res<PeopleSettings>, robots: Query<(Entity, &RobotRoot), Without<SafetyMonitor>>) {
+    for (e, root) in &robots {
+        let collision = Arc::new(CollisionModel::new(&root.model, &root.kinematics));
+        commands.entity(e).insert(SafetyMonitor { monitor: Monitor::new(settings.separation.clone()), collision });
+    }
+}
+
+fn monitor_people(
+    time: Res<Time>,
+    settings: Res<PeopleSettings>,
+    script: Option<Res<crate::person_script::PersonScript>>,
+    playback: Option<Res<crate::RobotSettings>>,
+    mut resumes: MessageReader<ResumeRobot>,
+    people: Query<&Person>,
+    mut robots: Query<(Entity, &RobotRoot, &mut SafetyMonitor, Option<&RobotMotion>)>,
+    states: Query<&JointState>,
+    mut changed: MessageWriter<SafetyChanged>,
+    mut stop: MessageWriter<StopRobot>,
+) {
+    let resumes: Vec<Option<Entity>> = resumes.read().map(|r| r.0).collect();
+    let now = time.elapsed_secs_f64();
+    let dt = time.delta_secs_f64();
+    let seen: Vec<Seen> = people
+        .iter()
+        .map(|p| Seen {
+            id: p.id.clone(),
+            head: p.head,
+            hands: p.hands.clone(),
+            age: now - p.stamp,
+            remote: p.source.is_remote(),
+        })
+        .collect();
+    // A script of people is a source of them too.
+    let tracking = settings.tracking || script.is_some();
+    // Trajectory seconds per second: the speeds the robot really moves at.
+    let pace = playback.map_or(1.0, |p| p.playback_speed);
+    for (e, root, mut m, motion) in &mut robots {
+        if settings.is_changed() {
+            m.monitor.settings = settings.separation.clone();
+        }
+        if resumes.iter().any(|r| r.is_none_or(|r| r == e)) {
+            let taken = m.monitor.resume();
+            info!("robot: resume {}", if taken { "taken" } else { "refused: not clear yet" });
+        }
+        let (mut readings, speed) = if seen.is_empty() || !tracking {
+            (Vec::new(), 0.0)
+        } else {
+            let playing = motion.map(|mo| Playing { trajectory: &mo.trajectory, t: mo.t, load: mo.load.as_ref() });
+            look(&m.collision, &root.kinematics, playing, &root.positions(&states), &seen, &settings.separation)
+        };
+        for r in &mut readings {
+            r.approach *= pace;
+        }
+        if let Some(transition) = m.monitor.step(dt, tracking, &readings, speed * pace) {
+            info!("robot: {}{}", transition.state.line(), transition.summary());
+            changed.write(SafetyChanged { robot: e, transition });
+        }
+        // A motion someone else executes can't be slowed from here: a stop
+        // halts it, also one started while the robot was held.
+        if m.monitor.state().is_stopped() && motion.is_some_and(|m| m.external) {
+            stop.write(StopRobot(Some(e)));
+        }
+    }
+}
