@@ -22,6 +22,7 @@
 //! | `ros.domain_id` | `ROS_DOMAIN_ID` | — | 0 |
 //! | `ros.namespace`, `trajectory_action`, `joint_states_topic`, `vacuum_service`, `task_topic`, `site_topic` | — | — | none, `/arm_controller/follow_joint_trajectory`, `/joint_states`, `/vacuum`, `/cobuild/task`, `/cobuild/site_state` |
 //! | `ros.stale_after_ms` | — | — | 500 |
+//! | `ros.speed_scaling_topic` (the controller's `control_msgs/SpeedScalingFactor` input: people slow and pause its motion through it) | — | — | none: a protective stop cancels the goal (`robot-sim` listens on `/arm_controller/speed_scaling_input`) |
 //! | `ros.spawn_sim`, `ros.sim_time_scale` | — | `--spawn-sim` | off, 1 |
 //! | `authority.mode` (`embedded`: this app decides; `ros`: `cobuild site-server` on the domain does) | `COBUILD_AUTHORITY` | `--authority` | `embedded` |
 //! | `authority.worker`, `authority.robot` (how the other workers are told who holds a task) | `COBUILD_WORKER` | `--worker` | `$USER`; the robot's ROS namespace, else `robot` |

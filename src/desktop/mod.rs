@@ -101,7 +101,7 @@ pub fn session_plugins(
             a
         }),
         // Nobody is tracked until a source of people is given (`--person`).
-        people: cobuild_robot::people::PeopleSettings { separation: config.people.clone(), tracking: false },
+        people: cobuild_robot::people::PeopleSettings { separation: config.people.clone(), ..Default::default() },
         ..cobuild_plugins::CobuildPlugins::new(state, bim, journal)
     }
 }

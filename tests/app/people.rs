@@ -126,3 +126,112 @@ fn a_person_script_from_the_command_line_is_played_and_a_bad_one_is_named() {
     assert!(stdout.contains("safety: robot RUNNING"), "{stdout}");
     assert!(stdout.contains("worker> hello"), "{stdout}");
 }
+
+/// A session over ROS 2 against `cobuild robot-sim` (another process), the
+/// controller's speed scaling input configured or not.
+fn ros_session(domain: u16, scaling: bool, journal: Journal) -> cobuild_testkit::HeadlessApp {
+    use cobuild_plugins::robot as app_robot;
+    let state = cobuild_task::TaskState::new(Site::drywall_lab());
+    let fixed = app_robot::static_obstacles(state.site(), None);
+    let settings = cobuild_ros::RosSettings {
+        domain_id: Some(domain),
+        speed_scaling_topic: scaling.then(|| cobuild_ros::DEFAULT_SPEED_SCALING_TOPIC.into()),
+        ..Default::default()
+    };
+    crate::robot::session_on(Some(settings), journal, state, None, fixed, &["panel 504 to stud 606", "yes"])
+}
+
+/// Ana steps beside the arm while the controller moves it: over the
+/// controller's speed scaling input (as ros2_controllers' joint trajectory
+/// controller takes it; `robot-sim` implements it) the motion pauses — the
+/// task stays under way, the controller's clock stands still — and once she
+/// has gone and the worker resumed, it carries on to the panel installed.
+/// Without the input, the same stop cancels the goal: the task ends
+/// "interrupted: a protective stop for ana".
+#[test]
+fn over_ros_2_a_person_pauses_the_controllers_motion_or_without_speed_scaling_cancels_it() {
+    // Paused then resumed; paused then the worker's Stop; no speed scaling.
+    for (scaling, stop_while_paused) in [(true, false), (true, true), (false, false)] {
+        let d = crate::ros::domain();
+        let _sim = crate::ros::Sim::start(d);
+        let dir = tempfile::tempdir().unwrap();
+        let site = Site::drywall_lab();
+        let mut h = ros_session(d, scaling, Journal::open(&dir.path().join("j.sqlite"), &site).unwrap());
+        crate::ros::until_connected(&mut h);
+        h.app.world_mut().insert_resource(PersonScript::parse("0 ana 3,12,1.7\n").unwrap());
+        h.app.world_mut().insert_resource(AutoApprove);
+        step_until(&mut h, "the motion under way", |w| {
+            w.query::<&RobotMotion>().iter(w).next().is_some_and(|m| m.external && m.t > 0.2)
+        });
+        let (robot, [x, y, _]) = robot_and_tool(h.app.world_mut());
+        let now = h.resource::<Time>().elapsed_secs_f64();
+        let near = format!("{now} ana {},{y},1.7\n", x + 0.6);
+        h.app.world_mut().insert_resource(PersonScript::parse(&near).unwrap());
+        step_until(&mut h, "the protective stop", |w| w.get::<SafetyMonitor>(robot).unwrap().state().is_stopped());
+        if !scaling {
+            step_until(&mut h, "the task to end", |w| {
+                matches!(w.resource::<Dialogue>().approval, ApprovalState::Failed { .. } | ApprovalState::Done { .. })
+            });
+            match &h.resource::<Dialogue>().approval {
+                ApprovalState::Failed { reason, .. } => {
+                    assert!(reason.starts_with("interrupted: a protective stop for ana"), "{reason}")
+                }
+                other => panic!("canceled, not {other:?}"),
+            }
+            continue;
+        }
+        // Paused: once the last feedback is in (its clock still for 0.3 s of
+        // wall time), the controller's clock stands still for a second more,
+        // and the task is still under way.
+        let (mut held, mut still_since) = (motion_t(h.world(), robot), std::time::Instant::now());
+        while still_since.elapsed() < std::time::Duration::from_millis(300) {
+            h.step();
+            std::thread::sleep(std::time::Duration::from_millis(10));
+            let t = motion_t(h.world(), robot);
+            if t != held {
+                (held, still_since) = (t, std::time::Instant::now());
+            }
+        }
+        let held = held.expect("still under way");
+        for _ in 0..40 {
+            h.step();
+            std::thread::sleep(std::time::Duration::from_millis(25));
+        }
+        assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Executing { .. }));
+        let t = motion_t(h.world(), robot).expect("still under way");
+        assert!(t - held < 0.05, "paused: the controller's clock went from {held:.2} to {t:.2}");
+        if stop_while_paused {
+            // The worker's Stop: the goal is canceled with the arm where it
+            // was paused (it does not go on at full speed before the cancel),
+            // and the task ends stopped by the worker.
+            let joints = |w: &mut World| -> Vec<f64> { w.query::<&JointState>().iter(w).map(|s| s.position).collect() };
+            let before = joints(h.app.world_mut());
+            h.send(StopRequested);
+            step_until(&mut h, "the task to end", |w| {
+                matches!(w.resource::<Dialogue>().approval, ApprovalState::Failed { .. } | ApprovalState::Done { .. })
+            });
+            for _ in 0..40 {
+                h.step();
+                std::thread::sleep(std::time::Duration::from_millis(25));
+            }
+            let after = joints(h.app.world_mut());
+            assert!(before.iter().zip(&after).all(|(a, b)| (a - b).abs() < 1e-3), "the arm stayed: {before:?} → {after:?}");
+            match &h.resource::<Dialogue>().approval {
+                ApprovalState::Failed { reason, .. } => {
+                    assert!(reason.starts_with("interrupted: stopped by the worker"), "{reason}")
+                }
+                other => panic!("stopped, not {other:?}"),
+            }
+            continue;
+        }
+        // She goes; a second later the worker's Resume; the motion goes on.
+        let now = h.resource::<Time>().elapsed_secs_f64();
+        h.app.world_mut().insert_resource(PersonScript::parse(&format!("{now} ana 3,12,1.7\n")).unwrap());
+        step_until(&mut h, "the task to end", |w| {
+            matches!(w.resource::<Dialogue>().approval, ApprovalState::Failed { .. } | ApprovalState::Done { .. })
+        });
+        assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Done { .. }), "{:?}", h.resource::<Dialogue>().approval);
+        let state = h.resource::<cobuild_plugins::scene::SiteTasks>().state().clone();
+        assert_eq!(state.installed_at("504").map(|s| s.as_str()), Some("606"));
+    }
+}

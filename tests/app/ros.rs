@@ -20,10 +20,10 @@ use crate::robot::{installed_transform, panel_transform_now, plan_ready, session
 
 pub(crate) fn domain() -> u16 {
     static NEXT: AtomicU16 = AtomicU16::new(0);
-    // Apart from the ros crate's tests (20–199): 16 per run (more than the
+    // Apart from the ros crate's tests (20–154): 38 per run (more than the
     // tests that take one, so none is used twice in a run), two runs side by
-    // side.
-    200 + (std::process::id() % 2) as u16 * 16 + NEXT.fetch_add(1, Ordering::SeqCst) % 16
+    // side, up to 231 (the last domain whose DDS ports fit in 16 bits).
+    155 + (std::process::id() % 2) as u16 * 38 + NEXT.fetch_add(1, Ordering::SeqCst) % 38
 }
 
 /// `cobuild robot-sim` on `domain`, killed when dropped.
@@ -68,7 +68,7 @@ fn link(h: &mut cobuild_testkit::HeadlessApp) -> RosLink {
     crate::only_link(h.app.world_mut()).expect("the robot has its ROS link")
 }
 
-fn until_connected(h: &mut cobuild_testkit::HeadlessApp) {
+pub(crate) fn until_connected(h: &mut cobuild_testkit::HeadlessApp) {
     let end = Instant::now() + Duration::from_secs(20);
     // The robot (and its link) is spawned on the first frame.
     while !crate::only_link(h.app.world_mut()).is_some_and(|l| l.is_ready()) {

@@ -89,6 +89,11 @@ impl PluginGroup for CobuildPlugins {
             .obstacles
             .unwrap_or_else(|| crate::robot::static_obstacles(self.state.site(), self.bim.as_ref()));
         let backend = if self.ros.is_some() { RobotBackend::Ros } else { RobotBackend::Local };
+        // A controller with a speed scaling input is slowed and paused for
+        // people through it, not canceled.
+        let mut people = self.people;
+        people.scaled_externally |= self.ros.as_ref().is_some_and(|r| r.speed_scaling_topic.is_some())
+            || self.robots.iter().any(|r| r.ros.as_ref().is_some_and(|r| r.speed_scaling_topic.is_some()));
         let site_robots = site_robots(&self.robots, self.state.site());
         let voice_prompt = self.ui.is_some().then(|| crate::voice::site_prompt(self.state.site(), self.dialogue.language));
         // The guard gives each task to a robot, and refuses what none can
@@ -125,7 +130,7 @@ impl PluginGroup for CobuildPlugins {
                 robots: self.robots,
                 backend,
             })
-            .add(cobuild_robot::people::PeoplePlugin { settings: self.people });
+            .add(cobuild_robot::people::PeoplePlugin { settings: people });
         if let Some(mut ui) = self.ui {
             ui.chat.trade = site_trade;
             group = group

@@ -38,6 +38,7 @@ impl Plugin for SiteRosPlugin {
             Update,
             (
                 follow_jobs,
+                send_speed_scaling,
                 // With a site authority, the site state is the authority's to publish.
                 publish_site.run_if(not(resource_exists::<crate::authority::SiteAuthority>)),
                 link_status,
@@ -45,6 +46,47 @@ impl Plugin for SiteRosPlugin {
                 .chain()
                 .in_set(SiteRosSystems),
         );
+    }
+}
+
+/// Each robot's people monitor's scale to its controller's speed scaling
+/// input (where the input is configured: `PeopleSettings::scaled_externally`),
+/// as it changes and again every second (the topic is not latched: a
+/// controller that restarted, or a message lost, is put right): slowed and
+/// paused with the path unchanged, the task carrying on after Resume. Idle
+/// too: a goal started while the robot is held does not move, and a Stop
+/// during a pause does not let the arm go on at full speed before the
+/// cancel lands. Forgotten when the robot's link is lost.
+fn send_speed_scaling(
+    settings: Res<cobuild_robot::people::PeopleSettings>,
+    time: Res<Time<Real>>,
+    robots: Query<(Entity, &cobuild_robot::people::SafetyMonitor, &RosLink)>,
+    mut sent: Local<std::collections::HashMap<Entity, (f64, std::time::Duration)>>,
+    mut ros: MessageWriter<RosCommand>,
+) {
+    if !settings.scaled_externally {
+        return;
+    }
+    let now = time.elapsed();
+    for (robot, monitor, link) in &robots {
+        if link.state == LinkState::Stale {
+            sent.remove(&robot);
+            continue;
+        }
+        let scale = monitor.scale();
+        // Each percent, 0 and 1 exactly, and every second.
+        let worth = match sent.get(&robot) {
+            None => true,
+            Some(&(last, at)) => {
+                (scale - last).abs() >= 0.01
+                    || ((scale == 0.0 || scale == 1.0) && scale != last)
+                    || now.saturating_sub(at) >= std::time::Duration::from_secs(1)
+            }
+        };
+        if worth {
+            ros.write(RosCommand { robot, command: Command::SpeedScale(scale) });
+            sent.insert(robot, (scale, now));
+        }
     }
 }
 

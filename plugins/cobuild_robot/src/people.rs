@@ -17,8 +17,10 @@
 //! comes back at 10 % a second at most. Each change of state is logged once
 //! and written as a [`SafetyChanged`].
 //!
-//! Motions someone else executes (a ROS 2 controller) are not time-scaled
-//! here: a protective stop halts them ([`crate::StopRobot`]).
+//! Motions someone else executes (a ROS 2 controller) are time-scaled by
+//! their executor where it takes the scale ([`PeopleSettings::scaled_externally`]:
+//! Cobuild's ROS glue sends it to the controller's speed scaling input);
+//! otherwise a protective stop halts them ([`crate::StopRobot`]).
 
 use std::sync::Arc;
 
@@ -82,6 +84,11 @@ pub struct PeopleSettings {
     /// one, nobody is tracked and the robots move as commanded; with one, a
     /// person whose data stops coming is a stop, not "nobody there".
     pub tracking: bool,
+    /// A motion someone else executes (a ROS 2 controller) is time-scaled by
+    /// its executor, which is given [`SafetyMonitor::scale`] (the
+    /// controller's speed scaling input); `false`: a protective stop halts
+    /// it ([`crate::StopRobot`]), as it can't be slowed.
+    pub scaled_externally: bool,
 }
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
@@ -97,6 +104,9 @@ pub enum PeopleSystems {
 pub struct SafetyMonitor {
     monitor: Monitor,
     collision: Arc<CollisionModel>,
+    /// A motion someone else executes, paused through its executor: where
+    /// its clock was, and when (to catch an executor that does not pause).
+    paused: Option<(f64, f64)>,
 }
 
 impl SafetyMonitor {
@@ -155,10 +165,16 @@ impl Plugin for PeoplePlugin {
     }
 }
 
+/// How long a paused external motion may take to come to rest (s), and how
+/// far along it its clock may still go (s of the trajectory), before its
+/// executor counts as not pausing.
+const PAUSE_GRACE: f64 = 1.0;
+const PAUSE_DRIFT: f64 = 0.5;
+
 fn watch_new_robots(mut commands: Commands, settings: Res<PeopleSettings>, robots: Query<(Entity, &RobotRoot), Without<SafetyMonitor>>) {
     for (e, root) in &robots {
         let collision = Arc::new(CollisionModel::new(&root.model, &root.kinematics));
-        commands.entity(e).insert(SafetyMonitor { monitor: Monitor::new(settings.separation.clone()), collision });
+        commands.entity(e).insert(SafetyMonitor { monitor: Monitor::new(settings.separation.clone()), collision, paused: None });
     }
 }
 
@@ -212,10 +228,30 @@ fn monitor_people(
             info!("robot: {}{}", transition.state.line(), transition.summary());
             changed.write(SafetyChanged { robot: e, transition });
         }
-        // A motion someone else executes can't be slowed from here: a stop
-        // halts it, also one started while the robot was held.
-        if m.monitor.state().is_stopped() && motion.is_some_and(|m| m.external) {
+        // A motion someone else executes, where its executor can't be told
+        // the scale: a stop halts it, also one started while it was held.
+        let external = motion.filter(|m| m.external);
+        if !settings.scaled_externally && m.monitor.state().is_stopped() && external.is_some() {
             stop.write(StopRobot(Some(e)));
+        }
+        // Told the scale, but paused for a while and its clock still going:
+        // the executor does not take it (a controller without the input, a
+        // topic misnamed); the safe reaction is to halt the motion.
+        match external.filter(|_| settings.scaled_externally && m.monitor.scale() == 0.0) {
+            Some(mo) => match m.paused {
+                None => m.paused = Some((mo.t, now)),
+                Some((t0, since)) if now - since > PAUSE_GRACE && mo.t - t0 > PAUSE_DRIFT => {
+                    warn!(
+                        "robot: paused for people, yet its controller moved on {:.2} s along the motion: it does not take \
+                         the speed scaling; stopping it",
+                        mo.t - t0
+                    );
+                    m.paused = None;
+                    stop.write(StopRobot(Some(e)));
+                }
+                Some(_) => {}
+            },
+            None => m.paused = None,
         }
     }
 }

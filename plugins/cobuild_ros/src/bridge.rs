@@ -66,6 +66,9 @@ pub enum Command {
     Execute(Job),
     /// Cancel the job under way (the controller is asked to stop).
     Cancel,
+    /// The controller's speed scaling (0 pauses, 1 is as timed), where its
+    /// input is configured (`RosSettings::speed_scaling_topic`).
+    SpeedScale(f64),
     PublishTask(msg::InstallTask),
     PublishSite(msg::SiteState),
 }
@@ -331,6 +334,17 @@ fn run(
     ))?;
     let site_pub: Publisher<msg::SiteState> =
         node::created(node.create_publisher(&site_topic, None))?;
+    let scaling_pub: Option<Publisher<msg::SpeedScalingFactor>> = match &s.speed_scaling_topic {
+        Some(name) => {
+            let topic = node::created(node.create_topic(
+                &ros_name(ns, name)?,
+                MessageTypeName::new("control_msgs", "SpeedScalingFactor"),
+                &default_qos(),
+            ))?;
+            Some(node::created(node.create_publisher(&topic, None))?)
+        }
+        None => None,
+    };
     let action = node::created(node.create_action_client::<FollowJointTrajectory>(
         ServiceMapping::Enhanced,
         &ros_name(ns, &s.trajectory_action)?,
@@ -508,6 +522,14 @@ fn run(
                         let _ = c.try_send(());
                     }
                 }
+                Command::SpeedScale(factor) => match &scaling_pub {
+                    Some(p) => {
+                        if let Err(e) = p.publish(msg::SpeedScalingFactor { factor: factor.clamp(0.0, 1.0) }) {
+                            tracing::warn!("ros: cannot publish the speed scaling: {e:?}");
+                        }
+                    }
+                    None => tracing::warn!("ros: no speed scaling input is configured (ros.speed_scaling_topic)"),
+                },
                 Command::PublishTask(t) => {
                     if let Err(e) = task_pub.publish(t) {
                         tracing::warn!("ros: cannot publish the task: {e:?}");

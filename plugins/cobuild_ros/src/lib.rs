@@ -55,7 +55,20 @@ pub struct RosSettings {
     /// Joint states older than this mark the robot disconnected.
     #[serde(rename = "stale_after_ms", with = "millis")]
     pub stale_after: Duration,
+    /// The controller's speed scaling input (`control_msgs/SpeedScalingFactor`,
+    /// as ros2_controllers' joint trajectory controller takes it on
+    /// `~/speed_scaling_input`, from ROS 2 Kilted on): where set, a person
+    /// near the robot slows and pauses its motion through it; unset, a
+    /// protective stop cancels the goal. `cobuild robot-sim` listens on it
+    /// (by default on [`DEFAULT_SPEED_SCALING_TOPIC`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_scaling_topic: Option<String>,
 }
+
+/// Where `cobuild robot-sim` takes its speed scaling when none is configured:
+/// beside the default trajectory action, as the joint trajectory controller
+/// has it.
+pub const DEFAULT_SPEED_SCALING_TOPIC: &str = "/arm_controller/speed_scaling_input";
 
 /// A duration as whole milliseconds.
 pub(crate) mod millis {
@@ -81,6 +94,7 @@ impl Default for RosSettings {
             task_topic: "/cobuild/task".into(),
             site_topic: "/cobuild/site_state".into(),
             stale_after: Duration::from_millis(500),
+            speed_scaling_topic: None,
         }
     }
 }

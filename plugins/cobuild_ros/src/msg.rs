@@ -278,6 +278,14 @@ pub struct SetBoolResponse {
     pub message: String,
 }
 
+/// `control_msgs/msg/SpeedScalingFactor`: how fast a trajectory controller
+/// plays its trajectory (1: as timed, 0: paused; never negative), on its
+/// `~/speed_scaling_input` (ros2_controllers' joint trajectory controller).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SpeedScalingFactor {
+    pub factor: f64,
+}
+
 /// `cobuild_msgs/msg/InstallTask`: a task the worker approved.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct InstallTask {
@@ -479,6 +487,7 @@ pub struct SiteReply {
 }
 
 messages!(
+    SpeedScalingFactor,
     Time,
     Duration,
     Header,

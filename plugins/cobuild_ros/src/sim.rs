@@ -277,8 +277,11 @@ enum Outcome {
     Done(GoalEndStatus, i32, String),
 }
 
-fn step_goal(arm: &mut SimArm, goal: &mut Active, dt: f64) -> Outcome {
-    goal.t += dt;
+/// `dt` seconds of the clock, the trajectory's at `factor` of it (the
+/// speed scaling: the arm follows the slowed trajectory, its velocities
+/// the real ones).
+fn step_goal(arm: &mut SimArm, goal: &mut Active, dt: f64, factor: f64) -> Outcome {
+    goal.t += dt * factor;
     let (q, _) = sample(&goal.points, goal.t);
     arm.track(&q, dt);
     let end = goal.points.last().expect("points").0;
@@ -384,6 +387,14 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
         default_qos(),
         default_qos(),
     ))?;
+    // The speed scaling input, as the joint trajectory controller takes it.
+    let scaling_name = s.speed_scaling_topic.clone().unwrap_or_else(|| crate::DEFAULT_SPEED_SCALING_TOPIC.into());
+    let scaling_topic = node::created(node.create_topic(
+        &ros_name(ns, &scaling_name)?,
+        MessageTypeName::new("control_msgs", "SpeedScalingFactor"),
+        &default_qos(),
+    ))?;
+    let scaling = node::created(node.create_subscription::<msg::SpeedScalingFactor>(&scaling_topic, None))?;
     let spinner = node::created(node.spinner())?;
     let n = config.joints.len();
     if config.home.len() != n {
@@ -399,6 +410,8 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
         vacuum: false,
     }));
     let goal: Rc<RefCell<Option<Active>>> = Rc::new(RefCell::new(None));
+    // 1: as timed; 0: paused (the path unchanged, only the clock slowed).
+    let factor = Rc::new(std::cell::Cell::new(1.0_f64));
     let ex = async_executor::LocalExecutor::new();
     ex.spawn(async move {
         let _ = spinner.spin().await;
@@ -541,6 +554,34 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
         })
         .detach();
     }
+    // The speed scaling: a negative or non-finite factor is refused, as
+    // the controller refuses it.
+    {
+        let factor = factor.clone();
+        let name = node::join(ns, &scaling_name);
+        ex.spawn(async move {
+            let stream = scaling.async_stream();
+            futures::pin_mut!(stream);
+            while let Some(r) = futures::StreamExt::next(&mut stream).await {
+                match r {
+                    Ok((m, _)) if m.factor.is_finite() && m.factor >= 0.0 => {
+                        let f = m.factor.min(1.0);
+                        if (f - factor.get()).abs() > 1e-9 {
+                            if f == 0.0 || f == 1.0 {
+                                tracing::info!("robot-sim: speed scaling {:.0} %", f * 100.0);
+                            } else {
+                                tracing::debug!("robot-sim: speed scaling {:.0} %", f * 100.0);
+                            }
+                        }
+                        factor.set(f);
+                    }
+                    Ok((m, _)) => tracing::warn!("robot-sim: {name}: refused the factor {}: 0 to 1 only", m.factor),
+                    Err(e) => tracing::warn!("robot-sim: {name}: undecodable ({e:?})"),
+                }
+            }
+        })
+        .detach();
+    }
     // The vacuum.
     {
         let arm = arm.clone();
@@ -562,7 +603,7 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
     }
     // The clock: motion, joint states, feedback.
     let tick = {
-        let (arm, goal, server) = (arm.clone(), goal.clone(), server.clone());
+        let (arm, goal, server, factor) = (arm.clone(), goal.clone(), server.clone(), factor.clone());
         let period = Duration::from_secs_f64(1.0 / config.rate_hz.max(1.0));
         let scale = config.time_scale.max(1e-3);
         async move {
@@ -579,7 +620,7 @@ pub fn run_sim(config: SimConfig, stop: async_channel::Receiver<()>) -> Result<(
                     let mut arm = arm.borrow_mut();
                     let mut g = goal.borrow_mut();
                     if let Some(active) = g.as_mut() {
-                        match step_goal(&mut arm, active, dt) {
+                        match step_goal(&mut arm, active, dt, factor.get()) {
                             Outcome::Running => {
                                 if active.t >= active.feedback_due {
                                     active.feedback_due = active.t + 0.05 * scale;

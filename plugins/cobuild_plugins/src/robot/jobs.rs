@@ -645,6 +645,7 @@ fn show_plan_preview(
 fn close_tasks(
     mut robots: Query<(&mut RobotJob, &mut RobotLine)>,
     monitors: Query<&cobuild_robot::people::SafetyMonitor>,
+    people: Res<cobuild_robot::people::PeopleSettings>,
     backend: Res<RobotBackend>,
     mut done: MessageReader<MotionFinished>,
     mut stopped: MessageReader<MotionStopped>,
@@ -684,13 +685,15 @@ fn close_tasks(
                 PanelAfter::Untouched
             },
         };
-        // No cause said: the worker's Stop, or over ROS 2 a protective stop
-        // for a person (which halts a motion a controller executes; one
-        // played here is held instead).
+        // No cause said: the worker's Stop, or over ROS 2 without a speed
+        // scaling input a protective stop for a person (which halts a motion
+        // a controller executes; one played here, or slowed through that
+        // input, is held instead).
+        let cancels = *backend == RobotBackend::Ros && !people.scaled_externally;
         let protective = monitors
             .get(s.robot)
             .ok()
-            .filter(|m| *backend == RobotBackend::Ros && m.state().is_stopped())
+            .filter(|m| cancels && m.state().is_stopped())
             .and_then(|m| m.state().person().map(str::to_owned));
         let end = match cause {
             None => match protective {

@@ -22,9 +22,9 @@ use cobuild_ros::{RosError, RosSettings, convert};
 pub fn domain() -> u16 {
     static NEXT: AtomicU16 = AtomicU16::new(0);
     // 45 per run (more than this binary's tests: a domain is never used
-    // twice in one run), four runs side by side, within 20–199 (the app's
-    // tests take 200–231).
-    let base = 20 + (std::process::id() % 4) as u16 * 45;
+    // twice in one run), three runs side by side, within 20–154 (the app's
+    // tests take 155–231).
+    let base = 20 + (std::process::id() % 3) as u16 * 45;
     base + NEXT.fetch_add(1, Ordering::SeqCst) % 45
 }
 
@@ -471,6 +471,63 @@ fn cancel_stops_the_arm_part_way() {
     let at_goal = tr.sample(tr.events[0].0).unwrap().0;
     assert!(!close(&a, &at_goal, 0.02), "it stopped before the goal");
     assert!(!close(&a, &BUILT_IN_HOME, 0.01), "it had moved");
+}
+
+/// The controller's speed scaling input (`control_msgs/SpeedScalingFactor`,
+/// as ros2_controllers' joint trajectory controller takes it): sent through
+/// the bridge, 0 pauses the simulated arm mid-motion (no end, no abort, the
+/// joints still), a half plays it slower than real time, 1 to its end: the
+/// job succeeds where it would have.
+#[test]
+fn speed_scaling_pauses_and_slows_the_motion_and_it_still_ends_where_it_should() {
+    let d = domain();
+    let scaled = RosSettings { speed_scaling_topic: Some("/arm_controller/speed_scaling_input".into()), ..settings(d) };
+    let _sim = SimThread::start(scaled.clone(), 1.0);
+    let b = bridge(scaled);
+    joints_now(&b, 10.0);
+    let tr = test_trajectory(0.25);
+    let job = Job { id: 7, steps: vec![convert::job(7, &tr).steps[0].clone()] };
+    let end = tr.events[0].0;
+    b.send(Command::Execute(job));
+    let progress = |events: &[Event]| {
+        events.iter().filter_map(|e| match e {
+            Event::Progress { t, .. } => Some(*t),
+            _ => None,
+        }).fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.max(t))))
+    };
+    let moving = events_until(&b, 10.0, "progress", |e| matches!(e, Event::Progress { t, .. } if *t > 0.5));
+    b.send(Command::SpeedScale(0.0));
+    std::thread::sleep(Duration::from_millis(500));
+    let a = joints_now(&b, 2.0);
+    std::thread::sleep(Duration::from_millis(500));
+    // (Joint states come all the time: half a second of events.)
+    let mut held = Vec::new();
+    let until = Instant::now() + Duration::from_millis(500);
+    while Instant::now() < until {
+        if let Some(e) = b.next_event(Duration::from_millis(20)) {
+            held.push(e);
+        }
+    }
+    let a2 = joints_now(&b, 2.0);
+    assert!(close(&a, &a2, 1e-9), "paused: {a:?} {a2:?}");
+    assert!(!held.iter().any(|e| matches!(e, Event::Finished { .. })), "a pause is not an end");
+    let paused_at = [progress(&moving), progress(&held)].into_iter().flatten().reduce(f64::max);
+    // Half speed: over a second of wall time, under 0.8 s of the trajectory.
+    b.send(Command::SpeedScale(0.5));
+    let started = Instant::now();
+    let mut slow = Vec::new();
+    while started.elapsed() < Duration::from_secs(1) {
+        if let Some(e) = b.next_event(Duration::from_millis(20)) {
+            slow.push(e);
+        }
+    }
+    let (before, after) = (paused_at.unwrap_or(0.5), progress(&slow).expect("it moves again at half speed"));
+    assert!(after > before + 0.05 && after - before < 0.8, "a second at half speed: {before:.2} → {after:.2}");
+    b.send(Command::SpeedScale(1.0));
+    let events = events_until(&b, 30.0, "the job to finish", |e| matches!(e, Event::Finished { .. }));
+    assert!(matches!(events.last(), Some(Event::Finished { id: 7, end: JobEnd::Succeeded })), "{:?}", events.last());
+    let at_goal = tr.sample(end).unwrap().0;
+    assert!(close(&joints_now(&b, 2.0), &at_goal, 0.011), "it ends where the trajectory does");
 }
 
 #[test]
