@@ -40,7 +40,8 @@
 //! | `dialogue.llm.model` | `COBUILD_LLM_MODEL` | `eval --model` | `gpt-4o` |
 //! | `dialogue.llm.api_key_env` | — | — | `OPENAI_API_KEY` (the key itself only ever from the environment) |
 //! | `dialogue.llm.temperature`, `max_tokens`, `timeout_s` (the whole turn), `stall_timeout_s` (silence before or within an answer), `max_retries`, `stream`, `tools` | — | `eval --max-tokens`, `eval --no-tools` | 0, 400, 120, 45, 3, true, true |
-//! | `people.human_speed`, `human_speed_near`, `near`, `reaction_time`, `stopping_deceleration`, `intrusion_head_only`, `intrusion_hands`, `person_uncertainty`, `robot_uncertainty`, `creep_speed`, `stale_local`, `stale_remote`, `resume_margin`, `clear_for`, `ramp_up` (speed and separation monitoring; people come from `--person`) | — | `--person FILE` | 1.6 m/s, 2.0 m/s, 0.5 m, 0.15 s, 2.5 m/s², 0.85 m, 0.2 m, 0.10 m, 0.05 m, 0.05 m/s, 0.2 s, 0.5 s, 0.3 m, 1 s, 10 %/s |
+//! | `[sensors]` (a table, even empty: the people the site's sensors see, `cobuild_msgs/People` — `ros/cobuild_msgs/msg/People.msg`), `sensors.people_topic`, `sensors.domain_id` | — | — | no sensors; `/cobuild/site/people`, `ros.domain_id` |
+//! | `people.human_speed`, `human_speed_near`, `near`, `reaction_time`, `stopping_deceleration`, `intrusion_head_only`, `intrusion_hands`, `person_uncertainty`, `robot_uncertainty`, `creep_speed`, `stale_local`, `stale_remote`, `resume_margin`, `clear_for`, `ramp_up` (speed and separation monitoring; people come from `--person` and `[sensors]`) | — | `--person FILE` | 1.6 m/s, 2.0 m/s, 0.5 m, 0.15 s, 2.5 m/s², 0.85 m, 0.2 m, 0.10 m, 0.05 m, 0.05 m/s, 0.2 s, 0.5 s, 0.3 m, 1 s, 10 %/s |
 //!
 //! `RUST_LOG` sets the log filter (Bevy's tracing), e.g. `RUST_LOG=cobuild=debug`.
 
@@ -103,6 +104,10 @@ pub struct Config {
     /// How near the robots may come to people (speed and separation
     /// monitoring: S_p's terms, `cobuild_robot::separation`).
     pub people: cobuild_robot::separation::SeparationSettings,
+    /// The site's sensors (`[sensors]`, even empty): the people they see on
+    /// a ROS 2 topic. `None`: no sensors.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<cobuild_ros::people::SensorSettings>,
 }
 
 /// One robot of `[[robots]]`: its name on the site, its description and
@@ -345,6 +350,7 @@ impl Default for Config {
             ros: RosConfig::default(),
             authority: AuthorityConfig::default(),
             people: Default::default(),
+            sensors: None,
         }
     }
 }
@@ -558,6 +564,11 @@ impl Config {
         config.check_robots()?;
         if let Some(message) = config.people.problem() {
             return Err(ConfigError::Invalid { key: "people", message });
+        }
+        if let Some(sensors) = &config.sensors
+            && let Err(e) = cobuild_ros::node::ros_name("", &sensors.people_topic)
+        {
+            return Err(ConfigError::Invalid { key: "sensors.people_topic", message: e.to_string() });
         }
         if let Some(kg) = config.robot_payload_kg
             && !(kg.is_finite() && kg > 0.0)

@@ -8,6 +8,8 @@ find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Installation.msg"
+  "msg/People.msg"
+  "msg/Person.msg"
   "msg/InstallTask.msg"
   "msg/RobotSpace.msg"
   "msg/SiteState.msg"

@@ -100,8 +100,13 @@ pub fn session_plugins(
             a.interrupted = session.interrupted.clone();
             a
         }),
-        // Nobody is tracked until a source of people is given (`--person`).
+        // Nobody is tracked until a source of people is given (`--person`,
+        // `[sensors]`).
         people: cobuild_robot::people::PeopleSettings { separation: config.people.clone(), ..Default::default() },
+        sensors: config.sensors.clone().map(|mut s| {
+            s.domain_id = s.domain_id.or(config.ros.settings().domain_id);
+            s
+        }),
         ..cobuild_plugins::CobuildPlugins::new(state, bim, journal)
     }
 }

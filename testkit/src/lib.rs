@@ -13,6 +13,7 @@
 
 pub mod llm;
 pub mod mock_llm;
+pub mod cyclone;
 pub mod ifc;
 pub mod monado;
 pub mod pulse;

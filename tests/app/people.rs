@@ -235,3 +235,253 @@ fn over_ros_2_a_person_pauses_the_controllers_motion_or_without_speed_scaling_ca
         assert_eq!(state.installed_at("504").map(|s| s.as_str()), Some("606"));
     }
 }
+
+/// A session with the site's sensors on `domain` (no dialogue scripted).
+fn sensors_session(domain: u16) -> cobuild_testkit::HeadlessApp {
+    use cobuild_plugins::CobuildPlugins;
+    let dir = tempfile::tempdir().unwrap();
+    let state = cobuild_task::TaskState::new(Site::drywall_lab());
+    let journal = Journal::open(&dir.path().join("j.sqlite"), state.site()).unwrap();
+    let fixed = cobuild_plugins::robot::static_obstacles(state.site(), None);
+    cobuild_testkit::Headless::new().with_assets().frame(std::time::Duration::from_millis(50)).build_with(move |app| {
+        let group = CobuildPlugins::new(state, None, journal);
+        app.add_plugins(CobuildPlugins {
+            obstacles: Some(fixed),
+            sensors: Some(cobuild_ros::people::SensorSettings { domain_id: Some(domain), ..Default::default() }),
+            ..group
+        });
+        // (The journal's folder lives as long as the app.)
+        app.insert_resource(KeepDir(dir));
+    })
+}
+
+#[derive(Resource)]
+struct KeepDir(#[allow(dead_code)] tempfile::TempDir);
+
+/// The site's sensors over ROS 2: a sensor node on Eclipse Cyclone DDS
+/// publishing `cobuild_msgs/People` at 20 Hz (`people_sensor.py`). Until it
+/// is heard the robot is held (no data is not "nobody there"); once ana is
+/// seen far off (a `Person` where the sensor put her) the worker's Resume
+/// lets it run. Garbled messages (a head at NaN) are not data: the robot
+/// stops within `stale_remote` and a frame of the last good one, and says
+/// why. Ana seen beside the arm: a protective stop for her. The sensor falls
+/// silent: no data again, within the same time. The app's clock is the
+/// wall's (each frame as long as it took): the age of a sensor's data is
+/// what is tested.
+#[test]
+fn the_site_sensors_people_over_ros_2_hold_and_stop_the_robot_and_their_silence_is_a_stop() {
+    use bevy::time::TimeUpdateStrategy;
+    use cobuild_robot::people::{Person, PersonSource, ResumeRobot};
+    use std::io::BufRead;
+    use std::time::{Duration, Instant};
+    let Some(py) = cobuild_testkit::cyclone::python() else { return };
+    let d = crate::ros::domain();
+    let mut h = sensors_session(d);
+    h.step();
+    let (robot, [x, y, _]) = robot_and_tool(h.app.world_mut());
+    let far = [3.0, 12.0, 1.7];
+    let script = cobuild_testkit::package_dir().join("tests/app/people_sensor.py");
+    let child = std::process::Command::new(py)
+        .arg(script)
+        .args(["--domain", &d.to_string(), "--rate", "20"])
+        .args(["--phase", &format!("10:ana@{},{},{}", far[0], far[1], far[2])])
+        .args(["--phase", "2:ana@nan,0,1.7"])
+        .args(["--phase", &format!("5:ana@{},{},{}", far[0], far[1], far[2])])
+        .args(["--phase", &format!("2:ana@{},{y},1.7", x + 0.6)])
+        .env("CYCLONEDDS_URI", cobuild_testkit::cyclone::LOOPBACK_ONLY)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Killed however the test ends.
+    struct Sensor(std::process::Child);
+    impl Drop for Sensor {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let mut sensor = Sensor(child);
+    // The sensor's lines, as they come.
+    let (tx, lines) = std::sync::mpsc::channel::<serde_json::Value>();
+    let out = sensor.0.stdout.take().unwrap();
+    std::thread::spawn(move || {
+        for l in std::io::BufReader::new(out).lines().map_while(Result::ok) {
+            if let Ok(v) = serde_json::from_str(&l) {
+                let _ = tx.send(v);
+            }
+        }
+    });
+    let wall = Instant::now();
+    let mut frame_start = Instant::now();
+    let mut phase = -1i64;
+    let mut last: Option<f64> = None;
+    // One frame of the wall's length; the sensor's phase then.
+    let mut step = |h: &mut cobuild_testkit::HeadlessApp| {
+        std::thread::sleep(Duration::from_millis(20));
+        h.app.insert_resource(TimeUpdateStrategy::ManualDuration(frame_start.elapsed()));
+        frame_start = Instant::now();
+        h.step();
+        for v in lines.try_iter() {
+            if let Some(i) = v["phase"].as_i64() {
+                phase = i;
+            }
+            if v.get("last").is_some() {
+                last = v["last"].as_f64();
+                phase = 4;
+            }
+        }
+        assert!(wall.elapsed().as_secs() < 90, "the sensor's script is 19 s long (phase {phase})");
+        phase
+    };
+    let state = |h: &cobuild_testkit::HeadlessApp| h.world().get::<SafetyMonitor>(robot).unwrap().state().clone();
+    let ana = |h: &mut cobuild_testkit::HeadlessApp| {
+        let w = h.app.world_mut();
+        w.query::<&Person>().iter(w).find(|p| p.id == "ana").cloned()
+    };
+    let topic = cobuild_ros::people::DEFAULT_PEOPLE_TOPIC;
+    let no_data = SafetyState::Stopped(StopCause::NoData(topic.into()));
+    // Not heard yet: held, no data, from the first frame.
+    assert_eq!(state(&h), no_data, "held before the sensor is heard");
+    // Heard: ana far off, where the sensor put her; clear for a second, the
+    // worker's Resume is taken.
+    while ana(&mut h).is_none() {
+        assert!(step(&mut h) <= 0, "ana is seen in the first phase");
+        assert_eq!(state(&h), no_data);
+    }
+    let p = ana(&mut h).unwrap();
+    assert_eq!((p.head, p.source, p.hands.len()), (far, PersonSource::Sensors, 0));
+    while !h.world().get::<SafetyMonitor>(robot).unwrap().can_resume() {
+        assert_eq!(step(&mut h), 0, "clear for a second while ana is far: {:?}", state(&h));
+    }
+    h.send(ResumeRobot(None));
+    // (Coming back up at 10 % a second.)
+    while state(&h).is_stopped() {
+        assert_eq!(step(&mut h), 0, "resumed: {:?}", state(&h));
+    }
+    // Garbled messages are not data: a stop within stale_remote and a
+    // frame, said as such.
+    until_no_data(&mut h, &mut step, &[0, 1], robot, &no_data);
+    let line = crate::only_job(h.app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap_or_default();
+    assert_eq!(line, format!("Stopped: nothing is coming in from the site's sensors on {topic}. Resume once they are back and clear."));
+    // Good data again: still held until Resume; ana where she was.
+    while step(&mut h) < 2 {}
+    while !h.world().get::<SafetyMonitor>(robot).unwrap().can_resume() {
+        assert!(state(&h).is_stopped());
+        assert_eq!(step(&mut h), 2, "clear for a second in the third phase");
+    }
+    h.send(ResumeRobot(None));
+    while state(&h).is_stopped() {
+        assert_eq!(step(&mut h), 2, "resumed: {:?}", state(&h));
+    }
+    // Ana beside the arm: a protective stop for her, on the first frame
+    // that has her there.
+    loop {
+        let p = step(&mut h);
+        if ana(&mut h).is_some_and(|p| p.head[0] != far[0]) {
+            assert_eq!(state(&h), SafetyState::Stopped(StopCause::Person("ana".into())));
+            break;
+        }
+        assert!(p <= 3, "ana is seen beside the arm in the last phase");
+        assert!(!state(&h).is_stopped(), "{:?}", state(&h));
+    }
+    // The sensor falls silent: no data, within the same time.
+    until_no_data(&mut h, &mut step, &[3, 4], robot, &no_data);
+    // (A frame or two for the journal to have the last change.)
+    step(&mut h);
+    step(&mut h);
+    let _ = sensor.0.wait();
+    assert!(last.is_some(), "the sensor told its last message");
+    // In the journal: each stop for no data, no distance told for the
+    // silent feed (there is none), only for a person (ana beside the arm).
+    let records = h.resource::<cobuild_session::SessionJournal>().safety().unwrap();
+    let silent: Vec<&str> = records.iter().filter(|r| r.state == no_data.line()).map(|r| r.detail.as_str()).collect();
+    assert_eq!(silent.len(), 3, "at start, garbled, silent: {records:?}");
+    assert!(silent.iter().all(|d| !d.contains("inf")), "{silent:?}");
+    assert!(silent[..2].iter().all(|d| d.starts_with("speed ")), "{silent:?}");
+    assert!(silent[2].starts_with("d ") && silent[2].contains("S_p"), "{silent:?}");
+}
+
+/// Steps while the robot runs, slowed or not (or is stopped for a person),
+/// until it is stopped for no data, in one of `phases` of the sensor's
+/// script: within `stale_remote` and a frame of the last good message.
+fn until_no_data(
+    h: &mut cobuild_testkit::HeadlessApp,
+    step: &mut dyn FnMut(&mut cobuild_testkit::HeadlessApp) -> i64,
+    phases: &[i64],
+    robot: Entity,
+    no_data: &SafetyState,
+) {
+    use cobuild_robot::people::PeopleFeed;
+    let state = |h: &cobuild_testkit::HeadlessApp| h.world().get::<SafetyMonitor>(robot).unwrap().state().clone();
+    let heard = |h: &mut cobuild_testkit::HeadlessApp| {
+        let w = h.app.world_mut();
+        w.query::<&PeopleFeed>().single(w).unwrap().heard
+    };
+    let stale = cobuild_robot::separation::SeparationSettings::default().stale_remote;
+    let mut last = heard(h);
+    while !matches!(state(h), SafetyState::Stopped(StopCause::NoData(_))) {
+        last = heard(h);
+        let p = step(h);
+        assert!(phases.contains(&p), "stopped for no data in phase {phases:?}, not {p}: {:?}", state(h));
+    }
+    assert_eq!(&state(h), no_data);
+    let now = h.resource::<Time>().elapsed_secs_f64();
+    let dt = h.resource::<Time>().delta_secs_f64();
+    assert!(now - last > stale && now - last <= stale + dt + 1e-9, "no data {:.3} s after the last good message", now - last);
+}
+
+/// A restart keeps a stopped robot stopped: the app ends while ana holds the
+/// arm in a protective stop; started again on the same journal — nobody
+/// tracked now, or ana tracked far away — the robot is held as it was from
+/// its first frame (a task approved then does not move) until a second has
+/// passed clear and the worker resumes; then it installs the panel. Each
+/// stop is in the journal.
+#[test]
+fn a_restart_keeps_a_stopped_robot_stopped_until_the_worker_resumes() {
+    for tracked in [false, true] {
+        let dir = tempfile::tempdir().unwrap();
+        let site = Site::drywall_lab();
+        let path = dir.path().join("j.sqlite");
+        {
+            let mut h = session(Journal::open(&path, &site).unwrap(), &[]);
+            h.steps(3);
+            let (robot, [x, y, _]) = robot_and_tool(h.app.world_mut());
+            let now = h.resource::<Time>().elapsed_secs_f64();
+            h.app.world_mut().insert_resource(PersonScript::parse(&format!("{now} ana {},{y},1.7\n", x + 0.6)).unwrap());
+            step_until(&mut h, "the protective stop", |w| w.get::<SafetyMonitor>(robot).unwrap().state().is_stopped());
+            h.steps(2);
+        }
+        let mut h = session(Journal::open(&path, &site).unwrap(), &["panel 502 to stud 602", "yes"]);
+        if tracked {
+            h.app.world_mut().insert_resource(PersonScript::parse("0 ana 3,12,1.7\n").unwrap());
+        }
+        h.step();
+        let (robot, _) = robot_and_tool(h.app.world_mut());
+        let state = |w: &World| w.get::<SafetyMonitor>(robot).unwrap().state().clone();
+        assert_eq!(state(h.world()), SafetyState::Stopped(StopCause::Person("ana".into())), "held from before the restart, from the first frame (tracked: {tracked})");
+        step_until(&mut h, "the task confirmed and planned", |w| {
+            matches!(w.resource::<Dialogue>().approval, ApprovalState::Confirmed { .. }) && crate::robot::plan_ready_for(w, "502")
+        });
+        h.send(ApproveRequested);
+        step_until(&mut h, "the approved task under way", |w| {
+            matches!(w.resource::<Dialogue>().approval, ApprovalState::Executing { .. })
+        });
+        // Held: no motion, however long, until the worker's Resume.
+        for _ in 0..60 {
+            h.step();
+            assert_eq!(motion_t(h.world(), robot), Some(0.0), "no motion before the Resume");
+            assert!(state(h.world()).is_stopped());
+        }
+        assert!(h.world().get::<SafetyMonitor>(robot).unwrap().can_resume(), "clear for a second");
+        h.send(cobuild_robot::people::ResumeRobot(None));
+        step_until(&mut h, "the task to end", |w| {
+            matches!(w.resource::<Dialogue>().approval, ApprovalState::Done { .. } | ApprovalState::Failed { .. })
+        });
+        assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Done { .. }), "{:?}", h.resource::<Dialogue>().approval);
+        let journal = h.resource::<cobuild_session::SessionJournal>().safety().unwrap();
+        let stops: Vec<&str> = journal.iter().filter(|r| r.state.starts_with("STOPPED")).map(|r| r.state.as_str()).collect();
+        assert_eq!(stops, ["STOPPED: person ana", "STOPPED: person ana"], "the stop, and the stop held again: {journal:?}");
+        let held = journal.iter().rposition(|r| r.state.starts_with("STOPPED")).unwrap();
+        assert!(journal[held + 1].detail.contains("resumed by the worker"), "{journal:?}");
+    }
+}

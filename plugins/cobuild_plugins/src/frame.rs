@@ -16,7 +16,7 @@
 //! | [`Receive`](CobuildSystems::Receive) | `RosSystems::Receive` |
 //! | [`Coordinate`](CobuildSystems::Coordinate) | [`AuthoritySystems`](crate::authority::AuthoritySystems) |
 //! | [`Plan`](CobuildSystems::Plan) | [`JobsSystems::Plan`](crate::JobsSystems), [`SiteRosSystems`](crate::ros::SiteRosSystems) |
-//! | [`Drive`](CobuildSystems::Drive) | `RobotSystems::Drive` (`PeopleSystems::Monitor` first), `RobotSystems::Kinematics` |
+//! | [`Drive`](CobuildSystems::Drive) | `RobotSystems::Drive` (first `PeopleSystems::Watch`, a restart's holds, `PeopleSystems::Monitor`), `RobotSystems::Kinematics` |
 //! | [`Close`](CobuildSystems::Close) | [`JobsSystems::Close`](crate::JobsSystems) (the people monitors' changes to the journal too) |
 //!
 //! `PostUpdate` is the session's: `SessionSystems::Apply` then `Record`

@@ -62,6 +62,9 @@ pub struct CobuildPlugins {
     /// The people on the site and how near the robots may come to them
     /// (speed and separation monitoring; default: nobody tracked).
     pub people: cobuild_robot::people::PeopleSettings,
+    /// `Some`: the people the site's sensors see, on this ROS 2 topic
+    /// (`cobuild_ros::people`): a source of people (tracked; silent, a stop).
+    pub sensors: Option<cobuild_ros::people::SensorSettings>,
 }
 
 impl CobuildPlugins {
@@ -79,6 +82,7 @@ impl CobuildPlugins {
             ui: None,
             authority: None,
             people: Default::default(),
+            sensors: None,
         }
     }
 }
@@ -94,6 +98,8 @@ impl PluginGroup for CobuildPlugins {
         let mut people = self.people;
         people.scaled_externally |= self.ros.as_ref().is_some_and(|r| r.speed_scaling_topic.is_some())
             || self.robots.iter().any(|r| r.ros.as_ref().is_some_and(|r| r.speed_scaling_topic.is_some()));
+        // The site's sensors are a source of people.
+        people.tracking |= self.sensors.is_some();
         let site_robots = site_robots(&self.robots, self.state.site());
         let voice_prompt = self.ui.is_some().then(|| crate::voice::site_prompt(self.state.site(), self.dialogue.language));
         // The guard gives each task to a robot, and refuses what none can
@@ -140,6 +146,9 @@ impl PluginGroup for CobuildPlugins {
                 .add(cobuild_chat::ChatPlugin { settings: ui.chat })
                 .add(cobuild_voice::VoicePlugin { settings: ui.voice })
                 .add(crate::headset::HeadsetPlugin);
+        }
+        if let Some(settings) = self.sensors {
+            group = group.add(cobuild_ros::people::SensorPeoplePlugin { settings, node_name: "cobuild_people".into() });
         }
         if let Some(settings) = self.ros {
             group = group.add(crate::ros::SiteRosPlugin { settings });

@@ -15,7 +15,9 @@
 //! is unchanged, only slower, held at zero in a stop. A stop is held until
 //! everyone is clear for a second and [`ResumeRobot`] comes; the speed then
 //! comes back at 10 % a second at most. Each change of state is logged once
-//! and written as a [`SafetyChanged`].
+//! and written as a [`SafetyChanged`]. A source that keeps a
+//! [`PeopleFeed`] (the site's sensors: `cobuild_ros::people`) is no data
+//! once it goes silent: a stop, not "nobody there".
 //!
 //! Motions someone else executes (a ROS 2 controller) are time-scaled by
 //! their executor where it takes the scale ([`PeopleSettings::scaled_externally`]:
@@ -26,7 +28,7 @@ use std::sync::Arc;
 
 use bevy::prelude::*;
 use crate::collision::{CollisionModel, Obstacle};
-use crate::separation::{Monitor, SafetyState, SeparationSettings, Transition};
+use crate::separation::{Monitor, PersonReading, SafetyState, SeparationSettings, Transition};
 use crate::watch::{Playing, Seen, look};
 use crate::{JointState, RobotMotion, RobotRoot, RobotSystems, StopRobot};
 
@@ -73,6 +75,22 @@ impl Person {
     }
 }
 
+/// A source of people that says when it was last heard (a site's sensors
+/// on a ROS 2 topic): silent for longer than its source's staleness limit
+/// ([`SeparationSettings::stale_remote`] for a remote one), it is no data —
+/// a protective stop — also where it saw nobody. Kept by the source's owner,
+/// which also keeps its [`Person`] entities.
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct PeopleFeed {
+    /// How the state line names it (the site's sensors: their topic, "/cobuild/site/people").
+    pub name: String,
+    /// When a good message last came (until one does: when the feed
+    /// started), seconds on the app's clock (`Time`'s elapsed), less the
+    /// message's age when it came.
+    pub heard: f64,
+    pub source: PersonSource,
+}
+
 /// Settings of [`PeoplePlugin`].
 #[derive(Resource, Clone, Debug, Default)]
 pub struct PeopleSettings {
@@ -93,8 +111,12 @@ pub struct PeopleSettings {
 
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum PeopleSystems {
+    /// Each new robot gets its monitor (first in `RobotSystems::Drive`):
+    /// a [`HoldRobot`] sent after this and before [`PeopleSystems::Monitor`]
+    /// holds it from its first step.
+    Watch,
     /// The scripted people move; each robot's monitor reads the people
-    /// (first in `RobotSystems::Drive`, before the stop and the playback).
+    /// (in `RobotSystems::Drive`, before the stop and the playback).
     Monitor,
 }
 
@@ -130,6 +152,15 @@ impl SafetyMonitor {
 #[derive(Message, Clone, Copy, Debug)]
 pub struct ResumeRobot(pub Option<Entity>);
 
+/// Hold this robot in a protective stop (one it was in before the app
+/// restarted: a restart keeps a stopped robot stopped), until it is clear
+/// and [`ResumeRobot`] comes.
+#[derive(Message, Clone, Debug)]
+pub struct HoldRobot {
+    pub robot: Entity,
+    pub cause: crate::separation::StopCause,
+}
+
 /// A robot's monitor changed state (once per change, not per frame).
 #[derive(Message, Clone, Debug)]
 pub struct SafetyChanged {
@@ -147,16 +178,20 @@ impl Plugin for PeoplePlugin {
     fn build(&self, app: &mut App) {
         app.insert_resource(self.settings.clone())
             .add_message::<ResumeRobot>()
+            .add_message::<HoldRobot>()
             .add_message::<SafetyChanged>()
             .add_message::<StopRobot>()
             // Before the stop and the playback, which take its verdict.
-            .configure_sets(Update, PeopleSystems::Monitor.in_set(RobotSystems::Drive).before(crate::scene::stop))
+            .configure_sets(
+                Update,
+                (PeopleSystems::Watch, PeopleSystems::Monitor).chain().in_set(RobotSystems::Drive).before(crate::scene::stop),
+            )
+            .add_systems(Update, watch_new_robots.in_set(PeopleSystems::Watch))
             .add_systems(
                 Update,
                 (
                     // A scripted person (`crate::person_script`), where one is given.
                     crate::person_script::play_script.run_if(resource_exists::<crate::person_script::PersonScript>),
-                    watch_new_robots,
                     monitor_people,
                 )
                     .chain()
@@ -184,13 +219,16 @@ fn monitor_people(
     script: Option<Res<crate::person_script::PersonScript>>,
     playback: Option<Res<crate::RobotSettings>>,
     mut resumes: MessageReader<ResumeRobot>,
+    mut holds: MessageReader<HoldRobot>,
     people: Query<&Person>,
+    feeds: Query<&PeopleFeed>,
     mut robots: Query<(Entity, &RobotRoot, &mut SafetyMonitor, Option<&RobotMotion>)>,
     states: Query<&JointState>,
     mut changed: MessageWriter<SafetyChanged>,
     mut stop: MessageWriter<StopRobot>,
 ) {
     let resumes: Vec<Option<Entity>> = resumes.read().map(|r| r.0).collect();
+    let holds: Vec<HoldRobot> = holds.read().cloned().collect();
     let now = time.elapsed_secs_f64();
     let dt = time.delta_secs_f64();
     let seen: Vec<Seen> = people
@@ -211,6 +249,12 @@ fn monitor_people(
         if settings.is_changed() {
             m.monitor.settings = settings.separation.clone();
         }
+        for h in holds.iter().filter(|h| h.robot == e) {
+            if let Some(transition) = m.monitor.hold(h.cause.clone()) {
+                info!("robot: {} (held from before the restart)", transition.state.line());
+                changed.write(SafetyChanged { robot: e, transition });
+            }
+        }
         if resumes.iter().any(|r| r.is_none_or(|r| r == e)) {
             let taken = m.monitor.resume();
             info!("robot: resume {}", if taken { "taken" } else { "refused: not clear yet" });
@@ -224,6 +268,18 @@ fn monitor_people(
         for r in &mut readings {
             r.approach *= pace;
         }
+        // A feed gone silent (or garbled) is no data, whoever it last saw
+        // (first: the stop names the feed, not the people it saw last).
+        let s = &settings.separation;
+        let mut silent: Vec<PersonReading> = feeds
+            .iter()
+            .map(|f| (f, now - f.heard, f.source.is_remote()))
+            .filter(|&(_, age, remote)| tracking && age > if remote { s.stale_remote } else { s.stale_local })
+            // (Never heard: an age beyond any limit, kept finite.)
+            .map(|(f, age, remote)| PersonReading { id: f.name.clone(), distance: f64::INFINITY, approach: 0.0, hands: false, age: age.min(1e6), remote })
+            .collect();
+        silent.append(&mut readings);
+        let readings = silent;
         if let Some(transition) = m.monitor.step(dt, tracking, &readings, speed * pace) {
             info!("robot: {}{}", transition.state.line(), transition.summary());
             changed.write(SafetyChanged { robot: e, transition });

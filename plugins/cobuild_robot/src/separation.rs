@@ -275,6 +275,17 @@ impl SafetyState {
         matches!(self, SafetyState::Stopped(_))
     }
 
+    /// The protective stop a [`SafetyState::line`] says (a journal's
+    /// record), if it says one.
+    pub fn stop_in(line: &str) -> Option<StopCause> {
+        let rest = line.strip_prefix("STOPPED: ")?;
+        match (rest.strip_prefix("no data from "), rest.strip_prefix("person ")) {
+            (Some(p), _) => Some(StopCause::NoData(p.to_string())),
+            (None, Some(p)) => Some(StopCause::Person(p.to_string())),
+            (None, None) => None,
+        }
+    }
+
     /// The person who holds the robot back, if one does.
     pub fn person(&self) -> Option<&str> {
         match self {
@@ -434,13 +445,27 @@ impl Monitor {
             (a, b) => a != b,
         };
         changed.then(|| {
-            let figures = strictest.map(|(p, _)| {
+            // (A silent feed has no distance to tell.)
+            let figures = strictest.filter(|(p, _)| p.distance.is_finite()).map(|(p, _)| {
                 let v_r = p.approach.max(0.0) * self.scale;
                 let v_stop = robot_speed.max(0.0) * self.scale;
                 (p.distance, self.settings.separation_moving(p.distance, v_r, v_stop, p.hands, p.age))
             });
             Transition { state: self.state.clone(), figures, scale: self.scale, resumed }
         })
+    }
+
+    /// A protective stop from before a restart, held again at once (the
+    /// robot is not moving): cleared only as any stop is, by a second clear
+    /// and the worker's Resume. The transition, if the state changed.
+    pub fn hold(&mut self, cause: StopCause) -> Option<Transition> {
+        let was = self.state.clone();
+        self.state = SafetyState::Stopped(cause);
+        self.scale = 0.0;
+        self.falling = None;
+        self.clear = 0.0;
+        self.resume_asked = false;
+        (was != self.state).then(|| Transition { state: self.state.clone(), figures: None, scale: 0.0, resumed: false })
     }
 
     /// Enters (or stays in) a protective stop; the scale falls to zero

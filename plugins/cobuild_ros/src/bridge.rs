@@ -170,32 +170,19 @@ impl Bridge {
         let (ctx, crx) = async_channel::unbounded();
         let (stx, srx) = async_channel::bounded(1);
         let (etx, erx) = crossbeam_channel::unbounded();
-        let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
         let (ended_tx, ended) = crossbeam_channel::bounded::<()>(0);
-        let thread = std::thread::Builder::new()
-            .name("cobuild-ros".into())
-            .spawn(move || {
+        let (namespace, node_name) = (config.settings.namespace.clone(), config.node_name.clone());
+        let thread = node::spawn_thread(
+            "cobuild-ros",
+            move || node::make_node(domain, &namespace, &node_name),
+            move |node| {
                 let _ended = ended_tx;
-                let node =
-                    match node::make_node(domain, &config.settings.namespace, &config.node_name) {
-                        Ok(n) => n,
-                        Err(e) => {
-                            let _ = ready_tx.send(Err(e));
-                            return;
-                        }
-                    };
-                let _ = ready_tx.send(Ok(()));
                 let _ = etx.send(Event::Ready { domain });
                 if let Err(e) = run(node, config, crx, srx, etx) {
                     tracing::error!("ros bridge stopped: {e}");
                 }
-            })
-            .map_err(|e| RosError::Dds(format!("cannot start the ROS thread: {e}")))?;
-        match ready_rx.recv() {
-            Ok(Ok(())) => {}
-            Ok(Err(e)) => return Err(e),
-            Err(_) => return Err(RosError::Dds("the ROS thread ended at start".into())),
-        }
+            },
+        )?;
         Ok(Bridge {
             commands: ctx,
             events: erx,

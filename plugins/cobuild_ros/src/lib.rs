@@ -16,6 +16,9 @@
 //!   on `/cobuild/task`) and what is installed (`cobuild_msgs/msg/SiteState`
 //!   on `/cobuild/site_state`), both transient local so a late joiner sees the
 //!   latest. The `.msg` files are in `ros/cobuild_msgs/` for ROS users.
+//! - [`people`]: the people a site's sensors see (`cobuild_msgs/msg/People`
+//!   on `/cobuild/site/people`) as `cobuild_robot::people::Person` entities,
+//!   for the robots' speed and separation monitoring.
 //! - [`sim`]: a simulated arm that serves all of the above, as
 //!   `cobuild robot-sim` does.
 //!
@@ -30,6 +33,7 @@ pub mod bridge;
 pub mod convert;
 pub mod msg;
 pub mod node;
+pub mod people;
 pub mod sim;
 
 use std::time::{Duration, Instant, SystemTime};

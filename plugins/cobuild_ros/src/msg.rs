@@ -339,6 +339,26 @@ pub struct TaskEvent {
     pub detail: String,
 }
 
+/// `cobuild_msgs/msg/Person`: one person as a site's sensors see them
+/// (site frame, metres, z up).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Person {
+    pub id: String,
+    /// The top of the head.
+    pub head: Point,
+    /// The hands, where tracked.
+    pub hands: Vec<Point>,
+}
+
+/// `cobuild_msgs/msg/People`: everyone a site's sensors see, published
+/// whole (also empty) at the sensors' rate on `/cobuild/site/people`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct People {
+    /// When they were seen; `frame_id` "world" (Cobuild's site frame).
+    pub header: Header,
+    pub people: Vec<Person>,
+}
+
 /// `cobuild_msgs/msg/RobotSpace`: where one robot of a worker's app stands.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RobotSpace {
@@ -503,6 +523,7 @@ messages!(
     SiteState,
     SiteRequest,
     SiteReply,
+    People,
 );
 
 /// A joint state checked against the robot's joints: positions in the

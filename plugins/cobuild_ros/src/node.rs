@@ -24,6 +24,35 @@ pub fn make_node(domain: u16, namespace: &str, name: &str) -> Result<Node, RosEr
     Ok(node)
 }
 
+/// A node's own thread, `name`: `make` runs on it first (the node, its
+/// endpoints), and its error comes back from here; then `run` has what it
+/// made until it returns. The bridge, the authority client and the people
+/// listener each run on one.
+pub fn spawn_thread<T: 'static>(
+    name: &str,
+    make: impl FnOnce() -> Result<T, RosError> + Send + 'static,
+    run: impl FnOnce(T) + Send + 'static,
+) -> Result<std::thread::JoinHandle<()>, RosError> {
+    let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
+    let thread = std::thread::Builder::new()
+        .name(name.into())
+        .spawn(move || match make() {
+            Ok(made) => {
+                let _ = ready_tx.send(Ok(()));
+                run(made);
+            }
+            Err(e) => {
+                let _ = ready_tx.send(Err(e));
+            }
+        })
+        .map_err(|e| RosError::Dds(format!("cannot start the {name} thread: {e}")))?;
+    match ready_rx.recv() {
+        Ok(Ok(())) => Ok(thread),
+        Ok(Err(e)) => Err(e),
+        Err(_) => Err(RosError::Dds(format!("the {name} thread ended at start"))),
+    }
+}
+
 /// Lets RustDDS's discovery thread take in the endpoints just made. Its
 /// command queue holds 64 entries and is not waited on: a burst of new
 /// readers and writers on a busy machine overflows it, and an endpoint

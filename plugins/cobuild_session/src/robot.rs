@@ -88,6 +88,9 @@ pub struct RobotWords {
     pub person_stop: String,
     /// A protective stop for a person whose data stopped coming: `{person}`.
     pub no_data_stop: String,
+    /// A protective stop for no data from the site's sensors (their topic
+    /// silent): `{feed}`, the topic.
+    pub no_data_feed_stop: String,
     /// How a stopped task's reason is told (the replies file's `[ends]`).
     #[serde(skip)]
     pub ends: crate::EndWords,
@@ -123,6 +126,7 @@ impl Default for RobotWords {
             slowed: "Slowing down: {person} is {distance} m from me.".into(),
             person_stop: "Stopped: {person} is {distance} m from me; I need {needed} m. Resume once it is clear.".into(),
             no_data_stop: "Stopped: {person}'s position stopped coming in. Resume once it is back and clear.".into(),
+            no_data_feed_stop: "Stopped: nothing is coming in from the site's sensors on {feed}. Resume once they are back and clear.".into(),
             ends: crate::EndWords::default(),
             nouns: None,
         }

@@ -184,6 +184,7 @@ fn say_safety(
     mut changes: MessageReader<cobuild_robot::people::SafetyChanged>,
     mut started: MessageReader<TaskStarted>,
     mut robots: Query<(&RobotJob, &mut RobotLine)>,
+    feeds: Query<&cobuild_robot::people::PeopleFeed>,
     words: Res<RobotWords>,
     site: Res<SiteTasks>,
     mut held: Local<std::collections::HashMap<Entity, String>>,
@@ -200,6 +201,10 @@ fn say_safety(
             }
             SafetyState::Stopped(StopCause::Person(p)) => {
                 Some(cobuild_task::fill(&words.person_stop, &[("person", p), ("distance", &distance), ("needed", &needed)]))
+            }
+            // A source gone silent, or one person's data.
+            SafetyState::Stopped(StopCause::NoData(p)) if feeds.iter().any(|f| &f.name == p) => {
+                Some(cobuild_task::fill(&words.no_data_feed_stop, &[("feed", p)]))
             }
             SafetyState::Stopped(StopCause::NoData(p)) => Some(cobuild_task::fill(&words.no_data_stop, &[("person", p)])),
             SafetyState::Running | SafetyState::Slowed { person: None, .. } | SafetyState::Untracked => None,

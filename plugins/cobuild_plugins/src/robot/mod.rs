@@ -165,6 +165,14 @@ impl Plugin for SiteRobotPlugin {
         .add_observer(make_links_pointable)
         .add_systems(Startup, spawn_site_robots)
         .add_systems(Update, people::journal_safety.in_set(crate::JobsSystems::Close))
+        .add_systems(Startup, people::read_stops_before_restart)
+        .add_systems(
+            Update,
+            people::hold_stops_from_the_journal
+                .in_set(RobotSystems::Drive)
+                .after(cobuild_robot::people::PeopleSystems::Watch)
+                .before(cobuild_robot::people::PeopleSystems::Monitor),
+        )
         .add_plugins(jobs::JobsPlugin);
     }
 }

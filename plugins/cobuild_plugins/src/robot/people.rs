@@ -1,11 +1,14 @@
 //! The people monitors' changes to the session's journal: each
 //! [`SafetyChanged`] of a robot as a [`SafetyLine`], in words — the state,
 //! the person and where their pose came from, d, S_p and its terms, the
-//! speed, and who resumed.
+//! speed, and who resumed; and, at start, a robot whose last change there
+//! was a protective stop held in it again (a restart keeps a stopped robot
+//! stopped).
 
 use bevy::prelude::*;
-use cobuild_robot::people::{Person, PersonSource, SafetyChanged};
-use cobuild_session::SafetyLine;
+use cobuild_robot::people::{HoldRobot, Person, PersonSource, SafetyChanged, SafetyMonitor};
+use cobuild_robot::separation::{SafetyState, StopCause};
+use cobuild_session::{RobotName, SafetyLine, SessionJournal};
 
 /// A source as the journal names it.
 fn source_name(source: PersonSource) -> &'static str {
@@ -52,5 +55,52 @@ pub(crate) fn journal_safety(
             state: t.state.line(),
             detail: detail.join("; "),
         });
+    }
+}
+
+/// What the journal said of each robot when the app started: the
+/// protective stop it was in, by robot name (`None`: the journal could not
+/// be read, and every robot is held).
+#[derive(Resource, Default)]
+pub(crate) struct StopsBeforeRestart(Option<std::collections::HashMap<String, StopCause>>);
+
+/// At start, before anything of this run is journaled: each robot's last
+/// change in the journal, where it was a protective stop.
+pub(crate) fn read_stops_before_restart(journal: Res<SessionJournal>, mut commands: Commands) {
+    let stops = match journal.safety() {
+        Ok(records) => {
+            let mut last: std::collections::HashMap<String, &str> = Default::default();
+            for r in &records {
+                last.insert(r.robot.clone(), &r.state);
+            }
+            Some(last.into_iter().filter_map(|(robot, state)| SafetyState::stop_in(state).map(|c| (robot, c))).collect())
+        }
+        Err(e) => {
+            error!("session: {e}; whether a robot was stopped before the restart can't be known: each is held until resumed");
+            None
+        }
+    };
+    commands.insert_resource(StopsBeforeRestart(stops));
+}
+
+/// Each robot, as its monitor comes (before its first step): where its last
+/// change in the journal was a protective stop (the app stopped, or
+/// crashed, while it was held), it is held again, as it was, until it is
+/// clear and the worker resumes.
+pub(crate) fn hold_stops_from_the_journal(
+    stops: Option<Res<StopsBeforeRestart>>,
+    robots: Query<(Entity, &RobotName), Added<SafetyMonitor>>,
+    mut holds: MessageWriter<HoldRobot>,
+) {
+    let Some(stops) = stops else { return };
+    for (robot, name) in &robots {
+        let cause = match &stops.0 {
+            Some(stops) => stops.get(&name.0).cloned(),
+            None => Some(StopCause::NoData("the journal".into())),
+        };
+        if let Some(cause) = cause {
+            info!("robot {}: stopped before the restart ({}): held until it is clear and resumed", name.0, SafetyState::Stopped(cause.clone()).line());
+            holds.write(HoldRobot { robot, cause });
+        }
     }
 }

@@ -436,4 +436,62 @@ mod on_the_robot {
         let m = h.world().get::<SafetyMonitor>(robot).unwrap();
         assert_eq!(m.state(), &SafetyState::Stopped(StopCause::NoData("bo".into())));
     }
+
+    /// A feed that says when it was last heard (the site's sensors) is no
+    /// data once silent for its limit — also where it sees nobody, and named
+    /// before the people it last saw — and nothing while nobody is tracked.
+    #[test]
+    fn a_silent_feed_is_a_stop_even_with_nobody_seen() {
+        for tracking in [true, false] {
+            let mut h = app(tracking);
+            h.steps(2);
+            let robot = robot_root(&mut h);
+            let feed = h
+                .app
+                .world_mut()
+                .spawn(PeopleFeed { name: "site sensors".into(), heard: 0.0, source: PersonSource::Sensors })
+                .id();
+            let heard = |h: &mut HeadlessApp| {
+                let now = h.resource::<Time>().elapsed_secs_f64();
+                h.app.world_mut().get_mut::<PeopleFeed>(feed).unwrap().heard = now;
+            };
+            let mut seen = Vec::new();
+            for _ in 0..10 {
+                heard(&mut h);
+                step(&mut h, &mut seen);
+            }
+            let state = |h: &HeadlessApp| h.world().get::<SafetyMonitor>(robot).unwrap().state().clone();
+            if !tracking {
+                // Untracked: the feed is not looked at.
+                h.steps(10);
+                assert_eq!(state(&h), SafetyState::Untracked);
+                continue;
+            }
+            assert_eq!(state(&h), SafetyState::Running);
+            // Silent: 0.4 s on, still data; 0.6 s on, not (the limit: 0.5 s).
+            // (Heard before the last of those frames: 0.1 s old already.)
+            for _ in 0..3 {
+                step(&mut h, &mut seen);
+                assert_eq!(state(&h), SafetyState::Running);
+            }
+            step(&mut h, &mut seen);
+            step(&mut h, &mut seen);
+            assert_eq!(state(&h), SafetyState::Stopped(StopCause::NoData("site sensors".into())));
+            assert_eq!(seen, ["RUNNING", "STOPPED: no data from site sensors"]);
+            // A person it saw last, silent too: the feed is named.
+            let _bo = h.app.world_mut().spawn(Person { id: "bo".into(), head: [0.0, 9.0, 1.7], hands: vec![], stamp: 0.0, source: PersonSource::Sensors });
+            step(&mut h, &mut seen);
+            assert_eq!(state(&h), SafetyState::Stopped(StopCause::NoData("site sensors".into())));
+            // Heard again: held, until clear for a second and resumed.
+            for _ in 0..12 {
+                heard(&mut h);
+                let now = h.resource::<Time>().elapsed_secs_f64();
+                let w = h.app.world_mut();
+                w.query::<&mut Person>().single_mut(w).unwrap().stamp = now;
+                step(&mut h, &mut seen);
+                assert!(state(&h).is_stopped());
+            }
+            assert!(h.world().get::<SafetyMonitor>(robot).unwrap().can_resume());
+        }
+    }
 }

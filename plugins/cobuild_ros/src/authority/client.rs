@@ -44,6 +44,22 @@ pub fn state_qos() -> ros2_client::ros2::QosPolicies {
         .build()
 }
 
+/// A request unanswered this long while the authority's state keeps
+/// coming means this app's requests, or the authority's replies, are not
+/// getting through — on a loaded machine a DDS discovery can be lost, and
+/// one side never matches the other's endpoint — so the client makes its
+/// request writer and reply reader again: new endpoints, discovered afresh.
+/// Remade again and again without an answer, the wait doubles each time,
+/// up to this.
+pub const REMAKE_AFTER: Duration = Duration::from_secs(5);
+const REMAKE_AT_MOST_EVERY: Duration = Duration::from_secs(60);
+
+fn publish(requests: &Publisher<SiteRequest>, m: &SiteRequest) {
+    if let Err(e) = requests.publish(m.clone()) {
+        tracing::warn!("authority client: request {} not published: {e:?}", m.request_id);
+    }
+}
+
 enum ToNode {
     Send(SiteRequest),
     /// Where a robot of the app stands now (said with each heartbeat).
@@ -74,29 +90,16 @@ impl AuthorityClient {
         let (ctx, crx) = async_channel::unbounded();
         let (stx, srx) = async_channel::bounded(1);
         let (etx, erx) = crossbeam_channel::unbounded();
-        let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
         let me = worker.to_string();
-        let thread = std::thread::Builder::new()
-            .name("cobuild-authority".into())
-            .spawn(move || {
-                let node = match node::make_node(domain, "", &node_name) {
-                    Ok(n) => n,
-                    Err(e) => {
-                        let _ = ready_tx.send(Err(e));
-                        return;
-                    }
-                };
-                let _ = ready_tx.send(Ok(()));
+        let thread = node::spawn_thread(
+            "cobuild-authority",
+            move || node::make_node(domain, "", &node_name),
+            move |node| {
                 if let Err(e) = run(node, settings, me, crx, srx, etx) {
                     tracing::error!("authority client stopped: {e}");
                 }
-            })
-            .map_err(|e| RosError::Dds(format!("cannot start the authority client's thread: {e}")))?;
-        match ready_rx.recv() {
-            Ok(Ok(())) => {}
-            Ok(Err(e)) => return Err(e),
-            Err(_) => return Err(RosError::Dds("the authority client's thread ended at start".into())),
-        }
+            },
+        )?;
         // Unique across restarts of the app: an answer meant for an earlier
         // run can't be taken for one of this run's.
         let next_id = std::time::SystemTime::now()
@@ -179,8 +182,8 @@ fn run(
     events: crossbeam_channel::Sender<ClientEvent>,
 ) -> Result<(), RosError> {
     let t = topics(&mut node, &settings)?;
-    let requests: Publisher<SiteRequest> = node::created(node.create_publisher(&t.requests, None))?;
-    let replies = node::created(node.create_subscription::<SiteReply>(&t.replies, None))?;
+    let mut requests: Publisher<SiteRequest> = node::created(node.create_publisher(&t.requests, None))?;
+    let mut replies = node::created(node.create_subscription::<SiteReply>(&t.replies, None))?;
     let site = node::created(node.create_subscription::<msg::SiteState>(&t.site, Some(state_qos())))?;
     let spinner = node::created(node.spinner())?;
     let ex = async_executor::LocalExecutor::new();
@@ -191,9 +194,13 @@ fn run(
     })
     .detach();
     // Requests not answered yet, oldest first; the first is the one sent,
-    // and when it was last sent (`None`: not yet).
+    // and when it was last sent (`None`: not yet), and first.
     let mut pending: VecDeque<SiteRequest> = VecDeque::new();
     let mut sent_at: Option<Instant> = None;
+    let mut first_sent: Option<Instant> = None;
+    // When the authority's state last came; how long before the next remake.
+    let mut state_at: Option<Instant> = None;
+    let mut remake_after = REMAKE_AFTER;
     // The app says it is there every HEARTBEAT, and where each of its
     // robots stands (a heartbeat each).
     let heartbeat = SiteRequest {
@@ -203,78 +210,102 @@ fn run(
     };
     let mut standing: std::collections::BTreeMap<String, Vec<msg::SpaceBox>> = Default::default();
     let mut last_heartbeat: Option<Instant> = None;
-    let publish = |m: &SiteRequest| {
-        if let Err(e) = requests.publish(m.clone()) {
-            tracing::warn!("authority client: request {} not published: {e:?}", m.request_id);
-        }
-    };
     let main = async {
-        let replies = replies.async_stream().fuse();
         let states = site.async_stream().fuse();
-        pin_mut!(replies, states);
+        pin_mut!(states);
         let mut tick = StreamExt::fuse(async_io::Timer::interval(settings.resend_after / 2));
-        loop {
-            select! {
-                c = commands.recv().fuse() => match c {
-                    Ok(ToNode::Send(m)) => pending.push_back(m),
-                    Ok(ToNode::Stand(robot, space)) => {
-                        standing.insert(robot, space);
-                    }
-                    Ok(ToNode::Forget(id)) => {
-                        if pending.front().is_some_and(|m| m.request_id == id) {
-                            sent_at = None;
-                        }
-                        pending.retain(|m| m.request_id != id);
-                    }
-                    Err(_) => break,
-                },
-                r = replies.next() => match r {
-                    Some(Ok((reply, _))) => {
-                        let answered = reply.worker == worker
-                            && pending.front().is_some_and(|m| m.request_id == reply.request_id);
-                        if answered {
-                            pending.pop_front();
-                            sent_at = None;
-                            let id = reply.request_id;
-                            if events.send(ClientEvent::Reply { id, reply }).is_err() {
-                                break;
+        'run: loop {
+            let remake = {
+                let replies = replies.async_stream().fuse();
+                pin_mut!(replies);
+                loop {
+                    select! {
+                        c = commands.recv().fuse() => match c {
+                            Ok(ToNode::Send(m)) => pending.push_back(m),
+                            Ok(ToNode::Stand(robot, space)) => {
+                                standing.insert(robot, space);
+                            }
+                            Ok(ToNode::Forget(id)) => {
+                                if pending.front().is_some_and(|m| m.request_id == id) {
+                                    (sent_at, first_sent) = (None, None);
+                                }
+                                pending.retain(|m| m.request_id != id);
+                            }
+                            Err(_) => break 'run,
+                        },
+                        r = replies.next() => match r {
+                            Some(Ok((reply, _))) => {
+                                let answered = reply.worker == worker
+                                    && pending.front().is_some_and(|m| m.request_id == reply.request_id);
+                                if answered {
+                                    pending.pop_front();
+                                    (sent_at, first_sent) = (None, None);
+                                    remake_after = REMAKE_AFTER;
+                                    let id = reply.request_id;
+                                    if events.send(ClientEvent::Reply { id, reply }).is_err() {
+                                        break 'run;
+                                    }
+                                }
+                            }
+                            Some(Err(e)) => tracing::warn!("authority client: an undecodable reply: {e:?}"),
+                            None => break 'run,
+                        },
+                        s = states.next() => match s {
+                            Some(Ok((state, _))) => {
+                                state_at = Some(Instant::now());
+                                if events.send(ClientEvent::State(state)).is_err() {
+                                    break 'run;
+                                }
+                            }
+                            Some(Err(e)) => tracing::warn!("authority client: an undecodable site state: {e:?}"),
+                            None => break 'run,
+                        },
+                        _ = tick.next() => {
+                            let now = Instant::now();
+                            if last_heartbeat.is_none_or(|t| now.duration_since(t) >= super::HEARTBEAT) {
+                                if standing.is_empty() {
+                                    publish(&requests, &heartbeat);
+                                }
+                                for (robot, space) in &standing {
+                                    let header = msg::Header::now(super::server::FRAME);
+                                    publish(&requests, &SiteRequest { header, robot: robot.clone(), standing: space.clone(), ..heartbeat.clone() });
+                                }
+                                last_heartbeat = Some(now);
                             }
                         }
+                        _ = stop.recv().fuse() => break 'run,
                     }
-                    Some(Err(e)) => tracing::warn!("authority client: an undecodable reply: {e:?}"),
-                    None => break,
-                },
-                s = states.next() => match s {
-                    Some(Ok((state, _))) => {
-                        if events.send(ClientEvent::State(state)).is_err() {
-                            break;
-                        }
-                    }
-                    Some(Err(e)) => tracing::warn!("authority client: an undecodable site state: {e:?}"),
-                    None => break,
-                },
-                _ = tick.next() => {
                     let now = Instant::now();
-                    if last_heartbeat.is_none_or(|t| now.duration_since(t) >= super::HEARTBEAT) {
-                        if standing.is_empty() {
-                            publish(&heartbeat);
-                        }
-                        for (robot, space) in &standing {
-                            let header = msg::Header::now(super::server::FRAME);
-                            publish(&SiteRequest { header, robot: robot.clone(), standing: space.clone(), ..heartbeat.clone() });
-                        }
-                        last_heartbeat = Some(now);
+                    // Unanswered for REMAKE_AFTER while the authority's state
+                    // comes: this app's requests or its replies don't get through.
+                    if first_sent.is_some_and(|t| now.duration_since(t) >= remake_after)
+                        && state_at.is_some_and(|t| now.duration_since(t) < REMAKE_AFTER)
+                    {
+                        break true;
+                    }
+                    // The first request: sent, and again each resend_after.
+                    if let Some(m) = pending.front()
+                        && sent_at.is_none_or(|at| now.duration_since(at) >= settings.resend_after)
+                    {
+                        publish(&requests, m);
+                        sent_at = Some(now);
+                        first_sent.get_or_insert(now);
                     }
                 }
-                _ = stop.recv().fuse() => break,
-            }
-            // The first request: sent, and again each resend_after.
-            let now = Instant::now();
-            if let Some(m) = pending.front()
-                && sent_at.is_none_or(|at| now.duration_since(at) >= settings.resend_after)
-            {
-                publish(m);
-                sent_at = Some(now);
+            };
+            if remake {
+                tracing::warn!(
+                    "authority client: no answer from the site authority for {} s though its state comes; making this app's \
+                     request writer and reply reader again (a DDS discovery lost on one side)",
+                    remake_after.as_secs()
+                );
+                remake_after = (remake_after * 2).min(REMAKE_AT_MOST_EVERY);
+                match (node.create_publisher(&t.requests, None), node.create_subscription::<SiteReply>(&t.replies, None)) {
+                    (Ok(p), Ok(r)) => (requests, replies) = (p, r),
+                    (p, r) => tracing::warn!("authority client: could not make them again: {:?} {:?}", p.err(), r.err()),
+                }
+                node::pace();
+                (sent_at, first_sent) = (None, None);
             }
         }
     };

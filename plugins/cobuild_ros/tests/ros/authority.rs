@@ -373,3 +373,77 @@ fn an_app_joining_an_authority_that_has_run_a_while_gets_the_site_as_it_is_now()
     // Not the authority's first states, replayed: the one of the last second or two.
     assert!(age < 3.0, "the first site state a late app got was {age:.1} s old");
 }
+
+/// An authority that never hears an app's first request writer (as when a
+/// DDS discovery is lost on a loaded machine and one side never matches the
+/// other) but publishes its state: the client, unanswered for
+/// `REMAKE_AFTER` while the state comes, makes its writer and reader again,
+/// and the request is answered — by the new writer, not the first.
+#[test]
+fn a_client_whose_requests_never_reach_the_authority_makes_its_endpoints_again() {
+    use cobuild_ros::authority::client::REMAKE_AFTER;
+    use cobuild_ros::msg::{self, SiteRequest};
+    use cobuild_ros::node::{self, ros_name};
+    use ros2_client::MessageTypeName;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::{Arc, Mutex};
+    let d = domain();
+    let settings = AuthoritySettings { domain_id: Some(d), ..Default::default() };
+    let stop = Arc::new(AtomicBool::new(false));
+    // The writers it heard from, and whose requests it answered.
+    let heard: Arc<Mutex<Vec<(String, bool, u8)>>> = Arc::default();
+    let deaf = {
+        let (stop, heard, s) = (stop.clone(), heard.clone(), settings.clone());
+        std::thread::spawn(move || {
+            let mut n = node::make_node(d, "", "deaf_authority").unwrap();
+            let topic = |n: &mut ros2_client::Node, name: &str, ty: &str, qos: ros2_client::ros2::QosPolicies| {
+                node::created(n.create_topic(&ros_name("", name).unwrap(), MessageTypeName::new("cobuild_msgs", ty), &qos)).unwrap()
+            };
+            let requests = topic(&mut n, &s.requests_topic, "SiteRequest", server::request_qos());
+            let replies = topic(&mut n, &s.replies_topic, "SiteReply", server::request_qos());
+            let site = topic(&mut n, &s.site_topic, "SiteState", node::latched_qos());
+            let requests = node::created(n.create_subscription::<SiteRequest>(&requests, None)).unwrap();
+            let replies: ros2_client::Publisher<SiteReply> = node::created(n.create_publisher(&replies, None)).unwrap();
+            let site: ros2_client::Publisher<msg::SiteState> = node::created(n.create_publisher(&site, None)).unwrap();
+            let mut first: Option<String> = None;
+            let mut last_state = Instant::now() - Duration::from_secs(1);
+            while !stop.load(Ordering::SeqCst) {
+                if last_state.elapsed() >= Duration::from_millis(300) {
+                    let _ = site.publish(msg::SiteState { header: msg::Header::now("world"), site: "drywall-lab".into(), ..Default::default() });
+                    last_state = Instant::now();
+                }
+                while let Ok(Some((r, info))) = requests.take() {
+                    let writer = format!("{:?}", info.writer_guid());
+                    let deaf_to = first.get_or_insert_with(|| writer.clone()).clone();
+                    let answer = writer != deaf_to && r.kind == msg::site_request::CLAIM;
+                    heard.lock().unwrap().push((writer, answer, r.kind));
+                    if answer {
+                        let reply = SiteReply { header: msg::Header::now("world"), worker: r.worker.clone(), request_id: r.request_id, accepted: true, ..Default::default() };
+                        let _ = replies.publish(reply);
+                    }
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        })
+    };
+    let mut ana = AuthorityClient::start(settings, "ana").unwrap();
+    state_until(&ana, "the site", |s| s.site == "drywall-lab");
+    let asked = Instant::now();
+    let id = ana.send(&req(RequestKind::Claim, "ana", "503", "604"));
+    let r = reply(&ana, id);
+    let took = asked.elapsed();
+    stop.store(true, Ordering::SeqCst);
+    deaf.join().unwrap();
+    assert!(r.accepted, "{r:?}");
+    let heard = heard.lock().unwrap().clone();
+    let writers: std::collections::BTreeSet<&String> = heard.iter().map(|(w, ..)| w).collect();
+    assert!(writers.len() >= 2, "a second writer: {heard:?}");
+    // The claim went out again and again from the first writer, unanswered,
+    // and was answered from another.
+    let first = &heard[0].0;
+    let claims = |from_first: bool| heard.iter().filter(|(w, _, k)| *k == msg::site_request::CLAIM && (w == first) == from_first).count();
+    assert!(claims(true) >= 3, "the first writer's claim, sent again every resend_after: {heard:?}");
+    assert!(heard.iter().any(|(w, a, k)| w != first && *a && *k == msg::site_request::CLAIM), "{heard:?}");
+    assert!(claims(false) >= 1, "answered once the writer was made again: {heard:?}");
+    assert!(took >= REMAKE_AFTER, "answered after {took:?}: only once the endpoints were made again");
+}

@@ -14,24 +14,7 @@ use cobuild_ros::msg;
 
 use crate::{bridge, domain, events_until, model, settings};
 
-fn python() -> Option<String> {
-    let py = std::env::var("COBUILD_PYTHON").unwrap_or_else(|_| "python3".into());
-    let ok = Process::new(&py)
-        .args(["-c", "import cyclonedds"])
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if ok {
-        Some(py)
-    } else {
-        cobuild_testkit::speech::missing("Python with cyclonedds (pip install cyclonedds==11.0.1)")
-    }
-}
-
-/// Cyclone DDS on loopback, unicast discovery only.
-pub const LOOPBACK_ONLY: &str = "<CycloneDDS><Domain><General><AllowMulticast>false</AllowMulticast></General>\
-<Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>30</MaxAutoParticipantIndex>\
-<Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>";
+use cobuild_testkit::cyclone::{LOOPBACK_ONLY, python};
 
 #[test]
 fn a_cyclone_dds_peer_publishes_joint_states_and_receives_cobuild_tasks() {

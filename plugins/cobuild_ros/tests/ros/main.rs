@@ -710,6 +710,8 @@ fn cobuild_messages_follow_their_msg_files_field_for_field() {
         (field_order(&msg::TaskEvent::default()), "TaskEvent"),
         (field_order(&msg::SiteRequest::default()), "SiteRequest"),
         (field_order(&msg::SiteReply::default()), "SiteReply"),
+        (field_order(&msg::People::default()), "People"),
+        (field_order(&msg::Person::default()), "Person"),
     ] {
         assert_eq!(fields, msg_fields(name), "{name}");
     }
@@ -777,4 +779,37 @@ fn two_robots_on_one_domain_keep_to_their_namespaces() {
         std::iter::from_fn(|| b.next_event(Duration::ZERO)).all(|e| !matches!(e, Event::Joints { .. })),
         "cell_b got cell_a's joint states"
     );
+}
+
+/// A site sensor's `People` is checked before anyone sees it: the site
+/// frame, a stamp, an id each and once, finite positions; each refusal
+/// says what was wrong.
+#[test]
+fn a_people_message_is_checked_before_the_monitors_see_it() {
+    use cobuild_ros::people::{FRAME, check_people};
+    let point = |x, y, z| msg::Point { x, y, z };
+    let good = msg::People {
+        header: msg::Header { stamp: msg::Time { sec: 1_800_000_000, nanosec: 250_000_000 }, frame_id: FRAME.into() },
+        people: vec![
+            msg::Person { id: "ana".into(), head: point(3.0, 2.0, 1.7), hands: vec![point(3.2, 1.8, 1.1)] },
+            msg::Person { id: "bo".into(), head: point(5.0, 1.0, 1.8), hands: vec![] },
+        ],
+    };
+    let s = check_people(&good).unwrap();
+    assert_eq!(s.people.len(), 2);
+    assert_eq!((s.people[0].id.as_str(), s.people[0].head, s.people[0].hands.clone()), ("ana", [3.0, 2.0, 1.7], vec![[3.2, 1.8, 1.1]]));
+    assert_eq!(s.seen.duration_since(std::time::UNIX_EPOCH).unwrap(), std::time::Duration::from_millis(1_800_000_000_250));
+    // Nobody seen is data too.
+    assert!(check_people(&msg::People { people: vec![], ..good.clone() }).unwrap().people.is_empty());
+    let wrong = |edit: &dyn Fn(&mut msg::People)| {
+        let mut m = good.clone();
+        edit(&mut m);
+        check_people(&m).unwrap_err()
+    };
+    assert_eq!(wrong(&|m| m.header.frame_id = "map".into()), "frame_id \"map\": the people must be in the site frame, \"world\"");
+    assert!(wrong(&|m| m.header.stamp = msg::Time::default()).starts_with("no stamp"));
+    assert_eq!(wrong(&|m| m.people[1].id = " ".into()), "person 1 has no id");
+    assert_eq!(wrong(&|m| m.people[1].id = "ana".into()), "person \"ana\" is in it twice");
+    assert!(wrong(&|m| m.people[0].head.z = f64::NAN).starts_with("person \"ana\": the head is not finite"));
+    assert!(wrong(&|m| m.people[0].hands[0].x = f64::INFINITY).starts_with("person \"ana\": a hand is not finite"));
 }

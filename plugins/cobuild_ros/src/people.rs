@@ -1,0 +1,328 @@
+//! The people a site's sensors see, in: `cobuild_msgs/People` on a topic of
+//! the site's ROS 2 domain (default [`DEFAULT_PEOPLE_TOPIC`]; the positions
+//! in Cobuild's site frame, `frame_id` "world" as on its other topics).
+//!
+//! [`PeopleListener`] is the node on its own thread (no Bevy): each message
+//! is checked ([`check_people`]: the frame, a stamp, an id each, no id twice,
+//! finite positions) and comes out as a [`Sighting`], or as the reason it
+//! was dropped. [`SensorPeoplePlugin`] is the Bevy side: one
+//! [`cobuild_robot::people::Person`] entity per person seen (source
+//! [`PersonSource::Sensors`], stamped with when the sensors saw them), gone
+//! when the next message no longer has them, and a
+//! [`cobuild_robot::people::PeopleFeed`] that says when the topic was last
+//! heard. A topic silent, or only garbled, for `people.stale_remote`
+//! (0.5 s) is no data, and the robots' monitors stop them: a sensor node
+//! publishes its list at its rate also when it sees nobody.
+
+use std::collections::HashMap;
+use std::thread::JoinHandle;
+use std::time::{Duration, SystemTime};
+
+use bevy::prelude::*;
+use cobuild_robot::people::{PeopleFeed, Person, PersonSource};
+use futures::{FutureExt, StreamExt, pin_mut, select};
+use ros2_client::MessageTypeName;
+
+use crate::msg;
+use crate::node::{self, ros_name, sensor_qos};
+use crate::{RosError, RosSystems};
+
+/// Where a site's sensors publish the people they see.
+pub const DEFAULT_PEOPLE_TOPIC: &str = "/cobuild/site/people";
+
+/// The frame the people's positions are in: Cobuild's site frame, named as
+/// on its other topics.
+pub const FRAME: &str = crate::authority::server::FRAME;
+
+/// Where the people come from (`[sensors]` in a configuration file).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SensorSettings {
+    /// `None`: from `ROS_DOMAIN_ID`, else 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub domain_id: Option<u16>,
+    /// The `cobuild_msgs/People` topic (an absolute name).
+    pub people_topic: String,
+}
+
+impl Default for SensorSettings {
+    fn default() -> Self {
+        SensorSettings { domain_id: None, people_topic: DEFAULT_PEOPLE_TOPIC.into() }
+    }
+}
+
+impl SensorSettings {
+    pub fn domain(&self) -> Result<u16, crate::DomainIdError> {
+        crate::RosSettings { domain_id: self.domain_id, ..Default::default() }
+            .domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())
+    }
+}
+
+/// A person as the sensors saw them, checked (site frame, metres).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeenPerson {
+    pub id: String,
+    pub head: [f64; 3],
+    pub hands: Vec<[f64; 3]>,
+}
+
+/// One good message: everyone in it, and when they were seen.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sighting {
+    pub people: Vec<SeenPerson>,
+    /// The message's stamp.
+    pub seen: SystemTime,
+}
+
+/// What the listener hears.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PeopleEvent {
+    Seen(Sighting),
+    /// A message that was not taken, and why (it does not count as heard).
+    Dropped(String),
+}
+
+/// Checks one `People` message: the frame is [`FRAME`], it has a stamp,
+/// each person an id (no id twice) and finite positions.
+pub fn check_people(m: &msg::People) -> Result<Sighting, String> {
+    if m.header.frame_id != FRAME {
+        return Err(format!("frame_id {:?}: the people must be in the site frame, {FRAME:?}", m.header.frame_id));
+    }
+    if m.header.stamp == msg::Time::default() {
+        return Err("no stamp (header.stamp is 0): the age of the data can't be told".into());
+    }
+    if m.header.stamp.sec < 0 {
+        return Err(format!("a stamp before 1970 ({} s): the age of the data can't be told", m.header.stamp.sec));
+    }
+    let mut people: Vec<SeenPerson> = Vec::with_capacity(m.people.len());
+    for (i, p) in m.people.iter().enumerate() {
+        let id = p.id.trim();
+        if id.is_empty() {
+            return Err(format!("person {i} has no id"));
+        }
+        if people.iter().any(|q| q.id == id) {
+            return Err(format!("person {id:?} is in it twice"));
+        }
+        let point = |q: &msg::Point, what: &str| {
+            let v = [q.x, q.y, q.z];
+            if v.iter().all(|c| c.is_finite()) { Ok(v) } else { Err(format!("person {id:?}: {what} is not finite ({v:?})")) }
+        };
+        let head = point(&p.head, "the head")?;
+        let hands = p.hands.iter().map(|h| point(h, "a hand")).collect::<Result<Vec<_>, _>>()?;
+        people.push(SeenPerson { id: id.to_string(), head, hands });
+    }
+    let since = Duration::new(m.header.stamp.sec as u64, m.header.stamp.nanosec);
+    Ok(Sighting { people, seen: SystemTime::UNIX_EPOCH + since })
+}
+
+/// The node that listens to the sensors' topic, on its own thread;
+/// dropping it stops the node.
+pub struct PeopleListener {
+    events: crossbeam_channel::Receiver<PeopleEvent>,
+    stop: async_channel::Sender<()>,
+    thread: Option<JoinHandle<()>>,
+    pub domain: u16,
+    /// The topic, as the state line names it.
+    pub topic: String,
+}
+
+impl PeopleListener {
+    /// Joins the sensors' domain and subscribes to their topic (best effort:
+    /// a sensor's writer is matched whether it is reliable or not).
+    pub fn start(settings: &SensorSettings, node_name: &str) -> Result<PeopleListener, RosError> {
+        let domain = settings.domain()?;
+        let topic_name = ros_name("", &settings.people_topic)?;
+        let topic = node::join("", &settings.people_topic);
+        let (stx, srx) = async_channel::bounded(1);
+        let (etx, erx) = crossbeam_channel::unbounded();
+        let node_name = node_name.to_string();
+        let make = move || {
+            let mut node = node::make_node(domain, "", &node_name)?;
+            let t = node::created(node.create_topic(&topic_name, MessageTypeName::new("cobuild_msgs", "People"), &sensor_qos()))?;
+            let sub = node::created(node.create_subscription::<msg::People>(&t, None))?;
+            let spinner = node::created(node.spinner())?;
+            Ok((node, sub, spinner))
+        };
+        let thread = node::spawn_thread("cobuild-people", make, move |(node, sub, spinner)| {
+            let ex = async_executor::LocalExecutor::new();
+            ex.spawn(async move {
+                if let Err(e) = spinner.spin().await {
+                    tracing::warn!("people: the node's spinner stopped: {e:?}");
+                }
+            })
+            .detach();
+            let main = async {
+                let stream = sub.async_stream().fuse();
+                pin_mut!(stream);
+                loop {
+                    let event = select! {
+                        m = stream.next() => match m {
+                            Some(Ok((m, _))) => match check_people(&m) {
+                                Ok(s) => PeopleEvent::Seen(s),
+                                Err(why) => PeopleEvent::Dropped(why),
+                            },
+                            Some(Err(e)) => PeopleEvent::Dropped(format!("undecodable: {e:?}")),
+                            None => break,
+                        },
+                        _ = srx.recv().fuse() => break,
+                    };
+                    if etx.send(event).is_err() {
+                        break;
+                    }
+                }
+            };
+            async_io::block_on(ex.run(main));
+            node.stop_spinner();
+        })?;
+        Ok(PeopleListener { events: erx, stop: stx, thread: Some(thread), domain, topic })
+    }
+
+    /// Events so far.
+    pub fn events(&self) -> impl Iterator<Item = PeopleEvent> + '_ {
+        self.events.try_iter()
+    }
+
+    /// The next event, waiting up to `timeout`.
+    pub fn next_event(&self, timeout: Duration) -> Option<PeopleEvent> {
+        self.events.recv_timeout(timeout).ok()
+    }
+}
+
+impl Drop for PeopleListener {
+    fn drop(&mut self) {
+        let _ = self.stop.try_send(());
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The site's sensors as a source of people: a [`PeopleListener`] on
+/// `settings`, one [`Person`] per person it sees, a [`PeopleFeed`]. Add it
+/// with `cobuild_robot::people::PeoplePlugin`, whose `tracking` it needs
+/// set (a configured source that goes silent is a stop).
+pub struct SensorPeoplePlugin {
+    pub settings: SensorSettings,
+    /// This app's node on the sensors' domain.
+    pub node_name: String,
+}
+
+/// The sensors' listener (a resource; absent where it could not start: then
+/// the feed is never heard, and the robots stay stopped: no data), the
+/// feed's entity and the people it saw: this plugin's own, written only here.
+#[derive(Resource)]
+pub struct SensorPeople {
+    listener: Option<PeopleListener>,
+    feed: Entity,
+    /// The entities of the people last seen, by id.
+    people: HashMap<String, Entity>,
+    /// Dropped messages since the last warning, and when that was.
+    dropped: (u64, f64),
+    /// When data already too old as it came was last warned of.
+    old_warned: f64,
+}
+
+impl Plugin for SensorPeoplePlugin {
+    fn build(&self, app: &mut App) {
+        let listener = match PeopleListener::start(&self.settings, &self.node_name) {
+            Ok(l) => {
+                info!("people: listening for the site's sensors on {} (domain {})", l.topic, l.domain);
+                Some(l)
+            }
+            Err(e) => {
+                error!("people: cannot listen for the site's sensors on {}: {e}; the robots stay stopped (no data)", self.settings.people_topic);
+                None
+            }
+        };
+        // Not heard yet: no data from the first frame on, not "nobody there".
+        let feed = app
+            .world_mut()
+            .spawn((
+                Name::new("Site sensors"),
+                PeopleFeed { name: node::join("", &self.settings.people_topic), heard: f64::NEG_INFINITY, source: PersonSource::Sensors },
+            ))
+            .id();
+        app.insert_resource(SensorPeople {
+            listener,
+            feed,
+            people: HashMap::new(),
+            dropped: (0, f64::NEG_INFINITY),
+            old_warned: f64::NEG_INFINITY,
+        })
+        .add_systems(Update, take_sightings.in_set(RosSystems::Receive).before(cobuild_robot::people::PeopleSystems::Monitor));
+    }
+}
+
+/// Each sighting: the feed heard and its people put where they were seen,
+/// both as of when that was (this clock less the data's age, so old data is
+/// older here too: data older than `stale_remote` as it comes is no data,
+/// and warned of), those no longer seen despawned.
+fn take_sightings(
+    mut commands: Commands,
+    time: Res<Time>,
+    settings: Option<Res<cobuild_robot::people::PeopleSettings>>,
+    mut sensors: ResMut<SensorPeople>,
+    mut feeds: Query<&mut PeopleFeed>,
+    mut people: Query<&mut Person>,
+) {
+    let Some((events, topic)) = sensors.listener.as_ref().map(|l| (l.events().collect::<Vec<_>>(), l.topic.clone())) else {
+        return;
+    };
+    let now = time.elapsed_secs_f64();
+    let stale = settings.map_or(0.5, |s| s.separation.stale_remote);
+    let mut fresh: Vec<Entity> = Vec::new();
+    for event in events {
+        match event {
+            PeopleEvent::Dropped(why) => {
+                let (n, at) = &mut sensors.dropped;
+                *n += 1;
+                if now - *at >= 1.0 {
+                    warn!("people: dropped a message on {topic}: {why} ({} in all since the last warning)", *n);
+                    *at = now;
+                    *n = 0;
+                }
+            }
+            PeopleEvent::Seen(s) => {
+                // A stamp ahead of this clock (another machine's) counts as new.
+                let age = SystemTime::now().duration_since(s.seen).map_or(0.0, |d| d.as_secs_f64());
+                if age > stale && now - sensors.old_warned >= 1.0 {
+                    warn!(
+                        "people: the sensors' data on {topic} is {age:.2} s old as it comes (over {stale} s: no data); their clock or the network is behind"
+                    );
+                    sensors.old_warned = now;
+                }
+                // Heard as of when the data was taken (its people's stamp):
+                // silent, the feed is no data the frame they are.
+                let stamp = now - age;
+                if let Ok(mut f) = feeds.get_mut(sensors.feed) {
+                    f.heard = f.heard.max(stamp);
+                }
+                let seen: Vec<String> = s.people.iter().map(|p| p.id.clone()).collect();
+                sensors.people.retain(|id, e| {
+                    let keep = seen.contains(id);
+                    if !keep {
+                        commands.entity(*e).try_despawn();
+                    }
+                    keep
+                });
+                for p in s.people {
+                    let person = Person { id: p.id.clone(), head: p.head, hands: p.hands, stamp, source: PersonSource::Sensors };
+                    let known = sensors.people.get(&p.id).copied();
+                    match known.map(|e| (e, people.get_mut(e))) {
+                        Some((_, Ok(mut existing))) => *existing = person,
+                        // Spawned this frame: there once the commands run.
+                        Some((e, Err(_))) if fresh.contains(&e) => {
+                            commands.entity(e).try_insert(person);
+                        }
+                        // New, or despawned by someone else: spawned (again).
+                        _ => {
+                            let e = commands.spawn((Name::new(format!("Person {}", p.id)), person)).id();
+                            fresh.push(e);
+                            sensors.people.insert(p.id, e);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
