@@ -259,7 +259,8 @@ fn sensors_session(domain: u16) -> cobuild_testkit::HeadlessApp {
 struct KeepDir(#[allow(dead_code)] tempfile::TempDir);
 
 /// The site's sensors over ROS 2: a sensor node on Eclipse Cyclone DDS
-/// publishing `cobuild_msgs/People` at 20 Hz (`people_sensor.py`). Until it
+/// publishing `cobuild_msgs/People` at 20 Hz (`people_sensor.py`, beside
+/// the ros crate's Cyclone peer). Until it
 /// is heard the robot is held (no data is not "nobody there"); once ana is
 /// seen far off (a `Person` where the sensor put her) the worker's Resume
 /// lets it run. Garbled messages (a head at NaN) are not data: the robot
@@ -280,7 +281,7 @@ fn the_site_sensors_people_over_ros_2_hold_and_stop_the_robot_and_their_silence_
     h.step();
     let (robot, [x, y, _]) = robot_and_tool(h.app.world_mut());
     let far = [3.0, 12.0, 1.7];
-    let script = cobuild_testkit::package_dir().join("tests/app/people_sensor.py");
+    let script = cobuild_testkit::repo_root().join("plugins/cobuild_ros/tests/ros/people_sensor.py");
     let child = std::process::Command::new(py)
         .arg(script)
         .args(["--domain", &d.to_string(), "--rate", "20"])

@@ -8,7 +8,8 @@ It prints one JSON object a line: {"ready": true} once its writer is made,
 Unix time of its last good message.
 
 Discovery is pinned to loopback unicast (no multicast) by the caller's
-CYCLONEDDS_URI.
+CYCLONEDDS_URI. (Kept beside cyclone_peer.py, whose ROS 2 types it takes; the
+app's tests run it from here.)
 """
 
 import argparse
@@ -20,28 +21,12 @@ from dataclasses import dataclass
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float64, int32, sequence, uint32
+from cyclonedds.idl.types import sequence
 from cyclonedds.pub import DataWriter
 from cyclonedds.topic import Topic
 
-
-@dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: int32
-    nanosec: uint32
-
-
-@dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time
-    frame_id: str
-
-
-@dataclass
-class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
-    x: float64
-    y: float64
-    z: float64
+# ROS 2's types, as the task peer beside this file declares them.
+from cyclone_peer import Header, Point, Time
 
 
 @dataclass
