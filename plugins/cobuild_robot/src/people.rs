@@ -243,6 +243,21 @@ fn monitor_people(
         .collect();
     // A script of people is a source of them too.
     let tracking = settings.tracking || script.is_some();
+    // The feeds gone silent, as readings with no distance to tell (never
+    // heard: an age beyond any limit, kept finite); the same for each robot.
+    let s = &settings.separation;
+    let silent: Vec<PersonReading> = feeds
+        .iter()
+        .filter(|f| s.is_stale(now - f.heard, f.source.is_remote()))
+        .map(|f| PersonReading {
+            id: f.name.clone(),
+            distance: f64::INFINITY,
+            approach: 0.0,
+            hands: false,
+            age: (now - f.heard).min(1e6),
+            remote: f.source.is_remote(),
+        })
+        .collect();
     // Trajectory seconds per second: the speeds the robot really moves at.
     let pace = playback.map_or(1.0, |p| p.playback_speed);
     for (e, root, mut m, motion) in &mut robots {
@@ -270,16 +285,7 @@ fn monitor_people(
         }
         // A feed gone silent (or garbled) is no data, whoever it last saw
         // (first: the stop names the feed, not the people it saw last).
-        let s = &settings.separation;
-        let mut silent: Vec<PersonReading> = feeds
-            .iter()
-            .map(|f| (f, now - f.heard, f.source.is_remote()))
-            .filter(|&(_, age, remote)| tracking && age > if remote { s.stale_remote } else { s.stale_local })
-            // (Never heard: an age beyond any limit, kept finite.)
-            .map(|(f, age, remote)| PersonReading { id: f.name.clone(), distance: f64::INFINITY, approach: 0.0, hands: false, age: age.min(1e6), remote })
-            .collect();
-        silent.append(&mut readings);
-        let readings = silent;
+        let readings: Vec<PersonReading> = silent.iter().cloned().chain(readings).collect();
         if let Some(transition) = m.monitor.step(dt, tracking, &readings, speed * pace) {
             info!("robot: {}{}", transition.state.line(), transition.summary());
             changed.write(SafetyChanged { robot: e, transition });

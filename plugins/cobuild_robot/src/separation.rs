@@ -160,6 +160,12 @@ impl SeparationSettings {
         }
     }
 
+    /// Whether data `age` s old (from another machine where `remote`) is
+    /// too old to count: no data.
+    pub fn is_stale(&self, age: f64, remote: bool) -> bool {
+        age > if remote { self.stale_remote } else { self.stale_local }
+    }
+
     /// What is wrong with these settings, if anything: each speed, time and
     /// distance finite and not negative; the deceleration, speeds and
     /// staleness limits above zero.
@@ -379,7 +385,7 @@ impl Monitor {
         let mut resumed = false;
         let s = &self.settings;
         // The strictest person: stale data first, then the least allowed scale.
-        let stale = people.iter().find(|p| p.age > if p.remote { s.stale_remote } else { s.stale_local });
+        let stale = people.iter().find(|p| s.is_stale(p.age, p.remote));
         let mut strictest: Option<(&PersonReading, f64)> = None;
         let mut all_clear = true;
         for p in people {

@@ -231,32 +231,6 @@ impl Drop for Bridge {
     }
 }
 
-/// Warns about dropped messages at most once a second per reason.
-struct DropLog {
-    last: Vec<(String, Instant, u64)>,
-}
-
-impl DropLog {
-    fn note(&mut self, source: &str, reason: &str) {
-        let now = Instant::now();
-        match self.last.iter_mut().find(|(r, ..)| r == reason) {
-            Some((_, at, n)) if now.duration_since(*at) < Duration::from_secs(1) => *n += 1,
-            Some((_, at, n)) => {
-                tracing::warn!(
-                    "ros: dropped a JointState on {source}: {reason} ({} more since)",
-                    *n
-                );
-                *at = now;
-                *n = 0;
-            }
-            None => {
-                tracing::warn!("ros: dropped a JointState on {source}: {reason}");
-                self.last.push((reason.to_string(), now, 0));
-            }
-        }
-    }
-}
-
 async fn timeout<T>(d: Duration, f: impl std::future::Future<Output = T>) -> Option<T> {
     let f = f.fuse();
     let t = FutureExt::fuse(async_io::Timer::after(d));
@@ -439,7 +413,7 @@ fn run(
         let joints = config.joints.clone();
         let peers = peers.clone();
         ex.spawn(async move {
-            let mut log = DropLog { last: Vec::new() };
+            let mut log = node::DropLog::new("a JointState");
             let stream = joint_states.async_stream();
             pin_mut!(stream);
             while let Some(r) = stream.next().await {

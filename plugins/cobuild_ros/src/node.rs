@@ -136,3 +136,34 @@ pub fn transient_local_qos(depth: usize) -> QosPolicies {
 pub fn status_qos() -> QosPolicies {
     latched_qos()
 }
+
+/// Warns about dropped messages (`what`: "a JointState") at most once a
+/// second per reason, with how many more came since.
+pub struct DropLog {
+    what: &'static str,
+    last: Vec<(String, std::time::Instant, u64)>,
+}
+
+impl DropLog {
+    pub fn new(what: &'static str) -> Self {
+        DropLog { what, last: Vec::new() }
+    }
+
+    /// One message from `source` dropped for `reason`.
+    pub fn note(&mut self, source: &str, reason: &str) {
+        let now = std::time::Instant::now();
+        let what = self.what;
+        match self.last.iter_mut().find(|(r, ..)| r == reason) {
+            Some((_, at, n)) if now.duration_since(*at) < std::time::Duration::from_secs(1) => *n += 1,
+            Some((_, at, n)) => {
+                tracing::warn!("ros: dropped {what} on {source}: {reason} ({} more since)", *n);
+                *at = now;
+                *n = 0;
+            }
+            None => {
+                tracing::warn!("ros: dropped {what} on {source}: {reason}");
+                self.last.push((reason.to_string(), now, 0));
+            }
+        }
+    }
+}

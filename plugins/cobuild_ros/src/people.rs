@@ -143,6 +143,7 @@ impl PeopleListener {
             let spinner = node::created(node.spinner())?;
             Ok((node, sub, spinner))
         };
+        let topic_shown = topic.clone();
         let thread = node::spawn_thread("cobuild-people", make, move |(node, sub, spinner)| {
             let ex = async_executor::LocalExecutor::new();
             ex.spawn(async move {
@@ -151,6 +152,7 @@ impl PeopleListener {
                 }
             })
             .detach();
+            let mut log = node::DropLog::new("a People message");
             let main = async {
                 let stream = sub.async_stream().fuse();
                 pin_mut!(stream);
@@ -161,11 +163,14 @@ impl PeopleListener {
                                 Ok(s) => PeopleEvent::Seen(s),
                                 Err(why) => PeopleEvent::Dropped(why),
                             },
-                            Some(Err(e)) => PeopleEvent::Dropped(format!("undecodable: {e:?}")),
+                            Some(Err(e)) => PeopleEvent::Dropped(format!("undecodable ({e:?})")),
                             None => break,
                         },
                         _ = srx.recv().fuse() => break,
                     };
+                    if let PeopleEvent::Dropped(why) = &event {
+                        log.note(&topic_shown, why);
+                    }
                     if etx.send(event).is_err() {
                         break;
                     }
@@ -216,8 +221,6 @@ pub struct SensorPeople {
     feed: Entity,
     /// The entities of the people last seen, by id.
     people: HashMap<String, Entity>,
-    /// Dropped messages since the last warning, and when that was.
-    dropped: (u64, f64),
     /// When data already too old as it came was last warned of.
     old_warned: f64,
 }
@@ -246,7 +249,6 @@ impl Plugin for SensorPeoplePlugin {
             listener,
             feed,
             people: HashMap::new(),
-            dropped: (0, f64::NEG_INFINITY),
             old_warned: f64::NEG_INFINITY,
         })
         .add_systems(Update, take_sightings.in_set(RosSystems::Receive).before(cobuild_robot::people::PeopleSystems::Monitor));
@@ -273,15 +275,8 @@ fn take_sightings(
     let mut fresh: Vec<Entity> = Vec::new();
     for event in events {
         match event {
-            PeopleEvent::Dropped(why) => {
-                let (n, at) = &mut sensors.dropped;
-                *n += 1;
-                if now - *at >= 1.0 {
-                    warn!("people: dropped a message on {topic}: {why} ({} in all since the last warning)", *n);
-                    *at = now;
-                    *n = 0;
-                }
-            }
+            // (Warned of by the listener.)
+            PeopleEvent::Dropped(_) => {}
             PeopleEvent::Seen(s) => {
                 // A stamp ahead of this clock (another machine's) counts as new.
                 let age = SystemTime::now().duration_since(s.seen).map_or(0.0, |d| d.as_secs_f64());

@@ -75,4 +75,9 @@ impl SessionJournal {
     pub fn safety(&self) -> Result<Vec<SafetyRecord>, JournalError> {
         self.lock().safety()
     }
+
+    /// Each robot's last change of its people monitor.
+    pub fn last_safety(&self) -> Result<Vec<SafetyRecord>, JournalError> {
+        self.lock().last_safety()
+    }
 }

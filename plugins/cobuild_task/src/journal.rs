@@ -425,9 +425,19 @@ impl Journal {
 
     /// The people monitors' changes, oldest first.
     pub fn safety(&self) -> Result<Vec<SafetyRecord>, JournalError> {
+        self.safety_where("ORDER BY seq")
+    }
+
+    /// Each robot's last change of its people monitor (what it was in when
+    /// the app stopped), in the order they came.
+    pub fn last_safety(&self) -> Result<Vec<SafetyRecord>, JournalError> {
+        self.safety_where("WHERE seq IN (SELECT MAX(seq) FROM safety GROUP BY robot) ORDER BY seq")
+    }
+
+    fn safety_where(&self, clause: &str) -> Result<Vec<SafetyRecord>, JournalError> {
         let sql = |source| JournalError::Sqlite { path: self.path.clone(), source };
         let mut stmt =
-            self.conn.prepare("SELECT seq, at_ms, robot, state, detail FROM safety ORDER BY seq").map_err(sql)?;
+            self.conn.prepare(&format!("SELECT seq, at_ms, robot, state, detail FROM safety {clause}")).map_err(sql)?;
         let rows = stmt
             .query_map([], |r| {
                 Ok(SafetyRecord { seq: r.get(0)?, at_ms: r.get(1)?, robot: r.get(2)?, state: r.get(3)?, detail: r.get(4)? })

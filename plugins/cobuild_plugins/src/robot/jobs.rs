@@ -257,10 +257,15 @@ fn stop_keys(
         let panel = if job.holding.as_deref() == Some(task.target.as_str()) { PanelAfter::Held } else { PanelAfter::Untouched };
         let end = TaskEnd::Interrupted { cause: InterruptCause::Worker, motion: MotionStop { during: None, panel } };
         info!("robot: {task} stopped before it started");
-        let reason = end.told(&task, &words.ends, trade).unwrap_or_default();
-        RobotLine::say(line, words.say(&words.stopped, &task, trade, &[("reason", &reason)]));
+        say_stopped(line, &words, trade, &task, &end);
         ended.write(TaskEnded { task, robot: Some(robot), end });
     }
+}
+
+/// A stopped task's line: "Stopped: " and why, as its end tells it.
+fn say_stopped(line: Mut<RobotLine>, words: &RobotWords, trade: &cobuild_task::Trade, task: &Task, end: &TaskEnd) {
+    let reason = end.told(task, &words.ends, trade).unwrap_or_default();
+    RobotLine::say(line, words.say(&words.stopped, task, trade, &[("reason", &reason)]));
 }
 
 /// The task the robot restated, while it waits for confirmation or approval.
@@ -701,15 +706,11 @@ fn close_tasks(
             .filter(|m| cancels && m.state().is_stopped())
             .and_then(|m| m.state().person().map(str::to_owned));
         let end = match cause {
-            None => match protective {
-                Some(person) => TaskEnd::Interrupted { cause: InterruptCause::PersonNear(person), motion },
-                None => TaskEnd::Interrupted { cause: InterruptCause::Worker, motion },
-            },
+            None => TaskEnd::Interrupted { cause: protective.map_or(InterruptCause::Worker, InterruptCause::PersonNear), motion },
             Some(StopCause::Interrupt(cause)) => TaskEnd::Interrupted { cause, motion },
             Some(StopCause::Fail(cause)) => TaskEnd::Failed { cause, motion: Some(motion) },
         };
-        let reason = end.told(&task, &words.ends, trade).unwrap_or_default();
-        RobotLine::say(line, words.say(&words.stopped, &task, trade, &[("reason", &reason)]));
+        say_stopped(line, &words, trade, &task, &end);
         ended.write(TaskEnded { task, robot: Some(s.robot), end });
     }
 }

@@ -67,14 +67,8 @@ pub(crate) struct StopsBeforeRestart(Option<std::collections::HashMap<String, St
 /// At start, before anything of this run is journaled: each robot's last
 /// change in the journal, where it was a protective stop.
 pub(crate) fn read_stops_before_restart(journal: Res<SessionJournal>, mut commands: Commands) {
-    let stops = match journal.safety() {
-        Ok(records) => {
-            let mut last: std::collections::HashMap<String, &str> = Default::default();
-            for r in &records {
-                last.insert(r.robot.clone(), &r.state);
-            }
-            Some(last.into_iter().filter_map(|(robot, state)| SafetyState::stop_in(state).map(|c| (robot, c))).collect())
-        }
+    let stops = match journal.last_safety() {
+        Ok(last) => Some(last.into_iter().filter_map(|r| SafetyState::stop_in(&r.state).map(|c| (r.robot, c))).collect()),
         Err(e) => {
             error!("session: {e}; whether a robot was stopped before the restart can't be known: each is held until resumed");
             None

@@ -337,3 +337,30 @@ fn a_killed_writer_loses_nothing_it_acknowledged() {
     // And the journal keeps working after the crash.
     j.append(EventKind::Approved, &last.task, "retry").unwrap();
 }
+
+/// The people monitors' changes are kept in order across a restart, and
+/// each robot's last one is there by itself (what a restart holds it in).
+#[test]
+fn each_robots_last_safety_change_is_kept_across_a_restart() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("j.sqlite");
+    let site = Site::drywall_lab();
+    {
+        let mut j = Journal::open(&path, &site).unwrap();
+        j.append_safety(1, "robot1", "RUNNING", "speed 100 %").unwrap();
+        j.append_safety(2, "robot2", "STOPPED: person ana", "speed 0 %").unwrap();
+        j.append_safety(3, "robot1", "STOPPED: no data from /cobuild/site/people", "speed 0 %").unwrap();
+        j.append_safety(4, "robot2", "SLOWED 0 % (ramping up)", "speed 0 %; resumed by the worker").unwrap();
+    }
+    let j = Journal::open(&path, &site).unwrap();
+    let all: Vec<(i64, String)> = j.safety().unwrap().into_iter().map(|r| (r.at_ms, r.robot)).collect();
+    assert_eq!(all, [(1, "robot1".into()), (2, "robot2".into()), (3, "robot1".into()), (4, "robot2".into())]);
+    let last: Vec<(String, String)> = j.last_safety().unwrap().into_iter().map(|r| (r.robot, r.state)).collect();
+    assert_eq!(
+        last,
+        [
+            ("robot1".to_string(), "STOPPED: no data from /cobuild/site/people".to_string()),
+            ("robot2".to_string(), "SLOWED 0 % (ramping up)".to_string())
+        ]
+    );
+}
