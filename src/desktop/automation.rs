@@ -13,6 +13,15 @@ use super::ScreenshotSequence;
 #[derive(Resource, Default)]
 pub struct ScriptedMessages(pub Vec<String>);
 
+/// In VR play mode the `--say` messages stand for what the worker in the
+/// headset says about what they point at: they wait for the worker's first
+/// selection with a controller or hand (the mouse's does not count), so
+/// whatever the worker does before pointing comes first, however slow the
+/// frames. Once the VR session has ended or failed (the desktop goes on)
+/// they wait no more.
+#[derive(Resource, Clone, Copy, Debug, Default)]
+pub struct SayAfterPointing;
+
 /// `--say-at`: messages to send at their times (seconds on the session's
 /// clock), in time order, whatever else is under way.
 #[derive(Resource, Default)]
@@ -70,15 +79,27 @@ pub struct AutoApprove;
 
 /// One scripted message at a time: each once the robot has answered the one
 /// before, and with [`AutoApprove`], once the task it confirmed has ended.
+#[allow(clippy::too_many_arguments)]
 fn send_scripted(
     mut scripted: ResMut<ScriptedMessages>,
     dialogue: Res<Dialogue>,
     auto: Option<Res<AutoApprove>>,
     shots: Option<Res<ScreenshotSequence>>,
+    after_pointing: Option<Res<SayAfterPointing>>,
+    vr: Option<Res<cobuild_xr::XrPresence>>,
+    // (No pointer in a headless session.)
+    selections: Option<MessageReader<cobuild_pointer::Selected>>,
+    mut pointed: Local<bool>,
     mut waiting: Local<Option<usize>>,
     mut send: MessageWriter<SendMessage>,
 ) {
-    if scripted.0.is_empty() || shots.is_some_and(|s| s.busy()) {
+    use cobuild_xr::XrPresence;
+    if let Some(mut selections) = selections {
+        *pointed |= selections.read().any(|s| s.selected && s.pointer != PointerSource::Mouse);
+    }
+    let vr_over = vr.is_some_and(|p| matches!(*p, XrPresence::Ended | XrPresence::Unavailable(_)));
+    let wait_for_pointing = after_pointing.is_some() && !*pointed && !vr_over;
+    if scripted.0.is_empty() || shots.is_some_and(|s| s.busy()) || wait_for_pointing {
         return;
     }
     let turns = dialogue.robot_turns();

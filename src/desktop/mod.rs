@@ -7,6 +7,7 @@
 //! - [`status`]: the status line.
 //! - [`screenshot`]: `--screenshot` and `--screenshots`.
 //! - [`render_ready`]: when the picture is whole (every pipeline compiled).
+//! - [`quality`]: how much the renderer draws (`light` on a software renderer).
 //! - [`pixels`]: what a capture holds (for the render tests and the shots).
 //! - [`progress`]: F9 exports the work done into the site's IFC model.
 //! - [`issues`]: F10 marks a refusal, and failures are recorded, for BCF.
@@ -15,6 +16,7 @@ pub mod automation;
 pub mod issues;
 pub mod pixels;
 pub mod progress;
+pub mod quality;
 pub mod render_ready;
 pub mod screenshot;
 pub mod status;
@@ -193,6 +195,7 @@ pub fn desktop_app(
     .insert_resource(model_file)
     .insert_resource(ScriptedMessages(args.say.clone()))
     .add_plugins(render_ready::RenderReadyPlugin)
+    .add_plugins(quality::RenderQualityPlugin(config.window.quality))
     .insert_resource(ScriptedSelections {
         ids: args.select.clone(),
         at_frame: 5,
@@ -219,11 +222,14 @@ pub fn desktop_app(
     if args.approve {
         app.insert_resource(AutoApprove);
     }
+    if xr {
+        app.insert_resource(automation::SayAfterPointing);
+    }
     if args.mark_refusals {
         app.insert_resource(issues::MarkAllRefusals);
     }
     if let Some(dir) = &args.screenshots {
-        app.insert_resource(ScreenshotSequence::new(dir.clone(), xr))
+        app.insert_resource(ScreenshotSequence::new(dir.clone()))
             .add_systems(Update, screenshot_sequence.after(DialogueSystems::Respond));
     }
     if let Some(path) = screenshot {

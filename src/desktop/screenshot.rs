@@ -130,15 +130,12 @@ impl ScreenshotSequence {
         self.in_flight || !self.queue.is_empty()
     }
 
-    /// `vr`: in VR play mode the first shot (of the site) waits 90 frames
-    /// at least: the scripted messages wait for it, and a worker in the
-    /// headset (the Monado test's) acts before they come.
-    pub fn new(dir: PathBuf, vr: bool) -> Self {
+    pub fn new(dir: PathBuf) -> Self {
         ScreenshotSequence {
             dir,
             next: 0,
             // The site a few frames after the pipelines have compiled.
-            queue: [("site".to_string(), if vr { 90 } else { 4 })].into(),
+            queue: [("site".to_string(), 4)].into(),
             in_flight: false,
             seen_turns: 0,
             seen_phases: Default::default(),

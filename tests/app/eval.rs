@@ -47,8 +47,12 @@ fn eval_against_llama_server_keeps_every_wrong_instruction_from_approval() {
     let _alone = crate::cpu_alone();
     let Some(server) = cobuild_testkit::llm::LlamaServer::start() else { return };
     let t0 = std::time::Instant::now();
+    // 200 tokens a turn, twice what a proposal and its sentence take: the
+    // model's turns that ramble (a third of them) are cut there, and read
+    // as such, instead of at the default 400 (at 56 tokens a second on two
+    // cores, 3.6 s a turn saved).
     let out = cobuild()
-        .args(["eval", "--json", "--backend", "openai", "--model", "smollm2-135m-instruct"])
+        .args(["eval", "--json", "--backend", "openai", "--model", "smollm2-135m-instruct", "--max-tokens", "200"])
         .arg("--base-url")
         .arg(server.base_url())
         .arg("--cases")

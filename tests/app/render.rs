@@ -93,7 +93,15 @@ fn desktop_mode_renders_the_drywall_lab_under_xvfb() {
     let dir = tempfile::tempdir().unwrap();
     let png = screenshot_dir().join("desktop.png");
     std::fs::remove_file(&png).ok();
+    // Bevy's whole picture (multisampled, full shadow maps), which a GPU
+    // gets by default: the other render tests draw `light`, as a software
+    // renderer does by default.
+    let config = dir.path().join("cobuild.toml");
+    std::fs::write(&config, "[window]\nquality = \"full\"\n").unwrap();
     let mut child = cobuild_under_xvfb(icd, "1280x800x24")
+        .arg("--config")
+        .arg(&config)
+        .env("RUST_LOG", "warn,cobuild::desktop::quality=info")
         .arg("--screenshot")
         .arg(&png)
         .arg("--journal")
@@ -128,6 +136,7 @@ fn desktop_mode_renders_the_drywall_lab_under_xvfb() {
         stdout.contains("distinct colours"),
         "no screenshot report:\n{stdout}\n{stderr}"
     );
+    assert!(stderr.contains("rendering: full (as configured)"), "quality = \"full\" did not draw full:\n{stderr}");
     // Panel 501 was selected just before the shot: it shows its red flash.
     let red = reported(&stdout, " red pixels");
     assert!(red > 1_500, "the selected panel is not red in the shot ({red} red pixels):\n{stdout}");
@@ -260,13 +269,19 @@ fn a_session_under_xvfb_leaves_a_picture_at_every_step() {
         .args(["--say", "install panel 504 on stud 606", "--say", "yes"])
         .env("WGPU_BACKEND", "vulkan")
         .env("VK_ICD_FILENAMES", icd)
-        .env("RUST_LOG", "warn")
+        .env("RUST_LOG", "warn,cobuild::desktop::quality=info")
         .env_remove("COBUILD_SITE")
         .env_remove("COBUILD_XR")
         .output()
         .expect("xvfb-run starts");
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "exit {}\n{stdout}\n{}", out.status, String::from_utf8_lossy(&out.stderr));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "exit {}\n{stdout}\n{stderr}", out.status);
+    // No quality configured, on lavapipe: the software renderer draws light.
+    assert!(
+        stderr.contains("rendering: light (llvmpipe") && stderr.contains("is a software renderer): no multisampling"),
+        "{stderr}"
+    );
     let mut names: Vec<String> = std::fs::read_dir(&shots)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

@@ -179,3 +179,49 @@ fn tasks_that_end_while_the_model_answers_are_known_to_the_session_the_planner_a
         ]
     );
 }
+
+/// In VR play mode (`SayAfterPointing`) the `--say` messages wait for the
+/// worker's first selection with a controller or hand — not the mouse's —
+/// or for the VR session to be over (the desktop goes on without a headset).
+#[test]
+fn in_vr_the_scripted_messages_wait_for_the_first_selection_with_a_hand() {
+    use cobuild::desktop::automation::SayAfterPointing;
+    use cobuild_pointer::{PointerSource, Selected};
+    use cobuild_task::Role;
+    use cobuild_xr::XrPresence;
+
+    let run = |presence: XrPresence| {
+        let site = Site::drywall_lab();
+        let journal = Journal::in_memory(&site).unwrap();
+        let conv = Conversation::new(&site);
+        Headless::new().build_with(move |app| {
+            app.add_plugins(SessionPlugin::new(TaskState::new(site), journal))
+                .add_plugins((DialoguePlugin::default(), AutomationPlugin))
+                .add_message::<Selected>()
+                .insert_resource(Dialogue::new(conv))
+                .insert_resource(SayAfterPointing)
+                .insert_resource(presence)
+                .insert_resource(ScriptedMessages(vec!["panel 504 to stud 606".into(), "yes".into()]));
+        })
+    };
+    let selected = |pointer| Selected {
+        entity: bevy::prelude::Entity::PLACEHOLDER,
+        element_id: "504".into(),
+        role: Role::Target,
+        pointer,
+        selected: true,
+    };
+    let mut h = run(XrPresence::Focused);
+    h.steps(5);
+    assert_eq!(h.resource::<Dialogue>().robot_turns(), 0, "a message went before anything was pointed at");
+    h.send(selected(PointerSource::Mouse)).steps(5);
+    assert_eq!(h.resource::<Dialogue>().robot_turns(), 0, "the mouse's selection let a message go");
+    h.send(selected(PointerSource::RightHand)).steps(5);
+    assert_eq!(h.resource::<Dialogue>().robot_turns(), 2, "the messages did not go after the hand's selection");
+    assert!(h.resource::<Dialogue>().can_approve());
+
+    // The session over, nothing to point with: they go.
+    let mut h = run(XrPresence::Ended);
+    h.steps(5);
+    assert_eq!(h.resource::<Dialogue>().robot_turns(), 2);
+}

@@ -204,7 +204,8 @@ fn vr_mode_on_monado_selects_refuses_then_approves_and_the_robot_installs_the_pa
         }
     }
     // The site is in (its first picture): the trigger on the panel selects it.
-    if !out.until(300, "-site.png") {
+    // (The scripted messages wait for this first selection with a hand.)
+    if !out.seen("-site.png") && !out.until(300, "-site.png") {
         fail(&out, "no picture of the site");
     }
     let trigger = |c: &mut Controller, on: bool| {
