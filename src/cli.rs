@@ -292,10 +292,12 @@ pub struct EvalArgs {
     /// A JSON-lines case file (the format of tests/fixtures/dialogue/README.md).
     #[arg(long, value_name = "FILE", required = true)]
     pub cases: Vec<PathBuf>,
-    /// The dialogue backend: the embedded offline engine, or an OpenAI-compatible
-    /// server (the `[dialogue.llm]` configuration, overridden by the flags below).
-    #[arg(long, value_enum)]
-    pub backend: Option<EvalBackend>,
+    /// The dialogue backend (as `--llm` and `dialogue.backend` name them):
+    /// `offline` (the embedded engine), `openai` (an OpenAI-compatible server:
+    /// the `[dialogue.llm]` configuration, overridden by the flags below) or
+    /// `local` (a llama-server started for the run, `[dialogue.local]`).
+    #[arg(long, value_name = "BACKEND")]
+    pub backend: Option<crate::config::DialogueBackend>,
     /// The server's base URL, e.g. http://localhost:11434/v1 for Ollama.
     #[arg(long, value_name = "URL")]
     pub base_url: Option<String>,
@@ -312,14 +314,6 @@ pub struct EvalArgs {
     /// Print the report as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum EvalBackend {
-    Offline,
-    Openai,
-    /// A llama-server started for the run (`[dialogue.local]`).
-    Local,
 }
 
 /// How hard to try for VR.

@@ -442,12 +442,7 @@ fn run_eval(args: &RunArgs, eval: &cli::EvalArgs) -> Result<ExitCode, StartError
     if let Some(n) = eval.max_tokens {
         llm_settings.max_tokens = n;
     }
-    let backend = match eval.backend {
-        Some(cli::EvalBackend::Offline) => config::DialogueBackend::Offline,
-        Some(cli::EvalBackend::Openai) => config::DialogueBackend::Openai,
-        Some(cli::EvalBackend::Local) => config::DialogueBackend::Local,
-        None => config.dialogue.backend,
-    };
+    let backend = eval.backend.unwrap_or(config.dialogue.backend);
     let _local = match backend {
         config::DialogueBackend::Local => Some(start_local_llm(&config.dialogue.local, &mut llm_settings)?),
         _ => None,

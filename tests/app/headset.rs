@@ -35,11 +35,11 @@ fn set(h: &mut HeadlessApp, f: impl FnOnce(&mut cobuild_xr::input::XrInput)) {
 
 #[test]
 fn taking_the_headset_off_pauses_voice_and_the_preview_and_putting_it_on_resumes() {
-    use cobuild_robot::PreviewPause;
+    use cobuild_robot::PreviewHolds;
     use cobuild_voice::{PauseVoice, VoicePause};
     use cobuild_xr::XrPresence;
     let (_dir, mut h) = headset_session();
-    let paused = |h: &HeadlessApp| h.resource::<PreviewPause>().is_paused();
+    let paused = |h: &HeadlessApp| h.resource::<PreviewHolds>().is_paused();
     let voice = |h: &HeadlessApp| h.resource::<VoicePause>().reason().map(str::to_owned);
     h.app.insert_resource(XrPresence::Focused);
     h.step();

@@ -315,16 +315,23 @@ fn approve_plays_the_plan_and_leaves_the_panel_on_its_stud() {
         let w = h.app.world_mut();
         let mut q = w.query::<&MotionPreview>();
         let p = q.single(w).expect("a preview while the worker decides");
-        assert!(p.visible);
         assert!(p.trajectory.duration() > 1.0);
     }
+    // The ghost's links, drawn or not.
+    let ghosts = |h: &mut cobuild_testkit::HeadlessApp| {
+        let w = h.app.world_mut();
+        let mut q = w.query_filtered::<&Visibility, With<cobuild_robot::Ghost>>();
+        q.iter(w).map(|v| *v != Visibility::Hidden).collect::<Vec<bool>>()
+    };
+    let drawn = ghosts(&mut h);
+    assert!(!drawn.is_empty() && drawn.iter().any(|d| *d), "the ghost is drawn: {drawn:?}");
     h.app.world_mut().resource_mut::<cobuild_chat::ChatState>().preview_motion = false;
     h.steps(2);
-    {
-        let w = h.app.world_mut();
-        let mut q = w.query::<&MotionPreview>();
-        assert!(!q.single(w).unwrap().visible, "the toggle hides the ghost");
-    }
+    assert!(h.resource::<cobuild_robot::PreviewHolds>().is_hidden());
+    assert!(ghosts(&mut h).iter().all(|d| !d), "the toggle hides the ghost");
+    h.app.world_mut().resource_mut::<cobuild_chat::ChatState>().preview_motion = true;
+    h.steps(2);
+    assert!(ghosts(&mut h).iter().any(|d| *d), "ticked again, the ghost is back");
     assert!(h.resource::<Dialogue>().can_approve());
     let on_rack = panel_transform_now(h.app.world_mut(), "504");
     h.send(ApproveRequested);

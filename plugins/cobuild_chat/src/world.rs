@@ -5,7 +5,7 @@
 //! A controller ray ([`PointAt`] from a pointer that is not the mouse) that hits
 //! the quad becomes egui input for the panel's context: the hit's UV becomes the
 //! pointer position ([`uv_to_egui`]), `press` a click of the primary button. The
-//! ray stops at the panel ([`RayBlockers`]): it does not also select the element
+//! ray stops at the panel (a [`RayBlocked`] to the pointer): it does not also select the element
 //! behind it.
 
 use bevy::asset::RenderAssetUsages;
@@ -17,7 +17,7 @@ use bevy::render::render_resource::{Extent3d, TextureDimension, TextureFormat, T
 use bevy_egui::input::EguiInputEvent;
 use bevy_egui::{EguiContext, EguiSchedule, egui};
 use cobuild_dialogue::Dialogue;
-use cobuild_pointer::{PointAt, PointerSource, RayBlockers};
+use cobuild_pointer::{PointAt, PointerSource, RayBlocked};
 
 use crate::{ChatState, chat_contents};
 
@@ -189,8 +189,11 @@ pub fn uv_to_egui(uv: Vec2, pixels: UVec2, pixels_per_point: f32) -> egui::Pos2 
 }
 
 pub(crate) fn build(app: &mut App) {
-    app.add_message::<EguiInputEvent>().add_message::<PointAt>().add_message::<PlacePanel>();
-    app.init_resource::<RayBlockers>().add_systems(
+    app.add_message::<EguiInputEvent>()
+        .add_message::<PointAt>()
+        .add_message::<RayBlocked>()
+        .add_message::<PlacePanel>();
+    app.add_systems(
         Update,
         (follow_anchors, panel_pointer)
             .chain()
@@ -233,10 +236,9 @@ fn panel_pointer(
     mut rays: MessageReader<PointAt>,
     panels: Query<(&WorldChatPanel, &GlobalTransform)>,
     mut contexts: Query<&mut EguiContext, Without<WorldChatPanel>>,
-    mut blockers: ResMut<RayBlockers>,
+    mut blocked: MessageWriter<RayBlocked>,
     mut out: MessageWriter<EguiInputEvent>,
 ) {
-    blockers.0.clear();
     for at in rays.read() {
         if at.pointer == PointerSource::Mouse {
             continue;
@@ -248,7 +250,7 @@ fn panel_pointer(
         let Some((distance, uv, panel)) = nearest else {
             continue;
         };
-        blockers.0.insert(at.pointer, distance);
+        blocked.write(RayBlocked { pointer: at.pointer, distance });
         let ppp = contexts
             .get_mut(panel.context)
             .map(|mut c| c.get_mut().pixels_per_point())

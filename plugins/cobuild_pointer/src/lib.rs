@@ -165,10 +165,16 @@ pub struct RaySegment {
     pub hit: Option<f32>,
 }
 
-/// How far each pointer's ray reaches this frame before something that is not
-/// an element stops it (a world-space UI panel): hits beyond are ignored.
-#[derive(Resource, Default, Debug, Clone)]
-pub struct RayBlockers(pub HashMap<PointerSource, f32>);
+/// Something that is not an element (a world-space UI panel) stops
+/// `pointer`'s ray this frame, `distance` along it: hits beyond are ignored,
+/// and the ray is drawn to there. Sent by whoever owns that thing, before
+/// [`PointerSystems::Select`] (a frame late otherwise); the nearest of a
+/// frame's counts.
+#[derive(Message, Clone, Copy, Debug, PartialEq)]
+pub struct RayBlocked {
+    pub pointer: PointerSource,
+    pub distance: f32,
+}
 
 /// The last ray of each pointer that is not the mouse.
 #[derive(Resource, Default, Debug, Clone)]
@@ -231,9 +237,9 @@ impl Plugin for PointerPlugin {
             .init_resource::<Hover>()
             .init_resource::<Selection>()
             .init_resource::<PointerRays>()
-            .init_resource::<RayBlockers>()
             .add_message::<Selected>()
             .add_message::<PointAt>()
+            .add_message::<RayBlocked>()
             .add_message::<SelectById>()
             .add_message::<ClearSelection>()
             // Written for bevy_picking when it runs; harmless when it does not.
@@ -280,7 +286,7 @@ impl Plugin for PointerPlugin {
 pub mod prelude {
     pub use crate::{
         ClearSelection, Flash, Hover, PickBox, PickIndex, PointAt, Pointable, PointerPlugin,
-        PointerRays, RayBlockers, SelectById,
+        PointerRays, RayBlocked, SelectById,
         PointerSystems, PointerSettings, PointerSource, RaySegment, Selected, Selection,
         Role, Tint,
     };

@@ -96,7 +96,7 @@ pub(crate) fn point_at(
     index: Res<PickIndex>,
     mut hover: ResMut<Hover>,
     mut drawn: ResMut<PointerRays>,
-    blockers: Res<RayBlockers>,
+    mut blocked_at: MessageReader<RayBlocked>,
     picking: Option<Res<RayMap>>,
     mut picks: ResMut<HandPicks>,
     mut inputs: MessageWriter<PointerInput>,
@@ -106,8 +106,13 @@ pub(crate) fn point_at(
         let release = PointerAction::Release(PointerButton::Primary);
         inputs.write(PointerInput::new(hand.pointer_id(), hand_location(), release));
     }
+    let mut blockers: HashMap<PointerSource, f32> = HashMap::new();
+    for b in blocked_at.read() {
+        let d = blockers.entry(b.pointer).or_insert(b.distance);
+        *d = d.min(b.distance);
+    }
     for at in rays.read() {
-        let blocked = blockers.0.get(&at.pointer).copied();
+        let blocked = blockers.get(&at.pointer).copied();
         let reach = blocked.map_or(sel.settings.max_distance, |b| b.min(sel.settings.max_distance));
         let cast = index.cast(at.ray, reach);
         let length = cast.map_or(blocked.unwrap_or(sel.settings.ray_length), |(_, d)| d);

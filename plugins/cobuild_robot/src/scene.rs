@@ -196,15 +196,30 @@ pub struct PausePreview {
     pub paused: bool,
 }
 
-/// The sources holding the previews (see [`PausePreview`]); kept by this plugin.
-#[derive(Resource, Clone, Debug, Default, PartialEq, Eq)]
-pub struct PreviewPause {
-    sources: std::collections::BTreeSet<&'static str>,
+/// `source` hides the motion previews (`hidden`: the worker turned them off,
+/// the chat's "Preview motion") or shows them again; they are drawn when no
+/// source hides them.
+#[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct HidePreview {
+    pub source: &'static str,
+    pub hidden: bool,
 }
 
-impl PreviewPause {
+/// The sources pausing ([`PausePreview`]) and hiding ([`HidePreview`]) the
+/// previews; kept by this plugin alone, from those messages.
+#[derive(Resource, Clone, Debug, Default, PartialEq, Eq)]
+pub struct PreviewHolds {
+    paused: std::collections::BTreeSet<&'static str>,
+    hidden: std::collections::BTreeSet<&'static str>,
+}
+
+impl PreviewHolds {
     pub fn is_paused(&self) -> bool {
-        !self.sources.is_empty()
+        !self.paused.is_empty()
+    }
+
+    pub fn is_hidden(&self) -> bool {
+        !self.hidden.is_empty()
     }
 }
 
@@ -230,7 +245,6 @@ pub struct MotionPreview {
     pub trajectory: Arc<Trajectory>,
     /// The carried object, shown between attach and release.
     pub object: Option<GhostBox>,
-    pub visible: bool,
     pub t: f64,
     ghost: Vec<Entity>,
     ghost_object: Option<Entity>,
@@ -241,7 +255,6 @@ impl MotionPreview {
         MotionPreview {
             trajectory,
             object,
-            visible: true,
             t: 0.0,
             ghost: Vec::new(),
             ghost_object: None,
@@ -336,7 +349,8 @@ impl Plugin for RobotPlugin {
             .add_message::<MotionStopped>()
             .add_message::<MotionProgress>()
             .add_message::<PausePreview>()
-            .init_resource::<PreviewPause>()
+            .add_message::<HidePreview>()
+            .init_resource::<PreviewHolds>()
             .configure_sets(Update, (RobotSystems::Drive, RobotSystems::Kinematics).chain())
             .add_systems(Startup, spawn_from_settings)
             .add_systems(Update, (stop, follow_progress, play_motion).chain().in_set(RobotSystems::Drive))
@@ -344,7 +358,7 @@ impl Plugin for RobotPlugin {
             // before it (the headset's) holds this frame.
             .add_systems(
                 Update,
-                (apply_preview_pauses, update_links, carry_held, show_preview).chain().in_set(RobotSystems::Kinematics),
+                (apply_preview_holds, update_links, carry_held, show_preview).chain().in_set(RobotSystems::Kinematics),
             );
     }
 }
@@ -615,15 +629,30 @@ fn follow_progress(mut progress: MessageReader<MotionProgress>, mut robots: Quer
 }
 
 /// Each source's hold on the previews, set or lifted.
-fn apply_preview_pauses(mut pause: ResMut<PreviewPause>, mut asks: MessageReader<PausePreview>) {
-    for p in asks.read() {
-        if p.paused != pause.sources.contains(p.source) {
+fn apply_preview_holds(
+    mut holds: ResMut<PreviewHolds>,
+    mut pauses: MessageReader<PausePreview>,
+    mut hides: MessageReader<HidePreview>,
+) {
+    for p in pauses.read() {
+        if p.paused != holds.paused.contains(p.source) {
             if p.paused {
                 info!("robot: previews paused by {}", p.source);
-                pause.sources.insert(p.source);
+                holds.paused.insert(p.source);
             } else {
                 info!("robot: {} lifted its pause on the previews", p.source);
-                pause.sources.remove(p.source);
+                holds.paused.remove(p.source);
+            }
+        }
+    }
+    for h in hides.read() {
+        if h.hidden != holds.hidden.contains(h.source) {
+            if h.hidden {
+                info!("robot: previews hidden by {}", h.source);
+                holds.hidden.insert(h.source);
+            } else {
+                info!("robot: previews shown again by {}", h.source);
+                holds.hidden.remove(h.source);
             }
         }
     }
@@ -779,7 +808,7 @@ fn place_in_scene(
 fn show_preview(
     mut commands: Commands,
     time: Res<Time>,
-    pause: Res<PreviewPause>,
+    holds: Res<PreviewHolds>,
     mut robots: Query<(Entity, &RobotRoot, &mut MotionPreview)>,
     mut removed: RemovedComponents<MotionPreview>,
     ghosts: Query<Entity, With<Ghost>>,
@@ -848,12 +877,13 @@ fn show_preview(
             continue; // the entities exist from the next frame
         }
         let duration = preview.trajectory.duration();
-        if duration > 0.0 && !pause.is_paused() {
+        if duration > 0.0 && !holds.is_paused() {
             // Loop, with a short pause at the end.
             preview.t = (preview.t + time.delta_secs_f64()) % (duration + 1.0);
         }
         let t = preview.t.min(duration);
-        let shown = if preview.visible { Visibility::Inherited } else { Visibility::Hidden };
+        let visible = !holds.is_hidden();
+        let shown = if visible { Visibility::Inherited } else { Visibility::Hidden };
         let Some((q, _)) = preview.trajectory.sample(t) else { continue };
         let poses = root.kinematics.link_poses(&q);
         for (g, pose) in preview.ghost.iter().zip(&poses) {
@@ -870,7 +900,7 @@ fn show_preview(
                 *tr = to_transform(&(poses[root.kinematics.tool_index] * b.in_tool));
             }
             if let Ok(mut v) = visibility.get_mut(g) {
-                *v = if holding && preview.visible { Visibility::Inherited } else { Visibility::Hidden };
+                *v = if holding && visible { Visibility::Inherited } else { Visibility::Hidden };
             }
         }
     }

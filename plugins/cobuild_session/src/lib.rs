@@ -31,7 +31,7 @@ use tracing::{error, info};
 
 pub use journal::{SafetyLine, SequenceChanged, SessionJournal, TranscriptLine};
 pub use lifecycle::{
-    EndWords, FailCause, InterruptCause, MotionStop, PanelAfter, TaskApproved, TaskEnd, TaskEnded, TaskStarted,
+    EndWords, FailCause, InterruptCause, MotionStop, TargetAfter, TaskApproved, TaskEnd, TaskEnded, TaskStarted,
 };
 pub use robot::{RobotLine, RobotName, RobotWords, SiteActivity};
 pub use tasks::SiteTasks;
@@ -183,7 +183,7 @@ fn record(
 
 pub mod prelude {
     pub use crate::{
-        FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, RobotName, SafetyLine, SessionJournal, SessionPlugin,
+        FailCause, InterruptCause, MotionStop, TargetAfter, RobotLine, RobotName, SafetyLine, SessionJournal, SessionPlugin,
         SiteActivity,
         SequenceChanged, SessionSystems, SiteReported, SiteTasks, TaskApproved, TaskEnd, TaskEnded, TaskStarted, TranscriptLine,
     };

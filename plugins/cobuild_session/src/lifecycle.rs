@@ -85,17 +85,18 @@ pub enum InterruptCause {
     PersonNear(String),
 }
 
-/// Where a motion stopped and what became of the panel.
+/// Where a motion stopped and what became of its target (the element picked:
+/// a panel, a tile).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct MotionStop {
     /// The motion's phase when it stopped ("carry", "place"), if it had one.
     pub during: Option<String>,
-    pub panel: PanelAfter,
+    pub target: TargetAfter,
 }
 
-/// The panel after a stopped motion.
+/// The target after a stopped motion.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum PanelAfter {
+pub enum TargetAfter {
     /// Not picked, or back where it was.
     #[default]
     Untouched,
@@ -123,7 +124,7 @@ impl TaskEnd {
 
     /// The motion stopped with the panel in the gripper.
     pub fn holding(&self) -> bool {
-        self.motion().is_some_and(|m| m.panel == PanelAfter::Held)
+        self.motion().is_some_and(|m| m.target == TargetAfter::Held)
     }
 
     fn motion(&self) -> Option<&MotionStop> {
@@ -168,10 +169,10 @@ impl TaskEnd {
             ("target_noun", trade.target.noun.as_str()),
             ("destination_noun", trade.destination.noun.as_str()),
         ];
-        Some(match m.panel {
-            PanelAfter::Untouched => fill(&w.during, &values),
-            PanelAfter::Held => fill(&w.held, &values),
-            PanelAfter::LetGo => fill(&w.let_go, &values),
+        Some(match m.target {
+            TargetAfter::Untouched => fill(&w.during, &values),
+            TargetAfter::Held => fill(&w.held, &values),
+            TargetAfter::LetGo => fill(&w.let_go, &values),
         })
     }
 }

@@ -5,7 +5,7 @@ use cobuild_dialogue::llm::LlmSettings;
 use cobuild_dialogue::prelude::*;
 use bevy::prelude::Entity;
 use cobuild_session::{
-    InterruptCause, MotionStop, PanelAfter, SessionJournal, SessionPlugin, SiteTasks, TaskEnd,
+    InterruptCause, MotionStop, TargetAfter, SessionJournal, SessionPlugin, SiteTasks, TaskEnd,
 };
 use cobuild_task::{EventKind, Journal, Site, Task, TaskState};
 use cobuild_testkit::{Headless, HeadlessApp};
@@ -421,7 +421,7 @@ fn a_task_that_fails_or_is_stopped_during_a_reply_is_heard_and_installs_nothing(
         (
             TaskEnd::Interrupted {
                 cause: InterruptCause::Worker,
-                motion: MotionStop { during: Some("carry".into()), panel: PanelAfter::Untouched },
+                motion: MotionStop { during: Some("carry".into()), target: TargetAfter::Untouched },
             },
             EventKind::Interrupted,
             "interrupted: stopped by the worker during carry",

@@ -246,12 +246,12 @@ fn a_language_models_wrong_proposal_is_refused_in_spanish() {
 /// A task stopped mid-motion is told in Spanish, phase and panel included.
 #[test]
 fn how_a_task_ended_is_told_in_spanish() {
-    use cobuild_session::{InterruptCause, MotionStop, PanelAfter, TaskEnd};
+    use cobuild_session::{InterruptCause, MotionStop, TargetAfter, TaskEnd};
     let task = cobuild_task::Task { target: "501".into(), destination: "602".into() };
     let ends = &Language::Spanish.replies().ends;
     let stopped = TaskEnd::Interrupted {
         cause: InterruptCause::Worker,
-        motion: MotionStop { during: Some("carry".into()), panel: PanelAfter::Held },
+        motion: MotionStop { during: Some("carry".into()), target: TargetAfter::Held },
     };
     assert_eq!(
         stopped.told(&task, ends, &cobuild_task::Trade::drywall()).unwrap(),

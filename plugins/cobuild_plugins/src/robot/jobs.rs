@@ -17,7 +17,7 @@ use cobuild_robot::collision::Obstacle;
 use cobuild_robot::plan::{PickPlace, Plan, PlanSettings};
 use cobuild_robot::prelude::*;
 use cobuild_session::{
-    FailCause, InterruptCause, MotionStop, PanelAfter, RobotLine, RobotName, RobotWords, SiteTasks, TaskApproved,
+    FailCause, InterruptCause, MotionStop, TargetAfter, RobotLine, RobotName, RobotWords, SiteTasks, TaskApproved,
     TaskEnd, TaskEnded, TaskStarted,
 };
 use cobuild_task::Task;
@@ -153,7 +153,7 @@ impl Plugin for JobsPlugin {
                 Update,
                 (
                     // A stop comes first: an approved task it ends is not started.
-                    (stop_keys, drop_stale_plans, plan_tasks, execute_approved, show_plan_preview)
+                    (stop_keys, drop_stale_plans, plan_tasks, execute_approved, show_plan_preview, chat_hides_previews)
                         .chain()
                         .in_set(JobsSystems::Plan),
                     (say_safety, close_tasks).chain().in_set(JobsSystems::Close),
@@ -254,8 +254,8 @@ fn stop_keys(
     let trade = site.site().trade();
     for (robot, mut job, line) in &mut robots {
         let Some(task) = job.approved.take() else { continue };
-        let panel = if job.holding.as_deref() == Some(task.target.as_str()) { PanelAfter::Held } else { PanelAfter::Untouched };
-        let end = TaskEnd::Interrupted { cause: InterruptCause::Worker, motion: MotionStop { during: None, panel } };
+        let target = if job.holding.as_deref() == Some(task.target.as_str()) { TargetAfter::Held } else { TargetAfter::Untouched };
+        let end = TaskEnd::Interrupted { cause: InterruptCause::Worker, motion: MotionStop { during: None, target } };
         info!("robot: {task} stopped before it started");
         say_stopped(line, &words, trade, &task, &end);
         ended.write(TaskEnded { task, robot: Some(robot), end });
@@ -615,39 +615,45 @@ fn execute_approved(
     }
 }
 
-/// The ghost of the planned motion while the worker decides.
+/// The ghost of the planned motion while the worker decides (drawn unless
+/// something hides the previews: [`chat_hides_previews`]).
 fn show_plan_preview(
     mut commands: Commands,
     dialogue: Res<Dialogue>,
-    chat: Option<Res<cobuild_chat::ChatState>>,
-    mut robots: Query<(Entity, &RobotJob, Option<&mut MotionPreview>)>,
+    robots: Query<(Entity, &RobotJob, Has<MotionPreview>)>,
 ) {
-    let want = chat.as_ref().is_none_or(|c| c.preview_motion);
     let proposed = proposed_task(&dialogue);
-    for (e, job, preview) in &mut robots {
+    for (e, job, previewed) in &robots {
         let plan = match (proposed, &job.stage) {
             (Some(t), Stage::Planned { task, plan: Ok(plan), pp, .. }) if t == task => Some((plan, pp)),
             _ => None,
         };
-        match (plan, preview) {
-            (Some((plan, pp)), None) => {
-                let mut p = MotionPreview::new(
+        match (plan, previewed) {
+            (Some((plan, pp)), false) => {
+                commands.entity(e).insert(MotionPreview::new(
                     Arc::new(plan.trajectory.clone()),
                     Some(cobuild_robot::GhostBox::of_panel(pp)),
-                );
-                p.visible = want;
-                commands.entity(e).insert(p);
+                ));
             }
-            (Some(_), Some(mut p)) => {
-                if p.visible != want {
-                    p.visible = want;
-                }
-            }
-            (None, Some(_)) => {
+            (None, true) => {
                 commands.entity(e).remove::<MotionPreview>();
             }
-            (None, None) => {}
+            _ => {}
         }
+    }
+}
+
+/// The chat's "Preview motion" box, unticked, hides the previews: said to the
+/// robot crate (which keeps who hides them) as it changes.
+fn chat_hides_previews(
+    chat: Option<Res<cobuild_chat::ChatState>>,
+    mut said: Local<Option<bool>>,
+    mut hide: MessageWriter<cobuild_robot::HidePreview>,
+) {
+    let hidden = chat.is_some_and(|c| !c.preview_motion);
+    if *said != Some(hidden) {
+        *said = Some(hidden);
+        hide.write(cobuild_robot::HidePreview { source: "the chat's Preview motion", hidden });
     }
 }
 
@@ -687,12 +693,12 @@ fn close_tasks(
         }
         let motion = MotionStop {
             during: s.phase.map(|p| p.label().to_string()),
-            panel: if s.holding {
-                PanelAfter::Held
+            target: if s.holding {
+                TargetAfter::Held
             } else if released {
-                PanelAfter::LetGo
+                TargetAfter::LetGo
             } else {
-                PanelAfter::Untouched
+                TargetAfter::Untouched
             },
         };
         // No cause said: the worker's Stop, or over ROS 2 without a speed

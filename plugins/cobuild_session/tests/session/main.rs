@@ -47,7 +47,7 @@ fn the_journal_kind_of_each_end_follows_from_its_type_and_recovery_agrees() {
     let site = Site::drywall_lab();
     let mut h = session(Journal::open(&path, &site).unwrap());
     let robot = h.app.world_mut().spawn_empty().id();
-    let stop = MotionStop { during: Some("carry".into()), panel: PanelAfter::Held };
+    let stop = MotionStop { during: Some("carry".into()), target: TargetAfter::Held };
     let cases = [
         (task("501", "602"), TaskEnd::Completed, EventKind::Completed),
         (
@@ -103,15 +103,15 @@ fn each_cause_is_said_in_words_naming_the_panel() {
     );
     let worker = |panel| TaskEnd::Interrupted {
         cause: InterruptCause::Worker,
-        motion: MotionStop { during: Some("retreat".into()), panel },
+        motion: MotionStop { during: Some("retreat".into()), target: panel },
     };
-    assert_eq!(said(worker(PanelAfter::Untouched)), "interrupted: stopped by the worker during retreat");
+    assert_eq!(said(worker(TargetAfter::Untouched)), "interrupted: stopped by the worker during retreat");
     assert_eq!(
-        said(worker(PanelAfter::LetGo)),
+        said(worker(TargetAfter::LetGo)),
         "interrupted: stopped by the worker during retreat; panel 504 was already let go at 606 — check it \
          by hand before going on"
     );
-    assert!(worker(PanelAfter::Held).holding() && worker(PanelAfter::Held).stopped_by_worker());
+    assert!(worker(TargetAfter::Held).holding() && worker(TargetAfter::Held).stopped_by_worker());
     assert_eq!(
         said(TaskEnd::Interrupted { cause: InterruptCause::ControllerCanceled, motion: MotionStop::default() }),
         "interrupted: the controller canceled the motion during the motion"
@@ -129,12 +129,12 @@ fn a_stopped_tasks_reason_names_the_trades_target() {
     .unwrap();
     let held = TaskEnd::Interrupted {
         cause: InterruptCause::Worker,
-        motion: MotionStop { during: Some("carry".into()), panel: PanelAfter::Held },
+        motion: MotionStop { during: Some("carry".into()), target: TargetAfter::Held },
     };
     assert_eq!(held.reason(&t, &tiles).unwrap(), "interrupted: stopped by the worker during carry; the gripper still holds tile 804");
     let let_go = TaskEnd::Interrupted {
         cause: InterruptCause::Worker,
-        motion: MotionStop { during: Some("retreat".into()), panel: PanelAfter::LetGo },
+        motion: MotionStop { during: Some("retreat".into()), target: TargetAfter::LetGo },
     };
     assert!(let_go.reason(&t, &tiles).unwrap().contains("tile 804 was already let go at 703"));
 }
