@@ -406,7 +406,8 @@ pub struct RunArgs {
     pub mark_refusals: bool,
     /// Send this message to the robot at start, as if typed (repeatable; demos
     /// and screenshots). Each is sent once the robot has answered the one
-    /// before (and with `--approve`, once its task has ended).
+    /// before (and with `--approve`, once its task has ended); in VR play
+    /// mode, from the first selection on (or once the session is over).
     #[arg(long, value_name = "TEXT", global = true)]
     pub say: Vec<String>,
     /// Send this message at SECONDS on the session's clock, whatever else

@@ -30,7 +30,7 @@
 //! | `authority.app_lost_after_ms`, `on_app_lost` (`keep`: a lost app's tasks stay its worker's until the app is back; `release`: they end interrupted) — the server's | — | — | 10000, `keep` |
 //! | `xr` (`off`/`auto`/`require`) | `COBUILD_XR` | `--xr[=…]` | `off` |
 //! | `vr.talk_button` (`a`/`b`: the other approves), `vr.snap_turn_degrees` | — | — | `a`, 45 |
-//! | `window.width`, `window.height`, `window.quality` (`auto`, `full`: 4× multisampling and 2048-pixel shadow maps, `light`: neither, for a machine without a GPU) | — | — | 1280 × 800, `auto` (`light` on a software renderer such as Mesa's llvmpipe, else `full`) |
+//! | `window.width`, `window.height`, `window.quality` (`auto`; `full`: 4× multisampling, 2048-pixel shadow maps Gaussian-filtered; `light`: one sample a pixel, 1024-pixel shadow maps looked up once (hardware 2×2), for a machine without a GPU) | — | — | 1280 × 800, `auto` (`light` on a software renderer such as Mesa's llvmpipe, else `full`) |
 //! | `voice.model` (whisper.cpp ggml) | `COBUILD_WHISPER_MODEL` | `--whisper-model` | `<cache>/cobuild-models/ggml-tiny.en.bin`, converted there from faster-whisper tiny.en if scripts/setup fetched it |
 //! | `voice.device` | `COBUILD_MIC` | `--mic` | the default input device |
 //! | `voice.vad_model`, `language`, `mode` (`hold`/`toggle`), `max_utterance_s` (1–120), `pre_roll_ms`, `reopen_every_s`, `threads`, `beam_size`, `min_audio_ctx` | — | — | none, `en`, `hold`, 15, 300, 3, up to 4 cores, 1 (greedy), 0 |

@@ -8,16 +8,18 @@ use cobuild_dialogue::{ApprovalState, ApproveRequested, Dialogue, DialogueSystem
 use cobuild_pointer::PointerSource;
 
 use super::ScreenshotSequence;
+use super::render_ready::GIVE_UP_FRAMES;
 
 /// `--say`: messages to send once the app runs.
 #[derive(Resource, Default)]
 pub struct ScriptedMessages(pub Vec<String>);
 
 /// In VR play mode the `--say` messages stand for what the worker in the
-/// headset says about what they point at: they wait for the worker's first
-/// selection with a controller or hand (the mouse's does not count), so
+/// headset says about what they point at: they wait for the first selection
+/// (with a controller, a hand, the spectator's mouse or `--select`), so
 /// whatever the worker does before pointing comes first, however slow the
-/// frames. Once the VR session has ended or failed (the desktop goes on)
+/// frames. Once the VR session has ended or failed (the desktop goes on),
+/// or after [`GIVE_UP_FRAMES`] frames without a selection (with a warning),
 /// they wait no more.
 #[derive(Resource, Clone, Copy, Debug, Default)]
 pub struct SayAfterPointing;
@@ -90,15 +92,22 @@ fn send_scripted(
     // (No pointer in a headless session.)
     selections: Option<MessageReader<cobuild_pointer::Selected>>,
     mut pointed: Local<bool>,
+    mut waited: Local<u32>,
     mut waiting: Local<Option<usize>>,
     mut send: MessageWriter<SendMessage>,
 ) {
-    use cobuild_xr::XrPresence;
     if let Some(mut selections) = selections {
-        *pointed |= selections.read().any(|s| s.selected && s.pointer != PointerSource::Mouse);
+        *pointed |= selections.read().any(|s| s.selected);
     }
-    let vr_over = vr.is_some_and(|p| matches!(*p, XrPresence::Ended | XrPresence::Unavailable(_)));
-    let wait_for_pointing = after_pointing.is_some() && !*pointed && !vr_over;
+    let mut wait_for_pointing = after_pointing.is_some() && !*pointed && !vr.is_some_and(|p| p.is_over());
+    if wait_for_pointing && !scripted.0.is_empty() {
+        *waited += 1;
+        if *waited >= GIVE_UP_FRAMES {
+            warn!("nothing selected in VR after {GIVE_UP_FRAMES} frames; sending the --say messages now");
+            *pointed = true;
+            wait_for_pointing = false;
+        }
+    }
     if scripted.0.is_empty() || shots.is_some_and(|s| s.busy()) || wait_for_pointing {
         return;
     }

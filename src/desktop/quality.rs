@@ -9,10 +9,12 @@
 //! 1280 × 800): a desktop frame 420 ms full, 250 ms light; a VR frame with
 //! its spectator window 600 ms full, 415 ms light.
 //!
-//! The renderer is known once its adapter is (`RenderAdapterInfo`, which
-//! Bevy may insert after the first frames): the choice is made then, said
-//! once in the log, and applied to every camera there is and every camera
-//! spawned later (the desktop's, the chat panel's, VR's eyes).
+//! The renderer is known once its adapter is (`RenderAdapterInfo`, in the
+//! main world from the renderer's start, or from the OpenXR session's in VR):
+//! the choice is made then, said once in the log, and applied to every
+//! camera there is and every camera spawned later — the desktop's, the chat
+//! panel's, VR's eyes (bevy_mod_openxr's): the app, which assembles the
+//! session, sets how all of them draw.
 
 use bevy::light::{DirectionalLightShadowMap, ShadowFilteringMethod};
 use bevy::prelude::*;

@@ -43,12 +43,11 @@ pub(super) fn take_screenshot(
     ready: Res<RenderReady>,
     vr: Option<Res<cobuild_xr::XrPresence>>,
 ) {
-    use cobuild_xr::XrPresence;
     if req.taken {
         return;
     }
     if req.after_vr {
-        let over = vr.is_some_and(|p| matches!(*p, XrPresence::Ended | XrPresence::Unavailable(_)));
+        let over = vr.is_some_and(|p| p.is_over());
         if !over && req.vr_frames < GIVE_UP_FRAMES {
             req.vr_frames += 1;
             if req.vr_frames == GIVE_UP_FRAMES {

@@ -548,3 +548,66 @@ fn vr_mode_with_tracked_hands_selects_by_pinching() {
     assert!(!has("haptic /user/hand"), "{log}");
     assert!(has("VR: the session ended; the desktop window goes on"), "{log}");
 }
+
+/// `[window] quality`: on a software renderer `auto` draws light — every
+/// camera, those there when the adapter becomes known and those spawned
+/// after (VR's eyes come with the session), without multisampling and with
+/// one shadow lookup, and smaller shadow maps; on a GPU the full picture; a
+/// configured quality wins over the adapter.
+#[test]
+fn the_quality_follows_the_adapter_and_reaches_every_camera() {
+    use bevy::light::{DirectionalLightShadowMap, ShadowFilteringMethod};
+    use bevy::prelude::*;
+    use bevy::render::renderer::{RenderAdapterInfo, WgpuWrapper};
+    use bevy::render::view::Msaa;
+    use cobuild::desktop::quality::{DrawnQuality, LIGHT_SHADOW_MAP, RenderQuality, RenderQualityPlugin};
+    use wgpu_types::DeviceType;
+
+    let adapter = |device_type| {
+        RenderAdapterInfo(WgpuWrapper::new(wgpu_types::AdapterInfo {
+            name: format!("{device_type:?} adapter"),
+            vendor: 0,
+            device: 0,
+            device_type,
+            device_pci_bus_id: String::new(),
+            driver: String::new(),
+            driver_info: String::new(),
+            backend: wgpu_types::Backend::Vulkan,
+            subgroup_min_size: 4,
+            subgroup_max_size: 4,
+            transient_saves_memory: false,
+        }))
+    };
+    for (wanted, device, drawn) in [
+        (RenderQuality::Auto, DeviceType::Cpu, RenderQuality::Light),
+        (RenderQuality::Auto, DeviceType::DiscreteGpu, RenderQuality::Full),
+        (RenderQuality::Full, DeviceType::Cpu, RenderQuality::Full),
+        (RenderQuality::Light, DeviceType::IntegratedGpu, RenderQuality::Light),
+    ] {
+        let mut h = cobuild_testkit::Headless::new().build_with(move |app| {
+            app.add_plugins(RenderQualityPlugin(wanted)).init_resource::<DirectionalLightShadowMap>();
+        });
+        let before = h.world_mut().spawn(Camera3d::default()).id();
+        h.steps(2);
+        assert_eq!(h.resource::<DrawnQuality>().0, None, "chosen before the adapter is known");
+        h.world_mut().insert_resource(adapter(device));
+        h.steps(2);
+        assert_eq!(h.resource::<DrawnQuality>().0, Some(drawn), "{wanted:?} on {device:?}");
+        let after = h.world_mut().spawn(Camera3d::default()).id();
+        h.steps(2);
+        let light = drawn == RenderQuality::Light;
+        for camera in [before, after] {
+            let msaa = h.world().get::<Msaa>(camera).copied();
+            let filter = h.world().get::<ShadowFilteringMethod>(camera).copied();
+            if light {
+                assert_eq!(msaa, Some(Msaa::Off), "{wanted:?} on {device:?}");
+                assert_eq!(filter, Some(ShadowFilteringMethod::Hardware2x2), "{wanted:?} on {device:?}");
+            } else {
+                assert_ne!(msaa, Some(Msaa::Off), "{wanted:?} on {device:?}");
+                assert_ne!(filter, Some(ShadowFilteringMethod::Hardware2x2), "{wanted:?} on {device:?}");
+            }
+        }
+        let size = h.resource::<DirectionalLightShadowMap>().size;
+        assert_eq!(size == LIGHT_SHADOW_MAP, light, "shadow maps of {size} for {wanted:?} on {device:?}");
+    }
+}

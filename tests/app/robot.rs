@@ -328,7 +328,8 @@ fn approve_plays_the_plan_and_leaves_the_panel_on_its_stud() {
     h.app.world_mut().resource_mut::<cobuild_chat::ChatState>().preview_motion = false;
     h.steps(2);
     assert!(h.resource::<cobuild_robot::PreviewHolds>().is_hidden());
-    assert!(ghosts(&mut h).iter().all(|d| !d), "the toggle hides the ghost");
+    let hidden = ghosts(&mut h);
+    assert!(!hidden.is_empty() && hidden.iter().all(|d| !d), "the toggle hides the ghost: {hidden:?}");
     h.app.world_mut().resource_mut::<cobuild_chat::ChatState>().preview_motion = true;
     h.steps(2);
     assert!(ghosts(&mut h).iter().any(|d| *d), "ticked again, the ghost is back");

@@ -181,8 +181,9 @@ fn tasks_that_end_while_the_model_answers_are_known_to_the_session_the_planner_a
 }
 
 /// In VR play mode (`SayAfterPointing`) the `--say` messages wait for the
-/// worker's first selection with a controller or hand — not the mouse's —
-/// or for the VR session to be over (the desktop goes on without a headset).
+/// first selection (a hand's, the mouse's, `--select`'s; a deselection is
+/// none), or for the VR session to be over (the desktop goes on without a
+/// headset: ended, or failed to start).
 #[test]
 fn in_vr_the_scripted_messages_wait_for_the_first_selection_with_a_hand() {
     use cobuild::desktop::automation::SayAfterPointing;
@@ -204,24 +205,28 @@ fn in_vr_the_scripted_messages_wait_for_the_first_selection_with_a_hand() {
                 .insert_resource(ScriptedMessages(vec!["panel 504 to stud 606".into(), "yes".into()]));
         })
     };
-    let selected = |pointer| Selected {
+    let selected = |pointer, selected| Selected {
         entity: bevy::prelude::Entity::PLACEHOLDER,
         element_id: "504".into(),
         role: Role::Target,
         pointer,
-        selected: true,
+        selected,
     };
-    let mut h = run(XrPresence::Focused);
-    h.steps(5);
-    assert_eq!(h.resource::<Dialogue>().robot_turns(), 0, "a message went before anything was pointed at");
-    h.send(selected(PointerSource::Mouse)).steps(5);
-    assert_eq!(h.resource::<Dialogue>().robot_turns(), 0, "the mouse's selection let a message go");
-    h.send(selected(PointerSource::RightHand)).steps(5);
-    assert_eq!(h.resource::<Dialogue>().robot_turns(), 2, "the messages did not go after the hand's selection");
-    assert!(h.resource::<Dialogue>().can_approve());
+    for pointer in [PointerSource::RightHand, PointerSource::Mouse] {
+        let mut h = run(XrPresence::Focused);
+        h.steps(5);
+        assert_eq!(h.resource::<Dialogue>().robot_turns(), 0, "a message went before anything was pointed at");
+        h.send(selected(pointer, false)).steps(5);
+        assert_eq!(h.resource::<Dialogue>().robot_turns(), 0, "a deselection let a message go");
+        h.send(selected(pointer, true)).steps(5);
+        assert_eq!(h.resource::<Dialogue>().robot_turns(), 2, "the messages did not go after {pointer:?}'s selection");
+        assert!(h.resource::<Dialogue>().can_approve());
+    }
 
-    // The session over, nothing to point with: they go.
-    let mut h = run(XrPresence::Ended);
-    h.steps(5);
-    assert_eq!(h.resource::<Dialogue>().robot_turns(), 2);
+    // The session over, or never started, nothing to point with: they go.
+    for presence in [XrPresence::Ended, XrPresence::Unavailable("no runtime".into())] {
+        let mut h = run(presence);
+        h.steps(5);
+        assert_eq!(h.resource::<Dialogue>().robot_turns(), 2);
+    }
 }

@@ -45,10 +45,10 @@ impl TaskEnded {
 /// How a task ended.
 #[derive(Clone, Debug, PartialEq)]
 pub enum TaskEnd {
-    /// The panel is installed where the task said.
+    /// The target (a panel, a tile) is installed where the task said.
     Completed,
     /// The robot could not do it; where a motion was under way, where it
-    /// stopped and what became of the panel.
+    /// stopped and what became of the target.
     Failed { cause: FailCause, motion: Option<MotionStop> },
     /// Stopped before it ended; nothing was installed, a person decides what next.
     Interrupted { cause: InterruptCause, motion: MotionStop },
@@ -122,7 +122,7 @@ impl TaskEnd {
         matches!(self, TaskEnd::Interrupted { cause: InterruptCause::Worker, .. })
     }
 
-    /// The motion stopped with the panel in the gripper.
+    /// The motion stopped with the target in the gripper.
     pub fn holding(&self) -> bool {
         self.motion().is_some_and(|m| m.target == TargetAfter::Held)
     }

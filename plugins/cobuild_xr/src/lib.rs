@@ -103,6 +103,12 @@ pub enum XrPresence {
 }
 
 impl XrPresence {
+    /// The VR session is over (ended, or failed to start): the desktop
+    /// window goes on without a headset.
+    pub fn is_over(&self) -> bool {
+        matches!(self, XrPresence::Ended | XrPresence::Unavailable(_))
+    }
+
     /// Why the worker can't be using the app now, if that is so.
     pub fn pause_reason(&self) -> Option<&'static str> {
         match self {

@@ -181,6 +181,25 @@ fn a_preview_shows_a_ghost_and_taking_it_away_removes_it() {
     h.send(PausePreview { source: "test headset", paused: false });
     h.steps(2);
     assert!(t(&mut h) > held, "and plays on");
+    // Hidden (the worker turned the previews off) by two sources: drawn
+    // again only once neither hides them; it plays on hidden.
+    let drawn = |h: &mut HeadlessApp| {
+        let w = h.app.world_mut();
+        w.query_filtered::<&Visibility, With<Ghost>>().iter(w).filter(|v| **v != Visibility::Hidden).count()
+    };
+    assert!(drawn(&mut h) >= 10, "the ghost's links are drawn");
+    h.send(HidePreview { source: "test chat", hidden: true });
+    h.send(HidePreview { source: "test menu", hidden: true });
+    h.steps(2);
+    assert_eq!(drawn(&mut h), 0, "hidden");
+    let hidden_at = t(&mut h);
+    h.send(HidePreview { source: "test chat", hidden: false });
+    h.steps(2);
+    assert_eq!(drawn(&mut h), 0, "still hidden by the other source");
+    assert!(t(&mut h) > hidden_at, "a hidden preview plays on");
+    h.send(HidePreview { source: "test menu", hidden: false });
+    h.steps(2);
+    assert!(drawn(&mut h) >= 10, "drawn again");
     h.app.world_mut().entity_mut(robot).remove::<MotionPreview>();
     h.steps(2);
     let w = h.app.world_mut();
