@@ -263,6 +263,14 @@ fn vr_mode_on_monado_selects_refuses_then_approves_and_the_robot_installs_the_pa
     let red = out.all.iter().filter(|l| l.starts_with("screenshot ")).map(|l| reported(l, " red pixels")).max();
     assert!(red.is_some_and(|r| r > 500), "panel {id} never red in a shot ({red:?}):\n{log}");
     assert!(out.seen("-installed-1.png"), "{log}");
+    // The scripted messages waited for the hand's selection: the robot's
+    // first reply (its picture) comes after it.
+    let at = |what: &str| out.all.iter().position(|l| l.contains(what));
+    let (selected, replied) = (at(&format!("pointer: RightHand selected {id}")), at("-robot-reply.png"));
+    assert!(
+        selected.is_some() && replied.is_some() && selected < replied,
+        "the robot replied (line {replied:?}) before the hand selected (line {selected:?}):\n{log}"
+    );
     // The robot installed it: the journal says so.
     let site = cobuild_task::Site::drywall_lab();
     let recovered = cobuild_task::Journal::open(&journal, &site).unwrap().recover(&site).unwrap();

@@ -95,20 +95,26 @@ pub(super) fn apply_preview_holds(
 ) {
     let holds = &mut *holds;
     for p in pauses.read() {
-        hold(&mut holds.paused, p.source, p.paused, "paused", "lifted its pause on");
+        match hold(&mut holds.paused, p.source, p.paused) {
+            Some(true) => info!("robot: previews paused by {}", p.source),
+            Some(false) => info!("robot: {} lifted its pause on the previews", p.source),
+            None => {}
+        }
     }
     for h in hides.read() {
-        hold(&mut holds.hidden, h.source, h.hidden, "hidden", "shows again");
+        match hold(&mut holds.hidden, h.source, h.hidden) {
+            Some(true) => info!("robot: previews hidden by {}", h.source),
+            Some(false) => info!("robot: previews shown again by {}", h.source),
+            None => {}
+        }
     }
 }
 
-/// `source` in `sources` or not, as `on` says, logged as it changes.
-fn hold(sources: &mut std::collections::BTreeSet<&'static str>, source: &'static str, on: bool, set: &str, lift: &str) {
-    if on && sources.insert(source) {
-        info!("robot: previews {set} by {source}");
-    } else if !on && sources.remove(source) {
-        info!("robot: {source} {lift} the previews");
-    }
+/// `source` in `sources` or not, as `on` says: whether that changed it to
+/// on (`Some(true)`) or off (`Some(false)`).
+fn hold(sources: &mut std::collections::BTreeSet<&'static str>, source: &'static str, on: bool) -> Option<bool> {
+    let changed = if on { sources.insert(source) } else { sources.remove(source) };
+    changed.then_some(on)
 }
 
 pub(super) fn show_preview(

@@ -8,11 +8,11 @@
 //! while one of them moves. Every message about a robot names it; the
 //! robot's line for the worker is its [`RobotLine`].
 //!
-//! By stage, in the order of a frame: [`stop`] (the Stop key and button
-//! before anything starts), [`plan`] (plans made and dropped), [`start`]
-//! (an approved task started; the ghost of the plan while the worker
-//! decides), [`close`] (tasks ending as their motions end; the safety
-//! monitors' changes said).
+//! By stage, in the order of a frame: `stop` (the Stop key and button
+//! before anything starts), `plan` (plans made and dropped), `start` (an
+//! approved task started; the ghost of the plan while the worker decides,
+//! and the chat's Preview motion box said to the robot crate), `close`
+//! (tasks ending as their motions end; the safety monitors' changes said).
 
 mod close;
 mod plan;

@@ -1,5 +1,7 @@
 //! An approved (and granted) task started on the robot that takes it; the
-//! ghost of the plan while the worker decides.
+//! ghost of the plan while the worker decides, hidden while the chat's
+//! Preview motion box is unticked (said to the robot crate as a
+//! `HidePreview`).
 
 use super::*;
 
