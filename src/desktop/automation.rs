@@ -20,9 +20,12 @@ pub struct ScriptedMessages(pub Vec<String>);
 /// whatever the worker does before pointing comes first, however slow the
 /// frames. Once the VR session has ended or failed (the desktop goes on),
 /// or after [`GIVE_UP_FRAMES`] frames without a selection (with a warning),
-/// they wait no more.
+/// they wait no more: the resource is taken away ([`release_after_pointing`]).
 #[derive(Resource, Clone, Copy, Debug, Default)]
-pub struct SayAfterPointing;
+pub struct SayAfterPointing {
+    /// Frames waited with messages to send.
+    waited: u32,
+}
 
 /// `--say-at`: messages to send at their times (seconds on the session's
 /// clock), in time order, whatever else is under way.
@@ -41,7 +44,9 @@ impl Plugin for AutomationPlugin {
         app.init_resource::<ScriptedMessages>().init_resource::<TimedMessages>().add_systems(
             Update,
             (
-                send_scripted.before(DialogueSystems::Respond),
+                (release_after_pointing.run_if(resource_exists::<SayAfterPointing>), send_scripted)
+                    .chain()
+                    .before(DialogueSystems::Respond),
                 send_timed.before(DialogueSystems::Respond),
                 (auto_approve.before(DialogueSystems::Respond), auto_resume).run_if(resource_exists::<AutoApprove>),
             )
@@ -79,36 +84,41 @@ pub const ROBOT_WAIT: std::time::Duration = std::time::Duration::from_secs(20);
 #[derive(Resource, Clone, Copy, Debug, Default)]
 pub struct AutoApprove;
 
+/// [`SayAfterPointing`] taken away at the first selection, once the VR
+/// session is over, or after [`GIVE_UP_FRAMES`] frames with messages waiting.
+fn release_after_pointing(
+    mut commands: Commands,
+    mut wait: ResMut<SayAfterPointing>,
+    scripted: Res<ScriptedMessages>,
+    vr: Option<Res<cobuild_xr::XrPresence>>,
+    // (No pointer in a headless session.)
+    selections: Option<MessageReader<cobuild_pointer::Selected>>,
+) {
+    let selected = selections.is_some_and(|mut s| s.read().any(|s| s.selected));
+    if selected || vr.is_some_and(|p| p.is_over()) {
+        commands.remove_resource::<SayAfterPointing>();
+    } else if !scripted.0.is_empty() {
+        wait.waited += 1;
+        if wait.waited >= GIVE_UP_FRAMES {
+            warn!("nothing selected in VR after {GIVE_UP_FRAMES} frames; sending the --say messages now");
+            commands.remove_resource::<SayAfterPointing>();
+        }
+    }
+}
+
 /// One scripted message at a time: each once the robot has answered the one
-/// before, and with [`AutoApprove`], once the task it confirmed has ended.
-#[allow(clippy::too_many_arguments)]
+/// before, and with [`AutoApprove`], once the task it confirmed has ended;
+/// none while [`SayAfterPointing`] holds them.
 fn send_scripted(
     mut scripted: ResMut<ScriptedMessages>,
     dialogue: Res<Dialogue>,
     auto: Option<Res<AutoApprove>>,
     shots: Option<Res<ScreenshotSequence>>,
     after_pointing: Option<Res<SayAfterPointing>>,
-    vr: Option<Res<cobuild_xr::XrPresence>>,
-    // (No pointer in a headless session.)
-    selections: Option<MessageReader<cobuild_pointer::Selected>>,
-    mut pointed: Local<bool>,
-    mut waited: Local<u32>,
     mut waiting: Local<Option<usize>>,
     mut send: MessageWriter<SendMessage>,
 ) {
-    if let Some(mut selections) = selections {
-        *pointed |= selections.read().any(|s| s.selected);
-    }
-    let mut wait_for_pointing = after_pointing.is_some() && !*pointed && !vr.is_some_and(|p| p.is_over());
-    if wait_for_pointing && !scripted.0.is_empty() {
-        *waited += 1;
-        if *waited >= GIVE_UP_FRAMES {
-            warn!("nothing selected in VR after {GIVE_UP_FRAMES} frames; sending the --say messages now");
-            *pointed = true;
-            wait_for_pointing = false;
-        }
-    }
-    if scripted.0.is_empty() || shots.is_some_and(|s| s.busy()) || wait_for_pointing {
+    if scripted.0.is_empty() || shots.is_some_and(|s| s.busy()) || after_pointing.is_some() {
         return;
     }
     let turns = dialogue.robot_turns();

@@ -223,7 +223,7 @@ pub fn desktop_app(
         app.insert_resource(AutoApprove);
     }
     if xr {
-        app.insert_resource(automation::SayAfterPointing);
+        app.insert_resource(automation::SayAfterPointing::default());
     }
     if args.mark_refusals {
         app.insert_resource(issues::MarkAllRefusals);

@@ -200,7 +200,7 @@ fn in_vr_the_scripted_messages_wait_for_the_first_selection_with_a_hand() {
                 .add_plugins((DialoguePlugin::default(), AutomationPlugin))
                 .add_message::<Selected>()
                 .insert_resource(Dialogue::new(conv))
-                .insert_resource(SayAfterPointing)
+                .insert_resource(SayAfterPointing::default())
                 .insert_resource(presence)
                 .insert_resource(ScriptedMessages(vec!["panel 504 to stud 606".into(), "yes".into()]));
         })
