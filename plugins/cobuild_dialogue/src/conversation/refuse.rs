@@ -47,26 +47,16 @@ impl Conversation {
                 })
                 .unwrap_or_default()
         };
-        let dests = || {
-            if a.destinations.is_empty() {
+        // "Free places for it: …", "Free panels that fit there: …", or nothing.
+        let offer = |template: &str, role: Role, ids: &[ElementId]| {
+            if ids.is_empty() {
                 String::new()
             } else {
-                fill(
-                    &self.replies.suggest_destinations,
-                    &[("list", &self.replies.list(Role::Destination, &a.destinations))],
-                )
+                fill(template, &[("list", &self.replies.list(role, ids))])
             }
         };
-        let targets = || {
-            if a.targets.is_empty() {
-                String::new()
-            } else {
-                fill(
-                    &self.replies.suggest_targets,
-                    &[("list", &self.replies.list(Role::Target, &a.targets))],
-                )
-            }
-        };
+        let dests = || offer(&self.replies.suggest_destinations, Role::Destination, &a.destinations);
+        let targets = || offer(&self.replies.suggest_targets, Role::Target, &a.targets);
         match &r.reason {
             Reason::MismatchedPairing { target, .. } => format!("{}{}", pair(target), targets()),
             Reason::NotPresent {
