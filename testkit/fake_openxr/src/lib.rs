@@ -84,7 +84,12 @@ pub fn built_library() -> std::path::PathBuf {
 }
 
 fn log(line: impl AsRef<str>) {
-    eprintln!("fake-openxr: {}", line.as_ref());
+    // One write: this library has a copy of std of its own, so its stderr
+    // lock does not keep the app's log lines (tracing's, on other threads)
+    // out of the middle of a line written in pieces by `eprintln!`.
+    use std::io::Write;
+    let line = format!("fake-openxr: {}\n", line.as_ref());
+    let _ = std::io::stderr().write_all(line.as_bytes());
 }
 
 #[derive(Clone, Copy, Debug, Default)]
