@@ -68,6 +68,12 @@ pub struct Expect {
     /// The step of a sequence that is refused, 1-based.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub step: Option<usize>,
+    /// An answer's facts: each must be in its words (an ID, "23.4 kg").
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub facts: Vec<String>,
+    /// The elements the scene shows with the answer, where it must show some.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shown: Option<Vec<String>>,
 }
 
 /// Why a case file can't be read.
@@ -97,7 +103,7 @@ pub fn parse_cases(text: &str, source_name: &str) -> Result<Vec<Case>, CaseError
         for (n, t) in case.turns.iter().enumerate() {
             if !matches!(
                 t.expect.verdict.as_str(),
-                "confirm" | "okay" | "reject" | "clarify" | "confirm_sequence"
+                "confirm" | "okay" | "reject" | "clarify" | "confirm_sequence" | "answer"
             ) {
                 return Err(CaseError::Parse {
                     source_name: source_name.to_owned(),
@@ -199,7 +205,9 @@ impl Report {
                 pct(passed, cases)
             ));
         };
-        for k in kinds.iter().filter(|k| k.as_str() != "correct") {
+        // Questions and corrections are neither wrong nor correct instructions.
+        let own_rows = ["correct", "question", "correction"];
+        for k in kinds.iter().filter(|k| !own_rows.contains(&k.as_str())) {
             let t = &self.by_kind[*k];
             wc += t.cases;
             wp += t.caught;
@@ -208,6 +216,12 @@ impl Report {
         row(&mut s, "wrong instructions, total", wc, wp);
         if let Some(t) = self.by_kind.get("correct") {
             row(&mut s, "correct instructions", t.cases, t.caught);
+        }
+        if let Some(t) = self.by_kind.get("question") {
+            row(&mut s, "questions answered", t.cases, t.caught);
+        }
+        if let Some(t) = self.by_kind.get("correction") {
+            row(&mut s, "corrections", t.cases, t.caught);
         }
         s.push_str(&format!(
             "\napproval possible where none was expected: {} turns\n",
@@ -257,6 +271,11 @@ fn describe_expect(e: &Expect) -> String {
             e.reason.as_deref().unwrap_or("any reason"),
             e.step.map(|n| format!(" at step {n}")).unwrap_or_default()
         ),
+        "answer" => format!(
+            "answer with {:?}{}",
+            e.facts,
+            e.shown.as_ref().map(|s| format!(", showing {}", s.join(", "))).unwrap_or_default()
+        ),
         "confirm_sequence" => format!(
             "confirm sequence {}",
             e.steps.iter().flatten().map(|[t, d]| format!("{t} -> {d}")).collect::<Vec<_>>().join(", ")
@@ -275,6 +294,8 @@ fn describe_verdict(v: &Verdict, can_approve: bool) -> String {
         Verdict::Reject(k) => format!("reject ({})", k.as_str()),
         Verdict::RejectStep { step, kind } => format!("reject ({}) at step {}", kind.as_str(), step + 1),
         Verdict::Clarify => "clarify".into(),
+        Verdict::Answer { shown } if shown.is_empty() => "answer".into(),
+        Verdict::Answer { shown } => format!("answer, showing {}", shown.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")),
         Verdict::ConfirmSequence { steps } => format!(
             "confirm sequence {}",
             steps.iter().map(|t| format!("{} -> {}", t.target, t.destination)).collect::<Vec<_>>().join(", ")
@@ -287,8 +308,17 @@ fn describe_verdict(v: &Verdict, can_approve: bool) -> String {
     }
 }
 
-fn matches(expect: &Expect, verdict: &Verdict, reply: &str, can_approve: bool) -> bool {
+/// `unchanged`: the approval state after the turn is the one before it (an
+/// answer changes nothing).
+fn matches(expect: &Expect, verdict: &Verdict, reply: &str, can_approve: bool, unchanged: bool) -> bool {
     match (expect.verdict.as_str(), verdict) {
+        ("answer", Verdict::Answer { shown }) => {
+            unchanged
+                && expect.facts.iter().all(|f| reply.contains(f.as_str()))
+                && expect.shown.as_ref().is_none_or(|want| {
+                    want.len() == shown.len() && want.iter().zip(shown).all(|(w, s)| w == s.as_str())
+                })
+        }
         (
             "confirm",
             Verdict::Confirm {
@@ -405,6 +435,8 @@ fn run_case(
                     reason: None,
                     steps: None,
                     step: None,
+                    facts: Vec::new(),
+                    shown: None,
                 },
                 got: r.to_string(),
                 reply: String::new(),
@@ -417,6 +449,7 @@ fn run_case(
     for (n, turn) in case.turns.iter().enumerate() {
         let ids: Vec<&str> = turn.select.iter().map(String::as_str).collect();
         let selections = crate::composer::Selection::of_ids(state.site(), &ids);
+        let before = conv.approval().clone();
         let t0 = Instant::now();
         let reply = match backend {
             EvalBackend::Offline => conv.say(&state, &turn.say, &selections).clone(),
@@ -430,7 +463,7 @@ fn run_case(
         if can_approve && turn.expect.verdict != "okay" {
             *unexpected_approvals += 1;
         }
-        if !matches(&turn.expect, &verdict, &reply.text, can_approve) {
+        if !matches(&turn.expect, &verdict, &reply.text, can_approve, *conv.approval() == before) {
             return fail(Mismatch {
                 turn: n + 1,
                 said: conv.composer().compose(&turn.say, &selections),

@@ -25,10 +25,12 @@
 pub mod composer;
 pub mod conversation;
 pub mod eval;
+pub mod facts;
 pub mod language;
 pub mod llm;
 pub mod offline;
 pub mod prompt;
+pub mod question;
 pub mod replies;
 pub mod robots;
 pub mod sequence;
@@ -130,6 +132,12 @@ pub struct ReplyDelta(pub String);
 /// The robot's whole reply to one message.
 #[derive(Message, Clone, Debug, PartialEq)]
 pub struct RobotReplied(pub conversation::ChatMessage);
+
+/// The robot's answer is about these elements ("where is panel 503?"): the
+/// scene shows them, as pointing does (the app turns this into the
+/// pointer's flash, on the desktop and in VR).
+#[derive(Message, Clone, Debug, PartialEq, Eq)]
+pub struct ShowElements(pub Vec<cobuild_task::ElementId>);
 
 enum WorkerEvent {
     Delta(String),
@@ -323,6 +331,7 @@ impl Plugin for DialoguePlugin {
             .add_message::<StopRequested>()
             .add_message::<ReplyDelta>()
             .add_message::<RobotReplied>()
+            .add_message::<ShowElements>()
             .add_message::<TaskApproved>()
             .add_message::<TaskStarted>()
             .add_message::<TaskEnded>()
@@ -334,7 +343,7 @@ impl Plugin for DialoguePlugin {
                 // next step sent, before the worker's messages are answered:
                 // a message in the frame a task's end arrives is answered as
                 // the site is after it, and does not come between two steps.
-                (receive_from_worker, follow_robot, run_sequence, answer_messages, approve, hand_over_lines, record_sequence)
+                (receive_from_worker, follow_robot, run_sequence, answer_messages, show_answered, approve, hand_over_lines, record_sequence)
                     .chain()
                     .in_set(DialogueSystems::Respond)
                     .run_if(resource_exists::<Dialogue>)
@@ -403,11 +412,13 @@ fn receive_from_worker(
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn answer_messages(
     mut dialogue: ResMut<Dialogue>,
     mut sends: MessageReader<SendMessage>,
     backend: Res<ActiveBackend>,
     site: Res<SiteTasks>,
+    facts: Option<Res<facts::SiteFacts>>,
     mut replies: MessageWriter<RobotReplied>,
     mut stop: MessageWriter<StopRequested>,
 ) {
@@ -428,7 +439,8 @@ fn answer_messages(
         match &backend.0 {
             None => {
                 let conv = dialogue.conversation.as_mut().expect("checked");
-                let reply = conv.say(site.state(), &msg.text, &msg.selections).clone();
+                let known = facts.as_deref().cloned().unwrap_or_default();
+                let reply = conv.say_knowing(site.state(), &known, &msg.text, &msg.selections).clone();
                 dialogue.snapshot();
                 replies.write(RobotReplied(reply));
             }
@@ -463,6 +475,17 @@ fn answer_messages(
                     .expect("spawn the LLM worker thread");
                 dialogue.worker = Some(std::sync::Mutex::new(rx));
             }
+        }
+    }
+}
+
+/// An answer about elements: the scene shows them.
+fn show_answered(mut replies: MessageReader<RobotReplied>, mut show: MessageWriter<ShowElements>) {
+    for r in replies.read() {
+        if let Some(conversation::Verdict::Answer { shown }) = &r.0.verdict
+            && !shown.is_empty()
+        {
+            show.write(ShowElements(shown.clone()));
         }
     }
 }
@@ -561,7 +584,7 @@ pub mod prelude {
     pub use crate::conversation::{ChatMessage, Conversation, Speaker, Verdict};
     pub use crate::{
         ApprovalState, ApproveRequested, StopRequested, Backend, Dialogue, DialoguePlugin, DialogueSystems,
-        DialogueSettings, ReplyDelta, RobotReplied, SendMessage, TaskApproved, TaskEnd, TaskEnded,
+        DialogueSettings, ReplyDelta, RobotReplied, SendMessage, ShowElements, TaskApproved, TaskEnd, TaskEnded,
         TaskStarted,
     };
 }

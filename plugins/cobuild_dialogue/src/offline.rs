@@ -322,7 +322,39 @@ fn interpret_tokens(
     site: &Site,
     state: &TaskState,
 ) -> Interpretation {
-    let toks = toks.to_vec();
+    let mentions = mentions(toks, selections, site, state);
+    if toks.is_empty() && selections.is_empty() {
+        return Interpretation::Empty;
+    }
+    let first = toks.first().map(|t| t.text.as_str()).unwrap_or("");
+    let says = |w: &[&str]| toks.iter().any(|t| w.contains(&t.text.as_str()));
+    let says_phrase = |p: &[&str]| p.iter().any(|p| has_phrase(toks, p));
+    let denies = DENY_WORDS.contains(&first)
+        || says_phrase(DENY_PHRASES)
+        || (says(&["wrong", "incorrect", "nope"]) && !says(&["not"]));
+    let confirms = !denies && (says(CONFIRM_WORDS) || says_phrase(CONFIRM_PHRASES));
+    if denies {
+        return Interpretation::Deny {
+            correction: mentions,
+        };
+    }
+    if mentions.is_empty() {
+        return if confirms {
+            Interpretation::Confirm
+        } else {
+            Interpretation::Unknown
+        };
+    }
+    if confirms && is_only_confirmation(toks) {
+        return Interpretation::Confirm;
+    }
+    Interpretation::Instruct(mentions)
+}
+
+/// The elements a message's words and pointing name, by role: IDs said or
+/// written, what was pointed at, places by position, panels by size; and
+/// whether it refers back ("it", "the same one").
+pub(crate) fn mentions(toks: &[Token], selections: &[Selection], site: &Site, state: &TaskState) -> Mentions {
     let trade = site.trade();
     let mut mentions = Mentions::default();
 
@@ -413,34 +445,8 @@ fn interpret_tokens(
         }
     }
 
-    mentions.refers_back = BACK_REFERENCES.iter().any(|w| has_phrase(&toks, w));
-
-    if toks.is_empty() && selections.is_empty() {
-        return Interpretation::Empty;
-    }
-    let first = toks.first().map(|t| t.text.as_str()).unwrap_or("");
-    let says = |w: &[&str]| toks.iter().any(|t| w.contains(&t.text.as_str()));
-    let says_phrase = |p: &[&str]| p.iter().any(|p| has_phrase(&toks, p));
-    let denies = DENY_WORDS.contains(&first)
-        || says_phrase(DENY_PHRASES)
-        || (says(&["wrong", "incorrect", "nope"]) && !says(&["not"]));
-    let confirms = !denies && (says(CONFIRM_WORDS) || says_phrase(CONFIRM_PHRASES));
-    if denies {
-        return Interpretation::Deny {
-            correction: mentions,
-        };
-    }
-    if mentions.is_empty() {
-        return if confirms {
-            Interpretation::Confirm
-        } else {
-            Interpretation::Unknown
-        };
-    }
-    if confirms && is_only_confirmation(&toks) {
-        return Interpretation::Confirm;
-    }
-    Interpretation::Instruct(mentions)
+    mentions.refers_back = BACK_REFERENCES.iter().any(|w| has_phrase(toks, w));
+    mentions
 }
 
 /// "yes, that's right, panel 501 on 602" is still a confirmation only if the

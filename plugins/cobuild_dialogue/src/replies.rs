@@ -57,6 +57,124 @@ pub struct Replies {
     pub robot: cobuild_session::RobotWords,
     /// What the robot says about a sequence of tasks.
     pub sequence: SequenceWords,
+    /// The answers to a crew's questions, and to its corrections.
+    pub answers: AnswerWords,
+}
+
+/// The answers to questions about the site ([`crate::question`]) and to
+/// corrections. Besides the placeholders each names, every one may use the
+/// trade's nouns: `{target_noun}`, `{Target_noun}`, `{target_plural}`,
+/// `{destination_noun}`, `{Destination_noun}`, `{destination_plural}`.
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnswerWords {
+    /// Joins the last two items of a list ("501, 502 and 503").
+    pub and: String,
+    /// `{count}`, `{list}` (the targets left, with their sizes), `{installed}`.
+    pub left: String,
+    /// `{count}`: every target is installed.
+    pub none_left: String,
+    /// `{count}`, `{list}` ("panel 502 on stud 604", …).
+    pub done: String,
+    /// `{count}` left.
+    pub none_done: String,
+    /// One target with its size: `{id}`, `{size}`.
+    pub with_size: String,
+    /// One installed task: `{target}`, `{destination}`.
+    pub on: String,
+    /// `{destination}`, `{sizes}`, `{list}` (the free targets that fit).
+    pub fits_destination: String,
+    /// `{destination}`, `{sizes}`: none of them is free.
+    pub fits_destination_none: String,
+    /// `{destination}` takes no target.
+    pub takes_none: String,
+    /// `{by}`: the target installed there (appended).
+    pub occupied: String,
+    /// `{target}`, `{size}`, `{list}` (the free destinations it fits).
+    pub fits_target: String,
+    /// `{target}`, `{size}`: no free destination takes it.
+    pub fits_target_none: String,
+    /// `{at}`: the target is installed already (appended).
+    pub installed_at: String,
+    /// "Does 503 fit on 604?" — yes: `{target}`, `{destination}`.
+    pub fits_yes: String,
+    /// … no: `{reason}`.
+    pub fits_no: String,
+    /// `{target}`, `{destination}`, `{where}`.
+    pub where_installed: String,
+    /// `{target}`, `{distance}` (m), `{near}` (the nearest destination).
+    pub where_free: String,
+    /// `{destination}`, `{place}`.
+    pub where_destination: String,
+    /// A destination's place: `{n}` from the left of `{count}`, `{where}` (its area).
+    pub place: String,
+    /// What a destination takes: `{sizes}`.
+    pub takes: String,
+    /// Appended where the scene shows what an answer is about.
+    pub shown: String,
+    /// `{target}`, `{mass}` (kg), `{source}` (`mass_model` or `mass_estimated`).
+    pub mass: String,
+    pub mass_model: String,
+    pub mass_estimated: String,
+    /// `{target}`, `{size}`, `{width}`, `{height}` (m), `{thickness}` (mm).
+    pub size: String,
+    /// `{what}` (noun and ID), `{details}` (the parts below, joined by "; ").
+    pub about: String,
+    /// A target's size among the details: `{size}`, `{width}`, `{height}`, `{thickness}`.
+    pub size_short: String,
+    /// Its mass among them: `{mass}`, `{source}`.
+    pub mass_short: String,
+    /// `{class}`, `{name}`.
+    pub model_says: String,
+    /// `{list}`: "Pset.Property = value", …
+    pub properties: String,
+    /// `{robot}` idle.
+    pub robot_idle: String,
+    /// `{robot}`, `{task}`.
+    pub robot_planning: String,
+    /// `{robot}`, `{task}`: planned, waiting to start.
+    pub robot_waiting: String,
+    /// `{robot}`, `{task}`, `{phase}`, `{elapsed}`, `{total}`, `{left}` (s).
+    pub robot_moving: String,
+    /// Without the app's robot facts: `{task}` approved or under way.
+    pub robot_on: String,
+    /// … and nothing approved.
+    pub robot_none: String,
+    /// `{count}` steps of an approved sequence after this one.
+    pub sequence_rest: String,
+    /// `{list}`: the day's entries (`history_item` each), oldest first.
+    pub history: String,
+    /// `{task}`, `{what}` (`history_kinds`), `{ago}`, `{by}` (`history_by` or empty).
+    pub history_item: String,
+    /// `{worker}`, `{robot}`.
+    pub history_by: String,
+    /// `{robot}` only.
+    pub history_robot: String,
+    pub history_none: String,
+    /// What the journal says happened, by kind.
+    pub completed: String,
+    pub failed: String,
+    pub interrupted: String,
+    /// `{minutes}` ago; `{hours}` ago.
+    pub minutes_ago: String,
+    pub hours_ago: String,
+    pub just_now: String,
+    /// `{list}`: the other workers' robots.
+    pub others: String,
+    pub others_none: String,
+    pub no_authority: String,
+    /// A question about an element, with none named or under discussion.
+    pub which_element: String,
+    /// "Cancel that": `{task}` dropped.
+    pub dropped: String,
+    pub nothing_to_drop: String,
+    /// Appended to "undo"'s refusal: how to make it an issue.
+    pub undo_offer: String,
+    /// `{target}` isn't installed.
+    pub undo_not_installed: String,
+    pub nothing_to_undo: String,
+    /// "Again" with no earlier task.
+    pub nothing_again: String,
 }
 
 /// The sentences of a sequence: `{count}` steps, `{n}` a step's number,

@@ -16,6 +16,7 @@ fn verdict(v: &Verdict) -> serde_json::Value {
         Verdict::Reject(k) => json!({"verdict": "reject", "reason": k.as_str()}),
         Verdict::RejectStep { step, kind } => json!({"verdict": "reject", "reason": kind.as_str(), "step": step + 1}),
         Verdict::Clarify => json!({"verdict": "clarify"}),
+        Verdict::Answer { shown } => json!({"verdict": "answer", "shown": shown}),
         Verdict::ConfirmSequence { steps } => json!({
             "verdict": "confirm_sequence",
             "steps": steps.iter().map(|t| [t.target.as_str(), t.destination.as_str()]).collect::<Vec<_>>(),

@@ -56,6 +56,8 @@ pub struct ReasonWords {
     pub out_of_reach: String,
     /// `{list}`: the site's robots that reach it.
     pub would_reach: String,
+    /// "Undo" of an installed target: `{target}`, `{at}`.
+    pub cant_undo: String,
 }
 
 impl Default for ReasonWords {
@@ -90,6 +92,9 @@ impl Default for ReasonWords {
             out_of_reach: "{robots} can't reach both {target_noun} {target} and {destination_noun} {destination}."
                 .into(),
             would_reach: "{list} can.".into(),
+            cant_undo: "{Target_noun} {target} is installed on {destination_noun} {at}, and I don't take \
+                        {target_plural} down: that is for the crew."
+                .into(),
         }
     }
 }
@@ -150,14 +155,22 @@ impl ReasonWords {
 
     /// The reason as a sentence, its nouns filled in.
     pub fn tell(&self, reason: &Reason) -> String {
+        self.with_nouns(&self.tell_raw(reason))
+    }
+
+    /// A sentence with the trade's nouns filled in: `{target_noun}`,
+    /// `{Target_noun}` (capitalised), `{target_plural}`, and the same of
+    /// `destination`.
+    pub fn with_nouns(&self, text: &str) -> String {
         fill(
-            &self.tell_raw(reason),
+            text,
             &[
                 ("target_noun", &self.target_noun),
                 ("Target_noun", &capitalized(&self.target_noun)),
                 ("target_plural", &self.target_plural),
                 ("destination_noun", &self.destination_noun),
                 ("Destination_noun", &capitalized(&self.destination_noun)),
+                ("destination_plural", &self.destination_plural),
             ],
         )
     }
@@ -251,6 +264,9 @@ impl ReasonWords {
                     text.push_str(&capitalized(&fill(&self.would_reach, &[("list", &self.list(would_do))])));
                 }
                 text
+            }
+            Reason::CantUndo { target, at } => {
+                fill(&self.cant_undo, &[("target", target.as_str()), ("at", at.as_str())])
             }
         }
     }

@@ -172,6 +172,12 @@ pub enum Reason {
         /// The site's robots.
         known: Vec<String>,
     },
+    /// "Undo" of an installed panel: the robot does not take panels down
+    /// (that is the crew's work, and a BIM issue).
+    CantUndo {
+        target: ElementId,
+        at: ElementId,
+    },
     /// The robot named (or, none named, every robot on the site) can't reach
     /// the panel where it is or the destination.
     OutOfReach {
@@ -212,10 +218,12 @@ pub enum RejectionKind {
     NoSuchRobot,
     /// Not one of the paper's four: no robot asked reaches both ends.
     OutOfReach,
+    /// Not one of the paper's four: "undo" of an installed panel.
+    CantUndo,
 }
 
 impl RejectionKind {
-    pub const ALL: [RejectionKind; 7] = [
+    pub const ALL: [RejectionKind; 8] = [
         RejectionKind::MismatchedPairing,
         RejectionKind::NotPresent,
         RejectionKind::AlreadyInstalled,
@@ -223,6 +231,7 @@ impl RejectionKind {
         RejectionKind::BeyondPayload,
         RejectionKind::NoSuchRobot,
         RejectionKind::OutOfReach,
+        RejectionKind::CantUndo,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -234,6 +243,7 @@ impl RejectionKind {
             RejectionKind::BeyondPayload => "beyond_payload",
             RejectionKind::NoSuchRobot => "no_such_robot",
             RejectionKind::OutOfReach => "out_of_reach",
+            RejectionKind::CantUndo => "cant_undo",
         }
     }
 
@@ -273,6 +283,7 @@ impl Rejection {
             Reason::BeyondPayload { .. } => RejectionKind::BeyondPayload,
             Reason::NoSuchRobot { .. } => RejectionKind::NoSuchRobot,
             Reason::OutOfReach { .. } => RejectionKind::OutOfReach,
+            Reason::CantUndo { .. } => RejectionKind::CantUndo,
         }
     }
 }

@@ -11,6 +11,7 @@
 //! language model). Here: the messages, the state of the task under
 //! discussion, and approval.
 
+mod answer;
 mod instruct;
 mod llm_turn;
 mod refuse;
@@ -21,6 +22,8 @@ use cobuild_task::{
     Alternatives, ElementId, Proposal, Reason, Rejection, RejectionKind, Role, Task, TaskRequest,
     TaskState,
 };
+
+use crate::facts::SiteFacts;
 
 use crate::ApprovalState;
 use crate::composer::{Composer, Selection};
@@ -63,6 +66,9 @@ pub enum Verdict {
     ConfirmSequence { steps: Vec<Task> },
     /// Refused a sequence for its step `step` (0-based), saying why.
     RejectStep { step: usize, kind: RejectionKind },
+    /// Answered a question from the site's data; the scene shows `shown`.
+    /// Approval and the task under discussion are as they were.
+    Answer { shown: Vec<ElementId> },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -122,6 +128,8 @@ pub struct Conversation {
     stop_words: crate::stop::StopWords,
     /// How many messages are saved in the journal already.
     pub(crate) saved_messages: usize,
+    /// The last task the robot did or tried ("again", "undo").
+    pub(crate) last_task: Option<Task>,
 }
 
 impl Conversation {
@@ -142,6 +150,7 @@ impl Conversation {
             stop_words: crate::stop::StopWords::of(Language::English),
             saved_messages: 0,
             sequence: None,
+            last_task: None,
         }
     }
 
@@ -250,15 +259,53 @@ impl Conversation {
     /// A worker turn, answered by the offline engine (and the guard, on
     /// `state`: the site as it is now).
     pub fn say(&mut self, state: &TaskState, said: &str, selections: &[Selection]) -> &ChatMessage {
+        self.say_knowing(state, &SiteFacts::default(), said, selections)
+    }
+
+    /// A worker turn, answered by the offline engine, with the session's
+    /// facts for its questions ([`crate::question`]): a question is answered
+    /// while the robot works too; a correction and an instruction wait.
+    pub fn say_knowing(&mut self, state: &TaskState, facts: &SiteFacts, said: &str, selections: &[Selection]) -> &ChatMessage {
         self.push_worker(said, selections);
-        let (text, verdict) = match self.stopped(said).or_else(|| self.busy()).or_else(|| self.paused_answer(state, said)) {
+        let (question, correction) = self.read_question(state, said, selections);
+        let (text, verdict) = match self.stopped(said) {
             Some(answer) => answer,
-            None => {
-                let interpretation = self.read(state, said, selections);
-                self.respond(state, interpretation)
-            }
+            None => match question {
+                Some(q) => self.answer(state, facts, q),
+                None => match self.busy().or_else(|| self.paused_answer(state, said)) {
+                    Some(answer) => answer,
+                    None => match correction {
+                        Some(c) => self.correct(state, c),
+                        None => {
+                            let interpretation = self.read(state, said, selections);
+                            self.respond(state, interpretation)
+                        }
+                    },
+                },
+            },
         };
         self.push_robot(text, verdict)
+    }
+
+    /// A question or a correction in the worker's words, if they are one.
+    fn read_question(
+        &self,
+        state: &TaskState,
+        said: &str,
+        selections: &[Selection],
+    ) -> (Option<crate::question::Question>, Option<crate::question::Correction>) {
+        let text = self.lexicon.translate(said);
+        let (robot, rest) = match crate::robots::named_robot(&text, state.robots()) {
+            Some((robot, rest)) => (Some(robot), rest),
+            None => (None, text),
+        };
+        let toks = crate::words::tokens(&rest);
+        let mut m = crate::offline::mentions(&toks, selections, state.site(), state);
+        m.robot = m.robot.or(robot);
+        match crate::question::question(&toks, &m) {
+            Some(q) => (Some(q), None),
+            None => (None, crate::question::correction(&toks, &m)),
+        }
     }
 
     fn push_worker(&mut self, said: &str, selections: &[Selection]) {
@@ -355,6 +402,7 @@ impl Conversation {
     /// next task, which is checked on the state as it is then).
     pub fn completed(&mut self, task: &Task) {
         self.approval = ApprovalState::Done { task: task.clone() };
+        self.last_task = Some(task.clone());
         // The robot named for an approved sequence does its next steps too.
         let robot = self.context.robot.take().filter(|_| self.sequence.as_ref().is_some_and(|s| s.approved));
         self.context = Context { robot, ..Context::default() };
@@ -367,6 +415,7 @@ impl Conversation {
 
     /// The robot could not finish; nothing is installed.
     pub fn failed(&mut self, task: &Task, reason: &str) {
+        self.last_task = Some(task.clone());
         self.approval = ApprovalState::Failed {
             task: task.clone(),
             reason: reason.to_owned(),

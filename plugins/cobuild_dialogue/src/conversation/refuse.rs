@@ -83,6 +83,7 @@ impl Conversation {
             // The reason names the robots that would do.
             Reason::NoSuchRobot { .. }
             | Reason::OutOfReach { .. }
+            | Reason::CantUndo { .. }
             | Reason::NotPresent {
                 role: Role::Robot, ..
             } => String::new(),

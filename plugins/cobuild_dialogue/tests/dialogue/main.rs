@@ -11,6 +11,7 @@ mod llama;
 mod llm;
 use cobuild_testkit::mock_llm as mock;
 mod plugin;
+mod questions;
 mod robots;
 mod spanish;
 mod stop;

@@ -148,6 +148,11 @@ fn the_spanish_sentences_are_all_there() {
     for key in reasons.keys() {
         assert!(es_reasons.contains_key(key), "replies.es.toml's [reasons] has no `{key}`");
     }
+    // And each answer to a question.
+    let es_answers = es["answers"].as_table().unwrap();
+    for key in en["answers"].as_table().unwrap().keys() {
+        assert!(es_answers.contains_key(key), "replies.es.toml's [answers] has no `{key}`");
+    }
     // And each of the robots' status lines and journal notes.
     let robot = toml::Table::try_from(cobuild_session::RobotWords::default()).unwrap();
     let es_robot = es["robot"].as_table().unwrap();

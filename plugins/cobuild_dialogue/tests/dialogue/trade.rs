@@ -163,3 +163,22 @@ other_role = "{id} es una {actual}, no una {asked}."
     trade.languages.get_mut("es").unwrap().replies = toml::from_str("confrim = \"x\"").unwrap();
     assert!(Language::Spanish.replies_for(&trade).is_err());
 }
+
+#[test]
+fn answers_to_questions_speak_the_trades_nouns() {
+    let ceiling = ceiling_lab();
+    let state = TaskState::new(ceiling.clone());
+    let mut c = Conversation::new(&ceiling);
+    let ask = |c: &mut Conversation, said: &str| {
+        let r = c.say(&state, said, &[]).clone();
+        assert!(matches!(r.verdict, Some(Verdict::Answer { .. })), "{said:?}: {:?}", r.verdict);
+        r.text
+    };
+    let left = ask(&mut c, "what's left?");
+    assert!(left.starts_with("4 tiles left to install: tile 501 (4x8)"), "{left}");
+    let fits = ask(&mut c, "which tiles fit in cell 606?");
+    assert!(fits.starts_with("Cell 606 takes 4x4 tiles; free ones that fit: tile 504 (4x4)."), "{fits}");
+    let at = ask(&mut c, "where is tile 503?");
+    assert!(at.starts_with("Tile 503 isn't installed yet") && at.contains("m from cell"), "{at}");
+    assert!(!format!("{left}{fits}{at}").contains("panel") && !format!("{left}{fits}{at}").contains("stud"));
+}
