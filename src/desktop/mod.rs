@@ -166,24 +166,27 @@ pub fn desktop_app(
         ids: bim.as_ref().map(cobuild_bim::progress::ModelIds::of),
     };
     let group = session_plugins(config, state, bim, journal, &session);
+    // A screenshot of a selection shows its flash, however slow the frames:
+    // for an hour in a `--screenshot` run (longer than any: in VR play mode
+    // the shot comes after the whole session, a hundred frames or more of up
+    // to a quarter second of game time each), for 30 s of the session's time
+    // in a `--screenshots` one.
+    let shot_flash = if args.screenshot.is_some() {
+        Some(std::time::Duration::from_secs(3600))
+    } else if args.screenshots.is_some() {
+        Some(std::time::Duration::from_secs(30))
+    } else {
+        None
+    };
     app.add_plugins(EguiPlugin::default())
     .insert_resource(ClearColor(Color::srgb(0.62, 0.72, 0.82)))
     .insert_resource(session)
     .add_plugins(cobuild_plugins::CobuildPlugins {
         ui: Some(cobuild_plugins::UiSettings {
             pointer: cobuild_pointer::PointerSettings {
-                // A screenshot of a selection shows its flash, however slow the
-                // frames: for an hour in a `--screenshot` run (longer than any:
-                // in VR play mode the shot comes after the whole session, a
-                // hundred frames or more of up to a quarter second of game time
-                // each), for 30 s of the session's time in a `--screenshots` one.
-                flash: if args.screenshot.is_some() {
-                    std::time::Duration::from_secs(3600)
-                } else if args.screenshots.is_some() {
-                    std::time::Duration::from_secs(30)
-                } else {
-                    cobuild_pointer::PointerSettings::default().flash
-                },
+                // (And an element an answer is about, the same.)
+                flash: shot_flash.unwrap_or(cobuild_pointer::PointerSettings::default().flash),
+                show: shot_flash.unwrap_or(cobuild_pointer::PointerSettings::default().show),
                 ..default()
             },
             chat: default(),

@@ -508,6 +508,8 @@ fn four_panels(ros: Option<u16>) {
             Verdict::Reject(RejectionKind::PartialInformation) => "partial",
             Verdict::Reject(RejectionKind::NoSuchRobot) => "no such robot",
             Verdict::Reject(RejectionKind::OutOfReach) => "out of reach",
+            Verdict::Reject(RejectionKind::CantUndo) => "can't undo",
+            Verdict::Answer { .. } => "answer",
             Verdict::Clarify => "clarify",
             Verdict::ConfirmSequence { .. } => "sequence",
             Verdict::RejectStep { .. } => "step refused",

@@ -385,6 +385,19 @@ fn the_ceiling_cases_pass_offline_on_the_ceiling_lab_with_its_trade_file() {
     for kind in ["correct", "mismatched_pairing", "not_present", "already_installed", "partial_information"] {
         assert!(results.iter().filter(|r| r["kind"] == kind).count() >= 4, "{kind}: {report}");
     }
+    // And its questions, answered in its nouns.
+    let questions = cobuild()
+        .arg("--site")
+        .arg(root.join("assets/sites/ceiling-lab.ifc"))
+        .arg("--trade")
+        .arg(root.join("prompts/ceiling.toml"))
+        .args(["eval", "--cases"])
+        .arg(root.join("plugins/cobuild_dialogue/cases/questions.ceiling.jsonl"))
+        .output()
+        .unwrap();
+    let table = crate::stdout_of(&questions);
+    assert_eq!(questions.status.code(), Some(0), "{table}");
+    assert!(table.contains("questions answered") && table.contains(" 8 "), "{table}");
     // Without the trade, drywall's mapping finds no frame of studs in it.
     let without = run(false);
     let err = String::from_utf8_lossy(&without.stderr);

@@ -17,6 +17,7 @@ mod render;
 mod record;
 mod robot;
 mod robots;
+mod questions;
 mod ros;
 mod scene;
 mod self_contained;

@@ -266,7 +266,7 @@ fn a_session_under_xvfb_leaves_a_picture_at_every_step() {
         .arg("--approve")
         .arg("--journal")
         .arg(dir.path().join("journal.sqlite"))
-        .args(["--say", "install panel 504 on stud 606", "--say", "yes"])
+        .args(["--say", "where is panel 503?", "--say", "install panel 504 on stud 606", "--say", "yes"])
         .env("WGPU_BACKEND", "vulkan")
         .env("VK_ICD_FILENAMES", icd)
         .env("RUST_LOG", "warn,cobuild::desktop::quality=info")
@@ -296,6 +296,15 @@ fn a_session_under_xvfb_leaves_a_picture_at_every_step() {
     assert_eq!(stdout.matches("distinct colours").count(), names.len(), "{stdout}");
     let bytes = |part: &str| std::fs::read(shots.join(names.iter().find(|n| n.contains(part)).unwrap())).unwrap();
     assert_ne!(bytes("approach"), bytes("carry"));
+    // The answer to "where is panel 503?" (the first reply) shows the panel
+    // flashing red; the site before it has no red.
+    let red_in = |part: &str| {
+        let name = names.iter().find(|n| n.contains(part)).unwrap();
+        let line = stdout.lines().find(|l| l.contains(name.as_str())).unwrap_or_else(|| panic!("{name}: {stdout}"));
+        reported(line, " red pixels")
+    };
+    let (site, answer) = (red_in("00-site"), red_in("robot-reply"));
+    assert!(answer > 300 && answer > 10 * site.max(1), "panel 503 is not red in the answer's shot ({answer} red pixels, the site {site}):\n{stdout}");
 }
 
 #[test]

@@ -132,6 +132,7 @@ impl PluginGroup for CobuildPlugins {
             }))))
             .add(SiteScenePlugin)
             .add(DialoguePlugin { settings: dialogue })
+            .add(crate::facts::SiteFactsPlugin)
             .add(SiteRobotPlugin {
                 robots: self.robots,
                 backend,

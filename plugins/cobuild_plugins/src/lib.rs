@@ -33,6 +33,7 @@
 //! crates' own sets.
 
 pub mod authority;
+pub mod facts;
 pub mod frame;
 pub mod group;
 pub mod headset;

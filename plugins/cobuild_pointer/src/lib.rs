@@ -41,7 +41,7 @@ use backend::{HandPicks, hand_backend, hand_location, picking_backend, spawn_han
 use highlight::{end_flashes, hover_tint};
 use index::rebuild_index;
 use rays::draw_rays;
-use selection::{clear_on_escape, mouse_clicks, mouse_hover, point_at, select_by_id};
+use selection::{clear_on_escape, mouse_clicks, mouse_hover, flash_by_id, point_at, select_by_id};
 
 use std::collections::HashMap;
 use std::time::Duration;
@@ -141,6 +141,14 @@ pub struct SelectById {
     pub pointer: PointerSource,
 }
 
+/// Flash an element by its ID without selecting it, for `duration` (`None`:
+/// [`PointerSettings::show`]): to show the worker what an answer is about.
+#[derive(Message, Clone, Debug, PartialEq)]
+pub struct FlashById {
+    pub id: String,
+    pub duration: Option<Duration>,
+}
+
 /// Drop the whole selection (Escape does it on the desktop; a controller button
 /// sends this in VR).
 #[derive(Message, Clone, Copy, Debug, PartialEq, Eq)]
@@ -192,6 +200,8 @@ pub struct Flash {
 pub struct PointerSettings {
     /// How long a selected element flashes.
     pub flash: Duration,
+    /// How long an element shown by [`FlashById`] flashes.
+    pub show: Duration,
     /// The flash colour (red, as in the paper).
     pub flash_color: Color,
     /// Rays longer than this hit nothing, metres.
@@ -206,6 +216,7 @@ impl Default for PointerSettings {
     fn default() -> Self {
         PointerSettings {
             flash: Duration::from_millis(500),
+            show: Duration::from_secs(3),
             flash_color: Color::srgb(1.0, 0.0, 0.0),
             max_distance: 200.0,
             hover_tint: Some(Color::srgb(1.0, 0.85, 0.35)),
@@ -241,6 +252,7 @@ impl Plugin for PointerPlugin {
             .add_message::<PointAt>()
             .add_message::<RayBlocked>()
             .add_message::<SelectById>()
+            .add_message::<FlashById>()
             .add_message::<ClearSelection>()
             // Written for bevy_picking when it runs; harmless when it does not.
             .add_message::<PointerHits>()
@@ -256,6 +268,7 @@ impl Plugin for PointerPlugin {
                 (
                     point_at,
                     select_by_id,
+                    flash_by_id,
                     mouse_clicks,
                     mouse_hover,
                     clear_on_escape,
@@ -285,7 +298,7 @@ impl Plugin for PointerPlugin {
 
 pub mod prelude {
     pub use crate::{
-        ClearSelection, Flash, Hover, PickBox, PickIndex, PointAt, Pointable, PointerPlugin,
+        ClearSelection, Flash, FlashById, Hover, PickBox, PickIndex, PointAt, Pointable, PointerPlugin,
         PointerRays, RayBlocked, SelectById,
         PointerSystems, PointerSettings, PointerSource, RaySegment, Selected, Selection,
         Role, Tint,

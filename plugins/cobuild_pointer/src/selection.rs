@@ -46,6 +46,39 @@ impl Selector<'_, '_> {
         h
     }
 
+    /// Flashes an element for `duration` without selecting it.
+    fn flash(&mut self, entity: Entity, duration: Duration) {
+        let Ok((_, material, flashing, tint)) = self.pointables.get(entity) else {
+            return;
+        };
+        let material = tint.map(|t| t.original.clone()).or_else(|| material.map(|m| m.0.clone()));
+        let flashing = flashing.map(|f| f.original.clone());
+        self.flash_with(entity, material, flashing, duration);
+    }
+
+    /// The flash on `entity`: red for `duration`, its own material (`material`,
+    /// or the one a flash under way keeps) put back after.
+    fn flash_with(
+        &mut self,
+        entity: Entity,
+        material: Option<Handle<StandardMaterial>>,
+        flashing: Option<Handle<StandardMaterial>>,
+        duration: Duration,
+    ) {
+        let timer = Timer::new(duration, TimerMode::Once);
+        match (material, flashing) {
+            // Already flashing: its own material is kept in the Flash; start over.
+            (_, Some(original)) => {
+                self.commands.entity(entity).insert(Flash { original, timer });
+            }
+            (Some(original), None) => {
+                let red = self.red();
+                self.commands.entity(entity).insert((Flash { original, timer }, MeshMaterial3d(red)));
+            }
+            (None, None) => {}
+        }
+    }
+
     /// Selects or deselects one element, with the flash.
     fn toggle(&mut self, entity: Entity, pointer: PointerSource) {
         let Ok((p, material, flashing, tint)) = self.pointables.get(entity) else {
@@ -63,22 +96,7 @@ impl Selector<'_, '_> {
             self.selection.0.retain(|e| *e != entity);
         } else {
             self.selection.0.push(entity);
-            let timer = Timer::new(self.settings.flash, TimerMode::Once);
-            match (material, flashing) {
-                // Already flashing: its own material is kept in the Flash; start over.
-                (_, Some(original)) => {
-                    self.commands
-                        .entity(entity)
-                        .insert(Flash { original, timer });
-                }
-                (Some(original), None) => {
-                    let red = self.red();
-                    self.commands
-                        .entity(entity)
-                        .insert((Flash { original, timer }, MeshMaterial3d(red)));
-                }
-                (None, None) => {}
-            }
+            self.flash_with(entity, material, flashing, self.settings.flash);
         }
         debug!("pointer: {pointer:?} {} {}", if was { "deselected" } else { "selected" }, p.id);
         self.out.write(Selected {
@@ -163,6 +181,22 @@ pub(crate) fn select_by_id(mut requests: MessageReader<SelectById>, ids: Query<(
             sel.toggle(e, r.pointer);
         } else {
             warn!("select {}: no pointable element has that ID", r.id);
+        }
+    }
+}
+
+/// Shows elements by their IDs, as a selection's flash does, without
+/// selecting them (every pointable element with the ID: an element in parts
+/// flashes whole).
+pub(crate) fn flash_by_id(mut requests: MessageReader<FlashById>, ids: Query<(Entity, &Pointable)>, mut sel: Selector) {
+    for r in requests.read() {
+        let duration = r.duration.unwrap_or(sel.settings.show);
+        let found: Vec<Entity> = ids.iter().filter(|(_, p)| p.id == r.id).map(|(e, _)| e).collect();
+        if found.is_empty() {
+            warn!("show {}: no pointable element has that ID", r.id);
+        }
+        for e in found {
+            sel.flash(e, duration);
         }
     }
 }

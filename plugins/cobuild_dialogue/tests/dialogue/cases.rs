@@ -90,3 +90,17 @@ fn malformed_case_files_name_the_line() {
             .contains("unknown reason")
     );
 }
+
+#[test]
+fn the_question_cases_all_pass_offline() {
+    let path = cobuild_testkit::package_dir().join("cases/questions.jsonl");
+    let report = run_file(&path);
+    assert!(report.all_passed(), "{}", report.table());
+    let questions = &report.by_kind["question"];
+    assert!(questions.cases >= 40, "{} question cases", questions.cases);
+    let spanish = report.results.iter().filter(|r| r.id.starts_with("es-q-")).count();
+    assert!(spanish >= 10, "{spanish} Spanish question cases");
+    assert!(report.by_kind["correction"].cases >= 5);
+    assert_eq!(report.unexpected_approvals, 0, "no answer opened approval");
+    assert!(report.table().contains("questions answered"), "{}", report.table());
+}

@@ -101,6 +101,14 @@ impl RobotJob {
         matches!(self.stage, Stage::Planning { .. })
     }
 
+    /// The task a plan is being made for.
+    pub fn planning(&self) -> Option<&Task> {
+        match &self.stage {
+            Stage::Planning { task, .. } => Some(task),
+            _ => None,
+        }
+    }
+
     /// The last plan made, and its task.
     pub fn ready(&self) -> Option<(&Task, &Result<Arc<Plan>, String>)> {
         match &self.stage {

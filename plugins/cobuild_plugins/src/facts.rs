@@ -1,0 +1,166 @@
+//! The session's facts for the dialogue's answers ([`SiteFacts`]), gathered
+//! from their owners each frame: what the BIM model says of each element
+//! ([`BimElement`]), what each robot is doing and how far its motion is
+//! ([`RobotJob`], [`RobotMotion`]), the journal's task events (read again
+//! when a task is approved, starts or ends), and the other workers' robots
+//! (the [`SiteAuthority`]'s words, where one is joined). This is the one
+//! writer of [`SiteFacts`]; the dialogue only reads it. And the other way:
+//! what an answer is about ([`ShowElements`]) flashes in the scene, as
+//! pointing does ([`FlashById`]), on the desktop and in VR.
+
+use bevy::prelude::*;
+use cobuild_bim::{BimElement, PropertyValue};
+use cobuild_dialogue::facts::{Doing, ElementFacts, HistoryEntry, HistoryKind, RobotActivity, SiteFacts};
+use cobuild_dialogue::{ShowElements, TaskApproved, TaskEnded, TaskStarted};
+use cobuild_pointer::FlashById;
+use cobuild_robot::prelude::RobotMotion;
+use cobuild_session::{RobotName, SessionJournal, SiteTasks};
+use cobuild_task::EventKind;
+
+use crate::authority::SiteAuthority;
+use crate::robot::RobotJob;
+
+/// Keeps [`SiteFacts`] for the dialogue, and shows what its answers are about.
+pub struct SiteFactsPlugin;
+
+impl Plugin for SiteFactsPlugin {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<SiteFacts>()
+            .init_resource::<JournalRead>()
+            .add_systems(
+                Update,
+                (gather_elements, gather_robots, gather_history, gather_others)
+                    .in_set(crate::CobuildSystems::Chat),
+            )
+            .add_systems(
+                Update,
+                show_answers
+                    .after(cobuild_dialogue::DialogueSystems::Respond)
+                    .run_if(resource_exists::<Messages<FlashById>>),
+            );
+    }
+}
+
+fn value_words(v: &PropertyValue) -> String {
+    match v {
+        PropertyValue::Text(t) => t.clone(),
+        PropertyValue::Integer(i) => i.to_string(),
+        PropertyValue::Real(r) => format!("{r}"),
+        PropertyValue::Bool(b) => b.to_string(),
+        PropertyValue::Measure(x, unit) => format!("{x} {unit}"),
+    }
+}
+
+/// The model's words for each element, once its entity is there.
+fn gather_elements(added: Query<&BimElement, Added<BimElement>>, mut facts: ResMut<SiteFacts>) {
+    for e in &added {
+        let class = match &e.predefined_type {
+            Some(t) if !t.is_empty() && t != "NOTDEFINED" && t != "USERDEFINED" => format!("{}.{t}", e.class),
+            _ => e.class.clone(),
+        };
+        facts.elements.insert(
+            e.element_id().to_owned(),
+            ElementFacts {
+                class,
+                name: e.name.clone(),
+                properties: e.properties.iter().map(|(k, v)| (k.clone(), value_words(v))).collect(),
+            },
+        );
+    }
+}
+
+/// What each robot is doing, this frame.
+fn gather_robots(
+    robots: Query<(&RobotName, &RobotJob, Option<&RobotMotion>)>,
+    mut facts: ResMut<SiteFacts>,
+) {
+    let mut now: Vec<RobotActivity> = robots
+        .iter()
+        .map(|(name, job, motion)| {
+            let doing = if let Some(task) = job.executing() {
+                match motion {
+                    Some(m) => Doing::Moving {
+                        task: task.clone(),
+                        phase: m.phase().map(|p| p.label().to_owned()),
+                        elapsed_s: m.t,
+                        total_s: m.trajectory.duration(),
+                    },
+                    None => Doing::Moving { task: task.clone(), phase: None, elapsed_s: 0.0, total_s: 0.0 },
+                }
+            } else if let Some((task, _)) = job.ready() {
+                Doing::Waiting(task.clone())
+            } else if let Some(task) = job.planning() {
+                Doing::Planning(task.clone())
+            } else {
+                Doing::Idle
+            };
+            RobotActivity { robot: name.0.clone(), doing }
+        })
+        .collect();
+    now.sort_by(|a, b| a.robot.cmp(&b.robot));
+    // Written only when it changed: readers see a change when there is one.
+    if facts.robots != now {
+        facts.robots = now;
+    }
+}
+
+/// The journal is read again when a task is approved, starts or ends.
+#[derive(Resource, Default)]
+struct JournalRead(bool);
+
+fn gather_history(
+    journal: Option<Res<SessionJournal>>,
+    mut approved: MessageReader<TaskApproved>,
+    mut started: MessageReader<TaskStarted>,
+    mut ended: MessageReader<TaskEnded>,
+    mut read: ResMut<JournalRead>,
+    mut facts: ResMut<SiteFacts>,
+) {
+    let changed = approved.read().count() + started.read().count() + ended.read().count() > 0;
+    facts.bypass_change_detection().now_ms =
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_millis() as i64);
+    if read.0 && !changed {
+        return;
+    }
+    let Some(journal) = journal else { return };
+    read.0 = true;
+    match journal.events() {
+        Ok(events) => {
+            facts.history = events
+                .into_iter()
+                .map(|e| HistoryEntry {
+                    at_ms: e.at_ms,
+                    kind: match e.kind {
+                        EventKind::Approved => HistoryKind::Approved,
+                        EventKind::Started => HistoryKind::Started,
+                        EventKind::Completed => HistoryKind::Completed,
+                        EventKind::Failed => HistoryKind::Failed,
+                        EventKind::Interrupted => HistoryKind::Interrupted,
+                    },
+                    task: e.task,
+                    worker: Some(e.worker).filter(|w| !w.is_empty()),
+                    robot: Some(e.robot).filter(|r| !r.is_empty()),
+                    detail: e.detail,
+                })
+                .collect()
+        }
+        Err(e) => warn!("facts: the journal can't be read ({e}); questions about the day go unanswered"),
+    }
+}
+
+/// The other workers' robots, as the site authority has them.
+fn gather_others(authority: Option<Res<SiteAuthority>>, tasks: Res<SiteTasks>, mut facts: ResMut<SiteFacts>) {
+    let now = authority.map(|a| a.others(tasks.site().trade()));
+    if facts.others != now {
+        facts.others = now;
+    }
+}
+
+/// What an answer is about flashes in the scene.
+fn show_answers(mut show: MessageReader<ShowElements>, mut flash: MessageWriter<FlashById>) {
+    for s in show.read() {
+        for id in &s.0 {
+            flash.write(FlashById { id: id.to_string(), duration: None });
+        }
+    }
+}
