@@ -391,13 +391,12 @@ fn the_ceiling_cases_pass_offline_on_the_ceiling_lab_with_its_trade_file() {
         .arg(root.join("assets/sites/ceiling-lab.ifc"))
         .arg("--trade")
         .arg(root.join("prompts/ceiling.toml"))
-        .args(["eval", "--cases"])
+        .args(["eval", "--json", "--cases"])
         .arg(root.join("plugins/cobuild_dialogue/cases/questions.ceiling.jsonl"))
         .output()
         .unwrap();
-    let table = crate::stdout_of(&questions);
-    assert_eq!(questions.status.code(), Some(0), "{table}");
-    assert!(table.contains("questions answered") && table.contains(" 8 "), "{table}");
+    let report: serde_json::Value = serde_json::from_str(&crate::stdout_of(&questions)).unwrap();
+    assert_eq!(report["by_kind"]["question"], serde_json::json!({"cases": 8, "caught": 8}), "{report}");
     // Without the trade, drywall's mapping finds no frame of studs in it.
     let without = run(false);
     let err = String::from_utf8_lossy(&without.stderr);

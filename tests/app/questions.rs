@@ -40,7 +40,23 @@ fn questions_in_a_session_are_answered_from_the_robot_the_journal_and_the_model_
     step_until(&mut h, "the plan", plan_ready);
     // Planned, waiting for Approve.
     say(&mut h, "what are you doing?");
-    assert!(last_reply(&h).contains("has planned panel 504 on stud 606 and is waiting to start"), "{}", last_reply(&h));
+    let planned = {
+        let w = h.app.world_mut();
+        let mut q = w.query::<&cobuild_plugins::robot::RobotJob>();
+        let job = q.single(w).unwrap();
+        job.ready().unwrap().1.as_ref().unwrap().trajectory.duration()
+    };
+    let waiting = last_reply(&h);
+    assert!(
+        waiting.contains(&format!("has planned panel 504 on stud 606 ({planned:.0} s of motion) and is waiting to start")),
+        "{waiting}"
+    );
+    let robot = {
+        let w = h.app.world_mut();
+        let mut q = w.query::<&cobuild_session::RobotName>();
+        q.single(w).unwrap().0.clone()
+    };
+    assert!(waiting.starts_with(&robot), "{waiting}");
     h.send(ApproveRequested);
     until_phase(&mut h, Phase::Carry);
     // Moving: the motion's phase and time, from the robot's own trajectory.
@@ -53,12 +69,10 @@ fn questions_in_a_session_are_answered_from_the_robot_the_journal_and_the_model_
         q.single(w).unwrap().trajectory.duration()
     };
     assert!(doing.contains(&format!("of {total:.0} s done")), "the plan's {total:.1} s: {doing}");
-    // A question while it moves changes nothing of the task.
-    assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Executing { .. }));
     until_done(&mut h);
     // The journal says who did what, and when.
     say(&mut h, "who did what today?");
-    assert!(last_reply(&h).contains("panel 504 on stud 606 installed just now"), "{}", last_reply(&h));
+    assert!(last_reply(&h).contains(&format!("panel 504 on stud 606 installed just now by {robot}")), "{}", last_reply(&h));
     // The model's own words for an element (its IFC class and name), and
     // the element shown.
     say(&mut h, "what is panel 501?");

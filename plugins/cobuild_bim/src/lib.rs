@@ -53,6 +53,19 @@ pub enum PropertyValue {
     Measure(f64, String),
 }
 
+impl std::fmt::Display for PropertyValue {
+    /// As a person reads it: "EI 30", "12.5 mm"… (a measure with its unit).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PropertyValue::Text(t) => f.write_str(t.trim()),
+            PropertyValue::Integer(i) => write!(f, "{i}"),
+            PropertyValue::Real(r) => write!(f, "{r}"),
+            PropertyValue::Bool(b) => write!(f, "{b}"),
+            PropertyValue::Measure(x, unit) => write!(f, "{x} {unit}"),
+        }
+    }
+}
+
 /// The identity and semantic data of one building element.
 #[derive(Component, Clone, Debug, Default, PartialEq, Reflect)]
 #[reflect(Component)]

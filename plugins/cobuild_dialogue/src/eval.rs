@@ -308,8 +308,8 @@ fn describe_verdict(v: &Verdict, can_approve: bool) -> String {
     }
 }
 
-/// `unchanged`: the approval state after the turn is the one before it (an
-/// answer changes nothing).
+/// `unchanged`: the approval state and the sequence after the turn are those
+/// before it (an answer changes nothing).
 fn matches(expect: &Expect, verdict: &Verdict, reply: &str, can_approve: bool, unchanged: bool) -> bool {
     match (expect.verdict.as_str(), verdict) {
         ("answer", Verdict::Answer { shown }) => {
@@ -449,7 +449,7 @@ fn run_case(
     for (n, turn) in case.turns.iter().enumerate() {
         let ids: Vec<&str> = turn.select.iter().map(String::as_str).collect();
         let selections = crate::composer::Selection::of_ids(state.site(), &ids);
-        let before = conv.approval().clone();
+        let before = (conv.approval().clone(), conv.sequence().cloned());
         let t0 = Instant::now();
         let reply = match backend {
             EvalBackend::Offline => conv.say(&state, &turn.say, &selections).clone(),
@@ -463,7 +463,8 @@ fn run_case(
         if can_approve && turn.expect.verdict != "okay" {
             *unexpected_approvals += 1;
         }
-        if !matches(&turn.expect, &verdict, &reply.text, can_approve, *conv.approval() == before) {
+        let unchanged = before == (conv.approval().clone(), conv.sequence().cloned());
+        if !matches(&turn.expect, &verdict, &reply.text, can_approve, unchanged) {
             return fail(Mismatch {
                 turn: n + 1,
                 said: conv.composer().compose(&turn.say, &selections),

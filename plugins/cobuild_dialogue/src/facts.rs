@@ -50,8 +50,8 @@ pub enum Doing {
     Idle,
     /// Planning the task's motion.
     Planning(Task),
-    /// Planned, waiting for its turn or to be started.
-    Waiting(Task),
+    /// Planned, waiting for its turn or to be started; the plan's duration.
+    Waiting { task: Task, planned_s: Option<f64> },
     /// Moving: the motion's phase ("carry"), seconds done of how many.
     Moving { task: Task, phase: Option<String>, elapsed_s: f64, total_s: f64 },
 }

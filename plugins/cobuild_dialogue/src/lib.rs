@@ -21,6 +21,9 @@
 //! - [`prompt`]: the system prompt, rendered from `prompts/drywall.md` and the site.
 //! - [`trade`]: a trade file's sentences and prompt, checked when an app loads it.
 //! - [`transcript`]: the conversation saved with the journal, exported as JSON lines or Markdown.
+//! - [`question`]: a crew's questions about the site and its corrections, read
+//!   offline; [`facts`]: what the session knows beyond the task state, for the
+//!   answers (the app fills it). An answer is [`ShowElements`] too.
 
 pub mod composer;
 pub mod conversation;
@@ -439,8 +442,9 @@ fn answer_messages(
         match &backend.0 {
             None => {
                 let conv = dialogue.conversation.as_mut().expect("checked");
-                let known = facts.as_deref().cloned().unwrap_or_default();
-                let reply = conv.say_knowing(site.state(), &known, &msg.text, &msg.selections).clone();
+                let none = facts::SiteFacts::default();
+                let known = facts.as_deref().unwrap_or(&none);
+                let reply = conv.say_knowing(site.state(), known, &msg.text, &msg.selections).clone();
                 dialogue.snapshot();
                 replies.write(RobotReplied(reply));
             }

@@ -12,7 +12,7 @@
 use cobuild_task::{Bulk, ElementId, Ordinal, Role, Site, SizeRef, TaskState, Trade};
 
 use crate::composer::Selection;
-use crate::words::{Token, has_phrase, join, tokens};
+use crate::words::{Token, has_phrase, join, says, says_any, tokens};
 
 /// What the worker's message asks for.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -191,12 +191,11 @@ fn positional(trade: &Trade, toks: &[Token], i: usize) -> bool {
 }
 
 fn ordinal_phrase(trade: &Trade, toks: &[Token]) -> Option<Ordinal> {
-    let i = toks
-        .iter()
-        .position(|t| matches!(t.text.as_str(), "left" | "right" | "leftmost" | "rightmost"))?;
-    if !positional(trade, toks, i) {
-        return None;
-    }
+    // The first "left"/"right" that is about position ("the panel that is
+    // left, on the right stud": the second).
+    let i = (0..toks.len()).find(|&i| {
+        matches!(toks[i].text.as_str(), "left" | "right" | "leftmost" | "rightmost") && positional(trade, toks, i)
+    })?;
     let lo = i.saturating_sub(5);
     let phrase = join(&toks[lo..=i.min(toks.len() - 1)]);
     let mut ordinal = Ordinal::parse(&phrase)?;
@@ -327,12 +326,10 @@ fn interpret_tokens(
         return Interpretation::Empty;
     }
     let first = toks.first().map(|t| t.text.as_str()).unwrap_or("");
-    let says = |w: &[&str]| toks.iter().any(|t| w.contains(&t.text.as_str()));
-    let says_phrase = |p: &[&str]| p.iter().any(|p| has_phrase(toks, p));
     let denies = DENY_WORDS.contains(&first)
-        || says_phrase(DENY_PHRASES)
-        || (says(&["wrong", "incorrect", "nope"]) && !says(&["not"]));
-    let confirms = !denies && (says(CONFIRM_WORDS) || says_phrase(CONFIRM_PHRASES));
+        || says_any(toks, DENY_PHRASES)
+        || (says(toks, &["wrong", "incorrect", "nope"]) && !says(toks, &["not"]));
+    let confirms = !denies && (says(toks, CONFIRM_WORDS) || says_any(toks, CONFIRM_PHRASES));
     if denies {
         return Interpretation::Deny {
             correction: mentions,

@@ -12,7 +12,7 @@
 use cobuild_task::ElementId;
 
 use crate::offline::Mentions;
-use crate::words::{Token, has_phrase};
+use crate::words::{Token, has_phrase, says, says_any};
 
 /// What a question asks about an element.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,45 +59,48 @@ pub enum Correction {
 }
 
 /// Words a question starts with (after filler: "robot, …", "and …", "so …").
-const ASKING: &[&str] = &["what", "which", "where", "how", "who", "whose", "when", "whats", "tell", "show", "list", "status"];
+const ASKING: &[&str] = &["what", "which", "where", "how", "who", "whose", "whats", "tell", "show", "list", "status"];
 /// Words before the question's own that change nothing.
 const LEAD: &[&str] = &["robot", "hey", "ok", "okay", "so", "and", "now", "please", "um", "uh", "well", "then", "can", "could", "you", "me", "would"];
-
-fn says(toks: &[Token], words: &[&str]) -> bool {
-    toks.iter().any(|t| words.contains(&t.text.as_str()))
-}
-
-fn says_any(toks: &[Token], phrases: &[&str]) -> bool {
-    phrases.iter().any(|p| has_phrase(toks, p))
-}
+/// "How long will it take?", "when will you be done?": about the robots' time.
+const TIME: &[&str] = &[
+    "how long will", "how long does", "how long until", "how much longer", "how much time", "going to take",
+    "when will", "when are you", "when is it", "time left",
+];
+/// "What's left?", "how many to go?"
+const LEFT: &[&str] = &["left", "remaining", "remain", "remains", "rest", "missing"];
 
 /// Whether the words ask, rather than tell: the first word past the filler
-/// is a question word ("what", "where", "how", "tell me", "show me").
+/// is a question word ("what", "where", "how", "tell me"), or a yes-or-no
+/// question's ("does 503 fit on 604?", "is 502 installed?" — not "is that
+/// correct?", "is the one on the left").
 fn asks(toks: &[Token]) -> bool {
     let first = toks.iter().map(|t| t.text.as_str()).find(|w| !LEAD.contains(w));
+    if says_any(toks, &["what about", "how about"]) {
+        return false; // "what about stud 608?": a correction, an instruction
+    }
     first.is_some_and(|w| ASKING.contains(&w))
-        // "Does 503 fit on 604?", "is 502 installed?" (not "is that correct?").
-        || (matches!(first, Some("does" | "is" | "are"))
-            && says(toks, &["fit", "fits", "go", "installed", "free", "left", "heavy", "big", "up", "done"]))
-        || says_any(toks, &["tell me", "show me", "do you know"])
+        || says_any(toks, TIME)
+        || (matches!(first, Some("does" | "is" | "are" | "fit" | "fits"))
+            && says(toks, &["fit", "fits", "installed", "free", "heavy", "big", "up", "done"]))
 }
-
-/// "How long will it take?", "when will you be done?": about the robots' time.
-const TIME: &[&str] = &["how long will", "how long does", "how long until", "how much longer", "when will", "when are you", "when is it", "time left"];
 
 /// Reads a question, if the words are one. `m` is what they name.
 pub fn question(toks: &[Token], m: &Mentions) -> Option<Question> {
     if !asks(toks) {
         return None;
     }
-    let element = !m.targets.is_empty() || !m.destinations.is_empty() || m.refers_back || says_any(toks, &["this", "that"]);
-    let q = if says_any(toks, TIME) {
+    let named = !m.targets.is_empty() || !m.destinations.is_empty();
+    let element = named || m.refers_back || says_any(toks, &["this", "that"]);
+    let q = if says_any(toks, TIME) || (has_phrase(toks, "how long") && !named) {
         Question::Robots
+    } else if !named && (says(toks, LEFT) || says_any(toks, &["to do", "to go", "to install"])) && !says(toks, &["doing", "working"]) {
+        Question::Left
     } else if says(toks, &["fit", "fits", "go", "goes", "take", "takes", "accept", "accepts"])
         || says_any(toks, &["can i put", "could i put", "should i put", "can you put", "can it go", "put it"])
     {
         Question::Fits(m.clone())
-    } else if says(toks, &["other", "others", "else", "everyone", "everybody"]) {
+    } else if says(toks, &["other", "others", "everyone", "everybody"]) || (says(toks, &["else"]) && says(toks, &["robot", "robots", "doing"])) {
         Question::Others
     } else if says(toks, &["who", "whom", "today", "history", "yesterday"])
         || says_any(toks, &["so far today", "did we do", "have we done", "did you do", "who did"])
@@ -111,17 +114,11 @@ pub fn question(toks: &[Token], m: &Mentions) -> Option<Question> {
         Question::About(m.clone(), Aspect::Size)
     } else if says(toks, &["where"]) && element {
         Question::Where(m.clone())
-    } else if says(toks, &["left", "remaining", "remain", "remains", "still", "rest", "missing"])
-        || says_any(toks, &["to do", "to go", "to install"])
-    {
-        Question::Left
-    } else if says(toks, &["doing", "busy", "status", "long", "time", "finish", "finished", "working", "up", "plan", "next"])
-        || says_any(toks, &["are you", "is the robot", "will you"])
-    {
+    } else if says(toks, &["doing", "busy", "status", "working", "plan", "next"]) || says_any(toks, &["are you", "is the robot"]) {
         Question::Robots
-    } else if says(toks, &["done", "installed", "finished", "complete", "completed", "up"]) {
-        // "Is 502 installed?": where it is says so.
-        if m.targets.is_empty() && m.destinations.is_empty() { Question::Done } else { Question::Where(m.clone()) }
+    } else if says(toks, &["done", "installed", "finished", "complete", "completed", "up", "free"]) {
+        // "Is 502 installed?", "is 604 free?": where it is says so.
+        if named || element { Question::Where(m.clone()) } else { Question::Done }
     } else if element {
         Question::About(m.clone(), Aspect::Everything)
     } else {
@@ -133,17 +130,19 @@ pub fn question(toks: &[Token], m: &Mentions) -> Option<Question> {
 /// Reads a correction, if the words are one: "cancel that", "never mind",
 /// "undo", "take it down", "again", "same for 503".
 pub fn correction(toks: &[Token], m: &Mentions) -> Option<Correction> {
-    let one = || m.targets.first().cloned();
-    if says(toks, &["undo", "uninstall", "unmount"])
-        || says_any(toks, &["take it down", "take down", "take that down", "take it off", "take off", "remove it", "remove panel", "put it back"])
-        || (says(toks, &["remove"]) && !m.targets.is_empty())
-        || (says(toks, &["take"]) && says(toks, &["down", "off"]))
+    // "Take 501 off the pallet and put it on 602" is an instruction.
+    let elsewhere = !m.destinations.is_empty();
+    if !elsewhere
+        && (says(toks, &["undo", "uninstall", "unmount"])
+            || says_any(toks, &["take it down", "take down", "take that down", "remove it"])
+            || (says(toks, &["take"]) && says(toks, &["down"]))
+            || (says(toks, &["remove"]) && !m.targets.is_empty()))
     {
-        return Some(Correction::Undo(one()));
+        return Some(Correction::Undo(m.targets.first().cloned()));
     }
     if says_any(toks, &["never mind", "nevermind", "forget it", "forget that", "forget about it", "scratch that", "drop it", "drop that", "cancel that", "cancel it", "cancel this", "leave it"])
+        && !elsewhere
         && m.targets.is_empty()
-        && m.destinations.is_empty()
     {
         return Some(Correction::Drop);
     }

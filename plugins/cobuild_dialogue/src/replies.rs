@@ -132,7 +132,7 @@ pub struct AnswerWords {
     pub robot_idle: String,
     /// `{robot}`, `{task}`.
     pub robot_planning: String,
-    /// `{robot}`, `{task}`: planned, waiting to start.
+    /// `{robot}`, `{task}`, `{total}` (the plan's seconds): planned, waiting to start.
     pub robot_waiting: String,
     /// `{robot}`, `{task}`, `{phase}`, `{elapsed}`, `{total}`, `{left}` (s).
     pub robot_moving: String,

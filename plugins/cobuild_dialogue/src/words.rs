@@ -230,3 +230,13 @@ pub fn join(tokens: &[Token]) -> String {
         .collect::<Vec<_>>()
         .join(" ")
 }
+
+/// Whether any of `words` is one of the tokens.
+pub(crate) fn says(toks: &[Token], words: &[&str]) -> bool {
+    toks.iter().any(|t| words.contains(&t.text.as_str()))
+}
+
+/// Whether any of `phrases` is in the tokens, word for word.
+pub(crate) fn says_any(toks: &[Token], phrases: &[&str]) -> bool {
+    phrases.iter().any(|p| has_phrase(toks, p))
+}

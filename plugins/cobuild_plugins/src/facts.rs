@@ -9,12 +9,12 @@
 //! pointing does ([`FlashById`]), on the desktop and in VR.
 
 use bevy::prelude::*;
-use cobuild_bim::{BimElement, PropertyValue};
+use cobuild_bim::BimElement;
 use cobuild_dialogue::facts::{Doing, ElementFacts, HistoryEntry, HistoryKind, RobotActivity, SiteFacts};
 use cobuild_dialogue::{ShowElements, TaskApproved, TaskEnded, TaskStarted};
 use cobuild_pointer::FlashById;
 use cobuild_robot::prelude::RobotMotion;
-use cobuild_session::{RobotName, SessionJournal, SiteTasks};
+use cobuild_session::{RobotName, SessionJournal, SiteActivity};
 use cobuild_task::EventKind;
 
 use crate::authority::SiteAuthority;
@@ -35,19 +35,10 @@ impl Plugin for SiteFactsPlugin {
             .add_systems(
                 Update,
                 show_answers
+                    .in_set(crate::CobuildSystems::Converse)
                     .after(cobuild_dialogue::DialogueSystems::Respond)
                     .run_if(resource_exists::<Messages<FlashById>>),
             );
-    }
-}
-
-fn value_words(v: &PropertyValue) -> String {
-    match v {
-        PropertyValue::Text(t) => t.clone(),
-        PropertyValue::Integer(i) => i.to_string(),
-        PropertyValue::Real(r) => format!("{r}"),
-        PropertyValue::Bool(b) => b.to_string(),
-        PropertyValue::Measure(x, unit) => format!("{x} {unit}"),
     }
 }
 
@@ -63,7 +54,7 @@ fn gather_elements(added: Query<&BimElement, Added<BimElement>>, mut facts: ResM
             ElementFacts {
                 class,
                 name: e.name.clone(),
-                properties: e.properties.iter().map(|(k, v)| (k.clone(), value_words(v))).collect(),
+                properties: e.properties.iter().map(|(k, v)| (k.clone(), v.to_string())).collect(),
             },
         );
     }
@@ -87,8 +78,8 @@ fn gather_robots(
                     },
                     None => Doing::Moving { task: task.clone(), phase: None, elapsed_s: 0.0, total_s: 0.0 },
                 }
-            } else if let Some((task, _)) = job.ready() {
-                Doing::Waiting(task.clone())
+            } else if let Some((task, plan)) = job.ready() {
+                Doing::Waiting { task: task.clone(), planned_s: plan.as_ref().ok().map(|p| p.trajectory.duration()) }
             } else if let Some(task) = job.planning() {
                 Doing::Planning(task.clone())
             } else {
@@ -148,9 +139,10 @@ fn gather_history(
     }
 }
 
-/// The other workers' robots, as the site authority has them.
-fn gather_others(authority: Option<Res<SiteAuthority>>, tasks: Res<SiteTasks>, mut facts: ResMut<SiteFacts>) {
-    let now = authority.map(|a| a.others(tasks.site().trade()));
+/// The other workers' robots, as the site authority has them (its
+/// [`SiteActivity`]); none while no authority is joined or reachable.
+fn gather_others(authority: Option<Res<SiteAuthority>>, activity: Option<Res<SiteActivity>>, mut facts: ResMut<SiteFacts>) {
+    let now = authority.filter(|a| a.is_connected()).map(|_| activity.map(|a| a.0.clone()).unwrap_or_default());
     if facts.others != now {
         facts.others = now;
     }

@@ -147,26 +147,29 @@ fn record(
             error!("session: {e}");
         }
     };
+    // Each event names its robot in the journal's robot column; where the
+    // app has several, its note does too.
+    let name = |robot: Option<Entity>| robot.and_then(|r| names.get(r).ok()).map(|n| n.0.clone()).unwrap_or_default();
     for a in approved.read() {
-        log(j.append(EventKind::Approved, &a.task, &words.approved_note).map(drop));
+        let robot = a.robot.as_ref().map(|r| r.0.clone()).unwrap_or_default();
+        log(j.append_by(EventKind::Approved, &a.task, &words.approved_note, ("", &robot)).map(drop));
     }
-    // Where the app has several robots, each event names the one.
     let several = names.iter().count() > 1;
-    let who = |robot: Option<Entity>| match robot.map(|r| names.get(r)) {
-        Some(Ok(n)) if several => n.0.clone(),
+    let who = |robot: Option<Entity>| match name(robot) {
+        n if several && !n.is_empty() => n,
         _ => words.the_robot.clone(),
     };
     let trade = tasks.site().trade();
     for s in started.read() {
         let note = words.say(&words.started_note, &s.task, trade, &[("robot", &who(Some(s.robot)))]);
-        log(j.append(EventKind::Started, &s.task, &note).map(drop));
+        log(j.append_by(EventKind::Started, &s.task, &note, ("", &name(Some(s.robot)))).map(drop));
     }
     for e in ended.read() {
         let note = e
             .end
             .told(&e.task, &words.ends, trade)
             .unwrap_or_else(|| words.say(&words.installed_note, &e.task, trade, &[("robot", &who(e.robot))]));
-        log(j.append(e.end.event_kind(), &e.task, &note).map(drop));
+        log(j.append_by(e.end.event_kind(), &e.task, &note, ("", &name(e.robot))).map(drop));
     }
     for l in lines.read() {
         log(j.append_message(l.at_ms, &l.speaker, &l.text, &l.meta).map(drop));

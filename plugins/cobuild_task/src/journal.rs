@@ -383,10 +383,22 @@ impl Journal {
         task: &Task,
         detail: &str,
     ) -> Result<i64, JournalError> {
+        self.append_by(kind, task, detail, ("", ""))
+    }
+
+    /// [`Journal::append`], with who asked for the task and which robot did
+    /// it, where known (empty where not).
+    pub fn append_by(
+        &mut self,
+        kind: EventKind,
+        task: &Task,
+        detail: &str,
+        (worker, robot): (&str, &str),
+    ) -> Result<i64, JournalError> {
         self.conn
             .execute(
-                "INSERT INTO events (at_ms, kind, target, destination, detail) VALUES (?1, ?2, ?3, ?4, ?5)",
-                params![now_ms(), kind.as_str(), task.target.as_str(), task.destination.as_str(), detail],
+                "INSERT INTO events (at_ms, kind, target, destination, detail, worker, robot) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+                params![now_ms(), kind.as_str(), task.target.as_str(), task.destination.as_str(), detail, worker, robot],
             )
             .map_err(|source| JournalError::Sqlite { path: self.path.clone(), source })?;
         Ok(self.conn.last_insert_rowid())

@@ -45,7 +45,7 @@ pub use journal::{
     Event, EventKind, HoldRecord, Journal, JournalError, JournalMessage, Recovery, SafetyRecord, SequenceRecord, StandingRecord,
     now_ms,
 };
-pub use reasons::{ReasonWords, capitalized, fill};
+pub use reasons::{ReasonWords, capitalized, fill, joined};
 pub use space::{SpaceBox, any_overlap};
 pub use refs::{Ordinal, Side, SizeRef};
 pub use robots::{Reach, SiteRobot};

@@ -108,6 +108,15 @@ pub fn fill(template: &str, values: &[(&str, &str)]) -> String {
     out
 }
 
+/// "a, b `last` c": items joined by commas, the last two by `last`.
+pub fn joined(items: &[String], last: &str) -> String {
+    match items.len() {
+        0 => String::new(),
+        1 => items[0].clone(),
+        n => format!("{} {last} {}", items[..n - 1].join(", "), items[n - 1]),
+    }
+}
+
 /// The first letter upper case ("which panel…" → "Which panel…").
 pub fn capitalized(text: &str) -> String {
     let mut chars = text.chars();
@@ -140,11 +149,7 @@ impl ReasonWords {
 
     /// "a, b or c".
     pub fn list(&self, items: &[String]) -> String {
-        match items.len() {
-            0 => String::new(),
-            1 => items[0].clone(),
-            n => format!("{} {} {}", items[..n - 1].join(", "), self.or, items[n - 1]),
-        }
+        joined(items, &self.or)
     }
 
     /// "stud 602, stud 604 or stud 608".

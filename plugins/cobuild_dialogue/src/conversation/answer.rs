@@ -34,12 +34,22 @@ impl Conversation {
             items.truncate(MAX_LISTED);
             items.push(format!("+{more}"));
         }
-        let and = &self.replies.answers.and;
-        match items.len() {
-            0 => String::new(),
-            1 => items.remove(0),
-            n => format!("{} {and} {}", items[..n - 1].join(", "), items[n - 1]),
-        }
+        cobuild_task::joined(&items, &self.replies.answers.and)
+    }
+
+    /// "panel 501 (4x8)".
+    fn with_size(&self, t: &cobuild_task::Target) -> String {
+        self.told(&self.replies.answers.with_size, &[("id", &format!("{} {}", self.replies.reasons.target_noun, t.id)), ("size", &t.size)])
+    }
+
+    /// The sizes a destination takes: "4x8 or 4x4".
+    fn sizes_of(&self, d: &cobuild_task::Destination) -> String {
+        d.accepts.join(&format!(" {} ", self.replies.reasons.or))
+    }
+
+    /// " Panel 502 is installed there already.", where one is.
+    fn occupied(&self, state: &TaskState, d: &ElementId) -> String {
+        state.occupant(d.as_str()).map(|by| self.told(&self.replies.answers.occupied, &[("by", by.as_str())])).unwrap_or_default()
     }
 
     /// The one element a question is about: what it named, else the task
@@ -73,11 +83,7 @@ impl Conversation {
                 if left.is_empty() {
                     return answer(self.told(&a.none_left, &[("count", &installed.to_string())]), vec![]);
                 }
-                let list = self.listed(
-                    left.iter()
-                        .map(|t| self.told(&a.with_size, &[("id", &format!("{} {}", self.replies.reasons.target_noun, t.id)), ("size", &t.size)]))
-                        .collect(),
-                );
+                let list = self.listed(left.iter().map(|t| self.with_size(t)).collect());
                 answer(
                     self.told(
                         &a.left,
@@ -132,12 +138,9 @@ impl Conversation {
                     }
                     Role::Destination => {
                         let Some(d) = site.destination(id.as_str()) else { return self.no_element(role, &id) };
-                        let mut text =
+                        let text =
                             self.told(&a.where_destination, &[("destination", d.id.as_str()), ("place", &self.place(state, d))]);
-                        if let Some(by) = state.occupant(d.id.as_str()) {
-                            text.push_str(&self.told(&a.occupied, &[("by", by.as_str())]));
-                        }
-                        answer(text, vec![d.id.clone()])
+                        answer(format!("{text}{}", self.occupied(state, &d.id)), vec![d.id.clone()])
                     }
                     Role::Robot => self.which_element(),
                 }
@@ -154,42 +157,25 @@ impl Conversation {
                         self.no_element(role, &id)
                     };
                 };
-                let mass = self.told(
-                    &a.mass,
-                    &[
-                        ("target", t.id.as_str()),
-                        ("mass", &format!("{:.1}", site.mass_of(t))),
-                        ("source", if t.mass_kg.is_some() { &a.mass_model } else { &a.mass_estimated }),
-                    ],
-                );
-                let size = self.told(
-                    &a.size,
-                    &[
-                        ("target", t.id.as_str()),
-                        ("size", &t.size),
-                        ("width", &format!("{:.2}", t.dimensions[0])),
-                        ("height", &format!("{:.2}", t.dimensions[1])),
-                        ("thickness", &format!("{:.0}", t.dimensions[2] * 1000.0)),
-                    ],
-                );
-                let (w, h, th) = (
-                    format!("{:.2}", t.dimensions[0]),
-                    format!("{:.2}", t.dimensions[1]),
-                    format!("{:.0}", t.dimensions[2] * 1000.0),
-                );
+                let mass_kg = format!("{:.1}", site.mass_of(t));
+                let source = if t.mass_kg.is_some() { &a.mass_model } else { &a.mass_estimated };
+                let size = [
+                    ("target", t.id.as_str()),
+                    ("size", t.size.as_str()),
+                    ("width", &format!("{:.2}", t.dimensions[0])),
+                    ("height", &format!("{:.2}", t.dimensions[1])),
+                    ("thickness", &format!("{:.0}", t.dimensions[2] * 1000.0)),
+                ];
                 match aspect {
-                    Aspect::Mass => answer(mass, vec![]),
-                    Aspect::Size => answer(size, vec![]),
+                    Aspect::Mass => answer(
+                        self.told(&a.mass, &[("target", t.id.as_str()), ("mass", &mass_kg), ("source", source)]),
+                        vec![],
+                    ),
+                    Aspect::Size => answer(self.told(&a.size, &size), vec![]),
                     Aspect::Everything => {
                         let mut details = vec![
-                            self.told(&a.size_short, &[("size", &t.size), ("width", &w), ("height", &h), ("thickness", &th)]),
-                            self.told(
-                                &a.mass_short,
-                                &[
-                                    ("mass", &format!("{:.1}", site.mass_of(t))),
-                                    ("source", if t.mass_kg.is_some() { &a.mass_model } else { &a.mass_estimated }),
-                                ],
-                            ),
+                            self.told(&a.size_short, &size),
+                            self.told(&a.mass_short, &[("mass", &mass_kg), ("source", source)]),
                         ];
                         details.extend(self.bim_words(facts, t.id.as_str()));
                         if let Some(d) = state.installed_at(t.id.as_str()) {
@@ -248,13 +234,13 @@ impl Conversation {
         if d.accepts.is_empty() {
             details.push(trim_end(&self.told(&a.takes_none, &[("destination", d.id.as_str())])));
         } else {
-            let sizes = d.accepts.join(&format!(" {} ", self.replies.reasons.or));
-            details.push(self.told(&a.takes, &[("sizes", &sizes)]));
+            details.push(self.told(&a.takes, &[("sizes", &self.sizes_of(d))]));
         }
         details.push(self.place(state, d));
         details.extend(self.bim_words(facts, d.id.as_str()));
-        if let Some(by) = state.occupant(d.id.as_str()) {
-            details.push(trim_end(self.told(&a.occupied, &[("by", by.as_str())]).trim()));
+        let occupied = self.occupied(state, &d.id);
+        if !occupied.is_empty() {
+            details.push(trim_end(occupied.trim()));
         }
         let what = format!("{} {}", capitalized(&self.replies.reasons.destination_noun), d.id);
         (self.told(&a.about, &[("what", &what), ("details", &details.join("; "))]), Verdict::Answer { shown: vec![d.id.clone()] })
@@ -280,22 +266,19 @@ impl Conversation {
                 if d.accepts.is_empty() {
                     return (self.told(&a.takes_none, &[("destination", d.id.as_str())]), none);
                 }
-                let sizes = d.accepts.join(&format!(" {} ", self.replies.reasons.or));
+                let sizes = self.sizes_of(d);
                 let free: Vec<String> = site
                     .targets()
                     .iter()
                     .filter(|t| d.accepts_size(&t.size) && state.installed_at(t.id.as_str()).is_none())
-                    .map(|t| self.told(&a.with_size, &[("id", &format!("{} {}", self.replies.reasons.target_noun, t.id)), ("size", &t.size)]))
+                    .map(|t| self.with_size(t))
                     .collect();
-                let mut text = if free.is_empty() {
+                let text = if free.is_empty() {
                     self.told(&a.fits_destination_none, &[("destination", d.id.as_str()), ("sizes", &sizes)])
                 } else {
                     self.told(&a.fits_destination, &[("destination", d.id.as_str()), ("sizes", &sizes), ("list", &self.listed(free))])
                 };
-                if let Some(by) = state.occupant(d.id.as_str()) {
-                    text.push_str(&self.told(&a.occupied, &[("by", by.as_str())]));
-                }
-                (text, none)
+                (format!("{text}{}", self.occupied(state, &d.id)), none)
             }
             Role::Target => {
                 let Some(t) = site.target(id.as_str()) else { return self.no_element(role, &id) };
@@ -330,7 +313,14 @@ impl Conversation {
                 match &r.doing {
                     Doing::Idle => self.told(&a.robot_idle, &[("robot", robot)]),
                     Doing::Planning(t) => self.told(&a.robot_planning, &[("robot", robot), ("task", &self.task_words(t))]),
-                    Doing::Waiting(t) => self.told(&a.robot_waiting, &[("robot", robot), ("task", &self.task_words(t))]),
+                    Doing::Waiting { task, planned_s } => self.told(
+                        &a.robot_waiting,
+                        &[
+                            ("robot", robot),
+                            ("task", &self.task_words(task)),
+                            ("total", &planned_s.map_or("?".into(), |s| format!("{s:.0}"))),
+                        ],
+                    ),
                     Doing::Moving { task, phase, elapsed_s, total_s } => self.told(
                         &a.robot_moving,
                         &[
@@ -427,25 +417,45 @@ impl Conversation {
         match c {
             Correction::Drop => {
                 let task = match &self.approval {
-                    ApprovalState::Proposed { task } | ApprovalState::Confirmed { task } => Some(task.clone()),
+                    ApprovalState::Proposed { task } | ApprovalState::Confirmed { task } => Some(self.task_words(task)),
                     _ => None,
                 };
-                let sequence = self.sequence.as_ref().is_some_and(|s| !s.approved);
-                if task.is_none() && !sequence {
-                    return (self.told(&a.nothing_to_drop, &[]), Verdict::Clarify);
-                }
-                self.approval = ApprovalState::Idle;
-                self.context = Context::default();
-                let words = match (&task, sequence.then(|| self.sequence.take()).flatten()) {
-                    (_, Some(s)) => s.steps.iter().map(|t| self.task_words(t)).collect::<Vec<_>>().join(", "),
-                    (Some(t), None) => self.task_words(t),
-                    (None, None) => String::new(),
+                let sequence = self.sequence.take_if(|s| !s.approved);
+                // A panel or stud named, no task proposed yet: that goes too.
+                let half = || {
+                    let c = &self.context;
+                    c.target
+                        .as_ref()
+                        .map(|t| format!("{} {t}", self.replies.reasons.target_noun))
+                        .or_else(|| c.destination.as_ref().map(|d| format!("{} {d}", self.replies.reasons.destination_noun)))
                 };
+                let words = match (sequence, task) {
+                    (Some(s), _) => Some(s.steps.iter().map(|t| self.task_words(t)).collect::<Vec<_>>().join(", ")),
+                    (None, Some(t)) => Some(t),
+                    (None, None) => half(),
+                };
+                let Some(words) = words else { return (self.told(&a.nothing_to_drop, &[]), Verdict::Clarify) };
+                self.void_proposal();
+                self.context = Context::default();
                 (self.told(&a.dropped, &[("task", &words)]), Verdict::Clarify)
             }
             Correction::Undo(named) => {
-                let target = named.or_else(|| self.last_task.as_ref().map(|t| t.target.clone()));
-                let Some(target) = target else { return (self.told(&a.nothing_to_undo, &[]), Verdict::Clarify) };
+                // The panel named; else the last the robot did; else the one
+                // installed, where only one is.
+                let installed: Vec<Task> = state.installed().collect();
+                let target = named
+                    .or_else(|| self.last_task.as_ref().map(|t| t.target.clone()))
+                    .or_else(|| (installed.len() == 1).then(|| installed[0].target.clone()));
+                let Some(target) = target else {
+                    return if installed.is_empty() {
+                        (self.told(&a.nothing_to_undo, &[]), Verdict::Clarify)
+                    } else {
+                        self.which_element()
+                    };
+                };
+                if state.site().target(target.as_str()).is_none() {
+                    return self.no_element(Role::Target, &target);
+                }
                 match state.installed_at(target.as_str()) {
                     None => (self.told(&a.undo_not_installed, &[("target", target.as_str())]), Verdict::Clarify),
                     Some(at) => {
@@ -462,15 +472,14 @@ impl Conversation {
                 let Some(last) = self.last_task.clone() else { return (self.told(&a.nothing_again, &[]), Verdict::Clarify) };
                 // What was named replaces its half of the last task: "same
                 // for 503" is panel 503 where the last one went (taken now,
-                // most often, so the guard offers what is free).
-                let pick = |named: &[ElementId], last: &ElementId| {
-                    if named.is_empty() { vec![last.clone()] } else { named.to_vec() }
-                };
+                // most often, so the guard offers what is free); "put it
+                // there again" is the panel under discussion.
+                let target = if m.refers_back { self.context.target.clone() } else { None }.unwrap_or(last.target);
+                let pick = |named: &[ElementId], last: ElementId| if named.is_empty() { vec![last] } else { named.to_vec() };
                 let request = Mentions {
-                    targets: pick(&m.targets, &last.target),
-                    destinations: pick(&m.destinations, &last.destination),
-                    robot: m.robot.clone(),
-                    ..Default::default()
+                    targets: pick(&m.targets, target),
+                    destinations: pick(&m.destinations, last.destination),
+                    ..m
                 };
                 self.instruct(state, request, false)
             }

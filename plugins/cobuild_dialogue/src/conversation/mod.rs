@@ -197,12 +197,12 @@ impl Conversation {
 
     /// The offline engine's reading of a worker's turn, in the worker's language.
     fn read(&self, state: &TaskState, said: &str, selections: &[Selection]) -> Interpretation {
-        let text = self.lexicon.translate(said);
-        let Some((robot, rest)) = crate::robots::named_robot(&text, state.robots()) else {
+        let (robot, text) = self.heard(state, said);
+        if robot.is_none() {
             return interpret(&text, selections, state.site(), state);
-        };
+        }
+        let rest = text;
         // "robot two" alone: the task under discussion, for that robot.
-        let robot = Some(robot);
         match interpret(&rest, selections, state.site(), state) {
             Interpretation::Empty | Interpretation::Unknown => Interpretation::Instruct(Mentions { robot, ..Default::default() }),
             Interpretation::Instruct(m) => Interpretation::Instruct(Mentions { robot, ..m }),
@@ -287,6 +287,16 @@ impl Conversation {
         self.push_robot(text, verdict)
     }
 
+    /// The worker's words in the engine's own, and the robot they name first
+    /// ("robot two, …"), taken off them.
+    fn heard(&self, state: &TaskState, said: &str) -> (Option<String>, String) {
+        let text = self.lexicon.translate(said);
+        match crate::robots::named_robot(&text, state.robots()) {
+            Some((robot, rest)) => (Some(robot), rest),
+            None => (None, text),
+        }
+    }
+
     /// A question or a correction in the worker's words, if they are one.
     fn read_question(
         &self,
@@ -294,11 +304,7 @@ impl Conversation {
         said: &str,
         selections: &[Selection],
     ) -> (Option<crate::question::Question>, Option<crate::question::Correction>) {
-        let text = self.lexicon.translate(said);
-        let (robot, rest) = match crate::robots::named_robot(&text, state.robots()) {
-            Some((robot, rest)) => (Some(robot), rest),
-            None => (None, text),
-        };
+        let (robot, rest) = self.heard(state, said);
         let toks = crate::words::tokens(&rest);
         let mut m = crate::offline::mentions(&toks, selections, state.site(), state);
         m.robot = m.robot.or(robot);

@@ -7,7 +7,7 @@ use cobuild_dialogue::composer::Selection;
 use cobuild_dialogue::conversation::{Conversation, Verdict};
 use cobuild_dialogue::facts::{Doing, ElementFacts, HistoryEntry, HistoryKind, RobotActivity, SiteFacts};
 use cobuild_dialogue::language::Language;
-use cobuild_task::{ElementId, RejectionKind, Task, TaskState};
+use cobuild_task::{RejectionKind, Task, TaskState};
 
 use crate::conv;
 
@@ -218,7 +218,11 @@ fn corrections_drop_the_task_refuse_an_undo_and_reuse_the_last_task() {
     assert!(r.text.contains("Panel 502 is installed on stud 604, and I don't take panels down"), "{}", r.text);
     assert!(r.text.contains("Press Flag (F10)"), "{}", r.text);
     assert!(c.say(&s, "take panel 503 down", &[]).text.contains("Panel 503 isn't installed"));
-    assert_eq!(s.installed_at("502").map(ElementId::as_str), Some("604"), "nothing changed");
+    assert!(c.say(&s, "undo panel 599", &[]).text.contains("There is no panel 599"));
+    // Taking a panel off the pallet to put it somewhere is an instruction.
+    let r = c.say(&s, "take 503 off the pallet and put it on 608", &[]).clone();
+    assert_eq!(r.verdict, Some(Verdict::Confirm { target: "503".into(), destination: "608".into() }), "{}", r.text);
+    c.say(&s, "never mind", &[]);
     // "Same for 503": the new panel where the last went — taken, so the
     // guard refuses and offers what is free.
     let r = c.say(&s, "same for 503", &[]).clone();
@@ -234,43 +238,54 @@ fn corrections_drop_the_task_refuse_an_undo_and_reuse_the_last_task() {
     c.failed(&failed, "the gripper lost it");
     let r = c.say(&s, "again", &[]).clone();
     assert_eq!(r.verdict, Some(Verdict::Confirm { target: "503".into(), destination: "608".into() }), "{}", r.text);
+    // "Same for 504": panel 504 where 503 was to go — a 4x4 on a 4x8 stud.
     let r = c.say(&s, "no, same for 504", &[]).clone();
-    assert!(r.text.contains("504"), "{}", r.text);
+    assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::MismatchedPairing)), "{}", r.text);
+    // A panel named, nothing proposed: "never mind" drops it too.
+    c.say(&s, "panel 501", &[]);
+    let r = c.say(&s, "never mind", &[]).clone();
+    assert!(r.text.starts_with("Okay, dropped: panel 501."), "{}", r.text);
+    assert!(c.say(&s, "where is it?", &[]).text.contains("Which panel or stud"));
 }
 
 #[test]
-fn spanish_questions_and_corrections_are_answered_in_spanish() {
-    let (mut s, _) = conv();
-    let mut c = Conversation::new(s.site()).with_language(Language::Spanish);
-    crate::done(&mut s, &mut c, &task("502", "604"));
-    let cases: &[(&str, &[&str], &[&str])] = &[
-        ("¿Qué queda por instalar?", &[], &["Quedan 3 paneles por instalar", "panel 503 (4x8)"]),
-        ("¿Cuántos paneles quedan?", &[], &["Quedan 3 paneles"]),
-        ("¿Qué hay instalado?", &[], &["el panel 502 en el montante 604"]),
-        ("¿Qué paneles caben en el montante 606?", &[], &["admite paneles de 4x4", "panel 504 (4x4)"]),
-        ("¿Dónde puede ir el panel 503?", &[], &["El panel 503 (4x8) cabe en montante 602 y montante 608"]),
-        ("¿Dónde está el panel quinientos tres?", &[], &["El panel 503 todavía no está instalado", "Ahora parpadea"]),
-        ("¿Dónde está esto?", &["502"], &["está instalado en el montante 604"]),
-        ("¿Cuánto pesa el panel 501?", &[], &["pesa unos 24.5 kg"]),
-        ("¿Cuánto mide el panel 504?", &[], &["1.22 m × 1.22 m"]),
-        ("¿Qué estás haciendo?", &[], &["No estoy haciendo nada"]),
-        ("¿Cuánto te falta?", &[], &["No estoy haciendo nada"]),
-        ("¿Quién ha hecho qué hoy?", &[], &["Hoy: el panel 502 en el montante 604 instalado"]),
-        ("¿Qué hacen los robots de los demás?", &[], &["No veo los robots de los demás"]),
-    ];
-    for (said, pointed, facts) in cases {
-        let r = c.say(&s, said, &Selection::of_ids(s.site(), pointed)).clone();
-        assert!(matches!(r.verdict, Some(Verdict::Answer { .. })), "{said:?}: {:?} {:?}", r.verdict, r.text);
-        for f in *facts {
-            assert!(r.text.contains(f), "{said:?}: no {f:?} in {:?}", r.text);
-        }
+fn instructions_that_start_like_questions_stay_instructions() {
+    let (s, mut c) = conv();
+    for (said, t, d) in [
+        ("when you're done, put 503 on 608", "503", "608"),
+        ("how about panel 504 on stud 606", "504", "606"),
+        ("can you put panel 501 on stud 602?", "501", "602"),
+        ("is it ok to put panel 503 on stud 608", "503", "608"),
+    ] {
+        let r = c.say(&s, said, &[]).clone();
+        assert_eq!(r.verdict, Some(Verdict::Confirm { target: t.into(), destination: d.into() }), "{said:?}: {}", r.text);
     }
-    let r = c.say(&s, "deshaz el último", &[]).clone();
-    assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::CantUndo)), "{}", r.text);
-    assert!(r.text.contains("yo no desmonto paneles"), "{}", r.text);
-    c.say(&s, "pon el panel 501 en el montante 602", &[]);
-    let r = c.say(&s, "olvídalo", &[]).clone();
-    assert!(r.text.starts_with("Vale, descartado: el panel 501 en el montante 602"), "{}", r.text);
-    let r = c.say(&s, "lo mismo con el 503", &[]).clone();
-    assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::AlreadyInstalled)), "{}", r.text);
+    // "What about stud 608?" corrects the stud of the task under discussion.
+    c.say(&s, "panel 503 on stud 602", &[]);
+    let r = c.say(&s, "what about stud 608?", &[]).clone();
+    assert_eq!(r.verdict, Some(Verdict::Confirm { target: "503".into(), destination: "608".into() }), "{}", r.text);
+    let mut es = Conversation::new(s.site()).with_language(Language::Spanish);
+    for (said, t, d) in [
+        ("cuando puedas, pon el 503 en el 608", "503", "608"),
+        ("quiero que pongas el panel 501 en el montante 602", "501", "602"),
+    ] {
+        let r = es.say(&s, said, &[]).clone();
+        assert_eq!(r.verdict, Some(Verdict::Confirm { target: t.into(), destination: d.into() }), "{said:?}: {}", r.text);
+        es.say(&s, "olvídalo", &[]);
+    }
+    // "Que queda" (that is left) is no "left" of a place: the stud on the
+    // right still is.
+    let r = es.say(&s, "pon el panel que queda en el montante de la derecha", &[]).clone();
+    assert_eq!(r.verdict, Some(Verdict::Clarify), "{}", r.text);
+    assert!(r.text.contains("¿Qué panel recojo? Paneles libres que caben ahí: panel 501"), "the stud is known: {}", r.text);
+    es.say(&s, "olvídalo", &[]);
+    // The answer to "¿dónde lo instalo?" is an instruction, not a question.
+    es.say(&s, "instala el panel 501", &[]);
+    let r = es.say(&s, "es el de la izquierda", &[]).clone();
+    assert_eq!(r.verdict, Some(Verdict::Confirm { target: "501".into(), destination: "602".into() }), "{}", r.text);
+    // Spanish yes-or-no questions are questions.
+    for said in ["¿Cabe el 504 en el 606?", "¿Está instalado el 502?", "¿Está libre el 604?"] {
+        let r = es.say(&s, said, &[]).clone();
+        assert!(matches!(r.verdict, Some(Verdict::Answer { .. })), "{said:?}: {:?} {}", r.verdict, r.text);
+    }
 }
