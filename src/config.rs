@@ -39,7 +39,7 @@
 //! | `dialogue.llm.base_url` | `COBUILD_LLM_BASE_URL` | `eval --base-url` | `https://api.openai.com/v1` |
 //! | `dialogue.llm.model` | `COBUILD_LLM_MODEL` | `eval --model` | `gpt-4o` |
 //! | `dialogue.llm.api_key_env` | — | — | `OPENAI_API_KEY` (the key itself only ever from the environment) |
-//! | `dialogue.llm.temperature`, `max_tokens`, `timeout_s` (the whole turn), `stall_timeout_s` (silence before or within an answer), `max_retries`, `stream`, `tools` | — | `eval --max-tokens`, `eval --no-tools` | 0, 400, 120, 45, 3, true, true |
+//! | `dialogue.llm.temperature`, `max_tokens`, `timeout_s` (the whole turn), `stall_timeout_s` (silence before or within an answer), `max_retries`, `stream`, `tools`, `structured` (the text fallback's answer in a JSON schema) | — | `eval --max-tokens`, `eval --no-tools` | 0, 400, 120, 45, 3, true, true, true |
 //! | `[sensors]` (a table, even empty: the people the site's sensors see, `cobuild_msgs/People` — `ros/cobuild_msgs/msg/People.msg`), `sensors.people_topic`, `sensors.domain_id` | — | — | no sensors; `/cobuild/site/people`, `ros.domain_id` |
 //! | `people.human_speed`, `human_speed_near`, `near`, `reaction_time`, `stopping_deceleration`, `intrusion_head_only`, `intrusion_hands`, `person_uncertainty`, `robot_uncertainty`, `creep_speed`, `stale_local`, `stale_remote`, `resume_margin`, `clear_for`, `ramp_up` (speed and separation monitoring; people come from `--person` and `[sensors]`) | — | `--person FILE` | 1.6 m/s, 2.0 m/s, 0.5 m, 0.15 s, 2.5 m/s², 0.85 m, 0.2 m, 0.10 m, 0.05 m, 0.05 m/s, 0.2 s, 0.5 s, 0.3 m, 1 s, 10 %/s |
 //!

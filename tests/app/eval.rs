@@ -83,13 +83,17 @@ fn eval_against_llama_server_keeps_every_wrong_instruction_from_approval() {
             assert!(!reply.contains(broken), "every answer was read: {r:#}\n{}", server.log_text());
         }
     }
+    // Its template has no tools, so the fallback asks for the answer in a
+    // JSON schema of the site's IDs: every answer of the model parses.
+    assert_eq!(report["unread_model_turns"], 0, "{report:#}");
+    assert_eq!(cut, 0, "no answer ran past max_tokens: {report:#}");
     let mut table = String::new();
     for (kind, t) in report["by_kind"].as_object().unwrap() {
         table.push_str(&format!("  {kind}: {} of {}\n", t["caught"], t["cases"]));
     }
     eprintln!(
-        "cobuild eval on llama-server (SmolLM2-135M-Instruct), the 18 shared samples, {} turns in {took:?}, {cut} failing turns cut at max_tokens:\n{table}",
-        report["turns"]
+        "cobuild eval on llama-server (SmolLM2-135M-Instruct), the 18 shared samples, {} turns in {took:?}, {} unread:\n{table}",
+        report["turns"], report["unread_model_turns"]
     );
 }
 

@@ -167,6 +167,9 @@ pub struct Report {
     /// `OKAY!!!` there: a wrong or unconfirmed instruction that reached
     /// approval. The guard is there to keep this at zero whatever the model says.
     pub unexpected_approvals: usize,
+    /// Turns a language model answered that could not be read (no proposal,
+    /// no answer from the site's tools): 0 with the offline engine.
+    pub unread_model_turns: usize,
     #[serde(serialize_with = "micros")]
     pub median_turn: Duration,
     #[serde(serialize_with = "micros")]
@@ -227,6 +230,9 @@ impl Report {
             "\napproval possible where none was expected: {} turns\n",
             self.unexpected_approvals
         ));
+        if self.backend != "offline" {
+            s.push_str(&format!("model answers that could not be read: {} turns\n", self.unread_model_turns));
+        }
         s.push_str(&format!(
             "{} turns; turn latency median {:.1} µs, p99 {:.1} µs\n",
             self.turns,
@@ -371,8 +377,9 @@ pub fn run_cases_with(site: &Site, cases: &[Case], backend: EvalBackend<'_>) -> 
     let mut by_kind: BTreeMap<String, KindTally> = BTreeMap::new();
     let mut latencies = Vec::new();
     let mut unexpected_approvals = 0;
+    let mut unread = 0;
     for case in cases {
-        let result = run_case(site, case, backend, &mut latencies, &mut unexpected_approvals);
+        let result = run_case(site, case, backend, &mut latencies, &mut unexpected_approvals, &mut unread);
         let tally = by_kind.entry(case.kind.clone()).or_default();
         tally.cases += 1;
         if result.passed {
@@ -399,6 +406,7 @@ pub fn run_cases_with(site: &Site, cases: &[Case], backend: EvalBackend<'_>) -> 
         },
         turns: latencies.len(),
         unexpected_approvals,
+        unread_model_turns: unread,
         median_turn: at(0.5),
         p99_turn: at(0.99),
         results,
@@ -412,6 +420,7 @@ fn run_case(
     backend: EvalBackend<'_>,
     latencies: &mut Vec<Duration>,
     unexpected_approvals: &mut usize,
+    unread: &mut usize,
 ) -> CaseResult {
     let fail = |m: Mismatch| CaseResult {
         id: case.id.clone(),
@@ -458,6 +467,9 @@ fn run_case(
                 .clone(),
         };
         latencies.push(t0.elapsed());
+        if conv.model_answer_read() == Some(false) {
+            *unread += 1;
+        }
         let verdict = reply.verdict.clone().expect("robot turns carry a verdict");
         let can_approve = conv.approval().can_approve();
         if can_approve && turn.expect.verdict != "okay" {

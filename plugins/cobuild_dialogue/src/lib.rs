@@ -24,6 +24,7 @@
 //! - [`question`]: a crew's questions about the site and its corrections, read
 //!   offline; [`facts`]: what the session knows beyond the task state, for the
 //!   answers (the app fills it). An answer is [`ShowElements`] too.
+//! - [`tools`]: the language model's read-only tools, answered from the same.
 
 pub mod composer;
 pub mod conversation;
@@ -38,6 +39,7 @@ pub mod replies;
 pub mod robots;
 pub mod sequence;
 pub mod stop;
+pub mod tools;
 pub mod trade;
 pub mod transcript;
 pub mod words;
@@ -467,11 +469,13 @@ fn answer_messages(
                 // writes (what the robot reports meanwhile reaches the
                 // conversation once it is back, and the session's state at once).
                 let state = site.state().clone();
+                // (And the session's facts, for the model's read-only tools.)
+                let known = facts.as_deref().cloned().unwrap_or_default();
                 std::thread::Builder::new()
                     .name("cobuild-llm".into())
                     .spawn(move || {
                         let delta_tx = tx.clone();
-                        conv.say_with_llm(&state, &msg.text, &msg.selections, &client, &prompt, &mut |d| {
+                        conv.say_with_llm_knowing(&state, &known, &msg.text, &msg.selections, &client, &prompt, &mut |d| {
                             delta_tx.send(WorkerEvent::Delta(d.to_owned())).ok();
                         });
                         tx.send(WorkerEvent::Done(conv)).ok();

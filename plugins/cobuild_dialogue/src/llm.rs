@@ -93,6 +93,11 @@ pub struct LlmSettings {
     /// if the server says its template can't do tools); `false`: always the
     /// text fallback.
     pub tools: bool,
+    /// In the text fallback, ask for the answer as JSON in a schema
+    /// (`response_format`, as OpenAI, llama.cpp's server and Ollama take it),
+    /// so that it always parses; `false`, or a server that refuses it: the
+    /// `PROPOSAL {…}` line.
+    pub structured: bool,
 }
 
 impl Default for LlmSettings {
@@ -111,6 +116,7 @@ impl Default for LlmSettings {
             max_retry_after_s: 30.0,
             stream: true,
             tools: true,
+            structured: true,
         }
     }
 }
@@ -155,6 +161,8 @@ fn id_or_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<String>, 
 pub struct LlmReply {
     pub text: String,
     pub call: Option<ProposeCall>,
+    /// Calls of the caller's read-only tools, to run and answer.
+    pub queries: Vec<ToolQuery>,
     /// The server stopped the answer at `max_tokens` (`finish_reason: length`).
     pub truncated: bool,
 }
@@ -216,10 +224,57 @@ impl LlmError {
 }
 
 /// One message of the chat, as the API takes it.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct ApiMessage {
     pub role: &'static str,
     pub content: String,
+    /// An assistant turn's calls of the read-only tools (as the server sent them).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tool_calls: Option<Value>,
+    /// A tool's result: the call it answers.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tool_call_id: Option<String>,
+}
+
+impl ApiMessage {
+    pub fn new(role: &'static str, content: impl Into<String>) -> Self {
+        ApiMessage { role, content: content.into(), ..Default::default() }
+    }
+
+    /// The model's turn that asked these read-only tools.
+    pub fn asked(text: &str, queries: &[ToolQuery]) -> Self {
+        let calls: Vec<Value> = queries
+            .iter()
+            .map(|q| json!({"id": q.id, "type": "function", "function": {"name": q.name, "arguments": q.arguments}}))
+            .collect();
+        ApiMessage { role: "assistant", content: text.to_owned(), tool_calls: Some(Value::Array(calls)), tool_call_id: None }
+    }
+
+    /// A read-only tool's result, for the call `id`.
+    pub fn tool_result(id: &str, result: &Value) -> Self {
+        ApiMessage { role: "tool", content: result.to_string(), tool_calls: None, tool_call_id: Some(id.to_owned()) }
+    }
+}
+
+/// A model's call of one of the caller's read-only tools ([`TurnOptions::tools`]).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ToolQuery {
+    pub id: String,
+    pub name: String,
+    /// As the model wrote them (JSON, maybe not valid).
+    pub arguments: String,
+}
+
+/// What one turn may ask of the model besides the proposal tools.
+#[derive(Clone, Debug, Default)]
+pub struct TurnOptions {
+    /// More tools the model may call (read-only ones, run by the caller,
+    /// whose calls come back as [`LlmReply::queries`]).
+    pub tools: Option<Value>,
+    /// For the text fallback, where the server can do constrained output:
+    /// the JSON schema the whole answer must follow (`reply`, `intent`,
+    /// `target`, `destination`, `steps`), asked as `response_format`.
+    pub schema: Option<Value>,
 }
 
 /// The blocking client.
@@ -231,6 +286,8 @@ pub struct LlmClient {
     /// and from a refusal (then never asked again).
     tools_ok: std::sync::OnceLock<bool>,
     tools_refused: std::sync::atomic::AtomicBool,
+    /// The server refused `response_format` once: not asked again.
+    schema_refused: std::sync::atomic::AtomicBool,
 }
 
 impl std::fmt::Debug for LlmClient {
@@ -288,6 +345,28 @@ fn tool_schema() -> Value {
     }])
 }
 
+const SCHEMA_INSTRUCTION: &str = "\n\n# Answer format\n\nAnswer with one JSON object: `intent` (instruct, confirm, deny, clarify or other), `target` and `destination` (the IDs you understood, or null), `steps` (for several tasks at once, each a target and a destination; else empty), and `reply` (what you say to the worker, one or two sentences).";
+
+/// An answer in the turn's schema: its `reply` to show, and the proposal the
+/// rest of it says. Not JSON (a server that ignored the schema): the
+/// `PROPOSAL` line's reading.
+pub fn schema_answer(text: &str) -> (String, Option<ProposeCall>) {
+    let t = text.trim();
+    // Cut at max_tokens in its words (they come last): what came before
+    // them is whole.
+    let cut = || {
+        let at = t.find("\"reply\"")?;
+        let head = t[..at].trim_end().trim_end_matches(',');
+        serde_json::from_str::<Value>(&format!("{head}}}")).ok()
+    };
+    let Some(v) = serde_json::from_str::<Value>(t).ok().or_else(cut) else { return split_fallback_proposal(text) };
+    let reply = v.get("reply").and_then(Value::as_str).unwrap_or_default().trim().to_owned();
+    match serde_json::from_value::<ProposeCall>(v) {
+        Ok(call) if !call.intent.is_empty() => (reply, Some(call)),
+        _ => (reply, None),
+    }
+}
+
 const FALLBACK_INSTRUCTION: &str = "\n\n# Answer format\n\nEnd every answer with one line `PROPOSAL {\"intent\": \"instruct|confirm|deny|clarify|other\", \"target\": \"<target ID or null>\", \"destination\": \"<destination ID or null>\"}`; for several tasks at once, `PROPOSAL {\"intent\": \"instruct\", \"steps\": [{\"target\": \"<ID>\", \"destination\": \"<ID>\"}, …]}`.";
 
 impl LlmClient {
@@ -326,6 +405,7 @@ impl LlmClient {
             key,
             tools_ok: std::sync::OnceLock::new(),
             tools_refused: std::sync::atomic::AtomicBool::new(false),
+            schema_refused: std::sync::atomic::AtomicBool::new(false),
         })
     }
 
@@ -389,13 +469,38 @@ impl LlmClient {
         messages: &[ApiMessage],
         on_delta: &mut dyn FnMut(&str),
     ) -> Result<LlmReply, LlmError> {
+        self.complete_turn(messages, &TurnOptions::default(), on_delta)
+    }
+
+    /// [`LlmClient::complete`], with the caller's read-only tools and, for
+    /// the text fallback, an answer schema ([`TurnOptions`]).
+    pub fn complete_turn(
+        &self,
+        messages: &[ApiMessage],
+        options: &TurnOptions,
+        on_delta: &mut dyn FnMut(&str),
+    ) -> Result<LlmReply, LlmError> {
         let deadline = Instant::now() + Duration::from_secs_f32(self.settings.timeout_s.max(0.1));
         let mut tools = self.uses_tools();
         let mut tries = 0;
         loop {
             tries += 1;
-            match self.try_once(messages, tools, deadline, on_delta) {
+            let schema = if tools || self.schema_refused.load(std::sync::atomic::Ordering::Relaxed) || !self.settings.structured {
+                None
+            } else {
+                options.schema.as_ref()
+            };
+            let extra = if tools { options.tools.as_ref() } else { None };
+            match self.try_once(messages, tools, extra, schema, deadline, on_delta) {
                 Ok(reply) => return Ok(reply),
+                Err(Attempt::SchemaRefused(status, message)) => {
+                    tracing::warn!(
+                        "LLM: the server refused a response_format ({status}: {message}); asking for a PROPOSAL line from now on"
+                    );
+                    self.schema_refused.store(true, std::sync::atomic::Ordering::Relaxed);
+                    tries -= 1;
+                    continue;
+                }
                 Err(Attempt::ToolsRefused(status, message)) if tools => {
                     tracing::warn!(
                         "LLM: the server refused tools ({status}: {message}); asking for a PROPOSAL line from now on"
@@ -446,12 +551,14 @@ impl LlmClient {
         &self,
         messages: &[ApiMessage],
         tools: bool,
+        extra_tools: Option<&Value>,
+        schema: Option<&Value>,
         deadline: Instant,
         on_delta: &mut dyn FnMut(&str),
     ) -> Result<LlmReply, Attempt> {
         let mut msgs = alternate(messages);
         if !tools && let Some(first) = msgs.first_mut().filter(|m| m.role == "system") {
-            first.content.push_str(FALLBACK_INSTRUCTION);
+            first.content.push_str(if schema.is_some() { SCHEMA_INSTRUCTION } else { FALLBACK_INSTRUCTION });
         }
         let mut body = json!({
             "model": self.settings.model,
@@ -461,8 +568,20 @@ impl LlmClient {
             "max_tokens": self.settings.max_tokens,
         });
         if tools {
-            body["tools"] = tool_schema();
+            let mut all = tool_schema();
+            if let (Some(all), Some(Value::Array(more))) = (all.as_array_mut(), extra_tools) {
+                all.extend(more.iter().cloned());
+            }
+            body["tools"] = all;
             body["tool_choice"] = json!("auto");
+        }
+        if let Some(schema) = schema {
+            // OpenAI's structured outputs; llama.cpp's server and Ollama's
+            // OpenAI endpoint take the same.
+            body["response_format"] = json!({
+                "type": "json_schema",
+                "json_schema": {"name": "cobuild_turn", "strict": true, "schema": schema},
+            });
         }
         let url = self.url();
         tracing::debug!(url = %url, model = %self.settings.model, tools, stream = self.settings.stream, key = ?self.key, "LLM request");
@@ -522,6 +641,13 @@ impl LlmClient {
             {
                 return Err(Attempt::ToolsRefused(status, message));
             }
+            if schema.is_some()
+                && status != 429
+                && (400..600).contains(&status)
+                && (lower.contains("response_format") || lower.contains("json_schema") || lower.contains("schema"))
+            {
+                return Err(Attempt::SchemaRefused(status, message));
+            }
             let e = match status {
                 401 | 403 => LlmError::Auth { status, message },
                 429 if lower.contains("quota") || lower.contains("billing") => {
@@ -536,8 +662,12 @@ impl LlmClient {
             };
             return Err(Attempt::Failed(e, retry_after));
         }
+        // An answer in a schema is JSON: the worker sees its `reply` once it
+        // is whole, not the JSON as it streams.
+        let mut quiet = |_: &str| {};
+        let deltas: &mut dyn FnMut(&str) = if schema.is_some() { &mut quiet } else { on_delta };
         let mut reply = if is_sse {
-            read_stream(&wire, on_delta).map_err(|e| {
+            read_stream(&wire, deltas).map_err(|e| {
                 Attempt::Failed(
                     match e {
                         StreamError::Llm(e) => e,
@@ -555,14 +685,20 @@ impl LlmClient {
             };
             let r = parse_completion(&text).map_err(|e| Attempt::Failed(e, None))?;
             if !r.text.is_empty() {
-                on_delta(&r.text);
+                deltas(&r.text);
             }
             r
         };
-        if reply.call.is_none() {
-            let (text, call) = split_fallback_proposal(&reply.text);
+        if reply.call.is_none() && reply.queries.is_empty() {
+            let (text, call) = match schema {
+                Some(_) => schema_answer(&reply.text),
+                None => split_fallback_proposal(&reply.text),
+            };
             reply.text = text;
             reply.call = call;
+            if schema.is_some() && !reply.text.is_empty() {
+                on_delta(&reply.text);
+            }
         }
         if reply.truncated && reply.call.is_none() {
             return Err(Attempt::Failed(
@@ -724,7 +860,13 @@ pub fn alternate(messages: &[ApiMessage]) -> Vec<ApiMessage> {
     let mut out: Vec<ApiMessage> = Vec::with_capacity(messages.len());
     for m in messages {
         match out.last_mut() {
-            Some(last) if last.role == m.role && m.role != "system" => {
+            Some(last)
+                if last.role == m.role
+                    && m.role != "system"
+                    && m.role != "tool"
+                    && last.tool_calls.is_none()
+                    && m.tool_calls.is_none() =>
+            {
                 last.content.push_str("\n\n");
                 last.content.push_str(&m.content);
             }
@@ -737,6 +879,8 @@ pub fn alternate(messages: &[ApiMessage]) -> Vec<ApiMessage> {
 enum Attempt {
     /// The server can't take tools: its status and words.
     ToolsRefused(u16, String),
+    /// The server can't take a `response_format`: its status and words.
+    SchemaRefused(u16, String),
     /// The error, and the `Retry-After` seconds if the server sent one.
     Failed(LlmError, Option<f32>),
 }
@@ -809,9 +953,17 @@ pub fn parse_completion(body: &str) -> Result<LlmReply, LlmError> {
         .to_owned();
     let truncated = v.pointer("/choices/0/finish_reason").and_then(Value::as_str) == Some("length");
     let mut call = None;
+    let mut queries = Vec::new();
     if let Some(calls) = msg.get("tool_calls").and_then(Value::as_array) {
         for c in calls {
             let name = c.pointer("/function/name").and_then(Value::as_str);
+            if let Some(n) = name.filter(|n| *n != PROPOSE_TOOL && *n != SEQUENCE_TOOL) {
+                queries.push(ToolQuery {
+                    id: c.get("id").and_then(Value::as_str).unwrap_or_default().to_owned(),
+                    name: n.to_owned(),
+                    arguments: c.pointer("/function/arguments").and_then(Value::as_str).unwrap_or("{}").to_owned(),
+                });
+            }
             if name == Some(PROPOSE_TOOL) || name == Some(SEQUENCE_TOOL) {
                 let args = c
                     .pointer("/function/arguments")
@@ -829,6 +981,7 @@ pub fn parse_completion(body: &str) -> Result<LlmReply, LlmError> {
     Ok(LlmReply {
         text,
         call,
+        queries,
         truncated,
     })
 }
@@ -898,7 +1051,11 @@ fn read_stream(wire: &Wire, on_delta: &mut dyn FnMut(&str)) -> Result<LlmReply, 
     }
     let truncated = acc.finish_reason.as_deref() == Some("length");
     let mut call = None;
-    for (name, args) in acc.calls {
+    let mut queries = Vec::new();
+    for (i, (name, args)) in acc.calls.into_iter().enumerate() {
+        if !name.is_empty() && name != PROPOSE_TOOL && name != SEQUENCE_TOOL {
+            queries.push(ToolQuery { id: acc.ids.get(i).cloned().unwrap_or_default(), name: name.clone(), arguments: args.clone() });
+        }
         if name == PROPOSE_TOOL || name == SEQUENCE_TOOL {
             match parse_call(if args.trim().is_empty() { "{}" } else { &args }) {
                 Ok(c) => call = Some(c),
@@ -910,6 +1067,7 @@ fn read_stream(wire: &Wire, on_delta: &mut dyn FnMut(&str)) -> Result<LlmReply, 
     Ok(LlmReply {
         text: acc.text,
         call,
+        queries,
         truncated,
     })
 }
@@ -919,6 +1077,8 @@ struct StreamAcc {
     text: String,
     /// (name, arguments) by tool-call index.
     calls: Vec<(String, String)>,
+    /// Each call's ID, by index.
+    ids: Vec<String>,
     finished: bool,
     finish_reason: Option<String>,
 }
@@ -954,6 +1114,10 @@ impl StreamAcc {
                 let i = c.get("index").and_then(Value::as_u64).unwrap_or(0) as usize;
                 if self.calls.len() <= i {
                     self.calls.resize(i + 1, (String::new(), String::new()));
+                    self.ids.resize(i + 1, String::new());
+                }
+                if let Some(id) = c.get("id").and_then(Value::as_str) {
+                    self.ids[i] = id.to_owned();
                 }
                 if let Some(n) = c.pointer("/function/name").and_then(Value::as_str) {
                     self.calls[i].0.push_str(n);

@@ -6,6 +6,46 @@ use super::*;
 /// The longest model text shown without a proposal behind it.
 const MAX_UNSTRUCTURED_CHARS: usize = 400;
 
+/// How many rounds of read-only tool calls one turn may take before the
+/// model must answer.
+pub const MAX_TOOL_ROUNDS: usize = 3;
+
+/// The text fallback's answer, as a JSON schema: the IDs only the site's
+/// (or none), the words bounded — a small model's answer then always parses.
+fn answer_schema(state: &TaskState) -> serde_json::Value {
+    let site = state.site();
+    let ids = |v: Vec<&str>| {
+        let mut e: Vec<serde_json::Value> = v.into_iter().map(serde_json::Value::from).collect();
+        e.push(serde_json::Value::Null);
+        e
+    };
+    let targets = ids(site.targets().iter().map(|t| t.id.as_str()).collect());
+    let destinations = ids(site.destinations().iter().map(|d| d.id.as_str()).collect());
+    // The proposal first, the words last: an answer cut at `max_tokens` is
+    // cut in its words, and what it proposes is still read.
+    serde_json::json!({
+        "type": "object",
+        "properties": {
+            "intent": {"type": "string", "enum": ["instruct", "confirm", "deny", "clarify", "other"]},
+            "target": {"enum": targets},
+            "destination": {"enum": destinations},
+            "steps": {
+                "type": "array",
+                "maxItems": site.targets().len(),
+                "items": {
+                    "type": "object",
+                    "properties": {"target": {"enum": targets}, "destination": {"enum": destinations}},
+                    "required": ["target", "destination"],
+                    "additionalProperties": false
+                }
+            },
+            "reply": {"type": "string", "maxLength": 240}
+        },
+        "required": ["intent", "target", "destination", "steps", "reply"],
+        "additionalProperties": false
+    })
+}
+
 /// Whether a model's words repeat its instructions: a line of the system
 /// prompt (of some length) inside them.
 fn echoes_prompt(text: &str, system: &str) -> bool {
@@ -49,7 +89,25 @@ impl Conversation {
         prompt_template: &str,
         on_delta: &mut dyn FnMut(&str),
     ) -> &ChatMessage {
+        self.say_with_llm_knowing(state, &SiteFacts::default(), said, selections, client, prompt_template, on_delta)
+    }
+
+    /// [`Conversation::say_with_llm`], the model's read-only tools
+    /// ([`crate::tools`]) answered from `state` and `facts`: it may ask them
+    /// for [`MAX_TOOL_ROUNDS`] rounds, then it answers.
+    #[allow(clippy::too_many_arguments)]
+    pub fn say_with_llm_knowing(
+        &mut self,
+        state: &TaskState,
+        facts: &SiteFacts,
+        said: &str,
+        selections: &[Selection],
+        client: &LlmClient,
+        prompt_template: &str,
+        on_delta: &mut dyn FnMut(&str),
+    ) -> &ChatMessage {
         self.push_worker(said, selections);
+        self.llm_read = None;
         // A stop is answered here, never by the model.
         if let Some((text, verdict)) = self.stopped(said).or_else(|| self.busy()).or_else(|| self.paused_answer(state, said)) {
             return self.push_robot(text, verdict);
@@ -66,29 +124,57 @@ impl Conversation {
                 );
             }
         };
-        let mut api = vec![ApiMessage {
-            role: "system",
-            content: system.clone(),
-        }];
+        let mut api = vec![ApiMessage::new("system", system.clone())];
         for m in &self.messages {
             let role = match m.speaker {
                 Speaker::Worker => "user",
                 Speaker::Robot => "assistant",
             };
-            api.push(ApiMessage {
-                role,
-                content: m.text.clone(),
-            });
+            api.push(ApiMessage::new(role, m.text.clone()));
         }
-        match client.complete(&api, on_delta) {
+        let mut options = TurnOptions { tools: Some(crate::tools::query_tools()), schema: Some(answer_schema(state)) };
+        let mut shown: Vec<ElementId> = Vec::new();
+        let mut rounds = 0;
+        let answer = loop {
+            let reply = match client.complete_turn(&api, &options, on_delta) {
+                Ok(r) if !r.queries.is_empty() && rounds < MAX_TOOL_ROUNDS => r,
+                other => break other,
+            };
+            rounds += 1;
+            api.push(ApiMessage::asked(&reply.text, &reply.queries));
+            for q in &reply.queries {
+                let result = crate::tools::run(&q.name, &q.arguments, state, facts);
+                tracing::info!("LLM: {}({}) asked, round {rounds}", q.name, q.arguments);
+                shown.extend(crate::tools::shown_by(&q.name, &q.arguments, state).filter(|e| !shown.contains(e)));
+                api.push(ApiMessage::tool_result(&q.id, &result));
+            }
+            // The last round: the answer, no more questions.
+            if rounds == MAX_TOOL_ROUNDS {
+                options.tools = None;
+            }
+        };
+        match answer {
             Ok(reply) => {
-                let (text, verdict) = self.apply_llm(state, reply, said, selections, &system);
+                self.llm_read = Some(reply.call.is_some() || rounds > 0 && !reply.text.trim().is_empty());
+                let (text, verdict) = if reply.call.is_none() && rounds > 0 && readable_note(&reply.text, &system) {
+                    // Answered from what it asked the site: an answer, which
+                    // changes nothing.
+                    (reply.text.trim().to_owned(), Verdict::Answer { shown })
+                } else {
+                    self.apply_llm(state, reply, said, selections, &system)
+                };
                 self.push_robot(text, verdict)
             }
-            Err(e) => self.push_robot(
-                format!("I couldn't get an answer from the language model: {e}. Nothing was changed — please say it again."),
-                Verdict::Clarify,
-            ),
+            Err(e) => {
+                // (A model's answer cut off or unreadable was not read; a
+                // server that could not be reached said nothing to read.)
+                self.llm_read = matches!(e, crate::llm::LlmError::TooLong { .. } | crate::llm::LlmError::Malformed { .. })
+                    .then_some(false);
+                self.push_robot(
+                    format!("I couldn't get an answer from the language model: {e}. Nothing was changed — please say it again."),
+                    Verdict::Clarify,
+                )
+            }
         }
     }
 

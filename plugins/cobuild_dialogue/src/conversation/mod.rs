@@ -16,6 +16,8 @@ mod instruct;
 mod llm_turn;
 mod refuse;
 
+pub use llm_turn::MAX_TOOL_ROUNDS;
+
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use cobuild_task::{
@@ -27,7 +29,7 @@ use crate::facts::SiteFacts;
 
 use crate::ApprovalState;
 use crate::composer::{Composer, Selection};
-use crate::llm::{ApiMessage, LlmClient, LlmReply};
+use crate::llm::{ApiMessage, LlmClient, LlmReply, TurnOptions};
 use crate::offline::{Interpretation, Mentions, interpret};
 use crate::language::{Language, Lexicon};
 use crate::replies::{Replies, fill};
@@ -130,6 +132,10 @@ pub struct Conversation {
     pub(crate) saved_messages: usize,
     /// The last task the robot did or tried ("again", "undo").
     pub(crate) last_task: Option<Task>,
+    /// Whether the language model's last answer was read (a proposal, or an
+    /// answer from what it asked the site); `None`: the last turn was no
+    /// model's.
+    pub(crate) llm_read: Option<bool>,
 }
 
 impl Conversation {
@@ -151,6 +157,7 @@ impl Conversation {
             saved_messages: 0,
             sequence: None,
             last_task: None,
+            llm_read: None,
         }
     }
 
@@ -214,6 +221,13 @@ impl Conversation {
             }
             other => other,
         }
+    }
+
+    /// Whether the language model's answer in the last turn could be read
+    /// (a proposal, or an answer from the site's tools); `None` where the
+    /// last turn was not the model's (the offline engine's, a stop…).
+    pub fn model_answer_read(&self) -> Option<bool> {
+        self.llm_read
     }
 
     /// The robot the worker named for the task under discussion, if any (the

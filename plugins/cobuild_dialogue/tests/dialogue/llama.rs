@@ -28,8 +28,8 @@ fn client(server: &LlamaServer, stream: bool) -> LlmClient {
 
 fn user(text: &str) -> Vec<ApiMessage> {
     vec![
-        ApiMessage { role: "system", content: "You are a helpful assistant. Answer in one short sentence.".into() },
-        ApiMessage { role: "user", content: text.into() },
+        ApiMessage::new("system", "You are a helpful assistant. Answer in one short sentence."),
+        ApiMessage::new("user", text),
     ]
 }
 
@@ -147,6 +147,9 @@ fn the_server_killed_mid_stream_leaves_a_plain_message_and_the_conversation_inta
     s.max_retries = 1;
     s.backoff_s = 0.05;
     s.tools = false;
+    // The PROPOSAL line, streamed as it comes (an answer in a schema is
+    // shown once whole).
+    s.structured = false;
     let llm = LlmClient::new(s, None, |_| None).unwrap();
     let s = TaskState::new(Site::drywall_lab());
     let mut c = Conversation::new(s.site());

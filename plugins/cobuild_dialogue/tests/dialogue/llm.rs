@@ -417,12 +417,116 @@ fn servers_without_tools_get_the_text_fallback() {
     assert_eq!(r.text, "Panel 503 on stud 608. Is that correct?");
     let reqs = server.requests.lock().unwrap().clone();
     assert!(reqs[1].body.get("tools").is_none());
-    assert!(
-        reqs[1].body["messages"][0]["content"]
-            .as_str()
-            .unwrap()
-            .contains("PROPOSAL")
-    );
+    // The fallback asks for its answer in a schema (a server that ignores
+    // it and writes the PROPOSAL line, as this one, is read all the same).
+    assert!(reqs[1].body["messages"][0]["content"].as_str().unwrap().contains("Answer with one JSON object"));
+    assert_eq!(reqs[1].body["response_format"]["type"], "json_schema");
+}
+
+#[test]
+fn the_text_fallback_asks_for_a_schema_of_the_sites_ids_and_reads_the_json() {
+    let answer = json!({"reply": "Panel 503 on stud 608. Is that correct?", "intent": "instruct", "target": "503", "destination": "608", "steps": []});
+    let server = MockServer::start(vec![json_reply(completion(&answer.to_string(), None))]);
+    let mut s = settings(&server);
+    s.tools = false;
+    let llm = LlmClient::new(s, None, |_| None).unwrap();
+    let (st, mut c) = conv();
+    let (r, _) = say(&st, &mut c, &llm, "panel 503 to the rightmost area", &[]);
+    assert_eq!(r.verdict, Some(Verdict::Confirm { target: "503".into(), destination: "608".into() }));
+    assert_eq!(r.text, "Panel 503 on stud 608. Is that correct?", "the reply, not the JSON");
+    let reqs = server.requests.lock().unwrap().clone();
+    let schema = &reqs[0].body["response_format"]["json_schema"]["schema"];
+    assert_eq!(reqs[0].body["response_format"]["json_schema"]["strict"], true);
+    assert_eq!(schema["properties"]["target"]["enum"], json!(["501", "502", "503", "504", null]), "the site's IDs only");
+    assert!(schema["properties"]["destination"]["enum"].as_array().unwrap().contains(&json!("608")));
+    assert_eq!(schema["properties"]["reply"]["maxLength"], 240);
+    assert_eq!(c.model_answer_read(), Some(true));
+}
+
+#[test]
+fn a_server_that_refuses_the_schema_gets_the_proposal_line_from_then_on() {
+    let server = MockServer::start(vec![
+        Step::Reply(400, vec![], json!({"error": {"message": "response_format type json_schema is not supported"}}).to_string()),
+        json_reply(completion(
+            "Panel 503 on stud 608. Is that correct?\nPROPOSAL {\"intent\": \"instruct\", \"target\": \"503\", \"destination\": \"608\"}",
+            None,
+        )),
+        json_reply(completion("OKAY!!! PROPOSAL {\"intent\": \"confirm\", \"target\": null, \"destination\": null}", None)),
+    ]);
+    let mut s = settings(&server);
+    s.tools = false;
+    let llm = LlmClient::new(s, None, |_| None).unwrap();
+    let (st, mut c) = conv();
+    let (r, _) = say(&st, &mut c, &llm, "panel 503 to the rightmost area", &[]);
+    assert_eq!(r.verdict, Some(Verdict::Confirm { target: "503".into(), destination: "608".into() }), "{}", r.text);
+    let (r, _) = say(&st, &mut c, &llm, "yes", &[]);
+    assert_eq!(r.text, "OKAY!!!");
+    let reqs = server.requests.lock().unwrap().clone();
+    assert_eq!(reqs.len(), 3);
+    assert!(reqs[0].body.get("response_format").is_some());
+    for r in &reqs[1..] {
+        assert!(r.body.get("response_format").is_none(), "not asked again");
+        assert!(r.body["messages"][0]["content"].as_str().unwrap().contains("PROPOSAL"));
+    }
+}
+
+#[test]
+fn a_question_is_answered_through_the_sites_tools_in_the_same_turn() {
+    let asked = json!({"role": "assistant", "content": "", "tool_calls": [
+        {"id": "call_7", "type": "function", "function": {"name": "element", "arguments": "{\"id\": \"501\"}"}},
+        {"id": "call_8", "type": "function", "function": {"name": "whats_left", "arguments": "{}"}}
+    ]});
+    let first = json!({"id": "x", "object": "chat.completion", "choices": [{"index": 0, "message": asked, "finish_reason": "tool_calls"}]});
+    let server = MockServer::start(vec![
+        json_reply(first.to_string()),
+        json_reply(completion("Panel 501 weighs about 24.5 kg; 4 panels are left.", None)),
+    ]);
+    let llm = client(&server);
+    let (st, mut c) = conv();
+    c.say(&st, "panel 502 on stud 604", &[]);
+    let before = c.approval().clone();
+    let (r, _) = say(&st, &mut c, &llm, "how heavy is panel 501?", &[]);
+    assert_eq!(r.verdict, Some(Verdict::Answer { shown: vec!["501".into()] }), "{}", r.text);
+    assert_eq!(r.text, "Panel 501 weighs about 24.5 kg; 4 panels are left.");
+    assert_eq!(*c.approval(), before, "an answer changes nothing");
+    // The second request carries the model's calls and Cobuild's answers.
+    let reqs = server.requests.lock().unwrap().clone();
+    assert_eq!(reqs.len(), 2);
+    let msgs = reqs[1].body["messages"].as_array().unwrap();
+    let n = msgs.len();
+    assert_eq!(msgs[n - 3]["role"], "assistant");
+    assert_eq!(msgs[n - 3]["tool_calls"][0]["id"], "call_7");
+    assert_eq!((&msgs[n - 2]["role"], &msgs[n - 2]["tool_call_id"]), (&json!("tool"), &json!("call_7")));
+    let element: serde_json::Value = serde_json::from_str(msgs[n - 2]["content"].as_str().unwrap()).unwrap();
+    assert_eq!((element["id"].as_str(), element["size"].as_str(), element["mass_kg"].as_f64()), (Some("501"), Some("4x8"), Some(24.5)));
+    assert_eq!(msgs[n - 1]["tool_call_id"], "call_8");
+    let left: serde_json::Value = serde_json::from_str(msgs[n - 1]["content"].as_str().unwrap()).unwrap();
+    assert_eq!(left["targets_left"].as_array().unwrap().len(), 4);
+}
+
+#[test]
+fn a_model_that_keeps_asking_is_made_to_answer_after_the_last_round() {
+    let ask = || {
+        let m = json!({"role": "assistant", "content": "", "tool_calls": [{"id": "c", "type": "function", "function": {"name": "robot_status", "arguments": "{}"}}]});
+        json_reply(json!({"choices": [{"index": 0, "message": m, "finish_reason": "tool_calls"}]}).to_string())
+    };
+    let server = MockServer::start(vec![ask(), ask(), ask(), json_reply(completion("The robot is idle.", None))]);
+    let llm = client(&server);
+    let (st, mut c) = conv();
+    let (r, _) = say(&st, &mut c, &llm, "what are you doing?", &[]);
+    assert_eq!(r.text, "The robot is idle.");
+    let reqs = server.requests.lock().unwrap().clone();
+    assert_eq!(reqs.len(), 1 + cobuild_dialogue::conversation::MAX_TOOL_ROUNDS);
+    let names = |r: &cobuild_testkit::mock_llm::Recorded| -> Vec<String> {
+        r.body["tools"].as_array().unwrap().iter().filter_map(|t| t["function"]["name"].as_str().map(str::to_owned)).collect()
+    };
+    assert!(names(&reqs[0]).contains(&"robot_status".to_string()));
+    assert_eq!(names(reqs.last().unwrap()), ["propose_task", "propose_sequence"], "the last round: no more questions");
+    // A bad call is answered with an error the model can read.
+    let bad = cobuild_dialogue::tools::run("element", "{not json", &st, &Default::default());
+    assert!(bad["error"].as_str().unwrap().contains("not JSON"));
+    let none = cobuild_dialogue::tools::run("element", r#"{"id": "599"}"#, &st, &Default::default());
+    assert!(none["error"].as_str().unwrap().contains("no element 599"));
 }
 
 #[test]
@@ -740,7 +844,7 @@ fn a_server_whose_template_cannot_do_tools_says_so_and_gets_the_fallback() {
     assert_eq!(r.text, "OKAY!!!");
     let reqs = server.requests.lock().unwrap().clone();
     assert!(reqs.iter().all(|r| r.body.get("tools").is_none()));
-    assert!(reqs[0].body["messages"][0]["content"].as_str().unwrap().contains("PROPOSAL"));
+    assert!(reqs[0].body["messages"][0]["content"].as_str().unwrap().contains("Answer with one JSON object"));
     assert_eq!(*server.probes.lock().unwrap(), 1, "asked once per client");
     // A server without /props (OpenAI, Ollama): tools, until refused.
     let plain = MockServer::start(vec![]);
@@ -804,7 +908,7 @@ fn a_reply_that_cannot_be_read_is_said_so_and_never_echoed() {
     let (r, _) = say(&s, &mut c, &llm, "install the big one", &[]);
     assert_eq!(r.text, "Which panel do you mean, 501 or 502?");
     // The merge on its own: nothing lost, nothing reordered.
-    let m = |role, text: &str| cobuild_dialogue::llm::ApiMessage { role, content: text.into() };
+    let m = |role, text: &str| cobuild_dialogue::llm::ApiMessage::new(role, text);
     let merged = alternate(&[m("system", "s"), m("user", "a"), m("user", "b"), m("assistant", "c")]);
     assert_eq!(merged, [m("system", "s"), m("user", "a\n\nb"), m("assistant", "c")]);
 }
@@ -884,7 +988,7 @@ fn a_sequence_from_the_model_goes_through_the_guard_step_by_step() {
     // The tools offered include propose_sequence.
     let reqs = server.requests.lock().unwrap().clone();
     let tools: Vec<&str> = reqs[0].body["tools"].as_array().unwrap().iter().filter_map(|t| t["function"]["name"].as_str()).collect();
-    assert_eq!(tools, ["propose_task", "propose_sequence"]);
+    assert_eq!(tools, ["propose_task", "propose_sequence", "list_elements", "element", "whats_left", "fits", "robot_status", "history"]);
 
     // Without tools: the PROPOSAL line's steps.
     let (text, call) = cobuild_dialogue::llm::split_fallback_proposal(
@@ -893,4 +997,21 @@ fn a_sequence_from_the_model_goes_through_the_guard_step_by_step() {
     assert_eq!(text, "Two tasks. Is that correct?");
     let steps = call.unwrap().steps;
     assert_eq!((steps[1].target.as_deref(), steps[1].destination.as_deref()), (Some("504"), Some("606")));
+}
+
+#[test]
+fn an_answer_in_the_schema_cut_in_its_words_still_says_its_proposal() {
+    use cobuild_dialogue::llm::schema_answer;
+    let cut = "{\n\n\"intent\": \"instruct\", \"target\": \"504\", \"destination\": \"606\", \"steps\": [],\n\"reply\": \"no, no, no, no, no, no";
+    let (text, call) = schema_answer(cut);
+    let call = call.expect("the proposal before the words");
+    assert_eq!((call.intent.as_str(), call.target.as_deref(), call.destination.as_deref()), ("instruct", Some("504"), Some("606")));
+    assert_eq!(text, "", "no words from a cut reply");
+    // Whole: its reply and its proposal; not JSON: the PROPOSAL line's reading.
+    let (text, call) = schema_answer(r#"{"intent": "confirm", "target": null, "destination": null, "steps": [], "reply": "OKAY!!!"}"#);
+    assert_eq!((text.as_str(), call.unwrap().intent.as_str()), ("OKAY!!!", "confirm"));
+    let (text, call) = schema_answer("Sure. PROPOSAL {\"intent\": \"deny\", \"target\": null, \"destination\": null}");
+    assert_eq!((text.as_str(), call.unwrap().intent.as_str()), ("Sure.", "deny"));
+    // Cut before its proposal is whole: nothing.
+    assert_eq!(schema_answer("{\"intent\": \"instr").1, None);
 }

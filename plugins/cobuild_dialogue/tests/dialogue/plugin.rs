@@ -502,3 +502,46 @@ fn a_stop_is_sent_the_frame_it_comes_even_while_the_model_is_answering() {
     assert_eq!(texts, ["Which panel do you mean?", "Stopping."]);
     assert_eq!(server.count(), 1, "the stop was not sent to the model");
 }
+
+/// The session's facts reach the model's tools on the worker thread, and
+/// what its answer was about is shown; offline, a question is answered the
+/// frame it comes, from the same facts.
+#[test]
+fn the_sessions_facts_answer_questions_offline_and_through_the_models_tools() {
+    use cobuild_dialogue::facts::{Doing, RobotActivity, SiteFacts};
+    use cobuild_dialogue::ShowElements;
+    let facts = SiteFacts {
+        robots: vec![RobotActivity { robot: "robot1".into(), doing: Doing::Planning(Task { target: "503".into(), destination: "608".into() }) }],
+        ..Default::default()
+    };
+    let mut h = app(DialogueSettings::default());
+    h.app.insert_resource(facts.clone());
+    send(&mut h, "what are you doing?", &[]);
+    h.step();
+    let replies = h.drain::<RobotReplied>();
+    assert!(replies[0].0.text.contains("robot1 is planning panel 503 on stud 608"), "{:?}", replies[0].0.text);
+    send(&mut h, "where is panel 504?", &[]);
+    h.step();
+    assert_eq!(h.drain::<ShowElements>(), [ShowElements(vec!["504".into()])]);
+
+    let asked = serde_json::json!({"role": "assistant", "content": "", "tool_calls": [
+        {"id": "call_1", "type": "function", "function": {"name": "robot_status", "arguments": "{}"}},
+        {"id": "call_2", "type": "function", "function": {"name": "element", "arguments": "{\"id\": \"503\"}"}}
+    ]});
+    let server = MockServer::start(vec![
+        crate::mock::json_reply(serde_json::json!({"choices": [{"index": 0, "message": asked, "finish_reason": "tool_calls"}]}).to_string()),
+        crate::mock::json_reply(crate::mock::completion("robot1 is planning panel 503 on stud 608.", None)),
+    ]);
+    let mut h = llm_app(&server);
+    h.app.insert_resource(facts);
+    send(&mut h, "what is the robot doing?", &[]);
+    let replies = until_replied(&mut h);
+    assert_eq!(replies[0].0.verdict, Some(Verdict::Answer { shown: vec!["503".into()] }), "{:?}", replies[0].0.text);
+    h.step();
+    assert_eq!(h.drain::<ShowElements>(), [ShowElements(vec!["503".into()])]);
+    let reqs = server.requests.lock().unwrap().clone();
+    let status = reqs[1].body["messages"].as_array().unwrap().iter().find(|m| m["tool_call_id"] == "call_1").unwrap();
+    let status: serde_json::Value = serde_json::from_str(status["content"].as_str().unwrap()).unwrap();
+    assert_eq!(status["robots"][0]["doing"], "planning");
+    assert_eq!(status["robots"][0]["task"], serde_json::json!(["503", "608"]));
+}
