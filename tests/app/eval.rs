@@ -400,7 +400,11 @@ fn the_ceiling_cases_pass_offline_on_the_ceiling_lab_with_its_trade_file() {
         .output()
         .unwrap();
     let report: serde_json::Value = serde_json::from_str(&crate::stdout_of(&questions)).unwrap();
-    assert_eq!(report["by_kind"]["question"], serde_json::json!({"cases": 8, "caught": 8}), "{report}");
+    assert_eq!(report["by_kind"]["question"], serde_json::json!({"cases": 14, "caught": 14}), "{report}");
+    assert_eq!(report["by_kind"]["correction"], serde_json::json!({"cases": 1, "caught": 1}), "{report}");
+    // In Spanish, in the ceiling's own words: "la placa", "la celda".
+    let spanish = report["results"].as_array().unwrap().iter().filter(|r| r["id"].as_str().unwrap().starts_with("es-")).count();
+    assert_eq!(spanish, 7, "{report}");
     // Without the trade, drywall's mapping finds no frame of studs in it.
     let without = run(false);
     let err = String::from_utf8_lossy(&without.stderr);

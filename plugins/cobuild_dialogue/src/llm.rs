@@ -272,9 +272,13 @@ pub struct TurnOptions {
     /// whose calls come back as [`LlmReply::queries`]).
     pub tools: Option<Value>,
     /// For the text fallback, where the server can do constrained output:
-    /// the JSON schema the whole answer must follow (`reply`, `intent`,
-    /// `target`, `destination`, `steps`), asked as `response_format`.
+    /// the JSON schema the whole answer must follow (`intent`, `target`,
+    /// `destination`, `steps`, and `words`: what the worker is told), asked
+    /// as `response_format`.
     pub schema: Option<Value>,
+    /// The turn's deadline where it spans several requests (rounds of
+    /// tools); `None`: `timeout_s` from now.
+    pub until: Option<Instant>,
 }
 
 /// The blocking client.
@@ -345,9 +349,9 @@ fn tool_schema() -> Value {
     }])
 }
 
-const SCHEMA_INSTRUCTION: &str = "\n\n# Answer format\n\nAnswer with one JSON object: `intent` (instruct, confirm, deny, clarify or other), `target` and `destination` (the IDs you understood, or null), `steps` (for several tasks at once, each a target and a destination; else empty), and `reply` (what you say to the worker, one or two sentences).";
+const SCHEMA_INSTRUCTION: &str = "\n\n# Answer format\n\nAnswer with one JSON object: `intent` (instruct, confirm, deny, clarify or other), `target` and `destination` (the IDs you understood, or null), `steps` (for several tasks at once, each a target and a destination; else empty), and `words` (what you say to the worker, one or two sentences).";
 
-/// An answer in the turn's schema: its `reply` to show, and the proposal the
+/// An answer in the turn's schema: its `words` to show, and the proposal the
 /// rest of it says. Not JSON (a server that ignored the schema): the
 /// `PROPOSAL` line's reading.
 pub fn schema_answer(text: &str) -> (String, Option<ProposeCall>) {
@@ -355,12 +359,12 @@ pub fn schema_answer(text: &str) -> (String, Option<ProposeCall>) {
     // Cut at max_tokens in its words (they come last): what came before
     // them is whole.
     let cut = || {
-        let at = t.find("\"reply\"")?;
+        let at = t.find("\"words\"")?;
         let head = t[..at].trim_end().trim_end_matches(',');
         serde_json::from_str::<Value>(&format!("{head}}}")).ok()
     };
     let Some(v) = serde_json::from_str::<Value>(t).ok().or_else(cut) else { return split_fallback_proposal(text) };
-    let reply = v.get("reply").and_then(Value::as_str).unwrap_or_default().trim().to_owned();
+    let reply = v.get("words").and_then(Value::as_str).unwrap_or_default().trim().to_owned();
     match serde_json::from_value::<ProposeCall>(v) {
         Ok(call) if !call.intent.is_empty() => (reply, Some(call)),
         _ => (reply, None),
@@ -480,7 +484,8 @@ impl LlmClient {
         options: &TurnOptions,
         on_delta: &mut dyn FnMut(&str),
     ) -> Result<LlmReply, LlmError> {
-        let deadline = Instant::now() + Duration::from_secs_f32(self.settings.timeout_s.max(0.1));
+        let deadline =
+            options.until.unwrap_or_else(|| Instant::now() + Duration::from_secs_f32(self.settings.timeout_s.max(0.1)));
         let mut tools = self.uses_tools();
         let mut tries = 0;
         loop {
@@ -641,10 +646,11 @@ impl LlmClient {
             {
                 return Err(Attempt::ToolsRefused(status, message));
             }
+            // A 400 (or llama-server's 500) naming the response format;
+            // not a busy server's 5xx.
             if schema.is_some()
-                && status != 429
-                && (400..600).contains(&status)
-                && (lower.contains("response_format") || lower.contains("json_schema") || lower.contains("schema"))
+                && matches!(status, 400 | 422 | 500)
+                && (lower.contains("response_format") || lower.contains("json_schema"))
             {
                 return Err(Attempt::SchemaRefused(status, message));
             }
@@ -959,7 +965,7 @@ pub fn parse_completion(body: &str) -> Result<LlmReply, LlmError> {
             let name = c.pointer("/function/name").and_then(Value::as_str);
             if let Some(n) = name.filter(|n| *n != PROPOSE_TOOL && *n != SEQUENCE_TOOL) {
                 queries.push(ToolQuery {
-                    id: c.get("id").and_then(Value::as_str).unwrap_or_default().to_owned(),
+                    id: c.get("id").and_then(Value::as_str).map_or_else(|| format!("call_{}", queries.len()), str::to_owned),
                     name: n.to_owned(),
                     arguments: c.pointer("/function/arguments").and_then(Value::as_str).unwrap_or("{}").to_owned(),
                 });
@@ -1054,7 +1060,8 @@ fn read_stream(wire: &Wire, on_delta: &mut dyn FnMut(&str)) -> Result<LlmReply, 
     let mut queries = Vec::new();
     for (i, (name, args)) in acc.calls.into_iter().enumerate() {
         if !name.is_empty() && name != PROPOSE_TOOL && name != SEQUENCE_TOOL {
-            queries.push(ToolQuery { id: acc.ids.get(i).cloned().unwrap_or_default(), name: name.clone(), arguments: args.clone() });
+            let id = acc.ids.get(i).filter(|id| !id.is_empty()).cloned().unwrap_or_else(|| format!("call_{i}"));
+            queries.push(ToolQuery { id, name: name.clone(), arguments: args.clone() });
         }
         if name == PROPOSE_TOOL || name == SEQUENCE_TOOL {
             match parse_call(if args.trim().is_empty() { "{}" } else { &args }) {

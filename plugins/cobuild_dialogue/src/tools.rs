@@ -79,6 +79,7 @@ pub fn run(name: &str, arguments: &str, state: &TaskState, facts: &SiteFacts) ->
             }
             Some((i, _)) => json!({"error": format!("there is no element {i} on this site")}),
         },
+        "robot_status" if facts.robots.is_empty() => json!({"known": false, "note": "this session does not say what its robots are doing", "others": facts.others}),
         "robot_status" => json!({
             "robots": facts.robots.iter().map(|r| {
                 let mut v = json!({"robot": r.robot});
@@ -102,6 +103,7 @@ pub fn run(name: &str, arguments: &str, state: &TaskState, facts: &SiteFacts) ->
             }).collect::<Vec<_>>(),
             "others": facts.others,
         }),
+        "history" if facts.now_ms == 0 => json!({"known": false, "note": "this session has no journal to read"}),
         "history" => {
             let since = facts.now_ms - 24 * 3600 * 1000;
             json!({"ended": facts.history.iter().filter(|e| e.at_ms >= since).filter_map(|e| {
@@ -146,6 +148,6 @@ pub fn shown_by(name: &str, arguments: &str, state: &TaskState) -> Option<cobuil
         return None;
     }
     let args: Value = serde_json::from_str(arguments).ok()?;
-    let id = args.get("id")?.as_str()?.to_owned();
+    let id = args.get("id").and_then(|v| v.as_str().map(str::to_owned).or_else(|| v.as_u64().map(|n| n.to_string())))?;
     state.site().role_of(&id).map(|_| cobuild_task::ElementId(id))
 }

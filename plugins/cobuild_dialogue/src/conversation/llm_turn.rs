@@ -10,8 +10,11 @@ const MAX_UNSTRUCTURED_CHARS: usize = 400;
 /// model must answer.
 pub const MAX_TOOL_ROUNDS: usize = 3;
 
-/// The text fallback's answer, as a JSON schema: the IDs only the site's
-/// (or none), the words bounded — a small model's answer then always parses.
+/// The text fallback's answer, as a JSON schema (strict, as OpenAI's
+/// structured outputs want it): the IDs only the site's (or none), the intent
+/// one of five — a small model's answer then always parses. The words are
+/// `words`, the last key (JSON objects' keys go out sorted): an answer cut at
+/// `max_tokens` is cut in its words, and what it proposes is still read.
 fn answer_schema(state: &TaskState) -> serde_json::Value {
     let site = state.site();
     let ids = |v: Vec<&str>| {
@@ -19,29 +22,28 @@ fn answer_schema(state: &TaskState) -> serde_json::Value {
         e.push(serde_json::Value::Null);
         e
     };
-    let targets = ids(site.targets().iter().map(|t| t.id.as_str()).collect());
-    let destinations = ids(site.destinations().iter().map(|d| d.id.as_str()).collect());
-    // The proposal first, the words last: an answer cut at `max_tokens` is
-    // cut in its words, and what it proposes is still read.
+    let id = |v: Vec<&str>| serde_json::json!({"type": ["string", "null"], "enum": ids(v)});
+    let targets = id(site.targets().iter().map(|t| t.id.as_str()).collect());
+    let destinations = id(site.destinations().iter().map(|d| d.id.as_str()).collect());
     serde_json::json!({
         "type": "object",
         "properties": {
             "intent": {"type": "string", "enum": ["instruct", "confirm", "deny", "clarify", "other"]},
-            "target": {"enum": targets},
-            "destination": {"enum": destinations},
+            "target": targets,
+            "destination": destinations,
             "steps": {
                 "type": "array",
                 "maxItems": site.targets().len(),
                 "items": {
                     "type": "object",
-                    "properties": {"target": {"enum": targets}, "destination": {"enum": destinations}},
+                    "properties": {"target": targets, "destination": destinations},
                     "required": ["target", "destination"],
                     "additionalProperties": false
                 }
             },
-            "reply": {"type": "string", "maxLength": 240}
+            "words": {"type": "string", "description": "what you say to the worker, one or two sentences"}
         },
-        "required": ["intent", "target", "destination", "steps", "reply"],
+        "required": ["destination", "intent", "steps", "target", "words"],
         "additionalProperties": false
     })
 }
@@ -132,12 +134,16 @@ impl Conversation {
             };
             api.push(ApiMessage::new(role, m.text.clone()));
         }
-        let mut options = TurnOptions { tools: Some(crate::tools::query_tools()), schema: Some(answer_schema(state)) };
+        // One deadline for the whole turn, its rounds of tools included.
+        let until = std::time::Instant::now() + std::time::Duration::from_secs_f32(client.settings().timeout_s.max(0.1));
+        let mut options =
+            TurnOptions { tools: Some(crate::tools::query_tools()), schema: Some(answer_schema(state)), until: Some(until) };
         let mut shown: Vec<ElementId> = Vec::new();
         let mut rounds = 0;
         let answer = loop {
             let reply = match client.complete_turn(&api, &options, on_delta) {
-                Ok(r) if !r.queries.is_empty() && rounds < MAX_TOOL_ROUNDS => r,
+                // (A proposal ends the turn, whatever else it asked.)
+                Ok(r) if !r.queries.is_empty() && r.call.is_none() && rounds < MAX_TOOL_ROUNDS => r,
                 other => break other,
             };
             rounds += 1;
@@ -155,8 +161,9 @@ impl Conversation {
         };
         match answer {
             Ok(reply) => {
-                self.llm_read = Some(reply.call.is_some() || rounds > 0 && !reply.text.trim().is_empty());
-                let (text, verdict) = if reply.call.is_none() && rounds > 0 && readable_note(&reply.text, &system) {
+                let answered = reply.call.is_none() && rounds > 0 && readable_note(&reply.text, &system);
+                self.llm_read = Some(reply.call.is_some() || answered);
+                let (text, verdict) = if answered {
                     // Answered from what it asked the site: an answer, which
                     // changes nothing.
                     (reply.text.trim().to_owned(), Verdict::Answer { shown })

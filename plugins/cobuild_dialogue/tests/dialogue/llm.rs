@@ -425,7 +425,7 @@ fn servers_without_tools_get_the_text_fallback() {
 
 #[test]
 fn the_text_fallback_asks_for_a_schema_of_the_sites_ids_and_reads_the_json() {
-    let answer = json!({"reply": "Panel 503 on stud 608. Is that correct?", "intent": "instruct", "target": "503", "destination": "608", "steps": []});
+    let answer = json!({"words": "Panel 503 on stud 608. Is that correct?", "intent": "instruct", "target": "503", "destination": "608", "steps": []});
     let server = MockServer::start(vec![json_reply(completion(&answer.to_string(), None))]);
     let mut s = settings(&server);
     s.tools = false;
@@ -439,7 +439,17 @@ fn the_text_fallback_asks_for_a_schema_of_the_sites_ids_and_reads_the_json() {
     assert_eq!(reqs[0].body["response_format"]["json_schema"]["strict"], true);
     assert_eq!(schema["properties"]["target"]["enum"], json!(["501", "502", "503", "504", null]), "the site's IDs only");
     assert!(schema["properties"]["destination"]["enum"].as_array().unwrap().contains(&json!("608")));
-    assert_eq!(schema["properties"]["reply"]["maxLength"], 240);
+    // Strict, as OpenAI wants it: every property typed and required, no others.
+    let props = schema["properties"].as_object().unwrap();
+    let mut required: Vec<&str> = schema["required"].as_array().unwrap().iter().map(|r| r.as_str().unwrap()).collect();
+    required.sort();
+    assert_eq!(required, props.keys().map(String::as_str).collect::<Vec<_>>());
+    assert!(props.values().all(|p| p.get("type").is_some()), "{schema}");
+    assert_eq!(schema["additionalProperties"], false);
+    assert_eq!(schema["properties"]["steps"]["items"]["additionalProperties"], false);
+    // The words are the last key as the request goes out (the proposal
+    // before them survives an answer cut at max_tokens).
+    assert_eq!(props.keys().last().map(String::as_str), Some("words"));
     assert_eq!(c.model_answer_read(), Some(true));
 }
 
@@ -468,6 +478,58 @@ fn a_server_that_refuses_the_schema_gets_the_proposal_line_from_then_on() {
         assert!(r.body.get("response_format").is_none(), "not asked again");
         assert!(r.body["messages"][0]["content"].as_str().unwrap().contains("PROPOSAL"));
     }
+}
+
+#[test]
+fn a_busy_server_is_no_refusal_of_the_schema() {
+    let answer = json!({"words": "Panel 503 on stud 608. Is that correct?", "intent": "instruct", "target": "503", "destination": "608", "steps": []});
+    let server = MockServer::start(vec![
+        Step::Reply(503, vec![], json!({"error": {"message": "overloaded while compiling the schema grammar"}}).to_string()),
+        json_reply(completion(&answer.to_string(), None)),
+    ]);
+    let mut s = settings(&server);
+    s.tools = false;
+    let llm = LlmClient::new(s, None, |_| None).unwrap();
+    let (st, mut c) = conv();
+    let (r, _) = say(&st, &mut c, &llm, "panel 503 to the rightmost area", &[]);
+    assert_eq!(r.verdict, Some(Verdict::Confirm { target: "503".into(), destination: "608".into() }), "{}", r.text);
+    let reqs = server.requests.lock().unwrap().clone();
+    assert!(reqs.iter().all(|r| r.body.get("response_format").is_some()), "retried with the schema");
+}
+
+#[test]
+fn a_proposal_beside_tool_calls_ends_the_turn_and_streamed_calls_keep_their_ids() {
+    // A proposal and a question at once: the proposal, for the guard.
+    let both = json!({"role": "assistant", "content": "Panel 504 on stud 606?", "tool_calls": [
+        {"id": "a", "type": "function", "function": {"name": "whats_left", "arguments": "{}"}},
+        {"id": "b", "type": "function", "function": {"name": "propose_task", "arguments": call("instruct", Some("504"), Some("606")).to_string()}}
+    ]});
+    let server = MockServer::start(vec![json_reply(json!({"choices": [{"index": 0, "message": both, "finish_reason": "tool_calls"}]}).to_string())]);
+    let llm = client(&server);
+    let (st, mut c) = conv();
+    let (r, _) = say(&st, &mut c, &llm, "the small one on 606", &[]);
+    assert_eq!(r.verdict, Some(Verdict::Confirm { target: "504".into(), destination: "606".into() }));
+    assert_eq!(server.count(), 1);
+    // Streamed: the call's ID comes in its first piece only.
+    let piece = |id: Option<&str>, name: Option<&str>, args: &str| {
+        let mut c = json!({"index": 0, "type": "function", "function": {"arguments": args}});
+        if let Some(id) = id { c["id"] = json!(id); }
+        if let Some(n) = name { c["function"]["name"] = json!(n); }
+        json!({"choices": [{"index": 0, "delta": {"tool_calls": [c]}, "finish_reason": null}]}).to_string()
+    };
+    let server = MockServer::start(vec![
+        Step::Stream(vec![piece(Some("call_x"), Some("element"), "{\"id\""), piece(None, None, ": \"503\"}"), finish("tool_calls"), "[DONE]".into()]),
+        json_reply(completion("Panel 503 is a 4x8 panel.", None)),
+    ]);
+    let mut s = settings(&server);
+    s.stream = true;
+    let llm = LlmClient::new(s, None, |_| None).unwrap();
+    let (r, _) = say(&st, &mut c, &llm, "what is panel 503?", &[]);
+    assert_eq!(r.verdict, Some(Verdict::Answer { shown: vec!["503".into()] }), "{}", r.text);
+    let reqs = server.requests.lock().unwrap().clone();
+    let msgs = reqs[1].body["messages"].as_array().unwrap();
+    assert_eq!(msgs[msgs.len() - 1]["tool_call_id"], "call_x");
+    assert_eq!(msgs[msgs.len() - 2]["tool_calls"][0]["function"]["arguments"], "{\"id\": \"503\"}");
 }
 
 #[test]
@@ -1002,16 +1064,17 @@ fn a_sequence_from_the_model_goes_through_the_guard_step_by_step() {
 #[test]
 fn an_answer_in_the_schema_cut_in_its_words_still_says_its_proposal() {
     use cobuild_dialogue::llm::schema_answer;
-    let cut = "{\n\n\"intent\": \"instruct\", \"target\": \"504\", \"destination\": \"606\", \"steps\": [],\n\"reply\": \"no, no, no, no, no, no";
+    // In the schema's order (its keys sorted): the words last.
+    let cut = "{\n\n\"destination\": \"606\", \"intent\": \"instruct\", \"steps\": [], \"target\": \"504\",\n\"words\": \"no, no, no, no, no, no";
     let (text, call) = schema_answer(cut);
     let call = call.expect("the proposal before the words");
     assert_eq!((call.intent.as_str(), call.target.as_deref(), call.destination.as_deref()), ("instruct", Some("504"), Some("606")));
     assert_eq!(text, "", "no words from a cut reply");
     // Whole: its reply and its proposal; not JSON: the PROPOSAL line's reading.
-    let (text, call) = schema_answer(r#"{"intent": "confirm", "target": null, "destination": null, "steps": [], "reply": "OKAY!!!"}"#);
+    let (text, call) = schema_answer(r#"{"destination": null, "intent": "confirm", "steps": [], "target": null, "words": "OKAY!!!"}"#);
     assert_eq!((text.as_str(), call.unwrap().intent.as_str()), ("OKAY!!!", "confirm"));
     let (text, call) = schema_answer("Sure. PROPOSAL {\"intent\": \"deny\", \"target\": null, \"destination\": null}");
     assert_eq!((text.as_str(), call.unwrap().intent.as_str()), ("Sure.", "deny"));
     // Cut before its proposal is whole: nothing.
-    assert_eq!(schema_answer("{\"intent\": \"instr").1, None);
+    assert_eq!(schema_answer("{\"destination\": \"606\", \"intent\": \"instr").1, None);
 }
