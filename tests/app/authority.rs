@@ -374,6 +374,21 @@ fn two_robots_whose_motions_share_space_take_turns() {
     assert!(seen[0].iter().any(|l| l.starts_with(who) && l.ends_with(what) && l.contains("install")), "{seen:?}");
     assert!(activity[0].len() == 1 && activity[0][0].starts_with(who) && activity[0][0].ends_with(what), "{activity:?}");
     assert_eq!((both_moving, overlapping), (0, 0), "over {steps} steps");
+    // Asked afterwards, each app answers from its journal, as its worker's.
+    say(apps[0], "who did what today?");
+    apps[0].steps(2);
+    let today = last_reply(apps[0]);
+    let robot = {
+        let w = apps[0].app.world_mut();
+        let mut q = w.query::<&cobuild_session::RobotName>();
+        q.single(w).unwrap().0.clone()
+    };
+    assert!(today.contains(&format!("panel 503 on stud 604 installed just now by {robot} for ana")), "{today}");
+    // (The authority's view: ana's robot is done, nothing held.)
+    say(apps[1], "what are the other robots doing?");
+    apps[1].steps(2);
+    let others = last_reply(apps[1]);
+    assert!(others.starts_with("No other worker's robot is doing anything"), "{others}");
 }
 
 #[test]

@@ -101,6 +101,7 @@ struct JournalRead(bool);
 
 fn gather_history(
     journal: Option<Res<SessionJournal>>,
+    authority: Option<Res<SiteAuthority>>,
     mut approved: MessageReader<TaskApproved>,
     mut started: MessageReader<TaskStarted>,
     mut ended: MessageReader<TaskEnded>,
@@ -115,6 +116,8 @@ fn gather_history(
     }
     let Some(journal) = journal else { return };
     read.0 = true;
+    // Under a site authority, this app's tasks are its worker's.
+    let ours = authority.map(|a| a.worker.clone()).filter(|w| !w.is_empty());
     match journal.events() {
         Ok(events) => {
             facts.history = events
@@ -129,7 +132,7 @@ fn gather_history(
                         EventKind::Interrupted => HistoryKind::Interrupted,
                     },
                     task: e.task,
-                    worker: Some(e.worker).filter(|w| !w.is_empty()),
+                    worker: Some(e.worker).filter(|w| !w.is_empty()).or_else(|| ours.clone()),
                     robot: Some(e.robot).filter(|r| !r.is_empty()),
                     detail: e.detail,
                 })
