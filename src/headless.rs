@@ -55,8 +55,9 @@ pub fn ready(mut app: App) -> App {
 
 /// `cobuild --headless`: the session as the configuration has it (dialogue,
 /// robot and its backend, site authority), no window: `--say`, `--say-at`
-/// and `--approve` drive it ([`crate::desktop::AutomationPlugin`]), and
-/// `--person` puts scripted people on the site; every line of the
+/// and `--approve` drive it ([`crate::desktop::AutomationPlugin`]),
+/// `--mark-refusals` records every refusal as an issue, and `--person`
+/// puts scripted people on the site; every line of the
 /// conversation, each new robot line and each change of a robot's people
 /// monitor ("safety: …") is printed, and it exits once the `--say` and
 /// `--say-at` messages are all answered and nothing is under way.
@@ -79,6 +80,11 @@ pub fn session_app(
     add_scene_stores(&mut app);
     app.add_plugins(crate::desktop::session_plugins(config, state, bim, journal, session))
     .add_plugins(crate::desktop::AutomationPlugin)
+    // Refusals marked (`--mark-refusals`) and failed tasks are recorded as
+    // issues here too, with the robot's words and the elements (no window:
+    // no snapshot), for `bim export-bcf`.
+    .add_plugins(crate::desktop::issues::IssuesPlugin)
+    .insert_resource(session.clone())
     .insert_resource(crate::desktop::ScriptedMessages(args.say.clone()))
     .insert_resource(Script { scripted: !args.say.is_empty() || !args.say_at.is_empty() })
     .add_systems(
@@ -87,6 +93,9 @@ pub fn session_app(
     );
     if args.approve {
         app.insert_resource(crate::desktop::AutoApprove);
+    }
+    if args.mark_refusals {
+        app.insert_resource(crate::desktop::issues::MarkAllRefusals);
     }
     app
 }

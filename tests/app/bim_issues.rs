@@ -182,3 +182,36 @@ fn a_task_stopped_in_the_app_is_recorded_once_and_exported_once() {
     let said = export_bcf(&journal, &dir.path().join("issues.bcf"));
     assert!(said.contains("1 topic(s): 0 refused, 1 failed, 0 interrupted"), "{said}");
 }
+
+/// `--mark-refusals` in a `--headless` session: each refusal is recorded
+/// with the robot's words and the elements (no window: no snapshot), and
+/// `bim export-bcf` writes their topics.
+#[test]
+fn marked_refusals_of_a_headless_session_become_bcf_topics() {
+    let dir = tempfile::tempdir().unwrap();
+    let journal = dir.path().join("lab.sqlite");
+    let out = cobuild()
+        .args(["--headless", "--mark-refusals", "--journal"])
+        .arg(&journal)
+        .args(["--say", "install panel 507 on stud 602", "--say", "install panel 504 on stud 602"])
+        .output()
+        .unwrap();
+    let said = stdout_of(&out);
+    assert!(said.contains("robot> I can't do that"), "{said}");
+    let records: Vec<_> = std::fs::read_dir(issues_dir(&journal)).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(records.len(), 2, "two records, no snapshot: {records:?}");
+    let out_bcf = dir.path().join("issues.bcf");
+    let exported = export_bcf(&journal, &out_bcf);
+    assert!(exported.contains("2 topic(s): 2 refused"), "{exported}");
+    let Some(report) = read_bcf(&out_bcf) else { return };
+    let titles: Vec<&str> = report["topics"].as_array().unwrap().iter().map(|t| t["title"].as_str().unwrap()).collect();
+    assert!(titles.contains(&"Refused: install panel 504 on stud 602"), "{titles:?}");
+    let mismatched = report["topics"].as_array().unwrap().iter().find(|t| t["title"] == "Refused: install panel 504 on stud 602").unwrap();
+    assert!(mismatched["description"].as_str().unwrap().contains("4x4"), "the robot's words: {mismatched:#}");
+    let guids = lab_guids();
+    let mut selected: Vec<&str> = mismatched["viewpoints"][0]["selected"].as_array().unwrap().iter().map(|g| g.as_str().unwrap()).collect();
+    selected.sort();
+    let mut want = vec![guids["504"].as_str(), guids["602"].as_str()];
+    want.sort();
+    assert_eq!(selected, want, "{mismatched:#}");
+}

@@ -423,13 +423,18 @@ fn servers_without_tools_get_the_text_fallback() {
     assert_eq!(reqs[1].body["response_format"]["type"], "json_schema");
 }
 
+/// A client that never asks for tools: the text fallback.
+fn fallback_client(server: &MockServer) -> LlmClient {
+    let mut s = settings(server);
+    s.tools = false;
+    LlmClient::new(s, None, |_| None).unwrap()
+}
+
 #[test]
 fn the_text_fallback_asks_for_a_schema_of_the_sites_ids_and_reads_the_json() {
     let answer = json!({"words": "Panel 503 on stud 608. Is that correct?", "intent": "instruct", "target": "503", "destination": "608", "steps": []});
     let server = MockServer::start(vec![json_reply(completion(&answer.to_string(), None))]);
-    let mut s = settings(&server);
-    s.tools = false;
-    let llm = LlmClient::new(s, None, |_| None).unwrap();
+    let llm = fallback_client(&server);
     let (st, mut c) = conv();
     let (r, _) = say(&st, &mut c, &llm, "panel 503 to the rightmost area", &[]);
     assert_eq!(r.verdict, Some(Verdict::Confirm { target: "503".into(), destination: "608".into() }));
@@ -463,9 +468,7 @@ fn a_server_that_refuses_the_schema_gets_the_proposal_line_from_then_on() {
         )),
         json_reply(completion("OKAY!!! PROPOSAL {\"intent\": \"confirm\", \"target\": null, \"destination\": null}", None)),
     ]);
-    let mut s = settings(&server);
-    s.tools = false;
-    let llm = LlmClient::new(s, None, |_| None).unwrap();
+    let llm = fallback_client(&server);
     let (st, mut c) = conv();
     let (r, _) = say(&st, &mut c, &llm, "panel 503 to the rightmost area", &[]);
     assert_eq!(r.verdict, Some(Verdict::Confirm { target: "503".into(), destination: "608".into() }), "{}", r.text);
@@ -487,9 +490,7 @@ fn a_busy_server_is_no_refusal_of_the_schema() {
         Step::Reply(503, vec![], json!({"error": {"message": "overloaded while compiling the schema grammar"}}).to_string()),
         json_reply(completion(&answer.to_string(), None)),
     ]);
-    let mut s = settings(&server);
-    s.tools = false;
-    let llm = LlmClient::new(s, None, |_| None).unwrap();
+    let llm = fallback_client(&server);
     let (st, mut c) = conv();
     let (r, _) = say(&st, &mut c, &llm, "panel 503 to the rightmost area", &[]);
     assert_eq!(r.verdict, Some(Verdict::Confirm { target: "503".into(), destination: "608".into() }), "{}", r.text);
