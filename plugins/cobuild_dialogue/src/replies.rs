@@ -140,8 +140,11 @@ pub struct AnswerWords {
     pub robot_on: String,
     /// … and nothing approved.
     pub robot_none: String,
-    /// `{count}` steps of an approved sequence after this one.
+    /// `{count}` steps of an approved sequence after this one, `{estimate}`.
     pub sequence_rest: String,
+    /// `{estimate}` of `sequence_rest`: `{seconds}` at the pace of the motion
+    /// planned now (the steps to come have no plans yet).
+    pub rest_estimate: String,
     /// `{list}`: the day's entries (`history_item` each), oldest first.
     pub history: String,
     /// `{task}`, `{what}` (`history_kinds`), `{ago}`, `{by}` (`history_by` or empty).

@@ -347,7 +347,17 @@ impl Conversation {
         if let Some(s) = self.sequence.as_ref().filter(|s| s.approved) {
             let rest = s.steps.len().saturating_sub(s.at + 1);
             if rest > 0 {
-                text.push_str(&self.told(&a.sequence_rest, &[("count", &rest.to_string())]));
+                // The steps to come have no plans yet: at the pace of the
+                // one planned now, an estimate, said as one.
+                let pace = facts.robots.iter().find_map(|r| match &r.doing {
+                    Doing::Moving { total_s, .. } if *total_s > 0.0 => Some(*total_s),
+                    Doing::Waiting { planned_s: Some(s), .. } => Some(*s),
+                    _ => None,
+                });
+                let estimate = pace
+                    .map(|s| self.told(&a.rest_estimate, &[("seconds", &format!("{:.0}", s * rest as f64))]))
+                    .unwrap_or_default();
+                text.push_str(&self.told(&a.sequence_rest, &[("count", &rest.to_string()), ("estimate", &estimate)]));
             }
         }
         (text, none)

@@ -187,7 +187,9 @@ fn the_sessions_facts_answer_for_the_robots_the_journal_the_others_and_the_model
     c.say(&s, "503 on 608, then 504 on 606", &[]);
     c.say(&s, "yes", &[]);
     c.approve(&s).unwrap();
-    assert!(ask(&mut c, "what are you doing?").contains("After it, 1 more steps of the sequence"));
+    // robot1's motion takes 12.6 s: the one step to come, about 13 s more.
+    let doing = ask(&mut c, "what are you doing?");
+    assert!(doing.contains("After it, 1 more steps of the sequence, about 13 s more at this one's pace."), "{doing}");
 }
 
 #[test]
