@@ -165,7 +165,13 @@ fn record(
         if let Some(m) = asked {
             components.extend(m.selections.iter().map(|s| s.element_id.to_string()));
         }
-        // (Not the IDs in the robot's answer: those are the alternatives it offers.)
+        // Not the IDs in the robot's answer, most often: those are the
+        // alternatives it offers. An undo's refusal offers none, and names
+        // the panel ("undo" alone names nothing) and where it is.
+        if matches!(dialogue.messages[r].verdict, Some(Verdict::Reject(cobuild_task::RejectionKind::CantUndo))) {
+            components.extend(ids_in(&dialogue.messages[r].text));
+        }
+        components.sort();
         components.dedup();
         new.push(IssueRecord {
             kind: "refused".into(),

@@ -374,7 +374,12 @@ fn two_robots_whose_motions_share_space_take_turns() {
     assert!(seen[0].iter().any(|l| l.starts_with(who) && l.ends_with(what) && l.contains("install")), "{seen:?}");
     assert!(activity[0].len() == 1 && activity[0][0].starts_with(who) && activity[0][0].ends_with(what), "{activity:?}");
     assert_eq!((both_moving, overlapping), (0, 0), "over {steps} steps");
-    // Asked afterwards, each app answers from its journal, as its worker's.
+    // Asked afterwards, each app answers from its journal, as its worker's,
+    // and from the site's log for the other's (once the authority's event
+    // of bo's end has reached ana's app).
+    step_all(&mut apps[..1], "bo's end in ana's site log", |a| {
+        a[0].resource::<SiteAuthority>().site_log().any(|e| e.worker == "bo" && e.kind == "completed")
+    });
     say(apps[0], "who did what today?");
     apps[0].steps(2);
     let today = last_reply(apps[0]);
@@ -384,6 +389,8 @@ fn two_robots_whose_motions_share_space_take_turns() {
         q.single(w).unwrap().0.clone()
     };
     assert!(today.contains(&format!("panel 503 on stud 604 installed just now by {robot} for ana")), "{today}");
+    // … and the other worker's, from the site's log.
+    assert!(today.contains("panel 504 on stud 606 installed just now by bo-arm for bo"), "{today}");
     // (The authority's view: ana's robot is done, nothing held.)
     say(apps[1], "what are the other robots doing?");
     apps[1].steps(2);

@@ -190,19 +190,28 @@ fn a_task_stopped_in_the_app_is_recorded_once_and_exported_once() {
 fn marked_refusals_of_a_headless_session_become_bcf_topics() {
     let dir = tempfile::tempdir().unwrap();
     let journal = dir.path().join("lab.sqlite");
+    {
+        // Panel 502 went up in an earlier session.
+        let mut j = Journal::open(&journal, &Site::drywall_lab()).unwrap();
+        let t = Task { target: "502".into(), destination: "604".into() };
+        for kind in [EventKind::Approved, EventKind::Started, EventKind::Completed] {
+            j.append(kind, &t, "").unwrap();
+        }
+    }
     let out = cobuild()
         .args(["--headless", "--mark-refusals", "--journal"])
         .arg(&journal)
-        .args(["--say", "install panel 507 on stud 602", "--say", "install panel 504 on stud 602"])
+        .args(["--say", "install panel 507 on stud 602", "--say", "install panel 504 on stud 602", "--say", "undo"])
         .output()
         .unwrap();
     let said = stdout_of(&out);
     assert!(said.contains("robot> I can't do that"), "{said}");
+    assert!(said.contains("Panel 502 is installed on stud 604, and I don't take panels down"), "{said}");
     let records: Vec<_> = std::fs::read_dir(issues_dir(&journal)).unwrap().map(|e| e.unwrap().path()).collect();
-    assert_eq!(records.len(), 2, "two records, no snapshot: {records:?}");
+    assert_eq!(records.len(), 3, "three records, no snapshot: {records:?}");
     let out_bcf = dir.path().join("issues.bcf");
     let exported = export_bcf(&journal, &out_bcf);
-    assert!(exported.contains("2 topic(s): 2 refused"), "{exported}");
+    assert!(exported.contains("3 topic(s): 3 refused"), "{exported}");
     let Some(report) = read_bcf(&out_bcf) else { return };
     let titles: Vec<&str> = report["topics"].as_array().unwrap().iter().map(|t| t["title"].as_str().unwrap()).collect();
     assert!(titles.contains(&"Refused: install panel 504 on stud 602"), "{titles:?}");
@@ -214,4 +223,11 @@ fn marked_refusals_of_a_headless_session_become_bcf_topics() {
     let mut want = vec![guids["504"].as_str(), guids["602"].as_str()];
     want.sort();
     assert_eq!(selected, want, "{mismatched:#}");
+    // The undo names the panel and its stud, though "undo" named neither.
+    let undo = report["topics"].as_array().unwrap().iter().find(|t| t["title"] == "Refused: undo").unwrap();
+    let mut selected: Vec<&str> = undo["viewpoints"][0]["selected"].as_array().unwrap().iter().map(|g| g.as_str().unwrap()).collect();
+    selected.sort();
+    let mut want = vec![guids["502"].as_str(), guids["604"].as_str()];
+    want.sort();
+    assert_eq!(selected, want, "{undo:#}");
 }

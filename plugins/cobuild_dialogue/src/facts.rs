@@ -17,11 +17,17 @@ pub struct SiteFacts {
     pub elements: std::collections::BTreeMap<String, ElementFacts>,
     /// This app's robots and what each is doing; empty: not known.
     pub robots: Vec<RobotActivity>,
-    /// The journal's task events, oldest first.
+    /// The journal's task events, oldest first (the other workers' too,
+    /// under a site authority).
     pub history: Vec<HistoryEntry>,
+    /// Whether `history` is the journal's (read, and readable); `false`:
+    /// there is none to read, and answers say what is installed, no times.
+    pub journal_read: bool,
     /// The other workers' robots and what they do (the site authority's
-    /// words), where a site authority is joined; `None`: none is.
+    /// words), where a site authority is joined and heard; `None`: none is.
     pub others: Option<Vec<String>>,
+    /// A site authority is joined but not heard from.
+    pub authority_unreachable: bool,
     /// Milliseconds since the Unix epoch, now (the history's times are told
     /// from it).
     pub now_ms: i64,

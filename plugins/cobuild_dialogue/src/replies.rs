@@ -166,6 +166,12 @@ pub struct AnswerWords {
     pub others: String,
     pub others_none: String,
     pub no_authority: String,
+    /// A site authority joined but not heard from.
+    pub authority_unreachable: String,
+    /// A destination with nothing on it (appended).
+    pub free_now: String,
+    /// Without a journal: `{list}` installed, no times.
+    pub installed_so_far: String,
     /// A question about an element, with none named or under discussion.
     pub which_element: String,
     /// "Cancel that": `{task}` dropped.

@@ -79,7 +79,7 @@ pub fn run(name: &str, arguments: &str, state: &TaskState, facts: &SiteFacts) ->
             }
             Some((i, _)) => json!({"error": format!("there is no element {i} on this site")}),
         },
-        "robot_status" if facts.robots.is_empty() => json!({"known": false, "note": "this session does not say what its robots are doing", "others": facts.others}),
+        "robot_status" if facts.robots.is_empty() => json!({"known": false, "note": "this session does not say what its robots are doing", "others": facts.others, "authority_unreachable": facts.authority_unreachable}),
         "robot_status" => json!({
             "robots": facts.robots.iter().map(|r| {
                 let mut v = json!({"robot": r.robot});
@@ -103,7 +103,8 @@ pub fn run(name: &str, arguments: &str, state: &TaskState, facts: &SiteFacts) ->
             }).collect::<Vec<_>>(),
             "others": facts.others,
         }),
-        "history" if facts.now_ms == 0 => json!({"known": false, "note": "this session has no journal to read"}),
+        "history" if !facts.journal_read => json!({"known": false, "note": "this session has no journal to read",
+            "installed": state.installed().map(|t| json!({"target": t.target, "destination": t.destination})).collect::<Vec<_>>()}),
         "history" => {
             let since = facts.now_ms - 24 * 3600 * 1000;
             json!({"ended": facts.history.iter().filter(|e| e.at_ms >= since).filter_map(|e| {

@@ -26,7 +26,7 @@ pub struct SiteFactsPlugin;
 impl Plugin for SiteFactsPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<SiteFacts>()
-            .init_resource::<JournalRead>()
+            .insert_resource(JournalRead { read: false, logged: 0, started_ms: now_ms() })
             .add_systems(
                 Update,
                 (gather_elements, gather_robots, gather_history, gather_others)
@@ -95,9 +95,20 @@ fn gather_robots(
     }
 }
 
-/// The journal is read again when a task is approved, starts or ends.
-#[derive(Resource, Default)]
-struct JournalRead(bool);
+/// The journal is read again when a task is approved, starts or ends, or
+/// the site's log (under a site authority) has grown.
+#[derive(Resource)]
+struct JournalRead {
+    read: bool,
+    /// How long the site's log was.
+    logged: usize,
+    /// When the app started: its journal's events since are its worker's.
+    started_ms: i64,
+}
+
+fn now_ms() -> i64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_millis() as i64)
+}
 
 fn gather_history(
     journal: Option<Res<SessionJournal>>,
@@ -108,46 +119,78 @@ fn gather_history(
     mut read: ResMut<JournalRead>,
     mut facts: ResMut<SiteFacts>,
 ) {
-    let changed = approved.read().count() + started.read().count() + ended.read().count() > 0;
-    facts.bypass_change_detection().now_ms =
-        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_millis() as i64);
-    if read.0 && !changed {
+    let logged = authority.as_ref().map_or(0, |a| a.site_log().len());
+    let changed = approved.read().count() + started.read().count() + ended.read().count() > 0 || logged != read.logged;
+    facts.bypass_change_detection().now_ms = now_ms();
+    if read.read && !changed {
         return;
     }
     let Some(journal) = journal else { return };
-    read.0 = true;
-    // Under a site authority, this app's tasks are its worker's.
-    let ours = authority.map(|a| a.worker.clone()).filter(|w| !w.is_empty());
+    read.read = true;
+    read.logged = logged;
+    // Under a site authority, this app's tasks since it started are its
+    // worker's (the journal has no worker column of its own).
+    let ours = authority.as_ref().map(|a| a.worker.clone()).filter(|w| !w.is_empty());
+    let since = read.started_ms;
+    let kind = |k: EventKind| match k {
+        EventKind::Approved => HistoryKind::Approved,
+        EventKind::Started => HistoryKind::Started,
+        EventKind::Completed => HistoryKind::Completed,
+        EventKind::Failed => HistoryKind::Failed,
+        EventKind::Interrupted => HistoryKind::Interrupted,
+    };
+    // The other workers' tasks, from the site's log.
+    let others: Vec<HistoryEntry> = authority
+        .as_ref()
+        .map(|a| {
+            a.site_log()
+                .filter(|e| e.worker != a.worker)
+                .filter_map(|e| {
+                    Some(HistoryEntry {
+                        at_ms: (e.header.stamp.as_secs_f64() * 1000.0) as i64,
+                        kind: kind(EventKind::parse(&e.kind)?),
+                        task: cobuild_task::Task { target: e.target_id.as_str().into(), destination: e.destination_id.as_str().into() },
+                        worker: Some(e.worker.clone()).filter(|w| !w.is_empty()),
+                        robot: Some(e.robot.clone()).filter(|r| !r.is_empty()),
+                        detail: e.detail.clone(),
+                    })
+                })
+                .collect()
+        })
+        .unwrap_or_default();
     match journal.events() {
         Ok(events) => {
-            facts.history = events
+            let mut history: Vec<HistoryEntry> = events
                 .into_iter()
                 .map(|e| HistoryEntry {
                     at_ms: e.at_ms,
-                    kind: match e.kind {
-                        EventKind::Approved => HistoryKind::Approved,
-                        EventKind::Started => HistoryKind::Started,
-                        EventKind::Completed => HistoryKind::Completed,
-                        EventKind::Failed => HistoryKind::Failed,
-                        EventKind::Interrupted => HistoryKind::Interrupted,
-                    },
+                    kind: kind(e.kind),
                     task: e.task,
-                    worker: Some(e.worker).filter(|w| !w.is_empty()).or_else(|| ours.clone()),
+                    worker: Some(e.worker).filter(|w| !w.is_empty()).or_else(|| ours.clone().filter(|_| e.at_ms >= since)),
                     robot: Some(e.robot).filter(|r| !r.is_empty()),
                     detail: e.detail,
                 })
-                .collect()
+                .collect();
+            history.extend(others);
+            history.sort_by_key(|e| e.at_ms);
+            facts.history = history;
+            facts.journal_read = true;
         }
-        Err(e) => warn!("facts: the journal can't be read ({e}); questions about the day go unanswered"),
+        Err(e) => {
+            facts.journal_read = false;
+            warn!("facts: the journal can't be read ({e}); questions about the day are answered from what is installed")
+        }
     }
 }
 
 /// The other workers' robots, as the site authority has them (its
 /// [`SiteActivity`]); none while no authority is joined or reachable.
 fn gather_others(authority: Option<Res<SiteAuthority>>, activity: Option<Res<SiteActivity>>, mut facts: ResMut<SiteFacts>) {
+    let unreachable = authority.as_ref().is_some_and(|a| !a.is_connected());
     let now = authority.filter(|a| a.is_connected()).map(|_| activity.map(|a| a.0.clone()).unwrap_or_default());
-    if facts.others != now {
+    if facts.others != now || facts.authority_unreachable != unreachable {
         facts.others = now;
+        facts.authority_unreachable = unreachable;
     }
 }
 

@@ -140,7 +140,12 @@ impl Conversation {
                         let Some(d) = site.destination(id.as_str()) else { return self.no_element(role, &id) };
                         let text =
                             self.told(&a.where_destination, &[("destination", d.id.as_str()), ("place", &self.place(state, d))]);
-                        answer(format!("{text}{}", self.occupied(state, &d.id)), vec![d.id.clone()])
+                        // "Is 606 free?": what is on it, or that nothing is.
+                        let on_it = match self.occupied(state, &d.id) {
+                            o if o.is_empty() && d.takes_panels() => self.told(&a.free_now, &[]),
+                            o => o,
+                        };
+                        answer(format!("{text}{on_it}"), vec![d.id.clone()])
                     }
                     Role::Robot => self.which_element(),
                 }
@@ -189,6 +194,7 @@ impl Conversation {
             Question::Robots => self.answer_robots(facts),
             Question::History(m) => self.answer_history(state, facts, &m),
             Question::Others => match &facts.others {
+                None if facts.authority_unreachable => answer(self.told(&a.authority_unreachable, &[]), vec![]),
                 None => answer(self.told(&a.no_authority, &[]), vec![]),
                 Some(o) if o.is_empty() => answer(self.told(&a.others_none, &[]), vec![]),
                 Some(o) => answer(self.told(&a.others, &[("list", &self.listed(o.clone()))]), vec![]),
@@ -348,10 +354,12 @@ impl Conversation {
             let rest = s.steps.len().saturating_sub(s.at + 1);
             if rest > 0 {
                 // The steps to come have no plans yet: at the pace of the
-                // one planned now, an estimate, said as one.
+                // step planned now (the robot doing it), an estimate, said
+                // as one.
+                let step = &s.steps[s.at.min(s.steps.len() - 1)];
                 let pace = facts.robots.iter().find_map(|r| match &r.doing {
-                    Doing::Moving { total_s, .. } if *total_s > 0.0 => Some(*total_s),
-                    Doing::Waiting { planned_s: Some(s), .. } => Some(*s),
+                    Doing::Moving { task, total_s, .. } if task == step && *total_s > 0.0 => Some(*total_s),
+                    Doing::Waiting { task, planned_s: Some(p) } if task == step => Some(*p),
                     _ => None,
                 });
                 let estimate = pace
@@ -374,9 +382,17 @@ impl Conversation {
                 && (m.destinations.is_empty() || m.destinations.contains(&t.destination))
         };
         let since = facts.now_ms - DAY_MS;
-        let items: Vec<String> = if facts.history.is_empty() {
-            state.installed().filter(|t| about(t)).map(|t| format!("{} {}", self.task_words(&t), a.completed)).collect()
-        } else {
+        if !facts.journal_read {
+            // No journal to read (a conversation on its own): what is
+            // installed, with no times, said as such.
+            let done: Vec<String> = state.installed().filter(|t| about(t)).map(|t| self.task_words(&t)).collect();
+            return if done.is_empty() {
+                (self.told(&a.history_none, &[]), none)
+            } else {
+                (self.told(&a.installed_so_far, &[("list", &self.listed(done))]), none)
+            };
+        }
+        let items: Vec<String> = {
             facts
                 .history
                 .iter()

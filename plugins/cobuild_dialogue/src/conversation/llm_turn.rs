@@ -110,8 +110,19 @@ impl Conversation {
     ) -> &ChatMessage {
         self.push_worker(said, selections);
         self.llm_read = None;
-        // A stop is answered here, never by the model.
-        if let Some((text, verdict)) = self.stopped(said).or_else(|| self.busy()).or_else(|| self.paused_answer(state, said)) {
+        // A stop is answered here, never by the model; so is a question
+        // while the robot works (the model would be told to wait), from the
+        // session's facts.
+        if let Some((text, verdict)) = self.stopped(said) {
+            return self.push_robot(text, verdict);
+        }
+        if self.busy().is_some()
+            && let (Some(q), _) = self.read_question(state, said, selections)
+        {
+            let (text, verdict) = self.answer(state, facts, q);
+            return self.push_robot(text, verdict);
+        }
+        if let Some((text, verdict)) = self.busy().or_else(|| self.paused_answer(state, said)) {
             return self.push_robot(text, verdict);
         }
         if said.trim().is_empty() && selections.is_empty() {

@@ -48,7 +48,8 @@ fn each_kind_of_question_is_answered_from_the_site() {
         ("how big is panel 504?", &[], &["4x4", "1.22 m × 1.22 m", "13 mm thick"], &[]),
         ("what is panel 501?", &[], &["Panel 501: 4x8", "24.5 kg"], &["501"]),
         ("tell me about stud 602", &[], &["Stud 602: takes 4x8 panels", "leftmost area"], &["602"]),
-        ("who did what today?", &[], &["panel 502 on stud 604 installed"], &[]),
+        ("who did what today?", &[], &["Installed so far: panel 502 on stud 604"], &[]),
+        ("is stud 606 free?", &[], &["Stud 606 is number 6", "Nothing is installed on it yet."], &["606"]),
         ("what are the other robots doing?", &[], &["isn't joined to a site authority"], &[]),
         ("what are you doing?", &[], &["no task is approved"], &[]),
         ("how long will it take?", &[], &["no task is approved"], &[]),
@@ -156,6 +157,8 @@ fn the_sessions_facts_answer_for_the_robots_the_journal_the_others_and_the_model
         )]
         .into(),
         now_ms: now,
+        journal_read: true,
+        authority_unreachable: false,
     };
     let ask = |c: &mut Conversation, said: &str| {
         let r = c.say_knowing(&s, &facts, said, &[]).clone();
@@ -183,13 +186,20 @@ fn the_sessions_facts_answer_for_the_robots_the_journal_the_others_and_the_model
     for f in ["IfcPlate.SHEET \"Gypsum board 501\" in the model", "Pset_PlateCommon.FireRating = EI 30"] {
         assert!(about.contains(f), "{f:?} in {about:?}");
     }
-    // An approved sequence's steps to come are counted.
+    // An approved sequence's steps to come are counted, and estimated at
+    // the pace of the step under way (robot1's 12.6 s motion).
     c.say(&s, "503 on 608, then 504 on 606", &[]);
     c.say(&s, "yes", &[]);
     c.approve(&s).unwrap();
-    // robot1's motion takes 12.6 s: the one step to come, about 13 s more.
     let doing = ask(&mut c, "what are you doing?");
-    assert!(doing.contains("After it, 1 more steps of the sequence, about 13 s more at this one's pace."), "{doing}");
+    assert!(doing.contains("After it, the sequence has 1 more to do."), "robot1's motion is not the step's: {doing}");
+    let mut moving = facts.clone();
+    moving.robots[0].doing = Doing::Moving { task: task("503", "608"), phase: None, elapsed_s: 1.0, total_s: 12.6 };
+    let doing = c.say_knowing(&s, &moving, "what are you doing?", &[]).text.clone();
+    assert!(doing.contains("After it, the sequence has 1 more to do, about 13 s more at this one's pace."), "{doing}");
+    // A site authority joined but silent is told as such.
+    let silent = SiteFacts { authority_unreachable: true, ..Default::default() };
+    assert!(c.say_knowing(&s, &silent, "what are the others doing?", &[]).text.contains("isn't answering"));
 }
 
 #[test]
@@ -290,4 +300,44 @@ fn instructions_that_start_like_questions_stay_instructions() {
         let r = es.say(&s, said, &[]).clone();
         assert!(matches!(r.verdict, Some(Verdict::Answer { .. })), "{said:?}: {:?} {}", r.verdict, r.text);
     }
+}
+
+#[test]
+fn spanish_questions_and_corrections_are_answered_in_spanish() {
+    let (mut s, _) = conv();
+    let mut c = Conversation::new(s.site()).with_language(Language::Spanish);
+    crate::done(&mut s, &mut c, &task("502", "604"));
+    let cases: &[(&str, &[&str], &[&str])] = &[
+        ("¿Qué queda por instalar?", &[], &["Quedan 3 paneles por instalar", "panel 503 (4x8)"]),
+        ("¿Cuántos paneles quedan?", &[], &["Quedan 3 paneles"]),
+        ("¿Qué hay instalado?", &[], &["el panel 502 en el montante 604"]),
+        ("¿Qué paneles caben en el montante 606?", &[], &["admite paneles de 4x4", "panel 504 (4x4)"]),
+        ("¿Dónde puede ir el panel 503?", &[], &["El panel 503 (4x8) cabe en montante 602 y montante 608"]),
+        ("¿Dónde está el panel quinientos tres?", &[], &["El panel 503 todavía no está instalado", "Ahora parpadea"]),
+        ("¿Dónde está esto?", &["502"], &["está instalado en el montante 604"]),
+        ("¿Cuánto pesa el panel 501?", &[], &["pesa unos 24.5 kg"]),
+        ("¿Cuánto mide el panel 504?", &[], &["1.22 m × 1.22 m"]),
+        ("¿Qué estás haciendo?", &[], &["No estoy haciendo nada"]),
+        ("¿Cuánto te falta?", &[], &["No estoy haciendo nada"]),
+        ("¿Quién ha hecho qué hoy?", &[], &["Instalado hasta ahora: el panel 502 en el montante 604"]),
+        ("¿Está libre el montante 606?", &[], &["Todavía no tiene nada instalado"]),
+        ("¿Qué hacen los robots de los demás?", &[], &["No veo los robots de los demás"]),
+    ];
+    for (said, pointed, facts) in cases {
+        let r = c.say(&s, said, &Selection::of_ids(s.site(), pointed)).clone();
+        assert!(matches!(r.verdict, Some(Verdict::Answer { .. })), "{said:?}: {:?} {:?}", r.verdict, r.text);
+        for f in *facts {
+            assert!(r.text.contains(f), "{said:?}: no {f:?} in {:?}", r.text);
+        }
+    }
+    let r = c.say(&s, "deshaz el último", &[]).clone();
+    assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::CantUndo)), "{}", r.text);
+    assert!(r.text.contains("yo no desmonto paneles"), "{}", r.text);
+    let r = c.say(&s, "quítalo", &Selection::of_ids(s.site(), &["502"])).clone();
+    assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::CantUndo)), "{}", r.text);
+    c.say(&s, "pon el panel 501 en el montante 602", &[]);
+    let r = c.say(&s, "olvídalo", &[]).clone();
+    assert!(r.text.starts_with("Vale, descartado: el panel 501 en el montante 602"), "{}", r.text);
+    let r = c.say(&s, "lo mismo con el 503", &[]).clone();
+    assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::AlreadyInstalled)), "{}", r.text);
 }

@@ -146,7 +146,13 @@ pub struct SiteAuthority {
     /// still after the app started. Each task's motion ends there, out of
     /// the other robots' way.
     park: HashMap<Entity, Vec<f64>>,
+    /// The site's task log as the authority sends it (every worker's), by
+    /// its sequence number, at most [`SITE_LOG_KEPT`] of the newest.
+    site_log: std::collections::BTreeMap<i64, cobuild_ros::msg::TaskEvent>,
 }
+
+/// How many of the site's task events an app keeps (a day's work and more).
+pub const SITE_LOG_KEPT: usize = 2000;
 
 /// The app's link to the authority.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -256,6 +262,12 @@ impl SiteAuthority {
 
     /// Who does what on the site, a line per task held: "robot1 of ana:
     /// installing panel 503 on stud 608" (this app's own first).
+    /// The site's task log as the authority sent it, oldest first: what each
+    /// worker's robots did.
+    pub fn site_log(&self) -> impl ExactSizeIterator<Item = &cobuild_ros::msg::TaskEvent> {
+        self.site_log.values()
+    }
+
     pub fn summary(&self, trade: &cobuild_task::Trade) -> Vec<String> {
         self.lines(trade, |_| true)
     }
@@ -353,6 +365,7 @@ impl Plugin for SiteAuthorityPlugin {
             told_standing: HashMap::new(),
             standing: Vec::new(),
             park: HashMap::new(),
+            site_log: Default::default(),
         })
         .init_resource::<cobuild_session::SiteActivity>()
         .add_message::<SiteReported>()

@@ -42,6 +42,12 @@ pub(super) fn receive(
                 };
                 authority.claims.insert(task, claim);
             }
+            ClientEvent::Task(e) => {
+                authority.site_log.insert(e.seq, e);
+                while authority.site_log.len() > SITE_LOG_KEPT {
+                    authority.site_log.pop_first();
+                }
+            }
             ClientEvent::State(s) => {
                 // A late joiner may be handed older samples first: only newer ones count.
                 let stamp = s.header.stamp.as_secs_f64();

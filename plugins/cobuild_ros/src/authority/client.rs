@@ -27,6 +27,9 @@ pub enum ClientEvent {
     Reply { id: u64, reply: SiteReply },
     /// The site as the authority has it.
     State(msg::SiteState),
+    /// One event of the site's task log (any worker's), as the authority
+    /// journaled it.
+    Task(msg::TaskEvent),
 }
 
 /// How an app reads the site state: best effort, volatile, keep last 1. The
@@ -185,6 +188,8 @@ fn run(
     let mut requests: Publisher<SiteRequest> = node::created(node.create_publisher(&t.requests, None))?;
     let mut replies = node::created(node.create_subscription::<SiteReply>(&t.replies, None))?;
     let site = node::created(node.create_subscription::<msg::SiteState>(&t.site, Some(state_qos())))?;
+    // The site's task log, the last EVENTS_DEPTH of it to a late joiner.
+    let log = node::created(node.create_subscription::<msg::TaskEvent>(&t.events, Some(super::server::events_qos())))?;
     let spinner = node::created(node.spinner())?;
     let ex = async_executor::LocalExecutor::new();
     ex.spawn(async move {
@@ -213,6 +218,8 @@ fn run(
     let main = async {
         let states = site.async_stream().fuse();
         pin_mut!(states);
+        let logged = log.async_stream().fuse();
+        pin_mut!(logged);
         let mut tick = StreamExt::fuse(async_io::Timer::interval(settings.resend_after / 2));
         'run: loop {
             let remake = {
@@ -258,6 +265,15 @@ fn run(
                                 }
                             }
                             Some(Err(e)) => tracing::warn!("authority client: an undecodable site state: {e:?}"),
+                            None => break 'run,
+                        },
+                        e = logged.next() => match e {
+                            Some(Ok((event, _))) => {
+                                if events.send(ClientEvent::Task(event)).is_err() {
+                                    break 'run;
+                                }
+                            }
+                            Some(Err(e)) => tracing::warn!("authority client: an undecodable task event: {e:?}"),
                             None => break 'run,
                         },
                         _ = tick.next() => {
