@@ -202,7 +202,8 @@ pub struct EndWords {
 }
 
 impl EndWords {
-    fn phase<'a>(&'a self, name: &'a str) -> &'a str {
+    /// A motion phase's name in these words ("carry" → "el traslado").
+    pub fn phase<'a>(&'a self, name: &'a str) -> &'a str {
         self.phases.get(name).map(String::as_str).unwrap_or(name)
     }
 }

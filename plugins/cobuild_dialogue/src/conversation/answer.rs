@@ -332,7 +332,7 @@ impl Conversation {
                         &[
                             ("robot", robot),
                             ("task", &self.task_words(task)),
-                            ("phase", phase.as_deref().unwrap_or("-")),
+                            ("phase", phase.as_deref().map_or("-", |p| self.replies.ends.phase(p))),
                             ("elapsed", &format!("{elapsed_s:.0}")),
                             ("total", &format!("{total_s:.0}")),
                             ("left", &format!("{:.0}", (total_s - elapsed_s).max(0.0))),

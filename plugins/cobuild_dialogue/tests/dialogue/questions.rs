@@ -330,6 +330,16 @@ fn spanish_questions_and_corrections_are_answered_in_spanish() {
             assert!(r.text.contains(f), "{said:?}: no {f:?} in {:?}", r.text);
         }
     }
+    // The robot's motion in Spanish words, its phase too.
+    let moving = SiteFacts {
+        robots: vec![RobotActivity {
+            robot: "robot1".into(),
+            doing: Doing::Moving { task: task("503", "608"), phase: Some("carry".into()), elapsed_s: 2.0, total_s: 10.0 },
+        }],
+        ..Default::default()
+    };
+    let r = c.say_knowing(&s, &moving, "¿qué estás haciendo?", &[]).clone();
+    assert!(r.text.contains("robot1 está con el panel 503 en el montante 608 (el traslado): lleva 2 s de 10 s"), "{}", r.text);
     let r = c.say(&s, "deshaz el último", &[]).clone();
     assert_eq!(r.verdict, Some(Verdict::Reject(RejectionKind::CantUndo)), "{}", r.text);
     assert!(r.text.contains("yo no desmonto paneles"), "{}", r.text);
