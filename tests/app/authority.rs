@@ -615,3 +615,104 @@ fn a_stop_while_the_claim_waits_keeps_the_task_from_starting() {
     let kinds: Vec<EventKind> = Journal::open(&journal, &Site::drywall_lab()).unwrap().events().unwrap().iter().map(|e| e.kind).collect();
     assert_eq!(kinds, [EventKind::Approved, EventKind::Interrupted]);
 }
+
+/// [`step_all`], each app's clock kept to the wall clock's pace (a frame
+/// is 50 ms of the app's time): the other workers' positions come over DDS
+/// as they are taken, in real time, and their age counts on the app's clock.
+fn step_in_real_time(
+    apps: &mut [&mut cobuild_testkit::HeadlessApp],
+    what: &str,
+    mut done: impl FnMut(&mut [&mut cobuild_testkit::HeadlessApp]) -> bool,
+) {
+    let start = Instant::now();
+    let clock = |a: &cobuild_testkit::HeadlessApp| a.resource::<Time>().elapsed_secs_f64();
+    let from = clock(apps[0]);
+    step_all(apps, what, |a| {
+        let ahead = clock(a[0]) - from - start.elapsed().as_secs_f64();
+        if ahead > 0.0 {
+            std::thread::sleep(Duration::from_secs_f64(ahead));
+        }
+        done(a)
+    });
+}
+
+/// The tool of `h`'s one robot, site frame.
+fn tool_of(h: &mut cobuild_testkit::HeadlessApp) -> [f64; 3] {
+    let w = h.app.world_mut();
+    let mut roots = w.query::<&cobuild_robot::prelude::RobotRoot>();
+    let root = roots.single(w).unwrap();
+    let q: Vec<f64> = root.joints.iter().map(|j| w.get::<cobuild_robot::prelude::JointState>(*j).unwrap().position).collect();
+    let t = root.kinematics.tool_pose(&q).translation.vector;
+    [t.x, t.y, t.z]
+}
+
+fn safety_of(h: &mut cobuild_testkit::HeadlessApp) -> cobuild_robot::separation::SafetyState {
+    let w = h.app.world_mut();
+    let mut q = w.query::<&cobuild_robot::people::SafetyMonitor>();
+    q.single(w).unwrap().state().clone()
+}
+
+/// Bo stands where bo's app tracks him (a scripted person by his name, as
+/// his headset would be): his app reports him to the site authority, which
+/// relays him to ana's app, whose robot stops for him — as for anyone near
+/// it — though ana's app sees nobody itself. Bo walks off: ana's robot is
+/// clear, she resumes, and her task carries on. Bo's app goes away without a
+/// word: his data ages, and ana's robot stops for no data from him.
+#[test]
+fn another_workers_position_relayed_by_the_site_authority_stops_this_robot() {
+    use cobuild_robot::people::{PeopleSettings, ResumeRobot};
+    use cobuild_robot::person_script::PersonScript;
+    use cobuild_robot::separation::{SafetyState, StopCause};
+    let d = crate::ros::domain();
+    let dir = tempfile::tempdir().unwrap();
+    let _server = Server::start(d, &dir.path().join("authority.sqlite"));
+    let ana_journal = dir.path().join("ana.sqlite");
+    let mut ana = worker(d, "ana", &ana_journal, &["panel 502 to stud 602", "yes"]);
+    // The authority's relay is a source of people (the app's group sets this
+    // where an authority is configured).
+    ana.app.world_mut().resource_mut::<PeopleSettings>().tracking = true;
+    let mut bo = worker(d, "bo", &dir.path().join("bo.sqlite"), &[]);
+    let [x, y, _] = tool_of(&mut ana);
+    let now = bo.resource::<Time>().elapsed_secs_f64();
+    bo.app.world_mut().insert_resource(PersonScript::parse(&format!("{now} bo {},{y},1.7\n", x + 0.6)).unwrap());
+    {
+        let apps = &mut [&mut ana, &mut bo];
+        step_in_real_time(apps, "ana's robot to stop for bo", |a| safety_of(a[0]) == SafetyState::Stopped(StopCause::Person("bo".into())));
+        // Her task, approved meanwhile, is held where it is.
+        step_in_real_time(apps, "ana's plan", |a| plan_ready(a[0].app.world_mut()));
+        apps[0].send(ApproveRequested);
+        step_in_real_time(apps, "ana's task under way", |a| matches!(approval(a[0]), ApprovalState::Executing { .. }));
+        let until = Instant::now() + Duration::from_secs(1);
+        step_in_real_time(apps, "a second", |_| Instant::now() > until);
+        let w = apps[0].app.world_mut();
+        let t = w.query::<&cobuild_robot::prelude::RobotMotion>().iter(w).next().map(|m| m.t);
+        assert!(t.is_none_or(|t| t == 0.0), "ana's robot does not move while bo is beside it: {t:?}");
+        assert_eq!(safety_of(apps[0]), SafetyState::Stopped(StopCause::Person("bo".into())));
+        // Bo walks off: clear for a second, ana resumes, her task carries on.
+        let now = apps[1].resource::<Time>().elapsed_secs_f64();
+        apps[1].app.world_mut().insert_resource(PersonScript::parse(&format!("{now} bo {},{},1.7\n", x + 0.6, y - 12.0)).unwrap());
+        step_in_real_time(apps, "ana's robot clear", |a| {
+            let w = a[0].app.world_mut();
+            w.query::<&cobuild_robot::people::SafetyMonitor>().single(w).unwrap().can_resume()
+        });
+        apps[0].send(ResumeRobot(None));
+        step_in_real_time(apps, "ana's robot moving again", |a| {
+            let w = a[0].app.world_mut();
+            w.query::<&cobuild_robot::prelude::RobotMotion>().iter(w).next().is_some_and(|m| m.t > 0.5)
+        });
+        assert!(matches!(approval(apps[0]), ApprovalState::Executing { .. }), "the same task, carried on: {:?}", approval(apps[0]));
+    }
+    // Bo's app goes (no word): his data ages, and that is a stop.
+    drop(bo);
+    let gone = Instant::now();
+    step_in_real_time(&mut [&mut ana], "ana's robot to stop for no data from bo", |a| {
+        safety_of(a[0]) == SafetyState::Stopped(StopCause::NoData("bo".into()))
+    });
+    assert!(gone.elapsed() < Duration::from_secs(3), "stopped {:?} after bo's app went", gone.elapsed());
+    drop(ana);
+    // Ana's journal: the stop for bo, whose position came from the authority.
+    let records = Journal::open(&ana_journal, &Site::drywall_lab()).unwrap().safety().unwrap();
+    let stop = records.iter().find(|r| r.state == "STOPPED: person bo").expect("the stop for bo in ana's journal");
+    assert!(stop.detail.contains("person bo (site authority)"), "{}", stop.detail);
+    assert_eq!(records.last().map(|r| r.state.as_str()), Some("STOPPED: no data from bo"));
+}

@@ -98,8 +98,9 @@ impl PluginGroup for CobuildPlugins {
         let mut people = self.people;
         people.scaled_externally |= self.ros.as_ref().is_some_and(|r| r.speed_scaling_topic.is_some())
             || self.robots.iter().any(|r| r.ros.as_ref().is_some_and(|r| r.speed_scaling_topic.is_some()));
-        // The site's sensors are a source of people.
-        people.tracking |= self.sensors.is_some();
+        // The site's sensors are a source of people, and so are the other
+        // workers the site authority relays.
+        people.tracking |= self.sensors.is_some() || self.authority.is_some();
         let site_robots = site_robots(&self.robots, self.state.site());
         let voice_prompt = self.ui.is_some().then(|| crate::voice::site_prompt(self.state.site(), self.dialogue.language));
         // The guard gives each task to a robot, and refuses what none can
@@ -149,7 +150,7 @@ impl PluginGroup for CobuildPlugins {
                 .add(crate::headset::HeadsetPlugin);
         }
         if let Some(settings) = self.sensors {
-            group = group.add(cobuild_ros::people::SensorPeoplePlugin { settings, node_name: "cobuild_people".into() });
+            group = group.add(cobuild_ros::people::PeopleTopicPlugin::sensors(settings));
         }
         if let Some(settings) = self.ros {
             group = group.add(crate::ros::SiteRosPlugin { settings });

@@ -24,13 +24,21 @@ pub struct Time {
 impl Time {
     /// The system clock now.
     pub fn now() -> Time {
-        let d = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .unwrap_or_default();
+        Time::from_system(std::time::SystemTime::now())
+    }
+
+    /// `t` on the system clock (0 before the epoch).
+    pub fn from_system(t: std::time::SystemTime) -> Time {
+        let d = t.duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
         Time {
             sec: d.as_secs() as i32,
             nanosec: d.subsec_nanos(),
         }
+    }
+
+    /// The time on the system clock (`None` before the epoch).
+    pub fn to_system(&self) -> Option<std::time::SystemTime> {
+        (self.sec >= 0).then(|| std::time::UNIX_EPOCH + std::time::Duration::new(self.sec as u64, self.nanosec))
     }
 
     /// `ms` milliseconds since the Unix epoch.
@@ -348,6 +356,10 @@ pub struct Person {
     pub head: Point,
     /// The hands, where tracked.
     pub hands: Vec<Point>,
+    /// When this person was seen, where not when the message's header says
+    /// (zero: the header's stamp). A relay of several sources (the site
+    /// authority's of the workers' apps) stamps each person.
+    pub stamp: Time,
 }
 
 /// `cobuild_msgs/msg/People`: everyone a site's sensors see, published
@@ -480,6 +492,9 @@ pub struct SiteRequest {
     pub swept: Vec<SpaceBox>,
     /// HEARTBEAT and a task's end: where the robot stands now.
     pub standing: Vec<SpaceBox>,
+    /// POSE: where this app's worker is (the header's stamp: when seen);
+    /// empty: not tracked now.
+    pub people: Vec<Person>,
 }
 
 /// `SiteRequest`'s kinds, as its `.msg` declares them.
@@ -490,6 +505,7 @@ pub mod site_request {
     pub const FAIL: u8 = 4;
     pub const INTERRUPT: u8 = 5;
     pub const HEARTBEAT: u8 = 6;
+    pub const POSE: u8 = 7;
 }
 
 /// `cobuild_msgs/msg/SiteReply`: the authority's answer to one request.

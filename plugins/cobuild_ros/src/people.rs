@@ -1,13 +1,16 @@
 //! The people a site's sensors see, in: `cobuild_msgs/People` on a topic of
 //! the site's ROS 2 domain (default [`DEFAULT_PEOPLE_TOPIC`]; the positions
-//! in Cobuild's site frame, `frame_id` "world" as on its other topics).
+//! in Cobuild's site frame, `frame_id` "world" as on its other topics). The
+//! same for the other workers, as the site authority relays what their apps
+//! report (on [`crate::authority::AuthoritySettings::workers_topic`], each
+//! person stamped with when their app saw them).
 //!
 //! [`PeopleListener`] is the node on its own thread (no Bevy): each message
 //! is checked ([`check_people`]: the frame, a stamp, an id each, no id twice,
 //! finite positions) and comes out as a [`Sighting`], or as the reason it
-//! was dropped. [`SensorPeoplePlugin`] is the Bevy side: one
-//! [`cobuild_robot::people::Person`] entity per person seen (source
-//! [`PersonSource::Sensors`], stamped with when the sensors saw them), gone
+//! was dropped. [`PeopleTopicPlugin`] is the Bevy side: one
+//! [`cobuild_robot::people::Person`] entity per person seen (its source the
+//! topic's, stamped with when they were seen), gone
 //! when the next message no longer has them, and a
 //! [`cobuild_robot::people::PeopleFeed`] that says when the topic was last
 //! heard. A topic silent, or only garbled, for `people.stale_remote`
@@ -64,6 +67,8 @@ pub struct SeenPerson {
     pub id: String,
     pub head: [f64; 3],
     pub hands: Vec<[f64; 3]>,
+    /// When they were seen: their own stamp, else the message's.
+    pub seen: SystemTime,
 }
 
 /// One good message: everyone in it, and when they were seen.
@@ -82,18 +87,22 @@ pub enum PeopleEvent {
     Dropped(String),
 }
 
+/// A stamp as a time on the system clock, or why it can't be one.
+fn stamp_time(t: &msg::Time, whose: &str) -> Result<SystemTime, String> {
+    if *t == msg::Time::default() {
+        return Err(format!("no stamp ({whose} is 0): the age of the data can't be told"));
+    }
+    t.to_system().ok_or_else(|| format!("a stamp before 1970 ({whose}: {} s): the age of the data can't be told", t.sec))
+}
+
 /// Checks one `People` message: the frame is [`FRAME`], it has a stamp,
-/// each person an id (no id twice) and finite positions.
+/// each person an id (no id twice) and finite positions (and, where a
+/// person has a stamp of their own, a good one).
 pub fn check_people(m: &msg::People) -> Result<Sighting, String> {
     if m.header.frame_id != FRAME {
         return Err(format!("frame_id {:?}: the people must be in the site frame, {FRAME:?}", m.header.frame_id));
     }
-    if m.header.stamp == msg::Time::default() {
-        return Err("no stamp (header.stamp is 0): the age of the data can't be told".into());
-    }
-    if m.header.stamp.sec < 0 {
-        return Err(format!("a stamp before 1970 ({} s): the age of the data can't be told", m.header.stamp.sec));
-    }
+    let seen = stamp_time(&m.header.stamp, "header.stamp")?;
     let mut people: Vec<SeenPerson> = Vec::with_capacity(m.people.len());
     for (i, p) in m.people.iter().enumerate() {
         let id = p.id.trim();
@@ -109,10 +118,10 @@ pub fn check_people(m: &msg::People) -> Result<Sighting, String> {
         };
         let head = point(&p.head, "the head")?;
         let hands = p.hands.iter().map(|h| point(h, "a hand")).collect::<Result<Vec<_>, _>>()?;
-        people.push(SeenPerson { id: id.to_string(), head, hands });
+        let own = if p.stamp == msg::Time::default() { seen } else { stamp_time(&p.stamp, &format!("person {id:?}'s stamp"))? };
+        people.push(SeenPerson { id: id.to_string(), head, hands, seen: own });
     }
-    let since = Duration::new(m.header.stamp.sec as u64, m.header.stamp.nanosec);
-    Ok(Sighting { people, seen: SystemTime::UNIX_EPOCH + since })
+    Ok(Sighting { people, seen })
 }
 
 /// The node that listens to the sensors' topic, on its own thread;
@@ -202,119 +211,177 @@ impl Drop for PeopleListener {
     }
 }
 
-/// The site's sensors as a source of people: a [`PeopleListener`] on
-/// `settings`, one [`Person`] per person it sees, a [`PeopleFeed`]. Add it
-/// with `cobuild_robot::people::PeoplePlugin`, whose `tracking` it needs
-/// set (a configured source that goes silent is a stop).
-pub struct SensorPeoplePlugin {
+/// A topic of `People` as a source of people: a [`PeopleListener`] on
+/// `settings`, one [`Person`] per person it has (but those in `skip`), and a
+/// [`PeopleFeed`] that says when it was last heard. Add it with
+/// `cobuild_robot::people::PeoplePlugin`, whose `tracking` it needs set (a
+/// configured source that goes silent is a stop). Added once per topic
+/// (the site's sensors: [`PeopleTopicPlugin::sensors`]; the site
+/// authority's relay of the other workers is added by the app's authority
+/// glue).
+pub struct PeopleTopicPlugin {
     pub settings: SensorSettings,
-    /// This app's node on the sensors' domain.
+    /// This app's node on the topic's domain.
     pub node_name: String,
+    /// What its people are to the monitors and the journal.
+    pub source: PersonSource,
+    /// How the state line names it ("/cobuild/site/people").
+    pub name: String,
+    /// People by these ids are not taken from it (this app's own worker,
+    /// relayed back to it: tracked here already).
+    pub skip: Vec<String>,
+    /// Whether it is no data — a stop — from the first frame until it is
+    /// first heard (the site's sensors), or only once it has been (the site
+    /// authority's relay: nothing is approved before the authority is heard,
+    /// so nothing moves before).
+    pub no_data_before_heard: bool,
 }
 
-/// The sensors' listener (a resource; absent where it could not start: then
-/// the feed is never heard, and the robots stay stopped: no data), the
-/// feed's entity and the people it saw: this plugin's own, written only here.
-#[derive(Resource)]
-pub struct SensorPeople {
+impl PeopleTopicPlugin {
+    /// The site's sensors, on `settings`.
+    pub fn sensors(settings: SensorSettings) -> Self {
+        PeopleTopicPlugin {
+            name: node::join("", &settings.people_topic),
+            settings,
+            node_name: "cobuild_people".into(),
+            source: PersonSource::Sensors,
+            skip: Vec::new(),
+            no_data_before_heard: true,
+        }
+    }
+}
+
+/// One topic's listener (absent where it could not start: then, where it
+/// is no data before it is heard, the robots stay stopped) and the people it
+/// has: kept on its feed's entity by this plugin, written only here.
+#[derive(Component)]
+pub struct PeopleTopic {
     listener: Option<PeopleListener>,
-    feed: Entity,
+    name: String,
+    source: PersonSource,
+    skip: Vec<String>,
     /// The entities of the people last seen, by id.
     people: HashMap<String, Entity>,
     /// When data already too old as it came was last warned of.
     old_warned: f64,
 }
 
-impl Plugin for SensorPeoplePlugin {
+impl Plugin for PeopleTopicPlugin {
     fn build(&self, app: &mut App) {
+        let what = match self.source {
+            PersonSource::Sensors => "the site's sensors",
+            PersonSource::Authority => "the other workers",
+            _ => "people",
+        };
         let listener = match PeopleListener::start(&self.settings, &self.node_name) {
             Ok(l) => {
-                info!("people: listening for the site's sensors on {} (domain {})", l.topic, l.domain);
+                info!("people: listening for {what} on {} (domain {})", l.topic, l.domain);
                 Some(l)
             }
             Err(e) => {
-                error!("people: cannot listen for the site's sensors on {}: {e}; the robots stay stopped (no data)", self.settings.people_topic);
+                error!("people: cannot listen for {what} on {}: {e}; the robots stay stopped (no data)", self.settings.people_topic);
                 None
             }
         };
-        // Not heard yet: no data from the first frame on, not "nobody there".
-        let feed = app
-            .world_mut()
-            .spawn((
-                Name::new("Site sensors"),
-                PeopleFeed { name: node::join("", &self.settings.people_topic), heard: f64::NEG_INFINITY, source: PersonSource::Sensors },
-            ))
-            .id();
-        app.insert_resource(SensorPeople {
-            listener,
-            feed,
-            people: HashMap::new(),
-            old_warned: f64::NEG_INFINITY,
-        })
-        .add_systems(Update, take_sightings.in_set(RosSystems::Receive).before(cobuild_robot::people::PeopleSystems::Monitor));
+        let mut feed = app.world_mut().spawn((
+            Name::new(format!("People from {}", self.name)),
+            PeopleTopic {
+                listener,
+                name: self.name.clone(),
+                source: self.source,
+                skip: self.skip.clone(),
+                people: HashMap::new(),
+                old_warned: f64::NEG_INFINITY,
+            },
+        ));
+        // Not heard yet: no data from the first frame on, not "nobody there"
+        // (else the feed comes with its first message).
+        if self.no_data_before_heard {
+            feed.insert(PeopleFeed { name: self.name.clone(), heard: f64::NEG_INFINITY, source: self.source });
+        }
+        // One system for every topic.
+        if !app.world().contains_resource::<PeopleTopicsAdded>() {
+            app.insert_resource(PeopleTopicsAdded).add_systems(
+                Update,
+                take_sightings.in_set(RosSystems::Receive).before(cobuild_robot::people::PeopleSystems::Monitor),
+            );
+        }
+    }
+
+    fn is_unique(&self) -> bool {
+        false
     }
 }
 
-/// Each sighting: the feed heard and its people put where they were seen,
-/// both as of when that was (this clock less the data's age, so old data is
-/// older here too: data older than `stale_remote` as it comes is no data,
-/// and warned of), those no longer seen despawned.
+#[derive(Resource)]
+struct PeopleTopicsAdded;
+
+/// Each sighting of each topic: the feed heard and its people put where
+/// they were seen, both as of when that was (this clock less the data's
+/// age, so old data is older here too: data older than `stale_remote` as
+/// it comes is no data, and warned of), those no longer seen despawned.
 fn take_sightings(
     mut commands: Commands,
     time: Res<Time>,
     settings: Option<Res<cobuild_robot::people::PeopleSettings>>,
-    mut sensors: ResMut<SensorPeople>,
-    mut feeds: Query<&mut PeopleFeed>,
+    mut topics: Query<(Entity, &mut PeopleTopic, Option<&mut PeopleFeed>)>,
     mut people: Query<&mut Person>,
 ) {
-    let Some((events, topic)) = sensors.listener.as_ref().map(|l| (l.events().collect::<Vec<_>>(), l.topic.clone())) else {
-        return;
-    };
     let now = time.elapsed_secs_f64();
     let stale = settings.map_or(0.5, |s| s.separation.stale_remote);
-    let mut fresh: Vec<Entity> = Vec::new();
-    for event in events {
-        match event {
-            // (Warned of by the listener.)
-            PeopleEvent::Dropped(_) => {}
-            PeopleEvent::Seen(s) => {
-                // A stamp ahead of this clock (another machine's) counts as new.
-                let age = SystemTime::now().duration_since(s.seen).map_or(0.0, |d| d.as_secs_f64());
-                if age > stale && now - sensors.old_warned >= 1.0 {
-                    warn!(
-                        "people: the sensors' data on {topic} is {age:.2} s old as it comes (over {stale} s: no data); their clock or the network is behind"
-                    );
-                    sensors.old_warned = now;
+    // A stamp ahead of this clock (another machine's) counts as new.
+    let age_of = |t: SystemTime| SystemTime::now().duration_since(t).map_or(0.0, |d| d.as_secs_f64());
+    for (feed_entity, mut topic, mut feed) in &mut topics {
+        let Some(events) = topic.listener.as_ref().map(|l| l.events().collect::<Vec<_>>()) else {
+            continue;
+        };
+        let mut fresh: Vec<Entity> = Vec::new();
+        for event in events {
+            // (A dropped message is warned of by the listener.)
+            let PeopleEvent::Seen(s) = event else { continue };
+            let age = age_of(s.seen);
+            if age > stale && now - topic.old_warned >= 1.0 {
+                warn!(
+                    "people: the data on {} is {age:.2} s old as it comes (over {stale} s: no data); its clock or the network is behind",
+                    topic.name
+                );
+                topic.old_warned = now;
+            }
+            // Heard as of when the data was taken (the message's stamp):
+            // silent, the feed is no data the frame it is.
+            let heard = now - age;
+            match feed.as_deref_mut() {
+                Some(f) => f.heard = f.heard.max(heard),
+                None => {
+                    commands.entity(feed_entity).insert(PeopleFeed { name: topic.name.clone(), heard, source: topic.source });
                 }
-                // Heard as of when the data was taken (its people's stamp):
-                // silent, the feed is no data the frame they are.
-                let stamp = now - age;
-                if let Ok(mut f) = feeds.get_mut(sensors.feed) {
-                    f.heard = f.heard.max(stamp);
+            }
+            let skip = std::mem::take(&mut topic.skip);
+            let here: Vec<SeenPerson> = s.people.into_iter().filter(|p| !skip.contains(&p.id)).collect();
+            topic.skip = skip;
+            topic.people.retain(|id, e| {
+                let keep = here.iter().any(|p| &p.id == id);
+                if !keep {
+                    commands.entity(*e).try_despawn();
                 }
-                let seen: Vec<String> = s.people.iter().map(|p| p.id.clone()).collect();
-                sensors.people.retain(|id, e| {
-                    let keep = seen.contains(id);
-                    if !keep {
-                        commands.entity(*e).try_despawn();
+                keep
+            });
+            let source = topic.source;
+            for p in here {
+                let stamp = now - age_of(p.seen);
+                let person = Person { id: p.id.clone(), head: p.head, hands: p.hands, stamp, source };
+                let known = topic.people.get(&p.id).copied();
+                match known.map(|e| (e, people.get_mut(e))) {
+                    Some((_, Ok(mut existing))) => *existing = person,
+                    // Spawned this frame: there once the commands run.
+                    Some((e, Err(_))) if fresh.contains(&e) => {
+                        commands.entity(e).try_insert(person);
                     }
-                    keep
-                });
-                for p in s.people {
-                    let person = Person { id: p.id.clone(), head: p.head, hands: p.hands, stamp, source: PersonSource::Sensors };
-                    let known = sensors.people.get(&p.id).copied();
-                    match known.map(|e| (e, people.get_mut(e))) {
-                        Some((_, Ok(mut existing))) => *existing = person,
-                        // Spawned this frame: there once the commands run.
-                        Some((e, Err(_))) if fresh.contains(&e) => {
-                            commands.entity(e).try_insert(person);
-                        }
-                        // New, or despawned by someone else: spawned (again).
-                        _ => {
-                            let e = commands.spawn((Name::new(format!("Person {}", p.id)), person)).id();
-                            fresh.push(e);
-                            sensors.people.insert(p.id, e);
-                        }
+                    // New, or despawned by someone else: spawned (again).
+                    _ => {
+                        let e = commands.spawn((Name::new(format!("Person {}", p.id)), person)).id();
+                        fresh.push(e);
+                        topic.people.insert(p.id, e);
                     }
                 }
             }

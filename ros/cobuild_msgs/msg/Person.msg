@@ -8,3 +8,7 @@ geometry_msgs/Point head
 # The hands, where tracked (empty where not): the intrusion distance C is
 # then the hands' (0.2 m), not the head-only 0.85 m.
 geometry_msgs/Point[] hands
+# When this person was seen, where it is not the message's header.stamp
+# (zero: the header's). A site's sensors leave it zero; the site authority's
+# relay of the workers' apps (/cobuild/site/workers) stamps each worker.
+builtin_interfaces/Time stamp

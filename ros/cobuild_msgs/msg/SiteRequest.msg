@@ -15,6 +15,11 @@ uint8 INTERRUPT=5
 # HEARTBEAT: the app is there (every second, one per robot; not answered, no
 # task named).
 uint8 HEARTBEAT=6
+# POSE: where this app's worker is now (people: the worker, by name, with the
+# head and the hands where tracked; header.stamp: when seen), ten times a
+# second while tracked; people empty: no longer tracked. Not answered; the
+# authority relays every worker on /cobuild/site/workers.
+uint8 POSE=7
 
 std_msgs/Header header
 string worker
@@ -32,3 +37,5 @@ cobuild_msgs/SpaceBox[] swept
 # (one per robot of the app) and with the end of each task (COMPLETE, FAIL,
 # INTERRUPT). The other workers' motions may not pass through it.
 cobuild_msgs/SpaceBox[] standing
+# POSE: this app's worker (one Person, id the worker), or none.
+cobuild_msgs/Person[] people

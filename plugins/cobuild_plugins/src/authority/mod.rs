@@ -25,17 +25,27 @@
 //! [`SiteAuthority`] is this plugin's, written only here; the robots' jobs
 //! read each task's [`Claim`] and start a task only once it is granted.
 //!
+//! This app's worker, where tracked here (a VR headset registered to the
+//! site, a scripted person by the worker's name), is reported to the
+//! authority ten times a second, and the other workers it relays are people
+//! near this app's robots (`cobuild_ros::authority::relay`): a robot slows
+//! and stops for another worker's position too, and for their data going
+//! stale.
+//!
 //! By part: `receive` (what the authority says), `standing` (this app's
-//! robots, still or not, and where), `claims` (claims, hand-backs, reports,
-//! refusals while lost), `draw` (the boxes in the scene).
+//! robots, still or not, and where), `people` (this app's worker, reported),
+//! `claims` (claims, hand-backs, reports, refusals while lost), `draw` (the
+//! boxes in the scene).
 
 mod claims;
 mod draw;
+mod people;
 mod receive;
 mod standing;
 
 use claims::{claim_planned, refuse_while_lost, release_forgotten, report};
 use draw::{draw_others_standing, draw_reserved_space};
+use people::report_worker;
 use receive::receive;
 use standing::{tell_standing, watch_robot};
 
@@ -149,6 +159,10 @@ pub struct SiteAuthority {
     /// The site's task log as the authority sends it (every worker's), by
     /// its sequence number, at most [`SITE_LOG_KEPT`] of the newest.
     site_log: std::collections::BTreeMap<i64, cobuild_ros::msg::TaskEvent>,
+    /// When this app's worker's pose was last reported (the app's clock),
+    /// and whether they were tracked then.
+    pose_reported: f64,
+    worker_tracked: bool,
 }
 
 /// How many of the site's task events an app keeps (a day's work and more).
@@ -343,6 +357,19 @@ impl Plugin for SiteAuthorityPlugin {
                 (None, Some(e.to_string()))
             }
         };
+        // The other workers, as the authority relays what their apps report:
+        // people near this app's robots (this app's own worker skipped).
+        app.add_plugins(cobuild_ros::people::PeopleTopicPlugin {
+            name: cobuild_ros::node::join("", &self.settings.workers_topic),
+            settings: cobuild_ros::people::SensorSettings {
+                domain_id: self.settings.domain_id,
+                people_topic: self.settings.workers_topic.clone(),
+            },
+            node_name: format!("{}_people", cobuild_ros::authority::client::node_name(&self.worker)),
+            source: cobuild_robot::people::PersonSource::Authority,
+            skip: vec![self.worker.clone()],
+            no_data_before_heard: false,
+        });
         app.insert_resource(SiteAuthority {
             client,
             error,
@@ -366,12 +393,14 @@ impl Plugin for SiteAuthorityPlugin {
             standing: Vec::new(),
             park: HashMap::new(),
             site_log: Default::default(),
+            pose_reported: f64::NEG_INFINITY,
+            worker_tracked: false,
         })
         .init_resource::<cobuild_session::SiteActivity>()
         .add_message::<SiteReported>()
         .add_systems(
             Update,
-            (watch_robot, tell_standing, receive, claim_planned, report, refuse_while_lost)
+            (watch_robot, tell_standing, report_worker, receive, claim_planned, report, refuse_while_lost)
                 .chain()
                 .in_set(AuthoritySystems),
         )

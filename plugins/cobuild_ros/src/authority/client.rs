@@ -69,6 +69,14 @@ enum ToNode {
     Stand(String, Vec<msg::SpaceBox>),
     /// Stop sending request `id` again (it no longer matters).
     Forget(u64),
+    /// Where this app's worker is (published at once, not answered).
+    Pose(SiteRequest),
+}
+
+/// The node of `worker`'s app: `cobuild_app_<worker>`, lower case, a
+/// character not allowed in a ROS 2 name as `_`.
+pub fn node_name(worker: &str) -> String {
+    format!("cobuild_app_{worker}").chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' }).collect()
 }
 
 /// The client's thread; dropping it stops the node.
@@ -86,10 +94,7 @@ impl AuthorityClient {
     /// Joins the authority's domain as `worker` (node `cobuild_app_<worker>`).
     pub fn start(settings: AuthoritySettings, worker: &str) -> Result<AuthorityClient, RosError> {
         let domain = settings.domain()?;
-        let node_name: String = format!("cobuild_app_{worker}")
-            .chars()
-            .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' })
-            .collect();
+        let node_name = node_name(worker);
         let (ctx, crx) = async_channel::unbounded();
         let (stx, srx) = async_channel::bounded(1);
         let (etx, erx) = crossbeam_channel::unbounded();
@@ -135,6 +140,7 @@ impl AuthorityClient {
             detail: r.detail.clone(),
             swept: r.swept.iter().map(msg::SpaceBox::from).collect(),
             standing: r.standing.iter().map(msg::SpaceBox::from).collect(),
+            people: Vec::new(),
         };
         let _ = self.to_node.try_send(ToNode::Send(m));
         id
@@ -145,6 +151,25 @@ impl AuthorityClient {
     pub fn stand(&self, robot: &str, space: &[cobuild_task::SpaceBox]) {
         let boxes = space.iter().map(msg::SpaceBox::from).collect();
         let _ = self.to_node.try_send(ToNode::Stand(robot.to_string(), boxes));
+    }
+
+    /// Where this app's worker is now (`None`: no longer tracked), for the
+    /// authority to relay to the other workers' apps ([`super::relay`]):
+    /// the caller reports it each [`super::relay::REPORT_PERIOD`] while tracked.
+    pub fn report_pose(&self, pose: Option<&crate::people::SeenPerson>) {
+        let p = |q: &[f64; 3]| msg::Point { x: q[0], y: q[1], z: q[2] };
+        let stamp = pose.map_or_else(msg::Time::now, |s| msg::Time::from_system(s.seen));
+        let m = SiteRequest {
+            header: msg::Header { stamp, frame_id: super::server::FRAME.into() },
+            worker: self.worker.clone(),
+            kind: msg::site_request::POSE,
+            people: pose
+                .map(|s| msg::Person { id: self.worker.clone(), head: p(&s.head), hands: s.hands.iter().map(p).collect(), stamp })
+                .into_iter()
+                .collect(),
+            ..Default::default()
+        };
+        let _ = self.to_node.try_send(ToNode::Pose(m));
     }
 
     /// Stops sending request `id` again.
@@ -232,6 +257,7 @@ fn run(
                             Ok(ToNode::Stand(robot, space)) => {
                                 standing.insert(robot, space);
                             }
+                            Ok(ToNode::Pose(m)) => publish(&requests, &m),
                             Ok(ToNode::Forget(id)) => {
                                 if pending.front().is_some_and(|m| m.request_id == id) {
                                     (sent_at, first_sent) = (None, None);

@@ -17,6 +17,7 @@
 //! | `/cobuild/site/replies` | `cobuild_msgs/SiteReply` | reliable, volatile, keep last 50 |
 //! | `/cobuild/site_state` | `cobuild_msgs/SiteState` | reliable, transient local, keep last 1; again every second (apps read it best effort: [`client::state_qos`]) |
 //! | `/cobuild/site/events` | `cobuild_msgs/TaskEvent` | reliable, transient local, keep last [`EVENTS_DEPTH`] ([`server::events_qos`]) |
+//! | `/cobuild/site/workers` | `cobuild_msgs/People` | best effort, volatile, keep last 5; every [`relay::RELAY_PERIOD`] ([`relay`]) |
 //!
 //! Each app says where its robots stand with every heartbeat (one a second
 //! per robot) and with the end of each task; the authority keeps it, and a
@@ -31,6 +32,7 @@
 
 mod decide;
 pub mod client;
+pub mod relay;
 pub mod server;
 
 use std::time::Duration;
@@ -49,6 +51,8 @@ pub struct AuthoritySettings {
     pub site_topic: String,
     /// The task log, an event a message ([`EVENTS_DEPTH`] kept for late joiners).
     pub events_topic: String,
+    /// The workers the apps report, relayed ([`relay`]).
+    pub workers_topic: String,
     /// No site state for this long: the authority counts as unreachable, and
     /// the app refuses to approve.
     #[serde(rename = "lost_after_ms", with = "crate::millis")]
@@ -85,6 +89,7 @@ impl Default for AuthoritySettings {
             replies_topic: "/cobuild/site/replies".into(),
             site_topic: "/cobuild/site_state".into(),
             events_topic: "/cobuild/site/events".into(),
+            workers_topic: "/cobuild/site/workers".into(),
             lost_after: Duration::from_secs(3),
             resend_after: Duration::from_millis(500),
             app_lost_after: Duration::from_secs(10),

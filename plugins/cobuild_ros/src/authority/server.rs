@@ -1,13 +1,15 @@
 //! `cobuild site-server`: the [`Authority`] as a ROS 2 node. It answers each
 //! request on the replies topic once the journal has it, publishes each task
-//! event then (and, started, the journal's last [`EVENTS_DEPTH`] again), and
-//! the site state (transient local) whenever it changes and every
-//! [`HEARTBEAT`] besides.
+//! event then (and, started, the journal's last [`EVENTS_DEPTH`] again), the
+//! site state (transient local) whenever it changes and every
+//! [`HEARTBEAT`] besides, and the workers the apps report
+//! ([`super::relay`]) every [`RELAY_PERIOD`].
 
 use futures::{FutureExt, StreamExt, pin_mut, select};
 use ros2_client::{MessageTypeName, Publisher};
 use ros2_client::ros2::{QosPolicyBuilder, policy};
 
+use super::relay::{RELAY_PERIOD, WorkerRelay};
 use super::{Authority, AuthoritySettings, DEPTH, Decision, EVENTS_DEPTH, HEARTBEAT, Request, SETTLE};
 use crate::RosError;
 use crate::msg::{self, SiteReply, SiteRequest};
@@ -32,12 +34,13 @@ pub fn events_qos() -> ros2_client::ros2::QosPolicies {
     node::transient_local_qos(EVENTS_DEPTH)
 }
 
-/// The four topics, made on `node`.
+/// The topics, made on `node`.
 pub(crate) struct Topics {
     pub requests: ros2_client::rustdds::Topic,
     pub replies: ros2_client::rustdds::Topic,
     pub site: ros2_client::rustdds::Topic,
     pub events: ros2_client::rustdds::Topic,
+    pub workers: ros2_client::rustdds::Topic,
 }
 
 pub(crate) fn topics(node: &mut ros2_client::Node, s: &AuthoritySettings) -> Result<Topics, RosError> {
@@ -49,6 +52,7 @@ pub(crate) fn topics(node: &mut ros2_client::Node, s: &AuthoritySettings) -> Res
         replies: make(node, &s.replies_topic, "SiteReply", &request_qos())?,
         site: make(node, &s.site_topic, "SiteState", &latched_qos())?,
         events: make(node, &s.events_topic, "TaskEvent", &events_qos())?,
+        workers: make(node, &s.workers_topic, "People", &node::sensor_qos())?,
     })
 }
 
@@ -94,14 +98,17 @@ pub fn run_server(
     let replies: Publisher<SiteReply> = node::created(node.create_publisher(&t.replies, None))?;
     let site: Publisher<msg::SiteState> = node::created(node.create_publisher(&t.site, None))?;
     let events: Publisher<msg::TaskEvent> = node::created(node.create_publisher(&t.events, None))?;
+    let workers: Publisher<msg::People> = node::created(node.create_publisher(&t.workers, None))?;
+    let mut relay = WorkerRelay::default();
     let spinner = node::created(node.spinner())?;
     tracing::info!(
-        "site-server: site {:?} on ROS domain {domain}: requests {}, replies {}, state {}, events {}; journal {}",
+        "site-server: site {:?} on ROS domain {domain}: requests {}, replies {}, state {}, events {}, workers {}; journal {}",
         authority.state().site().name(),
         node::join("", &settings.requests_topic),
         node::join("", &settings.replies_topic),
         node::join("", &settings.site_topic),
         node::join("", &settings.events_topic),
+        node::join("", &settings.workers_topic),
         authority.journal_path().display()
     );
     let publish = |a: &mut Authority| {
@@ -129,10 +136,26 @@ pub fn run_server(
         let stream = requests.async_stream().fuse();
         pin_mut!(stream);
         let mut beat = StreamExt::fuse(async_io::Timer::interval(HEARTBEAT));
+        let mut relay_tick = StreamExt::fuse(async_io::Timer::interval(RELAY_PERIOD));
         let mut told_lost: Vec<String> = Vec::new();
+        // Whose bad pose reports were warned of (once each).
+        let mut told_bad_pose: std::collections::HashSet<String> = Default::default();
         loop {
             let m = select! {
                 m = stream.next() => m,
+                _ = relay_tick.next() => {
+                    let (people, dropped) = relay.people(settings.app_lost_after);
+                    for w in dropped {
+                        tracing::warn!(
+                            "site-server: nothing heard from {w}'s app for {:.0} s: {w} is no longer relayed to the other workers",
+                            settings.app_lost_after.as_secs_f64()
+                        );
+                    }
+                    if let Err(e) = workers.publish(people) {
+                        tracing::warn!("site-server: the workers not published: {e:?}");
+                    }
+                    continue;
+                }
                 _ = beat.next() => {
                     lost_apps(&mut authority, settings, &mut told_lost);
                     publish(&mut authority);
@@ -153,6 +176,14 @@ pub fn run_server(
             }
             if m.kind == msg::site_request::HEARTBEAT {
                 authority.stand(&m.worker, &m.robot, &super::decide::valid_boxes(&m.standing));
+                continue;
+            }
+            if m.kind == msg::site_request::POSE {
+                if let Err(why) = relay.report(&m.worker, &m) {
+                    if told_bad_pose.insert(m.worker.clone()) {
+                        tracing::warn!("site-server: {}'s pose not relayed: {why}", m.worker);
+                    }
+                }
                 continue;
             }
             let (decision, journal_error) = match Request::from_msg(&m) {

@@ -447,3 +447,124 @@ fn a_client_whose_requests_never_reach_the_authority_makes_its_endpoints_again()
     assert!(claims(false) >= 1, "answered once the writer was made again: {heard:?}");
     assert!(took >= REMAKE_AFTER, "answered after {took:?}: only once the endpoints were made again");
 }
+
+/// The people the relay listener has next, waiting for one with `f` true.
+fn relayed_until(
+    l: &cobuild_ros::people::PeopleListener,
+    what: &str,
+    f: impl Fn(&cobuild_ros::people::Sighting) -> bool,
+) -> cobuild_ros::people::Sighting {
+    use cobuild_ros::people::PeopleEvent;
+    let end = Instant::now() + Duration::from_secs(20);
+    while Instant::now() < end {
+        if let Some(PeopleEvent::Seen(s)) = l.next_event(Duration::from_millis(100))
+            && f(&s)
+        {
+            return s;
+        }
+    }
+    panic!("no relay of the workers with {what}");
+}
+
+/// Each app reports its worker; the authority relays them all, every 100 ms
+/// also when nobody is reported, each with the stamp their app gave: data
+/// 300 ms older comes 300 ms older, and grows S_p by v_h × 0.3 s. A
+/// garbled report is not relayed (it would spoil the relay for everyone); an app that says its worker is no longer tracked
+/// takes them off; a worker whose app is lost is dropped.
+#[test]
+fn the_authority_relays_each_workers_pose_with_its_own_stamp() {
+    use cobuild_ros::people::{PeopleListener, SeenPerson, SensorSettings};
+    let site = Site::drywall_lab();
+    let dir = tempfile::tempdir().unwrap();
+    let settings = AuthoritySettings {
+        domain_id: Some(domain()),
+        app_lost_after: Duration::from_millis(1500),
+        ..Default::default()
+    };
+    let _server = ServerThread::start(&site, &dir.path().join("a.sqlite"), &settings);
+    let listen = SensorSettings { domain_id: settings.domain_id, people_topic: settings.workers_topic.clone() };
+    let relay = PeopleListener::start(&listen, "relay_test").unwrap();
+    // Nobody reported yet: the relay comes, empty.
+    let first = relayed_until(&relay, "nobody", |s| s.people.is_empty());
+    let second = relayed_until(&relay, "nobody again", |s| s.people.is_empty());
+    let period = second.seen.duration_since(first.seen).unwrap();
+    assert!(period >= Duration::from_millis(50) && period < Duration::from_millis(600), "{period:?} apart");
+    let ana = AuthorityClient::start(settings.clone(), "ana").unwrap();
+    let bo = AuthorityClient::start(settings.clone(), "bo").unwrap();
+    state_until(&ana, "the site", |s| s.site == site.name());
+    state_until(&bo, "the site", |s| s.site == site.name());
+    let base = std::time::SystemTime::now();
+    let delay = Duration::from_millis(300);
+    let pose = |id: &str, x: f64, seen| SeenPerson { id: id.into(), head: [x, 1.0, 1.7], hands: vec![], seen };
+    let both = |s: &cobuild_ros::people::Sighting| s.people.len() == 2;
+    // Reported until the relay has both (DDS discovery takes its time).
+    let end = Instant::now() + Duration::from_secs(20);
+    let s = loop {
+        ana.report_pose(Some(&pose("ana", 2.0, base)));
+        bo.report_pose(Some(&pose("bo", 5.0, base - delay)));
+        if let Some(cobuild_ros::people::PeopleEvent::Seen(s)) = relay.next_event(Duration::from_millis(100))
+            && both(&s)
+        {
+            break s;
+        }
+        assert!(Instant::now() < end, "no relay of both workers");
+    };
+    let (a, b) = (&s.people[0], &s.people[1]);
+    assert_eq!((a.id.as_str(), a.head, b.id.as_str(), b.head), ("ana", [2.0, 1.0, 1.7], "bo", [5.0, 1.0, 1.7]));
+    assert_eq!(a.seen.duration_since(b.seen).unwrap(), delay, "each with the stamp its app gave");
+    // As the monitors see them: bo's data 0.3 s older, his S_p v_h × 0.3 s more.
+    let sep = cobuild_robot::separation::SeparationSettings::default();
+    let now = std::time::SystemTime::now();
+    let age = |p: &SeenPerson| now.duration_since(p.seen).unwrap().as_secs_f64();
+    let (age_a, age_b) = (age(a), age(b));
+    let grown = sep.separation(3.0, 0.0, false, age_b).distance() - sep.separation(3.0, 0.0, false, age_a).distance();
+    assert!((grown - sep.human_speed * 0.3).abs() < 1e-6, "S_p grew by {grown} m, not v_h × 0.3 s");
+    // A garbled report from bo's app: not relayed (every app would refuse
+    // the relay whole); bo stays as he was.
+    bo.report_pose(Some(&SeenPerson { head: [f64::NAN, 1.0, 1.7], ..pose("bo", 9.0, base) }));
+    std::thread::sleep(Duration::from_millis(400));
+    let s = relayed_until(&relay, "both still", both);
+    assert!(s.people[1].head[0] == 5.0, "{s:?}");
+    // Bo no longer tracked: off at once.
+    bo.report_pose(None);
+    relayed_until(&relay, "ana alone", |s| s.people.len() == 1 && s.people[0].id == "ana");
+    // Ana's app reports her once more and goes: she stays, ageing, until
+    // her app counts as lost (1.5 s without a report), then is dropped.
+    ana.report_pose(Some(&pose("ana", 2.0, std::time::SystemTime::now())));
+    std::thread::sleep(Duration::from_millis(200));
+    drop(ana);
+    let gone = Instant::now();
+    relayed_until(&relay, "nobody once ana's app is lost", |s| s.people.is_empty());
+    assert!(gone.elapsed() >= Duration::from_millis(1000), "dropped {:?} after her app went", gone.elapsed());
+}
+
+/// The relay takes an app's own worker only, one person, by name: a report
+/// of someone else, or of two, is refused saying so; an empty one takes the
+/// worker off.
+#[test]
+fn the_relay_takes_only_an_apps_own_worker() {
+    use cobuild_ros::authority::relay::WorkerRelay;
+    use cobuild_ros::msg;
+    let person = |id: &str| msg::Person { id: id.into(), head: msg::Point { x: 1.0, y: 2.0, z: 1.7 }, ..Default::default() };
+    let report = |people: Vec<msg::Person>| msg::SiteRequest {
+        header: msg::Header::now("world"),
+        worker: "bo".into(),
+        kind: msg::site_request::POSE,
+        people,
+        ..Default::default()
+    };
+    let mut relay = WorkerRelay::default();
+    assert_eq!(
+        relay.report("bo", &report(vec![person("carl")])).unwrap_err(),
+        "a pose of \"carl\" from \"bo\"'s app: an app reports its own worker, by name"
+    );
+    assert!(relay.report("bo", &report(vec![person("bo"), person("bo")])).unwrap_err().starts_with("2 people in one pose report"));
+    relay.report("bo", &report(vec![person("bo")])).unwrap();
+    let (people, dropped) = relay.people(Duration::from_secs(10));
+    assert!(dropped.is_empty());
+    // Stamped with the report's header where the person has no stamp.
+    assert_eq!(people.people.len(), 1);
+    assert_ne!(people.people[0].stamp, msg::Time::default());
+    relay.report("bo", &report(vec![])).unwrap();
+    assert!(relay.people(Duration::from_secs(10)).0.people.is_empty());
+}

@@ -791,14 +791,22 @@ fn a_people_message_is_checked_before_the_monitors_see_it() {
     let good = msg::People {
         header: msg::Header { stamp: msg::Time { sec: 1_800_000_000, nanosec: 250_000_000 }, frame_id: FRAME.into() },
         people: vec![
-            msg::Person { id: "ana".into(), head: point(3.0, 2.0, 1.7), hands: vec![point(3.2, 1.8, 1.1)] },
-            msg::Person { id: "bo".into(), head: point(5.0, 1.0, 1.8), hands: vec![] },
+            msg::Person { id: "ana".into(), head: point(3.0, 2.0, 1.7), hands: vec![point(3.2, 1.8, 1.1)], stamp: msg::Time::default() },
+            msg::Person { id: "bo".into(), head: point(5.0, 1.0, 1.8), hands: vec![], stamp: msg::Time::default() },
         ],
     };
     let s = check_people(&good).unwrap();
     assert_eq!(s.people.len(), 2);
     assert_eq!((s.people[0].id.as_str(), s.people[0].head, s.people[0].hands.clone()), ("ana", [3.0, 2.0, 1.7], vec![[3.2, 1.8, 1.1]]));
     assert_eq!(s.seen.duration_since(std::time::UNIX_EPOCH).unwrap(), std::time::Duration::from_millis(1_800_000_000_250));
+    // Without a stamp of their own, each was seen when the message says;
+    // with one (a relay's), then.
+    assert!(s.people.iter().all(|p| p.seen == s.seen));
+    let mut relayed = good.clone();
+    relayed.people[1].stamp = msg::Time { sec: 1_799_999_999, nanosec: 950_000_000 };
+    let r = check_people(&relayed).unwrap();
+    assert_eq!(r.people[0].seen, s.seen);
+    assert_eq!(s.seen.duration_since(r.people[1].seen).unwrap(), std::time::Duration::from_millis(300));
     // Nobody seen is data too.
     assert!(check_people(&msg::People { people: vec![], ..good.clone() }).unwrap().people.is_empty());
     let wrong = |edit: &dyn Fn(&mut msg::People)| {
@@ -808,6 +816,7 @@ fn a_people_message_is_checked_before_the_monitors_see_it() {
     };
     assert_eq!(wrong(&|m| m.header.frame_id = "map".into()), "frame_id \"map\": the people must be in the site frame, \"world\"");
     assert!(wrong(&|m| m.header.stamp = msg::Time::default()).starts_with("no stamp"));
+    assert!(wrong(&|m| m.people[1].stamp = msg::Time { sec: -5, nanosec: 0 }).starts_with("a stamp before 1970 (person \"bo\"'s stamp"));
     assert_eq!(wrong(&|m| m.people[1].id = " ".into()), "person 1 has no id");
     assert_eq!(wrong(&|m| m.people[1].id = "ana".into()), "person \"ana\" is in it twice");
     assert!(wrong(&|m| m.people[0].head.z = f64::NAN).starts_with("person \"ana\": the head is not finite"));

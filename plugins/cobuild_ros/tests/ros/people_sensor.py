@@ -34,6 +34,8 @@ class Person(IdlStruct, typename="cobuild_msgs::msg::dds_::Person_"):
     id: str
     head: Point
     hands: sequence[Point]
+    # Zero: the header's (a sensor's own people are seen when it says).
+    stamp: Time
 
 
 @dataclass
@@ -73,7 +75,7 @@ def main():
         while time.time() - start < seconds:
             now = time.time()
             stamp = Time(sec=int(now), nanosec=int((now % 1) * 1e9))
-            writer.write(People(header=Header(stamp=stamp, frame_id="world"), people=[Person(id=pid, head=head, hands=[])]))
+            writer.write(People(header=Header(stamp=stamp, frame_id="world"), people=[Person(id=pid, head=head, hands=[], stamp=Time(sec=0, nanosec=0))]))
             if good:
                 last = now
             time.sleep(1.0 / args.rate)
