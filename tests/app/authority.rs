@@ -656,8 +656,10 @@ fn safety_of(h: &mut cobuild_testkit::HeadlessApp) -> cobuild_robot::separation:
 /// his headset would be): his app reports him to the site authority, which
 /// relays him to ana's app, whose robot stops for him — as for anyone near
 /// it — though ana's app sees nobody itself. Bo walks off: ana's robot is
-/// clear, she resumes, and her task carries on. Bo's app goes away without a
-/// word: his data ages, and ana's robot stops for no data from him.
+/// clear, she resumes, and her task carries on. Bo says "stop" in his app,
+/// 3 m from ana's robot: it is held too, until she resumes. Bo's app goes
+/// away without a word: his data ages, and ana's robot stops for no data
+/// from him.
 #[test]
 fn another_workers_position_relayed_by_the_site_authority_stops_this_robot() {
     use cobuild_robot::people::{PeopleSettings, ResumeRobot};
@@ -701,6 +703,30 @@ fn another_workers_position_relayed_by_the_site_authority_stops_this_robot() {
             w.query::<&cobuild_robot::prelude::RobotMotion>().iter(w).next().is_some_and(|m| m.t > 0.5)
         });
         assert!(matches!(approval(apps[0]), ApprovalState::Executing { .. }), "the same task, carried on: {:?}", approval(apps[0]));
+        // Bo, 3 m off now, says "stop" in his app: ana's robot, within 10 m
+        // of him, is held too — ramped down, her task kept — until she resumes.
+        let now = apps[1].resource::<Time>().elapsed_secs_f64();
+        apps[1].app.world_mut().insert_resource(PersonScript::parse(&format!("{now} bo {},{},1.7\n", x + 0.6, y - 3.0)).unwrap());
+        step_in_real_time(apps, "ana's app to have bo 3 m off", |a| {
+            let w = a[0].app.world_mut();
+            w.query::<&cobuild_robot::people::Person>().iter(w).any(|p| p.id == "bo" && (p.head[1] - (y - 3.0)).abs() < 1e-6)
+        });
+        say(apps[1], "stop");
+        step_in_real_time(apps, "ana's robot held for bo's stop", |a| safety_of(a[0]) == SafetyState::Stopped(StopCause::Said("bo".into())));
+        let line = crate::only_job(apps[0].app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap_or_default();
+        assert_eq!(line, "Stopped: bo said stop. Resume once it is clear.");
+        assert!(matches!(approval(apps[0]), ApprovalState::Executing { .. }), "her task kept: {:?}", approval(apps[0]));
+        step_in_real_time(apps, "ana's robot clear after bo's stop", |a| {
+            let w = a[0].app.world_mut();
+            w.query::<&cobuild_robot::people::SafetyMonitor>().single(w).unwrap().can_resume()
+        });
+        let w = apps[0].app.world_mut();
+        let held_at = w.query::<&cobuild_robot::prelude::RobotMotion>().iter(w).next().map(|m| m.t).unwrap();
+        apps[0].send(ResumeRobot(None));
+        step_in_real_time(apps, "ana's robot moving on after bo's stop", |a| {
+            let w = a[0].app.world_mut();
+            w.query::<&cobuild_robot::prelude::RobotMotion>().iter(w).next().is_some_and(|m| m.t > held_at + 0.2)
+        });
     }
     // Bo's app goes (no word): his data ages, and that is a stop.
     drop(bo);
@@ -714,5 +740,6 @@ fn another_workers_position_relayed_by_the_site_authority_stops_this_robot() {
     let records = Journal::open(&ana_journal, &Site::drywall_lab()).unwrap().safety().unwrap();
     let stop = records.iter().find(|r| r.state == "STOPPED: person bo").expect("the stop for bo in ana's journal");
     assert!(stop.detail.contains("person bo (site authority)"), "{}", stop.detail);
+    assert!(records.iter().any(|r| r.state == "STOPPED: bo said stop"), "{:?}", records.iter().map(|r| &r.state).collect::<Vec<_>>());
     assert_eq!(records.last().map(|r| r.state.as_str()), Some("STOPPED: no data from bo"));
 }

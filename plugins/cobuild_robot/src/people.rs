@@ -153,8 +153,9 @@ impl SafetyMonitor {
 pub struct ResumeRobot(pub Option<Entity>);
 
 /// Hold this robot in a protective stop (one it was in before the app
-/// restarted: a restart keeps a stopped robot stopped), until it is clear
-/// and [`ResumeRobot`] comes.
+/// restarted: a restart keeps a stopped robot stopped; another worker's
+/// "stop"), ramped down as any protective stop, until it is clear and
+/// [`ResumeRobot`] comes.
 #[derive(Message, Clone, Debug)]
 pub struct HoldRobot {
     pub robot: Entity,
@@ -264,12 +265,6 @@ fn monitor_people(
         if settings.is_changed() {
             m.monitor.settings = settings.separation.clone();
         }
-        for h in holds.iter().filter(|h| h.robot == e) {
-            if let Some(transition) = m.monitor.hold(h.cause.clone()) {
-                info!("robot: {} (held from before the restart)", transition.state.line());
-                changed.write(SafetyChanged { robot: e, transition });
-            }
-        }
         if resumes.iter().any(|r| r.is_none_or(|r| r == e)) {
             let taken = m.monitor.resume();
             info!("robot: resume {}", if taken { "taken" } else { "refused: not clear yet" });
@@ -282,6 +277,14 @@ fn monitor_people(
         };
         for r in &mut readings {
             r.approach *= pace;
+        }
+        // Held for what the people seen don't show (a stop from before a
+        // restart, another worker's "stop"): ramped down from its speed now.
+        for h in holds.iter().filter(|h| h.robot == e) {
+            if let Some(transition) = m.monitor.hold(h.cause.clone(), speed * pace) {
+                info!("robot: {}{}", transition.state.line(), transition.summary());
+                changed.write(SafetyChanged { robot: e, transition });
+            }
         }
         // A feed gone silent (or garbled) is no data, whoever it last saw
         // (first: the stop names the feed, not the people it saw last).

@@ -244,6 +244,8 @@ pub enum StopCause {
     Person(String),
     /// This person's data is too old (their source went silent).
     NoData(String),
+    /// Another worker said "stop" (in their app, near this robot).
+    Said(String),
 }
 
 /// Where a robot's monitor stands.
@@ -274,6 +276,7 @@ impl SafetyState {
             }
             SafetyState::Stopped(StopCause::Person(p)) => format!("STOPPED: person {p}"),
             SafetyState::Stopped(StopCause::NoData(p)) => format!("STOPPED: no data from {p}"),
+            SafetyState::Stopped(StopCause::Said(p)) => format!("STOPPED: {p} said stop"),
         }
     }
 
@@ -285,10 +288,11 @@ impl SafetyState {
     /// record), if it says one.
     pub fn stop_in(line: &str) -> Option<StopCause> {
         let rest = line.strip_prefix("STOPPED: ")?;
-        match (rest.strip_prefix("no data from "), rest.strip_prefix("person ")) {
-            (Some(p), _) => Some(StopCause::NoData(p.to_string())),
-            (None, Some(p)) => Some(StopCause::Person(p.to_string())),
-            (None, None) => None,
+        match (rest.strip_prefix("no data from "), rest.strip_prefix("person "), rest.strip_suffix(" said stop")) {
+            (Some(p), _, _) => Some(StopCause::NoData(p.to_string())),
+            (None, Some(p), _) => Some(StopCause::Person(p.to_string())),
+            (None, None, Some(p)) => Some(StopCause::Said(p.to_string())),
+            (None, None, None) => None,
         }
     }
 
@@ -296,7 +300,7 @@ impl SafetyState {
     pub fn person(&self) -> Option<&str> {
         match self {
             SafetyState::Slowed { person, .. } => person.as_deref(),
-            SafetyState::Stopped(StopCause::Person(p) | StopCause::NoData(p)) => Some(p),
+            SafetyState::Stopped(StopCause::Person(p) | StopCause::NoData(p) | StopCause::Said(p)) => Some(p),
             _ => None,
         }
     }
@@ -461,17 +465,19 @@ impl Monitor {
         })
     }
 
-    /// A protective stop from before a restart, held again at once (the
-    /// robot is not moving): cleared only as any stop is, by a second clear
-    /// and the worker's Resume. The transition, if the state changed.
-    pub fn hold(&mut self, cause: StopCause) -> Option<Transition> {
+    /// A protective stop for a cause the people seen don't show — one from
+    /// before a restart, another worker's "stop" — ramped to zero within
+    /// T_s at the robot's speed now (`robot_speed`, m/s, at full scale: at
+    /// once where it stands still): cleared only as any stop is, by a
+    /// second clear and the worker's Resume. The transition, if the state
+    /// changed.
+    pub fn hold(&mut self, cause: StopCause, robot_speed: f64) -> Option<Transition> {
         let was = self.state.clone();
-        self.state = SafetyState::Stopped(cause);
-        self.scale = 0.0;
-        self.falling = None;
-        self.clear = 0.0;
-        self.resume_asked = false;
-        (was != self.state).then(|| Transition { state: self.state.clone(), figures: None, scale: 0.0, resumed: false })
+        self.protective_stop(cause, robot_speed);
+        if self.falling == Some(f64::INFINITY) {
+            self.scale = 0.0;
+        }
+        (was != self.state).then(|| Transition { state: self.state.clone(), figures: None, scale: self.scale, resumed: false })
     }
 
     /// Enters (or stays in) a protective stop; the scale falls to zero

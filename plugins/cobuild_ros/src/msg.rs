@@ -506,6 +506,7 @@ pub mod site_request {
     pub const INTERRUPT: u8 = 5;
     pub const HEARTBEAT: u8 = 6;
     pub const POSE: u8 = 7;
+    pub const STOP: u8 = 8;
 }
 
 /// `cobuild_msgs/msg/SiteReply`: the authority's answer to one request.

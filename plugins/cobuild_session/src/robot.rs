@@ -91,6 +91,10 @@ pub struct RobotWords {
     /// A protective stop for no data from the site's sensors (their topic
     /// silent): `{feed}`, the topic.
     pub no_data_feed_stop: String,
+    /// The same for the site authority's relay of the other workers.
+    pub no_data_relay_stop: String,
+    /// A protective stop for another worker's "stop": `{person}`.
+    pub said_stop: String,
     /// How a stopped task's reason is told (the replies file's `[ends]`).
     #[serde(skip)]
     pub ends: crate::EndWords,
@@ -127,6 +131,8 @@ impl Default for RobotWords {
             person_stop: "Stopped: {person} is {distance} m from me; I need {needed} m. Resume once it is clear.".into(),
             no_data_stop: "Stopped: {person}'s position stopped coming in. Resume once it is back and clear.".into(),
             no_data_feed_stop: "Stopped: nothing is coming in from the site's sensors on {feed}. Resume once they are back and clear.".into(),
+            no_data_relay_stop: "Stopped: the other workers' positions stopped coming in from the site authority on {feed}. Resume once they are back and clear.".into(),
+            said_stop: "Stopped: {person} said stop. Resume once it is clear.".into(),
             ends: crate::EndWords::default(),
             nouns: None,
         }

@@ -20,6 +20,10 @@ uint8 HEARTBEAT=6
 # second while tracked; people empty: no longer tracked. Not answered; the
 # authority relays every worker on /cobuild/site/workers.
 uint8 POSE=7
+# STOP: this app's worker said "stop" (or pressed Stop): the authority relays
+# it on /cobuild/site/stops, and every app holds its robots near that worker
+# in a protective stop. Not answered; detail: the words.
+uint8 STOP=8
 
 std_msgs/Header header
 string worker

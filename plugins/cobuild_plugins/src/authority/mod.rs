@@ -30,7 +30,11 @@
 //! authority ten times a second, and the other workers it relays are people
 //! near this app's robots (`cobuild_ros::authority::relay`): a robot slows
 //! and stops for another worker's position too, and for their data going
-//! stale.
+//! stale. A "stop" said here (or the Stop button) is told to the authority,
+//! which relays it to every app; a robot within
+//! [`AuthoritySettings::stop_within`] of the worker who said it (any robot,
+//! where their position is not known) is held in a protective stop until it
+//! is clear and resumed.
 //!
 //! By part: `receive` (what the authority says), `standing` (this app's
 //! robots, still or not, and where), `people` (this app's worker, reported),
@@ -45,7 +49,7 @@ mod standing;
 
 use claims::{claim_planned, refuse_while_lost, release_forgotten, report};
 use draw::{draw_others_standing, draw_reserved_space};
-use people::report_worker;
+use people::{hold_for_stops, report_worker, tell_stop};
 use receive::receive;
 use standing::{tell_standing, watch_robot};
 
@@ -163,6 +167,8 @@ pub struct SiteAuthority {
     /// and whether they were tracked then.
     pose_reported: f64,
     worker_tracked: bool,
+    /// The other workers who said "stop", not yet acted on.
+    stops_heard: Vec<String>,
 }
 
 /// How many of the site's task events an app keeps (a day's work and more).
@@ -395,12 +401,13 @@ impl Plugin for SiteAuthorityPlugin {
             site_log: Default::default(),
             pose_reported: f64::NEG_INFINITY,
             worker_tracked: false,
+            stops_heard: Vec::new(),
         })
         .init_resource::<cobuild_session::SiteActivity>()
         .add_message::<SiteReported>()
         .add_systems(
             Update,
-            (watch_robot, tell_standing, report_worker, receive, claim_planned, report, refuse_while_lost)
+            (watch_robot, tell_standing, report_worker, tell_stop, receive, hold_for_stops, claim_planned, report, refuse_while_lost)
                 .chain()
                 .in_set(AuthoritySystems),
         )

@@ -39,3 +39,51 @@ pub(super) fn report_worker(time: Res<Time>, mut authority: ResMut<SiteAuthority
         _ => {}
     }
 }
+
+/// A stop here (the Stop button or key, "stop" said, both grips in VR), to
+/// the authority, which relays it to every other app.
+pub(super) fn tell_stop(authority: Res<SiteAuthority>, mut asks: MessageReader<cobuild_dialogue::StopRequested>) {
+    if asks.read().count() == 0 {
+        return;
+    }
+    if let Some(c) = authority.client.as_ref() {
+        info!("authority: {} said stop: telling the other workers' apps", authority.worker);
+        c.say_stop("stop");
+    }
+}
+
+/// Another worker's "stop": each of this app's robots within
+/// [`AuthoritySettings::stop_within`] of them (its base or its tool, on the
+/// floor plan), or every robot where their position is not known, held in a
+/// protective stop (ramped down; the task carries on after the worker here
+/// resumes, once it is clear).
+pub(super) fn hold_for_stops(
+    mut authority: ResMut<SiteAuthority>,
+    people: Query<&Person>,
+    robots: Query<(Entity, &RobotRoot)>,
+    states: Query<&JointState>,
+    mut holds: MessageWriter<cobuild_robot::people::HoldRobot>,
+) {
+    if authority.stops_heard.is_empty() {
+        return;
+    }
+    let within = authority.settings.stop_within;
+    for worker in std::mem::take(&mut authority.stops_heard) {
+        let at = people.iter().find(|p| p.id == worker && p.source == cobuild_robot::people::PersonSource::Authority).map(|p| p.head);
+        for (robot, root) in &robots {
+            let base = root.kinematics.base().translation.vector;
+            let tool = root.kinematics.tool_pose(&root.positions(&states)).translation.vector;
+            let near = at.map(|h| {
+                let flat = |x: f64, y: f64| ((x - h[0]).powi(2) + (y - h[1]).powi(2)).sqrt();
+                flat(base.x, base.y).min(flat(tool.x, tool.y))
+            });
+            if near.is_none_or(|d| d <= within) {
+                match near {
+                    Some(d) => info!("authority: {worker} said stop {d:.1} m from robot {}: held", root.model.name),
+                    None => info!("authority: {worker} said stop, where is not known: robot {} held", root.model.name),
+                }
+                holds.write(cobuild_robot::people::HoldRobot { robot, cause: cobuild_robot::separation::StopCause::Said(worker.clone()) });
+            }
+        }
+    }
+}

@@ -42,6 +42,10 @@ pub(super) fn receive(
                 };
                 authority.claims.insert(task, claim);
             }
+            ClientEvent::Stop { worker, words } => {
+                warn!("authority: {worker} said stop ({words:?})");
+                authority.stops_heard.push(worker);
+            }
             ClientEvent::Task(e) => {
                 authority.site_log.insert(e.seq, e);
                 while authority.site_log.len() > SITE_LOG_KEPT {

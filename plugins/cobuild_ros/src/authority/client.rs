@@ -30,6 +30,8 @@ pub enum ClientEvent {
     /// One event of the site's task log (any worker's), as the authority
     /// journaled it.
     Task(msg::TaskEvent),
+    /// Another worker said "stop" (`words`: what they said).
+    Stop { worker: String, words: String },
 }
 
 /// How an app reads the site state: best effort, volatile, keep last 1. The
@@ -69,8 +71,8 @@ enum ToNode {
     Stand(String, Vec<msg::SpaceBox>),
     /// Stop sending request `id` again (it no longer matters).
     Forget(u64),
-    /// Where this app's worker is (published at once, not answered).
-    Pose(SiteRequest),
+    /// Published at once, not answered: where this app's worker is, their "stop".
+    Now(SiteRequest),
 }
 
 /// The node of `worker`'s app: `cobuild_app_<worker>`, lower case, a
@@ -169,7 +171,20 @@ impl AuthorityClient {
                 .collect(),
             ..Default::default()
         };
-        let _ = self.to_node.try_send(ToNode::Pose(m));
+        let _ = self.to_node.try_send(ToNode::Now(m));
+    }
+
+    /// This app's worker said "stop" (`words`), for the authority to relay
+    /// to every app: sent at once, not answered.
+    pub fn say_stop(&self, words: &str) {
+        let m = SiteRequest {
+            header: msg::Header::now(super::server::FRAME),
+            worker: self.worker.clone(),
+            kind: msg::site_request::STOP,
+            detail: words.to_string(),
+            ..Default::default()
+        };
+        let _ = self.to_node.try_send(ToNode::Now(m));
     }
 
     /// Stops sending request `id` again.
@@ -215,6 +230,8 @@ fn run(
     let site = node::created(node.create_subscription::<msg::SiteState>(&t.site, Some(state_qos())))?;
     // The site's task log, the last EVENTS_DEPTH of it to a late joiner.
     let log = node::created(node.create_subscription::<msg::TaskEvent>(&t.events, Some(super::server::events_qos())))?;
+    // Every worker's "stop", this app's own too (skipped).
+    let stops = node::created(node.create_subscription::<SiteRequest>(&t.stops, None))?;
     let spinner = node::created(node.spinner())?;
     let ex = async_executor::LocalExecutor::new();
     ex.spawn(async move {
@@ -245,6 +262,8 @@ fn run(
         pin_mut!(states);
         let logged = log.async_stream().fuse();
         pin_mut!(logged);
+        let stopped = stops.async_stream().fuse();
+        pin_mut!(stopped);
         let mut tick = StreamExt::fuse(async_io::Timer::interval(settings.resend_after / 2));
         'run: loop {
             let remake = {
@@ -257,7 +276,7 @@ fn run(
                             Ok(ToNode::Stand(robot, space)) => {
                                 standing.insert(robot, space);
                             }
-                            Ok(ToNode::Pose(m)) => publish(&requests, &m),
+                            Ok(ToNode::Now(m)) => publish(&requests, &m),
                             Ok(ToNode::Forget(id)) => {
                                 if pending.front().is_some_and(|m| m.request_id == id) {
                                     (sent_at, first_sent) = (None, None);
@@ -300,6 +319,16 @@ fn run(
                                 }
                             }
                             Some(Err(e)) => tracing::warn!("authority client: an undecodable task event: {e:?}"),
+                            None => break 'run,
+                        },
+                        s = stopped.next() => match s {
+                            Some(Ok((m, _))) if m.kind == msg::site_request::STOP && m.worker != worker => {
+                                if events.send(ClientEvent::Stop { worker: m.worker, words: m.detail }).is_err() {
+                                    break 'run;
+                                }
+                            }
+                            Some(Ok(_)) => {}
+                            Some(Err(e)) => tracing::warn!("authority client: an undecodable stop: {e:?}"),
                             None => break 'run,
                         },
                         _ = tick.next() => {

@@ -18,6 +18,7 @@
 //! | `/cobuild/site_state` | `cobuild_msgs/SiteState` | reliable, transient local, keep last 1; again every second (apps read it best effort: [`client::state_qos`]) |
 //! | `/cobuild/site/events` | `cobuild_msgs/TaskEvent` | reliable, transient local, keep last [`EVENTS_DEPTH`] ([`server::events_qos`]) |
 //! | `/cobuild/site/workers` | `cobuild_msgs/People` | best effort, volatile, keep last 5; every [`relay::RELAY_PERIOD`] ([`relay`]) |
+//! | `/cobuild/site/stops` | `cobuild_msgs/SiteRequest` (`STOP`) | reliable, volatile, keep last 50: each worker's "stop", relayed to every app |
 //!
 //! Each app says where its robots stand with every heartbeat (one a second
 //! per robot) and with the end of each task; the authority keeps it, and a
@@ -53,6 +54,12 @@ pub struct AuthoritySettings {
     pub events_topic: String,
     /// The workers the apps report, relayed ([`relay`]).
     pub workers_topic: String,
+    /// Each worker's "stop", relayed to every app.
+    pub stops_topic: String,
+    /// An app holds its robots within this distance (m) of a worker who
+    /// said "stop" in theirs (every robot where that worker's position is
+    /// not known).
+    pub stop_within: f64,
     /// No site state for this long: the authority counts as unreachable, and
     /// the app refuses to approve.
     #[serde(rename = "lost_after_ms", with = "crate::millis")]
@@ -90,6 +97,8 @@ impl Default for AuthoritySettings {
             site_topic: "/cobuild/site_state".into(),
             events_topic: "/cobuild/site/events".into(),
             workers_topic: "/cobuild/site/workers".into(),
+            stops_topic: "/cobuild/site/stops".into(),
+            stop_within: 10.0,
             lost_after: Duration::from_secs(3),
             resend_after: Duration::from_millis(500),
             app_lost_after: Duration::from_secs(10),

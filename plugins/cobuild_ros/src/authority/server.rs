@@ -41,6 +41,7 @@ pub(crate) struct Topics {
     pub site: ros2_client::rustdds::Topic,
     pub events: ros2_client::rustdds::Topic,
     pub workers: ros2_client::rustdds::Topic,
+    pub stops: ros2_client::rustdds::Topic,
 }
 
 pub(crate) fn topics(node: &mut ros2_client::Node, s: &AuthoritySettings) -> Result<Topics, RosError> {
@@ -53,6 +54,7 @@ pub(crate) fn topics(node: &mut ros2_client::Node, s: &AuthoritySettings) -> Res
         site: make(node, &s.site_topic, "SiteState", &latched_qos())?,
         events: make(node, &s.events_topic, "TaskEvent", &events_qos())?,
         workers: make(node, &s.workers_topic, "People", &node::sensor_qos())?,
+        stops: make(node, &s.stops_topic, "SiteRequest", &request_qos())?,
     })
 }
 
@@ -99,6 +101,7 @@ pub fn run_server(
     let site: Publisher<msg::SiteState> = node::created(node.create_publisher(&t.site, None))?;
     let events: Publisher<msg::TaskEvent> = node::created(node.create_publisher(&t.events, None))?;
     let workers: Publisher<msg::People> = node::created(node.create_publisher(&t.workers, None))?;
+    let stops: Publisher<SiteRequest> = node::created(node.create_publisher(&t.stops, None))?;
     let mut relay = WorkerRelay::default();
     let spinner = node::created(node.spinner())?;
     tracing::info!(
@@ -176,6 +179,13 @@ pub fn run_server(
             }
             if m.kind == msg::site_request::HEARTBEAT {
                 authority.stand(&m.worker, &m.robot, &super::decide::valid_boxes(&m.standing));
+                continue;
+            }
+            if m.kind == msg::site_request::STOP {
+                tracing::warn!("site-server: {} said stop ({:?}): relayed to every app", m.worker, m.detail);
+                if let Err(e) = stops.publish(m.clone()) {
+                    tracing::error!("site-server: {}'s stop not relayed: {e:?}", m.worker);
+                }
                 continue;
             }
             if m.kind == msg::site_request::POSE {

@@ -31,8 +31,10 @@ pub(super) fn say_safety(
             }
             // A source gone silent, or one person's data.
             SafetyState::Stopped(StopCause::NoData(p)) if feeds.iter().any(|f| &f.name == p) => {
-                Some(cobuild_task::fill(&words.no_data_feed_stop, &[("feed", p)]))
+                let relay = feeds.iter().any(|f| &f.name == p && f.source == cobuild_robot::people::PersonSource::Authority);
+                Some(cobuild_task::fill(if relay { &words.no_data_relay_stop } else { &words.no_data_feed_stop }, &[("feed", p)]))
             }
+            SafetyState::Stopped(StopCause::Said(p)) => Some(cobuild_task::fill(&words.said_stop, &[("person", p)])),
             SafetyState::Stopped(StopCause::NoData(p)) => Some(cobuild_task::fill(&words.no_data_stop, &[("person", p)])),
             SafetyState::Running | SafetyState::Slowed { person: None, .. } | SafetyState::Untracked => None,
         };
