@@ -197,13 +197,19 @@ impl Config {
         if self.authority.mode != AuthorityMode::Ros {
             return None;
         }
-        let worker = self.authority.worker.clone().or_else(|| env("USER")).unwrap_or_else(|| "worker".into());
+        let worker = self.worker_name(env);
         Some(cobuild_plugins::authority::SiteAuthorityPlugin {
             settings: self.authority_settings(),
             worker,
             robot: self.robot_name(),
             interrupted: Vec::new(),
         })
+    }
+
+    /// The worker this app is for: `authority.worker`, else `$USER`, else
+    /// "worker" (the other workers' apps, and the people monitors, know them by it).
+    pub fn worker_name(&self, env: impl Fn(&str) -> Option<String>) -> String {
+        self.authority.worker.clone().or_else(|| env("USER")).unwrap_or_else(|| "worker".into())
     }
 
     /// The name of the app's one robot (no `[[robots]]`): `authority.robot`,

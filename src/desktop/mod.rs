@@ -151,7 +151,8 @@ pub fn desktop_app(
                 _ => cobuild_xr::XrRequest::Auto,
             },
             controls: config.vr.clone(),
-            start: xr_start(state.site()),
+            // Registered to the site, the worker starts where they really are.
+            start: config.vr.site_registration.as_ref().map_or_else(|| xr_start(state.site()), cobuild_plugins::headset::stage_in_scene),
         };
         app.add_plugins(cobuild_xr::session::xr_plugins(plugins)).add_plugins((
             cobuild_xr::XrPlugin { settings },
@@ -191,6 +192,8 @@ pub fn desktop_app(
             },
             chat: default(),
             voice: voice_settings,
+            // In VR on a registered stage, the worker is a person on the site.
+            headset_person: (xr && config.vr.site_registration.is_some()).then(|| config.worker_name(|k| std::env::var(k).ok())),
         }),
         ..group
     })

@@ -145,3 +145,81 @@ fn both_grips_squeezed_stop_the_robot_and_one_does_not() {
         other => panic!("the task was not stopped: {other:?}"),
     }
 }
+
+/// Registered to the site, the headset is the worker on the site, where
+/// they really are — the stage's place on the site and the pose in the
+/// tracking space, not where turning and teleporting have moved the view —
+/// with the controllers as hands: standing beside the arm, the robot is
+/// held for them; tracking lost, 0.2 s later it is no data, a stop.
+#[test]
+fn a_headset_registered_to_the_site_is_the_worker_near_the_robot_and_its_lost_tracking_a_stop() {
+    use cobuild_plugins::headset::stage_in_scene;
+    use cobuild_robot::people::{Person, PersonSource, SafetyMonitor};
+    use cobuild_robot::prelude::*;
+    use cobuild_robot::separation::{SafetyState, StopCause};
+    use cobuild_xr::{StageOnSite, XrSettings};
+    let dir = tempfile::tempdir().unwrap();
+    let site = Site::drywall_lab();
+    let journal = Journal::open(&dir.path().join("j.sqlite"), &site).unwrap();
+    let stage = stage_in_scene(&StageOnSite { position: [1.0, -2.0, 0.0], yaw_degrees: 90.0 });
+    let mut h = Headless::new().with_assets().frame(Duration::from_millis(20)).build_with(move |app| {
+        app.add_plugins(CobuildPlugins {
+            ui: Some(UiSettings { headset_person: Some("ana".into()), ..UiSettings::default() }),
+            ..CobuildPlugins::new(TaskState::new(site), None, journal)
+        })
+        .add_plugins(cobuild_xr::XrPlugin { settings: XrSettings { start: stage, ..Default::default() } });
+    });
+    h.steps(3);
+    // The worker turned and teleported 5 m off in the view.
+    let origin = Transform::from_xyz(5.0, 0.0, 3.0).with_rotation(Quat::from_rotation_y(1.0));
+    let o = h.app.world_mut().spawn((Transform::default(), cobuild_xr::input::XrOrigin)).id();
+    // (A new origin starts on the stage; then the worker moves it.)
+    h.step();
+    assert_eq!(*h.world().get::<Transform>(o).unwrap(), stage);
+    *h.app.world_mut().get_mut::<Transform>(o).unwrap() = origin;
+    let (robot, tool) = {
+        let w = h.app.world_mut();
+        let mut roots = w.query::<(Entity, &RobotRoot)>();
+        let (e, root) = roots.single(w).unwrap();
+        let q: Vec<f64> = root.joints.iter().map(|j| w.get::<JointState>(*j).unwrap().position).collect();
+        let t = root.kinematics.tool_pose(&q).translation.vector;
+        (e, [t.x, t.y, t.z])
+    };
+    // Really standing 0.6 m beside the arm's tool, the head at 1.7 m, a hand out.
+    let real = [tool[0] + 0.6, tool[1], 1.7];
+    let hand = [tool[0] + 0.4, tool[1], 1.2];
+    let scene = |p: [f64; 3]| cobuild_plugins::scene::site_frame() * Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32);
+    // What the headset reports: its pose in the scene, through the moved origin.
+    let through_origin = |p: [f64; 3]| {
+        let tracking = stage.compute_affine().inverse().transform_point3(scene(p));
+        Transform::from_translation(origin.compute_affine().transform_point3(tracking))
+    };
+    set(&mut h, |i| {
+        i.head = Some(through_origin(real));
+        i.right.aim = Some(through_origin(hand));
+    });
+    h.steps(2);
+    let w = h.app.world_mut();
+    let me: Vec<Person> = w.query::<&Person>().iter(w).cloned().collect();
+    assert_eq!(me.len(), 1, "{me:?}");
+    assert_eq!((me[0].id.as_str(), me[0].source), ("ana", PersonSource::Headset));
+    let near = |a: [f64; 3], b: [f64; 3]| (0..3).all(|k| (a[k] - b[k]).abs() < 1e-3);
+    assert!(near(me[0].head, real), "{:?} where she really is: {real:?}", me[0].head);
+    assert!(me[0].hands.len() == 1 && near(me[0].hands[0], hand), "{:?}", me[0].hands);
+    let state = |h: &HeadlessApp| h.world().get::<SafetyMonitor>(robot).unwrap().state().clone();
+    assert_eq!(state(&h), SafetyState::Stopped(StopCause::Person("ana".into())));
+    // She walks off, tracked: clear.
+    set(&mut h, |i| {
+        i.head = Some(through_origin([real[0], real[1] - 8.0, 1.7]));
+        i.right.aim = None;
+    });
+    h.steps(3);
+    assert_eq!(state(&h), SafetyState::Stopped(StopCause::Person("ana".into())), "held until resumed");
+    assert!(h.world().get::<SafetyMonitor>(robot).unwrap().state().is_stopped());
+    h.steps(60);
+    assert!(h.world().get::<SafetyMonitor>(robot).unwrap().can_resume(), "clear for a second");
+    // Tracking lost: 0.2 s on (ten frames of 20 ms, and one), no data.
+    set(&mut h, |i| i.head = None);
+    h.steps(12);
+    assert_eq!(state(&h), SafetyState::Stopped(StopCause::NoData("ana".into())));
+}

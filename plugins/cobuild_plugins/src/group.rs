@@ -30,6 +30,11 @@ pub struct UiSettings {
     pub pointer: cobuild_pointer::PointerSettings,
     pub chat: cobuild_chat::ChatSettings,
     pub voice: cobuild_voice::VoiceSettings,
+    /// The worker's name where the VR stage is registered to the site
+    /// (`[vr] site_registration`): the headset and controllers are then a
+    /// person on the site by that name ([`crate::headset`]), and a source of
+    /// people (its data older than 0.2 s is a stop).
+    pub headset_person: Option<String>,
 }
 
 /// Everything a session is made of: the site, its journal, the dialogue and
@@ -100,7 +105,9 @@ impl PluginGroup for CobuildPlugins {
             || self.robots.iter().any(|r| r.ros.as_ref().is_some_and(|r| r.speed_scaling_topic.is_some()));
         // The site's sensors are a source of people, and so are the other
         // workers the site authority relays.
-        people.tracking |= self.sensors.is_some() || self.authority.is_some();
+        people.tracking |= self.sensors.is_some()
+            || self.authority.is_some()
+            || self.ui.as_ref().is_some_and(|u| u.headset_person.is_some());
         let site_robots = site_robots(&self.robots, self.state.site());
         let voice_prompt = self.ui.is_some().then(|| crate::voice::site_prompt(self.state.site(), self.dialogue.language));
         // The guard gives each task to a robot, and refuses what none can
@@ -147,7 +154,7 @@ impl PluginGroup for CobuildPlugins {
                 })
                 .add(cobuild_chat::ChatPlugin { settings: ui.chat })
                 .add(cobuild_voice::VoicePlugin { settings: ui.voice })
-                .add(crate::headset::HeadsetPlugin);
+                .add(crate::headset::HeadsetPlugin { person: ui.headset_person });
         }
         if let Some(settings) = self.sensors {
             group = group.add(cobuild_ros::people::PeopleTopicPlugin::sensors(settings));

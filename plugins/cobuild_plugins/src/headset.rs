@@ -11,20 +11,40 @@
 //!   approves only when the dialogue allows it (after `OKAY!!!`), else it is
 //!   an [`ApproveRefused`]; [`XrCommand::Stop`] (both grips) is the chat's
 //!   Stop, at any time.
+//! - **The worker on the site**: where the VR stage is registered to the
+//!   site ([`cobuild_xr::XrControls::site_registration`]), the headset and
+//!   the controllers are a [`Person`] by the worker's name (source
+//!   [`PersonSource::Headset`]), where they really are: the stage's place on
+//!   the site and the pose in the tracking space, whatever the teleports
+//!   have done to the view. A headset that loses tracking stops giving it:
+//!   0.2 s later that is a stop (no data).
 
 use bevy::prelude::*;
 use cobuild_dialogue::{ApproveRequested, Dialogue, StopRequested};
 use cobuild_robot::PausePreview;
 use cobuild_voice::{PauseVoice, PushToTalk};
-use cobuild_xr::input::{ApproveRefused, XrCommand};
+use cobuild_robot::people::{Person, PersonSource};
+use cobuild_xr::input::{ApproveRefused, XrCommand, XrInput};
 use cobuild_xr::XrPresence;
 
 /// The pause source the headset's presence holds voice and the previews by.
 pub const PAUSE_SOURCE: &str = "headset";
 
 /// Follows [`XrPresence`] where there is one (an app without VR has none)
-/// and acts on the controllers' [`XrCommand`]s.
-pub struct HeadsetPlugin;
+/// and acts on the controllers' [`XrCommand`]s; where `person` is set (the
+/// stage registered to the site), tracks the worker by that name.
+#[derive(Default)]
+pub struct HeadsetPlugin {
+    pub person: Option<String>,
+}
+
+/// The worker the headset tracks, and their entity once seen (this
+/// plugin's, written only here).
+#[derive(Resource)]
+struct HeadsetPerson {
+    name: String,
+    entity: Option<Entity>,
+}
 
 /// Where the headset's systems run, in `Update`: after `XrSystems::Input`,
 /// before voice and the dialogue hear what it asked
@@ -45,6 +65,70 @@ impl Plugin for HeadsetPlugin {
                 Update,
                 (follow_presence.run_if(resource_exists::<XrPresence>), act_on_buttons).in_set(HeadsetSystems),
             );
+        if let Some(name) = &self.person {
+            app.insert_resource(HeadsetPerson { name: name.clone(), entity: None }).add_systems(
+                Update,
+                track_worker
+                    .run_if(resource_exists::<XrInput>)
+                    .in_set(HeadsetSystems)
+                    .before(cobuild_robot::people::PeopleSystems::Monitor),
+            );
+        }
+    }
+}
+
+/// The VR stage's place on the site as a transform in the scene (where the
+/// tracking origin starts, registered).
+pub fn stage_in_scene(stage: &cobuild_xr::StageOnSite) -> Transform {
+    let [x, y, z] = stage.position;
+    Transform::from_translation(crate::scene::site_frame() * Vec3::new(x, y, z))
+        .with_rotation(Quat::from_rotation_y(stage.yaw_degrees.to_radians()))
+}
+
+/// A pose in the scene where the worker really is: the stage's place on
+/// the site, and the pose's place in the tracking space (the tracking
+/// origin, which turning and teleporting move, taken out), in the site frame.
+fn on_site(scene: Vec3, stage: &Transform, origin: &Transform) -> [f64; 3] {
+    let tracking = origin.compute_affine().inverse().transform_point3(scene);
+    let real = stage.compute_affine().transform_point3(tracking);
+    let site = crate::scene::site_frame().inverse() * real;
+    [site.x as f64, site.y as f64, site.z as f64]
+}
+
+/// The headset (and the controllers, as hands) each frame it is tracked, as
+/// the worker's [`Person`]; untracked, the person is left as last seen, and
+/// ages (a stop once too old).
+fn track_worker(
+    mut commands: Commands,
+    time: Res<Time>,
+    input: Res<XrInput>,
+    settings: Option<Res<cobuild_xr::XrSettings>>,
+    origins: Query<&Transform, With<cobuild_xr::input::XrOrigin>>,
+    mut tracked: ResMut<HeadsetPerson>,
+    mut people: Query<&mut Person>,
+) {
+    let Some(head) = input.head else { return };
+    // The stage where the settings put the tracking origin at the start
+    // (registered: its place on the site); the origin where it is now.
+    let stage = settings.map_or(Transform::IDENTITY, |s| s.start);
+    let origin = origins.iter().next().copied().unwrap_or(stage);
+    let hands = [input.left.aim, input.right.aim].into_iter().flatten().map(|a| on_site(a.translation, &stage, &origin)).collect();
+    let person = Person {
+        id: tracked.name.clone(),
+        head: on_site(head.translation, &stage, &origin),
+        hands,
+        stamp: time.elapsed_secs_f64(),
+        source: PersonSource::Headset,
+    };
+    match tracked.entity.map(|e| people.get_mut(e)) {
+        Some(Ok(mut p)) => *p = person,
+        // Spawned last frame and not there yet, or despawned: spawned again.
+        _ => {
+            if tracked.entity.is_none() {
+                info!("people: {} tracked by the headset", tracked.name);
+            }
+            tracked.entity = Some(commands.spawn((Name::new(format!("Person {} (headset)", tracked.name)), person)).id());
+        }
     }
 }
 

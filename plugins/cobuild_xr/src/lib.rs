@@ -66,11 +66,29 @@ pub struct XrControls {
     pub talk_button: bindings::TalkButton,
     /// Snap-turn angle in degrees (5 to 180).
     pub snap_turn_degrees: f32,
+    /// Where the VR stage stands on the real site, where the worker wears
+    /// the headset on it (`None`, the default: VR is a walk-through of the
+    /// model, and the headset is nobody on the site). Registered, the worker
+    /// starts there, and the headset and controllers are a person near the
+    /// robots (a teleport moves the view, not the worker).
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
+    pub site_registration: Option<StageOnSite>,
+}
+
+/// The VR stage (the tracking space's floor origin) on the site: where it
+/// stands in the site frame (metres, z up) and which way its forward faces
+/// (`yaw_degrees` 0: the site's +y; turned counter-clockwise seen from
+/// above). `{ position = [0, 0, 0] }`: the site's origin.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(default, deny_unknown_fields))]
+pub struct StageOnSite {
+    pub position: [f32; 3],
+    pub yaw_degrees: f32,
 }
 
 impl Default for XrControls {
     fn default() -> Self {
-        XrControls { talk_button: bindings::TalkButton::Lower, snap_turn_degrees: 45.0 }
+        XrControls { talk_button: bindings::TalkButton::Lower, snap_turn_degrees: 45.0, site_registration: None }
     }
 }
 
