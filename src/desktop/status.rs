@@ -84,7 +84,9 @@ pub(super) fn status_line(
                 ui.colored_label(egui::Color32::from_rgb(200, 120, 0), n);
             }
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                ui.weak("click select · Esc clear · F3 stop robot · right-drag orbit · middle-drag pan · wheel zoom · Home reset");
+                // Cut short where the line is full (never drawn over the states).
+                let hint = "click select · Esc clear · F3 stop robot · right-drag orbit · middle-drag pan · wheel zoom · Home reset";
+                ui.add(egui::Label::new(egui::RichText::new(hint).weak()).truncate());
             });
         });
     });

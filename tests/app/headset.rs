@@ -150,7 +150,8 @@ fn both_grips_squeezed_stop_the_robot_and_one_does_not() {
 /// they really are — the stage's place on the site and the pose in the
 /// tracking space, not where turning and teleporting have moved the view —
 /// with the controllers as hands: standing beside the arm, the robot is
-/// held for them; tracking lost, 0.2 s later it is no data, a stop.
+/// held for them; walked off and clear for a second, the approve button
+/// resumes it; tracking lost, 0.2 s later it is no data, a stop.
 #[test]
 fn a_headset_registered_to_the_site_is_the_worker_near_the_robot_and_its_lost_tracking_a_stop() {
     use cobuild_plugins::headset::stage_in_scene;
@@ -218,6 +219,11 @@ fn a_headset_registered_to_the_site_is_the_worker_near_the_robot_and_its_lost_tr
     assert!(h.world().get::<SafetyMonitor>(robot).unwrap().state().is_stopped());
     h.steps(60);
     assert!(h.world().get::<SafetyMonitor>(robot).unwrap().can_resume(), "clear for a second");
+    // The approve button, now, is her Resume.
+    set(&mut h, |i| i.approve = true);
+    h.steps(2);
+    set(&mut h, |i| i.approve = false);
+    assert!(!state(&h).is_stopped(), "resumed: {:?}", state(&h));
     // Tracking lost: 0.2 s on (ten frames of 20 ms, and one), no data.
     set(&mut h, |i| i.head = None);
     h.steps(12);

@@ -620,3 +620,36 @@ fn the_quality_follows_the_adapter_and_reaches_every_camera() {
         assert_eq!(size == LIGHT_SHADOW_MAP, light, "shadow maps of {size} for {wanted:?} on {device:?}");
     }
 }
+
+/// The people and the robot's protective zone in the desktop's picture:
+/// ana, scripted beside the arm, stops it — its zone's ring on the floor and
+/// her capsule red (nothing else in the shot is: nothing is selected).
+#[test]
+fn a_person_beside_the_arm_and_its_red_zone_are_drawn_under_xvfb() {
+    let Some(icd) = render_or_skip("a_person_beside_the_arm_and_its_red_zone_are_drawn_under_xvfb") else {
+        return;
+    };
+    let _cpu = crate::cpu_shared();
+    let dir = tempfile::tempdir().unwrap();
+    let png = screenshot_dir().join("people.png");
+    std::fs::remove_file(&png).ok();
+    let people = dir.path().join("people.txt");
+    std::fs::write(&people, "0 ana 1.5,0.4,1.7\n").unwrap();
+    let out = cobuild_under_xvfb(icd, "1280x800x24")
+        .env("RUST_LOG", "warn,cobuild_robot=info")
+        .arg("--screenshot")
+        .arg(&png)
+        .arg("--journal")
+        .arg(dir.path().join("journal.sqlite"))
+        .arg("--person")
+        .arg(&people)
+        .output()
+        .expect("xvfb-run runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "cobuild exited with {}\nstdout:\n{stdout}\nstderr:\n{stderr}", out.status);
+    assert!(stderr.contains("robot: STOPPED: person ana"), "the robot did not stop for ana:\n{stderr}");
+    let red = reported(&stdout, " red pixels");
+    assert!(red > 400, "the zone and ana are not red in the shot ({red} red pixels):\n{stdout}");
+    eprintln!("people: {} — {}", png.display(), stdout.trim());
+}

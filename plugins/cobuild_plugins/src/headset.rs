@@ -9,8 +9,9 @@
 //!   manager's mute) stays.
 //! - **Buttons**: [`XrCommand::Talk`] is push-to-talk; [`XrCommand::Approve`]
 //!   approves only when the dialogue allows it (after `OKAY!!!`), else it is
-//!   an [`ApproveRefused`]; [`XrCommand::Stop`] (both grips) is the chat's
-//!   Stop, at any time.
+//!   an [`ApproveRefused`] — and, while a robot in a protective stop is
+//!   clear to go on, it is the worker's Resume; [`XrCommand::Stop`] (both
+//!   grips) is the chat's Stop, at any time.
 //! - **The worker on the site**: where the VR stage is registered to the
 //!   site ([`cobuild_xr::XrControls::site_registration`]), the headset and
 //!   the controllers are a [`Person`] by the worker's name (source
@@ -60,6 +61,7 @@ impl Plugin for HeadsetPlugin {
             .add_message::<ApproveRefused>()
             .add_message::<ApproveRequested>()
             .add_message::<StopRequested>()
+            .add_message::<cobuild_robot::people::ResumeRobot>()
             .add_message::<PushToTalk>()
             .add_systems(
                 Update,
@@ -152,9 +154,17 @@ fn act_on_buttons(
     mut approve: MessageWriter<ApproveRequested>,
     mut refused: MessageWriter<ApproveRefused>,
     mut stop: MessageWriter<StopRequested>,
+    monitors: Query<&cobuild_robot::people::SafetyMonitor>,
+    mut resume: MessageWriter<cobuild_robot::people::ResumeRobot>,
 ) {
     for c in commands.read() {
         match *c {
+            // A robot in a protective stop, clear for long enough: approve
+            // is the worker's Resume (the chat's button, in VR).
+            XrCommand::Approve if monitors.iter().any(|m| m.can_resume()) => {
+                info!("VR: approve: resuming the robots");
+                resume.write(cobuild_robot::people::ResumeRobot(None));
+            }
             XrCommand::Talk { pressed } => {
                 talk.write(PushToTalk { pressed });
             }

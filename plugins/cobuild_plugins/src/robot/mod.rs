@@ -14,6 +14,7 @@
 
 pub mod jobs;
 mod people;
+pub mod zones;
 
 use std::sync::Arc;
 
@@ -166,6 +167,13 @@ impl Plugin for SiteRobotPlugin {
         .add_systems(Startup, spawn_site_robots)
         .add_systems(Update, people::journal_safety.in_set(crate::JobsSystems::Close))
         .add_systems(Startup, people::read_stops_before_restart)
+        .add_systems(
+            Update,
+            zones::draw_people_and_zones
+                .after(RobotSystems::Drive)
+                .run_if(resource_exists::<bevy::gizmos::config::GizmoConfigStore>)
+                .run_if(resource_exists::<cobuild_robot::people::PeopleSettings>),
+        )
         .add_systems(
             Update,
             people::hold_stops_from_the_journal
