@@ -138,7 +138,11 @@ fn ros_session(domain: u16, scaling: bool, journal: Journal) -> cobuild_testkit:
         speed_scaling_topic: scaling.then(|| cobuild_ros::DEFAULT_SPEED_SCALING_TOPIC.into()),
         ..Default::default()
     };
-    crate::robot::session_on(Some(settings), journal, state, None, fixed, &["panel 504 to stud 606", "yes"])
+    let mut h = crate::robot::session_on(Some(settings), journal, state, None, fixed, &["panel 504 to stud 606", "yes"]);
+    // The bridge's watch on the monitor (100 ms) has its own test; a test
+    // machine's frames, loaded by the other tests, may take longer.
+    h.app.world_mut().resource_mut::<cobuild_robot::people::PeopleSettings>().separation.monitor_timeout = 5.0;
+    h
 }
 
 /// Ana steps beside the arm while the controller moves it: over the
@@ -485,4 +489,54 @@ fn a_restart_keeps_a_stopped_robot_stopped_until_the_worker_resumes() {
         let held = journal.iter().rposition(|r| r.state.starts_with("STOPPED")).unwrap();
         assert!(journal[held + 1].detail.contains("resumed by the worker"), "{journal:?}");
     }
+}
+
+/// The app's frames stall (a system blocked for 0.4 s) while the controller
+/// moves the arm, a person tracked far off: the ROS 2 bridge, on its own
+/// thread, sees the people monitor silent for over 100 ms and pauses the
+/// controller through its speed scaling input; back, the app holds the
+/// robot (STOPPED: the people monitor missed its beat), the controller's
+/// clock stands still, and only the worker's Resume lets it go on.
+#[test]
+fn a_stalled_monitor_over_ros_2_has_the_bridge_pause_the_controller() {
+    let d = crate::ros::domain();
+    let _sim = crate::ros::Sim::start(d);
+    let dir = tempfile::tempdir().unwrap();
+    let site = Site::drywall_lab();
+    let mut h = ros_session(d, true, Journal::open(&dir.path().join("j.sqlite"), &site).unwrap());
+    h.app.world_mut().resource_mut::<cobuild_robot::people::PeopleSettings>().separation.monitor_timeout = 0.1;
+    crate::ros::until_connected(&mut h);
+    h.app.world_mut().insert_resource(PersonScript::parse("0 ana 3,12,1.7\n").unwrap());
+    step_until(&mut h, "the plan", crate::robot::plan_ready);
+    h.send(ApproveRequested);
+    step_until(&mut h, "the motion under way", |w| {
+        w.query::<&RobotMotion>().iter(w).next().is_some_and(|m| m.external && m.t > 0.3)
+    });
+    let (robot, _) = robot_and_tool(h.app.world_mut());
+    // The stall: no frame for 0.4 s.
+    std::thread::sleep(std::time::Duration::from_millis(400));
+    step_until(&mut h, "the hold", |w| w.get::<SafetyMonitor>(robot).unwrap().state().is_stopped());
+    assert_eq!(*h.world().get::<SafetyMonitor>(robot).unwrap().state(), SafetyState::Stopped(StopCause::MonitorMissed));
+    let line = crate::only_job(h.app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap_or_default();
+    assert!(line.starts_with("Stopped: the app stalled while I moved"), "{line}");
+    // Paused: the controller's clock stands still (once its last feedback is in).
+    for _ in 0..20 {
+        h.step();
+        std::thread::sleep(std::time::Duration::from_millis(15));
+    }
+    let held = motion_t(h.world(), robot).expect("still under way");
+    for _ in 0..40 {
+        h.step();
+        std::thread::sleep(std::time::Duration::from_millis(25));
+    }
+    let t = motion_t(h.world(), robot).expect("still under way");
+    assert!(t - held < 0.05, "paused: the controller's clock went from {held:.2} to {t:.2}");
+    assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Executing { .. }));
+    // Clear (ana far off): the worker's Resume; the task ends installed.
+    step_until(&mut h, "clear to resume", |w| w.get::<SafetyMonitor>(robot).unwrap().can_resume());
+    h.send(cobuild_robot::people::ResumeRobot(None));
+    step_until(&mut h, "the task to end", |w| {
+        matches!(w.resource::<Dialogue>().approval, ApprovalState::Failed { .. } | ApprovalState::Done { .. })
+    });
+    assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Done { .. }), "{:?}", h.resource::<Dialogue>().approval);
 }

@@ -45,6 +45,12 @@ impl Plugin for SiteRosPlugin {
             )
                 .chain()
                 .in_set(SiteRosSystems),
+        )
+        .add_systems(
+            Update,
+            tell_monitor_alive
+                .in_set(cobuild_robot::RobotSystems::Drive)
+                .after(cobuild_robot::people::PeopleSystems::Monitor),
         );
     }
 }
@@ -63,11 +69,28 @@ fn send_speed_scaling(
     robots: Query<(Entity, &cobuild_robot::people::SafetyMonitor, &RosLink)>,
     mut sent: Local<std::collections::HashMap<Entity, (f64, std::time::Duration)>>,
     mut ros: MessageWriter<RosCommand>,
+    mut missed: MessageReader<cobuild_ros::MonitorMissed>,
+    mut holds: MessageWriter<cobuild_robot::people::HoldRobot>,
 ) {
+    let now = time.elapsed();
+    // The bridge stopped a motion for the monitor's silence: held at zero
+    // at once (it is at rest, or its goal is canceled), and the paused
+    // controller is not let go at the scale of before the stall.
+    for m in missed.read() {
+        warn!("robot: the people monitor was silent for {:.0} ms while the robot moved: held", m.silent * 1000.0);
+        holds.write(cobuild_robot::people::HoldRobot {
+            robot: m.robot,
+            cause: cobuild_robot::separation::StopCause::MonitorMissed,
+            at_rest: true,
+        });
+        if settings.scaled_externally {
+            ros.write(RosCommand { robot: m.robot, command: Command::SpeedScale(0.0) });
+            sent.insert(m.robot, (0.0, now));
+        }
+    }
     if !settings.scaled_externally {
         return;
     }
-    let now = time.elapsed();
     for (robot, monitor, link) in &robots {
         if link.state == LinkState::Stale {
             sent.remove(&robot);
@@ -86,6 +109,23 @@ fn send_speed_scaling(
         if worth {
             ros.write(RosCommand { robot, command: Command::SpeedScale(scale) });
             sent.insert(robot, (scale, now));
+        }
+    }
+}
+
+/// Each robot's people monitor ran this frame (where it watches anyone):
+/// its bridge's heartbeat. Silent for longer than `people.monitor_timeout`
+/// while a controller moves the robot (the app's frames stalled), the
+/// bridge stops the motion by itself ([`cobuild_ros::MonitorMissed`]).
+fn tell_monitor_alive(
+    settings: Res<cobuild_robot::people::PeopleSettings>,
+    robots: Query<(Entity, &cobuild_robot::people::SafetyMonitor, &RosLink)>,
+    mut ros: MessageWriter<RosCommand>,
+) {
+    let limit = std::time::Duration::from_secs_f64(settings.separation.monitor_timeout);
+    for (robot, monitor, link) in &robots {
+        if *monitor.state() != cobuild_robot::separation::SafetyState::Untracked && link.state != LinkState::Stale {
+            ros.write(RosCommand { robot, command: Command::MonitorAlive(limit) });
         }
     }
 }

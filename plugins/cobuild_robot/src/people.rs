@@ -160,6 +160,9 @@ pub struct ResumeRobot(pub Option<Entity>);
 pub struct HoldRobot {
     pub robot: Entity,
     pub cause: crate::separation::StopCause,
+    /// The robot is at rest already (the app restarted; its controller was
+    /// stopped by the bridge's watchdog): held at zero at once, not ramped.
+    pub at_rest: bool,
 }
 
 /// A robot's monitor changed state (once per change, not per frame).
@@ -281,7 +284,7 @@ fn monitor_people(
         // Held for what the people seen don't show (a stop from before a
         // restart, another worker's "stop"): ramped down from its speed now.
         for h in holds.iter().filter(|h| h.robot == e) {
-            if let Some(transition) = m.monitor.hold(h.cause.clone(), speed * pace) {
+            if let Some(transition) = m.monitor.hold(h.cause.clone(), if h.at_rest { 0.0 } else { speed * pace }) {
                 info!("robot: {}{}", transition.state.line(), transition.summary());
                 changed.write(SafetyChanged { robot: e, transition });
             }

@@ -65,7 +65,14 @@ pub struct SeparationSettings {
     /// After a slowdown or a stop, the speed comes back at most this fast
     /// (a fraction of full speed per second): no burst to catch up.
     pub ramp_up: f64,
+    /// A monitor that has not run for this long (s) while a controller
+    /// moves its robot — the app's frames stalled — has the robot stopped
+    /// by the ROS 2 bridge, on its own thread.
+    pub monitor_timeout: f64,
 }
+
+/// How a stop for the monitor's own silence is said.
+const MONITOR_MISSED: &str = "STOPPED: the people monitor missed its beat";
 
 impl Default for SeparationSettings {
     fn default() -> Self {
@@ -85,6 +92,7 @@ impl Default for SeparationSettings {
             resume_margin: 0.3,
             clear_for: 1.0,
             ramp_up: 0.1,
+            monitor_timeout: 0.1,
         }
     }
 }
@@ -176,6 +184,7 @@ impl SeparationSettings {
             ("stopping_deceleration", self.stopping_deceleration),
             ("stale_local", self.stale_local),
             ("stale_remote", self.stale_remote),
+            ("monitor_timeout", self.monitor_timeout),
         ];
         let not_negative = [
             ("near", self.near),
@@ -246,6 +255,9 @@ pub enum StopCause {
     NoData(String),
     /// Another worker said "stop" (in their app, near this robot).
     Said(String),
+    /// The monitor itself stopped running for longer than it may (the
+    /// app's frames stalled) while a controller moved the robot.
+    MonitorMissed,
 }
 
 /// Where a robot's monitor stands.
@@ -277,6 +289,7 @@ impl SafetyState {
             SafetyState::Stopped(StopCause::Person(p)) => format!("STOPPED: person {p}"),
             SafetyState::Stopped(StopCause::NoData(p)) => format!("STOPPED: no data from {p}"),
             SafetyState::Stopped(StopCause::Said(p)) => format!("STOPPED: {p} said stop"),
+            SafetyState::Stopped(StopCause::MonitorMissed) => MONITOR_MISSED.into(),
         }
     }
 
@@ -287,6 +300,9 @@ impl SafetyState {
     /// The protective stop a [`SafetyState::line`] says (a journal's
     /// record), if it says one.
     pub fn stop_in(line: &str) -> Option<StopCause> {
+        if line == MONITOR_MISSED {
+            return Some(StopCause::MonitorMissed);
+        }
         let rest = line.strip_prefix("STOPPED: ")?;
         match (rest.strip_prefix("no data from "), rest.strip_prefix("person "), rest.strip_suffix(" said stop")) {
             (Some(p), _, _) => Some(StopCause::NoData(p.to_string())),

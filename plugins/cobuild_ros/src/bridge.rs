@@ -54,6 +54,9 @@ pub enum Step {
     Vacuum(bool),
 }
 
+/// How often the bridge looks at the people monitor's heartbeat.
+const WATCH_EVERY: Duration = Duration::from_millis(10);
+
 /// Steps run in order; the first that fails ends the job.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Job {
@@ -71,6 +74,14 @@ pub enum Command {
     SpeedScale(f64),
     PublishTask(msg::InstallTask),
     PublishSite(msg::SiteState),
+    /// The app's people monitor ran this frame, and the longest it may be
+    /// silent before the bridge stops a motion under way by itself: its
+    /// speed scaling to 0 where the input is configured, else the goal
+    /// canceled ([`Event::MonitorMissed`] says so). The app's frames can
+    /// stall (a blocked system, a swapping machine) while the controller
+    /// goes on with the motion it was sent; this is the bridge's own
+    /// watch on them, on its own thread.
+    MonitorAlive(Duration),
 }
 
 /// How a job ended.
@@ -116,6 +127,13 @@ pub enum Event {
     Finished {
         id: u64,
         end: JobEnd,
+    },
+    /// The app's people monitor was silent for longer than it may be
+    /// (`silent`, s) while a motion was under way: the bridge stopped it
+    /// (paused through the speed scaling input, else canceled).
+    MonitorMissed {
+        silent: f64,
+        paused: bool,
     },
 }
 
@@ -446,14 +464,49 @@ fn run(
     }
     // Commands.
     let cancel: Rc<RefCell<Option<async_channel::Sender<()>>>> = Rc::new(RefCell::new(None));
+    // The people monitor's heartbeat: when it last ran, and how long it may
+    // be silent (none: not watched); whether a silence was acted on.
+    let mut alive: Option<(Instant, Duration)> = None;
+    let mut missed = false;
     let main = async {
+        let mut watch = StreamExt::fuse(async_io::Timer::interval(WATCH_EVERY));
         loop {
             let c = select! {
                 c = commands.recv().fuse() => c,
+                _ = watch.next() => {
+                    let moving = cancel.borrow().is_some();
+                    if let Some((at, limit)) = alive
+                        && !missed
+                        && moving
+                        && at.elapsed() > limit
+                    {
+                        missed = true;
+                        let silent = at.elapsed().as_secs_f64();
+                        let paused = match &scaling_pub {
+                            Some(p) => p.publish(msg::SpeedScalingFactor { factor: 0.0 }).is_ok(),
+                            None => false,
+                        };
+                        if !paused && let Some(c) = cancel.borrow().as_ref() {
+                            let _ = c.try_send(());
+                        }
+                        tracing::error!(
+                            "ros: the people monitor has not run for {:.0} ms (at most {} ms) while the robot moves: {}",
+                            silent * 1000.0,
+                            limit.as_millis(),
+                            if paused { "paused it through its speed scaling" } else { "canceled its goal" }
+                        );
+                        let _ = events.send(Event::MonitorMissed { silent, paused });
+                    }
+                    continue;
+                }
                 _ = stop.recv().fuse() => break,
             };
             let Ok(c) = c else { break };
             match c {
+                Command::MonitorAlive(limit) => {
+                    alive = Some((Instant::now(), limit));
+                    missed = false;
+                }
                 Command::Execute(job) => {
                     if cancel.borrow().is_some() {
                         let _ = events.send(Event::Finished {

@@ -270,6 +270,17 @@ pub struct RosJobEvent {
     pub kind: RosJobEventKind,
 }
 
+/// The robot's bridge stopped its motion by itself: the app's people
+/// monitor was silent for `silent` s, longer than it may be
+/// ([`bridge::Command::MonitorAlive`]); `paused`: through the speed scaling
+/// input, else its goal canceled.
+#[derive(Message, Clone, Copy, Debug, PartialEq)]
+pub struct MonitorMissed {
+    pub robot: Entity,
+    pub silent: f64,
+    pub paused: bool,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub enum RosJobEventKind {
     StepStarted(usize),
@@ -310,6 +321,7 @@ impl Plugin for RosPlugin {
             .add_observer(link_each_robot)
             .add_message::<RosCommand>()
             .add_message::<RosJobEvent>()
+            .add_message::<MonitorMissed>()
             .configure_sets(
                 Update,
                 RosSystems::Receive.before(cobuild_robot::RobotSystems::Kinematics),
@@ -365,6 +377,7 @@ fn receive(
     mut robots: Query<(Entity, &RobotRoot, &RosRobot, &RosBridge, &mut RosLink)>,
     mut states: Query<&mut JointState>,
     mut out: MessageWriter<RosJobEvent>,
+    mut missed: MessageWriter<MonitorMissed>,
 ) {
     for (robot, root, settings, bridge, mut link) in &mut robots {
         let mut latest = None;
@@ -397,6 +410,9 @@ fn receive(
                 }
                 bridge::Event::Finished { id, end } => {
                     out.write(RosJobEvent { robot, id, kind: RosJobEventKind::Finished(end) });
+                }
+                bridge::Event::MonitorMissed { silent, paused } => {
+                    missed.write(MonitorMissed { robot, silent, paused });
                 }
             }
         }

@@ -95,6 +95,9 @@ pub struct RobotWords {
     pub no_data_relay_stop: String,
     /// A protective stop for another worker's "stop": `{person}`.
     pub said_stop: String,
+    /// A protective stop for the people monitor's own silence (the app's
+    /// frames stalled while the controller moved the robot).
+    pub monitor_stop: String,
     /// How a stopped task's reason is told (the replies file's `[ends]`).
     #[serde(skip)]
     pub ends: crate::EndWords,
@@ -133,6 +136,7 @@ impl Default for RobotWords {
             no_data_feed_stop: "Stopped: nothing is coming in from the site's sensors on {feed}. Resume once they are back and clear.".into(),
             no_data_relay_stop: "Stopped: the other workers' positions stopped coming in from the site authority on {feed}. Resume once they are back and clear.".into(),
             said_stop: "Stopped: {person} said stop. Resume once it is clear.".into(),
+            monitor_stop: "Stopped: the app stalled while I moved, and nobody was watching for people. Resume once it is clear.".into(),
             ends: crate::EndWords::default(),
             nouns: None,
         }

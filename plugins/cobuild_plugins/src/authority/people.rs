@@ -82,7 +82,11 @@ pub(super) fn hold_for_stops(
                     Some(d) => info!("authority: {worker} said stop {d:.1} m from robot {}: held", root.model.name),
                     None => info!("authority: {worker} said stop, where is not known: robot {} held", root.model.name),
                 }
-                holds.write(cobuild_robot::people::HoldRobot { robot, cause: cobuild_robot::separation::StopCause::Said(worker.clone()) });
+                holds.write(cobuild_robot::people::HoldRobot {
+                    robot,
+                    cause: cobuild_robot::separation::StopCause::Said(worker.clone()),
+                    at_rest: false,
+                });
             }
         }
     }

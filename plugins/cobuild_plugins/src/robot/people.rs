@@ -94,7 +94,7 @@ pub(crate) fn hold_stops_from_the_journal(
         };
         if let Some(cause) = cause {
             info!("robot {}: stopped before the restart ({}): held until it is clear and resumed", name.0, SafetyState::Stopped(cause.clone()).line());
-            holds.write(HoldRobot { robot, cause });
+            holds.write(HoldRobot { robot, cause, at_rest: true });
         }
     }
 }

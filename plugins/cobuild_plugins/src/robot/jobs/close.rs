@@ -35,6 +35,7 @@ pub(super) fn say_safety(
                 Some(cobuild_task::fill(if relay { &words.no_data_relay_stop } else { &words.no_data_feed_stop }, &[("feed", p)]))
             }
             SafetyState::Stopped(StopCause::Said(p)) => Some(cobuild_task::fill(&words.said_stop, &[("person", p)])),
+            SafetyState::Stopped(StopCause::MonitorMissed) => Some(words.monitor_stop.clone()),
             SafetyState::Stopped(StopCause::NoData(p)) => Some(cobuild_task::fill(&words.no_data_stop, &[("person", p)])),
             SafetyState::Running | SafetyState::Slowed { person: None, .. } | SafetyState::Untracked => None,
         };
