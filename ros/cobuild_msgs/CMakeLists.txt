@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Person.msg"
   "msg/InstallTask.msg"
   "msg/RobotSpace.msg"
+  "msg/SafetyChange.msg"
   "msg/SiteState.msg"
   "msg/SiteReply.msg"
   "msg/SiteRequest.msg"

@@ -667,7 +667,8 @@ fn another_workers_position_relayed_by_the_site_authority_stops_this_robot() {
     use cobuild_robot::separation::{SafetyState, StopCause};
     let d = crate::ros::domain();
     let dir = tempfile::tempdir().unwrap();
-    let _server = Server::start(d, &dir.path().join("authority.sqlite"));
+    let server_journal = dir.path().join("authority.sqlite");
+    let _server = Server::start(d, &server_journal);
     let ana_journal = dir.path().join("ana.sqlite");
     let mut ana = worker(d, "ana", &ana_journal, &["panel 502 to stud 602", "yes"]);
     // The authority's relay is a source of people (the app's group sets this
@@ -742,4 +743,18 @@ fn another_workers_position_relayed_by_the_site_authority_stops_this_robot() {
     assert!(stop.detail.contains("person bo (site authority)"), "{}", stop.detail);
     assert!(records.iter().any(|r| r.state == "STOPPED: bo said stop"), "{:?}", records.iter().map(|r| &r.state).collect::<Vec<_>>());
     assert_eq!(records.last().map(|r| r.state.as_str()), Some("STOPPED: no data from bo"));
+    // The site's log (/cobuild/site/safety): the authority's journal has
+    // ana's robot's changes too, as her app journaled them (and bo's robot's).
+    let site_log = || Journal::open(&server_journal, &Site::drywall_lab()).unwrap().safety().unwrap();
+    let anas = || site_log().into_iter().filter(|r| r.robot == "ana-arm (ana)").count();
+    let end = Instant::now() + Duration::from_secs(10);
+    while anas() < records.len() && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let log = site_log();
+    assert!(log.iter().any(|r| r.robot == "bo-arm (bo)"), "{log:?}");
+    let site: Vec<(String, String, String)> =
+        log.into_iter().filter(|r| r.robot == "ana-arm (ana)").map(|r| (r.robot, r.state, r.detail)).collect();
+    let ana: Vec<(String, String, String)> = records.into_iter().map(|r| ("ana-arm (ana)".into(), r.state, r.detail)).collect();
+    assert_eq!(site, ana, "the authority's safety log is ana's app's");
 }

@@ -371,6 +371,17 @@ pub struct People {
     pub people: Vec<Person>,
 }
 
+/// `cobuild_msgs/msg/SafetyChange`: one change of a robot's people monitor,
+/// from its worker's app, for the site.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SafetyChange {
+    pub header: Header,
+    pub worker: String,
+    pub robot: String,
+    pub state: String,
+    pub detail: String,
+}
+
 /// `cobuild_msgs/msg/RobotSpace`: where one robot of a worker's app stands.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RobotSpace {

@@ -49,7 +49,7 @@ mod standing;
 
 use claims::{claim_planned, refuse_while_lost, release_forgotten, report};
 use draw::{draw_others_standing, draw_reserved_space};
-use people::{hold_for_stops, report_worker, tell_stop};
+use people::{hold_for_stops, report_safety, report_worker, tell_stop};
 use receive::receive;
 use standing::{tell_standing, watch_robot};
 
@@ -411,6 +411,8 @@ impl Plugin for SiteAuthorityPlugin {
                 .chain()
                 .in_set(AuthoritySystems),
         )
+        // (After the journal's lines of the frame are written.)
+        .add_systems(Update, report_safety.after(crate::JobsSystems::Close))
         .add_systems(
             Update,
             (draw_reserved_space, draw_others_standing)

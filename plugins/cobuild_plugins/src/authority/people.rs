@@ -91,3 +91,23 @@ pub(super) fn hold_for_stops(
         }
     }
 }
+
+/// Each change of this app's robots' people monitors, as the journal has it
+/// ([`cobuild_session::SafetyLine`]), to the site's log (the authority keeps
+/// it in its journal).
+pub(super) fn report_safety(
+    authority: Res<SiteAuthority>,
+    mut lines: MessageReader<cobuild_session::SafetyLine>,
+    names: Query<&cobuild_session::RobotName>,
+    robots: Query<(), With<RobotRoot>>,
+) {
+    let Some(client) = authority.client.as_ref() else {
+        lines.clear();
+        return;
+    };
+    let several = robots.iter().count() > 1;
+    for l in lines.read() {
+        let name = authority.site_name(names.get(l.robot).ok(), several);
+        client.report_safety(&name, &l.state, &l.detail);
+    }
+}

@@ -73,6 +73,8 @@ enum ToNode {
     Forget(u64),
     /// Published at once, not answered: where this app's worker is, their "stop".
     Now(SiteRequest),
+    /// A change of one of this app's people monitors, for the site's log.
+    Safety(msg::SafetyChange),
 }
 
 /// The node of `worker`'s app: `cobuild_app_<worker>`, lower case, a
@@ -187,6 +189,19 @@ impl AuthorityClient {
         let _ = self.to_node.try_send(ToNode::Now(m));
     }
 
+    /// A change of the people monitor of this app's `robot` (its state and
+    /// the journal's words for it), for the site's log.
+    pub fn report_safety(&self, robot: &str, state: &str, detail: &str) {
+        let m = msg::SafetyChange {
+            header: msg::Header::now(super::server::FRAME),
+            worker: self.worker.clone(),
+            robot: robot.to_string(),
+            state: state.to_string(),
+            detail: detail.to_string(),
+        };
+        let _ = self.to_node.try_send(ToNode::Safety(m));
+    }
+
     /// Stops sending request `id` again.
     pub fn forget(&self, id: u64) {
         let _ = self.to_node.try_send(ToNode::Forget(id));
@@ -226,6 +241,7 @@ fn run(
 ) -> Result<(), RosError> {
     let t = topics(&mut node, &settings)?;
     let mut requests: Publisher<SiteRequest> = node::created(node.create_publisher(&t.requests, None))?;
+    let safety: Publisher<msg::SafetyChange> = node::created(node.create_publisher(&t.safety, None))?;
     let mut replies = node::created(node.create_subscription::<SiteReply>(&t.replies, None))?;
     let site = node::created(node.create_subscription::<msg::SiteState>(&t.site, Some(state_qos())))?;
     // The site's task log, the last EVENTS_DEPTH of it to a late joiner.
@@ -277,6 +293,11 @@ fn run(
                                 standing.insert(robot, space);
                             }
                             Ok(ToNode::Now(m)) => publish(&requests, &m),
+                            Ok(ToNode::Safety(m)) => {
+                                if let Err(e) = safety.publish(m) {
+                                    tracing::warn!("authority client: a safety change not published: {e:?}");
+                                }
+                            }
                             Ok(ToNode::Forget(id)) => {
                                 if pending.front().is_some_and(|m| m.request_id == id) {
                                     (sent_at, first_sent) = (None, None);

@@ -446,6 +446,13 @@ impl Authority {
     }
 
     /// `worker`'s app was heard from.
+    /// One change of an app's people monitor, in the journal's safety
+    /// table: the robot as `robot (worker)`, at the app's stamp.
+    pub fn record_safety(&mut self, c: &crate::msg::SafetyChange) -> Result<(), JournalError> {
+        let at_ms = (c.header.stamp.as_secs_f64() * 1000.0).round() as i64;
+        self.journal.append_safety(at_ms, &format!("{} ({})", c.robot, c.worker), &c.state, &c.detail).map(|_| ())
+    }
+
     pub fn seen(&mut self, worker: &str) {
         self.last_seen.insert(worker.to_string(), std::time::Instant::now());
     }

@@ -18,6 +18,7 @@
 //! | `/cobuild/site_state` | `cobuild_msgs/SiteState` | reliable, transient local, keep last 1; again every second (apps read it best effort: [`client::state_qos`]) |
 //! | `/cobuild/site/events` | `cobuild_msgs/TaskEvent` | reliable, transient local, keep last [`EVENTS_DEPTH`] ([`server::events_qos`]) |
 //! | `/cobuild/site/workers` | `cobuild_msgs/People` | best effort, volatile, keep last 5; every [`relay::RELAY_PERIOD`] ([`relay`]) |
+//! | `/cobuild/site/safety` | `cobuild_msgs/SafetyChange` | reliable, volatile, keep last 50: each change of each app's people monitors, kept in the authority's journal |
 //! | `/cobuild/site/stops` | `cobuild_msgs/SiteRequest` (`STOP`) | reliable, volatile, keep last 50: each worker's "stop", relayed to every app |
 //!
 //! Each app says where its robots stand with every heartbeat (one a second
@@ -56,6 +57,8 @@ pub struct AuthoritySettings {
     pub workers_topic: String,
     /// Each worker's "stop", relayed to every app.
     pub stops_topic: String,
+    /// Each change of each app's people monitors, for the site's log.
+    pub safety_topic: String,
     /// An app holds its robots within this distance (m) of a worker who
     /// said "stop" in theirs (every robot where that worker's position is
     /// not known).
@@ -98,6 +101,7 @@ impl Default for AuthoritySettings {
             events_topic: "/cobuild/site/events".into(),
             workers_topic: "/cobuild/site/workers".into(),
             stops_topic: "/cobuild/site/stops".into(),
+            safety_topic: "/cobuild/site/safety".into(),
             stop_within: 10.0,
             lost_after: Duration::from_secs(3),
             resend_after: Duration::from_millis(500),

@@ -42,6 +42,7 @@ pub(crate) struct Topics {
     pub events: ros2_client::rustdds::Topic,
     pub workers: ros2_client::rustdds::Topic,
     pub stops: ros2_client::rustdds::Topic,
+    pub safety: ros2_client::rustdds::Topic,
 }
 
 pub(crate) fn topics(node: &mut ros2_client::Node, s: &AuthoritySettings) -> Result<Topics, RosError> {
@@ -55,6 +56,7 @@ pub(crate) fn topics(node: &mut ros2_client::Node, s: &AuthoritySettings) -> Res
         events: make(node, &s.events_topic, "TaskEvent", &events_qos())?,
         workers: make(node, &s.workers_topic, "People", &node::sensor_qos())?,
         stops: make(node, &s.stops_topic, "SiteRequest", &request_qos())?,
+        safety: make(node, &s.safety_topic, "SafetyChange", &request_qos())?,
     })
 }
 
@@ -97,6 +99,7 @@ pub fn run_server(
     let mut node = node::make_node(domain, "", "cobuild_site_server")?;
     let t = topics(&mut node, settings)?;
     let requests = node::created(node.create_subscription::<SiteRequest>(&t.requests, None))?;
+    let safety = node::created(node.create_subscription::<msg::SafetyChange>(&t.safety, None))?;
     let replies: Publisher<SiteReply> = node::created(node.create_publisher(&t.replies, None))?;
     let site: Publisher<msg::SiteState> = node::created(node.create_publisher(&t.site, None))?;
     let events: Publisher<msg::TaskEvent> = node::created(node.create_publisher(&t.events, None))?;
@@ -138,6 +141,8 @@ pub fn run_server(
     let main = async {
         let stream = requests.async_stream().fuse();
         pin_mut!(stream);
+        let changes = safety.async_stream().fuse();
+        pin_mut!(changes);
         let mut beat = StreamExt::fuse(async_io::Timer::interval(HEARTBEAT));
         let mut relay_tick = StreamExt::fuse(async_io::Timer::interval(RELAY_PERIOD));
         let mut told_lost: Vec<String> = Vec::new();
@@ -146,6 +151,19 @@ pub fn run_server(
         loop {
             let m = select! {
                 m = stream.next() => m,
+                c = changes.next() => {
+                    match c {
+                        Some(Ok((c, _))) => {
+                            tracing::info!("site-server: {}'s robot {}: {} ({})", c.worker, c.robot, c.state, c.detail);
+                            if let Err(e) = authority.record_safety(&c) {
+                                tracing::error!("site-server: {e}");
+                            }
+                        }
+                        Some(Err(e)) => tracing::warn!("site-server: an undecodable safety change on {}: {e:?}", settings.safety_topic),
+                        None => {}
+                    }
+                    continue;
+                }
                 _ = relay_tick.next() => {
                     let (people, dropped) = relay.people(settings.app_lost_after);
                     for w in dropped {

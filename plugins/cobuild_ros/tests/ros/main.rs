@@ -712,6 +712,7 @@ fn cobuild_messages_follow_their_msg_files_field_for_field() {
         (field_order(&msg::SiteReply::default()), "SiteReply"),
         (field_order(&msg::People::default()), "People"),
         (field_order(&msg::Person::default()), "Person"),
+        (field_order(&msg::SafetyChange::default()), "SafetyChange"),
     ] {
         assert_eq!(fields, msg_fields(name), "{name}");
     }
