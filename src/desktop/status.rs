@@ -29,6 +29,7 @@ pub(super) fn status_line(
     loads: Query<&cobuild_bim::BimLoading>,
     authority: Option<Res<cobuild_plugins::authority::SiteAuthority>>,
     monitors: Query<(Entity, &SafetyMonitor, Option<&cobuild_session::RobotName>)>,
+    conflicts: Query<&cobuild_plugins::robot::conflict::PathConflict>,
     mut resume: MessageWriter<ResumeRobot>,
 ) -> Result {
     let mut root = cobuild_chat::viewport_ui(contexts.ctx_mut()?, "cobuild-desktop");
@@ -78,7 +79,7 @@ pub(super) fn status_line(
                     }
                 }
             }
-            people_states(ui, &monitors, &mut resume);
+            people_states(ui, &monitors, &conflicts, &mut resume);
             if let Some(n) = &session.notice {
                 ui.separator();
                 ui.colored_label(egui::Color32::from_rgb(200, 120, 0), n);
@@ -99,6 +100,7 @@ pub(super) fn status_line(
 fn people_states(
     ui: &mut egui::Ui,
     monitors: &Query<(Entity, &SafetyMonitor, Option<&cobuild_session::RobotName>)>,
+    conflicts: &Query<&cobuild_plugins::robot::conflict::PathConflict>,
     resume: &mut MessageWriter<ResumeRobot>,
 ) {
     if monitors.iter().all(|(_, m, _)| *m.state() == SafetyState::Untracked) {
@@ -118,6 +120,12 @@ fn people_states(
             SafetyState::Stopped(_) => egui::Color32::from_rgb(190, 30, 30),
         };
         ui.colored_label(color, format!("{who}{}", m.state().line()));
+        if let Ok(c) = conflicts.get(e) {
+            ui.colored_label(
+                egui::Color32::from_rgb(200, 120, 0),
+                format!("path passes {:.1} m from {} (needs {:.1} m)", c.distance, c.person, c.needed),
+            );
+        }
         if m.state().is_stopped()
             && ui
                 .add_enabled(m.can_resume(), egui::Button::new("Resume"))

@@ -71,7 +71,7 @@ fn restarted(domain: u16, name: &str, journal: &std::path::Path) -> (cobuild_tes
 /// Each worker's robot: the built-in arm on a rail longer than the wall,
 /// ana's from its left end, the others' from its right (turned round), each
 /// parked at its rail's start, off the wall's ends: out of the other's way.
-fn worker_robot(name: &str) -> cobuild_plugins::robot::SiteRobotSpec {
+pub(crate) fn worker_robot(name: &str) -> cobuild_plugins::robot::SiteRobotSpec {
     let placement = if name == "ana" {
         cobuild_robot::Placement::Fixed { position: [-2.0, -1.35, 0.0], yaw_degrees: 0.0 }
     } else {
@@ -83,7 +83,7 @@ fn worker_robot(name: &str) -> cobuild_plugins::robot::SiteRobotSpec {
 }
 
 /// Where each worker's robot parks: at its rail's start, the arm up.
-const PARK: [f64; 7] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.57, 0.0];
+pub(crate) const PARK: [f64; 7] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.57, 0.0];
 
 fn worker_on(domain: u16, name: &str, journal: &std::path::Path, say: &[&str], interrupted: Vec<Task>) -> cobuild_testkit::HeadlessApp {
     worker_with(settings(domain), name, journal, say, interrupted)
@@ -482,7 +482,7 @@ fn step_moving(apps: &mut [&mut cobuild_testkit::HeadlessApp], what: &str, mut d
 
 /// Sets `h`'s robot's joints to `q`, as its joint states would (a robot
 /// moved by hand, or by another program).
-fn put_robot_at(h: &mut cobuild_testkit::HeadlessApp, q: &[f64]) {
+pub(crate) fn put_robot_at(h: &mut cobuild_testkit::HeadlessApp, q: &[f64]) {
     let w = h.app.world_mut();
     let joints: Vec<Entity> = w.query::<&cobuild_robot::prelude::RobotRoot>().iter(w).flat_map(|r| r.joints.clone()).collect();
     assert_eq!(joints.len(), q.len(), "one robot, a position per joint");

@@ -149,9 +149,10 @@ fn both_grips_squeezed_stop_the_robot_and_one_does_not() {
 /// Registered to the site, the headset is the worker on the site, where
 /// they really are — the stage's place on the site and the pose in the
 /// tracking space, not where turning and teleporting have moved the view —
-/// with the controllers as hands: standing beside the arm, the robot is
-/// held for them; walked off and clear for a second, the approve button
-/// resumes it; tracking lost, 0.2 s later it is no data, a stop.
+/// with the controllers as hands. Not tracked yet, the robot is held (no
+/// data); standing beside the arm, it is held for them; walked off and
+/// clear for a second, the approve button resumes it; tracking lost, 0.2 s
+/// later it is no data from the headset, a stop, and the robot says so.
 #[test]
 fn a_headset_registered_to_the_site_is_the_worker_near_the_robot_and_its_lost_tracking_a_stop() {
     use cobuild_plugins::headset::stage_in_scene;
@@ -171,6 +172,14 @@ fn a_headset_registered_to_the_site_is_the_worker_near_the_robot_and_its_lost_tr
         .add_plugins(cobuild_xr::XrPlugin { settings: XrSettings { start: stage, ..Default::default() } });
     });
     h.steps(3);
+    // Not tracked yet: no data, a stop (not "nobody there").
+    let robot = {
+        let w = h.app.world_mut();
+        w.query_filtered::<Entity, With<RobotRoot>>().single(w).unwrap()
+    };
+    let state = |h: &HeadlessApp| h.world().get::<SafetyMonitor>(robot).unwrap().state().clone();
+    h.steps(15);
+    assert_eq!(state(&h), SafetyState::Stopped(StopCause::NoData("the headset".into())));
     // The worker turned and teleported 5 m off in the view.
     let origin = Transform::from_xyz(5.0, 0.0, 3.0).with_rotation(Quat::from_rotation_y(1.0));
     let o = h.app.world_mut().spawn((Transform::default(), cobuild_xr::input::XrOrigin)).id();
@@ -207,8 +216,16 @@ fn a_headset_registered_to_the_site_is_the_worker_near_the_robot_and_its_lost_tr
     let near = |a: [f64; 3], b: [f64; 3]| (0..3).all(|k| (a[k] - b[k]).abs() < 1e-3);
     assert!(near(me[0].head, real), "{:?} where she really is: {real:?}", me[0].head);
     assert!(me[0].hands.len() == 1 && near(me[0].hands[0], hand), "{:?}", me[0].hands);
-    let state = |h: &HeadlessApp| h.world().get::<SafetyMonitor>(robot).unwrap().state().clone();
     assert_eq!(state(&h), SafetyState::Stopped(StopCause::Person("ana".into())));
+    // She feels it in both hands, every half second (25 frames of 20 ms).
+    h.drain::<cobuild_xr::input::HapticPulse>();
+    let mut pulses = Vec::new();
+    for _ in 0..60 {
+        h.step();
+        pulses.extend(h.drain::<cobuild_xr::input::HapticPulse>());
+    }
+    assert!(pulses.len() >= 4 && pulses.len() <= 8 && pulses.iter().all(|p| p.amplitude >= 0.8), "{pulses:?}");
+    assert!(pulses.iter().any(|p| p.hand == cobuild_pointer::PointerSource::LeftHand));
     // She walks off, tracked: clear.
     set(&mut h, |i| {
         i.head = Some(through_origin([real[0], real[1] - 8.0, 1.7]));
@@ -224,8 +241,13 @@ fn a_headset_registered_to_the_site_is_the_worker_near_the_robot_and_its_lost_tr
     h.steps(2);
     set(&mut h, |i| i.approve = false);
     assert!(!state(&h).is_stopped(), "resumed: {:?}", state(&h));
-    // Tracking lost: 0.2 s on (ten frames of 20 ms, and one), no data.
+    // Tracking lost: not yet a stop 0.16 s on; 0.2 s on (ten frames of
+    // 20 ms, and one), no data from the headset.
     set(&mut h, |i| i.head = None);
-    h.steps(12);
-    assert_eq!(state(&h), SafetyState::Stopped(StopCause::NoData("ana".into())));
+    h.steps(7);
+    assert!(!state(&h).is_stopped(), "{:?} before 0.2 s", state(&h));
+    h.steps(5);
+    assert_eq!(state(&h), SafetyState::Stopped(StopCause::NoData("the headset".into())));
+    let line = crate::only_job(h.app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap_or_default();
+    assert_eq!(line, "Stopped: the headset is not tracked. Resume once it is back and clear.");
 }

@@ -540,3 +540,77 @@ fn a_stalled_monitor_over_ros_2_has_the_bridge_pause_the_controller() {
     });
     assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Done { .. }), "{:?}", h.resource::<Dialogue>().approval);
 }
+
+/// Ana stands in front of the stud (of those taking a panel) farthest from the arm — clear of it where
+/// it stands, but where its planned path takes the board: the robot gets a
+/// path conflict (the status line and the scene mark it); approved, the task
+/// waits, saying why, and nothing moves; she steps away and it starts by
+/// itself (nothing was stopped: no Resume), to the panel installed.
+#[test]
+fn a_task_whose_path_passes_near_someone_waits_until_they_step_away() {
+    use cobuild_plugins::robot::conflict::PathConflict;
+    let dir = tempfile::tempdir().unwrap();
+    let site = Site::drywall_lab();
+    // The arm on a rail longer than the wall, parked at its left end (as a
+    // site authority's workers' robots are); ana in front of a stud that
+    // takes a panel, on the robot's side of the wall: of those, the one
+    // farthest from the arm where it stands.
+    let placed = |journal: &str, say: &[&str]| {
+        let state = cobuild_task::TaskState::new(site.clone());
+        let fixed = cobuild_plugins::robot::static_obstacles(state.site(), None);
+        let robots = Some(vec![crate::authority::worker_robot("ana")]);
+        let j = Journal::open(&dir.path().join(journal), &site).unwrap();
+        let mut h = crate::robot::session_with_robots(None, j, state, None, fixed, robots, say, |_| {});
+        h.steps(3);
+        crate::authority::put_robot_at(&mut h, &crate::authority::PARK);
+        h.steps(2);
+        h
+    };
+    let spot = |d: &cobuild_task::Destination| [d.pose.translation[0], d.pose.translation[1] - 0.6, 1.7];
+    let far = {
+        let mut h = placed("probe.sqlite", &[]);
+        let w = h.app.world_mut();
+        let mut q = w.query::<(&RobotRoot, &cobuild_plugins::robot::RobotCollision)>();
+        let (root, collision) = q.single(w).unwrap();
+        let positions: Vec<f64> = root.joints.iter().map(|j| w.get::<JointState>(*j).unwrap().position).collect();
+        let away = |d: &cobuild_task::Destination| {
+            let seen = cobuild_robot::watch::Seen { id: "ana".into(), head: spot(d), hands: vec![], age: 0.0, remote: false };
+            let settings = cobuild_robot::separation::SeparationSettings::default();
+            cobuild_robot::watch::look(&collision.0, &root.kinematics, None, &positions, &[seen], &settings).0[0].distance
+        };
+        site.destinations()
+            .iter()
+            .filter(|d| ["602", "604", "606", "608"].contains(&d.id.as_str()))
+            .max_by(|a, b| away(a).total_cmp(&away(b)))
+            .unwrap()
+            .clone()
+    };
+    let [ax, ay, _] = spot(&far);
+    let say = format!("panel 502 to stud {}", far.id);
+    let mut h = placed("j.sqlite", &[&say, "yes"]);
+    let (robot, _) = robot_and_tool(h.app.world_mut());
+    let now = h.resource::<Time>().elapsed_secs_f64();
+    h.app.world_mut().insert_resource(PersonScript::parse(&format!("{now} ana {ax},{ay},1.7\n")).unwrap());
+    step_until(&mut h, "the plan", crate::robot::plan_ready);
+    step_until(&mut h, "the path conflict", |w| w.get::<PathConflict>(robot).is_some());
+    let c = h.world().get::<PathConflict>(robot).unwrap().clone();
+    assert_eq!(c.person, "ana");
+    assert!(c.distance <= c.needed, "{c:?}");
+    assert!(!h.world().get::<SafetyMonitor>(robot).unwrap().state().is_stopped(), "ana is clear of the arm where it stands");
+    h.send(ApproveRequested);
+    for _ in 0..40 {
+        h.step();
+    }
+    assert!(h.world().get::<RobotMotion>(robot).is_none(), "nothing moves while her place is on its path");
+    let line = crate::only_job(h.app.world_mut()).and_then(|(_, l)| l.0.clone()).unwrap_or_default();
+    assert!(line.starts_with("Waiting: my path passes ") && line.contains(" m from ana; I need "), "{line}");
+    // She steps away: it starts by itself, and the panel goes up.
+    let now = h.resource::<Time>().elapsed_secs_f64();
+    h.app.world_mut().insert_resource(PersonScript::parse(&format!("{now} ana {ax},{},1.7\n", ay - 12.0)).unwrap());
+    step_until(&mut h, "the task to end", |w| {
+        matches!(w.resource::<Dialogue>().approval, ApprovalState::Failed { .. } | ApprovalState::Done { .. })
+    });
+    assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Done { .. }), "{:?}", h.resource::<Dialogue>().approval);
+    let stops = Journal::open(&dir.path().join("j.sqlite"), &site).unwrap().safety().unwrap();
+    assert!(stops.iter().all(|r| !r.state.starts_with("STOPPED")), "no stop: {stops:?}");
+}

@@ -17,8 +17,10 @@
 //!   the controllers are a [`Person`] by the worker's name (source
 //!   [`PersonSource::Headset`]), where they really are: the stage's place on
 //!   the site and the pose in the tracking space, whatever the teleports
-//!   have done to the view. A headset that loses tracking stops giving it:
-//!   0.2 s later that is a stop (no data).
+//!   have done to the view; while they hold a robot back, they feel it in
+//!   both hands (a pulse each half second while it is stopped for them,
+//!   each second while slowed). A headset not tracked yet, or that loses
+//!   tracking, is no data ([`HEADSET_FEED`]'s feed): 0.2 s on, a stop.
 
 use bevy::prelude::*;
 use cobuild_dialogue::{ApproveRequested, Dialogue, StopRequested};
@@ -39,13 +41,17 @@ pub struct HeadsetPlugin {
     pub person: Option<String>,
 }
 
-/// The worker the headset tracks, and their entity once seen (this
-/// plugin's, written only here).
+/// The worker the headset tracks, their entity once seen, and the
+/// headset's feed (this plugin's, written only here).
 #[derive(Resource)]
 struct HeadsetPerson {
     name: String,
     entity: Option<Entity>,
+    feed: Entity,
 }
+
+/// How the state line names the headset as a source of people.
+pub const HEADSET_FEED: &str = "the headset";
 
 /// Where the headset's systems run, in `Update`: after `XrSystems::Input`,
 /// before voice and the dialogue hear what it asked
@@ -62,20 +68,63 @@ impl Plugin for HeadsetPlugin {
             .add_message::<ApproveRequested>()
             .add_message::<StopRequested>()
             .add_message::<cobuild_robot::people::ResumeRobot>()
+            .add_message::<cobuild_xr::input::HapticPulse>()
             .add_message::<PushToTalk>()
             .add_systems(
                 Update,
                 (follow_presence.run_if(resource_exists::<XrPresence>), act_on_buttons).in_set(HeadsetSystems),
             );
         if let Some(name) = &self.person {
-            app.insert_resource(HeadsetPerson { name: name.clone(), entity: None }).add_systems(
+            // Not tracked yet: no data (a stop) until it is, not "nobody there".
+            let feed = app
+                .world_mut()
+                .spawn((
+                    Name::new("People from the headset"),
+                    cobuild_robot::people::PeopleFeed {
+                        name: HEADSET_FEED.into(),
+                        heard: f64::NEG_INFINITY,
+                        source: PersonSource::Headset,
+                    },
+                ))
+                .id();
+            app.insert_resource(HeadsetPerson { name: name.clone(), entity: None, feed }).add_systems(
                 Update,
-                track_worker
-                    .run_if(resource_exists::<XrInput>)
+                (track_worker.run_if(resource_exists::<XrInput>), warn_worker)
                     .in_set(HeadsetSystems)
                     .before(cobuild_robot::people::PeopleSystems::Monitor),
             );
         }
+    }
+}
+
+/// The worker felt in both hands while they hold a robot back: a strong
+/// pulse every half second while a robot is stopped for them, a light one
+/// every second while one is slowed for them (the robot's line says how
+/// near they are and how far it needs them).
+fn warn_worker(
+    time: Res<Time>,
+    tracked: Res<HeadsetPerson>,
+    monitors: Query<&cobuild_robot::people::SafetyMonitor>,
+    mut last: Local<f64>,
+    mut pulses: MessageWriter<cobuild_xr::input::HapticPulse>,
+) {
+    use cobuild_robot::separation::{SafetyState, StopCause};
+    let mine = |s: &&SafetyState| s.person() == Some(tracked.name.as_str());
+    let states: Vec<&SafetyState> = monitors.iter().map(|m| m.state()).filter(mine).collect();
+    let stopped = states.iter().any(|s| matches!(s, SafetyState::Stopped(StopCause::Person(_))));
+    let slowed = states.iter().any(|s| matches!(s, SafetyState::Slowed { .. }));
+    let (every, amplitude, duration) = match (stopped, slowed) {
+        (true, _) => (0.5, 0.9, 0.15),
+        (false, true) => (1.0, 0.4, 0.08),
+        (false, false) => return,
+    };
+    let now = time.elapsed_secs_f64();
+    if now - *last < every {
+        return;
+    }
+    *last = now;
+    for hand in [cobuild_pointer::PointerSource::LeftHand, cobuild_pointer::PointerSource::RightHand] {
+        pulses.write(cobuild_xr::input::HapticPulse { hand, duration, amplitude });
     }
 }
 
@@ -108,8 +157,12 @@ fn track_worker(
     origins: Query<&Transform, With<cobuild_xr::input::XrOrigin>>,
     mut tracked: ResMut<HeadsetPerson>,
     mut people: Query<&mut Person>,
+    mut feeds: Query<&mut cobuild_robot::people::PeopleFeed>,
 ) {
     let Some(head) = input.head else { return };
+    if let Ok(mut f) = feeds.get_mut(tracked.feed) {
+        f.heard = time.elapsed_secs_f64();
+    }
     // The stage where the settings put the tracking origin at the start
     // (registered: its place on the site); the origin where it is now.
     let stage = settings.map_or(Transform::IDENTITY, |s| s.start);

@@ -75,8 +75,12 @@ fn send_speed_scaling(
     let now = time.elapsed();
     // The bridge stopped a motion for the monitor's silence: held at zero
     // at once (it is at rest, or its goal is canceled), and the paused
-    // controller is not let go at the scale of before the stall.
+    // controller is not let go at the scale of before the stall (the
+    // monitor takes the hold after this, in the robots' step: these robots
+    // are not sent their scale again this frame).
+    let mut just_held = Vec::new();
     for m in missed.read() {
+        just_held.push(m.robot);
         warn!("robot: the people monitor was silent for {:.0} ms while the robot moved: held", m.silent * 1000.0);
         holds.write(cobuild_robot::people::HoldRobot {
             robot: m.robot,
@@ -94,6 +98,9 @@ fn send_speed_scaling(
     for (robot, monitor, link) in &robots {
         if link.state == LinkState::Stale {
             sent.remove(&robot);
+            continue;
+        }
+        if just_held.contains(&robot) {
             continue;
         }
         let scale = monitor.scale();

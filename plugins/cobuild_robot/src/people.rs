@@ -272,11 +272,14 @@ fn monitor_people(
             let taken = m.monitor.resume();
             info!("robot: resume {}", if taken { "taken" } else { "refused: not clear yet" });
         }
-        let (mut readings, speed) = if seen.is_empty() || !tracking {
+        // (A ramped hold needs the robot's speed, whoever is seen.)
+        let ramped_hold = holds.iter().any(|h| h.robot == e && !h.at_rest);
+        let watched: &[Seen] = if tracking { &seen } else { &[] };
+        let (mut readings, speed) = if watched.is_empty() && !ramped_hold {
             (Vec::new(), 0.0)
         } else {
             let playing = motion.map(|mo| Playing { trajectory: &mo.trajectory, t: mo.t, load: mo.load.as_ref() });
-            look(&m.collision, &root.kinematics, playing, &root.positions(&states), &seen, &settings.separation)
+            look(&m.collision, &root.kinematics, playing, &root.positions(&states), watched, &settings.separation)
         };
         for r in &mut readings {
             r.approach *= pace;

@@ -69,6 +69,10 @@ pub struct SeparationSettings {
     /// moves its robot — the app's frames stalled — has the robot stopped
     /// by the ROS 2 bridge, on its own thread.
     pub monitor_timeout: f64,
+    /// A task whose planned path passes within S_p of someone (clear of the
+    /// robot where it stands) waits to start until they step away; `false`:
+    /// it starts, and slows and stops as it comes near them.
+    pub wait_for_clear_path: bool,
 }
 
 /// How a stop for the monitor's own silence is said.
@@ -93,6 +97,7 @@ impl Default for SeparationSettings {
             clear_for: 1.0,
             ramp_up: 0.1,
             monitor_timeout: 0.1,
+            wait_for_clear_path: true,
         }
     }
 }
@@ -483,14 +488,15 @@ impl Monitor {
 
     /// A protective stop for a cause the people seen don't show — one from
     /// before a restart, another worker's "stop" — ramped to zero within
-    /// T_s at the robot's speed now (`robot_speed`, m/s, at full scale: at
-    /// once where it stands still): cleared only as any stop is, by a
-    /// second clear and the worker's Resume. The transition, if the state
-    /// changed.
+    /// T_s at the robot's speed now (`robot_speed`, m/s, at full scale; 0:
+    /// it is at rest, and the scale is zero at once, also where a stop was
+    /// ramping down already): cleared only as any stop is, by a second clear
+    /// and the worker's Resume. The transition, if the state changed.
     pub fn hold(&mut self, cause: StopCause, robot_speed: f64) -> Option<Transition> {
         let was = self.state.clone();
         self.protective_stop(cause, robot_speed);
-        if self.falling == Some(f64::INFINITY) {
+        if robot_speed <= 0.0 || self.falling == Some(f64::INFINITY) {
+            self.falling = Some(f64::INFINITY);
             self.scale = 0.0;
         }
         (was != self.state).then(|| Transition { state: self.state.clone(), figures: None, scale: self.scale, resumed: false })

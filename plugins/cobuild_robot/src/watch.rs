@@ -129,3 +129,47 @@ fn fastest_point(collision: &CollisionModel, a: &[na::Isometry3<f64>], b: &[na::
     collision.probe_points(b, held, &mut pb);
     pa.iter().zip(&pb).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max)
 }
+
+/// Where a planned motion comes nearest a person, over the whole of it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Nearest {
+    /// The least distance (m) from the robot's moving parts and its load.
+    pub distance: f64,
+    /// When, seconds into the motion.
+    pub t: f64,
+    /// Where the tool is then (the robots' world frame).
+    pub tool: [f64; 3],
+}
+
+/// Where `trajectory` (carrying `load` between its attach and release
+/// events) comes nearest `person`, sampled every `step` s from its start to
+/// its end: what the monitor would meet along the way, before it starts.
+pub fn nearest_along(
+    collision: &CollisionModel,
+    kinematics: &Kinematics,
+    trajectory: &Trajectory,
+    load: Option<&Attached>,
+    person: &Seen,
+    step: f64,
+) -> Nearest {
+    let obstacles = person.obstacles();
+    let end = trajectory.duration();
+    let mut best = Nearest { distance: f64::INFINITY, t: 0.0, tool: [0.0; 3] };
+    let mut t: f64 = 0.0;
+    loop {
+        if let Some((q, _)) = trajectory.sample(t.min(end)) {
+            let links = kinematics.link_poses(&q);
+            let held = load.filter(|_| trajectory.holding_at(t.min(end)));
+            let d = obstacles.iter().map(|o| collision.clearance_to(&links, held, o)).fold(f64::INFINITY, f64::min);
+            if d < best.distance {
+                let tool = kinematics.tool_pose(&q).translation.vector;
+                best = Nearest { distance: d, t: t.min(end), tool: [tool.x, tool.y, tool.z] };
+            }
+        }
+        if t >= end {
+            break;
+        }
+        t += step.max(1e-3);
+    }
+    best
+}

@@ -468,6 +468,10 @@ fn run(
     // be silent (none: not watched); whether a silence was acted on.
     let mut alive: Option<(Instant, Duration)> = None;
     let mut missed = false;
+    // Paused by the watchdog: no scale above 0 goes to the controller until
+    // the app has sent 0 itself (it holds the robot: a scale it sent before
+    // it knew is not taken).
+    let mut clamped = false;
     let main = async {
         let mut watch = StreamExt::fuse(async_io::Timer::interval(WATCH_EVERY));
         loop {
@@ -481,6 +485,7 @@ fn run(
                         && at.elapsed() > limit
                     {
                         missed = true;
+                        clamped = scaling_pub.is_some();
                         let silent = at.elapsed().as_secs_f64();
                         let paused = match &scaling_pub {
                             Some(p) => p.publish(msg::SpeedScalingFactor { factor: 0.0 }).is_ok(),
@@ -538,6 +543,10 @@ fn run(
                 }
                 Command::SpeedScale(factor) => match &scaling_pub {
                     Some(p) => {
+                        if clamped && factor > 0.0 {
+                            continue;
+                        }
+                        clamped = false;
                         if let Err(e) = p.publish(msg::SpeedScalingFactor { factor: factor.clamp(0.0, 1.0) }) {
                             tracing::warn!("ros: cannot publish the speed scaling: {e:?}");
                         }

@@ -230,11 +230,13 @@ pub struct PeopleTopicPlugin {
     /// People by these ids are not taken from it (this app's own worker,
     /// relayed back to it: tracked here already).
     pub skip: Vec<String>,
-    /// Whether it is no data — a stop — from the first frame until it is
-    /// first heard (the site's sensors), or only once it has been (the site
-    /// authority's relay: nothing is approved before the authority is heard,
-    /// so nothing moves before).
-    pub no_data_before_heard: bool,
+    /// How long after the app starts it may take to be first heard (s)
+    /// before its silence is no data — a stop: 0 for the site's sensors (no
+    /// data from the first frame until they are heard), a few seconds for
+    /// the authority's relay (nothing is approved before the authority is
+    /// heard, and an app that hears its site state soon hears the relay).
+    /// Its listener failing to start is the same silence.
+    pub first_heard_within: f64,
 }
 
 impl PeopleTopicPlugin {
@@ -246,7 +248,7 @@ impl PeopleTopicPlugin {
             node_name: "cobuild_people".into(),
             source: PersonSource::Sensors,
             skip: Vec::new(),
-            no_data_before_heard: true,
+            first_heard_within: 0.0,
         }
     }
 }
@@ -279,11 +281,11 @@ impl Plugin for PeopleTopicPlugin {
                 Some(l)
             }
             Err(e) => {
-                error!("people: cannot listen for {what} on {}: {e}; the robots stay stopped (no data)", self.settings.people_topic);
+                error!("people: cannot listen for {what} on {}: {e}; that is no data: the robots stop", self.settings.people_topic);
                 None
             }
         };
-        let mut feed = app.world_mut().spawn((
+        app.world_mut().spawn((
             Name::new(format!("People from {}", self.name)),
             PeopleTopic {
                 listener,
@@ -293,12 +295,14 @@ impl Plugin for PeopleTopicPlugin {
                 people: HashMap::new(),
                 old_warned: f64::NEG_INFINITY,
             },
+            // Not heard yet: no data from the first frame on (or once the
+            // time it may take is over), not "nobody there".
+            PeopleFeed {
+                name: self.name.clone(),
+                heard: if self.first_heard_within > 0.0 { self.first_heard_within } else { f64::NEG_INFINITY },
+                source: self.source,
+            },
         ));
-        // Not heard yet: no data from the first frame on, not "nobody there"
-        // (else the feed comes with its first message).
-        if self.no_data_before_heard {
-            feed.insert(PeopleFeed { name: self.name.clone(), heard: f64::NEG_INFINITY, source: self.source });
-        }
         // One system for every topic.
         if !app.world().contains_resource::<PeopleTopicsAdded>() {
             app.insert_resource(PeopleTopicsAdded).add_systems(

@@ -93,11 +93,16 @@ pub struct RobotWords {
     pub no_data_feed_stop: String,
     /// The same for the site authority's relay of the other workers.
     pub no_data_relay_stop: String,
+    /// The same for the VR headset, not tracked (yet).
+    pub no_data_headset_stop: String,
     /// A protective stop for another worker's "stop": `{person}`.
     pub said_stop: String,
     /// A protective stop for the people monitor's own silence (the app's
     /// frames stalled while the controller moved the robot).
     pub monitor_stop: String,
+    /// An approved task waiting to start, its planned path passing too near
+    /// someone: `{person}`, `{distance}` (m, the nearest), `{needed}` (S_p).
+    pub path_conflict: String,
     /// How a stopped task's reason is told (the replies file's `[ends]`).
     #[serde(skip)]
     pub ends: crate::EndWords,
@@ -135,8 +140,10 @@ impl Default for RobotWords {
             no_data_stop: "Stopped: {person}'s position stopped coming in. Resume once it is back and clear.".into(),
             no_data_feed_stop: "Stopped: nothing is coming in from the site's sensors on {feed}. Resume once they are back and clear.".into(),
             no_data_relay_stop: "Stopped: the other workers' positions stopped coming in from the site authority on {feed}. Resume once they are back and clear.".into(),
+            no_data_headset_stop: "Stopped: the headset is not tracked. Resume once it is back and clear.".into(),
             said_stop: "Stopped: {person} said stop. Resume once it is clear.".into(),
             monitor_stop: "Stopped: the app stalled while I moved, and nobody was watching for people. Resume once it is clear.".into(),
+            path_conflict: "Waiting: my path passes {distance} m from {person}; I need {needed} m. I'll start once they step away.".into(),
             ends: crate::EndWords::default(),
             nouns: None,
         }

@@ -66,6 +66,10 @@ use cobuild_task::{HoldRecord, SpaceBox, Task};
 
 use crate::robot::{RobotCollision, RobotJob};
 
+/// How long after the app starts the authority's relay of the other workers
+/// may take to be first heard before its silence is a stop (s).
+pub const RELAY_FIRST_HEARD_WITHIN: f64 = 5.0;
+
 /// How long a claim told to wait waits before it asks again.
 pub const RETRY_AFTER: std::time::Duration = std::time::Duration::from_secs(1);
 
@@ -374,7 +378,7 @@ impl Plugin for SiteAuthorityPlugin {
             node_name: format!("{}_people", cobuild_ros::authority::client::node_name(&self.worker)),
             source: cobuild_robot::people::PersonSource::Authority,
             skip: vec![self.worker.clone()],
-            no_data_before_heard: false,
+            first_heard_within: RELAY_FIRST_HEARD_WITHIN,
         });
         app.insert_resource(SiteAuthority {
             client,
@@ -412,7 +416,7 @@ impl Plugin for SiteAuthorityPlugin {
                 .in_set(AuthoritySystems),
         )
         // (After the journal's lines of the frame are written.)
-        .add_systems(Update, report_safety.after(crate::JobsSystems::Close))
+        .add_systems(Update, report_safety.in_set(crate::frame::CobuildSystems::Close).after(crate::JobsSystems::Close))
         .add_systems(
             Update,
             (draw_reserved_space, draw_others_standing)

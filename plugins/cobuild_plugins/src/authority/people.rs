@@ -59,6 +59,8 @@ pub(super) fn tell_stop(authority: Res<SiteAuthority>, mut asks: MessageReader<c
 /// resumes, once it is clear).
 pub(super) fn hold_for_stops(
     mut authority: ResMut<SiteAuthority>,
+    time: Res<Time>,
+    settings: Option<Res<cobuild_robot::people::PeopleSettings>>,
     people: Query<&Person>,
     robots: Query<(Entity, &RobotRoot)>,
     states: Query<&JointState>,
@@ -69,7 +71,13 @@ pub(super) fn hold_for_stops(
     }
     let within = authority.settings.stop_within;
     for worker in std::mem::take(&mut authority.stops_heard) {
-        let at = people.iter().find(|p| p.id == worker && p.source == cobuild_robot::people::PersonSource::Authority).map(|p| p.head);
+        // Where they are, if known (data too old is not known).
+        let now = time.elapsed_secs_f64();
+        let at = people
+            .iter()
+            .find(|p| p.id == worker && p.source == cobuild_robot::people::PersonSource::Authority)
+            .filter(|p| settings.as_ref().is_none_or(|s| !s.separation.is_stale(now - p.stamp, true)))
+            .map(|p| p.head);
         for (robot, root) in &robots {
             let base = root.kinematics.base().translation.vector;
             let tool = root.kinematics.tool_pose(&root.positions(&states)).translation.vector;

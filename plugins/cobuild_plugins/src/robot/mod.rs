@@ -12,6 +12,7 @@
 //! - [`jobs`]: the job on each robot and the systems that drive it.
 //! - `people`: each change of a robot's people monitor to the journal.
 
+pub mod conflict;
 pub mod jobs;
 mod people;
 pub mod zones;
@@ -169,8 +170,15 @@ impl Plugin for SiteRobotPlugin {
         .add_systems(Startup, people::read_stops_before_restart)
         .add_systems(
             Update,
+            conflict::find_path_conflicts
+                .in_set(crate::JobsSystems::Plan)
+                .before(jobs::Start)
+                .run_if(resource_exists::<cobuild_robot::people::PeopleSettings>),
+        )
+        .add_systems(
+            Update,
             zones::draw_people_and_zones
-                .after(RobotSystems::Drive)
+                .in_set(crate::frame::CobuildSystems::Close)
                 .run_if(resource_exists::<bevy::gizmos::config::GizmoConfigStore>)
                 .run_if(resource_exists::<cobuild_robot::people::PeopleSettings>),
         )

@@ -7,6 +7,9 @@
 //!   still there (S_p at rest, for a person seen by the head only: 1.24 m by
 //!   default) — green while it runs at full speed, amber while slowed, red
 //!   while stopped (and grey while nobody is tracked: it is not watching);
+//! - where a robot's planned path passes too near someone
+//!   ([`super::conflict::PathConflict`]): a red ball where the tool is then,
+//!   and a red line to them;
 //! - each person as the monitors take them: the floor-to-head capsule
 //!   (0.25 m) and their tracked hands, in the colour of the strictest robot
 //!   they hold back (white where they hold none back; grey where their data
@@ -64,8 +67,18 @@ pub(crate) fn draw_people_and_zones(
     settings: Res<PeopleSettings>,
     people: Query<&Person>,
     robots: Query<(&RobotRoot, &SafetyMonitor)>,
+    conflicts: Query<&super::conflict::PathConflict>,
     states: Query<&JointState>,
 ) {
+    // A planned path too near someone: the tool's place nearest them, and
+    // a line to them.
+    for c in &conflicts {
+        let red = Color::srgb(1.0, 0.0, 0.0);
+        gizmos.sphere(Isometry3d::from_translation(scene(c.tool)), 0.15, red);
+        if let Some(p) = people.iter().find(|p| p.id == c.person) {
+            gizmos.line(scene(c.tool), scene([p.head[0], p.head[1], c.tool[2]]), red);
+        }
+    }
     for (root, monitor) in &robots {
         let base = root.kinematics.base().translation.vector;
         let tool = root.kinematics.tool_pose(&root.positions(&states)).translation.vector;

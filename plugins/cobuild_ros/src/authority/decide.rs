@@ -445,7 +445,6 @@ impl Authority {
         }
     }
 
-    /// `worker`'s app was heard from.
     /// One change of an app's people monitor, in the journal's safety
     /// table: the robot as `robot (worker)`, at the app's stamp.
     pub fn record_safety(&mut self, c: &crate::msg::SafetyChange) -> Result<(), JournalError> {
@@ -453,6 +452,7 @@ impl Authority {
         self.journal.append_safety(at_ms, &format!("{} ({})", c.robot, c.worker), &c.state, &c.detail).map(|_| ())
     }
 
+    /// `worker`'s app was heard from.
     pub fn seen(&mut self, worker: &str) {
         self.last_seen.insert(worker.to_string(), std::time::Instant::now());
     }

@@ -8,8 +8,9 @@
 //! people near its robots (their data's age grows the separation its
 //! robots keep; older than half a second, it is a stop).
 //!
-//! A worker whose app stops reporting stays in the relay with the pose it
-//! last had, ageing — a stop for the robots, as their position is not known
+//! A stamp ahead of the authority's clock is taken as now. A worker whose
+//! app stops reporting, or reports garbled poses, stays in the relay with
+//! the pose it last had, ageing — a stop for the robots, as their position is not known
 //! — until the app is lost ([`super::AuthoritySettings::app_lost_after`]);
 //! an app that says its worker is no longer tracked (an empty `POSE`) takes
 //! them off at once.
@@ -42,18 +43,34 @@ impl WorkerRelay {
             self.poses.remove(worker);
             return Ok(());
         };
+        // A refused report: the worker stays, as last reported — ageing, a
+        // stop for the robots — and is not dropped as lost (their app is there).
+        let refused = |poses: &mut BTreeMap<String, (msg::Person, Instant)>, why: String| {
+            if let Some((_, at)) = poses.get_mut(worker) {
+                *at = Instant::now();
+            }
+            Err(why)
+        };
         if m.people.len() > 1 {
-            return Err(format!("{} people in one pose report: an app reports its worker only", m.people.len()));
+            return refused(&mut self.poses, format!("{} people in one pose report: an app reports its worker only", m.people.len()));
         }
         if p.id != worker {
-            return Err(format!("a pose of {:?} from {worker:?}'s app: an app reports its own worker, by name", p.id));
+            return refused(&mut self.poses, format!("a pose of {:?} from {worker:?}'s app: an app reports its own worker, by name", p.id));
         }
         let mut person = p.clone();
         if person.stamp == msg::Time::default() {
             person.stamp = m.header.stamp;
         }
+        // A stamp ahead of this clock (the app's clock is ahead) is taken
+        // as now: data from the future would never age.
+        let now = msg::Time::now();
+        if person.stamp.as_secs_f64() > now.as_secs_f64() {
+            person.stamp = now;
+        }
         let one = msg::People { header: msg::Header { stamp: person.stamp, frame_id: super::server::FRAME.into() }, people: vec![person.clone()] };
-        crate::people::check_people(&one)?;
+        if let Err(why) = crate::people::check_people(&one) {
+            return refused(&mut self.poses, why);
+        }
         self.poses.insert(worker.to_string(), (person, Instant::now()));
         Ok(())
     }

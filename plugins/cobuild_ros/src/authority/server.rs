@@ -207,9 +207,14 @@ pub fn run_server(
                 continue;
             }
             if m.kind == msg::site_request::POSE {
-                if let Err(why) = relay.report(&m.worker, &m) {
-                    if told_bad_pose.insert(m.worker.clone()) {
-                        tracing::warn!("site-server: {}'s pose not relayed: {why}", m.worker);
+                match relay.report(&m.worker, &m) {
+                    Ok(()) => {
+                        told_bad_pose.remove(&m.worker);
+                    }
+                    Err(why) => {
+                        if told_bad_pose.insert(m.worker.clone()) {
+                            tracing::warn!("site-server: {}'s pose not relayed (their last one ages): {why}", m.worker);
+                        }
                     }
                 }
                 continue;

@@ -467,8 +467,8 @@ fn relayed_until(
 }
 
 /// Each app reports its worker; the authority relays them all, every 100 ms
-/// also when nobody is reported, each with the stamp their app gave: data
-/// 300 ms older comes 300 ms older, and grows S_p by v_h × 0.3 s. A
+/// also when nobody is reported, each with the stamp their app gave (one
+/// from the future taken as now): data 300 ms older comes 300 ms older. A
 /// garbled report is not relayed (it would spoil the relay for everyone); an app that says its worker is no longer tracked
 /// takes them off; a worker whose app is lost is dropped.
 #[test]
@@ -511,20 +511,23 @@ fn the_authority_relays_each_workers_pose_with_its_own_stamp() {
     };
     let (a, b) = (&s.people[0], &s.people[1]);
     assert_eq!((a.id.as_str(), a.head, b.id.as_str(), b.head), ("ana", [2.0, 1.0, 1.7], "bo", [5.0, 1.0, 1.7]));
+    // Each with the stamp its app gave: bo's data is 0.3 s older as it
+    // comes, and the monitors add its age to T_r (S_p grows by v_h × 0.3 s:
+    // the separation tests check T_r's age term).
     assert_eq!(a.seen.duration_since(b.seen).unwrap(), delay, "each with the stamp its app gave");
-    // As the monitors see them: bo's data 0.3 s older, his S_p v_h × 0.3 s more.
-    let sep = cobuild_robot::separation::SeparationSettings::default();
-    let now = std::time::SystemTime::now();
-    let age = |p: &SeenPerson| now.duration_since(p.seen).unwrap().as_secs_f64();
-    let (age_a, age_b) = (age(a), age(b));
-    let grown = sep.separation(3.0, 0.0, false, age_b).distance() - sep.separation(3.0, 0.0, false, age_a).distance();
-    assert!((grown - sep.human_speed * 0.3).abs() < 1e-6, "S_p grew by {grown} m, not v_h × 0.3 s");
+    // A stamp ahead of the authority's clock is taken as now (it would never age).
+    let ahead = std::time::SystemTime::now() + Duration::from_secs(30);
+    bo.report_pose(Some(&pose("bo", 5.0, ahead)));
+    let s = relayed_until(&relay, "bo's stamp from the future", |s| s.people.iter().any(|p| p.id == "bo" && p.seen > base));
+    let bo_seen = s.people.iter().find(|p| p.id == "bo").unwrap().seen;
+    assert!(bo_seen <= std::time::SystemTime::now(), "a stamp from the future kept: {bo_seen:?}");
     // A garbled report from bo's app: not relayed (every app would refuse
-    // the relay whole); bo stays as he was.
-    bo.report_pose(Some(&SeenPerson { head: [f64::NAN, 1.0, 1.7], ..pose("bo", 9.0, base) }));
+    // the relay whole); bo stays as he was, his data ageing.
+    let before = relayed_until(&relay, "both", both).people[1].seen;
+    bo.report_pose(Some(&SeenPerson { head: [f64::NAN, 1.0, 1.7], ..pose("bo", 9.0, std::time::SystemTime::now()) }));
     std::thread::sleep(Duration::from_millis(400));
     let s = relayed_until(&relay, "both still", both);
-    assert!(s.people[1].head[0] == 5.0, "{s:?}");
+    assert!(s.people[1].head[0] == 5.0 && s.people[1].seen == before, "{s:?}");
     // Bo no longer tracked: off at once.
     bo.report_pose(None);
     relayed_until(&relay, "ana alone", |s| s.people.len() == 1 && s.people[0].id == "ana");

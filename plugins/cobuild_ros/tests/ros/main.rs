@@ -728,7 +728,7 @@ fn cobuild_messages_follow_their_msg_files_field_for_field() {
         })
         .collect();
     use cobuild_ros::msg::site_request::*;
-    let want: Vec<(String, u8)> = [("CLAIM", CLAIM), ("START", START), ("COMPLETE", COMPLETE), ("FAIL", FAIL), ("INTERRUPT", INTERRUPT), ("HEARTBEAT", HEARTBEAT)]
+    let want: Vec<(String, u8)> = [("CLAIM", CLAIM), ("START", START), ("COMPLETE", COMPLETE), ("FAIL", FAIL), ("INTERRUPT", INTERRUPT), ("HEARTBEAT", HEARTBEAT), ("POSE", POSE), ("STOP", STOP)]
         .into_iter()
         .map(|(n, v)| (n.to_string(), v))
         .collect();

@@ -31,8 +31,14 @@ pub(super) fn say_safety(
             }
             // A source gone silent, or one person's data.
             SafetyState::Stopped(StopCause::NoData(p)) if feeds.iter().any(|f| &f.name == p) => {
-                let relay = feeds.iter().any(|f| &f.name == p && f.source == cobuild_robot::people::PersonSource::Authority);
-                Some(cobuild_task::fill(if relay { &words.no_data_relay_stop } else { &words.no_data_feed_stop }, &[("feed", p)]))
+                use cobuild_robot::people::PersonSource;
+                let source = feeds.iter().find(|f| &f.name == p).map(|f| f.source);
+                let words = match source {
+                    Some(PersonSource::Authority) => &words.no_data_relay_stop,
+                    Some(PersonSource::Headset) => &words.no_data_headset_stop,
+                    _ => &words.no_data_feed_stop,
+                };
+                Some(cobuild_task::fill(words, &[("feed", p)]))
             }
             SafetyState::Stopped(StopCause::Said(p)) => Some(cobuild_task::fill(&words.said_stop, &[("person", p)])),
             SafetyState::Stopped(StopCause::MonitorMissed) => Some(words.monitor_stop.clone()),

@@ -166,6 +166,11 @@ pub fn any_job(world: &mut World, f: impl Fn(&RobotJob) -> bool) -> bool {
     q.iter(world).any(f)
 }
 
+/// Where an approved task starts (within `JobsSystems::Plan`): what
+/// decides whether it may goes before.
+#[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Start;
+
 /// The systems of [`RobotJob`].
 pub(crate) struct JobsPlugin;
 
@@ -177,7 +182,7 @@ impl Plugin for JobsPlugin {
                 Update,
                 (
                     // A stop comes first: an approved task it ends is not started.
-                    (stop_keys, drop_stale_plans, plan_tasks, execute_approved, show_plan_preview, chat_hides_previews)
+                    (stop_keys, drop_stale_plans, plan_tasks, execute_approved.in_set(Start), show_plan_preview, chat_hides_previews)
                         .chain()
                         .in_set(JobsSystems::Plan),
                     (say_safety, close_tasks).chain().in_set(JobsSystems::Close),

@@ -18,7 +18,10 @@ pub(super) fn execute_approved(
     site: Res<SiteTasks>,
     authority: Option<Res<SiteAuthority>>,
     words: Res<RobotWords>,
+    conflicts: Query<&crate::robot::conflict::PathConflict>,
+    people: Option<Res<cobuild_robot::people::PeopleSettings>>,
 ) {
+    let wait_for_clear_path = people.is_some_and(|p| p.separation.wait_for_clear_path);
     for (robot, mut job, mut line) in &mut robots {
         let Some(task) = job.approved.clone() else { continue };
         let Some((ready_task, plan)) = job.ready() else { continue };
@@ -48,6 +51,18 @@ pub(super) fn execute_approved(
                 job.stage = Stage::Idle;
                 continue;
             }
+        }
+        // Its path passing too near someone: it waits for them to step away.
+        if let Ok(c) = conflicts.get(robot)
+            && wait_for_clear_path
+        {
+            let (d, n) = (format!("{:.1}", c.distance), format!("{:.1}", c.needed));
+            let said = cobuild_task::fill(&words.path_conflict, &[("person", &c.person), ("distance", &d), ("needed", &n)]);
+            if line.0.as_deref() != Some(said.as_str()) {
+                info!("robot: {task} waits: its path passes {d} m from {} (S_p {n} m)", c.person);
+                RobotLine::say(line.reborrow(), said);
+            }
+            continue;
         }
         let plan = match plan.clone() {
             Ok(plan) => plan,
