@@ -543,8 +543,8 @@ fn a_stalled_monitor_over_ros_2_has_the_bridge_pause_the_controller() {
 
 /// Ana stands in front of the stud (of those taking a panel) farthest from the arm — clear of it where
 /// it stands, but where its planned path takes the board: the robot gets a
-/// path conflict (the status line and the scene mark it); approved, the task
-/// waits, saying why, and nothing moves; she steps away and it starts by
+/// path conflict (the status line and the scene mark it); approved before
+/// its plan is made, the task waits once it is, saying why, and nothing moves; she steps away and it starts by
 /// itself (nothing was stopped: no Resume), to the panel installed.
 #[test]
 fn a_task_whose_path_passes_near_someone_waits_until_they_step_away() {
@@ -591,13 +591,16 @@ fn a_task_whose_path_passes_near_someone_waits_until_they_step_away() {
     let (robot, _) = robot_and_tool(h.app.world_mut());
     let now = h.resource::<Time>().elapsed_secs_f64();
     h.app.world_mut().insert_resource(PersonScript::parse(&format!("{now} ana {ax},{ay},1.7\n")).unwrap());
-    step_until(&mut h, "the plan", crate::robot::plan_ready);
+    // Approved as soon as the dialogue allows it, before the plan is made:
+    // the new plan is checked before it can start.
+    step_until(&mut h, "the confirmation", |w| w.resource::<Dialogue>().can_approve());
+    h.send(ApproveRequested);
     step_until(&mut h, "the path conflict", |w| w.get::<PathConflict>(robot).is_some());
     let c = h.world().get::<PathConflict>(robot).unwrap().clone();
     assert_eq!(c.person, "ana");
     assert!(c.distance <= c.needed, "{c:?}");
     assert!(!h.world().get::<SafetyMonitor>(robot).unwrap().state().is_stopped(), "ana is clear of the arm where it stands");
-    h.send(ApproveRequested);
+    assert!(h.world().get::<RobotMotion>(robot).is_none(), "not started on a plan before it was checked");
     for _ in 0..40 {
         h.step();
     }

@@ -172,6 +172,7 @@ impl Plugin for SiteRobotPlugin {
             Update,
             conflict::find_path_conflicts
                 .in_set(crate::JobsSystems::Plan)
+                .after(jobs::Planning)
                 .before(jobs::Start)
                 .run_if(resource_exists::<cobuild_robot::people::PeopleSettings>),
         )

@@ -171,6 +171,11 @@ pub fn any_job(world: &mut World, f: impl Fn(&RobotJob) -> bool) -> bool {
 #[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
 pub struct Start;
 
+/// Where the robots' tasks are planned (within `JobsSystems::Plan`, before
+/// [`Start`]): what checks a new plan goes between.
+#[derive(SystemSet, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Planning;
+
 /// The systems of [`RobotJob`].
 pub(crate) struct JobsPlugin;
 
@@ -182,7 +187,7 @@ impl Plugin for JobsPlugin {
                 Update,
                 (
                     // A stop comes first: an approved task it ends is not started.
-                    (stop_keys, drop_stale_plans, plan_tasks, execute_approved.in_set(Start), show_plan_preview, chat_hides_previews)
+                    (stop_keys, drop_stale_plans, plan_tasks.in_set(Planning), execute_approved.in_set(Start), show_plan_preview, chat_hides_previews)
                         .chain()
                         .in_set(JobsSystems::Plan),
                     (say_safety, close_tasks).chain().in_set(JobsSystems::Close),

@@ -20,6 +20,7 @@ pub(super) fn execute_approved(
     words: Res<RobotWords>,
     conflicts: Query<&crate::robot::conflict::PathConflict>,
     people: Option<Res<cobuild_robot::people::PeopleSettings>>,
+    monitors: Query<&cobuild_robot::people::SafetyMonitor>,
 ) {
     let wait_for_clear_path = people.is_some_and(|p| p.separation.wait_for_clear_path);
     for (robot, mut job, mut line) in &mut robots {
@@ -52,13 +53,16 @@ pub(super) fn execute_approved(
                 continue;
             }
         }
-        // Its path passing too near someone: it waits for them to step away.
+        // Its path passing too near someone: it waits for them to step away
+        // (its line saying so, unless a protective stop's says what matters more).
         if let Ok(c) = conflicts.get(robot)
             && wait_for_clear_path
+            && plan.as_ref().is_ok_and(|p| c.is_of(p))
         {
             let (d, n) = (format!("{:.1}", c.distance), format!("{:.1}", c.needed));
             let said = cobuild_task::fill(&words.path_conflict, &[("person", &c.person), ("distance", &d), ("needed", &n)]);
-            if line.0.as_deref() != Some(said.as_str()) {
+            let stopped = monitors.get(robot).is_ok_and(|m| m.state().is_stopped());
+            if !stopped && line.0.as_deref() != Some(said.as_str()) {
                 info!("robot: {task} waits: its path passes {d} m from {} (S_p {n} m)", c.person);
                 RobotLine::say(line.reborrow(), said);
             }
