@@ -541,11 +541,14 @@ fn a_stalled_monitor_over_ros_2_has_the_bridge_pause_the_controller() {
     assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Done { .. }), "{:?}", h.resource::<Dialogue>().approval);
 }
 
-/// Ana stands in front of the stud (of those taking a panel) farthest from the arm — clear of it where
-/// it stands, but where its planned path takes the board: the robot gets a
-/// path conflict (the status line and the scene mark it); approved before
-/// its plan is made, the task waits once it is, saying why, and nothing moves; she steps away and it starts by
-/// itself (nothing was stopped: no Resume), to the panel installed.
+/// Ana stands in front of the stud (of those taking a panel) farthest from
+/// the arm — clear of it where it stands, but where its planned path takes
+/// the board: the robot gets a path conflict (the status line and the scene
+/// mark it); approved before its plan is made, the task waits once it is,
+/// saying why, and nothing moves; she steps away and it starts by itself
+/// (nothing was stopped: no Resume), to the panel installed. Told not to
+/// wait (`wait_for_clear_path = false`), it starts, and the monitor holds
+/// it back as it comes near her.
 #[test]
 fn a_task_whose_path_passes_near_someone_waits_until_they_step_away() {
     use cobuild_plugins::robot::conflict::PathConflict;
@@ -616,4 +619,18 @@ fn a_task_whose_path_passes_near_someone_waits_until_they_step_away() {
     assert!(matches!(h.resource::<Dialogue>().approval, ApprovalState::Done { .. }), "{:?}", h.resource::<Dialogue>().approval);
     let stops = Journal::open(&dir.path().join("j.sqlite"), &site).unwrap().safety().unwrap();
     assert!(stops.iter().all(|r| !r.state.starts_with("STOPPED")), "no stop: {stops:?}");
+
+    // `people.wait_for_clear_path = false`: the same task starts, and the
+    // monitor slows it, then holds it, as it comes near her.
+    let mut h = placed("start.sqlite", &[&say, "yes"]);
+    h.app.world_mut().resource_mut::<cobuild_robot::people::PeopleSettings>().separation.wait_for_clear_path = false;
+    let (robot, _) = robot_and_tool(h.app.world_mut());
+    let now = h.resource::<Time>().elapsed_secs_f64();
+    h.app.world_mut().insert_resource(PersonScript::parse(&format!("{now} ana {ax},{ay},1.7\n")).unwrap());
+    step_until(&mut h, "the confirmation", |w| w.resource::<Dialogue>().can_approve());
+    h.send(ApproveRequested);
+    step_until(&mut h, "the motion under way", |w| w.get::<RobotMotion>(robot).is_some_and(|m| m.t > 0.0));
+    step_until(&mut h, "the monitor holding it back for ana", |w| {
+        w.get::<SafetyMonitor>(robot).unwrap().state().person() == Some("ana")
+    });
 }
