@@ -73,6 +73,16 @@ impl Person {
     pub fn obstacles(&self) -> Vec<Obstacle> {
         crate::watch::person_obstacles(&self.id, self.head, &self.hands)
     }
+
+    /// The person as a monitor measures them at `now` (the app's clock).
+    pub fn seen(&self, now: f64) -> Seen {
+        Seen { id: self.id.clone(), head: self.head, hands: self.hands.clone(), age: now - self.stamp, remote: self.source.is_remote() }
+    }
+
+    /// Whether their data is too old to count at `now` (the app's clock).
+    pub fn is_stale(&self, now: f64, settings: &SeparationSettings) -> bool {
+        settings.is_stale(now - self.stamp, self.source.is_remote())
+    }
 }
 
 /// A source of people that says when it was last heard (a site's sensors
@@ -235,16 +245,7 @@ fn monitor_people(
     let holds: Vec<HoldRobot> = holds.read().cloned().collect();
     let now = time.elapsed_secs_f64();
     let dt = time.delta_secs_f64();
-    let seen: Vec<Seen> = people
-        .iter()
-        .map(|p| Seen {
-            id: p.id.clone(),
-            head: p.head,
-            hands: p.hands.clone(),
-            age: now - p.stamp,
-            remote: p.source.is_remote(),
-        })
-        .collect();
+    let seen: Vec<Seen> = people.iter().map(|p| p.seen(now)).collect();
     // A script of people is a source of them too.
     let tracking = settings.tracking || script.is_some();
     // The feeds gone silent, as readings with no distance to tell (never

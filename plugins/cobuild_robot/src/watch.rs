@@ -39,6 +39,11 @@ impl Seen {
     }
 }
 
+/// The distance between two points on the floor plan (x and y; z ignored).
+pub fn floor_distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
 /// A person as obstacles: the floor-to-head capsule, then each hand's ball.
 pub fn person_obstacles(id: &str, head: [f64; 3], hands: &[[f64; 3]]) -> Vec<Obstacle> {
     let [x, y, z] = head;

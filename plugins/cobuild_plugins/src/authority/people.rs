@@ -76,14 +76,13 @@ pub(super) fn hold_for_stops(
         let at = people
             .iter()
             .find(|p| p.id == worker && p.source == cobuild_robot::people::PersonSource::Authority)
-            .filter(|p| settings.as_ref().is_none_or(|s| !s.separation.is_stale(now - p.stamp, true)))
+            .filter(|p| settings.as_ref().is_none_or(|s| !p.is_stale(now, &s.separation)))
             .map(|p| p.head);
         for (robot, root) in &robots {
-            let base = root.kinematics.base().translation.vector;
-            let tool = root.kinematics.tool_pose(&root.positions(&states)).translation.vector;
+            let (base, tool) = root.base_and_tool(&states);
             let near = at.map(|h| {
-                let flat = |x: f64, y: f64| ((x - h[0]).powi(2) + (y - h[1]).powi(2)).sqrt();
-                flat(base.x, base.y).min(flat(tool.x, tool.y))
+                use cobuild_robot::watch::floor_distance;
+                floor_distance(base, h).min(floor_distance(tool, h))
             });
             if near.is_none_or(|d| d <= within) {
                 match near {

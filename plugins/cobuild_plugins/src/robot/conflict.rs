@@ -54,10 +54,7 @@ pub(crate) fn find_path_conflicts(
 ) {
     let now = time.elapsed_secs_f64();
     let s = &settings.separation;
-    let seen: Vec<Seen> = people
-        .iter()
-        .map(|p| Seen { id: p.id.clone(), head: p.head, hands: p.hands.clone(), age: now - p.stamp, remote: p.source.is_remote() })
-        .collect();
+    let seen: Vec<Seen> = people.iter().map(|p| p.seen(now)).collect();
     for (robot, job, root, collision, monitor, had) in &robots {
         let planned = job.ready().and_then(|(_, plan)| plan.as_ref().ok()).filter(|_| job.executing().is_none());
         // A new plan at once, and each frame while its task is approved and

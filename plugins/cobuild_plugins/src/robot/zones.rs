@@ -45,7 +45,7 @@ fn strictness(state: &SafetyState) -> u8 {
 /// (m): how far its arm reaches from the base now, on the floor plan, plus
 /// S_p at rest.
 pub fn zone_of(base: [f64; 3], tool: [f64; 3], settings: &PeopleSettings) -> ([f64; 3], f64) {
-    let reach = ((tool[0] - base[0]).powi(2) + (tool[1] - base[1]).powi(2)).sqrt();
+    let reach = cobuild_robot::watch::floor_distance(tool, base);
     // Far off (v_h, not the nearer one), standing still, head only, fresh.
     let at_rest = settings.separation.separation(f64::INFINITY, 0.0, false, 0.0).distance();
     ([base[0], base[1], 0.0], reach + at_rest)
@@ -80,9 +80,8 @@ pub(crate) fn draw_people_and_zones(
         }
     }
     for (root, monitor) in &robots {
-        let base = root.kinematics.base().translation.vector;
-        let tool = root.kinematics.tool_pose(&root.positions(&states)).translation.vector;
-        let (centre, radius) = zone_of([base.x, base.y, base.z], [tool.x, tool.y, tool.z], &settings);
+        let (base, tool) = root.base_and_tool(&states);
+        let (centre, radius) = zone_of(base, tool, &settings);
         let colour = state_colour(monitor.state());
         floor_ring(&mut gizmos, centre, radius as f32, colour);
         // Twice, a hand's breadth apart, to be seen from afar.
@@ -95,7 +94,7 @@ pub(crate) fn draw_people_and_zones(
             .map(|(_, m)| m.state())
             .filter(|s| s.person() == Some(p.id.as_str()))
             .max_by_key(|s| strictness(s));
-        let stale = settings.separation.is_stale(now - p.stamp, p.source.is_remote());
+        let stale = p.is_stale(now, &settings.separation);
         let colour = match holding {
             _ if stale => Color::srgb(0.5, 0.5, 0.5),
             Some(s) => state_colour(s),

@@ -74,6 +74,13 @@ impl RobotRoot {
             .map(|e| states.get(*e).map_or(0.0, |s| s.position))
             .collect()
     }
+
+    /// Where its base and its tool are now (the robots' world frame).
+    pub fn base_and_tool(&self, states: &Query<&JointState>) -> ([f64; 3], [f64; 3]) {
+        let b = self.kinematics.base().translation.vector;
+        let t = self.kinematics.tool_pose(&self.positions(states)).translation.vector;
+        ([b.x, b.y, b.z], [t.x, t.y, t.z])
+    }
 }
 
 /// Settings of [`RobotPlugin`].
